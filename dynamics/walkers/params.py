@@ -1,0 +1,32 @@
+"""Validation and overriding of the walkers' frozen parameter dataclasses."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Iterable, Mapping, TypeVar
+
+P = TypeVar("P")
+
+
+def check_parameters(params: Any, positive: Iterable[str] = (), nonnegative: Iterable[str] = ()) -> None:
+    """Raise ValueError unless every field is a finite number and the named ones have the sign."""
+    for f in dataclasses.fields(params):
+        value = getattr(params, f.name)
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"parameter {f.name} must be a finite number, got {value!r}")
+    for name in positive:
+        if getattr(params, name) <= 0:
+            raise ValueError(f"parameter {name} must be positive, got {getattr(params, name)}")
+    for name in nonnegative:
+        if getattr(params, name) < 0:
+            raise ValueError(f"parameter {name} must be non-negative, got {getattr(params, name)}")
+
+
+def with_overrides(params: P, overrides: Mapping[str, float]) -> P:
+    """A copy of ``params`` with fields replaced; unknown names raise ValueError."""
+    names = {f.name for f in dataclasses.fields(params)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {unknown}; known: {sorted(names)}")
+    return dataclasses.replace(params, **{k: float(v) for k, v in overrides.items()})

@@ -1,0 +1,310 @@
+"""Simulation of hybrid walkers: fixed-step RK4 (as the thesis) and adaptive integration
+with event location, producing a hybrid trajectory (times, states, events).
+
+Model-agnostic: a model provides the named CasADi Functions of
+``dynamics.walkers.base.PlanarWalker`` (``ode_limited``, ``heel_strike``, ``impact``,
+``origin_shift``, ``limit_values``, ``limit_stop``) and ``n_limits``/``limit_rows``.
+
+Events handled:
+  * heel strike: the guard value crosses zero downward while armed (> 0); the impact map
+    (toe-off, heel strike, relabelling) is applied and the origin moves forward;
+  * joint limit reached (a_j^T u - b_j crosses zero downward): the velocity into the limit
+    is removed (4.6) and the limit becomes active if the forces push into it (4.7);
+  * joint limit released: an active limit's constraint torque tau_v crosses zero (the
+    limit can only push), after which it is inactive again.
+While limits are active the accelerations hold them (4.8), and the pose is projected back
+onto the active boundaries after each segment (least squares), as in the thesis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+ON_LIMIT_TOL = 1e-9
+
+
+class HybridModel(Protocol):
+    n_q: int
+    n_limits: int
+    limit_names: tuple[str, ...]
+    limit_rows: np.ndarray
+    ode_limited: ca.Function
+    heel_strike: ca.Function
+    impact: ca.Function
+    origin_shift: ca.Function
+    limit_values: ca.Function
+    limit_stop: ca.Function
+
+
+@dataclass(frozen=True)
+class Event:
+    """One discrete event: ``kind`` is 'heel_strike', 'limit:<j>' or 'release:<j>'."""
+
+    time: float
+    kind: str
+    x_minus: np.ndarray
+    x_plus: np.ndarray
+
+
+@dataclass(frozen=True)
+class HybridTrajectory:
+    """A simulated hybrid motion.
+
+    ``times`` (N,) s and ``states`` (N, nx); an event's pre- and post-event states both
+    appear at its time. ``origin`` (N,) is the slope-frame x of the current stance origin
+    (m), so slope-frame positions are model positions + (origin, 0). ``stopped`` tells why
+    the simulation ended: 'impacts' (requested number of heel strikes), 'time' or 'fall'.
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    origin: np.ndarray
+    events: tuple[Event, ...]
+    stopped: str
+
+    @property
+    def heel_strikes(self) -> tuple[Event, ...]:
+        return tuple(e for e in self.events if e.kind == "heel_strike")
+
+
+class _Hybrid:
+    """Event functions and reset maps shared by both integrators."""
+
+    def __init__(self, model: HybridModel, p: np.ndarray, limits: bool):
+        self.model = model
+        self.p = np.asarray(p, dtype=float)
+        self.use_limits = limits and model.n_limits > 0
+        self.active = np.zeros(model.n_limits)
+
+    def rhs(self, x: np.ndarray) -> np.ndarray:
+        return np.asarray(self.model.ode_limited(x, self.p, self.active)[0]).ravel()
+
+    def guard(self, x: np.ndarray) -> tuple[float, float]:
+        value, armed = self.model.heel_strike(x)
+        return float(value), float(armed)
+
+    def limit_values(self, x: np.ndarray) -> np.ndarray:
+        return np.asarray(self.model.limit_values(x)).ravel()
+
+    def constraint_torques(self, x: np.ndarray) -> np.ndarray:
+        return np.asarray(self.model.ode_limited(x, self.p, self.active)[1]).ravel()
+
+    def event_values(self, x: np.ndarray) -> np.ndarray:
+        """Guard value, then per limit: its value (inactive) or its tau_v (active)."""
+        values = [self.guard(x)[0]]
+        if self.use_limits:
+            g = self.limit_values(x)
+            tau = self.constraint_torques(x)
+            values.extend(np.where(self.active > 0, tau, g))
+        return np.array(values)
+
+    def settle_limits(self, x: np.ndarray, released: int | None = None) -> np.ndarray:
+        """Stop velocities into limits that are reached and activate those pushed into (4.6-4.7).
+
+        ``released`` names a limit whose constraint torque just reached zero: it stays
+        inactive even though it is still on its boundary.
+        """
+        if not self.use_limits:
+            return x
+        q = self.model.n_q
+        g = self.limit_values(x)
+        gdot = self.model.limit_rows @ x[q:]
+        candidates = ((g <= ON_LIMIT_TOL) & (gdot <= ON_LIMIT_TOL)) | (self.active > 0)
+        if released is not None:
+            candidates[released] = False
+        self.active = candidates.astype(float)
+        if self.active.any():
+            x = np.asarray(self.model.limit_stop(x, self.active)).ravel()
+        while self.active.any():
+            tau = self.constraint_torques(x)
+            releasing = (self.active > 0) & (tau < 0)
+            if not releasing.any():
+                break
+            self.active[np.argmin(np.where(self.active > 0, tau, np.inf))] = 0.0
+        return self.project_on_limits(x)
+
+    def project_on_limits(self, x: np.ndarray) -> np.ndarray:
+        """Least-squares projection of the pose onto the active limit boundaries."""
+        if not (self.use_limits and self.active.any()):
+            return x
+        q = self.model.n_q
+        A = self.model.limit_rows[self.active > 0]
+        g = self.limit_values(x)[self.active > 0]
+        x = x.copy()
+        x[:q] -= A.T @ np.linalg.solve(A @ A.T, g)
+        return np.asarray(self.model.limit_stop(x, self.active)).ravel()
+
+    def impact(self, x: np.ndarray) -> tuple[np.ndarray, float]:
+        x_plus = np.asarray(self.model.impact(x, self.p)).ravel()
+        shift = float(self.model.origin_shift(x))
+        self.active = np.zeros(self.model.n_limits)
+        return self.settle_limits(x_plus), shift
+
+
+class _Recorder:
+    def __init__(self, t0: float, x0: np.ndarray):
+        self.times, self.states, self.origin = [t0], [x0], [0.0]
+        self.events: list[Event] = []
+        self.offset = 0.0
+
+    def extend(self, times: np.ndarray, states: np.ndarray) -> None:
+        self.times.extend(times)
+        self.states.extend(states)
+        self.origin.extend([self.offset] * len(times))
+
+    def event(self, t: float, kind: str, x_minus: np.ndarray, x_plus: np.ndarray, shift: float = 0.0) -> None:
+        self.events.append(Event(t, kind, x_minus.copy(), x_plus.copy()))
+        if not np.array_equal(self.states[-1], x_minus) or self.times[-1] != t:
+            self.extend([t], [x_minus])
+        self.offset += shift
+        self.extend([t], [x_plus])
+
+    def result(self, stopped: str) -> HybridTrajectory:
+        return HybridTrajectory(
+            np.asarray(self.times), np.asarray(self.states), np.asarray(self.origin), tuple(self.events), stopped
+        )
+
+
+def _handle_event(hybrid: _Hybrid, rec: _Recorder, index: int, t: float, x: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Apply the event with ``index`` (0 = guard, 1+j = limit j); returns (x, was_heel_strike)."""
+    if index == 0:
+        x_plus, shift = hybrid.impact(x)
+        rec.event(t, "heel_strike", x, x_plus, shift)
+        return x_plus, True
+    j = index - 1
+    reaching = hybrid.active[j] == 0
+    hybrid.active[j] = 1.0 if reaching else 0.0
+    x_plus = hybrid.settle_limits(x, released=None if reaching else j)
+    name = hybrid.model.limit_names[j]
+    rec.event(t, ("limit:" if reaching else "release:") + name, x, x_plus)
+    return x_plus, False
+
+
+def simulate(
+    model: HybridModel,
+    x0: np.ndarray,
+    p: np.ndarray,
+    t_end: float,
+    max_impacts: int = 1,
+    limits: bool = True,
+    rtol: float = 1e-11,
+    atol: float = 1e-11,
+    max_events: int = 200,
+) -> HybridTrajectory:
+    """Adaptive simulation (scipy DOP853, order 8) with event location.
+
+    Integrates from ``x0`` with controls ``p`` until ``max_impacts`` heel strikes have
+    happened or ``t_end`` (s) is reached. ``limits=False`` ignores joint limits (for
+    conservation checks of the smooth dynamics). Each event is located by the
+    integrator's dense-output root finding to machine precision.
+    """
+    hybrid = _Hybrid(model, p, limits)
+    x = hybrid.settle_limits(np.asarray(x0, dtype=float).ravel())
+    rec = _Recorder(0.0, x)
+    t, impacts, n_events = 0.0, 0, 0
+    while t < t_end and n_events < max_events:
+        events = _event_functions(hybrid)
+        sol = solve_ivp(lambda _t, y: hybrid.rhs(y), (t, t_end), x, method="DOP853",
+                        rtol=rtol, atol=atol, events=events)
+        if not sol.success:
+            raise RuntimeError(f"integration failed at t={sol.t[-1]:.6g}: {sol.message}")
+        rec.extend(sol.t[1:], sol.y[:, 1:].T)
+        t, x = float(sol.t[-1]), sol.y[:, -1].copy()
+        if sol.status != 1:
+            break
+        index = next(i for i, te in enumerate(sol.t_events) if len(te))
+        n_events += 1
+        if index == 0 and hybrid.guard(x)[1] <= 0:
+            x = _step_past(hybrid, t, x, rtol, atol)
+            t += _NUDGE
+            rec.extend([t], [x])
+            continue
+        x, struck = _handle_event(hybrid, rec, index, t, x)
+        impacts += struck
+        if impacts >= max_impacts:
+            return rec.result("impacts")
+    return rec.result("time")
+
+
+_NUDGE = 1e-9
+
+
+def _step_past(hybrid: _Hybrid, t: float, x: np.ndarray, rtol: float, atol: float) -> np.ndarray:
+    """Integrate a tiny interval past a disarmed guard crossing so it is not found again."""
+    sol = solve_ivp(lambda _t, y: hybrid.rhs(y), (t, t + _NUDGE), x, method="DOP853", rtol=rtol, atol=atol)
+    return sol.y[:, -1].copy()
+
+
+def _event_functions(hybrid: _Hybrid) -> list[Callable]:
+    n = 1 + (hybrid.model.n_limits if hybrid.use_limits else 0)
+    functions = []
+    for i in range(n):
+        def event(_t, y, i=i):
+            return hybrid.event_values(y)[i]
+
+        event.terminal = True
+        event.direction = -1
+        functions.append(event)
+    return functions
+
+
+def rk4_step(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, h: float) -> np.ndarray:
+    """One classical fourth-order Runge-Kutta step of size h."""
+    k1 = f(x)
+    k2 = f(x + 0.5 * h * k1)
+    k3 = f(x + 0.5 * h * k2)
+    k4 = f(x + h * k3)
+    return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def simulate_rk4(
+    model: HybridModel,
+    x0: np.ndarray,
+    p: np.ndarray,
+    t_end: float,
+    dt: float = 1.0 / 30.0,
+    max_impacts: int = 1,
+    limits: bool = True,
+    bisections: int = 40,
+) -> HybridTrajectory:
+    """Fixed-step RK4 (the thesis uses dt = 1/30 s) with events detected per step.
+
+    A sign change of an event function over a step is located by bisection on the
+    length of an RK4 step taken from the start of that step, then handled as in
+    ``simulate``.
+    """
+    hybrid = _Hybrid(model, p, limits)
+    x = hybrid.settle_limits(np.asarray(x0, dtype=float).ravel())
+    rec = _Recorder(0.0, x)
+    t, impacts = 0.0, 0
+    while t < t_end - 1e-12:
+        h = min(dt, t_end - t)
+        before = hybrid.event_values(x)
+        x_new = rk4_step(hybrid.rhs, x, h)
+        after = hybrid.event_values(x_new)
+        crossed = np.nonzero((before > 0) & (after <= 0))[0]
+        crossed = [i for i in crossed if i > 0 or hybrid.guard(x_new)[1] > 0]
+        if not crossed:
+            t, x = t + h, x_new
+            rec.extend([t], [x])
+            continue
+        lo, hi = 0.0, h
+        for _ in range(bisections):
+            mid = 0.5 * (lo + hi)
+            values = hybrid.event_values(rk4_step(hybrid.rhs, x, mid))
+            lo, hi = (lo, mid) if (values[crossed] <= 0).any() else (mid, hi)
+        x_event = rk4_step(hybrid.rhs, x, hi)
+        values = hybrid.event_values(x_event)
+        index = int(min(crossed, key=lambda i: values[i]))
+        t += hi
+        rec.extend([t], [x_event])
+        x, struck = _handle_event(hybrid, rec, index, t, x_event)
+        impacts += struck
+        if impacts >= max_impacts:
+            return rec.result("impacts")
+    return rec.result("time")
