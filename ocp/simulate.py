@@ -195,6 +195,7 @@ def simulate(
     rtol: float = 1e-11,
     atol: float = 1e-11,
     max_events: int = 200,
+    max_step: float = np.inf,
 ) -> HybridTrajectory:
     """Adaptive simulation (scipy DOP853, order 8) with event location.
 
@@ -210,7 +211,7 @@ def simulate(
     while t < t_end and n_events < max_events:
         events = _event_functions(hybrid)
         sol = solve_ivp(lambda _t, y: hybrid.rhs(y), (t, t_end), x, method="DOP853",
-                        rtol=rtol, atol=atol, events=events)
+                        rtol=rtol, atol=atol, events=events, max_step=max_step)
         if not sol.success:
             raise RuntimeError(f"integration failed at t={sol.t[-1]:.6g}: {sol.message}")
         rec.extend(sol.t[1:], sol.y[:, 1:].T)

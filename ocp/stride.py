@@ -1,0 +1,102 @@
+"""The stride map of a hybrid walker, its fixed points (limit cycles) and their stability.
+
+The stride map S takes a state just after heel strike to the state just after the next
+heel strike (with the legs relabelled), by adaptive simulation with event location
+(``ocp.simulate.simulate``). Its fixed points are cyclic gaits; the eigenvalues of its
+Jacobian (by central differences of re-simulations) are the gait's Floquet multipliers.
+Perturbing the initial state along the flow leaves the next post-impact state unchanged,
+so one multiplier is always ~0; the gait is stable when all lie inside the unit circle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ocp.simulate import HybridModel, HybridTrajectory, simulate
+
+
+@dataclass(frozen=True)
+class Stride:
+    """One step from ``x0``: the state before (``x_minus``) and after (``x_plus``) the
+    heel strike that ends it, its ``period`` (s), ``step_length`` (forward move of the
+    stance origin, m) and the trajectory."""
+
+    x0: np.ndarray
+    x_minus: np.ndarray
+    x_plus: np.ndarray
+    period: float
+    step_length: float
+    trajectory: HybridTrajectory
+
+
+class NoHeelStrike(RuntimeError):
+    """The walker did not reach a heel strike within the allowed time."""
+
+
+def stride(model: HybridModel, x0: np.ndarray, p: np.ndarray, t_max: float = 10.0, **options) -> Stride:
+    """Simulate one step; raises ``NoHeelStrike`` when none occurs before ``t_max`` s."""
+    trajectory = simulate(model, x0, p, t_max, max_impacts=1, **options)
+    strikes = trajectory.heel_strikes
+    if not strikes:
+        raise NoHeelStrike(f"no heel strike within {t_max} s")
+    strike = strikes[0]
+    return Stride(
+        np.asarray(x0, dtype=float), strike.x_minus, strike.x_plus, strike.time,
+        float(model.origin_shift(strike.x_minus)), trajectory,
+    )
+
+
+def stride_jacobian(model: HybridModel, x0: np.ndarray, p: np.ndarray, step: float = 1e-6, **options) -> np.ndarray:
+    """d x_plus / d x0 by central differences of adaptive re-simulations."""
+    x0 = np.asarray(x0, dtype=float)
+    columns = []
+    for k in range(len(x0)):
+        dx = np.zeros_like(x0)
+        dx[k] = step
+        plus = stride(model, x0 + dx, p, **options).x_plus
+        minus = stride(model, x0 - dx, p, **options).x_plus
+        columns.append((plus - minus) / (2 * step))
+    return np.column_stack(columns)
+
+
+def floquet_multipliers(jacobian: np.ndarray) -> np.ndarray:
+    """Eigenvalues of the stride-map Jacobian, largest magnitude first."""
+    eigenvalues = np.linalg.eigvals(jacobian)
+    return eigenvalues[np.argsort(-np.abs(eigenvalues))]
+
+
+@dataclass(frozen=True)
+class LimitCycle:
+    x0: np.ndarray
+    stride: Stride
+    jacobian: np.ndarray
+    residual: float
+    iterations: int
+
+    @property
+    def multipliers(self) -> np.ndarray:
+        return floquet_multipliers(self.jacobian)
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.max(np.abs(self.multipliers)) < 1.0)
+
+
+def find_limit_cycle(
+    model: HybridModel, x0: np.ndarray, p: np.ndarray, tol: float = 1e-10, max_iter: int = 20, **options
+) -> LimitCycle:
+    """Newton's method on S(x) - x = 0 with finite-difference Jacobians.
+
+    Raises RuntimeError when it does not converge to ``tol`` (max-norm residual).
+    """
+    x = np.asarray(x0, dtype=float)
+    for iteration in range(1, max_iter + 1):
+        s = stride(model, x, p, **options)
+        residual = s.x_plus - x
+        J = stride_jacobian(model, x, p, **options)
+        if np.max(np.abs(residual)) < tol:
+            return LimitCycle(x, s, J, float(np.max(np.abs(residual))), iteration)
+        x = x - np.linalg.solve(J - np.eye(len(x)), residual)
+    raise RuntimeError(f"no limit cycle: residual {np.max(np.abs(residual)):.3g} after {max_iter} Newton steps")

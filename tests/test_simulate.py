@@ -1,0 +1,116 @@
+"""Hybrid simulation: energy conservation, RK4 convergence, knee limits, Garcia's walker."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker, KneedParams, KneedWalker
+from ocp.simulate import simulate, simulate_rk4
+from ocp.stride import find_limit_cycle
+
+AW_START = np.array([0.25, -0.25, -1.1, 1.0])
+KW_START = np.array([0.0, 0.3, 0.3, -0.3, -0.35, 0.0, -1.1, -1.1, 0.5, 0.5])
+
+
+def total_energy(model, states, p):
+    return np.array([sum(float(e) for e in model.energy(x, p)) for x in states])
+
+
+def kinetic_energy(model, states, p):
+    return np.array([float(model.energy(x, p)[0]) for x in states])
+
+
+@pytest.mark.parametrize(
+    "model,x0",
+    [(AnthropomorphicWalker(), AW_START),
+     (AnthropomorphicWalker(AnthropomorphicParams(slope=np.radians(4.3))), AW_START),
+     (KneedWalker(), KW_START),
+     (KneedWalker(KneedParams(slope=np.radians(-4.3))), KW_START)],
+    ids=["aw", "aw-uphill", "kw", "kw-downhill"],
+)
+def test_passive_swing_conserves_energy(model, x0):
+    """No springs, no dampers, no impact, no limits: E = T + V is constant to 1e-7 relative
+    (relative to the largest kinetic energy on the step, a reference-free scale) over one
+    step: up to the heel strike, or 0.7 s (a walking step) for the unbraced kneed walker."""
+    p = np.zeros(len(model.control_names))
+    trajectory = simulate(model, x0, p, t_end=0.7, max_impacts=1, limits=False, max_step=0.01)
+    before = trajectory.states[trajectory.times < 0.7]
+    if trajectory.heel_strikes:
+        strike = trajectory.heel_strikes[0]
+        before = np.vstack([trajectory.states[trajectory.times < strike.time], strike.x_minus])
+    assert len(before) > 20
+    energy = total_energy(model, before, p)
+    scale = kinetic_energy(model, before, p).max()
+    assert np.max(np.abs(energy - energy[0])) / scale < 1e-7
+
+
+def test_spring_energy_is_conserved_with_the_hip_spring():
+    """The elastic term of ``energy`` is the hip spring's potential: T + V + elastic is constant."""
+    model = AnthropomorphicWalker()
+    p = np.array([1.5, 0.0])
+    trajectory = simulate(model, AW_START, p, t_end=0.4, max_impacts=1, max_step=0.01)
+    energy = total_energy(model, trajectory.states, p)
+    assert np.max(np.abs(energy - energy[0])) / kinetic_energy(model, trajectory.states, p).max() < 1e-7
+
+
+def test_rk4_converges_to_adaptive_at_fourth_order():
+    model = KneedWalker()
+    p = np.array([0.5, 0.05, 0.0, 0.05, 0.0, 0.8, 1.0, 0.0, 0.3, 0.0])
+    reference = simulate(model, KW_START, p, t_end=0.3, max_impacts=5, limits=False).states[-1]
+    errors = []
+    for dt in (0.3 / 20, 0.3 / 40, 0.3 / 80):
+        final = simulate_rk4(model, KW_START, p, t_end=0.3, dt=dt, max_impacts=5, limits=False).states[-1]
+        errors.append(np.max(np.abs(final - reference)))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 3.7), (errors, orders)
+
+
+def test_rk4_and_adaptive_agree_on_the_heel_strike():
+    model = AnthropomorphicWalker()
+    p = np.array([0.7, 0.1])
+    adaptive = simulate(model, AW_START, p, t_end=3.0)
+    fixed = simulate_rk4(model, AW_START, p, t_end=3.0, dt=1.0 / 240)
+    a, b = adaptive.heel_strikes[0], fixed.heel_strikes[0]
+    assert b.time == pytest.approx(a.time, abs=1e-6)
+    assert np.allclose(b.x_plus, a.x_plus, atol=1e-6)
+
+
+def test_knee_limits_hold_and_only_push():
+    """A passive kneed walker locks its knees: the knee angles never go below the limit,
+    every limit event stops the velocity into the limit, and while a limit is active its
+    constraint torque is non-negative."""
+    model = KneedWalker()
+    p = np.zeros(10)
+    x0 = KW_START.copy()
+    x0[7] = -3.0  # shank swinging forward fast: the stance knee will hit full extension
+    trajectory = simulate(model, x0, p, t_end=1.0, max_impacts=2)
+    kinds = [e.kind for e in trajectory.events]
+    assert any(k.startswith("limit:") for k in kinds), kinds
+    knees = np.array([np.asarray(model.limit_values(x)).ravel() for x in trajectory.states])
+    assert knees.min() > -1e-8
+    for event in trajectory.events:
+        if event.kind.startswith("limit:"):
+            j = model.limit_names.index(event.kind.split(":")[1])
+            assert abs(model.limit_rows[j] @ event.x_plus[5:]) < 1e-10
+    energy = total_energy(model, trajectory.states, p)
+    assert np.all(np.diff(energy) < 1e-7 * kinetic_energy(model, trajectory.states, p).max())
+
+
+def test_garcia_simplest_walker_limit_cycle():
+    """SPEC §2 limit case: R = C = 0, ml -> 0, Il = It = 0 on a 0.009 rad downhill slope,
+    dimensionless (g = L = 1): Garcia et al. (1998) report the stable fixed point
+    theta = 0.2003, dtheta = -0.1998 and step period 3.8825."""
+    params = AnthropomorphicParams(
+        foot_radius=0.0, leg_com=0.0, leg_mass=1e-7, leg_inertia=0.0, torso_inertia=0.0,
+        torso_mass=1.0, slope=-0.009, gravity=1.0,
+    )
+    model = AnthropomorphicWalker(params)
+    cycle = find_limit_cycle(model, np.array([0.2, -0.2, -0.2, -0.02]), np.zeros(2), t_max=20.0)
+    assert cycle.x0[0] == pytest.approx(0.2003, abs=1e-3)
+    assert cycle.x0[2] == pytest.approx(-0.1998, abs=1e-3)
+    assert cycle.stride.period == pytest.approx(3.8825, abs=1e-3)
+    assert cycle.stable
+    # the flow direction gives one multiplier ~0; Garcia's oscillatory pair is -0.19 +- 0.56i
+    pair = cycle.multipliers[:2]
+    assert np.allclose(np.abs(pair), 0.589, atol=0.01)
