@@ -125,6 +125,7 @@ def _describe(prm: AnthropomorphicParams) -> WalkerDescription:
         heel_strike_guard=heel_strike_guard,
         drawing_points=drawing_points,
         point_names=("stance_contact", "stance_foot", "hip", "swing_foot", "swing_contact"),
+        drawing_lines=(("stance_foot", "hip", "swing_foot"),),
         gravity=gravity_vector(prm.gravity, prm.slope),
         limit_rows=np.zeros((0, 2)),
         limit_names=(),

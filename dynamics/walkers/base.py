@@ -59,6 +59,7 @@ class WalkerDescription:
     heel_strike_guard: Callable[[ca.SX], tuple[ca.SX, ca.SX]]
     drawing_points: Callable[[ca.SX], list[ca.SX]]
     point_names: tuple[str, ...]
+    drawing_lines: tuple[tuple[str, ...], ...]
     gravity: tuple[float, float]
     limit_rows: np.ndarray
     limit_names: tuple[str, ...]
@@ -93,6 +94,7 @@ class PlanarWalker:
         self.state_names = d.coordinate_names + tuple("d" + c for c in d.coordinate_names)
         self.control_names = d.control_names
         self.point_names = d.point_names
+        self.drawing_lines = d.drawing_lines
         self.limit_names = d.limit_names
         self.n_limits = len(d.limit_names)
         self.limit_rows = np.asarray(d.limit_rows, dtype=float).reshape(self.n_limits, n)

@@ -177,6 +177,7 @@ def _describe(prm: KneedParams) -> WalkerDescription:
         drawing_points=drawing_points,
         point_names=("stance_contact", "stance_foot", "stance_knee", "hip", "swing_knee",
                      "swing_foot", "swing_contact", "head"),
+        drawing_lines=(("stance_foot", "stance_knee", "hip", "swing_knee", "swing_foot"), ("hip", "head")),
         gravity=gravity_vector(prm.gravity, prm.slope),
         limit_rows=np.array([[0, 1, -1, 0, 0], [0, 0, 0, 1, -1]], dtype=float),
         limit_names=("stance_knee", "swing_knee"),

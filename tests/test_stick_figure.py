@@ -1,0 +1,29 @@
+"""Stick figures: the slope-to-world transform puts the stance contact on the drawn ground."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from dynamics.walkers import KneedParams, KneedWalker  # noqa: E402
+from ocp.stick_figure import draw_walker, slope_to_world  # noqa: E402
+
+
+def test_stance_contact_lies_on_the_sloped_ground():
+    slope = np.radians(4.3)
+    model = KneedWalker(KneedParams(slope=slope))
+    x = np.array([0.0, 0.2, 0.15, -0.2, -0.3] + [0.0] * 5)
+    pts = np.asarray(model.points(x)) + np.array([[1.7], [0.0]])
+    contact = slope_to_world(pts, slope)[:, model.point_names.index("stance_contact")]
+    assert abs(contact[1] - np.tan(slope) * contact[0]) < 1e-12
+    # and "up" in the slope frame is tilted back by the slope in the world frame
+    normal = slope_to_world(np.array([[0.0], [1.0]]), slope).ravel()
+    assert np.allclose(normal, [-np.sin(slope), np.cos(slope)])
+    fig, ax = plt.subplots()
+    draw_walker(ax, model, x, origin=1.7, slope=slope)
+    # the leg polyline starts at the stance-foot centre, one foot radius along the normal
+    start = ax.lines[0].get_xydata()[0]
+    assert np.allclose(start, contact + model.foot_radius * normal, atol=1e-12)
+    plt.close(fig)
