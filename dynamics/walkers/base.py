@@ -72,6 +72,8 @@ class PlanarWalker:
       * ``ode``            (x, p) -> xdot            continuous dynamics, limits ignored
       * ``dynamics``       (x, p) -> (M, F)          Mbar(u) uddot = F(u, udot, p)
       * ``ode_limited``    (x, p, active) -> (xdot, tau_v)  knee limits held, (4.8)
+      * ``ode_forced``     (x, p, tau_v) -> xdot     given limit torques A^T tau_v added
+      * ``dynamics_residual`` (x, uddot, p, tau_v) -> Mbar uddot - F - A^T tau_v  (implicit form)
       * ``limit_values``   (x) -> g                  a_j^T u - b_j, >= 0 is allowed
       * ``limit_stop``     (x, active) -> x_plus     velocity into flagged limits removed (4.6)
       * ``heel_strike``    (x) -> (value, armed)     contact when value crosses 0 downward
@@ -98,6 +100,7 @@ class PlanarWalker:
         self.limit_names = d.limit_names
         self.n_limits = len(d.limit_names)
         self.limit_rows = np.asarray(d.limit_rows, dtype=float).reshape(self.n_limits, n)
+        self.limit_relabel = self._limit_relabel()
         self.parts = d.parts
         self.gravity = d.gravity
         self.foot_radius = d.foot_radius
@@ -145,6 +148,18 @@ class PlanarWalker:
         self._build_impact(u, ud, p, poses, z, mass)
         self._build_limits(x, u, ud, p, eom)
 
+    def _limit_relabel(self) -> tuple[int, ...]:
+        """Which limit each limit becomes at heel strike: limit j of the new labelling is
+        limit ``limit_relabel[j]`` of the old one (stance knee <-> swing knee)."""
+        permutation = np.eye(self.n_q)[list(self.description.coordinate_relabel)]
+        relabel = []
+        for row in self.limit_rows:
+            matches = [k for k, old in enumerate(self.limit_rows) if np.allclose(row @ permutation, old)]
+            if len(matches) != 1:
+                raise ValueError("joint limits must map onto each other under the leg relabelling")
+            relabel.append(matches[0])
+        return tuple(relabel)
+
     @staticmethod
     def _joint_force(joints: Sequence[JointTorque], n_parts: int) -> ca.SX:
         """z-space generalized force of the joint torques (torques act on part angles)."""
@@ -175,6 +190,18 @@ class PlanarWalker:
         active = ca.SX.sym("active", n_l)
         A = ca.DM(self.limit_rows)
         self.limit_values = ca.Function("limit_values", [x], [A @ u], ["x"], ["g"])
+        limit_torques = ca.SX.sym("tau_v", n_l)
+        forced = ca.solve(eom.mass_matrix, eom.force + A.T @ limit_torques)
+        self.ode_forced = ca.Function(
+            "ode_forced", [x, p, limit_torques], [ca.vertcat(ud, forced)],
+            ["x", "p", "tau_v"], ["xdot"],
+        )
+        acceleration = ca.SX.sym("uddot", self.n_q)
+        self.dynamics_residual = ca.Function(
+            "dynamics_residual", [x, acceleration, p, limit_torques],
+            [eom.mass_matrix @ acceleration - eom.force - A.T @ limit_torques],
+            ["x", "uddot", "p", "tau_v"], ["residual"],
+        )
         uddot, tau_v = tmt.limit_constrained_accelerations(eom.mass_matrix, eom.force, A, active)
         self.ode_limited = ca.Function(
             "ode_limited", [x, p, active], [ca.vertcat(ud, uddot), tau_v],

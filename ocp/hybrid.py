@@ -1,0 +1,265 @@
+"""One step of a hybrid walker as a multi-phase direct-transcription NLP with periodicity.
+
+The step runs from just after a heel strike to just before the next one and is split into
+phases with fixed joint-limit modes (``Phase.locked``: which limits are held). This is how
+the transcription respects the event-driven physics of thesis §4.1.2 exactly:
+
+  * a limit that is free in a phase satisfies a_j^T u >= b_j at every point and exerts no
+    torque;
+  * a limit that is locked is on its boundary with zero velocity and acceleration, held by a
+    constraint torque tau_v >= 0 (the limit can only push, (4.7)-(4.8));
+  * free -> locked between phases is a knee strike: the limit is reached with velocity into
+    it and the velocity is removed impulsively by (4.6), exactly as the simulator does;
+  * locked -> free is a release: tau_v reaches zero, the state is continuous;
+  * the heel strike at the end applies the impact map (toe-off, heel strike, relabelling),
+    then stops the velocity into the limits locked in the first phase; limits free in the
+    first phase that start on their boundary must leave it (velocity >= 0).
+
+Decision variables per phase: states ``X`` at the method's points, accelerations ``A``
+(the equations of motion are imposed implicitly, Mbar uddot = F + A^T tau_v, which keeps
+exact Hessians sparse and cheap), limit torques ``W`` and the phase duration. Shared:
+the constant controls ``P``. Constraints besides the above: collocation defects, the
+heel-strike guard at the end (value 0, armed), periodicity, the optional speed and
+step-length targets, and swing-foot clearance at interior points (everywhere, or only
+while the guard is armed for models that may scuff mid-swing, like the AW).
+
+Cost (thesis (4.9)): impulse_weight * iota^impulse_power + sum_j w_j / T int tau_j^2 dt
+over the model's named joint torques (the limit torques are structural and cost nothing);
+zero weights give a pure feasibility problem. Targets are NLP parameters, so one solver
+serves a whole sweep.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import casadi as ca
+import numpy as np
+
+from ocp.layout import Layout
+from ocp.solve import NLP
+from ocp.transcription import Transcription
+
+ARMED_MARGIN = 1e-3
+MIN_PHASE_DURATION = 0.01
+PARAMETER_NAMES = ("speed", "step_length")
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A part of the step with fixed limit modes; ``locked[j]`` holds limit j."""
+
+    locked: tuple[bool, ...]
+    intervals: int
+
+    def __post_init__(self) -> None:
+        if self.intervals < 2:
+            raise ValueError(f"a phase needs >= 2 intervals, got {self.intervals}")
+
+
+@dataclass(frozen=True)
+class StepProblem:
+    """Specification of one periodic step (a value; ``build_step_nlp`` makes the NLP).
+
+    ``control_bounds`` gives (lower, upper) for every control; equal bounds fix it.
+    ``speed`` (m/s) and ``step_length`` (m) are targets when ``target_speed`` /
+    ``target_step_length`` are True; their values are NLP parameters.
+    """
+
+    model: object
+    method: Transcription
+    phases: tuple[Phase, ...]
+    control_bounds: Mapping[str, tuple[float, float]]
+    duration_bounds: tuple[float, float] = (0.2, 3.0)
+    target_speed: bool = True
+    target_step_length: bool = True
+    torque_weights: Mapping[str, float] = field(default_factory=dict)
+    impulse_weight: float = 0.0
+    impulse_power: float = 1.5
+    clearance: str = "everywhere"
+
+    def __post_init__(self) -> None:
+        model = self.model
+        if not self.phases:
+            raise ValueError("a step needs at least one phase")
+        for phase in self.phases:
+            if len(phase.locked) != model.n_limits:
+                raise ValueError(f"each phase needs {model.n_limits} limit modes, got {phase.locked}")
+        missing = [c for c in model.control_names if c not in self.control_bounds]
+        unknown = [c for c in self.control_bounds if c not in model.control_names]
+        if missing or unknown:
+            raise ValueError(f"control bounds: missing {missing}, unknown {unknown}")
+        for name, (lo, hi) in self.control_bounds.items():
+            if not lo <= hi:
+                raise ValueError(f"control {name}: lower bound {lo} > upper bound {hi}")
+        lo, hi = self.duration_bounds
+        if not 0 < lo <= hi:
+            raise ValueError(f"duration bounds must satisfy 0 < lower <= upper, got {self.duration_bounds}")
+        unknown_torques = [n for n in self.torque_weights if n not in model.torque_names]
+        if unknown_torques:
+            raise ValueError(f"unknown torque(s) {unknown_torques}; known: {model.torque_names}")
+        if self.clearance not in ("everywhere", "when_armed"):
+            raise ValueError(f"clearance must be 'everywhere' or 'when_armed', got {self.clearance!r}")
+
+    @property
+    def intervals(self) -> int:
+        return sum(p.intervals for p in self.phases)
+
+
+def step_layout(problem: StepProblem) -> Layout:
+    model = problem.model
+    nx = 2 * model.n_q
+    layout = Layout()
+    for i, phase in enumerate(problem.phases):
+        n_points = problem.method.n_points(phase.intervals)
+        layout.add(f"X{i}", (n_points, nx))
+        layout.add(f"A{i}", (n_points, model.n_q))
+        if model.n_limits:
+            upper = np.where(phase.locked, np.inf, 0.0)
+            layout.add(f"W{i}", (n_points, model.n_limits), lower=0.0, upper=np.tile(upper, (n_points, 1)))
+        layout.add(f"T{i}", (1, 1), lower=MIN_PHASE_DURATION, upper=problem.duration_bounds[1])
+    bounds = np.array([problem.control_bounds[c] for c in model.control_names], dtype=float)
+    layout.add("P", (1, len(model.control_names)), lower=bounds[:, 0], upper=bounds[:, 1])
+    return layout
+
+
+def build_step_nlp(problem: StepProblem) -> NLP:
+    """The NLP of ``problem``; its parameters are (speed m/s, step length m)."""
+    model, method = problem.model, problem.method
+    layout = step_layout(problem)
+    w, v = layout.symbols()
+    P = v["P"].T
+    parameters = ca.MX.sym("parameters", len(PARAMETER_NAMES))
+    speed, step_length = parameters[0], parameters[1]
+    A_rows = ca.DM(model.limit_rows)
+    n_q, phases = model.n_q, problem.phases
+    c = _Constraints()
+
+    durations = [v[f"T{i}"] for i in range(len(phases))]
+    total = sum(durations[1:], durations[0])
+    c.bounded(total, *problem.duration_bounds)
+    cost_integral = 0
+    states, torques_all, derivatives = [], [], []
+    for i, phase in enumerate(phases):
+        X, Acc = v[f"X{i}"], v[f"A{i}"]
+        n_points = X.shape[0]
+        W = v[f"W{i}"] if model.n_limits else ca.MX(n_points, 0)
+        h = durations[i] / phase.intervals
+        P_rep = ca.repmat(P, 1, n_points)
+        F = ca.horzcat(X[:, n_q:], Acc)
+        c.equal(ca.vec(method.defects(X, F, h)))
+        c.equal(ca.vec(model.dynamics_residual.map(n_points)(X.T, Acc.T, P_rep, W.T)))
+        for j, locked in enumerate(phase.locked):
+            if locked:
+                c.equal(Acc @ A_rows[j, :].T)
+            else:
+                c.at_least(X[:, :n_q] @ A_rows[j, :].T)
+        torques = model.torques.map(n_points)(X.T, P_rep).T
+        for j, name in enumerate(model.torque_names):
+            weight = problem.torque_weights.get(name, 0.0)
+            if weight:
+                cost_integral += weight * method.quadrature(torques[:, j] ** 2, h)
+        states.append(X)
+        torques_all.append(torques)
+        derivatives.append(F)
+
+    _phase_transitions(c, model, phases, states, v)
+    x_end, x_start = states[-1][-1, :].T, states[0][0, :].T
+    value_end, armed_end = model.heel_strike(x_end)
+    c.equal(value_end)
+    c.at_least(armed_end - ARMED_MARGIN)
+    _periodicity(c, model, phases, x_end, x_start, P)
+    shift = model.origin_shift(x_end)
+    if problem.target_step_length:
+        c.equal(shift - step_length)
+    if problem.target_speed:
+        c.equal(shift - speed * total)
+    else:
+        c.at_least(shift)
+    _clearance(c, model, problem.clearance, states)
+
+    cost = cost_integral / total if isinstance(cost_integral, ca.MX) else ca.MX(0)
+    if problem.impulse_weight:
+        iota = P[model.control_names.index("iota")]
+        cost = cost + problem.impulse_weight * ca.fmax(iota, 0) ** problem.impulse_power
+
+    g, lbg, ubg = c.stacked()
+    outputs = {"step_length": shift, "duration": total}
+    for i in range(len(phases)):
+        outputs[f"F{i}"] = derivatives[i]
+        outputs[f"torques{i}"] = torques_all[i]
+    return NLP(layout, w, parameters, cost, g, lbg, ubg, outputs)
+
+
+def _phase_transitions(c, model, phases, states, v) -> None:
+    """Knee strikes (free -> locked, impulsive stop (4.6)) and releases (locked -> free)."""
+    n_q = model.n_q
+    A_rows = ca.DM(model.limit_rows)
+    for i in range(1, len(phases)):
+        before, after = phases[i - 1], phases[i]
+        x_end = states[i - 1][-1, :].T
+        x_next = states[i][0, :].T
+        flags = ca.DM([1.0 if lock else 0.0 for lock in after.locked])
+        c.equal(model.limit_stop(x_end, flags) - x_next)
+        for j, (was, now) in enumerate(zip(before.locked, after.locked)):
+            if now and not was:
+                c.equal(A_rows[j, :] @ x_end[:n_q])
+                c.at_most(A_rows[j, :] @ x_end[n_q:])
+            elif was and not now:
+                c.equal(v[f"W{i - 1}"][-1, j])
+
+
+def _periodicity(c, model, phases, x_end, x_start, P) -> None:
+    """x_start = stop_{locked in phase 0}(impact(x_end)), consistent with the simulator."""
+    n_q = model.n_q
+    A_rows = ca.DM(model.limit_rows)
+    x_impact = model.impact(x_end, P)
+    first, last = phases[0], phases[-1]
+    flags = ca.DM([1.0 if lock else 0.0 for lock in first.locked])
+    c.equal((model.limit_stop(x_impact, flags) if model.n_limits else x_impact) - x_start)
+    for j, locked in enumerate(first.locked):
+        came_locked = last.locked[model.limit_relabel[j]]
+        if locked:
+            if not came_locked:
+                c.equal(A_rows[j, :] @ x_impact[:n_q])
+            c.at_most(A_rows[j, :] @ x_impact[n_q:])
+        elif came_locked:
+            c.at_least(A_rows[j, :] @ x_start[n_q:])
+
+
+def _clearance(c, model, clearance, states) -> None:
+    """Swing foot above ground at every point but the first and the last of the step."""
+    stacked = ca.vertcat(*states)
+    interior = stacked[1:-1, :]
+    values, armed = model.heel_strike.map(interior.shape[0])(interior.T)
+    if clearance == "everywhere":
+        c.at_least(values.T)
+    else:
+        c.at_least((values * ca.fmax(armed, 0)).T)
+
+
+class _Constraints:
+    def __init__(self):
+        self.g, self.lb, self.ub = [], [], []
+
+    def bounded(self, expr, lo, hi):
+        expr = ca.vec(expr)
+        n = expr.shape[0]
+        if n == 0:
+            return
+        self.g.append(expr)
+        self.lb.append(np.full(n, lo, dtype=float))
+        self.ub.append(np.full(n, hi, dtype=float))
+
+    def equal(self, expr):
+        self.bounded(expr, 0.0, 0.0)
+
+    def at_least(self, expr):
+        self.bounded(expr, 0.0, np.inf)
+
+    def at_most(self, expr):
+        self.bounded(expr, -np.inf, 0.0)
+
+    def stacked(self):
+        return ca.vertcat(*self.g), np.concatenate(self.lb), np.concatenate(self.ub)

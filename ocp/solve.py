@@ -1,0 +1,132 @@
+"""NLPs, solver options and immutable solutions; IPOPT with exact Hessians by default."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import casadi as ca
+import numpy as np
+
+from ocp.layout import Layout
+
+HESSIANS = ("exact", "limited-memory")
+LINEAR_SOLVERS = ("mumps",)
+
+
+@dataclass(frozen=True)
+class NLP:
+    """min f(w; p) s.t. lbg <= g(w; p) <= ubg, bounds from ``layout``; ``outputs`` are
+    named expressions of (w, p) evaluated at the solution."""
+
+    layout: Layout
+    w: ca.MX
+    parameters: ca.MX
+    f: ca.MX
+    g: ca.MX
+    lbg: np.ndarray
+    ubg: np.ndarray
+    outputs: Mapping[str, ca.MX]
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """IPOPT settings; ``extra`` passes any other IPOPT option through untouched."""
+
+    hessian: str = "exact"
+    tol: float = 1e-10
+    constraint_tol: float = 1e-10
+    max_iter: int = 1000
+    print_level: int = 0
+    linear_solver: str = "mumps"
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.hessian not in HESSIANS:
+            raise ValueError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS} (HSL is not available and "
+                             f"SPRAL crashes with these wheels), got {self.linear_solver!r}")
+        if self.max_iter < 1 or self.tol <= 0 or self.constraint_tol <= 0:
+            raise ValueError("max_iter must be >= 1 and tolerances positive")
+
+    def ipopt(self) -> dict[str, Any]:
+        options = {
+            "hessian_approximation": "exact" if self.hessian == "exact" else "limited-memory",
+            "tol": self.tol,
+            "constr_viol_tol": self.constraint_tol,
+            "max_iter": self.max_iter,
+            "print_level": self.print_level,
+            "linear_solver": self.linear_solver,
+            "sb": "yes",
+        }
+        options.update(self.extra)
+        return options
+
+
+@dataclass(frozen=True)
+class Solution:
+    """An immutable solve result: values by name, status and statistics, the iterate."""
+
+    success: bool
+    status: str
+    cost: float
+    iterations: int
+    wall_time: float
+    constraint_violation: float
+    values: Mapping[str, np.ndarray]
+    w: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+
+
+class Solver:
+    """An IPOPT instance for one NLP, reusable across parameter values and guesses."""
+
+    def __init__(self, nlp: NLP, options: SolverOptions = SolverOptions()):
+        self.nlp = nlp
+        self.options = options
+        self._solver = ca.nlpsol(
+            "solver", "ipopt", {"x": nlp.w, "p": nlp.parameters, "f": nlp.f, "g": nlp.g},
+            {"ipopt": options.ipopt(), "print_time": False, "error_on_fail": False},
+        )
+        names = list(nlp.outputs)
+        self._outputs = ca.Function("outputs", [nlp.w, nlp.parameters], [nlp.outputs[n] for n in names])
+        self._output_names = names
+        self._violation = ca.Function("g", [nlp.w, nlp.parameters], [nlp.g])
+
+    def solve(self, guess: np.ndarray, parameters: np.ndarray | None = None,
+              lam_g: np.ndarray | None = None, lam_x: np.ndarray | None = None) -> Solution:
+        nlp = self.nlp
+        p = np.zeros(nlp.parameters.shape[0]) if parameters is None else np.asarray(parameters, float)
+        lbx, ubx = nlp.layout.bounds()
+        arguments = dict(x0=np.clip(guess, lbx, ubx), p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        if lam_g is not None:
+            arguments["lam_g0"] = lam_g
+        if lam_x is not None:
+            arguments["lam_x0"] = lam_x
+        start = time.perf_counter()
+        result = self._solver(**arguments)
+        wall = time.perf_counter() - start
+        stats = self._solver.stats()
+        w = np.asarray(result["x"]).ravel()
+        g = np.asarray(self._violation(w, p)).ravel()
+        violation = float(np.max(np.concatenate([[0.0], nlp.lbg - g, g - nlp.ubg,
+                                                  lbx - w, w - ubx])))
+        values = dict(nlp.layout.unpack(w))
+        for name, value in zip(self._output_names, self._outputs(w, p)):
+            values[name] = np.asarray(value)
+        return Solution(
+            success=bool(stats["success"]),
+            status=str(stats["return_status"]),
+            cost=float(result["f"]),
+            iterations=int(stats["iter_count"]),
+            wall_time=wall,
+            constraint_violation=violation,
+            values=MappingProxyType(values),
+            w=w,
+            lam_g=np.asarray(result["lam_g"]).ravel(),
+            lam_x=np.asarray(result["lam_x"]).ravel(),
+        )
