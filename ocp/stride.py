@@ -48,17 +48,42 @@ def stride(model: HybridModel, x0: np.ndarray, p: np.ndarray, t_max: float = 10.
     )
 
 
-def stride_jacobian(model: HybridModel, x0: np.ndarray, p: np.ndarray, step: float = 1e-6, **options) -> np.ndarray:
-    """d x_plus / d x0 by central differences of adaptive re-simulations."""
+def held_limit_rows(model: HybridModel, x0: np.ndarray, tol: float = 1e-7) -> np.ndarray:
+    """Rows C of the linear constraints C dx = 0 that perturbations of ``x0`` must keep:
+    for every joint limit held at ``x0`` (on its boundary with no velocity into it), the
+    pose and the velocity along its normal. States next to the limit cycle satisfy them
+    (the post-impact stop puts them there), and the stride map is not smooth across them."""
+    q = model.n_q
+    rows = []
+    g = np.asarray(model.limit_values(x0)).ravel() if model.n_limits else np.zeros(0)
+    for j in range(model.n_limits):
+        a = model.limit_rows[j]
+        if abs(g[j]) <= tol and abs(a @ x0[q:]) <= tol:
+            rows.append(np.concatenate([a, np.zeros(q)]))
+            rows.append(np.concatenate([np.zeros(q), a]))
+    return np.array(rows).reshape(-1, 2 * q)
+
+
+def stride_jacobian(model: HybridModel, x0: np.ndarray, p: np.ndarray, step: float = 1e-6,
+                    constraints: np.ndarray | None = None, **options) -> np.ndarray:
+    """The stride map's Jacobian by central differences of adaptive re-simulations.
+
+    With ``constraints`` C (m, nx), perturbations are restricted to the subspace C dx = 0
+    and the Jacobian is returned in an orthonormal basis B of that subspace: B^T (dS/dx) B.
+    """
     x0 = np.asarray(x0, dtype=float)
+    if constraints is None or len(constraints) == 0:
+        basis = np.eye(len(x0))
+    else:
+        _, sv, vt = np.linalg.svd(np.atleast_2d(constraints))
+        rank = int(np.sum(sv > 1e-12 * sv.max()))
+        basis = vt[rank:].T
     columns = []
-    for k in range(len(x0)):
-        dx = np.zeros_like(x0)
-        dx[k] = step
-        plus = stride(model, x0 + dx, p, **options).x_plus
-        minus = stride(model, x0 - dx, p, **options).x_plus
+    for direction in basis.T:
+        plus = stride(model, x0 + step * direction, p, **options).x_plus
+        minus = stride(model, x0 - step * direction, p, **options).x_plus
         columns.append((plus - minus) / (2 * step))
-    return np.column_stack(columns)
+    return basis.T @ np.column_stack(columns)
 
 
 def floquet_multipliers(jacobian: np.ndarray) -> np.ndarray:

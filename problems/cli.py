@@ -1,0 +1,41 @@
+"""Command-line conventions shared by the tasks: one-line errors, exit status 2 for bad
+input, NAME=VALUE options."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import NoReturn, Sequence
+
+BAD_INPUT = 2
+FAILED = 1
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr with exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        fail(message)
+
+
+def fail(message: str) -> NoReturn:
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(BAD_INPUT)
+
+
+def name_values(items: Sequence[str] | None, what: str) -> dict[str, float]:
+    """Parse ['NAME=VALUE', ...] into floats; raises ValueError with a clear message."""
+    out: dict[str, float] = {}
+    for item in items or ():
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"{what} must be NAME=VALUE, got {item!r}")
+        try:
+            value = float(text)
+        except ValueError:
+            raise ValueError(f"{what} {name}: {text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise ValueError(f"{what} {name} must be finite, got {text}")
+        out[name] = value
+    return out

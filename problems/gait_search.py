@@ -1,0 +1,307 @@
+"""Cyclic gait searches for both walkers: build, solve, re-simulate, judge.
+
+* Anthropomorphic Walker, thesis (3.14): for a target speed and step length, the periodic
+  step and its controls (kappa, iota); a square feasibility problem.
+* Kneed Walker, thesis (4.9)-(4.10): the efficient periodic step for a slope, speed and
+  step length, minimising a_iota iota^1.5 + sum_j a_j / T int tau_j^2 dt with the thesis
+  weights over the initial state and the spring parameters.
+* Either model with every control fixed: the limit cycle (speed and step length free).
+
+Every gait is re-simulated from its initial state with the adaptive integrator and event
+location (impacts and knee limits included); it is reported as solved only if it returns
+to its initial state within ``RESIM_TOL`` in every component and its speed and step
+length are within ``TARGET_RTOL`` of the targets. Stability comes from the Floquet
+multipliers of the re-simulated stride map.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+from scipy.optimize import brentq
+
+from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker, KneedParams, KneedWalker
+from dynamics.walkers.params import with_overrides
+from ocp.hybrid import Phase, StepProblem, build_step_nlp, resample_guess
+from ocp.solve import Solution, Solver, SolverOptions
+from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, stride, stride_jacobian
+from ocp.transcription import method_from_name
+
+RESIM_TOL = 1e-4
+TARGET_RTOL = 1e-3
+KMH = 1 / 3.6
+MODELS = ("anthropomorphic", "kneed")
+
+AW_CONTROL_BOUNDS = {"kappa": (0.0, 50.0), "iota": (0.0, 2.0)}
+KW_CONTROL_BOUNDS = {
+    "kK1": (0.0, 100.0), "dK1": (0.0, 10.0), "kK2": (0.0, 100.0), "dK2": (0.0, 10.0),
+    "phi0K2": (-1.0, 2.0), "kH": (0.0, 100.0), "kTo": (0.0, 200.0), "phi0To": (-1.0, 1.0),
+    "dTo": (0.0, 50.0), "iota": (1e-6, 2.0),
+}
+KW_TORQUE_WEIGHTS = {"stance_knee": 0.3, "hip": 0.007, "swing_knee": 0.007, "torso": 0.034}
+KW_IMPULSE_WEIGHT = 0.62
+KW_IMPULSE_POWER = 1.5
+AW_CONTROL_GUESS = {"kappa": 0.7, "iota": 0.05}
+KW_CONTROL_GUESS = {"kK1": 1.0, "dK1": 0.05, "kK2": 0.1, "dK2": 0.05, "phi0K2": 0.0, "kH": 1.0,
+                    "kTo": 5.0, "phi0To": 0.0, "dTo": 0.2, "iota": 0.05}
+
+# Knee-limit mode sequences over a Kneed Walker step: per phase (stance knee locked,
+# swing knee locked) and the guessed fraction of the step it takes.
+KNEE_SEQUENCES: dict[str, tuple[tuple[tuple[bool, bool], float], ...]] = {
+    "strike-release": (((True, False), 0.6), ((True, True), 0.25), ((False, True), 0.15)),
+    "strike": (((True, False), 0.7), ((True, True), 0.3)),
+    "free": (((False, False), 1.0),),
+}
+COARSE_INTERVALS = 40
+
+
+@dataclass(frozen=True)
+class GaitRequest:
+    """What to search for. Speeds in km/h and slopes in degrees as on the command line;
+    ``speed_kmh``/``step_length`` None leave them free (limit-cycle search)."""
+
+    model: str = "kneed"
+    slope_deg: float = 0.0
+    speed_kmh: float | None = 5.0
+    step_length: float | None = 0.7
+    fixed_controls: Mapping[str, float] = field(default_factory=dict)
+    params: Mapping[str, float] = field(default_factory=dict)
+    method: str = "hermite-simpson"
+    nodes: int = 0
+    knee_sequence: str = "strike-release"
+
+    def __post_init__(self) -> None:
+        if self.model not in MODELS:
+            raise ValueError(f"unknown model {self.model!r}; choose from {MODELS}")
+        method_from_name(self.method)
+        if not math.isfinite(self.slope_deg) or abs(self.slope_deg) >= 45:
+            raise ValueError(f"slope must be a finite angle within +-45 degrees, got {self.slope_deg}")
+        if self.speed_kmh is not None and not (math.isfinite(self.speed_kmh) and self.speed_kmh > 0):
+            raise ValueError(f"speed must be a positive number of km/h, got {self.speed_kmh}")
+        if self.step_length is not None and not (math.isfinite(self.step_length) and self.step_length > 0):
+            raise ValueError(f"step length must be a positive number of metres, got {self.step_length}")
+        if self.nodes and self.nodes < 2:
+            raise ValueError(f"nodes must be >= 2, got {self.nodes}")
+        if self.knee_sequence not in KNEE_SEQUENCES:
+            raise ValueError(f"unknown knee sequence {self.knee_sequence!r}; choose from {sorted(KNEE_SEQUENCES)}")
+        for name, value in self.fixed_controls.items():
+            if not math.isfinite(value):
+                raise ValueError(f"control {name} must be finite, got {value}")
+        model = self.build_model()
+        unknown = sorted(set(self.fixed_controls) - set(model.control_names))
+        if unknown:
+            raise ValueError(f"unknown control(s) {unknown} for the {self.model} walker; known: {list(model.control_names)}")
+        if self.limit_cycle and len(self.fixed_controls) != len(model.control_names):
+            free = [c for c in model.control_names if c not in self.fixed_controls]
+            raise ValueError(f"a limit-cycle search (no speed or step-length target) needs every control fixed; free: {free}")
+
+    @property
+    def limit_cycle(self) -> bool:
+        return self.speed_kmh is None and self.step_length is None
+
+    @property
+    def intervals(self) -> int:
+        return self.nodes or (40 if self.model == "anthropomorphic" else 90)
+
+    def build_model(self):
+        """The walker with the slope and parameter overrides (raises on unknown names)."""
+        slope = math.radians(self.slope_deg)
+        if self.model == "anthropomorphic":
+            return AnthropomorphicWalker(with_overrides(AnthropomorphicParams(slope=slope), self.params))
+        return KneedWalker(with_overrides(KneedParams(slope=slope), self.params))
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A searched gait with its verdict. ``status`` is 'solved' only when the NLP converged
+    and the re-simulation reproduced it; ``reason`` says why not otherwise."""
+
+    request: GaitRequest
+    status: str
+    reason: str
+    solution: Solution
+    problem: StepProblem
+    controls: dict[str, float]
+    x0: np.ndarray
+    period: float
+    speed: float
+    step_length: float
+    resim_error: float
+    resim_speed: float
+    resim_step_length: float
+    floquet: np.ndarray
+    resim: object | None
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.floquet.size) and bool(np.max(np.abs(self.floquet)) < 1.0)
+
+    @property
+    def times(self) -> np.ndarray:
+        """Times (s) of the solution's points, phases concatenated."""
+        return stacked_times(self.problem, self.solution)
+
+    @property
+    def states(self) -> np.ndarray:
+        return np.vstack([self.solution.values[f"X{i}"] for i in range(len(self.problem.phases))])
+
+    @property
+    def torques(self) -> np.ndarray:
+        return np.vstack([self.solution.values[f"torques{i}"] for i in range(len(self.problem.phases))])
+
+
+def stacked_times(problem: StepProblem, solution: Solution) -> np.ndarray:
+    times, start = [], 0.0
+    for i, phase in enumerate(problem.phases):
+        duration = float(np.asarray(solution.values[f"T{i}"]).squeeze())
+        times.append(start + duration * problem.method.point_times(phase.intervals))
+        start += duration
+    return np.concatenate(times)
+
+
+def step_problem(request: GaitRequest, model, intervals: int) -> StepProblem:
+    """The transcribed problem for ``request`` with ``intervals`` in total."""
+    bounds = dict(AW_CONTROL_BOUNDS if request.model == "anthropomorphic" else KW_CONTROL_BOUNDS)
+    for name, value in request.fixed_controls.items():
+        bounds[name] = (value, value)
+    common = dict(
+        model=model, method=method_from_name(request.method), control_bounds=bounds,
+        target_speed=request.speed_kmh is not None, target_step_length=request.step_length is not None,
+    )
+    if request.model == "anthropomorphic":
+        return StepProblem(phases=(Phase((), intervals),), clearance="when_armed", **common)
+    phases = _split_phases(KNEE_SEQUENCES[request.knee_sequence], intervals)
+    weights = {} if request.limit_cycle else KW_TORQUE_WEIGHTS
+    impulse = 0.0 if request.limit_cycle else KW_IMPULSE_WEIGHT
+    return StepProblem(phases=phases, torque_weights=weights, impulse_weight=impulse,
+                       impulse_power=KW_IMPULSE_POWER, **common)
+
+
+def _split_phases(sequence, intervals: int) -> tuple[Phase, ...]:
+    counts = [max(2, int(round(fraction * intervals))) for _, fraction in sequence]
+    counts[0] += intervals - sum(counts)
+    if counts[0] < 2:
+        raise ValueError(f"{intervals} intervals are too few for {len(sequence)} phases")
+    return tuple(Phase(locked, n) for (locked, _), n in zip(sequence, counts))
+
+
+def targets(request: GaitRequest) -> tuple[float, float]:
+    """(speed m/s, step length m) for the NLP parameters; guesses when free."""
+    speed = (request.speed_kmh if request.speed_kmh is not None else 5.0) * KMH
+    return speed, request.step_length if request.step_length is not None else 0.7
+
+
+def initial_guess(request: GaitRequest, model, problem: StepProblem) -> dict[str, np.ndarray]:
+    """A symmetric, human-like guess: legs scissor through the step at constant rate."""
+    speed, length = targets(request)
+    duration = length / speed
+    control_guess = AW_CONTROL_GUESS if request.model == "anthropomorphic" else KW_CONTROL_GUESS
+    controls = {**control_guess, **request.fixed_controls}
+    guess = {"P": [[controls[c] for c in model.control_names]]}
+    if request.model == "anthropomorphic":
+        prm = model.params
+        R, L = prm.foot_radius, prm.leg_length
+        phi = brentq(lambda f: -2 * (R * f + (L - R) * np.sin(f)) - length, -1.5, 0.0)
+        s = problem.method.point_times(problem.phases[0].intervals)
+        X = np.zeros((len(s), 4))
+        X[:, 0], X[:, 1] = -phi + 2 * phi * s, phi - 2 * phi * s
+        X[:, 2], X[:, 3] = 2 * phi / duration, -2 * phi / duration
+        guess.update(X0=X, A0=np.zeros((len(s), 2)), T0=[[duration]])
+        return guess
+    alpha = np.arcsin(min(0.9, length / (2 * model.params.leg_length)))
+    sequence = KNEE_SEQUENCES[request.knee_sequence]
+    start = 0.0
+    for i, (phase, (_, fraction)) in enumerate(zip(problem.phases, sequence)):
+        s = start + fraction * problem.method.point_times(phase.intervals)
+        start += fraction
+        X = np.zeros((len(s), 10))
+        X[:, 0] = -model.params.slope / 3
+        X[:, 1] = alpha - 2 * alpha * s
+        X[:, 2] = X[:, 1] - (0.0 if phase.locked[0] else 0.1 * np.sin(np.pi * s))
+        X[:, 3] = -alpha + 2 * alpha * s
+        X[:, 4] = X[:, 3] - (0.0 if phase.locked[1] else 0.6 * np.sin(np.pi * np.minimum(s / 0.7, 1.0)))
+        X[:, 6:8] = -2 * alpha / duration
+        X[:, 8:10] = 2 * alpha / duration
+        W = np.zeros((len(s), 2))
+        W[:, 0], W[:, 1] = 0.5 * phase.locked[0], 0.1 * phase.locked[1]
+        guess.update({f"X{i}": X, f"A{i}": np.zeros((len(s), 5)), f"W{i}": W, f"T{i}": [[fraction * duration]]})
+    return guess
+
+
+WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
+                "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
+
+
+def find_gait(request: GaitRequest, warm: np.ndarray | None = None,
+              options: SolverOptions = SolverOptions()) -> Gait:
+    """Search, verify and judge one gait. ``warm`` is a previous solution's iterate of the
+    same problem structure (continuation in tables); otherwise a coarse solve from the
+    heuristic guess is refined to the requested intervals."""
+    model = request.build_model()
+    problem = step_problem(request, model, request.intervals)
+    nlp = build_step_nlp(problem)
+    parameters = np.array(targets(request))
+    if warm is not None and warm.shape == (nlp.layout.size,):
+        warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
+        solution = Solver(nlp, warm_options).solve(warm, parameters)
+        if not solution.success:
+            solution = _cold_solve(request, model, problem, nlp, parameters, options)
+    else:
+        solution = _cold_solve(request, model, problem, nlp, parameters, options)
+    return judge(request, model, problem, solution)
+
+
+def _cold_solve(request, model, problem, nlp, parameters, options) -> Solution:
+    intervals = problem.intervals
+    if request.model == "kneed" and intervals > COARSE_INTERVALS:
+        coarse = step_problem(request, model, COARSE_INTERVALS)
+        coarse_nlp = build_step_nlp(coarse)
+        first = Solver(coarse_nlp, options).solve(coarse_nlp.layout.pack(initial_guess(request, model, coarse)), parameters)
+        if first.success:
+            guess = nlp.layout.pack(resample_guess(coarse, first.values, problem))
+            return Solver(nlp, options).solve(guess, parameters)
+    return Solver(nlp, options).solve(nlp.layout.pack(initial_guess(request, model, problem)), parameters)
+
+
+def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution) -> Gait:
+    """Re-simulate the solution and decide whether it is a gait."""
+    values = solution.values
+    controls = dict(zip(model.control_names, np.asarray(values["P"]).ravel()))
+    x0 = np.asarray(values["X0"])[0]
+    period = float(np.asarray(values["duration"]).squeeze())
+    step_length = float(np.asarray(values["step_length"]).squeeze())
+    speed = step_length / period
+    p = np.asarray(values["P"]).ravel()
+    nan = float("nan")
+    resim = None
+    resim_error = resim_speed = resim_length = nan
+    floquet = np.zeros(0, dtype=complex)
+    reasons = []
+    if not solution.success:
+        reasons.append(f"NLP not solved ({solution.status})")
+    try:
+        resim = stride(model, x0, p, t_max=3 * period + 1.0)
+        resim_error = float(np.max(np.abs(resim.x_plus - x0)))
+        resim_length = resim.step_length
+        resim_speed = resim.step_length / resim.period
+        jacobian = stride_jacobian(model, x0, p, constraints=held_limit_rows(model, x0), t_max=3 * period + 1.0)
+        floquet = floquet_multipliers(jacobian)
+    except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError) as exc:
+        reasons.append(f"re-simulation failed ({exc})")
+    if not resim_error <= RESIM_TOL:
+        reasons.append(f"re-simulation error {resim_error:.3g} > {RESIM_TOL:g}")
+    targets_ = []
+    if request.speed_kmh is not None:
+        targets_.append(("speed", resim_speed, request.speed_kmh * KMH))
+    if request.step_length is not None:
+        targets_.append(("step length", resim_length, request.step_length))
+    for name, got, want in targets_:
+        if not abs(got - want) <= TARGET_RTOL * want:
+            reasons.append(f"re-simulated {name} {got:.6g} misses target {want:.6g}")
+    status = "failed" if reasons else "solved"
+    return Gait(request, status, "; ".join(reasons), solution, problem, controls, x0, period, speed,
+                step_length, resim_error, resim_speed, resim_length, floquet, resim)
