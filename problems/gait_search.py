@@ -62,7 +62,8 @@ COARSE_INTERVALS = 40
 @dataclass(frozen=True)
 class GaitRequest:
     """What to search for. Speeds in km/h and slopes in degrees as on the command line;
-    ``speed_kmh``/``step_length`` None leave them free (limit-cycle search)."""
+    ``speed_kmh``/``step_length`` None leave them free (limit-cycle search), and then the
+    ``guess_*`` values shape the initial guess. ``max_period`` bounds the step (s)."""
 
     model: str = "kneed"
     slope_deg: float = 0.0
@@ -73,6 +74,9 @@ class GaitRequest:
     method: str = "hermite-simpson"
     nodes: int = 0
     knee_sequence: str = "strike-release"
+    guess_speed_kmh: float = 5.0
+    guess_step_length: float = 0.7
+    max_period: float = 3.0
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -84,6 +88,8 @@ class GaitRequest:
             raise ValueError(f"speed must be a positive number of km/h, got {self.speed_kmh}")
         if self.step_length is not None and not (math.isfinite(self.step_length) and self.step_length > 0):
             raise ValueError(f"step length must be a positive number of metres, got {self.step_length}")
+        if not (self.guess_speed_kmh > 0 and self.guess_step_length > 0 and self.max_period > 0.2):
+            raise ValueError("guess speed and step length must be positive and max period > 0.2 s")
         if self.nodes and self.nodes < 2:
             raise ValueError(f"nodes must be >= 2, got {self.nodes}")
         if self.knee_sequence not in KNEE_SEQUENCES:
@@ -170,6 +176,7 @@ def step_problem(request: GaitRequest, model, intervals: int) -> StepProblem:
         bounds[name] = (value, value)
     common = dict(
         model=model, method=method_from_name(request.method), control_bounds=bounds,
+        duration_bounds=(0.2, request.max_period),
         target_speed=request.speed_kmh is not None, target_step_length=request.step_length is not None,
     )
     if request.model == "anthropomorphic":
@@ -191,8 +198,8 @@ def _split_phases(sequence, intervals: int) -> tuple[Phase, ...]:
 
 def targets(request: GaitRequest) -> tuple[float, float]:
     """(speed m/s, step length m) for the NLP parameters; guesses when free."""
-    speed = (request.speed_kmh if request.speed_kmh is not None else 5.0) * KMH
-    return speed, request.step_length if request.step_length is not None else 0.7
+    speed = (request.speed_kmh if request.speed_kmh is not None else request.guess_speed_kmh) * KMH
+    return speed, request.step_length if request.step_length is not None else request.guess_step_length
 
 
 def initial_guess(request: GaitRequest, model, problem: StepProblem) -> dict[str, np.ndarray]:

@@ -1,0 +1,87 @@
+"""Cyclic gaits by direct transcription, checked by independent re-simulation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocp.transcription import METHODS, HermiteSimpson, Trapezoidal
+from problems.gait_search import RESIM_TOL, GaitRequest, find_gait
+
+AW = dict(model="anthropomorphic", speed_kmh=4.0, step_length=0.6)
+
+
+@pytest.mark.parametrize("method,order", [("trapezoidal", 2), ("hermite-simpson", 4)])
+def test_every_method_converges_at_its_order_under_resimulation(method, order):
+    """The re-simulation error of the AW gait falls as h^order: the transcription is
+    consistent with the adaptive integrator, and at enough intervals it passes 1e-4."""
+    errors = []
+    for nodes in (10, 20, 40):
+        gait = find_gait(GaitRequest(**AW, method=method, nodes=nodes))
+        assert gait.solution.success
+        errors.append(gait.resim_error)
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(rates > order - 0.4), (errors, rates)
+    assert gait.status == "solved" and gait.resim_error < RESIM_TOL
+    assert abs(gait.resim_speed * 3.6 - 4.0) < 1e-3 * 4.0
+    assert abs(gait.resim_step_length - 0.6) < 1e-3 * 0.6
+
+
+def test_methods_agree_on_the_controls():
+    kappa = [find_gait(GaitRequest(**AW, method=m, nodes=40)).controls["kappa"] for m in METHODS]
+    assert np.ptp(kappa) < 2e-3
+
+
+def test_aw_limit_cycle_of_fixed_controls_recovers_the_gait():
+    """Fixing (kappa, iota) of a solved gait and leaving speed and step length free must
+    find the same gait again: two formulations, one answer."""
+    gait = find_gait(GaitRequest(**AW, nodes=30))
+    cycle = find_gait(GaitRequest(model="anthropomorphic", speed_kmh=None, step_length=None,
+                                  fixed_controls=gait.controls, nodes=30))
+    assert cycle.status == "solved", cycle.reason
+    assert cycle.step_length == pytest.approx(0.6, abs=1e-5)
+    assert cycle.speed * 3.6 == pytest.approx(4.0, abs=1e-4)
+    assert np.allclose(cycle.x0, gait.x0, atol=1e-5)
+
+
+def test_garcia_limit_case_by_transcription():
+    """The simplest walker (SPEC §2) as a limit-cycle NLP, not by shooting: slope 0.009 rad
+    downhill, g = L = 1, so speeds are in units of sqrt(gL) and periods of sqrt(L/g)."""
+    params = dict(foot_radius=0.0, leg_com=0.0, leg_mass=1e-7, leg_inertia=0.0, torso_inertia=0.0,
+                  torso_mass=1.0, gravity=1.0)
+    gait = find_gait(GaitRequest(
+        model="anthropomorphic", slope_deg=float(np.degrees(-0.009)), speed_kmh=None, step_length=None,
+        fixed_controls={"kappa": 0.0, "iota": 0.0}, params=params, nodes=40,
+        guess_speed_kmh=0.1 * 3.6, guess_step_length=0.39, max_period=10.0,
+    ))
+    assert gait.status == "solved", gait.reason
+    assert gait.x0[0] == pytest.approx(0.2003, abs=1e-3)
+    assert gait.x0[2] == pytest.approx(-0.1998, abs=1e-3)
+    assert gait.period == pytest.approx(3.8825, abs=1e-3)
+    assert gait.stable
+
+
+def test_kneed_gait_respects_the_knee_limits_and_resimulates():
+    """The efficient KW gait (level, 5 km/h, 0.7 m): knee strike and release happen in the
+    re-simulation where the transcription put its phase boundaries, the limits only push,
+    and the step returns to its start within 1e-4."""
+    gait = find_gait(GaitRequest(model="kneed", slope_deg=0.0, speed_kmh=5.0, step_length=0.7))
+    assert gait.status == "solved", gait.reason
+    W = [np.asarray(gait.solution.values[f"W{i}"]) for i in range(len(gait.problem.phases))]
+    assert min(w.min() for w in W) >= -1e-9
+    knees = gait.states[:, 1:3] @ np.array([1.0, -1.0]), gait.states[:, 3] - gait.states[:, 4]
+    assert min(k.min() for k in knees) >= -1e-8
+    boundaries = np.cumsum([float(np.asarray(gait.solution.values[f"T{i}"]).squeeze())
+                            for i in range(len(gait.problem.phases))])[:-1]
+    events = [e for e in gait.resim.trajectory.events if e.kind != "heel_strike"]
+    assert [e.kind for e in events] == ["limit:swing_knee", "release:stance_knee"]
+    assert np.allclose([e.time for e in events], boundaries, atol=5e-3)
+
+
+def test_interpolation_is_exact_for_the_method_polynomials():
+    t = np.linspace(0.0, 1.0, 5)
+    fine = np.linspace(0.0, 1.0, 33)
+    X, F = (t**2)[:, None], (2 * t)[:, None]
+    assert np.allclose(Trapezoidal().interpolate(t, X, F, fine).ravel(), fine**2)
+    X, F = (t**3)[:, None], (3 * t**2)[:, None]
+    assert np.allclose(HermiteSimpson().interpolate(t, X, F, fine).ravel(), fine**3)
