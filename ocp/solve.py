@@ -111,7 +111,8 @@ class Solver:
         result = self._solver(**arguments)
         wall = time.perf_counter() - start
         stats = self._solver.stats()
-        w = np.asarray(result["x"]).ravel()
+        # IPOPT may return values just outside relaxed bounds; report them on the true bounds
+        w = np.clip(np.asarray(result["x"]).ravel(), lbx, ubx)
         g = np.asarray(self._violation(w, p)).ravel()
         violation = float(np.max(np.concatenate([[0.0], nlp.lbg - g, g - nlp.ubg,
                                                   lbx - w, w - ubx])))

@@ -1,0 +1,80 @@
+"""The cyclic-gait CLI on small sizes: file layout, exit statuses, bad input."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+from problems import cyclic_gaits
+from problems.gait_io import read_gait
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "problems.cyclic_gaits", *args],
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_aw_gait_file_layout(tmp_path):
+    code = cyclic_gaits.main(["--model", "anthropomorphic", "--speed", "4.5", "--step-length", "0.65",
+                              "--nodes", "20", "--out", str(tmp_path)])
+    assert code == 0
+    gait = read_gait(tmp_path / "gait.h5")
+    attrs = gait["attrs"]
+    assert attrs["model"] == "anthropomorphic" and attrs["status"] == "solved"
+    assert attrs["speed_kmh"] == pytest.approx(4.5, rel=1e-6)
+    assert attrs["step_length_m"] == pytest.approx(0.65, rel=1e-6)
+    assert attrs["period_s"] == pytest.approx(0.65 / (4.5 / 3.6), rel=1e-6)
+    assert attrs["resim_error"] < 1e-4
+    for name in ("slope_deg", "cost"):
+        assert name in attrs
+    assert gait["state_names"] == ["phi1", "phi2", "dphi1", "dphi2"]
+    assert gait["x"].shape == (41, 4) and gait["t"].shape == (41,)
+    assert np.allclose(gait["x"][0], gait["x0"])
+    assert gait["floquet"].shape[1] == 2
+    assert set(gait["control"]) == {"kappa", "iota"}
+    assert gait["params"]["foot_radius"] == 0.3
+    assert (tmp_path / "gait.png").stat().st_size > 10_000
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_fixed_control_and_param_override(tmp_path):
+    """--kappa fixes a control; --param changes the model (point feet)."""
+    code = cyclic_gaits.main(["--model", "anthropomorphic", "--kappa", "1.0", "--step-length", "0.6",
+                              "--speed", "4", "--param", "foot_radius=0", "--nodes", "20",
+                              "--out", str(tmp_path), "--no-plot"])
+    gait = read_gait(tmp_path / "gait.h5")
+    assert gait["control"]["kappa"] == 1.0
+    assert gait["params"]["foot_radius"] == 0.0
+    # with kappa fixed the square system is over-determined: honest failure or success, never a crash
+    assert code in (0, 1)
+    assert (gait["attrs"]["status"] == "solved") == (code == 0)
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--speed", "-3"], "speed must be a positive"),
+    (["--nodes", "1"], "nodes must be >= 2"),
+    (["--param", "knee_height=1"], "unknown parameter"),
+    (["--control", "kappa=1"], "unknown control"),
+    (["--param", "foot_radius"], "NAME=VALUE"),
+    (["--slope", "nan"], "slope must be"),
+    (["--model", "anthropomorphic", "--limit-cycle"], "needs every control fixed"),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
+    result = run_cli(*args, "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    assert result.stderr.strip().count("\n") == 0 and message in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_infeasible_target_is_a_reported_failure(tmp_path):
+    result = run_cli("--model", "anthropomorphic", "--speed", "30", "--step-length", "0.3",
+                     "--nodes", "20", "--out", str(tmp_path), "--no-plot")
+    assert result.returncode == 1
+    assert "status        failed" in result.stdout
+    with h5py.File(tmp_path / "gait.h5") as f:
+        assert f.attrs["status"] == "failed"
