@@ -36,7 +36,8 @@ TARGET_RTOL = 1e-3
 KMH = 1 / 3.6
 MODELS = ("anthropomorphic", "kneed")
 
-AW_CONTROL_BOUNDS = {"kappa": (0.0, 50.0), "iota": (0.0, 2.0)}
+# kappa may be negative: slow, long steps need a hip torque that slows the swing leg
+AW_CONTROL_BOUNDS = {"kappa": (-20.0, 50.0), "iota": (0.0, 2.0)}
 KW_CONTROL_BOUNDS = {
     "kK1": (0.0, 100.0), "dK1": (0.0, 10.0), "kK2": (0.0, 100.0), "dK2": (0.0, 10.0),
     "phi0K2": (-1.0, 2.0), "kH": (0.0, 100.0), "kTo": (0.0, 200.0), "phi0To": (-1.0, 1.0),
