@@ -44,7 +44,7 @@ def parser() -> Parser:
                    help="override a model parameter, e.g. foot_radius=0 (repeatable; SI units, rad)")
     p.add_argument("--method", choices=sorted(METHODS), default="hermite-simpson", help="collocation method")
     p.add_argument("--nodes", type=int, default=0,
-                   help="collocation intervals over the step (default: 40 AW, 90 KW)")
+                   help="collocation intervals over the step (default: 80 AW, 90 KW)")
     p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES), default="strike-release",
                    help="KW knee-limit modes over the step (default: strike-release)")
     p.add_argument("--out", type=Path, default=Path("gait_out"), help="output directory (default gait_out)")

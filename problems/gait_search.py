@@ -112,7 +112,7 @@ class GaitRequest:
 
     @property
     def intervals(self) -> int:
-        return self.nodes or (40 if self.model == "anthropomorphic" else 90)
+        return self.nodes or (80 if self.model == "anthropomorphic" else 90)
 
     def build_model(self):
         """The walker with the slope and parameter overrides (raises on unknown names)."""

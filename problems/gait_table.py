@@ -113,7 +113,7 @@ def parser() -> Parser:
     p.add_argument("--step-lengths", help="m as START:STOP:COUNT")
     p.add_argument("--slopes", help="degrees as START:STOP:COUNT (AW default 0:0:1)")
     p.add_argument("--method", choices=sorted(METHODS), default="hermite-simpson")
-    p.add_argument("--nodes", type=int, default=0, help="collocation intervals (default: 40 AW, 90 KW)")
+    p.add_argument("--nodes", type=int, default=0, help="collocation intervals (default: 80 AW, 90 KW)")
     p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES), default="strike-release")
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: local processes)")
