@@ -125,3 +125,30 @@ def find_limit_cycle(
             return LimitCycle(x, s, J, float(np.max(np.abs(residual))), iteration)
         x = x - np.linalg.solve(J - np.eye(len(x)), residual)
     raise RuntimeError(f"no limit cycle: residual {np.max(np.abs(residual)):.3g} after {max_iter} Newton steps")
+
+
+def polish_fixed_point(model: HybridModel, x0: np.ndarray, p: np.ndarray, constraints: np.ndarray | None = None,
+                       tol: float = 1e-10, max_iter: int = 8, **options) -> tuple[np.ndarray, Stride, np.ndarray, int]:
+    """Refine an approximate periodic state to a fixed point of the exact stride map.
+
+    Chord-Newton on S(x) - x = 0 within the subspace C dx = 0 of held joint limits (see
+    ``held_limit_rows``), with the finite-difference Jacobian taken once at ``x0``.
+    Returns (x, stride at x, reduced Jacobian at x0, iterations); raises RuntimeError
+    when the residual does not fall below ``tol``.
+    """
+    x0 = np.asarray(x0, dtype=float)
+    if constraints is None or len(constraints) == 0:
+        basis = np.eye(len(x0))
+    else:
+        _, sv, vt = np.linalg.svd(np.atleast_2d(constraints))
+        basis = vt[int(np.sum(sv > 1e-12 * sv.max())):].T
+    jacobian = stride_jacobian(model, x0, p, constraints=constraints, **options)
+    step_matrix = jacobian - np.eye(basis.shape[1])
+    x = x0.copy()
+    for iteration in range(1, max_iter + 1):
+        s = stride(model, x, p, **options)
+        residual = s.x_plus - x
+        if np.max(np.abs(residual)) < tol:
+            return x, s, jacobian, iteration
+        x = x - basis @ np.linalg.solve(step_matrix, basis.T @ residual)
+    raise RuntimeError(f"fixed-point refinement stalled at residual {np.max(np.abs(residual)):.3g}")

@@ -81,7 +81,8 @@ def summary(gait: Gait) -> str:
         f"speed         {gait.speed * 3.6:.4f} km/h (re-simulated {gait.resim_speed * 3.6:.4f})",
         f"step length   {gait.step_length:.4f} m (re-simulated {gait.resim_step_length:.4f})",
         f"period        {gait.period:.4f} s",
-        f"re-simulation max |x(T+) - x0| = {gait.resim_error:.3g} (tolerance {RESIM_TOL:g})",
+        f"re-simulation max |x(T+) - x0| = {gait.resim_error:.3g} (tolerance {RESIM_TOL:g}); "
+        f"from the transcription's own x0: {gait.transcription_error:.3g}",
         f"stability     {stability}",
     ]
     return "\n".join(lines)

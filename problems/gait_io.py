@@ -1,12 +1,14 @@
 """The gait file (HDF5): one periodic step of a walker with its verdict.
 
 Root attributes: ``model``, ``status`` ("solved" or "failed"), ``reason``, ``slope_deg``,
-``speed_kmh``, ``step_length_m``, ``period_s``, ``cost``, ``resim_error``, ``stable``,
+``speed_kmh``, ``step_length_m``, ``period_s``, ``cost``, ``resim_error`` (max |x(T+) - x0|
+of the adaptive re-simulation from ``/x0``), ``transcription_error`` (the same for the
+transcription's own initial state, before refinement to the exact orbit), ``stable``,
 ``max_floquet``, ``method``, ``intervals``, ``iterations``, ``wall_time_s``,
 ``knee_sequence``.
 Datasets: ``/t`` (N,) s and ``/x`` (N, nx) the step's states at the collocation points
 (phases concatenated; a knee strike repeats its time), ``/x0`` the state just after heel
-strike, ``/state_names``, ``/torques`` (N, nj) with ``/torque_names``, ``/floquet``
+strike (the transcription's, refined to a fixed point of the exact stride map), ``/state_names``, ``/torques`` (N, nj) with ``/torque_names``, ``/floquet``
 (k, 2) real and imaginary parts of the stride map's eigenvalues, ``/resim/t`` and
 ``/resim/x`` the adaptive re-simulation. Groups ``/params`` (model parameters) and
 ``/control`` (control values), one attribute per value, SI units (angles in rad).
@@ -37,6 +39,7 @@ def write_gait(path: str | Path, gait: Gait, model) -> None:
         f.attrs["period_s"] = gait.period
         f.attrs["cost"] = gait.solution.cost
         f.attrs["resim_error"] = gait.resim_error
+        f.attrs["transcription_error"] = gait.transcription_error
         f.attrs["stable"] = gait.stable
         f.attrs["max_floquet"] = float(np.max(np.abs(gait.floquet))) if gait.floquet.size else math.nan
         f.attrs["method"] = gait.request.method

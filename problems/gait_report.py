@@ -188,9 +188,10 @@ def _table_payload(out: Path, table, slope) -> np.ndarray | None:
     store = SweepStore(out / "table.csv", grid, FIELDS + control_fields("kneed"))
     point = {"speed_kmh": FIG42["speed_kmh"], "step_length_m": FIG42["step_length_m"], "slope_deg": slope}
     try:
-        return store.payload(grid.index(point))
+        payload = store.payload(grid.index(point))
     except ValueError:
         return None
+    return None if payload is None else payload[3:]
 
 
 def _save(fig, path: Path) -> None:

@@ -28,11 +28,13 @@ from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker, Kneed
 from dynamics.walkers.params import with_overrides
 from ocp.hybrid import Phase, StepProblem, build_step_nlp, resample_guess
 from ocp.solve import Solution, Solver, SolverOptions
-from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, stride, stride_jacobian
+from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, polish_fixed_point, stride
 from ocp.transcription import method_from_name
 
 RESIM_TOL = 1e-4
 TARGET_RTOL = 1e-3
+TRANSCRIPTION_TOL = 1e-2
+SLOPE_STEP_DEG = 1.1
 KMH = 1 / 3.6
 MODELS = ("anthropomorphic", "kneed")
 
@@ -138,6 +140,7 @@ class Gait:
     speed: float
     step_length: float
     resim_error: float
+    transcription_error: float
     resim_speed: float
     resim_step_length: float
     floquet: np.ndarray
@@ -244,72 +247,121 @@ WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bou
                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
 
 
-def find_gait(request: GaitRequest, warm: np.ndarray | None = None,
-              options: SolverOptions = SolverOptions()) -> Gait:
-    """Search, verify and judge one gait. ``warm`` is a previous solution's iterate of the
-    same problem structure (continuation in tables); otherwise a coarse solve from the
-    heuristic guess is refined to the requested intervals."""
+def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
+              options: SolverOptions = SolverOptions(), cold_fallback: bool = True) -> Gait:
+    """Search, verify and judge one gait.
+
+    ``warm`` is the iterate of a solved gait of the same problem structure (continuation
+    in tables) and ``warm_request`` what it solved; if the direct warm solve fails, the
+    targets and slope are moved from there to ``request`` in small steps. Without a warm
+    start (or when the warm paths fail and ``cold_fallback``): a coarse solve from the
+    heuristic guess refined to the requested intervals, on level ground first for a sloped
+    Kneed Walker, then continued to the slope.
+    """
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
-    nlp = build_step_nlp(problem)
-    parameters = np.array(targets(request))
-    if warm is not None and warm.shape == (nlp.layout.size,):
-        warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
-        solution = Solver(nlp, warm_options).solve(warm, parameters)
-        if not solution.success:
-            solution = _cold_solve(request, model, problem, nlp, parameters, options)
-    else:
-        solution = _cold_solve(request, model, problem, nlp, parameters, options)
+    solution = None
+    if warm is not None and warm.shape == (build_step_nlp(problem).layout.size,):
+        solution = _warm_solve(request, model, problem, warm, options)
+        if not solution.success and warm_request is not None:
+            solution = _continue(warm_request, request, warm, options)
+    if solution is None or (not solution.success and cold_fallback):
+        solution = _cold_solve(request, model, problem, options)
     return judge(request, model, problem, solution)
 
 
-def _cold_solve(request, model, problem, nlp, parameters, options) -> Solution:
+def _warm_solve(request, model, problem, warm, options) -> Solution:
+    nlp = build_step_nlp(problem)
+    warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
+    return Solver(nlp, warm_options).solve(warm, np.array(targets(request)))
+
+
+def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options) -> Solution:
+    """Warm solves along a straight path from ``start``'s targets and slope to ``goal``'s."""
+    steps = max(2, int(math.ceil(abs(goal.slope_deg - start.slope_deg) / SLOPE_STEP_DEG)))
+    solution = None
+    for k in range(1, steps + 1):
+        f = k / steps
+        between = dataclasses.replace(
+            goal, slope_deg=start.slope_deg + f * (goal.slope_deg - start.slope_deg),
+            speed_kmh=_lerp(start.speed_kmh, goal.speed_kmh, f), step_length=_lerp(start.step_length, goal.step_length, f))
+        model = between.build_model()
+        solution = _warm_solve(between, model, step_problem(between, model, between.intervals), warm, options)
+        if not solution.success:
+            return solution
+        warm = solution.w
+    return solution
+
+
+def _lerp(a: float | None, b: float | None, f: float) -> float | None:
+    return None if a is None or b is None else a + f * (b - a)
+
+
+def _cold_solve(request, model, problem, options) -> Solution:
+    if request.model == "kneed" and request.slope_deg != 0.0:
+        level = dataclasses.replace(request, slope_deg=0.0)
+        level_model = level.build_model()
+        first = _cold_solve(level, level_model, step_problem(level, level_model, level.intervals), options)
+        return _continue(level, request, first.w, options) if first.success else first
+    nlp = build_step_nlp(problem)
+    parameters = np.array(targets(request))
     intervals = problem.intervals
     if request.model == "kneed" and intervals > COARSE_INTERVALS:
         coarse = step_problem(request, model, COARSE_INTERVALS)
         coarse_nlp = build_step_nlp(coarse)
         first = Solver(coarse_nlp, options).solve(coarse_nlp.layout.pack(initial_guess(request, model, coarse)), parameters)
-        if first.success:
-            guess = nlp.layout.pack(resample_guess(coarse, first.values, problem))
-            return Solver(nlp, options).solve(guess, parameters)
+        if not first.success:
+            return first
+        return Solver(nlp, options).solve(nlp.layout.pack(resample_guess(coarse, first.values, problem)), parameters)
     return Solver(nlp, options).solve(nlp.layout.pack(initial_guess(request, model, problem)), parameters)
 
 
 def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution) -> Gait:
-    """Re-simulate the solution and decide whether it is a gait."""
+    """Re-simulate the solution and decide whether it is a gait.
+
+    The transcription's initial state is refined to a fixed point of the exact hybrid
+    stride map (adaptive integration, events located) with the optimised controls; the
+    gait is the refined one. It is solved when the NLP converged, the refinement moved the
+    state by at most ``TRANSCRIPTION_TOL`` (the transcription was close to a true orbit
+    with the same events), re-simulation from the reported x0 returns to it within
+    ``RESIM_TOL``, and the re-simulated speed and step length meet the targets within
+    ``TARGET_RTOL``.
+    """
     values = solution.values
     controls = dict(zip(model.control_names, np.asarray(values["P"]).ravel()))
-    x0 = np.asarray(values["X0"])[0]
+    x_ocp = np.asarray(values["X0"])[0]
     period = float(np.asarray(values["duration"]).squeeze())
     step_length = float(np.asarray(values["step_length"]).squeeze())
-    speed = step_length / period
     p = np.asarray(values["P"]).ravel()
     nan = float("nan")
-    resim = None
-    resim_error = resim_speed = resim_length = nan
+    x0, resim = x_ocp, None
+    resim_error = transcription_error = resim_speed = resim_length = nan
     floquet = np.zeros(0, dtype=complex)
-    reasons = []
-    if not solution.success:
-        reasons.append(f"NLP not solved ({solution.status})")
+    reasons = [] if solution.success else [f"NLP not solved ({solution.status})"]
+    horizon = dict(t_max=3 * period + 1.0)
     try:
-        resim = stride(model, x0, p, t_max=3 * period + 1.0)
+        transcription_error = float(np.max(np.abs(stride(model, x_ocp, p, **horizon).x_plus - x_ocp)))
+        x0, resim, jacobian, _ = polish_fixed_point(model, x_ocp, p, held_limit_rows(model, x_ocp), **horizon)
+        floquet = floquet_multipliers(jacobian)
+        resim = stride(model, x0, p, **horizon)
         resim_error = float(np.max(np.abs(resim.x_plus - x0)))
         resim_length = resim.step_length
         resim_speed = resim.step_length / resim.period
-        jacobian = stride_jacobian(model, x0, p, constraints=held_limit_rows(model, x0), t_max=3 * period + 1.0)
-        floquet = floquet_multipliers(jacobian)
     except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError) as exc:
         reasons.append(f"re-simulation failed ({exc})")
+    if not np.max(np.abs(x0 - x_ocp)) <= TRANSCRIPTION_TOL:
+        reasons.append(f"exact orbit is {np.max(np.abs(x0 - x_ocp)):.3g} from the transcription")
     if not resim_error <= RESIM_TOL:
         reasons.append(f"re-simulation error {resim_error:.3g} > {RESIM_TOL:g}")
-    targets_ = []
+    checks = []
     if request.speed_kmh is not None:
-        targets_.append(("speed", resim_speed, request.speed_kmh * KMH))
+        checks.append(("speed", resim_speed, request.speed_kmh * KMH))
     if request.step_length is not None:
-        targets_.append(("step length", resim_length, request.step_length))
-    for name, got, want in targets_:
+        checks.append(("step length", resim_length, request.step_length))
+    for name, got, want in checks:
         if not abs(got - want) <= TARGET_RTOL * want:
             reasons.append(f"re-simulated {name} {got:.6g} misses target {want:.6g}")
     status = "failed" if reasons else "solved"
-    return Gait(request, status, "; ".join(reasons), solution, problem, controls, x0, period, speed,
-                step_length, resim_error, resim_speed, resim_length, floquet, resim)
+    return Gait(request, status, "; ".join(reasons), solution, problem, controls, x0, period,
+                step_length / period, step_length, resim_error, transcription_error, resim_speed,
+                resim_length, floquet, resim)

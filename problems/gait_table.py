@@ -31,7 +31,8 @@ DEFAULT_AXES = {
     "kneed": {"speed_kmh": (3.0, 7.0, 9), "step_length_m": (0.5, 1.0, 6), "slope_deg": (-4.3, 4.3, 5)},
 }
 SEED = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0}
-FIELDS = ("status", "reason", "cost", "iterations", "solve_s", "resim_error", "max_floquet", "stable",
+FIELDS = ("status", "reason", "cost", "iterations", "solve_s", "resim_error", "transcription_error",
+          "max_floquet", "stable",
           "period_s", "speed_resim_kmh", "step_resim_m", "pre_impact_dphi_stance", "pre_impact_dphi_swing",
           "knee_at_contact_deg", "torso_lean_deg")
 
@@ -59,7 +60,7 @@ def gait_row(gait: Gait, model) -> dict:
     row = {
         "status": gait.status, "reason": gait.reason, "cost": gait.solution.cost,
         "iterations": gait.solution.iterations, "solve_s": gait.solution.wall_time,
-        "resim_error": gait.resim_error,
+        "resim_error": gait.resim_error, "transcription_error": gait.transcription_error,
         "max_floquet": float(np.max(np.abs(gait.floquet))) if gait.floquet.size else math.nan,
         "stable": gait.stable, "period_s": gait.period, "speed_resim_kmh": gait.resim_speed * 3.6,
         "step_resim_m": gait.resim_step_length,
@@ -74,12 +75,21 @@ def gait_row(gait: Gait, model) -> dict:
     return row
 
 
+AXES = ("speed_kmh", "step_length_m", "slope_deg")
+
+
 def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None):
-    """Top-level worker: solve one grid point; the payload is the NLP iterate when solved."""
+    """Top-level worker: solve one grid point. The payload is the point's axis values
+    followed by the NLP iterate, so a neighbour can continue from exactly there."""
     request = point_request(config, point)
-    gait = find_gait(request, warm=warm)
+    warm_request = point_request(config, dict(zip(AXES, warm[:3]))) if warm is not None else None
+    # a failed warm start is recorded as failed rather than retried cold: that keeps a
+    # table's run time bounded (the single-gait CLI does retry cold)
+    gait = find_gait(request, warm=None if warm is None else warm[3:], warm_request=warm_request,
+                     cold_fallback=warm is None)
     row = gait_row(gait, request.build_model())
-    return row, (gait.solution.w if gait.status == "solved" else None)
+    payload = np.concatenate([[point[a] for a in AXES], gait.solution.w]) if gait.status == "solved" else None
+    return row, payload
 
 
 def axis_values(spec: str | tuple[float, float, int]) -> tuple[float, ...]:

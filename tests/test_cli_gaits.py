@@ -33,7 +33,9 @@ def test_aw_gait_file_layout(tmp_path):
         assert name in attrs
     assert gait["state_names"] == ["phi1", "phi2", "dphi1", "dphi2"]
     assert gait["x"].shape == (41, 4) and gait["t"].shape == (41,)
-    assert np.allclose(gait["x"][0], gait["x0"])
+    # /x0 is the transcription's first state refined onto the exact orbit
+    assert np.allclose(gait["x"][0], gait["x0"], atol=1e-4)
+    assert attrs["transcription_error"] < 1e-3
     assert gait["floquet"].shape[1] == 2
     assert set(gait["control"]) == {"kappa", "iota"}
     assert gait["params"]["foot_radius"] == 0.3

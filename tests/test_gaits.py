@@ -13,13 +13,14 @@ AW = dict(model="anthropomorphic", speed_kmh=4.0, step_length=0.6)
 
 @pytest.mark.parametrize("method,order", [("trapezoidal", 2), ("hermite-simpson", 4)])
 def test_every_method_converges_at_its_order_under_resimulation(method, order):
-    """The re-simulation error of the AW gait falls as h^order: the transcription is
-    consistent with the adaptive integrator, and at enough intervals it passes 1e-4."""
+    """Re-simulating the transcription's own initial state, the periodicity error falls as
+    h^order: the transcription is consistent with the adaptive integrator. The reported
+    gait (refined onto the exact orbit) re-simulates within 1e-4 and meets the targets."""
     errors = []
     for nodes in (10, 20, 40):
         gait = find_gait(GaitRequest(**AW, method=method, nodes=nodes))
         assert gait.solution.success
-        errors.append(gait.resim_error)
+        errors.append(gait.transcription_error)
     rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(rates > order - 0.4), (errors, rates)
     assert gait.status == "solved" and gait.resim_error < RESIM_TOL
