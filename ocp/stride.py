@@ -129,12 +129,13 @@ def find_limit_cycle(
 
 def polish_fixed_point(model: HybridModel, x0: np.ndarray, p: np.ndarray, constraints: np.ndarray | None = None,
                        tol: float = 1e-10, max_iter: int = 8, **options) -> tuple[np.ndarray, Stride, np.ndarray, int]:
-    """Refine an approximate periodic state to a fixed point of the exact stride map.
+    """Refine an approximate periodic state towards a fixed point of the exact stride map.
 
     Chord-Newton on S(x) - x = 0 within the subspace C dx = 0 of held joint limits (see
-    ``held_limit_rows``), with the finite-difference Jacobian taken once at ``x0``.
-    Returns (x, stride at x, reduced Jacobian at x0, iterations); raises RuntimeError
-    when the residual does not fall below ``tol``.
+    ``held_limit_rows``), with the finite-difference Jacobian taken once at ``x0``. A step
+    is kept only if it lowers the residual (the map is only piecewise smooth: a step may
+    change the event sequence), so the result is never worse than ``x0``.
+    Returns (best x, stride at it, reduced Jacobian at x0, iterations).
     """
     x0 = np.asarray(x0, dtype=float)
     if constraints is None or len(constraints) == 0:
@@ -144,11 +145,19 @@ def polish_fixed_point(model: HybridModel, x0: np.ndarray, p: np.ndarray, constr
         basis = vt[int(np.sum(sv > 1e-12 * sv.max())):].T
     jacobian = stride_jacobian(model, x0, p, constraints=constraints, **options)
     step_matrix = jacobian - np.eye(basis.shape[1])
-    x = x0.copy()
+    x, best = x0.copy(), stride(model, x0, p, **options)
+    error = np.max(np.abs(best.x_plus - x))
+    iteration = 0
     for iteration in range(1, max_iter + 1):
-        s = stride(model, x, p, **options)
-        residual = s.x_plus - x
-        if np.max(np.abs(residual)) < tol:
-            return x, s, jacobian, iteration
-        x = x - basis @ np.linalg.solve(step_matrix, basis.T @ residual)
-    raise RuntimeError(f"fixed-point refinement stalled at residual {np.max(np.abs(residual)):.3g}")
+        if error < tol:
+            break
+        candidate = x - basis @ np.linalg.solve(step_matrix, basis.T @ (best.x_plus - x))
+        try:
+            trial = stride(model, candidate, p, **options)
+        except NoHeelStrike:
+            break
+        trial_error = np.max(np.abs(trial.x_plus - candidate))
+        if trial_error >= error:
+            break
+        x, best, error = candidate, trial, trial_error
+    return x, best, jacobian, iteration
