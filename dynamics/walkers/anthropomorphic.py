@@ -53,8 +53,6 @@ class AnthropomorphicParams:
             "leg_com", "foot_radius", "torso_mass", "torso_inertia", "leg_inertia"))
         if self.foot_radius >= self.leg_length:
             raise ValueError(f"foot_radius ({self.foot_radius}) must be smaller than leg_length ({self.leg_length})")
-        if abs(self.slope) >= np.pi / 4:
-            raise ValueError(f"slope ({self.slope} rad) must be within +-pi/4")
 
 
 class AnthropomorphicWalker(PlanarWalker):

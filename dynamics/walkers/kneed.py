@@ -75,8 +75,6 @@ class KneedParams:
         )
         if self.foot_radius >= self.shank_length:
             raise ValueError(f"foot_radius ({self.foot_radius}) must be smaller than shank_length ({self.shank_length})")
-        if abs(self.slope) >= np.pi / 4:
-            raise ValueError(f"slope ({self.slope} rad) must be within +-pi/4")
 
     @property
     def leg_length(self) -> float:

@@ -10,7 +10,8 @@ P = TypeVar("P")
 
 
 def check_parameters(params: Any, positive: Iterable[str] = (), nonnegative: Iterable[str] = ()) -> None:
-    """Raise ValueError unless every field is a finite number and the named ones have the sign."""
+    """Raise ValueError unless every field is a finite number, the named ones have the
+    sign, and a ``slope`` field (rad) is within +-pi/4."""
     for f in dataclasses.fields(params):
         value = getattr(params, f.name)
         if not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -21,6 +22,8 @@ def check_parameters(params: Any, positive: Iterable[str] = (), nonnegative: Ite
     for name in nonnegative:
         if getattr(params, name) < 0:
             raise ValueError(f"parameter {name} must be non-negative, got {getattr(params, name)}")
+    if abs(getattr(params, "slope", 0.0)) >= math.pi / 4:
+        raise ValueError(f"parameter slope ({params.slope} rad) must be within +-pi/4")
 
 
 def with_overrides(params: P, overrides: Mapping[str, float]) -> P:
