@@ -23,6 +23,7 @@ import numpy as np
 
 from ocp.sweep import Grid, SweepStore, run_sweep
 from ocp.transcription import METHODS
+from ocp.solve import SolverOptions
 from problems.cli import Parser, fail
 from problems.gait_search import KNEE_SEQUENCES, MODELS, Gait, GaitRequest, find_gait
 
@@ -45,6 +46,7 @@ class TableConfig:
     method: str
     nodes: int
     knee_sequence: str
+    max_iter: int = 300
 
 
 def point_request(config: TableConfig, point: dict) -> GaitRequest:
@@ -85,8 +87,9 @@ def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None):
     warm_request = point_request(config, dict(zip(AXES, warm[:3]))) if warm is not None else None
     # a failed warm start is recorded as failed rather than retried cold: that keeps a
     # table's run time bounded (the single-gait CLI does retry cold)
+    options = SolverOptions(max_iter=config.max_iter if warm is not None else 1000)
     gait = find_gait(request, warm=None if warm is None else warm[3:], warm_request=warm_request,
-                     cold_fallback=warm is None)
+                     options=options, cold_fallback=warm is None)
     row = gait_row(gait, request.build_model())
     payload = np.concatenate([[point[a] for a in AXES], gait.solution.w]) if gait.status == "solved" else None
     return row, payload
@@ -125,6 +128,8 @@ def parser() -> Parser:
     p.add_argument("--method", choices=sorted(METHODS), default="hermite-simpson")
     p.add_argument("--nodes", type=int, default=0, help="collocation intervals (default: 80 AW, 90 KW)")
     p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES), default="strike-release")
+    p.add_argument("--max-iter", type=int, default=300,
+                   help="IPOPT iterations per warm-started point (bounds the time a hopeless point takes)")
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -154,7 +159,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(str(exc))
     out = args.out or Path("results/gaits") / args.model
     out.mkdir(parents=True, exist_ok=True)
-    config = TableConfig(args.model, args.method, args.nodes, args.knee_sequence)
+    if args.max_iter < 1:
+        fail(f"--max-iter must be >= 1, got {args.max_iter}")
+    config = TableConfig(args.model, args.method, args.nodes, args.knee_sequence, args.max_iter)
     try:
         store = SweepStore(out / "table.csv", grid, FIELDS + control_fields(args.model))
     except ValueError as exc:
