@@ -115,7 +115,7 @@ def aw_report(out: Path, table, solved, summary: dict) -> None:
     _save(fig, out / "fig3_4_impulse_fit.png")
 
 
-def kw_report(out: Path, table, solved, summary: dict, config) -> None:
+def kw_report(out: Path, table, solved, summary: dict, config, figure_gaits: bool = True) -> None:
     controls = [c for c in table if c.startswith("control_")]
     slopes = np.unique(table["slope_deg"])
     extra = ["knee_at_contact_deg", "torso_lean_deg"]
@@ -140,7 +140,8 @@ def kw_report(out: Path, table, solved, summary: dict, config) -> None:
     summary["median_by_slope"] = stats
     kK2 = table["control_kK2"][solved]
     summary["swing_knee_stiffness_range"] = [float(kK2.min()), float(kK2.max())] if kK2.size else None
-    fig42(out, table, solved, summary, config)
+    if figure_gaits:
+        fig42(out, table, solved, summary, config)
 
 
 def fig42(out: Path, table, solved, summary: dict, config) -> None:
@@ -200,8 +201,9 @@ def _save(fig, path: Path) -> None:
     plt.close(fig)
 
 
-def write_report(out: Path, model: str, config) -> dict:
-    """Write table.tex, the figures and summary.json for the table in ``out``."""
+def write_report(out: Path, model: str, config, figure_gaits: bool = True) -> dict:
+    """Write table.tex, the figures and summary.json for the table in ``out``;
+    ``figure_gaits`` False skips re-solving the three Fig. 4.2 gaits (KW)."""
     table = read_table(out / "table.csv")
     solved = table["status"] == "solved"
     summary = {"points": int(len(solved)), "solved": int(solved.sum()), "failed": int((~solved).sum()),
@@ -214,7 +216,7 @@ def write_report(out: Path, model: str, config) -> dict:
         if model == "anthropomorphic":
             aw_report(out, table, solved, summary)
         else:
-            kw_report(out, table, solved, summary, config)
+            kw_report(out, table, solved, summary, config, figure_gaits)
     with atomic_path(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2, default=float) + "\n")
     return summary

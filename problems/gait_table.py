@@ -134,6 +134,9 @@ def parser() -> Parser:
     p.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-report", action="store_true", help="solve only; skip the LaTeX table and figures")
+    p.add_argument("--report-only", action="store_true",
+                   help="write the report from the points already in DIR/table.csv, solving nothing")
+    p.add_argument("--no-figure-gaits", action="store_true", help="KW report without re-solving the Fig. 4.2 gaits")
     return p
 
 
@@ -166,6 +169,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         store = SweepStore(out / "table.csv", grid, FIELDS + control_fields(args.model))
     except ValueError as exc:
         fail(f"{out / 'table.csv'}: {exc} (use another --out, or delete the file to start over)")
+    if args.report_only:
+        from problems.gait_report import write_report
+
+        if not store.done():
+            fail(f"{out / 'table.csv'} has no points to report")
+        write_report(out, args.model, config, figure_gaits=not args.no_figure_gaits)
+        return 0
     seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in axes.items()})
     print(f"{args.model} gait table: {grid.size} points ({len(store.done())} already done) -> {out}", file=sys.stderr)
     try:
@@ -178,7 +188,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.no_report:
         from problems.gait_report import write_report
 
-        write_report(out, args.model, config)
+        write_report(out, args.model, config, figure_gaits=not args.no_figure_gaits)
     return 0
 
 
