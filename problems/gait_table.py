@@ -70,7 +70,7 @@ def gait_row(gait: Gait, model) -> dict:
         "pre_impact_dphi_stance": x_end[n_q] if gait.request.model == "anthropomorphic" else x_end[n_q + 1],
         "pre_impact_dphi_swing": x_end[n_q + 1] if gait.request.model == "anthropomorphic" else x_end[n_q + 3],
         "knee_at_contact_deg": math.degrees(x_end[3] - x_end[4]) if gait.request.model == "kneed" else math.nan,
-        "torso_lean_deg": (-math.degrees(float(np.mean(gait.states[:, 0])) + gait.request.slope_deg)
+        "torso_lean_deg": (-(math.degrees(float(np.mean(gait.states[:, 0]))) + gait.request.slope_deg)
                            if gait.request.model == "kneed" else math.nan),
     }
     row.update({f"control_{k}": v for k, v in gait.controls.items()})
