@@ -1,0 +1,390 @@
+"""Benchmark: one Kneed Walker gait (slope 4.3 deg, 5 km/h, 0.7 m) solved two ways, and
+gait-table throughput with 1 and 2 workers.
+
+(a) this package: ``problems.gait_search.find_gait`` (direct transcription,
+    Hermite-Simpson, IPOPT with exact Hessians); if the cold solve on the slope is not
+    judged solved, also the continuation path (level ground, then warm start on the slope).
+(b) the thesis's approach as a baseline: single shooting with fixed-step RK4 (dt = 1/300 s)
+    through the hybrid dynamics (``ocp.simulate.simulate_rk4``: knee stops and locks, heel
+    strike), forward-difference gradients, scipy SLSQP over the post-strike state x0 (10)
+    and the 10 controls; equality constraints periodicity x_plus - x0 = 0, step length
+    0.7 m and speed 5/3.6 m/s; cost (4.9) 0.62 iota^1.5 + sum_j a_j / T int tau_j^2 dt.
+    Run once from the package's cold-start guess and once from the package's answer.
+
+Both answers are re-simulated with the adaptive integrator (``ocp.stride.stride``) and
+their costs re-evaluated with the same RK4 cost at a fine step (dt = 1/3000 s).
+Times are wall-clock seconds; costs per unit body mass as in the thesis.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import functools
+import inspect
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import casadi
+import numpy as np
+import scipy
+from scipy.optimize import minimize
+
+from problems import gait_search as gs
+from problems import gait_table as gt
+from ocp.simulate import simulate_rk4
+from ocp.stride import NoHeelStrike, stride
+from ocp.sweep import Grid, SweepStore, run_sweep
+
+REQUEST = gs.GaitRequest(model="kneed", slope_deg=4.3, speed_kmh=5.0, step_length=0.7)
+DT = 1 / 300          # s, baseline RK4 step (the thesis used 1/30 s for tracking)
+FINE_DT = 1 / 3000    # s, RK4 step of the common cost re-evaluation
+T_END = 2.0           # s, a step without heel strike by then is a failed evaluation
+FAIL_COST, FAIL_RESIDUAL = 10.0, 10.0
+FD_STEP = 1e-7        # relative forward-difference step
+CHECK_MAX_STEP = 0.01  # s, adaptive re-simulation cross-check
+STATE_BOUNDS = [(-math.pi, math.pi)] * 5 + [(-30.0, 30.0)] * 5   # rad, rad/s
+
+
+class OutOfTime(Exception):
+    """The baseline's wall-time budget ran out."""
+
+
+def step(model, x0, p, dt):
+    """One RK4 step from x0: cost (4.9), period s, step length m, x_minus, x_plus, events; or None."""
+    try:
+        trajectory = simulate_rk4(model, x0, p, t_end=T_END, dt=dt, max_impacts=1)
+    except (RuntimeError, np.linalg.LinAlgError, FloatingPointError):
+        return None
+    if not trajectory.heel_strikes:
+        return None
+    strike = trajectory.heel_strikes[0]
+    # the last sample is x_plus; everything before it is the step up to the impact
+    times, states = trajectory.times[:-1], trajectory.states[:-1]
+    if not (np.all(np.isfinite(states)) and strike.time > 0):
+        return None
+    tau = np.asarray(model.torques.map(len(times))(states.T, np.tile(np.asarray(p, float)[:, None], len(times))))
+    integral = sum(gs.KW_TORQUE_WEIGHTS[name] * np.trapezoid(tau[j] ** 2, times)
+                   for j, name in enumerate(model.torque_names))
+    iota = float(p[list(model.control_names).index("iota")])
+    cost = gs.KW_IMPULSE_WEIGHT * max(iota, 0.0) ** gs.KW_IMPULSE_POWER + integral / strike.time
+    return dict(cost=float(cost), period=float(strike.time), step_length=float(model.origin_shift(strike.x_minus)),
+                x_minus=strike.x_minus, x_plus=strike.x_plus, events=_events(trajectory))
+
+
+def _events(trajectory) -> list[str]:
+    return [f"{e.kind}@{e.time:.6f}" for e in trajectory.events]
+
+
+class Shooting:
+    """The thesis's single-shooting NLP over z = (x0, p); one RK4 simulation per point,
+    shared by the cost and the constraints (every evaluation is cached); forward differences
+    for all gradients."""
+
+    def __init__(self, model, dt: float, budget_s: float):
+        self.model, self.dt, self.budget_s = model, dt, budget_s
+        self.speed, self.length = REQUEST.speed_kmh / 3.6, REQUEST.step_length
+        self.bounds = STATE_BOUNDS + [gs.KW_CONTROL_BOUNDS[c] for c in model.control_names]
+        self.simulations = self.failed = self.gradients = 0
+        self._values: dict[bytes, np.ndarray] = {}
+        self._jacobians: dict[bytes, np.ndarray] = {}
+        self.start = time.perf_counter()
+
+    def values(self, z: np.ndarray) -> np.ndarray:
+        """(cost, x_plus - x0 (10), step length - 0.7 m, speed - 5/3.6 m/s)."""
+        key = z.tobytes()
+        if key not in self._values:
+            if time.perf_counter() - self.start > self.budget_s:
+                raise OutOfTime
+            self.simulations += 1
+            r = step(self.model, z[:10], z[10:], self.dt)
+            if r is None:
+                self.failed += 1
+                out = np.r_[FAIL_COST, np.full(12, FAIL_RESIDUAL)]
+            else:
+                out = np.r_[r["cost"], r["x_plus"] - z[:10], r["step_length"] - self.length,
+                            r["step_length"] / r["period"] - self.speed]
+            self._values[key] = out
+        return self._values[key]
+
+    def jacobian(self, z: np.ndarray) -> np.ndarray:
+        key = z.tobytes()
+        if key not in self._jacobians:
+            self.gradients += 1
+            f0 = self.values(z)
+            columns = []
+            for i, (lo, hi) in enumerate(self.bounds):
+                h = FD_STEP * max(1.0, abs(z[i]))
+                h = -h if z[i] + h > hi else h
+                zi = z.copy()
+                zi[i] += h
+                columns.append((self.values(zi) - f0) / h)
+            self._jacobians = {key: np.column_stack(columns)}
+        return self._jacobians[key]
+
+    def _violation(self, z: np.ndarray) -> float:
+        return float(np.max(np.abs(self.values(z)[1:])))
+
+    def solve(self, z0: np.ndarray, max_iter: int) -> dict:
+        z0 = np.clip(np.asarray(z0, float), [b[0] for b in self.bounds], [b[1] for b in self.bounds])
+        self.start = time.perf_counter()
+        iterates = [z0]
+        constraint = dict(type="eq", fun=lambda z: self.values(z)[1:], jac=lambda z: self.jacobian(z)[1:])
+        try:
+            res = minimize(lambda z: self.values(z)[0], z0, jac=lambda z: self.jacobian(z)[0], method="SLSQP",
+                           bounds=self.bounds, constraints=[constraint], callback=lambda z: iterates.append(z.copy()),
+                           options=dict(maxiter=max_iter, ftol=1e-10))
+            z, message, success, nit = res.x, str(res.message), bool(res.success), int(res.nit)
+        except OutOfTime:
+            wall = time.perf_counter() - self.start
+            self.budget_s = math.inf
+            # the accepted iterate (SLSQP callback) closest to feasible, failed steps included
+            z = min(iterates, key=self._violation)
+            message = (f"wall-time budget of {wall:.0f} s ran out; best of {len(iterates)} iterates "
+                       f"(#{next(i for i, zk in enumerate(iterates) if zk is z)}) by constraint violation")
+            success, nit = False, len(iterates) - 1
+        else:
+            wall = time.perf_counter() - self.start
+        self.start, self.budget_s = time.perf_counter(), math.inf
+        v = self.values(z)
+        return dict(wall_s=wall, converged=success, message=message, iterations=nit, simulations=self.simulations,
+                    failed_simulations=self.failed, gradients=self.gradients, cost=float(v[0]),
+                    constraint_violation=float(np.max(np.abs(v[1:]))), x0=z[:10].tolist(),
+                    controls=dict(zip(self.model.control_names, z[10:].tolist())))
+
+
+def evaluate(model, x0, p) -> dict:
+    """The same yardsticks for any answer: adaptive re-simulation (default steps, and with
+    max_step = 0.01 s so brief grazing knee-limit contacts are not stepped over), RK4 at DT
+    against the adaptive one, and the cost by RK4 at DT and at FINE_DT."""
+    x0, p = np.asarray(x0, float), np.asarray(p, float)
+    out: dict = {}
+    strides = {}
+    for label, options in (("adaptive", {}), ("adaptive_max_step", dict(max_step=CHECK_MAX_STEP))):
+        try:
+            s = strides[label] = stride(model, x0, p, t_max=T_END + 1.0, **options)
+            out[label] = dict(resim_error=float(np.max(np.abs(s.x_plus - x0))), period_s=s.period,
+                              step_length_m=s.step_length, speed_kmh=3.6 * s.step_length / s.period,
+                              events=_events(s.trajectory), **options)
+        except (NoHeelStrike, RuntimeError) as exc:
+            out[label] = dict(resim_error=None, failed=str(exc), **options)
+    out["resim_error"] = out["adaptive"]["resim_error"]
+    for name, dt in (("rk4", DT), ("fine", FINE_DT)):
+        r = step(model, x0, p, dt)
+        out[f"cost_{name}"] = None if r is None else r["cost"]
+        out[f"events_{name}"] = None if r is None else r["events"]
+        for label, s in strides.items():
+            if r is not None:
+                out[f"{name}_vs_{label}"] = dict(x_plus=float(np.max(np.abs(r["x_plus"] - s.x_plus))),
+                                                 period_s=abs(r["period"] - s.period),
+                                                 step_length_m=abs(r["step_length"] - s.step_length))
+    return out
+
+
+def gait_record(gait, whole_s: float, path: str) -> dict:
+    sol = gait.solution
+    return dict(path=path, whole_s=whole_s, ipopt_s=sol.wall_time, iterations=sol.iterations, status=gait.status,
+                reason=gait.reason, ipopt_status=sol.status, cost=sol.cost, constraint_violation=sol.constraint_violation,
+                resim_error=gait.resim_error, transcription_error=getattr(gait, "transcription_error", None),
+                period_s=gait.period, speed_kmh=3.6 * gait.speed, step_length_m=gait.step_length,
+                controls={k: float(v) for k, v in gait.controls.items()}, x0=np.asarray(gait.x0).tolist())
+
+
+def run_package() -> tuple[list[dict], object]:
+    """Cold find_gait on the slope; if not solved, also level ground + warm start (timed as one path)."""
+    start = time.perf_counter()
+    gait = gs.find_gait(REQUEST)
+    records = [gait_record(gait, time.perf_counter() - start, "cold find_gait on 4.3 deg")]
+    print(f"package cold: {gait.status} in {records[0]['whole_s']:.1f} s", file=sys.stderr)
+    if gait.status != "solved":
+        level = dataclasses.replace(REQUEST, slope_deg=0.0)
+        start = time.perf_counter()
+        g0 = gs.find_gait(level)
+        extra = {"warm_request": level} if "warm_request" in inspect.signature(gs.find_gait).parameters else {}
+        warm = gs.find_gait(REQUEST, warm=g0.solution.w, **extra)
+        records.append(gait_record(warm, time.perf_counter() - start,
+                                   f"find_gait on 0 deg ({g0.status}, {g0.solution.iterations} it), then warm=... on 4.3 deg"))
+        print(f"package continuation: {warm.status} in {records[-1]['whole_s']:.1f} s", file=sys.stderr)
+        if warm.status == "solved":
+            gait = warm
+    return records, gait
+
+
+def throughput(config: gt.TableConfig, grid: Grid, seed: dict, workers: int) -> dict:
+    """Points/s of the gait-table machinery on ``grid`` into a temporary store."""
+    with tempfile.TemporaryDirectory() as tmp:
+        store = SweepStore(Path(tmp) / "table.csv", grid, gt.FIELDS + gt.control_fields(config.model))
+        summary = run_sweep(grid, functools.partial(gt.solve_point, config), store, workers=workers,
+                            seed_index=grid.index(seed), progress=False)
+        statuses = [row["status"] for row in store.rows().values()]
+    return dict(workers=workers, points=grid.size, solved=summary.solved, failed=summary.failed,
+                wall_s=summary.wall_seconds, points_per_second=summary.points_per_second,
+                statuses_solved=statuses.count("solved"))
+
+
+def machine() -> dict:
+    def git(*args):
+        return subprocess.run(["git", *args], capture_output=True, text=True).stdout.strip()
+    return dict(nproc=os.cpu_count(), platform=platform.platform(), cpu=platform.processor() or platform.machine(),
+                python=sys.version.split()[0], casadi=casadi.__version__, numpy=np.__version__, scipy=scipy.__version__,
+                git_commit=git("rev-parse", "HEAD"), git_dirty=git("status", "--short", "--untracked-files=no").splitlines(),
+                loadavg_start=os.getloadavg())
+
+
+def write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as f:
+        f.write(text)
+        tmp = f.name
+    os.replace(tmp, path)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m bench.gaits", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true",
+                   help="smoke run: 60 s baseline budget, AW throughput on 3 x 3 points only")
+    p.add_argument("--budget", type=float, help="wall-time budget per baseline run, s (default 600; --quick 60)")
+    p.add_argument("--max-iter", type=int, default=500, help="SLSQP maxiter (default 500)")
+    p.add_argument("--reevaluate", action="store_true",
+                   help="only recompute the evaluations and the comparison of the answers stored in OUT/gaits.json")
+    p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory (default results/bench)")
+    return p
+
+
+def package_answer(report: dict) -> dict:
+    """The package record whose answer is compared: the continuation path's if it solved."""
+    records = report["package"]
+    return records[-1] if records[-1]["status"] == "solved" else records[0]
+
+
+def finish(report: dict) -> None:
+    """Evaluate every final answer with the same yardsticks; the comparison."""
+    model = REQUEST.build_model()
+    best = package_answer(report)
+    best["evaluated"] = evaluate(model, best["x0"], [best["controls"][c] for c in model.control_names])
+    for run in report["baseline"].values():
+        run["evaluated"] = evaluate(model, run["x0"], [run["controls"][c] for c in model.control_names])
+    all_time = sum(r["whole_s"] for r in report["package"])   # including a failed direct attempt
+    cold, warm = report["baseline"]["from_cold_guess"], report["baseline"]["from_package_answer"]
+    report["comparison"] = dict(
+        package_solved=best["status"] == "solved", package_answer_from=best["path"],
+        package_time_s=best["whole_s"], package_time_all_attempts_s=all_time, package_ipopt_s=best["ipopt_s"],
+        baseline_time_s=cold["wall_s"], baseline_converged=cold["converged"],
+        speed_ratio=cold["wall_s"] / best["whole_s"], speed_ratio_all_attempts=cold["wall_s"] / all_time,
+        speed_ratio_ipopt_only=cold["wall_s"] / best["ipopt_s"],
+        package_fine_cost=best["evaluated"]["cost_fine"], baseline_fine_cost=cold["evaluated"]["cost_fine"],
+        baseline_from_package_fine_cost=warm["evaluated"]["cost_fine"],
+        package_resim_error=best["evaluated"]["resim_error"], baseline_resim_error=cold["evaluated"]["resim_error"],
+        baseline_from_package_resim_error=warm["evaluated"]["resim_error"])
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    budget = args.budget if args.budget is not None else (60.0 if args.quick else 600.0)
+    command = " ".join(["python -m bench.gaits", *(sys.argv[1:] if argv is None else argv)])
+
+    def save() -> None:                # rewritten after each section: an interrupted run keeps its results
+        write_atomic(args.out / "gaits.json", json.dumps(report, indent=2, default=float) + "\n")
+
+    if args.reevaluate:
+        report = json.loads((args.out / "gaits.json").read_text())
+        report["command"] = f"{report['command']} && {command}"
+        finish(report)
+        save()
+        write_atomic(args.out / "gaits.md", markdown(report))
+        return 0
+    report = dict(command=command, machine=machine(), request=dataclasses.asdict(REQUEST),
+                  baseline_settings=dict(dt_s=DT, fine_dt_s=FINE_DT, t_end_s=T_END, budget_s=budget,
+                                         max_iter=args.max_iter, fd_step=FD_STEP, ftol=1e-10))
+    model = REQUEST.build_model()
+    names = model.control_names
+
+    report["package"], _ = run_package()
+    best = package_answer(report)
+    problem = gs.step_problem(REQUEST, model, REQUEST.intervals)
+    guess = gs.initial_guess(REQUEST, model, problem)
+    starts = {"from_cold_guess": np.r_[np.asarray(guess["X0"])[0], np.asarray(guess["P"]).ravel()],
+              "from_package_answer": np.r_[best["x0"], [best["controls"][c] for c in names]]}
+    report["baseline"] = {}
+    save()
+    for label, z0 in starts.items():
+        run = report["baseline"][label] = Shooting(model, DT, budget).solve(z0, args.max_iter)
+        print(f"baseline {label}: {run['message']} in {run['wall_s']:.1f} s, cost {run['cost']:.4g}, "
+              f"violation {run['constraint_violation']:.2g}", file=sys.stderr)
+        save()
+    finish(report)
+
+    quick_aw = Grid.of(speed_kmh=(4.0, 5.0, 6.0), step_length_m=(0.6, 0.7, 0.8), slope_deg=(0.0,))
+    full_aw = Grid.of(speed_kmh=gt.axis_values(gt.DEFAULT_AXES["anthropomorphic"]["speed_kmh"]),
+                      step_length_m=gt.axis_values(gt.DEFAULT_AXES["anthropomorphic"]["step_length_m"]), slope_deg=(0.0,))
+    level = dict(speed_kmh=5.0, step_length_m=0.7, slope_deg=0.0)
+    tables = [("anthropomorphic", quick_aw if args.quick else full_aw)]
+    if not args.quick:
+        tables.insert(0, ("kneed", Grid.of(speed_kmh=(4.5, 5.0, 5.5), step_length_m=(0.7,), slope_deg=(0.0,))))
+    report["throughput"] = {}
+    for model_name, grid in tables:
+        config = gt.TableConfig(model_name, "hermite-simpson", 0, "strike-release")
+        runs = [throughput(config, grid, level, w) for w in (1, 2)]
+        report["throughput"][model_name] = dict(grid={n: list(v) for n, v in grid.axes}, runs=runs,
+                                                ratio_2_over_1=runs[1]["points_per_second"] / runs[0]["points_per_second"])
+        print(f"throughput {model_name}: " + ", ".join(f"{r['workers']}w {r['points_per_second']:.3f} pt/s" for r in runs),
+              file=sys.stderr)
+        save()
+    report["machine"]["loadavg_end"] = os.getloadavg()
+    save()
+    write_atomic(args.out / "gaits.md", markdown(report))
+    return 0
+
+
+def _f(v, fmt=".4g"):
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
+
+def markdown(r: dict) -> str:
+    m, c = r["machine"], r["comparison"]
+    dirty = f", uncommitted: {' '.join(s.split()[-1] for s in m['git_dirty'])}" if m["git_dirty"] else ""
+    lines = ["# Kneed Walker gait benchmark (slope 4.3 deg, 5 km/h, 0.7 m)", "",
+             f"Made by `{r['command']}` on {m['nproc']} cores (load average {m['loadavg_start'][0]:.1f} at start, "
+             f"{m.get('loadavg_end', [math.nan])[0]:.1f} at end), Python {m['python']}, CasADi {m['casadi']}, "
+             f"commit {m['git_commit'][:10]}{dirty}.", "",
+             "Resim error: max|x_plus - x0| of one adaptive step from the answer (DOP853 default steps / max_step 0.01 s). "
+             "Common cost: the thesis cost by RK4 at 1/3000 s.", "",
+             "| run | wall s | iterations | cost (own) | common cost | constraint viol. (own) | resim error | verdict |",
+             "|---|---|---|---|---|---|---|---|"]
+
+    def resim(ev):
+        return f"{_f(ev['adaptive']['resim_error'], '.2g')} / {_f(ev['adaptive_max_step']['resim_error'], '.2g')}" if ev else "-"
+
+    for p in r["package"]:
+        ev = p.get("evaluated")
+        lines.append(f"| package: {p['path']} | {p['whole_s']:.1f} (final IPOPT {p['ipopt_s']:.1f}) | {p['iterations']} | "
+                     f"{_f(p['cost'])} | {_f(ev and ev['cost_fine'])} | {_f(p['constraint_violation'], '.2g')} | "
+                     f"{resim(ev)} | {p['status']}: {p['ipopt_status']} |")
+    for label, b in r["baseline"].items():
+        ev = b["evaluated"]
+        lines.append(f"| baseline {label.replace('_', ' ')} | {b['wall_s']:.1f} | {b['iterations']} ({b['simulations']} sims) | "
+                     f"{_f(b['cost'])} | {_f(ev['cost_fine'])} | {_f(b['constraint_violation'], '.2g')} | {resim(ev)} | "
+                     f"{'converged' if b['converged'] else 'not converged'}: {b['message']} |")
+    lines += ["", f"Package answer compared: {c['package_answer_from']} ({'solved' if c['package_solved'] else 'NOT a gait'}). "
+                  f"Speed ratio baseline (from the cold guess) / package: {c['speed_ratio']:.3g} (that find_gait path), "
+                  f"{c['speed_ratio_all_attempts']:.3g} (all package attempts), {c['speed_ratio_ipopt_only']:.3g} "
+                  f"(final IPOPT solve only).", "",
+              "| table | grid points | workers | wall s | points/s |", "|---|---|---|---|---|"]
+    for name, t in r.get("throughput", {}).items():
+        for run in t["runs"]:
+            lines.append(f"| {name} | {run['points']} ({run['solved']} solved) | {run['workers']} | "
+                         f"{run['wall_s']:.1f} | {run['points_per_second']:.3f} |")
+    lines += ["", "All numbers and the settings: `gaits.json` beside this file.", ""]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
