@@ -357,11 +357,18 @@ def markdown(r: dict) -> str:
              f"commit {m['git_commit'][:10]}{dirty}.", "",
              "Resim error: max|x_plus - x0| of one adaptive step from the answer (DOP853 default steps / max_step 0.01 s). "
              "Common cost: the thesis cost by RK4 at 1/3000 s.", "",
-             "| run | wall s | iterations | cost (own) | common cost | constraint viol. (own) | resim error | verdict |",
-             "|---|---|---|---|---|---|---|---|"]
+             f"Baseline: RK4 dt = {r['baseline_settings']['dt_s']:.5g} s, forward differences, SLSQP, "
+             f"{r['baseline_settings']['budget_s']:.0f} s budget per run.", "",
+             "| run | wall s | iterations | cost (own) | common cost | constraint viol. (own) | resim error | "
+             "resim km/h, m | verdict |",
+             "|---|---|---|---|---|---|---|---|---|"]
 
     def resim(ev):
-        return f"{_f(ev['adaptive']['resim_error'], '.2g')} / {_f(ev['adaptive_max_step']['resim_error'], '.2g')}" if ev else "-"
+        if not ev:
+            return "- | -"
+        a, b = ev["adaptive"], ev["adaptive_max_step"]
+        speed = f"{_f(a.get('speed_kmh'), '.4f')}, {_f(a.get('step_length_m'), '.4f')}"
+        return f"{_f(a['resim_error'], '.2g')} / {_f(b['resim_error'], '.2g')} | {speed}"
 
     for p in r["package"]:
         ev = p.get("evaluated")
@@ -373,6 +380,13 @@ def markdown(r: dict) -> str:
         lines.append(f"| baseline {label.replace('_', ' ')} | {b['wall_s']:.1f} | {b['iterations']} ({b['simulations']} sims) | "
                      f"{_f(b['cost'])} | {_f(ev['cost_fine'])} | {_f(b['constraint_violation'], '.2g')} | {resim(ev)} | "
                      f"{'converged' if b['converged'] else 'not converged'}: {b['message']} |")
+    answers = [(f"package ({p['path']})", p.get("evaluated")) for p in r["package"]]
+    answers += [(f"baseline {k.replace('_', ' ')}", b["evaluated"]) for k, b in r["baseline"].items()]
+    for label, ev in answers:
+        if ev and ev["adaptive"].get("events") != ev["adaptive_max_step"].get("events"):
+            lines.append(f"\nNote: for {label} the default-step adaptive re-simulation sees events "
+                         f"{ev['adaptive'].get('events')}, but with max_step 0.01 s (and RK4) "
+                         f"{ev['adaptive_max_step'].get('events')}: a brief grazing knee-limit contact is stepped over.")
     lines += ["", f"Package answer compared: {c['package_answer_from']} ({'solved' if c['package_solved'] else 'NOT a gait'}). "
                   f"Speed ratio baseline (from the cold guess) / package: {c['speed_ratio']:.3g} (that find_gait path), "
                   f"{c['speed_ratio_all_attempts']:.3g} (all package attempts), {c['speed_ratio_ipopt_only']:.3g} "
