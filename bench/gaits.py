@@ -220,7 +220,7 @@ def run_package() -> tuple[list[dict], object]:
 def throughput(config: gt.TableConfig, grid: Grid, seed: dict, workers: int) -> dict:
     """Points/s of the gait-table machinery on ``grid`` into a temporary store."""
     with tempfile.TemporaryDirectory() as tmp:
-        store = SweepStore(Path(tmp) / "table.csv", grid, gt.FIELDS + gt.control_fields(config.model))
+        store = SweepStore(Path(tmp) / "table.csv", grid, gt.table_fields(config.model))
         summary = run_sweep(grid, functools.partial(gt.solve_point, config), store, workers=workers,
                             seed_index=grid.index(seed), progress=False)
         statuses = [row["status"] for row in store.rows().values()]

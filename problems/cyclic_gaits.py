@@ -20,7 +20,8 @@ from typing import Sequence
 import numpy as np
 
 from problems.cli import FAILED, Parser, fail, name_values
-from problems.gait_search import KNEE_SEQUENCES, MODELS, RESIM_TOL, Gait, GaitRequest, find_gait
+from problems.gait_search import (AUTO, KNEE_SEQUENCES, MODELS, RESIM_TOL, Gait, GaitRequest, best_gait,
+                                  candidate_requests, find_gait)
 from ocp.transcription import METHODS
 
 
@@ -45,8 +46,10 @@ def parser() -> Parser:
     p.add_argument("--method", choices=sorted(METHODS), default="hermite-simpson", help="collocation method")
     p.add_argument("--nodes", type=int, default=0,
                    help="collocation intervals over the step (default: 80 AW, 90 KW)")
-    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES), default="strike-release",
-                   help="KW knee-limit modes over the step (default: strike-release)")
+    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO], default=AUTO,
+                   help="KW knee-limit modes over the step: free (limits never reached), strike (swing knee "
+                        "locks before contact), strike-release (and the stance knee releases for push-off); "
+                        "auto (default) solves each candidate and keeps the cheapest gait that re-simulates")
     p.add_argument("--out", type=Path, default=Path("gait_out"), help="output directory (default gait_out)")
     p.add_argument("--no-plot", action="store_true", help="skip gait.png")
     return p
@@ -97,7 +100,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(str(exc))
     print(f"searching a {request.model} gait on slope {request.slope_deg:g} deg ...", file=sys.stderr)
     start = time.perf_counter()
-    gait = find_gait(request)
+    gaits = []
+    for candidate in candidate_requests(request):
+        if request.model == "kneed":
+            print(f"  knee sequence {candidate.knee_sequence} ...", file=sys.stderr)
+        gaits.append(find_gait(candidate))
+        if request.model == "kneed":
+            print(f"  knee sequence {candidate.knee_sequence}: {gaits[-1].status}, cost {gaits[-1].solution.cost:.6g}",
+                  file=sys.stderr)
+    gait = best_gait(gaits)
     from problems.gait_io import write_gait
     from problems.gait_plots import plot_gait
 
@@ -106,6 +117,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.no_plot:
         plot_gait(args.out / "gait.png", gait, model)
     print(summary(gait))
+    if request.model == "kneed":
+        print(f"knee sequence {gait.request.knee_sequence}"
+              + (f" (of {', '.join(g.request.knee_sequence + ': ' + g.status for g in gaits)})" if len(gaits) > 1 else ""))
     print(f"wrote {args.out / 'gait.h5'}" + ("" if args.no_plot else f" and {args.out / 'gait.png'}")
           + f" ({time.perf_counter() - start:.1f} s in all)")
     return 0 if gait.status == "solved" else FAILED

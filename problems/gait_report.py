@@ -148,18 +148,16 @@ def fig42(out: Path, table, solved, summary: dict, config) -> None:
     """Re-solve the uphill, level and downhill gaits at 5 km/h, 0.7 m and draw them."""
     from problems.gait_io import write_gait
     from problems.gait_plots import draw_gait_strip, plot_gait
-    from problems.gait_search import GaitRequest, find_gait
+    from problems.gait_table import search_point
 
     slopes = np.unique(table["slope_deg"])
     picks = [slopes.max(), 0.0 if 0.0 in slopes else slopes[len(slopes) // 2], slopes.min()]
     fig, axes = plt.subplots(3, 1, figsize=(11, 9))
     findings = {}
     for ax, slope in zip(axes, picks):
-        request = GaitRequest(model="kneed", slope_deg=float(slope), speed_kmh=FIG42["speed_kmh"],
-                              step_length=FIG42["step_length_m"], method=config.method, nodes=config.nodes,
-                              knee_sequence=config.knee_sequence)
-        warm = _table_payload(out, table, slope)
-        gait = find_gait(request, warm=warm)
+        point = {"speed_kmh": FIG42["speed_kmh"], "step_length_m": FIG42["step_length_m"], "slope_deg": float(slope)}
+        gait, _ = search_point(config, point, _table_payload(out, table, slope))
+        request = gait.request
         model = request.build_model()
         stem = f"gait_slope_{slope:+.1f}"
         write_gait(out / f"{stem}.h5", gait, model)
@@ -182,17 +180,17 @@ def fig42(out: Path, table, solved, summary: dict, config) -> None:
 def _table_payload(out: Path, table, slope) -> np.ndarray | None:
     """The stored iterate of the table point at (5 km/h, 0.7 m, slope), if it was solved."""
     from ocp.sweep import Grid, SweepStore
-    from problems.gait_table import FIELDS, control_fields
+    from problems.gait_table import table_fields
 
     speeds, lengths, slopes = (tuple(np.unique(table[k])) for k in ("speed_kmh", "step_length_m", "slope_deg"))
     grid = Grid((("speed_kmh", speeds), ("step_length_m", lengths), ("slope_deg", slopes)))
-    store = SweepStore(out / "table.csv", grid, FIELDS + control_fields("kneed"))
+    store = SweepStore(out / "table.csv", grid, table_fields("kneed"))
     point = {"speed_kmh": FIG42["speed_kmh"], "step_length_m": FIG42["step_length_m"], "slope_deg": slope}
     try:
         payload = store.payload(grid.index(point))
     except ValueError:
         return None
-    return None if payload is None else payload[3:]
+    return payload
 
 
 def _save(fig, path: Path) -> None:

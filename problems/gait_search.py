@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 from scipy.optimize import brentq
@@ -34,6 +34,7 @@ from ocp.transcription import method_from_name
 RESIM_TOL = 1e-4
 TARGET_RTOL = 1e-3
 TRANSCRIPTION_TOL = 1e-2
+RESIM_STEPS_PER_PERIOD = 200
 SLOPE_STEP_DEG = 1.1
 KMH = 1 / 3.6
 MODELS = ("anthropomorphic", "kneed")
@@ -59,6 +60,10 @@ KNEE_SEQUENCES: dict[str, tuple[tuple[tuple[bool, bool], float], ...]] = {
     "strike": (((True, False), 0.7), ((True, True), 0.3)),
     "free": (((False, False), 1.0),),
 }
+# "auto" searches these sequences and keeps the cheapest gait that re-simulates: "free"
+# (no limit is ever reached; fast, and the one that solves uphill) first
+AUTO = "auto"
+AUTO_CANDIDATES = ("free", "strike-release")
 COARSE_INTERVALS = 40
 
 
@@ -76,7 +81,7 @@ class GaitRequest:
     params: Mapping[str, float] = field(default_factory=dict)
     method: str = "hermite-simpson"
     nodes: int = 0
-    knee_sequence: str = "strike-release"
+    knee_sequence: str = AUTO
     guess_speed_kmh: float = 5.0
     guess_step_length: float = 0.7
     max_period: float = 3.0
@@ -95,8 +100,8 @@ class GaitRequest:
             raise ValueError("guess speed and step length must be positive and max period > 0.2 s")
         if self.nodes and self.nodes < 2:
             raise ValueError(f"nodes must be >= 2, got {self.nodes}")
-        if self.knee_sequence not in KNEE_SEQUENCES:
-            raise ValueError(f"unknown knee sequence {self.knee_sequence!r}; choose from {sorted(KNEE_SEQUENCES)}")
+        if self.knee_sequence not in KNEE_SEQUENCES and self.knee_sequence != AUTO:
+            raise ValueError(f"unknown knee sequence {self.knee_sequence!r}; choose from {sorted(KNEE_SEQUENCES)} or {AUTO!r}")
         for name, value in self.fixed_controls.items():
             if not math.isfinite(value):
                 raise ValueError(f"control {name} must be finite, got {value}")
@@ -258,6 +263,8 @@ def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request
     heuristic guess refined to the requested intervals, on level ground first for a sloped
     Kneed Walker, then continued to the slope.
     """
+    if len(candidate_requests(request)) > 1:
+        return best_gait([find_gait(r, options=options, cold_fallback=cold_fallback) for r in candidate_requests(request)])
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
     solution = None
@@ -268,6 +275,22 @@ def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request
     if solution is None or (not solution.success and cold_fallback):
         solution = _cold_solve(request, model, problem, options)
     return judge(request, model, problem, solution)
+
+
+def candidate_requests(request: GaitRequest) -> tuple[GaitRequest, ...]:
+    """The concrete searches behind ``request``: one per knee sequence for a Kneed Walker
+    with ``knee_sequence='auto'``, else ``request`` itself."""
+    if request.model != "kneed" or request.knee_sequence != AUTO:
+        return (request,)
+    return tuple(dataclasses.replace(request, knee_sequence=s) for s in AUTO_CANDIDATES)
+
+
+def best_gait(gaits: Sequence[Gait]) -> Gait:
+    """The cheapest solved gait; if none solved, the one closest to re-simulating."""
+    solved = [g for g in gaits if g.status == "solved"]
+    if solved:
+        return min(solved, key=lambda g: g.solution.cost)
+    return min(gaits, key=lambda g: g.resim_error if math.isfinite(g.resim_error) else math.inf)
 
 
 def _warm_solve(request, model, problem, warm, options) -> Solution:
@@ -338,7 +361,9 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
     resim_error = transcription_error = resim_speed = resim_length = nan
     floquet = np.zeros(0, dtype=complex)
     reasons = [] if solution.success else [f"NLP not solved ({solution.status})"]
-    horizon = dict(t_max=3 * period + 1.0)
+    # a capped step keeps the integrator from stepping over a brief grazing touch of a
+    # knee limit, which the event functions would otherwise never see change sign
+    horizon = dict(t_max=3 * period + 1.0, max_step=period / RESIM_STEPS_PER_PERIOD)
     try:
         transcription_error = float(np.max(np.abs(stride(model, x_ocp, p, **horizon).x_plus - x_ocp)))
         x0, resim, jacobian, _ = polish_fixed_point(model, x_ocp, p, held_limit_rows(model, x_ocp), **horizon)

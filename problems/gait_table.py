@@ -12,6 +12,7 @@ fits (problems.gait_report).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import sys
@@ -25,7 +26,8 @@ from ocp.sweep import Grid, SweepStore, run_sweep
 from ocp.transcription import METHODS
 from ocp.solve import SolverOptions
 from problems.cli import Parser, fail
-from problems.gait_search import KNEE_SEQUENCES, MODELS, Gait, GaitRequest, find_gait
+from problems.gait_search import (AUTO, KNEE_SEQUENCES, MODELS, Gait, GaitRequest, best_gait, candidate_requests,
+                                  find_gait)
 
 DEFAULT_AXES = {
     "anthropomorphic": {"speed_kmh": (2.0, 7.0, 11), "step_length_m": (0.5, 1.2, 15), "slope_deg": (0.0, 0.0, 1)},
@@ -36,6 +38,7 @@ FIELDS = ("status", "reason", "cost", "iterations", "solve_s", "resim_error", "t
           "max_floquet", "stable",
           "period_s", "speed_resim_kmh", "step_resim_m", "pre_impact_dphi_stance", "pre_impact_dphi_swing",
           "knee_at_contact_deg", "torso_lean_deg")
+KNEE_FIELDS = ("knee_sequence", "candidates")
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,11 @@ def point_request(config: TableConfig, point: dict) -> GaitRequest:
     return GaitRequest(model=config.model, slope_deg=point["slope_deg"], speed_kmh=point["speed_kmh"],
                        step_length=point["step_length_m"], method=config.method, nodes=config.nodes,
                        knee_sequence=config.knee_sequence)
+
+
+def table_fields(model_name: str) -> tuple[str, ...]:
+    """The CSV columns of a table for ``model_name``."""
+    return FIELDS + (KNEE_FIELDS if model_name == "kneed" else ()) + control_fields(model_name)
 
 
 def gait_row(gait: Gait, model) -> dict:
@@ -80,18 +88,57 @@ def gait_row(gait: Gait, model) -> dict:
 AXES = ("speed_kmh", "step_length_m", "slope_deg")
 
 
-def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None):
-    """Top-level worker: solve one grid point. The payload is the point's axis values
-    followed by the NLP iterate, so a neighbour can continue from exactly there."""
+def pack_payload(point: dict, gaits: Sequence[Gait]) -> np.ndarray:
+    """The point's axis values, then per candidate search its NLP iterate (NaN where the
+    NLP did not converge) prefixed by its length: a neighbour continues each knee
+    sequence from exactly its own iterate."""
+    blocks = [np.array([point[a] for a in AXES] + [len(gaits)], dtype=float)]
+    for gait in gaits:
+        w = gait.solution.w if gait.solution.success else np.full(gait.solution.w.shape, np.nan)
+        blocks.append(np.concatenate([[w.size], w]))
+    return np.concatenate(blocks)
+
+
+def unpack_payload(payload: np.ndarray) -> tuple[dict, list[np.ndarray | None]]:
+    """Inverse of ``pack_payload``: (axis values, iterate per candidate or None)."""
+    point = dict(zip(AXES, payload[:3]))
+    iterates, at = [], 4
+    for _ in range(int(payload[3])):
+        size = int(payload[at])
+        w = payload[at + 1:at + 1 + size]
+        iterates.append(w if np.all(np.isfinite(w)) else None)
+        at += 1 + size
+    return point, iterates
+
+
+def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> tuple[Gait, list[Gait]]:
+    """Every candidate knee sequence of the configuration at ``point`` (one unless
+    'auto'), each warm-started from the iterate of the same sequence in the neighbour's
+    payload ``warm``, else cold; returns (best gait, all candidates)."""
     request = point_request(config, point)
-    warm_request = point_request(config, dict(zip(AXES, warm[:3]))) if warm is not None else None
-    # a failed warm start is recorded as failed rather than retried cold: that keeps a
-    # table's run time bounded (the single-gait CLI does retry cold)
-    options = SolverOptions(max_iter=config.max_iter if warm is not None else 1000)
-    gait = find_gait(request, warm=None if warm is None else warm[3:], warm_request=warm_request,
-                     options=options, cold_fallback=warm is None)
-    row = gait_row(gait, request.build_model())
-    payload = np.concatenate([[point[a] for a in AXES], gait.solution.w]) if gait.status == "solved" else None
+    warm_point, iterates = unpack_payload(warm) if warm is not None else (None, [])
+    gaits = []
+    for k, candidate in enumerate(candidate_requests(request)):
+        w = iterates[k] if k < len(iterates) else None
+        warm_request = None if w is None else dataclasses.replace(
+            point_request(config, warm_point), knee_sequence=candidate.knee_sequence)
+        # a failed warm start is recorded as failed rather than retried cold: that keeps a
+        # table's run time bounded (the single-gait CLI does retry cold)
+        options = SolverOptions(max_iter=config.max_iter if w is not None else 1000)
+        gaits.append(find_gait(candidate, warm=w, warm_request=warm_request, options=options,
+                               cold_fallback=w is None))
+    return best_gait(gaits), gaits
+
+
+def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None):
+    """Top-level worker: solve one grid point (``search_point``); the row reports the
+    best gait and lists every candidate as sequence:status:cost."""
+    gait, gaits = search_point(config, point, warm)
+    row = gait_row(gait, point_request(config, point).build_model())
+    if config.model == "kneed":
+        row["knee_sequence"] = gait.request.knee_sequence
+        row["candidates"] = " ".join(f"{g.request.knee_sequence}:{g.status}:{g.solution.cost:.6g}" for g in gaits)
+    payload = pack_payload(point, gaits) if gait.status == "solved" else None
     return row, payload
 
 
@@ -127,7 +174,9 @@ def parser() -> Parser:
     p.add_argument("--slopes", help="degrees as START:STOP:COUNT (AW default 0:0:1)")
     p.add_argument("--method", choices=sorted(METHODS), default="hermite-simpson")
     p.add_argument("--nodes", type=int, default=0, help="collocation intervals (default: 80 AW, 90 KW)")
-    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES), default="strike-release")
+    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO], default=AUTO,
+                   help="KW knee-limit modes over a step; auto (default) solves each of the candidate "
+                        "sequences and keeps the cheapest gait that re-simulates")
     p.add_argument("--max-iter", type=int, default=300,
                    help="IPOPT iterations per warm-started point (bounds the time a hopeless point takes)")
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
@@ -166,7 +215,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(f"--max-iter must be >= 1, got {args.max_iter}")
     config = TableConfig(args.model, args.method, args.nodes, args.knee_sequence, args.max_iter)
     try:
-        store = SweepStore(out / "table.csv", grid, FIELDS + control_fields(args.model))
+        store = SweepStore(out / "table.csv", grid, table_fields(args.model))
     except ValueError as exc:
         fail(f"{out / 'table.csv'}: {exc} (use another --out, or delete the file to start over)")
     if args.report_only:

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from ocp.transcription import METHODS, HermiteSimpson, Trapezoidal
-from problems.gait_search import RESIM_TOL, GaitRequest, find_gait
+from problems.gait_search import AUTO_CANDIDATES, RESIM_TOL, GaitRequest, best_gait, candidate_requests, find_gait
 
 AW = dict(model="anthropomorphic", speed_kmh=4.0, step_length=0.6)
 
@@ -66,7 +68,8 @@ def test_kneed_gait_respects_the_knee_limits_and_resimulates():
     """The efficient KW gait (level, 5 km/h, 0.7 m): knee strike and release happen in the
     re-simulation where the transcription put its phase boundaries, the limits only push,
     and the step returns to its start within 1e-4."""
-    gait = find_gait(GaitRequest(model="kneed", slope_deg=0.0, speed_kmh=5.0, step_length=0.7))
+    gait = find_gait(GaitRequest(model="kneed", slope_deg=0.0, speed_kmh=5.0, step_length=0.7,
+                                 knee_sequence="strike-release"))
     assert gait.status == "solved", gait.reason
     W = [np.asarray(gait.solution.values[f"W{i}"]) for i in range(len(gait.problem.phases))]
     assert min(w.min() for w in W) >= -1e-9
@@ -86,3 +89,29 @@ def test_interpolation_is_exact_for_the_method_polynomials():
     assert np.allclose(Trapezoidal().interpolate(t, X, F, fine).ravel(), fine**2)
     X, F = (t**3)[:, None], (3 * t**2)[:, None]
     assert np.allclose(HermiteSimpson().interpolate(t, X, F, fine).ravel(), fine**3)
+
+
+def test_uphill_kneed_gait_with_free_knees_contacts_on_a_bent_knee():
+    """4.3 deg uphill, 5 km/h, 0.7 m with the knee limits never reached: the gait
+    re-simulates (events: heel strike only), the knees stay off their limits, and the
+    swing knee is bent at contact, as the thesis reports for uphill gaits."""
+    gait = find_gait(GaitRequest(model="kneed", slope_deg=4.3, speed_kmh=5.0, step_length=0.7, knee_sequence="free"))
+    assert gait.status == "solved", gait.reason
+    assert gait.resim_error <= 1e-4
+    assert [e.kind for e in gait.resim.trajectory.events] == ["heel_strike"]
+    stance_knee = gait.states[:, 1] - gait.states[:, 2]
+    swing_knee = gait.states[:, 3] - gait.states[:, 4]
+    assert min(stance_knee.min(), swing_knee.min()) > 0.0
+    assert np.degrees(swing_knee[-1]) > 5.0
+
+
+def test_auto_keeps_the_cheapest_gait_that_resimulates():
+    def fake(status, cost, resim):
+        return SimpleNamespace(status=status, solution=SimpleNamespace(cost=cost), resim_error=resim)
+
+    cheap_failed, solved, cheaper_solved = fake("failed", 0.01, 2e-3), fake("solved", 0.3, 1e-9), fake("solved", 0.2, 1e-6)
+    assert best_gait([cheap_failed, solved, cheaper_solved]) is cheaper_solved
+    assert best_gait([fake("failed", 0.1, float("nan")), cheap_failed]) is cheap_failed
+    requests = candidate_requests(GaitRequest(model="kneed", knee_sequence="auto"))
+    assert [r.knee_sequence for r in requests] == list(AUTO_CANDIDATES)
+    assert candidate_requests(GaitRequest(model="anthropomorphic")) == (GaitRequest(model="anthropomorphic"),)
