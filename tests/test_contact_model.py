@@ -10,8 +10,6 @@ from hypothesis import strategies as st
 from dynamics import contact
 from dynamics.contact import THESIS, ContactLaw
 
-settings.register_profile("contact", max_examples=30, deadline=None)
-settings.load_profile("contact")
 
 UP = np.array([0.0, 0.0, 1.0])
 
@@ -182,6 +180,7 @@ def test_jacobian_matches_finite_differences():
         assert np.all(np.isfinite(H)) and np.allclose(H, H.T)
 
 
+@settings(max_examples=30, deadline=None)
 @given(st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3), st.integers(0, 10_000))
 def test_invariant_under_rotating_the_whole_scene(axis_angle, seed):
     rng = np.random.default_rng(seed)

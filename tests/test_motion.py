@@ -2,7 +2,6 @@
 errors, defaults, and write/read round trips. Bad files are small HDF5 files written with
 h5py directly (not with write_motion) into tmp_path."""
 
-import math
 from pathlib import Path
 
 import h5py
