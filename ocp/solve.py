@@ -117,7 +117,7 @@ class Solver:
         violation = float(np.max(np.concatenate([[0.0], nlp.lbg - g, g - nlp.ubg,
                                                   lbx - w, w - ubx])))
         values = dict(nlp.layout.unpack(w))
-        for name, value in zip(self._output_names, self._outputs(w, p)):
+        for name, value in zip(self._output_names, self._outputs.call([w, p])):
             values[name] = np.asarray(value)
         return Solution(
             success=bool(stats["success"]),
