@@ -43,7 +43,7 @@ import numpy as np
 
 from dynamics import quaternion as qn
 
-Sequence = Union[np.ndarray, ca.SX, ca.MX, ca.DM]
+Frames = Union[np.ndarray, ca.SX, ca.MX, ca.DM]
 _CASADI = (ca.SX, ca.MX, ca.DM)
 
 
@@ -132,7 +132,7 @@ def velocity_function(layout: PoseLayout, normalize: bool = True) -> ca.Function
     return ca.Function("forward_velocity", [q0, q1, dt], [v], ["q", "q_next", "dt"], ["v"])
 
 
-def _frames(qs: Sequence, n: int, what: str):
+def _frames(qs: Frames, n: int, what: str):
     if isinstance(qs, _CASADI):
         if qs.shape[0] != n or qs.shape[1] < 2:
             raise ValueError(f"expected {what} of shape ({n}, T >= 2) (frames as columns), got {qs.shape}")
@@ -143,7 +143,7 @@ def _frames(qs: Sequence, n: int, what: str):
     return arr
 
 
-def velocities(qs: Sequence, dt: float, layout: PoseLayout, normalize: bool = True) -> Sequence:
+def velocities(qs: Frames, dt: float, layout: PoseLayout, normalize: bool = True) -> Frames:
     """``v[t]`` from frames t and t+1, t = 0 .. T-2 (module docstring for shapes)."""
     dt = _check_dt(dt)
     qs = _frames(qs, layout.n_q, "poses")
@@ -153,7 +153,7 @@ def velocities(qs: Sequence, dt: float, layout: PoseLayout, normalize: bool = Tr
     return _velocity(layout, qs[:-1], qs[1:], dt, normalize, numpy=True)
 
 
-def accelerations(vs: Sequence, dt: float) -> Sequence:
+def accelerations(vs: Frames, dt: float) -> Frames:
     """``vdot[t] = (v[t+1] - v[t]) / dt``, t = 0 .. len(v) - 2 (rows for numpy, columns for casadi)."""
     dt = _check_dt(dt)
     if isinstance(vs, _CASADI):
@@ -167,15 +167,15 @@ def accelerations(vs: Sequence, dt: float) -> Sequence:
 
 
 def forward_differences(
-    qs: Sequence, dt: float, layout: PoseLayout, normalize: bool = True
-) -> tuple[Sequence, Sequence]:
+    qs: Frames, dt: float, layout: PoseLayout, normalize: bool = True
+) -> tuple[Frames, Frames]:
     """``(v, vdot)`` of a pose sequence: ``v`` has T-1 frames, ``vdot`` T-2; index t of
     both belongs to frame t (module docstring). Needs T >= 3."""
     v = velocities(qs, dt, layout, normalize)
     return v, accelerations(v, dt)
 
 
-def euler_step(q: Sequence, v: Sequence, dt: float, layout: PoseLayout) -> Sequence:
+def euler_step(q: Frames, v: Frames, dt: float, layout: PoseLayout) -> Frames:
     """The explicit Euler step the differences invert: plain ``q + dt v``; quaternion
     ``normalise(q + dt/2 q o (0, w))``. numpy ``(..., n_q)``/``(..., n_v)`` or casadi columns."""
     dt = _check_dt(dt)

@@ -119,7 +119,7 @@ def test_inverse_dynamics_matches_mujoco(which, body, female, mj_male, mj_female
     assert (mj.model.nq, mj.model.nv, mj.model.nbody) == (35, 29, 13)
     rng = np.random.default_rng(7 if which == "male" else 8)
     worst = 0.0
-    for _ in range(12):
+    for _ in range(20):
         q, v, vdot = random_state(b, rng, speed=2.0)
         gravity = rng.standard_normal(3) + np.array([0.0, 0.0, -9.81])
         fc = random_contact_forces(b, rng)
@@ -217,6 +217,10 @@ def test_qdot_v_round_trip(body):
     for o in b.quaternion_offsets:  # tangent to the unit sphere (2.56)
         assert abs(q[o : o + 4] @ qdot[o : o + 4]) < 1e-14
     np.testing.assert_allclose(as_np(b.v_from_qdot(q, qdot)).ravel(), v, atol=1e-14)
+    scaled = q.copy()
+    scaled[3:7] *= 2.5  # exact inverses for non-unit quaternions too
+    back = as_np(b.v_from_qdot(scaled, b.qdot_from_v(scaled, v))).ravel()
+    np.testing.assert_allclose(back, v, atol=1e-14)
     # landmarks move with qdot: central difference along q + h qdot
     h = 1e-6
     fd = (as_np(b.landmarks(q + h * qdot)) - as_np(b.landmarks(q - h * qdot))) / (2 * h)

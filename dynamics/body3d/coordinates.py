@@ -130,8 +130,8 @@ class Coordinates:
         return arr
 
     def qdot_from_v(self, q, v):
-        """``qdot`` (35) from ``v`` (29) at ``q``: identity on positions and hinge angles,
-        ``1/2 q o (0, w)`` per quaternion (casadi column vectors)."""
+        """``qdot`` (35) from ``v`` (29) at ``q`` (as given, not renormalised): identity on
+        positions and hinge angles, ``1/2 q o (0, w)`` per quaternion (casadi columns)."""
         parts = [v[0:3], qn.qdot_from_body_angular_velocity(q[3:7], v[3:6])]
         for j in self.ball_joints:
             parts.append(qn.qdot_from_body_angular_velocity(q[self.q_index(j)], v[self.v_index(j)]))
@@ -140,13 +140,16 @@ class Coordinates:
         return ca.vertcat(*parts)
 
     def v_from_qdot(self, q, qdot):
-        """``v`` (29) from ``qdot`` (35) at ``q`` (unit quaternions): ``w`` = vector part of
-        ``2 q* o qdot`` per quaternion (2.58); the inverse of :meth:`qdot_from_v` on the
-        tangent space."""
-        parts = [qdot[0:3], qn.body_angular_velocity(q[3:7], qdot[3:7])]
+        """``v`` (29) from ``qdot`` (35) at ``q``: ``w`` = vector part of ``2 q* o qdot``
+        per quaternion (2.58), divided by ``||q||^2`` so that it inverts :meth:`qdot_from_v`
+        exactly for any non-zero ``q`` (the component of ``qdot`` along ``q`` is dropped)."""
+
+        def omega(idx):
+            return qn.body_angular_velocity(q[idx], qdot[idx]) / qn.squared_norm(q[idx])
+
+        parts = [qdot[0:3], omega(slice(3, 7))]
         for j in self.ball_joints:
-            idx = self.q_index(j)
-            parts.append(qn.body_angular_velocity(q[idx], qdot[idx]))
+            parts.append(omega(self.q_index(j)))
         n = len(self.hinges)
         parts.append(qdot[self.n_q - n :])
         return ca.vertcat(*parts)

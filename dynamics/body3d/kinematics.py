@@ -10,13 +10,14 @@ local coordinates ``delta`` (one per velocity DOF, same order as ``v``):
 * hinge angle ``theta + delta_theta``,
 
 where ``e(a) = (1 - |a|^2/8, a/2)`` is the exponential map ``(cos(|a|/2), sin(|a|/2) a/|a|)``
-to second order (it is smooth at ``a = 0``, where the true map's formula is not). Along a
-motion through ``delta = 0`` at time t with ``d delta/dt = v`` the body moves with velocity
-``v`` and, since the first-order correction of the exponential map, ``-1/2 a x adot``,
-vanishes for ``a = 0``, ``d^2 delta/dt^2 = dv/dt``: the first and second derivatives of any
-kinematic quantity with respect to ``delta`` at ``delta = 0`` are exactly those the TMT
-method needs with ``v`` as generalized velocities (thesis §2.3: angular velocities, not
-quaternion rates, are the velocity DOFs).
+to second order (it is smooth at ``a = 0``, where the true map's formula is not). Along
+``q o e(a(t))`` the body-frame angular velocity is ``w = adot - 1/2 a x adot + O(|a|^2)``
+(thesis (2.58)), so on a motion passing ``delta = 0`` at time t with ``d delta/dt = v``:
+``w = v`` and ``dw/dt = d^2 delta/dt^2`` (the term ``-1/2 adot x adot`` vanishes). The
+first and second derivatives of any kinematic quantity with respect to ``delta`` at
+``delta = 0`` are therefore exactly what the TMT method needs with ``v`` as generalized
+velocities (thesis §2.3: angular velocities, not quaternion rates, are the velocity DOFs,
+and the unit-norm constraints never enter).
 """
 
 from __future__ import annotations

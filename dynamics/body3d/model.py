@@ -6,7 +6,8 @@ landmarks and contact points, and :mod:`dynamics.body3d.coordinates` for ``q``, 
 the joint-torque vector. Every Function is built once in SX (so it is cheap to map over
 frames and can be called with SX, MX, DM or numpy arguments) and renormalises the
 quaternions of its ``q`` input before use (thesis ch. 6: "quaternions renormalised before
-use"); the result therefore does not depend on the quaternions' norms.
+use"); the result therefore does not depend on the quaternions' norms. The exceptions are
+``qdot_from_v`` and ``v_from_qdot``, which relate rates of ``q`` exactly as given.
 
 Dynamics (thesis (5.1)-(5.3), (5.8), (5.9)): by the TMT method
 (:mod:`dynamics.body3d.equations`) with angular velocities as velocity DOFs,
@@ -59,7 +60,7 @@ class Body3D:
         segment_frames(q) -> (positions, rotations)       CMs 3 x 12; [R_1 ... R_12] 3 x 36
                                                           (segment-to-world rotations)
         segment_velocities(q, v) -> (cm_velocities, angular_velocities)  3 x 12 each, world
-        qdot_from_v(q, v) -> qdot, v_from_qdot(q, qdot) -> v
+        qdot_from_v(q, v) -> qdot, v_from_qdot(q, qdot) -> v   (q as given; exact inverses)
         inverse_dynamics(q, v, vdot, f_contact, gravity) -> (tau, root_force, root_torque)
             f_contact: 3 x Nc world forces (N) at the contact points; gravity: 3 (m/s^2).
             tau: 23 (module docstring); root_force (N, world) and root_torque (N m,
@@ -157,7 +158,7 @@ class Body3D:
             "segment_velocities", [q, v], [cm_vel, omegas], ["q", "v"], ["cm_velocities", "angular_velocities"]
         )
         self.qdot_from_v = F("qdot_from_v", [q, v], [c.qdot_from_v(q, v)], ["q", "v"], ["qdot"])
-        self.v_from_qdot = F("v_from_qdot", [q, qdot], [c.v_from_qdot(qu, qdot)], ["q", "qdot"], ["v"])
+        self.v_from_qdot = F("v_from_qdot", [q, qdot], [c.v_from_qdot(q, qdot)], ["q", "qdot"], ["v"])
 
         linear, angular, energy = 0, 0, 0
         for i, seg in enumerate(sk.segments):
