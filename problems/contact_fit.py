@@ -45,7 +45,8 @@ class ContactData:
     ``root0`` (T, 6): root force (N) and torque (N m, world frame) with no contact;
     ``maps`` (T, 6, 3 Nc): derivative of the root wrench by the stacked contact forces
     (point-major: x, y, z of point 0, then point 1, ...); ``points``/``velocities``
-    (T, Nc, 3): contact points in the world (m, m/s); ``mass`` kg; ``up`` the nominal up.
+    (T, Nc, 3): contact points in the world (m, m/s); ``mass`` kg; ``up`` the nominal up;
+    ``point_index`` (Nc,): which of the body's contact points these are.
     """
 
     t: np.ndarray
@@ -55,6 +56,7 @@ class ContactData:
     velocities: np.ndarray
     mass: float
     up: np.ndarray
+    point_index: np.ndarray
 
     @property
     def n_frames(self) -> int:
@@ -140,11 +142,19 @@ def theta_bounds(data: ContactData) -> tuple[np.ndarray, np.ndarray]:
     return lower, upper
 
 
-def initial_theta(data: ContactData) -> np.ndarray:
-    """Level plane through the 2nd percentile of the contact points' heights, mid-range
-    stiffness and damping."""
+def initial_theta(data: ContactData, objective: ca.Function | None = None) -> np.ndarray:
+    """Level plane, mid-range stiffness and damping, and the offset that minimises the
+    objective on a 5 mm grid from 10 cm below the lowest contact point to the 10th
+    percentile of their heights. Both solvers start here: the objective is flat where no
+    point touches the ground and steep where many sink in, so a poor offset can strand a
+    bound-constrained quasi-Newton method on the flat side."""
     heights = data.points @ (data.up / np.linalg.norm(data.up))
-    return np.array([0.0, 0.0, float(np.nanpercentile(heights, 2.0)), 10.0, 2.0, 2.0])
+    low, high = float(np.nanmin(heights)) - 0.1, float(np.nanpercentile(heights, 10.0))
+    offsets = np.arange(low, high + 0.005, 0.005)
+    thetas = np.array([[0.0, 0.0, o, 10.0, 2.0, 2.0] for o in offsets])
+    objective = objective or objective_function(data)
+    values = np.asarray(objective.map(len(offsets))(thetas.T)).ravel()
+    return thetas[int(np.argmin(values))]
 
 
 def _wrench_scale() -> np.ndarray:
@@ -191,8 +201,8 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
     if solver not in SOLVERS:
         raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
     lower, upper = theta_bounds(data)
-    x0 = np.clip(initial_theta(data) if guess is None else np.asarray(guess, float), lower, upper)
     objective = objective_function(data, law)
+    x0 = np.clip(initial_theta(data, objective) if guess is None else np.asarray(guess, float), lower, upper)
     start = time.perf_counter()
     if solver == "ipopt":
         layout = Layout()
@@ -203,15 +213,18 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
         theta, value = np.asarray(solution.w), solution.cost
         success, status, iterations = solution.success, solution.status, solution.iterations
     else:
+        # on [0, 1] boxes: raw theta mixes radians, metres and 1/s^2, and unscaled the first
+        # projected-gradient step lands on a corner of the box with no contact at all
+        span = upper - lower
         gradient = objective.factory("gradient", ["theta"], ["objective", "grad:objective:theta"])
 
-        def fun(x):
-            f, g = gradient(x)
-            return float(f), np.asarray(g).ravel()
+        def fun(z):
+            f, g = gradient(lower + span * z)
+            return float(f), np.asarray(g).ravel() * span
 
-        result = minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=list(zip(lower, upper)),
+        result = minimize(fun, (x0 - lower) / span, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(x0),
                           options=dict(maxiter=max_iter * 20, ftol=1e-15, gtol=tol, maxcor=20))
-        theta, value = result.x, float(result.fun)
+        theta, value = lower + span * result.x, float(result.fun)
         success, status, iterations = bool(result.success), str(result.message), int(result.nit)
     wall = time.perf_counter() - start
     return Estimate(environment_from_theta(theta, data.up), np.asarray(theta, float), value, solver,
