@@ -1,0 +1,159 @@
+"""Ground plane, contact forces, joint torques and root forces from motion alone.
+
+``python -m problems.contact in.h5 --out out.h5 [--plots DIR]``: reads a motion file
+(FORMATS.md), fits the 12-part body to it (``problems.kinematic_fit``), and estimates the
+ground plane and the contact law (kN, dN, dT) by minimising the summed squared root
+wrench, thesis (5.10), with IPOPT and exact derivatives (``--solver lbfgsb``: the
+thesis's L-BFGS-B on the same objective). Writes the per-foot ground reaction forces and
+centres of pressure, the forces at every contact point, the joint torques and the root
+force with and without the contact model.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import h5py
+import numpy as np
+
+from dynamics.contact import ContactLaw
+from problems.atomic import atomic_path
+from problems.cli import FAILED, Parser, fail
+from problems.contact_fit import SOLVERS, Estimate, estimate, explained_fraction
+from problems.contact_pipeline import ALIGNMENTS, Forces, Kinematics, contact_data, forces, kinematics
+from problems.motion import Motion, MotionError, read_motion
+
+FORMAT = "contact"
+VERSION = 1
+
+
+@dataclass(frozen=True)
+class ContactResult:
+    """One estimation: the fitted motion, the estimate and the forces it implies."""
+
+    motion: Motion
+    fit: object  # problems.kinematic_fit.PoseFit
+    kinematics: Kinematics
+    estimate: Estimate
+    forces: Forces
+    explained_fraction: float
+
+    @property
+    def status(self) -> str:
+        return "solved" if self.estimate.success else "failed"
+
+
+def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progress: bool = True,
+        law: ContactLaw = ContactLaw()) -> ContactResult:
+    """Fit, estimate and evaluate; ``progress`` prints the stages to stderr."""
+    from problems.kinematic_fit import fit_motion
+
+    def say(text: str) -> None:
+        if progress:
+            print(text, file=sys.stderr, flush=True)
+
+    start = time.perf_counter()
+    say(f"fitting the body to {motion.positions.shape[0]} frames x {len(motion.names)} joints ...")
+    fit = fit_motion(motion, progress=progress)
+    say(f"  fit RMS {1000 * fit.rms:.1f} mm ({time.perf_counter() - start:.1f} s)")
+    kin = kinematics(fit.body, fit.q, motion.fps, alignment)
+    data = contact_data(fit.body, kin, motion.up)
+    say(f"estimating plane and contact law over {data.n_frames} frames, {data.n_points} contact points "
+        f"near the ground ({solver}) ...")
+    est = estimate(data, solver, law=law)
+    say(f"  {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s")
+    result_forces = forces(fit.body, kin, data, est.environment, law)
+    return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(data, est.theta))
+
+
+def write_result(path: Path, result: ContactResult, source: str) -> None:
+    """``out.h5`` (layout in the README), written atomically."""
+    est, f, body = result.estimate, result.forces, result.fit.body
+    env = est.environment
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as h5:
+        h5.attrs.update(format=FORMAT, version=VERSION, status=result.status, source=source,
+                        explained_fraction=result.explained_fraction, solver=est.solver,
+                        solver_status=est.status, iterations=est.iterations, wall_time_s=est.wall_time,
+                        objective=est.objective, fit_rms_m=result.fit.rms, mass_kg=body.total_mass,
+                        fps=result.motion.fps)
+        h5.create_group("ground").attrs.update(normal=env.normal, offset=env.offset)
+        h5.create_group("contact").attrs.update(kN=env.kN, dN=env.dN, dT=env.dT)
+        h5["t"] = result.kinematics.t
+        h5["frames"] = result.kinematics.frames
+        for side in ("left", "right"):
+            h5[f"grf/{side}/force"] = f.foot_force[side]
+            h5[f"grf/{side}/cop"] = f.foot_cop[side]
+        h5["root_force"] = f.root_force
+        h5["root_torque"] = f.root_torque
+        h5["root_force_no_contact"] = f.root_force_no_contact
+        h5["root_torque_no_contact"] = f.root_torque_no_contact
+        h5["joint_torques"] = f.joint_torques
+        h5["joint_names"] = np.array(body.joint_torque_names, dtype=h5py.string_dtype())
+        h5["contact_forces"] = f.contact
+        h5["contact_point_names"] = np.array(body.contact_point_names, dtype=h5py.string_dtype())
+        h5["q"] = result.kinematics.q
+        h5["q_names"] = np.array(body.q_names, dtype=h5py.string_dtype())
+        fit = h5.create_group("fit")
+        fit.attrs.update({name: value for name, value in result.fit.joint_rms.items()})
+
+
+def summary(result: ContactResult) -> str:
+    est, f = result.estimate, result.forces
+    env = est.environment
+    weight = result.fit.body.total_mass * 9.81
+    vertical = sum(f.foot_force[s] for s in ("left", "right")) @ env.normal
+    lines = [
+        f"status        {result.status} ({est.solver}: {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s)",
+        f"ground        normal ({env.normal[0]:+.4f}, {env.normal[1]:+.4f}, {env.normal[2]:+.4f}), offset {env.offset:+.4f} m",
+        f"contact law   kN {env.kN:.3f}, dN {env.dN:.3f}, dT {env.dT:.3f}",
+        f"explained     {100 * result.explained_fraction:.1f} % of the root force",
+        f"mean GRF      {vertical.mean():.1f} N normal to the ground ({vertical.mean() / weight:.3f} body weights)",
+        f"fit           RMS {1000 * result.fit.rms:.1f} mm",
+    ]
+    return "\n".join(lines)
+
+
+def parser() -> Parser:
+    p = Parser(prog="python -m problems.contact", description=__doc__.split("\n\n")[1],
+               epilog="example: python -m problems.contact ../shared/data/opensim_gait2354_walk.h5 "
+                      "--out out/contact.h5 --plots out/contact")
+    p.add_argument("motion", type=Path, help="motion file (HDF5, FORMATS.md)")
+    p.add_argument("--out", type=Path, required=True, help="output file (HDF5)")
+    p.add_argument("--plots", type=Path, help="directory for the figures (GRF, torques, root force, strip)")
+    p.add_argument("--solver", choices=SOLVERS, default="ipopt",
+                   help="ipopt (exact derivatives, default) or lbfgsb (the thesis's optimiser)")
+    p.add_argument("--alignment", choices=ALIGNMENTS, default="centred",
+                   help="pairing of differenced accelerations with the model: centred (default, second "
+                        "order) or euler (as the thesis; biases the damping)")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if args.out.exists() and args.out.is_dir():
+        fail(f"--out {args.out} is a directory; give a file name, e.g. {args.out / 'contact.h5'}")
+    try:
+        motion = read_motion(args.motion)
+    except MotionError as exc:
+        fail(str(exc))
+    try:
+        result = run(motion, args.solver, args.alignment, progress=not args.quiet)
+    except ValueError as exc:
+        fail(f"{args.motion}: {exc}")
+    write_result(args.out, result, str(args.motion))
+    if args.plots:
+        from problems.contact_plots import write_plots
+
+        write_plots(args.plots, result)
+    print(summary(result))
+    print(f"wrote {args.out}" + (f" and figures in {args.plots}" if args.plots else ""))
+    return 0 if result.status == "solved" else FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

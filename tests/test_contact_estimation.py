@@ -1,0 +1,97 @@
+"""Contact estimation (thesis 5.3): the root-wrench model and recovery of known truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dynamics.body3d import Body3D, BodyParams
+from problems.contact_fit import (Environment, estimate, explained_fraction, plane_normal, root_wrenches,
+                                  theta_from_environment, tilt_angles)
+from problems.contact_pipeline import contact_data, forces, kinematics
+from problems.contact_synthetic import Drop, simulate_drop
+
+UP = np.array([0.0, 0.0, 1.0])
+TRUTH = Environment(plane_normal(np.radians(4.0), np.radians(-3.0), UP), 0.08, 15.0, 3.0, 2.0)
+
+
+@pytest.fixture(scope="module")
+def body():
+    return Body3D(BodyParams(1.75, 70.0))
+
+
+@pytest.fixture(scope="module")
+def drop(body):
+    """A locked-joint body tumbling onto a tilted plane, sampled at 240 Hz."""
+    t, q = simulate_drop(body, TRUTH, Drop(body.reference_q()), 240.0)
+    kin = kinematics(body, q, 240.0)
+    return kin, contact_data(body, kin, UP, near_ground=np.inf)
+
+
+def test_plane_normal_round_trip():
+    rng = np.random.default_rng(0)
+    for up in (UP, np.array([0.0, 1.0, 0.0]), rng.normal(size=3)):
+        for a, b in rng.uniform(-0.5, 0.5, size=(5, 2)):
+            n = plane_normal(a, b, up)
+            assert np.linalg.norm(n) == pytest.approx(1.0, abs=1e-14)
+            assert np.allclose(tilt_angles(n, up), (a, b), atol=1e-12)
+
+
+def test_root_wrench_map_is_the_newton_euler_balance(body):
+    """The map from contact forces to the root wrench, taken from the body's inverse
+    dynamics, equals the rigid-body balance: a contact force f at p relieves the root of
+    f and of (p - pelvis origin) x f."""
+    rng = np.random.default_rng(1)
+    q = np.tile(body.reference_q(), (6, 1))
+    q[:, :3] += rng.normal(scale=0.05, size=(6, 3))
+    q[:, 3:] += rng.normal(scale=0.05, size=(6, body.n_q - 3))
+    kin = kinematics(body, q, 100.0)
+    data = contact_data(body, kin, UP, near_ground=np.inf)
+    f = rng.normal(size=(data.n_frames, data.n_points, 3)) * 50.0
+    via_map = data.root0 + np.einsum("tij,tj->ti", data.maps, f.reshape(data.n_frames, -1))
+    lever = data.points - kin.q[:, None, :3]
+    balance = data.root0 - np.concatenate([f.sum(axis=1), np.cross(lever, f).sum(axis=1)], axis=1)
+    assert np.max(np.abs(via_map - balance)) < 1e-9 * np.max(np.abs(f))
+
+
+def test_synthetic_drop_recovers_plane_and_contact_law(drop):
+    """Motion simulated with the contact law and known parameters: plane within 0.5 deg
+    and 5 mm, kN and dN within 5 %; the contact explains the root force; IPOPT and
+    L-BFGS-B reach the same objective."""
+    _, data = drop
+    ipopt = estimate(data, "ipopt")
+    lbfgsb = estimate(data, "lbfgsb")
+    assert ipopt.success, ipopt.status
+    env = ipopt.environment
+    angle = np.degrees(np.arccos(np.clip(env.normal @ TRUTH.normal, -1.0, 1.0)))
+    assert angle < 0.5
+    assert abs(env.offset - TRUTH.offset) < 5e-3
+    assert env.kN == pytest.approx(TRUTH.kN, rel=0.05)
+    assert env.dN == pytest.approx(TRUTH.dN, rel=0.05)
+    assert explained_fraction(data, ipopt.theta) > 0.99
+    assert lbfgsb.objective == pytest.approx(ipopt.objective, rel=1e-6)
+    # the truth itself leaves only a small residual, and the estimate is no worse
+    truth = np.mean(np.sum(root_wrenches(data, theta_from_environment(TRUTH, UP)) ** 2, axis=1))
+    assert ipopt.objective <= truth
+
+
+def test_centred_pairing_converges_at_second_order(body):
+    """The stiffness error falls about 4x when the frame rate doubles."""
+    errors = []
+    for fps in (120.0, 240.0):
+        t, q = simulate_drop(body, TRUTH, Drop(body.reference_q()), fps)
+        data = contact_data(body, kinematics(body, q, fps), UP)
+        errors.append(abs(estimate(data).environment.kN / TRUTH.kN - 1))
+    assert 3.0 < errors[0] / errors[1] < 5.0
+
+
+def test_forces_balance_the_motion_with_the_true_law(body, drop):
+    """With the true environment the per-foot and per-point forces, the root wrench and
+    the joint torques are consistent: total contact force + root force = m (a - g)."""
+    kin, data = drop
+    out = forces(body, kin, data, TRUTH)
+    without = out.root_force_no_contact
+    total = out.contact.sum(axis=1)
+    assert np.allclose(out.root_force, without - total, atol=1e-9 * np.abs(without).max())
+    assert out.joint_torques.shape == (len(kin.t), 23)
+    assert np.all(np.isfinite(out.joint_torques))
