@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
-import inspect
 import json
 import math
 import os
@@ -198,22 +197,19 @@ def gait_record(gait, whole_s: float, path: str) -> dict:
 
 
 def run_package() -> tuple[list[dict], object]:
-    """Cold find_gait on the slope; if not solved, also level ground + warm start (timed as one path)."""
-    start = time.perf_counter()
-    gait = gs.find_gait(REQUEST)
-    records = [gait_record(gait, time.perf_counter() - start, "cold find_gait on 4.3 deg")]
-    print(f"package cold: {gait.status} in {records[0]['whole_s']:.1f} s", file=sys.stderr)
-    if gait.status != "solved":
-        level = dataclasses.replace(REQUEST, slope_deg=0.0)
+    """``find_gait`` as the CLI runs it (knee sequence auto): each candidate sequence timed
+    on its own (cold: level ground, then continuation to the slope), and the whole."""
+    records, gaits = [], []
+    whole = time.perf_counter()
+    for candidate in gs.candidate_requests(REQUEST):
         start = time.perf_counter()
-        g0 = gs.find_gait(level)
-        extra = {"warm_request": level} if "warm_request" in inspect.signature(gs.find_gait).parameters else {}
-        warm = gs.find_gait(REQUEST, warm=g0.solution.w, **extra)
-        records.append(gait_record(warm, time.perf_counter() - start,
-                                   f"find_gait on 0 deg ({g0.status}, {g0.solution.iterations} it), then warm=... on 4.3 deg"))
-        print(f"package continuation: {warm.status} in {records[-1]['whole_s']:.1f} s", file=sys.stderr)
-        if warm.status == "solved":
-            gait = warm
+        gaits.append(gs.find_gait(candidate))
+        records.append(gait_record(gaits[-1], time.perf_counter() - start,
+                                   f"cold find_gait on 4.3 deg, knee sequence {candidate.knee_sequence}"))
+        print(f"package {candidate.knee_sequence}: {gaits[-1].status} in {records[-1]['whole_s']:.1f} s", file=sys.stderr)
+    gait = gs.best_gait(gaits)
+    records.append(gait_record(gait, time.perf_counter() - whole,
+                               f"auto (all candidates; best: {gait.request.knee_sequence})"))
     return records, gait
 
 
@@ -260,9 +256,8 @@ def parser() -> argparse.ArgumentParser:
 
 
 def package_answer(report: dict) -> dict:
-    """The package record whose answer is compared: the continuation path's if it solved."""
-    records = report["package"]
-    return records[-1] if records[-1]["status"] == "solved" else records[0]
+    """The package record whose answer is compared: the auto search (the best candidate)."""
+    return report["package"][-1]
 
 
 def finish(report: dict) -> None:
@@ -272,14 +267,16 @@ def finish(report: dict) -> None:
     best["evaluated"] = evaluate(model, best["x0"], [best["controls"][c] for c in model.control_names])
     for run in report["baseline"].values():
         run["evaluated"] = evaluate(model, run["x0"], [run["controls"][c] for c in model.control_names])
-    all_time = sum(r["whole_s"] for r in report["package"])   # including a failed direct attempt
+    all_time = best["whole_s"]   # auto: every candidate sequence, as the CLI runs it
+    winner = next((r for r in report["package"][:-1] if r["status"] == "solved"
+                   and r["cost"] == best["cost"]), best)
     cold, warm = report["baseline"]["from_cold_guess"], report["baseline"]["from_package_answer"]
     report["comparison"] = dict(
         package_solved=best["status"] == "solved", package_answer_from=best["path"],
-        package_time_s=best["whole_s"], package_time_all_attempts_s=all_time, package_ipopt_s=best["ipopt_s"],
+        package_time_s=winner["whole_s"], package_time_all_attempts_s=all_time, package_ipopt_s=winner["ipopt_s"],
         baseline_time_s=cold["wall_s"], baseline_converged=cold["converged"],
-        speed_ratio=cold["wall_s"] / best["whole_s"], speed_ratio_all_attempts=cold["wall_s"] / all_time,
-        speed_ratio_ipopt_only=cold["wall_s"] / best["ipopt_s"],
+        speed_ratio=cold["wall_s"] / winner["whole_s"], speed_ratio_all_attempts=cold["wall_s"] / all_time,
+        speed_ratio_ipopt_only=cold["wall_s"] / winner["ipopt_s"],
         package_fine_cost=best["evaluated"]["cost_fine"], baseline_fine_cost=cold["evaluated"]["cost_fine"],
         baseline_from_package_fine_cost=warm["evaluated"]["cost_fine"],
         package_resim_error=best["evaluated"]["resim_error"], baseline_resim_error=cold["evaluated"]["resim_error"],
@@ -331,7 +328,7 @@ def main(argv=None) -> int:
         tables.insert(0, ("kneed", Grid.of(speed_kmh=(4.5, 5.0, 5.5), step_length_m=(0.7,), slope_deg=(0.0,))))
     report["throughput"] = {}
     for model_name, grid in tables:
-        config = gt.TableConfig(model_name, "hermite-simpson", 0, "strike-release")
+        config = gt.TableConfig(model_name, "hermite-simpson", 0, gs.AUTO)
         runs = [throughput(config, grid, level, w) for w in (1, 2)]
         report["throughput"][model_name] = dict(grid={n: list(v) for n, v in grid.axes}, runs=runs,
                                                 ratio_2_over_1=runs[1]["points_per_second"] / runs[0]["points_per_second"])
