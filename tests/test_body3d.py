@@ -437,3 +437,21 @@ def test_mjcf_is_plain_inertia(body, mj_male):
     assert np.all(m.dof_armature == 0) and np.all(m.dof_damping == 0) and np.all(m.dof_frictionloss == 0)
     assert np.all(m.jnt_limited == 0) and np.all(m.geom_contype == 0) and np.all(m.geom_conaffinity == 0)
     assert m.nu == 0
+
+
+def test_foot_landmark_heights_move_only_the_landmarks():
+    """heel/toe/mtp heights lift those landmarks off the sole along the foot's z axis and
+    change nothing else (contact points, masses, other landmarks)."""
+    plain = Body3D(BodyParams(1.75, 70.0))
+    lifted = Body3D(BodyParams(1.75, 70.0, lengths={"heel_height": 0.05, "toe_height": 0.02, "mtp_height": 0.03}))
+    q = plain.reference_q()
+    P0, P1 = np.asarray(plain.landmarks(q)), np.asarray(lifted.landmarks(q))
+    names = list(plain.landmark_names)
+    expected = {"heel": 0.05, "toe": 0.02, "mtp": 0.03}
+    for i, name in enumerate(names):
+        lift = expected.get(name.split("_", 1)[-1], 0.0) if name[:2] in ("l_", "r_") else 0.0
+        assert np.allclose(P1[:, i] - P0[:, i], [0.0, 0.0, lift], atol=1e-12), name
+    assert np.allclose(np.asarray(plain.contact_points(q)), np.asarray(lifted.contact_points(q)), atol=1e-12)
+    assert lifted.total_mass == pytest.approx(plain.total_mass, rel=1e-14)
+    with pytest.raises(ValueError, match="heel_height"):
+        BodyParams(1.75, 70.0, lengths={"heel_height": -0.01})

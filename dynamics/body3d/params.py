@@ -61,7 +61,13 @@ and foot width after Drillis & Contini; hip and shoulder joint-centre distances 
 shoulder drop below the cervicale as typical adult values). Override them with measured
 values through ``BodyParams.lengths``."""
 
-LENGTH_KEYS: tuple[str, ...] = DE_LEVA_SEGMENTS + ("trunk",) + tuple(GEOMETRY_DEFAULTS)
+LANDMARK_HEIGHTS: tuple[str, ...] = ("heel_height", "toe_height", "mtp_height")
+"""Heights (m, >= 0, default 0) above the sole of the heel, toe-tip and ball (``mtp``)
+landmarks. Motion data often mark these points above the sole (markers on a shoe, the
+metatarsophalangeal joint centre); they move the landmarks, never the sole or the contact
+points."""
+
+LENGTH_KEYS: tuple[str, ...] = DE_LEVA_SEGMENTS + ("trunk",) + tuple(GEOMETRY_DEFAULTS) + LANDMARK_HEIGHTS
 """Every key ``BodyParams.lengths`` accepts."""
 
 
@@ -69,6 +75,13 @@ def _positive(name: str, value: object) -> float:
     is_number = isinstance(value, numbers.Real) and not isinstance(value, bool)
     if not (is_number and math.isfinite(value) and value > 0):
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return float(value)
+
+
+def _non_negative(name: str, value: object) -> float:
+    is_number = isinstance(value, numbers.Real) and not isinstance(value, bool)
+    if not (is_number and math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return float(value)
 
 
@@ -107,7 +120,8 @@ class BodyParams:
             raise ValueError(
                 f"unknown segment names in lengths: {unknown}; known: {list(LENGTH_KEYS)}"
             )
-        clean = {name: _positive(f"lengths[{name!r}]", value) for name, value in self.lengths.items()}
+        clean = {name: _non_negative(f"lengths[{name!r}]", value) if name in LANDMARK_HEIGHTS
+                 else _positive(f"lengths[{name!r}]", value) for name, value in self.lengths.items()}
         both = sorted(set(clean) & set(TRUNK_PARTS))
         if "trunk" in clean and both:
             raise ValueError(f"give either lengths['trunk'] or its parts {both}, not both")
@@ -151,4 +165,5 @@ def dimensions(params: BodyParams) -> Dimensions:
     geometry = {
         name: given.get(name, fraction * params.height_m) for name, fraction in GEOMETRY_DEFAULTS.items()
     }
+    geometry.update({name: given.get(name, 0.0) for name in LANDMARK_HEIGHTS})
     return Dimensions(MappingProxyType(segments), MappingProxyType(geometry))

@@ -23,9 +23,10 @@ All trunk landmarks (hip midpoint, navel/lumbar, xiphoid, cervicale = ``neck``, 
 from their proximal joints; each CM lies on its segment's proximal-distal line as de Leva
 tabulates it (trunk rows are measured from their upper end). Principal axes: sagittal
 (de Leva) = x, transverse = y, longitudinal = z, except the foot, whose longitudinal axis
-(heel-toe) is x and sagittal axis is z. The foot's heel (pternion), ball (``mtp``) and toe
-tip lie on the sole, ``ankle_height`` below the ankle, at x = -0.20, +0.52 and +0.80 foot
-lengths from the ankle; the foot CM lies on the heel-toe line.
+(heel-toe) is x and sagittal axis is z. The sole is ``ankle_height`` below the ankle; the
+foot's heel (pternion), ball (``mtp``) and toe tip are at x = -0.20, +0.52 and +0.80 foot
+lengths from the ankle, ``heel_height``, ``mtp_height`` and ``toe_height`` above the sole
+(default 0: on it); the foot CM lies on the heel-toe line.
 
 Joints (angles in rad, right-handed about the axis given in the parent-side frame):
 
@@ -239,9 +240,9 @@ def build_skeleton(params: BodyParams) -> Skeleton:
         ("hip", "thigh", (0, 0, 0)),
         ("knee", "shank", (0, 0, 0)),
         ("ankle", "foot", (0, 0, 0)),
-        ("heel", "foot", (FOOT_HEEL_X * l_ft, 0, sole)),
-        ("toe", "foot", (FOOT_TOE_X * l_ft, 0, sole)),
-        ("mtp", "foot", (FOOT_MTP_X * l_ft, 0, sole)),
+        ("heel", "foot", (FOOT_HEEL_X * l_ft, 0, sole + g["heel_height"])),
+        ("toe", "foot", (FOOT_TOE_X * l_ft, 0, sole + g["toe_height"])),
+        ("mtp", "foot", (FOOT_MTP_X * l_ft, 0, sole + g["mtp_height"])),
     )
     for name, seg, pos in per_side:
         for side in ("l", "r"):

@@ -1,0 +1,85 @@
+"""Benchmark: contact estimation (5.10) by IPOPT with exact derivatives vs L-BFGS-B.
+
+``python -m bench.contact`` fits the body to the 6 s DeepMimic walk once (not timed), builds
+the per-frame contact data, then minimises the same objective from the same start with
+both solvers, in this process, alternating, ``--repeats`` times each. Reported: wall time
+of each solve (objective and derivative graphs built inside the timed call), iterations,
+final objectives and their relative difference (must be <= 1e-6 for the comparison to
+count), the estimated environment, and the ratio of median times. Writes
+``results/bench/contact.json`` atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import casadi
+import numpy as np
+import scipy
+
+from problems.atomic import atomic_path
+from problems.contact_fit import estimate
+from problems.contact_pipeline import contact_data, kinematics
+from problems.kinematic_fit import fit_motion
+from problems.motion import read_motion
+
+DEFAULT_MOTION = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "deepmimic_walk.h5"
+SAME_OBJECTIVE_RTOL = 1e-6
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m bench.contact", description=__doc__.split("\n\n")[0])
+    p.add_argument("--motion", type=Path, default=DEFAULT_MOTION, help=f"motion file (default {DEFAULT_MOTION})")
+    p.add_argument("--repeats", type=int, default=3, help="solves per solver (default 3)")
+    p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory")
+    return p
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    motion = read_motion(args.motion)
+    start = time.perf_counter()
+    fit = fit_motion(motion)
+    kin = kinematics(fit.body, fit.q, motion.fps)
+    data = contact_data(fit.body, kin, motion.up)
+    prepare = time.perf_counter() - start
+    print(f"{args.motion.name}: {data.n_frames} frames, {data.n_points} contact points near the ground "
+          f"(fit and data {prepare:.1f} s)", file=sys.stderr)
+    runs = {"ipopt": [], "lbfgsb": []}
+    for _ in range(args.repeats):
+        for solver in runs:
+            est = estimate(data, solver)
+            runs[solver].append(dict(wall_s=est.wall_time, iterations=est.iterations, objective=est.objective,
+                                     success=est.success, status=est.status, theta=est.theta.tolist()))
+            print(f"  {solver}: {est.status}, {est.iterations} it, {est.wall_time:.2f} s, objective {est.objective:.10g}",
+                  file=sys.stderr)
+    medians = {s: statistics.median(r["wall_s"] for r in rs) for s, rs in runs.items()}
+    f_ipopt, f_lbfgsb = runs["ipopt"][0]["objective"], runs["lbfgsb"][0]["objective"]
+    difference = abs(f_ipopt - f_lbfgsb) / abs(f_ipopt)
+    report = dict(
+        command="python -m bench.contact " + " ".join(sys.argv[1:] if argv is None else argv),
+        machine=dict(nproc=os.cpu_count(), platform=platform.platform(), python=sys.version.split()[0],
+                     casadi=casadi.__version__, numpy=np.__version__, scipy=scipy.__version__,
+                     loadavg=os.getloadavg()),
+        motion=str(args.motion), frames=data.n_frames, contact_points=data.n_points, prepare_s=prepare,
+        runs=runs, median_wall_s=medians, objective_relative_difference=difference,
+        same_objective=difference <= SAME_OBJECTIVE_RTOL,
+        speed_ratio_lbfgsb_over_ipopt=medians["lbfgsb"] / medians["ipopt"],
+    )
+    args.out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(args.out / "contact.json") as tmp:
+        tmp.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"median wall: IPOPT {medians['ipopt']:.2f} s, L-BFGS-B {medians['lbfgsb']:.2f} s, ratio "
+          f"{report['speed_ratio_lbfgsb_over_ipopt']:.2f}; objectives differ by {difference:.2g} (relative)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""Validation of the contact estimation against measured data (issue items 5c, 5d).
+
+``python -m problems.contact_validation --out results/contact`` runs ``problems.contact``
+on the shared motion files and scores each estimate:
+
+* every file: the estimated ground against ``/reference/ground`` (angle between normals,
+  height difference of the two planes under the subject's mean pelvis position), the
+  fraction of the root force the contact explains, the mean force normal to the ground
+  over the frames in units of body weight;
+* files with ``/reference/grf`` (force plates): per foot, the Pearson correlation of the
+  estimated and measured vertical force and the ratio of their stance peaks; the ratio of
+  the mean total vertical forces.
+
+Writes, per file, ``DIR/NAME/contact.h5`` and the figures, and ``DIR/validation.json``
+with every number and the pass/fail of each criterion of the issue.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from problems.atomic import atomic_path
+from problems.cli import Parser, fail
+from problems.contact import ContactResult, run, summary, write_result
+from problems.motion import MotionError, read_motion
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+FILES = ("opensim_gait2354_walk", "deepmimic_walk", "deepmimic_run", "deepmimic_jump")
+CRITERIA = {
+    "opensim_gait2354_walk": {"grf_correlation_min": 0.8, "peak_ratio_error_max": 0.2, "mean_vertical_ratio_error_max": 0.05,
+                              "ground_height_error_max_m": 0.03, "normal_error_max_deg": 2.0},
+    "deepmimic_walk": {"explained_fraction_min": 0.85, "normal_error_max_deg": 2.0, "mean_vertical_bw_error_max": 0.05},
+    "deepmimic_run": {"explained_fraction_min": 0.85, "normal_error_max_deg": 2.0, "mean_vertical_bw_error_max": 0.05},
+    "deepmimic_jump": {},
+}
+
+
+def ground_errors(result: ContactResult) -> dict:
+    """Angle between estimated and reference normals (deg) and the height difference of
+    the planes under the mean pelvis position (m, along the reference normal)."""
+    env = result.estimate.environment
+    normal, offset = result.motion.reference_ground
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    angle = float(np.degrees(np.arccos(np.clip(env.normal @ normal, -1.0, 1.0))))
+    x = np.nanmean(result.kinematics.q[:, :3], axis=0)
+    # points of each plane below x along the reference normal
+    on_reference = x - (x @ normal - offset) * normal
+    on_estimate = x - (x @ env.normal - env.offset) / (env.normal @ normal) * normal
+    return {"normal_error_deg": angle, "ground_height_error_m": float((on_estimate - on_reference) @ normal)}
+
+
+def force_plate_scores(result: ContactResult) -> dict:
+    """Per-foot correlation and stance-peak ratio of the vertical force; mean total ratio."""
+    motion, f, frames = result.motion, result.forces, result.kinematics.frames
+    up = np.asarray(result.motion.reference_ground[0] if motion.reference_ground else motion.up, float)
+    scores, total_est, total_ref = {}, 0.0, 0.0
+    for side in ("left", "right"):
+        measured = motion.reference_grf[side]["force"][frames] @ up
+        estimated = f.foot_force[side] @ up
+        ok = np.isfinite(measured)
+        scores[side] = {"correlation": float(np.corrcoef(estimated[ok], measured[ok])[0, 1]),
+                        "peak_ratio": float(np.max(estimated[ok]) / np.max(measured[ok])),
+                        "peak_estimated_n": float(np.max(estimated[ok])), "peak_measured_n": float(np.max(measured[ok]))}
+        total_est = total_est + estimated[ok]
+        total_ref = total_ref + measured[ok]
+    scores["mean_vertical_estimated_n"] = float(np.mean(total_est))
+    scores["mean_vertical_measured_n"] = float(np.mean(total_ref))
+    scores["mean_vertical_ratio"] = float(np.mean(total_est) / np.mean(total_ref))
+    return scores
+
+
+def score(name: str, result: ContactResult) -> dict:
+    """Every number and, for each criterion of ``CRITERIA[name]``, whether it holds."""
+    env = result.estimate.environment
+    weight = result.fit.body.total_mass * 9.81
+    vertical = sum(result.forces.foot_force[s] for s in ("left", "right")) @ env.normal
+    out = {"status": result.status, "solver_status": result.estimate.status, "iterations": result.estimate.iterations,
+           "estimate_s": result.estimate.wall_time, "explained_fraction": result.explained_fraction,
+           "normal": env.normal.tolist(), "offset_m": env.offset, "kN": env.kN, "dN": env.dN, "dT": env.dT,
+           "mean_vertical_bw": float(np.mean(vertical) / weight), "fit_rms_m": result.fit.rms,
+           "fit_joint_rms_m": dict(result.fit.joint_rms), "frames": int(len(result.kinematics.frames))}
+    if result.motion.reference_ground is not None:
+        out.update(ground_errors(result))
+    if result.motion.reference_grf is not None:
+        out["force_plates"] = force_plate_scores(result)
+    checks = {}
+    for key, bound in CRITERIA.get(name, {}).items():
+        if key == "grf_correlation_min":
+            checks[key] = all(out["force_plates"][s]["correlation"] >= bound for s in ("left", "right"))
+        elif key == "peak_ratio_error_max":
+            checks[key] = all(abs(out["force_plates"][s]["peak_ratio"] - 1) <= bound for s in ("left", "right"))
+        elif key == "mean_vertical_ratio_error_max":
+            checks[key] = abs(out["force_plates"]["mean_vertical_ratio"] - 1) <= bound
+        elif key == "ground_height_error_max_m":
+            checks[key] = abs(out["ground_height_error_m"]) <= bound
+        elif key == "normal_error_max_deg":
+            checks[key] = out["normal_error_deg"] <= bound
+        elif key == "explained_fraction_min":
+            checks[key] = out["explained_fraction"] >= bound
+        elif key == "mean_vertical_bw_error_max":
+            checks[key] = abs(out["mean_vertical_bw"] - 1) <= bound
+    out["criteria"] = {k: {"bound": CRITERIA[name][k], "holds": v} for k, v in checks.items()}
+    return out
+
+
+def parser() -> Parser:
+    p = Parser(prog="python -m problems.contact_validation", description=__doc__.split("\n\n")[1],
+               epilog="example: python -m problems.contact_validation --out results/contact")
+    p.add_argument("--out", type=Path, default=Path("results/contact"), help="output directory")
+    p.add_argument("--data", type=Path, default=SHARED, help=f"directory of the motion files (default {SHARED})")
+    p.add_argument("--only", choices=FILES, action="append", help="validate only this file (repeatable)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    report = {}
+    for name in args.only or FILES:
+        path = args.data / f"{name}.h5"
+        try:
+            motion = read_motion(path)
+        except MotionError as exc:
+            fail(str(exc))
+        print(f"== {name}", file=sys.stderr)
+        result = run(motion)
+        write_result(args.out / name / "contact.h5", result, str(path))
+        from problems.contact_plots import write_plots
+
+        write_plots(args.out / name, result)
+        print(summary(result), file=sys.stderr)
+        report[name] = score(name, result)
+        held = report[name]["criteria"]
+        print(f"   criteria: " + (", ".join(f"{k} {'ok' if v['holds'] else 'FAILS'}" for k, v in held.items()) or "none"),
+              file=sys.stderr)
+    with atomic_path(args.out / "validation.json") as tmp:
+        tmp.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"wrote {args.out / 'validation.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
