@@ -25,6 +25,7 @@ from problems.atomic import atomic_path
 from problems.cli import FAILED, Parser, fail
 from problems.contact_fit import SOLVERS, Estimate, estimate, explained_fraction
 from problems.contact_pipeline import ALIGNMENTS, Forces, Kinematics, contact_data, forces, kinematics
+from problems.glitches import pose_jump_frames
 from problems.motion import Motion, MotionError, read_motion
 
 FORMAT = "contact"
@@ -41,6 +42,7 @@ class ContactResult:
     estimate: Estimate
     forces: Forces
     explained_fraction: float
+    excluded: np.ndarray  # (T',) bool: output frames left out of the estimation (pose jumps)
 
     @property
     def status(self) -> str:
@@ -48,8 +50,12 @@ class ContactResult:
 
 
 def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progress: bool = True,
-        law: ContactLaw = ContactLaw()) -> ContactResult:
-    """Fit, estimate and evaluate; ``progress`` prints the stages to stderr."""
+        law: ContactLaw = ContactLaw(), exclude_jumps: bool = True) -> ContactResult:
+    """Fit, estimate and evaluate; ``progress`` prints the stages to stderr.
+
+    With ``exclude_jumps`` the frames where the whole recorded pose jumps
+    (``problems.glitches``) are left out of the estimate and of the explained fraction
+    (their forces are still reported)."""
     from problems.kinematic_fit import fit_motion
 
     def say(text: str) -> None:
@@ -62,12 +68,16 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     say(f"  fit RMS {1000 * fit.rms:.1f} mm ({time.perf_counter() - start:.1f} s)")
     kin = kinematics(fit.body, fit.q, motion.fps, alignment)
     data = contact_data(fit.body, kin, motion.up)
-    say(f"estimating plane and contact law over {data.n_frames} frames, {data.n_points} contact points "
+    jumps = pose_jump_frames(motion.positions, motion.fps)[kin.frames] if exclude_jumps else np.zeros(len(kin.frames), bool)
+    if jumps.any():
+        say(f"  leaving out {jumps.sum()} frames inside pose jumps of the recording: {kin.frames[jumps].tolist()}")
+    used = data.frames(~jumps)
+    say(f"estimating plane and contact law over {used.n_frames} frames, {data.n_points} contact points "
         f"near the ground ({solver}) ...")
-    est = estimate(data, solver, law=law)
+    est = estimate(used, solver, law=law)
     say(f"  {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s")
     result_forces = forces(fit.body, kin, data, est.environment, law)
-    return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(data, est.theta))
+    return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps)
 
 
 def write_result(path: Path, result: ContactResult, source: str) -> None:
@@ -79,11 +89,12 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
                         explained_fraction=result.explained_fraction, solver=est.solver,
                         solver_status=est.status, iterations=est.iterations, wall_time_s=est.wall_time,
                         objective=est.objective, fit_rms_m=result.fit.rms, mass_kg=body.total_mass,
-                        fps=result.motion.fps)
+                        fps=result.motion.fps, excluded_frames=int(result.excluded.sum()))
         h5.create_group("ground").attrs.update(normal=env.normal, offset=env.offset)
         h5.create_group("contact").attrs.update(kN=env.kN, dN=env.dN, dT=env.dT)
         h5["t"] = result.kinematics.t
         h5["frames"] = result.kinematics.frames
+        h5["excluded"] = result.excluded
         for side in ("left", "right"):
             h5[f"grf/{side}/force"] = f.foot_force[side]
             h5[f"grf/{side}/cop"] = f.foot_cop[side]
@@ -110,7 +121,8 @@ def summary(result: ContactResult) -> str:
         f"status        {result.status} ({est.solver}: {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s)",
         f"ground        normal ({env.normal[0]:+.4f}, {env.normal[1]:+.4f}, {env.normal[2]:+.4f}), offset {env.offset:+.4f} m",
         f"contact law   kN {env.kN:.3f}, dN {env.dN:.3f}, dT {env.dT:.3f}",
-        f"explained     {100 * result.explained_fraction:.1f} % of the root force",
+        f"explained     {100 * result.explained_fraction:.1f} % of the root force"
+        + (f" ({result.excluded.sum()} frames in pose jumps left out)" if result.excluded.any() else ""),
         f"mean GRF      {vertical.mean():.1f} N normal to the ground ({vertical.mean() / weight:.3f} body weights)",
         f"fit           RMS {1000 * result.fit.rms:.1f} mm",
     ]
@@ -129,6 +141,9 @@ def parser() -> Parser:
     p.add_argument("--alignment", choices=ALIGNMENTS, default="centred",
                    help="pairing of differenced accelerations with the model: centred (default, second "
                         "order) or euler (as the thesis; biases the damping)")
+    p.add_argument("--keep-jumps", action="store_true",
+                   help="use every frame, also those where the whole recorded pose jumps (by default they "
+                        "are left out of the estimate: no force explains them)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     return p
 
@@ -142,7 +157,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MotionError as exc:
         fail(str(exc))
     try:
-        result = run(motion, args.solver, args.alignment, progress=not args.quiet)
+        result = run(motion, args.solver, args.alignment, progress=not args.quiet, exclude_jumps=not args.keep_jumps)
     except ValueError as exc:
         fail(f"{args.motion}: {exc}")
     write_result(args.out, result, str(args.motion))

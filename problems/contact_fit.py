@@ -21,6 +21,7 @@ Two solvers of the same objective: IPOPT with exact first and second derivatives
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -61,6 +62,12 @@ class ContactData:
     @property
     def n_frames(self) -> int:
         return len(self.t)
+
+    def frames(self, keep: np.ndarray) -> ContactData:
+        """The same data at the frames where ``keep`` (bool, per frame) is true."""
+        keep = np.asarray(keep, bool)
+        return dataclasses.replace(self, t=self.t[keep], root0=self.root0[keep], maps=self.maps[keep],
+                                   points=self.points[keep], velocities=self.velocities[keep])
 
     @property
     def n_points(self) -> int:

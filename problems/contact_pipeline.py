@@ -121,7 +121,10 @@ class Forces:
     joint_torques: np.ndarray     # (T', 23) N m
 
 
-FOOT_SEGMENTS = {"left": ("l_foot",), "right": ("r_foot",)}
+# the ground reaction "on a foot" is everything below the knee: the sole points and the
+# ring around the distal end of the shank (the ankle), which touches the ground whenever
+# the foot rolls onto its edge or the ground sits above the soles
+FOOT_SEGMENTS = {"left": ("l_foot", "l_shank"), "right": ("r_foot", "r_shank")}
 COP_MIN_FORCE = 0.02  # fraction of body weight below which a foot counts as unloaded
 
 
