@@ -88,13 +88,14 @@ def gait_row(gait: Gait, model) -> dict:
 AXES = ("speed_kmh", "step_length_m", "slope_deg")
 
 
-def pack_payload(point: dict, gaits: Sequence[Gait]) -> np.ndarray:
-    """The point's axis values, then per candidate search its NLP iterate (NaN where the
-    NLP did not converge) prefixed by its length: a neighbour continues each knee
-    sequence from exactly its own iterate."""
+def pack_payload(point: dict, gaits: Sequence[Gait | None]) -> np.ndarray:
+    """The point's axis values, then per candidate search its last NLP iterate (converged
+    or not: still the best start a neighbour has for that knee sequence; empty if it was
+    not tried) prefixed by its length: a neighbour continues each knee sequence from
+    exactly its own iterate."""
     blocks = [np.array([point[a] for a in AXES] + [len(gaits)], dtype=float)]
     for gait in gaits:
-        w = gait.solution.w if gait.solution.success else np.full(gait.solution.w.shape, np.nan)
+        w = np.zeros(0) if gait is None else gait.solution.w
         blocks.append(np.concatenate([[w.size], w]))
     return np.concatenate(blocks)
 
@@ -106,15 +107,16 @@ def unpack_payload(payload: np.ndarray) -> tuple[dict, list[np.ndarray | None]]:
     for _ in range(int(payload[3])):
         size = int(payload[at])
         w = payload[at + 1:at + 1 + size]
-        iterates.append(w if np.all(np.isfinite(w)) else None)
+        iterates.append(w if w.size and np.all(np.isfinite(w)) else None)
         at += 1 + size
     return point, iterates
 
 
-def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> tuple[Gait, list[Gait]]:
+def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> tuple[Gait, list[Gait | None]]:
     """Every candidate knee sequence of the configuration at ``point`` (one unless
     'auto'), each warm-started from the iterate of the same sequence in the neighbour's
-    payload ``warm``, else cold; returns (best gait, all candidates)."""
+    payload ``warm``; cold only without a neighbour (a cold Kneed Walker search on a slope
+    takes minutes); returns (best gait, per candidate its gait or None if not tried)."""
     request = point_request(config, point)
     warm_point, iterates = unpack_payload(warm) if warm is not None else (None, [])
     gaits = []
@@ -122,12 +124,15 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
         w = iterates[k] if k < len(iterates) else None
         warm_request = None if w is None else dataclasses.replace(
             point_request(config, warm_point), knee_sequence=candidate.knee_sequence)
+        if w is None and warm is not None:
+            gaits.append(None)  # the neighbour has no iterate of this sequence
+            continue
         # a failed warm start is recorded as failed rather than retried cold: that keeps a
         # table's run time bounded (the single-gait CLI does retry cold)
         options = SolverOptions(max_iter=config.max_iter if w is not None else 1000)
         gaits.append(find_gait(candidate, warm=w, warm_request=warm_request, options=options,
                                cold_fallback=w is None))
-    return best_gait(gaits), gaits
+    return best_gait([g for g in gaits if g is not None]), gaits
 
 
 def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None):
@@ -137,7 +142,9 @@ def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None):
     row = gait_row(gait, point_request(config, point).build_model())
     if config.model == "kneed":
         row["knee_sequence"] = gait.request.knee_sequence
-        row["candidates"] = " ".join(f"{g.request.knee_sequence}:{g.status}:{g.solution.cost:.6g}" for g in gaits)
+        row["candidates"] = " ".join(
+            f"{c.knee_sequence}:not-tried" if g is None else f"{c.knee_sequence}:{g.status}:{g.solution.cost:.6g}"
+            for c, g in zip(candidate_requests(point_request(config, point)), gaits))
     payload = pack_payload(point, gaits) if gait.status == "solved" else None
     return row, payload
 

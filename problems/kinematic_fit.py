@@ -97,15 +97,23 @@ shoulder_width     landmarks only see the sum); drop >= 1 mm. Needs lumbar and b
                    Leva's proportion) and l_shoulder-r_shoulder
 (no lumbar)        ``trunk`` = pelvis-neck (rescales the three trunk parts), head_neck
 foot               heel-toe (de Leva's foot is heel-toe tip); without a toe, heel-mtp / 0.72
-ankle_height       distance of the ankle from the heel-toe line (the body's heel, ball and toe
-                   lie on the sole line ``ankle_height`` below the ankle)
+ankle_height       at rest on the ground (slow, low, heel-toe line near horizontal) the foot is
+                   taken to be flat, its sole perpendicular to ``up``; the sole is as deep
+                   below the ankle as the deepest of heel, toe and mtp there, at least the
+                   ankle's distance from the heel-toe line, and at least the foot length
+                   times Drillis & Contini's ratio 0.039 / 0.152 (ankle height / foot length):
+                   the file's foot points need not be on the sole (shoe markers, the
+                   metatarsophalangeal joint centre), and the heel-toe length includes a shoe
+heel_height,       heights of those landmarks above that sole at rest (>= 0); without them
+toe_height,        the sole would follow points that sit above it and float above the
+mtp_height         ground
 =================  ==========================================================================
 
 ``hand`` and ``foot_width`` cannot be seen in joint centres and keep their de Leva /
 default values, as does any key whose joints the file lacks. Conventions of the data that
 differ from the body's stay as fit residuals (:attr:`PoseFit.joint_rms` reports them):
-OpenSim's heel and toe are shoe markers 4-8 cm above the floor, so the body's sole follows
-the marker line (the contact stage's ground offset absorbs that), and its shoulders are
+OpenSim's heel and toe are shoe markers 4-8 cm above the floor (the landmark heights
+above absorb that), and its shoulders are
 acromion markers 6 cm behind the lumbar-head line, which the rigid thorax cannot match
 together with the head; DeepMimic's shoulders sit 2 cm above its neck joint (the body
 needs them below: the thorax fit raises the neck instead), its ``mtp`` is at mid height of
@@ -137,6 +145,12 @@ from ocp.solve import NLP, Solution, Solver, SolverOptions
 from problems.cli import BAD_INPUT, Parser
 from problems.motion import Motion, MotionError, read_motion
 
+ANKLE_HEIGHT_PER_FOOT = 0.039 / 0.152
+"""Ankle height over foot length, Drillis & Contini (both as fractions of body height)."""
+REST_PERCENTILE = 25.0
+REST_HEIGHT_BAND = 0.02  # m above the ankle's lowest height
+REST_MAX_TILT = math.radians(20.0)
+"""Frames whose ankle speed is in this lowest percentile count as the foot at rest."""
 DEFAULT_SMOOTHNESS_S = 0.01
 """Smoothing time constant (s): half-power frequency 1 / (2 pi 0.01) = 16 Hz."""
 STUDENT_DOF = 150.0
@@ -316,15 +330,44 @@ def estimate_lengths(motion: Motion) -> dict[str, float]:
     if foot is None and (heel_mtp := _sides(motion, "heel", "mtp")) is not None:
         foot = heel_mtp / (FOOT_MTP_X - FOOT_HEEL_X)
     put("foot", foot)
-    heights = []
-    for side in "lr":
-        for a, b in (("heel", "toe"), ("heel", "mtp"), ("mtp", "toe")):
-            h = _line_distance(motion, side, a, b)
-            if h is not None:
-                heights.append(h)
-                break
-    if heights:
-        put("ankle_height", float(np.mean(heights)))
+    if foot is not None:
+        depths = _rest_depths(motion)
+        on_line = [h for side in "lr" if (h := _line_distance(motion, side, "heel", "toe")) is not None]
+        ankle_height = max([ANKLE_HEIGHT_PER_FOOT * foot, *on_line, *depths.values()])
+        put("ankle_height", ankle_height)
+        for name, depth in depths.items():
+            put(f"{name}_height", ankle_height - depth)
+    return out
+
+
+def _rest_depths(motion: Motion) -> dict[str, float]:
+    """Depth below the ankle along ``up`` (m) of the heel, toe and mtp while the foot rests
+    flat on the ground: frames among the slowest quarter of the ankle's, with the ankle
+    within ``REST_HEIGHT_BAND`` of its lowest and the heel-toe line within
+    ``REST_MAX_TILT`` of horizontal. Median over those frames, mean of both sides; a side
+    with fewer than 3 such frames (a motion that never stands) says nothing."""
+    up = np.asarray(motion.up, float) / np.linalg.norm(motion.up)
+    out = {}
+    for name in ("heel", "toe", "mtp"):
+        values = []
+        for side in "lr":
+            ankle, point = _point(motion, f"{side}_ankle"), _point(motion, f"{side}_{name}")
+            heel, toe = _point(motion, f"{side}_heel"), _point(motion, f"{side}_toe")
+            speed = np.linalg.norm(np.gradient(ankle, axis=0), axis=1) * motion.fps
+            height = ankle @ up
+            finite = np.isfinite(speed) & np.all(np.isfinite(point), axis=1)
+            if finite.sum() < 4:
+                continue
+            rest = finite & (speed <= np.percentile(speed[finite], REST_PERCENTILE))
+            rest &= height <= np.percentile(height[finite], 5.0) + REST_HEIGHT_BAND
+            line = toe - heel
+            with np.errstate(invalid="ignore"):
+                tilt = np.abs(line @ up) / np.linalg.norm(line, axis=1)
+            rest &= ~(tilt > math.sin(REST_MAX_TILT))  # NaN (no heel or toe): no test
+            if rest.sum() >= 3:
+                values.append(float(np.median((ankle[rest] - point[rest]) @ up)))
+        if values:
+            out[name] = float(np.mean(values))
     return out
 
 

@@ -1,0 +1,109 @@
+"""``python -m problems.contact``: outputs, bad input, and real force plates (item 5c)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from problems.contact import run
+from problems.contact_validation import CRITERIA, score
+from problems.motion import read_motion
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+OPENSIM = DATA / "opensim_gait2354_walk.h5"
+
+
+def _contact(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "problems.contact", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+@pytest.fixture(scope="module")
+def opensim_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("contact")
+    result = _contact(OPENSIM, "--out", out / "contact.h5", "--plots", out / "plots", "--quiet")
+    return out, result
+
+
+def test_cli_writes_the_documented_layout(opensim_run):
+    out, result = opensim_run
+    assert result.returncode == 0, result.stderr
+    with h5py.File(out / "contact.h5") as f:
+        assert f.attrs["status"] == "solved"
+        assert 0.0 < f.attrs["explained_fraction"] < 1.0
+        normal = f["ground"].attrs["normal"]
+        assert normal.shape == (3,) and np.linalg.norm(normal) == pytest.approx(1.0, abs=1e-12)
+        assert np.isfinite(f["ground"].attrs["offset"])
+        for name in ("kN", "dN", "dT"):
+            assert np.isfinite(f["contact"].attrs[name])
+        T = len(f["t"])
+        for side in ("left", "right"):
+            assert f[f"grf/{side}/force"].shape == (T, 3)
+            assert f[f"grf/{side}/cop"].shape == (T, 3)
+        for name in ("root_force", "root_torque", "root_force_no_contact"):
+            assert f[name].shape == (T, 3)
+        assert f["joint_torques"].shape == (T, len(f["joint_names"])) == (T, 23)
+        assert f["contact_forces"].shape == (T, len(f["contact_point_names"]), 3)
+        # the forces are those of the model: contact + root = m (a - g) at every frame
+        total = f["contact_forces"][:].sum(axis=1)
+        assert np.allclose(f["root_force"][:] + total, f["root_force_no_contact"][:], atol=1e-6)
+    for name in ("grf.png", "torques.png", "root_force.png", "strip.png"):
+        assert (out / "plots" / name).stat().st_size > 10_000
+
+
+def test_force_plates_of_the_opensim_walk():
+    """Item 5c: per-foot vertical GRF against the force plates and the ground against the
+    reference plane, with the criteria of the issue."""
+    result = run(read_motion(OPENSIM), progress=False)
+    numbers = score("opensim_gait2354_walk", result)
+    plates = numbers["force_plates"]
+    for side in ("left", "right"):
+        assert plates[side]["correlation"] >= 0.8, plates
+        assert abs(plates[side]["peak_ratio"] - 1) <= 0.2, plates
+    assert abs(plates["mean_vertical_ratio"] - 1) <= 0.05, plates
+    assert abs(numbers["ground_height_error_m"]) <= 0.03, numbers
+    assert numbers["normal_error_deg"] <= 2.0, numbers
+    assert all(c["holds"] for c in numbers["criteria"].values())
+    assert set(numbers["criteria"]) == set(CRITERIA["opensim_gait2354_walk"])
+
+
+def _write_motion(path, positions, names, fps=30.0, **attrs):
+    with h5py.File(path, "w") as f:
+        f.attrs.update(format="motion", version=1, fps=fps, up=[0.0, 0.0, 1.0], source="test", **attrs)
+        f["joints/positions"] = positions
+        f["joints/names"] = np.array(names, dtype=h5py.string_dtype())
+
+
+@pytest.mark.parametrize("case", ["missing", "not_hdf5", "wrong_layout", "nan_fps", "unknown_joint", "all_nan",
+                                  "out_is_dir"])
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, case):
+    src = tmp_path / "in.h5"
+    out = tmp_path / "out.h5"
+    names = ["pelvis", "l_hip", "r_hip"]
+    good = np.random.default_rng(0).normal(size=(10, 3, 3))
+    if case == "not_hdf5":
+        src.write_text("this is not hdf5")
+    elif case == "wrong_layout":
+        _write_motion(src, good[:, :, :2], names)
+    elif case == "nan_fps":
+        _write_motion(src, good, names, fps=float("nan"))
+    elif case == "unknown_joint":
+        _write_motion(src, good, ["pelvis", "l_hip", "tail"])
+    elif case == "all_nan":
+        _write_motion(src, np.full((10, 3, 3), np.nan), names)
+    elif case == "out_is_dir":
+        _write_motion(src, good, names)
+        out = tmp_path / "somedir"
+        out.mkdir()
+    result = _contact(src, "--out", out, "--quiet")
+    assert result.returncode == 2, (case, result.stderr)
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:"), result.stderr
+    assert "Traceback" not in result.stderr
+    if case != "out_is_dir":
+        assert not out.exists()
