@@ -2,7 +2,8 @@
 
 ``python -m bench.contact`` fits the body to the 6 s DeepMimic walk once (not timed), builds
 the per-frame contact data, then minimises the same objective from the same start with
-both solvers, in this process, alternating, ``--repeats`` times each. Reported: wall time
+both solvers, in this process, alternating, ``--repeats`` times each (the frames
+``problems.contact`` uses: pose jumps left out). Reported: wall time
 of each solve (objective and derivative graphs built inside the timed call), iterations,
 final objectives and their relative difference (must be <= 1e-6 for the comparison to
 count), the estimated environment, and the ratio of median times. Writes
@@ -27,6 +28,7 @@ import scipy
 from problems.atomic import atomic_path
 from problems.contact_fit import estimate
 from problems.contact_pipeline import contact_data, kinematics
+from problems.glitches import pose_jump_frames
 from problems.kinematic_fit import fit_motion
 from problems.motion import read_motion
 
@@ -48,7 +50,8 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     fit = fit_motion(motion)
     kin = kinematics(fit.body, fit.q, motion.fps)
-    data = contact_data(fit.body, kin, motion.up)
+    # the frames the CLI estimates from: pose jumps (the seams of the looped clip) left out
+    data = contact_data(fit.body, kin, motion.up).frames(~pose_jump_frames(motion.positions, motion.fps)[kin.frames])
     prepare = time.perf_counter() - start
     print(f"{args.motion.name}: {data.n_frames} frames, {data.n_points} contact points near the ground "
           f"(fit and data {prepare:.1f} s)", file=sys.stderr)

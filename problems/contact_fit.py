@@ -216,7 +216,10 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
         layout.add("theta", (1, len(THETA_NAMES)), lower=lower, upper=upper)
         w, v = layout.symbols()
         nlp = NLP(layout, w, ca.MX.sym("p", 0), objective(v["theta"].T), ca.MX(0, 1), np.zeros(0), np.zeros(0), {})
-        solution = Solver(nlp, SolverOptions(tol=tol, max_iter=max_iter)).solve(x0)
+        # the adaptive barrier update halves IPOPT's iterations here (each costs an exact
+        # Hessian, about 8 gradients for these 6 unknowns)
+        options = SolverOptions(tol=tol, max_iter=max_iter, extra={"mu_strategy": "adaptive"})
+        solution = Solver(nlp, options).solve(x0)
         theta, value = np.asarray(solution.w), solution.cost
         success, status, iterations = solution.success, solution.status, solution.iterations
     else:

@@ -89,32 +89,38 @@ def _root_force(result):
     return fig
 
 
-def _strip(result, count: int = 8):
+def _strip(result, count: int = 8, spacing: float = 0.9):
+    """Side view of ``count`` evenly spaced frames, each figure moved along x so that its
+    pelvis sits ``spacing`` metres after the previous one (a strip, as thesis Fig. 5.1),
+    with its ground reaction arrows and the estimated ground under it."""
     body, kin, f = result.fit.body, result.kinematics, result.forces
     env = result.estimate.environment
     names = list(body.landmark_names)
     frames = np.linspace(0, len(kin.t) - 1, count).round().astype(int)
     P = np.asarray(body.landmarks.map(len(frames))(kin.q[frames].T)).reshape(3, -1, len(frames), order="F")
     weight = body.total_mass * 9.81
+    scale = 0.5 / weight  # 0.5 m per body weight
     fig, ax = plt.subplots(figsize=(12, 4))
     for k, frame in enumerate(frames):
         pts = P[:, :, k]
+        pelvis = pts[:, names.index("pelvis")]
+        shift = k * spacing - pelvis[0]
         for a, b in BONES:
             i, j = names.index(a), names.index(b)
             colour = SIDES["left"] if a.startswith("l_") else SIDES["right"] if a.startswith("r_") else "k"
-            ax.plot(pts[0, [i, j]], pts[2, [i, j]], color=colour, lw=1.2)
+            ax.plot(pts[0, [i, j]] + shift, pts[2, [i, j]], color=colour, lw=1.2)
         for side, colour in SIDES.items():
             cop, force = f.foot_cop[side][frame], f.foot_force[side][frame]
             if np.all(np.isfinite(cop)):
-                scale = 0.5 / weight  # 0.5 m per body weight
-                ax.annotate("", xy=(cop[0] + scale * force[0], cop[2] + scale * force[2]), xytext=(cop[0], cop[2]),
-                            arrowprops=dict(arrowstyle="->", color=colour, lw=1.5))
-    x = np.array(ax.get_xlim())
-    y = float(np.mean(P[1]))
-    ax.plot(x, (env.offset - env.normal[0] * x - env.normal[1] * y) / env.normal[2], color="tab:green",
-            lw=2, label="estimated ground")
+                ax.annotate("", xy=(cop[0] + shift + scale * force[0], cop[2] + scale * force[2]),
+                            xytext=(cop[0] + shift, cop[2]), arrowprops=dict(arrowstyle="->", color=colour, lw=1.5))
+        x = pelvis[0] + np.array([-0.4, 0.4])
+        ground = (env.offset - env.normal[0] * x - env.normal[1] * pelvis[1]) / env.normal[2]
+        ax.plot(x + shift, ground, color="tab:green", lw=2, label="estimated ground" if k == 0 else None)
+        ax.text(k * spacing, float(np.nanmax(P[2])) + 0.05, f"{kin.t[frame]:.2f} s", ha="center", fontsize=7)
     ax.set_aspect("equal")
-    ax.set(xlabel="x (m)", ylabel="z (m)", title="Fitted motion, ground reaction forces (0.5 m per body weight)")
+    ax.set(xlabel="x (m), each figure moved along x", ylabel="z (m)",
+           title="Fitted motion and ground reaction forces (arrows: 0.5 m per body weight)")
     ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
     return fig
