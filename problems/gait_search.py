@@ -254,7 +254,16 @@ WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bou
 
 def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
               options: SolverOptions = SolverOptions(), cold_fallback: bool = True) -> Gait:
-    """Search, verify and judge one gait.
+    """Search, verify and judge one gait (``search`` then ``judge``); with
+    ``knee_sequence='auto'`` every candidate sequence, keeping the best (``best_gait``)."""
+    if len(candidate_requests(request)) > 1:
+        return best_gait([find_gait(r, options=options, cold_fallback=cold_fallback) for r in candidate_requests(request)])
+    return judge(request, *search(request, warm, warm_request, options, cold_fallback))
+
+
+def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
+           options: SolverOptions = SolverOptions(), cold_fallback: bool = True) -> tuple[object, StepProblem, Solution]:
+    """Solve the NLP of one concrete request; returns (model, step problem, solution).
 
     ``warm`` is the iterate of a solved gait of the same problem structure (continuation
     in tables) and ``warm_request`` what it solved; if the direct warm solve fails, the
@@ -263,8 +272,6 @@ def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request
     heuristic guess refined to the requested intervals, on level ground first for a sloped
     Kneed Walker, then continued to the slope.
     """
-    if len(candidate_requests(request)) > 1:
-        return best_gait([find_gait(r, options=options, cold_fallback=cold_fallback) for r in candidate_requests(request)])
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
     solution = None
@@ -274,7 +281,7 @@ def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request
             solution = _continue(warm_request, request, warm, options)
     if solution is None or (not solution.success and cold_fallback):
         solution = _cold_solve(request, model, problem, options)
-    return judge(request, model, problem, solution)
+    return model, problem, solution
 
 
 def candidate_requests(request: GaitRequest) -> tuple[GaitRequest, ...]:

@@ -24,10 +24,10 @@ import numpy as np
 
 from ocp.sweep import Grid, SweepStore, run_sweep
 from ocp.transcription import METHODS
-from ocp.solve import SolverOptions
+from ocp.solve import Solution, SolverOptions
 from problems.cli import Parser, fail
 from problems.gait_search import (AUTO, KNEE_SEQUENCES, MODELS, Gait, GaitRequest, best_gait, candidate_requests,
-                                  find_gait)
+                                  judge, search)
 
 DEFAULT_AXES = {
     "anthropomorphic": {"speed_kmh": (2.0, 7.0, 11), "step_length_m": (0.5, 1.2, 15), "slope_deg": (0.0, 0.0, 1)},
@@ -88,14 +88,14 @@ def gait_row(gait: Gait, model) -> dict:
 AXES = ("speed_kmh", "step_length_m", "slope_deg")
 
 
-def pack_payload(point: dict, gaits: Sequence[Gait | None]) -> np.ndarray:
+def pack_payload(point: dict, solutions: Sequence[Solution | None]) -> np.ndarray:
     """The point's axis values, then per candidate search its last NLP iterate (converged
     or not: still the best start a neighbour has for that knee sequence; empty if it was
     not tried) prefixed by its length: a neighbour continues each knee sequence from
     exactly its own iterate."""
-    blocks = [np.array([point[a] for a in AXES] + [len(gaits)], dtype=float)]
-    for gait in gaits:
-        w = np.zeros(0) if gait is None else gait.solution.w
+    blocks = [np.array([point[a] for a in AXES] + [len(solutions)], dtype=float)]
+    for solution in solutions:
+        w = np.zeros(0) if solution is None else solution.w
         blocks.append(np.concatenate([[w.size], w]))
     return np.concatenate(blocks)
 
@@ -112,40 +112,59 @@ def unpack_payload(payload: np.ndarray) -> tuple[dict, list[np.ndarray | None]]:
     return point, iterates
 
 
-def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> tuple[Gait, list[Gait | None]]:
+def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> tuple[Gait, list]:
     """Every candidate knee sequence of the configuration at ``point`` (one unless
     'auto'), each warm-started from the iterate of the same sequence in the neighbour's
     payload ``warm``; cold only without a neighbour (a cold Kneed Walker search on a slope
-    takes minutes); returns (best gait, per candidate its gait or None if not tried)."""
+    takes minutes). The converged candidates are then judged (re-simulated) cheapest
+    first until one is solved: a costlier one cannot be the best gait. Returns (best gait,
+    per candidate its ``Gait`` if judged, its ``Solution`` if only solved, None if not
+    tried)."""
     request = point_request(config, point)
     warm_point, iterates = unpack_payload(warm) if warm is not None else (None, [])
-    gaits = []
+    found = []
     for k, candidate in enumerate(candidate_requests(request)):
         w = iterates[k] if k < len(iterates) else None
+        if w is None and warm is not None:
+            found.append(None)  # the neighbour has no iterate of this sequence
+            continue
         warm_request = None if w is None else dataclasses.replace(
             point_request(config, warm_point), knee_sequence=candidate.knee_sequence)
-        if w is None and warm is not None:
-            gaits.append(None)  # the neighbour has no iterate of this sequence
-            continue
         # a failed warm start is recorded as failed rather than retried cold: that keeps a
         # table's run time bounded (the single-gait CLI does retry cold)
         options = SolverOptions(max_iter=config.max_iter if w is not None else 1000)
-        gaits.append(find_gait(candidate, warm=w, warm_request=warm_request, options=options,
-                               cold_fallback=w is None))
-    return best_gait([g for g in gaits if g is not None]), gaits
+        found.append((candidate, *search(candidate, w, warm_request, options, cold_fallback=w is None)))
+    order = sorted((i for i, f in enumerate(found) if f is not None),
+                   key=lambda i: (not found[i][3].success, found[i][3].cost))
+    results: list = [None if f is None else f[3] for f in found]
+    judged = []
+    for i in order:
+        results[i] = judge(*found[i])
+        judged.append(results[i])
+        if results[i].status == "solved":
+            break
+    return best_gait(judged), results
+
+
+def _candidate_text(candidate: GaitRequest, result) -> str:
+    if result is None:
+        return f"{candidate.knee_sequence}:not-tried"
+    if isinstance(result, Gait):
+        return f"{candidate.knee_sequence}:{result.status}:{result.solution.cost:.6g}"
+    return f"{candidate.knee_sequence}:not-judged:{result.cost:.6g}"
 
 
 def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None):
     """Top-level worker: solve one grid point (``search_point``); the row reports the
     best gait and lists every candidate as sequence:status:cost."""
-    gait, gaits = search_point(config, point, warm)
-    row = gait_row(gait, point_request(config, point).build_model())
+    gait, results = search_point(config, point, warm)
+    request = point_request(config, point)
+    row = gait_row(gait, request.build_model())
     if config.model == "kneed":
         row["knee_sequence"] = gait.request.knee_sequence
-        row["candidates"] = " ".join(
-            f"{c.knee_sequence}:not-tried" if g is None else f"{c.knee_sequence}:{g.status}:{g.solution.cost:.6g}"
-            for c, g in zip(candidate_requests(point_request(config, point)), gaits))
-    payload = pack_payload(point, gaits) if gait.status == "solved" else None
+        row["candidates"] = " ".join(_candidate_text(c, r) for c, r in zip(candidate_requests(request), results))
+    solutions = [None if r is None else (r.solution if isinstance(r, Gait) else r) for r in results]
+    payload = pack_payload(point, solutions) if gait.status == "solved" else None
     return row, payload
 
 

@@ -14,7 +14,7 @@ from problems.contact import run
 from problems.contact_validation import CRITERIA, score
 from problems.motion import read_motion
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
 OPENSIM = DATA / "opensim_gait2354_walk.h5"
 
 

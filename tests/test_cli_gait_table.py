@@ -6,7 +6,10 @@ import csv
 import subprocess
 import sys
 
+import pytest
+
 from problems import gait_table
+from problems.gait_search import AUTO_CANDIDATES
 
 
 def rows(path):
@@ -43,3 +46,25 @@ def test_bad_axes_exit_2(tmp_path):
         assert result.returncode == 2, bad
         assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1
         assert not (tmp_path / "t").exists()
+
+
+def test_small_kneed_table_with_auto_knee_sequences(tmp_path):
+    """Two level KW points with knee sequence auto: both solved, the winning sequence and
+    every candidate recorded; a rerun resumes with nothing to compute."""
+    out = tmp_path / "kw"
+    args = [sys.executable, "-m", "problems.gait_table", "--model", "kneed", "--speeds", "5:5.5:2",
+            "--step-lengths", "0.7:0.7:1", "--slopes", "0:0:1", "--workers", "1", "--no-progress", "--no-report",
+            "--out", str(out)]
+    first = subprocess.run(args, capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    with open(out / "table.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 and all(r["status"] == "solved" for r in rows), rows
+    for r in rows:
+        assert r["knee_sequence"] in AUTO_CANDIDATES
+        entries = dict(e.split(":", 1) for e in r["candidates"].split())
+        assert set(entries) == set(AUTO_CANDIDATES)
+        assert entries[r["knee_sequence"]].startswith("solved:")
+        assert float(entries[r["knee_sequence"]].split(":")[1]) == pytest.approx(float(r["cost"]), rel=1e-5)
+    again = subprocess.run(args, capture_output=True, text=True)
+    assert again.returncode == 0 and "(2 already done)" in again.stderr

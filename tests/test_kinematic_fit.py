@@ -17,9 +17,7 @@ from problems.kinematic_fit import (PoseFit, body_for, estimate_lengths, fit_mot
                                     initial_guess, rigid_links)
 from problems.motion import JOINT_NAMES, Motion, Subject, read_motion
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
-if not DATA.is_dir():
-    DATA = Path("/work/shared/data")
+DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
 
 FPS, T = 30.0, 45
 SUBJECT = Subject(mass_kg=68.0, height_m=1.74, sex="female")

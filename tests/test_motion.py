@@ -12,9 +12,7 @@ from problems import motion as mo
 from problems.motion import JOINT_NAMES, Motion, MotionError, MotionFileError, Subject, read_motion, write_motion
 
 # shared/ lies beside the repository (the work tree and CI's clone alike)
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
-if not DATA.is_dir():
-    DATA = Path("/work/shared/data")
+DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
 
 T, NAMES = 5, ("pelvis", "l_knee", "r_knee")
 
