@@ -304,10 +304,12 @@ def main(argv=None) -> int:
     model = REQUEST.build_model()
     names = model.control_names
 
-    report["package"], _ = run_package()
+    report["package"], package_gait = run_package()
     best = package_answer(report)
-    problem = gs.step_problem(REQUEST, model, REQUEST.intervals)
-    guess = gs.initial_guess(REQUEST, model, problem)
+    # the baseline starts from the package's own cold-start guess (of the winning sequence)
+    guess_request = package_gait.request
+    problem = gs.step_problem(guess_request, model, guess_request.intervals)
+    guess = gs.initial_guess(guess_request, model, problem)
     starts = {"from_cold_guess": np.r_[np.asarray(guess["X0"])[0], np.asarray(guess["P"]).ravel()],
               "from_package_answer": np.r_[best["x0"], [best["controls"][c] for c in names]]}
     report["baseline"] = {}
