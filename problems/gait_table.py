@@ -116,7 +116,8 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
     """Every candidate knee sequence of the configuration at ``point`` (one unless
     'auto'), each warm-started from the iterate of the same sequence in the neighbour's
     payload ``warm``; cold only without a neighbour (a cold Kneed Walker search on a slope
-    takes minutes). The converged candidates are then judged (re-simulated) cheapest
+    takes minutes), and after the first converged candidate without the continuation path
+    (one direct warm solve each). The converged candidates are then judged (re-simulated) cheapest
     first until one is solved: a costlier one cannot be the best gait. Returns (best gait,
     per candidate its ``Gait`` if judged, its ``Solution`` if only solved, None if not
     tried)."""
@@ -128,7 +129,10 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
         if w is None and warm is not None:
             found.append(None)  # the neighbour has no iterate of this sequence
             continue
-        warm_request = None if w is None else dataclasses.replace(
+        # once a candidate has converged, the others get one direct warm solve (no
+        # continuation path from the neighbour): that bounds what a losing sequence costs
+        converged = any(f is not None and f[3].success for f in found)
+        warm_request = None if w is None or converged else dataclasses.replace(
             point_request(config, warm_point), knee_sequence=candidate.knee_sequence)
         # a failed warm start is recorded as failed rather than retried cold: that keeps a
         # table's run time bounded (the single-gait CLI does retry cold)
