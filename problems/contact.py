@@ -130,7 +130,7 @@ def summary(result: ContactResult) -> str:
 
 
 def parser() -> Parser:
-    p = Parser(prog="python -m problems.contact", description=__doc__.split("\n\n")[1],
+    p = Parser(prog="python -m problems.contact", description=__doc__.split("\n\n")[1].replace("``", ""),
                epilog="example: python -m problems.contact ../shared/data/opensim_gait2354_walk.h5 "
                       "--out out/contact.h5 --plots out/contact")
     p.add_argument("motion", type=Path, help="motion file (HDF5, FORMATS.md)")

@@ -109,7 +109,9 @@ def score(name: str, result: ContactResult) -> dict:
 
 
 def parser() -> Parser:
-    p = Parser(prog="python -m problems.contact_validation", description=__doc__.split("\n\n")[1],
+    p = Parser(prog="python -m problems.contact_validation",
+               description="Run problems.contact on the shared motion files and score each estimate against "
+                           "the reference ground and force plates (criteria of issue 4); writes DIR/validation.json.",
                epilog="example: python -m problems.contact_validation --out results/contact")
     p.add_argument("--out", type=Path, default=Path("results/contact"), help="output directory")
     p.add_argument("--data", type=Path, default=SHARED, help=f"directory of the motion files (default {SHARED})")
