@@ -37,6 +37,7 @@ import scipy
 from scipy.optimize import minimize
 
 from problems import gait_search as gs
+from problems.atomic import atomic_path
 from problems import gait_table as gt
 from ocp.simulate import simulate_rk4
 from ocp.stride import NoHeelStrike, stride
@@ -235,11 +236,8 @@ def machine() -> dict:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as f:
-        f.write(text)
-        tmp = f.name
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
 
 
 def parser() -> argparse.ArgumentParser:
