@@ -95,3 +95,27 @@ def test_forces_balance_the_motion_with_the_true_law(body, drop):
     assert np.allclose(out.root_force, without - total, atol=1e-9 * np.abs(without).max())
     assert out.joint_torques.shape == (len(kin.t), 23)
     assert np.all(np.isfinite(out.joint_torques))
+
+
+@pytest.mark.parametrize("surface_name", ["hard", "soft"])
+def test_two_independent_estimators_agree_on_the_bouncing_ball(surface_name):
+    """problems.contact_fit (the body's estimator: root wrenches, plane by tilt angles)
+    and problems.bouncing_ball.estimate (written separately for thesis 5.2) reach the
+    same plane and law on the same samples."""
+    from problems import bouncing_ball as bb
+    from problems.contact_fit import ContactData
+
+    surface = {"hard": bb.HARD, "soft": bb.SOFT}[surface_name]
+    scene = bb.TILTED
+    t, centres = bb.sample(bb.simulate(scene, surface), 200.0)
+    theirs = bb.estimate(centres, 200.0, scene, estimate_plane=True)
+    _, p, v, a = bb.model_samples(centres - scene.radius_m * scene.plane.n, 1 / 200.0)
+    m, n = scene.mass_kg, len(a)
+    root0 = np.zeros((n, 6))
+    root0[:, :3] = m * (a - scene.g)
+    maps = np.zeros((n, 6, 3))
+    maps[:, :3, :] = -np.eye(3)
+    ours = estimate(ContactData(t[1:-1], root0, maps, p[:, None], v[:, None], m, UP, np.array([0]))).environment
+    assert (ours.kN, ours.dN, ours.dT) == pytest.approx((theirs.kN, theirs.dN, theirs.dT), rel=1e-5)
+    assert ours.offset == pytest.approx(theirs.plane.offset, abs=1e-6)
+    assert np.allclose(ours.normal, theirs.plane.n, atol=1e-6)
