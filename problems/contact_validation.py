@@ -137,7 +137,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(summary(result), file=sys.stderr)
         report[name] = score(name, result)
         held = report[name]["criteria"]
-        print(f"   criteria: " + (", ".join(f"{k} {'ok' if v['holds'] else 'FAILS'}" for k, v in held.items()) or "none"),
+        print("   criteria: " + (", ".join(f"{k} {'ok' if v['holds'] else 'FAILS'}" for k, v in held.items()) or "none"),
               file=sys.stderr)
     with atomic_path(args.out / "validation.json") as tmp:
         tmp.write_text(json.dumps(report, indent=2) + "\n")

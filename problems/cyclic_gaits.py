@@ -11,7 +11,6 @@ Writes DIR/gait.h5 (see problems.gait_io) and DIR/gait.png. Exit status: 0 solve
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from pathlib import Path

@@ -132,7 +132,7 @@ def aw_spec_combined_body_accelerations(prm: AnthropomorphicParams, u, ud, kappa
 def test_anthropomorphic_tmt_matches_euler_lagrange(prm):
     model = AnthropomorphicWalker(prm)
     x, p = ca.SX.sym("x", 4), ca.SX.sym("p", 2)
-    u, ud = x[:2], x[2:]
+    u = x[:2]
     acc_tmt = model.ode(x, p)[2:]
     # Lagrangian from the model's parts (three bodies), and from SPEC (3.2) combined body
     elastic = 0.5 * p[0] * (u[0] - u[1]) ** 2
