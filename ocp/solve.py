@@ -83,15 +83,26 @@ class Solution:
 
 
 class Solver:
-    """An IPOPT instance for one NLP, reusable across parameter values and guesses."""
+    """An IPOPT instance for one NLP, reusable across parameter values and guesses.
 
-    def __init__(self, nlp: NLP, options: SolverOptions = SolverOptions()):
+    ``dense_hessian``: hand IPOPT the exact Hessian of the Lagrangian built at once by
+    ``casadi.hessian`` instead of letting ``nlpsol`` derive it. The same matrix; for a
+    small, dense problem (a handful of unknowns over a large graph) it takes milliseconds
+    to set up where ``nlpsol``'s sparsity-exploiting construction takes about 0.4 s.
+    """
+
+    def __init__(self, nlp: NLP, options: SolverOptions = SolverOptions(), dense_hessian: bool = False):
         self.nlp = nlp
         self.options = options
-        self._solver = ca.nlpsol(
-            "solver", "ipopt", {"x": nlp.w, "p": nlp.parameters, "f": nlp.f, "g": nlp.g},
-            {"ipopt": options.ipopt(), "print_time": False, "error_on_fail": False},
-        )
+        settings = {"ipopt": options.ipopt(), "print_time": False, "error_on_fail": False}
+        if dense_hessian and options.hessian == "exact":
+            lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.g.shape[0])
+            lagrangian = lam_f * nlp.f + (ca.dot(lam_g, nlp.g) if nlp.g.shape[0] else 0)
+            hessian = ca.triu(ca.hessian(lagrangian, nlp.w)[0])
+            settings["hess_lag"] = ca.Function("nlp_hess_l", [nlp.w, nlp.parameters, lam_f, lam_g], [hessian],
+                                               ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        self._solver = ca.nlpsol("solver", "ipopt", {"x": nlp.w, "p": nlp.parameters, "f": nlp.f, "g": nlp.g},
+                                 settings)
         names = list(nlp.outputs)
         self._outputs = ca.Function("outputs", [nlp.w, nlp.parameters], [nlp.outputs[n] for n in names])
         self._output_names = names

@@ -217,9 +217,10 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
         w, v = layout.symbols()
         nlp = NLP(layout, w, ca.MX.sym("p", 0), objective(v["theta"].T), ca.MX(0, 1), np.zeros(0), np.zeros(0), {})
         # the adaptive barrier update halves IPOPT's iterations here (each costs an exact
-        # Hessian, about 8 gradients for these 6 unknowns)
+        # Hessian, about 8 gradients for these 6 unknowns); the dense Hessian is built in
+        # milliseconds instead of nlpsol's 0.4 s
         options = SolverOptions(tol=tol, max_iter=max_iter, extra={"mu_strategy": "adaptive"})
-        solution = Solver(nlp, options).solve(x0)
+        solution = Solver(nlp, options, dense_hessian=True).solve(x0)
         theta, value = np.asarray(solution.w), solution.cost
         success, status, iterations = solution.success, solution.status, solution.iterations
     else:
