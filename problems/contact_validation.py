@@ -40,6 +40,22 @@ CRITERIA = {
 }
 
 
+def _both_feet(out: dict, test) -> bool:
+    return all(test(out["force_plates"][side]) for side in ("left", "right"))
+
+
+CHECKS = {
+    "grf_correlation_min": lambda out, bound: _both_feet(out, lambda s: s["correlation"] >= bound),
+    "peak_ratio_error_max": lambda out, bound: _both_feet(out, lambda s: abs(s["peak_ratio"] - 1) <= bound),
+    "mean_vertical_ratio_error_max": lambda out, bound: abs(out["force_plates"]["mean_vertical_ratio"] - 1) <= bound,
+    "ground_height_error_max_m": lambda out, bound: abs(out["ground_height_error_m"]) <= bound,
+    "normal_error_max_deg": lambda out, bound: out["normal_error_deg"] <= bound,
+    "explained_fraction_min": lambda out, bound: out["explained_fraction"] >= bound,
+    "mean_vertical_bw_error_max": lambda out, bound: abs(out["mean_vertical_bw"] - 1) <= bound,
+}
+"""How each criterion of ``CRITERIA`` is decided from the numbers of ``score``."""
+
+
 def ground_errors(result: ContactResult) -> dict:
     """Angle between estimated and reference normals (deg) and the height difference of
     the planes under the mean pelvis position (m, along the reference normal)."""
@@ -88,22 +104,7 @@ def score(name: str, result: ContactResult) -> dict:
         out.update(ground_errors(result))
     if result.motion.reference_grf is not None:
         out["force_plates"] = force_plate_scores(result)
-    checks = {}
-    for key, bound in CRITERIA.get(name, {}).items():
-        if key == "grf_correlation_min":
-            checks[key] = all(out["force_plates"][s]["correlation"] >= bound for s in ("left", "right"))
-        elif key == "peak_ratio_error_max":
-            checks[key] = all(abs(out["force_plates"][s]["peak_ratio"] - 1) <= bound for s in ("left", "right"))
-        elif key == "mean_vertical_ratio_error_max":
-            checks[key] = abs(out["force_plates"]["mean_vertical_ratio"] - 1) <= bound
-        elif key == "ground_height_error_max_m":
-            checks[key] = abs(out["ground_height_error_m"]) <= bound
-        elif key == "normal_error_max_deg":
-            checks[key] = out["normal_error_deg"] <= bound
-        elif key == "explained_fraction_min":
-            checks[key] = out["explained_fraction"] >= bound
-        elif key == "mean_vertical_bw_error_max":
-            checks[key] = abs(out["mean_vertical_bw"] - 1) <= bound
+    checks = {key: CHECKS[key](out, bound) for key, bound in CRITERIA.get(name, {}).items()}
     out["criteria"] = {k: {"bound": CRITERIA[name][k], "holds": v} for k, v in checks.items()}
     return out
 
