@@ -3,11 +3,14 @@
 ``python -m bench.contact`` fits the body to the 6 s DeepMimic walk once (not timed), builds
 the per-frame contact data, then minimises the same objective from the same start with
 both solvers, in this process, alternating, ``--repeats`` times each (the frames
-``problems.contact`` uses: pose jumps left out). Reported: wall time
-of each solve (objective and derivative graphs built inside the timed call), iterations,
-final objectives and their relative difference (must be <= 1e-6 for the comparison to
-count), the estimated environment, and the ratio of median times. Writes
-``results/bench/contact.json`` atomically.
+``problems.contact`` uses: pose jumps left out). Reported per solve: the wall time to
+reach the common final objective within 1e-6 relative (the first iterate with
+J <= J* (1 + 1e-6), J* the lowest final objective of all solves; every iterate of both
+solvers is feasible, so this is a fair finish line), the wall time to the solver's own
+convergence, iterations, final objective and the estimated environment. Each solver's
+setup (building its derivative graphs) is inside its timed section. The ratio is that of
+the median times to the common objective. Writes ``results/bench/contact.json``
+atomically.
 """
 
 from __future__ import annotations
@@ -36,6 +39,12 @@ DEFAULT_MOTION = Path(__file__).resolve().parents[1].parent / "shared" / "data" 
 SAME_OBJECTIVE_RTOL = 1e-6
 
 
+def time_to(trace: list[list[float]], target: float) -> float:
+    """Seconds until the first iterate of ``trace`` ((seconds, objective) rows) with an
+    objective <= ``target``; infinity if none."""
+    return next((t for t, f in trace if f <= target), float("inf"))
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m bench.contact", description=__doc__.split("\n\n")[0])
     p.add_argument("--motion", type=Path, default=DEFAULT_MOTION, help=f"motion file (default {DEFAULT_MOTION})")
@@ -60,10 +69,16 @@ def main(argv=None) -> int:
         for solver in runs:
             est = estimate(data, solver)
             runs[solver].append(dict(wall_s=est.wall_time, iterations=est.iterations, objective=est.objective,
-                                     success=est.success, status=est.status, theta=est.theta.tolist()))
+                                     success=est.success, status=est.status, theta=est.theta.tolist(),
+                                     trace=est.trace.tolist()))
             print(f"  {solver}: {est.status}, {est.iterations} it, {est.wall_time:.2f} s, objective {est.objective:.10g}",
                   file=sys.stderr)
-    medians = {s: statistics.median(r["wall_s"] for r in rs) for s, rs in runs.items()}
+    best = min(r["objective"] for rs in runs.values() for r in rs)
+    for rs in runs.values():
+        for r in rs:
+            r["to_common_objective_s"] = time_to(r["trace"], best * (1 + SAME_OBJECTIVE_RTOL))
+    medians = {s: statistics.median(r["to_common_objective_s"] for r in rs) for s, rs in runs.items()}
+    converged = {s: statistics.median(r["wall_s"] for r in rs) for s, rs in runs.items()}
     f_ipopt, f_lbfgsb = runs["ipopt"][0]["objective"], runs["lbfgsb"][0]["objective"]
     difference = abs(f_ipopt - f_lbfgsb) / abs(f_ipopt)
     report = dict(
@@ -72,15 +87,18 @@ def main(argv=None) -> int:
                      casadi=casadi.__version__, numpy=np.__version__, scipy=scipy.__version__,
                      loadavg=os.getloadavg()),
         motion=str(args.motion), frames=data.n_frames, contact_points=data.n_points, prepare_s=prepare,
-        runs=runs, median_wall_s=medians, objective_relative_difference=difference,
-        same_objective=difference <= SAME_OBJECTIVE_RTOL,
+        common_objective=best, common_objective_rtol=SAME_OBJECTIVE_RTOL,
+        runs=runs, median_to_common_objective_s=medians, median_to_convergence_s=converged,
+        final_objective_relative_difference=difference, same_objective=difference <= SAME_OBJECTIVE_RTOL,
         speed_ratio_lbfgsb_over_ipopt=medians["lbfgsb"] / medians["ipopt"],
+        speed_ratio_to_convergence=converged["lbfgsb"] / converged["ipopt"],
     )
     args.out.mkdir(parents=True, exist_ok=True)
     with atomic_path(args.out / "contact.json") as tmp:
         tmp.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"median wall: IPOPT {medians['ipopt']:.2f} s, L-BFGS-B {medians['lbfgsb']:.2f} s, ratio "
-          f"{report['speed_ratio_lbfgsb_over_ipopt']:.2f}; objectives differ by {difference:.2g} (relative)")
+    print(f"median time to the common objective: IPOPT {medians['ipopt']:.3f} s, L-BFGS-B {medians['lbfgsb']:.3f} s, "
+          f"ratio {report['speed_ratio_lbfgsb_over_ipopt']:.2f} (to convergence: {converged['ipopt']:.3f} s, "
+          f"{converged['lbfgsb']:.3f} s); final objectives differ by {difference:.2g} (relative)")
     return 0
 
 

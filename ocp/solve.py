@@ -68,7 +68,9 @@ class SolverOptions:
 
 @dataclass(frozen=True)
 class Solution:
-    """An immutable solve result: values by name, status and statistics, the iterate."""
+    """An immutable solve result: values by name, status and statistics, the iterate;
+    ``trace`` (k, 2): seconds since the solve started and the objective at each IPOPT
+    iteration (empty unless the solver records it)."""
 
     success: bool
     status: str
@@ -80,6 +82,7 @@ class Solution:
     w: np.ndarray
     lam_g: np.ndarray
     lam_x: np.ndarray
+    trace: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
 class Solver:
@@ -89,18 +92,29 @@ class Solver:
     ``casadi.hessian`` instead of letting ``nlpsol`` derive it. The same matrix; for a
     small, dense problem (a handful of unknowns over a large graph) it takes milliseconds
     to set up where ``nlpsol``'s sparsity-exploiting construction takes about 0.4 s.
+    ``objective_hessian``: the exact Hessian of ``nlp.f`` as a dense symmetric expression
+    of (``nlp.w``, ``nlp.parameters``), when the caller can assemble it more cheaply than
+    automatic differentiation (implies ``dense_hessian`` for the constraints' part).
+    ``record_trace``: keep (seconds since the solve started, objective) at every IPOPT
+    iteration in ``Solution.trace``, for time-to-accuracy benchmarks.
     """
 
-    def __init__(self, nlp: NLP, options: SolverOptions = SolverOptions(), dense_hessian: bool = False):
+    def __init__(self, nlp: NLP, options: SolverOptions = SolverOptions(), dense_hessian: bool = False,
+                 objective_hessian: ca.MX | None = None, record_trace: bool = False):
         self.nlp = nlp
         self.options = options
         settings = {"ipopt": options.ipopt(), "print_time": False, "error_on_fail": False}
-        if dense_hessian and options.hessian == "exact":
+        if options.hessian == "exact" and (dense_hessian or objective_hessian is not None):
             lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.g.shape[0])
-            lagrangian = lam_f * nlp.f + (ca.dot(lam_g, nlp.g) if nlp.g.shape[0] else 0)
-            hessian = ca.triu(ca.hessian(lagrangian, nlp.w)[0])
+            constraints = ca.hessian(ca.dot(lam_g, nlp.g), nlp.w)[0] if nlp.g.shape[0] else 0
+            if objective_hessian is None:
+                objective_hessian = ca.hessian(nlp.f, nlp.w)[0]
+            hessian = ca.triu(lam_f * objective_hessian + constraints)
             settings["hess_lag"] = ca.Function("nlp_hess_l", [nlp.w, nlp.parameters, lam_f, lam_g], [hessian],
                                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        self._trace = _IterationTrace(nlp.w.shape[0], nlp.g.shape[0], nlp.parameters.shape[0]) if record_trace else None
+        if self._trace is not None:
+            settings["iteration_callback"] = self._trace
         self._solver = ca.nlpsol("solver", "ipopt", {"x": nlp.w, "p": nlp.parameters, "f": nlp.f, "g": nlp.g},
                                  settings)
         names = list(nlp.outputs)
@@ -119,6 +133,8 @@ class Solver:
         if lam_x is not None:
             arguments["lam_x0"] = lam_x
         start = time.perf_counter()
+        if self._trace is not None:
+            self._trace.start(start)
         result = self._solver(**arguments)
         wall = time.perf_counter() - start
         stats = self._solver.stats()
@@ -141,4 +157,38 @@ class Solver:
             w=w,
             lam_g=np.asarray(result["lam_g"]).ravel(),
             lam_x=np.asarray(result["lam_x"]).ravel(),
+            trace=np.zeros((0, 2)) if self._trace is None else np.array(self._trace.rows).reshape(-1, 2),
         )
+
+
+class _IterationTrace(ca.Callback):
+    """IPOPT's per-iteration callback: records (seconds since ``start``, objective)."""
+
+    def __init__(self, n_x: int, n_g: int, n_p: int):
+        ca.Callback.__init__(self)
+        self._sizes = {"x": n_x, "f": 1, "g": n_g, "lam_x": n_x, "lam_g": n_g, "lam_p": n_p}
+        self.rows: list[tuple[float, float]] = []
+        self._start = 0.0
+        self.construct("iteration_trace", {})
+
+    def start(self, t0: float) -> None:
+        self.rows, self._start = [], t0
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        self.rows.append((time.perf_counter() - self._start, float(arg[1])))
+        return [0]

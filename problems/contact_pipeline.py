@@ -24,7 +24,8 @@ import numpy as np
 from dynamics.body3d import Body3D
 from dynamics.contact import ContactLaw
 from ocp.differences import PoseLayout, forward_differences
-from problems.contact_fit import ContactData, Environment, contact_forces, theta_from_environment
+from problems.contact_data import ContactData, Environment, theta_from_environment
+from problems.contact_fit import contact_forces
 
 ALIGNMENTS = ("centred", "euler")
 STANDARD_GRAVITY = 9.81  # m/s^2

@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 from dynamics import quaternion as qn
 from dynamics.body3d import Body3D
 from dynamics.contact import ContactLaw
-from problems.contact_fit import Environment
+from problems.contact_data import Environment
 from problems.contact_pipeline import gravity_vector
 
 ROOT_Q, ROOT_V = 7, 6

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 
 from dynamics.body3d import Body3D, BodyParams
-from problems.contact_fit import (Environment, estimate, explained_fraction, plane_normal, root_wrenches,
-                                  theta_from_environment, tilt_angles)
+from problems.contact_data import Environment, plane_normal, theta_from_environment, tilt_angles
+from problems.contact_fit import estimate, explained_fraction, root_wrenches
+from problems.contact_objective import objective_hessian, objective_value
 from problems.contact_pipeline import contact_data, forces, kinematics
 from problems.contact_synthetic import Drop, simulate_drop
 
@@ -75,6 +77,32 @@ def test_synthetic_drop_recovers_plane_and_contact_law(drop):
     assert ipopt.objective <= truth
 
 
+def test_assembled_hessian_is_the_exact_hessian(drop):
+    """The objective's Hessian assembled from per-point derivatives equals casadi's own
+    Hessian of the whole objective graph, at the truth and at random environments."""
+    _, data = drop
+    value, hessian = objective_value(data), objective_hessian(data)
+    theta = ca.MX.sym("theta", 6)
+    reference = ca.Function("reference", [theta], [ca.hessian(value(theta), theta)[0]])
+    rng = np.random.default_rng(3)
+    truth = theta_from_environment(TRUTH, UP)
+    for point in [truth, *(truth + rng.normal(scale=[0.05, 0.05, 0.01, 2.0, 1.0, 1.0]) for _ in range(4))]:
+        exact, assembled = np.asarray(reference(point)), np.asarray(hessian(point))
+        assert np.max(np.abs(assembled - exact)) <= 1e-10 * np.max(np.abs(exact))
+
+
+def test_both_solvers_trace_their_iterates(drop):
+    """Each estimate records (seconds, objective) per iteration: times increase, the last
+    objective is the reported one, and IPOPT's first row is its starting point."""
+    _, data = drop
+    for solver in ("ipopt", "lbfgsb"):
+        est = estimate(data, solver)
+        assert len(est.trace) >= 2 and np.all(np.diff(est.trace[:, 0]) > 0)
+        assert 0 < est.trace[-1, 0] <= est.wall_time
+        assert est.trace[-1, 1] == pytest.approx(est.objective, rel=1e-12)
+        assert np.all(est.trace[:, 1] >= est.objective * (1 - 1e-9))
+
+
 def test_centred_pairing_converges_at_second_order(body):
     """The stiffness error falls about 4x when the frame rate doubles."""
     errors = []
@@ -103,7 +131,7 @@ def test_two_independent_estimators_agree_on_the_bouncing_ball(surface_name):
     and problems.bouncing_ball.estimate (written separately for thesis 5.2) reach the
     same plane and law on the same samples."""
     from problems import bouncing_ball as bb
-    from problems.contact_fit import ContactData
+    from problems.contact_data import ContactData
 
     surface = {"hard": bb.HARD, "soft": bb.SOFT}[surface_name]
     scene = bb.TILTED

@@ -1,4 +1,5 @@
-"""ocp.solve: the dense exact Hessian option gives IPOPT the same matrix as nlpsol's own."""
+"""ocp.solve: the dense exact Hessian options give IPOPT the same matrix as nlpsol's own;
+the iteration trace."""
 
 from __future__ import annotations
 
@@ -23,3 +24,27 @@ def test_dense_hessian_takes_the_same_iterates():
     assert own.iterations == dense.iterations
     assert np.allclose(own.w, dense.w, atol=1e-12)
     assert dense.w @ dense.w <= 1.5 + 1e-9
+
+
+def test_caller_hessian_and_trace():
+    """A caller-supplied objective Hessian takes the same iterates as nlpsol's own, and
+    the trace holds one (time, objective) row per iterate, ending at the solution."""
+    layout = Layout()
+    layout.add("x", (1, 2), lower=-5.0, upper=5.0)
+    w, v = layout.symbols()
+    x = v["x"].T
+    f = (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2
+    by_hand = ca.vertcat(ca.horzcat(2 - 400 * (x[1] - x[0] ** 2) + 800 * x[0] ** 2, -400 * x[0]),
+                         ca.horzcat(-400 * x[0], 200))
+    nlp = NLP(layout, w, ca.MX.sym("p", 0), f, ca.MX(0, 1), np.zeros(0), np.zeros(0), {})
+    guess = np.array([-1.2, 1.0])
+    own = Solver(nlp).solve(guess)
+    traced = Solver(nlp, objective_hessian=by_hand, record_trace=True).solve(guess)
+    assert own.success and traced.success
+    assert own.iterations == traced.iterations
+    assert np.allclose(own.w, traced.w, atol=1e-12)
+    assert traced.trace.shape == (traced.iterations + 1, 2)
+    assert np.all(np.diff(traced.trace[:, 0]) >= 0)
+    assert traced.trace[-1, 1] == traced.cost
+    assert traced.trace[0, 1] == (1 - guess[0]) ** 2 + 100 * (guess[1] - guess[0] ** 2) ** 2
+    assert own.trace.shape == (0, 2)
