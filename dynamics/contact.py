@@ -83,13 +83,16 @@ class ContactLaw:
 
     # -- casadi -----------------------------------------------------------------------
     def expression(self, p, pdot, normal, offset, kN, dN, dT):
-        """f_c for casadi matrices: p, pdot 3xN, normal 3x1, scalars -> 3xN (same type)."""
+        """f_c for casadi matrices: p, pdot 3xN, normal 3x1, scalars -> 3xN (same type).
+
+        Written as f_c = gate (n_c + dT pdot.n) n - gate dT pdot, the same force with the
+        tangential projection folded into two scalars per point: a third fewer operations
+        in its second derivatives, which the contact estimation evaluates."""
         d = ca.mtimes(normal.T, p) - offset                       # 1xN
         speed_n = ca.mtimes(normal.T, pdot)                        # 1xN
         n_c = -kN * (d - self.rest_shift) - dN * speed_n           # 1xN
-        t_c = -dT * (pdot - ca.mtimes(normal, speed_n))            # 3xN
         gate = h(-self.distance_gain * d) * h(self.force_gain * n_c)
-        return ca.repmat(gate, 3, 1) * (ca.mtimes(normal, n_c) + t_c)
+        return ca.mtimes(normal, gate * (n_c + dT * speed_n)) - ca.repmat(gate * dT, 3, 1) * pdot
 
     def function(self, n_points: int = 1, kind: type = ca.SX) -> ca.Function:
         """``contact(p[3xN], pdot[3xN], normal[3], offset, kN, dN, dT) -> f[3xN]``.

@@ -268,9 +268,9 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     ``warm`` is the iterate of a solved gait of the same problem structure (continuation
     in tables) and ``warm_request`` what it solved; if the direct warm solve fails, the
     targets and slope are moved from there to ``request`` in small steps. Without a warm
-    start (or when the warm paths fail and ``cold_fallback``): a coarse solve from the
-    heuristic guess refined to the requested intervals, on level ground first for a sloped
-    Kneed Walker, then continued to the slope.
+    start (or when the warm paths fail and ``cold_fallback``): ``_cold_solve`` from the
+    heuristic guess (for a Kneed Walker on the coarse grid, level ground first, continued
+    to the slope, then refined to the requested intervals).
     """
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
@@ -328,22 +328,29 @@ def _lerp(a: float | None, b: float | None, f: float) -> float | None:
 
 
 def _cold_solve(request, model, problem, options) -> Solution:
+    """Solve from the heuristic guess. A Kneed Walker is solved on the coarse grid first
+    (on level ground, then continued to the slope there, where each solve is cheap) and
+    refined once to the requested intervals. (Starting the refinement with a small barrier
+    parameter saves iterations but can land in a worse local optimum: on level ground the
+    strike-release gait then costs 0.0646 instead of 0.0636.)"""
+    if request.model == "kneed" and problem.intervals > COARSE_INTERVALS:
+        coarse_request = dataclasses.replace(request, nodes=COARSE_INTERVALS)
+        coarse_model = coarse_request.build_model()
+        coarse = step_problem(coarse_request, coarse_model, COARSE_INTERVALS)
+        first = _cold_solve(coarse_request, coarse_model, coarse, options)
+        if not first.success:
+            return first
+        nlp = build_step_nlp(problem)
+        return Solver(nlp, options).solve(nlp.layout.pack(resample_guess(coarse, first.values, problem)),
+                                          np.array(targets(request)))
     if request.model == "kneed" and request.slope_deg != 0.0:
         level = dataclasses.replace(request, slope_deg=0.0)
         level_model = level.build_model()
         first = _cold_solve(level, level_model, step_problem(level, level_model, level.intervals), options)
         return _continue(level, request, first.w, options) if first.success else first
     nlp = build_step_nlp(problem)
-    parameters = np.array(targets(request))
-    intervals = problem.intervals
-    if request.model == "kneed" and intervals > COARSE_INTERVALS:
-        coarse = step_problem(request, model, COARSE_INTERVALS)
-        coarse_nlp = build_step_nlp(coarse)
-        first = Solver(coarse_nlp, options).solve(coarse_nlp.layout.pack(initial_guess(request, model, coarse)), parameters)
-        if not first.success:
-            return first
-        return Solver(nlp, options).solve(nlp.layout.pack(resample_guess(coarse, first.values, problem)), parameters)
-    return Solver(nlp, options).solve(nlp.layout.pack(initial_guess(request, model, problem)), parameters)
+    return Solver(nlp, options).solve(nlp.layout.pack(initial_guess(request, model, problem)),
+                                      np.array(targets(request)))
 
 
 def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution) -> Gait:
