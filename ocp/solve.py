@@ -92,24 +92,19 @@ class Solver:
     ``casadi.hessian`` instead of letting ``nlpsol`` derive it. The same matrix; for a
     small, dense problem (a handful of unknowns over a large graph) it takes milliseconds
     to set up where ``nlpsol``'s sparsity-exploiting construction takes about 0.4 s.
-    ``objective_hessian``: the exact Hessian of ``nlp.f`` as a dense symmetric expression
-    of (``nlp.w``, ``nlp.parameters``), when the caller can assemble it more cheaply than
-    automatic differentiation (implies ``dense_hessian`` for the constraints' part).
     ``record_trace``: keep (seconds since the solve started, objective) at every IPOPT
     iteration in ``Solution.trace``, for time-to-accuracy benchmarks.
     """
 
     def __init__(self, nlp: NLP, options: SolverOptions = SolverOptions(), dense_hessian: bool = False,
-                 objective_hessian: ca.MX | None = None, record_trace: bool = False):
+                 record_trace: bool = False):
         self.nlp = nlp
         self.options = options
         settings = {"ipopt": options.ipopt(), "print_time": False, "error_on_fail": False}
-        if options.hessian == "exact" and (dense_hessian or objective_hessian is not None):
+        if dense_hessian and options.hessian == "exact":
             lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.g.shape[0])
-            constraints = ca.hessian(ca.dot(lam_g, nlp.g), nlp.w)[0] if nlp.g.shape[0] else 0
-            if objective_hessian is None:
-                objective_hessian = ca.hessian(nlp.f, nlp.w)[0]
-            hessian = ca.triu(lam_f * objective_hessian + constraints)
+            lagrangian = lam_f * nlp.f + (ca.dot(lam_g, nlp.g) if nlp.g.shape[0] else 0)
+            hessian = ca.triu(ca.hessian(lagrangian, nlp.w)[0])
             settings["hess_lag"] = ca.Function("nlp_hess_l", [nlp.w, nlp.parameters, lam_f, lam_g], [hessian],
                                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         self._trace = _IterationTrace(nlp.w.shape[0], nlp.g.shape[0], nlp.parameters.shape[0]) if record_trace else None

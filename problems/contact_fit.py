@@ -29,7 +29,7 @@ from dynamics.contact import DN_BOUNDS, DT_BOUNDS, KN_BOUNDS, ContactLaw
 from ocp.layout import Layout
 from ocp.solve import NLP, Solver, SolverOptions
 from problems.contact_data import ContactData, Environment, environment_from_theta
-from problems.contact_objective import THETA_NAMES, objective_hessian, objective_value
+from problems.contact_objective import THETA_NAMES, objective_value
 
 TILT_BOUND = np.radians(30.0)  # the ground is within 30 degrees of the nominal up
 SOLVERS = ("ipopt", "lbfgsb")
@@ -113,12 +113,11 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
         layout = Layout()
         layout.add("z", (1, len(THETA_NAMES)), lower=np.zeros(len(span)), upper=np.ones(len(span)))
         w, v = layout.symbols()
-        theta = lower + span * v["z"].T
-        hessian = ca.diag(span) @ objective_hessian(data, law)(theta) @ ca.diag(span)
-        nlp = NLP(layout, w, ca.MX.sym("p", 0), value(theta), ca.MX(0, 1), np.zeros(0), np.zeros(0), {})
+        nlp = NLP(layout, w, ca.MX.sym("p", 0), value(lower + span * v["z"].T), ca.MX(0, 1), np.zeros(0),
+                  np.zeros(0), {})
         # the adaptive barrier update saves a third of the iterations here
         options = SolverOptions(tol=tol, max_iter=max_iter, extra={"mu_strategy": "adaptive"})
-        ipopt = Solver(nlp, options, objective_hessian=hessian, record_trace=True)
+        ipopt = Solver(nlp, options, dense_hessian=True, record_trace=True)
         built = time.perf_counter()
         solution = ipopt.solve((x0 - lower) / span)
         z, result = np.asarray(solution.w), solution.cost

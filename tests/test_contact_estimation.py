@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 import pytest
 
 from dynamics.body3d import Body3D, BodyParams
 from problems.contact_data import Environment, plane_normal, theta_from_environment, tilt_angles
 from problems.contact_fit import estimate, explained_fraction, root_wrenches
-from problems.contact_objective import objective_hessian, objective_value
+from problems.contact_objective import objective_value
 from problems.contact_pipeline import contact_data, forces, kinematics
 from problems.contact_synthetic import Drop, simulate_drop
 
@@ -77,18 +76,16 @@ def test_synthetic_drop_recovers_plane_and_contact_law(drop):
     assert ipopt.objective <= truth
 
 
-def test_assembled_hessian_is_the_exact_hessian(drop):
-    """The objective's Hessian assembled from per-point derivatives equals casadi's own
-    Hessian of the whole objective graph, at the truth and at random environments."""
+def test_vectorised_objective_equals_the_numpy_root_wrenches(drop):
+    """The casadi objective graph (the law applied to all pairs at once) equals the mean
+    squared root wrench computed frame by frame with the numpy contact law."""
     _, data = drop
-    value, hessian = objective_value(data), objective_hessian(data)
-    theta = ca.MX.sym("theta", 6)
-    reference = ca.Function("reference", [theta], [ca.hessian(value(theta), theta)[0]])
+    value = objective_value(data)
     rng = np.random.default_rng(3)
     truth = theta_from_environment(TRUTH, UP)
     for point in [truth, *(truth + rng.normal(scale=[0.05, 0.05, 0.01, 2.0, 1.0, 1.0]) for _ in range(4))]:
-        exact, assembled = np.asarray(reference(point)), np.asarray(hessian(point))
-        assert np.max(np.abs(assembled - exact)) <= 1e-10 * np.max(np.abs(exact))
+        by_frame = np.mean(np.sum(root_wrenches(data, point) ** 2, axis=1))
+        assert float(value(point)) == pytest.approx(by_frame, rel=1e-12)
 
 
 def test_both_solvers_trace_their_iterates(drop):

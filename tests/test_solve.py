@@ -26,20 +26,18 @@ def test_dense_hessian_takes_the_same_iterates():
     assert dense.w @ dense.w <= 1.5 + 1e-9
 
 
-def test_caller_hessian_and_trace():
-    """A caller-supplied objective Hessian takes the same iterates as nlpsol's own, and
-    the trace holds one (time, objective) row per iterate, ending at the solution."""
+def test_trace_records_every_iterate():
+    """The trace holds one (time, objective) row per iterate, from the guess to the
+    solution, and recording it does not change the iterates."""
     layout = Layout()
     layout.add("x", (1, 2), lower=-5.0, upper=5.0)
     w, v = layout.symbols()
     x = v["x"].T
     f = (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2
-    by_hand = ca.vertcat(ca.horzcat(2 - 400 * (x[1] - x[0] ** 2) + 800 * x[0] ** 2, -400 * x[0]),
-                         ca.horzcat(-400 * x[0], 200))
     nlp = NLP(layout, w, ca.MX.sym("p", 0), f, ca.MX(0, 1), np.zeros(0), np.zeros(0), {})
     guess = np.array([-1.2, 1.0])
     own = Solver(nlp).solve(guess)
-    traced = Solver(nlp, objective_hessian=by_hand, record_trace=True).solve(guess)
+    traced = Solver(nlp, dense_hessian=True, record_trace=True).solve(guess)
     assert own.success and traced.success
     assert own.iterations == traced.iterations
     assert np.allclose(own.w, traced.w, atol=1e-12)
