@@ -97,13 +97,17 @@ shoulder_width     landmarks only see the sum); drop >= 1 mm. Needs lumbar and b
                    Leva's proportion) and l_shoulder-r_shoulder
 (no lumbar)        ``trunk`` = pelvis-neck (rescales the three trunk parts), head_neck
 foot               heel-toe (de Leva's foot is heel-toe tip); without a toe, heel-mtp / 0.72
-ankle_height       at rest on the ground (slow, low, heel-toe line near horizontal) the foot is
-                   taken to be flat, its sole perpendicular to ``up``; the sole is as deep
-                   below the ankle as the deepest of heel, toe and mtp there, at least the
-                   ankle's distance from the heel-toe line, and at least the foot length
-                   times Drillis & Contini's ratio 0.039 / 0.152 (ankle height / foot length):
-                   the file's foot points need not be on the sole (shoe markers, the
-                   metatarsophalangeal joint centre), and the heel-toe length includes a shoe
+ankle_height       with a height in the file and a head: the ankle height that makes the body
+                   (with the other lengths) as tall as the subject, stature being sole to
+                   vertex standing upright (the OpenSim file's shoe markers sit 4-8 cm above
+                   the floor; this puts its sole 2.2 cm lower than the foot points can);
+                   without, the foot length times Drillis & Contini's ratio 0.039 / 0.152
+                   (ankle height / foot length). Either way at least the foot points say:
+                   at rest on the ground (slow, low, heel-toe line near horizontal) the foot
+                   is taken to be flat, its sole perpendicular to ``up``, and the sole is as
+                   deep below the ankle as the deepest of heel, toe and mtp there and as the
+                   ankle's distance from the heel-toe line. The file's foot points need not
+                   be on the sole (shoe markers, the metatarsophalangeal joint centre)
 heel_height,       heights of those landmarks above that sole at rest (>= 0); without them
 toe_height,        the sole would follow points that sit above it and float above the
 mtp_height         ground
@@ -138,7 +142,7 @@ from scipy.spatial.transform import Rotation
 
 from dynamics.anthropometry import parse_sex, segment_parameters
 from dynamics.body3d import Body3D, BodyParams
-from dynamics.body3d.skeleton import FOOT_HEEL_X, FOOT_MTP_X
+from dynamics.body3d.skeleton import FOOT_HEEL_X, FOOT_MTP_X, build_skeleton
 from dynamics.quaternion import hemisphere_continuous
 from ocp.layout import Layout
 from ocp.solve import NLP, Solution, Solver, SolverOptions
@@ -147,6 +151,9 @@ from problems.motion import Motion, MotionError, read_motion
 
 ANKLE_HEIGHT_PER_FOOT = 0.039 / 0.152
 """Ankle height over foot length, Drillis & Contini (both as fractions of body height)."""
+MAX_ANKLE_HEIGHT_PER_FOOT = 0.6
+"""An ankle height from the stature above this many foot lengths (a wrong height in the
+file, a stooped chain of measured lengths) is not believed."""
 REST_PERCENTILE = 25.0
 REST_HEIGHT_BAND = 0.02  # m above the ankle's lowest height
 REST_MAX_TILT = math.radians(20.0)
@@ -333,11 +340,41 @@ def estimate_lengths(motion: Motion) -> dict[str, float]:
     if foot is not None:
         depths = _rest_depths(motion)
         on_line = [h for side in "lr" if (h := _line_distance(motion, side, "heel", "toe")) is not None]
-        ankle_height = max([ANKLE_HEIGHT_PER_FOOT * foot, *on_line, *depths.values()])
+        floor = max([*on_line, *depths.values()], default=0.0)
+        ankle_height = max(ANKLE_HEIGHT_PER_FOOT * foot, floor)
+        by_stature = _ankle_height_by_stature(motion, {**out, "ankle_height": ankle_height})
+        if by_stature is not None and by_stature <= MAX_ANKLE_HEIGHT_PER_FOOT * foot:
+            ankle_height = max(by_stature, floor)
         put("ankle_height", ankle_height)
         for name, depth in depths.items():
             put(f"{name}_height", ankle_height - depth)
     return out
+
+
+def _ankle_height_by_stature(motion: Motion, lengths: Mapping[str, float]) -> float | None:
+    """The ankle height (m) that makes the body with ``lengths`` as tall as the file's
+    subject: stature is sole to vertex standing upright, and in the reference pose the
+    body stands upright on its soles, so the sole lies ``height_m`` below the head landmark.
+    None when the file gives no height or no head, which the rule needs."""
+    if "height_m" in motion.subject.defaulted or "head" not in motion.names:
+        return None
+    s = motion.subject
+    skeleton = build_skeleton(BodyParams(s.height_m, s.mass_kg, s.sex, lengths=dict(lengths)))
+    head = next(p for p in skeleton.landmarks if p.name == "head")
+    stature = _upright_height(skeleton, head.segment, head.position) + skeleton.dimensions.geometry["ankle_height"] \
+        - _upright_height(skeleton, "l_foot", np.zeros(3))
+    return skeleton.dimensions.geometry["ankle_height"] + s.height_m - stature
+
+
+def _upright_height(skeleton, segment: str, position: np.ndarray) -> float:
+    """Height (m) of a point fixed in ``segment`` above the pelvis origin in the reference
+    pose, where every joint is at identity and every frame is aligned with the pelvis's."""
+    z = float(position[2])
+    while segment is not None:
+        part = skeleton.segment(segment)
+        z += float(part.anchor[2])
+        segment = part.parent
+    return z
 
 
 def _rest_depths(motion: Motion) -> dict[str, float]:

@@ -73,10 +73,9 @@ def test_force_plates_of_the_opensim_walk(opensim_scores):
     assert set(opensim_scores["criteria"]) == set(CRITERIA["opensim_gait2354_walk"])
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: the estimated ground sits 3.4 cm above the floor; the shoe "
-                   "markers hide the sole (the body's sole is 2.6 cm above the floor) and the soft thesis law "
-                   "puts its surface ~0.8 cm above the loaded soles")
 def test_ground_height_of_the_opensim_walk_within_3_cm(opensim_scores):
+    """Item 5c: the shoe markers sit 4-8 cm above the floor, so the sole comes from the
+    subject's stature (``problems.kinematic_fit``); the ground lands 1.6 cm above it."""
     assert abs(opensim_scores["ground_height_error_m"]) <= 0.03
 
 

@@ -13,7 +13,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from dynamics.body3d import Body3D, BodyParams
-from problems.kinematic_fit import (PoseFit, body_for, estimate_lengths, fit_motion, inconsistent_points,
+from problems.kinematic_fit import (ANKLE_HEIGHT_PER_FOOT, PoseFit, body_for, estimate_lengths, fit_motion, inconsistent_points,
                                     initial_guess, rigid_links)
 from problems.motion import JOINT_NAMES, Motion, Subject, read_motion
 
@@ -230,6 +230,25 @@ def test_estimate_lengths_recovers_the_synthetic_body(synthetic):
     rebuilt = body_for(motion_of(P))
     assert rebuilt.params.mass_kg == SUBJECT.mass_kg and rebuilt.params.sex == "female"
     assert dict(rebuilt.params.lengths) == lengths
+
+
+def test_ankle_height_from_the_stature_when_foot_points_sit_above_the_sole():
+    """Heel, toe and mtp 4-5 cm above the sole (shoe markers, as in the OpenSim file): the
+    foot points alone put the sole too high, but the subject's stature fixes it, since
+    standing upright the sole is ``height_m`` below the head. Without a height in the file
+    the foot rule is all there is."""
+    shod = {**TRUE_LENGTHS, "heel_height": 0.045, "toe_height": 0.04, "mtp_height": 0.05}
+    body = Body3D(BodyParams(SUBJECT.height_m, SUBJECT.mass_kg, SUBJECT.sex, lengths=shod))
+    P = landmarks_of(body, smooth_random_poses(body, np.random.default_rng(11)))
+    reference = np.asarray(body.landmarks(body.reference_q())).reshape(3, -1, order="F").T
+    stature = float(reference[JOINT_NAMES.index("head"), 2])  # the soles are on z = 0 there
+    subject = Subject(mass_kg=SUBJECT.mass_kg, height_m=stature, sex=SUBJECT.sex)
+    lengths = estimate_lengths(Motion(FPS, (0.0, 0.0, 1.0), "shod", JOINT_NAMES, P, subject=subject))
+    assert lengths["ankle_height"] == pytest.approx(TRUE_LENGTHS["ankle_height"], abs=1e-3)
+    no_height = Subject(mass_kg=SUBJECT.mass_kg, height_m=stature, sex=SUBJECT.sex, defaulted=("height_m",))
+    by_foot = estimate_lengths(Motion(FPS, (0.0, 0.0, 1.0), "shod", JOINT_NAMES, P, subject=no_height))
+    assert by_foot["ankle_height"] == pytest.approx(ANKLE_HEIGHT_PER_FOOT * by_foot["foot"], rel=1e-9)
+    assert abs(by_foot["ankle_height"] - TRUE_LENGTHS["ankle_height"]) > 5e-3
 
 
 def test_estimate_lengths_of_a_legs_only_file(synthetic):
