@@ -29,6 +29,7 @@ import numpy as np
 import scipy
 
 from problems.atomic import atomic_path
+from problems.contact import SMOOTHING_HZ, smoothness_for
 from problems.contact_fit import estimate
 from problems.contact_pipeline import contact_data, kinematics
 from problems.glitches import pose_jump_frames
@@ -57,7 +58,7 @@ def main(argv=None) -> int:
     args = parser().parse_args(argv)
     motion = read_motion(args.motion)
     start = time.perf_counter()
-    fit = fit_motion(motion)
+    fit = fit_motion(motion, smoothness=smoothness_for(SMOOTHING_HZ))  # as problems.contact fits it
     kin = kinematics(fit.body, fit.q, motion.fps)
     # the frames the CLI estimates from: pose jumps (the seams of the looped clip) left out
     data = contact_data(fit.body, kin, motion.up).frames(~pose_jump_frames(motion.positions, motion.fps)[kin.frames])

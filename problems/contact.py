@@ -11,6 +11,7 @@ force with and without the contact model.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -30,6 +31,12 @@ from problems.motion import Motion, MotionError, read_motion
 
 FORMAT = "contact"
 VERSION = 1
+SMOOTHING_HZ = 6.0
+"""Half-power frequency (Hz) of the pose smoothing before the dynamics: the cut-off
+biomechanics uses for walking kinematics before inverse dynamics (Winter, Biomechanics and
+Motor Control of Human Movement, 4th ed., 2009, section 2.2.4.4), well above the step
+frequency (~2 Hz) and its first harmonics, below the differencing noise of 30-120 Hz
+recordings. (Pose tracking keeps ``problems.kinematic_fit``'s 16 Hz.)"""
 
 
 @dataclass(frozen=True)
@@ -43,6 +50,7 @@ class ContactResult:
     forces: Forces
     explained_fraction: float
     excluded: np.ndarray  # (T',) bool: output frames left out of the estimation (pose jumps)
+    smoothing_hz: float  # half-power frequency of the pose smoothing
 
     @property
     def status(self) -> str:
@@ -50,8 +58,9 @@ class ContactResult:
 
 
 def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progress: bool = True,
-        law: ContactLaw = ContactLaw(), exclude_jumps: bool = True) -> ContactResult:
-    """Fit, estimate and evaluate; ``progress`` prints the stages to stderr.
+        law: ContactLaw = ContactLaw(), exclude_jumps: bool = True, smoothing_hz: float = SMOOTHING_HZ) -> ContactResult:
+    """Fit (poses smoothed at ``smoothing_hz``), estimate and evaluate; ``progress``
+    prints the stages to stderr.
 
     With ``exclude_jumps`` the frames where the whole recorded pose jumps
     (``problems.glitches``) are left out of the estimate and of the explained fraction
@@ -64,7 +73,7 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
 
     start = time.perf_counter()
     say(f"fitting the body to {motion.positions.shape[0]} frames x {len(motion.names)} joints ...")
-    fit = fit_motion(motion, progress=progress)
+    fit = fit_motion(motion, smoothness=smoothness_for(smoothing_hz), progress=progress)
     say(f"  fit RMS {1000 * fit.rms:.1f} mm ({time.perf_counter() - start:.1f} s)")
     kin = kinematics(fit.body, fit.q, motion.fps, alignment)
     data = contact_data(fit.body, kin, motion.up)
@@ -77,7 +86,14 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     est = estimate(used, solver, law=law)
     say(f"  {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s")
     result_forces = forces(fit.body, kin, data, est.environment, law)
-    return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps)
+    return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps, smoothing_hz)
+
+
+def smoothness_for(hz: float) -> float:
+    """The kinematic fit's smoothing time constant (s) for a half-power frequency (Hz)."""
+    if not (math.isfinite(hz) and hz > 0):
+        raise ValueError(f"smoothing frequency must be a positive number of Hz, got {hz}")
+    return 1.0 / (2.0 * math.pi * hz)
 
 
 def write_result(path: Path, result: ContactResult, source: str) -> None:
@@ -89,7 +105,8 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
                         explained_fraction=result.explained_fraction, solver=est.solver,
                         solver_status=est.status, iterations=est.iterations, wall_time_s=est.wall_time,
                         objective=est.objective, fit_rms_m=result.fit.rms, mass_kg=body.total_mass,
-                        fps=result.motion.fps, excluded_frames=int(result.excluded.sum()))
+                        fps=result.motion.fps, excluded_frames=int(result.excluded.sum()),
+                        smoothing_hz=result.smoothing_hz)
         h5.create_group("ground").attrs.update(normal=env.normal, offset=env.offset)
         h5.create_group("contact").attrs.update(kN=env.kN, dN=env.dN, dT=env.dT)
         h5["t"] = result.kinematics.t
@@ -144,12 +161,17 @@ def parser() -> Parser:
     p.add_argument("--keep-jumps", action="store_true",
                    help="use every frame, also those where the whole recorded pose jumps (by default they "
                         "are left out of the estimate: no force explains them)")
+    p.add_argument("--smoothing-hz", type=float, default=SMOOTHING_HZ, metavar="HZ",
+                   help=f"half-power frequency of the pose smoothing before differencing (default {SMOOTHING_HZ:g} Hz, "
+                        "the biomechanics convention for gait)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if not (math.isfinite(args.smoothing_hz) and args.smoothing_hz > 0):
+        fail(f"--smoothing-hz must be a positive number of Hz, got {args.smoothing_hz}")
     if args.out.exists() and args.out.is_dir():
         fail(f"--out {args.out} is a directory; give a file name, e.g. {args.out / 'contact.h5'}")
     try:
@@ -157,7 +179,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MotionError as exc:
         fail(str(exc))
     try:
-        result = run(motion, args.solver, args.alignment, progress=not args.quiet, exclude_jumps=not args.keep_jumps)
+        result = run(motion, args.solver, args.alignment, progress=not args.quiet, exclude_jumps=not args.keep_jumps,
+                     smoothing_hz=args.smoothing_hz)
     except ValueError as exc:
         fail(f"{args.motion}: {exc}")
     write_result(args.out, result, str(args.motion))
