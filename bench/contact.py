@@ -9,14 +9,19 @@ J <= J* (1 + 1e-6), J* the lowest final objective of all solves; every iterate o
 solvers is feasible, so this is a fair finish line), the wall time to the solver's own
 convergence, iterations, final objective and the estimated environment. Each solver's
 setup (building its derivative graphs) is inside its timed section. The ratio is that of
-the median times to the common objective. Writes ``results/bench/contact.json``
-atomically.
+the median times to the common objective.
+
+Robustness (``--starts N``): both solvers again from N random starts (tilts within
++-0.1 rad, the other parameters uniform over the middle 90 % of their bounds; the same
+starts for both): how many reach the common objective, and their median time to it.
+Writes ``results/bench/contact.json`` atomically.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import statistics
@@ -30,7 +35,7 @@ import scipy
 
 from problems.atomic import atomic_path
 from problems.contact import SMOOTHING_HZ, smoothness_for
-from problems.contact_fit import estimate
+from problems.contact_fit import estimate, theta_bounds
 from problems.contact_pipeline import contact_data, kinematics
 from problems.glitches import pose_jump_frames
 from problems.kinematic_fit import fit_motion
@@ -50,8 +55,35 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m bench.contact", description=__doc__.split("\n\n")[0])
     p.add_argument("--motion", type=Path, default=DEFAULT_MOTION, help=f"motion file (default {DEFAULT_MOTION})")
     p.add_argument("--repeats", type=int, default=3, help="solves per solver (default 3)")
+    p.add_argument("--starts", type=int, default=8, help="random starts per solver for robustness (default 8)")
     p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory")
     return p
+
+
+def random_starts(lower: np.ndarray, upper: np.ndarray, n: int, seed: int = 0) -> np.ndarray:
+    """(n, 6) starting thetas: tilts uniform in +-0.1 rad, the rest uniform over the
+    middle 90 % of their bounds."""
+    rng = np.random.default_rng(seed)
+    starts = lower + (upper - lower) * rng.uniform(0.05, 0.95, size=(n, len(lower)))
+    starts[:, :2] = rng.uniform(-0.1, 0.1, size=(n, 2))
+    return starts
+
+
+def robustness(data, starts: np.ndarray, target: float) -> dict:
+    """Per solver: the runs from ``starts`` and how many reach ``target``."""
+    out = {}
+    for solver in ("ipopt", "lbfgsb"):
+        runs = []
+        for guess in starts:
+            est = estimate(data, solver, guess=guess)
+            runs.append(dict(start=guess.tolist(), objective=est.objective, iterations=est.iterations,
+                             wall_s=est.wall_time, to_common_objective_s=time_to(est.trace.tolist(), target)))
+        reached = [r["to_common_objective_s"] for r in runs if math.isfinite(r["to_common_objective_s"])]
+        out[solver] = dict(runs=runs, reached=len(reached), of=len(runs),
+                           median_to_common_objective_s=statistics.median(reached) if reached else None)
+        print(f"  from {len(runs)} random starts, {solver} reaches the common objective {len(reached)} times",
+              file=sys.stderr)
+    return out
 
 
 def main(argv=None) -> int:
@@ -94,6 +126,8 @@ def main(argv=None) -> int:
         speed_ratio_lbfgsb_over_ipopt=medians["lbfgsb"] / medians["ipopt"],
         speed_ratio_to_convergence=converged["lbfgsb"] / converged["ipopt"],
     )
+    lower, upper = theta_bounds(data)
+    report["random_starts"] = robustness(data, random_starts(lower, upper, args.starts), best * (1 + SAME_OBJECTIVE_RTOL))
     args.out.mkdir(parents=True, exist_ok=True)
     with atomic_path(args.out / "contact.json") as tmp:
         tmp.write_text(json.dumps(report, indent=2) + "\n")
