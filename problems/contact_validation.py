@@ -7,6 +7,9 @@ on the shared motion files and scores each estimate:
   height difference of the two planes under the subject's mean pelvis position), the
   fraction of the root force the contact explains, the mean force normal to the ground
   over the frames in units of body weight;
+* the most any pushing contact could explain (``pushing_contact_bound``): an upper bound
+  on the explained fraction that holds for every contact law, to tell a model's limits
+  from the data's;
 * files with ``/reference/grf`` (force plates): per foot, the Pearson correlation of the
   estimated and measured vertical force and the ratio of their stance peaks; the ratio of
   the mean total vertical forces.
@@ -70,6 +73,29 @@ def ground_errors(result: ContactResult) -> dict:
     return {"normal_error_deg": angle, "ground_height_error_m": float((on_estimate - on_reference) @ normal)}
 
 
+PUSHING_REACH_M = 0.10
+"""A contact point farther than this above the estimated plane carries no force (the
+thesis law's distance gate is 6e-6 there)."""
+
+
+def pushing_contact_bound(result: ContactResult, reach: float = PUSHING_REACH_M) -> float:
+    """1 - sum |r| / sum |f_root without contact| over the estimated frames, with r the
+    root force that the best conceivable contact leaves: none while some contact point is
+    within ``reach`` of the estimated plane and the needed force pushes away from it
+    (any size, any tangential part), the normal part where it would have to pull, all of
+    it while no point is near. Torques are ignored, so no contact model that only pushes
+    can explain a larger fraction of the root force."""
+    env, kin, body = result.estimate.environment, result.kinematics, result.fit.body
+    used = ~result.excluded
+    needed = result.forces.root_force_no_contact[used]
+    points = np.asarray(body.contact_points.map(len(kin.q))(kin.q.T)).reshape(3, -1, len(kin.q), order="F")
+    heights = np.einsum("i,ipt->tp", env.normal, points)[used] - env.offset
+    near = np.min(heights, axis=1) <= reach
+    normal_part = needed @ env.normal
+    left = np.where(near, np.maximum(-normal_part, 0.0), np.linalg.norm(needed, axis=1))
+    return float(1.0 - left.sum() / np.linalg.norm(needed, axis=1).sum())
+
+
 def force_plate_scores(result: ContactResult) -> dict:
     """Per-foot correlation and stance-peak ratio of the vertical force; mean total ratio."""
     motion, f, frames = result.motion, result.forces, result.kinematics.frames
@@ -98,6 +124,7 @@ def score(name: str, result: ContactResult) -> dict:
     out = {"status": result.status, "solver_status": result.estimate.status, "iterations": result.estimate.iterations,
            "estimate_s": result.estimate.wall_time, "explained_fraction": result.explained_fraction,
            "normal": env.normal.tolist(), "offset_m": env.offset, "kN": env.kN, "dN": env.dN, "dT": env.dT,
+           "pushing_contact_bound": pushing_contact_bound(result),
            "mean_vertical_bw": float(np.mean(vertical) / weight), "fit_rms_m": result.fit.rms,
            "fit_joint_rms_m": dict(result.fit.joint_rms), "frames": int(len(result.kinematics.frames))}
     if result.motion.reference_ground is not None:
@@ -138,6 +165,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(summary(result), file=sys.stderr)
         report[name] = score(name, result)
         held = report[name]["criteria"]
+        print(f"   any pushing contact could explain at most {100 * report[name]['pushing_contact_bound']:.1f} %",
+              file=sys.stderr)
         print("   criteria: " + (", ".join(f"{k} {'ok' if v['holds'] else 'FAILS'}" for k, v in held.items()) or "none"),
               file=sys.stderr)
     with atomic_path(args.out / "validation.json") as tmp:

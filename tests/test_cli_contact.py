@@ -137,3 +137,10 @@ def test_deepmimic_walk_contact_explains_85_percent(walk_scores):
     tangential part only damps sliding, so braking and propulsion of a foot at rest stay
     in the root force)."""
     assert walk_scores["explained_fraction"] >= 0.85
+
+
+def test_pushing_contact_bound_holds_and_binds(walk_scores):
+    """The bound on what any pushing contact can explain is at least what the thesis law
+    explains (the walk: the law explains 85 %, the bound allows all of it)."""
+    assert walk_scores["explained_fraction"] <= walk_scores["pushing_contact_bound"] <= 1.0
+    assert walk_scores["pushing_contact_bound"] > 0.99
