@@ -248,6 +248,12 @@ def initial_guess(request: GaitRequest, model, problem: StepProblem) -> dict[str
     return guess
 
 
+COLD_CONTINUATION_MAX_ITER = 150
+"""Iteration cap of each slope-continuation step of a cold search: from the solved gait
+1.1 deg away a step converges in 12-60 iterations; one that needs more is heading for
+infeasibility through IPOPT's restoration phase, at four times the cost per iteration
+(strike-release at 4.3 deg: fails after 150 instead of 303 iterations, 26 s instead of 47)."""
+
 WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
 
@@ -347,7 +353,8 @@ def _cold_solve(request, model, problem, options) -> Solution:
         level = dataclasses.replace(request, slope_deg=0.0)
         level_model = level.build_model()
         first = _cold_solve(level, level_model, step_problem(level, level_model, level.intervals), options)
-        return _continue(level, request, first.w, options) if first.success else first
+        stepping = dataclasses.replace(options, max_iter=min(options.max_iter, COLD_CONTINUATION_MAX_ITER))
+        return _continue(level, request, first.w, stepping) if first.success else first
     nlp = build_step_nlp(problem)
     return Solver(nlp, options).solve(nlp.layout.pack(initial_guess(request, model, problem)),
                                       np.array(targets(request)))
