@@ -93,9 +93,11 @@ def tilt_angles(normal: np.ndarray, up: np.ndarray) -> tuple[float, float]:
 
 
 def environment_from_theta(theta: np.ndarray, up: np.ndarray) -> Environment:
+    """The environment of a parameter vector theta (module docstring)."""
     a, b, offset, kN, dN, dT = (float(x) for x in theta)
     return Environment(plane_normal(a, b, up), offset, kN, dN, dT)
 
 
 def theta_from_environment(env: Environment, up: np.ndarray) -> np.ndarray:
+    """The parameter vector theta of an environment whose normal is within 90 deg of ``up``."""
     return np.array([*tilt_angles(env.normal, up), env.offset, env.kN, env.dN, env.dT])
