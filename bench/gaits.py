@@ -199,18 +199,22 @@ def gait_record(gait, whole_s: float, path: str) -> dict:
 
 def run_package() -> tuple[list[dict], object]:
     """``find_gait`` as the CLI runs it (knee sequence auto): each candidate sequence timed
-    on its own (cold: level ground, then continuation to the slope), and the whole."""
+    on its own, one after the other (cold: coarse level solve, slope continuation, one
+    refinement), then all candidates searched at once in one process per core, as
+    ``python -m problems.cyclic_gaits`` does by default."""
     records, gaits = [], []
-    whole = time.perf_counter()
     for candidate in gs.candidate_requests(REQUEST):
         start = time.perf_counter()
         gaits.append(gs.find_gait(candidate))
         records.append(gait_record(gaits[-1], time.perf_counter() - start,
                                    f"cold find_gait on 4.3 deg, knee sequence {candidate.knee_sequence}"))
         print(f"package {candidate.knee_sequence}: {gaits[-1].status} in {records[-1]['whole_s']:.1f} s", file=sys.stderr)
-    gait = gs.best_gait(gaits)
-    records.append(gait_record(gait, time.perf_counter() - whole,
-                               f"auto (all candidates; best: {gait.request.knee_sequence})"))
+    workers = os.cpu_count() or 1
+    start = time.perf_counter()
+    gait = gs.best_gait(gs.find_candidates(gs.candidate_requests(REQUEST), workers=workers))
+    records.append(gait_record(gait, time.perf_counter() - start,
+                               f"auto (all candidates, {workers} processes; best: {gait.request.knee_sequence})"))
+    print(f"package auto with {workers} processes: {gait.status} in {records[-1]['whole_s']:.1f} s", file=sys.stderr)
     return records, gait
 
 
@@ -247,6 +251,9 @@ def parser() -> argparse.ArgumentParser:
                    help="smoke run: 60 s baseline budget, AW throughput on 3 x 3 points only")
     p.add_argument("--budget", type=float, help="wall-time budget per baseline run, s (default 600; --quick 60)")
     p.add_argument("--max-iter", type=int, default=500, help="SLSQP maxiter (default 500)")
+    p.add_argument("--package-only", action="store_true",
+                   help="rerun only the package's searches and the comparison, keeping the baseline runs and the "
+                        "throughput stored in OUT/gaits.json (the baseline does not depend on the package's search)")
     p.add_argument("--reevaluate", action="store_true",
                    help="only recompute the evaluations and the comparison of the answers stored in OUT/gaits.json")
     p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory (default results/bench)")
@@ -289,6 +296,15 @@ def main(argv=None) -> int:
     def save() -> None:                # rewritten after each section: an interrupted run keeps its results
         write_atomic(args.out / "gaits.json", json.dumps(report, indent=2, default=float) + "\n")
 
+    if args.package_only:
+        report = json.loads((args.out / "gaits.json").read_text())
+        report["command"] = f"{report['command']} && {command}"
+        report["machine_package"] = machine()
+        report["package"], _ = run_package()
+        finish(report)
+        save()
+        write_atomic(args.out / "gaits.md", markdown(report))
+        return 0
     if args.reevaluate:
         report = json.loads((args.out / "gaits.json").read_text())
         report["command"] = f"{report['command']} && {command}"
@@ -345,13 +361,22 @@ def _f(v, fmt=".4g"):
     return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
 
 
+def _package_rerun(r: dict) -> list[str]:
+    """A line saying where the package rows were measured, when ``--package-only`` redid them."""
+    m = r.get("machine_package")
+    if m is None:
+        return []
+    return ["", f"The package rows were measured again later (`--package-only`) at commit {m['git_commit'][:10]} "
+                f"(load average {m['loadavg_start'][0]:.1f} at start); the baseline and throughput rows are those above."]
+
+
 def markdown(r: dict) -> str:
     m, c = r["machine"], r["comparison"]
     dirty = f", uncommitted: {' '.join(s.split()[-1] for s in m['git_dirty'])}" if m["git_dirty"] else ""
     lines = ["# Kneed Walker gait benchmark (slope 4.3 deg, 5 km/h, 0.7 m)", "",
              f"Made by `{r['command']}` on {m['nproc']} cores (load average {m['loadavg_start'][0]:.1f} at start, "
              f"{m.get('loadavg_end', [math.nan])[0]:.1f} at end), Python {m['python']}, CasADi {m['casadi']}, "
-             f"commit {m['git_commit'][:10]}{dirty}.", "",
+             f"commit {m['git_commit'][:10]}{dirty}.", *_package_rerun(r), "",
              "Resim error: max|x_plus - x0| of one adaptive step from the answer (DOP853 default steps / max_step 0.01 s). "
              "Common cost: the thesis cost by RK4 at 1/3000 s.", "",
              f"Baseline: RK4 dt = {r['baseline_settings']['dt_s']:.5g} s, forward differences, SLSQP, "

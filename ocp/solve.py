@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -83,6 +84,16 @@ class Solution:
     lam_g: np.ndarray
     lam_x: np.ndarray
     trace: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+    def __reduce__(self):
+        # MappingProxyType does not pickle; the values travel as a dict
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        fields["values"] = dict(self.values)
+        return (_solution_from_fields, (fields,))
+
+
+def _solution_from_fields(fields: dict) -> Solution:
+    return Solution(**{**fields, "values": MappingProxyType(fields["values"])})
 
 
 class Solver:

@@ -11,6 +11,7 @@ Writes DIR/gait.h5 (see problems.gait_io) and DIR/gait.png. Exit status: 0 solve
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -20,7 +21,7 @@ import numpy as np
 
 from problems.cli import FAILED, Parser, fail, name_values
 from problems.gait_search import (AUTO, KNEE_SEQUENCES, MODELS, RESIM_TOL, Gait, GaitRequest, best_gait,
-                                  candidate_requests, find_gait)
+                                  candidate_requests, find_candidates)
 from ocp.transcription import METHODS
 
 
@@ -51,6 +52,9 @@ def parser() -> Parser:
                         "auto (default) solves each candidate and keeps the cheapest gait that re-simulates")
     p.add_argument("--out", type=Path, default=Path("gait_out"), help="output directory (default gait_out)")
     p.add_argument("--no-plot", action="store_true", help="skip gait.png")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                   help="processes for the candidate knee sequences of --knee-sequence auto, searched at "
+                        "once (default: all cores)")
     return p
 
 
@@ -92,6 +96,8 @@ def summary(gait: Gait) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if args.workers < 1:
+        fail(f"--workers must be at least 1, got {args.workers}")
     try:
         request = request_from_args(args)
         model = request.build_model()
@@ -99,14 +105,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(str(exc))
     print(f"searching a {request.model} gait on slope {request.slope_deg:g} deg ...", file=sys.stderr)
     start = time.perf_counter()
-    gaits = []
-    for candidate in candidate_requests(request):
+    candidates = candidate_requests(request)
+    if request.model == "kneed":
+        print(f"  knee sequences {', '.join(c.knee_sequence for c in candidates)} "
+              f"({min(args.workers, len(candidates))} at a time) ...", file=sys.stderr)
+
+    def done(g: Gait) -> None:
         if request.model == "kneed":
-            print(f"  knee sequence {candidate.knee_sequence} ...", file=sys.stderr)
-        gaits.append(find_gait(candidate))
-        if request.model == "kneed":
-            print(f"  knee sequence {candidate.knee_sequence}: {gaits[-1].status}, cost {gaits[-1].solution.cost:.6g}",
-                  file=sys.stderr)
+            print(f"  knee sequence {g.request.knee_sequence}: {g.status}, cost {g.solution.cost:.6g} "
+                  f"({time.perf_counter() - start:.1f} s)", file=sys.stderr)
+
+    gaits = find_candidates(candidates, workers=args.workers, on_done=done)
     gait = best_gait(gaits)
     from problems.gait_io import write_gait
     from problems.gait_plots import plot_gait

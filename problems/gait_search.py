@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from scipy.optimize import brentq
@@ -168,6 +170,16 @@ class Gait:
     def torques(self) -> np.ndarray:
         return np.vstack([self.solution.values[f"torques{i}"] for i in range(len(self.problem.phases))])
 
+    def __reduce__(self):
+        # the step problem holds the model's closures; it is rebuilt from the request
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "problem"}
+        return (_gait_with_problem, (fields,))
+
+
+def _gait_with_problem(fields: dict) -> Gait:
+    request = fields["request"]
+    return Gait(problem=step_problem(request, request.build_model(), request.intervals), **fields)
+
 
 def stacked_times(problem: StepProblem, solution: Solution) -> np.ndarray:
     times, start = [], 0.0
@@ -259,12 +271,40 @@ WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bou
 
 
 def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
-              options: SolverOptions = SolverOptions(), cold_fallback: bool = True) -> Gait:
+              options: SolverOptions = SolverOptions(), cold_fallback: bool = True, workers: int = 1) -> Gait:
     """Search, verify and judge one gait (``search`` then ``judge``); with
-    ``knee_sequence='auto'`` every candidate sequence, keeping the best (``best_gait``)."""
-    if len(candidate_requests(request)) > 1:
-        return best_gait([find_gait(r, options=options, cold_fallback=cold_fallback) for r in candidate_requests(request)])
+    ``knee_sequence='auto'`` every candidate sequence (in up to ``workers`` processes),
+    keeping the best (``best_gait``)."""
+    candidates = candidate_requests(request)
+    if len(candidates) > 1:
+        return best_gait(find_candidates(candidates, options, cold_fallback, workers))
     return judge(request, *search(request, warm, warm_request, options, cold_fallback))
+
+
+def find_candidates(candidates: Sequence[GaitRequest], options: SolverOptions = SolverOptions(),
+                    cold_fallback: bool = True, workers: int = 1,
+                    on_done: Callable[[Gait], None] | None = None) -> list[Gait]:
+    """``find_gait`` of each concrete request, in candidate order; with ``workers`` > 1 in
+    that many fresh processes at once (each search is single-threaded, so on two cores the
+    two knee sequences of ``auto`` take as long as the slower one). ``on_done`` is called
+    with each gait as it finishes."""
+    if workers <= 1 or len(candidates) == 1:
+        gaits = []
+        for candidate in candidates:
+            gaits.append(find_gait(candidate, options=options, cold_fallback=cold_fallback))
+            if on_done is not None:
+                on_done(gaits[-1])
+        return gaits
+    gaits: list[Gait | None] = [None] * len(candidates)
+    context = multiprocessing.get_context("spawn")  # no forked casadi state
+    with ProcessPoolExecutor(max_workers=min(workers, len(candidates)), mp_context=context) as pool:
+        futures = {pool.submit(find_gait, c, options=options, cold_fallback=cold_fallback): k
+                   for k, c in enumerate(candidates)}
+        for future in as_completed(futures):
+            gaits[futures[future]] = future.result()
+            if on_done is not None:
+                on_done(gaits[futures[future]])
+    return gaits
 
 
 def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,

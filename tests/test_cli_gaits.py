@@ -64,6 +64,7 @@ def test_fixed_control_and_param_override(tmp_path):
     (["--param", "foot_radius"], "NAME=VALUE"),
     (["--slope", "nan"], "slope must be"),
     (["--model", "anthropomorphic", "--limit-cycle"], "needs every control fixed"),
+    (["--workers", "0"], "--workers must be at least 1"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
     result = run_cli(*args, "--out", str(tmp_path / "out"))

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from ocp.transcription import METHODS, HermiteSimpson, Trapezoidal
-from problems.gait_search import AUTO_CANDIDATES, RESIM_TOL, GaitRequest, best_gait, candidate_requests, find_gait
+from problems.gait_search import (AUTO_CANDIDATES, RESIM_TOL, GaitRequest, best_gait, candidate_requests,
+                                  find_candidates, find_gait)
 
 AW = dict(model="anthropomorphic", speed_kmh=4.0, step_length=0.6)
 
@@ -115,3 +116,19 @@ def test_auto_keeps_the_cheapest_gait_that_resimulates():
     requests = candidate_requests(GaitRequest(model="kneed", knee_sequence="auto"))
     assert [r.knee_sequence for r in requests] == list(AUTO_CANDIDATES)
     assert candidate_requests(GaitRequest(model="anthropomorphic")) == (GaitRequest(model="anthropomorphic"),)
+
+
+def test_candidates_in_processes_equal_the_sequential_search():
+    """Two Anthropomorphic Walker gaits searched in two spawned processes come back (by
+    pickle, the step problem rebuilt from the request) equal to the same searches in this
+    process: controls, iterate, verdict and the derived times and states."""
+    requests = [GaitRequest(model="anthropomorphic", speed_kmh=s, step_length=0.6, nodes=30) for s in (4.0, 4.5)]
+    here = find_candidates(requests, workers=1)
+    finished = []
+    there = find_candidates(requests, workers=2, on_done=finished.append)
+    assert sorted(g.request.speed_kmh for g in finished) == [4.0, 4.5]
+    for a, b in zip(here, there):
+        assert a.request == b.request and a.status == b.status == "solved"
+        assert np.array_equal(a.solution.w, b.solution.w) and a.controls == b.controls
+        assert np.array_equal(a.times, b.times) and np.array_equal(a.states, b.states)
+        assert a.resim_error == b.resim_error

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import pytest
 
 from ocp.layout import Layout
 from ocp.solve import NLP, Solver
@@ -46,3 +47,21 @@ def test_trace_records_every_iterate():
     assert traced.trace[-1, 1] == traced.cost
     assert traced.trace[0, 1] == (1 - guess[0]) ** 2 + 100 * (guess[1] - guess[0] ** 2) ** 2
     assert own.trace.shape == (0, 2)
+
+
+def test_solutions_pickle():
+    """A solution survives pickling (it travels back from worker processes)."""
+    import pickle
+
+    layout = Layout()
+    layout.add("x", (1, 2), lower=-5.0, upper=5.0)
+    w, v = layout.symbols()
+    x = v["x"].T
+    nlp = NLP(layout, w, ca.MX.sym("p", 0), (x[0] - 1) ** 2 + (x[1] + 2) ** 2, ca.MX(0, 1), np.zeros(0), np.zeros(0),
+              {"sum": x[0] + x[1]})
+    solution = Solver(nlp).solve(np.zeros(2))
+    copy = pickle.loads(pickle.dumps(solution))
+    assert copy.status == solution.status and np.array_equal(copy.w, solution.w)
+    assert set(copy.values) == set(solution.values) and np.array_equal(copy.values["sum"], solution.values["sum"])
+    with pytest.raises(TypeError):
+        copy.values["sum"] = 0.0  # still read-only
