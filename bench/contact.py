@@ -9,7 +9,8 @@ J <= J* (1 + 1e-6), J* the lowest final objective of all solves; every iterate o
 solvers is feasible, so this is a fair finish line), the wall time to the solver's own
 convergence, iterations, final objective and the estimated environment. Each solver's
 setup (building its derivative graphs) is inside its timed section. The ratio is that of
-the median times to the common objective.
+the median times to the common objective; the report also splits each time into the setup
+and the iterations after it (``median_setup_s``, ``median_iterating_to_common_objective_s``).
 
 Robustness (``--starts N``): both solvers again from N random starts (tilts within
 +-0.1 rad, the other parameters uniform over the middle 90 % of their bounds; the same
@@ -103,7 +104,7 @@ def main(argv=None) -> int:
             est = estimate(data, solver)
             runs[solver].append(dict(wall_s=est.wall_time, iterations=est.iterations, objective=est.objective,
                                      success=est.success, status=est.status, theta=est.theta.tolist(),
-                                     trace=est.trace.tolist()))
+                                     setup_s=est.setup_time, trace=est.trace.tolist()))
             print(f"  {solver}: {est.status}, {est.iterations} it, {est.wall_time:.2f} s, objective {est.objective:.10g}",
                   file=sys.stderr)
     best = min(r["objective"] for rs in runs.values() for r in rs)
@@ -112,6 +113,8 @@ def main(argv=None) -> int:
             r["to_common_objective_s"] = time_to(r["trace"], best * (1 + SAME_OBJECTIVE_RTOL))
     medians = {s: statistics.median(r["to_common_objective_s"] for r in rs) for s, rs in runs.items()}
     converged = {s: statistics.median(r["wall_s"] for r in rs) for s, rs in runs.items()}
+    setup = {s: statistics.median(r["setup_s"] for r in rs) for s, rs in runs.items()}
+    iterating = {s: statistics.median(r["to_common_objective_s"] - r["setup_s"] for r in rs) for s, rs in runs.items()}
     f_ipopt, f_lbfgsb = runs["ipopt"][0]["objective"], runs["lbfgsb"][0]["objective"]
     difference = abs(f_ipopt - f_lbfgsb) / abs(f_ipopt)
     report = dict(
@@ -122,6 +125,7 @@ def main(argv=None) -> int:
         motion=str(args.motion), frames=data.n_frames, contact_points=data.n_points, prepare_s=prepare,
         common_objective=best, common_objective_rtol=SAME_OBJECTIVE_RTOL,
         runs=runs, median_to_common_objective_s=medians, median_to_convergence_s=converged,
+        median_setup_s=setup, median_iterating_to_common_objective_s=iterating,
         final_objective_relative_difference=difference, same_objective=difference <= SAME_OBJECTIVE_RTOL,
         speed_ratio_lbfgsb_over_ipopt=medians["lbfgsb"] / medians["ipopt"],
         speed_ratio_to_convergence=converged["lbfgsb"] / converged["ipopt"],
@@ -134,6 +138,8 @@ def main(argv=None) -> int:
     print(f"median time to the common objective: IPOPT {medians['ipopt']:.3f} s, L-BFGS-B {medians['lbfgsb']:.3f} s, "
           f"ratio {report['speed_ratio_lbfgsb_over_ipopt']:.2f} (to convergence: {converged['ipopt']:.3f} s, "
           f"{converged['lbfgsb']:.3f} s); final objectives differ by {difference:.2g} (relative)")
+    print(f"  of which setup (derivative graphs): IPOPT {setup['ipopt']:.3f} s, L-BFGS-B {setup['lbfgsb']:.3f} s; "
+          f"iterating: IPOPT {iterating['ipopt']:.3f} s, L-BFGS-B {iterating['lbfgsb']:.3f} s")
     return 0
 
 

@@ -39,7 +39,8 @@ SOLVERS = ("ipopt", "lbfgsb")
 class Estimate:
     """The result of one estimation: the environment, the objective at it, the solver's
     verdict and statistics; ``trace`` (k, 2): seconds since the solver's setup began and
-    the objective at each of its iterations."""
+    the objective at each of its iterations; ``setup_time``: the seconds of that setup
+    (building the solver's derivative graphs) before it began to iterate."""
 
     environment: Environment
     theta: np.ndarray
@@ -50,6 +51,7 @@ class Estimate:
     iterations: int
     wall_time: float
     trace: np.ndarray
+    setup_time: float
 
 
 def theta_bounds(data: ContactData) -> tuple[np.ndarray, np.ndarray]:
@@ -125,6 +127,7 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
         trace = solution.trace + np.array([built - start, 0.0])
     else:
         gradient = value.factory("gradient", ["theta"], ["objective", "grad:objective:theta"])
+        built = time.perf_counter()
         rows: list[tuple[float, float]] = []
 
         def fun(z):
@@ -142,7 +145,7 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
     wall = time.perf_counter() - start
     theta = lower + span * z
     return Estimate(environment_from_theta(theta, data.up), theta, result, solver,
-                    success, status, iterations, wall, trace)
+                    success, status, iterations, wall, trace, built - start)
 
 
 def explained_fraction(data: ContactData, theta) -> float:
