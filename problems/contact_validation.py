@@ -9,7 +9,8 @@ on the shared motion files and scores each estimate:
   over the frames in units of body weight;
 * the most any pushing contact could explain (``pushing_contact_bound``): an upper bound
   on the explained fraction that holds for every contact law, to tell a model's limits
-  from the data's;
+  from the data's, and the mean normal force of that best contact (body weights, over the
+  estimated frames);
 * files with ``/reference/grf`` (force plates): per foot, the Pearson correlation of the
   estimated and measured vertical force and the ratio of their stance peaks; the ratio of
   the mean total vertical forces.
@@ -78,13 +79,17 @@ PUSHING_REACH_M = 0.10
 thesis law's distance gate is 6e-6 there)."""
 
 
-def pushing_contact_bound(result: ContactResult, reach: float = PUSHING_REACH_M) -> float:
-    """1 - sum |r| / sum |f_root without contact| over the estimated frames, with r the
-    root force that the best conceivable contact leaves: none while some contact point is
-    within ``reach`` of the estimated plane and the needed force pushes away from it
-    (any size, any tangential part), the normal part where it would have to pull, all of
-    it while no point is near. Torques are ignored, so no contact model that only pushes
-    can explain a larger fraction of the root force."""
+def pushing_contact_bound(result: ContactResult, reach: float = PUSHING_REACH_M) -> tuple[float, float]:
+    """The best conceivable contact that only pushes, over the estimated frames: the
+    fraction 1 - sum |r| / sum |f_root without contact| of the root force it explains, and
+    its mean force normal to the plane in body weights.
+
+    It supplies the whole needed force while some contact point is within ``reach`` of
+    the estimated plane and that force pushes away from it (any size, any tangential
+    part), only the tangential part where it would have to pull, nothing while no point
+    is near. Torques are ignored, so no contact model that only pushes can explain a
+    larger fraction of the root force; its mean normal force is what explaining that
+    much would push on average over the same frames."""
     env, kin, body = result.estimate.environment, result.kinematics, result.fit.body
     used = ~result.excluded
     needed = result.forces.root_force_no_contact[used]
@@ -93,7 +98,9 @@ def pushing_contact_bound(result: ContactResult, reach: float = PUSHING_REACH_M)
     near = np.min(heights, axis=1) <= reach
     normal_part = needed @ env.normal
     left = np.where(near, np.maximum(-normal_part, 0.0), np.linalg.norm(needed, axis=1))
-    return float(1.0 - left.sum() / np.linalg.norm(needed, axis=1).sum())
+    pushed = np.where(near, np.maximum(normal_part, 0.0), 0.0)
+    explained = float(1.0 - left.sum() / np.linalg.norm(needed, axis=1).sum())
+    return explained, float(np.mean(pushed) / (body.total_mass * 9.81))
 
 
 def force_plate_scores(result: ContactResult) -> dict:
@@ -121,10 +128,11 @@ def score(name: str, result: ContactResult) -> dict:
     env = result.estimate.environment
     weight = result.fit.body.total_mass * 9.81
     vertical = sum(result.forces.foot_force[s] for s in ("left", "right")) @ env.normal
+    bound, bound_vertical = pushing_contact_bound(result)
     out = {"status": result.status, "solver_status": result.estimate.status, "iterations": result.estimate.iterations,
            "estimate_s": result.estimate.wall_time, "explained_fraction": result.explained_fraction,
            "normal": env.normal.tolist(), "offset_m": env.offset, "kN": env.kN, "dN": env.dN, "dT": env.dT,
-           "pushing_contact_bound": pushing_contact_bound(result),
+           "pushing_contact_bound": bound, "pushing_contact_bound_mean_vertical_bw": bound_vertical,
            "mean_vertical_bw": float(np.mean(vertical) / weight), "fit_rms_m": result.fit.rms,
            "fit_joint_rms_m": dict(result.fit.joint_rms), "frames": int(len(result.kinematics.frames))}
     if result.motion.reference_ground is not None:
@@ -165,7 +173,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(summary(result), file=sys.stderr)
         report[name] = score(name, result)
         held = report[name]["criteria"]
-        print(f"   any pushing contact could explain at most {100 * report[name]['pushing_contact_bound']:.1f} %",
+        print(f"   any pushing contact could explain at most {100 * report[name]['pushing_contact_bound']:.1f} % "
+              f"(pushing {report[name]['pushing_contact_bound_mean_vertical_bw']:.3f} body weights on average)",
               file=sys.stderr)
         print("   criteria: " + (", ".join(f"{k} {'ok' if v['holds'] else 'FAILS'}" for k, v in held.items()) or "none"),
               file=sys.stderr)

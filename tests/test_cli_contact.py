@@ -144,3 +144,13 @@ def test_pushing_contact_bound_holds_and_binds(walk_scores):
     explains (the walk: the law explains 85 %, the bound allows all of it)."""
     assert walk_scores["explained_fraction"] <= walk_scores["pushing_contact_bound"] <= 1.0
     assert walk_scores["pushing_contact_bound"] > 0.99
+    assert abs(walk_scores["pushing_contact_bound_mean_vertical_bw"] - 1) <= 0.05
+
+
+def test_no_pushing_contact_explains_85_percent_of_the_run():
+    """Item 5d (run) on this recording: the best contact that only pushes explains less
+    than 85 % of the root force (the clip needs pulls near the ground: one-frame downward
+    accelerations of ~3.8 g at the end of each flight), so no contact law can meet the
+    criterion; the thesis law explains less still."""
+    scores = score("deepmimic_run", run(read_motion(DATA / "deepmimic_run.h5"), progress=False))
+    assert scores["explained_fraction"] <= scores["pushing_contact_bound"] < 0.85, scores
