@@ -45,10 +45,16 @@ def contact_forces_symbolic(data: ContactData, theta: ca.MX, law: ContactLaw = C
 
 
 def objective_value(data: ContactData, law: ContactLaw = ContactLaw()) -> ca.Function:
-    """theta -> J (N^2), the mean squared root wrench."""
+    """theta -> J (N^2), the mean squared root wrench.
+
+    B is block diagonal (6 x 3N per frame), so B F is computed as six dense row sums:
+    component i of every frame's wrench is sum1(B_i * F) with B_i (3N x T) holding row i
+    of each block and F the forces reshaped to one column (3N) per frame. Cheaper to build
+    and to differentiate than a product with the sparse 6T x 3NT matrix."""
     scale = wrench_scale()
-    maps = ca.diagcat(*[ca.DM(data.maps[k] * scale[:, None]) for k in range(data.n_frames)])
-    w0 = ca.DM((data.root0 * scale).ravel())
+    rows = [ca.DM(data.maps[:, i, :].T * scale[i]) for i in range(6)]
+    w0 = ca.DM((data.root0 * scale).T)
     theta = ca.MX.sym("theta", len(THETA_NAMES))
-    residual = w0 + maps @ ca.vec(contact_forces_symbolic(data, theta, law))
+    forces = ca.reshape(contact_forces_symbolic(data, theta, law), 3 * data.n_points, data.n_frames)
+    residual = w0 + ca.vertcat(*[ca.sum1(row * forces) for row in rows])
     return ca.Function("root_objective", [theta], [ca.sumsqr(residual) / data.n_frames], ["theta"], ["objective"])
