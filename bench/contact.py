@@ -10,7 +10,11 @@ solvers is feasible, so this is a fair finish line), the wall time to the solver
 convergence, iterations, final objective and the estimated environment. Each solver's
 setup (building its derivative graphs) is inside its timed section. The ratio is that of
 the median times to the common objective; the report also splits each time into the setup
-and the iterations after it (``median_setup_s``, ``median_iterating_to_common_objective_s``).
+and the iterations after it (``median_setup_s``, ``median_iterating_to_common_objective_s``,
+``median_iterations_to_common_objective``), and ``evaluation_costs`` times, side by side,
+one evaluation of what each solver evaluates per iterate (the objective with its gradient;
+the exact Hessian) and the build of the Hessian's graph: the cost per iterate against the
+number of iterates is what decides which solver finishes first.
 
 Robustness (``--starts N``): both solvers again from N random starts (tilts within
 +-0.1 rad, the other parameters uniform over the middle 90 % of their bounds; the same
@@ -36,7 +40,8 @@ import scipy
 
 from problems.atomic import atomic_path
 from problems.contact import SMOOTHING_HZ, smoothness_for
-from problems.contact_fit import estimate, theta_bounds
+from problems.contact_fit import estimate, initial_theta, theta_bounds
+from problems.contact_objective import objective_value
 from problems.contact_pipeline import contact_data, kinematics
 from problems.glitches import pose_jump_frames
 from problems.kinematic_fit import fit_motion
@@ -50,6 +55,38 @@ def time_to(trace: list[list[float]], target: float) -> float:
     """Seconds until the first iterate of ``trace`` ((seconds, objective) rows) with an
     objective <= ``target``; infinity if none."""
     return next((t for t, f in trace if f <= target), float("inf"))
+
+
+def iterations_to(trace: list[list[float]], target: float, solver: str) -> int | None:
+    """How many iterations ``solver`` took to the first iterate of ``trace`` with an
+    objective <= ``target``; None if none. IPOPT's trace starts with iteration 0 (the
+    start), L-BFGS-B's with the end of its first iteration."""
+    first = 0 if solver == "ipopt" else 1
+    return next((k for k, (_, f) in enumerate(trace, start=first) if f <= target), None)
+
+
+def evaluation_costs(data, repeats: int = 200) -> dict:
+    """Milliseconds per evaluation, at the common start, of what each solver evaluates:
+    the objective, the objective with its gradient (L-BFGS-B's one call per iterate) and
+    the exact Hessian as IPOPT gets it; and the milliseconds to build that Hessian's
+    graph. Timed side by side, each the mean of ``repeats`` calls after one warm-up."""
+    value = objective_value(data)
+    theta0 = initial_theta(data, value)
+    gradient = value.factory("gradient", ["theta"], ["objective", "grad:objective:theta"])
+    built = time.perf_counter()
+    theta = casadi.MX.sym("theta", value.size1_in(0))
+    hessian = casadi.Function("hessian", [theta], [casadi.triu(casadi.hessian(value(theta), theta)[0])])
+    build_ms = (time.perf_counter() - built) * 1e3
+
+    def per_call(function) -> float:
+        function(theta0)
+        start = time.perf_counter()
+        for _ in range(repeats):
+            function(theta0)
+        return (time.perf_counter() - start) / repeats * 1e3
+
+    return dict(objective_ms=per_call(value), objective_and_gradient_ms=per_call(gradient),
+                hessian_ms=per_call(hessian), hessian_build_ms=build_ms)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -108,9 +145,10 @@ def main(argv=None) -> int:
             print(f"  {solver}: {est.status}, {est.iterations} it, {est.wall_time:.2f} s, objective {est.objective:.10g}",
                   file=sys.stderr)
     best = min(r["objective"] for rs in runs.values() for r in rs)
-    for rs in runs.values():
+    for solver, rs in runs.items():
         for r in rs:
             r["to_common_objective_s"] = time_to(r["trace"], best * (1 + SAME_OBJECTIVE_RTOL))
+            r["iterations_to_common_objective"] = iterations_to(r["trace"], best * (1 + SAME_OBJECTIVE_RTOL), solver)
     medians = {s: statistics.median(r["to_common_objective_s"] for r in rs) for s, rs in runs.items()}
     converged = {s: statistics.median(r["wall_s"] for r in rs) for s, rs in runs.items()}
     setup = {s: statistics.median(r["setup_s"] for r in rs) for s, rs in runs.items()}
@@ -126,9 +164,12 @@ def main(argv=None) -> int:
         common_objective=best, common_objective_rtol=SAME_OBJECTIVE_RTOL,
         runs=runs, median_to_common_objective_s=medians, median_to_convergence_s=converged,
         median_setup_s=setup, median_iterating_to_common_objective_s=iterating,
+        median_iterations_to_common_objective={
+            s: statistics.median(r["iterations_to_common_objective"] for r in rs) for s, rs in runs.items()},
         final_objective_relative_difference=difference, same_objective=difference <= SAME_OBJECTIVE_RTOL,
         speed_ratio_lbfgsb_over_ipopt=medians["lbfgsb"] / medians["ipopt"],
         speed_ratio_to_convergence=converged["lbfgsb"] / converged["ipopt"],
+        evaluation_costs=evaluation_costs(data),
     )
     lower, upper = theta_bounds(data)
     report["random_starts"] = robustness(data, random_starts(lower, upper, args.starts), best * (1 + SAME_OBJECTIVE_RTOL))
@@ -140,6 +181,10 @@ def main(argv=None) -> int:
           f"{converged['lbfgsb']:.3f} s); final objectives differ by {difference:.2g} (relative)")
     print(f"  of which setup (derivative graphs): IPOPT {setup['ipopt']:.3f} s, L-BFGS-B {setup['lbfgsb']:.3f} s; "
           f"iterating: IPOPT {iterating['ipopt']:.3f} s, L-BFGS-B {iterating['lbfgsb']:.3f} s")
+    costs = report["evaluation_costs"]
+    print(f"  per evaluation: objective {costs['objective_ms']:.2f} ms, with gradient "
+          f"{costs['objective_and_gradient_ms']:.2f} ms, exact Hessian {costs['hessian_ms']:.2f} ms "
+          f"(its graph built in {costs['hessian_build_ms']:.0f} ms)")
     return 0
 
 
