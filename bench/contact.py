@@ -65,6 +65,13 @@ def iterations_to(trace: list[list[float]], target: float, solver: str) -> int |
     return next((k for k, (_, f) in enumerate(trace, start=first) if f <= target), None)
 
 
+def _median_of_reached(counts) -> float | None:
+    """The median of the iteration counts that are not None (runs that reached the
+    objective); None if no run did."""
+    reached = [c for c in counts if c is not None]
+    return statistics.median(reached) if reached else None
+
+
 def evaluation_costs(data, repeats: int = 200) -> dict:
     """Milliseconds per evaluation, at the common start, of what each solver evaluates:
     the objective, the objective with its gradient (L-BFGS-B's one call per iterate) and
@@ -164,8 +171,8 @@ def main(argv=None) -> int:
         common_objective=best, common_objective_rtol=SAME_OBJECTIVE_RTOL,
         runs=runs, median_to_common_objective_s=medians, median_to_convergence_s=converged,
         median_setup_s=setup, median_iterating_to_common_objective_s=iterating,
-        median_iterations_to_common_objective={
-            s: statistics.median(r["iterations_to_common_objective"] for r in rs) for s, rs in runs.items()},
+        median_iterations_to_common_objective={s: _median_of_reached(r["iterations_to_common_objective"] for r in rs)
+                                                for s, rs in runs.items()},
         final_objective_relative_difference=difference, same_objective=difference <= SAME_OBJECTIVE_RTOL,
         speed_ratio_lbfgsb_over_ipopt=medians["lbfgsb"] / medians["ipopt"],
         speed_ratio_to_convergence=converged["lbfgsb"] / converged["ipopt"],
