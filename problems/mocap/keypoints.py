@@ -18,8 +18,8 @@ Conventions of this reader (those of :mod:`problems.mocap.motion_file` where the
   extrapolate); a file with no present keypoint at all is an error.
 * ``confidence`` is always a (T, J) array: the file's scores where a keypoint is present
   (each in 0..1), 1 where the file has none, 0 where the keypoint is missing.
-* The camera must be usable: K upper triangular with positive focal lengths and last row
-  (0, 0, 1), R a rotation (orthonormal to 1e-6, det +1), everything finite.
+* The camera must be usable: K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0 (no
+  skew, as OpenCV's projectPoints), R a rotation (orthonormal to 1e-6, det +1), everything finite.
 
 Every problem raises :class:`KeypointFileError` (a ``ValueError``) whose message is one
 line naming the file and the problem, e.g.
@@ -103,9 +103,10 @@ def check_camera(K: Any, dist: Any, R: Any, t: Any) -> dict[str, np.ndarray]:
             raise KeypointsError(f"camera {key} must be finite")
         out[key] = a
     K = out["K"]
-    if not (K[0, 0] > 0 and K[1, 1] > 0 and K[1, 0] == 0 and np.array_equal(K[2], [0.0, 0.0, 1.0])):
-        raise KeypointsError(f"camera K must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0, "
-                             f"got {K.tolist()}")
+    if not (K[0, 0] > 0 and K[1, 1] > 0 and K[0, 1] == 0 and K[1, 0] == 0
+            and np.array_equal(K[2], [0.0, 0.0, 1.0])):
+        raise KeypointsError(f"camera K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0 "
+                             f"(OpenCV has no skew), got {K.tolist()}")
     R = out["R"]
     err = float(np.abs(R @ R.T - np.eye(3)).max())
     if err > ROTATION_TOL or np.linalg.det(R) <= 0:
