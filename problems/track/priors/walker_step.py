@@ -1,0 +1,268 @@
+"""All particles of a planar hybrid walker advanced one tracker frame at once.
+
+One CasADi Function, ``substep`` (x, p, active, w, h) -> (x_next, event values, armed), is a
+classical RK4 step of length h (s) of the walker's equations of motion with the active
+knee limits held (thesis (4.8)) and extra generalized torques w; it is written for one
+particle and evaluated on (rows, N) matrices (``compiled.evaluate``), optionally as
+compiled C. A frame of 1/fps s is ``substeps`` RK4 steps, as the thesis integrates
+(RK4 at 1/30 s; substeps refine it). Events are located per particle inside the step
+with the semantics of ``ocp.simulate.simulate_rk4``:
+
+* an event function crosses zero downward over a substep (the heel-strike guard only
+  while armed, knee limits a_j^T u - b_j while inactive, their constraint torque tau_v
+  while active); the crossing time is found by vectorised bisection on the length of an
+  RK4 step from the substep's start (``bisections`` halvings: the time is located to
+  h 2^-bisections);
+* heel strike: the impact map (toe-off impulse, inelastic strike, leg swap) is applied to
+  just those particles, with controls from a callback (the priors draw the toe-off impulse
+  from the pre-collision state there); the stance origin moves forward by
+  ``origin_shift``; limits reached or pushed into are settled as in ``ocp.simulate``;
+* knee limit reached: velocity into it removed (4.6), active while pushed into (4.7);
+  released when tau_v crosses zero;
+then each particle integrates the rest of its frame. States are rows: x (N, nx).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from dynamics import tmt
+from problems.track.priors.compiled import compile_functions, evaluate
+
+ON_LIMIT_TOL = 1e-9
+StrikeControls = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""(particle indices, pre-collision states (n, nx), frame controls (n, np)) -> impact controls (n, np)."""
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """States after one frame: ``x`` (N, nx), ``active`` (N, n_limits) 0/1 limit flags,
+    ``strikes`` (N,) heel strikes during the frame, ``shift`` (N,) total forward move of the
+    stance origin (m, slope frame), ``events`` (N,) all events handled, ``strike_time``
+    (N,) time of the last heel strike after the frame's start (s; NaN without one)."""
+
+    x: np.ndarray
+    active: np.ndarray
+    strikes: np.ndarray
+    shift: np.ndarray
+    events: np.ndarray
+    strike_time: np.ndarray
+
+
+def generalized_torque_matrix(walker, torques: tuple[tuple[int, int | None], ...]) -> np.ndarray:
+    """(n_q, k) map from k joint torques (each +tau on part ``on``, -tau on part ``against``
+    or the ground when None) to generalized forces: T_angle^T of the parts' angle rows,
+    taken from the walker's own kinematic map (constant for walkers with absolute angles)."""
+    u = ca.SX.sym("u", walker.n_q)
+    z, _ = walker.parts_state(ca.vertcat(u, ca.SX.zeros(walker.n_q)))
+    jac = ca.Function("tj", [u], [ca.jacobian(z, u)])(np.zeros(walker.n_q))
+    jac = np.asarray(jac)
+    columns = []
+    for on, against in torques:
+        f = np.zeros(jac.shape[0])
+        f[3 * on + 2] += 1.0
+        if against is not None:
+            f[3 * against + 2] -= 1.0
+        columns.append(jac.T @ f)
+    return np.array(columns).T.reshape(walker.n_q, len(torques))
+
+
+class WalkerStepper:
+    """Vectorised hybrid integration of ``walker`` (a ``dynamics.walkers.PlanarWalker``).
+
+    ``fps`` frames per second, ``substeps`` RK4 steps per frame, ``torque_map`` (n_q, n_w)
+    generalized-force matrix of the extra torque inputs w (None: no extra inputs).
+    """
+
+    def __init__(self, walker, fps: float, substeps: int = 8, torque_map: np.ndarray | None = None,
+                 bisections: int = 40, compile_c: bool = True):
+        if fps <= 0 or substeps < 1:
+            raise ValueError(f"need fps > 0 and substeps >= 1, got {fps}, {substeps}")
+        self.walker = walker
+        self.fps = float(fps)
+        self.substeps = int(substeps)
+        self.bisections = int(bisections)
+        self.n_q, self.nx = walker.n_q, 2 * walker.n_q
+        self.n_p = len(walker.control_names)
+        self.n_limits = walker.n_limits
+        self.limit_rows = np.asarray(walker.limit_rows, dtype=float).reshape(self.n_limits, self.n_q)
+        self.torque_map = np.zeros((self.n_q, 0)) if torque_map is None else np.asarray(torque_map, dtype=float)
+        self.n_w = self.torque_map.shape[1]
+        self.functions = compile_functions(self._build(), f"walker_{walker.name}", compile_c)
+
+    def _build(self) -> list[ca.Function]:
+        w_ = self.walker
+        x = ca.SX.sym("x", self.nx)
+        p = ca.SX.sym("p", self.n_p)
+        a = ca.SX.sym("active", self.n_limits)
+        w = ca.SX.sym("w", self.n_w)
+        h = ca.SX.sym("h")
+        A = ca.DM(self.limit_rows)
+
+        def rhs_and_tau(xx):
+            M, F = w_.dynamics(xx, p)
+            F = F + ca.DM(self.torque_map) @ w
+            if self.n_limits:
+                uddot, tau = tmt.limit_constrained_accelerations(M, F, A, a)
+            else:
+                uddot, tau = ca.solve(M, F), ca.SX.zeros(0, 1)
+            return ca.vertcat(xx[self.n_q:], uddot), tau
+
+        def event_values(xx):
+            value, armed = w_.heel_strike(xx)
+            if not self.n_limits:
+                return value, armed
+            tau = rhs_and_tau(xx)[1]
+            g = A @ xx[:self.n_q]
+            return ca.vertcat(value, ca.if_else(a > 0, tau, g)), armed
+
+        f = lambda xx: rhs_and_tau(xx)[0]  # noqa: E731
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x_next = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        values, armed = event_values(x_next)
+        v0, armed0 = event_values(x)
+        xs = ca.SX.sym("xs", self.nx)
+        return [
+            ca.Function("substep", [x, p, a, w, h], [x_next, values, armed]),
+            ca.Function("events", [x, p, a, w], [v0, armed0]),
+            ca.Function("impact", [x, p], [w_.impact(x, p), w_.origin_shift(x)]),
+            ca.Function("limit_stop", [x, a], [w_.limit_stop(x, a) if self.n_limits else x]),
+            ca.Function("tau", [x, p, a, w], [rhs_and_tau(x)[1]]),
+            ca.Function("limit_values", [xs], [A @ xs[:self.n_q]]),
+        ]
+
+    # -- numpy-side helpers, all over particle subsets (columns) ---------------------------
+    def _call(self, name: str, *columns: np.ndarray) -> list[np.ndarray]:
+        return evaluate(self.functions[name], *columns)
+
+    def settle(self, x: np.ndarray, p: np.ndarray, active: np.ndarray, w: np.ndarray,
+               released: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Limits reached or held are activated, their inward velocity removed, limits whose
+        constraint torque pulls are released, pose projected onto the active boundaries
+        (``ocp.simulate._Hybrid.settle_limits`` for many particles). Columns: x (nx, n),
+        active (nl, n); ``released`` (n,) limit index kept inactive, -1 for none."""
+        if not self.n_limits or x.shape[1] == 0:
+            return x, active
+        q = self.n_q
+        g = self._call("limit_values", x)[0]
+        gdot = self.limit_rows @ x[q:]
+        active = ((((g <= ON_LIMIT_TOL) & (gdot <= ON_LIMIT_TOL)) | (active > 0))).astype(float)
+        if released is not None:
+            cols = np.nonzero(released >= 0)[0]
+            active[released[cols], cols] = 0.0
+        x = self._stop(x, active)
+        for _ in range(self.n_limits):
+            tau = self._call("tau", x, p, active, w)[0]
+            releasing = ((active > 0) & (tau < 0)).any(axis=0)
+            if not releasing.any():
+                break
+            cols = np.nonzero(releasing)[0]
+            worst = np.argmin(np.where(active[:, cols] > 0, tau[:, cols], np.inf), axis=0)
+            active[worst, cols] = 0.0
+        return self._project(x, active), active
+
+    def _stop(self, x: np.ndarray, active: np.ndarray) -> np.ndarray:
+        cols = np.nonzero(active.any(axis=0))[0]
+        if cols.size:
+            x = x.copy()
+            x[:, cols] = self._call("limit_stop", x[:, cols], active[:, cols])[0]
+        return x
+
+    def _project(self, x: np.ndarray, active: np.ndarray) -> np.ndarray:
+        cols = np.nonzero(active.any(axis=0))[0]
+        if not cols.size:
+            return x
+        q, act = self.n_q, active[:, cols].T  # (n, nl)
+        rows = act[:, :, None] * self.limit_rows[None]  # inactive rows zeroed
+        g = self._call("limit_values", x[:, cols])[0].T * act
+        gram = rows @ rows.transpose(0, 2, 1) + np.eye(self.n_limits)[None] * (1 - act)[:, :, None]
+        lam = np.linalg.solve(gram, g[:, :, None])[:, :, 0]
+        x = x.copy()
+        x[:q, cols] -= np.einsum("nlq,nl->qn", rows, lam)
+        x[:, cols] = self._stop(x[:, cols], active[:, cols])
+        return x
+
+    # -- one frame ---------------------------------------------------------------------------
+    def advance(self, x: np.ndarray, p: np.ndarray, active: np.ndarray, w: np.ndarray,
+                strike_controls: StrikeControls | None = None, duration: float | None = None) -> FrameResult:
+        """Integrate every particle over one frame (or ``duration`` s). Rows: x (N, nx),
+        p (N, np) controls held over the frame, active (N, nl), w (N, n_w) extra torques.
+        ``strike_controls`` gives the controls of each heel strike (default: ``p``)."""
+        X, P = np.array(x, dtype=float).T.copy(), np.asarray(p, dtype=float).T
+        n = X.shape[1]
+        act = np.asarray(active, dtype=float).reshape(n, self.n_limits).T.copy()
+        W = np.asarray(w, dtype=float).reshape(n, self.n_w).T
+        dt = 1.0 / self.fps if duration is None else float(duration)
+        hs = dt / self.substeps
+        rem = np.full(n, dt)
+        strikes, events = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
+        shift, strike_time = np.zeros(n), np.full(n, np.nan)
+        values, armed = self._call("events", X, P, act, W)
+        tol = 1e-12 * dt
+        while True:
+            idx = np.nonzero(rem > tol)[0]
+            if not idx.size:
+                break
+            h = np.minimum(hs, rem[idx])
+            xi, pi, ai, wi = X[:, idx], P[:, idx], act[:, idx], W[:, idx]
+            x_new, v_new, arm_new = self._call("substep", xi, pi, ai, wi, h)
+            crossed = (values[:, idx] > 0) & (v_new <= 0)
+            crossed[0] &= arm_new[0] > 0
+            hit = crossed.any(axis=0)
+            ok = ~hit
+            X[:, idx[ok]], values[:, idx[ok]], armed[:, idx[ok]] = x_new[:, ok], v_new[:, ok], arm_new[:, ok]
+            rem[idx[ok]] -= h[ok]
+            if not hit.any():
+                continue
+            j = idx[hit]
+            t_event, x_event, v_event = self._locate(xi[:, hit], pi[:, hit], ai[:, hit], wi[:, hit], h[hit],
+                                                     crossed[:, hit])
+            rem[j] -= t_event
+            kind = np.argmin(np.where(crossed[:, hit], v_event, np.inf), axis=0)
+            X[:, j], act[:, j], sh = self._handle(j, kind, x_event, P[:, j], act[:, j], W[:, j], strike_controls)
+            strikes[j] += kind == 0
+            strike_time[j[kind == 0]] = dt - rem[j[kind == 0]]
+            events[j] += 1
+            shift[j] += sh
+            values[:, j], armed[:, j] = self._call("events", X[:, j], P[:, j], act[:, j], W[:, j])
+        return FrameResult(X.T.copy(), act.T.copy(), strikes, shift, events, strike_time)
+
+    def _locate(self, x, p, a, w, h, crossed) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Bisection on the RK4 step length for the first crossing of each particle."""
+        lo, hi = np.zeros_like(h), h.copy()
+        for _ in range(self.bisections):
+            mid = 0.5 * (lo + hi)
+            values = self._call("substep", x, p, a, w, mid)[1]
+            past = (crossed & (values <= 0)).any(axis=0)
+            hi = np.where(past, mid, hi)
+            lo = np.where(past, lo, mid)
+        x_event, v_event, _ = self._call("substep", x, p, a, w, hi)
+        return hi, x_event, v_event
+
+    def _handle(self, particles, kind, x, p, active, w, strike_controls):
+        """Apply each located event: heel strike (kind 0) or limit kind-1 reached/released."""
+        active, shift = active.copy(), np.zeros(x.shape[1])
+        x = x.copy()
+        released = np.full(x.shape[1], -1)
+        heel = np.nonzero(kind == 0)[0]
+        if heel.size:
+            p_imp = p[:, heel] if strike_controls is None else np.asarray(
+                strike_controls(particles[heel], x[:, heel].T.copy(), p[:, heel].T.copy()), dtype=float).T
+            x[:, heel], s = self._call("impact", x[:, heel], p_imp)
+            shift[heel] = s[0]
+            active[:, heel] = 0.0
+        lim = np.nonzero(kind > 0)[0]
+        if lim.size:
+            jl = kind[lim] - 1
+            reaching = active[jl, lim] == 0
+            active[jl, lim] = np.where(reaching, 1.0, 0.0)
+            released[lim[~reaching]] = jl[~reaching]
+        x, active = self.settle(x, p, active, w, released)
+        return x, active, shift
