@@ -38,14 +38,14 @@ import casadi
 import numpy as np
 import scipy
 
-from problems.atomic import atomic_path
-from problems.contact import SMOOTHING_HZ, smoothness_for
-from problems.contact_fit import estimate, initial_theta, theta_bounds
-from problems.contact_objective import objective_value
-from problems.contact_pipeline import contact_data, kinematics
-from problems.glitches import pose_jump_frames
-from problems.kinematic_fit import fit_motion
-from problems.motion import read_motion
+from problems.common.atomic import atomic_path
+from problems.contact.estimation import SMOOTHING_HZ, smoothness_for
+from problems.contact.fit import estimate, initial_theta, theta_bounds
+from problems.contact.objective import objective_value
+from problems.contact.kinematics import contact_data, kinematics
+from problems.mocap.glitches import pose_jump_frames
+from problems.mocap.kinematic_fit import fit_motion
+from problems.mocap.motion_file import read_motion
 
 DEFAULT_MOTION = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "deepmimic_walk.h5"
 SAME_OBJECTIVE_RTOL = 1e-6

@@ -36,9 +36,9 @@ import numpy as np
 import scipy
 from scipy.optimize import minimize
 
-from problems import gait_search as gs
-from problems.atomic import atomic_path
-from problems import gait_table as gt
+from problems.gaits import search as gs
+from problems.common.atomic import atomic_path
+from problems.gaits import table as gt
 from ocp.simulate import simulate_rk4
 from ocp.stride import NoHeelStrike, stride
 from ocp.sweep import Grid, SweepStore, run_sweep

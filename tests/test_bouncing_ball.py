@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from problems import bouncing_ball as bb
+from problems.contact import bouncing_ball as bb
 
 FPS = 200.0
 

@@ -10,9 +10,9 @@ import h5py
 import numpy as np
 import pytest
 
-from problems.contact import run
-from problems.contact_validation import CRITERIA, score
-from problems.motion import read_motion
+from problems.contact.estimation import run
+from problems.contact.validation import CRITERIA, score
+from problems.mocap.motion_file import read_motion
 
 DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
 OPENSIM = DATA / "opensim_gait2354_walk.h5"

@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from problems import gait_table
-from problems.gait_search import AUTO_CANDIDATES
+from problems.gaits import table as gait_table
+from problems.gaits.search import AUTO_CANDIDATES
 
 
 def rows(path):

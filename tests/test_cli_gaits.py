@@ -9,8 +9,8 @@ import h5py
 import numpy as np
 import pytest
 
-from problems import cyclic_gaits
-from problems.gait_io import read_gait
+from problems.gaits import cyclic as cyclic_gaits
+from problems.gaits.gait_file import read_gait
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:

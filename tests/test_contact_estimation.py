@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from dynamics.body3d import Body3D, BodyParams
-from problems.contact_data import Environment, plane_normal, theta_from_environment, tilt_angles
-from problems.contact_fit import estimate, explained_fraction, root_wrenches
-from problems.contact_objective import objective_value
-from problems.contact_pipeline import contact_data, forces, kinematics
-from problems.contact_synthetic import Drop, simulate_drop
+from problems.contact.data import Environment, plane_normal, theta_from_environment, tilt_angles
+from problems.contact.fit import estimate, explained_fraction, root_wrenches
+from problems.contact.objective import objective_value
+from problems.contact.forces import forces
+from problems.contact.kinematics import contact_data, kinematics
+from problems.contact.synthetic import Drop, simulate_drop
 
 UP = np.array([0.0, 0.0, 1.0])
 TRUTH = Environment(plane_normal(np.radians(4.0), np.radians(-3.0), UP), 0.08, 15.0, 3.0, 2.0)
@@ -127,8 +128,8 @@ def test_two_independent_estimators_agree_on_the_bouncing_ball(surface_name):
     """problems.contact_fit (the body's estimator: root wrenches, plane by tilt angles)
     and problems.bouncing_ball.estimate (written separately for thesis 5.2) reach the
     same plane and law on the same samples."""
-    from problems import bouncing_ball as bb
-    from problems.contact_data import ContactData
+    from problems.contact import bouncing_ball as bb
+    from problems.contact.data import ContactData
 
     surface = {"hard": bb.HARD, "soft": bb.SOFT}[surface_name]
     scene = bb.TILTED

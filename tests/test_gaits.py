@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ocp.transcription import METHODS, HermiteSimpson, Trapezoidal
-from problems.gait_search import (AUTO_CANDIDATES, RESIM_TOL, GaitRequest, best_gait, candidate_requests,
+from problems.gaits.search import (AUTO_CANDIDATES, RESIM_TOL, GaitRequest, best_gait, candidate_requests,
                                   find_candidates, find_gait)
 
 AW = dict(model="anthropomorphic", speed_kmh=4.0, step_length=0.6)

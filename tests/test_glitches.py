@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from problems.glitches import pose_jump_frames
-from problems.motion import read_motion
+from problems.mocap.glitches import pose_jump_frames
+from problems.mocap.motion_file import read_motion
 
 DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
 

@@ -13,9 +13,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from dynamics.body3d import Body3D, BodyParams
-from problems.kinematic_fit import (ANKLE_HEIGHT_PER_FOOT, PoseFit, body_for, estimate_lengths, fit_motion, inconsistent_points,
-                                    initial_guess, rigid_links)
-from problems.motion import JOINT_NAMES, Motion, Subject, read_motion
+from problems.mocap.initial_guess import initial_guess
+from problems.mocap.kinematic_fit import PoseFit, fit_motion
+from problems.mocap.lengths import ANKLE_HEIGHT_PER_FOOT, body_for, estimate_lengths
+from problems.mocap.outliers import inconsistent_points, rigid_links
+from problems.mocap.motion import JOINT_NAMES, Motion, Subject
+from problems.mocap.motion_file import read_motion
 
 DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
 

@@ -8,8 +8,10 @@ import h5py
 import numpy as np
 import pytest
 
-from problems import motion as mo
-from problems.motion import JOINT_NAMES, Motion, MotionError, MotionFileError, Subject, read_motion, write_motion
+from problems.mocap import motion as mo
+from problems.mocap import motion_file
+from problems.mocap.motion import JOINT_NAMES, Motion, MotionError, MotionFileError, Subject
+from problems.mocap.motion_file import read_motion, write_motion
 
 # shared/ lies beside the repository (the work tree and CI's clone alike)
 DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
@@ -372,9 +374,9 @@ def test_write_is_atomic(tmp_path):
 def test_cli_summary_and_errors(tmp_path, capsys):
     good = make_file(tmp_path / "good.h5")
     bad = make_file(tmp_path / "bad.h5", set_attr("/", "fps", -1.0))
-    assert mo.main([str(good)]) == 0
+    assert motion_file.main([str(good)]) == 0
     assert "5 frames at 50 Hz" in capsys.readouterr().out
-    assert mo.main([str(good), str(bad)]) == 2
+    assert motion_file.main([str(good), str(bad)]) == 2
     captured = capsys.readouterr()
     assert captured.err.strip().count("\n") == 0
     assert captured.err.startswith(f"error: {bad}: fps must be a positive finite number")

@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from dynamics.walkers import KneedParams, KneedWalker  # noqa: E402
-from ocp.stick_figure import draw_walker, slope_to_world  # noqa: E402
+from problems.gaits.stick_figure import draw_walker, slope_to_world  # noqa: E402
 
 
 def test_stance_contact_lies_on_the_sloped_ground():

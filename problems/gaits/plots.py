@@ -11,9 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ocp.stick_figure import draw_ground, draw_walker  # noqa: E402
-from problems.atomic import atomic_path  # noqa: E402
-from problems.gait_search import Gait  # noqa: E402
+from problems.gaits.stick_figure import draw_ground, draw_walker  # noqa: E402
+from problems.common.atomic import atomic_path  # noqa: E402
+from problems.gaits.search import Gait  # noqa: E402
 
 
 def draw_gait_strip(ax, gait: Gait, model, steps: int = 2, frames_per_step: int = 6) -> None:

@@ -18,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from problems.atomic import atomic_path  # noqa: E402
+from problems.common.atomic import atomic_path  # noqa: E402
 
 SIDES = {"left": "tab:blue", "right": "tab:red"}
 BONES = (("pelvis", "lumbar"), ("lumbar", "neck"), ("neck", "head"),

@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 from dynamics.contact import ContactLaw
-from problems.contact_data import ContactData, plane_normal
+from problems.contact.data import ContactData, plane_normal
 
 TORQUE_LENGTH = 1.0  # m: root torques are compared with forces as torque / TORQUE_LENGTH
 THETA_NAMES = ("tilt_a", "tilt_b", "offset", "kN", "dN", "dT")

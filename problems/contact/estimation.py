@@ -22,12 +22,14 @@ import h5py
 import numpy as np
 
 from dynamics.contact import ContactLaw
-from problems.atomic import atomic_path
-from problems.cli import FAILED, Parser, fail
-from problems.contact_fit import SOLVERS, Estimate, estimate, explained_fraction
-from problems.contact_pipeline import ALIGNMENTS, Forces, Kinematics, contact_data, forces, kinematics
-from problems.glitches import pose_jump_frames
-from problems.motion import Motion, MotionError, read_motion
+from problems.common.atomic import atomic_path
+from problems.common.cli import FAILED, Parser, fail
+from problems.contact.fit import SOLVERS, Estimate, estimate, explained_fraction
+from problems.contact.forces import Forces, forces
+from problems.contact.kinematics import ALIGNMENTS, Kinematics, contact_data, kinematics
+from problems.mocap.glitches import pose_jump_frames
+from problems.mocap.motion import Motion, MotionError
+from problems.mocap.motion_file import read_motion
 
 FORMAT = "contact"
 VERSION = 1
@@ -65,7 +67,7 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     With ``exclude_jumps`` the frames where the whole recorded pose jumps
     (``problems.glitches``) are left out of the estimate and of the explained fraction
     (their forces are still reported)."""
-    from problems.kinematic_fit import fit_motion
+    from problems.mocap.kinematic_fit import fit_motion
 
     def say(text: str) -> None:
         if progress:
@@ -185,7 +187,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(f"{args.motion}: {exc}")
     write_result(args.out, result, str(args.motion))
     if args.plots:
-        from problems.contact_plots import write_plots
+        from problems.contact.plots import write_plots
 
         write_plots(args.plots, result)
     print(summary(result))

@@ -23,8 +23,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from problems.atomic import atomic_path
-from problems.gait_search import Gait
+from problems.common.atomic import atomic_path
+from problems.gaits.search import Gait
 
 
 def write_gait(path: str | Path, gait: Gait, model) -> None:

@@ -20,7 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from problems.atomic import atomic_path  # noqa: E402
+from problems.common.atomic import atomic_path  # noqa: E402
 
 FIG42 = {"speed_kmh": 5.0, "step_length_m": 0.7}
 
@@ -146,9 +146,9 @@ def kw_report(out: Path, table, solved, summary: dict, config, figure_gaits: boo
 
 def fig42(out: Path, table, solved, summary: dict, config) -> None:
     """Re-solve the uphill, level and downhill gaits at 5 km/h, 0.7 m and draw them."""
-    from problems.gait_io import write_gait
-    from problems.gait_plots import draw_gait_strip, plot_gait
-    from problems.gait_table import search_point
+    from problems.gaits.gait_file import write_gait
+    from problems.gaits.plots import draw_gait_strip, plot_gait
+    from problems.gaits.table import search_point
 
     slopes = np.unique(table["slope_deg"])
     picks = [slopes.max(), 0.0 if 0.0 in slopes else slopes[len(slopes) // 2], slopes.min()]
@@ -180,7 +180,7 @@ def fig42(out: Path, table, solved, summary: dict, config) -> None:
 def _table_payload(out: Path, table, slope) -> np.ndarray | None:
     """The stored iterate of the table point at (5 km/h, 0.7 m, slope), if it was solved."""
     from ocp.sweep import Grid, SweepStore
-    from problems.gait_table import table_fields
+    from problems.gaits.table import table_fields
 
     speeds, lengths, slopes = (tuple(np.unique(table[k])) for k in ("speed_kmh", "step_length_m", "slope_deg"))
     grid = Grid((("speed_kmh", speeds), ("step_length_m", lengths), ("slope_deg", slopes)))

@@ -1,4 +1,6 @@
-"""From a pose sequence of the 12-part body to contact data, and from an estimate to forces.
+"""From a pose sequence of the 12-part body to contact data: velocities and accelerations
+at the frames the model is evaluated at, and per frame the root wrench without contact and
+its linear map by the contact forces (the input of :mod:`problems.contact.fit`).
 
 Frames and differences. ``ocp.differences`` gives forward differences v[t] (frames t,
 t+1) and vdot[t] = (v[t+1] - v[t]) / dt, which explicit Euler inverts exactly. vdot[t] is
@@ -6,12 +8,12 @@ a centred second difference about frame t+1, so the model is evaluated there ("c
 pairing, the default): q[t+1], v = (v[t] + v[t+1]) / 2, vdot[t]. The thesis pairs vdot[t]
 with (q[t], v[t]) ("euler"); on sampled continuous motion that lags the acceleration by
 one frame and biases the damping by O(dt) (measured with the bouncing ball,
-``problems.bouncing_ball``: +85 % in dN at 200 Hz), while the centred pairing is second
+``problems.contact.bouncing_ball``: +85 % in dN at 200 Hz), while the centred pairing is second
 order. Either way the output frames are the ones the model is evaluated at.
 
 Root wrench. ``Body3D.inverse_dynamics`` is linear in the contact forces, so per frame it
 is evaluated once without contact (``root0``) and differentiated once by the stacked
-contact forces (``maps``); ``problems.contact_fit`` then only evaluates the contact law.
+contact forces (``maps``); ``problems.contact.fit`` then only evaluates the contact law.
 """
 
 from __future__ import annotations
@@ -22,13 +24,11 @@ import casadi as ca
 import numpy as np
 
 from dynamics.body3d import Body3D
-from dynamics.contact import ContactLaw
+from dynamics.gravity import gravity_vector
 from ocp.differences import PoseLayout, forward_differences
-from problems.contact_data import ContactData, Environment, theta_from_environment
-from problems.contact_fit import contact_forces
+from problems.contact.data import ContactData
 
 ALIGNMENTS = ("centred", "euler")
-STANDARD_GRAVITY = 9.81  # m/s^2
 
 
 @dataclass(frozen=True)
@@ -59,11 +59,6 @@ def kinematics(body: Body3D, q: np.ndarray, fps: float, alignment: str = "centre
     else:
         v_at = v[:-1]
     return Kinematics(frames, frames * dt, body.normalize_q(q[frames]), v_at, vdot)
-
-
-def gravity_vector(up: np.ndarray, g: float = STANDARD_GRAVITY) -> np.ndarray:
-    up = np.asarray(up, float)
-    return -g * up / np.linalg.norm(up)
 
 
 def _wrench_function(body: Body3D) -> ca.Function:
@@ -106,55 +101,3 @@ def contact_data(body: Body3D, kin: Kinematics, up: np.ndarray, near_ground: flo
     columns = (3 * keep[:, None] + np.arange(3)).ravel()
     return ContactData(kin.t, np.asarray(w0).T, maps[:, :, columns], points[:, keep], velocities[:, keep],
                        body.total_mass, up, keep)
-
-
-@dataclass(frozen=True)
-class Forces:
-    """Everything the estimate implies per output frame (SI, world frame)."""
-
-    contact: np.ndarray           # (T', Nc, 3) N
-    foot_force: dict              # "left"/"right" -> (T', 3) N, sum over that foot's points
-    foot_cop: dict                # "left"/"right" -> (T', 3) m, NaN while unloaded
-    root_force: np.ndarray        # (T', 3) N with the contact model
-    root_torque: np.ndarray       # (T', 3) N m about the pelvis origin
-    root_force_no_contact: np.ndarray
-    root_torque_no_contact: np.ndarray
-    joint_torques: np.ndarray     # (T', 23) N m
-
-
-# the ground reaction "on a foot" is everything below the knee: the sole points and the
-# ring around the distal end of the shank (the ankle), which touches the ground whenever
-# the foot rolls onto its edge or the ground sits above the soles
-FOOT_SEGMENTS = {"left": ("l_foot", "l_shank"), "right": ("r_foot", "r_shank")}
-COP_MIN_FORCE = 0.02  # fraction of body weight below which a foot counts as unloaded
-
-
-def forces(body: Body3D, kin: Kinematics, data: ContactData, env: Environment,
-           law: ContactLaw = ContactLaw()) -> Forces:
-    """Contact forces, per-foot ground reaction and centre of pressure, root wrench with and
-    without contact, and joint torques for the estimated environment."""
-    theta = theta_from_environment(env, data.up)
-    kept = contact_forces(data, theta, law)
-    wrench = data.root0 + np.einsum("tij,tj->ti", data.maps, kept.reshape(len(kept), -1))
-    n = len(kin.frames)
-    contact = np.zeros((n, len(body.contact_point_names), 3))
-    contact[:, data.point_index] = kept
-    points = np.asarray(body.contact_points.map(n)(kin.q.T)).reshape(3, -1, n, order="F").transpose(2, 1, 0)
-    tau = body.inverse_dynamics.map(n)(kin.q.T, kin.v.T, kin.vdot.T,
-                                       contact.transpose(2, 1, 0).reshape(3, -1, order="F"),
-                                       np.tile(gravity_vector(data.up), (n, 1)).T)[0]
-    segments = np.array(body.contact_point_segments)
-    foot_force, foot_cop = {}, {}
-    weight = body.total_mass * STANDARD_GRAVITY
-    for side, names in FOOT_SEGMENTS.items():
-        mask = np.isin(segments, names)
-        total = contact[:, mask].sum(axis=1)
-        normal_load = contact[:, mask] @ env.normal
-        foot_force[side] = total
-        with np.errstate(invalid="ignore", divide="ignore"):
-            cop = np.einsum("tp,tpi->ti", normal_load, points[:, mask]) / normal_load.sum(axis=1, keepdims=True)
-        cop = cop - np.outer(cop @ env.normal - env.offset, env.normal)  # onto the plane
-        cop[normal_load.sum(axis=1) < COP_MIN_FORCE * weight] = np.nan
-        foot_cop[side] = cop
-    return Forces(contact, foot_force, foot_cop, wrench[:, :3], wrench[:, 3:], data.root0[:, :3],
-                  data.root0[:, 3:], np.asarray(tau).T)

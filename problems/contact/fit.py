@@ -28,8 +28,8 @@ from scipy.optimize import minimize
 from dynamics.contact import DN_BOUNDS, DT_BOUNDS, KN_BOUNDS, ContactLaw
 from ocp.layout import Layout
 from ocp.solve import NLP, Solver, SolverOptions
-from problems.contact_data import ContactData, Environment, environment_from_theta
-from problems.contact_objective import THETA_NAMES, objective_value
+from problems.contact.data import ContactData, Environment, environment_from_theta
+from problems.contact.objective import THETA_NAMES, objective_value
 
 TILT_BOUND = np.radians(30.0)  # the ground is within 30 degrees of the nominal up
 SOLVERS = ("ipopt", "lbfgsb")

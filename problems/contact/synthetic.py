@@ -19,8 +19,8 @@ from scipy.integrate import solve_ivp
 from dynamics import quaternion as qn
 from dynamics.body3d import Body3D
 from dynamics.contact import ContactLaw
-from problems.contact_data import Environment
-from problems.contact_pipeline import gravity_vector
+from problems.contact.data import Environment
+from dynamics.gravity import gravity_vector
 
 ROOT_Q, ROOT_V = 7, 6
 

@@ -1,0 +1,189 @@
+"""Validation of the contact estimation against measured data (issue items 5c, 5d).
+
+``python -m problems.contact_validation --out results/contact`` runs ``problems.contact``
+on the shared motion files and scores each estimate:
+
+* every file: the estimated ground against ``/reference/ground`` (angle between normals,
+  height difference of the two planes under the subject's mean pelvis position), the
+  fraction of the root force the contact explains, the mean force normal to the ground
+  over the frames in units of body weight;
+* the most any pushing contact could explain (``pushing_contact_bound``): an upper bound
+  on the explained fraction that holds for every contact law, to tell a model's limits
+  from the data's, and the mean normal force of that best contact (body weights, over the
+  estimated frames);
+* files with ``/reference/grf`` (force plates): per foot, the Pearson correlation of the
+  estimated and measured vertical force and the ratio of their stance peaks; the ratio of
+  the mean total vertical forces.
+
+Writes, per file, ``DIR/NAME/contact.h5`` and the figures, and ``DIR/validation.json``
+with every number and the pass/fail of each criterion of the issue.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from problems.common.atomic import atomic_path
+from problems.common.cli import Parser, fail
+from problems.contact.estimation import ContactResult, run, summary, write_result
+from problems.mocap.motion import MotionError
+from problems.mocap.motion_file import read_motion
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+FILES = ("opensim_gait2354_walk", "deepmimic_walk", "deepmimic_run", "deepmimic_jump")
+CRITERIA = {
+    "opensim_gait2354_walk": {"grf_correlation_min": 0.8, "peak_ratio_error_max": 0.2, "mean_vertical_ratio_error_max": 0.05,
+                              "ground_height_error_max_m": 0.03, "normal_error_max_deg": 2.0},
+    "deepmimic_walk": {"explained_fraction_min": 0.85, "normal_error_max_deg": 2.0, "mean_vertical_bw_error_max": 0.05},
+    "deepmimic_run": {"explained_fraction_min": 0.85, "normal_error_max_deg": 2.0, "mean_vertical_bw_error_max": 0.05},
+    "deepmimic_jump": {},
+}
+
+
+def _both_feet(out: dict, test) -> bool:
+    return all(test(out["force_plates"][side]) for side in ("left", "right"))
+
+
+CHECKS = {
+    "grf_correlation_min": lambda out, bound: _both_feet(out, lambda s: s["correlation"] >= bound),
+    "peak_ratio_error_max": lambda out, bound: _both_feet(out, lambda s: abs(s["peak_ratio"] - 1) <= bound),
+    "mean_vertical_ratio_error_max": lambda out, bound: abs(out["force_plates"]["mean_vertical_ratio"] - 1) <= bound,
+    "ground_height_error_max_m": lambda out, bound: abs(out["ground_height_error_m"]) <= bound,
+    "normal_error_max_deg": lambda out, bound: out["normal_error_deg"] <= bound,
+    "explained_fraction_min": lambda out, bound: out["explained_fraction"] >= bound,
+    "mean_vertical_bw_error_max": lambda out, bound: abs(out["mean_vertical_bw"] - 1) <= bound,
+}
+"""How each criterion of ``CRITERIA`` is decided from the numbers of ``score``."""
+
+
+def ground_errors(result: ContactResult) -> dict:
+    """Angle between estimated and reference normals (deg) and the height difference of
+    the planes under the mean pelvis position (m, along the reference normal)."""
+    env = result.estimate.environment
+    normal, offset = result.motion.reference_ground
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    angle = float(np.degrees(np.arccos(np.clip(env.normal @ normal, -1.0, 1.0))))
+    x = np.nanmean(result.kinematics.q[:, :3], axis=0)
+    # points of each plane below x along the reference normal
+    on_reference = x - (x @ normal - offset) * normal
+    on_estimate = x - (x @ env.normal - env.offset) / (env.normal @ normal) * normal
+    return {"normal_error_deg": angle, "ground_height_error_m": float((on_estimate - on_reference) @ normal)}
+
+
+PUSHING_REACH_M = 0.10
+"""A contact point farther than this above the estimated plane carries no force (the
+thesis law's distance gate is 6e-6 there)."""
+
+
+def pushing_contact_bound(result: ContactResult, reach: float = PUSHING_REACH_M) -> tuple[float, float]:
+    """The best conceivable contact that only pushes, over the estimated frames: the
+    fraction 1 - sum |r| / sum |f_root without contact| of the root force it explains, and
+    its mean force normal to the plane in body weights.
+
+    It supplies the whole needed force while some contact point is within ``reach`` of
+    the estimated plane and that force pushes away from it (any size, any tangential
+    part), only the tangential part where it would have to pull, nothing while no point
+    is near. Torques are ignored, so no contact model that only pushes can explain a
+    larger fraction of the root force; its mean normal force is what explaining that
+    much would push on average over the same frames."""
+    env, kin, body = result.estimate.environment, result.kinematics, result.fit.body
+    used = ~result.excluded
+    needed = result.forces.root_force_no_contact[used]
+    points = np.asarray(body.contact_points.map(len(kin.q))(kin.q.T)).reshape(3, -1, len(kin.q), order="F")
+    heights = np.einsum("i,ipt->tp", env.normal, points)[used] - env.offset
+    near = np.min(heights, axis=1) <= reach
+    normal_part = needed @ env.normal
+    left = np.where(near, np.maximum(-normal_part, 0.0), np.linalg.norm(needed, axis=1))
+    pushed = np.where(near, np.maximum(normal_part, 0.0), 0.0)
+    explained = float(1.0 - left.sum() / np.linalg.norm(needed, axis=1).sum())
+    return explained, float(np.mean(pushed) / (body.total_mass * 9.81))
+
+
+def force_plate_scores(result: ContactResult) -> dict:
+    """Per-foot correlation and stance-peak ratio of the vertical force; mean total ratio."""
+    motion, f, frames = result.motion, result.forces, result.kinematics.frames
+    up = np.asarray(result.motion.reference_ground[0] if motion.reference_ground else motion.up, float)
+    scores, total_est, total_ref = {}, 0.0, 0.0
+    for side in ("left", "right"):
+        measured = motion.reference_grf[side]["force"][frames] @ up
+        estimated = f.foot_force[side] @ up
+        ok = np.isfinite(measured)
+        scores[side] = {"correlation": float(np.corrcoef(estimated[ok], measured[ok])[0, 1]),
+                        "peak_ratio": float(np.max(estimated[ok]) / np.max(measured[ok])),
+                        "peak_estimated_n": float(np.max(estimated[ok])), "peak_measured_n": float(np.max(measured[ok]))}
+        total_est = total_est + estimated[ok]
+        total_ref = total_ref + measured[ok]
+    scores["mean_vertical_estimated_n"] = float(np.mean(total_est))
+    scores["mean_vertical_measured_n"] = float(np.mean(total_ref))
+    scores["mean_vertical_ratio"] = float(np.mean(total_est) / np.mean(total_ref))
+    return scores
+
+
+def score(name: str, result: ContactResult) -> dict:
+    """Every number and, for each criterion of ``CRITERIA[name]``, whether it holds."""
+    env = result.estimate.environment
+    weight = result.fit.body.total_mass * 9.81
+    vertical = sum(result.forces.foot_force[s] for s in ("left", "right")) @ env.normal
+    bound, bound_vertical = pushing_contact_bound(result)
+    out = {"status": result.status, "solver_status": result.estimate.status, "iterations": result.estimate.iterations,
+           "estimate_s": result.estimate.wall_time, "explained_fraction": result.explained_fraction,
+           "normal": env.normal.tolist(), "offset_m": env.offset, "kN": env.kN, "dN": env.dN, "dT": env.dT,
+           "pushing_contact_bound": bound, "pushing_contact_bound_mean_vertical_bw": bound_vertical,
+           "mean_vertical_bw": float(np.mean(vertical) / weight), "fit_rms_m": result.fit.rms,
+           "fit_joint_rms_m": dict(result.fit.joint_rms), "frames": int(len(result.kinematics.frames))}
+    if result.motion.reference_ground is not None:
+        out.update(ground_errors(result))
+    if result.motion.reference_grf is not None:
+        out["force_plates"] = force_plate_scores(result)
+    checks = {key: CHECKS[key](out, bound) for key, bound in CRITERIA.get(name, {}).items()}
+    out["criteria"] = {k: {"bound": CRITERIA[name][k], "holds": v} for k, v in checks.items()}
+    return out
+
+
+def parser() -> Parser:
+    p = Parser(prog="python -m problems.contact_validation",
+               description="Run problems.contact on the shared motion files and score each estimate against "
+                           "the reference ground and force plates (criteria of issue 4); writes DIR/validation.json.",
+               epilog="example: python -m problems.contact_validation --out results/contact")
+    p.add_argument("--out", type=Path, default=Path("results/contact"), help="output directory")
+    p.add_argument("--data", type=Path, default=SHARED, help=f"directory of the motion files (default {SHARED})")
+    p.add_argument("--only", choices=FILES, action="append", help="validate only this file (repeatable)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    report = {}
+    for name in args.only or FILES:
+        path = args.data / f"{name}.h5"
+        try:
+            motion = read_motion(path)
+        except MotionError as exc:
+            fail(str(exc))
+        print(f"== {name}", file=sys.stderr)
+        result = run(motion)
+        write_result(args.out / name / "contact.h5", result, str(path))
+        from problems.contact.plots import write_plots
+
+        write_plots(args.out / name, result)
+        print(summary(result), file=sys.stderr)
+        report[name] = score(name, result)
+        held = report[name]["criteria"]
+        print(f"   any pushing contact could explain at most {100 * report[name]['pushing_contact_bound']:.1f} % "
+              f"(pushing {report[name]['pushing_contact_bound_mean_vertical_bw']:.3f} body weights on average)",
+              file=sys.stderr)
+        print("   criteria: " + (", ".join(f"{k} {'ok' if v['holds'] else 'FAILS'}" for k, v in held.items()) or "none"),
+              file=sys.stderr)
+    with atomic_path(args.out / "validation.json") as tmp:
+        tmp.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"wrote {args.out / 'validation.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
