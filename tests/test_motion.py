@@ -380,3 +380,20 @@ def test_cli_summary_and_errors(tmp_path, capsys):
     captured = capsys.readouterr()
     assert captured.err.strip().count("\n") == 0
     assert captured.err.startswith(f"error: {bad}: fps must be a positive finite number")
+
+
+def test_root_relative_flag(tmp_path):
+    """FORMATS.md root attribute ``root_relative``: absent = false, read and written back,
+    and a non-boolean value is a one-line error."""
+    plain = read_motion(make_file(tmp_path / "plain.h5"))
+    assert plain.root_relative is False
+    flagged = read_motion(make_file(tmp_path / "flag.h5", set_attr("/", "root_relative", True)))
+    assert flagged.root_relative is True
+    write_motion(tmp_path / "back.h5", flagged)
+    assert read_motion(tmp_path / "back.h5").root_relative is True
+    with h5py.File(tmp_path / "back.h5") as f:
+        assert bool(f.attrs["root_relative"]) is True
+    with pytest.raises(MotionFileError, match="bad.h5: root attribute 'root_relative' must be a boolean"):
+        read_motion(make_file(tmp_path / "bad.h5", set_attr("/", "root_relative", "yes")))
+    with pytest.raises(MotionError, match="root_relative must be a boolean"):
+        Motion(50.0, (0, 0, 1), "", ("pelvis",), np.zeros((2, 1, 3)), root_relative="yes")

@@ -334,7 +334,7 @@ def _first_frames(motion: Motion, n: int) -> Motion:
     if n < 1:
         raise ValueError(f"--frames must be >= 1, got {n}")
     return Motion(motion.fps, motion.up, motion.source, motion.names, motion.positions[:n],
-                  motion.confidence[:n], motion.subject)
+                  motion.confidence[:n], motion.subject, root_relative=motion.root_relative)
 
 
 if __name__ == "__main__":

@@ -128,7 +128,9 @@ class Motion:
     present); ``reference_grf`` {"left"/"right": {"force": (T, 3) N, "cop": (T, 3) m}};
     ``reference_ground`` (unit normal (3,), offset) of the plane n . p = offset;
     ``reference_positions`` (T, J, 3) clean positions; ``reference_attrs`` any other
-    attributes of ``/reference`` (e.g. ``belt_speed_mps``), kept for writing back.
+    attributes of ``/reference`` (e.g. ``belt_speed_mps``), kept for writing back;
+    ``root_relative``: the positions are relative to the pelvis (no global translation, as
+    many video trackers give; FORMATS.md root attribute, absent = false).
     """
 
     fps: float
@@ -142,6 +144,7 @@ class Motion:
     reference_ground: tuple[np.ndarray, float] | None = None
     reference_positions: np.ndarray | None = None
     reference_attrs: Mapping[str, Any] = field(default_factory=dict)
+    root_relative: bool = False
 
     def __post_init__(self) -> None:
         put = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731 (frozen)
@@ -210,6 +213,9 @@ class Motion:
             _no_inf(r, "/reference/joints/positions")
             put("reference_positions", _readonly(r))
         put("reference_attrs", MappingProxyType(dict(self.reference_attrs)))
+        if not isinstance(self.root_relative, (bool, np.bool_)):
+            raise MotionError(f"root_relative must be a boolean, got {self.root_relative!r}")
+        put("root_relative", bool(self.root_relative))
 
     @staticmethod
     def _check_grf(grf: Mapping, T: int) -> Mapping:

@@ -15,7 +15,7 @@ Conventions of this reader
 * ``confidence`` is always a (T, J) array: the file's values where a point is present
   (each must lie in 0..1), 1 where the file has none, and 0 where the point is missing.
 * ``up`` is stored as a unit vector; absent ``up`` means ``[0, 0, 1]``, absent ``source``
-  the empty string.
+  the empty string, absent ``root_relative`` false (it is always written).
 * Subject defaults when ``/subject`` or one of its attributes is absent:
   :data:`DEFAULT_MASS_KG` = 70 kg, :data:`DEFAULT_HEIGHT_M` = 1.75 m,
   :data:`DEFAULT_SEX` = "male" (typical adult values, and de Leva's male table).
@@ -56,6 +56,15 @@ def _text(value: Any) -> str:
     if isinstance(value, np.ndarray) and value.shape == ():
         return _text(value[()])
     return value if isinstance(value, str) else str(value)
+
+
+def _boolean(value: Any, what: str) -> bool:
+    """A boolean root attribute (HDF5 bool, or an integer 0/1)."""
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or (isinstance(value, (int, np.integer)) and value in (0, 1)):
+        return bool(value)
+    raise MotionError(f"root attribute {what!r} must be a boolean, got {value!r}")
 
 
 def _dataset(f: h5py.File, path: str, required: bool = True):
@@ -190,6 +199,7 @@ def read_motion(path: str | os.PathLike[str]) -> Motion:
                 positions=positions,
                 confidence=confidence,
                 subject=_subject(f),
+                root_relative=_boolean(f.attrs.get("root_relative", False), "root_relative"),
                 **_reference(f),
             )
     except MotionFileError:
@@ -215,6 +225,7 @@ def write_motion(path: str | os.PathLike[str], motion: Motion) -> None:
         f.attrs["fps"] = np.float64(motion.fps)
         f.attrs["up"] = np.asarray(motion.up, dtype=np.float64)
         f.attrs["source"] = motion.source
+        f.attrs["root_relative"] = np.bool_(motion.root_relative)
         f["joints/positions"] = motion.positions
         f["joints/names"] = np.array(motion.names, dtype=strings)
         if not np.array_equal(motion.confidence, motion.present.astype(np.float64)):
@@ -252,7 +263,8 @@ def describe(motion: Motion) -> str:
                                      ("clean positions", motion.reference_positions)) if value is not None]
     usable = int(motion.present.any(axis=1).sum())
     return (f"{motion.n_frames} frames at {motion.fps:g} Hz ({(motion.n_frames - 1) / motion.fps:.3f} s, "
-            f"{usable} usable), {len(motion.names)} joints; subject {subject}; "
+            f"{usable} usable), {len(motion.names)} joints{' (root-relative)' if motion.root_relative else ''}; "
+            f"subject {subject}; "
             f"reference: {', '.join(refs) if refs else 'none'}")
 
 

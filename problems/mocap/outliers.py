@@ -151,4 +151,5 @@ def without_observations(motion: Motion, rejected: np.ndarray) -> Motion:
         return motion
     positions = np.where(rejected[:, :, None], np.nan, motion.positions)
     return Motion(motion.fps, motion.up, motion.source, motion.names, positions,
-                  np.where(rejected, 0.0, motion.confidence), motion.subject)
+                  np.where(rejected, 0.0, motion.confidence), motion.subject,
+                  root_relative=motion.root_relative)
