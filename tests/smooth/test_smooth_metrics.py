@@ -1,0 +1,131 @@
+"""Each metric on a hand-built case whose answer is known."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from problems.mocap.motion import Motion
+from problems.smooth.metrics import (FOOT_POINTS, Output, accel_error_mm, angle_deg, clean_contact, float_mm,
+                                     foot_skate_mm, grf_scores, ground_offset_error_mm, mpjpe_mm, penetration_mm,
+                                     root_force_rms_pct, sample, score)
+
+FLAT = (np.array([0.0, 0.0, 1.0]), 0.0)
+
+
+def test_sample_is_exact_on_a_multiple_and_linear_otherwise():
+    values = np.arange(121, dtype=float)[:, None] * np.array([1.0, -2.0])     # frame index at 120 Hz
+    t = np.arange(31) / 30.0
+    np.testing.assert_array_equal(sample(values, 120.0, t)[:, 0], 4.0 * np.arange(31))
+    line = 0.7 + 3.0 * np.arange(51) / 50.0                                    # 50 Hz, 1 s
+    np.testing.assert_allclose(sample(line, 50.0, t), 0.7 + 3.0 * t, atol=1e-12)
+    with pytest.raises(ValueError):
+        sample(line, 50.0, np.array([1.1]))
+
+
+def test_mpjpe_of_a_constant_offset_and_accel_of_a_parabola():
+    rng = np.random.default_rng(0)
+    clean = rng.standard_normal((20, 4, 3))
+    assert mpjpe_mm(clean + [0.03, 0.04, 0.0], clean) == pytest.approx(50.0)
+    assert accel_error_mm(clean + [0.03, 0.04, 0.0], clean) == pytest.approx(0.0, abs=1e-9)
+    k = np.arange(20.0)
+    bent = clean + (0.5 * 0.002 * k ** 2)[:, None, None] * np.array([0.0, 0.0, 1.0])
+    assert accel_error_mm(bent, clean) == pytest.approx(2.0)
+    holes = clean + 0.01
+    holes[3, 1] = np.nan
+    assert mpjpe_mm(holes, clean) == pytest.approx(10.0 * np.sqrt(3))
+
+
+def test_skate_of_a_foot_sliding_at_a_known_speed():
+    t = np.arange(31) / 30.0
+    v = 0.3                                                 # m/s along x, 1 cm above the plane
+    sliding = np.c_[v * t, np.zeros_like(t), np.full_like(t, 0.01)]
+    lifted = np.c_[3 * v * t, np.zeros_like(t), np.full_like(t, 0.05)]    # above 2 cm: ignored
+    feet = np.stack([sliding, lifted], axis=1)
+    assert foot_skate_mm(feet, FLAT) == pytest.approx(1000 * v / 30)
+    # the same on a tilted plane: only the in-plane motion counts
+    n = np.array([np.sin(0.2), 0.0, np.cos(0.2)])
+    e = np.array([np.cos(0.2), 0.0, -np.sin(0.2)])
+    tilted = (v * t)[:, None] * e + 0.01 * n + 0.002 * np.sin(7 * t)[:, None] * n
+    assert foot_skate_mm(tilted[:, None], (n, 0.0)) == pytest.approx(1000 * v / 30)
+    assert np.isnan(foot_skate_mm(lifted[:, None], FLAT))
+
+
+def test_penetration_of_a_foot_one_centimetre_below_the_plane():
+    n = np.array([0.0, np.sin(0.1), np.cos(0.1)])
+    offset = 0.25
+    base = np.random.default_rng(2).standard_normal((40, 6, 3))
+    base -= (base @ n - offset)[..., None] * n                # on the plane
+    assert penetration_mm(base - 0.01 * n, (n, offset)) == pytest.approx(10.0)
+    assert penetration_mm(base + 0.01 * n, (n, offset)) == pytest.approx(0.0)
+    half = base.copy()
+    half[:, :3] -= 0.01 * n
+    assert penetration_mm(half, (n, offset)) == pytest.approx(5.0)
+
+
+def test_float_is_the_lowest_foot_point_over_contact_frames():
+    T = 10
+    feet = np.zeros((T, 2, 3))
+    feet[:, 0, 2] = 0.03
+    feet[:, 1, 2] = 0.08
+    contact = np.zeros(T, dtype=bool)
+    contact[:6] = True
+    feet[6:, :, 2] = 0.5                                      # flight frames do not count
+    assert float_mm(feet, FLAT, contact) == pytest.approx(30.0)
+    feet[:3, 0, 2] = -0.01                                    # touching/penetrating counts as 0
+    assert float_mm(feet, FLAT, contact) == pytest.approx(15.0)
+
+
+def test_angles_offset_and_root_force():
+    tilt = np.radians(2.0)
+    n = np.array([np.sin(tilt), 0.0, np.cos(tilt)])
+    assert angle_deg(n, FLAT[0]) == pytest.approx(2.0)
+    pelvis = np.array([[0.0, 0.0, 0.9], [0.0, 0.0, 1.0]])
+    assert ground_offset_error_mm((FLAT[0], 0.01), FLAT, pelvis, pelvis) == pytest.approx(10.0)
+    f = np.zeros((50, 3))
+    f[:, 1] = 0.05 * 60.0 * 9.81
+    assert root_force_rms_pct(f, 60.0) == pytest.approx(5.0)
+
+
+def test_grf_scores_of_a_scaled_copy_of_the_plates():
+    t = np.linspace(0, 1, 61)
+    fz = np.clip(800 * np.sin(2 * np.pi * t), 0, None)
+    plates = {"left": {"force": np.c_[0 * t, 0 * t, fz], "cop": np.zeros((61, 3))}}
+    s = grf_scores({"left": np.c_[0 * t, 0 * t, 1.1 * fz]}, plates, FLAT[0])
+    assert s["grf_corr_left"] == pytest.approx(1.0)
+    assert s["grf_peak_err_left_pct"] == pytest.approx(10.0)
+
+
+def _clip(T=31, fps=30.0):
+    """A standing body (pelvis 0.9 m, feet on z = 0.01) that does not move."""
+    names = ("pelvis",) + FOOT_POINTS
+    p = np.zeros((T, len(names), 3))
+    p[:, 0, 2] = 0.9
+    p[:, 1:, 0] = np.arange(6) * 0.05
+    p[:, 1:, 2] = 0.01
+    return Motion(fps=fps, up=(0, 0, 1), source="t", names=names, positions=p, reference_positions=p,
+                  reference_ground=(FLAT[0], 0.0))
+
+
+def test_score_uses_the_estimated_plane_and_pelvis_alignment():
+    clip = _clip()
+    assert clean_contact(clip).all()
+    clean = np.asarray(clip.reference_positions)
+    # a smoother-like output at 120 Hz: the clean body 2 cm lower, its plane 1 cm below the feet
+    fine = np.repeat(clean[:1], 121, axis=0) - [0.0, 0.0, 0.02]
+    out = Output(fps=120.0, names=clip.names, positions=fine, ground=(FLAT[0], -0.02),
+                 gravity=np.array([0.0, 0.0, -1.0]), root_force=np.zeros((121, 3)), mass_kg=70.0)
+    s = score(out, clip, root_relative=False)
+    assert s["plane"] == "estimated" and s["coverage"] == 1.0
+    assert s["mpjpe_mm"] == pytest.approx(20.0) and s["accel_mm"] == pytest.approx(0.0)
+    assert s["float_mm"] == pytest.approx(10.0) and s["penetration_mm"] == pytest.approx(0.0)
+    assert s["skate_mm"] == pytest.approx(0.0)
+    assert s["ground_angle_deg"] == pytest.approx(0.0) and s["ground_offset_mm"] == pytest.approx(20.0)
+    assert s["gravity_angle_deg"] == pytest.approx(0.0) and s["root_force_pct"] == 0.0
+    # a baseline output (no plane) is scored against the true plane; pelvis-relative: aligned
+    base = Output(fps=30.0, names=clip.names, positions=clean + [1.0, 2.0, 0.0])
+    s = score(base, clip, root_relative=False)
+    assert s["plane"] == "reference" and s["float_mm"] == pytest.approx(10.0)
+    assert s["mpjpe_mm"] == pytest.approx(1000 * np.sqrt(5))
+    s = score(base, clip, root_relative=True)
+    assert s["plane"] == "none" and s["mpjpe_mm"] == pytest.approx(0.0) and np.isnan(s["float_mm"])
