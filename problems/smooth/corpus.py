@@ -53,7 +53,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
 
-import h5py
 import numpy as np
 
 from problems.common.atomic import atomic_path
@@ -91,13 +90,16 @@ class CorpusClip:
     clean_name: str
     variant: str
     seed: int
-    root_relative: bool
     motion: Motion
     noise_sigma: np.ndarray
     dropped_frames: np.ndarray
     missing: np.ndarray
     outliers: np.ndarray
     foot_gap: tuple[str, int, int]
+
+    @property
+    def root_relative(self) -> bool:
+        return self.motion.root_relative
 
 
 def gaussian_kernel(sigma_frames: float) -> np.ndarray:
@@ -192,9 +194,9 @@ def build_clip(clean: Motion, clean_name: str, variant: str, seed: int) -> Corpu
     source = (f"corruption corpus (problems.smooth.corpus, seed {seed}, variant {variant}) of "
               f"{clean_name}: {clean.source}")
     motion = replace(clean, positions=p, confidence=None, source=source,
-                     reference_positions=np.array(clean.positions))
+                     reference_positions=np.array(clean.positions), root_relative=relative)
     return CorpusClip(name=f"{clean_name}-{variant}", clean_name=clean_name, variant=variant, seed=seed,
-                      root_relative=relative, motion=motion, noise_sigma=sigma, dropped_frames=dropped,
+                      motion=motion, noise_sigma=sigma, dropped_frames=dropped,
                       missing=missing, outliers=outliers, foot_gap=foot_gap)
 
 
@@ -210,18 +212,8 @@ def build_corpus(seed: int = 0, data_dir: Path = DATA_DIR,
 
 
 def write_clip(path: str | os.PathLike[str], clip: CorpusClip) -> None:
-    """Write ``clip`` as a FORMATS.md motion file, atomically; the root attribute
-    ``root_relative`` is written (true/false) for every corpus clip."""
-    with atomic_path(path) as tmp:
-        write_motion(tmp, clip.motion)
-        with h5py.File(tmp, "a") as f:
-            f.attrs["root_relative"] = np.bool_(clip.root_relative)
-
-
-def read_root_relative(path: str | os.PathLike[str]) -> bool:
-    """The FORMATS.md root attribute ``root_relative`` of a motion file (absent = false)."""
-    with h5py.File(path, "r") as f:
-        return bool(f.attrs.get("root_relative", False))
+    """Write ``clip`` as a FORMATS.md motion file, atomically (with ``root_relative``)."""
+    write_motion(path, clip.motion)
 
 
 def statistics(clip: CorpusClip) -> dict:

@@ -10,7 +10,7 @@ import pytest
 from problems.mocap.motion_file import read_motion
 from problems.smooth import corpus
 from problems.smooth.corpus import (CLEAN_CLIPS, DATA_DIR, DROP_FRAME_FRACTION, OUTLIER_FRACTION, OUTLIER_M,
-                                    build_clip, build_corpus, correlated_noise, read_root_relative, statistics,
+                                    build_clip, build_corpus, correlated_noise, statistics,
                                     write_clip)
 
 
@@ -38,7 +38,7 @@ def test_same_seed_same_file_bytes_of_positions(tmp_path, walk):
     write_clip(tmp_path / "b.h5", build_clip(walk, "deepmimic_walk", "relative", 3))
     a, b = read_motion(tmp_path / "a.h5"), read_motion(tmp_path / "b.h5")
     assert a.positions.tobytes() == b.positions.tobytes()
-    assert read_root_relative(tmp_path / "a.h5") is True
+    assert a.root_relative is True
 
 
 def test_noise_process_has_unit_std_and_the_stated_correlation():
@@ -96,7 +96,7 @@ def test_written_file_is_a_valid_motion_file_with_references(tmp_path):
     assert back.reference_ground[1] == clean.reference_ground[1]
     assert back.reference_attrs["belt_speed_mps"] == clean.reference_attrs["belt_speed_mps"]
     assert back.subject.mass_kg == clean.subject.mass_kg
-    assert read_root_relative(tmp_path / "c.h5") is False
+    assert back.root_relative is False
 
 
 def test_cli_writes_the_corpus_and_rejects_bad_input(tmp_path, capsys):
