@@ -136,11 +136,16 @@ class WalkerStepper:
             ca.Function("limit_stop", [x, a], [w_.limit_stop(x, a) if self.n_limits else x]),
             ca.Function("tau", [x, p, a, w], [rhs_and_tau(x)[1]]),
             ca.Function("limit_values", [xs], [A @ xs[:self.n_q]]),
+            ca.Function("contact", [xs], [w_.points(xs)[0, 0]]),
         ]
 
     # -- numpy-side helpers, all over particle subsets (columns) ---------------------------
     def _call(self, name: str, *columns: np.ndarray) -> list[np.ndarray]:
         return evaluate(self.functions[name], *columns)
+
+    def contact_x(self, x: np.ndarray) -> np.ndarray:
+        """(N,) slope-frame x (m) of each particle's stance-foot ground contact, x (N, nx)."""
+        return self._call("contact", np.asarray(x, dtype=float).T)[0][0]
 
     def settle(self, x: np.ndarray, p: np.ndarray, active: np.ndarray, w: np.ndarray,
                released: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -192,20 +197,21 @@ class WalkerStepper:
     # -- one frame ---------------------------------------------------------------------------
     def advance(self, x: np.ndarray, p: np.ndarray, active: np.ndarray, w: np.ndarray,
                 strike_controls: StrikeControls | None = None, duration: float | None = None) -> FrameResult:
-        """Integrate every particle over one frame (or ``duration`` s). Rows: x (N, nx),
+        """Integrate every particle over one frame (or ``duration`` s, a scalar or (N,), in
+        substeps of at most 1/(fps substeps) s). Rows: x (N, nx),
         p (N, np) controls held over the frame, active (N, nl), w (N, n_w) extra torques.
         ``strike_controls`` gives the controls of each heel strike (default: ``p``)."""
         X, P = np.array(x, dtype=float).T.copy(), np.asarray(p, dtype=float).T
         n = X.shape[1]
         act = np.asarray(active, dtype=float).reshape(n, self.n_limits).T.copy()
         W = np.asarray(w, dtype=float).reshape(n, self.n_w).T
-        dt = 1.0 / self.fps if duration is None else float(duration)
-        hs = dt / self.substeps
-        rem = np.full(n, dt)
+        dt = np.broadcast_to(np.asarray(1.0 / self.fps if duration is None else duration, dtype=float), (n,))
+        hs = 1.0 / (self.fps * self.substeps)
+        rem = dt.copy()
         strikes, events = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
         shift, strike_time = np.zeros(n), np.full(n, np.nan)
         values, armed = self._call("events", X, P, act, W)
-        tol = 1e-12 * dt
+        tol = 1e-12 * hs
         while True:
             idx = np.nonzero(rem > tol)[0]
             if not idx.size:
@@ -228,7 +234,7 @@ class WalkerStepper:
             kind = np.argmin(np.where(crossed[:, hit], v_event, np.inf), axis=0)
             X[:, j], act[:, j], sh = self._handle(j, kind, x_event, P[:, j], act[:, j], W[:, j], strike_controls)
             strikes[j] += kind == 0
-            strike_time[j[kind == 0]] = dt - rem[j[kind == 0]]
+            strike_time[j[kind == 0]] = dt[j[kind == 0]] - rem[j[kind == 0]]
             events[j] += 1
             shift[j] += sh
             values[:, j], armed[:, j] = self._call("events", X[:, j], P[:, j], act[:, j], W[:, j])

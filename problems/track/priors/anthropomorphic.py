@@ -1,0 +1,180 @@
+"""The Anthropomorphic Walker prior (thesis 3.3.2, (3.15)-(3.16); SPEC §4).
+
+Controls of particle i at frame t: hip stiffness kappa_t ~ N(kbar, sigma_kappa^2) with
+sigma_kappa^2 = 1.0 (3.15), kbar the stride's mean stiffness; at the end of stride s,
+kbar_{s+1} ~ N(beta mu_kappa + (1 - beta) kbar_s, sigma_kbar^2) with beta = 0.85,
+mu_kappa = 0.7, sigma_kbar^2 = 0.5 (3.16). kbar is never sampled (Rao-Blackwellised): each
+particle keeps the Gaussian N(m, v) of kbar given its own past stiffnesses; kappa_t is
+drawn from the predictive N(m, v + sigma_kappa^2), then the conjugate update
+v' = 1 / (1/v + 1/sigma_kappa^2), m' = v' (m/v + kappa_t/sigma_kappa^2); at heel strike
+m <- beta mu_kappa + (1 - beta) m, v <- (1 - beta)^2 v + sigma_kbar^2. Units: kappa in
+N m/rad per kg of body mass, as the walker.
+
+Toe-off impulse at each heel strike: iota ~ Gamma with mean mu_iota(dphi^-) (the bilinear
+least-squares fit of the committed AW gait table's impulses on the pre-collision leg
+velocities, thesis Fig. 3.4; ``tables.bilinear_iota_fit``), variance 0.05^2 (shape
+mu^2/0.05^2, scale 0.05^2/mu); a mean below ``MIN_IOTA_MEAN`` (outside the table's
+velocity range) is raised to it. iota in N s per kg.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker
+from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
+from problems.track.priors.state import DOF, WalkerState
+from problems.track.priors.tables import GaitTable, aw_fixed_point, bilinear_iota_fit, read_table
+from problems.track.priors.walker_prior import WalkerPrior
+
+MIN_IOTA_MEAN = 1e-3
+
+
+@dataclass(frozen=True)
+class StiffnessPrior:
+    """(3.15)-(3.16) constants (thesis values)."""
+
+    sigma2_kappa: float = 1.0
+    beta: float = 0.85
+    mu_kappa: float = 0.7
+    sigma2_kbar: float = 0.5
+    iota_variance: float = 0.05 ** 2
+
+
+def kbar_observe(m: np.ndarray, v: np.ndarray, kappa: np.ndarray, sigma2_kappa: float) -> tuple[np.ndarray, np.ndarray]:
+    """Posterior (mean, variance) of kbar after observing kappa ~ N(kbar, sigma2_kappa)."""
+    v_new = 1.0 / (1.0 / v + 1.0 / sigma2_kappa)
+    return v_new * (m / v + kappa / sigma2_kappa), v_new
+
+
+def kbar_next_stride(m: np.ndarray, v: np.ndarray, prior: StiffnessPrior) -> tuple[np.ndarray, np.ndarray]:
+    """Predictive (mean, variance) of the next stride's kbar, (3.16)."""
+    return prior.beta * prior.mu_kappa + (1 - prior.beta) * m, (1 - prior.beta) ** 2 * v + prior.sigma2_kbar
+
+
+class AnthropomorphicPrior(WalkerPrior):
+    """AW + conditional 3D kinematics for N particles (``interfaces.MotionPrior``).
+
+    ``fps`` frame rate (Hz), ``substeps`` RK4 steps per frame; ``table`` the AW gait table
+    (default the committed one) for the impulse fit and the initial gaits.
+    """
+
+    foot_index = 0
+    leg_indices = (0, 1)
+
+    def __init__(self, fps: float = 30.0, substeps: int = 8, params: AnthropomorphicParams = AnthropomorphicParams(),
+                 table: GaitTable | None = None, stiffness: StiffnessPrior = StiffnessPrior(),
+                 dims: BodyDimensions | None = None, fixed_controls=None, dof_rows=None, compile_c: bool = True):
+        super().__init__(AnthropomorphicWalker(params), fps, substeps, dims=dims, fixed_controls=fixed_controls,
+                         dof_rows=dof_rows, compile_c=compile_c)
+        self.table = table if table is not None else read_table("anthropomorphic")
+        self.iota_fit = bilinear_iota_fit(self.table)
+        self.stiffness = stiffness
+
+    def iota_mean(self, pre_impact: np.ndarray) -> np.ndarray:
+        """mu_iota (N,) of pre-collision velocities (N, 2) (stance, swing; rad/s)."""
+        v1, v2 = pre_impact[:, 0], pre_impact[:, 1]
+        c = self.iota_fit
+        return np.maximum(c[0] + c[1] * v1 + c[2] * v2 + c[3] * v1 * v2, MIN_IOTA_MEAN)
+
+    def sample_controls(self, state, rng):
+        s = self.stiffness
+        m, v = state.extra["kbar_mean"], state.extra["kbar_var"]
+        kappa = m + np.sqrt(v + s.sigma2_kappa) * rng.standard_normal(state.n)
+        m, v = kbar_observe(m, v, kappa, s.sigma2_kappa)
+        extra = dict(state.extra, kbar_mean=m, kbar_var=v, kappa=kappa)
+        p = np.stack([kappa, np.zeros(state.n)], axis=1)
+        return p, np.zeros((state.n, 0)), extra
+
+    def strike_controls(self, extra, particles, x_minus, p, rng):
+        mean = self.iota_mean(x_minus[:, 2:4])
+        var = self.stiffness.iota_variance
+        iota = rng.gamma(mean ** 2 / var, var / mean)
+        extra["iota"][particles] = iota
+        return np.stack([p[:, 0], iota], axis=1)
+
+    def after_strikes(self, extra, struck, state, shift, stride_time, rng):
+        m, v = kbar_next_stride(extra["kbar_mean"], extra["kbar_var"], self.stiffness)
+        return dict(extra, kbar_mean=np.where(struck, m, extra["kbar_mean"]),
+                    kbar_var=np.where(struck, v, extra["kbar_var"]))
+
+    # -- initial sets ----------------------------------------------------------------------------
+    def gait_states(self, rows: np.ndarray) -> np.ndarray:
+        """(len(rows), 4) periodic post-impact states of table rows."""
+        t = self.table
+        kappa_iota = t.controls[:, [t.control_names.index("kappa"), t.control_names.index("iota")]]
+        unique, inverse = np.unique(rows, return_inverse=True)
+        states = np.array([aw_fixed_point(self.walker, t.step_length[r], t.pre_impact[r], kappa_iota[r])
+                           for r in unique])
+        return states[inverse.ravel()]
+
+    def initial(self, n: int, rng: np.random.Generator, position=(0.0, 0.0), heading: float = 0.0,
+                speed_kmh: float = 5.0, step_length: float = 0.7, phase: float = 0.0, stance_left: bool = True,
+                position_sd: float = 0.0, heading_sd: float = 0.0, speed_sd: float = 0.0,
+                step_sd: float = 0.0) -> WalkerState:
+        """N particles on committed cyclic gaits.
+
+        Each particle draws its speed (km/h) and step length (m) from Gaussians around the
+        given values (sd ``speed_sd``, ``step_sd``) and walks the nearest solved gait of the
+        table; it starts ``phase`` (0..1) of that gait's step period after heel strike
+        (the deterministic walker with the gait's controls simulated that far), with the
+        pelvis's ground point at ``position`` (x, y) m + N(0, position_sd^2) per axis,
+        heading ``heading`` rad + N(0, heading_sd^2), stance leg left (or right), the 3D
+        DOFs at their Table 3.1 rest values. kbar starts at N(gait kappa, sigma_kbar^2).
+        """
+        speed = speed_kmh + speed_sd * rng.standard_normal(n)
+        step = step_length + step_sd * rng.standard_normal(n)
+        rows = self.table.nearest(speed, step, 0.0)[:, 0]
+        x0 = self.gait_states(rows)
+        t = self.table
+        controls = t.controls[rows][:, [t.control_names.index("kappa"), t.control_names.index("iota")]]
+        if phase > 0:
+            x0 = self.stepper.advance(x0, controls, np.zeros((n, 0)), np.zeros((n, 0)),
+                                      duration=phase * t.period[rows]).x
+        extra = {"kbar_mean": controls[:, 0].copy(), "kbar_var": np.full(n, self.stiffness.sigma2_kbar),
+                 "kappa": controls[:, 0].copy(), "iota": controls[:, 1].copy()}
+        pos = np.asarray(position, float)[None, :] + position_sd * rng.standard_normal((n, 2))
+        head = heading + heading_sd * rng.standard_normal(n)
+        return self.state_from_walker(x0, head, pos, np.full(n, stance_left), extra, strike_angle=self._strike_angles(rows))
+
+    def _strike_angles(self, rows: np.ndarray) -> np.ndarray:
+        return self.gait_states(rows)[:, self.foot_index]
+
+    def initial_from_pose(self, joints: np.ndarray, names, n: int, rng: np.random.Generator,
+                          speed_kmh: float = 5.0, step_length: float = 0.7, **spread) -> WalkerState:
+        """N particles matching a 3D pose (joints (J, 3) m with ``names``): heading from the
+        hip line, pelvis ground point, stance leg = the leg with the lower ankle, and the
+        phase of the (speed, step length) gait whose leg angles best match the pose's
+        thigh angles (searched on the gait's step at 1/(fps substeps) s)."""
+        from problems.track.priors.pose_fit import fit_walker_pose
+
+        fit = fit_walker_pose(np.asarray(joints, float), list(names), self.slope)
+        phase = self._best_phase(fit.stance_angle, fit.swing_angle, speed_kmh, step_length)
+        state = self.initial(n, rng, position=fit.position, heading=fit.heading, speed_kmh=speed_kmh,
+                             step_length=step_length, phase=phase, stance_left=fit.stance_left, **spread)
+        psi = state.psi.copy()
+        psi[:, DOF["torso_side"]] = fit.torso_lean
+        psi[:, [DOF["l_knee"], DOF["r_knee"]]] = fit.knees
+        return self.state_from_walker(state.x, psi[:, DOF["torso_up"]], np.tile(fit.position, (n, 1)),
+                                      state.stance_left, state.extra, state.strike_angle, psi=psi)
+
+    def _best_phase(self, stance: float, swing: float, speed_kmh: float, step_length: float) -> float:
+        row = self.table.nearest(speed_kmh, step_length, 0.0)[:, 0]
+        x = self.gait_states(row)
+        t = self.table
+        p = t.controls[row][:, [t.control_names.index("kappa"), t.control_names.index("iota")]]
+        period = float(t.period[row[0]])
+        h = self.dt / self.stepper.substeps
+        best, best_err, time = 0.0, np.inf, 0.0
+        while time < period:
+            err = (x[0, 0] - stance) ** 2 + (x[0, 1] - swing) ** 2
+            if err < best_err:
+                best, best_err = time / period, err
+            x = self.stepper.advance(x, p, np.zeros((1, 0)), np.zeros((1, 0)), duration=h).x
+            time += h
+        return best
+
+
+__all__ = ["AnthropomorphicPrior", "StiffnessPrior", "kbar_observe", "kbar_next_stride", "JOINT_NAMES"]

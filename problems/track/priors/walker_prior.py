@@ -1,0 +1,183 @@
+"""What both walker priors share: one frame of the walker for all particles, the leg swap
+and the stance origin carried in the world, the 3D DOFs of (3.17) conditioned on the
+walker, the body pose, and the initial particle sets.
+
+Per frame (thesis 3.4, (3.19)): the subclass samples the controls of every particle
+(``sample_controls``); the walker is integrated over the frame (``WalkerStepper``), the
+subclass drawing the toe-off impulse at each heel strike from the pre-collision state
+(``strike_controls``) and updating its per-stride statistics after it (``after_strikes``);
+then the 3D DOFs are sampled given the new walker state. Heel strike moves the stance
+origin forward by the walker's ``origin_shift`` along the heading; a heading change
+pivots the walker's plane about the stance contact point (which stays where it is).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Sequence
+
+import numpy as np
+
+from problems.track.priors import dofs3d
+from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions, Pose3D, joints_on_contact, plane_axes
+from problems.track.priors.state import DOF, DOF_NAMES, WalkerState
+from problems.track.priors.walker_step import WalkerStepper
+
+
+class WalkerPrior:
+    """Base of the AW and KW priors (``interfaces.MotionPrior``).
+
+    ``foot_index``: coordinate of the stance foot's rolling angle; ``leg_indices``: the
+    stance and swing thigh coordinates; ``walker_dofs``: 3D DOFs set by the walker
+    (not sampled); ``fixed_controls``: when given, every particle uses these controls on
+    every frame and at every heel strike (no control noise: the deterministic walker).
+    """
+
+    joint_names: tuple[str, ...] = JOINT_NAMES
+    foot_index: int = 0
+    leg_indices: tuple[int, int] = (0, 1)
+    walker_dofs: tuple[str, ...] = ()
+
+    def __init__(self, walker, fps: float, substeps: int, torque_map: np.ndarray | None = None,
+                 dims: BodyDimensions | None = None, fixed_controls: Sequence[float] | None = None,
+                 dof_rows: dict[str, dofs3d.DofParams] | None = None, compile_c: bool = True):
+        self.walker = walker
+        self.fps = float(fps)
+        self.dt = 1.0 / self.fps
+        self.stepper = WalkerStepper(walker, fps, substeps, torque_map=torque_map, compile_c=compile_c)
+        self.dims = dims if dims is not None else BodyDimensions.for_leg_length(walker.params.leg_length)
+        self.slope = float(walker.params.slope)
+        self.fixed_controls = None if fixed_controls is None else np.asarray(fixed_controls, dtype=float)
+        self.rows = dict(dofs3d.TABLE_3_1, **(dof_rows or {}))
+        self.free = np.array([name not in self.walker_dofs for name in DOF_NAMES])
+
+    # -- subclass hooks ------------------------------------------------------------------------
+    def sample_controls(self, state: WalkerState, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, dict]:
+        """(controls (N, np), extra torques (N, n_w), updated extra) for this frame."""
+        raise NotImplementedError
+
+    def strike_controls(self, extra: dict, particles: np.ndarray, x_minus: np.ndarray, p: np.ndarray,
+                        rng: np.random.Generator) -> np.ndarray:
+        """Controls of the heel strikes of ``particles`` (may record draws in ``extra``)."""
+        raise NotImplementedError
+
+    def after_strikes(self, extra: dict, struck: np.ndarray, state: WalkerState, shift: np.ndarray,
+                      stride_time: np.ndarray, rng: np.random.Generator) -> dict:
+        """Per-stride statistics after the heel strikes flagged in ``struck`` (N,)."""
+        return extra
+
+    # -- one frame -------------------------------------------------------------------------------
+    def step(self, state: WalkerState, rng: np.random.Generator) -> WalkerState:
+        """Sample every particle's state one frame (1/fps s) later."""
+        if self.fixed_controls is None:
+            p, w, extra = self.sample_controls(state, rng)
+            extra = {k: v.copy() for k, v in extra.items()}
+            hook = lambda idx, xm, pp: self.strike_controls(extra, idx, xm, pp, rng)  # noqa: E731
+        else:
+            p = np.tile(self.fixed_controls, (state.n, 1))
+            w, extra, hook = np.zeros((state.n, self.stepper.n_w)), state.extra, None
+        res = self.stepper.advance(state.x, p, state.active, w, strike_controls=hook)
+        heading = state.psi[:, DOF["torso_up"]]
+        forward_old = plane_axes(heading, self.slope)[:, :, 0]
+        origin = state.origin + res.shift[:, None] * forward_old
+        struck = res.strikes > 0
+        stance_left = np.where(res.strikes % 2 == 1, ~state.stance_left, state.stance_left)
+        strike_angle = np.where(struck, res.x[:, self.foot_index], state.strike_angle)
+        since = np.where(struck, self.dt - res.strike_time, state.stride_time + self.dt)
+        stride_time = state.stride_time + np.where(struck, res.strike_time, 0.0)
+        if self.fixed_controls is None:
+            extra = self.after_strikes(extra, struck, state, res.shift, stride_time, rng)
+        psi = self._sample_dofs(state, res.x, stance_left, rng)
+        contact_x = self.stepper.contact_x(res.x)
+        forward_new = plane_axes(psi[:, DOF["torso_up"]], self.slope)[:, :, 0]
+        origin = origin + contact_x[:, None] * (forward_old - forward_new)
+        return WalkerState(res.x, res.active, stance_left, origin, strike_angle, psi, state.psi.copy(), since, extra)
+
+    def _sample_dofs(self, state: WalkerState, x: np.ndarray, stance_left: np.ndarray,
+                     rng: np.random.Generator) -> np.ndarray:
+        arrays = self.dof_arrays(x, stance_left)
+        psi = dofs3d.second_order_step(state.psi, state.psi_prev, self.dt, rng=rng, **arrays)
+        psi[:, ~self.free] = self.walker_dof_values(x, stance_left)[:, ~self.free]
+        return psi
+
+    def dof_arrays(self, x: np.ndarray, stance_left: np.ndarray) -> dict[str, np.ndarray]:
+        """(N, 13) Table 3.1 parameters per particle: the knee rows follow each leg's role,
+        the swing knee's rest is 5 psi_hip (stance minus swing thigh angle)."""
+        n = x.shape[0]
+        names = {"torso_side": "torso_side", "torso_front": "torso_front", "torso_up": "torso_up"}
+        rows = [self.rows[names.get(d, d[2:])] if d not in ("l_knee", "r_knee") else None for d in DOF_NAMES]
+        out = {}
+        stance, swing = self.rows["stance_knee"], self.rows["swing_knee"]
+        psi_hip = x[:, self.leg_indices[0]] - x[:, self.leg_indices[1]]
+        for key in ("alpha", "k", "rest", "sigma", "lower", "upper"):
+            value = lambda r: r.alpha_at(self.dt) if key == "alpha" else getattr(r, key)  # noqa: E731
+            column = np.array([value(r) if r is not None else np.nan for r in rows])
+            table = np.tile(column, (n, 1))
+            for j, left in ((DOF["l_knee"], True), (DOF["r_knee"], False)):
+                is_stance = stance_left == left
+                swing_value = (dofs3d.SWING_KNEE_REST_GAIN * psi_hip) if key == "rest" else value(swing)
+                table[:, j] = np.where(is_stance, value(stance), swing_value)
+            out[key] = table
+        return out
+
+    def walker_dof_values(self, x: np.ndarray, stance_left: np.ndarray) -> np.ndarray:
+        """(N, 13) the DOFs the walker sets (others NaN); none for the AW."""
+        return np.full((x.shape[0], len(DOF_NAMES)), np.nan)
+
+    # -- pose ---------------------------------------------------------------------------------
+    def leg_angles(self, x: np.ndarray, stance_left: np.ndarray) -> np.ndarray:
+        """(N, 2) [left, right] thigh sagittal angles from the walker (rad)."""
+        a, b = x[:, self.leg_indices[0]], x[:, self.leg_indices[1]]
+        return np.stack([np.where(stance_left, a, b), np.where(stance_left, b, a)], axis=1)
+
+    def pose(self, state: WalkerState) -> Pose3D:
+        psi = state.psi
+        pair = lambda a, b: psi[:, [DOF[a], DOF[b]]]  # noqa: E731
+        return Pose3D(heading=psi[:, DOF["torso_up"]], torso_side=psi[:, DOF["torso_side"]],
+                      torso_front=psi[:, DOF["torso_front"]], leg_angle=self.leg_angles(state.x, state.stance_left),
+                      hip_front=pair("l_hip_front", "r_hip_front"), hip_up=pair("l_hip_up", "r_hip_up"),
+                      knee=pair("l_knee", "r_knee"), ankle_side=pair("l_ankle_side", "r_ankle_side"),
+                      ankle_front=pair("l_ankle_front", "r_ankle_front"))
+
+    def contact(self, state: WalkerState) -> np.ndarray:
+        """(N, 3) world position (m) of each particle's stance-foot ground contact."""
+        forward = plane_axes(state.psi[:, DOF["torso_up"]], self.slope)[:, :, 0]
+        return state.origin + self.stepper.contact_x(state.x)[:, None] * forward
+
+    def joints(self, state: WalkerState) -> np.ndarray:
+        """World joint positions (N, len(joint_names), 3) in m."""
+        along = self.walker.foot_radius * (state.strike_angle - state.x[:, self.foot_index])
+        return joints_on_contact(self.pose(state), self.dims, state.stance_left, self.contact(state), along,
+                                 self.slope)
+
+    # -- initial sets ---------------------------------------------------------------------------
+    def state_from_walker(self, x: np.ndarray, heading: np.ndarray, position: np.ndarray, stance_left: np.ndarray,
+                          extra: dict[str, np.ndarray], strike_angle: np.ndarray | None = None,
+                          psi: np.ndarray | None = None) -> WalkerState:
+        """Particles with walker states ``x`` (N, nx), headings (N,) rad, the pelvis's ground
+        point at ``position`` (N, 2) m (world x, y), knees and other DOFs at their rest
+        values unless ``psi`` (N, 13) is given (then its torso_up is replaced by heading)."""
+        n = x.shape[0]
+        x = np.asarray(x, dtype=float)
+        active = np.zeros((n, self.stepper.n_limits))
+        if self.stepper.n_limits:
+            X, A = self.stepper.settle(x.T, np.tile(self._nominal_p(), (n, 1)).T, active.T,
+                                       np.zeros((self.stepper.n_w, n)))
+            x, active = X.T, A.T
+        stance_left = np.asarray(stance_left, dtype=bool)
+        if psi is None:
+            arrays = self.dof_arrays(x, stance_left)
+            psi = np.clip(np.nan_to_num(arrays["rest"]), arrays["lower"], arrays["upper"])
+        psi = np.array(psi, dtype=float)
+        psi[:, DOF["torso_up"]] = heading
+        psi[:, ~self.free] = self.walker_dof_values(x, stance_left)[:, ~self.free]
+        angle = x[:, self.foot_index] if strike_angle is None else strike_angle
+        state = WalkerState(x, active, stance_left, np.zeros((n, 3)), np.asarray(angle, float), psi, psi.copy(),
+                            np.zeros(n), extra)
+        pelvis = self.joints(state)[:, JOINT_NAMES.index("pelvis")]
+        origin = np.zeros((n, 3))
+        origin[:, :2] = np.asarray(position, float) - pelvis[:, :2]
+        return dataclasses.replace(state, origin=origin)
+
+    def _nominal_p(self) -> np.ndarray:
+        return self.fixed_controls if self.fixed_controls is not None else np.zeros(self.stepper.n_p)
