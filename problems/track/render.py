@@ -8,7 +8,7 @@ N(0, (noise_px / c)^2) per axis (a low score means a poorer detection); a fracti
 ``dropout`` of keypoints is dropped at random (NaN, score 0), and so are keypoints outside
 the image, behind the camera, or inside an :class:`Occluder`'s rectangle while it is on.
 
-Video model: a fixed colour texture (sums of blurred noise at four scales) as background,
+Video model: a fixed colour texture (noise at four scales) as background,
 the body parts of :class:`problems.track.body_shape.BodyShape` (convex hulls of the
 projected tapered cylinders) painted far to near, each shaded like a lit cylinder across
 its width, an optional occluder box (grey), then Gaussian sensor noise (``sensor_noise``
@@ -119,14 +119,16 @@ def render_keypoints(motion: Motion, camera: Camera, rng: np.random.Generator, n
 
 
 def background_texture(image_size: tuple[int, int], seed: int = 0) -> np.ndarray:
-    """A fixed colour texture (h, w, 3) uint8: blurred noise at scales 4, 16, 48, 128 px."""
+    """A fixed colour texture (h, w, 3) uint8: noise at scales 4, 16, 48, 128 px (random
+    values on a coarse lattice, cubic-interpolated to full size), summed."""
     w, h = image_size
     rng = np.random.default_rng(seed)
-    img = np.zeros((h, w, 3))
+    img = np.zeros((h, w, 3), np.float32)
     for scale, amp in ((4, 0.25), (16, 0.35), (48, 0.5), (128, 0.6)):
-        noise = rng.normal(size=(h, w, 3)).astype(np.float32)
-        blurred = cv2.GaussianBlur(noise, (0, 0), scale)
-        img += amp * blurred / (blurred.std() + 1e-12)
+        coarse = rng.normal(size=(h // scale + 2, w // scale + 2, 3)).astype(np.float32)
+        fine = cv2.resize(coarse, ((w // scale + 2) * scale, (h // scale + 2) * scale), interpolation=cv2.INTER_CUBIC)
+        fine = fine[scale:scale + h, scale:scale + w]
+        img += amp * fine / (fine.std() + 1e-12)
     img = (img - img.min()) / (np.ptp(img) + 1e-12)
     return np.clip(40 + 180 * img, 0, 255).astype(np.uint8)
 

@@ -1,0 +1,161 @@
+"""Appearance models of the image likelihood (thesis 3.4.1): the per-pixel background model
+and the foreground Gaussian mixtures, over the same 5D measurement per pixel.
+
+Measurement (unitless): the three colour channels / 255 (OpenCV's B, G, R order) and the
+grey-level gradient (d/dx, d/dy, grey in 0..1 per pixel, Sobel after a 1-pixel Gaussian
+blur). Background: per-pixel mean measurement (the median over the training frames, so
+people passing through do not bias it) and ONE 5x5 covariance of the residuals, estimated
+robustly (residuals beyond the 99 % chi-square quantile of the previous estimate are
+dropped, three times). Foreground: a 3-component Gaussian mixture per body part, fitted by
+EM (seeded) to the measurements of the pixels a part covers in a few labelled frames.
+
+:meth:`BackgroundModel.foreground_mask` marks pixels whose Mahalanobis distance to the
+background exceeds the 99.9 % chi-square(5) quantile; :func:`foreground_overlap` is the
+fraction of a projected body's area that this mask marks foreground (issue 13 item 8).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import cv2
+import numpy as np
+from scipy import stats
+from scipy.special import logsumexp
+
+from problems.track.body_shape import BodyShape
+from problems.track.camera import Camera
+
+N_FEATURES = 5
+LOG_2PI = float(np.log(2 * np.pi))
+
+
+def features(frame: np.ndarray) -> np.ndarray:
+    """(h, w, 5) float32 measurements of a BGR uint8 frame (h, w, 3)."""
+    if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
+        raise ValueError(f"a frame must be (h, w, 3) uint8 BGR, got {frame.shape} {frame.dtype}")
+    colour = frame.astype(np.float32) / 255.0
+    grey = cv2.GaussianBlur(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY).astype(np.float32) / 255.0, (0, 0), 1.0)
+    gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3) / 8.0
+    gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+    return np.concatenate([colour, gx[..., None], gy[..., None]], axis=2)
+
+
+def gaussian_logpdf(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    """log N(x; mean, cov) over the last axis of x (..., D); mean broadcasts."""
+    L = np.linalg.cholesky(cov)
+    d = (x - mean).reshape(-1, cov.shape[0])
+    z = np.linalg.solve(L, d.T).T
+    log_det = 2 * np.sum(np.log(np.diag(L)))
+    out = -0.5 * (np.sum(z * z, axis=1) + log_det + cov.shape[0] * LOG_2PI)
+    return out.reshape(np.broadcast_shapes(x.shape, np.shape(mean))[:-1])
+
+
+class BackgroundModel:
+    """Per-pixel mean measurement ``mean`` (h, w, 5) and one covariance ``cov`` (5, 5)."""
+
+    def __init__(self, mean: np.ndarray, cov: np.ndarray):
+        self.mean = np.asarray(mean, dtype=np.float32)
+        self.cov = np.asarray(cov, dtype=np.float64)
+        if self.mean.ndim != 3 or self.mean.shape[2] != N_FEATURES or self.cov.shape != (N_FEATURES, N_FEATURES):
+            raise ValueError(f"background mean must be (h, w, 5) and cov (5, 5), got {self.mean.shape}, {self.cov.shape}")
+        self._inv = np.linalg.inv(self.cov)
+        self._log_norm = -0.5 * (np.linalg.slogdet(self.cov)[1] + N_FEATURES * LOG_2PI)
+
+    @classmethod
+    def fit(cls, frames: Sequence[np.ndarray], max_samples: int = 200_000, seed: int = 0) -> "BackgroundModel":
+        """From a few BGR frames (at least 3): per-pixel median and a robust covariance."""
+        if len(frames) < 3:
+            raise ValueError(f"the background model needs at least 3 frames, got {len(frames)}")
+        F = np.stack([features(f) for f in frames])  # (K, h, w, 5)
+        mean = np.median(F, axis=0)
+        r = (F - mean).reshape(-1, N_FEATURES).astype(np.float64)
+        rng = np.random.default_rng(seed)
+        if len(r) > max_samples:
+            r = r[rng.choice(len(r), max_samples, replace=False)]
+        cov = np.cov(r.T) + 1e-8 * np.eye(N_FEATURES)
+        limit = stats.chi2.ppf(0.99, N_FEATURES)
+        for _ in range(3):
+            d2 = np.einsum("ij,jk,ik->i", r, np.linalg.inv(cov), r)
+            inliers = r[d2 < limit]
+            cov = np.cov(inliers.T) + 1e-8 * np.eye(N_FEATURES)
+        return cls(mean, cov)
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        return self.mean.shape[1], self.mean.shape[0]
+
+    def mahalanobis2(self, feats: np.ndarray, rows=slice(None), cols=slice(None)) -> np.ndarray:
+        """Squared Mahalanobis distances of measurements to the background at pixels
+        ``rows``, ``cols`` (index arrays or slices of the image)."""
+        d = feats.astype(np.float64) - self.mean[rows, cols]
+        return np.einsum("...i,ij,...j->...", d, self._inv, d)
+
+    def log_density(self, feats: np.ndarray, rows=slice(None), cols=slice(None)) -> np.ndarray:
+        """log p_background of measurements ``feats`` at the pixels ``rows``, ``cols``."""
+        return self._log_norm - 0.5 * self.mahalanobis2(feats, rows, cols)
+
+    def foreground_mask(self, frame: np.ndarray, quantile: float = 0.999) -> np.ndarray:
+        """(h, w) bool: pixels unlikely under the background (chi-square(5) ``quantile``)."""
+        return self.mahalanobis2(features(frame)) > stats.chi2.ppf(quantile, N_FEATURES)
+
+
+class GaussianMixture:
+    """A mixture of Gaussians over the 5D measurement: weights (K,), means (K, D), covs (K, D, D)."""
+
+    def __init__(self, weights: np.ndarray, means: np.ndarray, covs: np.ndarray):
+        self.weights, self.means, self.covs = (np.asarray(a, dtype=np.float64) for a in (weights, means, covs))
+
+    @classmethod
+    def fit(cls, x: np.ndarray, components: int = 3, iterations: int = 100, seed: int = 0,
+            reg: float = 1e-5) -> "GaussianMixture":
+        """EM from k-means++ seeds; ``reg`` is added to each covariance's diagonal."""
+        x = np.asarray(x, dtype=np.float64).reshape(-1, N_FEATURES)
+        if len(x) < 5 * components:
+            raise ValueError(f"a {components}-component mixture needs at least {5 * components} samples, got {len(x)}")
+        rng = np.random.default_rng(seed)
+        centres = [x[rng.integers(len(x))]]
+        for _ in range(components - 1):
+            d2 = np.min([np.sum((x - c) ** 2, axis=1) for c in centres], axis=0)
+            centres.append(x[rng.choice(len(x), p=d2 / d2.sum()) if d2.sum() > 0 else rng.integers(len(x))])
+        means = np.array(centres)
+        covs = np.repeat((np.cov(x.T) + reg * np.eye(N_FEATURES))[None], components, axis=0)
+        weights = np.full(components, 1.0 / components)
+        previous = -np.inf
+        for _ in range(iterations):
+            log_r = np.stack([np.log(w) + gaussian_logpdf(x, m, c) for w, m, c in zip(weights, means, covs)], axis=1)
+            total = logsumexp(log_r, axis=1)
+            resp = np.exp(log_r - total[:, None])
+            nk = resp.sum(axis=0) + 1e-12
+            weights = nk / nk.sum()
+            means = resp.T @ x / nk[:, None]
+            for k in range(components):
+                d = x - means[k]
+                covs[k] = (resp[:, k, None] * d).T @ d / nk[k] + reg * np.eye(N_FEATURES)
+            if total.mean() - previous < 1e-7:
+                break
+            previous = total.mean()
+        return cls(weights, means, covs)
+
+    def log_density(self, x: np.ndarray) -> np.ndarray:
+        """log p(x) over the last axis of x (..., 5)."""
+        return logsumexp(np.stack([np.log(w) + gaussian_logpdf(x, m, c)
+                                   for w, m, c in zip(self.weights, self.means, self.covs)]), axis=0)
+
+
+def body_mask(camera: Camera, body: BodyShape, joints: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    """(h, w) bool: the union of the projected part polygons of one pose (J, 3) m."""
+    w, h = camera.image_size
+    mask = np.zeros((h, w), np.uint8)
+    for _, polygon, _ in body.polygons(camera, joints, names):
+        cv2.fillConvexPoly(mask, np.round(polygon * 16).astype(np.int32), 1, cv2.LINE_8, shift=4)
+    return mask.astype(bool)
+
+
+def foreground_overlap(foreground: np.ndarray, camera: Camera, body: BodyShape, joints: np.ndarray,
+                       names: Sequence[str]) -> float:
+    """Fraction of the projected body's image area (pixels of :func:`body_mask`) that the
+    ``foreground`` mask (h, w) bool marks foreground; NaN if the body is not in the image."""
+    mask = body_mask(camera, body, joints, names)
+    area = int(mask.sum())
+    return float((mask & foreground).sum() / area) if area else float("nan")

@@ -1,0 +1,301 @@
+"""The thesis's image likelihood (3.20)-(3.23), issue 13 item 3b, vectorised over particles.
+
+Measurements on a grid of cells (``stride`` px; the cell centres are the pixels
+(j s + s // 2, i s + s // 2)): the 5D appearance of :mod:`problems.track.background` at the
+cell centre and the DIS flow of :mod:`problems.track.flow` averaged over the cell.
+
+A particle's body is the set of projected part quadrilaterals of
+:meth:`problems.track.body_shape.BodyShape.quads`; a grid point inside several parts
+belongs to the nearest (depth linear along each part's axis): self-occlusion. Every
+measurement m outside the body is explained by the background, so the pose-independent
+background term cancels and the log-likelihood (3.22) is, up to a constant,
+
+    log p(O | s) = sum_i  w_i  sum_{m in O(i)} [ log p_i(m) - log p_bg(m) ]
+                   + flow_weight  w_i  sum_{m in O(i)} [ log t(p_m | p'_m) - log t(p_m | 0) ],
+
+i.e. foreground/background log-ratios, evaluated only at the grid points inside the body;
+the background is compared at the weight of the part that covers it. w_i =
+``part_weight`` / A_i with A_i the part's expected size: the mean over the particles of its
+projected area, in grid points (3.22). p'_m is the backward image motion that the particle
+predicts at m: the same relative place (along and across the axis) on the part's quad at
+the previous frame's pose, minus m; it needs the particles' previous joints (the keyword
+``previous``), without them the flow term is left out. Several cameras: sum (3.23), see
+:class:`MultiCameraLikelihood`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import OrderedDict
+from typing import Mapping, Sequence
+
+import cv2
+import numpy as np
+
+from problems.track.background import BackgroundModel, GaussianMixture, features
+from problems.track.body_shape import BodyShape
+from problems.track.camera import Camera
+from problems.track.flow import GridFlow, student_t_logpdf
+
+
+class VideoFrames:
+    """Frames of a video file (read on demand, the last few kept) or of a list of arrays."""
+
+    def __init__(self, source: str | os.PathLike[str] | Sequence[np.ndarray], keep: int = 4):
+        self._keep = keep
+        self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
+        if isinstance(source, (str, os.PathLike)):
+            self.path = os.fspath(source)
+            cap = cv2.VideoCapture(self.path)
+            ok, first = cap.read() if cap.isOpened() else (False, None)
+            if not ok:
+                cap.release()
+                raise ValueError(f"{self.path}: cannot read video (no frame could be decoded)")
+            self.fps = float(cap.get(cv2.CAP_PROP_FPS)) or float("nan")
+            count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+            self._cap, self._next = cap, 1
+            self._cache[0] = first
+            self.n_frames = count if count > 0 else 1
+            self._frames = None
+        else:
+            self.path, self.fps, self._cap = None, float("nan"), None
+            self._frames = list(source)
+            if not self._frames:
+                raise ValueError("no frames")
+            self.n_frames = len(self._frames)
+            first = self._frames[0]
+        self.image_size = (first.shape[1], first.shape[0])
+
+    def __len__(self) -> int:
+        return self.n_frames
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        if not 0 <= k < self.n_frames:
+            raise IndexError(f"frame {k} outside 0..{self.n_frames - 1}")
+        if self._frames is not None:
+            return self._frames[k]
+        if k in self._cache:
+            return self._cache[k]
+        if k != self._next:
+            self._cap.set(cv2.CAP_PROP_POS_FRAMES, k)
+        ok, frame = self._cap.read()
+        if not ok:
+            raise ValueError(f"{self.path}: cannot decode frame {k}")
+        self._next = k + 1
+        self._cache[k] = frame
+        while len(self._cache) > self._keep:
+            self._cache.popitem(last=False)
+        return frame
+
+    def close(self) -> None:
+        if self._cap is not None:
+            self._cap.release()
+
+
+def part_pixels(camera: Camera, body: BodyShape, joints: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    """(h, w) int label image of one pose: index of the visible part (painter's order), -1 = none."""
+    w, h = camera.image_size
+    labels = np.full((h, w), -1, np.int32)
+    index = {n: i for i, n in enumerate(body.part_names)}
+    for name, polygon, _ in body.polygons(camera, joints, names):
+        mask = np.zeros((h, w), np.uint8)
+        cv2.fillConvexPoly(mask, np.round(polygon * 16).astype(np.int32), 1, cv2.LINE_8, shift=4)
+        labels[mask.astype(bool)] = index[name]
+    return labels
+
+
+def fit_foreground(frames: Sequence[np.ndarray], poses: Sequence[np.ndarray], names: Sequence[str],
+                   camera: Camera, body: BodyShape, background: BackgroundModel, min_pixels: int = 60,
+                   seed: int = 0) -> dict[str, GaussianMixture]:
+    """Per-part 3-component mixtures from labelled frames: the pixels each part covers at
+    the given poses (J, 3) m (eroded by one pixel), restricted to those the background
+    model marks foreground; parts with fewer than ``min_pixels`` get the mixture of all
+    body pixels."""
+    samples: dict[int, list[np.ndarray]] = {i: [] for i in range(len(body.parts))}
+    for frame, pose in zip(frames, poses):
+        labels = part_pixels(camera, body, pose, names)
+        fg = background.foreground_mask(frame)
+        f = features(frame)
+        for i in samples:
+            mask = cv2.erode((labels == i).astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & fg
+            samples[i].append(f[mask])
+    pooled = np.concatenate([a for lists in samples.values() for a in lists])
+    generic = GaussianMixture.fit(pooled, seed=seed)
+    out = {}
+    for i, part in enumerate(body.parts):
+        x = np.concatenate(samples[i])
+        out[part.name] = GaussianMixture.fit(x, seed=seed) if len(x) >= min_pixels else generic
+    return out
+
+
+class ImageLikelihood:
+    """log p(image of one camera at a frame | world joints) of the module doc; ``foreground``
+    maps every part of ``body`` to its mixture (or one mixture for all)."""
+
+    def __init__(self, frames: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
+                 background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
+                 stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01,
+                 chunk: int = 64):
+        self.frames = frames if isinstance(frames, VideoFrames) else VideoFrames(frames)
+        if self.frames.image_size != camera.image_size or background.image_size != camera.image_size:
+            raise ValueError(f"image sizes differ: video {self.frames.image_size}, camera {camera.image_size}, "
+                             f"background {background.image_size}")
+        if not (stride >= 1 and part_weight > 0 and flow_weight >= 0 and 0 < outlier < 1 and chunk >= 1):
+            raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, chunk >= 1")
+        self.outlier = float(outlier)
+        self.camera, self.body, self.background = camera, body, background
+        if isinstance(foreground, GaussianMixture):
+            foreground = {name: foreground for name in body.part_names}
+        missing = [n for n in body.part_names if n not in foreground]
+        if missing:
+            raise ValueError(f"no foreground model for the parts {missing}")
+        self.foreground = tuple(foreground[n] for n in body.part_names)
+        self.stride, self.part_weight, self.flow_weight, self.chunk = int(stride), part_weight, flow_weight, chunk
+        w, h = camera.image_size
+        self.grid_shape = (h // self.stride, w // self.stride)
+        self.n_frames = self.frames.n_frames
+        self.last_points = np.zeros((0, 2))
+        """Pixels (x, y) of the grid points evaluated by the last call: those inside some
+        particle's body."""
+        self._frame_cache: tuple[int, np.ndarray, GridFlow | None] | None = None
+
+    def _measurements(self, frame: int) -> tuple[np.ndarray, GridFlow | None]:
+        if self._frame_cache is None or self._frame_cache[0] != frame:
+            s = self.stride
+            gh, gw = self.grid_shape
+            image = self.frames[frame]
+            f = features(image)[s // 2::s, s // 2::s][:gh, :gw]
+            flow = (GridFlow.measure(image, self.frames[frame - 1], s)
+                    if frame > 0 and self.flow_weight > 0 else None)
+            self._frame_cache = (frame, f, flow)
+        return self._frame_cache[1], self._frame_cache[2]
+
+    def _robust(self, log_density: np.ndarray) -> np.ndarray:
+        """log((1 - eps) p + eps u): the density with an outlier process (u = 1, the unit
+        volume of the measurement box), which bounds each log-ratio."""
+        return np.logaddexp(np.log1p(-self.outlier) + log_density, np.log(self.outlier))
+
+    def _roi(self, q: np.ndarray, w: np.ndarray) -> tuple[slice, slice] | None:
+        """Grid rows and columns of the bounding box of all particles' quads."""
+        pts = q.reshape(-1, 2)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        if not len(pts):
+            return None
+        r = float(np.nanmax(w)) if np.isfinite(w).any() else 0.0
+        lo, hi = pts.min(axis=0) - r, pts.max(axis=0) + r
+        s, (gh, gw) = self.stride, self.grid_shape
+        j0, i0 = np.floor((lo - s // 2) / s).astype(int).clip(0, [gw, gh])
+        j1, i1 = (np.ceil((hi - s // 2) / s) + 1).astype(int).clip(0, [gw, gh])
+        return (slice(i0, i1), slice(j0, j1)) if i1 > i0 and j1 > j0 else None
+
+    def _visibility(self, grid: np.ndarray, q: np.ndarray, w: np.ndarray, z: np.ndarray):
+        """For each particle and grid point: the visible part (-1: none), and its place on
+        the part's quad: tau along the axis (0..1) and lam across it (-1..1). A z-buffer
+        over the parts, each tested only on the grid points of its bounding box over all
+        particles."""
+        N, P = q.shape[:2]
+        G = len(grid)
+        zbuf = np.full((N, G), np.inf, np.float32)
+        vis = np.full((N, G), -1, np.int16)
+        tau_v = np.zeros((N, G), np.float32)
+        lam_v = np.zeros((N, G), np.float32)
+        g32 = grid.astype(np.float32)
+        for i in range(P):
+            qi, wi = q[:, i], w[:, i]
+            ok = np.isfinite(qi).all(axis=(1, 2)) & np.isfinite(wi).all(axis=1)
+            if not ok.any():
+                continue
+            r = float(wi[ok].max())
+            lo, hi = qi[ok].reshape(-1, 2).min(axis=0) - r, qi[ok].reshape(-1, 2).max(axis=0) + r
+            sel = np.flatnonzero(np.all((grid >= lo) & (grid <= hi), axis=1))
+            if not len(sel):
+                continue
+            a = qi[:, 0].astype(np.float32)
+            d = (qi[:, 1] - qi[:, 0]).astype(np.float32)  # (N, 2)
+            L2 = np.maximum(np.sum(d * d, axis=1), 1e-12)
+            normal = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.sqrt(L2)[:, None]
+            rx = g32[sel, 0][None] - a[:, 0, None]  # (N, S)
+            ry = g32[sel, 1][None] - a[:, 1, None]
+            tau = (rx * d[:, 0, None] + ry * d[:, 1, None]) / L2[:, None]
+            lat = rx * normal[:, 0, None] + ry * normal[:, 1, None]
+            w0, w1 = wi[:, 0, None].astype(np.float32), wi[:, 1, None].astype(np.float32)
+            half = w0 + tau * (w1 - w0)
+            depth = z[:, i, 0, None] + tau * (z[:, i, 1] - z[:, i, 0])[:, None]
+            nearer = (tau >= 0) & (tau <= 1) & (np.abs(lat) <= half) & (depth < zbuf[:, sel])  # NaN: never
+            if not nearer.any():
+                continue
+            rows, cols = np.nonzero(nearer)
+            target = sel[cols]
+            zbuf[rows, target] = depth[rows, cols]
+            vis[rows, target] = i
+            tau_v[rows, target] = tau[rows, cols]
+            lam_v[rows, target] = lat[rows, cols] / np.maximum(half[rows, cols], 1e-9)
+        return vis, tau_v, lam_v
+
+    def log_likelihood(self, frame: int, joints: np.ndarray, names: Sequence[str],
+                       previous: np.ndarray | None = None) -> np.ndarray:
+        """(N,) log-likelihoods (up to a pose-independent constant) of world joints (N, J, 3)
+        m at ``frame``; ``previous`` (N, J, 3): the same particles at ``frame - 1`` (flow)."""
+        joints = np.asarray(joints, dtype=np.float64)
+        N = joints.shape[0]
+        q, w, z = self.body.quads(self.camera, joints, names)  # (N,P,2,2), (N,P,2), (N,P,2)
+        out = np.zeros(N)
+        self.last_points = np.zeros((0, 2))
+        roi = self._roi(q, w)
+        if roi is None:
+            return out
+        s = self.stride
+        rows, cols = (a.ravel() for a in np.mgrid[roi[0], roi[1]])
+        grid = np.stack([cols * s + s // 2, rows * s + s // 2], axis=-1).astype(np.float64)
+        vis, tau, lam = self._visibility(grid, q, w, z)
+        covered = vis >= 0
+        used = covered.any(axis=0)
+        if not used.any():
+            return out
+        # measurements only at the grid points inside some particle's body
+        rows, cols, grid = rows[used], cols[used], grid[used]
+        self.last_points = grid
+        vis, tau, lam, covered = vis[:, used], tau[:, used], lam[:, used], covered[:, used]
+        feats, flow = self._measurements(frame)
+        x = feats[rows, cols]
+        P, G = len(self.body.parts), len(grid)
+        term = np.zeros((P, G))
+        for i in range(P):  # appearance log-ratio of part i where it is visible for some particle
+            need = (vis == i).any(axis=0)
+            if need.any():
+                term[i, need] = (self._robust(self.foreground[i].log_density(x[need]))
+                                 - self._robust(self.background.log_density(x[need], rows[need], cols[need])))
+        # expected size of each part (3.22): mean projected area over the particles, in grid points
+        area = np.linalg.norm(q[:, :, 1] - q[:, :, 0], axis=-1) * w.sum(axis=-1) / s ** 2
+        finite = np.isfinite(area)
+        mean_area = np.where(finite, area, 0.0).sum(axis=0) / np.maximum(finite.sum(axis=0), 1)
+        weights = self.part_weight / np.maximum(mean_area, 1.0)  # (P,)
+        part = np.maximum(vis, 0)
+        score = term[part, np.arange(G)[None]]  # (N, G)
+        if flow is not None and previous is not None and self.flow_weight > 0:
+            qp, wp, _ = self.body.quads(self.camera, np.asarray(previous, dtype=np.float64), names)
+            n_idx = np.arange(N)[:, None]
+            a0, d0 = qp[n_idx, part, 0], qp[n_idx, part, 1] - qp[n_idx, part, 0]  # (N, G, 2)
+            normal = np.stack([-d0[..., 1], d0[..., 0]], -1) / np.maximum(np.linalg.norm(d0, axis=-1), 1e-9)[..., None]
+            w0, w1 = wp[n_idx, part, 0], wp[n_idx, part, 1]
+            before = a0 + tau[..., None] * d0 + (lam * (w0 + tau * (w1 - w0)))[..., None] * normal
+            p, inv_cov, log_det = flow.flow[rows, cols], flow.inv_cov[rows, cols], flow.log_det[rows, cols]
+            ratio = (student_t_logpdf(p[None], before - grid[None], inv_cov[None], log_det[None])
+                     - student_t_logpdf(p, 0.0, inv_cov, log_det)[None])
+            score = score + self.flow_weight * np.nan_to_num(ratio)  # NaN: previous pose behind the camera
+        out[:] = np.sum(np.where(covered, weights[part] * score, 0.0), axis=1)
+        return out
+
+
+class MultiCameraLikelihood:
+    """The sum (3.23) of conditionally independent cameras' likelihoods (same frames)."""
+
+    def __init__(self, likelihoods: Sequence[ImageLikelihood]):
+        if not likelihoods or len({lk.n_frames for lk in likelihoods}) != 1:
+            raise ValueError("need one or more likelihoods with the same number of frames")
+        self.likelihoods = tuple(likelihoods)
+        self.n_frames = likelihoods[0].n_frames
+
+    def log_likelihood(self, frame: int, joints: np.ndarray, names: Sequence[str],
+                       previous: np.ndarray | None = None) -> np.ndarray:
+        return sum(lk.log_likelihood(frame, joints, names, previous) for lk in self.likelihoods)
