@@ -9,6 +9,7 @@ Everything is vectorised over particles: no Python loop over particles anywhere.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol, Sequence, TypeVar
 
 import numpy as np
@@ -27,6 +28,20 @@ class ParticleState(Protocol):
     def take(self: S, indices: np.ndarray) -> S:
         """The particles at ``indices`` (int array, any length): resampling and ancestry."""
         ...
+
+
+@dataclass(frozen=True)
+class ArrayState:
+    """The simplest ParticleState: one array ``x`` of shape (N, ...)."""
+
+    x: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return int(self.x.shape[0])
+
+    def take(self, indices: np.ndarray) -> "ArrayState":
+        return ArrayState(self.x[indices])
 
 
 class MotionPrior(Protocol):
