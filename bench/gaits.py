@@ -36,14 +36,19 @@ import numpy as np
 import scipy
 from scipy.optimize import minimize
 
-from problems.gaits import search as gs
-from problems.common.atomic import atomic_path
-from problems.gaits import table as gt
 from ocp.simulate import simulate_rk4
 from ocp.stride import NoHeelStrike, stride
 from ocp.sweep import Grid, SweepStore, run_sweep
+from problems.common.atomic import atomic_path
+from problems.gaits.candidates import candidate_requests, find_candidates, find_gait
+from problems.gaits.judge import best_gait
+from problems.gaits.request import GaitRequest
+from problems.gaits.step import initial_guess, step_problem
+from problems.gaits.table import axis_values
+from problems.gaits.table_points import TableConfig, solve_point, table_fields
+from problems.gaits.walkers import ANTHROPOMORPHIC, AUTO, KNEED
 
-REQUEST = gs.GaitRequest(model="kneed", slope_deg=4.3, speed_kmh=5.0, step_length=0.7)
+REQUEST = GaitRequest(model="kneed", slope_deg=4.3, speed_kmh=5.0, step_length=0.7)
 DT = 1 / 300          # s, baseline RK4 step (the thesis used 1/30 s for tracking)
 FINE_DT = 1 / 3000    # s, RK4 step of the common cost re-evaluation
 T_END = 2.0           # s, a step without heel strike by then is a failed evaluation
@@ -71,10 +76,10 @@ def step(model, x0, p, dt):
     if not (np.all(np.isfinite(states)) and strike.time > 0):
         return None
     tau = np.asarray(model.torques.map(len(times))(states.T, np.tile(np.asarray(p, float)[:, None], len(times))))
-    integral = sum(gs.KW_TORQUE_WEIGHTS[name] * np.trapezoid(tau[j] ** 2, times)
+    integral = sum(KNEED.torque_weights[name] * np.trapezoid(tau[j] ** 2, times)
                    for j, name in enumerate(model.torque_names))
     iota = float(p[list(model.control_names).index("iota")])
-    cost = gs.KW_IMPULSE_WEIGHT * max(iota, 0.0) ** gs.KW_IMPULSE_POWER + integral / strike.time
+    cost = KNEED.impulse_weight * max(iota, 0.0) ** KNEED.impulse_power + integral / strike.time
     return dict(cost=float(cost), period=float(strike.time), step_length=float(model.origin_shift(strike.x_minus)),
                 x_minus=strike.x_minus, x_plus=strike.x_plus, events=_events(trajectory))
 
@@ -91,7 +96,7 @@ class Shooting:
     def __init__(self, model, dt: float, budget_s: float):
         self.model, self.dt, self.budget_s = model, dt, budget_s
         self.speed, self.length = REQUEST.speed_kmh / 3.6, REQUEST.step_length
-        self.bounds = STATE_BOUNDS + [gs.KW_CONTROL_BOUNDS[c] for c in model.control_names]
+        self.bounds = STATE_BOUNDS + [KNEED.control_bounds[c] for c in model.control_names]
         self.simulations = self.failed = self.gradients = 0
         self._values: dict[bytes, np.ndarray] = {}
         self._jacobians: dict[bytes, np.ndarray] = {}
@@ -203,26 +208,26 @@ def run_package() -> tuple[list[dict], object]:
     refinement), then all candidates searched at once in one process per core, as
     ``python -m problems.cyclic_gaits`` does by default."""
     records, gaits = [], []
-    for candidate in gs.candidate_requests(REQUEST):
+    for candidate in candidate_requests(REQUEST):
         start = time.perf_counter()
-        gaits.append(gs.find_gait(candidate))
+        gaits.append(find_gait(candidate))
         records.append(gait_record(gaits[-1], time.perf_counter() - start,
                                    f"cold find_gait on 4.3 deg, knee sequence {candidate.knee_sequence}"))
         print(f"package {candidate.knee_sequence}: {gaits[-1].status} in {records[-1]['whole_s']:.1f} s", file=sys.stderr)
     workers = os.cpu_count() or 1
     start = time.perf_counter()
-    gait = gs.best_gait(gs.find_candidates(gs.candidate_requests(REQUEST), workers=workers))
+    gait = best_gait(find_candidates(candidate_requests(REQUEST), workers=workers))
     records.append(gait_record(gait, time.perf_counter() - start,
                                f"auto (all candidates, {workers} processes; best: {gait.request.knee_sequence})"))
     print(f"package auto with {workers} processes: {gait.status} in {records[-1]['whole_s']:.1f} s", file=sys.stderr)
     return records, gait
 
 
-def throughput(config: gt.TableConfig, grid: Grid, seed: dict, workers: int) -> dict:
+def throughput(config: TableConfig, grid: Grid, seed: dict, workers: int) -> dict:
     """Points/s of the gait-table machinery on ``grid`` into a temporary store."""
     with tempfile.TemporaryDirectory() as tmp:
-        store = SweepStore(Path(tmp) / "table.csv", grid, gt.table_fields(config.model))
-        summary = run_sweep(grid, functools.partial(gt.solve_point, config), store, workers=workers,
+        store = SweepStore(Path(tmp) / "table.csv", grid, table_fields(config.walker))
+        summary = run_sweep(grid, functools.partial(solve_point, config), store, workers=workers,
                             seed_index=grid.index(seed), progress=False)
         statuses = [row["status"] for row in store.rows().values()]
     return dict(workers=workers, points=grid.size, solved=summary.solved, failed=summary.failed,
@@ -322,8 +327,8 @@ def main(argv=None) -> int:
     best = package_answer(report)
     # the baseline starts from the package's own cold-start guess (of the winning sequence)
     guess_request = package_gait.request
-    problem = gs.step_problem(guess_request, model, guess_request.intervals)
-    guess = gs.initial_guess(guess_request, model, problem)
+    problem = step_problem(guess_request, model, guess_request.intervals)
+    guess = initial_guess(guess_request, model, problem)
     starts = {"from_cold_guess": np.r_[np.asarray(guess["X0"])[0], np.asarray(guess["P"]).ravel()],
               "from_package_answer": np.r_[best["x0"], [best["controls"][c] for c in names]]}
     report["baseline"] = {}
@@ -336,15 +341,15 @@ def main(argv=None) -> int:
     finish(report)
 
     quick_aw = Grid.of(speed_kmh=(4.0, 5.0, 6.0), step_length_m=(0.6, 0.7, 0.8), slope_deg=(0.0,))
-    full_aw = Grid.of(speed_kmh=gt.axis_values(gt.DEFAULT_AXES["anthropomorphic"]["speed_kmh"]),
-                      step_length_m=gt.axis_values(gt.DEFAULT_AXES["anthropomorphic"]["step_length_m"]), slope_deg=(0.0,))
+    full_aw = Grid.of(speed_kmh=axis_values(ANTHROPOMORPHIC.table_axes["speed_kmh"]),
+                      step_length_m=axis_values(ANTHROPOMORPHIC.table_axes["step_length_m"]), slope_deg=(0.0,))
     level = dict(speed_kmh=5.0, step_length_m=0.7, slope_deg=0.0)
     tables = [("anthropomorphic", quick_aw if args.quick else full_aw)]
     if not args.quick:
         tables.insert(0, ("kneed", Grid.of(speed_kmh=(4.5, 5.0, 5.5), step_length_m=(0.7,), slope_deg=(0.0,))))
     report["throughput"] = {}
     for model_name, grid in tables:
-        config = gt.TableConfig(model_name, "hermite-simpson", 0, gs.AUTO)
+        config = TableConfig(model_name, "hermite-simpson", 0, AUTO)
         runs = [throughput(config, grid, level, w) for w in (1, 2)]
         report["throughput"][model_name] = dict(grid={n: list(v) for n, v in grid.axes}, runs=runs,
                                                 ratio_2_over_1=runs[1]["points_per_second"] / runs[0]["points_per_second"])

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from problems.gaits import table as gait_table
-from problems.gaits.search import AUTO_CANDIDATES
+from problems.gaits.walkers import AUTO_CANDIDATES
 
 
 def rows(path):

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from ocp.transcription import METHODS, HermiteSimpson, Trapezoidal
-from problems.gaits.search import (AUTO_CANDIDATES, RESIM_TOL, GaitRequest, best_gait, candidate_requests,
-                                  find_candidates, find_gait)
+from problems.gaits.candidates import candidate_requests, find_candidates, find_gait
+from problems.gaits.judge import RESIM_TOL, best_gait
+from problems.gaits.request import GaitRequest
+from problems.gaits.walkers import AUTO_CANDIDATES
 
 AW = dict(model="anthropomorphic", speed_kmh=4.0, step_length=0.6)
 

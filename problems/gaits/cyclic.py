@@ -5,7 +5,7 @@ speed and step length. Anthropomorphic Walker: the periodic gait and its control
 (kappa, iota) for a speed and step length, thesis (3.14). With every control fixed and
 ``--limit-cycle``, the limit cycle of either model (speed and step length free).
 
-Writes DIR/gait.h5 (see problems.gait_io) and DIR/gait.png. Exit status: 0 solved,
+Writes DIR/gait.h5 (see :mod:`problems.gaits.gait_file`) and DIR/gait.png (and .pdf). Exit status: 0 solved,
 1 failed (no convergence, or the re-simulation does not reproduce the gait), 2 bad input.
 """
 
@@ -19,10 +19,14 @@ from typing import Sequence
 
 import numpy as np
 
-from problems.common.cli import FAILED, Parser, fail, name_values
-from problems.gaits.search import (AUTO, KNEE_SEQUENCES, MODELS, RESIM_TOL, Gait, GaitRequest, best_gait,
-                                  candidate_requests, find_candidates)
 from ocp.transcription import METHODS
+from problems.common.cli import FAILED, Parser, fail, name_values
+from problems.gaits.candidates import candidate_requests, find_candidates
+from problems.gaits.gait_file import write_gait
+from problems.gaits.judge import RESIM_TOL, Gait, best_gait
+from problems.gaits.plots import plot_gait
+from problems.gaits.request import GaitRequest
+from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, MODELS
 
 
 def parser() -> Parser:
@@ -106,26 +110,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"searching a {request.model} gait on slope {request.slope_deg:g} deg ...", file=sys.stderr)
     start = time.perf_counter()
     candidates = candidate_requests(request)
-    if request.model == "kneed":
+    knees = request.walker.has_knees
+    if knees:
         print(f"  knee sequences {', '.join(c.knee_sequence for c in candidates)} "
               f"({min(args.workers, len(candidates))} at a time) ...", file=sys.stderr)
 
     def done(g: Gait) -> None:
-        if request.model == "kneed":
+        if knees:
             print(f"  knee sequence {g.request.knee_sequence}: {g.status}, cost {g.solution.cost:.6g} "
                   f"({time.perf_counter() - start:.1f} s)", file=sys.stderr)
 
     gaits = find_candidates(candidates, workers=args.workers, on_done=done)
     gait = best_gait(gaits)
-    from problems.gaits.gait_file import write_gait
-    from problems.gaits.plots import plot_gait
-
     args.out.mkdir(parents=True, exist_ok=True)
     write_gait(args.out / "gait.h5", gait, model)
     if not args.no_plot:
         plot_gait(args.out / "gait.png", gait, model)
     print(summary(gait))
-    if request.model == "kneed":
+    if knees:
         print(f"knee sequence {gait.request.knee_sequence}"
               + (f" (of {', '.join(g.request.knee_sequence + ': ' + g.status for g in gaits)})" if len(gaits) > 1 else ""))
     print(f"wrote {args.out / 'gait.h5'}" + ("" if args.no_plot else f" and {args.out / 'gait.png'}")

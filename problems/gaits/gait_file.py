@@ -24,7 +24,7 @@ import h5py
 import numpy as np
 
 from problems.common.atomic import atomic_path
-from problems.gaits.search import Gait
+from problems.gaits.judge import Gait
 
 
 def write_gait(path: str | Path, gait: Gait, model) -> None:
@@ -46,7 +46,7 @@ def write_gait(path: str | Path, gait: Gait, model) -> None:
         f.attrs["intervals"] = gait.problem.intervals
         f.attrs["iterations"] = gait.solution.iterations
         f.attrs["wall_time_s"] = gait.solution.wall_time
-        f.attrs["knee_sequence"] = gait.request.knee_sequence if gait.request.model == "kneed" else ""
+        f.attrs["knee_sequence"] = gait.request.knee_sequence if gait.request.walker.has_knees else ""
         f["t"] = gait.times
         f["x"] = gait.states
         f["x0"] = gait.x0

@@ -5,15 +5,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from problems.gaits.stick_figure import draw_ground, draw_walker  # noqa: E402
-from problems.common.atomic import atomic_path  # noqa: E402
-from problems.gaits.search import Gait  # noqa: E402
+from problems.common.figures import figure, save_figure
+from problems.gaits.judge import Gait
+from problems.gaits.stick_figure import draw_ground, draw_walker
 
 
 def draw_gait_strip(ax, gait: Gait, model, steps: int = 2, frames_per_step: int = 6) -> None:
@@ -32,8 +28,8 @@ def draw_gait_strip(ax, gait: Gait, model, steps: int = 2, frames_per_step: int 
 
 
 def plot_gait(path: str | Path, gait: Gait, model) -> None:
-    """Write the gait figure to ``path`` (PNG, atomically)."""
-    fig = plt.figure(figsize=(11, 7.5))
+    """Write the gait figure to ``path`` (.png at 300 dpi and .pdf, atomically)."""
+    fig = figure(figsize=(11, 7.5))
     grid = fig.add_gridspec(2, 2, height_ratios=[1.1, 1.0])
     strip = fig.add_subplot(grid[0, :])
     draw_gait_strip(strip, gait, model)
@@ -64,6 +60,4 @@ def plot_gait(path: str | Path, gait: Gait, model) -> None:
     torques.set_title("joint torques")
     torques.legend(fontsize=7)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
+    save_figure(fig, path)

@@ -10,17 +10,20 @@ level, downhill) re-solved and drawn. ``summary.json`` holds the counts and find
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from problems.common.atomic import atomic_path  # noqa: E402
+from ocp.sweep import Grid, SweepStore
+from problems.common.atomic import atomic_path
+from problems.common.figures import figure, save_figure, subplots
+from problems.gaits.gait_file import write_gait
+from problems.gaits.plots import draw_gait_strip, plot_gait
+from problems.gaits.table_points import TableConfig, search_point, table_fields
+from problems.gaits.walkers import AnthropomorphicTask, KneedTask, WalkerTask
 
 FIG42 = {"speed_kmh": 5.0, "step_length_m": 0.7}
 
@@ -47,9 +50,10 @@ def _number(text: str) -> float:
     return float(text)
 
 
-def write_latex(path: Path, table: dict[str, np.ndarray], model: str) -> None:
+def write_latex(path: Path, table: dict[str, np.ndarray], walker: WalkerTask) -> None:
+    """The table as a LaTeX longtable (``\\input``-able; needs the longtable package)."""
     controls = [c for c in table if c.startswith("control_")]
-    columns = ["speed_kmh", "step_length_m"] + (["slope_deg"] if model == "kneed" else []) + controls + [
+    columns = ["speed_kmh", "step_length_m"] + (["slope_deg"] if walker.slope_axis else []) + controls + [
         "cost", "period_s", "resim_error", "max_floquet"]
     heads = {"speed_kmh": "$v$ (km/h)", "step_length_m": "$l$ (m)", "slope_deg": r"$\gamma$ ($^\circ$)",
              "cost": "$E$", "period_s": "$T$ (s)", "resim_error": "resim err.", "max_floquet": r"$\max|\lambda|$"}
@@ -86,8 +90,18 @@ def _grid_image(table, solved, value):
     return speeds, lengths, Z
 
 
-def aw_report(out: Path, table, solved, summary: dict) -> None:
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+@functools.singledispatch
+def walker_figures(walker: WalkerTask, out: Path, table, solved, summary: dict, config: TableConfig,
+                   figure_gaits: bool = True) -> None:
+    """The walker's figures and findings (into ``summary``), chosen by the task object's type."""
+    raise NotImplementedError(f"no report figures for {type(walker).__name__}")
+
+
+@walker_figures.register
+def aw_report(walker: AnthropomorphicTask, out: Path, table, solved, summary: dict, config: TableConfig,
+              figure_gaits: bool = True) -> None:
+    """Fig. 3.3 (kappa, iota over speed and step length) and Fig. 3.4 (bilinear fit of iota)."""
+    fig, axes = subplots(1, 2, figsize=(11, 4.5))
     for ax, name, label in zip(axes, ("control_kappa", "control_iota"), ("stiffness kappa", "impulse iota")):
         speeds, lengths, Z = _grid_image(table, solved, table[name])
         cs = ax.contourf(speeds, lengths, Z, levels=15, cmap="viridis")
@@ -99,27 +113,30 @@ def aw_report(out: Path, table, solved, summary: dict) -> None:
         if failed.any():
             ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, out / "fig3_3_controls.png")
+    save_figure(fig, out / "fig3_3_controls.png")
 
     v1, v2, iota = table["pre_impact_dphi_stance"][solved], table["pre_impact_dphi_swing"][solved], table["control_iota"][solved]
     c, r2 = bilinear_fit(v1, v2, iota)
     summary["iota_bilinear_fit"] = {"coefficients_c0_c1_c2_c3": c.tolist(), "r2": r2,
                                     "model": "iota = c0 + c1*dphi1_minus + c2*dphi2_minus + c3*dphi1_minus*dphi2_minus"}
-    fig = plt.figure(figsize=(7, 5.5))
+    fig = figure(figsize=(7, 5.5))
     ax = fig.add_subplot(projection="3d")
     ax.scatter(v1, v2, iota, c=iota, cmap="viridis", s=14)
     g1, g2 = np.meshgrid(np.linspace(v1.min(), v1.max(), 20), np.linspace(v2.min(), v2.max(), 20))
     ax.plot_wireframe(g1, g2, c[0] + c[1] * g1 + c[2] * g2 + c[3] * g1 * g2, color="0.4", lw=0.5)
     ax.set(xlabel="dphi1- (rad/s)", ylabel="dphi2- (rad/s)", zlabel="iota",
            title=f"impulse vs pre-collision velocities (Fig. 3.4)\nbilinear fit R^2 = {r2:.4f}")
-    _save(fig, out / "fig3_4_impulse_fit.png")
+    save_figure(fig, out / "fig3_4_impulse_fit.png")
 
 
-def kw_report(out: Path, table, solved, summary: dict, config, figure_gaits: bool = True) -> None:
+@walker_figures.register
+def kw_report(walker: KneedTask, out: Path, table, solved, summary: dict, config: TableConfig,
+              figure_gaits: bool = True) -> None:
+    """Controls, knee at contact and torso lean against slope; the three Fig. 4.2 gaits."""
     controls = [c for c in table if c.startswith("control_")]
     slopes = np.unique(table["slope_deg"])
     extra = ["knee_at_contact_deg", "torso_lean_deg"]
-    fig, axes = plt.subplots(3, 4, figsize=(14, 9))
+    fig, axes = subplots(3, 4, figsize=(14, 9))
     stats = {}
     for ax, name in zip(axes.ravel(), controls + extra):
         med, lo, hi = [], [], []
@@ -136,7 +153,7 @@ def kw_report(out: Path, table, solved, summary: dict, config, figure_gaits: boo
         ax.axis("off")
     fig.suptitle("Kneed Walker: optimal parameters against slope (median and interquartile range over speed and step length)")
     fig.tight_layout()
-    _save(fig, out / "kw_params_vs_slope.png")
+    save_figure(fig, out / "kw_params_vs_slope.png")
     summary["median_by_slope"] = stats
     kK2 = table["control_kK2"][solved]
     summary["swing_knee_stiffness_range"] = [float(kK2.min()), float(kK2.max())] if kK2.size else None
@@ -146,17 +163,13 @@ def kw_report(out: Path, table, solved, summary: dict, config, figure_gaits: boo
 
 def fig42(out: Path, table, solved, summary: dict, config) -> None:
     """Re-solve the uphill, level and downhill gaits at 5 km/h, 0.7 m and draw them."""
-    from problems.gaits.gait_file import write_gait
-    from problems.gaits.plots import draw_gait_strip, plot_gait
-    from problems.gaits.table import search_point
-
     slopes = np.unique(table["slope_deg"])
     picks = [slopes.max(), 0.0 if 0.0 in slopes else slopes[len(slopes) // 2], slopes.min()]
-    fig, axes = plt.subplots(3, 1, figsize=(11, 9))
+    fig, axes = subplots(3, 1, figsize=(11, 9))
     findings = {}
     for ax, slope in zip(axes, picks):
         point = {"speed_kmh": FIG42["speed_kmh"], "step_length_m": FIG42["step_length_m"], "slope_deg": float(slope)}
-        gait, _ = search_point(config, point, _table_payload(out, table, slope))
+        gait, _ = search_point(config, point, _table_payload(out, table, slope, config.walker))
         request = gait.request
         model = request.build_model()
         stem = f"gait_slope_{slope:+.1f}"
@@ -173,18 +186,15 @@ def fig42(out: Path, table, solved, summary: dict, config) -> None:
                                      if gait.floquet.size else None}
     fig.suptitle("Kneed Walker optimal gaits at 5 km/h, 0.7 m (Fig. 4.2): uphill, level, downhill")
     fig.tight_layout()
-    _save(fig, out / "fig4_2_gaits.png")
+    save_figure(fig, out / "fig4_2_gaits.png")
     summary["fig4_2"] = findings
 
 
-def _table_payload(out: Path, table, slope) -> np.ndarray | None:
+def _table_payload(out: Path, table, slope, walker: WalkerTask) -> np.ndarray | None:
     """The stored iterate of the table point at (5 km/h, 0.7 m, slope), if it was solved."""
-    from ocp.sweep import Grid, SweepStore
-    from problems.gaits.table import table_fields
-
     speeds, lengths, slopes = (tuple(np.unique(table[k])) for k in ("speed_kmh", "step_length_m", "slope_deg"))
     grid = Grid((("speed_kmh", speeds), ("step_length_m", lengths), ("slope_deg", slopes)))
-    store = SweepStore(out / "table.csv", grid, table_fields("kneed"))
+    store = SweepStore(out / "table.csv", grid, table_fields(walker))
     point = {"speed_kmh": FIG42["speed_kmh"], "step_length_m": FIG42["step_length_m"], "slope_deg": slope}
     try:
         payload = store.payload(grid.index(point))
@@ -193,13 +203,7 @@ def _table_payload(out: Path, table, slope) -> np.ndarray | None:
     return payload
 
 
-def _save(fig, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
-
-
-def write_report(out: Path, model: str, config, figure_gaits: bool = True) -> dict:
+def write_report(out: Path, walker: WalkerTask, config: TableConfig, figure_gaits: bool = True) -> dict:
     """Write table.tex, the figures and summary.json for the table in ``out``;
     ``figure_gaits`` False skips re-solving the three Fig. 4.2 gaits (KW)."""
     table = read_table(out / "table.csv")
@@ -209,12 +213,9 @@ def write_report(out: Path, model: str, config, figure_gaits: bool = True) -> di
                "median_solve_s": float(np.median(table["solve_s"])),
                "max_resim_error_solved": float(np.max(table["resim_error"][solved])) if solved.any() else None,
                "stable_fraction_of_solved": float(np.mean(table["stable"][solved] > 0)) if solved.any() else None}
-    write_latex(out / "table.tex", table, model)
+    write_latex(out / "table.tex", table, walker)
     if solved.sum() >= 4:
-        if model == "anthropomorphic":
-            aw_report(out, table, solved, summary)
-        else:
-            kw_report(out, table, solved, summary, config, figure_gaits)
+        walker_figures(walker, out, table, solved, summary, config, figure_gaits)
     with atomic_path(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2, default=float) + "\n")
     return summary

@@ -1,6 +1,6 @@
 """Stick figures of planar walkers (Fig. 4.2 style), drawn in the world frame.
 
-Model-agnostic: a model gives ``points`` (slope-frame drawing points), ``point_names``,
+Any planar walker: a model gives ``points`` (slope-frame drawing points), ``point_names``,
 ``drawing_lines`` (polylines through named points) and ``foot_radius``; feet are drawn as
 circles around the points named ``stance_foot`` and ``swing_foot``. The slope frame is
 rotated by the slope angle (positive uphill) into the world frame.
@@ -11,8 +11,6 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle
-
-from ocp.simulate import HybridTrajectory
 
 
 def slope_to_world(points: np.ndarray, slope: float) -> np.ndarray:
@@ -42,17 +40,3 @@ def draw_ground(ax: Axes, x_range: tuple[float, float], slope: float = 0.0) -> N
     """The slope line through the slope-frame origin, from x_range[0] to x_range[1] (m)."""
     ends = slope_to_world(np.array([[x_range[0], x_range[1]], [0.0, 0.0]]), slope)
     ax.plot(ends[0], ends[1], "-", color="0.4", lw=1.0)
-
-
-def draw_strip(ax: Axes, model, trajectory: HybridTrajectory, slope: float = 0.0,
-               frames: int = 8, color: str = "k") -> None:
-    """A strip of stick figures at evenly spaced times over ``trajectory`` with the ground."""
-    times = np.linspace(trajectory.times[0], trajectory.times[-1], frames)
-    indices = np.searchsorted(trajectory.times, times).clip(0, len(trajectory.times) - 1)
-    for k, i in enumerate(indices):
-        alpha = 0.35 + 0.65 * k / max(1, frames - 1)
-        draw_walker(ax, model, trajectory.states[i], trajectory.origin[i], slope, color=color, alpha=alpha)
-    origins = trajectory.origin
-    draw_ground(ax, (origins.min() - 0.8, origins.max() + 1.2), slope)
-    ax.set_aspect("equal")
-    ax.axis("off")

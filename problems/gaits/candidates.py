@@ -1,0 +1,63 @@
+"""Finding a gait: the concrete searches behind a request (one per candidate knee
+sequence with ``auto``), searched one after another or at once in fresh processes, each
+judged, the best kept. This is the entry the CLIs and benchmarks use."""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ocp.solve import SolverOptions
+from problems.gaits.judge import Gait, best_gait, judge
+from problems.gaits.request import GaitRequest
+from problems.gaits.strategy import search
+
+
+def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
+              options: SolverOptions = SolverOptions(), cold_fallback: bool = True, workers: int = 1) -> Gait:
+    """Search, verify and judge one gait (``search`` then ``judge``); with
+    ``knee_sequence='auto'`` every candidate sequence (in up to ``workers`` processes),
+    keeping the best (``best_gait``)."""
+    candidates = candidate_requests(request)
+    if len(candidates) > 1:
+        return best_gait(find_candidates(candidates, options, cold_fallback, workers))
+    return judge(request, *search(request, warm, warm_request, options, cold_fallback))
+
+
+def find_candidates(candidates: Sequence[GaitRequest], options: SolverOptions = SolverOptions(),
+                    cold_fallback: bool = True, workers: int = 1,
+                    on_done: Callable[[Gait], None] | None = None) -> list[Gait]:
+    """``find_gait`` of each concrete request, in candidate order; with ``workers`` > 1 in
+    that many fresh processes at once (each search is single-threaded, so on two cores the
+    two knee sequences of ``auto`` take as long as the slower one). ``on_done`` is called
+    with each gait as it finishes."""
+    if workers <= 1 or len(candidates) == 1:
+        gaits = []
+        for candidate in candidates:
+            gaits.append(find_gait(candidate, options=options, cold_fallback=cold_fallback))
+            if on_done is not None:
+                on_done(gaits[-1])
+        return gaits
+    gaits: list[Gait | None] = [None] * len(candidates)
+    context = multiprocessing.get_context("spawn")  # no forked casadi state
+    with ProcessPoolExecutor(max_workers=min(workers, len(candidates)), mp_context=context) as pool:
+        futures = {pool.submit(find_gait, c, options=options, cold_fallback=cold_fallback): k
+                   for k, c in enumerate(candidates)}
+        for future in as_completed(futures):
+            gaits[futures[future]] = future.result()
+            if on_done is not None:
+                on_done(gaits[futures[future]])
+    return gaits
+
+
+def candidate_requests(request: GaitRequest) -> tuple[GaitRequest, ...]:
+    """The concrete searches behind ``request``: one per knee sequence for a Kneed Walker
+    with ``knee_sequence='auto'``, else ``request`` itself."""
+    sequences = request.walker.candidates(request.knee_sequence)
+    if sequences == (request.knee_sequence,):
+        return (request,)
+    return tuple(dataclasses.replace(request, knee_sequence=s) for s in sequences)

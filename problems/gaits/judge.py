@@ -1,0 +1,142 @@
+"""The judge of a searched gait: re-simulate, refine onto the exact hybrid orbit, decide.
+
+Every gait is re-simulated from its initial state with the adaptive integrator and event
+location (impacts and knee limits included); it is reported as solved only if it returns
+to its initial state within ``RESIM_TOL`` in every component and its speed and step
+length are within ``TARGET_RTOL`` of the targets. Stability comes from the Floquet
+multipliers of the re-simulated stride map.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ocp.hybrid import StepProblem
+from ocp.solve import Solution
+from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, polish_fixed_point, stride
+from problems.gaits.request import KMH, GaitRequest
+from problems.gaits.step import stacked_times, step_problem
+
+RESIM_TOL = 1e-4
+"""Largest |x(T+) - x0| (any component; rad, rad/s) of a solved gait's re-simulated step."""
+TARGET_RTOL = 1e-3
+"""Relative tolerance on the re-simulated speed and step length."""
+TRANSCRIPTION_TOL = 1e-2
+"""Largest move of x0 when refined onto the exact orbit."""
+RESIM_STEPS_PER_PERIOD = 200
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A searched gait with its verdict. ``status`` is 'solved' only when the NLP converged
+    and the re-simulation reproduced it; ``reason`` says why not otherwise."""
+
+    request: GaitRequest
+    status: str
+    reason: str
+    solution: Solution
+    problem: StepProblem
+    controls: dict[str, float]
+    x0: np.ndarray
+    period: float
+    speed: float
+    step_length: float
+    resim_error: float
+    transcription_error: float
+    resim_speed: float
+    resim_step_length: float
+    floquet: np.ndarray
+    resim: object | None
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.floquet.size) and bool(np.max(np.abs(self.floquet)) < 1.0)
+
+    @property
+    def times(self) -> np.ndarray:
+        """Times (s) of the solution's points, phases concatenated."""
+        return stacked_times(self.problem, self.solution)
+
+    @property
+    def states(self) -> np.ndarray:
+        return np.vstack([self.solution.values[f"X{i}"] for i in range(len(self.problem.phases))])
+
+    @property
+    def torques(self) -> np.ndarray:
+        return np.vstack([self.solution.values[f"torques{i}"] for i in range(len(self.problem.phases))])
+
+    def __reduce__(self):
+        # the step problem holds the model's closures; it is rebuilt from the request
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "problem"}
+        return (_gait_with_problem, (fields,))
+
+
+def _gait_with_problem(fields: dict) -> Gait:
+    request = fields["request"]
+    return Gait(problem=step_problem(request, request.build_model(), request.intervals), **fields)
+
+
+def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution) -> Gait:
+    """Re-simulate the solution and decide whether it is a gait.
+
+    The transcription's initial state is refined to a fixed point of the exact hybrid
+    stride map (adaptive integration, events located) with the optimised controls; the
+    gait is the refined one. It is solved when the NLP converged, the refinement moved the
+    state by at most ``TRANSCRIPTION_TOL`` (the transcription was close to a true orbit
+    with the same events), re-simulation from the reported x0 returns to it within
+    ``RESIM_TOL``, and the re-simulated speed and step length meet the targets within
+    ``TARGET_RTOL``.
+    """
+    values = solution.values
+    controls = dict(zip(model.control_names, np.asarray(values["P"]).ravel()))
+    x_ocp = np.asarray(values["X0"])[0]
+    period = float(np.asarray(values["duration"]).squeeze())
+    step_length = float(np.asarray(values["step_length"]).squeeze())
+    p = np.asarray(values["P"]).ravel()
+    nan = float("nan")
+    x0, resim = x_ocp, None
+    resim_error = transcription_error = resim_speed = resim_length = nan
+    floquet = np.zeros(0, dtype=complex)
+    reasons = [] if solution.success else [f"NLP not solved ({solution.status})"]
+    # a capped step keeps the integrator from stepping over a brief grazing touch of a
+    # knee limit, which the event functions would otherwise never see change sign
+    horizon = dict(t_max=3 * period + 1.0, max_step=period / RESIM_STEPS_PER_PERIOD)
+    try:
+        transcription_error = float(np.max(np.abs(stride(model, x_ocp, p, **horizon).x_plus - x_ocp)))
+        x0, resim, jacobian, _ = polish_fixed_point(model, x_ocp, p, held_limit_rows(model, x_ocp), **horizon)
+        floquet = floquet_multipliers(jacobian)
+        resim = stride(model, x0, p, **horizon)
+        resim_error = float(np.max(np.abs(resim.x_plus - x0)))
+        resim_length = resim.step_length
+        resim_speed = resim.step_length / resim.period
+    except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError) as exc:
+        reasons.append(f"re-simulation failed ({exc})")
+    if not np.max(np.abs(x0 - x_ocp)) <= TRANSCRIPTION_TOL:
+        reasons.append(f"exact orbit is {np.max(np.abs(x0 - x_ocp)):.3g} from the transcription")
+    if not resim_error <= RESIM_TOL:
+        reasons.append(f"re-simulation error {resim_error:.3g} > {RESIM_TOL:g}")
+    checks = []
+    if request.speed_kmh is not None:
+        checks.append(("speed", resim_speed, request.speed_kmh * KMH))
+    if request.step_length is not None:
+        checks.append(("step length", resim_length, request.step_length))
+    for name, got, want in checks:
+        if not abs(got - want) <= TARGET_RTOL * want:
+            reasons.append(f"re-simulated {name} {got:.6g} misses target {want:.6g}")
+    status = "failed" if reasons else "solved"
+    return Gait(request, status, "; ".join(reasons), solution, problem, controls, x0, period,
+                step_length / period, step_length, resim_error, transcription_error, resim_speed,
+                resim_length, floquet, resim)
+
+
+def best_gait(gaits: Sequence[Gait]) -> Gait:
+    """The cheapest solved gait; if none solved, the one closest to re-simulating."""
+    solved = [g for g in gaits if g.status == "solved"]
+    if solved:
+        return min(solved, key=lambda g: g.solution.cost)
+    return min(gaits, key=lambda g: g.resim_error if math.isfinite(g.resim_error) else math.inf)
