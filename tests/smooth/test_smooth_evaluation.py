@@ -1,0 +1,143 @@
+"""The evaluation command, the item-5 judging, and the plots and video of a run.
+
+The smoother itself is not run here (it has its own tests); a stand-in SmoothResult made
+from the clean clip checks that plots, video and scoring take what the contract gives."""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from problems.mocap.motion import JOINT_NAMES
+from problems.smooth import evaluation
+from problems.smooth.corpus import build_corpus
+from problems.smooth.metrics import output_of_result, sample, score
+from problems.smooth.result import SmoothResult
+from problems.smooth.targets import evaluate_targets
+
+
+def _stand_in(motion, rate=120.0) -> SmoothResult:
+    """The clean clip at ``rate`` on the true plane, with a made-up GRF and torques."""
+    T = int(round((motion.n_frames - 1) / motion.fps * rate)) + 1
+    t = np.arange(T) / rate
+    clean = sample(np.asarray(motion.reference_positions), motion.fps, t)
+    joints = np.stack([clean[:, motion.names.index(n if n in motion.names else "pelvis")] for n in JOINT_NAMES], 1)
+    w = motion.subject.mass_kg * 9.81
+    z = np.zeros(T)
+    grf = {"left": np.c_[z, z, 0.5 * w * (1 + np.sin(2 * np.pi * t))],
+           "right": np.c_[z, z + 0.02 * w, 0.5 * w * (1 - np.sin(2 * np.pi * t))]}
+    n, d = motion.reference_ground
+    return SmoothResult(fps=rate, t=t, joint_names=JOINT_NAMES, joints=joints, q=np.zeros((T, 35)),
+                        q_names=tuple(f"q{i}" for i in range(35)), ground_normal=np.asarray(n), ground_offset=d,
+                        gravity_direction=-np.asarray(n), contact={"kn": 1.0}, grf=grf,
+                        cop={k: np.zeros((T, 3)) for k in grf}, joint_torques=np.sin(t)[:, None] * np.ones((T, 23)),
+                        torque_names=tuple(f"tau{i}" for i in range(23)), root_force=np.zeros((T, 3)),
+                        root_torque=np.zeros((T, 3)), energy={"data": 1.0}, status="solved", reason="",
+                        iterations=1, mass_kg=motion.subject.mass_kg)
+
+
+@pytest.fixture(scope="module")
+def opensim_clips():
+    return build_corpus(0, clips=["opensim_gait2354_walk"])
+
+
+def test_a_perfect_result_scores_zero_error_on_its_frames(opensim_clips):
+    clip = opensim_clips[0]
+    s = score(output_of_result(_stand_in(clip.motion)), clip.motion, clip.root_relative)
+    assert s["mpjpe_mm"] == pytest.approx(0.0, abs=1e-9) and s["accel_mm"] == pytest.approx(0.0, abs=1e-9)
+    assert s["ground_angle_deg"] == 0.0 and s["ground_offset_mm"] == pytest.approx(0.0, abs=1e-9)
+    assert s["gravity_angle_deg"] == 0.0 and s["plane"] == "estimated"
+    assert -1.0 <= s["grf_corr_left"] <= 1.0 and s["grf_peak_err_left_pct"] >= 0
+
+
+def test_baselines_only_run_writes_every_output(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert evaluation.main(["--out", str(out), "--methods", "butterworth,moving_average",
+                            "--clips", "opensim_gait2354_walk"]) == 0
+    rows = list(csv.DictReader((out / "metrics.csv").open()))
+    assert [(r["clip"], r["method"]) for r in rows] == [
+        (f"opensim_gait2354_walk-{v}", m) for v in ("global", "relative")
+        for m in ("input", "clean", "butterworth", "moving_average")]
+    assert float(rows[1]["mpjpe_mm"]) == 0.0 and 30 < float(rows[2]["mpjpe_mm"]) < 100
+    tex = (out / "metrics.tex").read_text()
+    assert tex.count(r"\begin{tabular}") == 1 and tex.count(r"\end{tabular}") == 1
+    body = [ln for ln in tex.splitlines() if ln.endswith(r"\\")]
+    assert len(body) == 1 + len(rows) and all(ln.count("&") == 10 for ln in body)
+    for line in body[1:]:                                   # clip and method names: underscores escaped
+        assert "_" not in " ".join(line.split("&")[:2]).replace(r"\_", "")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["targets"].startswith("not evaluated")
+    assert (out / "mpjpe_by_clip.pdf").exists() and (out / "accel_by_clip.png").exists()
+    assert "butterworth" in capsys.readouterr().out
+
+
+def test_missing_smoother_is_an_explicit_error_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "problems.smooth.smoother", None)    # import raises ImportError
+    assert evaluation.main(["--out", str(tmp_path / "r"), "--clips", "opensim_gait2354_walk"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "smoother is not available" in err[0]
+    assert not (tmp_path / "r").exists()
+
+
+def test_bad_arguments_exit_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        evaluation.main(["--out", str(tmp_path), "--methods", "kalman"])
+    assert e.value.code == 2 and capsys.readouterr().err.startswith("error:")
+
+
+def _rows(smoother: dict, base: dict) -> list[dict]:
+    common = {"status": "solved", "grf_corr_left": 0.9, "grf_corr_right": 0.85, "grf_peak_err_left_pct": 5.0,
+              "grf_peak_err_right_pct": 10.0}
+    out = []
+    for clip in ("a", "b"):
+        out.append({"clip": clip, "method": "smoother", **common, **smoother})
+        out.append({"clip": clip, "method": "butterworth", **base})
+        out.append({"clip": clip, "method": "moving_average", **base, "mpjpe_mm": base["mpjpe_mm"] + 1})
+    return out
+
+
+def test_targets_pass_and_fail_on_the_stated_thresholds():
+    good = {"mpjpe_mm": 40.0, "accel_mm": 4.0, "skate_mm": 2.9, "penetration_mm": 1.0, "float_mm": 3.0,
+            "ground_angle_deg": 0.5, "ground_offset_mm": 19.0, "gravity_angle_deg": 0.9, "root_force_pct": 4.0}
+    base = {"mpjpe_mm": 50.0, "accel_mm": 8.0}
+    result = evaluate_targets(_rows(good, base), ["butterworth", "moving_average"])
+    by_id = {t["id"]: t for t in result["targets"]}
+    assert all(t["pass"] for t in result["targets"]), [t["id"] for t in result["targets"] if not t["pass"]]
+    assert by_id["mpjpe_gain_15pct"]["value"] == pytest.approx(20.0)
+    assert by_id["accel_half_butterworth"]["value"] == pytest.approx(0.5)
+    bad = dict(good, mpjpe_mm=45.0, skate_mm=3.5, root_force_pct=float("nan"))
+    by_id = {t["id"]: t for t in evaluate_targets(_rows(bad, base), ["butterworth", "moving_average"])["targets"]}
+    assert by_id["mpjpe_below_every_baseline"]["pass"] and not by_id["mpjpe_gain_15pct"]["pass"]
+    assert not by_id["skate_3mm"]["pass"] and by_id["skate_3mm"]["value"] == 3.5
+    assert not by_id["root_force_5pct"]["pass"] and by_id["root_force_5pct"]["value"] is None
+
+
+def test_video_of_a_run(tmp_path, opensim_clips):
+    for clip in opensim_clips:
+        path = tmp_path / f"{clip.name}.mp4"
+        evaluation_result = _stand_in(clip.motion)
+        from problems.smooth.video import write_video
+        write_video(evaluation_result, clip.motion, path)
+        video = cv2.VideoCapture(str(path))
+        assert video.get(cv2.CAP_PROP_FPS) == pytest.approx(60.0)
+        assert int(video.get(cv2.CAP_PROP_FRAME_COUNT)) == (len(evaluation_result.t) + 1) // 2
+        ok, frame = video.read()
+        assert ok and frame.shape == (540, 1280, 3) and frame.min() < 200     # something is drawn
+        video.release()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"{c.name}.mp4" for c in opensim_clips)
+
+
+@pytest.mark.slow
+def test_plots_of_a_run(tmp_path, opensim_clips):
+    from problems.smooth.plots import write_plots
+    clip = opensim_clips[0]
+    paths = write_plots(_stand_in(clip.motion), clip.motion, tmp_path / "p")
+    names = sorted(p.name for p in paths)
+    assert names == sorted(f"{n}.{e}" for n in ("joint_tracks", "foot_contact", "ground_projection",
+                                                 "joint_torques", "grf") for e in ("pdf", "png"))
+    assert all(p.stat().st_size > 1000 for p in paths)
