@@ -32,12 +32,14 @@ from problems.mocap.formats.common import FormatError
 @dataclass(frozen=True, eq=False)
 class Storage:
     """An OpenSim storage table: ``columns`` (after ``time``), ``data`` (n, len(columns)),
-    ``time`` (n,) s, and the header's ``key=value`` lines in ``header``."""
+    ``time`` (n,) s (the uniform grid where the printed column is one, see above),
+    ``printed_time`` (n,) s the column as printed, and the header's ``key=value`` lines."""
 
     columns: tuple[str, ...]
     time: np.ndarray
     data: np.ndarray
     header: dict[str, str]
+    printed_time: np.ndarray
 
     def column(self, name: str) -> np.ndarray:
         return self.data[:, self.columns.index(name)]
@@ -103,7 +105,7 @@ def read_storage(path: str | os.PathLike[str]) -> Storage:
         raise FormatError(path, "time is not strictly increasing")
     if "nRows" in header and header["nRows"].isdigit() and int(header["nRows"]) != len(rows):
         raise FormatError(path, f"nRows={header['nRows']} but the file has {len(rows)} data rows")
-    return Storage(tuple(names[1:]), _uniform_time(printed, data[:, 0]), data[:, 1:], header)
+    return Storage(tuple(names[1:]), _uniform_time(printed, data[:, 0]), data[:, 1:], header, data[:, 0])
 
 
 @dataclass(frozen=True, eq=False)
