@@ -4,9 +4,9 @@ and the foreground Gaussian mixtures, over the same 5D measurement per pixel.
 Measurement (unitless): the three colour channels / 255 (OpenCV's B, G, R order) and the
 grey-level gradient (d/dx, d/dy, grey in 0..1 per pixel, Sobel after a 1-pixel Gaussian
 blur). Background: per-pixel mean measurement (the median over the training frames, so
-people passing through do not bias it) and ONE 5x5 covariance of the residuals, estimated
-robustly (residuals beyond the 99 % chi-square quantile of the previous estimate are
-dropped, three times). Foreground: a 3-component Gaussian mixture per body part, fitted by
+people passing through do not bias it) and ONE 5x5 covariance of the residuals of each
+frame to the median of the other frames, estimated robustly (residuals beyond the 99 %
+chi-square quantile of the previous estimate are dropped, three times). Foreground: a 3-component Gaussian mixture per body part, fitted by
 EM (seeded) to the measurements of the pixels a part covers in a few labelled frames.
 
 :meth:`BackgroundModel.foreground_mask` marks pixels whose Mahalanobis distance to the
@@ -69,16 +69,20 @@ class BackgroundModel:
             raise ValueError(f"the background model needs at least 3 frames, got {len(frames)}")
         F = np.stack([features(f) for f in frames])  # (K, h, w, 5)
         mean = np.median(F, axis=0)
-        r = (F - mean).reshape(-1, N_FEATURES).astype(np.float64)
+        # residuals of each frame to the median of the others (leave-one-out) at random
+        # pixels: distributed as a new frame's residual, which a residual to a median that
+        # includes the frame itself is not (too small for few frames)
         rng = np.random.default_rng(seed)
-        if len(r) > max_samples:
-            r = r[rng.choice(len(r), max_samples, replace=False)]
+        K = len(F)
+        flat = F.reshape(K, -1, N_FEATURES)
+        idx = rng.choice(flat.shape[1], min(flat.shape[1], max(max_samples // K, 1)), replace=False)
+        sample = flat[:, idx].astype(np.float64)
+        r = np.concatenate([sample[k] - np.median(np.delete(sample, k, axis=0), axis=0) for k in range(K)])
         cov = np.cov(r.T) + 1e-8 * np.eye(N_FEATURES)
         limit = stats.chi2.ppf(0.99, N_FEATURES)
         for _ in range(3):
             d2 = np.einsum("ij,jk,ik->i", r, np.linalg.inv(cov), r)
-            inliers = r[d2 < limit]
-            cov = np.cov(inliers.T) + 1e-8 * np.eye(N_FEATURES)
+            cov = np.cov(r[d2 < limit].T) + 1e-8 * np.eye(N_FEATURES)
         return cls(mean, cov)
 
     @property

@@ -1,0 +1,174 @@
+"""The image likelihood on a synthetic render: it ranks the true pose above displaced ones,
+its flow term prefers the true motion, and it looks only at pixels inside the body."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from scipy import stats
+
+from problems.mocap.motion_file import read_motion
+from problems.track.background import (BackgroundModel, GaussianMixture, body_mask, features,
+                                       foreground_overlap)
+from problems.track.body_shape import BodyShape
+from problems.track.flow import GridFlow, student_t_logpdf
+from problems.track.likelihood_image import (ImageLikelihood, MultiCameraLikelihood, VideoFrames,
+                                             fit_foreground)
+from problems.track.render import background_texture, default_camera, render_frames, truth, write_video
+
+WALK = Path(__file__).resolve().parents[1] / "data" / "deepmimic_walk.h5"
+FIRST, COUNT = 40, 8
+
+
+def _clip(m, frames):
+    return replace(m, positions=m.positions[frames], confidence=None, reference_positions=None)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    m = read_motion(WALK)
+    cam = default_camera(m)
+    background = BackgroundModel.fit(list(render_frames(_clip(m, slice(None, None, 30)), cam,
+                                                        np.random.default_rng(1))), max_samples=50_000)
+    frames = list(render_frames(_clip(m, slice(FIRST, FIRST + COUNT)), cam, np.random.default_rng(2)))
+    X = truth(m)[FIRST:FIRST + COUNT]
+    body = BodyShape(m.names, m.subject.height_m)
+    fg = fit_foreground(frames[:1], X[:1], m.names, cam, body, background)  # "hand labelled" first frame
+    return dict(m=m, cam=cam, bg=background, frames=frames, X=X, body=body, fg=fg)
+
+
+def _image_plane_shifts(cam, radius):
+    angles = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    return np.array([radius * (np.cos(a) * cam.R[0] + np.sin(a) * cam.R[1]) for a in angles])
+
+
+def test_flow_recovers_a_translation():
+    texture = background_texture((320, 240), seed=3)
+    shifted = np.roll(texture, (-1, 2), axis=(0, 1))  # content moves 2 px right, 1 px up
+    flow = GridFlow.measure(shifted, texture, cell=8)
+    inner = flow.flow[3:-3, 3:-3].reshape(-1, 2)  # away from the wrapped border
+    np.testing.assert_allclose(np.median(inner, axis=0), [-2.0, 1.0], atol=0.05)  # backward flow
+    assert np.mean(np.all(np.abs(inner - [-2.0, 1.0]) < 0.25, axis=1)) > 0.9
+    # covariance: never below the floor, larger in flat cells
+    assert np.all(flow.log_det >= 2 * math.log(0.5 ** 2) - 1e-9)
+    flat = GridFlow.measure(np.full_like(texture, 128), np.full_like(texture, 128), cell=8)
+    assert np.all(flat.log_det > flow.log_det.max())
+
+
+def test_student_t_is_3_20():
+    rng = np.random.default_rng(0)
+    A = rng.normal(size=(2, 2))
+    cov = A @ A.T + 0.5 * np.eye(2)
+    p, mu = rng.normal(size=(10, 2)), np.array([0.3, -0.2])
+    ours = student_t_logpdf(p, mu, np.linalg.inv(cov), np.log(np.linalg.det(cov)))
+    # (3.20)'s constant c for n = 2: log Gamma(2) - log Gamma(1) - log(2 pi)
+    ref = stats.multivariate_t(loc=mu, shape=cov, df=2).logpdf(p) + math.log(2 * math.pi)
+    np.testing.assert_allclose(ours, ref, rtol=1e-12)
+
+
+def test_mixture_recovers_three_components():
+    rng = np.random.default_rng(0)
+    means = np.array([[0.2, 0.2, 0.2, 0, 0], [0.8, 0.3, 0.1, 0.05, 0], [0.4, 0.9, 0.6, 0, -0.05]])
+    x = np.concatenate([mu + 0.02 * rng.normal(size=(n, 5)) for mu, n in zip(means, (300, 500, 200))])
+    gmm = GaussianMixture.fit(x, seed=1)
+    order = np.argsort(gmm.means[:, 0])
+    np.testing.assert_allclose(gmm.means[order], means[[0, 2, 1]], atol=0.005)
+    np.testing.assert_allclose(np.sort(gmm.weights), [0.2, 0.3, 0.5], atol=0.01)
+
+
+def test_background_model_and_foreground_overlap(scene):
+    bg, cam, frames, X, body, names = scene["bg"], scene["cam"], scene["frames"], scene["X"], scene["body"], scene["m"].names
+    clean = features(background_texture(cam.image_size))
+    mask0 = body_mask(cam, body, X[0], names)
+    # the median of 7 frames with the person elsewhere is the clean background
+    assert np.abs(bg.mean[..., :3] - clean[..., :3])[~mask0].max() < 0.03
+    # sensor noise 3 grey levels, plus the error of a median of the other 6 frames
+    # (variance pi / (2 * 6) of a sample's for a Gaussian); 8-bit rounding adds 1/12 level^2
+    expected = math.sqrt((3 ** 2 + 1 / 12) * (1 + math.pi / 12)) / 255
+    np.testing.assert_allclose(np.sqrt(np.diag(bg.cov)[:3]), expected, rtol=0.05)
+    fg = bg.foreground_mask(frames[0])
+    # false alarms away from the body (the blurred gradients reach ~3 px past its outline)
+    near = cv2.dilate(mask0.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
+    assert fg[~near].mean() < 0.002
+    overlap = foreground_overlap(fg, cam, body, X[0], names)
+    moved = foreground_overlap(fg, cam, body, X[0] + 0.3 * cam.R[0], names)
+    assert overlap > 0.95 and moved < 0.5, (overlap, moved)
+
+
+def test_true_pose_ranks_above_displaced_poses(scene):
+    cam, X, names = scene["cam"], scene["X"], scene["m"].names
+    lik = ImageLikelihood(scene["frames"], cam, scene["body"], scene["bg"], scene["fg"])
+    for k in (3, 6):
+        for radius in (0.05, 0.10):
+            shifts = np.concatenate([np.zeros((1, 3)), _image_plane_shifts(cam, radius)])
+            poses, before = X[k][None] + shifts[:, None], X[k - 1][None] + shifts[:, None]
+            for previous in (None, before):
+                ll = lik.log_likelihood(k, poses, names, previous=previous)
+                assert ll[0] > ll[1:].max(), (k, radius, previous is None, ll[0] - ll[1:])
+    # per-joint perturbations (5 cm per coordinate)
+    rng = np.random.default_rng(0)
+    noisy = X[6][None] + rng.normal(0, 0.05, (100, len(names), 3))
+    ll = lik.log_likelihood(6, np.concatenate([X[6][None], noisy]), names)
+    assert np.all(ll[1:] < ll[0])
+
+
+def test_flow_term_prefers_the_true_motion(scene):
+    cam, X, names = scene["cam"], scene["X"], scene["m"].names
+    lik = ImageLikelihood(scene["frames"], cam, scene["body"], scene["bg"], scene["fg"], flow_weight=1.0)
+    k = 5
+    shifts = np.concatenate([np.zeros((1, 3)), _image_plane_shifts(cam, 0.05)])
+    current = np.repeat(X[k][None], len(shifts), axis=0)  # same pose now: same appearance term
+    ll = lik.log_likelihood(k, current, names, previous=X[k - 1][None] + shifts[:, None])
+    assert ll[0] > ll[1:].max()
+    no_flow = ImageLikelihood(scene["frames"], cam, scene["body"], scene["bg"], scene["fg"], flow_weight=0.0)
+    flat = no_flow.log_likelihood(k, current, names, previous=X[k - 1][None] + shifts[:, None])
+    np.testing.assert_allclose(flat, flat[0], rtol=1e-12)
+
+
+def test_only_pixels_inside_the_body_are_evaluated(scene):
+    cam, X, names, body = scene["cam"], scene["X"], scene["m"].names, scene["body"]
+    rng = np.random.default_rng(4)
+    k = 4
+    poses = X[k][None] + rng.normal(0, 0.03, (20, 1, 3))
+    lik = ImageLikelihood(scene["frames"], cam, body, scene["bg"], scene["fg"], flow_weight=0.0)
+    ll = lik.log_likelihood(k, poses, names)
+    points = lik.last_points
+    union = np.zeros(cam.image_size[::-1], bool)
+    for pose in poses:
+        union |= body_mask(cam, body, pose, names)
+    inside = union[points[:, 1].astype(int), points[:, 0].astype(int)]
+    assert len(points) > 100 and inside.mean() > 0.98  # quads lie within the hulls up to sampling
+    # scramble every pixel farther than 6 px (the reach of the blur + Sobel) from an evaluated point
+    near = np.zeros(union.shape, np.uint8)
+    near[points[:, 1].astype(int), points[:, 0].astype(int)] = 1
+    near = cv2.dilate(near, np.ones((13, 13), np.uint8)).astype(bool)
+    frames = [f.copy() for f in scene["frames"]]
+    frames[k][~near] = rng.integers(0, 256, (int((~near).sum()), 3), dtype=np.uint8)
+    scrambled = ImageLikelihood(frames, cam, body, scene["bg"], scene["fg"], flow_weight=0.0)
+    np.testing.assert_array_equal(scrambled.log_likelihood(k, poses, names), ll)
+    assert near.mean() < 0.1
+
+
+def test_cameras_sum_and_video_reader(scene, tmp_path):
+    cam, X, names = scene["cam"], scene["X"], scene["m"].names
+    path = tmp_path / "clip.mp4"
+    write_video(path, iter(scene["frames"]), 30.0, cam.image_size)
+    video = VideoFrames(path)
+    assert video.n_frames == COUNT and video.image_size == cam.image_size
+    assert np.abs(video[2].astype(int) - scene["frames"][2]).mean() < 6  # lossy codec
+    one = ImageLikelihood(scene["frames"], cam, scene["body"], scene["bg"], scene["fg"])
+    other = ImageLikelihood(video, cam, scene["body"], scene["bg"], scene["fg"])
+    poses = X[2][None] + np.random.default_rng(0).normal(0, 0.03, (5, 1, 3))
+    both = MultiCameraLikelihood([one, other]).log_likelihood(2, poses, names, previous=poses)
+    np.testing.assert_allclose(both, one.log_likelihood(2, poses, names, previous=poses)
+                               + other.log_likelihood(2, poses, names, previous=poses), rtol=1e-12)
+    video.close()
+    (tmp_path / "bad.mp4").write_bytes(b"not a video at all")
+    with pytest.raises(ValueError, match="cannot read video") as info:
+        VideoFrames(tmp_path / "bad.mp4")
+    assert "\n" not in str(info.value)
