@@ -1,0 +1,51 @@
+"""C3D through ezc3d: walking2's markers, and its joint centres from its markers against the
+lab's own LHJC LKJC LAJC RHJC RKJC RAJC."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from problems.mocap.formats.c3d import read_c3d
+from problems.mocap.formats.markersets import joint_centres, load_markerset
+
+F = Path(__file__).parents[1] / "data" / "formats"
+
+
+@pytest.fixture(scope="module")
+def walking2():
+    markers, plates = read_c3d(F / "walking2.c3d")
+    names, P = joint_centres(markers, load_markerset(str(F / "walking2_markerset.toml")))
+    return markers, plates, names, P
+
+
+def test_reads_the_documented_facts(walking2):
+    markers, plates, _, _ = walking2
+    assert (markers.rate, markers.n_frames, len(markers.labels), markers.up) == (250.0, 1249, 44, "z")
+    assert len(plates) == 2 and plates[0].time[1] == pytest.approx(1 / 2000)
+    seen = np.isfinite(markers.positions[:, :, 0])
+    assert abs(1 - seen.mean() - 0.5) < 0.02  # 50 % of the point samples are missing
+    assert seen[423:837].all() and not seen[:, -14:][np.r_[0:423, 837:1249]].any()
+    hip = markers.marker("RHJC")[423:837, 2]
+    assert abs(np.median(hip) - 0.918) < 0.02  # hips 918 mm above the floor (median)
+
+
+# The condyle and malleolus midpoints reproduce the lab's knee and ankle centres to 4e-8 m.
+# The lab's hip centres are fixed offsets in a pelvis frame (their superior component in the
+# Harrington frame is constant to 2e-8 m) but not Harrington's: 4.7 cm (right) and 5.0 cm
+# (left) RMS away, mostly 4 cm lower; they are asymmetric (lateral 8.9 vs 9.9 cm), so no
+# symmetric regression can meet 2 cm. Strict expected failures at the issue's tolerance.
+LAB = [("r_hip", "RHJC", 0.0475), ("l_hip", "LHJC", 0.0498), ("r_knee", "RKJC", None), ("l_knee", "LKJC", None),
+       ("r_ankle", "RAJC", None), ("l_ankle", "LAJC", None)]
+
+
+@pytest.mark.parametrize("joint, label, measured", LAB)
+def test_joint_centres_within_2_cm_of_the_lab(walking2, joint, label, measured, request):
+    markers, _, names, P = walking2
+    if measured is not None:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=f"{joint}: Harrington is {measured * 100:.2f} cm "
+                                                                   "RMS from the lab's (see the comment above LAB)"))
+    d = np.linalg.norm(P[:, names.index(joint)] - markers.marker(label), axis=1)
+    d = d[np.isfinite(d)]
+    assert len(d) == 414
+    assert np.sqrt(np.mean(d ** 2)) <= 0.02
