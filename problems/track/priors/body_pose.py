@@ -19,7 +19,9 @@ Angles (rad):
   positive lifts the toes), ``ankle_front`` (inversion, positive lifts the inner edge),
   each (N, 2) [left, right];
 * ``torso_side`` (forward lean of the upper body from the normal, positive forward),
-  ``torso_front`` (roll about f, positive lifts the left hip), each (N,).
+  ``torso_front`` (roll about f, positive lifts the left hip), ``torso_yaw`` (turn of the
+  upper body and the hip line about n relative to the heading, positive to the left),
+  each (N,). The legs swing in the heading's plane (plus their own 3D DOFs).
 
 The body is placed either by the stance foot (walker priors: the point of the stance
 sole at ``contact_along`` m from the heel is put at the world point ``contact``, the
@@ -106,6 +108,7 @@ class Pose3D:
     """The 3D DOFs of N particles (see the module docstring for each angle)."""
 
     heading: np.ndarray
+    torso_yaw: np.ndarray
     torso_side: np.ndarray
     torso_front: np.ndarray
     leg_angle: np.ndarray
@@ -120,8 +123,9 @@ def relative_joints(pose: Pose3D, dims: BodyDimensions, slope: float = 0.0) -> n
     """(N, J, 3) joints in world axes relative to the pelvis (JOINT_NAMES order)."""
     n = pose.heading.shape[0]
     frame = plane_axes(pose.heading, slope)
-    torso = _chain(frame, rotation(1, pose.torso_side), rotation(0, pose.torso_front))
-    hips = _chain(frame, rotation(0, pose.torso_front))
+    turned = _chain(frame, rotation(2, pose.torso_yaw))
+    torso = _chain(turned, rotation(1, pose.torso_side), rotation(0, pose.torso_front))
+    hips = _chain(turned, rotation(0, pose.torso_front))
     up = lambda r, h: _apply(r, np.tile([0.0, 0.0, h], (n, 1)))  # noqa: E731
     out = {"pelvis": np.zeros((n, 3)), "lumbar": up(torso, dims.lumbar_height), "neck": up(torso, dims.neck_height)}
     out["head"] = out["neck"] + up(torso, dims.head_height)

@@ -1,7 +1,8 @@
 """CasADi Functions evaluated column-wise on (rows, N) matrices, optionally as compiled C.
 
 The priors step every particle at once: each Function is written for one particle (one
-column) and evaluated on an (n_in, N) matrix, which CasADi maps over the columns. With a
+column) and evaluated on an (n_in, N) matrix (a C-ordered (N, n_in) numpy array, one
+particle per row), which CasADi maps over the columns. With a
 C compiler on the PATH, the Functions are code-generated and compiled (gcc -O2, no
 fast-math, so results are bitwise those of the same C code called on one column) and
 loaded with ``casadi.external``; without one they run in CasADi's SX virtual machine.
@@ -44,15 +45,38 @@ def compile_functions(functions: Sequence[ca.Function], name: str, compile_c: bo
         return {f.name(): ca.external(f.name(), library) for f in functions}
 
 
-def evaluate(function: ca.Function, *columns: np.ndarray) -> list[np.ndarray]:
-    """Outputs of ``function`` for N particles: each input (n_in, N) (or (N,) for scalars);
-    each output (n_out, N). N = 0 gives empty outputs without calling CasADi."""
-    arrays = [np.atleast_2d(np.asarray(c, dtype=float)) for c in columns]
-    n = arrays[0].shape[1]
+MAX_CACHED_MAPS = 512
+
+
+def evaluate(function: ca.Function, *rows: np.ndarray, maps: dict | None = None) -> list[np.ndarray]:
+    """Outputs of ``function`` for N particles: input i is (N, n_in_i) (or (N,) when
+    n_in_i = 1), one particle per row; output i is (N, n_out_i). A C-ordered (N, n) array is
+    exactly the column-major (n, N) matrix CasADi maps over, so the arrays are handed over
+    without copies through ``Function.buffer``. ``maps`` (owned by the caller) caches the
+    mapped Functions by (name, N), at most ``MAX_CACHED_MAPS``. N = 0 returns empty outputs."""
+    n = np.shape(rows[0])[0]
+    outs = [np.zeros((n, function.size1_out(i))) for i in range(function.n_out())]
     if n == 0:
-        return [np.zeros((function.size1_out(i), 0)) for i in range(function.n_out())]
-    arrays = [a if a.shape[0] == function.size1_in(i) else a.reshape(function.size1_in(i), n)
-              for i, a in enumerate(arrays)]
-    mapped = function.map(n) if n > 1 else function
-    out = mapped.call([ca.DM(a) for a in arrays])
-    return [np.asarray(o, dtype=float).reshape(function.size1_out(i), n) for i, o in enumerate(out)]
+        return outs
+    args = [np.ascontiguousarray(np.asarray(r, dtype=float).reshape(n, function.size1_in(i)))
+            for i, r in enumerate(rows)]
+    buffer, run = _mapped(function, n, maps).buffer()
+    for i, a in enumerate(args):
+        buffer.set_arg(i, memoryview(a))
+    for i, o in enumerate(outs):
+        buffer.set_res(i, memoryview(o))
+    run()
+    return outs
+
+
+def _mapped(function: ca.Function, n: int, maps: dict | None) -> ca.Function:
+    if n == 1:
+        return function
+    if maps is None:
+        return function.map(n)
+    key = (function.name(), n)
+    if key not in maps:
+        if len(maps) >= MAX_CACHED_MAPS:
+            maps.clear()
+        maps[key] = function.map(n)
+    return maps[key]

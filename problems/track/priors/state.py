@@ -37,20 +37,26 @@ class WalkerState:
     knee-limit flags; ``stance_left`` (N,) whether the walker's stance leg is the left
     leg; ``origin`` (N, 3) world position (m) of the walker's slope-frame origin (the
     stance contact is at origin + contact_x f, f the forward axis of the heading);
-    ``strike_angle`` (N,) stance-foot angle just after the last heel strike (rad; the
+    ``heading`` (N,) direction of the walker's plane (rad, ccw about z from world x): the
+    torso's yaw (DOF torso_up) at the last heel strike, fixed while the stance foot is
+    planted; ``strike_angle`` (N,) stance-foot angle just after the last heel strike (rad; the
     contact rolls along the sole from the heel by R (strike_angle - angle));
     ``psi``/``psi_prev`` (N, 13) the 3D DOFs at t-1 and t-2 (``DOF_NAMES``); ``stride_time``
-    (N,) s since the last heel strike; ``extra`` the prior's own statistics (each (N, ...)).
+    (N,) s since the last heel strike; ``fallen`` (N,) particles whose walker fell (hip
+    below half the leg length, or a non-finite state): frozen at their last upright state,
+    never stepped again; ``extra`` the prior's own statistics (each (N, ...)).
     """
 
     x: np.ndarray
     active: np.ndarray
     stance_left: np.ndarray
     origin: np.ndarray
+    heading: np.ndarray
     strike_angle: np.ndarray
     psi: np.ndarray
     psi_prev: np.ndarray
     stride_time: np.ndarray
+    fallen: np.ndarray
     extra: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property

@@ -7,8 +7,10 @@ Per frame (thesis 3.4, (3.19)): the subclass samples the controls of every parti
 subclass drawing the toe-off impulse at each heel strike from the pre-collision state
 (``strike_controls``) and updating its per-stride statistics after it (``after_strikes``);
 then the 3D DOFs are sampled given the new walker state. Heel strike moves the stance
-origin forward by the walker's ``origin_shift`` along the heading; a heading change
-pivots the walker's plane about the stance contact point (which stays where it is).
+origin forward by the walker's ``origin_shift`` along the plane's heading; the plane then
+turns to the torso's current yaw (DOF torso_up) about the new contact point: a walker
+turns by placing its steps, its planted stance foot does not rotate. Between strikes the
+torso yaw turns the upper body and the hip line relative to the plane.
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ class WalkerPrior:
         self.fixed_controls = None if fixed_controls is None else np.asarray(fixed_controls, dtype=float)
         self.rows = dict(dofs3d.TABLE_3_1, **(dof_rows or {}))
         self.free = np.array([name not in self.walker_dofs for name in DOF_NAMES])
+        self.fall_height = 0.5 * float(walker.params.leg_length)
 
     # -- subclass hooks ------------------------------------------------------------------------
     def sample_controls(self, state: WalkerState, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -69,29 +72,42 @@ class WalkerPrior:
     # -- one frame -------------------------------------------------------------------------------
     def step(self, state: WalkerState, rng: np.random.Generator) -> WalkerState:
         """Sample every particle's state one frame (1/fps s) later."""
+        alive = np.nonzero(~state.fallen)[0]
         if self.fixed_controls is None:
             p, w, extra = self.sample_controls(state, rng)
             extra = {k: v.copy() for k, v in extra.items()}
-            hook = lambda idx, xm, pp: self.strike_controls(extra, idx, xm, pp, rng)  # noqa: E731
+            hook = lambda idx, xm, pp: self.strike_controls(extra, alive[idx], xm, pp, rng)  # noqa: E731
         else:
             p = np.tile(self.fixed_controls, (state.n, 1))
             w, extra, hook = np.zeros((state.n, self.stepper.n_w)), state.extra, None
-        res = self.stepper.advance(state.x, p, state.active, w, strike_controls=hook)
-        heading = state.psi[:, DOF["torso_up"]]
-        forward_old = plane_axes(heading, self.slope)[:, :, 0]
-        origin = state.origin + res.shift[:, None] * forward_old
-        struck = res.strikes > 0
-        stance_left = np.where(res.strikes % 2 == 1, ~state.stance_left, state.stance_left)
-        strike_angle = np.where(struck, res.x[:, self.foot_index], state.strike_angle)
-        since = np.where(struck, self.dt - res.strike_time, state.stride_time + self.dt)
-        stride_time = state.stride_time + np.where(struck, res.strike_time, 0.0)
+        with np.errstate(over="ignore", invalid="ignore"):
+            res = self.stepper.advance(state.x[alive], p[alive], state.active[alive], w[alive], strike_controls=hook)
+        x, active = state.x.copy(), state.active.copy()
+        strikes, shift, strike_time = np.zeros(state.n, int), np.zeros(state.n), np.zeros(state.n)
+        x[alive], active[alive], strikes[alive], shift[alive], strike_time[alive] = (
+            res.x, res.active, res.strikes, res.shift, res.strike_time)
+        with np.errstate(invalid="ignore"):
+            fell = ~np.all(np.isfinite(x), axis=1) | ~(self.stepper.hip_height(x) >= self.fall_height)
+        fell &= ~state.fallen
+        x[fell], active[fell], strikes[fell], shift[fell] = state.x[fell], state.active[fell], 0, 0.0
+        x[fell, self.stepper.n_q:] = 0.0
+        fallen = state.fallen | fell
+        forward_old = plane_axes(state.heading, self.slope)[:, :, 0]
+        origin = state.origin + shift[:, None] * forward_old
+        struck = strikes > 0
+        stance_left = np.where(strikes % 2 == 1, ~state.stance_left, state.stance_left)
+        strike_angle = np.where(struck, x[:, self.foot_index], state.strike_angle)
+        since = np.where(struck, self.dt - strike_time, state.stride_time + self.dt)
+        stride_time = state.stride_time + np.where(struck, strike_time, 0.0)
         if self.fixed_controls is None:
-            extra = self.after_strikes(extra, struck, state, res.shift, stride_time, rng)
-        psi = self._sample_dofs(state, res.x, stance_left, rng)
-        contact_x = self.stepper.contact_x(res.x)
-        forward_new = plane_axes(psi[:, DOF["torso_up"]], self.slope)[:, :, 0]
-        origin = origin + contact_x[:, None] * (forward_old - forward_new)
-        return WalkerState(res.x, res.active, stance_left, origin, strike_angle, psi, state.psi.copy(), since, extra)
+            extra = self.after_strikes(extra, struck, state, shift, stride_time, rng)
+        psi = self._sample_dofs(state, x, stance_left, rng)
+        psi[fallen] = state.psi[fallen]
+        heading = np.where(struck, psi[:, DOF["torso_up"]], state.heading)
+        forward_new = plane_axes(heading, self.slope)[:, :, 0]
+        origin = origin + self.stepper.contact_x(x)[:, None] * (forward_old - forward_new)
+        psi_prev = np.where(fallen[:, None], state.psi_prev, state.psi)
+        return WalkerState(x, active, stance_left, origin, heading, strike_angle, psi, psi_prev, since, fallen, extra)
 
     def _sample_dofs(self, state: WalkerState, x: np.ndarray, stance_left: np.ndarray,
                      rng: np.random.Generator) -> np.ndarray:
@@ -133,7 +149,8 @@ class WalkerPrior:
     def pose(self, state: WalkerState) -> Pose3D:
         psi = state.psi
         pair = lambda a, b: psi[:, [DOF[a], DOF[b]]]  # noqa: E731
-        return Pose3D(heading=psi[:, DOF["torso_up"]], torso_side=psi[:, DOF["torso_side"]],
+        return Pose3D(heading=state.heading, torso_yaw=psi[:, DOF["torso_up"]] - state.heading,
+                      torso_side=psi[:, DOF["torso_side"]],
                       torso_front=psi[:, DOF["torso_front"]], leg_angle=self.leg_angles(state.x, state.stance_left),
                       hip_front=pair("l_hip_front", "r_hip_front"), hip_up=pair("l_hip_up", "r_hip_up"),
                       knee=pair("l_knee", "r_knee"), ankle_side=pair("l_ankle_side", "r_ankle_side"),
@@ -141,7 +158,7 @@ class WalkerPrior:
 
     def contact(self, state: WalkerState) -> np.ndarray:
         """(N, 3) world position (m) of each particle's stance-foot ground contact."""
-        forward = plane_axes(state.psi[:, DOF["torso_up"]], self.slope)[:, :, 0]
+        forward = plane_axes(state.heading, self.slope)[:, :, 0]
         return state.origin + self.stepper.contact_x(state.x)[:, None] * forward
 
     def joints(self, state: WalkerState) -> np.ndarray:
@@ -154,16 +171,15 @@ class WalkerPrior:
     def state_from_walker(self, x: np.ndarray, heading: np.ndarray, position: np.ndarray, stance_left: np.ndarray,
                           extra: dict[str, np.ndarray], strike_angle: np.ndarray | None = None,
                           psi: np.ndarray | None = None) -> WalkerState:
-        """Particles with walker states ``x`` (N, nx), headings (N,) rad, the pelvis's ground
+        """Particles with walker states ``x`` (N, nx), headings (N,) rad (plane and torso yaw), the pelvis's ground
         point at ``position`` (N, 2) m (world x, y), knees and other DOFs at their rest
         values unless ``psi`` (N, 13) is given (then its torso_up is replaced by heading)."""
         n = x.shape[0]
         x = np.asarray(x, dtype=float)
         active = np.zeros((n, self.stepper.n_limits))
         if self.stepper.n_limits:
-            X, A = self.stepper.settle(x.T, np.tile(self._nominal_p(), (n, 1)).T, active.T,
-                                       np.zeros((self.stepper.n_w, n)))
-            x, active = X.T, A.T
+            x, active = self.stepper.settle(x, np.tile(self._nominal_p(), (n, 1)), active,
+                                            np.zeros((n, self.stepper.n_w)))
         stance_left = np.asarray(stance_left, dtype=bool)
         if psi is None:
             arrays = self.dof_arrays(x, stance_left)
@@ -172,8 +188,9 @@ class WalkerPrior:
         psi[:, DOF["torso_up"]] = heading
         psi[:, ~self.free] = self.walker_dof_values(x, stance_left)[:, ~self.free]
         angle = x[:, self.foot_index] if strike_angle is None else strike_angle
-        state = WalkerState(x, active, stance_left, np.zeros((n, 3)), np.asarray(angle, float), psi, psi.copy(),
-                            np.zeros(n), extra)
+        heading = np.broadcast_to(np.asarray(heading, float), (n,)).copy()
+        state = WalkerState(x, active, stance_left, np.zeros((n, 3)), heading, np.asarray(angle, float), psi,
+                            psi.copy(), np.zeros(n), np.zeros(n, dtype=bool), extra)
         pelvis = self.joints(state)[:, JOINT_NAMES.index("pelvis")]
         origin = np.zeros((n, 3))
         origin[:, :2] = np.asarray(position, float) - pelvis[:, :2]

@@ -93,6 +93,7 @@ class WalkerStepper:
         self.torque_map = np.zeros((self.n_q, 0)) if torque_map is None else np.asarray(torque_map, dtype=float)
         self.n_w = self.torque_map.shape[1]
         self.functions = compile_functions(self._build(), f"walker_{walker.name}", compile_c)
+        self._maps: dict = {}
 
     def _build(self) -> list[ca.Function]:
         w_ = self.walker
@@ -137,74 +138,80 @@ class WalkerStepper:
             ca.Function("tau", [x, p, a, w], [rhs_and_tau(x)[1]]),
             ca.Function("limit_values", [xs], [A @ xs[:self.n_q]]),
             ca.Function("contact", [xs], [w_.points(xs)[0, 0]]),
+            ca.Function("hip_height", [xs], [w_.points(xs)[1, list(w_.point_names).index("hip")]]),
         ]
 
-    # -- numpy-side helpers, all over particle subsets (columns) ---------------------------
-    def _call(self, name: str, *columns: np.ndarray) -> list[np.ndarray]:
-        return evaluate(self.functions[name], *columns)
+    # -- numpy-side helpers, all on particle rows ------------------------------------------------
+    def _call(self, name: str, *rows: np.ndarray) -> list[np.ndarray]:
+        return evaluate(self.functions[name], *rows, maps=self._maps)
 
     def contact_x(self, x: np.ndarray) -> np.ndarray:
         """(N,) slope-frame x (m) of each particle's stance-foot ground contact, x (N, nx)."""
-        return self._call("contact", np.asarray(x, dtype=float).T)[0][0]
+        return self._call("contact", x)[0][:, 0]
+
+    def hip_height(self, x: np.ndarray) -> np.ndarray:
+        """(N,) height (m) of each particle's hip above the slope, x (N, nx)."""
+        return self._call("hip_height", x)[0][:, 0]
 
     def settle(self, x: np.ndarray, p: np.ndarray, active: np.ndarray, w: np.ndarray,
                released: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Limits reached or held are activated, their inward velocity removed, limits whose
         constraint torque pulls are released, pose projected onto the active boundaries
-        (``ocp.simulate._Hybrid.settle_limits`` for many particles). Columns: x (nx, n),
-        active (nl, n); ``released`` (n,) limit index kept inactive, -1 for none."""
-        if not self.n_limits or x.shape[1] == 0:
+        (``ocp.simulate._Hybrid.settle_limits`` for many particles). Rows: x (n, nx),
+        active (n, nl); ``released`` (n,) limit index kept inactive, -1 for none."""
+        if not self.n_limits or x.shape[0] == 0:
             return x, active
         q = self.n_q
         g = self._call("limit_values", x)[0]
-        gdot = self.limit_rows @ x[q:]
-        active = ((((g <= ON_LIMIT_TOL) & (gdot <= ON_LIMIT_TOL)) | (active > 0))).astype(float)
+        gdot = x[:, q:] @ self.limit_rows.T
+        active = (((g <= ON_LIMIT_TOL) & (gdot <= ON_LIMIT_TOL)) | (active > 0)).astype(float)
         if released is not None:
-            cols = np.nonzero(released >= 0)[0]
-            active[released[cols], cols] = 0.0
+            rows = np.nonzero(released >= 0)[0]
+            active[rows, released[rows]] = 0.0
         x = self._stop(x, active)
         for _ in range(self.n_limits):
             tau = self._call("tau", x, p, active, w)[0]
-            releasing = ((active > 0) & (tau < 0)).any(axis=0)
+            releasing = ((active > 0) & (tau < 0)).any(axis=1)
             if not releasing.any():
                 break
-            cols = np.nonzero(releasing)[0]
-            worst = np.argmin(np.where(active[:, cols] > 0, tau[:, cols], np.inf), axis=0)
-            active[worst, cols] = 0.0
+            rows = np.nonzero(releasing)[0]
+            worst = np.argmin(np.where(active[rows] > 0, tau[rows], np.inf), axis=1)
+            active[rows, worst] = 0.0
         return self._project(x, active), active
 
     def _stop(self, x: np.ndarray, active: np.ndarray) -> np.ndarray:
-        cols = np.nonzero(active.any(axis=0))[0]
-        if cols.size:
+        rows = np.nonzero(active.any(axis=1))[0]
+        if rows.size:
             x = x.copy()
-            x[:, cols] = self._call("limit_stop", x[:, cols], active[:, cols])[0]
+            x[rows] = self._call("limit_stop", x[rows], active[rows])[0]
         return x
 
     def _project(self, x: np.ndarray, active: np.ndarray) -> np.ndarray:
-        cols = np.nonzero(active.any(axis=0))[0]
-        if not cols.size:
+        rows = np.nonzero(active.any(axis=1))[0]
+        if not rows.size:
             return x
-        q, act = self.n_q, active[:, cols].T  # (n, nl)
-        rows = act[:, :, None] * self.limit_rows[None]  # inactive rows zeroed
-        g = self._call("limit_values", x[:, cols])[0].T * act
-        gram = rows @ rows.transpose(0, 2, 1) + np.eye(self.n_limits)[None] * (1 - act)[:, :, None]
+        act = active[rows]  # (n, nl)
+        a = act[:, :, None] * self.limit_rows[None]  # inactive rows zeroed
+        g = self._call("limit_values", x[rows])[0] * act
+        gram = a @ a.transpose(0, 2, 1) + np.eye(self.n_limits)[None] * (1 - act)[:, :, None]
         lam = np.linalg.solve(gram, g[:, :, None])[:, :, 0]
         x = x.copy()
-        x[:q, cols] -= np.einsum("nlq,nl->qn", rows, lam)
-        x[:, cols] = self._stop(x[:, cols], active[:, cols])
+        x[rows, :self.n_q] -= np.einsum("nlq,nl->nq", a, lam)
+        x[rows] = self._stop(x[rows], act)
         return x
 
     # -- one frame ---------------------------------------------------------------------------
     def advance(self, x: np.ndarray, p: np.ndarray, active: np.ndarray, w: np.ndarray,
-                strike_controls: StrikeControls | None = None, duration: float | None = None) -> FrameResult:
+                strike_controls: StrikeControls | None = None, duration=None) -> FrameResult:
         """Integrate every particle over one frame (or ``duration`` s, a scalar or (N,), in
-        substeps of at most 1/(fps substeps) s). Rows: x (N, nx),
-        p (N, np) controls held over the frame, active (N, nl), w (N, n_w) extra torques.
-        ``strike_controls`` gives the controls of each heel strike (default: ``p``)."""
-        X, P = np.array(x, dtype=float).T.copy(), np.asarray(p, dtype=float).T
-        n = X.shape[1]
-        act = np.asarray(active, dtype=float).reshape(n, self.n_limits).T.copy()
-        W = np.asarray(w, dtype=float).reshape(n, self.n_w).T
+        substeps of at most 1/(fps substeps) s). Rows: x (N, nx), p (N, np) controls held
+        over the frame, active (N, nl), w (N, n_w) extra torques. ``strike_controls`` gives
+        the controls of each heel strike (default: ``p``)."""
+        X = np.array(x, dtype=float)
+        n = X.shape[0]
+        P = np.asarray(p, dtype=float).reshape(n, self.n_p)
+        act = np.array(active, dtype=float).reshape(n, self.n_limits)
+        W = np.asarray(w, dtype=float).reshape(n, self.n_w)
         dt = np.broadcast_to(np.asarray(1.0 / self.fps if duration is None else duration, dtype=float), (n,))
         hs = 1.0 / (self.fps * self.substeps)
         rem = dt.copy()
@@ -217,28 +224,28 @@ class WalkerStepper:
             if not idx.size:
                 break
             h = np.minimum(hs, rem[idx])
-            xi, pi, ai, wi = X[:, idx], P[:, idx], act[:, idx], W[:, idx]
+            xi, pi, ai, wi = X[idx], P[idx], act[idx], W[idx]
             x_new, v_new, arm_new = self._call("substep", xi, pi, ai, wi, h)
-            crossed = (values[:, idx] > 0) & (v_new <= 0)
-            crossed[0] &= arm_new[0] > 0
-            hit = crossed.any(axis=0)
-            ok = ~hit
-            X[:, idx[ok]], values[:, idx[ok]], armed[:, idx[ok]] = x_new[:, ok], v_new[:, ok], arm_new[:, ok]
-            rem[idx[ok]] -= h[ok]
+            crossed = (values[idx] > 0) & (v_new <= 0)
+            crossed[:, 0] &= arm_new[:, 0] > 0
+            hit = crossed.any(axis=1)
+            ok = idx[~hit]
+            X[ok], values[ok], armed[ok] = x_new[~hit], v_new[~hit], arm_new[~hit]
+            rem[ok] -= h[~hit]
             if not hit.any():
                 continue
             j = idx[hit]
-            t_event, x_event, v_event = self._locate(xi[:, hit], pi[:, hit], ai[:, hit], wi[:, hit], h[hit],
-                                                     crossed[:, hit])
+            t_event, x_event, v_event = self._locate(xi[hit], pi[hit], ai[hit], wi[hit], h[hit], crossed[hit])
             rem[j] -= t_event
-            kind = np.argmin(np.where(crossed[:, hit], v_event, np.inf), axis=0)
-            X[:, j], act[:, j], sh = self._handle(j, kind, x_event, P[:, j], act[:, j], W[:, j], strike_controls)
-            strikes[j] += kind == 0
-            strike_time[j[kind == 0]] = dt[j[kind == 0]] - rem[j[kind == 0]]
+            kind = np.argmin(np.where(crossed[hit], v_event, np.inf), axis=1)
+            X[j], act[j], sh = self._handle(j, kind, x_event, P[j], act[j], W[j], strike_controls)
+            heel = j[kind == 0]
+            strikes[heel] += 1
+            strike_time[heel] = dt[heel] - rem[heel]
             events[j] += 1
             shift[j] += sh
-            values[:, j], armed[:, j] = self._call("events", X[:, j], P[:, j], act[:, j], W[:, j])
-        return FrameResult(X.T.copy(), act.T.copy(), strikes, shift, events, strike_time)
+            values[j], armed[j] = self._call("events", X[j], P[j], act[j], W[j])
+        return FrameResult(X, act, strikes, shift, events, strike_time)
 
     def _locate(self, x, p, a, w, h, crossed) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Bisection on the RK4 step length for the first crossing of each particle."""
@@ -246,7 +253,7 @@ class WalkerStepper:
         for _ in range(self.bisections):
             mid = 0.5 * (lo + hi)
             values = self._call("substep", x, p, a, w, mid)[1]
-            past = (crossed & (values <= 0)).any(axis=0)
+            past = (crossed & (values <= 0)).any(axis=1)
             hi = np.where(past, mid, hi)
             lo = np.where(past, lo, mid)
         x_event, v_event, _ = self._call("substep", x, p, a, w, hi)
@@ -254,21 +261,20 @@ class WalkerStepper:
 
     def _handle(self, particles, kind, x, p, active, w, strike_controls):
         """Apply each located event: heel strike (kind 0) or limit kind-1 reached/released."""
-        active, shift = active.copy(), np.zeros(x.shape[1])
-        x = x.copy()
-        released = np.full(x.shape[1], -1)
+        active, shift, x = active.copy(), np.zeros(x.shape[0]), x.copy()
+        released = np.full(x.shape[0], -1)
         heel = np.nonzero(kind == 0)[0]
         if heel.size:
-            p_imp = p[:, heel] if strike_controls is None else np.asarray(
-                strike_controls(particles[heel], x[:, heel].T.copy(), p[:, heel].T.copy()), dtype=float).T
-            x[:, heel], s = self._call("impact", x[:, heel], p_imp)
-            shift[heel] = s[0]
-            active[:, heel] = 0.0
+            p_imp = p[heel] if strike_controls is None else np.asarray(
+                strike_controls(particles[heel], x[heel].copy(), p[heel].copy()), dtype=float)
+            x[heel], s = self._call("impact", x[heel], p_imp)
+            shift[heel] = s[:, 0]
+            active[heel] = 0.0
         lim = np.nonzero(kind > 0)[0]
         if lim.size:
             jl = kind[lim] - 1
-            reaching = active[jl, lim] == 0
-            active[jl, lim] = np.where(reaching, 1.0, 0.0)
+            reaching = active[lim, jl] == 0
+            active[lim, jl] = np.where(reaching, 1.0, 0.0)
             released[lim[~reaching]] = jl[~reaching]
         x, active = self.settle(x, p, active, w, released)
         return x, active, shift

@@ -1,0 +1,89 @@
+"""The plain kinematic prior: a smooth random walk on the same DOFs, no physics (for
+comparison with the walker priors, issue 13 item 6's occlusion test).
+
+Every DOF follows the damped second-order process (3.17) (``dofs3d.second_order_step``):
+the 13 3D DOFs with their Table 3.1 rows (the knees, having no stance/swing roles here,
+both use ``KNEE``), the two thigh sagittal angles with ``LEG``, and the pelvis position
+(world x, y, z, m) with ``PELVIS_XY``/``PELVIS_Z``: a constant-velocity model with
+Gaussian accelerations (sigma in m/s^2), alpha = 1 (no damping), no spring. The numbers
+not in the thesis are documented choices: a walker's thigh swings at up to ~4 rad/s and
+its pelvis speed changes by ~1 m/s within a step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from problems.track.priors import dofs3d
+from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions, Pose3D, joints_at_pelvis
+from problems.track.priors.dofs3d import DofParams
+from problems.track.priors.state import DOF, DOF_NAMES, KinematicState, WalkerState
+
+KNEE = DofParams(0.9, 0.0, 0.0, 300.0, 0.0, math.pi)
+LEG = DofParams(0.9, 0.0, 0.0, 100.0, -0.5 * math.pi, 0.5 * math.pi)
+PELVIS_XY = DofParams(1.0, 0.0, 0.0, 5.0)
+PELVIS_Z = DofParams(1.0, 0.0, 0.0, 2.0)
+
+
+class KinematicPrior:
+    """Second-order random walk on the body's DOFs (``interfaces.MotionPrior``)."""
+
+    joint_names: tuple[str, ...] = JOINT_NAMES
+
+    def __init__(self, fps: float = 30.0, dims: BodyDimensions | None = None, slope: float = 0.0,
+                 dof_rows: dict[str, DofParams] | None = None):
+        self.fps = float(fps)
+        self.dt = 1.0 / self.fps
+        self.dims = dims if dims is not None else BodyDimensions.for_leg_length(1.0)
+        self.slope = float(slope)
+        rows = dict(dofs3d.TABLE_3_1, knee=KNEE, leg=LEG, pelvis_xy=PELVIS_XY, pelvis_z=PELVIS_Z, **(dof_rows or {}))
+        names = {"torso_side": "torso_side", "torso_front": "torso_front", "torso_up": "torso_up"}
+        psi_rows = [rows[names.get(d, d[2:])] for d in DOF_NAMES]
+        psi_rows[DOF["l_knee"]] = psi_rows[DOF["r_knee"]] = rows["knee"]
+        self._psi = dofs3d.DofSet(DOF_NAMES, tuple(psi_rows)).arrays(self.dt)
+        self._legs = dofs3d.DofSet(("l_leg", "r_leg"), (rows["leg"],) * 2).arrays(self.dt)
+        self._pelvis = dofs3d.DofSet(("x", "y", "z"), (rows["pelvis_xy"],) * 2 + (rows["pelvis_z"],)).arrays(self.dt)
+
+    def step(self, state: KinematicState, rng: np.random.Generator) -> KinematicState:
+        """Sample every particle's state one frame (1/fps s) later."""
+        psi = dofs3d.second_order_step(state.psi, state.psi_prev, self.dt, rng=rng, **self._psi)
+        legs = dofs3d.second_order_step(state.legs, state.legs_prev, self.dt, rng=rng, **self._legs)
+        pelvis = dofs3d.second_order_step(state.pelvis, state.pelvis_prev, self.dt, rng=rng, **self._pelvis)
+        return KinematicState(pelvis, state.pelvis.copy(), legs, state.legs.copy(), psi, state.psi.copy())
+
+    def pose(self, state: KinematicState) -> Pose3D:
+        psi = state.psi
+        pair = lambda a, b: psi[:, [DOF[a], DOF[b]]]  # noqa: E731
+        return Pose3D(heading=psi[:, DOF["torso_up"]], torso_yaw=np.zeros(state.n), torso_side=psi[:, DOF["torso_side"]],
+                      torso_front=psi[:, DOF["torso_front"]], leg_angle=state.legs,
+                      hip_front=pair("l_hip_front", "r_hip_front"), hip_up=pair("l_hip_up", "r_hip_up"),
+                      knee=pair("l_knee", "r_knee"), ankle_side=pair("l_ankle_side", "r_ankle_side"),
+                      ankle_front=pair("l_ankle_front", "r_ankle_front"))
+
+    def joints(self, state: KinematicState) -> np.ndarray:
+        """World joint positions (N, len(joint_names), 3) in m."""
+        return joints_at_pelvis(self.pose(state), self.dims, state.pelvis, self.slope)
+
+    def from_walker(self, walker_prior, previous: WalkerState, current: WalkerState) -> KinematicState:
+        """The kinematic state of particles of a walker prior at two successive frames (same
+        pose, pelvis and velocities): both priors then start from the same initial set."""
+        legs = walker_prior.leg_angles(current.x, current.stance_left)
+        legs_prev = walker_prior.leg_angles(previous.x, previous.stance_left)
+        pelvis = walker_prior.joints(current)[:, JOINT_NAMES.index("pelvis")]
+        pelvis_prev = walker_prior.joints(previous)[:, JOINT_NAMES.index("pelvis")]
+        return KinematicState(pelvis, pelvis_prev, legs, legs_prev, current.psi.copy(), previous.psi.copy())
+
+    def initial(self, n: int, rng: np.random.Generator, walker_prior=None, **options) -> KinematicState:
+        """N particles with the pose and velocities of a walker prior's initial set: its
+        ``initial(n, rng, **options)`` (the same documented initial condition: position,
+        heading, speed, step length, phase) and one frame of it sampled from that prior
+        give psi_{t-2} and psi_{t-1}; default walker: the AW prior at this prior's fps."""
+        if walker_prior is None:
+            from problems.track.priors.anthropomorphic import AnthropomorphicPrior
+
+            walker_prior = AnthropomorphicPrior(fps=self.fps)
+        start = walker_prior.initial(n, rng, **options)
+        return self.from_walker(walker_prior, start, walker_prior.step(start, rng))
+
