@@ -17,7 +17,8 @@ one run, scored by :mod:`problems.smooth.metrics`, against the item-5 targets.
   world-frame clip, and ``<clip>.mp4`` (:func:`problems.smooth.video.write_video`) for the
   clip given by ``--video``.
 
-The smoother is required: when ``problems.smooth.smoother`` cannot be imported the command
+A smoother that raises on a clip is recorded as ``crashed: <error>`` with no numbers (its
+targets fail) and the run goes on. The smoother is required: when ``problems.smooth.smoother`` cannot be imported the command
 stops with a one-line error (exit 1) before writing anything, unless ``--methods`` leaves it
 out on purpose (then ``summary.json`` says the targets were not evaluated).
 """
@@ -89,7 +90,15 @@ def evaluate(clips: Sequence[CorpusClip], methods: Sequence[str], smoother: Call
         for method in methods:
             start = time.perf_counter()
             if method == SMOOTHER:
-                result = smoother(clip.motion)
+                try:
+                    result = smoother(clip.motion)
+                except Exception as exc:  # noqa: BLE001 - a crash on one clip is recorded, not fatal
+                    seconds = time.perf_counter() - start
+                    message = f"crashed: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+                    print(f"   {method}: {message}", file=sys.stderr, flush=True)
+                    rows.append({"clip": clip.name, "method": method, "status": message, "time_s": seconds,
+                                 **{k: math.nan for k in COLUMNS[4:]}, "plane": "none"})
+                    continue
                 seconds = time.perf_counter() - start
                 rows.append(_row(clip, method, output_of_result(result), result.status, seconds))
                 if after_smoothing is not None:

@@ -141,3 +141,27 @@ def test_plots_of_a_run(tmp_path, opensim_clips):
     assert names == sorted(f"{n}.{e}" for n in ("joint_tracks", "foot_contact", "ground_projection",
                                                  "joint_torques", "grf") for e in ("pdf", "png"))
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_smoother_path_scores_judges_and_records_a_crash(tmp_path, monkeypatch):
+    calls = []
+
+    def fake_smoother(motion):
+        calls.append(motion.root_relative)
+        if motion.root_relative:
+            raise RuntimeError("stand-in failure\nsecond line")
+        return _stand_in(motion)
+
+    monkeypatch.setattr(evaluation, "load_smoother", lambda: fake_smoother)
+    out = tmp_path / "r"
+    assert evaluation.main(["--out", str(out), "--methods", "smoother,moving_average",
+                            "--clips", "opensim_gait2354_walk", "--no-plots", "--video", ""]) == 0
+    assert calls == [False, True]
+    rows = {(r["clip"], r["method"]): r for r in csv.DictReader((out / "metrics.csv").open())}
+    good = rows[("opensim_gait2354_walk-global", "smoother")]
+    assert good["status"] == "solved" and float(good["mpjpe_mm"]) == 0.0
+    bad = rows[("opensim_gait2354_walk-relative", "smoother")]
+    assert bad["status"] == "crashed: RuntimeError: stand-in failure" and bad["mpjpe_mm"] == ""
+    targets = {t["id"]: t for t in json.loads((out / "summary.json").read_text())["targets"]["targets"]}
+    assert not targets["mpjpe_below_every_baseline"]["pass"]            # the crashed clip has no number
+    assert targets["mpjpe_below_every_baseline"]["per_clip"]["opensim_gait2354_walk-global"] > 0
