@@ -192,3 +192,39 @@ def euler_step(q: Frames, v: Frames, dt: float, layout: PoseLayout) -> Frames:
         a = _normalise(a, numpy)
         parts.append(_normalise(a + dt * qn.qdot_from_body_angular_velocity(a, w), numpy))
     return np.concatenate(parts, axis=-1) if numpy else ca.vertcat(*parts)
+
+
+ALIGNMENTS = ("centred", "euler")
+"""How forward differences are paired with the poses a model is evaluated at
+(:func:`aligned`)."""
+
+
+@dataclass(frozen=True)
+class Aligned:
+    """Poses, velocities and accelerations at the frames a model is evaluated at:
+    ``frames`` (T-2,) their indices in the input; ``q`` (T-2, n_q), ``v``, ``vdot`` (T-2, n_v)."""
+
+    frames: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    vdot: np.ndarray
+
+
+def aligned(qs: np.ndarray, dt: float, layout: PoseLayout, alignment: str = "centred") -> Aligned:
+    """Forward differences of a numpy pose sequence (T >= 3, n_q), paired with the poses.
+
+    ``vdot[t]`` is a centred second difference about frame t+1, so "centred" (the default)
+    evaluates the model at frame t+1: ``q[t+1]``, ``v = (v[t] + v[t+1]) / 2``, ``vdot[t]``,
+    which is second order on sampled continuous motion. "euler" is the thesis' pairing
+    (5.3.2) ``(q[t], v[t], vdot[t])``, which explicit Euler inverts exactly but which lags the
+    acceleration by one frame on sampled motion (an O(dt) bias, e.g. in contact damping)."""
+    if alignment not in ALIGNMENTS:
+        raise ValueError(f"alignment must be one of {ALIGNMENTS}, got {alignment!r}")
+    q = np.asarray(qs, dtype=float)
+    if q.ndim != 2 or q.shape[1] != layout.n_q or len(q) < 3:
+        raise ValueError(f"a pose sequence is (T >= 3, {layout.n_q}), got {q.shape}")
+    v, vdot = forward_differences(q, dt, layout)
+    frames = np.arange(len(q) - 2)
+    if alignment == "centred":
+        return Aligned(frames + 1, q[1:-1], 0.5 * (v[:-1] + v[1:]), vdot)
+    return Aligned(frames, q[:-2], v[:-1], vdot)

@@ -31,6 +31,12 @@ class NLP:
     ubg: np.ndarray
     outputs: Mapping[str, ca.MX]
 
+    @classmethod
+    def unconstrained(cls, layout: Layout, w: ca.MX, parameters: ca.MX, f: ca.MX,
+                      outputs: Mapping[str, ca.MX] | None = None) -> NLP:
+        """min f(w; p) over the bounds of ``layout`` only (no constraints g)."""
+        return cls(layout, w, parameters, f, ca.MX(0, 1), np.zeros(0), np.zeros(0), dict(outputs or {}))
+
 
 @dataclass(frozen=True)
 class SolverOptions:

@@ -1,6 +1,6 @@
 """The bouncing ball of thesis 5.2: stiffness and damping recovered from sampled positions.
 
-Truth (problems.bouncing_ball): hard kN 18, dN 1.5, dT 2; soft kN 12, dN 2, dT 2, inside
+Truth (problems.contact.bouncing_ball): hard kN 18, dN 1.5, dT 2; soft kN 12, dN 2, dT 2, inside
 the SPEC bounds. Sampled at 200 Hz: the contact force changes fastest while the ball
 crosses the distance sigmoid's 3.3 cm band, ~24 ms at the 1.4 m/s impact speed, i.e. about
 5 frame intervals, so the (second-order) differences are accurate to ~0.2 %.
@@ -12,6 +12,8 @@ import math
 import numpy as np
 import pytest
 
+from ocp.differences import ALIGNMENTS
+from problems.contact import ball_study
 from problems.contact import bouncing_ball as bb
 
 FPS = 200.0
@@ -78,7 +80,7 @@ def test_simulation_is_free_fall_away_from_the_ground(trajectories):
     tr = trajectories[("level", "hard")]
     t = np.arange(0, 0.03, 1e-3)                         # release: lowest point 10 cm up
     c = tr.centres(t)
-    _, a = bb.forward_differences(c, 1e-3)
+    _, _, _, a = bb.model_samples(c, 1e-3, alignment="euler")
     assert np.all(c[:, 2] - bb.LEVEL.radius_m > 0.095)
     np.testing.assert_allclose(a, np.tile([0, 0, -9.81], (len(a), 1)), atol=2e-3)
     np.testing.assert_allclose(c[0], [0, 0, 0.1 + bb.LEVEL.radius_m])
@@ -91,7 +93,7 @@ def test_thesis_alignment_is_first_order_centred_is_second_order(trajectories):
     O(dt^2) (quarters)."""
     err = {}
     for fps in (100.0, 200.0, 400.0):
-        for alignment in bb.ALIGNMENTS:
+        for alignment in ALIGNMENTS:
             _, est = _fit(trajectories, "tilted", bb.HARD, fps, alignment=alignment)
             err[fps, alignment] = est.dN / bb.HARD.dN - 1
     print(err)
@@ -109,7 +111,7 @@ def test_surface_outside_spec_bounds_rejected():
 
 
 def test_cli_writes_summary_and_figure(tmp_path, capsys):
-    assert bb.main(["--out", str(tmp_path), "--plane", "level", "--fps", "150"]) == 0
+    assert ball_study.main(["--out", str(tmp_path), "--plane", "level", "--fps", "150"]) == 0
     out = capsys.readouterr().out
     assert "hard" in out and "soft" in out
     report = json.loads((tmp_path / "bouncing_ball.json").read_text())
@@ -134,7 +136,7 @@ def test_cli_writes_summary_and_figure(tmp_path, capsys):
 def test_cli_bad_input_exits_2_with_one_line(argv, message, capsys, tmp_path):
     argv = [str(tmp_path / a) if a == "X" else a for a in argv]
     with pytest.raises(SystemExit) as info:
-        bb.main(argv)
+        ball_study.main(argv)
     assert info.value.code == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "\n" not in err and message in err

@@ -125,9 +125,10 @@ def test_forces_balance_the_motion_with_the_true_law(body, drop):
 
 @pytest.mark.parametrize("surface_name", ["hard", "soft"])
 def test_two_independent_estimators_agree_on_the_bouncing_ball(surface_name):
-    """problems.contact_fit (the body's estimator: root wrenches, plane by tilt angles)
-    and problems.bouncing_ball.estimate (written separately for thesis 5.2) reach the
-    same plane and law on the same samples."""
+    """problems.contact.fit (the body's estimator: root wrenches from ContactData, the
+    law's parameters scaled to the unit box) and problems.contact.bouncing_ball.estimate
+    (its own point-mass objective for thesis 5.2) reach the same plane and law on the same
+    samples."""
     from problems.contact import bouncing_ball as bb
     from problems.contact.data import ContactData
 

@@ -35,7 +35,7 @@ def test_trace_records_every_iterate():
     w, v = layout.symbols()
     x = v["x"].T
     f = (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2
-    nlp = NLP(layout, w, ca.MX.sym("p", 0), f, ca.MX(0, 1), np.zeros(0), np.zeros(0), {})
+    nlp = NLP.unconstrained(layout, w, ca.MX.sym("p", 0), f)
     guess = np.array([-1.2, 1.0])
     own = Solver(nlp).solve(guess)
     traced = Solver(nlp, dense_hessian=True, record_trace=True).solve(guess)
@@ -57,8 +57,7 @@ def test_solutions_pickle():
     layout.add("x", (1, 2), lower=-5.0, upper=5.0)
     w, v = layout.symbols()
     x = v["x"].T
-    nlp = NLP(layout, w, ca.MX.sym("p", 0), (x[0] - 1) ** 2 + (x[1] + 2) ** 2, ca.MX(0, 1), np.zeros(0), np.zeros(0),
-              {"sum": x[0] + x[1]})
+    nlp = NLP.unconstrained(layout, w, ca.MX.sym("p", 0), (x[0] - 1) ** 2 + (x[1] + 2) ** 2, {"sum": x[0] + x[1]})
     solution = Solver(nlp).solve(np.zeros(2))
     copy = pickle.loads(pickle.dumps(solution))
     assert copy.status == solution.status and np.array_equal(copy.w, solution.w)

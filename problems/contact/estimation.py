@@ -22,11 +22,14 @@ import h5py
 import numpy as np
 
 from dynamics.contact import ContactLaw
+from dynamics.gravity import STANDARD_GRAVITY
+from ocp.differences import ALIGNMENTS
 from problems.common.atomic import atomic_path
 from problems.common.cli import FAILED, Parser, fail
+from problems.common.hdf5 import string_array, write_group
 from problems.contact.fit import SOLVERS, Estimate, estimate, explained_fraction
 from problems.contact.forces import Forces, forces
-from problems.contact.kinematics import ALIGNMENTS, Kinematics, contact_data, kinematics
+from problems.contact.kinematics import Kinematics, contact_data, kinematics
 from problems.mocap.glitches import pose_jump_frames
 from problems.mocap.motion import Motion, MotionError
 from problems.mocap.motion_file import read_motion
@@ -103,38 +106,30 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
     est, f, body = result.estimate, result.forces, result.fit.body
     env = est.environment
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as h5:
-        h5.attrs.update(format=FORMAT, version=VERSION, status=result.status, source=source,
-                        explained_fraction=result.explained_fraction, solver=est.solver,
-                        solver_status=est.status, iterations=est.iterations, wall_time_s=est.wall_time,
-                        objective=est.objective, fit_rms_m=result.fit.rms, mass_kg=body.total_mass,
-                        fps=result.motion.fps, excluded_frames=int(result.excluded.sum()),
-                        smoothing_hz=result.smoothing_hz)
-        h5.create_group("ground").attrs.update(normal=env.normal, offset=env.offset)
-        h5.create_group("contact").attrs.update(kN=env.kN, dN=env.dN, dT=env.dT)
-        h5["t"] = result.kinematics.t
-        h5["frames"] = result.kinematics.frames
-        h5["excluded"] = result.excluded
-        for side in ("left", "right"):
-            h5[f"grf/{side}/force"] = f.foot_force[side]
-            h5[f"grf/{side}/cop"] = f.foot_cop[side]
-        h5["root_force"] = f.root_force
-        h5["root_torque"] = f.root_torque
-        h5["root_force_no_contact"] = f.root_force_no_contact
-        h5["root_torque_no_contact"] = f.root_torque_no_contact
-        h5["joint_torques"] = f.joint_torques
-        h5["joint_names"] = np.array(body.joint_torque_names, dtype=h5py.string_dtype())
-        h5["contact_forces"] = f.contact
-        h5["contact_point_names"] = np.array(body.contact_point_names, dtype=h5py.string_dtype())
-        h5["q"] = result.kinematics.q
-        h5["q_names"] = np.array(body.q_names, dtype=h5py.string_dtype())
-        fit = h5.create_group("fit")
-        fit.attrs.update({name: value for name, value in result.fit.joint_rms.items()})
+        write_group(h5, "/", attrs=dict(
+            format=FORMAT, version=VERSION, status=result.status, source=source,
+            explained_fraction=result.explained_fraction, solver=est.solver, solver_status=est.status,
+            iterations=est.iterations, wall_time_s=est.wall_time, objective=est.objective,
+            fit_rms_m=result.fit.rms, mass_kg=body.total_mass, fps=result.motion.fps,
+            excluded_frames=int(result.excluded.sum()), smoothing_hz=result.smoothing_hz))
+        write_group(h5, "ground", attrs=dict(normal=env.normal, offset=env.offset))
+        write_group(h5, "contact", attrs=dict(kN=env.kN, dN=env.dN, dT=env.dT))
+        write_group(h5, "/", datasets={
+            "t": result.kinematics.t, "frames": result.kinematics.frames, "excluded": result.excluded,
+            **{f"grf/{side}/{key}": getattr(f, f"foot_{key}")[side]
+               for side in ("left", "right") for key in ("force", "cop")},
+            "root_force": f.root_force, "root_torque": f.root_torque,
+            "root_force_no_contact": f.root_force_no_contact, "root_torque_no_contact": f.root_torque_no_contact,
+            "joint_torques": f.joint_torques, "joint_names": string_array(body.joint_torque_names),
+            "contact_forces": f.contact, "contact_point_names": string_array(body.contact_point_names),
+            "q": result.kinematics.q, "q_names": string_array(body.q_names)})
+        write_group(h5, "fit", attrs=dict(result.fit.joint_rms))
 
 
 def summary(result: ContactResult) -> str:
     est, f = result.estimate, result.forces
     env = est.environment
-    weight = result.fit.body.total_mass * 9.81
+    weight = result.fit.body.total_mass * STANDARD_GRAVITY
     vertical = sum(f.foot_force[s] for s in ("left", "right")) @ env.normal
     lines = [
         f"status        {result.status} ({est.solver}: {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s)",

@@ -115,8 +115,7 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
         layout = Layout()
         layout.add("z", (1, len(THETA_NAMES)), lower=np.zeros(len(span)), upper=np.ones(len(span)))
         w, v = layout.symbols()
-        nlp = NLP(layout, w, ca.MX.sym("p", 0), value(lower + span * v["z"].T), ca.MX(0, 1), np.zeros(0),
-                  np.zeros(0), {})
+        nlp = NLP.unconstrained(layout, w, ca.MX.sym("p", 0), value(lower + span * v["z"].T))
         # the adaptive barrier update saves a third of the iterations here
         options = SolverOptions(tol=tol, max_iter=max_iter, extra={"mu_strategy": "adaptive"})
         ipopt = Solver(nlp, options, dense_hessian=True, record_trace=True)

@@ -25,10 +25,8 @@ import numpy as np
 
 from dynamics.body3d import Body3D
 from dynamics.gravity import gravity_vector
-from ocp.differences import PoseLayout, forward_differences
+from ocp.differences import PoseLayout, aligned
 from problems.contact.data import ContactData
-
-ALIGNMENTS = ("centred", "euler")
 
 
 @dataclass(frozen=True)
@@ -44,21 +42,11 @@ class Kinematics:
 
 
 def kinematics(body: Body3D, q: np.ndarray, fps: float, alignment: str = "centred") -> Kinematics:
-    """Velocities and accelerations of a pose sequence q (T, n_q) sampled at ``fps``."""
-    if alignment not in ALIGNMENTS:
-        raise ValueError(f"alignment must be one of {ALIGNMENTS}, got {alignment!r}")
-    q = np.asarray(q, float)
-    if q.ndim != 2 or q.shape[1] != body.n_q or len(q) < 3:
-        raise ValueError(f"a pose sequence is (T >= 3, {body.n_q}), got {q.shape}")
+    """Velocities and accelerations of a pose sequence q (T, n_q) sampled at ``fps``
+    (:func:`ocp.differences.aligned`), with unit quaternions at the output frames."""
     dt = 1.0 / fps
-    v, vdot = forward_differences(q, dt, PoseLayout.of(body))
-    frames = np.arange(len(q) - 2)
-    if alignment == "centred":
-        frames = frames + 1
-        v_at = 0.5 * (v[:-1] + v[1:])
-    else:
-        v_at = v[:-1]
-    return Kinematics(frames, frames * dt, body.normalize_q(q[frames]), v_at, vdot)
+    at = aligned(q, dt, PoseLayout.of(body), alignment)
+    return Kinematics(at.frames, at.frames * dt, body.normalize_q(at.q), at.v, at.vdot)
 
 
 def _wrench_function(body: Body3D) -> ca.Function:

@@ -1,4 +1,5 @@
-"""Figures of a contact estimation (``problems.contact --plots DIR``), written atomically.
+"""Figures of a contact estimation (``problems.contact --plots DIR``), each written
+atomically as PNG (300 dpi) and PDF (:func:`problems.common.figures.save_figure`).
 
 * ``grf.png``: force normal to the estimated ground per foot over time, with the measured
   force-plate curve where the motion file has ``/reference/grf``;
@@ -12,13 +13,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from problems.common.atomic import atomic_path  # noqa: E402
+from dynamics.gravity import STANDARD_GRAVITY
+from problems.common.figures import save_figure, subplots
 
 SIDES = {"left": "tab:blue", "right": "tab:red"}
 BONES = (("pelvis", "lumbar"), ("lumbar", "neck"), ("neck", "head"),
@@ -30,31 +28,27 @@ TORQUES = (("ankle flexion", "{s}_ankle_flex"), ("knee flexion", "{s}_knee"),
            ("hip, lateral axis", "{s}_hip_y"), ("shoulder, lateral axis", "{s}_shoulder_y"))
 
 
-def _save(fig, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
-
-
 def write_plots(directory: Path, result) -> list[Path]:
+    """Write the four figures of ``result`` (a :class:`problems.contact.estimation.ContactResult`)
+    into ``directory``; returns the PNG paths."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     paths = [directory / name for name in ("grf.png", "torques.png", "root_force.png", "strip.png")]
     for path, draw in zip(paths, (_grf, _torques, _root_force, _strip)):
-        _save(draw(result), path)
+        save_figure(draw(result), path)
     return paths
 
 
 def _grf(result):
     f, env, motion = result.forces, result.estimate.environment, result.motion
     t = result.kinematics.t
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, ax = subplots(figsize=(9, 4))
     for side, colour in SIDES.items():
         ax.plot(t, f.foot_force[side] @ env.normal, color=colour, label=f"{side} (estimated)")
         if motion.reference_grf is not None and side in motion.reference_grf:
             ax.plot(motion.t, motion.reference_grf[side]["force"] @ env.normal, "--", color=colour,
                     label=f"{side} (force plate)")
-    ax.axhline(result.fit.body.total_mass * 9.81, color="0.6", lw=0.8, label="body weight")
+    ax.axhline(result.fit.body.total_mass * STANDARD_GRAVITY, color="0.6", lw=0.8, label="body weight")
     ax.set(xlabel="time (s)", ylabel="force normal to the ground (N)",
            title=f"Ground reaction per foot; kN {env.kN:.2f}, dN {env.dN:.2f}, dT {env.dT:.2f}")
     ax.legend(fontsize=8)
@@ -65,7 +59,7 @@ def _grf(result):
 def _torques(result):
     names = list(result.fit.body.joint_torque_names)
     tau, t = result.forces.joint_torques, result.kinematics.t
-    fig, axes = plt.subplots(len(TORQUES), 1, figsize=(9, 9), sharex=True)
+    fig, axes = subplots(len(TORQUES), 1, figsize=(9, 9), sharex=True)
     for ax, (label, pattern) in zip(axes, TORQUES):
         for side, colour in SIDES.items():
             ax.plot(t, tau[:, names.index(pattern.format(s=side[0]))], color=colour, label=side)
@@ -79,7 +73,7 @@ def _torques(result):
 
 def _root_force(result):
     f, t = result.forces, result.kinematics.t
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, ax = subplots(figsize=(9, 4))
     ax.plot(t, np.linalg.norm(f.root_force_no_contact, axis=1), color="0.5", label="without contact model")
     ax.plot(t, np.linalg.norm(f.root_force, axis=1), color="k", label="with the estimated contact")
     ax.set(xlabel="time (s)", ylabel="|root force| (N)",
@@ -98,9 +92,9 @@ def _strip(result, count: int = 8, spacing: float = 0.9):
     names = list(body.landmark_names)
     frames = np.linspace(0, len(kin.t) - 1, count).round().astype(int)
     P = np.asarray(body.landmarks.map(len(frames))(kin.q[frames].T)).reshape(3, -1, len(frames), order="F")
-    weight = body.total_mass * 9.81
+    weight = body.total_mass * STANDARD_GRAVITY
     scale = 0.5 / weight  # 0.5 m per body weight
-    fig, ax = plt.subplots(figsize=(12, 4))
+    fig, ax = subplots(figsize=(12, 4))
     for k, frame in enumerate(frames):
         pts = P[:, :, k]
         pelvis = pts[:, names.index("pelvis")]

@@ -28,13 +28,14 @@ from typing import Sequence
 
 import numpy as np
 
+from dynamics.gravity import STANDARD_GRAVITY
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail
 from problems.contact.estimation import ContactResult, run, summary, write_result
 from problems.mocap.motion import MotionError
 from problems.mocap.motion_file import read_motion
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"  # shared/ beside the repository
 FILES = ("opensim_gait2354_walk", "deepmimic_walk", "deepmimic_run", "deepmimic_jump")
 CRITERIA = {
     "opensim_gait2354_walk": {"grf_correlation_min": 0.8, "peak_ratio_error_max": 0.2, "mean_vertical_ratio_error_max": 0.05,
@@ -101,7 +102,7 @@ def pushing_contact_bound(result: ContactResult, reach: float = PUSHING_REACH_M)
     left = np.where(near, np.maximum(-normal_part, 0.0), np.linalg.norm(needed, axis=1))
     pushed = np.where(near, np.maximum(normal_part, 0.0), 0.0)
     explained = float(1.0 - left.sum() / np.linalg.norm(needed, axis=1).sum())
-    return explained, float(np.mean(pushed) / (body.total_mass * 9.81))
+    return explained, float(np.mean(pushed) / (body.total_mass * STANDARD_GRAVITY))
 
 
 def force_plate_scores(result: ContactResult) -> dict:
@@ -127,7 +128,7 @@ def force_plate_scores(result: ContactResult) -> dict:
 def score(name: str, result: ContactResult) -> dict:
     """Every number and, for each criterion of ``CRITERIA[name]``, whether it holds."""
     env = result.estimate.environment
-    weight = result.fit.body.total_mass * 9.81
+    weight = result.fit.body.total_mass * STANDARD_GRAVITY
     vertical = sum(result.forces.foot_force[s] for s in ("left", "right")) @ env.normal
     bound, bound_vertical = pushing_contact_bound(result)
     out = {"status": result.status, "solver_status": result.estimate.status, "iterations": result.estimate.iterations,

@@ -24,6 +24,7 @@ import h5py
 import numpy as np
 
 from problems.common.atomic import atomic_path
+from problems.common.hdf5 import string_array, write_group
 from problems.gaits.judge import Gait
 
 
@@ -50,19 +51,16 @@ def write_gait(path: str | Path, gait: Gait, model) -> None:
         f["t"] = gait.times
         f["x"] = gait.states
         f["x0"] = gait.x0
-        f["state_names"] = np.array(model.state_names, dtype=h5py.string_dtype())
+        f["state_names"] = string_array(model.state_names)
         f["torques"] = gait.torques
-        f["torque_names"] = np.array(model.torque_names, dtype=h5py.string_dtype())
+        f["torque_names"] = string_array(model.torque_names)
         f["floquet"] = np.column_stack([gait.floquet.real, gait.floquet.imag]) if gait.floquet.size else np.zeros((0, 2))
         if gait.resim is not None:
             f["resim/t"] = gait.resim.trajectory.times
             f["resim/x"] = gait.resim.trajectory.states
-        params = f.create_group("params")
-        for fld in dataclasses.fields(model.params):
-            params.attrs[fld.name] = getattr(model.params, fld.name)
-        control = f.create_group("control")
-        for name, value in gait.controls.items():
-            control.attrs[name] = value
+        write_group(f, "params", attrs={fld.name: getattr(model.params, fld.name)
+                                        for fld in dataclasses.fields(model.params)})
+        write_group(f, "control", attrs=gait.controls)
 
 
 def read_gait(path: str | Path) -> dict:

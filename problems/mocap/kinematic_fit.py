@@ -232,7 +232,7 @@ def build(body: Body3D, names: Sequence[str], n_frames: int, fps: float,
         s = ca.DM((smoothness * fps) ** 4 * np.maximum(h_eff, SMOOTH_FLOOR * np.mean(h_eff)))
         D2 = Q[:, 2:] - 2 * Q[:, 1:-1] + Q[:, :-2]
         f = f + 0.5 * ca.dot(s, ca.sum2(D2**2))
-    nlp = NLP(layout, w, p, f, ca.MX(0, 1), np.zeros(0), np.zeros(0), {})
+    nlp = NLP.unconstrained(layout, w, p, f)
     return FitProblem(nlp, columns, T)
 
 
