@@ -38,10 +38,6 @@ from typing import Mapping, NamedTuple, Optional
 RELATIVE_MOMENT_UNIT = 1e-4
 """Unit of the printed relative principal moments, in multiples of m h^2."""
 
-PERCENTILES = (5, 50, 95)
-"""Population percentiles of Table 2.3."""
-
-
 class Sex(str, Enum):
     FEMALE = "female"
     MALE = "male"

@@ -23,6 +23,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from dynamics.gravity import STANDARD_GRAVITY
+
 if TYPE_CHECKING:
     from dynamics.body3d import Body3D
 
@@ -45,7 +47,7 @@ def _bones(body: Body3D, segment: str) -> list[tuple[np.ndarray, np.ndarray]]:
     return [(origin, e) for e in ends if np.linalg.norm(e) > 1e-9]
 
 
-def to_mjcf(body: Body3D, gravity: Sequence[float] = (0.0, 0.0, -9.81), timestep: float = 0.001) -> str:
+def to_mjcf(body: Body3D, gravity: Sequence[float] = (0.0, 0.0, -STANDARD_GRAVITY), timestep: float = 0.001) -> str:
     """MJCF text of ``body`` (see the module docstring); ``gravity`` in m/s^2."""
     sk = body.skeleton
     children: dict[str | None, list] = {}

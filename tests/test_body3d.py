@@ -19,6 +19,7 @@ from scipy.integrate import solve_ivp
 
 from dynamics.anthropometry import segment_parameters
 from dynamics.body3d import Body3D, BodyParams
+from dynamics.mjcf import to_mjcf
 
 RNG = np.random.default_rng(20250101)
 MJ_RTOL = 1e-6
@@ -53,7 +54,7 @@ class MujocoBody:
 
     def __init__(self, b: Body3D):
         self.b = b
-        self.model = mujoco.MjModel.from_xml_string(b.mjcf())
+        self.model = mujoco.MjModel.from_xml_string(to_mjcf(b))
         self.data = mujoco.MjData(self.model)
         m, c = self.model, b.coordinates
         qmap, vmap = [], []

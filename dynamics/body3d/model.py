@@ -111,12 +111,6 @@ class Body3D:
         q[0:3] = (x, y, z)
         return q
 
-    def mjcf(self) -> str:
-        """The same body as a MuJoCo MJCF model (:func:`dynamics.mjcf.to_mjcf`)."""
-        from dynamics.mjcf import to_mjcf
-
-        return to_mjcf(self)
-
     # ------------------------------------------------------------------ Functions
     def _build(self) -> None:
         c, sk = self.coordinates, self.skeleton

@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from dynamics import planar
+from dynamics.gravity import STANDARD_GRAVITY
 from dynamics.planar import PlanarPart, PlanarPose
 from dynamics.walkers.base import JointTorque, PlanarWalker, WalkerDescription
 from dynamics.walkers.geometry import down, gravity_vector, up
@@ -46,7 +47,7 @@ class AnthropomorphicParams:
     leg_mass: float = 0.161
     leg_inertia: float = 0.017
     slope: float = 0.0
-    gravity: float = 9.81
+    gravity: float = STANDARD_GRAVITY
 
     def __post_init__(self) -> None:
         check_parameters(self, positive=("leg_length", "leg_mass", "gravity"), nonnegative=(

@@ -31,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from dynamics import planar
+from dynamics.gravity import STANDARD_GRAVITY
 from dynamics.planar import PlanarPart, PlanarPose
 from dynamics.walkers.base import JointTorque, PlanarWalker, WalkerDescription
 from dynamics.walkers.geometry import down, forward, gravity_vector, up
@@ -65,7 +66,7 @@ class KneedParams:
     foot_radius: float = 0.2
     foot_eccentricity: float = 0.2
     slope: float = 0.0
-    gravity: float = 9.81
+    gravity: float = STANDARD_GRAVITY
 
     def __post_init__(self) -> None:
         check_parameters(
