@@ -38,7 +38,9 @@ from scipy.optimize import minimize
 
 from ocp.simulate import simulate_rk4
 from ocp.stride import NoHeelStrike, stride
-from ocp.sweep import Grid, SweepStore, run_sweep
+from ocp.grid import Grid
+from ocp.sweep import run_sweep
+from ocp.sweep_store import SweepStore
 from problems.common.atomic import atomic_path
 from problems.gaits.candidates import candidate_requests, find_candidates, find_gait
 from problems.gaits.judge import best_gait

@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ocp.sweep import (
-    Grid, SweepStore, continuation_order, parse_index, run_sweep,
-)
+from ocp.grid import Grid, continuation_order
+from ocp.sweep import run_sweep
+from ocp.sweep_store import SweepStore, parse_index
 
 FIELDS = ("status", "x", "iterations", "x0")
 

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ocp.sweep import Grid, SweepStore
+from ocp.grid import Grid
+from ocp.sweep_store import SweepStore
 from problems.common.atomic import atomic_path
 from problems.common.figures import figure, save_figure, subplots
 from problems.gaits.gait_file import write_gait

@@ -20,7 +20,9 @@ from typing import Sequence
 
 import numpy as np
 
-from ocp.sweep import Grid, SweepStore, run_sweep
+from ocp.grid import Grid
+from ocp.sweep import run_sweep
+from ocp.sweep_store import SweepStore
 from ocp.transcription import METHODS
 from problems.common.cli import Parser, fail
 from problems.gaits.report import write_report
