@@ -65,6 +65,8 @@ class Likelihood(Protocol):
     n_frames: int
 
     def log_likelihood(self, frame: int, joints: np.ndarray,
-                       names: Sequence[str]) -> np.ndarray:
-        """(N,) log-likelihoods of world joints (N, J, 3) (m) at frame ``frame``."""
+                       names: Sequence[str], previous: np.ndarray | None = None) -> np.ndarray:
+        """(N,) log-likelihoods of world joints (N, J, 3) (m) at frame ``frame``;
+        ``previous`` (N, J, 3): the same particles' joints at ``frame - 1`` (optical flow),
+        None at the first frame."""
         ...

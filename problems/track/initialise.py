@@ -1,0 +1,153 @@
+"""The tracker's first-frame state, from the observations alone (never from a 3D truth).
+
+Procedure (documented in the README "Tracking" section):
+
+1. Ground track: in every frame of the first ``seconds`` s, the lowest detected foot point
+   in the image (heel, toe tip or ball of the foot: on the ground at z = 0; ankle:
+   ``ANKLE_HEIGHT_M`` above it) is back-projected through the calibrated camera onto its
+   plane: that frame's ground point (x, y) m. For video, the ground point is the bottom
+   centre of the person's foreground blob (``inputs.person_ground``). The stature is the
+   height of the head keypoint above the ground points (``stature_from_keypoints``).
+2. A straight line fitted by least squares to the ground points against time gives the
+   start position (the line at frame 0), the heading (direction of travel, rad ccw from
+   world x) and the speed (km/h, clipped to the gait tables' 3..7 km/h).
+3. Gait phase and stance leg: for each of ``PHASES`` phases of the step and either stance
+   leg, one particle is built with the prior's ``initial`` at these values and scored by
+   the likelihood of frame 0 (analysis by synthesis); the best pair is kept.
+4. The N particles are drawn around it with the spreads of ``Spread`` (the thesis's "large
+   variance about a coarse mean state").
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from problems.track.camera import Camera
+from problems.track.interfaces import Likelihood, MotionPrior, ParticleState
+
+ANKLE_HEIGHT_M = 0.08
+GROUND_JOINTS = {"l_heel": 0.0, "r_heel": 0.0, "l_toe": 0.0, "r_toe": 0.0, "l_mtp": 0.0, "r_mtp": 0.0,
+                 "l_ankle": ANKLE_HEIGHT_M, "r_ankle": ANKLE_HEIGHT_M}
+PHASES = 8
+SPEED_RANGE_KMH = (3.0, 7.0)
+
+
+class InitialisationError(ValueError):
+    """The observations do not allow a start state (one line)."""
+
+
+@dataclass(frozen=True)
+class Guess:
+    """Coarse start: ground point (x, y) m, heading rad, speed km/h, phase 0..1, stance leg."""
+
+    position: tuple[float, float]
+    heading: float
+    speed_kmh: float
+    phase: float = 0.0
+    stance_left: bool = True
+
+
+@dataclass(frozen=True)
+class Spread:
+    """Standard deviations of the initial particle set about the guess."""
+
+    position_m: float = 0.10
+    heading_rad: float = 0.10
+    speed_kmh: float = 0.5
+    step_m: float = 0.05
+
+
+def ground_on_plane(camera: Camera, pixels: np.ndarray, height: np.ndarray) -> np.ndarray:
+    """World points (..., 3) where the rays through ``pixels`` (..., 2) meet z = ``height``."""
+    d = camera.ray(pixels)
+    c = camera.center
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (height - c[2]) / d[..., 2]
+    s = np.where(s > 0, s, np.nan)  # in front of the camera only
+    return c + s[..., None] * d
+
+
+def ground_from_keypoints(positions: np.ndarray, names: Sequence[str], camera: Camera) -> np.ndarray:
+    """(T, 2) ground points (x, y) m from keypoints (T, J, 2) px: the lowest detected foot
+    point in the image (largest pixel y: the stance foot, on the ground) back-projected onto
+    its plane; NaN without a foot point. (The mean of all foot points would lift the
+    estimate: a swinging foot back-projected to the ground lands metres away in a side view.)"""
+    cols = [j for j, n in enumerate(names) if n in GROUND_JOINTS]
+    if not cols:
+        raise InitialisationError("the keypoints have no foot points (heels, toes, mtp or ankles) to place the body")
+    heights = np.array([GROUND_JOINTS[names[j]] for j in cols])
+    feet = positions[:, cols]  # (T, F, 2)
+    v = np.where(np.isfinite(feet[..., 1]), feet[..., 1], -np.inf)
+    lowest = np.argmax(v, axis=1)
+    rows = np.arange(len(feet))
+    points = ground_on_plane(camera, feet[rows, lowest], heights[lowest])
+    return np.where(np.isfinite(v[rows, lowest])[:, None], points[:, :2], np.nan)
+
+
+def stature_from_keypoints(positions: np.ndarray, names: Sequence[str], camera: Camera,
+                           ground: np.ndarray) -> float:
+    """Height (m) of the ``head`` keypoint above the ground points (T, 2): the point of the
+    vertical through each ground point nearest to the head's viewing ray; median over frames.
+    NaN without head keypoints."""
+    if "head" not in names:
+        return float("nan")
+    head = positions[:, list(names).index("head")]
+    ok = np.all(np.isfinite(head), axis=1) & np.all(np.isfinite(ground), axis=1)
+    if not ok.any():
+        return float("nan")
+    d = camera.ray(head[ok])
+    c = camera.center
+    base = np.concatenate([ground[ok], np.zeros((ok.sum(), 1))], axis=1)
+    up = np.array([0.0, 0.0, 1.0])
+    # closest points between the rays c + s d and the verticals base + h up
+    w0 = c - base
+    b = d @ up
+    denom = 1.0 - b * b
+    h = (w0 @ up - b * np.einsum("ij,ij->i", w0, d)) / np.where(denom > 1e-9, denom, np.nan)
+    return float(np.nanmedian(h))
+
+
+def walking_line(ground: np.ndarray, fps: float, seconds: float = 1.0) -> Guess:
+    """Least-squares straight line through the first ``seconds`` of ground points (T, 2)."""
+    n = min(len(ground), max(2, int(round(seconds * fps))))
+    t = np.arange(n) / fps
+    ok = np.all(np.isfinite(ground[:n]), axis=1)
+    if ok.sum() < 2:
+        raise InitialisationError(f"fewer than 2 frames with a ground point in the first {seconds:g} s")
+    A = np.stack([np.ones(ok.sum()), t[ok]], axis=1)
+    coef, *_ = np.linalg.lstsq(A, ground[:n][ok], rcond=None)
+    start, velocity = coef[0], coef[1]
+    speed = float(np.clip(np.linalg.norm(velocity) * 3.6, *SPEED_RANGE_KMH))
+    return Guess(position=(float(start[0]), float(start[1])),
+                 heading=float(np.arctan2(velocity[1], velocity[0])), speed_kmh=speed)
+
+
+def _initial(prior: MotionPrior, n: int, rng: np.random.Generator, guess: Guess, spread: Spread,
+             extra: Mapping[str, Any]) -> ParticleState:
+    return prior.initial(n, rng, position=guess.position, heading=guess.heading, speed_kmh=guess.speed_kmh,
+                         phase=guess.phase, stance_left=guess.stance_left, position_sd=spread.position_m,
+                         heading_sd=spread.heading_rad, speed_sd=spread.speed_kmh, step_sd=spread.step_m, **extra)
+
+
+def best_phase(prior: MotionPrior, likelihood: Likelihood, guess: Guess, rng: np.random.Generator,
+               phases: int = PHASES, extra: Mapping[str, Any] | None = None) -> Guess:
+    """The guess with the (phase, stance leg) whose noise-free particle best explains frame 0."""
+    best, best_score = guess, -np.inf
+    for stance_left in (True, False):
+        for phase in np.arange(phases) / phases:
+            g = Guess(guess.position, guess.heading, guess.speed_kmh, float(phase), stance_left)
+            state = _initial(prior, 1, rng, g, Spread(0.0, 0.0, 0.0, 0.0), extra or {})
+            score = float(likelihood.log_likelihood(0, prior.joints(state), prior.joint_names)[0])
+            if score > best_score:
+                best, best_score = g, score
+    return best
+
+
+def initial_sampler(prior: MotionPrior, guess: Guess, spread: Spread = Spread(),
+                    extra: Mapping[str, Any] | None = None) -> Callable[[int, np.random.Generator], ParticleState]:
+    """``initial_state(n, rng)`` for ``pipeline.TrackerModel``: N particles about ``guess``."""
+    return lambda n, rng: _initial(prior, n, rng, guess, spread, extra or {})

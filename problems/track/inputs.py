@@ -1,0 +1,151 @@
+"""What the tracker observes: a keypoint file or a video, with its camera, turned into a
+likelihood plus the ground track used to place the first frame (``initialise``).
+
+Keypoints (FORMATS.md keypoint file): the robust Student-t keypoint likelihood of
+``likelihood_keypoints``; the camera from ``--camera`` or else the file's ``/camera``.
+
+Video: the image likelihood of ``likelihood_image`` with a background model fitted to
+``BACKGROUND_FRAMES`` frames spread over the whole video (per-pixel median: a walking
+person does not stay on a pixel) and one foreground mixture fitted to the pixels the
+background model marks foreground in the first second (inside ``start_box`` if given),
+used for every part: no pose is needed to build it. The person to track is the largest
+foreground blob (inside ``start_box`` at frame 0), followed as the blob nearest the
+previous one.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+from problems.mocap.keypoints import read_keypoints
+from problems.track.background import BackgroundModel, GaussianMixture, features
+from problems.track.body_shape import BodyShape
+from problems.track.camera import Camera, read_camera
+from problems.track.initialise import ground_from_keypoints, ground_on_plane
+from problems.track.interfaces import Likelihood
+
+BACKGROUND_FRAMES = 25
+VIDEO_SUFFIXES = (".avi", ".mp4", ".mov", ".mkv", ".m4v")
+
+
+class InputError(ValueError):
+    """An input the tracker cannot use (one line)."""
+
+
+@dataclass
+class Observations:
+    """A likelihood with its camera, frame rate (Hz), frame count and the ground points
+    (T0, 2) m of the first frames; ``frames``/``masks`` for video (overlay, overlap)."""
+
+    kind: str
+    likelihood: Likelihood
+    camera: Camera
+    fps: float
+    n_frames: int
+    ground: np.ndarray
+    source: str
+    frames: object | None = None
+    background: BackgroundModel | None = None
+    keypoints: np.ndarray | None = None
+    keypoint_names: tuple[str, ...] = ()
+
+
+def load_keypoints(path: str | os.PathLike[str], camera_path: str | None, joint_names: Sequence[str]) -> Observations:
+    """Keypoint file + camera -> Observations (raises InputError and the readers' errors)."""
+    from problems.track.likelihood_keypoints import KeypointLikelihood
+
+    kp = read_keypoints(path)
+    if camera_path is not None:
+        camera = read_camera(camera_path)
+    elif kp.camera is not None:
+        camera = Camera.from_dict(kp.camera, kp.image_size)
+    else:
+        raise InputError(f"{os.fspath(path)}: no /camera in the file; give --camera")
+    if tuple(camera.image_size) != tuple(int(v) for v in kp.image_size):
+        raise InputError(f"camera image size {camera.image_size} differs from the keypoints' {tuple(kp.image_size)}")
+    common = [n for n in kp.names if n in joint_names]
+    if len(common) < 4:
+        raise InputError(f"{os.fspath(path)}: only {len(common)} keypoint names ({', '.join(common) or 'none'}) "
+                         f"are joints of the tracker's body; need at least 4")
+    likelihood = KeypointLikelihood([(kp, camera)])
+    ground = ground_from_keypoints(np.asarray(kp.positions), kp.names, camera)
+    return Observations("keypoints", likelihood, camera, float(kp.fps), kp.n_frames, ground,
+                        source=f"keypoints {os.fspath(path)}", keypoints=np.asarray(kp.positions),
+                        keypoint_names=tuple(kp.names))
+
+
+def _blob(mask: np.ndarray, near: np.ndarray | None, box: Sequence[float] | None) -> np.ndarray | None:
+    """Pixel coordinates (y, x rows) of the chosen blob: largest in ``box``, else nearest ``near``."""
+    count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    if count < 2:
+        return None
+    areas = stats[1:, cv2.CC_STAT_AREA].astype(float)
+    c = centroids[1:]
+    if near is not None:
+        score = -np.linalg.norm(c - near, axis=1) + 1e-3 * areas
+    else:
+        score = areas.copy()
+        if box is not None:
+            x0, y0, x1, y1 = box
+            inside = (c[:, 0] >= x0) & (c[:, 0] <= x1) & (c[:, 1] >= y0) & (c[:, 1] <= y1)
+            if not inside.any():
+                return None
+            score[~inside] = -np.inf
+    best = 1 + int(np.argmax(score))
+    return np.argwhere(labels == best)
+
+
+def person_ground(masks: Sequence[np.ndarray], camera: Camera, box: Sequence[float] | None) -> np.ndarray:
+    """(T, 2) ground points (z = 0) under the tracked person's blob: its bottom centre."""
+    out = np.full((len(masks), 2), np.nan)
+    near = None
+    for k, mask in enumerate(masks):
+        pix = _blob(mask, near, box)
+        if pix is None or len(pix) < 20:
+            continue
+        ys, xs = pix[:, 0], pix[:, 1]
+        near = np.array([xs.mean(), ys.mean()])
+        bottom = ys.max()
+        out[k] = ground_on_plane(camera, np.array([np.median(xs[ys >= bottom - 2]), float(bottom)]), np.array(0.0))[:2]
+    return out
+
+
+def load_video(path: str | os.PathLike[str], camera_path: str, joint_names: Sequence[str], height_m: float,
+               start_box: Sequence[float] | None = None, fps: float | None = None) -> Observations:
+    """Video + camera -> Observations with the image likelihood (see the module doc)."""
+    from problems.track.likelihood_image import ImageLikelihood, VideoFrames
+
+    camera = read_camera(camera_path)
+    frames = VideoFrames(path, keep=4)
+    if tuple(frames.image_size) != tuple(camera.image_size):
+        raise InputError(f"video frames are {frames.image_size}, the camera's image_size is {camera.image_size}")
+    rate = fps if fps is not None else frames.fps
+    if not np.isfinite(rate) or rate <= 0:
+        raise InputError(f"{os.fspath(path)}: the video has no frame rate; give --fps")
+    n = frames.n_frames
+    picks = np.unique(np.linspace(0, n - 1, min(BACKGROUND_FRAMES, n)).astype(int))
+    background = BackgroundModel.fit([frames[int(k)].copy() for k in picks])
+    first = [frames[k].copy() for k in range(min(n, max(3, int(round(rate)))))]
+    masks = [background.foreground_mask(f) for f in first]
+    if start_box is not None:
+        x0, y0, x1, y1 = (int(round(v)) for v in start_box)
+        box_mask = np.zeros(masks[0].shape, bool)
+        box_mask[max(y0, 0):y1, max(x0, 0):x1] = True
+    pixels = []
+    for frame, mask in zip(first, masks):
+        m = mask & box_mask if start_box is not None else mask
+        pixels.append(features(frame)[m])
+    pixels = np.concatenate(pixels)
+    if len(pixels) < 100:
+        raise InputError(f"{os.fspath(path)}: fewer than 100 foreground pixels in the first second; no person to track")
+    foreground = GaussianMixture.fit(pixels[:: max(1, len(pixels) // 50_000)])
+    body = BodyShape(joint_names, height_m=height_m)
+    likelihood = ImageLikelihood(frames, camera, body, background, foreground)
+    ground = person_ground(masks, camera, start_box)
+    return Observations("video", likelihood, camera, float(rate), n, ground, source=f"video {os.fspath(path)}",
+                        frames=frames, background=background)

@@ -1,0 +1,167 @@
+"""Tracking = a motion prior + a likelihood + the SMC engine; and the track file.
+
+``TrackerModel`` adapts any ``interfaces.MotionPrior`` and ``interfaces.Likelihood`` to the
+engine's ``smc.SMCModel``: the particle state carries the prior's state together with the
+world joints (N, J, 3) m of this frame and of the previous one (the image likelihood's
+optical-flow term compares them), so each frame's joints are computed once, in the prior.
+
+``write_track`` writes the MAP 3D trajectory as a FORMATS.md motion file (so
+``python -m problems.smooth track.h5`` smooths the track) plus a ``/track`` group: per frame
+ESS, cumulative log-evidence, resampling flags and the posterior-mean joints; attributes
+with the prior, particle count, resampling settings, log-likelihood and timings (s).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import h5py
+import numpy as np
+
+from problems.common.atomic import atomic_path
+from problems.mocap.motion import Motion
+from problems.mocap.motion_file import write_motion
+from problems.track.interfaces import Likelihood, MotionPrior, ParticleState
+from problems.track.smc import SMCConfig, SMCResult, run_smc
+
+
+@dataclass(frozen=True)
+class TrackState:
+    """The prior's particle state with its world joints now and one frame before (m)."""
+
+    inner: ParticleState
+    joints: np.ndarray
+    previous: np.ndarray | None
+
+    @property
+    def n(self) -> int:
+        return self.inner.n
+
+    def take(self, indices: np.ndarray) -> "TrackState":
+        return TrackState(self.inner.take(indices), self.joints[indices],
+                          None if self.previous is None else self.previous[indices])
+
+
+@dataclass(frozen=True)
+class TrackerModel:
+    """``smc.SMCModel`` of a prior, a likelihood and an initial sampler ``initial_state(n, rng)``."""
+
+    prior: MotionPrior
+    likelihood: Likelihood
+    initial_state: Callable[[int, np.random.Generator], ParticleState]
+    n_frames: int
+
+    def initial(self, n: int, rng: np.random.Generator) -> TrackState:
+        inner = self.initial_state(n, rng)
+        return TrackState(inner, np.asarray(self.prior.joints(inner), dtype=float), None)
+
+    def propagate(self, state: TrackState, frame: int, rng: np.random.Generator) -> TrackState:
+        inner = self.prior.step(state.inner, rng)
+        return TrackState(inner, np.asarray(self.prior.joints(inner), dtype=float), state.joints)
+
+    def observe(self, frame: int, state: TrackState) -> tuple[np.ndarray, np.ndarray]:
+        """Likelihood of each particle; a walker that fell (``fallen``, frozen by the prior)
+        gets weight zero unless every particle fell."""
+        log_g = np.asarray(self.likelihood.log_likelihood(frame, state.joints, self.prior.joint_names,
+                                                          previous=state.previous), dtype=float)
+        fallen = getattr(state.inner, "fallen", None)
+        if fallen is not None and not np.all(fallen):
+            log_g = np.where(fallen, -np.inf, log_g)
+        return log_g, state.joints.astype(np.float32)
+
+
+PRIORS = ("anthropomorphic", "kneed", "kinematic")
+
+
+def make_prior(name: str, fps: float, height_m: float | None = None) -> tuple[MotionPrior, dict[str, Any]]:
+    """The motion prior called ``name`` (one of ``PRIORS``) at ``fps`` Hz, with the body
+    dimensions of a person of stature ``height_m`` (leg length 0.53 H; default the priors'
+    1 m leg), and the extra keywords its ``initial`` needs (the kinematic prior starts from
+    an AW initial set of the same body)."""
+    from problems.track.priors.body_pose import BodyDimensions
+
+    dims = None if height_m is None else BodyDimensions.for_leg_length(0.53 * float(height_m))
+    if name == "anthropomorphic":
+        from problems.track.priors.anthropomorphic import AnthropomorphicPrior
+        return AnthropomorphicPrior(fps=fps, dims=dims), {}
+    if name == "kneed":
+        from problems.track.priors.kneed import KneedPrior
+        return KneedPrior(fps=fps, dims=dims), {}
+    if name == "kinematic":
+        from problems.track.priors.anthropomorphic import AnthropomorphicPrior
+        from problems.track.priors.kinematic import KinematicPrior
+        return KinematicPrior(fps=fps, dims=dims), {"walker_prior": AnthropomorphicPrior(fps=fps, dims=dims)}
+    raise ValueError(f"unknown prior {name!r}; choose from {', '.join(PRIORS)}")
+
+
+@dataclass(frozen=True)
+class TrackResult:
+    """MAP joints (T, J, 3) m (the path of the particle with the largest final weight),
+    posterior-mean joints (T, J, 3), the engine's per-frame output, and run metadata."""
+
+    names: tuple[str, ...]
+    fps: float
+    joints: np.ndarray
+    mean_joints: np.ndarray
+    smc: SMCResult
+    prior: str
+    config: SMCConfig
+    seconds: float
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def fps_achieved(self) -> float:
+        """Frames tracked per second of wall time."""
+        return self.joints.shape[0] / self.seconds
+
+
+def track(prior: MotionPrior, likelihood: Likelihood,
+          initial_state: Callable[[int, np.random.Generator], ParticleState], config: SMCConfig,
+          rng: np.random.Generator, prior_name: str, n_frames: int | None = None,
+          progress: Callable[[int, float], None] | None = None,
+          info: Mapping[str, Any] | None = None) -> TrackResult:
+    """Track over the likelihood's frames (or the first ``n_frames``)."""
+    frames = likelihood.n_frames if n_frames is None else min(int(n_frames), likelihood.n_frames)
+    model = TrackerModel(prior, likelihood, initial_state, frames)
+    start = time.perf_counter()
+    result = run_smc(model, config, rng, progress)
+    seconds = time.perf_counter() - start
+    return TrackResult(names=tuple(prior.joint_names), fps=float(prior.fps),
+                       joints=result.map_path.astype(np.float64), mean_joints=result.means,
+                       smc=result, prior=prior_name, config=config, seconds=seconds, info=dict(info or {}))
+
+
+def track_motion(result: TrackResult, source: str) -> Motion:
+    """The MAP trajectory as a Motion (world frame of the camera file, z up)."""
+    return Motion(fps=result.fps, up=np.array([0.0, 0.0, 1.0]), source=source,
+                  names=result.names, positions=result.joints)
+
+
+def write_track(path: str | os.PathLike[str], result: TrackResult, source: str) -> None:
+    """Motion file of the MAP trajectory + the ``/track`` group, written atomically."""
+    smc = result.smc
+    with atomic_path(path) as tmp:
+        write_motion(tmp, track_motion(result, source))
+        with h5py.File(tmp, "a") as f:
+            g = f.create_group("track")
+            g.attrs["prior"] = result.prior
+            g.attrs["n_particles"] = np.int64(result.config.n_particles)
+            g.attrs["ess_fraction"] = np.float64(result.config.ess_fraction)
+            g.attrs["resampling"] = result.config.scheme.name
+            la = result.config.lookahead
+            g.attrs["lookahead_tau"] = np.int64(-1 if la is None else la.tau)
+            g.attrs["lookahead_gamma"] = np.float64(0.0 if la is None else la.gamma)
+            g.attrs["log_likelihood"] = np.float64(smc.log_likelihood)
+            g.attrs["seconds_total"] = np.float64(result.seconds)
+            g.attrs["frames_per_second"] = np.float64(result.fps_achieved)
+            for key, value in smc.timings.items():
+                g.attrs[f"seconds_{key}" if key != "simulated_frames" else key] = np.float64(value)
+            for key, value in result.info.items():
+                g.attrs[key] = value
+            g["ess"] = smc.ess
+            g["log_evidence"] = smc.log_evidence
+            g["resampled"] = smc.resampled.astype(np.int8)
+            g["mean_positions"] = result.mean_joints
