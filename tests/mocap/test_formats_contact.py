@@ -1,0 +1,72 @@
+"""Each converted real file through ``python -m problems.contact`` end to end (slow), and
+walking2's plates against the estimated vertical GRF."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from problems.convert import main as convert
+from problems.mocap.motion_file import read_motion
+
+F = Path(__file__).parents[1] / "data" / "formats"
+
+RUNS = {
+    "trc": [str(F / "subject01_walk1.trc"), "--static", str(F / "subject01_static.trc"), "--grf",
+            str(F / "subject01_walk1_grf.mot"), "--belt-speed", "1.1275", "--mass-kg", "72.6", "--height-m", "1.832"],
+    # the 414 frames where every point is seen, at 50 Hz (every 5th of 250 Hz) to keep the run short
+    "c3d": [str(F / "walking2.c3d"), "--markerset", str(F / "walking2_markerset.toml"), "--frames", "423:837:5"],
+    # frame 0 is the conversion's reference pose; 30 Hz (every 4th of 120 Hz)
+    "bvh": [str(F / "cmu_12_01_walk.bvh"), "--frames", "1::4"],
+}
+
+
+def _run(tmp_path, which):
+    motion = tmp_path / f"{which}.h5"
+    assert convert([RUNS[which][0], str(motion), *RUNS[which][1:]]) == 0
+    out = tmp_path / f"{which}_contact.h5"
+    done = subprocess.run([sys.executable, "-m", "problems.contact", str(motion), "--out", str(out), "--quiet"],
+                          capture_output=True, text=True, timeout=600)
+    return motion, out, done
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", sorted(RUNS))
+def test_converted_file_runs_through_contact(tmp_path, which):
+    _, out, done = _run(tmp_path, which)
+    print(done.stdout)
+    assert done.returncode == 0, done.stderr
+    assert "status        solved" in done.stdout
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "solved"
+
+
+# The frames where the plates carry all the support: one foot loaded on a plate (> 50 N)
+# while the other foot's heel is more than 10 cm up (swing). Measured (50 Hz run): 16
+# frames, correlation -0.09 (125 Hz: -0.14 over 77 frames; per foot over all frames 0.34 /
+# 0.46). The converted kinematics carry the signal: m (g + the pelvis's vertical
+# acceleration, 6 Hz low-pass) correlates 0.74 with the same plate frames. The estimate's
+# stance force stays nearly flat (about 530 N against plates of 790-960-460 N) and a
+# swinging foot gets 40-90 N from the soft contact law (the plane comes out 2.7 cm above
+# the plates), so the shortfall lies in the contact estimation, not in the conversion.
+# (The Gait2354 trial converted here gives 0.46 by the same measure, 0.83 / 0.78 per foot.)
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="walking2: estimated total vertical GRF correlates -0.09 with the plates "
+                                       "where the feet are on them (see the comment above)")
+def test_walking2_plates_correlate_with_the_estimated_vertical_grf(tmp_path):
+    motion_path, out, done = _run(tmp_path, "c3d")
+    assert done.returncode == 0, done.stderr
+    motion = read_motion(motion_path)
+    with h5py.File(out) as f:
+        frames = f["frames"][()]
+        estimated = f["grf/left/force"][()][:, 2] + f["grf/right/force"][()][:, 2]
+    plates = {s: motion.reference_grf[s]["force"][frames, 2] for s in ("left", "right")}
+    swing = {"left": motion.joint("r_heel")[frames, 2] > 0.1, "right": motion.joint("l_heel")[frames, 2] > 0.1}
+    on = ((plates["left"] > 50) & swing["left"]) | ((plates["right"] > 50) & swing["right"])
+    assert on.sum() >= 10
+    r = np.corrcoef(estimated[on], (plates["left"] + plates["right"])[on])[0, 1]
+    print(f"correlation {r:.3f} over {on.sum()} frames")
+    assert r >= 0.8
