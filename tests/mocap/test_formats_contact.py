@@ -45,7 +45,7 @@ def test_converted_file_runs_through_contact(tmp_path, which):
 
 
 # The frames where the plates carry all the support: one foot loaded on a plate (> 50 N)
-# while the other foot's heel is more than 10 cm up (swing). Measured (50 Hz run): 16
+# while the other foot's heel is more than 10 cm up (swing). Measured (50 Hz run): 31
 # frames, correlation -0.09 (125 Hz: -0.14 over 77 frames; per foot over all frames 0.34 /
 # 0.46). The converted kinematics carry the signal: m (g + the pelvis's vertical
 # acceleration, 6 Hz low-pass) correlates 0.74 with the same plate frames. The estimate's
