@@ -10,9 +10,9 @@ with the semantics of ``ocp.simulate.simulate_rk4``:
 
 * an event function crosses zero downward over a substep (the heel-strike guard only
   while armed, knee limits a_j^T u - b_j while inactive, their constraint torque tau_v
-  while active); the crossing time is found by vectorised bisection on the length of an
-  RK4 step from the substep's start (``bisections`` halvings: the time is located to
-  h 2^-bisections);
+  while active); the crossing time is found by a vectorised root find (Illinois false
+  position) on the length of an RK4 step from the substep's start, to an event value
+  within 1e-14 of zero on the far side (or a bracket of 1e-12 h);
 * heel strike: the impact map (toe-off impulse, inelastic strike, leg swap) is applied to
   just those particles, with controls from a callback (the priors draw the toe-off impulse
   from the pre-collision state there); the stance origin moves forward by
@@ -34,6 +34,7 @@ from dynamics import tmt
 from problems.track.priors.compiled import compile_functions, evaluate
 
 ON_LIMIT_TOL = 1e-9
+EVENT_TOL = 1e-14
 StrikeControls = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """(particle indices, pre-collision states (n, nx), frame controls (n, np)) -> impact controls (n, np)."""
 
@@ -79,7 +80,7 @@ class WalkerStepper:
     """
 
     def __init__(self, walker, fps: float, substeps: int = 8, torque_map: np.ndarray | None = None,
-                 bisections: int = 40, compile_c: bool = True):
+                 bisections: int = 60, compile_c: bool = True):
         if fps <= 0 or substeps < 1:
             raise ValueError(f"need fps > 0 and substeps >= 1, got {fps}, {substeps}")
         self.walker = walker
@@ -235,7 +236,8 @@ class WalkerStepper:
             if not hit.any():
                 continue
             j = idx[hit]
-            t_event, x_event, v_event = self._locate(xi[hit], pi[hit], ai[hit], wi[hit], h[hit], crossed[hit])
+            t_event, x_event, v_event = self._locate(xi[hit], pi[hit], ai[hit], wi[hit], h[hit], crossed[hit],
+                                                     values[j], v_new[hit])
             rem[j] -= t_event
             kind = np.argmin(np.where(crossed[hit], v_event, np.inf), axis=1)
             X[j], act[j], sh = self._handle(j, kind, x_event, P[j], act[j], W[j], strike_controls)
@@ -247,15 +249,34 @@ class WalkerStepper:
             values[j], armed[j] = self._call("events", X[j], P[j], act[j], W[j])
         return FrameResult(X, act, strikes, shift, events, strike_time)
 
-    def _locate(self, x, p, a, w, h, crossed) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Bisection on the RK4 step length for the first crossing of each particle."""
+    def _locate(self, x, p, a, w, h, crossed, before, after) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """First crossing time of each particle: Illinois false position on
+        g(t) = min over its crossed event functions of their values after an RK4 step of
+        length t, bracketed by g(0) = ``before`` > 0 >= g(h) = ``after``; the upper end
+        always has g <= 0 (the event has happened there). Stops per particle when
+        g(upper) >= -EVENT_TOL or the bracket is below 1e-12 h, at most ``bisections``
+        iterations; each particle's iterates do not depend on the others."""
+        g = lambda v, rows: np.min(np.where(crossed[rows], v, np.inf), axis=1)  # noqa: E731
+        every = np.arange(len(h))
         lo, hi = np.zeros_like(h), h.copy()
+        g_lo, g_hi = g(before, every), g(after, every)
+        side = np.zeros(len(h), dtype=int)
+        todo = np.nonzero((g_hi < -EVENT_TOL) & (hi - lo > 1e-12 * h))[0]
         for _ in range(self.bisections):
-            mid = 0.5 * (lo + hi)
-            values = self._call("substep", x, p, a, w, mid)[1]
-            past = (crossed & (values <= 0)).any(axis=1)
-            hi = np.where(past, mid, hi)
-            lo = np.where(past, lo, mid)
+            if not todo.size:
+                break
+            t = hi[todo] - g_hi[todo] * (hi[todo] - lo[todo]) / (g_hi[todo] - g_lo[todo])
+            inside = (t > lo[todo]) & (t < hi[todo])
+            t = np.where(inside, t, 0.5 * (lo[todo] + hi[todo]))
+            gt = g(self._call("substep", x[todo], p[todo], a[todo], w[todo], t)[1], todo)
+            past = gt <= 0
+            up, down = todo[past], todo[~past]
+            hi[up], g_hi[up] = t[past], gt[past]
+            g_lo[up] = np.where(side[up] == 1, 0.5 * g_lo[up], g_lo[up])
+            lo[down], g_lo[down] = t[~past], gt[~past]
+            g_hi[down] = np.where(side[down] == -1, 0.5 * g_hi[down], g_hi[down])
+            side[up], side[down] = 1, -1
+            todo = todo[(g_hi[todo] < -EVENT_TOL) & (hi[todo] - lo[todo] > 1e-12 * h[todo])]
         x_event, v_event, _ = self._call("substep", x, p, a, w, hi)
         return hi, x_event, v_event
 

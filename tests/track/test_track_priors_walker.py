@@ -1,0 +1,167 @@
+"""Walker priors against the reference integrator: a noise-free particle reproduces the
+deterministic cyclic gait of the committed tables (heel-strike times and states, compared
+with ``ocp.simulate.simulate``'s adaptive DOP853 with event location), mapped stepping
+equals the per-particle loop of the same Functions bit for bit, and the walker's plane is
+carried through the world (step length per step along the heading)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import h5py
+import numpy as np
+import pytest
+
+from dynamics.walkers import KneedWalker
+from ocp.simulate import simulate
+from problems.track.priors.anthropomorphic import AnthropomorphicPrior
+from problems.track.priors.dofs3d import TABLE_3_1
+from problems.track.priors.tables import RESULTS
+from problems.track.priors.walker_step import WalkerStepper
+
+FPS = 30.0
+QUIET = {name: dataclasses.replace(row, sigma=0.0) for name, row in TABLE_3_1.items()}  # 3D DOF noise off
+
+
+@pytest.fixture(scope="module")
+def aw_gait():
+    """The committed AW gait at 5 km/h, 0.7 m: its table row's controls and fixed point."""
+    prior = AnthropomorphicPrior(fps=FPS)
+    row = int(prior.table.nearest(5.0, 0.7, 0.0)[0, 0])
+    assert prior.table.speed[row] == 5.0 and prior.table.step_length[row] == 0.7
+    t = prior.table
+    controls = t.controls[row, [t.control_names.index("kappa"), t.control_names.index("iota")]]
+    return row, controls, prior.gait_states(np.array([row]))[0]
+
+
+def _strike_log(prior, state, frames, rng):
+    times, states = [], [state]
+    for k in range(frames):
+        state = prior.step(state, rng)
+        states.append(state)
+        if state.stride_time[0] < 1.0 / FPS - 1e-15:
+            times.append(k / FPS + (1.0 / FPS - state.stride_time[0]))
+    return times, states
+
+
+def test_aw_noise_free_particle_reproduces_the_gait(aw_gait):
+    row, controls, x0 = aw_gait
+    prior = AnthropomorphicPrior(fps=FPS, substeps=8, fixed_controls=controls)
+    rng = np.random.default_rng(0)
+    state = prior.initial(1, rng, speed_kmh=5.0, step_length=0.7)
+    np.testing.assert_array_equal(state.x[0], x0)
+    frames = 32  # two heel strikes (period 0.504 s)
+    times, states = _strike_log(prior, state, frames, rng)
+    reference = simulate(prior.walker, x0, controls, frames / FPS, max_impacts=10)
+    ref_times = [e.time for e in reference.heel_strikes]
+    assert len(times) == len(ref_times) == 2
+    assert np.max(np.abs(np.array(times) - ref_times)) < 1e-6
+    assert abs(ref_times[1] - 2 * prior.table.period[row]) < 1e-6  # periodic
+    assert np.max(np.abs(states[-1].x[0] - reference.states[-1])) < 1e-6
+    for event, k in zip(reference.heel_strikes, (15, 30)):  # the frame ending after each strike
+        after = simulate(prior.walker, event.x_plus, controls, (k + 1) / FPS - event.time, max_impacts=1)
+        assert np.max(np.abs(states[k + 1].x[0] - after.states[-1])) < 1e-6
+
+
+def test_aw_straight_walk_advances_one_step_length_per_step_along_heading(aw_gait):
+    _, controls, _ = aw_gait
+    heading = 0.6
+    prior = AnthropomorphicPrior(fps=FPS, fixed_controls=controls, dof_rows=QUIET)
+    rng = np.random.default_rng(1)
+    state = prior.initial(3, rng, position=(1.0, -2.0), heading=heading, speed_kmh=5.0, step_length=0.7)
+    pelvis0 = prior.joints(state)[:, 0]
+    np.testing.assert_allclose(pelvis0[:, :2], [[1.0, -2.0]] * 3, atol=1e-12)
+    origin0 = state.origin.copy()
+    forward = np.array([np.cos(heading), np.sin(heading), 0.0])
+    strikes = 0
+    for _ in range(62):
+        before = state
+        state = prior.step(state, rng)
+        if state.stance_left[0] != before.stance_left[0]:
+            strikes += 1
+            np.testing.assert_allclose(state.origin - before.origin, np.tile(0.7 * forward, (3, 1)), atol=1e-8)
+    assert strikes == 4
+    np.testing.assert_allclose(state.origin - origin0, np.tile(4 * 0.7 * forward, (3, 1)), atol=1e-8)
+    # the body stays on the line of the heading (the pelvis has no sideways drift)
+    pelvis = prior.joints(state)[:, 0]
+    lateral = np.array([-np.sin(heading), np.cos(heading), 0.0])
+    np.testing.assert_allclose((pelvis - pelvis0) @ lateral, 0.0, atol=1e-9)
+
+
+def test_aw_mapped_step_equals_loop_of_the_same_function(aw_gait):
+    """Random states and controls, several particles striking inside the frame."""
+    _, controls, x0 = aw_gait
+    stepper = WalkerStepper(AnthropomorphicPrior(fps=FPS).walker, FPS, substeps=8)
+    rng = np.random.default_rng(2)
+    n = 12
+    x = x0 + 0.02 * rng.standard_normal((n, 4))
+    warm = stepper.advance(x, np.tile(controls, (n, 1)), np.zeros((n, 0)), np.zeros((n, 0)), duration=0.45)
+    x = warm.x
+    p = np.column_stack([controls[0] + rng.standard_normal(n), controls[1] + 0.05 * rng.standard_normal(n)])
+    hook = lambda idx, xm, pp: np.column_stack([pp[:, 0], 0.1 + xm[:, 2] ** 2])  # noqa: E731
+    mapped = stepper.advance(x, p, np.zeros((n, 0)), np.zeros((n, 0)), strike_controls=hook, duration=0.1)
+    assert 0 < mapped.strikes.sum() < n
+    for i in range(n):
+        single = stepper.advance(x[i:i + 1], p[i:i + 1], np.zeros((1, 0)), np.zeros((1, 0)), strike_controls=hook,
+                                 duration=0.1)
+        np.testing.assert_array_equal(single.x[0], mapped.x[i])
+        assert single.strikes[0] == mapped.strikes[i]
+        np.testing.assert_array_equal(single.shift[0], mapped.shift[i])
+
+
+@pytest.fixture(scope="module")
+def kw():
+    with h5py.File(RESULTS / "kneed" / "gait_slope_+0.0.h5", "r") as f:
+        x0, control = f["x0"][()], {k: float(v) for k, v in f["control"].attrs.items()}
+    walker = KneedWalker()
+    return walker, WalkerStepper(walker, FPS, substeps=64), x0, control
+
+
+def test_kw_noise_free_particle_reproduces_the_gait_step(kw):
+    walker, stepper, x0, control = kw
+    p = walker.control_vector(control)
+    x, active = stepper.settle(x0[None], p[None], np.zeros((1, 2)), np.zeros((1, 0)))
+    t, strike = 0.0, None
+    while strike is None:
+        r = stepper.advance(x, p[None], active, np.zeros((1, 0)))
+        x, active = r.x, r.active
+        if r.strikes[0]:
+            strike = t + r.strike_time[0]
+        t += 1.0 / FPS
+    reference = simulate(walker, x0, p, t, max_impacts=5)
+    assert [e.kind for e in reference.events] == ["heel_strike"]
+    assert abs(strike - reference.heel_strikes[0].time) < 1e-6
+    assert abs(strike - 0.504) < 1e-6
+    assert np.max(np.abs(x[0] - reference.states[-1])) < 1e-6
+
+
+def test_kw_knee_limits_and_mapped_equals_loop(kw):
+    """Swing-knee spring pulling it straight: knee limits reached, held, released and a
+    heel strike, as the reference integrator has them; mapped == loop with limits."""
+    walker, stepper, x0, control = kw
+    p = walker.control_vector(dict(control, kK2=3.0, phi0K2=0.0, dK2=0.05))
+    x, active = stepper.settle(x0[None], p[None], np.zeros((1, 2)), np.zeros((1, 0)))
+    t, kinds = 0.0, 0
+    for _ in range(14):
+        r = stepper.advance(x, p[None], active, np.zeros((1, 0)))
+        x, active, t, kinds = r.x, r.active, t + 1.0 / FPS, kinds + r.events[0]
+        if r.strikes[0]:
+            break
+    reference = simulate(walker, x0, p, t, max_impacts=5)
+    assert [e.kind for e in reference.events] == ["limit:swing_knee", "limit:stance_knee", "limit:swing_knee",
+                                                  "heel_strike"]
+    assert kinds == 4
+    assert np.max(np.abs(x[0] - reference.states[-1])) < 1e-6
+    rng = np.random.default_rng(3)
+    n = 6
+    xs = np.tile(x0, (n, 1)) + 0.01 * rng.standard_normal((n, 10))
+    ps = np.tile(p, (n, 1))
+    ps[:, 0] = rng.uniform(0.0, 2.0, n)
+    a0 = np.zeros((n, 2))
+    xs, a0 = stepper.settle(xs, ps, a0, np.zeros((n, 0)))
+    mapped = stepper.advance(xs, ps, a0, np.zeros((n, 0)), duration=0.3)
+    assert mapped.events.sum() > n
+    for i in range(n):
+        single = stepper.advance(xs[i:i + 1], ps[i:i + 1], a0[i:i + 1], np.zeros((1, 0)), duration=0.3)
+        np.testing.assert_array_equal(single.x[0], mapped.x[i])
+        np.testing.assert_array_equal(single.active[0], mapped.active[i])
