@@ -1,0 +1,122 @@
+"""``python -m problems.track``: bad input (one line, exit 2, nothing written) and a short
+run on a synthetic keypoint render whose output is a valid motion file with /track."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from problems.mocap.keypoints import read_keypoints, write_keypoints
+from problems.mocap.motion_file import read_motion
+from problems.track.__main__ import main
+from problems.track.camera import write_camera
+from problems.track.render import default_camera, render_keypoints
+
+WALK = Path(__file__).resolve().parents[1] / "data" / "deepmimic_walk.h5"
+
+
+@pytest.fixture(scope="module")
+def render(tmp_path_factory) -> tuple[Path, Path]:
+    d = tmp_path_factory.mktemp("render")
+    motion = read_motion(WALK)
+    camera = default_camera(motion)
+    kp = render_keypoints(motion, camera, np.random.default_rng(0))
+    write_keypoints(d / "kp.h5", kp)
+    write_camera(d / "cam.yml", camera)
+    return d / "kp.h5", d / "cam.yml"
+
+
+def run_bad(args: list[str], out: Path, capsys) -> str:
+    with pytest.raises(SystemExit) as exc:
+        main(args + ["--out", str(out)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error:") and "\n" not in err and "Traceback" not in err
+    assert not out.exists()
+    assert not out.parent.exists() or not any(p.name.startswith(f".{out.name}") for p in out.parent.iterdir())
+    return err
+
+
+def test_help(capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    assert "--particles" in capsys.readouterr().out
+
+
+def test_unreadable_video(tmp_path, render, capsys) -> None:
+    video = tmp_path / "broken.avi"
+    video.write_text("not a video")
+    err = run_bad([str(video), "--camera", str(render[1])], tmp_path / "out" / "t.h5", capsys)
+    assert "cannot read video" in err
+
+
+def test_camera_without_K(tmp_path, render, capsys) -> None:
+    text = render[1].read_text()
+    start = text.index("K:")
+    end = text.index("dist:")
+    cam = tmp_path / "noK.yml"
+    cam.write_text(text[:start] + text[end:])
+    err = run_bad([str(render[0]), "--camera", str(cam)], tmp_path / "out" / "t.h5", capsys)
+    assert "K" in err
+
+
+def test_camera_without_pose(tmp_path, render, capsys) -> None:
+    text = render[1].read_text()
+    cam = tmp_path / "noR.yml"
+    cam.write_text(text[:text.index("R:")] + text[text.index("image_size:"):])
+    run_bad([str(render[0]), "--camera", str(cam)], tmp_path / "out" / "t.h5", capsys)
+
+
+def _rewrite(src: Path, dst: Path, names=None, positions=None) -> None:
+    with h5py.File(src, "r") as f_in, h5py.File(dst, "w") as f:
+        for k, v in f_in.attrs.items():
+            f.attrs[k] = v
+        pos = f_in["keypoints/positions"][()] if positions is None else positions
+        f["keypoints/positions"] = pos
+        nm = [n.decode() if isinstance(n, bytes) else n for n in f_in["keypoints/names"][()]]
+        f["keypoints/names"] = np.array(nm if names is None else names, dtype=h5py.string_dtype())
+
+
+def test_keypoints_with_unknown_names(tmp_path, render, capsys) -> None:
+    kp = read_keypoints(render[0])
+    names = list(kp.names)
+    names[0] = "nose_tip"
+    bad = tmp_path / "names.h5"
+    _rewrite(render[0], bad, names=names)
+    err = run_bad([str(bad), "--camera", str(render[1])], tmp_path / "out" / "t.h5", capsys)
+    assert "nose_tip" in err
+
+
+def test_keypoints_with_wrong_shape(tmp_path, render, capsys) -> None:
+    kp = read_keypoints(render[0])
+    bad = tmp_path / "shape.h5"
+    _rewrite(render[0], bad, positions=np.concatenate([kp.positions, kp.positions[..., :1]], axis=-1))
+    run_bad([str(bad), "--camera", str(render[1])], tmp_path / "out" / "t.h5", capsys)
+
+
+def test_bad_options(tmp_path, render, capsys) -> None:
+    run_bad([str(render[0]), "--camera", str(render[1]), "--particles", "3"], tmp_path / "out" / "t.h5", capsys)
+    run_bad([str(tmp_path / "missing.h5"), "--camera", str(render[1])], tmp_path / "out" / "t.h5", capsys)
+
+
+def test_short_track_writes_motion_file(tmp_path, render, capsys) -> None:
+    out = tmp_path / "track.h5"
+    code = main([str(render[0]), "--camera", str(render[1]), "--out", str(out), "--particles", "100",
+                 "--frames", "12", "--seed", "1", "--video", str(tmp_path / "overlay.mp4")])
+    assert code == 0
+    err = capsys.readouterr().err
+    assert "frame 12/12" in err
+    motion = read_motion(out)
+    assert motion.positions.shape == (12, 18, 3) and np.all(np.isfinite(motion.positions))
+    with h5py.File(out, "r") as f:
+        g = f["track"]
+        assert g.attrs["prior"] == "anthropomorphic" and g.attrs["n_particles"] == 100
+        assert g["ess"].shape == (12,) and np.all(g["ess"][()] >= 1) and np.all(g["ess"][()] <= 100)
+        assert np.isfinite(g.attrs["log_likelihood"])
+    truth = read_keypoints(render[0]).reference_positions[:12, 0]
+    assert np.linalg.norm(motion.positions[:, 0] - truth, axis=-1).mean() < 0.5  # pelvis within 0.5 m
+    assert (tmp_path / "overlay.mp4").stat().st_size > 1000
