@@ -1,0 +1,112 @@
+"""Joint-centre rules with known answers, and marker sets from TOML (built in, extends,
+parameters, errors)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from problems.mocap.formats import joint_centres as jc
+from problems.mocap.formats.common import Markers
+from problems.mocap.formats.markersets import MarkerSetError, joint_centres, load_markerset
+
+
+def _rotation(rng):
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    return q * np.sign(np.linalg.det(q))
+
+
+def test_harrington_in_its_pelvis_frame():
+    rng = np.random.default_rng(1)
+    pw, pd = 0.25, 0.16
+    local = {"r_asis": [0, 0, pw / 2], "l_asis": [0, 0, -pw / 2], "psis": [-pd, 0.02, 0]}  # x ant, y sup, z right
+    R, t = _rotation(rng), rng.normal(size=3)
+    world = {k: (R @ np.array(v) + t)[None] for k, v in local.items()}
+    # the PSIS midpoint 2 cm up tilts nothing: x is perpendicular to the ASIS line in the ASIS-PSIS plane
+    r_hip, l_hip = jc.harrington_hips(world["r_asis"], world["l_asis"], world["psis"])
+    x_axis = np.array([-pd, 0.02, 0]) / np.hypot(pd, 0.02) * -1
+    y_axis = np.cross([0, 0, 1.0], x_axis)
+    pd_along_x = abs(np.dot([-pd, 0.02, 0], x_axis))
+    expect = (-0.24 * pd_along_x - 0.0099) * x_axis + (-0.30 * pw - 0.0109) * y_axis
+    np.testing.assert_allclose(R.T @ (r_hip[0] - t), expect + [0, 0, 0.33 * pw + 0.0073], atol=1e-12)
+    np.testing.assert_allclose(R.T @ (l_hip[0] - t), expect - [0, 0, 0.33 * pw + 0.0073], atol=1e-12)
+
+
+def test_rigid_transfer_follows_a_rigid_cluster_exactly():
+    rng = np.random.default_rng(2)
+    cluster, landmark = rng.normal(size=(4, 3)) * 0.1, rng.normal(size=3) * 0.1
+    moves = [(_rotation(rng), rng.normal(size=3)) for _ in range(5)]
+    moving = np.stack([cluster @ R.T + t for R, t in moves])
+    moving[2, 1] = np.nan  # a cluster marker missing: that frame is NaN
+    got = jc.rigid_transfer(landmark, cluster, moving)
+    for k, (R, t) in enumerate(moves):
+        if k == 2:
+            assert np.isnan(got[k]).all()
+        else:
+            np.testing.assert_allclose(got[k], R @ landmark + t, atol=1e-12)
+
+
+def _leg(rng, T=4):
+    """A synthetic Plug-in Gait right leg with known knee and ankle centres."""
+    hip = rng.normal(size=(T, 3)) * 0.02 + [0, -0.09, 0.9]
+    knee = hip + [0.05, 0.0, -0.44]
+    ankle = knee + [-0.03, 0.0, -0.40]
+    lateral = np.array([0.0, -1.0, 0.0])  # right leg, +y is left
+    kw, aw, md = 100.0, 70.0, 14.0
+    kne = knee + 0.5e-3 * (kw + md) * lateral  # perpendicular to the thigh (thigh is in the x-z plane)
+    ank = ankle + 0.5e-3 * (aw + md) * lateral
+    thi = 0.5 * (hip + knee) + 0.06 * lateral  # the wands lie in the plane of the joints and lateral markers
+    tib = 0.5 * (knee + ankle) + 0.05 * lateral
+    return hip, knee, ankle, {"RKNE": kne, "RANK": ank, "RTHI": thi, "RTIB": tib}, (kw, aw, md)
+
+
+def test_chord_recovers_a_known_joint_centre():
+    hip, knee, _, m, (kw, _, md) = _leg(np.random.default_rng(3))
+    got = jc.chord(hip, m["RTHI"], m["RKNE"], 0.5e-3 * (kw + md))
+    np.testing.assert_allclose(got, knee, atol=1e-12)
+
+
+def test_plugin_gait_lower_body_end_to_end():
+    rng = np.random.default_rng(4)
+    T = 4
+    pelvis = {"RASI": [0.05, -0.12, 1.0], "LASI": [0.05, 0.12, 1.0], "RPSI": [-0.11, -0.04, 1.02], "LPSI": [-0.11, 0.04, 1.02]}
+    P = {k: np.tile(v, (T, 1)) for k, v in pelvis.items()}
+    r_hip, _ = jc.harrington_hips(P["RASI"], P["LASI"], 0.5 * (P["RPSI"] + P["LPSI"]))
+    hip, knee, ankle, leg, (kw, aw, md) = _leg(rng, T)
+    shift = r_hip - hip  # put the leg under the regression's hip
+    leg = {k: v + shift for k, v in leg.items()}
+    labels = tuple(P) + tuple(leg) + ("RHEE", "RTOE")
+    positions = np.stack([*P.values(), *leg.values(), ankle + shift - [0.05, 0, 0.05], ankle + shift + [0.15, 0, -0.06]], axis=1)
+    trial = Markers(labels, positions, 100.0)
+    mset = load_markerset("plugin_gait_lower").with_parameters({"knee_width_mm": kw, "ankle_width_mm": aw})
+    assert mset.parameters["marker_diameter_mm"] == md
+    with pytest.raises(MarkerSetError, match="needs marker 'LTHI'"):  # the left leg is not in this trial
+        joint_centres(trial, mset)
+    right = replace(mset, joints=tuple(r for r in mset.joints if r.joint.startswith("r_")))
+    names, got = joint_centres(trial, right)
+    np.testing.assert_allclose(got[:, names.index("r_knee")], knee + shift, atol=1e-12)
+    np.testing.assert_allclose(got[:, names.index("r_ankle")], ankle + shift, atol=1e-12)
+    np.testing.assert_allclose(got[:, names.index("pelvis")], 0.5 * (got[:, names.index("r_hip")] + got[:, names.index("l_hip")]))
+    with pytest.raises(MarkerSetError, match="needs parameter knee_width_mm"):
+        joint_centres(trial, replace(right, parameters={"marker_diameter_mm": md}))
+
+
+def test_toml_files(tmp_path):
+    good = tmp_path / "lab.toml"
+    good.write_text('extends = "plugin_gait_lower"\nname = "lab"\n[parameters]\nknee_width_mm = 101\n'
+                    '[joints]\nhead = { rule = "midpoint", markers = ["LFHD", "RFHD"] }\n')
+    m = load_markerset(str(good))
+    assert m.name == "lab" and m.parameters == {"marker_diameter_mm": 14.0, "knee_width_mm": 101.0}
+    assert [r.joint for r in m.joints][-1] == "head" and m.hips["r_asis"] == "RASI"
+    for text, word in (('name = "x"\n[joints]\ntail = { rule = "marker", markers = ["T"] }\n', "not a FORMATS.md joint"),
+                       ('[joints]\nr_knee = { rule = "spline", markers = ["A"] }\n', "rule must be one of"),
+                       ('[hips]\nr_asis = "A"\n', "[hips] needs"),
+                       ('extends = "nope"\n', "extends unknown"),
+                       ('[joints\n', "not valid TOML")):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text)
+        with pytest.raises(MarkerSetError, match=word.replace("[", r"\[")) as exc:
+            load_markerset(str(bad))
+        assert "\n" not in str(exc.value)
+    with pytest.raises(MarkerSetError, match="unknown marker set"):
+        load_markerset("vicon_full_body")
