@@ -87,5 +87,7 @@ def student_t_logpdf(p: np.ndarray, p_pred: np.ndarray, inv_cov: np.ndarray, log
     e^2 = d^T Sigma^-1 d / dof (= 1/2 d^T Sigma^-1 d at the thesis's dof = 2), d = p - p_pred
     (..., 2); all arguments broadcast."""
     d = p - p_pred
-    e2 = np.einsum("...i,...ij,...j->...", d, inv_cov, d) / dof
+    d0, d1 = d[..., 0], d[..., 1]
+    e2 = (inv_cov[..., 0, 0] * d0 * d0 + (inv_cov[..., 0, 1] + inv_cov[..., 1, 0]) * d0 * d1
+          + inv_cov[..., 1, 1] * d1 * d1) / dof
     return -0.5 * log_det - (dof + 2) / 2 * np.log1p(e2)
