@@ -2,7 +2,6 @@
 missing points and the CLI (needs --fps; --image-size unless COCO gives it)."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest

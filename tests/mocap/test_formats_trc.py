@@ -60,8 +60,8 @@ def gait2354():
 # epicondyle and malleolus midpoints carried from the static trial by the thigh and shank
 # clusters): hips 3.69 / 3.76 cm, knees 2.48 / 2.15 cm, ankles 1.11 / 1.85 cm (right / left).
 # The errors are biases, not noise (std over frames 2-8 mm): the IK hip is 2.9-3.2 cm more
-# posterior and 1.6-2.0 cm lower in the pelvis frame than Harrington (and Bell, Davis, Hara
-# predict no better); the IK model is scaled symmetrically (shank 0.425 m both sides) while
+# posterior and 1.6-2.0 cm lower in the pelvis frame than Harrington (Bell et al. 1990 is
+# further off: 4.95 / 4.96 cm); the IK model is scaled symmetrically (shank 0.425 m both sides) while
 # the markers give 0.443 m right and 0.426 m left, and its knee lies 1.2-2.2 cm below the
 # epicondyle midpoint along the shank. So these are model-vs-marker differences, kept as
 # strict expected failures at the tolerances.

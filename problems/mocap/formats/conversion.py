@@ -39,7 +39,7 @@ import numpy as np
 
 from problems.mocap.formats import bvh, coco, grf, markersets, openpose
 from problems.mocap.formats.c3d import read_c3d
-from problems.mocap.formats.common import UNITS_M, UP_AXES, FormatError, Markers, unit_scale, up_rotation
+from problems.mocap.formats.common import UNITS_M, FormatError, Markers, unit_scale, up_rotation
 from problems.mocap.formats.opensim_mot import force_sets, read_storage
 from problems.mocap.formats.trc import read_trc, write_trc
 from problems.mocap.keypoints import Keypoints, write_keypoints
@@ -262,9 +262,3 @@ def write_output(path: str | os.PathLike[str], data: Motion | Keypoints, o: Opti
     else:
         write_trc(path, data.names, back, data.fps, units=o.units or "mm")
 
-
-def check_up(text: str) -> str:
-    """Validate an ``--up`` value."""
-    if text not in UP_AXES:
-        raise ValueError(f"--up must be one of {', '.join(UP_AXES)}, got {text!r}")
-    return text
