@@ -1,0 +1,101 @@
+"""Body pose of the priors: joints() has constant segment lengths over time, the stance
+sole touches the walker's contact point on the ground, the kinematic prior, initial sets
+from a 3D pose, the throughput measurement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from problems.track.priors.anthropomorphic import AnthropomorphicPrior
+from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
+from problems.track.priors.kinematic import KinematicPrior
+from problems.track.priors.throughput import propagation_throughput
+
+SEGMENTS = [("l_hip", "l_knee"), ("r_hip", "r_knee"), ("l_knee", "l_ankle"), ("r_knee", "r_ankle"),
+            ("l_ankle", "l_heel"), ("l_ankle", "l_toe"), ("l_heel", "l_toe"), ("r_heel", "r_mtp"),
+            ("l_hip", "r_hip"), ("pelvis", "neck"), ("neck", "head"), ("l_shoulder", "r_shoulder"),
+            ("pelvis", "l_shoulder")]
+VOCABULARY = {"pelvis", "lumbar", "neck", "head", "l_shoulder", "r_shoulder", "l_elbow", "r_elbow", "l_wrist",
+              "r_wrist", "l_hip", "r_hip", "l_knee", "r_knee", "l_ankle", "r_ankle", "l_heel", "r_heel", "l_toe",
+              "r_toe", "l_mtp", "r_mtp"}
+
+
+@pytest.fixture(scope="module")
+def aw():
+    return AnthropomorphicPrior(fps=30.0)
+
+
+def _lengths(joints):
+    idx = {n: i for i, n in enumerate(JOINT_NAMES)}
+    return np.stack([np.linalg.norm(joints[:, idx[a]] - joints[:, idx[b]], axis=-1) for a, b in SEGMENTS], axis=-1)
+
+
+def _check_over_time(prior, state, rng, frames):
+    first = _lengths(prior.joints(state))
+    for _ in range(frames):
+        state = prior.step(state, rng)
+        joints = prior.joints(state)
+        assert joints.shape == (state.n, len(prior.joint_names), 3) and np.all(np.isfinite(joints))
+        np.testing.assert_allclose(_lengths(joints), first, atol=1e-12)
+    return state
+
+
+def test_joint_names_are_the_formats_vocabulary(aw):
+    assert set(aw.joint_names) <= VOCABULARY and aw.joint_names == JOINT_NAMES
+    assert KinematicPrior().joint_names == JOINT_NAMES
+
+
+def test_aw_segment_lengths_constant_and_stance_sole_on_the_ground(aw):
+    rng = np.random.default_rng(9)
+    state = aw.initial(200, rng, heading=0.4, speed_sd=0.3, step_sd=0.05, heading_sd=0.5, phase=0.5)
+    d = aw.dims
+    first = _lengths(aw.joints(state))
+    np.testing.assert_allclose(first[:, 0], d.thigh, atol=1e-12)
+    np.testing.assert_allclose(first[:, 2], d.shank, atol=1e-12)
+    state = _check_over_time(aw, state, rng, 40)
+    joints = aw.joints(state)
+    stance = np.where(state.stance_left, JOINT_NAMES.index("l_heel"), JOINT_NAMES.index("r_heel"))
+    toe = np.where(state.stance_left, JOINT_NAMES.index("l_toe"), JOINT_NAMES.index("r_toe"))
+    heel, tip = joints[np.arange(state.n), stance], joints[np.arange(state.n), toe]
+    along = np.clip(aw.walker.foot_radius * (state.strike_angle - state.x[:, 0]), 0, d.sole_length) / d.sole_length
+    contact = heel + along[:, None] * (tip - heel)
+    np.testing.assert_allclose(contact, aw.contact(state), atol=1e-12)
+    np.testing.assert_allclose(contact[:, 2], 0.0, atol=1e-12)
+
+
+def test_kinematic_prior_random_walk(aw):
+    rng = np.random.default_rng(10)
+    prior = KinematicPrior(fps=30.0, dims=aw.dims)
+    state = prior.initial(100, rng, walker_prior=aw, heading=0.3)
+    start = prior.joints(state)[:, 0].copy()
+    state = _check_over_time(prior, state, rng, 30)
+    assert np.all(np.isfinite(state.pelvis))
+    moved = (prior.joints(state)[:, 0] - start)[:, :2] @ np.array([np.cos(0.3), np.sin(0.3)])
+    assert 0.5 < np.median(moved) < 2.5  # keeps walking forward at roughly its initial speed (1.4 m/s)
+
+
+def test_initial_from_pose_recovers_heading_position_and_stance(aw):
+    rng = np.random.default_rng(11)
+    truth = aw.initial(1, rng, position=(2.0, 1.0), heading=-0.7, phase=0.4, stance_left=False)
+    pose = aw.joints(truth)[0]
+    fitted = aw.initial_from_pose(pose, JOINT_NAMES, 5, rng)
+    assert np.all(~fitted.stance_left)
+    np.testing.assert_allclose(fitted.heading, -0.7, atol=1e-12)
+    joints = aw.joints(fitted)
+    np.testing.assert_allclose(joints[:, 0, :2], [[2.0, 1.0]] * 5, atol=1e-12)
+    assert np.max(np.linalg.norm(joints - pose, axis=-1)) < 0.05
+    with pytest.raises(ValueError, match="l_knee"):
+        aw.initial_from_pose(pose[[0, 6, 7]], ["pelvis", "l_hip", "r_hip"], 5, rng)
+
+
+def test_body_dimensions_for_leg_length():
+    d = BodyDimensions.for_leg_length(0.9)
+    assert abs(d.thigh + d.shank + d.ankle_height - 0.9) < 1e-15
+
+
+def test_throughput_mapped_beats_the_loop(aw):
+    out = propagation_throughput(aw, 400, frames=1, loop_particles=10)
+    for level in ("function", "stepper", "prior"):
+        assert out[f"{level}_mapped_s"] > 0 and out[f"{level}_loop_s"] > 0
+    assert out["stepper_ratio"] > 5
