@@ -91,3 +91,14 @@ def test_bad_options(tmp_path, capsys):
     assert "--frames" in _bad(tmp_path, capsys, [str(F / "cmu_12_01_walk.bvh"), "--frames", "5"])
     assert "selects no frame" in _bad(tmp_path, capsys, [str(F / "cmu_12_01_walk.bvh"), "--frames", "900:"])
     assert "unknown length unit" in _bad(tmp_path, capsys, [str(F / "cmu_12_01_walk.bvh"), "--units", "furlong"])
+
+
+@pytest.mark.parametrize("name, word", [("subject01_walk1.trc", "truncated"), ("walking2.c3d", "truncated"),
+                                        ("cmu_12_01_walk.bvh", "malformed MOTION")])
+def test_truncated_files(tmp_path, capsys, name, word):
+    data = (F / name).read_bytes()
+    for fraction in (0.3, 0.9):
+        cut = tmp_path / name
+        cut.write_bytes(data[:int(len(data) * fraction)])
+        assert word in _bad(tmp_path, capsys, [str(cut), "--markerset", str(F / "walking2_markerset.toml")]
+                            if name.endswith(".c3d") else [str(cut)])

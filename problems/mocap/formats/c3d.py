@@ -19,6 +19,7 @@ analog rate; times are sample / analog rate, frame times frame / point rate.
 from __future__ import annotations
 
 import os
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,21 @@ def _value(params: dict, group: str, name: str, default=None):
         return params[group][name]["value"]
     except KeyError:
         return default
+
+
+def _header_frames(path: Path) -> int | None:
+    """Frame count the C3D header states (words 4-5: first and last frame), or None when it
+    cannot say (more than 65535 frames). ezc3d reads a truncated file without complaint and
+    sets POINT:FRAMES to what it read, so truncation is told by this count."""
+    with open(path, "rb") as f:
+        head = f.read(512)
+        if len(head) < 512:
+            return None
+        f.seek(max(head[0] - 1, 0) * 512 + 3)
+        processor = f.read(1)
+    order = ">" if processor and processor[0] == 86 else "<"  # 84 Intel, 85 DEC, 86 MIPS (big-endian)
+    first, last = struct.unpack(order + "2H", head[6:10])
+    return None if last == 65535 else last - first + 1
 
 
 def read_c3d(path: str | os.PathLike[str], plates: bool = True, units: str | None = None) -> tuple[Markers, list[Plate]]:
@@ -68,6 +84,9 @@ def read_c3d(path: str | os.PathLike[str], plates: bool = True, units: str | Non
         scale = unit_scale(units or (str(file_units[0]) if len(file_units) else "mm"))
     except ValueError as exc:
         raise FormatError(path, f"POINT:UNITS: {exc}") from None
+    expected = _header_frames(path)
+    if expected is not None and expected > raw.shape[2]:
+        raise FormatError(path, f"truncated: the header says {expected} frames, the file holds {raw.shape[2]}")
     xyz = np.transpose(raw[:3], (2, 1, 0)) * scale
     residual = c["data"].get("meta_points", {}).get("residuals")
     if residual is not None:

@@ -143,7 +143,13 @@ def markers_to_motion(path: Path, o: Options) -> Motion:
         static = static_raw.rotated(R)
     trial = trial.rotated(R)
     mset = _pick_markerset(trial, static, o)
-    names, positions = markersets.joint_centres(trial, mset, static, source=path.name)
+    try:
+        names, positions = markersets.joint_centres(trial, mset, static, source=path.name)
+    except markersets.MarkerSetError as exc:
+        if o.markerset:
+            raise
+        raise markersets.MarkerSetError(f"{exc} (marker set {mset.name} was chosen by the trial's ASIS markers; "
+                                        "give --markerset NAME|FILE.toml)") from None
     index = _frames(trial.n_frames, o, path)
     fps = trial.rate / (o.frames.step or 1)
     t_source = trial.t0 + index / trial.rate

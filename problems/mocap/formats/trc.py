@@ -80,6 +80,8 @@ def read_trc(path: str | os.PathLike[str], units: str | None = None) -> Markers:
             raise FormatError(path, f"line {number}: a cell is not a number") from None
     if not rows:
         raise FormatError(path, "no data rows")
+    if header.get("NumFrames", "").isdigit() and int(header["NumFrames"]) != len(rows):
+        raise FormatError(path, f"NumFrames says {header['NumFrames']} but the file has {len(rows)} data rows (truncated?)")
     data = np.array(rows)
     if not np.all(np.isfinite(data[:, 1])):
         raise FormatError(path, "the Time column has an empty or non-finite cell")
