@@ -1,8 +1,9 @@
 """All particles of a planar hybrid walker advanced one tracker frame at once.
 
 One CasADi Function, ``substep`` (x, p, active, w, h) -> (x_next, event values, armed), is a
-classical RK4 step of length h (s) of the walker's equations of motion with the active
-knee limits held (thesis (4.8)) and extra generalized torques w; it is written for one
+classical RK4 step of length h (s) of the walker's equations of motion (from its
+``dynamics`` Function: Mbar, F) with the active knee limits held (thesis (4.8)) and extra
+generalized torques w; it is written for one
 particle and evaluated on (rows, N) matrices (``compiled.evaluate``), optionally as
 compiled C. A frame of 1/fps s is ``substeps`` RK4 steps, as the thesis integrates
 (RK4 at 1/30 s; substeps refine it). Events are located per particle inside the step
@@ -30,7 +31,6 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from dynamics import tmt
 from problems.track.priors.compiled import compile_functions, evaluate
 
 ON_LIMIT_TOL = 1e-9
@@ -108,10 +108,16 @@ class WalkerStepper:
         def rhs_and_tau(xx):
             M, F = w_.dynamics(xx, p)
             F = F + ca.DM(self.torque_map) @ w
-            if self.n_limits:
-                uddot, tau = tmt.limit_constrained_accelerations(M, F, A, a)
-            else:
-                uddot, tau = ca.solve(M, F), ca.SX.zeros(0, 1)
+            if not self.n_limits:
+                return ca.vertcat(xx[self.n_q:], ca.solve(M, F)), ca.SX.zeros(0, 1)
+            # (4.8) by the Schur complement of the KKT system of ``tmt.limit_constrained_
+            # accelerations`` (the same solution, one 5x5 solve with three right-hand sides):
+            # uddot = M^-1 (F + A^T tau), tau = -S^-1 D A M^-1 F, S = D A M^-1 A^T D + (I - D)
+            y = ca.solve(M, ca.horzcat(F, A.T))
+            d = ca.diag(a)
+            schur = d @ A @ y[:, 1:] @ d + ca.diag(1 - a)
+            tau = -ca.solve(schur, d @ A @ y[:, 0])
+            uddot = y[:, 0] + y[:, 1:] @ tau
             return ca.vertcat(xx[self.n_q:], uddot), tau
 
         def event_values(xx):
