@@ -117,35 +117,41 @@ def person_ground(masks: Sequence[np.ndarray], camera: Camera, box: Sequence[flo
 
 def load_video(path: str | os.PathLike[str], camera_path: str, joint_names: Sequence[str], height_m: float,
                start_box: Sequence[float] | None = None, fps: float | None = None) -> Observations:
-    """Video + camera -> Observations with the image likelihood (see the module doc)."""
-    from problems.track.likelihood_image import ImageLikelihood, VideoFrames
+    """Video file + camera file -> Observations with the image likelihood (module doc)."""
+    from problems.track.likelihood_image import VideoFrames
 
     camera = read_camera(camera_path)
     frames = VideoFrames(path, keep=4)
-    if tuple(frames.image_size) != tuple(camera.image_size):
-        raise InputError(f"video frames are {frames.image_size}, the camera's image_size is {camera.image_size}")
     rate = fps if fps is not None else frames.fps
     if not np.isfinite(rate) or rate <= 0:
         raise InputError(f"{os.fspath(path)}: the video has no frame rate; give --fps")
+    return video_observations(frames, camera, joint_names, height_m, float(rate), start_box,
+                              source=f"video {os.fspath(path)}")
+
+
+def video_observations(frames, camera: Camera, joint_names: Sequence[str], height_m: float, fps: float,
+                       start_box: Sequence[float] | None = None, source: str = "video") -> Observations:
+    """``likelihood_image.VideoFrames`` + camera -> Observations (module doc)."""
+    from problems.track.likelihood_image import ImageLikelihood
+
+    if tuple(frames.image_size) != tuple(camera.image_size):
+        raise InputError(f"video frames are {frames.image_size}, the camera's image_size is {camera.image_size}")
     n = frames.n_frames
     picks = np.unique(np.linspace(0, n - 1, min(BACKGROUND_FRAMES, n)).astype(int))
     background = BackgroundModel.fit([frames[int(k)].copy() for k in picks])
-    first = [frames[k].copy() for k in range(min(n, max(3, int(round(rate)))))]
+    first = [frames[k].copy() for k in range(min(n, max(3, int(round(fps)))))]
     masks = [background.foreground_mask(f) for f in first]
+    box_mask = np.ones(masks[0].shape, bool)
     if start_box is not None:
         x0, y0, x1, y1 = (int(round(v)) for v in start_box)
         box_mask = np.zeros(masks[0].shape, bool)
         box_mask[max(y0, 0):y1, max(x0, 0):x1] = True
-    pixels = []
-    for frame, mask in zip(first, masks):
-        m = mask & box_mask if start_box is not None else mask
-        pixels.append(features(frame)[m])
-    pixels = np.concatenate(pixels)
+    pixels = np.concatenate([features(frame)[mask & box_mask] for frame, mask in zip(first, masks)])
     if len(pixels) < 100:
-        raise InputError(f"{os.fspath(path)}: fewer than 100 foreground pixels in the first second; no person to track")
+        raise InputError(f"{source}: fewer than 100 foreground pixels in the first second; no person to track")
     foreground = GaussianMixture.fit(pixels[:: max(1, len(pixels) // 50_000)])
     body = BodyShape(joint_names, height_m=height_m)
     likelihood = ImageLikelihood(frames, camera, body, background, foreground)
     ground = person_ground(masks, camera, start_box)
-    return Observations("video", likelihood, camera, float(rate), n, ground, source=f"video {os.fspath(path)}",
+    return Observations("video", likelihood, camera, float(fps), n, ground, source=source,
                         frames=frames, background=background)

@@ -1,0 +1,226 @@
+"""Evaluation of the tracker on synthetic monocular renders (issue 13 item 6):
+``python -m problems.track.evaluation --out results/track``.
+
+Clips: the shared walk (tests/data/deepmimic_walk.h5, 30 Hz), the OpenSim walk
+(tests/data/opensim_gait2354_walk.h5, 60 Hz) and a turning walk: the shared walk bent
+onto a circular arc of radius ``TURN_RADIUS_M`` (``turning_walk``: each frame is moved
+rigidly so that its pelvis, at distance s along the straight path, lands at arc length s,
+rotated by the arc's heading s / R; body lengths are kept exactly, a stance foot slides
+by at most (foot-to-pelvis distance) x (heading change over a stance), ~3 cm here).
+Each clip is rendered by ``render`` from ``render.default_camera`` (side view, 640x480)
+as noisy keypoints (2 px / score, 5 % dropout) and as video (shaded parts, textured
+background, sensor noise 3 grey levels), and tracked exactly as the CLI does
+(``run_case``: the same initialisation from the observations; the 3D truth is used only
+to score).
+
+Metrics (HumanEva): the mean over the joints common to the tracker's body and the truth of
+the 3D distance (mm), per frame, then averaged over frames: absolute, and pelvis-relative
+(both skeletons translated to their pelvis). The occlusion case hides the legs (a box over
+the projected knees and feet) for 0.5 s from 1.0 s: walker prior against kinematic prior
+over the occluded second (onset + 1 s), and the time until the error is back under the
+target after the box goes (within one stride?).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from problems.mocap.motion import Motion
+from problems.mocap.motion_file import read_motion
+from problems.track.camera import Camera
+from problems.track.initialise import Spread, best_phase, initial_sampler, stature_from_keypoints, walking_line
+from problems.track.inputs import Observations, video_observations
+from problems.track.pipeline import make_prior, track
+from problems.track.resampling import resampler
+from problems.track.smc import LookAhead, SMCConfig
+
+DATA = Path(__file__).resolve().parents[2] / "tests" / "data"
+CLIPS = {"walk": DATA / "deepmimic_walk.h5", "opensim_walk": DATA / "opensim_gait2354_walk.h5"}
+TURN_RADIUS_M = 4.0
+TARGETS_MM = {"keypoints": (40.0, 80.0), "video": (70.0, 120.0)}  # (pelvis-relative, absolute)
+OCCLUSION_START_S, OCCLUSION_S = 1.0, 0.5
+STRIDE_S = 1.1
+
+
+def turning_walk(motion: Motion, radius_m: float = TURN_RADIUS_M) -> Motion:
+    """The motion bent onto a left-turning arc of radius ``radius_m`` (module doc)."""
+    X = np.asarray(motion.positions if motion.reference_positions is None else motion.reference_positions)
+    pelvis = X[:, motion.names.index("pelvis")]
+    travel = pelvis[-1, :2] - pelvis[0, :2]
+    forward = np.r_[travel / np.linalg.norm(travel), 0.0]
+    left = np.cross([0.0, 0.0, 1.0], forward)
+    s = (pelvis - pelvis[0]) @ forward  # distance along the path (m)
+    theta = s / radius_m
+    out = np.empty_like(X)
+    for k in range(len(X)):
+        c, sn = np.cos(theta[k]), np.sin(theta[k])
+        f_k, l_k = c * forward + sn * left, -sn * forward + c * left
+        local = X[k] - pelvis[k]
+        rel = np.stack([local @ forward, local @ left, local[:, 2]], axis=1)
+        arc = pelvis[0] + radius_m * (sn * forward + (1 - c) * left)
+        arc[2] = pelvis[k, 2]
+        arc = arc + ((pelvis[k] - pelvis[0]) @ left) * l_k
+        out[k] = arc + rel[:, :1] * f_k + rel[:, 1:2] * l_k + rel[:, 2:3] * np.array([0.0, 0.0, 1.0])
+    return replace(motion, positions=out, reference_positions=None,
+                   source=f"{motion.source} bent onto a {radius_m:g} m arc (problems.track.evaluation.turning_walk)")
+
+
+def joint_errors(est: np.ndarray, est_names: Sequence[str], truth: np.ndarray,
+                 truth_names: Sequence[str]) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """Per-frame mean joint errors (T,) mm, absolute and pelvis-relative, over the common joints."""
+    common = tuple(n for n in est_names if n in truth_names)
+    if "pelvis" not in common:
+        raise ValueError("both skeletons need a pelvis")
+    a = est[:, [list(est_names).index(n) for n in common]]
+    b = truth[:len(est), [list(truth_names).index(n) for n in common]]
+    p = common.index("pelvis")
+    absolute = np.nanmean(np.linalg.norm(a - b, axis=-1), axis=1) * 1000
+    relative = np.nanmean(np.linalg.norm((a - a[:, p:p + 1]) - (b - b[:, p:p + 1]), axis=-1), axis=1) * 1000
+    return absolute, relative, common
+
+
+@dataclass(frozen=True)
+class Clip:
+    """A motion to render, its camera and an optional leg occlusion (frames)."""
+
+    name: str
+    motion: Motion
+    camera: Camera
+    occlusion: tuple[int, int] | None = None
+
+
+def make_clip(name: str, occlude: bool = False) -> Clip:
+    from problems.track.render import default_camera
+
+    base = read_motion(CLIPS["walk" if name == "turning_walk" else name])
+    motion = turning_walk(base) if name == "turning_walk" else base
+    camera = default_camera(motion)
+    occlusion = None
+    if occlude:
+        start = int(round(OCCLUSION_START_S * motion.fps))
+        occlusion = (start, start + int(round(OCCLUSION_S * motion.fps)))
+    return Clip(name + ("_occluded" if occlude else ""), motion, camera, occlusion)
+
+
+def leg_box(clip: Clip) -> tuple[float, float, float, float]:
+    """Image box (px) over the projected knees and feet during the occlusion, 10 px margin."""
+    legs = [j for j, n in enumerate(clip.motion.names) if n[2:] in ("knee", "ankle", "heel", "toe", "mtp")]
+    a, b = clip.occlusion
+    uv = clip.camera.project(np.asarray(clip.motion.positions)[a:b, legs]).reshape(-1, 2)
+    lo, hi = np.nanmin(uv, axis=0) - 10, np.nanmax(uv, axis=0) + 10
+    return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+
+
+def observations(clip: Clip, kind: str, joint_names: Sequence[str], seed: int) -> Observations:
+    """The clip rendered as keypoints or video, as the tracker would read them."""
+    from problems.track.initialise import ground_from_keypoints
+    from problems.track.likelihood_image import VideoFrames
+    from problems.track.likelihood_keypoints import KeypointLikelihood
+    from problems.track.render import Occluder, render_frames, render_keypoints
+
+    rng = np.random.default_rng(seed)
+    occ = None if clip.occlusion is None else Occluder(leg_box(clip), *clip.occlusion)
+    if kind == "keypoints":
+        kp = render_keypoints(clip.motion, clip.camera, rng, occluder=occ)
+        return Observations("keypoints", KeypointLikelihood([(kp, clip.camera)]), clip.camera, kp.fps, kp.n_frames,
+                            ground_from_keypoints(np.asarray(kp.positions), kp.names, clip.camera), clip.name,
+                            keypoints=np.asarray(kp.positions), keypoint_names=tuple(kp.names))
+    frames = VideoFrames(list(render_frames(clip.motion, clip.camera, rng, occluder=occ)))
+    return video_observations(frames, clip.camera, joint_names, clip.motion.subject.height_m, clip.motion.fps,
+                              source=clip.name)
+
+
+def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int = 0,
+             obs: Observations | None = None, tau: int = 3) -> dict:
+    """Track one rendered clip as the CLI does; errors against the truth (mm) and timings."""
+    from problems.track.priors.body_pose import JOINT_NAMES
+
+    obs = obs if obs is not None else observations(clip, kind, JOINT_NAMES, seed)
+    height = clip.motion.subject.height_m
+    if obs.keypoints is not None:
+        n = max(2, int(round(obs.fps)))
+        estimate = stature_from_keypoints(obs.keypoints[:n], obs.keypoint_names, obs.camera, obs.ground[:n])
+        height = float(np.clip(estimate, 1.2, 2.2)) if np.isfinite(estimate) else 1.75
+    prior, extra = make_prior(prior_name, obs.fps, height)
+    rng = np.random.default_rng(seed)
+    start = time.perf_counter()
+    guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
+    config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"),
+                       lookahead=None if tau < 0 else LookAhead(tau, 0.9, "current"))
+    result = track(prior, obs.likelihood, initial_sampler(prior, guess, Spread(), extra), config, rng, prior_name)
+    seconds = time.perf_counter() - start
+    truth = np.asarray(clip.motion.positions)
+    absolute, relative, common = joint_errors(result.joints, result.names, truth, clip.motion.names)
+    return {"clip": clip.name, "likelihood": kind, "prior": prior_name, "particles": n_particles, "seed": seed,
+            "frames": len(absolute), "fps": obs.fps, "height_m": height, "abs_mm": float(np.mean(absolute)),
+            "rel_mm": float(np.mean(relative)), "abs_per_frame": absolute.tolist(), "rel_per_frame": relative.tolist(),
+            "joints": list(common), "seconds": seconds, "frames_per_second": len(absolute) / seconds,
+            "timings": result.smc.timings, "resampled_fraction": float(result.smc.resampled.mean()),
+            "log_likelihood": result.smc.log_likelihood}
+
+
+def occlusion_summary(walker: dict, kinematic: dict, occlusion: tuple[int, int], fps: float) -> dict:
+    """Errors over the occluded second and the recovery time after the box goes."""
+    a = occlusion[0]
+    b = min(a + int(round(fps)), walker["frames"])
+    target_rel, target_abs = TARGETS_MM["keypoints"]
+    out = {}
+    for name, case in (("walker", walker), ("kinematic", kinematic)):
+        rel, ab = np.array(case["rel_per_frame"]), np.array(case["abs_per_frame"])
+        under = (rel <= target_rel) & (ab <= target_abs)
+        after = np.nonzero(under[occlusion[1]:])[0]
+        out[name] = {"rel_mm": float(rel[a:b].mean()), "abs_mm": float(ab[a:b].mean()),
+                     "recovery_s": float(after[0] / fps) if after.size else None}
+    out["reduction"] = 1 - out["walker"]["rel_mm"] / out["kinematic"]["rel_mm"]
+    out["pass_25_percent"] = bool(out["reduction"] >= 0.25)
+    rec = out["walker"]["recovery_s"]
+    out["pass_recovery"] = bool(rec is not None and rec <= STRIDE_S)
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from problems.track.evaluation_report import write_report
+
+    p = argparse.ArgumentParser(prog="python -m problems.track.evaluation",
+                                description="Track synthetic renders and report HumanEva-style errors (mm).")
+    p.add_argument("--out", required=True, help="output directory (metrics CSV/JSON, LaTeX table, figures)")
+    p.add_argument("--particles", type=int, default=1000, help="particles for the main cases (default 1000)")
+    p.add_argument("--video-particles", type=int, default=500, help="particles for the video cases (default 500)")
+    p.add_argument("--sweep", type=int, nargs="*", default=[250, 500, 1000, 2000, 5000],
+                   help="particle counts of the sweep (walk, keypoints)")
+    p.add_argument("--no-video", action="store_true", help="skip the video-likelihood cases")
+    p.add_argument("--seed", type=int, default=0, help="random seed of renders and filters")
+    args = p.parse_args(argv)
+    cases = []
+    clips = {name: make_clip(name) for name in ("walk", "opensim_walk", "turning_walk")}
+    for name, clip in clips.items():
+        cases.append(run_case(clip, "keypoints", "anthropomorphic", args.particles, args.seed))
+        print(f"{name} keypoints: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm", flush=True)
+        if not args.no_video:
+            cases.append(run_case(clip, "video", "anthropomorphic", args.video_particles, args.seed))
+            print(f"{name} video: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm", flush=True)
+    occluded = make_clip("walk", occlude=True)
+    from problems.track.priors.body_pose import JOINT_NAMES
+    obs = observations(occluded, "keypoints", JOINT_NAMES, args.seed)
+    walker = run_case(occluded, "keypoints", "anthropomorphic", args.particles, args.seed, obs=obs)
+    kinematic = run_case(occluded, "keypoints", "kinematic", args.particles, args.seed, obs=obs)
+    occlusion = occlusion_summary(walker, kinematic, occluded.occlusion, occluded.motion.fps)
+    print(f"occlusion: walker {occlusion['walker']['rel_mm']:.0f} mm, kinematic {occlusion['kinematic']['rel_mm']:.0f} mm",
+          flush=True)
+    sweep = []
+    for n in args.sweep:
+        sweep.append(run_case(clips["walk"], "keypoints", "anthropomorphic", n, args.seed))
+        print(f"sweep N={n}: rel {sweep[-1]['rel_mm']:.0f} mm, {sweep[-1]['seconds']:.0f} s", flush=True)
+    command = "python -m problems.track.evaluation " + " ".join(argv if argv is not None else __import__("sys").argv[1:])
+    write_report(Path(args.out), cases, walker, kinematic, occlusion, sweep, occluded.occlusion, command)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

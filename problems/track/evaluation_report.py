@@ -1,0 +1,113 @@
+"""Files of the tracking evaluation: metrics.csv / metrics.json, a LaTeX table, figures
+(PDF + 300-dpi PNG), all written atomically into the output directory."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from problems.common.atomic import atomic_path
+from problems.common.figures import save_figure, subplots
+
+COLUMNS = ("clip", "likelihood", "prior", "particles", "frames", "abs_mm", "rel_mm", "target_rel_mm",
+           "target_abs_mm", "pass", "seconds", "frames_per_second", "resampled_fraction")
+
+
+def _write_text(path: Path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def _rows(cases: Sequence[dict]) -> list[dict]:
+    from problems.track.evaluation import TARGETS_MM
+
+    rows = []
+    for c in cases:
+        rel_t, abs_t = TARGETS_MM[c["likelihood"]]
+        rows.append({k: c.get(k) for k in COLUMNS} | {
+            "target_rel_mm": rel_t, "target_abs_mm": abs_t,
+            "pass": bool(c["rel_mm"] <= rel_t and c["abs_mm"] <= abs_t)})
+    return rows
+
+
+def _csv(rows: list[dict]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def _latex(rows: list[dict], occlusion: dict) -> str:
+    lines = [r"\begin{tabular}{llrrrrl}", r"\hline",
+             r"clip & likelihood & $N$ & abs.\ (mm) & rel.\ (mm) & target (mm) & pass \\", r"\hline"]
+    for r in rows:
+        clip = r["clip"].replace("_", r"\_")
+        lines.append(f"{clip} & {r['likelihood']} & {r['particles']} & {r['abs_mm']:.0f} & {r['rel_mm']:.0f} & "
+                     f"{r['target_rel_mm']:.0f} / {r['target_abs_mm']:.0f} & {'yes' if r['pass'] else 'no'} \\\\")
+    lines.append(r"\hline")
+    w, k = occlusion["walker"], occlusion["kinematic"]
+    lines.append(f"\\multicolumn{{7}}{{l}}{{occluded second, rel.: walker {w['rel_mm']:.0f} mm, kinematic "
+                 f"{k['rel_mm']:.0f} mm ({100 * occlusion['reduction']:.0f} \\% lower)}} \\\\")
+    lines += [r"\hline", r"\end{tabular}", ""]
+    return "\n".join(lines)
+
+
+def _figures(out: Path, cases: Sequence[dict], walker: dict, kinematic: dict, sweep: Sequence[dict],
+             occlusion_frames: tuple[int, int]) -> list[str]:
+    names = []
+    fig, ax = subplots(1, 2, figsize=(10, 3.6))
+    for c in cases:
+        t = np.arange(c["frames"]) / c["fps"]
+        ax[0].plot(t, c["rel_per_frame"], label=f"{c['clip']} ({c['likelihood']})")
+        ax[1].plot(t, c["abs_per_frame"])
+    ax[0].set(xlabel="time (s)", ylabel="pelvis-relative error (mm)")
+    ax[1].set(xlabel="time (s)", ylabel="absolute error (mm)")
+    ax[0].legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, out / "errors_per_frame.png")
+    names.append("errors_per_frame")
+    fig, ax = subplots(figsize=(6, 3.6))
+    t = np.arange(walker["frames"]) / walker["fps"]
+    ax.plot(t, walker["rel_per_frame"], label="walker prior (AW)")
+    ax.plot(t, kinematic["rel_per_frame"], label="kinematic prior")
+    a, b = (f / walker["fps"] for f in occlusion_frames)
+    ax.axvspan(a, b, color="0.85", label="legs occluded")
+    ax.set(xlabel="time (s)", ylabel="pelvis-relative error (mm)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, out / "occlusion.png")
+    names.append("occlusion")
+    fig, ax = subplots(1, 2, figsize=(9, 3.4))
+    n = [s["particles"] for s in sweep]
+    ax[0].plot(n, [s["rel_mm"] for s in sweep], "o-", label="pelvis-relative")
+    ax[0].plot(n, [s["abs_mm"] for s in sweep], "s-", label="absolute")
+    ax[0].set(xscale="log", xlabel="particles N", ylabel="mean joint error (mm)")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(n, [s["seconds"] for s in sweep], "o-")
+    ax[1].set(xscale="log", yscale="log", xlabel="particles N", ylabel="tracking time (s)")
+    fig.tight_layout()
+    save_figure(fig, out / "particle_sweep.png")
+    names.append("particle_sweep")
+    return names
+
+
+def write_report(out: Path, cases: Sequence[dict], walker: dict, kinematic: dict, occlusion: dict,
+                 sweep: Sequence[dict], occlusion_frames: tuple[int, int], command: str) -> None:
+    """metrics.csv (main cases), metrics.json (everything, per-frame errors included),
+    table.tex, errors_per_frame / occlusion / particle_sweep figures."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows = _rows(cases)
+    _write_text(out / "metrics.csv", _csv(rows + _rows([walker, kinematic]) + _rows(sweep)))
+    _write_text(out / "table.tex", _latex(rows, occlusion))
+    figures = _figures(out, cases, walker, kinematic, sweep, occlusion_frames)
+    summary = {"command": command, "cases": cases, "occlusion": occlusion | {"frames": list(occlusion_frames)},
+               "occlusion_cases": [walker, kinematic], "sweep": sweep, "figures": figures,
+               "pass": {f"{r['clip']}/{r['likelihood']}": r["pass"] for r in rows}}
+    _write_text(out / "metrics.json", json.dumps(summary, indent=1, default=float))
