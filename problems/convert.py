@@ -72,7 +72,8 @@ def parser() -> Parser:
     p.add_argument("--frames", type=str, metavar="START:STOP[:STEP]",
                    help="keep these source frames (Python slice, 0-based); STEP divides the frame rate")
     p.add_argument("--grf", type=Path, metavar="FILE.mot",
-                   help="OpenSim GRF storage of the trial (same clock as the markers) -> /reference/grf")
+                   help="OpenSim GRF storage of the trial (same clock as the markers) -> /reference/grf "
+                        "(a .c3d's force platforms are read from the file itself)")
     p.add_argument("--grf-side", action="append", metavar="NAME=left|right",
                    help="give a force set (e.g. ground_force, 1_ground_force) to a foot instead of the "
                         "nearest-foot rule; repeatable")

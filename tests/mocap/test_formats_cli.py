@@ -102,3 +102,11 @@ def test_truncated_files(tmp_path, capsys, name, word):
         cut.write_bytes(data[:int(len(data) * fraction)])
         assert word in _bad(tmp_path, capsys, [str(cut), "--markerset", str(F / "walking2_markerset.toml")]
                             if name.endswith(".c3d") else [str(cut)])
+
+
+def test_frames_cut_a_motion_file_before_writing(tmp_path):
+    assert main([str(DATA / "opensim_gait2354_walk.h5"), str(tmp_path / "cut.h5"), "--frames", "10:40:3"]) == 0
+    m, cut = read_motion(DATA / "opensim_gait2354_walk.h5"), read_motion(tmp_path / "cut.h5")
+    assert cut.fps == 20.0 and cut.n_frames == 10
+    np.testing.assert_array_equal(cut.positions, m.positions[10:40:3])
+    np.testing.assert_array_equal(cut.reference_grf["left"]["force"], m.reference_grf["left"]["force"][10:40:3])

@@ -228,6 +228,19 @@ def json_to_keypoints(path: Path, o: Options) -> Keypoints:
                      source=f"{path.name} ({model} JSON) via problems.convert")
 
 
+def _cut(m: Motion, index: np.ndarray, o: Options) -> Motion:
+    """The motion at the frames ``index`` (every per-frame array cut alike)."""
+    if len(index) == m.n_frames and np.array_equal(index, np.arange(m.n_frames)):
+        return m
+    grf_cut = None if m.reference_grf is None else \
+        {s: {k: np.asarray(a)[index] for k, a in g.items()} for s, g in m.reference_grf.items()}
+    return Motion(fps=m.fps / (o.frames.step or 1), up=m.up, source=m.source, names=m.names,
+                  positions=m.positions[index], confidence=m.confidence[index], subject=m.subject,
+                  reference_grf=grf_cut, reference_ground=m.reference_ground,
+                  reference_positions=None if m.reference_positions is None else m.reference_positions[index],
+                  reference_attrs=m.reference_attrs, root_relative=m.root_relative)
+
+
 def read_input(path: str | os.PathLike[str], o: Options) -> Motion | Keypoints:
     """Read and convert ``path`` by its extension."""
     path = Path(path)
@@ -241,7 +254,8 @@ def read_input(path: str | os.PathLike[str], o: Options) -> Motion | Keypoints:
     if ext == ".json":
         return json_to_keypoints(path, o)
     if ext in (".h5", ".hdf5"):
-        return read_motion(path)
+        motion = read_motion(path)
+        return _cut(motion, _frames(motion.n_frames, o, path), o)
     if ext in (".mot", ".sto"):
         raise FormatError(path, "an OpenSim storage holds forces or coordinates, not joint centres: "
                                 "give a GRF .mot with --grf to a .trc or .c3d")

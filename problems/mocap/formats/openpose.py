@@ -1,6 +1,7 @@
 """OpenPose JSON (one ``*_keypoints.json`` per frame) -> the keypoint file of FORMATS.md.
 
 OpenPose writes, per frame, ``{"people": [{"pose_keypoints_2d": [x0, y0, c0, x1, ...]}]}``
+(``pose_keypoints`` before OpenPose 1.2)
 in pixels with the OpenCV convention (x right, y down, centre of the top-left pixel at
 (0, 0)), c the detector score; a keypoint not found is ``0, 0, 0``. The model is told by
 the length: BODY_25 (25 points) or COCO-18 (18 points).
@@ -59,7 +60,8 @@ def read_openpose(path: str | os.PathLike[str]) -> tuple[tuple[str, ...], np.nda
         try:
             data = json.loads(f.read_text(encoding="utf-8"))
             people = data["people"]
-            points = [np.asarray(p["pose_keypoints_2d"], dtype=np.float64).reshape(-1, 3) for p in people]
+            points = [np.asarray(p["pose_keypoints_2d"] if "pose_keypoints_2d" in p else p["pose_keypoints"],
+                                 dtype=np.float64).reshape(-1, 3) for p in people]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise FormatError(f, f"not an OpenPose keypoint JSON ({type(exc).__name__}: "
                                  f"{str(exc).splitlines()[0] if str(exc) else 'bad layout'})") from None
