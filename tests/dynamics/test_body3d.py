@@ -25,17 +25,6 @@ RNG = np.random.default_rng(20250101)
 MJ_RTOL = 1e-6
 
 
-@pytest.fixture(scope="module")
-def body() -> Body3D:
-    return Body3D(BodyParams(1.76, 80.0, "male"))
-
-
-@pytest.fixture(scope="module")
-def female() -> Body3D:
-    lengths = {"thigh": 0.41, "shank": 0.39, "upper_arm": 0.29, "trunk": 0.55, "hip_width": 0.17}
-    return Body3D(BodyParams(1.65, 61.0, "female", lengths))
-
-
 def random_state(b: Body3D, rng: np.random.Generator, speed: float = 1.0):
     q = rng.standard_normal(b.n_q)
     q = b.normalize_q(q)
@@ -105,8 +94,8 @@ def mj_male(body) -> MujocoBody:
 
 
 @pytest.fixture(scope="module")
-def mj_female(female) -> MujocoBody:
-    return MujocoBody(female)
+def mj_female(female_body) -> MujocoBody:
+    return MujocoBody(female_body)
 
 
 def random_contact_forces(b: Body3D, rng) -> np.ndarray:
@@ -115,8 +104,8 @@ def random_contact_forces(b: Body3D, rng) -> np.ndarray:
 
 
 @pytest.mark.parametrize("which", ["male", "female"])
-def test_inverse_dynamics_matches_mujoco(which, body, female, mj_male, mj_female):
-    b, mj = (body, mj_male) if which == "male" else (female, mj_female)
+def test_inverse_dynamics_matches_mujoco(which, body, female_body, mj_male, mj_female):
+    b, mj = (body, mj_male) if which == "male" else (female_body, mj_female)
     assert (mj.model.nq, mj.model.nv, mj.model.nbody) == (35, 29, 13)
     rng = np.random.default_rng(7 if which == "male" else 8)
     worst = 0.0
@@ -304,8 +293,8 @@ def test_reference_landmarks_match_de_leva(body):
     assert np.all(np.delete(C[2], foot_points) > 0.05)  # rings above the ground
 
 
-def test_female_mass_renormalised_and_lengths_override(female):
-    b = female
+def test_female_mass_renormalised_and_lengths_override(female_body):
+    b = female_body
     assert math.isclose(b.total_mass, 61.0, rel_tol=1e-14)
     P = as_np(b.landmarks(b.reference_q()))
     n = b.landmark_names

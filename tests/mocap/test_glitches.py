@@ -10,7 +10,7 @@ import pytest
 from problems.mocap.glitches import pose_jump_frames
 from problems.mocap.motion_file import read_motion
 
-DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
+DATA = Path(__file__).resolve().parents[1] / "data"  # copies of the shared motion files (see its README)
 
 
 def _walker(T=120, fps=60.0, seed=0):

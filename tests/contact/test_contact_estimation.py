@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynamics.body3d import Body3D, BodyParams
 from problems.contact.data import Environment, plane_normal, theta_from_environment, tilt_angles
 from problems.contact.fit import estimate, explained_fraction, root_wrenches
 from problems.contact.objective import objective_value
@@ -15,11 +14,6 @@ from problems.contact.synthetic import Drop, simulate_drop
 
 UP = np.array([0.0, 0.0, 1.0])
 TRUTH = Environment(plane_normal(np.radians(4.0), np.radians(-3.0), UP), 0.08, 15.0, 3.0, 2.0)
-
-
-@pytest.fixture(scope="module")
-def body():
-    return Body3D(BodyParams(1.75, 70.0))
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ from problems.mocap.motion import JOINT_NAMES, Motion, MotionError, MotionFileEr
 from problems.mocap.motion_file import read_motion, write_motion
 
 # shared/ lies beside the repository (the work tree and CI's clone alike)
-DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
+DATA = Path(__file__).resolve().parents[1] / "data"  # copies of the shared motion files (see its README)
 
 T, NAMES = 5, ("pelvis", "l_knee", "r_knee")
 

@@ -20,7 +20,7 @@ from problems.mocap.outliers import inconsistent_points, rigid_links
 from problems.mocap.motion import JOINT_NAMES, Motion, Subject
 from problems.mocap.motion_file import read_motion
 
-DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
+DATA = Path(__file__).resolve().parents[1] / "data"  # copies of the shared motion files (see its README)
 
 FPS, T = 30.0, 45
 SUBJECT = Subject(mass_kg=68.0, height_m=1.74, sex="female")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from dynamics import quaternion as qn
-from ocp.differences import PoseLayout, accelerations, euler_step, forward_differences, velocities
+from ocp.differences import PoseLayout, accelerations, aligned, euler_step, forward_differences, velocities
 
 # a small pose: position (3), a quaternion, one angle, a second quaternion
 LAYOUT = PoseLayout(12, (3, 8))
@@ -131,10 +131,8 @@ def test_casadi_and_numpy_agree(kind):
     np.testing.assert_allclose(np.array(step_ca).ravel(), step_np, atol=1e-15)
 
 
-def test_body3d_layout():
-    from dynamics.body3d import Body3D, BodyParams
-
-    body = Body3D(BodyParams(1.7, 70.0, "female"))
+def test_body3d_layout(female_body):
+    body = female_body
     layout = PoseLayout.of(body)
     assert (layout.n_q, layout.n_v) == (35, 29)
     q = body.reference_q()
@@ -160,3 +158,28 @@ def test_body3d_layout():
 def test_bad_input(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_aligned_pairs_differences_with_the_frames_they_belong_to():
+    """On a cubic p(t) = t^3 (third derivative 6): "centred" evaluates at frame k+1 with the
+    mean of the two adjacent forward differences, 3 t^2 + dt^2, and the second difference,
+    exact for a cubic; "euler" pairs the same second difference with frame k, where it is
+    off by exactly 6 dt (the one-frame lag)."""
+    dt = 0.01
+    t = np.arange(8) * dt
+    p = (t**3)[:, None]
+    layout = PoseLayout(1)
+    c = aligned(p, dt, layout, "centred")
+    np.testing.assert_array_equal(c.frames, np.arange(1, 7))
+    tc = t[c.frames]
+    np.testing.assert_allclose(c.q[:, 0], tc**3, rtol=1e-15)
+    np.testing.assert_allclose(c.v[:, 0], 3 * tc**2 + dt**2, atol=1e-12)
+    np.testing.assert_allclose(c.vdot[:, 0], 6 * tc, atol=1e-9)
+    e = aligned(p, dt, layout, "euler")
+    np.testing.assert_array_equal(e.frames, np.arange(0, 6))
+    np.testing.assert_allclose(e.q[:, 0], t[:6] ** 3, rtol=1e-15)
+    np.testing.assert_allclose(e.vdot[:, 0] - 6 * t[:6], 6 * dt, atol=1e-9)
+    with pytest.raises(ValueError, match="alignment"):
+        aligned(p, dt, layout, "backward")
+    with pytest.raises(ValueError, match="T >= 3"):
+        aligned(p[:2], dt, layout)

@@ -1,4 +1,5 @@
-"""Hybrid simulation: energy conservation, RK4 convergence, knee limits, Garcia's walker."""
+"""Hybrid simulation: energy conservation, RK4 convergence, knee limits (Garcia's limit
+cycle is in test_stride.py)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,6 @@ import pytest
 
 from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker, KneedParams, KneedWalker
 from ocp.simulate import simulate, simulate_rk4
-from ocp.stride import find_limit_cycle
 
 AW_START = np.array([0.25, -0.25, -1.1, 1.0])
 KW_START = np.array([0.0, 0.3, 0.3, -0.3, -0.35, 0.0, -1.1, -1.1, 0.5, 0.5])
@@ -95,22 +95,3 @@ def test_knee_limits_hold_and_only_push():
             assert abs(model.limit_rows[j] @ event.x_plus[5:]) < 1e-10
     energy = total_energy(model, trajectory.states, p)
     assert np.all(np.diff(energy) < 1e-7 * kinetic_energy(model, trajectory.states, p).max())
-
-
-def test_garcia_simplest_walker_limit_cycle():
-    """SPEC §2 limit case: R = C = 0, ml -> 0, Il = It = 0 on a 0.009 rad downhill slope,
-    dimensionless (g = L = 1): Garcia et al. (1998) report the stable fixed point
-    theta = 0.2003, dtheta = -0.1998 and step period 3.8825."""
-    params = AnthropomorphicParams(
-        foot_radius=0.0, leg_com=0.0, leg_mass=1e-7, leg_inertia=0.0, torso_inertia=0.0,
-        torso_mass=1.0, slope=-0.009, gravity=1.0,
-    )
-    model = AnthropomorphicWalker(params)
-    cycle = find_limit_cycle(model, np.array([0.2, -0.2, -0.2, -0.02]), np.zeros(2), t_max=20.0)
-    assert cycle.x0[0] == pytest.approx(0.2003, abs=1e-3)
-    assert cycle.x0[2] == pytest.approx(-0.1998, abs=1e-3)
-    assert cycle.stride.period == pytest.approx(3.8825, abs=1e-3)
-    assert cycle.stable
-    # the flow direction gives one multiplier ~0; Garcia's oscillatory pair is -0.19 +- 0.56i
-    pair = cycle.multipliers[:2]
-    assert np.allclose(np.abs(pair), 0.589, atol=0.01)

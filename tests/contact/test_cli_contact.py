@@ -14,7 +14,7 @@ from problems.contact.estimation import run
 from problems.contact.validation import CRITERIA, score
 from problems.mocap.motion_file import read_motion
 
-DATA = Path(__file__).resolve().parent / "data"  # copies of the shared motion files (see its README)
+DATA = Path(__file__).resolve().parents[1] / "data"  # copies of the shared motion files (see its README)
 OPENSIM = DATA / "opensim_gait2354_walk.h5"
 
 
