@@ -40,31 +40,34 @@ from problems.track.camera import Camera
 
 @dataclass(frozen=True)
 class PartSpec:
-    """A part between two joints (``alternatives``: other distal joints in order of
-    preference); anthropometry segment; taper; aspect a/b; appearance group."""
+    """A part between two joints (each given as alternatives in order of preference);
+    anthropometry segment; taper; aspect a/b; appearance group; ``lift``: a joint towards
+    which the axis is moved by the semi-axis b (the foot: its axis heel-toe lies on the
+    sole, the cylinder sits on it, on the side of the ankle)."""
 
     name: str
-    proximal: str
+    proximal: tuple[str, ...]
     distal: tuple[str, ...]
     segment: str
     taper: float
     aspect: float
     group: str
+    lift: str | None = None
 
 
 PART_SPECS: tuple[PartSpec, ...] = (
-    PartSpec("torso", "pelvis", ("neck", "lumbar"), "trunk", 0.0, 1.6, "torso"),
-    PartSpec("head", "neck", ("head",), "head", 0.0, 1.0, "head"),
-    PartSpec("l_upper_arm", "l_shoulder", ("l_elbow",), "upper_arm", 0.15, 1.0, "arms"),
-    PartSpec("r_upper_arm", "r_shoulder", ("r_elbow",), "upper_arm", 0.15, 1.0, "arms"),
-    PartSpec("l_forearm", "l_elbow", ("l_wrist",), "forearm", 0.2, 1.0, "arms"),
-    PartSpec("r_forearm", "r_elbow", ("r_wrist",), "forearm", 0.2, 1.0, "arms"),
-    PartSpec("l_thigh", "l_hip", ("l_knee",), "thigh", 0.25, 1.0, "legs"),
-    PartSpec("r_thigh", "r_hip", ("r_knee",), "thigh", 0.25, 1.0, "legs"),
-    PartSpec("l_shank", "l_knee", ("l_ankle",), "shank", 0.25, 1.0, "legs"),
-    PartSpec("r_shank", "r_knee", ("r_ankle",), "shank", 0.25, 1.0, "legs"),
-    PartSpec("l_foot", "l_ankle", ("l_toe", "l_mtp"), "foot", 0.0, 1.3, "feet"),
-    PartSpec("r_foot", "r_ankle", ("r_toe", "r_mtp"), "foot", 0.0, 1.3, "feet"),
+    PartSpec("torso", ("pelvis",), ("neck", "lumbar"), "trunk", 0.0, 1.6, "torso"),
+    PartSpec("head", ("neck",), ("head",), "head", 0.0, 1.0, "head"),
+    PartSpec("l_upper_arm", ("l_shoulder",), ("l_elbow",), "upper_arm", 0.15, 1.0, "arms"),
+    PartSpec("r_upper_arm", ("r_shoulder",), ("r_elbow",), "upper_arm", 0.15, 1.0, "arms"),
+    PartSpec("l_forearm", ("l_elbow",), ("l_wrist",), "forearm", 0.2, 1.0, "arms"),
+    PartSpec("r_forearm", ("r_elbow",), ("r_wrist",), "forearm", 0.2, 1.0, "arms"),
+    PartSpec("l_thigh", ("l_hip",), ("l_knee",), "thigh", 0.25, 1.0, "legs"),
+    PartSpec("r_thigh", ("r_hip",), ("r_knee",), "thigh", 0.25, 1.0, "legs"),
+    PartSpec("l_shank", ("l_knee",), ("l_ankle",), "shank", 0.25, 1.0, "legs"),
+    PartSpec("r_shank", ("r_knee",), ("r_ankle",), "shank", 0.25, 1.0, "legs"),
+    PartSpec("l_foot", ("l_heel", "l_ankle"), ("l_toe", "l_mtp"), "foot", 0.0, 1.3, "feet", lift="l_ankle"),
+    PartSpec("r_foot", ("r_heel", "r_ankle"), ("r_toe", "r_mtp"), "foot", 0.0, 1.3, "feet", lift="r_ankle"),
 )
 """The parts, proximal to distal; groups share an appearance model (feet, legs, torso,
 head as in the thesis, plus arms)."""
@@ -79,6 +82,7 @@ class Part:
     distal: int
     semi_axes: np.ndarray  # (2 ends, 2 axes)
     group: str
+    lift: int | None = None
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -98,15 +102,17 @@ class BodyShape:
         index = {n: i for i, n in enumerate(self.names)}
         parts = []
         for spec in PART_SPECS:
+            proximal = next((d for d in spec.proximal if d in index), None)
             distal = next((d for d in spec.distal if d in index), None)
-            if spec.proximal not in index or distal is None:
+            if proximal is None or distal is None:
                 continue
             length = SEGMENT_LENGTHS[spec.segment].percent(sex_) / 100 * height_m
             k = MASS_DISTRIBUTION[sex_][spec.segment].radii_of_gyration.longitudinal / 100 * length
             b = 2 * k / np.sqrt(1 + spec.aspect ** 2)
             mean = np.array([spec.aspect * b, b])
             semi = np.stack([(1 + spec.taper) * mean, (1 - spec.taper) * mean])
-            parts.append(Part(spec.name, index[spec.proximal], index[distal], semi, spec.group))
+            lift = index[spec.lift] if spec.lift in index and spec.lift != proximal else None
+            parts.append(Part(spec.name, index[proximal], index[distal], semi, spec.group, lift))
         if not parts:
             raise ValueError(f"no body part can be built from the joints {list(self.names)}")
         self.parts = tuple(parts)
@@ -132,6 +138,13 @@ class BodyShape:
         c0 = X[..., [p.proximal for p in self.parts], :]
         c1 = X[..., [p.distal for p in self.parts], :]
         e = _unit(c1 - c0)
+        lifted = [i for i, p in enumerate(self.parts) if p.lift is not None]
+        if lifted:
+            towards = X[..., [self.parts[i].lift for i in lifted], :] - c0[..., lifted, :]
+            towards = _unit(towards - np.sum(towards * e[..., lifted, :], axis=-1, keepdims=True) * e[..., lifted, :])
+            b = self.semi_axes()[lifted, :, 1]  # (L, 2 ends)
+            c0[..., lifted, :] += b[:, 0, None] * towards
+            c1[..., lifted, :] += b[:, 1, None] * towards
         if self._lateral is not None:
             lat = X[..., self._lateral[0], :] - X[..., self._lateral[1], :]
         else:

@@ -165,6 +165,14 @@ def draw_body(image: np.ndarray, body: BodyShape, camera: Camera, joints: np.nda
         image[ys + y0, xs + x0] = np.clip(np.outer(shade, colours[name]), 0, 255).astype(np.uint8)
 
 
+def draw_outline(image: np.ndarray, body: BodyShape, camera: Camera, joints: np.ndarray, names: Sequence[str],
+                 colour: tuple[int, int, int] = (0, 255, 255), thickness: int = 1) -> None:
+    """Draw the outlines of the body's projected parts (convex hulls) into ``image`` (BGR
+    uint8, in place): the overlay of a tracked pose (J, 3) m."""
+    for _, polygon, _ in body.polygons(camera, joints, names):
+        cv2.polylines(image, [np.round(polygon * 16).astype(np.int32)], True, colour, thickness, cv2.LINE_AA, shift=4)
+
+
 def render_frames(motion: Motion, camera: Camera, rng: np.random.Generator, sensor_noise: float = 3.0,
                   occluder: Occluder | None = None, height_m: float | None = None) -> Iterator[np.ndarray]:
     """The video frames (h, w, 3) uint8 BGR of the motion's truth (see the module doc)."""

@@ -130,3 +130,17 @@ def test_cli_bad_input(tmp_path, capsys, walk, args, expected):
     err = capsys.readouterr().err
     assert expected in err and err.count("\n") == 1
     assert not (tmp_path / "out.h5").exists()
+
+
+def test_outline_overlay(walk):
+    from problems.track.render import draw_outline
+    cam = default_camera(walk)
+    image = np.zeros((480, 640, 3), np.uint8)
+    body = BodyShape(walk.names, walk.subject.height_m)
+    draw_outline(image, body, cam, truth(walk)[0], walk.names, colour=(0, 0, 255))
+    ys, xs = np.nonzero(image[..., 2])
+    uv = cam.project(truth(walk)[0])
+    assert len(xs) > 100 and image[..., :2].max() == 0
+    # the outline hugs the body: its box contains the joints' box, with at most ~10 cm (~9 px) around
+    assert xs.min() <= uv[:, 0].min() and xs.max() >= uv[:, 0].max() and ys.min() <= uv[:, 1].min()
+    assert uv[:, 0].min() - xs.min() < 15 and xs.max() - uv[:, 0].max() < 15
