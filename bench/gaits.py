@@ -1,7 +1,7 @@
 """Benchmark: one Kneed Walker gait (slope 4.3 deg, 5 km/h, 0.7 m) solved two ways, and
 gait-table throughput with 1 and 2 workers.
 
-(a) this package: ``problems.gait_search.find_gait`` (direct transcription,
+(a) this package: ``problems.gaits.candidates.find_gait`` (direct transcription,
     Hermite-Simpson, IPOPT with exact Hessians); if the cold solve on the slope is not
     judged solved, also the continuation path (level ground, then warm start on the slope).
 (b) the thesis's approach as a baseline: single shooting with fixed-step RK4 (dt = 1/300 s)

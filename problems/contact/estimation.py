@@ -49,7 +49,7 @@ class ContactResult:
     """One estimation: the fitted motion, the estimate and the forces it implies."""
 
     motion: Motion
-    fit: object  # problems.kinematic_fit.PoseFit
+    fit: object  # problems.mocap.kinematic_fit.PoseFit
     kinematics: Kinematics
     estimate: Estimate
     forces: Forces
@@ -68,7 +68,7 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     prints the stages to stderr.
 
     With ``exclude_jumps`` the frames where the whole recorded pose jumps
-    (``problems.glitches``) are left out of the estimate and of the explained fraction
+    (``problems.mocap.glitches``) are left out of the estimate and of the explained fraction
     (their forces are still reported)."""
     from problems.mocap.kinematic_fit import fit_motion
 

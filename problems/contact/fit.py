@@ -10,7 +10,7 @@ motion. The contact forces enter that wrench linearly::
 from the body's inverse dynamics) and ``f`` stacks the contact forces of
 ``dynamics.contact`` at the contact points' positions and velocities. The environment
 theta = (plane tilt angles a, b, offset, kN, dN, dT) minimises the mean squared root
-wrench (5.10) (``problems.contact_objective``; theta as in ``problems.contact_data``).
+wrench (5.10) (``problems.contact.objective``; theta as in ``problems.contact.data``).
 
 Two solvers of the same objective: IPOPT with exact first and second derivatives
 (default), and scipy's L-BFGS-B with exact gradients, as the thesis did.

@@ -46,9 +46,6 @@ acromion markers 6 cm behind the lumbar-head line, which the rigid thorax cannot
 together with the head; DeepMimic's shoulders sit 2 cm above its neck joint (the body
 needs them below: the thorax fit raises the neck instead), its ``mtp`` is at mid height of
 the foot box rather than on the sole, and its ankle is a ball joint (the body's has 2 DOF).
-
-``python -m problems.kinematic_fit FILE... [--frames N] [--smoothness S]`` fits each file
-and prints the per-joint RMS errors.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Pose-jump detection (problems.glitches) on synthetic and shared motions."""
+"""Pose-jump detection (problems.mocap.glitches) on synthetic and shared motions."""
 
 from __future__ import annotations
 
