@@ -170,6 +170,20 @@ class ImageLikelihood:
             self._frame_cache = (frame, f, flow)
         return self._frame_cache[1], self._frame_cache[2]
 
+    @classmethod
+    def from_video(cls, video: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
+                   pose: np.ndarray, names: Sequence[str], pose_frame: int = 0, background_frames: int = 20,
+                   **kwargs) -> "ImageLikelihood":
+        """The whole set-up from a video: the background model from ``background_frames``
+        frames spread over the video, the part mixtures from ``pose`` (J, 3) m, the body's
+        pose at frame ``pose_frame`` (the thesis's hand-set first pose)."""
+        video = video if isinstance(video, VideoFrames) else VideoFrames(video)
+        step = max(video.n_frames // max(background_frames, 3), 1)
+        background = BackgroundModel.fit([video[k] for k in range(0, video.n_frames, step)][:max(background_frames, 3)])
+        foreground = fit_foreground([video[pose_frame]], [np.asarray(pose, dtype=np.float64)], names, camera, body,
+                                    background)
+        return cls(video, camera, body, background, foreground, **kwargs)
+
     def _robust(self, log_density: np.ndarray) -> np.ndarray:
         """log((1 - eps) p + eps u): the density with an outlier process (u = 1, the unit
         volume of the measurement box), which bounds each log-ratio."""

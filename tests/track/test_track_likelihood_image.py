@@ -172,3 +172,12 @@ def test_cameras_sum_and_video_reader(scene, tmp_path):
     with pytest.raises(ValueError, match="cannot read video") as info:
         VideoFrames(tmp_path / "bad.mp4")
     assert "\n" not in str(info.value)
+
+
+def test_from_video_builds_the_same_kind_of_likelihood(scene):
+    cam, X, names = scene["cam"], scene["X"], scene["m"].names
+    lik = ImageLikelihood.from_video(scene["frames"], cam, scene["body"], X[0], names, background_frames=8)
+    shifts = np.concatenate([np.zeros((1, 3)), _image_plane_shifts(cam, 0.10)])
+    ll = lik.log_likelihood(0, X[0][None] + shifts[:, None], names)
+    # a background from 8 frames of a 0.27 s clip still holds the person: weaker, but the truth wins
+    assert ll[0] > ll[1:].max()
