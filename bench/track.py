@@ -1,0 +1,103 @@
+"""``python -m bench.track``: the tracker's speed (issue 13 item 7), written to
+``results/bench/track.json``.
+
+1. Particle propagation throughput of the mapped prior against a per-particle loop of the
+   same Function, same run (``problems.track.priors.throughput.propagation_throughput``:
+   the RK4 substep Function, the walker stepper, and the whole prior step), for the
+   Anthropomorphic Walker prior at 1000 and 5000 particles; target loop / mapped >= 50.
+2. Frames per second of the whole tracker split into prior (propagation, incl. the 3D DOFs
+   and joints), likelihood and resampling, at 1000 and 5000 particles, on the shared walk
+   rendered as keypoints (``KEYPOINT_FRAMES`` frames) and as video (``VIDEO_FRAMES``),
+   systematic resampling at N_eff < 0.1 N, look-ahead tau = 3, gamma = 0.9 with the
+   "current" trigger; the look-ahead's share of prior + likelihood is reported separately.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from problems.common.atomic import atomic_path
+
+OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "track.json"
+KEYPOINT_FRAMES = 30
+VIDEO_FRAMES = 8
+PARTICLES = (1000, 5000)
+
+
+def _write(path: Path, data: dict) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=1, default=float))
+
+
+def tracker_split(kind: str, n: int, frames: int, seed: int = 0) -> dict:
+    """Seconds per frame in prior, likelihood, resampling (and look-ahead) for N particles."""
+    from problems.track.evaluation import make_clip, observations
+    from problems.track.initialise import Spread, best_phase, initial_sampler, walking_line
+    from problems.track.pipeline import make_prior, track
+    from problems.track.priors.body_pose import JOINT_NAMES
+    from problems.track.resampling import resampler
+    from problems.track.smc import LookAhead, SMCConfig
+
+    clip = make_clip("walk")
+    obs = observations(clip, kind, JOINT_NAMES, seed)
+    prior, extra = make_prior("anthropomorphic", obs.fps, clip.motion.subject.height_m)
+    rng = np.random.default_rng(seed)
+    guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
+    config = SMCConfig(n_particles=n, ess_fraction=0.1, scheme=resampler("systematic"),
+                       lookahead=LookAhead(3, 0.9, "current"))
+    result = track(prior, obs.likelihood, initial_sampler(prior, guess, Spread(), extra), config, rng,
+                   "anthropomorphic", n_frames=frames)
+    t = result.smc.timings
+    per = {k: t[k] / frames for k in ("prior", "likelihood", "resampling", "lookahead")}
+    return {"likelihood_kind": kind, "particles": n, "frames": frames, "seconds_total": result.seconds,
+            "frames_per_second": frames / result.seconds, "seconds_per_frame": per,
+            "simulated_frames_per_frame": t["simulated_frames"] / frames,
+            "resampled_fraction": float(result.smc.resampled.mean()),
+            "frames_per_second_without_lookahead_estimate":
+                frames / max(result.seconds - t["lookahead"], 1e-9)}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bench.track", description=__doc__.splitlines()[0])
+    p.add_argument("--out", default=str(OUT), help="output JSON (default results/bench/track.json)")
+    p.add_argument("--no-video", action="store_true", help="skip the image-likelihood timings")
+    args = p.parse_args(argv)
+    from problems.track.priors.anthropomorphic import AnthropomorphicPrior
+    from problems.track.priors.throughput import propagation_throughput
+
+    data: dict = {"command": "python -m bench.track" + ("" if argv is None else " " + " ".join(argv)),
+                  "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
+                              "processor": platform.processor() or platform.machine()},
+                  "date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
+                  "throughput": [], "tracker": []}
+    prior = AnthropomorphicPrior(fps=30.0)
+    for n in PARTICLES:
+        r = propagation_throughput(prior, n, frames=3, loop_particles=20, seed=0)
+        r["target_ratio"] = 50.0
+        r["pass"] = bool(r["prior_ratio"] >= 50.0)
+        data["throughput"].append(r)
+        print(f"throughput N={n}: prior loop/mapped {r['prior_ratio']:.0f}x, function {r['function_ratio']:.0f}x, "
+              f"stepper {r['stepper_ratio']:.0f}x; {r['prior_rate_mapped']:.0f} particle-frames/s", flush=True)
+        _write(Path(args.out), data)
+    for kind in ("keypoints",) + (() if args.no_video else ("video",)):
+        for n in PARTICLES:
+            r = tracker_split(kind, n, KEYPOINT_FRAMES if kind == "keypoints" else VIDEO_FRAMES)
+            data["tracker"].append(r)
+            s = r["seconds_per_frame"]
+            print(f"tracker {kind} N={n}: {r['frames_per_second']:.2f} frames/s; per frame prior {s['prior']:.3f} s, "
+                  f"likelihood {s['likelihood']:.3f} s, resampling {s['resampling']:.4f} s "
+                  f"(look-ahead {s['lookahead']:.3f} s)", flush=True)
+            _write(Path(args.out), data)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
