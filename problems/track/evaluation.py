@@ -34,6 +34,7 @@ import numpy as np
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
 from problems.track.camera import Camera
+from problems.track.evaluation_report import TARGETS_MM, write_report
 from problems.track.initialise import Spread, best_phase, initial_sampler, stature_from_keypoints, walking_line
 from problems.track.inputs import Observations, video_observations
 from problems.track.pipeline import make_prior, track
@@ -43,7 +44,6 @@ from problems.track.smc import LookAhead, SMCConfig
 DATA = Path(__file__).resolve().parents[2] / "tests" / "data"
 CLIPS = {"walk": DATA / "deepmimic_walk.h5", "opensim_walk": DATA / "opensim_gait2354_walk.h5"}
 TURN_RADIUS_M = 4.0
-TARGETS_MM = {"keypoints": (40.0, 80.0), "video": (70.0, 120.0)}  # (pelvis-relative, absolute)
 OCCLUSION_START_S, OCCLUSION_S = 1.0, 0.5
 STRIDE_S = 1.1
 
@@ -185,8 +185,6 @@ def occlusion_summary(walker: dict, kinematic: dict, occlusion: tuple[int, int],
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from problems.track.evaluation_report import write_report
-
     p = argparse.ArgumentParser(prog="python -m problems.track.evaluation",
                                 description="Track synthetic renders and report HumanEva-style errors (mm).")
     p.add_argument("--out", required=True, help="output directory (metrics CSV/JSON, LaTeX table, figures)")

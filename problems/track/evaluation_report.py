@@ -14,6 +14,9 @@ import numpy as np
 from problems.common.atomic import atomic_path
 from problems.common.figures import save_figure, subplots
 
+TARGETS_MM = {"keypoints": (40.0, 80.0), "video": (70.0, 120.0)}
+"""Issue 13 item 6 targets per likelihood: (pelvis-relative, absolute) mean joint error, mm."""
+
 COLUMNS = ("clip", "likelihood", "prior", "particles", "frames", "abs_mm", "rel_mm", "target_rel_mm",
            "target_abs_mm", "pass", "seconds", "frames_per_second", "resampled_fraction")
 
@@ -24,8 +27,6 @@ def _write_text(path: Path, text: str) -> None:
 
 
 def _rows(cases: Sequence[dict]) -> list[dict]:
-    from problems.track.evaluation import TARGETS_MM
-
     rows = []
     for c in cases:
         rel_t, abs_t = TARGETS_MM[c["likelihood"]]
