@@ -165,3 +165,37 @@ def test_kw_knee_limits_and_mapped_equals_loop(kw):
         single = stepper.advance(xs[i:i + 1], ps[i:i + 1], a0[i:i + 1], np.zeros((1, 0)), duration=0.3)
         np.testing.assert_array_equal(single.x[0], mapped.x[i])
         np.testing.assert_array_equal(single.active[0], mapped.active[i])
+
+
+def test_froude_scaled_walkers_walk_the_unit_gaits_stretched_in_time(aw_gait, kw):
+    """A 1.62 m person (leg L = 0.8586 m): the scaled AW's gait is the unit gait with
+    angles kept, rates / sqrt(L), times x sqrt(L), step x L (checked with the reference
+    integrator on both walkers), and the prior picks that gait for the SI speed."""
+    row, controls, x0 = aw_gait
+    small = AnthropomorphicPrior(fps=FPS, height_m=1.62)
+    L = small.walker.params.leg_length
+    assert abs(L - 0.53 * 1.62) < 1e-15 and abs(small.dims.thigh + small.dims.shank + small.dims.ankle_height - L) < 1e-12
+    speed = 5.0 * np.sqrt(L)
+    assert small.nearest_gaits(np.array([speed]), np.array([0.7 * L]))[0] == row
+    xs = small.gait_states(np.array([row]))[0]
+    ps = small.gait_controls(np.array([row]))[0]
+    np.testing.assert_allclose(xs, x0 * np.repeat([1.0, 1.0 / np.sqrt(L)], 2), atol=1e-9)
+    unit = simulate(AnthropomorphicPrior(fps=FPS).walker, x0, controls, 1.0, max_impacts=1)
+    scaled = simulate(small.walker, xs, ps, 1.0, max_impacts=1)
+    e1, e2 = unit.heel_strikes[0], scaled.heel_strikes[0]
+    assert abs(e2.time - e1.time * np.sqrt(L)) < 1e-9
+    np.testing.assert_allclose(e2.x_plus, e1.x_plus * np.repeat([1.0, 1.0 / np.sqrt(L)], 2), atol=1e-9)
+    assert abs(float(small.walker.origin_shift(e2.x_minus)) - 0.7 * L) < 1e-8
+    state = small.initial(2, np.random.default_rng(0), speed_kmh=speed, step_length=0.7 * L)
+    np.testing.assert_array_equal(state.x, np.tile(xs, (2, 1)))
+    # KW: the scaled gait file state and controls give the unit step stretched by sqrt(L)
+    from problems.track.priors.kneed import KneedPrior
+
+    walker, _, kx0, control = kw
+    small_kw = KneedPrior(fps=FPS, substeps=2, height_m=1.62, compile_c=False)
+    p_unit, p_small = walker.control_vector(control), small_kw.walker.control_vector(small_kw.scale_controls(control))
+    k_unit = simulate(walker, kx0, p_unit, 1.0, max_impacts=1).heel_strikes[0]
+    k_small = simulate(small_kw.walker, kx0 * np.repeat([1.0, 1.0 / np.sqrt(L)], 5), p_small, 1.0,
+                       max_impacts=1).heel_strikes[0]
+    assert abs(k_small.time - k_unit.time * np.sqrt(L)) < 1e-8
+    np.testing.assert_allclose(k_small.x_plus, k_unit.x_plus * np.repeat([1.0, 1.0 / np.sqrt(L)], 5), atol=1e-7)

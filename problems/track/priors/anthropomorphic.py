@@ -15,6 +15,12 @@ least-squares fit of the committed AW gait table's impulses on the pre-collision
 velocities, thesis Fig. 3.4; ``tables.bilinear_iota_fit``), variance 0.05^2 (shape
 mu^2/0.05^2, scale 0.05^2/mu); a mean below ``MIN_IOTA_MEAN`` (outside the table's
 velocity range) is raised to it. iota in N s per kg.
+
+Body size (``similarity``): with ``height_m`` the walker is the unit-leg AW scaled to leg
+length 0.53 height_m; the table, the fit and the constants above are in unit-walker units
+and converted by Froude similarity (kappa x L, iota x sqrt(L), rates / sqrt(L), speeds x
+sqrt(L), times x sqrt(L)). ``extra`` keeps kbar_mean/kbar_var in unit units and the
+applied kappa/iota in SI.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import numpy as np
 
 from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
+from problems.track.priors.similarity import Froude, leg_length, scaled_anthropomorphic
 from problems.track.priors.state import DOF, WalkerState
 from problems.track.priors.tables import GaitTable, aw_fixed_point, bilinear_iota_fit, read_table
 from problems.track.priors.walker_prior import WalkerPrior
@@ -64,9 +71,13 @@ class AnthropomorphicPrior(WalkerPrior):
     foot_index = 0
     leg_indices = (0, 1)
 
-    def __init__(self, fps: float = 30.0, substeps: int = 8, params: AnthropomorphicParams = AnthropomorphicParams(),
-                 table: GaitTable | None = None, stiffness: StiffnessPrior = StiffnessPrior(),
-                 dims: BodyDimensions | None = None, fixed_controls=None, dof_rows=None, compile_c: bool = True):
+    def __init__(self, fps: float = 30.0, substeps: int = 8, height_m: float | None = None,
+                 params: AnthropomorphicParams | None = None, table: GaitTable | None = None,
+                 stiffness: StiffnessPrior = StiffnessPrior(), dims: BodyDimensions | None = None,
+                 fixed_controls=None, dof_rows=None, compile_c: bool = True):
+        if params is None:
+            params = AnthropomorphicParams() if height_m is None else scaled_anthropomorphic(leg_length(height_m))
+        self.froude = Froude(params.leg_length)
         super().__init__(AnthropomorphicWalker(params), fps, substeps, dims=dims, fixed_controls=fixed_controls,
                          dof_rows=dof_rows, compile_c=compile_c)
         self.table = table if table is not None else read_table("anthropomorphic")
@@ -74,8 +85,9 @@ class AnthropomorphicPrior(WalkerPrior):
         self.stiffness = stiffness
 
     def iota_mean(self, pre_impact: np.ndarray) -> np.ndarray:
-        """mu_iota (N,) of pre-collision velocities (N, 2) (stance, swing; rad/s)."""
-        v1, v2 = pre_impact[:, 0], pre_impact[:, 1]
+        """mu_iota (N,) in unit-walker units of this walker's pre-collision velocities
+        (N, 2) (stance, swing; rad/s, SI)."""
+        v1, v2 = (pre_impact / self.froude.rate).T
         c = self.iota_fit
         return np.maximum(c[0] + c[1] * v1 + c[2] * v2 + c[3] * v1 * v2, MIN_IOTA_MEAN)
 
@@ -84,6 +96,7 @@ class AnthropomorphicPrior(WalkerPrior):
         m, v = state.extra["kbar_mean"], state.extra["kbar_var"]
         kappa = m + np.sqrt(v + s.sigma2_kappa) * rng.standard_normal(state.n)
         m, v = kbar_observe(m, v, kappa, s.sigma2_kappa)
+        kappa = kappa * self.froude.stiffness
         extra = dict(state.extra, kbar_mean=m, kbar_var=v, kappa=kappa)
         p = np.stack([kappa, np.zeros(state.n)], axis=1)
         return p, np.zeros((state.n, 0)), extra
@@ -91,7 +104,7 @@ class AnthropomorphicPrior(WalkerPrior):
     def strike_controls(self, extra, particles, x_minus, p, rng):
         mean = self.iota_mean(x_minus[:, 2:4])
         var = self.stiffness.iota_variance
-        iota = rng.gamma(mean ** 2 / var, var / mean)
+        iota = rng.gamma(mean ** 2 / var, var / mean) * self.froude.impulse
         extra["iota"][particles] = iota
         return np.stack([p[:, 0], iota], axis=1)
 
@@ -101,14 +114,25 @@ class AnthropomorphicPrior(WalkerPrior):
                     kbar_var=np.where(struck, v, extra["kbar_var"]))
 
     # -- initial sets ----------------------------------------------------------------------------
+    def gait_controls(self, rows: np.ndarray) -> np.ndarray:
+        """(len(rows), 2) SI (kappa, iota) of table rows for this walker's size."""
+        t, f = self.table, self.froude
+        kappa_iota = t.controls[rows][:, [t.control_names.index("kappa"), t.control_names.index("iota")]]
+        return kappa_iota * np.array([f.stiffness, f.impulse])
+
     def gait_states(self, rows: np.ndarray) -> np.ndarray:
-        """(len(rows), 4) periodic post-impact states of table rows."""
-        t = self.table
-        kappa_iota = t.controls[:, [t.control_names.index("kappa"), t.control_names.index("iota")]]
+        """(len(rows), 4) periodic post-impact states (SI) of table rows for this walker's size."""
+        t, f = self.table, self.froude
         unique, inverse = np.unique(rows, return_inverse=True)
-        states = np.array([aw_fixed_point(self.walker, t.step_length[r], t.pre_impact[r], kappa_iota[r])
-                           for r in unique])
+        controls = self.gait_controls(unique)
+        states = np.array([aw_fixed_point(self.walker, t.step_length[r] * f.length, t.pre_impact[r] * f.rate, c)
+                           for r, c in zip(unique, controls)])
         return states[inverse.ravel()]
+
+    def nearest_gaits(self, speed_kmh: np.ndarray, step_length: np.ndarray) -> np.ndarray:
+        """(N,) table rows nearest to SI speeds (km/h) and step lengths (m) of this walker."""
+        f = self.froude
+        return self.table.nearest(np.asarray(speed_kmh) / f.speed, np.asarray(step_length) / f.length, 0.0)[:, 0]
 
     def initial(self, n: int, rng: np.random.Generator, position=(0.0, 0.0), heading: float = 0.0,
                 speed_kmh: float = 5.0, step_length: float = 0.7, phase: float = 0.0, stance_left: bool = True,
@@ -118,7 +142,7 @@ class AnthropomorphicPrior(WalkerPrior):
 
         Each particle draws its speed (km/h) and step length (m) from Gaussians around the
         given values (sd ``speed_sd``, ``step_sd``) and walks the nearest solved gait of the
-        table; it starts ``phase`` (0..1) of that gait's step period after heel strike
+        table (Froude-scaled to this walker's size); it starts ``phase`` (0..1) of that gait's step period after heel strike
         (the deterministic walker with the gait's controls simulated that far), with the
         pelvis's ground point at ``position`` (x, y) m + N(0, position_sd^2) per axis,
         heading ``heading`` rad + N(0, heading_sd^2), stance leg left (or right), the 3D
@@ -126,14 +150,13 @@ class AnthropomorphicPrior(WalkerPrior):
         """
         speed = speed_kmh + speed_sd * rng.standard_normal(n)
         step = step_length + step_sd * rng.standard_normal(n)
-        rows = self.table.nearest(speed, step, 0.0)[:, 0]
+        rows = self.nearest_gaits(speed, step)
         x0 = self.gait_states(rows)
-        t = self.table
-        controls = t.controls[rows][:, [t.control_names.index("kappa"), t.control_names.index("iota")]]
+        controls = self.gait_controls(rows)
         if phase > 0:
             x0 = self.stepper.advance(x0, controls, np.zeros((n, 0)), np.zeros((n, 0)),
-                                      duration=phase * t.period[rows]).x
-        extra = {"kbar_mean": controls[:, 0].copy(), "kbar_var": np.full(n, self.stiffness.sigma2_kbar),
+                                      duration=phase * self.table.period[rows] * self.froude.time).x
+        extra = {"kbar_mean": controls[:, 0] / self.froude.stiffness, "kbar_var": np.full(n, self.stiffness.sigma2_kbar),
                  "kappa": controls[:, 0].copy(), "iota": controls[:, 1].copy()}
         pos = np.asarray(position, float)[None, :] + position_sd * rng.standard_normal((n, 2))
         head = heading + heading_sd * rng.standard_normal(n)
@@ -161,11 +184,10 @@ class AnthropomorphicPrior(WalkerPrior):
                                       state.stance_left, state.extra, state.strike_angle, psi=psi)
 
     def _best_phase(self, stance: float, swing: float, speed_kmh: float, step_length: float) -> float:
-        row = self.table.nearest(speed_kmh, step_length, 0.0)[:, 0]
+        row = self.nearest_gaits(np.array([speed_kmh]), np.array([step_length]))
         x = self.gait_states(row)
-        t = self.table
-        p = t.controls[row][:, [t.control_names.index("kappa"), t.control_names.index("iota")]]
-        period = float(t.period[row[0]])
+        p = self.gait_controls(row)
+        period = float(self.table.period[row[0]]) * self.froude.time
         h = self.dt / self.stepper.substeps
         best, best_err, time = 0.0, np.inf, 0.0
         while time < period:

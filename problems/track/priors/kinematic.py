@@ -19,6 +19,7 @@ import numpy as np
 from problems.track.priors import dofs3d
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions, Pose3D, joints_at_pelvis
 from problems.track.priors.dofs3d import DofParams
+from problems.track.priors.similarity import leg_length
 from problems.track.priors.state import DOF, DOF_NAMES, KinematicState, WalkerState
 
 KNEE = DofParams(0.9, 0.0, 0.0, 300.0, 0.0, math.pi)
@@ -32,11 +33,15 @@ class KinematicPrior:
 
     joint_names: tuple[str, ...] = JOINT_NAMES
 
-    def __init__(self, fps: float = 30.0, dims: BodyDimensions | None = None, slope: float = 0.0,
-                 dof_rows: dict[str, DofParams] | None = None):
+    def __init__(self, fps: float = 30.0, height_m: float | None = None, dims: BodyDimensions | None = None,
+                 slope: float = 0.0, dof_rows: dict[str, DofParams] | None = None):
+        """``height_m``: stature (m) of the body (default: leg length 1 m, as the walkers);
+        ``slope`` (rad) of the ground along the heading."""
         self.fps = float(fps)
         self.dt = 1.0 / self.fps
-        self.dims = dims if dims is not None else BodyDimensions.for_leg_length(1.0)
+        self.height_m = height_m
+        leg = 1.0 if height_m is None else leg_length(height_m)
+        self.dims = dims if dims is not None else BodyDimensions.for_leg_length(leg)
         self.slope = float(slope)
         rows = dict(dofs3d.TABLE_3_1, knee=KNEE, leg=LEG, pelvis_xy=PELVIS_XY, pelvis_z=PELVIS_Z, **(dof_rows or {}))
         names = {"torso_side": "torso_side", "torso_front": "torso_front", "torso_up": "torso_up"}
@@ -79,11 +84,11 @@ class KinematicPrior:
         """N particles with the pose and velocities of a walker prior's initial set: its
         ``initial(n, rng, **options)`` (the same documented initial condition: position,
         heading, speed, step length, phase) and one frame of it sampled from that prior
-        give psi_{t-2} and psi_{t-1}; default walker: the AW prior at this prior's fps."""
+        give psi_{t-2} and psi_{t-1}; default walker: the AW prior at this prior's fps and height."""
         if walker_prior is None:
             from problems.track.priors.anthropomorphic import AnthropomorphicPrior
 
-            walker_prior = AnthropomorphicPrior(fps=self.fps)
+            walker_prior = AnthropomorphicPrior(fps=self.fps, height_m=self.height_m)
         start = walker_prior.initial(n, rng, **options)
         return self.from_walker(walker_prior, start, walker_prior.step(start, rng))
 

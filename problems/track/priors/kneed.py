@@ -21,6 +21,12 @@ so a Cauchy outlier cannot throw the walker to numerical overflow.
 
 The 3D DOFs set by the walker: torso lean (-phiTo), both knees (thigh - shank angle);
 the others follow (3.17) with Table 3.1 (``dofs3d``).
+
+Body size (``similarity``): with ``height_m`` the walker is the unit-leg KW scaled to leg
+length 0.53 height_m; the table, the gait files and the constants above are in unit-walker
+units, converted by Froude similarity (stiffness x L, damping x L^1.5, impulse and speed x
+sqrt(L), torque x L, rates / sqrt(L)). ``extra``: kbar in unit units, speed_kmh and
+step_length in SI.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ import numpy as np
 
 from dynamics.walkers import KneedParams, KneedWalker
 from problems.track.priors.body_pose import BodyDimensions
+from problems.track.priors.similarity import Froude, leg_length, scaled_kneed
 from problems.track.priors.state import DOF, DOF_NAMES, WalkerState
 from problems.track.priors.tables import RESULTS, GaitTable, read_table
 from problems.track.priors.walker_prior import WalkerPrior
@@ -72,11 +79,14 @@ class KneedPrior(WalkerPrior):
     leg_indices = (1, 3)
     walker_dofs = ("torso_side", "l_knee", "r_knee")
 
-    def __init__(self, fps: float = 30.0, substeps: int = 16, slope_deg: float = 0.0,
+    def __init__(self, fps: float = 30.0, substeps: int = 16, slope_deg: float = 0.0, height_m: float | None = None,
                  params: KneedParams | None = None, table: GaitTable | None = None,
                  controls: KneedControlPrior = KneedControlPrior(), dims: BodyDimensions | None = None,
                  fixed_controls=None, dof_rows=None, compile_c: bool = True):
-        params = params if params is not None else KneedParams(slope=float(np.radians(slope_deg)))
+        if params is None:
+            params = KneedParams(slope=float(np.radians(slope_deg)))
+            params = params if height_m is None else scaled_kneed(leg_length(height_m), params)
+        self.froude = Froude(params.leg_length)
         walker = KneedWalker(params)
         super().__init__(walker, fps, substeps, torque_map=generalized_torque_matrix(walker, NOISE_PARTS),
                          dims=dims, fixed_controls=fixed_controls, dof_rows=dof_rows, compile_c=compile_c)
@@ -87,10 +97,11 @@ class KneedPrior(WalkerPrior):
 
     # -- controls --------------------------------------------------------------------------------
     def stride_prior(self, speed_kmh: np.ndarray, step_length: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(mu (N, 3), sd (N, 3), phi0K2 (N,)) of the stride stiffness prior from the
-        nearest solved gaits."""
-        c = self.control_prior
-        rows = self.table.nearest(speed_kmh, step_length, self.slope_deg, k=c.neighbours)
+        """(mu (N, 3), sd (N, 3), phi0K2 (N,)) of the stride stiffness prior (unit-walker
+        units) from the solved gaits nearest to SI speeds (km/h) and step lengths (m)."""
+        c, f = self.control_prior, self.froude
+        rows = self.table.nearest(np.asarray(speed_kmh) / f.speed, np.asarray(step_length) / f.length, self.slope_deg,
+                                  k=c.neighbours)
         values = self.table.controls[rows][:, :, self._k_columns]  # (N, k, 3)
         mu = values.mean(axis=1) * np.asarray(c.mean_scale)
         sd = np.maximum(values.std(axis=1), c.stride_sd_floor * np.abs(mu))
@@ -102,22 +113,22 @@ class KneedPrior(WalkerPrior):
         return {"kbar": np.maximum(mu + sd * rng.standard_normal(mu.shape), 0.0), "phi0K2": phi0}
 
     def sample_controls(self, state, rng):
-        c, n = self.control_prior, state.n
+        c, n, f = self.control_prior, state.n, self.froude
         kbar = state.extra["kbar"]
-        kappa = np.maximum(kbar + c.within_sd * np.abs(kbar) * rng.standard_normal(kbar.shape), 0.0)
+        kappa = np.maximum(kbar + c.within_sd * np.abs(kbar) * rng.standard_normal(kbar.shape), 0.0) * f.stiffness
         eta = np.asarray(c.eta_beta) * state.extra["eta"] + np.asarray(c.eta_scale) * rng.standard_cauchy((n, 5))
         eta = np.clip(eta, -c.eta_max, c.eta_max)
         p = np.zeros((n, self.stepper.n_p))
         names = self.walker.control_names
         p[:, names.index("kK1")], p[:, names.index("kH")], p[:, names.index("kTo")] = kappa.T
-        p[:, names.index("dK1")] = p[:, names.index("dK2")] = c.dK
+        p[:, names.index("dK1")] = p[:, names.index("dK2")] = c.dK * f.damping
         p[:, names.index("phi0K2")] = state.extra["phi0K2"]
         p[:, names.index("phi0To")] = -self.walker.params.slope / 3.0
-        p[:, names.index("dTo")] = c.dTo
-        return p, eta, dict(state.extra, eta=eta, kappa=kappa)
+        p[:, names.index("dTo")] = c.dTo * f.damping
+        return p, eta * f.torque, dict(state.extra, eta=eta, kappa=kappa)
 
     def strike_controls(self, extra, particles, x_minus, p, rng):
-        iota = rng.exponential(self.control_prior.iota_scale, len(particles))
+        iota = rng.exponential(self.control_prior.iota_scale, len(particles)) * self.froude.impulse
         extra["iota"][particles] = iota
         p = p.copy()
         p[:, self.walker.control_names.index("iota")] = iota
@@ -146,6 +157,13 @@ class KneedPrior(WalkerPrior):
         return out
 
     # -- initial sets ----------------------------------------------------------------------------
+    def scale_controls(self, control: dict[str, float]) -> dict[str, float]:
+        """Unit-walker KW controls converted to this walker's size (angles unchanged)."""
+        f = self.froude
+        factor = {"kK1": f.stiffness, "kK2": f.stiffness, "kH": f.stiffness, "kTo": f.stiffness, "dK1": f.damping,
+                  "dK2": f.damping, "dTo": f.damping, "iota": f.impulse}
+        return {k: v * factor.get(k, 1.0) for k, v in control.items()}
+
     def gait_file(self) -> Path:
         """The committed KW gait file nearest in slope (results/gaits/kneed/)."""
         slope = min(GAIT_FILES, key=lambda s: abs(s - self.slope_deg))
@@ -161,9 +179,10 @@ class KneedPrior(WalkerPrior):
         the per-particle speed and step length (around the given values, sd ``speed_sd``,
         ``step_sd``) select the first stride's stiffness prior from the table."""
         with h5py.File(self.gait_file(), "r") as f:
-            x0 = f["x0"][()]
-            gait_p = self.walker.control_vector({k: float(v) for k, v in f["control"].attrs.items()})
-            period = float(f.attrs["period_s"])
+            x0 = f["x0"][()] * np.repeat([1.0, self.froude.rate], self.walker.n_q)
+            control = {k: float(v) for k, v in f["control"].attrs.items()}
+            period = float(f.attrs["period_s"]) * self.froude.time
+        gait_p = self.walker.control_vector(self.scale_controls(control))
         x = np.tile(x0, (n, 1))
         p = np.tile(gait_p, (n, 1))
         if phase > 0:
