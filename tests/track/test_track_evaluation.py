@@ -1,0 +1,85 @@
+"""The evaluation's pieces: the turning walk, HumanEva errors, the occlusion box and summary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from problems.mocap.motion_file import read_motion
+from problems.track.evaluation import (TURN_RADIUS_M, joint_errors, leg_box, make_clip, occlusion_summary,
+                                       turning_walk)
+from problems.track.evaluation_report import _latex, _rows
+
+WALK = Path(__file__).resolve().parents[1] / "data" / "deepmimic_walk.h5"
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return read_motion(WALK)
+
+
+def test_turning_walk_is_rigid_per_frame_and_follows_the_arc(walk) -> None:
+    bent = turning_walk(walk)
+    X, Y = np.asarray(walk.positions), np.asarray(bent.positions)
+    # every pairwise joint distance of every frame is kept
+    dx = np.linalg.norm(X[:, :, None] - X[:, None], axis=-1)
+    dy = np.linalg.norm(Y[:, :, None] - Y[:, None], axis=-1)
+    np.testing.assert_allclose(dy, dx, atol=1e-12)
+    np.testing.assert_allclose(Y[..., 2], X[..., 2], atol=1e-12)  # heights unchanged
+    pelvis = Y[:, walk.names.index("pelvis")]
+    # the pelvis stays within its lateral sway of the circle of radius R about (0, R)
+    sway = np.abs(X[:, walk.names.index("pelvis"), 1] - X[0, walk.names.index("pelvis"), 1]).max()
+    r = np.linalg.norm(pelvis[:, :2] - np.array([0.0, TURN_RADIUS_M]), axis=1)
+    assert np.abs(r - TURN_RADIUS_M).max() <= sway + 1e-9
+    # total heading change = path length / R
+    s = X[-1, 0, 0] - X[0, 0, 0]
+    angle = np.arctan2(pelvis[-1, 0] - 0.0, TURN_RADIUS_M - pelvis[-1, 1])
+    assert angle == pytest.approx(s / TURN_RADIUS_M, abs=0.02)
+
+
+def test_joint_errors_known_offsets() -> None:
+    names = ("pelvis", "l_knee", "r_knee")
+    truth = np.zeros((4, 3, 3))
+    truth[:, 1] = [0.1, 0.1, 0.5]
+    truth[:, 2] = [0.1, -0.1, 0.5]
+    est = truth + np.array([0.0, 0.0, 0.03])  # whole body 30 mm up: absolute 30, relative 0
+    est[:, 1, 0] += 0.06  # one knee 60 mm forward
+    absolute, relative, common = joint_errors(est, names, truth, names + ("head",))
+    assert common == names
+    np.testing.assert_allclose(relative, 60.0 / 3)
+    np.testing.assert_allclose(absolute, (30 + np.hypot(30, 60) + 30) / 3)
+
+
+def test_leg_box_covers_the_projected_legs() -> None:
+    clip = make_clip("walk", occlude=True)
+    a, b = clip.occlusion
+    assert (b - a) == round(0.5 * clip.motion.fps)
+    x0, y0, x1, y1 = leg_box(clip)
+    legs = [j for j, n in enumerate(clip.motion.names) if n.endswith(("ankle", "heel", "toe"))]
+    uv = clip.camera.project(np.asarray(clip.motion.positions)[a:b, legs])
+    assert np.all((uv[..., 0] > x0) & (uv[..., 0] < x1) & (uv[..., 1] > y0) & (uv[..., 1] < y1))
+    head = clip.camera.project(np.asarray(clip.motion.positions)[a:b, clip.motion.names.index("head")])
+    assert np.all(head[:, 1] < y0)  # the head stays visible
+
+
+def test_occlusion_summary_and_table() -> None:
+    fps, frames = 30.0, 90
+    rel_w = np.full(frames, 30.0)
+    rel_w[30:45] = 60.0  # occluded 30..45, back under 40 mm at frame 50
+    rel_w[45:50] = 50.0
+    rel_k = np.full(frames, 30.0)
+    rel_k[30:60] = 120.0
+    case = lambda rel, prior: {"rel_per_frame": rel.tolist(), "abs_per_frame": (rel + 20).tolist(),  # noqa: E731
+                               "frames": frames, "clip": "walk_occluded", "likelihood": "keypoints",
+                               "prior": prior, "particles": 10, "rel_mm": rel.mean(), "abs_mm": rel.mean() + 20}
+    out = occlusion_summary(case(rel_w, "anthropomorphic"), case(rel_k, "kinematic"), (30, 45), fps)
+    assert out["walker"]["rel_mm"] == pytest.approx(rel_w[30:60].mean())
+    assert out["kinematic"]["rel_mm"] == pytest.approx(120.0)
+    assert out["walker"]["recovery_s"] == pytest.approx(5 / fps)
+    assert out["pass_25_percent"] and out["pass_recovery"]
+    rows = _rows([case(rel_w, "anthropomorphic")])
+    tex = _latex(rows, out)
+    assert tex.startswith(r"\begin{tabular}") and tex.rstrip().endswith(r"\end{tabular}")
+    assert tex.count("&") >= 6
