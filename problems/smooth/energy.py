@@ -1,0 +1,218 @@
+"""The smoothing energy of SPEC section 6 (thesis (6.2)-(6.23)) as small casadi Functions
+of a few consecutive frames, to be mapped over a sequence.
+
+Unknowns: poses ``q_t`` (``Body3D`` coordinates, 35 per frame; the body's Functions
+renormalise quaternions before use) and the environment
+
+    theta = (ground_a, ground_b, offset, gravity_a, gravity_b, kn, gn, g_tan)
+
+ground normal ``n = plane_normal(ground_a, ground_b, up)`` (the file's ``up`` tilted by two
+angles, :func:`problems.contact.data.plane_normal`), plane ``n . p = offset`` (m), gravity
+``9.81 m/s^2 * dir_g`` with ``dir_g = -plane_normal(gravity_a, gravity_b, up)``, and the
+contact law's kn (1/s^2), gn, g_tan (1/s).
+
+Velocities and accelerations are the forward differences of :mod:`ocp.differences`
+(``v_t`` from frames t, t+1; ``vdot_t`` from t, t+1, t+2, both belonging to frame t), so
+the inverse dynamics of frame t (t = 0 .. T-3) is a Function of three frames.
+
+Terms (values summed over frames; forces and torques per unit body mass, see
+:mod:`problems.smooth.weights`):
+
+* ``data``   (6.23): sum_j w_tj (n+3)/2 log(1 + |p_j(q_t) - y_tj|^2 / (n sigma_e^2)); with
+  ``root_relative`` (6.22) both sides are taken relative to the pelvis.
+* ``quat``   (6.21): a_q sum (|q|^2 - 1)^2 over the 6 quaternions of each frame.
+* ``penetration`` (6.12): a_d sum exp(-b d(p)) over all contact points of each frame.
+* ``pelvis`` (6.15): (d(pelvis) - d0)^2 / (2 sigma_d^2).
+* ``slide``  (6.13)-(6.14): sum |(I - n n^T) pdot|^2 / (2 sigma_pdot^2) shat, frames 0..T-2.
+* ``root``   (6.9): |r_f|^2 / (2 sigma_rf^2) + |r_tau|^2 / (2 sigma_rtau^2), frames 0..T-3.
+* ``torque_smooth`` (6.10): sum_i (tau_i,t - tau_i,t-1)^2 / (2 sigma_dtau_i^2), t = 1..T-3.
+* ``gravity`` (6.16): (n . dir_g + 1)^2 / (2 sigma_g^2), once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from dynamics.body3d import Body3D
+from ocp.differences import PoseLayout, velocity_function
+from problems.contact.data import plane_normal
+from problems.smooth.weights import ContactConstants, Weights
+
+GRAVITY = 9.81
+"""m/s^2."""
+THETA_NAMES = ("ground_a", "ground_b", "offset", "gravity_a", "gravity_b", "kn", "gn", "g_tan")
+TERM_NAMES = ("data", "quat", "penetration", "pelvis", "slide", "root", "torque_smooth", "gravity")
+
+
+def sigmoid(x, zeta: float):
+    """s(x; zeta) = (1 + tanh(zeta x / 2)) / 2 (6.2), casadi or numpy."""
+    tanh = ca.tanh if isinstance(x, (ca.SX, ca.MX, ca.DM)) else np.tanh
+    return 0.5 * (1 + tanh(0.5 * zeta * x))
+
+
+def environment(theta, up: np.ndarray):
+    """(normal, offset, gravity vector (m/s^2), kn, gn, g_tan) of theta (casadi or numpy)."""
+    normal = plane_normal(theta[0], theta[1], up)
+    gravity = -GRAVITY * plane_normal(theta[3], theta[4], up)
+    return normal, theta[2], gravity, theta[5], theta[6], theta[7]
+
+
+def contact_force(p, pdot, normal, offset, kn, gn, g_tan, c: ContactConstants = ContactConstants()):
+    """Contact force per unit body mass (m/s^2) at points p (3 x N, m) moving with pdot
+    (3 x N, m/s), (6.4)-(6.7): f = s(-d; zeta_n) s(l_n; zeta_s) l_n n - ghat (I - n n^T) pdot
+    with l_n = kn (rest - d) - gn n.pdot and the friction cap of (6.6). casadi SX/MX."""
+    d = ca.mtimes(normal.T, p) - offset
+    speed_n = ca.mtimes(normal.T, pdot)
+    l_n = kn * (c.rest - d) - gn * speed_n
+    fn = sigmoid(-d, c.zeta_n) * sigmoid(l_n, c.zeta_s) * l_n            # 1 x N, along n
+    tangential = pdot - ca.mtimes(normal, speed_n)                        # 3 x N
+    speed_t = ca.sqrt(ca.sum1(tangential**2) + c.eps**2)
+    fn_norm = ca.sqrt(fn**2 + c.eps**2)
+    xi = sigmoid(g_tan * speed_t - c.a_tan * fn_norm, c.zeta_tan)
+    g_hat = (1 - xi) * g_tan + xi * c.a_tan * fn_norm / (c.eps_tan + speed_t)
+    return ca.mtimes(normal, fn) - ca.repmat(g_hat, 3, 1) * tangential
+
+
+@dataclass(frozen=True)
+class EnergyFunctions:
+    """The per-window Functions of one stage (all SX inside; call them with MX to map).
+
+    frame(q, theta, y, w) -> [data, quat, penetration, pelvis]        one frame
+    pair(q0, q1, theta) -> slide                                      frames t, t+1
+    dynamics(q0, q1, q2, theta) -> [root, tau_scaled (23), tau (23) N m, root_force (3) N,
+        root_torque (3) N m, f_contact (3 x Nc) N]                      frames t..t+2
+    gravity(theta) -> gravity term
+    inverse(q, v, vdot, theta) -> the outputs of ``dynamics`` from one frame's differences
+    velocity(q, q_next, dt) -> v (:func:`ocp.differences.velocity_function`); dt the step (s);
+    mass: the body's mass (kg).
+    ``tau_scaled`` = tau / (mass sigma_dtau) so that the smoothness term is half the squared
+    differences of consecutive columns. ``y`` is 3 x J (NaN-free), ``w`` J weights.
+    """
+
+    frame: ca.Function
+    pair: ca.Function
+    dynamics: ca.Function
+    gravity: ca.Function
+    columns: tuple[int, ...]
+    inverse: ca.Function
+    velocity: ca.Function
+    dt: float
+    mass: float
+
+
+def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: float,
+                 weights: Weights, root_relative: bool = False,
+                 contact: ContactConstants = ContactConstants(),
+                 force_segments: tuple[str, ...] | None = None) -> EnergyFunctions:
+    """The Functions of the energy (module docstring) at ``rate_hz`` for data of the joints
+    ``names``; ``weights`` are given at their own rate and rescaled here.
+
+    ``force_segments``: the segments whose contact points the contact law acts on (None:
+    all 88 points). The scene terms E_p and E_pdot always use every contact point."""
+    w8 = weights.at_rate(rate_hz)
+    dt = 1.0 / rate_hz
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    mass = body.total_mass
+    columns = tuple(body.landmark_names.index(n) for n in names)
+    pelvis = body.landmark_names.index("pelvis")
+    n_q, J = body.n_q, len(names)
+    theta = ca.SX.sym("theta", len(THETA_NAMES))
+    normal, offset, gravity, kn, gn, g_tan = environment(theta, up)
+
+    # one frame: data, quaternion norm, penetration, pelvis height
+    q = ca.SX.sym("q", n_q)
+    y, w = ca.SX.sym("y", 3, J), ca.SX.sym("w", J)
+    P = body.landmarks(q)
+    model = P[:, list(columns)]
+    if root_relative:
+        model = model - ca.repmat(P[:, pelvis], 1, J)
+    r2 = ca.sum1((model - y) ** 2).T
+    n = w8.student_n
+    data = ca.dot(w, (n + 3) / 2 * ca.log1p(r2 / (n * w8.sigma_e**2)))
+    quat = w8.a_q * sum((ca.sumsqr(q[o:o + 4]) - 1) ** 2 for o in body.quaternion_offsets)
+    C = body.contact_points(q)
+    heights = ca.mtimes(normal.T, C) - offset
+    penetration = w8.a_d * ca.sum2(ca.exp(-w8.b * heights))
+    pelvis_term = (ca.dot(normal, P[:, pelvis]) - offset - w8.d0) ** 2 / (2 * w8.sigma_d**2)
+    frame = ca.Function("smooth_frame", [q, theta, y, w], [data, quat, penetration, pelvis_term],
+                        ["q", "theta", "y", "w"], ["data", "quat", "penetration", "pelvis"])
+
+    # two frames: tangential speed of contact points near the ground
+    velocity = velocity_function(PoseLayout.of(body))
+    q0, q1, q2 = (ca.SX.sym(f"q{i}", n_q) for i in range(3))
+    v0 = velocity(q0, q1, dt)
+    C0 = body.contact_points(q0)
+    Cdot0 = body.contact_velocities(q0, v0)
+    d0 = ca.mtimes(normal.T, C0) - offset
+    tangential = Cdot0 - ca.mtimes(normal, ca.mtimes(normal.T, Cdot0))
+    s = 0.5 * (1 + ca.tanh(-50 * d0))
+    segments = body.contact_point_segments
+    shat = []
+    for k, seg in enumerate(segments):
+        same = [i for i, other in enumerate(segments) if other == seg]
+        shat.append(s[k] / (0.1 + sum(s[i] for i in same)))
+    slide = ca.dot(ca.vertcat(*shat), ca.sum1(tangential**2).T) / (2 * w8.sigma_pdot**2)
+    pair = ca.Function("smooth_pair", [q0, q1, theta], [slide], ["q0", "q1", "theta"], ["slide"])
+
+    # three frames: inverse dynamics with contact, as a Function of (q_t, v_t, vdot_t, theta)
+    v1 = velocity(q1, q2, dt)
+    vdot = (v1 - v0) / dt
+    qz, vz, az = ca.SX.sym("q", n_q), ca.SX.sym("v", body.n_v), ca.SX.sym("vdot", body.n_v)
+    active = [k for k, seg in enumerate(body.contact_point_segments)
+              if force_segments is None or seg in force_segments]
+    if not active:
+        raise ValueError(f"no contact point on the segments {force_segments!r}")
+    Cz = body.contact_points(qz)[:, active]
+    Cdz = body.contact_velocities(qz, vz)[:, active]
+    f_active = mass * contact_force(Cz, Cdz, normal, offset, kn, gn, g_tan, contact)
+    f_contact = ca.SX.zeros(3, len(body.contact_point_names))
+    f_contact[:, active] = f_active
+    tau, root_force, root_torque = body.inverse_dynamics(qz, vz, az, f_contact, gravity)
+    root = (ca.sumsqr(root_force / mass) / (2 * w8.sigma_rf**2)
+            + ca.sumsqr(root_torque / mass) / (2 * w8.sigma_rtau**2))
+    sig = ca.DM(w8.torque_sigmas(body.joint_torque_names))
+    tau_scaled = tau / mass / sig
+    outputs = ["root", "tau_scaled", "tau", "root_force", "root_torque", "f_contact"]
+    inverse = ca.Function("smooth_inverse_dynamics", [qz, vz, az, theta],
+                          [root, tau_scaled, tau, root_force, root_torque, f_contact],
+                          ["q", "v", "vdot", "theta"], outputs)
+    dynamics = ca.Function("smooth_dynamics", [q0, q1, q2, theta], inverse(q0, v0, vdot, theta),
+                           ["q0", "q1", "q2", "theta"], outputs)
+    n_dir = plane_normal(theta[3], theta[4], up)
+    grav = (ca.dot(normal, -n_dir) + 1) ** 2 / (2 * w8.sigma_g**2)
+    gravity_fn = ca.Function("smooth_gravity", [theta], [grav], ["theta"], ["gravity"])
+    return EnergyFunctions(frame, pair, dynamics, gravity_fn, columns, inverse, velocity, dt, mass)
+
+
+def sequence_energy(fns: EnergyFunctions, Q, theta, Y, W) -> dict[str, object]:
+    """Every term of the energy of a whole sequence: ``Q`` n_q x T (casadi, frames as
+    columns), ``Y`` 3J x T, ``W`` J x T. Needs T >= 4 (one torque difference)."""
+    T = Q.shape[1]
+    if T < 4:
+        raise ValueError(f"need at least 4 frames, got {T}")
+    J = len(fns.columns)
+    Ycols = ca.reshape(Y, 3, J * T)
+    data, quat, pen, pelvis = fns.frame.map(T)(Q, theta, Ycols, W)
+    slide = fns.pair.map(T - 1)(Q[:, :-1], Q[:, 1:], theta)
+    root, tau_scaled, *_ = fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)
+    diff = tau_scaled[:, 1:] - tau_scaled[:, :-1]
+    return {
+        "data": ca.sum2(data), "quat": ca.sum2(quat), "penetration": ca.sum2(pen),
+        "pelvis": ca.sum2(pelvis), "slide": ca.sum2(slide), "root": ca.sum2(root),
+        "torque_smooth": 0.5 * ca.sumsqr(diff), "gravity": fns.gravity(theta),
+    }
+
+
+def student_t(r2, n: float, sigma: float):
+    """(n + 3)/2 log(1 + r^2 / (n sigma^2)) for numpy ``r2`` (squared distances, m^2)."""
+    return (n + 3) / 2 * np.log1p(np.asarray(r2) / (n * sigma**2))
+
+
+def gravity_angle_deg(theta: np.ndarray, up: np.ndarray) -> float:
+    """Angle (degrees) between the estimated gravity direction and -up."""
+    g = -np.asarray(plane_normal(theta[3], theta[4], np.asarray(up, float)))
+    return math.degrees(math.acos(float(np.clip(-g @ (np.asarray(up) / np.linalg.norm(up)), -1, 1))))

@@ -1,0 +1,214 @@
+"""One stage of the smoother: the whole-sequence NLP at one frame rate, built once per
+(body, joints, frame count, rate) and solved by IPOPT with the exact gradient (casadi
+reverse mode of the mapped energy) and the exact sparse Hessian of
+:mod:`problems.smooth.hessian`.
+
+Unknowns x = (q_0, ..., q_{T-1}, theta) (frame-major, theta last); parameters
+p = (vec Y, vec W): the observations (3J per frame, joint-major) and their weights (J per
+frame, 0 where missing).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from dynamics.body3d import Body3D
+from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
+from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
+from problems.smooth.weights import ContactConstants, Weights
+
+HINGE_FLEX_BOUNDS = (math.radians(-20.0), math.radians(170.0))
+"""Elbow and knee flexion range (rad), as the kinematic fit: no mirrored limbs."""
+
+
+@dataclass(frozen=True)
+class StageSolution:
+    """The optimum of one stage: poses (T, n_q), theta (8), each energy term, IPOPT's
+    verdict."""
+
+    q: np.ndarray
+    theta: np.ndarray
+    energy: dict[str, float]
+    success: bool
+    status: str
+    iterations: int
+    wall_time: float
+
+
+class _Hessian(ca.Callback):
+    """hess_lag(x, p, lam_f, lam_g) -> lam_f * (upper triangle of the exact Hessian)."""
+
+    def __init__(self, stage: "Stage"):
+        ca.Callback.__init__(self)
+        self._stage = stage
+        self.construct("smooth_hessian", {})
+
+    def get_n_in(self) -> int:
+        return 4
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ("x", "p", "lam_f", "lam_g")[i]
+
+    def get_name_out(self, i: int) -> str:
+        return "triu_hess_gamma_x_x"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        s = self._stage
+        return ca.Sparsity.dense((s.n_x, s.n_p, 1, 0)[i], 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return self._stage.assembly.sparsity
+
+    def eval(self, arg):
+        x = np.asarray(arg[0]).ravel()
+        p = np.asarray(arg[1]).ravel()
+        lam_f = float(arg[2])
+        return [ca.DM(self._stage.assembly.sparsity, lam_f * self._stage.hessian_nonzeros(x, p))]
+
+
+class Stage:
+    """The NLP of one stage (module docstring)."""
+
+    def __init__(self, body: Body3D, names: tuple[str, ...], up: np.ndarray, n_frames: int, rate_hz: float,
+                 weights: Weights, root_relative: bool = False, contact: ContactConstants = ContactConstants(),
+                 force_segments: tuple[str, ...] | None = None, max_iterations: int = 200,
+                 tolerance: float = 1e-6, print_level: int = 0):
+        T = int(n_frames)
+        if T < 4:
+            raise ValueError(f"a stage needs at least 4 frames, got {T}")
+        self.body, self.names, self.T, self.rate_hz = body, tuple(names), T, float(rate_hz)
+        self.up = np.asarray(up, float) / np.linalg.norm(up)
+        n_q, J = body.n_q, len(names)
+        self.n_x, self.n_p = T * n_q + N_THETA, 4 * J * T
+        self.fns = build_energy(body, self.names, self.up, rate_hz, weights, root_relative, contact, force_segments)
+        w8 = weights.at_rate(rate_hz)
+        self._root_curvature = np.concatenate([np.zeros(len(body.joint_torque_names)),
+                                               np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2)])
+        blocks = window_functions(self.fns, n_q, body.n_v, J)
+        self._frame_h = blocks["frame"].map(T)
+        self._pair_h = blocks["pair"].map(T - 1)
+        self._dyn_out = blocks["outputs"].map(T - 2)
+        self._dyn_h = blocks["dynamics"].map(T - 2)
+        self._grav_h = blocks["gravity"]
+        self.assembly = HessianAssembly(T, n_q)
+
+        x, p = ca.MX.sym("x", self.n_x), ca.MX.sym("p", self.n_p)
+        Q, theta, Y, W = self._split(x, p)
+        terms = sequence_energy(self.fns, Q, theta, Y, W)
+        self._terms = ca.Function("terms", [x, p], [terms[k] for k in TERM_NAMES])
+        f = sum(terms.values())
+        self._hessian = _Hessian(self)
+        options = {"ipopt": {"max_iter": int(max_iterations), "tol": float(tolerance), "print_level": int(print_level),
+                             "sb": "yes", "linear_solver": "mumps"},
+                   "print_time": False, "error_on_fail": False, "hess_lag": self._hessian}
+        self._solver = ca.nlpsol("smooth_stage", "ipopt", {"x": x, "p": p, "f": f}, options)
+        self._value = ca.Function("energy", [x, p], [f])
+        self._gradient = ca.Function("energy_gradient", [x, p], [f, ca.gradient(f, x)])
+
+    # ------------------------------------------------------------------ layout
+    def _split(self, x, p):
+        n_q, T, J = self.body.n_q, self.T, len(self.names)
+        Q = ca.reshape(x[: n_q * T], n_q, T)
+        theta = x[n_q * T:]
+        Y = ca.reshape(p[: 3 * J * T], 3 * J, T)
+        W = ca.reshape(p[3 * J * T:], J, T)
+        return Q, theta, Y, W
+
+    def parameters(self, y: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """p from observations ``y`` (T, J, 3) (NaN allowed where ``weights`` (T, J) is 0)."""
+        y = np.where(weights[:, :, None] > 0, np.nan_to_num(y), 0.0)
+        return np.concatenate([y.reshape(self.T, -1).ravel(), np.asarray(weights, float).ravel()])
+
+    def pack(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.asarray(q, float).ravel(), np.asarray(theta, float)])
+
+    def unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = self.T * self.body.n_q
+        return np.asarray(x[:n]).reshape(self.T, self.body.n_q), np.asarray(x[n:])
+
+    def bounds(self, theta_lower: np.ndarray, theta_upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        c = self.body.coordinates
+        lo, hi = np.full(self.body.n_q, -np.inf), np.full(self.body.n_q, np.inf)
+        for joint in ("l_elbow", "r_elbow", "l_knee", "r_knee"):
+            lo[c.q_index(joint)], hi[c.q_index(joint)] = HINGE_FLEX_BOUNDS
+        return (np.concatenate([np.tile(lo, self.T), theta_lower]),
+                np.concatenate([np.tile(hi, self.T), theta_upper]))
+
+    # ------------------------------------------------------------------ evaluation
+    def terms(self, x: np.ndarray, p: np.ndarray) -> dict[str, float]:
+        return {k: float(v) for k, v in zip(TERM_NAMES, self._terms(x, p))}
+
+    def value(self, x: np.ndarray, p: np.ndarray) -> float:
+        return float(self._value(x, p))
+
+    def value_and_gradient(self, x: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
+        f, g = self._gradient(x, p)
+        return float(f), np.asarray(g).ravel()
+
+    def hessian_nonzeros(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Nonzeros of the upper triangle of the exact Hessian (``assembly.sparsity``)."""
+        n_q, T, J = self.body.n_q, self.T, len(self.names)
+        Q = x[: n_q * T].reshape(T, n_q).T
+        theta = x[n_q * T:]
+        Y = p[: 3 * J * T].reshape(T, J, 3).transpose(2, 1, 0).reshape(3, J * T, order="F")
+        W = p[3 * J * T:].reshape(T, J).T
+        blocks = {}
+        k1 = n_q + N_THETA
+        H = np.asarray(self._frame_h(Q, theta, Y, W))
+        blocks["frame"] = H.reshape(k1, T, k1).transpose(1, 0, 2)
+        k2 = 2 * n_q + N_THETA
+        H = np.asarray(self._pair_h(Q[:, :-1], Q[:, 1:], theta))
+        blocks["pair"] = H.reshape(k2, T - 1, k2).transpose(1, 0, 2)
+        y = np.asarray(self._dyn_out(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)).T     # (T-2, 29)
+        n_tau = len(self.body.joint_torque_names)
+        s = y[:, :n_tau]
+        lam = np.zeros_like(s)
+        diff = s[1:] - s[:-1]
+        lam[1:] += diff
+        lam[:-1] -= diff
+        mu = np.concatenate([lam, y[:, n_tau:] * self._root_curvature[n_tau:]], axis=1)
+        _, Jy, Hd = self._dyn_h(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta, mu.T)
+        k3 = 3 * n_q + N_THETA
+        n_y = y.shape[1]
+        Jy = np.asarray(Jy).reshape(n_y, T - 2, k3).transpose(1, 0, 2)              # (T-2, 29, k3)
+        Hd = np.asarray(Hd).reshape(k3, T - 2, k3).transpose(1, 0, 2)
+        count = np.full(T - 2, 2.0)
+        count[0] = count[-1] = 1.0
+        curv = np.tile(self._root_curvature, (T - 2, 1))
+        curv[:, :n_tau] = count[:, None]
+        Hd = Hd + np.matmul((Jy * curv[:, :, None]).transpose(0, 2, 1), Jy)
+        blocks["dynamics"] = Hd
+        Js = Jy[:, :n_tau]
+        blocks["cross"] = -np.matmul(Js[:-1].transpose(0, 2, 1), Js[1:])
+        blocks["gravity"] = np.asarray(self._grav_h(theta))[None]
+        return self.assembly.assemble(blocks)
+
+    def hessian_dense(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The full symmetric Hessian as a dense array (for tests on tiny problems)."""
+        upper = np.asarray(ca.DM(self.assembly.sparsity, self.hessian_nonzeros(x, p)).full())
+        return upper + np.triu(upper, 1).T
+
+    # ------------------------------------------------------------------ solving
+    def solve(self, q0: np.ndarray, theta0: np.ndarray, p: np.ndarray, theta_lower: np.ndarray,
+              theta_upper: np.ndarray) -> StageSolution:
+        lbx, ubx = self.bounds(theta_lower, theta_upper)
+        x0 = np.clip(self.pack(q0, theta0), lbx, ubx)
+        start = time.perf_counter()
+        result = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
+        wall = time.perf_counter() - start
+        stats = self._solver.stats()
+        x = np.clip(np.asarray(result["x"]).ravel(), lbx, ubx)
+        q, theta = self.unpack(x)
+        return StageSolution(q.copy(), theta.copy(), self.terms(x, p), bool(stats["success"]),
+                             str(stats["return_status"]), int(stats["iter_count"]), wall)
+
+
+THETA_INDEX = {name: i for i, name in enumerate(THETA_NAMES)}

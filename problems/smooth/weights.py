@@ -1,0 +1,118 @@
+"""The constants of the smoothing energy: thesis Table 6.1 (for 30 Hz) and their rescaling
+to a frame rate, the robust data term's constants (6.22)/(6.23) and the contact law's
+(6.2)-(6.7).
+
+Units. The thesis gives the root-force, root-torque and torque-difference deviations
+without units. Here every force and torque in the energy is **per unit body mass** (root
+force N/kg = m/s^2, root torque and joint torques N m/kg), as the contact law of SPEC
+section 5 is: read as newtons, sigma_rf = 0.05 N would make a 1 N residual on a 70 kg body
+cost as much as a 5 cm data error at every joint, and no mocap clip could be smoothed
+without being flattened. Lengths are metres, velocities m/s.
+
+Rescaling (Table 6.1): at N Hz the (*) deviations (sigma_rf, sigma_rtau, sigma_pdot,
+sigma_d) are multiplied by sqrt(N / 30) and the (+) ones (sigma_dtau, a_d) by
+sqrt(30 / N), so that sums over frames mean the same at every rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Mapping
+
+TABLE_RATE_HZ = 30.0
+"""The frame rate Table 6.1's values are given for."""
+
+SIGMA_DTAU_BY_JOINT: Mapping[str, float] = MappingProxyType({
+    "l_shoulder": 0.001, "r_shoulder": 0.001, "l_elbow": 0.001, "r_elbow": 0.001,
+    "l_ankle_pron": 0.001, "r_ankle_pron": 0.001,
+    "l_hip": 0.1, "r_hip": 0.1, "lumbar": 0.1, "l_ankle_flex": 0.1, "r_ankle_flex": 0.1,
+    "l_knee": 0.5, "r_knee": 0.5,
+})
+"""sigma_dtau of Table 6.1 (at 30 Hz, N m/kg per frame) by joint of ``Body3D`` (the
+pelvis-thorax joint is ``lumbar``; a ball joint's three torque components share it)."""
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Deviations and weights of the energy at ``rate_hz`` (defaults: Table 6.1 at 30 Hz).
+
+    sigma_rf (m/s^2), sigma_rtau (N m/kg): root force and torque per unit mass (6.9);
+    sigma_dtau: per joint (``SIGMA_DTAU_BY_JOINT``), N m/kg (6.10);
+    a_d, b (1/m): penetration exp(-b d) (6.12); sigma_pdot (m/s): tangential contact
+    point speed (6.13); sigma_d (m), d0 (m): pelvis height (6.15); sigma_g: gravity
+    against the normal (6.16); a_q: quaternion norm (6.21, not in the table);
+    student_n, sigma_e (m): robust data term (6.22)/(6.23).
+    """
+
+    rate_hz: float = TABLE_RATE_HZ
+    sigma_rf: float = 0.05
+    sigma_rtau: float = 0.01
+    sigma_dtau: Mapping[str, float] = field(default_factory=lambda: SIGMA_DTAU_BY_JOINT)
+    a_d: float = 1.0
+    b: float = 100.0
+    sigma_pdot: float = 0.05
+    sigma_d: float = 1.0
+    d0: float = 1.0
+    sigma_g: float = 1e-5
+    a_q: float = 100.0
+    student_n: float = 150.0
+    sigma_e: float = 0.005
+
+    def __post_init__(self) -> None:
+        for name in ("rate_hz", "sigma_rf", "sigma_rtau", "b", "sigma_pdot", "sigma_d", "sigma_g",
+                     "student_n", "sigma_e"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"Weights.{name} must be a positive finite number, got {value!r}")
+        for name in ("a_d", "a_q", "d0"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"Weights.{name} must be finite")
+        object.__setattr__(self, "sigma_dtau", MappingProxyType(dict(self.sigma_dtau)))
+
+    def at_rate(self, rate_hz: float) -> Weights:
+        """These weights (given at ``self.rate_hz``) rescaled to ``rate_hz`` as Table 6.1 says."""
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"rate must be a positive number of Hz, got {rate_hz!r}")
+        up = math.sqrt(rate_hz / self.rate_hz)      # (*)
+        down = 1.0 / up                             # (+)
+        return replace(self, rate_hz=float(rate_hz), sigma_rf=self.sigma_rf * up,
+                       sigma_rtau=self.sigma_rtau * up, sigma_pdot=self.sigma_pdot * up,
+                       sigma_d=self.sigma_d * up,
+                       sigma_dtau={k: v * down for k, v in self.sigma_dtau.items()}, a_d=self.a_d * down)
+
+    def torque_sigmas(self, torque_names: tuple[str, ...]) -> list[float]:
+        """sigma_dtau of every entry of ``Body3D.joint_torque_names``."""
+        out = []
+        for name in torque_names:
+            joint = name if name in self.sigma_dtau else name.rsplit("_", 1)[0]
+            if joint not in self.sigma_dtau:
+                raise KeyError(f"no sigma_dtau for torque {name!r}")
+            out.append(self.sigma_dtau[joint])
+        return out
+
+
+@dataclass(frozen=True)
+class ContactConstants:
+    """Fixed constants of the contact law (6.2)-(6.7): zeta_n (1/m) of the distance sigmoid,
+    zeta_s of the no-pull sigmoid, friction coefficient a_tan, eps_tan (m/s), zeta_tan of
+    the friction-cap sigmoid (per m/s^2; the thesis does not give it), rest (m): the
+    "1/2" of l_n = kn (rest - d) - gn ddot, as printed; eps (m/s): smoothing of the norms
+    sqrt(|x|^2 + eps^2) so that the energy stays twice differentiable at zero speed."""
+
+    zeta_n: float = 100.0
+    zeta_s: float = 5.0
+    a_tan: float = 0.7
+    eps_tan: float = 0.01
+    zeta_tan: float = 10.0
+    rest: float = 0.5
+    eps: float = 1e-6
+
+
+KN_BOUNDS = (1.0, 40.0)
+"""Bounds of kn (1/s^2 per unit mass): a resting point carries about kn (rest - d) / 4."""
+GN_BOUNDS = (0.1, 20.0)
+"""Bounds of the normal damping gn (1/s)."""
+GTAN_BOUNDS = (0.1, 20.0)
+"""Bounds of the tangential damping g_tan (1/s)."""
