@@ -31,11 +31,15 @@ def test_reads_the_documented_facts(walking2):
 
 
 # The condyle and malleolus midpoints reproduce the lab's knee and ankle centres to 4e-8 m.
-# The lab's hip centres are fixed offsets in a pelvis frame (their superior component in the
-# Harrington frame is constant to 2e-8 m) but not Harrington's: 4.7 cm (right) and 5.0 cm
-# (left) RMS away, mostly 4 cm lower; they are asymmetric (lateral 8.9 vs 9.9 cm), so no
-# symmetric regression can meet 2 cm. Strict expected failures at the issue's tolerance.
-LAB = [("r_hip", "RHJC", 0.0475), ("l_hip", "LHJC", 0.0498), ("r_knee", "RKJC", None), ("l_knee", "LKJC", None),
+# The hips by Plug-in Gait's own regression (Davis et al. 1991; leg length 0.910 m, the
+# median ASIS-to-medial-malleolus distance, 14 mm markers) are 3.60 cm (right) and 4.51 cm
+# (left) RMS from the lab's (Harrington: 4.75 / 4.98 cm; Davis with 25 mm markers 3.69 /
+# 4.54 cm). The lab's centres are fixed offsets in the pelvis frame (their superior
+# component in the ASIS/PSIS frame is constant to 2e-8 m), 11.1-11.3 cm below the ASIS
+# midpoint and asymmetric (lateral 8.9 vs 9.9 cm), while Davis gives 5.6 cm lateral from
+# these markers' 19.8 cm inter-ASIS distance: no symmetric regression of these markers
+# meets 2 cm. Strict expected failures at the issue's tolerance.
+LAB = [("r_hip", "RHJC", 0.0360), ("l_hip", "LHJC", 0.0451), ("r_knee", "RKJC", None), ("l_knee", "LKJC", None),
        ("r_ankle", "RAJC", None), ("l_ankle", "LAJC", None)]
 
 
@@ -43,8 +47,8 @@ LAB = [("r_hip", "RHJC", 0.0475), ("l_hip", "LHJC", 0.0498), ("r_knee", "RKJC", 
 def test_joint_centres_within_2_cm_of_the_lab(walking2, joint, label, measured, request):
     markers, _, names, P = walking2
     if measured is not None:
-        request.applymarker(pytest.mark.xfail(strict=True, reason=f"{joint}: Harrington is {measured * 100:.2f} cm "
-                                                                   "RMS from the lab's (see the comment above LAB)"))
+        request.applymarker(pytest.mark.xfail(strict=True, reason=f"{joint}: Davis is {measured * 100:.2f} cm RMS "
+                                                                   "from the lab's (see the comment above LAB)"))
     d = np.linalg.norm(P[:, names.index(joint)] - markers.marker(label), axis=1)
     d = d[np.isfinite(d)]
     assert len(d) == 414

@@ -84,7 +84,9 @@ def test_marker_set_missing_a_marker(tmp_path, capsys):
     err = _bad(tmp_path, capsys, [str(F / "subject01_walk1.trc"), "--markerset", str(lab)])
     assert "marker set lab needs marker 'RKNE'" in err
     err = _bad(tmp_path, capsys, [str(F / "walking2.c3d"), "--markerset", "plugin_gait_lower"])
-    assert "needs marker" in err
+    assert "needs parameter leg_length_mm" in err  # Plug-in Gait's hips need the leg length
+    err = _bad(tmp_path, capsys, [str(F / "walking2.c3d"), "--markerset", "plugin_gait_lower", "--param", "leg_length_mm=900"])
+    assert "needs marker 'RTHI'" in err
 
 
 def test_bad_options(tmp_path, capsys):

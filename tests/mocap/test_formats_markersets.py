@@ -32,6 +32,21 @@ def test_harrington_in_its_pelvis_frame():
     np.testing.assert_allclose(R.T @ (l_hip[0] - t), expect - [0, 0, 0.33 * pw + 0.0073], atol=1e-12)
 
 
+def test_davis_in_its_pelvis_frame():
+    """Davis et al. (1991) with Plug-in Gait's numbers worked by hand: L = 0.9 m, r = 7 mm,
+    inter-ASIS 0.25 m: C = 0.0882, d = 0.06736, theta 28.4 deg, beta 18 deg."""
+    rng = np.random.default_rng(5)
+    R, t = _rotation(rng), rng.normal(size=3)
+    pts = [(R @ np.array(v) + t)[None] for v in ([0, 0, 0.125], [0, 0, -0.125], [-0.15, 0, 0])]
+    r_hip, l_hip = jc.davis_hips(*pts, leg_length=0.9, marker_radius=0.007)
+    c, d, th, be = 0.115 * 0.9 - 0.0153, 0.1288 * 0.9 - 0.04856, np.radians(28.4), np.radians(18)
+    x = c * np.cos(th) * np.sin(be) - (d + 0.007) * np.cos(be)
+    y = -c * np.cos(th) * np.cos(be) - (d + 0.007) * np.sin(be)
+    assert (round(x, 4), round(y, 4)) == (-0.0467, -0.0968)  # 0.02398 - 0.07072, -0.07379 - 0.02298
+    np.testing.assert_allclose(R.T @ (r_hip[0] - t), [x, y, 0.125 - c * np.sin(th)], atol=1e-12)
+    np.testing.assert_allclose(R.T @ (l_hip[0] - t), [x, y, -(0.125 - c * np.sin(th))], atol=1e-12)
+
+
 def test_rigid_transfer_follows_a_rigid_cluster_exactly():
     rng = np.random.default_rng(2)
     cluster, landmark = rng.normal(size=(4, 3)) * 0.1, rng.normal(size=3) * 0.1
@@ -71,14 +86,15 @@ def test_plugin_gait_lower_body_end_to_end():
     T = 4
     pelvis = {"RASI": [0.05, -0.12, 1.0], "LASI": [0.05, 0.12, 1.0], "RPSI": [-0.11, -0.04, 1.02], "LPSI": [-0.11, 0.04, 1.02]}
     P = {k: np.tile(v, (T, 1)) for k, v in pelvis.items()}
-    r_hip, _ = jc.harrington_hips(P["RASI"], P["LASI"], 0.5 * (P["RPSI"] + P["LPSI"]))
+    r_hip, _ = jc.davis_hips(P["RASI"], P["LASI"], 0.5 * (P["RPSI"] + P["LPSI"]), 0.9, 0.007)
     hip, knee, ankle, leg, (kw, aw, md) = _leg(rng, T)
     shift = r_hip - hip  # put the leg under the regression's hip
     leg = {k: v + shift for k, v in leg.items()}
     labels = tuple(P) + tuple(leg) + ("RHEE", "RTOE")
     positions = np.stack([*P.values(), *leg.values(), ankle + shift - [0.05, 0, 0.05], ankle + shift + [0.15, 0, -0.06]], axis=1)
     trial = Markers(labels, positions, 100.0)
-    mset = load_markerset("plugin_gait_lower").with_parameters({"knee_width_mm": kw, "ankle_width_mm": aw})
+    mset = load_markerset("plugin_gait_lower").with_parameters({"knee_width_mm": kw, "ankle_width_mm": aw,
+                                                                "leg_length_mm": 900})
     assert mset.parameters["marker_diameter_mm"] == md
     with pytest.raises(MarkerSetError, match="needs marker 'LTHI'"):  # the left leg is not in this trial
         joint_centres(trial, mset)
@@ -88,6 +104,8 @@ def test_plugin_gait_lower_body_end_to_end():
     np.testing.assert_allclose(got[:, names.index("r_ankle")], ankle + shift, atol=1e-12)
     np.testing.assert_allclose(got[:, names.index("pelvis")], 0.5 * (got[:, names.index("r_hip")] + got[:, names.index("l_hip")]))
     with pytest.raises(MarkerSetError, match="needs parameter knee_width_mm"):
+        joint_centres(trial, replace(right, parameters={"marker_diameter_mm": md, "leg_length_mm": 900}))
+    with pytest.raises(MarkerSetError, match="needs parameter leg_length_mm"):
         joint_centres(trial, replace(right, parameters={"marker_diameter_mm": md}))
 
 

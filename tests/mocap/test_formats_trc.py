@@ -60,11 +60,16 @@ def gait2354():
 # epicondyle and malleolus midpoints carried from the static trial by the thigh and shank
 # clusters): hips 3.69 / 3.76 cm, knees 2.48 / 2.15 cm, ankles 1.11 / 1.85 cm (right / left).
 # The errors are biases, not noise (std over frames 2-8 mm): the IK hip is 2.9-3.2 cm more
-# posterior and 1.6-2.0 cm lower in the pelvis frame than Harrington (Bell et al. 1990 is
-# further off: 4.95 / 4.96 cm); the IK model is scaled symmetrically (shank 0.425 m both sides) while
-# the markers give 0.443 m right and 0.426 m left, and its knee lies 1.2-2.2 cm below the
-# epicondyle midpoint along the shank. So these are model-vs-marker differences, kept as
-# strict expected failures at the tolerances.
+# posterior and 1.6-2.0 cm lower in the pelvis frame than Harrington. Other hip rules tried:
+# Bell et al. 1990 4.95 / 4.96 cm; Davis et al. 1991 (Plug-in Gait; leg length 0.973 m from
+# the static trial's ASIS-to-medial-malleolus distance) 3.39 / 3.72 cm with 14 mm markers,
+# 2.86 / 3.22 cm with 25 mm; a static trial holds one pose, so it cannot place a hip centre,
+# and a functional fit on the walk (SCoRE, Ehrig et al. 2006, pelvis and thigh clusters)
+# gives 10.4 / 11.4 cm (6.0 / 7.6 cm with the lateral offset fixed): walking moves the hip
+# too little about other axes than flexion. The IK model is scaled symmetrically (shank
+# 0.425 m both sides) while the markers give 0.443 m right and 0.426 m left, and its knee
+# lies 1.2-2.2 cm below the epicondyle midpoint along the shank. So these are model-vs-marker
+# differences, kept as strict expected failures at the tolerances.
 CHECKS = [("r_hip", 0.025, 0.0369), ("l_hip", 0.025, 0.0376), ("r_knee", 0.015, 0.0248), ("l_knee", 0.015, 0.0215),
           ("r_ankle", 0.015, None), ("l_ankle", 0.015, 0.0185)]
 

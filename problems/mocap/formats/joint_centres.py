@@ -12,6 +12,13 @@ return (T, 3); a frame where an input is NaN gives NaN.
   x = -0.24 PD - 9.9 mm, y = -0.30 PW - 10.9 mm, z = 0.33 PW + 7.3 mm
   (the left hip mirrors z), PW the inter-ASIS distance, PD the distance from the ASIS
   midpoint to the PSIS midpoint along x. A single sacral marker stands for the PSIS midpoint.
+* :func:`davis_hips` - the regression of Davis, Ounpuu, Tyburski and Gage (1991), "A gait
+  analysis data collection and reduction technique", Hum. Mov. Sci. 10:575-587, as Vicon
+  Plug-in Gait uses it: in the same pelvis frame, with leg length L (ASIS to medial
+  malleolus), marker radius r, C = 0.115 L - 15.3 mm, ASIS-trochanter distance
+  d = 0.1288 L - 48.56 mm, theta = 28.4 deg, beta = 18 deg:
+  x = C cos(theta) sin(beta) - (d + r) cos(beta), y = -C cos(theta) cos(beta) - (d + r) sin(beta),
+  lateral = PW / 2 - C sin(theta) (to the hip's side).
 * :func:`midpoint` - knee = midpoint of the femoral epicondyles (lateral and medial knee
   markers), ankle = midpoint of the malleoli (ISB recommendation, Wu et al. 2002).
 * :func:`rigid_transfer` - a landmark seen only in a static trial, carried into a moving
@@ -57,6 +64,22 @@ def harrington_hips(r_asis: np.ndarray, l_asis: np.ndarray, mid_psis: np.ndarray
     az = 0.33 * pw + 0.0073
     base = origin + ax * x + ay * y
     return base + az * z, base - az * z
+
+
+def davis_hips(r_asis: np.ndarray, l_asis: np.ndarray, mid_psis: np.ndarray, leg_length: float,
+               marker_radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """(right hip, left hip) centres (T, 3) m by Davis et al. (1991) / Plug-in Gait, see the
+    module docstring; ``leg_length`` and ``marker_radius`` in metres."""
+    origin, x, y, z = pelvis_frame(r_asis, l_asis, mid_psis)
+    half_width = 0.5 * np.linalg.norm(r_asis - l_asis, axis=-1, keepdims=True)
+    theta, beta = np.radians(28.4), np.radians(18.0)
+    c = 0.115 * leg_length - 0.0153
+    d = 0.1288 * leg_length - 0.04856
+    ax = c * np.cos(theta) * np.sin(beta) - (d + marker_radius) * np.cos(beta)
+    ay = -c * np.cos(theta) * np.cos(beta) - (d + marker_radius) * np.sin(beta)
+    lateral = half_width - c * np.sin(theta)
+    base = origin + ax * x + ay * y
+    return base + lateral * z, base - lateral * z
 
 
 def midpoint(*points: np.ndarray) -> np.ndarray:

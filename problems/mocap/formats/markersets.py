@@ -6,10 +6,11 @@ A marker set is TOML (read with :mod:`tomllib`)::
     description = "free text"
     extends = "plugin_gait_lower"      # optional: start from a built-in set, override below
 
-    [hips]                             # Harrington et al. (2007) regression
+    [hips]                             # rule: "harrington" (default) or "davis"
     r_asis = "RASI"
     l_asis = "LASI"
     psis = ["RPSI", "LPSI"]            # or: sacrum = "SACR"
+    medial_malleoli = ["RMMAL", "LMMAL"]   # davis only, when leg_length_mm is not given
 
     [joints]                           # FORMATS.md names; evaluated in this order
     r_knee = { rule = "midpoint", markers = ["RLFC", "RMFC"] }
@@ -27,7 +28,11 @@ Rules (:mod:`problems.mocap.formats.joint_centres`): ``marker`` (the joint is th
 used for landmarks that are points of the vocabulary themselves, e.g. heel, toe tip, and
 for approximations stated in the set's description), ``midpoint`` (mean of the markers),
 ``chord`` (Plug-in Gait: ``markers`` = [wand, lateral], offset = (``width`` + marker
-diameter) / 2). ``pelvis`` is the midpoint of the hips whenever both are computed.
+diameter) / 2). ``pelvis`` is the midpoint of the hips whenever both are computed. Hips:
+``harrington`` (Harrington et al. 2007) or ``davis`` (Davis et al. 1991, Plug-in Gait's),
+which needs the leg length: ``leg_length_mm`` (a subject measurement, as Plug-in Gait asks)
+or, failing that, the median distance from each ASIS to its medial malleolus (static trial
+if given, else the trial), mean of both sides; and ``marker_diameter_mm``.
 
 A marker a rule needs that the trial lacks is looked up in ``[clusters]``: the static
 trial (``--static``) must hold it and its cluster, the trial the cluster. Anything still
@@ -49,6 +54,7 @@ from problems.mocap.formats.common import FormatError, Markers
 from problems.mocap.motion import JOINT_NAMES
 
 RULES = ("marker", "midpoint", "chord")
+HIP_RULES = ("harrington", "davis")
 
 GAIT2354 = '''
 name = "gait2354"
@@ -96,11 +102,13 @@ PLUGIN_GAIT_LOWER = '''
 name = "plugin_gait_lower"
 description = """Vicon Plug-in Gait lower body (LASI RASI LPSI RPSI, LTHI LKNE LTIB LANK
 LHEE LTOE and the right side). Knee and ankle by Plug-in Gait's chord function with the
-subject's knee and ankle widths (--param knee_width_mm=... ankle_width_mm=...); the hips by
-Harrington et al. (2007) instead of Plug-in Gait's Davis regression (it needs no leg
-length). PiG's TOE marker sits on the second metatarsal head, so it gives mtp, not toe."""
+subject's knee and ankle widths and the hips by Plug-in Gait's Davis et al. (1991)
+regression with the leg length (--param knee_width_mm=... ankle_width_mm=...
+leg_length_mm=...). PiG's TOE marker sits on the second metatarsal head, so it gives mtp,
+not toe."""
 
 [hips]
+rule = "davis"
 r_asis = "RASI"
 l_asis = "LASI"
 psis = ["RPSI", "LPSI"]
@@ -171,6 +179,8 @@ def _parse(data: dict, where: str) -> MarkerSet:
     if hips is not None:
         if not {"r_asis", "l_asis"} <= set(hips) or ("psis" in hips) == ("sacrum" in hips):
             raise MarkerSetError(f"{where}: [hips] needs r_asis, l_asis and one of psis = [R, L] or sacrum")
+        if hips.get("rule", "harrington") not in HIP_RULES:
+            raise MarkerSetError(f"{where}: [hips] rule must be one of {', '.join(HIP_RULES)}")
     joints = []
     for joint, spec in data.get("joints", {}).items():
         if joint not in JOINT_NAMES or joint == "pelvis":
@@ -250,6 +260,35 @@ class _Resolver:
         return jc.rigid_transfer(still[0], still[1:], moving)
 
 
+def _parameter(markerset: MarkerSet, name: str) -> float:
+    if name not in markerset.parameters:
+        raise MarkerSetError(f"marker set {markerset.name} needs parameter {name} (--param {name}=VALUE, mm)")
+    return markerset.parameters[name]
+
+
+def _leg_length(markerset: MarkerSet, trial: Markers, static: Markers | None, source: str) -> float:
+    """Leg length (m) for the Davis hips: the ``leg_length_mm`` parameter, else the median
+    ASIS-to-medial-malleolus distance (static trial if it has the markers), mean of both sides."""
+    if "leg_length_mm" in markerset.parameters:
+        return 1e-3 * markerset.parameters["leg_length_mm"]
+    h = markerset.hips
+    if "medial_malleoli" not in h:
+        raise MarkerSetError(f"marker set {markerset.name} needs parameter leg_length_mm (--param leg_length_mm=VALUE, "
+                             "mm) or [hips] medial_malleoli")
+    pairs = ((h["r_asis"], h["medial_malleoli"][0]), (h["l_asis"], h["medial_malleoli"][1]))
+    use = static if static is not None and all(n in static.labels for pair in pairs for n in pair) else trial
+    lengths = []
+    for asis, malleolus in pairs:
+        if asis not in use.labels or malleolus not in use.labels:
+            raise MarkerSetError(f"marker set {markerset.name} needs marker {malleolus!r} for the leg length, "
+                                 f"which {source} lacks (or give --param leg_length_mm=VALUE)")
+        d = np.linalg.norm(use.marker(asis) - use.marker(malleolus), axis=1)
+        if not np.isfinite(d).any():
+            raise MarkerSetError(f"marker set {markerset.name}: {asis} and {malleolus} are never seen together")
+        lengths.append(float(np.nanmedian(d)))
+    return float(np.mean(lengths))
+
+
 def joint_centres(trial: Markers, markerset: MarkerSet, static: Markers | None = None,
                   source: str = "the trial") -> tuple[tuple[str, ...], np.ndarray]:
     """Joint names and positions (T, J, 3) m, in the trial's axes, by the set's rules.
@@ -259,7 +298,12 @@ def joint_centres(trial: Markers, markerset: MarkerSet, static: Markers | None =
     if markerset.hips is not None:
         h = markerset.hips
         mid = (jc.midpoint(get(h["psis"][0]), get(h["psis"][1])) if "psis" in h else get(h["sacrum"]))
-        out["r_hip"], out["l_hip"] = jc.harrington_hips(get(h["r_asis"]), get(h["l_asis"]), mid)
+        if h.get("rule", "harrington") == "davis":
+            out["r_hip"], out["l_hip"] = jc.davis_hips(get(h["r_asis"]), get(h["l_asis"]), mid,
+                                                       _leg_length(markerset, trial, static, source),
+                                                       0.5e-3 * _parameter(markerset, "marker_diameter_mm"))
+        else:
+            out["r_hip"], out["l_hip"] = jc.harrington_hips(get(h["r_asis"]), get(h["l_asis"]), mid)
         out["pelvis"] = jc.midpoint(out["r_hip"], out["l_hip"])
     for rule in markerset.joints:
         points = [get(m) for m in rule.markers]
@@ -271,10 +315,7 @@ def joint_centres(trial: Markers, markerset: MarkerSet, static: Markers | None =
             if rule.proximal not in out:
                 raise MarkerSetError(f"marker set {markerset.name}: joint {rule.joint} needs {rule.proximal!r} "
                                      "computed before it")
-            for p in (rule.width, "marker_diameter_mm"):
-                if p not in markerset.parameters:
-                    raise MarkerSetError(f"marker set {markerset.name} needs parameter {p} (--param {p}=VALUE, mm)")
-            offset = 0.5e-3 * (markerset.parameters[rule.width] + markerset.parameters["marker_diameter_mm"])
+            offset = 0.5e-3 * (_parameter(markerset, rule.width) + _parameter(markerset, "marker_diameter_mm"))
             out[rule.joint] = jc.chord(out[rule.proximal], points[0], points[1], offset)
     names = tuple(n for n in JOINT_NAMES if n in out)
     if not names:
