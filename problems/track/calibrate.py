@@ -135,6 +135,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--focal", type=float, help="focal length (px); default from --fov")
     parser.add_argument("--fov", type=float, default=60.0, help="assumed horizontal field of view (deg); default 60")
     parser.add_argument("--fit-focal", action="store_true", help="fit the focal length too (>= 3 people)")
+    parser.add_argument("--leave-one-out", action="store_true",
+                        help="also refit without each person in turn and print the spread (sensitivity)")
     parser.add_argument("--out", required=True, help="camera file to write (.yml/.yaml/.xml)")
     args = parser.parse_args(argv)
     if not args.out.lower().endswith((".yml", ".yaml", ".xml")):
@@ -149,6 +151,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                                             args.fit_focal)
     except ValueError as exc:
         parser.error(str(exc))
+    if args.leave_one_out and len(people) > (3 if args.fit_focal else 2):
+        for i in range(len(people)):
+            _, r = camera_from_people(tuple(args.image_size), people[:i] + people[i + 1:], horizon, args.focal,
+                                      args.fov, args.fit_focal)
+            print(f"without person {i + 1}: height {r['height_m']:.2f} m, pitch {r['pitch_deg']:.1f} deg, "
+                  f"roll {r['roll_deg']:.1f} deg, focal {r['focal_px']:.0f} px, rms {r['rms_px']:.2f} px")
     write_camera(args.out, camera)
     print(f"{args.out}: camera {report['height_m']:.2f} m above the ground, pitch {report['pitch_deg']:.1f} deg down, "
           f"roll {report['roll_deg']:.1f} deg, focal {report['focal_px']:.0f} px; residuals rms "
