@@ -144,3 +144,19 @@ def test_outline_overlay(walk):
     # the outline hugs the body: its box contains the joints' box, with at most ~10 cm (~9 px) around
     assert xs.min() <= uv[:, 0].min() and xs.max() >= uv[:, 0].max() and ys.min() <= uv[:, 1].min()
     assert uv[:, 0].min() - xs.min() < 15 and xs.max() - uv[:, 0].max() < 15
+
+
+def test_render_with_lens_distortion(walk):
+    """Keypoints and painted body follow the distorted projection, not the pinhole one."""
+    base = default_camera(walk)
+    cam = Camera(base.K, np.array([-0.25, 0.08, 0.001, -0.001, 0.0]), base.R, base.t, base.image_size)
+    kp = render_keypoints(walk, cam, np.random.default_rng(0), noise_px=0.0, dropout=0.0)
+    np.testing.assert_array_equal(kp.positions, cam.project(truth(walk)))
+    shift = np.abs(cam.project(truth(walk)) - base.project(truth(walk))).max()
+    assert shift > 3.0  # the distortion matters at this camera
+    frame = next(render_frames(walk, cam, np.random.default_rng(0), sensor_noise=0.0))
+    changed = np.any(frame != background_texture(cam.image_size), axis=2)
+    uv = np.round(cam.project(truth(walk)[0])).astype(int)
+    for name in ("pelvis", "neck", "l_knee", "r_knee"):
+        x, y = uv[walk.names.index(name)]
+        assert changed[y, x], name
