@@ -99,3 +99,17 @@ def test_throughput_mapped_beats_the_loop(aw):
     for level in ("function", "stepper", "prior"):
         assert out[f"{level}_mapped_s"] > 0 and out[f"{level}_loop_s"] > 0
     assert out["stepper_ratio"] > 5
+
+
+def test_kw_prior_joints_and_walker_dofs():
+    from problems.track.priors.kneed import KneedPrior
+    from problems.track.priors.state import DOF
+
+    prior = KneedPrior(fps=30.0, substeps=4, height_m=1.7, compile_c=False)
+    rng = np.random.default_rng(13)
+    state = prior.initial(40, rng, speed_kmh=4.8, step_length=0.65, phase=0.3, heading=1.0)
+    np.testing.assert_allclose(prior.joints(state)[:, 0, :2], [[0.0, 0.0]] * 40, atol=1e-12)
+    state = _check_over_time(prior, state, rng, 12)
+    np.testing.assert_allclose(state.psi[:, DOF["torso_side"]], -state.x[:, 0])
+    knee = np.where(state.stance_left, state.psi[:, DOF["l_knee"]], state.psi[:, DOF["r_knee"]])
+    np.testing.assert_allclose(knee, state.x[:, 1] - state.x[:, 2])

@@ -199,3 +199,17 @@ def test_froude_scaled_walkers_walk_the_unit_gaits_stretched_in_time(aw_gait, kw
                        max_impacts=1).heel_strikes[0]
     assert abs(k_small.time - k_unit.time * np.sqrt(L)) < 1e-8
     np.testing.assert_allclose(k_small.x_plus, k_unit.x_plus * np.repeat([1.0, 1.0 / np.sqrt(L)], 5), atol=1e-7)
+
+
+def test_compiled_c_and_casadi_virtual_machine_agree(aw_gait):
+    _, controls, x0 = aw_gait
+    walker = AnthropomorphicPrior(fps=FPS).walker
+    rng = np.random.default_rng(12)
+    x = x0 + 0.01 * rng.standard_normal((8, 4))
+    p = np.tile(controls, (8, 1))
+    a = WalkerStepper(walker, FPS, substeps=8, compile_c=True).advance(x, p, np.zeros((8, 0)), np.zeros((8, 0)),
+                                                                        duration=0.6)
+    b = WalkerStepper(walker, FPS, substeps=8, compile_c=False).advance(x, p, np.zeros((8, 0)), np.zeros((8, 0)),
+                                                                         duration=0.6)
+    assert np.all(a.strikes == 1) and np.array_equal(a.strikes, b.strikes)
+    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-10)

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker
-from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
+from problems.track.priors.body_pose import BodyDimensions
 from problems.track.priors.similarity import Froude, leg_length, scaled_anthropomorphic
 from problems.track.priors.state import DOF, WalkerState
 from problems.track.priors.tables import GaitTable, aw_fixed_point, bilinear_iota_fit, read_table
@@ -198,5 +198,3 @@ class AnthropomorphicPrior(WalkerPrior):
             time += h
         return best
 
-
-__all__ = ["AnthropomorphicPrior", "StiffnessPrior", "kbar_observe", "kbar_next_stride", "JOINT_NAMES"]

@@ -129,6 +129,3 @@ class DofSet:
             "rest": np.array([r.rest for r in self.rows]), "sigma": np.array([r.sigma for r in self.rows]),
             "lower": np.array([r.lower for r in self.rows]), "upper": np.array([r.upper for r in self.rows]),
         }
-
-    def index(self, name: str) -> int:
-        return self.names.index(name)

@@ -198,5 +198,3 @@ class KneedPrior(WalkerPrior):
         head = heading + heading_sd * rng.standard_normal(n)
         return self.state_from_walker(x, head, pos, np.full(n, stance_left), extra, strike_angle=np.full(n, x0[2]))
 
-
-__all__ = ["KneedPrior", "KneedControlPrior", "STIFFNESSES", "NOISE_TORQUES"]
