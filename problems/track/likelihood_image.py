@@ -14,7 +14,10 @@ background term cancels and the log-likelihood (3.22) is, up to a constant,
                    + flow_weight  w_i  sum_{m in O(i)} [ log t(p_m | p'_m) - log t(p_m | 0) ],
 
 i.e. foreground/background log-ratios, evaluated only at the grid points inside the body;
-the background is compared at the weight of the part that covers it. w_i =
+the background is compared at the weight of the part that covers it. Each appearance
+density is mixed with a uniform outlier process (weight ``outlier``, 1 %, over the unit
+measurement box), which bounds any one measurement's log-ratio (without it the tight
+background Gaussian makes single pixels worth thousands of log units). w_i =
 ``part_weight`` / A_i with A_i the part's expected size: the mean over the particles of its
 projected area, in grid points (3.22). p'_m is the backward image motion that the particle
 predicts at m: the same relative place (along and across the axis) on the part's quad at
@@ -134,14 +137,13 @@ class ImageLikelihood:
 
     def __init__(self, frames: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
                  background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
-                 stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01,
-                 chunk: int = 64):
+                 stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01):
         self.frames = frames if isinstance(frames, VideoFrames) else VideoFrames(frames)
         if self.frames.image_size != camera.image_size or background.image_size != camera.image_size:
             raise ValueError(f"image sizes differ: video {self.frames.image_size}, camera {camera.image_size}, "
                              f"background {background.image_size}")
-        if not (stride >= 1 and part_weight > 0 and flow_weight >= 0 and 0 < outlier < 1 and chunk >= 1):
-            raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, chunk >= 1")
+        if not (stride >= 1 and part_weight > 0 and flow_weight >= 0 and 0 < outlier < 1):
+            raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1")
         self.outlier = float(outlier)
         self.camera, self.body, self.background = camera, body, background
         if isinstance(foreground, GaussianMixture):
@@ -150,7 +152,7 @@ class ImageLikelihood:
         if missing:
             raise ValueError(f"no foreground model for the parts {missing}")
         self.foreground = tuple(foreground[n] for n in body.part_names)
-        self.stride, self.part_weight, self.flow_weight, self.chunk = int(stride), part_weight, flow_weight, chunk
+        self.stride, self.part_weight, self.flow_weight = int(stride), float(part_weight), float(flow_weight)
         w, h = camera.image_size
         self.grid_shape = (h // self.stride, w // self.stride)
         self.n_frames = self.frames.n_frames
