@@ -45,16 +45,17 @@ def test_converted_file_runs_through_contact(tmp_path, which):
 
 
 # The frames where the plates carry all the support: one foot loaded on a plate (> 50 N)
-# while the other foot's heel is more than 10 cm up (swing). Measured (50 Hz run): 31
-# frames, correlation -0.09 (125 Hz: -0.14 over 77 frames; per foot over all frames 0.34 /
-# 0.46). The converted kinematics carry the signal: m (g + the pelvis's vertical
-# acceleration, 6 Hz low-pass) correlates 0.74 with the same plate frames. The estimate's
-# stance force stays nearly flat (about 530 N against plates of 790-960-460 N) and a
-# swinging foot gets 40-90 N from the soft contact law (the plane comes out 2.7 cm above
-# the plates), so the shortfall lies in the contact estimation, not in the conversion.
-# (The Gait2354 trial converted here gives 0.46 by the same measure, 0.83 / 0.78 per foot.)
+# while the other foot's heel is more than 10 cm up (swing). Measured (50 Hz run, Davis
+# hips): 31 frames, correlation -0.04 (per foot over all frames 0.38 / 0.47). The converted
+# kinematics carry the signal: m (g + the pelvis's vertical acceleration, 6 Hz low-pass)
+# correlates 0.74 with the same plate frames. The estimate's stance force stays within
+# 364-561 N while the plates go 185-962 N, and a foot in mid-swing (heel over 32 cm up,
+# mtp 9-12 cm above the plates) still gets 15-91 N from the soft contact law (the plane
+# comes out 2.5 cm above the plates), so the shortfall lies in the contact estimation, not
+# in the conversion. (The Gait2354 trial converted here gives 0.46 by the same measure,
+# 0.83 / 0.78 per foot.)
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="walking2: estimated total vertical GRF correlates -0.09 with the plates "
+@pytest.mark.xfail(strict=True, reason="walking2: estimated total vertical GRF correlates -0.04 with the plates "
                                        "where the feet are on them (see the comment above)")
 def test_walking2_plates_correlate_with_the_estimated_vertical_grf(tmp_path):
     motion_path, out, done = _run(tmp_path, "c3d")
