@@ -113,3 +113,12 @@ def test_kw_prior_joints_and_walker_dofs():
     np.testing.assert_allclose(state.psi[:, DOF["torso_side"]], -state.x[:, 0])
     knee = np.where(state.stance_left, state.psi[:, DOF["l_knee"]], state.psi[:, DOF["r_knee"]])
     np.testing.assert_allclose(knee, state.x[:, 1] - state.x[:, 2])
+
+
+def test_priors_clis_reject_bad_input(capsys):
+    from problems.track.priors import reproduce, throughput
+
+    assert throughput.main(["--particles", "0"]) == 2
+    assert reproduce.main(["--substeps", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(line.startswith("error:") for line in err)

@@ -15,7 +15,11 @@ Times are wall-clock seconds (``time.perf_counter``); rates are particle-frames 
 
 from __future__ import annotations
 
+import argparse
+import json
+import sys
 import time
+from typing import Sequence
 
 import numpy as np
 
@@ -69,3 +73,34 @@ def propagation_throughput(prior, n: int, frames: int = 3, loop_particles: int =
 def stepper_controls(prior, state, rng: np.random.Generator) -> np.ndarray:
     """One frame's sampled controls (N, np) of a walker prior's particles."""
     return prior.sample_controls(state, rng)[0]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m problems.track.priors.throughput``: print the ratios as JSON."""
+    parser = argparse.ArgumentParser(prog="python -m problems.track.priors.throughput", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--prior", choices=("anthropomorphic", "kneed"), default="anthropomorphic",
+                        help="walker prior to time")
+    parser.add_argument("--particles", type=int, nargs="+", default=[1000, 5000], help="particle counts N")
+    parser.add_argument("--frames", type=int, default=3, help="frames timed per measurement (each 1/30 s)")
+    parser.add_argument("--loop-particles", type=int, default=20,
+                        help="particles stepped one at a time for the loop (its time is scaled to N)")
+    args = parser.parse_args(argv)
+    if min(args.particles) < 1 or args.frames < 1 or args.loop_particles < 1:
+        print("error: --particles, --frames and --loop-particles must be positive", file=sys.stderr)
+        return 2
+    if args.prior == "anthropomorphic":
+        from problems.track.priors.anthropomorphic import AnthropomorphicPrior
+
+        prior = AnthropomorphicPrior(fps=30.0)
+    else:
+        from problems.track.priors.kneed import KneedPrior
+
+        prior = KneedPrior(fps=30.0)
+    out = [propagation_throughput(prior, n, args.frames, args.loop_particles) for n in args.particles]
+    print(json.dumps({"prior": args.prior, "results": out}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
