@@ -44,7 +44,7 @@ from problems.track.flow import GridFlow, student_t_logpdf
 class VideoFrames:
     """Frames of a video file (read on demand, the last few kept) or of a list of arrays."""
 
-    def __init__(self, source: str | os.PathLike[str] | Sequence[np.ndarray], keep: int = 4):
+    def __init__(self, source: str | os.PathLike[str] | Sequence[np.ndarray], keep: int = 8):
         self._keep = keep
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         if isinstance(source, (str, os.PathLike)):
@@ -159,18 +159,23 @@ class ImageLikelihood:
         self.last_points = np.zeros((0, 2))
         """Pixels (x, y) of the grid points evaluated by the last call: those inside some
         particle's body."""
-        self._frame_cache: tuple[int, np.ndarray, GridFlow | None] | None = None
+        self._cache: OrderedDict[int, tuple[np.ndarray, GridFlow | None]] = OrderedDict()
+        self._keep = 6  # frames of measurements kept: the look-ahead revisits tau + 1 frames
 
     def _measurements(self, frame: int) -> tuple[np.ndarray, GridFlow | None]:
-        if self._frame_cache is None or self._frame_cache[0] != frame:
+        """Grid features (gh, gw, 5) and flow of a frame, computed once and kept a while."""
+        if frame not in self._cache:
             s = self.stride
             gh, gw = self.grid_shape
             image = self.frames[frame]
             f = features(image)[s // 2::s, s // 2::s][:gh, :gw]
             flow = (GridFlow.measure(image, self.frames[frame - 1], s)
                     if frame > 0 and self.flow_weight > 0 else None)
-            self._frame_cache = (frame, f, flow)
-        return self._frame_cache[1], self._frame_cache[2]
+            self._cache[frame] = (f, flow)
+            while len(self._cache) > self._keep:
+                self._cache.popitem(last=False)
+        self._cache.move_to_end(frame)
+        return self._cache[frame]
 
     @classmethod
     def from_video(cls, video: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
