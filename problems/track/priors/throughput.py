@@ -10,7 +10,8 @@ cost is linear in N):
   same advance for one particle at a time (same Functions, events and all);
 * ``prior``: ``prior.step`` of the whole set against ``prior.step`` of one-particle sets.
 
-Times are wall-clock seconds (``time.perf_counter``); rates are particle-frames per second.
+Times are wall-clock seconds (``time.perf_counter``, the fastest of ``frames`` repeats of
+the same frame from the same state); rates are particle-frames per second.
 """
 
 from __future__ import annotations
@@ -27,10 +28,13 @@ from problems.track.priors.compiled import evaluate
 
 
 def _timed(fn, repeat: int) -> float:
-    start = time.perf_counter()
+    """Fastest of ``repeat`` runs (s): the least disturbed by other processes."""
+    best = float("inf")
     for _ in range(repeat):
+        start = time.perf_counter()
         fn()
-    return (time.perf_counter() - start) / repeat
+        best = min(best, time.perf_counter() - start)
+    return best
 
 
 def propagation_throughput(prior, n: int, frames: int = 3, loop_particles: int = 20, seed: int = 0) -> dict:
