@@ -112,3 +112,9 @@ def test_frames_cut_a_motion_file_before_writing(tmp_path):
     assert cut.fps == 20.0 and cut.n_frames == 10
     np.testing.assert_array_equal(cut.positions, m.positions[10:40:3])
     np.testing.assert_array_equal(cut.reference_grf["left"]["force"], m.reference_grf["left"]["force"][10:40:3])
+
+
+def test_options_that_do_not_apply_are_refused(tmp_path, capsys):
+    assert "--static do(es) not apply to a .bvh input" in _bad(
+        tmp_path, capsys, [str(F / "cmu_12_01_walk.bvh"), "--static", str(F / "subject01_static.trc")])
+    assert "--fps do(es) not apply to a .trc input" in _bad(tmp_path, capsys, [str(F / "subject01_walk1.trc"), "--fps", "30"])

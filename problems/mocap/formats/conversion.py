@@ -59,6 +59,11 @@ OUTPUTS = {".h5": "motion file (from .trc/.c3d/.bvh) or keypoint file (from .jso
            ".trc": "TRC for OpenSim (Y up, mm), the joint centres as markers"}
 
 
+APPLY_MARKERS = ("--static", "--markerset", "--param", "--grf", "--grf-side", "--belt-speed", "--mass-kg",
+                 "--height-m", "--sex", "--units", "--up")
+APPLY_BVH = ("--belt-speed", "--mass-kg", "--height-m", "--sex", "--units", "--up")
+
+
 @dataclass(frozen=True)
 class Options:
     """Conversion options; see ``python -m problems.convert --help`` for each."""
@@ -247,6 +252,17 @@ def read_input(path: str | os.PathLike[str], o: Options) -> Motion | Keypoints:
     if not path.exists():
         raise FormatError(path, "no such file")
     ext = kind(path)
+    given = {"--static": o.static is not None, "--markerset": bool(o.markerset), "--param": bool(o.params),
+             "--grf": o.grf is not None, "--grf-side": bool(o.grf_sides), "--belt-speed": bool(o.belt_speed),
+             "--mass-kg": o.mass_kg is not None, "--height-m": o.height_m is not None, "--sex": o.sex is not None,
+             "--fps": o.fps is not None, "--image-size": o.image_size is not None,
+             "--units": o.units is not None, "--up": o.up is not None}
+    applies = {".trc": APPLY_MARKERS, ".c3d": APPLY_MARKERS, ".bvh": APPLY_BVH, ".json": ("--fps", "--image-size"),
+               ".h5": ("--units",), ".hdf5": ("--units",)}
+    if ext in applies:
+        stray = [name for name, on in given.items() if on and name not in applies[ext]]
+        if stray:
+            raise FormatError(path, f"{', '.join(stray)} do(es) not apply to a {ext} input")
     if ext in (".trc", ".c3d"):
         return markers_to_motion(path, o)
     if ext == ".bvh":
