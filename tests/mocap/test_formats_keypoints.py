@@ -77,3 +77,20 @@ def test_json_needs_fps_and_image_size(tmp_path, capsys):
             main([str(src), str(tmp_path / "kp.h5"), *argv])
         assert exc.value.code == 2 and word in capsys.readouterr().err
     assert not (tmp_path / "kp.h5").exists()
+
+
+def test_coco_results_layout_takes_the_best_scored_person(tmp_path):
+    weak, strong = _person(17, 300, 0.4), _person(17, 0, 0.8)
+    strong[16, 2] = 0  # right ankle not found
+    results = [{"image_id": 1, "category_id": 1, "keypoints": weak.ravel().tolist(), "score": 0.3},
+               {"image_id": 1, "category_id": 1, "keypoints": strong.ravel().tolist(), "score": 0.9},
+               {"image_id": 2, "category_id": 1, "keypoints": weak.ravel().tolist(), "score": 0.5}]
+    src = tmp_path / "results.json"
+    src.write_text(json.dumps(results))
+    out = tmp_path / "kp.h5"
+    assert main([str(src), str(out), "--fps", "10", "--image-size", "640", "480"]) == 0
+    kp = read_keypoints(out)
+    j = kp.names.index("r_knee")
+    np.testing.assert_allclose(kp.positions[:, j], [[140, 170], [440, 170]])  # image 1: the 0.9 person
+    np.testing.assert_allclose(kp.confidence[:, j], [0.8, 0.4])
+    assert np.isnan(kp.positions[0, kp.names.index("r_ankle")]).all()
