@@ -58,7 +58,8 @@ def gait2354():
 
 # Measured with the rules as documented (Harrington hips from R/L.ASIS and V.Sacral,
 # epicondyle and malleolus midpoints carried from the static trial by the thigh and shank
-# clusters): hips 3.69 / 3.76 cm, knees 2.48 / 2.15 cm, ankles 1.11 / 1.85 cm (right / left).
+# clusters): hips 3.69 / 3.76 cm, knees 2.48 / 2.15 cm, ankles 1.11 / 1.85 cm (right / left);
+# the knee landmarks carried by the shank cluster instead give 2.55 / 1.79 cm.
 # The errors are biases, not noise (std over frames 2-8 mm): the IK hip is 2.9-3.2 cm more
 # posterior and 1.6-2.0 cm lower in the pelvis frame than Harrington. Other hip rules tried:
 # Bell et al. 1990 4.95 / 4.96 cm; Davis et al. 1991 (Plug-in Gait; leg length 0.973 m from
