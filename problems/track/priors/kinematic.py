@@ -4,14 +4,16 @@ comparison with the walker priors, issue 13 item 6's occlusion test).
 Every DOF follows the damped second-order process (3.17) (``dofs3d.second_order_step``):
 the 13 3D DOFs with their Table 3.1 rows (the knees, having no stance/swing roles here,
 both use ``KNEE``), the two thigh sagittal angles with ``LEG``, and the pelvis position
-(world x, y, z, m) with ``PELVIS_XY``/``PELVIS_Z``: a constant-velocity model with
-Gaussian accelerations (sigma in m/s^2), alpha = 1 (no damping), no spring. The numbers
-not in the thesis are documented choices: a walker's thigh swings at up to ~4 rad/s and
-its pelvis speed changes by ~1 m/s within a step.
+(world x, y, z, m) with ``PELVIS_XY``/``PELVIS_Z``: horizontally a constant-velocity
+model with Gaussian accelerations (sigma in m/s^2, alpha = 1, no spring), vertically with
+its velocity damped (alpha = 0.5 at 30 fps: a walker's pelvis bobs, it does not climb).
+The numbers not in the thesis are documented choices: a walker's thigh swings at up to
+~4 rad/s and its pelvis speed changes by ~1 m/s within a step.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -25,7 +27,7 @@ from problems.track.priors.state import DOF, DOF_NAMES, KinematicState, WalkerSt
 KNEE = DofParams(0.9, 0.0, 0.0, 300.0, 0.0, math.pi)
 LEG = DofParams(0.9, 0.0, 0.0, 100.0, -0.5 * math.pi, 0.5 * math.pi)
 PELVIS_XY = DofParams(1.0, 0.0, 0.0, 5.0)
-PELVIS_Z = DofParams(1.0, 0.0, 0.0, 2.0)
+PELVIS_Z = DofParams(0.5, 0.0, 0.0, 2.0)
 
 
 class KinematicPrior:
@@ -72,13 +74,16 @@ class KinematicPrior:
         return joints_at_pelvis(self.pose(state), self.dims, state.pelvis, self.slope)
 
     def from_walker(self, walker_prior, previous: WalkerState, current: WalkerState) -> KinematicState:
-        """The kinematic state of particles of a walker prior at two successive frames (same
-        pose, pelvis and velocities): both priors then start from the same initial set."""
+        """The kinematic state of particles of a walker prior at two successive frames: the
+        thigh angles and pelvis of both frames, evaluated with the earlier frame's 3D DOFs
+        (so the velocities are the walker's motion, not the DOF noise of one frame), and
+        those DOFs at rest velocity."""
+        same_dofs = dataclasses.replace(current, psi=previous.psi)
         legs = walker_prior.leg_angles(current.x, current.stance_left)
         legs_prev = walker_prior.leg_angles(previous.x, previous.stance_left)
-        pelvis = walker_prior.joints(current)[:, JOINT_NAMES.index("pelvis")]
+        pelvis = walker_prior.joints(same_dofs)[:, JOINT_NAMES.index("pelvis")]
         pelvis_prev = walker_prior.joints(previous)[:, JOINT_NAMES.index("pelvis")]
-        return KinematicState(pelvis, pelvis_prev, legs, legs_prev, current.psi.copy(), previous.psi.copy())
+        return KinematicState(pelvis, pelvis_prev, legs, legs_prev, previous.psi.copy(), previous.psi.copy())
 
     def initial(self, n: int, rng: np.random.Generator, walker_prior=None, **options) -> KinematicState:
         """N particles with the pose and velocities of a walker prior's initial set: its
