@@ -122,3 +122,16 @@ def test_priors_clis_reject_bad_input(capsys):
     assert reproduce.main(["--substeps", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith("error:") for line in err)
+
+
+def test_kw_initial_from_pose():
+    from problems.track.priors.kneed import KneedPrior
+
+    prior = KneedPrior(fps=30.0, substeps=4, compile_c=False)
+    rng = np.random.default_rng(14)
+    truth = prior.initial(1, rng, position=(-1.0, 3.0), heading=2.0, phase=0.5)
+    pose = prior.joints(truth)[0]
+    fitted = prior.initial_from_pose(pose, JOINT_NAMES, 3, rng)
+    np.testing.assert_allclose(fitted.heading, 2.0, atol=1e-12)
+    np.testing.assert_allclose(prior.joints(fitted)[:, 0, :2], [[-1.0, 3.0]] * 3, atol=1e-12)
+    assert np.max(np.linalg.norm(prior.joints(fitted) - pose, axis=-1)) < 0.05

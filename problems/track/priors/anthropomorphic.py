@@ -32,7 +32,7 @@ import numpy as np
 from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker
 from problems.track.priors.body_pose import BodyDimensions
 from problems.track.priors.similarity import Froude, leg_length, scaled_anthropomorphic
-from problems.track.priors.state import DOF, WalkerState
+from problems.track.priors.state import WalkerState
 from problems.track.priors.tables import GaitTable, aw_fixed_point, bilinear_iota_fit, read_table
 from problems.track.priors.walker_prior import WalkerPrior
 
@@ -165,36 +165,8 @@ class AnthropomorphicPrior(WalkerPrior):
     def _strike_angles(self, rows: np.ndarray) -> np.ndarray:
         return self.gait_states(rows)[:, self.foot_index]
 
-    def initial_from_pose(self, joints: np.ndarray, names, n: int, rng: np.random.Generator,
-                          speed_kmh: float = 5.0, step_length: float = 0.7, **spread) -> WalkerState:
-        """N particles matching a 3D pose (joints (J, 3) m with ``names``): heading from the
-        hip line, pelvis ground point, stance leg = the leg with the lower ankle, and the
-        phase of the (speed, step length) gait whose leg angles best match the pose's
-        thigh angles (searched on the gait's step at 1/(fps substeps) s)."""
-        from problems.track.priors.pose_fit import fit_walker_pose
-
-        fit = fit_walker_pose(np.asarray(joints, float), list(names), self.slope)
-        phase = self._best_phase(fit.stance_angle, fit.swing_angle, speed_kmh, step_length)
-        state = self.initial(n, rng, position=fit.position, heading=fit.heading, speed_kmh=speed_kmh,
-                             step_length=step_length, phase=phase, stance_left=fit.stance_left, **spread)
-        psi = state.psi.copy()
-        psi[:, DOF["torso_side"]] = fit.torso_lean
-        psi[:, [DOF["l_knee"], DOF["r_knee"]]] = fit.knees
-        return self.state_from_walker(state.x, psi[:, DOF["torso_up"]], np.tile(fit.position, (n, 1)),
-                                      state.stance_left, state.extra, state.strike_angle, psi=psi)
-
-    def _best_phase(self, stance: float, swing: float, speed_kmh: float, step_length: float) -> float:
+    def reference_gait(self, speed_kmh: float, step_length: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """(post-impact state, controls, period s) of the table gait nearest to the SI speed
+        and step length, for this walker's size."""
         row = self.nearest_gaits(np.array([speed_kmh]), np.array([step_length]))
-        x = self.gait_states(row)
-        p = self.gait_controls(row)
-        period = float(self.table.period[row[0]]) * self.froude.time
-        h = self.dt / self.stepper.substeps
-        best, best_err, time = 0.0, np.inf, 0.0
-        while time < period:
-            err = (x[0, 0] - stance) ** 2 + (x[0, 1] - swing) ** 2
-            if err < best_err:
-                best, best_err = time / period, err
-            x = self.stepper.advance(x, p, np.zeros((1, 0)), np.zeros((1, 0)), duration=h).x
-            time += h
-        return best
-
+        return self.gait_states(row)[0], self.gait_controls(row)[0], float(self.table.period[row[0]]) * self.froude.time

@@ -164,6 +164,16 @@ class KneedPrior(WalkerPrior):
                   "dK2": f.damping, "dTo": f.damping, "iota": f.impulse}
         return {k: v * factor.get(k, 1.0) for k, v in control.items()}
 
+    def reference_gait(self, speed_kmh: float = 5.0, step_length: float = 0.7) -> tuple[np.ndarray, np.ndarray, float]:
+        """(post-impact state, controls, period s) of the committed KW gait file nearest in
+        slope (5 km/h, 0.7 m for the unit walker; the speed and step length are not used),
+        for this walker's size."""
+        with h5py.File(self.gait_file(), "r") as f:
+            x0 = f["x0"][()] * np.repeat([1.0, self.froude.rate], self.walker.n_q)
+            control = {k: float(v) for k, v in f["control"].attrs.items()}
+            period = float(f.attrs["period_s"]) * self.froude.time
+        return x0, self.walker.control_vector(self.scale_controls(control)), period
+
     def gait_file(self) -> Path:
         """The committed KW gait file nearest in slope (results/gaits/kneed/)."""
         slope = min(GAIT_FILES, key=lambda s: abs(s - self.slope_deg))
@@ -178,11 +188,7 @@ class KneedPrior(WalkerPrior):
         pelvis ground point ``position`` + N(0, position_sd^2), heading + N(0, heading_sd^2);
         the per-particle speed and step length (around the given values, sd ``speed_sd``,
         ``step_sd``) select the first stride's stiffness prior from the table."""
-        with h5py.File(self.gait_file(), "r") as f:
-            x0 = f["x0"][()] * np.repeat([1.0, self.froude.rate], self.walker.n_q)
-            control = {k: float(v) for k, v in f["control"].attrs.items()}
-            period = float(f.attrs["period_s"]) * self.froude.time
-        gait_p = self.walker.control_vector(self.scale_controls(control))
+        x0, gait_p, period = self.reference_gait(speed_kmh, step_length)
         x = np.tile(x0, (n, 1))
         p = np.tile(gait_p, (n, 1))
         if phase > 0:

@@ -22,6 +22,7 @@ import numpy as np
 
 from problems.track.priors import dofs3d
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions, Pose3D, joints_on_contact, plane_axes
+from problems.track.priors.pose_fit import fit_walker_pose
 from problems.track.priors.state import DOF, DOF_NAMES, WalkerState
 from problems.track.priors.walker_step import WalkerStepper
 
@@ -195,6 +196,48 @@ class WalkerPrior:
         origin = np.zeros((n, 3))
         origin[:, :2] = np.asarray(position, float) - pelvis[:, :2]
         return dataclasses.replace(state, origin=origin)
+
+    def initial(self, n: int, rng: np.random.Generator, **options) -> WalkerState:
+        """N particles (see the subclasses)."""
+        raise NotImplementedError
+
+    def reference_gait(self, speed_kmh: float, step_length: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """(post-impact state (nx,), controls (np,), period s) of the gait ``initial`` uses."""
+        raise NotImplementedError
+
+    def initial_from_pose(self, joints: np.ndarray, names, n: int, rng: np.random.Generator,
+                          speed_kmh: float = 5.0, step_length: float = 0.7, **spread) -> WalkerState:
+        """N particles matching a 3D pose (joints (J, 3) m with ``names``, z up): heading
+        from the hip line, pelvis ground point, stance leg = the leg with the lower ankle,
+        the phase of the reference gait whose thigh angles best match the pose's (searched
+        on its step every 1/(fps substeps) s), the pose's torso lean and knee flexion where
+        the walker does not set them; ``spread`` as ``initial``'s *_sd keywords."""
+        fit = fit_walker_pose(np.asarray(joints, float), list(names), self.slope)
+        phase = self._best_phase(fit.stance_angle, fit.swing_angle, speed_kmh, step_length)
+        state = self.initial(n, rng, position=fit.position, heading=fit.heading, speed_kmh=speed_kmh,
+                             step_length=step_length, phase=phase, stance_left=fit.stance_left, **spread)
+        psi = state.psi.copy()
+        psi[:, DOF["torso_side"]] = fit.torso_lean
+        psi[:, [DOF["l_knee"], DOF["r_knee"]]] = fit.knees
+        return self.state_from_walker(state.x, psi[:, DOF["torso_up"]], np.tile(fit.position, (n, 1)),
+                                      state.stance_left, state.extra, state.strike_angle, psi=psi)
+
+    def _best_phase(self, stance: float, swing: float, speed_kmh: float, step_length: float) -> float:
+        x0, p, period = self.reference_gait(speed_kmh, step_length)
+        nw = np.zeros((1, self.stepper.n_w))
+        x, active = self.stepper.settle(x0[None], p[None], np.zeros((1, self.stepper.n_limits)), nw)
+        h = self.dt / self.stepper.substeps
+        best, best_err, time = 0.0, np.inf, 0.0
+        i, j = self.leg_indices
+        while time < period:
+            err = (x[0, i] - stance) ** 2 + (x[0, j] - swing) ** 2
+            if err < best_err:
+                best, best_err = time / period, err
+            r = self.stepper.advance(x, p[None], active, nw, duration=h)
+            if r.strikes[0]:
+                break
+            x, active, time = r.x, r.active, time + h
+        return best
 
     def _nominal_p(self) -> np.ndarray:
         return self.fixed_controls if self.fixed_controls is not None else np.zeros(self.stepper.n_p)
