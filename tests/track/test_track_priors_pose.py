@@ -135,3 +135,21 @@ def test_kw_initial_from_pose():
     np.testing.assert_allclose(fitted.heading, 2.0, atol=1e-12)
     np.testing.assert_allclose(prior.joints(fitted)[:, 0, :2], [[-1.0, 3.0]] * 3, atol=1e-12)
     assert np.max(np.linalg.norm(prior.joints(fitted) - pose, axis=-1)) < 0.05
+
+
+def test_thighs_follow_the_walker_and_take_copies(aw):
+    from problems.track.priors.pose_fit import fit_walker_pose
+
+    rng = np.random.default_rng(15)
+    state = aw.initial(6, rng, heading=0.9, speed_sd=0.5, step_sd=0.1, phase=0.6)
+    for k, pose in enumerate(aw.joints(state)):
+        fit = fit_walker_pose(pose, list(JOINT_NAMES))
+        assert fit.stance_left == state.stance_left[k]
+        np.testing.assert_allclose([fit.stance_angle, fit.swing_angle], state.x[k, :2], atol=1e-12)
+    picked = state.take(np.array([5, 0, 0]))
+    assert picked.n == 3 and picked.extra["kbar_mean"].shape == (3,)
+    np.testing.assert_array_equal(picked.x[1], state.x[0])
+    picked.x[1, 0] = 99.0
+    assert state.x[0, 0] != 99.0
+    kin = KinematicPrior(dims=aw.dims).initial(4, rng, walker_prior=aw).take([3, 3])
+    assert kin.n == 2 and np.array_equal(kin.legs[0], kin.legs[1])
