@@ -1,12 +1,14 @@
 """C3D through ezc3d: walking2's markers, and its joint centres from its markers against the
 lab's own LHJC LKJC LAJC RHJC RKJC RAJC."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from problems.mocap.formats.c3d import read_c3d
+from problems.mocap.formats.joint_centres import davis_hips, pelvis_frame
 from problems.mocap.formats.markersets import joint_centres, load_markerset
 
 F = Path(__file__).parents[1] / "data" / "formats"
@@ -34,7 +36,7 @@ def test_reads_the_documented_facts(walking2):
 # The hips by Plug-in Gait's own regression (Davis et al. 1991; leg length 0.910 m, the
 # median ASIS-to-medial-malleolus distance, 14 mm markers) are 3.60 cm (right) and 4.51 cm
 # (left) RMS from the lab's (Harrington: 4.75 / 4.98 cm; Davis with 25 mm markers 3.69 /
-# 4.54 cm). The lab's centres are fixed offsets in the pelvis frame (their superior
+# 4.54 cm, a one-off computation). The lab's centres are fixed offsets in the pelvis frame (their superior
 # component in the ASIS/PSIS frame is constant to 2e-8 m), 11.1-11.3 cm below the ASIS
 # midpoint and asymmetric (lateral 8.9 vs 9.9 cm), while Davis gives 5.6 cm lateral from
 # these markers' 19.8 cm inter-ASIS distance: no symmetric regression of these markers
@@ -53,3 +55,34 @@ def test_joint_centres_within_2_cm_of_the_lab(walking2, joint, label, measured, 
     d = d[np.isfinite(d)]
     assert len(d) == 414
     assert np.sqrt(np.mean(d ** 2)) <= 0.02
+
+
+@pytest.mark.parametrize("label, measured", [("RHJC", 0.0475), ("LHJC", 0.0498)])
+def test_harrington_hips_against_the_lab(walking2, label, measured):
+    """The same trial with Harrington et al. (2007) hips instead of Davis."""
+    markers = walking2[0]
+    base = load_markerset(str(F / "walking2_markerset.toml"))
+    names, P = joint_centres(markers, replace(base, hips={**base.hips, "rule": "harrington"}))
+    d = np.linalg.norm(P[:, names.index(label[0].lower() + "_hip")] - markers.marker(label), axis=1)
+    rms = float(np.sqrt(np.nanmean(d ** 2)))
+    assert rms == pytest.approx(measured, abs=5e-5)  # the value quoted in the README
+    assert rms > 0.02
+
+
+def test_lab_hips_are_fixed_asymmetric_offsets(walking2):
+    """The numbers behind the comment above LAB: in the ASIS/PSIS pelvis frame the lab's hip
+    centres have a constant superior component (to 1e-6 m), lie 11.3 / 11.1 cm below the ASIS
+    midpoint and 8.9 / 9.9 cm lateral (right / left); Davis from these markers (inter-ASIS
+    19.8 cm, leg length 0.910 m, 14 mm markers) puts them 5.6 cm lateral."""
+    markers = walking2[0]
+    seen = slice(423, 837)
+    m = {n: markers.marker(n)[seen] for n in ("RASI", "LASI", "RPSI", "LPSI", "RHJC", "LHJC")}
+    origin, x, y, z = pelvis_frame(m["RASI"], m["LASI"], 0.5 * (m["RPSI"] + m["LPSI"]))
+    for label, below, lateral, sign in (("RHJC", 0.1126, 0.0886, 1), ("LHJC", 0.1108, 0.0995, -1)):
+        h = m[label] - origin
+        si, lat = np.sum(h * y, axis=1), sign * np.sum(h * z, axis=1)
+        assert si.std() < 1e-6 and abs(si.mean() + below) < 5e-4 and abs(lat.mean() - lateral) < 5e-4, (label, si.mean(), lat.mean())
+    width = np.linalg.norm(m["RASI"] - m["LASI"], axis=1)
+    assert abs(width.mean() - 0.198) < 0.001
+    r_hip, _ = davis_hips(m["RASI"], m["LASI"], 0.5 * (m["RPSI"] + m["LPSI"]), 0.910, 0.007)
+    assert abs(np.mean(np.sum((r_hip - origin) * z, axis=1)) - 0.056) < 0.001

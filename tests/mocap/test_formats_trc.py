@@ -4,12 +4,14 @@ Frame mapping (shared data README): h5 frame k is TRC row 24 + k; the h5 point i
 (x/1000 + v k/60, -z/1000, y/1000) of the TRC point, v = belt_speed_mps.
 """
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from problems.mocap.formats.common import up_rotation
+from problems.mocap.formats.joint_centres import pelvis_frame
 from problems.mocap.formats.markersets import joint_centres, load_markerset
 from problems.mocap.formats.trc import read_trc, write_trc
 from problems.mocap.motion_file import read_motion
@@ -67,9 +69,10 @@ def gait2354():
 # 2.86 / 3.22 cm with 25 mm; a static trial holds one pose, so it cannot place a hip centre,
 # and a functional fit on the walk (SCoRE, Ehrig et al. 2006, pelvis and thigh clusters)
 # gives 10.4 / 11.4 cm (6.0 / 7.6 cm with the lateral offset fixed): walking moves the hip
-# too little about other axes than flexion. The IK model is scaled symmetrically (shank
-# 0.425 m both sides) while the markers give 0.443 m right and 0.426 m left, and its knee
-# lies 1.2-2.2 cm below the epicondyle midpoint along the shank. So these are model-vs-marker
+# too little about other axes than flexion. (Bell, SCoRE: one-off computations, not rules of
+# the package.) The IK model is scaled symmetrically (shank 0.425 m both sides) while the
+# markers give 0.4375 m right and 0.425 m left, and its knee lies 1.7 / 1.2 cm below the
+# epicondyle midpoint along the shank (test_ik_differences_are_biases). So these are model-vs-marker
 # differences, kept as strict expected failures at the issue's tolerances.
 CHECKS = [("r_hip", 0.025, 0.0369), ("l_hip", 0.025, 0.0376), ("r_knee", 0.015, 0.0248), ("l_knee", 0.015, 0.0215),
           ("r_ankle", 0.015, None), ("l_ankle", 0.015, 0.0185)]
@@ -87,3 +90,48 @@ def test_heel_and_toe_markers_sit_on_the_ik_model_markers(gait2354):
     # the h5 heel/toe are the model's R/L.Heel and Toe.Tip markers after IK: ~4 mm median off
     for joint in ("r_heel", "l_heel", "r_toe", "l_toe"):
         assert gait2354[joint] < 0.01, (joint, gait2354[joint])
+
+
+@pytest.mark.parametrize("side, measured", [("r", 0.0339), ("l", 0.0372)])
+def test_davis_hips_against_the_shared_ik(side, measured):
+    """Plug-in Gait's regression (Davis et al. 1991) instead of Harrington: leg length from
+    the static trial's ASIS-to-medial-malleolus distance, 14 mm markers."""
+    R = up_rotation("y")
+    walk, static = read_trc(WALK).rotated(R), read_trc(STATIC).rotated(R)
+    base = load_markerset("gait2354")
+    davis = replace(base, hips={**base.hips, "rule": "davis", "medial_malleoli": ["R.Ankle.Med", "L.Ankle.Med"]},
+                    parameters={"marker_diameter_mm": 14.0})
+    names, P = joint_centres(walk, davis, static)
+    ik = read_motion(H5)
+    P = P[24:24 + ik.n_frames, names.index(f"{side}_hip")].copy()
+    P[:, 0] += float(ik.reference_attrs["belt_speed_mps"]) * np.arange(ik.n_frames) / 60
+    rms = float(np.sqrt(np.mean(np.sum((P - ik.joint(f"{side}_hip")) ** 2, axis=1))))
+    assert rms == pytest.approx(measured, abs=5e-5)  # the value quoted in the README
+    assert rms > 0.025  # so the issue's 2.5 cm is missed by this rule too
+
+
+def test_ik_differences_are_biases():
+    """The numbers behind the comment above CHECKS: the IK hips sit 2.9-3.2 cm posterior and
+    1.6-2.0 cm below Harrington's in the pelvis frame (frame-to-frame std < 6 mm); the IK
+    shank is 0.425 m on both sides, the marker shank 0.4375 / 0.425 m, and the IK knee lies
+    1.7 / 1.2 cm below the epicondyle midpoint along the shank."""
+    R = up_rotation("y")
+    walk, static = read_trc(WALK).rotated(R), read_trc(STATIC).rotated(R)
+    names, P = joint_centres(walk, load_markerset("gait2354"), static)
+    ik = read_motion(H5)
+    v = float(ik.reference_attrs["belt_speed_mps"])
+    P = P[24:24 + ik.n_frames].copy()
+    P[:, :, 0] += v * np.arange(ik.n_frames)[:, None] / 60
+    origin, x, y, _ = pelvis_frame(*(walk.marker(n)[24:24 + ik.n_frames] for n in ("R.ASIS", "L.ASIS", "V.Sacral")))
+    for side in ("r", "l"):
+        e = ik.joint(f"{side}_hip") - P[:, names.index(f"{side}_hip")]
+        ap, si = np.sum(e * x, axis=1), np.sum(e * y, axis=1)
+        assert -0.033 < ap.mean() < -0.028 and -0.021 < si.mean() < -0.015, (side, ap.mean(), si.mean())
+        assert ap.std() < 0.006 and si.std() < 0.006
+        shank = np.linalg.norm(ik.joint(f"{side}_knee") - ik.joint(f"{side}_ankle"), axis=1)
+        ours = np.linalg.norm(P[:, names.index(f"{side}_knee")] - P[:, names.index(f"{side}_ankle")], axis=1)
+        assert abs(shank.mean() - 0.425) < 0.001
+        assert abs(ours.mean() - {"r": 0.4375, "l": 0.425}[side]) < 0.0005, (side, ours.mean())
+        knee, ankle = P[:, names.index(f"{side}_knee")], P[:, names.index(f"{side}_ankle")]
+        along = np.sum((ik.joint(f"{side}_knee") - knee) * (knee - ankle), axis=1) / ours
+        assert abs(along.mean() - {"r": -0.0169, "l": -0.0119}[side]) < 0.0005, (side, along.mean())
