@@ -53,7 +53,7 @@ def test_converted_file_runs_through_contact(tmp_path, which):
 # 364-561 N while the plates go 138-962 N, and a foot in mid-swing (heel over 32 cm up,
 # mtp 9-12 cm above the plates) still gets 15-91 N from the soft contact law (the plane
 # comes out 2.5 cm above the plates), so the shortfall lies in the contact estimation, not
-# in the conversion. (The Gait2354 trial converted here gives 0.46 by the same measure,
+# in the conversion. (One-off: the Gait2354 trial converted here gives 0.46 by the same measure,
 # 0.83 / 0.78 per foot.)
 def _plate_frames(motion, frames):
     """Frames (of ``frames``) where one foot is loaded on a plate and the other swings."""
