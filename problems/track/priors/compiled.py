@@ -40,9 +40,9 @@ def compile_functions(functions: Sequence[ca.Function], name: str, compile_c: bo
         try:
             subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", library, os.path.join(tmp, f"{name}.c"), "-lm"],
                            check=True, capture_output=True)
-        except subprocess.CalledProcessError:
+            return {f.name(): ca.external(f.name(), library) for f in functions}
+        except (subprocess.CalledProcessError, RuntimeError):  # compiler or loader failed: the VM is exact too
             return plain
-        return {f.name(): ca.external(f.name(), library) for f in functions}
 
 
 MAX_CACHED_MAPS = 512
