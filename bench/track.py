@@ -40,7 +40,8 @@ def _write(path: Path, data: dict) -> None:
 def tracker_split(kind: str, n: int, frames: int, seed: int = 0) -> dict:
     """Seconds per frame in prior, likelihood, resampling (and look-ahead) for N particles."""
     from problems.track.evaluation import make_clip, observations
-    from problems.track.initialise import Spread, best_phase, initial_sampler, walking_line
+    from problems.track.initialise import Spread, best_phase, initial_sampler, start_pose, walking_line
+    from problems.track.inputs import with_part_models
     from problems.track.pipeline import make_prior, track
     from problems.track.priors.body_pose import JOINT_NAMES
     from problems.track.resampling import resampler
@@ -51,6 +52,7 @@ def tracker_split(kind: str, n: int, frames: int, seed: int = 0) -> dict:
     prior, extra = make_prior("anthropomorphic", obs.fps, clip.motion.subject.height_m)
     rng = np.random.default_rng(seed)
     guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
+    obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, clip.motion.subject.height_m)
     config = SMCConfig(n_particles=n, ess_fraction=0.1, scheme=resampler("systematic"),
                        lookahead=LookAhead(3, 0.9, "current"))
     result = track(prior, obs.likelihood, initial_sampler(prior, guess, Spread(), extra), config, rng,

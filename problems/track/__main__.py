@@ -23,8 +23,9 @@ from problems.common.cli import Parser
 from problems.mocap.keypoints import KeypointsError
 from problems.track.camera import CameraError
 from problems.track.initialise import (InitialisationError, Spread, best_phase, initial_sampler,
-                                      stature_from_keypoints, walking_line)
-from problems.track.inputs import VIDEO_SUFFIXES, InputError, Observations, load_keypoints, load_video
+                                      start_pose, stature_from_keypoints, walking_line)
+from problems.track.inputs import (VIDEO_SUFFIXES, InputError, Observations, load_keypoints, load_video,
+                                   with_part_models)
 from problems.track.pipeline import PRIORS, TrackResult, make_prior, track, write_track
 from problems.track.resampling import SCHEMES, resampler
 from problems.track.smc import LookAhead, SMCConfig
@@ -149,6 +150,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     prior, extra = make_prior(args.prior, obs.fps, height)
     rng = np.random.default_rng(args.seed)
     guess = best_phase(prior, obs.likelihood, guess, rng, extra=extra)
+    obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=args.particles, ess_fraction=args.ess_fraction,
                        scheme=resampler(args.resampling),
                        lookahead=None if args.tau < 0 else LookAhead(args.tau, args.gamma, args.trigger))

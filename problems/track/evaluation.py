@@ -35,8 +35,9 @@ from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
 from problems.track.camera import Camera
 from problems.track.evaluation_report import TARGETS_MM, write_report
-from problems.track.initialise import Spread, best_phase, initial_sampler, stature_from_keypoints, walking_line
-from problems.track.inputs import Observations, video_observations
+from problems.track.initialise import (Spread, best_phase, initial_sampler, start_pose, stature_from_keypoints,
+                                      walking_line)
+from problems.track.inputs import Observations, video_observations, with_part_models
 from problems.track.pipeline import make_prior, track
 from problems.track.resampling import resampler
 from problems.track.smc import LookAhead, SMCConfig
@@ -151,6 +152,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
+    obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"),
                        lookahead=None if tau < 0 else LookAhead(tau, 0.9, "current"))
     result = track(prior, obs.likelihood, initial_sampler(prior, guess, Spread(), extra), config, rng, prior_name)

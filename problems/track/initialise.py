@@ -151,3 +151,9 @@ def initial_sampler(prior: MotionPrior, guess: Guess, spread: Spread = Spread(),
                     extra: Mapping[str, Any] | None = None) -> Callable[[int, np.random.Generator], ParticleState]:
     """``initial_state(n, rng)`` for ``pipeline.TrackerModel``: N particles about ``guess``."""
     return lambda n, rng: _initial(prior, n, rng, guess, spread, extra or {})
+
+
+def start_pose(prior: MotionPrior, guess: Guess, rng: np.random.Generator,
+               extra: Mapping[str, Any] | None = None) -> np.ndarray:
+    """World joints (J, 3) m of the noise-free particle of ``guess``."""
+    return np.asarray(prior.joints(_initial(prior, 1, rng, guess, Spread(0.0, 0.0, 0.0, 0.0), extra or {}))[0])

@@ -8,9 +8,10 @@ Video: the image likelihood of ``likelihood_image`` with a background model fitt
 ``BACKGROUND_FRAMES`` frames spread over the whole video (per-pixel median: a walking
 person does not stay on a pixel) and one foreground mixture fitted to the pixels the
 background model marks foreground in the first second (inside ``start_box`` if given),
-used for every part: no pose is needed to build it. The person to track is the largest
+used for every part: no pose is needed to build it (for the phase search of the start
+state); ``with_part_models`` then refits per-part mixtures at the start pose. The person to track is the largest
 foreground blob (inside ``start_box`` at frame 0), followed as the blob nearest the
-previous one.
+previous one (within MAX_BLOB_JUMP_PX, at least 0.3 of the first blob's area).
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ from problems.track.interfaces import Likelihood
 
 BACKGROUND_FRAMES = 25
 VIDEO_SUFFIXES = (".avi", ".mp4", ".mov", ".mkv", ".m4v")
+MAX_BLOB_JUMP_PX = 40.0
+"""Largest move of the tracked blob's centroid between frames (px) when following it."""
 
 
 class InputError(ValueError):
@@ -79,15 +82,21 @@ def load_keypoints(path: str | os.PathLike[str], camera_path: str | None, joint_
                         keypoint_names=tuple(kp.names))
 
 
-def _blob(mask: np.ndarray, near: np.ndarray | None, box: Sequence[float] | None) -> np.ndarray | None:
-    """Pixel coordinates (y, x rows) of the chosen blob: largest in ``box``, else nearest ``near``."""
+def _blob(mask: np.ndarray, near: np.ndarray | None, box: Sequence[float] | None,
+          min_area: float = 0.0) -> np.ndarray | None:
+    """Pixel coordinates (y, x rows) of the chosen blob: largest in ``box``, else the one
+    nearest ``near`` among those of at least ``min_area`` pixels."""
     count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     if count < 2:
         return None
     areas = stats[1:, cv2.CC_STAT_AREA].astype(float)
     c = centroids[1:]
     if near is not None:
-        score = -np.linalg.norm(c - near, axis=1) + 1e-3 * areas
+        distance = np.linalg.norm(c - near, axis=1)
+        ok = (areas >= min_area) & (distance <= MAX_BLOB_JUMP_PX)
+        if not ok.any():
+            return None
+        score = np.where(ok, -distance, -np.inf)
     else:
         score = areas.copy()
         if box is not None:
@@ -103,13 +112,13 @@ def _blob(mask: np.ndarray, near: np.ndarray | None, box: Sequence[float] | None
 def person_ground(masks: Sequence[np.ndarray], camera: Camera, box: Sequence[float] | None) -> np.ndarray:
     """(T, 2) ground points (z = 0) under the tracked person's blob: its bottom centre."""
     out = np.full((len(masks), 2), np.nan)
-    near = None
+    near, area = None, 0.0
     for k, mask in enumerate(masks):
-        pix = _blob(mask, near, box)
+        pix = _blob(mask, near, box, min_area=0.3 * area)
         if pix is None or len(pix) < 20:
             continue
         ys, xs = pix[:, 0], pix[:, 1]
-        near = np.array([xs.mean(), ys.mean()])
+        near, area = np.array([xs.mean(), ys.mean()]), float(len(pix)) if near is None else area
         bottom = ys.max()
         out[k] = ground_on_plane(camera, np.array([np.median(xs[ys >= bottom - 2]), float(bottom)]), np.array(0.0))[:2]
     return out
@@ -155,3 +164,19 @@ def video_observations(frames, camera: Camera, joint_names: Sequence[str], heigh
     ground = person_ground(masks, camera, start_box)
     return Observations("video", likelihood, camera, float(fps), n, ground, source=source,
                         frames=frames, background=background)
+
+
+def with_part_models(obs: Observations, pose: np.ndarray, names: Sequence[str], height_m: float) -> Observations:
+    """Video observations whose image likelihood has per-part foreground mixtures fitted at
+    the start pose ``pose`` (J, 3) m on frame 0 (``likelihood_image.fit_foreground``): the
+    generic mixture of ``video_observations`` does not rank the true pose first
+    (track-vision's measurement), the per-part ones do. Keypoint observations: unchanged."""
+    from problems.track.likelihood_image import ImageLikelihood, fit_foreground
+
+    if obs.kind != "video":
+        return obs
+    body = BodyShape(names, height_m=height_m)
+    foreground = fit_foreground([obs.frames[0]], [np.asarray(pose, float)], names, obs.camera, body, obs.background)
+    likelihood = ImageLikelihood(obs.frames, obs.camera, body, obs.background, foreground)
+    return Observations(obs.kind, likelihood, obs.camera, obs.fps, obs.n_frames, obs.ground, obs.source,
+                        frames=obs.frames, background=obs.background)

@@ -76,24 +76,32 @@ class TrackerModel:
 PRIORS = ("anthropomorphic", "kneed", "kinematic")
 
 
-def make_prior(name: str, fps: float, height_m: float | None = None) -> tuple[MotionPrior, dict[str, Any]]:
-    """The motion prior called ``name`` (one of ``PRIORS``) at ``fps`` Hz, with the body
-    dimensions of a person of stature ``height_m`` (leg length 0.53 H; default the priors'
-    1 m leg), and the extra keywords its ``initial`` needs (the kinematic prior starts from
-    an AW initial set of the same body)."""
-    from problems.track.priors.body_pose import BodyDimensions
+TRACKING_HEADING_ROW = (0.75, 0.0, 0.0, 30.0)
+"""(alpha, k, rest, sigma rad/s^2) of the heading DOF (torso_up) when tracking: Table 3.1's
+sigma of 300 rad/s^2 with k = 0 spreads an unobserved particle's heading uniformly within
+~1 s (track-priors' measurement), so the tracker uses sigma = 30 rad/s^2 (sd ~0.4 rad after
+1 s), the value track-priors recommends; every other row is Table 3.1's."""
 
-    dims = None if height_m is None else BodyDimensions.for_leg_length(0.53 * float(height_m))
+
+def make_prior(name: str, fps: float, height_m: float | None = None) -> tuple[MotionPrior, dict[str, Any]]:
+    """The motion prior called ``name`` (one of ``PRIORS``) at ``fps`` Hz for a person of
+    stature ``height_m`` (Froude-scaled walkers; default: leg length 1 m), with the heading
+    row ``TRACKING_HEADING_ROW``, and the extra keywords its ``initial`` needs (the
+    kinematic prior starts from an AW initial set of the same body)."""
+    from problems.track.priors.dofs3d import DofParams
+
+    rows = {"torso_up": DofParams(*TRACKING_HEADING_ROW)}
     if name == "anthropomorphic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
-        return AnthropomorphicPrior(fps=fps, dims=dims), {}
+        return AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows), {}
     if name == "kneed":
         from problems.track.priors.kneed import KneedPrior
-        return KneedPrior(fps=fps, dims=dims), {}
+        return KneedPrior(fps=fps, height_m=height_m, dof_rows=rows), {}
     if name == "kinematic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
         from problems.track.priors.kinematic import KinematicPrior
-        return KinematicPrior(fps=fps, dims=dims), {"walker_prior": AnthropomorphicPrior(fps=fps, dims=dims)}
+        return (KinematicPrior(fps=fps, height_m=height_m, dof_rows=rows),
+                {"walker_prior": AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows)})
     raise ValueError(f"unknown prior {name!r}; choose from {', '.join(PRIORS)}")
 
 
