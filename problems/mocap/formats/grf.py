@@ -16,7 +16,8 @@ at sample times (n,) s, already in the motion's world axes (+z up). Two kinds:
   with |Fz| < :data:`PLATE_CONTACT_N`, is removed; a *contact* is a run of frames with
   Fz > :data:`PLATE_CONTACT_N`. **Foot rule**: each contact goes to the foot whose
   reference point is horizontally nearest the COP, median over the contact. Outside its
-  contacts a plate contributes nothing.
+  contacts a plate contributes nothing. (The COP is ezc3d's, from the uncorrected
+  moments; at hundreds of newtons the offsets move it by millimetres.)
 
 Per foot the force is the sum of its plates and the COP their vertical-force-weighted mean
 (exact for the vertical force's moment); the COP is NaN where the foot's vertical force is
