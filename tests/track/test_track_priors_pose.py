@@ -73,6 +73,10 @@ def test_kinematic_prior_random_walk(aw):
     assert np.all(np.isfinite(state.pelvis))
     moved = (prior.joints(state)[:, 0] - start)[:, :2] @ np.array([np.cos(0.3), np.sin(0.3)])
     assert 0.5 < np.median(moved) < 2.5  # keeps walking forward at roughly its initial speed (1.4 m/s)
+    pose = aw.joints(aw.initial(1, rng, position=(0.5, 0.5), heading=0.2))[0]
+    from_pose = prior.initial_from_pose(pose, JOINT_NAMES, 3, rng, walker_prior=aw)
+    np.testing.assert_allclose(from_pose.psi[:, 2], 0.2, atol=1e-12)
+    assert np.max(np.linalg.norm(prior.joints(from_pose) - pose, axis=-1)) < 1e-9
 
 
 def test_initial_from_pose_recovers_heading_position_and_stance(aw):

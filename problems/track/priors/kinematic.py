@@ -73,27 +73,37 @@ class KinematicPrior:
         """World joint positions (N, len(joint_names), 3) in m."""
         return joints_at_pelvis(self.pose(state), self.dims, state.pelvis, self.slope)
 
-    def from_walker(self, walker_prior, previous: WalkerState, current: WalkerState) -> KinematicState:
-        """The kinematic state of particles of a walker prior at two successive frames: the
-        thigh angles and pelvis of both frames, evaluated with the earlier frame's 3D DOFs
-        (so the velocities are the walker's motion, not the DOF noise of one frame), and
-        those DOFs at rest velocity."""
-        same_dofs = dataclasses.replace(current, psi=previous.psi)
-        legs = walker_prior.leg_angles(current.x, current.stance_left)
-        legs_prev = walker_prior.leg_angles(previous.x, previous.stance_left)
-        pelvis = walker_prior.joints(same_dofs)[:, JOINT_NAMES.index("pelvis")]
-        pelvis_prev = walker_prior.joints(previous)[:, JOINT_NAMES.index("pelvis")]
-        return KinematicState(pelvis, pelvis_prev, legs, legs_prev, previous.psi.copy(), previous.psi.copy())
+    def from_walker(self, walker_prior, start: WalkerState, following: WalkerState) -> KinematicState:
+        """The kinematic state with the pose of the walker prior's particles ``start`` and
+        the velocities of their motion to ``following`` (one frame later): thigh angles and
+        pelvis of ``following`` are evaluated with ``start``'s 3D DOFs (so the velocity is
+        the walker's motion, not one frame's DOF noise), the 3D DOFs start at rest velocity."""
+        legs = walker_prior.leg_angles(start.x, start.stance_left)
+        legs_next = walker_prior.leg_angles(following.x, following.stance_left)
+        pelvis = walker_prior.joints(start)[:, JOINT_NAMES.index("pelvis")]
+        pelvis_next = walker_prior.joints(dataclasses.replace(following, psi=start.psi))[:, JOINT_NAMES.index("pelvis")]
+        return KinematicState(pelvis, 2 * pelvis - pelvis_next, legs, 2 * legs - legs_next, start.psi.copy(),
+                              start.psi.copy())
 
     def initial(self, n: int, rng: np.random.Generator, walker_prior=None, **options) -> KinematicState:
         """N particles with the pose and velocities of a walker prior's initial set: its
         ``initial(n, rng, **options)`` (the same documented initial condition: position,
-        heading, speed, step length, phase) and one frame of it sampled from that prior
-        give psi_{t-2} and psi_{t-1}; default walker: the AW prior at this prior's fps and height."""
-        if walker_prior is None:
-            from problems.track.priors.anthropomorphic import AnthropomorphicPrior
-
-            walker_prior = AnthropomorphicPrior(fps=self.fps, height_m=self.height_m)
+        heading, speed, step length, phase) gives the pose, one frame of it sampled from
+        that prior the velocities; default walker: the AW prior at this prior's fps and height."""
+        walker_prior = self._walker(walker_prior)
         start = walker_prior.initial(n, rng, **options)
         return self.from_walker(walker_prior, start, walker_prior.step(start, rng))
 
+    def initial_from_pose(self, joints: np.ndarray, names, n: int, rng: np.random.Generator, walker_prior=None,
+                          **options) -> KinematicState:
+        """N particles from a 3D pose, through the walker prior's ``initial_from_pose``."""
+        walker_prior = self._walker(walker_prior)
+        start = walker_prior.initial_from_pose(joints, names, n, rng, **options)
+        return self.from_walker(walker_prior, start, walker_prior.step(start, rng))
+
+    def _walker(self, walker_prior):
+        if walker_prior is not None:
+            return walker_prior
+        from problems.track.priors.anthropomorphic import AnthropomorphicPrior
+
+        return AnthropomorphicPrior(fps=self.fps, height_m=self.height_m)

@@ -50,7 +50,8 @@ def fit_walker_pose(joints: np.ndarray, names: list[str], slope: float = 0.0) ->
 
     thighs = [sagittal(at[f"{s}_hip"], at[f"{s}_knee"]) for s in "lr"]
     shanks = [sagittal(at[f"{s}_knee"], at[f"{s}_ankle"]) for s in "lr"]
-    knees = np.maximum(np.array(thighs) - np.array(shanks), 0.0)
+    # flexion thigh - shank taken in [-pi/2, 3pi/2) (so a folded knee near pi is not wrapped), then to [0, pi]
+    knees = np.clip(np.mod(np.array(thighs) - np.array(shanks) + 0.5 * np.pi, 2 * np.pi) - 0.5 * np.pi, 0.0, np.pi)
     stance_left = bool(at["l_ankle"][2] <= at["r_ankle"][2])
     k = 0 if stance_left else 1
     lean = 0.0

@@ -27,6 +27,10 @@ from problems.track.priors.state import DOF, DOF_NAMES, WalkerState
 from problems.track.priors.walker_step import WalkerStepper
 
 
+INITIAL_KNEE_MAX = 1.1
+"""Largest initial knee flexion (rad), about the peak swing-knee flexion of human walking."""
+
+
 class WalkerPrior:
     """Base of the AW and KW priors (``interfaces.MotionPrior``).
 
@@ -172,9 +176,11 @@ class WalkerPrior:
     def state_from_walker(self, x: np.ndarray, heading: np.ndarray, position: np.ndarray, stance_left: np.ndarray,
                           extra: dict[str, np.ndarray], strike_angle: np.ndarray | None = None,
                           psi: np.ndarray | None = None) -> WalkerState:
-        """Particles with walker states ``x`` (N, nx), headings (N,) rad (plane and torso yaw), the pelvis's ground
-        point at ``position`` (N, 2) m (world x, y), knees and other DOFs at their rest
-        values unless ``psi`` (N, 13) is given (then its torso_up is replaced by heading)."""
+        """Particles with walker states ``x`` (N, nx), headings (N,) rad (plane and torso yaw),
+        the pelvis's ground point at ``position`` (N, 2) m (world x, y), the 3D DOFs at their
+        Table 3.1 rest values (knees at most ``INITIAL_KNEE_MAX``: the swing knee's rest
+        5 psi_hip is a spring target, up to pi) unless ``psi`` (N, 13) is given (then its
+        torso_up is replaced by heading)."""
         n = x.shape[0]
         x = np.asarray(x, dtype=float)
         active = np.zeros((n, self.stepper.n_limits))
@@ -185,6 +191,8 @@ class WalkerPrior:
         if psi is None:
             arrays = self.dof_arrays(x, stance_left)
             psi = np.clip(np.nan_to_num(arrays["rest"]), arrays["lower"], arrays["upper"])
+            knees = [DOF["l_knee"], DOF["r_knee"]]
+            psi[:, knees] = np.minimum(psi[:, knees], INITIAL_KNEE_MAX)
         psi = np.array(psi, dtype=float)
         psi[:, DOF["torso_up"]] = heading
         psi[:, ~self.free] = self.walker_dof_values(x, stance_left)[:, ~self.free]
