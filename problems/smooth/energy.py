@@ -107,12 +107,12 @@ class EnergyFunctions:
 def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: float,
                  weights: Weights, root_relative: bool = False,
                  contact: ContactConstants = ContactConstants(),
-                 force_segments: tuple[str, ...] | None = None) -> EnergyFunctions:
+                 contact_segments: tuple[str, ...] | None = None) -> EnergyFunctions:
     """The Functions of the energy (module docstring) at ``rate_hz`` for data of the joints
     ``names``; ``weights`` are given at their own rate and rescaled here.
 
-    ``force_segments``: the segments whose contact points the contact law acts on (None:
-    all 88 points). The scene terms E_p and E_pdot always use every contact point."""
+    ``contact_segments``: the segments whose contact points the contact law acts on and the
+    scene terms E_p, E_pdot sum over (None: all 88 points of ``Body3D``)."""
     w8 = weights.at_rate(rate_hz)
     dt = 1.0 / rate_hz
     up = np.asarray(up, float) / np.linalg.norm(up)
@@ -122,6 +122,11 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     n_q, J = body.n_q, len(names)
     theta = ca.SX.sym("theta", len(THETA_NAMES))
     normal, offset, gravity, kn, gn, g_tan = environment(theta, up)
+
+    active = [k for k, seg in enumerate(body.contact_point_segments)
+              if contact_segments is None or seg in contact_segments]
+    if not active:
+        raise ValueError(f"no contact point on the segments {contact_segments!r}")
 
     # one frame: data, quaternion norm, penetration, pelvis height
     q = ca.SX.sym("q", n_q)
@@ -134,7 +139,7 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     n = w8.student_n
     data = ca.dot(w, (n + 3) / 2 * ca.log1p(r2 / (n * w8.sigma_e**2)))
     quat = w8.a_q * sum((ca.sumsqr(q[o:o + 4]) - 1) ** 2 for o in body.quaternion_offsets)
-    C = body.contact_points(q)
+    C = body.contact_points(q)[:, active]
     heights = ca.mtimes(normal.T, C) - offset
     penetration = w8.a_d * ca.sum2(ca.exp(-w8.b * heights))
     pelvis_term = (ca.dot(normal, P[:, pelvis]) - offset - w8.d0) ** 2 / (2 * w8.sigma_d**2)
@@ -145,12 +150,12 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     velocity = velocity_function(PoseLayout.of(body))
     q0, q1, q2 = (ca.SX.sym(f"q{i}", n_q) for i in range(3))
     v0 = velocity(q0, q1, dt)
-    C0 = body.contact_points(q0)
-    Cdot0 = body.contact_velocities(q0, v0)
+    C0 = body.contact_points(q0)[:, active]
+    Cdot0 = body.contact_velocities(q0, v0)[:, active]
     d0 = ca.mtimes(normal.T, C0) - offset
     tangential = Cdot0 - ca.mtimes(normal, ca.mtimes(normal.T, Cdot0))
     s = 0.5 * (1 + ca.tanh(-50 * d0))
-    segments = body.contact_point_segments
+    segments = [body.contact_point_segments[k] for k in active]
     shat = []
     for k, seg in enumerate(segments):
         same = [i for i, other in enumerate(segments) if other == seg]
@@ -162,10 +167,6 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     v1 = velocity(q1, q2, dt)
     vdot = (v1 - v0) / dt
     qz, vz, az = ca.SX.sym("q", n_q), ca.SX.sym("v", body.n_v), ca.SX.sym("vdot", body.n_v)
-    active = [k for k, seg in enumerate(body.contact_point_segments)
-              if force_segments is None or seg in force_segments]
-    if not active:
-        raise ValueError(f"no contact point on the segments {force_segments!r}")
     Cz = body.contact_points(qz)[:, active]
     Cdz = body.contact_velocities(qz, vz)[:, active]
     f_active = mass * contact_force(Cz, Cdz, normal, offset, kn, gn, g_tan, contact)

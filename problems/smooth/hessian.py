@@ -65,7 +65,10 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int) ->
     dynamics = ca.Function("dynamics_hessian", [q[0], q[1], q[2], th, mu],
                            [y3, ca.densify(ca.mtimes(Jyz, Jzx)), ca.densify(H3)])
     outputs = ca.Function("dynamics_outputs", [q[0], q[1], q[2], th], [y3])
-    return {"frame": frame, "pair": pair, "gravity": gravity, "dynamics": dynamics, "outputs": outputs}
+    y_x = ca.vertcat(*fns.dynamics(q[0], q[1], q[2], th)[1:2], *[v / mass for v in fns.dynamics(q[0], q[1], q[2], th)[3:5]])
+    jacobian = ca.Function("dynamics_jacobian", [q[0], q[1], q[2], th], [y_x, ca.densify(ca.jacobian(y_x, x3))])
+    return {"frame": frame, "pair": pair, "gravity": gravity, "dynamics": dynamics, "outputs": outputs,
+            "jacobian": jacobian}
 
 
 def _block_index(starts: np.ndarray, width: int, n_frames_total: int, n_q: int) -> np.ndarray:
@@ -78,51 +81,55 @@ def _block_index(starts: np.ndarray, width: int, n_frames_total: int, n_q: int) 
 
 class HessianAssembly:
     """Upper-triangular sparsity of the Hessian of T frames and the maps from each block
-    entry to its nonzero, so that a Hessian is ``np.bincount`` of the block values."""
+    entry to its nonzero, so that a Hessian is ``np.bincount`` of the block values.
+
+    The pattern is the band of frames at most ``BAND`` = 3 apart (the torque differences
+    couple windows t and t+1, frames t .. t+3), dense rows and columns for theta. Column c
+    of frame f holds the rows of frames max(0, f - 3) .. f (of frame f only those <= c),
+    a theta column every row above it, so a nonzero's position follows from (row, col)."""
+
+    BAND = 3
 
     def __init__(self, n_frames: int, n_q: int):
-        T = n_frames
+        T, B = n_frames, self.BAND
+        self.n_q, self.T = n_q, T
         self.n = T * n_q + N_THETA
+        cols = np.arange(self.n)
+        fc, lc = np.divmod(np.minimum(cols, T * n_q - 1), n_q)
+        first = np.maximum(0, fc - B)
+        counts = np.where(cols < T * n_q, n_q * (fc - first) + lc + 1, cols + 1)
+        self.colptr = np.concatenate([[0], np.cumsum(counts)])
+        self.nnz = int(self.colptr[-1])
+        starts = np.where(cols < T * n_q, first * n_q, 0)
+        rows = np.repeat(starts - self.colptr[:-1], counts) + np.arange(self.nnz)
+        self.sparsity = ca.Sparsity(self.n, self.n, self.colptr.tolist(), rows.tolist())
         self.index = {
             "frame": _block_index(np.arange(T), 1, T, n_q),
             "pair": _block_index(np.arange(T - 1), 2, T, n_q),
             "dynamics": _block_index(np.arange(T - 2), 3, T, n_q),
         }
-        rows, cols = [], []
-        pieces = []
-        for name, idx in self.index.items():
-            r = np.broadcast_to(idx[:, :, None], idx.shape + (idx.shape[1],))
-            c = np.broadcast_to(idx[:, None, :], idx.shape + (idx.shape[1],))
-            pieces.append((name, r, c))
-        dyn = self.index["dynamics"]
-        r = np.broadcast_to(dyn[:-1, :, None], (len(dyn) - 1, dyn.shape[1], dyn.shape[1]))
-        c = np.broadcast_to(dyn[1:, None, :], (len(dyn) - 1, dyn.shape[1], dyn.shape[1]))
-        pieces.append(("cross", r, c))
-        th = np.arange(T * n_q, self.n)
-        pieces.append(("gravity", th[:, None] + 0 * th[None, :], 0 * th[:, None] + th[None, :]))
-        for _, r, c in pieces:
-            rows.append(np.minimum(r, c).ravel())
-            cols.append(np.maximum(r, c).ravel())
-        allr, allc = np.concatenate(rows), np.concatenate(cols)
-        key = allc.astype(np.int64) * self.n + allr          # column-major order (CSC)
-        unique, inverse = np.unique(key, return_inverse=True)
-        self.sparsity = ca.Sparsity.triplet(self.n, self.n, (unique % self.n).tolist(), (unique // self.n).tolist())
-        assert self.sparsity.nnz() == len(unique)
-        self.nnz = len(unique)
         self.position, self.factor = {}, {}
-        offset = 0
-        for name, r, c in pieces:
-            size = r.size
-            pos = inverse[offset:offset + size].reshape(r.shape)
-            offset += size
-            if name == "cross":
-                # C + C^T: an off-diagonal entry lands once in the upper triangle, a diagonal one twice
-                factor = np.where(r == c, 2.0, 1.0)
-            else:
-                # symmetric blocks with increasing indices: keep the local upper triangle
-                factor = np.where(r <= c, 1.0, 0.0)
-            self.position[name] = pos.ravel()
-            self.factor[name] = factor.ravel()
+        for name, idx in self.index.items():
+            r, c = idx[:, :, None], idx[:, None, :]
+            self.position[name] = self._position(np.minimum(r, c), np.maximum(r, c)).ravel()
+            self.factor[name] = np.broadcast_to(r <= c, (idx.shape[0], idx.shape[1], idx.shape[1])).astype(float).ravel()
+        dyn = self.index["dynamics"]
+        r, c = dyn[:-1, :, None], dyn[1:, None, :]
+        self.position["cross"] = self._position(np.minimum(r, c), np.maximum(r, c)).ravel()
+        # C + C^T: an off-diagonal entry lands once in the upper triangle, a diagonal one twice
+        self.factor["cross"] = np.where(r == c, 2.0, 1.0).ravel()
+        th = np.arange(T * n_q, self.n)
+        r, c = np.broadcast_to(th[:, None], (N_THETA, N_THETA)), np.broadcast_to(th[None, :], (N_THETA, N_THETA))
+        self.position["gravity"] = self._position(np.minimum(r, c), np.maximum(r, c)).ravel()
+        self.factor["gravity"] = (r <= c).astype(float).ravel()
+
+    def _position(self, r: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """Nonzero index of upper-triangular entries (r <= c)."""
+        n_q, T = self.n_q, self.T
+        q_col = c < T * n_q
+        fc = np.where(q_col, c // n_q, 0)
+        offset = np.where(q_col, r - np.maximum(0, fc - self.BAND) * n_q, r)
+        return self.colptr[c] + offset
 
     def assemble(self, blocks: dict[str, np.ndarray]) -> np.ndarray:
         """Nonzeros (CSC order of ``sparsity``) of the sum of ``blocks`` (name -> (W, k, k))."""

@@ -22,6 +22,10 @@ from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequen
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.weights import ContactConstants, Weights
 
+HESSIANS = ("exact", "gauss-newton")
+"""``exact``: the exact Hessian; ``gauss-newton``: the same without the second derivatives
+of the inverse dynamics in E_root and E_smooth (their J^T Q J part only; every other term
+exact), positive semidefinite there and far cheaper."""
 HINGE_FLEX_BOUNDS = (math.radians(-20.0), math.radians(170.0))
 """Elbow and knee flexion range (rad), as the kinematic fit: no mirrored limbs."""
 
@@ -79,16 +83,19 @@ class Stage:
 
     def __init__(self, body: Body3D, names: tuple[str, ...], up: np.ndarray, n_frames: int, rate_hz: float,
                  weights: Weights, root_relative: bool = False, contact: ContactConstants = ContactConstants(),
-                 force_segments: tuple[str, ...] | None = None, max_iterations: int = 200,
-                 tolerance: float = 1e-6, print_level: int = 0):
+                 contact_segments: tuple[str, ...] | None = None, max_iterations: int = 200,
+                 tolerance: float = 1e-6, print_level: int = 0, hessian: str = "exact"):
         T = int(n_frames)
+        if hessian not in HESSIANS:
+            raise ValueError(f"hessian must be one of {HESSIANS}, got {hessian!r}")
+        self.hessian = hessian
         if T < 4:
             raise ValueError(f"a stage needs at least 4 frames, got {T}")
         self.body, self.names, self.T, self.rate_hz = body, tuple(names), T, float(rate_hz)
         self.up = np.asarray(up, float) / np.linalg.norm(up)
         n_q, J = body.n_q, len(names)
         self.n_x, self.n_p = T * n_q + N_THETA, 4 * J * T
-        self.fns = build_energy(body, self.names, self.up, rate_hz, weights, root_relative, contact, force_segments)
+        self.fns = build_energy(body, self.names, self.up, rate_hz, weights, root_relative, contact, contact_segments)
         w8 = weights.at_rate(rate_hz)
         self._root_curvature = np.concatenate([np.zeros(len(body.joint_torque_names)),
                                                np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2)])
@@ -97,6 +104,7 @@ class Stage:
         self._pair_h = blocks["pair"].map(T - 1)
         self._dyn_out = blocks["outputs"].map(T - 2)
         self._dyn_h = blocks["dynamics"].map(T - 2)
+        self._dyn_j = blocks["jacobian"].map(T - 2)
         self._grav_h = blocks["gravity"]
         self.assembly = HessianAssembly(T, n_q)
 
@@ -107,7 +115,10 @@ class Stage:
         f = sum(terms.values())
         self._hessian = _Hessian(self)
         options = {"ipopt": {"max_iter": int(max_iterations), "tol": float(tolerance), "print_level": int(print_level),
-                             "sb": "yes", "linear_solver": "mumps"},
+                             "sb": "yes", "linear_solver": "mumps",
+                             # stop where the energy no longer changes (relative 1e-6 over 5 iterates)
+                             "acceptable_tol": 1e-2, "acceptable_iter": 5,
+                             "acceptable_obj_change_tol": 1e-6},
                    "print_time": False, "error_on_fail": False, "hess_lag": self._hessian}
         self._solver = ca.nlpsol("smooth_stage", "ipopt", {"x": x, "p": p, "f": f}, options)
         self._value = ca.Function("energy", [x, p], [f])
@@ -175,11 +186,15 @@ class Stage:
         lam[1:] += diff
         lam[:-1] -= diff
         mu = np.concatenate([lam, y[:, n_tau:] * self._root_curvature[n_tau:]], axis=1)
-        _, Jy, Hd = self._dyn_h(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta, mu.T)
         k3 = 3 * n_q + N_THETA
         n_y = y.shape[1]
+        if self.hessian == "exact":
+            _, Jy, Hd = self._dyn_h(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta, mu.T)
+            Hd = np.asarray(Hd).reshape(k3, T - 2, k3).transpose(1, 0, 2)
+        else:
+            _, Jy = self._dyn_j(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)
+            Hd = 0.0
         Jy = np.asarray(Jy).reshape(n_y, T - 2, k3).transpose(1, 0, 2)              # (T-2, 29, k3)
-        Hd = np.asarray(Hd).reshape(k3, T - 2, k3).transpose(1, 0, 2)
         count = np.full(T - 2, 2.0)
         count[0] = count[-1] = 1.0
         curv = np.tile(self._root_curvature, (T - 2, 1))

@@ -56,7 +56,7 @@ class Weights:
     sigma_d: float = 1.0
     d0: float = 1.0
     sigma_g: float = 1e-5
-    a_q: float = 100.0
+    a_q: float = 1e5
     student_n: float = 150.0
     sigma_e: float = 0.005
 

@@ -74,7 +74,7 @@ def test_data_term_root_relative_ignores_translation(body):
 def test_quaternion_norm_term_by_hand(body, fns30):
     q = body.reference_q()
     q[3:7] *= 1.1
-    assert float(fns30.frame(q, LEVEL, np.zeros((3, 3)), np.zeros(3))[1]) == pytest.approx(100 * (1.21 - 1) ** 2)
+    assert float(fns30.frame(q, LEVEL, np.zeros((3, 3)), np.zeros(3))[1]) == pytest.approx(W30.a_q * (1.21 - 1) ** 2)
 
 
 def test_penetration_and_pelvis_terms_by_hand(body, fns30):
@@ -162,7 +162,7 @@ def test_weights_rescale_as_table_6_1():
 def test_assembled_hessian_is_casadis_exact_hessian(body):
     T = 5
     names = ("pelvis", "l_knee", "r_ankle", "l_toe")
-    stage = Stage(body, names, UP, T, 30.0, W30, force_segments=("l_foot", "r_foot"))
+    stage = Stage(body, names, UP, T, 30.0, W30, contact_segments=("l_foot", "r_foot"))
     rng = np.random.default_rng(0)
     q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, body.n_q))
     q[:, 0] += 0.04 * np.arange(T)

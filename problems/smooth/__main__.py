@@ -1,0 +1,100 @@
+"""``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--plots DIR] [--video out.mp4]
+[--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
+
+Prints one line per stage (rate, frames, iterations, energy, wall time) on stderr, writes
+``out.h5`` (:mod:`problems.smooth.output`) and, on request, the figures, the video and the
+baselines' scores. Exit status 0: solved; 1: a stage did not converge (the result is still
+written, with ``/smooth`` status "failed"); 2: bad input (one-line error, nothing written).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from problems.common.cli import BAD_INPUT, FAILED, Parser
+from problems.mocap.motion import MotionError
+from problems.mocap.motion_file import read_motion
+from problems.smooth.output import write_result
+from problems.smooth.smoother import SmoothOptions, smooth_motion
+
+
+def _parser() -> Parser:
+    p = Parser(prog="python -m problems.smooth",
+               description="Smooth a motion file into a physically realistic motion: poses, ground plane, "
+                           "gravity, contact forces and joint torques (thesis ch. 6).")
+    p.add_argument("input", help="motion file (HDF5, FORMATS.md); any subset of joints, gaps allowed; "
+                                 "root attribute root_relative for pelvis-relative tracks")
+    p.add_argument("--out", help="output motion file (default: <input>_smooth.h5 beside the input)")
+    p.add_argument("--rate", type=float, default=120.0, help="output frame rate in Hz (default %(default)s)")
+    p.add_argument("--max-iterations", type=int, default=SmoothOptions().max_iterations,
+                   help="IPOPT iterations per stage (default %(default)s)")
+    p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")
+    p.add_argument("--video", metavar="OUT.mp4", help="write a side-by-side video of input and result")
+    p.add_argument("--baselines", action="store_true",
+                   help="also run the baseline filters and score every method against the file's clean "
+                        "positions (/reference/joints); scores go to <out>.scores.json")
+    return p
+
+
+def _optional(module: str, name: str, option: str):
+    """A function of a module of the evaluation, or exit 2 when it is not there yet."""
+    try:
+        mod = __import__(module, fromlist=[name])
+        return getattr(mod, name)
+    except (ImportError, AttributeError):
+        print(f"error: {option} is not available yet ({module}.{name} is missing)", file=sys.stderr)
+        raise SystemExit(BAD_INPUT) from None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        print(f"error: --rate must be a positive number of Hz, got {args.rate}", file=sys.stderr)
+        return BAD_INPUT
+    if args.max_iterations < 1:
+        print(f"error: --max-iterations must be >= 1, got {args.max_iterations}", file=sys.stderr)
+        return BAD_INPUT
+    plots = _optional("problems.smooth.plots", "write_plots", "--plots") if args.plots else None
+    video = _optional("problems.smooth.video", "write_video", "--video") if args.video else None
+    if args.baselines:
+        baselines = _optional("problems.smooth.baselines", "BASELINES", "--baselines")
+        score = _optional("problems.smooth.metrics", "score", "--baselines")
+        of_result = _optional("problems.smooth.metrics", "output_of_result", "--baselines")
+        of_motion = _optional("problems.smooth.metrics", "output_of_motion", "--baselines")
+    source = Path(args.input)
+    out = Path(args.out) if args.out else source.with_name(source.stem + "_smooth.h5")
+    try:
+        motion = read_motion(source)
+        if args.baselines and motion.reference_positions is None:
+            raise MotionError(f"{source}: --baselines needs clean positions (/reference/joints/positions) to score against")
+        options = SmoothOptions(rate_hz=args.rate, max_iterations=args.max_iterations)
+        result = smooth_motion(motion, options, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    except ValueError as error:          # MotionError, SmoothInputError: one line, nothing written
+        print(f"error: {str(error).splitlines()[0]}", file=sys.stderr)
+        return BAD_INPUT
+    write_result(out, result, motion, str(source))
+    print(f"{out}: {result.status}{' (' + result.reason + ')' if result.reason else ''}; "
+          f"{len(result.t)} frames at {result.fps:g} Hz, {result.iterations} iterations", file=sys.stderr)
+    if plots is not None:
+        for path in plots(result, motion, Path(args.plots)):
+            print(path, file=sys.stderr)
+    if video is not None:
+        video(result, motion, Path(args.video))
+        print(args.video, file=sys.stderr)
+    if args.baselines:
+        rows = {"smoother": score(of_result(result), motion, motion.root_relative)}
+        for name, baseline in baselines.items():
+            rows[name] = score(of_motion(baseline(motion)), motion, motion.root_relative)
+        path = out.with_suffix(".scores.json")
+        path.write_text(json.dumps(rows, indent=1, default=float) + "\n")
+        for name, row in rows.items():
+            print(f"{name:>16}: MPJPE {row['mpjpe_mm']:.1f} mm, accel {row['accel_mm']:.2f} mm/frame^2", file=sys.stderr)
+    return 0 if result.status == "solved" else FAILED
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

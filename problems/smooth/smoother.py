@@ -1,0 +1,287 @@
+"""Physically realistic smoothing of a motion (thesis ch. 6, SPEC section 6):
+:func:`smooth_motion`.
+
+Procedure:
+
+1. **Kinematic fit** of the input (:func:`problems.mocap.kinematic_fit.fit_motion`): robust,
+   outlier-gated, gaps of frames or joints filled by its smoothness term, joints the file
+   never has (e.g. the feet) held at the neutral pose. For a pelvis-relative input
+   (``Motion.root_relative``) the root is then placed by :func:`planted_root`: the lowest
+   sole point on the ground, the lower foot not sliding.
+2. **Environment** theta (ground by two tilts of ``up`` and an offset, gravity by two tilts,
+   kn, gn, g_tan) by minimising E_root + E_g with the poses fixed, from a level ground at
+   the offset of a 5 mm grid search that explains the root forces best.
+3. **Full energy** (:mod:`problems.smooth.energy`) over poses and theta, in stages from the
+   data rate doubling up to the output rate, each initialised by slerp of the previous one
+   (:mod:`problems.smooth.resample`). Observations sit on the stage frame nearest to them.
+
+Contact is limited by default to the 8 sole points (``SmoothOptions.contact_segments``): the
+exact Hessian of the inverse dynamics is the cost of every iteration, and the other 80
+points (rings at the distal ends of the other segments) touch the ground only in motions
+this package does not have data for (pass ``None`` for all 88).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from dynamics.body3d import Body3D
+from problems.mocap.kinematic_fit import fit_motion
+from problems.mocap.motion import JOINT_NAMES, Motion
+from problems.smooth.energy import THETA_NAMES, environment
+from problems.smooth.resample import observations_at, resample_poses, stage_times
+from problems.smooth.result import SmoothResult, StageReport
+from problems.smooth.stage import Stage, StageSolution
+from problems.smooth.weights import GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, ContactConstants, Weights
+
+MIN_FRAMES = 4
+"""Fewest input frames (the torque-smoothness term needs two inverse-dynamics frames)."""
+MIN_JOINTS_PER_FRAME = 3
+MIN_USABLE_FRACTION = 0.25
+"""A frame is usable with at least 3 observed joints; at least this fraction of the frames
+(and ``MIN_FRAMES``) must be."""
+TILT_BOUND = math.radians(30.0)
+FEET = ("l_foot", "r_foot")
+INITIAL_CONTACT = (10.0, 2.0, 2.0)
+"""kn, gn, g_tan before the environment fit."""
+COP_MIN_FRACTION = 0.02
+"""A foot's centre of pressure is reported where it carries at least 2 % of body weight."""
+
+
+class SmoothInputError(ValueError):
+    """A motion that cannot be smoothed (too short, too sparse); the message is one line."""
+
+
+@dataclass(frozen=True)
+class SmoothOptions:
+    """Settings of :func:`smooth_motion`.
+
+    rate_hz: output frame rate (Hz); the last stage runs at it.
+    weights: Table 6.1 (given at ``weights.rate_hz`` = 30 Hz, rescaled to every stage).
+    contact: the contact law's fixed constants; contact_segments: segments whose contact
+        points carry contact forces and enter E_p, E_pdot (None: all 88 points).
+    max_iterations, tolerance, print_level: IPOPT per stage.
+    root_relative: override ``Motion.root_relative`` (None: take the motion's).
+    staged: refine from the data rate up (False: one stage at ``rate_hz``).
+    """
+
+    rate_hz: float = 120.0
+    weights: Weights = field(default_factory=Weights)
+    contact: ContactConstants = field(default_factory=ContactConstants)
+    contact_segments: tuple[str, ...] | None = FEET
+    max_iterations: int = 150
+    tolerance: float = 1e-6
+    print_level: int = 0
+    root_relative: bool | None = None
+    staged: bool = True
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise ValueError(f"rate_hz must be a positive number of Hz, got {self.rate_hz!r}")
+        if self.max_iterations < 1 or not self.tolerance > 0:
+            raise ValueError("max_iterations must be >= 1 and tolerance positive")
+
+
+def check_input(motion: Motion) -> None:
+    """Raise :class:`SmoothInputError` for a motion too short or too sparse to smooth."""
+    T = motion.n_frames
+    if T < MIN_FRAMES:
+        raise SmoothInputError(f"too short to smooth: {T} frame(s) at {motion.fps:g} Hz "
+                               f"(the energy needs at least {MIN_FRAMES})")
+    usable = int(np.sum(np.sum(motion.present, axis=1) >= MIN_JOINTS_PER_FRAME))
+    if usable < max(MIN_FRAMES, MIN_USABLE_FRACTION * T):
+        raise SmoothInputError(f"too sparse to smooth: only {usable} of {T} frames have "
+                               f"{MIN_JOINTS_PER_FRAME} or more observed joints "
+                               f"(need {max(MIN_FRAMES, math.ceil(MIN_USABLE_FRACTION * T))})")
+
+
+def stage_rates(data_hz: float, out_hz: float, staged: bool = True) -> list[float]:
+    """The data rate doubling up to the output rate (the last stage at the output rate)."""
+    if not staged or data_hz >= out_hz:
+        return [float(out_hz)]
+    rates = [float(data_hz)]
+    while rates[-1] * 2 < out_hz * (1 - 1e-9):
+        rates.append(rates[-1] * 2)
+    rates.append(float(out_hz))
+    return rates
+
+
+def planted_root(body: Body3D, q: np.ndarray, up: np.ndarray, fps: float) -> np.ndarray:
+    """Root positions for pelvis-relative poses: each frame lifted so that its lowest sole
+    point is at height 0 along ``up``, and moved horizontally so that the lower foot's
+    soles do not slide from one frame to the next."""
+    T = len(q)
+    q = q.copy()
+    q[:, 0:3] = 0.0
+    C = np.asarray(body.contact_points.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
+    segs = np.array(body.contact_point_segments)
+    feet = [np.flatnonzero(segs == f) for f in FEET]
+    height = C @ up
+    sole = np.stack([height[:, idx].min(axis=1) for idx in feet], axis=1)     # (T, 2)
+    centre = np.stack([C[:, idx].mean(axis=1) for idx in feet], axis=1)        # (T, 2, 3)
+    root = np.zeros((T, 3))
+    root[:, :] = -sole.min(axis=1)[:, None] * up
+    horizontal = np.zeros(3)
+    for t in range(1, T):
+        foot = int(np.argmin(sole[t - 1]))
+        step = centre[t, foot] - centre[t - 1, foot]
+        horizontal = horizontal - (step - (step @ up) * up)
+        root[t] += horizontal
+    return root
+
+
+def _heights(body: Body3D, q: np.ndarray, up: np.ndarray, segments) -> np.ndarray:
+    T = len(q)
+    C = np.asarray(body.contact_points.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
+    idx = [k for k, s in enumerate(body.contact_point_segments) if segments is None or s in segments]
+    return C[:, idx] @ up
+
+
+def initial_environment(stage: Stage, q: np.ndarray, up: np.ndarray,
+                        segments) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(theta, lower, upper): theta minimising E_root + E_g for the poses ``q`` (fixed), from
+    a level plane at the best offset of a 5 mm grid; bounds for all stages."""
+    heights = _heights(stage.body, q, up, segments)
+    low, high = float(np.min(heights)), float(np.max(heights))
+    lower = np.array([-TILT_BOUND, -TILT_BOUND, low - 0.5, -TILT_BOUND, -TILT_BOUND,
+                      KN_BOUNDS[0], GN_BOUNDS[0], GTAN_BOUNDS[0]])
+    upper = np.array([TILT_BOUND, TILT_BOUND, high, TILT_BOUND, TILT_BOUND,
+                      KN_BOUNDS[1], GN_BOUNDS[1], GTAN_BOUNDS[1]])
+    T = stage.T
+    Q = ca.DM(q.T)
+    theta = ca.MX.sym("theta", len(THETA_NAMES))
+    root = stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)[0]
+    f = ca.sum2(root) + stage.fns.gravity(theta)
+    value = ca.Function("environment_energy", [theta], [f])
+    offsets = np.arange(low - 0.1, np.percentile(heights, 10.0) + 0.005, 0.005)
+    grid = np.array([[0, 0, o, 0, 0, *INITIAL_CONTACT] for o in offsets])
+    values = np.asarray(value.map(len(grid))(grid.T)).ravel()
+    theta0 = grid[int(np.nanargmin(values))]
+    solver = ca.nlpsol("environment", "ipopt", {"x": theta, "f": f},
+                       {"ipopt": {"print_level": 0, "sb": "yes", "max_iter": 100, "tol": 1e-8},
+                        "print_time": False, "error_on_fail": False})
+    result = solver(x0=theta0, lbx=lower, ubx=upper)
+    theta1 = np.clip(np.asarray(result["x"]).ravel(), lower, upper)
+    if not np.isfinite(float(value(theta1))) or float(value(theta1)) > float(value(theta0)):
+        theta1 = theta0
+    return theta1, lower, upper
+
+
+def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
+                  progress: Callable[[str], None] | None = None) -> SmoothResult:
+    """Smooth ``motion`` (module docstring). Never raises on a solver failure (the result
+    says status "failed" and why); raises :class:`SmoothInputError` for input that cannot
+    be smoothed."""
+    say = progress or (lambda line: None)
+    check_input(motion)
+    root_relative = motion.root_relative if options.root_relative is None else bool(options.root_relative)
+    up = np.asarray(motion.up, float)
+    start = time.perf_counter()
+    fit = fit_motion(motion)
+    body = fit.body
+    q_fit = fit.q.copy()
+    if root_relative:
+        q_fit[:, 0:3] = planted_root(body, q_fit, up, motion.fps)
+    say(f"kinematic fit: {motion.n_frames} frames, RMS {1000 * fit.rms:.1f} mm, "
+        f"{time.perf_counter() - start:.1f} s")
+    duration = (motion.n_frames - 1) / motion.fps
+    weights = np.where(motion.present, motion.confidence, 0.0)
+    if fit.rejected is not None:
+        weights = np.where(fit.rejected, 0.0, weights)
+    q, t_prev = q_fit, motion.t
+    theta = lower = upper = None
+    reports: list[StageReport] = []
+    failures: list[str] = []
+    stage = solution = p = None
+    for k, rate in enumerate(stage_rates(motion.fps, options.rate_hz, options.staged)):
+        t_stage = stage_times(duration, rate)
+        if len(t_stage) < MIN_FRAMES:
+            raise SmoothInputError(f"too short to smooth: {duration:.3f} s gives {len(t_stage)} frames "
+                                   f"at {rate:g} Hz (need {MIN_FRAMES})")
+        q = resample_poses(q, t_prev, t_stage, body.quaternion_offsets)
+        built = time.perf_counter()
+        stage = Stage(body, motion.names, up, len(t_stage), rate, options.weights, root_relative,
+                      options.contact, options.contact_segments, options.max_iterations,
+                      options.tolerance, options.print_level)
+        y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
+        p = stage.parameters(y, w)
+        if theta is None:
+            theta, lower, upper = initial_environment(stage, q, up, options.contact_segments)
+            say(f"environment: ground tilt {_tilt_deg(theta, up):.2f} deg, offset {theta[2]:.3f} m, "
+                f"kn {theta[5]:.2f}, {time.perf_counter() - built:.1f} s")
+        solution = _solve(stage, q, theta, p, lower, upper)
+        if not solution.success:
+            failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}")
+        q, theta, t_prev = solution.q, solution.theta, t_stage
+        total = float(sum(solution.energy.values()))
+        reports.append(StageReport(rate, len(t_stage), solution.status, solution.iterations, total,
+                                   time.perf_counter() - built))
+        say(f"stage {k + 1}: {rate:g} Hz, {len(t_stage)} frames, {solution.iterations} iterations, "
+            f"energy {total:.6g}, {solution.status}, {time.perf_counter() - built:.1f} s")
+    return _result(stage, solution, t_prev, motion, reports, failures)
+
+
+def _solve(stage: Stage, q, theta, p, lower, upper) -> StageSolution:
+    """One stage's IPOPT solve; a numerical exception inside it is a failed stage."""
+    try:
+        return stage.solve(q, theta, p, lower, upper)
+    except RuntimeError as exc:
+        x = stage.pack(q, theta)
+        energy = stage.terms(x, p)
+        return StageSolution(q, theta, energy, False, f"error: {str(exc).splitlines()[0]}", 0, 0.0)
+
+
+def _tilt_deg(theta: np.ndarray, up: np.ndarray) -> float:
+    normal = environment(theta, up)[0]
+    return math.degrees(math.acos(float(np.clip(normal @ (up / np.linalg.norm(up)), -1, 1))))
+
+
+def _result(stage: Stage, solution: StageSolution, t: np.ndarray, motion: Motion,
+            reports: list[StageReport], failures: list[str]) -> SmoothResult:
+    body, T = stage.body, stage.T
+    q = body.normalize_q(solution.q)
+    theta = solution.theta
+    up = np.asarray(motion.up, float)
+    normal, offset, gravity, kn, gn, g_tan = environment(theta, up)
+    P = np.asarray(body.landmarks.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
+    joints = P[:, [body.landmark_names.index(n) for n in JOINT_NAMES]]
+    Q = q.T
+    _, _, tau, rf, rt, fc = (np.asarray(v) for v in stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
+    n_c = len(body.contact_point_names)
+    nan = lambda k: np.full((T, k), np.nan)  # noqa: E731
+    torques, root_force, root_torque = nan(len(body.joint_torque_names)), nan(3), nan(3)
+    torques[:-2], root_force[:-2], root_torque[:-2] = tau.T, rf.T, rt.T
+    forces = fc.reshape(3, T - 2, n_c).transpose(1, 2, 0)                 # (T-2, Nc, 3)
+    C = np.asarray(body.contact_points.map(T)(Q)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
+    segs = np.array(body.contact_point_segments)
+    grf, cop = {}, {}
+    weight = body.total_mass * 9.81
+    for side, prefix in (("left", "l_"), ("right", "r_")):
+        idx = np.flatnonzero(np.char.startswith(segs, prefix))
+        f = forces[:, idx]
+        g, c = nan(3), nan(3)
+        g[:-2] = f.sum(axis=1)
+        fn = np.clip(f @ normal, 0.0, None)                                 # (T-2, k)
+        total = fn.sum(axis=1)
+        ok = total >= COP_MIN_FRACTION * weight
+        point = np.einsum("tk,tki->ti", fn, C[:-2, idx]) / np.where(ok, total, 1.0)[:, None]
+        point = point - ((point @ normal) - offset)[:, None] * normal      # onto the plane
+        c[:-2] = np.where(ok[:, None], point, np.nan)
+        grf[side], cop[side] = g, c
+    status = "solved" if not failures else "failed"
+    reason = "" if not failures else "; ".join(failures)
+    return SmoothResult(
+        fps=float(stage.rate_hz), t=np.asarray(t, float), joint_names=JOINT_NAMES, joints=joints,
+        q=q, q_names=body.q_names, ground_normal=np.asarray(normal, float), ground_offset=float(offset),
+        gravity_direction=np.asarray(gravity, float) / np.linalg.norm(gravity),
+        contact={"kn": float(kn), "gn": float(gn), "g_tan": float(g_tan)}, grf=grf, cop=cop,
+        joint_torques=torques, torque_names=body.joint_torque_names, root_force=root_force,
+        root_torque=root_torque, energy=dict(solution.energy), status=status, reason=reason,
+        iterations=int(sum(r.iterations for r in reports)), mass_kg=float(body.total_mass),
+        stages=tuple(reports))
