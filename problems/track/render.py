@@ -234,9 +234,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("nothing to do: give --keypoints, --video and/or --camera-out")
     if args.noise_px < 0 or not 0 <= args.dropout < 1 or args.sensor_noise < 0 or args.width < 2 or args.height < 2:
         parser.error("need --noise-px >= 0, 0 <= --dropout < 1, --sensor-noise >= 0, --width/--height >= 2")
-    for out in (args.camera_out,):
-        if out and Path(out).suffix.lower() not in (".yml", ".yaml", ".xml"):
-            parser.error(f"--camera-out must end in .yml, .yaml or .xml, got {out}")
+    if args.camera_out and Path(args.camera_out).suffix.lower() not in (".yml", ".yaml", ".xml"):
+        parser.error(f"--camera-out must end in .yml, .yaml or .xml, got {args.camera_out}")
     try:
         motion = read_motion(args.motion)
         camera = (read_camera(args.camera) if args.camera else
