@@ -189,9 +189,13 @@ def ground_offset_error_mm(plane: tuple[np.ndarray, float], truth: tuple[np.ndar
 
 def root_force_rms_pct(root_force: np.ndarray, mass_kg: float) -> float:
     """Residual root force (% of body weight): 100 sqrt(mean_k ||r_f,k||^2) / (m g) over the
-    output's own frames."""
+    output's own frames where the force is defined (the smoother's forward differences leave
+    the last two frames NaN). NaN when no frame has a force."""
     f = np.asarray(root_force, dtype=np.float64)
-    return 100.0 * math.sqrt(float(np.mean(np.sum(f ** 2, axis=-1)))) / (mass_kg * G)
+    ok = np.all(np.isfinite(f), axis=-1)
+    if not ok.any():
+        return math.nan
+    return 100.0 * math.sqrt(float(np.mean(np.sum(f[ok] ** 2, axis=-1)))) / (mass_kg * G)
 
 
 def clean_contact(motion: Motion) -> np.ndarray:
@@ -212,13 +216,16 @@ def grf_scores(grf: Mapping[str, np.ndarray], plates: Mapping[str, Mapping[str, 
     """Per foot ("left"/"right"), vertical GRF (component along ``up``) of the method against
     the plates, both (T, 3) N at the clean frames: ``grf_corr_<side>`` Pearson correlation
     over all frames; ``grf_peak_err_<side>_pct`` = 100 |max_est - max_plate| / max_plate with
-    both maxima over the plate's stance frames (plate vertical > 20 N)."""
+    both maxima over the plate's stance frames (plate vertical > 20 N). Frames where the
+    method has no force (NaN, e.g. the smoother's last two) are left out of both."""
     out: dict[str, float] = {}
     for side in ("left", "right"):
         if side not in grf or side not in plates:
             continue
         est = np.asarray(grf[side]) @ up
         ref = np.nan_to_num(np.asarray(plates[side]["force"])) @ up
+        defined = np.isfinite(est)
+        est, ref = est[defined], ref[defined]
         stance = ref > PLATE_THRESHOLD_N
         out[f"grf_corr_{side}"] = float(np.corrcoef(est, ref)[0, 1]) if np.std(est) > 0 else math.nan
         peak = float(ref[stance].max()) if stance.any() else math.nan

@@ -85,6 +85,8 @@ def test_angles_offset_and_root_force():
     f = np.zeros((50, 3))
     f[:, 1] = 0.05 * 60.0 * 9.81
     assert root_force_rms_pct(f, 60.0) == pytest.approx(5.0)
+    f[-2:] = np.nan                                           # undefined last frames are left out
+    assert root_force_rms_pct(f, 60.0) == pytest.approx(5.0)
 
 
 def test_grf_scores_of_a_scaled_copy_of_the_plates():
@@ -94,6 +96,10 @@ def test_grf_scores_of_a_scaled_copy_of_the_plates():
     s = grf_scores({"left": np.c_[0 * t, 0 * t, 1.1 * fz]}, plates, FLAT[0])
     assert s["grf_corr_left"] == pytest.approx(1.0)
     assert s["grf_peak_err_left_pct"] == pytest.approx(10.0)
+    est = np.c_[0 * t, 0 * t, 1.1 * fz]
+    est[-2:] = np.nan
+    s = grf_scores({"left": est}, plates, FLAT[0])
+    assert s["grf_corr_left"] == pytest.approx(1.0) and s["grf_peak_err_left_pct"] == pytest.approx(10.0)
 
 
 def _clip(T=31, fps=30.0):
