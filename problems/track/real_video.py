@@ -1,0 +1,100 @@
+"""Issue 13 item 8, the real video: ``python -m problems.track.real_video --out results/track/vtest``.
+
+OpenCV's vtest.avi (768x576, 10 Hz, no ground truth). Steps, all reproducible:
+
+1. Camera (``problems.track.calibrate``): no distortion, principal point at the centre,
+   pitch, roll, height and focal length fitted to the foot and head pixels of six upright
+   people (three in frame 0, three in frame 100; measured by hand, ``PEOPLE``) of an
+   assumed stature of 1.75 m. World: z up, ground z = 0, camera above the origin.
+2. Tracking: exactly the CLI, ``python -m problems.track vtest.avi --camera cam.yml
+   --out track.h5 --video overlay.mp4 --start-box ...`` on the pedestrian who walks alone
+   on the left (``START_BOX`` around him in frame 0), ``FRAMES`` frames.
+3. Overlap: per frame, the fraction of the projected MAP body's pixels that the background
+   model marks as foreground (``background.foreground_overlap``; the background model of
+   25 frames spread over the video), written as overlap.csv and a figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from problems.common.atomic import atomic_path
+
+VIDEO = Path(__file__).resolve().parents[3] / "shared" / "data" / "video" / "vtest.avi"
+PEOPLE = ((268, 307, 267, 220), (516, 231, 515, 157), (660, 318, 661, 241),
+          (231, 93, 229, 61), (394, 254, 393, 178), (600, 232, 601, 155))
+"""(foot x, foot y, head x, head y) px of six upright people (frames 0 and 100)."""
+START_BOX = (235, 205, 305, 325)
+FRAMES = 60
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from problems.track import calibrate
+    from problems.track.__main__ import main as track_main
+    from problems.track.background import BackgroundModel, foreground_overlap
+    from problems.track.body_shape import BodyShape
+    from problems.track.camera import read_camera
+    from problems.track.likelihood_image import VideoFrames
+    from problems.common.figures import save_figure, subplots
+    from problems.mocap.motion_file import read_motion
+
+    p = argparse.ArgumentParser(prog="python -m problems.track.real_video", description=__doc__.splitlines()[0])
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--video", default=str(VIDEO), help="the video (default ../shared/data/video/vtest.avi)")
+    p.add_argument("--frames", type=int, default=FRAMES, help=f"frames to track (default {FRAMES})")
+    p.add_argument("--particles", type=int, default=500, help="particles (default 500)")
+    p.add_argument("--prior", default="anthropomorphic", help="motion prior (default anthropomorphic)")
+    args = p.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cam = out / "vtest_camera.yml"
+    people = [a for q in PEOPLE for a in ("--person", *map(str, q))]
+    calibrate.main(["--image-size", "768", "576", *people, "--person-height", "1.75", "--fit-focal",
+                    "--out", str(cam)])
+    track = out / "track.h5"
+    code = track_main([args.video, "--camera", str(cam), "--out", str(track), "--video", str(out / "overlay.mp4"),
+                       "--particles", str(args.particles), "--frames", str(args.frames), "--prior", args.prior,
+                       "--height", "1.75", "--start-box", *map(str, START_BOX), "--quiet"])
+    if code != 0:
+        return code
+    motion = read_motion(track)
+    camera = read_camera(cam)
+    video = VideoFrames(args.video, keep=2)
+    picks = np.unique(np.linspace(0, video.n_frames - 1, 25).astype(int))
+    background = BackgroundModel.fit([video[int(k)].copy() for k in picks])
+    body = BodyShape(motion.names, height_m=1.75)
+    overlap = [foreground_overlap(background.foreground_mask(video[k]), camera, body, motion.positions[k],
+                                  motion.names) for k in range(motion.positions.shape[0])]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["frame", "time_s", "foreground_overlap"])
+    for k, v in enumerate(overlap):
+        w.writerow([k, f"{k / motion.fps:.2f}", f"{v:.4f}"])
+    with atomic_path(out / "overlap.csv") as tmp:
+        tmp.write_text(buf.getvalue())
+    fig, ax = subplots(figsize=(6, 3.2))
+    ax.plot(np.arange(len(overlap)) / motion.fps, overlap, "o-", ms=3)
+    ax.set(xlabel="time (s)", ylabel="projected body on foreground (fraction)", ylim=(0, 1))
+    fig.tight_layout()
+    save_figure(fig, out / "overlap.png")
+    summary = {"command": "python -m problems.track.real_video " + " ".join(argv or []), "frames": len(overlap),
+               "overlap_mean": float(np.nanmean(overlap)), "overlap_median": float(np.nanmedian(overlap)),
+               "overlap_first_second": float(np.nanmean(overlap[:int(round(motion.fps))])),
+               "frames_over_half": int(np.sum(np.asarray(overlap) > 0.5)), "particles": args.particles,
+               "prior": args.prior, "start_box": START_BOX}
+    with atomic_path(out / "summary.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=1))
+    print(f"overlap: mean {summary['overlap_mean']:.2f}, median {summary['overlap_median']:.2f}, "
+          f"{summary['frames_over_half']}/{len(overlap)} frames > 0.5")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
