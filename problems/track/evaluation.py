@@ -196,26 +196,27 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="particle counts of the sweep (walk, keypoints)")
     p.add_argument("--no-video", action="store_true", help="skip the video-likelihood cases")
     p.add_argument("--seed", type=int, default=0, help="random seed of renders and filters")
+    p.add_argument("--tau", type=int, default=3, help="look-ahead tau (3.24) of every case; -1: plain ESS resampling")
     args = p.parse_args(argv)
     cases = []
     clips = {name: make_clip(name) for name in ("walk", "opensim_walk", "turning_walk")}
     for name, clip in clips.items():
-        cases.append(run_case(clip, "keypoints", "anthropomorphic", args.particles, args.seed))
+        cases.append(run_case(clip, "keypoints", "anthropomorphic", args.particles, args.seed, tau=args.tau))
         print(f"{name} keypoints: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm", flush=True)
         if not args.no_video:
-            cases.append(run_case(clip, "video", "anthropomorphic", args.video_particles, args.seed))
+            cases.append(run_case(clip, "video", "anthropomorphic", args.video_particles, args.seed, tau=args.tau))
             print(f"{name} video: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm", flush=True)
     occluded = make_clip("walk", occlude=True)
     from problems.track.priors.body_pose import JOINT_NAMES
     obs = observations(occluded, "keypoints", JOINT_NAMES, args.seed)
-    walker = run_case(occluded, "keypoints", "anthropomorphic", args.particles, args.seed, obs=obs)
-    kinematic = run_case(occluded, "keypoints", "kinematic", args.particles, args.seed, obs=obs)
+    walker = run_case(occluded, "keypoints", "anthropomorphic", args.particles, args.seed, obs=obs, tau=args.tau)
+    kinematic = run_case(occluded, "keypoints", "kinematic", args.particles, args.seed, obs=obs, tau=args.tau)
     occlusion = occlusion_summary(walker, kinematic, occluded.occlusion, occluded.motion.fps)
     print(f"occlusion: walker {occlusion['walker']['rel_mm']:.0f} mm, kinematic {occlusion['kinematic']['rel_mm']:.0f} mm",
           flush=True)
     sweep = []
     for n in args.sweep:
-        sweep.append(run_case(clips["walk"], "keypoints", "anthropomorphic", n, args.seed))
+        sweep.append(run_case(clips["walk"], "keypoints", "anthropomorphic", n, args.seed, tau=args.tau))
         print(f"sweep N={n}: rel {sweep[-1]['rel_mm']:.0f} mm, {sweep[-1]['seconds']:.0f} s", flush=True)
     command = "python -m problems.track.evaluation " + " ".join(argv if argv is not None else __import__("sys").argv[1:])
     write_report(Path(args.out), cases, walker, kinematic, occlusion, sweep, occluded.occlusion, command)
