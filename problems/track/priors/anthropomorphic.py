@@ -91,7 +91,7 @@ class AnthropomorphicPrior(WalkerPrior):
         c = self.iota_fit
         return np.maximum(c[0] + c[1] * v1 + c[2] * v2 + c[3] * v1 * v2, MIN_IOTA_MEAN)
 
-    def sample_controls(self, state, rng):
+    def sample_controls(self, state: WalkerState, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, dict]:
         s = self.stiffness
         m, v = state.extra["kbar_mean"], state.extra["kbar_var"]
         kappa = m + np.sqrt(v + s.sigma2_kappa) * rng.standard_normal(state.n)
@@ -101,14 +101,16 @@ class AnthropomorphicPrior(WalkerPrior):
         p = np.stack([kappa, np.zeros(state.n)], axis=1)
         return p, np.zeros((state.n, 0)), extra
 
-    def strike_controls(self, extra, particles, x_minus, p, rng):
+    def strike_controls(self, extra: dict, particles: np.ndarray, x_minus: np.ndarray, p: np.ndarray,
+                        rng: np.random.Generator) -> np.ndarray:
         mean = self.iota_mean(x_minus[:, 2:4])
         var = self.stiffness.iota_variance
         iota = rng.gamma(mean ** 2 / var, var / mean) * self.froude.impulse
         extra["iota"][particles] = iota
         return np.stack([p[:, 0], iota], axis=1)
 
-    def after_strikes(self, extra, struck, state, shift, stride_time, rng):
+    def after_strikes(self, extra: dict, struck: np.ndarray, state: WalkerState, shift: np.ndarray,
+                      stride_time: np.ndarray, rng: np.random.Generator) -> dict:
         m, v = kbar_next_stride(extra["kbar_mean"], extra["kbar_var"], self.stiffness)
         return dict(extra, kbar_mean=np.where(struck, m, extra["kbar_mean"]),
                     kbar_var=np.where(struck, v, extra["kbar_var"]))

@@ -21,7 +21,7 @@ from problems.track.priors.state import DOF
 PRIORS = ("anthropomorphic", "kneed", "kinematic")
 
 
-def build(name: str, fps: float):
+def build(name: str, fps: float) -> object:
     """The prior ``name`` at ``fps`` with its defaults."""
     if name == "anthropomorphic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior

@@ -112,7 +112,7 @@ class KneedPrior(WalkerPrior):
         mu, sd, phi0 = self.stride_prior(speed_kmh, step_length)
         return {"kbar": np.maximum(mu + sd * rng.standard_normal(mu.shape), 0.0), "phi0K2": phi0}
 
-    def sample_controls(self, state, rng):
+    def sample_controls(self, state: WalkerState, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, dict]:
         c, n, f = self.control_prior, state.n, self.froude
         kbar = state.extra["kbar"]
         kappa = np.maximum(kbar + c.within_sd * np.abs(kbar) * rng.standard_normal(kbar.shape), 0.0) * f.stiffness
@@ -127,14 +127,16 @@ class KneedPrior(WalkerPrior):
         p[:, names.index("dTo")] = c.dTo * f.damping
         return p, eta * f.torque, dict(state.extra, eta=eta, kappa=kappa)
 
-    def strike_controls(self, extra, particles, x_minus, p, rng):
+    def strike_controls(self, extra: dict, particles: np.ndarray, x_minus: np.ndarray, p: np.ndarray,
+                        rng: np.random.Generator) -> np.ndarray:
         iota = rng.exponential(self.control_prior.iota_scale, len(particles)) * self.froude.impulse
         extra["iota"][particles] = iota
         p = p.copy()
         p[:, self.walker.control_names.index("iota")] = iota
         return p
 
-    def after_strikes(self, extra, struck, state, shift, stride_time, rng):
+    def after_strikes(self, extra: dict, struck: np.ndarray, state: WalkerState, shift: np.ndarray,
+                      stride_time: np.ndarray, rng: np.random.Generator) -> dict:
         if not struck.any():
             return extra
         extra = dict(extra)
@@ -148,7 +150,7 @@ class KneedPrior(WalkerPrior):
             extra[key][idx] = value
         return extra
 
-    def walker_dof_values(self, x, stance_left):
+    def walker_dof_values(self, x: np.ndarray, stance_left: np.ndarray) -> np.ndarray:
         out = np.full((x.shape[0], len(DOF_NAMES)), np.nan)
         out[:, DOF["torso_side"]] = -x[:, 0]
         stance_knee, swing_knee = x[:, 1] - x[:, 2], x[:, 3] - x[:, 4]
