@@ -40,6 +40,9 @@ from problems.track.body_shape import BodyShape
 from problems.track.camera import Camera
 from problems.track.flow import GridFlow, student_t_logpdf
 
+PARTICLE_CHUNK = 256
+"""Particles evaluated together: bounds the (particles x grid points) work arrays."""
+
 
 class VideoFrames:
     """Frames of a video file (read on demand, the last few kept) or of a list of arrays."""
@@ -268,43 +271,49 @@ class ImageLikelihood:
         s = self.stride
         rows, cols = (a.ravel() for a in np.mgrid[roi[0], roi[1]])
         grid = np.stack([cols * s + s // 2, rows * s + s // 2], axis=-1).astype(np.float64)
-        vis, tau, lam = self._visibility(grid, q, w, z)
-        covered = vis >= 0
-        used = covered.any(axis=0)
-        if not used.any():
-            return out
-        # measurements only at the grid points inside some particle's body
-        rows, cols, grid = rows[used], cols[used], grid[used]
-        self.last_points = grid
-        vis, tau, lam, covered = vis[:, used], tau[:, used], lam[:, used], covered[:, used]
         feats, flow = self._measurements(frame)
-        x = feats[rows, cols]
         P, G = len(self.body.parts), len(grid)
-        term = np.zeros((P, G))
-        for i in range(P):  # appearance log-ratio of part i where it is visible for some particle
-            need = (vis == i).any(axis=0)
-            if need.any():
-                term[i, need] = (self._robust(self.foreground[i].log_density(x[need]))
-                                 - self._robust(self.background.log_density(x[need], rows[need], cols[need])))
         # expected size of each part (3.22): mean projected area over the particles, in grid points
         area = np.linalg.norm(q[:, :, 1] - q[:, :, 0], axis=-1) * w.sum(axis=-1) / s ** 2
         finite = np.isfinite(area)
         mean_area = np.where(finite, area, 0.0).sum(axis=0) / np.maximum(finite.sum(axis=0), 1)
         weights = self.part_weight / np.maximum(mean_area, 1.0)  # (P,)
-        part = np.maximum(vis, 0)
-        score = term[part, np.arange(G)[None]]  # (N, G)
-        if flow is not None and previous is not None and self.flow_weight > 0:
+        use_flow = flow is not None and previous is not None and self.flow_weight > 0
+        if use_flow:
             qp, wp, _ = self.body.quads(self.camera, np.asarray(previous, dtype=np.float64), names)
-            n_idx = np.arange(N)[:, None]
-            a0, d0 = qp[n_idx, part, 0], qp[n_idx, part, 1] - qp[n_idx, part, 0]  # (N, G, 2)
-            normal = np.stack([-d0[..., 1], d0[..., 0]], -1) / np.maximum(np.linalg.norm(d0, axis=-1), 1e-9)[..., None]
-            w0, w1 = wp[n_idx, part, 0], wp[n_idx, part, 1]
-            before = a0 + tau[..., None] * d0 + (lam * (w0 + tau * (w1 - w0)))[..., None] * normal
-            p, inv_cov, log_det = flow.flow[rows, cols], flow.inv_cov[rows, cols], flow.log_det[rows, cols]
-            ratio = (student_t_logpdf(p[None], before - grid[None], inv_cov[None], log_det[None])
-                     - student_t_logpdf(p, 0.0, inv_cov, log_det)[None])
-            score = score + self.flow_weight * np.nan_to_num(ratio)  # NaN: previous pose behind the camera
-        out[:] = np.sum(np.where(covered, weights[part] * score, 0.0), axis=1)
+        term = np.full((P, G), np.nan)  # appearance log-ratios, computed where first needed
+        used = np.zeros(G, bool)
+        for start in range(0, N, PARTICLE_CHUNK):  # chunks keep the (particles, points) arrays small
+            sl = slice(start, min(start + PARTICLE_CHUNK, N))
+            vis, tau, lam = self._visibility(grid, q[sl], w[sl], z[sl])
+            at = np.flatnonzero((vis >= 0).any(axis=0))  # grid points inside some body of the chunk
+            if not len(at):
+                continue
+            used[at] = True
+            vis, tau, lam = vis[:, at], tau[:, at], lam[:, at]
+            covered = vis >= 0
+            part = np.maximum(vis, 0)
+            for i in np.unique(vis[covered]):
+                need = at[(vis == i).any(axis=0)]
+                need = need[np.isnan(term[i, need])]
+                if len(need):
+                    x = feats[rows[need], cols[need]]
+                    term[i, need] = (self._robust(self.foreground[i].log_density(x))
+                                     - self._robust(self.background.log_density(x, rows[need], cols[need])))
+            score = term[part, at[None]]  # (n, G_chunk); NaN only where not covered
+            if use_flow:
+                n_idx = np.arange(sl.start, sl.stop)[:, None]
+                a0, d0 = qp[n_idx, part, 0], qp[n_idx, part, 1] - qp[n_idx, part, 0]  # (n, G_chunk, 2)
+                normal = np.stack([-d0[..., 1], d0[..., 0]], -1) / np.maximum(np.linalg.norm(d0, axis=-1), 1e-9)[..., None]
+                w0, w1 = wp[n_idx, part, 0], wp[n_idx, part, 1]
+                before = a0 + tau[..., None] * d0 + (lam * (w0 + tau * (w1 - w0)))[..., None] * normal
+                r, c = rows[at], cols[at]
+                p, inv_cov, log_det = flow.flow[r, c], flow.inv_cov[r, c], flow.log_det[r, c]
+                ratio = (student_t_logpdf(p[None], before - grid[at][None], inv_cov[None], log_det[None])
+                         - student_t_logpdf(p, 0.0, inv_cov, log_det)[None])
+                score = score + self.flow_weight * np.nan_to_num(ratio)  # NaN: previous pose behind the camera
+            out[sl] = np.sum(np.where(covered, weights[part] * score, 0.0), axis=1)
+        self.last_points = grid[used]
         return out
 
 
