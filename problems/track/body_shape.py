@@ -13,7 +13,10 @@ mean thigh radius of 8.9 cm (11.2 cm at the hip, 6.7 cm at the knee), a head rad
 
 Cross-section axes: ``a`` lies along the body's lateral direction (left hip minus right
 hip, else left minus right shoulder), made orthogonal to the part's axis; ``b`` completes
-the frame. Parts are used when both their joints are in the given joint names.
+the frame. A part is used when one of its proximal and one of its distal joints (each
+listed in order of preference) are among the given joint names. The feet run from heel
+to toe (else ankle to toe or mtp) with their axis lifted by b towards the ankle, so the
+cylinder stands on the sole.
 
 Two projections:
 * :meth:`BodyShape.polygons` (the renderer): the convex hull of both end ellipses, each
@@ -23,7 +26,9 @@ Two projections:
   quadrilateral q_k +- w_k n (k = 0, 1), q_k the projected end centres, n the image normal
   of the projected axis, w_k the projected half-width of end k seen from the camera (the
   ellipse's extent perpendicular to both axis and viewing ray). It omits the end caps,
-  so a limb pointing at the camera looks shorter than in :meth:`polygons`.
+  so a limb pointing at the camera looks shorter than in :meth:`polygons`, and it puts
+  the half-widths along the image normal where perspective moves the true silhouette
+  points by up to ~1 px at 4 m (``tests/track/test_track_body_shape.py``).
 """
 
 from __future__ import annotations
