@@ -122,6 +122,9 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
             "root_force_no_contact": f.root_force_no_contact, "root_torque_no_contact": f.root_torque_no_contact,
             "joint_torques": f.joint_torques, "joint_names": string_array(body.joint_torque_names),
             "contact_forces": f.contact, "contact_point_names": string_array(body.contact_point_names),
+            "law/contact_forces": f.law_contact,
+            **{f"law/grf/{side}/force": f.law_foot_force[side] for side in ("left", "right")},
+            **{f"groups/{name}/force": force for name, force in f.group_force.items()},
             "q": result.kinematics.q, "q_names": string_array(body.q_names)})
         write_group(h5, "fit", attrs=dict(result.fit.joint_rms))
 

@@ -31,19 +31,22 @@ import numpy as np
 from dynamics.gravity import STANDARD_GRAVITY
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail
-from problems.contact.estimation import ContactResult, run, summary, write_result
+from problems.contact.estimation import SMOOTHING_HZ, ContactResult, run, summary, write_result
 from problems.mocap.motion import MotionError
 from problems.mocap.motion_file import read_motion
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"  # shared/ beside the repository
 FILES = ("opensim_gait2354_walk", "deepmimic_walk", "deepmimic_run", "deepmimic_jump")
 CRITERIA = {
-    "opensim_gait2354_walk": {"grf_correlation_min": 0.8, "peak_ratio_error_max": 0.2, "mean_vertical_ratio_error_max": 0.05,
-                              "ground_height_error_max_m": 0.03, "normal_error_max_deg": 2.0},
+    "opensim_gait2354_walk": {"grf_correlation_min": 0.9, "peak_ratio_error_max": 0.2, "mean_vertical_ratio_error_max": 0.05,
+                              "ground_height_error_max_m": 0.03, "normal_error_max_deg": 2.0,
+                              "grf_rms_error_max_bw": 0.10, "swing_mean_max_bw": 0.03},
     "deepmimic_walk": {"explained_fraction_min": 0.85, "normal_error_max_deg": 2.0, "mean_vertical_bw_error_max": 0.05},
     "deepmimic_run": {"explained_fraction_min": 0.85, "normal_error_max_deg": 2.0, "mean_vertical_bw_error_max": 0.05},
-    "deepmimic_jump": {},
+    "deepmimic_jump": {"normal_error_max_deg": 1.0},
 }
+"""Issue 4's criteria, with issue 15's targets: per-foot correlation 0.9 (was 0.8), RMS error
+10 % and swing-phase mean 3 % of body weight on the OpenSim walk, the jump's plane within 1 deg."""
 
 
 def _both_feet(out: dict, test) -> bool:
@@ -53,6 +56,8 @@ def _both_feet(out: dict, test) -> bool:
 CHECKS = {
     "grf_correlation_min": lambda out, bound: _both_feet(out, lambda s: s["correlation"] >= bound),
     "peak_ratio_error_max": lambda out, bound: _both_feet(out, lambda s: abs(s["peak_ratio"] - 1) <= bound),
+    "grf_rms_error_max_bw": lambda out, bound: _both_feet(out, lambda s: s["rms_error_bw"] <= bound),
+    "swing_mean_max_bw": lambda out, bound: _both_feet(out, lambda s: s["swing_mean_bw"] <= bound),
     "mean_vertical_ratio_error_max": lambda out, bound: abs(out["force_plates"]["mean_vertical_ratio"] - 1) <= bound,
     "ground_height_error_max_m": lambda out, bound: abs(out["ground_height_error_m"]) <= bound,
     "normal_error_max_deg": lambda out, bound: out["normal_error_deg"] <= bound,
@@ -105,23 +110,47 @@ def pushing_contact_bound(result: ContactResult, reach: float = PUSHING_REACH_M)
     return explained, float(np.mean(pushed) / (body.total_mass * STANDARD_GRAVITY))
 
 
+SWING_MAX_N = 1.0
+"""A foot is in swing where its plate reads below this (N)."""
+
+
+def _foot_scores(estimated: np.ndarray, measured: np.ndarray, weight: float) -> dict:
+    """Correlation, stance-peak ratio, RMS error (body weights) and swing-phase mean (body
+    weights, over the frames where the plate reads < ``SWING_MAX_N``) of one vertical force."""
+    swing = measured < SWING_MAX_N
+    return {"correlation": float(np.corrcoef(estimated, measured)[0, 1]),
+            "peak_ratio": float(np.max(estimated) / np.max(measured)),
+            "peak_estimated_n": float(np.max(estimated)), "peak_measured_n": float(np.max(measured)),
+            "rms_error_bw": float(np.sqrt(np.mean((estimated - measured) ** 2)) / weight),
+            "swing_mean_bw": float(np.mean(estimated[swing]) / weight) if swing.any() else float("nan")}
+
+
 def force_plate_scores(result: ContactResult) -> dict:
-    """Per-foot correlation and stance-peak ratio of the vertical force; mean total ratio."""
+    """Per foot: correlation, stance-peak ratio, RMS error and swing-phase mean of the
+    vertical force (the reported forces, and the law's own as ``law``); the ratio of the
+    mean total vertical forces; and how well the force the motion needs without contact
+    (root force, the whole-body Newton-Euler balance) follows the plates' total
+    (``needed_total``): the bound the kinematics set on any contact model."""
     motion, f, frames = result.motion, result.forces, result.kinematics.frames
     up = np.asarray(result.motion.reference_ground[0] if motion.reference_ground else motion.up, float)
-    scores, total_est, total_ref = {}, 0.0, 0.0
+    weight = result.fit.body.total_mass * STANDARD_GRAVITY
+    scores, total_est, total_ref, total_law = {}, 0.0, 0.0, 0.0
+    ok = np.all([np.isfinite(motion.reference_grf[s]["force"][frames] @ up) for s in ("left", "right")], axis=0)
     for side in ("left", "right"):
-        measured = motion.reference_grf[side]["force"][frames] @ up
-        estimated = f.foot_force[side] @ up
-        ok = np.isfinite(measured)
-        scores[side] = {"correlation": float(np.corrcoef(estimated[ok], measured[ok])[0, 1]),
-                        "peak_ratio": float(np.max(estimated[ok]) / np.max(measured[ok])),
-                        "peak_estimated_n": float(np.max(estimated[ok])), "peak_measured_n": float(np.max(measured[ok]))}
-        total_est = total_est + estimated[ok]
-        total_ref = total_ref + measured[ok]
+        measured = (motion.reference_grf[side]["force"][frames] @ up)[ok]
+        estimated = (f.foot_force[side] @ up)[ok]
+        law = (f.law_foot_force[side] @ up)[ok]
+        scores[side] = {**_foot_scores(estimated, measured, weight), "law": _foot_scores(law, measured, weight)}
+        total_est, total_ref, total_law = total_est + estimated, total_ref + measured, total_law + law
+    needed = (f.root_force_no_contact @ up)[ok]
     scores["mean_vertical_estimated_n"] = float(np.mean(total_est))
     scores["mean_vertical_measured_n"] = float(np.mean(total_ref))
     scores["mean_vertical_ratio"] = float(np.mean(total_est) / np.mean(total_ref))
+    scores["law_mean_vertical_ratio"] = float(np.mean(total_law) / np.mean(total_ref))
+    scores["total_correlation"] = float(np.corrcoef(total_est, total_ref)[0, 1])
+    scores["law_total_correlation"] = float(np.corrcoef(total_law, total_ref)[0, 1])
+    scores["needed_total_correlation"] = float(np.corrcoef(needed, total_ref)[0, 1])
+    scores["needed_total_rms_error_bw"] = float(np.sqrt(np.mean((needed - total_ref) ** 2)) / weight)
     return scores
 
 
@@ -154,11 +183,15 @@ def parser() -> Parser:
     p.add_argument("--out", type=Path, default=Path("results/contact"), help="output directory")
     p.add_argument("--data", type=Path, default=SHARED, help=f"directory of the motion files (default {SHARED})")
     p.add_argument("--only", choices=FILES, action="append", help="validate only this file (repeatable)")
+    p.add_argument("--smoothing-hz", type=float, default=SMOOTHING_HZ, metavar="HZ",
+                   help=f"half-power frequency of the pose smoothing (default {SMOOTHING_HZ:g} Hz, as problems.contact)")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if not (np.isfinite(args.smoothing_hz) and args.smoothing_hz > 0):
+        fail(f"--smoothing-hz must be a positive number of Hz, got {args.smoothing_hz}")
     report = {}
     for name in args.only or FILES:
         path = args.data / f"{name}.h5"
@@ -167,7 +200,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except MotionError as exc:
             fail(str(exc))
         print(f"== {name}", file=sys.stderr)
-        result = run(motion)
+        result = run(motion, smoothing_hz=args.smoothing_hz)
         write_result(args.out / name / "contact.h5", result, str(path))
         from problems.contact.plots import write_plots
 
