@@ -12,6 +12,8 @@ one run, scored by :mod:`problems.smooth.metrics`, against the item-5 targets.
 * ``metrics.tex``: the main columns as a LaTeX ``tabular`` (plain ``\\hline``, no package
   needed) that ``\\input``'s into any document;
 * ``summary.json``: each item-5 target with its number, per-clip values and pass/fail;
+  these three are rewritten after every clip (``clips_done`` / ``complete`` say how far a
+  run got), the figures at the end;
 * ``mpjpe_by_clip`` and ``accel_by_clip`` (.pdf, .png): the methods side by side;
 * ``<clip>/``: the smoother's plots (:func:`problems.smooth.plots.write_plots`) for each
   world-frame clip, and ``<clip>.mp4`` (:func:`problems.smooth.video.write_video`) for the
@@ -79,11 +81,13 @@ def _row(clip: CorpusClip, method: str, output: Output, status: str, seconds: fl
 
 
 def evaluate(clips: Sequence[CorpusClip], methods: Sequence[str], smoother: Callable | None,
-             after_smoothing: Callable[[CorpusClip, object], None] | None = None) -> list[dict]:
+             after_smoothing: Callable[[CorpusClip, object], None] | None = None,
+             after_clip: Callable[[list[dict], int], None] | None = None) -> list[dict]:
     """Score ``methods`` (and the reference rows) on every clip; returns the rows.
-    ``after_smoothing(clip, result)`` is called with each smoother result (plots, video)."""
-    rows = []
-    for clip in clips:
+    ``after_smoothing(clip, result)`` is called with each smoother result (plots, video),
+    ``after_clip(rows so far, clips done)`` after each clip (partial outputs)."""
+    rows: list[dict] = []
+    for done, clip in enumerate(clips, start=1):
         print(f"{clip.name}: {clip.motion.n_frames} frames at {clip.motion.fps:g} Hz", file=sys.stderr, flush=True)
         rows.append(_row(clip, "input", output_of_motion(clip.motion), "", 0.0))
         rows.append(_row(clip, "clean", output_of_motion(clip.motion, clean=True), "", 0.0))
@@ -109,6 +113,8 @@ def evaluate(clips: Sequence[CorpusClip], methods: Sequence[str], smoother: Call
                 rows.append(_row(clip, method, output_of_motion(out), "solved", seconds))
             print(f"   {method:15s} {seconds:7.1f} s  MPJPE {rows[-1]['mpjpe_mm']:6.1f} mm", file=sys.stderr,
                   flush=True)
+        if after_clip is not None:
+            after_clip(rows, done)
     return rows
 
 
@@ -235,16 +241,23 @@ def main(argv: Sequence[str] | None = None) -> int:
             from problems.smooth.video import write_video
             write_video(result, clip.motion, out / f"{clip.name}.mp4")
 
-    rows = evaluate(corpus, methods, smoother, after_smoothing)
-    out.mkdir(parents=True, exist_ok=True)
-    _write_text(out / "metrics.csv", csv_text(rows))
-    _write_text(out / "metrics.tex", tex_table(rows))
-    summary = {"command": "python -m problems.smooth.evaluation " + " ".join(argv if argv is not None else sys.argv[1:]),
-               "seed": args.seed, "methods": methods, "corpus": parameters(),
-               "clips": [statistics(c) for c in corpus],
-               "targets": evaluate_targets(rows, [m for m in methods if m != SMOOTHER]) if SMOOTHER in methods
-               else "not evaluated: the smoother was not run (--methods)"}
-    _write_text(out / "summary.json", json.dumps(summary, indent=2, allow_nan=False, default=str) + "\n")
+    command = "python -m problems.smooth.evaluation " + " ".join(argv if argv is not None else sys.argv[1:])
+    summary: dict = {}
+
+    def write_tables(rows: list[dict], done: int) -> None:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_text(out / "metrics.csv", csv_text(rows))
+        _write_text(out / "metrics.tex", tex_table(rows))
+        summary.clear()
+        summary.update({
+            "command": command, "seed": args.seed, "methods": methods, "corpus": parameters(),
+            "clips_done": done, "clips_total": len(corpus), "complete": done == len(corpus),
+            "clips": [statistics(c) for c in corpus[:done]],
+            "targets": evaluate_targets(rows, [m for m in methods if m != SMOOTHER]) if SMOOTHER in methods
+            else "not evaluated: the smoother was not run (--methods)"})
+        _write_text(out / "summary.json", json.dumps(summary, indent=2, allow_nan=False, default=str) + "\n")
+
+    rows = evaluate(corpus, methods, smoother, after_smoothing, write_tables)
     shown = [m for m in ("input",) + tuple(methods)]
     _bars(rows, shown, "mpjpe_mm", "MPJPE (mm)", out / "mpjpe_by_clip")
     _bars(rows, shown, "accel_mm", "acceleration error (mm/frame$^2$)", out / "accel_by_clip")
