@@ -11,6 +11,7 @@ the image plane. Speed: one call with N particles (the truth plus 5 cm translati
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -84,6 +85,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{name}: {1e3 * _timed(fn, args.repeats):.1f} ms per call with {N} particles")
     t_meas = _timed(lambda: (features(frames[k]), GridFlow.measure(frames[k], frames[k - 1], image.stride)), args.repeats)
     print(f"image measurements per frame (features + DIS flow, once per frame): {1e3 * t_meas:.1f} ms")
+    print(f"(machine load average over the last minute: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     return 0
 
 
