@@ -4,10 +4,10 @@ Why. The contact law (``dynamics.contact``) is a function of where the contact p
 and how they move. A stance foot is nearly still, so the law's force on it is nearly
 constant: it cannot follow the loading, the double hump and the unloading of a walking
 stance, which the body's centre of mass drives, not the foot. Measured on the OpenSim walk
-(``python -m problems.contact.diagnosis``): the root force the motion needs without contact
+(``python -m problems.contact_validation``, ``force_plates`` in ``validation.json``): the root force the motion needs without contact
 (the whole-body Newton-Euler balance of the fitted poses, 6 Hz smoothing) follows the
 plates' total vertical force with r = 0.94 (RMS 4.6 % of body weight), the law's total only
-with r = 0.16, whatever the smoothing (4-30 Hz: needed r 0.86-0.94, law r 0.16-0.17). So
+with r = 0.16, whatever the smoothing (``--smoothing-hz`` 16 and 30: needed r 0.91 and 0.86, law r 0.17). So
 the shape is in the motion, not in the law: the smoothing does not smear it, the law does.
 
 What. At every frame the contact forces are the ones that supply the needed root wrench
@@ -17,14 +17,14 @@ coefficient ``FRICTION`` (4 edges, so every force is a non-negative combination 
 and among equally good solutions the one of least weighted size sum |alpha_p / s_p|^2.
 The weight of point p is its contact confidence::
 
-    s_p = m g h(-a d_p) exp(-(|v_t,p| / CONTACT_SPEED)^2)
+    s_p = SPREAD_SCALE m g h(-a d_p) exp(-(|v_t,p| / CONTACT_SPEED)^2)
 
 the law's distance gate at the estimated plane (a = the law's distance gain, 60 1/m)
 times a no-slip factor: a point that carries load rests on the ground, a point that slides
 at more than ``CONTACT_SPEED`` is a swinging foot passing near the ground. Without the
 no-slip factor the swing foot of the OpenSim walk, whose fitted sole passes 0-0.8 cm below
 the estimated plane in late swing (the law's plane sits 1.5 cm above the loaded soles), still
-carries 4.0 % of body weight on average; with it 0.1 % (its lowest point moves at 0.7-3.4 m/s
+carries 4.0 % of body weight on average; with it 0.2 % (its lowest point moves at 0.7-3.4 m/s
 then, a stance foot's contact points at < 0.1 m/s).
 
 Each frame is one non-negative least-squares problem (``scipy.optimize.nnls``) of
@@ -55,6 +55,13 @@ resting on the ground move < 0.1 m/s in the fitted walks, swing feet near the gr
 0.7-3.4 m/s; 0.25, 0.5 and 1.0 m/s give per-foot correlations within 0.001 on the OpenSim walk."""
 CONFIDENCE_FLOOR = 1e-6
 """Relative confidence of a point far from the ground (keeps the weights finite)."""
+SPREAD_SCALE = 100.0
+"""s_p is ``SPREAD_SCALE`` m g times the confidence: the size term then decides how the
+needed wrench is shared between the points that can touch, not how much of it is supplied
+(a force of m g on a point of confidence 1 costs as much as a 1 % body-weight residual).
+With scale 1 a tumbling, sliding body (tests/contact/test_contact_uncertainty.py) is
+under-supplied by 5.5 % of m g; on the OpenSim walk scale 1 gives per-foot RMS errors of
+5.0 / 4.1 % of body weight, scale 100 4.9 / 3.6 %."""
 
 
 def confidence(data: ContactData, env: Environment, law: ContactLaw = ContactLaw(),
@@ -89,7 +96,7 @@ def distribute(data: ContactData, env: Environment, law: ContactLaw = ContactLaw
     for t in range(data.n_frames):
         maps = (data.maps[t] * scale[:, None]).reshape(6, n_points, 3)
         along_edges = np.einsum("rpi,ik->rpk", maps, edges).reshape(6, 4 * n_points)
-        s = np.repeat(weight * (conf[t] + CONFIDENCE_FLOOR), 4)
+        s = np.repeat(SPREAD_SCALE * weight * (conf[t] + CONFIDENCE_FLOOR), 4)
         matrix = np.vstack([along_edges, np.diag(1.0 / s)])
         rhs = np.concatenate([-data.root0[t] * scale, np.zeros(4 * n_points)])
         alpha, _ = nnls(matrix, rhs, maxiter=50 * matrix.shape[1])

@@ -30,6 +30,8 @@ from problems.common.hdf5 import string_array, write_group
 from problems.contact.fit import SOLVERS, Estimate, estimate, explained_fraction
 from problems.contact.forces import Forces, forces
 from problems.contact.kinematics import Kinematics, contact_data, kinematics
+from problems.contact.objective import THETA_NAMES
+from problems.contact.uncertainty import TILT_PRIOR_DEG, TILT_STD_MAX_DEG, Uncertainty, estimate_with_uncertainty
 from problems.mocap.glitches import pose_jump_frames
 from problems.mocap.motion import Motion, MotionError
 from problems.mocap.motion_file import read_motion
@@ -44,6 +46,16 @@ frequency (~2 Hz) and its first harmonics, below the differencing noise of 30-12
 recordings. (Pose tracking keeps ``problems.kinematic_fit``'s 16 Hz.)"""
 
 
+IMPULSE = False
+"""Whether the law's fit is constrained to the impulse-momentum balance by default. Off:
+the reported forces (``problems.contact.distribution``) meet the balance at every frame
+where a point can touch the ground, and constraining the law's own mean as well tilts the
+jump's plane from 1.9 to 11.8 deg (the law can only reach that mean through the flight
+phases by tilting) and drops the run's explained fraction from 59.6 to 55.0 %, while the
+OpenSim walk's reported forces do not change (``--impulse`` of
+``python -m problems.contact_validation``; results/README.md)."""
+
+
 @dataclass(frozen=True)
 class ContactResult:
     """One estimation: the fitted motion, the estimate and the forces it implies."""
@@ -56,6 +68,7 @@ class ContactResult:
     explained_fraction: float
     excluded: np.ndarray  # (T',) bool: output frames left out of the estimation (pose jumps)
     smoothing_hz: float  # half-power frequency of the pose smoothing
+    uncertainty: Uncertainty  # Laplace standard deviations; whether the plane came from the prior
 
     @property
     def status(self) -> str:
@@ -63,13 +76,17 @@ class ContactResult:
 
 
 def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progress: bool = True,
-        law: ContactLaw = ContactLaw(), exclude_jumps: bool = True, smoothing_hz: float = SMOOTHING_HZ) -> ContactResult:
+        law: ContactLaw = ContactLaw(), exclude_jumps: bool = True, smoothing_hz: float = SMOOTHING_HZ,
+        impulse: bool | None = None) -> ContactResult:
     """Fit (poses smoothed at ``smoothing_hz``), estimate and evaluate; ``progress``
     prints the stages to stderr.
 
     With ``exclude_jumps`` the frames where the whole recorded pose jumps
     (``problems.mocap.glitches``) are left out of the estimate and of the explained fraction
-    (their forces are still reported)."""
+    (their forces are still reported). With ``impulse`` (IPOPT only) the law's forces meet
+    the impulse-momentum balance of the frames used (``problems.contact.fit``). The Laplace
+    standard deviations follow; if they leave the plane's tilt undetermined
+    (``problems.contact.uncertainty``) the estimate is repeated with the prior on ``up``."""
     from problems.mocap.kinematic_fit import fit_motion
 
     def say(text: str) -> None:
@@ -88,10 +105,15 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     used = data.frames(~jumps)
     say(f"estimating plane and contact law over {used.n_frames} frames, {data.n_points} contact points "
         f"near the ground ({solver}) ...")
-    est = estimate(used, solver, law=law)
+    impulse = (IMPULSE if impulse is None else impulse) and solver == "ipopt"
+    est, spread = estimate_with_uncertainty(used, solver, law, impulse)
     say(f"  {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s")
+    if spread.plane_prior:
+        say(f"  the clip does not determine the plane (tilt std > {TILT_STD_MAX_DEG:g} deg): "
+            f"estimated with the prior up +- {TILT_PRIOR_DEG:g} deg")
     result_forces = forces(fit.body, kin, data, est.environment, law)
-    return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps, smoothing_hz)
+    return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps, smoothing_hz,
+                         spread)
 
 
 def smoothness_for(hz: float) -> float:
@@ -113,7 +135,13 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
             fit_rms_m=result.fit.rms, mass_kg=body.total_mass, fps=result.motion.fps,
             excluded_frames=int(result.excluded.sum()), smoothing_hz=result.smoothing_hz))
         write_group(h5, "ground", attrs=dict(normal=env.normal, offset=env.offset))
-        write_group(h5, "contact", attrs=dict(kN=env.kN, dN=env.dN, dT=env.dT))
+        write_group(h5, "contact", attrs=dict(kN=env.kN, dN=env.dN, dT=env.dT, impulse_constraint=est.impulse))
+        spread = result.uncertainty
+        write_group(h5, "uncertainty", attrs=dict(
+            **{f"{name}_std": value for name, value in zip(THETA_NAMES, spread.std)},
+            tilt_std_deg=spread.tilt_std_deg, residual_variance=spread.residual_variance,
+            plane_prior=spread.plane_prior, plane_prior_std_deg=TILT_PRIOR_DEG,
+            at_bound=string_array([n for n, b in zip(THETA_NAMES, spread.at_bound) if b])))
         write_group(h5, "/", datasets={
             "t": result.kinematics.t, "frames": result.kinematics.frames, "excluded": result.excluded,
             **{f"grf/{side}/{key}": getattr(f, f"foot_{key}")[side]
@@ -138,12 +166,20 @@ def summary(result: ContactResult) -> str:
         f"status        {result.status} ({est.solver}: {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s)",
         f"ground        normal ({env.normal[0]:+.4f}, {env.normal[1]:+.4f}, {env.normal[2]:+.4f}), offset {env.offset:+.4f} m",
         f"contact law   kN {env.kN:.3f}, dN {env.dN:.3f}, dT {env.dT:.3f}",
+        "std (Laplace) " + ", ".join(f"{name} {_std_text(name, s)}" for name, s in zip(THETA_NAMES, result.uncertainty.std))
+        + (f"; plane undetermined by the clip: prior up +- {TILT_PRIOR_DEG:g} deg" if result.uncertainty.plane_prior else ""),
         f"explained     {100 * result.explained_fraction:.1f} % of the root force"
         + (f" ({result.excluded.sum()} frames in pose jumps left out)" if result.excluded.any() else ""),
         f"mean GRF      {vertical.mean():.1f} N normal to the ground ({vertical.mean() / weight:.3f} body weights)",
         f"fit           RMS {1000 * result.fit.rms:.1f} mm",
     ]
     return "\n".join(lines)
+
+
+def _std_text(name: str, std: float) -> str:
+    if not math.isfinite(std):
+        return "at bound" if math.isnan(std) else "inf"
+    return f"{math.degrees(std):.3f} deg" if name.startswith("tilt") else (f"{100 * std:.2f} cm" if name == "offset" else f"{std:.3f}")
 
 
 def parser() -> Parser:
@@ -164,6 +200,9 @@ def parser() -> Parser:
     p.add_argument("--smoothing-hz", type=float, default=SMOOTHING_HZ, metavar="HZ",
                    help=f"half-power frequency of the pose smoothing before differencing (default {SMOOTHING_HZ:g} Hz, "
                         "the biomechanics convention for gait)")
+    p.add_argument("--impulse", action="store_true",
+                   help="constrain the law's mean vertical force to the clip's impulse-momentum balance "
+                        "(m g + m (v_end - v_start) / duration; ipopt only); the reported forces meet it anyway")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     return p
 
@@ -180,7 +219,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(str(exc))
     try:
         result = run(motion, args.solver, args.alignment, progress=not args.quiet, exclude_jumps=not args.keep_jumps,
-                     smoothing_hz=args.smoothing_hz)
+                     smoothing_hz=args.smoothing_hz, impulse=args.impulse)
     except ValueError as exc:
         fail(f"{args.motion}: {exc}")
     write_result(args.out, result, str(args.motion))

@@ -14,6 +14,18 @@ wrench (5.10) (``problems.contact.objective``; theta as in ``problems.contact.da
 
 Two solvers of the same objective: IPOPT with exact first and second derivatives
 (default), and scipy's L-BFGS-B with exact gradients, as the thesis did.
+
+Impulse-momentum (``impulse=True``, IPOPT only). Over the clip the mean force along ``up``
+the ground exerts must be m g + m (v_end - v_start) / duration, whatever the contact law
+(``problems.contact.objective.impulse_gap``). It is imposed as an equality constraint, not
+as a penalty in the objective: it is an exact law of mechanics, not a measurement with a
+noise level to weigh against the root wrench residual, and a penalty would have to pick a
+weight that trades one for the other. L-BFGS-B handles bounds only, so it minimises the
+thesis's objective alone.
+
+Tilt prior (``tilt_penalty``): the term ``tilt_penalty (a^2 + b^2)`` added to J, a Gaussian
+prior on the plane's tilt about the file's ``up``, used when the clip does not determine
+the plane (``problems.contact.uncertainty``).
 """
 
 from __future__ import annotations
@@ -29,7 +41,7 @@ from dynamics.contact import DN_BOUNDS, DT_BOUNDS, KN_BOUNDS, ContactLaw
 from ocp.layout import Layout
 from ocp.solve import NLP, Solver, SolverOptions
 from problems.contact.data import ContactData, Environment, environment_from_theta
-from problems.contact.objective import THETA_NAMES, objective_value
+from problems.contact.objective import THETA_NAMES, impulse_gap, objective_value
 
 TILT_BOUND = np.radians(30.0)  # the ground is within 30 degrees of the nominal up
 SOLVERS = ("ipopt", "lbfgsb")
@@ -52,6 +64,8 @@ class Estimate:
     wall_time: float
     trace: np.ndarray
     setup_time: float
+    impulse: bool = False          # the impulse-momentum constraint was imposed
+    tilt_penalty: float = 0.0      # coefficient of the tilt prior (N^2 / rad^2), 0 without
 
 
 def theta_bounds(data: ContactData) -> tuple[np.ndarray, np.ndarray]:
@@ -94,8 +108,19 @@ def root_wrenches(data: ContactData, theta, law: ContactLaw = ContactLaw()) -> n
     return data.root0 + np.einsum("tij,tj->ti", data.maps, forces)
 
 
+def penalised_objective(data: ContactData, law: ContactLaw = ContactLaw(), tilt_penalty: float = 0.0) -> ca.Function:
+    """theta -> J(theta) + tilt_penalty (a^2 + b^2), the objective the estimate minimises."""
+    value = objective_value(data, law)
+    if tilt_penalty == 0.0:
+        return value
+    theta = ca.MX.sym("theta", len(THETA_NAMES))
+    return ca.Function("root_objective_prior", [theta], [value(theta) + tilt_penalty * ca.sumsqr(theta[:2])],
+                       ["theta"], ["objective"])
+
+
 def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None = None,
-             law: ContactLaw = ContactLaw(), tol: float = 1e-10, max_iter: int = 500) -> Estimate:
+             law: ContactLaw = ContactLaw(), tol: float = 1e-10, max_iter: int = 500,
+             impulse: bool = False, tilt_penalty: float = 0.0) -> Estimate:
     """Minimise (5.10) over theta within ``theta_bounds`` with ``solver``.
 
     Both solvers work on z in [0, 1]^6, theta = lower + span z: raw theta mixes radians,
@@ -106,16 +131,21 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
     """
     if solver not in SOLVERS:
         raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
+    if impulse and solver != "ipopt":
+        raise ValueError("the impulse-momentum constraint needs the ipopt solver (L-BFGS-B handles bounds only)")
     lower, upper = theta_bounds(data)
     span = upper - lower
-    value = objective_value(data, law)
+    value = penalised_objective(data, law, tilt_penalty)
     x0 = np.clip(initial_theta(data, value) if guess is None else np.asarray(guess, float), lower, upper)
     start = time.perf_counter()
     if solver == "ipopt":
         layout = Layout()
         layout.add("z", (1, len(THETA_NAMES)), lower=np.zeros(len(span)), upper=np.ones(len(span)))
         w, v = layout.symbols()
-        nlp = NLP.unconstrained(layout, w, ca.MX.sym("p", 0), value(lower + span * v["z"].T))
+        theta_z = lower + span * v["z"].T
+        nlp = NLP.unconstrained(layout, w, ca.MX.sym("p", 0), value(theta_z))
+        if impulse:
+            nlp = NLP(layout, w, nlp.parameters, nlp.f, impulse_gap(data, law)(theta_z), np.zeros(1), np.zeros(1), {})
         # the adaptive barrier update saves a third of the iterations here
         options = SolverOptions(tol=tol, max_iter=max_iter, extra={"mu_strategy": "adaptive"})
         ipopt = Solver(nlp, options, dense_hessian=True, record_trace=True)
@@ -144,7 +174,7 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
     wall = time.perf_counter() - start
     theta = lower + span * z
     return Estimate(environment_from_theta(theta, data.up), theta, result, solver,
-                    success, status, iterations, wall, trace, built - start)
+                    success, status, iterations, wall, trace, built - start, impulse, tilt_penalty)
 
 
 def explained_fraction(data: ContactData, theta) -> float:

@@ -58,3 +58,23 @@ def objective_value(data: ContactData, law: ContactLaw = ContactLaw()) -> ca.Fun
     forces = ca.reshape(contact_forces_symbolic(data, theta, law), 3 * data.n_points, data.n_frames)
     residual = w0 + ca.vertcat(*[ca.sum1(row * forces) for row in rows])
     return ca.Function("root_objective", [theta], [ca.sumsqr(residual) / data.n_frames], ["theta"], ["objective"])
+
+
+def impulse_gap(data: ContactData, law: ContactLaw = ContactLaw()) -> ca.Function:
+    """theta -> (mean law force along ``up`` - mean needed force along ``up``) / (m g),
+    over the T frames (dimensionless).
+
+    The needed force is the root force without contact (``root0``), the whole-body
+    Newton-Euler balance m (a_com - g). Over consecutive frames with forward differences
+    its mean telescopes to m g + m (v_end - v_start) / duration, the impulse-momentum
+    balance of the clip, whatever the contact law; a zero gap makes the law's forces
+    respect it too (``problems.contact.fit.estimate(..., impulse=True)``)."""
+    from dynamics.gravity import STANDARD_GRAVITY
+
+    up = np.asarray(data.up, float) / np.linalg.norm(data.up)
+    theta = ca.MX.sym("theta", len(THETA_NAMES))
+    forces = contact_forces_symbolic(data, theta, law)
+    law_mean = ca.sum2(ca.mtimes(ca.DM(up).T, forces)) / data.n_frames
+    needed_mean = float(np.mean(data.root0[:, :3] @ up))
+    weight = data.mass * STANDARD_GRAVITY
+    return ca.Function("impulse_gap", [theta], [(law_mean - needed_mean) / weight], ["theta"], ["gap"])

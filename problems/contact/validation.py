@@ -21,6 +21,7 @@ with every number and the pass/fail of each criterion of the issue.
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -31,7 +32,7 @@ import numpy as np
 from dynamics.gravity import STANDARD_GRAVITY
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail
-from problems.contact.estimation import SMOOTHING_HZ, ContactResult, run, summary, write_result
+from problems.contact.estimation import IMPULSE, SMOOTHING_HZ, ContactResult, run, summary, write_result
 from problems.mocap.motion import MotionError
 from problems.mocap.motion_file import read_motion
 
@@ -183,6 +184,9 @@ def parser() -> Parser:
     p.add_argument("--out", type=Path, default=Path("results/contact"), help="output directory")
     p.add_argument("--data", type=Path, default=SHARED, help=f"directory of the motion files (default {SHARED})")
     p.add_argument("--only", choices=FILES, action="append", help="validate only this file (repeatable)")
+    p.add_argument("--impulse", action=argparse.BooleanOptionalAction, default=IMPULSE,
+                   help="constrain the law's mean vertical force to the clip's impulse-momentum balance "
+                        f"(default {'on' if IMPULSE else 'off'}, as problems.contact)")
     p.add_argument("--smoothing-hz", type=float, default=SMOOTHING_HZ, metavar="HZ",
                    help=f"half-power frequency of the pose smoothing (default {SMOOTHING_HZ:g} Hz, as problems.contact)")
     return p
@@ -200,7 +204,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except MotionError as exc:
             fail(str(exc))
         print(f"== {name}", file=sys.stderr)
-        result = run(motion, smoothing_hz=args.smoothing_hz)
+        result = run(motion, smoothing_hz=args.smoothing_hz, impulse=args.impulse)
         write_result(args.out / name / "contact.h5", result, str(path))
         from problems.contact.plots import write_plots
 

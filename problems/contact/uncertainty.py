@@ -1,0 +1,128 @@
+"""Standard deviations of the estimated plane and contact law (Laplace), and the fall-back
+on the file's ``up`` when the clip does not determine the plane.
+
+Laplace. Read the objective as a Gaussian likelihood: the 6 T weighted root-wrench
+components r are independent with variance sigma^2, so -log L = T J / (2 sigma^2) with J
+the mean squared root wrench (``problems.contact.objective``). At the optimum the
+covariance of theta is the inverse Hessian of -log L::
+
+    C = (2 sigma^2 / T) H^-1,   H = d^2 J / d theta^2 (exact, casadi),
+    sigma^2 = T J / (6 T - p)   (the residual variance, p free parameters).
+
+Parameters at a bound (e.g. dT at its lower bound 0.1 on the walks) are not free: their
+standard deviation is reported as NaN and they are held fixed. With the impulse-momentum
+constraint (``problems.contact.fit``) the covariance is that of the constrained
+estimate, C = (2 sigma^2 / T) Z (Z' H Z)^-1 Z', Z a basis of the directions the
+constraint leaves free. The root-wrench residuals of real motion are correlated from frame
+to frame (the poses are smoothed), so these are lower bounds there; with independent noise
+they match the spread over noisy replicas (tests/contact/test_contact_uncertainty.py).
+
+Undetermined plane. When the tilt's standard deviation exceeds ``TILT_STD_MAX_DEG`` (or
+the Hessian is singular in the tilts) the clip does not determine the plane: few contact
+frames, or contact points on a line. The estimate is then repeated with a Gaussian prior
+on the tilt about the file's ``up`` of standard deviation ``TILT_PRIOR_DEG`` (the accuracy
+of a level lab floor and a mocap calibration; the thesis's ground angle errors are
+-0.06 +- 1.1 deg), i.e. ``tilt_penalty = sigma^2 / (T TILT_PRIOR^2)`` added to J, and the
+result says so (``plane_prior``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from dynamics.contact import ContactLaw
+from problems.contact.data import ContactData
+from problems.contact.fit import Estimate, estimate, penalised_objective, theta_bounds
+from problems.contact.objective import THETA_NAMES, impulse_gap, objective_value
+
+TILT_STD_MAX_DEG = 1.0
+"""deg: a plane whose tilt is less certain than this is undetermined by the clip."""
+TILT_PRIOR_DEG = 1.0
+"""deg: standard deviation of the prior on the tilt about the file's ``up``."""
+AT_BOUND = 1e-6
+"""A parameter within this fraction of its range from a bound counts as at the bound."""
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Laplace standard deviations of theta (``THETA_NAMES``: rad, rad, m, 1/s^2, 1/s, 1/s;
+    NaN at a bound), which parameters sit at a bound, the residual variance sigma^2 (N^2),
+    the tilt's standard deviation (deg, the larger of the two axes) and whether the plane
+    came from the prior on ``up``."""
+
+    std: np.ndarray
+    at_bound: np.ndarray
+    residual_variance: float
+    tilt_std_deg: float
+    plane_prior: bool
+
+    def as_dict(self) -> dict:
+        return {**{f"{name}_std": float(s) for name, s in zip(THETA_NAMES, self.std)},
+                "tilt_std_deg": self.tilt_std_deg, "residual_variance": self.residual_variance,
+                "plane_prior": self.plane_prior, "at_bound": [n for n, b in zip(THETA_NAMES, self.at_bound) if b]}
+
+
+def _null_space(rows: np.ndarray) -> np.ndarray:
+    """Orthonormal basis (n, n - rank) of the vectors orthogonal to the rows of ``rows``."""
+    if rows.shape[0] == 0:
+        return np.eye(rows.shape[1])
+    _, s, vt = np.linalg.svd(rows)
+    rank = int(np.sum(s > 1e-12 * max(s.max(), 1e-300)))
+    return vt[rank:].T
+
+
+def laplace(data: ContactData, estimate: Estimate, law: ContactLaw = ContactLaw(),
+            plane_prior: bool = False) -> Uncertainty:
+    """Laplace standard deviations of ``estimate.theta`` (module docstring)."""
+    theta = np.asarray(estimate.theta, float)
+    lower, upper = theta_bounds(data)
+    at_bound = np.minimum(theta - lower, upper - theta) <= AT_BOUND * (upper - lower)
+    free = np.flatnonzero(~at_bound)
+    value = penalised_objective(data, law, estimate.tilt_penalty)
+    symbol = ca.MX.sym("theta", len(THETA_NAMES))
+    hessian = np.asarray(ca.Function("h", [symbol], [ca.hessian(value(symbol), symbol)[0]])(theta))
+    n_frames = data.n_frames
+    residual_mean = float(objective_value(data, law)(theta))
+    sigma2 = n_frames * residual_mean / max(6 * n_frames - len(free), 1)
+    rows = np.zeros((0, len(free)))
+    if estimate.impulse:
+        gradient = ca.Function("g", [symbol], [ca.jacobian(impulse_gap(data, law)(symbol), symbol)])
+        rows = np.asarray(gradient(theta))[:, free]
+    z = _null_space(rows)
+    reduced = z.T @ hessian[np.ix_(free, free)] @ z
+    std = np.full(len(THETA_NAMES), np.nan)
+    eigenvalues = np.linalg.eigvalsh(reduced) if reduced.size else np.zeros(0)
+    if reduced.size and eigenvalues.min() > 1e-12 * max(abs(eigenvalues).max(), 1e-300):
+        covariance = (2.0 * sigma2 / n_frames) * z @ np.linalg.inv(reduced) @ z.T
+        std[free] = np.sqrt(np.maximum(np.diag(covariance), 0.0))
+        tilt_std = math.inf if at_bound[:2].any() else float(np.degrees(np.max(std[:2])))
+    else:
+        tilt_std = math.inf
+    return Uncertainty(std, at_bound, sigma2, tilt_std, plane_prior)
+
+
+def tilt_penalty(uncertainty: Uncertainty, n_frames: int) -> float:
+    """Coefficient of a^2 + b^2 in J for the Gaussian prior of ``TILT_PRIOR_DEG`` on the tilt:
+    -log prior = (a^2 + b^2) / (2 s^2) in the units of -log L = T J / (2 sigma^2)."""
+    return uncertainty.residual_variance / (n_frames * math.radians(TILT_PRIOR_DEG) ** 2)
+
+
+def determined(uncertainty: Uncertainty) -> bool:
+    """Whether the clip determines the plane's tilt (``TILT_STD_MAX_DEG``)."""
+    return uncertainty.tilt_std_deg <= TILT_STD_MAX_DEG
+
+
+def estimate_with_uncertainty(data: ContactData, solver: str = "ipopt", law: ContactLaw = ContactLaw(),
+                              impulse: bool = False) -> tuple[Estimate, Uncertainty]:
+    """``problems.contact.fit.estimate`` and its Laplace standard deviations; when they leave
+    the tilt undetermined, the estimate again with the prior on ``up`` (module docstring)."""
+    est = estimate(data, solver, law=law, impulse=impulse)
+    spread = laplace(data, est, law)
+    if determined(spread):
+        return est, spread
+    est = estimate(data, solver, law=law, impulse=impulse, tilt_penalty=tilt_penalty(spread, data.n_frames))
+    return est, laplace(data, est, law, plane_prior=True)
