@@ -24,8 +24,9 @@ times a no-slip factor: a point that carries load rests on the ground, a point t
 at more than ``CONTACT_SPEED`` is a swinging foot passing near the ground. Without the
 no-slip factor the swing foot of the OpenSim walk, whose fitted sole passes 0-0.8 cm below
 the estimated plane in late swing (the law's plane sits 1.5 cm above the loaded soles), still
-carries 4.0 % of body weight on average; with it 0.2 % (its lowest point moves at 0.7-3.4 m/s
-then, a stance foot's contact points at < 0.1 m/s).
+carries 4.0 % of body weight on average; with it 0.2 % (one-off measurement on the poses
+of ``problems.contact``: its lowest point moves at 0.7-3.4 m/s then; the swing mean is
+``swing_mean_bw`` in ``validation.json``).
 
 Each frame is one non-negative least-squares problem (``scipy.optimize.nnls``) of
 4 x (points near the ground) unknowns. The law's plane and parameters (``problems.contact.fit``)
