@@ -4,12 +4,14 @@ of a few consecutive frames, to be mapped over a sequence.
 Unknowns: poses ``q_t`` (``Body3D`` coordinates, 35 per frame; the body's Functions
 renormalise quaternions before use) and the environment
 
-    theta = (ground_a, ground_b, offset, gravity_a, gravity_b, kn, gn, g_tan)
+    theta = (ground_a, ground_b, offset, gravity_a, gravity_b, log kn, log gn, log g_tan)
 
 ground normal ``n = plane_normal(ground_a, ground_b, up)`` (the file's ``up`` tilted by two
 angles, :func:`problems.contact.data.plane_normal`), plane ``n . p = offset`` (m), gravity
 ``9.81 m/s^2 * dir_g`` with ``dir_g = -plane_normal(gravity_a, gravity_b, up)``, and the
-contact law's kn (1/s^2), gn, g_tan (1/s).
+contact law's kn (1/s^2), gn, g_tan (1/s) by their logarithms (the energy is nearly flat in
+them, and a Newton step in kn itself overshoots by tens of units; in the logarithms it is a
+factor).
 
 Velocities and accelerations are the forward differences of :mod:`ocp.differences`
 (``v_t`` from frames t, t+1; ``vdot_t`` from t, t+1, t+2, both belonging to frame t), so
@@ -44,7 +46,7 @@ from problems.smooth.weights import ContactConstants, Weights
 
 GRAVITY = 9.81
 """m/s^2."""
-THETA_NAMES = ("ground_a", "ground_b", "offset", "gravity_a", "gravity_b", "kn", "gn", "g_tan")
+THETA_NAMES = ("ground_a", "ground_b", "offset", "gravity_a", "gravity_b", "log_kn", "log_gn", "log_g_tan")
 TERM_NAMES = ("data", "quat", "penetration", "pelvis", "slide", "root", "torque_smooth", "gravity")
 
 
@@ -58,7 +60,8 @@ def environment(theta, up: np.ndarray):
     """(normal, offset, gravity vector (m/s^2), kn, gn, g_tan) of theta (casadi or numpy)."""
     normal = plane_normal(theta[0], theta[1], up)
     gravity = -GRAVITY * plane_normal(theta[3], theta[4], up)
-    return normal, theta[2], gravity, theta[5], theta[6], theta[7]
+    exp = np.exp if isinstance(theta, np.ndarray) else ca.exp
+    return normal, theta[2], gravity, exp(theta[5]), exp(theta[6]), exp(theta[7])
 
 
 def contact_force(p, pdot, normal, offset, kn, gn, g_tan, c: ContactConstants = ContactConstants()):

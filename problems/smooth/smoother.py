@@ -30,6 +30,7 @@ from typing import Callable
 
 import casadi as ca
 import numpy as np
+from scipy.optimize import least_squares
 
 from dynamics.body3d import Body3D
 from problems.mocap.kinematic_fit import fit_motion
@@ -66,7 +67,10 @@ class SmoothOptions:
     weights: Table 6.1 (given at ``weights.rate_hz`` = 30 Hz, rescaled to every stage).
     contact: the contact law's fixed constants; contact_segments: segments whose contact
         points carry contact forces and enter E_p, E_pdot (None: all 88 points).
-    max_iterations, tolerance, print_level: IPOPT per stage.
+    max_iterations, print_level: IPOPT per stage; tolerance: a stage has converged when the
+        energy changes by less than this (relative) over 5 consecutive iterations.
+    hessian: "gauss-newton" (default: E_root and E_smooth by J^T Q J, every other term
+        exact) or "exact" (:mod:`problems.smooth.stage`).
     root_relative: override ``Motion.root_relative`` (None: take the motion's).
     staged: refine from the data rate up (False: one stage at ``rate_hz``).
     """
@@ -76,8 +80,10 @@ class SmoothOptions:
     contact: ContactConstants = field(default_factory=ContactConstants)
     contact_segments: tuple[str, ...] | None = FEET
     max_iterations: int = 150
-    tolerance: float = 1e-6
+    tolerance: float = 1e-5
     print_level: int = 0
+    hessian: str = "gauss-newton"
+
     root_relative: bool | None = None
     staged: bool = True
 
@@ -150,26 +156,29 @@ def initial_environment(stage: Stage, q: np.ndarray, up: np.ndarray,
     heights = _heights(stage.body, q, up, segments)
     low, high = float(np.min(heights)), float(np.max(heights))
     lower = np.array([-TILT_BOUND, -TILT_BOUND, low - 0.5, -TILT_BOUND, -TILT_BOUND,
-                      KN_BOUNDS[0], GN_BOUNDS[0], GTAN_BOUNDS[0]])
+                      *np.log([KN_BOUNDS[0], GN_BOUNDS[0], GTAN_BOUNDS[0]])])
     upper = np.array([TILT_BOUND, TILT_BOUND, high, TILT_BOUND, TILT_BOUND,
-                      KN_BOUNDS[1], GN_BOUNDS[1], GTAN_BOUNDS[1]])
+                      *np.log([KN_BOUNDS[1], GN_BOUNDS[1], GTAN_BOUNDS[1]])])
     T = stage.T
     Q = ca.DM(q.T)
     theta = ca.MX.sym("theta", len(THETA_NAMES))
-    root = stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)[0]
-    f = ca.sum2(root) + stage.fns.gravity(theta)
-    value = ca.Function("environment_energy", [theta], [f])
+    _, _, _, rf, rt, _ = stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)
+    w8 = stage.weights
+    mass = stage.body.total_mass
+    normal = environment(theta, up)[0]
+    down = -environment(theta, up)[2] / 9.81
+    # E_root + E_g = 1/2 |r|^2 with these residuals (6.9), (6.16)
+    r = ca.vertcat(ca.vec(rf) / (mass * w8.sigma_rf), ca.vec(rt) / (mass * w8.sigma_rtau),
+                   (ca.dot(normal, -down) + 1) / w8.sigma_g)
+    residual = ca.Function("environment_residual", [theta], [r, ca.jacobian(r, theta)])
     offsets = np.arange(low - 0.1, np.percentile(heights, 10.0) + 0.005, 0.005)
-    grid = np.array([[0, 0, o, 0, 0, *INITIAL_CONTACT] for o in offsets])
-    values = np.asarray(value.map(len(grid))(grid.T)).ravel()
+    grid = np.array([[0, 0, o, 0, 0, *np.log(INITIAL_CONTACT)] for o in offsets])
+    values = np.sum(np.asarray(residual.map(len(grid))(grid.T)[0]) ** 2, axis=0)
     theta0 = grid[int(np.nanargmin(values))]
-    solver = ca.nlpsol("environment", "ipopt", {"x": theta, "f": f},
-                       {"ipopt": {"print_level": 0, "sb": "yes", "max_iter": 100, "tol": 1e-8},
-                        "print_time": False, "error_on_fail": False})
-    result = solver(x0=theta0, lbx=lower, ubx=upper)
-    theta1 = np.clip(np.asarray(result["x"]).ravel(), lower, upper)
-    if not np.isfinite(float(value(theta1))) or float(value(theta1)) > float(value(theta0)):
-        theta1 = theta0
+    fit = least_squares(lambda th: np.asarray(residual(th)[0]).ravel(), theta0,
+                        jac=lambda th: np.asarray(residual(th)[1]), bounds=(lower, upper), method="trf",
+                        x_scale="jac", max_nfev=100)
+    theta1 = np.clip(fit.x, lower, upper) if np.isfinite(fit.cost) else theta0
     return theta1, lower, upper
 
 
@@ -208,13 +217,13 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
         built = time.perf_counter()
         stage = Stage(body, motion.names, up, len(t_stage), rate, options.weights, root_relative,
                       options.contact, options.contact_segments, options.max_iterations,
-                      options.tolerance, options.print_level)
+                      options.tolerance, options.print_level, options.hessian)
         y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
         p = stage.parameters(y, w)
         if theta is None:
             theta, lower, upper = initial_environment(stage, q, up, options.contact_segments)
             say(f"environment: ground tilt {_tilt_deg(theta, up):.2f} deg, offset {theta[2]:.3f} m, "
-                f"kn {theta[5]:.2f}, {time.perf_counter() - built:.1f} s")
+                f"kn {math.exp(theta[5]):.2f}, {time.perf_counter() - built:.1f} s")
         solution = _solve(stage, q, theta, p, lower, upper)
         if not solution.success:
             failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}")

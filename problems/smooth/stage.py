@@ -22,10 +22,12 @@ from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequen
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.weights import ContactConstants, Weights
 
-HESSIANS = ("exact", "gauss-newton")
+HESSIANS = ("gauss-newton", "exact")
 """``exact``: the exact Hessian; ``gauss-newton``: the same without the second derivatives
 of the inverse dynamics in E_root and E_smooth (their J^T Q J part only; every other term
 exact), positive semidefinite there and far cheaper."""
+DYNAMICS_TERMS = ("root", "torque_smooth")
+"""The terms scaled by the last parameter (continuation)."""
 HINGE_FLEX_BOUNDS = (math.radians(-20.0), math.radians(170.0))
 """Elbow and knee flexion range (rad), as the kinematic fit: no mirrored limbs."""
 
@@ -84,7 +86,8 @@ class Stage:
     def __init__(self, body: Body3D, names: tuple[str, ...], up: np.ndarray, n_frames: int, rate_hz: float,
                  weights: Weights, root_relative: bool = False, contact: ContactConstants = ContactConstants(),
                  contact_segments: tuple[str, ...] | None = None, max_iterations: int = 200,
-                 tolerance: float = 1e-6, print_level: int = 0, hessian: str = "exact"):
+                 tolerance: float = 1e-5, print_level: int = 0, hessian: str = "gauss-newton",
+                 ipopt: dict | None = None):
         T = int(n_frames)
         if hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {HESSIANS}, got {hessian!r}")
@@ -94,9 +97,10 @@ class Stage:
         self.body, self.names, self.T, self.rate_hz = body, tuple(names), T, float(rate_hz)
         self.up = np.asarray(up, float) / np.linalg.norm(up)
         n_q, J = body.n_q, len(names)
-        self.n_x, self.n_p = T * n_q + N_THETA, 4 * J * T
+        self.n_x, self.n_p = T * n_q + N_THETA, 4 * J * T + 1
         self.fns = build_energy(body, self.names, self.up, rate_hz, weights, root_relative, contact, contact_segments)
         w8 = weights.at_rate(rate_hz)
+        self.weights = w8
         self._root_curvature = np.concatenate([np.zeros(len(body.joint_torque_names)),
                                                np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2)])
         blocks = window_functions(self.fns, n_q, body.n_v, J)
@@ -112,13 +116,19 @@ class Stage:
         Q, theta, Y, W = self._split(x, p)
         terms = sequence_energy(self.fns, Q, theta, Y, W)
         self._terms = ca.Function("terms", [x, p], [terms[k] for k in TERM_NAMES])
-        f = sum(terms.values())
+        scale = p[-1]
+        f = sum(scale * v if k in DYNAMICS_TERMS else v for k, v in terms.items())
         self._hessian = _Hessian(self)
         options = {"ipopt": {"max_iter": int(max_iterations), "tol": float(tolerance), "print_level": int(print_level),
                              "sb": "yes", "linear_solver": "mumps",
-                             # stop where the energy no longer changes (relative 1e-6 over 5 iterates)
-                             "acceptable_tol": 1e-2, "acceptable_iter": 5,
-                             "acceptable_obj_change_tol": 1e-6},
+                             # the energy is in its own units (no gradient-based rescaling, which
+                             # made the bound barrier outweigh it) and the bounds rarely bind
+                             "nlp_scaling_method": "none", "mu_init": 1e-6,
+                             # converged: the energy changes by less than ``tolerance`` (relative)
+                             # over 5 consecutive iterates
+                             "acceptable_iter": 5, "acceptable_obj_change_tol": float(tolerance),
+                             "acceptable_tol": 1e20, "acceptable_dual_inf_tol": 1e20,
+                             "acceptable_compl_inf_tol": 1e20, **(ipopt or {})},
                    "print_time": False, "error_on_fail": False, "hess_lag": self._hessian}
         self._solver = ca.nlpsol("smooth_stage", "ipopt", {"x": x, "p": p, "f": f}, options)
         self._value = ca.Function("energy", [x, p], [f])
@@ -130,13 +140,16 @@ class Stage:
         Q = ca.reshape(x[: n_q * T], n_q, T)
         theta = x[n_q * T:]
         Y = ca.reshape(p[: 3 * J * T], 3 * J, T)
-        W = ca.reshape(p[3 * J * T:], J, T)
+        W = ca.reshape(p[3 * J * T: 4 * J * T], J, T)
         return Q, theta, Y, W
 
-    def parameters(self, y: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        """p from observations ``y`` (T, J, 3) (NaN allowed where ``weights`` (T, J) is 0)."""
+    def parameters(self, y: np.ndarray, weights: np.ndarray, dynamics_scale: float = 1.0) -> np.ndarray:
+        """p from observations ``y`` (T, J, 3) (NaN allowed where ``weights`` (T, J) is 0) and
+        the factor on E_root + E_smooth (1: the energy of SPEC section 6; smaller values are
+        the continuation steps of :func:`problems.smooth.smoother.smooth_motion`)."""
         y = np.where(weights[:, :, None] > 0, np.nan_to_num(y), 0.0)
-        return np.concatenate([y.reshape(self.T, -1).ravel(), np.asarray(weights, float).ravel()])
+        return np.concatenate([y.reshape(self.T, -1).ravel(), np.asarray(weights, float).ravel(),
+                               [float(dynamics_scale)]])
 
     def pack(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
         return np.concatenate([np.asarray(q, float).ravel(), np.asarray(theta, float)])
@@ -170,7 +183,8 @@ class Stage:
         Q = x[: n_q * T].reshape(T, n_q).T
         theta = x[n_q * T:]
         Y = p[: 3 * J * T].reshape(T, J, 3).transpose(2, 1, 0).reshape(3, J * T, order="F")
-        W = p[3 * J * T:].reshape(T, J).T
+        W = p[3 * J * T: 4 * J * T].reshape(T, J).T
+        scale = p[-1]
         blocks = {}
         k1 = n_q + N_THETA
         H = np.asarray(self._frame_h(Q, theta, Y, W))
@@ -200,9 +214,9 @@ class Stage:
         curv = np.tile(self._root_curvature, (T - 2, 1))
         curv[:, :n_tau] = count[:, None]
         Hd = Hd + np.matmul((Jy * curv[:, :, None]).transpose(0, 2, 1), Jy)
-        blocks["dynamics"] = Hd
+        blocks["dynamics"] = scale * Hd
         Js = Jy[:, :n_tau]
-        blocks["cross"] = -np.matmul(Js[:-1].transpose(0, 2, 1), Js[1:])
+        blocks["cross"] = -scale * np.matmul(Js[:-1].transpose(0, 2, 1), Js[1:])
         blocks["gravity"] = np.asarray(self._grav_h(theta))[None]
         return self.assembly.assemble(blocks)
 

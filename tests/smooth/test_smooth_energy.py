@@ -15,7 +15,7 @@ from problems.smooth.stage import Stage
 from problems.smooth.weights import Weights
 
 UP = np.array([0.0, 0.0, 1.0])
-LEVEL = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 10.0, 2.0, 3.0])   # level ground at 0, gravity -z
+LEVEL = np.array([0.0, 0.0, 0.0, 0.0, 0.0, *np.log([10.0, 2.0, 3.0])])   # level ground at 0, gravity -z; kn, gn, g_tan
 W30 = Weights()
 
 
@@ -162,12 +162,12 @@ def test_weights_rescale_as_table_6_1():
 def test_assembled_hessian_is_casadis_exact_hessian(body):
     T = 5
     names = ("pelvis", "l_knee", "r_ankle", "l_toe")
-    stage = Stage(body, names, UP, T, 30.0, W30, contact_segments=("l_foot", "r_foot"))
+    stage = Stage(body, names, UP, T, 30.0, W30, contact_segments=("l_foot", "r_foot"), hessian="exact")
     rng = np.random.default_rng(0)
     q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, body.n_q))
     q[:, 0] += 0.04 * np.arange(T)
     q[:, 2] -= 0.1 + 0.01 * np.arange(T)     # feet in the ground: contact forces act
-    x = stage.pack(q, np.array([0.02, -0.01, 0.0, 0.01, 0.02, 10, 2, 2.0]))
+    x = stage.pack(q, np.array([0.02, -0.01, 0.0, 0.01, 0.02, 2.3, 0.7, 0.7]))
     p = stage.parameters(0.3 * rng.standard_normal((T, 4, 3)), rng.uniform(0.5, 1, (T, 4)))
     xs, ps = ca.MX.sym("x", stage.n_x), ca.MX.sym("p", stage.n_p)
     f = sum(sequence_energy(stage.fns, *stage._split(xs, ps)).values())

@@ -1,0 +1,75 @@
+"""``python -m problems.smooth``: bad input (exit 2, one line, nothing written), the format
+round trip (out.h5 is a motion file that the reader and the smoother take again) and a
+non-converged solve (written with status "failed", exit 1)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from problems.mocap.motion import Motion
+from problems.mocap.motion_file import read_motion, write_motion
+from problems.smooth.__main__ import main
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def _clip(tmp_path: Path, frames: int, name: str = "in.h5", keep=None) -> Path:
+    m = read_motion(DATA / "deepmimic_walk.h5")
+    p = np.array(m.positions[:frames])
+    if keep is not None:
+        p[~keep] = np.nan
+    path = tmp_path / name
+    write_motion(path, Motion(m.fps, m.up, m.source, m.names, p, subject=m.subject,
+                              reference_ground=m.reference_ground))
+    return path
+
+
+def _run_bad(capsys, argv) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "\n" not in err and "Traceback" not in err
+    return err
+
+
+def test_bad_input_exit_2_nothing_written(tmp_path, capsys):
+    out = tmp_path / "out.h5"
+    _run_bad(capsys, [str(tmp_path / "missing.h5"), "--out", str(out)])
+    junk = tmp_path / "junk.h5"
+    junk.write_text("not hdf5")
+    assert "not an HDF5 file" in _run_bad(capsys, [str(junk), "--out", str(out)])
+    assert "too short" in _run_bad(capsys, [str(_clip(tmp_path, 3)), "--out", str(out)])
+    keep = np.zeros((20, 22), bool)
+    keep[:3] = True
+    assert "too sparse" in _run_bad(capsys, [str(_clip(tmp_path, 20, "sparse.h5", keep)), "--out", str(out)])
+    assert "--rate" in _run_bad(capsys, [str(_clip(tmp_path, 8)), "--rate", "-5", "--out", str(out)])
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.h5", "junk.h5", "sparse.h5"]
+
+
+@pytest.mark.slow
+def test_format_round_trip_and_failed_status(tmp_path, capsys):
+    source = _clip(tmp_path, 8)
+    out = tmp_path / "out.h5"
+    # 3 iterations cannot converge: written, status failed, exit 1
+    assert main([str(source), "--out", str(out), "--rate", "30", "--max-iterations", "3"]) == 1
+    err = capsys.readouterr().err
+    assert "stage 1: 30 Hz, 8 frames" in err
+    motion = read_motion(out)
+    assert motion.fps == 30 and motion.n_frames == 8 and len(motion.names) == 22
+    assert np.all(np.isfinite(motion.positions))
+    with h5py.File(out) as f:
+        g = f["smooth"]
+        assert g.attrs["status"] == "failed" and "Maximum_Iterations" in g.attrs["reason"]
+        assert g["q"].shape == (8, 35) and g["joint_torques"].shape == (8, 23)
+        assert g["grf/left"].shape == (8, 3) and g["cop/right"].shape == (8, 3)
+        assert abs(np.linalg.norm(g["ground_normal"][()]) - 1) < 1e-9
+        assert set(g["energy"].attrs) >= {"data", "root", "torque_smooth", "slide", "penetration", "gravity"}
+        assert list(g["stages/iterations"][()]) == [3]
+    # the output is itself an input of the smoother
+    again = tmp_path / "again.h5"
+    assert main([str(out), "--out", str(again), "--rate", "30", "--max-iterations", "3"]) == 1
+    assert read_motion(again).n_frames == 8

@@ -1,0 +1,53 @@
+"""Synthetic round trip: a clean walk in a world tilted by 3 degrees (so neither the ground
+nor gravity is the file's ``up``) is corrupted (noise, dropped frames, a missing foot) and
+smoothed; the result must be closer to the clean motion than the input, and recover the
+ground and gravity."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from problems.mocap.motion import Motion
+from problems.mocap.motion_file import read_motion
+from problems.smooth.smoother import SmoothOptions, smooth_motion
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+TILT = math.radians(3.0)
+
+
+def _angle_deg(a, b) -> float:
+    a, b = np.asarray(a) / np.linalg.norm(a), np.asarray(b) / np.linalg.norm(b)
+    return math.degrees(math.acos(float(np.clip(a @ b, -1, 1))))
+
+
+@pytest.mark.slow
+def test_corrupted_tilted_walk_is_recovered():
+    m = read_motion(DATA / "deepmimic_walk.h5")
+    frames = 24
+    R = Rotation.from_rotvec([TILT, 0.0, 0.0]).as_matrix()
+    clean = m.positions[:frames] @ R.T                 # the clip's ground z = 0 becomes n = R z
+    rng = np.random.default_rng(0)
+    noisy = clean + rng.normal(0.0, 0.015, clean.shape)
+    noisy[[5, 11, 17]] = np.nan                        # dropped frames
+    for name in ("l_ankle", "l_heel", "l_toe", "l_mtp"):
+        noisy[8:14, m.names.index(name)] = np.nan      # a foot missing for 0.2 s
+    motion = Motion(m.fps, m.up, "synthetic", m.names, noisy, subject=m.subject)
+    result = smooth_motion(motion, SmoothOptions(rate_hz=30.0))
+    assert result.joints.shape == (frames, 22, 3)
+    cols = [result.joint_names.index(n) for n in m.names]
+    err = np.linalg.norm(result.joints[:, cols] - clean, axis=2)
+    err_in = np.linalg.norm(noisy - clean, axis=2)
+    assert np.nanmean(err) < 0.8 * np.nanmean(err_in)
+    normal = R @ np.array([0.0, 0.0, 1.0])
+    assert _angle_deg(result.ground_normal, normal) < 1.0
+    assert _angle_deg(-result.gravity_direction, normal) < 1.0
+    pelvis = clean[:, m.names.index("pelvis")]
+    # the plane n . p = offset against the truth n_true . p = 0, at the pelvis's ground point
+    foot = pelvis - np.outer(pelvis @ normal, normal)
+    assert np.abs(foot @ result.ground_normal - result.ground_offset).max() < 0.02
+    assert np.isfinite(result.energy["root"])
