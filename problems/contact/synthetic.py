@@ -77,3 +77,16 @@ def simulate_drop(body: Body3D, env: Environment, drop: Drop, fps: float, up=(0.
     q[:, :ROOT_Q] = sol.y[:ROOT_Q].T
     q[:, 3:7] = qn.hemisphere_continuous(q[:, 3:7] / np.linalg.norm(q[:, 3:7], axis=1, keepdims=True))
     return t, q
+
+
+def hands_and_feet_pose(body: Body3D) -> np.ndarray:
+    """A plank on hands and toes: the upright reference pose pitched 90 deg forward (prone)
+    with both shoulders flexed 90 deg (arms straight down to the ground). Dropped with
+    :func:`simulate_drop` it comes to rest on the ends of the forearms and the toes, a clip
+    in which the hands carry most of the weight (issue 15 item 3)."""
+    q = np.asarray(body.reference_q(), float).copy()
+    c = np.sqrt(0.5)
+    q[3:7] = [c, 0.0, c, 0.0]  # root: +90 deg about +y, the front (+x) faces down
+    for offset in body.quaternion_offsets[2:4]:  # shoulders: -90 deg about y, arms along the front
+        q[offset:offset + 4] = [c, 0.0, -c, 0.0]
+    return q
