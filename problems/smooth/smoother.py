@@ -3,7 +3,8 @@
 
 Procedure:
 
-1. **Kinematic fit** of the input (:func:`problems.mocap.kinematic_fit.fit_motion`): robust,
+1. **Kinematic fit** of the input (:func:`problems.mocap.kinematic_fit.fit_motion`, smoothed
+   at 6 Hz, ``INIT_SMOOTHNESS_S``): robust,
    outlier-gated, gaps of frames or joints filled by its smoothness term, joints the file
    never has (e.g. the feet) held at the neutral pose. For a pelvis-relative input
    (``Motion.root_relative``) the root is then placed by :func:`planted_root`: the lowest
@@ -51,6 +52,10 @@ TILT_BOUND = math.radians(30.0)
 FEET = ("l_foot", "r_foot")
 INITIAL_CONTACT = (10.0, 2.0, 2.0)
 """kn, gn, g_tan before the environment fit."""
+INIT_SMOOTHNESS_S = 1.0 / (2 * math.pi * 6.0)
+"""Time constant (s) of the kinematic fit that initialises the poses: half power at 6 Hz,
+the usual cut-off before inverse dynamics (as ``problems.contact``); the noise of a less
+smoothed start makes the first stage's torque differences, and its iterations, large."""
 COP_MIN_FRACTION = 0.02
 """A foot's centre of pressure is reported where it carries at least 2 % of body weight."""
 
@@ -192,7 +197,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
     root_relative = motion.root_relative if options.root_relative is None else bool(options.root_relative)
     up = np.asarray(motion.up, float)
     start = time.perf_counter()
-    fit = fit_motion(motion)
+    fit = fit_motion(motion, smoothness=INIT_SMOOTHNESS_S)
     body = fit.body
     q_fit = fit.q.copy()
     if root_relative:
