@@ -8,8 +8,9 @@
 * ``foot_contact`` (thesis Fig. 6.5): tangential speed (m/s, parallel to the estimated
   plane) against height above the estimated plane (m) of the heel, mtp and toe points, for
   the input (red; central differences of frames observed on both sides), the result (blue)
-  and the clean clip (green). A pelvis-relative input has no height or speed in the world,
-  so it is left out;
+  and the clean clip (green), from 5 cm below the plane (lower if the result's soles go
+  lower) over 20 cm. A pelvis-relative input has no height or speed in the world, so it is
+  left out;
 * ``ground_projection`` (thesis Fig. 6.6): the ankles and toes projected onto the
   estimated plane (m, in-plane axes e1 = the world x projected onto the plane, e2 = n x e1),
   input against result;
@@ -97,11 +98,15 @@ def _foot_contact(result: SmoothResult, motion: Motion, path: Path) -> tuple[Pat
         series.insert(0, ("input", motion.names, motion.positions, motion.fps))
         if motion.reference_positions is not None:
             series.append(("clean", motion.names, motion.reference_positions, motion.fps))
+    lowest = []
     for label, names, positions, fps in series:
         h, s = _height_speed(names, positions, fps, plane)
         ax.scatter(h, s, s=4, alpha=0.5, color=COLORS[label], label=label)
+        if label == "result" and h.size:
+            lowest.append(float(np.percentile(h, 1)))
     ax.axvline(0.0, color="k", lw=0.8)
-    ax.set_xlim(-0.05, 0.15)
+    lo = min([-0.05] + [v - 0.02 for v in lowest])           # the bottom 20 cm of the result's soles
+    ax.set_xlim(lo, max(0.15, lo + 0.2))
     ax.set_ylim(0.0, None)
     ax.set_xlabel("height of the sole point above the estimated plane (m)")
     ax.set_ylabel("tangential speed (m/s)")
