@@ -20,6 +20,7 @@ import argparse
 import csv
 import io
 import json
+import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -84,7 +85,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ax.set(xlabel="time (s)", ylabel="projected body on foreground (fraction)", ylim=(0, 1))
     fig.tight_layout()
     save_figure(fig, out / "overlap.png")
-    summary = {"command": "python -m problems.track.real_video " + " ".join(argv or []), "frames": len(overlap),
+    given = sys.argv[1:] if argv is None else list(argv)
+    summary = {"command": " ".join(["python -m problems.track.real_video", *given]), "frames": len(overlap),
                "overlap_mean": float(np.nanmean(overlap)), "overlap_median": float(np.nanmedian(overlap)),
                "overlap_first_second": float(np.nanmean(overlap[:int(round(motion.fps))])),
                "frames_over_half": int(np.sum(np.asarray(overlap) > 0.5)), "particles": args.particles,
