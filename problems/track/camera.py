@@ -154,12 +154,20 @@ def _matrix(fs: cv2.FileStorage, key: str) -> np.ndarray | None:
     if node.empty() or node.isNone():
         return None
     if node.isSeq():
-        return np.array([node.at(i).real() for i in range(node.size())], dtype=np.float64)
+        items = [node.at(i) for i in range(node.size())]
+        if not all(item.isReal() or item.isInt() for item in items):
+            raise CameraError(f"{key} must be a matrix or a flat sequence of numbers")
+        return np.array([item.real() for item in items], dtype=np.float64)
     if node.isReal() or node.isInt():
         return np.array([node.real()])
-    m = node.mat()
+    if not node.isMap():
+        raise CameraError(f"{key} must be a matrix or a flat sequence of numbers")
+    try:
+        m = node.mat()
+    except cv2.error:
+        m = None
     if m is None:
-        raise CameraError(f"{key} is not a matrix")
+        raise CameraError(f"{key} must be a matrix (!!opencv-matrix) or a flat sequence of numbers")
     return np.asarray(m, dtype=np.float64)
 
 

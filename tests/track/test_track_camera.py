@@ -106,8 +106,13 @@ def test_bad_camera_files_are_one_line_errors(tmp_path):
     fs.write("t", cam.t.reshape(3, 1))
     fs.write("image_size", np.array([[640, 480]]))
     fs.release()
+    text_k = tmp_path / "text_k.yml"
+    text_k.write_text("%YAML:1.0\nK: hello\nR: [1, 0, 0, 0, 1, 0, 0, 0, 1]\nt: [0, 0, 1]\nimage_size: [640, 480]\n")
+    empty = tmp_path / "empty.xml"
+    empty.write_text("")
     for path, expected in ((garbage, "not an OpenCV FileStorage file"), (bad_r, "camera R must be a rotation"),
-                           (tmp_path / "none.yml", "no such file")):
+                           (tmp_path / "none.yml", "no such file"), (text_k, "K must be a matrix"),
+                           (empty, "not an OpenCV FileStorage file")):
         with pytest.raises(CameraFileError) as info:
             read_camera(path)
         message = str(info.value)
