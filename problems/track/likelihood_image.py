@@ -28,9 +28,11 @@ the previous frame's pose, minus m; it needs the particles' previous joints (the
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 from collections import OrderedDict
-from typing import Mapping, Sequence
+from typing import Iterator, Mapping, Sequence
 
 import cv2
 import numpy as np
@@ -44,6 +46,21 @@ PARTICLE_CHUNK = 256
 """Particles evaluated together: bounds the (particles x grid points) work arrays."""
 
 
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """Silence the C libraries' messages on file descriptor 2 (FFmpeg prints e.g. "moov
+    atom not found" for a broken file): bad input must be one line on stderr."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 class VideoFrames:
     """Frames of a video file (read on demand, the last few kept) or of a list of arrays."""
 
@@ -52,8 +69,11 @@ class VideoFrames:
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         if isinstance(source, (str, os.PathLike)):
             self.path = os.fspath(source)
-            cap = cv2.VideoCapture(self.path)
-            ok, first = cap.read() if cap.isOpened() else (False, None)
+            if not os.path.isfile(self.path):
+                raise ValueError(f"{self.path}: cannot read video (no such file)")
+            with _quiet_stderr():
+                cap = cv2.VideoCapture(self.path)
+                ok, first = cap.read() if cap.isOpened() else (False, None)
             if not ok:
                 cap.release()
                 raise ValueError(f"{self.path}: cannot read video (no frame could be decoded)")
@@ -82,9 +102,10 @@ class VideoFrames:
             return self._frames[k]
         if k in self._cache:
             return self._cache[k]
-        if k != self._next:
-            self._cap.set(cv2.CAP_PROP_POS_FRAMES, k)
-        ok, frame = self._cap.read()
+        with _quiet_stderr():
+            if k != self._next:
+                self._cap.set(cv2.CAP_PROP_POS_FRAMES, k)
+            ok, frame = self._cap.read()
         if not ok:
             raise ValueError(f"{self.path}: cannot decode frame {k}")
         self._next = k + 1

@@ -154,7 +154,7 @@ def test_only_pixels_inside_the_body_are_evaluated(scene):
     assert near.mean() < 0.1
 
 
-def test_cameras_sum_and_video_reader(scene, tmp_path):
+def test_cameras_sum_and_video_reader(scene, tmp_path, capfd):
     cam, X, names = scene["cam"], scene["X"], scene["m"].names
     path = tmp_path / "clip.mp4"
     write_video(path, iter(scene["frames"]), 30.0, cam.image_size)
@@ -169,9 +169,13 @@ def test_cameras_sum_and_video_reader(scene, tmp_path):
                                + other.log_likelihood(2, poses, names, previous=poses), rtol=1e-12)
     video.close()
     (tmp_path / "bad.mp4").write_bytes(b"not a video at all")
-    with pytest.raises(ValueError, match="cannot read video") as info:
-        VideoFrames(tmp_path / "bad.mp4")
-    assert "\n" not in str(info.value)
+    (tmp_path / "cut.mp4").write_bytes(path.read_bytes()[:5000])  # no index: FFmpeg complains on fd 2
+    capfd.readouterr()
+    for bad in ("bad.mp4", "cut.mp4", "none.mp4"):
+        with pytest.raises(ValueError, match="cannot read video") as info:
+            VideoFrames(tmp_path / bad)
+        assert "\n" not in str(info.value)
+    assert capfd.readouterr().err == ""  # the C libraries' messages are silenced
 
 
 def test_from_video_builds_the_same_kind_of_likelihood(scene):
