@@ -140,6 +140,7 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
         write_group(h5, "uncertainty", attrs=dict(
             **{f"{name}_std": value for name, value in zip(THETA_NAMES, spread.std)},
             tilt_std_deg=spread.tilt_std_deg, residual_variance=spread.residual_variance,
+            residual_autocorrelation=spread.residual_autocorrelation, correlation_factor=spread.correlation_factor,
             plane_prior=spread.plane_prior, plane_prior_std_deg=TILT_PRIOR_DEG,
             at_bound=string_array([n for n, b in zip(THETA_NAMES, spread.at_bound) if b])))
         write_group(h5, "/", datasets={

@@ -9,20 +9,27 @@ covariance of theta is the inverse Hessian of -log L::
     C = (2 sigma^2 / T) H^-1,   H = d^2 J / d theta^2 (exact, casadi),
     sigma^2 = T J / (6 T - p)   (the residual variance, p free parameters).
 
+Correlated residuals. The poses are smoothed (6 Hz) and sampled at 30-120 Hz, so the
+root-wrench residuals of real motion are strongly correlated from frame to frame and the
+6 T components are far fewer independent observations. The covariance is multiplied by
+the AR(1) variance inflation kappa = (1 + rho) / (1 - rho), rho the lag-1 autocorrelation
+of the residuals pooled over the six components and the consecutive frame pairs (clipped
+to [0, 0.98]): kappa = 1 for independent residuals, and conservative (too large) when
+the parameters' sensitivities vary faster than the residuals. Checked against replicas
+with independent and with AR(1) noise (tests/contact/test_contact_uncertainty.py).
+
 Parameters at a bound (e.g. dT at its lower bound 0.1 on the walks) are not free: their
 standard deviation is reported as NaN and they are held fixed. With the impulse-momentum
 constraint (``problems.contact.fit``) the covariance is that of the constrained
 estimate, C = (2 sigma^2 / T) Z (Z' H Z)^-1 Z', Z a basis of the directions the
-constraint leaves free. The root-wrench residuals of real motion are correlated from frame
-to frame (the poses are smoothed), so these are lower bounds there; with independent noise
-they match the spread over noisy replicas (tests/contact/test_contact_uncertainty.py).
+constraint leaves free.
 
 Undetermined plane. When the tilt's standard deviation exceeds ``TILT_STD_MAX_DEG`` (or
 the Hessian is singular in the tilts) the clip does not determine the plane: few contact
 frames, or contact points on a line. The estimate is then repeated with a Gaussian prior
 on the tilt about the file's ``up`` of standard deviation ``TILT_PRIOR_DEG`` (the accuracy
 of a level lab floor and a mocap calibration; the thesis's ground angle errors are
--0.06 +- 1.1 deg), i.e. ``tilt_penalty = sigma^2 / (T TILT_PRIOR^2)`` added to J, and the
+-0.06 +- 1.1 deg), i.e. ``tilt_penalty = kappa sigma^2 / (T TILT_PRIOR^2)`` added to J, and the
 result says so (``plane_prior``).
 """
 
@@ -36,8 +43,8 @@ import numpy as np
 
 from dynamics.contact import ContactLaw
 from problems.contact.data import ContactData
-from problems.contact.fit import Estimate, estimate, penalised_objective, theta_bounds
-from problems.contact.objective import THETA_NAMES, impulse_gap, objective_value
+from problems.contact.fit import Estimate, estimate, penalised_objective, root_wrenches, theta_bounds
+from problems.contact.objective import THETA_NAMES, impulse_gap, objective_value, wrench_scale
 
 TILT_STD_MAX_DEG = 1.0
 """deg: a plane whose tilt is less certain than this is undetermined by the clip."""
@@ -51,19 +58,45 @@ AT_BOUND = 1e-6
 class Uncertainty:
     """Laplace standard deviations of theta (``THETA_NAMES``: rad, rad, m, 1/s^2, 1/s, 1/s;
     NaN at a bound), which parameters sit at a bound, the residual variance sigma^2 (N^2),
-    the tilt's standard deviation (deg, the larger of the two axes) and whether the plane
-    came from the prior on ``up``."""
+    the tilt's standard deviation (deg, the larger of the two axes), whether the plane
+    came from the prior on ``up``, and the residuals' lag-1 autocorrelation and variance
+    inflation kappa."""
 
     std: np.ndarray
     at_bound: np.ndarray
     residual_variance: float
     tilt_std_deg: float
     plane_prior: bool
+    residual_autocorrelation: float = 0.0
+    correlation_factor: float = 1.0
 
     def as_dict(self) -> dict:
-        return {**{f"{name}_std": float(s) for name, s in zip(THETA_NAMES, self.std)},
-                "tilt_std_deg": self.tilt_std_deg, "residual_variance": self.residual_variance,
-                "plane_prior": self.plane_prior, "at_bound": [n for n, b in zip(THETA_NAMES, self.at_bound) if b]}
+        """JSON-ready numbers (None where a std is undefined: at a bound, or infinite)."""
+        def number(x: float) -> float | None:
+            return float(x) if math.isfinite(x) else None
+
+        return {**{f"{name}_std": number(s) for name, s in zip(THETA_NAMES, self.std)},
+                "tilt_std_deg": number(self.tilt_std_deg), "residual_variance": self.residual_variance,
+                "plane_prior": self.plane_prior, "at_bound": [n for n, b in zip(THETA_NAMES, self.at_bound) if b],
+                "residual_autocorrelation": self.residual_autocorrelation, "correlation_factor": self.correlation_factor}
+
+
+RHO_MAX = 0.98
+"""Upper clip of the residuals' lag-1 autocorrelation (kappa at most 99)."""
+
+
+def residual_autocorrelation(data: ContactData, theta: np.ndarray, law: ContactLaw = ContactLaw()) -> float:
+    """Lag-1 autocorrelation of the weighted root-wrench residuals at ``theta``, pooled over
+    the six components and the pairs of consecutive frames (frames left out, e.g. pose
+    jumps, break the pairs), clipped to [0, ``RHO_MAX``]."""
+    r = root_wrenches(data, theta, law) * wrench_scale()
+    r = r - r.mean(axis=0)
+    dt = np.diff(data.t)
+    pairs = np.flatnonzero(dt < 1.5 * np.min(dt)) if len(dt) else np.zeros(0, int)
+    if len(pairs) == 0:
+        return 0.0
+    rho = float(np.sum(r[pairs] * r[pairs + 1]) / np.sum(r ** 2))
+    return float(np.clip(rho, 0.0, RHO_MAX))
 
 
 def _null_space(rows: np.ndarray) -> np.ndarray:
@@ -92,23 +125,26 @@ def laplace(data: ContactData, estimate: Estimate, law: ContactLaw = ContactLaw(
     if estimate.impulse:
         gradient = ca.Function("g", [symbol], [ca.jacobian(impulse_gap(data, law)(symbol), symbol)])
         rows = np.asarray(gradient(theta))[:, free]
+    rho = residual_autocorrelation(data, theta, law)
+    kappa = (1.0 + rho) / (1.0 - rho)
     z = _null_space(rows)
     reduced = z.T @ hessian[np.ix_(free, free)] @ z
     std = np.full(len(THETA_NAMES), np.nan)
     eigenvalues = np.linalg.eigvalsh(reduced) if reduced.size else np.zeros(0)
     if reduced.size and eigenvalues.min() > 1e-12 * max(abs(eigenvalues).max(), 1e-300):
-        covariance = (2.0 * sigma2 / n_frames) * z @ np.linalg.inv(reduced) @ z.T
+        covariance = (2.0 * kappa * sigma2 / n_frames) * z @ np.linalg.inv(reduced) @ z.T
         std[free] = np.sqrt(np.maximum(np.diag(covariance), 0.0))
         tilt_std = math.inf if at_bound[:2].any() else float(np.degrees(np.max(std[:2])))
     else:
         tilt_std = math.inf
-    return Uncertainty(std, at_bound, sigma2, tilt_std, plane_prior)
+    return Uncertainty(std, at_bound, sigma2, tilt_std, plane_prior, rho, kappa)
 
 
 def tilt_penalty(uncertainty: Uncertainty, n_frames: int) -> float:
     """Coefficient of a^2 + b^2 in J for the Gaussian prior of ``TILT_PRIOR_DEG`` on the tilt:
-    -log prior = (a^2 + b^2) / (2 s^2) in the units of -log L = T J / (2 sigma^2)."""
-    return uncertainty.residual_variance / (n_frames * math.radians(TILT_PRIOR_DEG) ** 2)
+    -log prior = (a^2 + b^2) / (2 s^2) in the units of -log L = T J / (2 kappa sigma^2)."""
+    variance = uncertainty.correlation_factor * uncertainty.residual_variance
+    return variance / (n_frames * math.radians(TILT_PRIOR_DEG) ** 2)
 
 
 def determined(uncertainty: Uncertainty) -> bool:

@@ -166,7 +166,8 @@ def score(name: str, result: ContactResult) -> dict:
            "normal": env.normal.tolist(), "offset_m": env.offset, "kN": env.kN, "dN": env.dN, "dT": env.dT,
            "pushing_contact_bound": bound, "pushing_contact_bound_mean_vertical_bw": bound_vertical,
            "mean_vertical_bw": float(np.mean(vertical) / weight), "fit_rms_m": result.fit.rms,
-           "fit_joint_rms_m": dict(result.fit.joint_rms), "frames": int(len(result.kinematics.frames))}
+           "fit_joint_rms_m": dict(result.fit.joint_rms), "frames": int(len(result.kinematics.frames)),
+           "uncertainty": result.uncertainty.as_dict()}
     if result.motion.reference_ground is not None:
         out.update(ground_errors(result))
     if result.motion.reference_grf is not None:

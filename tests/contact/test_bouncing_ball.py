@@ -30,6 +30,7 @@ def _fit(trajectories, plane, surface, fps=FPS, **kw):
     return centres, bb.estimate(centres, fps, bb.SCENES[plane], **kw)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plane", ["tilted", "level"])
 def test_hard_and_soft_recovered_within_5_percent(trajectories, plane):
     estimates = {}
@@ -47,6 +48,7 @@ def test_hard_and_soft_recovered_within_5_percent(trajectories, plane):
     assert estimates["soft"].dN > estimates["hard"].dN  # the softer surface is more damped
 
 
+@pytest.mark.slow
 def test_plane_estimated_too(trajectories):
     scene = bb.SCENES["tilted"]
     for surface in (bb.HARD, bb.SOFT):
@@ -87,6 +89,7 @@ def test_simulation_is_free_fall_away_from_the_ground(trajectories):
     np.testing.assert_allclose((c[1] - c[0]) / 1e-3, [0.3, 0.2, 0.0], atol=1e-2)
 
 
+@pytest.mark.slow
 def test_thesis_alignment_is_first_order_centred_is_second_order(trajectories):
     """The thesis pairs a_k with the model at (p_k, v_k): dN is biased by O(dt) (halves
     when the rate doubles); evaluated at the frame the differences belong to, the error is
@@ -110,6 +113,7 @@ def test_surface_outside_spec_bounds_rejected():
         bb.Surface("x", kN=10.0, dN=0.0, dT=1.0)
 
 
+@pytest.mark.slow
 def test_cli_writes_summary_and_figure(tmp_path, capsys):
     assert ball_study.main(["--out", str(tmp_path), "--plane", "level", "--fps", "150"]) == 0
     out = capsys.readouterr().out

@@ -30,6 +30,7 @@ def opensim_run(tmp_path_factory):
     return out, result
 
 
+@pytest.mark.slow
 def test_cli_writes_the_documented_layout(opensim_run):
     out, result = opensim_run
     assert result.returncode == 0, result.stderr
@@ -61,6 +62,7 @@ def opensim_scores():
     return score("opensim_gait2354_walk", run(read_motion(OPENSIM), progress=False))
 
 
+@pytest.mark.slow
 def test_force_plates_of_the_opensim_walk(opensim_scores):
     """Item 5c: per-foot vertical GRF against the force plates (correlation >= 0.8, stance
     peak within 20 %), mean total vertical force within 5 %, ground normal within 2 deg."""
@@ -73,6 +75,7 @@ def test_force_plates_of_the_opensim_walk(opensim_scores):
     assert set(opensim_scores["criteria"]) == set(CRITERIA["opensim_gait2354_walk"])
 
 
+@pytest.mark.slow
 def test_ground_height_of_the_opensim_walk_within_3_cm(opensim_scores):
     """Item 5c: the shoe markers sit 4-8 cm above the floor, so the sole comes from the
     subject's stature (``problems.kinematic_fit``); the ground lands 1.6 cm above it."""
@@ -124,6 +127,7 @@ def walk_scores():
     return score("deepmimic_walk", run(read_motion(DATA / "deepmimic_walk.h5"), progress=False))
 
 
+@pytest.mark.slow
 def test_deepmimic_walk_ground_and_weight(walk_scores):
     """Item 5d (walk): ground normal within 2 deg, mean vertical contact force over the
     5 whole cycles within 5 % of body weight; the seams of the looped clip are left out."""
@@ -131,6 +135,7 @@ def test_deepmimic_walk_ground_and_weight(walk_scores):
     assert abs(walk_scores["mean_vertical_bw"] - 1) <= 0.05, walk_scores
 
 
+@pytest.mark.slow
 def test_deepmimic_walk_contact_explains_85_percent(walk_scores):
     """Item 5d (walk): with the poses smoothed at 6 Hz (the gait convention) the contact
     law explains 85.1 % of the root force (84.8 % at the kinematic fit's 16 Hz: the law's
@@ -139,6 +144,7 @@ def test_deepmimic_walk_contact_explains_85_percent(walk_scores):
     assert walk_scores["explained_fraction"] >= 0.85
 
 
+@pytest.mark.slow
 def test_pushing_contact_bound_holds_and_binds(walk_scores):
     """The bound on what any pushing contact can explain is at least what the thesis law
     explains (the walk: the law explains 85 %, the bound allows all of it)."""
@@ -147,6 +153,7 @@ def test_pushing_contact_bound_holds_and_binds(walk_scores):
     assert abs(walk_scores["pushing_contact_bound_mean_vertical_bw"] - 1) <= 0.05
 
 
+@pytest.mark.slow
 def test_no_pushing_contact_explains_85_percent_of_the_run():
     """Item 5d (run) on this recording: the best contact that only pushes explains less
     than 85 % of the root force (the clip needs pulls near the ground: one-frame downward

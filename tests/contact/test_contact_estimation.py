@@ -50,6 +50,7 @@ def test_root_wrench_map_is_the_newton_euler_balance(body):
     assert np.max(np.abs(via_map - balance)) < 1e-9 * np.max(np.abs(f))
 
 
+@pytest.mark.slow
 def test_synthetic_drop_recovers_plane_and_contact_law(drop):
     """Motion simulated with the contact law and known parameters: plane within 0.5 deg
     and 5 mm, kN and dN within 5 %; the contact explains the root force; IPOPT and
@@ -83,6 +84,7 @@ def test_vectorised_objective_equals_the_numpy_root_wrenches(drop):
         assert float(value(point)) == pytest.approx(by_frame, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_both_solvers_trace_their_iterates(drop):
     """Each estimate records (seconds, objective) per iteration: times increase, the last
     objective is the reported one, and IPOPT's first row is its starting point."""
@@ -95,6 +97,7 @@ def test_both_solvers_trace_their_iterates(drop):
         assert np.all(est.trace[:, 1] >= est.objective * (1 - 1e-9))
 
 
+@pytest.mark.slow
 def test_centred_pairing_converges_at_second_order(body):
     """The stiffness error falls about 4x when the frame rate doubles."""
     errors = []
@@ -117,6 +120,7 @@ def test_forces_balance_the_motion_with_the_true_law(body, drop):
     assert np.all(np.isfinite(out.joint_torques))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("surface_name", ["hard", "soft"])
 def test_two_independent_estimators_agree_on_the_bouncing_ball(surface_name):
     """problems.contact.fit (the body's estimator: root wrenches from ContactData, the

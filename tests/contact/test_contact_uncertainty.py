@@ -66,25 +66,54 @@ def test_impulse_constraint_holds_and_reported_forces_meet_it(drop):
     assert np.mean(forces.sum(axis=1) @ UP) == pytest.approx(needed, abs=0.01 * weight)
 
 
-@pytest.mark.slow
-def test_laplace_std_matches_the_spread_over_noisy_replicas(drop):
-    """White noise of 30 N (N m) on every root-wrench component, 30 replicas: the Laplace
-    standard deviation of every parameter is within [0.65, 1.5] of the replicas' sample
-    standard deviation (the sampling error of a 30-sample std is ~13 %: about 3 sigma)."""
-    _, _, data = drop
+def _replicas(data, rho: float, n: int = 30, scale: float = 30.0):
+    """Estimates over ``n`` replicas with AR(1) noise (lag-1 correlation ``rho``, standard
+    deviation ``scale`` N or N m) on every root-wrench component, and the Laplace result of
+    the first replica."""
     rng = np.random.default_rng(0)
-    thetas, laplace_std = [], None
-    for k in range(30):
-        noisy = dataclasses.replace(data, root0=data.root0 + rng.normal(scale=30.0, size=data.root0.shape))
+    thetas, first = [], None
+    for k in range(n):
+        white = rng.normal(size=data.root0.shape)
+        noise = np.empty_like(white)
+        noise[0] = white[0]
+        for t in range(1, len(white)):
+            noise[t] = rho * noise[t - 1] + np.sqrt(1 - rho ** 2) * white[t]
+        noisy = dataclasses.replace(data, root0=data.root0 + scale * noise)
         est = estimate(noisy)
         assert est.success, est.status
         thetas.append(est.theta)
         if k == 0:
-            spread = laplace(noisy, est)
-            assert not spread.at_bound.any()
-            laplace_std = spread.std
-    ratio = laplace_std / np.std(thetas, axis=0, ddof=1)
+            first = laplace(noisy, est)
+    return np.array(thetas), first
+
+
+@pytest.mark.slow
+def test_laplace_std_matches_the_spread_over_noisy_replicas(drop):
+    """White noise of 30 N (N m) on every root-wrench component, 30 replicas: the Laplace
+    standard deviation of every parameter is within [0.65, 1.5] of the replicas' sample
+    standard deviation (the sampling error of a 30-sample std is ~13 %: about 3 sigma),
+    and the residuals show no correlation to correct for (kappa < 1.3)."""
+    _, _, data = drop
+    thetas, spread = _replicas(data, 0.0)
+    assert not spread.at_bound.any()
+    assert spread.correlation_factor < 1.3
+    ratio = spread.std / np.std(thetas, axis=0, ddof=1)
     assert np.all((ratio > 0.65) & (ratio < 1.5)), ratio
+
+
+@pytest.mark.slow
+def test_laplace_std_with_correlated_residuals_is_not_overconfident(drop):
+    """AR(1) noise with lag-1 correlation 0.8 (as smoothed poses give): the measured
+    autocorrelation is 0.8 +- 0.1, and with its variance inflation the Laplace standard
+    deviations are within [0.65, 2] of the replicas' spread: not overconfident, and
+    conservative by at most 2 (kappa assumes the parameters' sensitivities as correlated
+    as the residuals). Without it (divided by sqrt(kappa), ~3) every one would be below 0.65."""
+    _, _, data = drop
+    thetas, spread = _replicas(data, 0.8)
+    assert spread.residual_autocorrelation == pytest.approx(0.8, abs=0.1)
+    ratio = spread.std / np.std(thetas, axis=0, ddof=1)
+    assert np.all((ratio > 0.65) & (ratio < 2.0)), ratio
+    assert np.all(ratio / np.sqrt(spread.correlation_factor) < 0.65)
 
 
 def test_undetermined_plane_falls_back_on_up(drop):
