@@ -8,6 +8,7 @@ ground z = 0), so ``python -m problems.smooth track.h5`` smooths the track, plus
 The first frame's state is set from the observations (``initialise``: ground track,
 heading and speed from the first second, phase and stance leg by the likelihood of
 frame 0), never from a 3D truth. Bad input: one line on stderr, exit 2, nothing written.
+A lost track (every walker fell) is written with /track status "failed" and exit 1.
 """
 
 from __future__ import annotations
@@ -171,10 +172,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     write_track(args.out, result, source=f"python -m problems.track ({obs.source}, prior {args.prior})")
     print(f"{args.out}: {n_frames} frames, {args.particles} particles, prior {args.prior}, "
-          f"log-likelihood {result.smc.log_likelihood:.1f}, {result.fps_achieved:.2f} frames/s")
+          f"log-likelihood {result.smc.log_likelihood:.1f}, {result.fps_achieved:.2f} frames/s, "
+          f"status {result.status}")
     if args.video:
         n = write_overlay(args.video, obs, result)
         print(f"{args.video}: {n} frames")
+    if result.status != "ok":
+        print(f"error: track lost: every walker had fallen by frame {result.lost_at} "
+              f"(written with /track status 'failed')", file=sys.stderr)
+        return 1
     return 0
 
 

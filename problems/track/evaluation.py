@@ -164,6 +164,8 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
             "rel_mm": float(np.mean(relative)), "abs_per_frame": absolute.tolist(), "rel_per_frame": relative.tolist(),
             "joints": list(common), "seconds": seconds, "frames_per_second": len(absolute) / seconds,
             "timings": result.smc.timings, "resampled_fraction": float(result.smc.resampled.mean()),
+            "status": result.status, "lost_at_frame": result.lost_at,
+            "fallen_fraction": None if result.fallen_fraction is None else result.fallen_fraction.tolist(),
             "log_likelihood": result.smc.log_likelihood}
 
 

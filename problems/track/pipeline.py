@@ -7,8 +7,10 @@ optical-flow term compares them), so each frame's joints are computed once, in t
 
 ``write_track`` writes the MAP 3D trajectory as a FORMATS.md motion file (so
 ``python -m problems.smooth track.h5`` smooths the track) plus a ``/track`` group: per frame
-ESS, cumulative log-evidence, resampling flags and the posterior-mean joints; attributes
-with the prior, particle count, resampling settings, log-likelihood and timings (s).
+ESS, cumulative log-evidence, resampling flags, the posterior-mean joints and (walker
+priors) the fraction of fallen walkers; attributes with the status ("failed" when every
+walker fell: the track is lost, ``lost_at_frame``), prior, particle count, resampling
+settings, log-likelihood and timings (s).
 """
 
 from __future__ import annotations
@@ -53,6 +55,10 @@ class TrackerModel:
     likelihood: Likelihood
     initial_state: Callable[[int, np.random.Generator], ParticleState]
     n_frames: int
+    fallen_fraction: dict[int, float] = field(default_factory=dict)
+    """Per frame, the fraction of particles whose walker had fallen at its last observation
+    (the filter's own pass comes after any look-ahead of the same frame, so it is the
+    filter's); filled while running."""
 
     def initial(self, n: int, rng: np.random.Generator) -> TrackState:
         inner = self.initial_state(n, rng)
@@ -68,8 +74,10 @@ class TrackerModel:
         log_g = np.asarray(self.likelihood.log_likelihood(frame, state.joints, self.prior.joint_names,
                                                           previous=state.previous), dtype=float)
         fallen = getattr(state.inner, "fallen", None)
-        if fallen is not None and not np.all(fallen):
-            log_g = np.where(fallen, -np.inf, log_g)
+        if fallen is not None:
+            self.fallen_fraction[frame] = float(np.mean(fallen))
+            if not np.all(fallen):
+                log_g = np.where(fallen, -np.inf, log_g)
         return log_g, state.joints.astype(np.float32)
 
 
@@ -119,6 +127,21 @@ class TrackResult:
     config: SMCConfig
     seconds: float
     info: Mapping[str, Any] = field(default_factory=dict)
+    fallen_fraction: np.ndarray | None = None
+
+    @property
+    def lost_at(self) -> int | None:
+        """First frame at which every particle's walker had fallen (the track is lost: the
+        frozen walkers cannot follow the person), None if never."""
+        if self.fallen_fraction is None:
+            return None
+        lost = np.nonzero(self.fallen_fraction >= 1.0)[0]
+        return int(lost[0]) if lost.size else None
+
+    @property
+    def status(self) -> str:
+        """"ok", or "failed" when the track was lost (``lost_at``)."""
+        return "ok" if self.lost_at is None else "failed"
 
     @property
     def fps_achieved(self) -> float:
@@ -137,9 +160,12 @@ def track(prior: MotionPrior, likelihood: Likelihood,
     start = time.perf_counter()
     result = run_smc(model, config, rng, progress)
     seconds = time.perf_counter() - start
+    fallen = (np.array([model.fallen_fraction.get(k, np.nan) for k in range(frames)])
+              if model.fallen_fraction else None)
     return TrackResult(names=tuple(prior.joint_names), fps=float(prior.fps),
                        joints=result.map_path.astype(np.float64), mean_joints=result.means,
-                       smc=result, prior=prior_name, config=config, seconds=seconds, info=dict(info or {}))
+                       smc=result, prior=prior_name, config=config, seconds=seconds, info=dict(info or {}),
+                       fallen_fraction=fallen)
 
 
 def track_motion(result: TrackResult, source: str) -> Motion:
@@ -156,6 +182,8 @@ def write_track(path: str | os.PathLike[str], result: TrackResult, source: str) 
         with h5py.File(tmp, "a") as f:
             g = f.create_group("track")
             g.attrs["prior"] = result.prior
+            g.attrs["status"] = result.status
+            g.attrs["lost_at_frame"] = np.int64(-1 if result.lost_at is None else result.lost_at)
             g.attrs["n_particles"] = np.int64(result.config.n_particles)
             g.attrs["ess_fraction"] = np.float64(result.config.ess_fraction)
             g.attrs["resampling"] = result.config.scheme.name
@@ -173,3 +201,5 @@ def write_track(path: str | os.PathLike[str], result: TrackResult, source: str) 
             g["log_evidence"] = smc.log_evidence
             g["resampled"] = smc.resampled.astype(np.int8)
             g["mean_positions"] = result.mean_joints
+            if result.fallen_fraction is not None:
+                g["fallen_fraction"] = result.fallen_fraction

@@ -63,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     code = track_main([args.video, "--camera", str(cam), "--out", str(track), "--video", str(out / "overlay.mp4"),
                        "--particles", str(args.particles), "--frames", str(args.frames), "--prior", args.prior,
                        "--height", "1.75", "--start-box", *map(str, START_BOX), "--quiet"])
-    if code != 0:
+    if code not in (0, 1):  # 1: written, but the track was lost (status "failed" in track.h5)
         return code
     motion = read_motion(track)
     camera = read_camera(cam)
@@ -90,7 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                "overlap_mean": float(np.nanmean(overlap)), "overlap_median": float(np.nanmedian(overlap)),
                "overlap_first_second": float(np.nanmean(overlap[:int(round(motion.fps))])),
                "frames_over_half": int(np.sum(np.asarray(overlap) > 0.5)), "particles": args.particles,
-               "prior": args.prior, "start_box": START_BOX}
+               "prior": args.prior, "start_box": START_BOX, "track_exit_code": code}
     with atomic_path(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=1))
     print(f"overlap: mean {summary['overlap_mean']:.2f}, median {summary['overlap_median']:.2f}, "

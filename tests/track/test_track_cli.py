@@ -120,3 +120,16 @@ def test_short_track_writes_motion_file(tmp_path, render, capsys) -> None:
     truth = read_keypoints(render[0]).reference_positions[:12, 0]
     assert np.linalg.norm(motion.positions[:, 0] - truth, axis=-1).mean() < 0.5  # pelvis within 0.5 m
     assert (tmp_path / "overlay.mp4").stat().st_size > 1000
+
+
+def test_lost_track_status() -> None:
+    from problems.track.pipeline import TrackResult
+
+    def result(fallen):
+        return TrackResult(names=("pelvis",), fps=30.0, joints=np.zeros((4, 1, 3)), mean_joints=np.zeros((4, 1, 3)),
+                           smc=None, prior="anthropomorphic", config=None, seconds=1.0,
+                           fallen_fraction=None if fallen is None else np.asarray(fallen))
+    assert result(None).status == "ok" and result(None).lost_at is None
+    assert result([0.0, 0.5, 0.99, 0.2]).status == "ok"
+    lost = result([0.0, 0.7, 1.0, 1.0])
+    assert lost.status == "failed" and lost.lost_at == 2
