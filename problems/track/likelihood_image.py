@@ -314,8 +314,11 @@ class ImageLikelihood:
             vis, tau, lam = vis[:, at], tau[:, at], lam[:, at]
             covered = vis >= 0
             part = np.maximum(vis, 0)
-            for i in np.unique(vis[covered]):
-                need = at[(vis == i).any(axis=0)]
+            seen = np.zeros((P, len(at)), bool)  # part i is visible at point j for some particle
+            hit_n, hit_g = np.nonzero(covered)
+            seen[vis[hit_n, hit_g], hit_g] = True
+            for i in np.flatnonzero(seen.any(axis=1)):
+                need = at[seen[i]]
                 need = need[np.isnan(term[i, need])]
                 if len(need):
                     x = feats[rows[need], cols[need]]
@@ -324,9 +327,10 @@ class ImageLikelihood:
             score = term[part, at[None]]  # (n, G_chunk); NaN only where not covered
             if use_flow:
                 n_idx = np.arange(sl.start, sl.stop)[:, None]
-                a0, d0 = qp[n_idx, part, 0], qp[n_idx, part, 1] - qp[n_idx, part, 0]  # (n, G_chunk, 2)
-                normal = np.stack([-d0[..., 1], d0[..., 0]], -1) / np.maximum(np.linalg.norm(d0, axis=-1), 1e-9)[..., None]
-                w0, w1 = wp[n_idx, part, 0], wp[n_idx, part, 1]
+                ends, widths = qp[n_idx, part], wp[n_idx, part]  # (n, G_chunk, 2, 2), (n, G_chunk, 2)
+                a0, d0 = ends[..., 0, :], ends[..., 1, :] - ends[..., 0, :]
+                normal = np.stack([-d0[..., 1], d0[..., 0]], -1) / np.maximum(np.hypot(d0[..., 0], d0[..., 1]), 1e-9)[..., None]
+                w0, w1 = widths[..., 0], widths[..., 1]
                 before = a0 + tau[..., None] * d0 + (lam * (w0 + tau * (w1 - w0)))[..., None] * normal
                 r, c = rows[at], cols[at]
                 p, inv_cov, log_det = flow.flow[r, c], flow.inv_cov[r, c], flow.log_det[r, c]
