@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from problems.common.atomic import atomic_path
 from problems.common.cli import BAD_INPUT, FAILED, Parser
 from problems.mocap.motion import MotionError
 from problems.mocap.motion_file import read_motion
@@ -89,8 +90,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = {"smoother": score(of_result(result), motion, motion.root_relative)}
         for name, baseline in baselines.items():
             rows[name] = score(of_motion(baseline(motion)), motion, motion.root_relative)
-        path = out.with_suffix(".scores.json")
-        path.write_text(json.dumps(rows, indent=1, default=float) + "\n")
+        with atomic_path(out.with_suffix(".scores.json")) as tmp:
+            tmp.write_text(json.dumps(rows, indent=1, default=float) + "\n")
         for name, row in rows.items():
             print(f"{name:>16}: MPJPE {row['mpjpe_mm']:.1f} mm, accel {row['accel_mm']:.2f} mm/frame^2", file=sys.stderr)
     return 0 if result.status == "solved" else FAILED

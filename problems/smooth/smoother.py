@@ -85,7 +85,7 @@ class SmoothOptions:
     contact: ContactConstants = field(default_factory=ContactConstants)
     contact_segments: tuple[str, ...] | None = FEET
     max_iterations: int = 150
-    tolerance: float = 1e-5
+    tolerance: float = 1e-4
     print_level: int = 0
     hessian: str = "gauss-newton"
 

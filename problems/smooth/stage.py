@@ -86,7 +86,7 @@ class Stage:
     def __init__(self, body: Body3D, names: tuple[str, ...], up: np.ndarray, n_frames: int, rate_hz: float,
                  weights: Weights, root_relative: bool = False, contact: ContactConstants = ContactConstants(),
                  contact_segments: tuple[str, ...] | None = None, max_iterations: int = 200,
-                 tolerance: float = 1e-5, print_level: int = 0, hessian: str = "gauss-newton",
+                 tolerance: float = 1e-4, print_level: int = 0, hessian: str = "gauss-newton",
                  ipopt: dict | None = None):
         T = int(n_frames)
         if hessian not in HESSIANS:
@@ -128,7 +128,10 @@ class Stage:
                              # over 5 consecutive iterates
                              "acceptable_iter": 5, "acceptable_obj_change_tol": float(tolerance),
                              "acceptable_tol": 1e20, "acceptable_dual_inf_tol": 1e20,
-                             "acceptable_compl_inf_tol": 1e20, **(ipopt or {})},
+                             "acceptable_compl_inf_tol": 1e20,
+                             # no watchdog trial steps: on this energy they jump up (x2-5) and
+                             # cost the following iterations
+                             "watchdog_shortened_iter_trigger": 0, **(ipopt or {})},
                    "print_time": False, "error_on_fail": False, "hess_lag": self._hessian}
         self._solver = ca.nlpsol("smooth_stage", "ipopt", {"x": x, "p": p, "f": f}, options)
         self._value = ca.Function("energy", [x, p], [f])
