@@ -17,7 +17,7 @@ TRUTH = Environment(plane_normal(np.radians(4.0), np.radians(-3.0), UP), 0.08, 1
 
 
 @pytest.fixture(scope="module")
-def drop(body):
+def drop(body):  # ~7 s: every test using it is marked slow
     """A locked-joint body tumbling onto a tilted plane, sampled at 240 Hz."""
     t, q = simulate_drop(body, TRUTH, Drop(body.reference_q()), 240.0)
     kin = kinematics(body, q, 240.0)
@@ -72,6 +72,7 @@ def test_synthetic_drop_recovers_plane_and_contact_law(drop):
     assert ipopt.objective <= truth
 
 
+@pytest.mark.slow
 def test_vectorised_objective_equals_the_numpy_root_wrenches(drop):
     """The casadi objective graph (the law applied to all pairs at once) equals the mean
     squared root wrench computed frame by frame with the numpy contact law."""
@@ -108,6 +109,7 @@ def test_centred_pairing_converges_at_second_order(body):
     assert 3.0 < errors[0] / errors[1] < 5.0
 
 
+@pytest.mark.slow
 def test_forces_balance_the_motion_with_the_true_law(body, drop):
     """With the true environment the per-foot and per-point forces, the root wrench and
     the joint torques are consistent: total contact force + root force = m (a - g)."""

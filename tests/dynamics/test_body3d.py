@@ -218,6 +218,7 @@ def test_qdot_v_round_trip(body):
 
 
 # ---------------------------------------------------------------- free flight
+@pytest.mark.slow
 def test_free_flight_conserves_momentum_and_energy(body):
     b = body
     rng = np.random.default_rng(21)

@@ -17,6 +17,7 @@ def rows(path):
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow
 def test_small_table_report_and_resume(tmp_path, capsys):
     args = ["--model", "anthropomorphic", "--speeds", "3:5:3", "--step-lengths", "0.6:0.8:3",
             "--out", str(tmp_path), "--workers", "1", "--no-progress", "--nodes", "30"]
@@ -39,6 +40,7 @@ def test_small_table_report_and_resume(tmp_path, capsys):
     assert len(rows(tmp_path / "table.csv")) == 9
 
 
+@pytest.mark.slow
 def test_bad_axes_exit_2(tmp_path):
     for bad in (["--speeds", "3:5"], ["--speeds", "-1:5:3"], ["--workers", "0"], ["--slopes", "50:50:1"]):
         result = subprocess.run([sys.executable, "-m", "problems.gait_table", "--model", "kneed", *bad,
@@ -48,6 +50,7 @@ def test_bad_axes_exit_2(tmp_path):
         assert not (tmp_path / "t").exists()
 
 
+@pytest.mark.slow
 def test_small_kneed_table_with_auto_knee_sequences(tmp_path):
     """Two level KW points with knee sequence auto: both solved, the winning sequence and
     every candidate recorded; a rerun resumes with nothing to compute."""

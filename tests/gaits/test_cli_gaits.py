@@ -18,6 +18,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.slow
 def test_aw_gait_file_layout(tmp_path):
     code = cyclic_gaits.main(["--model", "anthropomorphic", "--speed", "4.5", "--step-length", "0.65",
                               "--nodes", "20", "--out", str(tmp_path)])
@@ -43,6 +44,7 @@ def test_aw_gait_file_layout(tmp_path):
     assert not list(tmp_path.glob(".*.tmp"))
 
 
+@pytest.mark.slow
 def test_fixed_control_and_param_override(tmp_path):
     """--kappa fixes a control; --param changes the model (point feet)."""
     code = cyclic_gaits.main(["--model", "anthropomorphic", "--kappa", "1.0", "--step-length", "0.6",
@@ -74,6 +76,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_infeasible_target_is_a_reported_failure(tmp_path):
     result = run_cli("--model", "anthropomorphic", "--speed", "30", "--step-length", "0.3",
                      "--nodes", "20", "--out", str(tmp_path), "--no-plot")

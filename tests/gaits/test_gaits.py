@@ -16,6 +16,7 @@ from problems.gaits.walkers import AUTO_CANDIDATES
 AW = dict(model="anthropomorphic", speed_kmh=4.0, step_length=0.6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method,order", [("trapezoidal", 2), ("hermite-simpson", 4)])
 def test_every_method_converges_at_its_order_under_resimulation(method, order):
     """Re-simulating the transcription's own initial state, the periodicity error falls as
@@ -33,11 +34,13 @@ def test_every_method_converges_at_its_order_under_resimulation(method, order):
     assert abs(gait.resim_step_length - 0.6) < 1e-3 * 0.6
 
 
+@pytest.mark.slow
 def test_methods_agree_on_the_controls():
     kappa = [find_gait(GaitRequest(**AW, method=m, nodes=40)).controls["kappa"] for m in METHODS]
     assert np.ptp(kappa) < 2e-3
 
 
+@pytest.mark.slow
 def test_aw_limit_cycle_of_fixed_controls_recovers_the_gait():
     """Fixing (kappa, iota) of a solved gait and leaving speed and step length free must
     find the same gait again: two formulations, one answer."""
@@ -50,6 +53,7 @@ def test_aw_limit_cycle_of_fixed_controls_recovers_the_gait():
     assert np.allclose(cycle.x0, gait.x0, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_garcia_limit_case_by_transcription():
     """The simplest walker (SPEC §2) as a limit-cycle NLP, not by shooting: slope 0.009 rad
     downhill, g = L = 1, so speeds are in units of sqrt(gL) and periods of sqrt(L/g)."""
@@ -67,6 +71,7 @@ def test_garcia_limit_case_by_transcription():
     assert gait.stable
 
 
+@pytest.mark.slow
 def test_kneed_gait_respects_the_knee_limits_and_resimulates():
     """The efficient KW gait (level, 5 km/h, 0.7 m): knee strike and release happen in the
     re-simulation where the transcription put its phase boundaries, the limits only push,
@@ -94,6 +99,7 @@ def test_interpolation_is_exact_for_the_method_polynomials():
     assert np.allclose(HermiteSimpson().interpolate(t, X, F, fine).ravel(), fine**3)
 
 
+@pytest.mark.slow
 def test_uphill_kneed_gait_with_free_knees_contacts_on_a_bent_knee():
     """4.3 deg uphill, 5 km/h, 0.7 m with the knee limits never reached: the gait
     re-simulates (events: heel strike only), the knees stay off their limits, and the
@@ -120,6 +126,7 @@ def test_auto_keeps_the_cheapest_gait_that_resimulates():
     assert candidate_requests(GaitRequest(model="anthropomorphic")) == (GaitRequest(model="anthropomorphic"),)
 
 
+@pytest.mark.slow
 def test_candidates_in_processes_equal_the_sequential_search():
     """Two Anthropomorphic Walker gaits searched in two spawned processes come back (by
     pickle, the step problem rebuilt from the request) equal to the same searches in this

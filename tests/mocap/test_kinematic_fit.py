@@ -133,6 +133,7 @@ def test_synthetic_round_trip(synthetic):
     assert max(errors.values()) < 1.0
 
 
+@pytest.mark.slow
 def test_missing_points_and_frames(synthetic):
     body, q_true, P = synthetic
     rng = np.random.default_rng(11)
@@ -152,6 +153,7 @@ def test_missing_points_and_frames(synthetic):
     assert fit.rms < 1e-3
 
 
+@pytest.mark.slow
 def test_outliers(synthetic):
     body, q_true, P = synthetic
     rng = np.random.default_rng(5)
@@ -281,6 +283,7 @@ REAL = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(REAL))
 def test_real_data(name):
     frames, bound, centre_bound = REAL[name]
@@ -309,6 +312,7 @@ def test_real_data(name):
         assert np.max(np.abs(fit.q[:, [c.q_index("l_elbow").start, c.q_index("r_elbow").start]])) < 1e-4
 
 
+@pytest.mark.slow
 def test_real_data_converges_from_the_reference_pose():
     """Only the root from the data (pelvis position, hip line, lumbar direction), every
     joint at the reference pose: the same fit as from the full initial guess."""
