@@ -13,7 +13,8 @@ each and re-simulate the result).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from types import MappingProxyType
+from typing import Mapping, Protocol
 
 import casadi as ca
 import numpy as np
@@ -103,7 +104,7 @@ class HermiteSimpson:
         return h00 * Xn[k] + h10 * h * Fn[k] + h01 * Xn[k + 1] + h11 * h * Fn[k + 1]
 
 
-METHODS: dict[str, Transcription] = {m.name: m for m in (Trapezoidal(), HermiteSimpson())}
+METHODS: Mapping[str, Transcription] = MappingProxyType({m.name: m for m in (Trapezoidal(), HermiteSimpson())})
 
 
 def method_from_name(name: str) -> Transcription:

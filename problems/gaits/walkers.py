@@ -30,11 +30,11 @@ from ocp.hybrid import Phase, StepProblem
 
 # Knee-limit mode sequences over a Kneed Walker step: per phase (stance knee locked,
 # swing knee locked) and the guessed fraction of the step it takes.
-KNEE_SEQUENCES: dict[str, tuple[tuple[tuple[bool, bool], float], ...]] = {
+KNEE_SEQUENCES: Mapping[str, tuple[tuple[tuple[bool, bool], float], ...]] = MappingProxyType({
     "strike-release": (((True, False), 0.6), ((True, True), 0.25), ((False, True), 0.15)),
     "strike": (((True, False), 0.7), ((True, True), 0.3)),
     "free": (((False, False), 1.0),),
-}
+})
 # "auto" searches these sequences and keeps the cheapest gait that re-simulates: "free"
 # (no limit is ever reached; fast, and the one that solves uphill) first
 AUTO = "auto"
