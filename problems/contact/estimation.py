@@ -109,7 +109,7 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     est, spread = estimate_with_uncertainty(used, solver, law, impulse)
     say(f"  {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s")
     if spread.plane_prior:
-        say(f"  the clip does not determine the plane (tilt std > {TILT_STD_MAX_DEG:g} deg): "
+        say(f"  the clip does not determine the plane (tilt std {spread.free_tilt_std_deg:.2f} > {TILT_STD_MAX_DEG:g} deg): "
             f"estimated with the prior up +- {TILT_PRIOR_DEG:g} deg")
     result_forces = forces(fit.body, kin, data, est.environment, law)
     return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps, smoothing_hz,
@@ -141,7 +141,7 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
             **{f"{name}_std": value for name, value in zip(THETA_NAMES, spread.std)},
             tilt_std_deg=spread.tilt_std_deg, residual_variance=spread.residual_variance,
             residual_autocorrelation=spread.residual_autocorrelation, correlation_factor=spread.correlation_factor,
-            plane_prior=spread.plane_prior, plane_prior_std_deg=TILT_PRIOR_DEG,
+            plane_prior=spread.plane_prior, plane_prior_std_deg=TILT_PRIOR_DEG, free_tilt_std_deg=spread.free_tilt_std_deg,
             at_bound=string_array([n for n, b in zip(THETA_NAMES, spread.at_bound) if b])))
         write_group(h5, "/", datasets={
             "t": result.kinematics.t, "frames": result.kinematics.frames, "excluded": result.excluded,

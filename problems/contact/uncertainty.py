@@ -35,6 +35,7 @@ result says so (``plane_prior``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -69,6 +70,7 @@ class Uncertainty:
     plane_prior: bool
     residual_autocorrelation: float = 0.0
     correlation_factor: float = 1.0
+    free_tilt_std_deg: float = math.nan  # with the prior: the tilt std (deg) of the estimate without it
 
     def as_dict(self) -> dict:
         """JSON-ready numbers (None where a std is undefined: at a bound, or infinite)."""
@@ -78,7 +80,8 @@ class Uncertainty:
         return {**{f"{name}_std": number(s) for name, s in zip(THETA_NAMES, self.std)},
                 "tilt_std_deg": number(self.tilt_std_deg), "residual_variance": self.residual_variance,
                 "plane_prior": self.plane_prior, "at_bound": [n for n, b in zip(THETA_NAMES, self.at_bound) if b],
-                "residual_autocorrelation": self.residual_autocorrelation, "correlation_factor": self.correlation_factor}
+                "residual_autocorrelation": self.residual_autocorrelation, "correlation_factor": self.correlation_factor,
+                "free_tilt_std_deg": number(self.free_tilt_std_deg)}
 
 
 RHO_MAX = 0.98
@@ -161,4 +164,4 @@ def estimate_with_uncertainty(data: ContactData, solver: str = "ipopt", law: Con
     if determined(spread):
         return est, spread
     est = estimate(data, solver, law=law, impulse=impulse, tilt_penalty=tilt_penalty(spread, data.n_frames))
-    return est, laplace(data, est, law, plane_prior=True)
+    return est, dataclasses.replace(laplace(data, est, law, plane_prior=True), free_tilt_std_deg=spread.tilt_std_deg)

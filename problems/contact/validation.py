@@ -11,6 +11,10 @@ on the shared motion files and scores each estimate:
   on the explained fraction that holds for every contact law, to tell a model's limits
   from the data's, and the mean normal force of that best contact (body weights, over the
   estimated frames);
+* impulse-momentum (``impulse_momentum``): the mean force normal to the ground the motion
+  needs (root force without contact; over consecutive frames m g + m (v_end - v_start) /
+  duration), the reported forces' and the law's, in body weights, over all frames and over
+  the estimated ones;
 * files with ``/reference/grf`` (force plates): per foot, the Pearson correlation of the
   estimated and measured vertical force and the ratio of their stance peaks; the ratio of
   the mean total vertical forces.
@@ -161,13 +165,21 @@ def score(name: str, result: ContactResult) -> dict:
     weight = result.fit.body.total_mass * STANDARD_GRAVITY
     vertical = sum(result.forces.foot_force[s] for s in ("left", "right")) @ env.normal
     bound, bound_vertical = pushing_contact_bound(result)
+    used = ~result.excluded
+    law_vertical = sum(result.forces.law_foot_force[s] for s in ("left", "right")) @ env.normal
+    needed = result.forces.root_force_no_contact @ env.normal
+    impulse = {"needed_mean_bw": float(np.mean(needed) / weight), "reported_mean_bw": float(np.mean(vertical) / weight),
+               "law_mean_bw": float(np.mean(law_vertical) / weight),
+               "needed_mean_bw_estimated_frames": float(np.mean(needed[used]) / weight),
+               "reported_mean_bw_estimated_frames": float(np.mean(vertical[used]) / weight),
+               "law_mean_bw_estimated_frames": float(np.mean(law_vertical[used]) / weight)}
     out = {"status": result.status, "solver_status": result.estimate.status, "iterations": result.estimate.iterations,
            "estimate_s": result.estimate.wall_time, "explained_fraction": result.explained_fraction,
            "normal": env.normal.tolist(), "offset_m": env.offset, "kN": env.kN, "dN": env.dN, "dT": env.dT,
            "pushing_contact_bound": bound, "pushing_contact_bound_mean_vertical_bw": bound_vertical,
            "mean_vertical_bw": float(np.mean(vertical) / weight), "fit_rms_m": result.fit.rms,
            "fit_joint_rms_m": dict(result.fit.joint_rms), "frames": int(len(result.kinematics.frames)),
-           "uncertainty": result.uncertainty.as_dict()}
+           "uncertainty": result.uncertainty.as_dict(), "impulse_momentum": impulse}
     if result.motion.reference_ground is not None:
         out.update(ground_errors(result))
     if result.motion.reference_grf is not None:
