@@ -130,7 +130,7 @@ def load_video(path: str | os.PathLike[str], camera_path: str, joint_names: Sequ
     from problems.track.likelihood_image import VideoFrames
 
     camera = read_camera(camera_path)
-    frames = VideoFrames(path, keep=4)
+    frames = VideoFrames(path)
     rate = fps if fps is not None else frames.fps
     if not np.isfinite(rate) or rate <= 0:
         raise InputError(f"{os.fspath(path)}: the video has no frame rate; give --fps")
