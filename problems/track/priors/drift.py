@@ -3,7 +3,8 @@
 N particles start on the 5 km/h, 0.7 m gait (heading 0, no initial spread) and are
 stepped ``--seconds`` s at ``--fps``. Printed as JSON per prior: the fraction of walkers
 fallen, the standard deviation of the heading (rad; the kinematic prior: its torso-up
-DOF) and of the pelvis position (m), and the median pelvis height (m) of the upright ones.
+DOF) and of the pelvis position (m), the median pelvis height (m) of the upright ones,
+and the standard deviation of each 3D DOF (rad, ``state.DOF_NAMES``) over the upright ones.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import Sequence
 import numpy as np
 
 from problems.track.priors.body_pose import JOINT_NAMES
-from problems.track.priors.state import DOF
+from problems.track.priors.state import DOF, DOF_NAMES
 
 PRIORS = ("anthropomorphic", "kneed", "kinematic")
 
@@ -47,7 +48,8 @@ def drift(prior, n: int, seconds: float, seed: int = 0) -> dict:
     heading = getattr(state, "heading", state.psi[:, DOF["torso_up"]])
     return {"n": n, "seconds": seconds, "fps": prior.fps, "fallen_fraction": float(fallen.mean()),
             "heading_sd_rad": float(np.std(heading)), "pelvis_xy_sd_m": np.std(pelvis[:, :2], axis=0).tolist(),
-            "upright_pelvis_height_median_m": float(np.median(pelvis[~fallen, 2])) if (~fallen).any() else None}
+            "upright_pelvis_height_median_m": float(np.median(pelvis[~fallen, 2])) if (~fallen).any() else None,
+            "dof_sd_rad": dict(zip(DOF_NAMES, np.std(state.psi[~fallen], axis=0).round(4).tolist()))}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
