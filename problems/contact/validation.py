@@ -5,7 +5,8 @@ on the shared motion files and scores each estimate:
 
 * every file: the estimated ground against ``/reference/ground`` (angle between normals,
   height difference of the two planes under the subject's mean pelvis position), the
-  fraction of the root force the contact explains, the mean force normal to the ground
+  fraction of the root force the contact law explains (and the reported forces,
+  ``reported_explained_fraction``), the Laplace standard deviations (``uncertainty``), the mean force normal to the ground
   over the frames in units of body weight;
 * the most any pushing contact could explain (``pushing_contact_bound``): an upper bound
   on the explained fraction that holds for every contact law, to tell a model's limits
@@ -179,7 +180,10 @@ def score(name: str, result: ContactResult) -> dict:
            "pushing_contact_bound": bound, "pushing_contact_bound_mean_vertical_bw": bound_vertical,
            "mean_vertical_bw": float(np.mean(vertical) / weight), "fit_rms_m": result.fit.rms,
            "fit_joint_rms_m": dict(result.fit.joint_rms), "frames": int(len(result.kinematics.frames)),
-           "uncertainty": result.uncertainty.as_dict(), "impulse_momentum": impulse}
+           "uncertainty": result.uncertainty.as_dict(), "impulse_momentum": impulse,
+           "reported_explained_fraction": float(
+               1.0 - np.linalg.norm(result.forces.root_force[used], axis=1).sum()
+               / np.linalg.norm(result.forces.root_force_no_contact[used], axis=1).sum())}
     if result.motion.reference_ground is not None:
         out.update(ground_errors(result))
     if result.motion.reference_grf is not None:

@@ -10,6 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
+from dynamics.gravity import STANDARD_GRAVITY
 from problems.contact.estimation import run
 from problems.contact.validation import CRITERIA, score
 from problems.mocap.motion_file import read_motion
@@ -53,6 +54,21 @@ def test_cli_writes_the_documented_layout(opensim_run):
         # the forces are those of the model: contact + root = m (a - g) at every frame
         total = f["contact_forces"][:].sum(axis=1)
         assert np.allclose(f["root_force"][:] + total, f["root_force_no_contact"][:], atol=1e-6)
+        # the reported forces supply the needed force wherever a foot can touch: the root
+        # force left over is < 2 % of body weight on average (the plates' walk has no flight)
+        weight = f.attrs["mass_kg"] * STANDARD_GRAVITY
+        assert np.mean(np.linalg.norm(f["root_force"][:], axis=1)) < 0.02 * weight
+        # groups partition the contact points; the law's own forces are kept beside them
+        groups = sum(f[f"groups/{name}/force"][:] for name in f["groups"])
+        assert np.allclose(groups, total, atol=1e-9)
+        assert f["law/contact_forces"].shape == f["contact_forces"].shape
+        for side in ("left", "right"):
+            assert f[f"law/grf/{side}/force"].shape == (T, 3)
+        spread = f["uncertainty"].attrs
+        for name in ("tilt_a_std", "tilt_b_std", "offset_std", "kN_std", "dN_std"):
+            assert spread[name] > 0, name
+        assert list(spread["at_bound"]) == ["dT"]  # dT sits at its lower bound 0.1 on this walk
+        assert spread["correlation_factor"] >= 1.0 and bool(spread["plane_prior"]) in (True, False)
     for name in ("grf.png", "torques.png", "root_force.png", "strip.png"):
         assert (out / "plots" / name).stat().st_size > 10_000
 
@@ -64,11 +80,15 @@ def opensim_scores():
 
 @pytest.mark.slow
 def test_force_plates_of_the_opensim_walk(opensim_scores):
-    """Item 5c: per-foot vertical GRF against the force plates (correlation >= 0.8, stance
-    peak within 20 %), mean total vertical force within 5 %, ground normal within 2 deg."""
+    """Items 5c (issue 4) and 4-5 (issue 15): per-foot vertical GRF against the force
+    plates (correlation >= 0.9, RMS error <= 10 % and swing-phase mean <= 3 % of body
+    weight, stance peak within 20 %), mean total vertical force within 5 %, ground normal
+    within 2 deg."""
     plates = opensim_scores["force_plates"]
     for side in ("left", "right"):
-        assert plates[side]["correlation"] >= 0.8, plates
+        assert plates[side]["correlation"] >= 0.9, plates
+        assert plates[side]["rms_error_bw"] <= 0.10, plates
+        assert plates[side]["swing_mean_bw"] <= 0.03, plates
         assert abs(plates[side]["peak_ratio"] - 1) <= 0.2, plates
     assert abs(plates["mean_vertical_ratio"] - 1) <= 0.05, plates
     assert opensim_scores["normal_error_deg"] <= 2.0, opensim_scores
