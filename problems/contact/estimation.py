@@ -4,9 +4,11 @@
 (FORMATS.md), fits the 12-part body to it (``problems.kinematic_fit``), and estimates the
 ground plane and the contact law (kN, dN, dT) by minimising the summed squared root
 wrench, thesis (5.10), with IPOPT and exact derivatives (``--solver lbfgsb``: the
-thesis's L-BFGS-B on the same objective). Writes the per-foot ground reaction forces and
-centres of pressure, the forces at every contact point, the joint torques and the root
-force with and without the contact model.
+thesis's L-BFGS-B on the same objective), with Laplace standard deviations and a fall-back
+on the file's up when the clip does not determine the plane. Writes the per-foot ground
+reaction forces and centres of pressure (forces that supply the motion's root wrench at
+every frame, spread over the points in contact), per segment group, the forces at every
+contact point, the joint torques and the root force with and without contact.
 """
 
 from __future__ import annotations
@@ -212,6 +214,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if not (math.isfinite(args.smoothing_hz) and args.smoothing_hz > 0):
         fail(f"--smoothing-hz must be a positive number of Hz, got {args.smoothing_hz}")
+    if args.impulse and args.solver != "ipopt":
+        fail("--impulse needs --solver ipopt (L-BFGS-B handles bounds only, no constraints)")
     if args.out.exists() and args.out.is_dir():
         fail(f"--out {args.out} is a directory; give a file name, e.g. {args.out / 'contact.h5'}")
     try:

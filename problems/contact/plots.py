@@ -1,8 +1,9 @@
 """Figures of a contact estimation (``problems.contact --plots DIR``), each written
 atomically as PNG (300 dpi) and PDF (:func:`problems.common.figures.save_figure`).
 
-* ``grf.png``: force normal to the estimated ground per foot over time, with the measured
-  force-plate curve where the motion file has ``/reference/grf``;
+* ``grf.png``: force normal to the estimated ground per foot over time (the reported forces,
+  and thin dotted the contact law's own), with the measured force-plate curve where the
+  motion file has ``/reference/grf``;
 * ``torques.png``: ankle and knee flexion, hip and shoulder torques about the lateral axis;
 * ``root_force.png``: |root force| with and without the contact model;
 * ``strip.png``: side-view stick figures with the ground reaction arrows and the estimated
@@ -45,6 +46,7 @@ def _grf(result):
     fig, ax = subplots(figsize=(9, 4))
     for side, colour in SIDES.items():
         ax.plot(t, f.foot_force[side] @ env.normal, color=colour, label=f"{side} (estimated)")
+        ax.plot(t, f.law_foot_force[side] @ env.normal, ":", color=colour, lw=0.9, label=f"{side} (contact law)")
         if motion.reference_grf is not None and side in motion.reference_grf:
             ax.plot(motion.t, motion.reference_grf[side]["force"] @ env.normal, "--", color=colour,
                     label=f"{side} (force plate)")
