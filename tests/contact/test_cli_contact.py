@@ -181,3 +181,20 @@ def test_no_pushing_contact_explains_85_percent_of_the_run():
     criterion; the thesis law explains less still."""
     scores = score("deepmimic_run", run(read_motion(DATA / "deepmimic_run.h5"), progress=False))
     assert scores["explained_fraction"] <= scores["pushing_contact_bound"] < 0.85, scores
+
+
+@pytest.mark.slow
+def test_deepmimic_jump_plane_falls_back_on_up_and_meets_impulse_momentum():
+    """Issue 15 items 2 and 5 on the shared jump (a flight phase, feet side by side): the
+    clip does not determine the tilt (its Laplace tilt std, with the residuals'
+    autocorrelation, exceeds 1 deg), so the plane comes from the prior on up and lands
+    within 1 deg of the true ground (it was 1.9 deg off before); the reported mean vertical
+    force is within 10 % of m g and within 1 % of m g of the clip's impulse-momentum balance
+    (the mean of the needed force, m g + m (v_end - v_start) / duration)."""
+    scores = score("deepmimic_jump", run(read_motion(DATA / "deepmimic_jump.h5"), progress=False))
+    assert scores["uncertainty"]["plane_prior"], scores["uncertainty"]
+    assert scores["uncertainty"]["free_tilt_std_deg"] > 1.0
+    assert scores["normal_error_deg"] <= 1.0, scores["normal_error_deg"]
+    assert abs(scores["mean_vertical_bw"] - 1) <= 0.10
+    momentum = scores["impulse_momentum"]
+    assert abs(momentum["reported_mean_bw"] - momentum["needed_mean_bw"]) <= 0.01, momentum
