@@ -25,8 +25,8 @@ from problems.mocap.keypoints import KeypointsError
 from problems.track.camera import CameraError
 from problems.track.initialise import (InitialisationError, Spread, best_phase, initial_sampler,
                                       start_pose, stature_from_keypoints, walking_line)
-from problems.track.inputs import (VIDEO_SUFFIXES, InputError, Observations, load_keypoints, load_video,
-                                   with_part_models)
+from problems.track.inputs import (KEYPOINT_SIGMA_PX, VIDEO_SUFFIXES, InputError, Observations, load_keypoints,
+                                   load_video, with_part_models)
 from problems.track.pipeline import PRIORS, TrackResult, make_prior, track, write_track
 from problems.track.resampling import SCHEMES, resampler
 from problems.track.smc import LookAhead, SMCConfig
@@ -57,6 +57,9 @@ def build_parser() -> Parser:
     p.add_argument("--trigger", choices=("lookahead", "current"), default="current",
                    help="resampling trigger: N_eff of the look-ahead weights (thesis 3.25, tau+1 extra frames "
                         "simulated per frame) or of the current weights (look-ahead simulated only when resampling)")
+    p.add_argument("--keypoint-sigma", type=float, default=KEYPOINT_SIGMA_PX,
+                   help=f"scale of the Student-t keypoint likelihood (px, default {KEYPOINT_SIGMA_PX:g}: "
+                        "detector noise plus body-model mismatch)")
     p.add_argument("--height", type=float,
                    help="the person's stature (m); default: estimated from the keypoints (head above the feet), "
                         "1.75 m for video")
@@ -76,6 +79,8 @@ def _check(args, parser: Parser) -> None:
         parser.error(f"--gamma must be in (0, 1], got {args.gamma}")
     if args.frames is not None and args.frames < 2:
         parser.error(f"--frames must be >= 2, got {args.frames}")
+    if not args.keypoint_sigma > 0:
+        parser.error(f"--keypoint-sigma must be > 0, got {args.keypoint_sigma}")
     if args.height is not None and not args.height > 0.5:
         parser.error(f"--height must be > 0.5 m, got {args.height}")
     if Path(args.out).suffix.lower() not in KEYPOINT_SUFFIXES:
@@ -91,7 +96,7 @@ def _check(args, parser: Parser) -> None:
 def load(args, joint_names: Sequence[str]) -> Observations:
     suffix = Path(args.input).suffix.lower()
     if suffix in KEYPOINT_SUFFIXES:
-        return load_keypoints(args.input, args.camera, joint_names)
+        return load_keypoints(args.input, args.camera, joint_names, args.keypoint_sigma)
     if suffix in VIDEO_SUFFIXES:
         if args.camera is None:
             raise InputError("a video needs --camera")
@@ -163,7 +168,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     n_frames = obs.n_frames if args.frames is None else min(args.frames, obs.n_frames)
     info = {"input": os.fspath(args.input), "seed": np.int64(args.seed), "initial_position": np.array(guess.position),
             "initial_heading_rad": guess.heading, "initial_speed_kmh": guess.speed_kmh,
-            "initial_phase": guess.phase, "initial_stance_left": bool(guess.stance_left), "height_m": height}
+            "initial_phase": guess.phase, "initial_stance_left": bool(guess.stance_left), "height_m": height,
+            "keypoint_sigma_px": args.keypoint_sigma}
     try:
         result = track(prior, obs.likelihood, initial_sampler(prior, guess, Spread(), extra), config, rng, args.prior,
                        n_frames=n_frames, progress=progress, info=info)

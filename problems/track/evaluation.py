@@ -37,7 +37,7 @@ from problems.track.camera import Camera
 from problems.track.evaluation_report import TARGETS_MM, write_report
 from problems.track.initialise import (Spread, best_phase, initial_sampler, start_pose, stature_from_keypoints,
                                       walking_line)
-from problems.track.inputs import Observations, video_observations, with_part_models
+from problems.track.inputs import KEYPOINT_SIGMA_PX, Observations, video_observations, with_part_models
 from problems.track.pipeline import make_prior, track
 from problems.track.resampling import resampler
 from problems.track.smc import LookAhead, SMCConfig
@@ -129,7 +129,8 @@ def observations(clip: Clip, kind: str, joint_names: Sequence[str], seed: int) -
     occ = None if clip.occlusion is None else Occluder(leg_box(clip), *clip.occlusion)
     if kind == "keypoints":
         kp = render_keypoints(clip.motion, clip.camera, rng, occluder=occ)
-        return Observations("keypoints", KeypointLikelihood([(kp, clip.camera)]), clip.camera, kp.fps, kp.n_frames,
+        return Observations("keypoints", KeypointLikelihood([(kp, clip.camera)], sigma_px=KEYPOINT_SIGMA_PX),
+                            clip.camera, kp.fps, kp.n_frames,
                             ground_from_keypoints(np.asarray(kp.positions), kp.names, clip.camera), clip.name,
                             keypoints=np.asarray(kp.positions), keypoint_names=tuple(kp.names))
     frames = VideoFrames(list(render_frames(clip.motion, clip.camera, rng, occluder=occ)))

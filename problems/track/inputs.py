@@ -2,7 +2,8 @@
 likelihood plus the ground track used to place the first frame (``initialise``).
 
 Keypoints (FORMATS.md keypoint file): the robust Student-t keypoint likelihood of
-``likelihood_keypoints``; the camera from ``--camera`` or else the file's ``/camera``.
+``likelihood_keypoints`` with scale ``KEYPOINT_SIGMA_PX``; the camera from ``--camera`` or
+else the file's ``/camera``.
 
 Video: the image likelihood of ``likelihood_image`` with a background model fitted to
 ``BACKGROUND_FRAMES`` frames spread over the whole video (per-pixel median: a walking
@@ -58,7 +59,17 @@ class Observations:
     keypoint_names: tuple[str, ...] = ()
 
 
-def load_keypoints(path: str | os.PathLike[str], camera_path: str | None, joint_names: Sequence[str]) -> Observations:
+KEYPOINT_SIGMA_PX = 16.0
+"""Scale (px) of the Student-t keypoint likelihood used by the tracker. Larger than the
+detector noise (2-7 px in the renders) because it must also cover the mismatch between the
+tracker's body and the person's skeleton (joint placements differ by centimetres). Measured
+(walk render, AW, 500 particles, seeds 0/1/2): sigma 4 px (the likelihood's default) loses
+the track at frames 45/117/113 with mean pelvis-relative errors 382/417/259 mm; 16 px never
+loses it, 237/163/249 mm."""
+
+
+def load_keypoints(path: str | os.PathLike[str], camera_path: str | None, joint_names: Sequence[str],
+                   sigma_px: float = KEYPOINT_SIGMA_PX) -> Observations:
     """Keypoint file + camera -> Observations (raises InputError and the readers' errors)."""
     from problems.track.likelihood_keypoints import KeypointLikelihood
 
@@ -75,7 +86,7 @@ def load_keypoints(path: str | os.PathLike[str], camera_path: str | None, joint_
     if len(common) < 4:
         raise InputError(f"{os.fspath(path)}: only {len(common)} keypoint names ({', '.join(common) or 'none'}) "
                          f"are joints of the tracker's body; need at least 4")
-    likelihood = KeypointLikelihood([(kp, camera)])
+    likelihood = KeypointLikelihood([(kp, camera)], sigma_px=sigma_px)
     ground = ground_from_keypoints(np.asarray(kp.positions), kp.names, camera)
     return Observations("keypoints", likelihood, camera, float(kp.fps), kp.n_frames, ground,
                         source=f"keypoints {os.fspath(path)}", keypoints=np.asarray(kp.positions),
