@@ -195,6 +195,25 @@ def _bars(rows: Sequence[dict], methods: Sequence[str], key: str, label: str, pa
     return list(save_figure(fig, path))
 
 
+def _draw_bars(rows: Sequence[dict], out: Path) -> None:
+    present = {r["method"] for r in rows}
+    shown = [m for m in ("input",) + METHODS if m in present]
+    _bars(rows, shown, "mpjpe_mm", "MPJPE (mm)", out / "mpjpe_by_clip")
+    _bars(rows, shown, "accel_mm", "acceleration error (mm/frame$^2$)", out / "accel_by_clip")
+
+
+def replot(out: Path, parser: Parser) -> int:
+    """Redraw the bar figures from ``out/metrics.csv``."""
+    path = out / "metrics.csv"
+    if not path.is_file():
+        parser.error(f"--replot: no {path}")
+    with path.open() as f:
+        rows = [{k: (float(v) if k.endswith(("_mm", "_deg", "_pct")) and v else (math.nan if k.endswith(
+            ("_mm", "_deg", "_pct")) else v)) for k, v in r.items()} for r in csv.DictReader(f)]
+    _draw_bars(rows, out)
+    return 0
+
+
 def _write_text(path: Path, text: str) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(text)
@@ -213,7 +232,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--video", default="deepmimic_jump-global",
                         help="corpus clip whose smoother result is rendered to <clip>.mp4 ('' for none)")
     parser.add_argument("--no-plots", action="store_true", help="skip the smoother's per-clip plots")
+    parser.add_argument("--replot", action="store_true",
+                        help="only redraw the bar figures from --out's metrics.csv (e.g. of a run stopped "
+                             "before its end); evaluates nothing")
     args = parser.parse_args(argv)
+    if args.replot:
+        return replot(args.out, parser)
     clips = [c for c in args.clips.split(",") if c]
     methods = [m for m in args.methods.split(",") if m]
     bad = [c for c in clips if c not in CLEAN_CLIPS] + [m for m in methods if m not in METHODS]
@@ -258,9 +282,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         _write_text(out / "summary.json", json.dumps(summary, indent=2, allow_nan=False, default=str) + "\n")
 
     rows = evaluate(corpus, methods, smoother, after_smoothing, write_tables)
-    shown = [m for m in ("input",) + tuple(methods)]
-    _bars(rows, shown, "mpjpe_mm", "MPJPE (mm)", out / "mpjpe_by_clip")
-    _bars(rows, shown, "accel_mm", "acceleration error (mm/frame$^2$)", out / "accel_by_clip")
+    _draw_bars(rows, out)
     print(text_table(rows))
     if isinstance(summary["targets"], dict):
         for t in summary["targets"]["targets"]:

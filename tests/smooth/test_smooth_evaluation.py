@@ -74,6 +74,9 @@ def test_baselines_only_run_writes_every_output(tmp_path, capsys):
     assert summary["targets"].startswith("not evaluated")
     assert (out / "mpjpe_by_clip.pdf").exists() and (out / "accel_by_clip.png").exists()
     assert "butterworth" in capsys.readouterr().out
+    (out / "mpjpe_by_clip.png").unlink()
+    assert evaluation.main(["--out", str(out), "--replot"]) == 0          # figures again from metrics.csv
+    assert (out / "mpjpe_by_clip.png").exists()
 
 
 def test_missing_smoother_is_an_explicit_error_and_writes_nothing(tmp_path, monkeypatch, capsys):
