@@ -55,7 +55,7 @@ CONTACT_SPEED = 0.5
 resting on the ground move < 0.1 m/s in the fitted walks, swing feet near the ground
 0.7-3.4 m/s; 0.25, 0.5 and 1.0 m/s give per-foot correlations within 0.001 on the OpenSim walk."""
 CONFIDENCE_FLOOR = 1e-6
-"""Relative confidence of a point far from the ground (keeps the weights finite)."""
+"""Points of lower confidence (far above the plane, or sliding fast) carry no force."""
 SPREAD_SCALE = 100.0
 """s_p is ``SPREAD_SCALE`` m g times the confidence: the size term then decides how the
 needed wrench is shared between the points that can touch, not how much of it is supplied
@@ -95,11 +95,16 @@ def distribute(data: ContactData, env: Environment, law: ContactLaw = ContactLaw
     out = np.zeros_like(data.points)
     n_points = data.n_points
     for t in range(data.n_frames):
-        maps = (data.maps[t] * scale[:, None]).reshape(6, n_points, 3)
-        along_edges = np.einsum("rpi,ik->rpk", maps, edges).reshape(6, 4 * n_points)
-        s = np.repeat(SPREAD_SCALE * weight * (conf[t] + CONFIDENCE_FLOOR), 4)
+        # points below the confidence floor carry nothing (their weight would allow at most
+        # 1e-4 of m g): left out, which keeps each problem small
+        active = np.flatnonzero(conf[t] > CONFIDENCE_FLOOR)
+        if len(active) == 0:
+            continue
+        maps = (data.maps[t] * scale[:, None]).reshape(6, n_points, 3)[:, active]
+        along_edges = np.einsum("rpi,ik->rpk", maps, edges).reshape(6, 4 * len(active))
+        s = np.repeat(SPREAD_SCALE * weight * conf[t, active], 4)
         matrix = np.vstack([along_edges, np.diag(1.0 / s)])
-        rhs = np.concatenate([-data.root0[t] * scale, np.zeros(4 * n_points)])
+        rhs = np.concatenate([-data.root0[t] * scale, np.zeros(4 * len(active))])
         alpha, _ = nnls(matrix, rhs, maxiter=50 * matrix.shape[1])
-        out[t] = (edges @ alpha.reshape(n_points, 4).T).T
+        out[t, active] = (edges @ alpha.reshape(len(active), 4).T).T
     return out
