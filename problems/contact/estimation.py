@@ -51,11 +51,11 @@ recordings. (Pose tracking keeps ``problems.kinematic_fit``'s 16 Hz.)"""
 IMPULSE = False
 """Whether the law's fit is constrained to the impulse-momentum balance by default. Off:
 the reported forces (``problems.contact.distribution``) meet the balance at every frame
-where a point can touch the ground, and constraining the law's own mean as well tilts the
-jump's plane from 1.9 to 11.8 deg (the law can only reach that mean through the flight
-phases by tilting) and drops the run's explained fraction from 59.6 to 55.0 %, while the
-OpenSim walk's reported forces do not change (``--impulse`` of
-``python -m problems.contact_validation``; results/README.md)."""
+where a point can touch the ground, and constraining the law's own mean as well costs the
+run 4.6 points of explained fraction (59.6 -> 55.0 %) and the jump 2.4 (40.9 -> 38.5 %),
+with the walks within 0.1 point; without the fall-back on ``up`` it tilted the jump's
+plane to 11.8 deg (``--impulse`` of ``python -m problems.contact_validation``;
+results/README.md)."""
 
 
 @dataclass(frozen=True)
@@ -169,7 +169,8 @@ def summary(result: ContactResult) -> str:
         f"status        {result.status} ({est.solver}: {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s)",
         f"ground        normal ({env.normal[0]:+.4f}, {env.normal[1]:+.4f}, {env.normal[2]:+.4f}), offset {env.offset:+.4f} m",
         f"contact law   kN {env.kN:.3f}, dN {env.dN:.3f}, dT {env.dT:.3f}",
-        "std (Laplace) " + ", ".join(f"{name} {_std_text(name, s)}" for name, s in zip(THETA_NAMES, result.uncertainty.std))
+        "std (Laplace) " + ", ".join(f"{name} {_std_text(name, s, b)}" for name, s, b in
+                                     zip(THETA_NAMES, result.uncertainty.std, result.uncertainty.at_bound))
         + (f"; plane undetermined by the clip: prior up +- {TILT_PRIOR_DEG:g} deg" if result.uncertainty.plane_prior else ""),
         f"explained     {100 * result.explained_fraction:.1f} % of the root force"
         + (f" ({result.excluded.sum()} frames in pose jumps left out)" if result.excluded.any() else ""),
@@ -179,9 +180,9 @@ def summary(result: ContactResult) -> str:
     return "\n".join(lines)
 
 
-def _std_text(name: str, std: float) -> str:
+def _std_text(name: str, std: float, at_bound: bool) -> str:
     if not math.isfinite(std):
-        return "at bound" if math.isnan(std) else "inf"
+        return "at bound" if at_bound else "undetermined"
     return f"{math.degrees(std):.3f} deg" if name.startswith("tilt") else (f"{100 * std:.2f} cm" if name == "offset" else f"{std:.3f}")
 
 

@@ -21,8 +21,9 @@ with independent and with AR(1) noise (tests/contact/test_contact_uncertainty.py
 Parameters at a bound (e.g. dT at its lower bound 0.1 on the walks) are not free: their
 standard deviation is reported as NaN and they are held fixed. With the impulse-momentum
 constraint (``problems.contact.fit``) the covariance is that of the constrained
-estimate, C = (2 sigma^2 / T) Z (Z' H Z)^-1 Z', Z a basis of the directions the
-constraint leaves free.
+estimate, C = (2 sigma^2 / T) Z (Z' H_L Z)^-1 Z', Z a basis of the directions the
+constraint leaves free and H_L the Hessian of the Lagrangian J + lambda gap (J's own
+Hessian need not be positive definite at a constrained optimum).
 
 Undetermined plane. When the tilt's standard deviation exceeds ``TILT_STD_MAX_DEG`` (or
 the Hessian is singular in the tilts) the clip does not determine the plane: few contact
@@ -126,8 +127,15 @@ def laplace(data: ContactData, estimate: Estimate, law: ContactLaw = ContactLaw(
     sigma2 = n_frames * residual_mean / max(6 * n_frames - len(free), 1)
     rows = np.zeros((0, len(free)))
     if estimate.impulse:
-        gradient = ca.Function("g", [symbol], [ca.jacobian(impulse_gap(data, law)(symbol), symbol)])
-        rows = np.asarray(gradient(theta))[:, free]
+        # on the constraint's surface the curvature is that of the Lagrangian J + lambda gap,
+        # lambda from the stationarity of the free parameters (grad J + lambda grad gap = 0)
+        gap = impulse_gap(data, law)(symbol)
+        derivatives = ca.Function("d", [symbol], [ca.jacobian(value(symbol), symbol), ca.jacobian(gap, symbol),
+                                                  ca.hessian(gap, symbol)[0]])
+        grad_value, grad_gap, hess_gap = (np.asarray(x) for x in derivatives(theta))
+        rows = grad_gap[:, free]
+        multiplier = -float(rows[0] @ grad_value[0, free]) / float(rows[0] @ rows[0])
+        hessian = hessian + multiplier * hess_gap
     rho = residual_autocorrelation(data, theta, law)
     kappa = (1.0 + rho) / (1.0 - rho)
     z = _null_space(rows)

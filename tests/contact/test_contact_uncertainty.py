@@ -59,6 +59,9 @@ def test_impulse_constraint_holds_and_reported_forces_meet_it(drop):
     constrained = estimate(data, impulse=True)
     assert constrained.success, constrained.status
     assert abs(float(impulse_gap(data)(constrained.theta))) < 1e-8
+    # the constraint removes a direction: no parameter is less certain with it
+    with_constraint, without = laplace(data, constrained).std, laplace(data, estimate(data)).std
+    assert np.all(np.isfinite(with_constraint)) and np.all(with_constraint <= without * (1 + 1e-3))
     free = estimate(data)
     forces = distribute(data, free.environment)
     weight = data.mass * STANDARD_GRAVITY
