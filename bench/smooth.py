@@ -5,12 +5,13 @@
 * **whole**: ``smooth_motion`` of the first 4 s of the DeepMimic run (30 Hz data) to
   120 Hz (481 frames x 35 unknowns in the last stage), timed as the CLI runs it (kinematic
   fit, environment, the 30, 60, 120 Hz stages);
-* **scaling**: the same for 2, 4 and 8 s of the DeepMimic walk (extended beyond its
-  6.3 s by its own 1.267 s cycle, 1.239 m per cycle) at ``--scaling-rate`` Hz (one stage
-  at the data rate by default), and the cost of one iteration (energy gradient plus the
-  Hessian) at 120 Hz for each length;
-* **solvers**: the 30 Hz stage of the 4 s run from the same start (the kinematic fit and
-  the initial environment) by IPOPT (the package) and by scipy's L-BFGS-B with the same
+* **scaling**: for 2, 4 and 8 s of the DeepMimic walk (extended beyond its 6.3 s by its
+  own 1.267 s cycle, 1.239 m per cycle), the cost of one IPOPT iteration's evaluations
+  (energy gradient plus the Hessian) at 120 Hz, and with ``--whole-scaling`` the whole
+  smoother at ``--scaling-rate`` Hz (one stage at the data rate by default);
+* **solvers**: the 30 Hz stage of the first ``--solver-seconds`` s of the walk from the
+  same start (the kinematic fit and the initial environment) by IPOPT (the package) and
+  by scipy's L-BFGS-B with the same
   energy and its exact gradient (the thesis's optimiser); the time of each to reach the
   lower of the two final energies within 1e-4 relative (L-BFGS-B stops at
   ``--lbfgs-factor`` times IPOPT's time if it has not reached it: the ratio is then a
@@ -140,9 +141,12 @@ def solvers(motion: Motion, factor: float) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.smooth", description=__doc__.splitlines()[0])
     parser.add_argument("--scaling-rate", type=float, default=30.0, help="output rate (Hz) of the scaling runs")
-    parser.add_argument("--lbfgs-factor", type=float, default=20.0,
+    parser.add_argument("--lbfgs-factor", type=float, default=10.0,
                         help="stop L-BFGS-B at this multiple of IPOPT's time (default %(default)s)")
     parser.add_argument("--skip-whole", action="store_true", help="skip the 4 s clip at 120 Hz")
+    parser.add_argument("--whole-scaling", action="store_true", help="also time the whole smoother per length")
+    parser.add_argument("--solver-seconds", type=float, default=2.0,
+                        help="length (s) of the walk for the solver comparison (default %(default)s)")
     args = parser.parse_args(argv)
     report = {"command": "python -m bench.smooth " + " ".join(argv if argv is not None else sys.argv[1:]),
               "machine": {"platform": platform.platform(), "python": platform.python_version(),
@@ -152,15 +156,17 @@ def main(argv=None) -> int:
         with atomic_path(OUT) as tmp:
             tmp.write_text(json.dumps(report, indent=1, default=float) + "\n")
 
-    print("solvers (4 s run, 30 Hz stage)", file=sys.stderr, flush=True)
-    report["solvers"] = solvers(clip("deepmimic_run", 4.0), args.lbfgs_factor)
+    print(f"solvers ({args.solver_seconds:g} s walk, 30 Hz stage)", file=sys.stderr, flush=True)
+    report["solvers"] = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor)
     save()
     report["scaling"] = {}
     for seconds in (2.0, 4.0, 8.0):
         print(f"scaling: {seconds:g} s walk", file=sys.stderr, flush=True)
         motion = clip("deepmimic_walk", seconds)
-        report["scaling"][f"{seconds:g}"] = {"whole": whole(motion, args.scaling_rate),
-                                             "iteration_120hz": iteration_cost(motion, 120.0)}
+        row = {"iteration_120hz": iteration_cost(motion, 120.0)}
+        if args.whole_scaling:
+            row["whole"] = whole(motion, args.scaling_rate)
+        report["scaling"][f"{seconds:g}"] = row
         save()
     if not args.skip_whole:
         print("whole: 4 s run to 120 Hz", file=sys.stderr, flush=True)

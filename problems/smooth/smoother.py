@@ -176,9 +176,10 @@ def initial_environment(stage: Stage, q: np.ndarray, up: np.ndarray,
     r = ca.vertcat(ca.vec(rf) / (mass * w8.sigma_rf), ca.vec(rt) / (mass * w8.sigma_rtau),
                    (ca.dot(normal, -down) + 1) / w8.sigma_g)
     residual = ca.Function("environment_residual", [theta], [r, ca.jacobian(r, theta)])
+    energy = ca.Function("environment_energy", [theta], [0.5 * ca.sumsqr(r)])
     offsets = np.arange(low - 0.1, np.percentile(heights, 10.0) + 0.005, 0.005)
     grid = np.array([[0, 0, o, 0, 0, *np.log(INITIAL_CONTACT)] for o in offsets])
-    values = np.sum(np.asarray(residual.map(len(grid))(grid.T)[0]) ** 2, axis=0)
+    values = np.asarray(energy.map(len(grid))(grid.T)).ravel()
     theta0 = grid[int(np.nanargmin(values))]
     fit = least_squares(lambda th: np.asarray(residual(th)[0]).ravel(), theta0,
                         jac=lambda th: np.asarray(residual(th)[1]), bounds=(lower, upper), method="trf",

@@ -80,6 +80,46 @@ class _Hessian(ca.Callback):
         return [ca.DM(self._stage.assembly.sparsity, lam_f * self._stage.hessian_nonzeros(x, p))]
 
 
+class _Stationary(ca.Callback):
+    """IPOPT's per-iteration callback: asks IPOPT to stop once the energy has changed by
+    less than ``tolerance`` (relative to max(1, |E|)) at each of the last ``window``
+    iterations (IPOPT's own acceptable-level test did not trigger on this energy)."""
+
+    def __init__(self, n_x: int, n_p: int, tolerance: float, window: int = 5):
+        ca.Callback.__init__(self)
+        self._sizes = {"x": n_x, "f": 1, "g": 0, "lam_x": n_x, "lam_g": 0, "lam_p": n_p}
+        self.tolerance, self.window = tolerance, window
+        self.values: list[float] = []
+        self.converged = False
+        self.construct("stationary", {})
+
+    def reset(self) -> None:
+        self.values, self.converged = [], False
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        self.values.append(float(arg[1]))
+        v = self.values[-self.window - 1:]
+        if len(v) == self.window + 1 and all(abs(b - a) <= self.tolerance * max(1.0, abs(b)) for a, b in zip(v, v[1:])):
+            self.converged = True
+            return [1]
+        return [0]
+
+
 class Stage:
     """The NLP of one stage (module docstring)."""
 
@@ -119,20 +159,18 @@ class Stage:
         scale = p[-1]
         f = sum(scale * v if k in DYNAMICS_TERMS else v for k, v in terms.items())
         self._hessian = _Hessian(self)
+        # converged: the energy changes by less than ``tolerance`` (relative) at 5 iterations in a row
+        self._stationary = _Stationary(self.n_x, self.n_p, float(tolerance))
         options = {"ipopt": {"max_iter": int(max_iterations), "tol": float(tolerance), "print_level": int(print_level),
                              "sb": "yes", "linear_solver": "mumps",
                              # the energy is in its own units (no gradient-based rescaling, which
                              # made the bound barrier outweigh it) and the bounds rarely bind
                              "nlp_scaling_method": "none", "mu_init": 1e-6,
-                             # converged: the energy changes by less than ``tolerance`` (relative)
-                             # over 5 consecutive iterates
-                             "acceptable_iter": 5, "acceptable_obj_change_tol": float(tolerance),
-                             "acceptable_tol": 1e20, "acceptable_dual_inf_tol": 1e20,
-                             "acceptable_compl_inf_tol": 1e20,
                              # no watchdog trial steps: on this energy they jump up (x2-5) and
                              # cost the following iterations
                              "watchdog_shortened_iter_trigger": 0, **(ipopt or {})},
-                   "print_time": False, "error_on_fail": False, "hess_lag": self._hessian}
+                   "print_time": False, "error_on_fail": False, "hess_lag": self._hessian,
+                   "iteration_callback": self._stationary}
         self._solver = ca.nlpsol("smooth_stage", "ipopt", {"x": x, "p": p, "f": f}, options)
         self._value = ca.Function("energy", [x, p], [f])
         self._gradient = ca.Function("energy_gradient", [x, p], [f, ca.gradient(f, x)])
@@ -234,13 +272,16 @@ class Stage:
         lbx, ubx = self.bounds(theta_lower, theta_upper)
         x0 = np.clip(self.pack(q0, theta0), lbx, ubx)
         start = time.perf_counter()
+        self._stationary.reset()
         result = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
         wall = time.perf_counter() - start
         stats = self._solver.stats()
+        success = bool(stats["success"]) or self._stationary.converged
+        status = "Energy_Stationary" if self._stationary.converged else str(stats["return_status"])
         x = np.clip(np.asarray(result["x"]).ravel(), lbx, ubx)
         q, theta = self.unpack(x)
-        return StageSolution(q.copy(), theta.copy(), self.terms(x, p), bool(stats["success"]),
-                             str(stats["return_status"]), int(stats["iter_count"]), wall)
+        return StageSolution(q.copy(), theta.copy(), self.terms(x, p), success, status,
+                             int(stats["iter_count"]), wall)
 
 
 THETA_INDEX = {name: i for i, name in enumerate(THETA_NAMES)}

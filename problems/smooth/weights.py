@@ -110,8 +110,11 @@ class ContactConstants:
     eps: float = 1e-6
 
 
-KN_BOUNDS = (1.0, 40.0)
-"""Bounds of kn (1/s^2 per unit mass): a resting point carries about kn (rest - d) / 4."""
+KN_BOUNDS = (1.0, 20.0)
+"""Bounds of kn (1/s^2 per unit mass), SPEC section 5's: a point at the surface carries
+kn (rest - d) / 2 gated by s(-d; 100) = 1/2, and the gate still passes 12 % at d = +2 cm,
+so a stiffer ground holds the feet up in the air (kn 200 floats them 4 cm, measured on
+the walk), which E_p, pushing points up, then prefers."""
 GN_BOUNDS = (0.1, 20.0)
 """Bounds of the normal damping gn (1/s)."""
 GTAN_BOUNDS = (0.1, 20.0)
