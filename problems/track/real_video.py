@@ -38,7 +38,7 @@ FRAMES = 60
 
 def main(argv: Sequence[str] | None = None) -> int:
     from problems.track import calibrate
-    from problems.track.__main__ import main as track_main
+    from problems.track.cli import main as track_main
     from problems.track.background import BackgroundModel, foreground_overlap
     from problems.track.body_shape import BodyShape
     from problems.track.camera import read_camera

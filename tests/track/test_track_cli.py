@@ -11,7 +11,7 @@ import pytest
 
 from problems.mocap.keypoints import read_keypoints, write_keypoints
 from problems.mocap.motion_file import read_motion
-from problems.track.__main__ import main
+from problems.track.cli import main
 from problems.track.camera import write_camera
 from problems.track.render import default_camera, render_keypoints
 
