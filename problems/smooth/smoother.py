@@ -10,7 +10,8 @@ Procedure:
    (``Motion.root_relative``) the root is then placed by :func:`planted_root`: the lowest
    sole point on the ground, the lower foot not sliding.
 2. **Environment** theta (ground by two tilts of ``up`` and an offset, gravity by two tilts,
-   kn, gn, g_tan) by minimising E_root + E_g with the poses fixed, from a level ground at
+   kn, gn, g_tan) by minimising E_root + E_g with the poses fixed and gravity along -up
+   (freed in step 3), from a level ground at
    the offset of a 5 mm grid search that explains the root forces best.
 3. **Full energy** (:mod:`problems.smooth.energy`) over poses and theta, in stages from the
    data rate doubling up to the output rate, each initialised by slerp of the previous one
@@ -181,10 +182,20 @@ def initial_environment(stage: Stage, q: np.ndarray, up: np.ndarray,
     grid = np.array([[0, 0, o, 0, 0, *np.log(INITIAL_CONTACT)] for o in offsets])
     values = np.asarray(energy.map(len(grid))(grid.T)).ravel()
     theta0 = grid[int(np.nanargmin(values))]
-    fit = least_squares(lambda th: np.asarray(residual(th)[0]).ravel(), theta0,
-                        jac=lambda th: np.asarray(residual(th)[1]), bounds=(lower, upper), method="trf",
-                        x_scale="jac", max_nfev=100)
-    theta1 = np.clip(fit.x, lower, upper) if np.isfinite(fit.cost) else theta0
+    # gravity along -up while the poses are those of the kinematic fit: their noise and the
+    # clip's mean acceleration would otherwise tilt it (by 19 deg on the corrupted OpenSim
+    # walk); the full energy frees it
+    free = np.array([0, 1, 2, 5, 6, 7])
+
+    def full(z: np.ndarray) -> np.ndarray:
+        th = theta0.copy()
+        th[free] = z
+        return th
+
+    fit = least_squares(lambda z: np.asarray(residual(full(z))[0]).ravel(), theta0[free],
+                        jac=lambda z: np.asarray(residual(full(z))[1])[:, free],
+                        bounds=(lower[free], upper[free]), method="trf", x_scale="jac", max_nfev=100)
+    theta1 = np.clip(full(fit.x), lower, upper) if np.isfinite(fit.cost) else theta0
     return theta1, lower, upper
 
 

@@ -3,8 +3,8 @@ by 3 degrees (so neither the ground nor gravity is the file's ``up``) is corrupt
 noise per coordinate, dropped frames, a missing foot) and smoothed at 30 Hz; the result
 must be closer to the clean motion than the input and recover the ground and gravity.
 
-Measured (this test's case): joint error 18.6 mm against the input's 24.2 (the kinematic
-fit alone: 21.0), ground 1.7 deg and 2.1 cm off, gravity 1.4 deg off. The bounds below are
+Measured (this test's case): joint error 18.5 mm against the input's 24.2 (the kinematic
+fit alone: 21.0), ground 1.7 deg and 2.1 cm off, gravity 1.5 deg off. The bounds below are
 what this shows with some margin; they are looser than issue 12's targets (1 deg, 2 cm),
 which the smoother does not reach here. (On shorter clips gravity tilts with the mean
 acceleration: 24 frames gave 4.8 deg.)"""
