@@ -20,7 +20,6 @@ Procedure (documented in the README "Tracking" section):
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
