@@ -157,3 +157,11 @@ def test_thighs_follow_the_walker_and_take_copies(aw):
     assert state.x[0, 0] != 99.0
     kin = KinematicPrior(dims=aw.dims).initial(4, rng, walker_prior=aw).take([3, 3])
     assert kin.n == 2 and np.array_equal(kin.legs[0], kin.legs[1])
+
+
+def test_prior_joint_names_are_distinct_names_of_the_formats_vocabulary():
+    """The prior's joint list is a subset (own order) of FORMATS.md's vocabulary, not a rival one."""
+    from problems.mocap.motion import JOINT_NAMES as VOCABULARY
+
+    assert len(set(JOINT_NAMES)) == len(JOINT_NAMES)
+    assert set(JOINT_NAMES) <= set(VOCABULARY), set(JOINT_NAMES) - set(VOCABULARY)
