@@ -1,13 +1,14 @@
 """Synthetic round trip: one cycle (39 frames, 1.27 s) of the clean walk in a world tilted
 by 3 degrees (so neither the ground nor gravity is the file's ``up``) is corrupted (1.5 cm
 noise per coordinate, dropped frames, a missing foot) and smoothed at 30 Hz; the result
-must be closer to the clean motion than the input and recover the ground and gravity.
+must be closer to the clean motion than the input (mean joint error below 0.8 of the
+input's) and recover the ground and gravity to issue 12's targets (1 deg, 2 cm).
 
-Measured (this test's case): joint error 18.5 mm against the input's 24.2 (the kinematic
-fit alone: 21.0), ground 1.7 deg and 2.1 cm off, gravity 1.5 deg off. The bounds below are
-what this shows with some margin; they are looser than issue 12's targets (1 deg, 2 cm),
-which the smoother does not reach here. (On shorter clips gravity tilts with the mean
-acceleration: 24 frames gave 4.8 deg.)"""
+Measured (this test's case): joint error 18.5 mm against the input's 24.2 (0.76; the
+kinematic fit alone: 21.0), ground 1.7 deg and 2.1 cm off, gravity 1.5 deg off. So the
+environment test is a strict expected failure until the smoother reaches the targets; it
+keeps the targets rather than bounds fitted to what the smoother gives today. (On shorter
+clips gravity tilts with the mean acceleration: 24 frames gave 4.8 deg.)"""
 
 from __future__ import annotations
 
@@ -31,8 +32,9 @@ def _angle_deg(a, b) -> float:
     return math.degrees(math.acos(float(np.clip(a @ b, -1, 1))))
 
 
-@pytest.mark.slow
-def test_corrupted_tilted_walk_is_recovered():
+@pytest.fixture(scope="module")
+def case():
+    """(clean positions, noisy input, true plane normal, smoothing result)."""
     m = read_motion(DATA / "deepmimic_walk.h5")
     frames = 39
     R = Rotation.from_rotvec([TILT, 0.0, 0.0]).as_matrix()
@@ -44,16 +46,27 @@ def test_corrupted_tilted_walk_is_recovered():
         noisy[8:14, m.names.index(name)] = np.nan      # a foot missing for 0.2 s
     motion = Motion(m.fps, m.up, "synthetic", m.names, noisy, subject=m.subject)
     result = smooth_motion(motion, SmoothOptions(rate_hz=30.0))
-    assert result.joints.shape == (frames, 22, 3)
+    return m, clean, noisy, R @ np.array([0.0, 0.0, 1.0]), result
+
+
+@pytest.mark.slow
+def test_corrupted_tilted_walk_is_closer_to_the_clean_motion(case):
+    m, clean, noisy, _, result = case
+    assert result.joints.shape == (len(clean), 22, 3)
     cols = [result.joint_names.index(n) for n in m.names]
     err = np.linalg.norm(result.joints[:, cols] - clean, axis=2)
     err_in = np.linalg.norm(noisy - clean, axis=2)
-    assert np.nanmean(err) < 0.85 * np.nanmean(err_in)
-    normal = R @ np.array([0.0, 0.0, 1.0])
-    assert _angle_deg(result.ground_normal, normal) < 2.5
-    assert _angle_deg(-result.gravity_direction, normal) < 2.5
+    assert np.nanmean(err) < 0.8 * np.nanmean(err_in)
+    assert np.isfinite(result.energy["root"])
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 12 targets not reached yet: ground 1.7 deg / 2.1 cm, gravity 1.5 deg (measured)")
+def test_corrupted_tilted_walk_recovers_ground_and_gravity(case):
+    m, clean, _, normal, result = case
+    assert _angle_deg(result.ground_normal, normal) < 1.0
+    assert _angle_deg(-result.gravity_direction, normal) < 1.0
     pelvis = clean[:, m.names.index("pelvis")]
     # the plane n . p = offset against the truth n_true . p = 0, at the pelvis's ground point
     foot = pelvis - np.outer(pelvis @ normal, normal)
-    assert np.abs(foot @ result.ground_normal - result.ground_offset).max() < 0.03
-    assert np.isfinite(result.energy["root"])
+    assert np.abs(foot @ result.ground_normal - result.ground_offset).max() < 0.02
