@@ -16,10 +16,12 @@ class Parser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line on stderr with exit status 2."""
 
     def error(self, message: str) -> NoReturn:
+        """Report a usage error as one line (no usage dump) and exit with status 2."""
         fail(message)
 
 
 def fail(message: str) -> NoReturn:
+    """Print ``error: MESSAGE`` (one line) on stderr and exit with status 2 (bad input)."""
     print(f"error: {message}", file=sys.stderr)
     raise SystemExit(BAD_INPUT)
 

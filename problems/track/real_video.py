@@ -16,7 +16,6 @@ OpenCV's vtest.avi (768x576, 10 Hz, no ground truth). Steps, all reproducible:
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 import json
@@ -27,6 +26,7 @@ from typing import Sequence
 import numpy as np
 
 from problems.common.atomic import atomic_path
+from problems.common.cli import BAD_INPUT, Parser
 
 VIDEO = Path(__file__).resolve().parents[3] / "shared" / "data" / "video" / "vtest.avi"
 PEOPLE = ((268, 307, 267, 220), (516, 231, 515, 157), (660, 318, 661, 241),
@@ -37,6 +37,7 @@ FRAMES = 60
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run steps 1-3 into ``--out``; 0 done, 1 track lost (written, status failed), 2 bad input."""
     from problems.track import calibrate
     from problems.track.cli import main as track_main
     from problems.track.background import BackgroundModel, foreground_overlap
@@ -46,19 +47,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     from problems.common.figures import save_figure, subplots
     from problems.mocap.motion_file import read_motion
 
-    p = argparse.ArgumentParser(prog="python -m problems.track.real_video", description=__doc__.splitlines()[0])
+    p = Parser(prog="python -m problems.track.real_video", description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--video", default=str(VIDEO), help="the video (default ../shared/data/video/vtest.avi)")
     p.add_argument("--frames", type=int, default=FRAMES, help=f"frames to track (default {FRAMES})")
     p.add_argument("--particles", type=int, default=500, help="particles (default 500)")
     p.add_argument("--prior", default="anthropomorphic", help="motion prior (default anthropomorphic)")
     args = p.parse_args(argv)
+    if args.frames < 2 or args.particles < 10:
+        p.error(f"need --frames >= 2 and --particles >= 10, got {args.frames} and {args.particles}")
+    try:  # check the video before anything is written
+        VideoFrames(args.video, keep=1)
+    except ValueError as e:
+        p.error(str(e))
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        p.error(f"{out}: exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
     cam = out / "vtest_camera.yml"
     people = [a for q in PEOPLE for a in ("--person", *map(str, q))]
-    calibrate.main(["--image-size", "768", "576", *people, "--person-height", "1.75", "--fit-focal",
-                    "--out", str(cam)])
+    code = calibrate.main(["--image-size", "768", "576", *people, "--person-height", "1.75", "--fit-focal",
+                           "--out", str(cam)])
+    if code != 0:
+        return BAD_INPUT
     track = out / "track.h5"
     code = track_main([args.video, "--camera", str(cam), "--out", str(track), "--video", str(out / "overlay.mp4"),
                        "--particles", str(args.particles), "--frames", str(args.frames), "--prior", args.prior,
