@@ -13,6 +13,7 @@ A lost track (every walker fell) is written with /track status "failed" and exit
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 from pathlib import Path
@@ -88,12 +89,14 @@ def _check(args, parser: Parser) -> None:
     if args.video and Path(args.video).suffix.lower() != ".mp4":
         parser.error(f"--video must end in .mp4, got {args.video}")
     if not Path(args.input).is_file():
-        parser.error(f"{args.input}: no such file")
+        parser.error(f"{args.input}: {'not a regular file' if Path(args.input).exists() else 'no such file'}")
     if args.camera is not None and not Path(args.camera).is_file():
-        parser.error(f"{args.camera}: no such camera file")
+        parser.error(f"{args.camera}: {'not a regular file' if Path(args.camera).exists() else 'no such camera file'}")
 
 
-def load(args, joint_names: Sequence[str]) -> Observations:
+def load(args: argparse.Namespace, joint_names: Sequence[str]) -> Observations:
+    """The observations the parsed CLI ``args`` name (keypoint file or video + camera), with
+    ``joint_names`` the prior's joints; raises InputError and the readers' one-line errors."""
     suffix = Path(args.input).suffix.lower()
     if suffix in KEYPOINT_SUFFIXES:
         return load_keypoints(args.input, args.camera, joint_names, args.keypoint_sigma)
