@@ -14,6 +14,7 @@ import functools
 import json
 import math
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -26,7 +27,7 @@ from problems.gaits.plots import draw_gait_strip, plot_gait
 from problems.gaits.table_points import TableConfig, search_point, table_fields
 from problems.gaits.walkers import AnthropomorphicTask, KneedTask, WalkerTask
 
-FIG42 = {"speed_kmh": 5.0, "step_length_m": 0.7}
+FIG42 = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7})
 
 
 def read_table(path: Path) -> dict[str, np.ndarray]:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from types import MappingProxyType
 
 import numpy as np
 
@@ -24,8 +25,8 @@ COLD_CONTINUATION_MAX_ITER = 150
 infeasibility through IPOPT's restoration phase, at four times the cost per iteration
 (strike-release at 4.3 deg: fails after 150 instead of 303 iterations, 26 s instead of 47)."""
 
-WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
-                "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
+WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
+                                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
 
 
 def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,

@@ -16,6 +16,7 @@ import functools
 import math
 import sys
 from pathlib import Path
+from types import MappingProxyType
 from typing import Sequence
 
 import numpy as np
@@ -29,7 +30,7 @@ from problems.gaits.report import write_report
 from problems.gaits.table_points import TableConfig, solve_point, table_fields
 from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, MODELS, walker_task
 
-SEED = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0}
+SEED = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0})
 """The point the continuation starts from (the nearest grid point to it)."""
 
 

@@ -27,6 +27,7 @@ import argparse
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
+from types import MappingProxyType
 from typing import Sequence
 
 import numpy as np
@@ -43,7 +44,7 @@ from problems.track.resampling import resampler
 from problems.track.smc import LookAhead, SMCConfig
 
 DATA = Path(__file__).resolve().parents[2] / "tests" / "data"
-CLIPS = {"walk": DATA / "deepmimic_walk.h5", "opensim_walk": DATA / "opensim_gait2354_walk.h5"}
+CLIPS = MappingProxyType({"walk": DATA / "deepmimic_walk.h5", "opensim_walk": DATA / "opensim_gait2354_walk.h5"})
 TURN_RADIUS_M = 4.0
 OCCLUSION_START_S, OCCLUSION_S = 1.0, 0.5
 STRIDE_S = 1.1

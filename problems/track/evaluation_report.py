@@ -7,6 +7,7 @@ import csv
 import io
 import json
 from pathlib import Path
+from types import MappingProxyType
 from typing import Sequence
 
 import numpy as np
@@ -14,7 +15,7 @@ import numpy as np
 from problems.common.atomic import atomic_path
 from problems.common.figures import save_figure, subplots
 
-TARGETS_MM = {"keypoints": (40.0, 80.0), "video": (70.0, 120.0)}
+TARGETS_MM = MappingProxyType({"keypoints": (40.0, 80.0), "video": (70.0, 120.0)})
 """Issue 13 item 6 targets per likelihood: (pelvis-relative, absolute) mean joint error, mm."""
 
 COLUMNS = ("clip", "likelihood", "prior", "particles", "frames", "abs_mm", "rel_mm", "target_rel_mm",

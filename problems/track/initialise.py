@@ -21,6 +21,7 @@ Procedure (documented in the README "Tracking" section):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -29,8 +30,8 @@ from problems.track.camera import Camera
 from problems.track.interfaces import Likelihood, MotionPrior, ParticleState
 
 ANKLE_HEIGHT_M = 0.08
-GROUND_JOINTS = {"l_heel": 0.0, "r_heel": 0.0, "l_toe": 0.0, "r_toe": 0.0, "l_mtp": 0.0, "r_mtp": 0.0,
-                 "l_ankle": ANKLE_HEIGHT_M, "r_ankle": ANKLE_HEIGHT_M}
+GROUND_JOINTS = MappingProxyType({"l_heel": 0.0, "r_heel": 0.0, "l_toe": 0.0, "r_toe": 0.0, "l_mtp": 0.0, "r_mtp": 0.0,
+                                  "l_ankle": ANKLE_HEIGHT_M, "r_ankle": ANKLE_HEIGHT_M})
 PHASES = 8
 SPEED_RANGE_KMH = (3.0, 7.0)
 

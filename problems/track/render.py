@@ -25,6 +25,7 @@ import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Iterator, Sequence
 
 import cv2
@@ -38,8 +39,8 @@ from problems.mocap.motion_file import read_motion
 from problems.track.body_shape import BodyShape
 from problems.track.camera import Camera, CameraError, look_at, read_camera, write_camera
 
-GROUP_COLOURS_BGR = {"torso": (170, 90, 40), "head": (120, 160, 215), "arms": (110, 150, 205),
-                     "legs": (60, 50, 45), "feet": (30, 30, 30)}
+GROUP_COLOURS_BGR = MappingProxyType({"torso": (170, 90, 40), "head": (120, 160, 215), "arms": (110, 150, 205),
+                                      "legs": (60, 50, 45), "feet": (30, 30, 30)})
 """Base colours of the part groups (BGR, 0..255): shirt, skin, trousers, shoes."""
 
 

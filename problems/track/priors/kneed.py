@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 
 import h5py
 import numpy as np
@@ -49,7 +50,7 @@ STIFFNESSES = ("kK1", "kH", "kTo")
 NOISE_TORQUES = ("stance_knee", "hip", "swing_knee", "torso", "ground")
 # (on, against) parts of each noise torque, as the walker's own joint torques; ground: stance shank
 NOISE_PARTS = ((1, 2), (1, 3), (3, 4), (0, 1), (2, None))
-GAIT_FILES = {4.3: "gait_slope_+4.3.h5", 0.0: "gait_slope_+0.0.h5", -4.3: "gait_slope_-4.3.h5"}
+GAIT_FILES = MappingProxyType({4.3: "gait_slope_+4.3.h5", 0.0: "gait_slope_+0.0.h5", -4.3: "gait_slope_-4.3.h5"})
 
 
 @dataclass(frozen=True)
