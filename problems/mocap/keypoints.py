@@ -32,6 +32,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, Mapping
 
 import h5py
@@ -43,7 +44,7 @@ from problems.mocap.motion import JOINT_NAMES
 FORMAT = "keypoints"
 VERSION = 1
 CAMERA_KEYS = ("K", "dist", "R", "t")
-CAMERA_SHAPES = {"K": (3, 3), "dist": (5,), "R": (3, 3), "t": (3,)}
+CAMERA_SHAPES = MappingProxyType({"K": (3, 3), "dist": (5,), "R": (3, 3), "t": (3,)})
 ROTATION_TOL = 1e-6
 
 

@@ -17,7 +17,8 @@ The schemes are typed objects so the choice is made once, at the edge (``resampl
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from types import MappingProxyType
+from typing import Mapping, Protocol
 
 import numpy as np
 
@@ -85,7 +86,7 @@ class Residual:
         return np.repeat(np.arange(weights.size), counts)
 
 
-SCHEMES: dict[str, type] = {cls.name: cls for cls in (Multinomial, Stratified, Systematic, Residual)}
+SCHEMES: Mapping[str, type] = MappingProxyType({cls.name: cls for cls in (Multinomial, Stratified, Systematic, Residual)})
 
 
 def resampler(name: str) -> Resampler:

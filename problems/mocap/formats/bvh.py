@@ -32,6 +32,7 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -39,17 +40,17 @@ from problems.common.atomic import atomic_path
 from problems.mocap.formats.common import FormatError
 from problems.mocap.motion import JOINT_NAMES
 
-NAME_MAP = {
+NAME_MAP = MappingProxyType({
     "leftupleg": "l_hip", "rightupleg": "r_hip", "leftleg": "l_knee", "rightleg": "r_knee",
     "leftfoot": "l_ankle", "rightfoot": "r_ankle", "lefttoebase": "l_mtp", "righttoebase": "r_mtp",
     "lefttoebase/end": "l_toe", "righttoebase/end": "r_toe", "leftarm": "l_shoulder", "rightarm": "r_shoulder",
     "leftforearm": "l_elbow", "rightforearm": "r_elbow", "lefthand": "l_wrist", "righthand": "r_wrist",
     "spine": "lumbar", "neck": "neck", "head/end": "head",
-}
+})
 """BVH joint name (lower case; ``NAME/end`` = that joint's end site) -> vocabulary name."""
 
-_ROT = {"xrotation": 0, "yrotation": 1, "zrotation": 2}
-_POS = {"xposition": 0, "yposition": 1, "zposition": 2}
+_ROT = MappingProxyType({"xrotation": 0, "yrotation": 1, "zrotation": 2})
+_POS = MappingProxyType({"xposition": 0, "yposition": 1, "zposition": 2})
 
 WRITE_TREE = (
     ("pelvis", None), ("l_hip", "pelvis"), ("l_knee", "l_hip"), ("l_ankle", "l_knee"), ("l_heel", "l_ankle"),

@@ -11,10 +11,11 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
-UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048, "cmu": 0.0254 / 0.45}
+UNITS_M = MappingProxyType({"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048, "cmu": 0.0254 / 0.45})
 """Metres per unit. ``cmu`` is the CMU mocap database's length unit, 1/0.45 inch = 0.056444 m."""
 
 UP_AXES = ("x", "y", "z", "-x", "-y", "-z")

@@ -33,6 +33,7 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Mapping
 
 import numpy as np
@@ -49,14 +50,14 @@ from problems.mocap.motion_file import read_motion, write_motion
 STATURE_M = 1.6
 """Typical length (m) of a standing skeleton, head end to toes, for BVH unit detection."""
 
-INPUTS = {".trc": "OpenSim/Motion Analysis TRC markers -> motion file",
-          ".c3d": "C3D markers and force platforms -> motion file",
-          ".bvh": "BVH skeleton animation -> motion file",
-          ".json": "OpenPose (per-frame files, or their directory) or COCO keypoint JSON -> keypoint file",
-          ".h5": "motion file -> .bvh or .trc"}
-OUTPUTS = {".h5": "motion file (from .trc/.c3d/.bvh) or keypoint file (from .json)",
-           ".bvh": "BVH for Blender (Y up, metres, every joint positioned exactly)",
-           ".trc": "TRC for OpenSim (Y up, mm), the joint centres as markers"}
+INPUTS = MappingProxyType({".trc": "OpenSim/Motion Analysis TRC markers -> motion file",
+                           ".c3d": "C3D markers and force platforms -> motion file",
+                           ".bvh": "BVH skeleton animation -> motion file",
+                           ".json": "OpenPose (per-frame files, or their directory) or COCO keypoint JSON -> keypoint file",
+                           ".h5": "motion file -> .bvh or .trc"})
+OUTPUTS = MappingProxyType({".h5": "motion file (from .trc/.c3d/.bvh) or keypoint file (from .json)",
+                            ".bvh": "BVH for Blender (Y up, metres, every joint positioned exactly)",
+                            ".trc": "TRC for OpenSim (Y up, mm), the joint centres as markers"})
 
 
 APPLY_MARKERS = ("--static", "--markerset", "--param", "--grf", "--grf-side", "--belt-speed", "--mass-kg",

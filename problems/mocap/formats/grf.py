@@ -30,6 +30,7 @@ from __future__ import annotations
 import re
 import warnings
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Mapping
 
 import numpy as np
@@ -40,7 +41,7 @@ LOADED_N = 20.0
 """Vertical force (N) above which a foot counts as loaded (its COP is defined)."""
 PLATE_CONTACT_N = 50.0
 """Vertical plate force (N) that marks a contact on a C3D plate (above the unloaded offsets)."""
-FOOT_POINTS = {"left": ("l_heel", "l_ankle", "l_mtp"), "right": ("r_heel", "r_ankle", "r_mtp")}
+FOOT_POINTS = MappingProxyType({"left": ("l_heel", "l_ankle", "l_mtp"), "right": ("r_heel", "r_ankle", "r_mtp")})
 
 
 @dataclass(frozen=True, eq=False)

@@ -45,6 +45,7 @@ import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, Mapping
 
 import numpy as np
@@ -127,7 +128,7 @@ l_mtp = { rule = "marker", markers = ["LTOE"] }
 marker_diameter_mm = 14.0
 '''
 
-BUILTIN = {"gait2354": GAIT2354, "plugin_gait_lower": PLUGIN_GAIT_LOWER}
+BUILTIN = MappingProxyType({"gait2354": GAIT2354, "plugin_gait_lower": PLUGIN_GAIT_LOWER})
 
 
 class MarkerSetError(ValueError):

@@ -23,20 +23,21 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
 from problems.mocap.formats.common import FormatError
 from problems.mocap.motion import JOINT_NAMES
 
-BODY_25 = {1: "neck", 2: "r_shoulder", 3: "r_elbow", 4: "r_wrist", 5: "l_shoulder", 6: "l_elbow", 7: "l_wrist",
-           8: "pelvis", 9: "r_hip", 10: "r_knee", 11: "r_ankle", 12: "l_hip", 13: "l_knee", 14: "l_ankle",
-           19: "l_toe", 21: "l_heel", 22: "r_toe", 24: "r_heel"}
+BODY_25 = MappingProxyType({1: "neck", 2: "r_shoulder", 3: "r_elbow", 4: "r_wrist", 5: "l_shoulder", 6: "l_elbow", 7: "l_wrist",
+                            8: "pelvis", 9: "r_hip", 10: "r_knee", 11: "r_ankle", 12: "l_hip", 13: "l_knee", 14: "l_ankle",
+                            19: "l_toe", 21: "l_heel", 22: "r_toe", 24: "r_heel"})
 """BODY_25 index -> vocabulary name."""
-COCO_18 = {1: "neck", 2: "r_shoulder", 3: "r_elbow", 4: "r_wrist", 5: "l_shoulder", 6: "l_elbow", 7: "l_wrist",
-           8: "r_hip", 9: "r_knee", 10: "r_ankle", 11: "l_hip", 12: "l_knee", 13: "l_ankle"}
+COCO_18 = MappingProxyType({1: "neck", 2: "r_shoulder", 3: "r_elbow", 4: "r_wrist", 5: "l_shoulder", 6: "l_elbow", 7: "l_wrist",
+                            8: "r_hip", 9: "r_knee", 10: "r_ankle", 11: "l_hip", 12: "l_knee", 13: "l_ankle"})
 """OpenPose COCO-18 index -> vocabulary name."""
-MODELS = {25: BODY_25, 18: COCO_18}
+MODELS = MappingProxyType({25: BODY_25, 18: COCO_18})
 
 
 def frame_files(path: str | os.PathLike[str]) -> list[Path]:

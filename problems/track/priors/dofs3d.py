@@ -44,6 +44,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Mapping
 
 import numpy as np
 from scipy.special import ndtr, ndtri
@@ -78,11 +80,11 @@ SWING_KNEE_REST_GAIN = 5.0
 ANKLE_SIDE = DofParams(0.9, 50.0, 0.0, 50.0, -EIGHTH, EIGHTH)
 ANKLE_FRONT = DofParams(0.9, 50.0, 0.0, 50.0, -EIGHTH, EIGHTH)
 
-TABLE_3_1: dict[str, DofParams] = {
+TABLE_3_1: Mapping[str, DofParams] = MappingProxyType({
     "torso_side": TORSO_SIDE, "torso_front": TORSO_FRONT, "torso_up": TORSO_UP,
     "hip_front": HIP_FRONT, "hip_up": HIP_UP, "stance_knee": STANCE_KNEE, "swing_knee": SWING_KNEE,
     "ankle_side": ANKLE_SIDE, "ankle_front": ANKLE_FRONT,
-}
+})
 """Table 3.1 by row name."""
 
 

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
 DOF_NAMES = ("torso_side", "torso_front", "torso_up", "l_hip_front", "r_hip_front", "l_hip_up", "r_hip_up",
              "l_knee", "r_knee", "l_ankle_side", "r_ankle_side", "l_ankle_front", "r_ankle_front")
-DOF = {name: i for i, name in enumerate(DOF_NAMES)}
+DOF = MappingProxyType({name: i for i, name in enumerate(DOF_NAMES)})
 
 
 def _take_all(obj, indices: np.ndarray):
