@@ -47,9 +47,9 @@ from problems.track.priors.walker_prior import WalkerPrior
 from problems.track.priors.walker_step import generalized_torque_matrix
 
 STIFFNESSES = ("kK1", "kH", "kTo")
-NOISE_TORQUES = ("stance_knee", "hip", "swing_knee", "torso", "ground")
-# (on, against) parts of each noise torque, as the walker's own joint torques; ground: stance shank
 NOISE_PARTS = ((1, 2), (1, 3), (3, 4), (0, 1), (2, None))
+"""(on, against) parts of the noise torques stance_knee, hip, swing_knee, torso, ground (in
+this order), as the walker's own joint torques; ground: on the stance shank only."""
 GAIT_FILES = MappingProxyType({4.3: "gait_slope_+4.3.h5", 0.0: "gait_slope_+0.0.h5", -4.3: "gait_slope_-4.3.h5"})
 
 
