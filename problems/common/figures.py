@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from problems.common.atomic import atomic_path
+
+if TYPE_CHECKING:  # matplotlib is imported only when a figure is drawn
+    from matplotlib.figure import Figure
 
 PNG_DPI = 300
 """Resolution of the raster copy (dots per inch)."""
@@ -27,17 +30,17 @@ def _pyplot():
     return plt
 
 
-def subplots(*args: Any, **kwargs: Any):
+def subplots(*args: Any, **kwargs: Any) -> tuple[Figure, Any]:
     """``matplotlib.pyplot.subplots`` on the Agg backend: (figure, axes)."""
     return _pyplot().subplots(*args, **kwargs)
 
 
-def figure(**kwargs: Any):
+def figure(**kwargs: Any) -> Figure:
     """``matplotlib.pyplot.figure`` on the Agg backend."""
     return _pyplot().figure(**kwargs)
 
 
-def save_figure(fig, path: str | os.PathLike[str]) -> tuple[Path, Path]:
+def save_figure(fig: Figure, path: str | os.PathLike[str]) -> tuple[Path, Path]:
     """Write ``fig`` as ``path`` with suffix .pdf (vector) and .png (300 dpi), atomically,
     then close it. ``path`` may carry either suffix or none; returns (pdf, png)."""
     path = Path(path)
