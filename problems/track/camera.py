@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 
 from problems.common.atomic import atomic_path
-from problems.mocap.keypoints import CAMERA_KEYS, KeypointsError, check_camera
+from problems.mocap.keypoints import CAMERA_KEYS, Keypoints, KeypointsError, check_camera
 
 CAMERA_SUFFIXES = (".yml", ".yaml", ".xml")
 MIN_DEPTH = 1e-6
@@ -206,6 +206,16 @@ def read_camera(path: str | os.PathLike[str]) -> Camera:
         return Camera(values["K"], dist, values["R"], values["t"].ravel(), tuple(size))
     except CameraError as exc:
         raise CameraFileError(path, str(exc)) from None
+
+
+def keypoints_camera(keypoints: Keypoints, camera_path: str | os.PathLike[str] | None) -> Camera | None:
+    """The camera of a keypoint file: the camera file ``camera_path`` if given (it wins),
+    else the file's own ``/camera`` (world metres, its image size), else None."""
+    if camera_path is not None:
+        return read_camera(camera_path)
+    if keypoints.camera is not None:
+        return Camera.from_dict(keypoints.camera, keypoints.image_size)
+    return None
 
 
 def write_camera(path: str | os.PathLike[str], camera: Camera) -> None:

@@ -27,7 +27,7 @@ import numpy as np
 from problems.mocap.keypoints import read_keypoints
 from problems.track.background import BackgroundModel, GaussianMixture, features
 from problems.track.body_shape import BodyShape
-from problems.track.camera import Camera, read_camera
+from problems.track.camera import Camera, keypoints_camera, read_camera
 from problems.track.initialise import ground_from_keypoints, ground_on_plane
 from problems.track.interfaces import Likelihood
 
@@ -74,11 +74,8 @@ def load_keypoints(path: str | os.PathLike[str], camera_path: str | None, joint_
     from problems.track.likelihood_keypoints import KeypointLikelihood
 
     kp = read_keypoints(path)
-    if camera_path is not None:
-        camera = read_camera(camera_path)
-    elif kp.camera is not None:
-        camera = Camera.from_dict(kp.camera, kp.image_size)
-    else:
+    camera = keypoints_camera(kp, camera_path)
+    if camera is None:
         raise InputError(f"{os.fspath(path)}: no /camera in the file; give --camera")
     if tuple(camera.image_size) != tuple(int(v) for v in kp.image_size):
         raise InputError(f"camera image size {camera.image_size} differs from the keypoints' {tuple(kp.image_size)}")

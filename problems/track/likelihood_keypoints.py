@@ -24,7 +24,7 @@ from typing import Sequence
 import numpy as np
 
 from problems.mocap.keypoints import Keypoints, read_keypoints
-from problems.track.camera import Camera, read_camera
+from problems.track.camera import Camera, keypoints_camera
 
 BEHIND_CAMERA_DIAGONALS = 2.0
 
@@ -65,11 +65,8 @@ class KeypointLikelihood:
         views = []
         for kp_path, cam_path in zip(keypoint_paths, camera_paths):
             kp = read_keypoints(kp_path)
-            if cam_path is not None:
-                camera = read_camera(cam_path)
-            elif kp.camera is not None:
-                camera = Camera.from_dict(kp.camera, kp.image_size)
-            else:
+            camera = keypoints_camera(kp, cam_path)
+            if camera is None:
                 raise ValueError(f"{os.fspath(kp_path)}: no /camera in the file and no camera file given")
             views.append((kp, camera))
         return cls(views, **kwargs)
