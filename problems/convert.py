@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from problems.common.cli import Parser, fail, name_values
+from problems.common.cli import Parser, fail, name_values, output_problem
 from problems.mocap.formats import markersets
 from problems.mocap.formats.common import UNITS_M, UP_AXES
 from problems.mocap.formats.conversion import INPUTS, OUTPUTS, Options, read_input, write_output
@@ -107,12 +107,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                           grf=args.grf, grf_sides=_sides(args.grf_side), belt_speed=args.belt_speed,
                           mass_kg=args.mass_kg, height_m=args.height_m, sex=args.sex, fps=args.fps,
                           image_size=tuple(args.image_size) if args.image_size else None)
-        if args.output.is_dir():
-            raise ValueError(f"{args.output} is a directory; give a file name")
+        if problem := output_problem(args.output):
+            raise ValueError(problem)
         data = read_input(args.input, options)
         write_output(args.output, data, options)
     except ValueError as exc:  # FormatError, MarkerSetError, MotionError, KeypointsError: one line each
         fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    except OSError as exc:  # unreadable input or unwritable output the checks could not foresee
+        fail(f"{exc.filename or args.output}: {exc.strerror or exc}")
     what = "keypoints" if isinstance(data, Keypoints) else "joints"
     print(f"{args.input} -> {args.output}: {data.positions.shape[0]} frames at {data.fps:g} Hz, "
           f"{len(data.names)} {what} ({', '.join(data.names)})")

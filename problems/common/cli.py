@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
+from pathlib import Path
 from typing import NoReturn, Sequence
 
 BAD_INPUT = 2
@@ -41,3 +43,22 @@ def name_values(items: Sequence[str] | None, what: str) -> dict[str, float]:
             raise ValueError(f"{what} {name} must be finite, got {text}")
         out[name] = value
     return out
+
+
+def output_problem(path: str | os.PathLike[str]) -> str | None:
+    """Why an output file cannot be written at ``path`` (one line naming it), or None.
+
+    Checked before the work so that a CLI fails fast with nothing written: the path must
+    not be a directory, and its nearest existing ancestor must be a writable directory
+    (missing directories are created by ``atomic_path``)."""
+    target = Path(path).absolute()
+    if target.is_dir():
+        return f"{os.fspath(path)}: is a directory; give a file name"
+    parent = target.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"{os.fspath(path)}: {parent} is not a directory"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"{os.fspath(path)}: cannot write in {parent}"
+    return None

@@ -21,7 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
-from problems.common.cli import Parser
+from problems.common.cli import BAD_INPUT, Parser, output_problem
 from problems.mocap.keypoints import KeypointsError
 from problems.track.camera import CameraError
 from problems.track.initialise import (InitialisationError, Spread, best_phase, initial_sampler,
@@ -88,6 +88,9 @@ def _check(args, parser: Parser) -> None:
         parser.error(f"--out must end in .h5 or .hdf5, got {args.out}")
     if args.video and Path(args.video).suffix.lower() != ".mp4":
         parser.error(f"--video must end in .mp4, got {args.video}")
+    for target in (args.out, args.video):
+        if target and (problem := output_problem(target)):
+            parser.error(problem)
     if not Path(args.input).is_file():
         parser.error(f"{args.input}: {'not a regular file' if Path(args.input).exists() else 'no such file'}")
     if args.camera is not None and not Path(args.camera).is_file():
@@ -179,13 +182,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FloatingPointError as exc:
         print(f"error: tracking failed: {exc}", file=sys.stderr)
         return 1
-    write_track(args.out, result, source=f"python -m problems.track ({obs.source}, prior {args.prior})")
-    print(f"{args.out}: {n_frames} frames, {args.particles} particles, prior {args.prior}, "
-          f"log-likelihood {result.smc.log_likelihood:.1f}, {result.fps_achieved:.2f} frames/s, "
-          f"status {result.status}")
-    if args.video:
-        n = write_overlay(args.video, obs, result)
-        print(f"{args.video}: {n} frames")
+    try:
+        write_track(args.out, result, source=f"python -m problems.track ({obs.source}, prior {args.prior})")
+        print(f"{args.out}: {n_frames} frames, {args.particles} particles, prior {args.prior}, "
+              f"log-likelihood {result.smc.log_likelihood:.1f}, {result.fps_achieved:.2f} frames/s, "
+              f"status {result.status}")
+        if args.video:
+            n = write_overlay(args.video, obs, result)
+            print(f"{args.video}: {n} frames")
+    except OSError as exc:  # an unwritable output the up-front check could not foresee
+        print(f"error: cannot write: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return BAD_INPUT
     if result.status != "ok":
         print(f"error: track lost: every walker had fallen by frame {result.lost_at} "
               f"(written with /track status 'failed')", file=sys.stderr)

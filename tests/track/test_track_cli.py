@@ -103,6 +103,24 @@ def test_bad_options(tmp_path, render, capsys) -> None:
     run_bad([str(tmp_path / "missing.h5"), "--camera", str(render[1])], tmp_path / "out" / "t.h5", capsys)
 
 
+def test_unwritable_outputs_fail_before_tracking(tmp_path, render, capsys) -> None:
+    """An --out or --video under a regular file, or an --out that is a directory: one line, exit 2."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    with pytest.raises(SystemExit) as exc:
+        main([str(render[0]), "--camera", str(render[1]), "--out", str(blocker / "t.h5")])
+    err = capsys.readouterr().err.strip()
+    assert exc.value.code == 2 and "\n" not in err and "not a directory" in err
+    assert blocker.read_text() == "x"
+    err = run_bad([str(render[0]), "--camera", str(render[1]), "--video", str(blocker / "o.mp4")],
+                  tmp_path / "out" / "t.h5", capsys)
+    assert "not a directory" in err
+    (tmp_path / "dir.h5").mkdir()
+    with pytest.raises(SystemExit) as exc:
+        main([str(render[0]), "--camera", str(render[1]), "--out", str(tmp_path / "dir.h5")])
+    assert exc.value.code == 2 and "is a directory" in capsys.readouterr().err
+
+
 def test_short_track_writes_motion_file(tmp_path, render, capsys) -> None:
     out = tmp_path / "track.h5"
     code = main([str(render[0]), "--camera", str(render[1]), "--out", str(out), "--particles", "100",
