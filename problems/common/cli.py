@@ -45,6 +45,18 @@ def name_values(items: Sequence[str] | None, what: str) -> dict[str, float]:
     return out
 
 
+
+def _ancestor_problem(path: str | os.PathLike[str], target: Path) -> str | None:
+    parent = target
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"{os.fspath(path)}: {parent} is not a directory"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"{os.fspath(path)}: cannot write in {parent}"
+    return None
+
+
 def output_problem(path: str | os.PathLike[str]) -> str | None:
     """Why an output file cannot be written at ``path`` (one line naming it), or None.
 
@@ -54,11 +66,13 @@ def output_problem(path: str | os.PathLike[str]) -> str | None:
     target = Path(path).absolute()
     if target.is_dir():
         return f"{os.fspath(path)}: is a directory; give a file name"
-    parent = target.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        return f"{os.fspath(path)}: {parent} is not a directory"
-    if not os.access(parent, os.W_OK | os.X_OK):
-        return f"{os.fspath(path)}: cannot write in {parent}"
-    return None
+    return _ancestor_problem(path, target.parent)
+
+
+def output_dir_problem(path: str | os.PathLike[str]) -> str | None:
+    """Why an output directory cannot be used at ``path`` (one line naming it), or None:
+    it must be a directory or creatable under a writable one (see :func:`output_problem`)."""
+    target = Path(path).absolute()
+    if target.exists() and not target.is_dir():
+        return f"{os.fspath(path)}: exists and is not a directory"
+    return _ancestor_problem(path, target)

@@ -20,7 +20,7 @@ from typing import Sequence
 import numpy as np
 
 from ocp.transcription import METHODS
-from problems.common.cli import FAILED, Parser, fail, name_values
+from problems.common.cli import FAILED, Parser, fail, name_values, output_dir_problem
 from problems.gaits.candidates import candidate_requests, find_candidates
 from problems.gaits.gait_file import write_gait
 from problems.gaits.judge import RESIM_TOL, Gait, best_gait
@@ -102,6 +102,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if args.workers < 1:
         fail(f"--workers must be at least 1, got {args.workers}")
+    if problem := output_dir_problem(args.out):
+        fail(problem)
     try:
         request = request_from_args(args)
         model = request.build_model()

@@ -28,7 +28,7 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
-from problems.common.cli import Parser
+from problems.common.cli import Parser, output_problem
 from problems.track.camera import Camera, write_camera
 
 
@@ -141,6 +141,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.out.lower().endswith((".yml", ".yaml", ".xml")):
         parser.error(f"--out must end in .yml, .yaml or .xml, got {args.out}")
+    if problem := output_problem(args.out):
+        parser.error(problem)
     if min(args.image_size) < 2 or args.person_height <= 0 or not 1 < args.fov < 179 or \
             (args.focal is not None and args.focal <= 0):
         parser.error("need --image-size >= 2, --person-height > 0, 1 < --fov < 179, --focal > 0")

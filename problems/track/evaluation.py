@@ -23,7 +23,6 @@ target after the box goes (within one stride?).
 
 from __future__ import annotations
 
-import argparse
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -32,6 +31,7 @@ from typing import Sequence
 
 import numpy as np
 
+from problems.common.cli import Parser, output_dir_problem
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
 from problems.track.camera import Camera
@@ -191,8 +191,8 @@ def occlusion_summary(walker: dict, kinematic: dict, occlusion: tuple[int, int],
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m problems.track.evaluation",
-                                description="Track synthetic renders and report HumanEva-style errors (mm).")
+    p = Parser(prog="python -m problems.track.evaluation",
+               description="Track synthetic renders and report HumanEva-style errors (mm).")
     p.add_argument("--out", required=True, help="output directory (metrics CSV/JSON, LaTeX table, figures)")
     p.add_argument("--particles", type=int, default=1000, help="particles for the main cases (default 1000)")
     p.add_argument("--video-particles", type=int, default=500, help="particles for the video cases (default 500)")
@@ -202,6 +202,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0, help="random seed of renders and filters")
     p.add_argument("--tau", type=int, default=3, help="look-ahead tau (3.24) of every case; -1: plain ESS resampling")
     args = p.parse_args(argv)
+    if min(args.particles, args.video_particles, *args.sweep) < 10:
+        p.error("--particles, --video-particles and --sweep counts must be >= 10")
+    if problem := output_dir_problem(args.out):
+        p.error(problem)
     cases = []
     clips = {name: make_clip(name) for name in ("walk", "opensim_walk", "turning_walk")}
     for name, clip in clips.items():

@@ -26,7 +26,7 @@ from typing import Sequence
 import numpy as np
 
 from problems.common.atomic import atomic_path
-from problems.common.cli import BAD_INPUT, Parser
+from problems.common.cli import BAD_INPUT, Parser, output_dir_problem
 
 VIDEO = Path(__file__).resolve().parents[3] / "shared" / "data" / "video" / "vtest.avi"
 PEOPLE = ((268, 307, 267, 220), (516, 231, 515, 157), (660, 318, 661, 241),
@@ -60,9 +60,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         VideoFrames(args.video, keep=1)
     except ValueError as e:
         p.error(str(e))
+    if problem := output_dir_problem(args.out):
+        p.error(problem)
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        p.error(f"{out}: exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
     cam = out / "vtest_camera.yml"
     people = [a for q in PEOPLE for a in ("--person", *map(str, q))]
