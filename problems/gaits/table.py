@@ -25,7 +25,7 @@ from ocp.grid import Grid
 from ocp.sweep import run_sweep
 from ocp.sweep_store import SweepStore
 from ocp.transcription import METHODS
-from problems.common.cli import Parser, fail
+from problems.common.cli import Parser, fail, output_dir_problem
 from problems.gaits.report import write_report
 from problems.gaits.table_points import TableConfig, solve_point, table_fields
 from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, MODELS, walker_task
@@ -98,9 +98,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         fail(str(exc))
     out = args.out or Path("results/gaits") / args.model
-    out.mkdir(parents=True, exist_ok=True)
     if args.max_iter < 1:
         fail(f"--max-iter must be >= 1, got {args.max_iter}")
+    if problem := output_dir_problem(out):
+        fail(problem)
+    out.mkdir(parents=True, exist_ok=True)
     config = TableConfig(args.model, args.method, args.nodes, args.knee_sequence, args.max_iter)
     try:
         store = SweepStore(out / "table.csv", grid, table_fields(walker))

@@ -32,7 +32,7 @@ import cv2
 import numpy as np
 
 from problems.common.atomic import atomic_path
-from problems.common.cli import Parser
+from problems.common.cli import Parser, output_problem
 from problems.mocap.keypoints import Keypoints, write_keypoints
 from problems.mocap.motion import Motion, MotionError
 from problems.mocap.motion_file import read_motion
@@ -237,6 +237,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("need --noise-px >= 0, 0 <= --dropout < 1, --sensor-noise >= 0, --width/--height >= 2")
     if args.camera_out and Path(args.camera_out).suffix.lower() not in (".yml", ".yaml", ".xml"):
         parser.error(f"--camera-out must end in .yml, .yaml or .xml, got {args.camera_out}")
+    for target in (args.camera_out, args.keypoints, args.video):
+        if target and (problem := output_problem(target)):
+            parser.error(problem)
     try:
         motion = read_motion(args.motion)
         camera = (read_camera(args.camera) if args.camera else
