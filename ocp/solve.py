@@ -173,18 +173,16 @@ class Solver:
         )
 
 
-class _IterationTrace(ca.Callback):
-    """IPOPT's per-iteration callback: records (seconds since ``start``, objective)."""
+class IterationCallback(ca.Callback):
+    """Base of IPOPT per-iteration callbacks (casadi's ``iteration_callback`` option): the
+    inputs are nlpsol's outputs at the current iterate (x, f, g, lam_x, lam_g, lam_p), and
+    ``eval`` returns ``[1]`` to ask IPOPT to stop or ``[0]`` to go on. A subclass sets its
+    own state, calls ``self.construct(name, {})`` last in its ``__init__`` and implements
+    ``eval``."""
 
     def __init__(self, n_x: int, n_g: int, n_p: int):
         ca.Callback.__init__(self)
         self._sizes = {"x": n_x, "f": 1, "g": n_g, "lam_x": n_x, "lam_g": n_g, "lam_p": n_p}
-        self.rows: list[tuple[float, float]] = []
-        self._start = 0.0
-        self.construct("iteration_trace", {})
-
-    def start(self, t0: float) -> None:
-        self.rows, self._start = [], t0
 
     def get_n_in(self) -> int:
         return ca.nlpsol_n_out()
@@ -200,6 +198,19 @@ class _IterationTrace(ca.Callback):
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+
+class _IterationTrace(IterationCallback):
+    """IPOPT's per-iteration callback: records (seconds since ``start``, objective)."""
+
+    def __init__(self, n_x: int, n_g: int, n_p: int):
+        IterationCallback.__init__(self, n_x, n_g, n_p)
+        self.rows: list[tuple[float, float]] = []
+        self._start = 0.0
+        self.construct("iteration_trace", {})
+
+    def start(self, t0: float) -> None:
+        self.rows, self._start = [], t0
 
     def eval(self, arg):
         self.rows.append((time.perf_counter() - self._start, float(arg[1])))

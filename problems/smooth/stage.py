@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from dynamics.body3d import Body3D
+from ocp.solve import IterationCallback
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.weights import ContactConstants, Weights
@@ -80,14 +81,13 @@ class _Hessian(ca.Callback):
         return [ca.DM(self._stage.assembly.sparsity, lam_f * self._stage.hessian_nonzeros(x, p))]
 
 
-class _Stationary(ca.Callback):
+class _Stationary(IterationCallback):
     """IPOPT's per-iteration callback: asks IPOPT to stop once the energy has changed by
     less than ``tolerance`` (relative to max(1, |E|)) at each of the last ``window``
     iterations (IPOPT's own acceptable-level test did not trigger on this energy)."""
 
     def __init__(self, n_x: int, n_p: int, tolerance: float, window: int = 5):
-        ca.Callback.__init__(self)
-        self._sizes = {"x": n_x, "f": 1, "g": 0, "lam_x": n_x, "lam_g": 0, "lam_p": n_p}
+        IterationCallback.__init__(self, n_x, 0, n_p)
         self.tolerance, self.window = tolerance, window
         self.values: list[float] = []
         self.converged = False
@@ -95,21 +95,6 @@ class _Stationary(ca.Callback):
 
     def reset(self) -> None:
         self.values, self.converged = [], False
-
-    def get_n_in(self) -> int:
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i: int) -> str:
-        return "ret"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
 
     def eval(self, arg):
         self.values.append(float(arg[1]))
