@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from dynamics import planar
 from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker, KneedWalker
 from ocp.hybrid import Phase, StepProblem, build_step_nlp, resample_guess
 from ocp.solve import Solver
@@ -21,12 +22,7 @@ INTERVALS = 16
 def angular_momentum(model, x, point):
     """Whole-system angular momentum about a fixed slope-frame point, per unit mass."""
     z, zdot = (np.asarray(v).ravel() for v in model.parts_state(x))
-    total = 0.0
-    for i, part in enumerate(model.parts):
-        r = z[3 * i : 3 * i + 2] - point
-        v = zdot[3 * i : 3 * i + 2]
-        total += part.mass * (r[0] * v[1] - r[1] * v[0]) + part.inertia * zdot[3 * i + 2]
-    return total
+    return float(planar.angular_momentum(model.parts, z, zdot, np.asarray(point, float)))
 
 
 def guess(model, problem, length, duration, controls):
