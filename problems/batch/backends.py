@@ -1,0 +1,112 @@
+"""Where a batch's clips run, and its progress bar.
+
+:func:`outcomes` yields each clip's :class:`~problems.batch.tasks.ClipOutcome` as it
+finishes, from one of three places:
+
+* ``workers=1``: this process, one clip after the other (debuggable, no pickling);
+* ``workers=N > 1``: N local processes started by "spawn" (CasADi and IPOPT threads do not
+  survive a fork); the workers ignore SIGINT, so Ctrl-C reaches only the coordinator,
+  which then terminates them (clips in flight are not recorded and run again on resume);
+* ``scheduler="tcp://host:port"``: the workers of a ``dask.distributed`` cluster. The
+  clips are read by the workers at the path the coordinator matched (a shared file
+  system, or the same directory tree on every machine); their outputs come back to the
+  coordinator as bytes, so the output directory need exist only where the coordinator
+  runs.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import signal
+import sys
+import time
+from typing import Iterator, Sequence
+
+from problems.batch.tasks import ClipOutcome, run_clip
+
+
+def outcomes(task: str, clips: Sequence[str], options: Sequence[str], workers: int = 1,
+             scheduler: str | None = None) -> Iterator[ClipOutcome]:
+    """Run ``task`` on every clip and yield the outcomes in the order they finish.
+    Closing the generator (or an exception in the caller) stops the workers."""
+    if scheduler is not None:
+        yield from _dask(task, clips, options, scheduler)
+    elif workers <= 1 or len(clips) <= 1:
+        for clip in clips:
+            yield run_clip(task, clip, options)
+    else:
+        yield from _pool(task, clips, options, min(workers, len(clips)))
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _star(args: tuple[str, str, Sequence[str]]) -> ClipOutcome:
+    return run_clip(*args)
+
+
+def _pool(task: str, clips: Sequence[str], options: Sequence[str], workers: int) -> Iterator[ClipOutcome]:
+    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_ignore_sigint)
+    try:
+        yield from pool.imap_unordered(_star, [(task, c, tuple(options)) for c in clips], chunksize=1)
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def _dask(task: str, clips: Sequence[str], options: Sequence[str], address: str) -> Iterator[ClipOutcome]:
+    from dask.distributed import Client, as_completed
+
+    client = Client(address, timeout=30)
+    futures = [client.submit(run_clip, task, c, tuple(options), pure=False, key=f"batch-{task}-{k}-{c}")
+               for k, c in enumerate(clips)]
+    try:
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.cancel(futures)
+        client.close()
+
+
+class Progress:
+    """A one-line progress bar on stderr, rewritten in place with a carriage return."""
+
+    def __init__(self, total: int, skipped: int, enabled: bool = True) -> None:
+        self.total, self.skipped, self.enabled = total, skipped, enabled
+        self.counts: dict[str, int] = {}
+        self.start = time.perf_counter()
+        self.width = 0
+
+    def update(self, status: str | None = None) -> None:
+        """Count one finished clip of ``status`` (None: just redraw)."""
+        if status is not None:
+            self.counts[status] = self.counts.get(status, 0) + 1
+        if not self.enabled:
+            return
+        computed = sum(self.counts.values())
+        done = self.skipped + computed
+        elapsed = time.perf_counter() - self.start
+        rate = computed / elapsed if elapsed > 0 else 0.0
+        eta = _clock((self.total - done) / rate) if rate > 0 else "?"
+        filled = int(20 * done / self.total) if self.total else 20
+        counts = "  ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
+        line = (f"batch [{'#' * filled}{'.' * (20 - filled)}] {done}/{self.total}  {counts}"
+                f"{'  ' if counts else ''}skipped {self.skipped}  ETA {eta}")
+        sys.stderr.write("\r" + line.ljust(self.width))
+        sys.stderr.flush()
+        self.width = len(line)
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _clock(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
