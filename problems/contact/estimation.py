@@ -37,6 +37,7 @@ from problems.contact.uncertainty import TILT_PRIOR_DEG, TILT_STD_MAX_DEG, Uncer
 from problems.mocap.glitches import pose_jump_frames
 from problems.mocap.motion import Motion, MotionError
 from problems.mocap.motion_file import read_motion
+from problems.mocap.plausibility import check_motion, fit_problem
 
 FORMAT = "contact"
 VERSION = 1
@@ -71,10 +72,11 @@ class ContactResult:
     excluded: np.ndarray  # (T',) bool: output frames left out of the estimation (pose jumps)
     smoothing_hz: float  # half-power frequency of the pose smoothing
     uncertainty: Uncertainty  # Laplace standard deviations; whether the plane came from the prior
+    implausible: str = ""  # why the result cannot be trusted (problems.mocap.plausibility.fit_problem), or ""
 
     @property
     def status(self) -> str:
-        return "solved" if self.estimate.success else "failed"
+        return "solved" if self.estimate.success and not self.implausible else "failed"
 
 
 def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progress: bool = True,
@@ -115,7 +117,7 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
             f"estimated with the prior up +- {TILT_PRIOR_DEG:g} deg")
     result_forces = forces(fit.body, kin, data, est.environment, law)
     return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps, smoothing_hz,
-                         spread)
+                         spread, fit_problem(fit.rms) or "")
 
 
 def smoothness_for(hz: float) -> float:
@@ -135,7 +137,8 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
             explained_fraction=result.explained_fraction, solver=est.solver, solver_status=est.status,
             iterations=est.iterations, wall_time_s=est.wall_time, objective=est.objective,
             fit_rms_m=result.fit.rms, mass_kg=body.total_mass, fps=result.motion.fps,
-            excluded_frames=int(result.excluded.sum()), smoothing_hz=result.smoothing_hz))
+            excluded_frames=int(result.excluded.sum()), smoothing_hz=result.smoothing_hz,
+            status_reason=result.implausible or ("" if est.success else f"{est.solver}: {est.status}")))
         write_group(h5, "ground", attrs=dict(normal=env.normal, offset=env.offset))
         write_group(h5, "contact", attrs=dict(kN=env.kN, dN=env.dN, dT=env.dT, impulse_constraint=est.impulse))
         spread = result.uncertainty
@@ -166,7 +169,8 @@ def summary(result: ContactResult) -> str:
     weight = result.fit.body.total_mass * STANDARD_GRAVITY
     vertical = sum(f.foot_force[s] for s in ("left", "right")) @ env.normal
     lines = [
-        f"status        {result.status} ({est.solver}: {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s)",
+        f"status        {result.status} ({est.solver}: {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s)"
+        + (f": {result.implausible}" if result.implausible else ""),
         f"ground        normal ({env.normal[0]:+.4f}, {env.normal[1]:+.4f}, {env.normal[2]:+.4f}), offset {env.offset:+.4f} m",
         f"contact law   kN {env.kN:.3f}, dN {env.dN:.3f}, dT {env.dT:.3f}",
         "std (Laplace) " + ", ".join(f"{name} {_std_text(name, s, b)}" for name, s, b in
@@ -221,6 +225,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(f"--out {args.out} is a directory; give a file name, e.g. {args.out / 'contact.h5'}")
     try:
         motion = read_motion(args.motion)
+        check_motion(motion, "contact", args.motion)
     except MotionError as exc:
         fail(str(exc))
     try:

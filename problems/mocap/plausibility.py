@@ -47,6 +47,7 @@ a human body, not unusual humans)
 from __future__ import annotations
 
 import math
+import os
 from types import MappingProxyType
 from typing import Mapping
 
@@ -84,16 +85,22 @@ class ImplausibleMotion(MotionError):
     """A motion that reads but cannot be a human body (for a task); one-line ``problem``."""
 
 
-def check_motion(motion: Motion, task: str) -> None:
+def check_motion(motion: Motion, task: str, where: str | os.PathLike[str] | None = None) -> None:
     """Raise :class:`ImplausibleMotion` if ``motion`` cannot be a body for ``task``
-    (one of :data:`TASK_FRAMES`); the rules are in the module docstring."""
+    (one of :data:`TASK_FRAMES`); the rules are in the module docstring. ``where`` (e.g.
+    the file name) starts the message: ``walk.h5: 2 frame(s): contact needs at least 10``."""
     if task not in TASK_FRAMES:
         raise ValueError(f"unknown task {task!r} (known: {', '.join(TASK_FRAMES)})")
-    _check_fps(motion.fps)
-    _check_subject(motion)
-    _check_coordinates(motion.positions)
-    _check_joints(motion, task)
-    _check_segments(motion)
+    try:
+        _check_fps(motion.fps)
+        _check_subject(motion)
+        _check_coordinates(motion.positions)
+        _check_joints(motion, task)
+        _check_segments(motion)
+    except ImplausibleMotion as exc:
+        if where is None:
+            raise
+        raise ImplausibleMotion(f"{os.fspath(where)}: {exc.problem}") from None
 
 
 def fit_problem(rms_m: float) -> str | None:
