@@ -79,12 +79,13 @@ from dynamics.body3d import Body3D
 from dynamics.quaternion import hemisphere_continuous
 from ocp.layout import Layout
 from ocp.solve import NLP, Solution, Solver, SolverOptions
-from problems.common.cli import BAD_INPUT, Parser
+from problems.common.cli import BAD_INPUT, FAILED, Parser
 from problems.mocap.initial_guess import HINGE_FLEX_BOUNDS, initial_guess
 from problems.mocap.lengths import body_for, estimate_lengths
 from problems.mocap.motion import Motion, MotionError
 from problems.mocap.motion_file import read_motion
 from problems.mocap.outliers import GATE_M, inconsistent_points, rigid_links, without_observations
+from problems.mocap.plausibility import check_motion, fit_problem
 
 DEFAULT_SMOOTHNESS_S = 0.01
 """Smoothing time constant (s): half-power frequency 1 / (2 pi 0.01) = 16 Hz."""
@@ -321,10 +322,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             motion = read_motion(path)
             if args.frames is not None:
                 motion = _first_frames(motion, args.frames)
+            check_motion(motion, "fit", path)
             fit = fit_motion(motion, smoothness=args.smoothness, progress=True)
         except (MotionError, ValueError) as error:
             print(f"error: {error}", file=sys.stderr)
             return BAD_INPUT
+        problem = fit_problem(fit.rms)
+        if problem:
+            print(f"{path}: failed: {problem}", file=sys.stderr)
+            return FAILED
         joints = ", ".join(f"{n} {1000 * v:.1f}" for n, v in fit.joint_rms.items())
         print(f"{path}: {len(fit.t)} frames, RMS {1000 * fit.rms:.1f} mm; per joint (mm): {joints}")
     return 0
