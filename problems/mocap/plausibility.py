@@ -24,20 +24,22 @@ a human body, not unusual humans)
 * **Joints** per task (:data:`TASK_JOINTS`): the body tasks (``fit``, ``contact``,
   ``smooth``) need a lower body, i.e. both hips, both knees and, on each side, the ankle
   or a foot point (heel, toe, mtp): the contact points are on the feet and the legs carry
-  the root wrench. Each needed joint must be present in at least
-  :data:`MIN_PRESENT_FRACTION` = 50 % of the frames; otherwise most of the motion the
-  estimate explains would be the fit's interpolation, not data (``walking2.c3d`` over all
-  frames has its knees and ankles only in frames 423-836; trim it with ``--frames``).
+  the root wrench. For ``fit`` and ``contact`` each needed joint must be present in at
+  least :data:`MIN_PRESENT_FRACTION` = 50 % of the frames (:data:`TASK_PRESENT`);
+  otherwise most of the motion the estimate explains would be the fit's interpolation, not
+  data (``walking2.c3d`` over all frames has its hips, knees and ankles only in frames
+  423-836 of 1249; trim it with ``--frames``). The smoother has its own gap rule ("too
+  sparse", :mod:`problems.smooth.smoother`).
 * **Frames** per task (:data:`TASK_FRAMES`): ``fit`` 3 (its smoothness term is a second
-  difference), ``contact`` and ``smooth`` 10 (centred second differences lose a frame at
-  each end, and the plane, three contact constants and gravity need many more equations
-  than unknowns).
+  difference), ``contact`` 10 (centred second differences lose a frame at each end, and
+  the plane and three contact constants need many more equations than unknowns); the
+  smoother checks its own minimum ("too short"), so ``smooth`` needs 1 here.
 * **Segment lengths**: for thigh (hip-knee), shank (knee-ankle), upper arm
   (shoulder-elbow), forearm (elbow-wrist) and foot (heel-toe), the median over frames of
   each side's length must lie within a factor :data:`SEGMENT_FACTOR` = 3 of de Leva's
   length for the subject's stature and sex (:func:`dynamics.anthropometry.segment_parameters`;
-  1.75 m male when the file has no ``/subject``). Real data stay within 1.6x (the shared
-  files: 0.75..1.55); a body ten times human size, millimetres or centimetres read as
+  1.75 m male when the file has no ``/subject``). Real data lie in 0.55..1.21x (the shared
+  and converted files; the BVH forearm the lowest); a body ten times human size, millimetres or centimetres read as
   metres, or random points fail it.
 * **Fit** (:func:`fit_problem`): a kinematic-fit RMS above :data:`MAX_FIT_RMS_M` = 100 mm
   means the 12-part body cannot follow the joints (clean files fit to 8-17 mm, the noisy
@@ -72,8 +74,12 @@ TASK_JOINTS: Mapping[str, tuple[tuple[str, ...], ...]] = MappingProxyType({
     "fit": _LOWER_BODY, "contact": _LOWER_BODY, "smooth": _LOWER_BODY})
 """Per task, the joints it needs: each entry is a tuple of alternatives (any one will do)."""
 
-TASK_FRAMES: Mapping[str, int] = MappingProxyType({"fit": 3, "contact": 10, "smooth": 10})
+TASK_FRAMES: Mapping[str, int] = MappingProxyType({"fit": 3, "contact": 10, "smooth": 1})
 """Per task, the minimum number of frames."""
+
+TASK_PRESENT: Mapping[str, float] = MappingProxyType({"fit": MIN_PRESENT_FRACTION, "contact": MIN_PRESENT_FRACTION,
+                                                      "smooth": 0.0})
+"""Per task, the fraction of frames in which each needed joint must be present."""
 
 SEGMENTS: Mapping[str, tuple[str, str]] = MappingProxyType({
     "thigh": ("hip", "knee"), "shank": ("knee", "ankle"), "upper_arm": ("shoulder", "elbow"),
@@ -165,9 +171,9 @@ def _check_joints(motion: Motion, task: str) -> None:
         for a in alts:
             if a in present:
                 seen |= present[a]
-        if seen.mean() < MIN_PRESENT_FRACTION:
+        if seen.mean() < TASK_PRESENT[task]:
             raise ImplausibleMotion(f"{' or '.join(a for a in alts if a in present)} present in only "
-                                    f"{seen.sum()} of {T} frames (< {100 * MIN_PRESENT_FRACTION:.0f} %): "
+                                    f"{seen.sum()} of {T} frames (< {100 * TASK_PRESENT[task]:.0f} %): "
                                     "trim the clip to where the legs are observed")
 
 

@@ -19,6 +19,7 @@ from problems.common.atomic import atomic_path
 from problems.common.cli import BAD_INPUT, FAILED, Parser
 from problems.mocap.motion import MotionError
 from problems.mocap.motion_file import read_motion
+from problems.mocap.plausibility import check_motion
 from problems.smooth.output import write_result
 from problems.smooth.smoother import SmoothOptions, smooth_motion
 
@@ -70,6 +71,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = Path(args.out) if args.out else source.with_name(source.stem + "_smooth.h5")
     try:
         motion = read_motion(source)
+        check_motion(motion, "smooth", source)
         if args.baselines and motion.reference_positions is None:
             raise MotionError(f"{source}: --baselines needs clean positions (/reference/joints/positions) to score against")
         options = SmoothOptions(rate_hz=args.rate, max_iterations=args.max_iterations)
