@@ -18,6 +18,15 @@ its frame, and the foot metrics are NaN ("n/a"). Heights are signed distances
 h(p) = n . p - offset (m, positive above). Foot points: heel, toe and mtp of both feet
 (:data:`FOOT_POINTS`; the ankle is a joint centre, not a point of the sole).
 
+Sole points: the file's heel and toe are markers, not the sole: on the OpenSim walk they are
+shoe markers 3.4 cm (toe) and 8 cm (heel) above the floor in stance, so the clean clip itself
+"floats" 47 mm by the joint-based float, and no output can reach a few millimetres on them.
+A method that has a body (the smoother: its poses ``q`` of :class:`dynamics.body3d.Body3D`)
+is therefore also scored on the body's 8 sole contact points (heel and toe, medial and
+lateral, of both feet: the points its contact law acts on), keys ``skate_sole_mm``,
+``penetration_sole_mm``, ``float_sole_mm``; the clean clip's sole points are those of the
+kinematic fit of the clean clip (:func:`clean_soles`), the floor the body model allows.
+
 Environment: ``ground_angle_deg`` is the angle between the estimated and the true plane
 normals; ``ground_offset_mm`` is :func:`ground_offset_error_mm`; ``gravity_angle_deg`` is
 the angle between the estimated direction of pull and -``up`` of the file (the true gravity:
@@ -32,11 +41,13 @@ give no global position.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping
 
 import numpy as np
 
+from problems.mocap.kinematic_fit import fit_motion
+from problems.mocap.lengths import body_for
 from problems.mocap.motion import Motion
 from problems.smooth.result import SmoothResult
 
@@ -62,15 +73,56 @@ class Output:
     grf: Mapping[str, np.ndarray] | None = None
     root_force: np.ndarray | None = None
     mass_kg: float | None = None
+    soles: np.ndarray | None = None
 
 
-def output_of_result(result: SmoothResult) -> Output:
-    """The smoother's result as an :class:`Output` (its plane, gravity and forces)."""
+SOLE_SEGMENTS = ("l_foot", "r_foot")
+BODY_CHECK_M = 1e-6
+
+
+def body_points(body, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(landmarks (T, L, 3), sole contact points (T, 8, 3)) m of ``body`` at poses ``q`` (T, n_q)."""
+    q = np.asarray(q, dtype=np.float64)
+    T = len(q)
+
+    def frames(f) -> np.ndarray:
+        return np.asarray(f.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
+
+    soles = [k for k, seg in enumerate(body.contact_point_segments) if seg in SOLE_SEGMENTS]
+    return frames(body.landmarks), frames(body.contact_points)[:, soles]
+
+
+def result_soles(result: SmoothResult, motion: Motion) -> np.ndarray | None:
+    """(T, 8, 3) sole points of the smoother's poses, on the body the smoother fitted to
+    ``motion`` (:func:`problems.mocap.lengths.body_for`, the same lengths). None when that
+    body does not reproduce ``result.joints`` to 1 micrometre (a different body was used)."""
+    body = body_for(motion)
+    landmarks, soles = body_points(body, result.q)
+    idx = [body.landmark_names.index(n) for n in result.joint_names]
+    if np.max(np.abs(landmarks[:, idx] - np.asarray(result.joints))) > BODY_CHECK_M:
+        return None
+    return soles
+
+
+def clean_soles(motion: Motion) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
+    """(soles (T, 8, 3), landmark names, landmarks (T, L, 3)) of the kinematic fit of the
+    clean clip ``motion.reference_positions`` (world frame)."""
+    clean = replace(motion, positions=np.asarray(motion.reference_positions), confidence=None,
+                    root_relative=False)
+    fit = fit_motion(clean)
+    landmarks, soles = body_points(fit.body, fit.q)
+    return soles, tuple(fit.body.landmark_names), landmarks
+
+
+def output_of_result(result: SmoothResult, motion: Motion | None = None) -> Output:
+    """The smoother's result as an :class:`Output` (its plane, gravity and forces; with the
+    input ``motion``, also its sole points, :func:`result_soles`)."""
     return Output(fps=result.fps, names=tuple(result.joint_names), positions=np.asarray(result.joints),
                   ground=(np.asarray(result.ground_normal, dtype=float), float(result.ground_offset)),
                   gravity=np.asarray(result.gravity_direction, dtype=float),
                   grf={k: np.asarray(v) for k, v in result.grf.items()},
-                  root_force=np.asarray(result.root_force), mass_kg=result.mass_kg)
+                  root_force=np.asarray(result.root_force), mass_kg=result.mass_kg,
+                  soles=None if motion is None else result_soles(result, motion))
 
 
 def output_of_motion(motion: Motion, clean: bool = False) -> Output:
@@ -237,7 +289,8 @@ def grf_scores(grf: Mapping[str, np.ndarray], plates: Mapping[str, Mapping[str, 
 # -- everything for one output ---------------------------------------------------------------
 def score(output: Output, clip: Motion, root_relative: bool) -> dict[str, float | str]:
     """Every metric of ``output`` against the corpus clip ``clip`` (module docstring).
-    Keys: coverage, mpjpe_mm, accel_mm, skate_mm, penetration_mm, float_mm, plane
+    Keys: coverage, mpjpe_mm, accel_mm, skate_mm, penetration_mm, float_mm, their
+    ``*_sole_mm`` versions (outputs with sole points), plane
     ("estimated", "reference" or "none"), ground_angle_deg, ground_offset_mm,
     gravity_angle_deg, root_force_pct and, with plates, grf_corr_<side>,
     grf_peak_err_<side>_pct. NaN where a metric does not apply."""
@@ -259,7 +312,8 @@ def score(output: Output, clip: Motion, root_relative: bool) -> dict[str, float 
     truth = clip.reference_ground
     plane = output.ground if output.ground is not None else (None if root_relative else truth)
     out["plane"] = "estimated" if output.ground is not None else ("none" if plane is None else "reference")
-    for key in ("skate_mm", "penetration_mm", "float_mm", "ground_angle_deg", "ground_offset_mm",
+    for key in ("skate_mm", "penetration_mm", "float_mm", "skate_sole_mm", "penetration_sole_mm",
+                "float_sole_mm", "ground_angle_deg", "ground_offset_mm",
                 "gravity_angle_deg", "root_force_pct"):
         out[key] = math.nan
     if plane is not None:
@@ -268,7 +322,13 @@ def score(output: Output, clip: Motion, root_relative: bool) -> dict[str, float 
         out["skate_mm"] = foot_skate_mm(joints_by_name(output, FOOT_POINTS, t30), plane)
         feet = joints_by_name(output, FOOT_POINTS, times)
         out["penetration_mm"] = penetration_mm(feet, plane)
-        out["float_mm"] = float_mm(feet, plane, clean_contact(clip))
+        contact = clean_contact(clip)
+        out["float_mm"] = float_mm(feet, plane, contact)
+        if output.soles is not None:
+            out["skate_sole_mm"] = foot_skate_mm(sample(output.soles, output.fps, t30), plane)
+            soles = sample(output.soles, output.fps, times)
+            out["penetration_sole_mm"] = penetration_mm(soles, plane)
+            out["float_sole_mm"] = float_mm(soles, plane, contact)
     if output.ground is not None and truth is not None:
         out["ground_angle_deg"] = angle_deg(output.ground[0], truth[0])
         pelvis = names.index("pelvis")

@@ -9,8 +9,12 @@ the smoother's row against the baselines' rows of the same clip:
   clip >= 15 %.
 * ``accel_half_butterworth``: acceleration error <= 0.5 x Butterworth's, every clip (the
   number is the largest ratio).
-* ``skate_3mm``, ``penetration_2mm``, ``float_3mm``: against the smoother's own plane, every
-  clip (the number is the largest value).
+* ``skate_3mm``, ``penetration_2mm``, ``float_3mm``: the body's sole points
+  (``*_sole_mm`` of :mod:`problems.smooth.metrics`) against the smoother's own plane, every
+  clip (the number is the largest value). The same on the file's foot markers (heel, toe,
+  mtp; ``skate_mm`` ...) is given beside as ``markers`` for information: on the OpenSim walk
+  the clean markers themselves float 47 mm above the floor in stance, so no output can
+  meet 3 mm on them.
 * ``ground_angle_1deg``, ``ground_offset_2cm``, ``gravity_1deg``: every clip (largest).
 * ``root_force_5pct``: RMS residual root force <= 5 % body weight, every clip (largest).
 * ``grf_corr_0p8``, ``grf_peak_20pct``: clips with force plates (the OpenSim walk, both
@@ -72,14 +76,19 @@ def evaluate_targets(rows: Sequence[dict], baselines: Sequence[str]) -> dict:
                                {c: sm[c]["accel_mm"] / clips[c]["butterworth"]["accel_mm"] for c in sm},
                                lambda v: v <= 0.5, max, "ratio"))
     for key, limit, name, text, unit in (
-            ("skate_mm", 3.0, "skate_3mm", "foot skate <= 3 mm (estimated plane)", "mm"),
-            ("penetration_mm", 2.0, "penetration_2mm", "penetration <= 2 mm (estimated plane)", "mm"),
-            ("float_mm", 3.0, "float_3mm", "float <= 3 mm (estimated plane)", "mm"),
+            ("skate_sole_mm", 3.0, "skate_3mm", "foot skate <= 3 mm (sole points, estimated plane)", "mm"),
+            ("penetration_sole_mm", 2.0, "penetration_2mm", "penetration <= 2 mm (sole points, estimated plane)",
+             "mm"),
+            ("float_sole_mm", 3.0, "float_3mm", "float <= 3 mm (sole points, estimated plane)", "mm"),
             ("ground_angle_deg", 1.0, "ground_angle_1deg", "ground normal within 1 deg", "deg"),
             ("ground_offset_mm", 20.0, "ground_offset_2cm", "ground offset within 2 cm", "mm"),
             ("gravity_angle_deg", 1.0, "gravity_1deg", "gravity within 1 deg", "deg"),
             ("root_force_pct", 5.0, "root_force_5pct", "residual root force RMS <= 5 % body weight", "% BW")):
-        targets.append(_target(name, text, {c: sm[c][key] for c in sm}, lambda v, lim=limit: v <= lim, max, unit))
+        t = _target(name, text, {c: sm[c].get(key, math.nan) for c in sm}, lambda v, lim=limit: v <= lim, max, unit)
+        if key.endswith("_sole_mm"):
+            marker = key.replace("_sole_mm", "_mm")
+            t["markers"] = {c: _finite(sm[c].get(marker, math.nan)) for c in sm}
+        targets.append(t)
     plates = [c for c in sm if "grf_corr_left" in sm[c]]
     corr = {f"{c} {side}": sm[c].get(f"grf_corr_{side}", math.nan) for c in plates for side in ("left", "right")}
     peak = {f"{c} {side}": sm[c].get(f"grf_peak_err_{side}_pct", math.nan) for c in plates

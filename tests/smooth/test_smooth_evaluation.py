@@ -18,6 +18,7 @@ from problems.smooth import evaluation
 from problems.smooth.corpus import build_corpus
 from problems.smooth.metrics import output_of_result, sample, score
 from problems.smooth.result import SmoothResult
+from problems.smooth.tables import TEX_COLUMNS
 from problems.smooth.targets import evaluate_targets
 
 
@@ -55,28 +56,64 @@ def test_a_perfect_result_scores_zero_error_on_its_frames(opensim_clips):
     assert -1.0 <= s["grf_corr_left"] <= 1.0 and s["grf_peak_err_left_pct"] >= 0
 
 
-def test_baselines_only_run_writes_every_output(tmp_path, capsys):
+@pytest.mark.slow
+def test_baselines_only_run_writes_every_output_and_resumes(tmp_path, capsys):
     out = tmp_path / "r"
-    assert evaluation.main(["--out", str(out), "--methods", "butterworth,moving_average",
-                            "--clips", "opensim_gait2354_walk"]) == 0
+    args = ["--out", str(out), "--methods", "butterworth,moving_average", "--clips", "opensim_gait2354_walk"]
+    assert evaluation.main(args) == 0
     rows = list(csv.DictReader((out / "metrics.csv").open()))
     assert [(r["clip"], r["method"]) for r in rows] == [
         (f"opensim_gait2354_walk-{v}", m) for v in ("global", "relative")
         for m in ("input", "clean", "butterworth", "moving_average")]
     assert float(rows[1]["mpjpe_mm"]) == 0.0 and 30 < float(rows[2]["mpjpe_mm"]) < 100
+    # the clean clip's sole points (kinematic fit) are on the floor in stance; its markers are not
+    assert float(rows[1]["float_sole_mm"]) < 5.0 < 30.0 < float(rows[1]["float_mm"])
     tex = (out / "metrics.tex").read_text()
     assert tex.count(r"\begin{tabular}") == 1 and tex.count(r"\end{tabular}") == 1
     body = [ln for ln in tex.splitlines() if ln.endswith(r"\\")]
-    assert len(body) == 1 + len(rows) and all(ln.count("&") == 10 for ln in body)
+    assert len(body) == 1 + len(rows) and all(ln.count("&") == 1 + len(TEX_COLUMNS) for ln in body)
     for line in body[1:]:                                   # clip and method names: underscores escaped
         assert "_" not in " ".join(line.split("&")[:2]).replace(r"\_", "")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["targets"].startswith("not evaluated")
+    assert summary["clips_done"] == ["opensim_gait2354_walk-global", "opensim_gait2354_walk-relative"]
+    assert len(summary["clips_missing"]) == 6 and not summary["complete"]
     assert (out / "mpjpe_by_clip.pdf").exists() and (out / "accel_by_clip.png").exists()
     assert "butterworth" in capsys.readouterr().out
+    # a second run skips both clips; one more method is computed alone, the rest kept
+    before = (out / "metrics.csv").read_text()
+    assert evaluation.main(args) == 0
+    assert capsys.readouterr().err.count("skipped") == 2
+    assert (out / "metrics.csv").read_text() == before
+    assert evaluation.main(args[:3] + ["gcv_spline"] + args[4:] + ["--variants", "global"]) == 0
+    err = capsys.readouterr().err
+    assert "gcv_spline" in err and "opensim_gait2354_walk-relative" not in err
+    rows2 = list(csv.DictReader((out / "metrics.csv").open()))
+    assert len(rows2) == len(rows) + 1 and rows2[:4] == rows[:4]
     (out / "mpjpe_by_clip.png").unlink()
-    assert evaluation.main(["--out", str(out), "--replot"]) == 0          # figures again from metrics.csv
+    assert evaluation.main(["--out", str(out), "--replot"]) == 0          # figures again from the clip files
     assert (out / "mpjpe_by_clip.png").exists()
+
+
+def test_tables_are_rebuilt_from_every_clip_file(tmp_path):
+    corpus = build_corpus(0, clips=["opensim_gait2354_walk", "deepmimic_jump"])
+    base = {"status": "solved", "mpjpe_mm": 50.0, "accel_mm": float("nan")}
+    for clip, mpjpe in ((corpus[3], 40.0), (corpus[0], 45.0)):            # written out of order
+        rows = [{"clip": clip.name, "method": m, **base} for m in ("butterworth", "input")]
+        rows.append({"clip": clip.name, "method": "smoother", **base, "mpjpe_mm": mpjpe})
+        evaluation.write_record(evaluation.clip_path(tmp_path, clip.name),
+                                {"clip": clip.name, "seed": 0, "rows": rows, "code": "abc123", "stages": []})
+    evaluation.write_record(evaluation.clip_path(tmp_path, corpus[1].name),          # another seed: not ours
+                            {"clip": corpus[1].name, "seed": 7, "rows": [], "code": "x"})
+    summary = evaluation.write_tables(tmp_path, corpus, 0, ["smoother", "butterworth"], "cmd")
+    assert summary["clips_done"] == [corpus[0].name, corpus[3].name]
+    assert summary["smoother_code"] == {corpus[0].name: "abc123", corpus[3].name: "abc123"}
+    rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    assert [(r["clip"], r["method"]) for r in rows] == [(c.name, m) for c in (corpus[0], corpus[3])
+                                                        for m in ("input", "smoother", "butterworth")]
+    assert rows[1]["accel_mm"] == "" and float(rows[1]["mpjpe_mm"]) == 45.0
+    gain = {t["id"]: t for t in summary["targets"]["targets"]}["mpjpe_gain_15pct"]
+    assert gain["value"] == pytest.approx(100 * (1 - (45 / 50 + 40 / 50) / 2))
 
 
 def test_missing_smoother_is_an_explicit_error_and_writes_nothing(tmp_path, monkeypatch, capsys):
@@ -105,7 +142,8 @@ def _rows(smoother: dict, base: dict) -> list[dict]:
 
 
 def test_targets_pass_and_fail_on_the_stated_thresholds():
-    good = {"mpjpe_mm": 40.0, "accel_mm": 4.0, "skate_mm": 2.9, "penetration_mm": 1.0, "float_mm": 3.0,
+    good = {"mpjpe_mm": 40.0, "accel_mm": 4.0, "skate_sole_mm": 2.9, "penetration_sole_mm": 1.0,
+            "float_sole_mm": 3.0, "skate_mm": 9.0, "penetration_mm": 9.0, "float_mm": 40.0,
             "ground_angle_deg": 0.5, "ground_offset_mm": 19.0, "gravity_angle_deg": 0.9, "root_force_pct": 4.0}
     base = {"mpjpe_mm": 50.0, "accel_mm": 8.0}
     result = evaluate_targets(_rows(good, base), ["butterworth", "moving_average"])
@@ -113,11 +151,12 @@ def test_targets_pass_and_fail_on_the_stated_thresholds():
     assert all(t["pass"] for t in result["targets"]), [t["id"] for t in result["targets"] if not t["pass"]]
     assert by_id["mpjpe_gain_15pct"]["value"] == pytest.approx(20.0)
     assert by_id["accel_half_butterworth"]["value"] == pytest.approx(0.5)
-    bad = dict(good, mpjpe_mm=45.0, skate_mm=3.5, root_force_pct=float("nan"))
+    bad = dict(good, mpjpe_mm=45.0, skate_sole_mm=3.5, root_force_pct=float("nan"))
     by_id = {t["id"]: t for t in evaluate_targets(_rows(bad, base), ["butterworth", "moving_average"])["targets"]}
     assert by_id["mpjpe_below_every_baseline"]["pass"] and not by_id["mpjpe_gain_15pct"]["pass"]
     assert not by_id["skate_3mm"]["pass"] and by_id["skate_3mm"]["value"] == 3.5
     assert not by_id["root_force_5pct"]["pass"] and by_id["root_force_5pct"]["value"] is None
+    assert by_id["float_3mm"]["markers"] == {"a": 40.0, "b": 40.0}         # markers: information only
 
 
 def test_video_of_a_run(tmp_path, opensim_clips):

@@ -135,3 +135,49 @@ def test_score_uses_the_estimated_plane_and_pelvis_alignment():
     assert s["mpjpe_mm"] == pytest.approx(1000 * np.sqrt(5))
     s = score(base, clip, root_relative=True)
     assert s["plane"] == "none" and s["mpjpe_mm"] == pytest.approx(0.0) and np.isnan(s["float_mm"])
+
+
+def test_sole_points_are_scored_beside_the_markers():
+    clip = _clip()
+    clean = np.asarray(clip.reference_positions)
+    soles = np.zeros((31, 8, 3))
+    soles[..., 0] = np.arange(8) * 0.03
+    soles[:, :4, 2] = 0.004                                  # 4 mm above the plane, not moving
+    soles[:, 4:, 2] = -0.002                                 # 2 mm below it
+    out = Output(fps=30.0, names=clip.names, positions=clean, ground=(FLAT[0], 0.0), soles=soles)
+    s = score(out, clip, root_relative=False)
+    assert s["float_mm"] == pytest.approx(10.0)                               # markers at 1 cm
+    assert s["float_sole_mm"] == pytest.approx(0.0)                           # lowest sole point below
+    assert s["penetration_sole_mm"] == pytest.approx(1.0)                     # half the points 2 mm deep
+    assert s["skate_sole_mm"] == pytest.approx(0.0)
+    s = score(Output(fps=30.0, names=clip.names, positions=clean, ground=(FLAT[0], 0.0)), clip, False)
+    assert np.isnan(s["float_sole_mm"])
+
+
+def test_result_soles_are_the_body_contact_points_of_the_result_poses():
+    from problems.mocap.lengths import body_for
+    from problems.mocap.motion import JOINT_NAMES
+    from problems.mocap.motion_file import read_motion
+    from problems.smooth.corpus import DATA_DIR
+    from problems.smooth.metrics import body_points, result_soles
+    from problems.smooth.result import SmoothResult
+
+    motion = read_motion(DATA_DIR / "opensim_gait2354_walk.h5")
+    body = body_for(motion)
+    q = np.repeat(np.asarray(body.reference_q(), dtype=float).reshape(1, -1), 5, axis=0)
+    q[:, 0] += np.linspace(0.0, 0.4, 5)                                     # walking along x
+    landmarks, soles = body_points(body, q)
+    joints = landmarks[:, [body.landmark_names.index(n) for n in JOINT_NAMES]]
+    assert soles.shape == (5, 8, 3)
+    np.testing.assert_allclose(soles[4, :, 0] - soles[0, :, 0], 0.4, atol=1e-12)
+
+    def result(j):
+        z = np.zeros((5, 3))
+        return SmoothResult(fps=30.0, t=np.arange(5) / 30.0, joint_names=JOINT_NAMES, joints=j, q=q,
+                            q_names=body.q_names, ground_normal=np.array([0.0, 0.0, 1.0]), ground_offset=0.0,
+                            gravity_direction=np.array([0.0, 0.0, -1.0]), contact={}, grf={}, cop={},
+                            joint_torques=np.zeros((5, 23)), torque_names=(), root_force=z, root_torque=z,
+                            energy={}, status="solved", reason="", iterations=0, mass_kg=body.total_mass)
+
+    np.testing.assert_array_equal(result_soles(result(joints), motion), soles)
+    assert result_soles(result(joints + 0.001), motion) is None           # not the body the result came from
