@@ -1,0 +1,87 @@
+"""``python -m problems.batch`` on local clips: outputs, status table, resume, refusals,
+the summary figure and bad input."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import h5py
+import pytest
+
+from batch_helpers import same_hdf5, status_rows, two_hips_clip, walk_clips
+from problems.batch.cli import main
+from problems.batch.table import FIELDS
+
+
+@pytest.mark.slow
+def test_batch_writes_one_output_per_clip_and_resumes(tmp_path, capsys):
+    clips = walk_clips(tmp_path / "clips", 2)
+    two_hips_clip(tmp_path / "clips" / "hips.h5")
+    out = tmp_path / "out"
+    argv = ["contact", str(tmp_path / "clips" / "*.h5"), "--out", str(out), "--workers", "1", "--", "--quiet"]
+    assert main(argv) == 1                                  # one clip refused
+    rows = status_rows(out)
+    assert list(rows[0]) == list(FIELDS)
+    by_clip = {r["clip"]: r for r in rows}
+    assert len(rows) == 3 and set(by_clip) == {str(c) for c in clips} | {str(tmp_path / "clips" / "hips.h5")}
+    hips = by_clip[str(tmp_path / "clips" / "hips.h5")]
+    assert hips["status"] == "refused" and "contact needs at least 10" in hips["reason"] and hips["output"] == ""
+    assert not (out / "hips.h5").exists()
+    for clip in clips:
+        row = by_clip[str(clip)]
+        assert row["status"] == "solved" and row["reason"] == "" and row["output"] == f"{clip.stem}.h5"
+        assert 50 < float(row["metric"]) <= 100            # % of the root force explained
+        with h5py.File(out / row["output"]) as f:
+            assert f.attrs["status"] == "solved"
+            assert f.attrs["explained_fraction"] * 100 == pytest.approx(float(row["metric"]), rel=1e-12)
+        assert "status        solved" in (out / "logs" / f"{clip.stem}.log").read_text()
+    assert (out / "summary.pdf").stat().st_size > 0 and (out / "summary.png").stat().st_size > 0
+    # the same clip through the task CLI directly gives the same file
+    direct = tmp_path / "direct.h5"
+    assert subprocess.run([sys.executable, "-m", "problems.contact", str(clips[0]), "--out", str(direct), "--quiet"],
+                          capture_output=True).returncode == 0
+    assert same_hdf5(direct, out / "walk0.h5") == []
+    # rerun: nothing recomputed, the refusal kept with its reason
+    capsys.readouterr()
+    before = {p.name: p.stat().st_mtime_ns for p in out.glob("*.h5")}
+    assert main(argv) == 1
+    assert "(3 already in" in capsys.readouterr().out
+    assert status_rows(out) == rows
+    assert {p.name: p.stat().st_mtime_ns for p in out.glob("*.h5")} == before
+
+
+def test_retry_failed_reruns_only_the_refused_clip(tmp_path):
+    two_hips_clip(tmp_path / "hips.h5")
+    out = tmp_path / "out"
+    argv = ["contact", str(tmp_path / "*.h5"), "--out", str(out), "--workers", "1", "--no-progress"]
+    assert main(argv) == 1
+    assert main(argv + ["--retry-failed"]) == 1
+    rows = status_rows(out)
+    assert [r["status"] for r in rows] == ["refused", "refused"]
+
+
+@pytest.mark.parametrize("case", ["no_match", "out_is_file", "workers_0", "other_task_table", "unknown_task"])
+def test_bad_input_is_one_line_exit_2(tmp_path, case, capsys):
+    two_hips_clip(tmp_path / "hips.h5")
+    out = tmp_path / "out"
+    pattern = str(tmp_path / "*.h5")
+    argv = ["contact", pattern, "--out", str(out)]
+    if case == "no_match":
+        argv[1] = str(tmp_path / "*.nothing")
+    elif case == "out_is_file":
+        out.write_text("x")
+    elif case == "workers_0":
+        argv += ["--workers", "0"]
+    elif case == "other_task_table":
+        assert main(["smooth", pattern, "--out", str(out), "--workers", "1", "--no-progress"]) == 1
+        capsys.readouterr()
+    elif case == "unknown_task":
+        argv[0] = "dance"
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    if case in ("no_match", "workers_0", "unknown_task"):
+        assert not out.exists()
