@@ -35,7 +35,7 @@ ROOMS = {  # room -> layer
     "problems.gaits": 4,
     "problems.smooth": 5,
     "problems.track": 5,
-    "problems.batch": 6,  # runs the task CLIs (by module name) over many clips
+    "problems.batch": 5,  # runs the task CLIs over many clips, by module name (no static import)
     ENTRY: 6,
 }
 ALLOWED_FROM_BELOW = {  # a room on layer 5 may import only these rooms of layer 4
