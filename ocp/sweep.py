@@ -27,7 +27,9 @@ import math
 import multiprocessing
 import os
 import pickle
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
@@ -55,6 +57,9 @@ class SweepSummary:
     solved: int
     failed: int
     wall_seconds: float
+    interrupted: bool = False
+    """A SIGINT stopped the sweep: the points in flight were finished and recorded, no
+    new one was started; rerun to compute the rest."""
 
     @property
     def computed(self) -> int:
@@ -91,7 +96,38 @@ class _Backend(Protocol):
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Any: ...
     def wait_any(self, futures: list[Any]) -> Iterable[Any]: ...
-    def close(self) -> None: ...
+    def close(self, abandon: bool = False) -> None: ...
+
+
+class _Interrupts:
+    """SIGINT during a sweep, in the main thread: the first one asks the sweep to stop
+    after the points in flight (a solve is never cut, so whatever is recorded is a real
+    result: CasADi turns an interrupt inside a function call into an ordinary error that
+    would otherwise be recorded as a failed point); the second raises KeyboardInterrupt
+    and the points in flight are abandoned, not recorded. Elsewhere (another thread, or
+    SIGINT ignored) nothing is installed."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self._previous: Any = None
+
+    def __enter__(self) -> _Interrupts:
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) not in (signal.SIG_IGN, None):
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.count += 1
+        if self.count > 1:
+            raise KeyboardInterrupt
+        sys.stderr.write("\ninterrupted: finishing the points in flight, then stopping "
+                         "(interrupt again to abandon them)\n")
+        sys.stderr.flush()
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
 
 
 class _InlineBackend:
@@ -108,8 +144,14 @@ class _InlineBackend:
     def wait_any(self, futures: list[Any]) -> Iterable[Any]:
         return futures
 
-    def close(self) -> None:
+    def close(self, abandon: bool = False) -> None:
         pass
+
+
+def _ignore_sigint() -> None:
+    """Worker initializer: a terminal's Ctrl-C reaches the whole process group; only the
+    parent decides what an interrupt means (see ``run_sweep``)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class _PoolBackend:
@@ -117,7 +159,8 @@ class _PoolBackend:
 
     def __init__(self, workers: int) -> None:
         self.capacity = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_ignore_sigint)
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
         return self._pool.submit(fn, *args)
@@ -125,7 +168,14 @@ class _PoolBackend:
     def wait_any(self, futures: list[Any]) -> Iterable[Any]:
         return _wait_futures(futures, return_when=FIRST_COMPLETED).done
 
-    def close(self) -> None:
+    def close(self, abandon: bool = False) -> None:
+        if abandon:
+            # Python 3.11's executor cannot stop a running task: end the workers themselves
+            processes = list(getattr(self._pool, "_processes", {}).values())
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                process.terminate()
+            return
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
@@ -149,7 +199,7 @@ class _DaskBackend:
     def wait_any(self, futures: list[Any]) -> Iterable[Any]:
         return self._wait(futures, return_when="FIRST_COMPLETED").done
 
-    def close(self) -> None:
+    def close(self, abandon: bool = False) -> None:
         self._client.close()
 
 
@@ -226,9 +276,13 @@ def run_sweep(grid: Grid, solve_point: SolvePoint, store: SweepStore, workers: i
     cluster (``workers`` then caps the solves in flight, default: the cluster's threads).
 
     An exception raised by ``solve_point`` is recorded as the status ``"error: <message>"``
-    and the sweep goes on. Anything else (KeyboardInterrupt, a dead worker process, an
-    unpicklable ``solve_point``, a row with unknown keys) stops the sweep; points in flight
-    are not recorded and are solved again on the next run.
+    and the sweep goes on. A first SIGINT (Ctrl-C) stops it gracefully: no new point is
+    started, the points in flight finish and are recorded, and the summary says
+    ``interrupted``; a second SIGINT raises KeyboardInterrupt at once. Anything else (a
+    dead worker process, an unpicklable ``solve_point``, a row with unknown keys) stops
+    the sweep; points in flight are not recorded and are solved again on the next run.
+    Killed outright (SIGKILL), the store keeps every point recorded before (see
+    :class:`ocp.sweep_store.SweepStore`).
     """
     if store.grid != grid:
         raise ValueError("the store was opened for a different grid")
@@ -253,36 +307,43 @@ def run_sweep(grid: Grid, solve_point: SolvePoint, store: SweepStore, workers: i
 
     solved = failed = 0
     bar = _Progress(grid.size, len(finished), progress)
+    interrupts = _Interrupts()
     if todo:
         backend = _make_backend(solve_point, workers, scheduler, len(todo))
         pending: dict[Any, tuple[Index, Index | None]] = {}
-        try:
-            bar.update(0, 0, force=True)
-            while ready or pending:
-                while ready and len(pending) < backend.capacity:
-                    _, idx = heapq.heappop(ready)
-                    source = _warm_source(idx, parent_of[idx], ok, grid, rank)
-                    warm = None if source is None else store.payload(source)
-                    future = backend.submit(_solve_one, solve_point, grid.point(idx), warm)
-                    pending[future] = (idx, source)
-                for future in sorted(backend.wait_any(list(pending)), key=lambda f: rank[pending[f][0]]):
-                    idx, source = pending.pop(future)
-                    row, payload, seconds = future.result()
-                    store.append(idx, row, payload, warm_from=source, seconds=seconds)
-                    finished.add(idx)
-                    if payload is not None:
-                        ok.add(idx)
-                        solved += 1
-                    else:
-                        failed += 1
-                    for child in waiting.pop(idx, ()):
-                        heapq.heappush(ready, (rank[child], child))
-                    bar.update(solved, failed)
-        finally:
-            backend.close()
-            bar.close(solved, failed)
+        with interrupts:
+            abandon = True
+            try:
+                bar.update(0, 0, force=True)
+                while (ready and not interrupts.count) or pending:
+                    while ready and len(pending) < backend.capacity and not interrupts.count:
+                        _, idx = heapq.heappop(ready)
+                        source = _warm_source(idx, parent_of[idx], ok, grid, rank)
+                        warm = None if source is None else store.payload(source)
+                        future = backend.submit(_solve_one, solve_point, grid.point(idx), warm)
+                        pending[future] = (idx, source)
+                    for future in sorted(backend.wait_any(list(pending)), key=lambda f: rank[pending[f][0]]):
+                        idx, source = pending.pop(future)
+                        row, payload, seconds = future.result()
+                        if interrupts.count > 1:   # cut by the second interrupt: not a result
+                            raise KeyboardInterrupt
+                        store.append(idx, row, payload, warm_from=source, seconds=seconds)
+                        finished.add(idx)
+                        if payload is not None:
+                            ok.add(idx)
+                            solved += 1
+                        else:
+                            failed += 1
+                        for child in waiting.pop(idx, ()):
+                            heapq.heappush(ready, (rank[child], child))
+                        bar.update(solved, failed)
+                abandon = False
+            finally:
+                backend.close(abandon=abandon)
+                bar.close(solved, failed)
     return SweepSummary(total=grid.size, skipped=grid.size - len(todo), solved=solved,
-                        failed=failed, wall_seconds=time.perf_counter() - start)
+                        failed=failed, wall_seconds=time.perf_counter() - start,
+                        interrupted=interrupts.count > 0)
 
 
 def _make_backend(solve_point: SolvePoint, workers: int | None, scheduler: str | None,

@@ -1,6 +1,8 @@
 """The resumable store of a sweep: a CSV file with one row per finished point, appended
 (flush + fsync) as each point finishes, and a directory of ``.npy`` warm-start payloads (no
-pickle). On open it reads what is there, so an interrupted sweep resumes where it stopped.
+pickle). On open it reads what is there, so an interrupted sweep resumes where it stopped;
+a sweep's settings (how its points are computed) are recorded in every row, and opening a
+store with other settings raises :class:`SettingsMismatch` instead of mixing results.
 """
 
 from __future__ import annotations
@@ -42,6 +44,29 @@ def _format_index(idx: Index | None) -> str:
     return "" if idx is None else ";".join(str(i) for i in idx)
 
 
+def payload_name(point: Mapping[str, float]) -> str:
+    """File name of a point's payload: a hash of its axis names and values (in axis order)."""
+    key = json.dumps([[n, repr(float(v))] for n, v in point.items()])
+    return hashlib.sha1(key.encode()).hexdigest()[:20] + ".npy"
+
+
+def load_payload(path: str | os.PathLike[str]) -> np.ndarray:
+    """Read and validate one payload file: a 1-D float array with finite or NaN entries
+    (NaN may mark an absent block); raises ValueError naming the file otherwise."""
+    try:
+        payload = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as exc:
+        raise ValueError(f"{path}: unreadable payload ({exc})") from None
+    if payload.ndim != 1 or payload.dtype.kind != "f" or np.isinf(payload).any():
+        raise ValueError(f"{path}: a payload must be a 1-D float array without inf, got "
+                         f"{payload.dtype} {payload.shape}")
+    return payload
+
+
+class SettingsMismatch(ValueError):
+    """Raised when a store holds points computed with other settings than asked for."""
+
+
 def parse_index(text: str) -> Index | None:
     """Inverse of the ``warm_from`` cell format: ``"3;4"`` -> ``(3, 4)``, ``""`` -> None."""
     return None if not text else tuple(int(i) for i in text.split(";"))
@@ -58,6 +83,13 @@ class SweepStore:
     ``seconds`` the solve's wall time. Floats are written by ``repr``, so they read back
     exactly.
 
+    ``settings`` (name -> scalar or string) describe how every point is computed (method,
+    resolution, tolerances, code version ...): they get columns of their own after the
+    fields, are written into every row, and on open every stored row of this grid must
+    hold the same values, else :class:`SettingsMismatch` (a ValueError whose one-line
+    message names the first differing setting) is raised: a resume never mixes points
+    computed in different ways.
+
     Warm-start payloads (1-D float arrays, e.g. an NLP iterate) go to ``<stem>.warm/`` as
     one ``.npy`` file per point, named by a hash of the point's axis values (so they
     survive editing or growing the grid, and deleting a row to recompute a point). A
@@ -66,21 +98,25 @@ class SweepStore:
     Robust to interruption: the payload is written first (temporary file, fsync, atomic
     rename), then the CSV row is appended with flush + fsync. On open, existing rows are
     read and a truncated last line (a crash mid-write) is dropped and cut from the file;
-    rows whose axis values are not on ``grid`` are kept in the file but ignored. The
-    header is fixed when the file is created; opening it with different columns raises
-    ValueError. One writer at a time: two sweeps must not share a store.
+    rows whose axis values are not on ``grid`` are kept in the file but ignored. Payloads
+    are validated when the store is opened (a 1-D float array, see :func:`load_payload`);
+    leftover temporary files of a payload write that was killed are removed. The header is
+    fixed when the file is created; opening it with different columns raises ValueError.
+    One writer at a time: two sweeps must not share a store.
     """
 
     ENGINE_COLUMNS: tuple[str, ...] = ("warm_from", "seconds")
 
-    def __init__(self, path: str | os.PathLike[str], grid: Grid, fields: Sequence[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], grid: Grid, fields: Sequence[str],
+                 settings: Mapping[str, Any] | None = None) -> None:
         self.path = Path(path)
         self.grid = grid
         fields = tuple(fields)
         if "status" not in fields:
             fields = ("status",) + fields
         self.fields = fields
-        self.columns = grid.names + fields + self.ENGINE_COLUMNS
+        self.settings = {name: _cell(name, value) for name, value in (settings or {}).items()}
+        self.columns = grid.names + fields + tuple(self.settings) + self.ENGINE_COLUMNS
         duplicated = sorted({c for c in self.columns if self.columns.count(c) > 1})
         if duplicated:
             raise ValueError(f"column names used twice (axes, fields, engine columns): {duplicated}")
@@ -123,8 +159,26 @@ class SweepStore:
                 idx = self.grid.index({n: float(row[n]) for n in self.grid.names})
             except ValueError:
                 continue                           # a point of another grid: keep, ignore
+            self._check_settings(number, row)
             self._rows[idx] = row
+        self._check_payloads()
 
+    def _check_settings(self, number: int, row: Mapping[str, str]) -> None:
+        for name, want in self.settings.items():
+            if row[name] != want:
+                raise SettingsMismatch(
+                    f"{self.path}:{number}: point computed with {name}={row[name] or '(empty)'}, "
+                    f"this run asks for {name}={want}")
+
+    def _check_payloads(self) -> None:
+        if not self.payload_dir.is_dir():
+            return
+        for leftover in self.payload_dir.glob("*.tmp"):
+            leftover.unlink()                      # a payload write killed before its rename
+        for idx in self._rows:
+            target = self._payload_path(idx)
+            if target.exists():
+                load_payload(target)
     def _write_new(self, header: str) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "w", encoding="utf-8", newline="") as fh:
@@ -147,8 +201,7 @@ class SweepStore:
         return {idx: dict(row) for idx, row in self._rows.items()}
 
     def _payload_path(self, idx: Index) -> Path:
-        key = json.dumps([[n, repr(v)] for n, v in self.grid.point(idx).items()])
-        return self.payload_dir / (hashlib.sha1(key.encode()).hexdigest()[:20] + ".npy")
+        return self.payload_dir / payload_name(self.grid.point(idx))
 
     def has_payload(self, idx: Sequence[int]) -> bool:
         """True when a finished point has a warm-start payload (it was solved successfully)."""
@@ -159,7 +212,7 @@ class SweepStore:
         """The warm-start payload of a finished point, or None (failed, or not finished)."""
         if not self.has_payload(idx):
             return None
-        return np.load(self._payload_path(tuple(idx)), allow_pickle=False)
+        return load_payload(self._payload_path(tuple(idx)))
 
     # -- writing -----------------------------------------------------------------------
     def append(self, idx: Sequence[int], row: Mapping[str, Any], payload: np.ndarray | None,
@@ -179,6 +232,7 @@ class SweepStore:
             raise ValueError(f"the result row of {self.grid.point(idx)} has no 'status'")
         cells = {n: repr(v) for n, v in self.grid.point(idx).items()}
         cells.update({f: _cell(f, row.get(f)) for f in self.fields})
+        cells.update(self.settings)
         cells["warm_from"] = _format_index(None if warm_from is None else tuple(warm_from))
         cells["seconds"] = "" if seconds is None else repr(round(float(seconds), 6))
         target = self._payload_path(idx)

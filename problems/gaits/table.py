@@ -5,33 +5,55 @@ and its (kappa, iota) at each point (thesis Fig. 3.3, 3.4). Kneed Walker: 3-7 km
 0.5-1.0 m x -4.3..4.3 degrees (9 x 6 x 5), the efficient gait at each point (thesis
 §4.1.3, Fig. 4.2). Points are solved by continuation (warm starts from solved
 neighbours) in parallel processes or on a Dask cluster; the CSV is appended as points
-finish, so an interrupted run resumes and computes only the missing points. Infeasible
+finish, so an interrupted run resumes and computes only the missing points. Every row
+records how it was computed (method, intervals, knee-sequence setting, iteration cap,
+tolerances, package version); a resume with other settings is refused. Infeasible
 points are kept with their status. Then the report is written: LaTeX table, figures,
-fits (:mod:`problems.gaits.report`). One point is solved by :mod:`problems.gaits.table_points`.
+fits (:mod:`problems.gaits.report`); ``--report-only`` rebuilds it from table.csv without
+solving. One point is solved by :mod:`problems.gaits.table_points`.
 """
 
 from __future__ import annotations
 
+import csv
+import datetime
 import functools
+import io
 import math
+import os
+import shlex
 import sys
+import time
+from importlib import metadata
 from pathlib import Path
 from types import MappingProxyType
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from ocp.grid import Grid
+from ocp.solve import SolverOptions
 from ocp.sweep import run_sweep
 from ocp.sweep_store import SweepStore
 from ocp.transcription import METHODS
 from problems.common.cli import Parser, fail, output_dir_problem
-from problems.gaits.report import write_report
+from problems.gaits.judge import RESIM_TOL, TARGET_RTOL
+from problems.gaits.report import LATEX_COLUMNS, write_report
 from problems.gaits.table_points import TableConfig, solve_point, table_fields
 from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, MODELS, walker_task
 
 SEED = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0})
 """The point the continuation starts from (the nearest grid point to it)."""
+
+INTERRUPTED = 130
+"""Exit status after Ctrl-C (128 + SIGINT), as a shell reports it."""
+
+RUNS_COLUMNS = ("started_utc", "wall_time_s", "computed", "solved", "failed", "interrupted", "command")
+"""``DIR/runs.csv``: one row per table command that solved points (whole-command wall time)."""
+
+SOLVE_OPTIONS = ("speeds", "step_lengths", "slopes", "method", "nodes", "knee_sequence", "max_iter",
+                 "workers", "scheduler", "no_progress", "no_report")
+"""Options that only matter when points are solved (an error with ``--report-only``)."""
 
 
 def axis_values(spec: str | tuple[float, float, int]) -> tuple[float, ...]:
@@ -40,7 +62,10 @@ def axis_values(spec: str | tuple[float, float, int]) -> tuple[float, ...]:
         parts = spec.split(":")
         if len(parts) != 3:
             raise ValueError(f"an axis is START:STOP:COUNT, got {spec!r}")
-        spec = (float(parts[0]), float(parts[1]), int(parts[2]))
+        try:
+            spec = (float(parts[0]), float(parts[1]), int(parts[2]))
+        except ValueError:
+            raise ValueError(f"an axis is START:STOP:COUNT with numbers, got {spec!r}") from None
     start, stop, count = spec
     if count < 1 or not (math.isfinite(start) and math.isfinite(stop)):
         raise ValueError(f"bad axis {spec}: need finite ends and COUNT >= 1")
@@ -51,34 +76,66 @@ def axis_values(spec: str | tuple[float, float, int]) -> tuple[float, ...]:
     return tuple(float(v) for v in np.round(np.linspace(start, stop, count), 10))
 
 
+def table_settings(config: TableConfig) -> dict[str, Any]:
+    """How every point of the table is computed; recorded in each CSV row and compared on
+    resume (``ocp.sweep_store.SweepStore``'s settings)."""
+    walker = config.walker
+    options = SolverOptions(max_iter=config.max_iter)
+    try:
+        version = metadata.version("physmotion")
+    except metadata.PackageNotFoundError:
+        version = "unknown"
+    return {"method": config.method, "intervals": config.nodes or walker.default_intervals,
+            "knee_sequence_setting": config.knee_sequence if walker.has_knees else "none",
+            "max_iter": config.max_iter, "ipopt_tol": options.tol, "ipopt_constraint_tol": options.constraint_tol,
+            "resim_tol": RESIM_TOL, "target_rtol": TARGET_RTOL, "package_version": version}
+
+
 def parser() -> Parser:
     p = Parser(prog="python -m problems.gait_table", description=__doc__.split("\n\n")[1],
                epilog="example: python -m problems.gait_table --model anthropomorphic --out results/gaits/anthropomorphic")
-    p.add_argument("--model", choices=MODELS, required=True)
+    p.add_argument("--model", choices=MODELS, required=True, help="walker model")
     p.add_argument("--out", type=Path, help="output directory (default results/gaits/MODEL)")
-    p.add_argument("--speeds", help="km/h as START:STOP:COUNT (default: the thesis range)")
-    p.add_argument("--step-lengths", help="m as START:STOP:COUNT")
-    p.add_argument("--slopes", help="degrees as START:STOP:COUNT (AW default 0:0:1)")
-    p.add_argument("--method", choices=sorted(METHODS), default="hermite-simpson")
-    p.add_argument("--nodes", type=int, default=0, help="collocation intervals (default: 80 AW, 90 KW)")
-    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO], default=AUTO,
-                   help="KW knee-limit modes over a step; auto (default) solves each of the candidate "
-                        "sequences and keeps the cheapest gait that re-simulates")
-    p.add_argument("--max-iter", type=int, default=300,
-                   help="IPOPT iterations per warm-started point (bounds the time a hopeless point takes)")
-    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--speeds", help="speeds in km/h as START:STOP:COUNT (default: the thesis range)")
+    p.add_argument("--step-lengths", help="step lengths in m as START:STOP:COUNT")
+    p.add_argument("--slopes", help="slopes in degrees (positive uphill) as START:STOP:COUNT (AW default 0:0:1)")
+    p.add_argument("--method", choices=sorted(METHODS), help="collocation method (default hermite-simpson)")
+    p.add_argument("--nodes", type=int, help="collocation intervals per step (default: 80 AW, 90 KW)")
+    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO],
+                   help="Kneed Walker only: knee-limit modes over a step; auto (default) solves each of the "
+                        "candidate sequences and keeps the cheapest gait that re-simulates")
+    p.add_argument("--max-iter", type=int,
+                   help="IPOPT iterations per warm-started point (default 300; bounds the time a hopeless point takes)")
+    p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-report", action="store_true", help="solve only; skip the LaTeX table and figures")
     p.add_argument("--report-only", action="store_true",
-                   help="write the report from the points already in DIR/table.csv, solving nothing")
-    p.add_argument("--no-figure-gaits", action="store_true", help="KW report without re-solving the Fig. 4.2 gaits")
+                   help="rebuild table.tex, the figures and summary.json from DIR/table.csv and its stored "
+                        "optima, solving nothing (e.g. after another machine finished the table)")
+    p.add_argument("--columns", help="comma-separated table.tex columns (default: the walker's; choose from "
+                                     f"{', '.join(LATEX_COLUMNS)} and control_NAME)")
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+def _check_options(args) -> None:
+    """Contradictory or meaningless combinations are bad input (exit 2, nothing written)."""
     walker = walker_task(args.model)
+    if args.report_only:
+        given = [o for o in SOLVE_OPTIONS if getattr(args, o) not in (None, False)]
+        if given:
+            fail(f"--report-only solves nothing; drop --{given[0].replace('_', '-')}")
+    if args.knee_sequence is not None and not walker.has_knees:
+        fail(f"--knee-sequence applies to a walker with knees, not {args.model}")
+    if args.max_iter is not None and args.max_iter < 1:
+        fail(f"--max-iter must be >= 1, got {args.max_iter}")
+    if args.nodes is not None and args.nodes < 2:
+        fail(f"nodes must be >= 2, got {args.nodes}")
+    if args.workers is not None and args.workers < 1:
+        fail(f"workers must be >= 1, got {args.workers}")
+
+
+def _grid(args, walker) -> Grid:
     defaults = walker.table_axes
     try:
         axes = {
@@ -90,40 +147,86 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError("speeds and step lengths must be positive")
         if max(abs(s) for s in axes["slope_deg"]) >= 45:
             raise ValueError("slopes must be within +-45 degrees")
-        if args.nodes and args.nodes < 2:
-            raise ValueError(f"nodes must be >= 2, got {args.nodes}")
-        if args.workers is not None and args.workers < 1:
-            raise ValueError(f"workers must be >= 1, got {args.workers}")
-        grid = Grid(tuple((name, values) for name, values in axes.items()))
+        return Grid(tuple((name, values) for name, values in axes.items()))
     except ValueError as exc:
         fail(str(exc))
+
+
+def _columns(args) -> tuple[str, ...] | None:
+    if args.columns is None:
+        return None
+    columns = tuple(c.strip() for c in args.columns.split(",") if c.strip())
+    unknown = [c for c in columns if c not in LATEX_COLUMNS and not c.startswith("control_")]
+    if not columns or unknown:
+        fail(f"--columns: unknown column(s) {unknown or '(none given)'}; choose from "
+             f"{', '.join(LATEX_COLUMNS)} and control_NAME")
+    return columns
+
+
+def _log_run(path: Path, started: datetime.datetime, wall: float, summary, argv: Sequence[str]) -> None:
+    """Append this command's row to runs.csv (fsync'ed, header on creation)."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    if not path.exists() or path.stat().st_size == 0:
+        writer.writerow(RUNS_COLUMNS)
+    writer.writerow([started.isoformat(timespec="seconds"), f"{wall:.3f}", summary.computed, summary.solved,
+                     summary.failed, summary.interrupted, shlex.join(["python", "-m", "problems.gait_table", *argv])])
+    with open(path, "a", encoding="utf-8", newline="") as fh:
+        fh.write(buf.getvalue())
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    start = time.perf_counter()
+    started = datetime.datetime.now(datetime.timezone.utc)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser().parse_args(argv)
+    _check_options(args)
+    walker = walker_task(args.model)
+    columns = _columns(args)
     out = args.out or Path("results/gaits") / args.model
-    if args.max_iter < 1:
-        fail(f"--max-iter must be >= 1, got {args.max_iter}")
     if problem := output_dir_problem(out):
         fail(problem)
-    out.mkdir(parents=True, exist_ok=True)
-    config = TableConfig(args.model, args.method, args.nodes, args.knee_sequence, args.max_iter)
-    try:
-        store = SweepStore(out / "table.csv", grid, table_fields(walker))
-    except ValueError as exc:
-        fail(f"{out / 'table.csv'}: {exc} (use another --out, or delete the file to start over)")
     if args.report_only:
-        if not store.done():
-            fail(f"{out / 'table.csv'} has no points to report")
-        write_report(out, walker, config, figure_gaits=not args.no_figure_gaits)
+        if not (out / "table.csv").exists():
+            fail(f"{out / 'table.csv'} does not exist: nothing to report")
+        try:
+            write_report(out, walker, columns=columns)
+        except ValueError as exc:
+            fail(f"{out / 'table.csv'}: {exc}")
+        print(f"wrote the report of {out / 'table.csv'} ({time.perf_counter() - start:.1f} s)")
         return 0
-    seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in axes.items()})
+    grid = _grid(args, walker)
+    config = TableConfig(args.model, args.method or "hermite-simpson", args.nodes or 0,
+                         args.knee_sequence or AUTO, args.max_iter or 300)
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        store = SweepStore(out / "table.csv", grid, table_fields(walker), settings=table_settings(config))
+    except ValueError as exc:
+        fail(f"{exc} (rerun with the table's settings, use another --out, or delete the file to start over)")
+    seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in grid.axes})
     print(f"{args.model} gait table: {grid.size} points ({len(store.done())} already done) -> {out}", file=sys.stderr)
     try:
         summary = run_sweep(grid, functools.partial(solve_point, config), store, workers=args.workers,
                             seed_index=seed, progress=not args.no_progress, scheduler=args.scheduler)
     except RuntimeError as exc:
         fail(str(exc))
+    except KeyboardInterrupt:
+        print(f"interrupted: {len(store.done())} of {grid.size} points are in {out / 'table.csv'}; "
+              "the same command resumes", file=sys.stderr)
+        return INTERRUPTED
+    wall = time.perf_counter() - start
+    if summary.computed:
+        _log_run(out / "runs.csv", started, wall, summary, argv)
     print(f"solved {summary.solved}, failed {summary.failed}, skipped {summary.skipped} "
-          f"in {summary.wall_seconds:.1f} s ({summary.points_per_second:.3f} points/s)")
+          f"in {wall:.1f} s ({summary.points_per_second:.3f} points/s)")
+    if summary.interrupted:
+        print(f"interrupted: {len(store.done())} of {grid.size} points are in {out / 'table.csv'}; "
+              "the same command resumes", file=sys.stderr)
+        return INTERRUPTED
     if not args.no_report:
-        write_report(out, walker, config, figure_gaits=not args.no_figure_gaits)
+        write_report(out, walker, columns=columns)
     return 0
 
 

@@ -32,7 +32,8 @@ def test_small_table_report_and_resume(tmp_path, capsys):
     assert sum(1 for r in table if r["warm_from"]) == 8
     for name in ("table.tex", "summary.json", "fig3_3_controls.png", "fig3_4_impulse_fit.png"):
         assert (tmp_path / name).exists(), name
-    assert (tmp_path / "table.tex").read_text().startswith(r"\begin{longtable}")
+    tex = (tmp_path / "table.tex").read_text()
+    assert r"\begin{longtable}" in tex and r"\label{tab:gaits-anthropomorphic}" in tex
     # rerun: nothing is recomputed
     capsys.readouterr()
     assert gait_table.main(args + ["--no-report"]) == 0
