@@ -1,4 +1,5 @@
-"""Validation and overriding of the walkers' frozen parameter dataclasses."""
+"""Validation and overriding of the walkers' frozen parameter dataclasses, and the
+model's own time scale (any units: g = L = 1 as in Garcia et al. 1998, or SI)."""
 
 from __future__ import annotations
 
@@ -33,3 +34,16 @@ def with_overrides(params: P, overrides: Mapping[str, float]) -> P:
     if unknown:
         raise ValueError(f"unknown parameter(s) {unknown}; known: {sorted(names)}")
     return dataclasses.replace(params, **{k: float(v) for k, v in overrides.items()})
+
+
+def time_scale(params: Any) -> float:
+    """The model's own time unit sqrt(L/g) (s when L is in m and g in m/s^2), from the
+    walker's ``leg_length`` (hip to ground along a straight leg) and ``gravity``."""
+    return math.sqrt(params.leg_length / params.gravity)
+
+
+def pendulum_period(params: Any) -> float:
+    """Small-swing period 2 pi sqrt(L/g) of a point-mass pendulum as long as the leg (s):
+    the natural scale of a walker's step period (a passive swing takes about half of it;
+    Garcia's simplest walker steps in 0.62 of it, a human in about 0.25)."""
+    return 2 * math.pi * time_scale(params)

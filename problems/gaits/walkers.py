@@ -65,6 +65,11 @@ class WalkerTask:
     slope_axis: bool = False
     """Its tables run over slopes too (the LaTeX table gets a slope column)."""
 
+    def build_params(self, slope_rad: float, params: Mapping[str, float]):
+        """The walker's parameter dataclass on ``slope_rad`` with overrides (raises on
+        unknown names); cheap, no CasADi functions are built."""
+        raise NotImplementedError
+
     def build_model(self, slope_rad: float, params: Mapping[str, float]):
         """The walker on ``slope_rad`` with parameter overrides (raises on unknown names)."""
         raise NotImplementedError
@@ -94,8 +99,11 @@ class WalkerTask:
 class AnthropomorphicTask(WalkerTask):
     """Kuo's Anthropomorphic Walker, thesis ch. 3: one phase per step."""
 
+    def build_params(self, slope_rad, params):
+        return with_overrides(AnthropomorphicParams(slope=slope_rad), params)
+
     def build_model(self, slope_rad, params):
-        return AnthropomorphicWalker(with_overrides(AnthropomorphicParams(slope=slope_rad), params))
+        return AnthropomorphicWalker(self.build_params(slope_rad, params))
 
     def step_problem(self, knee_sequence, intervals, limit_cycle, **common):
         return StepProblem(phases=(Phase((), intervals),), clearance="when_armed", **common)
@@ -119,8 +127,11 @@ class AnthropomorphicTask(WalkerTask):
 class KneedTask(WalkerTask):
     """The Kneed Walker, thesis ch. 4: phases of fixed knee-limit modes."""
 
+    def build_params(self, slope_rad, params):
+        return with_overrides(KneedParams(slope=slope_rad), params)
+
     def build_model(self, slope_rad, params):
-        return KneedWalker(with_overrides(KneedParams(slope=slope_rad), params))
+        return KneedWalker(self.build_params(slope_rad, params))
 
     def step_problem(self, knee_sequence, intervals, limit_cycle, **common):
         phases = split_phases(KNEE_SEQUENCES[knee_sequence], intervals)
