@@ -33,10 +33,34 @@ def outcomes(task: str, clips: Sequence[str], options: Sequence[str], workers: i
     if scheduler is not None:
         yield from _dask(task, clips, options, scheduler)
     elif workers <= 1 or len(clips) <= 1:
-        for clip in clips:
-            yield run_clip(task, clip, options)
+        yield from _inline(task, clips, options)
     else:
         yield from _pool(task, clips, options, min(workers, len(clips)))
+
+
+def _inline(task: str, clips: Sequence[str], options: Sequence[str]) -> Iterator[ClipOutcome]:
+    """In this process. A SIGINT inside the task's native code (CasADi turns it into a
+    RuntimeError that ``run_clip`` would record as an error) still interrupts the batch:
+    the handler notes it, and the clip it hit is not yielded."""
+    seen: list[int] = []
+
+    def note(signum: int, frame: object) -> None:
+        seen.append(signum)
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGINT, note)
+    except ValueError:                             # not the main thread: no handler of ours
+        previous = None
+    try:
+        for clip in clips:
+            outcome = run_clip(task, clip, options)
+            if seen:
+                raise KeyboardInterrupt
+            yield outcome
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
 def _ignore_sigint() -> None:
