@@ -211,7 +211,8 @@ def write_tables(out: Path, corpus: Sequence[CorpusClip], seed: int, methods: Se
         "smoother_code": {c: records[c].get("code", "unknown") for c in smoothed},
         "smoother_stages": {c: records[c].get("stages", []) for c in smoothed},
         "clips": [statistics(c) for c in corpus if c.name in records],
-        "targets": (evaluate_targets(rows, baselines) if smoothed
+        "smoother_missing": [c.name for c in corpus if c.name not in smoothed],
+        "targets": (evaluate_targets(rows, baselines, [c.name for c in corpus]) if smoothed
                     else "not evaluated: the smoother was not run (--methods)"),
     }
     with atomic_path(out / "metrics.csv") as tmp:

@@ -20,7 +20,9 @@ the smoother's row against the baselines' rows of the same clip:
 * ``grf_corr_0p8``, ``grf_peak_20pct``: clips with force plates (the OpenSim walk, both
   variants), both feet (smallest correlation, largest peak error).
 
-A value that is NaN (not computed) fails its target. A clip whose smoother status is not
+A value that is NaN (not computed) fails its target, and so does a clip of ``required``
+(e.g. the whole corpus) that has no smoother row yet (a partial run passes nothing that
+says "every clip"). A clip whose smoother status is not
 "solved" is listed in ``failed_solves``; its numbers are still judged as they are.
 """
 
@@ -30,6 +32,8 @@ import math
 from typing import Callable, Sequence
 
 SMOOTHER = "smoother"
+PLATE_CLIP = "opensim_gait2354_walk"
+"""The corpus clips with force plates start with this name."""
 
 
 def _finite(x) -> float | None:
@@ -56,9 +60,12 @@ def _target(name: str, text: str, per_clip: dict[str, float | None], ok: Callabl
             "pass": passed, "per_clip": values}
 
 
-def evaluate_targets(rows: Sequence[dict], baselines: Sequence[str]) -> dict:
-    """Every item-5 target (module docstring) from the evaluation rows."""
+def evaluate_targets(rows: Sequence[dict], baselines: Sequence[str], required: Sequence[str] = ()) -> dict:
+    """Every item-5 target (module docstring) from the evaluation rows; clips of
+    ``required`` without a smoother row count as not computed."""
     clips = _by_clip(rows)
+    for c in required:
+        clips.setdefault(c, {}).setdefault(SMOOTHER, {"status": "not run", "mpjpe_mm": math.nan})
     sm = {c: m[SMOOTHER] for c, m in clips.items() if SMOOTHER in m}
     best = {c: min((clips[c][b]["mpjpe_mm"] for b in baselines if b in clips[c]), default=math.nan) for c in sm}
     targets = [
@@ -66,14 +73,20 @@ def evaluate_targets(rows: Sequence[dict], baselines: Sequence[str]) -> dict:
                 {c: best[c] - sm[c]["mpjpe_mm"] for c in sm}, lambda v: v > 0, min, "mm margin"),
     ]
     gains = {c: 100.0 * (1.0 - sm[c]["mpjpe_mm"] / best[c]) for c in sm}
-    mean_gain = sum(gains.values()) / len(gains) if gains else math.nan
+    known = [v for v in gains.values() if math.isfinite(v)]
+    mean_gain = sum(known) / len(known) if known else math.nan
     t = _target("mpjpe_gain_15pct", "MPJPE >= 15 % below the best baseline on average",
                 {"mean over clips": mean_gain}, lambda v: v >= 15.0, min, "% gain")
     t["per_clip_gain_pct"] = {c: _finite(v) for c, v in gains.items()}
+    missing = [c for c, v in gains.items() if not math.isfinite(v)]
+    if missing:
+        t["pass"] = False
+        t["value_text"] += f" (mean of {len(known)} clips; not computed on {', '.join(missing)})"
     targets.append(t)
     if "butterworth" in baselines:
         targets.append(_target("accel_half_butterworth", "acceleration error <= 0.5 x Butterworth's",
-                               {c: sm[c]["accel_mm"] / clips[c]["butterworth"]["accel_mm"] for c in sm},
+                               {c: sm[c].get("accel_mm", math.nan) / clips[c].get("butterworth", {}).get(
+                                   "accel_mm", math.nan) for c in sm},
                                lambda v: v <= 0.5, max, "ratio"))
     for key, limit, name, text, unit in (
             ("skate_sole_mm", 3.0, "skate_3mm", "foot skate <= 3 mm (sole points, estimated plane)", "mm"),
@@ -89,7 +102,7 @@ def evaluate_targets(rows: Sequence[dict], baselines: Sequence[str]) -> dict:
             marker = key.replace("_sole_mm", "_mm")
             t["markers"] = {c: _finite(sm[c].get(marker, math.nan)) for c in sm}
         targets.append(t)
-    plates = [c for c in sm if "grf_corr_left" in sm[c]]
+    plates = [c for c in sm if "grf_corr_left" in sm[c] or c.startswith(PLATE_CLIP)]
     corr = {f"{c} {side}": sm[c].get(f"grf_corr_{side}", math.nan) for c in plates for side in ("left", "right")}
     peak = {f"{c} {side}": sm[c].get(f"grf_peak_err_{side}_pct", math.nan) for c in plates
             for side in ("left", "right")}
@@ -98,4 +111,5 @@ def evaluate_targets(rows: Sequence[dict], baselines: Sequence[str]) -> dict:
     targets.append(_target("grf_peak_20pct", "stance peak vertical GRF within 20 % of the plates",
                            peak, lambda v: v <= 20.0, max, "%"))
     return {"targets": targets, "passed": sum(t["pass"] for t in targets), "total": len(targets),
-            "failed_solves": [c for c in sm if sm[c]["status"] != "solved"]}
+            "failed_solves": [c for c in sm if sm[c]["status"] not in ("solved", "not run")],
+            "not_run": [c for c in sm if sm[c]["status"] == "not run"]}

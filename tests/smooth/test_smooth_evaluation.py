@@ -112,8 +112,14 @@ def test_tables_are_rebuilt_from_every_clip_file(tmp_path):
     assert [(r["clip"], r["method"]) for r in rows] == [(c.name, m) for c in (corpus[0], corpus[3])
                                                         for m in ("input", "smoother", "butterworth")]
     assert rows[1]["accel_mm"] == "" and float(rows[1]["mpjpe_mm"]) == 45.0
-    gain = {t["id"]: t for t in summary["targets"]["targets"]}["mpjpe_gain_15pct"]
+    assert summary["smoother_missing"] == [corpus[1].name, corpus[2].name]
+    targets = {t["id"]: t for t in summary["targets"]["targets"]}
+    gain = targets["mpjpe_gain_15pct"]
     assert gain["value"] == pytest.approx(100 * (1 - (45 / 50 + 40 / 50) / 2))
+    assert not gain["pass"] and "not computed on" in gain["value_text"]      # 15 %, but 2 of 4 clips
+    assert not targets["mpjpe_below_every_baseline"]["pass"]
+    assert targets["mpjpe_below_every_baseline"]["value"] == pytest.approx(5.0)
+    assert summary["targets"]["not_run"] == [corpus[1].name, corpus[2].name]
 
 
 def test_missing_smoother_is_an_explicit_error_and_writes_nothing(tmp_path, monkeypatch, capsys):
