@@ -13,7 +13,7 @@ scored by :mod:`problems.smooth.metrics`, against the item-5 targets; resumable 
   changes) and its stages. Written as soon as the clip is done. A later run **resumes**: a
   clip whose file already has every requested method (same seed) is skipped, a clip that
   lacks some methods gets only those (``--redo`` recomputes everything);
-* ``metrics.csv``, ``metrics.tex`` (:mod:`problems.smooth.tables`) and ``summary.json``
+* ``metrics.csv``, ``metrics.tex``, ``metrics.md`` (:mod:`problems.smooth.tables`) and ``summary.json``
   (each item-5 target with its number, per-clip values, pass/fail; :mod:`problems.smooth.targets`):
   rebuilt after every clip from **all** clip files of ``--out`` that belong to the corpus
   (also those of earlier runs), so a stopped run still counts what it finished;
@@ -48,7 +48,7 @@ from problems.common.cli import FAILED, Parser
 from problems.smooth.baselines import BASELINES
 from problems.smooth.corpus import CLEAN_CLIPS, VARIANTS, CorpusClip, build_corpus, parameters, statistics
 from problems.smooth.metrics import Output, clean_soles, output_of_motion, output_of_result, score
-from problems.smooth.tables import COLUMNS, csv_text, draw_bars, tex_table, text_table
+from problems.smooth.tables import COLUMNS, csv_text, draw_bars, markdown_tables, tex_table, text_table
 from problems.smooth.targets import evaluate_targets
 
 SMOOTHER = "smoother"
@@ -219,6 +219,8 @@ def write_tables(out: Path, corpus: Sequence[CorpusClip], seed: int, methods: Se
         tmp.write_text(csv_text(rows))
     with atomic_path(out / "metrics.tex") as tmp:
         tmp.write_text(tex_table(rows, command))
+    with atomic_path(out / "metrics.md") as tmp:
+        tmp.write_text(markdown_tables(rows, summary["targets"], command))
     with atomic_path(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(_to_json(summary), indent=2, allow_nan=False, default=str) + "\n")
     return summary

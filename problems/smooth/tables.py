@@ -5,6 +5,8 @@ made from its rows (one dict per corpus clip and method, keys :data:`COLUMNS`).
 * :func:`tex_table`: the main columns as a LaTeX ``tabular`` (plain ``\\hline``, no package
   needed) that ``\\input``'s into any document; n/a cells are ``--``;
 * :func:`text_table`: the same for the terminal;
+* :func:`markdown_tables`: per clip and method the main numbers, and the item-5 targets,
+  as GitHub markdown (``metrics.md``, for the READMEs);
 * :func:`draw_bars`: MPJPE and acceleration error of each method side by side per clip
   (PDF and 300-dpi PNG).
 """
@@ -123,3 +125,38 @@ def draw_bars(rows: Sequence[dict], methods: Sequence[str], out: Path) -> list[P
     shown = [m for m in methods if m in present]
     return (_bars(rows, shown, "mpjpe_mm", "MPJPE (mm)", out / "mpjpe_by_clip")
             + _bars(rows, shown, "accel_mm", "acceleration error (mm/frame$^2$)", out / "accel_by_clip"))
+
+
+MD_COLUMNS = (("status", "status", None), ("mpjpe_mm", "MPJPE", 1), ("accel_mm", "accel", 2),
+              ("skate_sole_mm", "skate sole", 1), ("penetration_sole_mm", "pen. sole", 2),
+              ("float_sole_mm", "float sole", 1), ("skate_mm", "skate mk", 1), ("penetration_mm", "pen. mk", 2),
+              ("float_mm", "float mk", 1), ("ground_angle_deg", "ground deg", 2),
+              ("ground_offset_mm", "offset err", 1), ("gravity_angle_deg", "gravity deg", 2),
+              ("root_force_pct", "root F %BW", 2), ("grf_corr_left", "GRF r L", 2), ("grf_corr_right", "GRF r R", 2),
+              ("grf_peak_err_left_pct", "peak err L %", 0), ("grf_peak_err_right_pct", "peak err R %", 0),
+              ("time_s", "time s", 0))
+
+
+def markdown_tables(rows: Sequence[dict], targets: dict | str, command: str) -> str:
+    """``metrics.md``: one markdown table of every row (n/a cells empty) and the item-5
+    targets with pass/fail, headed by the command that made them."""
+    lines = [f"Made by `{command}` (rebuilt from the clip files after every clip).", "",
+             "MPJPE (mm; pelvis-aligned on -relative), accel (mm/frame^2), skate/pen./float (mm) of the body's "
+             "sole points (sole) and of the file's foot markers (mk) against the method's plane (the smoother's "
+             "own; the true one for the others; none on -relative), ground angle (deg) and offset error (mm), "
+             "gravity angle (deg), RMS root force (% body weight), vertical GRF correlation and stance peak "
+             "error against the plates.", "",
+             "| clip | method | " + " | ".join(h for _, h, _ in MD_COLUMNS) + " |",
+             "|---|---|" + "---|" * len(MD_COLUMNS)]
+    for r in rows:
+        cells = [fmt(r.get(k, math.nan), d) if d is not None else str(r.get(k, "")) for k, _, d in MD_COLUMNS]
+        lines.append(f"| {r['clip']} | {r['method']} | " + " | ".join(cells) + " |")
+    lines.append("")
+    if isinstance(targets, dict):
+        lines += [f"Item-5 targets: **{targets['passed']} of {targets['total']} pass**.", "",
+                  "| target | value | pass |", "|---|---|---|"]
+        lines += [f"| {t['target']} | {t['value_text']} | {'PASS' if t['pass'] else 'FAIL'} |"
+                  for t in targets["targets"]]
+    else:
+        lines.append(f"Item-5 targets: {targets}.")
+    return "\n".join(lines) + "\n"

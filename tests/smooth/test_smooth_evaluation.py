@@ -120,6 +120,8 @@ def test_tables_are_rebuilt_from_every_clip_file(tmp_path):
     assert not targets["mpjpe_below_every_baseline"]["pass"]
     assert targets["mpjpe_below_every_baseline"]["value"] == pytest.approx(5.0)
     assert summary["targets"]["not_run"] == [corpus[1].name, corpus[2].name]
+    md = (tmp_path / "metrics.md").read_text()
+    assert md.count("| opensim_gait2354_walk-global |") == 3 and "of 12 pass" in md
 
 
 def test_missing_smoother_is_an_explicit_error_and_writes_nothing(tmp_path, monkeypatch, capsys):
