@@ -282,7 +282,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SmootherUnavailable as exc:
         print(f"error: {exc}", file=sys.stderr)
         return FAILED
-    chosen = [c for c in full_corpus if c.clean_name in clips and c.variant in variants]
+    chosen = [c for name in clips for v in variants for c in full_corpus
+              if c.clean_name == name and c.variant == v]                     # in the order asked
     code = code_revision() if SMOOTHER in methods else None
 
     def after_smoothing(clip: CorpusClip, result) -> None:
