@@ -151,7 +151,7 @@ def test_thighs_follow_the_walker_and_take_copies(aw):
         assert fit.stance_left == state.stance_left[k]
         np.testing.assert_allclose([fit.stance_angle, fit.swing_angle], state.x[k, :2], atol=1e-12)
     picked = state.take(np.array([5, 0, 0]))
-    assert picked.n == 3 and picked.extra["kbar_mean"].shape == (3,)
+    assert picked.n == 3 and picked.extra["kappa_stride"].shape == (3,)
     np.testing.assert_array_equal(picked.x[1], state.x[0])
     picked.x[1, 0] = 99.0
     assert state.x[0, 0] != 99.0

@@ -20,7 +20,9 @@ from problems.track.priors.tables import RESULTS
 
 @pytest.fixture(scope="module")
 def aw():
-    return AnthropomorphicPrior(fps=30.0)
+    """The thesis's (3.15)-(3.16) control law (the default "feedback" law is tested in
+    test_track_priors_falls.py)."""
+    return AnthropomorphicPrior(fps=30.0, control="thesis")
 
 
 def _brute_force(m0, v0, kappas, stride_of, prior: StiffnessPrior):

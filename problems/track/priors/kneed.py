@@ -83,7 +83,9 @@ class KneedPrior(WalkerPrior):
     def __init__(self, fps: float = 30.0, substeps: int = 16, slope_deg: float = 0.0, height_m: float | None = None,
                  params: KneedParams | None = None, table: GaitTable | None = None,
                  controls: KneedControlPrior = KneedControlPrior(), dims: BodyDimensions | None = None,
-                 fixed_controls=None, dof_rows=None, compile_c: bool = True):
+                 fixed_controls=None, dof_rows=None, compile_c: bool = True, control: str = "thesis"):
+        if control != "thesis":
+            raise ValueError(f"the KW prior has only the 'thesis' control law (4.1.4), got {control!r}")
         if params is None:
             params = KneedParams(slope=float(np.radians(slope_deg)))
             params = params if height_m is None else scaled_kneed(leg_length(height_m), params)

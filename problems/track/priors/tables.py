@@ -44,6 +44,26 @@ class GaitTable:
         d = np.linalg.norm(q[:, None, :] - t[None], axis=-1)
         return np.argsort(d, axis=1, kind="stable")[:, :k]
 
+    def grid_weights(self, speed_kmh: np.ndarray, step_length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bilinear interpolation on the table's (speed, step length) grid: (rows (N, 4),
+        weights (N, 4)) for queries clipped to the grid's range; needs one solved gait at
+        every grid point (the level ones, slope 0)."""
+        level = np.nonzero(self.slope == 0.0)[0]
+        speeds, steps = np.unique(self.speed[level]), np.unique(self.step_length[level])
+        grid = np.full((len(speeds), len(steps)), -1)
+        grid[np.searchsorted(speeds, self.speed[level]), np.searchsorted(steps, self.step_length[level])] = level
+        if (grid < 0).any():
+            raise ValueError(f"{self.model} table: not a full speed x step-length grid")
+        out = []
+        for axis, q in ((speeds, speed_kmh), (steps, step_length)):
+            q = np.clip(np.asarray(q, float), axis[0], axis[-1])
+            i = np.clip(np.searchsorted(axis, q, side="right") - 1, 0, len(axis) - 2)
+            out.append((i, (q - axis[i]) / (axis[i + 1] - axis[i])))
+        (i, a), (j, b) = out
+        rows = np.stack([grid[i, j], grid[i + 1, j], grid[i, j + 1], grid[i + 1, j + 1]], axis=1)
+        weights = np.stack([(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b], axis=1)
+        return rows, weights
+
 
 def read_table(model: str, path: str | Path | None = None) -> GaitTable:
     """The solved rows of a gait table (default: the committed one for ``model``)."""
@@ -68,13 +88,18 @@ def bilinear_iota_fit(table: GaitTable) -> np.ndarray:
     return np.linalg.lstsq(design, iota, rcond=None)[0]
 
 
-def aw_fixed_point(walker, step_length: float, pre_impact: np.ndarray, controls: np.ndarray) -> np.ndarray:
-    """The periodic post-impact state of an AW gait: the pre-collision pose has both feet
-    on the ground (phi2 = -phi1) with origin_shift = step length; its velocities are the
-    table's; the impact map with the gait's controls gives the state after heel strike."""
+def aw_pre_collision(walker, step_length: float, pre_impact: np.ndarray) -> np.ndarray:
+    """The pre-collision state (4,) of an AW gait: both feet on the ground (phi2 = -phi1)
+    with origin_shift = step length (m), the table's leg velocities (rad/s)."""
     def gap(a: float) -> float:
         return float(walker.origin_shift(np.array([-a, a, *pre_impact]))) - step_length
 
     a = brentq(gap, 1e-3, 0.5 * math.pi - 1e-3, xtol=1e-15)
-    x_minus = np.array([-a, a, *pre_impact])
+    return np.array([-a, a, *pre_impact])
+
+
+def aw_fixed_point(walker, step_length: float, pre_impact: np.ndarray, controls: np.ndarray) -> np.ndarray:
+    """The periodic post-impact state of an AW gait: the impact map with the gait's
+    controls applied to its pre-collision state (``aw_pre_collision``)."""
+    x_minus = aw_pre_collision(walker, step_length, pre_impact)
     return np.asarray(walker.impact(x_minus, np.asarray(controls, float))).ravel()

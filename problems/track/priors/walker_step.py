@@ -35,8 +35,10 @@ from problems.track.priors.compiled import compile_functions, evaluate
 
 ON_LIMIT_TOL = 1e-9
 EVENT_TOL = 1e-14
-StrikeControls = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-"""(particle indices, pre-collision states (n, nx), frame controls (n, np)) -> impact controls (n, np)."""
+StrikeControls = Callable[[np.ndarray, np.ndarray, np.ndarray], "np.ndarray | tuple[np.ndarray, np.ndarray]"]
+"""(particle indices, pre-collision states (n, nx), frame controls (n, np)) -> impact controls
+(n, np), or (impact controls, controls for the rest of the frame) (both (n, np)): a prior
+that sets the new stride's controls at heel strike makes them act from the strike on."""
 
 
 @dataclass(frozen=True)
@@ -216,7 +218,7 @@ class WalkerStepper:
         the controls of each heel strike (default: ``p``)."""
         X = np.array(x, dtype=float)
         n = X.shape[0]
-        P = np.asarray(p, dtype=float).reshape(n, self.n_p)
+        P = np.array(p, dtype=float).reshape(n, self.n_p)
         act = np.array(active, dtype=float).reshape(n, self.n_limits)
         W = np.asarray(w, dtype=float).reshape(n, self.n_w)
         dt = np.broadcast_to(np.asarray(1.0 / self.fps if duration is None else duration, dtype=float), (n,))
@@ -246,7 +248,7 @@ class WalkerStepper:
                                                      values[j], v_new[hit])
             rem[j] -= t_event
             kind = np.argmin(np.where(crossed[hit], v_event, np.inf), axis=1)
-            X[j], act[j], sh = self._handle(j, kind, x_event, P[j], act[j], W[j], strike_controls)
+            X[j], act[j], sh, P[j] = self._handle(j, kind, x_event, P[j], act[j], W[j], strike_controls)
             heel = j[kind == 0]
             strikes[heel] += 1
             strike_time[heel] = dt[heel] - rem[heel]
@@ -288,13 +290,15 @@ class WalkerStepper:
 
     def _handle(self, particles, kind, x, p, active, w, strike_controls):
         """Apply each located event: heel strike (kind 0) or limit kind-1 reached/released."""
-        active, shift, x = active.copy(), np.zeros(x.shape[0]), x.copy()
+        active, shift, x, p = active.copy(), np.zeros(x.shape[0]), x.copy(), p.copy()
         released = np.full(x.shape[0], -1)
         heel = np.nonzero(kind == 0)[0]
         if heel.size:
-            p_imp = p[heel] if strike_controls is None else np.asarray(
-                strike_controls(particles[heel], x[heel].copy(), p[heel].copy()), dtype=float)
-            x[heel], s = self._call("impact", x[heel], p_imp)
+            p_imp = p[heel] if strike_controls is None else strike_controls(particles[heel], x[heel].copy(),
+                                                                            p[heel].copy())
+            if isinstance(p_imp, tuple):
+                p_imp, p[heel] = p_imp
+            x[heel], s = self._call("impact", x[heel], np.asarray(p_imp, dtype=float))
             shift[heel] = s[:, 0]
             active[heel] = 0.0
         lim = np.nonzero(kind > 0)[0]
@@ -304,4 +308,4 @@ class WalkerStepper:
             active[lim, jl] = np.where(reaching, 1.0, 0.0)
             released[lim[~reaching]] = jl[~reaching]
         x, active = self.settle(x, p, active, w, released)
-        return x, active, shift
+        return x, active, shift, p
