@@ -5,28 +5,45 @@ speed and step length. Anthropomorphic Walker: the periodic gait and its control
 (kappa, iota) for a speed and step length, thesis (3.14). With every control fixed and
 ``--limit-cycle``, the limit cycle of either model (speed and step length free).
 
-Writes DIR/gait.h5 (see :mod:`problems.gaits.gait_file`) and DIR/gait.png (and .pdf). Exit status: 0 solved,
-1 failed (no convergence, or the re-simulation does not reproduce the gait), 2 bad input.
+A request inside the range of the committed gait table (``results/gaits/MODEL/table.csv``,
+or ``--table``) starts from the nearest solved point's stored optimum; otherwise, or if
+that fails, from the walker's cold-start guess; if no knee sequence solves, from the
+default gait (5 km/h, 0.7 m, level) continued to the request in small steps.
+Writes DIR/gait.h5 (see :mod:`problems.gaits.gait_file`) and DIR/gait.png (and .pdf), a
+failed gait too. Exit status: 0 solved, 1 failed (no convergence, or the re-simulation
+does not reproduce the gait), 2 bad input (contradictory options included).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import multiprocessing
 import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
 from ocp.transcription import METHODS
 from problems.common.cli import FAILED, Parser, fail, name_values, output_dir_problem
-from problems.gaits.candidates import candidate_requests, find_candidates
+from problems.gaits.candidates import candidate_requests, find_gait
 from problems.gaits.gait_file import write_gait
-from problems.gaits.judge import RESIM_TOL, Gait, best_gait
+from problems.gaits.judge import RESIM_TOL, Gait, best_gait, judge
+from problems.gaits.limit_cycles import cycle_line, find_all_cycles, find_limit_cycle
 from problems.gaits.plots import plot_gait
 from problems.gaits.request import GaitRequest
-from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, MODELS
+from problems.gaits.stored import nearest_start
+from problems.gaits.strategy import SLOPE_STEP_DEG, search
+from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, MODELS, walker_task
+
+
+DEFAULT_SPEED_KMH = 5.0
+DEFAULT_STEP_LENGTH_M = 0.7
+REPOSITORY = Path(__file__).resolve().parents[2]
 
 
 def parser() -> Parser:
@@ -37,23 +54,30 @@ def parser() -> Parser:
     )
     p.add_argument("--model", choices=MODELS, default="kneed", help="walker model (default: kneed)")
     p.add_argument("--slope", type=float, default=0.0, help="ground slope in degrees, positive uphill (default 0)")
-    p.add_argument("--speed", type=float, default=5.0, help="target speed in km/h (default 5)")
-    p.add_argument("--step-length", type=float, default=0.7, help="target step length in m (default 0.7)")
+    p.add_argument("--speed", type=float, help=f"target speed in km/h (default {DEFAULT_SPEED_KMH:g})")
+    p.add_argument("--step-length", type=float, help=f"target step length in m (default {DEFAULT_STEP_LENGTH_M:g})")
     p.add_argument("--limit-cycle", action="store_true",
                    help="leave speed and step length free: the limit cycle of fully fixed controls")
-    p.add_argument("--kappa", type=float, help="fix the AW hip stiffness kappa")
-    p.add_argument("--iota", type=float, help="fix the toe-off impulse iota (either model)")
+    p.add_argument("--all-cycles", action="store_true",
+                   help="with every control fixed (implies --limit-cycle): list every limit cycle found over "
+                        "the period windows with its stability, and write DIR/cycle_K.h5 for each")
+    p.add_argument("--kappa", type=float, help="fix the AW hip stiffness kappa (N m/rad per kg body mass)")
+    p.add_argument("--iota", type=float, help="fix the toe-off impulse iota (N s per kg body mass; either model)")
     p.add_argument("--control", action="append", metavar="NAME=VALUE",
-                   help="fix another control, e.g. kH=1.2 (repeatable)")
+                   help="fix another control, e.g. kH=1.2 (repeatable; per kg body mass, rad)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
-                   help="override a model parameter, e.g. foot_radius=0 (repeatable; SI units, rad)")
+                   help="override a model parameter, e.g. foot_radius=0 (repeatable; SI units, rad; the slope is --slope)")
     p.add_argument("--method", choices=sorted(METHODS), default="hermite-simpson", help="collocation method")
     p.add_argument("--nodes", type=int, default=0,
                    help="collocation intervals over the step (default: 80 AW, 90 KW)")
-    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO], default=AUTO,
-                   help="KW knee-limit modes over the step: free (limits never reached), strike (swing knee "
-                        "locks before contact), strike-release (and the stance knee releases for push-off); "
-                        "auto (default) solves each candidate and keeps the cheapest gait that re-simulates")
+    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO],
+                   help="Kneed Walker only: knee-limit modes over the step: free (limits never reached), strike "
+                        "(swing knee locks before contact), strike-release (and the stance knee releases for "
+                        "push-off); auto (default) solves each candidate and keeps the cheapest gait that re-simulates")
+    p.add_argument("--table", default="default",
+                   help="gait table (table.csv) whose nearest solved point warm-starts the search when the request "
+                        "lies inside its range with the same method and intervals (default: the repository's "
+                        "results/gaits/MODEL/table.csv, if present); 'none' for a cold start")
     p.add_argument("--out", type=Path, default=Path("gait_out"), help="output directory (default gait_out)")
     p.add_argument("--no-plot", action="store_true", help="skip gait.png")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
@@ -62,19 +86,57 @@ def parser() -> Parser:
     return p
 
 
+def _pairs(items: Sequence[str] | None, what: str) -> dict[str, float]:
+    """NAME=VALUE options; a name given twice is a contradiction."""
+    seen: dict[str, float] = {}
+    for item in items or ():
+        (name, value), = name_values([item], what).items()
+        if name in seen:
+            raise ValueError(f"{what} {name} given twice")
+        seen[name] = value
+    return seen
+
+
 def request_from_args(args) -> GaitRequest:
-    controls = name_values(args.control, "--control")
+    """The request the options ask for; contradictory options raise ValueError."""
+    if args.all_cycles:
+        args.limit_cycle = True
+    controls = _pairs(args.control, "--control")
+    params = _pairs(args.param, "--param")
+    if "slope" in params:
+        raise ValueError("give the slope with --slope (degrees, positive uphill), not --param slope")
     for name in ("kappa", "iota"):
         value = getattr(args, name)
         if value is not None:
+            if name in controls:
+                raise ValueError(f"{name} given twice (--{name} and --control {name}=)")
             controls[name] = value
+    if args.limit_cycle:
+        for option, value in (("--speed", args.speed), ("--step-length", args.step_length)):
+            if value is not None:
+                raise ValueError(f"--limit-cycle leaves speed and step length free; drop {option}")
+    walker = walker_task(args.model)
+    if args.knee_sequence is not None and not walker.has_knees:
+        raise ValueError(f"--knee-sequence applies to a walker with knees, not {args.model}")
     return GaitRequest(
         model=args.model, slope_deg=args.slope,
-        speed_kmh=None if args.limit_cycle else args.speed,
-        step_length=None if args.limit_cycle else args.step_length,
-        fixed_controls=controls, params=name_values(args.param, "--param"),
-        method=args.method, nodes=args.nodes, knee_sequence=args.knee_sequence,
+        speed_kmh=None if args.limit_cycle else (DEFAULT_SPEED_KMH if args.speed is None else args.speed),
+        step_length=None if args.limit_cycle else (DEFAULT_STEP_LENGTH_M if args.step_length is None else args.step_length),
+        fixed_controls=controls, params=params,
+        method=args.method, nodes=args.nodes, knee_sequence=args.knee_sequence or AUTO,
     )
+
+
+def table_path(args) -> Path | None:
+    if args.table == "none":
+        return None
+    if args.table == "default":
+        path = REPOSITORY / "results" / "gaits" / args.model / "table.csv"
+        return path if path.exists() else None
+    path = Path(args.table)
+    if not path.is_file():
+        raise ValueError(f"--table {args.table}: no such file")
+    return path
 
 
 def summary(gait: Gait) -> str:
@@ -85,7 +147,7 @@ def summary(gait: Gait) -> str:
     controls = ", ".join(f"{k}={v:.5g}" for k, v in gait.controls.items())
     lines = [
         f"status        {gait.status}" + (f" - {gait.reason}" if gait.reason else ""),
-        f"solver        {s.status}, {s.iterations} iterations, {s.wall_time:.2f} s",
+        f"solver        {s.status}, {s.iterations} iterations, {s.wall_time:.2f} s (the reported solve)",
         f"cost          {s.cost:.6g}",
         f"controls      {controls}",
         f"speed         {gait.speed * 3.6:.4f} km/h (re-simulated {gait.resim_speed * 3.6:.4f})",
@@ -98,7 +160,87 @@ def summary(gait: Gait) -> str:
     return "\n".join(lines)
 
 
+def _find(candidate: GaitRequest, warm: np.ndarray | None, warm_request: GaitRequest | None) -> Gait:
+    """One candidate, warm-started when given (falling back to a cold start), judged."""
+    return find_gait(candidate, warm=warm, warm_request=warm_request)
+
+
+def continue_from_default(goal: GaitRequest, steps_per_kmh: float = 2.0, steps_per_m: float = 20.0) -> Gait | None:
+    """The default gait (5 km/h, 0.7 m, level: the cold search known to succeed), then
+    warm solves along a straight path of targets and slope to ``goal`` (at most 0.5 km/h,
+    0.05 m and 1.1 deg per step). None when the default or a step fails."""
+    start = dataclasses.replace(goal, slope_deg=0.0, speed_kmh=DEFAULT_SPEED_KMH, step_length=DEFAULT_STEP_LENGTH_M)
+    model, problem, solution = search(start)
+    if not solution.success:
+        return None
+    steps = max(1, math.ceil(max(abs(goal.speed_kmh - start.speed_kmh) * steps_per_kmh,
+                                 abs(goal.step_length - start.step_length) * steps_per_m,
+                                 abs(goal.slope_deg) / SLOPE_STEP_DEG)))
+    previous = start
+    for k in range(1, steps + 1):
+        f = k / steps
+        between = dataclasses.replace(goal, slope_deg=f * goal.slope_deg,
+                                      speed_kmh=start.speed_kmh + f * (goal.speed_kmh - start.speed_kmh),
+                                      step_length=start.step_length + f * (goal.step_length - start.step_length))
+        model, problem, solution = search(between, solution.w, previous, cold_fallback=False)
+        if not solution.success:
+            return None
+        previous = between
+    return judge(goal, model, problem, solution)
+
+
+def _run_all(fn: Callable, jobs: Sequence[tuple], workers: int, on_done: Callable) -> list:
+    """``fn(*job)`` for each job, in up to ``workers`` fresh processes; results in job order."""
+    if workers <= 1 or len(jobs) == 1:
+        results = []
+        for job in jobs:
+            results.append(fn(*job))
+            on_done(results[-1])
+        return results
+    results: list = [None] * len(jobs)
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(fn, *job): k for k, job in enumerate(jobs)}
+        for future in as_completed(futures):
+            results[futures[future]] = future.result()
+            on_done(results[futures[future]])
+    return results
+
+
+def _targeted(request: GaitRequest, candidates: Sequence[GaitRequest], warm, workers: int,
+              done: Callable) -> tuple[list[Gait], list[str]]:
+    """Every candidate from the table's nearest solved point (or cold); if none solves,
+    each continued from the default gait. Returns the gaits and how each was started."""
+    starts = warm[1] if warm else {}
+    jobs = [(c, *starts.get(c.knee_sequence, (None, None))) for c in candidates]
+    gaits = _run_all(_find, jobs, workers, done)
+    labels = [("warm start from " + warm[0] + ", else cold") if c.knee_sequence in starts else "cold start"
+              for c in candidates]
+    default = (DEFAULT_SPEED_KMH, DEFAULT_STEP_LENGTH_M, 0.0)
+    if all(g.status != "solved" for g in gaits) and (request.speed_kmh, request.step_length, request.slope_deg) != default:
+        print("  no candidate solved: continuing from the default gait (5 km/h, 0.7 m, level) ...", file=sys.stderr)
+        more = [g for g in _run_all(continue_from_default, [(c,) for c in candidates], workers, done) if g is not None]
+        labels += ["continued from the default gait (5 km/h, 0.7 m, level)"] * len(more)
+        gaits += more
+    return gaits, labels
+
+
+def _all_cycles(args, request: GaitRequest, model, start: float) -> int:
+    """``--all-cycles``: one line per limit cycle found, DIR/cycle_K.h5 for each that has a
+    gait; exit 0 if any cycle was found, else 1."""
+    cycles = find_all_cycles(request, workers=args.workers)
+    args.out.mkdir(parents=True, exist_ok=True)
+    wall = time.perf_counter() - start
+    for k, cycle in enumerate(cycles):
+        print(f"cycle {k}: {cycle_line(cycle)}")
+        if cycle.gait is not None:
+            write_gait(args.out / f"cycle_{k}.h5", cycle.gait, model, wall_time_s=wall,
+                       start=f"limit cycle {k} of --all-cycles ({cycle.found_by})")
+    print(f"{len(cycles)} limit cycle(s) found ({wall:.1f} s in all)" + (f"; wrote {args.out}/cycle_K.h5" if cycles else ""))
+    return 0 if cycles else FAILED
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    start = time.perf_counter()
     args = parser().parse_args(argv)
     if args.workers < 1:
         fail(f"--workers must be at least 1, got {args.workers}")
@@ -107,33 +249,48 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         request = request_from_args(args)
         model = request.build_model()
+        table = table_path(args)
     except ValueError as exc:
         fail(str(exc))
-    print(f"searching a {request.model} gait on slope {request.slope_deg:g} deg ...", file=sys.stderr)
-    start = time.perf_counter()
+    warm = None
+    if table is not None:
+        try:
+            warm = nearest_start(table, request)
+        except (ValueError, OSError, KeyError) as exc:
+            print(f"  not using {table} for a warm start: {exc}", file=sys.stderr)
+    print(f"searching a {request.model} gait on slope {request.slope_deg:g} deg from "
+          + (warm[0] if warm else "the walker's default guess (cold start)") + " ...", file=sys.stderr)
     candidates = candidate_requests(request)
     knees = request.walker.has_knees
     if knees:
         print(f"  knee sequences {', '.join(c.knee_sequence for c in candidates)} "
               f"({min(args.workers, len(candidates))} at a time) ...", file=sys.stderr)
 
-    def done(g: Gait) -> None:
-        if knees:
+    def done(g: Gait | None) -> None:
+        if knees and g is not None:
             print(f"  knee sequence {g.request.knee_sequence}: {g.status}, cost {g.solution.cost:.6g} "
                   f"({time.perf_counter() - start:.1f} s)", file=sys.stderr)
 
-    gaits = find_candidates(candidates, workers=args.workers, on_done=done)
+    if request.limit_cycle and args.all_cycles:
+        return _all_cycles(args, request, model, start)
+    if request.limit_cycle:
+        gaits, labels = [find_limit_cycle(request, workers=args.workers)], ["limit-cycle search (standing rejected)"]
+    else:
+        gaits, labels = _targeted(request, candidates, warm, args.workers, done)
     gait = best_gait(gaits)
+    label = labels[gaits.index(gait)]
     args.out.mkdir(parents=True, exist_ok=True)
-    write_gait(args.out / "gait.h5", gait, model)
     if not args.no_plot:
         plot_gait(args.out / "gait.png", gait, model)
+    wall = time.perf_counter() - start
+    write_gait(args.out / "gait.h5", gait, model, wall_time_s=wall, start=label)
     print(summary(gait))
+    print(f"start         {label}")
     if knees:
         print(f"knee sequence {gait.request.knee_sequence}"
               + (f" (of {', '.join(g.request.knee_sequence + ': ' + g.status for g in gaits)})" if len(gaits) > 1 else ""))
     print(f"wrote {args.out / 'gait.h5'}" + ("" if args.no_plot else f" and {args.out / 'gait.png'}")
-          + f" ({time.perf_counter() - start:.1f} s in all)")
+          + f" ({wall:.1f} s in all)")
     return 0 if gait.status == "solved" else FAILED
 
 

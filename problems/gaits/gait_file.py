@@ -4,10 +4,12 @@ Root attributes: ``model``, ``status`` ("solved" or "failed"), ``reason``, ``slo
 ``speed_kmh``, ``step_length_m``, ``period_s``, ``cost``, ``resim_error`` (max |x(T+) - x0|
 of the adaptive re-simulation from ``/x0``), ``transcription_error`` (the same for the
 transcription's own initial state, before refinement to the exact orbit), ``stable``,
-``max_floquet``, ``method``, ``intervals``, ``iterations``, ``wall_time_s``,
-``knee_sequence``.
+``max_floquet``, ``method``, ``intervals``, ``iterations``, ``solve_time_s`` (the
+reported IPOPT solve), ``wall_time_s`` (the whole command that found the gait, all starts
+and candidates included), ``knee_sequence``, ``start`` (how the search started).
 Datasets: ``/t`` (N,) s and ``/x`` (N, nx) the step's states at the collocation points
-(phases concatenated; a knee strike repeats its time), ``/x0`` the state just after heel
+of the solution (phases concatenated; a knee strike repeats its time; a failed search
+may have ended on a coarser mesh than ``intervals``), ``/x0`` the state just after heel
 strike (the transcription's, refined to a fixed point of the exact stride map), ``/state_names``, ``/torques`` (N, nj) with ``/torque_names``, ``/floquet``
 (k, 2) real and imaginary parts of the stride map's eigenvalues, ``/resim/t`` and
 ``/resim/x`` the adaptive re-simulation. Groups ``/params`` (model parameters) and
@@ -28,8 +30,31 @@ from problems.common.hdf5 import string_array, write_group
 from problems.gaits.judge import Gait
 
 
-def write_gait(path: str | Path, gait: Gait, model) -> None:
-    """Write ``gait`` atomically to ``path``."""
+def solution_times(gait: Gait) -> np.ndarray:
+    """Times (s) of the solution's points, phases concatenated, from the solution's own
+    arrays (each phase's points evenly spaced over its duration, as both collocation
+    methods place them), so that a solution on another mesh than ``gait.problem`` (a
+    failed coarse solve) is still drawn correctly."""
+    values = gait.solution.values
+    times, start = [], 0.0
+    for i in range(len(gait.problem.phases)):
+        if f"X{i}" not in values:
+            break
+        duration = float(np.asarray(values[f"T{i}"]).squeeze())
+        times.append(start + duration * np.linspace(0.0, 1.0, len(values[f"X{i}"])))
+        start += duration
+    return np.concatenate(times)
+
+
+def solution_array(gait: Gait, prefix: str) -> np.ndarray:
+    """The solution's per-point array ``prefix{i}`` (states X, torques ...), phases stacked."""
+    values = gait.solution.values
+    return np.vstack([values[f"{prefix}{i}"] for i in range(len(gait.problem.phases)) if f"{prefix}{i}" in values])
+
+
+def write_gait(path: str | Path, gait: Gait, model, wall_time_s: float | None = None, start: str = "") -> None:
+    """Write ``gait`` atomically to ``path``; ``wall_time_s`` is the whole command's time
+    (default: the reported solve's), ``start`` how the search was started."""
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["model"] = gait.request.model
         f.attrs["status"] = gait.status
@@ -46,13 +71,15 @@ def write_gait(path: str | Path, gait: Gait, model) -> None:
         f.attrs["method"] = gait.request.method
         f.attrs["intervals"] = gait.problem.intervals
         f.attrs["iterations"] = gait.solution.iterations
-        f.attrs["wall_time_s"] = gait.solution.wall_time
+        f.attrs["solve_time_s"] = gait.solution.wall_time
+        f.attrs["wall_time_s"] = gait.solution.wall_time if wall_time_s is None else wall_time_s
+        f.attrs["start"] = start
         f.attrs["knee_sequence"] = gait.request.knee_sequence if gait.request.walker.has_knees else ""
-        f["t"] = gait.times
-        f["x"] = gait.states
+        f["t"] = solution_times(gait)
+        f["x"] = solution_array(gait, "X")
         f["x0"] = gait.x0
         f["state_names"] = string_array(model.state_names)
-        f["torques"] = gait.torques
+        f["torques"] = solution_array(gait, "torques")
         f["torque_names"] = string_array(model.torque_names)
         f["floquet"] = np.column_stack([gait.floquet.real, gait.floquet.imag]) if gait.floquet.size else np.zeros((0, 2))
         if gait.resim is not None:

@@ -32,7 +32,7 @@ from problems.gaits.gait_file import write_gait
 from problems.gaits.latex import LATEX_COLUMNS, write_latex
 from problems.gaits.plots import draw_gait_strip, plot_gait
 from problems.gaits.stick_figure import draw_ground, draw_walker
-from problems.gaits.stored import stored_gait, stored_states, table_config
+from problems.gaits.stored import read_table, stored_gait, stored_states, table_config
 from problems.gaits.walkers import AnthropomorphicTask, KneedTask, WalkerTask
 
 FIG42 = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7})
@@ -58,30 +58,6 @@ LABELS = MappingProxyType({
     "cost": ("cost $E$ (4.9)", "per kg"),
     "max_floquet": (r"$\log_{10}\max|\lambda|$ (Floquet)", "1"),
 })
-
-
-def read_table(path: Path) -> dict[str, np.ndarray]:
-    """The table CSV as columns; numbers as floats (NaN where empty), text as str arrays."""
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        raise ValueError("the table has no points")
-    columns = {}
-    for name in rows[0]:
-        values = [r[name] for r in rows]
-        try:
-            columns[name] = np.array([_number(v) for v in values])
-        except ValueError:
-            columns[name] = np.array(values)
-    return columns
-
-
-def _number(text: str) -> float:
-    if text in ("", "None"):
-        return math.nan
-    if text in ("True", "False"):
-        return float(text == "True")
-    return float(text)
 
 
 def bilinear_fit(v1: np.ndarray, v2: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float]:
@@ -242,7 +218,7 @@ def _gaits_over_grid(path: Path, out: Path, table, solved, config) -> None:
                 ax.text(0.5, 0.5, "no solved gait", transform=ax.transAxes, ha="center", fontsize=7)
                 continue
             k = at[np.argmin(np.abs(table["step_length_m"][at] - FIG42["step_length_m"]))]
-            drawn = stored_states(out, table, k, config)
+            drawn = stored_states(out / "table.warm", table, k, config)
             if drawn is None:
                 ax.text(0.5, 0.5, "optimum not stored", transform=ax.transAxes, ha="center", fontsize=7)
                 continue
@@ -274,7 +250,7 @@ def fig42(out: Path, table, solved, summary: dict, config) -> None:
         if at.size:
             k = at[np.argmin(np.hypot(table["speed_kmh"][at] - FIG42["speed_kmh"],
                                       5 * (table["step_length_m"][at] - FIG42["step_length_m"])))]
-            gait = stored_gait(out, table, k, config)
+            gait = stored_gait(out / "table.warm", table, k, config)
         if gait is None:
             ax.axis("off")
             ax.set_title(f"slope {slope:+.1f} deg: no solved gait with a stored optimum")

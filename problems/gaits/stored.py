@@ -2,10 +2,12 @@
 knee sequence's NLP iterate in the point's warm-start payload (``table.warm/``) is
 unpacked on the step problem's layout, and, for a full gait, judged (re-simulated from
 it) exactly as the table's solve was. Used by the report (figures from an existing
-``table.csv``) and by the single-gait CLI (warm starts from the nearest solved point)."""
+``table.csv``) and by the single-gait CLI (:func:`nearest_start`: warm starts from the
+nearest solved point of a committed table)."""
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import math
 from pathlib import Path
@@ -21,6 +23,30 @@ from problems.gaits.request import GaitRequest, targets
 from problems.gaits.step import step_problem
 from problems.gaits.table_points import AXES, TableConfig, point_request, unpack_payload
 from problems.gaits.walkers import AUTO
+
+
+def read_table(path: Path) -> dict[str, np.ndarray]:
+    """The table CSV as columns; numbers as floats (NaN where empty), text as str arrays."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError("the table has no points")
+    columns = {}
+    for name in rows[0]:
+        values = [r[name] for r in rows]
+        try:
+            columns[name] = np.array([_number(v) for v in values])
+        except ValueError:
+            columns[name] = np.array(values)
+    return columns
+
+
+def _number(text: str) -> float:
+    if text in ("", "None"):
+        return math.nan
+    if text in ("True", "False"):
+        return float(text == "True")
+    return float(text)
 
 
 def _text(table, name: str, k: int, default: str) -> str:
@@ -48,33 +74,68 @@ def candidate_names(table, k: int, config: TableConfig) -> list[str]:
     return list(config.walker.candidates(config.knee_sequence))
 
 
-def stored_iterate(out: Path, table, k: int, config: TableConfig) -> tuple[GaitRequest, np.ndarray] | None:
-    """(request, iterate) of row ``k``'s winning knee sequence, or None when the point has
-    no usable payload (failed, written by other code, or a layout that no longer fits)."""
+def stored_iterates(warm_dir: Path, table, k: int, config: TableConfig) -> dict[str, np.ndarray]:
+    """Knee sequence -> stored NLP iterate of row ``k`` (empty: failed point, no payload)."""
     point = {a: float(table[a][k]) for a in AXES}
-    path = Path(out) / "table.warm" / payload_name(point)
+    path = Path(warm_dir) / payload_name(point)
     if not path.exists():
-        return None
+        return {}
     stored_point, iterates = unpack_payload(load_payload(path))
     if any(not math.isclose(stored_point[a], point[a], rel_tol=1e-9, abs_tol=1e-12) for a in AXES):
         raise ValueError(f"{path}: payload of {stored_point}, but its name is that of {point}")
-    request = point_request(config, point)
+    return {name: w for name, w in zip(candidate_names(table, k, config), iterates) if w is not None}
+
+
+def stored_iterate(warm_dir: Path, table, k: int, config: TableConfig) -> tuple[GaitRequest, np.ndarray] | None:
+    """(request, iterate) of row ``k``'s winning knee sequence, or None when the point has
+    no usable payload (failed, or written by other code)."""
+    iterates = stored_iterates(warm_dir, table, k, config)
+    request = point_request(config, {a: float(table[a][k]) for a in AXES})
+    name = request.knee_sequence
     if request.walker.has_knees:
-        names = candidate_names(table, k, config)
-        winner = _text(table, "knee_sequence", k, names[0])
-        if winner not in names:
+        name = _text(table, "knee_sequence", k, "")
+        request = dataclasses.replace(request, knee_sequence=name)
+    return (request, iterates[name]) if name in iterates else None
+
+
+def nearest_start(csv_path: Path, request: GaitRequest) -> tuple[str, dict[str, tuple[np.ndarray, GaitRequest]]] | None:
+    """Warm starts for ``request`` from the nearest solved point of the table at
+    ``csv_path``: (description, knee sequence -> (iterate, the request it solved)), or None
+    when the table cannot serve it (a limit cycle, fixed controls or parameter overrides,
+    another walker, method or interval count, or a request outside the table's range).
+    Distance: grid steps along each axis."""
+    if request.limit_cycle or request.fixed_controls or request.params:
+        return None
+    table = read_table(csv_path)
+    config = table_config(table, request.model)
+    controls = request.build_model().control_names
+    if any(f"control_{c}" not in table for c in controls) or config.method != request.method or \
+            (config.nodes or request.walker.default_intervals) != request.intervals:
+        return None
+    want = {"speed_kmh": request.speed_kmh, "step_length_m": request.step_length, "slope_deg": request.slope_deg}
+    distance = np.zeros(len(table["status"]))
+    for axis, value in want.items():
+        values = np.unique(table[axis])
+        if not values[0] - 1e-9 <= value <= values[-1] + 1e-9:
             return None
-        index = names.index(winner)
-        request = dataclasses.replace(request, knee_sequence=winner)
-    else:
-        index = 0
-    w = iterates[index] if index < len(iterates) else None
-    return None if w is None else (request, w)
+        step = float(np.min(np.diff(values))) if len(values) > 1 else 1.0
+        distance += ((table[axis] - value) / step) ** 2
+    for k in np.argsort(distance):
+        if table["status"][k] != "solved":
+            continue
+        iterates = stored_iterates(Path(csv_path).with_suffix(".warm"), table, int(k), config)
+        if iterates:
+            point = {a: float(table[a][k]) for a in AXES}
+            solved = point_request(config, point)
+            starts = {name: (w, dataclasses.replace(solved, knee_sequence=name)) for name, w in iterates.items()}
+            where = ", ".join(f"{point[a]:g}" for a in AXES)
+            return f"the solved table point ({where}) km/h, m, deg of {csv_path}", starts
+    return None
 
 
-def stored_states(out: Path, table, k: int, config: TableConfig):
+def stored_states(warm_dir: Path, table, k: int, config: TableConfig):
     """(model, states (N, nx) at the collocation points) of row ``k``, or None."""
-    found = stored_iterate(out, table, k, config)
+    found = stored_iterate(warm_dir, table, k, config)
     if found is None:
         return None
     request, w = found
@@ -86,9 +147,9 @@ def stored_states(out: Path, table, k: int, config: TableConfig):
     return model, np.vstack([values[f"X{i}"] for i in range(sum(1 for n in values if n.startswith("X")))])
 
 
-def stored_gait(out: Path, table, k: int, config: TableConfig) -> Gait | None:
+def stored_gait(warm_dir: Path, table, k: int, config: TableConfig) -> Gait | None:
     """Row ``k``'s gait from its stored optimum, re-simulated and judged (no solve), or None."""
-    found = stored_iterate(out, table, k, config)
+    found = stored_iterate(warm_dir, table, k, config)
     if found is None:
         return None
     request, w = found

@@ -67,13 +67,33 @@ def test_fixed_control_and_param_override(tmp_path):
     (["--slope", "nan"], "slope must be"),
     (["--model", "anthropomorphic", "--limit-cycle"], "needs every control fixed"),
     (["--workers", "0"], "--workers must be at least 1"),
+    # contradictory options (issue 16 item 7)
+    (["--param", "slope=0.1", "--slope", "4.3"], "not --param slope"),
+    (["--model", "anthropomorphic", "--kappa", "1", "--control", "kappa=2"], "kappa given twice"),
+    (["--control", "kH=1", "--control", "kH=2"], "--control kH given twice"),
+    (["--param", "foot_radius=0.1", "--param", "foot_radius=0.2"], "--param foot_radius given twice"),
+    (["--model", "anthropomorphic", "--kappa", "1", "--iota", "0.1", "--limit-cycle", "--speed", "4"],
+     "drop --speed"),
+    (["--model", "anthropomorphic", "--kappa", "1", "--iota", "0.1", "--all-cycles", "--step-length", "0.6"],
+     "drop --step-length"),
+    (["--model", "anthropomorphic", "--knee-sequence", "free"], "applies to a walker with knees"),
+    (["--table", "no/such/table.csv"], "no such file"),
 ])
-def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
-    result = run_cli(*args, "--out", str(tmp_path / "out"))
-    assert result.returncode == 2
-    assert result.stderr.strip().count("\n") == 0 and message in result.stderr
-    assert "Traceback" not in result.stderr
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
+    """In-process (fast): exit 2, one line on stderr, nothing written."""
+    with pytest.raises(SystemExit) as exit_info:
+        cyclic_gaits.main([*args, "--out", str(tmp_path / "out")])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.strip().count("\n") == 0 and message in err
     assert not (tmp_path / "out").exists()
+
+
+def test_contradiction_from_the_shell_is_one_line_without_traceback(tmp_path):
+    result = run_cli("--param", "slope=0.1", "--slope", "4.3", "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1
+    assert "Traceback" not in result.stderr and not (tmp_path / "out").exists()
 
 
 @pytest.mark.slow

@@ -1,0 +1,92 @@
+"""Issue 16 item 6: what the table solves, the CLI solves. A single request inside a
+table's range starts from the nearest solved point's stored optimum; outside it, or with
+another mesh, it starts cold; a failed gait whose solution ended on another mesh than
+the requested one is still drawn and written (it crashed in draw_gait_strip before)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import h5py
+import numpy as np
+import pytest
+
+from problems.gaits import cyclic, table
+from problems.gaits.candidates import find_gait
+from problems.gaits.gait_file import read_gait, write_gait
+from problems.gaits.plots import plot_gait
+from problems.gaits.request import GaitRequest
+from problems.gaits.step import step_problem
+from problems.gaits.stored import nearest_start
+
+AW = ["--model", "anthropomorphic", "--nodes", "20"]
+
+
+@pytest.fixture(scope="module")
+def small_table(tmp_path_factory):
+    out = tmp_path_factory.mktemp("aw_table")
+    code = table.main(AW + ["--speeds", "4:5:2", "--step-lengths", "0.6:0.7:2", "--workers", "1",
+                            "--no-progress", "--no-report", "--out", str(out)])
+    assert code == 0
+    return out / "table.csv"
+
+
+@pytest.mark.slow
+def test_request_inside_the_table_starts_from_the_nearest_solved_point(small_table, tmp_path, capsys):
+    out = tmp_path / "g"
+    code = cyclic.main(AW + ["--speed", "4.4", "--step-length", "0.64", "--table", str(small_table),
+                             "--out", str(out), "--no-plot"])
+    assert code == 0
+    captured = capsys.readouterr()
+    # nearest in grid steps: (4.4-4)^2 + ((0.64-0.6)/0.1)^2 = 0.32 beats 0.52 of (5, 0.6) and (4, 0.7)
+    assert "from the solved table point (4, 0.6, 0)" in captured.err
+    attrs = read_gait(out / "gait.h5")["attrs"]
+    assert attrs["status"] == "solved"
+    assert attrs["start"].startswith("warm start from the solved table point (4, 0.6, 0)")
+    assert attrs["speed_kmh"] == pytest.approx(4.4, rel=1e-6)
+    # wall time is the whole command's: at least the reported solve's
+    assert attrs["wall_time_s"] >= attrs["solve_time_s"] > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("extra", [["--speed", "6.0", "--step-length", "0.65"],     # outside the speed range
+                                   ["--speed", "4.4", "--step-length", "0.64", "--nodes", "24"]])  # other mesh
+def test_table_is_not_used_where_it_cannot_serve(small_table, tmp_path, extra):
+    out = tmp_path / "g"
+    code = cyclic.main(AW + extra + ["--table", str(small_table), "--out", str(out), "--no-plot"])
+    assert code == 0
+    assert read_gait(out / "gait.h5")["attrs"]["start"] == "cold start"
+
+
+@pytest.mark.slow
+def test_nearest_start_refuses_fixed_controls_and_overrides(small_table):
+    assert nearest_start(small_table, GaitRequest(model="anthropomorphic", speed_kmh=4.4, step_length=0.64,
+                                                  nodes=20, fixed_controls={"kappa": 1.0})) is None
+    assert nearest_start(small_table, GaitRequest(model="anthropomorphic", speed_kmh=4.4, step_length=0.64,
+                                                  nodes=20, params={"foot_radius": 0.2})) is None
+    found = nearest_start(small_table, GaitRequest(model="anthropomorphic", speed_kmh=4.9, step_length=0.69, nodes=20))
+    assert found is not None and "(5, 0.7, 0)" in found[0]
+    (w, solved), = found[1].values()
+    assert solved.speed_kmh == 5.0 and solved.step_length == 0.7 and w.ndim == 1
+
+
+@pytest.mark.slow
+def test_failed_gait_on_another_mesh_is_drawn_and_written(tmp_path):
+    """A failed cold search returns its coarse-mesh solution with the fine problem (the
+    Kneed Walker's 40-interval first stage); drawing used the problem's times and indexed
+    past the solution's states. Reproduced on the AW: a 20-interval solution judged as the
+    gait of a 30-interval problem."""
+    request = GaitRequest(model="anthropomorphic", speed_kmh=4.5, step_length=0.65, nodes=20)
+    gait = find_gait(request)
+    fine = dataclasses.replace(request, nodes=30)
+    failed = dataclasses.replace(gait, status="failed", reason="test: solution on the coarse mesh",
+                                 problem=step_problem(fine, fine.build_model(), 30))
+    assert len(failed.times) != len(failed.states)          # the inconsistency that crashed
+    model = request.build_model()
+    plot_gait(tmp_path / "gait.png", failed, model)
+    write_gait(tmp_path / "gait.h5", failed, model, wall_time_s=1.0)
+    assert (tmp_path / "gait.png").stat().st_size > 10_000 and (tmp_path / "gait.pdf").exists()
+    with h5py.File(tmp_path / "gait.h5") as f:
+        assert f.attrs["status"] == "failed"
+        assert f["t"].shape == (41,) and f["x"].shape == (41, 4) and f["torques"].shape[0] == 41
+        assert np.all(np.diff(f["t"][()]) >= 0)
