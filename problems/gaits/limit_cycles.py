@@ -33,9 +33,9 @@ import numpy as np
 from dynamics.walkers.params import pendulum_period
 from ocp.hybrid import build_step_nlp
 from ocp.solve import Solver, SolverOptions
-from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, stride, stride_jacobian
+from ocp.stride import NoHeelStrike, Stride, floquet_multipliers, held_limit_rows, stride, stride_jacobian
 from problems.gaits.candidates import candidate_requests, find_gait
-from problems.gaits.judge import Gait, judge
+from problems.gaits.judge import RESIM_STEPS_PER_PERIOD, Gait, judge
 from problems.gaits.request import KMH, GaitRequest, targets
 from problems.gaits.step import initial_guess, step_problem
 
@@ -130,36 +130,52 @@ def window_cycle(request: GaitRequest, window: tuple[float, float],
 
 
 def _shoot(request: GaitRequest, model, x_start: np.ndarray, controls: dict[str, float]) -> Cycle | None:
-    """Newton on the stride map from ``x_start``; the cycle if it converges (see window_cycle).
-
-    Full Newton (Jacobian by central differences, ``JACOBIAN_METHOD``, within the subspace
-    of held knee limits) keeping only steps that lower the residual."""
+    """Newton on the stride map from ``x_start``; the cycle if it converges and is a
+    walking step within the request's period bounds (see window_cycle)."""
     p = model.control_vector(controls)
-    horizon = dict(t_max=2.0 * request.max_period)
-    x = np.asarray(x_start, dtype=float)
+    options = {"t_max": 2.0 * request.max_period, "max_step": request.max_period / RESIM_STEPS_PER_PERIOD}
     try:
-        s = stride(model, x, p, **horizon)
-        for _ in range(SHOOTING_ITERATIONS):
-            residual = s.x_plus - x
-            if np.max(np.abs(residual)) <= SHOOTING_TOL:
-                break
-            constraints = held_limit_rows(model, x)
-            basis = _subspace(constraints, len(x))
-            jacobian = stride_jacobian(model, x, p, constraints=constraints, method=JACOBIAN_METHOD, **horizon)
-            trial_x = x - basis @ np.linalg.solve(jacobian - np.eye(basis.shape[1]), basis.T @ residual)
-            trial = stride(model, trial_x, p, **horizon)
-            if np.max(np.abs(trial.x_plus - trial_x)) >= np.max(np.abs(residual)):
-                break
-            x, s = trial_x, trial
-        error = float(np.max(np.abs(s.x_plus - x)))
+        x, s, error = newton_cycle(model, x_start, p, **options)
         if not (error <= SHOOTING_TOL and s.step_length >= request.min_step_length
                 and request.min_period <= s.period <= request.max_period):
             return None
-        jacobian = stride_jacobian(model, x, p, constraints=held_limit_rows(model, x), method=JACOBIAN_METHOD, **horizon)
+        jacobian = stride_jacobian(model, x, p, constraints=held_limit_rows(model, x), method=JACOBIAN_METHOD,
+                                   **horizon(s.period))
     except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError):
         return None
     return Cycle(x, s.period, s.step_length, s.step_length / s.period, floquet_multipliers(jacobian),
                  error, request.knee_sequence, "shooting")
+
+
+def horizon(period: float) -> dict[str, float]:
+    """Simulation options for the stride map of a step of about ``period`` s, as the judge
+    uses them: ``t_max`` 3 periods + 1 s, and ``max_step`` a 1/RESIM_STEPS_PER_PERIOD of
+    the period so the integrator cannot step over a brief grazing touch of a knee limit."""
+    return {"t_max": 3.0 * period + 1.0, "max_step": period / RESIM_STEPS_PER_PERIOD}
+
+
+def newton_cycle(model, x_start: np.ndarray, p: np.ndarray, tol: float = SHOOTING_TOL,
+                 iterations: int = SHOOTING_ITERATIONS, **options) -> tuple[np.ndarray, Stride, float]:
+    """Newton's method on S(x) - x = 0 from ``x_start`` with controls ``p``: Jacobian by
+    ``JACOBIAN_METHOD`` within the subspace of the knee limits held at each iterate, only
+    steps that lower the max-norm residual kept; ``options`` go to the simulations (e.g.
+    :func:`horizon`). Returns (x, stride from x, residual); raises ``NoHeelStrike`` or
+    ``RuntimeError`` when a simulation does."""
+    x = np.asarray(x_start, dtype=float)
+    s = stride(model, x, p, **options)
+    for _ in range(iterations):
+        residual = s.x_plus - x
+        if np.max(np.abs(residual)) <= tol:
+            break
+        constraints = held_limit_rows(model, x)
+        basis = _subspace(constraints, len(x))
+        jacobian = stride_jacobian(model, x, p, constraints=constraints, method=JACOBIAN_METHOD, **options)
+        trial_x = x - basis @ np.linalg.solve(jacobian - np.eye(basis.shape[1]), basis.T @ residual)
+        trial = stride(model, trial_x, p, **options)
+        if np.max(np.abs(trial.x_plus - trial_x)) >= np.max(np.abs(residual)):
+            break
+        x, s = trial_x, trial
+    return x, s, float(np.max(np.abs(s.x_plus - x)))
 
 
 def _subspace(constraints: np.ndarray, n: int) -> np.ndarray:

@@ -1,0 +1,207 @@
+"""Why a gait is unstable: the eigenvectors of its stride map in joint coordinates, and
+how its largest Floquet multiplier responds to the controller gains.
+
+``python -m problems.gaits.stability GAIT.h5 [GAIT.h5 ...]`` reads gait files written by
+``problems.cyclic_gaits`` (exact initial state x0 just after heel strike, controls,
+parameters) and prints per gait:
+
+* the Floquet multipliers (eigenvalues of the stride map's Jacobian, central differences
+  of re-simulations within the subspace of held knee limits);
+* for every multiplier outside the unit circle, its eigenvector in *joint coordinates*
+  (Kneed Walker: torso angle phiTo, stance shank angle phiS1, stance-knee flexion
+  phiT1 - phiS1, hip angle phiT1 - phiT2, swing-knee flexion phiT2 - phiS2, all rad from
+  the slope normal, and their rates), as the share of the vector's squared norm (pose and
+  rate of one coordinate together) - which motion grows from step to step;
+* a gain scan: each of the stance-knee and torso gains (kK1, dK1, kTo, dTo) is changed,
+  the cycle re-found by Newton's method on the stride map from the old x0 (controls
+  otherwise fixed, so speed and step length drift), and its max |multiplier| reported -
+  whether a stiffer knee or torso controller would remove the instability.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import h5py
+import numpy as np
+
+from dynamics.walkers import KneedParams, KneedWalker
+from ocp.stride import NoHeelStrike, held_limit_rows, stride, stride_jacobian
+from problems.gaits.limit_cycles import JACOBIAN_METHOD, SHOOTING_TOL, _subspace, horizon, newton_cycle
+
+KNEED_JOINTS = ("torso phiTo", "stance shank phiS1", "stance knee phiT1-phiS1", "hip phiT1-phiT2",
+                "swing knee phiT2-phiS2")
+KNEED_TO_JOINTS = np.array([[1, 0, 0, 0, 0], [0, 0, 1, 0, 0], [0, 1, -1, 0, 0], [0, 1, 0, -1, 0], [0, 0, 0, 1, -1]],
+                           dtype=float)
+"""Rows: the joint coordinates above as combinations of (phiTo, phiT1, phiS1, phiT2, phiS2)."""
+GAIN_SCAN = {"kK1": (0.5, 2.0, 10.0), "dK1": (0.05, 0.2, 1.0), "kTo": (0.5, 2.0, 10.0), "dTo": (0.2, 1.5, 5.0)}
+"""Per gain: stiffnesses are scaled by these factors, dampings set to these values."""
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One Floquet mode: ``multiplier`` and its eigenvector ``vector`` in full state space
+    (nx,), scaled to unit 2-norm."""
+
+    multiplier: complex
+    vector: np.ndarray
+
+    def joint_shares(self, to_joints: np.ndarray) -> np.ndarray:
+        """Share (sums to 1) of each joint coordinate, pose and rate together, of the
+        vector's squared norm after the change of coordinates ``to_joints`` (n_q, n_q)."""
+        n_q = to_joints.shape[0]
+        v = np.concatenate([to_joints @ self.vector[:n_q], to_joints @ self.vector[n_q:]])
+        energy = np.abs(v[:n_q]) ** 2 + np.abs(v[n_q:]) ** 2
+        return energy / energy.sum()
+
+
+def stride_modes(model, x0: np.ndarray, p: np.ndarray, method: str = JACOBIAN_METHOD, **options) -> list[Mode]:
+    """Floquet modes of the cycle through ``x0``, largest |multiplier| first; eigenvectors
+    of the reduced Jacobian mapped back to the full state space. ``options`` go to the
+    simulations (``problems.gaits.limit_cycles.horizon``)."""
+    constraints = held_limit_rows(model, x0)
+    basis = _subspace(constraints, len(x0))
+    jacobian = stride_jacobian(model, x0, p, constraints=constraints, method=method, **options)
+    values, vectors = np.linalg.eig(jacobian)
+    order = np.argsort(-np.abs(values))
+    modes = []
+    for k in order:
+        v = basis @ vectors[:, k]
+        modes.append(Mode(complex(values[k]), v / np.linalg.norm(v)))
+    return modes
+
+
+def pre_impact_vector(model, x0: np.ndarray, p: np.ndarray, mode: Mode, step: float = 1e-6,
+                      **options) -> np.ndarray:
+    """The mode's perturbation carried to the end of the step, just before heel strike:
+    d x_minus along the eigenvector (central differences of re-simulations; real and
+    imaginary parts separately for a complex mode), unit 2-norm. At x0 the legs have just
+    been relabelled, so this shows the mode on the leg that carried the step."""
+    def along(direction: np.ndarray) -> np.ndarray:
+        plus = stride(model, x0 + step * direction, p, **options).x_minus
+        minus = stride(model, x0 - step * direction, p, **options).x_minus
+        return (plus - minus) / (2 * step)
+
+    v = along(mode.vector.real) + (1j * along(mode.vector.imag) if np.any(mode.vector.imag) else 0.0)
+    return v / np.linalg.norm(v)
+
+
+def max_multiplier(model, x0: np.ndarray, p: np.ndarray, **options) -> float:
+    """Largest |Floquet multiplier| of the cycle through ``x0`` (central differences)."""
+    return float(abs(stride_modes(model, x0, p, **options)[0].multiplier))
+
+
+def gain_scan(model, x0: np.ndarray, controls: dict[str, float], **options) -> list[dict]:
+    """Per gain change of ``GAIN_SCAN``: the re-found cycle's max |multiplier|, speed
+    (m/s) and step length (m), or the reason it was not found."""
+    rows = []
+    for name, settings in GAIN_SCAN.items():
+        for setting in settings:
+            value = controls[name] * setting if name.startswith("k") else setting
+            changed = model.control_vector({**controls, name: value})
+            row = {"gain": name, "value": value}
+            try:
+                x, s, residual = newton_cycle(model, x0, changed, **options)
+                if residual > SHOOTING_TOL:
+                    row["reason"] = f"no cycle nearby (residual {residual:.2g})"
+                else:
+                    row.update(max_multiplier=max_multiplier(model, x, changed, **options), speed=s.step_length / s.period,
+                               step_length=s.step_length)
+            except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError) as exc:
+                row["reason"] = f"no cycle ({exc})"
+            rows.append(row)
+    return rows
+
+
+def read_gait(path: Path):
+    """(model, x0, controls dict, knee sequence, summary attrs) of a Kneed Walker gait file."""
+    with h5py.File(path, "r") as f:
+        if f.attrs["model"] != "kneed":
+            raise ValueError(f"{path}: the analysis is for Kneed Walker gaits, got {f.attrs['model']!r}")
+        params = KneedParams(**{k: float(v) for k, v in f["params"].attrs.items()})
+        controls = {k: float(v) for k, v in f["control"].attrs.items()}
+        x0 = np.asarray(f["x0"], dtype=float)
+        attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
+    return KneedWalker(params), x0, controls, attrs
+
+
+def analyse(path: Path, scan: bool = True) -> dict:
+    """The analysis of one gait file as a dict (see the module docstring)."""
+    model, x0, controls, attrs = read_gait(path)
+    options = horizon(float(attrs["period_s"]))
+    p = model.control_vector(controls)
+    x, s, residual = newton_cycle(model, x0, p, **options)
+    modes = stride_modes(model, x, p, **options)
+    result = {
+        "file": str(path), "knee_sequence": attrs.get("knee_sequence", ""), "slope_deg": attrs["slope_deg"],
+        "speed_kmh": attrs["speed_kmh"], "step_length_m": attrs["step_length_m"], "cost": attrs["cost"],
+        "residual": residual, "controls": controls,
+        "multipliers": [abs(m.multiplier) for m in modes],
+        "unstable_modes": [_mode_entry(model, x, p, m, options) for m in modes if abs(m.multiplier) > 1.0],
+    }
+    if scan:
+        result["gain_scan"] = gain_scan(model, x, controls, **options)
+    return result
+
+
+def _mode_entry(model, x0, p, mode: Mode, options: dict) -> dict:
+    before = Mode(mode.multiplier, pre_impact_vector(model, x0, p, mode, **options))
+    return {"multiplier": [mode.multiplier.real, mode.multiplier.imag],
+            "joint_shares": _shares(mode), "pre_impact_joint_shares": _shares(before)}
+
+
+def _shares(mode: Mode) -> dict[str, float]:
+    return dict(zip(KNEED_JOINTS, mode.joint_shares(KNEED_TO_JOINTS).round(4).tolist()))
+
+
+def report_lines(result: dict) -> list[str]:
+    """Human-readable lines of one analysis."""
+    lines = [f"{result['file']}: {result['knee_sequence']}, slope {result['slope_deg']:g} deg, "
+             f"{result['speed_kmh']:.3g} km/h, {result['step_length_m']:.3g} m, cost {result['cost']:.4g}, "
+             f"cycle residual {result['residual']:.1e}",
+             "  |multipliers| " + ", ".join(f"{m:.3g}" for m in result["multipliers"])]
+    for mode in result["unstable_modes"]:
+        re, im = mode["multiplier"]
+        lines.append(f"  mode {complex(re, im):.3g} (|{abs(complex(re, im)):.3g}|)")
+        for label, key in (("after heel strike", "joint_shares"), ("before heel strike", "pre_impact_joint_shares")):
+            shares = sorted(mode[key].items(), key=lambda kv: -kv[1])
+            lines.append(f"    {label}: " + ", ".join(f"{name} {100 * share:.0f} %" for name, share in shares[:3]))
+    for row in result.get("gain_scan", []):
+        what = (f"max |multiplier| {row['max_multiplier']:.3g}, {row['speed'] * 3.6:.3g} km/h, {row['step_length']:.3g} m"
+                if "max_multiplier" in row else row["reason"])
+        lines.append(f"  {row['gain']} = {row['value']:.3g}: {what}")
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m problems.gaits.stability", description=__doc__.split("\n\n")[0])
+    parser.add_argument("gaits", nargs="+", type=Path, help="Kneed Walker gait files (gait.h5 of problems.cyclic_gaits)")
+    parser.add_argument("--json", type=Path, help="also write the analyses to this JSON file")
+    parser.add_argument("--no-scan", action="store_true", help="skip the gain scan (multipliers and modes only)")
+    args = parser.parse_args(argv)
+    missing = [str(g) for g in args.gaits if not g.is_file()]
+    if missing:
+        print(f"error: no such gait file: {', '.join(missing)}", file=sys.stderr)
+        return 2
+    results = []
+    for path in args.gaits:
+        try:
+            results.append(analyse(path, scan=not args.no_scan))
+        except (ValueError, KeyError, OSError) as exc:
+            print(f"error: {path}: {exc}", file=sys.stderr)
+            return 2
+        print("\n".join(report_lines(results[-1])), flush=True)
+    if args.json:
+        tmp = args.json.with_suffix(args.json.suffix + ".tmp")
+        tmp.write_text(json.dumps(results, indent=1))
+        tmp.replace(args.json)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

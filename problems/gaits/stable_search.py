@@ -1,0 +1,202 @@
+"""The most stable gait within a cost budget: minimise the largest |Floquet multiplier|
+subject to cost <= (1 + budget) * optimal cost, at fixed slope, speed and step length.
+
+The efficient gait of thesis (4.9)-(4.10) is typically unstable (see
+:mod:`problems.gaits.stability`); paying a little more effort may buy stability. The
+multipliers are not smooth functions of the NLP's variables (eigenvalues of a stride-map
+Jacobian that itself comes from re-simulations), so this is a two-level search:
+
+* outer: a compass (pattern) search over a few *stabilising gains* (default the
+  stance-knee stiffness kK1 and the torso gains kTo, dTo), in log scale: each trial
+  multiplies one gain by ``2 ** +-step``; an improving trial is kept, and after a sweep
+  without improvement the step is halved;
+* inner: with those gains fixed, the remaining controls and the initial state are
+  re-optimised for the thesis cost (warm start from the best gait so far), and the gait is
+  judged by re-simulation (:func:`problems.gaits.judge.judge`);
+* merit of a trial: its max |multiplier| if it is solved and within budget, else
+  infinite. The optimum itself is the first point, so the result is never less stable
+  nor over budget.
+
+``python -m problems.gaits.stable_search --slope 0 --speed 5 --step-length 0.7 --budget 0.1``
+prints every trial and writes the most stable gait found to DIR/gait.h5 (exit 0 when it
+is solved, 1 otherwise, 2 for bad input).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ocp.stride import NoHeelStrike
+from problems.gaits.candidates import find_gait
+from problems.gaits.gait_file import write_gait
+from problems.gaits.judge import Gait
+from problems.gaits.limit_cycles import horizon
+from problems.gaits.request import GaitRequest
+from problems.gaits.stability import max_multiplier as stride_max_multiplier
+from problems.gaits.walkers import KNEE_SEQUENCES
+
+DEFAULT_GAINS = ("kK1", "kTo", "dTo")
+SMALLEST_GAIN = 1e-3
+"""A gain at (or near) zero starts its log-scale search from this value."""
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One evaluated gait of the search: its fixed gains, status, cost and max |multiplier|."""
+
+    gains: dict[str, float]
+    status: str
+    cost: float
+    max_multiplier: float
+    within_budget: bool
+
+    @property
+    def merit(self) -> float:
+        return self.max_multiplier if self.status == "solved" and self.within_budget else math.inf
+
+
+@dataclass(frozen=True)
+class StableSearch:
+    """Result: the optimal gait, the most stable gait within budget, and every trial."""
+
+    optimum: Gait
+    best: Gait
+    budget: float
+    trials: tuple[Trial, ...]
+
+
+def max_multiplier(gait: Gait) -> float:
+    """Largest |Floquet multiplier| of a solved gait at its exact x0 (central differences,
+    :func:`problems.gaits.stability.stride_modes`); infinite for an unsolved one."""
+    if gait.status != "solved":
+        return math.inf
+    model = gait.request.build_model()
+    p = model.control_vector(gait.controls)
+    try:
+        return stride_max_multiplier(model, gait.x0, p, **horizon(gait.period))
+    except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError):
+        return math.inf
+
+
+def most_stable_within_budget(request: GaitRequest, budget: float, gains: Sequence[str] = DEFAULT_GAINS,
+                              evaluations: int = 24, initial_step: float = 1.0, min_step: float = 0.125,
+                              on_trial: Callable[[Trial], None] | None = None) -> StableSearch:
+    """The compass search of the module docstring from the optimum of ``request`` (a
+    concrete request with speed and step-length targets and one knee sequence), at most
+    ``evaluations`` inner solves after the optimum; ``budget`` b >= 0 is the allowed
+    relative cost increase."""
+    if not budget >= 0:
+        raise ValueError(f"the cost budget must be >= 0, got {budget}")
+    if request.limit_cycle:
+        raise ValueError("a stable-gait search needs speed and step-length targets")
+    unknown = [g for g in gains if g not in request.walker.control_bounds]
+    if unknown or not gains:
+        raise ValueError(f"unknown or no gain(s) {unknown}; choose from {sorted(request.walker.control_bounds)}")
+    optimum = find_gait(request)
+    if optimum.status != "solved":
+        raise RuntimeError(f"the optimal gait was not found: {optimum.reason}")
+    limit = (1 + budget) * optimum.solution.cost
+    values = {g: max(optimum.controls[g], SMALLEST_GAIN) for g in gains}
+    trials = [_trial(optimum, values, limit)]
+    if on_trial is not None:
+        on_trial(trials[0])
+    best, best_trial, step = optimum, trials[0], initial_step
+    while len(trials) <= evaluations and step >= min_step:
+        improved = False
+        for name in gains:
+            for sign in (1, -1):
+                if len(trials) > evaluations:
+                    break
+                candidate = {**best_trial.gains, name: _clip(request, name, best_trial.gains[name] * 2.0 ** (sign * step))}
+                if candidate == best_trial.gains:
+                    continue
+                trial_request = dataclasses.replace(request, fixed_controls={**request.fixed_controls, **candidate})
+                gait = find_gait(trial_request, warm=best.solution.w, warm_request=best.request, cold_fallback=False)
+                trial = _trial(gait, candidate, limit)
+                trials.append(trial)
+                if on_trial is not None:
+                    on_trial(trial)
+                if trial.merit < best_trial.merit:
+                    best, best_trial, improved = gait, trial, True
+        if not improved:
+            step /= 2
+    return StableSearch(optimum, best, budget, tuple(trials))
+
+
+def _trial(gait: Gait, gains: dict[str, float], limit: float) -> Trial:
+    cost = float(gait.solution.cost)
+    return Trial(dict(gains), gait.status, cost, max_multiplier(gait), cost <= limit)
+
+
+def _clip(request: GaitRequest, name: str, value: float) -> float:
+    lo, hi = request.walker.control_bounds[name]
+    return float(min(max(value, lo, SMALLEST_GAIN), hi))
+
+
+def trial_line(trial: Trial) -> str:
+    gains = ", ".join(f"{k}={v:.4g}" for k, v in trial.gains.items())
+    return (f"{gains}: {trial.status}, cost {trial.cost:.5g}{'' if trial.within_budget else ' (over budget)'}, "
+            f"max |multiplier| {trial.max_multiplier:.4g}")
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m problems.gaits.stable_search",
+                                description="The most stable Kneed Walker gait within a cost budget (see the module docstring).")
+    p.add_argument("--slope", type=float, default=0.0, help="ground slope in degrees, positive uphill (default 0)")
+    p.add_argument("--speed", type=float, default=5.0, help="target speed in km/h (default 5)")
+    p.add_argument("--step-length", type=float, default=0.7, help="target step length in m (default 0.7)")
+    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES), default="strike-release",
+                   help="knee-limit modes over the step (default strike-release, the thesis's family)")
+    p.add_argument("--budget", type=float, default=0.1,
+                   help="allowed relative cost increase b: cost <= (1 + b) * optimal cost (default 0.1)")
+    p.add_argument("--gains", default=",".join(DEFAULT_GAINS),
+                   help=f"comma-separated controls the search moves (default {','.join(DEFAULT_GAINS)})")
+    p.add_argument("--evaluations", type=int, default=24, help="largest number of inner solves (default 24)")
+    p.add_argument("--nodes", type=int, default=0, help="collocation intervals over the step (default: the walker's)")
+    p.add_argument("--out", type=Path, default=Path("stable_gait"), help="output directory (default stable_gait)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        if args.evaluations < 1:
+            raise ValueError(f"--evaluations must be >= 1, got {args.evaluations}")
+        if args.out.exists() and not args.out.is_dir():
+            raise ValueError(f"--out {args.out} exists and is not a directory")
+        request = GaitRequest(model="kneed", slope_deg=args.slope, speed_kmh=args.speed, step_length=args.step_length,
+                              knee_sequence=args.knee_sequence, nodes=args.nodes)
+        gains = tuple(g.strip() for g in args.gains.split(",") if g.strip())
+        result = most_stable_within_budget(request, args.budget, gains, args.evaluations,
+                                           on_trial=lambda t: print(trial_line(t), flush=True))
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:
+        print(f"failed: {exc}", file=sys.stderr)
+        return 1
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_gait(args.out / "gait.h5", result.best, result.best.request.build_model())
+    summary = {"optimum_cost": result.optimum.solution.cost, "optimum_max_multiplier": max_multiplier(result.optimum),
+               "best_cost": result.best.solution.cost, "best_max_multiplier": max_multiplier(result.best),
+               "budget": result.budget, "trials": [dataclasses.asdict(t) for t in result.trials]}
+    tmp = args.out / "search.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=1))
+    tmp.replace(args.out / "search.json")
+    print(f"optimum: cost {summary['optimum_cost']:.5g}, max |multiplier| {summary['optimum_max_multiplier']:.4g}; "
+          f"most stable within budget {result.budget:g}: cost {summary['best_cost']:.5g}, "
+          f"max |multiplier| {summary['best_max_multiplier']:.4g} ({len(result.trials)} gaits); wrote {args.out / 'gait.h5'}")
+    return 0 if result.best.status == "solved" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
