@@ -6,8 +6,9 @@ is a FORMATS.md motion file of the MAP 3D trajectory (world frame of the camera 
 ground z = 0), so ``python -m problems.smooth track.h5`` smooths the track, plus a
 ``/track`` group (``pipeline.write_track``). Progress is printed per frame on stderr.
 The first frame's state is set from the observations (``initialise``: ground track,
-heading and speed from the first second, phase and stance leg by the likelihood of
-frame 0), never from a 3D truth. Bad input: one line on stderr, exit 2, nothing written.
+heading and speed from the first second; keypoints: the body fitted to the first frames,
+video: phase and stance leg by the likelihood of frame 0), never from a 3D truth. Each
+frame's likelihood enters annealed, with Metropolis moves (``--moves``, ``smc.Annealing``). Bad input: one line on stderr, exit 2, nothing written.
 A lost track (every walker fell) is written with /track status "failed" and exit 1.
 """
 
@@ -24,13 +25,13 @@ import numpy as np
 from problems.common.cli import BAD_INPUT, Parser, output_problem
 from problems.mocap.keypoints import KeypointsError
 from problems.track.camera import CameraError
-from problems.track.initialise import (InitialisationError, Spread, best_phase, initial_sampler,
-                                      start_pose, stature_from_keypoints, walking_line)
+from problems.track.initialise import (InitialisationError, best_phase, start_pose, start_sampler,
+                                      stature_from_keypoints, walking_line)
 from problems.track.inputs import (KEYPOINT_SIGMA_PX, VIDEO_SUFFIXES, InputError, Observations, load_keypoints,
                                    load_video, with_part_models)
-from problems.track.pipeline import PRIORS, TrackResult, make_prior, track, write_track
+from problems.track.pipeline import ANNEALING, PRIORS, TrackResult, make_prior, track, tracking_likelihood, write_track
 from problems.track.resampling import SCHEMES, resampler
-from problems.track.smc import LookAhead, SMCConfig
+from problems.track.smc import Annealing, LookAhead, SMCConfig
 
 KEYPOINT_SUFFIXES = (".h5", ".hdf5")
 DEFAULT_HEIGHT_M = 1.75
@@ -61,6 +62,11 @@ def build_parser() -> Parser:
     p.add_argument("--keypoint-sigma", type=float, default=KEYPOINT_SIGMA_PX,
                    help=f"scale of the Student-t keypoint likelihood (px, default {KEYPOINT_SIGMA_PX:g}: "
                         "detector noise plus body-model mismatch)")
+    p.add_argument("--moves", type=int, default=ANNEALING.moves,
+                   help=f"Metropolis sweeps per annealing stage of each frame's update (default {ANNEALING.moves}); "
+                        "0: no annealing (the plain bootstrap update)")
+    p.add_argument("--anneal-ess", type=float, default=ANNEALING.ess_fraction,
+                   help=f"each annealing stage keeps this fraction of N_eff (default {ANNEALING.ess_fraction:g})")
     p.add_argument("--height", type=float,
                    help="the person's stature (m); default: estimated from the keypoints (head above the feet), "
                         "1.75 m for video")
@@ -80,6 +86,8 @@ def _check(args, parser: Parser) -> None:
         parser.error(f"--gamma must be in (0, 1], got {args.gamma}")
     if args.frames is not None and args.frames < 2:
         parser.error(f"--frames must be >= 2, got {args.frames}")
+    if args.moves < 0 or not 0 < args.anneal_ess < 1:
+        parser.error(f"--moves must be >= 0 and 0 < --anneal-ess < 1, got {args.moves}, {args.anneal_ess}")
     if not args.keypoint_sigma > 0:
         parser.error(f"--keypoint-sigma must be > 0, got {args.keypoint_sigma}")
     if args.height is not None and not args.height > 0.5:
@@ -165,7 +173,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=args.particles, ess_fraction=args.ess_fraction,
                        scheme=resampler(args.resampling),
-                       lookahead=None if args.tau < 0 else LookAhead(args.tau, args.gamma, args.trigger))
+                       lookahead=None if args.tau < 0 else LookAhead(args.tau, args.gamma, args.trigger),
+                       annealing=None if args.moves == 0 else Annealing(args.anneal_ess, args.moves,
+                                                                        ANNEALING.max_stages))
 
     def progress(frame: int, ess: float) -> None:
         if not args.quiet:
@@ -175,9 +185,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     info = {"input": os.fspath(args.input), "seed": np.int64(args.seed), "initial_position": np.array(guess.position),
             "initial_heading_rad": guess.heading, "initial_speed_kmh": guess.speed_kmh,
             "initial_phase": guess.phase, "initial_stance_left": bool(guess.stance_left), "height_m": height,
-            "keypoint_sigma_px": args.keypoint_sigma}
+            "keypoint_sigma_px": args.keypoint_sigma, "annealing_moves": np.int64(args.moves),
+            "annealing_ess_fraction": args.anneal_ess}
     try:
-        result = track(prior, obs.likelihood, initial_sampler(prior, guess, Spread(), extra), config, rng, args.prior,
+        result = track(prior, tracking_likelihood(args.prior, obs.likelihood),
+                       start_sampler(prior, obs, guess, height, extra), config, rng, args.prior,
                        n_frames=n_frames, progress=progress, info=info)
     except FloatingPointError as exc:
         print(f"error: tracking failed: {exc}", file=sys.stderr)

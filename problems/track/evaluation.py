@@ -36,12 +36,11 @@ from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
 from problems.track.camera import Camera
 from problems.track.evaluation_report import TARGETS_MM, write_report
-from problems.track.initialise import (Spread, best_phase, initial_sampler, start_pose, stature_from_keypoints,
-                                      walking_line)
+from problems.track.initialise import best_phase, start_pose, start_sampler, stature_from_keypoints, walking_line
 from problems.track.inputs import KEYPOINT_SIGMA_PX, Observations, video_observations, with_part_models
-from problems.track.pipeline import make_prior, track
+from problems.track.pipeline import ANNEALING, PRIORS, make_prior, track, tracking_likelihood
 from problems.track.resampling import resampler
-from problems.track.smc import LookAhead, SMCConfig
+from problems.track.smc import Annealing, LookAhead, SMCConfig
 
 DATA = Path(__file__).resolve().parents[2] / "tests" / "data"
 CLIPS = MappingProxyType({"walk": DATA / "deepmimic_walk.h5", "opensim_walk": DATA / "opensim_gait2354_walk.h5"})
@@ -119,7 +118,8 @@ def leg_box(clip: Clip) -> tuple[float, float, float, float]:
     return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
 
 
-def observations(clip: Clip, kind: str, joint_names: Sequence[str], seed: int) -> Observations:
+def observations(clip: Clip, kind: str, joint_names: Sequence[str], seed: int,
+                 sigma_px: float = KEYPOINT_SIGMA_PX) -> Observations:
     """The clip rendered as keypoints or video, as the tracker would read them."""
     from problems.track.initialise import ground_from_keypoints
     from problems.track.likelihood_image import VideoFrames
@@ -130,7 +130,7 @@ def observations(clip: Clip, kind: str, joint_names: Sequence[str], seed: int) -
     occ = None if clip.occlusion is None else Occluder(leg_box(clip), *clip.occlusion)
     if kind == "keypoints":
         kp = render_keypoints(clip.motion, clip.camera, rng, occluder=occ)
-        return Observations("keypoints", KeypointLikelihood([(kp, clip.camera)], sigma_px=KEYPOINT_SIGMA_PX),
+        return Observations("keypoints", KeypointLikelihood([(kp, clip.camera)], sigma_px=sigma_px),
                             clip.camera, kp.fps, kp.n_frames,
                             ground_from_keypoints(np.asarray(kp.positions), kp.names, clip.camera), clip.name,
                             keypoints=np.asarray(kp.positions), keypoint_names=tuple(kp.names))
@@ -140,11 +140,12 @@ def observations(clip: Clip, kind: str, joint_names: Sequence[str], seed: int) -
 
 
 def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int = 0,
-             obs: Observations | None = None, tau: int = 3) -> dict:
+             obs: Observations | None = None, tau: int = 3, annealing: Annealing | None = ANNEALING,
+             sigma_px: float = KEYPOINT_SIGMA_PX) -> dict:
     """Track one rendered clip as the CLI does; errors against the truth (mm) and timings."""
     from problems.track.priors.body_pose import JOINT_NAMES
 
-    obs = obs if obs is not None else observations(clip, kind, JOINT_NAMES, seed)
+    obs = obs if obs is not None else observations(clip, kind, JOINT_NAMES, seed, sigma_px)
     height = clip.motion.subject.height_m
     if obs.keypoints is not None:
         n = max(2, int(round(obs.fps)))
@@ -156,17 +157,24 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"),
-                       lookahead=None if tau < 0 else LookAhead(tau, 0.9, "current"))
-    result = track(prior, obs.likelihood, initial_sampler(prior, guess, Spread(), extra), config, rng, prior_name)
+                       lookahead=None if tau < 0 else LookAhead(tau, 0.9, "current"), annealing=annealing)
+    result = track(prior, tracking_likelihood(prior_name, obs.likelihood), start_sampler(prior, obs, guess, height, extra),
+                   config, rng, prior_name)
     seconds = time.perf_counter() - start
     truth = np.asarray(clip.motion.positions)
     absolute, relative, common = joint_errors(result.joints, result.names, truth, clip.motion.names)
+    mean_abs, mean_rel, _ = joint_errors(result.mean_joints, result.names, truth, clip.motion.names)
     return {"clip": clip.name, "likelihood": kind, "prior": prior_name, "particles": n_particles, "seed": seed,
             "frames": len(absolute), "fps": obs.fps, "height_m": height, "abs_mm": float(np.mean(absolute)),
             "rel_mm": float(np.mean(relative)), "abs_per_frame": absolute.tolist(), "rel_per_frame": relative.tolist(),
             "joints": list(common), "seconds": seconds, "frames_per_second": len(absolute) / seconds,
             "timings": result.smc.timings, "resampled_fraction": float(result.smc.resampled.mean()),
             "status": result.status, "lost_at_frame": result.lost_at,
+            "mean_abs_mm": float(np.mean(mean_abs)), "mean_rel_mm": float(np.mean(mean_rel)),
+            "ess_median": float(np.median(result.smc.ess)),
+            "stages_mean": None if result.smc.stages is None else float(np.mean(result.smc.stages)),
+            "annealing": None if annealing is None else [annealing.ess_fraction, annealing.moves, annealing.max_stages],
+            "keypoint_sigma_px": sigma_px if kind == "keypoints" else None,
             "fallen_fraction": None if result.fallen_fraction is None else result.fallen_fraction.tolist(),
             "log_likelihood": result.smc.log_likelihood}
 
@@ -190,44 +198,84 @@ def occlusion_summary(walker: dict, kinematic: dict, occlusion: tuple[int, int],
     return out
 
 
+def _cached(out: Path, key: str, run) -> dict:
+    """The case ``key`` from ``out/cases/key.json`` if an earlier (interrupted) run left it,
+    else ``run()``, saved there atomically: reruns of the same command resume per case."""
+    import json
+
+    from problems.common.atomic import atomic_path
+
+    path = out / "cases" / f"{key}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    case = run()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(case))
+    return case
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = Parser(prog="python -m problems.track.evaluation",
                description="Track synthetic renders and report HumanEva-style errors (mm).")
-    p.add_argument("--out", required=True, help="output directory (metrics CSV/JSON, LaTeX table, figures)")
-    p.add_argument("--particles", type=int, default=1000, help="particles for the main cases (default 1000)")
-    p.add_argument("--video-particles", type=int, default=500, help="particles for the video cases (default 500)")
+    p.add_argument("--out", required=True, help="output directory (metrics CSV/JSON, LaTeX table, figures; "
+                                                "cases/*.json per finished case: a rerun resumes)")
+    p.add_argument("--particles", type=int, default=500, help="particles for the main cases (default 500)")
+    p.add_argument("--video-particles", type=int, default=150, help="particles for the video cases (default 150)")
     p.add_argument("--sweep", type=int, nargs="*", default=[250, 500, 1000, 2000, 5000],
                    help="particle counts of the sweep (walk, keypoints)")
+    p.add_argument("--priors", nargs="+", default=["anthropomorphic", "kinematic"], choices=PRIORS,
+                   help="priors of the keypoint cases (default anthropomorphic kinematic); video: the first")
     p.add_argument("--no-video", action="store_true", help="skip the video-likelihood cases")
     p.add_argument("--seed", type=int, default=0, help="random seed of renders and filters")
-    p.add_argument("--tau", type=int, default=3, help="look-ahead tau (3.24) of every case; -1: plain ESS resampling")
+    p.add_argument("--tau", type=int, default=-1, help="look-ahead tau (3.24) of every case; -1 (default): plain "
+                                                       "ESS resampling")
+    p.add_argument("--moves", type=int, default=ANNEALING.moves,
+                   help=f"Metropolis sweeps per annealing stage (default {ANNEALING.moves}); 0: no annealing")
+    p.add_argument("--video-moves", type=int, default=1, help="the same for the video cases (default 1)")
+    p.add_argument("--keypoint-sigma", type=float, default=KEYPOINT_SIGMA_PX,
+                   help=f"keypoint likelihood scale (px, default {KEYPOINT_SIGMA_PX:g})")
     args = p.parse_args(argv)
     if min(args.particles, args.video_particles, *args.sweep) < 10:
         p.error("--particles, --video-particles and --sweep counts must be >= 10")
+    if args.moves < 0 or args.video_moves < 0 or not args.keypoint_sigma > 0:
+        p.error("--moves and --video-moves must be >= 0, --keypoint-sigma > 0")
     if problem := output_dir_problem(args.out):
         p.error(problem)
+    out = Path(args.out)
+    annealing = lambda m: None if m == 0 else replace(ANNEALING, moves=m)  # noqa: E731
+    kp = dict(seed=args.seed, tau=args.tau, annealing=annealing(args.moves), sigma_px=args.keypoint_sigma)
     cases = []
     clips = {name: make_clip(name) for name in ("walk", "opensim_walk", "turning_walk")}
     for name, clip in clips.items():
-        cases.append(run_case(clip, "keypoints", "anthropomorphic", args.particles, args.seed, tau=args.tau))
-        print(f"{name} keypoints: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm", flush=True)
-        if not args.no_video:
-            cases.append(run_case(clip, "video", "anthropomorphic", args.video_particles, args.seed, tau=args.tau))
-            print(f"{name} video: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm", flush=True)
+        for prior in args.priors:
+            cases.append(_cached(out, f"{name}_keypoints_{prior}",
+                                 lambda: run_case(clip, "keypoints", prior, args.particles, **kp)))
+            print(f"{name} keypoints {prior}: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm",
+                  flush=True)
     occluded = make_clip("walk", occlude=True)
     from problems.track.priors.body_pose import JOINT_NAMES
-    obs = observations(occluded, "keypoints", JOINT_NAMES, args.seed)
-    walker = run_case(occluded, "keypoints", "anthropomorphic", args.particles, args.seed, obs=obs, tau=args.tau)
-    kinematic = run_case(occluded, "keypoints", "kinematic", args.particles, args.seed, obs=obs, tau=args.tau)
+    obs = observations(occluded, "keypoints", JOINT_NAMES, args.seed, args.keypoint_sigma)
+    walker = _cached(out, "occluded_anthropomorphic",
+                     lambda: run_case(occluded, "keypoints", "anthropomorphic", args.particles, obs=obs, **kp))
+    kinematic = _cached(out, "occluded_kinematic",
+                        lambda: run_case(occluded, "keypoints", "kinematic", args.particles, obs=obs, **kp))
     occlusion = occlusion_summary(walker, kinematic, occluded.occlusion, occluded.motion.fps)
     print(f"occlusion: walker {occlusion['walker']['rel_mm']:.0f} mm, kinematic {occlusion['kinematic']['rel_mm']:.0f} mm",
           flush=True)
     sweep = []
     for n in args.sweep:
-        sweep.append(run_case(clips["walk"], "keypoints", "anthropomorphic", n, args.seed, tau=args.tau))
+        sweep.append(_cached(out, f"sweep_{n}",
+                             lambda: run_case(clips["walk"], "keypoints", args.priors[0], n, **kp)))
         print(f"sweep N={n}: rel {sweep[-1]['rel_mm']:.0f} mm, {sweep[-1]['seconds']:.0f} s", flush=True)
+    if not args.no_video:
+        for name, clip in clips.items():
+            cases.append(_cached(out, f"{name}_video_{args.priors[0]}", lambda: run_case(
+                clip, "video", args.priors[0], args.video_particles, args.seed, tau=args.tau,
+                annealing=annealing(args.video_moves))))
+            print(f"{name} video: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm", flush=True)
     command = "python -m problems.track.evaluation " + " ".join(argv if argv is not None else __import__("sys").argv[1:])
-    write_report(Path(args.out), cases, walker, kinematic, occlusion, sweep, occluded.occlusion, command)
+    write_report(out, cases, walker, kinematic, occlusion, sweep, occluded.occlusion, command)
     return 0
 
 

@@ -47,15 +47,15 @@ def _csv(rows: list[dict]) -> str:
 
 
 def _latex(rows: list[dict], occlusion: dict) -> str:
-    lines = [r"\begin{tabular}{llrrrrl}", r"\hline",
-             r"clip & likelihood & $N$ & abs.\ (mm) & rel.\ (mm) & target (mm) & pass \\", r"\hline"]
+    lines = [r"\begin{tabular}{lllrrrrl}", r"\hline",
+             r"clip & likelihood & prior & $N$ & abs.\ (mm) & rel.\ (mm) & target (mm) & pass \\", r"\hline"]
     for r in rows:
         clip = r["clip"].replace("_", r"\_")
-        lines.append(f"{clip} & {r['likelihood']} & {r['particles']} & {r['abs_mm']:.0f} & {r['rel_mm']:.0f} & "
+        lines.append(f"{clip} & {r['likelihood']} & {r['prior']} & {r['particles']} & {r['abs_mm']:.0f} & {r['rel_mm']:.0f} & "
                      f"{r['target_rel_mm']:.0f} / {r['target_abs_mm']:.0f} & {'yes' if r['pass'] else 'no'} \\\\")
     lines.append(r"\hline")
     w, k = occlusion["walker"], occlusion["kinematic"]
-    lines.append(f"\\multicolumn{{7}}{{l}}{{occluded second, rel.: walker {w['rel_mm']:.0f} mm, kinematic "
+    lines.append(f"\\multicolumn{{8}}{{l}}{{occluded second, rel.: walker {w['rel_mm']:.0f} mm, kinematic "
                  f"{k['rel_mm']:.0f} mm ({100 * occlusion['reduction']:.0f} \\% lower)}} \\\\")
     lines += [r"\hline", r"\end{tabular}", ""]
     return "\n".join(lines)

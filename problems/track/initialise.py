@@ -157,3 +157,47 @@ def start_pose(prior: MotionPrior, guess: Guess, rng: np.random.Generator,
                extra: Mapping[str, Any] | None = None) -> np.ndarray:
     """World joints (J, 3) m of the noise-free particle of ``guess``."""
     return np.asarray(prior.joints(_initial(prior, 1, rng, guess, Spread(0.0, 0.0, 0.0, 0.0), extra or {}))[0])
+
+
+STEP_LENGTH_OF_HEIGHT = 0.41
+"""Step length (m) per metre of stature assumed at the start (0.66 m for 1.62 m)."""
+
+
+def keypoint_start(prior: MotionPrior, keypoints: np.ndarray, scores: np.ndarray, names: Sequence[str],
+                   camera: Camera, guess: Guess, height_m: float) -> np.ndarray:
+    """World joints (J, 3) m (``prior.joint_names``) of the tracker's body fitted to the first
+    frames' keypoints (``pose_fit3d.fit_first_frame``: reprojection, a sole on the ground,
+    weak out-of-plane DOFs), started at the ground line's position and heading."""
+    from problems.track.pose_fit3d import N_PARAMS, fit_first_frame, joints_of
+
+    dims = prior.dims
+    p0 = np.zeros(N_PARAMS)
+    p0[:2], p0[3] = guess.position, guess.heading
+    p0[2] = 0.95 * (dims.thigh + dims.shank + dims.ankle_height)
+    p0[12:14] = 0.1
+    params = fit_first_frame(np.asarray(keypoints, float), np.asarray(scores, float), names, camera, dims, p0)
+    return joints_of(params, dims)[0]
+
+
+def pose_sampler(prior: MotionPrior, pose: np.ndarray, guess: Guess, height_m: float, spread: Spread = Spread(),
+                 extra: Mapping[str, Any] | None = None) -> Callable[[int, np.random.Generator], ParticleState]:
+    """``initial_state(n, rng)``: N particles from the 3D pose ``pose`` (J, 3) through the
+    prior's ``initial_from_pose`` (walker phase matched to the thighs), at the guess's speed."""
+    step = STEP_LENGTH_OF_HEIGHT * height_m
+    return lambda n, rng: prior.initial_from_pose(
+        pose, prior.joint_names, n, rng, speed_kmh=guess.speed_kmh, step_length=step,
+        position_sd=0.5 * spread.position_m, heading_sd=spread.heading_rad, speed_sd=spread.speed_kmh,
+        step_sd=spread.step_m, **(extra or {}))
+
+
+def start_sampler(prior: MotionPrior, obs, guess: Guess, height_m: float, extra: Mapping[str, Any] | None = None
+                  ) -> Callable[[int, np.random.Generator], ParticleState]:
+    """The tracker's initial sampler for ``inputs.Observations``: keypoints start from the
+    body fitted to the first frames (``keypoint_start``, ``pose_sampler``); video from the
+    phase-searched ``guess`` (``initial_sampler``)."""
+    if obs.keypoints is None:
+        return initial_sampler(prior, guess, Spread(), extra)
+    kp, _ = obs.likelihood.views[0]
+    pose = keypoint_start(prior, np.asarray(kp.positions), np.asarray(kp.confidence), kp.names, obs.camera,
+                          guess, height_m)
+    return pose_sampler(prior, pose, guess, height_m, Spread(), extra)

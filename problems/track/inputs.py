@@ -59,13 +59,12 @@ class Observations:
     keypoint_names: tuple[str, ...] = ()
 
 
-KEYPOINT_SIGMA_PX = 16.0
-"""Scale (px) of the Student-t keypoint likelihood used by the tracker. Larger than the
-detector noise (2-7 px in the renders) because it must also cover the mismatch between the
-tracker's body and the person's skeleton (joint placements differ by centimetres). Measured
-(walk render, AW, 500 particles, seeds 0/1/2): sigma 4 px (the likelihood's default) loses
-the track at frames 45/117/113 with mean pelvis-relative errors 382/417/259 mm; 16 px never
-loses it, 237/163/249 mm."""
+KEYPOINT_SIGMA_PX = 4.0
+"""Scale (px) of the Student-t keypoint likelihood used by the tracker: the renders' detector
+noise is 2 px / score, the body-model mismatch ~2.5 px (the representation floor, 31 mm at
+8 m with f = 640 px). Without the annealed update 4 px lost the track on 3 of 3 seeds
+(walk render, AW, 500 particles: N_eff of 1-10, a greedy filter) and 16 px was used; with it
+(``pipeline.ANNEALING``) N_eff stays ~400 of 500 at 4 px."""
 
 
 def load_keypoints(path: str | os.PathLike[str], camera_path: str | None, joint_names: Sequence[str],

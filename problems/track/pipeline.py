@@ -27,16 +27,19 @@ from problems.common.atomic import atomic_path
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import write_motion
 from problems.track.interfaces import Likelihood, MotionPrior, ParticleState
-from problems.track.smc import SMCConfig, SMCResult, run_smc
+from problems.track.moves import moves_for
+from problems.track.smc import Annealing, SMCConfig, SMCResult, run_smc
 
 
 @dataclass(frozen=True)
 class TrackState:
-    """The prior's particle state with its world joints now and one frame before (m)."""
+    """The prior's particle state with its world joints now and one frame before (m), and
+    the prior's state one frame before (``before``: the history the moves condition on)."""
 
     inner: ParticleState
     joints: np.ndarray
     previous: np.ndarray | None
+    before: ParticleState | None = None
 
     @property
     def n(self) -> int:
@@ -44,7 +47,8 @@ class TrackState:
 
     def take(self, indices: np.ndarray) -> "TrackState":
         return TrackState(self.inner.take(indices), self.joints[indices],
-                          None if self.previous is None else self.previous[indices])
+                          None if self.previous is None else self.previous[indices],
+                          None if self.before is None else self.before.take(indices))
 
 
 @dataclass(frozen=True)
@@ -55,10 +59,14 @@ class TrackerModel:
     likelihood: Likelihood
     initial_state: Callable[[int, np.random.Generator], ParticleState]
     n_frames: int
+    moves: Callable | None = None
+    """``moves.moves_for(prior)`` for the annealed update (None: no moves)."""
     fallen_fraction: dict[int, float] = field(default_factory=dict)
     """Per frame, the fraction of particles whose walker had fallen at its last observation
     (the filter's own pass comes after any look-ahead of the same frame, so it is the
     filter's); filled while running."""
+    acceptance: dict[int, list] = field(default_factory=dict)
+    """Per frame, the Metropolis acceptance rate of each annealing stage's moves."""
 
     def initial(self, n: int, rng: np.random.Generator) -> TrackState:
         inner = self.initial_state(n, rng)
@@ -66,7 +74,24 @@ class TrackerModel:
 
     def propagate(self, state: TrackState, frame: int, rng: np.random.Generator) -> TrackState:
         inner = self.prior.step(state.inner, rng)
-        return TrackState(inner, np.asarray(self.prior.joints(inner), dtype=float), state.joints)
+        return TrackState(inner, np.asarray(self.prior.joints(inner), dtype=float), state.joints, state.inner)
+
+    def move(self, frame: int, state: TrackState, log_g: np.ndarray, beta: float, n_moves: int,
+             rng: np.random.Generator) -> tuple[TrackState, np.ndarray]:
+        """Metropolis moves (``moves``) of the frame's DOFs for the annealed update; none at
+        frame 0 (no history to condition on: the initial set is only reweighted)."""
+        if state.before is None or self.moves is None:
+            return state, log_g
+
+        def likelihood(joints: np.ndarray, rows: np.ndarray) -> np.ndarray:
+            previous = None if state.previous is None else state.previous[rows]
+            return np.asarray(self.likelihood.log_likelihood(frame, joints, self.prior.joint_names,
+                                                             previous=previous), dtype=float)
+
+        inner, log_g, rate = self.moves(state.before, state.inner, log_g, beta, n_moves, likelihood, rng)
+        self.acceptance.setdefault(frame, []).append(rate)
+        return TrackState(inner, np.asarray(self.prior.joints(inner), dtype=float), state.previous,
+                          state.before), log_g
 
     def observe(self, frame: int, state: TrackState) -> tuple[np.ndarray, np.ndarray]:
         """Likelihood of each particle; a walker that fell (``fallen``, frozen by the prior)
@@ -82,6 +107,21 @@ class TrackerModel:
 
 
 PRIORS = ("anthropomorphic", "kneed", "kinematic")
+
+ANNEALING = Annealing(ess_fraction=0.5, moves=2, max_stages=12)
+"""The tracker's annealed update (``smc.Annealing``, Metropolis moves of ``moves``): each
+tempering stage keeps half the N_eff, two sweeps of block moves per stage. Measured on the
+walk render (500 particles, 4 px, started at the fitted truth, ``python -m
+problems.track.floors``): without it the kinematic/AW trackers' per-frame N_eff is 4/12 of
+500 and the error 123/203 mm pelvis-relative, with it N_eff ~430/390 and 94/82 mm."""
+
+
+def tracking_likelihood(prior_name: str, likelihood: Likelihood) -> Likelihood:
+    """The likelihood the tracker weights with: the kinematic prior's body also has its
+    lowest sole on the ground (``ground_contact``); a walker stands on its stance foot."""
+    from problems.track.ground_contact import GroundContact
+
+    return GroundContact(likelihood) if prior_name == "kinematic" else likelihood
 
 
 TRACKING_HEADING_ROW = (0.75, 0.0, 0.0, 30.0)
@@ -156,7 +196,8 @@ def track(prior: MotionPrior, likelihood: Likelihood,
           info: Mapping[str, Any] | None = None) -> TrackResult:
     """Track over the likelihood's frames (or the first ``n_frames``)."""
     frames = likelihood.n_frames if n_frames is None else min(int(n_frames), likelihood.n_frames)
-    model = TrackerModel(prior, likelihood, initial_state, frames)
+    model = TrackerModel(prior, likelihood, initial_state, frames,
+                         moves=None if config.annealing is None else moves_for(prior))
     start = time.perf_counter()
     result = run_smc(model, config, rng, progress)
     seconds = time.perf_counter() - start

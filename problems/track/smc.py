@@ -25,6 +25,18 @@ The price is tau + 1 extra frames of prior and likelihood per frame with the the
 trigger (``trigger="lookahead"``); ``trigger="current"`` decides on N_eff of w_{t-1} and
 simulates the look-ahead only when resampling, at the price of a different trigger.
 
+Annealed (tempered) update, Annealing(ess_fraction, moves, max_stages), for models with a
+``move`` (an SMC sampler step, Del Moral, Doucet & Jasra 2006; Deutscher's annealed particle
+filter made exact): frame t's likelihood g_t enters in stages, w <- w g_t^(b_k - b_{k-1}) with
+0 = b_0 < b_1 < ... < b_K = 1, each increment the largest keeping N_eff >= ess_fraction x
+N_eff before it (bisection); after each stage below 1 the set is resampled and every particle
+takes ``moves`` MCMC moves that leave p(s_t | s_{t-1}) g_t(s_t)^b_k invariant (the model's
+``move``: Metropolis on the frame's state, the history fixed). Reweighting before moving and
+moves invariant for the current tempered target keep the set properly weighted for the
+filtering distribution and the evidence estimate unbiased; at b = 1 the set is resampled
+and moved once more when N_eff < ess_fraction x N. The moves are what lets a 30+-DOF
+particle set follow a likelihood much sharper than the prior's one-frame spread.
+
 Per-frame estimates (weighted mean of the model's record, ESS, evidence) use the weights
 of that frame before its own resampling. The MAP path is the record path of the particle
 with the largest final weight, traced back through its ancestors (``genealogy``).
@@ -77,14 +89,42 @@ class LookAhead:
 
 
 @dataclass(frozen=True)
+class Annealing:
+    """Tempered update of each frame's likelihood (module doc): each stage keeps N_eff >=
+    ``ess_fraction`` x the N_eff before it; ``moves`` MCMC moves per stage; at most
+    ``max_stages`` stages (the last takes what is left of the likelihood)."""
+
+    ess_fraction: float = 0.5
+    moves: int = 2
+    max_stages: int = 12
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.ess_fraction < 1.0 or self.moves < 0 or self.max_stages < 1:
+            raise ValueError("annealing needs 0 < ess_fraction < 1, moves >= 0, max_stages >= 1")
+
+
+class MovableModel(SMCModel, Protocol):
+    """A model with MCMC moves for the annealed update."""
+
+    def move(self, frame: int, state: ParticleState, log_g: np.ndarray, beta: float, n_moves: int,
+             rng: np.random.Generator) -> tuple[ParticleState, np.ndarray]:
+        """``n_moves`` MCMC moves of each particle's frame-``frame`` state leaving
+        p(s_t | s_{t-1}) g_t(s_t)^beta invariant; returns the moved states and their full
+        log g_t (N,) (``log_g``: those of the given states)."""
+        ...
+
+
+@dataclass(frozen=True)
 class SMCConfig:
-    """Particle count, resampling threshold N_eff < ess_fraction * N, scheme, look-ahead."""
+    """Particle count, resampling threshold N_eff < ess_fraction * N, scheme, look-ahead,
+    annealed update (used when the model has ``move``)."""
 
     n_particles: int = 5000
     ess_fraction: float = 0.1
     scheme: Resampler = field(default_factory=Systematic)
     lookahead: LookAhead | None = None
     prune_every: int = 10
+    annealing: Annealing | None = None
 
 
 @dataclass(frozen=True)
@@ -106,6 +146,8 @@ class SMCResult:
     map_path: np.ndarray
     timings: dict[str, float]
     n_particles: int
+    stages: np.ndarray | None = None
+    """(T,) annealing stages per frame (None without annealing)."""
 
     @property
     def log_likelihood(self) -> float:
@@ -133,7 +175,7 @@ class _Run:
         self.model, self.config, self.rng, self.progress = model, config, rng, progress
         self.genealogy = Genealogy()
         self.rows = np.arange(config.n_particles)  # genealogy rows of the current particles
-        self.out: dict[str, list] = {"means": [], "ess": [], "log_evidence": [], "resampled": []}
+        self.out: dict[str, list] = {"means": [], "ess": [], "log_evidence": [], "resampled": [], "stages": []}
         self.timings = {"prior": 0.0, "likelihood": 0.0, "resampling": 0.0, "lookahead": 0.0,
                         "simulated_frames": 0.0}
 
@@ -160,7 +202,7 @@ class _Run:
             raise FloatingPointError("all particle weights are zero: the observations are impossible under the prior")
         w = normalised(log_w)
         self.out["means"].append(np.tensordot(w, record.astype(float), axes=1))
-        self.out["ess"].append(1.0 / np.dot(w, w))
+        self.out["ess"].append(min(1.0 / np.dot(w, w), float(self.config.n_particles)))  # rounding can pass N
         self.out["log_evidence"].append(float(logsumexp(log_w)))
         self.out["resampled"].append(False)
         self.genealogy.append(record, None if first else self.rows)
@@ -202,19 +244,87 @@ class _Run:
         self.timings["resampling"] += time.perf_counter() - start
         return state, new_log_w
 
+    def _resample_within(self, state: ParticleState, log_w: np.ndarray, log_g: np.ndarray
+                         ) -> tuple[ParticleState, np.ndarray, np.ndarray]:
+        """Resample the current set within a frame's annealed update (weights all sum(W) / N),
+        carrying each particle's log g along."""
+        start = time.perf_counter()
+        n = self.config.n_particles
+        ancestors = self.config.scheme(normalised(log_w), n, self.rng)
+        self.rows = self.rows[ancestors]
+        self.timings["resampling"] += time.perf_counter() - start
+        return state.take(ancestors), np.full(n, logsumexp(log_w) - np.log(n)), log_g[ancestors]
+
+    def _move(self, frame: int, state: ParticleState, log_g: np.ndarray, beta: float
+              ) -> tuple[ParticleState, np.ndarray]:
+        start = time.perf_counter()
+        state, log_g = self.model.move(frame, state, log_g, beta, self.config.annealing.moves, self.rng)
+        self.timings["moves"] += time.perf_counter() - start
+        log_g = np.asarray(log_g, dtype=float)
+        return state, np.where(np.isnan(log_g), -np.inf, log_g)
+
+    @staticmethod
+    def _increment(log_w: np.ndarray, log_g: np.ndarray, most: float, fraction: float) -> float:
+        """The largest temperature step d <= ``most`` with N_eff(log_w + d log_g) >=
+        ``fraction`` N_eff(log_w) (bisection on d; N_eff falls as d grows)."""
+        target = fraction * effective_sample_size(log_w)
+        dead = np.isneginf(log_g)
+        g = np.where(dead, 0.0, log_g)
+
+        def ess(d: float) -> float:
+            return effective_sample_size(np.where(dead, -np.inf, log_w + d * g))
+
+        if ess(most) >= target:
+            return most
+        lo, hi = 0.0, most
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if ess(mid) >= target else (lo, mid)
+        return max(lo, 1e-12 * most)
+
+    def _update(self, frame: int, state: ParticleState, log_w: np.ndarray
+                ) -> tuple[ParticleState, np.ndarray, np.ndarray]:
+        """Weight frame ``frame``'s propagated set by its likelihood: at once, or annealed
+        (module doc) when configured and the model can move. Returns (state, log_w, record)."""
+        log_g, record = self._observe(frame, state)
+        annealing = self.config.annealing
+        if annealing is None or not hasattr(self.model, "move"):
+            self.out["stages"].append(1)
+            return state, log_w + log_g, record
+        n = self.config.n_particles
+        beta, stages, moved = 0.0, 0, False
+        while True:
+            stages += 1
+            rest = 1.0 - beta
+            step = rest if stages >= annealing.max_stages else self._increment(log_w, log_g, rest,
+                                                                                annealing.ess_fraction)
+            log_w = np.where(np.isneginf(log_g), -np.inf, log_w + step * np.where(np.isneginf(log_g), 0.0, log_g))
+            beta = 1.0 if step >= rest - 1e-12 else beta + step
+            if beta < 1.0 or effective_sample_size(log_w) < annealing.ess_fraction * n:
+                state, log_w, log_g = self._resample_within(state, log_w, log_g)
+                if annealing.moves > 0:
+                    state, log_g = self._move(frame, state, log_g, beta)
+                    moved = True
+            if beta >= 1.0:
+                break
+        self.out["stages"].append(stages)
+        if moved:
+            record = self._observe(frame, state)[1]
+        return state, log_w, record
+
     def run(self) -> SMCResult:
         n = self.config.n_particles
+        if self.config.annealing is not None:
+            self.timings["moves"] = 0.0
         state = self.model.initial(n, self.rng)
-        log_g, record = self._observe(0, state)
-        log_w = log_g - np.log(n)
+        state, log_w, record = self._update(0, state, np.full(n, -np.log(n)))
         self._commit(log_w, record, first=True)
         if self.progress is not None:
             self.progress(0, self.out["ess"][-1])
         for frame in range(1, self.model.n_frames):
             state, log_w = self._maybe_resample(state, log_w, frame)
             state = self._propagate(state, frame)
-            log_g, record = self._observe(frame, state)
-            log_w = log_w + log_g
+            state, log_w, record = self._update(frame, state, log_w)
             self._commit(log_w, record, first=False)
             if self.progress is not None:
                 self.progress(frame, self.out["ess"][-1])
@@ -224,7 +334,8 @@ class _Run:
             means=np.asarray(self.out["means"]), ess=np.asarray(self.out["ess"]),
             log_evidence=np.asarray(self.out["log_evidence"]),
             resampled=np.asarray(self.out["resampled"]), map_path=map_path,
-            timings=dict(self.timings), n_particles=n)
+            timings=dict(self.timings), n_particles=n,
+            stages=None if self.config.annealing is None else np.asarray(self.out["stages"]))
 
 
 def run_smc(model: SMCModel, config: SMCConfig, rng: np.random.Generator,

@@ -1,0 +1,164 @@
+"""Metropolis moves on the tracker's per-frame DOFs for the engine's annealed update
+(``smc.Annealing``): MCMC kernels that leave p(s_t | s_{t-1}) g_t(s_t)^beta invariant, the
+particle's history (s_{t-1}, s_{t-2}) fixed.
+
+Both priors' free DOFs follow (3.17): given the two previous values, psi_t is Gaussian with
+mean ``base`` = psi + dt alpha psidot + dt^2 k (rest - psi) and sd ``scale`` = dt^2 sigma,
+truncated to the DOF's limits. Its density in psi_t is therefore, up to a constant fixed by
+the history, exp(-(psi_t - base)^2 / (2 scale^2)) inside the limits and 0 outside, which is
+all a Metropolis ratio needs. A move proposes a Gaussian random walk on one block of DOFs
+(pelvis, torso, each leg), all particles at once, and accepts with probability
+min(1, prior ratio x (g'/g)^beta); the proposal's sd per DOF is ``step`` x the particle
+cloud's sd of that DOF (capped by the transition's sd), adapted between sweeps towards an
+acceptance rate of ~0.3 (an adaptive SMC-sampler kernel: its scale is a function of the
+population, not of the moved particle, so each move is a valid Metropolis kernel).
+
+* Kinematic prior (``priors.kinematic``): every DOF moves: pelvis (x, y, z), torso (lean,
+  roll, heading), each leg (thigh angle, hip front/up, knee, ankle side/front).
+* Walker priors: the walker's own state (its thighs and the stance contact) is the
+  deterministic image of the sampled controls and is not moved; the free 3D DOFs of
+  (3.17) are (torso lean and roll; heading except on a frame with a heel strike, where it
+  also set the walker's plane; each leg's hip front/up, knee, ankle side/front).
+  Fallen walkers are never moved.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from problems.track.priors.state import DOF, KinematicState, WalkerState
+
+TARGET_ACCEPTANCE = 0.3
+_LEG = ("hip_front", "hip_up", "knee", "ankle_side", "ankle_front")
+BLOCKS_PSI = (("torso_side", "torso_front", "torso_up"),) + tuple(
+    tuple(f"{s}_{d}" for d in _LEG) for s in "lr")
+
+
+@dataclass(frozen=True)
+class Transition:
+    """(3.17) for the current frame of N particles, one vector of D DOFs each: mean ``base``
+    (N, D), sd ``scale`` (N, D) (0: deterministic, never moved), limits (N, D)."""
+
+    base: np.ndarray
+    scale: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def log_density(self, value: np.ndarray, columns: np.ndarray) -> np.ndarray:
+        """(N,) log p of ``value`` (N, len(columns)) in those columns, up to the history's constant."""
+        b, s = self.base[:, columns], self.scale[:, columns]
+        inside = np.all((value >= self.lower[:, columns]) & (value <= self.upper[:, columns]), axis=1)
+        z = np.where(s > 0, (value - b) / np.where(s > 0, s, 1.0), 0.0)
+        return np.where(inside, -0.5 * np.sum(z * z, axis=1), -np.inf)
+
+
+def transition(arrays: dict[str, np.ndarray], value: np.ndarray, previous: np.ndarray, dt: float) -> Transition:
+    """(3.17) of one frame from ``dofs3d.DofSet.arrays``-like parameters (broadcast to (N, D))
+    and the two previous values ``value`` = psi_{t-1}, ``previous`` = psi_{t-2} (N, D)."""
+    velocity = (value - previous) / dt
+    base = value + dt * arrays["alpha"] * velocity + dt * dt * arrays["k"] * (arrays["rest"] - value)
+    shape = base.shape
+    return Transition(base, np.broadcast_to(dt * dt * arrays["sigma"], shape).copy(),
+                      np.broadcast_to(arrays["lower"], shape).copy(), np.broadcast_to(arrays["upper"], shape).copy())
+
+
+def metropolis(value: np.ndarray, blocks: tuple[np.ndarray, ...], trans: Transition, movable: np.ndarray,
+               log_g: np.ndarray, beta: float, evaluate: Callable[[np.ndarray], np.ndarray], n_sweeps: int,
+               rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
+    """``n_sweeps`` sweeps of block random-walk Metropolis on ``value`` (N, D) targeting
+    p(value | history) g(value)^beta; ``evaluate(value) -> log g`` (N,); ``movable`` (N, D)
+    masks DOFs a particle may move. Returns (value, log_g, mean acceptance)."""
+    value, log_g = value.copy(), log_g.copy()
+    prior_lp = trans.log_density(value, np.arange(value.shape[1]))
+    step = 1.0
+    accepted = []
+    for _ in range(n_sweeps):
+        for cols in blocks:
+            sd = np.clip(value[:, cols].std(axis=0), 1e-6, np.maximum(trans.scale[:, cols].max(axis=0), 1e-6))
+            mask = movable[:, cols] & (trans.scale[:, cols] > 0)
+            proposal = value.copy()
+            proposal[:, cols] = value[:, cols] + np.where(mask, step * sd * rng.standard_normal((len(value), len(cols))), 0.0)
+            new_lp = trans.log_density(proposal, np.arange(value.shape[1]))
+            ok = np.isfinite(new_lp) & mask.any(axis=1)
+            new_g = np.full(len(value), -np.inf)
+            if ok.any():
+                new_g[ok] = evaluate(proposal[ok], ok)
+            with np.errstate(invalid="ignore"):
+                log_ratio = new_lp - prior_lp + beta * (new_g - log_g)
+            accept = ok & np.isfinite(new_g) & (np.log(rng.random(len(value))) < np.nan_to_num(log_ratio, nan=-np.inf))
+            value[accept], log_g[accept], prior_lp[accept] = proposal[accept], new_g[accept], new_lp[accept]
+            rate = float(accept[mask.any(axis=1)].mean()) if mask.any() else 0.0
+            accepted.append(rate)
+            step *= float(np.exp(rate - TARGET_ACCEPTANCE))
+    return value, log_g, float(np.mean(accepted)) if accepted else 0.0
+
+
+class KinematicMoves:
+    """Moves of the kinematic prior's state: pelvis (3), thighs (2), 3D DOFs (13)."""
+
+    def __init__(self, prior) -> None:
+        self.prior = prior
+        psi_cols = lambda names: np.array([5 + DOF[n] for n in names])  # noqa: E731
+        self.blocks = (np.arange(3),) + tuple(psi_cols(b) for b in BLOCKS_PSI[:1]) + tuple(
+            np.r_[3 + k, psi_cols(b)] for k, b in enumerate(BLOCKS_PSI[1:]))
+
+    def _arrays(self, n: int) -> dict[str, np.ndarray]:
+        parts = (self.prior._pelvis, self.prior._legs, self.prior._psi)  # (3.17)-style parameters per DOF
+        return {key: np.tile(np.concatenate([p[key] for p in parts]), (n, 1)) for key in parts[0]}
+
+    @staticmethod
+    def _flat(state: KinematicState) -> tuple[np.ndarray, np.ndarray]:
+        return (np.concatenate([state.pelvis, state.legs, state.psi], axis=1),
+                np.concatenate([state.pelvis_prev, state.legs_prev, state.psi_prev], axis=1))
+
+    def __call__(self, before: KinematicState, state: KinematicState, log_g: np.ndarray, beta: float,
+                 n_sweeps: int, likelihood: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                 rng: np.random.Generator) -> tuple[KinematicState, np.ndarray, float]:
+        value, _ = self._flat(state)
+        prev, prev2 = self._flat(before)
+        trans = transition(self._arrays(state.n), prev, prev2, self.prior.dt)
+
+        def build(v: np.ndarray, rows: np.ndarray | slice = slice(None)) -> KinematicState:
+            return dataclasses.replace(state.take(np.arange(state.n)[rows]), pelvis=v[:, :3], legs=v[:, 3:5],
+                                       psi=v[:, 5:])
+
+        evaluate = lambda v, rows: likelihood(self.prior.joints(build(v, rows)), rows)  # noqa: E731
+        value, log_g, rate = metropolis(value, self.blocks, trans, np.ones_like(value, bool), log_g, beta, evaluate,
+                                        n_sweeps, rng)
+        return build(value), log_g, rate
+
+
+class WalkerMoves:
+    """Moves of a walker prior's free 3D DOFs (module doc)."""
+
+    def __init__(self, prior) -> None:
+        self.prior = prior
+        self.blocks = tuple(np.array([DOF[n] for n in b]) for b in BLOCKS_PSI)
+
+    def __call__(self, before: WalkerState, state: WalkerState, log_g: np.ndarray, beta: float, n_sweeps: int,
+                 likelihood: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                 rng: np.random.Generator) -> tuple[WalkerState, np.ndarray, float]:
+        arrays = self.prior.dof_arrays(state.x, state.stance_left)
+        trans = transition(arrays, before.psi, before.psi_prev, self.prior.dt)
+        fixed = ~self.prior.free  # set by the walker: no (3.17) density, never moved
+        trans.base[:, fixed], trans.scale[:, fixed] = 0.0, 0.0
+        trans.lower[:, fixed], trans.upper[:, fixed] = -np.inf, np.inf
+        movable = np.tile(self.prior.free, (state.n, 1)) & ~state.fallen[:, None]
+        struck = ~np.isclose(state.stride_time, before.stride_time + self.prior.dt)
+        movable[:, DOF["torso_up"]] &= ~struck
+
+        def evaluate(v: np.ndarray, rows: np.ndarray) -> np.ndarray:
+            sub = dataclasses.replace(state.take(np.nonzero(rows)[0]), psi=v)
+            return likelihood(self.prior.joints(sub), rows)
+
+        psi, log_g, rate = metropolis(state.psi, self.blocks, trans, movable, log_g, beta, evaluate, n_sweeps, rng)
+        return dataclasses.replace(state, psi=psi), log_g, rate
+
+
+def moves_for(prior) -> KinematicMoves | WalkerMoves:
+    """The Metropolis moves of ``prior`` (kinematic or walker)."""
+    return KinematicMoves(prior) if hasattr(prior, "_psi") else WalkerMoves(prior)
