@@ -277,6 +277,13 @@ def fig42(out: Path, table, solved, summary: dict, config) -> None:
     summary["fig4_2"] = findings
 
 
+def _setting(value) -> str:
+    """A settings cell as written (read_table turned numbers into floats)."""
+    if isinstance(value, (float, np.floating)):
+        return str(int(value)) if float(value).is_integer() else repr(float(value))
+    return str(value)
+
+
 def _runs(out: Path) -> list[dict]:
     path = out / "runs.csv"
     if not path.exists():
@@ -293,7 +300,7 @@ def write_report(out: Path, walker: WalkerTask, columns: Sequence[str] | None = 
     solved = table["status"] == "solved"
     runs = _runs(out)
     summary = {"points": int(len(solved)), "solved": int(solved.sum()), "failed": int((~solved).sum()),
-               "settings": {c: sorted(set(map(str, table[c]))) for c in SETTING_COLUMNS if c in table},
+               "settings": {c: sorted({_setting(v) for v in table[c]}) for c in SETTING_COLUMNS if c in table},
                "command_wall_time_s": [float(r["wall_time_s"]) for r in runs],
                "total_command_wall_time_s": float(sum(float(r["wall_time_s"]) for r in runs)),
                "sum_point_seconds": float(np.nansum(table["seconds"])),
