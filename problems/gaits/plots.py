@@ -28,32 +28,35 @@ SCALE_BAR_M = 0.5
 
 def draw_gait_strip(ax, gait: Gait, model, steps: int = 2, frames_per_step: int = 4, spacing: float | None = None,
                     scale_bar: bool = True) -> None:
-    """Stick figures at evenly spaced times over ``steps`` periodic steps, each drawn
-    ``spacing`` m (default: the walker's leg length) beyond the previous one along the slope
-    so that none overlap; the ground is drawn under each, lighter figures are earlier."""
+    """Stick figures at evenly spaced times over ``steps`` periodic steps, their hips
+    ``spacing`` m apart along the slope (default 1.2 x the larger of leg and step length)
+    so that none overlap; the slope line under all, lighter figures are earlier."""
     states = solution_array(gait, "X")
     slope = model.params.slope
-    gap = spacing if spacing is not None else 1.1 * float(getattr(model.params, "leg_length", 1.0))
+    leg = float(getattr(model.params, "leg_length", 1.0))
+    gap = spacing if spacing is not None else 1.2 * max(leg, gait.step_length)
+    hip = list(model.point_names).index("hip")
     picks = np.linspace(0, len(states) - 1, frames_per_step + 1).round().astype(int)[:-1]
     total = steps * frames_per_step
     for step in range(steps):
         for k, i in enumerate(picks):
             n = step * frames_per_step + k
             alpha = 0.35 + 0.65 * n / max(1, total - 1)
-            draw_walker(ax, model, states[i], origin=n * gap, slope=slope, alpha=alpha)
-    draw_ground(ax, (-0.8, total * gap + 0.4), slope)
+            hip_x = float(np.asarray(model.points(states[i]))[0, hip])
+            draw_walker(ax, model, states[i], origin=n * gap - hip_x, slope=slope, alpha=alpha)
+    draw_ground(ax, (-0.8 * gap, (total - 0.2) * gap), slope)
     ax.set_aspect("equal")
     ax.axis("off")
     if scale_bar:
-        x0, y0 = -0.6, -0.25
+        x0, y0 = -0.7 * gap, -0.2
         ax.plot([x0, x0 + SCALE_BAR_M], [y0, y0], "-", color="k", lw=2.5)
         ax.text(x0 + SCALE_BAR_M / 2, y0 - 0.05, f"{SCALE_BAR_M:g} m", ha="center", va="top", fontsize=9)
 
 
 def plot_gait(path: str | Path, gait: Gait, model) -> None:
     """Write the gait figure to ``path`` (.png at 300 dpi and .pdf, atomically)."""
-    fig = figure(figsize=(13, 8.5))
-    grid = fig.add_gridspec(2, 2, height_ratios=[1.0, 1.0], hspace=0.35, wspace=0.55)
+    fig = figure(figsize=(13, 9))
+    grid = fig.add_gridspec(2, 2, height_ratios=[1.0, 1.0], hspace=0.3, wspace=0.25, bottom=0.14, top=0.93)
     strip = fig.add_subplot(grid[0, :])
     draw_gait_strip(strip, gait, model)
     speed, length = gait.speed * 3.6, gait.step_length
@@ -77,7 +80,7 @@ def plot_gait(path: str | Path, gait: Gait, model) -> None:
     angles.set_xlabel("time since heel strike (s)")
     angles.set_ylabel("angle from the slope normal (deg, ccw)")
     angles.set_title("segment angles (solid: optimised, dashed: re-simulated)", fontsize=10)
-    angles.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    angles.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
     torques = fig.add_subplot(grid[1, 1])
     values = solution_array(gait, "torques")
     for j, name in enumerate(model.torque_names):
@@ -85,5 +88,5 @@ def plot_gait(path: str | Path, gait: Gait, model) -> None:
     torques.set_xlabel("time since heel strike (s)")
     torques.set_ylabel("joint torque (N m/kg body mass)")
     torques.set_title("spring torques", fontsize=10)
-    torques.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    torques.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     save_figure(fig, path)
