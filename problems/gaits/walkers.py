@@ -39,6 +39,16 @@ KNEE_SEQUENCES: Mapping[str, tuple[tuple[tuple[bool, bool], float], ...]] = Mapp
 # (no limit is ever reached; fast, and the one that solves uphill) first
 AUTO = "auto"
 AUTO_CANDIDATES = ("free", "strike-release")
+THESIS_FAMILY = "strike-release"
+"""The Kneed Walker gait family of the thesis (ch. 4.1.2-4.1.3, following McGeer's kneed
+walkers [71]): the stance knee is held at its limit from heel strike (the kneecap's
+virtual torque (4.8) carries the body, so the stance-knee spring kK1 does no work there),
+the swing knee extends onto its limit before contact, and the stance knee is released
+for push-off. The family the KW table presents by default; ``free`` (both knees off
+their limits all step, the stance knee balanced by its spring) is cheaper by 2-4 times
+under cost (4.9) but violently unstable (max |Floquet multiplier| median 121 in the
+committed table, the balanced stance knee being the growing mode), so it is a separate,
+labelled table (``problems.gaits.stability``)."""
 
 Axis = tuple[float, float, int]
 
@@ -64,6 +74,9 @@ class WalkerTask:
     table_extra_fields: tuple[str, ...] = ()
     slope_axis: bool = False
     """Its tables run over slopes too (the LaTeX table gets a slope column)."""
+    default_knee_sequence: str = AUTO
+    """The knee sequence a table (and a single search) uses unless told otherwise:
+    ``THESIS_FAMILY`` for the Kneed Walker; irrelevant without knees."""
 
     def build_params(self, slope_rad: float, params: Mapping[str, float]):
         """The walker's parameter dataclass on ``slope_rad`` with overrides (raises on
@@ -202,6 +215,7 @@ KNEED = KneedTask(
     cold_from_level=True,
     table_extra_fields=("knee_sequence", "candidates"),
     slope_axis=True,
+    default_knee_sequence=THESIS_FAMILY,
 )
 WALKERS: Mapping[str, WalkerTask] = MappingProxyType({w.name: w for w in (ANTHROPOMORPHIC, KNEED)})
 MODELS = tuple(sorted(WALKERS))
