@@ -13,6 +13,7 @@ import pytest
 
 from problems.track.priors import falls
 from problems.track.priors.anthropomorphic import AnthropomorphicPrior, StiffnessPrior
+from problems.track.priors.kneed import KneedPrior
 from problems.track.priors.tables import RESULTS
 
 
@@ -98,3 +99,28 @@ def test_feedback_controls_set_at_strike_act_from_the_strike(aw_feedback):
             return
         x = r.x
     pytest.fail("no heel strike within 40 frames")
+
+
+def test_kw_feedback_holds_the_unstable_committed_gait():
+    """The KW stride map linearised on the stepper has the gait file's multiplier (210;
+    RK4 at 16 substeps against the adaptive reference, so 3 %), the LQR loop is stable."""
+    import h5py
+
+    prior = KneedPrior(fps=30.0)
+    fb = prior.feedback
+    fb.prepare(np.array([0]))
+    with h5py.File(prior.gait_file(), "r") as f:
+        expected = float(f.attrs["max_floquet"])
+    assert abs(np.max(np.abs(np.linalg.eigvals(fb.A[0]))) / expected - 1) < 0.03
+    assert np.max(np.abs(np.linalg.eigvals(fb.A[0] - fb.B[0] @ fb.gain[0]))) < 0.6
+
+
+@pytest.mark.slow
+def test_kw_feedback_keeps_walking_10_s_where_the_committed_law_falls():
+    """Item 2 for the KW: 0 falls over 10 s noise-free and with the feedback law's default
+    (impulse) noise; the committed 4.1.4 law and the gait's own fixed controls all fall."""
+    for case in ("kw-feedback-free", "kw-feedback-noise"):
+        assert falls.fall_rate(falls.build(case), 30, 10.0, seed=3)["fallen"] == 0, case
+    for case in ("kw-thesis-free", "kw-thesis-noise"):
+        r = falls.fall_rate(falls.build(case), 30, 3.0, seed=3, spread=False)
+        assert r["fallen_fraction_per_second"][-1] == 1.0, case

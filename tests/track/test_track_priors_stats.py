@@ -157,7 +157,7 @@ def test_dofs_respect_their_limits_and_swing_knee_rest(aw):
 def test_kw_controls_follow_4_1_4():
     from problems.track.priors.kneed import KneedPrior
 
-    prior = KneedPrior(fps=30.0, substeps=4, slope_deg=4.3, compile_c=False)
+    prior = KneedPrior(fps=30.0, substeps=4, slope_deg=4.3, compile_c=False, control="thesis")
     rng = np.random.default_rng(8)
     state = prior.initial(20_000, rng, speed_kmh=5.0, step_length=0.7)
     p, eta, extra = prior.sample_controls(state, rng)

@@ -131,10 +131,14 @@ class AnthropomorphicPrior(WalkerPrior):
         u_si = np.array([f.stiffness, f.impulse])
         si = FeedbackWeights(tuple(np.multiply(weights.z_scale, z_si)), tuple(np.multiply(weights.u_scale, u_si)),
                              tuple(np.multiply(weights.max_change, u_si)))
-        return GaitFeedback(self.stepper, x_minus, self.gait_controls(rows), t.period * f.time,
-                            section=lambda x: x[:, 1:4],
-                            unsection=lambda z: np.stack([-z[:, 0], z[:, 0], z[:, 1], z[:, 2]], axis=1),
-                            control_columns=(0, 1), weights=si)
+        return GaitFeedback(self.stepper, x_minus[:, 1:4], self.gait_controls(rows), t.period * f.time,
+                            section=lambda x, p: x[:, 1:4], start=self._aw_start, control_columns=(0, 1), weights=si)
+
+    def _aw_start(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Post-impact state of the pre-collision section state z = (phi2, dphi1, dphi2)
+        (phi1 = -phi2: both feet down) with controls p."""
+        x_minus = np.stack([-z[:, 0], z[:, 0], z[:, 1], z[:, 2]], axis=1)
+        return self.stepper._call("impact", x_minus, p)[0]
 
     def iota_mean(self, pre_impact: np.ndarray) -> np.ndarray:
         """mu_iota (N,) in unit-walker units of this walker's pre-collision velocities
@@ -167,7 +171,7 @@ class AnthropomorphicPrior(WalkerPrior):
             now_step = self.stepper._call("impact", x_minus, p)[1][:, 0] / f.length
             speed, step = walk_targets(extra["gait_speed"][particles], now_step, self.gait_walk, self.table, rng)
             rows, weights = self.table.grid_weights(speed, step)
-            u = self.feedback.controls(rows, weights, x_minus)
+            u = self.feedback.controls(rows, weights, x_minus[:, 1:4])
             extra["gait_speed"][particles], extra["gait_step"][particles] = speed, step
             frame = p.copy()
             frame[:, 0] += u[:, 0] - extra["kappa_stride"][particles]

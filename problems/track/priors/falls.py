@@ -13,8 +13,10 @@ Cases (``CASES``): each walker (AW, KW) with each control law ("thesis": the com
 (3.15)-(3.16) / 4.1.4 priors; "feedback": ``stride_feedback``), noise-free and with the
 tracking noise. Noise-free means no control noise: the thesis laws with the gait's own
 controls on every frame (``fixed_controls``, the deterministic walker; all particles on
-that one gait, no spread, as the committed reproduction test), the feedback law
-with sigma_kappa = 0, the impulse at its mean and no gait walk. "Tracking noise" is each
+that one gait, no spread, as the committed reproduction test), the feedback laws
+without any control noise (AW: sigma_kappa = 0, the impulse at its mean, no gait walk).
+The KW starts every particle on its one committed gait (``initial`` ignores the speed
+and step spread for the walker state). "Tracking noise" is each
 prior's default noise as ``pipeline.make_prior`` builds it, with the tracker's heading
 row; the 3D DOFs' Table 3.1 noise is always on (it does not move the walker).
 """
@@ -29,8 +31,8 @@ from typing import Sequence
 
 import numpy as np
 
-CASES = ("aw-thesis-free", "aw-thesis-noise", "aw-feedback-free", "aw-feedback-noise", "kw-thesis-free",
-         "kw-thesis-noise")
+CASES = ("aw-thesis-free", "aw-thesis-noise", "aw-feedback-free", "aw-feedback-noise",
+         "kw-thesis-free", "kw-thesis-noise", "kw-feedback-free", "kw-feedback-noise")
 TRACKING_HEADING_ROW = (0.75, 0.0, 0.0, 30.0)
 """The tracker's heading row of Table 3.1 (``pipeline.TRACKING_HEADING_ROW``, repeated here:
 priors do not import the pipeline)."""
@@ -49,9 +51,9 @@ def build(case: str, fps: float = 30.0, height_m: float | None = None):
         cls = AnthropomorphicPrior
         quiet = {"stiffness": StiffnessPrior(sigma2_kappa=0.0, iota_variance=0.0), "gait_walk": GaitWalk(0.0, 0.0)}
     else:
-        from problems.track.priors.kneed import KneedPrior
+        from problems.track.priors.kneed import KneedFeedbackNoise, KneedPrior
 
-        cls, quiet = KneedPrior, {}
+        cls, quiet = KneedPrior, {"noise": KneedFeedbackNoise(0.0, 0.0, 0.0)}
     prior = cls(fps=fps, height_m=height_m, dof_rows=rows, control=control)
     if noise == "noise":
         return prior

@@ -1,6 +1,21 @@
 """The Kneed Walker prior (thesis 4.1.4; SPEC §3 last item).
 
-Fixed controls (4.1.4): knee damping dK1 = dK2 = 0.05, swing-knee stiffness kK2 = 0 (so its
+Two control laws (``control=``). ``"feedback"`` (default; the walker keeps walking): every
+committed KW gait is unstable (largest Floquet multiplier 1.15 to 2.5e5, 210 for the level
+5 km/h gait), so any control noise makes the walker fall within a few steps. The feedback
+law holds the committed gait of the slope (``gait_file``): at each heel strike the
+post-impact state x+ is measured and the next stride's controls are the gait's plus the
+LQR feedback of its linearised stride map (``stride_feedback``; section = the post-impact
+state, controls kK1, kK2, phi0K2, kH, kTo and the toe-off impulse at the stride's end):
+closed-loop multiplier 0.50 on the level gait. Noise about it (``KneedFeedbackNoise``):
+stiffnesses x (1 + N(0, within_sd^2)) per frame, the impulse ~ Gamma(mean = the
+feedback's, sd iota_sd), and the (4.11) Cauchy torque noise at scale eta_scale; by
+default only the impulse is noisy, because an unstable gait amplifies whatever the
+feedback has not yet seen by up to its multiplier within one stride (measurements in
+``KneedFeedbackNoise``). Speed and step length vary only through this noise (no per-step
+gait walk): the table holds the other gaits' controls but not their periodic states.
+
+``"thesis"`` (the 4.1.4 law as committed): fixed controls (4.1.4): knee damping dK1 = dK2 = 0.05, swing-knee stiffness kK2 = 0 (so its
 rest angle phi0K2 has no effect; it is taken from the gait table), torso rest angle
 phi0To = -gamma/3, torso damping dTo = 1.5. The remaining stiffnesses j in (kK1, kH, kTo):
 per stride s a mean kbar_j(s) ~ N(mu_j, sd_j^2), mu_j and sd_j the mean and standard
@@ -42,6 +57,7 @@ from dynamics.walkers import KneedParams, KneedWalker
 from problems.track.priors.body_pose import BodyDimensions
 from problems.track.priors.similarity import Froude, leg_length, scaled_kneed
 from problems.track.priors.state import DOF, DOF_NAMES, WalkerState
+from problems.track.priors.stride_feedback import FeedbackWeights, GaitFeedback
 from problems.track.priors.tables import RESULTS, GaitTable, read_table
 from problems.track.priors.walker_prior import WalkerPrior
 from problems.track.priors.walker_step import generalized_torque_matrix
@@ -51,6 +67,29 @@ NOISE_PARTS = ((1, 2), (1, 3), (3, 4), (0, 1), (2, None))
 """(on, against) parts of the noise torques stance_knee, hip, swing_knee, torso, ground (in
 this order), as the walker's own joint torques; ground: on the stance shank only."""
 GAIT_FILES = MappingProxyType({4.3: "gait_slope_+4.3.h5", 0.0: "gait_slope_+0.0.h5", -4.3: "gait_slope_-4.3.h5"})
+
+
+@dataclass(frozen=True)
+class KneedFeedbackNoise:
+    """Noise of the "feedback" law (unit walker): per-frame relative sd of the stiffnesses,
+    sd of the toe-off impulse (N s per kg), scale of the (4.11) Cauchy torques (N m per kg;
+    beta and clip from ``KneedControlPrior``). Defaults: only the impulse is noisy (sd
+    5e-4, 9 % of the level gait's 0.0055). Measured (100 particles, 10 s): impulse sd up
+    to 1e-3 alone loses none; any within-stride noise the once-per-step feedback cannot
+    see loses most walkers within 4 s (stiffness sd 1e-4 relative per frame: 83 % by
+    4 s; Cauchy torques at scale 1e-6: 79 % by 4 s), so both are off by default."""
+
+    within_sd: float = 0.0
+    iota_sd: float = 5e-4
+    eta_scale: float = 0.0
+
+
+KW_FEEDBACK_WEIGHTS = FeedbackWeights(z_scale=(0.01,) * 5 + (0.1,) * 5, u_scale=(0.05,) * 5 + (0.005,),
+                                      max_change=(0.5,) * 5 + (0.02,))
+"""Unit-walker LQR weights of the KW feedback: section (5 angles rad, 5 rates rad/s),
+controls (kK1, kK2, phi0K2, kH, kTo, iota), largest change per stride."""
+FEEDBACK_COLUMNS = ("kK1", "kK2", "phi0K2", "kH", "kTo", "iota")
+STIFFNESS_COLUMNS = ("kK1", "kK2", "kH", "kTo")
 
 
 @dataclass(frozen=True)
@@ -83,9 +122,10 @@ class KneedPrior(WalkerPrior):
     def __init__(self, fps: float = 30.0, substeps: int = 16, slope_deg: float = 0.0, height_m: float | None = None,
                  params: KneedParams | None = None, table: GaitTable | None = None,
                  controls: KneedControlPrior = KneedControlPrior(), dims: BodyDimensions | None = None,
-                 fixed_controls=None, dof_rows=None, compile_c: bool = True, control: str = "thesis"):
-        if control != "thesis":
-            raise ValueError(f"the KW prior has only the 'thesis' control law (4.1.4), got {control!r}")
+                 fixed_controls=None, dof_rows=None, compile_c: bool = True, control: str = "feedback",
+                 noise: KneedFeedbackNoise = KneedFeedbackNoise(), weights: FeedbackWeights = KW_FEEDBACK_WEIGHTS):
+        if control not in ("feedback", "thesis"):
+            raise ValueError(f"control must be 'feedback' or 'thesis', got {control!r}")
         if params is None:
             params = KneedParams(slope=float(np.radians(slope_deg)))
             params = params if height_m is None else scaled_kneed(leg_length(height_m), params)
@@ -97,6 +137,42 @@ class KneedPrior(WalkerPrior):
         self.control_prior = controls
         self.slope_deg = float(np.degrees(params.slope))
         self._k_columns = [self.table.control_names.index(k) for k in STIFFNESSES]
+        self.control = control
+        self.noise = noise
+        self.feedback = self._feedback(weights) if control == "feedback" else None
+
+    # -- feedback law ----------------------------------------------------------------------------
+    def _feedback(self, weights: FeedbackWeights) -> GaitFeedback:
+        f, names = self.froude, self.walker.control_names
+        x0, p, period = self.reference_gait()
+        z_si = np.repeat([1.0, f.rate], self.walker.n_q)
+        unit = {"kK1": f.stiffness, "kK2": f.stiffness, "kH": f.stiffness, "kTo": f.stiffness, "phi0K2": 1.0,
+                "iota": f.impulse}
+        u_si = np.array([unit[k] for k in FEEDBACK_COLUMNS])
+        si = FeedbackWeights(tuple(np.multiply(weights.z_scale, z_si)), tuple(np.multiply(weights.u_scale, u_si)),
+                             tuple(np.multiply(weights.max_change, u_si)))
+        return GaitFeedback(self.stepper, x0[None], p[None], np.array([period]), section=self.post_impact,
+                            start=lambda z, pp: z, control_columns=tuple(names.index(k) for k in FEEDBACK_COLUMNS),
+                            weights=si)
+
+    def post_impact(self, x_minus: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """(n, nx) states just after the heel strikes at ``x_minus`` (n, nx) with controls
+        ``p`` (n, np), knee limits settled (the KW's feedback section)."""
+        x, _ = self.stepper._call("impact", x_minus, p)
+        n = x.shape[0]
+        return self.stepper.settle(x, p, np.zeros((n, self.stepper.n_limits)), np.zeros((n, self.stepper.n_w)))[0]
+
+    def _frame_controls(self, stride: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        names = self.walker.control_names
+        p = stride.copy()
+        cols = [names.index(k) for k in STIFFNESS_COLUMNS]
+        p[:, cols] = np.maximum(p[:, cols] * (1 + self.noise.within_sd * rng.standard_normal((len(p), len(cols)))), 0)
+        return p
+
+    def _eta(self, eta: np.ndarray, scale, rng: np.random.Generator) -> np.ndarray:
+        c = self.control_prior
+        eta = np.asarray(c.eta_beta) * eta + np.asarray(scale) * rng.standard_cauchy(eta.shape)
+        return np.clip(eta, -c.eta_max, c.eta_max)
 
     # -- controls --------------------------------------------------------------------------------
     def stride_prior(self, speed_kmh: np.ndarray, step_length: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -117,10 +193,12 @@ class KneedPrior(WalkerPrior):
 
     def sample_controls(self, state: WalkerState, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, dict]:
         c, n, f = self.control_prior, state.n, self.froude
+        if self.feedback is not None:
+            eta = self._eta(state.extra["eta"], self.noise.eta_scale, rng)
+            return self._frame_controls(state.extra["p_stride"], rng), eta * f.torque, dict(state.extra, eta=eta)
         kbar = state.extra["kbar"]
         kappa = np.maximum(kbar + c.within_sd * np.abs(kbar) * rng.standard_normal(kbar.shape), 0.0) * f.stiffness
-        eta = np.asarray(c.eta_beta) * state.extra["eta"] + np.asarray(c.eta_scale) * rng.standard_cauchy((n, 5))
-        eta = np.clip(eta, -c.eta_max, c.eta_max)
+        eta = self._eta(state.extra["eta"], c.eta_scale, rng)
         p = np.zeros((n, self.stepper.n_p))
         names = self.walker.control_names
         p[:, names.index("kK1")], p[:, names.index("kH")], p[:, names.index("kTo")] = kappa.T
@@ -131,7 +209,18 @@ class KneedPrior(WalkerPrior):
         return p, eta * f.torque, dict(state.extra, eta=eta, kappa=kappa)
 
     def strike_controls(self, extra: dict, particles: np.ndarray, x_minus: np.ndarray, p: np.ndarray,
-                        rng: np.random.Generator) -> np.ndarray:
+                        rng: np.random.Generator) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        if self.feedback is not None:
+            names = self.walker.control_names
+            p_imp = p.copy()
+            p_imp[:, names.index("iota")] = extra["iota"][particles]
+            n = len(particles)
+            u = self.feedback.controls(np.zeros((n, 1), int), np.ones((n, 1)), self.post_impact(x_minus, p_imp))
+            mean = np.maximum(u[:, names.index("iota")], 1e-6 * self.froude.impulse)
+            var = (self.noise.iota_sd * self.froude.impulse) ** 2
+            extra["iota"][particles] = rng.gamma(mean ** 2 / var, var / mean) if var > 0 else mean
+            extra["p_stride"][particles] = u
+            return p_imp, self._frame_controls(u, rng)
         iota = rng.exponential(self.control_prior.iota_scale, len(particles)) * self.froude.impulse
         extra["iota"][particles] = iota
         p = p.copy()
@@ -140,7 +229,7 @@ class KneedPrior(WalkerPrior):
 
     def after_strikes(self, extra: dict, struck: np.ndarray, state: WalkerState, shift: np.ndarray,
                       stride_time: np.ndarray, rng: np.random.Generator) -> dict:
-        if not struck.any():
+        if self.feedback is not None or not struck.any():
             return extra
         extra = dict(extra)
         idx = np.nonzero(struck)[0]
@@ -205,6 +294,8 @@ class KneedPrior(WalkerPrior):
         extra = {"eta": np.zeros((n, 5)), "iota": np.full(n, gait_p[-1]), "speed_kmh": speed, "step_length": step,
                  "kappa": np.zeros((n, 3))}
         extra.update(self.draw_stride(speed, step, rng))
+        if self.feedback is not None:
+            extra["p_stride"] = p.copy()
         pos = np.asarray(position, float)[None, :] + position_sd * rng.standard_normal((n, 2))
         head = heading + heading_sd * rng.standard_normal(n)
         return self.state_from_walker(x, head, pos, np.full(n, stance_left), extra, strike_angle=np.full(n, x0[2]))

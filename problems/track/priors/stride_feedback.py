@@ -17,10 +17,13 @@ du_k = -K_r dz_k with K_r the infinite-horizon discrete LQR gain for weights
 Q = diag(1/z_scale^2), R = diag(1/u_scale^2). The closed-loop multipliers eig(A - B K)
 are reported (``closed_loop_radius``) so a caller can check that every gait is held.
 
-Coordinates are the walker's: ``section`` maps a pre-collision state x (n, nx) to z
-(n, m) and ``unsection`` back; controls are the walker's control vector p (n, np) with
-``control_columns`` the entries the feedback sets (the others held at u*). SI units of
-the walker being stepped (rad, rad/s, its controls' units).
+Coordinates are the walker's: ``section(x_minus, p)`` maps the pre-collision state
+(n, nx) at a heel strike (and the controls p of the stride that ends there) to z (n, m);
+``start(z, p)`` gives the state (n, nx) from which the stride with controls p flows
+(AW: z is the pre-collision state, start applies the impact; KW: z is the post-impact
+state). Controls are the walker's control vector p (n, np) with ``control_columns`` the
+entries the feedback sets (the others held at u*). SI units of the walker being stepped
+(rad, rad/s, its controls' units).
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from typing import Callable
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-Section = Callable[[np.ndarray], np.ndarray]
+Section = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -57,12 +60,12 @@ class StrideLinearisation:
         return np.max(np.abs(np.linalg.eigvals(self.A)), axis=1)
 
 
-def next_strikes(stepper, x_minus: np.ndarray, p: np.ndarray, max_seconds: float) -> np.ndarray:
-    """(n, nx) pre-collision states at the next heel strike of each stride that starts with
-    the impact at ``x_minus`` (n, nx) with controls ``p`` (n, np) and flows with ``p``;
-    NaN rows for strides without a strike within ``max_seconds`` s."""
-    n = x_minus.shape[0]
-    x, _ = stepper._call("impact", x_minus, p)
+def next_strikes(stepper, x: np.ndarray, p: np.ndarray, max_seconds: float) -> np.ndarray:
+    """(n, nx) pre-collision states at the next heel strike of each stride that flows from
+    ``x`` (n, nx) with controls ``p`` (n, np); NaN rows for strides without a strike within
+    ``max_seconds`` s."""
+    n = x.shape[0]
+    x = np.array(x, dtype=float)
     active = np.zeros((n, stepper.n_limits))
     w = np.zeros((n, stepper.n_w))
     if stepper.n_limits:
@@ -87,12 +90,11 @@ def next_strikes(stepper, x_minus: np.ndarray, p: np.ndarray, max_seconds: float
     return out
 
 
-def linearise(stepper, x_minus_star: np.ndarray, p_star: np.ndarray, section: Section, unsection: Section,
+def linearise(stepper, z_star: np.ndarray, p_star: np.ndarray, section: Section, start: Section,
               control_columns: tuple[int, ...], z_scale: np.ndarray, u_scale: np.ndarray,
               max_seconds: float, eps: float = 1e-5) -> StrideLinearisation:
-    """Linearised stride maps and LQR gains about the gaits (x_minus_star (R, nx) on the
-    section, p_star (R, np)); perturbation ``eps`` is relative to ``z_scale``/``u_scale``."""
-    z_star = section(x_minus_star)
+    """Linearised stride maps and LQR gains about the gaits (z_star (R, m) on the section,
+    p_star (R, np)); perturbation ``eps`` is relative to ``z_scale``/``u_scale``."""
     R, m = z_star.shape
     cols = list(control_columns)
     c = len(cols)
@@ -102,8 +104,10 @@ def linearise(stepper, x_minus_star: np.ndarray, p_star: np.ndarray, section: Se
     z = (z_star[:, None, None, :] + signs[None, :, None, None] * dz[None, None]).reshape(-1, m)
     p = np.repeat(p_star[:, None, None, :], 2, axis=1).repeat(m + c, axis=2).copy()
     p[..., cols] += signs[None, :, None, None] * du[None, None]
-    x_next = next_strikes(stepper, unsection(z), p.reshape(-1, p_star.shape[1]), max_seconds)
-    z_next = section(x_next).reshape(R, 2, m + c, m)
+    p = p.reshape(-1, p_star.shape[1])
+    x_next = next_strikes(stepper, start(z, p), p, max_seconds)
+    with np.errstate(invalid="ignore"):
+        z_next = section(x_next, p).reshape(R, 2, m + c, m)
     jac = (z_next[:, 0] - z_next[:, 1]) / (2 * eps)  # (R, m + c, m): d z_next / d(scaled input)
     A = np.transpose(jac[:, :m] / z_scale[None, :, None], (0, 2, 1))
     B = np.transpose(jac[:, m:] / u_scale[None, :, None], (0, 2, 1))
@@ -129,23 +133,22 @@ class FeedbackWeights:
 class GaitFeedback:
     """State-conditioned controls about the gaits of a table, linearised lazily per gait.
 
-    ``x_minus_star`` (R, nx) pre-collision states and ``p_star`` (R, np) controls of the
-    gaits (SI of ``stepper``'s walker); ``period`` (R,) s bounds the simulated strides.
+    ``z_star`` (R, m) section states and ``p_star`` (R, np) controls of the gaits (SI of
+    ``stepper``'s walker); ``period`` (R,) s bounds the simulated strides.
     The linearisation of a gait is computed the first time it is needed (``prepare``)
     and kept on this object (a few tenths of a second per batch of gaits).
     """
 
-    def __init__(self, stepper, x_minus_star: np.ndarray, p_star: np.ndarray, period: np.ndarray,
-                 section: Section, unsection: Section, control_columns: tuple[int, ...], weights: FeedbackWeights):
+    def __init__(self, stepper, z_star: np.ndarray, p_star: np.ndarray, period: np.ndarray,
+                 section: Section, start: Section, control_columns: tuple[int, ...], weights: FeedbackWeights):
         self.stepper = stepper
-        self.x_minus_star = np.asarray(x_minus_star, float)
+        self.z_star = np.asarray(z_star, float)
         self.p_star = np.asarray(p_star, float)
         self.period = np.asarray(period, float)
-        self.section, self.unsection = section, unsection
+        self.section, self.start = section, start
         self.control_columns = tuple(control_columns)
         self.weights = weights
-        R, m, c = len(self.p_star), section(self.x_minus_star[:1]).shape[1], len(control_columns)
-        self.z_star = section(self.x_minus_star)
+        R, m, c = self.z_star.shape[0], self.z_star.shape[1], len(control_columns)
         self.gain = np.full((R, c, m), np.nan)
         self.A = np.full((R, m, m), np.nan)
         self.B = np.full((R, m, c), np.nan)
@@ -158,23 +161,23 @@ class GaitFeedback:
         if not todo.size:
             return
         w = self.weights
-        lin = linearise(self.stepper, self.x_minus_star[todo], self.p_star[todo], self.section, self.unsection,
+        lin = linearise(self.stepper, self.z_star[todo], self.p_star[todo], self.section, self.start,
                         self.control_columns, np.asarray(w.z_scale, float), np.asarray(w.u_scale, float),
                         max_seconds=3.0 * float(self.period[todo].max()))
         self.gain[todo], self.A[todo], self.B[todo] = lin.gain, lin.A, lin.B
         self.ready[todo] = True
 
-    def controls(self, rows: np.ndarray, weights: np.ndarray, x_minus: np.ndarray) -> np.ndarray:
-        """(n, np) controls for the strides that start at the pre-collision states
-        ``x_minus`` (n, nx) aiming at the gaits interpolated from ``rows`` (n, k) with
-        ``weights`` (n, k) (fixed point, controls and gain alike): p* + clip(-K (z - z*))."""
+    def controls(self, rows: np.ndarray, weights: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """(n, np) controls for the strides that start at section states ``z`` (n, m)
+        aiming at the gaits interpolated from ``rows`` (n, k) with ``weights`` (n, k)
+        (fixed point, controls and gain alike): p* + clip(-K (z - z*))."""
         rows = np.asarray(rows, int)
         self.prepare(rows)
         w = np.asarray(weights, float)
         z_star = np.einsum("nk,nkm->nm", w, self.z_star[rows])
         p = np.einsum("nk,nkp->np", w, self.p_star[rows])
         gain = np.einsum("nk,nkcm->ncm", w, np.nan_to_num(self.gain[rows]))
-        du = -np.einsum("ncm,nm->nc", gain, self.section(x_minus) - z_star)
+        du = -np.einsum("ncm,nm->nc", gain, z - z_star)
         cap = np.asarray(self.weights.max_change, float)
         p[:, list(self.control_columns)] += np.clip(np.nan_to_num(du), -cap, cap)
         return p
