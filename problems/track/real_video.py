@@ -53,7 +53,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--frames", type=int, default=FRAMES, help=f"frames to track (default {FRAMES})")
     p.add_argument("--particles", type=int, default=500, help="particles (default 500)")
     p.add_argument("--prior", default="anthropomorphic", help="motion prior (default anthropomorphic)")
+    p.add_argument("--moves", type=int, default=1,
+                   help="Metropolis sweeps per annealing stage (track's --moves; default 1; 0: no annealing)")
     args = p.parse_args(argv)
+    if args.moves < 0:
+        p.error(f"--moves must be >= 0, got {args.moves}")
     if args.frames < 2 or args.particles < 10:
         p.error(f"need --frames >= 2 and --particles >= 10, got {args.frames} and {args.particles}")
     try:  # check the video before anything is written
@@ -73,7 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     track = out / "track.h5"
     code = track_main([args.video, "--camera", str(cam), "--out", str(track), "--video", str(out / "overlay.mp4"),
                        "--particles", str(args.particles), "--frames", str(args.frames), "--prior", args.prior,
-                       "--height", "1.75", "--start-box", *map(str, START_BOX), "--quiet"])
+                       "--height", "1.75", "--start-box", *map(str, START_BOX), "--quiet", "--moves", str(args.moves)])
     if code not in (0, 1):  # 1: written, but the track was lost (status "failed" in track.h5)
         return code
     motion = read_motion(track)
@@ -101,6 +105,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                "overlap_mean": float(np.nanmean(overlap)), "overlap_median": float(np.nanmedian(overlap)),
                "overlap_first_second": float(np.nanmean(overlap[:int(round(motion.fps))])),
                "frames_over_half": int(np.sum(np.asarray(overlap) > 0.5)), "particles": args.particles,
+               "moves": args.moves,
                "prior": args.prior, "start_box": START_BOX, "track_exit_code": code}
     with atomic_path(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=1))
