@@ -23,6 +23,7 @@ target after the box goes (within one stride?).
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -215,6 +216,28 @@ def _cached(out: Path, key: str, run) -> dict:
     return case
 
 
+def _occlusion_only(out: Path, args, kp: dict) -> int:
+    """The occlusion pair alone (``--occlusion-only``): occlusion.json with both cases' summary."""
+    import json
+
+    from problems.common.atomic import atomic_path
+    from problems.track.priors.body_pose import JOINT_NAMES
+
+    occluded = make_clip("walk", occlude=True)
+    obs = observations(occluded, "keypoints", JOINT_NAMES, args.seed, args.keypoint_sigma)
+    walker = _cached(out, "occluded_anthropomorphic",
+                     lambda: run_case(occluded, "keypoints", "anthropomorphic", args.particles, obs=obs, **kp))
+    kinematic = _cached(out, "occluded_kinematic",
+                        lambda: run_case(occluded, "keypoints", "kinematic", args.particles, obs=obs, **kp))
+    summary = occlusion_summary(walker, kinematic, occluded.occlusion, occluded.motion.fps)
+    summary["command"] = "python -m problems.track.evaluation " + " ".join(sys.argv[1:])
+    with atomic_path(out / "occlusion.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=1))
+    print(f"occlusion (seed {args.seed}): walker {summary['walker']['rel_mm']:.0f} mm, kinematic "
+          f"{summary['kinematic']['rel_mm']:.0f} mm, reduction {100 * summary['reduction']:.0f} %", flush=True)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = Parser(prog="python -m problems.track.evaluation",
                description="Track synthetic renders and report HumanEva-style errors (mm).")
@@ -227,6 +250,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--priors", nargs="+", default=["anthropomorphic", "kinematic"], choices=PRIORS,
                    help="priors of the keypoint cases (default anthropomorphic kinematic); video: the first")
     p.add_argument("--no-video", action="store_true", help="skip the video-likelihood cases")
+    p.add_argument("--occlusion-only", action="store_true",
+                   help="only the occlusion pair (walker and kinematic prior); writes occlusion.json")
     p.add_argument("--seed", type=int, default=0, help="random seed of renders and filters")
     p.add_argument("--tau", type=int, default=-1, help="look-ahead tau (3.24) of every case; -1 (default): plain "
                                                        "ESS resampling")
@@ -246,6 +271,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     annealing = lambda m: None if m == 0 else replace(ANNEALING, moves=m)  # noqa: E731
     kp = dict(seed=args.seed, tau=args.tau, annealing=annealing(args.moves), sigma_px=args.keypoint_sigma)
     cases = []
+    if args.occlusion_only:
+        return _occlusion_only(out, args, kp)
     clips = {name: make_clip(name) for name in ("walk", "opensim_walk", "turning_walk")}
     for name, clip in clips.items():
         for prior in args.priors:
@@ -274,7 +301,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 clip, "video", args.priors[0], args.video_particles, args.seed, tau=args.tau,
                 annealing=annealing(args.video_moves))))
             print(f"{name} video: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm", flush=True)
-    command = "python -m problems.track.evaluation " + " ".join(argv if argv is not None else __import__("sys").argv[1:])
+    command = "python -m problems.track.evaluation " + " ".join(argv if argv is not None else sys.argv[1:])
     write_report(out, cases, walker, kinematic, occlusion, sweep, occluded.occlusion, command)
     return 0
 
