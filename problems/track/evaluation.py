@@ -292,8 +292,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           flush=True)
     sweep = []
     for n in args.sweep:
-        sweep.append(_cached(out, f"sweep_{n}",
-                             lambda: run_case(clips["walk"], "keypoints", args.priors[0], n, **kp)))
+        key = f"walk_keypoints_{args.priors[0]}" if n == args.particles else f"sweep_{n}"  # the same run
+        sweep.append(_cached(out, key, lambda: run_case(clips["walk"], "keypoints", args.priors[0], n, **kp)))
         print(f"sweep N={n}: rel {sweep[-1]['rel_mm']:.0f} mm, {sweep[-1]['seconds']:.0f} s", flush=True)
     if not args.no_video:
         for name, clip in clips.items():
