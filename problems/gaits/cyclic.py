@@ -32,12 +32,12 @@ from ocp.transcription import METHODS
 from problems.common.cli import FAILED, Parser, fail, name_values, output_dir_problem
 from problems.gaits.candidates import candidate_requests, find_gait
 from problems.gaits.gait_file import write_gait
-from problems.gaits.judge import RESIM_TOL, Gait, best_gait, judge
+from problems.gaits.judge import RESIM_TOL, Gait, best_gait
 from problems.gaits.limit_cycles import cycle_line, find_all_cycles, find_limit_cycle
 from problems.gaits.plots import plot_gait
 from problems.gaits.request import GaitRequest
 from problems.gaits.stored import nearest_start
-from problems.gaits.strategy import SLOPE_STEP_DEG, search
+from problems.gaits.strategy import SLOPE_STEP_DEG
 from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, MODELS, walker_task
 
 
@@ -168,25 +168,24 @@ def _find(candidate: GaitRequest, warm: np.ndarray | None, warm_request: GaitReq
 def continue_from_default(goal: GaitRequest, steps_per_kmh: float = 2.0, steps_per_m: float = 20.0) -> Gait | None:
     """The default gait (5 km/h, 0.7 m, level: the cold search known to succeed), then
     warm solves along a straight path of targets and slope to ``goal`` (at most 0.5 km/h,
-    0.05 m and 1.1 deg per step). None when the default or a step fails."""
+    0.05 m and 1.1 deg per step), each from the previous step's optimum. None when the
+    default or a step does not converge."""
     start = dataclasses.replace(goal, slope_deg=0.0, speed_kmh=DEFAULT_SPEED_KMH, step_length=DEFAULT_STEP_LENGTH_M)
-    model, problem, solution = search(start)
-    if not solution.success:
+    gait = find_gait(start)
+    if not gait.solution.success:
         return None
     steps = max(1, math.ceil(max(abs(goal.speed_kmh - start.speed_kmh) * steps_per_kmh,
                                  abs(goal.step_length - start.step_length) * steps_per_m,
                                  abs(goal.slope_deg) / SLOPE_STEP_DEG)))
-    previous = start
     for k in range(1, steps + 1):
         f = k / steps
-        between = dataclasses.replace(goal, slope_deg=f * goal.slope_deg,
-                                      speed_kmh=start.speed_kmh + f * (goal.speed_kmh - start.speed_kmh),
-                                      step_length=start.step_length + f * (goal.step_length - start.step_length))
-        model, problem, solution = search(between, solution.w, previous, cold_fallback=False)
-        if not solution.success:
+        between = goal if k == steps else dataclasses.replace(
+            goal, slope_deg=f * goal.slope_deg, speed_kmh=start.speed_kmh + f * (goal.speed_kmh - start.speed_kmh),
+            step_length=start.step_length + f * (goal.step_length - start.step_length))
+        gait = find_gait(between, warm=gait.solution.w, warm_request=gait.request, cold_fallback=False)
+        if not gait.solution.success:
             return None
-        previous = between
-    return judge(goal, model, problem, solution)
+    return gait
 
 
 def _run_all(fn: Callable, jobs: Sequence[tuple], workers: int, on_done: Callable) -> list:

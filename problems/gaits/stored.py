@@ -91,6 +91,9 @@ def stored_iterate(warm_dir: Path, table, k: int, config: TableConfig) -> tuple[
     no usable payload (failed, or written by other code)."""
     iterates = stored_iterates(warm_dir, table, k, config)
     request = point_request(config, {a: float(table[a][k]) for a in AXES})
+    used = _text(table, "intervals_used", k, "")
+    if used:                                   # the mesh the point's search ended on (refinement)
+        request = dataclasses.replace(request, nodes=int(used))
     name = request.knee_sequence
     if request.walker.has_knees:
         name = _text(table, "knee_sequence", k, "")
@@ -127,6 +130,9 @@ def nearest_start(csv_path: Path, request: GaitRequest) -> tuple[str, dict[str, 
         if iterates:
             point = {a: float(table[a][k]) for a in AXES}
             solved = point_request(config, point)
+            used = _text(table, "intervals_used", int(k), "")
+            if used:
+                solved = dataclasses.replace(solved, nodes=int(used))
             starts = {name: (w, dataclasses.replace(solved, knee_sequence=name)) for name, w in iterates.items()}
             where = ", ".join(f"{point[a]:g}" for a in AXES)
             return f"the solved table point ({where}) km/h, m, deg of {csv_path}", starts

@@ -90,3 +90,12 @@ def test_failed_gait_on_another_mesh_is_drawn_and_written(tmp_path):
         assert f.attrs["status"] == "failed"
         assert f["t"].shape == (41,) and f["x"].shape == (41, 4) and f["torques"].shape[0] == 41
         assert np.all(np.diff(f["t"][()]) >= 0)
+
+
+@pytest.mark.slow
+def test_continuation_from_the_default_gait_reaches_the_request():
+    goal = GaitRequest(model="anthropomorphic", speed_kmh=4.0, step_length=0.6, nodes=20)
+    gait = cyclic.continue_from_default(goal)
+    assert gait is not None and gait.status == "solved", gait and gait.reason
+    assert gait.request.speed_kmh == 4.0 and gait.request.step_length == 0.6
+    assert gait.resim_speed * 3.6 == pytest.approx(4.0, rel=1e-3)
