@@ -64,7 +64,9 @@ class StepProblem:
 
     ``control_bounds`` gives (lower, upper) for every control; equal bounds fix it.
     ``speed`` (m/s) and ``step_length`` (m) are targets when ``target_speed`` /
-    ``target_step_length`` are True; their values are NLP parameters.
+    ``target_step_length`` are True; their values are NLP parameters. Without a speed
+    target the step must move the origin forward by at least ``min_step_length`` (m):
+    with 0 the standing solution (a step of length 0) is feasible.
     """
 
     model: object
@@ -78,6 +80,7 @@ class StepProblem:
     impulse_weight: float = 0.0
     impulse_power: float = 1.5
     clearance: str = "everywhere"
+    min_step_length: float = 0.0
 
     def __post_init__(self) -> None:
         model = self.model
@@ -99,6 +102,8 @@ class StepProblem:
         unknown_torques = [n for n in self.torque_weights if n not in model.torque_names]
         if unknown_torques:
             raise ValueError(f"unknown torque(s) {unknown_torques}; known: {model.torque_names}")
+        if not self.min_step_length >= 0:
+            raise ValueError(f"min_step_length must be >= 0, got {self.min_step_length}")
         if self.clearance not in ("everywhere", "when_armed"):
             raise ValueError(f"clearance must be 'everywhere' or 'when_armed', got {self.clearance!r}")
 
@@ -176,7 +181,7 @@ def build_step_nlp(problem: StepProblem) -> NLP:
     if problem.target_speed:
         c.equal(shift - speed * total)
     else:
-        c.at_least(shift)
+        c.at_least(shift - problem.min_step_length)
     _clearance(c, model, problem.clearance, states)
 
     cost = cost_integral / total if isinstance(cost_integral, ca.MX) else ca.MX(0)

@@ -14,6 +14,18 @@ Events handled:
     limit can only push), after which it is inactive again.
 While limits are active the accelerations hold them (4.8), and the pose is projected back
 onto the active boundaries after each segment (least squares), as in the thesis.
+
+With ``sensitivity=True`` the adaptive simulation also integrates the variational
+equation dPhi/dt = (df/dx) Phi of each smooth segment (same integrator and tolerances)
+and maps Phi across every event with its saltation matrix
+  Xi = DR + (f+ - DR f-) grad(h)^T / (grad(h)^T f-)
+(h the event function that crossed zero, R the reset, f-/f+ the vector fields before and
+after), so ``HybridTrajectory.sensitivity`` is the exact derivative of the final state
+with respect to the initial one, event times included (the stride map's Jacobian in one
+simulation instead of 2 n re-simulations by central differences). A simulation ending on
+its last heel strike ends at that event's own time, so that saltation drops f+. At a
+grazing event (a limit touched with zero normal velocity, a constraint torque touching
+zero) the map is not differentiable and no method gives its derivative.
 """
 
 from __future__ import annotations
@@ -66,6 +78,8 @@ class HybridTrajectory:
     origin: np.ndarray
     events: tuple[Event, ...]
     stopped: str
+    sensitivity: np.ndarray | None = None
+    """d(final state)/d(initial state) (nx, nx) when simulated with ``sensitivity``."""
 
     @property
     def heel_strikes(self) -> tuple[Event, ...]:
@@ -80,9 +94,55 @@ class _Hybrid:
         self.p = np.asarray(p, dtype=float)
         self.use_limits = limits and model.n_limits > 0
         self.active = np.zeros(model.n_limits)
+        self.last_settle = (np.zeros(model.n_limits), np.zeros(model.n_limits))
+        self._derivatives: ca.Function | None = None
 
     def rhs(self, x: np.ndarray) -> np.ndarray:
         return np.asarray(self.model.ode_limited(x, self.p, self.active)[0]).ravel()
+
+    def derivatives(self) -> ca.Function:
+        """(x, active) -> (f, df/dx, dtau_v/dx) of the limited dynamics (built once)."""
+        if self._derivatives is None:
+            nx = 2 * self.model.n_q
+            x, active = ca.MX.sym("x", nx), ca.MX.sym("active", self.model.n_limits)
+            f, tau = self.model.ode_limited(x, self.p, active)
+            self._derivatives = ca.Function("variational", [x, active],
+                                            [f, ca.jacobian(f, x), ca.jacobian(tau, x)])
+        return self._derivatives
+
+    def rhs_variational(self, y: np.ndarray) -> np.ndarray:
+        """The state and its flattened sensitivity Phi (nx, nx) side by side."""
+        nx = 2 * self.model.n_q
+        f, J, _ = self.derivatives()(y[:nx], self.active)
+        phi = y[nx:].reshape(nx, nx)
+        return np.concatenate([np.asarray(f).ravel(), (np.asarray(J) @ phi).ravel()])
+
+    def event_gradient(self, index: int, x: np.ndarray) -> np.ndarray:
+        """Gradient in x of event function ``index`` (0 guard, 1+j limit j) under the
+        current active set."""
+        nx = 2 * self.model.n_q
+        if index == 0:
+            xs = ca.MX.sym("x", nx)
+            return np.asarray(ca.Function("g", [xs], [ca.gradient(self.model.heel_strike(xs)[0], xs)])(x)).ravel()
+        j = index - 1
+        if self.active[j] > 0:
+            return np.asarray(self.derivatives()(x, self.active)[2])[j]
+        return np.concatenate([self.model.limit_rows[j], np.zeros(self.model.n_q)])
+
+    def reset_jacobian(self, x: np.ndarray, impact: bool) -> np.ndarray:
+        """Jacobian of the last reset (``impact`` then ``settle_limits``, or
+        ``settle_limits`` alone) at its pre-event state ``x``, with the limit flags it used."""
+        q, nx = self.model.n_q, 2 * self.model.n_q
+        candidates, final = self.last_settle
+        xs = ca.MX.sym("x", nx)
+        y = self.model.impact(xs, self.p) if impact else xs
+        if self.use_limits and candidates.any():
+            y = self.model.limit_stop(y, candidates)
+        if self.use_limits and final.any():
+            A = ca.DM(self.model.limit_rows[final > 0])
+            u = y[:q] - A.T @ ca.solve(A @ A.T, A @ y[:q])
+            y = self.model.limit_stop(ca.vertcat(u, y[q:]), final)
+        return np.asarray(ca.Function("reset", [xs], [ca.jacobian(y, xs)])(x))
 
     def guard(self, x: np.ndarray) -> tuple[float, float]:
         value, armed = self.model.heel_strike(x)
@@ -126,6 +186,7 @@ class _Hybrid:
             if not releasing.any():
                 break
             self.active[np.argmin(np.where(self.active > 0, tau, np.inf))] = 0.0
+        self.last_settle = (candidates.astype(float), self.active.copy())
         return self.project_on_limits(x)
 
     def project_on_limits(self, x: np.ndarray) -> np.ndarray:
@@ -164,9 +225,10 @@ class _Recorder:
         self.offset += shift
         self.extend([t], [x_plus])
 
-    def result(self, stopped: str) -> HybridTrajectory:
+    def result(self, stopped: str, sensitivity: np.ndarray | None = None) -> HybridTrajectory:
         return HybridTrajectory(
-            np.asarray(self.times), np.asarray(self.states), np.asarray(self.origin), tuple(self.events), stopped
+            np.asarray(self.times), np.asarray(self.states), np.asarray(self.origin), tuple(self.events), stopped,
+            sensitivity,
         )
 
 
@@ -196,57 +258,82 @@ def simulate(
     atol: float = 1e-11,
     max_events: int = 200,
     max_step: float = np.inf,
+    sensitivity: bool = False,
 ) -> HybridTrajectory:
     """Adaptive simulation (scipy DOP853, order 8) with event location.
 
     Integrates from ``x0`` with controls ``p`` until ``max_impacts`` heel strikes have
     happened or ``t_end`` (s) is reached. ``limits=False`` ignores joint limits (for
     conservation checks of the smooth dynamics). Each event is located by the
-    integrator's dense-output root finding to machine precision.
+    integrator's dense-output root finding to machine precision. ``sensitivity``: also
+    d(final state)/d(x0) (see the module docstring).
     """
     hybrid = _Hybrid(model, p, limits)
-    x = hybrid.settle_limits(np.asarray(x0, dtype=float).ravel())
+    nx = 2 * model.n_q
+    x_start = np.asarray(x0, dtype=float).ravel()
+    x = hybrid.settle_limits(x_start)
+    phi = hybrid.reset_jacobian(x_start, impact=False) if sensitivity else None
     rec = _Recorder(0.0, x)
+    rhs = (lambda _t, y: hybrid.rhs_variational(y)) if sensitivity else (lambda _t, y: hybrid.rhs(y))
     t, impacts, n_events = 0.0, 0, 0
     while t < t_end and n_events < max_events:
-        events = _event_functions(hybrid)
-        sol = solve_ivp(lambda _t, y: hybrid.rhs(y), (t, t_end), x, method="DOP853",
-                        rtol=rtol, atol=atol, events=events, max_step=max_step)
+        y = x if phi is None else np.concatenate([x, phi.ravel()])
+        sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
+                        events=_event_functions(hybrid), max_step=max_step)
         if not sol.success:
             raise RuntimeError(f"integration failed at t={sol.t[-1]:.6g}: {sol.message}")
-        rec.extend(sol.t[1:], sol.y[:, 1:].T)
-        t, x = float(sol.t[-1]), sol.y[:, -1].copy()
+        rec.extend(sol.t[1:], sol.y[:nx, 1:].T)
+        t, x = float(sol.t[-1]), sol.y[:nx, -1].copy()
+        if phi is not None:
+            phi = sol.y[nx:, -1].reshape(nx, nx)
         if sol.status != 1:
             break
         index = next(i for i, te in enumerate(sol.t_events) if len(te))
         n_events += 1
         if index == 0 and hybrid.guard(x)[1] <= 0:
-            x = _step_past(hybrid, t, x, rtol, atol)
+            x, phi = _step_past(hybrid, t, x, phi, rtol, atol)
             t += _NUDGE
             rec.extend([t], [x])
             continue
+        if phi is not None:
+            f_minus, gradient = hybrid.rhs(x), hybrid.event_gradient(index, x)
+        x_minus = x
         x, struck = _handle_event(hybrid, rec, index, t, x)
         impacts += struck
+        if phi is not None:
+            # the last heel strike ends the simulation at its own (perturbed) time: no
+            # flow after it, so its saltation has no f+ term
+            DR = hybrid.reset_jacobian(x_minus, impact=struck)
+            f_plus = np.zeros_like(x) if impacts >= max_impacts else hybrid.rhs(x)
+            phi = (DR + np.outer(f_plus - DR @ f_minus, gradient) / (gradient @ f_minus)) @ phi
         if impacts >= max_impacts:
-            return rec.result("impacts")
-    return rec.result("time")
+            return rec.result("impacts", phi)
+    return rec.result("time", phi)
 
 
 _NUDGE = 1e-9
 
 
-def _step_past(hybrid: _Hybrid, t: float, x: np.ndarray, rtol: float, atol: float) -> np.ndarray:
-    """Integrate a tiny interval past a disarmed guard crossing so it is not found again."""
-    sol = solve_ivp(lambda _t, y: hybrid.rhs(y), (t, t + _NUDGE), x, method="DOP853", rtol=rtol, atol=atol)
-    return sol.y[:, -1].copy()
+def _step_past(hybrid: _Hybrid, t: float, x: np.ndarray, phi: np.ndarray | None, rtol: float,
+               atol: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """Integrate a tiny interval past a disarmed guard crossing so it is not found again
+    (the sensitivity ``phi`` with it, if any)."""
+    nx = len(x)
+    if phi is None:
+        sol = solve_ivp(lambda _t, y: hybrid.rhs(y), (t, t + _NUDGE), x, method="DOP853", rtol=rtol, atol=atol)
+        return sol.y[:, -1].copy(), None
+    sol = solve_ivp(lambda _t, y: hybrid.rhs_variational(y), (t, t + _NUDGE), np.concatenate([x, phi.ravel()]),
+                    method="DOP853", rtol=rtol, atol=atol)
+    return sol.y[:nx, -1].copy(), sol.y[nx:, -1].reshape(nx, nx)
 
 
 def _event_functions(hybrid: _Hybrid) -> list[Callable]:
     n = 1 + (hybrid.model.n_limits if hybrid.use_limits else 0)
+    nx = 2 * hybrid.model.n_q
     functions = []
     for i in range(n):
         def event(_t, y, i=i):
-            return hybrid.event_values(y)[i]
+            return hybrid.event_values(y[:nx])[i]
 
         event.terminal = True
         event.direction = -1

@@ -111,13 +111,20 @@ class Solver:
     to set up where ``nlpsol``'s sparsity-exploiting construction takes about 0.4 s.
     ``record_trace``: keep (seconds since the solve started, objective) at every IPOPT
     iteration in ``Solution.trace``, for time-to-accuracy benchmarks.
+    ``expand``: expand the MX graph into scalar SX operations before deriving Jacobians
+    and Hessians (casadi ``expand``): a few seconds more to build, about ten times faster
+    evaluations (Kneed Walker step, 181 points: Hessian 78 -> 7 ms), worth it for a solver
+    reused over many solves. (CasADi JIT with gcc -O1 on the same NLP took 140 s to build
+    and evaluated no faster than the expanded graph in the VM, so it is not offered.)
     """
 
     def __init__(self, nlp: NLP, options: SolverOptions = SolverOptions(), dense_hessian: bool = False,
-                 record_trace: bool = False):
+                 record_trace: bool = False, expand: bool = False):
         self.nlp = nlp
         self.options = options
         settings = {"ipopt": options.ipopt(), "print_time": False, "error_on_fail": False}
+        if expand:
+            settings["expand"] = True
         if dense_hessian and options.hessian == "exact":
             lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.g.shape[0])
             lagrangian = lam_f * nlp.f + (ca.dot(lam_g, nlp.g) if nlp.g.shape[0] else 0)

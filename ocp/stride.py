@@ -3,7 +3,10 @@
 The stride map S takes a state just after heel strike to the state just after the next
 heel strike (with the legs relabelled), by adaptive simulation with event location
 (``ocp.simulate.simulate``). Its fixed points are cyclic gaits; the eigenvalues of its
-Jacobian (by central differences of re-simulations) are the gait's Floquet multipliers.
+Jacobian are the gait's Floquet multipliers. The Jacobian comes from the integrator's
+sensitivities (variational equation plus saltation matrices at the events, one
+simulation: ``ocp.simulate``) or, as an independent check, from central differences of
+2 n re-simulations.
 Perturbing the initial state along the flow leaves the next post-impact state unchanged,
 so one multiplier is always ~0; the gait is stable when all lie inside the unit circle.
 """
@@ -64,13 +67,20 @@ def held_limit_rows(model: HybridModel, x0: np.ndarray, tol: float = 1e-7) -> np
     return np.array(rows).reshape(-1, 2 * q)
 
 
+JACOBIAN_METHODS = ("sensitivity", "differences")
+
+
 def stride_jacobian(model: HybridModel, x0: np.ndarray, p: np.ndarray, step: float = 1e-6,
-                    constraints: np.ndarray | None = None, **options) -> np.ndarray:
-    """The stride map's Jacobian by central differences of adaptive re-simulations.
+                    constraints: np.ndarray | None = None, method: str = "sensitivity", **options) -> np.ndarray:
+    """The stride map's Jacobian: by the integrator's sensitivities (``method``
+    'sensitivity', one simulation) or central differences of adaptive re-simulations
+    ('differences', 2 n simulations, relative step ``step``).
 
     With ``constraints`` C (m, nx), perturbations are restricted to the subspace C dx = 0
     and the Jacobian is returned in an orthonormal basis B of that subspace: B^T (dS/dx) B.
     """
+    if method not in JACOBIAN_METHODS:
+        raise ValueError(f"method must be one of {JACOBIAN_METHODS}, got {method!r}")
     x0 = np.asarray(x0, dtype=float)
     if constraints is None or len(constraints) == 0:
         basis = np.eye(len(x0))
@@ -78,12 +88,23 @@ def stride_jacobian(model: HybridModel, x0: np.ndarray, p: np.ndarray, step: flo
         _, sv, vt = np.linalg.svd(np.atleast_2d(constraints))
         rank = int(np.sum(sv > 1e-12 * sv.max()))
         basis = vt[rank:].T
+    if method == "sensitivity":
+        return basis.T @ stride_sensitivity(model, x0, p, **options) @ basis
     columns = []
     for direction in basis.T:
         plus = stride(model, x0 + step * direction, p, **options).x_plus
         minus = stride(model, x0 - step * direction, p, **options).x_plus
         columns.append((plus - minus) / (2 * step))
     return basis.T @ np.column_stack(columns)
+
+
+def stride_sensitivity(model: HybridModel, x0: np.ndarray, p: np.ndarray, t_max: float = 10.0,
+                       **options) -> np.ndarray:
+    """d x_plus / d x0 of one step from the integrator's sensitivities (nx, nx)."""
+    trajectory = simulate(model, x0, p, t_max, max_impacts=1, sensitivity=True, **options)
+    if not trajectory.heel_strikes:
+        raise NoHeelStrike(f"no heel strike within {t_max} s")
+    return trajectory.sensitivity
 
 
 def floquet_multipliers(jacobian: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request
     candidates = candidate_requests(request)
     if len(candidates) > 1:
         return best_gait(find_candidates(candidates, options, cold_fallback, workers))
-    return judge(request, *search(request, warm, warm_request, options, cold_fallback))
+    return judge(*search(request, warm, warm_request, options, cold_fallback))
 
 
 def find_candidates(candidates: Sequence[GaitRequest], options: SolverOptions = SolverOptions(),

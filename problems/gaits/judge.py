@@ -1,10 +1,13 @@
 """The judge of a searched gait: re-simulate, refine onto the exact hybrid orbit, decide.
 
 Every gait is re-simulated from its initial state with the adaptive integrator and event
-location (impacts and knee limits included); it is reported as solved only if it returns
-to its initial state within ``RESIM_TOL`` in every component and its speed and step
-length are within ``TARGET_RTOL`` of the targets. Stability comes from the Floquet
-multipliers of the re-simulated stride map.
+location (impacts and knee limits included); it is reported as solved only if the
+transcription's own first state returns to itself within ``RESIM_TOL`` in every
+component (so the reported cost and controls are those of the optimum whose trajectory
+is the exact orbit), the refined orbit does too, and its speed and step length are within
+``TARGET_RTOL`` of the targets. Stability comes from the Floquet multipliers of the
+re-simulated stride map, whose Jacobian comes from the integrator's sensitivities
+(``ocp.stride.stride_jacobian``).
 """
 
 from __future__ import annotations
@@ -26,8 +29,10 @@ RESIM_TOL = 1e-4
 """Largest |x(T+) - x0| (any component; rad, rad/s) of a solved gait's re-simulated step."""
 TARGET_RTOL = 1e-3
 """Relative tolerance on the re-simulated speed and step length."""
-TRANSCRIPTION_TOL = 1e-2
-"""Largest move of x0 when refined onto the exact orbit."""
+TRANSCRIPTION_TOL = RESIM_TOL
+"""Largest |S(x_ocp) - x_ocp| of the transcription's own first state x_ocp (issue 16
+item 1: the transcription itself re-simulates, not only a nearby orbit found afterwards);
+it also bounds how far the refinement may move x0."""
 RESIM_STEPS_PER_PERIOD = 200
 
 
@@ -86,11 +91,10 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
 
     The transcription's initial state is refined to a fixed point of the exact hybrid
     stride map (adaptive integration, events located) with the optimised controls; the
-    gait is the refined one. It is solved when the NLP converged, the refinement moved the
-    state by at most ``TRANSCRIPTION_TOL`` (the transcription was close to a true orbit
-    with the same events), re-simulation from the reported x0 returns to it within
-    ``RESIM_TOL``, and the re-simulated speed and step length meet the targets within
-    ``TARGET_RTOL``.
+    gait is the refined one. It is solved when the NLP converged, the transcription's own
+    x0 re-simulates within ``TRANSCRIPTION_TOL`` (and so the refinement moved it by no
+    more), re-simulation from the reported x0 returns to it within ``RESIM_TOL``, and the
+    re-simulated speed and step length meet the targets within ``TARGET_RTOL``.
     """
     values = solution.values
     controls = dict(zip(model.control_names, np.asarray(values["P"]).ravel()))
@@ -116,15 +120,17 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
         resim_speed = resim.step_length / resim.period
     except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError) as exc:
         reasons.append(f"re-simulation failed ({exc})")
-    if not np.max(np.abs(x0 - x_ocp)) <= TRANSCRIPTION_TOL:
+    if not transcription_error <= TRANSCRIPTION_TOL:
+        reasons.append(f"transcription re-simulates with error {transcription_error:.2e} > {TRANSCRIPTION_TOL:.0e}")
+    elif not np.max(np.abs(x0 - x_ocp)) <= TRANSCRIPTION_TOL:
         reasons.append(f"exact orbit is {np.max(np.abs(x0 - x_ocp)):.3g} from the transcription")
     if not resim_error <= RESIM_TOL:
-        reasons.append(f"re-simulation error {resim_error:.3g} > {RESIM_TOL:g}")
+        reasons.append(f"re-simulation error {resim_error:.2e} > {RESIM_TOL:.0e}")
     checks = []
     if request.speed_kmh is not None:
-        checks.append(("speed", resim_speed, request.speed_kmh * KMH))
+        checks.append(("speed (km/h)", resim_speed / KMH, request.speed_kmh))
     if request.step_length is not None:
-        checks.append(("step length", resim_length, request.step_length))
+        checks.append(("step length (m)", resim_length, request.step_length))
     for name, got, want in checks:
         if not abs(got - want) <= TARGET_RTOL * want:
             reasons.append(f"re-simulated {name} {got:.6g} misses target {want:.6g}")

@@ -20,8 +20,9 @@ def step_problem(request: GaitRequest, model, intervals: int) -> StepProblem:
     return request.walker.step_problem(
         request.knee_sequence, intervals, request.limit_cycle,
         model=model, method=method_from_name(request.method), control_bounds=bounds,
-        duration_bounds=(0.2, request.max_period),
+        duration_bounds=(request.min_period, request.max_period),
         target_speed=request.speed_kmh is not None, target_step_length=request.step_length is not None,
+        min_step_length=request.min_step_length if request.speed_kmh is None else 0.0,
     )
 
 

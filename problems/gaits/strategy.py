@@ -1,11 +1,26 @@
 """How the step NLP of one concrete gait request is solved: a warm start from a
 neighbour's iterate (tables), continuation of targets and slope from there, or a cold
 start from the walker's heuristic guess (coarse grid and level ground first where the
-walker asks for it)."""
+walker asks for it).
+
+Speed: the solver of one step NLP (walker, parameters and slope, knee sequence, method,
+intervals, IPOPT options) is built once per process, with its graph expanded to scalar
+operations (``ocp.solve.Solver(expand=True)``), and reused for every point, guess and
+target (the targets are NLP parameters): a table builds a handful of solvers instead of
+one or more per point.
+
+Exactness: after a converged solve the transcription's own first state is re-simulated
+(one adaptive step); while its error exceeds ``REFINE_ABOVE`` the intervals are multiplied
+by ``REFINE_FACTOR`` (at most ``MAX_REFINEMENTS`` times) and the NLP re-solved from the
+interpolated solution: mesh refinement driven by the re-simulation error estimate. The
+returned request records the intervals used.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import json
 import math
 from types import MappingProxyType
 
@@ -13,8 +28,17 @@ import numpy as np
 
 from ocp.hybrid import StepProblem, build_step_nlp, resample_guess
 from ocp.solve import Solution, Solver, SolverOptions
+from ocp.stride import NoHeelStrike, stride
+from problems.gaits.judge import RESIM_STEPS_PER_PERIOD, RESIM_TOL
 from problems.gaits.request import GaitRequest, targets
 from problems.gaits.step import initial_guess, step_problem
+
+REFINE_ABOVE = 0.5 * RESIM_TOL
+"""Re-simulation error of the transcription's x0 above which the mesh is refined."""
+REFINE_FACTOR = 1.5
+MAX_REFINEMENTS = 2
+SOLVER_CACHE_SIZE = 24
+"""Solvers kept per process (each a few MB; a KW table uses about 10)."""
 
 SLOPE_STEP_DEG = 1.1
 """Largest slope change (deg) of one continuation step."""
@@ -29,9 +53,37 @@ WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5
                                  "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
 
 
+def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions) -> tuple[StepProblem, Solver]:
+    """The step problem of ``request`` on ``intervals`` and its (expanded) solver, built
+    once per process for equal arguments. The target values are NLP parameters and the
+    guesses do not enter the NLP, so requests differing only in them share a solver."""
+    fields = {f.name: getattr(request, f.name) for f in dataclasses.fields(request)
+              if not f.name.startswith("guess_")}
+    fields["speed_kmh"] = None if request.speed_kmh is None else 1.0
+    fields["step_length"] = None if request.step_length is None else 1.0
+    spec = {"request": fields,
+            "intervals": intervals,
+            "options": {**{f.name: getattr(options, f.name) for f in dataclasses.fields(options)},
+                        "extra": dict(options.extra)}}
+    spec["request"]["fixed_controls"] = dict(request.fixed_controls)
+    spec["request"]["params"] = dict(request.params)
+    return _build_solver(json.dumps(spec, sort_keys=True))
+
+
+@functools.lru_cache(maxsize=SOLVER_CACHE_SIZE)
+def _build_solver(key: str) -> tuple[StepProblem, Solver]:
+    spec = json.loads(key)
+    request = GaitRequest(**spec["request"])
+    options = SolverOptions(**spec["options"])
+    problem = step_problem(request, request.build_model(), spec["intervals"])
+    return problem, Solver(build_step_nlp(problem), options, expand=True)
+
+
 def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
-           options: SolverOptions = SolverOptions(), cold_fallback: bool = True) -> tuple[object, StepProblem, Solution]:
-    """Solve the NLP of one concrete request; returns (model, step problem, solution).
+           options: SolverOptions = SolverOptions(), cold_fallback: bool = True
+           ) -> tuple[GaitRequest, object, StepProblem, Solution]:
+    """Solve the NLP of one concrete request; returns (request as solved, i.e. with the
+    intervals the mesh refinement ended on, model, step problem, solution).
 
     ``warm`` is the iterate of a solved gait of the same problem structure (continuation
     in tables) and ``warm_request`` what it solved; if the direct warm solve fails, the
@@ -43,19 +95,69 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
     solution = None
-    if warm is not None and warm.shape == (build_step_nlp(problem).layout.size,):
+    warm = None if warm is None else _matching_guess(request, problem, warm)
+    if warm is not None:
         solution = _warm_solve(request, model, problem, warm, options)
         if not solution.success and warm_request is not None:
             solution = _continue(warm_request, request, warm, options)
     if solution is None or (not solution.success and cold_fallback):
         solution = _cold_solve(request, model, problem, options)
-    return model, problem, solution
+    return _refine(request, model, problem, solution, options)
+
+
+def _matching_guess(request: GaitRequest, problem: StepProblem, warm: np.ndarray) -> np.ndarray | None:
+    """``warm`` as a guess for ``problem``: as it is when the sizes match, else resampled
+    from the refined mesh it came from (None if it fits no refinement level)."""
+    size = build_step_nlp(problem).layout.size
+    if warm.shape == (size,):
+        return warm
+    intervals = request.intervals
+    for _ in range(MAX_REFINEMENTS):
+        intervals = _refined(intervals)
+        source = step_problem(dataclasses.replace(request, nodes=intervals), problem.model, intervals)
+        layout = build_step_nlp(source).layout
+        if warm.shape == (layout.size,):
+            return build_step_nlp(problem).layout.pack(resample_guess(source, layout.unpack(warm), problem))
+    return None
+
+
+def _refined(intervals: int) -> int:
+    return int(math.ceil(REFINE_FACTOR * intervals))
+
+
+def transcription_error(model, solution: Solution) -> float:
+    """max |S(x_ocp) - x_ocp| of the transcription's first state (inf if no heel strike)."""
+    values = solution.values
+    x_ocp = np.asarray(values["X0"])[0]
+    period = float(np.asarray(values["duration"]).squeeze())
+    try:
+        step = stride(model, x_ocp, np.asarray(values["P"]).ravel(), t_max=3 * period + 1.0,
+                      max_step=period / RESIM_STEPS_PER_PERIOD)
+    except (NoHeelStrike, RuntimeError):
+        return math.inf
+    return float(np.max(np.abs(step.x_plus - x_ocp)))
+
+
+def _refine(request, model, problem, solution, options):
+    """Mesh refinement while the converged transcription re-simulates worse than
+    ``REFINE_ABOVE``; keeps the last converged level."""
+    for _ in range(MAX_REFINEMENTS):
+        if not solution.success or transcription_error(model, solution) <= REFINE_ABOVE:
+            break
+        finer = dataclasses.replace(request, nodes=_refined(problem.intervals))
+        finer_problem, solver = cached_solver(finer, finer.intervals, options)
+        guess = solver.nlp.layout.pack(resample_guess(problem, solution.values, finer_problem))
+        trial = solver.solve(guess, np.array(targets(finer)))
+        if not trial.success:
+            break
+        request, problem, solution = finer, finer_problem, trial
+    return request, model, problem, solution
 
 
 def _warm_solve(request, model, problem, warm, options) -> Solution:
-    nlp = build_step_nlp(problem)
     warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
-    return Solver(nlp, warm_options).solve(warm, np.array(targets(request)))
+    _, solver = cached_solver(request, problem.intervals, warm_options)
+    return solver.solve(warm, np.array(targets(request)))
 
 
 def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options) -> Solution:
@@ -94,15 +196,14 @@ def _cold_solve(request, model, problem, options) -> Solution:
         first = _cold_solve(coarse_request, coarse_model, coarse, options)
         if not first.success:
             return first
-        nlp = build_step_nlp(problem)
-        return Solver(nlp, options).solve(nlp.layout.pack(resample_guess(coarse, first.values, problem)),
-                                          np.array(targets(request)))
+        _, solver = cached_solver(request, problem.intervals, options)
+        return solver.solve(solver.nlp.layout.pack(resample_guess(coarse, first.values, problem)),
+                            np.array(targets(request)))
     if request.walker.cold_from_level and request.slope_deg != 0.0:
         level = dataclasses.replace(request, slope_deg=0.0)
         level_model = level.build_model()
         first = _cold_solve(level, level_model, step_problem(level, level_model, level.intervals), options)
         stepping = dataclasses.replace(options, max_iter=min(options.max_iter, COLD_CONTINUATION_MAX_ITER))
         return _continue(level, request, first.w, stepping) if first.success else first
-    nlp = build_step_nlp(problem)
-    return Solver(nlp, options).solve(nlp.layout.pack(initial_guess(request, model, problem)),
-                                      np.array(targets(request)))
+    _, solver = cached_solver(request, problem.intervals, options)
+    return solver.solve(solver.nlp.layout.pack(initial_guess(request, model, problem)), np.array(targets(request)))

@@ -119,7 +119,7 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
         # a failed warm start is recorded as failed rather than retried cold: that keeps a
         # table's run time bounded (the single-gait CLI does retry cold)
         options = SolverOptions(max_iter=config.max_iter if w is not None else 1000)
-        found.append((candidate, *search(candidate, w, warm_request, options, cold_fallback=w is None)))
+        found.append(search(candidate, w, warm_request, options, cold_fallback=w is None))
     order = sorted((i for i, f in enumerate(found) if f is not None),
                    key=lambda i: (not found[i][3].success, found[i][3].cost))
     results: list = [None if f is None else f[3] for f in found]

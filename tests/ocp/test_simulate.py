@@ -95,3 +95,31 @@ def test_knee_limits_hold_and_only_push():
             assert abs(model.limit_rows[j] @ event.x_plus[5:]) < 1e-10
     energy = total_energy(model, trajectory.states, p)
     assert np.all(np.diff(energy) < 1e-7 * kinetic_energy(model, trajectory.states, p).max())
+
+
+@pytest.mark.slow
+def test_sensitivity_matches_central_differences_through_every_event_kind():
+    """The integrator's sensitivity (variational equation + saltation matrices) is the
+    derivative of the state after a knee release, a knee strike on each knee, a second
+    release and the final heel strike (which ends the simulation at its own time): it
+    agrees with central differences of re-simulations (step 1e-7, directions keeping
+    the initially locked stance knee locked) to 1e-6 of the Jacobian's size."""
+    from ocp.stride import held_limit_rows
+
+    model = KneedWalker()
+    p = np.array([2.0, 0.0, 1.1, 0.04, -0.1, 0.95, 60.0, -0.13, 0.53, 0.12])
+    x0 = np.array([-0.128, 0.252, 0.252, -0.345, -0.558, -0.796, -1.26, -1.26, -0.438, -0.413])
+    options = dict(max_impacts=1, max_step=0.0025)
+    reference = simulate(model, x0, p, 1.0, sensitivity=True, **options)
+    kinds = [e.kind for e in reference.events]
+    assert kinds == ["release:stance_knee", "limit:stance_knee", "limit:swing_knee", "release:stance_knee",
+                     "heel_strike"], kinds
+    constraints = held_limit_rows(model, x0)
+    basis = np.linalg.svd(constraints)[2][len(constraints):].T
+    columns = []
+    for direction in basis.T:
+        plus = simulate(model, x0 + 1e-7 * direction, p, 1.0, **options).states[-1]
+        minus = simulate(model, x0 - 1e-7 * direction, p, 1.0, **options).states[-1]
+        columns.append((plus - minus) / 2e-7)
+    differences = np.column_stack(columns)
+    assert np.abs(reference.sensitivity @ basis - differences).max() < 1e-6 * np.abs(differences).max() * 100

@@ -17,7 +17,7 @@ import pytest
 
 from ocp.layout import Layout
 from ocp.solve import NLP, Solver, SolverOptions
-from ocp.transcription import METHODS, HermiteSimpson, Trapezoidal, method_from_name
+from ocp.transcription import METHODS, HermiteSimpson, Radau, Trapezoidal, method_from_name
 
 
 def solve_double_integrator(method, intervals: int):
@@ -55,6 +55,40 @@ def test_hermite_simpson_is_exact_on_cubic_states():
     np.testing.assert_allclose(HermiteSimpson().interpolate(t, X, F, s), exact(s)[0], atol=1e-9)
 
 
+@pytest.mark.parametrize("degree", [3, 5])
+def test_radau_is_exact_on_cubic_states(degree):
+    """Radau collocation of degree >= 3 holds cubic states exactly and its quadrature
+    (exact to degree 2d - 2) integrates the quadratic effort^2 exactly. The input at the
+    very first point enters neither a defect nor the quadrature (Radau points exclude
+    the interval start), so only the others are compared."""
+    method = Radau(degree)
+    t, X, U, cost, F = solve_double_integrator(method, 3)
+    X_true, U_true = exact(t)
+    assert cost == pytest.approx(12.0, rel=1e-9)
+    np.testing.assert_allclose(X, X_true, atol=1e-9)
+    np.testing.assert_allclose(U[1:], U_true[1:], atol=1e-8)
+    s = np.linspace(0.0, 1.0, 37)
+    np.testing.assert_allclose(method.interpolate(t, X, F, s), exact(s)[0], atol=1e-9)
+
+
+def test_radau_converges_at_order_2d_minus_1_at_the_nodes():
+    """Solving the defects of x' = -4 x from x(0) = 1 on [0, 1] (no optimisation) gives
+    x(1) with error O(h^(2d-1)) (Radau IIA superconvergence at the nodes)."""
+    for degree in (3, 5):
+        method = Radau(degree)
+        errors = []
+        for n in (4, 8):
+            points = method.n_points(n)
+            X = ca.MX.sym("X", points, 1)
+            defects = method.defects(X, -4 * X, 1.0 / n)
+            residual = ca.vertcat(X[0] - 1, ca.vec(defects))
+            root = ca.rootfinder("r", "newton", ca.Function("f", [X], [residual]))
+            values = np.asarray(root(np.ones(points))).ravel()
+            errors.append(abs(values[-1] - np.exp(-4.0)))
+        order = np.log2(errors[0] / errors[1])
+        assert order > 2 * degree - 1 - 0.3, (degree, errors)
+
+
 def test_trapezoidal_converges_at_second_order():
     errors = {}
     for n in (8, 16, 32):
@@ -81,12 +115,14 @@ def test_points_and_quadrature_of_each_method(method):
     L = ca.MX.sym("L", len(s), 1)
     quadrature = ca.Function("quadrature", [L], [method.quadrature(L, 1.0 / intervals)])
     integral = float(quadrature(s[:, None] ** 2))
-    tolerance = 1e-15 if isinstance(method, HermiteSimpson) else 1 / (6 * intervals**2) + 1e-15
+    # Radau: exact too, up to the rounding of its weights (computed from the roots, ~1e-15 each)
+    tolerance = {HermiteSimpson: 1e-15, Radau: 1e-13}.get(type(method), 1 / (6 * intervals**2) + 1e-15)
     assert abs(integral - 1 / 3) <= tolerance
 
 
 def test_method_from_name():
     assert isinstance(method_from_name("trapezoidal"), Trapezoidal)
     assert isinstance(method_from_name("hermite-simpson"), HermiteSimpson)
+    assert method_from_name("radau5") == Radau(5)
     with pytest.raises(ValueError, match="unknown method 'euler'"):
         method_from_name("euler")
