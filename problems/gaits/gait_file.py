@@ -32,16 +32,19 @@ from problems.gaits.judge import Gait
 
 def solution_times(gait: Gait) -> np.ndarray:
     """Times (s) of the solution's points, phases concatenated, from the solution's own
-    arrays (each phase's points evenly spaced over its duration, as both collocation
-    methods place them), so that a solution on another mesh than ``gait.problem`` (a
-    failed coarse solve) is still drawn correctly."""
-    values = gait.solution.values
+    arrays: each phase's interval count is read off its number of points (the collocation
+    method's ``n_points``), so that a solution on another mesh than ``gait.problem`` (a
+    failed coarse solve) is still timed and drawn correctly."""
+    values, method = gait.solution.values, gait.problem.method
     times, start = [], 0.0
-    for i in range(len(gait.problem.phases)):
+    for i, phase in enumerate(gait.problem.phases):
         if f"X{i}" not in values:
             break
+        rows = len(values[f"X{i}"])
+        intervals = phase.intervals if method.n_points(phase.intervals) == rows else \
+            next(n for n in range(1, rows + 1) if method.n_points(n) == rows)
         duration = float(np.asarray(values[f"T{i}"]).squeeze())
-        times.append(start + duration * np.linspace(0.0, 1.0, len(values[f"X{i}"])))
+        times.append(start + duration * method.point_times(intervals))
         start += duration
     return np.concatenate(times)
 

@@ -102,8 +102,9 @@ def parser() -> Parser:
     p.add_argument("--method", choices=sorted(METHODS), help="collocation method (default hermite-simpson)")
     p.add_argument("--nodes", type=int, help="collocation intervals per step (default: 80 AW, 90 KW)")
     p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO],
-                   help="Kneed Walker only: knee-limit modes over a step; auto (default) solves each of the "
-                        "candidate sequences and keeps the cheapest gait that re-simulates")
+                   help="Kneed Walker only: knee-limit modes over a step (default: the walker's, strike-release, "
+                        "the thesis's family); auto solves each of the candidate sequences and keeps the cheapest "
+                        "gait that re-simulates")
     p.add_argument("--max-iter", type=int,
                    help="IPOPT iterations per warm-started point (default 300; bounds the time a hopeless point takes)")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
@@ -199,7 +200,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     grid = _grid(args, walker)
     config = TableConfig(args.model, args.method or "hermite-simpson", args.nodes or 0,
-                         args.knee_sequence or AUTO, args.max_iter or 300)
+                         args.knee_sequence or walker.default_knee_sequence, args.max_iter or 300)
     out.mkdir(parents=True, exist_ok=True)
     try:
         store = SweepStore(out / "table.csv", grid, table_fields(walker), settings=table_settings(config))

@@ -57,7 +57,8 @@ def test_small_kneed_table_with_auto_knee_sequences(tmp_path):
     every candidate recorded; a rerun resumes with nothing to compute."""
     out = tmp_path / "kw"
     args = [sys.executable, "-m", "problems.gait_table", "--model", "kneed", "--speeds", "5:5.5:2",
-            "--step-lengths", "0.7:0.7:1", "--slopes", "0:0:1", "--workers", "1", "--no-progress", "--no-report",
+            "--step-lengths", "0.7:0.7:1", "--slopes", "0:0:1", "--knee-sequence", "auto", "--workers", "1",
+            "--no-progress", "--no-report",
             "--out", str(out)]
     first = subprocess.run(args, capture_output=True, text=True)
     assert first.returncode == 0, first.stderr
