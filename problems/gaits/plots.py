@@ -36,7 +36,9 @@ def draw_gait_strip(ax, gait: Gait, model, steps: int = 2, frames_per_step: int 
     leg = float(getattr(model.params, "leg_length", 1.0))
     gap = spacing if spacing is not None else 1.2 * max(leg, gait.step_length)
     hip = list(model.point_names).index("hip")
-    picks = np.linspace(0, len(states) - 1, frames_per_step + 1).round().astype(int)[:-1]
+    times = solution_times(gait)
+    fractions = np.arange(frames_per_step) / frames_per_step
+    picks = [int(np.argmin(np.abs(times - f * times[-1]))) for f in fractions]  # evenly spaced in time
     total = steps * frames_per_step
     for step in range(steps):
         for k, i in enumerate(picks):
