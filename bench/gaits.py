@@ -36,6 +36,7 @@ import numpy as np
 import scipy
 from scipy.optimize import minimize
 
+from bench.gaits_split import run_split, split_markdown
 from ocp.simulate import simulate_rk4
 from ocp.stride import NoHeelStrike, stride
 from ocp.grid import Grid
@@ -263,6 +264,9 @@ def parser() -> argparse.ArgumentParser:
                         "throughput stored in OUT/gaits.json (the baseline does not depend on the package's search)")
     p.add_argument("--reevaluate", action="store_true",
                    help="only recompute the evaluations and the comparison of the answers stored in OUT/gaits.json")
+    p.add_argument("--split", action="store_true",
+                   help="only the per-point split (build, solve, re-simulate, Floquet) before and after issue 16 "
+                        "(bench.gaits_split), stored beside the other results in OUT/gaits.json")
     p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory (default results/bench)")
     return p
 
@@ -309,6 +313,14 @@ def main(argv=None) -> int:
         report["machine_package"] = machine()
         report["package"], _ = run_package()
         finish(report)
+        save()
+        write_atomic(args.out / "gaits.md", markdown(report))
+        return 0
+    if args.split:
+        report = json.loads((args.out / "gaits.json").read_text())
+        report["command"] = f"{report['command']} && {command}"
+        report["point_split"] = run_split()
+        report["point_split"]["machine"] = machine()
         save()
         write_atomic(args.out / "gaits.md", markdown(report))
         return 0
@@ -425,6 +437,8 @@ def markdown(r: dict) -> str:
         for run in t["runs"]:
             lines.append(f"| {name} | {run['points']} ({run['solved']} solved) | {run['workers']} | "
                          f"{run['wall_s']:.1f} | {run['points_per_second']:.3f} |")
+    if "point_split" in r:
+        lines += split_markdown(r["point_split"])
     lines += ["", "All numbers and the settings: `gaits.json` beside this file.", ""]
     return "\n".join(lines)
 

@@ -154,6 +154,15 @@ class _Hybrid:
     def constraint_torques(self, x: np.ndarray) -> np.ndarray:
         return np.asarray(self.model.ode_limited(x, self.p, self.active)[1]).ravel()
 
+    def event_value(self, x: np.ndarray, index: int) -> float:
+        """Event function ``index`` of ``event_values`` alone (one CasADi call, not three)."""
+        if index == 0:
+            return float(self.model.heel_strike(x)[0])
+        j = index - 1
+        if self.active[j] > 0:
+            return float(self.model.ode_limited(x, self.p, self.active)[1][j])
+        return float(self.model.limit_rows[j] @ x[:self.model.n_q])
+
     def event_values(self, x: np.ndarray) -> np.ndarray:
         """Guard value, then per limit: its value (inactive) or its tau_v (active)."""
         values = [self.guard(x)[0]]
@@ -333,7 +342,7 @@ def _event_functions(hybrid: _Hybrid) -> list[Callable]:
     functions = []
     for i in range(n):
         def event(_t, y, i=i):
-            return hybrid.event_values(y[:nx])[i]
+            return hybrid.event_value(y[:nx], i)
 
         event.terminal = True
         event.direction = -1

@@ -149,13 +149,15 @@ def find_limit_cycle(
 
 
 def polish_fixed_point(model: HybridModel, x0: np.ndarray, p: np.ndarray, constraints: np.ndarray | None = None,
-                       tol: float = 1e-10, max_iter: int = 8, **options) -> tuple[np.ndarray, Stride, np.ndarray, int]:
+                       tol: float = 1e-10, max_iter: int = 8, first: Stride | None = None,
+                       **options) -> tuple[np.ndarray, Stride, np.ndarray, int]:
     """Refine an approximate periodic state towards a fixed point of the exact stride map.
 
     Chord-Newton on S(x) - x = 0 within the subspace C dx = 0 of held joint limits (see
     ``held_limit_rows``), with the finite-difference Jacobian taken once at ``x0``. A step
     is kept only if it lowers the residual (the map is only piecewise smooth: a step may
     change the event sequence), so the result is never worse than ``x0``.
+    ``first``: the stride from ``x0`` when the caller has it already (saves one simulation).
     Returns (best x, stride at it, reduced Jacobian at x0, iterations).
     """
     x0 = np.asarray(x0, dtype=float)
@@ -166,7 +168,7 @@ def polish_fixed_point(model: HybridModel, x0: np.ndarray, p: np.ndarray, constr
         basis = vt[int(np.sum(sv > 1e-12 * sv.max())):].T
     jacobian = stride_jacobian(model, x0, p, constraints=constraints, **options)
     step_matrix = jacobian - np.eye(basis.shape[1])
-    x, best = x0.copy(), stride(model, x0, p, **options)
+    x, best = x0.copy(), (first if first is not None else stride(model, x0, p, **options))
     error = np.max(np.abs(best.x_plus - x))
     iteration = 0
     for iteration in range(1, max_iter + 1):

@@ -111,10 +111,12 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
     # knee limit, which the event functions would otherwise never see change sign
     horizon = dict(t_max=3 * period + 1.0, max_step=period / RESIM_STEPS_PER_PERIOD)
     try:
-        transcription_error = float(np.max(np.abs(stride(model, x_ocp, p, **horizon).x_plus - x_ocp)))
-        x0, resim, jacobian, _ = polish_fixed_point(model, x_ocp, p, held_limit_rows(model, x_ocp), **horizon)
+        first = stride(model, x_ocp, p, **horizon)
+        transcription_error = float(np.max(np.abs(first.x_plus - x_ocp)))
+        # resim: the stride from the returned x0 (polish keeps the stride of its best state)
+        x0, resim, jacobian, _ = polish_fixed_point(model, x_ocp, p, held_limit_rows(model, x_ocp), first=first,
+                                                    **horizon)
         floquet = floquet_multipliers(jacobian)
-        resim = stride(model, x0, p, **horizon)
         resim_error = float(np.max(np.abs(resim.x_plus - x0)))
         resim_length = resim.step_length
         resim_speed = resim.step_length / resim.period

@@ -19,7 +19,7 @@ from problems.gaits.request import GaitRequest
 from problems.gaits.strategy import search
 from problems.gaits.walkers import WalkerTask, walker_task
 
-FIELDS = ("status", "reason", "cost", "iterations", "solve_s", "resim_error", "transcription_error",
+FIELDS = ("status", "reason", "cost", "iterations", "solve_s", "intervals_used", "resim_error", "transcription_error",
           "max_floquet", "stable",
           "period_s", "speed_resim_kmh", "step_resim_m", "pre_impact_dphi_stance", "pre_impact_dphi_swing",
           "knee_at_contact_deg", "torso_lean_deg")
@@ -56,6 +56,7 @@ def gait_row(gait: Gait, model) -> dict:
     row = {
         "status": gait.status, "reason": gait.reason, "cost": gait.solution.cost,
         "iterations": gait.solution.iterations, "solve_s": gait.solution.wall_time,
+        "intervals_used": gait.request.intervals,
         "resim_error": gait.resim_error, "transcription_error": gait.transcription_error,
         "max_floquet": float(np.max(np.abs(gait.floquet))) if gait.floquet.size else math.nan,
         "stable": gait.stable, "period_s": gait.period, "speed_resim_kmh": gait.resim_speed * 3.6,
