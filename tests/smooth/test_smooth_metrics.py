@@ -181,3 +181,12 @@ def test_result_soles_are_the_body_contact_points_of_the_result_poses():
 
     np.testing.assert_array_equal(result_soles(result(joints), motion), soles)
     assert result_soles(result(joints + 0.001), motion) is None           # not the body the result came from
+
+
+def test_skate_is_per_30_hz_frame_whatever_the_output_rate():
+    clip = _clip(T=61, fps=60.0)                               # 1 s of a 60 Hz clip
+    t = np.arange(121) / 120.0
+    fine = np.repeat(np.asarray(clip.reference_positions)[:1], 121, axis=0)
+    fine[:, 1:, 0] += 0.3 * t[:, None]                         # every foot point slides at 0.3 m/s, 1 cm up
+    out = Output(fps=120.0, names=clip.names, positions=fine, ground=(FLAT[0], 0.0))
+    assert score(out, clip, root_relative=False)["skate_mm"] == pytest.approx(10.0)    # 0.3 m/s / 30 Hz
