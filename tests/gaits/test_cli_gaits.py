@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -104,3 +105,12 @@ def test_infeasible_target_is_a_reported_failure(tmp_path):
     assert "status        failed" in result.stdout
     with h5py.File(tmp_path / "gait.h5") as f:
         assert f.attrs["status"] == "failed"
+        reason = f.attrs["reason"]
+        assert f.attrs["wall_time_s"] >= f.attrs["solve_time_s"]
+    # reasons in the CLI's units, and no comparison that prints equal numbers ('0.0001 > 0.0001')
+    assert "m/s" not in reason
+    if "speed" in reason:
+        assert "km/h" in reason
+    for left, right in re.findall(r"(\S+) > (\S+)", reason):
+        assert float(left.rstrip(";")) > float(right.rstrip(";")), reason
+        assert left.rstrip(";") != right.rstrip(";"), reason
