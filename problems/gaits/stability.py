@@ -39,8 +39,10 @@ KNEED_JOINTS = ("torso phiTo", "stance shank phiS1", "stance knee phiT1-phiS1", 
 KNEED_TO_JOINTS = np.array([[1, 0, 0, 0, 0], [0, 0, 1, 0, 0], [0, 1, -1, 0, 0], [0, 1, 0, -1, 0], [0, 0, 0, 1, -1]],
                            dtype=float)
 """Rows: the joint coordinates above as combinations of (phiTo, phiT1, phiS1, phiT2, phiS2)."""
-GAIN_SCAN = {"kK1": (0.5, 2.0, 10.0), "dK1": (0.05, 0.2, 1.0), "kTo": (0.5, 2.0, 10.0), "dTo": (0.2, 1.5, 5.0)}
-"""Per gain: stiffnesses are scaled by these factors, dampings set to these values."""
+GAIN_SCAN = {"kK1": (1.1, 1.25, 1.5), "dK1": (0.01, 0.03, 0.1), "kTo": (1.1, 1.25, 1.5), "dTo": (0.03, 0.1, 0.3)}
+"""Per gain, in the order continued: stiffnesses scaled by these factors, dampings set to
+these values (their optima are ~0). Larger changes leave no cycle near the unstable one
+(Newton from it diverges: with kK1 doubled or kTo x0.5-x10 on the level free gait)."""
 
 
 @dataclass(frozen=True)
@@ -98,20 +100,23 @@ def max_multiplier(model, x0: np.ndarray, p: np.ndarray, **options) -> float:
 
 def gain_scan(model, x0: np.ndarray, controls: dict[str, float], **options) -> list[dict]:
     """Per gain change of ``GAIN_SCAN``: the re-found cycle's max |multiplier|, speed
-    (m/s) and step length (m), or the reason it was not found."""
+    (m/s) and step length (m), or the reason it was not found. Each gain's settings are
+    continued: Newton starts from the previous setting's cycle (the first from ``x0``)."""
     rows = []
     for name, settings in GAIN_SCAN.items():
+        start = x0
         for setting in settings:
             value = controls[name] * setting if name.startswith("k") else setting
             changed = model.control_vector({**controls, name: value})
             row = {"gain": name, "value": value}
             try:
-                x, s, residual = newton_cycle(model, x0, changed, **options)
+                x, s, residual = newton_cycle(model, start, changed, **options)
                 if residual > SHOOTING_TOL:
                     row["reason"] = f"no cycle nearby (residual {residual:.2g})"
                 else:
                     row.update(max_multiplier=max_multiplier(model, x, changed, **options), speed=s.step_length / s.period,
                                step_length=s.step_length)
+                    start = x
             except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError) as exc:
                 row["reason"] = f"no cycle ({exc})"
             rows.append(row)
