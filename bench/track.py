@@ -4,7 +4,8 @@
 1. Particle propagation throughput of the mapped prior against a per-particle loop of the
    same Function, same run (``problems.track.priors.throughput.propagation_throughput``:
    the RK4 substep Function, the walker stepper, and the whole prior step), for the
-   Anthropomorphic Walker prior at 1000 and 5000 particles; target loop / mapped >= 50.
+   Anthropomorphic Walker prior (its default control law, recorded under "prior") at
+   1000 and 5000 particles; target loop / mapped >= 50.
 2. Frames per second of the whole tracker split into prior (propagation, incl. the 3D DOFs
    and joints), likelihood and resampling, at 1000 and 5000 particles, on the shared walk
    rendered as keypoints (``KEYPOINT_FRAMES`` frames) and as video (``VIDEO_FRAMES``),
@@ -81,6 +82,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                   "date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
                   "throughput": [], "tracker": []}
     prior = AnthropomorphicPrior(fps=30.0)
+    data["prior"] = {"name": "anthropomorphic", "control": prior.control, "sigma2_kappa": prior.stiffness.sigma2_kappa,
+                     "timing": "fastest of 3 repeats per measurement, run in one /work/coord/heavy slot"}
     for n in PARTICLES:
         r = propagation_throughput(prior, n, frames=3, loop_particles=20, seed=0)
         r["target_ratio"] = 50.0
