@@ -36,7 +36,7 @@ from problems.gaits.judge import RESIM_TOL, Gait, best_gait
 from problems.gaits.limit_cycles import cycle_line, find_all_cycles, find_limit_cycle
 from problems.gaits.plots import plot_gait
 from problems.gaits.request import GaitRequest
-from problems.gaits.stored import nearest_start
+from problems.gaits.stored import nearest_start, table_mesh
 from problems.gaits.strategy import SLOPE_STEP_DEG
 from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, MODELS, walker_task
 
@@ -67,9 +67,11 @@ def parser() -> Parser:
                    help="fix another control, e.g. kH=1.2 (repeatable; per kg body mass, rad)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="override a model parameter, e.g. foot_radius=0 (repeatable; SI units, rad; the slope is --slope)")
-    p.add_argument("--method", choices=sorted(METHODS), default="hermite-simpson", help="collocation method")
-    p.add_argument("--nodes", type=int, default=0,
-                   help="collocation intervals over the step (default: 80 AW, 90 KW)")
+    p.add_argument("--method", choices=sorted(METHODS),
+                   help="collocation method (default: the table's when it warm-starts the search, else the walker's)")
+    p.add_argument("--nodes", type=int,
+                   help="collocation intervals over the step (default: the table's when it warm-starts the search, "
+                        "else the walker's)")
     p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO],
                    help="Kneed Walker only: knee-limit modes over the step: free (limits never reached), strike "
                         "(swing knee locks before contact), strike-release (and the stance knee releases for "
@@ -119,12 +121,13 @@ def request_from_args(args) -> GaitRequest:
     walker = walker_task(args.model)
     if args.knee_sequence is not None and not walker.has_knees:
         raise ValueError(f"--knee-sequence applies to a walker with knees, not {args.model}")
+    mesh = {k: v for k, v in (("method", args.method), ("nodes", args.nodes)) if v is not None}
     return GaitRequest(
         model=args.model, slope_deg=args.slope,
         speed_kmh=None if args.limit_cycle else (DEFAULT_SPEED_KMH if args.speed is None else args.speed),
         step_length=None if args.limit_cycle else (DEFAULT_STEP_LENGTH_M if args.step_length is None else args.step_length),
-        fixed_controls=controls, params=params,
-        method=args.method, nodes=args.nodes, knee_sequence=args.knee_sequence or walker.default_knee_sequence,
+        fixed_controls=controls, params=params, knee_sequence=args.knee_sequence or walker.default_knee_sequence,
+        **mesh,
     )
 
 
@@ -255,7 +258,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     warm = None
     if table is not None:
         try:
-            warm = nearest_start(table, request)
+            on_mesh = request
+            if args.method is None and args.nodes is None:   # solve on the table's mesh when it can serve
+                on_mesh = dataclasses.replace(request, **table_mesh(table))
+            warm = nearest_start(table, on_mesh)
+            request = on_mesh if warm else request
         except (ValueError, OSError, KeyError) as exc:
             print(f"  not using {table} for a warm start: {exc}", file=sys.stderr)
     print(f"searching a {request.model} gait on slope {request.slope_deg:g} deg from "

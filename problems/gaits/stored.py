@@ -66,6 +66,16 @@ def table_config(table, model: str, k: int = 0) -> TableConfig:
                        AUTO if sequence == "none" else sequence, int(_text(table, "max_iter", k, "300")))
 
 
+def table_mesh(csv_path: Path) -> dict[str, object]:
+    """The collocation method and intervals a table's points were requested with
+    (``GaitRequest`` keywords ``method``, ``nodes``; 0 nodes: the walker's default)."""
+    with open(csv_path, newline="") as f:
+        first = next(csv.DictReader(f), None)
+    if first is None:
+        raise ValueError(f"{csv_path}: the table has no points")
+    return {"method": first.get("method") or "hermite-simpson", "nodes": int(first.get("intervals") or 0)}
+
+
 def candidate_names(table, k: int, config: TableConfig) -> list[str]:
     """The knee sequences the payload of row ``k`` holds iterates of, in payload order."""
     text = _text(table, "candidates", k, "")

@@ -34,8 +34,9 @@ def small_table(tmp_path_factory):
 @pytest.mark.slow
 def test_request_inside_the_table_starts_from_the_nearest_solved_point(small_table, tmp_path, capsys):
     out = tmp_path / "g"
-    code = cyclic.main(AW + ["--speed", "4.4", "--step-length", "0.64", "--table", str(small_table),
-                             "--out", str(out), "--no-plot"])
+    # no --nodes: the search runs on the table's mesh (20 intervals; the walker's default is 80)
+    code = cyclic.main(["--model", "anthropomorphic", "--speed", "4.4", "--step-length", "0.64",
+                        "--table", str(small_table), "--out", str(out), "--no-plot"])
     assert code == 0
     captured = capsys.readouterr()
     # nearest in grid steps: (4.4-4)^2 + ((0.64-0.6)/0.1)^2 = 0.32 beats 0.52 of (5, 0.6) and (4, 0.7)
@@ -44,6 +45,7 @@ def test_request_inside_the_table_starts_from_the_nearest_solved_point(small_tab
     assert attrs["status"] == "solved"
     assert attrs["start"].startswith("warm start from the solved table point (4, 0.6, 0)")
     assert attrs["speed_kmh"] == pytest.approx(4.4, rel=1e-6)
+    assert attrs["intervals"] == 20 and attrs["method"] == "hermite-simpson"
     # wall time is the whole command's: at least the reported solve's
     assert attrs["wall_time_s"] >= attrs["solve_time_s"] > 0
 
