@@ -31,8 +31,10 @@ import h5py
 import numpy as np
 
 from dynamics.walkers import KneedParams, KneedWalker
+from ocp.hybrid import step_layout
 from ocp.stride import NoHeelStrike, held_limit_rows, stride, stride_jacobian
 from problems.gaits.limit_cycles import JACOBIAN_METHOD, SHOOTING_TOL, _subspace, horizon, newton_cycle
+from problems.gaits.step import step_problem
 
 KNEED_JOINTS = ("torso phiTo", "stance shank phiS1", "stance knee phiT1-phiS1", "hip phiT1-phiT2",
                 "swing knee phiT2-phiS2")
@@ -164,6 +166,62 @@ def _shares(mode: Mode) -> dict[str, float]:
     return dict(zip(KNEED_JOINTS, mode.joint_shares(KNEED_TO_JOINTS).round(4).tolist()))
 
 
+def survey_table(csv_path: Path, every: int = 10) -> list[dict]:
+    """Every ``every``-th solved row of a Kneed Walker gait table, from its stored NLP
+    iterate (``problems.gaits.stored``): the exact cycle (Newton from the transcription's
+    x0 with the stored controls), its max |multiplier| and the dominant mode's joint
+    shares just before heel strike. Rows without a usable payload are skipped."""
+    from problems.gaits.stored import read_table, stored_iterate, table_config
+
+    table = read_table(csv_path)
+    config = table_config(table, "kneed")
+    solved = [k for k in range(len(table["status"])) if table["status"][k] == "solved"][::every]
+    rows = []
+    for k in solved:
+        found = stored_iterate(Path(csv_path).with_suffix(".warm"), table, k, config)
+        if found is None:
+            continue
+        request, w = found
+        model = request.build_model()
+        values = step_layout(step_problem(request, model, request.intervals)).unpack(w)
+        p = np.asarray(values["P"]).ravel()
+        options = horizon(float(table["period_s"][k]))
+        row = {"speed_kmh": float(table["speed_kmh"][k]), "step_length_m": float(table["step_length_m"][k]),
+               "slope_deg": float(table["slope_deg"][k]), "knee_sequence": request.knee_sequence,
+               "kK1": float(p[0]), "kTo": float(p[6]), "dTo": float(p[8])}
+        try:
+            x, _, residual = newton_cycle(model, np.asarray(values["X0"])[0], p, **options)
+            top = stride_modes(model, x, p, **options)[0]
+            before = Mode(top.multiplier, pre_impact_vector(model, x, p, top, **options))
+            row.update(residual=residual, max_multiplier=abs(top.multiplier), pre_impact_joint_shares=_shares(before))
+        except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError) as exc:
+            row["reason"] = str(exc)
+        rows.append(row)
+    return rows
+
+
+def survey_lines(rows: Sequence[dict]) -> list[str]:
+    """One line per surveyed gait and a summary of where the dominant mode lives."""
+    lines, knee = [], []
+    for row in rows:
+        where = (f"{row['slope_deg']:+.2f} deg {row['speed_kmh']:.1f} km/h {row['step_length_m']:.1f} m "
+                 f"{row['knee_sequence']} kK1 {row['kK1']:.3g} kTo {row['kTo']:.3g} dTo {row['dTo']:.2g}")
+        if "max_multiplier" not in row or row["residual"] > SHOOTING_TOL:
+            why = row["reason"] if "reason" in row else f"Newton residual {row['residual']:.2g}"
+            lines.append(f"{where}: no exact cycle ({why})")
+            continue
+        shares = row["pre_impact_joint_shares"]
+        knee.append(shares[KNEED_JOINTS[2]])
+        lines.append(f"{where}: max |multiplier| {row['max_multiplier']:.4g}; before heel strike "
+                     + ", ".join(f"{n} {100 * v:.0f} %" for n, v in sorted(shares.items(), key=lambda kv: -kv[1])[:2]))
+    if knee:
+        largest = sum(1 for r in rows if "pre_impact_joint_shares" in r and r["residual"] <= SHOOTING_TOL
+                      and max(r["pre_impact_joint_shares"], key=r["pre_impact_joint_shares"].get) == KNEED_JOINTS[2])
+        lines.append(f"stance-knee share of the dominant mode before heel strike: median {100 * np.median(knee):.0f} %, "
+                     f"min {100 * np.min(knee):.0f} % over {len(knee)} gaits; the largest share in {largest} of them")
+    return lines
+
+
 def report_lines(result: dict) -> list[str]:
     """Human-readable lines of one analysis."""
     lines = [f"{result['file']}: {result['knee_sequence']}, slope {result['slope_deg']:g} deg, "
@@ -185,11 +243,19 @@ def report_lines(result: dict) -> list[str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m problems.gaits.stability", description=__doc__.split("\n\n")[0])
-    parser.add_argument("gaits", nargs="+", type=Path, help="Kneed Walker gait files (gait.h5 of problems.cyclic_gaits)")
+    parser.add_argument("gaits", nargs="*", type=Path, help="Kneed Walker gait files (gait.h5 of problems.cyclic_gaits)")
+    parser.add_argument("--table", type=Path, help="also survey the solved rows of this KW table.csv (stored iterates)")
+    parser.add_argument("--every", type=int, default=10, help="survey every N-th solved table row (default 10)")
     parser.add_argument("--json", type=Path, help="also write the analyses to this JSON file")
     parser.add_argument("--no-scan", action="store_true", help="skip the gain scan (multipliers and modes only)")
     args = parser.parse_args(argv)
-    missing = [str(g) for g in args.gaits if not g.is_file()]
+    missing = [str(g) for g in args.gaits + ([args.table] if args.table else []) if not g.is_file()]
+    if not args.gaits and not args.table:
+        print("error: give gait files and/or --table", file=sys.stderr)
+        return 2
+    if args.every < 1:
+        print(f"error: --every must be >= 1, got {args.every}", file=sys.stderr)
+        return 2
     if missing:
         print(f"error: no such gait file: {', '.join(missing)}", file=sys.stderr)
         return 2
@@ -201,6 +267,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"error: {path}: {exc}", file=sys.stderr)
             return 2
         print("\n".join(report_lines(results[-1])), flush=True)
+    if args.table:
+        survey = survey_table(args.table, args.every)
+        print("\n".join(survey_lines(survey)), flush=True)
+        results.append({"table": str(args.table), "every": args.every, "survey": survey})
     if args.json:
         tmp = args.json.with_suffix(args.json.suffix + ".tmp")
         tmp.write_text(json.dumps(results, indent=1))
