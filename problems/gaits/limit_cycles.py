@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -66,7 +66,7 @@ def reject_standing(gait: Gait) -> Gait:
 def windows(request: GaitRequest) -> list[tuple[float, float]]:
     """The period windows (s) covering [min_period, max_period], ``WINDOW_FRACTION``
     pendulum periods wide (the last one may be narrower)."""
-    width = WINDOW_FRACTION * pendulum_period(request.build_model().params)
+    width = WINDOW_FRACTION * pendulum_period(request.walker.build_params(math.radians(request.slope_deg), request.params))
     edges = np.arange(request.min_period, request.max_period, width).tolist() + [request.max_period]
     return [(lo, hi) for lo, hi in zip(edges[:-1], edges[1:]) if hi - lo > 1e-9 * width]
 
