@@ -41,6 +41,12 @@ a human body, not unusual humans)
   1.75 m male when the file has no ``/subject``). Real data lie in 0.55..1.21x (the shared
   and converted files; the BVH forearm the lowest); a body ten times human size, millimetres or centimetres read as
   metres, or random points fail it.
+* **Keypoints** (:func:`check_keypoints`, for ``problems.track``): the frame rate as above,
+  at least :data:`MIN_KEYPOINT_FRAMES` = 2 frames (the initialisation takes heading and
+  speed from the first second), and every keypoint within :data:`KEYPOINT_IMAGE_FACTOR` =
+  10 image sizes of the image (a detector reports points in or near the image; at 1e12 px
+  the projection residuals overflow). A keypoint file at 1e9 fps made the tracker run for
+  minutes on 5 frames.
 * **Fit** (:func:`fit_problem`): a kinematic-fit RMS above :data:`MAX_FIT_RMS_M` = 100 mm
   means the 12-part body cannot follow the joints (clean files fit to 8-17 mm, the noisy
   smoothing corpus to 53 mm): the result is reported ``failed`` with that reason.
@@ -56,6 +62,7 @@ from typing import Mapping
 import numpy as np
 
 from dynamics.anthropometry import segment_parameters
+from problems.mocap.keypoints import Keypoints
 from problems.mocap.motion import Motion, MotionError
 
 FPS_RANGE_HZ = (1.0, 10000.0)
@@ -65,6 +72,8 @@ MASS_RANGE_KG = (2.0, 650.0)
 MIN_PRESENT_FRACTION = 0.5
 SEGMENT_FACTOR = 3.0
 MAX_FIT_RMS_M = 0.10
+MIN_KEYPOINT_FRAMES = 2
+KEYPOINT_IMAGE_FACTOR = 10.0
 
 _FOOT = ("ankle", "heel", "toe", "mtp")
 _LOWER_BODY = tuple((f"{s}_hip",) for s in "lr") + tuple((f"{s}_knee",) for s in "lr") \
@@ -97,12 +106,40 @@ def check_motion(motion: Motion, task: str, where: str | os.PathLike[str] | None
     the file name) starts the message: ``walk.h5: 2 frame(s): contact needs at least 10``."""
     if task not in TASK_FRAMES:
         raise ValueError(f"unknown task {task!r} (known: {', '.join(TASK_FRAMES)})")
-    try:
+    def checks() -> None:
         _check_fps(motion.fps)
         _check_subject(motion)
         _check_coordinates(motion.positions)
         _check_joints(motion, task)
         _check_segments(motion)
+    _prefixed(checks, where)
+
+
+def check_fps(fps: float, where: str | os.PathLike[str] | None = None) -> None:
+    """Raise :class:`ImplausibleMotion` unless ``fps`` (Hz) lies in :data:`FPS_RANGE_HZ`."""
+    _prefixed(_check_fps, where, fps)
+
+
+def check_keypoints(keypoints: Keypoints, where: str | os.PathLike[str] | None = None) -> None:
+    """Raise :class:`ImplausibleMotion` if a keypoint file cannot be a person filmed by its
+    camera (frame rate, frame count, keypoints far outside the image; module docstring)."""
+    def checks() -> None:
+        _check_fps(keypoints.fps)
+        if keypoints.n_frames < MIN_KEYPOINT_FRAMES:
+            raise ImplausibleMotion(f"{keypoints.n_frames} frame(s): tracking needs at least {MIN_KEYPOINT_FRAMES}")
+        size = float(max(keypoints.image_size))
+        p = np.asarray(keypoints.positions)
+        if np.isfinite(p).any():
+            largest = float(np.nanmax(np.abs(p)))
+            if largest > KEYPOINT_IMAGE_FACTOR * size:
+                raise ImplausibleMotion(f"keypoints reach {largest:.3g} px, beyond {KEYPOINT_IMAGE_FACTOR:g} image sizes "
+                                        f"({KEYPOINT_IMAGE_FACTOR * size:g} px) from the image")
+    _prefixed(checks, where)
+
+
+def _prefixed(check, where, *args) -> None:
+    try:
+        check(*args)
     except ImplausibleMotion as exc:
         if where is None:
             raise

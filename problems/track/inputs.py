@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 
 from problems.mocap.keypoints import read_keypoints
+from problems.mocap.plausibility import check_fps, check_keypoints
 from problems.track.background import BackgroundModel, GaussianMixture, features
 from problems.track.body_shape import BodyShape
 from problems.track.camera import Camera, keypoints_camera, read_camera
@@ -73,6 +74,7 @@ def load_keypoints(path: str | os.PathLike[str], camera_path: str | None, joint_
     from problems.track.likelihood_keypoints import KeypointLikelihood
 
     kp = read_keypoints(path)
+    check_keypoints(kp, path)
     camera = keypoints_camera(kp, camera_path)
     if camera is None:
         raise InputError(f"{os.fspath(path)}: no /camera in the file; give --camera")
@@ -141,6 +143,7 @@ def load_video(path: str | os.PathLike[str], camera_path: str, joint_names: Sequ
     rate = fps if fps is not None else frames.fps
     if not np.isfinite(rate) or rate <= 0:
         raise InputError(f"{os.fspath(path)}: the video has no frame rate; give --fps")
+    check_fps(float(rate), path)
     return video_observations(frames, camera, joint_names, height_m, float(rate), start_box,
                               source=f"video {os.fspath(path)}")
 
