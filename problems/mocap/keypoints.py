@@ -311,7 +311,7 @@ def read_keypoints(path: str | os.PathLike[str]) -> Keypoints:
         raise
     except KeypointsError as exc:
         raise KeypointFileError(path, str(exc)) from None
-    except (OSError, KeyError, TypeError) as exc:
+    except (OSError, KeyError, TypeError, ValueError, RuntimeError) as exc:  # h5py on a corrupt or odd file
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise KeypointFileError(path, f"cannot read: {detail}") from None
 

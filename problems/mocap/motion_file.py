@@ -206,7 +206,7 @@ def read_motion(path: str | os.PathLike[str]) -> Motion:
         raise
     except MotionError as exc:
         raise MotionFileError(path, exc.problem) from None
-    except (OSError, KeyError, TypeError) as exc:
+    except (OSError, KeyError, TypeError, ValueError, RuntimeError) as exc:  # h5py on a corrupt or odd file
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise MotionFileError(path, f"cannot read: {detail}") from None
 
