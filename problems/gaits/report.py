@@ -55,7 +55,7 @@ LABELS = MappingProxyType({
     "control_kappa": (r"hip stiffness $\kappa$", "N m/rad/kg"),
     "knee_at_contact_deg": ("swing-knee bend at contact", "deg"),
     "torso_lean_deg": ("forward torso lean", "deg"),
-    "cost": ("cost $E$ (4.9)", "per kg"),
+    "cost": ("cost $E$ (4.9)", "(N m/kg)$^2$ torque + impulse terms"),
     "max_floquet": (r"$\log_{10}\max|\lambda|$ (Floquet)", "1"),
 })
 
@@ -177,8 +177,8 @@ def _grid_panels(path: Path, table, solved, names: Sequence[str], title: str) ->
     """Rows: slopes; columns: quantities as images over speed x step length, one colour
     scale per quantity; failed points crossed."""
     slopes = np.unique(table["slope_deg"])[::-1]
-    fig, axes = subplots(len(slopes), len(names), figsize=(3.3 * len(names) + 1, 2.6 * len(slopes) + 0.8),
-                         squeeze=False, sharex=True, sharey=True)
+    fig, axes = subplots(len(slopes), len(names), figsize=(3.2 * len(names) + 1, 2.5 * len(slopes) + 1.6),
+                         squeeze=False, sharex=True, sharey=True, layout="constrained")
     for j, name in enumerate(names):
         value = np.log10(table[name]) if name == "max_floquet" else table[name]
         finite = value[solved & np.isfinite(value)]
@@ -191,12 +191,14 @@ def _grid_panels(path: Path, table, solved, names: Sequence[str], title: str) ->
             failed = at & ~solved
             ax.plot(table["speed_kmh"][failed], table["step_length_m"][failed], "x", color="r", ms=5)
             if i == 0:
-                ax.set_title(_label(name), fontsize=10)
+                ax.set_title(LABELS.get(name, (name,))[0], fontsize=10)
             if j == 0:
                 ax.set_ylabel(f"slope {slope:+.1f} deg\nstep length (m)")
             if i == len(slopes) - 1:
                 ax.set_xlabel("speed (km/h)")
-        fig.colorbar(mesh, ax=axes[:, j], shrink=0.6, label=_label(name))
+        unit = LABELS.get(name, (name, ""))[1]
+        fig.colorbar(mesh, ax=axes[:, j], location="bottom", shrink=0.9, aspect=25,
+                     label=unit if unit and unit != "1" else LABELS.get(name, (name,))[0])
     fig.suptitle(title)
     save_figure(fig, path)
 
