@@ -78,7 +78,7 @@ def iteration_cost(motion: Motion, rate: float) -> dict:
     stage = Stage(fit.body, motion.names, motion.up, len(t), rate, o.weights, False, o.contact, o.contact_segments)
     build = time.perf_counter() - built
     y, w = observations_at(motion.positions, motion.confidence, motion.fps, t)
-    p = stage.parameters(y, w)
+    p = stage.parameters(y, w, q)
     x = stage.pack(q, np.array([0, 0, 0.0, 0, 0, 2.0, 0.7, 0.7]))
     t0 = time.perf_counter()
     stage.value_and_gradient(x, p)
@@ -97,7 +97,7 @@ def solvers(motion: Motion, factor: float) -> dict:
                   o.contact_segments, max_iterations=500)
     theta, lower, upper = initial_environment(stage, fit.q, motion.up, o.contact_segments)
     y, w = observations_at(motion.positions, motion.confidence, motion.fps, t)
-    p = stage.parameters(y, w)
+    p = stage.parameters(y, w, fit.q)
     lbx, ubx = stage.bounds(lower, upper)
     x0 = np.clip(stage.pack(fit.q, theta), lbx, ubx)
     start = time.perf_counter()

@@ -8,7 +8,7 @@ renormalise quaternions before use) and the environment
 
 ground normal ``n = plane_normal(ground_a, ground_b, up)`` (the file's ``up`` tilted by two
 angles, :func:`problems.contact.data.plane_normal`), plane ``n . p = offset`` (m), gravity
-``9.81 m/s^2 * dir_g`` with ``dir_g = -plane_normal(gravity_a, gravity_b, up)``, and the
+``STANDARD_GRAVITY (m/s^2) * dir_g`` with ``dir_g = -plane_normal(gravity_a, gravity_b, up)``, and the
 contact law's kn (1/s^2), gn, g_tan (1/s) by their logarithms (the energy is nearly flat in
 them, and a Newton step in kn itself overshoots by tens of units; in the logarithms it is a
 factor).
@@ -29,6 +29,13 @@ Terms (values summed over frames; forces and torques per unit body mass, see
 * ``root``   (6.9): |r_f|^2 / (2 sigma_rf^2) + |r_tau|^2 / (2 sigma_rtau^2), frames 0..T-3.
 * ``torque_smooth`` (6.10): sum_i (tau_i,t - tau_i,t-1)^2 / (2 sigma_dtau_i^2), t = 1..T-3.
 * ``gravity`` (6.16): (n . dir_g + 1)^2 / (2 sigma_g^2), once.
+* ``pose`` (not in the thesis): sum over the joint coordinates (every coordinate but the
+  root's position and orientation) of (q_tk - qbar_tk)^2 / (2 sigma_pose^2), qbar the
+  kinematic fit. Weak (sigma_pose 0.1 per quaternion component, about 11 degrees, at
+  30 Hz) so that observed joints follow their data, but it holds joints without data near
+  the fit's interpolated or neutral pose, which E_root alone lets swing (the corrupted
+  jump's dropped left foot rose to 0.85 m), and it bounds the energy's flat directions
+  (ankle pronation, for instance, is barely seen by collinear foot points).
 """
 
 from __future__ import annotations
@@ -40,14 +47,16 @@ import casadi as ca
 import numpy as np
 
 from dynamics.body3d import Body3D
+from dynamics.gravity import STANDARD_GRAVITY
 from ocp.differences import PoseLayout, velocity_function
 from problems.contact.data import plane_normal
 from problems.smooth.weights import ContactConstants, Weights
 
-GRAVITY = 9.81
-"""m/s^2."""
+ROOT_COORDINATES = 7
+"""The root's position (3) and orientation quaternion (4) lead every pose (``Body3D``); the
+pose prior leaves them free."""
 THETA_NAMES = ("ground_a", "ground_b", "offset", "gravity_a", "gravity_b", "log_kn", "log_gn", "log_g_tan")
-TERM_NAMES = ("data", "quat", "penetration", "pelvis", "slide", "root", "torque_smooth", "gravity")
+TERM_NAMES = ("data", "quat", "penetration", "pelvis", "slide", "root", "torque_smooth", "gravity", "pose")
 
 
 def sigmoid(x, zeta: float):
@@ -59,7 +68,7 @@ def sigmoid(x, zeta: float):
 def environment(theta, up: np.ndarray):
     """(normal, offset, gravity vector (m/s^2), kn, gn, g_tan) of theta (casadi or numpy)."""
     normal = plane_normal(theta[0], theta[1], up)
-    gravity = -GRAVITY * plane_normal(theta[3], theta[4], up)
+    gravity = -STANDARD_GRAVITY * plane_normal(theta[3], theta[4], up)
     exp = np.exp if isinstance(theta, np.ndarray) else ca.exp
     return normal, theta[2], gravity, exp(theta[5]), exp(theta[6]), exp(theta[7])
 
@@ -89,9 +98,11 @@ class EnergyFunctions:
     dynamics(q0, q1, q2, theta) -> [root, tau_scaled (23), tau (23) N m, root_force (3) N,
         root_torque (3) N m, f_contact (3 x Nc) N]                      frames t..t+2
     gravity(theta) -> gravity term
+    pose(q, qbar) -> pose prior term                                  one frame
     inverse(q, v, vdot, theta) -> the outputs of ``dynamics`` from one frame's differences
     velocity(q, q_next, dt) -> v (:func:`ocp.differences.velocity_function`); dt the step (s);
     mass: the body's mass (kg).
+    pose_curvature: the constant diagonal Hessian of ``pose`` (n_q).
     ``tau_scaled`` = tau / (mass sigma_dtau) so that the smoothness term is half the squared
     differences of consecutive columns. ``y`` is 3 x J (NaN-free), ``w`` J weights.
     """
@@ -100,6 +111,8 @@ class EnergyFunctions:
     pair: ca.Function
     dynamics: ca.Function
     gravity: ca.Function
+    pose: ca.Function
+    pose_curvature: np.ndarray
     columns: tuple[int, ...]
     inverse: ca.Function
     velocity: ca.Function
@@ -189,12 +202,17 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     n_dir = plane_normal(theta[3], theta[4], up)
     grav = (ca.dot(normal, -n_dir) + 1) ** 2 / (2 * w8.sigma_g**2)
     gravity_fn = ca.Function("smooth_gravity", [theta], [grav], ["theta"], ["gravity"])
-    return EnergyFunctions(frame, pair, dynamics, gravity_fn, columns, inverse, velocity, dt, mass)
+    curvature = np.r_[np.zeros(ROOT_COORDINATES), np.full(n_q - ROOT_COORDINATES, 1.0 / w8.sigma_pose**2)]
+    qbar = ca.SX.sym("qbar", n_q)
+    pose = ca.Function("smooth_pose", [q, qbar], [0.5 * ca.dot(ca.DM(curvature), (q - qbar) ** 2)],
+                       ["q", "qbar"], ["pose"])
+    return EnergyFunctions(frame, pair, dynamics, gravity_fn, pose, curvature, columns, inverse, velocity, dt, mass)
 
 
-def sequence_energy(fns: EnergyFunctions, Q, theta, Y, W) -> dict[str, object]:
+def sequence_energy(fns: EnergyFunctions, Q, theta, Y, W, QBAR) -> dict[str, object]:
     """Every term of the energy of a whole sequence: ``Q`` n_q x T (casadi, frames as
-    columns), ``Y`` 3J x T, ``W`` J x T. Needs T >= 4 (one torque difference)."""
+    columns), ``Y`` 3J x T, ``W`` J x T, ``QBAR`` n_q x T the pose prior's poses. Needs
+    T >= 4 (one torque difference)."""
     T = Q.shape[1]
     if T < 4:
         raise ValueError(f"need at least 4 frames, got {T}")
@@ -208,6 +226,7 @@ def sequence_energy(fns: EnergyFunctions, Q, theta, Y, W) -> dict[str, object]:
         "data": ca.sum2(data), "quat": ca.sum2(quat), "penetration": ca.sum2(pen),
         "pelvis": ca.sum2(pelvis), "slide": ca.sum2(slide), "root": ca.sum2(root),
         "torque_smooth": 0.5 * ca.sumsqr(diff), "gravity": fns.gravity(theta),
+        "pose": ca.sum2(fns.pose.map(T)(Q, QBAR)),
     }
 
 

@@ -15,7 +15,8 @@ Procedure:
    the offset of a 5 mm grid search that explains the root forces best.
 3. **Full energy** (:mod:`problems.smooth.energy`) over poses and theta, in stages from the
    data rate doubling up to the output rate, each initialised by slerp of the previous one
-   (:mod:`problems.smooth.resample`). Observations sit on the stage frame nearest to them.
+   (:mod:`problems.smooth.resample`). Observations sit on the stage frame nearest to them;
+   the weak pose prior pulls the joints toward the kinematic fit at the stage's frames.
 
 Contact is limited by default to the 8 sole points (``SmoothOptions.contact_segments``): the
 exact Hessian of the inverse dynamics is the cost of every iteration, and the other 80
@@ -35,6 +36,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from dynamics.body3d import Body3D
+from dynamics.gravity import STANDARD_GRAVITY
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion import JOINT_NAMES, Motion
 from problems.smooth.energy import THETA_NAMES, environment
@@ -73,8 +75,10 @@ class SmoothOptions:
     weights: Table 6.1 (given at ``weights.rate_hz`` = 30 Hz, rescaled to every stage).
     contact: the contact law's fixed constants; contact_segments: segments whose contact
         points carry contact forces and enter E_p, E_pdot (None: all 88 points).
-    max_iterations, print_level: IPOPT per stage; tolerance: a stage has converged when the
-        energy changes by less than this (relative) over 5 consecutive iterations.
+    max_iterations, print_level: IPOPT per stage; tolerance: IPOPT's acceptable level
+        (``acceptable_obj_change_tol``): a stage ends Solved_To_Acceptable_Level when the
+        energy changes by less than this (relative) at 5 iterations in a row
+        (:mod:`problems.smooth.stage`).
     hessian: "gauss-newton" (default: E_root and E_smooth by J^T Q J, every other term
         exact) or "exact" (:mod:`problems.smooth.stage`).
     root_relative: override ``Motion.root_relative`` (None: take the motion's).
@@ -172,7 +176,7 @@ def initial_environment(stage: Stage, q: np.ndarray, up: np.ndarray,
     w8 = stage.weights
     mass = stage.body.total_mass
     normal = environment(theta, up)[0]
-    down = -environment(theta, up)[2] / 9.81
+    down = -environment(theta, up)[2] / STANDARD_GRAVITY
     # E_root + E_g = 1/2 |r|^2 with these residuals (6.9), (6.16)
     r = ca.vertcat(ca.vec(rf) / (mass * w8.sigma_rf), ca.vec(rt) / (mass * w8.sigma_rtau),
                    (ca.dot(normal, -down) + 1) / w8.sigma_g)
@@ -236,7 +240,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
                       options.contact, options.contact_segments, options.max_iterations,
                       options.tolerance, options.print_level, options.hessian)
         y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
-        p = stage.parameters(y, w)
+        p = stage.parameters(y, w, resample_poses(q_fit, motion.t, t_stage, body.quaternion_offsets))
         if theta is None:
             theta, lower, upper = initial_environment(stage, q, up, options.contact_segments)
             say(f"environment: ground tilt {_tilt_deg(theta, up):.2f} deg, offset {theta[2]:.3f} m, "
@@ -287,7 +291,7 @@ def _result(stage: Stage, solution: StageSolution, t: np.ndarray, motion: Motion
     C = np.asarray(body.contact_points.map(T)(Q)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
     segs = np.array(body.contact_point_segments)
     grf, cop = {}, {}
-    weight = body.total_mass * 9.81
+    weight = body.total_mass * STANDARD_GRAVITY
     for side, prefix in (("left", "l_"), ("right", "r_")):
         idx = np.flatnonzero(np.char.startswith(segs, prefix))
         f = forces[:, idx]

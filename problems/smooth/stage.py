@@ -18,7 +18,6 @@ import casadi as ca
 import numpy as np
 
 from dynamics.body3d import Body3D
-from ocp.solve import IterationCallback
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.weights import ContactConstants, Weights
@@ -27,8 +26,8 @@ HESSIANS = ("gauss-newton", "exact")
 """``exact``: the exact Hessian; ``gauss-newton``: the same without the second derivatives
 of the inverse dynamics in E_root and E_smooth (their J^T Q J part only; every other term
 exact), positive semidefinite there and far cheaper."""
-DYNAMICS_TERMS = ("root", "torque_smooth")
-"""The terms scaled by the last parameter (continuation)."""
+SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+"""IPOPT's statuses that count as converged (reported as IPOPT gives them)."""
 HINGE_FLEX_BOUNDS = (math.radians(-20.0), math.radians(170.0))
 """Elbow and knee flexion range (rad), as the kinematic fit: no mirrored limbs."""
 
@@ -81,30 +80,6 @@ class _Hessian(ca.Callback):
         return [ca.DM(self._stage.assembly.sparsity, lam_f * self._stage.hessian_nonzeros(x, p))]
 
 
-class _Stationary(IterationCallback):
-    """IPOPT's per-iteration callback: asks IPOPT to stop once the energy has changed by
-    less than ``tolerance`` (relative to max(1, |E|)) at each of the last ``window``
-    iterations (IPOPT's own acceptable-level test did not trigger on this energy)."""
-
-    def __init__(self, n_x: int, n_p: int, tolerance: float, window: int = 5):
-        IterationCallback.__init__(self, n_x, 0, n_p)
-        self.tolerance, self.window = tolerance, window
-        self.values: list[float] = []
-        self.converged = False
-        self.construct("stationary", {})
-
-    def reset(self) -> None:
-        self.values, self.converged = [], False
-
-    def eval(self, arg):
-        self.values.append(float(arg[1]))
-        v = self.values[-self.window - 1:]
-        if len(v) == self.window + 1 and all(abs(b - a) <= self.tolerance * max(1.0, abs(b)) for a, b in zip(v, v[1:])):
-            self.converged = True
-            return [1]
-        return [0]
-
-
 class Stage:
     """The NLP of one stage (module docstring)."""
 
@@ -122,7 +97,7 @@ class Stage:
         self.body, self.names, self.T, self.rate_hz = body, tuple(names), T, float(rate_hz)
         self.up = np.asarray(up, float) / np.linalg.norm(up)
         n_q, J = body.n_q, len(names)
-        self.n_x, self.n_p = T * n_q + N_THETA, 4 * J * T + 1
+        self.n_x, self.n_p = T * n_q + N_THETA, 4 * J * T + n_q * T
         self.fns = build_energy(body, self.names, self.up, rate_hz, weights, root_relative, contact, contact_segments)
         w8 = weights.at_rate(rate_hz)
         self.weights = w8
@@ -136,17 +111,23 @@ class Stage:
         self._dyn_j = blocks["jacobian"].map(T - 2)
         self._grav_h = blocks["gravity"]
         self.assembly = HessianAssembly(T, n_q)
+        self._pose_h = np.diag(np.r_[self.fns.pose_curvature, np.zeros(N_THETA)])[None]
 
         x, p = ca.MX.sym("x", self.n_x), ca.MX.sym("p", self.n_p)
-        Q, theta, Y, W = self._split(x, p)
-        terms = sequence_energy(self.fns, Q, theta, Y, W)
+        terms = sequence_energy(self.fns, *self._split(x, p))
         self._terms = ca.Function("terms", [x, p], [terms[k] for k in TERM_NAMES])
-        scale = p[-1]
-        f = sum(scale * v if k in DYNAMICS_TERMS else v for k, v in terms.items())
+        f = sum(terms.values())
         self._hessian = _Hessian(self)
-        # converged: the energy changes by less than ``tolerance`` (relative) at 5 iterations in a row
-        self._stationary = _Stationary(self.n_x, self.n_p, float(tolerance))
-        options = {"ipopt": {"max_iter": int(max_iterations), "tol": float(tolerance), "print_level": int(print_level),
+        # IPOPT's own tests: first-order optimality (tol 1e-8, scaled) -> Solve_Succeeded; or,
+        # its "acceptable" level -> Solved_To_Acceptable_Level, which here is the relative
+        # change of the energy below ``tolerance`` at 5 iterations in a row (the dual
+        # infeasibility of this stiff energy stays at 1e4-1e6 in its own units while the
+        # energy has stopped moving, so its acceptable test is left at IPOPT's default
+        # acceptable_dual_inf_tol 1e10 and acceptable_tol set to match); the dual
+        # infeasibility reached is reported with the stage
+        options = {"ipopt": {"max_iter": int(max_iterations), "tol": 1e-8, "print_level": int(print_level),
+                             "acceptable_tol": 1e10, "acceptable_obj_change_tol": float(tolerance),
+                             "acceptable_iter": 5,
                              "sb": "yes", "linear_solver": "mumps",
                              # the energy is in its own units (no gradient-based rescaling, which
                              # made the bound barrier outweigh it) and the bounds rarely bind
@@ -154,8 +135,7 @@ class Stage:
                              # no watchdog trial steps: on this energy they jump up (x2-5) and
                              # cost the following iterations
                              "watchdog_shortened_iter_trigger": 0, **(ipopt or {})},
-                   "print_time": False, "error_on_fail": False, "hess_lag": self._hessian,
-                   "iteration_callback": self._stationary}
+                   "print_time": False, "error_on_fail": False, "hess_lag": self._hessian}
         self._solver = ca.nlpsol("smooth_stage", "ipopt", {"x": x, "p": p, "f": f}, options)
         self._value = ca.Function("energy", [x, p], [f])
         self._gradient = ca.Function("energy_gradient", [x, p], [f, ca.gradient(f, x)])
@@ -167,15 +147,17 @@ class Stage:
         theta = x[n_q * T:]
         Y = ca.reshape(p[: 3 * J * T], 3 * J, T)
         W = ca.reshape(p[3 * J * T: 4 * J * T], J, T)
-        return Q, theta, Y, W
+        QBAR = ca.reshape(p[4 * J * T:], n_q, T)
+        return Q, theta, Y, W, QBAR
 
-    def parameters(self, y: np.ndarray, weights: np.ndarray, dynamics_scale: float = 1.0) -> np.ndarray:
+    def parameters(self, y: np.ndarray, weights: np.ndarray, qbar: np.ndarray) -> np.ndarray:
         """p from observations ``y`` (T, J, 3) (NaN allowed where ``weights`` (T, J) is 0) and
-        the factor on E_root + E_smooth (1: the energy of SPEC section 6; smaller values are
-        the continuation steps of :func:`problems.smooth.smoother.smooth_motion`)."""
+        the pose prior's poses ``qbar`` (T, n_q) (the kinematic fit at the stage's frames)."""
         y = np.where(weights[:, :, None] > 0, np.nan_to_num(y), 0.0)
-        return np.concatenate([y.reshape(self.T, -1).ravel(), np.asarray(weights, float).ravel(),
-                               [float(dynamics_scale)]])
+        qbar = np.asarray(qbar, float)
+        if qbar.shape != (self.T, self.body.n_q):
+            raise ValueError(f"qbar must be ({self.T}, {self.body.n_q}), got {qbar.shape}")
+        return np.concatenate([y.reshape(self.T, -1).ravel(), np.asarray(weights, float).ravel(), qbar.ravel()])
 
     def pack(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
         return np.concatenate([np.asarray(q, float).ravel(), np.asarray(theta, float)])
@@ -210,11 +192,10 @@ class Stage:
         theta = x[n_q * T:]
         Y = p[: 3 * J * T].reshape(T, J, 3).transpose(2, 1, 0).reshape(3, J * T, order="F")
         W = p[3 * J * T: 4 * J * T].reshape(T, J).T
-        scale = p[-1]
         blocks = {}
         k1 = n_q + N_THETA
         H = np.asarray(self._frame_h(Q, theta, Y, W))
-        blocks["frame"] = H.reshape(k1, T, k1).transpose(1, 0, 2)
+        blocks["frame"] = H.reshape(k1, T, k1).transpose(1, 0, 2) + self._pose_h
         k2 = 2 * n_q + N_THETA
         H = np.asarray(self._pair_h(Q[:, :-1], Q[:, 1:], theta))
         blocks["pair"] = H.reshape(k2, T - 1, k2).transpose(1, 0, 2)
@@ -240,9 +221,9 @@ class Stage:
         curv = np.tile(self._root_curvature, (T - 2, 1))
         curv[:, :n_tau] = count[:, None]
         Hd = Hd + np.matmul((Jy * curv[:, :, None]).transpose(0, 2, 1), Jy)
-        blocks["dynamics"] = scale * Hd
+        blocks["dynamics"] = Hd
         Js = Jy[:, :n_tau]
-        blocks["cross"] = -scale * np.matmul(Js[:-1].transpose(0, 2, 1), Js[1:])
+        blocks["cross"] = -np.matmul(Js[:-1].transpose(0, 2, 1), Js[1:])
         blocks["gravity"] = np.asarray(self._grav_h(theta))[None]
         return self.assembly.assemble(blocks)
 
@@ -257,12 +238,11 @@ class Stage:
         lbx, ubx = self.bounds(theta_lower, theta_upper)
         x0 = np.clip(self.pack(q0, theta0), lbx, ubx)
         start = time.perf_counter()
-        self._stationary.reset()
         result = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
         wall = time.perf_counter() - start
         stats = self._solver.stats()
-        success = bool(stats["success"]) or self._stationary.converged
-        status = "Energy_Stationary" if self._stationary.converged else str(stats["return_status"])
+        status = str(stats["return_status"])
+        success = status in SOLVED
         x = np.clip(np.asarray(result["x"]).ravel(), lbx, ubx)
         q, theta = self.unpack(x)
         return StageSolution(q.copy(), theta.copy(), self.terms(x, p), success, status,

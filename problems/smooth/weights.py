@@ -10,7 +10,7 @@ cost as much as a 5 cm data error at every joint, and no mocap clip could be smo
 without being flattened. Lengths are metres, velocities m/s.
 
 Rescaling (Table 6.1): at N Hz the (*) deviations (sigma_rf, sigma_rtau, sigma_pdot,
-sigma_d) are multiplied by sqrt(N / 30) and the (+) ones (sigma_dtau, a_d) by
+sigma_d, and the pose prior's sigma_pose) are multiplied by sqrt(N / 30) and the (+) ones (sigma_dtau, a_d) by
 sqrt(30 / N), so that sums over frames mean the same at every rate.
 """
 
@@ -43,7 +43,11 @@ class Weights:
     a_d, b (1/m): penetration exp(-b d) (6.12); sigma_pdot (m/s): tangential contact
     point speed (6.13); sigma_d (m), d0 (m): pelvis height (6.15); sigma_g: gravity
     against the normal (6.16); a_q: quaternion norm (6.21, not in the table);
-    student_n, sigma_e (m): robust data term (6.22)/(6.23).
+    student_n, sigma_e (m): robust data term (6.22)/(6.23);
+    sigma_pose: deviation of the weak pose prior (not in the thesis; see
+    :mod:`problems.smooth.energy`) per joint coordinate from the kinematic fit, in the
+    coordinate's own unit (quaternion component, about half the rotation angle in rad;
+    hinge angle, rad), a (*) deviation.
     """
 
     rate_hz: float = TABLE_RATE_HZ
@@ -59,10 +63,11 @@ class Weights:
     a_q: float = 1e5
     student_n: float = 150.0
     sigma_e: float = 0.005
+    sigma_pose: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("rate_hz", "sigma_rf", "sigma_rtau", "b", "sigma_pdot", "sigma_d", "sigma_g",
-                     "student_n", "sigma_e"):
+                     "student_n", "sigma_e", "sigma_pose"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"Weights.{name} must be a positive finite number, got {value!r}")
@@ -79,7 +84,7 @@ class Weights:
         down = 1.0 / up                             # (+)
         return replace(self, rate_hz=float(rate_hz), sigma_rf=self.sigma_rf * up,
                        sigma_rtau=self.sigma_rtau * up, sigma_pdot=self.sigma_pdot * up,
-                       sigma_d=self.sigma_d * up,
+                       sigma_d=self.sigma_d * up, sigma_pose=self.sigma_pose * up,
                        sigma_dtau={k: v * down for k, v in self.sigma_dtau.items()}, a_d=self.a_d * down)
 
     def torque_sigmas(self, torque_names: tuple[str, ...]) -> list[float]:

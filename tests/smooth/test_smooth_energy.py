@@ -135,7 +135,7 @@ def test_torque_smoothness_and_gravity_terms(body, fns30):
     Q[:, 2] += 1.0
     theta = LEVEL.copy()
     theta[0] = 0.03                 # ground tilted 0.03 rad, gravity still along -up
-    terms = sequence_energy(fns30, ca.DM(Q.T), ca.DM(theta), ca.DM.zeros(9, T), ca.DM.zeros(3, T))
+    terms = sequence_energy(fns30, ca.DM(Q.T), ca.DM(theta), ca.DM.zeros(9, T), ca.DM.zeros(3, T), ca.DM(Q.T))
     m, w8 = body.total_mass, W30
     sig = np.array(w8.torque_sigmas(body.joint_torque_names))
     from ocp.differences import PoseLayout, forward_differences
@@ -150,12 +150,22 @@ def test_torque_smoothness_and_gravity_terms(body, fns30):
     assert float(terms["gravity"]) == pytest.approx((1 - math.cos(0.03)) ** 2 / (2 * 1e-10), rel=1e-6)
 
 
+def test_pose_prior_by_hand(body, fns30):
+    q = body.reference_q()
+    qbar = q.copy()
+    qbar[0:7] += 0.3                 # the root is not held by the prior
+    qbar[10] += 0.05                 # one joint coordinate 0.05 off
+    assert float(fns30.pose(q, qbar)) == pytest.approx(0.05**2 / (2 * 0.1**2), rel=1e-12)
+    fns120 = build_energy(body, ("pelvis",), UP, 120.0, W30)
+    assert float(fns120.pose(q, qbar)) == pytest.approx(0.05**2 / (2 * 0.2**2), rel=1e-12)   # (*) at 120 Hz
+
+
 def test_weights_rescale_as_table_6_1():
     w = Weights().at_rate(120.0)
     assert w.sigma_rf == pytest.approx(0.1) and w.sigma_rtau == pytest.approx(0.02)
     assert w.sigma_pdot == pytest.approx(0.1) and w.sigma_d == pytest.approx(2.0)
     assert w.a_d == pytest.approx(0.5) and w.sigma_dtau["l_knee"] == pytest.approx(0.25)
-    assert w.b == 100 and w.sigma_g == 1e-5
+    assert w.b == 100 and w.sigma_g == 1e-5 and w.sigma_pose == pytest.approx(0.2)
 
 
 @pytest.mark.slow
@@ -168,7 +178,8 @@ def test_assembled_hessian_is_casadis_exact_hessian(body):
     q[:, 0] += 0.04 * np.arange(T)
     q[:, 2] -= 0.1 + 0.01 * np.arange(T)     # feet in the ground: contact forces act
     x = stage.pack(q, np.array([0.02, -0.01, 0.0, 0.01, 0.02, 2.3, 0.7, 0.7]))
-    p = stage.parameters(0.3 * rng.standard_normal((T, 4, 3)), rng.uniform(0.5, 1, (T, 4)))
+    qbar = q + 0.1 * rng.standard_normal(q.shape)
+    p = stage.parameters(0.3 * rng.standard_normal((T, 4, 3)), rng.uniform(0.5, 1, (T, 4)), qbar)
     xs, ps = ca.MX.sym("x", stage.n_x), ca.MX.sym("p", stage.n_p)
     f = sum(sequence_energy(stage.fns, *stage._split(xs, ps)).values())
     reference = np.asarray(ca.Function("h", [xs, ps], [ca.hessian(f, xs)[0]])(x, p))
