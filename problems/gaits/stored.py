@@ -112,11 +112,12 @@ def stored_iterate(warm_dir: Path, table, k: int, config: TableConfig) -> tuple[
 
 
 def nearest_start(csv_path: Path, request: GaitRequest) -> tuple[str, dict[str, tuple[np.ndarray, GaitRequest]]] | None:
-    """Warm starts for ``request`` from the nearest solved point of the table at
-    ``csv_path``: (description, knee sequence -> (iterate, the request it solved)), or None
-    when the table cannot serve it (a limit cycle, fixed controls or parameter overrides,
-    another walker, method or interval count, or a request outside the table's range).
-    Distance: grid steps along each axis."""
+    """Warm starts for ``request`` from the table at ``csv_path``: for each knee sequence
+    the request searches, the stored optimum of the nearest solved point where that
+    sequence converged. Returns (description, knee sequence -> (iterate, the request it
+    solved)), or None when the table cannot serve it (a limit cycle, fixed controls or
+    parameter overrides, another walker, method or interval count, a request outside the
+    table's range, or no stored optimum). Distance: grid steps along each axis."""
     if request.limit_cycle or request.fixed_controls or request.params:
         return None
     table = read_table(csv_path)
@@ -133,20 +134,39 @@ def nearest_start(csv_path: Path, request: GaitRequest) -> tuple[str, dict[str, 
             return None
         step = float(np.min(np.diff(values))) if len(values) > 1 else 1.0
         distance += ((table[axis] - value) / step) ** 2
-    for k in np.argsort(distance):
-        if table["status"][k] != "solved":
+    wanted = set(request.walker.candidates(request.knee_sequence))
+    starts: dict[str, tuple[np.ndarray, GaitRequest]] = {}
+    where: dict[str, str] = {}
+    for k in (int(k) for k in np.argsort(distance, kind="stable")):
+        if table["status"][k] != "solved" or wanted <= set(starts):
             continue
-        iterates = stored_iterates(Path(csv_path).with_suffix(".warm"), table, int(k), config)
-        if iterates:
-            point = {a: float(table[a][k]) for a in AXES}
-            solved = point_request(config, point)
-            used = _text(table, "intervals_used", int(k), "")
-            if used:
-                solved = dataclasses.replace(solved, nodes=int(used))
-            starts = {name: (w, dataclasses.replace(solved, knee_sequence=name)) for name, w in iterates.items()}
-            where = ", ".join(f"{point[a]:g}" for a in AXES)
-            return f"the solved table point ({where}) km/h, m, deg of {csv_path}", starts
-    return None
+        converged = converged_sequences(table, k, config)
+        fresh = {name: w for name, w in stored_iterates(Path(csv_path).with_suffix(".warm"), table, k, config).items()
+                 if name in wanted and name in converged and name not in starts}
+        if not fresh:
+            continue
+        point = {a: float(table[a][k]) for a in AXES}
+        solved = point_request(config, point)
+        used = _text(table, "intervals_used", k, "")
+        if used:
+            solved = dataclasses.replace(solved, nodes=int(used))
+        for name, w in fresh.items():
+            starts[name] = (w, dataclasses.replace(solved, knee_sequence=name))
+            where[name] = ", ".join(f"{point[a]:g}" for a in AXES)
+    if not starts:
+        return None
+    points = "; ".join(f"{name} from ({at})" for name, at in where.items()) if request.walker.has_knees else \
+        f"({next(iter(where.values()))})"
+    return f"the nearest solved table point(s) {points} km/h, m, deg of {csv_path}", starts
+
+
+def converged_sequences(table, k: int, config: TableConfig) -> set[str]:
+    """The knee sequences whose search converged at row ``k`` (its 'candidates' entries
+    'solved' or 'not-judged'; without that column, the row's own sequence)."""
+    text = _text(table, "candidates", k, "")
+    if not text:
+        return set(candidate_names(table, k, config))
+    return {e.split(":")[0] for e in text.split() if e.split(":")[1] in ("solved", "not-judged")}
 
 
 def stored_states(warm_dir: Path, table, k: int, config: TableConfig):

@@ -40,10 +40,10 @@ def test_request_inside_the_table_starts_from_the_nearest_solved_point(small_tab
     assert code == 0
     captured = capsys.readouterr()
     # nearest in grid steps: (4.4-4)^2 + ((0.64-0.6)/0.1)^2 = 0.32 beats 0.52 of (5, 0.6) and (4, 0.7)
-    assert "from the solved table point (4, 0.6, 0)" in captured.err
+    assert "from the nearest solved table point(s) (4, 0.6, 0)" in captured.err
     attrs = read_gait(out / "gait.h5")["attrs"]
     assert attrs["status"] == "solved"
-    assert attrs["start"].startswith("warm start from the solved table point (4, 0.6, 0)")
+    assert attrs["start"].startswith("warm start from the nearest solved table point(s) (4, 0.6, 0)")
     assert attrs["speed_kmh"] == pytest.approx(4.4, rel=1e-6)
     assert attrs["intervals"] == 20 and attrs["method"] == "hermite-simpson"
     # wall time is the whole command's: at least the reported solve's
@@ -101,3 +101,35 @@ def test_continuation_from_the_default_gait_reaches_the_request():
     assert gait is not None and gait.status == "solved", gait and gait.reason
     assert gait.request.speed_kmh == 4.0 and gait.request.step_length == 0.6
     assert gait.resim_speed * 3.6 == pytest.approx(4.0, rel=1e-3)
+
+
+def test_each_knee_sequence_starts_from_its_own_nearest_converged_point(tmp_path):
+    """free converged at the nearer point, strike-release only at the farther one: each
+    sequence gets the iterate of the nearest point where it converged."""
+    import csv
+    import types
+
+    from ocp.sweep_store import payload_name
+    from problems.gaits.table_points import pack_payload
+    from problems.gaits.walkers import walker_task
+
+    controls = [f"control_{c}" for c in walker_task("kneed").build_model(0.0, {}).control_names]
+    rows = [((3.5, 0.6, 0.0), "free:solved:0.01 strike-release:failed:0.02"),
+            ((4.0, 0.6, 0.0), "free:solved:0.02 strike-release:not-judged:0.03")]
+    (tmp_path / "table.warm").mkdir()
+    with open(tmp_path / "table.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["speed_kmh", "step_length_m", "slope_deg", "status", "candidates", "knee_sequence",
+                         "method", "intervals", *controls])
+        for k, ((v, l, s), candidates) in enumerate(rows):
+            writer.writerow([v, l, s, "solved", candidates, "free", "hermite-simpson", 90, *[0.1] * len(controls)])
+            point = {"speed_kmh": v, "step_length_m": l, "slope_deg": s}
+            iterates = [types.SimpleNamespace(w=np.full(3, 10.0 * k + 1)), types.SimpleNamespace(w=np.full(3, 10.0 * k + 2))]
+            np.save(tmp_path / "table.warm" / payload_name(point), pack_payload(point, iterates))
+    text, starts = nearest_start(tmp_path / "table.csv", GaitRequest(speed_kmh=3.6, step_length=0.6, knee_sequence="auto"))
+    assert starts["free"][0][0] == 1.0 and starts["free"][1].speed_kmh == 3.5
+    assert starts["strike-release"][0][0] == 12.0 and starts["strike-release"][1].speed_kmh == 4.0
+    assert starts["strike-release"][1].knee_sequence == "strike-release"
+    assert "free from (3.5, 0.6, 0); strike-release from (4, 0.6, 0)" in text
+    # outside the range: no start
+    assert nearest_start(tmp_path / "table.csv", GaitRequest(speed_kmh=5.0, step_length=0.6)) is None
