@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Sequence
 
 from problems.common.atomic import atomic_path
-from problems.common.cli import BAD_INPUT, FAILED, Parser
+from problems.common.cli import BAD_INPUT, FAILED, Parser, output_dir_problem, output_problem
 from problems.mocap.motion import MotionError
 from problems.mocap.motion_file import read_motion
 from problems.mocap.plausibility import check_motion
@@ -69,6 +69,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         of_motion = _optional("problems.smooth.metrics", "output_of_motion", "--baselines")
     source = Path(args.input)
     out = Path(args.out) if args.out else source.with_name(source.stem + "_smooth.h5")
+    # unusable outputs are bad input, found before minutes of solving
+    problems = [output_problem(out), output_problem(args.video) if args.video else None,
+                output_dir_problem(args.plots) if args.plots else None]
+    if args.baselines:
+        problems.append(output_problem(out.with_suffix(".scores.json")))
+    problem = next((p for p in problems if p), None)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return BAD_INPUT
+    if out.resolve() == source.resolve():
+        print(f"error: {out}: the output would overwrite the input", file=sys.stderr)
+        return BAD_INPUT
     try:
         motion = read_motion(source)
         check_motion(motion, "smooth", source)
