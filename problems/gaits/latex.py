@@ -1,16 +1,17 @@
 """``table.tex`` of a gait table, ready to ``\\input`` (needs ``\\usepackage{booktabs,longtable}``).
 
 Two longtables: the solved points sorted by slope, speed and step length (a rule between
-slopes), with a caption naming the gates and the settings, a label
-(``tab:gaits-MODEL``), Greek symbols and units in the headers and a fixed number of
+slopes), with a caption naming the gates and the settings, a label (``tab:gaits-NAME``,
+NAME the table's directory), Greek symbols and units in the headers and a fixed number of
 decimals per column (so a stiffness of 6.4e-08 prints as 0.000, not beside 0.0686 in
-another notation); then the failed points with their reasons (``tab:gaits-MODEL-failed``).
+another notation); then the failed points with their reasons (``tab:gaits-NAME-failed``).
 Columns are chosen by name (:data:`LATEX_COLUMNS` and ``control_NAME``).
 """
 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from types import MappingProxyType
 from typing import Sequence
@@ -107,9 +108,12 @@ def _settings_text(table) -> str:
     return escape(", ".join(parts))
 
 
-def latex_table(table, walker: WalkerTask, columns: Sequence[str] | None = None) -> str:
-    """The text of table.tex (see the module docstring)."""
+def latex_table(table, walker: WalkerTask, columns: Sequence[str] | None = None, name: str | None = None) -> str:
+    """The text of table.tex (see the module docstring); labels ``tab:gaits-NAME`` and
+    ``tab:gaits-NAME-failed`` (``name``: default the walker's; the report passes the
+    table's directory name, so that e.g. kneed and kneed_free can be \\input together)."""
     model = walker.name
+    label = "tab:gaits-" + re.sub(r"[^A-Za-z0-9_.-]", "-", name or model)
     columns = [c for c in (columns or DEFAULT_COLUMNS[model]) if c in table]
     solved = table["status"] == "solved"
     title = MODEL_TITLES.get(model, model)
@@ -121,12 +125,12 @@ def latex_table(table, walker: WalkerTask, columns: Sequence[str] | None = None)
     caption = (f"{title} optimal gaits: {int(solved.sum())} of {len(solved)} grid points solved ({gates})"
                + (f"; {settings}" if settings else "") + f". {units}.")
     if (~solved).any():
-        caption += f" Failed points: Table~\\ref{{tab:gaits-{model}-failed}}."
+        caption += f" Failed points: Table~\\ref{{{label}-failed}}."
     specs = ["l" if header_and_format(c)[1] == "text" else "r" for c in columns]
     heads = " & ".join(header_and_format(c)[0] for c in columns) + r" \\"
     lines = [f"% {title} gait table; \\input needs \\usepackage{{booktabs,longtable}}",
              r"\begingroup\small", r"\begin{longtable}{" + "".join(specs) + "}",
-             f"\\caption{{{caption}}}\\label{{tab:gaits-{model}}}\\\\", r"\toprule", heads, r"\midrule",
+             f"\\caption{{{caption}}}\\label{{{label}}}\\\\", r"\toprule", heads, r"\midrule",
              r"\endfirsthead", r"\toprule", heads, r"\midrule", r"\endhead", r"\bottomrule", r"\endlastfoot"]
     previous = None
     for k in _sorted_rows(table, solved):
@@ -143,7 +147,7 @@ def latex_table(table, walker: WalkerTask, columns: Sequence[str] | None = None)
         head = " & ".join(LATEX_COLUMNS[a][0] for a in axes) + r" & reason \\"
         lines += [r"\begin{longtable}{" + "r" * len(axes) + r"p{0.62\linewidth}}",
                   f"\\caption{{{title} grid points without a gait ({len(failed)} of {len(solved)}) and why}}"
-                  f"\\label{{tab:gaits-{model}-failed}}\\\\",
+                  f"\\label{{{label}-failed}}\\\\",
                   r"\toprule", head, r"\midrule", r"\endfirsthead", r"\toprule", head, r"\midrule", r"\endhead",
                   r"\bottomrule", r"\endlastfoot"]
         for k in failed:
@@ -157,8 +161,9 @@ def latex_table(table, walker: WalkerTask, columns: Sequence[str] | None = None)
     return "\n".join(lines) + "\n"
 
 
-def write_latex(path: Path, table, walker: WalkerTask, columns: Sequence[str] | None = None) -> None:
+def write_latex(path: Path, table, walker: WalkerTask, columns: Sequence[str] | None = None,
+                name: str | None = None) -> None:
     """Write :func:`latex_table` to ``path`` atomically."""
-    text = latex_table(table, walker, columns)
+    text = latex_table(table, walker, columns, name)
     with atomic_path(path) as tmp:
         tmp.write_text(text)

@@ -311,7 +311,7 @@ def write_report(out: Path, walker: WalkerTask, columns: Sequence[str] | None = 
                "median_solve_s": float(np.nanmedian(table["solve_s"])),
                "max_resim_error_solved": float(np.max(table["resim_error"][solved])) if solved.any() else None,
                "stable_fraction_of_solved": float(np.mean(table["stable"][solved] > 0)) if solved.any() else None}
-    write_latex(out / "table.tex", table, walker, columns)
+    write_latex(out / "table.tex", table, walker, columns, name=Path(out).resolve().name)
     if solved.sum() >= 4:
         walker_figures(walker, out, table, solved, summary)
     with atomic_path(out / "summary.json") as tmp:

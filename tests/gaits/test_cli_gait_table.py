@@ -33,7 +33,7 @@ def test_small_table_report_and_resume(tmp_path, capsys):
     for name in ("table.tex", "summary.json", "fig3_3_controls.png", "fig3_4_impulse_fit.png"):
         assert (tmp_path / name).exists(), name
     tex = (tmp_path / "table.tex").read_text()
-    assert r"\begin{longtable}" in tex and r"\label{tab:gaits-anthropomorphic}" in tex
+    assert r"\begin{longtable}" in tex and rf"\label{{tab:gaits-{tmp_path.name}}}" in tex
     # rerun: nothing is recomputed
     capsys.readouterr()
     assert gait_table.main(args + ["--no-report"]) == 0

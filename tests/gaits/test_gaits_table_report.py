@@ -117,7 +117,7 @@ def test_report_only_rebuilds_the_report_from_table_csv(solved_table, capsys):
     tex = (out / "table.tex").read_text()
     check_latex(tex)
     assert r"\caption{Anthropomorphic Walker optimal gaits: 4 of 4 grid points solved" in tex
-    assert r"\label{tab:gaits-anthropomorphic}" in tex and r"$\kappa$" in tex and "(km/h)" in tex
+    assert rf"\label{{tab:gaits-{out.name}}}" in tex and r"$\kappa$" in tex and "(km/h)" in tex
     body = [line for line in tex.splitlines() if re.match(r"^\d", line)]
     assert [line.split(" & ")[:2] for line in body] == [["4.0", "0.60"], ["4.0", "0.70"], ["5.0", "0.60"], ["5.0", "0.70"]]
     assert all(re.fullmatch(r"\$-?\d\.\d\\times10\^\{-?\d+\}\$ \\\\", line.split(" & ")[3]) for line in body)
