@@ -122,24 +122,43 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
         resim_speed = resim.step_length / resim.period
     except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError) as exc:
         reasons.append(f"re-simulation failed ({exc})")
-    if not transcription_error <= TRANSCRIPTION_TOL:
-        reasons.append(f"transcription re-simulates with error {transcription_error:.2e} > {TRANSCRIPTION_TOL:.0e}")
-    elif not np.max(np.abs(x0 - x_ocp)) <= TRANSCRIPTION_TOL:
-        reasons.append(f"exact orbit is {np.max(np.abs(x0 - x_ocp)):.3g} from the transcription")
-    if not resim_error <= RESIM_TOL:
-        reasons.append(f"re-simulation error {resim_error:.2e} > {RESIM_TOL:.0e}")
-    checks = []
-    if request.speed_kmh is not None:
-        checks.append(("speed (km/h)", resim_speed / KMH, request.speed_kmh))
-    if request.step_length is not None:
-        checks.append(("step length (m)", resim_length, request.step_length))
-    for name, got, want in checks:
-        if not abs(got - want) <= TARGET_RTOL * want:
-            reasons.append(f"re-simulated {name} {got:.6g} misses target {want:.6g}")
+    if resim is not None:  # else 're-simulation failed (...)' already says why
+        if not transcription_error <= TRANSCRIPTION_TOL:
+            reasons.append(f"transcription re-simulates with error {transcription_error:.2e} > {TRANSCRIPTION_TOL:.0e}")
+        elif not np.max(np.abs(x0 - x_ocp)) <= TRANSCRIPTION_TOL:
+            reasons.append(f"exact orbit is {np.max(np.abs(x0 - x_ocp)):.3g} from the transcription")
+        if not resim_error <= RESIM_TOL:
+            reasons.append(f"re-simulation error {resim_error:.2e} > {RESIM_TOL:.0e}")
+        checks = []
+        if request.speed_kmh is not None:
+            checks.append(("speed (km/h)", resim_speed / KMH, request.speed_kmh))
+        if request.step_length is not None:
+            checks.append(("step length (m)", resim_length, request.step_length))
+        for name, got, want in checks:
+            if not abs(got - want) <= TARGET_RTOL * want:
+                reasons.append(f"re-simulated {name} {got:.6g} misses target {want:.6g}")
+    if reasons:
+        binding = _controls_at_bounds(request, controls, problem)
+        if binding:
+            reasons.append(f"controls at their bounds: {binding}")
     status = "failed" if reasons else "solved"
     return Gait(request, status, "; ".join(reasons), solution, problem, controls, x0, period,
                 step_length / period, step_length, resim_error, transcription_error, resim_speed,
                 resim_length, floquet, resim)
+
+
+def _controls_at_bounds(request: GaitRequest, controls: dict[str, float], problem: StepProblem) -> str:
+    """The free controls on (within 1e-6 relative of) a bound, as 'name=value (lower|upper)':
+    evidence of the limit that binds where no gait is found."""
+    found = []
+    for name, value in controls.items():
+        lo, hi = problem.control_bounds[name]
+        if name in request.fixed_controls or lo == hi:
+            continue
+        for side, bound in (("lower", lo), ("upper", hi)):
+            if abs(value - bound) <= 1e-6 * max(1.0, abs(bound)):
+                found.append(f"{name}={value:.4g} ({side})")
+    return ", ".join(found)
 
 
 def best_gait(gaits: Sequence[Gait]) -> Gait:

@@ -37,6 +37,10 @@ REFINE_ABOVE = 0.5 * RESIM_TOL
 """Re-simulation error of the transcription's x0 above which the mesh is refined."""
 REFINE_FACTOR = 1.5
 MAX_REFINEMENTS = 2
+COARSE_METHOD = "hermite-simpson"
+"""Method of the coarse grid a cold Kneed Walker search starts on."""
+COARSE_FINE_INTERVALS = 90
+"""Hermite-Simpson intervals a cold search with another method starts from."""
 SOLVER_CACHE_SIZE = 24
 """Solvers kept per process (each a few MB; a KW table uses about 10)."""
 
@@ -183,12 +187,27 @@ def _lerp(a: float | None, b: float | None, f: float) -> float | None:
 
 def _cold_solve(request, model, problem, options) -> Solution:
     """Solve from the heuristic guess. A walker with ``coarse_intervals`` (the Kneed
-    Walker) is solved on the coarse grid first (with ``cold_from_level``: on level ground,
+    Walker) is solved on the coarse grid first (another method than ``COARSE_METHOD``
+    starts from that method's gait on ``COARSE_FINE_INTERVALS``: from the heuristic guess,
+    or from Hermite-Simpson's on 40 intervals, a Radau-5 NLP of 36 intervals ran past 200 s
+    on level ground, 5 km/h, 0.7 m, strike-release; from Hermite-Simpson's on 90 it
+    converges in 96 iterations) (with ``cold_from_level``: on level ground,
     then continued to the slope there, where each solve is cheap) and refined once to the
     requested intervals. (Starting the refinement with a small barrier
     parameter saves iterations but can land in a worse local optimum: on level ground the
     strike-release gait then costs 0.0646 instead of 0.0636.)"""
     coarse_intervals = request.walker.coarse_intervals
+    if coarse_intervals is not None and request.method != COARSE_METHOD:
+        # another method starts from the Hermite-Simpson gait on COARSE_FINE_INTERVALS
+        coarse_request = dataclasses.replace(request, nodes=COARSE_FINE_INTERVALS, method=COARSE_METHOD)
+        coarse_model = coarse_request.build_model()
+        coarse = step_problem(coarse_request, coarse_model, COARSE_FINE_INTERVALS)
+        first = _cold_solve(coarse_request, coarse_model, coarse, options)
+        if not first.success:
+            return first
+        _, solver = cached_solver(request, problem.intervals, options)
+        return solver.solve(solver.nlp.layout.pack(resample_guess(coarse, first.values, problem)),
+                            np.array(targets(request)))
     if coarse_intervals is not None and problem.intervals > coarse_intervals:
         coarse_request = dataclasses.replace(request, nodes=coarse_intervals)
         coarse_model = coarse_request.build_model()
