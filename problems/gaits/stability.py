@@ -12,10 +12,11 @@ parameters) and prints per gait:
   phiT1 - phiS1, hip angle phiT1 - phiT2, swing-knee flexion phiT2 - phiS2, all rad from
   the slope normal, and their rates), as the share of the vector's squared norm (pose and
   rate of one coordinate together) - which motion grows from step to step;
-* a gain scan: each of the stance-knee and torso gains (kK1, dK1, kTo, dTo) is changed,
-  the cycle re-found by Newton's method on the stride map from the old x0 (controls
-  otherwise fixed, so speed and step length drift), and its max |multiplier| reported -
-  whether a stiffer knee or torso controller would remove the instability.
+* a gain scan: each of the stance-knee and torso gains (kK1, dK1, kTo, dTo) is changed
+  a little (``GAIN_SCAN_*``), the cycle re-found by Newton's method on the stride map
+  (controls otherwise fixed, so speed and step length drift), and its max |multiplier|
+  reported - whether a stiffer or more damped knee or torso controller would remove the
+  instability (at fixed speed and step length: :mod:`problems.gaits.stable_search`).
 """
 
 from __future__ import annotations
@@ -41,10 +42,15 @@ KNEED_JOINTS = ("torso phiTo", "stance shank phiS1", "stance knee phiT1-phiS1", 
 KNEED_TO_JOINTS = np.array([[1, 0, 0, 0, 0], [0, 0, 1, 0, 0], [0, 1, -1, 0, 0], [0, 1, 0, -1, 0], [0, 0, 0, 1, -1]],
                            dtype=float)
 """Rows: the joint coordinates above as combinations of (phiTo, phiT1, phiS1, phiT2, phiS2)."""
-GAIN_SCAN = {"kK1": (1.1, 1.25, 1.5), "dK1": (0.01, 0.03, 0.1), "kTo": (1.1, 1.25, 1.5), "dTo": (0.03, 0.1, 0.3)}
-"""Per gain, in the order continued: stiffnesses scaled by these factors, dampings set to
-these values (their optima are ~0). Larger changes leave no cycle near the unstable one
-(Newton from it diverges: with kK1 doubled or kTo x0.5-x10 on the level free gait)."""
+GAIN_SCAN_GAINS = ("kK1", "dK1", "kTo", "dTo")
+GAIN_SCAN_FACTORS = (1.1, 1.25, 1.5)
+"""A gain of the optimum at or above ``GAIN_SCAN_FLOOR`` is scaled by these factors, in
+this order, each continued from the previous setting's cycle."""
+GAIN_SCAN_FLOOR = 0.01
+GAIN_SCAN_VALUES = (0.01, 0.03, 0.1)
+"""A gain of the optimum below ``GAIN_SCAN_FLOOR`` (optimal dampings and some stiffnesses
+are ~0) is set to these values instead. Larger changes leave no cycle near an unstable
+one: Newton from it diverges (kK1 doubled or kTo x0.5-x10 on the level free gait)."""
 
 
 @dataclass(frozen=True)
@@ -101,14 +107,15 @@ def max_multiplier(model, x0: np.ndarray, p: np.ndarray, **options) -> float:
 
 
 def gain_scan(model, x0: np.ndarray, controls: dict[str, float], **options) -> list[dict]:
-    """Per gain change of ``GAIN_SCAN``: the re-found cycle's max |multiplier|, speed
+    """Per gain change (``GAIN_SCAN_*``): the re-found cycle's max |multiplier|, speed
     (m/s) and step length (m), or the reason it was not found. Each gain's settings are
     continued: Newton starts from the previous setting's cycle (the first from ``x0``)."""
     rows = []
-    for name, settings in GAIN_SCAN.items():
+    for name in GAIN_SCAN_GAINS:
         start = x0
-        for setting in settings:
-            value = controls[name] * setting if name.startswith("k") else setting
+        base = controls[name]
+        values = [base * f for f in GAIN_SCAN_FACTORS] if base >= GAIN_SCAN_FLOOR else list(GAIN_SCAN_VALUES)
+        for value in values:
             changed = model.control_vector({**controls, name: value})
             row = {"gain": name, "value": value}
             try:
