@@ -285,6 +285,9 @@ def read_keypoints(path: str | os.PathLike[str]) -> Keypoints:
             positions = _numeric(_dataset(f, "keypoints/positions"), "/keypoints/positions")
             names = _names(_dataset(f, "keypoints/names"), "/keypoints/names")
             conf_ds = _dataset(f, "keypoints/confidence", required=False)
+            for group in ("camera", "reference"):
+                if group in f and not isinstance(f[group], h5py.Group):
+                    raise KeypointsError(f"/{group} must be a group, found a dataset")
             camera = None
             if "camera" in f:
                 attrs = f["camera"].attrs

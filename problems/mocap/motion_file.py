@@ -106,6 +106,8 @@ def _version(f: h5py.File) -> None:
 def _subject(f: h5py.File) -> Subject:
     if "subject" not in f:
         return Subject.default()
+    if not isinstance(f["subject"], h5py.Group):
+        raise MotionError("/subject must be a group with attributes mass_kg, height_m, sex")
     attrs = f["subject"].attrs
     defaulted = []
     values = {}
@@ -152,6 +154,8 @@ def _reference(f: h5py.File) -> dict[str, Any]:
                 sides[side][key] = _numeric(ds, f"/reference/grf/{side}/{key}")
         out["reference_grf"] = sides
     if "ground" in ref:
+        if not isinstance(ref["ground"], h5py.Group):
+            raise MotionError("/reference/ground must be a group with attributes normal, offset")
         attrs = ref["ground"].attrs
         for key in ("normal", "offset"):
             if key not in attrs:
