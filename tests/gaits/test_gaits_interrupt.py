@@ -72,9 +72,12 @@ def check_resume(out, before: list[bytes]) -> None:
 
 
 @pytest.mark.slow
-def test_sigint_stops_after_the_point_in_flight_and_resumes(tmp_path):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_sigint_stops_after_the_points_in_flight_and_resumes(tmp_path, workers):
+    """Ctrl-C reaches the whole process group: the parent finishes and records the points
+    in flight (the workers ignore SIGINT), starts no new one, exits 130."""
     out = tmp_path / "t"
-    code, stdout, stderr = run_until_rows_then(out, workers=1, sig=signal.SIGINT)
+    code, stdout, stderr = run_until_rows_then(out, workers=workers, sig=signal.SIGINT)
     assert code == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     before = data_lines(out / "table.csv")
