@@ -33,6 +33,7 @@ from problems.gaits.latex import LATEX_COLUMNS, write_latex
 from problems.gaits.plots import draw_gait_strip, plot_gait
 from problems.gaits.stick_figure import draw_ground, draw_walker
 from problems.gaits.stored import read_table, stored_gait, stored_states, table_config
+from problems.gaits.table_points import control_fields
 from problems.gaits.walkers import AnthropomorphicTask, KneedTask, WalkerTask
 
 FIG42 = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7})
@@ -299,6 +300,9 @@ def write_report(out: Path, walker: WalkerTask, columns: Sequence[str] | None = 
     table.csv and stored optima (no NLP is solved; the Fig. 4.2 gaits are re-simulated).
     ``columns`` chooses the LaTeX table's columns (default: the walker's)."""
     table = read_table(out / "table.csv")
+    missing = [c for c in control_fields(walker) + ("status", "speed_kmh", "step_length_m", "slope_deg") if c not in table]
+    if missing:
+        raise ValueError(f"not a {walker.name} gait table (no columns {missing})")
     solved = table["status"] == "solved"
     runs = _runs(out)
     summary = {"points": int(len(solved)), "solved": int(solved.sum()), "failed": int((~solved).sum()),

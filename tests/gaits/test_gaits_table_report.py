@@ -161,3 +161,12 @@ def test_read_table_of_a_committed_table_has_the_columns_the_report_uses():
         pytest.skip("no committed AW table")
     t = read_table(path)
     check_latex(latex_table(t, walker_task("anthropomorphic")))
+
+
+@pytest.mark.slow
+def test_report_only_of_another_walkers_table_is_bad_input(solved_table, capsys):
+    out, _ = solved_table
+    with pytest.raises(SystemExit) as exit_info:
+        table.main(["--model", "kneed", "--report-only", "--out", str(out)])
+    assert exit_info.value.code == 2
+    assert "not a kneed gait table" in capsys.readouterr().err
