@@ -39,6 +39,18 @@ def two_hips_clip(path: Path) -> Path:
     return path
 
 
+def keypoint_file(path: Path, frames: int = 12) -> Path:
+    """A keypoint render (with its /camera) of the walk's first ``frames`` frames."""
+    from problems.mocap.keypoints import write_keypoints
+    from problems.track.render import default_camera, render_keypoints
+
+    m = read_motion(DATA / "deepmimic_walk.h5")
+    short = Motion(m.fps, m.up, m.source, m.names, m.positions[:frames], m.confidence[:frames], m.subject)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_keypoints(path, render_keypoints(short, default_camera(m), np.random.default_rng(0)))
+    return path
+
+
 def status_rows(out: Path) -> list[dict[str, str]]:
     with open(out / "status.csv", newline="") as f:
         return list(csv.DictReader(f))

@@ -9,7 +9,7 @@ import sys
 import h5py
 import pytest
 
-from batch_helpers import same_hdf5, status_rows, two_hips_clip, walk_clips
+from batch_helpers import keypoint_file, same_hdf5, status_rows, two_hips_clip, walk_clips
 from problems.batch.cli import main
 from problems.batch.table import FIELDS
 
@@ -85,3 +85,26 @@ def test_bad_input_is_one_line_exit_2(tmp_path, case, capsys):
     assert err.startswith("error: ") and err.count("\n") == 1, err
     if case in ("no_match", "workers_0", "unknown_task"):
         assert not out.exists()
+
+
+@pytest.mark.slow
+def test_smooth_and_track_batches(tmp_path):
+    """The other two tasks: smooth clips that cannot converge in 2 iterations are kept as
+    'failed' with the stage's reason; keypoint files are tracked (a few frames)."""
+    clips = walk_clips(tmp_path / "walks", 2, frames=8)
+    out = tmp_path / "smooth"
+    assert main(["smooth", str(tmp_path / "walks" / "*.h5"), "--out", str(out), "--workers", "2", "--no-progress",
+                 "--", "--rate", "30", "--max-iterations", "2"]) == 1
+    rows = status_rows(out)
+    assert sorted(r["clip"] for r in rows) == sorted(map(str, clips))
+    for r in rows:
+        assert r["status"] == "failed" and "Maximum_Iterations_Exceeded" in r["reason"] and float(r["metric"]) == 2
+        with h5py.File(out / r["output"]) as f:
+            assert f["smooth"].attrs["status"] == "failed"
+    for name in ("a", "b"):
+        keypoint_file(tmp_path / "kp" / f"{name}.h5")
+    out = tmp_path / "track"
+    assert main(["track", str(tmp_path / "kp" / "*.h5"), "--out", str(out), "--workers", "1", "--no-progress",
+                 "--", "--particles", "10", "--frames", "3", "--quiet"]) == 0
+    rows = status_rows(out)
+    assert [r["status"] for r in rows] == ["solved", "solved"] and all(float(r["metric"]) > 0 for r in rows)
