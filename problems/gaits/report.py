@@ -263,7 +263,7 @@ def fig42(out: Path, table, solved, summary: dict, config) -> None:
         stem = f"gait_slope_{slope:+.1f}"
         write_gait(out / f"{stem}.h5", gait, model)
         plot_gait(out / f"{stem}.png", gait, model)
-        draw_gait_strip(ax, gait, model, steps=3)
+        draw_gait_strip(ax, gait, model)
         knee = math.degrees(gait.states[-1, 3] - gait.states[-1, 4])
         lean = -math.degrees(float(np.mean(gait.states[:, 0]))) - float(slope)
         ax.set_title(f"slope {slope:+.1f} deg, {gait.request.speed_kmh:g} km/h, {gait.request.step_length:g} m "
