@@ -93,10 +93,12 @@ def test_the_balanced_stance_knee_is_what_grows(free_cycle):
 
 @pytest.mark.slow
 def test_stiffer_stance_knee_spring_stabilises_the_knee_mode(free_cycle):
-    """Raising kK1 by half (0.069 -> 0.104, other controls the same, the cycle re-found by
-    Newton; it is shorter, 0.57 m in 0.389 s) cuts the largest multiplier from ~214 to
-    ~10: the knee mode is the balance of a weak spring. (Doubling kK1 leaves no cycle
-    near this one.)"""
+    """Raising kK1 by half (0.069 -> 0.104, other controls the same) and running Newton on
+    the stride map from the optimum's cycle lands on another, shorter cycle (0.57 m in
+    0.389 s) whose largest multiplier is ~10 instead of ~214. Not a continuous change:
+    at +10 % Newton finds no cycle near the optimum (``python -m problems.gaits.stability``
+    gain scan), doubling kK1 neither - the optimum sits where small gain changes destroy
+    its cycle."""
     model, x, p = free_cycle
     base = max(abs(m.multiplier) for m in stride_modes(model, x, p, **HORIZON))
     stiff = model.control_vector({**FREE_CONTROLS, "kK1": 1.5 * FREE_CONTROLS["kK1"]})
