@@ -291,8 +291,8 @@ def _runs(out: Path) -> list[dict]:
     path = out / "runs.csv"
     if not path.exists():
         return []
-    with open(path, newline="") as f:
-        return [dict(r) for r in csv.DictReader(f)]
+    lines = [line for line in path.read_text().splitlines(keepends=True) if line.endswith("\n")]
+    return [dict(r) for r in csv.DictReader(lines)]      # a line cut by a kill mid-append is left out
 
 
 def write_report(out: Path, walker: WalkerTask, columns: Sequence[str] | None = None) -> dict:
