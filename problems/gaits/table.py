@@ -167,17 +167,17 @@ def _columns(args) -> tuple[str, ...] | None:
 def _log_run(path: Path, started: datetime.datetime, wall: float, summary, argv: Sequence[str]) -> None:
     """Append this command's row to runs.csv (fsync'ed, header on creation; a last line cut
     by a kill is dropped first)."""
+    if path.exists() and path.stat().st_size:
+        data = path.read_bytes()
+        if not data.endswith(b"\n"):             # a line cut by a kill mid-append: drop it
+            with open(path, "r+b") as fh:
+                fh.truncate(data.rfind(b"\n") + 1)
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     if not path.exists() or path.stat().st_size == 0:
         writer.writerow(RUNS_COLUMNS)
     writer.writerow([started.isoformat(timespec="seconds"), f"{wall:.3f}", summary.computed, summary.solved,
                      summary.failed, summary.interrupted, shlex.join(["python", "-m", "problems.gait_table", *argv])])
-    if path.exists() and path.stat().st_size:
-        data = path.read_bytes()
-        if not data.endswith(b"\n"):             # a line cut by a kill mid-append: drop it
-            with open(path, "r+b") as fh:
-                fh.truncate(data.rfind(b"\n") + 1)
     with open(path, "a", encoding="utf-8", newline="") as fh:
         fh.write(buf.getvalue())
         fh.flush()
