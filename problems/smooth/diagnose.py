@@ -1,0 +1,135 @@
+"""``python -m problems.smooth.diagnose``: why a smoothing stage does (not) converge, on a
+small reproducible case (issue 12 item 1).
+
+The case: the first ``--frames`` frames of a shared clip (``tests/data``) with white noise
+of ``--noise`` m per coordinate (seed 0), smoothed in one stage at the data rate with
+Table 6.1's deviations, optionally multiplied (``--root-factor`` on sigma_rf and
+sigma_rtau, ``--torque-factor`` on every sigma_dtau). Printed: the stage's IPOPT status
+and iterations, wall time, the mean joint error against the clean clip (mm; the noisy
+input's beside it), the ground's tilt against the clip's ``/reference/ground`` (deg), the
+energy terms and, with ``--step``, the full Gauss-Newton step at the start: each term's
+change along it at step lengths 1, 1/2, ..., 1/16 against the quadratic model's prediction
+(a model that predicts a decrease where the energy grows 1e4-fold is what makes IPOPT's
+line search cut every step).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from problems.common.cli import BAD_INPUT, Parser
+from problems.mocap.kinematic_fit import fit_motion
+from problems.mocap.motion import Motion
+from problems.mocap.motion_file import read_motion
+from problems.smooth import smoother
+from problems.smooth.energy import TERM_NAMES
+from problems.smooth.resample import observations_at, stage_times
+from problems.smooth.stage import Stage
+from problems.smooth.weights import SIGMA_DTAU_BY_JOINT, Weights
+
+DATA = Path(__file__).resolve().parents[2] / "tests" / "data"
+CLIPS = ("deepmimic_walk", "deepmimic_run", "deepmimic_jump", "opensim_gait2354_walk")
+
+
+def noisy_clip(name: str, frames: int, noise_m: float) -> tuple[Motion, Motion]:
+    """(clean, noisy) first ``frames`` frames of a shared clip; noise seeded (0)."""
+    m = read_motion(DATA / f"{name}.h5")
+    clean = np.array(m.positions[:frames])
+    noisy = clean + np.random.default_rng(0).normal(0.0, noise_m, clean.shape)
+    make = lambda p: Motion(m.fps, m.up, m.source, m.names, p, subject=m.subject,  # noqa: E731
+                            reference_ground=m.reference_ground)
+    return make(clean), make(noisy)
+
+
+def scaled_weights(root_factor: float, torque_factor: float) -> Weights:
+    """Table 6.1 with sigma_rf, sigma_rtau times ``root_factor`` and sigma_dtau times
+    ``torque_factor``."""
+    base = Weights()
+    return Weights(sigma_rf=base.sigma_rf * root_factor, sigma_rtau=base.sigma_rtau * root_factor,
+                   sigma_dtau={j: v * torque_factor for j, v in SIGMA_DTAU_BY_JOINT.items()})
+
+
+def step_report(stage: Stage, x: np.ndarray, p: np.ndarray) -> list[str]:
+    """Lines: each term's change along the full Gauss-Newton step from x against the model."""
+    f, g = stage.value_and_gradient(x, p)
+    H = stage.hessian_dense(x, p)
+    d = -np.linalg.solve(H, g)
+    before = stage.terms(x, p)
+    lines = [f"Gauss-Newton step at the start: energy {f:.6g}, max |step| {np.abs(d).max():.3g}, "
+             f"Newton decrement/2 {-0.5 * g @ d:.4g}"]
+    for a in (1.0, 0.5, 0.25, 0.125, 0.0625):
+        after = stage.terms(x + a * d, p)
+        model = a * (g @ d) + 0.5 * a * a * (d @ H @ d)
+        change = sum(after.values()) - f
+        lines.append(f"  step {a:<6g} energy change {change:11.4g} (model {model:11.4g}); "
+                     + ", ".join(f"{k} {after[k] - before[k]:+.3g}" for k in TERM_NAMES))
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = Parser(prog="python -m problems.smooth.diagnose", description=__doc__.splitlines()[0])
+    p.add_argument("--clip", default="deepmimic_walk", choices=CLIPS, help="shared clip (tests/data)")
+    p.add_argument("--frames", type=int, default=31, help="frames from the start (default %(default)s)")
+    p.add_argument("--noise", type=float, default=0.02, help="noise std per coordinate, m (default %(default)s)")
+    p.add_argument("--root-factor", type=float, default=1.0, help="factor on sigma_rf and sigma_rtau")
+    p.add_argument("--torque-factor", type=float, default=1.0, help="factor on every sigma_dtau")
+    p.add_argument("--max-iterations", type=int, default=150, help="IPOPT iterations (default %(default)s)")
+    p.add_argument("--print-level", type=int, default=0, help="IPOPT print level, 0-12 (5: the iteration log)")
+    p.add_argument("--step", action="store_true", help="also analyse the first Gauss-Newton step")
+    args = p.parse_args(argv)
+    if not (4 <= args.frames and args.noise >= 0 and args.root_factor > 0 and args.torque_factor > 0
+            and args.max_iterations >= 1 and 0 <= args.print_level <= 12):
+        print("error: need --frames >= 4, --noise >= 0, positive factors, --max-iterations >= 1, "
+              "--print-level 0-12", file=sys.stderr)
+        return BAD_INPUT
+    clean, noisy = noisy_clip(args.clip, args.frames, args.noise)
+    weights = scaled_weights(args.root_factor, args.torque_factor)
+    options = smoother.SmoothOptions(rate_hz=noisy.fps, weights=weights, max_iterations=args.max_iterations,
+                                     print_level=args.print_level)
+    if args.step:
+        _first_step(noisy, options)
+    start = time.perf_counter()
+    result = smoother.smooth_motion(noisy, options, progress=print)
+    wall = time.perf_counter() - start
+    cols = [result.joint_names.index(n) for n in clean.names]
+    err = np.nanmean(np.linalg.norm(result.joints[:, cols] - clean.positions, axis=2))
+    err_in = np.nanmean(np.linalg.norm(noisy.positions - clean.positions, axis=2))
+    normal = clean.reference_ground[0] if clean.reference_ground is not None else np.asarray(clean.up, float)
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    tilt = math.degrees(math.acos(float(np.clip(result.ground_normal @ normal, -1, 1))))
+    for s in result.stages:
+        print(f"stage {s.rate_hz:g} Hz: {s.solver_status}, {s.iterations} iterations, {s.wall_time_s:.1f} s")
+    print(f"status {result.status}, {wall:.1f} s; joint error {1000 * err:.1f} mm (input {1000 * err_in:.1f} mm); "
+          f"ground tilt against the reference {tilt:.2f} deg")
+    print("energy: " + ", ".join(f"{k} {v:.4g}" for k, v in result.energy.items()))
+    return 0
+
+
+def _first_step(motion: Motion, options: smoother.SmoothOptions) -> None:
+    """The smoother's first stage at its start (as :func:`smoother.smooth_motion` builds it
+    for data-rate output: kinematic fit, observations, initial environment), then
+    :func:`step_report`."""
+    fit = fit_motion(motion, smoothness=smoother.INIT_SMOOTHNESS_S)
+    weights = np.where(motion.present, motion.confidence, 0.0)
+    if fit.rejected is not None:
+        weights = np.where(fit.rejected, 0.0, weights)
+    t = stage_times((motion.n_frames - 1) / motion.fps, motion.fps)
+    stage = Stage(fit.body, motion.names, motion.up, len(t), motion.fps, options.weights, motion.root_relative,
+                  options.contact, options.contact_segments)
+    y, w = observations_at(motion.positions, weights, motion.fps, t)
+    p = stage.parameters(y, w, fit.q)
+    theta, lower, upper = smoother.initial_environment(stage, fit.q, np.asarray(motion.up, float),
+                                                       options.contact_segments)
+    x = np.clip(stage.pack(fit.q, theta), *stage.bounds(lower, upper))
+    for line in step_report(stage, x, p):
+        print(line)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

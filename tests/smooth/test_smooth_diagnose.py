@@ -1,0 +1,46 @@
+"""``python -m problems.smooth.diagnose``: bad arguments are one-line errors (exit 2; an
+unknown clip is argparse's exit 2), the scaled weights are Table 6.1's times the factors,
+the noise is seeded, and the step report has its header and one line per step length."""
+
+from __future__ import annotations
+
+from contextlib import nullcontext
+
+import numpy as np
+import pytest
+
+from dynamics.body3d import Body3D, BodyParams
+from problems.smooth.diagnose import main, noisy_clip, scaled_weights, step_report
+from problems.smooth.stage import Stage
+from problems.smooth.weights import Weights
+
+
+@pytest.mark.parametrize("argv", [["--frames", "3"], ["--noise", "-1"], ["--root-factor", "0"],
+                                  ["--print-level", "13"], ["--clip", "nope"]])
+def test_bad_arguments_exit_2_one_line(argv, capsys):
+    with pytest.raises(SystemExit, match="2") if argv[0] == "--clip" else nullcontext():
+        assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "error" in err.splitlines()[-1] and "Traceback" not in err
+
+
+def test_scaled_weights_and_seeded_noise():
+    w, base = scaled_weights(7.0, 5.0), Weights()
+    assert w.sigma_rf == pytest.approx(7 * base.sigma_rf) and w.sigma_rtau == pytest.approx(7 * base.sigma_rtau)
+    assert all(w.sigma_dtau[j] == pytest.approx(5 * v) for j, v in base.sigma_dtau.items())
+    clean, noisy = noisy_clip("deepmimic_walk", 10, 0.02)
+    again = noisy_clip("deepmimic_walk", 10, 0.02)[1]
+    assert noisy.positions == pytest.approx(again.positions)
+    assert np.std(noisy.positions - clean.positions) == pytest.approx(0.02, rel=0.2)
+
+
+def test_step_report_lines_on_a_tiny_stage():
+    body = Body3D(BodyParams(1.7, 70.0, "male"))
+    T, names = 5, ("pelvis", "l_knee", "r_ankle")
+    stage = Stage(body, names, np.array([0.0, 0, 1]), T, 30.0, Weights(), contact_segments=("l_foot", "r_foot"))
+    rng = np.random.default_rng(0)
+    q = np.tile(body.reference_q(), (T, 1)) + 0.01 * rng.standard_normal((T, body.n_q))
+    x = stage.pack(q, np.array([0, 0, -0.01, 0, 0, *np.log([10.0, 2.0, 2.0])]))
+    p = stage.parameters(0.01 * rng.standard_normal((T, 3, 3)), np.ones((T, 3)), q)
+    lines = step_report(stage, x, p)
+    assert len(lines) == 6 and lines[0].startswith("Gauss-Newton step at the start")
