@@ -149,7 +149,9 @@ def _refine(request, model, problem, solution, options):
         if not solution.success or transcription_error(model, solution) <= REFINE_ABOVE:
             break
         finer = dataclasses.replace(request, nodes=_refined(problem.intervals))
-        finer_problem, solver = cached_solver(finer, finer.intervals, options)
+        # the interpolated optimum is a warm start (a cold barrier start took 169 iterations)
+        warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
+        finer_problem, solver = cached_solver(finer, finer.intervals, warm_options)
         guess = solver.nlp.layout.pack(resample_guess(problem, solution.values, finer_problem))
         trial = solver.solve(guess, np.array(targets(finer)))
         if not trial.success:

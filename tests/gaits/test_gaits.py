@@ -73,12 +73,13 @@ def test_garcia_limit_case_by_transcription():
 
 @pytest.mark.slow
 def test_kneed_gait_respects_the_knee_limits_and_resimulates():
-    """The efficient KW gait (level, 5 km/h, 0.7 m): knee strike and release happen in the
-    re-simulation where the transcription put its phase boundaries, the limits only push,
-    and the step returns to its start within 1e-4."""
+    """The efficient KW gait (level, 5 km/h, 0.7 m; Radau-5): knee strike and release happen
+    in the re-simulation where the transcription put its phase boundaries, the limits only
+    push, and the transcription's own first state returns to itself within 1e-4."""
     gait = find_gait(GaitRequest(model="kneed", slope_deg=0.0, speed_kmh=5.0, step_length=0.7,
-                                 knee_sequence="strike-release"))
+                                 knee_sequence="strike-release", method="radau5", nodes=36))
     assert gait.status == "solved", gait.reason
+    assert gait.transcription_error <= RESIM_TOL
     W = [np.asarray(gait.solution.values[f"W{i}"]) for i in range(len(gait.problem.phases))]
     assert min(w.min() for w in W) >= -1e-9
     knees = gait.states[:, 1:3] @ np.array([1.0, -1.0]), gait.states[:, 3] - gait.states[:, 4]
@@ -88,6 +89,24 @@ def test_kneed_gait_respects_the_knee_limits_and_resimulates():
     events = [e for e in gait.resim.trajectory.events if e.kind != "heel_strike"]
     assert [e.kind for e in events] == ["limit:swing_knee", "release:stance_knee"]
     assert np.allclose([e.time for e in events], boundaries, atol=5e-3)
+
+
+@pytest.mark.slow
+def test_kneed_free_gait_transcription_is_exact_with_radau_and_refines_hermite_simpson():
+    """Issue 16 item 1 on the unstable free gait (level, 5 km/h, 0.7 m): the flow amplifies
+    a node error several hundred times over a step. Radau-5 on 36 intervals re-simulates
+    from its own x0 within 1e-5 (measured 3.5e-7) with no refinement; Hermite-Simpson on
+    90 intervals (same number of points; measured 6e-3 from its own x0) is refined by the
+    error estimate (``strategy._refine``) to more intervals. Same optimum (0.5 %)."""
+    from problems.gaits.strategy import search
+
+    base = dict(model="kneed", slope_deg=0.0, speed_kmh=5.0, step_length=0.7, knee_sequence="free")
+    gait = find_gait(GaitRequest(**base, method="radau5", nodes=36))
+    assert gait.status == "solved", gait.reason
+    assert gait.transcription_error <= 1e-5 and gait.request.nodes == 36
+    request, _, _, solution = search(GaitRequest(**base, method="hermite-simpson", nodes=90))
+    assert solution.success and request.nodes > 90
+    assert solution.cost == pytest.approx(gait.solution.cost, rel=5e-3)
 
 
 def test_interpolation_is_exact_for_the_method_polynomials():
@@ -104,9 +123,10 @@ def test_uphill_kneed_gait_with_free_knees_contacts_on_a_bent_knee():
     """4.3 deg uphill, 5 km/h, 0.7 m with the knee limits never reached: the gait
     re-simulates (events: heel strike only), the knees stay off their limits, and the
     swing knee is bent at contact, as the thesis reports for uphill gaits."""
-    gait = find_gait(GaitRequest(model="kneed", slope_deg=4.3, speed_kmh=5.0, step_length=0.7, knee_sequence="free"))
+    gait = find_gait(GaitRequest(model="kneed", slope_deg=4.3, speed_kmh=5.0, step_length=0.7, knee_sequence="free",
+                                 method="radau5", nodes=36))
     assert gait.status == "solved", gait.reason
-    assert gait.resim_error <= 1e-4
+    assert gait.resim_error <= 1e-4 and gait.transcription_error <= 1e-4
     assert [e.kind for e in gait.resim.trajectory.events] == ["heel_strike"]
     stance_knee = gait.states[:, 1] - gait.states[:, 2]
     swing_knee = gait.states[:, 3] - gait.states[:, 4]
