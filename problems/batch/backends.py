@@ -11,7 +11,12 @@ finishes, from one of three places:
   clips are read by the workers at the path the coordinator matched (a shared file
   system, or the same directory tree on every machine); their outputs come back to the
   coordinator as bytes, so the output directory need exist only where the coordinator
-  runs.
+  runs. A clip whose task kills its workers (Dask gives up with ``KilledWorker``) is
+  recorded as ``error`` with that reason.
+
+A local worker process that dies (a crash in native code) is not detected: the pool
+replaces the process but the clip it ran never finishes. Stop the batch (Ctrl-C) and rerun
+it; the finished clips are kept.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ import sys
 import time
 from typing import Iterator, Sequence
 
-from problems.batch.tasks import ClipOutcome, run_clip
+from problems.batch.tasks import REASON_CHARS, ClipOutcome, run_clip
 
 
 def outcomes(task: str, clips: Sequence[str], options: Sequence[str], workers: int = 1,
@@ -81,15 +86,35 @@ def _pool(task: str, clips: Sequence[str], options: Sequence[str], workers: int)
         pool.join()
 
 
+def scheduler_problem(address: str, timeout_s: float = 20.0) -> str | None:
+    """Why the Dask scheduler at ``address`` cannot be used (one line), or None: Dask not
+    installed, or no scheduler answering within ``timeout_s`` seconds."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        return '--scheduler needs Dask: pip install "dask[distributed]"'
+    try:
+        Client(address, timeout=timeout_s).close()
+    except (OSError, ValueError, TypeError) as exc:   # TimeoutError is an OSError
+        return f"--scheduler {address}: cannot reach a Dask scheduler ({' '.join(str(exc).split())[:200]})"
+    return None
+
+
 def _dask(task: str, clips: Sequence[str], options: Sequence[str], address: str) -> Iterator[ClipOutcome]:
     from dask.distributed import Client, as_completed
 
     client = Client(address, timeout=30)
     futures = [client.submit(run_clip, task, c, tuple(options), pure=False, key=f"batch-{task}-{k}-{c}")
                for k, c in enumerate(clips)]
+    clip_of = dict(zip(futures, clips))
     try:
         for future in as_completed(futures):
-            yield future.result()
+            try:
+                outcome = future.result()
+            except Exception as exc:               # e.g. KilledWorker: the clip crashed its workers
+                text = " ".join(f"{type(exc).__name__}: {exc}".split())[:REASON_CHARS]
+                outcome = ClipOutcome(clip_of[future], "error", f"on the cluster: {text}", math.nan, math.nan, "")
+            yield outcome
     finally:
         client.cancel(futures)
         client.close()

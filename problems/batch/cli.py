@@ -26,7 +26,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Sequence
 
-from problems.batch.backends import Progress, outcomes
+from problems.batch.backends import Progress, outcomes, scheduler_problem
 from problems.batch.table import Row, StatusTable, TableError
 from problems.batch.tasks import TASKS, ClipOutcome, clip_stem
 from problems.common.atomic import atomic_path
@@ -113,10 +113,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TableError as exc:
         parser.error(str(exc))
     if args.scheduler is not None:
-        try:
-            import dask.distributed  # noqa: F401  (only to fail early with a clear message)
-        except ImportError:
-            parser.error('--scheduler needs Dask: pip install "dask[distributed]"')
+        problem = scheduler_problem(args.scheduler)
+        if problem:
+            parser.error(problem)
     table = table or StatusTable.open(table_path, args.task)
     _clean_temporaries(args.out)
     finished = table.finished(args.retry_failed)

@@ -108,3 +108,13 @@ def test_smooth_and_track_batches(tmp_path):
                  "--", "--particles", "10", "--frames", "3", "--quiet"]) == 0
     rows = status_rows(out)
     assert [r["status"] for r in rows] == ["solved", "solved"] and all(float(r["metric"]) > 0 for r in rows)
+
+
+def test_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys):
+    two_hips_clip(tmp_path / "hips.h5")
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exit_:
+        main(["contact", str(tmp_path / "*.h5"), "--out", str(out), "--scheduler", "nonsense://x"])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and err.startswith("error: --scheduler nonsense://x") and err.count("\n") == 1
+    assert not out.exists()
