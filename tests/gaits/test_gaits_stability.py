@@ -64,15 +64,19 @@ def test_sensitivity_jacobian_matches_central_differences_on_garcias_walker(garc
 
 
 @pytest.mark.slow
-def test_sensitivity_jacobian_matches_central_differences_on_a_kneed_gait(free_cycle):
-    """The same cross-check on the 10-state Kneed Walker cycle: relative agreement 1e-5 of
-    the largest entry, and the dominant multiplier (~210) to 1e-4 relative."""
+def test_central_differences_converge_to_the_sensitivity_jacobian_on_a_kneed_gait(free_cycle):
+    """The same cross-check on the 10-state Kneed Walker cycle, whose Jacobian has entries
+    ~1e4: central differences converge to the sensitivity Jacobian at their order 2
+    (measured: relative error 2.8e-5 at step 1e-6, 2.9e-7 at 1e-7), and the dominant
+    multiplier (~214) agrees to 1e-6 relative at the smaller step."""
     model, x, p = free_cycle
-    by_differences = stride_jacobian(model, x, p, method="differences", **HORIZON)
     by_sensitivity = stride_jacobian(model, x, p, method="sensitivity", **HORIZON)
-    np.testing.assert_allclose(by_sensitivity, by_differences, atol=1e-5 * np.abs(by_differences).max())
-    top = [np.max(np.abs(np.linalg.eigvals(j))) for j in (by_differences, by_sensitivity)]
-    assert top[1] == pytest.approx(top[0], rel=1e-4) and top[0] > 100
+    scale = np.abs(by_sensitivity).max()
+    coarse, fine = (stride_jacobian(model, x, p, method="differences", step=h, **HORIZON) for h in (1e-6, 1e-7))
+    errors = [np.abs(j - by_sensitivity).max() / scale for j in (coarse, fine)]
+    assert errors[1] < 1e-6 and errors[0] / errors[1] > 50, errors
+    top = [np.max(np.abs(np.linalg.eigvals(j))) for j in (fine, by_sensitivity)]
+    assert top[0] == pytest.approx(top[1], rel=1e-6) and top[1] > 100
 
 
 @pytest.mark.slow
