@@ -14,6 +14,7 @@
 ``root_force``, ``root_torque``      (T, 3) N, N m (world, about the pelvis origin)
 ``energy`` attrs           value of each energy term at the optimum
 ``stages/*``               per stage: rate_hz, n_frames, status, iterations, objective,
+                           remaining_decrease (what the Gauss-Newton model still promises),
                            wall_time_s
 =========================  ==================================================================
 
@@ -75,3 +76,4 @@ def write_result(path: str | os.PathLike[str], result: SmoothResult, motion: Mot
             s["iterations"] = np.array([r.iterations for r in result.stages], np.int64)
             s["objective"] = np.array([r.objective for r in result.stages], float)
             s["wall_time_s"] = np.array([r.wall_time_s for r in result.stages], float)
+            s["remaining_decrease"] = np.array([r.remaining_decrease for r in result.stages], float)

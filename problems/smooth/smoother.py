@@ -77,8 +77,9 @@ class SmoothOptions:
         points carry contact forces and enter E_p, E_pdot (None: all 88 points).
     max_iterations, print_level: IPOPT per stage; tolerance: IPOPT's acceptable level
         (``acceptable_obj_change_tol``): a stage ends Solved_To_Acceptable_Level when the
-        energy changes by less than this (relative) at 5 iterations in a row
-        (:mod:`problems.smooth.stage`).
+        energy changes by less than this (relative) at 5 iterations in a row, and that
+        counts as converged only if the Gauss-Newton model promises less than this
+        (relative) more decrease (:mod:`problems.smooth.stage`).
     hessian: "gauss-newton" (default: E_root and E_smooth by J^T Q J, every other term
         exact) or "exact" (:mod:`problems.smooth.stage`).
     root_relative: override ``Motion.root_relative`` (None: take the motion's).
@@ -247,13 +248,15 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
                 f"kn {math.exp(theta[5]):.2f}, {time.perf_counter() - built:.1f} s")
         solution = _solve(stage, q, theta, p, lower, upper)
         if not solution.success:
-            failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}")
+            failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}, the Gauss-Newton model still "
+                            f"promises {solution.remaining:.3g} of energy")
         q, theta, t_prev = solution.q, solution.theta, t_stage
         total = float(sum(solution.energy.values()))
         reports.append(StageReport(rate, len(t_stage), solution.status, solution.iterations, total,
-                                   time.perf_counter() - built))
+                                   time.perf_counter() - built, solution.remaining))
         say(f"stage {k + 1}: {rate:g} Hz, {len(t_stage)} frames, {solution.iterations} iterations, "
-            f"energy {total:.6g}, {solution.status}, {time.perf_counter() - built:.1f} s")
+            f"energy {total:.6g} ({solution.remaining:.3g} left by the Gauss-Newton model), {solution.status}"
+            f"{'' if solution.success else ' (not converged)'}, {time.perf_counter() - built:.1f} s")
     return _result(stage, solution, t_prev, motion, reports, failures)
 
 
@@ -264,7 +267,7 @@ def _solve(stage: Stage, q, theta, p, lower, upper) -> StageSolution:
     except RuntimeError as exc:
         x = stage.pack(q, theta)
         energy = stage.terms(x, p)
-        return StageSolution(q, theta, energy, False, f"error: {str(exc).splitlines()[0]}", 0, 0.0)
+        return StageSolution(q, theta, energy, False, f"error: {str(exc).splitlines()[0]}", 0, 0.0, math.nan)
 
 
 def _tilt_deg(theta: np.ndarray, up: np.ndarray) -> float:

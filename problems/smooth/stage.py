@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from dynamics.body3d import Body3D
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
@@ -26,8 +28,6 @@ HESSIANS = ("gauss-newton", "exact")
 """``exact``: the exact Hessian; ``gauss-newton``: the same without the second derivatives
 of the inverse dynamics in E_root and E_smooth (their J^T Q J part only; every other term
 exact), positive semidefinite there and far cheaper."""
-SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-"""IPOPT's statuses that count as converged (reported as IPOPT gives them)."""
 HINGE_FLEX_BOUNDS = (math.radians(-20.0), math.radians(170.0))
 """Elbow and knee flexion range (rad), as the kinematic fit: no mirrored limbs."""
 
@@ -35,7 +35,8 @@ HINGE_FLEX_BOUNDS = (math.radians(-20.0), math.radians(170.0))
 @dataclass(frozen=True)
 class StageSolution:
     """The optimum of one stage: poses (T, n_q), theta (8), each energy term, IPOPT's
-    verdict."""
+    verdict, whether it counts as converged (``success``) and ``remaining``, the decrease
+    of the energy the Gauss-Newton model still predicts there (:meth:`Stage.remaining_decrease`)."""
 
     q: np.ndarray
     theta: np.ndarray
@@ -44,6 +45,7 @@ class StageSolution:
     status: str
     iterations: int
     wall_time: float
+    remaining: float
 
 
 class _Hessian(ca.Callback):
@@ -92,6 +94,7 @@ class Stage:
         if hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {HESSIANS}, got {hessian!r}")
         self.hessian = hessian
+        self.tolerance = float(tolerance)
         if T < 4:
             raise ValueError(f"a stage needs at least 4 frames, got {T}")
         self.body, self.names, self.T, self.rate_hz = body, tuple(names), T, float(rate_hz)
@@ -123,8 +126,8 @@ class Stage:
         # change of the energy below ``tolerance`` at 5 iterations in a row (the dual
         # infeasibility of this stiff energy stays at 1e4-1e6 in its own units while the
         # energy has stopped moving, so its acceptable test is left at IPOPT's default
-        # acceptable_dual_inf_tol 1e10 and acceptable_tol set to match); the dual
-        # infeasibility reached is reported with the stage
+        # acceptable_dual_inf_tol 1e10 and acceptable_tol set to match); :meth:`solve` then
+        # checks that stop against the Gauss-Newton model (:meth:`remaining_decrease`)
         options = {"ipopt": {"max_iter": int(max_iterations), "tol": 1e-8, "print_level": int(print_level),
                              "acceptable_tol": 1e10, "acceptable_obj_change_tol": float(tolerance),
                              "acceptable_iter": 5,
@@ -185,8 +188,10 @@ class Stage:
         f, g = self._gradient(x, p)
         return float(f), np.asarray(g).ravel()
 
-    def hessian_nonzeros(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Nonzeros of the upper triangle of the exact Hessian (``assembly.sparsity``)."""
+    def hessian_nonzeros(self, x: np.ndarray, p: np.ndarray, exact: bool | None = None) -> np.ndarray:
+        """Nonzeros of the upper triangle of the stage's Hessian (``assembly.sparsity``):
+        exact or Gauss-Newton as the stage's ``hessian`` says, or as ``exact`` says."""
+        exact = self.hessian == "exact" if exact is None else bool(exact)
         n_q, T, J = self.body.n_q, self.T, len(self.names)
         Q = x[: n_q * T].reshape(T, n_q).T
         theta = x[n_q * T:]
@@ -209,7 +214,7 @@ class Stage:
         mu = np.concatenate([lam, y[:, n_tau:] * self._root_curvature[n_tau:]], axis=1)
         k3 = 3 * n_q + N_THETA
         n_y = y.shape[1]
-        if self.hessian == "exact":
+        if exact:
             _, Jy, Hd = self._dyn_h(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta, mu.T)
             Hd = np.asarray(Hd).reshape(k3, T - 2, k3).transpose(1, 0, 2)
         else:
@@ -232,6 +237,22 @@ class Stage:
         upper = np.asarray(ca.DM(self.assembly.sparsity, self.hessian_nonzeros(x, p)).full())
         return upper + np.triu(upper, 1).T
 
+    def remaining_decrease(self, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> float:
+        """g^T H^-1 g / 2 with the Gauss-Newton Hessian H (positive semidefinite) over the
+        unknowns not held at a bound: the energy decrease a Newton step of the
+        Gauss-Newton model still promises at x (energy units; 0 at a stationary point, and
+        unlike the gradient's size independent of how the unknowns are scaled)."""
+        _, g = self.value_and_gradient(x, p)
+        held = ((x <= lbx + 1e-9) & (g > 0)) | ((x >= ubx - 1e-9) & (g < 0))
+        free = np.flatnonzero(~held)
+        sps = self.assembly.sparsity
+        upper = sp.csc_matrix((self.hessian_nonzeros(x, p, exact=False), sps.row(), sps.colind()),
+                              shape=(self.n_x, self.n_x))
+        H = (upper + sp.triu(upper, 1).T).tocsc()[free][:, free]
+        H = H + sp.identity(len(free)) * (1e-12 * max(abs(H.diagonal()).max(), 1.0))
+        step = spla.spsolve(H.tocsc(), g[free])
+        return float(0.5 * g[free] @ step)
+
     # ------------------------------------------------------------------ solving
     def solve(self, q0: np.ndarray, theta0: np.ndarray, p: np.ndarray, theta_lower: np.ndarray,
               theta_upper: np.ndarray) -> StageSolution:
@@ -242,11 +263,15 @@ class Stage:
         wall = time.perf_counter() - start
         stats = self._solver.stats()
         status = str(stats["return_status"])
-        success = status in SOLVED
         x = np.clip(np.asarray(result["x"]).ravel(), lbx, ubx)
         q, theta = self.unpack(x)
-        return StageSolution(q.copy(), theta.copy(), self.terms(x, p), success, status,
-                             int(stats["iter_count"]), wall)
+        terms = self.terms(x, p)
+        remaining = self.remaining_decrease(x, p, lbx, ubx)
+        # IPOPT's acceptable level here is the energy no longer moving, which a line search
+        # cutting every step also produces: it counts only if the model agrees
+        success = status == "Solve_Succeeded" or (
+            status == "Solved_To_Acceptable_Level" and remaining <= self.tolerance * max(1.0, abs(sum(terms.values()))))
+        return StageSolution(q.copy(), theta.copy(), terms, success, status, int(stats["iter_count"]), wall, remaining)
 
 
 THETA_INDEX = {name: i for i, name in enumerate(THETA_NAMES)}
