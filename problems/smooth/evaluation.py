@@ -8,7 +8,7 @@ scored by :mod:`problems.smooth.metrics`, against the item-5 targets; resumable 
 
 * ``clips/<clip>.json``: the rows of one corpus clip (``input``: the corrupted track over its
   observed points; ``clean``: the clean clip against the true plane, the floor the data
-  allow; then each method), the seed, the smoother's code revision
+  allow; then each method), the seed, the smoother's output rate and code revision
   (``git describe``-like: commit, ``+dirty`` when ``problems/smooth`` had uncommitted
   changes) and its stages. Written as soon as the clip is done. A later run **resumes**: a
   clip whose file already has every requested method (same seed) is skipped, a clip that
@@ -55,6 +55,8 @@ SMOOTHER = "smoother"
 METHODS = (SMOOTHER,) + tuple(BASELINES)
 REFERENCE_ROWS = ("input", "clean")
 CLIP_DIR = "clips"
+DEFAULT_RATE_HZ = 120.0
+"""The smoother's default output rate (``SmoothOptions.rate_hz``), recorded with each clip."""
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -62,9 +64,9 @@ class SmootherUnavailable(RuntimeError):
     """The smoother cannot be imported: the evaluation refuses to run without it."""
 
 
-def load_smoother() -> Callable:
-    """A function Motion -> SmoothResult running the smoother with its default options and
-    printing its progress, or :class:`SmootherUnavailable`."""
+def load_smoother(rate_hz: float | None = None) -> Callable:
+    """A function Motion -> SmoothResult running the smoother with its default options (the
+    output rate ``rate_hz`` if given) and printing its progress, or :class:`SmootherUnavailable`."""
     try:
         from problems.smooth.smoother import SmoothOptions, smooth_motion
     except ImportError as exc:
@@ -74,8 +76,10 @@ def load_smoother() -> Callable:
     def progress(*args, **kwargs) -> None:
         print("      ", *args, file=sys.stderr, flush=True)
 
+    options = SmoothOptions() if rate_hz is None else SmoothOptions(rate_hz=rate_hz)
+
     def run(motion):
-        return smooth_motion(motion, SmoothOptions(), progress)
+        return smooth_motion(motion, options, progress)
 
     return run
 
@@ -209,6 +213,7 @@ def write_tables(out: Path, corpus: Sequence[CorpusClip], seed: int, methods: Se
         "clips_missing": [c.name for c in corpus if c.name not in records],
         "complete": len(records) == len(corpus),
         "smoother_code": {c: records[c].get("code", "unknown") for c in smoothed},
+        "smoother_rate_hz": {c: records[c].get("rate_hz", DEFAULT_RATE_HZ) for c in smoothed},
         "smoother_stages": {c: records[c].get("stages", []) for c in smoothed},
         "clips": [statistics(c) for c in corpus if c.name in records],
         "smoother_missing": [c.name for c in corpus if c.name not in smoothed],
@@ -243,6 +248,9 @@ def _parser() -> Parser:
     parser.add_argument("--redo", action="store_true",
                         help="recompute clips that already have a file in --out/clips (default: skip them, "
                              "computing only methods they lack)")
+    parser.add_argument("--rate", type=float, default=None,
+                        help="smoother output rate in Hz (default: SmoothOptions' 120 Hz); a clip file made at "
+                             "another rate gets its smoother row recomputed")
     parser.add_argument("--video", default="deepmimic_jump-global",
                         help="corpus clip whose smoother result is rendered to <clip>.mp4 ('' for none)")
     parser.add_argument("--no-plots", action="store_true", help="skip the smoother's per-clip plots")
@@ -265,6 +273,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                      f"methods: {', '.join(METHODS)})")
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
+    if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
+        parser.error(f"--rate must be a positive number of Hz, got {args.rate}")
     out = args.out
     if out.exists() and not out.is_dir():
         parser.error(f"--out {out} exists and is not a directory")
@@ -278,13 +288,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         draw_bars(rows, REFERENCE_ROWS[:1] + METHODS, out)
         return 0
     try:
-        smoother = load_smoother() if SMOOTHER in methods else None
+        smoother = load_smoother(args.rate) if SMOOTHER in methods else None
     except SmootherUnavailable as exc:
         print(f"error: {exc}", file=sys.stderr)
         return FAILED
     chosen = [c for name in clips for v in variants for c in full_corpus
               if c.clean_name == name and c.variant == v]                     # in the order asked
     code = code_revision() if SMOOTHER in methods else None
+    rate = DEFAULT_RATE_HZ if args.rate is None else float(args.rate)
 
     def after_smoothing(clip: CorpusClip, result) -> None:
         if not args.no_plots and not clip.root_relative:
@@ -300,6 +311,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         record = None if args.redo else read_record(path)
         if record is not None and record.get("seed") != args.seed:
             record = None
+        if record is not None and SMOOTHER in methods and record.get("rate_hz", DEFAULT_RATE_HZ) != rate:
+            record["rows"] = [r for r in record["rows"] if r["method"] != SMOOTHER]   # made at another rate
         have = {r["method"] for r in record["rows"]} if record is not None else set()
         todo = [m for m in methods if m not in have]
         head = (f"[{k}/{len(chosen)}] {clip.name}: {clip.motion.n_frames} frames at {clip.motion.fps:g} Hz, "
@@ -312,6 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         kept = [r for r in (record["rows"] if record is not None else []) if r["method"] not in REFERENCE_ROWS]
         new = {"clip": clip.name, "seed": args.seed, "rows": reference_rows(clip) + kept + rows,
                "code": code if SMOOTHER in todo else (record or {}).get("code"),
+               "rate_hz": rate if SMOOTHER in todo else (record or {}).get("rate_hz"),
                "stages": stages if SMOOTHER in todo else (record or {}).get("stages", [])}
         write_record(path, new)
         write_tables(out, full_corpus, args.seed, methods, command)

@@ -202,7 +202,7 @@ def test_smoother_path_scores_judges_and_records_a_crash(tmp_path, monkeypatch):
             raise RuntimeError("stand-in failure\nsecond line")
         return _stand_in(motion)
 
-    monkeypatch.setattr(evaluation, "load_smoother", lambda: fake_smoother)
+    monkeypatch.setattr(evaluation, "load_smoother", lambda rate=None: fake_smoother)
     out = tmp_path / "r"
     assert evaluation.main(["--out", str(out), "--methods", "smoother,moving_average",
                             "--clips", "opensim_gait2354_walk", "--no-plots", "--video", ""]) == 0
@@ -215,3 +215,33 @@ def test_smoother_path_scores_judges_and_records_a_crash(tmp_path, monkeypatch):
     targets = {t["id"]: t for t in json.loads((out / "summary.json").read_text())["targets"]["targets"]}
     assert not targets["mpjpe_below_every_baseline"]["pass"]            # the crashed clip has no number
     assert targets["mpjpe_below_every_baseline"]["per_clip"]["opensim_gait2354_walk-global"] > 0
+
+
+def test_a_clip_made_at_another_rate_gets_its_smoother_row_again(tmp_path, monkeypatch, capsys):
+    from problems.smooth.smoother import SmoothOptions
+
+    assert evaluation.DEFAULT_RATE_HZ == SmoothOptions().rate_hz
+    rates = []
+
+    def load(rate=None):
+        rates.append(rate)
+        return lambda motion: _stand_in(motion, rate or 120.0)
+
+    monkeypatch.setattr(evaluation, "load_smoother", load)
+    monkeypatch.setattr(evaluation, "reference_rows", lambda clip: [])        # no clean-clip fit here
+    out = tmp_path / "r"
+    args = ["--out", str(out), "--methods", "smoother", "--clips", "opensim_gait2354_walk", "--variants", "global",
+            "--no-plots", "--video", ""]
+    assert evaluation.main(args + ["--rate", "60"]) == 0
+    record = evaluation.read_record(evaluation.clip_path(out, "opensim_gait2354_walk-global"))
+    assert record["rate_hz"] == 60.0 and [r["method"] for r in record["rows"]] == ["smoother"]
+    capsys.readouterr()
+    assert evaluation.main(args + ["--rate", "60"]) == 0                    # same rate: the smoother row is kept
+    assert "smoother" not in capsys.readouterr().err.split("elapsed")[1].split("\n")[0].replace("skipped", "")
+    assert evaluation.main(args) == 0                                        # default rate: recomputed
+    record = evaluation.read_record(evaluation.clip_path(out, "opensim_gait2354_walk-global"))
+    assert record["rate_hz"] == 120.0 and rates == [60.0, 60.0, None]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["smoother_rate_hz"] == {"opensim_gait2354_walk-global": 120.0}
+    with pytest.raises(SystemExit):
+        evaluation.main(args + ["--rate", "-1"])
