@@ -113,14 +113,17 @@ def test_stiffer_stance_knee_spring_stabilises_the_knee_mode(free_cycle):
 
 @pytest.mark.slow
 def test_most_stable_gait_within_budget_is_within_budget_and_no_less_stable():
-    """A short search (4 inner solves, coarse 40-interval grid): the result is solved,
-    costs at most (1 + b) times the optimum and its max |multiplier| is at most the
-    optimum's; the optimum is the first trial."""
-    request = GaitRequest(model="kneed", speed_kmh=5.0, step_length=0.7, knee_sequence="strike-release", nodes=40)
-    result = most_stable_within_budget(request, budget=0.2, gains=("kTo",), evaluations=4)
+    """A short search (2 inner solves over kTo, Radau-5 on 36 intervals, knee sequence
+    free: measured 2 min on the loaded machine): the result is solved, costs at most
+    (1 + b) times the optimum and its max |multiplier| is at most the optimum's; the
+    optimum is the first trial and a trial over budget is marked so."""
+    request = GaitRequest(model="kneed", speed_kmh=5.0, step_length=0.7, knee_sequence="free", nodes=36,
+                          method="radau5")
+    result = most_stable_within_budget(request, budget=0.2, gains=("kTo",), evaluations=2)
     assert result.best.status == "solved"
     assert result.best.solution.cost <= 1.2 * result.optimum.solution.cost * (1 + 1e-9)
     assert max_multiplier(result.best) <= max_multiplier(result.optimum)
     assert result.trials[0].cost == pytest.approx(result.optimum.solution.cost)
-    assert math.isfinite(result.trials[0].max_multiplier)
-    assert len(result.trials) <= 5
+    assert math.isfinite(result.trials[0].max_multiplier) and len(result.trials) == 3
+    for trial in result.trials:
+        assert trial.within_budget == (trial.cost <= 1.2 * result.optimum.solution.cost)
