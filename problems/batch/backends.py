@@ -14,18 +14,19 @@ finishes, from one of three places:
   runs. A clip whose task kills its workers (Dask gives up with ``KilledWorker``) is
   recorded as ``error`` with that reason.
 
-A local worker process that dies (a crash in native code) is not detected: the pool
-replaces the process but the clip it ran never finishes. Stop the batch (Ctrl-C) and rerun
-it; the finished clips are kept.
+A local worker process that dies (a crash in native code) stops the batch with
+:class:`WorkerDied` naming the clips that were running (the finished ones are kept).
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import math
 import multiprocessing
 import signal
 import sys
 import time
+from concurrent.futures.process import BrokenProcessPool
 from typing import Iterator, Sequence
 
 from problems.batch.tasks import REASON_CHARS, ClipOutcome, run_clip
@@ -72,18 +73,30 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _star(args: tuple[str, str, Sequence[str]]) -> ClipOutcome:
-    return run_clip(*args)
+class WorkerDied(RuntimeError):
+    """A local worker process died (a crash in native code): one-line message naming the
+    clips that were running; they are not recorded, so a rerun tries them again."""
 
 
 def _pool(task: str, clips: Sequence[str], options: Sequence[str], workers: int) -> Iterator[ClipOutcome]:
-    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_ignore_sigint)
+    before = set(multiprocessing.active_children())
+    executor = concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_sigint)
+    futures = {executor.submit(run_clip, task, c, tuple(options)): c for c in clips}
     try:
-        yield from pool.imap_unordered(_star, [(task, c, tuple(options)) for c in clips], chunksize=1)
-        pool.close()
+        for future in concurrent.futures.as_completed(futures):
+            try:
+                outcome = future.result()
+            except BrokenProcessPool:
+                unfinished = sorted(c for f, c in futures.items() if not f.done() or f.exception() is not None)
+                raise WorkerDied(f"a worker process died (a crash in native code?) with {len(unfinished)} clip(s) "
+                                 f"unfinished (first {unfinished[0]}); rerun to resume, with --workers 1 to find "
+                                 "the clip") from None
+            yield outcome
     finally:
-        pool.terminate()
-        pool.join()
+        executor.shutdown(wait=False, cancel_futures=True)
+        for process in set(multiprocessing.active_children()) - before:   # ours: stop the clips in flight
+            process.terminate()
+            process.join()
 
 
 def scheduler_problem(address: str, timeout_s: float = 20.0) -> str | None:

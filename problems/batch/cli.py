@@ -26,7 +26,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Sequence
 
-from problems.batch.backends import Progress, outcomes, scheduler_problem
+from problems.batch.backends import Progress, WorkerDied, outcomes, scheduler_problem
 from problems.batch.table import Row, StatusTable, TableError
 from problems.batch.tasks import TASKS, ClipOutcome, clip_stem
 from problems.common.atomic import atomic_path
@@ -132,6 +132,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"interrupted: {done} of {len(todo)} clips finished and recorded in {table_path}; "
               "rerun the same command to resume", file=sys.stderr)
         return INTERRUPTED
+    except WorkerDied as exc:
+        bar.close()
+        print(f"error: {exc}", file=sys.stderr)
+        return FAILED
     except OSError as exc:
         bar.close()
         print(f"error: {args.out}: {exc}", file=sys.stderr)

@@ -97,3 +97,26 @@ def test_torn_last_row_and_stale_temporary_are_dropped_on_resume(tmp_path):
     assert not (out / ".b.h5.abc123.tmp").exists()
     assert [r["clip"] for r in status_rows(out)] == ["/x/a.h5", str(tmp_path / "hips.h5")]
     assert os.path.getsize(out / "status.csv") > 0
+
+
+@pytest.mark.slow
+def test_a_dead_worker_process_stops_the_batch_in_one_line_and_resume_completes(tmp_path):
+    """A local worker killed from outside (as a crash in native code would end it): the
+    batch stops with one line naming it (exit 1), keeps what finished, and a rerun completes."""
+    psutil = pytest.importorskip("psutil")
+    clips = walk_clips(tmp_path / "clips", N_CLIPS)
+    out = tmp_path / "out"
+    proc = _start(tmp_path / "clips", out, 2)
+    _rows_when(out, 1, proc)
+    workers = [c for c in psutil.Process(proc.pid).children() if "spawn_main" in " ".join(c.cmdline())]
+    assert workers, "no worker process found"
+    workers[0].kill()
+    _, err = proc.communicate(timeout=120)
+    lines = err.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and "a worker process died" in lines[0], err
+    finished = status_rows(out)
+    resumed = _start(tmp_path / "clips", out, 2)
+    _, err = resumed.communicate(timeout=600)
+    assert resumed.returncode == 0, err
+    _check_complete(out, clips)
+    assert status_rows(out)[:len(finished)] == finished
