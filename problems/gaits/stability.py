@@ -21,7 +21,6 @@ parameters) and prints per gait:
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from dataclasses import dataclass
@@ -33,6 +32,7 @@ import numpy as np
 
 from dynamics.walkers import KneedParams, KneedWalker
 from ocp.hybrid import step_layout
+from problems.common.cli import Parser, fail, output_problem
 from ocp.stride import NoHeelStrike, held_limit_rows, stride, stride_jacobian
 from problems.gaits.limit_cycles import JACOBIAN_METHOD, SHOOTING_TOL, _subspace, horizon, newton_cycle
 from problems.gaits.step import step_problem
@@ -249,30 +249,28 @@ def report_lines(result: dict) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m problems.gaits.stability", description=__doc__.split("\n\n")[0])
+    parser = Parser(prog="python -m problems.gaits.stability", description=__doc__.split("\n\n")[0])
     parser.add_argument("gaits", nargs="*", type=Path, help="Kneed Walker gait files (gait.h5 of problems.cyclic_gaits)")
     parser.add_argument("--table", type=Path, help="also survey the solved rows of this KW table.csv (stored iterates)")
     parser.add_argument("--every", type=int, default=10, help="survey every N-th solved table row (default 10)")
-    parser.add_argument("--json", type=Path, help="also write the analyses to this JSON file")
+    parser.add_argument("--json", type=Path, help="also write the analyses to this JSON file (written atomically)")
     parser.add_argument("--no-scan", action="store_true", help="skip the gain scan (multipliers and modes only)")
     args = parser.parse_args(argv)
     missing = [str(g) for g in args.gaits + ([args.table] if args.table else []) if not g.is_file()]
     if not args.gaits and not args.table:
-        print("error: give gait files and/or --table", file=sys.stderr)
-        return 2
+        fail("give gait files and/or --table")
     if args.every < 1:
-        print(f"error: --every must be >= 1, got {args.every}", file=sys.stderr)
-        return 2
+        fail(f"--every must be >= 1, got {args.every}")
     if missing:
-        print(f"error: no such gait file: {', '.join(missing)}", file=sys.stderr)
-        return 2
+        fail(f"no such file: {', '.join(missing)}")
+    if args.json and (problem := output_problem(args.json)):
+        fail(problem)
     results = []
     for path in args.gaits:
         try:
             results.append(analyse(path, scan=not args.no_scan))
         except (ValueError, KeyError, OSError) as exc:
-            print(f"error: {path}: {exc}", file=sys.stderr)
-            return 2
+            fail(f"{path}: {exc}")
         print("\n".join(report_lines(results[-1])), flush=True)
     if args.table:
         survey = survey_table(args.table, args.every)

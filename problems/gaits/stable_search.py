@@ -24,7 +24,6 @@ is solved, 1 otherwise, 2 for bad input).
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -36,6 +35,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ocp.stride import NoHeelStrike
+from problems.common.cli import FAILED, Parser, fail, output_dir_problem
 from problems.gaits.candidates import find_gait
 from problems.gaits.gait_file import write_gait
 from problems.gaits.judge import Gait
@@ -148,8 +148,8 @@ def trial_line(trial: Trial) -> str:
             f"max |multiplier| {trial.max_multiplier:.4g}")
 
 
-def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m problems.gaits.stable_search",
+def parser() -> Parser:
+    p = Parser(prog="python -m problems.gaits.stable_search",
                                 description="The most stable Kneed Walker gait within a cost budget (see the module docstring).")
     p.add_argument("--slope", type=float, default=0.0, help="ground slope in degrees, positive uphill (default 0)")
     p.add_argument("--speed", type=float, default=5.0, help="target speed in km/h (default 5)")
@@ -168,22 +168,21 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if args.evaluations < 1:
+        fail(f"--evaluations must be >= 1, got {args.evaluations}")
+    if problem := output_dir_problem(args.out):
+        fail(problem)
     try:
-        if args.evaluations < 1:
-            raise ValueError(f"--evaluations must be >= 1, got {args.evaluations}")
-        if args.out.exists() and not args.out.is_dir():
-            raise ValueError(f"--out {args.out} exists and is not a directory")
         request = GaitRequest(model="kneed", slope_deg=args.slope, speed_kmh=args.speed, step_length=args.step_length,
                               knee_sequence=args.knee_sequence, nodes=args.nodes)
         gains = tuple(g.strip() for g in args.gains.split(",") if g.strip())
         result = most_stable_within_budget(request, args.budget, gains, args.evaluations,
                                            on_trial=lambda t: print(trial_line(t), flush=True))
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        fail(str(exc))
     except RuntimeError as exc:
         print(f"failed: {exc}", file=sys.stderr)
-        return 1
+        return FAILED
     args.out.mkdir(parents=True, exist_ok=True)
     write_gait(args.out / "gait.h5", result.best, result.best.request.build_model())
     summary = {"optimum_cost": result.optimum.solution.cost, "optimum_max_multiplier": max_multiplier(result.optimum),
@@ -195,7 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"optimum: cost {summary['optimum_cost']:.5g}, max |multiplier| {summary['optimum_max_multiplier']:.4g}; "
           f"most stable within budget {result.budget:g}: cost {summary['best_cost']:.5g}, "
           f"max |multiplier| {summary['best_max_multiplier']:.4g} ({len(result.trials)} gaits); wrote {args.out / 'gait.h5'}")
-    return 0 if result.best.status == "solved" else 1
+    return 0 if result.best.status == "solved" else FAILED
 
 
 if __name__ == "__main__":
