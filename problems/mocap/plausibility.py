@@ -48,8 +48,9 @@ a human body, not unusual humans)
   the projection residuals overflow). A keypoint file at 1e9 fps made the tracker run for
   minutes on 5 frames.
 * **Fit** (:func:`fit_problem`): a kinematic-fit RMS above :data:`MAX_FIT_RMS_M` = 100 mm
-  means the 12-part body cannot follow the joints (clean files fit to 8-17 mm, the noisy
-  smoothing corpus to 53 mm): the result is reported ``failed`` with that reason.
+  means the 12-part body cannot follow the joints (the four shared files fit to 7.6-16.9 mm,
+  ``python -m problems.kinematic_fit ../shared/data/*.h5``; random legs to 217 mm): the
+  result is reported ``failed`` with that reason.
 """
 
 from __future__ import annotations
