@@ -1,11 +1,11 @@
 """One stage of the smoother: the whole-sequence NLP at one frame rate, built once per
 (body, joints, frame count, rate) and solved by IPOPT with the exact gradient (casadi
-reverse mode of the mapped energy) and the exact sparse Hessian of
-:mod:`problems.smooth.hessian`.
+reverse mode of the mapped energy) and the sparse Hessian (Gauss-Newton in E_root and
+E_smooth by default, or exact) of :mod:`problems.smooth.hessian`.
 
 Unknowns x = (q_0, ..., q_{T-1}, theta) (frame-major, theta last); parameters
-p = (vec Y, vec W): the observations (3J per frame, joint-major) and their weights (J per
-frame, 0 where missing).
+p = (vec Y, vec W, vec QBAR): the observations (3J per frame, joint-major), their weights
+(J per frame, 0 where missing) and the pose prior's poses (n_q per frame).
 """
 
 from __future__ import annotations
