@@ -190,3 +190,15 @@ def test_skate_is_per_30_hz_frame_whatever_the_output_rate():
     fine[:, 1:, 0] += 0.3 * t[:, None]                         # every foot point slides at 0.3 m/s, 1 cm up
     out = Output(fps=120.0, names=clip.names, positions=fine, ground=(FLAT[0], 0.0))
     assert score(out, clip, root_relative=False)["skate_mm"] == pytest.approx(10.0)    # 0.3 m/s / 30 Hz
+
+
+def test_clean_contact_uses_the_plates_when_there_are_any():
+    clip = _clip(T=5)
+    fz = np.array([0.0, 19.0, 21.0, 500.0, 0.0])               # N; contact above 20 N in total
+    plates = {"left": {"force": np.c_[0 * fz, 0 * fz, fz], "cop": np.zeros((5, 3))},
+              "right": {"force": np.c_[0 * fz, 0 * fz, np.where(fz == 500.0, 0.0, 0.5)], "cop": np.zeros((5, 3))}}
+    with_plates = Motion(fps=clip.fps, up=(0, 0, 1), source="t", names=clip.names, positions=clip.positions,
+                         reference_positions=clip.reference_positions, reference_ground=(FLAT[0], 0.0),
+                         reference_grf=plates)
+    np.testing.assert_array_equal(clean_contact(with_plates), [False, False, True, True, False])
+    assert clean_contact(clip).all()                           # no plates: the feet 1 cm up are in contact
