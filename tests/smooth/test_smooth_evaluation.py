@@ -193,6 +193,7 @@ def test_plots_of_a_run(tmp_path, opensim_clips):
     assert all(p.stat().st_size > 1000 for p in paths)
 
 
+@pytest.mark.slow
 def test_smoother_path_scores_judges_and_records_a_crash(tmp_path, monkeypatch):
     calls = []
 
