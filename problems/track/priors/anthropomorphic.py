@@ -16,8 +16,9 @@ target's step length follows the walker's own (the section's step angle is nearl
 uncontrollable by kappa and iota in one step: closing the loop on it drives the
 controls along a slow mode until the walker falls, measured), so step length varies
 freely and speed is held to its walk. sigma_kappa^2 = ``FEEDBACK_SIGMA2_KAPPA`` = 0.05,
-not the thesis's 1.0: with 1.0 per frame even the feedback walker loses ~30 %/s
-(``python -m problems.track.priors.falls``).
+not the thesis's 1.0: with 1.0 per frame even the feedback walker loses 10 % of its
+walkers in the first second and 97.5 % within 10 s; with 0.05, 0.33 %/s
+(``python -m problems.track.priors.falls``, ``--aw-sigma2-kappa 1.0``).
 
 ``"thesis"`` ((3.15)-(3.16) as printed): kappa_t ~ N(kbar, sigma_kappa^2) with
 sigma_kappa^2 = 1.0, kbar the stride's mean stiffness; at the end of stride s,
@@ -32,7 +33,7 @@ AW gait table's impulses on the pre-collision leg velocities, thesis Fig. 3.4;
 ``tables.bilinear_iota_fit``), variance 0.05^2 (shape mu^2/0.05^2, scale 0.05^2/mu); a
 mean below ``MIN_IOTA_MEAN`` (outside the table's velocity range) is raised to it. These
 controls are not those of any cyclic gait of this walker (kbar reverts to 0.7, the 5 km/h
-gait needs 0.98), so its walkers fall (~30 %/s unobserved, measured).
+gait needs 0.98), so its walkers fall (27 % in the first second unobserved, half by 2 s).
 
 Units: kappa in N m/rad per kg of body mass, iota in N s per kg, as the walker.
 Body size (``similarity``): with ``height_m`` the walker is the unit-leg AW scaled to leg

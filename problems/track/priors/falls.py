@@ -38,8 +38,9 @@ TRACKING_HEADING_ROW = (0.75, 0.0, 0.0, 30.0)
 priors do not import the pipeline)."""
 
 
-def build(case: str, fps: float = 30.0, height_m: float | None = None):
-    """The prior of ``case`` (one of ``CASES``)."""
+def build(case: str, fps: float = 30.0, height_m: float | None = None, aw_sigma2_kappa: float | None = None):
+    """The prior of ``case`` (one of ``CASES``); ``aw_sigma2_kappa`` replaces the AW
+    feedback law's per-frame stiffness variance (noisy case)."""
     from problems.track.priors.dofs3d import DofParams
     from problems.track.priors.stride_feedback import GaitWalk
 
@@ -55,6 +56,9 @@ def build(case: str, fps: float = 30.0, height_m: float | None = None):
 
         cls, quiet = KneedPrior, {"noise": KneedFeedbackNoise(0.0, 0.0, 0.0)}
     prior = cls(fps=fps, height_m=height_m, dof_rows=rows, control=control)
+    if noise == "noise" and walker == "aw" and control == "feedback" and aw_sigma2_kappa is not None:
+        return cls(fps=fps, height_m=height_m, dof_rows=rows, control=control,
+                   stiffness=StiffnessPrior(sigma2_kappa=aw_sigma2_kappa))
     if noise == "noise":
         return prior
     if control == "thesis":
@@ -91,13 +95,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=10.0, help="time stepped without observations (s)")
     parser.add_argument("--particles", type=int, default=1000, help="particles N")
     parser.add_argument("--seed", type=int, default=0, help="random seed")
+    parser.add_argument("--aw-sigma2-kappa", type=float, default=None,
+                        help="per-frame stiffness variance of the AW feedback law's noisy case "
+                             "((N m/rad/kg)^2, unit walker; default the prior's 0.05; the thesis's is 1.0)")
     args = parser.parse_args(argv)
     if not (args.fps > 0 and math.isfinite(args.fps)) or not args.seconds > 0 or args.particles < 1:
         print("error: --fps, --seconds and --particles must be positive", file=sys.stderr)
         return 2
+    if args.aw_sigma2_kappa is not None and not (args.aw_sigma2_kappa >= 0 and math.isfinite(args.aw_sigma2_kappa)):
+        print("error: --aw-sigma2-kappa must be a finite number >= 0", file=sys.stderr)
+        return 2
     out = {}
     for case in args.case:
-        out[case] = fall_rate(build(case, args.fps), args.particles, args.seconds, args.seed,
+        out[case] = fall_rate(build(case, args.fps, aw_sigma2_kappa=args.aw_sigma2_kappa), args.particles, args.seconds, args.seed,
                               spread=case.split("-")[1:] != ["thesis", "free"])
         print(f"{case}: {out[case]['fallen']} of {args.particles} fell in {args.seconds:g} s "
               f"({out[case]['loss_percent_per_s']:.2f} %/s)", file=sys.stderr, flush=True)
