@@ -17,7 +17,8 @@ import pytest
 
 from problems.cyclic_gaits import main as cyclic_main
 from problems.gaits.candidates import find_gait
-from problems.gaits.limit_cycles import find_all_cycles, find_limit_cycle, reject_standing, windows
+from problems.gaits.limit_cycles import (SAME_CYCLE_TOL, Cycle, distinct_cycles, find_all_cycles, find_limit_cycle,
+                                         reject_standing, windows)
 from problems.gaits.request import GaitRequest
 
 GARCIA_PARAMS = dict(foot_radius=0.0, leg_com=0.0, leg_mass=1e-7, leg_inertia=0.0, torso_inertia=0.0,
@@ -55,6 +56,19 @@ def test_bad_period_bounds_are_refused():
         GaitRequest(**GARCIA, min_period=5.0, max_period=4.0)
     with pytest.raises(ValueError, match="max period must be a positive number"):
         GaitRequest(**GARCIA, max_period=-1.0)
+
+
+def test_distinct_cycles_keep_one_per_cycle_by_period_preferring_the_nlp():
+    """Cycles within SAME_CYCLE_TOL are one (the NLP-found one kept), others stay, sorted
+    by period; None (nothing found in a window) is dropped."""
+    def cycle(x, period, found_by):
+        return Cycle(np.array(x, dtype=float), period, 0.4, 0.1, np.array([0.5]), 1e-12, "auto", found_by)
+    long_shot = cycle([0.2, -0.2, -0.2, -0.18], 3.88, "shooting")
+    long_nlp = cycle([0.2 + 0.5 * SAME_CYCLE_TOL, -0.2, -0.2, -0.18], 3.88, "nlp")
+    short = cycle([0.19, -0.19, -0.2, -0.19], 3.10, "shooting")
+    kept = distinct_cycles([long_shot, None, short, long_nlp])
+    assert [c.period for c in kept] == [3.10, 3.88] and kept[1].found_by == "nlp"
+    assert len(distinct_cycles([long_shot, cycle([0.2 + 2 * SAME_CYCLE_TOL, -0.2, -0.2, -0.18], 3.88, "nlp")])) == 2
 
 
 @pytest.mark.slow
