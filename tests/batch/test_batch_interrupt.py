@@ -19,10 +19,16 @@ from problems.batch.table import HEADER, StatusTable
 N_CLIPS = 4
 
 
+def _default_sigint() -> None:
+    # a job started in the background by a shell inherits SIGINT ignored (and Python then
+    # installs no KeyboardInterrupt handler): give the batch the terminal's default
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(clips_dir: Path, out: Path, workers: int) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "problems.batch", "contact", str(clips_dir / "*.h5"),
                              "--out", str(out), "--workers", str(workers), "--no-progress", "--", "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
 
 
 def _rows_when(out: Path, n: int, proc: subprocess.Popen, timeout: float = 240) -> None:
