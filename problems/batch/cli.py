@@ -143,7 +143,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     bar.close()
     from problems.batch.summary import write_summary
 
-    latest = [r for c, r in table.latest().items() if c in set(clips)]
+    matched = set(clips)
+    latest = [r for c, r in table.latest().items() if c in matched]
     pdf, _ = write_summary(args.out / "summary", latest, TASKS[args.task].metric[3], args.task)
     counts = Counter(r.status for r in latest)
     print(f"{len(clips)} clips: " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
