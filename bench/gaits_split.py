@@ -8,12 +8,13 @@ the transcription's first state) and Floquet (the stride map's Jacobian):
 * before: Hermite-Simpson on 90 intervals, the MX graph evaluated in the CasADi VM, a
   solver built for the point, the Jacobian by central differences (2 n re-simulations):
   the code path of the table committed before this change;
-* after: Radau collocation of degree 5 on 36 intervals (same number of points), the graph
+* after: Radau collocation of degree 5 on 54 intervals (as the committed table), the graph
   expanded to scalar operations, the solver built once per process and reused (the build
   is shown once, and as 0 for the next point, which reuses it), the Jacobian from the
   integrator's sensitivities (one simulation).
 
-The neighbours are solved cold first (not timed). Timings are wall-clock seconds of one
+The neighbour is solved first (not timed): cold on the 'before' mesh, then on the
+'after' mesh from that solution. Timings are wall-clock seconds of one
 process; ``python -m bench.gaits --split`` runs this and stores it in gaits.json/.md.
 """
 
@@ -25,7 +26,7 @@ import time
 
 import numpy as np
 
-from ocp.hybrid import build_step_nlp
+from ocp.hybrid import build_step_nlp, resample_guess
 from ocp.solve import Solver, SolverOptions
 from ocp.stride import held_limit_rows, stride, stride_jacobian
 from problems.gaits.judge import RESIM_STEPS_PER_PERIOD
@@ -37,7 +38,7 @@ NEIGHBOUR = GaitRequest(model="kneed", slope_deg=0.0, speed_kmh=5.0, step_length
 POINTS = (5.5, 4.5)
 """Speeds (km/h) of the points timed after the neighbour: the second shows the reuse."""
 CONFIGURATIONS = {"before": dict(method="hermite-simpson", nodes=90, expand=False, jacobian="differences"),
-                  "after": dict(method="radau5", nodes=36, expand=True, jacobian="sensitivity")}
+                  "after": dict(method="radau5", nodes=54, expand=True, jacobian="sensitivity")}
 
 
 def _timed(fn, *args, **kwargs):
@@ -77,15 +78,26 @@ def split_point(label: str, warm: np.ndarray, speed_kmh: float) -> dict:
 
 
 def run_split() -> dict:
-    """Cold neighbours (untimed), then the points of each configuration side by side."""
-    rows = []
+    """The neighbour (untimed: cold on the 'before' mesh, then the 'after' mesh from it),
+    then the points of each configuration side by side."""
+    rows, seeds, previous = [], {}, None
     for label, config in CONFIGURATIONS.items():
         neighbour = dataclasses.replace(NEIGHBOUR, method=config["method"], nodes=config["nodes"])
-        _, _, _, seed = search(neighbour)
+        model = neighbour.build_model()
+        problem = step_problem(neighbour, model, neighbour.intervals)
+        if previous is None:
+            _, _, seed_problem, seed = search(neighbour)   # may end on a refined mesh
+        else:
+            _, solver = cached_solver(neighbour, neighbour.intervals, SolverOptions())
+            seed_problem, seed = problem, solver.solve(
+                solver.nlp.layout.pack(resample_guess(*previous, problem)), np.array(targets(neighbour)))
         if not seed.success:
             raise RuntimeError(f"{label}: the neighbour did not solve ({seed.status})")
+        previous = (seed_problem, seed.values)
+        seeds[label] = build_step_nlp(problem).layout.pack(resample_guess(seed_problem, seed.values, problem))
+    for label in CONFIGURATIONS:
         for speed in POINTS:
-            rows.append(split_point(label, seed.w, speed))
+            rows.append(split_point(label, seeds[label], speed))
     return dict(neighbour=dataclasses.asdict(NEIGHBOUR), rows=rows, loadavg=os.getloadavg())
 
 

@@ -84,10 +84,11 @@ def _build_solver(key: str) -> tuple[StepProblem, Solver]:
 
 
 def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
-           options: SolverOptions = SolverOptions(), cold_fallback: bool = True
-           ) -> tuple[GaitRequest, object, StepProblem, Solution]:
+           options: SolverOptions = SolverOptions(), cold_fallback: bool = True,
+           refinements: int = MAX_REFINEMENTS) -> tuple[GaitRequest, object, StepProblem, Solution]:
     """Solve the NLP of one concrete request; returns (request as solved, i.e. with the
-    intervals the mesh refinement ended on, model, step problem, solution).
+    intervals the mesh refinement ended on, model, step problem, solution). At most
+    ``refinements`` mesh refinements (0: none).
 
     ``warm`` is the iterate of a solved gait of the same problem structure (continuation
     in tables) and ``warm_request`` what it solved; if the direct warm solve fails, the
@@ -106,7 +107,7 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
             solution = _continue(warm_request, request, warm, options)
     if solution is None or (not solution.success and cold_fallback):
         solution = _cold_solve(request, model, problem, options)
-    return _refine(request, model, problem, solution, options)
+    return _refine(request, model, problem, solution, options, refinements)
 
 
 def _matching_guess(request: GaitRequest, problem: StepProblem, warm: np.ndarray) -> np.ndarray | None:
@@ -142,10 +143,10 @@ def transcription_error(model, solution: Solution) -> float:
     return float(np.max(np.abs(step.x_plus - x_ocp)))
 
 
-def _refine(request, model, problem, solution, options):
-    """Mesh refinement while the converged transcription re-simulates worse than
-    ``REFINE_ABOVE``; keeps the last converged level."""
-    for _ in range(MAX_REFINEMENTS):
+def _refine(request, model, problem, solution, options, refinements):
+    """Mesh refinement (at most ``refinements`` times) while the converged transcription
+    re-simulates worse than ``REFINE_ABOVE``; keeps the last converged level."""
+    for _ in range(refinements):
         if not solution.success or transcription_error(model, solution) <= REFINE_ABOVE:
             break
         finer = dataclasses.replace(request, nodes=_refined(problem.intervals))

@@ -69,6 +69,11 @@ def gait_row(gait: Gait, model) -> dict:
 
 
 AXES = ("speed_kmh", "step_length_m", "slope_deg")
+TABLE_REFINEMENTS = 0
+"""Mesh refinements per table point: none. On the KW table (Radau-5, 54 intervals) a
+refined point took 60-180 s instead of 12-21 s, and where the transcription is inexact
+because the optimum grazes a knee limit mid-swing, refining to 81 and 122 intervals did
+not fix it (5 km/h 0.8 m level: 5.8e-4 -> 7.8e-4); the single-gait CLI still refines."""
 
 
 def pack_payload(point: dict, solutions: Sequence[Solution | None]) -> np.ndarray:
@@ -120,7 +125,8 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
         # a failed warm start is recorded as failed rather than retried cold: that keeps a
         # table's run time bounded (the single-gait CLI does retry cold)
         options = SolverOptions(max_iter=config.max_iter if w is not None else 1000)
-        found.append(search(candidate, w, warm_request, options, cold_fallback=w is None))
+        found.append(search(candidate, w, warm_request, options, cold_fallback=w is None,
+                            refinements=TABLE_REFINEMENTS))
     order = sorted((i for i, f in enumerate(found) if f is not None),
                    key=lambda i: (not found[i][3].success, found[i][3].cost))
     results: list = [None if f is None else f[3] for f in found]
