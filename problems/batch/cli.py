@@ -38,7 +38,12 @@ INTERRUPTED = 130
 def build_parser() -> Parser:
     p = Parser(prog="python -m problems.batch",
                description="Run a task (contact, smooth, track) over many clips: one output per clip, a resumable "
-                           "status table, a progress bar and a summary figure; local processes or a Dask cluster.",
+                           "status table, a progress bar and a summary figure; local processes or a Dask cluster. "
+                           "Everything after -- is passed to the task's CLI (python -m problems.TASK CLIP --out "
+                           "DIR/<stem>.h5 OPTIONS); in it {dir} is the clip's private directory (files written there "
+                           "land in DIR/<stem>/) and {clip} the clip's stem. DIR gets <stem>.h5, logs/<stem>.log, "
+                           "status.csv (one row per finished clip: rerun to resume) and summary.pdf/.png. Exit status "
+                           "0 all solved, 1 some clip failed/refused/error, 2 bad input, 130 interrupted.",
                epilog="example: python -m problems.batch contact 'clips/*.h5' --out out/contact --workers 2 -- --quiet")
     p.add_argument("task", choices=sorted(TASKS), help="the task CLI run on every clip")
     p.add_argument("pattern", metavar="GLOB", help="input clips, a quoted glob ('**' recursive)")
