@@ -37,6 +37,22 @@ toe_height,        the sole would follow points that sit above it and float abov
 mtp_height         ground
 =================  ==========================================================================
 
+Noise. Tracked or corrupted joints carry noise of a few centimetres per coordinate, and
+the length of a noisy vector is biased upwards: with isotropic noise of variance s^2 per
+coordinate (both points together), |a - b| = L + n_par + |n_perp|^2 / (2 L) + ..., so its
+median is about L + ln 2 s^2 / L (+4 mm on a 40 cm thigh at 5 cm, +30 to +70 mm on the
+10 cm pelvis-lumbar distance at the 2-5 cm of the smoothing corpus). Its spread over the
+frames measures s (a rigid distance does not change; the noise along it does), so every
+distance is corrected as ``sqrt(median^2 - 2 s^2)`` with s = 1.4826 MAD of the distance
+over the frames (:func:`_unbiased_distance`; 2 s^2 is the mean of |n_perp|^2; for the
+ankle's distance from the heel-toe line, a 2-D distance, s^2). On clean rigid data s = 0
+and the median is kept exactly; simulated at 5 cm noise the bias drops from 23 to 6 mm at
+10 cm, 12 to 1 mm at 20 cm and 6 to 0.1 mm at 40 cm. The
+frames where the foot rests are chosen, and the foot points' depths below the ankle
+measured, on tracks smoothed by a centred moving mean of :data:`REST_SMOOTH_HALF_WINDOW_S`
+either side, so that the choice (slowest, lowest, flattest frames) depends less on where
+the noise happens to point.
+
 ``hand`` and ``foot_width`` cannot be seen in joint centres and keep their de Leva /
 default values, as does any key whose joints the file lacks. Conventions of the data that
 differ from the body's stay as fit residuals (:attr:`PoseFit.joint_rms` reports them):
@@ -72,6 +88,10 @@ REST_PERCENTILE = 25.0
 REST_HEIGHT_BAND = 0.02  # m above the ankle's lowest height
 REST_MAX_TILT = math.radians(20.0)
 """Frames whose ankle speed is in this lowest percentile count as the foot at rest."""
+MAD_TO_STD = 1.4826
+"""Standard deviation of a normal distribution per unit of median absolute deviation."""
+REST_SMOOTH_HALF_WINDOW_S = 0.1
+"""Half-width (s) of the centred moving mean of the tracks the rest frames are chosen on."""
 MIN_DROP_M = 0.001
 """Smallest shoulder drop below the neck (m); ``BodyParams`` needs a positive one."""
 
@@ -81,8 +101,43 @@ def _median(values: np.ndarray) -> float | None:
     return float(np.median(values)) if values.size else None
 
 
+def centred_mean(x: np.ndarray, half: int) -> np.ndarray:
+    """Centred moving mean along axis 0 over ``half`` frames either side, ignoring NaN
+    (a frame whose window holds no finite value stays NaN); the window is cut at the ends."""
+    x = np.asarray(x, dtype=np.float64)
+    ok = np.isfinite(x)
+    filled = np.where(ok, x, 0.0)
+    zero = np.zeros((1,) + x.shape[1:])
+    s = np.concatenate([zero, np.cumsum(filled, axis=0)])
+    n = np.concatenate([zero, np.cumsum(ok, axis=0)])
+    T = x.shape[0]
+    lo = np.clip(np.arange(T) - half, 0, T)
+    hi = np.clip(np.arange(T) + half + 1, 0, T)
+    count = n[hi] - n[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, (s[hi] - s[lo]) / count, np.nan)
+
+
+def _frames(motion: Motion, seconds: float) -> int:
+    """Frames in ``seconds`` (at least 1 unless ``seconds`` is 0: no smoothing)."""
+    return 0 if seconds == 0 else max(1, int(round(seconds * motion.fps)))
+
+
+def _unbiased_distance(d: np.ndarray, dimensions: int = 3) -> float | None:
+    """Median of the distances ``d`` (T,) over the frames, less the noise bias (module
+    docstring, "Noise"): sqrt(median^2 - c s^2), s = 1.4826 MAD(d), c = 2 for a 3-D
+    distance, 1 for a 2-D one (never below half the median). None without a finite value."""
+    d = d[np.isfinite(d)]
+    if not d.size:
+        return None
+    median = float(np.median(d))
+    s = MAD_TO_STD * float(np.median(np.abs(d - median)))
+    c = 2.0 if dimensions == 3 else 1.0
+    return math.sqrt(max(median ** 2 - c * s ** 2, 0.25 * median ** 2))
+
+
 def _distance(motion: Motion, a: str, b: str) -> float | None:
-    return _median(np.linalg.norm(joint_track(motion, a) - joint_track(motion, b), axis=1))
+    return _unbiased_distance(np.linalg.norm(joint_track(motion, a) - joint_track(motion, b), axis=1))
 
 
 def _sides(motion: Motion, a: str, b: str) -> float | None:
@@ -97,7 +152,7 @@ def _line_distance(motion: Motion, side: str, a: str, b: str) -> float | None:
     u = unit(pb - pa)
     rel = ankle - pa
     perp = rel - np.sum(rel * u, axis=1, keepdims=True) * u
-    return _median(np.linalg.norm(perp, axis=1))
+    return _unbiased_distance(np.linalg.norm(perp, axis=1), dimensions=2)
 
 
 def _rigid_fit(shape: Mapping[str, np.ndarray], model, x0: Sequence[float],
@@ -256,17 +311,23 @@ def _upright_height(skeleton, segment: str, position: np.ndarray) -> float:
 
 def _rest_depths(motion: Motion) -> dict[str, float]:
     """Depth below the ankle along ``up`` (m) of the heel, toe and mtp while the foot rests
-    flat on the ground: frames among the slowest quarter of the ankle's, with the ankle
+    flat on the ground, on the smoothed tracks (module docstring, "Noise"): frames among
+    the slowest quarter of the ankle's, with the ankle
     within ``REST_HEIGHT_BAND`` of its lowest and the heel-toe line within
     ``REST_MAX_TILT`` of horizontal. Median over those frames, mean of both sides; a side
     with fewer than 3 such frames (a motion that never stands) says nothing."""
     up = np.asarray(motion.up, float) / np.linalg.norm(motion.up)
+    half = _frames(motion, REST_SMOOTH_HALF_WINDOW_S)
+
+    def track(name: str) -> np.ndarray:
+        return centred_mean(joint_track(motion, name), half)
+
     out = {}
     for name in ("heel", "toe", "mtp"):
         values = []
         for side in "lr":
-            ankle, point = joint_track(motion, f"{side}_ankle"), joint_track(motion, f"{side}_{name}")
-            heel, toe = joint_track(motion, f"{side}_heel"), joint_track(motion, f"{side}_toe")
+            ankle, point = track(f"{side}_ankle"), track(f"{side}_{name}")
+            heel, toe = track(f"{side}_heel"), track(f"{side}_toe")
             speed = np.linalg.norm(np.gradient(ankle, axis=0), axis=1) * motion.fps
             height = ankle @ up
             finite = np.isfinite(speed) & np.all(np.isfinite(point), axis=1)

@@ -1,0 +1,55 @@
+"""estimate_lengths on noisy joints: the noise-bias correction of distances, and the lengths
+of the smoothing corpus's corrupted clips against those of the clean clips.
+
+Measured with problems.smooth.corpus (seed 0, 2-5 cm correlated noise per coordinate, 1 %
+outliers of 20 cm, gaps), corrupted minus clean over the 8 corpus clips, before this
+correction (plain medians, rest frames chosen on the raw tracks) and after:
+segments (thigh, shank, arms, trunk, widths) mean |error| 9.0 -> 6.9 mm, max 73 -> 59 mm
+(the 10 cm pelvis-lumbar distance of the OpenSim walk); foot keys (foot, ankle, heel, toe
+and mtp heights) mean 32.3 -> 25.6 mm, max 122 -> 80 mm. The foot heights stay the weak part: a median over the frames where the foot rests
+of depths with 5-7 cm of noise each.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from problems.mocap.lengths import _unbiased_distance, estimate_lengths
+from problems.mocap.motion_file import read_motion
+from problems.smooth.corpus import CLEAN_CLIPS, DATA_DIR, build_clip
+
+FOOT_KEYS = ("foot", "ankle_height", "heel_height", "toe_height", "mtp_height")
+
+
+def test_a_rigid_distance_keeps_its_median_and_a_noisy_one_loses_its_bias():
+    d = np.full(50, 0.4)
+    assert _unbiased_distance(d) == 0.4                                     # no spread: nothing removed
+    rng = np.random.default_rng(0)
+    for L, before, after in ((0.1, 0.023, 0.006), (0.2, 0.012, 0.001), (0.4, 0.006, 0.0002)):
+        v = np.array([L, 0.0, 0.0]) + 0.05 * rng.standard_normal((200000, 3))       # 5 cm noise
+        d = np.linalg.norm(v, axis=1)
+        assert np.median(d) - L == pytest.approx(before, abs=0.001)               # the bias the noise adds
+        assert abs(_unbiased_distance(d) - L) < after + 0.0005
+    assert _unbiased_distance(np.array([np.nan])) is None
+    assert math.isclose(_unbiased_distance(np.array([0.3, np.nan, 0.3])), 0.3)
+
+
+@pytest.mark.slow
+def test_corrupted_corpus_clips_give_nearly_the_clean_lengths():
+    errors = {"foot": [], "segments": []}
+    for name in CLEAN_CLIPS:
+        clean = read_motion(DATA_DIR / f"{name}.h5")
+        truth = estimate_lengths(clean)
+        for variant in ("global", "relative"):
+            noisy = estimate_lengths(build_clip(clean, name, variant, 0).motion)
+            for key in truth.keys() & noisy.keys():
+                errors["foot" if key in FOOT_KEYS else "segments"].append(1000 * abs(noisy[key] - truth[key]))
+    seg, foot = np.array(errors["segments"]), np.array(errors["foot"])
+    print(f"\nsegments mean {seg.mean():.1f} max {seg.max():.0f} mm; foot keys mean {foot.mean():.1f} "
+          f"max {foot.max():.0f} mm")
+    # the measured 6.9 / 59 and 25.6 / 80 mm (module docstring), below the uncorrected 9.0 / 73 and 32.3 / 122
+    assert seg.mean() < 7.5 and seg.max() < 65.0
+    assert foot.mean() < 28.0 and foot.max() < 90.0
