@@ -64,9 +64,12 @@ def test_corrupted_tilted_walk_is_closer_to_the_clean_motion(case):
 @pytest.mark.xfail(strict=True, reason="issue 12 targets not reached yet: ground 1.7 deg / 2.1 cm, gravity 1.5 deg (measured)")
 def test_corrupted_tilted_walk_recovers_ground_and_gravity(case):
     m, clean, _, normal, result = case
-    assert _angle_deg(result.ground_normal, normal) < 1.0
-    assert _angle_deg(-result.gravity_direction, normal) < 1.0
     pelvis = clean[:, m.names.index("pelvis")]
     # the plane n . p = offset against the truth n_true . p = 0, at the pelvis's ground point
     foot = pelvis - np.outer(pelvis @ normal, normal)
-    assert np.abs(foot @ result.ground_normal - result.ground_offset).max() < 0.02
+    ground, gravity = _angle_deg(result.ground_normal, normal), _angle_deg(-result.gravity_direction, normal)
+    offset = np.abs(foot @ result.ground_normal - result.ground_offset).max()
+    measured = f"ground {ground:.2f} deg / {100 * offset:.2f} cm, gravity {gravity:.2f} deg"
+    assert ground < 1.0, measured
+    assert gravity < 1.0, measured
+    assert offset < 0.02, measured
