@@ -1,0 +1,56 @@
+"""Item 6's accuracy on a short synthetic case, with the targets kept as they are.
+
+* The representation floor (the tracker's body fitted to the 3D truth, ``pose_fit3d``) of
+  the shared walk's first second is below the 40 mm pelvis-relative target (measured 31 mm
+  over the clip): the target is reachable by the body.
+* The tracker (annealed update, kinematic prior, 200 particles, keypoint render of the
+  OpenSim walk as ``problems.track.evaluation`` makes it) keeps N_eff above a quarter of N
+  on most frames, and beats the bootstrap update (same seed) on pelvis-relative error.
+* The 40 / 80 mm keypoint targets themselves are not met: a strict expected failure with
+  the measured numbers (results/track/annealed, 500 particles: 72 / 70 mm abs / rel).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from problems.track.evaluation import joint_errors, make_clip, run_case
+from problems.track.evaluation_report import TARGETS_MM
+from problems.track.pose_fit3d import fit_frames
+from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
+from problems.track.priors.similarity import leg_length
+
+
+def test_representation_floor_is_below_the_target() -> None:
+    motion = make_clip("walk").motion
+    truth = np.asarray(motion.positions)[:30]
+    fit = fit_frames(truth, motion.names, BodyDimensions.for_leg_length(leg_length(motion.subject.height_m)))
+    absolute, relative, _ = joint_errors(fit.joints, JOINT_NAMES, truth, motion.names)
+    assert relative.mean() < TARGETS_MM["keypoints"][0], relative.mean()
+    assert absolute.mean() < TARGETS_MM["keypoints"][1], absolute.mean()
+
+
+@pytest.fixture(scope="module")
+def opensim_cases() -> tuple[dict, dict]:
+    clip = make_clip("opensim_walk")
+    annealed = run_case(clip, "keypoints", "kinematic", 200, seed=0, tau=-1)
+    plain = run_case(clip, "keypoints", "kinematic", 200, seed=0, tau=-1, annealing=None)
+    return annealed, plain
+
+
+@pytest.mark.slow
+def test_annealed_filter_keeps_particles_and_beats_the_bootstrap(opensim_cases) -> None:
+    annealed, plain = opensim_cases
+    assert annealed["ess_median"] > 0.25 * 200, annealed["ess_median"]
+    assert annealed["rel_mm"] < plain["rel_mm"], (annealed["rel_mm"], plain["rel_mm"])
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="item 6 keypoint targets 40 / 80 mm not met: kinematic prior on the OpenSim "
+                                       "walk measured 70 / 72 mm (500 particles, results/track/annealed)")
+def test_keypoint_targets(opensim_cases) -> None:
+    annealed, _ = opensim_cases
+    target_rel, target_abs = TARGETS_MM["keypoints"]
+    assert annealed["rel_mm"] <= target_rel and annealed["abs_mm"] <= target_abs, (annealed["rel_mm"],
+                                                                                   annealed["abs_mm"])
