@@ -133,3 +133,33 @@ def test_each_knee_sequence_starts_from_its_own_nearest_converged_point(tmp_path
     assert "free from (3.5, 0.6, 0); strike-release from (4, 0.6, 0)" in text
     # outside the range: no start
     assert nearest_start(tmp_path / "table.csv", GaitRequest(speed_kmh=5.0, step_length=0.6)) is None
+
+
+@pytest.mark.slow
+def test_issue_case_inside_the_committed_kw_table_is_solved(tmp_path):
+    """The issue's case: 3.5 km/h, 0.55 m, level (between grid step lengths) from the
+    command line as a new user types it, against the committed KW table. Measured at
+    04:01 against a 37-point snapshot of the final table: solved, warm from (4, 0.6, 0),
+    12.4 s whole command, re-simulation 1.9e-11."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    committed = Path(__file__).resolve().parents[2] / "results" / "gaits" / "kneed" / "table.csv"
+    if not committed.exists() or "method" not in committed.read_text().splitlines()[0].split(","):
+        pytest.skip("no committed KW table with settings columns")
+    if nearest_start(committed, GaitRequest(speed_kmh=3.5, step_length=0.55, **_mesh(committed))) is None:
+        pytest.skip("the committed KW table has no solved point to start 3.5 km/h, 0.55 m from")
+    result = subprocess.run([sys.executable, "-m", "problems.cyclic_gaits", "--speed", "3.5", "--step-length", "0.55",
+                             "--out", str(tmp_path), "--no-plot"], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    attrs = read_gait(tmp_path / "gait.h5")["attrs"]
+    assert attrs["status"] == "solved" and attrs["start"].startswith("warm start from the nearest solved table point")
+
+
+def _mesh(path):
+    from problems.gaits.stored import table_mesh
+    from problems.gaits.walkers import walker_task
+
+    mesh = table_mesh(path)
+    return {**mesh, "knee_sequence": walker_task("kneed").default_knee_sequence}
