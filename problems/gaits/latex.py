@@ -39,16 +39,17 @@ LATEX_COLUMNS = MappingProxyType({
 """Column name -> (LaTeX header with units, format: a str.format pattern, 'sci' (a x 10^b),
 'sig' (3 significant digits, a x 10^b outside 1e-3..1e4) or 'text' (escaped))."""
 
+_STIFFNESS, _DAMPING, _ANGLE, _IMPULSE = r"N\,m/rad/kg", r"N\,m\,s/rad/kg", "rad", r"N\,s/kg"
 CONTROL_HEADERS = MappingProxyType({
-    "kappa": (r"$\kappa$", "{:.3f}"), "iota": (r"$\iota$", "{:.4f}"),
-    "kK1": (r"$\kappa_{K1}$", "{:.3f}"), "dK1": (r"$d_{K1}$", "{:.3f}"),
-    "kK2": (r"$\kappa_{K2}$", "{:.3f}"), "dK2": (r"$d_{K2}$", "{:.3f}"),
-    "phi0K2": (r"$\phi^0_{K2}$", "{:.3f}"), "kH": (r"$\kappa_H$", "{:.3f}"),
-    "kTo": (r"$\kappa_{To}$", "{:.3f}"), "phi0To": (r"$\phi^0_{To}$", "{:.3f}"),
-    "dTo": (r"$d_{To}$", "{:.3f}"),
+    "kappa": (r"\kappa", _STIFFNESS, "{:.3f}"), "iota": (r"\iota", _IMPULSE, "{:.4f}"),
+    "kK1": (r"\kappa_{K1}", _STIFFNESS, "{:.3f}"), "dK1": (r"d_{K1}", _DAMPING, "{:.3f}"),
+    "kK2": (r"\kappa_{K2}", _STIFFNESS, "{:.3f}"), "dK2": (r"d_{K2}", _DAMPING, "{:.3f}"),
+    "phi0K2": (r"\phi^0_{K2}", _ANGLE, "{:.3f}"), "kH": (r"\kappa_H", _STIFFNESS, "{:.3f}"),
+    "kTo": (r"\kappa_{To}", _STIFFNESS, "{:.3f}"), "phi0To": (r"\phi^0_{To}", _ANGLE, "{:.3f}"),
+    "dTo": (r"d_{To}", _DAMPING, "{:.3f}"),
 })
-"""Control -> (symbol, format). Units (per kg body mass): stiffness N m/rad/kg, damping
-N m s/rad/kg, rest angles rad, impulse N s/kg; stated in the caption."""
+"""Control -> (symbol, unit (per kg body mass), format); the header stacks the unit under
+the symbol (``\\shortstack``, LaTeX kernel)."""
 
 DEFAULT_COLUMNS = MappingProxyType({
     "kneed": ("speed_kmh", "step_length_m", "slope_deg", "knee_sequence", "control_kK1", "control_kK2",
@@ -70,7 +71,8 @@ def escape(text: str) -> str:
 def header_and_format(column: str) -> tuple[str, str]:
     if column.startswith("control_"):
         name = column.removeprefix("control_")
-        return CONTROL_HEADERS.get(name, ("$" + escape(name) + "$", "{:.3f}"))
+        symbol, unit, fmt = CONTROL_HEADERS.get(name, (escape(name), "", "{:.3f}"))
+        return (f"\\shortstack{{${symbol}$\\\\ \\scriptsize {unit}}}" if unit else f"${symbol}$"), fmt
     return LATEX_COLUMNS[column]
 
 
@@ -119,7 +121,7 @@ def latex_table(table, walker: WalkerTask, columns: Sequence[str] | None = None,
     title = MODEL_TITLES.get(model, model)
     gates = (r"IPOPT converged, re-simulation error $\le 10^{-4}$, speed and step length within "
              r"$10^{-3}$ relative")
-    units = ("stiffnesses $\\kappa$ in N\\,m/rad/kg, rest angles $\\phi^0$ in rad, impulse $\\iota$ in N\\,s/kg, "
+    units = ("controls per kg body mass; $E$ the cost (4.9); "
              "$\\max|\\lambda|$ the largest Floquet multiplier (stable below 1)")
     settings = _settings_text(table)
     caption = (f"{title} optimal gaits: {int(solved.sum())} of {len(solved)} grid points solved ({gates})"
