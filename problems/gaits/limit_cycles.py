@@ -158,9 +158,10 @@ def newton_cycle(model, x_start: np.ndarray, p: np.ndarray, tol: float = SHOOTIN
                  iterations: int = SHOOTING_ITERATIONS, **options) -> tuple[np.ndarray, Stride, float]:
     """Newton's method on S(x) - x = 0 from ``x_start`` with controls ``p``: Jacobian by
     ``JACOBIAN_METHOD`` within the subspace of the knee limits held at each iterate, only
-    steps that lower the max-norm residual kept; ``options`` go to the simulations (e.g.
-    :func:`horizon`). Returns (x, stride from x, residual); raises ``NoHeelStrike`` or
-    ``RuntimeError`` when a simulation does."""
+    steps that lower the max-norm residual kept (a step that reaches no heel strike ends
+    the iteration); ``options`` go to the simulations (e.g. :func:`horizon`). Returns
+    (x, stride from x, residual); raises ``NoHeelStrike`` or ``RuntimeError`` when the
+    simulations from ``x_start`` itself do."""
     x = np.asarray(x_start, dtype=float)
     s = stride(model, x, p, **options)
     for _ in range(iterations):
@@ -171,7 +172,10 @@ def newton_cycle(model, x_start: np.ndarray, p: np.ndarray, tol: float = SHOOTIN
         basis = _subspace(constraints, len(x))
         jacobian = stride_jacobian(model, x, p, constraints=constraints, method=JACOBIAN_METHOD, **options)
         trial_x = x - basis @ np.linalg.solve(jacobian - np.eye(basis.shape[1]), basis.T @ residual)
-        trial = stride(model, trial_x, p, **options)
+        try:
+            trial = stride(model, trial_x, p, **options)
+        except NoHeelStrike:  # the step left the basin: keep the best so far
+            break
         if np.max(np.abs(trial.x_plus - trial_x)) >= np.max(np.abs(residual)):
             break
         x, s = trial_x, trial
