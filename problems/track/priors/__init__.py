@@ -2,10 +2,14 @@
 particles at once, the 3D kinematic DOFs conditioned on them (3.17, Table 3.1), and a
 plain kinematic prior for comparison.
 
-* ``anthropomorphic.AnthropomorphicPrior`` - AW with (3.15)-(3.16), Rao-Blackwellised kbar;
-* ``kneed.KneedPrior`` - KW with the 4.1.4 controls drawn from the committed gait table;
+* ``anthropomorphic.AnthropomorphicPrior`` - AW; default control law "feedback" (controls
+  conditioned on the state at heel strike by ``stride_feedback``, so the walkers keep
+  walking), "thesis" = (3.15)-(3.16) as printed, Rao-Blackwellised kbar;
+* ``kneed.KneedPrior`` - KW; default "feedback" about the committed gait, "thesis" = the
+  4.1.4 controls drawn from the committed gait table;
 * ``kinematic.KinematicPrior`` - a smooth random walk on the same DOFs.
 
 Each implements ``problems.track.interfaces.MotionPrior`` (``joint_names``, ``fps``,
-``step``, ``joints``) plus ``initial(n, rng, ...)``; states are in ``state``.
+``step``, ``joints``) plus ``initial(n, rng, ...)``; states are in ``state``. Fall rates of
+unobserved particles: ``python -m problems.track.priors.falls``.
 """
