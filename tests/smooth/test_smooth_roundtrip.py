@@ -4,8 +4,10 @@ noise per coordinate, dropped frames, a missing foot) and smoothed at 30 Hz; the
 must be closer to the clean motion than the input (mean joint error below 0.8 of the
 input's) and recover the ground and gravity to issue 12's targets (1 deg, 2 cm).
 
-Measured (this test's case): joint error 18.5 mm against the input's 24.2 (0.76; the
-kinematic fit alone: 21.0), ground 1.7 deg and 2.1 cm off, gravity 1.5 deg off. So the
+Measured (this test's case, code of 9e64c47 with the pose prior and the stricter
+convergence test): the stage converges (Solved_To_Acceptable_Level after 37 iterations,
+the Gauss-Newton model promising 1.0 more energy units), joint error 17.6 mm against the
+input's 24.2 (0.73), ground 1.70 deg and 2.44 cm off, gravity 1.80 deg off. So the
 environment test is a strict expected failure until the smoother reaches the targets; it
 keeps the targets rather than bounds fitted to what the smoother gives today. (On shorter
 clips gravity tilts with the mean acceleration: 24 frames gave 4.8 deg.)"""
@@ -61,7 +63,7 @@ def test_corrupted_tilted_walk_is_closer_to_the_clean_motion(case):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 12 targets not reached yet: ground 1.7 deg / 2.1 cm, gravity 1.5 deg (measured)")
+@pytest.mark.xfail(strict=True, reason="issue 12 targets not reached yet: ground 1.70 deg / 2.44 cm, gravity 1.80 deg (measured)")
 def test_corrupted_tilted_walk_recovers_ground_and_gravity(case):
     m, clean, _, normal, result = case
     pelvis = clean[:, m.names.index("pelvis")]
