@@ -20,16 +20,26 @@ AW = dict(model="anthropomorphic", speed_kmh=4.0, step_length=0.6)
 @pytest.mark.parametrize("method,order", [("trapezoidal", 2), ("hermite-simpson", 4)])
 def test_every_method_converges_at_its_order_under_resimulation(method, order):
     """Re-simulating the transcription's own initial state, the periodicity error falls as
-    h^order: the transcription is consistent with the adaptive integrator. The reported
-    gait (refined onto the exact orbit) re-simulates within 1e-4 and meets the targets."""
+    h^order: the transcription is consistent with the adaptive integrator. The refined
+    orbit re-simulates within 1e-4 and meets the targets; the gait is solved exactly when
+    the transcription's own x0 re-simulates within 1e-4."""
+    from problems.gaits.judge import judge
+    from problems.gaits.strategy import search
+
     errors = []
-    for nodes in (10, 20, 40):
-        gait = find_gait(GaitRequest(**AW, method=method, nodes=nodes))
+    for nodes in (10, 20, 40):  # the method's own convergence: no mesh refinement
+        gait = judge(*search(GaitRequest(**AW, method=method, nodes=nodes), refinements=0))
         assert gait.solution.success
         errors.append(gait.transcription_error)
     rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(rates > order - 0.4), (errors, rates)
-    assert gait.status == "solved" and gait.resim_error < RESIM_TOL
+    # the refined orbit re-simulates; the gait counts as solved only if the transcription
+    # itself re-simulates and the refinement moved x0 by at most 1e-4 (issue 16 item 1:
+    # trapezoidal on 40 intervals, 2.8e-5 but moved 3.5e-4, is not; HS is)
+    assert gait.resim_error < RESIM_TOL
+    assert gait.status != "solved" or gait.transcription_error <= RESIM_TOL
+    if method == "hermite-simpson":
+        assert gait.status == "solved", gait.reason
     assert abs(gait.resim_speed * 3.6 - 4.0) < 1e-3 * 4.0
     assert abs(gait.resim_step_length - 0.6) < 1e-3 * 0.6
 
