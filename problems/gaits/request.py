@@ -49,7 +49,7 @@ class GaitRequest:
     step_length: float | None = 0.7
     fixed_controls: Mapping[str, float] = field(default_factory=dict)
     params: Mapping[str, float] = field(default_factory=dict)
-    method: str = "hermite-simpson"
+    method: str | None = None
     nodes: int = 0
     knee_sequence: str = AUTO
     guess_speed_kmh: float | None = None
@@ -58,7 +58,9 @@ class GaitRequest:
     min_period: float | None = None
 
     def __post_init__(self) -> None:
-        walker_task(self.model)
+        walker = walker_task(self.model)
+        if self.method is None:  # frozen dataclass: resolved once, here
+            object.__setattr__(self, "method", walker.default_method)
         method_from_name(self.method)
         if not math.isfinite(self.slope_deg) or abs(self.slope_deg) >= 45:
             raise ValueError(f"slope must be a finite angle within +-45 degrees, got {self.slope_deg}")

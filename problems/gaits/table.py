@@ -99,8 +99,8 @@ def parser() -> Parser:
     p.add_argument("--speeds", help="speeds in km/h as START:STOP:COUNT (default: the thesis range)")
     p.add_argument("--step-lengths", help="step lengths in m as START:STOP:COUNT")
     p.add_argument("--slopes", help="slopes in degrees (positive uphill) as START:STOP:COUNT (AW default 0:0:1)")
-    p.add_argument("--method", choices=sorted(METHODS), help="collocation method (default hermite-simpson)")
-    p.add_argument("--nodes", type=int, help="collocation intervals per step (default: 80 AW, 90 KW)")
+    p.add_argument("--method", choices=sorted(METHODS), help="collocation method (default: the walker's, hermite-simpson AW, radau5 KW)")
+    p.add_argument("--nodes", type=int, help="collocation intervals per step (default: 80 AW, 54 KW)")
     p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO],
                    help="Kneed Walker only: knee-limit modes over a step (default: the walker's, strike-release, "
                         "the thesis's family); auto solves each of the candidate sequences and keeps the cheapest "
@@ -205,7 +205,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"wrote the report of {out / 'table.csv'} ({time.perf_counter() - start:.1f} s)")
         return 0
     grid = _grid(args, walker)
-    config = TableConfig(args.model, args.method or "hermite-simpson", args.nodes or 0,
+    config = TableConfig(args.model, args.method or walker.default_method, args.nodes or 0,
                          args.knee_sequence or walker.default_knee_sequence, args.max_iter or 300)
     out.mkdir(parents=True, exist_ok=True)
     try:

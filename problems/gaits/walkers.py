@@ -77,6 +77,10 @@ class WalkerTask:
     default_knee_sequence: str = AUTO
     """The knee sequence a table (and a single search) uses unless told otherwise:
     ``THESIS_FAMILY`` for the Kneed Walker; irrelevant without knees."""
+    default_method: str = "hermite-simpson"
+    """The collocation method of a search unless told otherwise, with ``default_intervals``.
+    The Kneed Walker's is Radau-5: Hermite-Simpson's local error is amplified ~650x through
+    the unstable stance-knee step, so HS-90 transcriptions miss the judge's 1e-4 gate."""
 
     def build_params(self, slope_rad: float, params: Mapping[str, float]):
         """The walker's parameter dataclass on ``slope_rad`` with overrides (raises on
@@ -205,7 +209,8 @@ KNEED = KneedTask(
                     "dTo": (0.0, 50.0), "iota": (1e-6, 2.0)},
     control_guess={"kK1": 1.0, "dK1": 0.05, "kK2": 0.1, "dK2": 0.05, "phi0K2": 0.0, "kH": 1.0,
                    "kTo": 5.0, "phi0To": 0.0, "dTo": 0.2, "iota": 0.05},
-    default_intervals=90,
+    default_intervals=54,
+    default_method="radau5",
     table_axes={"speed_kmh": (3.0, 7.0, 9), "step_length_m": (0.5, 1.0, 6), "slope_deg": (-4.3, 4.3, 5)},
     torque_weights={"stance_knee": 0.3, "hip": 0.007, "swing_knee": 0.007, "torso": 0.034},
     impulse_weight=0.62,

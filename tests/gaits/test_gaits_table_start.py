@@ -113,7 +113,8 @@ def test_each_knee_sequence_starts_from_its_own_nearest_converged_point(tmp_path
     from problems.gaits.table_points import pack_payload
     from problems.gaits.walkers import walker_task
 
-    controls = [f"control_{c}" for c in walker_task("kneed").build_model(0.0, {}).control_names]
+    kw = walker_task("kneed")  # the table is on the walker's default mesh, as the request
+    controls = [f"control_{c}" for c in kw.build_model(0.0, {}).control_names]
     rows = [((3.5, 0.6, 0.0), "free:solved:0.01 strike-release:failed:0.02"),
             ((4.0, 0.6, 0.0), "free:solved:0.02 strike-release:not-judged:0.03")]
     (tmp_path / "table.warm").mkdir()
@@ -122,7 +123,8 @@ def test_each_knee_sequence_starts_from_its_own_nearest_converged_point(tmp_path
         writer.writerow(["speed_kmh", "step_length_m", "slope_deg", "status", "candidates", "knee_sequence",
                          "method", "intervals", *controls])
         for k, ((v, l, s), candidates) in enumerate(rows):
-            writer.writerow([v, l, s, "solved", candidates, "free", "hermite-simpson", 90, *[0.1] * len(controls)])
+            writer.writerow([v, l, s, "solved", candidates, "free", kw.default_method, kw.default_intervals,
+                             *[0.1] * len(controls)])
             point = {"speed_kmh": v, "step_length_m": l, "slope_deg": s}
             iterates = [types.SimpleNamespace(w=np.full(3, 10.0 * k + 1)), types.SimpleNamespace(w=np.full(3, 10.0 * k + 2))]
             np.save(tmp_path / "table.warm" / payload_name(point), pack_payload(point, iterates))
