@@ -200,21 +200,15 @@ def _cold_solve(request, model, problem, options) -> Solution:
     parameter saves iterations but can land in a worse local optimum: on level ground the
     strike-release gait then costs 0.0646 instead of 0.0636.)"""
     coarse_intervals = request.walker.coarse_intervals
+    coarse_request = None
     if coarse_intervals is not None and request.method != COARSE_METHOD:
         # another method starts from the Hermite-Simpson gait on COARSE_FINE_INTERVALS
         coarse_request = dataclasses.replace(request, nodes=COARSE_FINE_INTERVALS, method=COARSE_METHOD)
-        coarse_model = coarse_request.build_model()
-        coarse = step_problem(coarse_request, coarse_model, COARSE_FINE_INTERVALS)
-        first = _cold_solve(coarse_request, coarse_model, coarse, options)
-        if not first.success:
-            return first
-        _, solver = cached_solver(request, problem.intervals, options)
-        return solver.solve(solver.nlp.layout.pack(resample_guess(coarse, first.values, problem)),
-                            np.array(targets(request)))
-    if coarse_intervals is not None and problem.intervals > coarse_intervals:
+    elif coarse_intervals is not None and problem.intervals > coarse_intervals:
         coarse_request = dataclasses.replace(request, nodes=coarse_intervals)
+    if coarse_request is not None:
         coarse_model = coarse_request.build_model()
-        coarse = step_problem(coarse_request, coarse_model, coarse_intervals)
+        coarse = step_problem(coarse_request, coarse_model, coarse_request.nodes)
         first = _cold_solve(coarse_request, coarse_model, coarse, options)
         if not first.success:
             return first

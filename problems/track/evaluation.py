@@ -216,11 +216,9 @@ def _cached(out: Path, key: str, run) -> dict:
     return case
 
 
-def _occlusion_only(out: Path, args, kp: dict) -> int:
-    """The occlusion pair alone (``--occlusion-only``): occlusion.json with both cases' summary."""
-    import json
-
-    from problems.common.atomic import atomic_path
+def _occlusion_pair(out: Path, args, kp: dict) -> tuple[Clip, dict, dict, dict]:
+    """The occluded walk, its walker and kinematic cases (same observations, cached) and
+    :func:`occlusion_summary` of the pair."""
     from problems.track.priors.body_pose import JOINT_NAMES
 
     occluded = make_clip("walk", occlude=True)
@@ -229,7 +227,16 @@ def _occlusion_only(out: Path, args, kp: dict) -> int:
                      lambda: run_case(occluded, "keypoints", "anthropomorphic", args.particles, obs=obs, **kp))
     kinematic = _cached(out, "occluded_kinematic",
                         lambda: run_case(occluded, "keypoints", "kinematic", args.particles, obs=obs, **kp))
-    summary = occlusion_summary(walker, kinematic, occluded.occlusion, occluded.motion.fps)
+    return occluded, walker, kinematic, occlusion_summary(walker, kinematic, occluded.occlusion, occluded.motion.fps)
+
+
+def _occlusion_only(out: Path, args, kp: dict) -> int:
+    """The occlusion pair alone (``--occlusion-only``): occlusion.json with both cases' summary."""
+    import json
+
+    from problems.common.atomic import atomic_path
+
+    _, _, _, summary = _occlusion_pair(out, args, kp)
     summary["command"] = "python -m problems.track.evaluation " + " ".join(sys.argv[1:])
     with atomic_path(out / "occlusion.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=1))
@@ -280,14 +287,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                  lambda: run_case(clip, "keypoints", prior, args.particles, **kp)))
             print(f"{name} keypoints {prior}: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm",
                   flush=True)
-    occluded = make_clip("walk", occlude=True)
-    from problems.track.priors.body_pose import JOINT_NAMES
-    obs = observations(occluded, "keypoints", JOINT_NAMES, args.seed, args.keypoint_sigma)
-    walker = _cached(out, "occluded_anthropomorphic",
-                     lambda: run_case(occluded, "keypoints", "anthropomorphic", args.particles, obs=obs, **kp))
-    kinematic = _cached(out, "occluded_kinematic",
-                        lambda: run_case(occluded, "keypoints", "kinematic", args.particles, obs=obs, **kp))
-    occlusion = occlusion_summary(walker, kinematic, occluded.occlusion, occluded.motion.fps)
+    occluded, walker, kinematic, occlusion = _occlusion_pair(out, args, kp)
     print(f"occlusion: walker {occlusion['walker']['rel_mm']:.0f} mm, kinematic {occlusion['kinematic']['rel_mm']:.0f} mm",
           flush=True)
     sweep = []
