@@ -16,7 +16,7 @@ from dynamics.walkers import KneedWalker
 from ocp.simulate import simulate
 from problems.track.priors.anthropomorphic import AnthropomorphicPrior
 from problems.track.priors.dofs3d import TABLE_3_1
-from problems.track.priors.tables import RESULTS
+from problems.track.priors.tables import KW_GAIT_DIRECTORY, RESULTS
 from problems.track.priors.walker_step import WalkerStepper
 
 FPS = 30.0
@@ -111,7 +111,7 @@ def test_aw_mapped_step_equals_loop_of_the_same_function(aw_gait):
 
 @pytest.fixture(scope="module")
 def kw():
-    with h5py.File(RESULTS / "kneed" / "gait_slope_+0.0.h5", "r") as f:
+    with h5py.File(RESULTS / KW_GAIT_DIRECTORY / "gait_slope_+0.0.h5", "r") as f:
         x0, control = f["x0"][()], {k: float(v) for k, v in f["control"].attrs.items()}
     walker = KneedWalker()
     return walker, WalkerStepper(walker, FPS, substeps=64), x0, control

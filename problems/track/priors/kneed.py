@@ -58,7 +58,7 @@ from problems.track.priors.body_pose import BodyDimensions
 from problems.track.priors.similarity import Froude, leg_length, scaled_kneed
 from problems.track.priors.state import DOF, DOF_NAMES, WalkerState
 from problems.track.priors.stride_feedback import FeedbackWeights, GaitFeedback
-from problems.track.priors.tables import RESULTS, GaitTable, read_table
+from problems.track.priors.tables import KW_GAIT_DIRECTORY, RESULTS, GaitTable, read_table
 from problems.track.priors.walker_prior import WalkerPrior
 from problems.track.priors.walker_step import generalized_torque_matrix
 
@@ -269,9 +269,12 @@ class KneedPrior(WalkerPrior):
         return x0, self.walker.control_vector(self.scale_controls(control)), period
 
     def gait_file(self) -> Path:
-        """The committed KW gait file nearest in slope (results/gaits/kneed/)."""
+        """The committed KW gait file nearest in slope (results/gaits/kneed_free/: the free
+        knee family's gaits, whose post-impact state has no knee locked, as the stride-map
+        linearisation of the feedback law assumes; the strike-release gaits of the main
+        table start with the stance knee locked)."""
         slope = min(GAIT_FILES, key=lambda s: abs(s - self.slope_deg))
-        return RESULTS / "kneed" / GAIT_FILES[slope]
+        return RESULTS / KW_GAIT_DIRECTORY / GAIT_FILES[slope]
 
     def initial(self, n: int, rng: np.random.Generator, position=(0.0, 0.0), heading: float = 0.0,
                 speed_kmh: float = 5.0, step_length: float = 0.7, phase: float = 0.0, stance_left: bool = True,

@@ -6,7 +6,7 @@ by dense-output root finding) from the same periodic state with the same control
 particle is stepped at 30 fps with ``substeps`` RK4 steps per frame. Reported per walker
 and substeps: the largest heel-strike time error (s) and the largest state error at the
 frame after each strike (rad, rad/s), over ``steps`` steps (AW: 5 km/h, 0.7 m gait of the
-table; KW: results/gaits/kneed/gait_slope_+0.0.h5, whose Floquet multiplier of 210 makes
+table; KW: results/gaits/kneed_free/gait_slope_+0.0.h5, whose Floquet multiplier of 210 makes
 any error grow 210-fold per step, so one step).
 """
 
@@ -22,7 +22,7 @@ import numpy as np
 
 from dynamics.walkers import AnthropomorphicWalker, KneedWalker
 from ocp.simulate import simulate
-from problems.track.priors.tables import RESULTS, aw_fixed_point, read_table
+from problems.track.priors.tables import KW_GAIT_DIRECTORY, RESULTS, aw_fixed_point, read_table
 from problems.track.priors.walker_step import WalkerStepper
 
 FPS = 30.0
@@ -39,7 +39,7 @@ def aw_gait() -> tuple[AnthropomorphicWalker, np.ndarray, np.ndarray]:
 def kw_gait() -> tuple[KneedWalker, np.ndarray, np.ndarray]:
     """(walker, x0, controls) of the committed level KW gait file."""
     walker = KneedWalker()
-    with h5py.File(RESULTS / "kneed" / "gait_slope_+0.0.h5", "r") as f:
+    with h5py.File(RESULTS / KW_GAIT_DIRECTORY / "gait_slope_+0.0.h5", "r") as f:
         x0, control = f["x0"][()], {k: float(v) for k, v in f["control"].attrs.items()}
     return walker, x0, walker.control_vector(control)
 

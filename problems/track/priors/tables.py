@@ -17,6 +17,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 RESULTS = Path(__file__).resolve().parents[3] / "results" / "gaits"
+KW_GAIT_DIRECTORY = "kneed_free"
+"""Where under RESULTS the KW prior's periodic gaits live (``KneedPrior.gait_file``)."""
 
 
 @dataclass(frozen=True)
