@@ -75,8 +75,9 @@ def parser() -> Parser:
     p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO],
                    help="Kneed Walker only: knee-limit modes over the step: free (limits never reached), strike "
                         "(swing knee locks before contact), strike-release (and the stance knee releases for "
-                        "push-off); default: the walker's (strike-release, the thesis's family); auto solves each "
-                        "candidate and keeps the cheapest gait that re-simulates")
+                        "push-off; the thesis's family and the tables' default); default auto: solves each candidate "
+                        "and keeps the cheapest gait that re-simulates (at 4.3 deg uphill no strike-release gait "
+                        "exists and free wins)")
     p.add_argument("--table", default="default",
                    help="gait table (table.csv) whose nearest solved point warm-starts the search when the request "
                         "lies inside its range with the same method and intervals (default: the repository's "
@@ -126,7 +127,7 @@ def request_from_args(args) -> GaitRequest:
         model=args.model, slope_deg=args.slope,
         speed_kmh=None if args.limit_cycle else (DEFAULT_SPEED_KMH if args.speed is None else args.speed),
         step_length=None if args.limit_cycle else (DEFAULT_STEP_LENGTH_M if args.step_length is None else args.step_length),
-        fixed_controls=controls, params=params, knee_sequence=args.knee_sequence or walker.default_knee_sequence,
+        fixed_controls=controls, params=params, knee_sequence=args.knee_sequence or AUTO,
         **mesh,
     )
 
