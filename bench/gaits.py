@@ -5,7 +5,7 @@ gait-table throughput with 1 and 2 workers.
     Hermite-Simpson, IPOPT with exact Hessians); if the cold solve on the slope is not
     judged solved, also the continuation path (level ground, then warm start on the slope).
 (b) the thesis's approach as a baseline: single shooting with fixed-step RK4 (dt = 1/300 s)
-    through the hybrid dynamics (``ocp.simulate.simulate_rk4``: knee stops and locks, heel
+    through the hybrid dynamics (``ocp.simulate_rk4.simulate_rk4``: knee stops and locks, heel
     strike), forward-difference gradients, scipy SLSQP over the post-strike state x0 (10)
     and the 10 controls; equality constraints periodicity x_plus - x0 = 0, step length
     0.7 m and speed 5/3.6 m/s; cost (4.9) 0.62 iota^1.5 + sum_j a_j / T int tau_j^2 dt.
@@ -37,7 +37,7 @@ import scipy
 from scipy.optimize import minimize
 
 from bench.gaits_split import run_split, split_markdown
-from ocp.simulate import simulate_rk4
+from ocp.simulate_rk4 import simulate_rk4
 from ocp.stride import NoHeelStrike, stride
 from ocp.grid import Grid
 from ocp.sweep import run_sweep

@@ -1,21 +1,8 @@
-"""Simulation of hybrid walkers: fixed-step RK4 (as the thesis) and adaptive integration
-with event location, producing a hybrid trajectory (times, states, events).
+"""Adaptive simulation of hybrid walkers (scipy DOP853, order 8) with event location,
+producing a hybrid trajectory (times, states, events); the events and resets are those of
+``ocp.hybrid_events`` (the fixed-step RK4 of the thesis is ``ocp.simulate_rk4``).
 
-Model-agnostic: a model provides the named CasADi Functions of
-``dynamics.walkers.base.PlanarWalker`` (``ode_limited``, ``heel_strike``, ``impact``,
-``origin_shift``, ``limit_values``, ``limit_stop``) and ``n_limits``/``limit_rows``.
-
-Events handled:
-  * heel strike: the guard value crosses zero downward while armed (> 0); the impact map
-    (toe-off, heel strike, relabelling) is applied and the origin moves forward;
-  * joint limit reached (a_j^T u - b_j crosses zero downward): the velocity into the limit
-    is removed (4.6) and the limit becomes active if the forces push into it (4.7);
-  * joint limit released: an active limit's constraint torque tau_v crosses zero (the
-    limit can only push), after which it is inactive again.
-While limits are active the accelerations hold them (4.8), and the pose is projected back
-onto the active boundaries after each segment (least squares), as in the thesis.
-
-With ``sensitivity=True`` the adaptive simulation also integrates the variational
+With ``sensitivity=True`` the simulation also integrates the variational
 equation dPhi/dt = (df/dx) Phi of each smooth segment (same integrator and tolerances)
 and maps Phi across every event with its saltation matrix
   Xi = DR + (f+ - DR f-) grad(h)^T / (grad(h)^T f-)
@@ -30,230 +17,12 @@ zero) the map is not differentiable and no method gives its derivative.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Callable
 
-import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-ON_LIMIT_TOL = 1e-9
-
-
-class HybridModel(Protocol):
-    n_q: int
-    n_limits: int
-    limit_names: tuple[str, ...]
-    limit_rows: np.ndarray
-    ode_limited: ca.Function
-    heel_strike: ca.Function
-    impact: ca.Function
-    origin_shift: ca.Function
-    limit_values: ca.Function
-    limit_stop: ca.Function
-
-
-@dataclass(frozen=True)
-class Event:
-    """One discrete event: ``kind`` is 'heel_strike', 'limit:<j>' or 'release:<j>'."""
-
-    time: float
-    kind: str
-    x_minus: np.ndarray
-    x_plus: np.ndarray
-
-
-@dataclass(frozen=True)
-class HybridTrajectory:
-    """A simulated hybrid motion.
-
-    ``times`` (N,) s and ``states`` (N, nx); an event's pre- and post-event states both
-    appear at its time. ``origin`` (N,) is the slope-frame x of the current stance origin
-    (m), so slope-frame positions are model positions + (origin, 0). ``stopped`` tells why
-    the simulation ended: 'impacts' (requested number of heel strikes), 'time' or 'fall'.
-    """
-
-    times: np.ndarray
-    states: np.ndarray
-    origin: np.ndarray
-    events: tuple[Event, ...]
-    stopped: str
-    sensitivity: np.ndarray | None = None
-    """d(final state)/d(initial state) (nx, nx) when simulated with ``sensitivity``."""
-
-    @property
-    def heel_strikes(self) -> tuple[Event, ...]:
-        return tuple(e for e in self.events if e.kind == "heel_strike")
-
-
-class _Hybrid:
-    """Event functions and reset maps shared by both integrators."""
-
-    def __init__(self, model: HybridModel, p: np.ndarray, limits: bool):
-        self.model = model
-        self.p = np.asarray(p, dtype=float)
-        self.use_limits = limits and model.n_limits > 0
-        self.active = np.zeros(model.n_limits)
-        self.last_settle = (np.zeros(model.n_limits), np.zeros(model.n_limits))
-        self._derivatives: ca.Function | None = None
-
-    def rhs(self, x: np.ndarray) -> np.ndarray:
-        return np.asarray(self.model.ode_limited(x, self.p, self.active)[0]).ravel()
-
-    def derivatives(self) -> ca.Function:
-        """(x, active) -> (f, df/dx, dtau_v/dx) of the limited dynamics (built once)."""
-        if self._derivatives is None:
-            nx = 2 * self.model.n_q
-            x, active = ca.MX.sym("x", nx), ca.MX.sym("active", self.model.n_limits)
-            f, tau = self.model.ode_limited(x, self.p, active)
-            self._derivatives = ca.Function("variational", [x, active],
-                                            [f, ca.jacobian(f, x), ca.jacobian(tau, x)])
-        return self._derivatives
-
-    def rhs_variational(self, y: np.ndarray) -> np.ndarray:
-        """The state and its flattened sensitivity Phi (nx, nx) side by side."""
-        nx = 2 * self.model.n_q
-        f, J, _ = self.derivatives()(y[:nx], self.active)
-        phi = y[nx:].reshape(nx, nx)
-        return np.concatenate([np.asarray(f).ravel(), (np.asarray(J) @ phi).ravel()])
-
-    def event_gradient(self, index: int, x: np.ndarray) -> np.ndarray:
-        """Gradient in x of event function ``index`` (0 guard, 1+j limit j) under the
-        current active set."""
-        nx = 2 * self.model.n_q
-        if index == 0:
-            xs = ca.MX.sym("x", nx)
-            return np.asarray(ca.Function("g", [xs], [ca.gradient(self.model.heel_strike(xs)[0], xs)])(x)).ravel()
-        j = index - 1
-        if self.active[j] > 0:
-            return np.asarray(self.derivatives()(x, self.active)[2])[j]
-        return np.concatenate([self.model.limit_rows[j], np.zeros(self.model.n_q)])
-
-    def reset_jacobian(self, x: np.ndarray, impact: bool) -> np.ndarray:
-        """Jacobian of the last reset (``impact`` then ``settle_limits``, or
-        ``settle_limits`` alone) at its pre-event state ``x``, with the limit flags it used."""
-        q, nx = self.model.n_q, 2 * self.model.n_q
-        candidates, final = self.last_settle
-        xs = ca.MX.sym("x", nx)
-        y = self.model.impact(xs, self.p) if impact else xs
-        if self.use_limits and candidates.any():
-            y = self.model.limit_stop(y, candidates)
-        if self.use_limits and final.any():
-            A = ca.DM(self.model.limit_rows[final > 0])
-            u = y[:q] - A.T @ ca.solve(A @ A.T, A @ y[:q])
-            y = self.model.limit_stop(ca.vertcat(u, y[q:]), final)
-        return np.asarray(ca.Function("reset", [xs], [ca.jacobian(y, xs)])(x))
-
-    def guard(self, x: np.ndarray) -> tuple[float, float]:
-        value, armed = self.model.heel_strike(x)
-        return float(value), float(armed)
-
-    def limit_values(self, x: np.ndarray) -> np.ndarray:
-        return np.asarray(self.model.limit_values(x)).ravel()
-
-    def constraint_torques(self, x: np.ndarray) -> np.ndarray:
-        return np.asarray(self.model.ode_limited(x, self.p, self.active)[1]).ravel()
-
-    def event_value(self, x: np.ndarray, index: int) -> float:
-        """Event function ``index`` of ``event_values`` alone (one CasADi call, not three)."""
-        if index == 0:
-            return float(self.model.heel_strike(x)[0])
-        j = index - 1
-        if self.active[j] > 0:
-            return float(self.model.ode_limited(x, self.p, self.active)[1][j])
-        return float(self.model.limit_rows[j] @ x[:self.model.n_q])
-
-    def event_values(self, x: np.ndarray) -> np.ndarray:
-        """Guard value, then per limit: its value (inactive) or its tau_v (active)."""
-        values = [self.guard(x)[0]]
-        if self.use_limits:
-            g = self.limit_values(x)
-            tau = self.constraint_torques(x)
-            values.extend(np.where(self.active > 0, tau, g))
-        return np.array(values)
-
-    def settle_limits(self, x: np.ndarray, released: int | None = None) -> np.ndarray:
-        """Stop velocities into limits that are reached and activate those pushed into (4.6-4.7).
-
-        ``released`` names a limit whose constraint torque just reached zero: it stays
-        inactive even though it is still on its boundary.
-        """
-        if not self.use_limits:
-            return x
-        q = self.model.n_q
-        g = self.limit_values(x)
-        gdot = self.model.limit_rows @ x[q:]
-        candidates = ((g <= ON_LIMIT_TOL) & (gdot <= ON_LIMIT_TOL)) | (self.active > 0)
-        if released is not None:
-            candidates[released] = False
-        self.active = candidates.astype(float)
-        if self.active.any():
-            x = np.asarray(self.model.limit_stop(x, self.active)).ravel()
-        while self.active.any():
-            tau = self.constraint_torques(x)
-            releasing = (self.active > 0) & (tau < 0)
-            if not releasing.any():
-                break
-            self.active[np.argmin(np.where(self.active > 0, tau, np.inf))] = 0.0
-        self.last_settle = (candidates.astype(float), self.active.copy())
-        return self.project_on_limits(x)
-
-    def project_on_limits(self, x: np.ndarray) -> np.ndarray:
-        """Least-squares projection of the pose onto the active limit boundaries."""
-        if not (self.use_limits and self.active.any()):
-            return x
-        q = self.model.n_q
-        A = self.model.limit_rows[self.active > 0]
-        g = self.limit_values(x)[self.active > 0]
-        x = x.copy()
-        x[:q] -= A.T @ np.linalg.solve(A @ A.T, g)
-        return np.asarray(self.model.limit_stop(x, self.active)).ravel()
-
-    def impact(self, x: np.ndarray) -> tuple[np.ndarray, float]:
-        x_plus = np.asarray(self.model.impact(x, self.p)).ravel()
-        shift = float(self.model.origin_shift(x))
-        self.active = np.zeros(self.model.n_limits)
-        return self.settle_limits(x_plus), shift
-
-
-class _Recorder:
-    def __init__(self, t0: float, x0: np.ndarray):
-        self.times, self.states, self.origin = [t0], [x0], [0.0]
-        self.events: list[Event] = []
-        self.offset = 0.0
-
-    def extend(self, times: np.ndarray, states: np.ndarray) -> None:
-        self.times.extend(times)
-        self.states.extend(states)
-        self.origin.extend([self.offset] * len(times))
-
-    def event(self, t: float, kind: str, x_minus: np.ndarray, x_plus: np.ndarray, shift: float = 0.0) -> None:
-        self.events.append(Event(t, kind, x_minus.copy(), x_plus.copy()))
-        if not np.array_equal(self.states[-1], x_minus) or self.times[-1] != t:
-            self.extend([t], [x_minus])
-        self.offset += shift
-        self.extend([t], [x_plus])
-
-    def result(self, stopped: str, sensitivity: np.ndarray | None = None) -> HybridTrajectory:
-        return HybridTrajectory(
-            np.asarray(self.times), np.asarray(self.states), np.asarray(self.origin), tuple(self.events), stopped,
-            sensitivity,
-        )
-
-
-def _handle_event(hybrid: _Hybrid, rec: _Recorder, index: int, t: float, x: np.ndarray) -> tuple[np.ndarray, bool]:
-    """Apply the event with ``index`` (0 = guard, 1+j = limit j); returns (x, was_heel_strike)."""
-    if index == 0:
-        x_plus, shift = hybrid.impact(x)
-        rec.event(t, "heel_strike", x, x_plus, shift)
-        return x_plus, True
-    j = index - 1
-    reaching = hybrid.active[j] == 0
-    hybrid.active[j] = 1.0 if reaching else 0.0
-    x_plus = hybrid.settle_limits(x, released=None if reaching else j)
-    name = hybrid.model.limit_names[j]
-    rec.event(t, ("limit:" if reaching else "release:") + name, x, x_plus)
-    return x_plus, False
+from ocp.hybrid_events import HybridEvents, HybridModel, HybridTrajectory, Recorder, handle_event
 
 
 def simulate(
@@ -277,12 +46,12 @@ def simulate(
     integrator's dense-output root finding to machine precision. ``sensitivity``: also
     d(final state)/d(x0) (see the module docstring).
     """
-    hybrid = _Hybrid(model, p, limits)
+    hybrid = HybridEvents(model, p, limits)
     nx = 2 * model.n_q
     x_start = np.asarray(x0, dtype=float).ravel()
     x = hybrid.settle_limits(x_start)
     phi = hybrid.reset_jacobian(x_start, impact=False) if sensitivity else None
-    rec = _Recorder(0.0, x)
+    rec = Recorder(0.0, x)
     rhs = (lambda _t, y: hybrid.rhs_variational(y)) if sensitivity else (lambda _t, y: hybrid.rhs(y))
     t, impacts, n_events = 0.0, 0, 0
     while t < t_end and n_events < max_events:
@@ -307,7 +76,7 @@ def simulate(
         if phi is not None:
             f_minus, gradient = hybrid.rhs(x), hybrid.event_gradient(index, x)
         x_minus = x
-        x, struck = _handle_event(hybrid, rec, index, t, x)
+        x, struck = handle_event(hybrid, rec, index, t, x)
         impacts += struck
         if phi is not None:
             # the last heel strike ends the simulation at its own (perturbed) time: no
@@ -323,7 +92,7 @@ def simulate(
 _NUDGE = 1e-9
 
 
-def _step_past(hybrid: _Hybrid, t: float, x: np.ndarray, phi: np.ndarray | None, rtol: float,
+def _step_past(hybrid: HybridEvents, t: float, x: np.ndarray, phi: np.ndarray | None, rtol: float,
                atol: float) -> tuple[np.ndarray, np.ndarray | None]:
     """Integrate a tiny interval past a disarmed guard crossing so it is not found again
     (the sensitivity ``phi`` with it, if any)."""
@@ -336,7 +105,7 @@ def _step_past(hybrid: _Hybrid, t: float, x: np.ndarray, phi: np.ndarray | None,
     return sol.y[:nx, -1].copy(), sol.y[nx:, -1].reshape(nx, nx)
 
 
-def _event_functions(hybrid: _Hybrid) -> list[Callable]:
+def _event_functions(hybrid: HybridEvents) -> list[Callable]:
     n = 1 + (hybrid.model.n_limits if hybrid.use_limits else 0)
     nx = 2 * hybrid.model.n_q
     functions = []
@@ -348,60 +117,3 @@ def _event_functions(hybrid: _Hybrid) -> list[Callable]:
         event.direction = -1
         functions.append(event)
     return functions
-
-
-def rk4_step(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, h: float) -> np.ndarray:
-    """One classical fourth-order Runge-Kutta step of size h."""
-    k1 = f(x)
-    k2 = f(x + 0.5 * h * k1)
-    k3 = f(x + 0.5 * h * k2)
-    k4 = f(x + h * k3)
-    return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-
-
-def simulate_rk4(
-    model: HybridModel,
-    x0: np.ndarray,
-    p: np.ndarray,
-    t_end: float,
-    dt: float = 1.0 / 30.0,
-    max_impacts: int = 1,
-    limits: bool = True,
-    bisections: int = 40,
-) -> HybridTrajectory:
-    """Fixed-step RK4 (the thesis uses dt = 1/30 s) with events detected per step.
-
-    A sign change of an event function over a step is located by bisection on the
-    length of an RK4 step taken from the start of that step, then handled as in
-    ``simulate``.
-    """
-    hybrid = _Hybrid(model, p, limits)
-    x = hybrid.settle_limits(np.asarray(x0, dtype=float).ravel())
-    rec = _Recorder(0.0, x)
-    t, impacts = 0.0, 0
-    while t < t_end - 1e-12:
-        h = min(dt, t_end - t)
-        before = hybrid.event_values(x)
-        x_new = rk4_step(hybrid.rhs, x, h)
-        after = hybrid.event_values(x_new)
-        crossed = np.nonzero((before > 0) & (after <= 0))[0]
-        crossed = [i for i in crossed if i > 0 or hybrid.guard(x_new)[1] > 0]
-        if not crossed:
-            t, x = t + h, x_new
-            rec.extend([t], [x])
-            continue
-        lo, hi = 0.0, h
-        for _ in range(bisections):
-            mid = 0.5 * (lo + hi)
-            values = hybrid.event_values(rk4_step(hybrid.rhs, x, mid))
-            lo, hi = (lo, mid) if (values[crossed] <= 0).any() else (mid, hi)
-        x_event = rk4_step(hybrid.rhs, x, hi)
-        values = hybrid.event_values(x_event)
-        index = int(min(crossed, key=lambda i: values[i]))
-        t += hi
-        rec.extend([t], [x_event])
-        x, struck = _handle_event(hybrid, rec, index, t, x_event)
-        impacts += struck
-        if impacts >= max_impacts:
-            return rec.result("impacts")
-    return rec.result("time")

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ocp.simulate import HybridModel, HybridTrajectory, simulate
+from ocp.hybrid_events import HybridModel, HybridTrajectory
+from ocp.simulate import simulate
 
 
 @dataclass(frozen=True)

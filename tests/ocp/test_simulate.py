@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker, KneedParams, KneedWalker
-from ocp.simulate import simulate, simulate_rk4
+from ocp.simulate import simulate
+from ocp.simulate_rk4 import simulate_rk4
 
 AW_START = np.array([0.25, -0.25, -1.1, 1.0])
 KW_START = np.array([0.0, 0.3, 0.3, -0.3, -0.35, 0.0, -1.1, -1.1, 0.5, 0.5])
