@@ -76,8 +76,19 @@ def test_unknown_extension(tmp_path, capsys):
     assert not (tmp_path / "out.fbx").exists()
 
 
+def test_gait2354_model_set_needs_no_static_trial(tmp_path):
+    """The default set for the Gait2354 markers (the scaled model's segments) reads only the
+    walk's own markers: the same joint centres with or without the static trial."""
+    assert main([str(F / "subject01_walk1.trc"), str(tmp_path / "a.h5")]) == 0
+    assert main([str(F / "subject01_walk1.trc"), str(tmp_path / "b.h5"), "--static", str(F / "subject01_static.trc")]) == 0
+    a, b = read_motion(tmp_path / "a.h5"), read_motion(tmp_path / "b.h5")
+    assert "marker set gait2354" in a.source and a.names == b.names
+    np.testing.assert_array_equal(a.positions, b.positions)
+
+
 def test_marker_set_missing_a_marker(tmp_path, capsys):
-    err = _bad(tmp_path, capsys, [str(F / "subject01_walk1.trc")])  # no --static: no knee markers
+    # the landmark rules without --static: the walk has no knee markers
+    err = _bad(tmp_path, capsys, [str(F / "subject01_walk1.trc"), "--markerset", "gait2354_landmarks"])
     assert "needs marker 'R.Knee.Lat'" in err and "--static" in err
     lab = tmp_path / "lab.toml"
     lab.write_text('name = "lab"\n[joints]\nr_knee = { rule = "midpoint", markers = ["RKNE", "RMKN"] }\n')

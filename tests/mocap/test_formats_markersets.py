@@ -128,3 +128,39 @@ def test_toml_files(tmp_path):
         assert "\n" not in str(exc.value)
     with pytest.raises(MarkerSetError, match="unknown marker set"):
         load_markerset("vicon_full_body")
+
+
+def test_segment_rule_moves_its_points_with_the_segment(tmp_path):
+    """[segments]: markers and points given in a segment frame; a trial that moves the
+    segment rigidly gets the points exactly, and a joint a segment places overrides [hips]."""
+    rng = np.random.default_rng(7)
+    local = {"A": [0.1, 0.0, 0.02], "B": [0.0, 0.12, -0.03], "C": [-0.05, -0.02, 0.1], "D": [0.04, 0.05, 0.06]}
+    hip = np.array([-0.07, -0.07, 0.085])
+    moves = [(_rotation(rng), rng.normal(size=3)) for _ in range(4)]
+    P = np.stack([np.stack([R @ np.array(v) + t for v in local.values()]) for R, t in moves])
+    path = tmp_path / "seg.toml"
+    marks = ", ".join(f'{k} = {v}' for k, v in local.items())
+    path.write_text(f'name = "seg"\n[hips]\nr_asis = "A"\nl_asis = "B"\nsacrum = "C"\n'
+                    f'[segments.pelvis]\nmarkers = {{ {marks} }}\n'
+                    f'points = {{ r_hip = {hip.tolist()}, l_hip = {(hip * [1, 1, -1]).tolist()} }}\n')
+    names, got = joint_centres(Markers(tuple(local), P, 100.0, 0.0, "z"), load_markerset(str(path)))
+    assert names == ("pelvis", "l_hip", "r_hip")
+    for k, (R, t) in enumerate(moves):
+        np.testing.assert_allclose(got[k, 2], R @ hip + t, atol=1e-12)
+        np.testing.assert_allclose(got[k, 1], R @ (hip * [1, 1, -1]) + t, atol=1e-12)
+        np.testing.assert_allclose(got[k, 0], R @ (hip * [1, 1, 0]) + t, atol=1e-12)
+
+
+@pytest.mark.parametrize("body, message", [
+    ('[segments.s]\nmarkers = { A = [0, 0, 0], B = [1, 0, 0] }\npoints = { r_hip = [0, 0, 0] }', "at least 3 markers"),
+    ('[segments.s]\nmarkers = { A = [0, 0, 0], B = [1, 0, 0], C = [0, 1] }\npoints = { r_hip = [0, 0, 0] }', "'C' must be [x, y, z]"),
+    ('[segments.s]\nmarkers = { A = [0, 0, 0], B = [1, 0, 0], C = [0, 1, 0] }\npoints = { hipp = [0, 0, 0] }', "not a FORMATS.md"),
+    ('[segments.s]\nmarkers = { A = [0, 0, 0], B = [1, 0, 0], C = [0, 1, 0] }', "exactly 'markers' and 'points'"),
+    ('[segments.s]\nmarkers = { A = [0, 0, 0], B = [1, 0, 0], C = [0, 1, 0] }\npoints = { r_hip = [0, 0, 0] }\n'
+     '[segments.t]\nmarkers = { A = [0, 0, 0], B = [1, 0, 0], C = [0, 1, 0] }\npoints = { r_hip = [0, 0, 0] }', "two segments"),
+])
+def test_bad_segments_are_one_line_errors(tmp_path, body, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(body + "\n")
+    with pytest.raises(MarkerSetError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        load_markerset(str(path))

@@ -43,11 +43,11 @@ def test_write_read_round_trip_keeps_positions_to_a_nanometre(tmp_path):
     np.testing.assert_allclose(back.positions, P, atol=1e-9, equal_nan=True)
 
 
-@pytest.fixture(scope="module")
-def gait2354():
+def _rms_against_ik(setname):
+    """RMS distance (m) per joint of the set's joint centres from the shared IK's."""
     R = up_rotation("y")
     walk, static = read_trc(WALK).rotated(R), read_trc(STATIC).rotated(R)
-    names, P = joint_centres(walk, load_markerset("gait2354"), static)
+    names, P = joint_centres(walk, load_markerset(setname), static)
     ik = read_motion(H5)
     v = float(ik.reference_attrs["belt_speed_mps"])
     k = np.arange(ik.n_frames)
@@ -58,24 +58,29 @@ def gait2354():
     return rms
 
 
-# Measured with the rules as documented (Harrington hips from R/L.ASIS and V.Sacral,
-# epicondyle and malleolus midpoints carried from the static trial by the thigh and shank
-# clusters): hips 3.69 / 3.76 cm, knees 2.48 / 2.15 cm, ankles 1.11 / 1.85 cm (right / left);
-# the knee landmarks carried by the shank cluster instead give 2.55 / 1.79 cm.
-# The errors are biases, not noise (std over frames 2-8 mm): the IK hip is 2.9-3.2 cm more
-# posterior and 1.6-2.0 cm lower in the pelvis frame than Harrington. Other hip rules tried:
-# Bell et al. 1990 4.95 / 4.96 cm; Davis et al. 1991 (Plug-in Gait; leg length 0.973 m from
-# the static trial's ASIS-to-medial-malleolus distance) 3.39 / 3.72 cm with 14 mm markers,
-# 2.86 / 3.22 cm with 25 mm; a static trial holds one pose, so it cannot place a hip centre,
-# and a functional fit on the walk (SCoRE, Ehrig et al. 2006, pelvis and thigh clusters)
-# gives 10.4 / 11.4 cm (6.0 / 7.6 cm with the lateral offset fixed): walking moves the hip
-# too little about other axes than flexion. (Bell, SCoRE: one-off computations, not rules of
-# the package.) The IK model is scaled symmetrically (shank 0.425 m both sides) while the
-# markers give 0.4375 m right and 0.425 m left, and its knee lies 1.7 / 1.2 cm below the
-# epicondyle midpoint along the shank (test_ik_differences_are_biases). So these are model-vs-marker
-# differences, kept as strict expected failures at the issue's tolerances.
-CHECKS = [("r_hip", 0.025, 0.0369), ("l_hip", 0.025, 0.0376), ("r_knee", 0.015, 0.0248), ("l_knee", 0.015, 0.0215),
-          ("r_ankle", 0.015, None), ("l_ankle", 0.015, 0.0185)]
+@pytest.fixture(scope="module")
+def gait2354():
+    return _rms_against_ik("gait2354")
+
+
+# The built-in set gait2354 places hips, knees and ankles as the scaled OpenSim model the IK
+# was solved with: its segment coordinates (pelvis markers and hip offsets, shank markers,
+# tibia origin and ankle offset, from subject01_simbody.osim) carried by the least-squares
+# rigid fit of each segment's markers. Measured: hips 0.97 / 1.15 cm, knees 1.51 / 1.35 cm,
+# ankles 1.46 / 1.77 cm (right / left). The rigid fits reproduce the trial's pelvis and shank
+# markers to 1.4 and 0.7-0.8 mm RMS, but the IK's own tibia does not: posed through the IK's
+# knee and ankle centres, the shank markers are at best 0.96 / 1.18 cm RMS from the measured
+# ones (pelvis 0.80 cm; test_ik_segments_miss_their_own_markers). The IK trades the shank
+# markers off against its 1-DOF knee and ankle and the foot markers, so a marker-driven rule
+# differs from it by about that at the tibia points. (One-off: a least-squares IK of the
+# pelvis-thigh-shank chain with the model's 1-DOF knee and its flexion-coupled translation,
+# uniform weights, gives knees 1.32 / 1.42 cm but ankles 2.81 / 3.53 cm, marker RMS 9.1 mm;
+# the femur-cluster knee 1.76 / 2.22 cm.) The landmark rules (gait2354_landmarks: Harrington
+# hips, epicondyle and malleolus midpoints from the static trial) give hips 3.69 / 3.76 cm,
+# knees 2.48 / 2.15 cm, ankles 1.11 / 1.85 cm (test_landmark_rules_against_the_shared_ik).
+# The right knee (by 0.07 mm) and the left ankle stay strict expected failures.
+CHECKS = [("r_hip", 0.025, None), ("l_hip", 0.025, None), ("r_knee", 0.015, 0.0151), ("l_knee", 0.015, None),
+          ("r_ankle", 0.015, None), ("l_ankle", 0.015, 0.0177)]
 
 
 @pytest.mark.parametrize("joint, tolerance, measured", CHECKS)
@@ -84,6 +89,19 @@ def test_joint_centres_match_the_shared_ik(gait2354, joint, tolerance, measured,
         request.applymarker(pytest.mark.xfail(strict=True, reason=f"{joint}: {measured * 100:.2f} cm RMS from the "
                                                                    f"OpenSim IK (see the comment above CHECKS)"))
     assert gait2354[joint] <= tolerance
+
+
+def test_model_rule_numbers_of_the_comment(gait2354):
+    expect = {"r_hip": 0.0097, "l_hip": 0.0115, "r_knee": 0.0151, "l_knee": 0.0135, "r_ankle": 0.0146, "l_ankle": 0.0177}
+    for joint, value in expect.items():
+        assert gait2354[joint] == pytest.approx(value, abs=5e-5), joint
+
+
+def test_landmark_rules_against_the_shared_ik():
+    rms = _rms_against_ik("gait2354_landmarks")
+    expect = {"r_hip": 0.0369, "l_hip": 0.0376, "r_knee": 0.0248, "l_knee": 0.0215, "r_ankle": 0.0111, "l_ankle": 0.0185}
+    for joint, value in expect.items():
+        assert rms[joint] == pytest.approx(value, abs=5e-5), joint
 
 
 def test_heel_and_toe_markers_sit_on_the_ik_model_markers(gait2354):
@@ -98,7 +116,7 @@ def test_davis_hips_against_the_shared_ik(side, measured):
     the static trial's ASIS-to-medial-malleolus distance, 14 mm markers."""
     R = up_rotation("y")
     walk, static = read_trc(WALK).rotated(R), read_trc(STATIC).rotated(R)
-    base = load_markerset("gait2354")
+    base = load_markerset("gait2354_landmarks")
     davis = replace(base, hips={**base.hips, "rule": "davis", "medial_malleoli": ["R.Ankle.Med", "L.Ankle.Med"]},
                     parameters={"marker_diameter_mm": 14.0})
     names, P = joint_centres(walk, davis, static)
@@ -111,13 +129,13 @@ def test_davis_hips_against_the_shared_ik(side, measured):
 
 
 def test_ik_differences_are_biases():
-    """The numbers behind the comment above CHECKS: the IK hips sit 2.9-3.2 cm posterior and
+    """The landmark rules' misses: the IK hips sit 2.9-3.2 cm posterior and
     1.6-2.0 cm below Harrington's in the pelvis frame (frame-to-frame std < 6 mm); the IK
     shank is 0.425 m on both sides, the marker shank 0.4375 / 0.425 m, and the IK knee lies
     1.7 / 1.2 cm below the epicondyle midpoint along the shank."""
     R = up_rotation("y")
     walk, static = read_trc(WALK).rotated(R), read_trc(STATIC).rotated(R)
-    names, P = joint_centres(walk, load_markerset("gait2354"), static)
+    names, P = joint_centres(walk, load_markerset("gait2354_landmarks"), static)
     ik = read_motion(H5)
     v = float(ik.reference_attrs["belt_speed_mps"])
     P = P[24:24 + ik.n_frames].copy()
@@ -135,3 +153,53 @@ def test_ik_differences_are_biases():
         knee, ankle = P[:, names.index(f"{side}_knee")], P[:, names.index(f"{side}_ankle")]
         along = np.sum((ik.joint(f"{side}_knee") - knee) * (knee - ankle), axis=1) / ours
         assert abs(along.mean() - {"r": -0.0169, "l": -0.0119}[side]) < 0.0005, (side, along.mean())
+
+
+def _best_pose_residual(local, a, b, A, B, measured):
+    """Smallest RMS (m) over rigid poses of the model points ``local`` (n, 3) that put the
+    model points a, b (3,) at A, B (the line through them fixed; roll about it free,
+    centred at the midpoint when |A - B| differs from |a - b|), from ``measured`` (n, 3)."""
+    u, w = (b - a) / np.linalg.norm(b - a), (B - A) / np.linalg.norm(B - A)
+    c, cos = np.cross(u, w), float(u @ w)
+    K = np.array([[0, -c[2], c[1]], [c[2], 0, -c[0]], [-c[1], c[0], 0]])
+    R0 = np.eye(3) + K + K @ K / (1 + cos)
+    Kw = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+    centred = (local - 0.5 * (a + b)) @ R0.T
+    phi = np.radians(np.arange(-180, 180, 0.25))[:, None, None]  # the roll, on a 0.25 deg grid
+    Rw = np.eye(3) + np.sin(phi) * Kw + (1 - np.cos(phi)) * (Kw @ Kw)
+    moved = np.einsum("pij,nj->pni", Rw, centred) + 0.5 * (A + B)
+    return float(np.sqrt(np.mean(np.sum((moved - measured) ** 2, axis=2), axis=1)).min())
+
+
+def test_ik_segments_miss_their_own_markers():
+    """The bound behind the comment above CHECKS: posed through the IK's own joint centres
+    (knee and ankle for the tibia, both hips for the pelvis), the model's shank markers are
+    at best 0.96 / 1.18 cm RMS (right / left) and its pelvis markers 0.80 cm RMS from the
+    measured markers, while the rigid fits of the rule reproduce them to under 1.5 mm."""
+    from problems.mocap.formats.joint_centres import rigid_fit
+    R = up_rotation("y")
+    walk, ik = read_trc(WALK), read_motion(H5)  # the walk in OpenSim's axes, as the model
+    v = float(ik.reference_attrs["belt_speed_mps"])
+    mset = load_markerset("gait2354")
+    frames = range(24, 24 + ik.n_frames)
+
+    def ik_point(name):  # the IK joint centres back in the TRC's axes, lab frame
+        q = ik.joint(name).copy()
+        q[:, 0] -= v * np.arange(ik.n_frames) / 60
+        return q @ R
+
+    cases = {"tibia_r": ("r_knee", "r_ankle", 0.0096), "tibia_l": ("l_knee", "l_ankle", 0.0118),
+             "pelvis": ("r_hip", "l_hip", 0.0080)}
+    for seg in mset.segments:
+        first, second, expect = cases[seg.name]
+        local = np.array(seg.marker_coordinates)
+        measured = np.stack([walk.marker(m) for m in seg.markers], axis=1)[list(frames)]
+        A, B = ik_point(first), ik_point(second)
+        a, b = np.array(seg.points[first]), np.array(seg.points[second])
+        best = np.array([_best_pose_residual(local, a, b, A[k], B[k], measured[k]) for k in range(ik.n_frames)])
+        assert np.sqrt(np.mean(best ** 2)) == pytest.approx(expect, abs=3e-4), (seg.name, np.sqrt(np.mean(best ** 2)))
+        fit = []
+        for k in range(ik.n_frames):
+            Rk, t = rigid_fit(local, measured[k])
+            fit.append(np.sqrt(np.mean(np.sum((local @ Rk.T + t - measured[k]) ** 2, axis=1))))
+        assert np.mean(fit) < 0.0015, (seg.name, np.mean(fit))

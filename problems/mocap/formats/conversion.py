@@ -107,7 +107,7 @@ def _pick_markerset(trial: Markers, static: Markers | None, o: Options) -> marke
     else:
         have = set(trial.labels) | set(static.labels if static else ())
         fits = [name for name in markersets.BUILTIN
-                if {markersets.load_markerset(name).hips["r_asis"], markersets.load_markerset(name).hips["l_asis"]} <= have]
+                if markersets.markers_needed(markersets.load_markerset(name)) <= have]
         if not fits:
             raise FormatError(None, f"no built-in marker set fits these markers (built in: "
                                     f"{', '.join(markersets.BUILTIN)}); give --markerset FILE.toml")
@@ -154,7 +154,8 @@ def markers_to_motion(path: Path, o: Options) -> Motion:
     except markersets.MarkerSetError as exc:
         if o.markerset:
             raise
-        raise markersets.MarkerSetError(f"{exc} (marker set {mset.name} was chosen by the trial's ASIS markers; "
+        raise markersets.MarkerSetError(f"{exc} (marker set {mset.name} was chosen as the first built-in set whose markers "
+                                        "the trial (and static trial) have; "
                                         "give --markerset NAME|FILE.toml)") from None
     index = _frames(trial.n_frames, o, path)
     fps = trial.rate / (o.frames.step or 1)

@@ -24,6 +24,10 @@ A marker set is TOML (read with :mod:`tomllib`)::
     knee_width_mm = 105
     marker_diameter_mm = 14
 
+    [segments.pelvis]                  # a rigid segment of a model: markers and joint
+    markers = { RASI = [0.02, 0.04, 0.13], LASI = [0.03, 0.03, -0.13], SACR = [-0.17, 0.04, 0.0] }
+    points = { r_hip = [-0.07, -0.07, 0.09], l_hip = [-0.07, -0.07, -0.09] }   # m, segment frame
+
 Rules (:mod:`problems.mocap.formats.joint_centres`): ``marker`` (the joint is that marker;
 used for landmarks that are points of the vocabulary themselves, e.g. heel, toe tip, and
 for approximations stated in the set's description), ``midpoint`` (mean of the markers),
@@ -33,6 +37,13 @@ diameter) / 2). ``pelvis`` is the midpoint of the hips whenever both are compute
 which needs the leg length: ``leg_length_mm`` (a subject measurement, as Plug-in Gait asks)
 or, failing that, the median distance from each ASIS to its medial malleolus (static trial
 if given, else the trial), mean of both sides; and ``marker_diameter_mm``.
+
+``[segments]`` places joint centres as a (scaled) musculoskeletal model does: each segment
+lists >= 3 of its markers and its joint centres in the segment's own frame (m, any
+right-handed axes, e.g. an OpenSim ``.osim`` model's marker ``location`` and joint offsets);
+in each frame the segment's pose is the least-squares rigid fit of those marker coordinates
+to the trial's markers (:func:`~problems.mocap.formats.joint_centres.rigid_fit`) and its
+points move with it. A joint a segment gives is not also taken from ``[hips]``/``[joints]``.
 
 A marker a rule needs that the trial lacks is looked up in ``[clusters]``: the static
 trial (``--static``) must hold it and its cluster, the trial the cluster. Anything still
@@ -57,10 +68,11 @@ from problems.mocap.motion import JOINT_NAMES
 RULES = ("marker", "midpoint", "chord")
 HIP_RULES = ("harrington", "davis")
 
-GAIT2354 = '''
-name = "gait2354"
-description = """OpenSim Gait2354 example markers (subject01_walk1.trc; the knee and ankle
-landmarks R/L.Knee.Lat/Med and R/L.Ankle.Lat/Med come from the static trial). Shoulders are
+GAIT2354_LANDMARKS = '''
+name = "gait2354_landmarks"
+description = """OpenSim Gait2354 example markers by landmark rules: Harrington hips, epicondyle
+and malleolus midpoints (R/L.Knee.Lat/Med and R/L.Ankle.Lat/Med come from the static trial,
+carried by the thigh and shank clusters). Shoulders are
 the acromion markers and elbows the (lateral) elbow markers, not joint centres: expect
 them 3-6 cm from a glenohumeral or elbow centre. No neck (no C7 marker), no lumbar."""
 
@@ -99,6 +111,33 @@ l_wrist = { rule = "midpoint", markers = ["L.Wrist.Med", "L.Wrist.Lat"] }
 "L.Ankle.Med" = ["L.Shank.Upper", "L.Shank.Front", "L.Shank.Rear"]
 '''
 
+GAIT2354 = '''
+name = "gait2354"
+extends = "gait2354_landmarks"
+description = """OpenSim Gait2354 example markers, hips, knees and ankles placed as the scaled
+OpenSim model of the example places them: segment coordinates from
+Pipelines/Gait2354_Simbody/OutputReference/subject01_simbody.osim (opensim-org/opensim-models,
+the model the example's IK was solved with, i.e. the generic Gait2354 scaled to
+subject01_static.trc by OpenSim's Scale tool, markers placed on that static trial): hips =
+the pelvis's hip_r/hip_l joint offsets, knee = the tibia origin, ankle = the tibia's
+ankle_r/ankle_l offset, each carried by the rigid fit of its segment's marker coordinates
+(pelvis: R/L.ASIS, V.Sacral; tibia: R/L.Shank.Upper/Front/Rear). The numbers belong to
+that subject: for another subject, take them from their own scaled .osim (a TOML set with
+[segments]). Other joints as gait2354_landmarks; no static trial needed."""
+
+[segments.pelvis]
+markers = { "R.ASIS" = [0.0228989, 0.0358624, 0.130116], "L.ASIS" = [0.0291329, 0.0276591, -0.131894], "V.Sacral" = [-0.172091, 0.0400029, 0.00619843] }
+points = { r_hip = [-0.0724376, -0.0677245, 0.0855522], l_hip = [-0.0724376, -0.0677245, -0.0855522] }
+
+[segments.tibia_r]
+markers = { "R.Shank.Upper" = [-0.0233139, -0.0603613, 0.070733], "R.Shank.Front" = [0.0516752, -0.0954298, 0.0163046], "R.Shank.Rear" = [-0.00738164, -0.145526, 0.0800029] }
+points = { r_knee = [0.0, 0.0, 0.0], r_ankle = [0.0, -0.425065, 0.0] }
+
+[segments.tibia_l]
+markers = { "L.Shank.Upper" = [0.00398588, -0.071611, -0.0777086], "L.Shank.Front" = [0.0481427, -0.121536, -0.0223037], "L.Shank.Rear" = [-0.0132436, -0.114739, -0.0885072] }
+points = { l_knee = [0.0, 0.0, 0.0], l_ankle = [0.0, -0.425065, 0.0] }
+'''
+
 PLUGIN_GAIT_LOWER = '''
 name = "plugin_gait_lower"
 description = """Vicon Plug-in Gait lower body (LASI RASI LPSI RPSI, LTHI LKNE LTIB LANK
@@ -128,7 +167,8 @@ l_mtp = { rule = "marker", markers = ["LTOE"] }
 marker_diameter_mm = 14.0
 '''
 
-BUILTIN = MappingProxyType({"gait2354": GAIT2354, "plugin_gait_lower": PLUGIN_GAIT_LOWER})
+BUILTIN = MappingProxyType({"gait2354": GAIT2354, "gait2354_landmarks": GAIT2354_LANDMARKS,
+                            "plugin_gait_lower": PLUGIN_GAIT_LOWER})
 
 
 class MarkerSetError(ValueError):
@@ -145,6 +185,16 @@ class JointRule:
 
 
 @dataclass(frozen=True)
+class Segment:
+    """A rigid model segment: its markers' and joint centres' coordinates (m) in its frame."""
+
+    name: str
+    markers: tuple[str, ...]
+    marker_coordinates: tuple[tuple[float, float, float], ...]
+    points: Mapping[str, tuple[float, float, float]]
+
+
+@dataclass(frozen=True)
 class MarkerSet:
     """A parsed marker set (see the module docstring)."""
 
@@ -154,10 +204,15 @@ class MarkerSet:
     joints: tuple[JointRule, ...]
     clusters: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     parameters: Mapping[str, float] = field(default_factory=dict)
+    segments: tuple[Segment, ...] = ()
 
     def with_parameters(self, values: Mapping[str, float]) -> "MarkerSet":
         return MarkerSet(self.name, self.description, self.hips, self.joints, self.clusters,
-                         {**self.parameters, **values})
+                         {**self.parameters, **values}, self.segments)
+
+    def segment_joints(self) -> frozenset[str]:
+        """The joints the ``[segments]`` place."""
+        return frozenset(j for seg in self.segments for j in seg.points)
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -173,7 +228,7 @@ def _parse(data: dict, where: str) -> MarkerSet:
         if parent not in BUILTIN:
             raise MarkerSetError(f"{where}: extends unknown built-in set {parent!r} (built in: {', '.join(BUILTIN)})")
         data = _merge(tomllib.loads(BUILTIN[parent]), data)
-    unknown = set(data) - {"name", "description", "hips", "joints", "clusters", "parameters"}
+    unknown = set(data) - {"name", "description", "hips", "joints", "clusters", "parameters", "segments"}
     if unknown:
         raise MarkerSetError(f"{where}: unknown keys {sorted(unknown)}")
     hips = data.get("hips")
@@ -205,7 +260,41 @@ def _parse(data: dict, where: str) -> MarkerSet:
     except (TypeError, ValueError):
         raise MarkerSetError(f"{where}: [parameters] must be numbers") from None
     return MarkerSet(str(data.get("name", where)), str(data.get("description", "")), hips, tuple(joints),
-                     clusters, parameters)
+                     clusters, parameters, _segments(data.get("segments", {}), where))
+
+
+def _triple(value: Any) -> tuple[float, float, float] | None:
+    """Three finite numbers as floats, else None."""
+    if not isinstance(value, list) or len(value) != 3 or \
+            not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in value):
+        return None
+    return (float(value[0]), float(value[1]), float(value[2]))
+
+
+def _segments(table: Any, where: str) -> tuple[Segment, ...]:
+    """Parse ``[segments]`` (see the module docstring)."""
+    if not isinstance(table, dict):
+        raise MarkerSetError(f"{where}: [segments] must be a table of segments")
+    out, seen = [], set()
+    for name, spec in table.items():
+        if not isinstance(spec, dict) or set(spec) != {"markers", "points"} or \
+                not isinstance(spec["markers"], dict) or not isinstance(spec["points"], dict):
+            raise MarkerSetError(f"{where}: segment {name}: needs exactly 'markers' and 'points' tables")
+        coordinates = {m: _triple(v) for m, v in spec["markers"].items()}
+        points = {j: _triple(v) for j, v in spec["points"].items()}
+        bad = [k for k, v in {**coordinates, **points}.items() if v is None]
+        if bad:
+            raise MarkerSetError(f"{where}: segment {name}: {bad[0]!r} must be [x, y, z] in metres")
+        if len(coordinates) < 3:
+            raise MarkerSetError(f"{where}: segment {name} needs at least 3 markers")
+        for joint in points:
+            if joint not in JOINT_NAMES or joint == "pelvis":
+                raise MarkerSetError(f"{where}: segment {name}: {joint!r} is not a FORMATS.md joint name other than pelvis")
+            if joint in seen:
+                raise MarkerSetError(f"{where}: joint {joint} is placed by two segments")
+            seen.add(joint)
+        out.append(Segment(str(name), tuple(coordinates), tuple(coordinates.values()), MappingProxyType(points)))
+    return tuple(out)
 
 
 def load_markerset(name_or_path: str | os.PathLike[str]) -> MarkerSet:
@@ -223,6 +312,18 @@ def load_markerset(name_or_path: str | os.PathLike[str]) -> MarkerSet:
     except tomllib.TOMLDecodeError as exc:
         raise MarkerSetError(f"{key}: not valid TOML: {str(exc).splitlines()[0]}") from None
     return _parse(data, key)
+
+
+def markers_needed(markerset: MarkerSet) -> frozenset[str]:
+    """Every marker label the set's rules read (segments, the hips unless segments place
+    both, joint rules whose joint no segment places)."""
+    placed = markerset.segment_joints()
+    need = {m for seg in markerset.segments for m in seg.markers}
+    h = markerset.hips
+    if h is not None and not {"r_hip", "l_hip"} <= placed:
+        need |= {h["r_asis"], h["l_asis"], *(h["psis"] if "psis" in h else [h["sacrum"]])}
+    need |= {m for rule in markerset.joints if rule.joint not in placed for m in rule.markers}
+    return frozenset(need)
 
 
 def _still_median(static: Markers, labels: tuple[str, ...]) -> np.ndarray:
@@ -296,7 +397,12 @@ def joint_centres(trial: Markers, markerset: MarkerSet, static: Markers | None =
     Raises :class:`MarkerSetError` for a marker or parameter the set needs and lacks."""
     get = _Resolver(markerset, trial, static, source)
     out: dict[str, np.ndarray] = {}
-    if markerset.hips is not None:
+    for seg in markerset.segments:
+        moving = np.stack([get(m) for m in seg.markers], axis=1)
+        local = np.array(seg.marker_coordinates)
+        for joint, point in seg.points.items():
+            out[joint] = jc.rigid_transfer(np.array(point), local, moving)
+    if markerset.hips is not None and not {"r_hip", "l_hip"} <= out.keys():
         h = markerset.hips
         mid = (jc.midpoint(get(h["psis"][0]), get(h["psis"][1])) if "psis" in h else get(h["sacrum"]))
         if h.get("rule", "harrington") == "davis":
@@ -305,8 +411,11 @@ def joint_centres(trial: Markers, markerset: MarkerSet, static: Markers | None =
                                                        0.5e-3 * _parameter(markerset, "marker_diameter_mm"))
         else:
             out["r_hip"], out["l_hip"] = jc.harrington_hips(get(h["r_asis"]), get(h["l_asis"]), mid)
+    if {"r_hip", "l_hip"} <= out.keys():
         out["pelvis"] = jc.midpoint(out["r_hip"], out["l_hip"])
     for rule in markerset.joints:
+        if rule.joint in out:
+            continue
         points = [get(m) for m in rule.markers]
         if rule.rule == "marker":
             out[rule.joint] = points[0].copy()
