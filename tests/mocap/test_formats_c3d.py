@@ -40,8 +40,14 @@ def test_reads_the_documented_facts(walking2):
 # component in the ASIS/PSIS frame is constant to 2e-8 m), 11.1-11.3 cm below the ASIS
 # midpoint and asymmetric (lateral 8.9 vs 9.9 cm), while Davis gives 5.6 cm lateral from
 # these markers' 19.8 cm inter-ASIS distance: no symmetric regression of these markers
-# meets 2 cm. Strict expected failures at the issue's tolerance.
-LAB = [("r_hip", "RHJC", 0.0360), ("l_hip", "LHJC", 0.0451), ("r_knee", "RKJC", None), ("l_knee", "LKJC", None),
+# meets 2 cm. A functional method can find asymmetric centres, but SCoRE (Ehrig et al. 2006;
+# pelvis RASI LASI RPSI LPSI against the thigh clusters RTH1-3 / LTH1-3, 495 frames) is
+# 6.86 / 5.87 cm RMS from the lab's: walking turns the hip about its flexion axis (relative
+# rotation std 15.5-16.1 deg) and only 2.6-4.6 deg about the others, so the centre's
+# position along that near-lateral axis is hardly determined (condition number 25) and
+# comes out 6.3 / 5.4 cm too lateral (test_score_hips_against_the_lab). Strict expected
+# failures at the issue's tolerance.
+LAB = [("r_hip", "RHJC", (0.0360, 0.0686)), ("l_hip", "LHJC", (0.0451, 0.0587)), ("r_knee", "RKJC", None), ("l_knee", "LKJC", None),
        ("r_ankle", "RAJC", None), ("l_ankle", "LAJC", None)]
 
 
@@ -49,8 +55,9 @@ LAB = [("r_hip", "RHJC", 0.0360), ("l_hip", "LHJC", 0.0451), ("r_knee", "RKJC", 
 def test_joint_centres_within_2_cm_of_the_lab(walking2, joint, label, measured, request):
     markers, _, names, P = walking2
     if measured is not None:
-        request.applymarker(pytest.mark.xfail(strict=True, reason=f"{joint}: Davis is {measured * 100:.2f} cm RMS "
-                                                                   "from the lab's (see the comment above LAB)"))
+        request.applymarker(pytest.mark.xfail(strict=True, reason=f"{joint}: Davis is {measured[0] * 100:.2f} cm RMS "
+                                                                   f"from the lab's, SCoRE {measured[1] * 100:.2f} cm "
+                                                                   "(see the comment above LAB)"))
     d = np.linalg.norm(P[:, names.index(joint)] - markers.marker(label), axis=1)
     d = d[np.isfinite(d)]
     assert len(d) == 414
@@ -86,3 +93,26 @@ def test_lab_hips_are_fixed_asymmetric_offsets(walking2):
     assert abs(width.mean() - 0.198) < 0.001
     r_hip, _ = davis_hips(m["RASI"], m["LASI"], 0.5 * (m["RPSI"] + m["LPSI"]), 0.910, 0.007)
     assert abs(np.mean(np.sum((r_hip - origin) * z, axis=1)) - 0.056) < 0.001
+
+
+def test_score_hips_against_the_lab(walking2):
+    """The functional alternative of the comment above LAB: SCoRE from the pelvis and thigh
+    clusters, its RMS from the lab's hips and its error along the pelvis's lateral axis."""
+    from problems.mocap.formats.joint_centres import cluster_poses, score
+    markers = walking2[0]
+    cluster = lambda names: np.stack([markers.marker(n) for n in names], axis=1)
+    pelvis = cluster_poses(cluster(["RASI", "LASI", "RPSI", "LPSI"]))
+    origin, _, _, z = pelvis_frame(markers.marker("RASI"), markers.marker("LASI"),
+                                   0.5 * (markers.marker("RPSI") + markers.marker("LPSI")))
+    for label, thigh, rms_expect, lateral_expect, sign in (("RHJC", ["RTH1", "RTH2", "RTH3"], 0.0686, 0.0632, 1),
+                                                           ("LHJC", ["LTH1", "LTH2", "LTH3"], 0.0587, 0.0540, -1)):
+        R, t, ok = cluster_poses(cluster(thigh))
+        centre, _, _, condition = score(pelvis[:2], (R, t))
+        assert (ok & pelvis[2]).sum() == 495 and 20 < condition < 30
+        e = centre - markers.marker(label)
+        seen = np.isfinite(e).all(axis=1)
+        assert seen.sum() == 414
+        rms = float(np.sqrt(np.mean(np.sum(e[seen] ** 2, axis=1))))
+        lateral = sign * float(np.mean(np.sum(e[seen] * z[seen], axis=1)))
+        assert rms == pytest.approx(rms_expect, abs=5e-4) and lateral == pytest.approx(lateral_expect, abs=5e-4), (rms, lateral)
+        assert rms > 0.02

@@ -26,6 +26,14 @@ return (T, 3); a frame where an input is NaN gives NaN.
   technique, CAST: Cappozzo, Catani, Croce and Leardini 1995): the cluster's pose in each
   frame is the least-squares rigid fit (Kabsch / Soederkvist and Wedin 1993) of its static
   shape, and the landmark moves with it.
+* :func:`score` - the symmetrical centre of rotation estimation (SCoRE) of Ehrig, Taylor,
+  Duda and Heller (2006), "A survey of formal methods for determining the centre of rotation
+  of ball joints", J. Biomech. 39:2798-2809: the joint centre is a point fixed in both
+  segments, c_p in the parent's frame and c_c in the child's, found by linear least squares
+  min sum_k |R_p,k c_p + t_p,k - (R_c,k c_c + t_c,k)|^2 over the frames k (segment poses
+  from their marker clusters, :func:`cluster_poses`); the centre in frame k is the mean of
+  the two images. It needs motion about more than one axis: along an axis the segments only
+  rotate about, the centre is not determined (the condition number returned says how well).
 * :func:`chord` - Plug-in Gait's "chord function" (Vicon Plug-in Gait reference guide,
   after Davis et al. 1991): the joint centre J lies in the plane of the proximal joint
   centre P, a wand marker W and the lateral marker L, at distance ``offset`` from L with
@@ -111,6 +119,36 @@ def rigid_transfer(static_landmark: np.ndarray, static_cluster: np.ndarray, clus
         R, t = rigid_fit(static_cluster, cluster[k])
         out[k] = R @ static_landmark + t
     return out
+
+
+def cluster_poses(cluster: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rigid poses (R (T, 3, 3), t (T, 3)) of a marker cluster (T, n, 3), n >= 3, relative to
+    its shape in its first complete frame (the cluster's own frame), and the (T,) mask of
+    complete frames (R, t are NaN elsewhere)."""
+    ok = np.all(np.isfinite(cluster), axis=(1, 2))
+    if not ok.any():
+        raise ValueError("the cluster is never complete")
+    reference = cluster[np.flatnonzero(ok)[0]]
+    R = np.full((len(cluster), 3, 3), np.nan)
+    t = np.full((len(cluster), 3), np.nan)
+    for k in np.flatnonzero(ok):
+        R[k], t[k] = rigid_fit(reference, cluster[k])
+    return R, t, ok
+
+
+def score(parent: tuple[np.ndarray, np.ndarray], child: tuple[np.ndarray, np.ndarray]):
+    """SCoRE (Ehrig et al. 2006, see the module docstring) from the parent's and child's
+    poses (R (T, 3, 3), t (T, 3)) over the frames where both are finite. Returns the
+    centre's trajectory (T, 3) (NaN where a pose is), its coordinates in the parent's and
+    the child's frame (3,) each, and the condition number of the least-squares matrix."""
+    (Rp, tp), (Rc, tc) = parent, child
+    ok = np.all(np.isfinite(Rp), axis=(1, 2)) & np.all(np.isfinite(Rc), axis=(1, 2))
+    A = np.concatenate([Rp[ok], -Rc[ok]], axis=2).reshape(-1, 6)
+    b = (tc[ok] - tp[ok]).reshape(-1)
+    x = np.linalg.lstsq(A, b, rcond=None)[0]
+    singular = np.linalg.svd(A, compute_uv=False)
+    centre = 0.5 * (np.einsum("tij,j->ti", Rp, x[:3]) + tp + np.einsum("tij,j->ti", Rc, x[3:]) + tc)
+    return centre, x[:3], x[3:], float(singular[0] / singular[-1])
 
 
 def chord(proximal: np.ndarray, wand: np.ndarray, lateral: np.ndarray, offset: float) -> np.ndarray:
