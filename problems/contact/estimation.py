@@ -33,7 +33,7 @@ from problems.contact.fit import SOLVERS, Estimate, estimate, explained_fraction
 from problems.contact.forces import Forces, forces
 from problems.contact.kinematics import Kinematics, contact_data, kinematics
 from problems.contact.objective import THETA_NAMES
-from problems.contact.uncertainty import TILT_PRIOR_DEG, TILT_STD_MAX_DEG, Uncertainty, estimate_with_uncertainty
+from problems.contact.uncertainty import TILT_STD_MAX_DEG, Uncertainty, estimate_with_uncertainty
 from problems.mocap.glitches import pose_jump_frames
 from problems.mocap.motion import Motion, MotionError
 from problems.mocap.motion_file import read_motion
@@ -113,8 +113,8 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     est, spread = estimate_with_uncertainty(used, solver, law, impulse)
     say(f"  {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s")
     if spread.plane_prior:
-        say(f"  the clip does not determine the plane (tilt std {spread.free_tilt_std_deg:.2f} > {TILT_STD_MAX_DEG:g} deg): "
-            f"estimated with the prior up +- {TILT_PRIOR_DEG:g} deg")
+        say(f"  the law's fit does not determine the plane (tilt std {spread.free_tilt_std_deg:.2f} > {TILT_STD_MAX_DEG:g} deg): "
+            f"estimated with the prior {_prior_text(spread)}")
     result_forces = forces(fit.body, kin, data, est.environment, law)
     return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps, smoothing_hz,
                          spread, fit_problem(fit.rms) or "")
@@ -146,7 +146,8 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
             **{f"{name}_std": value for name, value in zip(THETA_NAMES, spread.std)},
             tilt_std_deg=spread.tilt_std_deg, residual_variance=spread.residual_variance,
             residual_autocorrelation=spread.residual_autocorrelation, correlation_factor=spread.correlation_factor,
-            plane_prior=spread.plane_prior, plane_prior_std_deg=TILT_PRIOR_DEG, free_tilt_std_deg=spread.free_tilt_std_deg,
+            plane_prior=spread.plane_prior, plane_prior_std_deg=spread.prior_std_deg, free_tilt_std_deg=spread.free_tilt_std_deg,
+            plane_prior_centre=spread.prior_centre,
             at_bound=string_array([n for n, b in zip(THETA_NAMES, spread.at_bound) if b])))
         write_group(h5, "/", datasets={
             "t": result.kinematics.t, "frames": result.kinematics.frames, "excluded": result.excluded,
@@ -175,13 +176,19 @@ def summary(result: ContactResult) -> str:
         f"contact law   kN {env.kN:.3f}, dN {env.dN:.3f}, dT {env.dT:.3f}",
         "std (Laplace) " + ", ".join(f"{name} {_std_text(name, s, b)}" for name, s, b in
                                      zip(THETA_NAMES, result.uncertainty.std, result.uncertainty.at_bound))
-        + (f"; plane undetermined by the clip: prior up +- {TILT_PRIOR_DEG:g} deg" if result.uncertainty.plane_prior else ""),
+        + (f"; plane undetermined by the law's fit: prior {_prior_text(result.uncertainty)}" if result.uncertainty.plane_prior else ""),
         f"explained     {100 * result.explained_fraction:.1f} % of the root force"
         + (f" ({result.excluded.sum()} frames in pose jumps left out)" if result.excluded.any() else ""),
         f"mean GRF      {vertical.mean():.1f} N normal to the ground ({vertical.mean() / weight:.3f} body weights)",
         f"fit           RMS {1000 * result.fit.rms:.1f} mm",
     ]
     return "\n".join(lines)
+
+
+def _prior_text(spread: Uncertainty) -> str:
+    if spread.prior_centre == "support":
+        return f"on the plane of the resting support points +- {spread.prior_std_deg:.2f} deg"
+    return f"up +- {spread.prior_std_deg:g} deg (too few resting contact frames to tell the ground's tilt)"
 
 
 def _std_text(name: str, std: float, at_bound: bool) -> str:

@@ -23,9 +23,10 @@ noise level to weigh against the root wrench residual, and a penalty would have 
 weight that trades one for the other. L-BFGS-B handles bounds only, so it minimises the
 thesis's objective alone.
 
-Tilt prior (``tilt_penalty``): the term ``tilt_penalty (a^2 + b^2)`` added to J, a Gaussian
-prior on the plane's tilt about the file's ``up``, used when the clip does not determine
-the plane (``problems.contact.uncertainty``).
+Tilt prior (``tilt_penalty``, ``tilt_centre``): the term ``tilt_penalty |(a, b) - tilt_centre|^2``
+added to J, a Gaussian prior on the plane's tilt about the plane of the resting support
+points (``problems.contact.support_plane``) or the file's ``up`` (centre (0, 0)), used when
+the law's fit does not determine the plane (``problems.contact.uncertainty``).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from scipy.optimize import minimize
 from dynamics.contact import DN_BOUNDS, DT_BOUNDS, KN_BOUNDS, ContactLaw
 from ocp.layout import Layout
 from ocp.solve import NLP, Solver, SolverOptions
-from problems.contact.data import ContactData, Environment, environment_from_theta
+from problems.contact.data import ContactData, Environment, environment_from_theta, plane_normal
 from problems.contact.objective import THETA_NAMES, impulse_gap, objective_value
 
 TILT_BOUND = np.radians(30.0)  # the ground is within 30 degrees of the nominal up
@@ -66,6 +67,7 @@ class Estimate:
     setup_time: float
     impulse: bool = False          # the impulse-momentum constraint was imposed
     tilt_penalty: float = 0.0      # coefficient of the tilt prior (N^2 / rad^2), 0 without
+    tilt_centre: tuple[float, float] = (0.0, 0.0)  # tilt angles (rad) the prior is centred on
 
 
 def theta_bounds(data: ContactData) -> tuple[np.ndarray, np.ndarray]:
@@ -78,16 +80,17 @@ def theta_bounds(data: ContactData) -> tuple[np.ndarray, np.ndarray]:
     return lower, upper
 
 
-def initial_theta(data: ContactData, objective: ca.Function) -> np.ndarray:
-    """Level plane, mid-range stiffness and damping, and the offset that minimises
+def initial_theta(data: ContactData, objective: ca.Function,
+                  tilt: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """The plane of tilt angles ``tilt`` (level by default), mid-range stiffness and damping, and the offset that minimises
     ``objective`` (theta -> J) on a 5 mm grid from 10 cm below the lowest contact point to
     the 10th percentile of their heights. Both solvers start here: the objective is flat
     where no point touches the ground and steep where many sink in, so a poor offset can
     strand a bound-constrained quasi-Newton method on the flat side."""
-    heights = data.points @ (data.up / np.linalg.norm(data.up))
+    heights = data.points @ plane_normal(tilt[0], tilt[1], data.up)
     low, high = float(np.nanmin(heights)) - 0.1, float(np.nanpercentile(heights, 10.0))
     offsets = np.arange(low, high + 0.005, 0.005)
-    thetas = np.array([[0.0, 0.0, o, 10.0, 2.0, 2.0] for o in offsets])
+    thetas = np.array([[tilt[0], tilt[1], o, 10.0, 2.0, 2.0] for o in offsets])
     values = np.asarray(objective.map(len(offsets))(thetas.T)).ravel()
     return thetas[int(np.argmin(values))]
 
@@ -108,19 +111,21 @@ def root_wrenches(data: ContactData, theta, law: ContactLaw = ContactLaw()) -> n
     return data.root0 + np.einsum("tij,tj->ti", data.maps, forces)
 
 
-def penalised_objective(data: ContactData, law: ContactLaw = ContactLaw(), tilt_penalty: float = 0.0) -> ca.Function:
-    """theta -> J(theta) + tilt_penalty (a^2 + b^2), the objective the estimate minimises."""
+def penalised_objective(data: ContactData, law: ContactLaw = ContactLaw(), tilt_penalty: float = 0.0,
+                        tilt_centre: tuple[float, float] = (0.0, 0.0)) -> ca.Function:
+    """theta -> J(theta) + tilt_penalty |(a, b) - tilt_centre|^2, the objective the estimate minimises."""
     value = objective_value(data, law)
     if tilt_penalty == 0.0:
         return value
     theta = ca.MX.sym("theta", len(THETA_NAMES))
-    return ca.Function("root_objective_prior", [theta], [value(theta) + tilt_penalty * ca.sumsqr(theta[:2])],
-                       ["theta"], ["objective"])
+    prior = tilt_penalty * ca.sumsqr(theta[:2] - ca.DM(np.asarray(tilt_centre, float)))
+    return ca.Function("root_objective_prior", [theta], [value(theta) + prior], ["theta"], ["objective"])
 
 
 def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None = None,
              law: ContactLaw = ContactLaw(), tol: float = 1e-10, max_iter: int = 500,
-             impulse: bool = False, tilt_penalty: float = 0.0) -> Estimate:
+             impulse: bool = False, tilt_penalty: float = 0.0,
+             tilt_centre: tuple[float, float] = (0.0, 0.0)) -> Estimate:
     """Minimise (5.10) over theta within ``theta_bounds`` with ``solver``.
 
     Both solvers work on z in [0, 1]^6, theta = lower + span z: raw theta mixes radians,
@@ -135,8 +140,12 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
         raise ValueError("the impulse-momentum constraint needs the ipopt solver (L-BFGS-B handles bounds only)")
     lower, upper = theta_bounds(data)
     span = upper - lower
-    value = penalised_objective(data, law, tilt_penalty)
-    x0 = np.clip(initial_theta(data, value) if guess is None else np.asarray(guess, float), lower, upper)
+    value = penalised_objective(data, law, tilt_penalty, tilt_centre)
+    if guess is None:
+        x0 = initial_theta(data, value, tilt_centre)
+    else:
+        x0 = np.asarray(guess, float)
+    x0 = np.clip(x0, lower, upper)
     start = time.perf_counter()
     if solver == "ipopt":
         layout = Layout()
@@ -174,7 +183,8 @@ def estimate(data: ContactData, solver: str = "ipopt", guess: np.ndarray | None 
     wall = time.perf_counter() - start
     theta = lower + span * z
     return Estimate(environment_from_theta(theta, data.up), theta, result, solver,
-                    success, status, iterations, wall, trace, built - start, impulse, tilt_penalty)
+                    success, status, iterations, wall, trace, built - start, impulse, tilt_penalty,
+                    tuple(float(x) for x in tilt_centre))
 
 
 def explained_fraction(data: ContactData, theta) -> float:

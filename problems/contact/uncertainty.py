@@ -26,12 +26,19 @@ constraint leaves free and H_L the Hessian of the Lagrangian J + lambda gap (J's
 Hessian need not be positive definite at a constrained optimum).
 
 Undetermined plane. When the tilt's standard deviation exceeds ``TILT_STD_MAX_DEG`` (or
-the Hessian is singular in the tilts) the clip does not determine the plane: few contact
-frames, or contact points on a line. The estimate is then repeated with a Gaussian prior
-on the tilt about the file's ``up`` of standard deviation ``TILT_PRIOR_DEG`` (the accuracy
-of a level lab floor and a mocap calibration; the thesis's ground angle errors are
--0.06 +- 1.1 deg), i.e. ``tilt_penalty = kappa sigma^2 / (T TILT_PRIOR^2)`` added to J, and the
-result says so (``plane_prior``).
+the Hessian is singular in the tilts) the law's fit does not determine the plane: few
+contact frames, contact points on a line, or forces the law cannot follow (a jump's
+resting feet under a changing push). The estimate is then repeated with a Gaussian prior
+on the tilt, i.e. ``tilt_penalty = kappa sigma^2 / (T s^2)`` times the squared distance of
+the tilt angles from the prior's centre added to J, and the result says so
+(``plane_prior``, ``prior_centre``):
+
+* centred on the plane of the resting support points (``problems.contact.support_plane``,
+  a fit to the points that carry the body, independent of the law) with s its tilt std
+  (at least ``PRIOR_FLOOR_DEG``), when that plane is determined;
+* otherwise centred on the file's ``up`` with s = ``TILT_PRIOR_DEG`` (the accuracy of a
+  level lab floor and a mocap calibration; the thesis's ground angle errors are
+  -0.06 +- 1.1 deg): the clip has too few contact frames to tell the ground's tilt.
 """
 
 from __future__ import annotations
@@ -44,9 +51,10 @@ import casadi as ca
 import numpy as np
 
 from dynamics.contact import ContactLaw
-from problems.contact.data import ContactData
+from problems.contact.data import ContactData, tilt_angles
 from problems.contact.fit import Estimate, estimate, penalised_objective, root_wrenches, theta_bounds
 from problems.contact.objective import THETA_NAMES, impulse_gap, objective_value, wrench_scale
+from problems.contact.support_plane import PRIOR_FLOOR_DEG, support_plane
 
 TILT_STD_MAX_DEG = 1.0
 """deg: a plane whose tilt is less certain than this is undetermined by the clip."""
@@ -72,6 +80,9 @@ class Uncertainty:
     residual_autocorrelation: float = 0.0
     correlation_factor: float = 1.0
     free_tilt_std_deg: float = math.nan  # with the prior: the tilt std (deg) of the estimate without it
+    prior_centre: str = ""  # with the prior: "support" (resting support points) or "up" (the file's up)
+    prior_std_deg: float = math.nan  # with the prior: its standard deviation (deg)
+    support: dict | None = None  # problems.contact.support_plane.SupportPlane.as_dict(), when computed
 
     def as_dict(self) -> dict:
         """JSON-ready numbers (None where a std is undefined: at a bound, or infinite)."""
@@ -82,7 +93,8 @@ class Uncertainty:
                 "tilt_std_deg": number(self.tilt_std_deg), "residual_variance": self.residual_variance,
                 "plane_prior": self.plane_prior, "at_bound": [n for n, b in zip(THETA_NAMES, self.at_bound) if b],
                 "residual_autocorrelation": self.residual_autocorrelation, "correlation_factor": self.correlation_factor,
-                "free_tilt_std_deg": number(self.free_tilt_std_deg)}
+                "free_tilt_std_deg": number(self.free_tilt_std_deg), "prior_centre": self.prior_centre,
+                "prior_std_deg": number(self.prior_std_deg), "support_plane": self.support}
 
 
 RHO_MAX = 0.98
@@ -119,7 +131,7 @@ def laplace(data: ContactData, estimate: Estimate, law: ContactLaw = ContactLaw(
     lower, upper = theta_bounds(data)
     at_bound = np.minimum(theta - lower, upper - theta) <= AT_BOUND * (upper - lower)
     free = np.flatnonzero(~at_bound)
-    value = penalised_objective(data, law, estimate.tilt_penalty)
+    value = penalised_objective(data, law, estimate.tilt_penalty, estimate.tilt_centre)
     symbol = ca.MX.sym("theta", len(THETA_NAMES))
     hessian = np.asarray(ca.Function("h", [symbol], [ca.hessian(value(symbol), symbol)[0]])(theta))
     n_frames = data.n_frames
@@ -151,11 +163,11 @@ def laplace(data: ContactData, estimate: Estimate, law: ContactLaw = ContactLaw(
     return Uncertainty(std, at_bound, sigma2, tilt_std, plane_prior, rho, kappa)
 
 
-def tilt_penalty(uncertainty: Uncertainty, n_frames: int) -> float:
-    """Coefficient of a^2 + b^2 in J for the Gaussian prior of ``TILT_PRIOR_DEG`` on the tilt:
-    -log prior = (a^2 + b^2) / (2 s^2) in the units of -log L = T J / (2 kappa sigma^2)."""
+def tilt_penalty(uncertainty: Uncertainty, n_frames: int, prior_deg: float = TILT_PRIOR_DEG) -> float:
+    """Coefficient of |(a, b) - centre|^2 in J for a Gaussian prior of ``prior_deg`` on the tilt:
+    -log prior = |(a, b) - centre|^2 / (2 s^2) in the units of -log L = T J / (2 kappa sigma^2)."""
     variance = uncertainty.correlation_factor * uncertainty.residual_variance
-    return variance / (n_frames * math.radians(TILT_PRIOR_DEG) ** 2)
+    return variance / (n_frames * math.radians(prior_deg) ** 2)
 
 
 def determined(uncertainty: Uncertainty) -> bool:
@@ -171,5 +183,12 @@ def estimate_with_uncertainty(data: ContactData, solver: str = "ipopt", law: Con
     spread = laplace(data, est, law)
     if determined(spread):
         return est, spread
-    est = estimate(data, solver, law=law, impulse=impulse, tilt_penalty=tilt_penalty(spread, data.n_frames))
-    return est, dataclasses.replace(laplace(data, est, law, plane_prior=True), free_tilt_std_deg=spread.tilt_std_deg)
+    support = support_plane(data, TILT_STD_MAX_DEG)
+    if support.determined:
+        centre, prior_deg, source = tilt_angles(support.normal, data.up), max(support.tilt_std_deg, PRIOR_FLOOR_DEG), "support"
+    else:
+        centre, prior_deg, source = (0.0, 0.0), TILT_PRIOR_DEG, "up"
+    est = estimate(data, solver, law=law, impulse=impulse, tilt_penalty=tilt_penalty(spread, data.n_frames, prior_deg),
+                   tilt_centre=centre)
+    return est, dataclasses.replace(laplace(data, est, law, plane_prior=True), free_tilt_std_deg=spread.tilt_std_deg,
+                                    prior_centre=source, prior_std_deg=prior_deg, support=support.as_dict())
