@@ -45,39 +45,95 @@ def test_converted_file_runs_through_contact(tmp_path, which):
         assert f.attrs["status"] == "solved"
 
 
-# The frames where the plates carry all the support: one foot loaded on a plate (> 50 N)
-# while the other foot's heel is more than 10 cm up (swing). Measured (50 Hz run, Davis
-# hips): 31 frames, correlation -0.04 (per foot over all frames 0.38 / 0.47). The converted
-# kinematics carry the signal: m (g + the pelvis's vertical acceleration, 6 Hz low-pass)
-# correlates 0.74 with the same plate frames. The estimate's stance force stays within
-# 364-561 N while the plates go 138-962 N, and a foot in mid-swing (heel over 32 cm up,
-# mtp 9-12 cm above the plates) still gets 15-91 N from the soft contact law (the plane
-# comes out 2.5 cm above the plates), so the shortfall lies in the contact estimation, not
-# in the conversion. (One-off: the Gait2354 trial converted here gives 0.46 by the same measure,
-# 0.83 / 0.78 per foot.)
+# The frames where the plates carry all the support ("where the feet are on them"): a foot
+# loaded on its plate (> 50 N) while the other foot swings (its lowest point, heel or mtp,
+# more than 2 cm above its own lowest level). A foot counts as wholly on its plate from the
+# plate's onset only if its heel struck the plate: the COP where the plate first reads
+# 200 N lies in the rear half of the heel-to-mtp line. walking2's left foot did not: its
+# heel is down from 0.40 s (output time, 2.09 s in the file) while plate 2 reads nothing
+# until 0.56 s, and then its COP is at 0.75 of the heel-to-mtp line (right foot: 0.28), so
+# the left heel stood off the plate and only the forefoot was on it; the left foot's frames
+# count once its heel is more than 2 cm above its lowest level (the load on the forefoot).
+# An earlier rule (the other heel more than 10 cm up) took those half-measured frames and
+# gave the physics bound below as 0.73 (0.23 over the left stance, 0.99 over the right).
 def _plate_frames(motion, frames):
-    """Frames (of ``frames``) where one foot is loaded on a plate and the other swings."""
+    """(mask over ``frames``, total plate Fz) where every foot in contact is wholly on a plate."""
     plates = {s: motion.reference_grf[s]["force"][frames, 2] for s in ("left", "right")}
-    swing = {"left": motion.joint("r_heel")[frames, 2] > 0.1, "right": motion.joint("l_heel")[frames, 2] > 0.1}
-    on = ((plates["left"] > 50) & swing["left"]) | ((plates["right"] > 50) & swing["right"])
+    cop = {s: motion.reference_grf[s]["cop"][frames] for s in plates}
+    point = {s: {p: motion.joint(f"{s[0]}_{p}")[frames] for p in ("heel", "mtp")} for s in plates}
+    low = {s: np.minimum(point[s]["heel"][:, 2], point[s]["mtp"][:, 2]) for s in plates}
+    on = np.zeros(len(frames), bool)
+    for side, other in (("left", "right"), ("right", "left")):
+        loaded = plates[side] > 50
+        k = np.flatnonzero(plates[side] > 200)[0]
+        heel, mtp = point[side]["heel"][k, :2], point[side]["mtp"][k, :2]
+        along = np.dot(cop[side][k, :2] - heel, mtp - heel) / np.sum((mtp - heel) ** 2)
+        if along > 0.5:  # the heel struck off the plate: only the forefoot is on it
+            heel_z = point[side]["heel"][:, 2]
+            loaded &= heel_z > np.min(heel_z) + 0.02
+        on |= loaded & (low[other] > np.min(low[other]) + 0.02)
     return on, plates["left"] + plates["right"]
 
 
-def test_walking2_kinematics_carry_the_vertical_force(tmp_path):
-    """Independent of the contact estimation: m (g + the pelvis's vertical acceleration,
-    6 Hz Butterworth low-pass, central differences) from the converted trial follows the
-    plates over the same frames (correlation 0.74; mass-free)."""
+def _centre_of_mass(motion):
+    """(T, 3) whole-body centre of mass (m) from the converted joint centres and de Leva's
+    (1996) male segment masses and CM positions (dynamics.anthropometry): thighs hip-knee,
+    shanks knee-ankle, feet heel-mtp, the trunk neck-pelvis, head and neck half a head length
+    above the neck along the trunk, the arms (no markers) a quarter of the way down from the
+    neck; 100 % of the mass."""
+    from dynamics.anthropometry import MASS_DISTRIBUTION, SEGMENT_LENGTHS, Sex
+    table, joint = MASS_DISTRIBUTION[Sex.MALE], motion.joint
+    on = lambda a, b, fraction: joint(a) + fraction * (joint(b) - joint(a))
+    parts = []
+    for s in "lr":
+        parts += [(table["thigh"].mass, on(f"{s}_hip", f"{s}_knee", table["thigh"].cm / 100)),
+                  (table["shank"].mass, on(f"{s}_knee", f"{s}_ankle", table["shank"].cm / 100)),
+                  (table["foot"].mass, on(f"{s}_heel", f"{s}_mtp", table["foot"].cm / 100))]
+    head_over_trunk = SEGMENT_LENGTHS["head_neck"].male / SEGMENT_LENGTHS["trunk"].male
+    arms = 2 * (table["upper_arm"].mass + table["forearm"].mass + table["hand"].mass)
+    parts += [(table["trunk"].mass, on("neck", "pelvis", table["trunk"].cm / 100)),
+              (table["head_neck"].mass, on("neck", "pelvis", -0.5 * head_over_trunk)), (arms, on("neck", "pelvis", 0.25))]
+    assert abs(sum(m for m, _ in parts) - 100) < 0.05
+    return sum(m * p for m, p in parts) / sum(m for m, _ in parts)
+
+
+def _converted_walking2(tmp_path):
     motion_path = tmp_path / "c3d.h5"
     assert convert([RUNS["c3d"][0], str(motion_path), *RUNS["c3d"][1:]]) == 0
-    motion = read_motion(motion_path)
+    return read_motion(motion_path)
+
+
+def test_walking2_left_heel_struck_off_its_plate(tmp_path):
+    """The finding behind _plate_frames: where each plate first reads 200 N, its COP along
+    the foot's heel-to-mtp line (0 heel, 1 mtp), and how long the foot was already down."""
+    motion = _converted_walking2(tmp_path)
+    for side, along_expect, late_expect in (("left", 0.75, 0.18), ("right", 0.28, None)):
+        f = motion.reference_grf[side]["force"][:, 2]
+        k = np.flatnonzero(f > 200)[0]
+        heel, mtp = motion.joint(f"{side[0]}_heel")[k, :2], motion.joint(f"{side[0]}_mtp")[k, :2]
+        along = np.dot(motion.reference_grf[side]["cop"][k, :2] - heel, mtp - heel) / np.sum((mtp - heel) ** 2)
+        assert along == pytest.approx(along_expect, abs=0.01), (side, along)
+        if late_expect:
+            heel_z = motion.joint(f"{side[0]}_heel")[:, 2]
+            down = np.flatnonzero(heel_z[:k] < np.min(heel_z) + 0.02)  # heel within 2 cm of its lowest
+            assert (np.flatnonzero(f > 50)[0] - down[0]) / motion.fps == pytest.approx(late_expect, abs=0.021)
+
+
+def test_walking2_kinematics_carry_the_vertical_force(tmp_path):
+    """The physics bound: any estimate whose total force obeys Newton is m (g + a_com,z);
+    from the converted trial (whole-body COM of _centre_of_mass, 6 Hz Butterworth low-pass,
+    central differences) it correlates 0.978 with the plates over the frames of
+    _plate_frames (27 at 50 Hz; mass-free), and its regression slope is a body mass of
+    64 kg. No contact estimate can correlate better than about this."""
+    motion = _converted_walking2(tmp_path)
     b, a = butter(2, 6 / (motion.fps / 2))
-    z = filtfilt(b, a, motion.joint("pelvis")[:, 2])
+    z = filtfilt(b, a, _centre_of_mass(motion)[:, 2])
     accel = np.gradient(np.gradient(z, 1 / motion.fps), 1 / motion.fps)
-    frames = np.arange(motion.n_frames)
-    on, plates = _plate_frames(motion, frames)
+    on, plates = _plate_frames(motion, np.arange(motion.n_frames))
     r = np.corrcoef(9.81 + accel[on], plates[on])[0, 1]
-    print(f"pelvis-acceleration model vs plates: correlation {r:.3f} over {on.sum()} frames")
-    assert r >= 0.7
+    slope = np.polyfit(9.81 + accel[on], plates[on], 1)[0]
+    print(f"m (g + a_com,z) vs plates: correlation {r:.3f} over {on.sum()} frames, slope {slope:.1f} kg")
+    assert on.sum() == 27 and r == pytest.approx(0.978, abs=0.002) and 55 < slope < 75
 
 
 @pytest.mark.slow

@@ -78,6 +78,8 @@ def gait2354():
 # the femur-cluster knee 1.76 / 2.22 cm.) The landmark rules (gait2354_landmarks: Harrington
 # hips, epicondyle and malleolus midpoints from the static trial) give hips 3.69 / 3.76 cm,
 # knees 2.48 / 2.15 cm, ankles 1.11 / 1.85 cm (test_landmark_rules_against_the_shared_ik).
+# Functional hips (SCoRE, Ehrig et al. 2006, pelvis against thigh clusters) are 10.5 / 11.3 cm
+# off: walking hardly moves the hip about other axes than flexion (test_score_hips_against_the_ik).
 # The right knee (by 0.07 mm) and the left ankle stay strict expected failures.
 CHECKS = [("r_hip", 0.025, None), ("l_hip", 0.025, None), ("r_knee", 0.015, 0.0151), ("l_knee", 0.015, None),
           ("r_ankle", 0.015, None), ("l_ankle", 0.015, 0.0177)]
@@ -203,3 +205,17 @@ def test_ik_segments_miss_their_own_markers():
             Rk, t = rigid_fit(local, measured[k])
             fit.append(np.sqrt(np.mean(np.sum((local @ Rk.T + t - measured[k]) ** 2, axis=1))))
         assert np.mean(fit) < 0.0015, (seg.name, np.mean(fit))
+
+
+def test_score_hips_against_the_ik():
+    """SCoRE from the walk's pelvis and thigh clusters, vs the IK hips (comment above CHECKS)."""
+    from problems.mocap.formats.joint_centres import cluster_poses, score
+    walk, ik = read_trc(WALK).rotated(up_rotation("y")), read_motion(H5)
+    cluster = lambda names: np.stack([walk.marker(n) for n in names], axis=1)
+    pelvis = cluster_poses(cluster(["R.ASIS", "L.ASIS", "V.Sacral"]))
+    for side, expect in (("R", 0.1047), ("L", 0.1133)):
+        thigh = cluster_poses(cluster([f"{side}.Thigh.Upper", f"{side}.Thigh.Front", f"{side}.Thigh.Rear"]))
+        centre = score(pelvis[:2], thigh[:2])[0][24:24 + ik.n_frames].copy()
+        centre[:, 0] += float(ik.reference_attrs["belt_speed_mps"]) * np.arange(ik.n_frames) / 60
+        rms = float(np.sqrt(np.mean(np.sum((centre - ik.joint(f"{side.lower()}_hip")) ** 2, axis=1))))
+        assert rms == pytest.approx(expect, abs=5e-4)
