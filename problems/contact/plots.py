@@ -3,7 +3,8 @@ atomically as PNG (300 dpi) and PDF (:func:`problems.common.figures.save_figure`
 
 * ``grf.png``: force normal to the estimated ground per foot over time (the reported forces,
   and thin dotted the contact law's own), with the measured force-plate curve where the
-  motion file has ``/reference/grf``;
+  motion file has ``/reference/grf``, and the total against the truth for the built clips
+  (``problems.contact.built_clips``);
 * ``torques.png``: ankle and knee flexion, hip and shoulder torques about the lateral axis;
 * ``root_force.png``: |root force| with and without the contact model;
 * ``strip.png``: side-view stick figures with the ground reaction arrows and the estimated
@@ -50,6 +51,10 @@ def _grf(result):
         if motion.reference_grf is not None and side in motion.reference_grf:
             ax.plot(motion.t, motion.reference_grf[side]["force"] @ env.normal, "--", color=colour,
                     label=f"{side} (force plate)")
+    if "total_force_n" in motion.reference_attrs:  # a built clip: its exact total ground reaction
+        ax.plot(t, f.contact.sum(axis=1) @ env.normal, color="k", lw=1.0, label="total (estimated)")
+        ax.plot(motion.t, np.asarray(motion.reference_attrs["total_force_n"]) @ env.normal, "--", color="k",
+                label="total (truth)")
     ax.axhline(result.fit.body.total_mass * STANDARD_GRAVITY, color="0.6", lw=0.8, label="body weight")
     ax.set(xlabel="time (s)", ylabel="force normal to the ground (N)",
            title=f"Ground reaction per foot; kN {env.kN:.2f}, dN {env.dN:.2f}, dT {env.dT:.2f}")

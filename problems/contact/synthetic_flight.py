@@ -74,9 +74,10 @@ def _rotation(axis, degrees: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def build_flight(source: Motion, contact_frames: int = 12, tilt_deg: float = TILT_DEG, noise: float = NOISE_M,
-                 seed: int = 0) -> tuple[Motion, Built]:
-    """The tilted flight-heavy clip of the module docstring."""
-    body, q = source_poses(source)
+                 seed: int = 0, poses: tuple | None = None) -> tuple[Motion, Built]:
+    """The tilted flight-heavy clip of the module docstring; ``poses``: the source's
+    (body, q) if already fitted (``newtonian_clip.source_poses``)."""
+    body, q = source_poses(source) if poses is None else poses
     ground = (np.asarray(source.reference_ground[0]), float(source.reference_ground[1])) if source.reference_ground \
         else (np.array([0.0, 0.0, 1.0]), 0.0)
     contact = foot_contact(body, q, *ground, height=CONTACT_HEIGHT_M)

@@ -57,10 +57,11 @@ def _trim(contact: np.ndarray, stances: int | None) -> slice:
 
 
 def build_running(source: Motion, fps: float = FPS, noise: float = NOISE_M, seed: int = 0,
-                  stances: int | None = None) -> tuple[Motion, Built]:
+                  stances: int | None = None, poses: tuple | None = None) -> tuple[Motion, Built]:
     """The running clip (module docstring) from the source run, with at most ``stances``
-    stances (None: every one the source has)."""
-    body, q = source_poses(source)
+    stances (None: every one the source has); ``poses``: the source's (body, q) if already
+    fitted (``newtonian_clip.source_poses``)."""
+    body, q = source_poses(source) if poses is None else poses
     q = resample(body, q, source.fps, fps)
     ground = (np.asarray(source.reference_ground[0]), float(source.reference_ground[1])) if source.reference_ground \
         else (np.array([0.0, 0.0, 1.0]), 0.0)

@@ -20,8 +20,12 @@ on the shared motion files and scores each estimate:
   estimated and measured vertical force and the ratio of their stance peaks; the ratio of
   the mean total vertical forces.
 
-Writes, per file, ``DIR/NAME/contact.h5`` and the figures, and ``DIR/validation.json``
-with every number and the pass/fail of each criterion of the issue.
+Beside the shared files it builds the clips with a known ground reaction of
+``problems.contact.built_clips`` (running with force plates, flight-heavy jumps on a tilted
+ground, a jump with too few contact frames) and scores them against their truth as well
+(``truth``). Writes, per clip, ``DIR/NAME/contact.h5`` and the figures (the built clips
+also ``DIR/NAME/motion.h5``), and ``DIR/validation.json`` with every number and the
+pass/fail of each criterion of the issue.
 """
 
 from __future__ import annotations
@@ -37,9 +41,10 @@ import numpy as np
 from dynamics.gravity import STANDARD_GRAVITY
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail
+from problems.contact import built_clips
 from problems.contact.estimation import IMPULSE, SMOOTHING_HZ, ContactResult, run, summary, write_result
 from problems.mocap.motion import MotionError
-from problems.mocap.motion_file import read_motion
+from problems.mocap.motion_file import read_motion, write_motion
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"  # shared/ beside the repository
 FILES = ("opensim_gait2354_walk", "deepmimic_walk", "deepmimic_run", "deepmimic_jump")
@@ -188,8 +193,11 @@ def score(name: str, result: ContactResult) -> dict:
         out.update(ground_errors(result))
     if result.motion.reference_grf is not None:
         out["force_plates"] = force_plate_scores(result)
-    checks = {key: CHECKS[key](out, bound) for key, bound in CRITERIA.get(name, {}).items()}
-    out["criteria"] = {k: {"bound": CRITERIA[name][k], "holds": v} for k, v in checks.items()}
+    if "total_force_n" in result.motion.reference_attrs:
+        out["truth"] = built_clips.truth_scores(result)
+    criteria = {**CRITERIA, **built_clips.CRITERIA}.get(name, {})
+    checks = {key: {**CHECKS, **built_clips.CHECKS}[key](out, bound) for key, bound in criteria.items()}
+    out["criteria"] = {k: {"bound": criteria[k], "holds": v} for k, v in checks.items()}
     return out
 
 
@@ -200,7 +208,8 @@ def parser() -> Parser:
                epilog="example: python -m problems.contact_validation --out results/contact")
     p.add_argument("--out", type=Path, default=Path("results/contact"), help="output directory")
     p.add_argument("--data", type=Path, default=SHARED, help=f"directory of the motion files (default {SHARED})")
-    p.add_argument("--only", choices=FILES, action="append", help="validate only this file (repeatable)")
+    p.add_argument("--only", choices=FILES + tuple(built_clips.BUILT), action="append",
+                   help="validate only this file or built clip (repeatable)")
     p.add_argument("--impulse", action=argparse.BooleanOptionalAction, default=IMPULSE,
                    help="constrain the law's mean vertical force to the clip's impulse-momentum balance "
                         f"(default {'on' if IMPULSE else 'off'}, as problems.contact)")
@@ -214,11 +223,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not (np.isfinite(args.smoothing_hz) and args.smoothing_hz > 0):
         fail(f"--smoothing-hz must be a positive number of Hz, got {args.smoothing_hz}")
     report = {}
-    for name in args.only or FILES:
+    for name in args.only or FILES + tuple(built_clips.BUILT):
         path = args.data / f"{name}.h5"
         try:
-            motion = read_motion(path)
-        except MotionError as exc:
+            if name in built_clips.BUILT:
+                print(f"== building {name}", file=sys.stderr)
+                motion = built_clips.build(name, args.data)
+                path = args.out / name / "motion.h5"
+                path.parent.mkdir(parents=True, exist_ok=True)
+                write_motion(path, motion)
+            else:
+                motion = read_motion(path)
+        except (MotionError, ValueError) as exc:
             fail(str(exc))
         print(f"== {name}", file=sys.stderr)
         result = run(motion, smoothing_hz=args.smoothing_hz, impulse=args.impulse)
