@@ -37,7 +37,7 @@ from problems.gaits.table_points import control_fields
 from problems.gaits.walkers import AnthropomorphicTask, KneedTask, WalkerTask
 
 FIG42 = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7})
-SETTING_COLUMNS = ("method", "intervals", "knee_sequence_setting", "max_iter", "ipopt_tol",
+SETTING_COLUMNS = ("method", "intervals", "knee_sequence_setting", "max_iter", "max_point_s", "ipopt_tol",
                    "ipopt_constraint_tol", "resim_tol", "target_rtol", "package_version")
 
 __all__ = ["LATEX_COLUMNS", "read_table", "write_report", "bilinear_fit"]
@@ -161,6 +161,7 @@ def kw_report(walker: KneedTask, out: Path, table, solved, summary: dict) -> Non
     fig.tight_layout()
     save_figure(fig, out / "kw_params_vs_slope.png")
     summary["median_by_slope"] = stats
+    summary["by_slope"] = _slope_counts(table, solved, slopes)
     kK2 = table["control_kK2"][solved]
     summary["swing_knee_stiffness_range"] = [float(kK2.min()), float(kK2.max())] if kK2.size else None
     _grid_panels(out / "kw_grid_controls.png", table, solved,
@@ -172,6 +173,22 @@ def kw_report(walker: KneedTask, out: Path, table, solved, summary: dict) -> Non
     config = table_config(table, walker.name)
     _gaits_over_grid(out / "kw_gaits_grid.png", out, table, solved, config)
     fig42(out, table, solved, summary, config)
+
+
+def _slope_counts(table, solved, slopes) -> dict[str, dict]:
+    """Per slope: points, solved, solved per knee sequence (the thesis setting's per-point
+    choice), stable gaits and the median max |Floquet multiplier| of the solved."""
+    counts = {}
+    for s in slopes:
+        here = table["slope_deg"] == s
+        ok = solved & here
+        sequences = table["knee_sequence"][ok] if "knee_sequence" in table else np.array([], dtype=str)
+        floquet = table["max_floquet"][ok]
+        counts[f"{s:g}"] = {"points": int(here.sum()), "solved": int(ok.sum()),
+                            "solved_by_knee_sequence": {str(q): int(np.sum(sequences == q)) for q in np.unique(sequences)},
+                            "stable": int(np.sum(table["stable"][ok] > 0)),
+                            "median_max_floquet": float(np.median(floquet)) if floquet.size else None}
+    return counts
 
 
 def _grid_panels(path: Path, table, solved, names: Sequence[str], title: str) -> None:

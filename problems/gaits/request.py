@@ -14,7 +14,7 @@ from typing import Mapping
 
 from dynamics.walkers.params import pendulum_period
 from ocp.transcription import method_from_name
-from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, WalkerTask, walker_task
+from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, KNEE_SETTINGS, WalkerTask, walker_task
 
 KMH = 1 / 3.6
 """m/s per km/h."""
@@ -70,8 +70,9 @@ class GaitRequest:
             raise ValueError(f"step length must be a positive number of metres, got {self.step_length}")
         if self.nodes and self.nodes < 2:
             raise ValueError(f"nodes must be >= 2, got {self.nodes}")
-        if self.knee_sequence not in KNEE_SEQUENCES and self.knee_sequence != AUTO:
-            raise ValueError(f"unknown knee sequence {self.knee_sequence!r}; choose from {sorted(KNEE_SEQUENCES)} or {AUTO!r}")
+        if self.knee_sequence not in KNEE_SEQUENCES and self.knee_sequence not in KNEE_SETTINGS:
+            raise ValueError(f"unknown knee sequence {self.knee_sequence!r}; choose from "
+                             f"{sorted(KNEE_SEQUENCES)} or one of {KNEE_SETTINGS}")
         for name, value in self.fixed_controls.items():
             if not math.isfinite(value):
                 raise ValueError(f"control {name} must be finite, got {value}")

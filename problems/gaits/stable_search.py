@@ -42,9 +42,12 @@ from problems.gaits.judge import Gait
 from problems.gaits.limit_cycles import horizon
 from problems.gaits.request import GaitRequest
 from problems.gaits.stability import max_multiplier as stride_max_multiplier
+from problems.gaits.stored import nearest_start
 from problems.gaits.walkers import KNEE_SEQUENCES
 
 DEFAULT_GAINS = ("kK1", "kTo", "dTo")
+DEFAULT_TABLE = Path("results/gaits/kneed/table.csv")
+"""The committed main Kneed Walker table (relative to the working directory)."""
 SMALLEST_GAIN = 1e-3
 """A gain at (or near) zero starts its log-scale search from this value."""
 
@@ -89,11 +92,13 @@ def max_multiplier(gait: Gait) -> float:
 
 def most_stable_within_budget(request: GaitRequest, budget: float, gains: Sequence[str] = DEFAULT_GAINS,
                               evaluations: int = 24, initial_step: float = 1.0, min_step: float = 0.125,
-                              on_trial: Callable[[Trial], None] | None = None) -> StableSearch:
+                              on_trial: Callable[[Trial], None] | None = None,
+                              start: tuple[np.ndarray, GaitRequest] | None = None) -> StableSearch:
     """The compass search of the module docstring from the optimum of ``request`` (a
     concrete request with speed and step-length targets and one knee sequence), at most
     ``evaluations`` inner solves after the optimum; ``budget`` b >= 0 is the allowed
-    relative cost increase."""
+    relative cost increase. ``start`` (iterate, the request it solved), e.g. a gait
+    table's stored optimum, warm-starts the optimum's search (else it is searched cold)."""
     if not budget >= 0:
         raise ValueError(f"the cost budget must be >= 0, got {budget}")
     if request.limit_cycle:
@@ -101,7 +106,7 @@ def most_stable_within_budget(request: GaitRequest, budget: float, gains: Sequen
     unknown = [g for g in gains if g not in request.walker.control_bounds]
     if unknown or not gains:
         raise ValueError(f"unknown or no gain(s) {unknown}; choose from {sorted(request.walker.control_bounds)}")
-    optimum = find_gait(request)
+    optimum = find_gait(request) if start is None else find_gait(request, warm=start[0], warm_request=start[1])
     if optimum.status != "solved":
         raise RuntimeError(f"the optimal gait was not found: {optimum.reason}")
     limit = (1 + budget) * optimum.solution.cost
@@ -162,8 +167,25 @@ def parser() -> Parser:
                    help=f"comma-separated controls the search moves (default {','.join(DEFAULT_GAINS)})")
     p.add_argument("--evaluations", type=int, default=24, help="largest number of inner solves (default 24)")
     p.add_argument("--nodes", type=int, default=0, help="collocation intervals over the step (default: the walker's)")
+    p.add_argument("--table", default=str(DEFAULT_TABLE),
+                   help=f"gait table (table.csv) whose stored optimum of the same knee sequence nearest to the "
+                        f"request warm-starts the optimum (default {DEFAULT_TABLE} when it exists; 'none': cold)")
     p.add_argument("--out", type=Path, default=Path("stable_gait"), help="output directory (default stable_gait)")
     return p
+
+
+def table_start(table: str, request: GaitRequest) -> tuple[str, tuple[np.ndarray, GaitRequest] | None]:
+    """(description, warm start) for ``request`` from ``table`` ('none': no table; a
+    missing default table or a table that cannot serve the request: a cold start)."""
+    path = Path(table)
+    if table == "none" or not path.exists():
+        if table not in ("none", str(DEFAULT_TABLE)):
+            raise ValueError(f"--table {table}: no such file")
+        return "cold start", None
+    found = nearest_start(path, request)
+    if found is None or request.knee_sequence not in found[1]:
+        return f"cold start ({path} has no stored {request.knee_sequence} optimum that can serve the request)", None
+    return f"warm start from {found[0]}", found[1][request.knee_sequence]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -176,8 +198,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         request = GaitRequest(model="kneed", slope_deg=args.slope, speed_kmh=args.speed, step_length=args.step_length,
                               knee_sequence=args.knee_sequence, nodes=args.nodes)
         gains = tuple(g.strip() for g in args.gains.split(",") if g.strip())
+        described, start = table_start(args.table, request)
+        print(f"optimum: {described}", flush=True)
         result = most_stable_within_budget(request, args.budget, gains, args.evaluations,
-                                           on_trial=lambda t: print(trial_line(t), flush=True))
+                                           on_trial=lambda t: print(trial_line(t), flush=True), start=start)
     except ValueError as exc:
         fail(str(exc))
     except RuntimeError as exc:
@@ -185,7 +209,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return FAILED
     args.out.mkdir(parents=True, exist_ok=True)
     write_gait(args.out / "gait.h5", result.best, result.best.request.build_model())
-    summary = {"optimum_cost": result.optimum.solution.cost, "optimum_max_multiplier": max_multiplier(result.optimum),
+    summary = {"request": {"slope_deg": args.slope, "speed_kmh": args.speed, "step_length_m": args.step_length,
+                           "knee_sequence": args.knee_sequence, "gains": list(gains), "evaluations": args.evaluations},
+               "start": described, "optimum_cost": result.optimum.solution.cost, "optimum_max_multiplier": max_multiplier(result.optimum),
                "best_cost": result.best.solution.cost, "best_max_multiplier": max_multiplier(result.best),
                "budget": result.budget, "trials": [dataclasses.asdict(t) for t in result.trials]}
     tmp = args.out / "search.json.tmp"

@@ -21,7 +21,7 @@ from ocp.sweep_store import load_payload, payload_name
 from problems.gaits.judge import Gait, judge
 from problems.gaits.request import GaitRequest, targets
 from problems.gaits.step import step_problem
-from problems.gaits.table_points import AXES, TableConfig, point_request, unpack_payload
+from problems.gaits.table_points import AXES, MAX_POINT_S, TableConfig, point_request, unpack_payload
 from problems.gaits.walkers import AUTO
 
 
@@ -63,7 +63,8 @@ def table_config(table, model: str, k: int = 0) -> TableConfig:
     computed with; tables written before the settings columns existed get the defaults."""
     sequence = _text(table, "knee_sequence_setting", k, AUTO)
     return TableConfig(model, _text(table, "method", k, "hermite-simpson"), int(_text(table, "intervals", k, "0")),
-                       AUTO if sequence == "none" else sequence, int(_text(table, "max_iter", k, "300")))
+                       AUTO if sequence == "none" else sequence, int(_text(table, "max_iter", k, "300")),
+                       float(_text(table, "max_point_s", k, repr(MAX_POINT_S))))
 
 
 def table_mesh(csv_path: Path) -> dict[str, object]:

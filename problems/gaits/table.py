@@ -39,8 +39,8 @@ from ocp.transcription import METHODS
 from problems.common.cli import Parser, fail, output_dir_problem
 from problems.gaits.judge import RESIM_TOL, TARGET_RTOL
 from problems.gaits.report import LATEX_COLUMNS, write_report
-from problems.gaits.table_points import TableConfig, solve_point, table_fields
-from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, MODELS, walker_task
+from problems.gaits.table_points import MAX_POINT_S, TableConfig, solve_point, table_fields
+from problems.gaits.walkers import KNEE_SEQUENCES, KNEE_SETTINGS, MODELS, walker_task
 
 SEED = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0})
 """The point the continuation starts from (the nearest grid point to it)."""
@@ -51,7 +51,7 @@ INTERRUPTED = 130
 RUNS_COLUMNS = ("started_utc", "wall_time_s", "computed", "solved", "failed", "interrupted", "command")
 """``DIR/runs.csv``: one row per table command that solved points (whole-command wall time)."""
 
-SOLVE_OPTIONS = ("speeds", "step_lengths", "slopes", "method", "nodes", "knee_sequence", "max_iter",
+SOLVE_OPTIONS = ("speeds", "step_lengths", "slopes", "method", "nodes", "knee_sequence", "max_iter", "max_point_s",
                  "workers", "scheduler", "no_progress", "no_report")
 """Options that only matter when points are solved (an error with ``--report-only``)."""
 
@@ -87,7 +87,7 @@ def table_settings(config: TableConfig) -> dict[str, Any]:
         version = "unknown"
     return {"method": config.method, "intervals": config.nodes or walker.default_intervals,
             "knee_sequence_setting": config.knee_sequence if walker.has_knees else "none",
-            "max_iter": config.max_iter, "ipopt_tol": options.tol, "ipopt_constraint_tol": options.constraint_tol,
+            "max_iter": config.max_iter, "max_point_s": config.max_point_s, "ipopt_tol": options.tol, "ipopt_constraint_tol": options.constraint_tol,
             "resim_tol": RESIM_TOL, "target_rtol": TARGET_RTOL, "package_version": version}
 
 
@@ -101,12 +101,16 @@ def parser() -> Parser:
     p.add_argument("--slopes", help="slopes in degrees (positive uphill) as START:STOP:COUNT (AW default 0:0:1)")
     p.add_argument("--method", choices=sorted(METHODS), help="collocation method (default: the walker's, hermite-simpson AW, radau5 KW)")
     p.add_argument("--nodes", type=int, help="collocation intervals per step (default: 80 AW, 54 KW)")
-    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO],
-                   help="Kneed Walker only: knee-limit modes over a step (default: the walker's, strike-release, "
-                        "the thesis's family); auto solves each of the candidate sequences and keeps the cheapest "
-                        "gait that re-simulates")
+    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + list(KNEE_SETTINGS),
+                   help="Kneed Walker only: knee-limit modes over a step (default: the walker's, thesis: the "
+                        "thesis's family, strike-release where it is solved, else bent-contact, a heel strike on "
+                        "a bent knee); auto solves each of free and strike-release and keeps the cheapest gait "
+                        "that re-simulates; a single name solves only that sequence")
     p.add_argument("--max-iter", type=int,
                    help="IPOPT iterations per warm-started point (default 300; bounds the time a hopeless point takes)")
+    p.add_argument("--max-point-s", type=float,
+                   help=f"wall-time budget of one point in s (default {MAX_POINT_S:g}): every IPOPT solve of the "
+                        "point is capped at what is left of it")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -130,6 +134,8 @@ def _check_options(args) -> None:
         fail(f"--knee-sequence applies to a walker with knees, not {args.model}")
     if args.max_iter is not None and args.max_iter < 1:
         fail(f"--max-iter must be >= 1, got {args.max_iter}")
+    if args.max_point_s is not None and not (math.isfinite(args.max_point_s) and args.max_point_s > 0):
+        fail(f"--max-point-s must be a positive number of seconds, got {args.max_point_s}")
     if args.nodes is not None and args.nodes < 2:
         fail(f"nodes must be >= 2, got {args.nodes}")
     if args.workers is not None and args.workers < 1:
@@ -206,7 +212,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     grid = _grid(args, walker)
     config = TableConfig(args.model, args.method or walker.default_method, args.nodes or 0,
-                         args.knee_sequence or walker.default_knee_sequence, args.max_iter or 300)
+                         args.knee_sequence or walker.default_knee_sequence, args.max_iter or 300,
+                         args.max_point_s or MAX_POINT_S)
     out.mkdir(parents=True, exist_ok=True)
     try:
         store = SweepStore(out / "table.csv", grid, table_fields(walker), settings=table_settings(config))

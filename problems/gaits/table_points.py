@@ -7,22 +7,32 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
+from ocp.hybrid import step_layout
 from ocp.solve import Solution, SolverOptions
 from problems.gaits.candidates import candidate_requests
 from problems.gaits.judge import Gait, best_gait, judge
 from problems.gaits.request import GaitRequest
 from problems.gaits.strategy import search
-from problems.gaits.walkers import WalkerTask, walker_task
+from problems.gaits.step import step_problem
+from problems.gaits.walkers import WalkerTask, resequenced_guess, walker_task
 
 FIELDS = ("status", "reason", "cost", "iterations", "solve_s", "intervals_used", "resim_error", "transcription_error",
           "max_floquet", "stable",
           "period_s", "speed_resim_kmh", "step_resim_m", "pre_impact_dphi_stance", "pre_impact_dphi_swing",
           "knee_at_contact_deg", "torso_lean_deg")
+
+
+MAX_POINT_S = 300.0
+"""Wall-time budget of one table point (s): every IPOPT solve of the point is capped at
+what is left of it (IPOPT ``max_wall_time``; a continuation of several solves may still
+overrun by the solves' overheads). One unbudgeted point once took 810 s (5.5 km/h,
+0.7 m, +4.3 deg, strike-release: infeasible); solved points took at most 127 s."""
 
 
 @dataclass(frozen=True)
@@ -34,6 +44,7 @@ class TableConfig:
     nodes: int
     knee_sequence: str
     max_iter: int = 300
+    max_point_s: float = MAX_POINT_S
 
     @property
     def walker(self) -> WalkerTask:
@@ -76,67 +87,155 @@ because the optimum grazes a knee limit mid-swing, refining to 81 and 122 interv
 not fix it (5 km/h 0.8 m level: 5.8e-4 -> 7.8e-4); the single-gait CLI still refines."""
 
 
-def pack_payload(point: dict, solutions: Sequence[Solution | None]) -> np.ndarray:
+def pack_payload(point: dict, solutions: Sequence[Solution | None],
+                 carried: Sequence[tuple[dict, np.ndarray] | None] = ()) -> np.ndarray:
     """The point's axis values, then per candidate search its last NLP iterate (converged
     or not: still the best start a neighbour has for that knee sequence; empty if it was
     not tried) prefixed by its length: a neighbour continues each knee sequence from
-    exactly its own iterate."""
-    blocks = [np.array([point[a] for a in AXES] + [len(solutions)], dtype=float)]
-    for solution in solutions:
-        w = np.zeros(0) if solution is None else solution.w
-        blocks.append(np.concatenate([[w.size], w]))
+    exactly its own iterate. ``carried[k]`` (the point it solved, iterate) stands in for
+    an untried candidate k: the neighbour's iterate passed on, so that a sequence tried
+    only where another fails (``thesis``) still has a warm start several points away.
+    With any carried iterate the payload records per candidate the point its iterate
+    belongs to (the candidate count is stored negated to say so)."""
+    carried = list(carried) + [None] * (len(solutions) - len(carried))
+    blocks_of = []
+    for solution, passed in zip(solutions, carried):
+        if solution is not None:
+            blocks_of.append((point, solution.w))
+        elif passed is not None:
+            blocks_of.append(passed)
+        else:
+            blocks_of.append((point, np.zeros(0)))
+    with_sources = any(src is not point for src, _ in blocks_of)
+    count = -len(solutions) if with_sources else len(solutions)
+    blocks = [np.array([point[a] for a in AXES] + [count], dtype=float)]
+    for src, w in blocks_of:
+        source = [src[a] for a in AXES] if with_sources else []
+        blocks.append(np.concatenate([[w.size], source, w]))
     return np.concatenate(blocks)
 
 
-def unpack_payload(payload: np.ndarray) -> tuple[dict, list[np.ndarray | None]]:
-    """Inverse of ``pack_payload``: (axis values, iterate per candidate or None)."""
+def unpack_payload_sources(payload: np.ndarray) -> tuple[dict, list[tuple[dict, np.ndarray] | None]]:
+    """Inverse of ``pack_payload``: (axis values, per candidate (the point its iterate
+    solved, iterate) or None)."""
     point = dict(zip(AXES, payload[:3]))
-    iterates, at = [], 4
-    for _ in range(int(payload[3])):
+    count = int(payload[3])
+    with_sources = count < 0
+    found, at = [], 4
+    for _ in range(abs(count)):
         size = int(payload[at])
-        w = payload[at + 1:at + 1 + size]
-        iterates.append(w if w.size and np.all(np.isfinite(w)) else None)
-        at += 1 + size
-    return point, iterates
+        at += 1
+        source = point
+        if with_sources:
+            source = dict(zip(AXES, payload[at:at + 3]))
+            at += 3
+        w = payload[at:at + size]
+        found.append((source, w) if w.size and np.all(np.isfinite(w)) else None)
+        at += size
+    return point, found
 
 
-def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> tuple[Gait, list]:
+def unpack_payload(payload: np.ndarray) -> tuple[dict, list[np.ndarray | None]]:
+    """(axis values, per candidate the point's own iterate or None): iterates carried
+    from another point are left out (they are not this point's optima)."""
+    point, found = unpack_payload_sources(payload)
+    own = [None if f is None or any(not math.isclose(f[0][a], point[a], rel_tol=1e-12, abs_tol=1e-12)
+                                    for a in AXES) else f[1] for f in found]
+    return point, own
+
+
+def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> tuple[Gait, list, list[str], list]:
     """Every candidate knee sequence of the configuration at ``point`` (one unless
-    'auto'), each warm-started from the iterate of the same sequence in the neighbour's
-    payload ``warm``; cold only without a neighbour (a cold Kneed Walker search on a slope
-    takes minutes), and after the first converged candidate without the continuation path
-    (one direct warm solve each). The converged candidates are then judged (re-simulated) cheapest
-    first until one is solved: a costlier one cannot be the best gait. Returns (best gait,
-    per candidate its ``Gait`` if judged, its ``Solution`` if only solved, None if not
-    tried)."""
+    'auto' or 'thesis'), each warm-started from the iterate of the same sequence in the
+    neighbour's payload ``warm``.
+
+    A candidate the neighbour has no iterate of is searched cold (for a Kneed Walker on a
+    slope: level ground first, continued to the slope; minutes), unless an earlier
+    candidate already converged; after the first converged candidate the others get one
+    direct warm solve each (no continuation path from the neighbour), which bounds what a
+    losing sequence costs. A failed warm start is recorded as failed rather than retried
+    cold, which keeps the table's run time bounded (the single-gait CLI does retry cold).
+    'thesis' is a preference order: each candidate is judged as soon as it is solved and
+    the first solved one ends the point. Otherwise the converged candidates are judged
+    (re-simulated) cheapest first until one is solved: a costlier one cannot be the best
+    gait. Every IPOPT solve is capped at the point's remaining wall-time budget
+    ``config.max_point_s``; a candidate reached after the budget is spent is not tried.
+
+    Returns (best gait, per candidate its ``Gait`` if judged, its ``Solution`` if only
+    solved, None if not tried, per candidate the start it was given: 'warm from
+    (km/h, m, deg)', 'cold', or why it was not tried, per candidate the neighbour's
+    (point, iterate) to pass on when it was not tried, else None)."""
+    deadline = time.perf_counter() + config.max_point_s
     request = point_request(config, point)
-    warm_point, iterates = unpack_payload(warm) if warm is not None else (None, [])
-    found = []
+    _, iterates = unpack_payload_sources(warm) if warm is not None else (None, [])
+    ordered = config.walker.first_solved_wins(config.knee_sequence)
+    found: list = []
+    results: list = []
+    starts: list[str] = []
+    carried: list = []
     for k, candidate in enumerate(candidate_requests(request)):
-        w = iterates[k] if k < len(iterates) else None
-        if w is None and warm is not None:
-            found.append(None)  # the neighbour has no iterate of this sequence
-            continue
-        # once a candidate has converged, the others get one direct warm solve (no
-        # continuation path from the neighbour): that bounds what a losing sequence costs
+        warm_point, w = iterates[k] if k < len(iterates) and iterates[k] is not None else (None, None)
         converged = any(f is not None and f[3].success for f in found)
+        remaining = deadline - time.perf_counter()
+        skip = ("not tried: an earlier sequence was solved" if ordered and any(
+                    isinstance(r, Gait) and r.status == "solved" for r in results)
+                else "not tried: no neighbour iterate and an earlier sequence converged" if w is None and converged
+                else f"not tried: the point's {config.max_point_s:.0f} s budget was spent" if remaining <= 0
+                else None)
+        if skip:
+            found.append(None)
+            results.append(None)
+            starts.append(skip)
+            carried.append(None if w is None else (warm_point, w))
+            continue
+        carried.append(None)
+        converted = None
+        if w is None and not converged:
+            converted = _converted_start(config, candidate, iterates)
+        start = "warm from" if w is not None else "cold"
+        if converted is not None:
+            warm_point, w, other = converted
+            start = f"warm from the {other} iterate, converted, of"
         warm_request = None if w is None or converged else dataclasses.replace(
             point_request(config, warm_point), knee_sequence=candidate.knee_sequence)
-        # a failed warm start is recorded as failed rather than retried cold: that keeps a
-        # table's run time bounded (the single-gait CLI does retry cold)
-        options = SolverOptions(max_iter=config.max_iter if w is not None else 1000)
-        found.append(search(candidate, w, warm_request, options, cold_fallback=w is None,
+        starts.append(start if w is None else
+                      f"{start} ({warm_point['speed_kmh']:g} km/h, {warm_point['step_length_m']:g} m, "
+                      f"{warm_point['slope_deg']:g} deg)")
+        options = SolverOptions(max_iter=config.max_iter if w is not None else 1000,
+                                extra={"max_wall_time": max(1.0, remaining)})
+        found.append(search(candidate, w, warm_request, options, cold_fallback=w is None or converted is not None,
                             refinements=TABLE_REFINEMENTS))
-    order = sorted((i for i, f in enumerate(found) if f is not None),
-                   key=lambda i: (not found[i][3].success, found[i][3].cost))
-    results: list = [None if f is None else f[3] for f in found]
-    judged = []
-    for i in order:
-        results[i] = judge(*found[i])
-        judged.append(results[i])
-        if results[i].status == "solved":
-            break
-    return best_gait(judged), results
+        results.append(judge(*found[-1]) if ordered else found[-1][3])
+    if not ordered:
+        order = sorted((i for i, f in enumerate(found) if f is not None),
+                       key=lambda i: (not found[i][3].success, found[i][3].cost))
+        for i in order:
+            results[i] = judge(*found[i])
+            if results[i].status == "solved":
+                break
+    judged = [r for r in results if isinstance(r, Gait)]
+    return best_gait(judged), results, starts, carried
+
+
+def _converted_start(config: TableConfig, candidate: GaitRequest, iterates: list):
+    """(point, iterate, its sequence) for ``candidate`` from the first other knee
+    sequence's iterate in the neighbour's payload, re-cut into ``candidate``'s phases
+    (``walkers.resequenced_guess``), or None (no such iterate, or one on a refined mesh)."""
+    for k, other in enumerate(config.walker.candidates(config.knee_sequence)):
+        if other == candidate.knee_sequence or k >= len(iterates) or iterates[k] is None:
+            continue
+        source_point, w = iterates[k]
+        source_request = dataclasses.replace(point_request(config, source_point), knee_sequence=other)
+        model = source_request.build_model()
+        source = step_problem(source_request, model, source_request.intervals)
+        layout = step_layout(source)
+        if w.size != layout.size:
+            continue
+        target_request = dataclasses.replace(source_request, knee_sequence=candidate.knee_sequence)
+        target = step_problem(target_request, model, target_request.intervals)
+        guess = resequenced_guess(source, layout.unpack(w), target, candidate.knee_sequence)
+        return source_point, step_layout(target).pack(guess), other
+    return None
 
 
 def _candidate_text(candidate: GaitRequest, result) -> str:
@@ -147,17 +246,33 @@ def _candidate_text(candidate: GaitRequest, result) -> str:
     return f"{candidate.knee_sequence}:not-judged:{result.cost:.6g}"
 
 
+def _evidence_text(candidate: GaitRequest, result, start: str) -> str:
+    """What one candidate was given and what it gave, for the row's ``evidence`` column
+    (speeds in km/h, the CLI's unit)."""
+    if result is None:
+        return f"{candidate.knee_sequence} {start}"
+    if isinstance(result, Gait):
+        verdict = result.status if result.status == "solved" else f"{result.status} ({result.reason})"
+        return (f"{candidate.knee_sequence} {start}: {verdict}, cost {result.solution.cost:.4g}, "
+                f"{result.solution.iterations} iterations, IPOPT {result.solution.status}")
+    return (f"{candidate.knee_sequence} {start}: IPOPT {result.status}, cost {result.cost:.4g}, "
+            f"not judged (a cheaper sequence was solved)")
+
+
 def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None):
     """Top-level worker: solve one grid point (``search_point``); the row reports the
-    best gait and lists every candidate as sequence:status:cost."""
-    gait, results = search_point(config, point, warm)
+    best gait, lists every candidate as sequence:status:cost and, for the Kneed Walker,
+    says in ``evidence`` which start each candidate got and what it gave."""
+    gait, results, starts, carried = search_point(config, point, warm)
     request = point_request(config, point)
     row = gait_row(gait, request.build_model())
     if config.walker.has_knees:
+        candidates = candidate_requests(request)
         row["knee_sequence"] = gait.request.knee_sequence
-        row["candidates"] = " ".join(_candidate_text(c, r) for c, r in zip(candidate_requests(request), results))
+        row["candidates"] = " ".join(_candidate_text(c, r) for c, r in zip(candidates, results))
+        row["evidence"] = " | ".join(_evidence_text(c, r, s) for c, r, s in zip(candidates, results, starts))
     solutions = [None if r is None else (r.solution if isinstance(r, Gait) else r) for r in results]
-    payload = pack_payload(point, solutions) if gait.status == "solved" else None
+    payload = pack_payload(point, solutions, carried) if gait.status == "solved" else None
     return row, payload
 
 

@@ -28,27 +28,47 @@ from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker, Kneed
 from dynamics.walkers.params import with_overrides
 from ocp.hybrid import Phase, StepProblem
 
-# Knee-limit mode sequences over a Kneed Walker step: per phase (stance knee locked,
-# swing knee locked) and the guessed fraction of the step it takes.
 KNEE_SEQUENCES: Mapping[str, tuple[tuple[tuple[bool, bool], float], ...]] = MappingProxyType({
     "strike-release": (((True, False), 0.6), ((True, True), 0.25), ((False, True), 0.15)),
     "strike": (((True, False), 0.7), ((True, True), 0.3)),
     "free": (((False, False), 1.0),),
+    "bent-contact": (((False, False), 0.2), ((True, False), 0.65), ((False, False), 0.15)),
 })
+"""Per phase (stance knee locked, swing knee locked) and the guessed fraction of the step.
+
+strike-release: heel strike with both knees straight; the stance knee is held at its
+limit from contact through mid-stance while the swing knee swings, the swing knee
+extends onto its limit before contact, and the stance knee is released for push-off.
+strike: the same without the push-off release. free: neither limit is reached all step.
+bent-contact: heel strike with a BENT swing knee (thesis Fig. 4.2 uphill): the new stance
+knee starts off its limit, extends and strikes its limit early in stance (a knee strike,
+(4.6)), is held there through mid-stance and released for push-off; the swing knee stays
+off its limit all step, so it is still bent when the heel strikes."""
 # "auto" searches these sequences and keeps the cheapest gait that re-simulates: "free"
 # (no limit is ever reached; fast, and the one that solves uphill) first
 AUTO = "auto"
 AUTO_CANDIDATES = ("free", "strike-release")
-THESIS_FAMILY = "strike-release"
+THESIS = "thesis"
+THESIS_CANDIDATES = ("strike-release", "bent-contact")
 """The Kneed Walker gait family of the thesis (ch. 4.1.2-4.1.3, following McGeer's kneed
-walkers [71]): the stance knee is held at its limit from heel strike (the kneecap's
-virtual torque (4.8) carries the body, so the stance-knee spring kK1 does no work there),
-the swing knee extends onto its limit before contact, and the stance knee is released
-for push-off. The family the KW table presents by default; ``free`` (both knees off
-their limits all step, the stance knee balanced by its spring) is cheaper by 2-4 times
-under cost (4.9) but violently unstable (max |Floquet multiplier| median 121 in the
-committed table, the balanced stance knee being the growing mode), so it is a separate,
-labelled table (``problems.gaits.stability``)."""
+walkers [71]; Fig. 4.2), the knee-sequence setting ``thesis``: tried in this order at
+each point, the first that is solved is kept. ``strike-release`` where it walks: the
+stance knee is held at its limit from heel strike (the kneecap's virtual torque (4.8)
+carries the body, so the stance-knee spring kK1 does no work there), the swing knee
+extends onto its limit before contact, and the stance knee is released for push-off.
+Where no strike-release gait exists (uphill: at 4.3 deg IPOPT finds its NLP
+infeasible), ``bent-contact``: heel strike on a bent knee that then locks, the "knee
+bend at contact while walking up hill" of Fig. 4.2. ``free`` (both knees off their
+limits all step, the stance knee balanced by its spring) is cheaper by 2-4 times under
+cost (4.9) but violently unstable (max |Floquet multiplier| median 121 in its table,
+the balanced stance knee being the growing mode), so it is a separate, labelled table
+(``results/gaits/kneed_free``)."""
+THESIS_FAMILY = THESIS
+KNEE_SETTINGS = (AUTO, THESIS)
+"""Knee-sequence settings that stand for several concrete sequences (``candidates``)."""
+
+BENT_CONTACT_GUESS_RAD = 0.15
+"""Knee bend at heel strike (rad) in the initial guess of a sequence that strikes on a bent knee."""
 
 Axis = tuple[float, float, int]
 
@@ -76,7 +96,8 @@ class WalkerTask:
     """Its tables run over slopes too (the LaTeX table gets a slope column)."""
     default_knee_sequence: str = AUTO
     """The knee sequence a table (and a single search) uses unless told otherwise:
-    ``THESIS_FAMILY`` for the Kneed Walker; irrelevant without knees."""
+    ``THESIS`` (strike-release, else bent-contact) for the Kneed Walker; irrelevant
+    without knees."""
     default_method: str = "hermite-simpson"
     """The collocation method of a search unless told otherwise, with ``default_intervals``.
     The Kneed Walker's is Radau-5: Hermite-Simpson's local error is amplified ~650x through
@@ -92,8 +113,18 @@ class WalkerTask:
         raise NotImplementedError
 
     def candidates(self, knee_sequence: str) -> tuple[str, ...]:
-        """The concrete knee sequences behind ``knee_sequence`` (``auto``: several)."""
-        return AUTO_CANDIDATES if self.has_knees and knee_sequence == AUTO else (knee_sequence,)
+        """The concrete knee sequences behind ``knee_sequence`` (``auto``, ``thesis``: several)."""
+        if self.has_knees and knee_sequence == AUTO:
+            return AUTO_CANDIDATES
+        if self.has_knees and knee_sequence == THESIS:
+            return THESIS_CANDIDATES
+        return (knee_sequence,)
+
+    def first_solved_wins(self, knee_sequence: str) -> bool:
+        """Whether the candidates of ``knee_sequence`` are a preference order (``thesis``:
+        the first one solved is kept, later ones are not tried) rather than rivals
+        (``auto``: the cheapest solved gait is kept)."""
+        return self.has_knees and knee_sequence == THESIS
 
     def step_problem(self, knee_sequence: str, intervals: int, limit_cycle: bool, **common) -> StepProblem:
         """The step problem for ``intervals`` in total; ``common`` holds the other arguments
@@ -159,17 +190,25 @@ class KneedTask(WalkerTask):
 
     def state_guess(self, model, problem, knee_sequence, length, duration):
         alpha = np.arcsin(min(0.9, length / (2 * model.params.leg_length)))
+        sequence = KNEE_SEQUENCES[knee_sequence]
+        # a sequence that starts with the stance knee free and locks it later starts bent
+        # (heel strike on a bent knee): the stance knee straightens over the first phase,
+        # and the swing knee, free at contact, ends with the same bend
+        bent = BENT_CONTACT_GUESS_RAD if not sequence[0][0][0] and any(m[0] for m, _ in sequence) else 0.0
+        first = sequence[0][1]
         guess: dict[str, np.ndarray] = {}
         start = 0.0
-        for i, (phase, (_, fraction)) in enumerate(zip(problem.phases, KNEE_SEQUENCES[knee_sequence])):
+        for i, (phase, (_, fraction)) in enumerate(zip(problem.phases, sequence)):
             s = start + fraction * problem.method.point_times(phase.intervals)
             start += fraction
             X = np.zeros((len(s), 10))
             X[:, 0] = -model.params.slope / 3
             X[:, 1] = alpha - 2 * alpha * s
-            X[:, 2] = X[:, 1] - (0.0 if phase.locked[0] else 0.1 * np.sin(np.pi * s))
+            stance_bend = 0.1 * np.sin(np.pi * s) + bent * np.clip(1 - s / first, 0.0, 1.0)
+            X[:, 2] = X[:, 1] - (0.0 if phase.locked[0] else stance_bend)
             X[:, 3] = -alpha + 2 * alpha * s
-            X[:, 4] = X[:, 3] - (0.0 if phase.locked[1] else 0.6 * np.sin(np.pi * np.minimum(s / 0.7, 1.0)))
+            swing_bend = 0.6 * np.sin(np.pi * np.minimum(s / 0.7, 1.0)) + bent * np.clip((s - 0.7) / 0.3, 0.0, 1.0)
+            X[:, 4] = X[:, 3] - (0.0 if phase.locked[1] else swing_bend)
             X[:, 6:8] = -2 * alpha / duration
             X[:, 8:10] = 2 * alpha / duration
             W = np.zeros((len(s), 2))
@@ -182,6 +221,43 @@ class KneedTask(WalkerTask):
         return {"pre_impact_dphi_stance": x_end[n_q + 1], "pre_impact_dphi_swing": x_end[n_q + 3],
                 "knee_at_contact_deg": math.degrees(x_end[3] - x_end[4]),
                 "torso_lean_deg": -(math.degrees(float(np.mean(states[:, 0]))) + slope_deg)}
+
+
+def resequenced_guess(source: StepProblem, values: Mapping[str, np.ndarray], target: StepProblem,
+                      target_sequence: str) -> dict[str, np.ndarray]:
+    """A Kneed Walker guess for ``target`` (another knee sequence) from a solution
+    ``values`` of ``source``: states and accelerations interpolated linearly in the
+    step's normalised time, the target's phases in its sequence's guessed fractions of the
+    source's step duration, knees put exactly on their limits where the target holds them
+    (angles and rates equal), limit torques at the heuristic guess's values there and zero
+    elsewhere, controls as they are. Why: a cold Kneed Walker search on a slope takes
+    minutes and failed at 4.3 deg (bent-contact, 5 km/h, 0.7 m: IPOPT iteration cap after
+    507 s), while a neighbour's strike-release optimum is the same walk but for the knee
+    modes. The target's limit constraints need not hold at the guess; IPOPT restores them."""
+    times, states, accelerations, start = [], [], [], 0.0
+    for i, phase in enumerate(source.phases):
+        duration = float(np.asarray(values[f"T{i}"]).squeeze())
+        times.append(start + duration * source.method.point_times(phase.intervals))
+        states.append(np.asarray(values[f"X{i}"]))
+        accelerations.append(np.asarray(values[f"A{i}"]))
+        start += duration
+    t, X_src, A_src = np.concatenate(times) / start, np.vstack(states), np.vstack(accelerations)
+    n_q = X_src.shape[1] // 2
+    guess: dict[str, np.ndarray] = {"P": np.asarray(values["P"])}
+    at = 0.0
+    for i, (phase, (_, fraction)) in enumerate(zip(target.phases, KNEE_SEQUENCES[target_sequence])):
+        s = at + fraction * target.method.point_times(phase.intervals)
+        at += fraction
+        X = np.column_stack([np.interp(s, t, col) for col in X_src.T])
+        A = np.column_stack([np.interp(s, t, col) for col in A_src.T])
+        W = np.zeros((len(s), 2))
+        for j, (shank, torque) in enumerate(((2, 0.5), (4, 0.1))):   # stance, swing knee
+            if phase.locked[j]:
+                X[:, shank], X[:, n_q + shank] = X[:, shank - 1], X[:, n_q + shank - 1]
+                A[:, shank] = A[:, shank - 1]
+                W[:, j] = torque
+        guess.update({f"X{i}": X, f"A{i}": A, f"W{i}": W, f"T{i}": [[fraction * start]]})
+    return guess
 
 
 def split_phases(sequence, intervals: int) -> tuple[Phase, ...]:
@@ -218,7 +294,7 @@ KNEED = KneedTask(
     has_knees=True,
     coarse_intervals=40,
     cold_from_level=True,
-    table_extra_fields=("knee_sequence", "candidates"),
+    table_extra_fields=("knee_sequence", "candidates", "evidence"),
     slope_axis=True,
     default_knee_sequence=THESIS_FAMILY,
 )

@@ -153,7 +153,7 @@ def test_issue_case_inside_the_committed_kw_table_is_solved(tmp_path):
     if nearest_start(committed, GaitRequest(speed_kmh=3.5, step_length=0.55, **_mesh(committed))) is None:
         pytest.skip("the committed KW table has no solved point to start 3.5 km/h, 0.55 m from")
     result = subprocess.run([sys.executable, "-m", "problems.cyclic_gaits", "--speed", "3.5", "--step-length", "0.55",
-                             "--knee-sequence", _mesh(committed)["knee_sequence"],  # the table's family
+                             "--knee-sequence", "strike-release",  # the table's sequence on level ground
                              "--out", str(tmp_path), "--no-plot"], capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stdout + result.stderr
     attrs = read_gait(tmp_path / "gait.h5")["attrs"]
