@@ -147,7 +147,7 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
             tilt_std_deg=spread.tilt_std_deg, residual_variance=spread.residual_variance,
             residual_autocorrelation=spread.residual_autocorrelation, correlation_factor=spread.correlation_factor,
             plane_prior=spread.plane_prior, plane_prior_std_deg=spread.prior_std_deg, free_tilt_std_deg=spread.free_tilt_std_deg,
-            plane_prior_centre=spread.prior_centre,
+            plane_prior_centre=spread.prior_centre, plane_prior_reason=spread.prior_reason,
             at_bound=string_array([n for n, b in zip(THETA_NAMES, spread.at_bound) if b])))
         write_group(h5, "/", datasets={
             "t": result.kinematics.t, "frames": result.kinematics.frames, "excluded": result.excluded,
@@ -188,7 +188,9 @@ def summary(result: ContactResult) -> str:
 def _prior_text(spread: Uncertainty) -> str:
     if spread.prior_centre == "support":
         return f"on the plane of the resting support points +- {spread.prior_std_deg:.2f} deg"
-    return f"up +- {spread.prior_std_deg:g} deg (too few resting contact frames to tell the ground's tilt)"
+    why = ("the resting support points are level within their systematic error" if spread.prior_reason == "level"
+           else "too few resting contact frames to tell the ground's tilt")
+    return f"up +- {spread.prior_std_deg:g} deg ({why})"
 
 
 def _std_text(name: str, std: float, at_bound: bool) -> str:

@@ -24,7 +24,8 @@ below ``problems.contact.uncertainty.TILT_STD_MAX_DEG``.
 How it is used (``problems.contact.uncertainty.estimate_with_uncertainty``): when the
 law's fit leaves the tilt undetermined, the prior on the tilt is centred on this plane
 (standard deviation the larger of its std and ``PRIOR_FLOOR_DEG``) instead of the file's
-``up``; only when this plane is undetermined too does the estimate fall back on ``up``.
+``up`` if it is determined and tilted beyond its systematic error
+(``uncertainty.SUPPORT_SYSTEMATIC_DEG``); otherwise the estimate falls back on ``up``.
 """
 
 from __future__ import annotations
@@ -47,8 +48,9 @@ BAND_M = 0.02
 MIN_FRAMES = 5
 MIN_SPAN_M = 0.03
 """m: the support points' RMS spread along the weakest in-plane axis must exceed this."""
-PRIOR_FLOOR_DEG = 0.25
-"""deg: the prior on the support plane is never narrower than this."""
+PRIOR_FLOOR_DEG = 1.0
+"""deg: the prior on the support plane is never narrower than this, the size of its
+systematic error on level clips (1.3-2.1 deg, ``uncertainty.SUPPORT_SYSTEMATIC_DEG``)."""
 ROUNDS = 10
 
 

@@ -35,10 +35,17 @@ the tilt angles from the prior's centre added to J, and the result says so
 
 * centred on the plane of the resting support points (``problems.contact.support_plane``,
   a fit to the points that carry the body, independent of the law) with s its tilt std
-  (at least ``PRIOR_FLOOR_DEG``), when that plane is determined;
+  (at least ``PRIOR_FLOOR_DEG``), when that plane is determined and tilted from ``up`` by
+  more than ``SUPPORT_SYSTEMATIC_DEG``;
 * otherwise centred on the file's ``up`` with s = ``TILT_PRIOR_DEG`` (the accuracy of a
   level lab floor and a mocap calibration; the thesis's ground angle errors are
-  -0.06 +- 1.1 deg): the clip has too few contact frames to tell the ground's tilt.
+  -0.06 +- 1.1 deg): either the clip has too few resting contact frames to tell the
+  ground's tilt (``prior_reason`` "undetermined"), or the support plane is level within
+  its systematic error ("level"): the fitted soles of the two feet need not rest at the
+  same height (the DeepMimic jump's feet sit between -1.8 and +4 cm in stance), which
+  tilts the support plane of the level shared jump by 2.1 deg and of the OpenSim walk by
+  1.3 deg (``support_plane`` in ``results/contact/validation.json``), well beyond its
+  statistical std (0.4-0.5 deg); a slope below that cannot be told from a level floor.
 """
 
 from __future__ import annotations
@@ -60,6 +67,8 @@ TILT_STD_MAX_DEG = 1.0
 """deg: a plane whose tilt is less certain than this is undetermined by the clip."""
 TILT_PRIOR_DEG = 1.0
 """deg: standard deviation of the prior on the tilt about the file's ``up``."""
+SUPPORT_SYSTEMATIC_DEG = 3.0
+"""deg: a support plane tilted less than this from ``up`` is taken as a level floor (module docstring)."""
 AT_BOUND = 1e-6
 """A parameter within this fraction of its range from a bound counts as at the bound."""
 
@@ -81,6 +90,7 @@ class Uncertainty:
     correlation_factor: float = 1.0
     free_tilt_std_deg: float = math.nan  # with the prior: the tilt std (deg) of the estimate without it
     prior_centre: str = ""  # with the prior: "support" (resting support points) or "up" (the file's up)
+    prior_reason: str = ""  # with the prior on up: "undetermined" (support plane too) or "level" (support plane level)
     prior_std_deg: float = math.nan  # with the prior: its standard deviation (deg)
     support: dict | None = None  # problems.contact.support_plane.SupportPlane.as_dict(), when computed
 
@@ -94,7 +104,8 @@ class Uncertainty:
                 "plane_prior": self.plane_prior, "at_bound": [n for n, b in zip(THETA_NAMES, self.at_bound) if b],
                 "residual_autocorrelation": self.residual_autocorrelation, "correlation_factor": self.correlation_factor,
                 "free_tilt_std_deg": number(self.free_tilt_std_deg), "prior_centre": self.prior_centre,
-                "prior_std_deg": number(self.prior_std_deg), "support_plane": self.support}
+                "prior_std_deg": number(self.prior_std_deg), "prior_reason": self.prior_reason,
+                "support_plane": self.support}
 
 
 RHO_MAX = 0.98
@@ -184,11 +195,15 @@ def estimate_with_uncertainty(data: ContactData, solver: str = "ipopt", law: Con
     if determined(spread):
         return est, spread
     support = support_plane(data, TILT_STD_MAX_DEG)
-    if support.determined:
-        centre, prior_deg, source = tilt_angles(support.normal, data.up), max(support.tilt_std_deg, PRIOR_FLOOR_DEG), "support"
+    up = np.asarray(data.up, float) / np.linalg.norm(data.up)
+    tilted = math.degrees(math.acos(min(1.0, float(support.normal @ up)))) > SUPPORT_SYSTEMATIC_DEG
+    if support.determined and tilted:
+        centre, prior_deg, source, reason = (tilt_angles(support.normal, data.up), max(support.tilt_std_deg, PRIOR_FLOOR_DEG),
+                                             "support", "")
     else:
-        centre, prior_deg, source = (0.0, 0.0), TILT_PRIOR_DEG, "up"
+        centre, prior_deg, source, reason = (0.0, 0.0), TILT_PRIOR_DEG, "up", "level" if support.determined else "undetermined"
     est = estimate(data, solver, law=law, impulse=impulse, tilt_penalty=tilt_penalty(spread, data.n_frames, prior_deg),
                    tilt_centre=centre)
     return est, dataclasses.replace(laplace(data, est, law, plane_prior=True), free_tilt_std_deg=spread.tilt_std_deg,
-                                    prior_centre=source, prior_std_deg=prior_deg, support=support.as_dict())
+                                    prior_centre=source, prior_std_deg=prior_deg, prior_reason=reason,
+                                    support=support.as_dict())
