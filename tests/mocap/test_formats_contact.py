@@ -136,9 +136,12 @@ def test_walking2_kinematics_carry_the_vertical_force(tmp_path):
     assert on.sum() == 27 and r == pytest.approx(0.978, abs=0.002) and 55 < slope < 75
 
 
+# Measured (50 Hz run, Davis hips): the estimate correlates 0.981 with the plates over the 27
+# frames of _plate_frames, so the issue's >= 0.8 holds and the estimate sits at the physics
+# bound above (0.978). Over the frames of the earlier rule it correlates 0.720 (31 frames):
+# those include the left foot's off-plate heel stance, where the plates see only part of the
+# load, not a failure of the estimation.
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="walking2: estimated total vertical GRF correlates -0.04 with the plates "
-                                       "where the feet are on them (see the comment above)")
 def test_walking2_plates_correlate_with_the_estimated_vertical_grf(tmp_path):
     motion_path, out, done = _run(tmp_path, "c3d")
     assert done.returncode == 0, done.stderr
@@ -147,15 +150,11 @@ def test_walking2_plates_correlate_with_the_estimated_vertical_grf(tmp_path):
         frames = f["frames"][()]
         feet = {s: f[f"grf/{s}/force"][()][:, 2] for s in ("left", "right")}
     on, plates = _plate_frames(motion, frames)
-    assert on.sum() >= 10
     estimated = feet["left"] + feet["right"]
-    for side in ("left", "right"):  # the numbers of the comment above, printed with -s
-        stance = on & (motion.reference_grf[side]["force"][frames, 2] > 50)
-        mid_swing = motion.joint(f"{side[0]}_heel")[frames, 2] > 0.32
-        print(f"{side}: estimated stance {feet[side][stance].min():.0f}-{feet[side][stance].max():.0f} N, plate "
-              f"{motion.reference_grf[side]['force'][frames, 2][stance].min():.0f}-"
-              f"{motion.reference_grf[side]['force'][frames, 2][stance].max():.0f} N; mid-swing "
-              f"{feet[side][mid_swing].min():.0f}-{feet[side][mid_swing].max():.0f} N")
+    grf = {s: motion.reference_grf[s]["force"][frames, 2] for s in ("left", "right")}
+    earlier = ((grf["left"] > 50) & (motion.joint("r_heel")[frames, 2] > 0.1)) | \
+              ((grf["right"] > 50) & (motion.joint("l_heel")[frames, 2] > 0.1))  # the earlier rule (comment above)
+    print(f"earlier frames: correlation {np.corrcoef(estimated[earlier], plates[earlier])[0, 1]:.3f} over {earlier.sum()}")
     r = np.corrcoef(estimated[on], plates[on])[0, 1]
     print(f"correlation {r:.3f} over {on.sum()} frames")
-    assert r >= 0.8
+    assert on.sum() == 27 and r >= 0.8

@@ -80,6 +80,8 @@ def gait2354():
 # knees 2.48 / 2.15 cm, ankles 1.11 / 1.85 cm (test_landmark_rules_against_the_shared_ik).
 # Functional hips (SCoRE, Ehrig et al. 2006, pelvis against thigh clusters) are 10.5 / 11.3 cm
 # off: walking hardly moves the hip about other axes than flexion (test_score_hips_against_the_ik).
+# Functional knees (SARA, Ehrig et al. 2007, thigh against shank clusters: the least-squares
+# axis, at its point nearest the epicondyle midpoint; a one-off computation) are 2.94 / 2.70 cm off.
 # The right knee (by 0.07 mm) and the left ankle stay strict expected failures.
 CHECKS = [("r_hip", 0.025, None), ("l_hip", 0.025, None), ("r_knee", 0.015, 0.0151), ("l_knee", 0.015, None),
           ("r_ankle", 0.015, None), ("l_ankle", 0.015, 0.0177)]
