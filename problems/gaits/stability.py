@@ -226,6 +226,27 @@ def survey_lines(rows: Sequence[dict]) -> list[str]:
                       and max(r["pre_impact_joint_shares"], key=r["pre_impact_joint_shares"].get) == KNEED_JOINTS[2])
         lines.append(f"stance-knee share of the dominant mode before heel strike: median {100 * np.median(knee):.0f} %, "
                      f"min {100 * np.min(knee):.0f} % over {len(knee)} gaits; the largest share in {largest} of them")
+    lines.extend(_by_sequence_lines(rows))
+    return lines
+
+
+def _by_sequence_lines(rows: Sequence[dict]) -> list[str]:
+    """Per knee sequence: gaits with an exact cycle, how many are unstable, their median
+    max |multiplier| and the median share of the stance knee (and of the torso) in the
+    dominant mode before heel strike of the unstable ones."""
+    lines = []
+    exact = [r for r in rows if "max_multiplier" in r and r["residual"] <= SHOOTING_TOL]
+    for sequence in sorted({r["knee_sequence"] for r in exact}):
+        here = [r for r in exact if r["knee_sequence"] == sequence]
+        unstable = [r for r in here if r["max_multiplier"] > 1.0]
+        line = (f"{sequence}: {len(unstable)} of {len(here)} unstable, max |multiplier| median "
+                f"{np.median([r['max_multiplier'] for r in here]):.3g}")
+        if unstable:
+            knee = [r["pre_impact_joint_shares"][KNEED_JOINTS[2]] for r in unstable]
+            torso = [r["pre_impact_joint_shares"][KNEED_JOINTS[0]] for r in unstable]
+            line += (f"; unstable modes before heel strike: stance knee median {100 * np.median(knee):.0f} % "
+                     f"(range {100 * min(knee):.0f}-{100 * max(knee):.0f} %), torso median {100 * np.median(torso):.0f} %")
+        lines.append(line)
     return lines
 
 

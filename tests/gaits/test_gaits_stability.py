@@ -127,3 +127,21 @@ def test_most_stable_gait_within_budget_is_within_budget_and_no_less_stable():
     assert math.isfinite(result.trials[0].max_multiplier) and len(result.trials) == 3
     for trial in result.trials:
         assert trial.within_budget == (trial.cost <= 1.2 * result.optimum.solution.cost)
+
+
+def test_survey_lines_split_by_knee_sequence():
+    """The survey's summary per knee sequence: unstable count, median multiplier, the
+    stance knee's and the torso's shares in the unstable modes (synthetic rows)."""
+    from problems.gaits.stability import KNEED_JOINTS, survey_lines
+
+    def row(sequence, multiplier, knee, torso):
+        shares = {name: 0.0 for name in KNEED_JOINTS}
+        shares.update({KNEED_JOINTS[2]: knee, KNEED_JOINTS[0]: torso, KNEED_JOINTS[3]: 1 - knee - torso})
+        return {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0, "knee_sequence": sequence, "kK1": 0.1,
+                "kTo": 1.0, "dTo": 0.1, "residual": 0.0, "max_multiplier": multiplier, "pre_impact_joint_shares": shares}
+
+    lines = survey_lines([row("strike-release", 0.9, 0.2, 0.1), row("strike-release", 1.5, 0.6, 0.0),
+                          row("strike-release", 2.5, 0.7, 0.02), row("bent-contact", 3.0, 0.5, 0.1)])
+    assert "strike-release: 2 of 3 unstable, max |multiplier| median 1.5; unstable modes before heel strike: " \
+           "stance knee median 65 % (range 60-70 %), torso median 1 %" in lines
+    assert lines[-2].startswith("bent-contact: 1 of 1 unstable")
