@@ -5,7 +5,14 @@ phases with fixed joint-limit modes (``Phase.locked``: which limits are held). T
 the transcription respects the event-driven physics of thesis §4.1.2 exactly:
 
   * a limit that is free in a phase satisfies a_j^T u >= b_j at every point and exerts no
-    torque;
+    torque; with ``limit_margin`` > 0, a_j^T u >= b_j + limit_margin at every point more
+    than ``LIMIT_MARGIN_EDGE`` intervals from a phase end where the limit is reached or
+    released by design. Why: an optimum that wants the limit touches it mid-phase at one
+    point with zero slope, and between the points the polynomial (and the exact flow) dips
+    through it (by ~ |acceleration| dt^2 / 8), so the exact trajectory takes a knee strike
+    there that removes a velocity ~ sqrt(2 |acceleration| dip) and the transcription is a
+    fake orbit (KW 5 km/h 0.8 m level: re-simulation error 7.8e-4 at any mesh); a margin
+    far above that dip and the transcription error keeps the exact flow off the limit;
   * a limit that is locked is on its boundary with zero velocity and acceleration, held by a
     constraint torque tau_v >= 0 (the limit can only push, (4.7)-(4.8));
   * free -> locked between phases is a knee strike: the limit is reached with velocity into
@@ -25,8 +32,8 @@ while the guard is armed for models that may scuff mid-swing, like the AW).
 
 Cost (thesis (4.9)): impulse_weight * iota^impulse_power + sum_j w_j / T int tau_j^2 dt
 over the model's named joint torques (the limit torques are structural and cost nothing);
-zero weights give a pure feasibility problem. Targets are NLP parameters, so one solver
-serves a whole sweep.
+zero weights give a pure feasibility problem. Targets (and, with ``slope_parameter``, the
+slope) are NLP parameters, so one solver serves a whole sweep.
 """
 
 from __future__ import annotations
@@ -38,12 +45,18 @@ import casadi as ca
 import numpy as np
 
 from ocp.layout import Layout
+from ocp.slope_gravity import gravity_change
 from ocp.solve import NLP
 from ocp.transcription import Transcription
 
 ARMED_MARGIN = 1e-3
 MIN_PHASE_DURATION = 0.01
+LIMIT_MARGIN_EDGE = 2
+"""Intervals at a phase end where a free limit is reached or released by design (a knee
+strike next, a release before) in which only a_j^T u >= b_j holds, not the margin."""
 PARAMETER_NAMES = ("speed", "step_length")
+SLOPE_PARAMETER = "slope"
+"""Third NLP parameter (rad, positive uphill) of a problem with ``slope_parameter``."""
 
 
 @dataclass(frozen=True)
@@ -81,6 +94,11 @@ class StepProblem:
     impulse_power: float = 1.5
     clearance: str = "everywhere"
     min_step_length: float = 0.0
+    limit_margin: float = 0.0
+    slope_parameter: bool = False
+    """The ground slope (rad) is a third NLP parameter (``ocp.slope_gravity``): the
+    model's own slope is then only the reference the gravity change is taken from."""
+    """Distance (rad) free limits keep from their boundary inside a phase (module docstring)."""
 
     def __post_init__(self) -> None:
         model = self.model
@@ -102,6 +120,8 @@ class StepProblem:
         unknown_torques = [n for n in self.torque_weights if n not in model.torque_names]
         if unknown_torques:
             raise ValueError(f"unknown torque(s) {unknown_torques}; known: {model.torque_names}")
+        if not self.limit_margin >= 0:
+            raise ValueError(f"limit_margin must be >= 0, got {self.limit_margin}")
         if not self.min_step_length >= 0:
             raise ValueError(f"min_step_length must be >= 0, got {self.min_step_length}")
         if self.clearance not in ("everywhere", "when_armed"):
@@ -130,13 +150,15 @@ def step_layout(problem: StepProblem) -> Layout:
 
 
 def build_step_nlp(problem: StepProblem) -> NLP:
-    """The NLP of ``problem``; its parameters are (speed m/s, step length m)."""
+    """The NLP of ``problem``; its parameters are (speed m/s, step length m), and the
+    slope (rad) with ``problem.slope_parameter``."""
     model, method = problem.model, problem.method
     layout = step_layout(problem)
     w, v = layout.symbols()
     P = v["P"].T
-    parameters = ca.MX.sym("parameters", len(PARAMETER_NAMES))
+    parameters = ca.MX.sym("parameters", len(parameter_names(problem)))
     speed, step_length = parameters[0], parameters[1]
+    gravity = gravity_change(model) if problem.slope_parameter else None
     A_rows = ca.DM(model.limit_rows)
     n_q, phases = model.n_q, problem.phases
     c = _Constraints()
@@ -154,12 +176,16 @@ def build_step_nlp(problem: StepProblem) -> NLP:
         P_rep = ca.repmat(P, 1, n_points)
         F = ca.horzcat(X[:, n_q:], Acc)
         c.equal(ca.vec(method.defects(X, F, h)))
-        c.equal(ca.vec(model.dynamics_residual.map(n_points)(X.T, Acc.T, P_rep, W.T)))
+        residual = model.dynamics_residual.map(n_points)(X.T, Acc.T, P_rep, W.T)
+        if gravity is not None:
+            residual = residual - gravity.map(n_points)(X.T, parameters[2])
+        c.equal(ca.vec(residual))
+        lower = limit_lower_bounds(problem, i, n_points)
         for j, locked in enumerate(phase.locked):
             if locked:
                 c.equal(Acc @ A_rows[j, :].T)
             else:
-                c.at_least(X[:, :n_q] @ A_rows[j, :].T)
+                c.bounded(X[:, :n_q] @ A_rows[j, :].T, lower[:, j], np.inf)
         torques = model.torques.map(n_points)(X.T, P_rep).T
         for j, name in enumerate(model.torque_names):
             weight = problem.torque_weights.get(name, 0.0)
@@ -195,6 +221,40 @@ def build_step_nlp(problem: StepProblem) -> NLP:
         outputs[f"F{i}"] = derivatives[i]
         outputs[f"torques{i}"] = torques_all[i]
     return NLP(layout, w, parameters, cost, g, lbg, ubg, outputs)
+
+
+def parameter_names(problem: StepProblem) -> tuple[str, ...]:
+    """Names of the NLP parameters of ``problem``, in order."""
+    return PARAMETER_NAMES + ((SLOPE_PARAMETER,) if problem.slope_parameter else ())
+
+
+def limit_lower_bounds(problem: StepProblem, i: int, n_points: int) -> np.ndarray:
+    """(n_points, n_limits) lower bounds of a_j^T u at the points of phase ``i``: the
+    margin, except 0 within ``LIMIT_MARGIN_EDGE`` intervals of an end of the phase where
+    limit j is touched by design: reached at its end (locked in the next phase, or, for
+    the last phase, locked by the heel strike in the first: limit ``limit_relabel[j]`` of
+    the new labelling) or released at its start (locked in the previous phase, or, for
+    the first phase, coming locked through the heel strike)."""
+    model, phases = problem.model, problem.phases
+    n = model.n_limits
+    lower = np.full((n_points, n), float(problem.limit_margin))
+    if not problem.limit_margin or not n:
+        return lower
+    first, last = phases[0], phases[-1]
+    at_start = np.zeros(n, bool)
+    at_end = np.zeros(n, bool)
+    for j in range(n):
+        at_start[j] = phases[i - 1].locked[j] if i > 0 else last.locked[model.limit_relabel[j]]
+        if i + 1 < len(phases):
+            at_end[j] = phases[i + 1].locked[j]
+    if i == len(phases) - 1:
+        for j in range(n):
+            if first.locked[j]:
+                at_end[model.limit_relabel[j]] = True
+    edge = LIMIT_MARGIN_EDGE * problem.method.points_per_interval
+    lower[:edge + 1, at_start] = 0.0
+    lower[n_points - 1 - edge:, at_end] = 0.0
+    return lower
 
 
 def _phase_transitions(c, model, phases, states, v) -> None:
@@ -249,13 +309,14 @@ class _Constraints:
         self.g, self.lb, self.ub = [], [], []
 
     def bounded(self, expr, lo, hi):
+        """lo <= expr <= hi elementwise; ``lo``/``hi`` scalars or one value per element."""
         expr = ca.vec(expr)
         n = expr.shape[0]
         if n == 0:
             return
         self.g.append(expr)
-        self.lb.append(np.full(n, lo, dtype=float))
-        self.ub.append(np.full(n, hi, dtype=float))
+        self.lb.append(np.broadcast_to(np.asarray(lo, dtype=float), (n,)).copy())
+        self.ub.append(np.broadcast_to(np.asarray(hi, dtype=float), (n,)).copy())
 
     def equal(self, expr):
         self.bounded(expr, 0.0, 0.0)

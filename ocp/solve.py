@@ -116,15 +116,21 @@ class Solver:
     evaluations (Kneed Walker step, 181 points: Hessian 78 -> 7 ms), worth it for a solver
     reused over many solves. (CasADi JIT with gcc -O1 on the same NLP took 140 s to build
     and evaluated no faster than the expanded graph in the VM, so it is not offered.)
+    ``derivatives``: ready-made ``grad_f``/``jac_g``/``hess_lag`` Functions of this NLP
+    (``ocp.nlp_derivatives.exact_derivatives``), shared by solvers that differ only in
+    their options, so that ``nlpsol`` does not derive them again.
     """
 
     def __init__(self, nlp: NLP, options: SolverOptions = SolverOptions(), dense_hessian: bool = False,
-                 record_trace: bool = False, expand: bool = False):
+                 record_trace: bool = False, expand: bool = False,
+                 derivatives: Mapping[str, ca.Function] | None = None):
         self.nlp = nlp
         self.options = options
         settings = {"ipopt": options.ipopt(), "print_time": False, "error_on_fail": False}
         if expand:
             settings["expand"] = True
+        if derivatives:
+            settings.update(derivatives)
         if dense_hessian and options.hessian == "exact":
             lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.g.shape[0])
             lagrangian = lam_f * nlp.f + (ca.dot(lam_g, nlp.g) if nlp.g.shape[0] else 0)

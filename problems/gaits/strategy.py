@@ -3,11 +3,13 @@ neighbour's iterate (tables), continuation of targets and slope from there, or a
 start from the walker's heuristic guess (coarse grid and level ground first where the
 walker asks for it).
 
-Speed: the solver of one step NLP (walker, parameters and slope, knee sequence, method,
-intervals, IPOPT options) is built once per process, with its graph expanded to scalar
-operations (``ocp.solve.Solver(expand=True)``), and reused for every point, guess and
-target (the targets are NLP parameters): a table builds a handful of solvers instead of
-one or more per point.
+Speed: the step NLP of one structure (walker and its parameters, knee sequence, method,
+intervals) is built once per process with the slope as an NLP parameter
+(``ocp.hybrid.StepProblem.slope_parameter``) besides the targets, its exact derivatives
+once on the graph expanded to scalar operations (``ocp.nlp_derivatives``), and one solver
+per set of IPOPT options shares them (``ocp.solve.Solver(derivatives=...)``): every
+slope, target, guess and continuation step of a table reuses them, where a solver per
+slope (and per intermediate slope of a continuation) used to cost 5-10 s each.
 
 Exactness: after a converged solve the transcription's own first state is re-simulated
 (one adaptive step); while its error exceeds ``REFINE_ABOVE`` the intervals are multiplied
@@ -26,8 +28,9 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ocp.hybrid import StepProblem, build_step_nlp, resample_guess
-from ocp.solve import Solution, Solver, SolverOptions
+from ocp.hybrid import StepProblem, build_step_nlp, resample_guess, step_layout
+from ocp.nlp_derivatives import exact_derivatives
+from ocp.solve import NLP, Solution, Solver, SolverOptions
 from ocp.stride import NoHeelStrike, stride
 from problems.gaits.judge import RESIM_STEPS_PER_PERIOD, RESIM_TOL
 from problems.gaits.request import GaitRequest, targets
@@ -58,29 +61,47 @@ WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5
 
 
 def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions) -> tuple[StepProblem, Solver]:
-    """The step problem of ``request`` on ``intervals`` and its (expanded) solver, built
-    once per process for equal arguments. The target values are NLP parameters and the
-    guesses do not enter the NLP, so requests differing only in them share a solver."""
+    """The step problem of ``request`` on ``intervals`` (on its own slope) and the solver
+    of its slope-parametric NLP, built once per process for equal arguments. The target
+    values and the slope are NLP parameters (``nlp_parameters``) and the guesses do not
+    enter the NLP, so requests differing only in them share a solver, and solvers
+    differing only in ``options`` share the NLP and its derivatives."""
     fields = {f.name: getattr(request, f.name) for f in dataclasses.fields(request)
               if not f.name.startswith("guess_")}
     fields["speed_kmh"] = None if request.speed_kmh is None else 1.0
     fields["step_length"] = None if request.step_length is None else 1.0
-    spec = {"request": fields,
-            "intervals": intervals,
-            "options": {**{f.name: getattr(options, f.name) for f in dataclasses.fields(options)},
-                        "extra": dict(options.extra)}}
-    spec["request"]["fixed_controls"] = dict(request.fixed_controls)
-    spec["request"]["params"] = dict(request.params)
-    return _build_solver(json.dumps(spec, sort_keys=True))
+    fields["slope_deg"] = 0.0
+    fields["fixed_controls"] = dict(request.fixed_controls)
+    fields["params"] = dict(request.params)
+    structure = json.dumps({"request": fields, "intervals": intervals}, sort_keys=True)
+    settings = json.dumps({**{f.name: getattr(options, f.name) for f in dataclasses.fields(options)},
+                           "extra": dict(options.extra)}, sort_keys=True)
+    solver = _build_solver(structure, settings)
+    return step_problem(request, request.build_model(), intervals), solver
+
+
+def nlp_parameters(request: GaitRequest) -> np.ndarray:
+    """The parameters of a cached solver's NLP for ``request``: (speed m/s, step length m,
+    slope rad)."""
+    return np.array([*targets(request), math.radians(request.slope_deg)])
 
 
 @functools.lru_cache(maxsize=SOLVER_CACHE_SIZE)
-def _build_solver(key: str) -> tuple[StepProblem, Solver]:
-    spec = json.loads(key)
+def _build_nlp(structure: str) -> tuple[NLP, dict]:
+    """The slope-parametric NLP of a request structure (its model on level ground) and its
+    exact derivatives."""
+    spec = json.loads(structure)
     request = GaitRequest(**spec["request"])
-    options = SolverOptions(**spec["options"])
-    problem = step_problem(request, request.build_model(), spec["intervals"])
-    return problem, Solver(build_step_nlp(problem), options, expand=True)
+    problem = dataclasses.replace(step_problem(request, request.build_model(), spec["intervals"]),
+                                  slope_parameter=True)
+    nlp = build_step_nlp(problem)
+    return nlp, exact_derivatives(nlp)
+
+
+@functools.lru_cache(maxsize=SOLVER_CACHE_SIZE)
+def _build_solver(structure: str, settings: str) -> Solver:
+    nlp, derivatives = _build_nlp(structure)
+    return Solver(nlp, SolverOptions(**json.loads(settings)), expand=True, derivatives=derivatives)
 
 
 def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
@@ -113,16 +134,16 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
 def _matching_guess(request: GaitRequest, problem: StepProblem, warm: np.ndarray) -> np.ndarray | None:
     """``warm`` as a guess for ``problem``: as it is when the sizes match, else resampled
     from the refined mesh it came from (None if it fits no refinement level)."""
-    size = build_step_nlp(problem).layout.size
+    size = step_layout(problem).size
     if warm.shape == (size,):
         return warm
     intervals = request.intervals
     for _ in range(MAX_REFINEMENTS):
         intervals = _refined(intervals)
         source = step_problem(dataclasses.replace(request, nodes=intervals), problem.model, intervals)
-        layout = build_step_nlp(source).layout
+        layout = step_layout(source)
         if warm.shape == (layout.size,):
-            return build_step_nlp(problem).layout.pack(resample_guess(source, layout.unpack(warm), problem))
+            return step_layout(problem).pack(resample_guess(source, layout.unpack(warm), problem))
     return None
 
 
@@ -154,7 +175,7 @@ def _refine(request, model, problem, solution, options, refinements):
         warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
         finer_problem, solver = cached_solver(finer, finer.intervals, warm_options)
         guess = solver.nlp.layout.pack(resample_guess(problem, solution.values, finer_problem))
-        trial = solver.solve(guess, np.array(targets(finer)))
+        trial = solver.solve(guess, nlp_parameters(finer))
         if not trial.success:
             break
         request, problem, solution = finer, finer_problem, trial
@@ -164,7 +185,7 @@ def _refine(request, model, problem, solution, options, refinements):
 def _warm_solve(request, model, problem, warm, options) -> Solution:
     warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
     _, solver = cached_solver(request, problem.intervals, warm_options)
-    return solver.solve(warm, np.array(targets(request)))
+    return solver.solve(warm, nlp_parameters(request))
 
 
 def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options) -> Solution:
@@ -214,7 +235,7 @@ def _cold_solve(request, model, problem, options) -> Solution:
             return first
         _, solver = cached_solver(request, problem.intervals, options)
         return solver.solve(solver.nlp.layout.pack(resample_guess(coarse, first.values, problem)),
-                            np.array(targets(request)))
+                            nlp_parameters(request))
     if request.walker.cold_from_level and request.slope_deg != 0.0:
         level = dataclasses.replace(request, slope_deg=0.0)
         level_model = level.build_model()
@@ -222,4 +243,4 @@ def _cold_solve(request, model, problem, options) -> Solution:
         stepping = dataclasses.replace(options, max_iter=min(options.max_iter, COLD_CONTINUATION_MAX_ITER))
         return _continue(level, request, first.w, stepping) if first.success else first
     _, solver = cached_solver(request, problem.intervals, options)
-    return solver.solve(solver.nlp.layout.pack(initial_guess(request, model, problem)), np.array(targets(request)))
+    return solver.solve(solver.nlp.layout.pack(initial_guess(request, model, problem)), nlp_parameters(request))
