@@ -149,11 +149,13 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
     'auto' or 'thesis'), each warm-started from the iterate of the same sequence in the
     neighbour's payload ``warm``.
 
-    A candidate the neighbour has no iterate of is searched cold (for a Kneed Walker on a
-    slope: level ground first, continued to the slope; minutes), unless an earlier
-    candidate already converged; after the first converged candidate the others get one
-    direct warm solve each (no continuation path from the neighbour), which bounds what a
-    losing sequence costs. A failed warm start is recorded as failed rather than retried
+    A candidate the neighbour has no iterate of starts from the neighbour's iterate of
+    another sequence re-cut into its phases, else cold (for a Kneed Walker on a slope:
+    level ground first, continued to the slope; minutes), unless an earlier candidate
+    already converged; after the first converged candidate the others get one direct warm
+    solve each (no continuation path from the neighbour), which bounds what a losing
+    sequence costs. With 'thesis' only a solved earlier candidate counts: one that
+    converged but failed the judge (e.g. a grazing knee) is no reason to skip the next. A failed warm start is recorded as failed rather than retried
     cold, which keeps the table's run time bounded (the single-gait CLI does retry cold).
     'thesis' is a preference order: each candidate is judged as soon as it is solved and
     the first solved one ends the point. Otherwise the converged candidates are judged
@@ -175,7 +177,8 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
     carried: list = []
     for k, candidate in enumerate(candidate_requests(request)):
         warm_point, w = iterates[k] if k < len(iterates) and iterates[k] is not None else (None, None)
-        converged = any(f is not None and f[3].success for f in found)
+        # (thesis: an earlier sequence that converged but was not solved does not count)
+        converged = not ordered and any(f is not None and f[3].success for f in found)
         remaining = deadline - time.perf_counter()
         skip = ("not tried: an earlier sequence was solved" if ordered and any(
                     isinstance(r, Gait) and r.status == "solved" for r in results)

@@ -175,3 +175,18 @@ def test_resequenced_guess_fits_the_other_sequence_and_holds_its_locked_knees():
     np.testing.assert_array_equal(locked[:, 1], locked[:, 2])
     np.testing.assert_array_equal(locked[:, 6], locked[:, 7])
     assert np.all(guess["W1"][:, 0] > 0) and np.all(guess["W0"] == 0)
+
+
+def test_thesis_tries_bent_contact_after_a_converged_but_failed_strike_release(stand_ins, monkeypatch):
+    """strike-release converges but the judge fails it (a grazing knee): bent-contact is
+    still tried, with the continuation path from the neighbour."""
+    original_search, original_judge = table_points.search, table_points.judge
+    monkeypatch.setattr(table_points, "search", lambda candidate, *a, **k: original_search(candidate, *a, **k)[:3] + (
+        _solution(0.1 if candidate.knee_sequence == "strike-release" else 0.3),))
+    monkeypatch.setattr(table_points, "judge", lambda request, model, problem, solution: _Verdict(
+        request, "failed" if request.knee_sequence == "strike-release" else "solved",
+        "transcription re-simulates with error 1e-3 > 1e-4", solution))
+    warm = pack_payload(NEIGHBOUR, [_solution(0.05), _solution(0.2)])
+    row, _ = solve_point(TableConfig("kneed", "radau5", 54, THESIS), POINT, warm)
+    assert [c[0] for c in stand_ins] == ["strike-release", "bent-contact"]
+    assert row["knee_sequence"] == "bent-contact" and row["status"] == "solved"
