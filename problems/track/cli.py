@@ -25,6 +25,7 @@ import numpy as np
 from problems.common.cli import BAD_INPUT, Parser, output_problem
 from problems.mocap.keypoints import KeypointsError
 from problems.track.camera import CameraError
+from problems.track.body_fit import keypoint_body
 from problems.track.initialise import (InitialisationError, best_phase, start_pose, start_sampler,
                                       stature_from_keypoints, walking_line)
 from problems.track.inputs import (KEYPOINT_SIGMA_PX, VIDEO_SUFFIXES, InputError, Observations, load_keypoints,
@@ -169,7 +170,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     height = args.height if args.height is not None else estimate_height(obs)
     prior, extra = make_prior(args.prior, obs.fps, height)
     rng = np.random.default_rng(args.seed)
-    guess = best_phase(prior, obs.likelihood, guess, rng, extra=extra)
+    line = guess
+    guess = best_phase(prior, obs.likelihood, line, rng, extra=extra)
+    if obs.keypoints is not None:  # segment lengths (and so the stature) from the keypoints
+        dims, fitted = keypoint_body(prior, obs, guess)
+        height = args.height if args.height is not None else fitted
+        prior, extra = make_prior(args.prior, obs.fps, height, dims=dims)
+        guess = best_phase(prior, obs.likelihood, line, rng, extra=extra)
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=args.particles, ess_fraction=args.ess_fraction,
                        scheme=resampler(args.resampling),

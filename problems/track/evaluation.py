@@ -23,6 +23,7 @@ target after the box goes (within one stride?).
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -35,6 +36,7 @@ import numpy as np
 from problems.common.cli import Parser, output_dir_problem
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
+from problems.track.body_fit import keypoint_body
 from problems.track.camera import Camera
 from problems.track.evaluation_report import TARGETS_MM, write_report
 from problems.track.initialise import best_phase, start_pose, start_sampler, stature_from_keypoints, walking_line
@@ -142,7 +144,8 @@ def observations(clip: Clip, kind: str, joint_names: Sequence[str], seed: int,
 
 def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int = 0,
              obs: Observations | None = None, tau: int = 3, annealing: Annealing | None = ANNEALING,
-             sigma_px: float = KEYPOINT_SIGMA_PX) -> dict:
+             sigma_px: float = KEYPOINT_SIGMA_PX, laplace: bool = True, n_frames: int | None = None,
+             fit_body: bool = True) -> dict:
     """Track one rendered clip as the CLI does; errors against the truth (mm) and timings."""
     from problems.track.priors.body_pose import JOINT_NAMES
 
@@ -156,11 +159,16 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
+    dims = None
+    if obs.keypoints is not None and fit_body:
+        dims, height = keypoint_body(prior, obs, guess)
+        prior, extra = make_prior(prior_name, obs.fps, height, dims=dims)
+        guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"),
                        lookahead=None if tau < 0 else LookAhead(tau, 0.9, "current"), annealing=annealing)
     result = track(prior, tracking_likelihood(prior_name, obs.likelihood), start_sampler(prior, obs, guess, height, extra),
-                   config, rng, prior_name)
+                   config, rng, prior_name, n_frames=n_frames, laplace=laplace)
     seconds = time.perf_counter() - start
     truth = np.asarray(clip.motion.positions)
     absolute, relative, common = joint_errors(result.joints, result.names, truth, clip.motion.names)
@@ -177,7 +185,8 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
             "annealing": None if annealing is None else [annealing.ess_fraction, annealing.moves, annealing.max_stages],
             "keypoint_sigma_px": sigma_px if kind == "keypoints" else None,
             "fallen_fraction": None if result.fallen_fraction is None else result.fallen_fraction.tolist(),
-            "log_likelihood": result.smc.log_likelihood}
+            "log_likelihood": result.smc.log_likelihood, "laplace": laplace,
+            "body": None if dims is None else dataclasses.asdict(dims)}
 
 
 def occlusion_summary(walker: dict, kinematic: dict, occlusion: tuple[int, int], fps: float) -> dict:

@@ -45,3 +45,13 @@ class GroundContact:
             return inner
         z = np.min(np.asarray(joints)[:, soles, 2], axis=1)
         return inner - 0.5 * (z / self.sigma_m) ** 2 - np.log(self.sigma_m * np.sqrt(2 * np.pi))
+
+    def residuals(self, frame: int, joints: np.ndarray, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """The inner likelihood's (e, w) (``KeypointLikelihood.residuals``) and the lowest sole
+        height / sigma with weight 1 (a Gaussian term)."""
+        e, w = self.likelihood.residuals(frame, joints, names)
+        soles = [j for j, n in enumerate(names) if n[2:] in SOLE_SUFFIXES]
+        if not soles:
+            return e, w
+        z = np.min(np.asarray(joints)[:, soles, 2], axis=1, keepdims=True) / self.sigma_m
+        return np.concatenate([e, z], axis=1), np.concatenate([w, np.ones_like(z)], axis=1)

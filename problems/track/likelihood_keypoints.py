@@ -71,15 +71,16 @@ class KeypointLikelihood:
             views.append((kp, camera))
         return cls(views, **kwargs)
 
-    def per_camera(self, frame: int, joints: np.ndarray, names: Sequence[str]) -> np.ndarray:
-        """(cameras, N) log-likelihoods of world joints (N, J, 3) m at ``frame``."""
+    def _views(self, frame: int, joints: np.ndarray, names: Sequence[str]):
+        """Per camera with usable keypoints at ``frame``: (camera index, squared residuals
+        d2 (N, K) px^2 with behind-camera joints at ``BEHIND_CAMERA_DIAGONALS`` diagonals,
+        sigma^2 (K,) px^2, residual vectors (N, K, 2) px, NaN where not finite)."""
         if not 0 <= frame < self.n_frames:
             raise IndexError(f"frame {frame} outside 0..{self.n_frames - 1}")
         joints = np.asarray(joints, dtype=np.float64)
         if joints.ndim != 3 or joints.shape[2] != 3 or joints.shape[1] != len(names):
             raise ValueError(f"joints must have shape (N, {len(names)}, 3), got {joints.shape}")
         index = {n: i for i, n in enumerate(names)}
-        out = np.zeros((len(self.views), joints.shape[0]))
         for v, (kp, camera) in enumerate(self.views):
             c = kp.confidence[frame]
             use = [j for j, n in enumerate(kp.names) if n in index and kp.present[frame, j]
@@ -88,13 +89,34 @@ class KeypointLikelihood:
                 continue
             u = kp.positions[frame, use]  # (K, 2)
             sigma2 = (self.sigma_px / c[use]) ** 2  # (K,)
-            x = camera.project(joints[:, [index[kp.names[j]] for j in use]])  # (N, K, 2)
-            d2 = np.sum((x - u) ** 2, axis=-1)
+            diff = camera.project(joints[:, [index[kp.names[j]] for j in use]]) - u  # (N, K, 2)
+            d2 = np.sum(diff ** 2, axis=-1)
             w, h = camera.image_size
             d2 = np.where(np.isfinite(d2), d2, (BEHIND_CAMERA_DIAGONALS * math.hypot(w, h)) ** 2)
+            yield v, d2, sigma2, diff
+
+    def per_camera(self, frame: int, joints: np.ndarray, names: Sequence[str]) -> np.ndarray:
+        """(cameras, N) log-likelihoods of world joints (N, J, 3) m at ``frame``."""
+        out = np.zeros((len(self.views), np.shape(joints)[0]))
+        for v, d2, sigma2, _ in self._views(frame, joints, names):
             terms = self._const - np.log(sigma2) - (self.dof + 2) / 2 * np.log1p(d2 / (self.dof * sigma2))
             out[v] = terms.sum(axis=1)
         return out
+
+    def residuals(self, frame: int, joints: np.ndarray, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """(e (N, R), w (N, R)): whitened residuals (projection - keypoint) / sigma_j, two per
+        used keypoint of every camera, and their robust weights w = (nu + 2) / (nu + |e_j|^2)
+        (the same for both coordinates of a keypoint), so that d log p = -sum w e de exactly
+        (``laplace``'s Gauss-Newton linearisation). A joint behind the camera gives e = w = 0."""
+        es, ws = [np.zeros((np.shape(joints)[0], 0))], [np.zeros((np.shape(joints)[0], 0))]
+        for _, _, sigma2, diff in self._views(frame, joints, names):
+            e = diff / np.sqrt(sigma2)[None, :, None]
+            finite = np.all(np.isfinite(e), axis=-1, keepdims=True)
+            e = np.where(finite, e, 0.0)
+            w = np.where(finite, (self.dof + 2) / (self.dof + np.sum(e * e, axis=-1, keepdims=True)), 0.0)
+            es.append(e.reshape(len(e), -1))
+            ws.append(np.broadcast_to(w, e.shape).reshape(len(e), -1))
+        return np.concatenate(es, axis=1), np.concatenate(ws, axis=1)
 
     def log_likelihood(self, frame: int, joints: np.ndarray, names: Sequence[str],
                        previous: np.ndarray | None = None) -> np.ndarray:

@@ -30,9 +30,12 @@ from typing import Callable
 
 import numpy as np
 
+from problems.track.laplace import laplace_move, refine
 from problems.track.priors.state import DOF, KinematicState, WalkerState
 
 TARGET_ACCEPTANCE = 0.3
+LAPLACE_ITERATIONS = 3
+"""Gauss-Newton steps refining the Laplace move's linearisation point (kinematic prior)."""
 _LEG = ("hip_front", "hip_up", "knee", "ankle_side", "ankle_front")
 BLOCKS_PSI = (("torso_side", "torso_front", "torso_up"),) + tuple(
     tuple(f"{s}_{d}" for d in _LEG) for s in "lr")
@@ -102,6 +105,7 @@ class KinematicMoves:
 
     def __init__(self, prior) -> None:
         self.prior = prior
+        self.laplace_acceptance: list[float] = []
         psi_cols = lambda names: np.array([5 + DOF[n] for n in names])  # noqa: E731
         self.blocks = (np.arange(3),) + tuple(psi_cols(b) for b in BLOCKS_PSI[:1]) + tuple(
             np.r_[3 + k, psi_cols(b)] for k, b in enumerate(BLOCKS_PSI[1:]))
@@ -117,7 +121,7 @@ class KinematicMoves:
 
     def __call__(self, before: KinematicState, state: KinematicState, log_g: np.ndarray, beta: float,
                  n_sweeps: int, likelihood: Callable[[np.ndarray, np.ndarray], np.ndarray],
-                 rng: np.random.Generator) -> tuple[KinematicState, np.ndarray, float]:
+                 rng: np.random.Generator, residuals: Callable | None = None) -> tuple[KinematicState, np.ndarray, float]:
         value, _ = self._flat(state)
         prev, prev2 = self._flat(before)
         trans = transition(self._arrays(state.n), prev, prev2, self.prior.dt)
@@ -127,9 +131,33 @@ class KinematicMoves:
                                        psi=v[:, 5:])
 
         evaluate = lambda v, rows: likelihood(self.prior.joints(build(v, rows)), rows)  # noqa: E731
-        value, log_g, rate = metropolis(value, self.blocks, trans, np.ones_like(value, bool), log_g, beta, evaluate,
-                                        n_sweeps, rng)
+        movable = np.ones_like(value, bool)
+        if residuals is not None:
+            value, log_g = self._laplace(value, trans, movable, log_g, beta, evaluate, build, likelihood, residuals, rng)
+        value, log_g, rate = metropolis(value, self.blocks, trans, movable, log_g, beta, evaluate, n_sweeps, rng)
         return build(value), log_g, rate
+
+    def _laplace(self, value, trans, movable, log_g, beta, evaluate, build, likelihood, residuals, rng):
+        """``laplace.laplace_move`` linearised at the cloud's mean refined by Gauss-Newton
+        steps on the mean history's tempered target (one Jacobian for all: the kinematic
+        body's joints depend on the DOF values only)."""
+        cols = np.arange(value.shape[1])
+        res = lambda v, rows: residuals(self.prior.joints(build(v, rows)), rows)  # noqa: E731
+        base, scale = trans.base.mean(axis=0), trans.scale.mean(axis=0)
+        mask = movable[0] & (scale > 0)
+
+        def log_target(v: np.ndarray) -> float:
+            inside = np.all((v >= trans.lower[0]) & (v <= trans.upper[0]))
+            z = np.where(mask, (v - base) / np.where(mask, scale, 1.0), 0.0)
+            lik = likelihood(self.prior.joints(build(v[None], np.array([0]))), np.array([0]))[0]
+            return float(-0.5 * z @ z + beta * lik) if inside else -np.inf
+
+        z = refine(value.mean(axis=0), base, scale, mask, beta, res, log_target, 0, LAPLACE_ITERATIONS)
+        value, log_g, rate = laplace_move(value, trans.base, trans.scale, movable,
+                                          lambda v: trans.log_density(v, cols), log_g, beta, evaluate, res,
+                                          np.tile(z, (len(value), 1)), True, rng)
+        self.laplace_acceptance.append(rate)
+        return value, log_g
 
 
 class WalkerMoves:
@@ -137,11 +165,12 @@ class WalkerMoves:
 
     def __init__(self, prior) -> None:
         self.prior = prior
+        self.laplace_acceptance: list[float] = []
         self.blocks = tuple(np.array([DOF[n] for n in b]) for b in BLOCKS_PSI)
 
     def __call__(self, before: WalkerState, state: WalkerState, log_g: np.ndarray, beta: float, n_sweeps: int,
                  likelihood: Callable[[np.ndarray, np.ndarray], np.ndarray],
-                 rng: np.random.Generator) -> tuple[WalkerState, np.ndarray, float]:
+                 rng: np.random.Generator, residuals: Callable | None = None) -> tuple[WalkerState, np.ndarray, float]:
         arrays = self.prior.dof_arrays(state.x, state.stance_left)
         trans = transition(arrays, before.psi, before.psi_prev, self.prior.dt)
         fixed = ~self.prior.free  # set by the walker: no (3.17) density, never moved
@@ -155,7 +184,18 @@ class WalkerMoves:
             sub = dataclasses.replace(state.take(np.nonzero(rows)[0]), psi=v)
             return likelihood(self.prior.joints(sub), rows)
 
-        psi, log_g, rate = metropolis(state.psi, self.blocks, trans, movable, log_g, beta, evaluate, n_sweeps, rng)
+        psi = state.psi
+        if residuals is not None:  # linearised per particle (its walker sets the joints) at the cloud's mean DOFs
+            def res(v: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                return residuals(self.prior.joints(dataclasses.replace(state.take(rows), psi=v)), rows)
+
+            upright = ~state.fallen
+            centre = psi[upright].mean(axis=0) if upright.any() else psi.mean(axis=0)
+            psi, log_g, lap = laplace_move(psi, trans.base, trans.scale, movable,
+                                           lambda v: trans.log_density(v, np.arange(v.shape[1])), log_g, beta,
+                                           evaluate, res, np.tile(centre, (state.n, 1)), False, rng)
+            self.laplace_acceptance.append(lap)
+        psi, log_g, rate = metropolis(psi, self.blocks, trans, movable, log_g, beta, evaluate, n_sweeps, rng)
         return dataclasses.replace(state, psi=psi), log_g, rate
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any, Callable, Mapping
 
 import h5py
@@ -65,6 +66,9 @@ class TrackerModel:
     """Per frame, the fraction of particles whose walker had fallen at its last observation
     (the filter's own pass comes after any look-ahead of the same frame, so it is the
     filter's); filled while running."""
+    laplace: bool = True
+    """Also move by ``laplace.laplace_move`` (Gauss-Newton independence proposals) when the
+    likelihood has ``residuals`` (keypoints)."""
     acceptance: dict[int, list] = field(default_factory=dict)
     """Per frame, the Metropolis acceptance rate of each annealing stage's moves."""
 
@@ -88,7 +92,12 @@ class TrackerModel:
             return np.asarray(self.likelihood.log_likelihood(frame, joints, self.prior.joint_names,
                                                              previous=previous), dtype=float)
 
-        inner, log_g, rate = self.moves(state.before, state.inner, log_g, beta, n_moves, likelihood, rng)
+        def residuals(joints: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return self.likelihood.residuals(frame, joints, self.prior.joint_names)
+
+        use = self.laplace and has_residuals(self.likelihood)
+        inner, log_g, rate = self.moves(state.before, state.inner, log_g, beta, n_moves, likelihood, rng,
+                                        residuals=residuals if use else None)
         self.acceptance.setdefault(frame, []).append(rate)
         return TrackState(inner, np.asarray(self.prior.joints(inner), dtype=float), state.previous,
                           state.before), log_g
@@ -104,6 +113,15 @@ class TrackerModel:
             if not np.all(fallen):
                 log_g = np.where(fallen, -np.inf, log_g)
         return log_g, state.joints.astype(np.float32)
+
+
+def has_residuals(likelihood: Likelihood) -> bool:
+    """Whether ``likelihood`` gives Gauss-Newton residuals (keypoints, possibly with the
+    ground-contact term), as ``laplace`` needs."""
+    from problems.track.ground_contact import GroundContact
+
+    inner = likelihood.likelihood if isinstance(likelihood, GroundContact) else likelihood
+    return hasattr(inner, "residuals")
 
 
 PRIORS = ("anthropomorphic", "kneed", "kinematic")
@@ -131,25 +149,41 @@ sigma of 300 rad/s^2 with k = 0 spreads an unobserved particle's heading uniform
 1 s), the value track-priors recommends; every other row is Table 3.1's."""
 
 
-def make_prior(name: str, fps: float, height_m: float | None = None) -> tuple[MotionPrior, dict[str, Any]]:
+_E = 0.125 * 3.141592653589793
+TRACKING_ROWS: Mapping[str, tuple[float, ...]] = MappingProxyType({
+    "hip_front": (0.5, 20.0, 0.0, 15.0, -_E, _E), "hip_up": (0.5, 20.0, 0.0, 15.0, -_E, _E),
+    "ankle_side": (0.9, 50.0, 0.0, 15.0, -_E, _E), "torso_side": (0.9, 5.0, 0.0, 15.0)})
+"""Further rows (name -> ``DofParams`` fields: alpha, k, rest, sigma rad/s^2, limits rad)
+replacing Table 3.1's when tracking: the out-of-plane DOFs (hip abduction and rotation,
+ankle inversion, torso roll) with sigma 15 instead of 25-50 rad/s^2 and the hips' spring
+k 20 instead of 5. A side view barely observes them, and with Table 3.1's rows they wander
+over their +-pi/8 limits, which moves the feet ~10-15 cm along the viewing ray. Measured
+on the walk (kinematic prior, Laplace moves, fitted lengths, 200 particles, first 2 s,
+seeds 1 / 2): pelvis-relative 103 / 86 mm with Table 3.1's rows, 74 / 72 mm with these."""
+
+
+def make_prior(name: str, fps: float, height_m: float | None = None,
+               dims: Any = None) -> tuple[MotionPrior, dict[str, Any]]:
     """The motion prior called ``name`` (one of ``PRIORS``) at ``fps`` Hz for a person of
     stature ``height_m`` (Froude-scaled walkers; default: leg length 1 m), with the heading
     row ``TRACKING_HEADING_ROW``, and the extra keywords its ``initial`` needs (the
-    kinematic prior starts from an AW initial set of the same body)."""
+    kinematic prior starts from an AW initial set of the same body); ``dims``
+    (``body_pose.BodyDimensions``): the 3D body's segment lengths (default: de Leva
+    fractions of the stature; ``body_fit.keypoint_body`` fits them to keypoints)."""
     from problems.track.priors.dofs3d import DofParams
 
-    rows = {"torso_up": DofParams(*TRACKING_HEADING_ROW)}
+    rows = {"torso_up": DofParams(*TRACKING_HEADING_ROW), **{k: DofParams(*v) for k, v in TRACKING_ROWS.items()}}
     if name == "anthropomorphic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
-        return AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows), {}
+        return AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims), {}
     if name == "kneed":
         from problems.track.priors.kneed import KneedPrior
-        return KneedPrior(fps=fps, height_m=height_m, dof_rows=rows), {}
+        return KneedPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims), {}
     if name == "kinematic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
         from problems.track.priors.kinematic import KinematicPrior
-        return (KinematicPrior(fps=fps, height_m=height_m, dof_rows=rows),
-                {"walker_prior": AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows)})
+        return (KinematicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims),
+                {"walker_prior": AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)})
     raise ValueError(f"unknown prior {name!r}; choose from {', '.join(PRIORS)}")
 
 
@@ -193,11 +227,12 @@ def track(prior: MotionPrior, likelihood: Likelihood,
           initial_state: Callable[[int, np.random.Generator], ParticleState], config: SMCConfig,
           rng: np.random.Generator, prior_name: str, n_frames: int | None = None,
           progress: Callable[[int, float], None] | None = None,
-          info: Mapping[str, Any] | None = None) -> TrackResult:
-    """Track over the likelihood's frames (or the first ``n_frames``)."""
+          info: Mapping[str, Any] | None = None, laplace: bool = True) -> TrackResult:
+    """Track over the likelihood's frames (or the first ``n_frames``); ``laplace``: with the
+    Gauss-Newton moves (``TrackerModel.laplace``)."""
     frames = likelihood.n_frames if n_frames is None else min(int(n_frames), likelihood.n_frames)
     model = TrackerModel(prior, likelihood, initial_state, frames,
-                         moves=None if config.annealing is None else moves_for(prior))
+                         moves=None if config.annealing is None else moves_for(prior), laplace=laplace)
     start = time.perf_counter()
     result = run_smc(model, config, rng, progress)
     seconds = time.perf_counter() - start
