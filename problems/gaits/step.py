@@ -11,6 +11,13 @@ from ocp.solve import Solution
 from ocp.transcription import method_from_name
 from problems.gaits.request import GaitRequest, targets
 
+LIMIT_MARGIN = 1e-3
+"""Distance (rad) a knee limit that is free in a phase keeps from its boundary inside the
+phase (``ocp.hybrid.StepProblem.limit_margin``): optima that graze the limit mid-swing
+re-simulate with a knee strike there (a fake orbit) without it. 1e-3 rad (0.06 deg) is
+far above the dip between collocation points and the transcription's state error (both
+<= 1e-5 on the KW table's meshes) and far below anything that changes a gait."""
+
 
 def step_problem(request: GaitRequest, model, intervals: int) -> StepProblem:
     """The transcribed problem for ``request`` with ``intervals`` in total."""
@@ -23,6 +30,7 @@ def step_problem(request: GaitRequest, model, intervals: int) -> StepProblem:
         duration_bounds=(request.min_period, request.max_period),
         target_speed=request.speed_kmh is not None, target_step_length=request.step_length is not None,
         min_step_length=request.min_step_length if request.speed_kmh is None else 0.0,
+        limit_margin=LIMIT_MARGIN,
     )
 
 
