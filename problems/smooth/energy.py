@@ -11,7 +11,13 @@ angles, :func:`problems.contact.data.plane_normal`), plane ``n . p = offset`` (m
 ``STANDARD_GRAVITY (m/s^2) * dir_g`` with ``dir_g = -plane_normal(gravity_a, gravity_b, up)``, and the
 contact law's kn (1/s^2), gn, g_tan (1/s) by their logarithms (the energy is nearly flat in
 them, and a Newton step in kn itself overshoots by tens of units; in the logarithms it is a
-factor).
+factor). The last three act only with ``ContactConstants(model="law")``.
+
+Contact forces: by default (``model="distributed"``) the per-point forces are eliminated
+in closed form under a Gaussian prior gated by each point's height and slip
+(:mod:`problems.smooth.forces`, which says why: the law leaves 27-51 % of body weight
+as root force on clean walks at the true ground); with ``model="law"`` the spring law
+(6.2)-(6.7) gives them.
 
 Velocities and accelerations are the forward differences of :mod:`ocp.differences`
 (``v_t`` from frames t, t+1; ``vdot_t`` from t, t+1, t+2, both belonging to frame t), so
@@ -26,7 +32,9 @@ Terms (values summed over frames; forces and torques per unit body mass, see
 * ``penetration`` (6.12): a_d sum exp(-b d(p)) over all contact points of each frame.
 * ``pelvis`` (6.15): (d(pelvis) - d0)^2 / (2 sigma_d^2).
 * ``slide``  (6.13)-(6.14): sum |(I - n n^T) pdot|^2 / (2 sigma_pdot^2) shat, frames 0..T-2.
-* ``root``   (6.9): |r_f|^2 / (2 sigma_rf^2) + |r_tau|^2 / (2 sigma_rtau^2), frames 0..T-3.
+* ``root``   (6.9): |r_f|^2 / (2 sigma_rf^2) + |r_tau|^2 / (2 sigma_rtau^2), frames 0..T-3
+  (distributed model: plus the force prior, 1/2 r0^T K^-1 r0 of :mod:`problems.smooth.forces`,
+  with (r_f, r_tau) the whitened residual that has this form).
 * ``torque_smooth`` (6.10): sum_i (tau_i,t - tau_i,t-1)^2 / (2 sigma_dtau_i^2), t = 1..T-3.
 * ``gravity`` (6.16): (n . dir_g + 1)^2 / (2 sigma_g^2), once.
 * ``pose`` (not in the thesis): sum over the joint coordinates (every coordinate but the
@@ -50,6 +58,7 @@ from dynamics.body3d import Body3D
 from dynamics.gravity import STANDARD_GRAVITY
 from ocp.differences import PoseLayout, velocity_function
 from problems.contact.data import plane_normal
+from problems.smooth.forces import confidence, distributed_forces
 from problems.smooth.weights import ContactConstants, Weights
 
 ROOT_COORDINATES = 7
@@ -104,7 +113,10 @@ class EnergyFunctions:
     mass: the body's mass (kg).
     pose_curvature: the constant diagonal Hessian of ``pose`` (n_q).
     ``tau_scaled`` = tau / (mass sigma_dtau) so that the smoothness term is half the squared
-    differences of consecutive columns. ``y`` is 3 x J (NaN-free), ``w`` J weights.
+    differences of consecutive columns. With the distributed contact model ``root_force``
+    and ``root_torque`` are the whitened residual (mass S^(1/2) L^-1 r0,
+    :mod:`problems.smooth.forces`), not the physical one (recompute it by
+    ``Body3D.inverse_dynamics`` with ``f_contact``). ``y`` is 3 x J (NaN-free), ``w`` J weights.
     """
 
     frame: ca.Function
@@ -185,10 +197,22 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     qz, vz, az = ca.SX.sym("q", n_q), ca.SX.sym("v", body.n_v), ca.SX.sym("vdot", body.n_v)
     Cz = body.contact_points(qz)[:, active]
     Cdz = body.contact_velocities(qz, vz)[:, active]
-    f_active = mass * contact_force(Cz, Cdz, normal, offset, kn, gn, g_tan, contact)
     f_contact = ca.SX.zeros(3, len(body.contact_point_names))
-    f_contact[:, active] = f_active
-    tau, root_force, root_torque = body.inverse_dynamics(qz, vz, az, f_contact, gravity)
+    if contact.model == "law":
+        f_contact[:, active] = mass * contact_force(Cz, Cdz, normal, offset, kn, gn, g_tan, contact)
+        tau, root_force, root_torque = body.inverse_dynamics(qz, vz, az, f_contact, gravity)
+    else:
+        # forces eliminated in closed form (problems.smooth.forces); root_force/root_torque
+        # are the whitened residual S^(1/2) L^-1 r0 (times mass), whose E_root is the energy
+        _, rf0, rt0 = body.inverse_dynamics(qz, vz, az, f_contact, gravity)
+        dz = ca.mtimes(normal.T, Cz) - offset
+        tangential_z = Cdz - ca.mtimes(normal, ca.mtimes(normal.T, Cdz))
+        conf = confidence(dz, ca.sum1(tangential_z**2), contact)
+        u, f_active, _ = distributed_forces(ca.vertcat(rf0, rt0) / mass, Cz, qz[0:3], normal, conf,
+                                            w8.sigma_rf, w8.sigma_rtau, contact)
+        f_contact[:, active] = mass * f_active
+        tau = body.inverse_dynamics(qz, vz, az, f_contact, gravity)[0]
+        root_force, root_torque = mass * w8.sigma_rf * u[0:3], mass * w8.sigma_rtau * u[3:6]
     root = (ca.sumsqr(root_force / mass) / (2 * w8.sigma_rf**2)
             + ca.sumsqr(root_torque / mass) / (2 * w8.sigma_rtau**2))
     sig = ca.DM(w8.torque_sigmas(body.joint_torque_names))

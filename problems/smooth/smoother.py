@@ -37,9 +37,12 @@ from scipy.optimize import least_squares
 
 from dynamics.body3d import Body3D
 from dynamics.gravity import STANDARD_GRAVITY
+from ocp.differences import PoseLayout, forward_differences
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion import JOINT_NAMES, Motion
+from problems.contact.data import tilt_angles
 from problems.smooth.energy import THETA_NAMES, environment
+from problems.smooth.ground import sole_plane
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.result import SmoothResult, StageReport
 from problems.smooth.stage import Stage, StageSolution
@@ -52,6 +55,8 @@ MIN_USABLE_FRACTION = 0.25
 """A frame is usable with at least 3 observed joints; at least this fraction of the frames
 (and ``MIN_FRAMES``) must be."""
 TILT_BOUND = math.radians(30.0)
+OFFSET_RANGE = 0.25
+"""m: the ground offset stays within this of the start plane's."""
 FEET = ("l_foot", "r_foot")
 INITIAL_CONTACT = (10.0, 2.0, 2.0)
 """kn, gn, g_tan before the environment fit."""
@@ -153,44 +158,34 @@ def planted_root(body: Body3D, q: np.ndarray, up: np.ndarray, fps: float) -> np.
     return root
 
 
-def _heights(body: Body3D, q: np.ndarray, up: np.ndarray, segments) -> np.ndarray:
-    T = len(q)
-    C = np.asarray(body.contact_points.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
-    idx = [k for k, s in enumerate(body.contact_point_segments) if segments is None or s in segments]
-    return C[:, idx] @ up
-
-
-def initial_environment(stage: Stage, q: np.ndarray, up: np.ndarray,
-                        segments) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(theta, lower, upper): theta minimising E_root + E_g for the poses ``q`` (fixed), from
-    a level plane at the best offset of a 5 mm grid; bounds for all stages."""
-    heights = _heights(stage.body, q, up, segments)
-    low, high = float(np.min(heights)), float(np.max(heights))
-    lower = np.array([-TILT_BOUND, -TILT_BOUND, low - 0.5, -TILT_BOUND, -TILT_BOUND,
+def initial_environment(stage: Stage, q: np.ndarray, up: np.ndarray, segments,
+                        contact: ContactConstants = ContactConstants()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(theta, lower, upper) before the full energy: the ground is the robust plane through
+    the planted soles of the poses ``q`` (:func:`problems.smooth.ground.sole_plane`),
+    gravity along -``up``; the spring law's kn, gn, g_tan (``ContactConstants(model="law")``)
+    then minimise E_root with the plane and the poses fixed, the distributed model's are
+    unused and held fixed (lower = upper). ``segments``: the contact segments (unused: the
+    plane is fitted to the feet's soles). Bounds for all stages: tilts within 30 deg,
+    the offset within 0.25 m of the start."""
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    normal, offset = sole_plane(stage.body, q, up, stage.rate_hz)
+    a, b = tilt_angles(normal, up)
+    theta0 = np.array([a, b, offset, 0.0, 0.0, *np.log(INITIAL_CONTACT)])
+    lower = np.array([-TILT_BOUND, -TILT_BOUND, offset - OFFSET_RANGE, -TILT_BOUND, -TILT_BOUND,
                       *np.log([KN_BOUNDS[0], GN_BOUNDS[0], GTAN_BOUNDS[0]])])
-    upper = np.array([TILT_BOUND, TILT_BOUND, high, TILT_BOUND, TILT_BOUND,
+    upper = np.array([TILT_BOUND, TILT_BOUND, offset + OFFSET_RANGE, TILT_BOUND, TILT_BOUND,
                       *np.log([KN_BOUNDS[1], GN_BOUNDS[1], GTAN_BOUNDS[1]])])
+    if contact.model != "law":
+        lower[5:], upper[5:] = theta0[5:], theta0[5:]
+        return theta0, lower, upper
     T = stage.T
     Q = ca.DM(q.T)
     theta = ca.MX.sym("theta", len(THETA_NAMES))
     _, _, _, rf, rt, _ = stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)
-    w8 = stage.weights
-    mass = stage.body.total_mass
-    normal = environment(theta, up)[0]
-    down = -environment(theta, up)[2] / STANDARD_GRAVITY
-    # E_root + E_g = 1/2 |r|^2 with these residuals (6.9), (6.16)
-    r = ca.vertcat(ca.vec(rf) / (mass * w8.sigma_rf), ca.vec(rt) / (mass * w8.sigma_rtau),
-                   (ca.dot(normal, -down) + 1) / w8.sigma_g)
+    w8, mass = stage.weights, stage.body.total_mass
+    r = ca.vertcat(ca.vec(rf) / (mass * w8.sigma_rf), ca.vec(rt) / (mass * w8.sigma_rtau))
     residual = ca.Function("environment_residual", [theta], [r, ca.jacobian(r, theta)])
-    energy = ca.Function("environment_energy", [theta], [0.5 * ca.sumsqr(r)])
-    offsets = np.arange(low - 0.1, np.percentile(heights, 10.0) + 0.005, 0.005)
-    grid = np.array([[0, 0, o, 0, 0, *np.log(INITIAL_CONTACT)] for o in offsets])
-    values = np.asarray(energy.map(len(grid))(grid.T)).ravel()
-    theta0 = grid[int(np.nanargmin(values))]
-    # gravity along -up while the poses are those of the kinematic fit: their noise and the
-    # clip's mean acceleration would otherwise tilt it (by 19 deg on the corrupted OpenSim
-    # walk); the full energy frees it
-    free = np.array([0, 1, 2, 5, 6, 7])
+    free = np.array([5, 6, 7])
 
     def full(z: np.ndarray) -> np.ndarray:
         th = theta0.copy()
@@ -243,7 +238,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
         y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
         p = stage.parameters(y, w, resample_poses(q_fit, motion.t, t_stage, body.quaternion_offsets))
         if theta is None:
-            theta, lower, upper = initial_environment(stage, q, up, options.contact_segments)
+            theta, lower, upper = initial_environment(stage, q, up, options.contact_segments, options.contact)
             say(f"environment: ground tilt {_tilt_deg(theta, up):.2f} deg, offset {theta[2]:.3f} m, "
                 f"kn {math.exp(theta[5]):.2f}, {time.perf_counter() - built:.1f} s")
         solution = _solve(stage, q, theta, p, lower, upper)
@@ -285,8 +280,13 @@ def _result(stage: Stage, solution: StageSolution, t: np.ndarray, motion: Motion
     P = np.asarray(body.landmarks.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
     joints = P[:, [body.landmark_names.index(n) for n in JOINT_NAMES]]
     Q = q.T
-    _, _, tau, rf, rt, fc = (np.asarray(v) for v in stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
+    _, _, tau, _, _, fc = (np.asarray(v) for v in stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
     n_c = len(body.contact_point_names)
+    # the physical residual root wrench with these contact forces (the energy's root_force
+    # output is the whitened one with the distributed contact model)
+    v, vdot = forward_differences(q, 1.0 / stage.rate_hz, PoseLayout.of(body))
+    _, rf, rt = (np.asarray(x) for x in body.inverse_dynamics.map(T - 2)(
+        Q[:, :-2], v[:T - 2].T, vdot[:T - 2].T, fc, np.asarray(gravity, float)))
     nan = lambda k: np.full((T, k), np.nan)  # noqa: E731
     torques, root_force, root_torque = nan(len(body.joint_torque_names)), nan(3), nan(3)
     torques[:-2], root_force[:-2], root_torque[:-2] = tau.T, rf.T, rt.T

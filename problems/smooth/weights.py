@@ -98,13 +98,30 @@ class Weights:
         return out
 
 
+CONTACT_MODELS = ("distributed", "law")
+"""``distributed``: per-point contact forces eliminated in closed form
+(:mod:`problems.smooth.forces`, the default); ``law``: the spring law (6.2)-(6.7)."""
+
+
 @dataclass(frozen=True)
 class ContactConstants:
-    """Fixed constants of the contact law (6.2)-(6.7): zeta_n (1/m) of the distance sigmoid,
-    zeta_s of the no-pull sigmoid, friction coefficient a_tan, eps_tan (m/s), zeta_tan of
-    the friction-cap sigmoid (per m/s^2; the thesis does not give it), rest (m): the
-    "1/2" of l_n = kn (rest - d) - gn ddot, as printed; eps (m/s): smoothing of the norms
-    sqrt(|x|^2 + eps^2) so that the energy stays twice differentiable at zero speed."""
+    """Fixed constants of the contact model.
+
+    model: one of ``CONTACT_MODELS``.
+    The law (6.2)-(6.7): zeta_n (1/m) of the distance sigmoid (also the distributed
+    model's distance gate), zeta_s of the no-pull sigmoid, friction coefficient a_tan,
+    eps_tan (m/s), zeta_tan of the friction-cap sigmoid (per m/s^2; the thesis does not
+    give it), rest (m): the "1/2" of l_n = kn (rest - d) - gn ddot, as printed; eps (m/s):
+    smoothing of the norms sqrt(|x|^2 + eps^2) so that the energy stays twice
+    differentiable at zero speed.
+    The distributed model (:mod:`problems.smooth.forces`): force_normal and
+    force_tangential (m/s^2 per unit body mass): prior std of one point's force along the
+    ground normal and along the ground (one point of four under a foot carries about
+    g / 4 = 2.5 in single stance; the prior is wide so that it shares the force rather than
+    limits it, and the tangential one a soft friction cone); slip_speed (m/s): the
+    tangential speed at which a point's contact confidence drops to 1/e (resting points
+    move < 0.1 m/s in the fitted walks, swinging feet near the ground 0.7-3.4 m/s,
+    ``problems.contact.distribution``)."""
 
     zeta_n: float = 100.0
     zeta_s: float = 5.0
@@ -113,6 +130,18 @@ class ContactConstants:
     zeta_tan: float = 10.0
     rest: float = 0.5
     eps: float = 1e-6
+    model: str = "distributed"
+    force_normal: float = 10.0
+    force_tangential: float = 3.0
+    slip_speed: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.model not in CONTACT_MODELS:
+            raise ValueError(f"ContactConstants.model must be one of {CONTACT_MODELS}, got {self.model!r}")
+        for name in ("force_normal", "force_tangential", "slip_speed", "zeta_n"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"ContactConstants.{name} must be a positive finite number, got {value!r}")
 
 
 KN_BOUNDS = (1.0, 20.0)
