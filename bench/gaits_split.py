@@ -32,7 +32,7 @@ from ocp.stride import held_limit_rows, stride, stride_jacobian
 from problems.gaits.judge import RESIM_STEPS_PER_PERIOD
 from problems.gaits.request import GaitRequest, targets
 from problems.gaits.step import step_problem
-from problems.gaits.strategy import WARM_OPTIONS, cached_solver, search
+from problems.gaits.strategy import WARM_OPTIONS, cached_solver, nlp_parameters, search
 
 NEIGHBOUR = GaitRequest(model="kneed", slope_deg=0.0, speed_kmh=5.0, step_length=0.7, knee_sequence="strike-release")
 POINTS = (5.5, 4.5)
@@ -61,7 +61,8 @@ def split_point(label: str, warm: np.ndarray, speed_kmh: float) -> dict:
             problem = step_problem(request, model, request.intervals)
             return problem, Solver(build_step_nlp(problem), warm_options)
         (problem, solver), build = _timed(fresh)
-    solution, solve = _timed(solver.solve, warm, np.array(targets(request)))
+    parameters = nlp_parameters(request) if config["expand"] else np.array(targets(request))
+    solution, solve = _timed(solver.solve, warm, parameters)
     values = solution.values
     x_ocp, p = np.asarray(values["X0"])[0], np.asarray(values["P"]).ravel()
     period = float(np.asarray(values["duration"]).squeeze())
@@ -90,7 +91,7 @@ def run_split() -> dict:
         else:
             _, solver = cached_solver(neighbour, neighbour.intervals, SolverOptions())
             seed_problem, seed = problem, solver.solve(
-                solver.nlp.layout.pack(resample_guess(*previous, problem)), np.array(targets(neighbour)))
+                solver.nlp.layout.pack(resample_guess(*previous, problem)), nlp_parameters(neighbour))
         if not seed.success:
             raise RuntimeError(f"{label}: the neighbour did not solve ({seed.status})")
         previous = (seed_problem, seed.values)

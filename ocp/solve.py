@@ -119,11 +119,14 @@ class Solver:
     ``derivatives``: ready-made ``grad_f``/``jac_g``/``hess_lag`` Functions of this NLP
     (``ocp.nlp_derivatives.exact_derivatives``), shared by solvers that differ only in
     their options, so that ``nlpsol`` does not derive them again.
+    ``iteration_callback``: an :class:`IterationCallback` IPOPT calls at every iteration
+    (e.g. a wall-clock deadline set per solve); not together with ``record_trace``.
     """
 
     def __init__(self, nlp: NLP, options: SolverOptions = SolverOptions(), dense_hessian: bool = False,
                  record_trace: bool = False, expand: bool = False,
-                 derivatives: Mapping[str, ca.Function] | None = None):
+                 derivatives: Mapping[str, ca.Function] | None = None,
+                 iteration_callback: IterationCallback | None = None):
         self.nlp = nlp
         self.options = options
         settings = {"ipopt": options.ipopt(), "print_time": False, "error_on_fail": False}
@@ -140,6 +143,10 @@ class Solver:
         self._trace = _IterationTrace(nlp.w.shape[0], nlp.g.shape[0], nlp.parameters.shape[0]) if record_trace else None
         if self._trace is not None:
             settings["iteration_callback"] = self._trace
+        if iteration_callback is not None:
+            if self._trace is not None:
+                raise ValueError("record_trace and iteration_callback cannot be combined")
+            settings["iteration_callback"] = iteration_callback
         self._solver = ca.nlpsol("solver", "ipopt", {"x": nlp.w, "p": nlp.parameters, "f": nlp.f, "g": nlp.g},
                                  settings)
         names = list(nlp.outputs)

@@ -19,12 +19,14 @@ from problems.gaits.strategy import search
 
 def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
               options: SolverOptions = SolverOptions(), cold_fallback: bool = True, workers: int = 1) -> Gait:
-    """Search, verify and judge one gait (``search`` then ``judge``); with
-    ``knee_sequence='auto'`` every candidate sequence (in up to ``workers`` processes),
-    keeping the best (``best_gait``)."""
+    """Search, verify and judge one gait (``search`` then ``judge``); with a knee-sequence
+    setting (``auto``, ``thesis``) every candidate sequence (in up to ``workers``
+    processes), keeping the best (``best_gait``: the cheapest solved for ``auto``, the
+    first solved in the walker's order for ``thesis``)."""
     candidates = candidate_requests(request)
     if len(candidates) > 1:
-        return best_gait(find_candidates(candidates, options, cold_fallback, workers))
+        return best_gait(find_candidates(candidates, options, cold_fallback, workers),
+                         request.walker.first_solved_wins(request.knee_sequence))
     return judge(*search(request, warm, warm_request, options, cold_fallback))
 
 
@@ -56,7 +58,7 @@ def find_candidates(candidates: Sequence[GaitRequest], options: SolverOptions = 
 
 def candidate_requests(request: GaitRequest) -> tuple[GaitRequest, ...]:
     """The concrete searches behind ``request``: one per knee sequence for a Kneed Walker
-    with ``knee_sequence='auto'``, else ``request`` itself."""
+    with a knee-sequence setting (``auto``, ``thesis``), else ``request`` itself."""
     sequences = request.walker.candidates(request.knee_sequence)
     if sequences == (request.knee_sequence,):
         return (request,)

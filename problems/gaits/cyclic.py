@@ -38,7 +38,7 @@ from problems.gaits.plots import plot_gait
 from problems.gaits.request import GaitRequest
 from problems.gaits.stored import nearest_start, table_mesh
 from problems.gaits.strategy import SLOPE_STEP_DEG
-from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, MODELS, walker_task
+from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, KNEE_SETTINGS, MODELS, walker_task
 
 
 DEFAULT_SPEED_KMH = 5.0
@@ -72,12 +72,13 @@ def parser() -> Parser:
     p.add_argument("--nodes", type=int,
                    help="collocation intervals over the step (default: the table's when it warm-starts the search, "
                         "else the walker's)")
-    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + [AUTO],
+    p.add_argument("--knee-sequence", choices=sorted(KNEE_SEQUENCES) + list(KNEE_SETTINGS),
                    help="Kneed Walker only: knee-limit modes over the step: free (limits never reached), strike "
                         "(swing knee locks before contact), strike-release (and the stance knee releases for "
-                        "push-off; the thesis's family and the tables' default); default auto: solves each candidate "
-                        "and keeps the cheapest gait that re-simulates (at 4.3 deg uphill no strike-release gait "
-                        "exists and free wins)")
+                        "push-off), bent-contact (heel strike on a bent knee that locks in early stance); settings: "
+                        "thesis (the tables' default: strike-release, else bent-contact, the first that is solved); "
+                        "default auto: solves free and strike-release and keeps the cheapest gait that re-simulates "
+                        "(at 4.3 deg uphill no strike-release gait exists and free wins)")
     p.add_argument("--table", default="default",
                    help="gait table (table.csv) whose nearest solved point warm-starts the search when the request "
                         "lies inside its range with the same method and intervals (default: the repository's "
@@ -285,7 +286,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         gaits, labels = [find_limit_cycle(request, workers=args.workers)], ["limit-cycle search (standing rejected)"]
     else:
         gaits, labels = _targeted(request, candidates, warm, args.workers, done)
-    gait = best_gait(gaits)
+    gait = best_gait(gaits, request.walker.first_solved_wins(request.knee_sequence))
     label = labels[gaits.index(gait)]
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.no_plot:

@@ -161,9 +161,13 @@ def _controls_at_bounds(request: GaitRequest, controls: dict[str, float], proble
     return ", ".join(found)
 
 
-def best_gait(gaits: Sequence[Gait]) -> Gait:
-    """The cheapest solved gait; if none solved, the one closest to re-simulating."""
+def best_gait(gaits: Sequence[Gait], first_solved_wins: bool = False) -> Gait:
+    """The cheapest solved gait (``first_solved_wins``: the first solved one, the gaits
+    being in order of preference, as the knee-sequence setting 'thesis'); if none solved,
+    the one closest to re-simulating."""
     solved = [g for g in gaits if g.status == "solved"]
+    if solved and first_solved_wins:
+        return solved[0]
     if solved:
         return min(solved, key=lambda g: g.solution.cost)
     return min(gaits, key=lambda g: g.resim_error if math.isfinite(g.resim_error) else math.inf)

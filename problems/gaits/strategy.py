@@ -24,13 +24,14 @@ import dataclasses
 import functools
 import json
 import math
+import time
 from types import MappingProxyType
 
 import numpy as np
 
 from ocp.hybrid import StepProblem, build_step_nlp, resample_guess, step_layout
 from ocp.nlp_derivatives import exact_derivatives
-from ocp.solve import NLP, Solution, Solver, SolverOptions
+from ocp.solve import NLP, IterationCallback, Solution, Solver, SolverOptions
 from ocp.stride import NoHeelStrike, stride
 from problems.gaits.judge import RESIM_STEPS_PER_PERIOD, RESIM_TOL
 from problems.gaits.request import GaitRequest, targets
@@ -60,12 +61,46 @@ WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5
                                  "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
 
 
-def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions) -> tuple[StepProblem, Solver]:
+class CappedSolver:
+    """A cached solver of a slope-parametric step NLP whose wall-time cap is set per
+    solve: the IPOPT option ``max_wall_time`` in the options a search is given is taken
+    out of the solver's options (so solves with different caps share one solver, where
+    each cap used to build its own, ~2-10 s) and enforced by an iteration callback; a
+    solve it stops reports IPOPT's own status ``Maximum_WallTime_Exceeded``."""
+
+    def __init__(self, solver: Solver, clock: "_Deadline"):
+        self.solver, self.clock = solver, clock
+        self.nlp = solver.nlp
+
+    def solve(self, guess: np.ndarray, parameters: np.ndarray, max_wall_time: float = math.inf) -> Solution:
+        self.clock.deadline = time.perf_counter() + max_wall_time
+        self.clock.fired = False
+        solution = self.solver.solve(guess, parameters)
+        if self.clock.fired:
+            solution = dataclasses.replace(solution, success=False, status="Maximum_WallTime_Exceeded")
+        return solution
+
+
+class _Deadline(IterationCallback):
+    """IPOPT iteration callback: asks IPOPT to stop once ``deadline`` (perf_counter s) is past."""
+
+    def __init__(self, n_x: int, n_g: int, n_p: int):
+        IterationCallback.__init__(self, n_x, n_g, n_p)
+        self.deadline, self.fired = math.inf, False
+        self.construct("deadline", {})
+
+    def eval(self, arg):
+        self.fired = self.fired or time.perf_counter() > self.deadline
+        return [1 if self.fired else 0]
+
+
+def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions) -> tuple[StepProblem, CappedSolver]:
     """The step problem of ``request`` on ``intervals`` (on its own slope) and the solver
     of its slope-parametric NLP, built once per process for equal arguments. The target
     values and the slope are NLP parameters (``nlp_parameters``) and the guesses do not
     enter the NLP, so requests differing only in them share a solver, and solvers
-    differing only in ``options`` share the NLP and its derivatives."""
+    differing only in ``options`` share the NLP and its derivatives; ``max_wall_time``
+    is not part of the solver (``CappedSolver``, pass it to ``solve``)."""
     fields = {f.name: getattr(request, f.name) for f in dataclasses.fields(request)
               if not f.name.startswith("guess_")}
     fields["speed_kmh"] = None if request.speed_kmh is None else 1.0
@@ -74,8 +109,9 @@ def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions) 
     fields["fixed_controls"] = dict(request.fixed_controls)
     fields["params"] = dict(request.params)
     structure = json.dumps({"request": fields, "intervals": intervals}, sort_keys=True)
+    extra = {k: v for k, v in options.extra.items() if k != "max_wall_time"}
     settings = json.dumps({**{f.name: getattr(options, f.name) for f in dataclasses.fields(options)},
-                           "extra": dict(options.extra)}, sort_keys=True)
+                           "extra": extra}, sort_keys=True)
     solver = _build_solver(structure, settings)
     return step_problem(request, request.build_model(), intervals), solver
 
@@ -99,9 +135,17 @@ def _build_nlp(structure: str) -> tuple[NLP, dict]:
 
 
 @functools.lru_cache(maxsize=SOLVER_CACHE_SIZE)
-def _build_solver(structure: str, settings: str) -> Solver:
+def _build_solver(structure: str, settings: str) -> CappedSolver:
     nlp, derivatives = _build_nlp(structure)
-    return Solver(nlp, SolverOptions(**json.loads(settings)), expand=True, derivatives=derivatives)
+    clock = _Deadline(nlp.w.shape[0], nlp.g.shape[0], nlp.parameters.shape[0])
+    solver = Solver(nlp, SolverOptions(**json.loads(settings)), expand=True, derivatives=derivatives,
+                    iteration_callback=clock)
+    return CappedSolver(solver, clock)
+
+
+def _cap(options: SolverOptions) -> float:
+    """The per-solve wall-time cap (s) of ``options`` (IPOPT's ``max_wall_time``; inf if none)."""
+    return float(options.extra.get("max_wall_time", math.inf))
 
 
 def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
@@ -175,7 +219,7 @@ def _refine(request, model, problem, solution, options, refinements):
         warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
         finer_problem, solver = cached_solver(finer, finer.intervals, warm_options)
         guess = solver.nlp.layout.pack(resample_guess(problem, solution.values, finer_problem))
-        trial = solver.solve(guess, nlp_parameters(finer))
+        trial = solver.solve(guess, nlp_parameters(finer), _cap(options))
         if not trial.success:
             break
         request, problem, solution = finer, finer_problem, trial
@@ -185,7 +229,7 @@ def _refine(request, model, problem, solution, options, refinements):
 def _warm_solve(request, model, problem, warm, options) -> Solution:
     warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
     _, solver = cached_solver(request, problem.intervals, warm_options)
-    return solver.solve(warm, nlp_parameters(request))
+    return solver.solve(warm, nlp_parameters(request), _cap(options))
 
 
 def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options) -> Solution:
@@ -235,7 +279,7 @@ def _cold_solve(request, model, problem, options) -> Solution:
             return first
         _, solver = cached_solver(request, problem.intervals, options)
         return solver.solve(solver.nlp.layout.pack(resample_guess(coarse, first.values, problem)),
-                            nlp_parameters(request))
+                            nlp_parameters(request), _cap(options))
     if request.walker.cold_from_level and request.slope_deg != 0.0:
         level = dataclasses.replace(request, slope_deg=0.0)
         level_model = level.build_model()
@@ -243,4 +287,5 @@ def _cold_solve(request, model, problem, options) -> Solution:
         stepping = dataclasses.replace(options, max_iter=min(options.max_iter, COLD_CONTINUATION_MAX_ITER))
         return _continue(level, request, first.w, stepping) if first.success else first
     _, solver = cached_solver(request, problem.intervals, options)
-    return solver.solve(solver.nlp.layout.pack(initial_guess(request, model, problem)), nlp_parameters(request))
+    return solver.solve(solver.nlp.layout.pack(initial_guess(request, model, problem)), nlp_parameters(request),
+                        _cap(options))

@@ -1,0 +1,38 @@
+"""problems.gaits.strategy's solver reuse: one slope-parametric solver serves requests on
+other slopes and with other targets, and solves with different wall-time caps share it
+(the cap is an iteration callback, not an IPOPT option baked into a new solver)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ocp.hybrid import build_step_nlp
+from ocp.solve import Solver, SolverOptions
+from problems.gaits.request import GaitRequest
+from problems.gaits.step import initial_guess, step_problem
+from problems.gaits.strategy import cached_solver, nlp_parameters
+
+AW = GaitRequest(model="anthropomorphic", speed_kmh=4.0, step_length=0.6, method="trapezoidal", nodes=16)
+
+
+def test_one_solver_for_every_slope_and_cap():
+    capped = SolverOptions(extra={"max_wall_time": 30.0})
+    _, solver = cached_solver(AW, AW.intervals, SolverOptions())
+    downhill = dataclasses.replace(AW, slope_deg=-1.5, speed_kmh=4.5)
+    problem, same = cached_solver(downhill, downhill.intervals, capped)
+    assert same is solver
+    assert problem.model.params.slope == np.radians(-1.5)  # the returned problem is on its own slope
+    assert nlp_parameters(downhill).tolist() == [4.5 / 3.6, 0.6, np.radians(-1.5)]
+    guess = solver.nlp.layout.pack(initial_guess(AW, AW.build_model(), problem))
+    stopped = solver.solve(guess, nlp_parameters(AW), max_wall_time=0.0)
+    assert not stopped.success and stopped.status == "Maximum_WallTime_Exceeded"
+    assert stopped.iterations <= 1
+    solved = solver.solve(guess, nlp_parameters(AW), max_wall_time=30.0)
+    assert solved.success, solved.status
+    # the same optimum as the NLP built on the request's own slope (no parameter)
+    own = step_problem(AW, AW.build_model(), AW.intervals)
+    reference = Solver(build_step_nlp(own)).solve(guess, np.array(nlp_parameters(AW)[:2]))
+    assert reference.success and abs(reference.cost - solved.cost) < 1e-9
+    np.testing.assert_allclose(solved.w, reference.w, atol=1e-6)
