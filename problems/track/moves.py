@@ -166,37 +166,54 @@ class WalkerMoves:
     def __init__(self, prior) -> None:
         self.prior = prior
         self.laplace_acceptance: list[float] = []
-        self.blocks = tuple(np.array([DOF[n] for n in b]) for b in BLOCKS_PSI)
+        self.blocks = tuple(np.array([DOF[n] for n in b]) for b in BLOCKS_PSI) + (len(DOF) + np.arange(2),)
 
     def __call__(self, before: WalkerState, state: WalkerState, log_g: np.ndarray, beta: float, n_sweeps: int,
                  likelihood: Callable[[np.ndarray, np.ndarray], np.ndarray],
                  rng: np.random.Generator, residuals: Callable | None = None) -> tuple[WalkerState, np.ndarray, float]:
+        """Moves of the vector [psi (13), origin x, y] (the origin only with the prior's
+        ``origin_sd`` > 0: its transition is N(origin - drift, origin_sd^2) per coordinate)."""
+        n, d = state.n, len(DOF)
         arrays = self.prior.dof_arrays(state.x, state.stance_left)
         trans = transition(arrays, before.psi, before.psi_prev, self.prior.dt)
         fixed = ~self.prior.free  # set by the walker: no (3.17) density, never moved
         trans.base[:, fixed], trans.scale[:, fixed] = 0.0, 0.0
         trans.lower[:, fixed], trans.upper[:, fixed] = -np.inf, np.inf
-        movable = np.tile(self.prior.free, (state.n, 1)) & ~state.fallen[:, None]
+        origin_sd = float(getattr(self.prior, "origin_sd", 0.0))
+        trans = Transition(np.concatenate([trans.base, state.origin[:, :2] - state.drift], axis=1),
+                           np.concatenate([trans.scale, np.full((n, 2), origin_sd)], axis=1),
+                           np.concatenate([trans.lower, np.full((n, 2), -np.inf)], axis=1),
+                           np.concatenate([trans.upper, np.full((n, 2), np.inf)], axis=1))
+        movable = np.concatenate([np.tile(self.prior.free, (n, 1)), np.full((n, 2), origin_sd > 0)], axis=1)
+        movable &= ~state.fallen[:, None]
         struck = ~np.isclose(state.stride_time, before.stride_time + self.prior.dt)
         movable[:, DOF["torso_up"]] &= ~struck
+        base_origin = trans.base[:, d:]
+
+        def build(v: np.ndarray, rows: np.ndarray) -> WalkerState:
+            sub = state.take(rows)
+            origin = sub.origin.copy()
+            origin[:, :2] = v[:, d:]
+            return dataclasses.replace(sub, psi=v[:, :d], origin=origin, drift=v[:, d:] - base_origin[rows])
 
         def evaluate(v: np.ndarray, rows: np.ndarray) -> np.ndarray:
-            sub = dataclasses.replace(state.take(np.nonzero(rows)[0]), psi=v)
-            return likelihood(self.prior.joints(sub), rows)
+            return likelihood(self.prior.joints(build(v, np.nonzero(rows)[0])), rows)
 
-        psi = state.psi
-        if residuals is not None:  # linearised per particle (its walker sets the joints) at the cloud's mean DOFs
+        value = np.concatenate([state.psi, state.origin[:, :2]], axis=1)
+        if residuals is not None:  # linearised per particle (its walker sets the joints)
             def res(v: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-                return residuals(self.prior.joints(dataclasses.replace(state.take(rows), psi=v)), rows)
+                return residuals(self.prior.joints(build(v, rows)), rows)
 
             upright = ~state.fallen
-            centre = psi[upright].mean(axis=0) if upright.any() else psi.mean(axis=0)
-            psi, log_g, lap = laplace_move(psi, trans.base, trans.scale, movable,
-                                           lambda v: trans.log_density(v, np.arange(v.shape[1])), log_g, beta,
-                                           evaluate, res, np.tile(centre, (state.n, 1)), False, rng)
+            centre = value[upright].mean(axis=0) if upright.any() else value.mean(axis=0)
+            points = np.tile(centre, (n, 1))
+            points[:, d:] = base_origin  # each walker's own origin before this frame's diffusion
+            value, log_g, lap = laplace_move(value, trans.base, trans.scale, movable,
+                                             lambda v: trans.log_density(v, np.arange(v.shape[1])), log_g, beta,
+                                             evaluate, res, points, False, rng)
             self.laplace_acceptance.append(lap)
-        psi, log_g, rate = metropolis(psi, self.blocks, trans, movable, log_g, beta, evaluate, n_sweeps, rng)
-        return dataclasses.replace(state, psi=psi), log_g, rate
+        value, log_g, rate = metropolis(value, self.blocks, trans, movable, log_g, beta, evaluate, n_sweeps, rng)
+        return build(value, np.arange(n)), log_g, rate
 
 
 def moves_for(prior) -> KinematicMoves | WalkerMoves:

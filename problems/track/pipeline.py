@@ -162,6 +162,11 @@ on the walk (kinematic prior, Laplace moves, fitted lengths, 200 particles, firs
 seeds 1 / 2): pelvis-relative 103 / 86 mm with Table 3.1's rows, 74 / 72 mm with these."""
 
 
+TRACKING_ORIGIN_SD = 0.01
+"""sd (m) per 30-Hz frame of the walkers' stance-origin diffusion when tracking
+(``WalkerPrior.origin_sd``; scaled by 30 / fps), ~5 cm after 1 s."""
+
+
 def make_prior(name: str, fps: float, height_m: float | None = None,
                dims: Any = None) -> tuple[MotionPrior, dict[str, Any]]:
     """The motion prior called ``name`` (one of ``PRIORS``) at ``fps`` Hz for a person of
@@ -175,10 +180,14 @@ def make_prior(name: str, fps: float, height_m: float | None = None,
     rows = {"torso_up": DofParams(*TRACKING_HEADING_ROW), **{k: DofParams(*v) for k, v in TRACKING_ROWS.items()}}
     if name == "anthropomorphic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
-        return AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims), {}
+        prior = AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)
+        prior.origin_sd = TRACKING_ORIGIN_SD * 30.0 / fps
+        return prior, {}
     if name == "kneed":
         from problems.track.priors.kneed import KneedPrior
-        return KneedPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims), {}
+        prior = KneedPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)
+        prior.origin_sd = TRACKING_ORIGIN_SD * 30.0 / fps
+        return prior, {}
     if name == "kinematic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
         from problems.track.priors.kinematic import KinematicPrior

@@ -45,7 +45,9 @@ class WalkerState:
     ``psi``/``psi_prev`` (N, 13) the 3D DOFs at t-1 and t-2 (``DOF_NAMES``); ``stride_time``
     (N,) s since the last heel strike; ``fallen`` (N,) particles whose walker fell (hip
     below half the leg length, or a non-finite state): frozen at their last upright state,
-    never stepped again; ``extra`` the prior's own statistics (each (N, ...)).
+    never stepped again; ``extra`` the prior's own statistics (each (N, ...)); ``drift``
+    (N, 2) the horizontal displacement (m) of ``origin`` drawn on the last frame by the
+    prior's origin diffusion (``WalkerPrior.origin_sd``; zeros without it).
     """
 
     x: np.ndarray
@@ -59,6 +61,11 @@ class WalkerState:
     stride_time: np.ndarray
     fallen: np.ndarray
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    drift: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.drift is None:
+            object.__setattr__(self, "drift", np.zeros((self.x.shape[0], 2)))
 
     @property
     def n(self) -> int:

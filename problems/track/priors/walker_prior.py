@@ -44,6 +44,11 @@ class WalkerPrior:
     foot_index: int = 0
     leg_indices: tuple[int, int] = (0, 1)
     walker_dofs: tuple[str, ...] = ()
+    origin_sd: float = 0.0
+    """sd (m) of a horizontal Gaussian displacement of each upright walker's stance origin per
+    frame (0: none, the walker's own gait). The tracker sets it (``pipeline.TRACKING_ORIGIN_SD``)
+    so that a gait whose speed or heading differs from the person's does not carry the whole
+    body away: the Metropolis moves can then re-anchor the origin (``moves.WalkerMoves``)."""
 
     def __init__(self, walker, fps: float, substeps: int, torque_map: np.ndarray | None = None,
                  dims: BodyDimensions | None = None, fixed_controls: Sequence[float] | None = None,
@@ -112,7 +117,13 @@ class WalkerPrior:
         forward_new = plane_axes(heading, self.slope)[:, :, 0]
         origin = origin + self.stepper.contact_x(x)[:, None] * (forward_old - forward_new)
         psi_prev = np.where(fallen[:, None], state.psi_prev, state.psi)
-        return WalkerState(x, active, stance_left, origin, heading, strike_angle, psi, psi_prev, since, fallen, extra)
+        drift = np.zeros((state.n, 2))
+        if self.origin_sd > 0:
+            drift[~fallen] = self.origin_sd * rng.standard_normal((int(np.sum(~fallen)), 2))
+            origin = origin.copy()
+            origin[:, :2] += drift
+        return WalkerState(x, active, stance_left, origin, heading, strike_angle, psi, psi_prev, since, fallen, extra,
+                           drift)
 
     def _sample_dofs(self, state: WalkerState, x: np.ndarray, stance_left: np.ndarray,
                      rng: np.random.Generator) -> np.ndarray:
