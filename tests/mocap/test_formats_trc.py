@@ -46,12 +46,11 @@ def test_write_read_round_trip_keeps_positions_to_a_nanometre(tmp_path):
 def _rms_against_ik(setname):
     """RMS distance (m) per joint of the set's joint centres from the shared IK's."""
     R = up_rotation("y")
-    walk, static = read_trc(WALK).rotated(R), read_trc(STATIC).rotated(R)
-    names, P = joint_centres(walk, load_markerset(setname), static)
-    ik = read_motion(H5)
+    walk, static, ik = read_trc(WALK).rotated(R), read_trc(STATIC).rotated(R), read_motion(H5)
+    shared = replace(walk, positions=walk.positions[24:24 + ik.n_frames])  # the h5's frames (every rule is per frame)
+    names, P = joint_centres(shared, load_markerset(setname), static)
     v = float(ik.reference_attrs["belt_speed_mps"])
     k = np.arange(ik.n_frames)
-    P = P[24:24 + ik.n_frames].copy()
     P[:, :, 0] += v * k[:, None] / 60
     rms = {n: float(np.sqrt(np.mean(np.sum((P[:, j] - ik.joint(n)) ** 2, axis=1))))
            for j, n in enumerate(names) if n in ik.names}
@@ -63,42 +62,48 @@ def gait2354():
     return _rms_against_ik("gait2354")
 
 
-# The built-in set gait2354 places hips, knees and ankles as the scaled OpenSim model the IK
-# was solved with: its segment coordinates (pelvis markers and hip offsets, shank markers,
-# tibia origin and ankle offset, from subject01_simbody.osim) carried by the least-squares
-# rigid fit of each segment's markers. Measured: hips 0.97 / 1.15 cm, knees 1.51 / 1.35 cm,
-# ankles 1.46 / 1.77 cm (right / left). The rigid fits reproduce the trial's pelvis and shank
-# markers to 1.4 and 0.7-0.8 mm RMS, but the IK's own tibia does not: posed through the IK's
-# knee and ankle centres, the shank markers are at best 0.96 / 1.18 cm RMS from the measured
-# ones (pelvis 0.80 cm; test_ik_segments_miss_their_own_markers). The IK trades the shank
-# markers off against its 1-DOF knee and ankle and the foot markers, so a marker-driven rule
-# differs from it by about that at the tibia points. (One-off: a least-squares IK of the
-# pelvis-thigh-shank chain with the model's 1-DOF knee and its flexion-coupled translation,
-# uniform weights, gives knees 1.32 / 1.42 cm but ankles 2.81 / 3.53 cm, marker RMS 9.1 mm;
-# the femur-cluster knee 1.76 / 2.22 cm.) The landmark rules (gait2354_landmarks: Harrington
-# hips, epicondyle and malleolus midpoints from the static trial) give hips 3.69 / 3.76 cm,
-# knees 2.48 / 2.15 cm, ankles 1.11 / 1.85 cm (test_landmark_rules_against_the_shared_ik).
-# Functional hips (SCoRE, Ehrig et al. 2006, pelvis against thigh clusters) are 10.5 / 11.3 cm
-# off: walking hardly moves the hip about other axes than flexion (test_score_hips_against_the_ik).
-# Functional knees (SARA, Ehrig et al. 2007, thigh against shank clusters: the least-squares
-# axis, at its point nearest the epicondyle midpoint; a one-off computation) are 2.94 / 2.70 cm off.
-# The right knee (by 0.07 mm) and the left ankle stay strict expected failures.
-CHECKS = [("r_hip", 0.025, None), ("l_hip", 0.025, None), ("r_knee", 0.015, 0.0151), ("l_knee", 0.015, None),
-          ("r_ankle", 0.015, None), ("l_ankle", 0.015, 0.0177)]
+# The built-in set gait2354 places hips, knees, ankles and mtp by inverse kinematics of the
+# legs of the scaled OpenSim model the shared IK was solved with (problems.mocap.formats.leg_ik:
+# the model's joints and marker coordinates from subject01_simbody.osim, the pelvis, thigh,
+# shank and foot markers weighted alike, no trunk): hips 0.58 / 0.61 cm, knees 1.06 / 1.15 cm,
+# ankles 0.53 / 0.63 cm, mtp 0.46 / 0.51 cm (right / left), marker RMS 8.8 mm.
+# Other rules, for the record (right / left):
+# * gait2354_segments, each joint carried by the rigid fit of one segment's model marker
+#   coordinates (hips: pelvis; knee, ankle: tibia): hips 0.97 / 1.15 cm, knees 1.51 / 1.35 cm,
+#   ankles 1.46 / 1.77 cm. Its rigid fits reproduce the pelvis and shank markers to 1.4 and
+#   0.7-0.8 mm RMS, but the IK's own tibia does not: posed through the IK's knee and ankle
+#   centres, the shank markers are at best 0.96 / 1.18 cm RMS from the measured ones (pelvis
+#   0.80 cm; test_ik_segments_miss_their_own_markers): the IK trades them off against its
+#   1-DOF knee and ankle and the foot markers, which the full IK above does too. (One-off: the
+#   pelvis-thigh-shank chain alone, without the feet, gives knees 1.32 / 1.42 cm but ankles
+#   2.81 / 3.53 cm.)
+# * gait2354_landmarks (Harrington hips, epicondyle and malleolus midpoints from the static
+#   trial): hips 3.69 / 3.76 cm, knees 2.48 / 2.15 cm, ankles 1.11 / 1.85 cm
+#   (test_landmark_rules_against_the_shared_ik); Davis hips 3.39 / 3.72 cm.
+# * Functional hips (SCoRE, Ehrig et al. 2006, pelvis against thigh clusters) 10.5 / 11.3 cm:
+#   walking hardly moves the hip about other axes than flexion (test_score_hips_against_the_ik).
+#   Functional knees (SARA, Ehrig et al. 2007, thigh against shank clusters: the least-squares
+#   axis, at its point nearest the epicondyle midpoint; a one-off computation) 2.94 / 2.70 cm.
+CHECKS = [("r_hip", 0.025), ("l_hip", 0.025), ("r_knee", 0.015), ("l_knee", 0.015), ("r_ankle", 0.015), ("l_ankle", 0.015)]
 
 
-@pytest.mark.parametrize("joint, tolerance, measured", CHECKS)
-def test_joint_centres_match_the_shared_ik(gait2354, joint, tolerance, measured, request):
-    if measured is not None:
-        request.applymarker(pytest.mark.xfail(strict=True, reason=f"{joint}: {measured * 100:.2f} cm RMS from the "
-                                                                   f"OpenSim IK (see the comment above CHECKS)"))
+@pytest.mark.parametrize("joint, tolerance", CHECKS)
+def test_joint_centres_match_the_shared_ik(gait2354, joint, tolerance):
     assert gait2354[joint] <= tolerance
 
 
 def test_model_rule_numbers_of_the_comment(gait2354):
+    expect = {"r_hip": 0.0058, "l_hip": 0.0061, "r_knee": 0.0106, "l_knee": 0.0115, "r_ankle": 0.0053, "l_ankle": 0.0063,
+              "r_mtp": 0.0046, "l_mtp": 0.0051}
+    for joint, value in expect.items():
+        assert gait2354[joint] == pytest.approx(value, abs=1e-4), joint
+
+
+def test_segment_rule_numbers_of_the_comment():
+    rms = _rms_against_ik("gait2354_segments")
     expect = {"r_hip": 0.0097, "l_hip": 0.0115, "r_knee": 0.0151, "l_knee": 0.0135, "r_ankle": 0.0146, "l_ankle": 0.0177}
     for joint, value in expect.items():
-        assert gait2354[joint] == pytest.approx(value, abs=5e-5), joint
+        assert rms[joint] == pytest.approx(value, abs=5e-5), joint
 
 
 def test_landmark_rules_against_the_shared_ik():
@@ -184,7 +189,7 @@ def test_ik_segments_miss_their_own_markers():
     R = up_rotation("y")
     walk, ik = read_trc(WALK), read_motion(H5)  # the walk in OpenSim's axes, as the model
     v = float(ik.reference_attrs["belt_speed_mps"])
-    mset = load_markerset("gait2354")
+    mset = load_markerset("gait2354_segments")
     frames = range(24, 24 + ik.n_frames)
 
     def ik_point(name):  # the IK joint centres back in the TRC's axes, lab frame

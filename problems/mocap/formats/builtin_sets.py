@@ -50,8 +50,19 @@ l_wrist = { rule = "midpoint", markers = ["L.Wrist.Med", "L.Wrist.Lat"] }
 GAIT2354 = '''
 name = "gait2354"
 extends = "gait2354_landmarks"
+model = "gait2354_legs"
+description = """OpenSim Gait2354 example markers; hips, knees, ankles and mtp by inverse
+kinematics of the example's scaled OpenSim model's legs (problems.mocap.formats.leg_ik:
+pelvis free, ball hips, the model's 1-DOF knees with their coupled translation, ankle and
+subtalar joints; pelvis, thigh, shank and foot markers alike weighted). The model's numbers
+belong to the example's subject. Other joints as gait2354_landmarks; no static trial needed."""
+'''
+
+GAIT2354_SEGMENTS = '''
+name = "gait2354_segments"
+extends = "gait2354_landmarks"
 description = """OpenSim Gait2354 example markers, hips, knees and ankles placed as the scaled
-OpenSim model of the example places them: segment coordinates from
+OpenSim model of the example places them, segment by segment: segment coordinates from
 Pipelines/Gait2354_Simbody/OutputReference/subject01_simbody.osim (opensim-org/opensim-models,
 the model the example's IK was solved with, i.e. the generic Gait2354 scaled to
 subject01_static.trc by OpenSim's Scale tool, markers placed on that static trial): hips =
@@ -103,5 +114,6 @@ l_mtp = { rule = "marker", markers = ["LTOE"] }
 marker_diameter_mm = 14.0
 '''
 
-BUILTIN = MappingProxyType({"gait2354": GAIT2354, "gait2354_landmarks": GAIT2354_LANDMARKS,
+BUILTIN = MappingProxyType({"gait2354": GAIT2354, "gait2354_segments": GAIT2354_SEGMENTS,
+                            "gait2354_landmarks": GAIT2354_LANDMARKS,
                             "plugin_gait_lower": PLUGIN_GAIT_LOWER})

@@ -45,6 +45,10 @@ in each frame the segment's pose is the least-squares rigid fit of those marker 
 to the trial's markers (:func:`~problems.mocap.formats.joint_centres.rigid_fit`) and its
 points move with it. A joint a segment gives is not also taken from ``[hips]``/``[joints]``.
 
+``model = "gait2354_legs"`` places hips, knees, ankles and mtp by inverse kinematics of the
+scaled OpenSim Gait2354 model's legs (:mod:`~problems.mocap.formats.leg_ik`, which lists
+the markers it needs); the set's other rules give the rest.
+
 A marker a rule needs that the trial lacks is looked up in ``[clusters]``: the static
 trial (``--static``) must hold it and its cluster, the trial the cluster. Anything still
 missing is a :class:`MarkerSetError` naming the marker.
@@ -62,11 +66,14 @@ from typing import Any, Mapping
 import numpy as np
 
 from problems.mocap.formats import joint_centres as jc
+from problems.mocap.formats import leg_ik
 from problems.mocap.formats.builtin_sets import BUILTIN
 from problems.mocap.formats.common import FormatError, Markers
 from problems.mocap.motion import JOINT_NAMES
 
 RULES = ("marker", "midpoint", "chord")
+MODELS = MappingProxyType({"gait2354_legs": leg_ik})
+"""``model = NAME``: joint centres by IK of a built-in scaled model (module: its MARKERS, JOINTS, joint_centres)."""
 HIP_RULES = ("harrington", "davis")
 
 class MarkerSetError(ValueError):
@@ -103,14 +110,16 @@ class MarkerSet:
     clusters: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     parameters: Mapping[str, float] = field(default_factory=dict)
     segments: tuple[Segment, ...] = ()
+    model: str | None = None
 
     def with_parameters(self, values: Mapping[str, float]) -> "MarkerSet":
         return MarkerSet(self.name, self.description, self.hips, self.joints, self.clusters,
-                         {**self.parameters, **values}, self.segments)
+                         {**self.parameters, **values}, self.segments, self.model)
 
     def segment_joints(self) -> frozenset[str]:
-        """The joints the ``[segments]`` place."""
-        return frozenset(j for seg in self.segments for j in seg.points)
+        """The joints the ``model`` and the ``[segments]`` place."""
+        placed = set(MODELS[self.model].JOINTS) if self.model else set()
+        return frozenset(placed | {j for seg in self.segments for j in seg.points})
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -126,7 +135,7 @@ def _parse(data: dict, where: str) -> MarkerSet:
         if parent not in BUILTIN:
             raise MarkerSetError(f"{where}: extends unknown built-in set {parent!r} (built in: {', '.join(BUILTIN)})")
         data = _merge(tomllib.loads(BUILTIN[parent]), data)
-    unknown = set(data) - {"name", "description", "hips", "joints", "clusters", "parameters", "segments"}
+    unknown = set(data) - {"name", "description", "hips", "joints", "clusters", "parameters", "segments", "model"}
     if unknown:
         raise MarkerSetError(f"{where}: unknown keys {sorted(unknown)}")
     hips = data.get("hips")
@@ -157,8 +166,14 @@ def _parse(data: dict, where: str) -> MarkerSet:
         parameters = {k: float(v) for k, v in data.get("parameters", {}).items()}
     except (TypeError, ValueError):
         raise MarkerSetError(f"{where}: [parameters] must be numbers") from None
+    model = data.get("model")
+    if model is not None and model not in MODELS:
+        raise MarkerSetError(f"{where}: model must be one of {', '.join(MODELS)}")
+    segments = _segments(data.get("segments", {}), where)
+    if model and {j for seg in segments for j in seg.points} & set(MODELS[model].JOINTS):
+        raise MarkerSetError(f"{where}: a segment places a joint the model {model} places")
     return MarkerSet(str(data.get("name", where)), str(data.get("description", "")), hips, tuple(joints),
-                     clusters, parameters, _segments(data.get("segments", {}), where))
+                     clusters, parameters, segments, model)
 
 
 def _triple(value: Any) -> tuple[float, float, float] | None:
@@ -217,6 +232,8 @@ def markers_needed(markerset: MarkerSet) -> frozenset[str]:
     both, joint rules whose joint no segment places)."""
     placed = markerset.segment_joints()
     need = {m for seg in markerset.segments for m in seg.markers}
+    if markerset.model:
+        need |= {m for body in MODELS[markerset.model].MARKERS.values() for m in body}
     h = markerset.hips
     if h is not None and not {"r_hip", "l_hip"} <= placed:
         need |= {h["r_asis"], h["l_asis"], *(h["psis"] if "psis" in h else [h["sacrum"]])}
@@ -295,6 +312,8 @@ def joint_centres(trial: Markers, markerset: MarkerSet, static: Markers | None =
     Raises :class:`MarkerSetError` for a marker or parameter the set needs and lacks."""
     get = _Resolver(markerset, trial, static, source)
     out: dict[str, np.ndarray] = {}
+    if markerset.model:
+        out.update(MODELS[markerset.model].joint_centres(get)[0])
     for seg in markerset.segments:
         moving = np.stack([get(m) for m in seg.markers], axis=1)
         local = np.array(seg.marker_coordinates)

@@ -1,0 +1,50 @@
+"""The Gait2354 leg IK (problems.mocap.formats.leg_ik): exact on markers the model itself
+placed, and its fit on the example's walk."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from problems.mocap.formats import leg_ik
+from problems.mocap.formats.common import up_rotation
+from problems.mocap.formats.trc import read_trc
+
+WALK = Path(__file__).parents[1] / "data" / "formats" / "subject01_walk1.trc"
+
+
+def test_recovers_the_pose_that_placed_the_markers():
+    """Markers put by the model at random walking-like coordinates, in a rotated world:
+    the IK returns the joint centres of those coordinates (to 1e-6 m) and a zero residual."""
+    rng = np.random.default_rng(3)
+    T = 6
+    q = np.zeros((T, leg_ik.N_Q))
+    q[:, 0:3] = rng.normal(scale=0.1, size=(T, 3)) + [0.0, 0.0, 0.0]
+    q[:, 3:6] = rng.normal(size=(T, 3))
+    for o in (6, 12):
+        q[:, o:o + 3] = rng.normal(scale=0.25, size=(T, 3))   # hip
+        q[:, o + 3] = rng.uniform(-1.1, 0.0, size=T)           # knee flexion
+        q[:, o + 4:o + 6] = rng.normal(scale=0.2, size=(T, 2))  # ankle, subtalar
+    markers, joints = leg_ik.pose(q)
+    labels = [n for body in leg_ik.MARKERS.values() for n in body]
+    placed = np.concatenate([markers[b] for b in leg_ik.MARKERS], axis=1)
+    placed[2, 0] = np.nan  # a frame missing a marker gives NaN
+    got, rms = leg_ik.joint_centres(lambda name: placed[:, labels.index(name)])
+    assert rms < 1e-7
+    for j in leg_ik.JOINTS:
+        assert np.isnan(got[j][2]).all()
+        keep = np.arange(T) != 2
+        np.testing.assert_allclose(got[j][keep], joints[j][keep], atol=1e-6, err_msg=j)
+
+
+def test_fits_the_example_walk():
+    """On the walk's gait cycle (TRC rows 24-96, the shared h5's frames): marker RMS 8.8 mm
+    (the shank and foot markers cannot all be met with 1-DOF knees and ankles), every frame
+    solved, and the hip-knee distance follows the knee's coupled translation."""
+    walk = read_trc(WALK).rotated(up_rotation("y"))
+    cycle = walk.positions[24:97]
+    joints, rms = leg_ik.joint_centres(lambda name: cycle[:, walk.labels.index(name)])
+    assert rms == pytest.approx(0.0088, abs=3e-4), rms
+    assert all(np.isfinite(p).all() for p in joints.values())
+    thigh = np.linalg.norm(joints["r_hip"] - joints["r_knee"], axis=1)
+    assert 0.452 < thigh.min() and thigh.max() < 0.470  # |y(q)| 0.3953-0.4082 m x 1.14724 over the knee's range
