@@ -14,11 +14,18 @@ evaluation for 40 frames. Here the same matrix is built window by window:
 
   with J_t = dy_t/dx_t and mu_t = (Q y)_t. The last term, the only one that needs second
   derivatives of the inverse dynamics, is computed through (q_t, v_t, vdot_t, theta),
-  where the dynamics are linear in vdot (chain rule with the velocity differences);
+  where the dynamics are linear in vdot (chain rule with the velocity differences); the
+  Gauss-Newton Hessian leaves it out and needs only J_t (a Function a quarter the size);
 * the gravity term: 8 x 8.
 
-The blocks are evaluated by mapped SX Functions and summed into the upper triangle of the
-global Hessian (:class:`HessianAssembly`) with precomputed nonzero positions.
+Each expression is reduced by common-subexpression elimination (``ca.cse``) before it is
+differentiated: the inverse dynamics' 34 500 SX operations become 17 000, and their
+Jacobian 600 000 instead of 840 000 (1.7 times faster to evaluate, same numbers to
+rounding). The blocks are evaluated by mapped SX Functions (over ``threads`` threads) and summed into
+the upper triangle of the global Hessian by :class:`HessianAssembly`: each block is added
+by a few slice additions into a banded store (one n_q x n_q block per frame pair at most
+3 frames apart, one n_q x 8 block per frame for theta) and the store is gathered into the
+nonzeros by one precomputed index, so that assembly costs O(T) time and memory.
 Unknowns x = (q_0, ..., q_{T-1}, theta), frame-major, theta last.
 """
 
@@ -32,109 +39,141 @@ from problems.smooth.energy import THETA_NAMES, EnergyFunctions
 N_THETA = len(THETA_NAMES)
 
 
-def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int) -> dict[str, ca.Function]:
-    """SX Functions of the Hessian blocks of one window (module docstring)."""
+def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
+                     exact: bool = True) -> dict[str, ca.Function]:
+    """SX Functions of the Hessian blocks of one window (module docstring):
+
+    frame(q, theta, y, w) -> H (n_q + 8 square); pair(q0, q1, theta) -> H (2 n_q + 8);
+    gravity(theta) -> H (8 x 8); jacobian(q0, q1, q2, theta) -> (y, dy/dx) of the inverse
+    dynamics (29, 29 x (3 n_q + 8)); with ``exact`` also dynamics(q0, q1, q2, theta, mu) ->
+    Hess(mu . y) (the costliest by far: built only when asked for)."""
     th = ca.SX.sym("theta", N_THETA)
     q = [ca.SX.sym(f"q{i}", n_q) for i in range(3)]
     y, w = ca.SX.sym("y", 3, n_joints), ca.SX.sym("w", n_joints)
     x1 = ca.vertcat(q[0], th)
-    e1 = sum(fns.frame(q[0], th, y, w))
-    frame = ca.Function("frame_hessian", [q[0], th, y, w], [ca.hessian(e1, x1)[0]])
+    e1 = ca.cse(sum(fns.frame(q[0], th, y, w)))
+    frame = ca.Function("frame_hessian", [q[0], th, y, w], [ca.densify(ca.hessian(e1, x1)[0])])
     x2 = ca.vertcat(q[0], q[1], th)
-    pair = ca.Function("pair_hessian", [q[0], q[1], th], [ca.hessian(fns.pair(q[0], q[1], th), x2)[0]])
+    e2 = ca.cse(fns.pair(q[0], q[1], th))
+    pair = ca.Function("pair_hessian", [q[0], q[1], th], [ca.densify(ca.hessian(e2, x2)[0])])
     gravity = ca.Function("gravity_hessian", [th], [ca.hessian(fns.gravity(th), th)[0]])
-
+    mass = fns.mass
+    x3 = ca.vertcat(q[0], q[1], q[2], th)
+    out = fns.dynamics(q[0], q[1], q[2], th)
+    y_x = ca.cse(ca.vertcat(out[1], out[3] / mass, out[4] / mass))
+    blocks = {"frame": frame, "pair": pair, "gravity": gravity,
+              "jacobian": ca.Function("dynamics_jacobian", [q[0], q[1], q[2], th],
+                                      [y_x, ca.densify(ca.jacobian(y_x, x3))])}
+    if not exact:
+        return blocks
     # inverse dynamics through z = (q_t, v_t, vdot_t, theta)
     qz, vz, az = ca.SX.sym("q", n_q), ca.SX.sym("v", n_v), ca.SX.sym("vdot", n_v)
     z = ca.vertcat(qz, vz, az, th)
     _, tau_s, _, rf, rt, _ = fns.inverse(qz, vz, az, th)
-    mass = fns.mass
     yz = ca.vertcat(tau_s, rf / mass, rt / mass)
     mu = ca.SX.sym("mu", yz.shape[0])
     lin = ca.dot(mu, yz)
-    inner = ca.Function("inner", [z, mu], [yz, ca.jacobian(yz, z), ca.hessian(lin, z)[0], ca.gradient(lin, z)])
-    x3 = ca.vertcat(q[0], q[1], q[2], th)
+    inner = ca.Function("inner", [z, mu], [ca.hessian(lin, z)[0], ca.gradient(lin, z)])
     v0 = fns.velocity(q[0], q[1], fns.dt)
     v1 = fns.velocity(q[1], q[2], fns.dt)
     Z = ca.vertcat(q[0], v0, (v1 - v0) / fns.dt, th)
     Jzx = ca.jacobian(Z, x3)
     mu_z = ca.SX.sym("mu_z", Z.shape[0])
     K = ca.Function("chain", [x3, mu_z], [ca.hessian(ca.dot(mu_z, Z), x3)[0]])
-    y3, Jyz, Hz, gz = inner(Z, mu)
+    Hz, gz = inner(Z, mu)
     H3 = ca.mtimes([Jzx.T, Hz, Jzx]) + K(x3, gz)
-    dynamics = ca.Function("dynamics_hessian", [q[0], q[1], q[2], th, mu],
-                           [y3, ca.densify(ca.mtimes(Jyz, Jzx)), ca.densify(H3)])
-    outputs = ca.Function("dynamics_outputs", [q[0], q[1], q[2], th], [y3])
-    y_x = ca.vertcat(*fns.dynamics(q[0], q[1], q[2], th)[1:2], *[v / mass for v in fns.dynamics(q[0], q[1], q[2], th)[3:5]])
-    jacobian = ca.Function("dynamics_jacobian", [q[0], q[1], q[2], th], [y_x, ca.densify(ca.jacobian(y_x, x3))])
-    return {"frame": frame, "pair": pair, "gravity": gravity, "dynamics": dynamics, "outputs": outputs,
-            "jacobian": jacobian}
-
-
-def _block_index(starts: np.ndarray, width: int, n_frames_total: int, n_q: int) -> np.ndarray:
-    """(W, width * n_q + N_THETA) global indices of windows starting at frames ``starts``."""
-    theta0 = n_frames_total * n_q
-    local = np.arange(width * n_q)
-    idx = starts[:, None] * n_q + local[None, :]
-    return np.concatenate([idx, np.broadcast_to(theta0 + np.arange(N_THETA), (len(starts), N_THETA))], axis=1)
+    blocks["dynamics"] = ca.Function("dynamics_hessian", [q[0], q[1], q[2], th, mu], [ca.densify(H3)])
+    return blocks
 
 
 class HessianAssembly:
-    """Upper-triangular sparsity of the Hessian of T frames and the maps from each block
-    entry to its nonzero, so that a Hessian is ``np.bincount`` of the block values.
+    """Upper-triangular sparsity of the Hessian of T frames and its assembly from blocks.
 
     The pattern is the band of frames at most ``BAND`` = 3 apart (the torque differences
     couple windows t and t+1, frames t .. t+3), dense rows and columns for theta. Column c
     of frame f holds the rows of frames max(0, f - 3) .. f (of frame f only those <= c),
-    a theta column every row above it, so a nonzero's position follows from (row, col)."""
+    a theta column every row above it.
+
+    The store: ``band`` (T, BAND + 1, n_q, n_q), band[f, d] the block of rows of frame
+    f - d and columns of frame f; ``side`` (T, n_q, 8) rows of frame f, theta columns;
+    ``corner`` (8, 8). ``gather`` maps the nonzeros (CSC order of ``sparsity``) to the
+    flattened store (band, side, corner)."""
 
     BAND = 3
 
     def __init__(self, n_frames: int, n_q: int):
-        T, B = n_frames, self.BAND
-        self.n_q, self.T = n_q, T
-        self.n = T * n_q + N_THETA
+        T, B, n = n_frames, self.BAND, n_q
+        if T < 4:
+            raise ValueError(f"need at least 4 frames, got {T}")
+        self.n_q, self.T = n, T
+        self.n = T * n + N_THETA
         cols = np.arange(self.n)
-        fc, lc = np.divmod(np.minimum(cols, T * n_q - 1), n_q)
+        fc, lc = np.divmod(np.minimum(cols, T * n - 1), n)
         first = np.maximum(0, fc - B)
-        counts = np.where(cols < T * n_q, n_q * (fc - first) + lc + 1, cols + 1)
+        q_col = cols < T * n
+        counts = np.where(q_col, n * (fc - first) + lc + 1, cols + 1)
         self.colptr = np.concatenate([[0], np.cumsum(counts)])
         self.nnz = int(self.colptr[-1])
-        starts = np.where(cols < T * n_q, first * n_q, 0)
+        starts = np.where(q_col, first * n, 0)
         rows = np.repeat(starts - self.colptr[:-1], counts) + np.arange(self.nnz)
         self.sparsity = ca.Sparsity(self.n, self.n, self.colptr.tolist(), rows.tolist())
-        self.index = {
-            "frame": _block_index(np.arange(T), 1, T, n_q),
-            "pair": _block_index(np.arange(T - 1), 2, T, n_q),
-            "dynamics": _block_index(np.arange(T - 2), 3, T, n_q),
-        }
-        self.position, self.factor = {}, {}
-        for name, idx in self.index.items():
-            r, c = idx[:, :, None], idx[:, None, :]
-            self.position[name] = self._position(np.minimum(r, c), np.maximum(r, c)).ravel()
-            self.factor[name] = np.broadcast_to(r <= c, (idx.shape[0], idx.shape[1], idx.shape[1])).astype(float).ravel()
-        dyn = self.index["dynamics"]
-        r, c = dyn[:-1, :, None], dyn[1:, None, :]
-        self.position["cross"] = self._position(np.minimum(r, c), np.maximum(r, c)).ravel()
-        # C + C^T: an off-diagonal entry lands once in the upper triangle, a diagonal one twice
-        self.factor["cross"] = np.where(r == c, 2.0, 1.0).ravel()
-        th = np.arange(T * n_q, self.n)
-        r, c = np.broadcast_to(th[:, None], (N_THETA, N_THETA)), np.broadcast_to(th[None, :], (N_THETA, N_THETA))
-        self.position["gravity"] = self._position(np.minimum(r, c), np.maximum(r, c)).ravel()
-        self.factor["gravity"] = (r <= c).astype(float).ravel()
+        col = np.repeat(cols, counts)
+        self.gather = self._store_index(rows, col)
 
-    def _position(self, r: np.ndarray, c: np.ndarray) -> np.ndarray:
-        """Nonzero index of upper-triangular entries (r <= c)."""
-        n_q, T = self.n_q, self.T
-        q_col = c < T * n_q
-        fc = np.where(q_col, c // n_q, 0)
-        offset = np.where(q_col, r - np.maximum(0, fc - self.BAND) * n_q, r)
-        return self.colptr[c] + offset
+    def _store_index(self, r: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """Flat index in the store of upper-triangular entries (r <= c)."""
+        n, T, B = self.n_q, self.T, self.BAND
+        n_band = T * (B + 1) * n * n
+        fr, lr = np.divmod(r, n)
+        fc, lc = np.divmod(c, n)
+        band = ((fc * (B + 1) + (fc - fr)) * n + lr) * n + lc
+        k = c - T * n
+        side = n_band + (fr * n + lr) * N_THETA + k
+        corner = n_band + T * n * N_THETA + (r - T * n) * N_THETA + k
+        out = np.where(c < T * n, band, np.where(r < T * n, side, corner))
+        return out.astype(np.int64)
 
-    def assemble(self, blocks: dict[str, np.ndarray]) -> np.ndarray:
-        """Nonzeros (CSC order of ``sparsity``) of the sum of ``blocks`` (name -> (W, k, k))."""
-        out = np.zeros(self.nnz)
-        for name, values in blocks.items():
-            out += np.bincount(self.position[name], weights=self.factor[name] * np.ravel(values),
-                               minlength=self.nnz)
-        return out
+    def store(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A zero store (band, side, corner)."""
+        n, T = self.n_q, self.T
+        return np.zeros((T, self.BAND + 1, n, n)), np.zeros((T, n, N_THETA)), np.zeros((N_THETA, N_THETA))
+
+    def add_windows(self, store, values: np.ndarray, width: int) -> None:
+        """Add the symmetric blocks ``values`` (W, width n_q + 8, same) of the windows of
+        ``width`` frames starting at frames 0 .. W-1."""
+        band, side, corner = store
+        n, W = self.n_q, values.shape[0]
+        for a in range(width):
+            ra = slice(a * n, (a + 1) * n)
+            for b in range(a, width):
+                band[b:b + W, b - a] += values[:, ra, b * n:(b + 1) * n]
+            side[a:a + W] += values[:, ra, width * n:]
+        corner += values[:, width * n:, width * n:].sum(axis=0)
+
+    def add_cross(self, store, values: np.ndarray, width: int) -> None:
+        """Add C_t + C_t^T for the blocks ``values`` (W, width n_q + 8, same) with rows of
+        the window of frames t .. t+width-1 (and theta) and columns of the window starting
+        one frame later, t = 0 .. W-1."""
+        band, side, corner = store
+        n, W = self.n_q, values.shape[0]
+        th = slice(width * n, None)
+        for a in range(width):
+            ra = slice(a * n, (a + 1) * n)
+            for b in range(width):
+                block = values[:, ra, b * n:(b + 1) * n]          # rows frame t+a, columns t+1+b
+                d = 1 + b - a
+                if d > 0:
+                    band[1 + b:1 + b + W, d] += block
+                elif d == 0:
+                    band[a:a + W, 0] += block + block.transpose(0, 2, 1)
+                else:
+                    band[a:a + W, -d] += block.transpose(0, 2, 1)
+            side[a:a + W] += values[:, ra, th]
+            side[1 + a:1 + a + W] += values[:, th, ra].transpose(0, 2, 1)
+        c = values[:, th, th].sum(axis=0)
+        corner += c + c.T
+
+    def nonzeros(self, store) -> np.ndarray:
+        """Nonzeros (CSC order of ``sparsity``) of the assembled upper triangle."""
+        band, side, corner = store
+        return np.concatenate([band.ravel(), side.ravel(), corner.ravel()])[self.gather]

@@ -1,7 +1,8 @@
 """One stage of the smoother: the whole-sequence NLP at one frame rate, built once per
 (body, joints, frame count, rate) and solved by IPOPT with the exact gradient (casadi
 reverse mode of the mapped energy) and the sparse Hessian (Gauss-Newton in E_root and
-E_smooth by default, or exact) of :mod:`problems.smooth.hessian`.
+E_smooth by default, or exact) of :mod:`problems.smooth.hessian`, its blocks evaluated by
+:class:`problems.smooth.mapped.Mapped` on ``threads`` threads.
 
 Unknowns x = (q_0, ..., q_{T-1}, theta) (frame-major, theta last); parameters
 p = (vec Y, vec W, vec QBAR): the observations (3J per frame, joint-major), their weights
@@ -11,6 +12,7 @@ p = (vec Y, vec W, vec QBAR): the observations (3J per frame, joint-major), thei
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -22,12 +24,15 @@ import scipy.sparse.linalg as spla
 from dynamics.body3d import Body3D
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
+from problems.smooth.mapped import Mapped
 from problems.smooth.weights import ContactConstants, Weights
 
 HESSIANS = ("gauss-newton", "exact")
 """``exact``: the exact Hessian; ``gauss-newton``: the same without the second derivatives
 of the inverse dynamics in E_root and E_smooth (their J^T Q J part only; every other term
 exact), positive semidefinite there and far cheaper."""
+THREADS = min(2, os.cpu_count() or 1)
+"""Threads the Hessian blocks are evaluated on by default (the results do not depend on it)."""
 HINGE_FLEX_BOUNDS = (math.radians(-20.0), math.radians(170.0))
 """Elbow and knee flexion range (rad), as the kinematic fit: no mirrored limbs."""
 
@@ -89,7 +94,7 @@ class Stage:
                  weights: Weights, root_relative: bool = False, contact: ContactConstants = ContactConstants(),
                  contact_segments: tuple[str, ...] | None = None, max_iterations: int = 200,
                  tolerance: float = 1e-4, print_level: int = 0, hessian: str = "gauss-newton",
-                 ipopt: dict | None = None):
+                 ipopt: dict | None = None, threads: int = THREADS):
         T = int(n_frames)
         if hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {HESSIANS}, got {hessian!r}")
@@ -106,15 +111,16 @@ class Stage:
         self.weights = w8
         self._root_curvature = np.concatenate([np.zeros(len(body.joint_torque_names)),
                                                np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2)])
-        blocks = window_functions(self.fns, n_q, body.n_v, J)
-        self._frame_h = blocks["frame"].map(T)
-        self._pair_h = blocks["pair"].map(T - 1)
-        self._dyn_out = blocks["outputs"].map(T - 2)
-        self._dyn_h = blocks["dynamics"].map(T - 2)
-        self._dyn_j = blocks["jacobian"].map(T - 2)
+        exact_blocks = hessian == "exact"
+        blocks = window_functions(self.fns, n_q, body.n_v, J, exact=exact_blocks)
+        self.threads = int(threads)
+        self._frame_h = Mapped(blocks["frame"], T, self.threads, shared=(1,))
+        self._pair_h = Mapped(blocks["pair"], T - 1, self.threads, shared=(2,))
+        self._dyn_j = Mapped(blocks["jacobian"], T - 2, self.threads, shared=(3,))
+        if exact_blocks:
+            self._dyn_h = Mapped(blocks["dynamics"], T - 2, self.threads, shared=(3,))
         self._grav_h = blocks["gravity"]
         self.assembly = HessianAssembly(T, n_q)
-        self._pose_h = np.diag(np.r_[self.fns.pose_curvature, np.zeros(N_THETA)])[None]
 
         x, p = ca.MX.sym("x", self.n_x), ca.MX.sym("p", self.n_p)
         terms = sequence_energy(self.fns, *self._split(x, p))
@@ -190,47 +196,46 @@ class Stage:
 
     def hessian_nonzeros(self, x: np.ndarray, p: np.ndarray, exact: bool | None = None) -> np.ndarray:
         """Nonzeros of the upper triangle of the stage's Hessian (``assembly.sparsity``):
-        exact or Gauss-Newton as the stage's ``hessian`` says, or as ``exact`` says."""
+        exact or Gauss-Newton as the stage's ``hessian`` says, or as ``exact`` says (exact
+        needs a stage built with ``hessian="exact"``)."""
         exact = self.hessian == "exact" if exact is None else bool(exact)
+        if exact and self.hessian != "exact":
+            raise ValueError("the exact Hessian needs a stage built with hessian='exact'")
         n_q, T, J = self.body.n_q, self.T, len(self.names)
-        Q = x[: n_q * T].reshape(T, n_q).T
-        theta = x[n_q * T:]
-        Y = p[: 3 * J * T].reshape(T, J, 3).transpose(2, 1, 0).reshape(3, J * T, order="F")
-        W = p[3 * J * T: 4 * J * T].reshape(T, J).T
-        blocks = {}
-        k1 = n_q + N_THETA
-        H = np.asarray(self._frame_h(Q, theta, Y, W))
-        blocks["frame"] = H.reshape(k1, T, k1).transpose(1, 0, 2) + self._pose_h
-        k2 = 2 * n_q + N_THETA
-        H = np.asarray(self._pair_h(Q[:, :-1], Q[:, 1:], theta))
-        blocks["pair"] = H.reshape(k2, T - 1, k2).transpose(1, 0, 2)
-        y = np.asarray(self._dyn_out(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)).T     # (T-2, 29)
+        X = np.asarray(x[: n_q * T], float).reshape(T, n_q)          # C order = casadi n_q x T
+        theta = np.asarray(x[n_q * T:], float)
+        Y = p[: 3 * J * T]                                             # (T, J, 3) = casadi 3 x JT
+        W = p[3 * J * T: 4 * J * T]                                    # (T, J) = casadi J x T
+        a = self.assembly
+        store = a.store()
+        (H,) = self._frame_h(X, theta, Y, W)
+        a.add_windows(store, H, 1)
+        diagonal = store[0][:, 0]
+        diagonal[:, np.arange(n_q), np.arange(n_q)] += self.fns.pose_curvature
+        (H,) = self._pair_h(X[:-1], X[1:], theta)
+        a.add_windows(store, H, 2)
+        windows = (X[:-2], X[1:-1], X[2:], theta)
+        y, Jt = self._dyn_j(*windows)                     # (T-2, 1, 29), (T-2, k3, 29): J^T
+        y = y[:, 0]
         n_tau = len(self.body.joint_torque_names)
-        s = y[:, :n_tau]
-        lam = np.zeros_like(s)
-        diff = s[1:] - s[:-1]
-        lam[1:] += diff
-        lam[:-1] -= diff
-        mu = np.concatenate([lam, y[:, n_tau:] * self._root_curvature[n_tau:]], axis=1)
-        k3 = 3 * n_q + N_THETA
-        n_y = y.shape[1]
-        if exact:
-            _, Jy, Hd = self._dyn_h(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta, mu.T)
-            Hd = np.asarray(Hd).reshape(k3, T - 2, k3).transpose(1, 0, 2)
-        else:
-            _, Jy = self._dyn_j(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)
-            Hd = 0.0
-        Jy = np.asarray(Jy).reshape(n_y, T - 2, k3).transpose(1, 0, 2)              # (T-2, 29, k3)
         count = np.full(T - 2, 2.0)
         count[0] = count[-1] = 1.0
         curv = np.tile(self._root_curvature, (T - 2, 1))
         curv[:, :n_tau] = count[:, None]
-        Hd = Hd + np.matmul((Jy * curv[:, :, None]).transpose(0, 2, 1), Jy)
-        blocks["dynamics"] = Hd
-        Js = Jy[:, :n_tau]
-        blocks["cross"] = -np.matmul(Js[:-1].transpose(0, 2, 1), Js[1:])
-        blocks["gravity"] = np.asarray(self._grav_h(theta))[None]
-        return self.assembly.assemble(blocks)
+        Hd = np.matmul(Jt * curv[:, None, :], Jt.transpose(0, 2, 1))
+        if exact:
+            s = y[:, :n_tau]
+            lam = np.zeros_like(s)
+            diff = s[1:] - s[:-1]
+            lam[1:] += diff
+            lam[:-1] -= diff
+            mu = np.concatenate([lam, y[:, n_tau:] * self._root_curvature[n_tau:]], axis=1)
+            Hd += self._dyn_h(*windows[:3], theta, mu)[0]
+        a.add_windows(store, Hd, 3)
+        Jts = Jt[:, :, :n_tau]
+        a.add_cross(store, -np.matmul(Jts[:-1], Jts[1:].transpose(0, 2, 1)), 3)
+        store[2][:] += np.asarray(self._grav_h(theta))
+        return a.nonzeros(store)
 
     def hessian_dense(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The full symmetric Hessian as a dense array (for tests on tiny problems)."""

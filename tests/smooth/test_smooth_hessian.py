@@ -1,0 +1,104 @@
+"""The assembled Hessian of a smoothing stage against CasADi's own on tiny cases, and the
+banded assembly against a dense one (issue 12 item 6: the speed work must not change the
+energy or its derivatives)."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from dynamics.body3d import Body3D
+from dynamics.body3d.params import BodyParams
+from problems.smooth.energy import TERM_NAMES, sequence_energy
+from problems.smooth.hessian import N_THETA, HessianAssembly
+from problems.smooth.stage import Stage
+from problems.smooth.weights import Weights
+
+UP = np.array([0.0, 0.0, 1.0])
+NAMES = ("pelvis", "l_knee", "r_ankle", "l_toe")
+THETA = np.array([0.02, -0.01, 0.0, 0.01, 0.02, 2.3, 0.7, 0.7])
+DYNAMIC = ("root", "torque_smooth")
+
+
+@pytest.fixture(scope="module")
+def body() -> Body3D:
+    return Body3D(BodyParams(1.7, 70.0, "male"))
+
+
+def _case(stage: Stage, body: Body3D, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A random pose sequence with the feet in the ground (contact forces act)."""
+    T = stage.T
+    rng = np.random.default_rng(seed)
+    q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, body.n_q))
+    q[:, 0] += 0.04 * np.arange(T)
+    q[:, 2] -= 0.1 + 0.01 * np.arange(T)
+    x = stage.pack(q, THETA)
+    qbar = q + 0.1 * rng.standard_normal(q.shape)
+    p = stage.parameters(0.3 * rng.standard_normal((T, len(NAMES), 3)), rng.uniform(0.5, 1, (T, len(NAMES))), qbar)
+    return x, p
+
+
+def _casadi_terms(stage: Stage):
+    xs, ps = ca.MX.sym("x", stage.n_x), ca.MX.sym("p", stage.n_p)
+    return xs, ps, sequence_energy(stage.fns, *stage._split(xs, ps))
+
+
+def _relative_error(H: np.ndarray, reference: np.ndarray) -> float:
+    return float(np.abs(H - reference).max() / np.abs(reference).max())
+
+
+def test_gauss_newton_hessian_is_casadis(body):
+    """Gauss-Newton: CasADi's exact Hessian of every term but E_root + E_smooth, plus
+    J^T J of the stacked residual r (1/2 |r|^2 = E_root + E_smooth) by CasADi's Jacobian;
+    on 2 threads as on one."""
+    T = 5
+    stage = Stage(body, NAMES, UP, T, 30.0, Weights(), contact_segments=("l_foot", "r_foot"), threads=2)
+    x, p = _case(stage, body)
+    xs, ps, terms = _casadi_terms(stage)
+    rest = sum(v for k, v in terms.items() if k not in DYNAMIC)
+    Q = ca.reshape(xs[: T * body.n_q], body.n_q, T)
+    _, tau_s, _, rf, rt, _ = stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], xs[T * body.n_q:])
+    w8, m = stage.weights, body.total_mass
+    r = ca.vertcat(ca.vec(tau_s[:, 1:] - tau_s[:, :-1]), ca.vec(rf) / (m * w8.sigma_rf), ca.vec(rt) / (m * w8.sigma_rtau))
+    check = ca.Function("check", [xs, ps], [0.5 * ca.sumsqr(r) - sum(terms[k] for k in DYNAMIC)])
+    assert abs(float(check(x, p))) <= 1e-9 * sum(float(ca.Function("e", [xs, ps], [terms[k]])(x, p)) for k in DYNAMIC)
+    Jr = ca.jacobian(r, xs)
+    reference = np.asarray(ca.Function("h", [xs, ps], [ca.hessian(rest, xs)[0] + ca.mtimes(Jr.T, Jr)])(x, p))
+    H = stage.hessian_dense(x, p)
+    assert _relative_error(H, reference) <= 1e-10
+    serial = Stage(body, NAMES, UP, T, 30.0, Weights(), contact_segments=("l_foot", "r_foot"))
+    assert np.array_equal(serial.hessian_nonzeros(x, p), stage.hessian_nonzeros(x, p))
+
+
+def _dense_windows(a: HessianAssembly, H: np.ndarray, values: np.ndarray, width: int, cross: bool) -> None:
+    """The plain scatter of window blocks into a dense symmetric matrix (reference)."""
+    n, T = a.n_q, a.T
+    for t in range(values.shape[0]):
+        rows = np.r_[np.arange(t * n, (t + width) * n), T * n + np.arange(N_THETA)]
+        cols = rows + n * cross if cross else rows
+        cols[width * n:] = T * n + np.arange(N_THETA)
+        H[np.ix_(rows, cols)] += values[t]
+        if cross:
+            H[np.ix_(cols, rows)] += values[t].T
+
+
+def test_banded_assembly_is_the_dense_scatter():
+    n, T = 3, 7
+    a = HessianAssembly(T, n)
+    rng = np.random.default_rng(2)
+    store, H = a.store(), np.zeros((a.n, a.n))
+    for width in (1, 2, 3):
+        k = width * n + N_THETA
+        v = rng.standard_normal((T - width + 1, k, k))
+        v = v + v.transpose(0, 2, 1)
+        a.add_windows(store, v, width)
+        _dense_windows(a, H, v, width, cross=False)
+    k = 3 * n + N_THETA
+    c = rng.standard_normal((T - 3, k, k))
+    a.add_cross(store, c, 3)
+    _dense_windows(a, H, c, 3, cross=True)
+    upper = np.asarray(ca.DM(a.sparsity, a.nonzeros(store)).full())
+    assert np.array_equal(np.triu(H) != 0, upper != 0)
+    assert np.allclose(upper, np.triu(H), rtol=0, atol=1e-12)
+    assert a.gather.size == a.nnz
