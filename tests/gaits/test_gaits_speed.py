@@ -12,7 +12,7 @@ from ocp.hybrid import build_step_nlp
 from ocp.solve import Solver, SolverOptions
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import initial_guess, step_problem
-from problems.gaits.strategy import cached_solver, nlp_parameters
+from problems.gaits.strategy import cached_solver, nlp_parameters, search
 
 AW = GaitRequest(model="anthropomorphic", speed_kmh=4.0, step_length=0.6, method="trapezoidal", nodes=16)
 
@@ -36,3 +36,17 @@ def test_one_solver_for_every_slope_and_cap():
     reference = Solver(build_step_nlp(own)).solve(guess, np.array(nlp_parameters(AW)[:2]))
     assert reference.success and abs(reference.cost - solved.cost) < 1e-9
     np.testing.assert_allclose(solved.w, reference.w, atol=1e-6)
+
+
+def test_warm_start_takes_multipliers_of_the_right_size():
+    """From an optimum and its multipliers IPOPT stops at once; multipliers of another NLP
+    (wrong sizes) are ignored, not an error. (The AW step is a square feasibility problem,
+    so its multipliers save nothing; on the KW table they halve a warm start's iterations,
+    see ``problems.gaits.strategy.search``.)"""
+    _, _, _, first = search(AW, refinements=0)
+    assert first.success, first.status
+    _, _, _, again = search(AW, warm=first.w, warm_duals=(first.lam_g, first.lam_x), refinements=0)
+    assert again.success and again.iterations <= 2
+    np.testing.assert_allclose(again.w, first.w, atol=1e-6)
+    _, _, _, other = search(AW, warm=first.w, warm_duals=(first.lam_g[:-1], first.lam_x), refinements=0)
+    assert other.success
