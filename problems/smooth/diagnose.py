@@ -10,7 +10,8 @@ input's beside it), the ground's tilt against the clip's ``/reference/ground`` (
 energy terms and, with ``--step``, the full Gauss-Newton step at the start: each term's
 change along it at step lengths 1, 1/2, ..., 1/16 against the quadratic model's prediction
 (a model that predicts a decrease where the energy grows 1e4-fold is what makes IPOPT's
-line search cut every step).
+line search cut every step). ``--clean``: no smoothing; on the clean clip at its true
+ground, the root force each contact model leaves (:func:`clean_report`).
 """
 
 from __future__ import annotations
@@ -21,17 +22,20 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+import casadi as ca
 import numpy as np
 
+from dynamics.gravity import STANDARD_GRAVITY
 from problems.common.cli import BAD_INPUT, Parser
+from problems.contact.data import tilt_angles
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
 from problems.smooth import smoother
-from problems.smooth.energy import TERM_NAMES
+from problems.smooth.energy import TERM_NAMES, build_energy
 from problems.smooth.resample import observations_at, stage_times
 from problems.smooth.stage import Stage
-from problems.smooth.weights import SIGMA_DTAU_BY_JOINT, Weights
+from problems.smooth.weights import GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT, ContactConstants, Weights
 
 DATA = Path(__file__).resolve().parents[2] / "tests" / "data"
 CLIPS = ("deepmimic_walk", "deepmimic_run", "deepmimic_jump", "opensim_gait2354_walk")
@@ -72,6 +76,55 @@ def step_report(stage: Stage, x: np.ndarray, p: np.ndarray) -> list[str]:
     return lines
 
 
+def clean_report(name: str) -> list[str]:
+    """Lines: on the CLEAN clip ``name`` (its 6 Hz kinematic fit, the 8 sole points, the
+    clip's true ground, gravity -up, Table 6.1 at the clip's rate), the root wrench the
+    motion needs without contact and what each contact model leaves of it: the spring law
+    with its best kn, gn, g_tan (least squares on E_root) and the distributed model
+    (:mod:`problems.smooth.forces`). RMS root force in % of body weight, E_root summed over
+    the frames, the normal force that pulls (% of the total |normal force|)."""
+    clean = read_motion(DATA / f"{name}.h5")
+    fit = fit_motion(clean, smoothness=smoother.INIT_SMOOTHNESS_S)
+    body, q, T = fit.body, fit.q, clean.n_frames
+    up = np.asarray(clean.up, float)
+    normal, offset = clean.reference_ground if clean.reference_ground is not None else (up, 0.0)
+    a, b = tilt_angles(np.asarray(normal, float), up)
+    weight = body.total_mass * STANDARD_GRAVITY
+    gravity = -STANDARD_GRAVITY * up
+    Q = ca.DM(q.T)
+    lines = [f"{name} (clean, {T} frames at {clean.fps:g} Hz, true ground, gravity -up):"]
+    zero = np.zeros((3, len(body.contact_point_names) * (T - 2)))
+    rf, _ = smoother.root_wrench(body, q, clean.fps, zero, gravity)
+    lines.append(f"  no contact: RMS root force {100 * _rms(rf) / weight:.1f} % BW")
+    for model in ("law", "distributed"):
+        contact = ContactConstants(model=model)
+        fns = build_energy(body, clean.names, up, clean.fps, Weights(), contact=contact,
+                           contact_segments=smoother.FEET)
+        mapped = fns.dynamics.map(T - 2)
+        theta = np.array([a, b, float(offset), a, b, *np.log(smoother.INITIAL_CONTACT)])
+        if model == "law":
+            th = ca.MX.sym("th", 3)
+            full = ca.vertcat(theta[:5], th)
+            root = ca.sum2(mapped(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], full)[0])
+            solver = ca.nlpsol("law", "ipopt", {"x": th, "f": root},
+                               {"ipopt": {"print_level": 0, "sb": "yes", "max_iter": 100}, "print_time": False})
+            bounds = np.log([KN_BOUNDS, GN_BOUNDS, GTAN_BOUNDS]).T
+            theta[5:] = np.asarray(solver(x0=theta[5:], lbx=bounds[0], ubx=bounds[1])["x"]).ravel()
+        root, _, _, _, _, fc = (np.asarray(v) for v in mapped(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
+        rf, _ = smoother.root_wrench(body, q, clean.fps, fc, gravity)
+        fn = np.asarray(normal, float) @ fc
+        pull = 100 * np.clip(-fn, 0, None).sum() / max(np.abs(fn).sum(), 1e-12)
+        extra = f", kn {math.exp(theta[5]):.3g}, gn {math.exp(theta[6]):.3g}, g_tan {math.exp(theta[7]):.3g}" if model == "law" else ""
+        lines.append(f"  {model}: RMS root force {100 * _rms(rf) / weight:.2f} % BW, E_root {root.sum():.4g}, "
+                     f"pulling normal force {pull:.1f} %{extra}")
+    return lines
+
+
+def _rms(force: np.ndarray) -> float:
+    """RMS over frames of the norm of a (3, T) force."""
+    return float(np.sqrt(np.mean(np.sum(force**2, axis=0))))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = Parser(prog="python -m problems.smooth.diagnose", description=__doc__.splitlines()[0])
     p.add_argument("--clip", default="deepmimic_walk", choices=CLIPS, help="shared clip (tests/data)")
@@ -82,12 +135,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--max-iterations", type=int, default=150, help="IPOPT iterations (default %(default)s)")
     p.add_argument("--print-level", type=int, default=0, help="IPOPT print level, 0-12 (5: the iteration log)")
     p.add_argument("--step", action="store_true", help="also analyse the first Gauss-Newton step")
+    p.add_argument("--clean", action="store_true",
+                   help="only report, on the clean clip at its true ground, the root force each contact "
+                        "model leaves (no smoothing; see clean_report)")
     args = p.parse_args(argv)
     if not (4 <= args.frames and args.noise >= 0 and args.root_factor > 0 and args.torque_factor > 0
             and args.max_iterations >= 1 and 0 <= args.print_level <= 12):
         print("error: need --frames >= 4, --noise >= 0, positive factors, --max-iterations >= 1, "
               "--print-level 0-12", file=sys.stderr)
         return BAD_INPUT
+    if args.clean:
+        for line in clean_report(args.clip):
+            print(line)
+        return 0
     clean, noisy = noisy_clip(args.clip, args.frames, args.noise)
     weights = scaled_weights(args.root_factor, args.torque_factor)
     options = smoother.SmoothOptions(rate_hz=noisy.fps, weights=weights, max_iterations=args.max_iterations,

@@ -39,8 +39,9 @@ def sole_points(body: Body3D, q: np.ndarray) -> np.ndarray:
 
 def planted_points(soles: np.ndarray, up: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
     """(points (N, 3), stance (N,)): the two lowest sole points of the planted foot of every
-    frame that has one, and the index of the stance (run of consecutive frames with the
-    same planted foot) each belongs to."""
+    frame that has one, and the index of the stance each belongs to (a foot's planted
+    frames less than 3 frames apart; the feet of a two-footed stance alternate as the
+    lower one)."""
     up = np.asarray(up, float) / np.linalg.norm(up)
     centre = soles.mean(axis=2)                                            # (T, 2, 3)
     step = np.diff(centre, axis=0)
@@ -50,15 +51,16 @@ def planted_points(soles: np.ndarray, up: np.ndarray, fps: float) -> tuple[np.nd
     height = soles @ up                                                     # (T, 2, 4)
     lower = np.argmin(height.min(axis=2), axis=1)                          # (T,)
     points, stance = [], []
-    previous, index = None, -1
+    last, current, index = [-2, -2], [0, 0], -1        # per foot: last planted frame, its stance
     for t, foot in enumerate(lower):
         if speed[t, foot] < PLANTED_SPEED:
-            if previous != (t - 1, foot):
+            if last[foot] < t - 2:                      # a gap of 2+ frames starts a new stance
                 index += 1
-            previous = (t, foot)
+                current[foot] = index
+            last[foot] = t
             order = np.argsort(height[t, foot])[:2]
             points.extend(soles[t, foot, order])
-            stance.extend([index, index])
+            stance.extend([current[foot], current[foot]])
     return np.asarray(points, float).reshape(-1, 3), np.asarray(stance, int)
 
 

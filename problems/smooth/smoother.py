@@ -270,6 +270,20 @@ def _tilt_deg(theta: np.ndarray, up: np.ndarray) -> float:
     return math.degrees(math.acos(float(np.clip(normal @ (up / np.linalg.norm(up)), -1, 1))))
 
 
+def root_wrench(body: Body3D, q: np.ndarray, rate_hz: float, f_contact: np.ndarray,
+                gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(root force (3, T-2) N, root torque (3, T-2) N m): the physical residual wrench of
+    the poses ``q`` (T, n_q) at ``rate_hz`` with the contact forces ``f_contact``
+    (3 x Nc(T-2), N, as ``EnergyFunctions.dynamics`` maps them) and ``gravity`` (m/s^2);
+    the energy's own ``root_force`` output is the whitened one with the distributed
+    contact model (:mod:`problems.smooth.forces`)."""
+    T = len(q)
+    v, vdot = forward_differences(q, 1.0 / rate_hz, PoseLayout.of(body))
+    _, rf, rt = body.inverse_dynamics.map(T - 2)(q[:-2].T, v[:T - 2].T, vdot[:T - 2].T,
+                                                 f_contact, np.asarray(gravity, float))
+    return np.asarray(rf), np.asarray(rt)
+
+
 def _result(stage: Stage, solution: StageSolution, t: np.ndarray, motion: Motion,
             reports: list[StageReport], failures: list[str]) -> SmoothResult:
     body, T = stage.body, stage.T
@@ -282,11 +296,7 @@ def _result(stage: Stage, solution: StageSolution, t: np.ndarray, motion: Motion
     Q = q.T
     _, _, tau, _, _, fc = (np.asarray(v) for v in stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
     n_c = len(body.contact_point_names)
-    # the physical residual root wrench with these contact forces (the energy's root_force
-    # output is the whitened one with the distributed contact model)
-    v, vdot = forward_differences(q, 1.0 / stage.rate_hz, PoseLayout.of(body))
-    _, rf, rt = (np.asarray(x) for x in body.inverse_dynamics.map(T - 2)(
-        Q[:, :-2], v[:T - 2].T, vdot[:T - 2].T, fc, np.asarray(gravity, float)))
+    rf, rt = root_wrench(body, q, stage.rate_hz, fc, gravity)
     nan = lambda k: np.full((T, k), np.nan)  # noqa: E731
     torques, root_force, root_torque = nan(len(body.joint_torque_names)), nan(3), nan(3)
     torques[:-2], root_force[:-2], root_torque[:-2] = tau.T, rf.T, rt.T

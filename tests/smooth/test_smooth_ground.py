@@ -1,0 +1,103 @@
+"""The smoother's start plane (problems.smooth.ground) and the distributed contact model
+(problems.smooth.forces) against hand-computed cases, and the start plane of the corrupted
+OpenSim walk (issue 12: it started 35 deg off and 16 cm under the floor with the E_root
+fit of the spring law)."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from problems.mocap.kinematic_fit import fit_motion
+from problems.mocap.motion_file import read_motion
+from problems.smooth import ground, smoother
+from problems.smooth.corpus import build_clip
+from problems.smooth.forces import cholesky, distributed_forces, forward_substitution
+from problems.smooth.weights import ContactConstants
+
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def _angle_deg(a, b) -> float:
+    return math.degrees(math.acos(float(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b), -1, 1))))
+
+
+def test_robust_plane_recovers_a_tilted_floor_despite_outliers():
+    rng = np.random.default_rng(0)
+    normal = np.array([math.sin(0.03), 0.0, math.cos(0.03)])
+    xy = rng.uniform(-2, 2, (200, 2))
+    z = (0.05 - normal[0] * xy[:, 0]) / normal[2]                 # n . p = 0.05
+    points = np.column_stack([xy, z + rng.normal(0, 0.002, 200)])
+    points[:20, 2] += 0.3                                          # swing feet taken for planted
+    n, offset = ground.robust_plane(points, UP)
+    assert _angle_deg(n, normal) < 0.2
+    assert offset == pytest.approx(0.05, abs=0.002)
+
+
+def test_robust_plane_keeps_undetermined_directions_level():
+    # every point on one line along x: the roll about x is not seen, the prior keeps it level
+    x = np.linspace(0, 3, 50)
+    points = np.column_stack([x, np.zeros(50), 0.01 * x])
+    n, _ = ground.robust_plane(points, UP)
+    assert abs(n[1]) < 1e-9 and _angle_deg(n, [-0.01, 0, 1]) < 0.1
+
+
+def test_planted_points_take_the_slow_lower_foot():
+    T = 4
+    soles = np.zeros((T, 2, 4, 3))
+    soles[:, 0, :, 2] = [0.0, 0.01, 0.05, 0.06]                    # left foot planted
+    soles[:, 1, :, 2] = 0.2
+    soles[:, 1, :, 0] = np.arange(T)[:, None] * 0.1               # right foot moving 3 m/s at 30 Hz
+    points, stance = ground.planted_points(soles, UP, 30.0)
+    assert points.shape == (2 * T, 3) and np.all(points[:, 0] == 0.0)
+    assert sorted(points[:, 2]) == [0.0] * T + [0.01] * T and np.all(stance == 0)
+
+
+def test_cholesky_and_substitution_by_hand():
+    K = np.array([[4.0, 2.0], [2.0, 3.0]])
+    L = cholesky(ca.SX(K))
+    assert float(ca.evalf(L[0][0])) == pytest.approx(2.0)
+    assert float(ca.evalf(L[1][0])) == pytest.approx(1.0)
+    assert float(ca.evalf(L[1][1])) == pytest.approx(math.sqrt(2.0))
+    u = np.asarray(ca.evalf(forward_substitution(L, ca.SX([2.0, 3.0])))).ravel()
+    assert u == pytest.approx([1.0, math.sqrt(2.0)])
+
+
+def test_distributed_forces_one_point_under_the_pelvis():
+    # one point straight below the pelvis origin, confidence 1: a vertical need r0 = (0, 0, g)
+    # is shared between the point (variance gn^2) and the residual (sigma_rf^2) by their variances
+    c = ContactConstants(force_normal=10.0, force_tangential=3.0)
+    sf, st = 0.05, 0.01
+    r0 = ca.SX([0, 0, 9.81, 0, 0, 0])
+    u, f, residual = distributed_forces(r0, ca.SX([[0], [0], [-1.0]]), ca.SX.zeros(3), ca.SX(UP), ca.SX([1.0]),
+                                        sf, st, c)
+    f, residual, u = (np.asarray(ca.evalf(x)).ravel() for x in (f, residual, u))
+    share = 100.0 / (100.0 + sf**2)
+    assert f == pytest.approx([0, 0, 9.81 * share], rel=1e-9, abs=1e-12)
+    assert residual == pytest.approx([0, 0, 9.81 * (1 - share), 0, 0, 0], rel=1e-9, abs=1e-12)
+    # E_root + prior = 1/2 r0^T K^-1 r0 = 1/2 |u|^2
+    assert 0.5 * u @ u == pytest.approx(0.5 * 9.81**2 / (100.0 + sf**2), rel=1e-9)
+    # and it equals the residual's E_root plus the force prior at the optimum
+    assert 0.5 * u @ u == pytest.approx(0.5 * residual[2] ** 2 / sf**2 + 0.5 * f[2] ** 2 / 100.0, rel=1e-9)
+
+
+def test_no_confidence_no_force():
+    u, f, residual = distributed_forces(ca.SX([1, 2, 3, 0.1, 0.2, 0.3]), ca.SX([[0.3], [0.1], [-1.0]]),
+                                        ca.SX.zeros(3), ca.SX(UP), ca.SX([0.0]), 0.05, 0.01, ContactConstants())
+    assert np.abs(np.asarray(ca.evalf(f))).max() == 0.0
+    assert np.asarray(ca.evalf(residual)).ravel() == pytest.approx([1, 2, 3, 0.1, 0.2, 0.3])
+
+
+@pytest.mark.slow
+def test_start_plane_of_the_corrupted_opensim_walk(data_dir):
+    """Measured: 1.1 deg and 1.6 cm off (the spring law's E_root fit: 35 deg, -16 cm)."""
+    clip = build_clip(read_motion(data_dir / "opensim_gait2354_walk.h5"), "opensim_gait2354_walk", "global", 0)
+    m = clip.motion
+    fit = fit_motion(m, smoothness=smoother.INIT_SMOOTHNESS_S)
+    normal, offset = ground.sole_plane(fit.body, fit.q, UP, m.fps)
+    true_normal, true_offset = m.reference_ground
+    assert _angle_deg(normal, true_normal) < 2.0
+    assert abs(offset - true_offset) < 0.025
