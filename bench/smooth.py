@@ -2,13 +2,15 @@
 
 ``python -m bench.smooth`` measures, in this process, one after the other:
 
-* **whole**: ``smooth_motion`` of the first 4 s of the DeepMimic run (30 Hz data) to
-  120 Hz (481 frames x 35 unknowns in the last stage), timed as the CLI runs it (kinematic
-  fit, environment, the 30, 60, 120 Hz stages);
+* **whole**: the whole command ``python -m problems.smooth clip.h5 --out out.h5 --rate 120``
+  (a child process: imports, reading, kinematic fit, environment, the 30, 60, 120 Hz
+  stages, writing) on the first 4 s of the DeepMimic run (30 Hz data; 481 frames x 35
+  unknowns in the last stage), its wall time and the stage lines it prints;
 * **scaling**: for 2, 4 and 8 s of the DeepMimic walk (extended beyond its 6.3 s by its
-  own 1.267 s cycle, 1.239 m per cycle), the cost of one IPOPT iteration's evaluations
-  (energy gradient plus the Hessian) at 120 Hz, and with ``--whole-scaling`` the whole
-  smoother at ``--scaling-rate`` Hz (one stage at the data rate by default);
+  own 1.267 s cycle, 1.239 m per cycle), at 120 Hz: the stage build and the evaluations
+  of one IPOPT iteration (energy gradient, Hessian; the least of ``REPEATS``, wall and CPU
+  seconds), their ratio per doubling of the length; with ``--whole-scaling`` also the
+  whole smoother at ``--scaling-rate`` Hz (one stage at the data rate by default);
 * **solvers**: the 30 Hz stage of the first ``--solver-seconds`` s of the walk from the
   same start (the kinematic fit and the initial environment) by IPOPT (the package) and
   by scipy's L-BFGS-B with the same
@@ -17,7 +19,8 @@
   ``--lbfgs-factor`` times IPOPT's time if it has not reached it: the ratio is then a
   lower bound).
 
-Writes ``results/bench/smooth.json`` (every number, the machine, the command) atomically.
+Writes ``results/bench/smooth.json`` (every number, the machine, the load average at the
+start and end of every part, the command) atomically, after every part.
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ import argparse
 import json
 import os
 import platform
+import subprocess
+import tempfile
 import sys
 import time
 from pathlib import Path
@@ -36,15 +41,16 @@ from scipy.optimize import minimize
 from problems.common.atomic import atomic_path
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion import Motion
-from problems.mocap.motion_file import read_motion
+from problems.mocap.motion_file import read_motion, write_motion
 from problems.smooth.resample import observations_at, resample_poses, stage_times
-from problems.smooth.smoother import SmoothOptions, initial_environment, smooth_motion
+from problems.smooth.smoother import INIT_SMOOTHNESS_S, SmoothOptions, initial_environment, smooth_motion
 from problems.smooth.stage import Stage
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data"
 OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "smooth.json"
 WALK_CYCLE_FRAMES = 38
 WALK_CYCLE_SHIFT_M = 1.239
+REPEATS = 3
 
 
 def clip(name: str, seconds: float) -> Motion:
@@ -68,41 +74,76 @@ def whole(motion: Motion, rate: float) -> dict:
             "iterations": result.iterations, "stages": [s.__dict__ for s in result.stages], "progress": lines}
 
 
+def command(motion: Motion, rate: float) -> dict:
+    """The whole CLI on ``motion`` (written to a temporary file) to ``rate`` Hz, in a child
+    process: wall time, exit code and the lines it printed."""
+    with tempfile.TemporaryDirectory() as tmp:
+        source, out = Path(tmp) / "clip.h5", Path(tmp) / "out.h5"
+        write_motion(source, motion)
+        argv = [sys.executable, "-m", "problems.smooth", str(source), "--out", str(out), "--rate", f"{rate:g}"]
+        start = time.perf_counter()
+        run = subprocess.run(argv, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
+        wall = time.perf_counter() - start
+    lines = [line for line in run.stderr.splitlines() if line.strip()]
+    for line in lines:
+        print("   ", line, file=sys.stderr, flush=True)
+    return {"command": "python -m problems.smooth clip.h5 --out out.h5 --rate " + f"{rate:g}",
+            "seconds": wall, "exit_code": run.returncode, "output": lines}
+
+
+def _timed(fn, *args) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``fn(*args)``, the least of ``REPEATS`` calls."""
+    walls, cpus = [], []
+    for _ in range(REPEATS):
+        w, c = time.perf_counter(), time.process_time()
+        fn(*args)
+        walls.append(time.perf_counter() - w)
+        cpus.append(time.process_time() - c)
+    return min(walls), min(cpus)
+
+
 def iteration_cost(motion: Motion, rate: float) -> dict:
-    """One energy gradient and one Hessian of the stage at ``rate`` (s)."""
+    """The stage build and one energy gradient and one Hessian of the stage at ``rate``."""
     fit = fit_motion(motion)
     t = stage_times((motion.n_frames - 1) / motion.fps, rate)
     q = resample_poses(fit.q, motion.t, t, fit.body.quaternion_offsets)
     o = SmoothOptions()
-    built = time.perf_counter()
+    built, cpu = time.perf_counter(), time.process_time()
     stage = Stage(fit.body, motion.names, motion.up, len(t), rate, o.weights, False, o.contact, o.contact_segments)
-    build = time.perf_counter() - built
+    build, build_cpu = time.perf_counter() - built, time.process_time() - cpu
     y, w = observations_at(motion.positions, motion.confidence, motion.fps, t)
     p = stage.parameters(y, w, q)
     x = stage.pack(q, np.array([0, 0, 0.0, 0, 0, 2.0, 0.7, 0.7]))
-    t0 = time.perf_counter()
-    stage.value_and_gradient(x, p)
-    t1 = time.perf_counter()
-    stage.hessian_nonzeros(x, p)
-    t2 = time.perf_counter()
-    return {"frames": len(t), "stage_build_s": build, "gradient_s": t1 - t0, "hessian_s": t2 - t1}
+    gradient = _timed(stage.value_and_gradient, x, p)
+    value = _timed(stage.value, x, p)
+    hessian = _timed(stage.hessian_nonzeros, x, p)
+    return {"frames": len(t), "threads": stage.threads, "stage_build_s": build, "stage_build_cpu_s": build_cpu,
+            "gradient_s": gradient[0], "gradient_cpu_s": gradient[1], "value_s": value[0], "value_cpu_s": value[1],
+            "hessian_s": hessian[0], "hessian_cpu_s": hessian[1]}
+
+
+def per_doubling(rows: dict) -> dict:
+    """Ratio of each cost between consecutive lengths (2 -> 4 s, 4 -> 8 s)."""
+    keys = ("stage_build_s", "stage_build_cpu_s", "gradient_s", "gradient_cpu_s", "hessian_s", "hessian_cpu_s")
+    lengths = sorted(rows, key=float)
+    return {f"{a}->{b}": {k: rows[b]["iteration_120hz"][k] / rows[a]["iteration_120hz"][k] for k in keys}
+            for a, b in zip(lengths, lengths[1:])}
 
 
 def solvers(motion: Motion, factor: float) -> dict:
     """IPOPT against L-BFGS-B on the data-rate stage from the same start."""
-    fit = fit_motion(motion)
+    fit = fit_motion(motion, smoothness=INIT_SMOOTHNESS_S)
     o = SmoothOptions()
     t = stage_times((motion.n_frames - 1) / motion.fps, motion.fps)
     stage = Stage(fit.body, motion.names, motion.up, len(t), motion.fps, o.weights, False, o.contact,
                   o.contact_segments, max_iterations=500)
-    theta, lower, upper = initial_environment(stage, fit.q, motion.up, o.contact_segments)
+    theta, lower, upper = initial_environment(stage, fit.q, motion.up, o.contact_segments, o.contact)
     y, w = observations_at(motion.positions, motion.confidence, motion.fps, t)
     p = stage.parameters(y, w, fit.q)
     lbx, ubx = stage.bounds(lower, upper)
     x0 = np.clip(stage.pack(fit.q, theta), lbx, ubx)
-    start = time.perf_counter()
     sol = stage.solve(fit.q, theta, p, lower, upper)
-    ipopt_s = time.perf_counter() - start
+    ipopt_s = sol.wall_time
     e_ipopt = float(sum(sol.energy.values()))
     trace: list[tuple[float, float]] = []
     start = time.perf_counter()
@@ -132,47 +173,72 @@ def solvers(motion: Motion, factor: float) -> dict:
     ratio = (lbfgs_to_target / ipopt_to_target) if (lbfgs_to_target and ipopt_to_target) else None
     lower_bound = (trace[-1][0] / ipopt_s) if lbfgs_to_target is None and ipopt_to_target else None
     return {"frames": len(t), "ipopt": {"seconds": ipopt_s, "energy": e_ipopt, "iterations": sol.iterations,
-                                         "status": sol.status},
+                                         "status": sol.status, "converged": sol.success,
+                                         "remaining_decrease": sol.remaining},
             "lbfgsb": {"seconds": trace[-1][0], "energy": e_lbfgs, "evaluations": len(trace), "status": lbfgs_status},
             "target_energy": target, "ipopt_to_target_s": ipopt_to_target, "lbfgsb_to_target_s": lbfgs_to_target,
             "ratio_lbfgsb_over_ipopt": ratio, "ratio_lower_bound": lower_bound}
 
 
+PARTS = ("whole", "scaling", "solvers")
+
+
+def _code_version() -> str:
+    """The commit the numbers were measured at (``+changes`` if problems/smooth differs)."""
+    root = Path(__file__).resolve().parents[1]
+    run = lambda *a: subprocess.run(["git", *a], capture_output=True, text=True, cwd=root).stdout.strip()  # noqa: E731
+    dirty = run("status", "--porcelain", "--", "problems/smooth", "bench/smooth.py")
+    return run("rev-parse", "--short", "HEAD") + ("+changes" if dirty else "")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.smooth", description=__doc__.splitlines()[0])
-    parser.add_argument("--scaling-rate", type=float, default=30.0, help="output rate (Hz) of the scaling runs")
+    parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS),
+                        help="which parts to run, in this order (default: all); the others keep the "
+                             "numbers already in the output file")
+    parser.add_argument("--scaling-rate", type=float, default=30.0,
+                        help="output rate (Hz) of the --whole-scaling runs (default %(default)s)")
     parser.add_argument("--lbfgs-factor", type=float, default=10.0,
                         help="stop L-BFGS-B at this multiple of IPOPT's time (default %(default)s)")
-    parser.add_argument("--skip-whole", action="store_true", help="skip the 4 s clip at 120 Hz")
     parser.add_argument("--whole-scaling", action="store_true", help="also time the whole smoother per length")
     parser.add_argument("--solver-seconds", type=float, default=2.0,
                         help="length (s) of the walk for the solver comparison (default %(default)s)")
+    parser.add_argument("--out", type=Path, default=OUT, help="output JSON (default results/bench/smooth.json)")
     args = parser.parse_args(argv)
-    report = {"command": "python -m bench.smooth " + " ".join(argv if argv is not None else sys.argv[1:]),
-              "machine": {"platform": platform.platform(), "python": platform.python_version(),
-                          "cpus": os.cpu_count(), "load_average_at_start": os.getloadavg()}}
+    if not (args.lbfgs_factor > 0 and args.solver_seconds > 0 and args.scaling_rate > 0):
+        print("error: --lbfgs-factor, --solver-seconds and --scaling-rate must be positive", file=sys.stderr)
+        return 2
+    report = json.loads(args.out.read_text()) if args.out.exists() else {}
+    report.update({"command": "python -m bench.smooth " + " ".join(argv if argv is not None else sys.argv[1:]),
+                   "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                               "cpus": os.cpu_count()}})
 
     def save() -> None:
-        with atomic_path(OUT) as tmp:
+        with atomic_path(args.out) as tmp:
             tmp.write_text(json.dumps(report, indent=1, default=float) + "\n")
 
-    print(f"solvers ({args.solver_seconds:g} s walk, 30 Hz stage)", file=sys.stderr, flush=True)
-    report["solvers"] = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor)
-    save()
-    report["scaling"] = {}
-    for seconds in (2.0, 4.0, 8.0):
-        print(f"scaling: {seconds:g} s walk", file=sys.stderr, flush=True)
-        motion = clip("deepmimic_walk", seconds)
-        row = {"iteration_120hz": iteration_cost(motion, 120.0)}
-        if args.whole_scaling:
-            row["whole"] = whole(motion, args.scaling_rate)
-        report["scaling"][f"{seconds:g}"] = row
+    for part in args.parts:
+        load = os.getloadavg()
+        if part == "whole":
+            print("whole command: 4 s run to 120 Hz", file=sys.stderr, flush=True)
+            row = command(clip("deepmimic_run", 4.0), 120.0)
+        elif part == "scaling":
+            row = {}
+            for seconds in (2.0, 4.0, 8.0):
+                print(f"scaling: {seconds:g} s walk", file=sys.stderr, flush=True)
+                motion = clip("deepmimic_walk", seconds)
+                row[f"{seconds:g}"] = {"iteration_120hz": iteration_cost(motion, 120.0)}
+                if args.whole_scaling:
+                    row[f"{seconds:g}"]["whole"] = whole(motion, args.scaling_rate)
+            row = {"lengths": row, "per_doubling": per_doubling(row)}
+        else:
+            print(f"solvers ({args.solver_seconds:g} s walk, 30 Hz stage)", file=sys.stderr, flush=True)
+            row = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor)
+        row["load_average_start_end"] = [load, os.getloadavg()]
+        row["code"] = _code_version()
+        report[{"whole": "whole_4s_120hz"}.get(part, part)] = row
         save()
-    if not args.skip_whole:
-        print("whole: 4 s run to 120 Hz", file=sys.stderr, flush=True)
-        report["whole_4s_120hz"] = whole(clip("deepmimic_run", 4.0), 120.0)
-        save()
-    print(json.dumps({k: report[k] for k in report if k != "scaling"}, indent=1, default=float)[:2000], file=sys.stderr)
+    print(json.dumps({k: report[k] for k in report if k != "scaling"}, indent=1, default=float)[:3000], file=sys.stderr)
     return 0
 
 
