@@ -26,7 +26,7 @@ placed on that trial. They belong to that subject. Coordinates are OpenSim's (x 
 y up, z right in the model's default pose); the fit works in any right-handed world axes.
 
 Every frame is its own least-squares problem, solved for all frames at once by
-Levenberg-Marquardt (central-difference Jacobian, a damping per frame, steps kept only where
+Levenberg-Marquardt (forward-difference Jacobian, a damping per frame, steps kept only where
 they lower that frame's sum of squares) from rigid fits of each segment's markers, until
 no frame's proposed step moves a coordinate by more than :data:`STEP_TOLERANCE` (or
 :data:`MAX_ITERATIONS`).
@@ -86,7 +86,7 @@ MTP = {"r": (0.183643, -0.00205417, 0.00110925), "l": (0.183643, -0.00205417, -0
 JOINTS = ("r_hip", "l_hip", "r_knee", "l_knee", "r_ankle", "l_ankle", "r_mtp", "l_mtp")
 """The joint centres :func:`joint_centres` returns."""
 N_Q = 18  # pelvis rotation vector, translation; per leg: hip rotation vector, knee, ankle, subtalar
-STEP_TOLERANCE = 1e-9
+STEP_TOLERANCE = 1e-8
 """Convergence: the largest coordinate step (rad or m) of the last iteration."""
 MAX_ITERATIONS = 100
 
@@ -180,14 +180,13 @@ def _levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], q: np.nda
     q = q.copy()
     r = residual(q)
     damping = np.full(len(q), 1e-3)
-    h = 1e-6
+    h = 1e-7
     for _ in range(MAX_ITERATIONS):
         J = np.empty(r.shape + (N_Q,))
-        for i in range(N_Q):
-            up, down = q.copy(), q.copy()
+        for i in range(N_Q):  # forward differences: the Jacobian only steers the steps
+            up = q.copy()
             up[:, i] += h
-            down[:, i] -= h
-            J[:, :, i] = (residual(up) - residual(down)) / (2 * h)
+            J[:, :, i] = (residual(up) - r) / h
         JTJ = np.einsum("kmi,kmj->kij", J, J)
         g = np.einsum("kmi,km->ki", J, r)
         A = JTJ + damping[:, None, None] * (np.eye(N_Q) * np.diagonal(JTJ, axis1=1, axis2=2)[:, :, None] + 1e-12 * np.eye(N_Q))
