@@ -23,14 +23,32 @@ from problems.track.interfaces import Likelihood
 
 GROUND_SIGMA_M = 0.03
 SOLE_SUFFIXES = ("heel", "mtp", "toe")
+SLIDE_SIGMA_M_S = 0.6
+"""sd (m/s) of the horizontal speed of the lowest sole point (the planted foot's contact),
+the second term (``slide_sigma_m_s``): a stance foot does not slide, which ties the body's
+depth frame to frame over a stance (each frame's foot pixel alone fixes it to ~8 cm per px);
+0.6 m/s (2 cm per 30-Hz frame) leaves room for the roll from heel to toe and the switch
+of the lowest point between the feet at heel strike. None: no such term."""
 
 
 @dataclass(frozen=True)
 class GroundContact:
-    """``likelihood`` times the Gaussian ground-contact term (module doc)."""
+    """``likelihood`` times the Gaussian ground-contact terms (module doc)."""
 
     likelihood: Likelihood
     sigma_m: float = GROUND_SIGMA_M
+    slide_sigma_m_s: float | None = SLIDE_SIGMA_M_S
+
+    def _slide(self, joints: np.ndarray, previous: np.ndarray | None, soles: list[int]) -> np.ndarray:
+        """(N, 2) horizontal displacement since the previous frame of each particle's lowest
+        sole point, / (slide sd x frame time); (N, 0) without previous joints or the term."""
+        if previous is None or self.slide_sigma_m_s is None:
+            return np.zeros((len(joints), 0))
+        z = np.asarray(joints)[:, soles, 2]
+        low = np.asarray(soles)[np.argmin(z, axis=1)]
+        rows = np.arange(len(joints))
+        moved = np.asarray(joints)[rows, low, :2] - np.asarray(previous)[rows, low, :2]
+        return moved * (getattr(self.likelihood, "fps", 30.0) / self.slide_sigma_m_s)
 
     @property
     def n_frames(self) -> int:
@@ -44,14 +62,18 @@ class GroundContact:
         if not soles:
             return inner
         z = np.min(np.asarray(joints)[:, soles, 2], axis=1)
-        return inner - 0.5 * (z / self.sigma_m) ** 2 - np.log(self.sigma_m * np.sqrt(2 * np.pi))
+        slide = self._slide(joints, previous, soles)
+        return inner - 0.5 * (z / self.sigma_m) ** 2 - np.log(self.sigma_m * np.sqrt(2 * np.pi)) - 0.5 * np.sum(
+            slide * slide, axis=1)
 
-    def residuals(self, frame: int, joints: np.ndarray, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
-        """The inner likelihood's (e, w) (``KeypointLikelihood.residuals``) and the lowest sole
-        height / sigma with weight 1 (a Gaussian term)."""
+    def residuals(self, frame: int, joints: np.ndarray, names: Sequence[str],
+                  previous: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The inner likelihood's (e, w) (``KeypointLikelihood.residuals``), the lowest sole
+        height / sigma and the sliding terms, these with weight 1 (Gaussian terms)."""
         e, w = self.likelihood.residuals(frame, joints, names)
         soles = [j for j, n in enumerate(names) if n[2:] in SOLE_SUFFIXES]
         if not soles:
             return e, w
         z = np.min(np.asarray(joints)[:, soles, 2], axis=1, keepdims=True) / self.sigma_m
-        return np.concatenate([e, z], axis=1), np.concatenate([w, np.ones_like(z)], axis=1)
+        extra = np.concatenate([z, self._slide(joints, previous, soles)], axis=1)
+        return np.concatenate([e, extra], axis=1), np.concatenate([w, np.ones_like(extra)], axis=1)

@@ -106,19 +106,20 @@ def laplace_move(value: np.ndarray, base: np.ndarray, scale: np.ndarray, movable
                  points: np.ndarray, shared: bool, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
     """One independence Metropolis-Hastings move of every particle's ``value`` (N, D) (module
     doc), linearised at ``points`` (N, D) (functions of the population); ``shared``: the
-    residuals do not depend on the particle (only on the values), so one Jacobian at
-    ``points[0]`` serves all. ``log_prior(values) -> (N,)`` is the exact (truncated)
+    residuals' Jacobian does not depend on the particle (only on the values), so one
+    Jacobian at ``points[0]`` serves all. ``log_prior(values) -> (N,)`` is the exact (truncated)
     transition density, ``evaluate(values, rows mask) -> log g``. Returns (value, log_g,
-    acceptance rate among the movable particles)."""
+    acceptance rate among the movable particles). ``shared`` needs equal ``points`` rows."""
     n, d = value.shape
     mask = movable & (scale > 0)
     active = mask.any(axis=1)
     if not active.any():
         return value, log_g, 0.0
     columns = np.nonzero(mask.any(axis=0))[0]
-    if shared:
-        e, w, jac = jacobian(residuals, points[:1], np.zeros(1, dtype=int), columns)
-        e, w, jac = (np.broadcast_to(a, (n,) + a.shape[1:]) for a in (e, w, jac))
+    if shared:  # one Jacobian; the residuals themselves per particle (they may use its history)
+        _, _, jac = jacobian(residuals, points[:1], np.zeros(1, dtype=int), columns)
+        jac = np.broadcast_to(jac, (n,) + jac.shape[1:])
+        e, w = residuals(points, np.arange(n))
     else:
         e, w, jac = jacobian(residuals, points, np.arange(n), columns)
     mean, lam = gaussian(base, scale, mask, beta, points, e, w, jac, value)

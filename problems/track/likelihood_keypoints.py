@@ -103,11 +103,13 @@ class KeypointLikelihood:
             out[v] = terms.sum(axis=1)
         return out
 
-    def residuals(self, frame: int, joints: np.ndarray, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    def residuals(self, frame: int, joints: np.ndarray, names: Sequence[str],
+                  previous: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(e (N, R), w (N, R)): whitened residuals (projection - keypoint) / sigma_j, two per
         used keypoint of every camera, and their robust weights w = (nu + 2) / (nu + |e_j|^2)
         (the same for both coordinates of a keypoint), so that d log p = -sum w e de exactly
-        (``laplace``'s Gauss-Newton linearisation). A joint behind the camera gives e = w = 0."""
+        (``laplace``'s Gauss-Newton linearisation). A joint behind the camera gives e = w = 0;
+        ``previous`` as in ``log_likelihood`` (unused)."""
         es, ws = [np.zeros((np.shape(joints)[0], 0))], [np.zeros((np.shape(joints)[0], 0))]
         for _, _, sigma2, diff in self._views(frame, joints, names):
             e = diff / np.sqrt(sigma2)[None, :, None]

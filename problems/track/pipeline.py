@@ -93,7 +93,8 @@ class TrackerModel:
                                                              previous=previous), dtype=float)
 
         def residuals(joints: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return self.likelihood.residuals(frame, joints, self.prior.joint_names)
+            previous = None if state.previous is None else state.previous[rows]
+            return self.likelihood.residuals(frame, joints, self.prior.joint_names, previous=previous)
 
         use = self.laplace and has_residuals(self.likelihood)
         inner, log_g, rate = self.moves(state.before, state.inner, log_g, beta, n_moves, likelihood, rng,

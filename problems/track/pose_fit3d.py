@@ -140,6 +140,14 @@ def fit_dimensions(truth: np.ndarray, names: Sequence[str], dims: BodyDimensions
     return fit
 
 
+ANCHOR_SD_M = 0.3
+"""sd (m) of the pull of ``fit_keypoints``' pelvis towards the ground line's start point. It
+was 5 cm; but the ground line is biased towards the camera: each frame's ground point is
+the back-projection of the lowest foot keypoint, the maximum of several noisy image rows,
+so a few px low, i.e. 0.2-0.3 m nearer at 8 m. Measured on the walk (kinematic prior, 200
+particles, first 2 s, seed 1): 5 cm -> pelvis 0.25-0.45 m too near all along, 296 mm
+absolute error; 0.3 m -> 109 mm (seed 0: 99 mm)."""
+
 KEYPOINT_FIT_PRIOR_SD = 0.15
 """sd (rad) of the weak pull of the out-of-plane DOFs (torso roll, hip front/up, ankles)
 towards 0 in ``fit_keypoints``: a single view leaves them nearly unobserved."""
@@ -147,7 +155,7 @@ towards 0 in ``fit_keypoints``: a single view leaves them nearly unobserved."""
 
 def fit_keypoints(pixels: np.ndarray, scores: np.ndarray, names: Sequence[str], camera, dims: BodyDimensions,
                   start: np.ndarray, sigma_px: float = 4.0, ground_sigma_m: float = 0.03,
-                  anchor: np.ndarray | None = None, anchor_sd_m: float = 0.05) -> tuple[np.ndarray, float]:
+                  anchor: np.ndarray | None = None, anchor_sd_m: float = ANCHOR_SD_M) -> tuple[np.ndarray, float]:
     """(parameters (N_PARAMS,), final cost) of the body that best explains one frame's keypoints (K, 2) px
     with scores (K,) through ``camera`` (``Camera.project``): residuals (projection - pixel)
     x score / ``sigma_px``, the lowest sole height / ``ground_sigma_m`` (a foot on z = 0),
