@@ -1,21 +1,22 @@
-"""Where the time of one Kneed Walker table point goes, before and after issue 16.
+"""Where the time of Kneed Walker table points goes, before and after the solver reuse of
+this change, side by side in one process (so the ratio holds under any load).
 
-One point of the main KW table (knee sequence strike-release, level ground, 5.5 km/h,
-0.7 m) warm-started from its solved neighbour (5.0 km/h, 0.7 m) as the table does, split
-into build (NLP and IPOPT instance), solve (IPOPT), re-simulate (one adaptive step from
-the transcription's first state) and Floquet (the stride map's Jacobian):
+The table's configuration (strike-release, Radau-5 on 54 intervals): a solved neighbour
+(5.0 km/h, 0.7 m, level; cold search, not timed), then points warm-started from it as a
+table does: first on a new slope (5.0 km/h, 0.7 m, 2.15 deg), then the next speed on that
+slope (5.5 km/h). Each point is split into build (NLP and IPOPT instance), solve (IPOPT,
+with its iterations) and judge (re-simulation of the transcription's x0, refinement to the
+exact orbit, Floquet multipliers from the integrator's sensitivities):
 
-* before: Hermite-Simpson on 90 intervals, the MX graph evaluated in the CasADi VM, a
-  solver built for the point, the Jacobian by central differences (2 n re-simulations):
-  the code path of the table committed before this change;
-* after: Radau collocation of degree 5 on 54 intervals (as the committed table), the graph
-  expanded to scalar operations, the solver built once per process and reused (the build
-  is shown once, and as 0 for the next point, which reuses it), the Jacobian from the
-  integrator's sensitivities (one simulation).
+* before: the code path at the start of this change: a solver per slope, built with the
+  slope in the model (every new slope, and every intermediate slope of a continuation,
+  built anew; points on the same slope shared it), the warm start from the neighbour's
+  iterate alone, no knee-limit margin;
+* after: one slope-parametric solver built once per process for every slope
+  (``problems.gaits.strategy.cached_solver``; its one-time build is reported apart), the
+  warm start with the neighbour's multipliers, the knee-limit margin on.
 
-The neighbour is solved first (not timed): cold on the 'before' mesh, then on the
-'after' mesh from that solution. Timings are wall-clock seconds of one
-process; ``python -m bench.gaits --split`` runs this and stores it in gaits.json/.md.
+``python -m bench.gaits --split`` runs this and stores it in gaits.json/.md.
 """
 
 from __future__ import annotations
@@ -26,19 +27,19 @@ import time
 
 import numpy as np
 
-from ocp.hybrid import build_step_nlp, resample_guess
+from ocp.hybrid import build_step_nlp
+from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import Solver, SolverOptions
-from ocp.stride import held_limit_rows, stride, stride_jacobian
-from problems.gaits.judge import RESIM_STEPS_PER_PERIOD
+from problems.gaits.judge import judge
 from problems.gaits.request import GaitRequest, targets
 from problems.gaits.step import step_problem
 from problems.gaits.strategy import WARM_OPTIONS, cached_solver, nlp_parameters, search
 
-NEIGHBOUR = GaitRequest(model="kneed", slope_deg=0.0, speed_kmh=5.0, step_length=0.7, knee_sequence="strike-release")
-POINTS = (5.5, 4.5)
-"""Speeds (km/h) of the points timed after the neighbour: the second shows the reuse."""
-CONFIGURATIONS = {"before": dict(method="hermite-simpson", nodes=90, expand=False, jacobian="differences"),
-                  "after": dict(method="radau5", nodes=54, expand=True, jacobian="sensitivity")}
+NEIGHBOUR = GaitRequest(model="kneed", slope_deg=0.0, speed_kmh=5.0, step_length=0.7, method="radau5", nodes=54,
+                        knee_sequence="strike-release")
+POINTS = ((5.0, 2.15), (5.5, 2.15))
+"""(km/h, deg) of the points timed after the neighbour, in table order (0.7 m)."""
+OPTIONS = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
 
 
 def _timed(fn, *args, **kwargs):
@@ -47,73 +48,57 @@ def _timed(fn, *args, **kwargs):
     return value, time.perf_counter() - start
 
 
-def split_point(label: str, warm: np.ndarray, speed_kmh: float) -> dict:
-    """The four parts of one warm-started point in configuration ``label``."""
-    config = CONFIGURATIONS[label]
-    request = dataclasses.replace(NEIGHBOUR, speed_kmh=speed_kmh, method=config["method"], nodes=config["nodes"])
-    model = request.build_model()
-    options = SolverOptions(max_iter=300)
-    warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS})
-    if config["expand"]:
-        (problem, solver), build = _timed(cached_solver, request, request.intervals, warm_options)
-    else:
-        def fresh():
-            problem = step_problem(request, model, request.intervals)
-            return problem, Solver(build_step_nlp(problem), warm_options)
-        (problem, solver), build = _timed(fresh)
-    parameters = nlp_parameters(request) if config["expand"] else np.array(targets(request))
-    solution, solve = _timed(solver.solve, warm, parameters)
-    values = solution.values
-    x_ocp, p = np.asarray(values["X0"])[0], np.asarray(values["P"]).ravel()
-    period = float(np.asarray(values["duration"]).squeeze())
-    horizon = dict(t_max=3 * period + 1.0, max_step=period / RESIM_STEPS_PER_PERIOD)
-    first, resim = _timed(stride, model, x_ocp, p, **horizon)
-    jacobian, floquet = _timed(stride_jacobian, model, x_ocp, p, constraints=held_limit_rows(model, x_ocp),
-                               method=config["jacobian"], **horizon)
-    multipliers = np.sort(np.abs(np.linalg.eigvals(jacobian)))[::-1]
-    return dict(configuration=label, speed_kmh=speed_kmh, **{k: v for k, v in config.items()},
-                build_s=build, solve_s=solve, resimulate_s=resim, floquet_s=floquet,
-                total_s=build + solve + resim + floquet, iterations=solution.iterations, status=solution.status,
-                cost=solution.cost, transcription_error=float(np.max(np.abs(first.x_plus - x_ocp))),
-                max_floquet=float(multipliers[0]), variables=int(solver.nlp.w.shape[0]))
+def _record(label: str, request: GaitRequest, build: float, solution, judged) -> dict:
+    return dict(configuration=label, speed_kmh=request.speed_kmh, slope_deg=request.slope_deg, build_s=build,
+                solve_s=solution.wall_time, iterations=solution.iterations, ipopt_status=solution.status,
+                judge_s=judged[1], total_s=build + solution.wall_time + judged[1], status=judged[0].status,
+                cost=solution.cost, transcription_error=judged[0].transcription_error,
+                resim_error=judged[0].resim_error)
 
 
 def run_split() -> dict:
-    """The neighbour (untimed: cold on the 'before' mesh, then the 'after' mesh from it),
-    then the points of each configuration side by side."""
-    rows, seeds, previous = [], {}, None
-    for label, config in CONFIGURATIONS.items():
-        neighbour = dataclasses.replace(NEIGHBOUR, method=config["method"], nodes=config["nodes"])
-        model = neighbour.build_model()
-        problem = step_problem(neighbour, model, neighbour.intervals)
-        if previous is None:
-            _, _, seed_problem, seed = search(neighbour)   # may end on a refined mesh
-        else:
-            _, solver = cached_solver(neighbour, neighbour.intervals, SolverOptions())
-            seed_problem, seed = problem, solver.solve(
-                solver.nlp.layout.pack(resample_guess(*previous, problem)), nlp_parameters(neighbour))
-        if not seed.success:
-            raise RuntimeError(f"{label}: the neighbour did not solve ({seed.status})")
-        previous = (seed_problem, seed.values)
-        seeds[label] = build_step_nlp(problem).layout.pack(resample_guess(seed_problem, seed.values, problem))
-    for label in CONFIGURATIONS:
-        for speed in POINTS:
-            rows.append(split_point(label, seeds[label], speed))
-    return dict(neighbour=dataclasses.asdict(NEIGHBOUR), rows=rows, loadavg=os.getloadavg())
+    """The neighbour (untimed cold search), then each point before and after."""
+    _, _, problem, seed = search(NEIGHBOUR, refinements=0)
+    if not seed.success:
+        raise RuntimeError(f"the neighbour did not solve ({seed.status})")
+    rows = []
+    before_solvers: dict[float, Solver] = {}
+    for speed, slope in POINTS:
+        request = dataclasses.replace(NEIGHBOUR, speed_kmh=speed, slope_deg=slope)
+        model = request.build_model()
+        old = dataclasses.replace(step_problem(request, model, request.intervals), limit_margin=0.0)
+        build = 0.0
+        if slope not in before_solvers:
+            before_solvers[slope], build = _timed(Solver, build_step_nlp(old), OPTIONS, expand=True)
+        solution = before_solvers[slope].solve(seed.w, np.array(targets(request)))
+        rows.append(_record("before", request, build, solution, _timed(judge, request, model, old, solution)))
+    # what the process built once (for the neighbour's search already): the NLP and its derivatives
+    parametric = dataclasses.replace(problem, slope_parameter=True)
+    _, one_time = _timed(lambda: exact_derivatives(build_step_nlp(parametric)))
+    for speed, slope in POINTS:
+        request = dataclasses.replace(NEIGHBOUR, speed_kmh=speed, slope_deg=slope)
+        # the first point builds only the IPOPT instance of the warm option set (derivatives shared)
+        (new, solver), build = _timed(cached_solver, request, request.intervals, OPTIONS)
+        solution = solver.solve(seed.w, nlp_parameters(request), duals=(seed.lam_g, seed.lam_x))
+        rows.append(_record("after", request, build, solution, _timed(judge, request, new.model, new, solution)))
+    return dict(neighbour=dataclasses.asdict(NEIGHBOUR), rows=rows, after_one_time_build_s=one_time,
+                loadavg=os.getloadavg())
 
 
 def split_markdown(split: dict) -> list[str]:
     """The split as a markdown table."""
-    lines = ["", "## One table point, before and after (issue 16 item 3)", "",
-             "Strike-release, level, warm-started from the solved 5.0 km/h 0.7 m point (`python -m bench.gaits --split`; "
-             f"load average {split['loadavg'][0]:.1f}). Build: NLP + IPOPT instance (after: built once per process, "
-             "so the second point's build is the reuse); re-simulate: one adaptive step from the transcription's x0; "
-             "Floquet: the stride Jacobian (before: central differences, after: integrator sensitivities).", "",
-             "| configuration | km/h | build s | solve s (iterations) | re-simulate s | Floquet s | total s | "
-             "transcription error | max abs multiplier |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["", "## Table points, before and after the solver reuse (issue 16 item 3)", "",
+             "Strike-release, Radau-5 54, warm-started from the solved 5.0 km/h 0.7 m level point as the table does "
+             f"(`python -m bench.gaits --split`; load average {split['loadavg'][0]:.1f}, both configurations in one "
+             "process). Before: a solver per slope, iterate-only warm start, no knee-limit margin. After: one "
+             "slope-parametric NLP per process whose exact derivatives are built once (here for the neighbour's "
+             f"search; rebuilt for timing: {split.get('after_one_time_build_s') or 0:.2f} s) and shared by every "
+             "option set (the first point's build is its warm-option IPOPT instance), warm start with the "
+             "neighbour's multipliers, margin on. Judge: re-simulation, refinement, Floquet.", "",
+             "| configuration | km/h | deg | build s | solve s (iterations) | judge s | total s | status | cost | "
+             "transcription error |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in split["rows"]:
-        lines.append(f"| {r['configuration']}: {r['method']} {r['nodes']}, {r['jacobian']} | {r['speed_kmh']:.1f} | "
-                     f"{r['build_s']:.2f} | {r['solve_s']:.2f} ({r['iterations']}) | {r['resimulate_s']:.2f} | "
-                     f"{r['floquet_s']:.2f} | {r['total_s']:.2f} | {r['transcription_error']:.1e} | "
-                     f"{r['max_floquet']:.3g} |")
+        lines.append(f"| {r['configuration']} | {r['speed_kmh']:.1f} | {r['slope_deg']:g} | {r['build_s']:.2f} | "
+                     f"{r['solve_s']:.2f} ({r['iterations']}) | {r['judge_s']:.2f} | {r['total_s']:.2f} | "
+                     f"{r['status']} | {r['cost']:.6g} | {r['transcription_error']:.1e} |")
     return lines
