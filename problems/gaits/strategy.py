@@ -57,6 +57,13 @@ COLD_CONTINUATION_MAX_ITER = 150
 infeasibility through IPOPT's restoration phase, at four times the cost per iteration
 (strike-release at 4.3 deg: fails after 150 instead of 303 iterations, 26 s instead of 47)."""
 
+WARM_MAX_ITER = 300
+"""Iteration cap of a warm solve (from a neighbour's optimum, a continuation step, a mesh
+refinement): the KW table's cap, within which all 55 of its solved warm-started points
+converged (at most 290 iterations, median 70); a warm solve that needs more is heading for
+infeasibility, and the single-gait CLI's default of 1000 let a failing candidate run for
+minutes."""
+
 WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
                                  "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
 
@@ -228,7 +235,8 @@ def _refine(request, model, problem, solution, options, refinements):
             break
         finer = dataclasses.replace(request, nodes=_refined(problem.intervals))
         # the interpolated optimum is a warm start (a cold barrier start took 169 iterations)
-        warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
+        warm_options = dataclasses.replace(options, max_iter=min(options.max_iter, WARM_MAX_ITER),
+                                           extra={**WARM_OPTIONS, **options.extra})
         finer_problem, solver = cached_solver(finer, finer.intervals, warm_options)
         guess = solver.nlp.layout.pack(resample_guess(problem, solution.values, finer_problem))
         trial = solver.solve(guess, nlp_parameters(finer), _cap(options))
@@ -239,7 +247,8 @@ def _refine(request, model, problem, solution, options, refinements):
 
 
 def _warm_solve(request, model, problem, warm, options, duals=None) -> Solution:
-    warm_options = dataclasses.replace(options, extra={**WARM_OPTIONS, **options.extra})
+    warm_options = dataclasses.replace(options, max_iter=min(options.max_iter, WARM_MAX_ITER),
+                                       extra={**WARM_OPTIONS, **options.extra})
     _, solver = cached_solver(request, problem.intervals, warm_options)
     return solver.solve(warm, nlp_parameters(request), _cap(options), duals)
 
