@@ -152,15 +152,18 @@ sigma of 300 rad/s^2 with k = 0 spreads an unobserved particle's heading uniform
 
 _E = 0.125 * 3.141592653589793
 TRACKING_ROWS: Mapping[str, tuple[float, ...]] = MappingProxyType({
-    "hip_front": (0.5, 20.0, 0.0, 15.0, -_E, _E), "hip_up": (0.5, 20.0, 0.0, 15.0, -_E, _E),
-    "ankle_side": (0.9, 50.0, 0.0, 15.0, -_E, _E), "torso_side": (0.9, 5.0, 0.0, 15.0)})
+    "hip_front": (0.5, 50.0, 0.0, 8.0, -_E, _E), "hip_up": (0.5, 50.0, 0.0, 8.0, -_E, _E),
+    "ankle_front": (0.9, 50.0, 0.0, 8.0, -_E, _E), "torso_front": (0.9, 5.0, 0.0, 8.0)})
 """Further rows (name -> ``DofParams`` fields: alpha, k, rest, sigma rad/s^2, limits rad)
-replacing Table 3.1's when tracking: the out-of-plane DOFs (hip abduction and rotation,
-ankle inversion, torso roll) with sigma 15 instead of 25-50 rad/s^2 and the hips' spring
-k 20 instead of 5. A side view barely observes them, and with Table 3.1's rows they wander
-over their +-pi/8 limits, which moves the feet ~10-15 cm along the viewing ray. Measured
-on the walk (kinematic prior, Laplace moves, fitted lengths, 200 particles, first 2 s,
-seeds 1 / 2): pelvis-relative 103 / 86 mm with Table 3.1's rows, 74 / 72 mm with these."""
+replacing Table 3.1's when tracking: the out-of-plane DOFs (``body_pose``: hip abduction
+``hip_front`` and rotation ``hip_up``, ankle inversion ``ankle_front``, torso roll
+``torso_front``) with sigma 8 instead of 25-50 rad/s^2 and the hips' spring k 50 instead
+of 5. A side view barely observes them, and with Table 3.1's rows they wander over their
++-pi/8 limits, which moves the feet ~10-15 cm along the viewing ray. Measured on the walk
+(kinematic prior, Laplace moves, fitted lengths, 200 particles, first 2 s): pelvis-relative
+103 / 86 mm (seeds 1 / 2) with Table 3.1's rows; 66 / 57 mm (seeds 0 / 1) with these. (A
+first version that tightened torso_side and ankle_side, the in-plane lean and ankle flexion,
+by mistake gave 57 / 59 mm at 8 rad/s^2: seed-to-seed spread is ~10 mm at 200 particles.)"""
 
 
 TRACKING_ORIGIN_SD = 0.01
