@@ -7,11 +7,11 @@ against the truth.
   within 5 %, per-foot r >= 0.85, stance peaks within 15 %;
 * ``built_jump_tilted``, ``built_jump_tilted_b``: the DeepMimic jump made Newtonian on a
   ground tilted 8 deg (12 contact frames each side of the flight, flight 58 % of the
-  clip) and -5 deg (8 frames, flight 64 %) (``problems.contact.synthetic_flight``):
+  clip) and -5 deg (8 frames, flight 68 %) (``problems.contact.synthetic_flight``):
   flight-heavy targets, plane within 3 deg, mean vertical within 10 % of m g, and the
   estimate's mean vertical force within 10 % of m g of the truth's;
 * ``built_jump_few_contacts``: the tilted jump with 3 contact frames each side (flight
-  83 %): the estimate must say the clip does not determine the ground and fall back on
+  88 %): the estimate must say the clip does not determine the ground and fall back on
   ``up`` (``plane_prior`` with ``prior_centre`` "up").
 
 Every clip is seeded (noise seed 0) and rebuilt from the shared sources on each run.
@@ -51,17 +51,23 @@ CHECKS = {
 }
 
 
-def build(name: str, data: Path) -> Motion:
-    """The built clip ``name`` from the shared sources in ``data``."""
+def build(name: str, data: Path, fitted: dict | None = None) -> Motion:
+    """The built clip ``name`` from the shared sources in ``data``; ``fitted`` (source name
+    -> (body, poses)) keeps each source's kinematic fit for the next clip built from it."""
+    from problems.contact.newtonian_clip import source_poses
+
     source_name, kwargs = BUILT[name]
     source = read_motion(Path(data) / f"{source_name}.h5")
+    fitted = {} if fitted is None else fitted
+    if source_name not in fitted:
+        fitted[source_name] = source_poses(source)
     if source_name == "deepmimic_run":
         from problems.contact.synthetic_running import build_running
 
-        return build_running(source, **kwargs)[0]
+        return build_running(source, poses=fitted[source_name], **kwargs)[0]
     from problems.contact.synthetic_flight import build_flight
 
-    return build_flight(source, **kwargs)[0]
+    return build_flight(source, poses=fitted[source_name], **kwargs)[0]
 
 
 def truth_scores(result) -> dict:

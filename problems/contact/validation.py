@@ -206,7 +206,8 @@ def parser() -> Parser:
                description="Run problems.contact on the shared motion files and score each estimate against "
                            "the reference ground and force plates (criteria of issue 4); writes DIR/validation.json.",
                epilog="example: python -m problems.contact_validation --out results/contact")
-    p.add_argument("--out", type=Path, default=Path("results/contact"), help="output directory")
+    p.add_argument("--out", type=Path, default=Path("results/contact"),
+                   help="output directory; its validation.json is updated after every clip (clips not run are kept)")
     p.add_argument("--data", type=Path, default=SHARED, help=f"directory of the motion files (default {SHARED})")
     p.add_argument("--only", choices=FILES + tuple(built_clips.BUILT), action="append",
                    help="validate only this file or built clip (repeatable)")
@@ -218,17 +219,28 @@ def parser() -> Parser:
     return p
 
 
+def _previous(path: Path) -> dict:
+    """The clips of an earlier ``validation.json`` in the output directory (``{}`` if none
+    or unreadable): a run updates the clips it validates and keeps the others."""
+    try:
+        previous = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return previous if isinstance(previous, dict) else {}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if not (np.isfinite(args.smoothing_hz) and args.smoothing_hz > 0):
         fail(f"--smoothing-hz must be a positive number of Hz, got {args.smoothing_hz}")
-    report = {}
+    report = _previous(args.out / "validation.json")
+    fitted: dict = {}  # the built clips' source fits, shared between the clips built from one source
     for name in args.only or FILES + tuple(built_clips.BUILT):
         path = args.data / f"{name}.h5"
         try:
             if name in built_clips.BUILT:
                 print(f"== building {name}", file=sys.stderr)
-                motion = built_clips.build(name, args.data)
+                motion = built_clips.build(name, args.data, fitted)
                 path = args.out / name / "motion.h5"
                 path.parent.mkdir(parents=True, exist_ok=True)
                 write_motion(path, motion)
@@ -250,8 +262,8 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)
         print("   criteria: " + (", ".join(f"{k} {'ok' if v['holds'] else 'FAILS'}" for k, v in held.items()) or "none"),
               file=sys.stderr)
-    with atomic_path(args.out / "validation.json") as tmp:
-        tmp.write_text(json.dumps(report, indent=2) + "\n")
+        with atomic_path(args.out / "validation.json") as tmp:  # after every clip: a cut-short run keeps what it did
+            tmp.write_text(json.dumps(report, indent=2) + "\n")
     print(f"wrote {args.out / 'validation.json'}")
     return 0
 
