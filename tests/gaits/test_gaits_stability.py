@@ -145,3 +145,16 @@ def test_survey_lines_split_by_knee_sequence():
     assert "strike-release: 2 of 3 unstable, max |multiplier| median 1.5; unstable modes before heel strike: " \
            "stance knee median 65 % (range 60-70 %), torso median 1 %" in lines
     assert lines[-2].startswith("bent-contact: 1 of 1 unstable")
+
+
+def test_stable_search_table_start_choices(tmp_path):
+    """--table none: cold; a missing file other than the default: bad input; the default
+    table missing (e.g. another working directory): cold."""
+    from problems.gaits.stable_search import DEFAULT_TABLE, table_start
+
+    request = GaitRequest(model="kneed", speed_kmh=5.0, step_length=0.7, knee_sequence="strike-release")
+    assert table_start("none", request) == ("cold start", None)
+    with pytest.raises(ValueError, match="no such file"):
+        table_start(str(tmp_path / "missing.csv"), request)
+    if not DEFAULT_TABLE.exists():
+        assert table_start(str(DEFAULT_TABLE), request) == ("cold start", None)
