@@ -57,7 +57,8 @@ def parser() -> Parser:
     p.add_argument("output", type=Path, help="output file (.h5 motion/keypoint file, .bvh, .trc)")
     p.add_argument("--static", type=Path, metavar="FILE",
                    help="static trial (.trc/.c3d) placing landmarks the moving trial lacks, carried by the "
-                        "marker clusters the marker set names (e.g. the knee and ankle markers of Gait2354)")
+                        "marker clusters the marker set names (e.g. the knee and ankle markers of gait2354_landmarks; "
+                        "the default gait2354 set needs none)")
     p.add_argument("--markerset", metavar="NAME|FILE.toml",
                    help=f"marker set for .trc/.c3d: built in {', '.join(markersets.BUILTIN)}, or a TOML file; "
                         "default: the built-in set whose ASIS markers the trial has")
