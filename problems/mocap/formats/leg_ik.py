@@ -9,15 +9,17 @@ the model's own kinematics:
 * hip: ball joint at the pelvis's hip offset (femur origin);
 * knee: 1 DOF, flexion about the femur's z axis, the tibia origin translated in the femur
   frame by the model's flexion-coupled splines (x(q), y(q)) times the femur scale factor
-  (Yamaguchi and Zajac 1989, as Gait2354 defines it; natural cubic splines through the
-  model's knots); knee centre = tibia origin;
+  (Yamaguchi and Zajac 1989, as Gait2354 defines it; here natural cubic splines through the
+  model's knots, where OpenSim evaluates its SimmSpline through the same knots, so the two
+  may differ slightly between knots); knee centre = tibia origin;
 * ankle: revolute about the model's ankle axis at the tibia's ankle offset (talus origin =
   ankle centre); subtalar: revolute about its axis at the talus's subtalar offset (calcn);
 * mtp centre: the calcn's mtp offset (toes origin; the model's toe markers are on calcn).
 
 Markers (:data:`MARKERS`, m, in their body frames) are the model's pelvis, thigh, shank and
 foot markers, all weighted alike (the example's IK weights are not distributed with it). The
-trunk and its markers are left out: the lumbar joint's 3 DOF let them pull on nothing below.
+trunk and its markers are left out: with the lumbar joint's 3 rotations free they reach the
+pelvis only through the position of that joint.
 
 The numbers are those of ``Pipelines/Gait2354_Simbody/OutputReference/subject01_simbody.osim``
 (opensim-org/opensim-models, CC BY 3.0; Delp et al. 1990, Anderson and Pandy 1999): the
