@@ -10,8 +10,8 @@ rel, lengths fitted to the 3D truth 111 / 69 mm. In one calibrated view the scal
 observable because a sole is on the known ground plane (z = 0): the foot pixel fixes the
 foot's depth, so the body's size.
 
-``fit_lengths``: alternating least squares on ``frames`` (default every third frame of the
-first second): the poses given the lengths (``pose_fit3d.fit_keypoints``: reprojection x
+``fit_lengths``: alternating least squares on ``frames`` (``keypoint_body``: 10 frames
+spread over the first second): the poses given the lengths (``pose_fit3d.fit_keypoints``: reprojection x
 score / sigma, a sole on the ground, weak out-of-plane DOFs; each warm-started from the
 last), then the 12 lengths given the poses: reprojection residuals and sole heights of all
 those frames, and log(length / start length) / ``LENGTH_PRIOR_SD`` (the lengths a side
@@ -72,9 +72,9 @@ def fit_lengths(pixels: np.ndarray, scores: np.ndarray, names: Sequence[str], ca
     return current, poses
 
 
-def keypoint_body(prior, obs, guess, seconds: float = 1.0, step: int = 3) -> tuple[BodyDimensions, float]:
-    """(lengths, stature m) fitted (``fit_lengths``) to every ``step``-th frame of the first
-    ``seconds`` of the keypoint observations ``obs`` (``inputs.Observations``), started at
+def keypoint_body(prior, obs, guess, seconds: float = 1.0, n_frames: int = 10) -> tuple[BodyDimensions, float]:
+    """(lengths, stature m) fitted (``fit_lengths``) to ``n_frames`` frames evenly spread over
+    the first ``seconds`` of the keypoint observations ``obs`` (``inputs.Observations``), started at
     ``prior``'s body and the ground line ``guess`` (``initialise.Guess``). The stature is
     the fitted hip-to-sole length / ``LEG_FRACTION_OF_HEIGHT`` (the walkers' Froude scale)."""
     from problems.track.pose_fit3d import N_PARAMS, fit_first_frame
@@ -88,6 +88,7 @@ def keypoint_body(prior, obs, guess, seconds: float = 1.0, step: int = 3) -> tup
     p0[2] = 0.95 * (dims.thigh + dims.shank + dims.ankle_height)
     p0[12:14] = 0.1
     start = fit_first_frame(pixels, scores, kp.names, camera, dims, p0)
-    frames = range(0, max(2, min(len(pixels), int(round(seconds * obs.fps)))), step)
+    span = max(2, min(len(pixels), int(round(seconds * obs.fps))))
+    frames = np.unique(np.linspace(0, span - 1, min(n_frames, span)).round().astype(int))
     fitted, _ = fit_lengths(pixels, scores, kp.names, camera, dims, start, frames)
     return fitted, (fitted.thigh + fitted.shank + fitted.ankle_height) / LEG_FRACTION_OF_HEIGHT
