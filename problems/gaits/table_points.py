@@ -28,11 +28,12 @@ FIELDS = ("status", "reason", "cost", "iterations", "solve_s", "intervals_used",
           "knee_at_contact_deg", "torso_lean_deg")
 
 
-MAX_POINT_S = 300.0
-"""Wall-time budget of one table point (s): every IPOPT solve of the point is capped at
-what is left of it (IPOPT ``max_wall_time``; a continuation of several solves may still
-overrun by the solves' overheads). One unbudgeted point once took 810 s (5.5 km/h,
-0.7 m, +4.3 deg, strike-release: infeasible); solved points took at most 127 s."""
+MAX_POINT_S = 600.0
+"""Wall-time budget of one table point (s), shared among its candidate knee sequences:
+every IPOPT solve of the point is capped at its candidate's share of what is left
+(``search_point``). One unbudgeted point once took 810 s (5.5 km/h, 0.7 m, +4.3 deg,
+strike-release: infeasible); solved points took at most 138 s at load 5-10, and the
+machine ran at load 40-50 while the table was finished."""
 
 
 @dataclass(frozen=True)
@@ -160,8 +161,10 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
     'thesis' is a preference order: each candidate is judged as soon as it is solved and
     the first solved one ends the point. Otherwise the converged candidates are judged
     (re-simulated) cheapest first until one is solved: a costlier one cannot be the best
-    gait. Every IPOPT solve is capped at the point's remaining wall-time budget
-    ``config.max_point_s``; a candidate reached after the budget is spent is not tried.
+    gait. Every IPOPT solve of a candidate is capped at an equal share of what is left of
+    the point's wall-time budget ``config.max_point_s`` among the candidates still to come
+    (the last one gets all of it); a candidate reached after the budget is spent is not
+    tried.
 
     Returns (best gait, per candidate its ``Gait`` if judged, its ``Solution`` if only
     solved, None if not tried, per candidate the start it was given: 'warm from
@@ -175,7 +178,8 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
     results: list = []
     starts: list[str] = []
     carried: list = []
-    for k, candidate in enumerate(candidate_requests(request)):
+    candidates = candidate_requests(request)
+    for k, candidate in enumerate(candidates):
         warm_point, w = iterates[k] if k < len(iterates) and iterates[k] is not None else (None, None)
         # (thesis: an earlier sequence that converged but was not solved does not count)
         converged = not ordered and any(f is not None and f[3].success for f in found)
@@ -204,8 +208,11 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
         starts.append(start if w is None else
                       f"{start} ({warm_point['speed_kmh']:g} km/h, {warm_point['step_length_m']:g} m, "
                       f"{warm_point['slope_deg']:g} deg)")
+        # an equal share of what is left for each candidate still to come, so that a
+        # hopeless first sequence (strike-release uphill: infeasible) cannot spend it all
+        share = remaining / (len(candidates) - k)
         options = SolverOptions(max_iter=config.max_iter if w is not None else 1000,
-                                extra={"max_wall_time": max(1.0, remaining)})
+                                extra={"max_wall_time": max(1.0, share)})
         found.append(search(candidate, w, warm_request, options, cold_fallback=w is None or converted is not None,
                             refinements=TABLE_REFINEMENTS))
         results.append(judge(*found[-1]) if ordered else found[-1][3])

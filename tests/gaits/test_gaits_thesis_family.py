@@ -96,7 +96,8 @@ def test_thesis_point_falls_back_to_bent_contact_cold_and_records_evidence(stand
     assert [c[0] for c in stand_ins] == ["strike-release", "bent-contact"]
     assert stand_ins[0][1] is not None and not stand_ins[0][2]  # warm from the neighbour's iterate
     assert stand_ins[1][1] is None and stand_ins[1][2]          # no iterate: cold
-    assert all(0 < c[3] <= 120.0 for c in stand_ins)           # every solve capped by the budget
+    assert stand_ins[0][3] == pytest.approx(60.0, abs=1.0)     # half the budget for the first of two
+    assert 60.0 <= stand_ins[1][3] <= 120.0                    # the rest for the last
     assert row["status"] == "solved" and row["knee_sequence"] == "bent-contact"
     assert row["candidates"] == "strike-release:failed:0.1 bent-contact:solved:0.3"
     assert row["evidence"].startswith("strike-release warm from (5 km/h, 0.7 m, 2.15 deg): failed (NLP not solved)")
