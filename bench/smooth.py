@@ -20,7 +20,8 @@
   lower bound).
 
 Writes ``results/bench/smooth.json`` (every number, the machine, the load average at the
-start and end of every part, the command) atomically, after every part.
+start and end of every part, the code version, the command) and a summary
+``results/bench/smooth.md`` atomically, after every part.
 """
 
 from __future__ import annotations
@@ -183,6 +184,55 @@ def solvers(motion: Motion, factor: float) -> dict:
 PARTS = ("whole", "scaling", "solvers")
 
 
+def _number(value, fmt: str = ".3g") -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def markdown(report: dict) -> str:
+    """A short Markdown summary of ``report`` (the JSON holds every number)."""
+    lines = [f"# Smoother benchmark (`{report.get('command', '')}`)", "",
+             "Every number from `results/bench/smooth.json`; wall seconds on this 2-core machine, shared,",
+             "with the load average (1 min) at the start and end of each part.", ""]
+    whole = report.get("whole_4s_120hz")
+    if whole:
+        load = whole["load_average_start_end"]
+        lines += ["## Whole command: 4 s of the DeepMimic run to 120 Hz", "",
+                  f"`{whole['command']}`: **{whole['seconds']:.1f} s**, exit code {whole['exit_code']} "
+                  f"(code {whole['code']}, load {load[0][0]:.1f} -> {load[1][0]:.1f}; target 60 s).", ""]
+        lines += [f"    {line}" for line in whole["output"]] + [""]
+    scaling = report.get("scaling")
+    if scaling and "lengths" in scaling:
+        load = scaling["load_average_start_end"]
+        lines += ["## One iteration at 120 Hz against the length (DeepMimic walk)", "",
+                  f"Code {scaling['code']}, load {load[0][0]:.1f} -> {load[1][0]:.1f}; least of {REPEATS} calls.", "",
+                  "| length | frames | build s (CPU) | gradient s (CPU) | Hessian s (CPU) |", "|---|---|---|---|---|"]
+        for length, row in scaling["lengths"].items():
+            r = row["iteration_120hz"]
+            lines.append(f"| {length} s | {r['frames']} | {r['stage_build_s']:.2f} ({r['stage_build_cpu_s']:.2f}) | "
+                         f"{r['gradient_s']:.3f} ({r['gradient_cpu_s']:.3f}) | {r['hessian_s']:.3f} ({r['hessian_cpu_s']:.3f}) |")
+        lines += ["", "| doubling | build | gradient | Hessian | Hessian CPU |", "|---|---|---|---|---|"]
+        for step, r in scaling["per_doubling"].items():
+            lines.append(f"| {step} s | x{r['stage_build_s']:.2f} | x{r['gradient_s']:.2f} | x{r['hessian_s']:.2f} | "
+                         f"x{r['hessian_cpu_s']:.2f} |")
+        lines.append("")
+    solver = report.get("solvers")
+    if solver:
+        load = solver["load_average_start_end"]
+        i, b = solver["ipopt"], solver["lbfgsb"]
+        lines += ["## IPOPT against L-BFGS-B (same energy, exact gradient, same start)", "",
+                  f"30 Hz stage of the walk, {solver['frames']} frames; code {solver['code']}, "
+                  f"load {load[0][0]:.1f} -> {load[1][0]:.1f}.", "",
+                  f"- IPOPT: {i['seconds']:.1f} s, {i['iterations']} iterations, energy {i['energy']:.6g}, {i['status']}",
+                  f"- L-BFGS-B: {b['seconds']:.1f} s, {b['evaluations']} evaluations, lowest energy {b['energy']:.6g}, "
+                  f"{b['status']}",
+                  f"- target energy (the lower final energy + 1e-4 relative) {solver['target_energy']:.6g}: IPOPT "
+                  f"{_number(solver['ipopt_to_target_s'], '.1f')} s, L-BFGS-B {_number(solver['lbfgsb_to_target_s'], '.1f')} s; "
+                  f"ratio {_number(solver['ratio_lbfgsb_over_ipopt'], '.1f')}"
+                  + (f" (lower bound {solver['ratio_lower_bound']:.1f}: L-BFGS-B did not reach it)"
+                     if solver.get("ratio_lower_bound") else ""), ""]
+    return "\n".join(lines)
+
+
 def _code_version() -> str:
     """The commit the numbers were measured at (``+changes`` if problems/smooth differs)."""
     root = Path(__file__).resolve().parents[1]
@@ -204,7 +254,16 @@ def main(argv=None) -> int:
     parser.add_argument("--solver-seconds", type=float, default=2.0,
                         help="length (s) of the walk for the solver comparison (default %(default)s)")
     parser.add_argument("--out", type=Path, default=OUT, help="output JSON (default results/bench/smooth.json)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="only rewrite the Markdown summary (.md beside --out) from the JSON")
     args = parser.parse_args(argv)
+    if args.report_only:
+        if not args.out.exists():
+            print(f"error: {args.out} does not exist", file=sys.stderr)
+            return 2
+        with atomic_path(args.out.with_suffix(".md")) as tmp:
+            tmp.write_text(markdown(json.loads(args.out.read_text())))
+        return 0
     if not (args.lbfgs_factor > 0 and args.solver_seconds > 0 and args.scaling_rate > 0):
         print("error: --lbfgs-factor, --solver-seconds and --scaling-rate must be positive", file=sys.stderr)
         return 2
@@ -216,6 +275,8 @@ def main(argv=None) -> int:
     def save() -> None:
         with atomic_path(args.out) as tmp:
             tmp.write_text(json.dumps(report, indent=1, default=float) + "\n")
+        with atomic_path(args.out.with_suffix(".md")) as tmp:
+            tmp.write_text(markdown(report))
 
     for part in args.parts:
         load = os.getloadavg()

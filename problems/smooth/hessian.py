@@ -20,8 +20,8 @@ evaluation for 40 frames. Here the same matrix is built window by window:
 
 Each expression is reduced by common-subexpression elimination (``ca.cse``) before it is
 differentiated: the inverse dynamics' 34 500 SX operations become 17 000, and their
-Jacobian 600 000 instead of 840 000 (1.7 times faster to evaluate, same numbers to
-rounding). The blocks are evaluated by mapped SX Functions (over ``threads`` threads) and summed into
+Jacobian (by forward mode) 460 000 instead of 840 000 (2 times faster to evaluate, same
+numbers to rounding). The blocks are evaluated by mapped SX Functions (over ``threads`` threads) and summed into
 the upper triangle of the global Hessian by :class:`HessianAssembly`: each block is added
 by a few slice additions into a banded store (one n_q x n_q block per frame pair at most
 3 frames apart, one n_q x 8 block per frame for theta) and the store is gathered into the
@@ -62,8 +62,10 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
     out = fns.dynamics(q[0], q[1], q[2], th)
     y_x = ca.cse(ca.vertcat(out[1], out[3] / mass, out[4] / mass))
     blocks = {"frame": frame, "pair": pair, "gravity": gravity,
+              # forward mode, one direction per unknown: 460 000 SX operations against the
+              # 600 000 of ca.jacobian's choice (same numbers to rounding)
               "jacobian": ca.Function("dynamics_jacobian", [q[0], q[1], q[2], th],
-                                      [y_x, ca.densify(ca.jacobian(y_x, x3))])}
+                                      [y_x, ca.densify(ca.jtimes(y_x, x3, ca.DM.eye(x3.shape[0])))])}
     if not exact:
         return blocks
     # inverse dynamics through z = (q_t, v_t, vdot_t, theta)
