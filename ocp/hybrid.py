@@ -5,9 +5,10 @@ phases with fixed joint-limit modes (``Phase.locked``: which limits are held). T
 the transcription respects the event-driven physics of thesis §4.1.2 exactly:
 
   * a limit that is free in a phase satisfies a_j^T u >= b_j at every point and exerts no
-    torque; with ``limit_margin`` > 0, a_j^T u >= b_j + limit_margin at every point more
-    than ``LIMIT_MARGIN_EDGE`` intervals from a phase end where the limit is reached or
-    released by design. Why: an optimum that wants the limit touches it mid-phase at one
+    torque; with ``limit_margin`` > 0 and a limit that the sequence locks in another phase,
+    a_j^T u >= b_j + limit_margin at every point more than ``LIMIT_MARGIN_EDGE`` intervals
+    from a phase end where the limit is reached or released by design and from the heel
+    strike. Why: an optimum that wants the limit touches it mid-phase at one
     point with zero slope, and between the points the polynomial (and the exact flow) dips
     through it (by ~ |acceleration| dt^2 / 8), so the exact trajectory takes a knee strike
     there that removes a velocity ~ sqrt(2 |acceleration| dip) and the transcription is a
@@ -230,27 +231,23 @@ def parameter_names(problem: StepProblem) -> tuple[str, ...]:
 
 def limit_lower_bounds(problem: StepProblem, i: int, n_points: int) -> np.ndarray:
     """(n_points, n_limits) lower bounds of a_j^T u at the points of phase ``i``: the
-    margin, except 0 within ``LIMIT_MARGIN_EDGE`` intervals of an end of the phase where
-    limit j is touched by design: reached at its end (locked in the next phase, or, for
-    the last phase, locked by the heel strike in the first: limit ``limit_relabel[j]`` of
-    the new labelling) or released at its start (locked in the previous phase, or, for
-    the first phase, coming locked through the heel strike)."""
+    margin for a limit that the knee sequence locks in some phase (it is meant to be
+    reached only by a knee strike, so touching it anywhere else is the grazing fake), 0
+    for one it never locks (the ``free`` family rests its stance knee on the limit: with
+    the margin its 4.3 deg gait cost 0.088 instead of 0.0609, a different, real optimum);
+    and 0 within ``LIMIT_MARGIN_EDGE`` intervals of an end of the phase where limit j may
+    be touched by design: reached at its end (locked in the next phase), released at its
+    start (locked in the previous phase), and at the heel strike, i.e. the end of the
+    last phase and the start of the first (a knee straight at contact).
+    """
     model, phases = problem.model, problem.phases
     n = model.n_limits
-    lower = np.full((n_points, n), float(problem.limit_margin))
+    locked_somewhere = np.array([any(phase.locked[j] for phase in phases) for j in range(n)], bool)
+    lower = np.where(locked_somewhere, float(problem.limit_margin), 0.0) * np.ones((n_points, 1))
     if not problem.limit_margin or not n:
         return lower
-    first, last = phases[0], phases[-1]
-    at_start = np.zeros(n, bool)
-    at_end = np.zeros(n, bool)
-    for j in range(n):
-        at_start[j] = phases[i - 1].locked[j] if i > 0 else last.locked[model.limit_relabel[j]]
-        if i + 1 < len(phases):
-            at_end[j] = phases[i + 1].locked[j]
-    if i == len(phases) - 1:
-        for j in range(n):
-            if first.locked[j]:
-                at_end[model.limit_relabel[j]] = True
+    at_start = np.ones(n, bool) if i == 0 else np.array(phases[i - 1].locked, bool)
+    at_end = np.ones(n, bool) if i == len(phases) - 1 else np.array(phases[i + 1].locked, bool)
     edge = LIMIT_MARGIN_EDGE * problem.method.points_per_interval
     lower[:edge + 1, at_start] = 0.0
     lower[n_points - 1 - edge:, at_end] = 0.0

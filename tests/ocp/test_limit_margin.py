@@ -1,7 +1,7 @@
 """ocp.hybrid's limit margin: a knee limit that is free in a phase keeps ``limit_margin``
 from its boundary at the phase's points, except within ``LIMIT_MARGIN_EDGE`` intervals of
 an end where the knee sequence reaches (knee strike) or leaves (release) that limit by
-design; and the NLP carries exactly these bounds on its free-limit rows."""
+design, and of the heel strike (a knee may be straight at contact); and the NLP carries exactly these bounds on its free-limit rows."""
 
 from __future__ import annotations
 
@@ -33,17 +33,28 @@ def test_margin_off_the_designed_touches_of_strike_release(kw):
     problem = _problem(kw, STRIKE_RELEASE)
     edge = LIMIT_MARGIN_EDGE * 3  # points of the edge intervals (Radau-3: 3 per interval)
     swing = limit_lower_bounds(problem, 0, problem.method.n_points(8))[:, SWING]
-    # phase 0: the swing knee comes off the old stance knee (free at the end of the last
-    # phase, not on its limit by design): margin from the start; it strikes at the end
-    assert np.all(swing[:-(edge + 1)] == MARGIN) and np.all(swing[-(edge + 1):] == 0.0)
+    # phase 0: free swing knee; at the heel strike (start) and at its knee strike (end) 0
+    assert np.all(swing[:edge + 1] == 0.0) and np.all(swing[-(edge + 1):] == 0.0)
+    assert np.all(swing[edge + 1:-(edge + 1)] == MARGIN)
     stance = limit_lower_bounds(problem, 2, problem.method.n_points(4))[:, STANCE]
-    # phase 2: the stance knee is released at the start, then keeps the margin to the heel strike
-    assert np.all(stance[:edge + 1] == 0.0) and np.all(stance[edge + 1:] == MARGIN)
+    # phase 2 (4 intervals): released at the start, heel strike at the end: no margin left
+    assert np.all(stance == 0.0)
+    longer = _problem(kw, STRIKE_RELEASE[:2] + (Phase((False, True), 6),))
+    stance = limit_lower_bounds(longer, 2, longer.method.n_points(6))[:, STANCE]
+    assert np.all(stance[:edge + 1] == 0.0) and np.all(stance[edge + 1:-(edge + 1)] == MARGIN)
+    assert np.all(stance[-(edge + 1):] == 0.0)
 
 
-def test_free_gait_keeps_the_margin_everywhere_and_zero_margin_is_the_plain_limit(kw):
+def test_limits_the_sequence_never_locks_get_no_margin(kw):
+    """``free`` never locks a knee (its stance knee may rest on the limit); bent-contact
+    never locks the swing knee but locks the stance knee in mid-stance."""
     free = _problem(kw, (Phase((False, False), 6),))
-    assert np.all(limit_lower_bounds(free, 0, free.method.n_points(6)) == MARGIN)
+    assert np.all(limit_lower_bounds(free, 0, free.method.n_points(6)) == 0.0)
+    bent = _problem(kw, (Phase((False, False), 4), Phase((True, False), 12), Phase((False, False), 4)))
+    lower = limit_lower_bounds(bent, 1, bent.method.n_points(12))
+    assert np.all(lower[:, SWING] == 0.0)
+    first = limit_lower_bounds(bent, 0, bent.method.n_points(4))
+    assert np.all(first[:, SWING] == 0.0) and np.all(first[:, STANCE] == 0.0)  # heel strike and knee strike edges
     plain = _problem(kw, STRIKE_RELEASE, margin=0.0)
     assert np.all(limit_lower_bounds(plain, 0, plain.method.n_points(8)) == 0.0)
 
