@@ -30,6 +30,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import subprocess
 import tempfile
 import sys
@@ -77,19 +78,22 @@ def whole(motion: Motion, rate: float) -> dict:
 
 def command(motion: Motion, rate: float) -> dict:
     """The whole CLI on ``motion`` (written to a temporary file) to ``rate`` Hz, in a child
-    process: wall time, exit code and the lines it printed."""
+    process: wall time, its CPU time (user + system, all its threads: under the load of a
+    shared machine the wall time is the CPU time over the share it got), exit code and the
+    lines it printed."""
     with tempfile.TemporaryDirectory() as tmp:
         source, out = Path(tmp) / "clip.h5", Path(tmp) / "out.h5"
         write_motion(source, motion)
         argv = [sys.executable, "-m", "problems.smooth", str(source), "--out", str(out), "--rate", f"{rate:g}"]
-        start = time.perf_counter()
+        start, before = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
         run = subprocess.run(argv, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
-        wall = time.perf_counter() - start
+        wall, after = time.perf_counter() - start, resource.getrusage(resource.RUSAGE_CHILDREN)
     lines = [line for line in run.stderr.splitlines() if line.strip()]
     for line in lines:
         print("   ", line, file=sys.stderr, flush=True)
     return {"command": "python -m problems.smooth clip.h5 --out out.h5 --rate " + f"{rate:g}",
-            "seconds": wall, "exit_code": run.returncode, "output": lines}
+            "seconds": wall, "cpu_seconds": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime),
+            "exit_code": run.returncode, "output": lines}
 
 
 def _timed(fn, *args) -> tuple[float, float]:
@@ -197,7 +201,8 @@ def markdown(report: dict) -> str:
     if whole:
         load = whole["load_average_start_end"]
         lines += ["## Whole command: 4 s of the DeepMimic run to 120 Hz", "",
-                  f"`{whole['command']}`: **{whole['seconds']:.1f} s**, exit code {whole['exit_code']} "
+                  f"`{whole['command']}`: **{whole['seconds']:.1f} s** wall, {whole['cpu_seconds']:.1f} s CPU, "
+                  f"exit code {whole['exit_code']} "
                   f"(code {whole['code']}, load {load[0][0]:.1f} -> {load[1][0]:.1f}; target 60 s).", ""]
         lines += [f"    {line}" for line in whole["output"]] + [""]
     scaling = report.get("scaling")
