@@ -63,7 +63,11 @@ def step_report(stage: Stage, x: np.ndarray, p: np.ndarray) -> list[str]:
     """Lines: each term's change along the full Gauss-Newton step from x against the model."""
     f, g = stage.value_and_gradient(x, p)
     H = stage.hessian_dense(x, p)
-    d = -np.linalg.solve(H, g)
+    # unknowns the energy does not depend on (the spring law's kn, gn, g_tan under the
+    # distributed contact model) have zero rows: no step there
+    used = np.flatnonzero(np.abs(np.diag(H)) > 0)
+    d = np.zeros_like(g)
+    d[used] = -np.linalg.solve(H[np.ix_(used, used)], g[used])
     before = stage.terms(x, p)
     lines = [f"Gauss-Newton step at the start: energy {f:.6g}, max |step| {np.abs(d).max():.3g}, "
              f"Newton decrement/2 {-0.5 * g @ d:.4g}"]

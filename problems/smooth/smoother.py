@@ -60,10 +60,20 @@ OFFSET_RANGE = 0.25
 FEET = ("l_foot", "r_foot")
 INITIAL_CONTACT = (10.0, 2.0, 2.0)
 """kn, gn, g_tan before the environment fit."""
-INIT_SMOOTHNESS_S = 1.0 / (2 * math.pi * 6.0)
-"""Time constant (s) of the kinematic fit that initialises the poses: half power at 6 Hz,
-the usual cut-off before inverse dynamics (as ``problems.contact``); the noise of a less
-smoothed start makes the first stage's torque differences, and its iterations, large."""
+INIT_SMOOTHNESS_S = 1.0 / (2 * math.pi * 3.0)
+"""Time constant (s) of the kinematic fit that initialises the poses and is the pose
+prior's target: half power at 3 Hz. Chosen on the training clip of
+:mod:`problems.smooth.calibrate` (its round-trip corruption, smoothed at 30 Hz with the
+default options): 3 Hz gives MPJPE 15.8 mm / acceleration error 12.4 mm/frame^2
+(Butterworth 16.1 / 11.6), 6 Hz 14.7 / 16.8 (with sigma_e 5 mm); the 6 Hz fit alone has
+an acceleration error of 18.2, the 3 Hz fit 10.3."""
+CALIBRATED_SIGMA_E = 0.015
+"""m: the robust data term's sigma_e, the maximum-likelihood noise of the training clip
+(``python -m problems.smooth.calibrate``: 0.01499 m); Table 6.1's 5 mm makes the poses
+chase 2-5 cm noise (training clip: acceleration error 16.9 against 12.4 mm/frame^2 at
+3 Hz initialisation). The calibrated torque deviations (maximum likelihood at the truth,
+0.03-1.6 N m/kg per frame) were tried and not kept: 15.3 mm / 16.2 mm/frame^2, stage not
+converged."""
 COP_MIN_FRACTION = 0.02
 """A foot's centre of pressure is reported where it carries at least 2 % of body weight."""
 
@@ -77,7 +87,8 @@ class SmoothOptions:
     """Settings of :func:`smooth_motion`.
 
     rate_hz: output frame rate (Hz); the last stage runs at it.
-    weights: Table 6.1 (given at ``weights.rate_hz`` = 30 Hz, rescaled to every stage).
+    weights: Table 6.1 (given at ``weights.rate_hz`` = 30 Hz, rescaled to every stage) with
+        the data term's sigma_e calibrated (``CALIBRATED_SIGMA_E``).
     contact: the contact law's fixed constants; contact_segments: segments whose contact
         points carry contact forces and enter E_p, E_pdot (None: all 88 points).
     max_iterations, print_level: IPOPT per stage; tolerance: IPOPT's acceptable level
@@ -92,7 +103,7 @@ class SmoothOptions:
     """
 
     rate_hz: float = 120.0
-    weights: Weights = field(default_factory=Weights)
+    weights: Weights = field(default_factory=lambda: Weights(sigma_e=CALIBRATED_SIGMA_E))
     contact: ContactConstants = field(default_factory=ContactConstants)
     contact_segments: tuple[str, ...] | None = FEET
     max_iterations: int = 150
