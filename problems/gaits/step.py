@@ -12,9 +12,10 @@ from ocp.transcription import method_from_name
 from problems.gaits.request import GaitRequest, targets
 
 LIMIT_MARGIN = 1e-3
-"""Distance (rad) a knee limit that is free in a phase keeps from its boundary inside the
-phase (``ocp.hybrid.StepProblem.limit_margin``): optima that graze the limit mid-swing
-re-simulate with a knee strike there (a fake orbit) without it. 1e-3 rad (0.06 deg) is
+"""Distance (rad) a knee limit that is free in a phase, and locked in another, keeps from
+its boundary inside the phase (``ocp.hybrid.StepProblem.limit_margin``, which says where it
+does not apply): optima that graze the limit mid-swing re-simulate with a knee strike
+there (a fake orbit) without it. 1e-3 rad (0.06 deg) is
 far above the dip between collocation points and the transcription's state error (both
 <= 1e-5 on the KW table's meshes) and far below anything that changes a gait."""
 

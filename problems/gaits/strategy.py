@@ -152,8 +152,9 @@ def _build_nlp(structure: str) -> tuple[NLP, dict]:
 def _build_solver(structure: str, settings: str) -> CappedSolver:
     nlp, derivatives = _build_nlp(structure)
     clock = _Deadline(nlp.w.shape[0], nlp.g.shape[0], nlp.parameters.shape[0])
-    solver = Solver(nlp, SolverOptions(**json.loads(settings)), expand=True, derivatives=derivatives,
-                    iteration_callback=clock)
+    # with the derivatives given, expanding the oracle too only slows the build (R54: 0.1 s
+    # instead of 1.6-2.5 s per option set); IPOPT's f and g evaluations stay a few % of a solve
+    solver = Solver(nlp, SolverOptions(**json.loads(settings)), derivatives=derivatives, iteration_callback=clock)
     return CappedSolver(solver, clock)
 
 
