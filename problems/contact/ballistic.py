@@ -78,11 +78,10 @@ class Path:
         return np.einsum("tj,tji->ti", basis, self.coefficients[k])
 
     def in_stance(self, t) -> np.ndarray:
-        """(len(t),) bool: t lies inside a stance piece (its ends count as flight: F = 0 there)."""
-        t = np.atleast_1d(np.asarray(t, float))
-        k = self._piece(t)
-        inside = (t > self.knots[k]) & (t < self.knots[k + 1])
-        return self.stance[k] & inside
+        """(len(t),) bool: t lies in a stance piece (a piece holds from its knot up to the
+        next; the clip's last time belongs to the last piece). At a touch-down knot the
+        stance quintic's acceleration is g, so F = 0 there all the same."""
+        return self.stance[self._piece(np.atleast_1d(np.asarray(t, float)))]
 
 
 def _quintic(duration: float, start: np.ndarray, end: np.ndarray) -> np.ndarray:
@@ -180,7 +179,7 @@ def make_newtonian(body: Body3D, q: np.ndarray, t: np.ndarray, stances: list[tup
 def ground_reaction(path: Path, t: np.ndarray, mass: float, gravity: np.ndarray) -> np.ndarray:
     """(T, 3) N: m (a_com - g) at the times t, exactly zero in flight."""
     force = mass * (path.derivative(t, 2) - np.asarray(gravity, float))
-    force[~path.in_stance(t)] = 0.0
+    force[~path.in_stance(t)] = 0.0  # exactly, not to round-off
     return force
 
 

@@ -6,12 +6,12 @@ against the truth.
   force plates (``problems.contact.synthetic_running``): running targets, mean vertical
   within 5 %, per-foot r >= 0.85, stance peaks within 15 %;
 * ``built_jump_tilted``, ``built_jump_tilted_b``: the DeepMimic jump made Newtonian on a
-  ground tilted 8 deg (12 contact frames each side of the flight, flight 58 % of the
-  clip) and -5 deg (8 frames, flight 68 %) (``problems.contact.synthetic_flight``):
+  ground tilted 8 deg (12 contact frames each side of the flight, flight 54 % of the
+  clip) and -5 deg (8 frames, flight 64 %) (``problems.contact.synthetic_flight``):
   flight-heavy targets, plane within 3 deg, mean vertical within 10 % of m g, and the
   estimate's mean vertical force within 10 % of m g of the truth's;
 * ``built_jump_few_contacts``: the tilted jump with 3 contact frames each side (flight
-  88 %): the estimate must say the clip does not determine the ground and fall back on
+  82 %): the estimate must say the clip does not determine the ground and fall back on
   ``up`` (``plane_prior`` with ``prior_centre`` "up").
 
 Every clip is seeded (noise seed 0) and rebuilt from the shared sources on each run.

@@ -51,7 +51,7 @@ def _grf(result):
         if motion.reference_grf is not None and side in motion.reference_grf:
             ax.plot(motion.t, motion.reference_grf[side]["force"] @ env.normal, "--", color=colour,
                     label=f"{side} (force plate)")
-    if "total_force_n" in motion.reference_attrs:  # a built clip: its exact total ground reaction
+    if "total_force_n" in motion.reference_attrs and motion.reference_grf is None:  # a built clip without plates: its exact total
         ax.plot(t, f.contact.sum(axis=1) @ env.normal, color="k", lw=1.0, label="total (estimated)")
         ax.plot(motion.t, np.asarray(motion.reference_attrs["total_force_n"]) @ env.normal, "--", color="k",
                 label="total (truth)")
