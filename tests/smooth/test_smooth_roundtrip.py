@@ -4,13 +4,15 @@ noise per coordinate, dropped frames, a missing foot) and smoothed at 30 Hz; the
 must be closer to the clean motion than the input (mean joint error below 0.8 of the
 input's) and recover the ground and gravity to issue 12's targets (1 deg, 2 cm).
 
-Measured (this test's case, code of 9e64c47 with the pose prior and the stricter
-convergence test): the stage converges (Solved_To_Acceptable_Level after 37 iterations,
-the Gauss-Newton model promising 1.0 more energy units), joint error 17.6 mm against the
-input's 24.2 (0.73), ground 1.70 deg and 2.44 cm off, gravity 1.80 deg off. So the
+Measured (this test's case, code of 946ed3c: distributed contact model, start plane from
+the planted soles, sigma_e 15 mm, 3 Hz start): the stage converges
+(Solved_To_Acceptable_Level after 64 iterations), joint error 15.8 mm against the input's
+24.2 (0.65), ground 2.27 deg and 4.85 cm off, gravity 2.15 deg off. The world is tilted
+about the walking direction, so the tilt shows only across the 15-20 cm between the feet
+(1 cm of height), and with contact forces free to carry the motion the energy barely
+depends on it: the start plane (slope prior of 3 deg toward ``up``) decides it. So the
 environment test is a strict expected failure until the smoother reaches the targets; it
-keeps the targets rather than bounds fitted to what the smoother gives today. (On shorter
-clips gravity tilts with the mean acceleration: 24 frames gave 4.8 deg.)"""
+keeps the targets rather than bounds fitted to what the smoother gives today."""
 
 from __future__ import annotations
 
@@ -63,7 +65,7 @@ def test_corrupted_tilted_walk_is_closer_to_the_clean_motion(case):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 12 targets not reached yet: ground 1.70 deg / 2.44 cm, gravity 1.80 deg (measured)")
+@pytest.mark.xfail(strict=True, reason="issue 12 targets not reached yet: ground 2.27 deg / 4.85 cm, gravity 2.15 deg (measured at 946ed3c)")
 def test_corrupted_tilted_walk_recovers_ground_and_gravity(case):
     m, clean, _, normal, result = case
     pelvis = clean[:, m.names.index("pelvis")]
