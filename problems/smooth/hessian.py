@@ -121,6 +121,7 @@ class HessianAssembly:
         self.sparsity = ca.Sparsity(self.n, self.n, self.colptr.tolist(), rows.tolist())
         col = np.repeat(cols, counts)
         self.gather = self._store_index(rows, col)
+        self._flat: np.ndarray | None = None
 
     def _store_index(self, r: np.ndarray, c: np.ndarray) -> np.ndarray:
         """Flat index in the store of upper-triangular entries (r <= c)."""
@@ -136,9 +137,17 @@ class HessianAssembly:
         return out.astype(np.int64)
 
     def store(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """A zero store (band, side, corner)."""
+        """The store (band, side, corner), zeroed: views of one flat array that this
+        assembly keeps and reuses (a fresh 20-50 MB per Hessian costs page faults), so a
+        store is valid until the next call."""
         n, T = self.n_q, self.T
-        return np.zeros((T, self.BAND + 1, n, n)), np.zeros((T, n, N_THETA)), np.zeros((N_THETA, N_THETA))
+        if self._flat is None:
+            self._flat = np.zeros(T * (self.BAND + 1) * n * n + T * n * N_THETA + N_THETA * N_THETA)
+        else:
+            self._flat.fill(0.0)
+        a, b = T * (self.BAND + 1) * n * n, T * n * N_THETA
+        return (self._flat[:a].reshape(T, self.BAND + 1, n, n), self._flat[a:a + b].reshape(T, n, N_THETA),
+                self._flat[a + b:].reshape(N_THETA, N_THETA))
 
     def add_windows(self, store, values: np.ndarray, width: int) -> None:
         """Add the symmetric blocks ``values`` (W, width n_q + 8, same) of the windows of
@@ -175,7 +184,9 @@ class HessianAssembly:
         c = values[:, th, th].sum(axis=0)
         corner += c + c.T
 
-    def nonzeros(self, store) -> np.ndarray:
-        """Nonzeros (CSC order of ``sparsity``) of the assembled upper triangle."""
-        band, side, corner = store
-        return np.concatenate([band.ravel(), side.ravel(), corner.ravel()])[self.gather]
+    def nonzeros(self) -> np.ndarray:
+        """Nonzeros (CSC order of ``sparsity``) of the upper triangle assembled in the
+        store of the last :meth:`store` call."""
+        if self._flat is None:
+            raise RuntimeError("nothing assembled: call store() and add blocks first")
+        return self._flat[self.gather]

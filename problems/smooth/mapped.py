@@ -40,10 +40,13 @@ class Mapped:
         self._in = [fn.size1_in(i) * fn.size2_in(i) for i in range(fn.n_in())]
         self._out = [(fn.size2_out(i), fn.size1_out(i)) for i in range(fn.n_out())]
         self._buffer, self._trigger = self.fn.buffer()
+        self._results = [np.empty((self.n, *shape)) for shape in self._out]
 
     def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
         """Results ``(n, cols, rows)`` of the windows given C-contiguous float64 arguments
-        of ``n`` x (the input's size) numbers each (a shared input: its size)."""
+        of ``n`` x (the input's size) numbers each (a shared input: its size). The result
+        arrays are this object's and are overwritten by the next call (fresh ones each
+        call cost page faults: tens of MB per Hessian)."""
         if len(args) != len(self._in):
             raise ValueError(f"{self.fn.name()} takes {len(self._in)} arguments, got {len(args)}")
         held = []
@@ -54,8 +57,7 @@ class Mapped:
                 raise ValueError(f"{self.fn.name()} argument {i}: {size} numbers expected, got {a.size}")
             held.append(a)
             self._buffer.set_arg(i, memoryview(a.reshape(-1)))
-        out = [np.empty((self.n, *shape)) for shape in self._out]
-        for i, o in enumerate(out):
+        for i, o in enumerate(self._results):
             self._buffer.set_res(i, memoryview(o.reshape(-1)))
         self._trigger()
-        return out
+        return self._results

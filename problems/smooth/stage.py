@@ -121,6 +121,8 @@ class Stage:
             self._dyn_h = Mapped(blocks["dynamics"], T - 2, self.threads, shared=(3,))
         self._grav_h = blocks["gravity"]
         self.assembly = HessianAssembly(T, n_q)
+        k3 = 3 * n_q + N_THETA
+        self._work = {"dynamics": np.empty((T - 2, k3, k3)), "cross": np.empty((T - 3, k3, k3))}
 
         x, p = ca.MX.sym("x", self.n_x), ca.MX.sym("p", self.n_p)
         terms = sequence_energy(self.fns, *self._split(x, p))
@@ -222,7 +224,7 @@ class Stage:
         count[0] = count[-1] = 1.0
         curv = np.tile(self._root_curvature, (T - 2, 1))
         curv[:, :n_tau] = count[:, None]
-        Hd = np.matmul(Jt * curv[:, None, :], Jt.transpose(0, 2, 1))
+        Hd = np.matmul(Jt * curv[:, None, :], Jt.transpose(0, 2, 1), out=self._work["dynamics"])
         if exact:
             s = y[:, :n_tau]
             lam = np.zeros_like(s)
@@ -233,9 +235,11 @@ class Stage:
             Hd += self._dyn_h(*windows[:3], theta, mu)[0]
         a.add_windows(store, Hd, 3)
         Jts = Jt[:, :, :n_tau]
-        a.add_cross(store, -np.matmul(Jts[:-1], Jts[1:].transpose(0, 2, 1)), 3)
+        cross = np.matmul(Jts[:-1], Jts[1:].transpose(0, 2, 1), out=self._work["cross"])
+        np.negative(cross, out=cross)
+        a.add_cross(store, cross, 3)
         store[2][:] += np.asarray(self._grav_h(theta))
-        return a.nonzeros(store)
+        return a.nonzeros()
 
     def hessian_dense(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The full symmetric Hessian as a dense array (for tests on tiny problems)."""

@@ -98,7 +98,7 @@ def test_banded_assembly_is_the_dense_scatter():
     c = rng.standard_normal((T - 3, k, k))
     a.add_cross(store, c, 3)
     _dense_windows(a, H, c, 3, cross=True)
-    upper = np.asarray(ca.DM(a.sparsity, a.nonzeros(store)).full())
+    upper = np.asarray(ca.DM(a.sparsity, a.nonzeros()).full())
     assert np.array_equal(np.triu(H) != 0, upper != 0)
     assert np.allclose(upper, np.triu(H), rtol=0, atol=1e-12)
     assert a.gather.size == a.nnz
