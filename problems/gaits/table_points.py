@@ -213,6 +213,13 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
         share = remaining / (len(candidates) - k)
         options = SolverOptions(max_iter=config.max_iter if w is not None else 1000,
                                 extra={"max_wall_time": max(1.0, share)})
+        if converted is not None and warm_point != point:
+            # the re-cut iterate is solved where it came from first (there the other
+            # sequence's optimum was feasible), then continued to this point
+            at_source = search(warm_request, w, None, options, cold_fallback=False, refinements=TABLE_REFINEMENTS)[3]
+            starts[-1] += f" (there: IPOPT {at_source.status})"
+            if at_source.success:
+                w = at_source.w
         found.append(search(candidate, w, warm_request, options, cold_fallback=w is None or converted is not None,
                             refinements=TABLE_REFINEMENTS))
         results.append(judge(*found[-1]) if ordered else found[-1][3])

@@ -72,7 +72,7 @@ def stand_ins(monkeypatch):
 
     def search(candidate, w, warm_request, options, cold_fallback, refinements):
         calls.append((candidate.knee_sequence, None if w is None else w.copy(), cold_fallback,
-                      options.extra["max_wall_time"]))
+                      options.extra["max_wall_time"], candidate.slope_deg))
         return candidate, None, None, _solution(0.3 if candidate.knee_sequence == "bent-contact" else 0.1,
                                                 success=candidate.knee_sequence == "bent-contact")
 
@@ -191,3 +191,24 @@ def test_thesis_tries_bent_contact_after_a_converged_but_failed_strike_release(s
     row, _ = solve_point(TableConfig("kneed", "radau5", 54, THESIS), POINT, warm)
     assert [c[0] for c in stand_ins] == ["strike-release", "bent-contact"]
     assert row["knee_sequence"] == "bent-contact" and row["status"] == "solved"
+
+
+def test_a_converted_start_is_solved_at_its_source_first(stand_ins):
+    """The neighbour holds only a strike-release iterate (on the table's mesh): bent-contact
+    starts from it re-cut into bent-contact phases, solved at the neighbour first, then at
+    the point."""
+    from ocp.hybrid import step_layout
+    from problems.gaits.step import initial_guess
+
+    config = TableConfig("kneed", "radau5", 54, THESIS)
+    source = dataclasses.replace(table_points.point_request(config, NEIGHBOUR), knee_sequence="strike-release")
+    model = source.build_model()
+    problem = step_problem(source, model, source.intervals)
+    w = step_layout(problem).pack(initial_guess(source, model, problem))
+    neighbour = pack_payload(NEIGHBOUR, [dataclasses.replace(_solution(0.05), w=w)])
+    row, _ = solve_point(config, POINT, neighbour)
+    assert [(c[0], c[4]) for c in stand_ins] == [("strike-release", 4.3), ("bent-contact", 2.15), ("bent-contact", 4.3)]
+    target = step_problem(dataclasses.replace(source, knee_sequence="bent-contact"), model, source.intervals)
+    assert stand_ins[1][1].size == step_layout(target).size
+    assert "bent-contact warm from the strike-release iterate, converted, of (5 km/h, 0.7 m, 2.15 deg) " \
+           "(there: IPOPT Solve_Succeeded): solved" in row["evidence"]
