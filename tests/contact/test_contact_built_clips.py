@@ -174,3 +174,20 @@ def test_too_few_contact_frames_fall_back_on_up(jump):
     assert result.uncertainty.plane_prior and result.uncertainty.prior_centre == "up"
     assert not result.uncertainty.support["determined"]
     assert np.degrees(np.arccos(result.estimate.environment.normal @ motion.up)) < 3 * TILT_PRIOR_DEG
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 15 item 5 not met on this clip: -5 deg slope with 8 contact frames each "
+                                       "side; its 10 support frames give a support plane 3.06 deg from up with std "
+                                       "1.46 deg (undetermined), so the estimate falls back on up: plane 4.76 deg off "
+                                       "(results/contact/validation.json, built_jump_tilted_b)")
+def test_flight_heavy_jump_on_a_5_degree_slope_with_8_contact_frames(jump):
+    """The second flight-heavy clip (flight 64 %): plane within 3 deg of the truth."""
+    from problems.contact.estimation import run
+    from problems.contact.synthetic_flight import build_flight
+
+    source, poses = jump
+    motion, built = build_flight(source, contact_frames=8, tilt_deg=-5.0, poses=poses)
+    assert built.flight_fraction >= 0.5
+    result = run(motion, progress=False)
+    assert np.degrees(np.arccos(result.estimate.environment.normal @ motion.reference_ground[0])) <= 3.0
