@@ -33,12 +33,14 @@ from ocp.hybrid import StepProblem, build_step_nlp, resample_guess, step_layout
 from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import NLP, IterationCallback, Solution, Solver, SolverOptions
 from ocp.stride import NoHeelStrike, stride
-from problems.gaits.judge import RESIM_STEPS_PER_PERIOD, RESIM_TOL
+from problems.gaits.judge import RESIM_STEPS_PER_PERIOD, TRANSCRIPTION_TOL
 from problems.gaits.request import GaitRequest, targets
 from problems.gaits.step import initial_guess, step_problem
 
-REFINE_ABOVE = 0.5 * RESIM_TOL
-"""Re-simulation error of the transcription's x0 above which the mesh is refined."""
+REFINE_ABOVE = TRANSCRIPTION_TOL
+"""Re-simulation error of the transcription's x0 above which the mesh is refined: the
+judge's own gate, so a first solve that passes the judge is not refined (it was refined
+from half the gate on, a solve of 1.5 times the intervals for a gait already solved)."""
 REFINE_FACTOR = 1.5
 MAX_REFINEMENTS = 2
 COARSE_METHOD = "hermite-simpson"
