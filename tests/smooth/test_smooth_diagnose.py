@@ -1,6 +1,7 @@
 """``python -m problems.smooth.diagnose``: bad arguments are one-line errors (exit 2; an
 unknown clip is argparse's exit 2), the scaled weights are Table 6.1's times the factors,
-the noise is seeded, and the step report has its header and one line per step length."""
+the noise is seeded, the step report has its header and one line per step length, and
+(--clean) the clean OpenSim walk is carried by the distributed contact model, not the law."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 
 from dynamics.body3d import Body3D, BodyParams
+from problems.smooth import diagnose
 from problems.smooth.diagnose import main, noisy_clip, scaled_weights, step_report
 from problems.smooth.stage import Stage
 from problems.smooth.weights import Weights
@@ -44,3 +46,15 @@ def test_step_report_lines_on_a_tiny_stage():
     p = stage.parameters(0.01 * rng.standard_normal((T, 3, 3)), np.ones((T, 3)), q)
     lines = step_report(stage, x, p)
     assert len(lines) == 6 and lines[0].startswith("Gauss-Newton step at the start")
+
+
+@pytest.mark.slow
+def test_clean_walk_is_carried_by_the_distributed_model_not_the_law():
+    """Issue 12 item 1 on the clean OpenSim walk at its true ground (measured: no contact
+    102.8 % BW, the law at its best 24.8 %, the distributed model 0.15 %)."""
+    lines = diagnose.clean_report("opensim_gait2354_walk")
+    value = {line.split(":")[0].strip(): float(line.split("RMS root force ")[1].split(" %")[0])
+             for line in lines[1:]}
+    assert value["no contact"] > 90.0
+    assert value["law"] > 10.0
+    assert value["distributed"] < 1.0
