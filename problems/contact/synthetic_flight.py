@@ -125,8 +125,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(f"--noise-mm must be a non-negative number, got {args.noise_mm}")
     try:
         source = read_motion(args.source)
+    except MotionError as exc:
+        fail(str(exc))
+    try:
         motion, built = build_flight(source, args.contact_frames, args.tilt_deg, args.noise_mm / 1000, args.seed)
-    except (MotionError, ValueError) as exc:
+    except ValueError as exc:
         fail(f"{args.source}: {exc}")
     write_motion(args.out, motion)
     print(f"wrote {args.out}: {motion.n_frames} frames, flight {100 * built.flight_fraction:.1f} %, impulse error "

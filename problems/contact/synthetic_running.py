@@ -113,8 +113,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(f"--stances must be at least 1, got {args.stances}")
     try:
         source = read_motion(args.source)
+    except MotionError as exc:
+        fail(str(exc))
+    try:
         motion, built = build_running(source, args.fps, args.noise_mm / 1000, args.seed, args.stances)
-    except (MotionError, ValueError) as exc:
+    except ValueError as exc:
         fail(f"{args.source}: {exc}")
     write_motion(args.out, motion)
     print(f"wrote {args.out}: {motion.n_frames} frames, flight {100 * built.flight_fraction:.1f} %, impulse error "

@@ -191,3 +191,19 @@ def test_flight_heavy_jump_on_a_5_degree_slope_with_8_contact_frames(jump):
     assert built.flight_fraction >= 0.5
     result = run(motion, progress=False)
     assert np.degrees(np.arccos(result.estimate.environment.normal @ motion.reference_ground[0])) <= 3.0
+
+
+@pytest.mark.parametrize("module, args", [
+    ("synthetic_running", ["--source", "missing.h5"]), ("synthetic_running", ["--noise-mm", "-1"]),
+    ("synthetic_running", ["--stances", "0"]), ("synthetic_flight", ["--contact-frames", "0"]),
+    ("synthetic_flight", ["--tilt-deg", "45"]), ("synthetic_flight", ["--source", "missing.h5"])])
+def test_builders_refuse_bad_input_in_one_line(module, args, tmp_path, capsys):
+    """Bad input: exit 2, one line on stderr, nothing written."""
+    import importlib
+
+    out = tmp_path / "clip.h5"
+    with pytest.raises(SystemExit) as exit_:
+        importlib.import_module(f"problems.contact.{module}").main(["--out", str(out), *args])
+    assert exit_.value.code == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert not out.exists()
