@@ -145,7 +145,11 @@ class Stage:
                              "nlp_scaling_method": "none", "mu_init": 1e-6,
                              # no watchdog trial steps: on this energy they jump up (x2-5) and
                              # cost the following iterations
-                             "watchdog_shortened_iter_trigger": 0, **(ipopt or {})},
+                             "watchdog_shortened_iter_trigger": 0,
+                             # AMD ordering of the banded Hessian: MUMPS's automatic choice
+                             # took twice as long per iteration (4 s walk at 120 Hz: 0.8 ->
+                             # 0.4 s CPU per search direction)
+                             "mumps_pivot_order": 0, **(ipopt or {})},
                    "print_time": False, "error_on_fail": False, "hess_lag": self._hessian}
         self._solver = ca.nlpsol("smooth_stage", "ipopt", {"x": x, "p": p, "f": f}, options)
         self._value = ca.Function("energy", [x, p], [f])
