@@ -18,8 +18,11 @@ Jacobian that itself comes from re-simulations), so this is a two-level search:
   nor over budget.
 
 ``python -m problems.gaits.stable_search --slope 0 --speed 5 --step-length 0.7 --budget 0.1``
-prints every trial and writes the most stable gait found to DIR/gait.h5 (exit 0 when it
-is solved, 1 otherwise, 2 for bad input).
+prints every trial and saves it to DIR/trials.json as it is evaluated (an interrupted
+search keeps its trials), then writes the most stable gait found to DIR/gait.h5 and the
+summary to DIR/search.json (exit 0 when it is solved, 1 otherwise, 2 for bad input). The
+optimum starts from the committed table's stored optimum nearest the request
+(``--table``).
 """
 
 from __future__ import annotations
@@ -188,6 +191,12 @@ def table_start(table: str, request: GaitRequest) -> tuple[str, tuple[np.ndarray
     return f"warm start from {found[0]}", found[1][request.knee_sequence]
 
 
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    tmp.replace(path)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if args.evaluations < 1:
@@ -200,23 +209,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         gains = tuple(g.strip() for g in args.gains.split(",") if g.strip())
         described, start = table_start(args.table, request)
         print(f"optimum: {described}", flush=True)
-        result = most_stable_within_budget(request, args.budget, gains, args.evaluations,
-                                           on_trial=lambda t: print(trial_line(t), flush=True), start=start)
+        header = {"request": {"slope_deg": args.slope, "speed_kmh": args.speed, "step_length_m": args.step_length,
+                              "knee_sequence": args.knee_sequence, "gains": list(gains),
+                              "evaluations": args.evaluations, "budget": args.budget}, "start": described}
+        args.out.mkdir(parents=True, exist_ok=True)
+        trials: list[Trial] = []
+
+        def on_trial(trial: Trial) -> None:
+            # every trial is printed and saved at once: an interrupted search keeps its trials
+            print(trial_line(trial), flush=True)
+            trials.append(trial)
+            _write_json(args.out / "trials.json", {**header, "trials": [dataclasses.asdict(t) for t in trials]})
+
+        result = most_stable_within_budget(request, args.budget, gains, args.evaluations, on_trial=on_trial,
+                                           start=start)
     except ValueError as exc:
         fail(str(exc))
     except RuntimeError as exc:
         print(f"failed: {exc}", file=sys.stderr)
         return FAILED
-    args.out.mkdir(parents=True, exist_ok=True)
     write_gait(args.out / "gait.h5", result.best, result.best.request.build_model())
-    summary = {"request": {"slope_deg": args.slope, "speed_kmh": args.speed, "step_length_m": args.step_length,
-                           "knee_sequence": args.knee_sequence, "gains": list(gains), "evaluations": args.evaluations},
-               "start": described, "optimum_cost": result.optimum.solution.cost, "optimum_max_multiplier": max_multiplier(result.optimum),
+    summary = {**header, "optimum_cost": result.optimum.solution.cost,
+               "optimum_max_multiplier": max_multiplier(result.optimum),
                "best_cost": result.best.solution.cost, "best_max_multiplier": max_multiplier(result.best),
                "budget": result.budget, "trials": [dataclasses.asdict(t) for t in result.trials]}
-    tmp = args.out / "search.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=1))
-    tmp.replace(args.out / "search.json")
+    _write_json(args.out / "search.json", summary)
     print(f"optimum: cost {summary['optimum_cost']:.5g}, max |multiplier| {summary['optimum_max_multiplier']:.4g}; "
           f"most stable within budget {result.budget:g}: cost {summary['best_cost']:.5g}, "
           f"max |multiplier| {summary['best_max_multiplier']:.4g} ({len(result.trials)} gaits); wrote {args.out / 'gait.h5'}")
