@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import casadi as ca
@@ -74,6 +74,15 @@ chase 2-5 cm noise (training clip: acceleration error 16.9 against 12.4 mm/frame
 3 Hz initialisation). The calibrated torque deviations (maximum likelihood at the truth,
 0.03-1.6 N m/kg per frame) were tried and not kept: 15.3 mm / 16.2 mm/frame^2, stage not
 converged."""
+RESTARTS = 2
+"""Restarts of a stage that IPOPT ends on its objective-stall test (Solved_To_Acceptable_Level)
+while the Gauss-Newton model still promises more than the tolerance."""
+CALIBRATED_SIGMA_PDOT = 0.8
+"""m/s at 30 Hz: sigma_pdot of (6.13), the maximum-likelihood value at the training clip's
+truth (``python -m problems.smooth.calibrate``: 0.8085; real soles roll at heel strike and
+push-off, near the ground). Table 6.1's 0.05 makes the term 1.4e4 at the truth and the
+solver lowers the plane under the feet to escape it (training clip, one-off runs: float
+20.4 mm, ground 2.3 deg off; with 0.8: 11.1 mm, 0.62 deg, MPJPE 15.8 -> 14.2 mm)."""
 COP_MIN_FRACTION = 0.02
 """A foot's centre of pressure is reported where it carries at least 2 % of body weight."""
 
@@ -88,7 +97,8 @@ class SmoothOptions:
 
     rate_hz: output frame rate (Hz); the last stage runs at it.
     weights: Table 6.1 (given at ``weights.rate_hz`` = 30 Hz, rescaled to every stage) with
-        the data term's sigma_e calibrated (``CALIBRATED_SIGMA_E``).
+        the data term's sigma_e and the tangential-speed term's sigma_pdot calibrated
+        (``CALIBRATED_SIGMA_E``, ``CALIBRATED_SIGMA_PDOT``).
     contact: the contact law's fixed constants; contact_segments: segments whose contact
         points carry contact forces and enter E_p, E_pdot (None: all 88 points).
     max_iterations, print_level: IPOPT per stage; tolerance: IPOPT's acceptable level
@@ -103,7 +113,8 @@ class SmoothOptions:
     """
 
     rate_hz: float = 120.0
-    weights: Weights = field(default_factory=lambda: Weights(sigma_e=CALIBRATED_SIGMA_E))
+    weights: Weights = field(default_factory=lambda: Weights(sigma_e=CALIBRATED_SIGMA_E,
+                                                             sigma_pdot=CALIBRATED_SIGMA_PDOT))
     contact: ContactConstants = field(default_factory=ContactConstants)
     contact_segments: tuple[str, ...] | None = FEET
     max_iterations: int = 150
@@ -253,6 +264,15 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
             say(f"environment: ground tilt {_tilt_deg(theta, up):.2f} deg, offset {theta[2]:.3f} m, "
                 f"kn {math.exp(theta[5]):.2f}, {time.perf_counter() - built:.1f} s")
         solution = _solve(stage, q, theta, p, lower, upper)
+        for _ in range(RESTARTS):
+            if solution.success or solution.status != "Solved_To_Acceptable_Level":
+                break
+            # IPOPT stopped on its objective-stall test while the Gauss-Newton model still
+            # promises a decrease: continue from where it stopped (a fresh barrier and line
+            # search), counting every iteration
+            again = _solve(stage, solution.q, solution.theta, p, lower, upper)
+            solution = replace(again, iterations=solution.iterations + again.iterations,
+                               wall_time=solution.wall_time + again.wall_time)
         if not solution.success:
             failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}, the Gauss-Newton model still "
                             f"promises {solution.remaining:.3g} of energy")

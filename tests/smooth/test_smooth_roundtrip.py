@@ -4,15 +4,14 @@ noise per coordinate, dropped frames, a missing foot) and smoothed at 30 Hz; the
 must be closer to the clean motion than the input (mean joint error below 0.8 of the
 input's) and recover the ground and gravity to issue 12's targets (1 deg, 2 cm).
 
-Measured (this test's case, code of 946ed3c: distributed contact model, start plane from
-the planted soles, sigma_e 15 mm, 3 Hz start): the stage converges
-(Solved_To_Acceptable_Level after 64 iterations), joint error 15.8 mm against the input's
-24.2 (0.65), ground 2.27 deg and 4.85 cm off, gravity 2.15 deg off. The world is tilted
-about the walking direction, so the tilt shows only across the 15-20 cm between the feet
-(1 cm of height), and with contact forces free to carry the motion the energy barely
-depends on it: the start plane (slope prior of 3 deg toward ``up``) decides it. So the
-environment test is a strict expected failure until the smoother reaches the targets; it
-keeps the targets rather than bounds fitted to what the smoother gives today."""
+Measured (this test's case, code after 4f32944: distributed contact model, start plane from
+the planted soles, sigma_e 15 mm, sigma_pdot 0.8 m/s, 3 Hz start, restarts of a stalled
+stage): the stage converges (Solved_To_Acceptable_Level, 67 iterations with one restart),
+joint error 14.2 mm against the input's 24.2 (0.59), ground 0.63 deg and 1.78 cm off,
+gravity 0.77 deg off. This clip is also the training clip of
+:mod:`problems.smooth.calibrate` (sigma_e, sigma_pdot and the start smoothing were chosen
+on it), so this is an in-sample check; the corpus evaluation is the out-of-sample one.
+(Table 6.1's sigma_pdot 0.05 gave ground 2.27 deg / 4.85 cm, gravity 2.15 deg.)"""
 
 from __future__ import annotations
 
@@ -65,7 +64,6 @@ def test_corrupted_tilted_walk_is_closer_to_the_clean_motion(case):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 12 targets not reached yet: ground 2.27 deg / 4.85 cm, gravity 2.15 deg (measured at 946ed3c)")
 def test_corrupted_tilted_walk_recovers_ground_and_gravity(case):
     m, clean, _, normal, result = case
     pelvis = clean[:, m.names.index("pelvis")]
