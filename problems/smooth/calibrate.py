@@ -77,21 +77,16 @@ def calibrate() -> dict[str, object]:
 
 
 def _slide_moments(fns, Q, theta, T: int) -> tuple[float, float]:
-    """(sum shat |v_t|^2, sum shat) over the sole points and frames 0..T-2, from the slide
-    term itself: at sigma_pdot = 1/sqrt(2) the term is sum shat |v_t|^2, and with the
-    speeds scaled to zero it is 0, so the weights come from a second evaluation at a known
-    speed scale (the term is linear in the squared speeds)."""
-    w8 = Weights()
+    """(sum shat |v_t|^2, sum shat) over the sole points and frames 0..T-2, both from the
+    slide term (6.13)-(6.14), which is sum shat |v_t|^2 / (2 sigma_pdot^2): once on the
+    poses, once on each frame paired with itself moved 1 m/s along the (level) ground, so
+    that every point has |v_t| = 1 m/s and the same shat."""
+    sigma = Weights().sigma_pdot
     slide = np.asarray(fns.pair.map(T - 1)(Q[:, :-1], Q[:, 1:], theta)).ravel()
-    total = float(slide.sum()) * 2 * w8.sigma_pdot**2                      # sum shat |v_t|^2
-    # sum shat: the same sum with every tangential speed 1 m/s -- a pure translation of
-    # the frame pair along the ground by 1 m/s * dt adds a unit tangential speed to every
-    # point only if the poses are otherwise still, so take the still pair (q_t, q_t) + shift
     shift = ca.DM.zeros(Q.shape[0], 1)
     shift[0] = fns.dt
     still = np.asarray(fns.pair.map(T - 1)(Q[:, :-1], Q[:, :-1] + ca.repmat(shift, 1, T - 1), theta)).ravel()
-    weight = float(still.sum()) * 2 * w8.sigma_pdot**2
-    return total, weight
+    return float(slide.sum()) * 2 * sigma**2, float(still.sum()) * 2 * sigma**2
 
 
 def main(argv: Sequence[str] | None = None) -> int:

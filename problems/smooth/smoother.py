@@ -4,19 +4,20 @@
 Procedure:
 
 1. **Kinematic fit** of the input (:func:`problems.mocap.kinematic_fit.fit_motion`, smoothed
-   at 6 Hz, ``INIT_SMOOTHNESS_S``): robust,
+   at 3 Hz, ``INIT_SMOOTHNESS_S``): robust,
    outlier-gated, gaps of frames or joints filled by its smoothness term, joints the file
    never has (e.g. the feet) held at the neutral pose. For a pelvis-relative input
    (``Motion.root_relative``) the root is then placed by :func:`planted_root`: the lowest
    sole point on the ground, the lower foot not sliding.
 2. **Environment** theta (ground by two tilts of ``up`` and an offset, gravity by two tilts,
-   kn, gn, g_tan) by minimising E_root + E_g with the poses fixed and gravity along -up
-   (freed in step 3), from a level ground at
-   the offset of a 5 mm grid search that explains the root forces best.
+   kn, gn, g_tan): the ground is the robust plane through the planted soles of the fit
+   (:mod:`problems.smooth.ground`), gravity along -up (both freed in step 3); kn, gn, g_tan
+   matter only to the spring law (:func:`initial_environment`).
 3. **Full energy** (:mod:`problems.smooth.energy`) over poses and theta, in stages from the
    data rate doubling up to the output rate, each initialised by slerp of the previous one
    (:mod:`problems.smooth.resample`). Observations sit on the stage frame nearest to them;
-   the weak pose prior pulls the joints toward the kinematic fit at the stage's frames.
+   the weak pose prior pulls the joints toward the kinematic fit at the stage's frames. A
+   stage that stalls with decrease still promised is restarted (``RESTARTS``).
 
 Contact is limited by default to the 8 sole points (``SmoothOptions.contact_segments``): the
 exact Hessian of the inverse dynamics is the cost of every iteration, and the other 80

@@ -1,0 +1,22 @@
+"""``python -m problems.smooth.calibrate``: the smoother's calibrated defaults are the values
+the command computes on its training clip (sigma_e, sigma_pdot), and the output names them."""
+
+from __future__ import annotations
+
+import pytest
+
+from problems.smooth import calibrate
+from problems.smooth.smoother import CALIBRATED_SIGMA_E, CALIBRATED_SIGMA_PDOT, SmoothOptions
+
+
+@pytest.mark.slow
+def test_defaults_are_the_training_clips_values(capsys):
+    assert calibrate.main([]) == 0
+    out = capsys.readouterr().out
+    assert "training clip: first 39 frames of deepmimic_walk" in out
+    values = calibrate.calibrate()
+    assert values["sigma_e"] == pytest.approx(CALIBRATED_SIGMA_E, rel=0.01)        # 0.01499
+    assert values["sigma_pdot"] == pytest.approx(CALIBRATED_SIGMA_PDOT, rel=0.02)  # 0.8085
+    assert set(values["sigma_dtau"]) == set(SmoothOptions().weights.sigma_dtau)
+    w = SmoothOptions().weights
+    assert (w.sigma_e, w.sigma_pdot) == (CALIBRATED_SIGMA_E, CALIBRATED_SIGMA_PDOT)
