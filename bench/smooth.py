@@ -76,24 +76,31 @@ def whole(motion: Motion, rate: float) -> dict:
             "iterations": result.iterations, "stages": [s.__dict__ for s in result.stages], "progress": lines}
 
 
-def command(motion: Motion, rate: float) -> dict:
+def command(motion: Motion, rate: float, timeout: float) -> dict:
     """The whole CLI on ``motion`` (written to a temporary file) to ``rate`` Hz, in a child
     process: wall time, its CPU time (user + system, all its threads: under the load of a
-    shared machine the wall time is the CPU time over the share it got), exit code and the
-    lines it printed."""
+    shared machine the wall time is the CPU time over the share it got), exit code (None:
+    stopped after ``timeout`` s) and the lines it printed."""
     with tempfile.TemporaryDirectory() as tmp:
         source, out = Path(tmp) / "clip.h5", Path(tmp) / "out.h5"
         write_motion(source, motion)
         argv = [sys.executable, "-m", "problems.smooth", str(source), "--out", str(out), "--rate", f"{rate:g}"]
         start, before = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
-        run = subprocess.run(argv, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
+        with subprocess.Popen(argv, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
+                              cwd=Path(__file__).resolve().parents[1]) as child:
+            try:
+                _, err = child.communicate(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                child.terminate()
+                _, err = child.communicate()
+            code = None if child.returncode < 0 else child.returncode
         wall, after = time.perf_counter() - start, resource.getrusage(resource.RUSAGE_CHILDREN)
-    lines = [line for line in run.stderr.splitlines() if line.strip()]
+    lines = [line for line in err.splitlines() if line.strip()]
     for line in lines:
         print("   ", line, file=sys.stderr, flush=True)
     return {"command": "python -m problems.smooth clip.h5 --out out.h5 --rate " + f"{rate:g}",
             "seconds": wall, "cpu_seconds": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime),
-            "exit_code": run.returncode, "output": lines}
+            "exit_code": code, "timeout_s": timeout, "output": lines}
 
 
 def _timed(fn, *args) -> tuple[float, float]:
@@ -202,8 +209,9 @@ def markdown(report: dict) -> str:
         load = whole["load_average_start_end"]
         lines += ["## Whole command: 4 s of the DeepMimic run to 120 Hz", "",
                   f"`{whole['command']}`: **{whole['seconds']:.1f} s** wall, {whole['cpu_seconds']:.1f} s CPU, "
-                  f"exit code {whole['exit_code']} "
-                  f"(code {whole['code']}, load {load[0][0]:.1f} -> {load[1][0]:.1f}; target 60 s).", ""]
+                  + (f"exit code {whole['exit_code']} " if whole["exit_code"] is not None
+                     else f"**stopped after {whole['timeout_s']:g} s, unfinished** ")
+                  + f"(code {whole['code']}, load {load[0][0]:.1f} -> {load[1][0]:.1f}; target 60 s).", ""]
         lines += [f"    {line}" for line in whole["output"]] + [""]
     scaling = report.get("scaling")
     if scaling and "lengths" in scaling:
@@ -256,6 +264,9 @@ def main(argv=None) -> int:
     parser.add_argument("--lbfgs-factor", type=float, default=10.0,
                         help="stop L-BFGS-B at this multiple of IPOPT's time (default %(default)s)")
     parser.add_argument("--whole-scaling", action="store_true", help="also time the whole smoother per length")
+    parser.add_argument("--whole-timeout", type=float, default=1080.0,
+                        help="stop the whole command after this many seconds and record how far it got "
+                             "(default %(default)s)")
     parser.add_argument("--solver-seconds", type=float, default=2.0,
                         help="length (s) of the walk for the solver comparison (default %(default)s)")
     parser.add_argument("--out", type=Path, default=OUT, help="output JSON (default results/bench/smooth.json)")
@@ -287,7 +298,7 @@ def main(argv=None) -> int:
         load = os.getloadavg()
         if part == "whole":
             print("whole command: 4 s run to 120 Hz", file=sys.stderr, flush=True)
-            row = command(clip("deepmimic_run", 4.0), 120.0)
+            row = command(clip("deepmimic_run", 4.0), 120.0, args.whole_timeout)
         elif part == "scaling":
             row = {}
             for seconds in (2.0, 4.0, 8.0):
