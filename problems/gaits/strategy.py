@@ -176,8 +176,8 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     ``warm`` is the iterate of a solved gait of the same problem structure (continuation
     in tables) and ``warm_request`` what it solved, ``warm_duals`` its multipliers
     (``Solution.lam_g``, ``Solution.lam_x``; optional: with them a neighbour's warm start
-    took 20-41 IPOPT iterations instead of 51-78 on the KW table, and landed on the same
-    or a cheaper optimum); if the direct warm solve fails, the
+    took 23 and 37 IPOPT iterations instead of 51 and 84 on the KW table, ``bench.gaits_warm``;
+    the optimum reached may differ, as from any other start); if the direct warm solve fails, the
     targets and slope are moved from there to ``request`` in small steps. Without a warm
     start (or when the warm paths fail and ``cold_fallback``): ``_cold_solve`` from the
     heuristic guess (for a Kneed Walker on the coarse grid, level ground first, continued
