@@ -142,7 +142,7 @@ def per_doubling(rows: dict) -> dict:
             for a, b in zip(lengths, lengths[1:])}
 
 
-def solvers(motion: Motion, factor: float) -> dict:
+def solvers(motion: Motion, factor: float, cap_s: float) -> dict:
     """IPOPT against L-BFGS-B on the data-rate stage from the same start."""
     fit = fit_motion(motion, smoothness=INIT_SMOOTHNESS_S)
     o = SmoothOptions()
@@ -159,7 +159,7 @@ def solvers(motion: Motion, factor: float) -> dict:
     e_ipopt = float(sum(sol.energy.values()))
     trace: list[tuple[float, float]] = []
     start = time.perf_counter()
-    budget = factor * ipopt_s
+    budget = min(factor * ipopt_s, cap_s)
 
     class Budget(Exception):
         pass
@@ -176,7 +176,7 @@ def solvers(motion: Motion, factor: float) -> dict:
                        options={"maxiter": 100000, "maxfun": 1000000, "ftol": 1e-12, "gtol": 1e-9, "maxcor": 20})
         lbfgs_status = str(res.message)
     except Budget:
-        lbfgs_status = f"stopped at {factor:g} x IPOPT's time"
+        lbfgs_status = f"stopped at {budget / ipopt_s:.3g} x IPOPT's time"
     e_lbfgs = min(f for _, f in trace)
     target = min(e_ipopt, e_lbfgs) * (1 + 1e-4)
     reached = [s for s, f in trace if f <= target]
@@ -263,6 +263,8 @@ def main(argv=None) -> int:
                         help="output rate (Hz) of the --whole-scaling runs (default %(default)s)")
     parser.add_argument("--lbfgs-factor", type=float, default=10.0,
                         help="stop L-BFGS-B at this multiple of IPOPT's time (default %(default)s)")
+    parser.add_argument("--lbfgs-max-seconds", type=float, default=420.0,
+                        help="and at most this many seconds (default %(default)s)")
     parser.add_argument("--whole-scaling", action="store_true", help="also time the whole smoother per length")
     parser.add_argument("--whole-timeout", type=float, default=1080.0,
                         help="stop the whole command after this many seconds and record how far it got "
@@ -310,7 +312,7 @@ def main(argv=None) -> int:
             row = {"lengths": row, "per_doubling": per_doubling(row)}
         else:
             print(f"solvers ({args.solver_seconds:g} s walk, 30 Hz stage)", file=sys.stderr, flush=True)
-            row = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor)
+            row = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor, args.lbfgs_max_seconds)
         row["load_average_start_end"] = [load, os.getloadavg()]
         row["code"] = _code_version()
         report[{"whole": "whole_4s_120hz"}.get(part, part)] = row
