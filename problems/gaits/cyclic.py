@@ -166,9 +166,11 @@ def summary(gait: Gait) -> str:
     return "\n".join(lines)
 
 
-def _find(candidate: GaitRequest, warm: np.ndarray | None, warm_request: GaitRequest | None) -> Gait:
-    """One candidate, warm-started when given (falling back to a cold start), judged."""
-    return find_gait(candidate, warm=warm, warm_request=warm_request)
+def _find(candidate: GaitRequest, warm: np.ndarray | None, warm_request: GaitRequest | None,
+          warm_duals: tuple[np.ndarray, np.ndarray] | None = None) -> Gait:
+    """One candidate, warm-started when given (with the start's multipliers if the table
+    stored them; falling back to a cold start), judged."""
+    return find_gait(candidate, warm=warm, warm_request=warm_request, warm_duals=warm_duals)
 
 
 def continue_from_default(goal: GaitRequest, steps_per_kmh: float = 2.0, steps_per_m: float = 20.0) -> Gait | None:
@@ -216,6 +218,7 @@ def _targeted(request: GaitRequest, candidates: Sequence[GaitRequest], warm, wor
     """Every candidate from the table's nearest solved point (or cold); if none solves,
     each continued from the default gait. Returns the gaits and how each was started."""
     starts = warm[1] if warm else {}
+    # a start is (iterate, the request it solved[, its multipliers (lam_g, lam_x)])
     jobs = [(c, *starts.get(c.knee_sequence, (None, None))) for c in candidates]
     gaits = _run_all(_find, jobs, workers, done)
     labels = [("warm start from " + warm[0] + ", else cold") if c.knee_sequence in starts else "cold start"
