@@ -41,8 +41,8 @@ from problems.contact.data import ContactData
 SUPPORT_FORCE = 0.25
 """Fraction of body weight the needed normal force must exceed for a frame to be a support frame."""
 REST_SPEED = 0.25
-"""m/s: support points move slower than this (resting feet of the fitted walks and jumps
-move < 0.1 m/s; swinging feet near the ground 0.7-3.4 m/s)."""
+"""m/s: support points move slower than this (in the fitted walks resting feet move
+< 0.1 m/s, swinging feet near the ground 0.7-3.4 m/s: ``problems.contact.distribution``)."""
 BAND_M = 0.02
 """m: support points lie within this of the lowest resting point of their frame."""
 MIN_FRAMES = 5
