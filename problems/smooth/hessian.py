@@ -149,24 +149,24 @@ class HessianAssembly:
         return (self._flat[:a].reshape(T, self.BAND + 1, n, n), self._flat[a:a + b].reshape(T, n, N_THETA),
                 self._flat[a + b:].reshape(N_THETA, N_THETA))
 
-    def add_windows(self, store, values: np.ndarray, width: int) -> None:
+    def add_windows(self, store, values: np.ndarray, width: int, start: int = 0) -> None:
         """Add the symmetric blocks ``values`` (W, width n_q + 8, same) of the windows of
-        ``width`` frames starting at frames 0 .. W-1."""
+        ``width`` frames starting at frames start .. start + W - 1."""
         band, side, corner = store
-        n, W = self.n_q, values.shape[0]
+        n, W, s = self.n_q, values.shape[0], int(start)
         for a in range(width):
             ra = slice(a * n, (a + 1) * n)
             for b in range(a, width):
-                band[b:b + W, b - a] += values[:, ra, b * n:(b + 1) * n]
-            side[a:a + W] += values[:, ra, width * n:]
+                band[s + b:s + b + W, b - a] += values[:, ra, b * n:(b + 1) * n]
+            side[s + a:s + a + W] += values[:, ra, width * n:]
         corner += values[:, width * n:, width * n:].sum(axis=0)
 
-    def add_cross(self, store, values: np.ndarray, width: int) -> None:
+    def add_cross(self, store, values: np.ndarray, width: int, start: int = 0) -> None:
         """Add C_t + C_t^T for the blocks ``values`` (W, width n_q + 8, same) with rows of
         the window of frames t .. t+width-1 (and theta) and columns of the window starting
-        one frame later, t = 0 .. W-1."""
+        one frame later, t = start .. start + W - 1."""
         band, side, corner = store
-        n, W = self.n_q, values.shape[0]
+        n, W, s = self.n_q, values.shape[0], int(start)
         th = slice(width * n, None)
         for a in range(width):
             ra = slice(a * n, (a + 1) * n)
@@ -174,13 +174,13 @@ class HessianAssembly:
                 block = values[:, ra, b * n:(b + 1) * n]          # rows frame t+a, columns t+1+b
                 d = 1 + b - a
                 if d > 0:
-                    band[1 + b:1 + b + W, d] += block
+                    band[s + 1 + b:s + 1 + b + W, d] += block
                 elif d == 0:
-                    band[a:a + W, 0] += block + block.transpose(0, 2, 1)
+                    band[s + a:s + a + W, 0] += block + block.transpose(0, 2, 1)
                 else:
-                    band[a:a + W, -d] += block.transpose(0, 2, 1)
-            side[a:a + W] += values[:, ra, th]
-            side[1 + a:1 + a + W] += values[:, th, ra].transpose(0, 2, 1)
+                    band[s + a:s + a + W, -d] += block.transpose(0, 2, 1)
+            side[s + a:s + a + W] += values[:, ra, th]
+            side[s + 1 + a:s + 1 + a + W] += values[:, th, ra].transpose(0, 2, 1)
         c = values[:, th, th].sum(axis=0)
         corner += c + c.T
 

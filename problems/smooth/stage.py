@@ -31,6 +31,8 @@ HESSIANS = ("gauss-newton", "exact")
 """``exact``: the exact Hessian; ``gauss-newton``: the same without the second derivatives
 of the inverse dynamics in E_root and E_smooth (their J^T Q J part only; every other term
 exact), positive semidefinite there and far cheaper."""
+CHUNK = 32
+"""Windows whose inverse-dynamics blocks are multiplied and added at a time (cache-sized)."""
 THREADS = min(2, os.cpu_count() or 1)
 """Threads the Hessian blocks are evaluated on by default (the results do not depend on it)."""
 HINGE_FLEX_BOUNDS = (math.radians(-20.0), math.radians(170.0))
@@ -122,7 +124,7 @@ class Stage:
         self._grav_h = blocks["gravity"]
         self.assembly = HessianAssembly(T, n_q)
         k3 = 3 * n_q + N_THETA
-        self._work = {"dynamics": np.empty((T - 2, k3, k3)), "cross": np.empty((T - 3, k3, k3))}
+        self._work = {"dynamics": np.empty((min(CHUNK, T - 2), k3, k3)), "cross": np.empty((min(CHUNK, T - 3), k3, k3))}
 
         x, p = ca.MX.sym("x", self.n_x), ca.MX.sym("p", self.n_p)
         terms = sequence_energy(self.fns, *self._split(x, p))
@@ -228,7 +230,6 @@ class Stage:
         count[0] = count[-1] = 1.0
         curv = np.tile(self._root_curvature, (T - 2, 1))
         curv[:, :n_tau] = count[:, None]
-        Hd = np.matmul(Jt * curv[:, None, :], Jt.transpose(0, 2, 1), out=self._work["dynamics"])
         if exact:
             s = y[:, :n_tau]
             lam = np.zeros_like(s)
@@ -236,12 +237,22 @@ class Stage:
             lam[1:] += diff
             lam[:-1] -= diff
             mu = np.concatenate([lam, y[:, n_tau:] * self._root_curvature[n_tau:]], axis=1)
-            Hd += self._dyn_h(*windows[:3], theta, mu)[0]
-        a.add_windows(store, Hd, 3)
+            inner = self._dyn_h(*windows[:3], theta, mu)[0]
         Jts = Jt[:, :, :n_tau]
-        cross = np.matmul(Jts[:-1], Jts[1:].transpose(0, 2, 1), out=self._work["cross"])
-        np.negative(cross, out=cross)
-        a.add_cross(store, cross, 3)
+        # in chunks of CHUNK windows: the (T-2) k3 x k3 products would be 50-100 MB for 4-8 s
+        # at 120 Hz, and adding them from memory made the assembly grow faster than T
+        for s0 in range(0, T - 2, CHUNK):
+            s1 = min(T - 2, s0 + CHUNK)
+            J = Jt[s0:s1]
+            Hd = np.matmul(J * curv[s0:s1, None, :], J.transpose(0, 2, 1), out=self._work["dynamics"][:s1 - s0])
+            if exact:
+                Hd += inner[s0:s1]
+            a.add_windows(store, Hd, 3, start=s0)
+            c1 = min(s1, T - 3)
+            if c1 > s0:
+                cross = np.matmul(Jts[s0:c1], Jts[s0 + 1:c1 + 1].transpose(0, 2, 1), out=self._work["cross"][:c1 - s0])
+                np.negative(cross, out=cross)
+                a.add_cross(store, cross, 3, start=s0)
         store[2][:] += np.asarray(self._grav_h(theta))
         return a.nonzeros()
 

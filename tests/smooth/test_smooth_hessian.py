@@ -92,11 +92,13 @@ def test_banded_assembly_is_the_dense_scatter():
         k = width * n + N_THETA
         v = rng.standard_normal((T - width + 1, k, k))
         v = v + v.transpose(0, 2, 1)
-        a.add_windows(store, v, width)
+        a.add_windows(store, v[:2], width)                  # in two chunks, as the stage does
+        a.add_windows(store, v[2:], width, start=2)
         _dense_windows(a, H, v, width, cross=False)
     k = 3 * n + N_THETA
     c = rng.standard_normal((T - 3, k, k))
-    a.add_cross(store, c, 3)
+    a.add_cross(store, c[:3], 3)
+    a.add_cross(store, c[3:], 3, start=3)
     _dense_windows(a, H, c, 3, cross=True)
     upper = np.asarray(ca.DM(a.sparsity, a.nonzeros()).full())
     assert np.array_equal(np.triu(H) != 0, upper != 0)
