@@ -302,14 +302,18 @@ def main(argv=None) -> int:
             print("whole command: 4 s run to 120 Hz", file=sys.stderr, flush=True)
             row = command(clip("deepmimic_run", 4.0), 120.0, args.whole_timeout)
         elif part == "scaling":
-            row = {}
-            for seconds in (2.0, 4.0, 8.0):
+            lengths: dict = {}
+            row = {"lengths": lengths}
+            for seconds in (2.0, 4.0, 8.0):      # saved after each length: a stopped run keeps them
                 print(f"scaling: {seconds:g} s walk", file=sys.stderr, flush=True)
                 motion = clip("deepmimic_walk", seconds)
-                row[f"{seconds:g}"] = {"iteration_120hz": iteration_cost(motion, 120.0)}
+                lengths[f"{seconds:g}"] = {"iteration_120hz": iteration_cost(motion, 120.0)}
                 if args.whole_scaling:
-                    row[f"{seconds:g}"]["whole"] = whole(motion, args.scaling_rate)
-            row = {"lengths": row, "per_doubling": per_doubling(row)}
+                    lengths[f"{seconds:g}"]["whole"] = whole(motion, args.scaling_rate)
+                row.update(per_doubling=per_doubling(lengths), code=_code_version(),
+                           load_average_start_end=[load, os.getloadavg()])
+                report["scaling"] = row
+                save()
         else:
             print(f"solvers ({args.solver_seconds:g} s walk, 30 Hz stage)", file=sys.stderr, flush=True)
             row = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor, args.lbfgs_max_seconds)
