@@ -167,10 +167,11 @@ def summary(gait: Gait) -> str:
 
 
 def _find(candidate: GaitRequest, warm: np.ndarray | None, warm_request: GaitRequest | None,
-          warm_duals: tuple[np.ndarray, np.ndarray] | None = None) -> Gait:
+          warm_duals: tuple[np.ndarray, np.ndarray] | None = None, cold_fallback: bool = True) -> Gait:
     """One candidate, warm-started when given (with the start's multipliers if the table
-    stored them; falling back to a cold start), judged."""
-    return find_gait(candidate, warm=warm, warm_request=warm_request, warm_duals=warm_duals)
+    stored them; with ``cold_fallback``, a cold start if that fails), judged."""
+    return find_gait(candidate, warm=warm, warm_request=warm_request, warm_duals=warm_duals,
+                     cold_fallback=cold_fallback)
 
 
 def continue_from_default(goal: GaitRequest, steps_per_kmh: float = 2.0, steps_per_m: float = 20.0) -> Gait | None:
@@ -215,14 +216,26 @@ def _run_all(fn: Callable, jobs: Sequence[tuple], workers: int, on_done: Callabl
 
 def _targeted(request: GaitRequest, candidates: Sequence[GaitRequest], warm, workers: int,
               done: Callable) -> tuple[list[Gait], list[str]]:
-    """Every candidate from the table's nearest solved point (or cold); if none solves,
-    each continued from the default gait. Returns the gaits and how each was started."""
+    """Every candidate from the table's nearest solved point, or cold without one; if none
+    solves, the candidates whose warm start failed are retried cold, and if still none
+    solves, each is continued from the default gait. (A failed warm start is not retried
+    cold while another candidate solved: at 4.3 deg uphill the strike-release candidate,
+    which has no gait there, spent minutes on that retry after the free gait was found.)
+    Returns the gaits and how each was started."""
     starts = warm[1] if warm else {}
-    # a start is (iterate, the request it solved[, its multipliers (lam_g, lam_x)])
-    jobs = [(c, *starts.get(c.knee_sequence, (None, None))) for c in candidates]
+    jobs = []
+    for c in candidates:
+        # a start is (iterate, the request it solved[, its multipliers (lam_g, lam_x)])
+        w, solved, duals = (tuple(starts[c.knee_sequence]) + (None,))[:3] if c.knee_sequence in starts else (None,) * 3
+        jobs.append((c, w, solved, duals, w is None))
     gaits = _run_all(_find, jobs, workers, done)
-    labels = [("warm start from " + warm[0] + ", else cold") if c.knee_sequence in starts else "cold start"
-              for c in candidates]
+    labels = [("warm start from " + warm[0]) if c.knee_sequence in starts else "cold start" for c in candidates]
+    if all(g.status != "solved" for g in gaits):
+        retry = [c for c in candidates if c.knee_sequence in starts]
+        if retry:
+            print(f"  no candidate solved: {', '.join(c.knee_sequence for c in retry)} cold ...", file=sys.stderr)
+            gaits += _run_all(_find, [(c, None, None, None, True) for c in retry], workers, done)
+            labels += ["cold start (after the warm start from the table failed)"] * len(retry)
     default = (DEFAULT_SPEED_KMH, DEFAULT_STEP_LENGTH_M, 0.0)
     if all(g.status != "solved" for g in gaits) and (request.speed_kmh, request.step_length, request.slope_deg) != default:
         print("  no candidate solved: continuing from the default gait (5 km/h, 0.7 m, level) ...", file=sys.stderr)
