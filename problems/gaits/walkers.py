@@ -243,13 +243,20 @@ def resequenced_guess(source: StepProblem, values: Mapping[str, np.ndarray], tar
         start += duration
     t, X_src, A_src = np.concatenate(times) / start, np.vstack(states), np.vstack(accelerations)
     n_q = X_src.shape[1] // 2
+    sequence = KNEE_SEQUENCES[target_sequence]
+    bent = BENT_CONTACT_GUESS_RAD if not sequence[0][0][0] and any(m[0] for m, _ in sequence) else 0.0
+    first = sequence[0][1]
     guess: dict[str, np.ndarray] = {"P": np.asarray(values["P"])}
     at = 0.0
-    for i, (phase, (_, fraction)) in enumerate(zip(target.phases, KNEE_SEQUENCES[target_sequence])):
+    for i, (phase, (_, fraction)) in enumerate(zip(target.phases, sequence)):
         s = at + fraction * target.method.point_times(phase.intervals)
         at += fraction
         X = np.column_stack([np.interp(s, t, col) for col in X_src.T])
         A = np.column_stack([np.interp(s, t, col) for col in A_src.T])
+        # a sequence striking on a bent knee: the heuristic guess's bends (``state_guess``)
+        # added, so that the free knees start off their limits
+        X[:, 2] -= 0.0 if phase.locked[0] else bent * np.clip(1 - s / first, 0.0, 1.0)
+        X[:, 4] -= 0.0 if phase.locked[1] else bent * np.clip((s - 0.7) / 0.3, 0.0, 1.0)
         W = np.zeros((len(s), 2))
         for j, (shank, torque) in enumerate(((2, 0.5), (4, 0.1))):   # stance, swing knee
             if phase.locked[j]:
