@@ -11,7 +11,8 @@ import pytest
 from dynamics.body3d import Body3D
 from dynamics.body3d.params import BodyParams
 from problems.smooth.energy import TERM_NAMES, sequence_energy
-from problems.smooth.hessian import N_THETA, HessianAssembly
+from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
+from problems.smooth.mapped import Mapped
 from problems.smooth.stage import Stage
 from problems.smooth.weights import Weights
 
@@ -51,7 +52,7 @@ def _relative_error(H: np.ndarray, reference: np.ndarray) -> float:
 def test_gauss_newton_hessian_is_casadis(body):
     """Gauss-Newton: CasADi's exact Hessian of every term but E_root + E_smooth, plus
     J^T J of the stacked residual r (1/2 |r|^2 = E_root + E_smooth) by CasADi's Jacobian;
-    on 2 threads as on one."""
+    the blocks on 2 threads are those on one, bit for bit."""
     T = 5
     stage = Stage(body, NAMES, UP, T, 30.0, Weights(), contact_segments=("l_foot", "r_foot"), threads=2)
     x, p = _case(stage, body)
@@ -67,8 +68,12 @@ def test_gauss_newton_hessian_is_casadis(body):
     reference = np.asarray(ca.Function("h", [xs, ps], [ca.hessian(rest, xs)[0] + ca.mtimes(Jr.T, Jr)])(x, p))
     H = stage.hessian_dense(x, p)
     assert _relative_error(H, reference) <= 1e-10
-    serial = Stage(body, NAMES, UP, T, 30.0, Weights(), contact_segments=("l_foot", "r_foot"))
-    assert np.array_equal(serial.hessian_nonzeros(x, p), stage.hessian_nonzeros(x, p))
+    serial = Mapped(window_functions(stage.fns, body.n_q, body.n_v, len(NAMES), exact=False)["jacobian"], T - 2,
+                    threads=1, shared=(3,))
+    X = x[: T * body.n_q].reshape(T, body.n_q)
+    windows = (X[:-2], X[1:-1], X[2:], x[T * body.n_q:])
+    assert stage.threads == 2
+    assert all(np.array_equal(a, b) for a, b in zip(serial(*windows), stage._dyn_j(*windows)))
 
 
 def _dense_windows(a: HessianAssembly, H: np.ndarray, values: np.ndarray, width: int, cross: bool) -> None:
