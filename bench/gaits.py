@@ -186,11 +186,11 @@ def main(argv=None) -> int:
     if args.main_command:
         report = json.loads((args.out / "gaits.json").read_text())
         report["command"] = f"{report['command']} && {command}"
-        result = {"after": time_command(Path.cwd())}
+        report["main_command"] = {"after": time_command(Path.cwd())}
+        save()                          # kept if the before tree's runs are cut short
         if args.before_tree is not None:
-            result["before"] = time_command(args.before_tree)
-        report["main_command"] = result
-        save()
+            report["main_command"]["before"] = time_command(args.before_tree)
+            save()
         write_atomic(args.out / "gaits.md", markdown(report))
         return 0
     if args.reevaluate:
