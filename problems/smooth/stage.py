@@ -273,9 +273,18 @@ class Stage:
         upper = sp.csc_matrix((self.hessian_nonzeros(x, p, exact=False), sps.row(), sps.colind()),
                               shape=(self.n_x, self.n_x))
         H = (upper + sp.triu(upper, 1).T).tocsc()[free][:, free]
-        H = H + sp.identity(len(free)) * (1e-12 * max(abs(H.diagonal()).max(), 1.0))
-        step = spla.spsolve(H.tocsc(), g[free])
-        return float(0.5 * g[free] @ step)
+        H = (H + sp.identity(len(free)) * (1e-12 * max(abs(H.diagonal()).max(), 1.0))).tocsc()
+        rhs = g[free]
+        # the natural order without pivoting keeps the band (frames) and the arrow (theta
+        # last): 0.2 s for 4 s at 120 Hz against 4 s for SuperLU's default; the pivoted
+        # solve is the fallback if that is not accurate (H need not be definite)
+        try:
+            step = spla.splu(H, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}).solve(rhs)
+        except RuntimeError:                      # an exactly zero pivot
+            step = np.full_like(rhs, np.nan)
+        if not np.all(np.isfinite(step)) or np.linalg.norm(H @ step - rhs) > 1e-8 * np.linalg.norm(rhs):
+            step = spla.spsolve(H, rhs)
+        return float(0.5 * rhs @ step)
 
     # ------------------------------------------------------------------ solving
     def solve(self, q0: np.ndarray, theta0: np.ndarray, p: np.ndarray, theta_lower: np.ndarray,

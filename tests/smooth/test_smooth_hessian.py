@@ -49,12 +49,17 @@ def _relative_error(H: np.ndarray, reference: np.ndarray) -> float:
     return float(np.abs(H - reference).max() / np.abs(reference).max())
 
 
-def test_gauss_newton_hessian_is_casadis(body):
+@pytest.fixture(scope="module")
+def stage(body) -> Stage:
+    """A Gauss-Newton stage of 5 frames on 2 threads."""
+    return Stage(body, NAMES, UP, 5, 30.0, Weights(), contact_segments=("l_foot", "r_foot"), threads=2)
+
+
+def test_gauss_newton_hessian_is_casadis(body, stage):
     """Gauss-Newton: CasADi's exact Hessian of every term but E_root + E_smooth, plus
     J^T J of the stacked residual r (1/2 |r|^2 = E_root + E_smooth) by CasADi's Jacobian;
     the blocks on 2 threads are those on one, bit for bit."""
-    T = 5
-    stage = Stage(body, NAMES, UP, T, 30.0, Weights(), contact_segments=("l_foot", "r_foot"), threads=2)
+    T = stage.T
     x, p = _case(stage, body)
     xs, ps, terms = _casadi_terms(stage)
     rest = sum(v for k, v in terms.items() if k not in DYNAMIC)
@@ -74,6 +79,21 @@ def test_gauss_newton_hessian_is_casadis(body):
     windows = (X[:-2], X[1:-1], X[2:], x[T * body.n_q:])
     assert stage.threads == 2
     assert all(np.array_equal(a, b) for a, b in zip(serial(*windows), stage._dyn_j(*windows)))
+
+
+def test_remaining_decrease_is_the_dense_newton_decrement(body, stage):
+    """g^T H^-1 g / 2 over the unknowns off their bounds, by a dense solve."""
+    x, p = _case(stage, body, seed=3)
+    lower, upper = stage.bounds(THETA - 0.1, THETA + 0.1)
+    knee = stage.body.coordinates.q_index("l_knee")
+    x[knee] = lower[knee]                      # one unknown on its bound
+    _, g = stage.value_and_gradient(x, p)
+    held = ((x <= lower + 1e-9) & (g > 0)) | ((x >= upper - 1e-9) & (g < 0))
+    free = np.flatnonzero(~held)
+    H = stage.hessian_dense(x, p)[np.ix_(free, free)]
+    H += np.eye(len(free)) * 1e-12 * np.abs(np.diag(H)).max()
+    expected = 0.5 * g[free] @ np.linalg.solve(H, g[free])
+    assert stage.remaining_decrease(x, p, lower, upper) == pytest.approx(expected, rel=1e-9)
 
 
 def _dense_windows(a: HessianAssembly, H: np.ndarray, values: np.ndarray, width: int, cross: bool) -> None:
