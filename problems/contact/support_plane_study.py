@@ -1,0 +1,195 @@
+"""Why the plane of the resting support points is tilted on level clips, and whether another
+choice of sole points removes it (issue 15, item 5: the -5 deg built jump).
+
+``python -m problems.contact.support_plane_study --out results/contact/support_plane_study.json``
+
+For every shared clip with a reference ground and every built clip
+(``problems.contact.built_clips``) the poses are fitted as ``problems.contact`` fits them
+(6 Hz smoothing, centred differences) and the support plane
+(``problems.contact.support_plane``) is computed from five choices of sole points:
+
+* ``corners``: the body's four sole corners per foot (what the estimator uses);
+* ``midline``: the midpoints of the medial/lateral corner pairs, i.e. points on the foot's
+  long axis only. The landmarks of a foot (ankle, heel, ball, toe) all lie in its sagittal
+  plane, so its roll about the long axis is seen only through the ankle's sideways position
+  (lever ~7 cm, the ankle height) and is weakly determined; the midline drops it (one
+  foot's midline points are on a line: the plane needs both feet among the support points);
+* ``toe_tips``: the toe corners moved to the toe tip along the sole (the lowest point of a
+  foot whose heel is lifted, push-off);
+* ``lowest_per_foot``: of the ``corners`` support points, only the lowest per foot and frame
+  (a tilted sole touches with its lowest point);
+* ``stance_centroids``: one point per foot and stance (runs of support frames), the mean of
+  its lowest-per-frame points, weighted by its frames: the plane through the stances.
+
+Per clip and choice: the angle to the reference ground (deg), the tilt from the file's
+``up`` (deg), the error per tilt angle (a about the first horizontal axis = x for up = z,
+i.e. roll across a motion along x; b about the second, pitch along x; deg), and for
+``corners`` the mean height of each foot's support points above the reference ground (mm).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from dynamics.body3d.skeleton import FOOT_HEEL_X, FOOT_MTP_X, FOOT_TOE_X
+from problems.common.atomic import atomic_path
+from problems.common.cli import Parser, fail, output_problem
+from problems.contact import built_clips
+from problems.contact.data import ContactData, tilt_angles
+from problems.contact.support_plane import _select, support_plane
+
+CLIPS = ("deepmimic_jump", "opensim_gait2354_walk", "deepmimic_walk", "deepmimic_run") + tuple(built_clips.BUILT)
+CHOICES = ("corners", "midline", "toe_tips", "lowest_per_foot", "stance_centroids")
+FEET = ("l_foot", "r_foot")
+STANCE_GAP = 3
+"""Frames: support frames of one foot further apart than this belong to different stances."""
+
+
+def _foot_point(data: ContactData, names: Sequence[str], a: str, b: str, weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """Position and velocity (T, 3) of (1 - weight) point a + weight point b."""
+    i, j = names.index(a), names.index(b)
+    mix = lambda x: (1.0 - weight) * x[:, i] + weight * x[:, j]  # noqa: E731
+    return mix(data.points), mix(data.velocities)
+
+
+def sole_points(data: ContactData, names: Sequence[str], choice: str) -> ContactData:
+    """``data`` with the feet's contact points replaced by the ``midline`` or ``toe_tips`` points
+    (module docstring); other points unchanged. Feet with a corner missing are left out."""
+    others = [k for k, n in enumerate(names) if not n.startswith(FEET)]
+    points, velocities = [data.points[:, others]], [data.velocities[:, others]]
+    toe_corner = 0.5 * (FOOT_MTP_X + FOOT_TOE_X)
+    to_tip = (FOOT_TOE_X - FOOT_HEEL_X) / (toe_corner - FOOT_HEEL_X)  # along heel -> toe corner
+    for foot in FEET:
+        corners = [f"{foot}_{end}_{side}" for end in ("heel", "toe") for side in ("medial", "lateral")]
+        if not all(c in names for c in corners):
+            continue
+        if choice == "midline":
+            pairs = [(f"{foot}_{end}_medial", f"{foot}_{end}_lateral", 0.5) for end in ("heel", "toe")]
+        else:
+            pairs = [(f"{foot}_heel_{side}", f"{foot}_heel_{side}", 0.0) for side in ("medial", "lateral")]
+            pairs += [(f"{foot}_heel_{side}", f"{foot}_toe_{side}", to_tip) for side in ("medial", "lateral")]
+        for a, b, w in pairs:
+            p, v = _foot_point(data, list(names), a, b, w)
+            points.append(p[:, None])
+            velocities.append(v[:, None])
+    return dataclasses.replace(data, points=np.concatenate(points, 1), velocities=np.concatenate(velocities, 1))
+
+
+def _plane(points: np.ndarray, weights: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Unit normal (towards ``up``) of the weighted total-least-squares plane of ``points``."""
+    centre = (weights[:, None] * points).sum(0) / weights.sum()
+    _, _, vt = np.linalg.svd(np.sqrt(weights)[:, None] * (points - centre), full_matrices=False)
+    return vt[2] if vt[2] @ up > 0 else -vt[2]
+
+
+def reduced_plane(data: ContactData, names: Sequence[str], choice: str) -> np.ndarray | None:
+    """Normal of the ``lowest_per_foot`` or ``stance_centroids`` plane, from the support points
+    of the ``corners`` plane (None if fewer than 3 points or stances)."""
+    normal = support_plane(data).normal
+    chosen = _select(data, normal)
+    heights = np.where(chosen, data.points @ normal, np.inf)
+    up = np.asarray(data.up, float) / np.linalg.norm(data.up)
+    points, weights = [], []
+    for foot in FEET:
+        cols = np.array([k for k, n in enumerate(names) if n.startswith(foot)], int)
+        if len(cols) == 0:
+            continue
+        frames = np.flatnonzero(np.isfinite(heights[:, cols].min(axis=1)))
+        lowest = data.points[frames, cols[np.argmin(heights[frames][:, cols], axis=1)]]
+        if choice == "lowest_per_foot":
+            points.extend(lowest)
+            weights.extend([1.0] * len(lowest))
+            continue
+        for run in np.split(np.arange(len(frames)), np.flatnonzero(np.diff(frames) > STANCE_GAP) + 1):
+            if len(run):
+                points.append(lowest[run].mean(axis=0))
+                weights.append(float(len(run)))
+    if len(points) < 3:
+        return None
+    return _plane(np.array(points), np.array(weights), up)
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    return math.degrees(math.acos(min(1.0, abs(float(a @ b)) / float(np.linalg.norm(a) * np.linalg.norm(b)))))
+
+
+def study(data: ContactData, names: Sequence[str], ground: tuple[np.ndarray, float]) -> dict:
+    """The numbers of the module docstring for one clip's contact data."""
+    truth, offset = np.asarray(ground[0], float), float(ground[1])
+    up = np.asarray(data.up, float) / np.linalg.norm(data.up)
+    out: dict = {}
+    for choice in CHOICES:
+        std = None
+        if choice in ("corners", "midline", "toe_tips"):
+            plane = support_plane(data if choice == "corners" else sole_points(data, names, choice))
+            normal, std = plane.normal, plane.tilt_std_deg
+        else:
+            normal = reduced_plane(data, names, choice)
+        if normal is None:
+            out[choice] = None
+            continue
+        error_ab = np.degrees(np.subtract(tilt_angles(normal, up), tilt_angles(truth, up)))
+        out[choice] = {"error_deg": _angle(normal, truth), "from_up_deg": _angle(normal, up),
+                       "error_a_deg": float(error_ab[0]), "error_b_deg": float(error_ab[1]),
+                       "tilt_std_deg": None if std is None or not math.isfinite(std) else float(std)}
+    chosen = _select(data, support_plane(data).normal)
+    heights = data.points @ truth - offset
+    out["corners_foot_heights_mm"] = {
+        foot: float(1000 * heights[:, cols][chosen[:, cols]].mean()) if chosen[:, cols].any() else None
+        for foot in FEET for cols in [np.array([k for k, n in enumerate(names) if n.startswith(foot)], int)]}
+    return out
+
+
+def clip_data(name: str, data_dir: Path, fitted: dict) -> tuple[ContactData, list[str], tuple[np.ndarray, float]]:
+    """Contact data of a shared or built clip as ``problems.contact.estimation.run`` makes it,
+    the names of its contact points, and its reference ground."""
+    from problems.contact.estimation import SMOOTHING_HZ, smoothness_for
+    from problems.contact.kinematics import contact_data, kinematics
+    from problems.mocap.kinematic_fit import fit_motion
+    from problems.mocap.motion_file import read_motion
+
+    motion = built_clips.build(name, data_dir, fitted) if name in built_clips.BUILT else read_motion(data_dir / f"{name}.h5")
+    if motion.reference_ground is None:
+        raise ValueError(f"{name}: no /reference/ground to compare with")
+    fit = fit_motion(motion, smoothness=smoothness_for(SMOOTHING_HZ), progress=False)
+    data = contact_data(fit.body, kinematics(fit.body, fit.q, motion.fps), motion.up)
+    return data, [fit.body.contact_point_names[k] for k in data.point_index], motion.reference_ground
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from problems.contact.validation import SHARED
+    from problems.mocap.motion import MotionError
+
+    p = Parser(prog="python -m problems.contact.support_plane_study",
+               description="Support plane of the resting sole points from five choices of sole points, against "
+                           "the reference ground of each shared and built clip (angles in deg, heights in mm).")
+    p.add_argument("--out", type=Path, required=True, help="output JSON file")
+    p.add_argument("--data", type=Path, default=SHARED, help=f"directory of the shared motion files (default {SHARED})")
+    p.add_argument("--only", choices=CLIPS, action="append", help="study only this clip (repeatable)")
+    args = p.parse_args(argv)
+    problem = output_problem(args.out)
+    if problem:
+        fail(problem)
+    report, fitted = {}, {}
+    for name in args.only or CLIPS:
+        try:
+            report[name] = study(*clip_data(name, args.data, fitted))
+        except (MotionError, ValueError, OSError) as exc:
+            fail(str(exc))
+        row = report[name]
+        print(f"{name:26s} " + "  ".join(f"{c} {row[c]['error_deg']:.2f}" if row[c] else f"{c} -" for c in CHOICES))
+    with atomic_path(args.out) as tmp:
+        tmp.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
