@@ -24,7 +24,8 @@ For every shared clip with a reference ground and every built clip
 Per clip and choice: the angle to the reference ground (deg), the tilt from the file's
 ``up`` (deg), the error per tilt angle (a about the first horizontal axis = x for up = z,
 i.e. roll across a motion along x; b about the second, pitch along x; deg), and for
-``corners`` the mean height of each foot's support points above the reference ground (mm).
+``corners`` the mean height of each foot's support points above the reference ground (mm);
+the tilt std (deg) where the choice states one.
 """
 
 from __future__ import annotations
@@ -52,7 +53,8 @@ STANCE_GAP = 3
 """Frames: support frames of one foot further apart than this belong to different stances."""
 
 
-def _foot_point(data: ContactData, names: Sequence[str], a: str, b: str, weight: float) -> tuple[np.ndarray, np.ndarray]:
+def _foot_point(data: ContactData, names: Sequence[str], a: str, b: str,
+                weight: float) -> tuple[np.ndarray, np.ndarray]:
     """Position and velocity (T, 3) of (1 - weight) point a + weight point b."""
     i, j = names.index(a), names.index(b)
     mix = lambda x: (1.0 - weight) * x[:, i] + weight * x[:, j]  # noqa: E731
@@ -89,9 +91,11 @@ def _plane(points: np.ndarray, weights: np.ndarray, up: np.ndarray) -> np.ndarra
     return vt[2] if vt[2] @ up > 0 else -vt[2]
 
 
-def reduced_plane(data: ContactData, names: Sequence[str], choice: str) -> np.ndarray | None:
+def reduced_plane(data: ContactData, names: Sequence[str], choice: str) -> tuple[np.ndarray, float] | None:
     """Normal of the ``lowest_per_foot`` or ``stance_centroids`` plane, from the support points
-    of the ``corners`` plane (None if fewer than 3 points or stances)."""
+    of the ``corners`` plane, and for ``lowest_per_foot`` its tilt std (deg) as
+    ``support_plane`` states it (RMS residual / (spread along the weakest in-plane axis x
+    sqrt(support frames))), NaN for the stances (None if fewer than 3 points or stances)."""
     normal = support_plane(data).normal
     chosen = _select(data, normal)
     heights = np.where(chosen, data.points @ normal, np.inf)
@@ -113,7 +117,15 @@ def reduced_plane(data: ContactData, names: Sequence[str], choice: str) -> np.nd
                 weights.append(float(len(run)))
     if len(points) < 3:
         return None
-    return _plane(np.array(points), np.array(weights), up)
+    points, weights = np.array(points), np.array(weights)
+    fitted = _plane(points, weights, up)
+    if choice != "lowest_per_foot":
+        return fitted, math.nan
+    centred = points - points.mean(axis=0)
+    span = np.linalg.svd(centred, compute_uv=False)[1] / math.sqrt(len(points))
+    rms = math.sqrt(float(np.mean((centred @ fitted) ** 2)))
+    frames = int(chosen.any(axis=1).sum())
+    return fitted, math.degrees(rms / (span * math.sqrt(frames))) if span > 0 else math.inf
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
@@ -131,10 +143,11 @@ def study(data: ContactData, names: Sequence[str], ground: tuple[np.ndarray, flo
             plane = support_plane(data if choice == "corners" else sole_points(data, names, choice))
             normal, std = plane.normal, plane.tilt_std_deg
         else:
-            normal = reduced_plane(data, names, choice)
-        if normal is None:
-            out[choice] = None
-            continue
+            reduced = reduced_plane(data, names, choice)
+            if reduced is None:
+                out[choice] = None
+                continue
+            normal, std = reduced
         error_ab = np.degrees(np.subtract(tilt_angles(normal, up), tilt_angles(truth, up)))
         out[choice] = {"error_deg": _angle(normal, truth), "from_up_deg": _angle(normal, up),
                        "error_a_deg": float(error_ab[0]), "error_b_deg": float(error_ab[1]),
@@ -155,7 +168,10 @@ def clip_data(name: str, data_dir: Path, fitted: dict) -> tuple[ContactData, lis
     from problems.mocap.kinematic_fit import fit_motion
     from problems.mocap.motion_file import read_motion
 
-    motion = built_clips.build(name, data_dir, fitted) if name in built_clips.BUILT else read_motion(data_dir / f"{name}.h5")
+    if name in built_clips.BUILT:
+        motion = built_clips.build(name, data_dir, fitted)
+    else:
+        motion = read_motion(data_dir / f"{name}.h5")
     if motion.reference_ground is None:
         raise ValueError(f"{name}: no /reference/ground to compare with")
     fit = fit_motion(motion, smoothness=smoothness_for(SMOOTHING_HZ), progress=False)

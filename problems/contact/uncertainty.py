@@ -46,6 +46,14 @@ the tilt angles from the prior's centre added to J, and the result says so
   tilts the support plane of the level shared jump by 2.1 deg and of the OpenSim walk by
   1.3 deg (``support_plane`` in ``results/contact/validation.json``), well beyond its
   statistical std (0.4-0.5 deg); a slope below that cannot be told from a level floor.
+  The tilt is a roll across the direction of motion (tilt errors a -2.01 / b +0.47 deg on
+  the jump, the right foot's support points 16 mm above the ground and the left's 7 mm;
+  a -1.32 / b -0.07 deg on the walk). Other choices of sole points (foot midlines, toe
+  tips, the lowest point per foot, one point per stance:
+  ``python -m problems.contact.support_plane_study``) give 0.9-2.9 deg on the jump and
+  0.65-1.81 deg on the walk, and 1.27-3.51 deg on the -5 deg built jump with 8 contact
+  frames: none lowers the level error below ~1.5 deg on both and keeps the tilted clips,
+  so the gate stays at 3 deg (``results/contact/support_plane_study.json``).
 """
 
 from __future__ import annotations

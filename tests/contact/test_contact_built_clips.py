@@ -178,9 +178,15 @@ def test_too_few_contact_frames_fall_back_on_up(jump):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="issue 15 item 5 not met on this clip: -5 deg slope with 8 contact frames each "
-                                       "side; its 10 support frames give a support plane 3.06 deg from up with std "
-                                       "1.46 deg (undetermined), so the estimate falls back on up: plane 4.76 deg off "
-                                       "(results/contact/validation.json, built_jump_tilted_b)")
+                                       "side; its 10 support frames give a support plane 3.06 deg from up (1.96 deg "
+                                       "from the truth) with std 1.46 deg (undetermined), so the estimate falls back "
+                                       "on up: plane 4.76 deg off, mean vertical 0.652 vs truth 0.755 BW "
+                                       "(results/contact/validation.json, built_jump_tilted_b; the law's own fit "
+                                       "leaves the tilt undetermined, std 2.30 deg). Level clips tilt the support "
+                                       "plane 1.3-2.1 deg (a roll across the motion); of five choices of sole "
+                                       "points none removes that and keeps this clip's plane: 1.27-3.51 deg off by choice, lowest-per-foot std 1.78 deg "
+                                       "(results/contact/support_plane_study.json): the clip cannot tell its slope "
+                                       "from a level floor")
 def test_flight_heavy_jump_on_a_5_degree_slope_with_8_contact_frames(jump):
     """The second flight-heavy clip (flight 64 %): plane within 3 deg of the truth."""
     from problems.contact.estimation import run

@@ -35,7 +35,8 @@ def _feet_on_slope(normal: np.ndarray, frames: int, rng) -> tuple[ContactData, l
     root0[:, 2] = 60.0 * STANDARD_GRAVITY
     root0[frames // 2 - 2:frames // 2 + 2] = 0.0  # in flight: no push
     data = ContactData(np.arange(frames) / 60.0, root0, np.zeros((frames, 6, 3 * len(corners))), points,
-                       0.01 * rng.standard_normal(points.shape), 60.0, np.array([0.0, 0.0, 1.0]), np.arange(len(corners)))
+                       0.01 * rng.standard_normal(points.shape), 60.0, np.array([0.0, 0.0, 1.0]),
+                       np.arange(len(corners)))
     return data, names
 
 
