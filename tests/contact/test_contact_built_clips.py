@@ -16,7 +16,7 @@ from problems.contact.ballistic import impulse_error, newtonian_path, stance_int
 from problems.contact.data import ContactData
 from problems.contact.support_plane import support_plane
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"  # copies of ../shared/data (tests/data/README.md)
 G = np.array([0.0, 0.0, -STANDARD_GRAVITY])
 
 
@@ -109,8 +109,6 @@ def jump():
     from problems.contact.newtonian_clip import source_poses
     from problems.mocap.motion_file import read_motion
 
-    if not (DATA / "deepmimic_jump.h5").exists():
-        pytest.skip("needs ../shared/data/deepmimic_jump.h5")
     source = read_motion(DATA / "deepmimic_jump.h5")
     return source, source_poses(source)
 
@@ -126,8 +124,6 @@ def test_running_with_plates_meets_the_running_targets():
     from problems.contact.validation import force_plate_scores
     from problems.mocap.motion_file import read_motion
 
-    if not (DATA / "deepmimic_run.h5").exists():
-        pytest.skip("needs ../shared/data/deepmimic_run.h5")
     motion, built = build_running(read_motion(DATA / "deepmimic_run.h5"), stances=3)
     assert built.impulse_error_ns < 1e-9 and built.flight_acceleration_error < 1e-8 and built.foot_drift_m < 0.015
     assert 0.25 < built.flight_fraction < 0.5
