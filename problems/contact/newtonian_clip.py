@@ -12,6 +12,7 @@ noisy landmarks; the mass and height are the source's).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -21,7 +22,9 @@ from dynamics.gravity import STANDARD_GRAVITY
 from dynamics.quaternion import hemisphere_continuous
 from problems.contact.ballistic import Path, ground_reaction, impulse_error, make_newtonian, stance_intervals
 from problems.contact.foot_lock import lock_feet
-from problems.mocap.motion import Motion
+from problems.common.cli import fail
+from problems.mocap.motion import Motion, MotionError
+from problems.mocap.motion_file import read_motion, write_motion
 
 NOISE_M = 0.003
 """m: standard deviation of the Gaussian noise added to every landmark coordinate, the
@@ -130,3 +133,21 @@ def landmark_motion(built: Built, fps: float, names: tuple[str, ...], source: Mo
     return Motion(fps=fps, up=np.array([0.0, 0.0, 1.0]), source=description, names=names, positions=noisy,
                   subject=source.subject, reference_grf=reference_grf, reference_ground=reference_ground,
                   reference_positions=clean, reference_attrs=attrs)
+
+
+def build_and_write(source_path: str, out_path: str, build: Callable[[Motion], tuple[Motion, Built]]) -> int:
+    """The builders' command body: read the source clip, build from it, write the built motion
+    file and print what the physics checks gave. Bad input ends in one line and exit 2."""
+    try:
+        source = read_motion(source_path)
+    except MotionError as exc:
+        fail(str(exc))
+    try:
+        motion, built = build(source)
+    except ValueError as exc:
+        fail(f"{source_path}: {exc}")
+    write_motion(out_path, motion)
+    print(f"wrote {out_path}: {motion.n_frames} frames, flight {100 * built.flight_fraction:.1f} %, impulse error "
+          f"{built.impulse_error_ns:.1e} N s, flight acceleration error {built.flight_acceleration_error:.1e} m/s^2, "
+          f"foot drift {1000 * built.foot_drift_m:.1f} mm")
+    return 0

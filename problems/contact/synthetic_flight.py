@@ -32,9 +32,8 @@ import numpy as np
 from dynamics import quaternion as qn
 from dynamics.gravity import gravity_vector
 from problems.common.cli import Parser, fail
-from problems.contact.newtonian_clip import NOISE_M, Built, build_newtonian, foot_contact, landmark_motion, source_poses
-from problems.mocap.motion import Motion, MotionError
-from problems.mocap.motion_file import read_motion, write_motion
+from problems.contact.newtonian_clip import NOISE_M, Built, build_and_write, build_newtonian, foot_contact, landmark_motion, source_poses
+from problems.mocap.motion import Motion
 
 SHARED_JUMP = Path(__file__).resolve().parents[3] / "shared" / "data" / "deepmimic_jump.h5"
 CONTACT_HEIGHT_M = 0.03
@@ -123,19 +122,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(f"--tilt-deg must be a number of degrees below 30 in size, got {args.tilt_deg}")
     if not (np.isfinite(args.noise_mm) and args.noise_mm >= 0):
         fail(f"--noise-mm must be a non-negative number, got {args.noise_mm}")
-    try:
-        source = read_motion(args.source)
-    except MotionError as exc:
-        fail(str(exc))
-    try:
-        motion, built = build_flight(source, args.contact_frames, args.tilt_deg, args.noise_mm / 1000, args.seed)
-    except ValueError as exc:
-        fail(f"{args.source}: {exc}")
-    write_motion(args.out, motion)
-    print(f"wrote {args.out}: {motion.n_frames} frames, flight {100 * built.flight_fraction:.1f} %, impulse error "
-          f"{built.impulse_error_ns:.1e} N s, flight acceleration error {built.flight_acceleration_error:.1e} m/s^2, "
-          f"foot drift {1000 * built.foot_drift_m:.1f} mm")
-    return 0
+    return build_and_write(args.source, args.out, lambda source: build_flight(
+        source, args.contact_frames, args.tilt_deg, args.noise_mm / 1000, args.seed))
 
 
 if __name__ == "__main__":

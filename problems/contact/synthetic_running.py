@@ -26,9 +26,8 @@ import numpy as np
 
 from dynamics.gravity import gravity_vector
 from problems.common.cli import Parser, fail
-from problems.contact.newtonian_clip import NOISE_M, Built, build_newtonian, foot_contact, landmark_motion, resample, source_poses
-from problems.mocap.motion import Motion, MotionError
-from problems.mocap.motion_file import read_motion, write_motion
+from problems.contact.newtonian_clip import NOISE_M, Built, build_and_write, build_newtonian, foot_contact, landmark_motion, resample, source_poses
+from problems.mocap.motion import Motion
 
 SHARED_RUN = Path(__file__).resolve().parents[3] / "shared" / "data" / "deepmimic_run.h5"
 FPS = 60.0
@@ -111,19 +110,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(f"--fps must be a positive number of Hz, got {args.fps}")
     if args.stances is not None and args.stances < 1:
         fail(f"--stances must be at least 1, got {args.stances}")
-    try:
-        source = read_motion(args.source)
-    except MotionError as exc:
-        fail(str(exc))
-    try:
-        motion, built = build_running(source, args.fps, args.noise_mm / 1000, args.seed, args.stances)
-    except ValueError as exc:
-        fail(f"{args.source}: {exc}")
-    write_motion(args.out, motion)
-    print(f"wrote {args.out}: {motion.n_frames} frames, flight {100 * built.flight_fraction:.1f} %, impulse error "
-          f"{built.impulse_error_ns:.1e} N s, flight acceleration error {built.flight_acceleration_error:.1e} m/s^2, "
-          f"foot drift {1000 * built.foot_drift_m:.1f} mm")
-    return 0
+    return build_and_write(args.source, args.out, lambda source: build_running(
+        source, args.fps, args.noise_mm / 1000, args.seed, args.stances))
 
 
 if __name__ == "__main__":
