@@ -6,8 +6,9 @@ contact would slide and bob by that much. Here each leg's coordinates (hip quate
 knee, ankle flexion and pronation: 6 degrees of freedom, as many as the foot's pose) are
 solved per frame so that the foot's landmarks (ankle, heel, toe, ball) follow a target,
 by damped Gauss-Newton from the current pose: the original foot path while the foot is in
-contact, the shifted one far from contact, with a cosine blend over ``BLEND_S`` on each
-side of a contact, so that nothing jumps. The legs' own mass moves the centre of mass
+contact (moved by ``foot_offset``, e.g. onto the built clip's ground: ``newtonian_clip``),
+the shifted one far from contact, with a cosine blend over ``BLEND_S`` on each side of a
+contact, so that nothing jumps. The legs' own mass moves the centre of mass
 again, so ``lock_feet`` alternates the root shift and the leg solves until the centre of
 mass is on the path to ``tolerance``.
 """
@@ -83,13 +84,16 @@ def solve_leg(foot: ca.Function, q: np.ndarray, columns: np.ndarray, target: np.
 
 
 def lock_feet(body: Body3D, q: np.ndarray, t: np.ndarray, path: Path, contact: dict,
-              tolerance: float = 1e-9, max_rounds: int = 30) -> np.ndarray:
+              tolerance: float = 1e-9, max_rounds: int = 30, foot_offset: dict | None = None) -> np.ndarray:
     """Poses whose centre of mass follows ``path`` (to ``tolerance`` m) with each foot on its
     original path where ``contact[side]`` (bool (T,), side "l"/"r") and blended around it.
-    ``q`` are the original poses."""
+    ``q`` are the original poses; ``foot_offset[side]`` (T, 3) m, if given, translates that
+    foot's original path on the frames where it is held (weight > 0)."""
     q = np.asarray(q, float)
     target_com = path.derivative(t)
     original = {side: np.array([np.asarray(_foot_function(body, side)(qk)[0]).ravel() for qk in q]) for side in contact}
+    held = original if foot_offset is None else {
+        side: path_k + np.tile(np.asarray(foot_offset[side], float), len(FOOT_LANDMARKS)) for side, path_k in original.items()}
     out = q.copy()
     out[:, :3] += target_com - centre_of_mass(body, q)
     shift = out[:, :3] - q[:, :3]
@@ -100,7 +104,7 @@ def lock_feet(body: Body3D, q: np.ndarray, t: np.ndarray, path: Path, contact: d
             columns = leg_coordinates(body, side)
             for k in np.flatnonzero(weight > 0):
                 moved = original[side][k] + np.tile(shift[k], len(FOOT_LANDMARKS))
-                target = weight[k] * original[side][k] + (1 - weight[k]) * moved
+                target = weight[k] * held[side][k] + (1 - weight[k]) * moved
                 out[k] = solve_leg(feet[side], out[k], columns, target)
         error = target_com - centre_of_mass(body, out)
         out[:, :3] += error

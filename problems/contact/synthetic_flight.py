@@ -10,7 +10,9 @@ horizontal axis through the point of the ground under the mean pelvis, so the gr
 becomes the plane of normal R e_z through that point (``/reference/ground``, exact), while
 gravity stays along -z; then the centre of mass is made Newtonian under gravity (ballistic
 flight, C2 stance quintics, ``problems.contact.ballistic``) with the feet kept on their
-rotated source paths (``problems.contact.foot_lock``). A person standing square to an
+rotated source paths (``problems.contact.foot_lock``), each moved along the normal so that
+its lowest contact point is on the ground on its contact frames (the source's soles hover
+up to 3 cm above its ground before the take-off). A person standing square to an
 8 deg slope leans 8 deg off the vertical: the ground then supplies a tangential force of
 about tan 8 deg = 14 % of the normal one (within friction).
 
@@ -89,7 +91,7 @@ def build_flight(source: Motion, contact_frames: int = 12, tilt_deg: float = TIL
     q[:, :3] = centre + (q[:, :3] - centre) @ rotation.T
     q[:, 3:7] = qn.hemisphere_continuous(np.array([np.asarray(qn.product(quaternion, r), float) for r in q[:, 3:7]]))
     normal = rotation @ ground[0]
-    built = build_newtonian(body, q, source.fps, contact, gravity_vector(source.up))
+    built = build_newtonian(body, q, source.fps, contact, gravity_vector(source.up), ground=(normal, float(normal @ centre)))
     description = (f"built by problems.contact.synthetic_flight from {source.source or 'a jump'}: "
                    f"{contact_frames} contact frames each side of the flight, ground tilted {tilt_deg:g} deg, "
                    f"Newtonian centre of mass (ballistic flight), noise {1000 * noise:g} mm, seed {seed}")

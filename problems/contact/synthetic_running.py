@@ -6,7 +6,9 @@ Construction (``problems.contact.newtonian_clip``): the shared ``deepmimic_run.h
 is fitted with the 12-part body, resampled to ``FPS`` by cubic splines of the coordinates,
 trimmed to start and end in the middle of a flight, and made Newtonian: the centre of
 mass follows flight parabolas and C2 stance quintics (``problems.contact.ballistic``), the
-stance foot kept on its source path by the leg coordinates (``problems.contact.foot_lock``).
+stance foot kept on its source path by the leg coordinates (``problems.contact.foot_lock``),
+moved along the normal so that its lowest contact point is on the ground (the source's
+feet sink up to 6.8 cm into it).
 The file holds the body's landmarks with seeded Gaussian noise (``NOISE_M``).
 
 The force plates (``/reference/grf``): the total ground reaction is m (a_com - g), exact
@@ -70,12 +72,12 @@ def build_running(source: Motion, fps: float = FPS, noise: float = NOISE_M, seed
     window = _trim(contact["l"] | contact["r"], stances)
     q = q[window]
     contact = {side: mask[window] for side, mask in contact.items()}
-    built = build_newtonian(body, q, fps, contact, gravity_vector(source.up))
+    built = build_newtonian(body, q, fps, contact, gravity_vector(source.up), ground=ground)
     grf = {}
     for side, name in SIDES.items():
-        on = built.path.in_stance(built.t) & contact[side]
+        on = built.path.in_stance(built.t) & built.contact[side]
         grf[name] = {"force": np.where(on[:, None], built.force, 0.0), "cop": np.full((len(q), 3), np.nan)}
-    unassigned = built.path.in_stance(built.t) & ~(contact["l"] | contact["r"])
+    unassigned = built.path.in_stance(built.t) & ~(built.contact["l"] | built.contact["r"])
     if unassigned.any():
         raise ValueError(f"{unassigned.sum()} stance frames without a foot in contact")
     description = (f"built by problems.contact.synthetic_running from {source.source or 'a run'}: "

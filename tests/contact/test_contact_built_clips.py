@@ -117,7 +117,8 @@ def jump():
 def test_running_with_plates_meets_the_running_targets():
     """Three stances of the DeepMimic run made Newtonian at 60 Hz: the construction is exact
     (impulse to 1e-9 N s, flight acceleration = g to 1e-8 m/s^2, feet within 1.5 cm of their
-    source paths in contact) and the estimate meets issue 15's running targets: mean
+    source paths put on the ground, the lowest sole point on the ground within 1 mm on every
+    contact frame) and the estimate meets issue 15's running targets: mean
     vertical force within 5 % of the plates', per-foot r >= 0.85, stance peaks within 15 %."""
     from problems.contact.estimation import run
     from problems.contact.synthetic_running import build_running
@@ -126,12 +127,31 @@ def test_running_with_plates_meets_the_running_targets():
 
     motion, built = build_running(read_motion(DATA / "deepmimic_run.h5"), stances=3)
     assert built.impulse_error_ns < 1e-9 and built.flight_acceleration_error < 1e-8 and built.foot_drift_m < 0.015
+    assert built.sole_height_max_m <= 0.001
     assert 0.25 < built.flight_fraction < 0.5
     plates = force_plate_scores(run(motion, progress=False))
     assert abs(plates["mean_vertical_ratio"] - 1) <= 0.05, plates
     for side in ("left", "right"):
         assert plates[side]["correlation"] >= 0.85, plates[side]
         assert abs(plates[side]["peak_ratio"] - 1) <= 0.15, plates[side]
+
+
+@pytest.mark.slow
+def test_built_jump_has_its_feet_on_its_own_ground(jump):
+    """The source jump's soles hover up to 3 cm above its ground before the take-off; the
+    built clip (-5 deg, 8 contact frames) moves them onto its own ground: on every contact
+    frame the lowest sole point of a foot in contact is on the reference ground within 1 mm,
+    and the construction stays exact (impulse, ballistic flight)."""
+    from problems.contact.newtonian_clip import sole_heights
+    from problems.contact.synthetic_flight import build_flight
+
+    source, poses = jump
+    motion, built = build_flight(source, contact_frames=8, tilt_deg=-5.0, poses=poses)
+    assert built.grounding_max_m > 0.02 and built.sole_height_max_m <= 0.001
+    heights = sole_heights(built.body, built.q, *motion.reference_ground)
+    for side, mask in built.contact.items():
+        assert mask.sum() >= 10 and np.max(np.abs(heights[side][mask])) <= 0.001, side
+    assert built.impulse_error_ns < 1e-9 and built.flight_acceleration_error < 1e-8 and built.foot_drift_m < 0.001
 
 
 @pytest.mark.slow
