@@ -164,27 +164,3 @@ def test_bad_segments_are_one_line_errors(tmp_path, body, message):
     path.write_text(body + "\n")
     with pytest.raises(MarkerSetError, match=message.replace("[", r"\[").replace("]", r"\]")):
         load_markerset(str(path))
-
-
-def test_score_finds_a_ball_joint_centre_exactly():
-    """SCoRE (Ehrig et al. 2006): a child cluster rotating about a point fixed in a moving
-    parent cluster, about all three axes: the centre comes back exactly in both frames."""
-    rng = np.random.default_rng(11)
-    parent_shape, child_shape = rng.normal(size=(4, 3)) * 0.1, rng.normal(size=(3, 3)) * 0.1 + [0, -0.3, 0]
-    c_parent = np.array([-0.07, -0.08, 0.09])  # the centre in the parent's shape coordinates
-    T = 40
-    parent, child, truth = [], [], []
-    for k in range(T):
-        Rp, tp = _rotation(rng) if k else np.eye(3), rng.normal(size=3) if k else np.zeros(3)
-        Rj = _rotation(rng)  # the joint rotation, any axis
-        centre = Rp @ c_parent + tp
-        parent.append(parent_shape @ Rp.T + tp)
-        child.append((child_shape - c_parent) @ (Rp @ Rj).T + centre)
-        truth.append(centre)
-    parent, child = np.stack(parent), np.stack(child)
-    child[5, 0] = np.nan  # an incomplete frame: NaN there, ignored in the fit
-    got, in_parent, _, condition = jc.score(jc.cluster_poses(parent)[:2], jc.cluster_poses(child)[:2])
-    assert np.isnan(got[5]).all() and condition < 10
-    keep = np.arange(T) != 5
-    np.testing.assert_allclose(got[keep], np.array(truth)[keep], atol=1e-10)
-    np.testing.assert_allclose(in_parent, c_parent, atol=1e-10)

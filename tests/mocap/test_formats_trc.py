@@ -216,7 +216,7 @@ def test_ik_segments_miss_their_own_markers():
 
 def test_score_hips_against_the_ik():
     """SCoRE from the walk's pelvis and thigh clusters, vs the IK hips (comment above CHECKS)."""
-    from problems.mocap.formats.joint_centres import cluster_poses, score
+    from problems.mocap.formats.functional import cluster_poses, score
     walk, ik = read_trc(WALK).rotated(up_rotation("y")), read_motion(H5)
     cluster = lambda names: np.stack([walk.marker(n) for n in names], axis=1)
     pelvis = cluster_poses(cluster(["R.ASIS", "L.ASIS", "V.Sacral"]))

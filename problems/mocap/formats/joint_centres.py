@@ -12,6 +12,14 @@ return (T, 3); a frame where an input is NaN gives NaN.
   x = -0.24 PD - 9.9 mm, y = -0.30 PW - 10.9 mm, z = 0.33 PW + 7.3 mm
   (the left hip mirrors z), PW the inter-ASIS distance, PD the distance from the ASIS
   midpoint to the PSIS midpoint along x. A single sacral marker stands for the PSIS midpoint.
+  With the leg length LL (ASIS to medial malleolus) the paper's other equations are
+  y = -0.16 PW - 0.04 LL - 7.1 mm, z = 0.28 PD + 0.16 PW + 7.9 mm (x as above).
+* :func:`bell_hips` - Bell, Pedersen and Brand (1990), "A comparison of the accuracy of
+  several hip center location prediction methods", J. Biomech. 23:617-621: in the same
+  frame x = -0.19 PW, y = -0.30 PW, z = 0.36 PW.
+* :func:`hara_hips` - Hara, McGinley, Briggs, Baker and Sangeux (2016), "Predicting the
+  location of the hip joint centres, impact of age group and sex", Sci. Rep. 6:37707, from
+  the leg length alone: x = 11 - 0.063 LL, y = -9 - 0.078 LL, z = 8 + 0.086 LL (mm).
 * :func:`davis_hips` - the regression of Davis, Ounpuu, Tyburski and Gage (1991), "A gait
   analysis data collection and reduction technique", Hum. Mov. Sci. 10:575-587, as Vicon
   Plug-in Gait uses it: in the same pelvis frame, with leg length L (ASIS to medial
@@ -26,14 +34,7 @@ return (T, 3); a frame where an input is NaN gives NaN.
   technique, CAST: Cappozzo, Catani, Croce and Leardini 1995): the cluster's pose in each
   frame is the least-squares rigid fit (Kabsch / Soederkvist and Wedin 1993) of its static
   shape, and the landmark moves with it.
-* :func:`score` - the symmetrical centre of rotation estimation (SCoRE) of Ehrig, Taylor,
-  Duda and Heller (2006), "A survey of formal methods for determining the centre of rotation
-  of ball joints", J. Biomech. 39:2798-2809: the joint centre is a point fixed in both
-  segments, c_p in the parent's frame and c_c in the child's, found by linear least squares
-  min sum_k |R_p,k c_p + t_p,k - (R_c,k c_c + t_c,k)|^2 over the frames k (segment poses
-  from their marker clusters, :func:`cluster_poses`); the centre in frame k is the mean of
-  the two images. It needs motion about more than one axis: along an axis the segments only
-  rotate about, the centre is not determined (the condition number returned says how well).
+* Functional centres (SCoRE, sphere fits) are in :mod:`~problems.mocap.formats.functional`.
 * :func:`chord` - Plug-in Gait's "chord function" (Vicon Plug-in Gait reference guide,
   after Davis et al. 1991): the joint centre J lies in the plane of the proximal joint
   centre P, a wand marker W and the lateral marker L, at distance ``offset`` from L with
@@ -61,33 +62,54 @@ def pelvis_frame(r_asis: np.ndarray, l_asis: np.ndarray, mid_psis: np.ndarray):
     return origin, x, y, z
 
 
-def harrington_hips(r_asis: np.ndarray, l_asis: np.ndarray, mid_psis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(right hip, left hip) centres (T, 3) m by Harrington et al. (2007), see the module
-    docstring. ``mid_psis`` is the PSIS midpoint or a sacral marker."""
+def _symmetric(r_asis: np.ndarray, l_asis: np.ndarray, mid_psis: np.ndarray, offsets) -> tuple[np.ndarray, np.ndarray]:
+    """(right hip, left hip) at the pelvis-frame offsets (anterior, superior, lateral) =
+    ``offsets(pw, pd)`` (m; pw, pd (T, 1) as in the module docstring), the left mirrored."""
     origin, x, y, z = pelvis_frame(r_asis, l_asis, mid_psis)
     pw = np.linalg.norm(r_asis - l_asis, axis=-1, keepdims=True)
     pd = np.abs(np.sum((origin - mid_psis) * x, axis=-1, keepdims=True))
-    ax = -0.24 * pd - 0.0099
-    ay = -0.30 * pw - 0.0109
-    az = 0.33 * pw + 0.0073
+    ax, ay, az = offsets(pw, pd)
     base = origin + ax * x + ay * y
     return base + az * z, base - az * z
+
+
+def harrington_hips(r_asis: np.ndarray, l_asis: np.ndarray, mid_psis: np.ndarray,
+                    leg_length: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(right hip, left hip) centres (T, 3) m by Harrington et al. (2007), see the module
+    docstring: the pelvic width and depth equations, or with ``leg_length`` (m) given the
+    equations that use it. ``mid_psis`` is the PSIS midpoint or a sacral marker."""
+    if leg_length is None:
+        return _symmetric(r_asis, l_asis, mid_psis, lambda pw, pd: (-0.24 * pd - 0.0099, -0.30 * pw - 0.0109,
+                                                                    0.33 * pw + 0.0073))
+    return _symmetric(r_asis, l_asis, mid_psis, lambda pw, pd: (-0.24 * pd - 0.0099,
+                                                                -0.16 * pw - 0.04 * leg_length - 0.0071,
+                                                                0.28 * pd + 0.16 * pw + 0.0079))
+
+
+def bell_hips(r_asis: np.ndarray, l_asis: np.ndarray, mid_psis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(right hip, left hip) centres (T, 3) m by Bell et al. (1990), see the module docstring."""
+    return _symmetric(r_asis, l_asis, mid_psis, lambda pw, pd: (-0.19 * pw, -0.30 * pw, 0.36 * pw))
+
+
+def hara_hips(r_asis: np.ndarray, l_asis: np.ndarray, mid_psis: np.ndarray,
+              leg_length: float) -> tuple[np.ndarray, np.ndarray]:
+    """(right hip, left hip) centres (T, 3) m by Hara et al. (2016) from the leg length (m),
+    see the module docstring; the pelvis markers give only the frame."""
+    return _symmetric(r_asis, l_asis, mid_psis, lambda pw, pd: (0.011 - 0.063 * leg_length, -0.009 - 0.078 * leg_length,
+                                                                0.008 + 0.086 * leg_length))
 
 
 def davis_hips(r_asis: np.ndarray, l_asis: np.ndarray, mid_psis: np.ndarray, leg_length: float,
                marker_radius: float) -> tuple[np.ndarray, np.ndarray]:
     """(right hip, left hip) centres (T, 3) m by Davis et al. (1991) / Plug-in Gait, see the
     module docstring; ``leg_length`` and ``marker_radius`` in metres."""
-    origin, x, y, z = pelvis_frame(r_asis, l_asis, mid_psis)
-    half_width = 0.5 * np.linalg.norm(r_asis - l_asis, axis=-1, keepdims=True)
     theta, beta = np.radians(28.4), np.radians(18.0)
     c = 0.115 * leg_length - 0.0153
     d = 0.1288 * leg_length - 0.04856
-    ax = c * np.cos(theta) * np.sin(beta) - (d + marker_radius) * np.cos(beta)
-    ay = -c * np.cos(theta) * np.cos(beta) - (d + marker_radius) * np.sin(beta)
-    lateral = half_width - c * np.sin(theta)
-    base = origin + ax * x + ay * y
-    return base + lateral * z, base - lateral * z
+    return _symmetric(r_asis, l_asis, mid_psis, lambda pw, pd: (
+        c * np.cos(theta) * np.sin(beta) - (d + marker_radius) * np.cos(beta),
+        -c * np.cos(theta) * np.cos(beta) - (d + marker_radius) * np.sin(beta),
+        0.5 * pw - c * np.sin(theta)))
 
 
 def midpoint(*points: np.ndarray) -> np.ndarray:
@@ -119,36 +141,6 @@ def rigid_transfer(static_landmark: np.ndarray, static_cluster: np.ndarray, clus
         R, t = rigid_fit(static_cluster, cluster[k])
         out[k] = R @ static_landmark + t
     return out
-
-
-def cluster_poses(cluster: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rigid poses (R (T, 3, 3), t (T, 3)) of a marker cluster (T, n, 3), n >= 3, relative to
-    its shape in its first complete frame (the cluster's own frame), and the (T,) mask of
-    complete frames (R, t are NaN elsewhere)."""
-    ok = np.all(np.isfinite(cluster), axis=(1, 2))
-    if not ok.any():
-        raise ValueError("the cluster is never complete")
-    reference = cluster[np.flatnonzero(ok)[0]]
-    R = np.full((len(cluster), 3, 3), np.nan)
-    t = np.full((len(cluster), 3), np.nan)
-    for k in np.flatnonzero(ok):
-        R[k], t[k] = rigid_fit(reference, cluster[k])
-    return R, t, ok
-
-
-def score(parent: tuple[np.ndarray, np.ndarray], child: tuple[np.ndarray, np.ndarray]):
-    """SCoRE (Ehrig et al. 2006, see the module docstring) from the parent's and child's
-    poses (R (T, 3, 3), t (T, 3)) over the frames where both are finite. Returns the
-    centre's trajectory (T, 3) (NaN where a pose is), its coordinates in the parent's and
-    the child's frame (3,) each, and the condition number of the least-squares matrix."""
-    (Rp, tp), (Rc, tc) = parent, child
-    ok = np.all(np.isfinite(Rp), axis=(1, 2)) & np.all(np.isfinite(Rc), axis=(1, 2))
-    A = np.concatenate([Rp[ok], -Rc[ok]], axis=2).reshape(-1, 6)
-    b = (tc[ok] - tp[ok]).reshape(-1)
-    x = np.linalg.lstsq(A, b, rcond=None)[0]
-    singular = np.linalg.svd(A, compute_uv=False)
-    centre = 0.5 * (np.einsum("tij,j->ti", Rp, x[:3]) + tp + np.einsum("tij,j->ti", Rc, x[3:]) + tc)
-    return centre, x[:3], x[3:], float(singular[0] / singular[-1])
 
 
 def chord(proximal: np.ndarray, wand: np.ndarray, lateral: np.ndarray, offset: float) -> np.ndarray:

@@ -6,11 +6,11 @@ A marker set is TOML (read with :mod:`tomllib`)::
     description = "free text"
     extends = "plugin_gait_lower"      # optional: start from a built-in set, override below
 
-    [hips]                             # rule: "harrington" (default) or "davis"
+    [hips]                             # rule: "harrington" (default), "harrington_ll", "davis", "bell", "hara"
     r_asis = "RASI"
     l_asis = "LASI"
     psis = ["RPSI", "LPSI"]            # or: sacrum = "SACR"
-    medial_malleoli = ["RMMAL", "LMMAL"]   # davis only, when leg_length_mm is not given
+    medial_malleoli = ["RMMAL", "LMMAL"]   # rules with a leg length, when leg_length_mm is not given
 
     [joints]                           # FORMATS.md names; evaluated in this order
     r_knee = { rule = "midpoint", markers = ["RLFC", "RMFC"] }
@@ -33,10 +33,12 @@ used for landmarks that are points of the vocabulary themselves, e.g. heel, toe 
 for approximations stated in the set's description), ``midpoint`` (mean of the markers),
 ``chord`` (Plug-in Gait: ``markers`` = [wand, lateral], offset = (``width`` + marker
 diameter) / 2). ``pelvis`` is the midpoint of the hips whenever both are computed. Hips:
-``harrington`` (Harrington et al. 2007) or ``davis`` (Davis et al. 1991, Plug-in Gait's),
-which needs the leg length: ``leg_length_mm`` (a subject measurement, as Plug-in Gait asks)
-or, failing that, the median distance from each ASIS to its medial malleolus (static trial
-if given, else the trial), mean of both sides; and ``marker_diameter_mm``.
+``harrington`` (Harrington et al. 2007, pelvic width and depth), ``bell`` (Bell et al. 1990,
+pelvic width), and three that need the leg length: ``harrington_ll`` (Harrington's equations
+with it), ``hara`` (Hara et al. 2016, leg length alone) and ``davis`` (Davis et al. 1991,
+Plug-in Gait's, also ``marker_diameter_mm``). The leg length is ``leg_length_mm`` (a subject
+measurement, as Plug-in Gait asks) or, failing that, the median distance from each ASIS to
+its medial malleolus (static trial if given, else the trial), mean of both sides.
 
 ``[segments]`` places joint centres as a (scaled) musculoskeletal model does: each segment
 lists >= 3 of its markers and its joint centres in the segment's own frame (m, any
@@ -74,7 +76,7 @@ from problems.mocap.motion import JOINT_NAMES
 RULES = ("marker", "midpoint", "chord")
 MODELS = MappingProxyType({"gait2354_legs": leg_ik})
 """``model = NAME``: joint centres by IK of a built-in scaled model (module: its MARKERS, JOINTS, joint_centres)."""
-HIP_RULES = ("harrington", "davis")
+HIP_RULES = ("harrington", "harrington_ll", "davis", "bell", "hara")
 
 class MarkerSetError(ValueError):
     """A marker set that is malformed or does not fit the trial (one line)."""
@@ -284,7 +286,7 @@ def _parameter(markerset: MarkerSet, name: str) -> float:
 
 
 def _leg_length(markerset: MarkerSet, trial: Markers, static: Markers | None, source: str) -> float:
-    """Leg length (m) for the Davis hips: the ``leg_length_mm`` parameter, else the median
+    """Leg length (m) for the hip rules that use it: the ``leg_length_mm`` parameter, else the median
     ASIS-to-medial-malleolus distance (static trial if it has the markers), mean of both sides."""
     if "leg_length_mm" in markerset.parameters:
         return 1e-3 * markerset.parameters["leg_length_mm"]
@@ -322,12 +324,15 @@ def joint_centres(trial: Markers, markerset: MarkerSet, static: Markers | None =
     if markerset.hips is not None and not {"r_hip", "l_hip"} <= out.keys():
         h = markerset.hips
         mid = (jc.midpoint(get(h["psis"][0]), get(h["psis"][1])) if "psis" in h else get(h["sacrum"]))
-        if h.get("rule", "harrington") == "davis":
-            out["r_hip"], out["l_hip"] = jc.davis_hips(get(h["r_asis"]), get(h["l_asis"]), mid,
-                                                       _leg_length(markerset, trial, static, source),
+        asis, rule = (get(h["r_asis"]), get(h["l_asis"]), mid), h.get("rule", "harrington")
+        if rule == "davis":
+            out["r_hip"], out["l_hip"] = jc.davis_hips(*asis, _leg_length(markerset, trial, static, source),
                                                        0.5e-3 * _parameter(markerset, "marker_diameter_mm"))
+        elif rule in ("harrington_ll", "hara"):
+            rule_hips = jc.hara_hips if rule == "hara" else jc.harrington_hips
+            out["r_hip"], out["l_hip"] = rule_hips(*asis, _leg_length(markerset, trial, static, source))
         else:
-            out["r_hip"], out["l_hip"] = jc.harrington_hips(get(h["r_asis"]), get(h["l_asis"]), mid)
+            out["r_hip"], out["l_hip"] = (jc.bell_hips if rule == "bell" else jc.harrington_hips)(*asis)
     if {"r_hip", "l_hip"} <= out.keys():
         out["pelvis"] = jc.midpoint(out["r_hip"], out["l_hip"])
     for rule in markerset.joints:
