@@ -21,7 +21,7 @@ from ocp.sweep_store import load_payload, payload_name
 from problems.gaits.judge import Gait, judge
 from problems.gaits.request import GaitRequest, targets
 from problems.gaits.step import step_problem
-from problems.gaits.table_points import AXES, MAX_POINT_S, TableConfig, point_request, unpack_payload
+from problems.gaits.table_points import AXES, MAX_POINT_S, TableConfig, point_request, unpack_duals, unpack_payload
 from problems.gaits.walkers import AUTO
 
 
@@ -97,6 +97,19 @@ def stored_iterates(warm_dir: Path, table, k: int, config: TableConfig) -> dict[
     return {name: w for name, w in zip(candidate_names(table, k, config), iterates) if w is not None}
 
 
+def stored_duals(warm_dir: Path, table, k: int, config: TableConfig) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Knee sequence -> IPOPT multipliers (lam_g, lam_x) of row ``k``'s winning
+    candidate, when its payload stores them (empty otherwise)."""
+    path = Path(warm_dir) / payload_name({a: float(table[a][k]) for a in AXES})
+    if not path.exists():
+        return {}
+    found = unpack_duals(load_payload(path))
+    names = candidate_names(table, k, config)
+    if found is None or not 0 <= found[0] < len(names):
+        return {}
+    return {names[found[0]]: (found[1], found[2])}
+
+
 def stored_iterate(warm_dir: Path, table, k: int, config: TableConfig) -> tuple[GaitRequest, np.ndarray] | None:
     """(request, iterate) of row ``k``'s winning knee sequence, or None when the point has
     no usable payload (failed, or written by other code)."""
@@ -112,11 +125,12 @@ def stored_iterate(warm_dir: Path, table, k: int, config: TableConfig) -> tuple[
     return (request, iterates[name]) if name in iterates else None
 
 
-def nearest_start(csv_path: Path, request: GaitRequest) -> tuple[str, dict[str, tuple[np.ndarray, GaitRequest]]] | None:
+def nearest_start(csv_path: Path, request: GaitRequest) -> tuple[str, dict[str, tuple]] | None:
     """Warm starts for ``request`` from the table at ``csv_path``: for each knee sequence
     the request searches, the stored optimum of the nearest solved point where that
     sequence converged. Returns (description, knee sequence -> (iterate, the request it
-    solved)), or None when the table cannot serve it (a limit cycle, fixed controls or
+    solved[, its IPOPT multipliers (lam_g, lam_x)])): the multipliers when the point's
+    payload stores them (its winning sequence, :func:`table_points.pack_payload`), or None when the table cannot serve it (a limit cycle, fixed controls or
     parameter overrides, another walker, method or interval count, a request outside the
     table's range, or no stored optimum). Distance: grid steps along each axis."""
     if request.limit_cycle or request.fixed_controls or request.params:
@@ -151,8 +165,9 @@ def nearest_start(csv_path: Path, request: GaitRequest) -> tuple[str, dict[str, 
         used = _text(table, "intervals_used", k, "")
         if used:
             solved = dataclasses.replace(solved, nodes=int(used))
+        duals = stored_duals(Path(csv_path).with_suffix(".warm"), table, k, config)
         for name, w in fresh.items():
-            starts[name] = (w, dataclasses.replace(solved, knee_sequence=name))
+            starts[name] = (w, dataclasses.replace(solved, knee_sequence=name)) + ((duals[name],) if name in duals else ())
             where[name] = ", ".join(f"{point[a]:g}" for a in AXES)
     if not starts:
         return None

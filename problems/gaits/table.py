@@ -16,6 +16,7 @@ solving. One point is solved by :mod:`problems.gaits.table_points`.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import datetime
 import functools
 import io
@@ -40,6 +41,7 @@ from problems.common.cli import Parser, fail, output_dir_problem
 from problems.gaits.judge import RESIM_TOL, TARGET_RTOL
 from problems.gaits.report import LATEX_COLUMNS, write_report
 from problems.gaits.table_points import MAX_POINT_S, TableConfig, solve_point, table_fields
+from problems.gaits.table_schedule import NEAR_FAILURE_S, run_table
 from problems.gaits.walkers import KNEE_SEQUENCES, KNEE_SETTINGS, MODELS, walker_task
 
 SEED = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0})
@@ -52,7 +54,7 @@ RUNS_COLUMNS = ("started_utc", "wall_time_s", "computed", "solved", "failed", "i
 """``DIR/runs.csv``: one row per table command that solved points (whole-command wall time)."""
 
 SOLVE_OPTIONS = ("speeds", "step_lengths", "slopes", "method", "nodes", "knee_sequence", "max_iter", "max_point_s",
-                 "workers", "scheduler", "no_progress", "no_report")
+                 "workers", "scheduler", "no_progress", "no_report", "retry_failed")
 """Options that only matter when points are solved (an error with ``--report-only``)."""
 
 
@@ -91,6 +93,12 @@ def table_settings(config: TableConfig) -> dict[str, Any]:
             "resim_tol": RESIM_TOL, "target_rtol": TARGET_RTOL, "package_version": version}
 
 
+def solve_budgeted(config: TableConfig, budget_s: float, point: dict, warm):
+    """``solve_point`` with the point's wall-time budget set by the scheduler
+    (:mod:`problems.gaits.table_schedule`: cut next to failed points)."""
+    return solve_point(dataclasses.replace(config, max_point_s=budget_s), point, warm)
+
+
 def parser() -> Parser:
     p = Parser(prog="python -m problems.gait_table", description=__doc__.split("\n\n")[1],
                epilog="example: python -m problems.gait_table --model anthropomorphic --out results/gaits/anthropomorphic")
@@ -111,6 +119,10 @@ def parser() -> Parser:
     p.add_argument("--max-point-s", type=float,
                    help=f"wall-time budget of one point in s (default {MAX_POINT_S:g}): every IPOPT solve of the "
                         "point is capped at what is left of it")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="retry every failed point once from its nearest solved neighbour, also one it was started "
+                        "from before (after a code fix); without it a failed point is retried only from a newly "
+                        f"solved neighbour, with a {NEAR_FAILURE_S:g}-s budget")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -222,8 +234,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in grid.axes})
     print(f"{args.model} gait table: {grid.size} points ({len(store.done())} already done) -> {out}", file=sys.stderr)
     try:
-        summary = run_sweep(grid, functools.partial(solve_point, config), store, workers=args.workers,
-                            seed_index=seed, progress=not args.no_progress, scheduler=args.scheduler)
+        if args.scheduler is not None:
+            summary = run_sweep(grid, functools.partial(solve_point, config), store, workers=args.workers,
+                                seed_index=seed, progress=not args.no_progress, scheduler=args.scheduler)
+        else:
+            summary = run_table(grid, functools.partial(solve_budgeted, config), store, seed, config.max_point_s,
+                                workers=args.workers or os.cpu_count() or 1, retry_all=args.retry_failed)
     except RuntimeError as exc:
         fail(str(exc))
     except KeyboardInterrupt:

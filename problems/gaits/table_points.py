@@ -89,7 +89,7 @@ not fix it (5 km/h 0.8 m level: 5.8e-4 -> 7.8e-4); the single-gait CLI still ref
 
 
 def pack_payload(point: dict, solutions: Sequence[Solution | None],
-                 carried: Sequence[tuple[dict, np.ndarray] | None] = ()) -> np.ndarray:
+                 carried: Sequence[tuple[dict, np.ndarray] | None] = (), winner: int | None = None) -> np.ndarray:
     """The point's axis values, then per candidate search its last NLP iterate (converged
     or not: still the best start a neighbour has for that knee sequence; empty if it was
     not tried) prefixed by its length: a neighbour continues each knee sequence from
@@ -97,7 +97,10 @@ def pack_payload(point: dict, solutions: Sequence[Solution | None],
     an untried candidate k: the neighbour's iterate passed on, so that a sequence tried
     only where another fails (``thesis``) still has a warm start several points away.
     With any carried iterate the payload records per candidate the point its iterate
-    belongs to (the candidate count is stored negated to say so)."""
+    belongs to (the candidate count is stored negated to say so). After the blocks, for
+    the winning candidate ``winner``, its IPOPT multipliers: ``[winner, len(lam_g),
+    len(lam_x), lam_g, lam_x]`` (a warm start with them takes about half the iterations,
+    ``bench.gaits_warm``); payloads written before end after the blocks."""
     carried = list(carried) + [None] * (len(solutions) - len(carried))
     blocks_of = []
     for solution, passed in zip(solutions, carried):
@@ -113,6 +116,10 @@ def pack_payload(point: dict, solutions: Sequence[Solution | None],
     for src, w in blocks_of:
         source = [src[a] for a in AXES] if with_sources else []
         blocks.append(np.concatenate([[w.size], source, w]))
+    if winner is not None and solutions[winner] is not None:
+        lam_g, lam_x = (np.asarray(v, dtype=float).ravel() for v in (solutions[winner].lam_g, solutions[winner].lam_x))
+        if lam_g.size + lam_x.size and np.all(np.isfinite(lam_g)) and np.all(np.isfinite(lam_x)):
+            blocks.append(np.concatenate([[winner, lam_g.size, lam_x.size], lam_g, lam_x]))
     return np.concatenate(blocks)
 
 
@@ -134,6 +141,22 @@ def unpack_payload_sources(payload: np.ndarray) -> tuple[dict, list[tuple[dict, 
         found.append((source, w) if w.size and np.all(np.isfinite(w)) else None)
         at += size
     return point, found
+
+
+def unpack_duals(payload: np.ndarray) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """(winning candidate, lam_g, lam_x) stored after the blocks by ``pack_payload``, or
+    None (a payload written without them)."""
+    count = int(payload[3])
+    at = 4
+    for _ in range(abs(count)):
+        at += 1 + (3 if count < 0 else 0) + int(payload[at])
+    if payload.size < at + 3:
+        return None
+    winner, n_g, n_x = (int(v) for v in payload[at:at + 3])
+    at += 3
+    if payload.size != at + n_g + n_x:
+        return None
+    return winner, payload[at:at + n_g].copy(), payload[at + n_g:].copy()
 
 
 def unpack_payload(payload: np.ndarray) -> tuple[dict, list[np.ndarray | None]]:
@@ -173,6 +196,7 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
     deadline = time.perf_counter() + config.max_point_s
     request = point_request(config, point)
     _, iterates = unpack_payload_sources(warm) if warm is not None else (None, [])
+    duals = unpack_duals(warm) if warm is not None else None
     ordered = config.walker.first_solved_wins(config.knee_sequence)
     found: list = []
     results: list = []
@@ -220,8 +244,15 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
             starts[-1] += f" (there: IPOPT {at_source.status})"
             if at_source.success:
                 w = at_source.w
+        # the neighbour's multipliers go with its own optimum of the same sequence (about half
+        # the iterations, bench.gaits_warm); never with a re-cut or carried iterate
+        warm_duals = (duals[1], duals[2]) if duals is not None and duals[0] == k and converted is None \
+            and warm_point is not None and start == "warm from" and k < len(iterates) and iterates[k] is not None \
+            and all(math.isclose(warm_point[a], warm[i], abs_tol=1e-12) for i, a in enumerate(AXES)) else None
+        if warm_duals is not None:
+            starts[-1] += " with its multipliers"
         found.append(search(candidate, w, warm_request, options, cold_fallback=w is None or converted is not None,
-                            refinements=TABLE_REFINEMENTS))
+                            refinements=TABLE_REFINEMENTS, warm_duals=warm_duals))
         results.append(judge(*found[-1]) if ordered else found[-1][3])
     if not ordered:
         order = sorted((i for i, f in enumerate(found) if f is not None),
@@ -289,7 +320,8 @@ def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None):
         row["candidates"] = " ".join(_candidate_text(c, r) for c, r in zip(candidates, results))
         row["evidence"] = " | ".join(_evidence_text(c, r, s) for c, r, s in zip(candidates, results, starts))
     solutions = [None if r is None else (r.solution if isinstance(r, Gait) else r) for r in results]
-    payload = pack_payload(point, solutions, carried) if gait.status == "solved" else None
+    winner = next((k for k, r in enumerate(results) if isinstance(r, Gait) and r is gait), None)
+    payload = pack_payload(point, solutions, carried, winner) if gait.status == "solved" else None
     return row, payload
 
 

@@ -68,8 +68,46 @@ def test_nearest_start_refuses_fixed_controls_and_overrides(small_table):
                                                   nodes=20, params={"foot_radius": 0.2})) is None
     found = nearest_start(small_table, GaitRequest(model="anthropomorphic", speed_kmh=4.9, step_length=0.69, nodes=20))
     assert found is not None and "(5, 0.7, 0)" in found[0]
-    (w, solved), = found[1].values()
+    (w, solved, (lam_g, lam_x)), = found[1].values()       # the stored optimum's multipliers come along
     assert solved.speed_kmh == 5.0 and solved.step_length == 0.7 and w.ndim == 1
+    assert lam_x.shape == w.shape and lam_g.ndim == 1 and lam_g.size > 0 and np.all(np.isfinite(lam_g))
+
+
+@pytest.mark.slow
+def test_stored_multipliers_are_a_valid_warm_start(small_table):
+    """Re-solving a table point from its stored optimum with the stored multipliers (the
+    CLI's fast path, ``cyclic``'s 3-element start): the same optimum, no more iterations
+    than from the iterate alone. (On the AW the cost is 0, its multipliers ~0, so both
+    take 1 iteration; on the KW, 23/37 instead of 51/84, bench.gaits_warm.)"""
+    from problems.gaits.strategy import search
+
+    request = GaitRequest(model="anthropomorphic", speed_kmh=5.0, step_length=0.7, nodes=20)
+    (w, solved, duals), = nearest_start(small_table, request)[1].values()
+    plain = search(request, w, solved, cold_fallback=False, refinements=0)[3]
+    with_duals = search(request, w, solved, cold_fallback=False, refinements=0, warm_duals=duals)[3]
+    assert plain.success and with_duals.success
+    assert with_duals.iterations <= plain.iterations, (with_duals.iterations, plain.iterations)
+    assert np.max(np.abs(with_duals.w - plain.w)) < 1e-6
+
+
+def test_payload_multipliers_round_trip():
+    """The winner's lam_g/lam_x ride after the iterate blocks; the blocks read as before
+    and a payload without them (written before) has none."""
+    import types
+
+    from problems.gaits.table_points import pack_payload, unpack_duals, unpack_payload, unpack_payload_sources
+
+    point = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0}
+    far = {"speed_kmh": 4.5, "step_length_m": 0.7, "slope_deg": 0.0}
+    sols = [None, types.SimpleNamespace(w=np.arange(4.0), lam_g=np.array([1.0, -2.0]), lam_x=np.full(4, 0.5))]
+    for carried in ((), [(far, np.ones(3)), None]):
+        old = pack_payload(point, sols, carried)
+        new = pack_payload(point, sols, carried, winner=1)
+        assert unpack_duals(old) is None
+        k, lam_g, lam_x = unpack_duals(new)
+        assert k == 1 and lam_g.tolist() == [1.0, -2.0] and lam_x.tolist() == [0.5] * 4
+        assert repr(unpack_payload_sources(new)) == repr(unpack_payload_sources(old))
+        assert unpack_payload(new)[1][1].tolist() == [0.0, 1.0, 2.0, 3.0]
 
 
 @pytest.mark.slow

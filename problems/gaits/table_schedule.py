@@ -1,0 +1,257 @@
+"""The order a gait table's points are solved in, where each starts from and how long it
+may take: continuation that follows the solved region and spends little where it fails.
+
+Measured on the thesis-setting Kneed Walker table (85 points, ``results/gaits/kneed``,
+one breadth-first order from 5 km/h, 0.7 m, level): 6 failed points took 3036 s of the
+5710 s of point time (median 557 s, up to 918 s: failures burn their whole budget) while
+the 79 solved took median 19 s, max 138 s. Breadth-first order also walks straight into
+a region that fails (the +4.3 deg row came next), one 600-s failure after another.
+So, one point at a time per worker, :func:`choose` picks
+
+1. a point none of whose grid neighbours failed, with the most solved neighbours first
+   (a point surrounded by solved ones is nearly an interpolation), then the nearest to
+   the seed in grid steps; its warm start is a solved neighbour (one grid step away,
+   preferred axis: see ``_source_key``), with the full budget ``max_point_s``;
+2. only then a point next to a failure, with the cut budget ``near_failure_s``;
+3. last, a *retry* of a failed point, only from a solved neighbour it has not been
+   started from yet (the starts a row was given are read from its ``warm_from`` and
+   ``evidence``), with the cut budget; a retry replaces the row (solved or failed, its
+   evidence keeps the earlier attempt's). A failed point without such a neighbour is not
+   retried; ``retry_all`` (after a code fix) forgets the starts tried before, once.
+
+A point without any solved neighbour waits (the seed, when nothing is solved yet, starts
+cold). Every cut budget is written into the row's evidence with the neighbours that
+failed. Solves run in spawned worker processes even for one worker: a SIGINT then only
+reaches this process, which stops starting points and lets the ones in flight finish (an
+interrupt inside IPOPT in this process would cut the solve instead).
+"""
+
+from __future__ import annotations
+
+import csv
+import multiprocessing
+import os
+import re
+import signal
+import sys
+import time
+from collections.abc import Callable, Mapping
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ocp.grid import Grid, Index
+from ocp.sweep import SweepSummary
+from ocp.sweep_store import SweepStore, parse_index
+
+NEAR_FAILURE_S = 200.0
+"""Budget (s) of a point next to a failed one and of a retry: solved points of the KW
+table took at most 138 s (bent-contact re-cuts about 100 s) at load 5-45, failures
+600-918 s."""
+
+_START = re.compile(r"\(([-+0-9.e]+) km/h, ([-+0-9.e]+) m, ([-+0-9.e]+) deg\)")
+
+
+@dataclass(frozen=True)
+class Pick:
+    """The next point to solve: its index, warm-start source (None: cold), wall-time
+    budget (s), whether it replaces a failed row, and the note for its evidence."""
+
+    index: Index
+    source: Index | None
+    budget_s: float
+    retry: bool
+    note: str
+
+
+def tried_starts(grid: Grid, row: Mapping[str, str]) -> frozenset[Index]:
+    """The grid points a stored row's candidates were started from: its ``warm_from`` and
+    every '(km/h, m, deg)' its evidence names (off-grid points are ignored)."""
+    found = set()
+    source = parse_index(row.get("warm_from", ""))
+    if source is not None:
+        found.add(source)
+    for match in _START.finditer(row.get("evidence", "")):
+        try:
+            found.add(grid.index(dict(zip(grid.names, (float(v) for v in match.groups())))))
+        except ValueError:
+            continue
+    return frozenset(found)
+
+
+def _source_key(idx: Index, nb: Index) -> tuple[int, Index]:
+    """Preference among solved neighbours as warm starts: the last axis that differs
+    first (for the KW table: slope, then step length, then speed; warm starts along them
+    took median 19, 21 and 60 s on the 85-point table, solved 43/46, 25/27, 10/11)."""
+    axis = next(a for a in range(len(idx)) if idx[a] != nb[a])
+    return -axis, nb
+
+
+def _steps(a: Index, b: Index) -> int:
+    return sum(abs(i - j) for i, j in zip(a, b))
+
+
+def choose(grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Index]], busy: set[Index],
+           seed: Index, max_point_s: float, near_failure_s: float = NEAR_FAILURE_S) -> Pick | None:
+    """The next point to solve (rules in the module docstring), or None when nothing can
+    start now. ``solved``: points with a payload; ``failed``: failed point -> the starts
+    it was given; ``busy``: points in flight (neither chosen nor used as a source)."""
+    def fmt(idx: Index) -> str:
+        p = grid.point(idx)
+        return ", ".join(f"{p[n]:g}" for n in grid.names)
+
+    if not solved:
+        if seed in failed or seed in busy:
+            return None
+        return Pick(seed, None, max_point_s, False, "")
+    fresh, retries = [], []
+    for idx in grid.indices():
+        if idx in solved or idx in busy:
+            continue
+        neighbours = grid.neighbours(idx)
+        good = [nb for nb in neighbours if nb in solved]
+        if not good:
+            continue
+        bad = [nb for nb in neighbours if nb in failed]
+        nearest = min(good, key=lambda nb: _source_key(idx, nb))
+        if idx in failed:
+            new = [nb for nb in good if nb not in failed[idx]]
+            if new:
+                start = min(new, key=lambda nb: _source_key(idx, nb))
+                retries.append(((-len(new), _steps(idx, seed), idx), start))
+            continue
+        fresh.append(((bool(bad), -len(good), _steps(idx, seed), idx), nearest, bad))
+    if fresh:
+        (near_failure, *_rest, idx), source, bad = min(fresh)
+        if not near_failure:
+            return Pick(idx, source, max_point_s, False, "")
+        budget = min(max_point_s, near_failure_s)
+        return Pick(idx, source, budget, False,
+                    f"budget cut to {budget:g} s (of {max_point_s:g} s): neighbour(s) "
+                    + "; ".join(f"({fmt(nb)})" for nb in bad) + " failed")
+    if retries:
+        (*_rest, idx), source = min(retries)
+        budget = min(max_point_s, near_failure_s)
+        return Pick(idx, source, budget, True,
+                    f"retry from the newly solved neighbour ({fmt(source)}), budget {budget:g} s")
+    return None
+
+
+def _ignore_sigint() -> None:
+    """Worker initializer: only the parent decides what an interrupt means."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _timed(solve: Callable, budget_s: float, point: dict, warm: np.ndarray | None) -> tuple[dict, Any, float]:
+    """Run ``solve(budget_s, point, warm)`` in a worker; an exception is a failed point."""
+    start = time.perf_counter()
+    try:
+        row, payload = solve(budget_s, point, warm)
+        row = dict(row)
+    except Exception as exc:                       # a failed solve is data, not a crash
+        row, payload = {"status": "error: " + " ".join(f"{type(exc).__name__}: {exc}".split())[:300]}, None
+    return row, payload, time.perf_counter() - start
+
+
+def drop_row(store: SweepStore, idx: Index) -> SweepStore:
+    """``store`` with the row of ``idx`` removed from its CSV (atomic rewrite) and its
+    payload deleted, reopened; used just before a retry's new row is appended."""
+    path = store.path
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    names = store.grid.names
+    keep = [r for r in body if _row_index(store.grid, dict(zip(header, r)), names) != idx]
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(keep)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    return SweepStore(path, store.grid, store.fields, settings=store.settings)
+
+
+def _row_index(grid: Grid, row: Mapping[str, str], names: tuple[str, ...]) -> Index | None:
+    try:
+        return grid.index({n: float(row[n]) for n in names})
+    except ValueError:
+        return None
+
+
+def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_point_s: float,
+              workers: int = 1, near_failure_s: float = NEAR_FAILURE_S, retry_all: bool = False) -> SweepSummary:
+    """Solve the table's missing points in :func:`choose` order, ``workers`` at a time.
+
+    ``solve(budget_s, point, warm) -> (row, payload)`` must be picklable (a
+    ``functools.partial`` of a top-level function). A first SIGINT stops starting points
+    and records the ones in flight; a second ends the workers (those points are not
+    recorded). Returns what was done, as :func:`ocp.sweep.run_sweep` does."""
+    start = time.perf_counter()
+    rows = store.rows()
+    solved = {idx for idx in rows if store.has_payload(idx)}
+    failed = {idx: (frozenset() if retry_all else tried_starts(grid, row))
+              for idx, row in rows.items() if idx not in solved}
+    skipped = len(rows)
+    busy: set[Index] = set()
+    counts = {"solved": 0, "failed": 0}
+    stop = {"count": 0}
+
+    def handle(signum: int, frame: Any) -> None:
+        stop["count"] += 1
+        if stop["count"] > 1:
+            raise KeyboardInterrupt
+        sys.stderr.write("\ninterrupted: finishing the points in flight, then stopping "
+                         "(interrupt again to abandon them)\n")
+
+    previous = signal.signal(signal.SIGINT, handle)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_ignore_sigint)
+    pending: dict[Any, Pick] = {}
+    try:
+        while True:
+            while len(pending) < workers and not stop["count"]:
+                pick = choose(grid, solved, failed, busy, seed, max_point_s, near_failure_s)
+                if pick is None:
+                    break
+                warm = None if pick.source is None else store.payload(pick.source)
+                pending[pool.submit(_timed, solve, pick.budget_s, grid.point(pick.index), warm)] = pick
+                busy.add(pick.index)
+            if not pending:
+                break
+            for future in wait(list(pending), return_when=FIRST_COMPLETED).done:
+                pick = pending.pop(future)
+                row, payload, seconds = future.result()
+                old = rows.get(pick.index) if pick.retry else None
+                notes = [n for n in (pick.note, old and f"earlier attempt: {old.get('evidence', '')}") if n]
+                if notes and "evidence" in store.fields:
+                    row["evidence"] = " || ".join([row.get("evidence") or ""] + notes).lstrip(" |")
+                if pick.retry:
+                    store = drop_row(store, pick.index)
+                store.append(pick.index, row, payload, warm_from=pick.source, seconds=seconds)
+                rows = store.rows()
+                busy.discard(pick.index)
+                if payload is not None:
+                    solved.add(pick.index)
+                    failed.pop(pick.index, None)
+                    counts["solved"] += 1
+                else:
+                    tried = failed.get(pick.index, frozenset())
+                    failed[pick.index] = tried | tried_starts(grid, rows[pick.index])
+                    counts["failed"] += 1
+                print(f"[{time.strftime('%H:%M:%S')}] {grid.point(pick.index)} {row.get('status')} "
+                      f"in {seconds:.1f} s (budget {pick.budget_s:g} s{', retry' if pick.retry else ''})",
+                      file=sys.stderr, flush=True)
+    except KeyboardInterrupt:
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    pool.shutdown(wait=True)
+    return SweepSummary(total=grid.size, skipped=skipped, solved=counts["solved"], failed=counts["failed"],
+                        wall_seconds=time.perf_counter() - start, interrupted=stop["count"] > 0)

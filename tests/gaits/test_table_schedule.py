@@ -1,0 +1,65 @@
+"""Issue 16 item 2/3 (throughput): the table scheduler solves points next to a failure
+last and with a cut budget (written into their evidence), retries a failed point only
+from a solved neighbour it was not started from, and replaces its row; a fake solve on a
+3 x 3 grid, run through the real worker process."""
+
+from __future__ import annotations
+
+import csv
+import functools
+
+import numpy as np
+
+from ocp.grid import Grid
+from ocp.sweep_store import SweepStore
+from problems.gaits.table_schedule import choose, run_table, tried_starts
+
+GRID = Grid.of(a=[0.0, 1.0, 2.0], b=[0.0, 1.0, 2.0])
+
+
+def fake_solve(always_fails: tuple, fails_unless_from: dict, budget_s: float, point: dict, warm):
+    """Solved unless the point always fails, or needs a start from one given point."""
+    here = (point["a"], point["b"])
+    source = None if warm is None else (float(warm[0]), float(warm[1]))
+    ok = here not in always_fails and (here not in fails_unless_from or source == fails_unless_from[here])
+    row = {"status": "solved" if ok else "failed", "evidence": f"budget {budget_s:g} from {source}"}
+    return row, (np.array(here, dtype=float) if ok else None)
+
+
+def test_choose_prefers_points_away_from_failures():
+    seed = (1, 1)
+    solved, failed = {seed}, {(1, 0): frozenset({seed})}
+    pick = choose(GRID, solved, failed, set(), seed, 600.0, near_failure_s=100.0)
+    assert pick.index in {(1, 2), (0, 1), (2, 1)} and pick.budget_s == 600.0 and not pick.retry
+    solved |= {(1, 2), (0, 1), (2, 1), (0, 2), (2, 2)}
+    pick = choose(GRID, solved, failed, set(), seed, 600.0, near_failure_s=100.0)
+    assert pick.index in {(0, 0), (2, 0)} and pick.budget_s == 100.0 and "(1, 0) failed" in pick.note
+    solved |= {(0, 0), (2, 0)}
+    pick = choose(GRID, solved, failed, set(), seed, 600.0, near_failure_s=100.0)
+    assert pick.retry and pick.index == (1, 0) and pick.source in {(0, 0), (2, 0)}
+    # every solved neighbour tried: nothing left to do
+    assert choose(GRID, solved, {(1, 0): frozenset({seed, (0, 0), (2, 0)})}, set(), seed, 600.0) is None
+
+
+def test_tried_starts_reads_warm_from_and_evidence():
+    grid = Grid.of(speed_kmh=[4.0, 5.0], step_length_m=[0.6, 0.7], slope_deg=[0.0])
+    row = {"warm_from": "0;0;0", "evidence": "strike-release warm from (5 km/h, 0.7 m, 0 deg): failed | "
+                                             "bent-contact warm from (9 km/h, 0.7 m, 0 deg)"}
+    assert tried_starts(grid, row) == {(0, 0, 0), (1, 1, 0)}
+
+
+def test_run_table_retries_and_cuts_budgets(tmp_path):
+    solve = functools.partial(fake_solve, ((2.0, 1.0),), {(0.0, 0.0): (1.0, 0.0)})
+    store = SweepStore(tmp_path / "t.csv", GRID, ("status", "evidence"))
+    summary = run_table(GRID, solve, store, (1, 1), 600.0, workers=1, near_failure_s=50.0)
+    with open(tmp_path / "t.csv", newline="") as fh:
+        rows = {(float(r["a"]), float(r["b"])): r for r in csv.DictReader(fh)}
+    assert len(rows) == 9                                   # one row per point, retries replaced theirs
+    assert rows[(0.0, 0.0)]["status"] == "solved"           # solved on retry, from (1, 0)
+    assert rows[(0.0, 0.0)]["warm_from"] == "1;0" and "earlier attempt" in rows[(0.0, 0.0)]["evidence"]
+    assert rows[(2.0, 1.0)]["status"] == "failed"
+    for corner in ((2.0, 0.0), (2.0, 2.0)):                 # next to the failure: cut budget, said so
+        assert rows[corner]["evidence"].startswith("budget 50 ") and "budget cut to 50 s" in rows[corner]["evidence"]
+    assert rows[(1.0, 2.0)]["evidence"].startswith("budget 600 ")
+    # 9 points + (0,0) once more + (2,1) from each of its two later-solved neighbours
+    assert (summary.solved, summary.failed) == (8, 4)
