@@ -10,6 +10,12 @@ Each clean clip gives two corpus clips, both with every corruption below:
   FORMATS.md): every joint minus the clean pelvis of its frame, so the pelvis sits exactly
   at the origin (it is neither noisy nor an outlier, but it is dropped with its frame).
 
+Length: each corpus clip is the first :data:`CLIP_SECONDS` = 2 s of its clean clip (the
+DeepMimic walk has 6.3 s, the run 4 s; the jump, 1.77 s, and the OpenSim walk, 1.2 s, are
+whole): two strides of the walk, three of the run, so that the smoother's eight corpus
+clips fit one 20-minute evaluation on this machine (the full walk alone took ~13 min at
+--rate 60). ``trim`` keeps frames 0 .. floor(2 fps), i.e. 2 s inclusive.
+
 Corruptions, applied in this order (all distances in metres, times in seconds):
 
 1. **Temporally correlated noise.** Each joint j gets its own standard deviation
@@ -75,6 +81,7 @@ JOINT_GAP_RUN_FRAMES = (3, 10)
 OUTLIER_FRACTION = 0.01
 OUTLIER_M = 0.20
 FOOT_JOINTS = ("ankle", "heel", "toe", "mtp")
+CLIP_SECONDS = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,8 +190,27 @@ def corrupt(clean: Motion, rng: np.random.Generator, relative: bool
     return p, sigma, dropped, missing, outliers, (side, start, length)
 
 
+def trim(clean: Motion, seconds: float = CLIP_SECONDS) -> Motion:
+    """The first ``seconds`` of ``clean`` (frames 0 .. floor(seconds fps)); ``clean`` itself
+    when it is not longer. A clip with force plates is not trimmed (their samples would have
+    to be cut too): refuse it rather than misalign them."""
+    n = int(math.floor(seconds * clean.fps + 1e-9)) + 1
+    if clean.n_frames <= n:
+        return clean
+    if clean.reference_grf is not None:
+        raise ValueError(f"cannot trim a clip with force plates to {seconds:g} s")
+    cut = {"positions": np.array(clean.positions[:n])}
+    if clean.confidence is not None:
+        cut["confidence"] = np.array(clean.confidence[:n])
+    if clean.reference_positions is not None:
+        cut["reference_positions"] = np.array(clean.reference_positions[:n])
+    return replace(clean, **cut, source=f"first {seconds:g} s of {clean.source}")
+
+
 def build_clip(clean: Motion, clean_name: str, variant: str, seed: int) -> CorpusClip:
-    """The corpus clip ``<clean_name>-<variant>`` of ``clean`` for ``seed``."""
+    """The corpus clip ``<clean_name>-<variant>`` of the first :data:`CLIP_SECONDS` of
+    ``clean`` for ``seed``."""
+    clean = trim(clean)
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r} (expected one of {', '.join(VARIANTS)})")
     index = CLEAN_CLIPS.index(clean_name) if clean_name in CLEAN_CLIPS else len(CLEAN_CLIPS)

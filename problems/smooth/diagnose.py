@@ -85,7 +85,8 @@ def clean_report(name: str) -> list[str]:
     clip's true ground, gravity -up, Table 6.1 at the clip's rate), the root wrench the
     motion needs without contact and what each contact model leaves of it: the spring law
     with its best kn, gn, g_tan (least squares on E_root) and the distributed model
-    (:mod:`problems.smooth.forces`). RMS root force in % of body weight, E_root summed over
+    (:mod:`problems.smooth.forces`) without (Gaussian, may pull) and with (unilateral, the
+    default) its pushing-only passes. RMS root force in % of body weight, E_root summed over
     the frames, the normal force that pulls (% of the total |normal force|)."""
     clean = read_motion(DATA / f"{name}.h5")
     fit = fit_motion(clean, smoothness=smoother.INIT_SMOOTHNESS_S)
@@ -100,8 +101,11 @@ def clean_report(name: str) -> list[str]:
     zero = np.zeros((3, len(body.contact_point_names) * (T - 2)))
     rf, _ = smoother.root_wrench(body, q, clean.fps, zero, gravity)
     lines.append(f"  no contact: RMS root force {100 * _rms(rf) / weight:.1f} % BW")
-    for model in ("law", "distributed"):
-        contact = ContactConstants(model=model)
+    variants = (("law", ContactConstants(model="law")),
+                ("distributed Gaussian", ContactConstants(push_passes=0)),
+                ("distributed unilateral", ContactConstants()))
+    for label, contact in variants:
+        model = contact.model
         fns = build_energy(body, clean.names, up, clean.fps, Weights(), contact=contact,
                            contact_segments=smoother.FEET)
         mapped = fns.dynamics.map(T - 2)
@@ -119,7 +123,7 @@ def clean_report(name: str) -> list[str]:
         fn = np.asarray(normal, float) @ fc
         pull = 100 * np.clip(-fn, 0, None).sum() / max(np.abs(fn).sum(), 1e-12)
         extra = f", kn {math.exp(theta[5]):.3g}, gn {math.exp(theta[6]):.3g}, g_tan {math.exp(theta[7]):.3g}" if model == "law" else ""
-        lines.append(f"  {model}: RMS root force {100 * _rms(rf) / weight:.2f} % BW, E_root {root.sum():.4g}, "
+        lines.append(f"  {label}: RMS root force {100 * _rms(rf) / weight:.2f} % BW, E_root {root.sum():.4g}, "
                      f"pulling normal force {pull:.1f} %{extra}")
     return lines
 

@@ -82,30 +82,79 @@ def back_substitution(L, b):
     return ca.vertcat(*x)
 
 
+def _solve(r0, arms, normal, conf, G, S, means=None):
+    """(u, K^-1 (r0 - sum B_k mu_k), per-point forces (list of N 3-vectors)) of one
+    closed-form pass: confidences ``conf`` (N scalars), the per-point prior covariance
+    shape ``G`` (3 x 3, (m/s^2)^2) and prior means ``means`` (N 3-vectors, m/s^2; None: 0)."""
+    K = S
+    b = r0
+    for k, X in enumerate(arms):
+        B = ca.vertcat(ca.DM.eye(3), X)
+        K = K + conf[k] * ca.mtimes([B, G, B.T])
+        if means is not None:
+            b = b - ca.mtimes(B, means[k])
+    L = cholesky(K)
+    u = forward_substitution(L, b)
+    x = back_substitution(L, u)
+    forces = [conf[k] * ca.mtimes(G, x[0:3] + ca.mtimes(arms[k].T, x[3:6])) for k in range(len(arms))]
+    if means is not None:
+        forces = [means[k] + f for k, f in enumerate(forces)]
+    return u, x, forces
+
+
+def unilateral(f, normal, c: ContactConstants):
+    """The force ``f`` (3, m/s^2) of a point projected smoothly into its friction cone:
+    normal part softplus(n . f) (never pulling), tangential part scaled to at most
+    ``c.a_tan`` times it (|t| a / sqrt(|t|^2 + a^2), a = a_tan softplus)."""
+    fn = ca.dot(normal, f)
+    t = f - normal * fn
+    push = _softplus(fn, c.push_scale)
+    cap = c.a_tan * push
+    return normal * push + t * (cap / ca.sqrt(ca.sumsqr(t) + cap**2))
+
+
 def distributed_forces(r0, points, origin, normal, conf, sigma_rf: float, sigma_rtau: float,
                        c: ContactConstants):
     """(u (6), f (3 x N), residual (6)) of the module docstring: ``r0`` the root wrench per
     unit mass without contact (6), ``points`` the contact points (3 x N, m), ``origin`` the
     pelvis origin (3), ``normal`` the ground normal (3, unit), ``conf`` c_k (1 x N).
-    ``u`` is whitened (E_root + prior = |u|^2 / 2), ``f`` per unit mass (m/s^2), the
-    residual per unit mass (force m/s^2, torque N m/kg)."""
+    ``u`` is whitened (``push_passes`` 0: E_root + prior = |u|^2 / 2; else E_root =
+    |u|^2 / 2), ``f`` per unit mass (m/s^2), the residual per unit mass (force m/s^2,
+    torque N m/kg).
+
+    Unilateral contact and friction (``c.push_passes`` > 0): each further pass repeats the
+    closed form with every point's prior mean at the previous pass's force projected into
+    its friction cone (:func:`unilateral`: never pulling, tangential at most a_tan times
+    normal; times c_k^2 / (c_k^2 + 10^-4), so that points off the ground carry none) and a
+    narrow prior (std ``c.push_std`` per component) around it, a smooth stand-in for the
+    active-set steps of non-negative least squares. The forces returned are the last
+    pass's, projected once more: they never pull and stay in the friction cone BY
+    CONSTRUCTION, and the residual is the physical one they leave, r = r0 - sum_k B_k f_k,
+    with u = S^(-1/2) r (E_root = |u|^2 / 2 of (6.9), no prior term): what pushing forces
+    cannot supply is root force, as a unilateral contact must leave it."""
     n_points = points.shape[1]
+    S = ca.diag(ca.vertcat(*([sigma_rf**2] * 3 + [sigma_rtau**2] * 3)))
+    arms = [cross_matrix(points[:, k] - origin) for k in range(n_points)]
     nnT = ca.mtimes(normal, normal.T)
     G = c.force_tangential**2 * (ca.DM.eye(3) - nnT) + c.force_normal**2 * nnT
-    S = ca.diag(ca.vertcat(*([sigma_rf**2] * 3 + [sigma_rtau**2] * 3)))
-    K = S
-    arms = []
-    for k in range(n_points):
-        X = cross_matrix(points[:, k] - origin)
-        arms.append(X)
-        B = ca.vertcat(ca.DM.eye(3), X)
-        K = K + conf[k] * ca.mtimes([B, G, B.T])
-    L = cholesky(K)
-    u = forward_substitution(L, r0)
-    x = back_substitution(L, u)                                            # K^-1 r0
-    forces = []
-    for k in range(n_points):
-        Bt_x = x[0:3] + ca.mtimes(arms[k].T, x[3:6])
-        forces.append(conf[k] * ca.mtimes(G, Bt_x))
-    residual = ca.mtimes(S, x)
+    weights = [conf[k] for k in range(n_points)]
+    u, x, forces = _solve(r0, arms, normal, weights, G, S)
+    if c.push_passes == 0:
+        return u, ca.horzcat(*forces), ca.mtimes(S, x)
+    on = [w**2 / (w**2 + 1e-4) for w in weights]
+    for _ in range(c.push_passes):
+        means = [on[k] * unilateral(f, normal, c) for k, f in enumerate(forces)]
+        u, x, forces = _solve(r0, arms, normal, weights, c.push_std**2 * ca.DM.eye(3), S, means)
+    forces = [on[k] * unilateral(f, normal, c) for k, f in enumerate(forces)]
+    residual = r0
+    for k, X in enumerate(arms):
+        residual = residual - ca.vertcat(forces[k], ca.mtimes(X, forces[k]))
+    u = residual / ca.vertcat(*([sigma_rf] * 3 + [sigma_rtau] * 3))
     return u, ca.horzcat(*forces), residual
+
+
+def _softplus(x, scale: float):
+    """scale log(1 + exp(x / scale)) in its overflow-free form: a smooth max(x, 0) (same
+    unit as x), plus a floor of 1 % of ``scale`` so that a tangential std never reaches zero
+    (K stays well conditioned)."""
+    return ca.fmax(x, 0) + scale * ca.log1p(ca.exp(-ca.fabs(x) / scale)) + 0.01 * scale

@@ -121,7 +121,11 @@ class ContactConstants:
     limits it, and the tangential one a soft friction cone); slip_speed (m/s): the
     tangential speed at which a point's contact confidence drops to 1/e (resting points
     move < 0.1 m/s in the fitted walks, swinging feet near the ground 0.7-3.4 m/s,
-    ``problems.contact.distribution``)."""
+    ``problems.contact.distribution``); push_passes: closed-form passes after the first
+    around the previous pass's forces projected into the friction cone (a_tan) without
+    pull (0: the Gaussian model alone, whose normal forces may pull; see
+    :func:`problems.smooth.forces.distributed_forces`); push_scale (m/s^2): the softplus
+    width of that projection; push_std (m/s^2): the prior std per component around it."""
 
     zeta_n: float = 100.0
     zeta_s: float = 5.0
@@ -134,11 +138,16 @@ class ContactConstants:
     force_normal: float = 10.0
     force_tangential: float = 3.0
     slip_speed: float = 0.5
+    push_passes: int = 4
+    push_scale: float = 0.02
+    push_std: float = 0.3
 
     def __post_init__(self) -> None:
         if self.model not in CONTACT_MODELS:
             raise ValueError(f"ContactConstants.model must be one of {CONTACT_MODELS}, got {self.model!r}")
-        for name in ("force_normal", "force_tangential", "slip_speed", "zeta_n"):
+        if not (isinstance(self.push_passes, int) and self.push_passes >= 0):
+            raise ValueError(f"ContactConstants.push_passes must be an integer >= 0, got {self.push_passes!r}")
+        for name in ("force_normal", "force_tangential", "slip_speed", "zeta_n", "push_scale", "push_std"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"ContactConstants.{name} must be a positive finite number, got {value!r}")

@@ -109,3 +109,15 @@ def test_cli_writes_the_corpus_and_rejects_bad_input(tmp_path, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error:")
+
+
+def test_corpus_clips_are_the_first_two_seconds(data_dir):
+    from problems.smooth.corpus import CLIP_SECONDS, trim
+    walk = read_motion(data_dir / "deepmimic_walk.h5")
+    cut = trim(walk)
+    assert CLIP_SECONDS == 2.0 and cut.n_frames == 61 and walk.n_frames > 61
+    assert np.array_equal(cut.positions, walk.positions[:61], equal_nan=True)
+    osim = read_motion(data_dir / "opensim_gait2354_walk.h5")
+    assert trim(osim) is osim                                          # 1.2 s: whole
+    with pytest.raises(ValueError, match="force plates"):
+        trim(osim, 0.5)

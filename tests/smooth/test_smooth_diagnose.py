@@ -51,10 +51,16 @@ def test_step_report_lines_on_a_tiny_stage():
 @pytest.mark.slow
 def test_clean_walk_is_carried_by_the_distributed_model_not_the_law():
     """Issue 12 item 1 on the clean OpenSim walk at its true ground (measured: no contact
-    102.8 % BW, the law at its best 24.8 %, the distributed model 0.15 %)."""
+    103.4 % BW, the law at its best 24.8 %, the distributed Gaussian model 0.10 % with 4.5 %
+    of its normal force pulling, the unilateral default 1.41 % with none; non-negative least
+    squares of problems.contact's kind leave 1.76 %, the floor for forces that only push)."""
     lines = diagnose.clean_report("opensim_gait2354_walk")
     value = {line.split(":")[0].strip(): float(line.split("RMS root force ")[1].split(" %")[0])
              for line in lines[1:]}
     assert value["no contact"] > 90.0
     assert value["law"] > 10.0
-    assert value["distributed"] < 1.0
+    assert value["distributed Gaussian"] < 1.0
+    assert value["distributed unilateral"] < 2.0
+    pulling = {line.split(":")[0].strip(): float(line.split("pulling normal force ")[1].split(" %")[0])
+               for line in lines[1:] if "pulling" in line}
+    assert pulling["distributed unilateral"] == 0.0

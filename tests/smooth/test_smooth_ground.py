@@ -69,7 +69,7 @@ def test_cholesky_and_substitution_by_hand():
 def test_distributed_forces_one_point_under_the_pelvis():
     # one point straight below the pelvis origin, confidence 1: a vertical need r0 = (0, 0, g)
     # is shared between the point (variance gn^2) and the residual (sigma_rf^2) by their variances
-    c = ContactConstants(force_normal=10.0, force_tangential=3.0)
+    c = ContactConstants(force_normal=10.0, force_tangential=3.0, push_passes=0)
     sf, st = 0.05, 0.01
     r0 = ca.SX([0, 0, 9.81, 0, 0, 0])
     u, f, residual = distributed_forces(r0, ca.SX([[0], [0], [-1.0]]), ca.SX.zeros(3), ca.SX(UP), ca.SX([1.0]),
@@ -82,6 +82,58 @@ def test_distributed_forces_one_point_under_the_pelvis():
     assert 0.5 * u @ u == pytest.approx(0.5 * 9.81**2 / (100.0 + sf**2), rel=1e-9)
     # and it equals the residual's E_root plus the force prior at the optimum
     assert 0.5 * u @ u == pytest.approx(0.5 * residual[2] ** 2 / sf**2 + 0.5 * f[2] ** 2 / 100.0, rel=1e-9)
+
+
+def _softplus(x: float, scale: float) -> float:
+    return max(x, 0.0) + scale * math.log1p(math.exp(-abs(x) / scale)) + 0.01 * scale
+
+
+def test_unilateral_passes_one_point_by_hand():
+    # the same point with the unilateral passes: each pass is the Gaussian closed form around the
+    # previous force pushed through softplus (prior std push_std), the result pushed through it
+    # once more, the residual what it leaves: by hand, a scalar recursion
+    c = ContactConstants(force_normal=10.0, force_tangential=3.0, push_passes=3, push_scale=0.1, push_std=0.2)
+    sf = 0.05
+    r0 = ca.SX([0, 0, 9.81, 0, 0, 0])
+    _, f, residual = distributed_forces(r0, ca.SX([[0], [0], [-1.0]]), ca.SX.zeros(3), ca.SX(UP), ca.SX([1.0]),
+                                        sf, 0.01, c)
+    fz = 9.81 * 100.0 / (100.0 + sf**2)
+    for _ in range(3):
+        mean = 1.0 / (1.0 + 1e-4) * _softplus(fz, 0.1)
+        fz = mean + 0.2**2 / (0.2**2 + sf**2) * (9.81 - mean)
+    fz = 1.0 / (1.0 + 1e-4) * _softplus(fz, 0.1)
+    f, residual = (np.asarray(ca.evalf(x)).ravel() for x in (f, residual))
+    assert f == pytest.approx([0, 0, fz], rel=1e-9, abs=1e-12)
+    assert residual[2] == pytest.approx(9.81 - fz, rel=1e-9)
+
+
+def test_unilateral_contact_does_not_pull():
+    # a need pointing DOWN (the body accelerates down faster than gravity): the Gaussian model
+    # supplies it by a pulling normal force; the unilateral passes leave it to the root residual
+    r0 = ca.SX([0, 0, -5.0, 0, 0, 0])
+    points = ca.SX([[0.1, -0.1, 0.1, -0.1], [0.05, 0.05, -0.05, -0.05], [-1.0, -1.0, -1.0, -1.0]])
+    conf = ca.SX([[1.0, 1.0, 1.0, 1.0]])
+    _, f0, _ = distributed_forces(r0, points, ca.SX.zeros(3), ca.SX(UP), conf, 0.05, 0.01,
+                                  ContactConstants(push_passes=0))
+    _, f, residual = distributed_forces(r0, points, ca.SX.zeros(3), ca.SX(UP), conf, 0.05, 0.01, ContactConstants())
+    fn0, fn = (np.asarray(ca.evalf(x))[2] for x in (f0, f))
+    assert fn0.sum() == pytest.approx(-5.0, rel=1e-3)               # pulls 5 m/s^2
+    assert fn.min() >= 0.0                                           # never pulls
+    assert fn.max() < 1e-3                                           # nor pushes: nothing to push against
+    assert np.asarray(ca.evalf(residual)).ravel()[2] == pytest.approx(-5.0, abs=4e-3)   # the root carries it
+
+
+def test_unilateral_forces_stay_in_the_friction_cone():
+    # a horizontal need of 8 m/s^2 with a vertical one of g on four points: friction 0.7 can give
+    # at most 0.7 g = 6.9 tangentially; no point's tangential force exceeds a_tan times its normal one
+    r0 = ca.SX([8.0, 0, 9.81, 0, 0, 0])
+    points = ca.SX([[0.1, -0.1, 0.1, -0.1], [0.05, 0.05, -0.05, -0.05], [-1.0, -1.0, -1.0, -1.0]])
+    c = ContactConstants()
+    _, f, residual = distributed_forces(r0, points, ca.SX.zeros(3), ca.SX(UP), ca.SX([[1.0] * 4]), 0.05, 0.01, c)
+    f = np.asarray(ca.evalf(f))
+    assert np.all(np.hypot(f[0], f[1]) <= c.a_tan * f[2] + 1e-12)
+    assert f[0].sum() <= c.a_tan * f[2].sum() + 1e-12
+    assert np.asarray(ca.evalf(residual)).ravel()[0] >= 8.0 - c.a_tan * 9.81 - 1e-9
 
 
 def test_no_confidence_no_force():
