@@ -48,3 +48,13 @@ def test_fits_the_example_walk():
     assert all(np.isfinite(p).all() for p in joints.values())
     thigh = np.linalg.norm(joints["r_hip"] - joints["r_knee"], axis=1)
     assert 0.452 < thigh.min() and thigh.max() < 0.470  # |y(q)| 0.3953-0.4082 m x 1.14724 over the knee's range
+
+
+def test_segment_frames_carry_the_markers():
+    """Each body's frame from segment_frames maps its marker coordinates onto pose's markers."""
+    rng = np.random.default_rng(4)
+    q = rng.normal(scale=0.3, size=(3, leg_ik.N_Q))
+    markers, _ = leg_ik.pose(q)
+    for body, (R, origin) in leg_ik.segment_frames(q).items():
+        local = np.array(list(leg_ik.MARKERS[body].values()))
+        np.testing.assert_allclose(np.einsum("tij,nj->tni", R, local) + origin[:, None], markers[body], atol=1e-12)

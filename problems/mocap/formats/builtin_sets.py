@@ -58,6 +58,17 @@ subtalar joints; pelvis, thigh, shank and foot markers alike weighted). The mode
 belong to the example's subject. Other joints as gait2354_landmarks; no static trial needed."""
 '''
 
+GAIT2354_GENERIC = '''
+name = "gait2354_generic"
+extends = "gait2354_landmarks"
+model = "gait2354_generic"
+description = """OpenSim Gait2354 example markers; hips, knees, ankles and mtp by inverse
+kinematics of the generic Gait2354 legs scaled to the static trial (--static) as OpenSim's
+Scale tool does: marker-pair measurements, then marker placement on the static pose
+(problems.mocap.formats.scaling). For a subject without a scaled model. Other joints as
+gait2354_landmarks."""
+'''
+
 GAIT2354_SEGMENTS = '''
 name = "gait2354_segments"
 extends = "gait2354_landmarks"
@@ -114,6 +125,6 @@ l_mtp = { rule = "marker", markers = ["LTOE"] }
 marker_diameter_mm = 14.0
 '''
 
-BUILTIN = MappingProxyType({"gait2354": GAIT2354, "gait2354_segments": GAIT2354_SEGMENTS,
-                            "gait2354_landmarks": GAIT2354_LANDMARKS,
+BUILTIN = MappingProxyType({"gait2354": GAIT2354, "gait2354_generic": GAIT2354_GENERIC,
+                            "gait2354_segments": GAIT2354_SEGMENTS, "gait2354_landmarks": GAIT2354_LANDMARKS,
                             "plugin_gait_lower": PLUGIN_GAIT_LOWER})

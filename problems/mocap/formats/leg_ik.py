@@ -21,11 +21,15 @@ foot markers, all weighted alike (the example's IK weights are not distributed w
 trunk and its markers are left out: with the lumbar joint's 3 rotations free they reach the
 pelvis only through the position of that joint.
 
-The numbers are those of ``Pipelines/Gait2354_Simbody/OutputReference/subject01_simbody.osim``
+A model's numbers are a :class:`LegModel`; the default, :data:`SUBJECT01`, holds those of
+``Pipelines/Gait2354_Simbody/OutputReference/subject01_simbody.osim``
 (opensim-org/opensim-models, CC BY 3.0; Delp et al. 1990, Anderson and Pandy 1999): the
 generic Gait2354 scaled to the example's static trial by OpenSim's Scale tool, its markers
 placed on that trial. They belong to that subject. Coordinates are OpenSim's (x anterior,
 y up, z right in the model's default pose); the fit works in any right-handed world axes.
+
+(:mod:`~problems.mocap.formats.scaling` makes a LegModel for another subject from the
+generic model and a static trial, and uses :func:`fit` with per-marker weights.)
 
 Every frame is its own least-squares problem, solved for all frames at once by
 Levenberg-Marquardt (forward-difference Jacobian, a damping per frame, steps kept only where
@@ -36,6 +40,7 @@ no frame's proposed step moves a coordinate by more than :data:`STEP_TOLERANCE` 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable, Mapping
 
 import numpy as np
@@ -85,6 +90,26 @@ SUBTALAR_AXIS = {"r": (0.78717961, 0.60474746, -0.12094949), "l": (-0.78717961, 
 MTP = {"r": (0.183643, -0.00205417, 0.00110925), "l": (0.183643, -0.00205417, -0.00110925)}
 """Mtp centre (toes origin) in the calcn frame, m."""
 
+
+
+@dataclass(frozen=True)
+class LegModel:
+    """The numbers of one scaled Gait2354 leg model (m, body frames; see the module
+    docstring): marker coordinates {body: {label: xyz}}, hip centres in the pelvis {"r",
+    "l": xyz}, the knee splines' multiplier, the ankle centre in the tibia, the calcn origin
+    in the talus and the mtp centre in the calcn ({"r", "l": xyz} each, ankle one xyz). The
+    joint axes and the knee splines' knots are the model's own and do not scale."""
+    markers: Mapping[str, Mapping[str, tuple[float, float, float]]]
+    hip: Mapping[str, tuple[float, float, float]]
+    femur_scale: float
+    ankle: tuple[float, float, float]
+    subtalar: Mapping[str, tuple[float, float, float]]
+    mtp: Mapping[str, tuple[float, float, float]]
+
+
+SUBJECT01 = LegModel(MARKERS, HIP, FEMUR_SCALE, ANKLE, SUBTALAR, MTP)
+"""The example's scaled model, subject01_simbody.osim (the default)."""
+
 JOINTS = ("r_hip", "l_hip", "r_knee", "l_knee", "r_ankle", "l_ankle", "r_mtp", "l_mtp")
 """The joint centres :func:`joint_centres` returns."""
 N_Q = 18  # pelvis rotation vector, translation; per leg: hip rotation vector, knee, ankle, subtalar
@@ -108,38 +133,57 @@ def _apply(R: np.ndarray, p, t: np.ndarray) -> np.ndarray:
     return np.einsum("tij,nj->tni", R, p) + t[:, None]
 
 
-def pose(q: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+def pose(q: np.ndarray, model: LegModel = SUBJECT01) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Model markers {body: (T, n, 3)} and joint centres {joint: (T, 3)} at the coordinates
     q (T, :data:`N_Q`), in the frame the pelvis pose is given in."""
     Rp = Rotation.from_rotvec(q[:, 0:3]).as_matrix()
     tp = q[:, 3:6]
-    markers = {"pelvis": _apply(Rp, list(MARKERS["pelvis"].values()), tp)}
+    M = model.markers
+    markers = {"pelvis": _apply(Rp, list(M["pelvis"].values()), tp)}
     joints = {}
     for i, s in enumerate("rl"):
         o = 6 + 6 * i
         Rf = Rp @ Rotation.from_rotvec(q[:, o:o + 3]).as_matrix()
-        hip = _apply(Rp, HIP[s], tp)
+        hip = _apply(Rp, model.hip[s], tp)
         knee_angle = q[:, o + 3]
-        shift = FEMUR_SCALE * np.stack([_KX(knee_angle), _KY(knee_angle), np.zeros_like(knee_angle)], axis=1)
+        shift = model.femur_scale * np.stack([_KX(knee_angle), _KY(knee_angle), np.zeros_like(knee_angle)], axis=1)
         knee = hip + np.einsum("tij,tj->ti", Rf, shift)
         Rt = Rf @ _axis_rotation((0.0, 0.0, 1.0), knee_angle)
-        ankle = _apply(Rt, ANKLE, knee)
+        ankle = _apply(Rt, model.ankle, knee)
         Rtalus = Rt @ _axis_rotation(ANKLE_AXIS[s], q[:, o + 4])
-        calcn = _apply(Rtalus, SUBTALAR[s], ankle)
+        calcn = _apply(Rtalus, model.subtalar[s], ankle)
         Rc = Rtalus @ _axis_rotation(SUBTALAR_AXIS[s], q[:, o + 5])
-        markers[f"femur_{s}"] = _apply(Rf, list(MARKERS[f"femur_{s}"].values()), hip)
-        markers[f"tibia_{s}"] = _apply(Rt, list(MARKERS[f"tibia_{s}"].values()), knee)
-        markers[f"calcn_{s}"] = _apply(Rc, list(MARKERS[f"calcn_{s}"].values()), calcn)
-        joints.update({f"{s}_hip": hip, f"{s}_knee": knee, f"{s}_ankle": ankle, f"{s}_mtp": _apply(Rc, MTP[s], calcn)})
+        frames = {f"femur_{s}": (Rf, hip), f"tibia_{s}": (Rt, knee), f"calcn_{s}": (Rc, calcn)}
+        for body, (R, origin) in frames.items():
+            markers[body] = _apply(R, list(M[body].values()), origin)
+        joints.update({f"{s}_hip": hip, f"{s}_knee": knee, f"{s}_ankle": ankle, f"{s}_mtp": _apply(Rc, model.mtp[s], calcn)})
     return markers, joints
 
 
-def _start(measured: Mapping[str, np.ndarray]) -> np.ndarray:
+def segment_frames(q: np.ndarray, model: LegModel = SUBJECT01) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each marker-carrying body's pose {body: (R (T, 3, 3), origin (T, 3))} at q: the frame
+    its marker coordinates are in (used to place markers on a model)."""
+    Rp = Rotation.from_rotvec(q[:, 0:3]).as_matrix()
+    out = {"pelvis": (Rp, q[:, 3:6])}
+    _, joints = pose(q, model)
+    for i, s in enumerate("rl"):
+        o = 6 + 6 * i
+        Rf = Rp @ Rotation.from_rotvec(q[:, o:o + 3]).as_matrix()
+        Rt = Rf @ _axis_rotation((0.0, 0.0, 1.0), q[:, o + 3])
+        Rtalus = Rt @ _axis_rotation(ANKLE_AXIS[s], q[:, o + 4])
+        Rc = Rtalus @ _axis_rotation(SUBTALAR_AXIS[s], q[:, o + 5])
+        calcn = _apply(Rtalus, model.subtalar[s], joints[f"{s}_ankle"])
+        out.update({f"femur_{s}": (Rf, joints[f"{s}_hip"]), f"tibia_{s}": (Rt, joints[f"{s}_knee"]),
+                    f"calcn_{s}": (Rc, calcn)})
+    return out
+
+
+def _start(measured: Mapping[str, np.ndarray], model: LegModel) -> np.ndarray:
     """Coordinates (T, N_Q) from each segment's rigid fit: pelvis pose, hip rotation, the
     knee's flexion from the thigh and shank fits; ankle and subtalar 0."""
     T = len(measured["pelvis"])
     q = np.zeros((T, N_Q))
-    local = {b: np.array(list(m.values())) for b, m in MARKERS.items()}
+    local = {b: np.array(list(m.values())) for b, m in model.markers.items()}
     for k in range(T):
         Rp, tp = rigid_fit(local["pelvis"], measured["pelvis"][k])
         q[k, 0:3], q[k, 3:6] = Rotation.from_matrix(Rp).as_rotvec(), tp
@@ -152,29 +196,42 @@ def _start(measured: Mapping[str, np.ndarray]) -> np.ndarray:
     return q
 
 
-def joint_centres(marker: Callable[[str], np.ndarray]) -> tuple[dict[str, np.ndarray], float]:
+def fit(measured: Mapping[str, np.ndarray], model: LegModel = SUBJECT01,
+        weights: Mapping[str, np.ndarray] | None = None, subtalar_weight: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Coordinates q (T, :data:`N_Q`) minimising, frame by frame, sum_i w_i |model marker i -
+    measured marker i|^2 (+ ``subtalar_weight`` q_subtalar^2 per side, as OpenSim's
+    coordinate tasks), and the weighted residuals (T, m). ``measured`` {body: (T, n, 3)}
+    holds every frame's markers in the order of ``model.markers[body]`` (all finite);
+    ``weights`` {body: (n,)} default 1."""
+    target = np.concatenate([measured[b] for b in model.markers], axis=1)  # (T, M, 3)
+    w = np.ones(target.shape[1]) if weights is None else np.concatenate([weights[b] for b in model.markers])
+    root_w = np.sqrt(w)[None, :, None]
+    subtalar = [6 + 5, 12 + 5]
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        markers, _ = pose(q, model)
+        r = (root_w * (np.concatenate([markers[b] for b in model.markers], axis=1) - target)).reshape(len(q), -1)
+        return np.concatenate([r, np.sqrt(subtalar_weight) * q[:, subtalar]], axis=1) if subtalar_weight else r
+
+    q = _levenberg_marquardt(residual, _start(measured, model))
+    return q, residual(q)
+
+
+def joint_centres(marker: Callable[[str], np.ndarray], model: LegModel = SUBJECT01) -> tuple[dict[str, np.ndarray], float]:
     """Joint centres {joint: (T, 3)} (:data:`JOINTS`) by IK of the model, and the fit's
     marker RMS (m). ``marker(label)`` gives a measured trajectory (T, 3), m. Frames where
     a marker is missing give NaN."""
-    measured = {b: np.stack([marker(n) for n in m], axis=1) for b, m in MARKERS.items()}
+    measured = {b: np.stack([marker(n) for n in m], axis=1) for b, m in model.markers.items()}
     T = len(measured["pelvis"])
     complete = np.all([np.all(np.isfinite(p), axis=(1, 2)) for p in measured.values()], axis=0)
     out = {j: np.full((T, 3), np.nan) for j in JOINTS}
     if not complete.any():
         return out, float("nan")
-    seen = {b: p[complete] for b, p in measured.items()}
-    target = np.concatenate([seen[b] for b in MARKERS], axis=1)  # (n, M, 3)
-
-    def residual(q: np.ndarray) -> np.ndarray:
-        model, _ = pose(q)
-        return (np.concatenate([model[b] for b in MARKERS], axis=1) - target).reshape(len(q), -1)
-
-    q = _levenberg_marquardt(residual, _start(seen))
-    _, joints = pose(q)
+    q, r = fit({b: p[complete] for b, p in measured.items()}, model)
+    _, joints = pose(q, model)
     for j in JOINTS:
         out[j][complete] = joints[j]
-    rms = float(np.sqrt(np.mean(np.sum(residual(q).reshape(-1, 3) ** 2, axis=1))))
-    return out, rms
+    return out, float(np.sqrt(np.mean(np.sum(r.reshape(-1, 3) ** 2, axis=1))))
 
 
 def _levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> np.ndarray:

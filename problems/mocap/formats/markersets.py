@@ -49,7 +49,9 @@ points move with it. A joint a segment gives is not also taken from ``[hips]``/`
 
 ``model = "gait2354_legs"`` places hips, knees, ankles and mtp by inverse kinematics of the
 scaled OpenSim Gait2354 model's legs (:mod:`~problems.mocap.formats.leg_ik`, which lists
-the markers it needs); the set's other rules give the rest.
+the markers it needs); ``model = "gait2354_generic"`` does the same with the generic model
+scaled to the static trial (``--static``) as OpenSim's Scale tool does
+(:mod:`~problems.mocap.formats.scaling`); the set's other rules give the rest.
 
 A marker a rule needs that the trial lacks is looked up in ``[clusters]``: the static
 trial (``--static``) must hold it and its cluster, the trial the cluster. Anything still
@@ -68,14 +70,15 @@ from typing import Any, Mapping
 import numpy as np
 
 from problems.mocap.formats import joint_centres as jc
-from problems.mocap.formats import leg_ik
+from problems.mocap.formats import leg_ik, scaling
 from problems.mocap.formats.builtin_sets import BUILTIN
 from problems.mocap.formats.common import FormatError, Markers
 from problems.mocap.motion import JOINT_NAMES
 
 RULES = ("marker", "midpoint", "chord")
-MODELS = MappingProxyType({"gait2354_legs": leg_ik})
-"""``model = NAME``: joint centres by IK of a built-in scaled model (module: its MARKERS, JOINTS, joint_centres)."""
+MODELS = MappingProxyType({"gait2354_legs": leg_ik, "gait2354_generic": scaling})
+"""``model = NAME``: joint centres by IK of a built-in model (module: its MARKERS, JOINTS,
+joint_centres; NEEDS_STATIC: the model is scaled to the static trial first)."""
 HIP_RULES = ("harrington", "harrington_ll", "davis", "bell", "hara")
 
 class MarkerSetError(ValueError):
@@ -315,7 +318,16 @@ def joint_centres(trial: Markers, markerset: MarkerSet, static: Markers | None =
     get = _Resolver(markerset, trial, static, source)
     out: dict[str, np.ndarray] = {}
     if markerset.model:
-        out.update(MODELS[markerset.model].joint_centres(get)[0])
+        model = MODELS[markerset.model]
+        if not getattr(model, "NEEDS_STATIC", False):
+            out.update(model.joint_centres(get)[0])
+        elif static is None:
+            raise MarkerSetError(f"marker set {markerset.name} scales its model to a static trial: give --static FILE")
+        else:
+            try:
+                out.update(model.joint_centres(get, static)[0])
+            except ValueError as e:
+                raise MarkerSetError(f"marker set {markerset.name}: {e}") from None
     for seg in markerset.segments:
         moving = np.stack([get(m) for m in seg.markers], axis=1)
         local = np.array(seg.marker_coordinates)
