@@ -57,8 +57,9 @@ def parser() -> Parser:
     p.add_argument("output", type=Path, help="output file (.h5 motion/keypoint file, .bvh, .trc)")
     p.add_argument("--static", type=Path, metavar="FILE",
                    help="static trial (.trc/.c3d) placing landmarks the moving trial lacks, carried by the "
-                        "marker clusters the marker set names (e.g. the knee and ankle markers of gait2354_landmarks; "
-                        "the default gait2354 set needs none)")
+                        "marker clusters the marker set names (e.g. the knee and ankle markers of gait2354_landmarks), "
+                        "or that gait2354_generic scales the generic OpenSim Gait2354 model to (a subject of your own); "
+                        "the default gait2354 set (the OpenSim example subject's own scaled model) needs none")
     p.add_argument("--markerset", metavar="NAME|FILE.toml",
                    help=f"marker set for .trc/.c3d: built in {', '.join(markersets.BUILTIN)}, or a TOML file; "
                         "default: the built-in set whose ASIS markers the trial has")
