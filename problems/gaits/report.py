@@ -312,6 +312,20 @@ def _runs(out: Path) -> list[dict]:
     return [dict(r) for r in csv.DictReader(lines)]      # a line cut by a kill mid-append is left out
 
 
+def point_time_distribution(seconds: np.ndarray, solved: np.ndarray) -> dict:
+    """Per-point wall time (s, the worker's, each point's whole search) of all, solved and
+    failed points: count, sum, mean and the 10/25/50/75/90/100 % quantiles."""
+    out = {}
+    for name, mask in (("all", np.ones_like(solved, dtype=bool)), ("solved", solved), ("failed", ~solved)):
+        values = np.asarray(seconds, dtype=float)[mask]
+        values = values[np.isfinite(values)]
+        out[name] = {"count": int(values.size), "sum": float(values.sum()),
+                     **({"mean": float(values.mean()),
+                         **{f"q{q}": float(np.quantile(values, q / 100)) for q in (10, 25, 50, 75, 90, 100)}}
+                        if values.size else {})}
+    return out
+
+
 def write_report(out: Path, walker: WalkerTask, columns: Sequence[str] | None = None) -> dict:
     """Write table.tex, the figures and summary.json for the table in ``out`` from its
     table.csv and stored optima (no NLP is solved; the Fig. 4.2 gaits are re-simulated).
@@ -325,9 +339,11 @@ def write_report(out: Path, walker: WalkerTask, columns: Sequence[str] | None = 
     summary = {"points": int(len(solved)), "solved": int(solved.sum()), "failed": int((~solved).sum()),
                "settings": {c: sorted({_setting(v) for v in table[c]}) for c in SETTING_COLUMNS if c in table},
                "command_wall_time_s": [float(r["wall_time_s"]) for r in runs],
+               "commands": runs,
                "total_command_wall_time_s": float(sum(float(r["wall_time_s"]) for r in runs)),
                "sum_point_seconds": float(np.nansum(table["seconds"])),
                "median_point_seconds": float(np.nanmedian(table["seconds"])),
+               "point_seconds": point_time_distribution(table["seconds"], solved),
                "median_iterations": float(np.nanmedian(table["iterations"])),
                "median_solve_s": float(np.nanmedian(table["solve_s"])),
                "max_resim_error_solved": float(np.max(table["resim_error"][solved])) if solved.any() else None,

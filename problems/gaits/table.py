@@ -37,6 +37,7 @@ from ocp.solve import SolverOptions
 from ocp.sweep import run_sweep
 from ocp.sweep_store import SweepStore
 from ocp.transcription import METHODS
+from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail, output_dir_problem
 from problems.gaits.judge import RESIM_TOL, TARGET_RTOL
 from problems.gaits.report import LATEX_COLUMNS, write_report
@@ -50,8 +51,12 @@ SEED = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.
 INTERRUPTED = 130
 """Exit status after Ctrl-C (128 + SIGINT), as a shell reports it."""
 
-RUNS_COLUMNS = ("started_utc", "wall_time_s", "computed", "solved", "failed", "interrupted", "command")
-"""``DIR/runs.csv``: one row per table command that solved points (whole-command wall time)."""
+RUNS_COLUMNS = ("started_utc", "wall_time_s", "computed", "solved", "failed", "interrupted", "workers",
+               "load_start", "load_end", "command")
+"""``DIR/runs.csv``: one row per table command that solved points (whole-command wall time,
+workers, the machine's 1-minute load average at its start and end: the wall time of one
+point depends on what else runs). An older file without the workers/load columns is
+rewritten with them empty."""
 
 SOLVE_OPTIONS = ("speeds", "step_lengths", "slopes", "method", "nodes", "knee_sequence", "max_iter", "max_point_s",
                  "workers", "scheduler", "no_progress", "no_report", "retry_failed")
@@ -182,7 +187,8 @@ def _columns(args) -> tuple[str, ...] | None:
     return columns
 
 
-def _log_run(path: Path, started: datetime.datetime, wall: float, summary, argv: Sequence[str]) -> None:
+def _log_run(path: Path, started: datetime.datetime, wall: float, summary, argv: Sequence[str], workers: int,
+             load: tuple[float, ...]) -> None:
     """Append this command's row to runs.csv (fsync'ed, header on creation; a last line cut
     by a kill is dropped first)."""
     if path.exists() and path.stat().st_size:
@@ -190,12 +196,22 @@ def _log_run(path: Path, started: datetime.datetime, wall: float, summary, argv:
         if not data.endswith(b"\n"):             # a line cut by a kill mid-append: drop it
             with open(path, "r+b") as fh:
                 fh.truncate(data.rfind(b"\n") + 1)
+        with open(path, newline="", encoding="utf-8") as fh:
+            old = list(csv.DictReader(fh))
+        if old and tuple(old[0]) != RUNS_COLUMNS:   # older columns: rewrite with the new ones
+            rewritten = io.StringIO()
+            writer = csv.DictWriter(rewritten, RUNS_COLUMNS, lineterminator="\n", restval="", extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(old)
+            with atomic_path(path) as tmp:
+                tmp.write_text(rewritten.getvalue(), encoding="utf-8")
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     if not path.exists() or path.stat().st_size == 0:
         writer.writerow(RUNS_COLUMNS)
     writer.writerow([started.isoformat(timespec="seconds"), f"{wall:.3f}", summary.computed, summary.solved,
-                     summary.failed, summary.interrupted, shlex.join(["python", "-m", "problems.gait_table", *argv])])
+                     summary.failed, summary.interrupted, workers, f"{load[0]:.1f}", f"{os.getloadavg()[0]:.1f}",
+                     shlex.join(["python", "-m", "problems.gait_table", *argv])])
     with open(path, "a", encoding="utf-8", newline="") as fh:
         fh.write(buf.getvalue())
         fh.flush()
@@ -205,6 +221,7 @@ def _log_run(path: Path, started: datetime.datetime, wall: float, summary, argv:
 def main(argv: Sequence[str] | None = None) -> int:
     start = time.perf_counter()
     started = datetime.datetime.now(datetime.timezone.utc)
+    load = os.getloadavg()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser().parse_args(argv)
     _check_options(args)
@@ -231,6 +248,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         store = SweepStore(out / "table.csv", grid, table_fields(walker), settings=table_settings(config))
     except ValueError as exc:
         fail(f"{exc} (rerun with the table's settings, use another --out, or delete the file to start over)")
+    workers = args.workers or os.cpu_count() or 1
     seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in grid.axes})
     print(f"{args.model} gait table: {grid.size} points ({len(store.done())} already done) -> {out}", file=sys.stderr)
     try:
@@ -239,7 +257,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 seed_index=seed, progress=not args.no_progress, scheduler=args.scheduler)
         else:
             summary = run_table(grid, functools.partial(solve_budgeted, config), store, seed, config.max_point_s,
-                                workers=args.workers or os.cpu_count() or 1, retry_all=args.retry_failed)
+                                workers=workers, retry_all=args.retry_failed)
     except RuntimeError as exc:
         fail(str(exc))
     except KeyboardInterrupt:
@@ -248,7 +266,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return INTERRUPTED
     wall = time.perf_counter() - start
     if summary.computed:
-        _log_run(out / "runs.csv", started, wall, summary, argv)
+        _log_run(out / "runs.csv", started, wall, summary, argv, workers, load)
     print(f"solved {summary.solved}, failed {summary.failed}, skipped {summary.skipped} "
           f"in {wall:.1f} s ({summary.points_per_second:.3f} points/s)")
     if summary.interrupted:

@@ -63,3 +63,25 @@ def test_run_table_retries_and_cuts_budgets(tmp_path):
     assert rows[(1.0, 2.0)]["evidence"].startswith("budget 600 ")
     # 9 points + (0,0) once more + (2,1) from each of its two later-solved neighbours
     assert (summary.solved, summary.failed) == (8, 4)
+
+
+def test_runs_csv_records_workers_and_load_and_migrates_old_files(tmp_path):
+    """Issue 16 item 3: each table command's whole wall time with its workers and the
+    machine's load; a runs.csv of the older layout is rewritten, its rows kept."""
+    import datetime
+    import types
+
+    from problems.gaits.table import RUNS_COLUMNS, _log_run
+
+    path = tmp_path / "runs.csv"
+    path.write_text("started_utc,wall_time_s,computed,solved,failed,interrupted,command\n"
+                    "2026-12-15T06:10:08+00:00,719.768,2,0,2,True,python -m problems.gait_table --model kneed\n")
+    summary = types.SimpleNamespace(computed=3, solved=2, failed=1, interrupted=False)
+    _log_run(path, datetime.datetime(2026, 12, 15, 8, 0, tzinfo=datetime.timezone.utc), 12.5, summary,
+             ["--model", "kneed"], 1, (7.25, 7.0, 6.0))
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert tuple(rows[0]) == RUNS_COLUMNS and len(rows) == 2
+    assert rows[0]["wall_time_s"] == "719.768" and rows[0]["workers"] == "" and rows[0]["command"].endswith("kneed")
+    assert rows[1]["workers"] == "1" and rows[1]["load_start"] == "7.2" and float(rows[1]["load_end"]) >= 0
+    assert rows[1]["wall_time_s"] == "12.500" and rows[1]["computed"] == "3"

@@ -1,0 +1,190 @@
+"""Which Floquet multipliers are right where two methods disagree: a step sweep of finite
+differences of the exact stride map against the integrator's sensitivities.
+
+The stability survey (central differences, relative step 1e-6, at the Newton cycle) and
+the table's ``max_floquet`` (variational equations with saltation matrices at the
+transcription's x0) disagreed on 2 of 5 Kneed Walker cycles (5 km/h, 0.7 m at -2.15 and
+0 deg). For a smooth stride map S, one-sided differences (S(x + h d) - S(x)) / h converge
+to the Jacobian at order 1 in h from both sides and central ones at order 2, until
+rounding and the integrator's tolerance take over at small h; where S is only piecewise
+smooth at x (a perturbation changes the order or number of the knee-limit events), the
+forward and backward differences settle at *different* limits and the central difference
+is their average, the Jacobian of neither side. So per step h this prints the max
+|multiplier| of the forward, backward and central difference Jacobians, their relative
+distance to the sensitivity Jacobian taken at the same state, and whether any perturbed
+step had another event sequence than the unperturbed one. And, needing no Jacobian at
+all, the growth of a small perturbation under the stride map itself (``power_iteration``:
+S(x* + d) - x* renormalised to a fixed size each step converges to the dominant mode,
+its growth ratio per step to the largest |multiplier|): what a walker perturbed off
+the cycle actually does.
+
+``python -m problems.gaits.floquet_check --table results/gaits/kneed/table.csv --point 5,0.7,-2.15``
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ocp.hybrid import step_layout
+from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, stride, stride_jacobian
+from problems.common.cli import Parser, fail, output_problem
+from problems.gaits.limit_cycles import _subspace, horizon, newton_cycle
+from problems.gaits.step import step_problem
+
+STEPS = (1e-3, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 1e-7)
+"""Relative difference steps of the sweep (the survey used 1e-6)."""
+POWER_SIZES = (1e-4, 1e-6)
+"""Perturbation sizes of the power iteration."""
+
+
+def _events(s) -> tuple[str, ...]:
+    return tuple(e.kind for e in s.trajectory.events)
+
+
+def difference_sweep(model, x0: np.ndarray, p: np.ndarray, steps: Sequence[float] = STEPS, **options) -> dict:
+    """The sweep at ``x0`` (see the module docstring): per step its max |multiplier| by
+    forward, backward and central differences, their distance to the sensitivity
+    Jacobian (Frobenius, relative) and the perturbed directions whose event sequence
+    differs; ``options`` go to the simulations."""
+    constraints = held_limit_rows(model, x0)
+    basis = _subspace(constraints, len(x0))
+    exact = stride_jacobian(model, x0, p, constraints=constraints, method="sensitivity", **options)
+    base = stride(model, x0, p, **options)
+    reference = _events(base)
+    norm = np.linalg.norm(exact)
+    rows = []
+    for h in steps:
+        plus, minus, changed = [], [], []
+        for k, d in enumerate(basis.T):
+            sp, sm = stride(model, x0 + h * d, p, **options), stride(model, x0 - h * d, p, **options)
+            plus.append(sp.x_plus)
+            minus.append(sm.x_plus)
+            changed += [f"+{k}"] * (_events(sp) != reference) + [f"-{k}"] * (_events(sm) != reference)
+        plus, minus = np.column_stack(plus), np.column_stack(minus)
+        jacobians = {"forward": basis.T @ (plus - base.x_plus[:, None]) / h,
+                     "backward": basis.T @ (base.x_plus[:, None] - minus) / h,
+                     "central": basis.T @ (plus - minus) / (2 * h)}
+        row = {"step": h, "other_event_sequence": changed}
+        for name, jac in jacobians.items():
+            row[f"{name}_max_multiplier"] = float(np.max(np.abs(floquet_multipliers(jac))))
+            row[f"{name}_relative_distance"] = float(np.linalg.norm(jac - exact) / norm)
+        rows.append(row)
+    return {"events": list(reference), "sensitivity_max_multiplier": float(np.max(np.abs(floquet_multipliers(exact)))),
+            "sensitivity_multipliers": [float(v) for v in np.abs(floquet_multipliers(exact))], "sweep": rows}
+
+
+def power_iteration(model, x: np.ndarray, p: np.ndarray, size: float = 1e-5, iterations: int = 25,
+                    seed: int = 0, **options) -> dict:
+    """Largest |multiplier| from iterating the stride map near its fixed point ``x``: a
+    random perturbation of 2-norm ``size`` within the held-limit subspace, then
+    ``iterations`` times d <- S(x + d) - S(x) (S(x) ~ x at the cycle; subtracting it
+    cancels the residual), the growth ratio |S(x + d) - S(x)| / |d| recorded and d
+    rescaled to ``size``. Returns the ratios, and the median of the last 10 as the
+    estimate (a complex pair makes the ratio oscillate around its modulus)."""
+    basis = _subspace(held_limit_rows(model, x), len(x))
+    base = stride(model, x, p, **options).x_plus
+    d = basis @ np.random.default_rng(seed).standard_normal(basis.shape[1])
+    d *= size / np.linalg.norm(d)
+    ratios = []
+    for _ in range(iterations):
+        image = stride(model, x + d, p, **options).x_plus - base
+        ratios.append(float(np.linalg.norm(image) / np.linalg.norm(d)))
+        d = image * (size / np.linalg.norm(image))
+    return {"size": size, "ratios": ratios, "estimate": float(np.median(ratios[-10:]))}
+
+
+def table_cycle(csv_path: Path, point: dict):
+    """(model, controls p, the transcription's x0, the Newton cycle x, its residual,
+    simulation options, the row's ``max_floquet``) of a solved table point."""
+    from problems.gaits.stored import read_table, stored_iterate, table_config
+
+    table = read_table(csv_path)
+    match = [k for k in range(len(table["status"])) if all(abs(float(table[a][k]) - v) < 1e-9 for a, v in point.items())]
+    if not match or table["status"][match[0]] != "solved":
+        raise ValueError(f"{csv_path} has no solved point {point}")
+    k = match[0]
+    request, w = stored_iterate(Path(csv_path).with_suffix(".warm"), table, k, table_config(table, "kneed", k))
+    model = request.build_model()
+    values = step_layout(step_problem(request, model, request.intervals)).unpack(w)
+    p = np.asarray(values["P"]).ravel()
+    x_ocp = np.asarray(values["X0"])[0]
+    options = horizon(float(table["period_s"][k]))
+    x, _, residual = newton_cycle(model, x_ocp, p, **options)
+    return model, p, x_ocp, x, residual, options, float(table["max_floquet"][k])
+
+
+def check_point(csv_path: Path, point: dict, steps: Sequence[float] = STEPS) -> dict:
+    """The sweep at the Newton cycle of a table point, and the sensitivity multipliers at
+    the transcription's x0 (where the table's ``max_floquet`` comes from)."""
+    model, p, x_ocp, x, residual, options, table_value = table_cycle(csv_path, point)
+    at_ocp = stride_jacobian(model, x_ocp, p, constraints=held_limit_rows(model, x_ocp), method="sensitivity", **options)
+    result = {"point": point, "newton_residual": residual, "table_max_floquet": table_value,
+              "sensitivity_max_multiplier_at_transcription_x0": float(np.max(np.abs(floquet_multipliers(at_ocp)))),
+              "distance_newton_to_transcription_x0": float(np.max(np.abs(x - x_ocp)))}
+    result.update(difference_sweep(model, x, p, steps, **options))
+    result["power_iteration"] = [power_iteration(model, x, p, size, **options) for size in POWER_SIZES]
+    return result
+
+
+def report_lines(result: dict) -> list[str]:
+    pt = result["point"]
+    lines = [f"{pt['speed_kmh']:g} km/h, {pt['step_length_m']:g} m, {pt['slope_deg']:g} deg: table max_floquet "
+             f"{result['table_max_floquet']:.4g}; sensitivity at the transcription's x0 "
+             f"{result['sensitivity_max_multiplier_at_transcription_x0']:.4g}, at the Newton cycle "
+             f"{result['sensitivity_max_multiplier']:.4g} (residual {result['newton_residual']:.1e}, "
+             f"{result['distance_newton_to_transcription_x0']:.1e} from x0); events {' '.join(result['events'])}",
+             "  step      forward   backward  central   | rel. distance to sensitivity f / b / c | other events"]
+    for r in result["sweep"]:
+        lines.append(f"  {r['step']:.0e}  {r['forward_max_multiplier']:8.4g}  {r['backward_max_multiplier']:8.4g}  "
+                     f"{r['central_max_multiplier']:8.4g}  | {r['forward_relative_distance']:.1e} / "
+                     f"{r['backward_relative_distance']:.1e} / {r['central_relative_distance']:.1e} | "
+                     f"{' '.join(r['other_event_sequence']) or '-'}")
+    for run in result.get("power_iteration", []):
+        lines.append(f"  stride map iterated from a perturbation of {run['size']:.0e}: growth per step "
+                     f"{run['estimate']:.4g} (last ratios " + ", ".join(f"{v:.3g}" for v in run["ratios"][-5:]) + ")")
+    return lines
+
+
+def _point(text: str) -> dict:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise ValueError(f"a point is KMH,M,DEG, got {text!r}")
+    return dict(zip(("speed_kmh", "step_length_m", "slope_deg"), (float(v) for v in parts)))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = Parser(prog="python -m problems.gaits.floquet_check", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--table", type=Path, required=True, help="Kneed Walker table.csv with its table.warm/")
+    parser.add_argument("--point", action="append", required=True,
+                        help="a solved point as SPEED_KMH,STEP_M,SLOPE_DEG (repeatable)")
+    parser.add_argument("--json", type=Path, help="also write the results to this JSON file (atomically)")
+    args = parser.parse_args(argv)
+    if not args.table.is_file():
+        fail(f"no such file: {args.table}")
+    if args.json and (problem := output_problem(args.json)):
+        fail(problem)
+    try:
+        points = [_point(t) for t in args.point]
+    except ValueError as exc:
+        fail(str(exc))
+    results = []
+    for point in points:
+        try:
+            results.append(check_point(args.table, point))
+        except (ValueError, NoHeelStrike, RuntimeError) as exc:
+            fail(f"{point}: {exc}")
+        print("\n".join(report_lines(results[-1])), flush=True)
+    if args.json:
+        tmp = args.json.with_suffix(args.json.suffix + ".tmp")
+        tmp.write_text(json.dumps(results, indent=1))
+        tmp.replace(args.json)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
