@@ -24,14 +24,13 @@ import dataclasses
 import functools
 import json
 import math
-import time
 from types import MappingProxyType
 
 import numpy as np
 
 from ocp.hybrid import StepProblem, build_step_nlp, resample_guess, step_layout
 from ocp.nlp_derivatives import exact_derivatives
-from ocp.solve import NLP, IterationCallback, Solution, Solver, SolverOptions
+from ocp.solve import NLP, Solution, Solver, SolverOptions
 from ocp.stride import NoHeelStrike, stride
 from problems.gaits.judge import RESIM_STEPS_PER_PERIOD, TRANSCRIPTION_TOL
 from problems.gaits.request import GaitRequest, targets
@@ -72,42 +71,38 @@ WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5
 
 class CappedSolver:
     """A cached solver of a slope-parametric step NLP whose wall-time cap is set per
-    solve: the IPOPT option ``max_wall_time`` in the options a search is given is taken
-    out of the solver's options (so solves with different caps share one solver, where
-    each cap used to build its own, ~2-10 s) and enforced by an iteration callback; a
-    solve it stops reports IPOPT's own status ``Maximum_WallTime_Exceeded``."""
+    solve. The IPOPT option ``max_wall_time`` in the options a search is given is taken
+    out of the cached solver's options (so solves with different caps share its NLP and
+    derivatives) and set on an IPOPT instance made for the solve from them (~0.1 s with
+    the shared derivatives; the uncapped instance is kept). IPOPT's own limit, because
+    it also stops the restoration phase: an iteration callback, which this used before,
+    is not called there by CasADi, and capped solves ran on (5 km/h, 0.7 m, strike-release
+    from 2.7 to 2.95 deg: 142 s under a 50 s cap; two table points at +4.3 deg took 780
+    and 918 s of a 600 s budget)."""
 
-    def __init__(self, solver: Solver, clock: "_Deadline"):
-        self.solver, self.clock = solver, clock
-        self.nlp = solver.nlp
+    def __init__(self, nlp: NLP, derivatives, options: SolverOptions):
+        self.nlp, self._derivatives, self._options = nlp, derivatives, options
+        self._uncapped: Solver | None = None
+
+    def instance(self, max_wall_time: float = math.inf) -> Solver:
+        """The IPOPT instance for a solve capped at ``max_wall_time`` s."""
+        if not math.isfinite(max_wall_time):
+            if self._uncapped is None:
+                self._uncapped = Solver(self.nlp, self._options, derivatives=self._derivatives)
+            return self._uncapped
+        capped = dataclasses.replace(self._options, extra={**self._options.extra,
+                                                           "max_wall_time": max(float(max_wall_time), 1e-6)})
+        return Solver(self.nlp, capped, derivatives=self._derivatives)
 
     def solve(self, guess: np.ndarray, parameters: np.ndarray, max_wall_time: float = math.inf,
               duals: tuple[np.ndarray, np.ndarray] | None = None) -> Solution:
         """One IPOPT solve from ``guess`` (and the multipliers ``duals`` = (lam_g, lam_x) of
         a neighbouring optimum of this NLP, if given and of the right sizes), stopped after
-        ``max_wall_time`` s."""
-        self.clock.deadline = time.perf_counter() + max_wall_time
-        self.clock.fired = False
+        ``max_wall_time`` s (status ``Maximum_WallTime_Exceeded``)."""
         lam_g = lam_x = None
         if duals is not None and duals[0].shape == (self.nlp.g.shape[0],) and duals[1].shape == guess.shape:
             lam_g, lam_x = duals
-        solution = self.solver.solve(guess, parameters, lam_g=lam_g, lam_x=lam_x)
-        if self.clock.fired:
-            solution = dataclasses.replace(solution, success=False, status="Maximum_WallTime_Exceeded")
-        return solution
-
-
-class _Deadline(IterationCallback):
-    """IPOPT iteration callback: asks IPOPT to stop once ``deadline`` (perf_counter s) is past."""
-
-    def __init__(self, n_x: int, n_g: int, n_p: int):
-        IterationCallback.__init__(self, n_x, n_g, n_p)
-        self.deadline, self.fired = math.inf, False
-        self.construct("deadline", {})
-
-    def eval(self, arg):
-        self.fired = self.fired or time.perf_counter() > self.deadline
-        return [1 if self.fired else 0]
+        return self.instance(max_wall_time).solve(guess, parameters, lam_g=lam_g, lam_x=lam_x)
 
 
 def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions) -> tuple[StepProblem, CappedSolver]:
@@ -153,11 +148,9 @@ def _build_nlp(structure: str) -> tuple[NLP, dict]:
 @functools.lru_cache(maxsize=SOLVER_CACHE_SIZE)
 def _build_solver(structure: str, settings: str) -> CappedSolver:
     nlp, derivatives = _build_nlp(structure)
-    clock = _Deadline(nlp.w.shape[0], nlp.g.shape[0], nlp.parameters.shape[0])
     # with the derivatives given, expanding the oracle too only slows the build (R54: 0.1 s
     # instead of 1.6-2.5 s per option set); IPOPT's f and g evaluations stay a few % of a solve
-    solver = Solver(nlp, SolverOptions(**json.loads(settings)), derivatives=derivatives, iteration_callback=clock)
-    return CappedSolver(solver, clock)
+    return CappedSolver(nlp, derivatives, SolverOptions(**json.loads(settings)))
 
 
 def _cap(options: SolverOptions) -> float:

@@ -1,6 +1,7 @@
 """problems.gaits.strategy's solver reuse: one slope-parametric solver serves requests on
-other slopes and with other targets, and solves with different wall-time caps share it
-(the cap is an iteration callback, not an IPOPT option baked into a new solver)."""
+other slopes and with other targets, and solves with different wall-time caps share its
+NLP and derivatives (the cap is IPOPT's own ``max_wall_time`` on an instance made per
+solve, which also stops the restoration phase)."""
 
 from __future__ import annotations
 
@@ -50,3 +51,17 @@ def test_warm_start_takes_multipliers_of_the_right_size():
     np.testing.assert_allclose(again.w, first.w, atol=1e-6)
     _, _, _, other = search(AW, warm=first.w, warm_duals=(first.lam_g[:-1], first.lam_x), refinements=0)
     assert other.success
+
+
+def test_the_cap_also_stops_the_restoration_phase():
+    """IPOPT's restoration phase (forced here from the first iteration) ends at the cap too;
+    an iteration callback, which CasADi does not call during restoration, let capped KW
+    solves run 3 times over their cap."""
+    resto = SolverOptions(extra={"start_with_resto": "yes"})
+    _, solver = cached_solver(AW, AW.intervals, resto)
+    problem = step_problem(AW, AW.build_model(), AW.intervals)
+    guess = solver.nlp.layout.pack(initial_guess(AW, AW.build_model(), problem))
+    stopped = solver.solve(guess, nlp_parameters(AW), max_wall_time=0.0)
+    assert not stopped.success and stopped.status == "Maximum_WallTime_Exceeded"
+    assert stopped.iterations <= 1
+    assert solver.solve(guess, nlp_parameters(AW)).iterations > 10   # uncapped, restoration runs on
