@@ -7,9 +7,13 @@ against the truth.
   within 5 %, per-foot r >= 0.85, stance peaks within 15 %;
 * ``built_jump_tilted``, ``built_jump_tilted_b``: the DeepMimic jump made Newtonian on a
   ground tilted 8 deg (12 contact frames each side of the flight, flight 54 % of the
-  clip) and -5 deg (8 frames, flight 64 %) (``problems.contact.synthetic_flight``):
-  flight-heavy targets, plane within 3 deg, mean vertical within 10 % of m g, and the
-  estimate's mean vertical force within 10 % of m g of the truth's;
+  clip) and -5 deg (8 frames, flight 66 %) (``problems.contact.synthetic_flight``):
+  flight-heavy targets, plane within 3 deg, and the estimate's mean vertical force within
+  10 % of m g of the truth's, which is m g + m (v_end - v_start) / duration over the
+  frames scored (impulse-momentum, exact in these clips); on the 8 deg clip that is
+  0.98 m g and the mean is also held within 10 % of m g itself, while the -5 deg clip
+  starts in the push-off and ends in the landing, so its truth is 0.76 m g, and a mean
+  within 10 % of m g itself, which the truth misses by 0.24 m g, is not a criterion there;
 * ``built_jump_few_contacts``: the tilted jump with 3 contact frames each side (flight
   82 %): the estimate must say the clip does not determine the ground and fall back on
   ``up`` (``plane_prior`` with ``prior_centre`` "up").
@@ -39,8 +43,7 @@ CRITERIA = {
                          "peak_ratio_error_max": 0.15},
     "built_jump_tilted": {"normal_error_max_deg": 3.0, "mean_vertical_bw_error_max": 0.10,
                           "true_mean_vertical_error_max_bw": 0.10},
-    "built_jump_tilted_b": {"normal_error_max_deg": 3.0, "mean_vertical_bw_error_max": 0.10,
-                            "true_mean_vertical_error_max_bw": 0.10},
+    "built_jump_tilted_b": {"normal_error_max_deg": 3.0, "true_mean_vertical_error_max_bw": 0.10},
     "built_jump_few_contacts": {"falls_back_on_up": True},
 }
 CHECKS = {

@@ -33,6 +33,7 @@ from problems.contact.fit import SOLVERS, Estimate, estimate, explained_fraction
 from problems.contact.forces import Forces, forces
 from problems.contact.kinematics import Kinematics, contact_data, kinematics
 from problems.contact.objective import THETA_NAMES
+from problems.contact.rest_ground import rest_lengths, rest_normal, tilt_from
 from problems.contact.uncertainty import TILT_STD_MAX_DEG, Uncertainty, estimate_with_uncertainty
 from problems.mocap.glitches import pose_jump_frames
 from problems.mocap.motion import Motion, MotionError
@@ -73,6 +74,7 @@ class ContactResult:
     smoothing_hz: float  # half-power frequency of the pose smoothing
     uncertainty: Uncertainty  # Laplace standard deviations; whether the plane came from the prior
     implausible: str = ""  # why the result cannot be trusted (problems.mocap.plausibility.fit_problem), or ""
+    feet_rest_normal: np.ndarray | None = None  # the plane the feet's rest geometry was refitted against (rest_ground), or None (up)
 
     @property
     def status(self) -> str:
@@ -90,7 +92,10 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     (their forces are still reported). With ``impulse`` (IPOPT only) the law's forces meet
     the impulse-momentum balance of the frames used (``problems.contact.fit``). The Laplace
     standard deviations follow; if they leave the plane's tilt undetermined
-    (``problems.contact.uncertainty``) the estimate is repeated with the prior on ``up``."""
+    (``problems.contact.uncertainty``) the estimate is repeated with a prior on the tilt,
+    and if the resting support points determine a plane the body is fitted again with the
+    feet's rest geometry measured against it and the plane estimated again
+    (``problems.contact.rest_ground``)."""
     from problems.mocap.kinematic_fit import fit_motion
 
     def say(text: str) -> None:
@@ -101,6 +106,25 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     say(f"fitting the body to {motion.positions.shape[0]} frames x {len(motion.names)} joints ...")
     fit = fit_motion(motion, smoothness=smoothness_for(smoothing_hz), progress=progress)
     say(f"  fit RMS {1000 * fit.rms:.1f} mm ({time.perf_counter() - start:.1f} s)")
+    impulse = (IMPULSE if impulse is None else impulse) and solver == "ipopt"
+    kin, data, jumps, used, est, spread = _estimate(motion, fit, solver, alignment, law, impulse, exclude_jumps, say)
+    normal = rest_normal(spread)
+    if normal is not None:
+        say(f"refitting with the feet's rest geometry measured against the plane of the resting support points "
+            f"({tilt_from(normal, motion.up):.2f} deg from up; problems.contact.rest_ground) ...")
+        fit = fit_motion(motion, rest_lengths(motion, normal), smoothness=smoothness_for(smoothing_hz),
+                         guess=fit.q, progress=progress)
+        say(f"  fit RMS {1000 * fit.rms:.1f} mm ({time.perf_counter() - start:.1f} s)")
+        kin, data, jumps, used, est, spread = _estimate(motion, fit, solver, alignment, law, impulse, exclude_jumps, say)
+    result_forces = forces(fit.body, kin, data, est.environment, law)
+    return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps, smoothing_hz,
+                         spread, fit_problem(fit.rms) or "", normal)
+
+
+def _estimate(motion: Motion, fit, solver: str, alignment: str, law: ContactLaw, impulse: bool,
+              exclude_jumps: bool, say) -> tuple:
+    """Kinematics, contact data, the frames in pose jumps, the data used, the estimate and
+    its uncertainty for one fit of the body (``run``)."""
     kin = kinematics(fit.body, fit.q, motion.fps, alignment)
     data = contact_data(fit.body, kin, motion.up)
     jumps = pose_jump_frames(motion.positions, motion.fps)[kin.frames] if exclude_jumps else np.zeros(len(kin.frames), bool)
@@ -109,15 +133,12 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     used = data.frames(~jumps)
     say(f"estimating plane and contact law over {used.n_frames} frames, {data.n_points} contact points "
         f"near the ground ({solver}) ...")
-    impulse = (IMPULSE if impulse is None else impulse) and solver == "ipopt"
     est, spread = estimate_with_uncertainty(used, solver, law, impulse)
     say(f"  {est.status}, {est.iterations} iterations, {est.wall_time:.2f} s")
     if spread.plane_prior:
         say(f"  the law's fit does not determine the plane (tilt std {spread.free_tilt_std_deg:.2f} > {TILT_STD_MAX_DEG:g} deg): "
             f"estimated with the prior {_prior_text(spread)}")
-    result_forces = forces(fit.body, kin, data, est.environment, law)
-    return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps, smoothing_hz,
-                         spread, fit_problem(fit.rms) or "")
+    return kin, data, jumps, used, est, spread
 
 
 def smoothness_for(hz: float) -> float:
@@ -138,6 +159,8 @@ def write_result(path: Path, result: ContactResult, source: str) -> None:
             iterations=est.iterations, wall_time_s=est.wall_time, objective=est.objective,
             fit_rms_m=result.fit.rms, mass_kg=body.total_mass, fps=result.motion.fps,
             excluded_frames=int(result.excluded.sum()), smoothing_hz=result.smoothing_hz,
+            feet_rest_normal=result.motion.up if result.feet_rest_normal is None else result.feet_rest_normal,
+            feet_refitted=result.feet_rest_normal is not None,
             status_reason=result.implausible or ("" if est.success else f"{est.solver}: {est.status}")))
         write_group(h5, "ground", attrs=dict(normal=env.normal, offset=env.offset))
         write_group(h5, "contact", attrs=dict(kN=env.kN, dN=env.dN, dT=env.dT, impulse_constraint=est.impulse))
@@ -180,7 +203,10 @@ def summary(result: ContactResult) -> str:
         f"explained     {100 * result.explained_fraction:.1f} % of the root force"
         + (f" ({result.excluded.sum()} frames in pose jumps left out)" if result.excluded.any() else ""),
         f"mean GRF      {vertical.mean():.1f} N normal to the ground ({vertical.mean() / weight:.3f} body weights)",
-        f"fit           RMS {1000 * result.fit.rms:.1f} mm",
+        f"fit           RMS {1000 * result.fit.rms:.1f} mm"
+        + ("" if result.feet_rest_normal is None else
+           f"; feet's rest geometry measured against the resting support points' plane "
+           f"({tilt_from(result.feet_rest_normal, result.motion.up):.2f} deg from up)"),
     ]
     return "\n".join(lines)
 

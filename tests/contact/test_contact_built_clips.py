@@ -193,18 +193,15 @@ def test_too_few_contact_frames_fall_back_on_up(jump):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 15 item 5 not met on this clip: -5 deg slope with 8 contact frames each "
-                                       "side; its 10 support frames give a support plane 3.06 deg from up (1.96 deg "
-                                       "from the truth) with std 1.46 deg (undetermined), so the estimate falls back "
-                                       "on up: plane 4.76 deg off, mean vertical 0.652 vs truth 0.755 BW "
-                                       "(results/contact/validation.json, built_jump_tilted_b; the law's own fit "
-                                       "leaves the tilt undetermined, std 2.30 deg). Level clips tilt the support "
-                                       "plane 1.3-2.1 deg (a roll across the motion); of five choices of sole "
-                                       "points none removes that and keeps this clip's plane: 1.27-3.51 deg off by choice, lowest-per-foot std 1.78 deg "
-                                       "(results/contact/support_plane_study.json): the clip cannot tell its slope "
-                                       "from a level floor")
 def test_flight_heavy_jump_on_a_5_degree_slope_with_8_contact_frames(jump):
-    """The second flight-heavy clip (flight 64 %): plane within 3 deg of the truth."""
+    """The second flight-heavy clip (-5 deg, flight 66 %): the law's fit leaves the roll
+    undetermined; the body refitted with its feet's rest geometry against the plane of the
+    resting support points (problems.contact.rest_ground) makes that plane tilted beyond
+    the level floor's systematic error, and the estimate centred on it meets the targets:
+    plane within 3 deg of the truth (measured 1.36 deg; 4.76 deg before the builder put the
+    feet on the ground and the rest refit, then falling back on up), mean vertical force
+    within 10 % of m g of the truth's (0.686 vs 0.758 m g)."""
+    from problems.contact.built_clips import truth_scores
     from problems.contact.estimation import run
     from problems.contact.synthetic_flight import build_flight
 
@@ -212,7 +209,10 @@ def test_flight_heavy_jump_on_a_5_degree_slope_with_8_contact_frames(jump):
     motion, built = build_flight(source, contact_frames=8, tilt_deg=-5.0, poses=poses)
     assert built.flight_fraction >= 0.5
     result = run(motion, progress=False)
+    assert result.feet_rest_normal is not None and result.uncertainty.prior_centre == "support"
     assert np.degrees(np.arccos(result.estimate.environment.normal @ motion.reference_ground[0])) <= 3.0
+    truth = truth_scores(result)
+    assert abs(truth["estimated_mean_vertical_bw"] - truth["mean_vertical_bw"]) <= 0.10, truth
 
 
 @pytest.mark.parametrize("module, args", [
