@@ -19,7 +19,8 @@ So, one point at a time per worker, :func:`choose` picks
    evidence keeps the earlier attempt's). A failed point without such a neighbour is not
    retried; ``retry_all`` (after a code fix) forgets the starts tried before, once.
 
-A point without any solved neighbour waits (the seed, when nothing is solved yet, starts
+A search still running after 1.5 x its budget + 60 s (``hard_limit``) is ended and
+recorded as failed, saying so. A point without any solved neighbour waits (the seed, when nothing is solved yet, starts
 cold). Every cut budget is written into the row's evidence with the neighbours that
 failed. Solves run in spawned worker processes even for one worker: a SIGINT then only
 reaches this process, which stops starting points and lets the ones in flight finish (an
@@ -50,6 +51,11 @@ NEAR_FAILURE_S = 200.0
 """Budget (s) of a point next to a failed one and of a retry: solved points of the KW
 table took at most 138 s (bent-contact re-cuts about 100 s) at load 5-45, failures
 600-918 s."""
+
+HARD_LIMIT_FACTOR, HARD_LIMIT_EXTRA_S = 1.5, 60.0
+"""A point's search is ended after 1.5 x its budget + 60 s: IPOPT's wall cap holds per
+solve, and a search's continuation steps and cold fallback each get one (a failed KW
+point with the 600-s budget took 777 s at load 24)."""
 
 _START = re.compile(r"\(([-+0-9.e]+) km/h, ([-+0-9.e]+) m, ([-+0-9.e]+) deg\)")
 
@@ -139,6 +145,25 @@ def choose(grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Inde
     return None
 
 
+def hard_limit(budget_s: float, extra_s: float = HARD_LIMIT_EXTRA_S) -> float:
+    """Wall time (s) after which a point's worker is ended and the point recorded as
+    failed: ``HARD_LIMIT_FACTOR`` x its budget + ``extra_s``."""
+    return HARD_LIMIT_FACTOR * budget_s + extra_s
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_ignore_sigint)
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """End the workers at once (Python 3.11's executor cannot cancel a running task)."""
+    processes = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+
+
 def _ignore_sigint() -> None:
     """Worker initializer: only the parent decides what an interrupt means."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -183,13 +208,16 @@ def _row_index(grid: Grid, row: Mapping[str, str], names: tuple[str, ...]) -> In
 
 
 def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_point_s: float,
-              workers: int = 1, near_failure_s: float = NEAR_FAILURE_S, retry_all: bool = False) -> SweepSummary:
+              workers: int = 1, near_failure_s: float = NEAR_FAILURE_S, retry_all: bool = False,
+              hard_extra_s: float = HARD_LIMIT_EXTRA_S) -> SweepSummary:
     """Solve the table's missing points in :func:`choose` order, ``workers`` at a time.
 
     ``solve(budget_s, point, warm) -> (row, payload)`` must be picklable (a
     ``functools.partial`` of a top-level function). A first SIGINT stops starting points
     and records the ones in flight; a second ends the workers (those points are not
-    recorded). Returns what was done, as :func:`ocp.sweep.run_sweep` does."""
+    recorded). A point still running after :func:`hard_limit` of its budget is ended
+    (with the other workers; their points are chosen again) and recorded as failed.
+    Returns what was done, as :func:`ocp.sweep.run_sweep` does."""
     start = time.perf_counter()
     rows = store.rows()
     solved = {idx for idx in rows if store.has_payload(idx)}
@@ -207,10 +235,31 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
         sys.stderr.write("\ninterrupted: finishing the points in flight, then stopping "
                          "(interrupt again to abandon them)\n")
 
+    def record(pick: Pick, row: dict, payload, seconds: float) -> None:
+        nonlocal store, rows
+        old = rows.get(pick.index) if pick.retry else None
+        notes = [n for n in (pick.note, old and f"earlier attempt: {old.get('evidence', '')}") if n]
+        if notes and "evidence" in store.fields:
+            row["evidence"] = " || ".join([row.get("evidence") or ""] + notes).lstrip(" |")
+        if pick.retry:
+            store = drop_row(store, pick.index)
+        store.append(pick.index, row, payload, warm_from=pick.source, seconds=seconds)
+        rows = store.rows()
+        busy.discard(pick.index)
+        if payload is not None:
+            solved.add(pick.index)
+            failed.pop(pick.index, None)
+            counts["solved"] += 1
+        else:
+            failed[pick.index] = failed.get(pick.index, frozenset()) | tried_starts(grid, rows[pick.index])
+            counts["failed"] += 1
+        print(f"[{time.strftime('%H:%M:%S')}] {grid.point(pick.index)} {row.get('status')} "
+              f"in {seconds:.1f} s (budget {pick.budget_s:g} s{', retry' if pick.retry else ''})",
+              file=sys.stderr, flush=True)
+
     previous = signal.signal(signal.SIGINT, handle)
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_ignore_sigint)
-    pending: dict[Any, Pick] = {}
+    pool = _pool(workers)
+    pending: dict[Any, tuple[Pick, float]] = {}
     try:
         while True:
             while len(pending) < workers and not stop["count"]:
@@ -218,37 +267,35 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
                 if pick is None:
                     break
                 warm = None if pick.source is None else store.payload(pick.source)
-                pending[pool.submit(_timed, solve, pick.budget_s, grid.point(pick.index), warm)] = pick
+                future = pool.submit(_timed, solve, pick.budget_s, grid.point(pick.index), warm)
+                pending[future] = (pick, time.perf_counter())
                 busy.add(pick.index)
             if not pending:
                 break
-            for future in wait(list(pending), return_when=FIRST_COMPLETED).done:
-                pick = pending.pop(future)
-                row, payload, seconds = future.result()
-                old = rows.get(pick.index) if pick.retry else None
-                notes = [n for n in (pick.note, old and f"earlier attempt: {old.get('evidence', '')}") if n]
-                if notes and "evidence" in store.fields:
-                    row["evidence"] = " || ".join([row.get("evidence") or ""] + notes).lstrip(" |")
-                if pick.retry:
-                    store = drop_row(store, pick.index)
-                store.append(pick.index, row, payload, warm_from=pick.source, seconds=seconds)
-                rows = store.rows()
-                busy.discard(pick.index)
-                if payload is not None:
-                    solved.add(pick.index)
-                    failed.pop(pick.index, None)
-                    counts["solved"] += 1
-                else:
-                    tried = failed.get(pick.index, frozenset())
-                    failed[pick.index] = tried | tried_starts(grid, rows[pick.index])
-                    counts["failed"] += 1
-                print(f"[{time.strftime('%H:%M:%S')}] {grid.point(pick.index)} {row.get('status')} "
-                      f"in {seconds:.1f} s (budget {pick.budget_s:g} s{', retry' if pick.retry else ''})",
-                      file=sys.stderr, flush=True)
+            now = time.perf_counter()
+            first_limit = min(t0 + hard_limit(pick.budget_s, hard_extra_s) for pick, t0 in pending.values())
+            done = wait(list(pending), timeout=max(1.0, first_limit - now), return_when=FIRST_COMPLETED).done
+            for future in done:
+                pick, _ = pending.pop(future)
+                record(pick, *future.result())
+            now = time.perf_counter()
+            overdue = [f for f, (pick, t0) in pending.items() if now - t0 > hard_limit(pick.budget_s, hard_extra_s)]
+            if overdue:
+                _terminate(pool)
+                for future, (pick, t0) in list(pending.items()):
+                    if future in overdue:
+                        limit = hard_limit(pick.budget_s, hard_extra_s)
+                        record(pick, {"status": "failed",
+                                      "reason": f"search stopped after {now - t0:.0f} s (limit {limit:.0f} s)",
+                                      "evidence": f"stopped after {now - t0:.0f} s, over the hard limit {limit:.0f} s "
+                                                  f"of its {pick.budget_s:g}-s budget (IPOPT's per-solve caps do not "
+                                                  "bound a search's continuation and cold fallback)"}, None, now - t0)
+                    else:                          # lost with the workers: chosen again later
+                        busy.discard(pick.index)
+                pending.clear()
+                pool = _pool(workers)
     except KeyboardInterrupt:
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
+        _terminate(pool)
         raise
     finally:
         signal.signal(signal.SIGINT, previous)

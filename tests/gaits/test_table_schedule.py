@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import functools
+import time
 
 import numpy as np
 
@@ -17,9 +18,12 @@ from problems.gaits.table_schedule import choose, run_table, tried_starts
 GRID = Grid.of(a=[0.0, 1.0, 2.0], b=[0.0, 1.0, 2.0])
 
 
-def fake_solve(always_fails: tuple, fails_unless_from: dict, budget_s: float, point: dict, warm):
-    """Solved unless the point always fails, or needs a start from one given point."""
+def fake_solve(always_fails: tuple, fails_unless_from: dict, budget_s: float, point: dict, warm, hangs=()):
+    """Solved unless the point always fails, or needs a start from one given point; a
+    point in ``hangs`` never returns in time."""
     here = (point["a"], point["b"])
+    if here in hangs:
+        time.sleep(120)
     source = None if warm is None else (float(warm[0]), float(warm[1]))
     ok = here not in always_fails and (here not in fails_unless_from or source == fails_unless_from[here])
     row = {"status": "solved" if ok else "failed", "evidence": f"budget {budget_s:g} from {source}"}
@@ -85,3 +89,16 @@ def test_runs_csv_records_workers_and_load_and_migrates_old_files(tmp_path):
     assert rows[0]["wall_time_s"] == "719.768" and rows[0]["workers"] == "" and rows[0]["command"].endswith("kneed")
     assert rows[1]["workers"] == "1" and rows[1]["load_start"] == "7.2" and float(rows[1]["load_end"]) >= 0
     assert rows[1]["wall_time_s"] == "12.500" and rows[1]["computed"] == "3"
+
+
+def test_a_search_past_its_hard_limit_is_ended_and_recorded(tmp_path):
+    solve = functools.partial(fake_solve, (), {}, hangs=((2.0, 2.0),))
+    store = SweepStore(tmp_path / "t.csv", GRID, ("status", "reason", "evidence"))
+    start = time.perf_counter()
+    summary = run_table(GRID, solve, store, (1, 1), 0.5, workers=1, hard_extra_s=1.0)
+    assert time.perf_counter() - start < 60
+    with open(tmp_path / "t.csv", newline="") as fh:
+        rows = {(float(r["a"]), float(r["b"])): r for r in csv.DictReader(fh)}
+    # (2, 2) is tried from its first solved neighbour, then once more from the other one
+    assert len(rows) == 9 and (summary.solved, summary.failed) == (8, 2)
+    assert rows[(2.0, 2.0)]["status"] == "failed" and "over the hard limit 2 s" in rows[(2.0, 2.0)]["evidence"]
