@@ -19,17 +19,19 @@ from problems.gaits.strategy import search
 
 def find_gait(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
               options: SolverOptions = SolverOptions(), cold_fallback: bool = True, workers: int = 1,
-              warm_duals: tuple[np.ndarray, np.ndarray] | None = None) -> Gait:
+              warm_duals: tuple[np.ndarray, np.ndarray] | None = None, fast_first: bool = False) -> Gait:
     """Search, verify and judge one gait (``search`` then ``judge``); with a knee-sequence
     setting (``auto``, ``thesis``) every candidate sequence (in up to ``workers``
     processes), keeping the best (``best_gait``: the cheapest solved for ``auto``, the
     first solved in the walker's order for ``thesis``). ``warm_duals``: the multipliers
-    of ``warm`` (``strategy.search``)."""
+    of ``warm``, ``fast_first``: try its warm solve on quickly built derivatives first
+    (``strategy.search``)."""
     candidates = candidate_requests(request)
     if len(candidates) > 1:
         return best_gait(find_candidates(candidates, options, cold_fallback, workers),
                          request.walker.first_solved_wins(request.knee_sequence))
-    return judge(*search(request, warm, warm_request, options, cold_fallback, warm_duals=warm_duals))
+    return judge(*search(request, warm, warm_request, options, cold_fallback, warm_duals=warm_duals,
+                         fast_first=fast_first))
 
 
 def find_candidates(candidates: Sequence[GaitRequest], options: SolverOptions = SolverOptions(),

@@ -169,9 +169,10 @@ def summary(gait: Gait) -> str:
 def _find(candidate: GaitRequest, warm: np.ndarray | None, warm_request: GaitRequest | None,
           warm_duals: tuple[np.ndarray, np.ndarray] | None = None, cold_fallback: bool = True) -> Gait:
     """One candidate, warm-started when given (with the start's multipliers if the table
-    stored them; with ``cold_fallback``, a cold start if that fails), judged."""
+    stored them, first on quickly built derivatives, ``strategy.search(fast_first=True)``;
+    with ``cold_fallback``, a cold start if that fails), judged."""
     return find_gait(candidate, warm=warm, warm_request=warm_request, warm_duals=warm_duals,
-                     cold_fallback=cold_fallback)
+                     cold_fallback=cold_fallback, fast_first=warm_duals is not None)
 
 
 def continue_from_default(goal: GaitRequest, steps_per_kmh: float = 2.0, steps_per_m: float = 20.0) -> Gait | None:

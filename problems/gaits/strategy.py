@@ -65,6 +65,12 @@ converged (at most 290 iterations, median 70); a warm solve that needs more is h
 infeasibility, and the single-gait CLI's default of 1000 let a failing candidate run for
 minutes."""
 
+FAST_MAX_ITER = 30
+"""Iteration cap of the fast first solve of ``search(fast_first=True)`` (derivatives on the
+unexpanded graph: 2.4 s to build instead of 10 s, about 7 times slower per iteration, so
+it pays up to ~40 iterations); from a stored optimum and its multipliers a re-solve at
+the same point takes 1-2 iterations (``bench.gaits_warm``), from a neighbour's 20-40."""
+
 WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
                                  "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
 
@@ -105,13 +111,16 @@ class CappedSolver:
         return self.instance(max_wall_time).solve(guess, parameters, lam_g=lam_g, lam_x=lam_x)
 
 
-def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions) -> tuple[StepProblem, CappedSolver]:
+def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions,
+                  expand: bool = True) -> tuple[StepProblem, CappedSolver]:
     """The step problem of ``request`` on ``intervals`` (on its own slope) and the solver
     of its slope-parametric NLP, built once per process for equal arguments. The target
     values and the slope are NLP parameters (``nlp_parameters``) and the guesses do not
     enter the NLP, so requests differing only in them share a solver, and solvers
     differing only in ``options`` share the NLP and its derivatives; ``max_wall_time``
-    is not part of the solver (``CappedSolver``, pass it to ``solve``)."""
+    is not part of the solver (``CappedSolver``, pass it to ``solve``). ``expand``: the
+    derivatives on the scalar graph (the default) or on the MX graph
+    (``ocp.nlp_derivatives``: quick to build, slow to evaluate)."""
     fields = {f.name: getattr(request, f.name) for f in dataclasses.fields(request)
               if not f.name.startswith("guess_")}
     fields["speed_kmh"] = None if request.speed_kmh is None else 1.0
@@ -123,7 +132,7 @@ def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions) 
     extra = {k: v for k, v in options.extra.items() if k != "max_wall_time"}
     settings = json.dumps({**{f.name: getattr(options, f.name) for f in dataclasses.fields(options)},
                            "extra": extra}, sort_keys=True)
-    solver = _build_solver(structure, settings)
+    solver = _build_solver(structure, settings, expand)
     return step_problem(request, request.build_model(), intervals), solver
 
 
@@ -134,20 +143,20 @@ def nlp_parameters(request: GaitRequest) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=SOLVER_CACHE_SIZE)
-def _build_nlp(structure: str) -> tuple[NLP, dict]:
+def _build_nlp(structure: str, expand: bool = True) -> tuple[NLP, dict]:
     """The slope-parametric NLP of a request structure (its model on level ground) and its
-    exact derivatives."""
+    exact derivatives (``expand``: on the scalar graph)."""
     spec = json.loads(structure)
     request = GaitRequest(**spec["request"])
     problem = dataclasses.replace(step_problem(request, request.build_model(), spec["intervals"]),
                                   slope_parameter=True)
     nlp = build_step_nlp(problem)
-    return nlp, exact_derivatives(nlp)
+    return nlp, exact_derivatives(nlp, expand)
 
 
 @functools.lru_cache(maxsize=SOLVER_CACHE_SIZE)
-def _build_solver(structure: str, settings: str) -> CappedSolver:
-    nlp, derivatives = _build_nlp(structure)
+def _build_solver(structure: str, settings: str, expand: bool = True) -> CappedSolver:
+    nlp, derivatives = _build_nlp(structure, expand)
     # with the derivatives given, expanding the oracle too only slows the build (R54: 0.1 s
     # instead of 1.6-2.5 s per option set); IPOPT's f and g evaluations stay a few % of a solve
     return CappedSolver(nlp, derivatives, SolverOptions(**json.loads(settings)))
@@ -161,7 +170,7 @@ def _cap(options: SolverOptions) -> float:
 def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
            options: SolverOptions = SolverOptions(), cold_fallback: bool = True,
            refinements: int = MAX_REFINEMENTS, warm_duals: tuple[np.ndarray, np.ndarray] | None = None,
-           ) -> tuple[GaitRequest, object, StepProblem, Solution]:
+           fast_first: bool = False) -> tuple[GaitRequest, object, StepProblem, Solution]:
     """Solve the NLP of one concrete request; returns (request as solved, i.e. with the
     intervals the mesh refinement ended on, model, step problem, solution). At most
     ``refinements`` mesh refinements (0: none).
@@ -170,7 +179,11 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     in tables) and ``warm_request`` what it solved, ``warm_duals`` its multipliers
     (``Solution.lam_g``, ``Solution.lam_x``; optional: with them a neighbour's warm start
     took 23 and 37 IPOPT iterations instead of 51 and 84 on the KW table, ``bench.gaits_warm``;
-    the optimum reached may differ, as from any other start); if the direct warm solve fails, the
+    the optimum reached may differ, as from any other start). ``fast_first`` (a single
+    search from a stored optimum and its multipliers, the CLI at a table point): the warm
+    solve is first tried on derivatives of the unexpanded graph, at most ``FAST_MAX_ITER``
+    iterations, which skips the 10 s build of the expanded ones when it converges; if the
+    direct warm solve fails, the
     targets and slope are moved from there to ``request`` in small steps. Without a warm
     start (or when the warm paths fail and ``cold_fallback``): ``_cold_solve`` from the
     heuristic guess (for a Kneed Walker on the coarse grid, level ground first, continued
@@ -181,7 +194,9 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     solution = None
     matched = None if warm is None else _matching_guess(request, problem, warm)
     duals = warm_duals if matched is not None and warm is not None and matched.shape == warm.shape else None
-    if matched is not None:
+    if matched is not None and fast_first and duals is not None:
+        solution = _warm_solve(request, model, problem, matched, options, duals, fast=True)
+    if matched is not None and (solution is None or not solution.success):
         solution = _warm_solve(request, model, problem, matched, options, duals)
         if not solution.success and warm_request is not None:
             solution = _continue(warm_request, request, matched, options, duals)
@@ -242,10 +257,12 @@ def _refine(request, model, problem, solution, options, refinements):
     return request, model, problem, solution
 
 
-def _warm_solve(request, model, problem, warm, options, duals=None) -> Solution:
-    warm_options = dataclasses.replace(options, max_iter=min(options.max_iter, WARM_MAX_ITER),
+def _warm_solve(request, model, problem, warm, options, duals=None, fast: bool = False) -> Solution:
+    """One warm solve (``fast``: on the unexpanded derivatives, at most ``FAST_MAX_ITER`` iterations)."""
+    cap = FAST_MAX_ITER if fast else WARM_MAX_ITER
+    warm_options = dataclasses.replace(options, max_iter=min(options.max_iter, cap),
                                        extra={**WARM_OPTIONS, **options.extra})
-    _, solver = cached_solver(request, problem.intervals, warm_options)
+    _, solver = cached_solver(request, problem.intervals, warm_options, expand=not fast)
     return solver.solve(warm, nlp_parameters(request), _cap(options), duals)
 
 
