@@ -24,6 +24,7 @@ the cycle actually does.
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -60,8 +61,13 @@ def difference_sweep(model, x0: np.ndarray, p: np.ndarray, steps: Sequence[float
     rows = []
     for h in steps:
         plus, minus, changed = [], [], []
-        for k, d in enumerate(basis.T):
-            sp, sm = stride(model, x0 + h * d, p, **options), stride(model, x0 - h * d, p, **options)
+        try:
+            pairs = [(stride(model, x0 + h * d, p, **options), stride(model, x0 - h * d, p, **options))
+                     for d in basis.T]
+        except NoHeelStrike as exc:              # a perturbation this large falls
+            rows.append({"step": h, "reason": str(exc)})
+            continue
+        for k, (sp, sm) in enumerate(pairs):
             plus.append(sp.x_plus)
             minus.append(sm.x_plus)
             changed += [f"+{k}"] * (_events(sp) != reference) + [f"-{k}"] * (_events(sm) != reference)
@@ -84,18 +90,21 @@ def power_iteration(model, x: np.ndarray, p: np.ndarray, size: float = 1e-5, ite
     random perturbation of 2-norm ``size`` within the held-limit subspace, then
     ``iterations`` times d <- S(x + d) - S(x) (S(x) ~ x at the cycle; subtracting it
     cancels the residual), the growth ratio |S(x + d) - S(x)| / |d| recorded and d
-    rescaled to ``size``. Returns the ratios, and the median of the last 10 as the
-    estimate (a complex pair makes the ratio oscillate around its modulus)."""
+    rescaled to ``size``. Returns the ratios, and their geometric mean over the last 10
+    as the estimate (a complex pair makes the ratio oscillate around its modulus)."""
     basis = _subspace(held_limit_rows(model, x), len(x))
     base = stride(model, x, p, **options).x_plus
     d = basis @ np.random.default_rng(seed).standard_normal(basis.shape[1])
     d *= size / np.linalg.norm(d)
     ratios = []
     for _ in range(iterations):
-        image = stride(model, x + d, p, **options).x_plus - base
+        try:
+            image = stride(model, x + d, p, **options).x_plus - base
+        except NoHeelStrike as exc:
+            return {"size": size, "ratios": ratios, "estimate": math.nan, "reason": str(exc)}
         ratios.append(float(np.linalg.norm(image) / np.linalg.norm(d)))
         d = image * (size / np.linalg.norm(image))
-    return {"size": size, "ratios": ratios, "estimate": float(np.median(ratios[-10:]))}
+    return {"size": size, "ratios": ratios, "estimate": float(np.exp(np.mean(np.log(ratios[-10:]))))}
 
 
 def table_cycle(csv_path: Path, point: dict):
@@ -122,9 +131,13 @@ def check_point(csv_path: Path, point: dict, steps: Sequence[float] = STEPS) -> 
     """The sweep at the Newton cycle of a table point, and the sensitivity multipliers at
     the transcription's x0 (where the table's ``max_floquet`` comes from)."""
     model, p, x_ocp, x, residual, options, table_value = table_cycle(csv_path, point)
-    at_ocp = stride_jacobian(model, x_ocp, p, constraints=held_limit_rows(model, x_ocp), method="sensitivity", **options)
+    try:
+        at_ocp = float(np.max(np.abs(floquet_multipliers(stride_jacobian(
+            model, x_ocp, p, constraints=held_limit_rows(model, x_ocp), method="sensitivity", **options)))))
+    except NoHeelStrike:                          # the transcription's x0 itself falls
+        at_ocp = math.nan
     result = {"point": point, "newton_residual": residual, "table_max_floquet": table_value,
-              "sensitivity_max_multiplier_at_transcription_x0": float(np.max(np.abs(floquet_multipliers(at_ocp)))),
+              "sensitivity_max_multiplier_at_transcription_x0": at_ocp,
               "distance_newton_to_transcription_x0": float(np.max(np.abs(x - x_ocp)))}
     result.update(difference_sweep(model, x, p, steps, **options))
     result["power_iteration"] = [power_iteration(model, x, p, size, **options) for size in POWER_SIZES]
@@ -140,11 +153,18 @@ def report_lines(result: dict) -> list[str]:
              f"{result['distance_newton_to_transcription_x0']:.1e} from x0); events {' '.join(result['events'])}",
              "  step      forward   backward  central   | rel. distance to sensitivity f / b / c | other events"]
     for r in result["sweep"]:
+        if "reason" in r:
+            lines.append(f"  {r['step']:.0e}  {r['reason']}")
+            continue
         lines.append(f"  {r['step']:.0e}  {r['forward_max_multiplier']:8.4g}  {r['backward_max_multiplier']:8.4g}  "
                      f"{r['central_max_multiplier']:8.4g}  | {r['forward_relative_distance']:.1e} / "
                      f"{r['backward_relative_distance']:.1e} / {r['central_relative_distance']:.1e} | "
                      f"{' '.join(r['other_event_sequence']) or '-'}")
     for run in result.get("power_iteration", []):
+        if "reason" in run:
+            lines.append(f"  stride map iterated from a perturbation of {run['size']:.0e}: {run['reason']} after "
+                         f"{len(run['ratios'])} steps (ratios " + ", ".join(f"{v:.3g}" for v in run["ratios"]) + ")")
+            continue
         lines.append(f"  stride map iterated from a perturbation of {run['size']:.0e}: growth per step "
                      f"{run['estimate']:.4g} (last ratios " + ", ".join(f"{v:.3g}" for v in run["ratios"][-5:]) + ")")
     return lines

@@ -40,6 +40,7 @@ import numpy as np
 from ocp.stride import NoHeelStrike
 from problems.common.cli import FAILED, Parser, fail, output_dir_problem
 from problems.gaits.candidates import find_gait
+from problems.gaits.floquet_check import power_iteration
 from problems.gaits.gait_file import write_gait
 from problems.gaits.judge import Gait
 from problems.gaits.limit_cycles import horizon
@@ -80,28 +81,47 @@ class StableSearch:
     trials: tuple[Trial, ...]
 
 
-def max_multiplier(gait: Gait) -> float:
-    """Largest |Floquet multiplier| of a solved gait at its exact x0 (central differences,
-    :func:`problems.gaits.stability.stride_modes`); infinite for an unsolved one."""
+MERITS = ("iteration", "differences")
+"""How a trial's stability is measured: 'iteration', the growth per step of a small
+perturbation under the exact stride map (:func:`problems.gaits.floquet_check.power_iteration`:
+what the walker does; right where the stride map has a kink), or 'differences', the
+largest |multiplier| of the central-difference Jacobian (at a kink the Jacobian of
+neither side: on the 5 km/h, 0.7 m, -2.15 deg table gait 1.479 against a growth of 1.624)."""
+
+
+def max_multiplier(gait: Gait, merit: str = "iteration") -> float:
+    """Largest |Floquet multiplier| of a solved gait at its exact x0 by ``merit``
+    (``MERITS``); infinite for an unsolved one or when a perturbed step falls."""
     if gait.status != "solved":
         return math.inf
     model = gait.request.build_model()
     p = model.control_vector(gait.controls)
+    options = horizon(gait.period)
     try:
-        return stride_max_multiplier(model, gait.x0, p, **horizon(gait.period))
+        if merit == "iteration":
+            growth = power_iteration(model, gait.x0, p, ITERATION_SIZE, **options)["estimate"]
+            return growth if math.isfinite(growth) else math.inf
+        return stride_max_multiplier(model, gait.x0, p, **options)
     except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError):
         return math.inf
+
+
+ITERATION_SIZE = 1e-6
+"""Size of the perturbation iterated by the 'iteration' merit (1e-4 and 1e-6 gave the
+same growth, 1.624, on the 5 km/h, 0.7 m, -2.15 deg table gait)."""
 
 
 def most_stable_within_budget(request: GaitRequest, budget: float, gains: Sequence[str] = DEFAULT_GAINS,
                               evaluations: int = 24, initial_step: float = 1.0, min_step: float = 0.125,
                               on_trial: Callable[[Trial], None] | None = None,
-                              start: tuple[np.ndarray, GaitRequest] | None = None) -> StableSearch:
+                              start: tuple[np.ndarray, GaitRequest] | None = None,
+                              merit: str = "iteration") -> StableSearch:
     """The compass search of the module docstring from the optimum of ``request`` (a
     concrete request with speed and step-length targets and one knee sequence), at most
     ``evaluations`` inner solves after the optimum; ``budget`` b >= 0 is the allowed
     relative cost increase. ``start`` (iterate, the request it solved), e.g. a gait
-    table's stored optimum, warm-starts the optimum's search (else it is searched cold)."""
+    table's stored optimum, warm-starts the optimum's search (else it is searched cold).
+    ``merit``: how stability is measured (``MERITS``)."""
     if not budget >= 0:
         raise ValueError(f"the cost budget must be >= 0, got {budget}")
     if request.limit_cycle:
@@ -114,7 +134,7 @@ def most_stable_within_budget(request: GaitRequest, budget: float, gains: Sequen
         raise RuntimeError(f"the optimal gait was not found: {optimum.reason}")
     limit = (1 + budget) * optimum.solution.cost
     values = {g: max(optimum.controls[g], SMALLEST_GAIN) for g in gains}
-    trials = [_trial(optimum, values, limit)]
+    trials = [_trial(optimum, values, limit, merit)]
     if on_trial is not None:
         on_trial(trials[0])
     best, best_trial, step = optimum, trials[0], initial_step
@@ -129,7 +149,7 @@ def most_stable_within_budget(request: GaitRequest, budget: float, gains: Sequen
                     continue
                 trial_request = dataclasses.replace(request, fixed_controls={**request.fixed_controls, **candidate})
                 gait = find_gait(trial_request, warm=best.solution.w, warm_request=best.request, cold_fallback=False)
-                trial = _trial(gait, candidate, limit)
+                trial = _trial(gait, candidate, limit, merit)
                 trials.append(trial)
                 if on_trial is not None:
                     on_trial(trial)
@@ -140,9 +160,9 @@ def most_stable_within_budget(request: GaitRequest, budget: float, gains: Sequen
     return StableSearch(optimum, best, budget, tuple(trials))
 
 
-def _trial(gait: Gait, gains: dict[str, float], limit: float) -> Trial:
+def _trial(gait: Gait, gains: dict[str, float], limit: float, merit: str) -> Trial:
     cost = float(gait.solution.cost)
-    return Trial(dict(gains), gait.status, cost, max_multiplier(gait), cost <= limit)
+    return Trial(dict(gains), gait.status, cost, max_multiplier(gait, merit), cost <= limit)
 
 
 def _clip(request: GaitRequest, name: str, value: float) -> float:
@@ -168,6 +188,9 @@ def parser() -> Parser:
                    help="allowed relative cost increase b: cost <= (1 + b) * optimal cost (default 0.1)")
     p.add_argument("--gains", default=",".join(DEFAULT_GAINS),
                    help=f"comma-separated controls the search moves (default {','.join(DEFAULT_GAINS)})")
+    p.add_argument("--merit", choices=MERITS, default="iteration",
+                   help="stability measure: growth per step of a perturbation under the stride map (iteration, "
+                        "default) or the central-difference Jacobian's largest |multiplier| (differences)")
     p.add_argument("--evaluations", type=int, default=24, help="largest number of inner solves (default 24)")
     p.add_argument("--nodes", type=int, default=0, help="collocation intervals over the step (default: the walker's)")
     p.add_argument("--table", default=str(DEFAULT_TABLE),
@@ -211,7 +234,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"optimum: {described}", flush=True)
         header = {"request": {"slope_deg": args.slope, "speed_kmh": args.speed, "step_length_m": args.step_length,
                               "knee_sequence": args.knee_sequence, "gains": list(gains),
-                              "evaluations": args.evaluations, "budget": args.budget}, "start": described}
+                              "evaluations": args.evaluations, "budget": args.budget, "merit": args.merit},
+                  "start": described}
         args.out.mkdir(parents=True, exist_ok=True)
         trials: list[Trial] = []
 
@@ -222,7 +246,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             _write_json(args.out / "trials.json", {**header, "trials": [dataclasses.asdict(t) for t in trials]})
 
         result = most_stable_within_budget(request, args.budget, gains, args.evaluations, on_trial=on_trial,
-                                           start=start)
+                                           start=start, merit=args.merit)
     except ValueError as exc:
         fail(str(exc))
     except RuntimeError as exc:
@@ -230,8 +254,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return FAILED
     write_gait(args.out / "gait.h5", result.best, result.best.request.build_model())
     summary = {**header, "optimum_cost": result.optimum.solution.cost,
-               "optimum_max_multiplier": max_multiplier(result.optimum),
-               "best_cost": result.best.solution.cost, "best_max_multiplier": max_multiplier(result.best),
+               "optimum_max_multiplier": result.trials[0].max_multiplier,
+               "optimum_max_multiplier_differences": max_multiplier(result.optimum, "differences"),
+               "best_cost": result.best.solution.cost,
+               "best_max_multiplier": min((t.merit for t in result.trials), default=math.inf),
+               "best_max_multiplier_differences": max_multiplier(result.best, "differences"),
                "budget": result.budget, "trials": [dataclasses.asdict(t) for t in result.trials]}
     _write_json(args.out / "search.json", summary)
     print(f"optimum: cost {summary['optimum_cost']:.5g}, max |multiplier| {summary['optimum_max_multiplier']:.4g}; "
