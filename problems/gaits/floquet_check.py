@@ -19,6 +19,7 @@ its growth ratio per step to the largest |multiplier|): what a walker perturbed 
 the cycle actually does.
 
 ``python -m problems.gaits.floquet_check --table results/gaits/kneed/table.csv --point 5,0.7,-2.15``
+``python -m problems.gaits.floquet_check --table results/gaits/kneed/table.csv --survey-every 8``
 """
 
 from __future__ import annotations
@@ -93,18 +94,89 @@ def power_iteration(model, x: np.ndarray, p: np.ndarray, size: float = 1e-5, ite
     rescaled to ``size``. Returns the ratios, and their geometric mean over the last 10
     as the estimate (a complex pair makes the ratio oscillate around its modulus)."""
     basis = _subspace(held_limit_rows(model, x), len(x))
-    base = stride(model, x, p, **options).x_plus
+    unperturbed = stride(model, x, p, **options)
+    base = unperturbed.x_plus
     d = basis @ np.random.default_rng(seed).standard_normal(basis.shape[1])
     d *= size / np.linalg.norm(d)
-    ratios = []
+    ratios, before = [], None
     for _ in range(iterations):
         try:
-            image = stride(model, x + d, p, **options).x_plus - base
+            perturbed = stride(model, x + d, p, **options)
         except NoHeelStrike as exc:
             return {"size": size, "ratios": ratios, "estimate": math.nan, "reason": str(exc)}
+        image = perturbed.x_plus - base
+        before = (perturbed.x_minus - unperturbed.x_minus) / np.linalg.norm(d)
         ratios.append(float(np.linalg.norm(image) / np.linalg.norm(d)))
         d = image * (size / np.linalg.norm(image))
-    return {"size": size, "ratios": ratios, "estimate": float(np.exp(np.mean(np.log(ratios[-10:]))))}
+    return {"size": size, "ratios": ratios, "estimate": float(np.exp(np.mean(np.log(ratios[-10:])))),
+            "direction": (d / size).tolist(), "pre_impact_direction": before.tolist()}
+
+
+def survey(csv_path: Path, every: int = 8, size: float = 1e-6, iterations: int = 25) -> list[dict]:
+    """Every ``every``-th solved row of a KW table: the growth per step of a perturbation
+    of its transcription's x0 under the stride map (:func:`power_iteration`; x0 re-simulates
+    within the table's 1e-4 gate, and subtracting S(x0) cancels the residual), the row's
+    sensitivity value ``max_floquet``, and the joint shares of the grown perturbation
+    just before heel strike (``problems.gaits.stability.KNEED_JOINTS``)."""
+    from problems.gaits.stability import KNEED_JOINTS, KNEED_TO_JOINTS, Mode
+    from problems.gaits.stored import read_table, stored_iterate, table_config
+
+    table = read_table(csv_path)
+    rows = []
+    for k in [k for k in range(len(table["status"])) if table["status"][k] == "solved"][::every]:
+        found = stored_iterate(Path(csv_path).with_suffix(".warm"), table, k, table_config(table, "kneed", k))
+        if found is None:
+            continue
+        request, w = found
+        model = request.build_model()
+        values = step_layout(step_problem(request, model, request.intervals)).unpack(w)
+        p = np.asarray(values["P"]).ravel()
+        row = {a: float(table[a][k]) for a in ("speed_kmh", "step_length_m", "slope_deg")}
+        row.update(knee_sequence=request.knee_sequence, table_max_floquet=float(table["max_floquet"][k]))
+        run = power_iteration(model, np.asarray(values["X0"])[0], p, size, iterations,
+                              **horizon(float(table["period_s"][k])))
+        row["growth"] = run["estimate"]
+        if "pre_impact_direction" in run:
+            shares = Mode(1.0, np.asarray(run["pre_impact_direction"])).joint_shares(KNEED_TO_JOINTS)
+            row["pre_impact_joint_shares"] = dict(zip(KNEED_JOINTS, shares.round(4).tolist()))
+        else:
+            row["reason"] = run["reason"]
+        rows.append(row)
+        print(survey_line(row), flush=True)
+    return rows
+
+
+def survey_line(row: dict) -> str:
+    where = f"{row['slope_deg']:+.2f} deg {row['speed_kmh']:g} km/h {row['step_length_m']:g} m {row['knee_sequence']}"
+    if "reason" in row:
+        return f"{where}: {row['reason']} (table max_floquet {row['table_max_floquet']:.4g})"
+    top = sorted(row["pre_impact_joint_shares"].items(), key=lambda kv: -kv[1])[:2]
+    return (f"{where}: growth per step {row['growth']:.4g} (table max_floquet {row['table_max_floquet']:.4g}); "
+            "before heel strike " + ", ".join(f"{n} {100 * v:.0f} %" for n, v in top))
+
+
+def survey_summary(rows: list[dict]) -> list[str]:
+    """Counts: stable by growth vs by the table's sensitivity value; the stance knee's
+    share of the grown perturbation of the unstable gaits."""
+    from problems.gaits.stability import KNEED_JOINTS
+
+    ok = [r for r in rows if "reason" not in r]
+    unstable = [r for r in ok if r["growth"] >= 1.0]
+    agree = sum((r["growth"] < 1.0) == (r["table_max_floquet"] < 1.0) for r in ok)
+    lines = [f"{len(ok)} of {len(rows)} surveyed gaits iterated ({len(rows) - len(ok)} fell from a perturbation); "
+             f"stable by growth {len(ok) - len(unstable)}, by the table's sensitivity value "
+             f"{sum(r['table_max_floquet'] < 1.0 for r in ok)}; verdicts agree on {agree} of {len(ok)}; "
+             f"|growth / max_floquet - 1| median {np.median([abs(r['growth'] / r['table_max_floquet'] - 1) for r in ok]):.2g}"
+             if ok else "no gait iterated"]
+    if unstable:
+        knee = [r["pre_impact_joint_shares"][KNEED_JOINTS[2]] for r in unstable]
+        torso = [r["pre_impact_joint_shares"][KNEED_JOINTS[0]] for r in unstable]
+        largest = sum(max(r["pre_impact_joint_shares"], key=r["pre_impact_joint_shares"].get) == KNEED_JOINTS[2]
+                      for r in unstable)
+        lines.append(f"unstable ({len(unstable)}): grown perturbation before heel strike: stance knee median "
+                     f"{100 * np.median(knee):.0f} % (range {100 * min(knee):.0f}-{100 * max(knee):.0f} %), the largest "
+                     f"share in {largest}; torso median {100 * np.median(torso):.0f} %")
+    return lines
 
 
 def table_cycle(csv_path: Path, point: dict):
@@ -180,8 +252,11 @@ def _point(text: str) -> dict:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = Parser(prog="python -m problems.gaits.floquet_check", description=__doc__.split("\n\n")[0])
     parser.add_argument("--table", type=Path, required=True, help="Kneed Walker table.csv with its table.warm/")
-    parser.add_argument("--point", action="append", required=True,
-                        help="a solved point as SPEED_KMH,STEP_M,SLOPE_DEG (repeatable)")
+    parser.add_argument("--point", action="append", default=[],
+                        help="a solved point as SPEED_KMH,STEP_M,SLOPE_DEG (repeatable): the step sweep there")
+    parser.add_argument("--survey-every", type=int,
+                        help="survey every N-th solved row by iterating the stride map (growth per step, which "
+                             "joint the grown perturbation is in)")
     parser.add_argument("--json", type=Path, help="also write the results to this JSON file (atomically)")
     args = parser.parse_args(argv)
     if not args.table.is_file():
@@ -192,6 +267,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         points = [_point(t) for t in args.point]
     except ValueError as exc:
         fail(str(exc))
+    if not points and args.survey_every is None:
+        fail("give --point and/or --survey-every")
+    if args.survey_every is not None and args.survey_every < 1:
+        fail(f"--survey-every must be >= 1, got {args.survey_every}")
     results = []
     for point in points:
         try:
@@ -199,6 +278,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (ValueError, NoHeelStrike, RuntimeError) as exc:
             fail(f"{point}: {exc}")
         print("\n".join(report_lines(results[-1])), flush=True)
+    if args.survey_every is not None:
+        rows = survey(args.table, args.survey_every)
+        print("\n".join(survey_summary(rows)), flush=True)
+        results.append({"table": str(args.table), "every": args.survey_every, "survey": rows})
     if args.json:
         tmp = args.json.with_suffix(args.json.suffix + ".tmp")
         tmp.write_text(json.dumps(results, indent=1))
