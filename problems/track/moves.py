@@ -15,11 +15,12 @@ population, not of the moved particle, so each move is a valid Metropolis kernel
 
 * Kinematic prior (``priors.kinematic``): every DOF moves: pelvis (x, y, z), torso (lean,
   roll, heading), each leg (thigh angle, hip front/up, knee, ankle side/front).
-* Walker priors: the walker's own state (its thighs and the stance contact) is the
-  deterministic image of the sampled controls and is not moved; the free 3D DOFs of
-  (3.17) are (torso lean and roll; heading except on a frame with a heel strike, where it
-  also set the walker's plane; each leg's hip front/up, knee, ankle side/front).
-  Fallen walkers are never moved.
+* Walker priors: the free 3D DOFs of (3.17) (torso lean, roll and heading; each leg's hip
+  front/up, knee, ankle side/front; on a frame with a heel strike the heading also turns
+  the walker's plane about the stance contact, as the prior does), the stance origin's
+  horizontal drift (``WalkerPrior.origin_sd``) and the walker's angles
+  (``WalkerPrior.angle_sd``: the walker's phase); the walker's velocities and controls are
+  not moved. Fallen walkers are never moved.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from typing import Callable
 import numpy as np
 
 from problems.track.laplace import laplace_move, refine
+from problems.track.priors.body_pose import plane_axes
 from problems.track.priors.state import DOF, KinematicState, WalkerState
 
 TARGET_ACCEPTANCE = 0.3
@@ -111,7 +113,7 @@ class KinematicMoves:
             np.r_[3 + k, psi_cols(b)] for k, b in enumerate(BLOCKS_PSI[1:]))
 
     def _arrays(self, n: int) -> dict[str, np.ndarray]:
-        parts = (self.prior._pelvis, self.prior._legs, self.prior._psi)  # (3.17)-style parameters per DOF
+        parts = self.prior.transition_arrays()  # (3.17) parameters: pelvis, thighs, 3D DOFs
         return {key: np.tile(np.concatenate([p[key] for p in parts]), (n, 1)) for key in parts[0]}
 
     @staticmethod
@@ -161,45 +163,71 @@ class KinematicMoves:
 
 
 class WalkerMoves:
-    """Moves of a walker prior's free 3D DOFs (module doc)."""
+    """Moves of a walker prior's free 3D DOFs, its stance origin and its angles (module doc)."""
 
     def __init__(self, prior) -> None:
         self.prior = prior
         self.laplace_acceptance: list[float] = []
-        self.blocks = tuple(np.array([DOF[n] for n in b]) for b in BLOCKS_PSI) + (len(DOF) + np.arange(2),)
+        d, nq = len(DOF), prior.stepper.n_q
+        self.blocks = (tuple(np.array([DOF[n] for n in b]) for b in BLOCKS_PSI)
+                       + (d + np.arange(2), d + 2 + np.arange(nq)))
 
     def __call__(self, before: WalkerState, state: WalkerState, log_g: np.ndarray, beta: float, n_sweeps: int,
                  likelihood: Callable[[np.ndarray, np.ndarray], np.ndarray],
                  rng: np.random.Generator, residuals: Callable | None = None) -> tuple[WalkerState, np.ndarray, float]:
-        """Moves of the vector [psi (13), origin x, y] (the origin only with the prior's
-        ``origin_sd`` > 0: its transition is N(origin - drift, origin_sd^2) per coordinate)."""
-        n, d = state.n, len(DOF)
-        arrays = self.prior.dof_arrays(state.x, state.stance_left)
+        """Moves of the vector [psi (13), origin drift x, y, walker angles (n_q)]: the
+        origin's drift only with the prior's ``origin_sd`` > 0 (N(0, origin_sd^2) per
+        coordinate), the angles only with ``angle_sd`` > 0 (N(x - angle_drift, angle_sd^2);
+        the 3D DOFs' (3.17) rows were set from the walker before that displacement, so their
+        density does not change when the angles move). On a frame with a heel strike the
+        heading DOF (torso_up) also sets the walker's plane, which turns about the stance
+        contact (``WalkerPrior.step``): moving it turns the plane and moves the origin with
+        it, so the walker's direction of travel is re-anchored at every step."""
+        n, d, nq = state.n, len(DOF), self.prior.stepper.n_q
+        walker_x = state.x.copy()
+        walker_x[:, :nq] -= state.angle_drift  # the walker's angles before this frame's diffusion
+        arrays = self.prior.dof_arrays(walker_x, state.stance_left)
         trans = transition(arrays, before.psi, before.psi_prev, self.prior.dt)
         fixed = ~self.prior.free  # set by the walker: no (3.17) density, never moved
         trans.base[:, fixed], trans.scale[:, fixed] = 0.0, 0.0
         trans.lower[:, fixed], trans.upper[:, fixed] = -np.inf, np.inf
         origin_sd = float(getattr(self.prior, "origin_sd", 0.0))
-        trans = Transition(np.concatenate([trans.base, state.origin[:, :2] - state.drift], axis=1),
-                           np.concatenate([trans.scale, np.full((n, 2), origin_sd)], axis=1),
-                           np.concatenate([trans.lower, np.full((n, 2), -np.inf)], axis=1),
-                           np.concatenate([trans.upper, np.full((n, 2), np.inf)], axis=1))
-        movable = np.concatenate([np.tile(self.prior.free, (n, 1)), np.full((n, 2), origin_sd > 0)], axis=1)
+        angle_sd = float(getattr(self.prior, "angle_sd", 0.0))
+        extra_base = np.concatenate([np.zeros((n, 2)), walker_x[:, :nq]], axis=1)
+        contact = self.prior.stepper.contact_x(walker_x)[:, None]
+        forward_old = plane_axes(before.heading, self.prior.slope)[:, :, 0]
+        origin_pre = state.origin - contact * (forward_old - plane_axes(state.heading, self.prior.slope)[:, :, 0])
+        origin_pre[:, :2] -= state.drift  # the origin before this frame's turn and drift
+        extra_sd = np.r_[np.full(2, origin_sd), np.full(nq, angle_sd)]
+        trans = Transition(np.concatenate([trans.base, extra_base], axis=1),
+                           np.concatenate([trans.scale, np.tile(extra_sd, (n, 1))], axis=1),
+                           np.concatenate([trans.lower, np.full((n, 2 + nq), -np.inf)], axis=1),
+                           np.concatenate([trans.upper, np.full((n, 2 + nq), np.inf)], axis=1))
+        movable = np.concatenate([np.tile(self.prior.free, (n, 1)), np.tile(extra_sd > 0, (n, 1))], axis=1)
         movable &= ~state.fallen[:, None]
         struck = ~np.isclose(state.stride_time, before.stride_time + self.prior.dt)
-        movable[:, DOF["torso_up"]] &= ~struck
-        base_origin = trans.base[:, d:]
 
         def build(v: np.ndarray, rows: np.ndarray) -> WalkerState:
             sub = state.take(rows)
-            origin = sub.origin.copy()
-            origin[:, :2] = v[:, d:]
-            return dataclasses.replace(sub, psi=v[:, :d], origin=origin, drift=v[:, d:] - base_origin[rows])
+            x = sub.x.copy()
+            x[:, :nq] = v[:, d + 2:]
+            psi = v[:, :d].copy()
+            psi[:, fixed] = self.prior.walker_dof_values(x, sub.stance_left)[:, fixed]
+            heading = np.where(struck[rows], psi[:, DOF["torso_up"]], sub.heading)
+            origin = origin_pre[rows] + contact[rows] * (
+                forward_old[rows] - plane_axes(heading, self.prior.slope)[:, :, 0])
+            origin[:, :2] += v[:, d:d + 2]
+            return dataclasses.replace(sub, psi=psi, origin=origin, x=x, heading=heading, drift=v[:, d:d + 2],
+                                       angle_drift=v[:, d + 2:] - extra_base[rows, 2:])
 
         def evaluate(v: np.ndarray, rows: np.ndarray) -> np.ndarray:
-            return likelihood(self.prior.joints(build(v, np.nonzero(rows)[0])), rows)
+            sub = build(v, np.nonzero(rows)[0])
+            log_g = likelihood(self.prior.joints(sub), rows)
+            if angle_sd > 0:  # the angle diffusion is truncated to states the walker can reach
+                log_g = np.where(self.prior.stepper.past_strike(sub.x, sub.active), -np.inf, log_g)
+            return log_g
 
-        value = np.concatenate([state.psi, state.origin[:, :2]], axis=1)
+        value = np.concatenate([state.psi, state.drift, state.x[:, :nq]], axis=1)
         if residuals is not None:  # linearised per particle (its walker sets the joints)
             def res(v: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 return residuals(self.prior.joints(build(v, rows)), rows)
@@ -207,7 +235,7 @@ class WalkerMoves:
             upright = ~state.fallen
             centre = value[upright].mean(axis=0) if upright.any() else value.mean(axis=0)
             points = np.tile(centre, (n, 1))
-            points[:, d:] = base_origin  # each walker's own origin before this frame's diffusion
+            points[:, d:] = extra_base  # each walker's own origin and angles before this frame's diffusion
             value, log_g, lap = laplace_move(value, trans.base, trans.scale, movable,
                                              lambda v: trans.log_density(v, np.arange(v.shape[1])), log_g, beta,
                                              evaluate, res, points, False, rng)
@@ -218,4 +246,4 @@ class WalkerMoves:
 
 def moves_for(prior) -> KinematicMoves | WalkerMoves:
     """The Metropolis moves of ``prior`` (kinematic or walker)."""
-    return KinematicMoves(prior) if hasattr(prior, "_psi") else WalkerMoves(prior)
+    return KinematicMoves(prior) if hasattr(prior, "transition_arrays") else WalkerMoves(prior)

@@ -152,23 +152,38 @@ sigma of 300 rad/s^2 with k = 0 spreads an unobserved particle's heading uniform
 
 _E = 0.125 * 3.141592653589793
 TRACKING_ROWS: Mapping[str, tuple[float, ...]] = MappingProxyType({
-    "hip_front": (0.5, 50.0, 0.0, 8.0, -_E, _E), "hip_up": (0.5, 50.0, 0.0, 8.0, -_E, _E),
-    "ankle_front": (0.9, 50.0, 0.0, 8.0, -_E, _E), "torso_front": (0.9, 5.0, 0.0, 8.0)})
+    "hip_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "hip_up": (0.5, 50.0, 0.0, 4.0, -_E, _E),
+    "ankle_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "torso_front": (0.5, 50.0, 0.0, 4.0)})
 """Further rows (name -> ``DofParams`` fields: alpha, k, rest, sigma rad/s^2, limits rad)
 replacing Table 3.1's when tracking: the out-of-plane DOFs (``body_pose``: hip abduction
 ``hip_front`` and rotation ``hip_up``, ankle inversion ``ankle_front``, torso roll
-``torso_front``) with sigma 8 instead of 25-50 rad/s^2 and the hips' spring k 50 instead
-of 5. A side view barely observes them, and with Table 3.1's rows they wander over their
-+-pi/8 limits, which moves the feet ~10-15 cm along the viewing ray. Measured on the walk
-(kinematic prior, Laplace moves, fitted lengths, 200 particles, first 2 s): pelvis-relative
-103 / 86 mm (seeds 1 / 2) with Table 3.1's rows; 66 / 57 mm (seeds 0 / 1) with these. (A
-first version that tightened torso_side and ankle_side, the in-plane lean and ankle flexion,
-by mistake gave 57 / 59 mm at 8 rad/s^2: seed-to-seed spread is ~10 mm at 200 particles.)"""
+``torso_front``) with sigma 4 instead of 25-50 rad/s^2, a spring k 50 towards 0 and
+velocity persistence alpha 0.5. A side view barely observes them, and with Table 3.1's rows
+they wander over their +-pi/8 limits, which moves the feet and the head ~10-15 cm along the
+viewing ray. Measured on the walk (kinematic prior, Laplace moves, fitted lengths): first
+2 s, 200 particles, pelvis-relative 103 / 86 mm (seeds 1 / 2) with Table 3.1's rows, 66 /
+57 mm (seeds 0 / 1) with sigma 8, k 50 (torso_front k 5), alpha as Table 3.1; first 3 s,
+100 particles, seed 0: 70 mm with those, 58 mm with these (the along-ray part of the
+pelvis-relative error 50 -> 37 mm; the head had leant 6 cm away from the camera on average)."""
 
 
-TRACKING_ORIGIN_SD = 0.01
+TRACKING_ORIGIN_SD = 0.02
 """sd (m) per 30-Hz frame of the walkers' stance-origin diffusion when tracking
-(``WalkerPrior.origin_sd``; scaled by 30 / fps), ~5 cm after 1 s."""
+(``WalkerPrior.origin_sd``; scaled by 30 / fps), ~10 cm after 1 s. Measured on the turning
+walk (AW, 100 particles, first 4 s, seed 0, with the angle diffusion and the heading move at
+heel strikes): abs / rel 424 / 95 mm with 0.01 m, 307 / 98 mm with 0.02 m (the absolute
+error is the walker's depth along the viewing ray: its heading lags the turn)."""
+
+
+TRACKING_ANGLE_SD = 0.005
+"""sd (rad) per 30-Hz frame of the AW walker's angle diffusion when tracking
+(``WalkerPrior.angle_sd``; scaled by 30 / fps): the walker's phase moves with the 3D DOFs
+and the origin in ``moves.WalkerMoves``. Measured (100 particles, first 4 s, seed 0, origin
+sd 0.01 m): walk abs / rel 111 / 72 mm without, 90 / 63 mm with 0.01 rad; turning walk
+509 / 81 mm without, 510 / 77 mm with 0.005 rad, 862 / 190 mm with 0.01 rad (and before
+``WalkerStepper.past_strike`` excluded displaced states with the swing foot through the
+ground, 0.01 rad lost the turning walk at 2.7 s: missed heel strikes). With this value, the
+0.02 m origin sd and the rows above: walk 95 / 63 mm."""
 
 
 def make_prior(name: str, fps: float, height_m: float | None = None,
@@ -186,6 +201,7 @@ def make_prior(name: str, fps: float, height_m: float | None = None,
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
         prior = AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)
         prior.origin_sd = TRACKING_ORIGIN_SD * 30.0 / fps
+        prior.angle_sd = TRACKING_ANGLE_SD * 30.0 / fps
         return prior, {}
     if name == "kneed":
         from problems.track.priors.kneed import KneedPrior

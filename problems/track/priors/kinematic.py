@@ -53,6 +53,12 @@ class KinematicPrior:
         self._legs = dofs3d.DofSet(("l_leg", "r_leg"), (rows["leg"],) * 2).arrays(self.dt)
         self._pelvis = dofs3d.DofSet(("x", "y", "z"), (rows["pelvis_xy"],) * 2 + (rows["pelvis_z"],)).arrays(self.dt)
 
+    def transition_arrays(self) -> tuple[dict[str, np.ndarray], ...]:
+        """The (3.17) parameters (``dofs3d.DofSet.arrays``: alpha at this fps, k, rest, sigma,
+        limits) of the pelvis (3), thigh (2) and 3D DOF (13) blocks, in the order
+        ``step`` samples them: what a Metropolis move needs for the transition density."""
+        return self._pelvis, self._legs, self._psi
+
     def step(self, state: KinematicState, rng: np.random.Generator) -> KinematicState:
         """Sample every particle's state one frame (1/fps s) later."""
         psi = dofs3d.second_order_step(state.psi, state.psi_prev, self.dt, rng=rng, **self._psi)

@@ -47,7 +47,9 @@ class WalkerState:
     below half the leg length, or a non-finite state): frozen at their last upright state,
     never stepped again; ``extra`` the prior's own statistics (each (N, ...)); ``drift``
     (N, 2) the horizontal displacement (m) of ``origin`` drawn on the last frame by the
-    prior's origin diffusion (``WalkerPrior.origin_sd``; zeros without it).
+    prior's origin diffusion (``WalkerPrior.origin_sd``; zeros without it); ``angle_drift``
+    (N, n_q) the displacement (rad) of the walker's angles ``x[:, :n_q]`` drawn on the last
+    frame by the prior's angle diffusion (``WalkerPrior.angle_sd``; zeros without it).
     """
 
     x: np.ndarray
@@ -62,10 +64,13 @@ class WalkerState:
     fallen: np.ndarray
     extra: dict[str, np.ndarray] = field(default_factory=dict)
     drift: np.ndarray | None = None
+    angle_drift: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.drift is None:
             object.__setattr__(self, "drift", np.zeros((self.x.shape[0], 2)))
+        if self.angle_drift is None:
+            object.__setattr__(self, "angle_drift", np.zeros((self.x.shape[0], self.x.shape[1] // 2)))
 
     @property
     def n(self) -> int:

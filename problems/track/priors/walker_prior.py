@@ -49,6 +49,14 @@ class WalkerPrior:
     frame (0: none, the walker's own gait). The tracker sets it (``pipeline.TRACKING_ORIGIN_SD``)
     so that a gait whose speed or heading differs from the person's does not carry the whole
     body away: the Metropolis moves can then re-anchor the origin (``moves.WalkerMoves``)."""
+    angle_sd: float = 0.0
+    """sd (rad) of a Gaussian displacement of each upright walker's angles ``x[:, :n_q]`` per
+    frame, drawn after the frame's dynamics and 3D DOFs (0: none, the walker's own gait; the
+    velocities are not displaced). The tracker sets it (``pipeline.TRACKING_ANGLE_SD``) so
+    that the walker's phase is part of what the Metropolis moves re-anchor on the
+    observations (``moves.WalkerMoves``): without it the walker's own state is the
+    deterministic image of its controls, resampling narrows it to a few ancestors and one
+    lineage's fall loses the whole track."""
 
     def __init__(self, walker, fps: float, substeps: int, torque_map: np.ndarray | None = None,
                  dims: BodyDimensions | None = None, fixed_controls: Sequence[float] | None = None,
@@ -122,8 +130,33 @@ class WalkerPrior:
             drift[~fallen] = self.origin_sd * rng.standard_normal((int(np.sum(~fallen)), 2))
             origin = origin.copy()
             origin[:, :2] += drift
+        angle_drift = np.zeros((state.n, self.stepper.n_q))
+        if self.angle_sd > 0:
+            x = self._diffuse_angles(x, active, fallen, angle_drift, rng)
+            psi[:, ~self.free] = self.walker_dof_values(x, stance_left)[:, ~self.free]
         return WalkerState(x, active, stance_left, origin, heading, strike_angle, psi, psi_prev, since, fallen, extra,
-                           drift)
+                           drift, angle_drift)
+
+    def _diffuse_angles(self, x: np.ndarray, active: np.ndarray, fallen: np.ndarray, angle_drift: np.ndarray,
+                        rng: np.random.Generator, tries: int = 50) -> np.ndarray:
+        """x with ``angle_sd`` Gaussian displacements of the upright walkers' angles, written
+        into ``angle_drift`` (N, n_q): the Gaussian truncated to states the walker can reach
+        (``WalkerStepper.past_strike`` False), drawn by rejection (a draw left past the strike
+        after ``tries`` keeps the walker's own angles)."""
+        nq = self.stepper.n_q
+        todo = np.nonzero(~fallen)[0]
+        out = x.copy()
+        for _ in range(tries):
+            if not todo.size:
+                break
+            draw = self.angle_sd * rng.standard_normal((todo.size, nq))
+            trial = x[todo].copy()
+            trial[:, :nq] += draw
+            bad = self.stepper.past_strike(trial, active[todo])
+            good = todo[~bad]
+            out[good], angle_drift[good] = trial[~bad], draw[~bad]
+            todo = todo[bad]
+        return out
 
     def _sample_dofs(self, state: WalkerState, x: np.ndarray, stance_left: np.ndarray,
                      rng: np.random.Generator) -> np.ndarray:

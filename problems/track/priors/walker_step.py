@@ -162,6 +162,15 @@ class WalkerStepper:
         """(N,) height (m) of each particle's hip above the slope, x (N, nx)."""
         return self._call("hip_height", x)[0][:, 0]
 
+    def past_strike(self, x: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """(N,) bool: the heel-strike guard is armed and at or below zero, i.e. the swing foot
+        is at or through the ground without the strike having been handled (a state the
+        integration never reaches by itself; a displaced state can, and its strike would be
+        missed: ``WalkerPrior.angle_sd`` excludes such states)."""
+        n = x.shape[0]
+        values, armed = self._call("events", x, np.zeros((n, self.n_p)), active, np.zeros((n, self.n_w)))
+        return (armed[:, 0] > 0) & (values[:, 0] <= 0)
+
     def settle(self, x: np.ndarray, p: np.ndarray, active: np.ndarray, w: np.ndarray,
                released: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Limits reached or held are activated, their inward velocity removed, limits whose
