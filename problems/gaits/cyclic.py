@@ -36,7 +36,7 @@ from problems.gaits.judge import RESIM_TOL, Gait, best_gait
 from problems.gaits.limit_cycles import cycle_line, find_all_cycles, find_limit_cycle
 from problems.gaits.plots import plot_gait
 from problems.gaits.request import GaitRequest
-from problems.gaits.stored import nearest_start, table_mesh
+from problems.gaits.stored import nearest_start, read_table, table_config, table_mesh
 from problems.gaits.strategy import SLOPE_STEP_DEG
 from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, KNEE_SETTINGS, MODELS, walker_task
 
@@ -166,6 +166,34 @@ def summary(gait: Gait) -> str:
     return "\n".join(lines)
 
 
+def table_failures(table: Path, request: GaitRequest) -> dict[str, str]:
+    """Knee sequences to skip for a ``request`` with a preference-ordered setting (``thesis``)
+    at exactly a point of ``table`` computed with that setting, method and intervals, whose
+    row is solved: the sequences before the row's winner that the table's search found
+    failing there (sequence -> what its row says). Rerunning them would repeat the table's
+    failed search (at +4.3 deg, strike-release: infeasible, minutes) only to arrive at the
+    row's winner. Empty otherwise."""
+    walker = request.walker
+    if not walker.first_solved_wins(request.knee_sequence):
+        return {}
+    rows = read_table(table)
+    point = {"speed_kmh": request.speed_kmh, "step_length_m": request.step_length, "slope_deg": request.slope_deg}
+    at = [k for k in range(len(rows["status"]))
+          if all(math.isclose(float(rows[a][k]), v, rel_tol=1e-9, abs_tol=1e-9) for a, v in point.items())]
+    if not at or rows["status"][at[0]] != "solved" or "candidates" not in rows:
+        return {}
+    k = at[0]
+    config = table_config(rows, request.model, k)
+    order = list(walker.candidates(request.knee_sequence))
+    winner = str(rows["knee_sequence"][k])
+    if (config.knee_sequence, config.method, config.nodes or walker.default_intervals) != \
+            (request.knee_sequence, request.method, request.intervals) or winner not in order:
+        return {}
+    verdicts = dict(entry.split(":")[:2] for entry in str(rows["candidates"][k]).split() if ":" in entry)
+    return {name: f"failed at this point of {table}" for name in order[:order.index(winner)]
+            if verdicts.get(name) == "failed"}
+
+
 def _find(candidate: GaitRequest, warm: np.ndarray | None, warm_request: GaitRequest | None,
           warm_duals: tuple[np.ndarray, np.ndarray] | None = None, cold_fallback: bool = True) -> Gait:
     """One candidate, warm-started when given (with the start's multipliers if the table
@@ -287,6 +315,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"searching a {request.model} gait on slope {request.slope_deg:g} deg from "
           + (warm[0] if warm else "the walker's default guess (cold start)") + " ...", file=sys.stderr)
     candidates = candidate_requests(request)
+    skipped = table_failures(table, request) if warm and table is not None else {}
+    candidates = tuple(c for c in candidates if c.knee_sequence not in skipped)
+    for name, why in skipped.items():
+        print(f"  knee sequence {name}: not retried ({why})", file=sys.stderr)
     knees = request.walker.has_knees
     if knees:
         print(f"  knee sequences {', '.join(c.knee_sequence for c in candidates)} "
@@ -313,8 +345,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(summary(gait))
     print(f"start         {label}")
     if knees:
-        print(f"knee sequence {gait.request.knee_sequence}"
-              + (f" (of {', '.join(g.request.knee_sequence + ': ' + g.status for g in gaits)})" if len(gaits) > 1 else ""))
+        tried = [g.request.knee_sequence + ": " + g.status for g in gaits] + [f"{n}: {w}" for n, w in skipped.items()]
+        print(f"knee sequence {gait.request.knee_sequence}" + (f" (of {', '.join(tried)})" if len(tried) > 1 else ""))
     print(f"wrote {args.out / 'gait.h5'}" + ("" if args.no_plot else f" and {args.out / 'gait.png'}")
           + f" ({wall:.1f} s in all)")
     return 0 if gait.status == "solved" else FAILED
