@@ -98,7 +98,7 @@ def power_iteration(model, x: np.ndarray, p: np.ndarray, size: float = 1e-5, ite
     base = unperturbed.x_plus
     d = basis @ np.random.default_rng(seed).standard_normal(basis.shape[1])
     d *= size / np.linalg.norm(d)
-    ratios, before = [], None
+    ratios, before, images = [], None, [d / size]
     for _ in range(iterations):
         try:
             perturbed = stride(model, x + d, p, **options)
@@ -107,9 +107,31 @@ def power_iteration(model, x: np.ndarray, p: np.ndarray, size: float = 1e-5, ite
         image = perturbed.x_plus - base
         before = (perturbed.x_minus - unperturbed.x_minus) / np.linalg.norm(d)
         ratios.append(float(np.linalg.norm(image) / np.linalg.norm(d)))
+        images.append(image / np.linalg.norm(d))
         d = image * (size / np.linalg.norm(image))
-    return {"size": size, "ratios": ratios, "estimate": float(np.exp(np.mean(np.log(ratios[-10:])))),
+    return {"size": size, "ratios": ratios, "estimate": _dominant_modulus(images, ratios),
+            "geometric_mean": float(np.exp(np.mean(np.log(ratios[-10:])))),
             "direction": (d / size).tolist(), "pre_impact_direction": before.tolist()}
+
+
+def _dominant_modulus(images: list[np.ndarray], ratios: list[float], window: int = 8) -> float:
+    """Largest |root| of z^2 = a z + b fitted (least squares) to u_(k+2) = a u_(k+1) + b u_k
+    over the last ``window`` iterates u_k of the unnormalised sequence u_(k+1) = J u_k
+    (rebuilt from the normalised ones and their growth ratios): exact for a dominant real
+    multiplier or complex pair, where the norm ratio alone oscillates (Garcia's pair
+    -0.19 +- 0.56i, |0.589|: ratios 0.04-13)."""
+    m = min(window, len(ratios))
+    if m < 3:
+        return float(ratios[-1]) if ratios else math.nan
+    # u_j for the last m+1 vectors: images[-(m+1)] is unit, each next one scaled by the ratio
+    scale = np.concatenate([[0.0], np.cumsum(np.log(ratios[-m:]))])
+    units = [v / np.linalg.norm(v) for v in images[-(m + 1):]]
+    u = [np.exp(s - scale[-1] / 2) * v for s, v in zip(scale, units)]
+    lhs = np.column_stack([np.concatenate([u[j + 1] for j in range(m - 1)]),
+                           np.concatenate([u[j] for j in range(m - 1)])])
+    rhs = np.concatenate([u[j + 2] for j in range(m - 1)])
+    (a, b), *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
+    return float(np.max(np.abs(np.roots([1.0, -a, -b]))))
 
 
 def survey(csv_path: Path, every: int = 8, size: float = 1e-6, iterations: int = 25) -> list[dict]:
