@@ -51,8 +51,13 @@ def test_every_row_records_its_settings_and_the_command_time(solved_table):
     # the whole command (imports aside): more than the sum of the points, less than the call
     assert sum(float(r["seconds"]) for r in rows(out / "table.csv")) <= float(run["wall_time_s"]) <= elapsed
     assert run["computed"] == "4" and "--nodes 20" in run["command"]
+    assert run["workers"] == "1" and float(run["load_start"]) >= 0 and float(run["load_end"]) >= 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["total_command_wall_time_s"] == pytest.approx(float(run["wall_time_s"]))
+    times = summary["point_seconds"]
+    assert times["all"]["count"] == 4 == times["solved"]["count"] + times["failed"]["count"]
+    assert times["all"]["q10"] <= times["all"]["q50"] <= times["all"]["q100"]
+    assert times["all"]["sum"] == pytest.approx(summary["sum_point_seconds"])
     assert summary["settings"]["intervals"] == ["20"]
 
 
