@@ -270,6 +270,9 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
                 future = pool.submit(_timed, solve, pick.budget_s, grid.point(pick.index), warm)
                 pending[future] = (pick, time.perf_counter())
                 busy.add(pick.index)
+                print(f"[{time.strftime('%H:%M:%S')}] start {grid.point(pick.index)} from "
+                      f"{None if pick.source is None else grid.point(pick.source)} (budget {pick.budget_s:g} s"
+                      f"{', retry' if pick.retry else ''})", file=sys.stderr, flush=True)
             if not pending:
                 break
             now = time.perf_counter()
