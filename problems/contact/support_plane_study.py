@@ -25,7 +25,11 @@ Per clip and choice: the angle to the reference ground (deg), the tilt from the 
 ``up`` (deg), the error per tilt angle (a about the first horizontal axis = x for up = z,
 i.e. roll across a motion along x; b about the second, pitch along x; deg), and for
 ``corners`` the mean height of each foot's support points above the reference ground (mm);
-the tilt std (deg) where the choice states one.
+the tilt std (deg) where the choice states one. ``corners_rest_refit``: the ``corners``
+plane after the body is fitted again with the feet's rest geometry measured against the
+first ``corners`` plane (``problems.contact.rest_ground``, what ``problems.contact`` does
+when the law's fit needs the tilt prior), and ``rest_refit_foot_mm``: the foot's heights
+(ankle, heel, toe, mtp above the sole, mm) of the first fit and of the refit.
 """
 
 from __future__ import annotations
@@ -160,12 +164,20 @@ def study(data: ContactData, names: Sequence[str], ground: tuple[np.ndarray, flo
     return out
 
 
-def clip_data(name: str, data_dir: Path, fitted: dict) -> tuple[ContactData, list[str], tuple[np.ndarray, float]]:
+FOOT_HEIGHTS = ("ankle_height", "heel_height", "toe_height", "mtp_height")
+
+
+def clip_data(name: str, data_dir: Path, fitted: dict, rest_normal: np.ndarray | None = None,
+              feet: dict | None = None) -> tuple[ContactData, list[str], tuple[np.ndarray, float]]:
     """Contact data of a shared or built clip as ``problems.contact.estimation.run`` makes it,
-    the names of its contact points, and its reference ground."""
+    the names of its contact points, and its reference ground; with ``rest_normal`` the
+    lengths' rest rule is taken against that normal (``problems.contact.rest_ground``).
+    ``feet``, if given, receives the fitted foot heights (``FOOT_HEIGHTS``, m)."""
     from problems.contact.estimation import SMOOTHING_HZ, smoothness_for
     from problems.contact.kinematics import contact_data, kinematics
+    from problems.contact.rest_ground import rest_lengths
     from problems.mocap.kinematic_fit import fit_motion
+    from problems.mocap.lengths import estimate_lengths
     from problems.mocap.motion_file import read_motion
 
     if name in built_clips.BUILT:
@@ -174,7 +186,10 @@ def clip_data(name: str, data_dir: Path, fitted: dict) -> tuple[ContactData, lis
         motion = read_motion(data_dir / f"{name}.h5")
     if motion.reference_ground is None:
         raise ValueError(f"{name}: no /reference/ground to compare with")
-    fit = fit_motion(motion, smoothness=smoothness_for(SMOOTHING_HZ), progress=False)
+    lengths = estimate_lengths(motion) if rest_normal is None else rest_lengths(motion, rest_normal)
+    if feet is not None:
+        feet.update({key: lengths.get(key, 0.0) for key in FOOT_HEIGHTS})
+    fit = fit_motion(motion, lengths, smoothness=smoothness_for(SMOOTHING_HZ), progress=False)
     data = contact_data(fit.body, kinematics(fit.body, fit.q, motion.fps), motion.up)
     return data, [fit.body.contact_point_names[k] for k in data.point_index], motion.reference_ground
 
@@ -196,11 +211,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     report, fitted = {}, {}
     for name in args.only or CLIPS:
         try:
-            report[name] = study(*clip_data(name, args.data, fitted))
+            first_feet, refit_feet = {}, {}
+            data, names, ground = clip_data(name, args.data, fitted, feet=first_feet)
+            report[name] = study(data, names, ground)
+            refit = clip_data(name, args.data, fitted, support_plane(data).normal, feet=refit_feet)
         except (MotionError, ValueError, OSError) as exc:
             fail(str(exc))
+        report[name]["corners_rest_refit"] = study(*refit)["corners"]
+        report[name]["rest_refit_foot_mm"] = {"first": {k: 1000 * v for k, v in first_feet.items()},
+                                              "refit": {k: 1000 * v for k, v in refit_feet.items()}}
         row = report[name]
-        print(f"{name:26s} " + "  ".join(f"{c} {row[c]['error_deg']:.2f}" if row[c] else f"{c} -" for c in CHOICES))
+        print(f"{name:26s} " + "  ".join(f"{c} {row[c]['error_deg']:.2f}" if row[c] else f"{c} -"
+                                         for c in (*CHOICES, "corners_rest_refit")))
     with atomic_path(args.out) as tmp:
         tmp.write_text(json.dumps(report, indent=2) + "\n")
     print(f"wrote {args.out}")

@@ -48,12 +48,24 @@ the tilt angles from the prior's centre added to J, and the result says so
   statistical std (0.4-0.5 deg); a slope below that cannot be told from a level floor.
   The tilt is a roll across the direction of motion (tilt errors a -2.01 / b +0.47 deg on
   the jump, the right foot's support points 16 mm above the ground and the left's 7 mm;
-  a -1.32 / b -0.07 deg on the walk). Other choices of sole points (foot midlines, toe
-  tips, the lowest point per foot, one point per stance:
+  a -1.32 / b -0.07 deg on the walk). It is the source's own feet: the DeepMimic jump's
+  foot boxes rest rolled 3-9 deg (both to the same side) and the right one pitched 9-12 deg
+  toe-up (their heel, toe and ball points span the box's mid-plane, the ankle lies in it),
+  and the fit reproduces them within 1-3 mm. Other choices of sole points (foot midlines,
+  toe tips, the lowest point per foot, one point per stance:
   ``python -m problems.contact.support_plane_study``) give 0.9-2.9 deg on the jump and
-  0.65-1.81 deg on the walk, and 1.27-3.51 deg on the -5 deg built jump with 8 contact
-  frames: none lowers the level error below ~1.5 deg on both and keeps the tilted clips,
-  so the gate stays at 3 deg (``results/contact/support_plane_study.json``).
+  0.65-1.81 deg on the walk. Two alternatives to the gate, measured by
+  ``python -m problems.contact.prior_study`` (``results/contact/prior_study.json``): a
+  height offset per foot estimated with the plane (prior std 2-20 mm) makes the plane
+  worse (jump 3.6-5.6 deg, OpenSim walk 3.9-4.8 deg: the plane then follows each foot's
+  own rolled sole); one Gaussian prior, the product of the prior on ``up`` (std s) and the
+  support plane (its std and a 2.1 deg systematic), cannot meet both the level jump's 1 deg
+  and the tilted built jumps' 3 deg: s = 1, 2, 3 deg give 0.45 / 6.52 / 3.92,
+  1.07 / 2.81 / 1.67 and 1.44 / 1.62 / 0.96 deg on the jump / 8 deg / -5 deg clips
+  (the gate: 0.13 / 0.84 / 1.36 deg); so the gate stays at 3 deg. On a slope the
+  support plane needs the feet's rest geometry measured against the ground, not ``up``
+  (``problems.contact.rest_ground``, done by ``problems.contact.estimation.run``): the
+  -5 deg built jump's support plane is then 6.05 deg from up (1.32 deg off the truth).
 """
 
 from __future__ import annotations
