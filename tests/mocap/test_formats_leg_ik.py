@@ -58,3 +58,15 @@ def test_segment_frames_carry_the_markers():
     for body, (R, origin) in leg_ik.segment_frames(q).items():
         local = np.array(list(leg_ik.MARKERS[body].values()))
         np.testing.assert_allclose(np.einsum("tij,nj->tni", R, local) + origin[:, None], markers[body], atol=1e-12)
+
+
+def test_the_examples_ik_held_the_subtalar_angles():
+    """A difference from the reference, stated in the module docstring: the example's own IK
+    (subject01_walk1_ik.mot) kept the subtalar angles constant (5.17 deg right, 14.95 deg
+    left) and the mtp angles at 0 over the trial; leg_ik leaves the subtalar angles free."""
+    from problems.mocap.formats.opensim_mot import read_storage
+    ik = read_storage(WALK.parent / "subject01_walk1_ik.mot")
+    for name, value in (("subtalar_angle_r", 5.1728), ("subtalar_angle_l", 14.9492), ("mtp_angle_r", 0.0), ("mtp_angle_l", 0.0)):
+        c = ik.column(name)
+        assert np.ptp(c) < 1e-4 and abs(c.mean() - value) < 1e-3, (name, c.min(), c.max())
+    assert np.ptp(ik.column("ankle_angle_r")) > 20  # while the ankle moved

@@ -17,7 +17,9 @@ the model's own kinematics:
 * mtp centre: the calcn's mtp offset (toes origin; the model's toe markers are on calcn).
 
 Markers (:data:`MARKERS`, m, in their body frames) are the model's pelvis, thigh, shank and
-foot markers, all weighted alike (the example's IK weights are not distributed with it). The
+foot markers, all weighted alike (the example's IK weights are not distributed with it), and
+the subtalar angles free, where the example's own IK kept them constant (5.17 deg right,
+14.95 deg left, in its subject01_walk1_ik.mot). The
 trunk and its markers are left out: with the lumbar joint's 3 rotations free they reach the
 pelvis only through the position of that joint.
 
