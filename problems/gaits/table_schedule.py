@@ -11,13 +11,15 @@ So, one point at a time per worker, :func:`choose` picks
 1. a point none of whose grid neighbours failed, with the most solved neighbours first
    (a point surrounded by solved ones is nearly an interpolation), then the nearest to
    the seed in grid steps; its warm start is a solved neighbour (one grid step away,
-   preferred axis: see ``_source_key``), with the full budget ``max_point_s``;
+   preferred axis: see ``_source_key``), with the first-pass budget ``FIRST_PASS_S``;
 2. only then a point next to a failure, with the cut budget ``near_failure_s``;
 3. last, a *retry* of a failed point, only from a solved neighbour it has not been
    started from yet (the starts a row was given are read from its ``warm_from`` and
    ``evidence``), with the cut budget; a retry replaces the row (solved or failed, its
-   evidence keeps the earlier attempt's). A failed point without such a neighbour is not
-   retried; ``retry_all`` (after a code fix) forgets the starts tried before, once.
+   evidence keeps the earlier attempt's); ``retry_all`` (after a code fix) forgets the
+   starts tried before, once;
+4. a failed point whose last attempt ran out of a budget below ``max_point_s`` is retried
+   once more with the full budget (``ran_out_of``). Any other failed point is not retried.
 
 A search still running after 1.5 x its budget + 60 s (``hard_limit``) is ended and
 recorded as failed, saying so. A point without any solved neighbour waits (the seed, when nothing is solved yet, starts
@@ -46,6 +48,11 @@ import numpy as np
 from ocp.grid import Grid, Index
 from ocp.sweep import SweepSummary
 from ocp.sweep_store import SweepStore, parse_index
+
+FIRST_PASS_S = 240.0
+"""Budget (s) of a point's first attempt away from failures: every solved point of the
+85-point KW table took at most 138 s (load 8-50); a point that runs out of it is retried
+with the table's full budget ``max_point_s`` when nothing else is left."""
 
 NEAR_FAILURE_S = 200.0
 """Budget (s) of a point next to a failed one and of a retry: solved points of the KW
@@ -100,10 +107,14 @@ def _steps(a: Index, b: Index) -> int:
 
 
 def choose(grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Index]], busy: set[Index],
-           seed: Index, max_point_s: float, near_failure_s: float = NEAR_FAILURE_S) -> Pick | None:
+           seed: Index, max_point_s: float, near_failure_s: float = NEAR_FAILURE_S,
+           first_pass_s: float = FIRST_PASS_S, exhausted: Mapping[Index, float] | None = None) -> Pick | None:
     """The next point to solve (rules in the module docstring), or None when nothing can
     start now. ``solved``: points with a payload; ``failed``: failed point -> the starts
-    it was given; ``busy``: points in flight (neither chosen nor used as a source)."""
+    it was given; ``busy``: points in flight (neither chosen nor used as a source);
+    ``exhausted``: failed point -> the budget its last attempt ran out of."""
+    exhausted = exhausted or {}
+
     def fmt(idx: Index) -> str:
         p = grid.point(idx)
         return ", ".join(f"{p[n]:g}" for n in grid.names)
@@ -112,7 +123,7 @@ def choose(grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Inde
         if seed in failed or seed in busy:
             return None
         return Pick(seed, None, max_point_s, False, "")
-    fresh, retries = [], []
+    fresh, retries, longer = [], [], []
     for idx in grid.indices():
         if idx in solved or idx in busy:
             continue
@@ -127,12 +138,16 @@ def choose(grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Inde
             if new:
                 start = min(new, key=lambda nb: _source_key(idx, nb))
                 retries.append(((-len(new), _steps(idx, seed), idx), start))
+            elif exhausted.get(idx, max_point_s) < max_point_s:
+                longer.append(((_steps(idx, seed), idx), nearest))
             continue
         fresh.append(((bool(bad), -len(good), _steps(idx, seed), idx), nearest, bad))
     if fresh:
         (near_failure, *_rest, idx), source, bad = min(fresh)
         if not near_failure:
-            return Pick(idx, source, max_point_s, False, "")
+            budget = min(max_point_s, first_pass_s)
+            return Pick(idx, source, budget, False, "" if budget >= max_point_s else
+                        f"budget {budget:g} s (first pass; the full {max_point_s:g} s on a retry if it runs out)")
         budget = min(max_point_s, near_failure_s)
         return Pick(idx, source, budget, False,
                     f"budget cut to {budget:g} s (of {max_point_s:g} s): neighbour(s) "
@@ -142,7 +157,27 @@ def choose(grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Inde
         budget = min(max_point_s, near_failure_s)
         return Pick(idx, source, budget, True,
                     f"retry from the newly solved neighbour ({fmt(source)}), budget {budget:g} s")
+    if longer:
+        (*_rest, idx), source = min(longer)
+        return Pick(idx, source, max_point_s, True,
+                    f"retry with the full budget {max_point_s:g} s: the last attempt ran out of its "
+                    f"{exhausted[idx]:g} s")
     return None
+
+
+_BUDGET = re.compile(r"budget (?:cut to )?([0-9.]+) s")
+_RAN_OUT = ("Maximum_WallTime_Exceeded", "budget was spent", "over the hard limit")
+
+
+def ran_out_of(row: Mapping[str, str], max_point_s: float) -> float | None:
+    """The budget (s) a failed row's last attempt ran out of (IPOPT's wall cap, the
+    point's budget spent, or the hard limit), or None if it did not run out. The budget
+    is the scheduler's note in the evidence (``budget ... s``), else ``max_point_s``."""
+    current = row.get("evidence", "").split("earlier attempt:")[0]
+    if not any(mark in current for mark in _RAN_OUT):
+        return None
+    found = _BUDGET.search(current)
+    return float(found.group(1)) if found else max_point_s
 
 
 def hard_limit(budget_s: float, extra_s: float = HARD_LIMIT_EXTRA_S) -> float:
@@ -209,7 +244,7 @@ def _row_index(grid: Grid, row: Mapping[str, str], names: tuple[str, ...]) -> In
 
 def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_point_s: float,
               workers: int = 1, near_failure_s: float = NEAR_FAILURE_S, retry_all: bool = False,
-              hard_extra_s: float = HARD_LIMIT_EXTRA_S) -> SweepSummary:
+              hard_extra_s: float = HARD_LIMIT_EXTRA_S, first_pass_s: float = FIRST_PASS_S) -> SweepSummary:
     """Solve the table's missing points in :func:`choose` order, ``workers`` at a time.
 
     ``solve(budget_s, point, warm) -> (row, payload)`` must be picklable (a
@@ -223,6 +258,7 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
     solved = {idx for idx in rows if store.has_payload(idx)}
     failed = {idx: (frozenset() if retry_all else tried_starts(grid, row))
               for idx, row in rows.items() if idx not in solved}
+    exhausted = {idx: b for idx in failed if (b := ran_out_of(rows[idx], max_point_s)) is not None}
     skipped = len(rows)
     busy: set[Index] = set()
     counts = {"solved": 0, "failed": 0}
@@ -246,12 +282,15 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
         store.append(pick.index, row, payload, warm_from=pick.source, seconds=seconds)
         rows = store.rows()
         busy.discard(pick.index)
+        exhausted.pop(pick.index, None)
         if payload is not None:
             solved.add(pick.index)
             failed.pop(pick.index, None)
             counts["solved"] += 1
         else:
             failed[pick.index] = failed.get(pick.index, frozenset()) | tried_starts(grid, rows[pick.index])
+            if (budget := ran_out_of(rows[pick.index], max_point_s)) is not None:
+                exhausted[pick.index] = budget
             counts["failed"] += 1
         print(f"[{time.strftime('%H:%M:%S')}] {grid.point(pick.index)} {row.get('status')} "
               f"in {seconds:.1f} s (budget {pick.budget_s:g} s{', retry' if pick.retry else ''})",
@@ -263,7 +302,7 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
     try:
         while True:
             while len(pending) < workers and not stop["count"]:
-                pick = choose(grid, solved, failed, busy, seed, max_point_s, near_failure_s)
+                pick = choose(grid, solved, failed, busy, seed, max_point_s, near_failure_s, first_pass_s, exhausted)
                 if pick is None:
                     break
                 warm = None if pick.source is None else store.payload(pick.source)

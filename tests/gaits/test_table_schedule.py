@@ -34,15 +34,32 @@ def test_choose_prefers_points_away_from_failures():
     seed = (1, 1)
     solved, failed = {seed}, {(1, 0): frozenset({seed})}
     pick = choose(GRID, solved, failed, set(), seed, 600.0, near_failure_s=100.0)
-    assert pick.index in {(1, 2), (0, 1), (2, 1)} and pick.budget_s == 600.0 and not pick.retry
+    assert pick.index in {(1, 2), (0, 1), (2, 1)} and pick.budget_s == 240.0 and not pick.retry
+    assert "first pass" in pick.note
     solved |= {(1, 2), (0, 1), (2, 1), (0, 2), (2, 2)}
     pick = choose(GRID, solved, failed, set(), seed, 600.0, near_failure_s=100.0)
     assert pick.index in {(0, 0), (2, 0)} and pick.budget_s == 100.0 and "(1, 0) failed" in pick.note
     solved |= {(0, 0), (2, 0)}
     pick = choose(GRID, solved, failed, set(), seed, 600.0, near_failure_s=100.0)
     assert pick.retry and pick.index == (1, 0) and pick.source in {(0, 0), (2, 0)}
-    # every solved neighbour tried: nothing left to do
-    assert choose(GRID, solved, {(1, 0): frozenset({seed, (0, 0), (2, 0)})}, set(), seed, 600.0) is None
+    # every solved neighbour tried: nothing left to do, unless the last attempt ran out of a cut budget
+    tried = {(1, 0): frozenset({seed, (0, 0), (2, 0)})}
+    assert choose(GRID, solved, tried, set(), seed, 600.0) is None
+    assert choose(GRID, solved, tried, set(), seed, 600.0, exhausted={(1, 0): 600.0}) is None
+    pick = choose(GRID, solved, tried, set(), seed, 600.0, exhausted={(1, 0): 200.0})
+    assert pick.retry and pick.index == (1, 0) and pick.budget_s == 600.0 and "ran out of its 200 s" in pick.note
+
+
+def test_ran_out_of_reads_the_last_attempt_only():
+    from problems.gaits.table_schedule import ran_out_of
+
+    out = {"evidence": "strike-release warm from (5 km/h, 0.7 m, 0 deg): failed (NLP not solved "
+                       "(Maximum_WallTime_Exceeded)) || budget cut to 200 s (of 600 s): neighbour(s) (5, 0.7, 0) failed"}
+    assert ran_out_of(out, 600.0) == 200.0
+    assert ran_out_of({"evidence": "bent-contact not tried: the point's 600 s budget was spent"}, 600.0) == 600.0
+    converged = {"evidence": "strike-release cold: failed (re-simulation error 1e-2 > 1e-4) || earlier attempt: "
+                             "x (Maximum_WallTime_Exceeded) || budget 240 s (first pass)"}
+    assert ran_out_of(converged, 600.0) is None
 
 
 def test_tried_starts_reads_warm_from_and_evidence():
@@ -55,7 +72,7 @@ def test_tried_starts_reads_warm_from_and_evidence():
 def test_run_table_retries_and_cuts_budgets(tmp_path):
     solve = functools.partial(fake_solve, ((2.0, 1.0),), {(0.0, 0.0): (1.0, 0.0)})
     store = SweepStore(tmp_path / "t.csv", GRID, ("status", "evidence"))
-    summary = run_table(GRID, solve, store, (1, 1), 600.0, workers=1, near_failure_s=50.0)
+    summary = run_table(GRID, solve, store, (1, 1), 600.0, workers=1, near_failure_s=50.0, first_pass_s=600.0)
     with open(tmp_path / "t.csv", newline="") as fh:
         rows = {(float(r["a"]), float(r["b"])): r for r in csv.DictReader(fh)}
     assert len(rows) == 9                                   # one row per point, retries replaced theirs
@@ -95,7 +112,7 @@ def test_a_search_past_its_hard_limit_is_ended_and_recorded(tmp_path):
     solve = functools.partial(fake_solve, (), {}, hangs=((2.0, 2.0),))
     store = SweepStore(tmp_path / "t.csv", GRID, ("status", "reason", "evidence"))
     start = time.perf_counter()
-    summary = run_table(GRID, solve, store, (1, 1), 0.5, workers=1, hard_extra_s=1.0)
+    summary = run_table(GRID, solve, store, (1, 1), 0.5, workers=1, hard_extra_s=1.0, first_pass_s=0.5)
     assert time.perf_counter() - start < 60
     with open(tmp_path / "t.csv", newline="") as fh:
         rows = {(float(r["a"]), float(r["b"])): r for r in csv.DictReader(fh)}
