@@ -70,9 +70,9 @@ def stand_ins(monkeypatch):
     records what each search was given."""
     calls = []
 
-    def search(candidate, w, warm_request, options, cold_fallback, refinements):
+    def search(candidate, w, warm_request, options, cold_fallback, refinements, warm_duals=None):
         calls.append((candidate.knee_sequence, None if w is None else w.copy(), cold_fallback,
-                      options.extra["max_wall_time"], candidate.slope_deg))
+                      options.extra["max_wall_time"], candidate.slope_deg, warm_duals))
         return candidate, None, None, _solution(0.3 if candidate.knee_sequence == "bent-contact" else 0.1,
                                                 success=candidate.knee_sequence == "bent-contact")
 
@@ -212,3 +212,16 @@ def test_a_converted_start_is_solved_at_its_source_first(stand_ins):
     assert stand_ins[1][1].size == step_layout(target).size
     assert "bent-contact warm from the strike-release iterate, converted, of (5 km/h, 0.7 m, 2.15 deg) " \
            "(there: IPOPT Solve_Succeeded): solved" in row["evidence"]
+
+
+def test_the_neighbours_multipliers_go_with_its_own_optimum_only(stand_ins):
+    """The winner's lam_g/lam_x in the neighbour's payload warm-start the same sequence
+    (bench.gaits_warm: about half the iterations) and are said so in the evidence; the
+    cold bent-contact candidate gets none."""
+    config = TableConfig("kneed", "radau5", 54, THESIS, max_point_s=120.0)
+    winner = Solution(True, "Solve_Succeeded", 0.05, 10, 0.1, 0.0, {}, np.full(3, 0.05), np.array([1.0, -2.0]),
+                      np.array([0.5, 0.0, -0.5]))
+    row, _ = solve_point(config, POINT, pack_payload(NEIGHBOUR, [winner], winner=0))
+    (lam_g, lam_x), none = stand_ins[0][5], stand_ins[1][5]
+    assert lam_g.tolist() == [1.0, -2.0] and lam_x.tolist() == [0.5, 0.0, -0.5] and none is None
+    assert row["evidence"].startswith("strike-release warm from (5 km/h, 0.7 m, 2.15 deg) with its multipliers: failed")
