@@ -133,16 +133,21 @@ def request_from_args(args) -> GaitRequest:
     )
 
 
-def table_path(args) -> Path | None:
+def table_paths(args) -> list[Path]:
+    """The gait tables a request may start from: none (``--table none``), the one given, or
+    by default the repository's committed tables of the walker, ``results/gaits/MODEL/``
+    first, then its other families' (``results/gaits/MODEL_*/``, e.g. ``kneed_free``),
+    those that exist."""
     if args.table == "none":
-        return None
+        return []
     if args.table == "default":
-        path = REPOSITORY / "results" / "gaits" / args.model / "table.csv"
-        return path if path.exists() else None
+        root = REPOSITORY / "results" / "gaits"
+        paths = [root / args.model / "table.csv"] + sorted(root.glob(f"{args.model}_*/table.csv"))
+        return [p for p in paths if p.is_file()]
     path = Path(args.table)
     if not path.is_file():
         raise ValueError(f"--table {args.table}: no such file")
-    return path
+    return [path]
 
 
 def summary(gait: Gait) -> str:
@@ -167,31 +172,46 @@ def summary(gait: Gait) -> str:
 
 
 def table_failures(table: Path, request: GaitRequest) -> dict[str, str]:
-    """Knee sequences to skip for a ``request`` with a preference-ordered setting (``thesis``)
-    at exactly a point of ``table`` computed with that setting, method and intervals, whose
-    row is solved: the sequences before the row's winner that the table's search found
-    failing there (sequence -> what its row says). Rerunning them would repeat the table's
-    failed search (at +4.3 deg, strike-release: infeasible, minutes) only to arrive at the
-    row's winner. Empty otherwise."""
-    walker = request.walker
-    if not walker.first_solved_wins(request.knee_sequence):
-        return {}
+    """Knee sequences that ``table``'s search found failing at exactly ``request``'s point
+    on the request's method and intervals (sequence -> where that is recorded), from the
+    row's ``candidates`` column; empty elsewhere. The CLI does not rerun them (unless no
+    other candidate is left): that would repeat the table's failed search, e.g.
+    strike-release at +4.3 deg (infeasible; minutes)."""
     rows = read_table(table)
+    if "candidates" not in rows:
+        return {}
     point = {"speed_kmh": request.speed_kmh, "step_length_m": request.step_length, "slope_deg": request.slope_deg}
     at = [k for k in range(len(rows["status"]))
           if all(math.isclose(float(rows[a][k]), v, rel_tol=1e-9, abs_tol=1e-9) for a, v in point.items())]
-    if not at or rows["status"][at[0]] != "solved" or "candidates" not in rows:
+    if not at:
         return {}
-    k = at[0]
-    config = table_config(rows, request.model, k)
-    order = list(walker.candidates(request.knee_sequence))
-    winner = str(rows["knee_sequence"][k])
-    if (config.knee_sequence, config.method, config.nodes or walker.default_intervals) != \
-            (request.knee_sequence, request.method, request.intervals) or winner not in order:
+    config = table_config(rows, request.model, at[0])
+    if (config.method, config.nodes or request.walker.default_intervals) != (request.method, request.intervals):
         return {}
-    verdicts = dict(entry.split(":")[:2] for entry in str(rows["candidates"][k]).split() if ":" in entry)
-    return {name: f"failed at this point of {table}" for name in order[:order.index(winner)]
-            if verdicts.get(name) == "failed"}
+    verdicts = dict(entry.split(":")[:2] for entry in str(rows["candidates"][at[0]]).split() if ":" in entry)
+    return {name: f"failed at this point of {table}" for name, verdict in verdicts.items() if verdict == "failed"}
+
+
+def table_starts(args, request: GaitRequest) -> tuple[GaitRequest, tuple | None, dict[str, str]]:
+    """(the request on the mesh of the first table that can serve it, the warm starts (a
+    description, knee sequence -> start) merged over the tables, the first table's start
+    of a sequence winning, the sequences not to rerun: ``table_failures`` over the tables)."""
+    warm, skipped = None, {}
+    for table in table_paths(args):
+        try:
+            on_mesh = request
+            if warm is None and args.method is None and args.nodes is None:   # the table's mesh, if it can serve
+                on_mesh = dataclasses.replace(request, **table_mesh(table))
+            found = nearest_start(table, on_mesh)
+            if found is None:
+                continue
+            request, warm = on_mesh, (found if warm is None else (f"{warm[0]}; {found[0]}", {**found[1], **warm[1]}))
+        except (ValueError, OSError, KeyError) as exc:
+            print(f"  not using {table} for a warm start: {exc}", file=sys.stderr)
+    if warm is not None:
+        for table in table_paths(args):
+            skipped.update({k: v for k, v in table_failures(table, request).items() if k not in skipped})
+    return request, warm, skipped
 
 
 def _find(candidate: GaitRequest, warm: np.ndarray | None, warm_request: GaitRequest | None,
@@ -299,23 +319,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         request = request_from_args(args)
         model = request.build_model()
-        table = table_path(args)
+        table_paths(args)
     except ValueError as exc:
         fail(str(exc))
-    warm = None
-    if table is not None:
-        try:
-            on_mesh = request
-            if args.method is None and args.nodes is None:   # solve on the table's mesh when it can serve
-                on_mesh = dataclasses.replace(request, **table_mesh(table))
-            warm = nearest_start(table, on_mesh)
-            request = on_mesh if warm else request
-        except (ValueError, OSError, KeyError) as exc:
-            print(f"  not using {table} for a warm start: {exc}", file=sys.stderr)
+    request, warm, skipped = table_starts(args, request)
     print(f"searching a {request.model} gait on slope {request.slope_deg:g} deg from "
           + (warm[0] if warm else "the walker's default guess (cold start)") + " ...", file=sys.stderr)
     candidates = candidate_requests(request)
-    skipped = table_failures(table, request) if warm and table is not None else {}
+    skipped = {k: v for k, v in skipped.items() if k in {c.knee_sequence for c in candidates}}
+    if all(c.knee_sequence in skipped for c in candidates):   # nothing left: everything is retried
+        skipped = {}
     candidates = tuple(c for c in candidates if c.knee_sequence not in skipped)
     for name, why in skipped.items():
         print(f"  knee sequence {name}: not retried ({why})", file=sys.stderr)
