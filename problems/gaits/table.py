@@ -34,7 +34,7 @@ import numpy as np
 
 from ocp.grid import Grid
 from ocp.solve import SolverOptions
-from ocp.sweep import run_sweep
+from ocp.sweep import SweepSummary, run_sweep
 from ocp.sweep_store import SweepStore
 from ocp.transcription import METHODS
 from problems.common.atomic import atomic_path
@@ -249,6 +249,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         fail(f"{exc} (rerun with the table's settings, use another --out, or delete the file to start over)")
     workers = args.workers or os.cpu_count() or 1
+    done_before = store.done()
+    solved_before = sum(store.has_payload(i) for i in done_before)
     seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in grid.axes})
     print(f"{args.model} gait table: {grid.size} points ({len(store.done())} already done) -> {out}", file=sys.stderr)
     try:
@@ -260,8 +262,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 workers=workers, retry_all=args.retry_failed)
     except RuntimeError as exc:
         fail(str(exc))
-    except KeyboardInterrupt:
-        print(f"interrupted: {len(store.done())} of {grid.size} points are in {out / 'table.csv'}; "
+    except KeyboardInterrupt:                     # a second Ctrl-C: the points in flight are abandoned
+        after = SweepStore(out / "table.csv", grid, table_fields(walker), settings=table_settings(config))
+        solved = sum(after.has_payload(i) for i in after.done()) - solved_before
+        computed = len(after.done()) - len(done_before)
+        _log_run(out / "runs.csv", started, time.perf_counter() - start,
+                 SweepSummary(grid.size, len(done_before), solved, computed - solved, 0.0, True), argv, workers, load)
+        print(f"interrupted: {len(after.done())} of {grid.size} points are in {out / 'table.csv'}; "
               "the same command resumes", file=sys.stderr)
         return INTERRUPTED
     wall = time.perf_counter() - start
