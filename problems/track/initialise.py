@@ -201,3 +201,64 @@ def start_sampler(prior: MotionPrior, obs, guess: Guess, height_m: float, extra:
     pose = keypoint_start(prior, np.asarray(kp.positions), np.asarray(kp.confidence), kp.names, obs.camera,
                           guess, height_m)
     return pose_sampler(prior, pose, guess, height_m, Spread(), extra)
+
+
+SILHOUETTE_SEARCH_M = 0.5
+"""Half-width (m) of the square of ground positions ``silhouette_guess`` searches (5 cm grid)."""
+SILHOUETTE_ERODE_PX = 2
+"""Pixels eroded off the foreground mask before ``silhouette_guess`` compares it: the mask's
+gradient features (``background.features``: Sobel of the grey image blurred by 1 px) mark a
+1-3 px rim outside the person's edge as foreground, which makes a larger, nearer body match
+better."""
+
+
+def silhouette_guess(prior: MotionPrior, guess: Guess, foreground: np.ndarray, camera: Camera, height_m: float,
+                     rng: np.random.Generator, extra: Mapping[str, Any] | None = None) -> Guess:
+    """``guess`` with its ground position moved (within +-``SILHOUETTE_SEARCH_M`` m, 5 cm
+    grid) to where the start pose's projected body best matches the frame-0 ``foreground``
+    mask (h, w) bool, eroded by ``SILHOUETTE_ERODE_PX`` and cut to a window of the start
+    pose's image size on each side of it: largest intersection over union.
+
+    Why (video only): the ground line from the blob's lowest pixel lands ~0.2 m towards
+    the camera (walk render: (0.23, 0.17) m from the truth, camera at y = +7 m), and the
+    image likelihood with the generic foreground mixture prefers a body nearer the camera
+    still (its best shift on frame 0 is the search's edge, +0.5 m towards it), so the
+    per-part mixtures fitted at that start pose (``inputs.with_part_models``) learn
+    background at the rim and make a nearer body nearly free (0-6 log units for 0.3 m,
+    against 13-20 with part models fitted at the truth). The union in IoU charges the rim."""
+    import cv2
+
+    from problems.track.background import body_mask
+    from problems.track.body_shape import BodyShape
+
+    body = BodyShape(prior.joint_names, height_m=height_m)
+    pose = start_pose(prior, guess, rng, extra)
+    core = cv2.erode(foreground.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=SILHOUETTE_ERODE_PX) > 0
+    ys, xs = np.nonzero(body_mask(camera, body, pose, prior.joint_names))
+    if not len(ys):
+        return guess
+    h, w = ys.max() - ys.min() + 1, xs.max() - xs.min() + 1  # compare near the start pose only (other people)
+    window = np.zeros_like(core)
+    window[max(ys.min() - h, 0):ys.max() + h + 1, max(xs.min() - w, 0):xs.max() + w + 1] = True
+    core &= window
+    grid = np.arange(-SILHOUETTE_SEARCH_M, SILHOUETTE_SEARCH_M + 1e-9, 0.05)
+    best, best_iou = (0.0, 0.0), -1.0
+    for dx in grid:
+        for dy in grid:
+            mask = body_mask(camera, body, pose + np.array([dx, dy, 0.0]), prior.joint_names)
+            union = int((mask | core).sum())
+            iou = (mask & core).sum() / union if union else 0.0
+            if iou > best_iou:
+                best, best_iou = (float(dx), float(dy)), float(iou)
+    return Guess(position=(guess.position[0] + best[0], guess.position[1] + best[1]), heading=guess.heading,
+                 speed_kmh=guess.speed_kmh, phase=guess.phase, stance_left=guess.stance_left)
+
+
+def video_guess(prior: MotionPrior, obs, guess: Guess, height_m: float, rng: np.random.Generator,
+                extra: Mapping[str, Any] | None = None) -> Guess:
+    """``silhouette_guess`` on frame 0's foreground mask for video observations (``obs``:
+    ``inputs.Observations``); ``guess`` unchanged for keypoints."""
+    if obs.kind != "video" or obs.background is None or obs.frames is None:
+        return guess
+    return silhouette_guess(prior, guess, obs.background.foreground_mask(obs.frames[0]), obs.camera, height_m,
+                            rng, extra)
