@@ -27,7 +27,7 @@ from problems.mocap.keypoints import KeypointsError
 from problems.track.camera import CameraError
 from problems.track.body_fit import keypoint_body
 from problems.track.initialise import (InitialisationError, best_phase, start_pose, start_sampler,
-                                      stature_from_keypoints, video_guess, walking_line)
+                                      stature_from_keypoints, walking_line)
 from problems.track.inputs import (KEYPOINT_SIGMA_PX, VIDEO_SUFFIXES, InputError, Observations, load_keypoints,
                                    load_video, with_part_models)
 from problems.track.pipeline import ANNEALING, PRIORS, TrackResult, make_prior, track, tracking_likelihood, write_track
@@ -177,7 +177,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         height = args.height if args.height is not None else fitted
         prior, extra = make_prior(args.prior, obs.fps, height, dims=dims)
         guess = best_phase(prior, obs.likelihood, line, rng, extra=extra)
-    guess = video_guess(prior, obs, guess, height, rng, extra)  # the blob's ground line lands too near
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=args.particles, ess_fraction=args.ess_fraction,
                        scheme=resampler(args.resampling),

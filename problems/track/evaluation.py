@@ -39,8 +39,7 @@ from problems.mocap.motion_file import read_motion
 from problems.track.body_fit import keypoint_body
 from problems.track.camera import Camera
 from problems.track.evaluation_report import TARGETS_MM, write_report
-from problems.track.initialise import (best_phase, start_pose, start_sampler, stature_from_keypoints, video_guess,
-                                      walking_line)
+from problems.track.initialise import best_phase, start_pose, start_sampler, stature_from_keypoints, walking_line
 from problems.track.inputs import KEYPOINT_SIGMA_PX, Observations, video_observations, with_part_models
 from problems.track.pipeline import ANNEALING, PRIORS, make_prior, track, tracking_likelihood
 from problems.track.resampling import resampler
@@ -165,7 +164,6 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
         dims, height = keypoint_body(prior, obs, guess)
         prior, extra = make_prior(prior_name, obs.fps, height, dims=dims)
         guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
-    guess = video_guess(prior, obs, guess, height, rng, extra)  # the blob's ground line lands too near
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"),
                        lookahead=None if tau < 0 else LookAhead(tau, 0.9, "current"), annealing=annealing)
