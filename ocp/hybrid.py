@@ -150,9 +150,10 @@ def step_layout(problem: StepProblem) -> Layout:
     return layout
 
 
-def build_step_nlp(problem: StepProblem) -> NLP:
+def build_step_nlp(problem: StepProblem, kinds: list[str] | None = None) -> NLP:
     """The NLP of ``problem``; its parameters are (speed m/s, step length m), and the
-    slope (rad) with ``problem.slope_parameter``."""
+    slope (rad) with ``problem.slope_parameter``. ``kinds``, if given, is filled with the
+    kind of each constraint row (e.g. 'swing-foot clearance'), to read multipliers by."""
     model, method = problem.model, problem.method
     layout = step_layout(problem)
     w, v = layout.symbols()
@@ -166,6 +167,7 @@ def build_step_nlp(problem: StepProblem) -> NLP:
 
     durations = [v[f"T{i}"] for i in range(len(phases))]
     total = sum(durations[1:], durations[0])
+    c.kind = "period bounds"
     c.bounded(total, *problem.duration_bounds)
     cost_integral = 0
     states, torques_all, derivatives = [], [], []
@@ -176,13 +178,16 @@ def build_step_nlp(problem: StepProblem) -> NLP:
         h = durations[i] / phase.intervals
         P_rep = ca.repmat(P, 1, n_points)
         F = ca.horzcat(X[:, n_q:], Acc)
+        c.kind = "collocation"
         c.equal(ca.vec(method.defects(X, F, h)))
         residual = model.dynamics_residual.map(n_points)(X.T, Acc.T, P_rep, W.T)
         if gravity is not None:
             residual = residual - gravity.map(n_points)(X.T, parameters[2])
+        c.kind = "equations of motion"
         c.equal(ca.vec(residual))
         lower = limit_lower_bounds(problem, i, n_points)
         for j, locked in enumerate(phase.locked):
+            c.kind = f"limit {j} {'held' if locked else 'not crossed'} in phase {i}"
             if locked:
                 c.equal(Acc @ A_rows[j, :].T)
             else:
@@ -199,10 +204,12 @@ def build_step_nlp(problem: StepProblem) -> NLP:
     _phase_transitions(c, model, phases, states, v)
     x_end, x_start = states[-1][-1, :].T, states[0][0, :].T
     value_end, armed_end = model.heel_strike(x_end)
+    c.kind = "heel strike"
     c.equal(value_end)
     c.at_least(armed_end - ARMED_MARGIN)
     _periodicity(c, model, phases, x_end, x_start, P)
     shift = model.origin_shift(x_end)
+    c.kind = "targets"
     if problem.target_step_length:
         c.equal(shift - step_length)
     if problem.target_speed:
@@ -217,6 +224,8 @@ def build_step_nlp(problem: StepProblem) -> NLP:
         cost = cost + problem.impulse_weight * ca.fmax(iota, 0) ** problem.impulse_power
 
     g, lbg, ubg = c.stacked()
+    if kinds is not None:
+        kinds.extend(c.kinds)
     outputs = {"step_length": shift, "duration": total}
     for i in range(len(phases)):
         outputs[f"F{i}"] = derivatives[i]
@@ -258,6 +267,7 @@ def _phase_transitions(c, model, phases, states, v) -> None:
     """Knee strikes (free -> locked, impulsive stop (4.6)) and releases (locked -> free)."""
     n_q = model.n_q
     A_rows = ca.DM(model.limit_rows)
+    c.kind = "knee strikes and releases"
     for i in range(1, len(phases)):
         before, after = phases[i - 1], phases[i]
         x_end = states[i - 1][-1, :].T
@@ -277,6 +287,7 @@ def _periodicity(c, model, phases, x_end, x_start, P) -> None:
     n_q = model.n_q
     A_rows = ca.DM(model.limit_rows)
     x_impact = model.impact(x_end, P)
+    c.kind = "periodicity"
     first, last = phases[0], phases[-1]
     flags = ca.DM([1.0 if lock else 0.0 for lock in first.locked])
     c.equal((model.limit_stop(x_impact, flags) if model.n_limits else x_impact) - x_start)
@@ -292,6 +303,7 @@ def _periodicity(c, model, phases, x_end, x_start, P) -> None:
 
 def _clearance(c, model, clearance, states) -> None:
     """Swing foot above ground at every point but the first and the last of the step."""
+    c.kind = "swing-foot clearance"
     stacked = ca.vertcat(*states)
     interior = stacked[1:-1, :]
     values, armed = model.heel_strike.map(interior.shape[0])(interior.T)
@@ -304,6 +316,7 @@ def _clearance(c, model, clearance, states) -> None:
 class _Constraints:
     def __init__(self):
         self.g, self.lb, self.ub = [], [], []
+        self.kind, self.kinds = "", []
 
     def bounded(self, expr, lo, hi):
         """lo <= expr <= hi elementwise; ``lo``/``hi`` scalars or one value per element."""
@@ -312,6 +325,7 @@ class _Constraints:
         if n == 0:
             return
         self.g.append(expr)
+        self.kinds.extend([self.kind] * n)
         self.lb.append(np.broadcast_to(np.asarray(lo, dtype=float), (n,)).copy())
         self.ub.append(np.broadcast_to(np.asarray(hi, dtype=float), (n,)).copy())
 

@@ -1,0 +1,169 @@
+"""Why no Kneed Walker gait of the thesis family is found at +4.3 deg uphill (issue 16
+item 2): warm continuation of the committed table's optima towards the uphill point in
+small slope and step-length steps, with what binds at each step.
+
+Chains (Radau-5 on 54 intervals, as the table; each step a warm solve from the previous
+optimum and its multipliers, at most 300 IPOPT iterations and ``CAP_S`` s):
+
+* ``strike-release``: 5 km/h, 0.7 m from the table's +2.15 deg optimum up in slope;
+* ``bent-contact-slope``: 5 km/h, 1.0 m from the table's level bent-contact optimum up in
+  slope;
+* ``bent-contact-step``: the same to +2.15 deg, then shorter steps towards 0.7 m.
+
+Each chain stops at its first step that does not converge. Per step: IPOPT status,
+iterations, cost, controls, the controls on a bound with their bound multiplier, and per
+constraint kind (``ocp.hybrid.build_step_nlp(kinds=...)``) how many inequality rows are
+active (|multiplier| > 1e-6) and the largest |multiplier|, and, for a failed step, the
+largest violation per kind. A large multiplier is the cost's sensitivity to relaxing that
+constraint: what the gait is pressed against.
+
+``python -m bench.gaits_uphill [--part NAME ...]`` writes results/bench/gaits_uphill.json
+and .md (parts are kept, so they can be run one at a time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ocp.hybrid import build_step_nlp
+from ocp.solve import SolverOptions
+from problems.common.atomic import atomic_path
+from problems.gaits.request import GaitRequest
+from problems.gaits.step import step_problem
+from problems.gaits.stored import read_table, stored_iterate, table_config
+from problems.gaits.strategy import WARM_OPTIONS, cached_solver, nlp_parameters
+
+TABLE = Path(__file__).resolve().parents[1] / "results" / "gaits" / "kneed" / "table.csv"
+CAP_S = 60.0
+CHAINS = {
+    "strike-release": ("strike-release", (5.0, 0.7, 2.15), [(5.0, 0.7, 2.7), (5.0, 0.7, 2.95)]),
+    "bent-contact-slope": ("bent-contact", (5.0, 1.0, 0.0),
+                           [(5.0, 1.0, 1.1), (5.0, 1.0, 2.15), (5.0, 1.0, 2.5), (5.0, 1.0, 2.85)]),
+    "bent-contact-step": ("bent-contact", (5.0, 1.0, 0.0),
+                          [(5.0, 1.0, 1.1), (5.0, 1.0, 2.15), (5.0, 0.95, 2.15), (5.0, 0.9, 2.15), (5.0, 0.85, 2.15)]),
+}
+"""Name -> (knee sequence, table point of the seed (km/h, m, deg), the steps)."""
+
+
+def _request(sequence: str, point) -> GaitRequest:
+    return GaitRequest(model="kneed", speed_kmh=point[0], step_length=point[1], slope_deg=point[2],
+                       knee_sequence=sequence, method="radau5", nodes=54)
+
+
+def _seed(sequence: str, point) -> np.ndarray:
+    table = read_table(TABLE)
+    config = table_config(table, "kneed")
+    row = next(k for k in range(len(table["status"]))
+               if (table["speed_kmh"][k], table["step_length_m"][k], table["slope_deg"][k]) == point)
+    request, w = stored_iterate(TABLE.with_suffix(".warm"), table, row, config)
+    if request.knee_sequence != sequence:
+        raise RuntimeError(f"the table's point {point} is {request.knee_sequence}, not {sequence}")
+    return w
+
+
+def _binding(request: GaitRequest, solver, solution) -> dict:
+    """What presses on the solution: per constraint kind the active rows and multipliers."""
+    model = request.build_model()
+    problem = dataclasses.replace(step_problem(request, model, request.intervals), slope_parameter=True)
+    kinds: list[str] = []
+    nlp = build_step_nlp(problem, kinds)
+    if len(kinds) != nlp.g.shape[0] or solution.lam_g.shape != (len(kinds),):
+        raise RuntimeError("constraint kinds do not match the solver's NLP")
+    g = np.asarray(ca.Function("g", [nlp.w, nlp.parameters], [nlp.g])(solution.w, nlp_parameters(request))).ravel()
+    lbg, ubg = np.asarray(nlp.lbg), np.asarray(nlp.ubg)
+    violation = np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0)
+    kinds_arr = np.array(kinds)
+    lam = np.abs(solution.lam_g)
+    by_kind = {}
+    for kind in dict.fromkeys(kinds):
+        rows = kinds_arr == kind
+        inequality = rows & (lbg != ubg)
+        by_kind[kind] = dict(rows=int(rows.sum()), active=int((inequality & (lam > 1e-6)).sum()),
+                             max_multiplier=float(lam[inequality].max()) if inequality.any() else None,
+                             max_violation=float(violation[rows].max()))
+    names = model.control_names
+    P = np.asarray(solution.values["P"]).ravel()
+    lam_P = nlp.layout.unpack(solution.lam_x)["P"].ravel()
+    bounds = problem.control_bounds
+    at_bounds = {n: dict(value=float(p), bound="lower" if abs(p - bounds[n][0]) <= 1e-6 else "upper",
+                         multiplier=float(abs(q)))
+                 for n, p, q in zip(names, P, lam_P) if min(abs(p - bounds[n][0]), abs(p - bounds[n][1])) <= 1e-6}
+    return dict(constraints=by_kind, controls=dict(zip(names, map(float, P))), controls_at_bounds=at_bounds)
+
+
+def run_chain(name: str) -> list[dict]:
+    sequence, seed_point, steps = CHAINS[name]
+    w, duals = _seed(sequence, seed_point), None
+    options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
+    rows = []
+    for point in [seed_point] + steps:
+        request = _request(sequence, point)
+        _, solver = cached_solver(request, request.intervals, options)
+        start = time.perf_counter()
+        solution = solver.solve(w, nlp_parameters(request), CAP_S, duals)
+        row = dict(speed_kmh=point[0], step_length_m=point[1], slope_deg=point[2], ipopt_status=solution.status,
+                   success=solution.success, iterations=solution.iterations, wall_s=time.perf_counter() - start,
+                   cost=solution.cost, constraint_violation=solution.constraint_violation,
+                   **_binding(request, solver, solution))
+        rows.append(row)
+        print(f"{name} {point}: {solution.status}, {solution.iterations} it, cost {solution.cost:.5g}", file=sys.stderr)
+        if not solution.success:
+            break
+        w, duals = solution.w, (solution.lam_g, solution.lam_x)
+    return rows
+
+
+def markdown(report: dict) -> str:
+    lines = ["# Kneed Walker towards +4.3 deg uphill: warm continuation and what binds", "",
+             "`python -m bench.gaits_uphill` (see its docstring). Per step: the two constraint kinds with the largest "
+             "multipliers (active inequality rows; for a step that did not converge, the largest violations), the controls "
+             "on a bound (bound multiplier).", ""]
+    for name, part in report["parts"].items():
+        lines += [f"## {name} ({part['knee_sequence']}; load average {part['loadavg'][0]:.1f})", "",
+                  "| km/h | m | deg | IPOPT | iterations | cost | largest multipliers (active rows) | controls on a bound |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for r in part["steps"]:
+            if r["success"]:
+                kinds = sorted(((k, v) for k, v in r["constraints"].items() if v["max_multiplier"]),
+                               key=lambda kv: -kv[1]["max_multiplier"])[:2]
+                pressed = ", ".join(f"{k} {v['max_multiplier']:.3g} ({v['active']})" for k, v in kinds)
+            else:   # the multipliers of a non-converged iterate mean little: its largest violations
+                kinds = sorted(r["constraints"].items(), key=lambda kv: -kv[1]["max_violation"])[:2]
+                pressed = "violated: " + ", ".join(f"{k} {v['max_violation']:.2g}" for k, v in kinds)
+            bound = ", ".join(f"{n}={b['value']:.3g} ({b['bound']}, {b['multiplier']:.2g})"
+                              for n, b in r["controls_at_bounds"].items())
+            lines.append(f"| {r['speed_kmh']:g} | {r['step_length_m']:g} | {r['slope_deg']:g} | {r['ipopt_status']} | "
+                         f"{r['iterations']} | {r['cost']:.4g} | {pressed} | {bound} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bench.gaits_uphill", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--part", action="append", choices=sorted(CHAINS), help="chain(s) to run (default: all)")
+    p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory (default results/bench)")
+    args = p.parse_args(argv)
+    path = args.out / "gaits_uphill.json"
+    report = json.loads(path.read_text()) if path.exists() else {"parts": {}}
+    for name in args.part or sorted(CHAINS):
+        steps = run_chain(name)
+        report["parts"][name] = dict(knee_sequence=CHAINS[name][0], steps=steps, loadavg=os.getloadavg())
+        args.out.mkdir(parents=True, exist_ok=True)
+        for target, text in ((path, json.dumps(report, indent=2) + "\n"), (path.with_suffix(".md"), markdown(report))):
+            with atomic_path(target) as tmp:
+                tmp.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
