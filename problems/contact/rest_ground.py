@@ -11,8 +11,10 @@ jump with 8 contact frames (``problems.contact.built_clips``) the refitted foot 
 (2.87 deg off), inside the level floor's systematic error, and the estimate fell back on
 ``up`` (plane 4.62 deg off). With the clip's own foot geometry that plane is 1.3 deg off.
 
-What. When the law's fit leaves the plane undetermined and the resting support points do
-determine a plane, the lengths are estimated again with the feet's rest rule taken against
+What. When the law's fit leaves the plane undetermined and the resting support points span
+a plane (at least ``support_plane.MIN_FRAMES`` support frames spread wider than
+``MIN_SPAN_M``; its tilt std may still be too large to call it determined), the lengths
+are estimated again with the feet's rest rule taken against
 that plane's normal (``rest_lengths``: ``estimate_lengths`` of the motion with ``up``
 replaced by the normal; nothing else in it depends on ``up``, and the dynamics keep the
 file's ``up`` for gravity), the body is fitted again from the first fit's poses, and the
@@ -31,6 +33,7 @@ import math
 
 import numpy as np
 
+from problems.contact.support_plane import MIN_FRAMES, MIN_SPAN_M
 from problems.contact.uncertainty import Uncertainty
 from problems.mocap.lengths import estimate_lengths
 from problems.mocap.motion import Motion
@@ -39,9 +42,13 @@ from problems.mocap.motion import Motion
 def rest_normal(spread: Uncertainty) -> np.ndarray | None:
     """The unit normal the feet's rest geometry is to be measured against (the plane of the
     resting support points), or None when the estimate did not need the prior or that plane
-    is not determined (then ``up`` stays)."""
+    has too few support frames or too narrow a spread to be fitted at all (then ``up``
+    stays). Its tilt std need not be below the threshold of ``support_plane``'s
+    ``determined``: the sole tilted by the rest rule against ``up`` is what widens the
+    residuals on a slope, and whether the plane is determined is decided after the refit."""
     support = spread.support
-    if not (spread.plane_prior and support and support.get("determined")):
+    if not (spread.plane_prior and support and support.get("frames", 0) >= MIN_FRAMES
+            and support.get("span_m", 0.0) > MIN_SPAN_M):
         return None
     normal = np.asarray(support["normal"], float)
     return normal / np.linalg.norm(normal)

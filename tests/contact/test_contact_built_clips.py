@@ -193,20 +193,22 @@ def test_too_few_contact_frames_fall_back_on_up(jump):
 
 
 @pytest.mark.slow
-def test_flight_heavy_jump_on_a_5_degree_slope_with_8_contact_frames(jump):
+@pytest.mark.parametrize("seed", [0, 2])
+def test_flight_heavy_jump_on_a_5_degree_slope_with_8_contact_frames(jump, seed):
     """The second flight-heavy clip (-5 deg, flight 66 %): the law's fit leaves the roll
     undetermined; the body refitted with its feet's rest geometry against the plane of the
     resting support points (problems.contact.rest_ground) makes that plane tilted beyond
     the level floor's systematic error, and the estimate centred on it meets the targets:
-    plane within 3 deg of the truth (measured 1.36 deg; 4.76 deg before the builder put the
-    feet on the ground and the rest refit, then falling back on up), mean vertical force
-    within 10 % of m g of the truth's (0.686 vs 0.758 m g)."""
+    plane within 3 deg of the truth (measured 1.36 / 2.08 deg with noise seeds 0 / 2; 4.76
+    deg before the builder put the feet on the ground and the rest refit, then falling back
+    on up; seed 2's first support plane has std 1.03 deg, undetermined, until the refit),
+    mean vertical force within 10 % of m g of the truth's (0.686 / 0.691 vs 0.758 m g)."""
     from problems.contact.built_clips import truth_scores
     from problems.contact.estimation import run
     from problems.contact.synthetic_flight import build_flight
 
     source, poses = jump
-    motion, built = build_flight(source, contact_frames=8, tilt_deg=-5.0, poses=poses)
+    motion, built = build_flight(source, contact_frames=8, tilt_deg=-5.0, seed=seed, poses=poses)
     assert built.flight_fraction >= 0.5
     result = run(motion, progress=False)
     assert result.feet_rest_normal is not None and result.uncertainty.prior_centre == "support"

@@ -9,6 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from dynamics.body3d import Body3D, BodyParams
 from problems.contact.rest_ground import rest_lengths, rest_normal
+from problems.contact.support_plane import MIN_FRAMES, MIN_SPAN_M
 from problems.contact.uncertainty import Uncertainty
 from problems.mocap.lengths import estimate_lengths
 from problems.mocap.motion import JOINT_NAMES, Motion, Subject
@@ -55,10 +56,14 @@ def _spread(plane_prior: bool, support: dict | None) -> Uncertainty:
     return Uncertainty(np.zeros(6), np.zeros(6, bool), 1.0, 2.0, plane_prior, support=support)
 
 
-def test_rest_normal_only_when_the_prior_was_needed_and_the_support_plane_is_determined():
+def test_rest_normal_only_when_the_prior_was_needed_and_the_support_points_span_a_plane():
+    """The support plane's normal when the estimate needed the prior and the plane has enough
+    support frames spread wide enough, determined or not (its std is judged after the refit)."""
     tilted = [0.0, 0.1, 0.995]
-    assert rest_normal(_spread(False, {"normal": tilted, "determined": True})) is None
+    spanned = {"normal": tilted, "determined": False, "frames": MIN_FRAMES, "span_m": 2 * MIN_SPAN_M}
+    assert rest_normal(_spread(False, spanned)) is None
     assert rest_normal(_spread(True, None)) is None
-    assert rest_normal(_spread(True, {"normal": tilted, "determined": False})) is None
-    normal = rest_normal(_spread(True, {"normal": tilted, "determined": True}))
+    assert rest_normal(_spread(True, {**spanned, "frames": MIN_FRAMES - 1})) is None
+    assert rest_normal(_spread(True, {**spanned, "span_m": 0.5 * MIN_SPAN_M})) is None
+    normal = rest_normal(_spread(True, spanned))
     assert np.allclose(normal, np.array(tilted) / np.linalg.norm(tilted))
