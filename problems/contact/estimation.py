@@ -93,7 +93,7 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
     the impulse-momentum balance of the frames used (``problems.contact.fit``). The Laplace
     standard deviations follow; if they leave the plane's tilt undetermined
     (``problems.contact.uncertainty``) the estimate is repeated with a prior on the tilt,
-    and if the resting support points determine a plane the body is fitted again with the
+    and if the resting support points span a plane the body is fitted again with the
     feet's rest geometry measured against it and the plane estimated again
     (``problems.contact.rest_ground``)."""
     from problems.mocap.kinematic_fit import fit_motion
