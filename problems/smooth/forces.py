@@ -28,10 +28,22 @@ E_root = 1/2 r^T S^-1 r (S = diag(sigma_rf^2 I, sigma_rtau^2 I), (6.9)) plus the
     E_root + prior = 1/2 r0^T K^-1 r0 = 1/2 |L^-1 r0|^2,  K = L L^T,
 
 so the energy stays a function of three consecutive poses and theta (the window structure
-of :mod:`problems.smooth.hessian` holds). The whitened residual u = L^-1 r0 is returned as
-the "root wrench" ``S^(1/2) u`` whose E_root form is the energy's; the physical residual
-is r = S K^-1 r0. Not modelled (a smooth closed form cannot): unilateral contact (the
-normal force may pull; 13 % / 34 % of the normal force on the clean walks above).
+of :mod:`problems.smooth.hessian` holds).
+
+Unilateral contact (the default, ``ContactConstants.push_passes`` > 0). That Gaussian
+closed form lets normal forces pull (4.5 % of the normal force on the clean OpenSim walk,
+33 % on the clean DeepMimic walk). So a few more closed-form passes follow, each around the
+previous forces projected into the friction cone without pull (softplus of the normal
+force, tangential part at most a_tan times it) with a narrow prior: a smooth stand-in for
+the active-set steps of non-negative least squares. The forces returned are the last
+pass's, projected once more and scaled by the best non-negative factor (a line search along
+them, so never worse than no contact): they never pull and stay in the friction cone BY
+CONSTRUCTION, and E_root is that of the physical residual they leave, r = r0 - sum B_k f_k
+(u = S^(-1/2) r, no prior term). Clean clips at their true ground
+(``python -m problems.smooth.diagnose --clean``): OpenSim walk 1.21 % BW left (non-negative
+least squares: 1.76 %), DeepMimic walk 17.7 % (NNLS 16 %: its kinematics at the body's sole
+points is not unilaterally consistent). With ``push_passes`` = 0 the Gaussian model is
+returned, its whitened residual u = L^-1 r0 and physical residual r = S K^-1 r0.
 """
 
 from __future__ import annotations
@@ -128,8 +140,8 @@ def distributed_forces(r0, points, origin, normal, conf, sigma_rf: float, sigma_
     normal; times c_k^2 / (c_k^2 + 10^-4), so that points off the ground carry none) and a
     narrow prior (std ``c.push_std`` per component) around it, a smooth stand-in for the
     active-set steps of non-negative least squares. The forces returned are the last
-    pass's, projected once more: they never pull and stay in the friction cone BY
-    CONSTRUCTION, and the residual is the physical one they leave, r = r0 - sum_k B_k f_k,
+    pass's, projected once more and scaled by the best non-negative factor (never worse
+    than no contact): they never pull and stay in the friction cone BY CONSTRUCTION, and the residual is the physical one they leave, r = r0 - sum_k B_k f_k,
     with u = S^(-1/2) r (E_root = |u|^2 / 2 of (6.9), no prior term): what pushing forces
     cannot supply is root force, as a unilateral contact must leave it."""
     n_points = points.shape[1]
@@ -146,10 +158,17 @@ def distributed_forces(r0, points, origin, normal, conf, sigma_rf: float, sigma_
         means = [on[k] * unilateral(f, normal, c) for k, f in enumerate(forces)]
         u, x, forces = _solve(r0, arms, normal, weights, c.push_std**2 * ca.DM.eye(3), S, means)
     forces = [on[k] * unilateral(f, normal, c) for k, f in enumerate(forces)]
-    residual = r0
+    supplied = ca.SX.zeros(6)
     for k, X in enumerate(arms):
-        residual = residual - ca.vertcat(forces[k], ca.mtimes(X, forces[k]))
-    u = residual / ca.vertcat(*([sigma_rf] * 3 + [sigma_rtau] * 3))
+        supplied = supplied + ca.vertcat(forces[k], ca.mtimes(X, forces[k]))
+    # the best non-negative multiple of these forces (a line search along them, never worse
+    # than no contact): alpha = max(0, <Bf, r0>_S / <Bf, Bf>_S), smoothly
+    scale = 1.0 / ca.vertcat(*([sigma_rf] * 3 + [sigma_rtau] * 3))
+    wb, wr = supplied * scale, r0 * scale
+    alpha = _softplus(ca.dot(wb, wr) / (ca.dot(wb, wb) + 1e-9), 0.001) - 1e-5
+    forces = [alpha * f for f in forces]
+    residual = r0 - alpha * supplied
+    u = residual * scale
     return u, ca.horzcat(*forces), residual
 
 

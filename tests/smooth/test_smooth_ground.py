@@ -91,7 +91,8 @@ def _softplus(x: float, scale: float) -> float:
 def test_unilateral_passes_one_point_by_hand():
     # the same point with the unilateral passes: each pass is the Gaussian closed form around the
     # previous force pushed through softplus (prior std push_std), the result pushed through it
-    # once more, the residual what it leaves: by hand, a scalar recursion
+    # once more and scaled by the best non-negative factor, the residual what it leaves: by
+    # hand, a scalar recursion
     c = ContactConstants(force_normal=10.0, force_tangential=3.0, push_passes=3, push_scale=0.1, push_std=0.2)
     sf = 0.05
     r0 = ca.SX([0, 0, 9.81, 0, 0, 0])
@@ -102,6 +103,8 @@ def test_unilateral_passes_one_point_by_hand():
         mean = 1.0 / (1.0 + 1e-4) * _softplus(fz, 0.1)
         fz = mean + 0.2**2 / (0.2**2 + sf**2) * (9.81 - mean)
     fz = 1.0 / (1.0 + 1e-4) * _softplus(fz, 0.1)
+    wb, wr = fz / sf, 9.81 / sf                                  # the line search along it
+    fz *= _softplus(wb * wr / (wb * wb + 1e-9), 0.001) - 1e-5
     f, residual = (np.asarray(ca.evalf(x)).ravel() for x in (f, residual))
     assert f == pytest.approx([0, 0, fz], rel=1e-9, abs=1e-12)
     assert residual[2] == pytest.approx(9.81 - fz, rel=1e-9)
@@ -121,6 +124,21 @@ def test_unilateral_contact_does_not_pull():
     assert fn.min() >= 0.0                                           # never pulls
     assert fn.max() < 1e-3                                           # nor pushes: nothing to push against
     assert np.asarray(ca.evalf(residual)).ravel()[2] == pytest.approx(-5.0, abs=4e-3)   # the root carries it
+
+
+def test_unilateral_contact_never_worse_than_no_contact():
+    # whatever the need, the pushing forces are scaled by the best non-negative factor: the
+    # whitened residual never exceeds the need itself (f = 0 is always available), up to the
+    # smoothing of that factor's max(0, .) (softplus of width 0.001: alpha(0) = 0.0007)
+    rng = np.random.default_rng(0)
+    points = ca.SX([[0.1, -0.1, 0.1, -0.1], [0.05, 0.05, -0.05, -0.05], [-1.0, -1.0, -1.0, -1.0]])
+    w = np.array([1 / 0.05] * 3 + [1 / 0.01] * 3)
+    for _ in range(20):
+        r0 = rng.normal(0, [10, 10, 10, 3, 3, 3])
+        u, f, _ = distributed_forces(ca.SX(r0), points, ca.SX.zeros(3), ca.SX(UP), ca.SX([[1.0] * 4]), 0.05, 0.01,
+                                     ContactConstants())
+        assert np.linalg.norm(np.asarray(ca.evalf(u)).ravel()) <= np.linalg.norm(w * r0) * (1 + 1e-5)
+        assert np.asarray(ca.evalf(f))[2].min() >= 0.0
 
 
 def test_unilateral_forces_stay_in_the_friction_cone():
