@@ -30,6 +30,13 @@ plane after the body is fitted again with the feet's rest geometry measured agai
 first ``corners`` plane (``problems.contact.rest_ground``, what ``problems.contact`` does
 when the law's fit needs the tilt prior), and ``rest_refit_foot_mm``: the foot's heights
 (ankle, heel, toe, mtp above the sole, mm) of the first fit and of the refit.
+``file_feet``: the attitude of each foot in the file itself at rest (``foot_attitudes``:
+frames where the file's ankle moves slower than ``REST_SPEED`` and the lower of its heel
+and toe is within ``REST_HEIGHT_M`` of the reference ground): the range of its roll (the
+foot's leftward axis, normal to the plane of heel, toe and mtp, above the ground; positive:
+left edge up) and pitch (heel-toe line above the ground; positive: toe up), deg, and the
+ankle's largest distance from that plane (mm; the DeepMimic feet's heel, toe and mtp span
+the foot box's mid-plane, which holds the ankle).
 """
 
 from __future__ import annotations
@@ -165,6 +172,39 @@ def study(data: ContactData, names: Sequence[str], ground: tuple[np.ndarray, flo
 
 
 FOOT_HEIGHTS = ("ankle_height", "heel_height", "toe_height", "mtp_height")
+REST_HEIGHT_M = 0.03
+"""m: a foot of the file rests while the lower of its heel and toe is this close to the ground (and its ankle slow)."""
+
+
+def foot_attitudes(motion, ground: tuple[np.ndarray, float]) -> dict:
+    """side -> roll and pitch ranges (deg) and the ankle's distance from the heel-toe-mtp
+    plane (mm) of the file's resting feet (module docstring); None for a side without them."""
+    from problems.contact.support_plane import REST_SPEED
+
+    normal = np.asarray(ground[0], float) / np.linalg.norm(ground[0])
+    out = {}
+    for side in "lr":
+        names = [f"{side}_{n}" for n in ("heel", "toe", "mtp", "ankle")]
+        if not all(n in motion.names for n in names):
+            out[side] = None
+            continue
+        heel, toe, mtp, ankle = (motion.positions[:, motion.names.index(n)] for n in names)
+        speed = np.linalg.norm(np.gradient(ankle, axis=0), axis=1) * motion.fps
+        low = np.minimum(heel @ normal, toe @ normal) - float(ground[1])
+        rest = (speed < REST_SPEED) & (low < REST_HEIGHT_M) & np.all(np.isfinite(np.hstack([heel, toe, mtp, ankle])), axis=1)
+        if not rest.any():
+            out[side] = None
+            continue
+        along = toe[rest] - heel[rest]
+        along /= np.linalg.norm(along, axis=1, keepdims=True)
+        left = -np.cross(along, mtp[rest] - heel[rest])
+        left /= np.linalg.norm(left, axis=1, keepdims=True)
+        roll, pitch = np.degrees(np.arcsin(left @ normal)), np.degrees(np.arcsin(along @ normal))
+        off_plane = np.abs(np.einsum("ij,ij->i", ankle[rest] - heel[rest], left))
+        out[side] = {"frames": int(rest.sum()), "roll_deg": [float(roll.min()), float(roll.max())],
+                     "pitch_deg": [float(pitch.min()), float(pitch.max())],
+                     "ankle_off_plane_mm": float(1000 * off_plane.max())}
+    return out
 
 
 def clip_data(name: str, data_dir: Path, fitted: dict, rest_normal: np.ndarray | None = None,
@@ -172,7 +212,8 @@ def clip_data(name: str, data_dir: Path, fitted: dict, rest_normal: np.ndarray |
     """Contact data of a shared or built clip as ``problems.contact.estimation.run`` makes it,
     the names of its contact points, and its reference ground; with ``rest_normal`` the
     lengths' rest rule is taken against that normal (``problems.contact.rest_ground``).
-    ``feet``, if given, receives the fitted foot heights (``FOOT_HEIGHTS``, m)."""
+    ``feet``, if given, receives the fitted foot heights (``FOOT_HEIGHTS``, m) and the file's
+    foot attitudes (``foot_attitudes``, key "file")."""
     from problems.contact.estimation import SMOOTHING_HZ, smoothness_for
     from problems.contact.kinematics import contact_data, kinematics
     from problems.contact.rest_ground import rest_lengths
@@ -188,7 +229,7 @@ def clip_data(name: str, data_dir: Path, fitted: dict, rest_normal: np.ndarray |
         raise ValueError(f"{name}: no /reference/ground to compare with")
     lengths = estimate_lengths(motion) if rest_normal is None else rest_lengths(motion, rest_normal)
     if feet is not None:
-        feet.update({key: lengths.get(key, 0.0) for key in FOOT_HEIGHTS})
+        feet.update({key: lengths.get(key, 0.0) for key in FOOT_HEIGHTS}, file=foot_attitudes(motion, motion.reference_ground))
     fit = fit_motion(motion, lengths, smoothness=smoothness_for(SMOOTHING_HZ), progress=False)
     data = contact_data(fit.body, kinematics(fit.body, fit.q, motion.fps), motion.up)
     return data, [fit.body.contact_point_names[k] for k in data.point_index], motion.reference_ground
@@ -218,6 +259,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (MotionError, ValueError, OSError) as exc:
             fail(str(exc))
         report[name]["corners_rest_refit"] = study(*refit)["corners"]
+        report[name]["file_feet"] = first_feet.pop("file")
+        refit_feet.pop("file")
         report[name]["rest_refit_foot_mm"] = {"first": {k: 1000 * v for k, v in first_feet.items()},
                                               "refit": {k: 1000 * v for k, v in refit_feet.items()}}
         row = report[name]

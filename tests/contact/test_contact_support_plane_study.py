@@ -66,3 +66,25 @@ def test_cli_refuses_a_directory_as_output(tmp_path, capsys):
     assert exit_.value.code == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def test_foot_attitudes_read_the_roll_and_pitch_of_a_resting_foot():
+    """A foot box at rest on z = 0, rolled 5 deg (left edge up) and pitched 3 deg toe up:
+    heel and toe on its bottom's mid-line, mtp and ankle in its mid-plane (as the DeepMimic
+    feet are); the file's roll and pitch come back, the ankle is on the plane."""
+    from scipy.spatial.transform import Rotation
+
+    from problems.contact.support_plane_study import foot_attitudes
+    from problems.mocap.motion import Motion
+
+    rotation = Rotation.from_euler("YX", [-3.0, 5.0], degrees=True).as_matrix()  # pitch toe up, then roll about the long axis
+    local = {"l_heel": [-0.05, 0.0, 0.0], "l_toe": [0.13, 0.0, 0.0], "l_mtp": [0.08, 0.0, 0.03],
+             "l_ankle": [0.0, 0.0, 0.06]}
+    names = tuple(local)
+    points = np.array([rotation @ np.array(p) for p in local.values()]) + [0.0, 0.0, 0.005]
+    motion = Motion(30.0, (0.0, 0.0, 1.0), "foot", names, np.repeat(points[None], 10, axis=0))
+    out = foot_attitudes(motion, (np.array([0.0, 0.0, 1.0]), 0.0))
+    assert out["r"] is None and out["l"]["frames"] == 10
+    assert out["l"]["roll_deg"] == pytest.approx([5.0, 5.0], abs=0.2)
+    assert out["l"]["pitch_deg"] == pytest.approx([3.0, 3.0], abs=1e-6)
+    assert out["l"]["ankle_off_plane_mm"] < 1e-9
