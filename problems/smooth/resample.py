@@ -1,10 +1,20 @@
-"""Pose sequences between frame rates: linear interpolation of plain coordinates and
-spherical linear interpolation (slerp) of quaternions (thesis ch. 6's staged refinement);
-observations onto a stage's frames."""
+"""Pose sequences between frame rates (thesis ch. 6's staged refinement) and observations
+onto a stage's frames.
+
+Between stages the poses are interpolated by a cubic spline (:func:`resample_poses`, the
+default): plain coordinates componentwise, each quaternion block componentwise along a
+sign-continuous track and renormalised. The thesis's slerp (linear in angle) has a kink at
+every source frame, so at the doubled rate the accelerations alternate between twice the
+source's and zero and the next stage starts with its torque-smoothness term inflated by
+that zig-zag; the spline's accelerations vary linearly between source frames.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.interpolate import CubicSpline
+
+METHODS = ("cubic", "slerp")
 
 
 def stage_times(duration_s: float, rate_hz: float) -> np.ndarray:
@@ -31,10 +41,27 @@ def slerp(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 
 def resample_poses(q: np.ndarray, t_src: np.ndarray, t_dst: np.ndarray,
-                   quaternion_offsets: tuple[int, ...]) -> np.ndarray:
-    """Poses ``q`` (T, n_q) at times ``t_src`` evaluated at ``t_dst`` (clamped to the
-    source span): plain coordinates linearly, each quaternion block by slerp."""
+                   quaternion_offsets: tuple[int, ...], method: str = "cubic") -> np.ndarray:
+    """Poses ``q`` (T, n_q) at times ``t_src`` (s) evaluated at ``t_dst`` (clamped to the
+    source span). ``method`` "cubic" (module docstring; "not-a-knot" ends, a source of
+    fewer than 4 frames falls back to "slerp") or "slerp": plain coordinates linearly, each
+    quaternion block by slerp."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    q = np.asarray(q, float)
     t_dst = np.clip(t_dst, t_src[0], t_src[-1])
+    if method == "cubic" and len(t_src) >= 4:
+        track = q.copy()
+        for o in quaternion_offsets:
+            block = track[:, o:o + 4] / np.linalg.norm(track[:, o:o + 4], axis=1, keepdims=True)
+            # q and -q are the same rotation: flip each frame onto its predecessor's side
+            flips = np.cumprod(np.where(np.sum(block[1:] * block[:-1], axis=1) < 0, -1.0, 1.0))
+            block[1:] *= flips[:, None]
+            track[:, o:o + 4] = block
+        out = CubicSpline(t_src, track, axis=0)(t_dst)
+        for o in quaternion_offsets:
+            out[:, o:o + 4] /= np.linalg.norm(out[:, o:o + 4], axis=1, keepdims=True)
+        return out
     i = np.clip(np.searchsorted(t_src, t_dst, side="right") - 1, 0, len(t_src) - 2)
     u = (t_dst - t_src[i]) / (t_src[i + 1] - t_src[i])
     out = (1 - u)[:, None] * q[i] + u[:, None] * q[i + 1]

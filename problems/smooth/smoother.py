@@ -14,9 +14,11 @@ Procedure:
    (:mod:`problems.smooth.ground`), gravity along -up (both freed in step 3); kn, gn, g_tan
    matter only to the spring law (:func:`initial_environment`).
 3. **Full energy** (:mod:`problems.smooth.energy`) over poses and theta, in stages from the
-   data rate doubling up to the output rate, each initialised by slerp of the previous one
-   (:mod:`problems.smooth.resample`). Observations sit on the stage frame nearest to them;
-   the weak pose prior pulls the joints toward the kinematic fit at the stage's frames. A
+   data rate doubling up to the output rate, each initialised by a cubic spline through the
+   previous one's poses (:mod:`problems.smooth.resample`: the thesis's slerp zig-zags the
+   accelerations; on 0.5 s of the walk the 60 Hz stage started at energy 1.18e6 from the
+   slerped 30 Hz solution, 2.5e4 from the spline, and took 102 / 51 iterations).
+   Observations sit on the stage frame nearest to them; the weak pose prior pulls the joints toward the kinematic fit at the stage's frames. A
    stage that stalls with decrease still promised is restarted (``RESTARTS``).
 
 Contact is limited by default to the 8 sole points (``SmoothOptions.contact_segments``): the

@@ -7,6 +7,20 @@ E_smooth by default, or exact) of :mod:`problems.smooth.hessian`, its blocks eva
 Unknowns x = (q_0, ..., q_{T-1}, theta) (frame-major, theta last); parameters
 p = (vec Y, vec W, vec QBAR): the observations (3J per frame, joint-major), their weights
 (J per frame, 0 where missing) and the pose prior's poses (n_q per frame).
+
+Convergence. IPOPT's first-order test (tol 1e-8 on the gradient) cannot be met here: the
+Hessian's eigenvalues span 1e2 to 5e13 (1.5 s of the walk at 30 Hz), so rounding alone
+leaves gradients of 1e-3 and more at the optimum. A stage has converged when the decrease
+the Gauss-Newton model still promises (:meth:`Stage.remaining_decrease`, the Newton
+decrement, independent of how the unknowns are scaled) is at most ``tolerance`` relative
+to the energy: :class:`_Monitor` checks that during the solve and stops IPOPT there
+(status ``CONVERGED``). Why it takes so many iterations (measured on that case): IPOPT's
+line search cuts every Gauss-Newton step to 1/4-1/8; the stiff directions (eigenvalues
+1e4-5e13) are modelled exactly, but along the flat ones (1e2-1e4) the energy curves 57
+times more than the model says (exact Hessian: 32 against 0.57), 99 % of it from the
+ankle-pronation torque smoothness, whose torques move with the contact forces the sole
+heights gate. The exact Hessian does not help: it has 184 negative eigenvalues (down to
+-3.3e9), and IPOPT's regularisation then stalls it.
 """
 
 from __future__ import annotations
@@ -89,6 +103,68 @@ class _Hessian(ca.Callback):
         return [ca.DM(self._stage.assembly.sparsity, lam_f * self._stage.hessian_nonzeros(x, p))]
 
 
+class _Monitor(ca.Callback):
+    """IPOPT's iteration callback: after every iteration, where the energy changed by less
+    than ``DECREMENT_CHECK`` times the tolerance (relative) since the previous one, the
+    stage's Gauss-Newton decrement (:meth:`Stage.remaining_decrease`) is computed at the
+    iterate; at or below the tolerance IPOPT is stopped there (the stage has converged)."""
+
+    def __init__(self, stage: "Stage"):
+        ca.Callback.__init__(self)
+        self._stage = stage
+        self.reset(None)
+        self.construct("smooth_monitor", {})
+
+    def reset(self, context) -> None:
+        """Start of a solve: ``context`` = (p, lbx, ubx) of it (None: checks off)."""
+        self.context, self.previous, self.converged, self.checks = context, None, None, 0
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        s, name = self._stage, ca.nlpsol_out(i)
+        return ca.Sparsity.dense({"x": s.n_x, "f": 1, "lam_x": s.n_x, "lam_p": s.n_p}.get(name, 0), 1)
+
+    def eval(self, arg):
+        if self.context is None:
+            return [0]
+        f = float(arg[1])
+        previous, self.previous = self.previous, f
+        scale = self._stage.tolerance * max(1.0, abs(f))
+        if previous is None or abs(previous - f) > DECREMENT_CHECK * scale:
+            return [0]
+        x = np.asarray(arg[0]).ravel()
+        p, lbx, ubx = self.context
+        self.checks += 1
+        remaining = self._stage.remaining_decrease(x, p, lbx, ubx)
+        if remaining <= scale:
+            self.converged = (x.copy(), remaining)
+            return [1]
+        return [0]
+
+
+DECREMENT_CHECK = 1.0
+"""The Gauss-Newton decrement is checked at iterates where the energy changed by less than
+this many tolerances since the previous iterate (a check costs about a Hessian evaluation;
+while the energy still falls by more, the model's remaining decrease is larger too). IPOPT's
+own acceptable-level stop needs 5 such iterates in a row and then only says the energy
+stalled; this stop says the stage converged (on the 0.5 s walk at 30 Hz, Table 6.1: 31 of
+its 32 iterations, checking at every iterate whose energy changed by less than 10 tolerances,
+9 checks)."""
+CONVERGED = "Converged_Gauss_Newton_Decrement"
+"""The stage's status when the monitor stopped IPOPT at a converged iterate."""
+
+
 class Stage:
     """The NLP of one stage (module docstring)."""
 
@@ -131,6 +207,7 @@ class Stage:
         self._terms = ca.Function("terms", [x, p], [terms[k] for k in TERM_NAMES])
         f = sum(terms.values())
         self._hessian = _Hessian(self)
+        self._monitor = _Monitor(self)
         # IPOPT's own tests: first-order optimality (tol 1e-8, scaled) -> Solve_Succeeded; or,
         # its "acceptable" level -> Solved_To_Acceptable_Level, which here is the relative
         # change of the energy below ``tolerance`` at 5 iterations in a row (the dual
@@ -152,7 +229,8 @@ class Stage:
                              # took twice as long per iteration (4 s walk at 120 Hz: 0.8 ->
                              # 0.4 s CPU per search direction)
                              "mumps_pivot_order": 0, **(ipopt or {})},
-                   "print_time": False, "error_on_fail": False, "hess_lag": self._hessian}
+                   "print_time": False, "error_on_fail": False, "hess_lag": self._hessian,
+                   "iteration_callback": self._monitor}
         self._solver = ca.nlpsol("smooth_stage", "ipopt", {"x": x, "p": p, "f": f}, options)
         self._value = ca.Function("energy", [x, p], [f])
         self._gradient = ca.Function("energy_gradient", [x, p], [f, ca.gradient(f, x)])
@@ -292,17 +370,27 @@ class Stage:
         lbx, ubx = self.bounds(theta_lower, theta_upper)
         x0 = np.clip(self.pack(q0, theta0), lbx, ubx)
         start = time.perf_counter()
-        result = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
+        self._monitor.reset((p, lbx, ubx))
+        try:
+            result = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
+        finally:
+            converged, self._monitor.context = self._monitor.converged, None
         wall = time.perf_counter() - start
         stats = self._solver.stats()
         status = str(stats["return_status"])
-        x = np.clip(np.asarray(result["x"]).ravel(), lbx, ubx)
+        if converged is not None and status == "User_Requested_Stop":
+            # stopped by the monitor: the iterate it checked (IPOPT returns that one)
+            status, (x, remaining) = CONVERGED, converged
+            x = np.clip(x, lbx, ubx)
+            terms = self.terms(x, p)
+        else:
+            x = np.clip(np.asarray(result["x"]).ravel(), lbx, ubx)
+            terms = self.terms(x, p)
+            remaining = self.remaining_decrease(x, p, lbx, ubx)
         q, theta = self.unpack(x)
-        terms = self.terms(x, p)
-        remaining = self.remaining_decrease(x, p, lbx, ubx)
         # IPOPT's acceptable level here is the energy no longer moving, which a line search
         # cutting every step also produces: it counts only if the model agrees
-        success = status == "Solve_Succeeded" or (
+        success = status in ("Solve_Succeeded", CONVERGED) or (
             status == "Solved_To_Acceptable_Level" and remaining <= self.tolerance * max(1.0, abs(sum(terms.values()))))
         return StageSolution(q.copy(), theta.copy(), terms, success, status, int(stats["iter_count"]), wall, remaining)
 

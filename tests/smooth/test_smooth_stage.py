@@ -1,0 +1,102 @@
+"""Stage start and stop: the cubic-spline interpolation between stages (against slerp) and
+the converged-stage stop by the Gauss-Newton decrement (issue 12 items 6 and 7)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dynamics.body3d import Body3D
+from dynamics.body3d.params import BodyParams
+from problems.smooth.resample import resample_poses
+from problems.smooth.stage import CONVERGED, Stage
+from problems.smooth.weights import Weights
+
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def _rotation_track(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(angle (rad), quaternion (T, 4) w-first) of a rotation about a fixed axis whose
+    angle is a smooth function of time t (s)."""
+    angle = 0.8 * np.sin(2 * math.pi * 0.9 * t) + 0.3 * t
+    axis = np.array([1.0, 2.0, 2.0]) / 3.0
+    return angle, np.column_stack([np.cos(angle / 2), np.sin(angle / 2)[:, None] * axis])
+
+
+def _angle(q: np.ndarray) -> np.ndarray:
+    axis = np.array([1.0, 2.0, 2.0]) / 3.0
+    return 2 * np.arctan2(q[:, 1:] @ axis, q[:, 0])
+
+
+def test_cubic_resampling_is_exact_on_a_cubic_coordinate():
+    t_src, t_dst = np.arange(9) / 30.0, np.arange(17) / 60.0
+    x = lambda t: 0.3 - 1.2 * t + 4.0 * t**2 - 7.0 * t**3  # noqa: E731
+    out = resample_poses(x(t_src)[:, None], t_src, t_dst, ())
+    assert out[:, 0] == pytest.approx(x(t_dst), abs=1e-13)
+
+
+def test_cubic_resampling_keeps_the_accelerations_that_slerp_zigzags():
+    """30 Hz -> 60 Hz of a smooth rotation: the second differences of the angle at 60 Hz
+    (the stage's accelerations) against the true ones: slerp puts twice the 30 Hz value on
+    every source frame and zero between them, the spline follows the motion."""
+    t_src, t_dst = np.arange(31) / 30.0, np.arange(61) / 60.0
+    _, q = _rotation_track(t_src)
+    true = np.diff(_rotation_track(t_dst)[0], 2) * 60.0**2
+    errors = {}
+    for method in ("slerp", "cubic"):
+        out = resample_poses(np.column_stack([t_src, q]), t_src, t_dst, (1,), method=method)
+        assert np.linalg.norm(out[:, 1:], axis=1) == pytest.approx(np.ones(len(t_dst)))
+        assert out[:, 0] == pytest.approx(t_dst)
+        errors[method] = np.abs(np.diff(_angle(out[:, 1:]), 2) * 60.0**2 - true)[2:-2].max()
+    scale = np.abs(true).max()                                   # 26 rad/s^2
+    assert errors["slerp"] > 0.5 * scale
+    assert errors["cubic"] < 0.05 * scale
+    assert errors["cubic"] < 0.02 * errors["slerp"]
+
+
+def test_cubic_resampling_ignores_quaternion_signs():
+    t_src, t_dst = np.arange(12) / 30.0, np.arange(23) / 60.0
+    _, q = _rotation_track(t_src)
+    flipped = q * np.where(np.arange(len(q)) % 3 == 1, -1.0, 1.0)[:, None]
+    a = resample_poses(q, t_src, t_dst, (0,))
+    b = resample_poses(flipped, t_src, t_dst, (0,))
+    assert np.abs(np.sum(a * b, axis=1)) == pytest.approx(np.ones(len(t_dst)), abs=1e-12)
+    assert _angle(a) == pytest.approx(_rotation_track(t_dst)[0], abs=2e-4)
+
+
+def test_short_sources_fall_back_to_slerp_and_bad_methods_are_refused():
+    t_src, t_dst = np.arange(3) / 30.0, np.arange(5) / 60.0
+    _, q = _rotation_track(t_src)
+    assert resample_poses(q, t_src, t_dst, (0,)) == pytest.approx(resample_poses(q, t_src, t_dst, (0,), "slerp"))
+    with pytest.raises(ValueError, match="method"):
+        resample_poses(q, t_src, t_dst, (0,), "linear")
+
+
+@pytest.mark.slow
+def test_a_converged_stage_stops_on_the_gauss_newton_decrement():
+    """A body standing still on its soles' plane, observed at its own landmarks with a
+    perturbed start: IPOPT's first-order test (tol 1e-8 on a Hessian spanning ~12 decades)
+    is not met; the monitor stops the stage at the first iterate whose Gauss-Newton
+    decrement is within the tolerance, and says so."""
+    body = Body3D(BodyParams(1.7, 70.0, "male"))
+    names = ("pelvis", "l_knee", "r_knee", "l_ankle", "r_ankle", "l_toe", "r_toe", "neck")
+    T = 6
+    stage = Stage(body, names, UP, T, 30.0, Weights(), contact_segments=("l_foot", "r_foot"), max_iterations=60)
+    q = np.tile(body.reference_q(), (T, 1))
+    landmarks = np.asarray(body.landmarks(q[0])).T
+    soles = np.asarray(body.contact_points(q[0])).T
+    segments = np.array(body.contact_point_segments)
+    offset = soles[np.isin(segments, ("l_foot", "r_foot")), 2].min()
+    y = np.tile(landmarks[[body.landmark_names.index(n) for n in names]], (T, 1, 1))
+    p = stage.parameters(y, np.ones((T, len(names))), q)
+    theta = np.array([0.0, 0.0, offset, 0.0, 0.0, math.log(10.0), math.log(2.0), math.log(2.0)])
+    lower = np.r_[-0.5, -0.5, offset - 0.25, -0.5, -0.5, theta[5:]]
+    upper = np.r_[0.5, 0.5, offset + 0.25, 0.5, 0.5, theta[5:]]
+    start = q + 0.01 * np.random.default_rng(0).standard_normal(q.shape)
+    sol = stage.solve(start, theta, p, lower, upper)
+    energy = sum(sol.energy.values())
+    assert sol.status == CONVERGED and sol.success, (sol.status, sol.iterations, sol.remaining, energy)
+    assert sol.remaining <= stage.tolerance * max(1.0, energy)
+    assert sol.iterations < 60
