@@ -48,10 +48,12 @@ the tilt angles from the prior's centre added to J, and the result says so
   statistical std (0.4-0.5 deg); a slope below that cannot be told from a level floor.
   The tilt is a roll across the direction of motion (tilt errors a -2.01 / b +0.47 deg on
   the jump, the right foot's support points 16 mm above the ground and the left's 7 mm;
-  a -1.32 / b -0.07 deg on the walk). It is the source's own feet: the DeepMimic jump's
-  foot boxes rest rolled 3-9 deg (both to the same side) and the right one pitched 9-12 deg
+  a -1.32 / b -0.07 deg on the walk). It is the source's own feet (``file_feet`` of
+  ``support_plane_study``): the DeepMimic jump's foot boxes rest rolled to the same side,
+  the left by 1.4-5.6 deg and the right by 5.1-10.3 deg, the right one pitched 7.5-12.5 deg
   toe-up (their heel, toe and ball points span the box's mid-plane, the ankle lies in it),
-  and the fit reproduces them within 1-3 mm. Other choices of sole points (foot midlines,
+  and the fit reproduces them within 1-3 mm; the DeepMimic walk's feet roll mirror-wise
+  (left -5.9..+1.4, right -1.4..+5.9 deg) and its support plane is level within 0.01 deg. Other choices of sole points (foot midlines,
   toe tips, the lowest point per foot, one point per stance:
   ``python -m problems.contact.support_plane_study``) give 0.9-2.9 deg on the jump and
   0.65-1.81 deg on the walk. Two alternatives to the gate, measured by
