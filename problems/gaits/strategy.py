@@ -24,6 +24,7 @@ import dataclasses
 import functools
 import json
 import math
+import time
 from types import MappingProxyType
 
 import numpy as np
@@ -80,11 +81,12 @@ class CappedSolver:
     solve. The IPOPT option ``max_wall_time`` in the options a search is given is taken
     out of the cached solver's options (so solves with different caps share its NLP and
     derivatives) and set on an IPOPT instance made for the solve from them (~0.1 s with
-    the shared derivatives; the uncapped instance is kept). IPOPT's own limit, because
-    it also stops the restoration phase: an iteration callback, which this used before,
-    is not called there by CasADi, and capped solves ran on (5 km/h, 0.7 m, strike-release
-    from 2.7 to 2.95 deg: 142 s under a 50 s cap; two table points at +4.3 deg took 780
-    and 918 s of a 600 s budget)."""
+    the shared derivatives; the uncapped instance is kept). IPOPT checks it once per
+    iteration, so a solve can overrun it by its last iteration: late iterations of a
+    failing solve are slow (5 km/h, 0.7 m, strike-release, +2.7 -> +2.95 deg: 12
+    line-search trials and Hessian regularisation up to 1e11 per iteration; under a 60 s
+    cap it stopped after 94 s at load 6, 142 s at load 20). (This replaced an iteration
+    callback, which IPOPT calls at the same place.)"""
 
     def __init__(self, nlp: NLP, derivatives, options: SolverOptions):
         self.nlp, self._derivatives, self._options = nlp, derivatives, options
@@ -129,7 +131,7 @@ def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions,
     fields["fixed_controls"] = dict(request.fixed_controls)
     fields["params"] = dict(request.params)
     structure = json.dumps({"request": fields, "intervals": intervals}, sort_keys=True)
-    extra = {k: v for k, v in options.extra.items() if k != "max_wall_time"}
+    extra = {k: v for k, v in options.extra.items() if k not in ("max_wall_time", DEADLINE)}
     settings = json.dumps({**{f.name: getattr(options, f.name) for f in dataclasses.fields(options)},
                            "extra": extra}, sort_keys=True)
     solver = _build_solver(structure, settings, expand)
@@ -162,8 +164,24 @@ def _build_solver(structure: str, settings: str, expand: bool = True) -> CappedS
     return CappedSolver(nlp, derivatives, SolverOptions(**json.loads(settings)))
 
 
+DEADLINE = "deadline"
+"""Key in ``SolverOptions.extra`` of the absolute end (``time.perf_counter`` s) of a
+search's wall-time budget, set by ``search`` from ``max_wall_time`` (never passed to IPOPT)."""
+
+
+def _with_deadline(options: SolverOptions) -> SolverOptions:
+    """``options`` whose ``max_wall_time`` budget is one deadline for every solve of a search."""
+    if "max_wall_time" not in options.extra or DEADLINE in options.extra:
+        return options
+    deadline = time.perf_counter() + float(options.extra["max_wall_time"])
+    return dataclasses.replace(options, extra={**options.extra, DEADLINE: deadline})
+
+
 def _cap(options: SolverOptions) -> float:
-    """The per-solve wall-time cap (s) of ``options`` (IPOPT's ``max_wall_time``; inf if none)."""
+    """The wall-time cap (s) of the next solve: what is left of the search's budget (at
+    least 1 ms, so a solve after the deadline stops at once; inf without a budget)."""
+    if DEADLINE in options.extra:
+        return max(1e-3, options.extra[DEADLINE] - time.perf_counter())
     return float(options.extra.get("max_wall_time", math.inf))
 
 
@@ -179,7 +197,10 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     in tables) and ``warm_request`` what it solved, ``warm_duals`` its multipliers
     (``Solution.lam_g``, ``Solution.lam_x``; optional: with them a neighbour's warm start
     took 23 and 37 IPOPT iterations instead of 51 and 84 on the KW table, ``bench.gaits_warm``;
-    the optimum reached may differ, as from any other start). ``fast_first`` (a single
+    the optimum reached may differ, as from any other start). A ``max_wall_time`` in
+    ``options.extra`` is the budget of the whole search, shared by all its solves (warm,
+    continuation steps, cold start, refinement); it was each solve's own, so a failing
+    warm start with its continuation took several budgets. ``fast_first`` (a single
     search from a stored optimum and its multipliers, the CLI at a table point): the warm
     solve is first tried on derivatives of the unexpanded graph, at most ``FAST_MAX_ITER``
     iterations, which skips the 10 s build of the expanded ones when it converges; if the
@@ -189,6 +210,7 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     heuristic guess (for a Kneed Walker on the coarse grid, level ground first, continued
     to the slope, then refined to the requested intervals).
     """
+    options = _with_deadline(options)
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
     solution = None

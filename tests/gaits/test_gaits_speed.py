@@ -1,11 +1,12 @@
 """problems.gaits.strategy's solver reuse: one slope-parametric solver serves requests on
 other slopes and with other targets, and solves with different wall-time caps share its
 NLP and derivatives (the cap is IPOPT's own ``max_wall_time`` on an instance made per
-solve, which also stops the restoration phase)."""
+solve); a search's budget is one deadline for all its solves."""
 
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 
@@ -13,6 +14,7 @@ from ocp.hybrid import build_step_nlp
 from ocp.solve import Solver, SolverOptions
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import initial_guess, step_problem
+from problems.gaits import strategy
 from problems.gaits.strategy import cached_solver, nlp_parameters, search
 
 AW = GaitRequest(model="anthropomorphic", speed_kmh=4.0, step_length=0.6, method="trapezoidal", nodes=16)
@@ -53,10 +55,8 @@ def test_warm_start_takes_multipliers_of_the_right_size():
     assert other.success
 
 
-def test_the_cap_also_stops_the_restoration_phase():
-    """IPOPT's restoration phase (forced here from the first iteration) ends at the cap too;
-    an iteration callback, which CasADi does not call during restoration, let capped KW
-    solves run 3 times over their cap."""
+def test_the_cap_holds_in_the_restoration_phase():
+    """IPOPT's restoration phase (forced here from the first iteration) ends at the cap too."""
     resto = SolverOptions(extra={"start_with_resto": "yes"})
     _, solver = cached_solver(AW, AW.intervals, resto)
     problem = step_problem(AW, AW.build_model(), AW.intervals)
@@ -65,3 +65,16 @@ def test_the_cap_also_stops_the_restoration_phase():
     assert not stopped.success and stopped.status == "Maximum_WallTime_Exceeded"
     assert stopped.iterations <= 1
     assert solver.solve(guess, nlp_parameters(AW)).iterations > 10   # uncapped, restoration runs on
+
+
+def test_a_search_budget_is_one_deadline_for_all_its_solves():
+    options = strategy._with_deadline(SolverOptions(extra={"max_wall_time": 5.0}))
+    assert strategy._with_deadline(options) is options                 # set once per search
+    first = strategy._cap(options)
+    assert 4.0 < first <= 5.0
+    time.sleep(0.05)
+    assert strategy._cap(options) < first                                # what is left, not a fresh 5 s
+    spent = dataclasses.replace(options, extra={**options.extra, strategy.DEADLINE: time.perf_counter() - 1.0})
+    assert strategy._cap(spent) == 1e-3                                  # past the deadline: stop at once
+    _, solver = cached_solver(AW, AW.intervals, SolverOptions())
+    assert cached_solver(AW, AW.intervals, spent)[1] is solver           # the deadline is not a solver setting
