@@ -36,12 +36,7 @@ Terms (values summed over frames; forces and torques per unit body mass, see
   (distributed model: plus the force prior, 1/2 r0^T K^-1 r0 of :mod:`problems.smooth.forces`,
   with (r_f, r_tau) the whitened residual that has this form).
 * ``torque_smooth`` (6.10): sum_i (tau_i,t - tau_i,t-1)^2 / (2 sigma_dtau_i^2), t = 1..T-3.
-* ``gravity`` (6.16): (n . dir_g + 1)^2 / (2 sigma_g^2), once; plus (not in the thesis) a
-  prior of gravity along the file's nominal ``up`` (FORMATS.md), |up x dir_g|^2 /
-  (2 sigma_up^2) = sin^2(angle) / (2 sigma_up^2): E_g ties the ground to gravity within
-  about a degree, and nothing else ties the pair to the world, so on short or
-  pelvis-relative clips the two tilted together by 5-11 degrees (547ac2c, jump relative
-  10.75 deg) to trade root force for plane tilt.
+* ``gravity`` (6.16): (n . dir_g + 1)^2 / (2 sigma_g^2), once.
 * ``pose`` (not in the thesis): sum over the joint coordinates (every coordinate but the
   root's position and orientation) of (q_tk - qbar_tk)^2 / (2 sigma_pose^2), qbar the
   kinematic fit. Weak (sigma_pose 0.1 per quaternion component, about 11 degrees, at
@@ -229,8 +224,7 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     dynamics = ca.Function("smooth_dynamics", [q0, q1, q2, theta], inverse(q0, v0, vdot, theta),
                            ["q0", "q1", "q2", "theta"], outputs)
     n_dir = plane_normal(theta[3], theta[4], up)
-    grav = ((ca.dot(normal, -n_dir) + 1) ** 2 / (2 * w8.sigma_g**2)
-            + ca.sumsqr(ca.cross(ca.DM(up), n_dir)) / (2 * w8.sigma_up**2))
+    grav = (ca.dot(normal, -n_dir) + 1) ** 2 / (2 * w8.sigma_g**2)
     gravity_fn = ca.Function("smooth_gravity", [theta], [grav], ["theta"], ["gravity"])
     curvature = np.r_[np.zeros(ROOT_COORDINATES), np.full(n_q - ROOT_COORDINATES, 1.0 / w8.sigma_pose**2)]
     qbar = ca.SX.sym("qbar", n_q)

@@ -148,10 +148,6 @@ def test_torque_smoothness_and_gravity_terms(body, fns30):
     by_hand = 0.5 * sum(np.sum((b - a) ** 2) for a, b in zip(taus, taus[1:]))
     assert float(terms["torque_smooth"]) == pytest.approx(by_hand, rel=1e-5)
     assert float(terms["gravity"]) == pytest.approx((1 - math.cos(0.03)) ** 2 / (2 * 1e-10), rel=1e-6)
-    # gravity tilted with the ground: E_g vanishes, the nominal-up prior sin^2 / (2 sigma_up^2) remains
-    theta[3] = 0.03
-    both = float(fns30.gravity(ca.DM(theta)))
-    assert both == pytest.approx(math.sin(0.03) ** 2 / (2 * W30.sigma_up**2), rel=1e-6)
 
 
 def test_pose_prior_by_hand(body, fns30):
