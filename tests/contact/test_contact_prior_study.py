@@ -59,3 +59,19 @@ def test_foot_offsets_absorb_a_raised_foot_and_a_tight_prior_keeps_the_plain_pla
     assert offsets[0] - offsets[1] == pytest.approx(0.006, abs=0.001)
     tight, _ = plane_with_foot_offsets(data, names, 1e-5)
     assert math.degrees(math.acos(min(1.0, tight @ plain.normal))) < 0.05
+
+
+@pytest.mark.parametrize("case", ["out_is_dir", "missing_data"])
+def test_cli_refuses_bad_input_in_one_line(case, tmp_path, capsys):
+    """Bad input: exit 2 with one line on stderr, nothing written."""
+    from problems.contact.prior_study import main
+
+    out = tmp_path if case == "out_is_dir" else tmp_path / "prior.json"
+    args = ["--out", str(out), "--only", "deepmimic_jump"]
+    if case == "missing_data":
+        args += ["--data", str(tmp_path / "missing")]
+    with pytest.raises(SystemExit) as exit_:
+        main(args)
+    assert exit_.value.code == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
