@@ -37,6 +37,7 @@ import scipy
 
 from bench.gaits_shooting import DT, FD_STEP, FINE_DT, REQUEST, T_END, Shooting, evaluate
 from bench.gaits_command import command_markdown, time_command
+from bench.gaits_fast import fast_markdown, run_fast
 from bench.gaits_split import run_split, split_markdown
 from ocp.grid import Grid
 from ocp.sweep import run_sweep
@@ -123,6 +124,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--main-command", action="store_true",
                    help="only the whole-command wall time of python -m problems.cyclic_gaits --slope 4.3 (median of "
                         "3 fresh processes, bench.gaits_command), stored beside the other results in OUT/gaits.json")
+    p.add_argument("--fast", action="store_true",
+                   help="only the fast path (re-solve from a stored optimum and its multipliers on quickly built "
+                        "derivatives) and the wall-time cap, before and after (bench.gaits_fast), stored beside the "
+                        "other results in OUT/gaits.json")
     p.add_argument("--before-tree", type=Path,
                    help="with --main-command: also time the command in this source tree (e.g. an export of an "
                         "earlier commit), right after, under the same load")
@@ -180,6 +185,14 @@ def main(argv=None) -> int:
         report["command"] = f"{report['command']} && {command}"
         report["point_split"] = run_split()
         report["point_split"]["machine"] = machine()
+        save()
+        write_atomic(args.out / "gaits.md", markdown(report))
+        return 0
+    if args.fast:
+        report = json.loads((args.out / "gaits.json").read_text())
+        report["command"] = f"{report['command']} && {command}"
+        report["fast_path"] = run_fast()
+        report["fast_path"]["machine"] = machine()
         save()
         write_atomic(args.out / "gaits.md", markdown(report))
         return 0
@@ -310,6 +323,8 @@ def markdown(r: dict) -> str:
         lines += split_markdown(r["point_split"])
     if "main_command" in r:
         lines += command_markdown(r["main_command"])
+    if "fast_path" in r:
+        lines += fast_markdown(r["fast_path"])
     lines += ["", "All numbers and the settings: `gaits.json` beside this file.", ""]
     return "\n".join(lines)
 
