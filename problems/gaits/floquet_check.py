@@ -134,8 +134,8 @@ def _dominant_modulus(images: list[np.ndarray], ratios: list[float], window: int
     return float(np.max(np.abs(np.roots([1.0, -a, -b]))))
 
 
-def survey(csv_path: Path, every: int = 8, size: float = 1e-6, iterations: int = 25) -> list[dict]:
-    """Every ``every``-th solved row of a KW table: the growth per step of a perturbation
+def survey(csv_path: Path, every: int = 8, size: float = 1e-6, iterations: int = 25, start: int = 0) -> list[dict]:
+    """Every ``every``-th solved row of a KW table from the ``start``-th: the growth per step of a perturbation
     of its transcription's x0 under the stride map (:func:`power_iteration`; x0 re-simulates
     within the table's 1e-4 gate, and subtracting S(x0) cancels the residual), the row's
     sensitivity value ``max_floquet``, and the joint shares of the grown perturbation
@@ -145,7 +145,7 @@ def survey(csv_path: Path, every: int = 8, size: float = 1e-6, iterations: int =
 
     table = read_table(csv_path)
     rows = []
-    for k in [k for k in range(len(table["status"])) if table["status"][k] == "solved"][::every]:
+    for k in [k for k in range(len(table["status"])) if table["status"][k] == "solved"][start::every]:
         found = stored_iterate(Path(csv_path).with_suffix(".warm"), table, k, table_config(table, "kneed", k))
         if found is None:
             continue
@@ -279,6 +279,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--survey-every", type=int,
                         help="survey every N-th solved row by iterating the stride map (growth per step, which "
                              "joint the grown perturbation is in)")
+    parser.add_argument("--survey-start", type=int, default=0, help="first solved row of the survey (default 0)")
     parser.add_argument("--json", type=Path, help="also write the results to this JSON file (atomically)")
     args = parser.parse_args(argv)
     if not args.table.is_file():
@@ -301,9 +302,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             fail(f"{point}: {exc}")
         print("\n".join(report_lines(results[-1])), flush=True)
     if args.survey_every is not None:
-        rows = survey(args.table, args.survey_every)
+        rows = survey(args.table, args.survey_every, start=args.survey_start)
         print("\n".join(survey_summary(rows)), flush=True)
-        results.append({"table": str(args.table), "every": args.survey_every, "survey": rows})
+        results.append({"table": str(args.table), "every": args.survey_every, "start": args.survey_start,
+                        "survey": rows})
     if args.json:
         tmp = args.json.with_suffix(args.json.suffix + ".tmp")
         tmp.write_text(json.dumps(results, indent=1))
