@@ -29,7 +29,7 @@ from ocp.differences import ALIGNMENTS
 from problems.common.atomic import atomic_path
 from problems.common.cli import FAILED, Parser, fail
 from problems.common.hdf5 import string_array, write_group
-from problems.contact.fit import SOLVERS, Estimate, estimate, explained_fraction
+from problems.contact.fit import SOLVERS, Estimate, explained_fraction
 from problems.contact.forces import Forces, forces
 from problems.contact.kinematics import Kinematics, contact_data, kinematics
 from problems.contact.objective import THETA_NAMES
