@@ -81,7 +81,7 @@ def step_report(stage: Stage, x: np.ndarray, p: np.ndarray) -> list[str]:
 
 
 def clean_report(name: str) -> list[str]:
-    """Lines: on the CLEAN clip ``name`` (its 6 Hz kinematic fit, the 8 sole points, the
+    """Lines: on the CLEAN clip ``name`` (its 3 Hz kinematic fit, the smoother's start; the 8 sole points, the
     clip's true ground, gravity -up, Table 6.1 at the clip's rate), the root wrench the
     motion needs without contact and what each contact model leaves of it: the spring law
     with its best kn, gn, g_tan (least squares on E_root) and the distributed model
