@@ -131,6 +131,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--before-tree", type=Path,
                    help="with --main-command: also time the command in this source tree (e.g. an export of an "
                         "earlier commit), right after, under the same load")
+    p.add_argument("--runs", type=int, default=3, help="with --main-command: runs of the command (default 3)")
+    p.add_argument("--before-runs", type=int, default=3,
+                   help="with --main-command --before-tree: runs of the command in that tree (default 3)")
     p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory (default results/bench)")
     return p
 
@@ -199,10 +202,10 @@ def main(argv=None) -> int:
     if args.main_command:
         report = json.loads((args.out / "gaits.json").read_text())
         report["command"] = f"{report['command']} && {command}"
-        report["main_command"] = {"after": time_command(Path.cwd())}
+        report["main_command"] = {"after": time_command(Path.cwd(), runs=args.runs)}
         save()                          # kept if the before tree's runs are cut short
         if args.before_tree is not None:
-            report["main_command"]["before"] = time_command(args.before_tree)
+            report["main_command"]["before"] = time_command(args.before_tree, runs=args.before_runs)
             save()
         write_atomic(args.out / "gaits.md", markdown(report))
         return 0
