@@ -36,7 +36,9 @@ from problems.contact.support_plane import _select, support_plane
 
 CLIPS = ("deepmimic_jump", "opensim_gait2354_walk", "built_jump_tilted", "built_jump_tilted_b")
 SYSTEMATIC_DEG = 2.1
-"""deg: the support plane's largest error on a level clip (the shared jump, ``support_plane_study``)."""
+"""deg: the support plane's error on the level shared jump, the largest of the shared clips
+(``support_plane_study``: 2.06-2.10 deg; the level built run's is 2.34 deg, a larger
+systematic would only weigh the support plane less)."""
 UP_STDS_DEG = (1.0, 2.0, 3.0)
 OFFSET_STDS_M = (0.002, 0.005, 0.01, 0.02)
 FEET = ("l_foot", "r_foot")

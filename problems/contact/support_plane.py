@@ -50,7 +50,7 @@ MIN_SPAN_M = 0.03
 """m: the support points' RMS spread along the weakest in-plane axis must exceed this."""
 PRIOR_FLOOR_DEG = 1.0
 """deg: the prior on the support plane is never narrower than this, the size of its
-systematic error on level clips (1.3-2.1 deg, ``uncertainty.SUPPORT_SYSTEMATIC_DEG``)."""
+systematic error on level clips (1.3-2.3 deg, ``uncertainty.SUPPORT_SYSTEMATIC_DEG``)."""
 ROUNDS = 10
 
 

@@ -44,7 +44,8 @@ the tilt angles from the prior's centre added to J, and the result says so
   its systematic error ("level"): the fitted soles of the two feet need not rest at the
   same height (the DeepMimic jump's feet sit between -1.8 and +4 cm in stance), which
   tilts the support plane of the level shared jump by 2.1 deg and of the OpenSim walk by
-  1.3 deg (``support_plane`` in ``results/contact/validation.json``), well beyond its
+  1.3 deg (``support_plane`` in ``results/contact/validation.json``; the level built run's
+  by 2.3 deg, ``results/contact/support_plane_study.json``), well beyond its
   statistical std (0.4-0.5 deg); a slope below that cannot be told from a level floor.
   The tilt is a roll across the direction of motion (tilt errors a -2.01 / b +0.47 deg on
   the jump, the right foot's support points 16 mm above the ground and the left's 7 mm;
