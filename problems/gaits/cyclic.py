@@ -193,9 +193,10 @@ def table_failures(table: Path, request: GaitRequest) -> dict[str, str]:
 
 
 def table_starts(args, request: GaitRequest) -> tuple[GaitRequest, tuple | None, dict[str, str]]:
-    """(the request on the mesh of the first table that can serve it, the warm starts (a
-    description, knee sequence -> start) merged over the tables, the first table's start
-    of a sequence winning, the sequences not to rerun: ``table_failures`` over the tables)."""
+    """(the request on the mesh of the first table that can serve it, the warm starts
+    (knee sequence -> where its start is from, knee sequence -> start) merged over the
+    tables, the first table's start of a sequence winning, the sequences not to rerun:
+    ``table_failures`` over the tables)."""
     warm, skipped = None, {}
     for table in table_paths(args):
         try:
@@ -205,7 +206,9 @@ def table_starts(args, request: GaitRequest) -> tuple[GaitRequest, tuple | None,
             found = nearest_start(table, on_mesh)
             if found is None:
                 continue
-            request, warm = on_mesh, (found if warm is None else (f"{warm[0]}; {found[0]}", {**found[1], **warm[1]}))
+            described = {name: found[0] for name in found[1]}
+            request, warm = on_mesh, ((described, found[1]) if warm is None else
+                                      ({**described, **warm[0]}, {**found[1], **warm[1]}))
         except (ValueError, OSError, KeyError) as exc:
             print(f"  not using {table} for a warm start: {exc}", file=sys.stderr)
     if warm is not None:
@@ -278,7 +281,8 @@ def _targeted(request: GaitRequest, candidates: Sequence[GaitRequest], warm, wor
         w, solved, duals = (tuple(starts[c.knee_sequence]) + (None,))[:3] if c.knee_sequence in starts else (None,) * 3
         jobs.append((c, w, solved, duals, w is None))
     gaits = _run_all(_find, jobs, workers, done)
-    labels = [("warm start from " + warm[0]) if c.knee_sequence in starts else "cold start" for c in candidates]
+    labels = [("warm start from " + warm[0][c.knee_sequence]) if c.knee_sequence in starts else "cold start"
+              for c in candidates]
     if all(g.status != "solved" for g in gaits):
         retry = [c for c in candidates if c.knee_sequence in starts]
         if retry:
@@ -324,7 +328,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(str(exc))
     request, warm, skipped = table_starts(args, request)
     print(f"searching a {request.model} gait on slope {request.slope_deg:g} deg from "
-          + (warm[0] if warm else "the walker's default guess (cold start)") + " ...", file=sys.stderr)
+          + ("; ".join(dict.fromkeys(warm[0].values())) if warm else "the walker's default guess (cold start)")
+          + " ...", file=sys.stderr)
     candidates = candidate_requests(request)
     skipped = {k: v for k, v in skipped.items() if k in {c.knee_sequence for c in candidates}}
     if all(c.knee_sequence in skipped for c in candidates):   # nothing left: everything is retried
