@@ -22,8 +22,8 @@ So, one point at a time per worker, :func:`choose` picks
    once more with the full budget (``ran_out_of``). Any other failed point is not retried.
 
 A search still running after 1.5 x its budget + 60 s (``hard_limit``) is ended and
-recorded as failed, saying so. A point without any solved neighbour waits (the seed, when nothing is solved yet, starts
-cold). Every cut budget is written into the row's evidence with the neighbours that
+recorded as failed, saying so. A point without any solved neighbour waits (the seed,
+when nothing is solved yet, starts cold). Every cut budget is written into the row's evidence with the neighbours that
 failed. Solves run in spawned worker processes even for one worker: a SIGINT then only
 reaches this process, which stops starting points and lets the ones in flight finish (an
 interrupt inside IPOPT in this process would cut the solve instead).
@@ -60,9 +60,11 @@ table took at most 138 s (bent-contact re-cuts about 100 s) at load 5-45, failur
 600-918 s."""
 
 HARD_LIMIT_FACTOR, HARD_LIMIT_EXTRA_S = 1.5, 60.0
-"""A point's search is ended after 1.5 x its budget + 60 s: IPOPT's wall cap holds per
-solve, and a search's continuation steps and cold fallback each get one (a failed KW
-point with the 600-s budget took 777 s at load 24)."""
+"""A point's search is ended after 1.5 x its budget + 60 s. Before 7e29025 each IPOPT
+solve of a search (warm, continuation steps, cold fallback) got the whole budget (a
+failed KW point with the 600-s budget took 777 s at load 24); since, the budget is one
+deadline, but the last iterations of a failing solve can still overrun it (a 60-s cap
+stopped after 94 s)."""
 
 _START = re.compile(r"\(([-+0-9.e]+) km/h, ([-+0-9.e]+) m, ([-+0-9.e]+) deg\)")
 
@@ -330,8 +332,8 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
                         record(pick, {"status": "failed",
                                       "reason": f"search stopped after {now - t0:.0f} s (limit {limit:.0f} s)",
                                       "evidence": f"stopped after {now - t0:.0f} s, over the hard limit {limit:.0f} s "
-                                                  f"of its {pick.budget_s:g}-s budget (IPOPT's per-solve caps do not "
-                                                  "bound a search's continuation and cold fallback)"}, None, now - t0)
+                                                  f"of its {pick.budget_s:g}-s budget (no candidate's result: the search "
+                                                  "was ended)"}, None, now - t0)
                     else:                          # lost with the workers: chosen again later
                         busy.discard(pick.index)
                 pending.clear()
