@@ -36,7 +36,16 @@ Terms (values summed over frames; forces and torques per unit body mass, see
   (distributed model: plus the force prior, 1/2 r0^T K^-1 r0 of :mod:`problems.smooth.forces`,
   with (r_f, r_tau) the whitened residual that has this form).
 * ``torque_smooth`` (6.10): sum_i (tau_i,t - tau_i,t-1)^2 / (2 sigma_dtau_i^2), t = 1..T-3.
-* ``gravity`` (6.16): (n . dir_g + 1)^2 / (2 sigma_g^2), once.
+* ``gravity`` (6.16): (n . dir_g + 1)^2 / (2 sigma_g^2), once; for a pelvis-relative track
+  (not in the thesis) plus a prior of gravity along the file's nominal ``up``,
+  |up x dir_g|^2 / (2 sigma_up_relative^2) = sin^2(angle) / (2 sigma^2): such a track
+  carries no global trajectory, so nothing in the data says where gravity points, and E_g
+  lets ground and gravity tilt together onto the feet's own attitude (the DeepMimic jump's
+  soles are rolled 5-10 deg in the source: 10.75 deg at 547ac2c; 60 frames of the corrupted
+  jump, 60 iterations: 13.6 deg without the prior, 10.2 deg with sigma 1 deg, 0.60 deg with
+  the default 0.1 deg, MPJPE 39.3 / 38.7 / 38.4 mm). Not for world-frame
+  tracks: there the trajectory observes gravity, and the prior would bias a tilted world
+  (the round trip's 3 deg: 0.74 -> 1.60 deg with it).
 * ``pose`` (not in the thesis): sum over the joint coordinates (every coordinate but the
   root's position and orientation) of (q_tk - qbar_tk)^2 / (2 sigma_pose^2), qbar the
   kinematic fit. Weak (sigma_pose 0.1 per quaternion component, about 11 degrees, at
@@ -225,6 +234,9 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
                            ["q0", "q1", "q2", "theta"], outputs)
     n_dir = plane_normal(theta[3], theta[4], up)
     grav = (ca.dot(normal, -n_dir) + 1) ** 2 / (2 * w8.sigma_g**2)
+    if root_relative:
+        # a pelvis-relative track says nothing of where gravity points: along the nominal up
+        grav = grav + ca.sumsqr(ca.cross(ca.DM(up), n_dir)) / (2 * w8.sigma_up_relative**2)
     gravity_fn = ca.Function("smooth_gravity", [theta], [grav], ["theta"], ["gravity"])
     curvature = np.r_[np.zeros(ROOT_COORDINATES), np.full(n_q - ROOT_COORDINATES, 1.0 / w8.sigma_pose**2)]
     qbar = ca.SX.sym("qbar", n_q)

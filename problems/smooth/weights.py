@@ -42,7 +42,9 @@ class Weights:
     sigma_dtau: per joint (``SIGMA_DTAU_BY_JOINT``), N m/kg (6.10);
     a_d, b (1/m): penetration exp(-b d) (6.12); sigma_pdot (m/s): tangential contact
     point speed (6.13); sigma_d (m), d0 (m): pelvis height (6.15); sigma_g: gravity
-    against the normal (6.16); a_q: quaternion norm (6.21, not in the table);
+    against the normal (6.16); sigma_up_relative (rad): gravity against the file's nominal
+    up on pelvis-relative tracks only (not in the thesis, :mod:`problems.smooth.energy`),
+    not rescaled (one term); a_q: quaternion norm (6.21, not in the table);
     student_n, sigma_e (m): robust data term (6.22)/(6.23);
     sigma_pose: deviation of the weak pose prior (not in the thesis; see
     :mod:`problems.smooth.energy`) per joint coordinate from the kinematic fit, in the
@@ -60,13 +62,14 @@ class Weights:
     sigma_d: float = 1.0
     d0: float = 1.0
     sigma_g: float = 1e-5
+    sigma_up_relative: float = math.radians(0.1)
     a_q: float = 1e5
     student_n: float = 150.0
     sigma_e: float = 0.005
     sigma_pose: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("rate_hz", "sigma_rf", "sigma_rtau", "b", "sigma_pdot", "sigma_d", "sigma_g",
+        for name in ("rate_hz", "sigma_rf", "sigma_rtau", "b", "sigma_pdot", "sigma_d", "sigma_g", "sigma_up_relative",
                      "student_n", "sigma_e", "sigma_pose"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):

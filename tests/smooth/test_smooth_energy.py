@@ -150,6 +150,17 @@ def test_torque_smoothness_and_gravity_terms(body, fns30):
     assert float(terms["gravity"]) == pytest.approx((1 - math.cos(0.03)) ** 2 / (2 * 1e-10), rel=1e-6)
 
 
+def test_relative_tracks_hold_gravity_along_the_nominal_up(body, fns30):
+    # ground and gravity tilted together by 0.03 rad: E_g vanishes; a world-frame track pays nothing,
+    # a pelvis-relative one the nominal-up prior sin^2(0.03) / (2 sigma_up_relative^2)
+    theta = LEVEL.copy()
+    theta[0] = theta[3] = 0.03
+    relative = build_energy(body, ("pelvis", "l_knee", "r_toe"), UP, 30.0, W30, root_relative=True)
+    assert float(fns30.gravity(ca.DM(theta))) == pytest.approx(0.0, abs=1e-9)
+    assert float(relative.gravity(ca.DM(theta))) == pytest.approx(
+        math.sin(0.03) ** 2 / (2 * W30.sigma_up_relative**2), rel=1e-6)
+
+
 def test_pose_prior_by_hand(body, fns30):
     q = body.reference_q()
     qbar = q.copy()
