@@ -12,10 +12,10 @@ scalar operations (``casadi.Function.expand``), the same matrices ``nlpsol`` bui
 lam_f f + lam_g^T g in the decision variables, as IPOPT expects.
 
 ``expand=False`` derives them on the MX graph itself (its ``map`` nodes stay maps of the
-per-point functions' derivatives): the same matrices (to rounding), built in 2.4 s
-instead of 10 s on that KW NLP, but each Hessian evaluation takes 95 ms instead of 14 ms
-and each Jacobian 45 ms instead of 8 ms (load 50), so it pays only for a solve of a few
-tens of iterations, such as a re-solve from a stored optimum and its multipliers.
+per-point functions' derivatives): the same matrices (to rounding), several times quicker
+to build but several times slower to evaluate, so they pay only for a solve of a few
+iterations, such as a re-solve from a stored optimum and its multipliers (KW: search
+2.4-2.5 s instead of 7.7-8.3 s including the build, ``python -m bench.gaits --fast``).
 """
 
 from __future__ import annotations

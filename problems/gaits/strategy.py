@@ -68,9 +68,9 @@ minutes."""
 
 FAST_MAX_ITER = 30
 """Iteration cap of the fast first solve of ``search(fast_first=True)`` (derivatives on the
-unexpanded graph: 2.4 s to build instead of 10 s, about 7 times slower per iteration, so
-it pays up to ~40 iterations); from a stored optimum and its multipliers a re-solve at
-the same point takes 1-2 iterations (``bench.gaits_warm``), from a neighbour's 20-40."""
+unexpanded graph: quick to build, slower per iteration; ``bench.gaits --fast``: a re-solve
+from a stored optimum took 5 iterations and 2.4-2.5 s instead of 3 and 7.7-8.3 s); from a
+neighbour's optimum and multipliers a warm solve took 20-40 iterations (``bench.gaits_warm``)."""
 
 WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
                                  "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
