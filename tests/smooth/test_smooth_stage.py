@@ -4,6 +4,7 @@ the converged-stage stop by the Gauss-Newton decrement (issue 12 items 6 and 7).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -76,14 +77,18 @@ def test_short_sources_fall_back_to_slerp_and_bad_methods_are_refused():
 
 @pytest.mark.slow
 def test_a_converged_stage_stops_on_the_gauss_newton_decrement():
-    """A body standing still on its soles' plane, observed at its own landmarks with a
-    perturbed start: IPOPT's first-order test (tol 1e-8 on a Hessian spanning ~12 decades)
-    is not met; the monitor stops the stage at the first iterate whose Gauss-Newton
-    decrement is within the tolerance, and says so."""
+    """A body standing still, observed at its own landmarks, from a perturbed start, with
+    the dynamics terms' deviations 1000x Table 6.1's (the contact-gated torques make the
+    real energy converge slowly, module docstring of the stage; this test is about the
+    stop): IPOPT's first-order test (tol 1e-8) is not met; the monitor stops the stage at
+    the first iterate whose Gauss-Newton decrement is within the tolerance, and says so."""
     body = Body3D(BodyParams(1.7, 70.0, "male"))
     names = ("pelvis", "l_knee", "r_knee", "l_ankle", "r_ankle", "l_toe", "r_toe", "neck")
     T = 6
-    stage = Stage(body, names, UP, T, 30.0, Weights(), contact_segments=("l_foot", "r_foot"), max_iterations=60)
+    w = Weights()
+    loose = replace(w, sigma_rf=1e3 * w.sigma_rf, sigma_rtau=1e3 * w.sigma_rtau,
+                    sigma_dtau={k: 1e3 * v for k, v in w.sigma_dtau.items()})
+    stage = Stage(body, names, UP, T, 30.0, loose, contact_segments=("l_foot", "r_foot"), max_iterations=60)
     q = np.tile(body.reference_q(), (T, 1))
     landmarks = np.asarray(body.landmarks(q[0])).T
     soles = np.asarray(body.contact_points(q[0])).T
