@@ -148,7 +148,7 @@ def solvers(motion: Motion, factor: float, cap_s: float) -> dict:
     o = SmoothOptions()
     t = stage_times((motion.n_frames - 1) / motion.fps, motion.fps)
     stage = Stage(fit.body, motion.names, motion.up, len(t), motion.fps, o.weights, False, o.contact,
-                  o.contact_segments, max_iterations=500)
+                  o.contact_segments, max_iterations=o.max_iterations, tolerance=o.tolerance)
     theta, lower, upper = initial_environment(stage, fit.q, motion.up, o.contact_segments, o.contact)
     y, w = observations_at(motion.positions, motion.confidence, motion.fps, t)
     p = stage.parameters(y, w, fit.q)
@@ -235,7 +235,9 @@ def markdown(report: dict) -> str:
         lines += ["## IPOPT against L-BFGS-B (same energy, exact gradient, same start)", "",
                   f"30 Hz stage of the walk, {solver['frames']} frames; code {solver['code']}, "
                   f"load {load[0][0]:.1f} -> {load[1][0]:.1f}.", "",
-                  f"- IPOPT: {i['seconds']:.1f} s, {i['iterations']} iterations, energy {i['energy']:.6g}, {i['status']}",
+                  f"- IPOPT: {i['seconds']:.1f} s, {i['iterations']} iterations, energy {i['energy']:.6g}, {i['status']}"
+                  + (f" (the Gauss-Newton model still promises {i['remaining_decrease']:.3g})"
+                     if "remaining_decrease" in i else ""),
                   f"- L-BFGS-B: {b['seconds']:.1f} s, {b['evaluations']} evaluations, lowest energy {b['energy']:.6g}, "
                   f"{b['status']}",
                   f"- target energy (the lower final energy + 1e-4 relative) {solver['target_energy']:.6g}: IPOPT "
