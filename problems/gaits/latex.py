@@ -24,7 +24,7 @@ from problems.gaits.walkers import WalkerTask
 LATEX_COLUMNS = MappingProxyType({
     "speed_kmh": (r"$v$ (km/h)", "{:.1f}"),
     "step_length_m": (r"$\ell$ (m)", "{:.2f}"),
-    "slope_deg": (r"$\gamma$ ($^\circ$)", "{:+.1f}"),
+    "slope_deg": (r"$\gamma$ ($^\circ$)", "{:+.2f}"),
     "knee_sequence": ("knees", "text"),
     "cost": (r"$E$", "{:.4f}"),
     "period_s": (r"$T$ (s)", "{:.3f}"),
