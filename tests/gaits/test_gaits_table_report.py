@@ -147,8 +147,8 @@ def test_latex_sorts_solved_rows_and_lists_failures_apart():
     check_latex(tex)
     solved_block, failed_block = tex.split(r"\end{longtable}")[:2]
     body = [line for line in solved_block.splitlines() if re.match(r"^\d", line)]
-    assert [line.split(" & ")[:3] for line in body] == [["3.0", "0.70", "+0.0"], ["5.0", "0.70", "+0.0"],
-                                                         ["4.0", "0.50", "+4.3"]]
+    assert [line.split(" & ")[:3] for line in body] == [["3.0", "0.70", "+0.00"], ["5.0", "0.70", "+0.00"],
+                                                         ["4.0", "0.50", "+4.30"]]   # slopes -2.15 and 2.15 need 2 decimals
     assert r"\midrule" in solved_block.split(body[1])[1].split(body[2])[0]     # a rule between slopes
     assert " 0.000 " in body[1] and " 0.069 " in body[0] and "$-$0.500" in body[2]   # fixed decimals
     assert r"$2.5\times10^{5}$" in body[2] and " 214 " in body[1]
