@@ -124,7 +124,7 @@ def latex_table(table, walker: WalkerTask, columns: Sequence[str] | None = None,
     units = ("controls per kg body mass; $E$ the cost (4.9); "
              "$\\max|\\lambda|$ the largest Floquet multiplier (stable below 1)")
     settings = _settings_text(table)
-    caption = (f"{title} optimal gaits: {int(solved.sum())} of {len(solved)} grid points solved ({gates})"
+    caption = (f"{title} optimal gaits: {int(solved.sum())} of {len(solved)} computed points solved ({gates})"
                + (f"; {settings}" if settings else "") + f". {units}.")
     if (~solved).any():
         caption += f" Failed points: Table~\\ref{{{label}-failed}}."

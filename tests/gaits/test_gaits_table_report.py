@@ -121,7 +121,7 @@ def test_report_only_rebuilds_the_report_from_table_csv(solved_table, capsys):
                        "--columns", "speed_kmh,step_length_m,control_kappa,resim_error"]) == 0
     tex = (out / "table.tex").read_text()
     check_latex(tex)
-    assert r"\caption{Anthropomorphic Walker optimal gaits: 4 of 4 grid points solved" in tex
+    assert r"\caption{Anthropomorphic Walker optimal gaits: 4 of 4 computed points solved" in tex
     assert rf"\label{{tab:gaits-{out.name}}}" in tex and r"$\kappa$" in tex and "(km/h)" in tex
     body = [line for line in tex.splitlines() if re.match(r"^\d", line)]
     assert [line.split(" & ")[:2] for line in body] == [["4.0", "0.60"], ["4.0", "0.70"], ["5.0", "0.60"], ["5.0", "0.70"]]
@@ -152,7 +152,7 @@ def test_latex_sorts_solved_rows_and_lists_failures_apart():
     assert r"\midrule" in solved_block.split(body[1])[1].split(body[2])[0]     # a rule between slopes
     assert " 0.000 " in body[1] and " 0.069 " in body[0] and "$-$0.500" in body[2]   # fixed decimals
     assert r"$2.5\times10^{5}$" in body[2] and " 214 " in body[1]
-    assert "3 of 4 grid points solved" in tex and r"Table~\ref{tab:gaits-kneed-failed}" in tex
+    assert "3 of 4 computed points solved" in tex and r"Table~\ref{tab:gaits-kneed-failed}" in tex
     assert r"\label{tab:gaits-kneed-failed}" in failed_block
     assert r"0.5 \textgreater{} 1e-4; 50\% off\_target" in failed_block
     assert r"$\gamma$ ($^\circ$)" in tex and r"$\kappa_{K1}$" in tex and r"$\phi^0_{To}$" in tex
