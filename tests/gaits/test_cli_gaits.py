@@ -114,3 +114,19 @@ def test_infeasible_target_is_a_reported_failure(tmp_path):
     for left, right in re.findall(r"(\S+) > (\S+)", reason):
         assert float(left.rstrip(";")) > float(right.rstrip(";")), reason
         assert left.rstrip(";") != right.rstrip(";"), reason
+
+
+@pytest.mark.slow
+def test_main_command_starts_from_the_committed_tables(tmp_path):
+    """``--slope 4.3`` (issue 16 item 3): strike-release, which the KW table found failing at
+    that point, is not rerun; free starts from the free-family table's stored optimum and
+    multipliers on the fast path and is solved in a few iterations, on the same optimum."""
+    result = run_cli("--slope", "4.3", "--out", str(tmp_path), "--no-plot")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "knee sequence strike-release: not retried (failed at this point of" in result.stderr
+    gait = read_gait(tmp_path / "gait.h5")
+    attrs = gait["attrs"]
+    assert attrs["status"] == "solved" and attrs["knee_sequence"] == "free"
+    assert "kneed_free" in attrs["start"] and "strike-release" not in attrs["start"]
+    assert attrs["iterations"] <= 5
+    assert abs(attrs["cost"] - 0.0608774) < 1e-6
