@@ -34,12 +34,31 @@ still decide where the ground is and which points can touch it; this step decide
 each carries. It is the kinematics-only scheme of Fluit et al. (2014): contact forces
 solved per frame against the whole-body dynamics, bounded by each contact point's
 proximity to the ground and its velocity.
+
+Impulse-momentum. Frame by frame the forces cannot meet the clip's balance where the motion
+needs a pull: over the clip the mean needed normal force is m g + m (v_end - v_start) /
+duration, but a frame whose needed force points into the ground gets nothing, so the
+others' surplus is never paid back. On the shared DeepMimic run (``deepmimic_run`` in
+``validation.json``) that made the reported mean 1.184 body weights against the needed
+0.975: +0.174 from 29 frames that need a pull (the two flight frames before each touch-down
+need -0.69 and -1.36 m g, the soles 66-99 mm above the plane: the recording's pelvis drops
+5 cm in the frame after the apex, 9 times a free fall's first 5.4 mm), +0.039 from the 18
+frames inside the recording's pose jumps (each touch-down; needed 1.97, reported 2.23 m g:
+the least squares trades force for torque there), -0.004 elsewhere. Any frame-by-frame
+pushing contact shares the first part: matching the needed force wherever it pushes gives
+1.148 over the whole clip (1.003 over the estimated frames,
+``pushing_contact_bound_mean_vertical_bw``). So the forces of
+all frames are solved together, subject to the balance (``IMPULSE``): the summed normal
+force over the frames equals the needed one. Its multiplier shifts every frame's needed
+force along the normal by the same amount over the frame's weight (the KKT condition of
+the weighted least squares; the torque rows are untouched), found by Brent's method on a
+1-D monotone function, one pass of the per-frame problems per evaluation.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import nnls
+from scipy.optimize import brentq, nnls
 
 from dynamics.contact import ContactLaw, h
 from dynamics.gravity import STANDARD_GRAVITY
@@ -64,6 +83,27 @@ With scale 1 a tumbling, sliding body (tests/contact/test_contact_uncertainty.py
 under-supplied by 5.5 % of m g; on the OpenSim walk scale 1 gives per-foot RMS errors of
 5.0 / 4.1 % of body weight, scale 100 4.9 / 3.6 %."""
 
+IMPULSE = True
+"""Whether the reported forces meet the clip's impulse-momentum balance (module docstring).
+On: the run's reported mean is the needed 0.975 m g (was 1.184); on the other clips of
+``python -m problems.contact_validation`` it moves by at most 0.033 m g (the few-contact jump
+0.202 -> 0.235, its truth 0.326) and every criterion holds as before (OpenSim walk r
+0.995/0.997, RMS 4.9/3.7 %, swing 0.2/0.0 %, unchanged)."""
+UNTRUSTED_WEIGHT = 1e-3
+"""Weight in the least squares of a frame inside a pose jump of the recording
+(``problems.mocap.glitches``; no force explains its needed wrench, so the balance's gap is
+taken there first). On the DeepMimic run, weights 1 / 0.1 / 0.01 / 0.001 change the other
+frames' normal force by at most 0.326 / 0.141 / 0.023 / 0.003 m g and leave a reported
+explained fraction (estimated frames) of 0.628 / 0.703 / 0.739 / 0.742 (0.742 without the
+balance); the jump frames then carry 0.29 and 1.41 m g at each touch-down (were 1.27 and
+3.18). On the built run with plates the one jump frame (needed -0.11, plate 0.95, was 0.42
+m g) carries 0 and the rest of the gap moves the others: mean ratio to the plates 1.013 ->
+1.008, right-foot RMS error 15.3 -> 16.2 % of m g. Clips without pose jumps weight every
+frame alike."""
+IMPULSE_TOL_BW = 1e-6
+"""Body weights: the multiplier's tolerance (the summed normal force then meets the needed
+one within this times the number of contact frames)."""
+
 
 def confidence(data: ContactData, env: Environment, law: ContactLaw = ContactLaw(),
                contact_speed: float = CONTACT_SPEED) -> np.ndarray:
@@ -84,16 +124,54 @@ def friction_edges(normal: np.ndarray, friction: float = FRICTION) -> np.ndarray
 
 
 def distribute(data: ContactData, env: Environment, law: ContactLaw = ContactLaw(),
-               contact_speed: float = CONTACT_SPEED, friction: float = FRICTION) -> np.ndarray:
+               contact_speed: float = CONTACT_SPEED, friction: float = FRICTION,
+               impulse: bool = IMPULSE, untrusted: np.ndarray | None = None,
+               untrusted_weight: float = UNTRUSTED_WEIGHT) -> np.ndarray:
     """Contact forces (T, Nc, 3) in N (module docstring): per frame the pushing forces
     within the friction pyramid that best supply the needed root wrench, spread over the
-    points by their contact confidence."""
+    points by their contact confidence; with ``impulse`` (default) subject to the clip's
+    impulse-momentum balance (``IMPULSE``): the frames' targets shifted along the normal by
+    one multiplier over each frame's weight (1, ``untrusted_weight`` at the ``untrusted``
+    frames, bool (T,)) so that the summed normal force is the needed one."""
+    weight = data.mass * STANDARD_GRAVITY
+    frames = _frame_problems(data, env, law, contact_speed, friction)
+    normal = np.asarray(env.normal, float)
+    per_frame = np.ones(data.n_frames) if untrusted is None else np.where(untrusted, 1.0 / untrusted_weight, 1.0)
+
+    def forces_at(shift: float) -> np.ndarray:
+        return _solve(frames, data, shift * weight * np.outer(per_frame, normal))
+
+    if not impulse or not frames:
+        return forces_at(0.0)
+    needed = float(np.sum(data.root0[:, :3] @ normal)) / weight  # body weights x frames
+    if needed <= 0.0:  # the clip falls faster than g on average: no pushing force meets it
+        return np.zeros_like(data.points)
+
+    def excess(shift: float) -> float:
+        return float(np.sum(forces_at(shift) @ normal)) / weight - needed
+
+    # the summed normal force is non-increasing in the multiplier (that of a convex
+    # problem): bracket its root by doubling, then Brent's method
+    first = excess(0.0)
+    if abs(first) <= IMPULSE_TOL_BW * data.n_frames:
+        return forces_at(0.0)
+    step = np.sign(first) * 1e-3
+    while np.sign(excess(step)) == np.sign(first):
+        step *= 2.0
+    shift = brentq(excess, 0.0, step, xtol=IMPULSE_TOL_BW * untrusted_weight, rtol=1e-12)
+    return forces_at(shift)
+
+
+def _frame_problems(data: ContactData, env: Environment, law: ContactLaw, contact_speed: float,
+                    friction: float) -> list:
+    """Per frame with a point above the confidence floor: (frame, active points, the
+    non-negative least-squares matrix over the pyramid edges of those points)."""
     weight = data.mass * STANDARD_GRAVITY
     scale = wrench_scale()
     edges = friction_edges(env.normal, friction)
     conf = confidence(data, env, law, contact_speed)
-    out = np.zeros_like(data.points)
     n_points = data.n_points
+    frames = []
     for t in range(data.n_frames):
         # points below the confidence floor carry nothing (their weight would allow at most
         # 1e-4 of m g): left out, which keeps each problem small
@@ -103,8 +181,18 @@ def distribute(data: ContactData, env: Environment, law: ContactLaw = ContactLaw
         maps = (data.maps[t] * scale[:, None]).reshape(6, n_points, 3)[:, active]
         along_edges = np.einsum("rpi,ik->rpk", maps, edges).reshape(6, 4 * len(active))
         s = np.repeat(SPREAD_SCALE * weight * conf[t, active], 4)
-        matrix = np.vstack([along_edges, np.diag(1.0 / s)])
-        rhs = np.concatenate([-data.root0[t] * scale, np.zeros(4 * len(active))])
+        frames.append((t, active, np.vstack([along_edges, np.diag(1.0 / s)]), edges))
+    return frames
+
+
+def _solve(frames: list, data: ContactData, shift: np.ndarray) -> np.ndarray:
+    """The forces of ``_frame_problems`` for the needed root force less ``shift`` (T, 3) N."""
+    scale = wrench_scale()
+    out = np.zeros_like(data.points)
+    target = data.root0.copy()
+    target[:, :3] -= shift
+    for t, active, matrix, edges in frames:
+        rhs = np.concatenate([-target[t] * scale, np.zeros(4 * len(active))])
         alpha, _ = nnls(matrix, rhs, maxiter=50 * matrix.shape[1])
         out[t, active] = (edges @ alpha.reshape(len(active), 4).T).T
     return out

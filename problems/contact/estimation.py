@@ -52,8 +52,8 @@ recordings. (Pose tracking keeps ``problems.kinematic_fit``'s 16 Hz.)"""
 
 IMPULSE = False
 """Whether the law's fit is constrained to the impulse-momentum balance by default. Off:
-the reported forces (``problems.contact.distribution``) meet the balance at every frame
-where a point can touch the ground, and constraining the law's own mean as well costs the
+the reported forces (``problems.contact.distribution``, its ``IMPULSE``) meet the balance
+of the whole clip by construction, and constraining the law's own mean as well costs the
 run 4.6 points of explained fraction (59.6 -> 55.0 %) and the jump 2.4 (40.9 -> 38.5 %),
 with the walks within 0.1 point; without the fall-back on ``up`` it tilted the jump's
 plane to 11.8 deg (``--impulse`` of ``python -m problems.contact_validation``;
@@ -116,7 +116,7 @@ def run(motion: Motion, solver: str = "ipopt", alignment: str = "centred", progr
                          guess=fit.q, progress=progress)
         say(f"  fit RMS {1000 * fit.rms:.1f} mm ({time.perf_counter() - start:.1f} s)")
         kin, data, jumps, used, est, spread = _estimate(motion, fit, solver, alignment, law, impulse, exclude_jumps, say)
-    result_forces = forces(fit.body, kin, data, est.environment, law)
+    result_forces = forces(fit.body, kin, data, est.environment, law, untrusted=jumps)
     return ContactResult(motion, fit, kin, est, result_forces, explained_fraction(used, est.theta), jumps, smoothing_hz,
                          spread, fit_problem(fit.rms) or "", normal)
 

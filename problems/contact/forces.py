@@ -4,7 +4,8 @@ joint torques (the step after :mod:`problems.contact.fit`).
 
 The reported contact forces are those of :mod:`problems.contact.distribution`: at every
 frame they supply the root wrench the motion needs, pushing only, spread over the points
-the estimated plane and law put in contact (why: that module's docstring). The law's own
+the estimated plane and law put in contact, and together they meet the clip's
+impulse-momentum balance (why: that module's docstring). The law's own
 forces at the estimate are kept beside them (``law_contact``, ``law_foot_force``): they are
 what the plane and law parameters were fitted with."""
 
@@ -58,11 +59,13 @@ upper arm's the elbow, the pelvis's the seat, the thorax's (incl. head) the head
 
 
 def forces(body: Body3D, kin: Kinematics, data: ContactData, env: Environment,
-           law: ContactLaw = ContactLaw()) -> Forces:
+           law: ContactLaw = ContactLaw(), untrusted: np.ndarray | None = None) -> Forces:
     """Contact forces, per-foot ground reaction and centre of pressure, root wrench with and
-    without contact, and joint torques for the estimated environment."""
+    without contact, and joint torques for the estimated environment; ``untrusted`` (T',)
+    bool: the frames whose needed wrench the recording does not determine (pose jumps),
+    which take the clip's impulse-momentum gap first (``problems.contact.distribution``)."""
     theta = theta_from_environment(env, data.up)
-    kept = distribute(data, env, law)
+    kept = distribute(data, env, law, untrusted=untrusted)
     wrench = data.root0 + np.einsum("tij,tj->ti", data.maps, kept.reshape(len(kept), -1))
     n = len(kin.frames)
     contact = np.zeros((n, len(body.contact_point_names), 3))

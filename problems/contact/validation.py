@@ -57,7 +57,11 @@ CRITERIA = {
     "deepmimic_jump": {"normal_error_max_deg": 1.0},
 }
 """Issue 4's criteria, with issue 15's targets: per-foot correlation 0.9 (was 0.8), RMS error
-10 % and swing-phase mean 3 % of body weight on the OpenSim walk, the jump's plane within 1 deg."""
+10 % and swing-phase mean 3 % of body weight on the OpenSim walk, the jump's plane within 1 deg.
+The run's explained fraction 0.85 is above what any pushing contact can explain on it
+(``pushing_contact_bound`` 0.828: its flight frames need a pull); kept as the issue states it
+and reported failing rather than restated against the bound, because the law's 0.594 would
+fail that too (0.72 of the bound, ``explained_fraction_of_bound``; 0.95 of it would be 0.787)."""
 
 
 def _both_feet(out: dict, test) -> bool:
@@ -183,6 +187,7 @@ def score(name: str, result: ContactResult) -> dict:
            "estimate_s": result.estimate.wall_time, "explained_fraction": result.explained_fraction,
            "normal": env.normal.tolist(), "offset_m": env.offset, "kN": env.kN, "dN": env.dN, "dT": env.dT,
            "pushing_contact_bound": bound, "pushing_contact_bound_mean_vertical_bw": bound_vertical,
+           "explained_fraction_of_bound": result.explained_fraction / bound if bound > 0 else float("nan"),
            "mean_vertical_bw": float(np.mean(vertical) / weight), "fit_rms_m": result.fit.rms,
            "fit_joint_rms_m": dict(result.fit.joint_rms), "frames": int(len(result.kinematics.frames)),
            "uncertainty": result.uncertainty.as_dict(), "impulse_momentum": impulse,
