@@ -138,8 +138,12 @@ def distribute(data: ContactData, env: Environment, law: ContactLaw = ContactLaw
     normal = np.asarray(env.normal, float)
     per_frame = np.ones(data.n_frames) if untrusted is None else np.where(untrusted, 1.0 / untrusted_weight, 1.0)
 
+    solved: dict = {}  # shift -> forces: Brent's method evaluates its bracket again
+
     def forces_at(shift: float) -> np.ndarray:
-        return _solve(frames, data, shift * weight * np.outer(per_frame, normal))
+        if shift not in solved:
+            solved[shift] = _solve(frames, data, shift * weight * np.outer(per_frame, normal))
+        return solved[shift]
 
     if not impulse or not frames:
         return forces_at(0.0)
@@ -151,11 +155,13 @@ def distribute(data: ContactData, env: Environment, law: ContactLaw = ContactLaw
         return float(np.sum(forces_at(shift) @ normal)) / weight - needed
 
     # the summed normal force is non-increasing in the multiplier (that of a convex
-    # problem): bracket its root by doubling, then Brent's method
+    # problem): bracket its root, first at the step that would close the gap if every
+    # loaded frame followed its shifted target, then by doubling; then Brent's method
+    loaded = np.sum(forces_at(0.0) @ normal, axis=1) > IMPULSE_TOL_BW * weight
     first = excess(0.0)
     if abs(first) <= IMPULSE_TOL_BW * data.n_frames:
         return forces_at(0.0)
-    step = np.sign(first) * 1e-3
+    step = 1.5 * first / max(float(np.sum(per_frame[loaded])), 1.0)
     while np.sign(excess(step)) == np.sign(first):
         step *= 2.0
     shift = brentq(excess, 0.0, step, xtol=IMPULSE_TOL_BW * untrusted_weight, rtol=1e-12)

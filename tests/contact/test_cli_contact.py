@@ -173,14 +173,34 @@ def test_pushing_contact_bound_holds_and_binds(walk_scores):
     assert abs(walk_scores["pushing_contact_bound_mean_vertical_bw"] - 1) <= 0.05
 
 
+@pytest.fixture(scope="module")
+def run_scores():
+    return score("deepmimic_run", run(read_motion(DATA / "deepmimic_run.h5"), progress=False))
+
+
 @pytest.mark.slow
-def test_no_pushing_contact_explains_85_percent_of_the_run():
+def test_no_pushing_contact_explains_85_percent_of_the_run(run_scores):
     """Item 5d (run) on this recording: the best contact that only pushes explains less
     than 85 % of the root force (the clip needs pulls near the ground: one-frame downward
     accelerations of ~3.8 g at the end of each flight), so no contact law can meet the
     criterion; the thesis law explains less still."""
-    scores = score("deepmimic_run", run(read_motion(DATA / "deepmimic_run.h5"), progress=False))
-    assert scores["explained_fraction"] <= scores["pushing_contact_bound"] < 0.85, scores
+    assert run_scores["explained_fraction"] <= run_scores["pushing_contact_bound"] < 0.85, run_scores
+
+
+@pytest.mark.slow
+def test_deepmimic_run_reported_forces_meet_impulse_momentum(run_scores):
+    """Issue 15 item 1 on the shared run (the +18 % clip): the reported mean force normal to
+    the ground is the clip's impulse-momentum balance (the mean needed force, 0.975 m g),
+    within 5 % of it and of m g; frame by frame it was 1.184 m g, because the flight frames
+    before each touch-down need a pull no pushing contact gives (problems.contact.distribution).
+    The frames used by the estimate keep their forces (mean within 0.01 m g of the pushing
+    bound's 1.003 there)."""
+    momentum = run_scores["impulse_momentum"]
+    assert abs(momentum["reported_mean_bw"] - momentum["needed_mean_bw"]) <= 0.05 * momentum["needed_mean_bw"], momentum
+    assert abs(momentum["reported_mean_bw"] - momentum["needed_mean_bw"]) <= 1e-4, momentum
+    assert abs(run_scores["mean_vertical_bw"] - 1) <= 0.05, run_scores["mean_vertical_bw"]
+    assert abs(momentum["reported_mean_bw_estimated_frames"]
+               - run_scores["pushing_contact_bound_mean_vertical_bw"]) <= 0.01, run_scores
 
 
 @pytest.mark.slow

@@ -13,7 +13,7 @@ from problems.contact.data import Environment, plane_normal
 from problems.contact.distribution import distribute
 from problems.contact.fit import estimate
 from problems.contact.kinematics import contact_data, kinematics
-from problems.contact.objective import impulse_gap
+from problems.contact.objective import impulse_gap, wrench_scale
 from problems.contact.synthetic import Drop, simulate_drop
 from problems.contact.uncertainty import TILT_PRIOR_DEG, TILT_STD_MAX_DEG, estimate_with_uncertainty, laplace
 
@@ -143,3 +143,44 @@ def test_well_determined_plane_keeps_its_estimate(drop):
     assert not spread.plane_prior
     assert spread.tilt_std_deg < 0.1
     assert np.degrees(np.arccos(np.clip(est.environment.normal @ TRUTH.normal, -1, 1))) < 0.5
+
+
+def test_reported_forces_meet_the_impulse_balance_when_frames_need_a_pull(drop):
+    """Issue 15 item 1 (problems.contact.distribution): where the motion needs a pull at
+    frames no point can touch (here the first 10 frames of the drop, points lifted 1 m, the
+    needed force 0.5 m g into the ground), frame-by-frame pushing forces give nothing there
+    and exceed the clip's needed mean by about that pull; solved together under the balance
+    they meet it within 1e-5 m g per frame, still push only, and their wrench residual is
+    smaller than that of the frame-by-frame forces scaled to meet it (a feasible
+    alternative). Untrusted frames (weight 1e-3) take the gap: the others' normal forces
+    then change by < 1 % of what the gap per contact frame would be."""
+    _, _, data = drop
+    weight = data.mass * STANDARD_GRAVITY
+    env = estimate(data).environment
+    flight = np.arange(data.n_frames) < 10
+    root0, points = data.root0.copy(), data.points.copy()
+    root0[flight] = 0.0
+    root0[flight, :3] = -0.5 * weight * env.normal
+    points[flight] += env.normal
+    pulled = dataclasses.replace(data, root0=root0, points=points)
+    needed = np.sum(root0[:, :3] @ env.normal) / weight
+    frame_by_frame = distribute(pulled, env, impulse=False)
+    assert np.all(frame_by_frame[flight] == 0.0)
+    assert np.sum(frame_by_frame @ env.normal) / weight - needed == pytest.approx(0.5 * flight.sum(), abs=0.5)
+    together = distribute(pulled, env)
+    assert np.sum(together @ env.normal) / weight == pytest.approx(needed, abs=1e-5 * len(flight))
+    assert np.all(together @ env.normal >= -1e-9) and np.all(together[flight] == 0.0)
+
+    def residual(forces: np.ndarray) -> float:
+        wrench = root0 + np.einsum("tij,tj->ti", data.maps, forces.reshape(len(forces), -1))
+        return float(np.sum((wrench * wrench_scale()) ** 2))
+
+    scaled = frame_by_frame * needed / (np.sum(frame_by_frame @ env.normal) / weight)
+    assert residual(together) < residual(scaled)
+    contact = np.flatnonzero(~flight)
+    untrusted = np.zeros(len(flight), bool)
+    untrusted[contact[len(contact) // 2:]] = True
+    shared = distribute(pulled, env, untrusted=untrusted)
+    assert np.sum(shared @ env.normal) / weight == pytest.approx(needed, abs=1e-5 * len(flight))
+    change = np.abs((shared - frame_by_frame)[~untrusted].sum(axis=1) @ env.normal) / weight
+    assert change.max() < 0.01 * 0.5 * flight.sum() / len(contact)
