@@ -41,7 +41,7 @@ duration, but a frame whose needed force points into the ground gets nothing, so
 others' surplus is never paid back. On the shared DeepMimic run (``deepmimic_run`` in
 ``validation.json``) that made the reported mean 1.184 body weights against the needed
 0.975: +0.174 from 29 frames that need a pull (the two flight frames before each touch-down
-need -0.69 and -1.36 m g, the soles 66-99 mm above the plane: the recording's pelvis drops
+need -0.69 and -1.36 m g, the soles 66-102 mm above the plane: the recording's pelvis drops
 5 cm in the frame after the apex, 9 times a free fall's first 5.4 mm), +0.039 from the 18
 frames inside the recording's pose jumps (each touch-down; needed 1.97, reported 2.23 m g:
 the least squares trades force for torque there), -0.004 elsewhere. Any frame-by-frame
