@@ -35,23 +35,34 @@ import casadi as ca
 import numpy as np
 
 from ocp.hybrid import build_step_nlp
+from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
 from problems.common.atomic import atomic_path
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, stored_iterate, table_config
-from problems.gaits.strategy import WARM_OPTIONS, cached_solver, nlp_parameters
+from problems.gaits.judge import judge
+from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, cached_solver, nlp_parameters
 
 TABLE = Path(__file__).resolve().parents[1] / "results" / "gaits" / "kneed" / "table.csv"
 CAP_S = 60.0
 CHAINS = {
     "strike-release": ("strike-release", (5.0, 0.7, 2.15), [(5.0, 0.7, 2.7), (5.0, 0.7, 2.95)]),
     "bent-contact-slope": ("bent-contact", (5.0, 1.0, 0.0),
-                           [(5.0, 1.0, 1.1), (5.0, 1.0, 2.15), (5.0, 1.0, 2.5), (5.0, 1.0, 2.85)]),
+                           [(5.0, 1.0, 1.1), (5.0, 1.0, 2.15), (5.0, 1.0, 2.5), (5.0, 1.0, 2.6), (5.0, 1.0, 2.7),
+                            (5.0, 1.0, 2.8)]),
     "bent-contact-step": ("bent-contact", (5.0, 1.0, 0.0),
                           [(5.0, 1.0, 1.1), (5.0, 1.0, 2.15), (5.0, 0.95, 2.15), (5.0, 0.9, 2.15), (5.0, 0.85, 2.15)]),
 }
 """Name -> (knee sequence, table point of the seed (km/h, m, deg), the steps)."""
+RELAXED = {"kK1": (-100.0, 100.0), "dK1": (-10.0, 10.0), "dTo": (-50.0, 50.0)}
+"""Counterfactual bounds of the chain ``bent-contact-relaxed``: the stance-knee spring and
+damper and the torso damper, at 0 in the other chains, may be negative (active elements
+rather than passive springs and dampers; the thesis states no bounds)."""
+RELAXED_CHAIN = ("bent-contact", (5.0, 1.0, 0.0),
+                 [(5.0, 1.0, 1.1), (5.0, 1.0, 2.15), (5.0, 1.0, 2.7), (5.0, 1.0, 3.2), (5.0, 1.0, 3.7), (5.0, 1.0, 4.3),
+                  (5.0, 0.9, 4.3), (5.0, 0.8, 4.3), (5.0, 0.75, 4.3), (5.0, 0.7, 4.3)])
+PARTS = (*CHAINS, "bent-contact-relaxed")
 
 
 def _request(sequence: str, point) -> GaitRequest:
@@ -70,10 +81,12 @@ def _seed(sequence: str, point) -> np.ndarray:
     return w
 
 
-def _binding(request: GaitRequest, solver, solution) -> dict:
-    """What presses on the solution: per constraint kind the active rows and multipliers."""
+def _binding(request: GaitRequest, solution, bounds: dict) -> dict:
+    """What presses on the solution: per constraint kind the active rows and multipliers
+    (``bounds``: control bounds replacing the walker's)."""
     model = request.build_model()
-    problem = dataclasses.replace(step_problem(request, model, request.intervals), slope_parameter=True)
+    problem = step_problem(request, model, request.intervals)
+    problem = dataclasses.replace(problem, control_bounds={**problem.control_bounds, **bounds}, slope_parameter=True)
     kinds: list[str] = []
     nlp = build_step_nlp(problem, kinds)
     if len(kinds) != nlp.g.shape[0] or solution.lam_g.shape != (len(kinds),):
@@ -100,26 +113,53 @@ def _binding(request: GaitRequest, solver, solution) -> dict:
     return dict(constraints=by_kind, controls=dict(zip(names, map(float, P))), controls_at_bounds=at_bounds)
 
 
+def _relaxed_solver(request: GaitRequest, options: SolverOptions):
+    """(step problem, solver) of ``request``'s slope-parametric NLP with the ``RELAXED`` bounds."""
+    problem = step_problem(request, request.build_model(), request.intervals)
+    problem = dataclasses.replace(problem, control_bounds={**problem.control_bounds, **RELAXED}, slope_parameter=True)
+    nlp = build_step_nlp(problem)
+    return problem, CappedSolver(nlp, exact_derivatives(nlp), options)
+
+
 def run_chain(name: str) -> list[dict]:
-    sequence, seed_point, steps = CHAINS[name]
+    relaxed = name == "bent-contact-relaxed"
+    sequence, seed_point, steps = RELAXED_CHAIN if relaxed else CHAINS[name]
     w, duals = _seed(sequence, seed_point), None
     options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
     rows = []
+    built = _relaxed_solver(_request(sequence, seed_point), options) if relaxed else None
     for point in [seed_point] + steps:
         request = _request(sequence, point)
-        _, solver = cached_solver(request, request.intervals, options)
+        problem, solver = built if relaxed else cached_solver(request, request.intervals, options)
         start = time.perf_counter()
         solution = solver.solve(w, nlp_parameters(request), CAP_S, duals)
         row = dict(speed_kmh=point[0], step_length_m=point[1], slope_deg=point[2], ipopt_status=solution.status,
                    success=solution.success, iterations=solution.iterations, wall_s=time.perf_counter() - start,
                    cost=solution.cost, constraint_violation=solution.constraint_violation,
-                   **_binding(request, solver, solution))
+                   **_binding(request, solution, RELAXED if relaxed else {}))
+        if relaxed and solution.success:
+            row["judge"] = _verdict(request, problem, solution)
         rows.append(row)
         print(f"{name} {point}: {solution.status}, {solution.iterations} it, cost {solution.cost:.5g}", file=sys.stderr)
-        if not solution.success:
+        if not solution.success and not relaxed:
             break
-        w, duals = solution.w, (solution.lam_g, solution.lam_x)
+        if solution.success:
+            w, duals = solution.w, (solution.lam_g, solution.lam_x)
     return rows
+
+
+def _verdict(request: GaitRequest, problem, solution) -> dict:
+    """The judge's verdict on a relaxed-bounds optimum, with Fig. 4.2's quantities."""
+    model = request.build_model()
+    gait = judge(request, model, dataclasses.replace(step_problem(request, model, request.intervals),
+                                                     control_bounds=problem.control_bounds), solution)
+    x = gait.states
+    return dict(status=gait.status, reason=gait.reason, transcription_error=gait.transcription_error,
+                resim_error=gait.resim_error,
+                max_floquet=float(np.max(np.abs(gait.floquet))) if gait.floquet.size else None,
+                knee_at_contact_deg=float(np.degrees(x[-1, 3] - x[-1, 4])),
+                stance_knee_max_deg=float(np.degrees(np.max(x[:, 1] - x[:, 2]))),
+                torso_lean_deg=float(-(np.degrees(np.mean(x[:, 0])) + request.slope_deg)))
 
 
 def markdown(report: dict) -> str:
@@ -128,9 +168,11 @@ def markdown(report: dict) -> str:
              "multipliers (active inequality rows; for a step that did not converge, the largest violations), the controls "
              "on a bound (bound multiplier).", ""]
     for name, part in report["parts"].items():
-        lines += [f"## {name} ({part['knee_sequence']}; load average {part['loadavg'][0]:.1f})", "",
-                  "| km/h | m | deg | IPOPT | iterations | cost | largest multipliers (active rows) | controls on a bound |",
-                  "|---|---|---|---|---|---|---|---|"]
+        relaxed = ", bounds " + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in part["bounds"].items()) \
+            if part.get("bounds") else ""
+        lines += [f"## {name} ({part['knee_sequence']}{relaxed}; load average {part['loadavg'][0]:.1f})", "",
+                  "| km/h | m | deg | IPOPT | iterations | cost | largest multipliers (active rows) | controls on a bound |"
+                  " judge |", "|---|---|---|---|---|---|---|---|---|"]
         for r in part["steps"]:
             if r["success"]:
                 kinds = sorted(((k, v) for k, v in r["constraints"].items() if v["max_multiplier"]),
@@ -141,8 +183,12 @@ def markdown(report: dict) -> str:
                 pressed = "violated: " + ", ".join(f"{k} {v['max_violation']:.2g}" for k, v in kinds)
             bound = ", ".join(f"{n}={b['value']:.3g} ({b['bound']}, {b['multiplier']:.2g})"
                               for n, b in r["controls_at_bounds"].items())
+            j = r.get("judge")
+            verdict = "-" if j is None else (
+                f"{j['status']}, transcription {j['transcription_error']:.2g}, knee at contact "
+                f"{j['knee_at_contact_deg']:.2f} deg, lean {j['torso_lean_deg']:.1f} deg, max mult. {j['max_floquet']:.3g}")
             lines.append(f"| {r['speed_kmh']:g} | {r['step_length_m']:g} | {r['slope_deg']:g} | {r['ipopt_status']} | "
-                         f"{r['iterations']} | {r['cost']:.4g} | {pressed} | {bound} |")
+                         f"{r['iterations']} | {r['cost']:.4g} | {pressed} | {bound} | {verdict} |")
         lines.append("")
     return "\n".join(lines)
 
@@ -150,14 +196,16 @@ def markdown(report: dict) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.gaits_uphill", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--part", action="append", choices=sorted(CHAINS), help="chain(s) to run (default: all)")
+    p.add_argument("--part", action="append", choices=sorted(PARTS), help="chain(s) to run (default: all)")
     p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory (default results/bench)")
     args = p.parse_args(argv)
     path = args.out / "gaits_uphill.json"
     report = json.loads(path.read_text()) if path.exists() else {"parts": {}}
-    for name in args.part or sorted(CHAINS):
+    for name in args.part or sorted(PARTS):
         steps = run_chain(name)
-        report["parts"][name] = dict(knee_sequence=CHAINS[name][0], steps=steps, loadavg=os.getloadavg())
+        report["parts"][name] = dict(knee_sequence="bent-contact" if name == "bent-contact-relaxed" else CHAINS[name][0],
+                                     steps=steps, loadavg=os.getloadavg(),
+                                     bounds=RELAXED if name == "bent-contact-relaxed" else {})
         args.out.mkdir(parents=True, exist_ok=True)
         for target, text in ((path, json.dumps(report, indent=2) + "\n"), (path.with_suffix(".md"), markdown(report))):
             with atomic_path(target) as tmp:
