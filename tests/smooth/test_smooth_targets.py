@@ -1,0 +1,64 @@
+"""Issue 12 item 5's twelve targets on the committed corpus evaluation (``results/smooth/5b140aa-60hz``,
+made by ``python -m problems.smooth.evaluation --out results/smooth/5b140aa-60hz --rate 60 --video
+opensim_gait2354_walk-global --clips opensim_gait2354_walk,deepmimic_jump,deepmimic_run,deepmimic_walk``
+in the shared job slot, code 5b140aa). A target met is a plain test; a target not met is a
+strict xfail whose reason carries the measured number, so that meeting it later turns the
+test into an XPASS failure and forces the marker's removal. Reads JSON only (fast)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
+RUN = "5b140aa-60hz"
+SUMMARY = RESULTS / RUN / "summary.json"
+
+NOT_MET = {
+    "mpjpe_below_every_baseline": "5.93 mm margin (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
+    "mpjpe_gain_15pct": "18.4 % gain (mean of 6 clips; not computed on deepmimic_walk-global, deepmimic_walk-relative)",
+    "accel_half_butterworth": "2.73 ratio (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
+    "skate_3mm": "54.4 mm (not computed on deepmimic_run-relative, deepmimic_walk-global, deepmimic_walk-relative)",
+    "penetration_2mm": "0.626 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
+    "float_3mm": "3.02e+03 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
+    "ground_angle_1deg": "12.9 deg (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
+    "ground_offset_2cm": "3.1e+03 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
+    "gravity_1deg": "13.3 deg (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
+    "root_force_5pct": "5.31 % BW (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
+    "grf_corr_0p8": "0.176 ",
+    "grf_peak_20pct": "708 %",
+}
+"""id -> the measured value (summary.json's value_text) of every target the run misses."""
+MET: tuple[str, ...] = ()
+
+
+def _targets() -> dict[str, dict]:
+    return {t["id"]: t for t in json.loads(SUMMARY.read_text())["targets"]["targets"]}
+
+
+def test_one_current_results_directory():
+    """results/smooth holds this run only (superseded runs are in git history)."""
+    assert sorted(p.name for p in RESULTS.iterdir()) == [RUN]
+    summary = json.loads(SUMMARY.read_text())
+    assert set(summary["smoother_code"].values()) == {"5b140aa"}
+    assert set(summary["smoother_rate_hz"].values()) == {60.0}
+
+
+def test_every_target_is_listed_once():
+    assert sorted(_targets()) == sorted(set(NOT_MET) | set(MET))
+    assert not set(NOT_MET) & set(MET)
+
+
+def test_targets_met():
+    """Every target the run meets (none in this run: each 'every clip' target also needs the
+    two walk clips the 20-min window did not reach)."""
+    for target in MET:
+        assert _targets()[target]["pass"], _targets()[target]["value_text"]
+
+
+@pytest.mark.parametrize("target", [pytest.param(t, marks=pytest.mark.xfail(strict=True, reason=f"measured: {v}"))
+                                    for t, v in NOT_MET.items()])
+def test_target_not_met(target):
+    assert _targets()[target]["pass"], _targets()[target]["value_text"]
