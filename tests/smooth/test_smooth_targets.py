@@ -17,16 +17,16 @@ RUN = "5b140aa-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
-    "mpjpe_below_every_baseline": "5.93 mm margin (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
-    "mpjpe_gain_15pct": "18.4 % gain (mean of 6 clips; not computed on deepmimic_walk-global, deepmimic_walk-relative)",
-    "accel_half_butterworth": "2.73 ratio (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
-    "skate_3mm": "54.4 mm (not computed on deepmimic_run-relative, deepmimic_walk-global, deepmimic_walk-relative)",
-    "penetration_2mm": "0.626 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
-    "float_3mm": "3.02e+03 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
-    "ground_angle_1deg": "12.9 deg (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
-    "ground_offset_2cm": "3.1e+03 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
-    "gravity_1deg": "13.3 deg (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
-    "root_force_5pct": "5.31 % BW (not computed on deepmimic_walk-global, deepmimic_walk-relative)",
+    "mpjpe_below_every_baseline": "5.93 mm margin (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
+    "mpjpe_gain_15pct": "19.3 % gain (mean of 5 clips; not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
+    "accel_half_butterworth": "2.73 ratio (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
+    "skate_3mm": "54.4 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
+    "penetration_2mm": "0.626 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
+    "float_3mm": "80.3 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
+    "ground_angle_1deg": "12.9 deg (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
+    "ground_offset_2cm": "111 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
+    "gravity_1deg": "13.3 deg (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
+    "root_force_5pct": "5.31 % BW (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
     "grf_corr_0p8": "0.176 ",
     "grf_peak_20pct": "708 %",
 }
@@ -53,7 +53,7 @@ def test_every_target_is_listed_once():
 
 def test_targets_met():
     """Every target the run meets (none in this run: each 'every clip' target also needs the
-    two walk clips the 20-min window did not reach)."""
+    three clips the 20-min window did not finish: the two walks and the relative run)."""
     for target in MET:
         assert _targets()[target]["pass"], _targets()[target]["value_text"]
 
