@@ -34,7 +34,7 @@ def test_solved_rows_pass_both_gates_and_failed_rows_carry_evidence():
             assert r["reason"] and r["evidence"], (r["speed_kmh"], r["step_length_m"], r["slope_deg"])
 
 
-@pytest.mark.xfail(strict=True, reason="measured at the 10:04 UTC stop: 105+ of 270 grid points solved (about 40 %), "
+@pytest.mark.xfail(strict=True, reason="measured at the 09:58 UTC stop: 121 of 270 grid points solved (45 %; 138 computed), "
                                        "the +4.3 deg row has no gait of the thesis family (results/README.md)")
 def test_at_least_95_percent_of_the_grid_is_solved():
     solved = sum(r["status"] == "solved" for r in _rows())
