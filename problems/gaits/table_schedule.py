@@ -202,8 +202,24 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
 
 
 def _ignore_sigint() -> None:
-    """Worker initializer: only the parent decides what an interrupt means."""
+    """Worker initializer: only the parent decides what an interrupt means. The worker was
+    started with SIGINT blocked (:func:`_submit`), so an interrupt while it imports is held
+    pending; ignoring it discards that, and then it is safe to unblock."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+def _submit(pool: ProcessPoolExecutor, *args: Any) -> Any:
+    """``pool.submit(*args)`` with SIGINT blocked in this thread meanwhile: the executor
+    starts "spawn" workers inside ``submit``, and a worker inherits the signal mask, so a
+    Ctrl-C reaching the process group while a worker still imports the package (before
+    its initializer runs) cannot kill it with a KeyboardInterrupt and break the pool. In
+    the parent the interrupt stays pending and is handled as soon as ``submit`` returns."""
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        return pool.submit(*args)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
 def _timed(solve: Callable, budget_s: float, point: dict, warm: np.ndarray | None) -> tuple[dict, Any, float]:
@@ -308,7 +324,7 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
                 if pick is None:
                     break
                 warm = None if pick.source is None else store.payload(pick.source)
-                future = pool.submit(_timed, solve, pick.budget_s, grid.point(pick.index), warm)
+                future = _submit(pool, _timed, solve, pick.budget_s, grid.point(pick.index), warm)
                 pending[future] = (pick, time.perf_counter())
                 busy.add(pick.index)
                 print(f"[{time.strftime('%H:%M:%S')}] start {grid.point(pick.index)} from "
