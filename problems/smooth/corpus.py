@@ -207,10 +207,12 @@ def trim(clean: Motion, seconds: float = CLIP_SECONDS) -> Motion:
     return replace(clean, **cut, source=f"first {seconds:g} s of {clean.source}")
 
 
-def build_clip(clean: Motion, clean_name: str, variant: str, seed: int) -> CorpusClip:
-    """The corpus clip ``<clean_name>-<variant>`` of the first :data:`CLIP_SECONDS` of
-    ``clean`` for ``seed``."""
-    clean = trim(clean)
+def build_clip(clean: Motion, clean_name: str, variant: str, seed: int,
+               seconds: float | None = CLIP_SECONDS) -> CorpusClip:
+    """The corpus clip ``<clean_name>-<variant>`` of the first ``seconds`` (default
+    :data:`CLIP_SECONDS`; None: the whole clip) of ``clean`` for ``seed``."""
+    if seconds is not None:
+        clean = trim(clean, seconds)
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r} (expected one of {', '.join(VARIANTS)})")
     index = CLEAN_CLIPS.index(clean_name) if clean_name in CLEAN_CLIPS else len(CLEAN_CLIPS)

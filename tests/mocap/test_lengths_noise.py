@@ -1,8 +1,10 @@
 """estimate_lengths on noisy joints: the noise-bias correction of distances, and the lengths
 of the smoothing corpus's corrupted clips against those of the clean clips.
 
-Measured with problems.smooth.corpus (seed 0, 2-5 cm correlated noise per coordinate, 1 %
-outliers of 20 cm, gaps), corrupted minus clean over the 8 corpus clips, before this
+Measured with problems.smooth.corpus's corruptions (seed 0, 2-5 cm correlated noise per
+coordinate, 1 % outliers of 20 cm, gaps) applied to the WHOLE clean clips (the corpus itself
+keeps their first 2 s, where the medians have fewer frames: segments mean 9.1 mm there),
+corrupted minus clean over the 8 corpus clips, before this
 correction (plain medians, rest frames chosen on the raw tracks) and after:
 segments (thigh, shank, arms, trunk, widths) mean |error| 9.0 -> 6.9 mm, max 73 -> 59 mm
 (the 10 cm pelvis-lumbar distance of the OpenSim walk); foot keys (foot, ankle, heel, toe
@@ -44,7 +46,7 @@ def test_corrupted_corpus_clips_give_nearly_the_clean_lengths():
         clean = read_motion(DATA_DIR / f"{name}.h5")
         truth = estimate_lengths(clean)
         for variant in ("global", "relative"):
-            noisy = estimate_lengths(build_clip(clean, name, variant, 0).motion)
+            noisy = estimate_lengths(build_clip(clean, name, variant, 0, seconds=None).motion)
             for key in truth.keys() & noisy.keys():
                 errors["foot" if key in FOOT_KEYS else "segments"].append(1000 * abs(noisy[key] - truth[key]))
     seg, foot = np.array(errors["segments"]), np.array(errors["foot"])
