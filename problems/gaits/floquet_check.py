@@ -34,6 +34,7 @@ import numpy as np
 
 from ocp.hybrid import step_layout
 from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, stride, stride_jacobian
+from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail, output_problem
 from problems.gaits.limit_cycles import _subspace, horizon, newton_cycle
 from problems.gaits.step import step_problem
@@ -307,9 +308,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         results.append({"table": str(args.table), "every": args.survey_every, "start": args.survey_start,
                         "survey": rows})
     if args.json:
-        tmp = args.json.with_suffix(args.json.suffix + ".tmp")
-        tmp.write_text(json.dumps(results, indent=1))
-        tmp.replace(args.json)
+        with atomic_path(args.json) as tmp:
+            tmp.write_text(json.dumps(results, indent=1))
     return 0
 
 

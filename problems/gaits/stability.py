@@ -32,6 +32,7 @@ import numpy as np
 
 from dynamics.walkers import KneedParams, KneedWalker
 from ocp.hybrid import step_layout
+from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail, output_problem
 from ocp.stride import NoHeelStrike, held_limit_rows, stride, stride_jacobian
 from problems.gaits.limit_cycles import JACOBIAN_METHOD, SHOOTING_TOL, _subspace, horizon, newton_cycle
@@ -298,9 +299,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("\n".join(survey_lines(survey)), flush=True)
         results.append({"table": str(args.table), "every": args.every, "survey": survey})
     if args.json:
-        tmp = args.json.with_suffix(args.json.suffix + ".tmp")
-        tmp.write_text(json.dumps(results, indent=1))
-        tmp.replace(args.json)
+        with atomic_path(args.json) as tmp:
+            tmp.write_text(json.dumps(results, indent=1))
     return 0
 
 

@@ -36,6 +36,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from dynamics.body3d import Body3D
+from ocp.solve import IterationCallback
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.mapped import Mapped
@@ -103,14 +104,14 @@ class _Hessian(ca.Callback):
         return [ca.DM(self._stage.assembly.sparsity, lam_f * self._stage.hessian_nonzeros(x, p))]
 
 
-class _Monitor(ca.Callback):
+class _Monitor(IterationCallback):
     """IPOPT's iteration callback: after every iteration, where the energy changed by less
     than ``DECREMENT_CHECK`` times the tolerance (relative) since the previous one, the
     stage's Gauss-Newton decrement (:meth:`Stage.remaining_decrease`) is computed at the
     iterate; at or below the tolerance IPOPT is stopped there (the stage has converged)."""
 
     def __init__(self, stage: "Stage"):
-        ca.Callback.__init__(self)
+        IterationCallback.__init__(self, stage.n_x, 0, stage.n_p)
         self._stage = stage
         self.reset(None)
         self.construct("smooth_monitor", {})
@@ -118,22 +119,6 @@ class _Monitor(ca.Callback):
     def reset(self, context) -> None:
         """Start of a solve: ``context`` = (p, lbx, ubx) of it (None: checks off)."""
         self.context, self.previous, self.converged, self.checks = context, None, None, 0
-
-    def get_n_in(self) -> int:
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i: int) -> str:
-        return "ret"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        s, name = self._stage, ca.nlpsol_out(i)
-        return ca.Sparsity.dense({"x": s.n_x, "f": 1, "lam_x": s.n_x, "lam_p": s.n_p}.get(name, 0), 1)
 
     def eval(self, arg):
         if self.context is None:
