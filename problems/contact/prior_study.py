@@ -30,8 +30,9 @@ from typing import Sequence
 import numpy as np
 
 from problems.common.atomic import atomic_path
-from problems.common.cli import Parser, fail, output_problem
+from problems.common.cli import fail
 from problems.contact.data import ContactData, horizontal_axes, tilt_angles
+from problems.contact.studies import read_study_clip, study_arguments
 from problems.contact.support_plane import _select, support_plane
 
 CLIPS = ("deepmimic_jump", "opensim_gait2354_walk", "built_jump_tilted", "built_jump_tilted_b")
@@ -80,16 +81,12 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
 
 def study(name: str, data_dir: Path, fitted: dict) -> dict:
     """The numbers of the module docstring for one clip."""
-    from problems.contact import built_clips
     from problems.contact.estimation import run
     from problems.contact.fit import estimate
     from problems.contact.kinematics import contact_data
     from problems.contact.uncertainty import laplace, tilt_penalty
-    from problems.mocap.motion_file import read_motion
 
-    motion = built_clips.build(name, data_dir, fitted) if name in built_clips.BUILT else read_motion(data_dir / f"{name}.h5")
-    if motion.reference_ground is None:
-        raise ValueError(f"{name}: no /reference/ground to compare with")
+    motion = read_study_clip(name, data_dir, fitted)
     truth = np.asarray(motion.reference_ground[0], float)
     result = run(motion, progress=False)
     body = result.fit.body
@@ -121,19 +118,12 @@ def study(name: str, data_dir: Path, fitted: dict) -> dict:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from problems.contact.validation import SHARED
     from problems.mocap.motion import MotionError
 
-    p = Parser(prog="python -m problems.contact.prior_study",
-               description="Alternatives to the tilt prior's gate (one Gaussian of up and the support plane; "
-                           "per-foot height offsets in the support plane) against the reference ground (deg, mm).")
-    p.add_argument("--out", type=Path, required=True, help="output JSON file")
-    p.add_argument("--data", type=Path, default=SHARED, help=f"directory of the shared motion files (default {SHARED})")
-    p.add_argument("--only", choices=CLIPS, action="append", help="study only this clip (repeatable)")
-    args = p.parse_args(argv)
-    problem = output_problem(args.out)
-    if problem:
-        fail(problem)
+    args = study_arguments("python -m problems.contact.prior_study",
+                           "Alternatives to the tilt prior's gate (one Gaussian of up and the support plane; "
+                           "per-foot height offsets in the support plane) against the reference ground (deg, mm).",
+                           CLIPS, argv)
     report, fitted = {}, {}
     for name in args.only or CLIPS:
         try:

@@ -52,9 +52,10 @@ import numpy as np
 
 from dynamics.body3d.skeleton import FOOT_HEEL_X, FOOT_MTP_X, FOOT_TOE_X
 from problems.common.atomic import atomic_path
-from problems.common.cli import Parser, fail, output_problem
+from problems.common.cli import fail
 from problems.contact import built_clips
 from problems.contact.data import ContactData, tilt_angles
+from problems.contact.studies import read_study_clip, study_arguments
 from problems.contact.support_plane import _select, support_plane
 
 CLIPS = ("deepmimic_jump", "opensim_gait2354_walk", "deepmimic_walk", "deepmimic_run") + tuple(built_clips.BUILT)
@@ -219,14 +220,8 @@ def clip_data(name: str, data_dir: Path, fitted: dict, rest_normal: np.ndarray |
     from problems.contact.rest_ground import rest_lengths
     from problems.mocap.kinematic_fit import fit_motion
     from problems.mocap.lengths import estimate_lengths
-    from problems.mocap.motion_file import read_motion
 
-    if name in built_clips.BUILT:
-        motion = built_clips.build(name, data_dir, fitted)
-    else:
-        motion = read_motion(data_dir / f"{name}.h5")
-    if motion.reference_ground is None:
-        raise ValueError(f"{name}: no /reference/ground to compare with")
+    motion = read_study_clip(name, data_dir, fitted)
     lengths = estimate_lengths(motion) if rest_normal is None else rest_lengths(motion, rest_normal)
     if feet is not None:
         feet.update({key: lengths.get(key, 0.0) for key in FOOT_HEIGHTS}, file=foot_attitudes(motion, motion.reference_ground))
@@ -236,19 +231,12 @@ def clip_data(name: str, data_dir: Path, fitted: dict, rest_normal: np.ndarray |
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from problems.contact.validation import SHARED
     from problems.mocap.motion import MotionError
 
-    p = Parser(prog="python -m problems.contact.support_plane_study",
-               description="Support plane of the resting sole points from five choices of sole points, against "
-                           "the reference ground of each shared and built clip (angles in deg, heights in mm).")
-    p.add_argument("--out", type=Path, required=True, help="output JSON file")
-    p.add_argument("--data", type=Path, default=SHARED, help=f"directory of the shared motion files (default {SHARED})")
-    p.add_argument("--only", choices=CLIPS, action="append", help="study only this clip (repeatable)")
-    args = p.parse_args(argv)
-    problem = output_problem(args.out)
-    if problem:
-        fail(problem)
+    args = study_arguments("python -m problems.contact.support_plane_study",
+                           "Support plane of the resting sole points from five choices of sole points, against "
+                           "the reference ground of each shared and built clip (angles in deg, heights in mm).",
+                           CLIPS, argv)
     report, fitted = {}, {}
     for name in args.only or CLIPS:
         try:

@@ -38,6 +38,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ocp.stride import NoHeelStrike
+from problems.common.atomic import atomic_path
 from problems.common.cli import FAILED, Parser, fail, output_dir_problem
 from problems.gaits.candidates import find_gait
 from problems.gaits.floquet_check import power_iteration
@@ -215,9 +216,8 @@ def table_start(table: str, request: GaitRequest) -> tuple[str, tuple[np.ndarray
 
 
 def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=1))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
