@@ -32,11 +32,14 @@ from problems.gaits.gait_file import write_gait
 from problems.gaits.latex import LATEX_COLUMNS, write_latex
 from problems.gaits.plots import draw_gait_strip, plot_gait
 from problems.gaits.stick_figure import draw_ground, draw_walker
-from problems.gaits.stored import read_table, stored_gait, stored_states, table_config
+from problems.gaits.stored import bound_activity, read_table, stored_gait, stored_states, table_config
 from problems.gaits.table_points import control_fields
 from problems.gaits.walkers import AnthropomorphicTask, KneedTask, WalkerTask
 
 FIG42 = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7})
+# the passive-element lower bounds (kK1, dK1, dTo >= 0) that stop the thesis family uphill
+# (python -m bench.gaits_uphill): how many optima sit on them decides whether relaxing is cheap
+UPHILL_BOUNDS = ("kK1", "dK1", "dTo")
 SETTING_COLUMNS = ("method", "intervals", "knee_sequence_setting", "max_iter", "max_point_s", "ipopt_tol",
                    "ipopt_constraint_tol", "resim_tol", "target_rtol", "package_version")
 
@@ -171,6 +174,7 @@ def kw_report(walker: KneedTask, out: Path, table, solved, summary: dict) -> Non
                  ["knee_at_contact_deg", "torso_lean_deg", "cost", "max_floquet"],
                  "Kneed Walker gaits over speed and step length at each slope (x: failed point)")
     config = table_config(table, walker.name)
+    summary["control_bounds"] = bound_activity(out / "table.warm", table, walker, group=UPHILL_BOUNDS)
     _gaits_over_grid(out / "kw_gaits_grid.png", out, table, solved, config)
     fig42(out, table, solved, summary, config)
 

@@ -218,3 +218,58 @@ def stored_gait(warm_dir: Path, table, k: int, config: TableConfig) -> Gait | No
                         iterations=int(table["iterations"][k]), wall_time=0.0, constraint_violation=math.nan,
                         values=values, w=w, lam_g=np.zeros(0), lam_x=np.zeros(0))
     return judge(request, model, problem, solution)
+
+
+def stored_control_multipliers(warm_dir: Path, table, k: int, config: TableConfig) -> dict[str, float] | None:
+    """Control name -> IPOPT bound multiplier (``lam_x`` on the control block; negative:
+    the lower bound pushes, positive: the upper) of row ``k``'s winning knee sequence, or
+    None when its payload stores no multipliers (points solved before they were stored)."""
+    stored = stored_duals(warm_dir, table, k, config)
+    found = stored_iterate(warm_dir, table, k, config) if stored else None
+    duals = stored.get(found[0].knee_sequence) if found is not None else None
+    if duals is None:
+        return None
+    request = found[0]
+    model = request.build_model()
+    layout = step_layout(step_problem(request, model, request.intervals))
+    if duals[1].size != layout.size:
+        return None
+    return dict(zip(model.control_names, np.ravel(layout.unpack(duals[1])["P"]).tolist()))
+
+
+def bound_activity(warm_dir: Path, table, walker, group: tuple[str, ...] = (), value_tol: float = 1e-6,
+                   multiplier_tol: float = 1e-8) -> dict:
+    """Which control bounds the solved rows of ``table`` touch: per control, the rows whose
+    value lies within ``value_tol`` of its lower/upper bound, and, of the rows whose payload
+    stores IPOPT multipliers, those with a bound multiplier above ``multiplier_tol``.
+
+    Why: a KKT point whose bound multipliers are zero is a KKT point with that bound
+    removed too, so these counts say which optima a relaxed bound would leave unchanged
+    (``rows_off_bounds``: solved rows with no control within ``value_tol`` of a bound;
+    ``group``: also the rows where any of those controls is on a bound, by value and by
+    multiplier, e.g. the passive-element bounds an uphill gait would need relaxed)."""
+    config = table_config(table, walker.name)
+    solved = [int(k) for k in np.flatnonzero(table["status"] == "solved")]
+    counts = {name: {"at_lower": 0, "at_upper": 0, "nonzero_multiplier": 0} for name in walker.control_bounds}
+    off_bounds, with_multipliers, group_value, group_multiplier = 0, 0, 0, 0
+    for k in solved:
+        touched, in_group = False, False
+        for name, (lo, hi) in walker.control_bounds.items():
+            value = float(table[f"control_{name}"][k])
+            counts[name]["at_lower"] += abs(value - lo) <= value_tol
+            counts[name]["at_upper"] += abs(value - hi) <= value_tol
+            on = abs(value - lo) <= value_tol or abs(value - hi) <= value_tol
+            touched |= on
+            in_group |= on and name in group
+        off_bounds += not touched
+        group_value += in_group
+        multipliers = stored_control_multipliers(warm_dir, table, k, config)
+        if multipliers is not None:
+            with_multipliers += 1
+            for name, m in multipliers.items():
+                counts[name]["nonzero_multiplier"] += abs(m) > multiplier_tol
+            group_multiplier += any(abs(multipliers[name]) > multiplier_tol for name in group)
+    return {"solved_rows": len(solved), "rows_off_bounds": off_bounds, "rows_with_multipliers": with_multipliers,
+            "value_tol": value_tol, "multiplier_tol": multiplier_tol,
+            "bounds": {name: list(b) for name, b in walker.control_bounds.items()}, "per_control": counts,
+            "group": list(group), "group_rows_on_bound": group_value, "group_rows_nonzero_multiplier": group_multiplier}

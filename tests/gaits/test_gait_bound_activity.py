@@ -1,0 +1,43 @@
+"""Which control bounds a table's solved optima touch (problems.gaits.stored.bound_activity):
+the count that decides whether relaxing a bound keeps the table's optima (a KKT point
+whose bound multipliers are zero stays one with the bound removed)."""
+
+from pathlib import Path
+
+import numpy as np
+
+from problems.gaits.stored import bound_activity
+from problems.gaits.walkers import KNEED
+
+
+def _table(rows: list[dict]) -> dict:
+    names = [f"control_{c}" for c in KNEED.control_bounds]
+    inside = {c: 0.5 * (lo + hi) for c, (lo, hi) in KNEED.control_bounds.items()}
+    table = {n: np.array([r.get(n[len("control_"):], inside[n[len("control_"):]]) for r in rows]) for n in names}
+    table["status"] = np.array([r["status"] for r in rows])
+    for axis, values in (("speed_kmh", 5.0), ("step_length_m", 0.7), ("slope_deg", 0.0)):
+        table[axis] = np.full(len(rows), values) + 0.1 * np.arange(len(rows))
+    return table
+
+
+def test_bound_activity_counts_values_on_bounds_of_solved_rows_only(tmp_path: Path):
+    table = _table([{"status": "solved", "dK1": 0.0, "kK1": 3e-7},      # two on the lower bound
+                    {"status": "solved", "kTo": 200.0},                 # upper bound, outside the group
+                    {"status": "solved"},                               # strictly inside
+                    {"status": "failed", "dTo": 0.0}])                  # not counted
+    result = bound_activity(tmp_path / "table.warm", table, KNEED, group=("kK1", "dK1", "dTo"))
+    assert result["solved_rows"] == 3
+    assert result["rows_off_bounds"] == 1
+    assert result["rows_with_multipliers"] == 0                         # no payloads stored
+    assert result["per_control"]["dK1"]["at_lower"] == 1
+    assert result["per_control"]["kK1"]["at_lower"] == 1
+    assert result["per_control"]["kTo"]["at_upper"] == 1
+    assert result["per_control"]["dTo"]["at_lower"] == 0
+    assert result["group_rows_on_bound"] == 1
+    assert result["bounds"]["dK1"] == [0.0, 10.0]
+
+
+def test_bound_activity_value_tolerance_is_absolute(tmp_path: Path):
+    table = _table([{"status": "solved", "dK1": 2e-6}])
+    assert bound_activity(tmp_path / "w", table, KNEED)["per_control"]["dK1"]["at_lower"] == 0
+    assert bound_activity(tmp_path / "w", table, KNEED, value_tol=1e-5)["per_control"]["dK1"]["at_lower"] == 1
