@@ -1,5 +1,5 @@
 """``python -m bench.track``: the tracker's speed (issue 13 item 7), written to
-``results/bench/track.json``.
+``results/bench/track.json`` and as a table in ``results/bench/track.md``.
 
 1. Particle propagation throughput of the mapped prior against a per-particle loop of the
    same Function, same run (``problems.track.priors.throughput.propagation_throughput``:
@@ -26,6 +26,7 @@ from typing import Sequence
 import numpy as np
 
 from problems.common.atomic import atomic_path
+from problems.common.cli import output_problem
 
 OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "track.json"
 KEYPOINT_FRAMES = 30
@@ -34,8 +35,37 @@ PARTICLES = (1000, 5000)
 
 
 def _write(path: Path, data: dict) -> None:
+    """The JSON and, next to it, its Markdown page (same name, .md), both atomically."""
+    data["load"] = f"{os.getloadavg()[0]:.1f} (1 min) at the last write"
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(data, indent=1, default=float))
+    with atomic_path(path.with_suffix(".md")) as tmp:
+        tmp.write_text(markdown(data))
+
+
+def markdown(data: dict) -> str:
+    """The JSON of :func:`main` as a Markdown page (every number from ``data``)."""
+    lines = [f"# Tracker benchmark (`{data['command']}`)", "",
+             f"Every number from `results/bench/track.json` ({data['date_utc']} UTC, {data['machine']['cpu_count']} "
+             f"cores, shared; {data['prior']['timing']}; load average {data.get('load', '?')}). Prior: "
+             f"{data['prior']['name']}, control {data['prior']['control']!r}, sigma2_kappa "
+             f"{data['prior']['sigma2_kappa']:g}.", "",
+             "## Particle propagation: mapped Function against a per-particle loop (target >= 50x)", "",
+             "| particles | prior step mapped s | loop s | prior ratio | stepper ratio | RK4 Function ratio | pass |",
+             "|---|---|---|---|---|---|---|"]
+    for r in data["throughput"]:
+        lines.append(f"| {r['n']} | {r['prior_mapped_s']:.4f} | {r['prior_loop_s']:.3f} | {r['prior_ratio']:.0f}x | "
+                     f"{r['stepper_ratio']:.0f}x | {r['function_ratio']:.0f}x | {'yes' if r['pass'] else 'NO'} |")
+    lines += ["", "The loop time is extrapolated from 20 particles stepped one at a time through the same Function.",
+              "", "## Tracker frames per second, split (bootstrap filter, systematic resampling at N_eff < 0.1 N, "
+              "look-ahead tau 3)", "",
+              "| likelihood | particles | frames | frames/s | prior s/frame | likelihood s/frame | "
+              "resampling s/frame | of which look-ahead s/frame |", "|---|---|---|---|---|---|---|---|"]
+    for r in data["tracker"]:
+        s = r["seconds_per_frame"]
+        lines.append(f"| {r['likelihood_kind']} | {r['particles']} | {r['frames']} | {r['frames_per_second']:.2f} | "
+                     f"{s['prior']:.3f} | {s['likelihood']:.3f} | {s['resampling']:.4f} | {s['lookahead']:.3f} |")
+    return "\n".join(lines) + "\n"
 
 
 def tracker_split(kind: str, n: int, frames: int, seed: int = 0) -> dict:
@@ -70,9 +100,11 @@ def tracker_split(kind: str, n: int, frames: int, seed: int = 0) -> dict:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.track", description=__doc__.splitlines()[0])
-    p.add_argument("--out", default=str(OUT), help="output JSON (default results/bench/track.json)")
+    p.add_argument("--out", default=str(OUT), help="output JSON (default results/bench/track.json); the Markdown table goes next to it (.md)")
     p.add_argument("--no-video", action="store_true", help="skip the image-likelihood timings")
     args = p.parse_args(argv)
+    if problem := output_problem(args.out):
+        p.error(problem)
     from problems.track.priors.anthropomorphic import AnthropomorphicPrior
     from problems.track.priors.throughput import propagation_throughput
 
