@@ -52,8 +52,11 @@ def test_reads_the_documented_facts(walking2):
 # functional centres miss along the hip's flexion axis, the pelvis's lateral axis (4.5-6.3
 # cm too lateral), which walking leaves least determined (condition numbers 24-45; on
 # walking2's own motion with synthetic thigh markers they are exact and 1 mm noise moves
-# them mostly laterally: tests/mocap/test_formats_functional.py). Strict expected failures
-# at the issue's tolerance.
+# them mostly laterally: tests/mocap/test_formats_functional.py). The proof that no rule can
+# reach the lab's hips from these markers is tests/mocap/test_formats_walking2_hips.py: the
+# lab's hip is a fixed point of the pelvis (1.15 / 1.18 mm RMS about it), but every published
+# rule needs a pelvic width of 271-324 mm (the ASIS markers are 198 mm apart) to come within
+# 2 cm of it. Strict expected failures at the issue's tolerance.
 LAB = [("r_hip", "RHJC", (0.0360, 0.0334)), ("l_hip", "LHJC", (0.0451, 0.0338)), ("r_knee", "RKJC", None), ("l_knee", "LKJC", None),
        ("r_ankle", "RAJC", None), ("l_ankle", "LAJC", None)]
 
@@ -62,9 +65,12 @@ LAB = [("r_hip", "RHJC", (0.0360, 0.0334)), ("l_hip", "LHJC", (0.0451, 0.0338)),
 def test_joint_centres_within_2_cm_of_the_lab(walking2, joint, label, measured, request):
     markers, _, names, P = walking2
     if measured is not None:
-        request.applymarker(pytest.mark.xfail(strict=True, reason=f"{joint}: Davis (the set's rule) is {measured[0] * 100:.2f} "
-                                                                   f"cm RMS from the lab's, the closest rule (Hara) "
-                                                                   f"{measured[1] * 100:.2f} cm (see the comment above LAB)"))
+        request.applymarker(pytest.mark.xfail(strict=True, reason=(
+            f"{joint}: unreachable from these markers without the lab's unrecorded hip calibration: Davis (the set's "
+            f"rule) is {measured[0] * 100:.2f} cm RMS from the lab's, the closest rule (Hara) {measured[1] * 100:.2f} cm; "
+            "the lab's hip is a fixed pelvis point (RMS about it 1.2 mm, 3.2-3.8 mm in the rules' frame), which the "
+            "rules reach within 2 cm only with a pelvic width of 271-324 mm against the ASIS markers' 198 mm "
+            "(tests/mocap/test_formats_walking2_hips.py; comment above LAB)")))
     d = np.linalg.norm(P[:, names.index(joint)] - markers.marker(label), axis=1)
     d = d[np.isfinite(d)]
     assert len(d) == 414
