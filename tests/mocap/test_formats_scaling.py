@@ -10,6 +10,15 @@ its knees (3.49 / 3.78 cm) and ankles (2.35 / 2.18 cm) are off by the femur and 
 differences; with the example's two hand-set factors the same route gives knees 1.22 / 1.69
 cm and ankles 0.52 / 0.67 cm, and the example's own model (the default gait2354 set) 1.06 /
 1.15 and 0.53 / 0.63 cm (tests/mocap/test_formats_trc.py).
+
+No OpenSim-documented marker rule gives those two factors: OpenSim's documentation of this
+very ScaleSet (OpenSim 2.4 "Manual Scaling File", gait2354_Scale_ScaleSet.xml) says they
+"were computed using a utility that computed experimental segment lengths using a functional
+joint center approach", not part of OpenSim, and every knee and ankle marker pair of the
+static trial gives femur 1.060-1.098 and tibia 1.086-1.162 (test_no_marker_pair_gives_the_
+examples_factors), never 1.147 and 0.989. So the knees and ankles of the generic route stay
+strict expected failures; the left knee misses even with the example's factors (1.69 cm),
+as our marker placement is 8.1 mm RMS from OpenSim's.
 """
 
 from dataclasses import replace
@@ -93,8 +102,11 @@ def test_generic_route_against_the_shared_ik(generic, joint, measured, tolerance
     route, python -m problems.convert WALK OUT --static STATIC --markerset gait2354_generic."""
     if measured > tolerance:
         request.applymarker(pytest.mark.xfail(strict=True, reason=f"{joint}: {measured * 100:.2f} cm RMS from the shared "
-                                                                  "IK by the generic model scaled from the static trial "
-                                                                  "(module docstring)"))
+                                                                  "IK by the generic model scaled from the static trial; "
+                                                                  "the reference's femur/tibia factors (1.147/0.989) came "
+                                                                  "from a functional-centre utility OpenSim does not ship, "
+                                                                  "no marker pair gives them (femur 1.06-1.10, tibia "
+                                                                  "1.09-1.16; module docstring)"))
     assert generic[joint] <= tolerance
 
 
@@ -121,3 +133,30 @@ def test_generic_set_needs_a_static_trial_with_its_markers(trials):
     lacking = replace(static, labels=tuple(static.labels[i] for i in keep), positions=static.positions[:, keep])
     with pytest.raises(MarkerSetError, match="lacks R.Knee.Lat"):
         joint_centres(walk, mset, lacking)
+
+
+PAIRS = {("ASIS", "Knee.Lat"): (1.0599, 1.0814), ("ASIS", "Knee.Med"): (1.0975, 1.0750),
+         ("Knee.Lat", "Ankle.Lat"): (1.1411, 1.0868), ("Knee.Med", "Ankle.Med"): (1.1238, 1.0890),
+         ("Knee.Lat", "Ankle.Med"): (1.1624, 1.0888), ("Knee.Med", "Ankle.Lat"): (1.1003, 1.0864)}
+
+
+def test_no_marker_pair_gives_the_examples_factors(trials):
+    """Every thigh and shank marker pair of the static trial (and the knee-to-ankle midpoint
+    distance) as a scale measurement, right / left: femur 1.060-1.098, tibia 1.086-1.162,
+    far from the example's hand-set 1.14724 and 0.988523 (module docstring)."""
+    static = trials[1]
+    generic, _ = leg_ik.pose(np.zeros((1, leg_ik.N_Q)), scaling.GENERIC)
+    where = {n: generic[b][0, i] for b, m in scaling.GENERIC.markers.items() for i, n in enumerate(m)}
+    for (a, b), expect in PAIRS.items():
+        for s, e in zip("RL", expect):
+            P = scaling._still(static, (f"{s}.{a}", f"{s}.{b}"))
+            ratio = np.mean(np.linalg.norm(P[:, 0] - P[:, 1], axis=1)) / np.linalg.norm(where[f"{s}.{a}"] - where[f"{s}.{b}"])
+            assert ratio == pytest.approx(e, abs=5e-4), (a, b, s, ratio)
+            target = scaling.EXAMPLE_MANUAL["femur_r" if a == "ASIS" else "tibia_r"]
+            assert abs(ratio - target) > 0.04
+    for s, e in zip("RL", (1.1321, 1.0876)):
+        P = scaling._still(static, tuple(f"{s}.{n}" for n in ("Knee.Lat", "Knee.Med", "Ankle.Lat", "Ankle.Med")))
+        mid = lambda p, q: 0.5 * (p + q)
+        shank = np.linalg.norm(mid(P[:, 0], P[:, 1]) - mid(P[:, 2], P[:, 3]), axis=1).mean()
+        model = np.linalg.norm(mid(where[f"{s}.Knee.Lat"], where[f"{s}.Knee.Med"]) - mid(where[f"{s}.Ankle.Lat"], where[f"{s}.Ankle.Med"]))
+        assert shank / model == pytest.approx(e, abs=5e-4)

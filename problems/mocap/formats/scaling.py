@@ -22,8 +22,11 @@ offsets those of ``gait2354_simbody.osim`` (opensim-org/opensim-core,
 example's files are in opensim-models, CC BY 3.0); the measurements, time range and
 weights are the example's ``subject01_Setup_Scale.xml``. That setup also overrides the
 femur and tibia factors by hand (``manualScale`` 1.14724 and 0.988523, its
-:data:`EXAMPLE_MANUAL`); the generic route here uses the measurements only, as a user
-without such numbers would (``manual`` takes them). Coordinates are OpenSim's (x anterior,
+:data:`EXAMPLE_MANUAL`), which OpenSim's documentation of that ScaleSet (OpenSim 2.4,
+"Manual Scaling File") says came from a utility computing segment lengths from functional
+joint centres that OpenSim does not ship; no marker pair of the static trial gives them
+(tests/mocap/test_formats_scaling.py). The generic route here uses the measurements only,
+as a user without such numbers would (``manual`` takes them). Coordinates are OpenSim's (x anterior,
 y up, z right); everything works in any right-handed world axes.
 """
 
