@@ -17,6 +17,9 @@ import numpy as np
 from scipy.optimize import brentq
 
 RESULTS = Path(__file__).resolve().parents[3] / "results" / "gaits"
+NON_CONTROL_COLUMNS = frozenset({"control_bounds"})
+"""Columns named control_* that are not a control value (``problems.gaits.report``: the
+bounds the solver used, text such as "kappa=-20.0:50.0 iota=0.0:2.0")."""
 KW_GAIT_DIRECTORY = "kneed_free"
 """Where under RESULTS the KW prior's periodic gaits live (``KneedPrior.gait_file``)."""
 
@@ -74,7 +77,7 @@ def read_table(model: str, path: str | Path | None = None) -> GaitTable:
         rows = [r for r in csv.DictReader(f) if r["status"] == "solved"]
     if not rows:
         raise ValueError(f"{path}: no solved gait")
-    names = tuple(c[len("control_"):] for c in rows[0] if c.startswith("control_"))
+    names = tuple(c[len("control_"):] for c in rows[0] if c.startswith("control_") and c not in NON_CONTROL_COLUMNS)
     col = lambda name: np.array([float(r[name]) for r in rows])  # noqa: E731
     return GaitTable(model, col("speed_kmh"), col("step_length_m"), col("slope_deg"), col("period_s"),
                      np.stack([col("pre_impact_dphi_stance"), col("pre_impact_dphi_swing")], axis=1),
