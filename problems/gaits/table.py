@@ -7,8 +7,8 @@ and its (kappa, iota) at each point (thesis Fig. 3.3, 3.4). Kneed Walker: 3-7 km
 neighbours) in parallel processes or on a Dask cluster; the CSV is appended as points
 finish, so an interrupted run resumes and computes only the missing points. Every row
 records how it was computed (method, intervals, knee-sequence setting, iteration cap,
-tolerances, package version); a resume with other settings is refused. Infeasible
-points are kept with their status. Then the report is written: LaTeX table, figures,
+tolerances, package version, control bounds); a resume with other settings is refused.
+Infeasible points are kept with their status. Then the report is written: LaTeX table, figures,
 fits (:mod:`problems.gaits.report`); ``--report-only`` rebuilds it from table.csv without
 solving. One point is solved by :mod:`problems.gaits.table_points`.
 """
@@ -28,7 +28,7 @@ import time
 from importlib import metadata
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -95,7 +95,14 @@ def table_settings(config: TableConfig) -> dict[str, Any]:
     return {"method": config.method, "intervals": config.nodes or walker.default_intervals,
             "knee_sequence_setting": config.knee_sequence if walker.has_knees else "none",
             "max_iter": config.max_iter, "max_point_s": config.max_point_s, "ipopt_tol": options.tol, "ipopt_constraint_tol": options.constraint_tol,
-            "resim_tol": RESIM_TOL, "target_rtol": TARGET_RTOL, "package_version": version}
+            "resim_tol": RESIM_TOL, "target_rtol": TARGET_RTOL, "package_version": version,
+            "control_bounds": bounds_text(walker.control_bounds)}
+
+
+def bounds_text(bounds: Mapping[str, tuple[float, float]]) -> str:
+    """The control bounds as one settings cell, e.g. 'kK1=0.0:100.0 dK1=0.0:10.0' (exact
+    floats): a table computed under other bounds (say, relaxed spring bounds) is refused."""
+    return " ".join(f"{name}={float(lo)!r}:{float(hi)!r}" for name, (lo, hi) in bounds.items())
 
 
 def solve_budgeted(config: TableConfig, budget_s: float, point: dict, warm):

@@ -2,11 +2,17 @@
 the count that decides whether relaxing a bound keeps the table's optima (a KKT point
 whose bound multipliers are zero stays one with the bound removed)."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
+import pytest
 
+from ocp.grid import Grid
+from ocp.sweep_store import SettingsMismatch, SweepStore
 from problems.gaits.stored import bound_activity
+from problems.gaits.table import bounds_text, table_settings
+from problems.gaits.table_points import TableConfig, table_fields
 from problems.gaits.walkers import KNEED
 
 
@@ -41,3 +47,19 @@ def test_bound_activity_value_tolerance_is_absolute(tmp_path: Path):
     table = _table([{"status": "solved", "dK1": 2e-6}])
     assert bound_activity(tmp_path / "w", table, KNEED)["per_control"]["dK1"]["at_lower"] == 0
     assert bound_activity(tmp_path / "w", table, KNEED, value_tol=1e-5)["per_control"]["dK1"]["at_lower"] == 1
+
+
+def test_table_rows_record_the_control_bounds_and_other_bounds_are_refused(tmp_path: Path):
+    """Issue 16 item 7: the bounds are a setting of every row; a store opened with other
+    (e.g. relaxed spring) bounds refuses to mix instead of resuming."""
+    grid = Grid((("speed_kmh", (5.0,)), ("step_length_m", (0.7,)), ("slope_deg", (0.0,))))
+    settings = table_settings(TableConfig("kneed", "radau5", 54, "thesis"))
+    assert settings["control_bounds"] == bounds_text(KNEED.control_bounds)
+    assert "dK1=0.0:10.0" in settings["control_bounds"] and "iota=1e-06:2.0" in settings["control_bounds"]
+    store = SweepStore(tmp_path / "table.csv", grid, table_fields(KNEED), settings=settings)
+    store.append((0, 0, 0), {"status": "failed"}, None)
+    relaxed = dataclasses.replace(KNEED, control_bounds={**KNEED.control_bounds, "dK1": (-10.0, 10.0)})
+    with pytest.raises(SettingsMismatch, match="control_bounds="):
+        SweepStore(tmp_path / "table.csv", grid, table_fields(KNEED),
+                   settings={**settings, "control_bounds": bounds_text(relaxed.control_bounds)})
+    assert len(SweepStore(tmp_path / "table.csv", grid, table_fields(KNEED), settings=settings).done()) == 1
