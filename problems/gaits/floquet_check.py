@@ -27,6 +27,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Sequence
 
@@ -135,18 +136,25 @@ def _dominant_modulus(images: list[np.ndarray], ratios: list[float], window: int
     return float(np.max(np.abs(np.roots([1.0, -a, -b]))))
 
 
-def survey(csv_path: Path, every: int = 8, size: float = 1e-6, iterations: int = 25, start: int = 0) -> list[dict]:
+def survey(csv_path: Path, every: int = 8, size: float = 1e-6, iterations: int = 25, start: int = 0,
+           budget_s: float = math.inf) -> list[dict]:
     """Every ``every``-th solved row of a KW table from the ``start``-th: the growth per step of a perturbation
     of its transcription's x0 under the stride map (:func:`power_iteration`; x0 re-simulates
     within the table's 1e-4 gate, and subtracting S(x0) cancels the residual), the row's
-    sensitivity value ``max_floquet``, and the joint shares of the grown perturbation
-    just before heel strike (``problems.gaits.stability.KNEED_JOINTS``)."""
+    sensitivity value ``max_floquet`` (from the code that solved it), the sensitivity
+    multipliers recomputed at x0 by the current code (``sensitivity_now``: after a fix of
+    the saltation matrices), and the joint shares of the grown perturbation just before
+    heel strike (``problems.gaits.stability.KNEED_JOINTS``). No row is started after
+    ``budget_s`` seconds (the rows done are returned)."""
     from problems.gaits.stability import KNEED_JOINTS, KNEED_TO_JOINTS, Mode
     from problems.gaits.stored import read_table, stored_iterate, table_config
 
     table = read_table(csv_path)
     rows = []
+    deadline = time.monotonic() + budget_s
     for k in [k for k in range(len(table["status"])) if table["status"][k] == "solved"][start::every]:
+        if time.monotonic() > deadline:
+            break
         found = stored_iterate(Path(csv_path).with_suffix(".warm"), table, k, table_config(table, "kneed", k))
         if found is None:
             continue
@@ -156,8 +164,13 @@ def survey(csv_path: Path, every: int = 8, size: float = 1e-6, iterations: int =
         p = np.asarray(values["P"]).ravel()
         row = {a: float(table[a][k]) for a in ("speed_kmh", "step_length_m", "slope_deg")}
         row.update(knee_sequence=request.knee_sequence, table_max_floquet=float(table["max_floquet"][k]))
-        run = power_iteration(model, np.asarray(values["X0"])[0], p, size, iterations,
-                              **horizon(float(table["period_s"][k])))
+        x0, options = np.asarray(values["X0"])[0], horizon(float(table["period_s"][k]))
+        try:
+            row["sensitivity_now"] = float(np.max(np.abs(floquet_multipliers(stride_jacobian(
+                model, x0, p, constraints=held_limit_rows(model, x0), method="sensitivity", **options)))))
+        except NoHeelStrike:
+            row["sensitivity_now"] = math.nan
+        run = power_iteration(model, x0, p, size, iterations, **options)
         row["growth"] = run["estimate"]
         if "pre_impact_direction" in run:
             shares = Mode(1.0, np.asarray(run["pre_impact_direction"])).joint_shares(KNEED_TO_JOINTS)
@@ -171,10 +184,11 @@ def survey(csv_path: Path, every: int = 8, size: float = 1e-6, iterations: int =
 
 def survey_line(row: dict) -> str:
     where = f"{row['slope_deg']:+.2f} deg {row['speed_kmh']:g} km/h {row['step_length_m']:g} m {row['knee_sequence']}"
+    now = f", sensitivity now {row['sensitivity_now']:.4g}" if "sensitivity_now" in row else ""
     if "reason" in row:
-        return f"{where}: {row['reason']} (table max_floquet {row['table_max_floquet']:.4g})"
+        return f"{where}: {row['reason']} (table max_floquet {row['table_max_floquet']:.4g}{now})"
     top = sorted(row["pre_impact_joint_shares"].items(), key=lambda kv: -kv[1])[:2]
-    return (f"{where}: growth per step {row['growth']:.4g} (table max_floquet {row['table_max_floquet']:.4g}); "
+    return (f"{where}: growth per step {row['growth']:.4g} (table max_floquet {row['table_max_floquet']:.4g}{now}); "
             "before heel strike " + ", ".join(f"{n} {100 * v:.0f} %" for n, v in top))
 
 
@@ -191,6 +205,14 @@ def survey_summary(rows: list[dict]) -> list[str]:
              f"{sum(r['table_max_floquet'] < 1.0 for r in ok)}; verdicts agree on {agree} of {len(ok)}; "
              f"|growth / max_floquet - 1| median {np.median([abs(r['growth'] / r['table_max_floquet'] - 1) for r in ok]):.2g}"
              if ok else "no gait iterated"]
+    now = [r for r in ok if math.isfinite(r.get("sensitivity_now", math.nan))]
+    if now:
+        lines.append(f"sensitivity recomputed by the current code ({len(now)} of {len(ok)}): stable "
+                     f"{sum(r['sensitivity_now'] < 1.0 for r in now)}; verdict as by growth on "
+                     f"{sum((r['growth'] < 1.0) == (r['sensitivity_now'] < 1.0) for r in now)}; "
+                     f"|growth / sensitivity now - 1| median "
+                     f"{np.median([abs(r['growth'] / r['sensitivity_now'] - 1) for r in now]):.2g}, "
+                     f"within 5 % on {sum(abs(r['growth'] / r['sensitivity_now'] - 1) <= 0.05 for r in now)}")
     if unstable:
         knee = [r["pre_impact_joint_shares"][KNEED_JOINTS[2]] for r in unstable]
         torso = [r["pre_impact_joint_shares"][KNEED_JOINTS[0]] for r in unstable]
@@ -281,6 +303,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="survey every N-th solved row by iterating the stride map (growth per step, which "
                              "joint the grown perturbation is in)")
     parser.add_argument("--survey-start", type=int, default=0, help="first solved row of the survey (default 0)")
+    parser.add_argument("--survey-budget-s", type=float, default=math.inf,
+                        help="start no survey row after this many seconds (default: no limit)")
     parser.add_argument("--json", type=Path, help="also write the results to this JSON file (atomically)")
     args = parser.parse_args(argv)
     if not args.table.is_file():
@@ -303,7 +327,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             fail(f"{point}: {exc}")
         print("\n".join(report_lines(results[-1])), flush=True)
     if args.survey_every is not None:
-        rows = survey(args.table, args.survey_every, start=args.survey_start)
+        rows = survey(args.table, args.survey_every, start=args.survey_start, budget_s=args.survey_budget_s)
         print("\n".join(survey_summary(rows)), flush=True)
         results.append({"table": str(args.table), "every": args.survey_every, "start": args.survey_start,
                         "survey": rows})

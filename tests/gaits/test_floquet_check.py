@@ -46,3 +46,22 @@ def test_iterating_the_stride_map_shrinks_a_perturbation_by_the_largest_multipli
     # the norm ratio alone oscillates (a complex pair): the two-term recurrence fit finds |0.589|
     assert run["estimate"] == pytest.approx(0.589, abs=2e-3)
     assert len(run["ratios"]) == 25 and len(run["pre_impact_direction"]) == 4
+
+
+def test_survey_summary_compares_growth_with_the_recomputed_sensitivity():
+    from problems.gaits.floquet_check import survey_line, survey_summary
+    from problems.gaits.stability import KNEED_JOINTS
+
+    shares = dict(zip(KNEED_JOINTS, (0.0, 0.1, 0.6, 0.3, 0.0)))
+    rows = [{"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": -2.15, "knee_sequence": "strike-release",
+             "table_max_floquet": 3.745, "sensitivity_now": 1.62, "growth": 1.624, "pre_impact_joint_shares": shares},
+            {"speed_kmh": 7.0, "step_length_m": 0.7, "slope_deg": 0.0, "knee_sequence": "strike-release",
+             "table_max_floquet": 0.81, "sensitivity_now": 0.81, "growth": 0.8111, "pre_impact_joint_shares": shares},
+            {"speed_kmh": 5.0, "step_length_m": 0.5, "slope_deg": -2.15, "knee_sequence": "strike-release",
+             "table_max_floquet": 1.58, "sensitivity_now": float("nan"), "reason": "no heel strike"}]
+    lines = survey_summary(rows)
+    assert lines[0].startswith("2 of 3 surveyed gaits iterated (1 fell")
+    assert "stable by growth 1, by the table's sensitivity value 1" in lines[0]
+    assert lines[1].startswith("sensitivity recomputed by the current code (2 of 2): stable 1; verdict as by growth on 2")
+    assert "within 5 % on 2" in lines[1]
+    assert "sensitivity now 1.62" in survey_line(rows[0]) and "sensitivity now nan" in survey_line(rows[2])
