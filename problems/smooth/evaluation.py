@@ -25,6 +25,13 @@ scored by :mod:`problems.smooth.metrics`, against the item-5 targets; resumable 
   world-frame clip, and ``<clip>.mp4`` (:func:`problems.smooth.video.write_video`) for the
   clip given by ``--video``.
 
+Splitting (:mod:`problems.smooth.cases`): ``--only`` names the cases (corpus clips) to run,
+``--part k/n`` keeps every n-th of them, ``--reverse`` walks them from the end, and
+``--budget`` starts no case after that many seconds. Each case is claimed while it runs
+(``clips/<case>.claim``), so two jobs on one ``--out`` never compute the same case; a job
+stopped by its time limit loses only the case it was computing (no file: "not run").
+The tables list every corpus case a run lacks as a "not run" row, with no numbers.
+
 A smoother that raises on a clip is recorded as ``crashed: <error>`` with no numbers (its
 targets fail) and the run goes on. The smoother is required: when ``problems.smooth.smoother``
 cannot be imported the command stops with a one-line error (exit 1) before writing anything,
@@ -46,9 +53,10 @@ from typing import Callable, Sequence
 from problems.common.atomic import atomic_path
 from problems.common.cli import FAILED, Parser
 from problems.smooth.baselines import BASELINES
+from problems.smooth.cases import claim, claim_owner, parse_part, take_part
 from problems.smooth.corpus import CLEAN_CLIPS, VARIANTS, CorpusClip, build_corpus, parameters, statistics
 from problems.smooth.metrics import Output, clean_soles, output_of_motion, output_of_result, score
-from problems.smooth.tables import COLUMNS, csv_text, draw_bars, markdown_tables, tex_table, text_table
+from problems.smooth.tables import COLUMNS, csv_text, draw_bars, markdown_tables, not_run_rows, tex_table, text_table
 from problems.smooth.targets import evaluate_targets
 
 SMOOTHER = "smoother"
@@ -220,12 +228,13 @@ def write_tables(out: Path, corpus: Sequence[CorpusClip], seed: int, methods: Se
         "targets": (evaluate_targets(rows, baselines, [c.name for c in corpus]) if smoothed
                     else "not evaluated: the smoother was not run (--methods)"),
     }
+    table = not_run_rows(rows, [c.name for c in corpus], METHODS)
     with atomic_path(out / "metrics.csv") as tmp:
-        tmp.write_text(csv_text(rows))
+        tmp.write_text(csv_text(table))
     with atomic_path(out / "metrics.tex") as tmp:
-        tmp.write_text(tex_table(rows, command))
+        tmp.write_text(tex_table(table, command))
     with atomic_path(out / "metrics.md") as tmp:
-        tmp.write_text(markdown_tables(rows, summary["targets"], command))
+        tmp.write_text(markdown_tables(table, summary["targets"], command))
     with atomic_path(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(_to_json(summary), indent=2, allow_nan=False, default=str) + "\n")
     return summary
@@ -253,10 +262,69 @@ def _parser() -> Parser:
                              "another rate gets its smoother row recomputed")
     parser.add_argument("--video", default="deepmimic_jump-global",
                         help="corpus clip whose smoother result is rendered to <clip>.mp4 ('' for none)")
-    parser.add_argument("--no-plots", action="store_true", help="skip the smoother's per-clip plots")
+    parser.add_argument("--no-plots", action="store_true",
+                        help="skip every figure: the smoother's per-clip plots and the bar figures (--replot draws "
+                             "the bars later)")
     parser.add_argument("--replot", action="store_true",
                         help="only rebuild the tables and bar figures from --out/clips; evaluates nothing")
+    parser.add_argument("--only", default="",
+                        help="comma-separated corpus cases to run, in this order (e.g. deepmimic_walk-global); "
+                             "replaces --clips/--variants")
+    parser.add_argument("--part", default="1/1",
+                        help="k/n: run only the cases at positions k, k+n, ... of those chosen (1-based; default 1/1)")
+    parser.add_argument("--reverse", action="store_true",
+                        help="walk the chosen cases from the last (a second job on the same --out then meets "
+                             "the first in the middle; cases claimed by a live job are skipped)")
+    parser.add_argument("--budget", type=float, default=None,
+                        help="seconds after the start past which no further case is started (default: none); "
+                             "the cases left are reported and stay 'not run'")
     return parser
+
+
+def _chosen(corpus: Sequence[CorpusClip], clips: Sequence[str], variants: Sequence[str], args,
+            parser: Parser) -> list[CorpusClip]:
+    """The cases of this job: --only (or --clips x --variants), then --part, then --reverse."""
+    by_name = {c.name: c for c in corpus}
+    if args.only:
+        names = [n for n in args.only.split(",") if n]
+        unknown = [n for n in names if n not in by_name]
+        if unknown or not names:
+            parser.error(f"unknown or empty --only {', '.join(unknown) or '(empty)'} (cases: {', '.join(by_name)})")
+        chosen = [by_name[n] for n in dict.fromkeys(names)]
+    else:
+        chosen = [c for name in clips for v in variants for c in corpus
+                  if c.clean_name == name and c.variant == v]                 # in the order asked
+    try:
+        part, parts = parse_part(args.part)
+    except ValueError as exc:
+        parser.error(str(exc))
+    chosen = take_part(chosen, part, parts)
+    return chosen[::-1] if args.reverse else chosen
+
+
+def _run_case(out: Path, clip: CorpusClip, methods: Sequence[str], smoother: Callable | None,
+              after_smoothing: Callable, args, code: str | None, rate: float, head: str) -> bool:
+    """Compute the methods ``clip``'s file lacks and write the file; False when nothing was to do."""
+    path = clip_path(out, clip.name)
+    record = None if args.redo else read_record(path)
+    if record is not None and record.get("seed") != args.seed:
+        record = None
+    if record is not None and SMOOTHER in methods and record.get("rate_hz", DEFAULT_RATE_HZ) != rate:
+        record["rows"] = [r for r in record["rows"] if r["method"] != SMOOTHER]   # made at another rate
+    have = {r["method"] for r in record["rows"]} if record is not None else set()
+    todo = [m for m in methods if m not in have]
+    if not todo and all(r in have for r in REFERENCE_ROWS):
+        print(f"{head}: done in {path}, skipped", file=sys.stderr, flush=True)
+        return False
+    print(f"{head}: {', '.join(todo)}", file=sys.stderr, flush=True)
+    rows, stages = evaluate_clip(clip, todo, smoother, after_smoothing)
+    kept = [r for r in (record["rows"] if record is not None else []) if r["method"] not in REFERENCE_ROWS]
+    write_record(path, {"clip": clip.name, "seed": args.seed, "rows": reference_rows(clip) + kept + rows,
+                        "code": code if SMOOTHER in todo else (record or {}).get("code"),
+                        "rate_hz": rate if SMOOTHER in todo else (record or {}).get("rate_hz"),
+                        "stages": stages if SMOOTHER in todo else (record or {}).get("stages", [])})
+    return True
+
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -275,6 +343,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--seed must be >= 0, got {args.seed}")
     if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
         parser.error(f"--rate must be a positive number of Hz, got {args.rate}")
+    if args.budget is not None and not (math.isfinite(args.budget) and args.budget >= 0):
+        parser.error(f"--budget must be a number of seconds >= 0, got {args.budget}")
     out = args.out
     if out.exists() and not out.is_dir():
         parser.error(f"--out {out} exists and is not a directory")
@@ -292,8 +362,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SmootherUnavailable as exc:
         print(f"error: {exc}", file=sys.stderr)
         return FAILED
-    chosen = [c for name in clips for v in variants for c in full_corpus
-              if c.clean_name == name and c.variant == v]                     # in the order asked
+    chosen = _chosen(full_corpus, clips, variants, args, parser)
     code = code_revision() if SMOOTHER in methods else None
     rate = DEFAULT_RATE_HZ if args.rate is None else float(args.rate)
 
@@ -307,32 +376,25 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     start = time.perf_counter()
     for k, clip in enumerate(chosen, start=1):
-        path = clip_path(out, clip.name)
-        record = None if args.redo else read_record(path)
-        if record is not None and record.get("seed") != args.seed:
-            record = None
-        if record is not None and SMOOTHER in methods and record.get("rate_hz", DEFAULT_RATE_HZ) != rate:
-            record["rows"] = [r for r in record["rows"] if r["method"] != SMOOTHER]   # made at another rate
-        have = {r["method"] for r in record["rows"]} if record is not None else set()
-        todo = [m for m in methods if m not in have]
+        elapsed = time.perf_counter() - start
+        if args.budget is not None and elapsed > args.budget:
+            left = ", ".join(c.name for c in chosen[k - 1:])
+            print(f"budget of {args.budget:g} s used ({elapsed:.0f} s): not started: {left}", file=sys.stderr)
+            break
         head = (f"[{k}/{len(chosen)}] {clip.name}: {clip.motion.n_frames} frames at {clip.motion.fps:g} Hz, "
-                f"{time.perf_counter() - start:.0f} s elapsed")
-        if not todo and all(r in have for r in REFERENCE_ROWS):
-            print(f"{head}: done in {path}, skipped", file=sys.stderr, flush=True)
-            continue
-        print(f"{head}: {', '.join(todo)}", file=sys.stderr, flush=True)
-        rows, stages = evaluate_clip(clip, todo, smoother, after_smoothing)
-        kept = [r for r in (record["rows"] if record is not None else []) if r["method"] not in REFERENCE_ROWS]
-        new = {"clip": clip.name, "seed": args.seed, "rows": reference_rows(clip) + kept + rows,
-               "code": code if SMOOTHER in todo else (record or {}).get("code"),
-               "rate_hz": rate if SMOOTHER in todo else (record or {}).get("rate_hz"),
-               "stages": stages if SMOOTHER in todo else (record or {}).get("stages", [])}
-        write_record(path, new)
-        write_tables(out, full_corpus, args.seed, methods, command)
+                f"{elapsed:.0f} s elapsed")
+        with claim(out / CLIP_DIR, clip.name) as mine:
+            if not mine:
+                owner = claim_owner(out / CLIP_DIR / f"{clip.name}.claim")
+                print(f"{head}: claimed by {owner or 'another job'}, skipped", file=sys.stderr, flush=True)
+                continue
+            if _run_case(out, clip, methods, smoother, after_smoothing, args, code, rate, head):
+                write_tables(out, full_corpus, args.seed, methods, command)
     summary = write_tables(out, full_corpus, args.seed, methods, command)
     rows, _ = collect(out, full_corpus, args.seed)
     if rows:
-        draw_bars(rows, REFERENCE_ROWS[:1] + METHODS, out)
+        if not args.no_plots:
+            draw_bars(rows, REFERENCE_ROWS[:1] + METHODS, out)
         print(text_table(rows))
     if isinstance(summary["targets"], dict):
         for t in summary["targets"]["targets"]:

@@ -1,6 +1,7 @@
 """The tables and bar figures of the smoothing evaluation (:mod:`problems.smooth.evaluation`),
 made from its rows (one dict per corpus clip and method, keys :data:`COLUMNS`).
 
+* :func:`not_run_rows`: the rows with a "not run" row for every case a partial run lacks;
 * :func:`csv_text`: every column, one row per clip and method;
 * :func:`tex_table`: the main columns as a LaTeX ``tabular`` (plain ``\\hline``, no package
   needed) that ``\\input``'s into any document; n/a cells are ``--``;
@@ -34,6 +35,25 @@ TEX_COLUMNS = (("mpjpe_mm", "MPJPE", 1), ("accel_mm", "accel.", 1), ("skate_mm",
                ("ground_angle_deg", r"$\angle n$", 2), ("ground_offset_mm", r"$\Delta d$", 1),
                ("gravity_angle_deg", r"$\angle g$", 2), ("root_force_pct", r"$r_f$", 1),
                ("grf_corr_left", r"$r_L$", 2), ("grf_corr_right", r"$r_R$", 2))
+
+
+NOT_RUN = "not run"
+
+
+def not_run_rows(rows: Sequence[dict], clips: Sequence[str], methods: Sequence[str]) -> list[dict]:
+    """``rows`` in the order of ``clips``, each clip followed by a row with status "not run"
+    (and no numbers) for every method of ``methods`` it has no row of: a partial evaluation
+    is a table with its missing cases listed, never filled in."""
+    by_clip: dict[str, list[dict]] = {}
+    for r in rows:
+        by_clip.setdefault(r["clip"], []).append(r)
+    out: list[dict] = []
+    for clip in list(clips) + [c for c in by_clip if c not in clips]:
+        have = by_clip.get(clip, [])
+        out += have
+        done = {r["method"] for r in have}
+        out += [{"clip": clip, "method": m, "status": NOT_RUN} for m in methods if m not in done]
+    return out
 
 
 def fmt(value, digits: int = 2) -> str:
@@ -81,7 +101,8 @@ def tex_table(rows: Sequence[dict], command: str) -> str:
         if r["clip"] != last and last is not None:
             lines.append(r"\hline")
         last = r["clip"]
-        cells = [fmt(r.get(k, math.nan), d) or "--" for k, _, d in TEX_COLUMNS]
+        cells = ([fmt(r.get(k, math.nan), d) or "--" for k, _, d in TEX_COLUMNS] if r.get("status") != NOT_RUN
+                 else [rf"\multicolumn{{{len(TEX_COLUMNS)}}}{{l}}{{{NOT_RUN}}}"])
         lines.append(" & ".join([clip, _tex(r["method"])] + cells) + r" \\")
     lines += [r"\hline", r"\end{tabular}", ""]
     return "\n".join(lines)
@@ -107,7 +128,7 @@ def _bars(rows: Sequence[dict], methods: Sequence[str], key: str, label: str, pa
     fig, ax = subplots(figsize=(10, 4.2), constrained_layout=True)
     width = 0.8 / len(methods)
     for i, m in enumerate(methods):
-        values = [next((r[key] for r in rows if r["clip"] == c and r["method"] == m), math.nan) for c in clips]
+        values = [next((r.get(key, math.nan) for r in rows if r["clip"] == c and r["method"] == m), math.nan) for c in clips]
         ax.bar(np.arange(len(clips)) + (i - (len(methods) - 1) / 2) * width, values, width, label=m)
     ax.set_xticks(np.arange(len(clips)))
     ax.set_xticklabels([c.replace("_gait2354", "").replace("deepmimic_", "") for c in clips], rotation=20)

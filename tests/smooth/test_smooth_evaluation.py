@@ -61,7 +61,12 @@ def test_baselines_only_run_writes_every_output_and_resumes(tmp_path, capsys):
     out = tmp_path / "r"
     args = ["--out", str(out), "--methods", "butterworth,moving_average", "--clips", "opensim_gait2354_walk"]
     assert evaluation.main(args) == 0
-    rows = list(csv.DictReader((out / "metrics.csv").open()))
+    table = list(csv.DictReader((out / "metrics.csv").open()))
+    rows = [r for r in table if r["status"] != "not run"]
+    missing = {(r["clip"], r["method"]) for r in table if r["status"] == "not run"}
+    assert missing == {(c.name, m) for c in build_corpus(0) for m in evaluation.METHODS
+                       if not (c.clean_name == "opensim_gait2354_walk" and m in ("butterworth", "moving_average"))}
+    assert all(r["mpjpe_mm"] == "" for r in table if r["status"] == "not run")
     assert [(r["clip"], r["method"]) for r in rows] == [
         (f"opensim_gait2354_walk-{v}", m) for v in ("global", "relative")
         for m in ("input", "clean", "butterworth", "moving_average")]
@@ -71,7 +76,8 @@ def test_baselines_only_run_writes_every_output_and_resumes(tmp_path, capsys):
     tex = (out / "metrics.tex").read_text()
     assert tex.count(r"\begin{tabular}") == 1 and tex.count(r"\end{tabular}") == 1
     body = [ln for ln in tex.splitlines() if ln.endswith(r"\\")]
-    assert len(body) == 1 + len(rows) and all(ln.count("&") == 1 + len(TEX_COLUMNS) for ln in body)
+    assert len(body) == 1 + len(table)
+    assert all(ln.count("&") == (2 if "not run" in ln else 1 + len(TEX_COLUMNS)) for ln in body)
     for line in body[1:]:                                   # clip and method names: underscores escaped
         assert "_" not in " ".join(line.split("&")[:2]).replace(r"\_", "")
     summary = json.loads((out / "summary.json").read_text())
@@ -88,7 +94,7 @@ def test_baselines_only_run_writes_every_output_and_resumes(tmp_path, capsys):
     assert evaluation.main(args[:3] + ["gcv_spline"] + args[4:] + ["--variants", "global"]) == 0
     err = capsys.readouterr().err
     assert "gcv_spline" in err and "opensim_gait2354_walk-relative" not in err
-    rows2 = list(csv.DictReader((out / "metrics.csv").open()))
+    rows2 = [r for r in csv.DictReader((out / "metrics.csv").open()) if r["status"] != "not run"]
     assert len(rows2) == len(rows) + 1 and rows2[:4] == rows[:4]
     (out / "mpjpe_by_clip.png").unlink()
     assert evaluation.main(["--out", str(out), "--replot"]) == 0          # figures again from the clip files
@@ -108,9 +114,13 @@ def test_tables_are_rebuilt_from_every_clip_file(tmp_path):
     summary = evaluation.write_tables(tmp_path, corpus, 0, ["smoother", "butterworth"], "cmd")
     assert summary["clips_done"] == [corpus[0].name, corpus[3].name]
     assert summary["smoother_code"] == {corpus[0].name: "abc123", corpus[3].name: "abc123"}
-    rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    table = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    rows = [r for r in table if r["status"] != "not run"]
     assert [(r["clip"], r["method"]) for r in rows] == [(c.name, m) for c in (corpus[0], corpus[3])
                                                         for m in ("input", "smoother", "butterworth")]
+    assert [(r["clip"], r["method"]) for r in table if r["status"] == "not run"] == [
+        (c.name, m) for c in corpus for m in evaluation.METHODS
+        if c.name not in (corpus[0].name, corpus[3].name) or m in ("moving_average", "gcv_spline")]
     assert rows[1]["accel_mm"] == "" and float(rows[1]["mpjpe_mm"]) == 45.0
     assert summary["smoother_missing"] == [corpus[1].name, corpus[2].name]
     targets = {t["id"]: t for t in summary["targets"]["targets"]}
@@ -121,7 +131,7 @@ def test_tables_are_rebuilt_from_every_clip_file(tmp_path):
     assert targets["mpjpe_below_every_baseline"]["value"] == pytest.approx(5.0)
     assert summary["targets"]["not_run"] == [corpus[1].name, corpus[2].name]
     md = (tmp_path / "metrics.md").read_text()
-    assert md.count("| opensim_gait2354_walk-global |") == 3 and "of 12 pass" in md
+    assert md.count("| opensim_gait2354_walk-global |") == 3 + 2 and "of 12 pass" in md     # + 2 not run
 
 
 def test_missing_smoother_is_an_explicit_error_and_writes_nothing(tmp_path, monkeypatch, capsys):
