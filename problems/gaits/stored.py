@@ -247,11 +247,13 @@ def bound_activity(warm_dir: Path, table, walker, group: tuple[str, ...] = (), v
     removed too, so these counts say which optima a relaxed bound would leave unchanged
     (``rows_off_bounds``: solved rows with no control within ``value_tol`` of a bound;
     ``group``: also the rows where any of those controls is on a bound, by value and by
-    multiplier, e.g. the passive-element bounds an uphill gait would need relaxed)."""
+    multiplier, e.g. the passive-element bounds an uphill gait would need relaxed, and per
+    slope the median |multiplier| of each group control: how hard its bound pushes)."""
     config = table_config(table, walker.name)
     solved = [int(k) for k in np.flatnonzero(table["status"] == "solved")]
     counts = {name: {"at_lower": 0, "at_upper": 0, "nonzero_multiplier": 0} for name in walker.control_bounds}
     off_bounds, with_multipliers, group_value, group_multiplier = 0, 0, 0, 0
+    by_slope: dict[str, dict[str, list[float]]] = {}
     for k in solved:
         touched, in_group = False, False
         for name, (lo, hi) in walker.control_bounds.items():
@@ -269,7 +271,13 @@ def bound_activity(warm_dir: Path, table, walker, group: tuple[str, ...] = (), v
             for name, m in multipliers.items():
                 counts[name]["nonzero_multiplier"] += abs(m) > multiplier_tol
             group_multiplier += any(abs(multipliers[name]) > multiplier_tol for name in group)
+            slope = by_slope.setdefault(f"{float(table['slope_deg'][k]):g}", {name: [] for name in group})
+            for name in group:
+                slope[name].append(abs(multipliers[name]))
     return {"solved_rows": len(solved), "rows_off_bounds": off_bounds, "rows_with_multipliers": with_multipliers,
             "value_tol": value_tol, "multiplier_tol": multiplier_tol,
             "bounds": {name: list(b) for name, b in walker.control_bounds.items()}, "per_control": counts,
-            "group": list(group), "group_rows_on_bound": group_value, "group_rows_nonzero_multiplier": group_multiplier}
+            "group": list(group), "group_rows_on_bound": group_value, "group_rows_nonzero_multiplier": group_multiplier,
+            "group_median_abs_multiplier_by_slope": {
+                s: {"rows": len(next(iter(v.values()))), **{n: float(np.median(m)) for n, m in v.items()}}
+                for s, v in sorted(by_slope.items(), key=lambda kv: float(kv[0]))}}
