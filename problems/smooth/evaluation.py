@@ -47,15 +47,18 @@ import math
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable, Sequence
+
+import numpy as np
 
 from problems.common.atomic import atomic_path
 from problems.common.cli import FAILED, Parser
 from problems.smooth.baselines import BASELINES
 from problems.smooth.cases import claim, claim_owner, parse_part, take_part
 from problems.smooth.corpus import CLEAN_CLIPS, VARIANTS, CorpusClip, build_corpus, parameters, statistics
-from problems.smooth.metrics import Output, clean_soles, output_of_motion, output_of_result, score
+from problems.smooth.metrics import Output, clean_soles, fitted_soles, output_of_motion, output_of_result, score
 from problems.smooth.tables import COLUMNS, csv_text, draw_bars, markdown_tables, not_run_rows, tex_table, text_table
 from problems.smooth.targets import evaluate_targets
 
@@ -151,7 +154,10 @@ def evaluate_clip(clip: CorpusClip, methods: Sequence[str], smoother: Callable |
         else:
             out = BASELINES[method](clip.motion)
             seconds = time.perf_counter() - start
-            rows.append(_row(clip, method, output_of_motion(out), "solved", seconds))
+            output = output_of_motion(out)
+            if not clip.root_relative:          # the body's sole points under the filtered track
+                output = replace(output, soles=fitted_soles(out, np.asarray(out.positions))[0])
+            rows.append(_row(clip, method, output, "solved", seconds))
         print(f"   {method:15s} {seconds:7.1f} s  MPJPE {rows[-1]['mpjpe_mm']:6.1f} mm  {rows[-1]['status']}",
               file=sys.stderr, flush=True)
     return rows, stages

@@ -25,7 +25,9 @@ A method that has a body (the smoother: its poses ``q`` of :class:`dynamics.body
 is therefore also scored on the body's 8 sole contact points (heel and toe, medial and
 lateral, of both feet: the points its contact law acts on), keys ``skate_sole_mm``,
 ``penetration_sole_mm``, ``float_sole_mm``; the clean clip's sole points are those of the
-kinematic fit of the clean clip (:func:`clean_soles`), the floor the body model allows.
+kinematic fit of the clean clip (:func:`clean_soles`), the floor the body model allows, and
+a baseline's are those of the kinematic fit of its output (:func:`fitted_soles`; world-frame
+clips only), scored against the true plane like its markers.
 
 Environment: ``ground_angle_deg`` is the angle between the estimated and the true plane
 normals; ``ground_offset_mm`` is :func:`ground_offset_error_mm`; ``gravity_angle_deg`` is
@@ -104,14 +106,21 @@ def result_soles(result: SmoothResult, motion: Motion) -> np.ndarray | None:
     return soles
 
 
-def clean_soles(motion: Motion) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
-    """(soles (T, 8, 3), landmark names, landmarks (T, L, 3)) of the kinematic fit of the
-    clean clip ``motion.reference_positions`` (world frame)."""
-    clean = replace(motion, positions=np.asarray(motion.reference_positions), confidence=None,
+def fitted_soles(motion: Motion, positions: np.ndarray) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
+    """(soles (T, 8, 3), landmark names, landmarks (T, L, 3)) m of the kinematic fit
+    (:func:`problems.mocap.kinematic_fit.fit_motion`, its default 16 Hz smoothness and robust
+    loss) of world-frame ``positions`` (T, J, 3) of ``motion``'s joints at its rate: the body's
+    sole points under a track that has no body of its own (the clean clip, a baseline's output)."""
+    track = replace(motion, positions=np.asarray(positions, dtype=np.float64), confidence=None,
                     root_relative=False)
-    fit = fit_motion(clean)
+    fit = fit_motion(track)
     landmarks, soles = body_points(fit.body, fit.q)
     return soles, tuple(fit.body.landmark_names), landmarks
+
+
+def clean_soles(motion: Motion) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
+    """:func:`fitted_soles` of the clean clip ``motion.reference_positions`` (world frame)."""
+    return fitted_soles(motion, np.asarray(motion.reference_positions))
 
 
 def output_of_result(result: SmoothResult, motion: Motion | None = None) -> Output:

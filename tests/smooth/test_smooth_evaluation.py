@@ -73,6 +73,10 @@ def test_baselines_only_run_writes_every_output_and_resumes(tmp_path, capsys):
     assert float(rows[1]["mpjpe_mm"]) == 0.0 and 30 < float(rows[2]["mpjpe_mm"]) < 100
     # the clean clip's sole points (kinematic fit) are on the floor in stance; its markers are not
     assert float(rows[1]["float_sole_mm"]) < 5.0 < 30.0 < float(rows[1]["float_mm"])
+    # a baseline's sole points (kinematic fit of its output) on the world-frame clip only, on the true plane
+    assert rows[2]["plane"] == "reference" and float(rows[2]["skate_sole_mm"]) > 0.0
+    assert float(rows[2]["penetration_sole_mm"]) >= 0.0 and float(rows[2]["float_sole_mm"]) >= 0.0
+    assert rows[6]["method"] == "butterworth" and rows[6]["plane"] == "none" and rows[6]["skate_sole_mm"] == ""
     tex = (out / "metrics.tex").read_text()
     assert tex.count(r"\begin{tabular}") == 1 and tex.count(r"\end{tabular}") == 1
     body = [ln for ln in tex.splitlines() if ln.endswith(r"\\")]
