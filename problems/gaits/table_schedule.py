@@ -49,15 +49,16 @@ from ocp.grid import Grid, Index
 from ocp.sweep import SweepSummary
 from ocp.sweep_store import SweepStore, parse_index
 
-FIRST_PASS_S = 240.0
-"""Budget (s) of a point's first attempt away from failures: every solved point of the
-85-point KW table took at most 138 s (load 8-50); a point that runs out of it is retried
-with the table's full budget ``max_point_s`` when nothing else is left."""
+FIRST_PASS_S = 120.0
+"""Budget (s) of a point's first attempt away from failures: of the 125 solved points of
+the 144-row KW table (11:40 UTC, load 5-60) 4 took more than 120 s (95 % within 103 s),
+while its 19 failures took 82-918 s, median 274 s (240 s before: the hard limit let a
+failure run 420 s); a point that runs out of it is retried with the table's full budget
+``max_point_s`` when nothing else is left."""
 
-NEAR_FAILURE_S = 200.0
-"""Budget (s) of a point next to a failed one and of a retry: solved points of the KW
-table took at most 138 s (bent-contact re-cuts about 100 s) at load 5-45, failures
-600-918 s."""
+NEAR_FAILURE_S = 120.0
+"""Budget (s) of a point next to a failed one and of a retry (same measurements as
+``FIRST_PASS_S``; 200 s before)."""
 
 HARD_LIMIT_FACTOR, HARD_LIMIT_EXTRA_S = 1.5, 60.0
 """A point's search is ended after 1.5 x its budget + 60 s. Before 7e29025 each IPOPT

@@ -13,7 +13,7 @@ import numpy as np
 
 from ocp.grid import Grid
 from ocp.sweep_store import SweepStore
-from problems.gaits.table_schedule import choose, run_table, tried_starts
+from problems.gaits.table_schedule import FIRST_PASS_S, choose, run_table, tried_starts
 
 GRID = Grid.of(a=[0.0, 1.0, 2.0], b=[0.0, 1.0, 2.0])
 
@@ -34,7 +34,7 @@ def test_choose_prefers_points_away_from_failures():
     seed = (1, 1)
     solved, failed = {seed}, {(1, 0): frozenset({seed})}
     pick = choose(GRID, solved, failed, set(), seed, 600.0, near_failure_s=100.0)
-    assert pick.index in {(1, 2), (0, 1), (2, 1)} and pick.budget_s == 240.0 and not pick.retry
+    assert pick.index in {(1, 2), (0, 1), (2, 1)} and pick.budget_s == FIRST_PASS_S and not pick.retry
     assert "first pass" in pick.note
     solved |= {(1, 2), (0, 1), (2, 1), (0, 2), (2, 2)}
     pick = choose(GRID, solved, failed, set(), seed, 600.0, near_failure_s=100.0)
