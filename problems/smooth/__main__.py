@@ -101,11 +101,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         video(result, motion, Path(args.video))
         print(args.video, file=sys.stderr)
     if args.baselines:
-        rows = {"smoother": score(of_result(result), motion, motion.root_relative)}
+        rows = {"smoother": score(of_result(result, motion), motion, motion.root_relative)}
         for name, baseline in baselines.items():
             rows[name] = score(of_motion(baseline(motion)), motion, motion.root_relative)
+        finite = {m: {k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in row.items()}
+                  for m, row in rows.items()}                     # n/a metrics are null, never NaN tokens
         with atomic_path(out.with_suffix(".scores.json")) as tmp:
-            tmp.write_text(json.dumps(rows, indent=1, default=float) + "\n")
+            tmp.write_text(json.dumps(finite, indent=1, default=float, allow_nan=False) + "\n")
         for name, row in rows.items():
             print(f"{name:>16}: MPJPE {row['mpjpe_mm']:.1f} mm, accel {row['accel_mm']:.2f} mm/frame^2", file=sys.stderr)
     return 0 if result.status == "solved" else FAILED

@@ -16,7 +16,8 @@ stays missing (NaN).
 * ``butterworth``: zero-lag 4th-order low-pass, the usual biomechanics definition (Winter):
   a 2nd-order digital Butterworth designed at :data:`BUTTERWORTH_CUTOFF_HZ` = 6 Hz
   (``scipy.signal.butter(2, 6, fs=fps)``, bilinear with pre-warping) run forward and backward
-  (``scipy.signal.filtfilt``, odd padding of 3 x 3 = 9 frames). The gain is the square of
+  (``scipy.signal.filtfilt``, odd padding of 3 x 3 = 9 frames; T - 1 frames on a clip of
+  T <= 9 frames, which scipy's default refuses). The gain is the square of
   the 2nd-order filter's: ``|H(f)|^2``, 1/2 (-6 dB) at 6 Hz; the effective -3 dB cut-off is
   :func:`butterworth_effective_cutoff_hz` (5.04 Hz at 30 Hz, 4.87 Hz at 60 Hz, 4.83 Hz at 120 Hz sampling;
   4.82 Hz for the analogue filter).
@@ -100,7 +101,8 @@ def butterworth(motion: Motion) -> Motion:
     b, a = butter(BUTTERWORTH_DESIGN_ORDER, BUTTERWORTH_CUTOFF_HZ, fs=motion.fps)
     use = _usable(x)
     if use.any():
-        out[:, use] = filtfilt(b, a, fill_gaps(x[:, use]), axis=0)
+        pad = min(3 * max(len(a), len(b)), x.shape[0] - 1)         # scipy's default 9, shorter on short clips
+        out[:, use] = filtfilt(b, a, fill_gaps(x[:, use]), axis=0, padlen=pad)
     return _with_positions(motion, out)
 
 

@@ -93,3 +93,15 @@ def test_every_baseline_keeps_rate_joints_and_references_and_missing_joints_stay
     assert np.all(np.isfinite(out.positions[:, :2])) and np.all(np.isnan(out.positions[:, 2]))
     assert out.reference_ground[1] == -0.5 and out.reference_positions is not None
     np.testing.assert_allclose(out.positions[:, 0, 0], t, atol=2e-3)   # a line stays a line
+
+
+@pytest.mark.parametrize("name", sorted(BASELINES))
+@pytest.mark.parametrize("T", [5, 9, 10])
+def test_every_baseline_takes_a_clip_as_short_as_the_smoother_does(name, T):
+    """The CLI's --baselines runs them on any clip the smoother takes (8 frames failed in
+    scipy's filtfilt, whose default padding needs more than 9)."""
+    t = np.arange(T) / 30.0
+    p = np.zeros((T, 1, 3))
+    p[:, 0, 0] = 0.5 + 2.0 * t
+    m = Motion(fps=30.0, up=(0, 0, 1), source="s", names=("pelvis",), positions=p)
+    np.testing.assert_allclose(BASELINES[name](m).positions[:, 0, 0], 0.5 + 2.0 * t, atol=2e-3)   # as above

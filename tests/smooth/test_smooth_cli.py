@@ -4,6 +4,7 @@ non-converged solve (written with status "failed", exit 1)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import h5py
@@ -18,13 +19,16 @@ DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def _clip(tmp_path: Path, frames: int, name: str = "in.h5", keep=None) -> Path:
+    """The first ``frames`` of the DeepMimic walk (``keep``: mask of points kept), its clean
+    positions as /reference/joints."""
     m = read_motion(DATA / "deepmimic_walk.h5")
     p = np.array(m.positions[:frames])
+    clean = p.copy()
     if keep is not None:
         p[~keep] = np.nan
     path = tmp_path / name
     write_motion(path, Motion(m.fps, m.up, m.source, m.names, p, subject=m.subject,
-                              reference_ground=m.reference_ground))
+                              reference_ground=m.reference_ground, reference_positions=clean))
     return path
 
 
@@ -61,9 +65,13 @@ def test_format_round_trip_and_failed_status(tmp_path, capsys):
     source = _clip(tmp_path, 8)
     out = tmp_path / "out.h5"
     # 3 iterations cannot converge: written, status failed, exit 1
-    assert main([str(source), "--out", str(out), "--rate", "30", "--max-iterations", "3"]) == 1
+    assert main([str(source), "--out", str(out), "--rate", "30", "--max-iterations", "3", "--baselines"]) == 1
     err = capsys.readouterr().err
     assert "stage 1: 30 Hz, 8 frames" in err
+    scores = json.loads(out.with_suffix(".scores.json").read_text())       # strict JSON: n/a is null
+    assert sorted(scores) == ["butterworth", "gcv_spline", "moving_average", "smoother"]
+    assert scores["smoother"]["plane"] == "estimated" and scores["smoother"]["float_sole_mm"] is not None
+    assert scores["butterworth"]["ground_angle_deg"] is None and scores["butterworth"]["mpjpe_mm"] > 0
     motion = read_motion(out)
     assert motion.fps == 30 and motion.n_frames == 8 and len(motion.names) == 22
     assert np.all(np.isfinite(motion.positions))
