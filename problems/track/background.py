@@ -9,9 +9,17 @@ frame to the median of the other frames, estimated robustly (residuals beyond th
 chi-square quantile of the previous estimate are dropped, three times). Foreground: a 3-component Gaussian mixture per body part, fitted by
 EM (seeded) to the measurements of the pixels a part covers in a few labelled frames.
 
-:meth:`BackgroundModel.foreground_mask` marks pixels whose Mahalanobis distance to the
-background exceeds the 99.9 % chi-square(5) quantile; :func:`foreground_overlap` is the
-fraction of a projected body's area that this mask marks foreground (issue 13 item 8).
+:meth:`BackgroundModel.foreground_mask` (the person's silhouette: the blob the tracker
+starts from, the labelled pixels of the part mixtures, the overlap of issue 13 item 8) marks
+pixels whose COLOUR Mahalanobis distance to the background exceeds the 99.9 % chi-square(3)
+quantile, then opens the mask with a 3 x 3 square (drops isolated sensor-noise pixels). The
+gradient channels are left out of the mask because the blur + Sobel spreads every edge of
+the person 2-3 px outwards: with all 5 channels the silhouette had a rim of ~1700 px around
+a 2900 px body (walk render, frame 40), its bottom 3 px low, which put the start's ground
+point ~25 cm towards the camera (8 m away, f 640 px, eye 1.2 m up); colour only + opening
+leaves 0 rim pixels, 9 body pixels missed and 0 false alarms on that frame
+(``tests/track/test_track_likelihood_image.py``). :func:`foreground_overlap` is the fraction
+of a projected body's area that this mask marks foreground.
 """
 
 from __future__ import annotations
@@ -100,8 +108,13 @@ class BackgroundModel:
         return self._log_norm - 0.5 * self.mahalanobis2(feats, rows, cols)
 
     def foreground_mask(self, frame: np.ndarray, quantile: float = 0.999) -> np.ndarray:
-        """(h, w) bool: pixels unlikely under the background (chi-square(5) ``quantile``)."""
-        return self.mahalanobis2(features(frame)) > stats.chi2.ppf(quantile, N_FEATURES)
+        """(h, w) bool silhouette: pixels whose colour is unlikely under the background
+        (chi-square(3) ``quantile`` of the colour channels' Mahalanobis distance), opened
+        with a 3 x 3 square (module doc: why not the gradient channels)."""
+        d = features(frame)[..., :3].astype(np.float64) - self.mean[..., :3]
+        d2 = np.einsum("...i,ij,...j->...", d, np.linalg.inv(self.cov[:3, :3]), d)
+        raw = (d2 > stats.chi2.ppf(quantile, 3)).astype(np.uint8)
+        return cv2.morphologyEx(raw, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
 
 
 class GaussianMixture:

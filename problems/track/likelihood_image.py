@@ -14,7 +14,13 @@ background term cancels and the log-likelihood (3.22) is, up to a constant,
                    + flow_weight  w_i  sum_{m in O(i)} [ log t(p_m | p'_m) - log t(p_m | 0) ],
 
 i.e. foreground/background log-ratios, evaluated only at the grid points inside the body;
-the background is compared at the weight of the part that covers it. Each appearance
+the background is compared at the weight of the part that covers it. A grid point on the
+body's outline counts with the fraction of its pixel the body covers (a linear ramp
+``edge_px`` wide, default 1 px, across each side and end of the quad; the log-likelihood
+interpolated linearly between "body" and "background" there), so the log-likelihood is
+continuous in the pose except where the visible part changes. (A ramp as wide as the
+4 px grid smooths more but flattens the depth profile on the walk render: the truth stops
+ranking above 5-cm per-joint noise, ``tests/track/test_track_likelihood_image.py``.) Each appearance
 density is mixed with a uniform outlier process (weight ``outlier``, 1 %, over the unit
 measurement box), which bounds any one measurement's log-ratio (without it the tight
 background Gaussian makes single pixels worth thousands of log units). w_i =
@@ -161,13 +167,16 @@ class ImageLikelihood:
 
     def __init__(self, frames: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
                  background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
-                 stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01):
+                 stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01,
+                 edge_px: float | None = None):
         self.frames = frames if isinstance(frames, VideoFrames) else VideoFrames(frames)
         if self.frames.image_size != camera.image_size or background.image_size != camera.image_size:
             raise ValueError(f"image sizes differ: video {self.frames.image_size}, camera {camera.image_size}, "
                              f"background {background.image_size}")
-        if not (stride >= 1 and part_weight > 0 and flow_weight >= 0 and 0 < outlier < 1):
-            raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1")
+        if not (stride >= 1 and part_weight > 0 and flow_weight >= 0 and 0 < outlier < 1
+                and (edge_px is None or edge_px > 0)):
+            raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, edge_px > 0")
+        self.edge_px = float(1.0 if edge_px is None else edge_px)
         self.outlier = float(outlier)
         self.camera, self.body, self.background = camera, body, background
         if isinstance(foreground, GaussianMixture):
@@ -234,23 +243,29 @@ class ImageLikelihood:
         return (slice(i0, i1), slice(j0, j1)) if i1 > i0 and j1 > j0 else None
 
     def _visibility(self, grid: np.ndarray, q: np.ndarray, w: np.ndarray, z: np.ndarray):
-        """For each particle and grid point: the visible part (-1: none), and its place on
-        the part's quad: tau along the axis (0..1) and lam across it (-1..1). A z-buffer
-        over the parts, each tested only on the grid points of its bounding box over all
-        particles."""
+        """For each particle and grid point: the visible part (-1: none), its place on the
+        part's quad: tau along the axis (0..1) and lam across it (-1..1), and the point's
+        coverage (0..1]: per part clip(d / edge_px + 1/2, 0, 1) of the signed distance d
+        (px) inside the quad's sides, times the same for its ends; the largest over the
+        parts covering it.
+        The visible part is the nearest one covering the point at all (a z-buffer over the
+        parts, each tested only on the grid points of its bounding box over all
+        particles)."""
         N, P = q.shape[:2]
         G = len(grid)
+        s = self.edge_px
         zbuf = np.full((N, G), np.inf, np.float32)
         vis = np.full((N, G), -1, np.int16)
         tau_v = np.zeros((N, G), np.float32)
         lam_v = np.zeros((N, G), np.float32)
+        cover = np.zeros((N, G), np.float32)
         g32 = grid.astype(np.float32)
         for i in range(P):
             qi, wi = q[:, i], w[:, i]
             ok = np.isfinite(qi).all(axis=(1, 2)) & np.isfinite(wi).all(axis=1)
             if not ok.any():
                 continue
-            r = float(wi[ok].max())
+            r = float(wi[ok].max()) + s / 2
             lo, hi = qi[ok].reshape(-1, 2).min(axis=0) - r, qi[ok].reshape(-1, 2).max(axis=0) + r
             sel = np.flatnonzero(np.all((grid >= lo) & (grid <= hi), axis=1))
             if not len(sel):
@@ -264,18 +279,26 @@ class ImageLikelihood:
             tau = (rx * d[:, 0, None] + ry * d[:, 1, None]) / L2[:, None]
             lat = rx * normal[:, 0, None] + ry * normal[:, 1, None]
             w0, w1 = wi[:, 0, None].astype(np.float32), wi[:, 1, None].astype(np.float32)
-            half = w0 + tau * (w1 - w0)
-            depth = z[:, i, 0, None] + tau * (z[:, i, 1] - z[:, i, 0])[:, None]
-            nearer = (tau >= 0) & (tau <= 1) & (np.abs(lat) <= half) & (depth < zbuf[:, sel])  # NaN: never
-            if not nearer.any():
+            t = np.clip(tau, 0, 1)
+            half = w0 + t * (w1 - w0)
+            length = np.sqrt(L2)[:, None]
+            c = (np.clip((half - np.abs(lat)) / s + 0.5, 0, 1)
+                 * np.clip(np.minimum(tau, 1 - tau) * length / s + 0.5, 0, 1))  # NaN where not finite
+            inside = c > 0
+            depth = z[:, i, 0, None] + t * (z[:, i, 1] - z[:, i, 0])[:, None]
+            nearer = inside & (depth < zbuf[:, sel])  # NaN: never
+            if not inside.any():
                 continue
+            rows, cols = np.nonzero(inside)
+            target = sel[cols]
+            cover[rows, target] = np.maximum(cover[rows, target], c[rows, cols])
             rows, cols = np.nonzero(nearer)
             target = sel[cols]
             zbuf[rows, target] = depth[rows, cols]
             vis[rows, target] = i
-            tau_v[rows, target] = tau[rows, cols]
-            lam_v[rows, target] = lat[rows, cols] / np.maximum(half[rows, cols], 1e-9)
-        return vis, tau_v, lam_v
+            tau_v[rows, target] = t[rows, cols]
+            lam_v[rows, target] = np.clip(lat[rows, cols] / np.maximum(half[rows, cols], 1e-9), -1, 1)
+        return vis, tau_v, lam_v, cover
 
     def log_likelihood(self, frame: int, joints: np.ndarray, names: Sequence[str],
                        previous: np.ndarray | None = None) -> np.ndarray:
@@ -306,12 +329,12 @@ class ImageLikelihood:
         used = np.zeros(G, bool)
         for start in range(0, N, PARTICLE_CHUNK):  # chunks keep the (particles, points) arrays small
             sl = slice(start, min(start + PARTICLE_CHUNK, N))
-            vis, tau, lam = self._visibility(grid, q[sl], w[sl], z[sl])
+            vis, tau, lam, cover = self._visibility(grid, q[sl], w[sl], z[sl])
             at = np.flatnonzero((vis >= 0).any(axis=0))  # grid points inside some body of the chunk
             if not len(at):
                 continue
             used[at] = True
-            vis, tau, lam = vis[:, at], tau[:, at], lam[:, at]
+            vis, tau, lam, cover = vis[:, at], tau[:, at], lam[:, at], cover[:, at]
             covered = vis >= 0
             part = np.maximum(vis, 0)
             seen = np.zeros((P, len(at)), bool)  # part i is visible at point j for some particle
@@ -337,7 +360,7 @@ class ImageLikelihood:
                 ratio = (student_t_logpdf(p[None], before - grid[at][None], inv_cov[None], log_det[None])
                          - student_t_logpdf(p, 0.0, inv_cov, log_det)[None])
                 score = score + self.flow_weight * np.nan_to_num(ratio)  # NaN: previous pose behind the camera
-            out[sl] = np.sum(np.where(covered, weights[part] * score, 0.0), axis=1)
+            out[sl] = np.sum(np.where(covered, cover * weights[part] * score, 0.0), axis=1)
         self.last_points = grid[used]
         return out
 

@@ -92,12 +92,23 @@ def test_background_model_and_foreground_overlap(scene):
     expected = math.sqrt((3 ** 2 + 1 / 12) * (1 + math.pi / 12)) / 255
     np.testing.assert_allclose(np.sqrt(np.diag(bg.cov)[:3]), expected, rtol=0.05)
     fg = bg.foreground_mask(frames[0])
-    # false alarms away from the body (the blurred gradients reach ~3 px past its outline)
+    # false alarms away from the body
     near = cv2.dilate(mask0.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
     assert fg[~near].mean() < 0.002
     overlap = foreground_overlap(fg, cam, body, X[0], names)
     moved = foreground_overlap(fg, cam, body, X[0] + 0.3 * cam.R[0], names)
     assert overlap > 0.95 and moved < 0.5, (overlap, moved)
+
+
+def test_foreground_mask_is_the_silhouette_without_a_rim(scene):
+    """The mask is the rendered body: no rim of blurred-gradient pixels around it (with the
+    5 channels ~60 % of the body's area was rim, its bottom 3 px low), few pixels missed."""
+    bg, cam, frames, X, body, names = scene["bg"], scene["cam"], scene["frames"], scene["X"], scene["body"], scene["m"].names
+    for k in (0, 3, 6):
+        fg, mask = bg.foreground_mask(frames[k]), body_mask(cam, body, X[k], names)
+        area = mask.sum()
+        assert (fg & ~mask).sum() < 0.01 * area and (mask & ~fg).sum() < 0.02 * area, ((fg & ~mask).sum(), area)
+        assert np.nonzero(fg)[0].max() == np.nonzero(mask)[0].max()  # the blob's bottom: the feet's
 
 
 def test_true_pose_ranks_above_displaced_poses(scene):
@@ -185,3 +196,27 @@ def test_from_video_builds_the_same_kind_of_likelihood(scene):
     ll = lik.log_likelihood(0, X[0][None] + shifts[:, None], names)
     # a background from 8 frames of a 0.27 s clip still holds the person: weaker, but the truth wins
     assert ll[0] > ll[1:].max()
+
+
+def test_outline_points_count_with_their_coverage(scene):
+    """A grid point on a part's outline counts with the covered fraction of its pixel:
+    clip(d / edge_px + 1/2, 0, 1) at signed distance d inside the side (and the same at the
+    ends); the nearer part is the visible one; edge_px must be positive."""
+    lik = ImageLikelihood(scene["frames"], scene["cam"], scene["body"], scene["bg"], scene["fg"], edge_px=1.0)
+    q = np.zeros((1, 2, 2, 2))
+    q[0, 0] = [[100.0, 100.0], [200.0, 100.0]]  # a horizontal part, half-width 10 px
+    q[0, 1] = [[150.0, 60.0], [150.0, 140.0]]  # a vertical one behind it, half-width 5 px
+    w = np.array([[[10.0, 10.0], [5.0, 5.0]]])
+    z = np.array([[[4.0, 4.0], [5.0, 5.0]]])
+    inside = np.array([1.0, 0.5, 0.0, -0.25, -0.6, -1.0])
+    grid = np.concatenate([np.stack([np.full(6, 120.0), 110.0 - inside], 1),  # across the side
+                           np.stack([200.0 - inside, np.full(6, 100.0)], 1),  # beyond the end
+                           [[150.0, 100.0], [150.0, 130.0]]])  # both parts; the vertical one only
+    vis, tau, lam, cover = lik._visibility(grid, q, w, z)
+    expected = np.clip(inside + 0.5, 0, 1)
+    np.testing.assert_allclose(cover[0, :12], np.concatenate([expected, expected]), atol=5e-5)  # float32
+    np.testing.assert_array_equal(vis[0, :12], np.where(np.concatenate([expected, expected]) > 0, 0, -1))
+    assert vis[0, 12] == 0 and vis[0, 13] == 1 and cover[0, 13] == 1.0
+    np.testing.assert_allclose([tau[0, 13], lam[0, 0], lam[0, 3]], [70 / 80, 0.9, 1.0], atol=1e-6)  # clipped to the side
+    with pytest.raises(ValueError, match="edge_px"):
+        ImageLikelihood(scene["frames"], scene["cam"], scene["body"], scene["bg"], scene["fg"], edge_px=0.0)
