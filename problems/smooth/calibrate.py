@@ -15,6 +15,10 @@ training clip's truth:
 * sigma_pdot: sqrt(sum shat |v_t|^2 / (2 sum shat)) over the sole points (m/s);
 * sigma_e: RMS per coordinate of the training input's noise (m).
 
+The smoother takes sigma_e, sigma_pdot and the mean of the two ankle pronations'
+sigma_dtau (``CALIBRATED_SIGMA_E``, ``CALIBRATED_SIGMA_PDOT``, ``CALIBRATED_SIGMA_DTAU_PRON``
+of :mod:`problems.smooth.smoother`, which says why those); the other torques keep Table 6.1's.
+
 The training clip: the first cycle (39 frames, 30 Hz) of the clean DeepMimic walk and its
 round-trip corruption (1.5 cm white noise, seed 0; ``tests/smooth/test_smooth_roundtrip.py``).
 Its truth is the first 1.27 s of the clean clip behind the corpus clips

@@ -15,9 +15,9 @@ are unknowns with a Gaussian prior gated by contact: f_k ~ N(0, c_k G) with
 G = g_t^2 (I - n n^T) + g_n^2 n n^T (std ``force_normal`` along the ground normal n,
 ``force_tangential`` along the ground: a soft friction cone) and the contact confidence
 
-    c_k = s(-d_k; zeta_n) exp(-|v_t,k|^2 / slip_speed^2)
+    c_k = s(-d_k; gate_zeta) exp(-|v_t,k|^2 / slip_speed^2)
 
-(the law's distance gate at height d_k over the plane times a no-slip factor: a point
+(a distance gate at height d_k over the plane, steeper than the law's, times a no-slip factor: a point
 that carries load rests on the ground; as ``problems.contact.distribution``). The root
 wrench the motion needs without contact, r0 (6, per unit mass: force, and torque about
 the pelvis origin), becomes r = r0 - sum_k B_k f_k with B_k = [I; [p_k - o]x]. Minimising
@@ -55,7 +55,7 @@ from problems.smooth.weights import ContactConstants
 
 def confidence(heights, tangential_speed2, c: ContactConstants):
     """c_k (1 x N) from heights d (1 x N, m) and squared tangential speeds (1 x N, m^2/s^2)."""
-    gate = 0.5 * (1 + ca.tanh(-0.5 * c.zeta_n * heights))
+    gate = 0.5 * (1 + ca.tanh(-0.5 * c.gate_zeta * heights))
     return gate * ca.exp(-tangential_speed2 / c.slip_speed**2)
 
 

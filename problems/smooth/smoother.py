@@ -49,7 +49,8 @@ from problems.smooth.ground import sole_plane
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.result import SmoothResult, StageReport
 from problems.smooth.stage import Stage, StageSolution
-from problems.smooth.weights import GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, ContactConstants, Weights
+from problems.smooth.weights import (GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT, ContactConstants,
+                                     Weights)
 
 MIN_FRAMES = 4
 """Fewest input frames (the torque-smoothness term needs two inverse-dynamics frames)."""
@@ -86,6 +87,22 @@ truth (``python -m problems.smooth.calibrate``: 0.8085; real soles roll at heel 
 push-off, near the ground). Table 6.1's 0.05 makes the term 1.4e4 at the truth and the
 solver lowers the plane under the feet to escape it (training clip, one-off runs: float
 20.4 mm, ground 2.3 deg off; with 0.8: 11.1 mm, 0.62 deg, MPJPE 15.8 -> 14.2 mm)."""
+CALIBRATED_SIGMA_DTAU_PRON = 0.15
+"""N m/kg per frame at 30 Hz: sigma_dtau (6.10) of the two ankle-pronation torques, the
+maximum-likelihood value at the training clip's truth (``python -m problems.smooth.calibrate``:
+left 0.1544, right 0.1506); every other joint keeps Table 6.1's. Why this one. Table 6.1's
+0.001 fits the thesis's spring law, whose forces are a function of the foot's pose, so the
+pronation torque follows the foot's roll smoothly. Here the contact forces are allocated
+in closed form to cancel the root wrench (:mod:`problems.smooth.forces`), and the
+allocation moves the centre of pressure across the sole from frame to frame to absorb the
+root torque about the walking direction; the pronation joint carries that moment. At the
+truth the term was then 3.3e6 + 1.5e6 (first second of the OpenSim walk, 12 Hz fit, true
+ground, 30 Hz: 99 % of E_smooth, the rest shoulders 3e4), the energy preferred a wrong
+motion, and the Gauss-Newton model missed the curvature of those gated torques (stage.py's
+diagnosis: steps cut to 1/4-1/8, never converged). With 0.15: the same second of the
+OpenSim walk with 1.5 cm noise, one 30 Hz stage, converged (Gauss-Newton decrement) in 45-51
+iterations instead of not in 60; E_smooth at the truth 6.9e4 (shoulders, elbows: Table 6.1's
+0.001 there is unchanged and still over-smooths the arms of both clips)."""
 COP_MIN_FRACTION = 0.02
 """A foot's centre of pressure is reported where it carries at least 2 % of body weight."""
 
@@ -100,8 +117,9 @@ class SmoothOptions:
 
     rate_hz: output frame rate (Hz); the last stage runs at it.
     weights: Table 6.1 (given at ``weights.rate_hz`` = 30 Hz, rescaled to every stage) with
-        the data term's sigma_e and the tangential-speed term's sigma_pdot calibrated
-        (``CALIBRATED_SIGMA_E``, ``CALIBRATED_SIGMA_PDOT``).
+        the data term's sigma_e, the tangential-speed term's sigma_pdot and the ankle
+        pronation's sigma_dtau calibrated (``CALIBRATED_SIGMA_E``, ``CALIBRATED_SIGMA_PDOT``,
+        ``CALIBRATED_SIGMA_DTAU_PRON``).
     contact: the contact law's fixed constants; contact_segments: segments whose contact
         points carry contact forces and enter E_p, E_pdot (None: all 88 points).
     max_iterations, print_level: IPOPT per stage; tolerance: IPOPT's acceptable level
@@ -116,8 +134,10 @@ class SmoothOptions:
     """
 
     rate_hz: float = 120.0
-    weights: Weights = field(default_factory=lambda: Weights(sigma_e=CALIBRATED_SIGMA_E,
-                                                             sigma_pdot=CALIBRATED_SIGMA_PDOT))
+    weights: Weights = field(default_factory=lambda: Weights(
+        sigma_e=CALIBRATED_SIGMA_E, sigma_pdot=CALIBRATED_SIGMA_PDOT,
+        sigma_dtau={**SIGMA_DTAU_BY_JOINT, "l_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
+                    "r_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON}))
     contact: ContactConstants = field(default_factory=ContactConstants)
     contact_segments: tuple[str, ...] | None = FEET
     max_iterations: int = 150

@@ -20,15 +20,23 @@ line search cuts every Gauss-Newton step to 1/4-1/8; the stiff directions (eigen
 times more than the model says (exact Hessian: 32 against 0.57), 99 % of it from the
 ankle-pronation torque smoothness, whose torques move with the contact forces the sole
 heights gate. The exact Hessian does not help: it has 184 negative eigenvalues (down to
--3.3e9), and IPOPT's regularisation then stalls it.
+-3.3e9), and IPOPT's regularisation then stalls it. That was with Table 6.1's sigma_dtau
+0.001 on the ankle pronation; the smoother's default is the calibrated 0.15
+(:data:`problems.smooth.smoother.CALIBRATED_SIGMA_DTAU_PRON`, which says why), with which a
+30 Hz stage of the first second of the OpenSim or DeepMimic walk (1.5 cm noise) converges
+by the decrement test in 40-50 iterations.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Iterator
 
 import casadi as ca
 import numpy as np
@@ -148,6 +156,37 @@ its 32 iterations, checking at every iterate whose energy changed by less than 1
 9 checks)."""
 CONVERGED = "Converged_Gauss_Newton_Decrement"
 """The stage's status when the monitor stopped IPOPT at a converged iterate."""
+
+
+@contextmanager
+def _interrupts() -> Iterator[list[int]]:
+    """Record a SIGINT received inside the block (yields the list it is appended to).
+
+    A KeyboardInterrupt raised inside one of IPOPT's Python callbacks (the Hessian, the
+    monitor) is caught by casadi and ends the solve as an ordinary failed status
+    (``NonIpopt_Exception_Thrown``): the caller would then go on to the next stage or clip.
+    The handler installed here notes the signal and then acts as the one it replaces
+    (Python's default raises KeyboardInterrupt), so that :meth:`Stage.solve` can re-raise
+    the interrupt once IPOPT has returned. Only in the main thread (signal handlers can be
+    set only there); elsewhere the block runs unchanged."""
+    received: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        received.append(signum)
+        if callable(previous):
+            previous(signum, frame)
+        elif previous != signal.SIG_IGN:
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield received
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 class Stage:
@@ -356,10 +395,14 @@ class Stage:
         x0 = np.clip(self.pack(q0, theta0), lbx, ubx)
         start = time.perf_counter()
         self._monitor.reset((p, lbx, ubx))
-        try:
-            result = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
-        finally:
-            converged, self._monitor.context = self._monitor.converged, None
+        with _interrupts() as received:
+            try:
+                result = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
+            finally:
+                converged, self._monitor.context = self._monitor.converged, None
+        if received:
+            # a SIGINT during the solve (IPOPT reports it as a failed status): stop the caller
+            raise KeyboardInterrupt(f"stage solve interrupted (IPOPT: {self._solver.stats()['return_status']})")
         wall = time.perf_counter() - start
         stats = self._solver.stats()
         status = str(stats["return_status"])

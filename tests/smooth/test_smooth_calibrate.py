@@ -1,12 +1,12 @@
 """``python -m problems.smooth.calibrate``: the smoother's calibrated defaults are the values
-the command computes on its training clip (sigma_e, sigma_pdot), and the output names them."""
+the command computes on its training clip (sigma_e, sigma_pdot, the ankle pronation's sigma_dtau), and the output names them."""
 
 from __future__ import annotations
 
 import pytest
 
 from problems.smooth import calibrate
-from problems.smooth.smoother import CALIBRATED_SIGMA_E, CALIBRATED_SIGMA_PDOT, SmoothOptions
+from problems.smooth.smoother import CALIBRATED_SIGMA_DTAU_PRON, CALIBRATED_SIGMA_E, CALIBRATED_SIGMA_PDOT, SmoothOptions
 
 
 @pytest.mark.slow
@@ -20,3 +20,7 @@ def test_defaults_are_the_training_clips_values(capsys):
     assert set(values["sigma_dtau"]) == set(SmoothOptions().weights.sigma_dtau)
     w = SmoothOptions().weights
     assert (w.sigma_e, w.sigma_pdot) == (CALIBRATED_SIGMA_E, CALIBRATED_SIGMA_PDOT)
+    pron = (values["sigma_dtau"]["l_ankle_pron"] + values["sigma_dtau"]["r_ankle_pron"]) / 2
+    assert pron == pytest.approx(CALIBRATED_SIGMA_DTAU_PRON, rel=0.03)                # 0.1525
+    assert w.sigma_dtau["l_ankle_pron"] == w.sigma_dtau["r_ankle_pron"] == CALIBRATED_SIGMA_DTAU_PRON
+    assert w.sigma_dtau["l_shoulder"] == 0.001                                        # Table 6.1

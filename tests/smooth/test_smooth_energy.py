@@ -12,7 +12,7 @@ import pytest
 from dynamics.body3d import Body3D, BodyParams
 from problems.smooth.energy import build_energy, contact_force, sequence_energy
 from problems.smooth.stage import Stage
-from problems.smooth.weights import Weights
+from problems.smooth.weights import ContactConstants, Weights
 
 UP = np.array([0.0, 0.0, 1.0])
 LEVEL = np.array([0.0, 0.0, 0.0, 0.0, 0.0, *np.log([10.0, 2.0, 3.0])])   # level ground at 0, gravity -z; kn, gn, g_tan
@@ -183,7 +183,10 @@ def test_weights_rescale_as_table_6_1():
 def test_assembled_hessian_is_casadis_exact_hessian(body):
     T = 5
     names = ("pelvis", "l_knee", "r_ankle", "l_toe")
-    stage = Stage(body, names, UP, T, 30.0, W30, contact_segments=("l_foot", "r_foot"), hessian="exact")
+    # the distributed model's gate at the law's steepness 100 (the assembly does not depend
+    # on it; at the default 300 the largest entries, 1.4e10, differ by 1.2e-12 of it: rounding)
+    stage = Stage(body, names, UP, T, 30.0, W30, contact=ContactConstants(gate_zeta=100.0),
+                  contact_segments=("l_foot", "r_foot"), hessian="exact")
     rng = np.random.default_rng(0)
     q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, body.n_q))
     q[:, 0] += 0.04 * np.arange(T)
