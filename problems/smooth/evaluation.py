@@ -110,9 +110,9 @@ def code_revision() -> str:
 
 # -- one clip ------------------------------------------------------------------------------------
 def _row(clip: CorpusClip, method: str, output: Output, status: str, seconds: float,
-         iterations: float = math.nan) -> dict:
+         iterations: float = math.nan, cpu_seconds: float = math.nan) -> dict:
     return {"clip": clip.name, "method": method, "status": status, "iterations": iterations, "time_s": seconds,
-            **score(output, clip.motion, clip.root_relative)}
+            "cpu_s": cpu_seconds, **score(output, clip.motion, clip.root_relative)}
 
 
 def reference_rows(clip: CorpusClip) -> list[dict]:
@@ -132,7 +132,7 @@ def evaluate_clip(clip: CorpusClip, methods: Sequence[str], smoother: Callable |
     rows: list[dict] = []
     stages: list[dict] = []
     for method in methods:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         if method == SMOOTHER:
             try:
                 result = smoother(clip.motion)
@@ -145,7 +145,7 @@ def evaluate_clip(clip: CorpusClip, methods: Sequence[str], smoother: Callable |
                 continue
             seconds = time.perf_counter() - start
             rows.append(_row(clip, method, output_of_result(result, clip.motion), result.status, seconds,
-                             float(result.iterations)))
+                             float(result.iterations), time.process_time() - cpu))
             stages = [{"rate_hz": s.rate_hz, "frames": s.n_frames, "status": s.solver_status,
                        "iterations": s.iterations, "objective": s.objective, "wall_time_s": s.wall_time_s}
                       for s in result.stages]
@@ -153,11 +153,11 @@ def evaluate_clip(clip: CorpusClip, methods: Sequence[str], smoother: Callable |
                 after_smoothing(clip, result)
         else:
             out = BASELINES[method](clip.motion)
-            seconds = time.perf_counter() - start
+            seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
             output = output_of_motion(out)
             if not clip.root_relative:          # the body's sole points under the filtered track
                 output = replace(output, soles=fitted_soles(out, np.asarray(out.positions))[0])
-            rows.append(_row(clip, method, output, "solved", seconds))
+            rows.append(_row(clip, method, output, "solved", seconds, cpu_seconds=cpu))
         print(f"   {method:15s} {seconds:7.1f} s  MPJPE {rows[-1]['mpjpe_mm']:6.1f} mm  {rows[-1]['status']}",
               file=sys.stderr, flush=True)
     return rows, stages

@@ -22,11 +22,12 @@ from typing import Sequence
 
 import numpy as np
 
-COLUMNS = ("clip", "method", "status", "iterations", "time_s", "plane", "coverage", "mpjpe_mm", "accel_mm",
+COLUMNS = ("clip", "method", "status", "iterations", "time_s", "cpu_s", "plane", "coverage", "mpjpe_mm", "accel_mm",
            "skate_mm", "penetration_mm", "float_mm", "skate_sole_mm", "penetration_sole_mm", "float_sole_mm",
            "ground_angle_deg", "ground_offset_mm", "gravity_angle_deg", "root_force_pct", "grf_corr_left",
            "grf_corr_right", "grf_peak_err_left_pct", "grf_peak_err_right_pct")
-"""Columns of ``metrics.csv`` (lengths in mm, angles in deg, forces in % body weight)."""
+"""Columns of ``metrics.csv`` (lengths in mm, angles in deg, forces in % body weight; time_s wall
+and cpu_s process CPU seconds of the method, all its threads)."""
 NUMERIC = tuple(c for c in COLUMNS if c not in ("clip", "method", "status", "plane"))
 
 TEX_COLUMNS = (("mpjpe_mm", "MPJPE", 1), ("accel_mm", "accel.", 1), ("skate_mm", "skate", 1),
@@ -155,7 +156,7 @@ MD_COLUMNS = (("status", "status", None), ("mpjpe_mm", "MPJPE", 1), ("accel_mm",
               ("ground_offset_mm", "offset err", 1), ("gravity_angle_deg", "gravity deg", 2),
               ("root_force_pct", "root F %BW", 2), ("grf_corr_left", "GRF r L", 2), ("grf_corr_right", "GRF r R", 2),
               ("grf_peak_err_left_pct", "peak err L %", 0), ("grf_peak_err_right_pct", "peak err R %", 0),
-              ("time_s", "time s", 0))
+              ("time_s", "time s", 0), ("cpu_s", "CPU s", 0))
 
 
 def markdown_tables(rows: Sequence[dict], targets: dict | str, command: str) -> str:
