@@ -140,7 +140,7 @@ def aw_report(walker: AnthropomorphicTask, out: Path, table, solved, summary: di
 def kw_report(walker: KneedTask, out: Path, table, solved, summary: dict) -> None:
     """Controls, knee at contact and torso lean against slope; panels over the grid; the
     gaits over the grid as stick figures; the three Fig. 4.2 gaits."""
-    controls = [c for c in table if c.startswith("control_")]
+    controls = list(control_fields(walker))      # not the settings column control_bounds
     slopes = np.unique(table["slope_deg"])
     names = controls + ["knee_at_contact_deg", "torso_lean_deg"]
     fig, axes = subplots(3, 4, figsize=(15, 10))

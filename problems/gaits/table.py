@@ -41,7 +41,7 @@ from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail, output_dir_problem
 from problems.gaits.judge import RESIM_TOL, TARGET_RTOL
 from problems.gaits.report import LATEX_COLUMNS, write_report
-from problems.gaits.table_points import MAX_POINT_S, TableConfig, solve_point, table_fields
+from problems.gaits.table_points import MAX_POINT_S, TableConfig, control_fields, solve_point, table_fields
 from problems.gaits.table_schedule import NEAR_FAILURE_S, run_table
 from problems.gaits.walkers import KNEE_SEQUENCES, KNEE_SETTINGS, MODELS, walker_task
 
@@ -183,11 +183,11 @@ def _grid(args, walker) -> Grid:
         fail(str(exc))
 
 
-def _columns(args) -> tuple[str, ...] | None:
+def _columns(args, walker) -> tuple[str, ...] | None:
     if args.columns is None:
         return None
     columns = tuple(c.strip() for c in args.columns.split(",") if c.strip())
-    unknown = [c for c in columns if c not in LATEX_COLUMNS and not c.startswith("control_")]
+    unknown = [c for c in columns if c not in LATEX_COLUMNS and c not in control_fields(walker)]
     if not columns or unknown:
         fail(f"--columns: unknown column(s) {unknown or '(none given)'}; choose from "
              f"{', '.join(LATEX_COLUMNS)} and control_NAME")
@@ -233,7 +233,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     _check_options(args)
     walker = walker_task(args.model)
-    columns = _columns(args)
+    columns = _columns(args, walker)
     out = args.out or Path("results/gaits") / args.model
     if problem := output_dir_problem(out):
         fail(problem)

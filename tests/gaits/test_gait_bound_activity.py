@@ -63,3 +63,17 @@ def test_table_rows_record_the_control_bounds_and_other_bounds_are_refused(tmp_p
         SweepStore(tmp_path / "table.csv", grid, table_fields(KNEED),
                    settings={**settings, "control_bounds": bounds_text(relaxed.control_bounds)})
     assert len(SweepStore(tmp_path / "table.csv", grid, table_fields(KNEED), settings=settings).done()) == 1
+
+
+def test_the_settings_column_control_bounds_is_not_a_control(tmp_path: Path, capsys):
+    """control_bounds shares the control_ prefix of the control columns: --columns refuses it
+    (exit 2, one line, nothing written), and the report's control list leaves it out."""
+    from problems.gaits import table
+
+    with pytest.raises(SystemExit) as exit_info:
+        table.main(["--model", "kneed", "--out", str(tmp_path / "t"), "--columns", "speed_kmh,control_bounds"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown column(s) ['control_bounds']" in err
+    assert not (tmp_path / "t").exists()
+    assert "control_bounds" not in table_fields(KNEED) and "control_dK1" in table_fields(KNEED)
