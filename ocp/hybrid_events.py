@@ -86,6 +86,7 @@ class HybridEvents:
         self.active = np.zeros(model.n_limits)
         self.last_settle = (np.zeros(model.n_limits), np.zeros(model.n_limits))
         self._derivatives: ca.Function | None = None
+        self._rates: ca.Function | None = None
 
     def rhs(self, x: np.ndarray) -> np.ndarray:
         return np.asarray(self.model.ode_limited(x, self.p, self.active)[0]).ravel()
@@ -152,6 +153,22 @@ class HybridEvents:
         if self.active[j] > 0:
             return float(self.model.ode_limited(x, self.p, self.active)[1][j])
         return float(self.model.limit_rows[j] @ x[:self.model.n_q])
+
+    def event_rate(self, x: np.ndarray, index: int) -> float:
+        """Time derivative of event function ``index`` along the flow under the current
+        active set: d(guard)/dt, a_j^T qdot (inactive limit j) or d(tau_v,j)/dt (active).
+        Its upward zero crossings are the local minima of the event function, where a
+        shallow dip below zero lies that an integrator step can jump over."""
+        if index > 0 and self.active[index - 1] == 0:
+            return float(self.model.limit_rows[index - 1] @ x[self.model.n_q:])
+        if self._rates is None:
+            nx = 2 * self.model.n_q
+            xs, active = ca.MX.sym("x", nx), ca.MX.sym("active", self.model.n_limits)
+            f, tau = self.model.ode_limited(xs, self.p, active)
+            guard = self.model.heel_strike(xs)[0]
+            self._rates = ca.Function("rates", [xs, active], [ca.jtimes(guard, xs, f), ca.jtimes(tau, xs, f)])
+        guard_rate, tau_rate = self._rates(x, self.active)
+        return float(guard_rate) if index == 0 else float(tau_rate[index - 1])
 
     def event_values(self, x: np.ndarray) -> np.ndarray:
         """Guard value, then per limit: its value (inactive) or its tau_v (active)."""

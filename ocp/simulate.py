@@ -2,6 +2,16 @@
 producing a hybrid trajectory (times, states, events); the events and resets are those of
 ``ocp.hybrid_events`` (the fixed-step RK4 of the thesis is ``ocp.simulate_rk4``).
 
+An event is a downward zero crossing of an event function (guard, knee limit, constraint
+torque). The integrator looks for sign changes between its step ends only, so a shallow
+dip below zero that starts and ends within one step (a knee touching its limit at a few
+mrad/s, a foot scuffing the ground) would be stepped over, and whether it is found would
+depend on the step sizes (it did: the same Kneed Walker stride with and without
+sensitivities took different event sequences). So the integration also stops at every
+local minimum of an event function (its rate crossing zero upward); a minimum below
+zero whose step began above zero has a crossing inside that step, which is then located
+on the step's dense output and handled like any event.
+
 With ``sensitivity=True`` the simulation also integrates the variational
 equation dPhi/dt = (df/dx) Phi of each smooth segment (same integrator and tolerances)
 and maps Phi across every event with its saltation matrix
@@ -21,6 +31,7 @@ from typing import Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from ocp.hybrid_events import HybridEvents, HybridModel, HybridTrajectory, Recorder, handle_event
 
@@ -53,20 +64,39 @@ def simulate(
     phi = hybrid.reset_jacobian(x_start, impact=False) if sensitivity else None
     rec = Recorder(0.0, x)
     rhs = (lambda _t, y: hybrid.rhs_variational(y)) if sensitivity else (lambda _t, y: hybrid.rhs(y))
-    t, impacts, n_events = 0.0, 0, 0
-    while t < t_end and n_events < max_events:
+    t, impacts, n_events, n_minima = 0.0, 0, 0, 0
+    events = _event_functions(hybrid)
+    n_primary = len(events) // 2
+    while t < t_end and n_events < max_events and n_minima < MINIMA_PER_EVENT * max_events:
         y = x if phi is None else np.concatenate([x, phi.ravel()])
         sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
-                        events=_event_functions(hybrid), max_step=max_step)
+                        events=events, max_step=max_step, dense_output=True)
         if not sol.success:
             raise RuntimeError(f"integration failed at t={sol.t[-1]:.6g}: {sol.message}")
-        rec.extend(sol.t[1:], sol.y[:nx, 1:].T)
-        t, x = float(sol.t[-1]), sol.y[:nx, -1].copy()
+        index = next((i for i, te in enumerate(sol.t_events) if len(te)), None) if sol.status == 1 else None
+        stop = len(sol.t) - 1
+        if index is not None and index >= n_primary:
+            # a local minimum of event function k: below zero there, the integrator
+            # stepped over its crossing, which is then located on the dense output
+            index -= n_primary
+            crossing = _missed_crossing(hybrid, sol, index, nx)
+            n_minima += crossing is None
+            if crossing is None:
+                rec.extend(sol.t[1:], sol.y[:nx, 1:].T)
+                t, x = float(sol.t[-1]), sol.y[:nx, -1].copy()
+                phi = None if phi is None else sol.y[nx:, -1].reshape(nx, nx)
+                x, phi = _step_past(hybrid, t, x, phi, rtol, atol)
+                t += _NUDGE
+                rec.extend([t], [x])
+                continue
+            stop = int(np.searchsorted(sol.t, crossing))
+            sol.t[stop], sol.y[:, stop] = crossing, sol.sol(crossing)
+        rec.extend(sol.t[1:stop + 1], sol.y[:nx, 1:stop + 1].T)
+        t, x = float(sol.t[stop]), sol.y[:nx, stop].copy()
         if phi is not None:
-            phi = sol.y[nx:, -1].reshape(nx, nx)
-        if sol.status != 1:
+            phi = sol.y[nx:, stop].reshape(nx, nx)
+        if index is None:
             break
-        index = next(i for i, te in enumerate(sol.t_events) if len(te))
         n_events += 1
         if index == 0 and hybrid.guard(x)[1] <= 0:
             x, phi = _step_past(hybrid, t, x, phi, rtol, atol)
@@ -90,6 +120,8 @@ def simulate(
 
 
 _NUDGE = 1e-9
+MINIMA_PER_EVENT = 10
+"""Stops at local minima of event functions allowed per allowed event."""
 
 
 def _step_past(hybrid: HybridEvents, t: float, x: np.ndarray, phi: np.ndarray | None, rtol: float,
@@ -105,7 +137,35 @@ def _step_past(hybrid: HybridEvents, t: float, x: np.ndarray, phi: np.ndarray | 
     return sol.y[:nx, -1].copy(), sol.y[nx:, -1].reshape(nx, nx)
 
 
+MISSED_DEPTH = 1e-12
+"""Depth below zero (rad for a limit, m for the guard) at a local minimum of an event
+function from which its crossing counts as missed by the integrator and is located."""
+
+
+def _missed_crossing(hybrid: HybridEvents, sol, index: int, nx: int) -> float | None:
+    """Time of the downward zero crossing of event function ``index`` within the last
+    step of ``sol`` (which ended at a local minimum of it), or None when the minimum is
+    not below zero, the value at the step's start is not above zero (no crossing within
+    the step: it began on or beyond the boundary), or, for the guard, the guard is not
+    armed at the crossing."""
+    t_min, x_min = float(sol.t[-1]), sol.y[:nx, -1]
+    if hybrid.event_value(x_min, index) > -MISSED_DEPTH or (index == 0 and hybrid.guard(x_min)[1] <= 0):
+        return None
+    def value(t: float) -> float:
+        return hybrid.event_value(sol.sol(t)[:nx], index)
+
+    t_start = float(sol.t[-2])
+    if value(t_start) <= 0:
+        return None
+    crossing = float(brentq(value, t_start, t_min, xtol=1e-15, rtol=4 * np.finfo(float).eps))
+    if index == 0 and hybrid.guard(sol.sol(crossing)[:nx])[1] <= 0:
+        return None
+    return crossing
+
+
 def _event_functions(hybrid: HybridEvents) -> list[Callable]:
+    """Terminal event functions: first each event function (guard, then per limit) crossing
+    zero downward, then each one's rate crossing zero upward (its local minima)."""
     n = 1 + (hybrid.model.n_limits if hybrid.use_limits else 0)
     nx = 2 * hybrid.model.n_q
     functions = []
@@ -116,4 +176,11 @@ def _event_functions(hybrid: HybridEvents) -> list[Callable]:
         event.terminal = True
         event.direction = -1
         functions.append(event)
+    for i in range(n):
+        def minimum(_t, y, i=i):
+            return hybrid.event_rate(y[:nx], i)
+
+        minimum.terminal = True
+        minimum.direction = 1
+        functions.append(minimum)
     return functions
