@@ -220,3 +220,16 @@ def test_outline_points_count_with_their_coverage(scene):
     np.testing.assert_allclose([tau[0, 13], lam[0, 0], lam[0, 3]], [70 / 80, 0.9, 1.0], atol=1e-6)  # clipped to the side
     with pytest.raises(ValueError, match="edge_px"):
         ImageLikelihood(scene["frames"], scene["cam"], scene["body"], scene["bg"], scene["fg"], edge_px=0.0)
+
+
+def test_likelihood_profiles_peak_at_the_truth(scene):
+    """likelihood_check.profiles on the exact render: the rigid moves of the true pose
+    peak at it (lateral, vertical, heading within one grid step), joints no part uses are flat."""
+    from problems.track.likelihood_check import profiles
+
+    lik = ImageLikelihood(scene["frames"], scene["cam"], scene["body"], scene["bg"], scene["fg"])
+    lines = profiles(lik, scene["cam"], scene["X"][:3], scene["m"].names, steps=5, joints=("lumbar",))
+    by = {line.split(":")[0]: line for line in lines}
+    for kind in ("lateral (m)", "vertical (m)", "heading (deg)"):
+        assert "maximum at +0.000" in by[f"profile {kind}"], by[f"profile {kind}"]
+    assert by["profile joint lumbar"].count("flat") == 3  # the torso runs pelvis-neck
