@@ -64,6 +64,10 @@ def test_aw_noise_free_particle_reproduces_the_gait(aw_gait):
 
 
 def test_aw_straight_walk_advances_one_step_length_per_step_along_heading(aw_gait):
+    """Each heel strike moves the stance origin one step length (0.7 m) along the heading
+    and sideways by the feet's spacing (the new stance foot lands where the swing foot
+    was), so the pelvis stays on the line of the heading on every frame, strikes included
+    (before ``WalkerPrior.foot_spacing`` it jumped a hip width sideways at each strike)."""
     _, controls, _ = aw_gait
     heading = 0.6
     prior = AnthropomorphicPrior(fps=FPS, fixed_controls=controls, dof_rows=QUIET)
@@ -73,19 +77,29 @@ def test_aw_straight_walk_advances_one_step_length_per_step_along_heading(aw_gai
     np.testing.assert_allclose(pelvis0[:, :2], [[1.0, -2.0]] * 3, atol=1e-12)
     origin0 = state.origin.copy()
     forward = np.array([np.cos(heading), np.sin(heading), 0.0])
-    strikes = 0
+    lateral = np.array([-np.sin(heading), np.cos(heading), 0.0])
+    spacing = prior.dims.hip_width
+    strikes, sides = 0, []
     for _ in range(62):
         before = state
         state = prior.step(state, rng)
         if state.stance_left[0] != before.stance_left[0]:
             strikes += 1
-            np.testing.assert_allclose(state.origin - before.origin, np.tile(0.7 * forward, (3, 1)), atol=1e-8)
+            moved = state.origin - before.origin
+            np.testing.assert_allclose(moved @ forward, 0.7, atol=1e-8)
+            sides.append(moved @ lateral)
+            # the new stance heel is where the swing heel was on the frame before
+            heel = "l_heel" if state.stance_left[0] else "r_heel"
+            j = prior.joint_names.index(heel)
+            np.testing.assert_allclose((prior.joints(state)[:, j] - prior.joints(before)[:, j]) @ lateral, 0.0,
+                                       atol=1e-9)
+        pelvis = prior.joints(state)[:, 0]
+        np.testing.assert_allclose((pelvis - pelvis0) @ lateral, 0.0, atol=1e-9)
     assert strikes == 4
-    np.testing.assert_allclose(state.origin - origin0, np.tile(4 * 0.7 * forward, (3, 1)), atol=1e-8)
-    # the body stays on the line of the heading (the pelvis has no sideways drift)
-    pelvis = prior.joints(state)[:, 0]
-    lateral = np.array([-np.sin(heading), np.cos(heading), 0.0])
-    np.testing.assert_allclose((pelvis - pelvis0) @ lateral, 0.0, atol=1e-9)
+    sides = np.array(sides)  # right of the left foot, then left of the right foot, ...
+    np.testing.assert_allclose(np.abs(sides), spacing, atol=1e-9)
+    assert np.all(np.sign(sides[1:]) == -np.sign(sides[:-1]))  # alternating feet
+    np.testing.assert_allclose((state.origin - origin0) @ forward, 4 * 0.7, atol=1e-8)
 
 
 def test_aw_mapped_step_equals_loop_of_the_same_function(aw_gait):

@@ -7,7 +7,8 @@ Per frame (thesis 3.4, (3.19)): the subclass samples the controls of every parti
 subclass drawing the toe-off impulse at each heel strike from the pre-collision state
 (``strike_controls``) and updating its per-stride statistics after it (``after_strikes``);
 then the 3D DOFs are sampled given the new walker state. Heel strike moves the stance
-origin forward by the walker's ``origin_shift`` along the plane's heading; the plane then
+origin forward by the walker's ``origin_shift`` along the plane's heading and sideways to
+where the swing foot was (``foot_spacing``: the 3D feet are a hip width apart); the plane then
 turns to the torso's current yaw (DOF torso_up) about the new contact point: a walker
 turns by placing its steps, its planted stance foot does not rotate. Between strikes the
 torso yaw turns the upper body and the hip line relative to the plane.
@@ -110,8 +111,10 @@ class WalkerPrior:
         x[fell], active[fell], strikes[fell], shift[fell] = state.x[fell], state.active[fell], 0, 0.0
         x[fell, self.stepper.n_q:] = 0.0
         fallen = state.fallen | fell
-        forward_old = plane_axes(state.heading, self.slope)[:, :, 0]
+        axes_old = plane_axes(state.heading, self.slope)
+        forward_old = axes_old[:, :, 0]
         origin = state.origin + shift[:, None] * forward_old
+        origin = origin + self.foot_spacing(state, strikes % 2 == 1)[:, None] * axes_old[:, :, 1]
         struck = strikes > 0
         stance_left = np.where(strikes % 2 == 1, ~state.stance_left, state.stance_left)
         strike_angle = np.where(struck, x[:, self.foot_index], state.strike_angle)
@@ -136,6 +139,26 @@ class WalkerPrior:
             psi[:, ~self.free] = self.walker_dof_values(x, stance_left)[:, ~self.free]
         return WalkerState(x, active, stance_left, origin, heading, strike_angle, psi, psi_prev, since, fallen, extra,
                            drift, angle_drift)
+
+    def foot_spacing(self, state: WalkerState, swapped: np.ndarray) -> np.ndarray:
+        """(N,) lateral offset (m, along the plane's left axis) of the swing heel from the
+        stance heel in ``state``, for the particles flagged in ``swapped`` (0 elsewhere).
+
+        The 2D walker's feet share one line; the 3D body's feet are a hip width apart. At a
+        heel strike the legs swap, and the new stance foot is put where the swing foot was:
+        the stance origin moves by this offset sideways (with the walker's step forward), so
+        the body does not jump sideways by a hip width at every step (a jump along the
+        viewing ray of a side camera). It uses the state before the frame (its DOFs are the
+        particle's history, fixed in the Metropolis moves of ``moves.WalkerMoves``)."""
+        out = np.zeros(state.n)
+        rows = np.nonzero(swapped)[0]
+        if rows.size:
+            sub = state.take(rows)
+            joints = self.joints(sub)
+            left, right = joints[:, JOINT_NAMES.index("l_heel")], joints[:, JOINT_NAMES.index("r_heel")]
+            swing_minus_stance = np.where(sub.stance_left[:, None], right - left, left - right)
+            out[rows] = np.einsum("nk,nk->n", swing_minus_stance, plane_axes(sub.heading, self.slope)[:, :, 1])
+        return out
 
     def _diffuse_angles(self, x: np.ndarray, active: np.ndarray, fallen: np.ndarray, angle_drift: np.ndarray,
                         rng: np.random.Generator, tries: int = 50) -> np.ndarray:
