@@ -27,6 +27,13 @@ import casadi as ca
 import numpy as np
 
 ON_LIMIT_TOL = 1e-9
+LIMIT_EVENT_SLACK = 1e-12
+"""An inactive limit's event function is a_j^T u - b_j + LIMIT_EVENT_SLACK (rad): a limit
+just released sits on its boundary with a value that rounding may leave at -1e-17, where
+a downward crossing of zero could never be seen, so a knee released by a constraint torque
+that only touched zero (and then pushes again) would pass through its limit unnoticed
+(a bent-contact optimum's stance knee went 0.05 rad past it); with the slack the crossing
+is found 1e-12 rad inside, the limit is reached and holds again."""
 
 
 class HybridModel(Protocol):
@@ -152,7 +159,7 @@ class HybridEvents:
         j = index - 1
         if self.active[j] > 0:
             return float(self.model.ode_limited(x, self.p, self.active)[1][j])
-        return float(self.model.limit_rows[j] @ x[:self.model.n_q])
+        return float(self.model.limit_rows[j] @ x[:self.model.n_q]) + LIMIT_EVENT_SLACK
 
     def event_rate(self, x: np.ndarray, index: int) -> float:
         """Time derivative of event function ``index`` along the flow under the current
@@ -176,7 +183,7 @@ class HybridEvents:
         if self.use_limits:
             g = self.limit_values(x)
             tau = self.constraint_torques(x)
-            values.extend(np.where(self.active > 0, tau, g))
+            values.extend(np.where(self.active > 0, tau, g + LIMIT_EVENT_SLACK))
         return np.array(values)
 
     def settle_limits(self, x: np.ndarray, released: int | None = None) -> np.ndarray:

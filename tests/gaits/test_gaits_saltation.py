@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from dynamics import tmt
-from ocp.hybrid_events import HybridEvents
+from ocp.hybrid_events import LIMIT_EVENT_SLACK, HybridEvents
 from ocp.simulate import simulate
 
 C, K = 1.0, 2.0
@@ -97,16 +97,27 @@ def test_a_shallow_dip_into_the_stop_is_not_stepped_over():
     """The mass drifts towards the stop at 1 mm/s while pushed away: it dips 1e-7 m into
     the stop for ~1 ms. The integrator's steps are much longer, so a sign check at step
     ends misses it; the stop at the local minimum of q1 finds it: the limit event at the
-    closed-form crossing time (first root of h + v t + t^2/2 + t^3/3), velocity removed,
-    and the mass not held (the force pulls away)."""
+    closed-form crossing time of the event function q1 + LIMIT_EVENT_SLACK (first root of
+    h + slack + v t + t^2/2 + t^3/3), velocity removed, and the mass not held (the force
+    pulls away): it never goes further into the stop."""
     model = StopAndClock()
     h, v = 4e-7, -1e-3
     x0 = np.array([h, 1.0, v, 1.0])                     # q1'' = 1 + 2 t > 0
     trajectory = simulate(model, x0, np.zeros(0), 1.0)
     assert [e.kind for e in trajectory.events] == ["limit:stop"]
-    roots = np.roots([1 / 3, 1 / 2, v, h])
+    roots = np.roots([1 / 3, 1 / 2, v, h + LIMIT_EVENT_SLACK])
     t1 = min(r.real for r in roots if abs(r.imag) < 1e-12 and r.real > 0)
     event = trajectory.events[0]
     assert event.time == pytest.approx(t1, abs=1e-9)
     assert event.x_plus[2] == 0.0 and event.x_minus[2] < -4e-4
-    assert trajectory.states[:, 0].min() > -1e-12
+    assert trajectory.states[:, 0].min() > -LIMIT_EVENT_SLACK - 1e-15
+
+
+def test_a_limit_left_on_its_boundary_by_rounding_can_still_be_reached():
+    """A released limit sits on its boundary, rounding may leave a_j^T u - b_j at -1e-17:
+    its event function must still be above zero there (so moving into the limit is a
+    downward crossing) and cross zero within LIMIT_EVENT_SLACK inside it."""
+    hybrid = HybridEvents(StopAndClock(), np.zeros(0), True)
+    assert hybrid.active[0] == 0
+    assert hybrid.event_value(np.array([-1e-17, 0.0, -1e-3, 1.0]), 1) > 0
+    assert hybrid.event_value(np.array([-2 * LIMIT_EVENT_SLACK, 0.0, -1e-3, 1.0]), 1) < 0
