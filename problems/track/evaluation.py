@@ -254,6 +254,27 @@ def _occlusion_only(out: Path, args, kp: dict) -> int:
     return 0
 
 
+def _video_cases(out: Path, args, clips: dict[str, Clip], priors: Sequence[str],
+                 annealing: Annealing | None) -> list[dict]:
+    """The video case of every clip and prior (cached per case)."""
+    cases = []
+    for name, clip in clips.items():
+        for prior in priors:
+            cases.append(_cached(out, f"{name}_video_{prior}", lambda: run_case(
+                clip, "video", prior, args.video_particles, args.seed, tau=args.tau, annealing=annealing)))
+            print(f"{name} video {prior}: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm",
+                  flush=True)
+    return cases
+
+
+def _video_only(out: Path, args, clips: dict[str, Clip], annealing: Annealing | None, command: str) -> int:
+    """``--video-only``: the video cases of every prior of --priors and their report."""
+    from problems.track.evaluation_report import write_video_report
+
+    write_video_report(out, _video_cases(out, args, clips, args.priors, annealing), command)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = Parser(prog="python -m problems.track.evaluation",
                description="Track synthetic renders and report HumanEva-style errors (mm).")
@@ -266,6 +287,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--priors", nargs="+", default=["anthropomorphic", "kinematic"], choices=PRIORS,
                    help="priors of the keypoint cases (default anthropomorphic kinematic); video: the first")
     p.add_argument("--no-video", action="store_true", help="skip the video-likelihood cases")
+    p.add_argument("--video-only", action="store_true",
+                   help="only the video cases, one per clip and prior of --priors (no keypoint cases, occlusion "
+                        "or sweep); metrics.csv/json, table.tex and errors_per_frame of those")
     p.add_argument("--occlusion-only", action="store_true",
                    help="only the occlusion pair (walker and kinematic prior); writes occlusion.json")
     p.add_argument("--seed", type=int, default=0, help="random seed of renders and filters")
@@ -281,6 +305,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error("--particles, --video-particles and --sweep counts must be >= 10")
     if args.moves < 0 or args.video_moves < 0 or not args.keypoint_sigma > 0:
         p.error("--moves and --video-moves must be >= 0, --keypoint-sigma > 0")
+    if args.video_only and (args.no_video or args.occlusion_only):
+        p.error("--video-only excludes --no-video and --occlusion-only")
     if problem := output_dir_problem(args.out):
         p.error(problem)
     out = Path(args.out)
@@ -290,6 +316,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.occlusion_only:
         return _occlusion_only(out, args, kp)
     clips = {name: make_clip(name) for name in ("walk", "opensim_walk", "turning_walk")}
+    command = "python -m problems.track.evaluation " + " ".join(argv if argv is not None else sys.argv[1:])
+    if args.video_only:
+        return _video_only(out, args, clips, annealing(args.video_moves), command)
     for name, clip in clips.items():
         for prior in args.priors:
             cases.append(_cached(out, f"{name}_keypoints_{prior}",
@@ -305,12 +334,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sweep.append(_cached(out, key, lambda: run_case(clips["walk"], "keypoints", args.priors[0], n, **kp)))
         print(f"sweep N={n}: rel {sweep[-1]['rel_mm']:.0f} mm, {sweep[-1]['seconds']:.0f} s", flush=True)
     if not args.no_video:
-        for name, clip in clips.items():
-            cases.append(_cached(out, f"{name}_video_{args.priors[0]}", lambda: run_case(
-                clip, "video", args.priors[0], args.video_particles, args.seed, tau=args.tau,
-                annealing=annealing(args.video_moves))))
-            print(f"{name} video: abs {cases[-1]['abs_mm']:.0f} mm, rel {cases[-1]['rel_mm']:.0f} mm", flush=True)
-    command = "python -m problems.track.evaluation " + " ".join(argv if argv is not None else sys.argv[1:])
+        cases += _video_cases(out, args, clips, args.priors[:1], annealing(args.video_moves))
     write_report(out, cases, walker, kinematic, occlusion, sweep, occluded.occlusion, command)
     return 0
 

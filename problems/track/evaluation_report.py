@@ -46,7 +46,7 @@ def _csv(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def _latex(rows: list[dict], occlusion: dict) -> str:
+def _latex(rows: list[dict], occlusion: dict | None) -> str:
     lines = [r"\begin{tabular}{lllrrrrl}", r"\hline",
              r"clip & likelihood & prior & $N$ & abs.\ (mm) & rel.\ (mm) & target (mm) & pass \\", r"\hline"]
     for r in rows:
@@ -54,6 +54,8 @@ def _latex(rows: list[dict], occlusion: dict) -> str:
         lines.append(f"{clip} & {r['likelihood']} & {r['prior']} & {r['particles']} & {r['abs_mm']:.0f} & {r['rel_mm']:.0f} & "
                      f"{r['target_rel_mm']:.0f} / {r['target_abs_mm']:.0f} & {'yes' if r['pass'] else 'no'} \\\\")
     lines.append(r"\hline")
+    if occlusion is None:
+        return "\n".join(lines + [r"\end{tabular}", ""])
     w, k = occlusion["walker"], occlusion["kinematic"]
     lines.append(f"\\multicolumn{{8}}{{l}}{{occluded second, rel.: walker {w['rel_mm']:.0f} mm, kinematic "
                  f"{k['rel_mm']:.0f} mm ({100 * occlusion['reduction']:.0f} \\% lower)}} \\\\")
@@ -61,9 +63,8 @@ def _latex(rows: list[dict], occlusion: dict) -> str:
     return "\n".join(lines)
 
 
-def _figures(out: Path, cases: Sequence[dict], walker: dict, kinematic: dict, sweep: Sequence[dict],
-             occlusion_frames: tuple[int, int]) -> list[str]:
-    names = []
+def _error_figure(out: Path, cases: Sequence[dict]) -> str:
+    """errors_per_frame: pelvis-relative and absolute error of each case against time."""
     fig, ax = subplots(1, 2, figsize=(10, 3.6))
     for c in cases:
         t = np.arange(c["frames"]) / c["fps"]
@@ -74,7 +75,12 @@ def _figures(out: Path, cases: Sequence[dict], walker: dict, kinematic: dict, sw
     ax[0].legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, out / "errors_per_frame.png")
-    names.append("errors_per_frame")
+    return "errors_per_frame"
+
+
+def _figures(out: Path, cases: Sequence[dict], walker: dict, kinematic: dict, sweep: Sequence[dict],
+             occlusion_frames: tuple[int, int]) -> list[str]:
+    names = [_error_figure(out, cases)]
     fig, ax = subplots(figsize=(6, 3.6))
     t = np.arange(walker["frames"]) / walker["fps"]
     ax.plot(t, walker["rel_per_frame"], label="walker prior (AW)")
@@ -112,4 +118,16 @@ def write_report(out: Path, cases: Sequence[dict], walker: dict, kinematic: dict
     summary = {"command": command, "cases": cases, "occlusion": occlusion | {"frames": list(occlusion_frames)},
                "occlusion_cases": [walker, kinematic], "sweep": sweep, "figures": figures,
                "pass": {f"{r['clip']}/{r['likelihood']}": r["pass"] for r in rows}}
+    _write_text(out / "metrics.json", json.dumps(summary, indent=1, default=float))
+
+
+def write_video_report(out: Path, cases: Sequence[dict], command: str) -> None:
+    """The video cases alone (``evaluation --video-only``): metrics.csv, metrics.json,
+    table.tex and the errors_per_frame figure."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows = _rows(cases)
+    _write_text(out / "metrics.csv", _csv(rows))
+    _write_text(out / "table.tex", _latex(rows, None))
+    summary = {"command": command, "cases": cases, "figures": [_error_figure(out, cases)],
+               "pass": {f"{r['clip']}/{r['likelihood']}/{r['prior']}": r["pass"] for r in rows}}
     _write_text(out / "metrics.json", json.dumps(summary, indent=1, default=float))

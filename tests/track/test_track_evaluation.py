@@ -83,3 +83,23 @@ def test_occlusion_summary_and_table() -> None:
     tex = _latex(rows, out)
     assert tex.startswith(r"\begin{tabular}") and tex.rstrip().endswith(r"\end{tabular}")
     assert tex.count("&") >= 6
+
+
+def test_video_only_report_and_bad_combination(tmp_path, capsys) -> None:
+    from problems.track.evaluation import main
+    from problems.track.evaluation_report import write_video_report
+
+    frames = 20
+    case = {"rel_per_frame": [60.0] * frames, "abs_per_frame": [100.0] * frames, "frames": frames, "fps": 30.0,
+            "clip": "walk", "likelihood": "video", "prior": "kinematic", "particles": 10, "rel_mm": 60.0,
+            "abs_mm": 100.0}
+    write_video_report(tmp_path / "v", [case], "python -m problems.track.evaluation --video-only")
+    names = sorted(p.name for p in (tmp_path / "v").iterdir())
+    assert names == ["errors_per_frame.pdf", "errors_per_frame.png", "metrics.csv", "metrics.json", "table.tex"]
+    tex = (tmp_path / "v" / "table.tex").read_text()
+    assert tex.rstrip().endswith(r"\end{tabular}") and "occluded" not in tex
+    assert "walk,video,kinematic,10,20,100,60,70,120,True" in (tmp_path / "v" / "metrics.csv").read_text()
+    with pytest.raises(SystemExit) as e:
+        main(["--out", str(tmp_path / "bad"), "--video-only", "--no-video"])
+    assert e.value.code == 2 and not (tmp_path / "bad").exists()
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
