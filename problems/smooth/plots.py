@@ -6,10 +6,12 @@
   and a wrist: the input's observations (dots), the result (line) and, when the input has
   ``/reference/joints/positions``, the clean clip (dashed);
 * ``foot_contact`` (thesis Fig. 6.5): tangential speed (m/s, parallel to the estimated
-  plane) against height above the estimated plane (m) of the heel, mtp and toe points, for
+  plane) against height above the estimated plane (m) of the heel, mtp and toe markers, for
   the input (red; central differences of frames observed on both sides), the result (blue)
-  and the clean clip (green), from 5 cm below the plane (lower if the result's soles go
-  lower) over 20 cm. A pelvis-relative input has no height or speed in the world, so it is
+  and the clean clip (green), and of the result body's 8 sole contact points (navy; the
+  points the contact acts on and the foot metrics score: on the OpenSim walk the markers
+  are shoe markers 3-8 cm above the floor in stance), from 5 cm below the plane (lower if
+  the result's soles go lower) over 20 cm. A pelvis-relative input has no height or speed in the world, so it is
   left out;
 * ``ground_projection`` (thesis Fig. 6.6): the ankles and toes projected onto the
   estimated plane (m, in-plane axes e1 = the world x projected onto the plane, e2 = n x e1),
@@ -28,11 +30,12 @@ import numpy as np
 
 from problems.common.figures import save_figure, subplots
 from problems.mocap.motion import Motion
+from problems.smooth.metrics import result_soles
 from problems.smooth.result import SmoothResult
 
 TRACK_JOINTS = ("pelvis", "l_ankle", "r_toe", "l_wrist")
 SOLE_POINTS = ("l_heel", "l_mtp", "l_toe", "r_heel", "r_mtp", "r_toe")
-COLORS = {"input": "tab:red", "result": "tab:blue", "clean": "tab:green"}
+COLORS = {"input": "tab:red", "result": "tab:blue", "result soles": "navy", "clean": "tab:green"}
 
 
 def _joint(names, positions, name) -> np.ndarray:
@@ -75,10 +78,11 @@ def _tracks(result: SmoothResult, motion: Motion, path: Path) -> tuple[Path, Pat
 
 
 def _height_speed(names, positions, fps, plane) -> tuple[np.ndarray, np.ndarray]:
-    """Heights above the plane (m) and tangential speeds (m/s) of the sole points, by
-    central differences over frames observed on both sides."""
+    """Heights above the plane (m) and tangential speeds (m/s) of the foot markers
+    (``names``, or every point when ``names`` is None), by central differences over frames
+    observed on both sides."""
     n, d = plane
-    idx = [list(names).index(p) for p in SOLE_POINTS if p in names]
+    idx = [list(names).index(p) for p in SOLE_POINTS if p in names] if names is not None else slice(None)
     p = np.asarray(positions)[:, idx]
     if len(p) < 3:
         return np.empty(0), np.empty(0)
@@ -94,6 +98,9 @@ def _foot_contact(result: SmoothResult, motion: Motion, path: Path) -> tuple[Pat
     plane = (np.asarray(result.ground_normal), float(result.ground_offset))
     fig, ax = subplots(figsize=(6.5, 4.5), constrained_layout=True)
     series = [("result", result.joint_names, result.joints, result.fps)]
+    soles = result_soles(result, motion)
+    if soles is not None:
+        series.append(("result soles", None, soles, result.fps))
     if not motion.root_relative:
         series.insert(0, ("input", motion.names, motion.positions, motion.fps))
         if motion.reference_positions is not None:
@@ -102,15 +109,16 @@ def _foot_contact(result: SmoothResult, motion: Motion, path: Path) -> tuple[Pat
     for label, names, positions, fps in series:
         h, s = _height_speed(names, positions, fps, plane)
         ax.scatter(h, s, s=4, alpha=0.5, color=COLORS[label], label=label)
-        if label == "result" and h.size:
+        if label.startswith("result") and h.size:
             lowest.append(float(np.percentile(h, 1)))
     ax.axvline(0.0, color="k", lw=0.8)
     lo = min([-0.05] + [v - 0.02 for v in lowest])           # the bottom 20 cm of the result's soles
     ax.set_xlim(lo, max(0.15, lo + 0.2))
     ax.set_ylim(0.0, None)
-    ax.set_xlabel("height of the sole point above the estimated plane (m)")
+    ax.set_xlabel("height above the estimated plane (m)")
     ax.set_ylabel("tangential speed (m/s)")
-    ax.set_title("foot contact: heel, mtp and toe points (cf. thesis Fig. 6.5)")
+    ax.set_title("foot contact: heel, mtp, toe markers and the body's sole points (cf. thesis Fig. 6.5)",
+                 fontsize=9)
     ax.legend(fontsize=8, markerscale=3)
     ax.grid(alpha=0.3)
     return save_figure(fig, path)
