@@ -15,7 +15,9 @@ the transcription respects the event-driven physics of thesis §4.1.2 exactly:
     fake orbit (KW 5 km/h 0.8 m level: re-simulation error 7.8e-4 at any mesh); a margin
     far above that dip and the transcription error keeps the exact flow off the limit;
   * a limit that is locked is on its boundary with zero velocity and acceleration, held by a
-    constraint torque tau_v >= 0 (the limit can only push, (4.7)-(4.8));
+    constraint torque tau_v >= 0 (the limit can only push, (4.7)-(4.8)); with
+    ``torque_margin`` > 0, tau_v >= torque_margin away from the phase's ends (a torque
+    touching zero mid-phase is a grazing release: ``torque_lower_bounds``);
   * free -> locked between phases is a knee strike: the limit is reached with velocity into
     it and the velocity is removed impulsively by (4.6), exactly as the simulator does;
   * locked -> free is a release: tau_v reaches zero, the state is continuous;
@@ -96,6 +98,8 @@ class StepProblem:
     clearance: str = "everywhere"
     min_step_length: float = 0.0
     limit_margin: float = 0.0
+    torque_margin: float = 0.0
+    """Least constraint torque tau_v (N m) of a locked limit inside its phase (module docstring)."""
     slope_parameter: bool = False
     """The ground slope (rad) is a third NLP parameter (``ocp.slope_gravity``): the
     model's own slope is then only the reference the gravity change is taken from."""
@@ -123,6 +127,8 @@ class StepProblem:
             raise ValueError(f"unknown torque(s) {unknown_torques}; known: {model.torque_names}")
         if not self.limit_margin >= 0:
             raise ValueError(f"limit_margin must be >= 0, got {self.limit_margin}")
+        if not self.torque_margin >= 0:
+            raise ValueError(f"torque_margin must be >= 0, got {self.torque_margin}")
         if not self.min_step_length >= 0:
             raise ValueError(f"min_step_length must be >= 0, got {self.min_step_length}")
         if self.clearance not in ("everywhere", "when_armed"):
@@ -143,7 +149,8 @@ def step_layout(problem: StepProblem) -> Layout:
         layout.add(f"A{i}", (n_points, model.n_q))
         if model.n_limits:
             upper = np.where(phase.locked, np.inf, 0.0)
-            layout.add(f"W{i}", (n_points, model.n_limits), lower=0.0, upper=np.tile(upper, (n_points, 1)))
+            layout.add(f"W{i}", (n_points, model.n_limits), lower=torque_lower_bounds(problem, i, n_points),
+                       upper=np.tile(upper, (n_points, 1)))
         layout.add(f"T{i}", (1, 1), lower=MIN_PHASE_DURATION, upper=problem.duration_bounds[1])
     bounds = np.array([problem.control_bounds[c] for c in model.control_names], dtype=float)
     layout.add("P", (1, len(model.control_names)), lower=bounds[:, 0], upper=bounds[:, 1])
@@ -236,6 +243,25 @@ def build_step_nlp(problem: StepProblem, kinds: list[str] | None = None) -> NLP:
 def parameter_names(problem: StepProblem) -> tuple[str, ...]:
     """Names of the NLP parameters of ``problem``, in order."""
     return PARAMETER_NAMES + ((SLOPE_PARAMETER,) if problem.slope_parameter else ())
+
+
+def torque_lower_bounds(problem: StepProblem, i: int, n_points: int) -> np.ndarray:
+    """(n_points, n_limits) lower bounds of the constraint torques tau_v at the points of
+    phase ``i``: ``torque_margin`` for a limit locked in the phase at points more than
+    ``LIMIT_MARGIN_EDGE`` intervals from both phase ends, else 0. Why: an optimum whose
+    tau_v >= 0 is active at one point mid-phase (the knee barely held) is a grazing
+    release: the exact flow releases the knee there (tau_v reaches zero) and it strikes
+    the limit again a few ms later, another event sequence (KW 5 km/h 0.7 m level,
+    strike-release: release, re-lock 0.01 s apart mid-stance); a margin far above the
+    transcription's torque error keeps the exact flow locked. At the ends tau_v may be
+    small by design (a release at the phase end, the knee strike that starts it)."""
+    n = problem.model.n_limits
+    lower = np.zeros((n_points, n))
+    locked = np.array(problem.phases[i].locked, bool)
+    edge = LIMIT_MARGIN_EDGE * problem.method.points_per_interval
+    if problem.torque_margin and n_points > 2 * (edge + 1):
+        lower[edge + 1:n_points - 1 - edge, locked] = problem.torque_margin
+    return lower
 
 
 def limit_lower_bounds(problem: StepProblem, i: int, n_points: int) -> np.ndarray:

@@ -34,6 +34,9 @@ TRANSCRIPTION_TOL = RESIM_TOL
 item 1: the transcription itself re-simulates, not only a nearby orbit found afterwards);
 it also bounds how far the refinement may move x0."""
 RESIM_STEPS_PER_PERIOD = 200
+"""Integrator steps per period of the simulations that used to cap the step so as not to
+step over a brief knee-limit touch (``problems.gaits.limit_cycles.horizon`` still does);
+the judge no longer needs it since ``ocp.simulate`` stops at the event functions' minima."""
 
 
 @dataclass(frozen=True)
@@ -107,9 +110,10 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
     resim_error = transcription_error = resim_speed = resim_length = nan
     floquet = np.zeros(0, dtype=complex)
     reasons = [] if solution.success else [f"NLP not solved ({solution.status})"]
-    # a capped step keeps the integrator from stepping over a brief grazing touch of a
-    # knee limit, which the event functions would otherwise never see change sign
-    horizon = dict(t_max=3 * period + 1.0, max_step=period / RESIM_STEPS_PER_PERIOD)
+    # no cap on the integrator's step: ocp.simulate finds brief limit touches and scuffs
+    # at the event functions' local minima (a cap of period / RESIM_STEPS_PER_PERIOD did
+    # not always, and made the judge 2-5 times slower)
+    horizon = dict(t_max=3 * period + 1.0)
     try:
         first = stride(model, x_ocp, p, **horizon)
         transcription_error = float(np.max(np.abs(first.x_plus - x_ocp)))

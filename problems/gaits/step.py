@@ -20,6 +20,13 @@ far above the dip between collocation points and the transcription's state error
 <= 1e-5 on the KW table's meshes) and far below anything that changes a gait."""
 
 
+TORQUE_MARGIN = 1e-3
+"""Least constraint torque (N m) holding a locked knee inside its phase
+(``ocp.hybrid.StepProblem.torque_margin``): an optimum whose holding torque touches zero
+mid-phase re-simulates with a release and a knee strike there. 1e-3 N m is far above the
+transcription's torque error and far below the walker's torques (0.1-1 N m)."""
+
+
 def step_problem(request: GaitRequest, model, intervals: int) -> StepProblem:
     """The transcribed problem for ``request`` with ``intervals`` in total."""
     bounds = dict(request.walker.control_bounds)
@@ -31,7 +38,7 @@ def step_problem(request: GaitRequest, model, intervals: int) -> StepProblem:
         duration_bounds=(request.min_period, request.max_period),
         target_speed=request.speed_kmh is not None, target_step_length=request.step_length is not None,
         min_step_length=request.min_step_length if request.speed_kmh is None else 0.0,
-        limit_margin=LIMIT_MARGIN,
+        limit_margin=LIMIT_MARGIN, torque_margin=TORQUE_MARGIN,
     )
 
 

@@ -33,7 +33,7 @@ from ocp.hybrid import StepProblem, build_step_nlp, resample_guess, step_layout
 from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import NLP, Solution, Solver, SolverOptions
 from ocp.stride import NoHeelStrike, stride
-from problems.gaits.judge import RESIM_STEPS_PER_PERIOD, TRANSCRIPTION_TOL
+from problems.gaits.judge import TRANSCRIPTION_TOL
 from problems.gaits.request import GaitRequest, targets
 from problems.gaits.step import initial_guess, step_problem
 
@@ -253,8 +253,7 @@ def transcription_error(model, solution: Solution) -> float:
     x_ocp = np.asarray(values["X0"])[0]
     period = float(np.asarray(values["duration"]).squeeze())
     try:
-        step = stride(model, x_ocp, np.asarray(values["P"]).ravel(), t_max=3 * period + 1.0,
-                      max_step=period / RESIM_STEPS_PER_PERIOD)
+        step = stride(model, x_ocp, np.asarray(values["P"]).ravel(), t_max=3 * period + 1.0)
     except (NoHeelStrike, RuntimeError):
         return math.inf
     return float(np.max(np.abs(step.x_plus - x_ocp)))
