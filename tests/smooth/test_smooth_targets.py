@@ -1,9 +1,9 @@
-"""Issue 12 item 5's twelve targets on the committed corpus evaluation (``results/smooth/5b140aa-60hz``,
-made by ``python -m problems.smooth.evaluation --out results/smooth/5b140aa-60hz --rate 60 --video
-opensim_gait2354_walk-global --clips opensim_gait2354_walk,deepmimic_jump,deepmimic_run,deepmimic_walk``
-in the shared job slot, code 5b140aa). A target met is a plain test; a target not met is a
-strict xfail whose reason carries the measured number, so that meeting it later turns the
-test into an XPASS failure and forces the marker's removal. Reads JSON only (fast)."""
+"""Issue 12 item 5's twelve targets on the committed corpus evaluation ``results/smooth/<RUN>``
+(the command that made it and its code revision are in its ``summary.json`` and
+``metrics.md``; results/README.md "Smoothing" says where it ran). A target met is a plain
+test; a target not met is a strict xfail whose reason carries the measured number (the
+summary's ``value_text``), so that meeting it later turns the test into an XPASS failure and
+forces the marker's removal. Reads JSON only (fast)."""
 
 from __future__ import annotations
 
@@ -52,8 +52,7 @@ def test_every_target_is_listed_once():
 
 
 def test_targets_met():
-    """Every target the run meets (none in this run: each 'every clip' target also needs the
-    three clips the 20-min window did not finish: the two walks and the relative run)."""
+    """Every target the run meets (a case not run fails every 'every clip' target)."""
     for target in MET:
         assert _targets()[target]["pass"], _targets()[target]["value_text"]
 
