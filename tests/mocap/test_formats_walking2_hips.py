@@ -23,8 +23,8 @@ anterior, superior, lateral, the left mirrored):
     subject measurements free (least squares, marker radius 0-12.5 mm), Hara and Bell still
     miss by 2.2-3.4 cm and Davis with the markers' width by 3.6 / 4.4 cm; only a pelvic width
     of 271-324 mm brings Davis (1.02 / 0.58 cm, PW 271 / 293 mm), Harrington (2.06 / 1.19 cm,
-    PW 288 / 304 mm) or Harrington with LL (exact, PW 285 / 324 mm and LL 1.49 / 1.30 m)
-    within 2 cm: 37-64 % more than the 198 mm between the ASIS markers, which sit on the very
+    the left only, PW 288 / 304 mm) or Harrington with LL (exact, PW 285 / 324 mm and LL
+    1.49 / 1.30 m) within 2 cm: 37-64 % more than the 198 mm between the ASIS markers, which sit on the very
     landmarks that width is measured between. Bell's three equations ask PW 220 / 372 / 261 mm.
 (d) The knees and ankles are the condyle and malleolus midpoints, equal to the lab's to 4e-8
     m (test_formats_c3d.py, plain tests).
