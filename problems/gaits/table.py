@@ -35,7 +35,7 @@ import numpy as np
 from ocp.grid import Grid
 from ocp.solve import SolverOptions
 from ocp.sweep import SweepSummary, run_sweep
-from ocp.sweep_store import SweepStore
+from ocp.sweep_store import SweepStore, load_payload, payload_name
 from ocp.transcription import METHODS
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail, output_dir_problem
@@ -59,7 +59,7 @@ point depends on what else runs). An older file without the workers/load columns
 rewritten with them empty."""
 
 SOLVE_OPTIONS = ("speeds", "step_lengths", "slopes", "method", "nodes", "knee_sequence", "max_iter", "max_point_s",
-                 "workers", "scheduler", "no_progress", "no_report", "retry_failed")
+                 "workers", "scheduler", "no_progress", "no_report", "retry_failed", "warm_table")
 """Options that only matter when points are solved (an error with ``--report-only``)."""
 
 
@@ -99,6 +99,27 @@ def table_settings(config: TableConfig) -> dict[str, Any]:
             "control_bounds": bounds_text(walker.control_bounds)}
 
 
+def earlier_optima(directory: Path, grid: Grid, out: Path) -> dict:
+    """Grid index -> stored payload of each solved point of the table in ``directory``
+    (``--warm-table``); raises ValueError for a missing table or the output directory itself."""
+    if not (directory / "table.csv").is_file():
+        raise ValueError(f"--warm-table: {directory / 'table.csv'} does not exist")
+    if directory.resolve() == Path(out).resolve():
+        raise ValueError("--warm-table must be another directory than --out")
+    with open(directory / "table.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r.get("status") == "solved"]
+    found = {}
+    for r in rows:
+        try:
+            idx = grid.index({n: float(r[n]) for n in grid.names})
+        except (KeyError, ValueError):
+            continue                                # not a point of this grid
+        path = directory / "table.warm" / payload_name(grid.point(idx))
+        if path.exists():
+            found[idx] = load_payload(path)
+    return found
+
+
 def bounds_text(bounds: Mapping[str, tuple[float, float]]) -> str:
     """The control bounds as one settings cell, e.g. 'kK1=0.0:100.0 dK1=0.0:10.0' (exact
     floats): a table computed under other bounds (say, relaxed spring bounds) is refused."""
@@ -135,6 +156,10 @@ def parser() -> Parser:
                    help="retry every failed point once from its nearest solved neighbour, also one it was started "
                         "from before (after a code fix); without it a failed point is retried only from a newly "
                         f"solved neighbour, with a {NEAR_FAILURE_S:g}-s budget")
+    p.add_argument("--warm-table", type=Path,
+                   help="directory of an earlier table of this walker (its table.csv and table.warm/), e.g. one "
+                        "computed by older code: each point it solved is started first from its optimum there "
+                        "(a recomputation; --out must be another directory)")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -250,6 +275,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     config = TableConfig(args.model, args.method or walker.default_method, args.nodes or 0,
                          args.knee_sequence or walker.default_knee_sequence, args.max_iter or 300,
                          args.max_point_s or MAX_POINT_S)
+    try:
+        prior = earlier_optima(args.warm_table, grid, out) if args.warm_table is not None else None
+    except ValueError as exc:
+        fail(str(exc))
     out.mkdir(parents=True, exist_ok=True)
     try:
         store = SweepStore(out / "table.csv", grid, table_fields(walker), settings=table_settings(config))
@@ -266,7 +295,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 seed_index=seed, progress=not args.no_progress, scheduler=args.scheduler)
         else:
             summary = run_table(grid, functools.partial(solve_budgeted, config), store, seed, config.max_point_s,
-                                workers=workers, retry_all=args.retry_failed)
+                                workers=workers, retry_all=args.retry_failed, prior=prior)
     except RuntimeError as exc:
         fail(str(exc))
     except KeyboardInterrupt:                     # a second Ctrl-C: the points in flight are abandoned

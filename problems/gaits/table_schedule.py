@@ -8,6 +8,8 @@ the 79 solved took median 19 s, max 138 s. Breadth-first order also walks straig
 a region that fails (the +4.3 deg row came next), one 600-s failure after another.
 So, one point at a time per worker, :func:`choose` picks
 
+0. with ``prior`` (``--warm-table``: recomputing a table after a code change), a point
+   the earlier table solved, warm from that optimum at the same point, first-pass budget;
 1. a point none of whose grid neighbours failed, with the most solved neighbours first
    (a point surrounded by solved ones is nearly an interpolation), then the nearest to
    the seed in grid steps; its warm start is a solved neighbour (one grid step away,
@@ -111,12 +113,20 @@ def _steps(a: Index, b: Index) -> int:
 
 def choose(grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Index]], busy: set[Index],
            seed: Index, max_point_s: float, near_failure_s: float = NEAR_FAILURE_S,
-           first_pass_s: float = FIRST_PASS_S, exhausted: Mapping[Index, float] | None = None) -> Pick | None:
+           first_pass_s: float = FIRST_PASS_S, exhausted: Mapping[Index, float] | None = None,
+           prior: frozenset[Index] = frozenset()) -> Pick | None:
     """The next point to solve (rules in the module docstring), or None when nothing can
     start now. ``solved``: points with a payload; ``failed``: failed point -> the starts
     it was given; ``busy``: points in flight (neither chosen nor used as a source);
-    ``exhausted``: failed point -> the budget its last attempt ran out of."""
+    ``exhausted``: failed point -> the budget its last attempt ran out of; ``prior``:
+    points an earlier table solved, each started first from that optimum (source None,
+    its note says so), nearest the seed first."""
     exhausted = exhausted or {}
+    waiting = sorted((_steps(idx, seed), idx) for idx in prior
+                     if idx not in solved and idx not in failed and idx not in busy)
+    if waiting:
+        return Pick(waiting[0][1], None, min(max_point_s, first_pass_s), False,
+                    f"warm from the earlier table's optimum at this point, budget {min(max_point_s, first_pass_s):g} s")
 
     def fmt(idx: Index) -> str:
         p = grid.point(idx)
@@ -263,7 +273,8 @@ def _row_index(grid: Grid, row: Mapping[str, str], names: tuple[str, ...]) -> In
 
 def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_point_s: float,
               workers: int = 1, near_failure_s: float = NEAR_FAILURE_S, retry_all: bool = False,
-              hard_extra_s: float = HARD_LIMIT_EXTRA_S, first_pass_s: float = FIRST_PASS_S) -> SweepSummary:
+              hard_extra_s: float = HARD_LIMIT_EXTRA_S, first_pass_s: float = FIRST_PASS_S,
+              prior: Mapping[Index, np.ndarray] | None = None) -> SweepSummary:
     """Solve the table's missing points in :func:`choose` order, ``workers`` at a time.
 
     ``solve(budget_s, point, warm) -> (row, payload)`` must be picklable (a
@@ -271,6 +282,8 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
     and records the ones in flight; a second ends the workers (those points are not
     recorded). A point still running after :func:`hard_limit` of its budget is ended
     (with the other workers; their points are chosen again) and recorded as failed.
+    ``prior``: payloads of an earlier table (other code or settings) at its solved points,
+    each point's first warm start (a recomputation that starts at the old optima).
     Returns what was done, as :func:`ocp.sweep.run_sweep` does."""
     start = time.perf_counter()
     rows = store.rows()
@@ -321,10 +334,11 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
     try:
         while True:
             while len(pending) < workers and not stop["count"]:
-                pick = choose(grid, solved, failed, busy, seed, max_point_s, near_failure_s, first_pass_s, exhausted)
+                pick = choose(grid, solved, failed, busy, seed, max_point_s, near_failure_s, first_pass_s, exhausted,
+                              frozenset(prior or ()))
                 if pick is None:
                     break
-                warm = None if pick.source is None else store.payload(pick.source)
+                warm = store.payload(pick.source) if pick.source is not None else (prior or {}).get(pick.index)
                 future = _submit(pool, _timed, solve, pick.budget_s, grid.point(pick.index), warm)
                 pending[future] = (pick, time.perf_counter())
                 busy.add(pick.index)

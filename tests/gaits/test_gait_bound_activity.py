@@ -77,3 +77,17 @@ def test_the_settings_column_control_bounds_is_not_a_control(tmp_path: Path, cap
     assert err.count("\n") == 1 and "unknown column(s) ['control_bounds']" in err
     assert not (tmp_path / "t").exists()
     assert "control_bounds" not in table_fields(KNEED) and "control_dK1" in table_fields(KNEED)
+
+
+def test_warm_table_must_exist_and_differ_from_out(tmp_path: Path, capsys):
+    from problems.gaits import table
+
+    for warm, message in ((tmp_path / "none", "does not exist"), (tmp_path, "another directory than --out")):
+        if warm == tmp_path:
+            (tmp_path / "table.csv").write_text("speed_kmh\n")
+        with pytest.raises(SystemExit) as exit_info:
+            table.main(["--model", "kneed", "--out", str(tmp_path), "--warm-table", str(warm),
+                        "--speeds", "5:5:1", "--step-lengths", "0.7:0.7:1", "--slopes", "0:0:1"])
+        assert exit_info.value.code == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err

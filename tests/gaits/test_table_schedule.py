@@ -119,3 +119,21 @@ def test_a_search_past_its_hard_limit_is_ended_and_recorded(tmp_path):
     # (2, 2) is tried from its first solved neighbour, then once more from the other one
     assert len(rows) == 9 and (summary.solved, summary.failed) == (8, 2)
     assert rows[(2.0, 2.0)]["status"] == "failed" and "over the hard limit 2 s" in rows[(2.0, 2.0)]["evidence"]
+
+
+def test_prior_points_start_first_from_their_own_earlier_optimum(tmp_path):
+    """--warm-table: a point the earlier table solved starts from that optimum (source
+    None, the payload passed as its warm start) before any neighbour continuation."""
+    seed = (1, 1)
+    pick = choose(GRID, {seed}, {}, set(), seed, 600.0, prior=frozenset({(2, 2), (0, 1)}))
+    assert pick.index == (0, 1) and pick.source is None and "earlier table's optimum" in pick.note
+    assert choose(GRID, {seed, (0, 1), (2, 2)}, {}, set(), seed, 600.0, prior=frozenset({(2, 2), (0, 1)})).source \
+        is not None                                 # all recomputed: back to neighbour continuation
+    store = SweepStore(tmp_path / "table.csv", GRID, ("status", "evidence"))
+    prior = {idx: np.array(list(GRID.point(idx).values()), dtype=float) for idx in GRID.indices()}
+    summary = run_table(GRID, functools.partial(fake_solve, (), {}), store, seed, 600.0, prior=prior)
+    assert summary.solved == len(prior)
+    rows = list(csv.DictReader(open(tmp_path / "table.csv")))
+    assert all(r["warm_from"] == "" and "earlier table's optimum" in r["evidence"] for r in rows)
+    # each point's warm start was its own earlier payload
+    assert all(r["evidence"].startswith(f"budget 120 from ({float(r['a'])}, {float(r['b'])})") for r in rows)
