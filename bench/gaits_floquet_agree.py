@@ -137,9 +137,13 @@ def markdown(rows: list[dict]) -> str:
 
 def _parse(text: str) -> tuple[str, tuple[float, float, float]]:
     walker, _, numbers = text.partition(":")
-    values = tuple(float(v) for v in numbers.split(","))
+    problem = f"a point is WALKER:KMH,M,DEG with WALKER one of {sorted(TABLES)}, got {text!r}"
+    try:
+        values = tuple(float(v) for v in numbers.split(","))
+    except ValueError:
+        raise ValueError(problem) from None
     if walker not in TABLES or len(values) != 3:
-        raise ValueError(f"a point is WALKER:KMH,M,DEG with WALKER one of {sorted(TABLES)}, got {text!r}")
+        raise ValueError(problem)
     return walker, values
 
 
