@@ -60,30 +60,36 @@ def test_bad_input_exit_2_nothing_written(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in.h5", "junk.h5", "sparse.h5"]
 
 
+FRAMES = 10           # the fewest problems.contact takes
+
+
 @pytest.mark.slow
 def test_format_round_trip_and_failed_status(tmp_path, capsys):
-    source = _clip(tmp_path, 8)
+    source = _clip(tmp_path, FRAMES)
     out = tmp_path / "out.h5"
     # 3 iterations cannot converge: written, status failed, exit 1
     assert main([str(source), "--out", str(out), "--rate", "30", "--max-iterations", "3", "--baselines"]) == 1
     err = capsys.readouterr().err
-    assert "stage 1: 30 Hz, 8 frames" in err
+    assert f"stage 1: 30 Hz, {FRAMES} frames" in err
     scores = json.loads(out.with_suffix(".scores.json").read_text())       # strict JSON: n/a is null
     assert sorted(scores) == ["butterworth", "gcv_spline", "moving_average", "smoother"]
     assert scores["smoother"]["plane"] == "estimated" and scores["smoother"]["float_sole_mm"] is not None
     assert scores["butterworth"]["ground_angle_deg"] is None and scores["butterworth"]["mpjpe_mm"] > 0
     motion = read_motion(out)
-    assert motion.fps == 30 and motion.n_frames == 8 and len(motion.names) == 22
+    assert motion.fps == 30 and motion.n_frames == FRAMES and len(motion.names) == 22
     assert np.all(np.isfinite(motion.positions))
     with h5py.File(out) as f:
         g = f["smooth"]
         assert g.attrs["status"] == "failed" and "Maximum_Iterations" in g.attrs["reason"]
-        assert g["q"].shape == (8, 35) and g["joint_torques"].shape == (8, 23)
-        assert g["grf/left"].shape == (8, 3) and g["cop/right"].shape == (8, 3)
+        assert g["q"].shape == (FRAMES, 35) and g["joint_torques"].shape == (FRAMES, 23)
+        assert g["grf/left"].shape == (FRAMES, 3) and g["cop/right"].shape == (FRAMES, 3)
         assert abs(np.linalg.norm(g["ground_normal"][()]) - 1) < 1e-9
         assert set(g["energy"].attrs) >= {"data", "root", "torque_smooth", "slide", "penetration", "gravity"}
         assert list(g["stages/iterations"][()]) == [3]
-    # the output is itself an input of the smoother
+    # the output is an input of problems.contact and of the smoother itself
+    from problems.contact.__main__ import main as contact_main
+    assert contact_main([str(out), "--out", str(tmp_path / "contact.h5"), "--quiet"]) == 0
+    assert (tmp_path / "contact.h5").stat().st_size > 0
     again = tmp_path / "again.h5"
     assert main([str(out), "--out", str(again), "--rate", "30", "--max-iterations", "3"]) == 1
-    assert read_motion(again).n_frames == 8
+    assert read_motion(again).n_frames == FRAMES
