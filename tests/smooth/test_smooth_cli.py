@@ -1,5 +1,6 @@
 """``python -m problems.smooth``: bad input (exit 2, one line, nothing written), the format
-round trip (out.h5 is a motion file that the reader and the smoother take again) and a
+round trip (out.h5 is a motion file that the reader, problems.contact and the smoother take
+again; --baselines writes strict JSON) and a
 non-converged solve (written with status "failed", exit 1)."""
 
 from __future__ import annotations
