@@ -217,8 +217,11 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
         dz = ca.mtimes(normal.T, Cz) - offset
         tangential_z = Cdz - ca.mtimes(normal, ca.mtimes(normal.T, Cdz))
         conf = confidence(dz, ca.sum1(tangential_z**2), contact)
+        # only points on the ground carry load (problems.smooth.forces, Touch)
+        touch = None if contact.touch_height is None else (
+            0.5 * (1 + ca.tanh(-0.5 * contact.touch_zeta * (dz - contact.touch_height))))
         u, f_active, _ = distributed_forces(ca.vertcat(rf0, rt0) / mass, Cz, qz[0:3], normal, conf,
-                                            w8.sigma_rf, w8.sigma_rtau, contact)
+                                            w8.sigma_rf, w8.sigma_rtau, contact, touch)
         f_contact[:, active] = mass * f_active
         tau = body.inverse_dynamics(qz, vz, az, f_contact, gravity)[0]
         root_force, root_torque = mass * w8.sigma_rf * u[0:3], mass * w8.sigma_rtau * u[3:6]

@@ -44,6 +44,25 @@ CONSTRUCTION, and E_root is that of the physical residual they leave, r = r0 - s
 least squares: 1.76 %), DeepMimic walk 17.7 % (NNLS 16 %: its kinematics at the body's sole
 points is not unilaterally consistent). With ``push_passes`` = 0 the Gaussian model is
 returned, its whitened residual u = L^-1 r0 and physical residual r = S K^-1 r0.
+
+Touch (``ContactConstants.touch_height``, the energy's default 1 cm). The best factor
+makes up for any uniform loss of force, so a stance foot 2-5 cm above the plane still
+carried the body, and E_p (6.12), which costs a_d exp(-b d) per point, lowered the plane
+under the feet for free (corrupted 1 s DeepMimic walk, one 30 Hz stage: the stance sole
+14-63 mm over the plane, the plane 12 cm under the true ground). So the energy multiplies
+each point's final force, after the scaling, by touch_k = s(-(d_k - touch_height);
+touch_zeta) (0.95 at the plane, 1/2 at 1 cm, 0.05 at 2 cm): only points on the ground
+carry load, and E_root holds the stance feet there, as the thesis's law does with its
+force kn (1/2 - d). Measured (first second of the DeepMimic walk, 1.5 cm white noise, one
+30 Hz stage, 80 iterations): float of the soles over the estimated plane 7.9 -> 0.22 mm,
+penetration 0.04 -> 1.5 mm, offset error -2.9 -> +5.5 mm, tilt 1.30 -> 1.17 deg, MPJPE
+14.5 -> 15.5 mm, sole skate 9.9 -> 14.0 mm; the stage then stops on IPOPT's objective
+test with the Gauss-Newton model promising 1.8 (1.2e-3 of the energy) where it had
+converged (43 iterations) without; the corpus clip deepmimic_walk-global cut to 1 s, one
+30 Hz stage, 60 iterations: float 41.7 -> 12.5 mm (the stance sole -14..-5 mm, was 14-63
+mm over the plane), plane offset error -123 -> -78 mm, tilt 3.6 -> 2.3 deg, MPJPE 48.5 ->
+46.2 mm, skate 49 -> 43 mm, energy 7141 -> 3787. A point that touches (touch_k = 1) is not affected; with touch the
+forces are no longer guaranteed never worse than no contact.
 """
 
 from __future__ import annotations
@@ -126,13 +145,14 @@ def unilateral(f, normal, c: ContactConstants):
 
 
 def distributed_forces(r0, points, origin, normal, conf, sigma_rf: float, sigma_rtau: float,
-                       c: ContactConstants):
+                       c: ContactConstants, touch=None):
     """(u (6), f (3 x N), residual (6)) of the module docstring: ``r0`` the root wrench per
     unit mass without contact (6), ``points`` the contact points (3 x N, m), ``origin`` the
     pelvis origin (3), ``normal`` the ground normal (3, unit), ``conf`` c_k (1 x N).
     ``u`` is whitened (``push_passes`` 0: E_root + prior = |u|^2 / 2; else E_root =
     |u|^2 / 2), ``f`` per unit mass (m/s^2), the residual per unit mass (force m/s^2,
-    torque N m/kg).
+    torque N m/kg). ``touch`` (1 x N, in [0, 1], or None): with ``push_passes`` > 0, each
+    point's final force times it, after the best-factor scaling (module docstring).
 
     Unilateral contact and friction (``c.push_passes`` > 0): each further pass repeats the
     closed form with every point's prior mean at the previous pass's force projected into
@@ -167,7 +187,15 @@ def distributed_forces(r0, points, origin, normal, conf, sigma_rf: float, sigma_
     wb, wr = supplied * scale, r0 * scale
     alpha = _softplus(ca.dot(wb, wr) / (ca.dot(wb, wb) + 1e-9), 0.001) - 1e-5
     forces = [alpha * f for f in forces]
-    residual = r0 - alpha * supplied
+    if touch is not None:
+        # after the scaling, so that it cannot make up for the force a point off the ground loses
+        forces = [touch[k] * f for k, f in enumerate(forces)]
+        supplied = ca.SX.zeros(6)
+        for k, X in enumerate(arms):
+            supplied = supplied + ca.vertcat(forces[k], ca.mtimes(X, forces[k]))
+    else:
+        supplied = alpha * supplied
+    residual = r0 - supplied
     u = residual * scale
     return u, ca.horzcat(*forces), residual
 

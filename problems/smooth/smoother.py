@@ -87,22 +87,26 @@ truth (``python -m problems.smooth.calibrate``: 0.8085; real soles roll at heel 
 push-off, near the ground). Table 6.1's 0.05 makes the term 1.4e4 at the truth and the
 solver lowers the plane under the feet to escape it (training clip, one-off runs: float
 20.4 mm, ground 2.3 deg off; with 0.8: 11.1 mm, 0.62 deg, MPJPE 15.8 -> 14.2 mm)."""
-CALIBRATED_SIGMA_DTAU_PRON = 0.15
+CALIBRATED_SIGMA_DTAU_PRON = 0.10
 """N m/kg per frame at 30 Hz: sigma_dtau (6.10) of the two ankle-pronation torques, the
-maximum-likelihood value at the training clip's truth (``python -m problems.smooth.calibrate``:
-left 0.1544, right 0.1506); every other joint keeps Table 6.1's. Why this one. Table 6.1's
-0.001 fits the thesis's spring law, whose forces are a function of the foot's pose, so the
-pronation torque follows the foot's roll smoothly. Here the contact forces are allocated
-in closed form to cancel the root wrench (:mod:`problems.smooth.forces`), and the
-allocation moves the centre of pressure across the sole from frame to frame to absorb the
-root torque about the walking direction; the pronation joint carries that moment. At the
-truth the term was then 3.3e6 + 1.5e6 (first second of the OpenSim walk, 12 Hz fit, true
-ground, 30 Hz: 99 % of E_smooth, the rest shoulders 3e4), the energy preferred a wrong
-motion, and the Gauss-Newton model missed the curvature of those gated torques (stage.py's
-diagnosis: steps cut to 1/4-1/8, never converged). With 0.15: the same second of the
-OpenSim walk with 1.5 cm noise, one 30 Hz stage, converged (Gauss-Newton decrement) in 45-51
-iterations instead of not in 60; E_smooth at the truth 6.9e4 (shoulders, elbows: Table 6.1's
-0.001 there is unchanged and still over-smooths the arms of both clips)."""
+maximum-likelihood value at the training clip's truth with the default contact constants
+(``python -m problems.smooth.calibrate``: left 0.1033, right 0.0994; 0.15 without the touch
+factor of :mod:`problems.smooth.forces`); every other joint keeps Table 6.1's. Why this
+one. Table 6.1's 0.001 fits the thesis's spring law, whose forces are a function of the
+foot's pose, so the pronation torque follows the foot's roll smoothly. Here the contact
+forces are allocated in closed form to cancel the root wrench (:mod:`problems.smooth.forces`),
+and the allocation moves the centre of pressure across the sole from frame to frame to
+absorb the root torque about the walking direction; the pronation joint carries that
+moment. At the truth the term was then 3.3e6 + 1.5e6 (first second of the OpenSim walk,
+12 Hz fit, true ground, 30 Hz: 99 % of E_smooth, the rest shoulders 3e4), the energy
+preferred a wrong motion, and the Gauss-Newton model missed the curvature of those gated
+torques (stage.py's diagnosis: steps cut to 1/4-1/8, never converged). With 0.15-0.16 and
+no touch factor: the same second of the OpenSim walk and of the DeepMimic walk with 1.5 cm
+noise, one 30 Hz stage, converged (Gauss-Newton decrement) in 43-51 iterations instead of
+not in 60; with the touch factor (default) and 0.10: 70 iterations, stopped by IPOPT's
+objective test with 2.7 (1.9e-3 of the energy) still promised. E_smooth at the truth stays
+6.9e4 on the OpenSim walk (shoulders, elbows: Table 6.1's 0.001 there, unchanged, still
+over-smooths the arms; 2.9e6 on the DeepMimic walk, whose arms jitter)."""
 COP_MIN_FRACTION = 0.02
 """A foot's centre of pressure is reported where it carries at least 2 % of body weight."""
 

@@ -135,7 +135,10 @@ class ContactConstants:
     1 cm; first second of the DeepMimic walk with 1.5 cm noise, one 30 Hz stage, 80
     iterations, the smoother's ankle-pronation sigma_dtau: float of the soles over the estimated plane 22.9 -> 7.9 mm, plane offset
     error -21.0 -> -2.9 mm, tilt 2.25 -> 1.30 deg, MPJPE 15.3 -> 14.5 mm, converged in 43
-    iterations; 600: 5.2 mm float but not converged in 80, offset -17 mm)."""
+    iterations; 600: 5.2 mm float but not converged in 80, offset -17 mm);
+    touch_height (m; None: off) and touch_zeta (1/m): each point's final force is times
+    s(-(d - touch_height); touch_zeta), 1/2 at touch_height over the plane, so that only
+    points on the ground carry load (:mod:`problems.smooth.forces`, Touch)."""
 
     zeta_n: float = 100.0
     zeta_s: float = 5.0
@@ -152,14 +155,18 @@ class ContactConstants:
     push_scale: float = 0.02
     push_std: float = 0.3
     gate_zeta: float = 300.0
+    touch_height: float | None = 0.01
+    touch_zeta: float = 300.0
 
     def __post_init__(self) -> None:
         if self.model not in CONTACT_MODELS:
             raise ValueError(f"ContactConstants.model must be one of {CONTACT_MODELS}, got {self.model!r}")
+        if self.touch_height is not None and not math.isfinite(self.touch_height):
+            raise ValueError(f"ContactConstants.touch_height must be finite or None, got {self.touch_height!r}")
         if not (isinstance(self.push_passes, int) and self.push_passes >= 0):
             raise ValueError(f"ContactConstants.push_passes must be an integer >= 0, got {self.push_passes!r}")
         for name in ("force_normal", "force_tangential", "slip_speed", "zeta_n", "push_scale", "push_std",
-                     "gate_zeta"):
+                     "gate_zeta", "touch_zeta"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"ContactConstants.{name} must be a positive finite number, got {value!r}")

@@ -180,22 +180,38 @@ def test_weights_rescale_as_table_6_1():
 
 
 @pytest.mark.slow
-def test_assembled_hessian_is_casadis_exact_hessian(body):
+@pytest.mark.parametrize("case", ["deep", "gates"])
+def test_assembled_hessian_is_casadis_exact_hessian(body, case):
+    """The assembled exact Hessian against casadi's of the whole energy. ``deep``: the feet
+    10 cm in the ground (every contact gate saturated), the distributed model's gate at the
+    law's steepness 100 and no touch factor (the configuration this test had before those
+    became the defaults), to 1e-12 of the largest entry. ``gates``: the default contact
+    constants with the plane through the middle of the sole points, so that the distance
+    gate and the touch factor are between 0 and 1 at most points; there the largest entries
+    (3e9-1.4e10) differ by 1.1e-12-1.7e-12 of the largest (rounding: 0.01-0.02 on entries
+    of 3e9), checked to 1e-11 (the issue's standard for these tests is 1e-8)."""
     T = 5
     names = ("pelvis", "l_knee", "r_ankle", "l_toe")
-    # the distributed model's gate at the law's steepness 100 (the assembly does not depend
-    # on it; at the default 300 the largest entries, 1.4e10, differ by 1.2e-12 of it: rounding)
-    stage = Stage(body, names, UP, T, 30.0, W30, contact=ContactConstants(gate_zeta=100.0),
-                  contact_segments=("l_foot", "r_foot"), hessian="exact")
+    contact = ContactConstants(gate_zeta=100.0, touch_height=None) if case == "deep" else ContactConstants()
+    stage = Stage(body, names, UP, T, 30.0, W30, contact=contact, contact_segments=("l_foot", "r_foot"),
+                  hessian="exact", threads=1)
     rng = np.random.default_rng(0)
     q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, body.n_q))
     q[:, 0] += 0.04 * np.arange(T)
     q[:, 2] -= 0.1 + 0.01 * np.arange(T)     # feet in the ground: contact forces act
-    x = stage.pack(q, np.array([0.02, -0.01, 0.0, 0.01, 0.02, 2.3, 0.7, 0.7]))
+    offset = 0.0
+    if case == "gates":
+        soles = [k for k, seg in enumerate(body.contact_point_segments) if seg in ("l_foot", "r_foot")]
+        heights = np.concatenate([np.asarray(body.contact_points(qt))[2, soles] for qt in q])
+        offset = float(np.median(heights))
+        gate = 0.5 * (1 + np.tanh(-0.5 * contact.touch_zeta * (heights - offset - contact.touch_height)))
+        assert np.mean((gate > 0.02) & (gate < 0.98)) > 0.2     # the gates act
+    x = stage.pack(q, np.array([0.02, -0.01, offset, 0.01, 0.02, 2.3, 0.7, 0.7]))
     qbar = q + 0.1 * rng.standard_normal(q.shape)
     p = stage.parameters(0.3 * rng.standard_normal((T, 4, 3)), rng.uniform(0.5, 1, (T, 4)), qbar)
     xs, ps = ca.MX.sym("x", stage.n_x), ca.MX.sym("p", stage.n_p)
     f = sum(sequence_energy(stage.fns, *stage._split(xs, ps)).values())
     reference = np.asarray(ca.Function("h", [xs, ps], [ca.hessian(f, xs)[0]])(x, p))
     H = stage.hessian_dense(x, p)
-    assert np.abs(H - reference).max() <= 1e-12 * np.abs(reference).max()
+    tolerance = 1e-12 if case == "deep" else 1e-11
+    assert np.abs(H - reference).max() <= tolerance * np.abs(reference).max()
