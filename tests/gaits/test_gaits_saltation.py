@@ -121,3 +121,28 @@ def test_a_limit_left_on_its_boundary_by_rounding_can_still_be_reached():
     assert hybrid.active[0] == 0
     assert hybrid.event_value(np.array([-1e-17, 0.0, -1e-3, 1.0]), 1) > 0
     assert hybrid.event_value(np.array([-2 * LIMIT_EVENT_SLACK, 0.0, -1e-3, 1.0]), 1) < 0
+
+
+class ScuffingGuard(StopAndClock):
+    """StopAndClock whose heel-strike guard is q1 - GUARD_HEIGHT (armed): the mass is a
+    foot and the guard the ground 1 mm above the stop."""
+
+    GUARD_HEIGHT = 1e-3
+
+    def __init__(self) -> None:
+        super().__init__()
+        x = ca.SX.sym("x", 4)
+        self.heel_strike = ca.Function("heel_strike", [x], [x[0] - self.GUARD_HEIGHT, ca.SX(1)])
+
+
+def test_a_foot_scuffing_the_ground_inside_one_step_is_a_heel_strike():
+    """The guard dips 1e-7 below zero for ~1 ms while armed (as the shallow dip above, 1 mm
+    higher): the simulation ends on that heel strike at the guard's closed-form crossing
+    time, instead of stepping over it."""
+    model = ScuffingGuard()
+    h, v = ScuffingGuard.GUARD_HEIGHT + 4e-7, -1e-3
+    trajectory = simulate(model, np.array([h, 1.0, v, 1.0]), np.zeros(0), 1.0, max_impacts=1)
+    assert [e.kind for e in trajectory.events] == ["heel_strike"] and trajectory.stopped == "impacts"
+    roots = np.roots([1 / 3, 1 / 2, v, h - ScuffingGuard.GUARD_HEIGHT])
+    t1 = min(r.real for r in roots if abs(r.imag) < 1e-12 and r.real > 0)
+    assert trajectory.events[0].time == pytest.approx(t1, abs=1e-9)
