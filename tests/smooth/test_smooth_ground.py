@@ -84,6 +84,36 @@ def test_distributed_forces_one_point_under_the_pelvis():
     assert 0.5 * u @ u == pytest.approx(0.5 * residual[2] ** 2 / sf**2 + 0.5 * f[2] ** 2 / 100.0, rel=1e-9)
 
 
+def test_touch_scales_each_final_force_after_the_best_factor():
+    # the unilateral point of the test below with a touch factor of 0.3: its force is 0.3 times
+    # the force without it (the best factor, computed before the touch, cannot make up for it),
+    # and the residual is what that force leaves
+    c = ContactConstants(force_normal=10.0, force_tangential=3.0, push_passes=3, push_scale=0.1, push_std=0.2)
+    r0 = ca.SX([0, 0, 9.81, 0, 0, 0])
+    args = (r0, ca.SX([[0], [0], [-1.0]]), ca.SX.zeros(3), ca.SX(UP), ca.SX([1.0]), 0.05, 0.01, c)
+    _, f_free, _ = distributed_forces(*args)
+    u, f, residual = distributed_forces(*args, touch=ca.SX([0.3]))
+    f_free, f, residual, u = (np.asarray(ca.evalf(x)).ravel() for x in (f_free, f, residual, u))
+    assert f_free[2] > 9.0
+    assert f == pytest.approx(0.3 * f_free, rel=1e-12, abs=1e-12)
+    assert residual == pytest.approx([0, 0, 9.81 - 0.3 * f_free[2], 0, 0, 0], rel=1e-12, abs=1e-12)
+    assert u[2] == pytest.approx(residual[2] / 0.05, rel=1e-12)           # E_root = |u|^2 / 2 of (6.9)
+
+
+def test_default_touch_constants_and_validation():
+    # s(-(d - 1 cm); 300) = (1 + tanh(-150 (d - 0.01))) / 2: 0.95 at the plane, 1/2 at 1 cm, 0.05 at 2 cm
+    c = ContactConstants()
+    assert (c.touch_height, c.touch_zeta, c.gate_zeta) == (0.01, 300.0, 300.0)
+    touch = lambda d: 0.5 * (1 + math.tanh(-0.5 * c.touch_zeta * (d - c.touch_height)))  # noqa: E731
+    assert touch(0.0) == pytest.approx(0.9526, abs=1e-4)
+    assert touch(0.01) == 0.5
+    assert touch(0.02) == pytest.approx(0.0474, abs=1e-4)
+    with pytest.raises(ValueError, match="touch_zeta"):
+        ContactConstants(touch_zeta=0.0)
+    with pytest.raises(ValueError, match="touch_height"):
+        ContactConstants(touch_height=math.inf)
+
+
 def _softplus(x: float, scale: float) -> float:
     return max(x, 0.0) + scale * math.log1p(math.exp(-abs(x) / scale)) + 0.01 * scale
 
