@@ -87,7 +87,7 @@ truth (``python -m problems.smooth.calibrate``: 0.8085; real soles roll at heel 
 push-off, near the ground). Table 6.1's 0.05 makes the term 1.4e4 at the truth and the
 solver lowers the plane under the feet to escape it (training clip, one-off runs: float
 20.4 mm, ground 2.3 deg off; with 0.8: 11.1 mm, 0.62 deg, MPJPE 15.8 -> 14.2 mm)."""
-CALIBRATED_SIGMA_DTAU_PRON = 0.10
+CALIBRATED_SIGMA_DTAU_PRON = 0.15
 """N m/kg per frame at 30 Hz: sigma_dtau (6.10) of the two ankle-pronation torques, the
 maximum-likelihood value at the training clip's truth with the default contact constants
 (``python -m problems.smooth.calibrate``: left 0.1033, right 0.0994; 0.15 without the touch

@@ -155,7 +155,7 @@ class ContactConstants:
     push_scale: float = 0.02
     push_std: float = 0.3
     gate_zeta: float = 300.0
-    touch_height: float | None = 0.01
+    touch_height: float | None = 0.02
     touch_zeta: float = 300.0
 
     def __post_init__(self) -> None:

@@ -21,6 +21,6 @@ def test_defaults_are_the_training_clips_values(capsys):
     w = SmoothOptions().weights
     assert (w.sigma_e, w.sigma_pdot) == (CALIBRATED_SIGMA_E, CALIBRATED_SIGMA_PDOT)
     pron = (values["sigma_dtau"]["l_ankle_pron"] + values["sigma_dtau"]["r_ankle_pron"]) / 2
-    assert pron == pytest.approx(CALIBRATED_SIGMA_DTAU_PRON, rel=0.03)                # 0.1013
+    assert pron == pytest.approx(CALIBRATED_SIGMA_DTAU_PRON, rel=0.03)                # 0.1469
     assert w.sigma_dtau["l_ankle_pron"] == w.sigma_dtau["r_ankle_pron"] == CALIBRATED_SIGMA_DTAU_PRON
     assert w.sigma_dtau["l_shoulder"] == 0.001                                        # Table 6.1

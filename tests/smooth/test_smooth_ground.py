@@ -101,13 +101,13 @@ def test_touch_scales_each_final_force_after_the_best_factor():
 
 
 def test_default_touch_constants_and_validation():
-    # s(-(d - 1 cm); 300) = (1 + tanh(-150 (d - 0.01))) / 2: 0.95 at the plane, 1/2 at 1 cm, 0.05 at 2 cm
+    # s(-(d - 2 cm); 300) = (1 + tanh(-150 (d - 0.02))) / 2: 0.95 at 1 cm, 1/2 at 2 cm, 0.05 at 3 cm
     c = ContactConstants()
-    assert (c.touch_height, c.touch_zeta, c.gate_zeta) == (0.01, 300.0, 300.0)
+    assert (c.touch_height, c.touch_zeta, c.gate_zeta) == (0.02, 300.0, 300.0)
     touch = lambda d: 0.5 * (1 + math.tanh(-0.5 * c.touch_zeta * (d - c.touch_height)))  # noqa: E731
-    assert touch(0.0) == pytest.approx(0.9526, abs=1e-4)
-    assert touch(0.01) == 0.5
-    assert touch(0.02) == pytest.approx(0.0474, abs=1e-4)
+    assert touch(0.01) == pytest.approx(0.9526, abs=1e-4)
+    assert touch(0.02) == 0.5
+    assert touch(0.03) == pytest.approx(0.0474, abs=1e-4)
     with pytest.raises(ValueError, match="touch_zeta"):
         ContactConstants(touch_zeta=0.0)
     with pytest.raises(ValueError, match="touch_height"):
