@@ -45,24 +45,31 @@ least squares: 1.76 %), DeepMimic walk 17.7 % (NNLS 16 %: its kinematics at the 
 points is not unilaterally consistent). With ``push_passes`` = 0 the Gaussian model is
 returned, its whitened residual u = L^-1 r0 and physical residual r = S K^-1 r0.
 
-Touch (``ContactConstants.touch_height``, the energy's default 1 cm). The best factor
+Touch (``ContactConstants.touch_height``, the energy's default 2 cm). The best factor
 makes up for any uniform loss of force, so a stance foot 2-5 cm above the plane still
 carried the body, and E_p (6.12), which costs a_d exp(-b d) per point, lowered the plane
 under the feet for free (corrupted 1 s DeepMimic walk, one 30 Hz stage: the stance sole
 14-63 mm over the plane, the plane 12 cm under the true ground). So the energy multiplies
 each point's final force, after the scaling, by touch_k = s(-(d_k - touch_height);
-touch_zeta) (0.95 at the plane, 1/2 at 1 cm, 0.05 at 2 cm): only points on the ground
-carry load, and E_root holds the stance feet there, as the thesis's law does with its
-force kn (1/2 - d). Measured (first second of the DeepMimic walk, 1.5 cm white noise, one
-30 Hz stage, 80 iterations): float of the soles over the estimated plane 7.9 -> 0.22 mm,
-penetration 0.04 -> 1.5 mm, offset error -2.9 -> +5.5 mm, tilt 1.30 -> 1.17 deg, MPJPE
-14.5 -> 15.5 mm, sole skate 9.9 -> 14.0 mm; the stage then stops on IPOPT's objective
-test with the Gauss-Newton model promising 1.8 (1.2e-3 of the energy) where it had
-converged (43 iterations) without; the corpus clip deepmimic_walk-global cut to 1 s, one
-30 Hz stage, 60 iterations: float 41.7 -> 12.5 mm (the stance sole -14..-5 mm, was 14-63
-mm over the plane), plane offset error -123 -> -78 mm, tilt 3.6 -> 2.3 deg, MPJPE 48.5 ->
-46.2 mm, skate 49 -> 43 mm, energy 7141 -> 3787. A point that touches (touch_k = 1) is not affected; with touch the
-forces are no longer guaranteed never worse than no contact.
+touch_zeta) (0.95 at 1 cm, 1/2 at 2 cm, 0.05 at 3 cm): only points near the ground carry
+load, and E_root holds the stance feet there, as the thesis's law does with its force
+kn (1/2 - d). A point that touches is not affected; with touch the forces are no longer
+guaranteed never worse than no contact. Measured (one-off runs; gate_zeta 300 in all):
+
+* clean OpenSim walk, its 3 Hz fit at the TRUE ground (the smoother's start; as
+  ``python -m problems.smooth.diagnose --clean``), RMS root force left: no touch 3.75 % of
+  body weight, touch 1 cm 24.0 % (the lowest sole point is on the ground, median 1.8 mm,
+  but heel or toe points sit 1-3 cm up and their force is needed), 2 cm 4.45 %, 3 cm
+  3.76 % (gate_zeta 100: no touch 1.21 %, 2 cm 7.77 %, 3 cm 2.32 %);
+* first second of the DeepMimic walk with 1.5 cm white noise, one 30 Hz stage, 80
+  iterations (ankle-pronation sigma_dtau 0.10-0.16): float of the soles over the estimated
+  plane 7.9 mm without touch, 0.22 mm at 1 cm, 1.3 mm at 2 cm (gate 100 + 3 cm: 6.0 mm);
+  penetration 0.04 / 1.5 / 0.20 mm; MPJPE 14.5 / 15.5 / 15.0 mm; tilt 1.30 / 1.17 / 1.91
+  deg; without touch the stage converged (43 iterations), with it IPOPT's objective test
+  stops it with 2.3-2.7 (about 2e-3 of the energy) still promised;
+* the corpus clip deepmimic_walk-global cut to 1 s, one 30 Hz stage, 60 iterations: float
+  41.7 mm without touch, 12.5 at 1 cm, 17.6 at 2 cm (gate 100 + 3 cm: 31.9); plane offset
+  error -123 / -78 / -96 mm, tilt 3.6 / 2.3 / 2.8 deg, MPJPE 48.5 / 46.2 / 48.1 mm.
 """
 
 from __future__ import annotations

@@ -90,8 +90,9 @@ solver lowers the plane under the feet to escape it (training clip, one-off runs
 CALIBRATED_SIGMA_DTAU_PRON = 0.15
 """N m/kg per frame at 30 Hz: sigma_dtau (6.10) of the two ankle-pronation torques, the
 maximum-likelihood value at the training clip's truth with the default contact constants
-(``python -m problems.smooth.calibrate``: left 0.1033, right 0.0994; 0.15 without the touch
-factor of :mod:`problems.smooth.forces`); every other joint keeps Table 6.1's. Why this
+(``python -m problems.smooth.calibrate``: left 0.1488, right 0.1449; 0.10 with a touch
+height of 1 cm, 0.15 without the touch factor of :mod:`problems.smooth.forces`); every
+other joint keeps Table 6.1's. Why this
 one. Table 6.1's 0.001 fits the thesis's spring law, whose forces are a function of the
 foot's pose, so the pronation torque follows the foot's roll smoothly. Here the contact
 forces are allocated in closed form to cancel the root wrench (:mod:`problems.smooth.forces`),
@@ -103,8 +104,8 @@ preferred a wrong motion, and the Gauss-Newton model missed the curvature of tho
 torques (stage.py's diagnosis: steps cut to 1/4-1/8, never converged). With 0.15-0.16 and
 no touch factor: the same second of the OpenSim walk and of the DeepMimic walk with 1.5 cm
 noise, one 30 Hz stage, converged (Gauss-Newton decrement) in 43-51 iterations instead of
-not in 60; with the touch factor (default) and 0.10: 70 iterations, stopped by IPOPT's
-objective test with 2.7 (1.9e-3 of the energy) still promised. E_smooth at the truth stays
+not in 60; with the touch factor (1 cm) and 0.10: 70 iterations, stopped by IPOPT's
+objective test with 2.7 (1.9e-3 of the energy) still promised (2 cm: 43, 2.3 promised). E_smooth at the truth stays
 6.9e4 on the OpenSim walk (shoulders, elbows: Table 6.1's 0.001 there, unchanged, still
 over-smooths the arms; 2.9e6 on the DeepMimic walk, whose arms jitter)."""
 COP_MIN_FRACTION = 0.02

@@ -22,10 +22,10 @@ ankle-pronation torque smoothness, whose torques move with the contact forces th
 heights gate. The exact Hessian does not help: it has 184 negative eigenvalues (down to
 -3.3e9), and IPOPT's regularisation then stalls it. That was with Table 6.1's sigma_dtau
 0.001 on the ankle pronation; the smoother's default is calibrated
-(:data:`problems.smooth.smoother.CALIBRATED_SIGMA_DTAU_PRON`, 0.10, which says why), with which a
+(:data:`problems.smooth.smoother.CALIBRATED_SIGMA_DTAU_PRON`, 0.15, which says why), with which a
 30 Hz stage of the first second of the OpenSim or DeepMimic walk (1.5 cm noise) converges
 by the decrement test in 40-50 iterations without the touch factor of
-:mod:`problems.smooth.forces` (default), in about 70 to 1.9e-3 of the energy with it.
+:mod:`problems.smooth.forces` (default), in 40-70 to about 2e-3 of the energy with it.
 """
 
 from __future__ import annotations

@@ -138,7 +138,8 @@ class ContactConstants:
     iterations; 600: 5.2 mm float but not converged in 80, offset -17 mm);
     touch_height (m; None: off) and touch_zeta (1/m): each point's final force is times
     s(-(d - touch_height); touch_zeta), 1/2 at touch_height over the plane, so that only
-    points on the ground carry load (:mod:`problems.smooth.forces`, Touch)."""
+    points near the ground carry load (:mod:`problems.smooth.forces`, Touch: 2 cm, as the
+    clean OpenSim walk's heel and toe points sit 1-3 cm up in stance)."""
 
     zeta_n: float = 100.0
     zeta_s: float = 5.0
