@@ -34,8 +34,20 @@ def test_solved_rows_pass_both_gates_and_failed_rows_carry_evidence():
             assert r["reason"] and r["evidence"], (r["speed_kmh"], r["step_length_m"], r["slope_deg"])
 
 
-@pytest.mark.xfail(strict=True, reason="measured at the 09:58 UTC stop: 121 of 270 grid points solved (45 %; 138 computed), "
-                                       "the +4.3 deg row has no gait of the thesis family (results/README.md)")
+def test_every_row_was_computed_with_the_same_settings():
+    """One table, one NLP: every row records the same method, mesh, knee-sequence setting,
+    caps, tolerances, package version and control bounds (issue 16 item 7)."""
+    rows = _rows()
+    for name in ("method", "intervals", "knee_sequence_setting", "max_iter", "max_point_s", "ipopt_tol",
+                 "ipopt_constraint_tol", "resim_tol", "target_rtol", "package_version", "control_bounds"):
+        assert len({r[name] for r in rows}) == 1, name
+    assert "dK1=0.0:10.0" in rows[0]["control_bounds"]
+
+
+@pytest.mark.xfail(strict=True, reason="measured on the table recomputed 12:06-12:45 UTC with one code version (16fd24c): "
+                                       "112 of 270 grid points solved (41 %; 126 computed); the +4.3 deg column has no gait "
+                                       "of the thesis family under the passive-element bounds kK1, dK1, dTo >= 0, so at most "
+                                       "216 of 270 (80 %) are reachable (results/README.md)")
 def test_at_least_95_percent_of_the_grid_is_solved():
     solved = sum(r["status"] == "solved" for r in _rows())
     assert solved >= 0.95 * GRID_POINTS, f"{solved} of {GRID_POINTS} solved"
