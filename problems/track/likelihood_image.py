@@ -168,15 +168,15 @@ class ImageLikelihood:
     def __init__(self, frames: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
                  background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
                  stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01,
-                 edge_px: float | None = None):
+                 edge_px: float = 1.0):
         self.frames = frames if isinstance(frames, VideoFrames) else VideoFrames(frames)
         if self.frames.image_size != camera.image_size or background.image_size != camera.image_size:
             raise ValueError(f"image sizes differ: video {self.frames.image_size}, camera {camera.image_size}, "
                              f"background {background.image_size}")
         if not (stride >= 1 and part_weight > 0 and flow_weight >= 0 and 0 < outlier < 1
-                and (edge_px is None or edge_px > 0)):
+                and edge_px > 0):
             raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, edge_px > 0")
-        self.edge_px = float(1.0 if edge_px is None else edge_px)
+        self.edge_px = float(edge_px)
         self.outlier = float(outlier)
         self.camera, self.body, self.background = camera, body, background
         if isinstance(foreground, GaussianMixture):
