@@ -13,22 +13,22 @@ from pathlib import Path
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
-RUN = "5b140aa-60hz"
+RUN = "cb73efc-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
-    "mpjpe_below_every_baseline": "5.93 mm margin (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
-    "mpjpe_gain_15pct": "19.3 % gain (mean of 5 clips; not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
-    "accel_half_butterworth": "2.73 ratio (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
-    "skate_3mm": "54.4 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
-    "penetration_2mm": "0.626 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
-    "float_3mm": "80.3 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
-    "ground_angle_1deg": "12.9 deg (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
-    "ground_offset_2cm": "111 mm (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
-    "gravity_1deg": "13.3 deg (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
-    "root_force_5pct": "5.31 % BW (not computed on deepmimic_walk-global, deepmimic_walk-relative, deepmimic_run-relative)",
-    "grf_corr_0p8": "0.176 ",
-    "grf_peak_20pct": "708 %",
+    "mpjpe_below_every_baseline": "2.34 mm margin (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
+    "mpjpe_gain_15pct": "13.5 % gain (mean of 4 clips; not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
+    "accel_half_butterworth": "1.39 ratio (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
+    "skate_3mm": "35.7 mm (not computed on deepmimic_run-relative, deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
+    "penetration_2mm": "1.25 mm (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
+    "float_3mm": "3.15e+03 mm (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
+    "ground_angle_1deg": "5.35 deg (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
+    "ground_offset_2cm": "3.21e+03 mm (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
+    "gravity_1deg": "5.06 deg (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
+    "root_force_5pct": "1.52 % BW (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
+    "grf_corr_0p8": "n/a (not computed on opensim_gait2354_walk-global left, opensim_gait2354_walk-global right, opensim_gait2354_walk-relative left, opensim_gait2354_walk-relative right)",
+    "grf_peak_20pct": "n/a (not computed on opensim_gait2354_walk-global left, opensim_gait2354_walk-global right, opensim_gait2354_walk-relative left, opensim_gait2354_walk-relative right)",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
 MET: tuple[str, ...] = ()
@@ -42,7 +42,7 @@ def test_one_current_results_directory():
     """results/smooth holds this run only (superseded runs are in git history)."""
     assert sorted(p.name for p in RESULTS.iterdir()) == [RUN]
     summary = json.loads(SUMMARY.read_text())
-    assert set(summary["smoother_code"].values()) == {"5b140aa"}
+    assert set(summary["smoother_code"].values()) == {"cb73efc"}
     assert set(summary["smoother_rate_hz"].values()) == {60.0}
 
 
