@@ -17,21 +17,18 @@ RUN = "cb73efc-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
-    "mpjpe_below_every_baseline": "2.34 mm margin (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
-    "mpjpe_gain_15pct": "13.5 % gain (mean of 4 clips; not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
-    "accel_half_butterworth": "1.39 ratio (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
-    "skate_3mm": "35.7 mm (not computed on deepmimic_run-relative, deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
-    "penetration_2mm": "1.25 mm (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
-    "float_3mm": "3.15e+03 mm (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
-    "ground_angle_1deg": "5.35 deg (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
-    "ground_offset_2cm": "3.21e+03 mm (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
-    "gravity_1deg": "5.06 deg (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
-    "root_force_5pct": "1.52 % BW (not computed on deepmimic_jump-global, deepmimic_jump-relative, opensim_gait2354_walk-global, opensim_gait2354_walk-relative)",
-    "grf_corr_0p8": "n/a (not computed on opensim_gait2354_walk-global left, opensim_gait2354_walk-global right, opensim_gait2354_walk-relative left, opensim_gait2354_walk-relative right)",
-    "grf_peak_20pct": "n/a (not computed on opensim_gait2354_walk-global left, opensim_gait2354_walk-global right, opensim_gait2354_walk-relative left, opensim_gait2354_walk-relative right)",
+    "accel_half_butterworth": "1.84 ratio",
+    "skate_3mm": "35.7 mm (not computed on deepmimic_run-relative, opensim_gait2354_walk-relative)",
+    "float_3mm": "3.15e+03 mm",
+    "ground_angle_1deg": "5.35 deg",
+    "ground_offset_2cm": "3.21e+03 mm",
+    "gravity_1deg": "5.06 deg",
+    "root_force_5pct": "11.3 % BW",
+    "grf_corr_0p8": "-0.146  (not computed on opensim_gait2354_walk-relative left)",
+    "grf_peak_20pct": "470 %",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
-MET: tuple[str, ...] = ()
+MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm")
 
 
 def _targets() -> dict[str, dict]:
