@@ -18,6 +18,21 @@ import casadi as ca
 import numpy as np
 
 
+def _thread_map(fn: ca.Function, n: int, threads: int, shared: set[int]) -> ca.Function:
+    """``fn`` over ``n`` windows on at most ``threads`` threads, the ``shared`` inputs given once.
+
+    casadi 3.8's ``fn.map(name, "thread", n, reduce_in, reduce_out, {"max_num_threads": k})``
+    builds an MX wrapper that ignores ``max_num_threads`` and starts one thread per window on
+    every call (480 threads per Hessian block of a 4 s clip at 120 Hz: slower than serial and
+    an oversubscribed machine). The three-argument ``fn.map(n, "thread", k)`` is a ThreadMap
+    that honours ``k``; the shared inputs are repeated into it by an MX wrapper."""
+    inner = fn.map(n, "thread", threads)
+    args = [ca.MX.sym(f"in{i}", fn.size1_in(i), fn.size2_in(i) * (1 if i in shared else n))
+            for i in range(fn.n_in())]
+    outs = inner(*[ca.repmat(a, 1, n) if i in shared else a for i, a in enumerate(args)])
+    return ca.Function(f"{fn.name()}_map", args, list(outs) if isinstance(outs, (list, tuple)) else [outs])
+
+
 class Mapped:
     """``fn`` mapped over ``n`` windows; the inputs listed in ``shared`` are the same for
     every window (given once); ``threads`` > 1 evaluates the windows on that many threads
@@ -32,8 +47,7 @@ class Mapped:
         if sparse:
             raise ValueError(f"{fn.name()}: buffers hold dense matrices only, {', '.join(sparse)} sparse")
         if threads > 1:
-            self.fn = fn.map(f"{fn.name()}_map", "thread", self.n, list(shared), [],
-                             {"max_num_threads": int(threads)})
+            self.fn = _thread_map(fn, self.n, int(threads), set(shared))
         else:
             self.fn = fn.map(f"{fn.name()}_map", "serial", self.n, list(shared), [])
         self._shared = set(shared)
