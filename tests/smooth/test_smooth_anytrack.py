@@ -12,8 +12,8 @@ smoothed at 60 Hz in one stage of 30 IPOPT iterations:
 Outcome per foot, on the body's sole points (:func:`problems.smooth.metrics.result_soles`)
 against the smoother's own plane: over the foot's plate-stance frames, the float (mean of
 max(0, height of its lowest sole point), item 5's float <= 3 mm) and, over all frames, the
-penetration (mean depth below the plane, item 5's <= 2 mm). Measured at cb73efc (one
-thread; 30 iterations, every stage not converged): penetration 0.0-1.76 mm (met); float
+penetration (mean depth below the plane, item 5's <= 2 mm). Measured at e0088fe+475e89c (one
+thread; 30 iterations, every stage not converged): penetration 0.0-0.19 mm (met); float
 below (the right foot strikes at frame 14 and is still 3-12 cm over the plane after it).
 Small and unconverged by design (test time): the corpus evaluation is the full-size check."""
 
@@ -92,13 +92,13 @@ def test_every_joint_and_both_feet_come_out_and_stay_out_of_the_ground(case):
 
 
 MEASURED = {
-    "left_foot_missing": "left 15.3 / right 121.0 mm",
-    "no_feet": "left 10.4 / right 121.5 mm",
-    "pelvis_relative": "left 0.7 / right 29.3 mm",
+    "left_foot_missing": "left 15.8 / right 96.1 mm",
+    "no_feet": "left 14.0 / right 127.7 mm",
+    "pelvis_relative": "left 2.5 / right 32.9 mm",
 }
 """case -> float of the stance feet (target 3 mm) measured at the code named in the xfail reason;
 a case that meets the target loses its strict xfail."""
-CODE = "cb73efc"
+CODE = "e0088fe+475e89c"
 
 
 @pytest.mark.slow

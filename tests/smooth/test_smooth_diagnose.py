@@ -62,7 +62,7 @@ def clean_walk() -> tuple[dict, dict]:
 
 @pytest.mark.slow
 def test_clean_walk_is_not_carried_by_the_law_and_the_default_never_pulls(clean_walk):
-    """Issue 12 item 1 on the clean OpenSim walk at its true ground (measured at cb73efc: no
+    """Issue 12 item 1 on the clean OpenSim walk at its true ground (measured at e0088fe: no
     contact 103.4 % BW, the law at its best 24.8 %; the default contact pulls 0 %)."""
     value, pulling = clean_walk
     assert value["no contact"] > 90.0
@@ -71,9 +71,9 @@ def test_clean_walk_is_not_carried_by_the_law_and_the_default_never_pulls(clean_
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured at cb73efc: distributed Gaussian 1.15 % BW (gate_zeta 300), "
-                                       "distributed unilateral 24.04 % BW (the touch factor, 1 cm, switches off the "
-                                       "3 Hz fit's soles ~1 cm up); at 86fa011 0.10 % and 1.21 %")
+@pytest.mark.xfail(strict=True, reason="measured at e0088fe+475e89c: distributed Gaussian 1.15 % BW (gate_zeta 300), "
+                                       "distributed unilateral 4.45 % BW (touch factor at 2 cm; 24.04 % at cb73efc's "
+                                       "1 cm); at 86fa011 0.10 % and 1.21 %")
 def test_clean_walk_is_carried_by_the_distributed_models(clean_walk):
     """The distributed models carry the clean walk at its true ground: the Gaussian below 1 %
     BW, the push-only default below 2 % (non-negative least squares of problems.contact's
