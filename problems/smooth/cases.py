@@ -17,14 +17,20 @@ job slot with the smoother, so an evaluation can be split:
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import socket
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator, Sequence, TypeVar
 
+from problems.common.atomic import atomic_path
+
 T = TypeVar("T")
 CLAIM_SUFFIX = ".claim"
+CLIP_DIR = "clips"
+"""The per-case files' directory under an evaluation's output directory."""
 
 
 def parse_part(text: str) -> tuple[int, int]:
@@ -92,3 +98,42 @@ def claim(directory: Path, case: str) -> Iterator[bool]:
             path.unlink(missing_ok=True)
         return
     yield False
+
+
+def to_json(value):
+    """``value`` with non-finite floats as None (strict JSON), through dicts and lists."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: to_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_json(v) for v in value]
+    return value
+
+
+def _from_json_row(row: dict) -> dict:
+    """A row read back: None (a non-finite number written) becomes NaN again."""
+    return {k: (math.nan if v is None else v) for k, v in row.items()}
+
+
+def clip_path(out: Path, name: str) -> Path:
+    """The file of case ``name`` under the output directory ``out``."""
+    return out / CLIP_DIR / f"{name}.json"
+
+
+def read_record(path: Path) -> dict | None:
+    """A clip file (rows with NaN restored), or None when absent or unreadable."""
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict) or not isinstance(record.get("rows"), list):
+        return None
+    record["rows"] = [_from_json_row(r) for r in record["rows"]]
+    return record
+
+
+def write_record(path: Path, record: dict) -> None:
+    """Write a case's record atomically as strict JSON."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(to_json(record), indent=1, allow_nan=False) + "\n")

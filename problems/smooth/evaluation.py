@@ -56,7 +56,8 @@ import numpy as np
 from problems.common.atomic import atomic_path
 from problems.common.cli import FAILED, Parser
 from problems.smooth.baselines import BASELINES
-from problems.smooth.cases import claim, claim_owner, parse_part, take_part
+from problems.smooth.cases import (CLIP_DIR, claim, claim_owner, clip_path, parse_part, read_record, take_part,
+                                  to_json, write_record)
 from problems.smooth.corpus import CLEAN_CLIPS, VARIANTS, CorpusClip, build_corpus, parameters, statistics
 from problems.smooth.metrics import Output, clean_soles, fitted_soles, output_of_motion, output_of_result, score
 from problems.smooth.tables import COLUMNS, csv_text, draw_bars, markdown_tables, not_run_rows, tex_table, text_table
@@ -65,7 +66,6 @@ from problems.smooth.targets import evaluate_targets
 SMOOTHER = "smoother"
 METHODS = (SMOOTHER,) + tuple(BASELINES)
 REFERENCE_ROWS = ("input", "clean")
-CLIP_DIR = "clips"
 DEFAULT_RATE_HZ = 120.0
 """The smoother's default output rate (``SmoothOptions.rate_hz``), recorded with each clip."""
 REPO = Path(__file__).resolve().parents[2]
@@ -163,42 +163,6 @@ def evaluate_clip(clip: CorpusClip, methods: Sequence[str], smoother: Callable |
     return rows, stages
 
 
-# -- the per-clip files -----------------------------------------------------------------------------
-def _to_json(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _to_json(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_to_json(v) for v in value]
-    return value
-
-
-def _from_json_row(row: dict) -> dict:
-    return {k: (math.nan if v is None else v) for k, v in row.items()}
-
-
-def clip_path(out: Path, name: str) -> Path:
-    return out / CLIP_DIR / f"{name}.json"
-
-
-def read_record(path: Path) -> dict | None:
-    """A clip file (rows with NaN restored), or None when absent or unreadable."""
-    try:
-        record = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(record, dict) or not isinstance(record.get("rows"), list):
-        return None
-    record["rows"] = [_from_json_row(r) for r in record["rows"]]
-    return record
-
-
-def write_record(path: Path, record: dict) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(_to_json(record), indent=1, allow_nan=False) + "\n")
-
-
 def collect(out: Path, corpus: Sequence[CorpusClip], seed: int) -> tuple[list[dict], dict[str, dict]]:
     """(rows of every corpus clip that has a file of this seed, in corpus order with the
     methods in :data:`METHODS` order; the records by clip)."""
@@ -242,7 +206,7 @@ def write_tables(out: Path, corpus: Sequence[CorpusClip], seed: int, methods: Se
     with atomic_path(out / "metrics.md") as tmp:
         tmp.write_text(markdown_tables(table, summary["targets"], command))
     with atomic_path(out / "summary.json") as tmp:
-        tmp.write_text(json.dumps(_to_json(summary), indent=2, allow_nan=False, default=str) + "\n")
+        tmp.write_text(json.dumps(to_json(summary), indent=2, allow_nan=False, default=str) + "\n")
     return summary
 
 

@@ -13,7 +13,8 @@ Hessian's eigenvalues span 1e2 to 5e13 (1.5 s of the walk at 30 Hz), so rounding
 leaves gradients of 1e-3 and more at the optimum. A stage has converged when the decrease
 the Gauss-Newton model still promises (:meth:`Stage.remaining_decrease`, the Newton
 decrement, independent of how the unknowns are scaled) is at most ``tolerance`` relative
-to the energy: :class:`_Monitor` checks that during the solve and stops IPOPT there
+to the energy: :class:`problems.smooth.stage_monitor.StageMonitor` checks that during the
+solve and stops IPOPT there
 (status ``CONVERGED``). Why it takes so many iterations (measured on that case): IPOPT's
 line search cuts every Gauss-Newton step to 1/4-1/8; the stiff directions (eigenvalues
 1e4-5e13) are modelled exactly, but along the flat ones (1e2-1e4) the energy curves 57
@@ -32,12 +33,8 @@ from __future__ import annotations
 
 import math
 import os
-import signal
-import threading
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Iterator
 
 import casadi as ca
 import numpy as np
@@ -45,10 +42,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from dynamics.body3d import Body3D
-from ocp.solve import IterationCallback
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.mapped import Mapped
+from problems.smooth.stage_monitor import CONVERGED, StageMonitor, recorded_interrupts
 from problems.smooth.weights import ContactConstants, Weights
 
 HESSIANS = ("gauss-newton", "exact")
@@ -113,83 +110,6 @@ class _Hessian(ca.Callback):
         return [ca.DM(self._stage.assembly.sparsity, lam_f * self._stage.hessian_nonzeros(x, p))]
 
 
-class _Monitor(IterationCallback):
-    """IPOPT's iteration callback: after every iteration, where the energy changed by less
-    than ``DECREMENT_CHECK`` times the tolerance (relative) since the previous one, the
-    stage's Gauss-Newton decrement (:meth:`Stage.remaining_decrease`) is computed at the
-    iterate; at or below the tolerance IPOPT is stopped there (the stage has converged)."""
-
-    def __init__(self, stage: "Stage"):
-        IterationCallback.__init__(self, stage.n_x, 0, stage.n_p)
-        self._stage = stage
-        self.reset(None)
-        self.construct("smooth_monitor", {})
-
-    def reset(self, context) -> None:
-        """Start of a solve: ``context`` = (p, lbx, ubx) of it (None: checks off)."""
-        self.context, self.previous, self.converged, self.checks = context, None, None, 0
-
-    def eval(self, arg):
-        if self.context is None:
-            return [0]
-        f = float(arg[1])
-        previous, self.previous = self.previous, f
-        scale = self._stage.tolerance * max(1.0, abs(f))
-        if previous is None or abs(previous - f) > DECREMENT_CHECK * scale:
-            return [0]
-        x = np.asarray(arg[0]).ravel()
-        p, lbx, ubx = self.context
-        self.checks += 1
-        remaining = self._stage.remaining_decrease(x, p, lbx, ubx)
-        if remaining <= scale:
-            self.converged = (x.copy(), remaining)
-            return [1]
-        return [0]
-
-
-DECREMENT_CHECK = 1.0
-"""The Gauss-Newton decrement is checked at iterates where the energy changed by less than
-this many tolerances since the previous iterate (a check costs about a Hessian evaluation;
-while the energy still falls by more, the model's remaining decrease is larger too). IPOPT's
-own acceptable-level stop needs 5 such iterates in a row and then only says the energy
-stalled; this stop says the stage converged (on the 0.5 s walk at 30 Hz, Table 6.1: 31 of
-its 32 iterations, checking at every iterate whose energy changed by less than 10 tolerances,
-9 checks)."""
-CONVERGED = "Converged_Gauss_Newton_Decrement"
-"""The stage's status when the monitor stopped IPOPT at a converged iterate."""
-
-
-@contextmanager
-def _interrupts() -> Iterator[list[int]]:
-    """Record a SIGINT received inside the block (yields the list it is appended to).
-
-    A KeyboardInterrupt raised inside one of IPOPT's Python callbacks (the Hessian, the
-    monitor) is caught by casadi and ends the solve as an ordinary failed status
-    (``NonIpopt_Exception_Thrown``): the caller would then go on to the next stage or clip.
-    The handler installed here notes the signal and then acts as the one it replaces
-    (Python's default raises KeyboardInterrupt), so that :meth:`Stage.solve` can re-raise
-    the interrupt once IPOPT has returned. Only in the main thread (signal handlers can be
-    set only there); elsewhere the block runs unchanged."""
-    received: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield received
-        return
-    previous = signal.getsignal(signal.SIGINT)
-
-    def handler(signum, frame):
-        received.append(signum)
-        if callable(previous):
-            previous(signum, frame)
-        elif previous != signal.SIG_IGN:
-            raise KeyboardInterrupt
-
-    signal.signal(signal.SIGINT, handler)
-    try:
-        yield received
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
 class Stage:
     """The NLP of one stage (module docstring)."""
 
@@ -232,7 +152,7 @@ class Stage:
         self._terms = ca.Function("terms", [x, p], [terms[k] for k in TERM_NAMES])
         f = sum(terms.values())
         self._hessian = _Hessian(self)
-        self._monitor = _Monitor(self)
+        self._monitor = StageMonitor(self)
         # IPOPT's own tests: first-order optimality (tol 1e-8, scaled) -> Solve_Succeeded; or,
         # its "acceptable" level -> Solved_To_Acceptable_Level, which here is the relative
         # change of the energy below ``tolerance`` at 5 iterations in a row (the dual
@@ -396,7 +316,7 @@ class Stage:
         x0 = np.clip(self.pack(q0, theta0), lbx, ubx)
         start = time.perf_counter()
         self._monitor.reset((p, lbx, ubx))
-        with _interrupts() as received:
+        with recorded_interrupts() as received:
             try:
                 result = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
             finally:
