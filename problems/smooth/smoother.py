@@ -46,6 +46,7 @@ from problems.mocap.motion import JOINT_NAMES, Motion
 from problems.contact.data import tilt_angles
 from problems.smooth.energy import THETA_NAMES, environment
 from problems.smooth.ground import sole_plane
+from problems.smooth.plausibility import ground_contact_failure
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.result import SmoothResult, StageReport
 from problems.smooth.stage import Stage, StageSolution
@@ -376,6 +377,8 @@ def _result(stage: Stage, solution: StageSolution, t: np.ndarray, motion: Motion
         point = point - ((point @ normal) - offset)[:, None] * normal      # onto the plane
         c[:-2] = np.where(ok[:, None], point, np.nan)
         grf[side], cop[side] = g, c
+    floating = ground_contact_failure(C @ normal - offset)
+    failures = failures + ([floating] if floating else [])
     status = "solved" if not failures else "failed"
     reason = "" if not failures else "; ".join(failures)
     return SmoothResult(
