@@ -118,9 +118,12 @@ def test_kw_feedback_holds_the_unstable_committed_gait():
 @pytest.mark.slow
 def test_kw_feedback_keeps_walking_10_s_where_the_committed_law_falls():
     """Item 2 for the KW: 0 falls over 10 s noise-free and with the feedback law's default
-    (impulse) noise; the committed 4.1.4 law and the gait's own fixed controls all fall."""
+    (impulse) noise; the committed 4.1.4 law and the gait's own fixed controls all fall,
+    within 4 s (the law draws its per-stride controls from results/gaits/kneed/table.csv: with
+    the table recomputed at 16fd24c, 29 of 30 particles of kw-thesis-noise fall by 3 s and all
+    30 by 4 s, seed 3; with the earlier table all 30 fell by 3 s)."""
     for case in ("kw-feedback-free", "kw-feedback-noise"):
         assert falls.fall_rate(falls.build(case), 30, 10.0, seed=3)["fallen"] == 0, case
     for case in ("kw-thesis-free", "kw-thesis-noise"):
-        r = falls.fall_rate(falls.build(case), 30, 3.0, seed=3, spread=False)
+        r = falls.fall_rate(falls.build(case), 30, 4.0, seed=3, spread=False)
         assert r["fallen_fraction_per_second"][-1] == 1.0, case
