@@ -97,7 +97,10 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
     gait is the refined one. It is solved when the NLP converged, the transcription's own
     x0 re-simulates within ``TRANSCRIPTION_TOL`` (and so the refinement moved it by no
     more), re-simulation from the reported x0 returns to it within ``RESIM_TOL``, and the
-    re-simulated speed and step length meet the targets within ``TARGET_RTOL``.
+    re-simulated speed and step length meet the targets within ``TARGET_RTOL``. A gait
+    already failed by the first two (IPOPT not converged, or the transcription's x0 off
+    its own stride) is not refined: its re-simulation is that stride from the
+    transcription's x0, and it has no Floquet multipliers.
     """
     values = solution.values
     controls = dict(zip(model.control_names, np.asarray(values["P"]).ravel()))
@@ -106,7 +109,7 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
     step_length = float(np.asarray(values["step_length"]).squeeze())
     p = np.asarray(values["P"]).ravel()
     nan = float("nan")
-    x0, resim = x_ocp, None
+    x0, resim, polished = x_ocp, None, False
     resim_error = transcription_error = resim_speed = resim_length = nan
     floquet = np.zeros(0, dtype=complex)
     reasons = [] if solution.success else [f"NLP not solved ({solution.status})"]
@@ -117,10 +120,15 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
     try:
         first = stride(model, x_ocp, p, **horizon)
         transcription_error = float(np.max(np.abs(first.x_plus - x_ocp)))
-        # resim: the stride from the returned x0 (polish keeps the stride of its best state)
-        x0, resim, jacobian, _ = polish_fixed_point(model, x_ocp, p, held_limit_rows(model, x_ocp), first=first,
-                                                    **horizon)
-        floquet = floquet_multipliers(jacobian)
+        if solution.success and transcription_error <= TRANSCRIPTION_TOL:
+            # resim: the stride from the returned x0 (polish keeps the stride of its best state)
+            x0, resim, jacobian, _ = polish_fixed_point(model, x_ocp, p, held_limit_rows(model, x_ocp),
+                                                        first=first, **horizon)
+            floquet, polished = floquet_multipliers(jacobian), True
+        else:
+            # failed whatever a polish finds (its finite-difference Jacobian is ~90 % of a
+            # failed gait's judge, bench.gaits_failures): the evidence is the stride itself
+            resim = first
         resim_error = float(np.max(np.abs(resim.x_plus - x0)))
         resim_length = resim.step_length
         resim_speed = resim.step_length / resim.period
@@ -131,7 +139,7 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
             reasons.append(f"transcription re-simulates with error {transcription_error:.2e} > {TRANSCRIPTION_TOL:.0e}")
         elif not np.max(np.abs(x0 - x_ocp)) <= TRANSCRIPTION_TOL:
             reasons.append(f"exact orbit is {np.max(np.abs(x0 - x_ocp)):.3g} from the transcription")
-        if not resim_error <= RESIM_TOL:
+        if not resim_error <= RESIM_TOL and polished:  # else the transcription's error says it
             reasons.append(f"re-simulation error {resim_error:.2e} > {RESIM_TOL:.0e}")
         checks = []
         if request.speed_kmh is not None:

@@ -220,7 +220,7 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
         solution = _warm_solve(request, model, problem, matched, options, duals, fast=True)
     if matched is not None and (solution is None or not solution.success):
         solution = _warm_solve(request, model, problem, matched, options, duals)
-        if not solution.success and warm_request is not None:
+        if not solution.success and warm_request is not None and not _same_point(warm_request, request):
             solution = _continue(warm_request, request, matched, options, duals)
     if solution is None or (not solution.success and cold_fallback):
         solution = _cold_solve(request, model, problem, options)
@@ -303,6 +303,14 @@ def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options, 
             return solution
         warm, duals = solution.w, (solution.lam_g, solution.lam_x)
     return solution
+
+
+def _same_point(a: GaitRequest, b: GaitRequest) -> bool:
+    """Whether ``a`` and ``b`` have the same targets and slope: a continuation from one to
+    the other would only repeat the direct warm solve that just failed, from the same
+    iterate and multipliers (``bench.gaits_failures``: the table's restart from an earlier
+    table's optimum at the same point did so on every failed point)."""
+    return (a.speed_kmh, a.step_length, a.slope_deg) == (b.speed_kmh, b.step_length, b.slope_deg)
 
 
 def _lerp(a: float | None, b: float | None, f: float) -> float | None:

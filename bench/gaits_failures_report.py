@@ -1,0 +1,155 @@
+"""The report of ``bench.gaits_failures``: where each traced point's time went, and
+early-stop rules for IPOPT solves evaluated on every traced solve.
+
+A rule looks at one solve's per-iteration trace and names the iteration at which it
+would stop it (or none). It is *admissible* only if it stops none of the solves that
+converged to a gait the judge passed ("kept" solves: every converged solve whose judged
+gait was solved; with the same knee sequence, the judge event follows its search); what
+it saves is the IPOPT wall time after its stop on the solves it stops.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from typing import Callable
+
+import numpy as np
+
+
+def _restoration_after(count: int) -> Callable[[dict], int | None]:
+    """Stop at the ``count``-th iteration spent in IPOPT's restoration phase."""
+    def rule(solve):
+        seen = 0
+        for i, r in enumerate(solve.get("restoration", [])):
+            seen += bool(r)
+            if seen >= count:
+                return i
+        return None
+    rule.__doc__ = f"restoration iterations >= {count}"
+    return rule
+
+
+def _infeasible_at(iteration: int, level: float) -> Callable[[dict], int | None]:
+    """Stop at ``iteration`` when inf_pr there (IPOPT's log) is still above ``level``."""
+    def rule(solve):
+        inf = solve.get("inf_pr", [])
+        return iteration if len(inf) > iteration and inf[iteration] > level else None
+    rule.__doc__ = f"inf_pr > {level:g} at iteration {iteration}"
+    return rule
+
+
+def _small_steps(window: int, alpha: float, first: int) -> Callable[[dict], int | None]:
+    """Stop once ``window`` iterations in a row (from ``first`` on) took primal steps
+    alpha_pr below ``alpha`` (the line search cutting every step: no progress)."""
+    def rule(solve):
+        run = 0
+        for i, a in enumerate(solve.get("alpha_pr", [])):
+            run = run + 1 if (a < alpha and i >= 1) else 0
+            if run >= window and i >= first:
+                return i
+        return None
+    rule.__doc__ = f"{window} iterations in a row with alpha_pr < {alpha:g} (from iteration {first})"
+    return rule
+
+
+RULES: tuple[Callable[[dict], int | None], ...] = (
+    _restoration_after(1), _restoration_after(5), _restoration_after(20),
+    _infeasible_at(30, 1e-2), _infeasible_at(50, 1e-3), _infeasible_at(100, 1e-4), _infeasible_at(100, 1e-6),
+    _small_steps(10, 1e-2, 20), _small_steps(20, 1e-2, 40), _small_steps(30, 1e-3, 50),
+)
+
+
+def solves_with_verdicts(rows: list[dict]) -> list[tuple[dict, dict, str]]:
+    """(point record, solve event, verdict) for every traced solve: 'kept' if it converged
+    and belongs to a search (warm solve, continuation steps, cold start, solve at a
+    converted iterate's source) whose judged gait was solved, so that stopping it would
+    lose that gait; 'converged-failed' (converged, the gait judged after it failed or was
+    never judged), 'failed' (IPOPT did not converge)."""
+    found = []
+    for row in rows:
+        events = row.get("events", [])
+        for k, event in enumerate(events):
+            if event["kind"] != "solve":
+                continue
+            verdict = "failed"
+            if event["success"]:
+                verdict = "converged-failed"
+                judged = [e for e in events[k + 1:] if e["kind"] == "judge" and e["sequence"] == event["sequence"]]
+                if judged and judged[0]["status"] == "solved":
+                    verdict = "kept"
+            found.append((row, event, verdict))
+    return found
+
+
+def _saved(solve: dict, stop: int) -> float:
+    clock = solve.get("clock", [])
+    return max(0.0, solve["wall_s"] - clock[stop]) if stop < len(clock) else 0.0
+
+
+def rule_lines(rows: list[dict]) -> list[str]:
+    solves = solves_with_verdicts(rows)
+    kept = [s for _, s, v in solves if v == "kept"]
+    lines = [f"{len(solves)} traced solves: {len(kept)} kept (converged, gait solved), "
+             f"{sum(v == 'converged-failed' for *_, v in solves)} converged but not a gait, "
+             f"{sum(v == 'failed' for *_, v in solves)} not converged; IPOPT time of the not-kept solves "
+             f"{sum(s['wall_s'] for _, s, v in solves if v != 'kept'):.1f} s.", "",
+             "| rule | kept solves it stops | other solves it stops | IPOPT s it saves | admissible |",
+             "|---|---|---|---|---|"]
+    for rule in RULES:
+        stops_kept = sum(rule(s) is not None for s in kept)
+        others = [(s, rule(s)) for _, s, v in solves if v != "kept"]
+        stopped = [(s, i) for s, i in others if i is not None]
+        saved = sum(_saved(s, i) for s, i in stopped)
+        lines.append(f"| {rule.__doc__} | {stops_kept} of {len(kept)} | {len(stopped)} of {len(others)} | "
+                     f"{saved:.1f} | {'yes' if stops_kept == 0 else 'no'} |")
+    return lines
+
+
+def point_lines(rows: list[dict]) -> list[str]:
+    lines = ["| set | point km/h, m, deg | from | status | wall s | IPOPT s (solves) | by path | judge s "
+             "(polish s) | NLP builds s | restoration its | other s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for row in rows:
+        events = row.get("events", [])
+        solves = [e for e in events if e["kind"] == "solve"]
+        by_path: dict[str, float] = defaultdict(float)
+        for e in solves:
+            by_path[f"{e['sequence']} {e['path'].split('>')[-1] if e['path'] else '?'}"] += e["wall_s"]
+        ipopt = sum(e["wall_s"] + e["build_s"] for e in solves)
+        judge = sum(e["wall_s"] for e in events if e["kind"] == "judge")
+        polish = sum(e["wall_s"] for e in events if e["kind"] == "judge polish")
+        builds = sum(e["wall_s"] for e in events if e["kind"] == "build")
+        restoration = sum(sum(e.get("restoration", [])) for e in solves)
+        wall = row.get("wall_s", math.nan)
+        status = row.get("status", "cut") if row.get("complete") else "cut (time limit)"
+        lines.append(f"| {row['kind']} | {', '.join(f'{a:g}' for a in row['target'])} | "
+                     f"{', '.join(f'{a:g}' for a in row['source'])} | {status} | {wall:.1f} | {ipopt:.1f} "
+                     f"({len(solves)}) | " + "; ".join(f"{k} {v:.1f}" for k, v in by_path.items())
+                     + f" | {judge:.1f} ({polish:.1f}) | {builds:.1f} | {restoration} | {wall - ipopt - judge - builds:.1f} |")
+    return lines
+
+
+def solve_lines(rows: list[dict]) -> list[str]:
+    lines = ["| point | sequence | path | duals | IPOPT status | its | restoration its (first) | wall s | "
+             "final inf_pr | verdict |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for row, s, verdict in solves_with_verdicts(rows):
+        r = np.asarray(s.get("restoration", []), dtype=bool)
+        first = int(np.argmax(r)) if r.any() else "-"
+        inf = s.get("inf_pr", [])
+        lines.append(f"| {row['kind']} {', '.join(f'{a:g}' for a in row['target'])} | {s['sequence']} | "
+                     f"{s['path']} | {'yes' if s['with_duals'] else 'no'} | {s['status']} | {s['iterations']} | "
+                     f"{int(r.sum())} ({first}) | {s['wall_s']:.1f} | {inf[-1] if inf else math.nan:.1e} | "
+                     f"{verdict} |")
+    return lines
+
+
+def markdown(rows: list[dict]) -> str:
+    loads = [f"{r['loadavg_start'][0]:.1f}" for r in rows if "loadavg_start" in r]
+    return "\n".join(
+        ["# Where failed KW table points spend their time; early-stop rules (issue 16 items 1, 3)", "",
+         "`python -m bench.gaits_failures` (see its docstring). Per point: whole wall time, IPOPT (instance "
+         "build + solves), judge (re-simulation, polish), NLP and derivative builds (first use of a structure in "
+         "the process; a table worker pays them once), other (conversions, Python).", ""] + point_lines(rows)
+        + ["", "## Every IPOPT solve", ""] + solve_lines(rows)
+        + ["", "## Early-stop rules", "", __doc__.split("\n\n")[1].replace("\n", " "), ""] + rule_lines(rows)
+        + ["", f"Load average at each point's start: {', '.join(loads)}."]) + "\n"
