@@ -1,0 +1,88 @@
+"""Load-weighted foot terms of the smoothing energy (not in the thesis): a LOADED sole
+point does not slide and sits on the plane; an unloaded one may roll or hover.
+
+Why. The thesis's tangential-speed term (6.13)-(6.14) gates each contact point by its
+height alone. Real soles roll near the ground at heel strike and push-off, so a height
+gate cannot tell a rolling unloaded point from a loaded one: at Table 6.1's sigma_pdot
+(0.05 m/s at 30 Hz) the term is large at the truth, and the smoother's default runs it at
+0.8 m/s (:data:`problems.smooth.smoother.CALIBRATED_SIGMA_PDOT`), too loose to stop skate.
+The distributed contact (:mod:`problems.smooth.forces`) already gives each sole point's
+force f_k in closed form, so each point's share of the body's weight,
+
+    s_k = n . f_k / g          (f_k per unit body mass, m/s^2; g = 9.80665 m/s^2),
+
+says how much it carries (0 for a point off the ground, about 1/2 for each of two points of
+a foot in single stance).
+
+What. Per inverse-dynamics frame t and sole point k, the residuals
+
+    e_slide,k  = s_k (I - n n^T) pdot_k / sigma_slide     (3, m/s over m/s)
+    e_height,k = s_k d_k / sigma_height                   (1, m over m)
+
+(pdot_k the point's forward-difference velocity, d_k its height over the plane), with the
+term E_foot = 1/2 sum_t |e_t|^2: a sum of squares, so the smoother's Gauss-Newton Hessian
+(:mod:`problems.smooth.hessian`) models it by J^T J like E_root. sigma_slide and
+sigma_height are given at 30 Hz and are (*) deviations of Table 6.1's rescaling (times
+sqrt(rate / 30)), so that the sum over frames means the same at every rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import casadi as ca
+
+from dynamics.gravity import STANDARD_GRAVITY
+
+TABLE_RATE_HZ = 30.0
+
+
+@dataclass(frozen=True)
+class FootTerms:
+    """Deviations of the load-weighted foot terms (module docstring), at ``rate_hz``:
+    sigma_slide (m/s) of a fully loaded point's tangential speed, sigma_height (m) of its
+    height over the plane (None: that residual is left out)."""
+
+    sigma_slide: float | None = 0.05
+    sigma_height: float | None = 0.005
+    rate_hz: float = TABLE_RATE_HZ
+
+    def __post_init__(self) -> None:
+        for name in ("sigma_slide", "sigma_height"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ValueError(f"FootTerms.{name} must be a positive finite number or None, got {value!r}")
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise ValueError(f"FootTerms.rate_hz must be positive, got {self.rate_hz!r}")
+
+    def at_rate(self, rate_hz: float) -> FootTerms:
+        """These deviations rescaled to ``rate_hz`` ((*) of Table 6.1: times sqrt(rate / 30))."""
+        k = math.sqrt(rate_hz / self.rate_hz)
+        scale = lambda s: None if s is None else s * k  # noqa: E731
+        return replace(self, sigma_slide=scale(self.sigma_slide), sigma_height=scale(self.sigma_height),
+                       rate_hz=float(rate_hz))
+
+    def n_residuals(self, n_points: int) -> int:
+        """Length of :func:`foot_residuals`'s vector for ``n_points`` sole points."""
+        return n_points * ((3 if self.sigma_slide is not None else 0) + (1 if self.sigma_height is not None else 0))
+
+
+def load_shares(forces, normal):
+    """s_k = n . f_k / g (1 x N) of the forces ``forces`` (3 x N, per unit body mass, m/s^2)."""
+    return ca.mtimes(normal.T, forces) / STANDARD_GRAVITY
+
+
+def foot_residuals(forces, heights, velocities, normal, terms: FootTerms):
+    """The residual vector e (module docstring) of one frame: ``forces`` (3 x N, m/s^2 per
+    unit mass), ``heights`` (1 x N, m), ``velocities`` (3 x N, m/s) of the N sole points,
+    ``normal`` (3, unit); ``terms`` already at the stage's rate. Slide residuals first
+    (point-major, 3 each), then heights."""
+    s = load_shares(forces, normal)
+    parts = []
+    if terms.sigma_slide is not None:
+        tangential = velocities - ca.mtimes(normal, ca.mtimes(normal.T, velocities))
+        parts.append(ca.vec(tangential * ca.repmat(s, 3, 1)) / terms.sigma_slide)
+    if terms.sigma_height is not None:
+        parts.append((s * heights).T / terms.sigma_height)
+    return ca.vertcat(*parts)
