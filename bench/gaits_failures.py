@@ -147,6 +147,9 @@ class Recorder:
             solution = solver.solve(guess, parameters, lam_g=lam_g, lam_x=lam_x)
             path = ">".join(reversed([f.function for f in inspect.stack()[1:16] if f.function in PATHS]))
             iterations = parse_ipopt_log(log.read_text()) if log.exists() else {}
+            stats = solver._solver.stats()  # where IPOPT's time went: derivative evaluations vs the rest
+            iterations["function_s"] = {k[len("t_wall_"):]: float(v) for k, v in stats.items()
+                                        if k.startswith("t_wall_")}
             recorder._emit({"kind": "solve", "sequence": recorder.sequence, "path": path, "build_s": build_s,
                             "cap_s": max_wall_time, "with_duals": lam_g is not None, "status": solution.status,
                             "success": solution.success, "iterations": solution.iterations,

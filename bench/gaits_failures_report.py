@@ -30,6 +30,20 @@ def _restoration_after(count: int) -> Callable[[dict], int | None]:
     return rule
 
 
+def _restoration_run(count: int) -> Callable[[dict], int | None]:
+    """Stop at the ``count``-th successive iteration of one restoration phase (what IPOPT's
+    own option ``max_resto_iter`` counts)."""
+    def rule(solve):
+        run = 0
+        for i, r in enumerate(solve.get("restoration", [])):
+            run = run + 1 if r else 0
+            if run >= count:
+                return i
+        return None
+    rule.__doc__ = f"successive restoration iterations >= {count} (max_resto_iter)"
+    return rule
+
+
 def _infeasible_at(iteration: int, level: float) -> Callable[[dict], int | None]:
     """Stop at ``iteration`` when inf_pr there (IPOPT's log) is still above ``level``."""
     def rule(solve):
@@ -55,6 +69,7 @@ def _small_steps(window: int, alpha: float, first: int) -> Callable[[dict], int 
 
 RULES: tuple[Callable[[dict], int | None], ...] = (
     _restoration_after(1), _restoration_after(5), _restoration_after(20),
+    _restoration_run(5), _restoration_run(10), _restoration_run(20), _restoration_run(40),
     _infeasible_at(30, 1e-2), _infeasible_at(50, 1e-3), _infeasible_at(100, 1e-4), _infeasible_at(100, 1e-6),
     _small_steps(10, 1e-2, 20), _small_steps(20, 1e-2, 40), _small_steps(30, 1e-3, 50),
 )

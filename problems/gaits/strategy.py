@@ -185,6 +185,11 @@ def _cap(options: SolverOptions) -> float:
     return float(options.extra.get("max_wall_time", math.inf))
 
 
+def _spent(options: SolverOptions) -> bool:
+    """Whether the search's wall-time budget is used up (never without a budget)."""
+    return DEADLINE in options.extra and time.perf_counter() >= options.extra[DEADLINE]
+
+
 def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: GaitRequest | None = None,
            options: SolverOptions = SolverOptions(), cold_fallback: bool = True,
            refinements: int = MAX_REFINEMENTS, warm_duals: tuple[np.ndarray, np.ndarray] | None = None,
@@ -220,9 +225,12 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
         solution = _warm_solve(request, model, problem, matched, options, duals, fast=True)
     if matched is not None and (solution is None or not solution.success):
         solution = _warm_solve(request, model, problem, matched, options, duals)
-        if not solution.success and warm_request is not None and not _same_point(warm_request, request):
+        if not solution.success and warm_request is not None and not _same_point(warm_request, request) \
+                and not _spent(options):
             solution = _continue(warm_request, request, matched, options, duals)
-    if solution is None or (not solution.success and cold_fallback):
+    if solution is None or (not solution.success and cold_fallback and not _spent(options)):
+        # (a cold start after the deadline would only build its coarse NLP, ~17 s, for a
+        # solve stopped at once: bench.gaits_failures, 5 km/h 0.5 m -4.3 deg bent-contact)
         solution = _cold_solve(request, model, problem, options)
     return _refine(request, model, problem, solution, options, refinements)
 

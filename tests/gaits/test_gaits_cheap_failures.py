@@ -52,6 +52,17 @@ def test_a_failed_warm_start_at_its_own_point_is_not_repeated(optimum, monkeypat
     assert len(calls) == 2                   # the direct solve, then the first continuation step (failed)
 
 
+def test_nothing_starts_after_the_search_budget(optimum, monkeypatch):
+    """A warm solve stopped by the search's wall-time budget is the search's answer: no
+    continuation step and no cold start (whose coarse NLP alone took ~17 s to build on the
+    KW table, for a solve that the spent budget stopped at once)."""
+    calls = _counting(monkeypatch)
+    spent = SolverOptions(extra={"max_wall_time": 1e-9})
+    other = dataclasses.replace(AW, speed_kmh=4.2)
+    found = search(AW, warm=optimum[3].w * 1.05, warm_request=other, options=spent, refinements=0)[3]
+    assert found.status == "Maximum_WallTime_Exceeded" and len(calls) == 1
+
+
 def test_the_judge_does_not_polish_a_gait_that_already_failed(optimum, monkeypatch):
     request, model, problem, solution = optimum
     polished = []
