@@ -17,8 +17,8 @@ population, not of the moved particle, so each move is a valid Metropolis kernel
   roll, heading), each leg (thigh angle, hip front/up, knee, ankle side/front).
 * Walker priors: the free 3D DOFs of (3.17) (torso lean, roll and heading; each leg's hip
   front/up, knee, ankle side/front; on a frame with a heel strike the heading also turns
-  the walker's plane about the stance contact, as the prior does), the stance origin's
-  horizontal drift (``WalkerPrior.origin_sd``) and the walker's angles
+  the walker's plane about the stance contact, as the prior does), the new stance foot's
+  horizontal placement on heel-strike frames (``WalkerPrior.origin_sd``) and the walker's angles
   (``WalkerPrior.angle_sd``: the walker's phase); the walker's velocities and controls are
   not moved. Fallen walkers are never moved.
 """
@@ -176,8 +176,10 @@ class WalkerMoves:
                  likelihood: Callable[[np.ndarray, np.ndarray], np.ndarray],
                  rng: np.random.Generator, residuals: Callable | None = None) -> tuple[WalkerState, np.ndarray, float]:
         """Moves of the vector [psi (13), origin drift x, y, walker angles (n_q)]: the
-        origin's drift only with the prior's ``origin_sd`` > 0 (N(0, origin_sd^2) per
-        coordinate), the angles only with ``angle_sd`` > 0 (N(x - angle_drift, angle_sd^2);
+        origin's drift only with the prior's ``origin_sd`` > 0 and only on a particle's
+        heel-strike frame (N(0, origin_sd^2) per coordinate: the new stance foot's
+        placement; between strikes the stance foot stays put), the angles only with
+        ``angle_sd`` > 0 (N(x - angle_drift, angle_sd^2);
         the 3D DOFs' (3.17) rows were set from the walker before that displacement, so their
         density does not change when the angles move). On a frame with a heel strike the
         heading DOF (torso_up) also sets the walker's plane, which turns about the stance
@@ -198,14 +200,16 @@ class WalkerMoves:
         forward_old = plane_axes(before.heading, self.prior.slope)[:, :, 0]
         origin_pre = state.origin - contact * (forward_old - plane_axes(state.heading, self.prior.slope)[:, :, 0])
         origin_pre[:, :2] -= state.drift  # the origin before this frame's turn and drift
-        extra_sd = np.r_[np.full(2, origin_sd), np.full(nq, angle_sd)]
+        struck = ~np.isclose(state.stride_time, before.stride_time + self.prior.dt)
+        # the origin's drift is the new stance foot's placement: drawn (and moved) on a heel-strike frame only
+        extra_sd = np.concatenate([np.where(struck, origin_sd, 0.0)[:, None] * np.ones((1, 2)),
+                                   np.full((n, nq), angle_sd)], axis=1)
         trans = Transition(np.concatenate([trans.base, extra_base], axis=1),
-                           np.concatenate([trans.scale, np.tile(extra_sd, (n, 1))], axis=1),
+                           np.concatenate([trans.scale, extra_sd], axis=1),
                            np.concatenate([trans.lower, np.full((n, 2 + nq), -np.inf)], axis=1),
                            np.concatenate([trans.upper, np.full((n, 2 + nq), np.inf)], axis=1))
-        movable = np.concatenate([np.tile(self.prior.free, (n, 1)), np.tile(extra_sd > 0, (n, 1))], axis=1)
+        movable = np.concatenate([np.tile(self.prior.free, (n, 1)), extra_sd > 0], axis=1)
         movable &= ~state.fallen[:, None]
-        struck = ~np.isclose(state.stride_time, before.stride_time + self.prior.dt)
 
         def build(v: np.ndarray, rows: np.ndarray) -> WalkerState:
             sub = state.take(rows)
@@ -217,8 +221,9 @@ class WalkerMoves:
             origin = origin_pre[rows] + contact[rows] * (
                 forward_old[rows] - plane_axes(heading, self.prior.slope)[:, :, 0])
             origin[:, :2] += v[:, d:d + 2]
+            placement = np.where(struck[rows, None], v[:, d:d + 2], sub.placement)
             return dataclasses.replace(sub, psi=psi, origin=origin, x=x, heading=heading, drift=v[:, d:d + 2],
-                                       angle_drift=v[:, d + 2:] - extra_base[rows, 2:])
+                                       angle_drift=v[:, d + 2:] - extra_base[rows, 2:], placement=placement)
 
         def evaluate(v: np.ndarray, rows: np.ndarray) -> np.ndarray:
             sub = build(v, np.nonzero(rows)[0])
@@ -247,3 +252,118 @@ class WalkerMoves:
 def moves_for(prior) -> KinematicMoves | WalkerMoves:
     """The Metropolis moves of ``prior`` (kinematic or walker)."""
     return KinematicMoves(prior) if hasattr(prior, "transition_arrays") else WalkerMoves(prior)
+
+
+PLACEMENT_STEP_M = 0.03
+"""Initial sd (m) of the placement moves' random walk (adapted towards ``TARGET_ACCEPTANCE``)."""
+
+
+@dataclass(frozen=True)
+class StanceHistory:
+    """World joints (N, L, J, 3) m of each particle's earlier frames of its current stance,
+    most recent first (slot k holds frame t - 1 - k), valid in the slots k < ``count`` (N,);
+    a stance longer than L frames (``count`` > L) is not moved any more (its early frames
+    have left the buffer)."""
+
+    joints: np.ndarray
+    count: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int, length: int, n_joints: int) -> "StanceHistory":
+        return cls(np.zeros((n, length, n_joints, 3)), np.zeros(n, dtype=int))
+
+    @property
+    def length(self) -> int:
+        return int(self.joints.shape[1])
+
+    def take(self, indices: np.ndarray) -> "StanceHistory":
+        return StanceHistory(self.joints[indices], self.count[indices])
+
+    def advance(self, previous: np.ndarray, new_stance: np.ndarray) -> "StanceHistory":
+        """The history one frame later: ``previous`` (N, J, 3) (the last frame's joints) in slot
+        0; particles flagged in ``new_stance`` (N,) started a stance on the new frame (count 0)."""
+        joints = np.concatenate([previous[:, None], self.joints[:, :-1]], axis=1)
+        return StanceHistory(joints, np.where(new_stance, 0, self.count + 1))
+
+
+class PlacementMoves:
+    """Metropolis moves of each walker's current stance placement over the whole stance so far.
+
+    Between heel strikes a walker's stance foot is fixed in the world (``WalkerPrior.step``):
+    the stance's horizontal placement ``WalkerState.placement`` d ~ N(0, origin_sd^2 I) is
+    drawn at its heel strike and every joint of every frame of the stance moves rigidly with
+    it (the walker's dynamics and the 3D DOFs do not depend on it). Given one frame, a foot
+    placement along a side camera's viewing ray is poorly observed (2 px of keypoint noise
+    is ~0.2 m of depth at 8 m), but a stance of 15-30 frames observes it well; moving it at
+    the strike frame only would leave the filter with a static parameter it cannot correct.
+    This kernel moves d at any frame t of the stance, with the rest of each particle's path
+    held: target p(d) prod_{s = strike}^{t-1} g_s(J_s + d - d_old) g_t(J_t + d - d_old)^beta
+    (the tempered path posterior; an MCMC move on the path space, the resample-move sampler of
+    Gilks & Berzuini 2001, so the set stays properly weighted). The earlier frames' joints
+    come from ``StanceHistory``; the genealogy keeps the joints recorded at each frame, and
+    ``pipeline.track`` carries each stance's final placement back over its frames. Gaussian
+    random walk on d (sd adapted between sweeps on the population's acceptance rate)."""
+
+    def __init__(self, prior, likelihood_at: Callable[[int, np.ndarray], np.ndarray]) -> None:
+        self.prior = prior
+        self.likelihood_at = likelihood_at
+        self.acceptance: list[float] = []
+
+    def __call__(self, frame: int, state: WalkerState, joints: np.ndarray, history: StanceHistory,
+                 log_g: np.ndarray, beta: float, n_sweeps: int, rng: np.random.Generator
+                 ) -> tuple[WalkerState, np.ndarray, StanceHistory, np.ndarray]:
+        """(state, joints (N, J, 3), history, log_g) after ``n_sweeps`` sweeps."""
+        sd = float(getattr(self.prior, "origin_sd", 0.0))
+        rows = np.nonzero(~state.fallen & (history.count <= history.length))[0]
+        if sd <= 0 or not rows.size or n_sweeps <= 0:
+            return state, joints, history, log_g
+        count = history.count[rows]
+
+        def past(hist: StanceHistory, delta: np.ndarray) -> np.ndarray:  # the stance's earlier frames' log g
+            total = np.zeros(len(rows))
+            for k in range(int(count.max(initial=0))):
+                sel = count > k
+                total[sel] += self.likelihood_at(frame - 1 - k, hist.joints[rows[sel], k] + delta[sel, None])
+            return total
+
+        zeros = np.zeros((len(rows), 3))
+        d, before = state.placement[rows].copy(), past(history, zeros)
+        offset = np.zeros((len(rows), 3))  # accepted displacement of each moved particle
+        g = log_g[rows].copy()
+        step, rates = min(sd, PLACEMENT_STEP_M), []
+        for _ in range(n_sweeps):
+            delta = np.zeros((len(rows), 3))
+            delta[:, :2] = step * rng.standard_normal((len(rows), 2))
+            new_d = d + delta[:, :2]
+            new_past = past(history, delta)  # history holds the accepted placements
+            new_g = self.likelihood_at(frame, joints[rows] + offset[:, None] + delta[:, None])
+            with np.errstate(invalid="ignore"):
+                log_r = (-0.5 * (np.sum(new_d ** 2, axis=1) - np.sum(d ** 2, axis=1)) / sd ** 2
+                         + new_past - before + beta * (new_g - g))
+            ok = np.isfinite(new_g) & np.isfinite(new_past)
+            accept = ok & (np.log(rng.random(len(rows))) < np.nan_to_num(log_r, nan=-np.inf))
+            d[accept], g[accept], before[accept] = new_d[accept], new_g[accept], new_past[accept]
+            offset[accept] += delta[accept]
+            history = self._shift_history(history, rows[accept], delta[accept], count[accept])
+            rate = float(accept.mean())
+            rates.append(rate)
+            step *= float(np.exp(rate - TARGET_ACCEPTANCE))
+        self.acceptance.append(float(np.mean(rates)))
+        joints = joints.copy()
+        joints[rows] += offset[:, None]
+        origin, placement, drift, log_g = state.origin.copy(), state.placement.copy(), state.drift.copy(), log_g.copy()
+        origin[rows] += offset
+        placement[rows] = d
+        strike = count == 0  # the stance began on this frame: its placement is this frame's drift
+        drift[rows[strike]] += offset[strike, :2]
+        log_g[rows] = g
+        return dataclasses.replace(state, origin=origin, placement=placement, drift=drift), joints, history, log_g
+
+    @staticmethod
+    def _shift_history(history: StanceHistory, rows: np.ndarray, delta: np.ndarray, count: np.ndarray) -> StanceHistory:
+        if not rows.size:
+            return history
+        joints = history.joints.copy()
+        valid = np.arange(history.length)[None, :] < count[:, None]  # (M, L)
+        joints[rows] += np.where(valid[:, :, None, None], delta[:, None, None, :], 0.0)
+        return StanceHistory(joints, history.count)

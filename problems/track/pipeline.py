@@ -15,6 +15,7 @@ settings, log-likelihood and timings (s).
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from dataclasses import dataclass, field
@@ -28,19 +29,22 @@ from problems.common.atomic import atomic_path
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import write_motion
 from problems.track.interfaces import Likelihood, MotionPrior, ParticleState
-from problems.track.moves import moves_for
+from problems.track.moves import PlacementMoves, StanceHistory, moves_for
 from problems.track.smc import Annealing, SMCConfig, SMCResult, run_smc
 
 
 @dataclass(frozen=True)
 class TrackState:
     """The prior's particle state with its world joints now and one frame before (m), and
-    the prior's state one frame before (``before``: the history the moves condition on)."""
+    the prior's state one frame before (``before``: the history the moves condition on);
+    ``stance``: the joints of the walker's earlier frames of its current stance (the
+    placement moves, ``moves.PlacementMoves``; None without them)."""
 
     inner: ParticleState
     joints: np.ndarray
     previous: np.ndarray | None
     before: ParticleState | None = None
+    stance: StanceHistory | None = None
 
     @property
     def n(self) -> int:
@@ -49,7 +53,8 @@ class TrackState:
     def take(self, indices: np.ndarray) -> "TrackState":
         return TrackState(self.inner.take(indices), self.joints[indices],
                           None if self.previous is None else self.previous[indices],
-                          None if self.before is None else self.before.take(indices))
+                          None if self.before is None else self.before.take(indices),
+                          None if self.stance is None else self.stance.take(indices))
 
 
 @dataclass(frozen=True)
@@ -71,14 +76,30 @@ class TrackerModel:
     likelihood has ``residuals`` (keypoints)."""
     acceptance: dict[int, list] = field(default_factory=dict)
     """Per frame, the Metropolis acceptance rate of each annealing stage's moves."""
+    placement: PlacementMoves | None = None
+    """Moves of each walker's stance placement over its stance so far (``placement_moves``);
+    the records then carry each particle's origin and stance length (``track`` uses them)."""
 
     def initial(self, n: int, rng: np.random.Generator) -> TrackState:
         inner = self.initial_state(n, rng)
-        return TrackState(inner, np.asarray(self.prior.joints(inner), dtype=float), None)
+        stance = None
+        if self.placement is not None:  # the first stance is placed as every later one (the moves' prior)
+            placement = self.prior.origin_sd * rng.standard_normal((n, 2))
+            origin = inner.origin.copy()
+            origin[:, :2] += placement
+            inner = dataclasses.replace(inner, origin=origin, placement=placement)
+        joints = np.asarray(self.prior.joints(inner), dtype=float)
+        if self.placement is not None:
+            stance = StanceHistory.empty(n, int(np.ceil(STANCE_BUFFER_S * self.prior.fps)), joints.shape[1])
+        return TrackState(inner, joints, None, stance=stance)
 
     def propagate(self, state: TrackState, frame: int, rng: np.random.Generator) -> TrackState:
         inner = self.prior.step(state.inner, rng)
-        return TrackState(inner, np.asarray(self.prior.joints(inner), dtype=float), state.joints, state.inner)
+        stance = None
+        if state.stance is not None:
+            struck = ~np.isclose(inner.stride_time, state.inner.stride_time + self.prior.dt)
+            stance = state.stance.advance(state.joints, struck)
+        return TrackState(inner, np.asarray(self.prior.joints(inner), dtype=float), state.joints, state.inner, stance)
 
     def move(self, frame: int, state: TrackState, log_g: np.ndarray, beta: float, n_moves: int,
              rng: np.random.Generator) -> tuple[TrackState, np.ndarray]:
@@ -100,8 +121,10 @@ class TrackerModel:
         inner, log_g, rate = self.moves(state.before, state.inner, log_g, beta, n_moves, likelihood, rng,
                                         residuals=residuals if use else None)
         self.acceptance.setdefault(frame, []).append(rate)
-        return TrackState(inner, np.asarray(self.prior.joints(inner), dtype=float), state.previous,
-                          state.before), log_g
+        joints, stance = np.asarray(self.prior.joints(inner), dtype=float), state.stance
+        if self.placement is not None and stance is not None:
+            inner, joints, stance, log_g = self.placement(frame, inner, joints, stance, log_g, beta, n_moves, rng)
+        return TrackState(inner, joints, state.previous, state.before, stance), log_g
 
     def observe(self, frame: int, state: TrackState) -> tuple[np.ndarray, np.ndarray]:
         """Likelihood of each particle; a walker that fell (``fallen``, frozen by the prior)
@@ -113,7 +136,12 @@ class TrackerModel:
             self.fallen_fraction[frame] = float(np.mean(fallen))
             if not np.all(fallen):
                 log_g = np.where(fallen, -np.inf, log_g)
-        return log_g, state.joints.astype(np.float32)
+        record = state.joints
+        if state.stance is not None:  # + the origin and the stance's earlier frames (``track``)
+            count = np.zeros((state.n, 1, 3))
+            count[:, 0, 0] = state.stance.count
+            record = np.concatenate([record, state.inner.origin[:, None], count], axis=1)
+        return log_g, record.astype(np.float32)
 
 
 def has_residuals(likelihood: Likelihood) -> bool:
@@ -167,23 +195,26 @@ viewing ray. Measured on the walk (kinematic prior, Laplace moves, fitted length
 pelvis-relative error 50 -> 37 mm; the head had leant 6 cm away from the camera on average)."""
 
 
-TRACKING_ORIGIN_SD = 0.02
-"""sd (m) per 30-Hz frame of the walkers' stance-origin diffusion when tracking
-(``WalkerPrior.origin_sd``; scaled by 30 / fps), ~10 cm after 1 s. Measured on the turning
-walk (AW, 100 particles, first 4 s, seed 0, with the angle diffusion and the heading move at
-heel strikes): abs / rel 424 / 95 mm with 0.01 m, 307 / 98 mm with 0.02 m (the absolute
-error is the walker's depth along the viewing ray: its heading lags the turn)."""
+TRACKING_ORIGIN_SD = 0.05
+"""sd (m) of each walker's horizontal stance placement, drawn at each heel strike
+(``WalkerPrior.origin_sd``): between strikes the stance foot stays where it was put, and the
+placement is moved over the stance's frames (``moves.PlacementMoves``). It replaces a
+per-frame origin random walk (0.02 m per 30-Hz frame) under which the stance foot slid:
+the tracking prior's stance contact moved 0.74 m/s besides its rolling, the walk's MAP
+stance sole 0.65 m/s (median; the truth's 0.011 m/s); now 0 (to 1e-12) and ~0.02-0.04 m/s.
+Measured with ``TRACKING_ANGLE_SD`` on the first 100 frames (100 particles, seed 0), abs /
+rel mm: walk 98 / 58 (0.05 m) and 87 / 76 (0.1 m); turning walk 256 / 71 and 145 / 79;
+OpenSim walk 195 / 135 and 235 / 113 (single runs: the seed dominates)."""
 
 
-TRACKING_ANGLE_SD = 0.005
+TRACKING_ANGLE_SD = 0.01
 """sd (rad) per 30-Hz frame of the AW walker's angle diffusion when tracking
 (``WalkerPrior.angle_sd``; scaled by 30 / fps): the walker's phase moves with the 3D DOFs
-and the origin in ``moves.WalkerMoves``. Measured (100 particles, first 4 s, seed 0, origin
-sd 0.01 m): walk abs / rel 111 / 72 mm without, 90 / 63 mm with 0.01 rad; turning walk
-509 / 81 mm without, 510 / 77 mm with 0.005 rad, 862 / 190 mm with 0.01 rad (and before
-``WalkerStepper.past_strike`` excluded displaced states with the swing foot through the
-ground, 0.01 rad lost the turning walk at 2.7 s: missed heel strikes). With this value, the
-0.02 m origin sd and the rows above: walk 95 / 63 mm."""
+and the stance placement in ``moves.WalkerMoves``. With the stance foot fixed between
+strikes the walker's legs must follow the image by their angles. Placement sd 0.05 m, abs /
+rel mm: the whole walk at 0.005 rad (300 particles) 204 / 117; its first 100 frames (100
+particles, seed 0) 98 / 58 at 0.01 rad, 83 / 56 at 0.02; the turning walk's first 100
+frames 595 / 125 at 0.005, 256 / 71 at 0.01, lost (every walker fell) at 0.02."""
 
 
 def make_prior(name: str, fps: float, height_m: float | None = None,
@@ -200,13 +231,13 @@ def make_prior(name: str, fps: float, height_m: float | None = None,
     if name == "anthropomorphic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
         prior = AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)
-        prior.origin_sd = TRACKING_ORIGIN_SD * 30.0 / fps
+        prior.origin_sd = TRACKING_ORIGIN_SD
         prior.angle_sd = TRACKING_ANGLE_SD * 30.0 / fps
         return prior, {}
     if name == "kneed":
         from problems.track.priors.kneed import KneedPrior
         prior = KneedPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)
-        prior.origin_sd = TRACKING_ORIGIN_SD * 30.0 / fps
+        prior.origin_sd = TRACKING_ORIGIN_SD
         return prior, {}
     if name == "kinematic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
@@ -256,21 +287,57 @@ def track(prior: MotionPrior, likelihood: Likelihood,
           initial_state: Callable[[int, np.random.Generator], ParticleState], config: SMCConfig,
           rng: np.random.Generator, prior_name: str, n_frames: int | None = None,
           progress: Callable[[int, float], None] | None = None,
-          info: Mapping[str, Any] | None = None, laplace: bool = True) -> TrackResult:
+          info: Mapping[str, Any] | None = None, laplace: bool = True, placement: bool = True) -> TrackResult:
     """Track over the likelihood's frames (or the first ``n_frames``); ``laplace``: with the
-    Gauss-Newton moves (``TrackerModel.laplace``)."""
+    Gauss-Newton moves (``TrackerModel.laplace``); ``placement``: with the walkers' stance
+    placement moves (``placement_moves``)."""
     frames = likelihood.n_frames if n_frames is None else min(int(n_frames), likelihood.n_frames)
-    model = TrackerModel(prior, likelihood, initial_state, frames,
-                         moves=None if config.annealing is None else moves_for(prior), laplace=laplace)
+    moves = None if config.annealing is None else moves_for(prior)
+    model = TrackerModel(prior, likelihood, initial_state, frames, moves=moves, laplace=laplace,
+                         placement=placement_moves(prior, likelihood) if placement and moves is not None else None)
     start = time.perf_counter()
     result = run_smc(model, config, rng, progress)
     seconds = time.perf_counter() - start
     fallen = (np.array([model.fallen_fraction.get(k, np.nan) for k in range(frames)])
               if model.fallen_fraction else None)
-    return TrackResult(names=tuple(prior.joint_names), fps=float(prior.fps),
-                       joints=result.map_path.astype(np.float64), mean_joints=result.means,
-                       smc=result, prior=prior_name, config=config, seconds=seconds, info=dict(info or {}),
-                       fallen_fraction=fallen)
+    n_joints = len(prior.joint_names)
+    path = result.map_path.astype(np.float64)
+    if model.placement is not None:
+        path = stance_path(path[:, :n_joints], path[:, n_joints], path[:, n_joints + 1, 0])
+    return TrackResult(names=tuple(prior.joint_names), fps=float(prior.fps), joints=path,
+                       mean_joints=result.means[:, :n_joints], smc=result, prior=prior_name, config=config,
+                       seconds=seconds, info=dict(info or {}), fallen_fraction=fallen)
+
+
+STANCE_BUFFER_S = 1.0
+"""Longest stance (s) whose placement the placement moves still move (``moves.StanceHistory``)."""
+
+
+def placement_moves(prior: MotionPrior, likelihood: Likelihood) -> PlacementMoves | None:
+    """``moves.PlacementMoves`` for a walker prior with a stance placement (``origin_sd`` > 0)
+    and a likelihood of keypoints (its earlier frames are re-evaluated at every move, cheap for
+    keypoints; the image likelihood's optical flow would also need each frame's previous
+    joints): None otherwise."""
+    if getattr(prior, "origin_sd", 0.0) <= 0 or not has_residuals(likelihood) or hasattr(prior, "transition_arrays"):
+        return None
+    names = prior.joint_names
+    return PlacementMoves(prior, lambda frame, joints: np.asarray(likelihood.log_likelihood(frame, joints, names),
+                                                                   dtype=float))
+
+
+def stance_path(joints: np.ndarray, origin: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """The MAP particle's path with each stance at its final placement: ``joints`` (T, J, 3)
+    as recorded frame by frame, ``origin`` (T, 3) the recorded walker origins, ``count`` (T,)
+    the stance's earlier frames (0: a stance starts on that frame). The placement moves
+    (``moves.PlacementMoves``) translate a stance's earlier frames together with its origin,
+    so frame s of a stance ending at frame e is at joints[s] + origin[e] - origin[s]."""
+    out = joints.copy()
+    starts = np.r_[np.nonzero(count == 0)[0], len(joints)]
+    if starts[0] != 0:
+        starts = np.r_[0, starts]
+    for a, b in zip(starts[:-1], starts[1:]):
+        out[a:b] += (origin[b - 1] - origin[a:b])[:, None, :]
+    return out
 
 
 def track_motion(result: TrackResult, source: str) -> Motion:

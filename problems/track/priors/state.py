@@ -49,7 +49,11 @@ class WalkerState:
     (N, 2) the horizontal displacement (m) of ``origin`` drawn on the last frame by the
     prior's origin diffusion (``WalkerPrior.origin_sd``; zeros without it); ``angle_drift``
     (N, n_q) the displacement (rad) of the walker's angles ``x[:, :n_q]`` drawn on the last
-    frame by the prior's angle diffusion (``WalkerPrior.angle_sd``; zeros without it).
+    frame by the prior's angle diffusion (``WalkerPrior.angle_sd``; zeros without it);
+    ``placement`` (N, 2) the horizontal displacement (m) of the current stance's origin from
+    where the walker's step put it: the drift drawn at the stance's heel strike, as moved since
+    (``moves.PlacementMoves``; zeros without origin diffusion). Between heel strikes the
+    prior never moves the origin: the stance foot is fixed in the world.
     """
 
     x: np.ndarray
@@ -65,10 +69,13 @@ class WalkerState:
     extra: dict[str, np.ndarray] = field(default_factory=dict)
     drift: np.ndarray | None = None
     angle_drift: np.ndarray | None = None
+    placement: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.drift is None:
             object.__setattr__(self, "drift", np.zeros((self.x.shape[0], 2)))
+        if self.placement is None:
+            object.__setattr__(self, "placement", np.zeros((self.x.shape[0], 2)))
         if self.angle_drift is None:
             object.__setattr__(self, "angle_drift", np.zeros((self.x.shape[0], self.x.shape[1] // 2)))
 

@@ -46,10 +46,15 @@ class WalkerPrior:
     leg_indices: tuple[int, int] = (0, 1)
     walker_dofs: tuple[str, ...] = ()
     origin_sd: float = 0.0
-    """sd (m) of a horizontal Gaussian displacement of each upright walker's stance origin per
-    frame (0: none, the walker's own gait). The tracker sets it (``pipeline.TRACKING_ORIGIN_SD``)
-    so that a gait whose speed or heading differs from the person's does not carry the whole
-    body away: the Metropolis moves can then re-anchor the origin (``moves.WalkerMoves``)."""
+    """sd (m) of a horizontal Gaussian displacement of the new stance foot's placement at
+    each heel strike (0: none, the walker's own gait): the stance origin moves by it on the
+    frame of the strike only, so between strikes the stance foot's contact stays where it
+    was put (it rolls, it never slides: a known ground and the foot's 2D keypoint then fix
+    its 3D position). The tracker sets it (``pipeline.TRACKING_ORIGIN_SD``) so that a gait
+    whose step length or heading differs from the person's does not carry the whole body
+    away: the Metropolis moves re-anchor each new foot placement (``moves.WalkerMoves``).
+    (Before, this was a per-frame random walk of the origin: the stance foot slid ~0.75 m/s
+    in the tracking prior, the MAP's ~0.65 m/s on the walk against the truth's 0.01 m/s.)"""
     angle_sd: float = 0.0
     """sd (rad) of a Gaussian displacement of each upright walker's angles ``x[:, :n_q]`` per
     frame, drawn after the frame's dynamics and 3D DOFs (0: none, the walker's own gait; the
@@ -129,16 +134,18 @@ class WalkerPrior:
         origin = origin + self.stepper.contact_x(x)[:, None] * (forward_old - forward_new)
         psi_prev = np.where(fallen[:, None], state.psi_prev, state.psi)
         drift = np.zeros((state.n, 2))
-        if self.origin_sd > 0:
-            drift[~fallen] = self.origin_sd * rng.standard_normal((int(np.sum(~fallen)), 2))
+        placed = struck & ~fallen  # the new stance foot is placed (with noise) at its strike only
+        if self.origin_sd > 0 and placed.any():
+            drift[placed] = self.origin_sd * rng.standard_normal((int(np.sum(placed)), 2))
             origin = origin.copy()
             origin[:, :2] += drift
         angle_drift = np.zeros((state.n, self.stepper.n_q))
         if self.angle_sd > 0:
             x = self._diffuse_angles(x, active, fallen, angle_drift, rng)
             psi[:, ~self.free] = self.walker_dof_values(x, stance_left)[:, ~self.free]
+        placement = np.where(placed[:, None], drift, state.placement)
         return WalkerState(x, active, stance_left, origin, heading, strike_angle, psi, psi_prev, since, fallen, extra,
-                           drift, angle_drift)
+                           drift, angle_drift, placement)
 
     def foot_spacing(self, state: WalkerState, swapped: np.ndarray) -> np.ndarray:
         """(N,) lateral offset (m, along the plane's left axis) of the swing heel from the
