@@ -228,14 +228,15 @@ def build_clip(clean: Motion, clean_name: str, variant: str, seed: int,
                       missing=missing, outliers=outliers, foot_gap=foot_gap)
 
 
-def build_corpus(seed: int = 0, data_dir: Path = DATA_DIR,
-                 clips: Sequence[str] = CLEAN_CLIPS) -> list[CorpusClip]:
-    """Every corpus clip (each clean clip of ``clips`` in each variant), in memory."""
+def build_corpus(seed: int = 0, data_dir: Path = DATA_DIR, clips: Sequence[str] = CLEAN_CLIPS,
+                 seconds: float | None = CLIP_SECONDS) -> list[CorpusClip]:
+    """Every corpus clip (each clean clip of ``clips`` in each variant, the first ``seconds``
+    of it: :func:`build_clip`), in memory."""
     out = []
     for name in clips:
         clean = read_motion(Path(data_dir) / f"{name}.h5")
         for variant in VARIANTS:
-            out.append(build_clip(clean, name, variant, seed))
+            out.append(build_clip(clean, name, variant, seed, seconds))
     return out
 
 

@@ -31,6 +31,10 @@ Splitting (:mod:`problems.smooth.cases`): ``--only`` names the cases (corpus cli
 (``clips/<case>.claim``), so two jobs on one ``--out`` never compute the same case; a job
 stopped by its time limit loses only the case it was computing (no file: "not run").
 The tables list every corpus case a run lacks as a "not run" row, with no numbers.
+``--threads`` sets the smoother's Hessian threads (1 in a shared job slot; results do not
+depend on it); ``--seconds`` builds a shorter corpus (each clip's first seconds) to
+smoke-test a run's scripts: its clip files record their length and never count for
+another length.
 
 A smoother that raises on a clip is recorded as ``crashed: <error>`` with no numbers (its
 targets fail) and the run goes on. The smoother is required: when ``problems.smooth.smoother``
@@ -47,7 +51,7 @@ import math
 import subprocess
 import sys
 import time
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -58,7 +62,8 @@ from problems.common.cli import FAILED, Parser
 from problems.smooth.baselines import BASELINES
 from problems.smooth.cases import (CLIP_DIR, claim, claim_owner, clip_path, parse_part, read_record, take_part,
                                   to_json, write_record)
-from problems.smooth.corpus import CLEAN_CLIPS, VARIANTS, CorpusClip, build_corpus, parameters, statistics
+from problems.smooth.corpus import (CLEAN_CLIPS, CLIP_SECONDS, VARIANTS, CorpusClip, build_corpus, parameters,
+                                   statistics)
 from problems.smooth.metrics import Output, clean_soles, fitted_soles, output_of_motion, output_of_result, score
 from problems.smooth.tables import COLUMNS, csv_text, draw_bars, markdown_tables, not_run_rows, tex_table, text_table
 from problems.smooth.targets import evaluate_targets
@@ -75,9 +80,10 @@ class SmootherUnavailable(RuntimeError):
     """The smoother cannot be imported: the evaluation refuses to run without it."""
 
 
-def load_smoother(rate_hz: float | None = None) -> Callable:
+def load_smoother(rate_hz: float | None = None, threads: int | None = None) -> Callable:
     """A function Motion -> SmoothResult running the smoother with its default options (the
-    output rate ``rate_hz`` if given) and printing its progress, or :class:`SmootherUnavailable`."""
+    output rate ``rate_hz`` and the Hessian threads ``threads`` if given) and printing its
+    progress, or :class:`SmootherUnavailable`."""
     try:
         from problems.smooth.smoother import SmoothOptions, smooth_motion
     except ImportError as exc:
@@ -87,7 +93,10 @@ def load_smoother(rate_hz: float | None = None) -> Callable:
     def progress(*args, **kwargs) -> None:
         print("      ", *args, file=sys.stderr, flush=True)
 
-    options = SmoothOptions() if rate_hz is None else SmoothOptions(rate_hz=rate_hz)
+    given = {k: v for k, v in (("rate_hz", rate_hz), ("threads", threads)) if v is not None}
+    if "threads" in given and "threads" not in {f.name for f in fields(SmoothOptions)}:
+        raise SmootherUnavailable("this smoother has no 'threads' option: run without --threads")
+    options = SmoothOptions(**given)
 
     def run(motion):
         return smooth_motion(motion, options, progress)
@@ -163,15 +172,22 @@ def evaluate_clip(clip: CorpusClip, methods: Sequence[str], smoother: Callable |
     return rows, stages
 
 
-def collect(out: Path, corpus: Sequence[CorpusClip], seed: int) -> tuple[list[dict], dict[str, dict]]:
-    """(rows of every corpus clip that has a file of this seed, in corpus order with the
-    methods in :data:`METHODS` order; the records by clip)."""
+def _same_corpus(record: dict | None, seed: int, seconds: float) -> bool:
+    """A clip file made from this corpus: the same seed and clip length (files without a
+    length were made at :data:`CLIP_SECONDS`)."""
+    return record is not None and record.get("seed") == seed and record.get("seconds", CLIP_SECONDS) == seconds
+
+
+def collect(out: Path, corpus: Sequence[CorpusClip], seed: int,
+            seconds: float = CLIP_SECONDS) -> tuple[list[dict], dict[str, dict]]:
+    """(rows of every corpus clip that has a file of this seed and clip length, in corpus
+    order with the methods in :data:`METHODS` order; the records by clip)."""
     order = {m: i for i, m in enumerate(REFERENCE_ROWS + METHODS)}
     rows: list[dict] = []
     records: dict[str, dict] = {}
     for clip in corpus:
         record = read_record(clip_path(out, clip.name))
-        if record is None or record.get("seed") != seed:
+        if not _same_corpus(record, seed, seconds):
             continue
         records[clip.name] = record
         rows += sorted(record["rows"], key=lambda r: order.get(r["method"], len(order)))
@@ -179,14 +195,14 @@ def collect(out: Path, corpus: Sequence[CorpusClip], seed: int) -> tuple[list[di
 
 
 def write_tables(out: Path, corpus: Sequence[CorpusClip], seed: int, methods: Sequence[str],
-                 command: str) -> dict:
+                 command: str, seconds: float = CLIP_SECONDS) -> dict:
     """Rebuild metrics.csv, metrics.tex and summary.json from the clip files; returns the summary."""
-    rows, records = collect(out, corpus, seed)
+    rows, records = collect(out, corpus, seed, seconds)
     smoothed = [c.name for c in corpus if c.name in records
                 and any(r["method"] == SMOOTHER for r in records[c.name]["rows"])]
     baselines = [m for m in BASELINES if any(r["method"] == m for r in rows)]
     summary = {
-        "command": command, "seed": seed, "corpus": parameters(),
+        "command": command, "seed": seed, "clip_seconds": seconds, "corpus": parameters(),
         "clips_done": [c.name for c in corpus if c.name in records],
         "clips_missing": [c.name for c in corpus if c.name not in records],
         "complete": len(records) == len(corpus),
@@ -230,6 +246,9 @@ def _parser() -> Parser:
     parser.add_argument("--rate", type=float, default=None,
                         help="smoother output rate in Hz (default: SmoothOptions' 120 Hz); a clip file made at "
                              "another rate gets its smoother row recomputed")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="threads the smoother evaluates its Hessian blocks on (integer >= 1; default: "
+                             "SmoothOptions'; the results do not depend on it; 1 in a shared job slot)")
     parser.add_argument("--video", default="deepmimic_jump-global",
                         help="corpus clip whose smoother result is rendered to <clip>.mp4 ('' for none)")
     parser.add_argument("--no-plots", action="store_true",
@@ -237,6 +256,9 @@ def _parser() -> Parser:
                              "the bars later)")
     parser.add_argument("--replot", action="store_true",
                         help="only rebuild the tables and bar figures from --out/clips; evaluates nothing")
+    parser.add_argument("--seconds", type=float, default=None,
+                        help=f"length of each corpus clip in s (default {CLIP_SECONDS:g}); a shorter corpus "
+                             "smoke-tests a run, only with --clips that can be cut (not the force-plate walk)")
     parser.add_argument("--only", default="",
                         help="comma-separated corpus cases to run, in this order (e.g. deepmimic_walk-global); "
                              "replaces --clips/--variants")
@@ -277,7 +299,7 @@ def _run_case(out: Path, clip: CorpusClip, methods: Sequence[str], smoother: Cal
     """Compute the methods ``clip``'s file lacks and write the file; False when nothing was to do."""
     path = clip_path(out, clip.name)
     record = None if args.redo else read_record(path)
-    if record is not None and record.get("seed") != args.seed:
+    if not _same_corpus(record, args.seed, args.seconds):
         record = None
     if record is not None and SMOOTHER in methods and record.get("rate_hz", DEFAULT_RATE_HZ) != rate:
         record["rows"] = [r for r in record["rows"] if r["method"] != SMOOTHER]   # made at another rate
@@ -289,7 +311,7 @@ def _run_case(out: Path, clip: CorpusClip, methods: Sequence[str], smoother: Cal
     print(f"{head}: {', '.join(todo)}", file=sys.stderr, flush=True)
     rows, stages = evaluate_clip(clip, todo, smoother, after_smoothing)
     kept = [r for r in (record["rows"] if record is not None else []) if r["method"] not in REFERENCE_ROWS]
-    write_record(path, {"clip": clip.name, "seed": args.seed, "rows": reference_rows(clip) + kept + rows,
+    write_record(path, {"clip": clip.name, "seed": args.seed, "seconds": args.seconds, "rows": reference_rows(clip) + kept + rows,
                         "code": code if SMOOTHER in todo else (record or {}).get("code"),
                         "rate_hz": rate if SMOOTHER in todo else (record or {}).get("rate_hz"),
                         "stages": stages if SMOOTHER in todo else (record or {}).get("stages", [])})
@@ -313,22 +335,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--seed must be >= 0, got {args.seed}")
     if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
         parser.error(f"--rate must be a positive number of Hz, got {args.rate}")
+    if args.threads is not None and args.threads < 1:
+        parser.error(f"--threads must be an integer >= 1, got {args.threads}")
     if args.budget is not None and not (math.isfinite(args.budget) and args.budget >= 0):
         parser.error(f"--budget must be a number of seconds >= 0, got {args.budget}")
     out = args.out
     if out.exists() and not out.is_dir():
         parser.error(f"--out {out} exists and is not a directory")
-    full_corpus = build_corpus(args.seed)
+    if args.seconds is None:
+        args.seconds = CLIP_SECONDS
+        full_corpus = build_corpus(args.seed)
+    elif not (math.isfinite(args.seconds) and args.seconds > 0):
+        parser.error(f"--seconds must be a positive number of s, got {args.seconds}")
+    else:
+        try:
+            full_corpus = build_corpus(args.seed, clips=clips, seconds=args.seconds)
+        except ValueError as exc:
+            parser.error(f"--seconds {args.seconds:g}: {exc}")
     command = "python -m problems.smooth.evaluation " + " ".join(argv if argv is not None else sys.argv[1:])
     if args.replot:
         if not (out / CLIP_DIR).is_dir():
             parser.error(f"--replot: no {out / CLIP_DIR}")
-        rows, _ = collect(out, full_corpus, args.seed)
-        write_tables(out, full_corpus, args.seed, methods, command)
+        rows, _ = collect(out, full_corpus, args.seed, args.seconds)
+        write_tables(out, full_corpus, args.seed, methods, command, args.seconds)
         draw_bars(rows, REFERENCE_ROWS[:1] + METHODS, out)
         return 0
     try:
-        smoother = load_smoother(args.rate) if SMOOTHER in methods else None
+        smoother = load_smoother(args.rate, args.threads) if SMOOTHER in methods else None
     except SmootherUnavailable as exc:
         print(f"error: {exc}", file=sys.stderr)
         return FAILED
@@ -359,9 +392,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"{head}: claimed by {owner or 'another job'}, skipped", file=sys.stderr, flush=True)
                 continue
             if _run_case(out, clip, methods, smoother, after_smoothing, args, code, rate, head):
-                write_tables(out, full_corpus, args.seed, methods, command)
-    summary = write_tables(out, full_corpus, args.seed, methods, command)
-    rows, _ = collect(out, full_corpus, args.seed)
+                write_tables(out, full_corpus, args.seed, methods, command, args.seconds)
+    summary = write_tables(out, full_corpus, args.seed, methods, command, args.seconds)
+    rows, _ = collect(out, full_corpus, args.seed, args.seconds)
     if rows:
         if not args.no_plots:
             draw_bars(rows, REFERENCE_ROWS[:1] + METHODS, out)

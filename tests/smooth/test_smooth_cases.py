@@ -66,7 +66,7 @@ def fake_smoother(monkeypatch):
 
     calls: list[str] = []
 
-    def load(rate=None):
+    def load(rate=None, threads=None):
         def run(motion):
             calls.append(motion.source)
             time.sleep(0.3)

@@ -217,7 +217,7 @@ def test_smoother_path_scores_judges_and_records_a_crash(tmp_path, monkeypatch):
             raise RuntimeError("stand-in failure\nsecond line")
         return _stand_in(motion)
 
-    monkeypatch.setattr(evaluation, "load_smoother", lambda rate=None: fake_smoother)
+    monkeypatch.setattr(evaluation, "load_smoother", lambda rate=None, threads=None: fake_smoother)
     out = tmp_path / "r"
     assert evaluation.main(["--out", str(out), "--methods", "smoother,moving_average",
                             "--clips", "opensim_gait2354_walk", "--no-plots", "--video", ""]) == 0
@@ -238,7 +238,7 @@ def test_a_clip_made_at_another_rate_gets_its_smoother_row_again(tmp_path, monke
     assert evaluation.DEFAULT_RATE_HZ == SmoothOptions().rate_hz
     rates = []
 
-    def load(rate=None):
+    def load(rate=None, threads=None):
         rates.append(rate)
         return lambda motion: _stand_in(motion, rate or 120.0)
 
@@ -260,3 +260,26 @@ def test_a_clip_made_at_another_rate_gets_its_smoother_row_again(tmp_path, monke
     assert summary["smoother_rate_hz"] == {"opensim_gait2354_walk-global": 120.0}
     with pytest.raises(SystemExit):
         evaluation.main(args + ["--rate", "-1"])
+
+
+def test_a_short_corpus_smoke_run_is_kept_apart_from_the_2_s_one(tmp_path, monkeypatch, capsys):
+    """--seconds builds the corpus from the first seconds of each clip (a smoke test of a
+    run's scripts); its clip files say so and a run of another length does not count them;
+    a clip that cannot be cut (force plates), --seconds <= 0 and --threads < 1 are bad input."""
+    monkeypatch.setattr(evaluation, "load_smoother", lambda rate=None, threads=None: lambda m: _stand_in(m, rate))
+    out = tmp_path / "short"
+    args = ["--out", str(out), "--clips", "deepmimic_jump", "--variants", "global", "--no-plots", "--video", "",
+            "--rate", "30", "--methods", "smoother"]
+    assert evaluation.main(args + ["--seconds", "0.2"]) == 0
+    record = json.loads((out / "clips" / "deepmimic_jump-global.json").read_text())
+    assert record["seconds"] == 0.2 and [r["method"] for r in record["rows"]] == ["input", "clean", "smoother"]
+    assert record["rows"][0]["coverage"] > 0 and record["rate_hz"] == 30.0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["clip_seconds"] == 0.2 and summary["clips_done"] == ["deepmimic_jump-global"]
+    assert evaluation.collect(out, build_corpus(0, clips=["deepmimic_jump"]), 0)[1] == {}   # not the 2-s corpus
+    capsys.readouterr()
+    for bad in (["--seconds", "0.2", "--clips", "opensim_gait2354_walk"], ["--seconds", "0"], ["--threads", "0"]):
+        with pytest.raises(SystemExit) as exit_info:
+            evaluation.main(args[:2] + ["--no-plots"] + bad)
+        assert exit_info.value.code == 2
+        assert capsys.readouterr().err.strip().count("\n") <= 1
