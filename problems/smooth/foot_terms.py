@@ -9,21 +9,29 @@ gate cannot tell a rolling unloaded point from a loaded one: at Table 6.1's sigm
 The distributed contact (:mod:`problems.smooth.forces`) already gives each sole point's
 force f_k in closed form, so each point's share of the body's weight,
 
-    s_k = n . f_k / g          (f_k per unit body mass, m/s^2; g = 9.80665 m/s^2),
+    s_k = u . f_k / g          (f_k per unit body mass, m/s^2; g = 9.80665 m/s^2; u up),
 
 says how much it carries (0 for a point off the ground, about 1/2 for each of two points of
 a foot in single stance).
 
 What. Per inverse-dynamics frame t and sole point k, the residuals
 
-    e_slide,k  = s_k (I - n n^T) pdot_k / sigma_slide     (3, m/s over m/s)
+    e_slide,k  = s_k (I - u u^T) pdot_k / sigma_slide     (3, m/s over m/s)
     e_height,k = s_k d_k / sigma_height                   (1, m over m)
 
-(pdot_k the point's forward-difference velocity, d_k its height over the plane), with the
-term E_foot = 1/2 sum_t |e_t|^2: a sum of squares, so the smoother's Gauss-Newton Hessian
-(:mod:`problems.smooth.hessian`) models it by J^T J like E_root. sigma_slide and
+(pdot_k the point's forward-difference velocity, d_k its height over the estimated plane),
+with the term E_foot = 1/2 sum_t |e_t|^2: a sum of squares, so the smoother's Gauss-Newton
+Hessian (:mod:`problems.smooth.hessian`) models it by J^T J like E_root. sigma_slide and
 sigma_height are given at 30 Hz and are (*) deviations of Table 6.1's rescaling (times
 sqrt(rate / 30)), so that the sum over frames means the same at every rate.
+
+Vertical. The share s_k = u . f_k / g and the slide's projection use the file's ``up`` u,
+not the estimated ground normal n: the slide residual says how loaded feet move, not where
+the plane is (only e_height does), and with n the ground's lateral tilt, which the energy
+hardly determines (friction absorbs a tilted gravity), followed the slide residual (1 s
+cuts of the corpus walk / run, one 30 Hz stage, 60 iterations: ground 5.72 / 5.04 deg off
+with n, 4.34 / 3.65 with u; skate 7.6 / 16.2 mm with n, 9.2 / 16.9 with u). On a floor
+tilted by a few degrees the difference is that of cos(tilt) in the slide.
 """
 
 from __future__ import annotations
@@ -68,20 +76,21 @@ class FootTerms:
         return n_points * ((3 if self.sigma_slide is not None else 0) + (1 if self.sigma_height is not None else 0))
 
 
-def load_shares(forces, normal):
-    """s_k = n . f_k / g (1 x N) of the forces ``forces`` (3 x N, per unit body mass, m/s^2)."""
-    return ca.mtimes(normal.T, forces) / STANDARD_GRAVITY
+def load_shares(forces, vertical):
+    """s_k = u . f_k / g (1 x N) of the forces ``forces`` (3 x N, per unit body mass, m/s^2)
+    along ``vertical`` u (3, unit)."""
+    return ca.mtimes(vertical.T, forces) / STANDARD_GRAVITY
 
 
-def foot_residuals(forces, heights, velocities, normal, terms: FootTerms):
+def foot_residuals(forces, heights, velocities, vertical, terms: FootTerms):
     """The residual vector e (module docstring) of one frame: ``forces`` (3 x N, m/s^2 per
-    unit mass), ``heights`` (1 x N, m), ``velocities`` (3 x N, m/s) of the N sole points,
-    ``normal`` (3, unit); ``terms`` already at the stage's rate. Slide residuals first
-    (point-major, 3 each), then heights."""
-    s = load_shares(forces, normal)
+    unit mass), ``heights`` (1 x N, m, over the estimated plane), ``velocities`` (3 x N, m/s)
+    of the N sole points, ``vertical`` the file's up u (3, unit); ``terms`` already at the
+    stage's rate. Slide residuals first (point-major, 3 each), then heights."""
+    s = load_shares(forces, vertical)
     parts = []
     if terms.sigma_slide is not None:
-        tangential = velocities - ca.mtimes(normal, ca.mtimes(normal.T, velocities))
+        tangential = velocities - ca.mtimes(vertical, ca.mtimes(vertical.T, velocities))
         parts.append(ca.vec(tangential * ca.repmat(s, 3, 1)) / terms.sigma_slide)
     if terms.sigma_height is not None:
         parts.append((s * heights).T / terms.sigma_height)

@@ -37,8 +37,8 @@ def test_residuals_by_hand():
     assert np.allclose(only, [0.3, 0.0], atol=1e-12)
 
 
-def test_tilted_normal_by_hand():
-    """A normal tilted 30 deg about x: the share is the force along it, the tangential
+def test_tilted_vertical_by_hand():
+    """A vertical tilted 30 deg about x: the share is the force along it, the tangential
     velocity the part orthogonal to it."""
     c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
     n = np.array([0.0, -s, c])
