@@ -46,6 +46,24 @@ Terms (values summed over frames; forces and torques per unit body mass, see
   the default 0.1 deg, MPJPE 39.3 / 38.7 / 38.4 mm). Not for world-frame
   tracks: there the trajectory observes gravity, and the prior would bias a tilted world
   (the round trip's 3 deg: 0.74 -> 1.60 deg with it).
+* ``support`` (not in the thesis): a_s log(1 + h+^2 / s^2) per frame, h+ the smooth
+  positive part of the frame's lowest contact point height over the plane
+  (:func:`support_term`; a_s = ``Weights.a_support`` on pelvis-relative tracks,
+  ``a_support_world`` on world-frame ones; s = ``support_height``). Why: a pelvis-relative
+  track leaves the root's global trajectory to the energy, and a ballistic flight (the
+  pelvis on a parabola with -g) needs no contact force and almost no root force, while a
+  contact motion leaves some unilateral root force (its kinematics are never exactly
+  consistent): the energy preferred flying. Corpus opensim_gait2354_walk-relative, one
+  stage at 60 Hz, without the term: first 0.6 s, one flight of the whole cut (pelvis
+  85 -> 125 -> 83 cm, g t^2 / 8 = 44 cm), E 4612 against 9059 at a grounded solve; first
+  second, two hops of 7 and 16 cm (E_root 61, at the clean clip's fit and true ground
+  7613); the 2 s corpus clips ended 1.2-3.1 m above their planes. A frame whose lowest
+  point touches costs about nothing; a frame in the air a_s log(1 + h^2/s^2), growing only
+  as the logarithm of the height. Not a constraint: which frames leave the ground is the
+  energy's choice, but with the smoother's a_s (100 per frame at 30 Hz) a run's real
+  10 cm flights of 4-5 frames are flattened onto the ground too (the DeepMimic run,
+  relative, first second: no frame above 0.2 cm), as nothing on a relative track tells a
+  short flight from a grounded frame except the dynamics, which both satisfy.
 * ``pose`` (not in the thesis): sum over the joint coordinates (every coordinate but the
   root's position and orientation) of (q_tk - qbar_tk)^2 / (2 sigma_pose^2), qbar the
   kinematic fit. Weak (sigma_pose 0.1 per quaternion component, about 11 degrees, at
@@ -74,7 +92,7 @@ ROOT_COORDINATES = 7
 """The root's position (3) and orientation quaternion (4) lead every pose (``Body3D``); the
 pose prior leaves them free."""
 THETA_NAMES = ("ground_a", "ground_b", "offset", "gravity_a", "gravity_b", "log_kn", "log_gn", "log_g_tan")
-TERM_NAMES = ("data", "quat", "penetration", "pelvis", "slide", "root", "torque_smooth", "gravity", "pose")
+TERM_NAMES = ("data", "quat", "penetration", "pelvis", "support", "slide", "root", "torque_smooth", "gravity", "pose")
 
 
 def sigmoid(x, zeta: float):
@@ -180,8 +198,10 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     heights = ca.mtimes(normal.T, C) - offset
     penetration = w8.a_d * ca.sum2(ca.exp(-w8.b * heights))
     pelvis_term = (ca.dot(normal, P[:, pelvis]) - offset - w8.d0) ** 2 / (2 * w8.sigma_d**2)
-    frame = ca.Function("smooth_frame", [q, theta, y, w], [data, quat, penetration, pelvis_term],
-                        ["q", "theta", "y", "w"], ["data", "quat", "penetration", "pelvis"])
+    support = support_term(heights, w8.a_support if root_relative else w8.a_support_world,
+                           w8.support_height, w8.support_softness)
+    frame = ca.Function("smooth_frame", [q, theta, y, w], [data, quat, penetration, pelvis_term, support],
+                        ["q", "theta", "y", "w"], ["data", "quat", "penetration", "pelvis", "support"])
 
     # two frames: tangential speed of contact points near the ground
     velocity = velocity_function(PoseLayout.of(body))
@@ -248,6 +268,21 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     return EnergyFunctions(frame, pair, dynamics, gravity_fn, pose, curvature, columns, inverse, velocity, dt, mass)
 
 
+def support_term(heights, a: float, s: float, tau: float):
+    """The support term of one frame (not in the thesis; module docstring): ``heights`` 1 x N
+    (casadi) of the contact points over the plane (m); weight ``a`` (per frame), height
+    scale ``s`` (m) and softness ``tau`` (m).
+
+    a log(1 + h+^2 / s^2) with h = -tau log sum_k exp(-d_k / tau) (a soft minimum, at most
+    tau log N below the lowest point) and h+ = (h + sqrt(h^2 + tau^2)) / 2 (a smooth
+    positive part, tau/2 at h = 0): twice differentiable, about 0 when the lowest point
+    touches, and growing only as the logarithm of the height, so that a frame in the air
+    costs a bounded amount."""
+    h = -tau * ca.logsumexp(-heights.T / tau)
+    h_plus = 0.5 * (h + ca.sqrt(h**2 + tau**2))
+    return a * ca.log1p(h_plus**2 / s**2)
+
+
 def sequence_energy(fns: EnergyFunctions, Q, theta, Y, W, QBAR) -> dict[str, object]:
     """Every term of the energy of a whole sequence: ``Q`` n_q x T (casadi, frames as
     columns), ``Y`` 3J x T, ``W`` J x T, ``QBAR`` n_q x T the pose prior's poses. Needs
@@ -257,13 +292,13 @@ def sequence_energy(fns: EnergyFunctions, Q, theta, Y, W, QBAR) -> dict[str, obj
         raise ValueError(f"need at least 4 frames, got {T}")
     J = len(fns.columns)
     Ycols = ca.reshape(Y, 3, J * T)
-    data, quat, pen, pelvis = fns.frame.map(T)(Q, theta, Ycols, W)
+    data, quat, pen, pelvis, support = fns.frame.map(T)(Q, theta, Ycols, W)
     slide = fns.pair.map(T - 1)(Q[:, :-1], Q[:, 1:], theta)
     root, tau_scaled, *_ = fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)
     diff = tau_scaled[:, 1:] - tau_scaled[:, :-1]
     return {
         "data": ca.sum2(data), "quat": ca.sum2(quat), "penetration": ca.sum2(pen),
-        "pelvis": ca.sum2(pelvis), "slide": ca.sum2(slide), "root": ca.sum2(root),
+        "pelvis": ca.sum2(pelvis), "support": ca.sum2(support), "slide": ca.sum2(slide), "root": ca.sum2(root),
         "torque_smooth": 0.5 * ca.sumsqr(diff), "gravity": fns.gravity(theta),
         "pose": ca.sum2(fns.pose.map(T)(Q, QBAR)),
     }

@@ -49,9 +49,9 @@ from problems.smooth.ground import sole_plane
 from problems.smooth.plausibility import ground_contact_failure
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.result import SmoothResult, StageReport
-from problems.smooth.stage import Stage, StageSolution
-from problems.smooth.weights import (GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT, ContactConstants,
-                                     Weights)
+from problems.smooth.stage import THREADS, Stage, StageSolution
+from problems.smooth.weights import (GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT, SUPPORT_WEIGHT,
+                                     ContactConstants, Weights)
 
 MIN_FRAMES = 4
 """Fewest input frames (the torque-smoothness term needs two inverse-dynamics frames)."""
@@ -125,7 +125,8 @@ class SmoothOptions:
     weights: Table 6.1 (given at ``weights.rate_hz`` = 30 Hz, rescaled to every stage) with
         the data term's sigma_e, the tangential-speed term's sigma_pdot and the ankle
         pronation's sigma_dtau calibrated (``CALIBRATED_SIGMA_E``, ``CALIBRATED_SIGMA_PDOT``,
-        ``CALIBRATED_SIGMA_DTAU_PRON``).
+        ``CALIBRATED_SIGMA_DTAU_PRON``) and the support term on pelvis-relative tracks
+        (``SUPPORT_WEIGHT``, not in the thesis).
     contact: the contact law's fixed constants; contact_segments: segments whose contact
         points carry contact forces and enter E_p, E_pdot (None: all 88 points).
     max_iterations, print_level: IPOPT per stage; tolerance: IPOPT's acceptable level
@@ -137,11 +138,13 @@ class SmoothOptions:
         exact) or "exact" (:mod:`problems.smooth.stage`).
     root_relative: override ``Motion.root_relative`` (None: take the motion's).
     staged: refine from the data rate up (False: one stage at ``rate_hz``).
+    threads: threads the Hessian blocks are evaluated on (:class:`problems.smooth.stage.Stage`;
+        the result does not depend on it; 1 for runs that share the machine).
     """
 
     rate_hz: float = 120.0
     weights: Weights = field(default_factory=lambda: Weights(
-        sigma_e=CALIBRATED_SIGMA_E, sigma_pdot=CALIBRATED_SIGMA_PDOT,
+        sigma_e=CALIBRATED_SIGMA_E, sigma_pdot=CALIBRATED_SIGMA_PDOT, a_support=SUPPORT_WEIGHT,
         sigma_dtau={**SIGMA_DTAU_BY_JOINT, "l_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
                     "r_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON}))
     contact: ContactConstants = field(default_factory=ContactConstants)
@@ -153,12 +156,15 @@ class SmoothOptions:
 
     root_relative: bool | None = None
     staged: bool = True
+    threads: int = THREADS
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz) and self.rate_hz > 0):
             raise ValueError(f"rate_hz must be a positive number of Hz, got {self.rate_hz!r}")
         if self.max_iterations < 1 or not self.tolerance > 0:
             raise ValueError("max_iterations must be >= 1 and tolerance positive")
+        if not (isinstance(self.threads, int) and self.threads >= 1):
+            raise ValueError(f"threads must be an integer >= 1, got {self.threads!r}")
 
 
 def check_input(motion: Motion) -> None:
@@ -285,7 +291,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
         built = time.perf_counter()
         stage = Stage(body, motion.names, up, len(t_stage), rate, options.weights, root_relative,
                       options.contact, options.contact_segments, options.max_iterations,
-                      options.tolerance, options.print_level, options.hessian)
+                      options.tolerance, options.print_level, options.hessian, threads=options.threads)
         y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
         p = stage.parameters(y, w, resample_poses(q_fit, motion.t, t_stage, body.quaternion_offsets))
         if theta is None:

@@ -50,6 +50,13 @@ class Weights:
     :mod:`problems.smooth.energy`) per joint coordinate from the kinematic fit, in the
     coordinate's own unit (quaternion component, about half the rotation angle in rad;
     hinge angle, rad), a (*) deviation.
+    a_support, a_support_world, support_height (m), support_softness (m): the support term
+    (not in the thesis; :mod:`problems.smooth.energy`), a log(1 + h+^2 / support_height^2)
+    per frame of the smooth positive part h+ of the frame's lowest contact point height (a
+    soft minimum with softness support_softness), a = a_support on pelvis-relative tracks,
+    a_support_world on world-frame ones. Weights per frame at ``rate_hz``, rescaled by
+    rate_hz / N (so that their sum over the frames of a clip means the same at every rate);
+    0 (Table 6.1, the defaults here) leaves the term out.
     """
 
     rate_hz: float = TABLE_RATE_HZ
@@ -67,16 +74,23 @@ class Weights:
     student_n: float = 150.0
     sigma_e: float = 0.005
     sigma_pose: float = 0.1
+    a_support: float = 0.0
+    a_support_world: float = 0.0
+    support_height: float = 0.01
+    support_softness: float = 0.002
 
     def __post_init__(self) -> None:
         for name in ("rate_hz", "sigma_rf", "sigma_rtau", "b", "sigma_pdot", "sigma_d", "sigma_g", "sigma_up_relative",
-                     "student_n", "sigma_e", "sigma_pose"):
+                     "student_n", "sigma_e", "sigma_pose", "support_height", "support_softness"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"Weights.{name} must be a positive finite number, got {value!r}")
         for name in ("a_d", "a_q", "d0"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"Weights.{name} must be finite")
+        for name in ("a_support", "a_support_world"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"Weights.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
         object.__setattr__(self, "sigma_dtau", MappingProxyType(dict(self.sigma_dtau)))
 
     def at_rate(self, rate_hz: float) -> Weights:
@@ -88,7 +102,9 @@ class Weights:
         return replace(self, rate_hz=float(rate_hz), sigma_rf=self.sigma_rf * up,
                        sigma_rtau=self.sigma_rtau * up, sigma_pdot=self.sigma_pdot * up,
                        sigma_d=self.sigma_d * up, sigma_pose=self.sigma_pose * up,
-                       sigma_dtau={k: v * down for k, v in self.sigma_dtau.items()}, a_d=self.a_d * down)
+                       sigma_dtau={k: v * down for k, v in self.sigma_dtau.items()}, a_d=self.a_d * down,
+                       a_support=self.a_support * self.rate_hz / rate_hz,
+                       a_support_world=self.a_support_world * self.rate_hz / rate_hz)
 
     def torque_sigmas(self, torque_names: tuple[str, ...]) -> list[float]:
         """sigma_dtau of every entry of ``Body3D.joint_torque_names``."""
@@ -100,6 +116,18 @@ class Weights:
             out.append(self.sigma_dtau[joint])
         return out
 
+
+SUPPORT_WEIGHT = 100.0
+"""Weight per frame at 30 Hz of the support term on pelvis-relative tracks
+(:mod:`problems.smooth.energy`, not in the thesis; the smoother's default, world-frame tracks: 0, their data hold
+the root's height). First second of the corpus clips, one stage at the data rate, 100
+iterations (not converged in either case), without -> with the term:
+opensim_gait2354_walk-relative float 33.0 -> 0.08 mm, MPJPE 47.96 -> 45.15 mm, ground
+offset error 61 -> 30 mm; deepmimic_run-relative float 373 -> 0.0 mm, MPJPE 53.97 -> 53.16,
+offset 430 -> 55 mm. With 10 the walk's second hop (9 cm) stayed; with 30 a 0.6 s cut of
+the walk still flew the whole cut. On a world-frame track (deepmimic_walk-global, first
+second) 100 took the float from 10.4 to 0.0 mm and MPJPE 45.2 -> 44.1 mm, but the ground
+tilt error from 2.66 to 3.68 deg: left off there (``Weights.a_support_world``)."""
 
 CONTACT_MODELS = ("distributed", "law")
 """``distributed``: per-point contact forces eliminated in closed form

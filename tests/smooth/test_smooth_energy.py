@@ -82,7 +82,8 @@ def test_penetration_and_pelvis_terms_by_hand(body, fns30):
     heights = np.asarray(body.contact_points(q))[2]
     by_hand = float(np.sum(np.exp(-100 * heights)))
     assert np.sum(np.abs(heights) < 1e-12) == 8
-    _, _, pen, pel = (float(v) for v in fns30.frame(q, LEVEL, np.zeros((3, 3)), np.zeros(3)))
+    _, _, pen, pel, support = (float(v) for v in fns30.frame(q, LEVEL, np.zeros((3, 3)), np.zeros(3)))
+    assert support == 0.0            # Table 6.1 has no support term (a_support 0)
     assert pen == pytest.approx(by_hand, rel=1e-9)
     assert pel == pytest.approx((q[2] - 1.0) ** 2 / 2, rel=1e-9)
     # 2 cm lower: every point contributes exp(2) times more; at 120 Hz a_d = sqrt(30/120)
