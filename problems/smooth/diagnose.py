@@ -33,6 +33,7 @@ from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
 from problems.smooth import smoother
 from problems.smooth.energy import TERM_NAMES, build_energy
+from problems.smooth.foot_terms import FootTerms
 from problems.smooth.resample import observations_at, stage_times
 from problems.smooth.stage import Stage
 from problems.smooth.weights import GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT, ContactConstants, Weights
@@ -125,6 +126,26 @@ def clean_report(name: str) -> list[str]:
         extra = f", kn {math.exp(theta[5]):.3g}, gn {math.exp(theta[6]):.3g}, g_tan {math.exp(theta[7]):.3g}" if model == "law" else ""
         lines.append(f"  {label}: RMS root force {100 * _rms(rf) / weight:.2f} % BW, E_root {root.sum():.4g}, "
                      f"pulling normal force {pull:.1f} %{extra}")
+    lines.extend(foot_report(body, clean.names, up, clean.fps, Q, theta))
+    return lines
+
+
+def foot_report(body, names, up, fps: float, Q, theta: np.ndarray) -> list[str]:
+    """Lines: the load-weighted foot terms (:mod:`problems.smooth.foot_terms`, default
+    deviations at 30 Hz) at the poses ``Q`` (casadi n_q x T) and environment ``theta`` with
+    the default unilateral contact: the slide and the height residuals' energy, in total and
+    per frame (a term that is large at the truth is mis-specified: it moves the optimum off it)."""
+    T = Q.shape[1]
+    terms = FootTerms()
+    fns = build_energy(body, names, up, fps, Weights(), contact=ContactConstants(foot=terms),
+                       contact_segments=smoother.FEET)
+    e = np.asarray(fns.foot.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
+    n_slide = 3 * (e.shape[0] // 4)                  # 3 slide residuals then 1 height per point
+    lines = []
+    for label, part, sigma in (("slide", e[:n_slide], terms.sigma_slide), ("height", e[n_slide:], terms.sigma_height)):
+        energy = 0.5 * float(np.sum(part**2))
+        lines.append(f"  foot term {label} (sigma {sigma:g} at 30 Hz): E {energy:.4g}, "
+                     f"{energy / (T - 2):.3g} per frame")
     return lines
 
 

@@ -71,6 +71,11 @@ Terms (values summed over frames; forces and torques per unit body mass, see
   the fit's interpolated or neutral pose, which E_root alone lets swing (the corrupted
   jump's dropped left foot rose to 0.85 m), and it bounds the energy's flat directions
   (ankle pronation, for instance, is barely seen by collinear foot points).
+* ``foot`` (not in the thesis; ``ContactConstants.foot``, off by default): the load-weighted
+  foot terms of :mod:`problems.smooth.foot_terms`, 1/2 |e_t|^2 over frames 0..T-3 from the
+  distributed model's forces: a loaded sole point does not slide and sits on the plane
+  (``foot`` and ``foot_inverse`` Functions of the residual vector, as ``dynamics`` and
+  ``inverse``; the Gauss-Newton Hessian models them by J^T J).
 """
 
 from __future__ import annotations
@@ -85,6 +90,7 @@ from dynamics.body3d import Body3D
 from dynamics.gravity import STANDARD_GRAVITY
 from ocp.differences import PoseLayout, velocity_function
 from problems.contact.data import plane_normal
+from problems.smooth.foot_terms import foot_residuals
 from problems.smooth.forces import confidence, distributed_forces
 from problems.smooth.weights import ContactConstants, Weights
 
@@ -92,7 +98,8 @@ ROOT_COORDINATES = 7
 """The root's position (3) and orientation quaternion (4) lead every pose (``Body3D``); the
 pose prior leaves them free."""
 THETA_NAMES = ("ground_a", "ground_b", "offset", "gravity_a", "gravity_b", "log_kn", "log_gn", "log_g_tan")
-TERM_NAMES = ("data", "quat", "penetration", "pelvis", "support", "slide", "root", "torque_smooth", "gravity", "pose")
+TERM_NAMES = ("data", "quat", "penetration", "pelvis", "support", "slide", "root", "torque_smooth", "gravity", "pose",
+              "foot")
 
 
 def sigmoid(x, zeta: float):
@@ -157,6 +164,8 @@ class EnergyFunctions:
     velocity: ca.Function
     dt: float
     mass: float
+    foot: ca.Function | None = None
+    foot_inverse: ca.Function | None = None
 
 
 def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: float,
@@ -245,6 +254,9 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
         f_contact[:, active] = mass * f_active
         tau = body.inverse_dynamics(qz, vz, az, f_contact, gravity)[0]
         root_force, root_torque = mass * w8.sigma_rf * u[0:3], mass * w8.sigma_rtau * u[3:6]
+        if contact.foot is not None:
+            # load-weighted foot terms (problems.smooth.foot_terms) from these forces
+            e_foot = foot_residuals(f_active, dz, Cdz, ca.DM(up), contact.foot.at_rate(rate_hz))
     root = (ca.sumsqr(root_force / mass) / (2 * w8.sigma_rf**2)
             + ca.sumsqr(root_torque / mass) / (2 * w8.sigma_rtau**2))
     sig = ca.DM(w8.torque_sigmas(body.joint_torque_names))
@@ -255,6 +267,12 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
                           ["q", "v", "vdot", "theta"], outputs)
     dynamics = ca.Function("smooth_dynamics", [q0, q1, q2, theta], inverse(q0, v0, vdot, theta),
                            ["q0", "q1", "q2", "theta"], outputs)
+    foot_fn = foot_inverse = None
+    if contact.model != "law" and contact.foot is not None:
+        foot_inverse = ca.Function("smooth_foot_inverse", [qz, vz, az, theta], [e_foot],
+                                   ["q", "v", "vdot", "theta"], ["foot"])
+        foot_fn = ca.Function("smooth_foot", [q0, q1, q2, theta], [foot_inverse(q0, v0, vdot, theta)],
+                              ["q0", "q1", "q2", "theta"], ["foot"])
     n_dir = plane_normal(theta[3], theta[4], up)
     grav = (ca.dot(normal, -n_dir) + 1) ** 2 / (2 * w8.sigma_g**2)
     if root_relative:
@@ -265,7 +283,8 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     qbar = ca.SX.sym("qbar", n_q)
     pose = ca.Function("smooth_pose", [q, qbar], [0.5 * ca.dot(ca.DM(curvature), (q - qbar) ** 2)],
                        ["q", "qbar"], ["pose"])
-    return EnergyFunctions(frame, pair, dynamics, gravity_fn, pose, curvature, columns, inverse, velocity, dt, mass)
+    return EnergyFunctions(frame, pair, dynamics, gravity_fn, pose, curvature, columns, inverse, velocity, dt, mass,
+                           foot_fn, foot_inverse)
 
 
 def support_term(heights, a: float, s: float, tau: float):
@@ -301,6 +320,8 @@ def sequence_energy(fns: EnergyFunctions, Q, theta, Y, W, QBAR) -> dict[str, obj
         "pelvis": ca.sum2(pelvis), "support": ca.sum2(support), "slide": ca.sum2(slide), "root": ca.sum2(root),
         "torque_smooth": 0.5 * ca.sumsqr(diff), "gravity": fns.gravity(theta),
         "pose": ca.sum2(fns.pose.map(T)(Q, QBAR)),
+        "foot": (0.5 * ca.sumsqr(fns.foot.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
+                 if fns.foot is not None else ca.MX(0)),
     }
 
 

@@ -60,7 +60,9 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
     mass = fns.mass
     x3 = ca.vertcat(q[0], q[1], q[2], th)
     out = fns.dynamics(q[0], q[1], q[2], th)
-    y_x = ca.cse(ca.vertcat(out[1], out[3] / mass, out[4] / mass))
+    # the load-weighted foot residuals (problems.smooth.foot_terms) join the stacked residual
+    extra = [fns.foot(q[0], q[1], q[2], th)] if fns.foot is not None else []
+    y_x = ca.cse(ca.vertcat(out[1], out[3] / mass, out[4] / mass, *extra))
     blocks = {"frame": frame, "pair": pair, "gravity": gravity,
               # forward mode, one direction per unknown: 460 000 SX operations against the
               # 600 000 of ca.jacobian's choice (same numbers to rounding)
@@ -72,7 +74,7 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
     qz, vz, az = ca.SX.sym("q", n_q), ca.SX.sym("v", n_v), ca.SX.sym("vdot", n_v)
     z = ca.vertcat(qz, vz, az, th)
     _, tau_s, _, rf, rt, _ = fns.inverse(qz, vz, az, th)
-    yz = ca.vertcat(tau_s, rf / mass, rt / mass)
+    yz = ca.vertcat(tau_s, rf / mass, rt / mass, *([fns.foot_inverse(qz, vz, az, th)] if fns.foot is not None else []))
     mu = ca.SX.sym("mu", yz.shape[0])
     lin = ca.dot(mu, yz)
     inner = ca.Function("inner", [z, mu], [ca.hessian(lin, z)[0], ca.gradient(lin, z)])

@@ -133,7 +133,9 @@ class Stage:
         w8 = weights.at_rate(rate_hz)
         self.weights = w8
         self._root_curvature = np.concatenate([np.zeros(len(body.joint_torque_names)),
-                                               np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2)])
+                                               np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2),
+                                               # foot residuals (problems.smooth.foot_terms): weight 1
+                                               np.ones(0 if self.fns.foot is None else self.fns.foot.size1_out(0))])
         exact_blocks = hessian == "exact"
         blocks = window_functions(self.fns, n_q, body.n_v, J, exact=exact_blocks)
         self.threads = int(threads)

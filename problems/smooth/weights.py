@@ -21,6 +21,8 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Mapping
 
+from problems.smooth.foot_terms import FootTerms
+
 TABLE_RATE_HZ = 30.0
 """The frame rate Table 6.1's values are given for."""
 
@@ -167,7 +169,9 @@ class ContactConstants:
     touch_height (m; None: off) and touch_zeta (1/m): each point's final force is times
     s(-(d - touch_height); touch_zeta), 1/2 at touch_height over the plane, so that only
     points near the ground carry load (:mod:`problems.smooth.forces`, Touch: 2 cm, as the
-    clean OpenSim walk's heel and toe points sit 1-3 cm up in stance)."""
+    clean OpenSim walk's heel and toe points sit 1-3 cm up in stance);
+    foot: the load-weighted foot terms of :mod:`problems.smooth.foot_terms` (None: off;
+    distributed model only)."""
 
     zeta_n: float = 100.0
     zeta_s: float = 5.0
@@ -186,6 +190,7 @@ class ContactConstants:
     gate_zeta: float = 300.0
     touch_height: float | None = 0.02
     touch_zeta: float = 300.0
+    foot: FootTerms | None = None
 
     def __post_init__(self) -> None:
         if self.model not in CONTACT_MODELS:

@@ -49,22 +49,25 @@ def test_step_report_lines_on_a_tiny_stage():
 
 
 @pytest.fixture(scope="module")
-def clean_walk() -> tuple[dict, dict]:
-    """(RMS root force % BW by contact model, pulling share % by model) on the clean OpenSim
-    walk at its true ground (``python -m problems.smooth.diagnose --clean``)."""
+def clean_walk() -> tuple[dict, dict, dict]:
+    """(RMS root force % BW by contact model, pulling share % by model, the load-weighted foot
+    terms' energy per frame by kind) on the clean OpenSim walk at its true ground
+    (``python -m problems.smooth.diagnose --clean``)."""
     lines = diagnose.clean_report("opensim_gait2354_walk")
     value = {line.split(":")[0].strip(): float(line.split("RMS root force ")[1].split(" %")[0])
-             for line in lines[1:]}
+             for line in lines[1:] if "RMS root force" in line}
     pulling = {line.split(":")[0].strip(): float(line.split("pulling normal force ")[1].split(" %")[0])
                for line in lines[1:] if "pulling" in line}
-    return value, pulling
+    foot = {line.split("(")[0].strip(): float(line.split(", ")[1].split(" per frame")[0])
+            for line in lines[1:] if line.strip().startswith("foot term")}
+    return value, pulling, foot
 
 
 @pytest.mark.slow
 def test_clean_walk_is_not_carried_by_the_law_and_the_default_never_pulls(clean_walk):
     """Issue 12 item 1 on the clean OpenSim walk at its true ground (measured at e0088fe: no
     contact 103.4 % BW, the law at its best 24.8 %; the default contact pulls 0 %)."""
-    value, pulling = clean_walk
+    value, pulling, _ = clean_walk
     assert value["no contact"] > 90.0
     assert value["law"] > 10.0
     assert pulling["distributed unilateral"] == 0.0
@@ -78,6 +81,16 @@ def test_clean_walk_is_carried_by_the_distributed_models(clean_walk):
     """The distributed models carry the clean walk at its true ground: the Gaussian below 1 %
     BW, the push-only default below 2 % (non-negative least squares of problems.contact's
     kind leave 1.76 %, the floor for forces that only push)."""
-    value, _ = clean_walk
+    value, _, _ = clean_walk
     assert value["distributed Gaussian"] < 1.0, value
     assert value["distributed unilateral"] < 2.0, value
+
+
+@pytest.mark.slow
+def test_clean_walk_does_not_reject_the_truth_by_the_foot_terms(clean_walk):
+    """The load-weighted foot terms (problems.smooth.foot_terms, default deviations) at the
+    truth are of the order of their residual count's chi-square, not thousands: measured
+    0.333 per frame (slide, 24 residuals) and 0.122 (height, 8) at 011d6dd."""
+    _, _, foot = clean_walk
+    assert set(foot) == {"foot term slide", "foot term height"}
+    assert foot["foot term slide"] < 12.0 and foot["foot term height"] < 4.0, foot

@@ -11,10 +11,18 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from dynamics.body3d import Body3D
+from dynamics.body3d.params import BodyParams
 from dynamics.gravity import STANDARD_GRAVITY
+from problems.smooth.energy import sequence_energy
 from problems.smooth.foot_terms import FootTerms, foot_residuals, load_shares
+from problems.smooth.stage import Stage
+from problems.smooth.weights import ContactConstants, Weights
 
 UP = np.array([0.0, 0.0, 1.0])
+NAMES = ("pelvis", "l_knee", "r_ankle", "l_toe")
+THETA = np.array([0.02, -0.01, 0.0, 0.01, 0.02, 2.3, 0.7, 0.7])
+DYNAMIC = ("root", "torque_smooth", "foot")
 
 
 def _numbers(x) -> np.ndarray:
@@ -58,3 +66,74 @@ def test_rate_rescaling_and_validation():
     for bad in (0.0, -1.0, math.inf, math.nan):
         with pytest.raises(ValueError):
             FootTerms(sigma_slide=bad)
+
+
+@pytest.fixture(scope="module")
+def body() -> Body3D:
+    return Body3D(BodyParams(1.7, 70.0, "male"))
+
+
+@pytest.fixture(scope="module")
+def stage(body) -> Stage:
+    """A Gauss-Newton stage of 5 frames with the foot terms, one thread."""
+    contact = ContactConstants(foot=FootTerms(0.05, 0.005))
+    return Stage(body, NAMES, UP, 5, 30.0, Weights(), contact=contact, contact_segments=("l_foot", "r_foot"),
+                 threads=1)
+
+
+def _case(stage: Stage, body: Body3D, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A random pose sequence with the feet at the ground (contact forces act)."""
+    T = stage.T
+    rng = np.random.default_rng(seed)
+    q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, body.n_q))
+    q[:, 0] += 0.04 * np.arange(T)
+    q[:, 2] -= 0.1 + 0.01 * np.arange(T)
+    x = stage.pack(q, THETA)
+    qbar = q + 0.1 * rng.standard_normal(q.shape)
+    p = stage.parameters(0.3 * rng.standard_normal((T, len(NAMES), 3)), rng.uniform(0.5, 1, (T, len(NAMES))), qbar)
+    return x, p
+
+
+def test_foot_term_acts_and_its_gradient_is_finite_differences(body, stage):
+    """The foot term is on (nonzero here), the stage's gradient carries it (the energy
+    with and without it differ by its gradient), and its gradient (CasADi reverse mode)
+    matches central differences along random directions."""
+    x, p = _case(stage, body)
+    xs, ps = ca.MX.sym("x", stage.n_x), ca.MX.sym("p", stage.n_p)
+    foot = sequence_energy(stage.fns, *stage._split(xs, ps))["foot"]
+    fn = ca.Function("foot", [xs, ps], [foot, ca.gradient(foot, xs)])
+    value, grad = (np.asarray(v).ravel() for v in fn(x, p))
+    assert value[0] == pytest.approx(stage.terms(x, p)["foot"], rel=1e-12) and value[0] > 1.0
+    rng = np.random.default_rng(1)
+    h = 1e-6
+    for _ in range(3):
+        d = rng.standard_normal(x.size)
+        d /= np.linalg.norm(d)
+        fd = (float(fn(x + h * d, p)[0]) - float(fn(x - h * d, p)[0])) / (2 * h)
+        assert fd == pytest.approx(grad @ d, rel=1e-5, abs=1e-7 * value[0])
+
+
+@pytest.mark.slow
+def test_gauss_newton_hessian_includes_the_foot_residuals(body, stage):
+    """CasADi's exact Hessian of every other term plus J^T J of the stacked residual
+    (torque differences, whitened root wrench, foot residuals): 1/2 |r|^2 is E_root +
+    E_smooth + E_foot."""
+    T = stage.T
+    x, p = _case(stage, body, seed=2)
+    xs, ps = ca.MX.sym("x", stage.n_x), ca.MX.sym("p", stage.n_p)
+    terms = sequence_energy(stage.fns, *stage._split(xs, ps))
+    rest = sum(v for k, v in terms.items() if k not in DYNAMIC)
+    Q = ca.reshape(xs[: T * body.n_q], body.n_q, T)
+    th = xs[T * body.n_q:]
+    _, tau_s, _, rf, rt, _ = stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], th)
+    e = stage.fns.foot.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], th)
+    w8, m = stage.weights, body.total_mass
+    r = ca.vertcat(ca.vec(tau_s[:, 1:] - tau_s[:, :-1]), ca.vec(rf) / (m * w8.sigma_rf),
+                   ca.vec(rt) / (m * w8.sigma_rtau), ca.vec(e))
+    check = ca.Function("check", [xs, ps], [0.5 * ca.sumsqr(r) - sum(terms[k] for k in DYNAMIC)])
+    total = sum(float(ca.Function("e", [xs, ps], [terms[k]])(x, p)) for k in DYNAMIC)
+    assert abs(float(check(x, p))) <= 1e-9 * total
+    Jr = ca.jacobian(r, xs)
+    reference = np.asarray(ca.Function("h", [xs, ps], [ca.hessian(rest, xs)[0] + ca.mtimes(Jr.T, Jr)])(x, p))
+    H = stage.hessian_dense(x, p)
+    assert float(np.abs(H - reference).max() / np.abs(reference).max()) <= 1e-10
