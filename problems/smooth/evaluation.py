@@ -8,7 +8,8 @@ scored by :mod:`problems.smooth.metrics`, against the item-5 targets; resumable 
 
 * ``clips/<clip>.json``: the rows of one corpus clip (``input``: the corrupted track over its
   observed points; ``clean``: the clean clip against the true plane, the floor the data
-  allow; then each method), the seed, the smoother's output rate and code revision
+  allow; ``start``: the smoother's initial 3 Hz kinematic fit of the input, so that the
+  table says what its physics stages add; then each method), the seed, the smoother's output rate and code revision
   (``git describe``-like: commit, ``+dirty`` when ``problems/smooth`` had uncommitted
   changes) and its stages. Written as soon as the clip is done. A later run **resumes**: a
   clip whose file already has every requested method (same seed) is skipped, a clip that
@@ -64,13 +65,14 @@ from problems.smooth.cases import (CLIP_DIR, claim, claim_owner, clip_path, pars
                                   to_json, write_record)
 from problems.smooth.corpus import (CLEAN_CLIPS, CLIP_SECONDS, VARIANTS, CorpusClip, build_corpus, parameters,
                                    statistics)
-from problems.smooth.metrics import Output, clean_soles, fitted_soles, output_of_motion, output_of_result, score
+from problems.smooth.metrics import (Output, clean_soles, fitted_soles, kinematic_output, output_of_motion,
+                                    output_of_result, score)
 from problems.smooth.tables import COLUMNS, csv_text, draw_bars, markdown_tables, not_run_rows, tex_table, text_table
 from problems.smooth.targets import evaluate_targets
 
 SMOOTHER = "smoother"
 METHODS = (SMOOTHER,) + tuple(BASELINES)
-REFERENCE_ROWS = ("input", "clean")
+REFERENCE_ROWS = ("input", "clean", "start")
 DEFAULT_RATE_HZ = 120.0
 """The smoother's default output rate (``SmoothOptions.rate_hz``), recorded with each clip."""
 REPO = Path(__file__).resolve().parents[2]
@@ -125,13 +127,16 @@ def _row(clip: CorpusClip, method: str, output: Output, status: str, seconds: fl
 
 
 def reference_rows(clip: CorpusClip) -> list[dict]:
-    """The ``input`` and ``clean`` rows of a clip (the clean one with the sole points of the
-    kinematic fit of the clean clip)."""
+    """The ``input``, ``clean`` and ``start`` rows of a clip: the clean one with the sole
+    points of the kinematic fit of the clean clip; ``start`` the smoother's initial kinematic
+    fit of the input (its 3 Hz time constant), which says what its physics stages add."""
     soles = clean_soles(clip.motion)[0]
     clean = output_of_motion(clip.motion, clean=True)
     clean = Output(fps=clean.fps, names=clean.names, positions=clean.positions, soles=soles)
+    from problems.smooth.smoother import INIT_SMOOTHNESS_S
     return [_row(clip, "input", output_of_motion(clip.motion), "", 0.0),
-            _row(clip, "clean", clean, "", 0.0)]
+            _row(clip, "clean", clean, "", 0.0),
+            _row(clip, "start", kinematic_output(clip.motion, INIT_SMOOTHNESS_S), "", 0.0)]
 
 
 def evaluate_clip(clip: CorpusClip, methods: Sequence[str], smoother: Callable | None,
@@ -358,7 +363,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"--replot: no {out / CLIP_DIR}")
         rows, _ = collect(out, full_corpus, args.seed, args.seconds)
         write_tables(out, full_corpus, args.seed, methods, command, args.seconds)
-        draw_bars(rows, REFERENCE_ROWS[:1] + METHODS, out)
+        draw_bars(rows, ("input", "start") + METHODS, out)
         return 0
     try:
         smoother = load_smoother(args.rate, args.threads) if SMOOTHER in methods else None
@@ -397,7 +402,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows, _ = collect(out, full_corpus, args.seed, args.seconds)
     if rows:
         if not args.no_plots:
-            draw_bars(rows, REFERENCE_ROWS[:1] + METHODS, out)
+            draw_bars(rows, ("input", "start") + METHODS, out)
         print(text_table(rows))
     if isinstance(summary["targets"], dict):
         for t in summary["targets"]["targets"]:

@@ -118,6 +118,17 @@ def fitted_soles(motion: Motion, positions: np.ndarray) -> tuple[np.ndarray, tup
     return soles, tuple(fit.body.landmark_names), landmarks
 
 
+def kinematic_output(motion: Motion, smoothness: float) -> Output:
+    """The kinematic fit of ``motion``'s own (corrupted) track at the time constant
+    ``smoothness`` (s) as an :class:`Output`: the fitted body's joints and, on a world-frame
+    track, its sole points (the smoother's start, scored like the methods)."""
+    fit = fit_motion(motion, smoothness=smoothness)
+    landmarks, soles = body_points(fit.body, fit.q)
+    idx = [fit.body.landmark_names.index(n) for n in motion.names]
+    return Output(fps=motion.fps, names=tuple(motion.names), positions=landmarks[:, idx],
+                  soles=None if motion.root_relative else soles)
+
+
 def clean_soles(motion: Motion) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
     """:func:`fitted_soles` of the clean clip ``motion.reference_positions`` (world frame)."""
     return fitted_soles(motion, np.asarray(motion.reference_positions))

@@ -75,7 +75,7 @@ def fake_smoother(monkeypatch):
 
     monkeypatch.setattr(evaluation, "load_smoother", load)
     monkeypatch.setattr(evaluation, "reference_rows",
-                        lambda clip: [{"clip": clip.name, "method": m, "status": ""} for m in ("input", "clean")])
+                        lambda clip: [{"clip": clip.name, "method": m, "status": ""} for m in evaluation.REFERENCE_ROWS])
     return calls
 
 
@@ -91,7 +91,7 @@ def test_only_part_budget_and_not_run_rows(tmp_path, fake_smoother, capsys):
     assert rows[("opensim_gait2354_walk-relative", "smoother")] == "solved"
     assert rows[("opensim_gait2354_walk-global", "smoother")] == "not run"
     assert rows[("deepmimic_run-global", "butterworth")] == "not run"
-    assert len(rows) == 8 * len(evaluation.METHODS) + 2                   # + input, clean of the case run
+    assert len(rows) == 8 * len(evaluation.METHODS) + 3                   # + input, clean, start of the case run
     capsys.readouterr()
     assert evaluation.main(["--out", str(out), "--only", TWO, "--budget", "60"] + ARGS) == 0
     err = capsys.readouterr().err

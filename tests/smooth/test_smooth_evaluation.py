@@ -69,14 +69,16 @@ def test_baselines_only_run_writes_every_output_and_resumes(tmp_path, capsys):
     assert all(r["mpjpe_mm"] == "" for r in table if r["status"] == "not run")
     assert [(r["clip"], r["method"]) for r in rows] == [
         (f"opensim_gait2354_walk-{v}", m) for v in ("global", "relative")
-        for m in ("input", "clean", "butterworth", "moving_average")]
-    assert float(rows[1]["mpjpe_mm"]) == 0.0 and 30 < float(rows[2]["mpjpe_mm"]) < 100
+        for m in ("input", "clean", "start", "butterworth", "moving_average")]
+    assert float(rows[1]["mpjpe_mm"]) == 0.0 and 30 < float(rows[3]["mpjpe_mm"]) < 100
+    # the smoother's start (3 Hz kinematic fit of the input), scored with its own sole points
+    assert 20 < float(rows[2]["mpjpe_mm"]) < 100 and float(rows[2]["float_sole_mm"]) >= 0.0
     # the clean clip's sole points (kinematic fit) are on the floor in stance; its markers are not
     assert float(rows[1]["float_sole_mm"]) < 5.0 < 30.0 < float(rows[1]["float_mm"])
     # a baseline's sole points (kinematic fit of its output) on the world-frame clip only, on the true plane
-    assert rows[2]["plane"] == "reference" and float(rows[2]["skate_sole_mm"]) > 0.0
-    assert float(rows[2]["penetration_sole_mm"]) >= 0.0 and float(rows[2]["float_sole_mm"]) >= 0.0
-    assert rows[6]["method"] == "butterworth" and rows[6]["plane"] == "none" and rows[6]["skate_sole_mm"] == ""
+    assert rows[3]["plane"] == "reference" and float(rows[3]["skate_sole_mm"]) > 0.0
+    assert float(rows[3]["penetration_sole_mm"]) >= 0.0 and float(rows[3]["float_sole_mm"]) >= 0.0
+    assert rows[8]["method"] == "butterworth" and rows[8]["plane"] == "none" and rows[8]["skate_sole_mm"] == ""
     tex = (out / "metrics.tex").read_text()
     assert tex.count(r"\begin{tabular}") == 1 and tex.count(r"\end{tabular}") == 1
     body = [ln for ln in tex.splitlines() if ln.endswith(r"\\")]
@@ -99,7 +101,7 @@ def test_baselines_only_run_writes_every_output_and_resumes(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "gcv_spline" in err and "opensim_gait2354_walk-relative" not in err
     rows2 = [r for r in csv.DictReader((out / "metrics.csv").open()) if r["status"] != "not run"]
-    assert len(rows2) == len(rows) + 1 and rows2[:4] == rows[:4]
+    assert len(rows2) == len(rows) + 1 and rows2[:5] == rows[:5]
     (out / "mpjpe_by_clip.png").unlink()
     assert evaluation.main(["--out", str(out), "--replot"]) == 0          # figures again from the clip files
     assert (out / "mpjpe_by_clip.png").exists()
@@ -272,7 +274,7 @@ def test_a_short_corpus_smoke_run_is_kept_apart_from_the_2_s_one(tmp_path, monke
             "--rate", "30", "--methods", "smoother"]
     assert evaluation.main(args + ["--seconds", "0.2"]) == 0
     record = json.loads((out / "clips" / "deepmimic_jump-global.json").read_text())
-    assert record["seconds"] == 0.2 and [r["method"] for r in record["rows"]] == ["input", "clean", "smoother"]
+    assert record["seconds"] == 0.2 and [r["method"] for r in record["rows"]] == ["input", "clean", "start", "smoother"]
     assert record["rows"][0]["coverage"] > 0 and record["rate_hz"] == 30.0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["clip_seconds"] == 0.2 and summary["clips_done"] == ["deepmimic_jump-global"]
