@@ -1,0 +1,99 @@
+"""``python -m problems.smooth.foot_compare``: the smoother with and without the
+load-weighted foot terms (:mod:`problems.smooth.foot_terms`) on a short cut of a corpus clip
+(issue 12 item 5's foot targets), one line of scores per run.
+
+The case: the first ``--seconds`` of a clip written by ``python -m problems.smooth.corpus``
+(noisy track, clean reference, force plates cut alike), smoothed in ONE stage at the clip's
+own rate on one thread with the smoother's defaults and at most ``--iterations`` IPOPT
+iterations, the foot terms as the options say. Printed: MPJPE and acceleration error (mm,
+mm/frame^2), the sole-point skate, float and penetration against the estimated plane (mm,
+:mod:`problems.smooth.metrics`), ground angle (deg) and offset error (mm), gravity angle
+(deg), RMS root force (% of body weight), the stage's status, iterations and CPU time, and
+every energy term at the result.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from problems.common.cli import BAD_INPUT, Parser
+from problems.mocap.motion import Motion, MotionError
+from problems.mocap.motion_file import read_motion
+from problems.smooth import metrics, smoother
+from problems.smooth.foot_terms import FootTerms
+
+SCORES = (("mpjpe_mm", "MPJPE"), ("accel_mm", "accel"), ("skate_sole_mm", "skate"), ("float_sole_mm", "float"),
+          ("penetration_sole_mm", "penetration"), ("ground_angle_deg", "ground deg"),
+          ("ground_offset_mm", "offset"), ("gravity_angle_deg", "gravity deg"), ("root_force_pct", "root F %BW"))
+
+
+def cut(motion: Motion, seconds: float) -> Motion:
+    """The first ``seconds`` of a corpus clip (frames 0 .. floor(seconds fps)): track,
+    confidence, clean reference and force plates alike."""
+    n = min(motion.n_frames, int(np.floor(seconds * motion.fps + 1e-9)) + 1)
+    first = lambda a: None if a is None else np.array(np.asarray(a)[:n])  # noqa: E731
+    plates = None if motion.reference_grf is None else {
+        side: {k: first(v) for k, v in plate.items()} for side, plate in motion.reference_grf.items()}
+    return replace(motion, positions=first(motion.positions), confidence=first(motion.confidence),
+                   reference_positions=first(motion.reference_positions), reference_grf=plates)
+
+
+def run(motion: Motion, foot: FootTerms | None, iterations: int) -> tuple[dict, object, float]:
+    """(scores, result, CPU seconds) of one stage at the clip's rate on one thread."""
+    options = smoother.SmoothOptions(rate_hz=motion.fps, max_iterations=iterations, threads=1)
+    options = replace(options, contact=replace(options.contact, foot=foot))
+    start = time.process_time()
+    result = smoother.smooth_motion(motion, options)
+    cpu = time.process_time() - start
+    return metrics.score(metrics.output_of_result(result, motion), motion, motion.root_relative), result, cpu
+
+
+def line(name: str, label: str, scores: dict, result, cpu: float) -> str:
+    """One printed line of :func:`run`'s numbers."""
+    stage = result.stages[-1]
+    return (f"{name} [{label}]: " + ", ".join(f"{text} {scores[key]:.2f}" for key, text in SCORES)
+            + f" | {stage.solver_status}, {stage.iterations} its, {cpu:.0f} s CPU | energy "
+            + ", ".join(f"{k} {v:.4g}" for k, v in result.energy.items()))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = Parser(prog="python -m problems.smooth.foot_compare", description=__doc__.splitlines()[0])
+    p.add_argument("--corpus", required=True, type=Path, help="directory of python -m problems.smooth.corpus")
+    p.add_argument("--clip", required=True, help="corpus clip name, e.g. deepmimic_walk-global")
+    p.add_argument("--seconds", type=float, default=1.0, help="length of the cut, s (default %(default)s)")
+    p.add_argument("--iterations", type=int, default=60, help="IPOPT iterations (default %(default)s)")
+    p.add_argument("--slide", type=float, default=FootTerms().sigma_slide,
+                   help="sigma_slide of the foot terms at 30 Hz, m/s (default %(default)s)")
+    p.add_argument("--height", type=float, default=FootTerms().sigma_height,
+                   help="sigma_height of the foot terms at 30 Hz, m (default %(default)s)")
+    p.add_argument("--compare", action="store_true", help="also run without the foot terms (same cut)")
+    args = p.parse_args(argv)
+    if not (args.seconds > 0 and args.iterations >= 1 and args.slide > 0 and args.height > 0):
+        print("error: need --seconds > 0, --iterations >= 1, --slide > 0, --height > 0", file=sys.stderr)
+        return BAD_INPUT
+    path = args.corpus / f"{args.clip}.h5"
+    try:
+        motion = read_motion(path)
+    except (MotionError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return BAD_INPUT
+    if motion.reference_positions is None:
+        print(f"error: {path}: no clean reference (/reference/joints/positions): not a corpus clip", file=sys.stderr)
+        return BAD_INPUT
+    motion = cut(motion, args.seconds)
+    variants = [(f"foot terms slide {args.slide:g} m/s, height {args.height:g} m", FootTerms(args.slide, args.height))]
+    if args.compare:
+        variants.insert(0, ("no foot terms", None))
+    for label, foot in variants:
+        print(line(args.clip, label, *run(motion, foot, args.iterations)), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
