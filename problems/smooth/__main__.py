@@ -1,5 +1,5 @@
-"""``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--plots DIR] [--video out.mp4]
-[--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
+"""``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--threads N] [--plots DIR]
+[--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
 
 Prints one line per stage (rate, frames, iterations, energy, wall time) on stderr, writes
 ``out.h5`` (:mod:`problems.smooth.output`) and, on request, the figures, the video and the
@@ -34,6 +34,9 @@ def _parser() -> Parser:
     p.add_argument("--rate", type=float, default=120.0, help="output frame rate in Hz (default %(default)s)")
     p.add_argument("--max-iterations", type=int, default=SmoothOptions().max_iterations,
                    help="IPOPT iterations per stage (default %(default)s)")
+    p.add_argument("--threads", type=int, default=SmoothOptions().threads,
+                   help="threads the Hessian blocks are evaluated on (integer >= 1; default %(default)s; "
+                        "the result does not depend on it: 1 on a shared machine)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")
     p.add_argument("--video", metavar="OUT.mp4", help="write a side-by-side video of input and result")
     p.add_argument("--baselines", action="store_true",
@@ -59,6 +62,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return BAD_INPUT
     if args.max_iterations < 1:
         print(f"error: --max-iterations must be >= 1, got {args.max_iterations}", file=sys.stderr)
+        return BAD_INPUT
+    if args.threads < 1:
+        print(f"error: --threads must be >= 1, got {args.threads}", file=sys.stderr)
         return BAD_INPUT
     plots = _optional("problems.smooth.plots", "write_plots", "--plots") if args.plots else None
     video = _optional("problems.smooth.video", "write_video", "--video") if args.video else None
@@ -86,7 +92,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_motion(motion, "smooth", source)
         if args.baselines and motion.reference_positions is None:
             raise MotionError(f"{source}: --baselines needs clean positions (/reference/joints/positions) to score against")
-        options = SmoothOptions(rate_hz=args.rate, max_iterations=args.max_iterations)
+        options = SmoothOptions(rate_hz=args.rate, max_iterations=args.max_iterations, threads=args.threads)
         result = smooth_motion(motion, options, progress=lambda line: print(line, file=sys.stderr, flush=True))
     except ValueError as error:          # MotionError, SmoothInputError: one line, nothing written
         print(f"error: {str(error).splitlines()[0]}", file=sys.stderr)
