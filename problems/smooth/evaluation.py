@@ -59,12 +59,12 @@ from typing import Callable, Sequence
 import numpy as np
 
 from problems.common.atomic import atomic_path
-from problems.common.cli import FAILED, Parser
+from problems.common.cli import FAILED
 from problems.smooth.baselines import BASELINES
-from problems.smooth.cases import (CLIP_DIR, claim, claim_owner, clip_path, parse_part, read_record, take_part,
-                                  to_json, write_record)
+from problems.smooth.cases import CLIP_DIR, claim, claim_owner, clip_path, read_record, to_json, write_record
 from problems.smooth.corpus import (CLEAN_CLIPS, CLIP_SECONDS, VARIANTS, CorpusClip, build_corpus, parameters,
                                    statistics)
+from problems.smooth.evaluation_args import build_parser, chosen_cases
 from problems.smooth.metrics import (Output, clean_soles, fitted_soles, kinematic_output, output_of_motion,
                                     output_of_result, score)
 from problems.smooth.tables import COLUMNS, csv_text, draw_bars, markdown_tables, not_run_rows, tex_table, text_table
@@ -232,73 +232,6 @@ def write_tables(out: Path, corpus: Sequence[CorpusClip], seed: int, methods: Se
 
 
 # -- the command -------------------------------------------------------------------------------------
-def _parser() -> Parser:
-    parser = Parser(prog="python -m problems.smooth.evaluation",
-                    description="Run the smoother and the baselines on the seeded corruption corpus and "
-                                "score them against the clean clips (issue 12 items 4 and 5). Resumable: "
-                                "clips already in --out/clips are skipped.")
-    parser.add_argument("--out", required=True, type=Path, help="output directory (e.g. results/smooth)")
-    parser.add_argument("--seed", type=int, default=0, help="corpus seed (integer >= 0; default 0)")
-    parser.add_argument("--clips", default=",".join(CLEAN_CLIPS),
-                        help=f"comma-separated clean clips to corrupt (default all: {','.join(CLEAN_CLIPS)})")
-    parser.add_argument("--variants", default=",".join(VARIANTS),
-                        help=f"comma-separated corpus variants (default all: {','.join(VARIANTS)})")
-    parser.add_argument("--methods", default=",".join(METHODS),
-                        help=f"comma-separated methods (default all: {','.join(METHODS)})")
-    parser.add_argument("--redo", action="store_true",
-                        help="recompute clips that already have a file in --out/clips (default: skip them, "
-                             "computing only methods they lack)")
-    parser.add_argument("--rate", type=float, default=None,
-                        help="smoother output rate in Hz (default: SmoothOptions' 120 Hz); a clip file made at "
-                             "another rate gets its smoother row recomputed")
-    parser.add_argument("--threads", type=int, default=None,
-                        help="threads the smoother evaluates its Hessian blocks on (integer >= 1; default: "
-                             "SmoothOptions'; the results do not depend on it; 1 in a shared job slot)")
-    parser.add_argument("--video", default="deepmimic_jump-global",
-                        help="corpus clip whose smoother result is rendered to <clip>.mp4 ('' for none)")
-    parser.add_argument("--no-plots", action="store_true",
-                        help="skip every figure: the smoother's per-clip plots and the bar figures (--replot draws "
-                             "the bars later)")
-    parser.add_argument("--replot", action="store_true",
-                        help="only rebuild the tables and bar figures from --out/clips; evaluates nothing")
-    parser.add_argument("--seconds", type=float, default=None,
-                        help=f"length of each corpus clip in s (default {CLIP_SECONDS:g}); a shorter corpus "
-                             "smoke-tests a run, only with --clips that can be cut (not the force-plate walk)")
-    parser.add_argument("--only", default="",
-                        help="comma-separated corpus cases to run, in this order (e.g. deepmimic_walk-global); "
-                             "replaces --clips/--variants")
-    parser.add_argument("--part", default="1/1",
-                        help="k/n: run only the cases at positions k, k+n, ... of those chosen (1-based; default 1/1)")
-    parser.add_argument("--reverse", action="store_true",
-                        help="walk the chosen cases from the last (a second job on the same --out then meets "
-                             "the first in the middle; cases claimed by a live job are skipped)")
-    parser.add_argument("--budget", type=float, default=None,
-                        help="seconds after the start past which no further case is started (default: none); "
-                             "the cases left are reported and stay 'not run'")
-    return parser
-
-
-def _chosen(corpus: Sequence[CorpusClip], clips: Sequence[str], variants: Sequence[str], args,
-            parser: Parser) -> list[CorpusClip]:
-    """The cases of this job: --only (or --clips x --variants), then --part, then --reverse."""
-    by_name = {c.name: c for c in corpus}
-    if args.only:
-        names = [n for n in args.only.split(",") if n]
-        unknown = [n for n in names if n not in by_name]
-        if unknown or not names:
-            parser.error(f"unknown or empty --only {', '.join(unknown) or '(empty)'} (cases: {', '.join(by_name)})")
-        chosen = [by_name[n] for n in dict.fromkeys(names)]
-    else:
-        chosen = [c for name in clips for v in variants for c in corpus
-                  if c.clean_name == name and c.variant == v]                 # in the order asked
-    try:
-        part, parts = parse_part(args.part)
-    except ValueError as exc:
-        parser.error(str(exc))
-    chosen = take_part(chosen, part, parts)
-    return chosen[::-1] if args.reverse else chosen
-
-
 def _run_case(out: Path, clip: CorpusClip, methods: Sequence[str], smoother: Callable | None,
               after_smoothing: Callable, args, code: str | None, rate: float, head: str) -> bool:
     """Compute the methods ``clip``'s file lacks and write the file; False when nothing was to do."""
@@ -325,7 +258,7 @@ def _run_case(out: Path, clip: CorpusClip, methods: Sequence[str], smoother: Cal
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = _parser()
+    parser = build_parser(METHODS)
     args = parser.parse_args(argv)
     clips = [c for c in args.clips.split(",") if c]
     variants = [v for v in args.variants.split(",") if v]
@@ -370,7 +303,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SmootherUnavailable as exc:
         print(f"error: {exc}", file=sys.stderr)
         return FAILED
-    chosen = _chosen(full_corpus, clips, variants, args, parser)
+    chosen = chosen_cases(full_corpus, clips, variants, args, parser)
     code = code_revision() if SMOOTHER in methods else None
     rate = DEFAULT_RATE_HZ if args.rate is None else float(args.rate)
 
