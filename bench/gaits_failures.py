@@ -12,15 +12,15 @@ infeasibility, barrier parameter, step sizes, line-search trials and whether the
 iteration is in the restoration phase, plus the wall clock at each iteration (iteration
 callback). The judge is timed apart (first re-simulation, fixed-point polish).
 
-Two sets, side by side with the same code: ``--failed`` points of the committed table
-that failed, started as the table started them (the earlier table's optimum at the same
-point, ``EARLIER``: its rule 0), and ``--solved`` points it solved, started from a solved
-neighbour's payload in the committed table (continuation, so their solves are as hard as
-a fresh table's). ``--report`` evaluates early-stop rules on every traced solve: a rule
+Two kinds of runs: ``--as-table`` points of the committed table started as the table
+started them (the earlier table's optimum at the same point, ``EARLIER``: its rule 0):
+its failures, and the solved points whose solves took the most iterations (the hard
+solves an early stop must not kill); ``--from-neighbour`` points started from a solved
+neighbour's payload in the committed table (continuation, as in a fresh table). ``--report`` evaluates early-stop rules on every traced solve: a rule
 is admissible only if it stops none of the solves that converged to a gait the judge
 passed; it reports the IPOPT seconds each rule saves on the others.
 
-``python -m bench.gaits_failures --failed 3.5,0.8,0 --solved 5,0.7,0:5.5,0.7,0`` adds
+``python -m bench.gaits_failures --as-table 3.5,0.8,0 --from-neighbour 5,0.7,0:5.5,0.7,0`` adds
 points to results/bench/gaits_failures.json (rewritten after every solve, so a run cut
 by its time limit keeps what it measured); ``--report`` writes the .md.
 """
@@ -44,7 +44,8 @@ from unittest import mock
 
 import numpy as np
 
-from ocp.solve import IterationCallback, Solver
+from ocp.restoration import RestorationWatch
+from ocp.solve import Solver
 from ocp.sweep_store import load_payload, payload_name
 from problems.common.atomic import atomic_path
 from problems.gaits import judge as judge_module
@@ -64,21 +65,26 @@ PATHS = ("search_point", "_continue", "_cold_solve", "_refine", "_warm_solve")
 _ITERATION = re.compile(r"^\s*(\d+)(r?)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+?)([a-zA-Z]?)\s+(\d+)\s*$")
 
 
-class _Clock(IterationCallback):
-    """Wall clock (s since ``start``) and max constraint violation at each IPOPT iteration."""
+class _Clock(RestorationWatch):
+    """The solver's own watch (``ocp.restoration``: deadline, restoration entries), which
+    also records the wall clock (s since ``start``), the max constraint violation and
+    whether the iterate repeated (a restoration entry) at each IPOPT iteration."""
 
     def __init__(self, nlp):
-        IterationCallback.__init__(self, nlp.w.shape[0], nlp.g.shape[0], nlp.parameters.shape[0])
         self.lbg, self.ubg = np.asarray(nlp.lbg), np.asarray(nlp.ubg)
         self.rows: list[tuple[float, float]] = []
+        self.repeats: list[bool] = []
         self.start = time.perf_counter()
-        self.construct("failure_clock", {})
+        RestorationWatch.__init__(self, nlp.w.shape[0], nlp.g.shape[0], nlp.parameters.shape[0])
 
     def eval(self, arg):
         g = np.asarray(arg[2]).ravel()
         violation = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
         self.rows.append((time.perf_counter() - self.start, violation))
-        return [0]
+        entries = self.entries
+        stop = RestorationWatch.eval(self, arg)
+        self.repeats.append(self.entries > entries)
+        return stop
 
 
 def parse_ipopt_log(text: str) -> dict[str, list]:
@@ -130,7 +136,7 @@ class Recorder:
     def _traced_solve(self):
         recorder = self
 
-        def solve(capped, guess, parameters, max_wall_time=math.inf, duals=None):
+        def solve(capped, guess, parameters, max_wall_time=math.inf, duals=None, max_restorations=None):
             log = recorder.logdir / f"{len(recorder.events)}.log"
             extra = {**capped._options.extra, "output_file": str(log), "file_print_level": 5}
             if math.isfinite(max_wall_time):
@@ -144,7 +150,10 @@ class Recorder:
             if duals is not None and duals[0].shape == (capped.nlp.g.shape[0],) and duals[1].shape == guess.shape:
                 lam_g, lam_x = duals
             clock.start = time.perf_counter()
+            clock.arm(max_restorations, clock.start + max_wall_time if math.isfinite(max_wall_time) else math.inf)
             solution = solver.solve(guess, parameters, lam_g=lam_g, lam_x=lam_x)
+            if clock.stop_status is not None and solution.status == "User_Requested_Stop":
+                solution = dataclasses.replace(solution, status=clock.stop_status)
             path = ">".join(reversed([f.function for f in inspect.stack()[1:16] if f.function in PATHS]))
             iterations = parse_ipopt_log(log.read_text()) if log.exists() else {}
             stats = solver._solver.stats()  # where IPOPT's time went: derivative evaluations vs the rest
@@ -155,7 +164,8 @@ class Recorder:
                             "success": solution.success, "iterations": solution.iterations,
                             "wall_s": solution.wall_time, "cost": solution.cost,
                             "clock": [round(t, 4) for t, _ in clock.rows],
-                            "violation": [float(f"{v:.4g}") for _, v in clock.rows], **iterations})
+                            "violation": [float(f"{v:.4g}") for _, v in clock.rows],
+                            "repeated_iterate": [i for i, r in enumerate(clock.repeats) if r], **iterations})
             return solution
         return solve
 
@@ -209,12 +219,12 @@ def _point(values) -> dict:
 
 def run_point(kind: str, target: tuple, source: tuple | None, rows: list[dict], save,
               earlier_dir: Path | None = None) -> dict:
-    """Solve ``target`` as the table does and trace it (``kind`` 'failed': warm from the
-    earlier table's optimum at the point; 'solved': from ``source``'s committed payload)."""
+    """Solve ``target`` as the table does and trace it (``kind`` 'as-table': warm from the
+    earlier table's optimum at the point; 'from-neighbour': from ``source``'s committed payload)."""
     table = read_table(TABLE_DIR / "table.csv")
     config = table_config(table, "kneed")
     point = _point(target)
-    if kind == "failed":
+    if kind == "as-table":
         warm = earlier_payload(point, directory=earlier_dir)
     else:
         path = TABLE_DIR / "table.warm" / payload_name(_point(source))
@@ -226,12 +236,14 @@ def run_point(kind: str, target: tuple, source: tuple | None, rows: list[dict], 
     def on_event(events):
         record["events"] = events
         record["wall_s"] = time.perf_counter() - start
+        record["cpu_s"] = time.process_time() - cpu
         save(rows)
     recorder = Recorder(on_event)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     with recorder.patches():
         row, _ = solve_budgeted(config, BUDGET_S, point, warm)
-    record.update(complete=True, wall_s=time.perf_counter() - start, status=row["status"], reason=row["reason"],
+    record.update(complete=True, wall_s=time.perf_counter() - start, cpu_s=time.process_time() - cpu,
+                  status=row["status"], reason=row["reason"],
                   knee_sequence=row.get("knee_sequence"), evidence=row.get("evidence"),
                   loadavg_end=os.getloadavg())
     save(rows)
@@ -248,30 +260,33 @@ def _triple(text: str) -> tuple[float, float, float]:
 def main(argv=None) -> int:
     from bench.gaits_failures_report import markdown
     parser = argparse.ArgumentParser(prog="python -m bench.gaits_failures", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--failed", action="append", default=[], metavar="KMH,M,DEG",
-                        help="a failed point of the committed KW table, solved warm from the earlier table's "
-                             "optimum there (km/h, m, deg)")
-    parser.add_argument("--solved", action="append", default=[], metavar="KMH,M,DEG:KMH,M,DEG",
-                        help="TARGET:SOURCE: a solved point warm from a solved neighbour's committed payload")
+    parser.add_argument("--as-table", action="append", default=[], metavar="KMH,M,DEG",
+                        help="a point of the committed KW table, started as the table started it: warm from the "
+                             "earlier table's optimum there (km/h, m, deg)")
+    parser.add_argument("--from-neighbour", action="append", default=[], metavar="KMH,M,DEG:KMH,M,DEG",
+                        help="TARGET:SOURCE: a point warm from a solved neighbour's committed payload")
     parser.add_argument("--out", type=Path, default=OUT.with_suffix(".json"),
                         help="the JSON the points are added to (default results/bench/gaits_failures.json); "
                              "the report is written beside it as .md")
     parser.add_argument("--earlier-dir", type=Path, default=None,
                         help=f"the earlier table's table.warm directory (default: read from git at {EARLIER})")
     parser.add_argument("--report", action="store_true", help="write the .md report from the json")
+    parser.add_argument("--compare", type=Path, default=None,
+                        help="with --report: a JSON of the same points traced with the code before a change, "
+                             "reported side by side")
     args = parser.parse_args(argv)
     try:
-        jobs = [("failed", _triple(t), None) for t in args.failed]
-        for text in args.solved:
+        jobs = [("as-table", _triple(t), None) for t in args.as_table]
+        for text in args.from_neighbour:
             parts = text.split(":")
             if len(parts) != 2:
-                raise ValueError(f"--solved is TARGET:SOURCE, got {text!r}")
-            jobs.append(("solved", _triple(parts[0]), _triple(parts[1])))
+                raise ValueError(f"--from-neighbour is TARGET:SOURCE, got {text!r}")
+            jobs.append(("from-neighbour", _triple(parts[0]), _triple(parts[1])))
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if not (jobs or args.report):
-        print("error: give --failed, --solved and/or --report", file=sys.stderr)
+        print("error: give --as-table, --from-neighbour and/or --report", file=sys.stderr)
         return 2
     path = args.out
     rows = json.loads(path.read_text()) if path.exists() else []
@@ -285,7 +300,7 @@ def main(argv=None) -> int:
         print(f"{kind} {target}: {record['status']} in {record['wall_s']:.1f} s", file=sys.stderr)
     if args.report:
         with atomic_path(path.with_suffix(".md")) as tmp:
-            tmp.write_text(markdown(rows))
+            tmp.write_text(markdown(rows, json.loads(args.compare.read_text()) if args.compare else None))
     return 0
 
 

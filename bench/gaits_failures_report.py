@@ -44,6 +44,21 @@ def _restoration_run(count: int) -> Callable[[dict], int | None]:
     return rule
 
 
+def _restoration_phases(count: int) -> Callable[[dict], int | None]:
+    """Stop when IPOPT enters its restoration phase for the ``count``-th time (what an
+    iteration callback can count: IPOPT calls it once more at each entry, with the
+    iterate unchanged)."""
+    def rule(solve):
+        restoration, seen = solve.get("restoration", []), 0
+        for i in range(1, len(restoration)):
+            seen += bool(restoration[i] and not restoration[i - 1])
+            if seen >= count:
+                return i
+        return None
+    rule.__doc__ = f"restoration phase entered for the {count}th time"
+    return rule
+
+
 def _infeasible_at(iteration: int, level: float) -> Callable[[dict], int | None]:
     """Stop at ``iteration`` when inf_pr there (IPOPT's log) is still above ``level``."""
     def rule(solve):
@@ -70,6 +85,7 @@ def _small_steps(window: int, alpha: float, first: int) -> Callable[[dict], int 
 RULES: tuple[Callable[[dict], int | None], ...] = (
     _restoration_after(1), _restoration_after(5), _restoration_after(20),
     _restoration_run(5), _restoration_run(10), _restoration_run(20), _restoration_run(40),
+    _restoration_phases(2), _restoration_phases(3), _restoration_phases(4), _restoration_phases(6),
     _infeasible_at(30, 1e-2), _infeasible_at(50, 1e-3), _infeasible_at(100, 1e-4), _infeasible_at(100, 1e-6),
     _small_steps(10, 1e-2, 20), _small_steps(20, 1e-2, 40), _small_steps(30, 1e-3, 50),
 )
@@ -158,13 +174,81 @@ def solve_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
-def markdown(rows: list[dict]) -> str:
+def markdown(rows: list[dict], before: list[dict] | None = None) -> str:
+    """The report of ``rows``; with ``before`` (the same points traced with the code before
+    a change) also the side-by-side comparison."""
     loads = [f"{r['loadavg_start'][0]:.1f}" for r in rows if "loadavg_start" in r]
+    compared = [] if before is None else ["", "## Before and after, side by side", ""] + compare_lines(before, rows)
     return "\n".join(
         ["# Where failed KW table points spend their time; early-stop rules (issue 16 items 1, 3)", "",
          "`python -m bench.gaits_failures` (see its docstring). Per point: whole wall time, IPOPT (instance "
          "build + solves), judge (re-simulation, polish), NLP and derivative builds (first use of a structure in "
          "the process; a table worker pays them once), other (conversions, Python).", ""] + point_lines(rows)
         + ["", "## Every IPOPT solve", ""] + solve_lines(rows)
+        + compared + ["", "## Projected table time", ""] + projection_lines(rows)
         + ["", "## Early-stop rules", "", __doc__.split("\n\n")[1].replace("\n", " "), ""] + rule_lines(rows)
         + ["", f"Load average at each point's start: {', '.join(loads)}."]) + "\n"
+
+
+def _complete(rows: list[dict], kind: str) -> list[dict]:
+    return [r for r in rows if r["kind"] == kind and r.get("complete")]
+
+
+def compare_lines(before: list[dict], after: list[dict]) -> list[str]:
+    """Per point traced with both code versions: wall and CPU seconds, IPOPT solves,
+    status, side by side."""
+    index = {(r["kind"], tuple(r["target"])): r for r in after}
+    lines = ["| set | point km/h, m, deg | before: status, wall s, CPU s, solves | after: status, wall s, CPU s, "
+             "solves | CPU after / before |", "|---|---|---|---|---|"]
+    for b in before:
+        a = index.get((b["kind"], tuple(b["target"])))
+        if a is None or not (a.get("complete") and b.get("complete")):
+            continue
+        cells = []
+        for r in (b, a):
+            solves = sum(e["kind"] == "solve" for e in r["events"])
+            cells.append(f"{r['status']}, {r['wall_s']:.1f}, {r.get('cpu_s', math.nan):.1f}, {solves}")
+        ratio = a.get("cpu_s", math.nan) / b.get("cpu_s", math.nan)
+        lines.append(f"| {b['kind']} | {', '.join(f'{v:g}' for v in b['target'])} | {cells[0]} | {cells[1]} | "
+                     f"{ratio:.2f} |")
+    return lines
+
+
+def projection(solved_sample: list[dict], failed_sample: list[dict], points: int = 270, workers: int = 2,
+               key: str = "cpu_s") -> dict:
+    """Projected wall time (s) of a full table of ``points`` from measured per-point seconds
+    (``key``: CPU seconds, what a point costs on an idle core): the share of points that
+    fail is that of the points started from a neighbour (``solved_sample``: points the
+    committed table solved, started as a fresh table would start them), each failed point
+    costs the mean of the measured failures (``failed_sample`` plus the neighbour-started
+    ones that failed), each solved one the mean of the solved; ``workers`` points at once."""
+    solved = [r[key] for r in solved_sample if r["status"] == "solved" and key in r]
+    failed = [r[key] for r in failed_sample + [r for r in solved_sample if r["status"] != "solved"] if key in r]
+    share = sum(r["status"] != "solved" for r in solved_sample) / max(1, len(solved_sample))
+    mean_solved = float(np.mean(solved)) if solved else math.nan
+    mean_failed = float(np.mean(failed)) if failed else math.nan
+    total = points * (((1 - share) * mean_solved if share < 1 else 0.0) + (share * mean_failed if share > 0 else 0.0))
+    return {"points": points, "workers": workers, "failed_share": share, "solved_n": len(solved),
+            "failed_n": len(failed), "mean_solved_s": mean_solved, "median_solved_s": float(np.median(solved))
+            if solved else math.nan, "mean_failed_s": mean_failed, "total_s": total, "wall_s": total / workers}
+
+
+def projection_lines(rows: list[dict]) -> list[str]:
+    lines = []
+    for key, what in (("wall_s", "wall seconds measured in the heavy slot (under the machine's load)"),
+                      ("cpu_s", "CPU seconds (an idle core)")):
+        neighbour = _complete(rows, "from-neighbour")
+        failures = [r for r in _complete(rows, "as-table") if r["status"] != "solved"]
+        sample = neighbour + failures
+        if not sample or any(key not in r for r in sample):
+            lines.append(f"(no projection from {what}: not measured on every point)")
+            continue
+        p = projection(neighbour, failures, key=key)
+        lines.append(
+            f"From the {what}: {p['failed_share']:.0%} of the {len(neighbour)} points started "
+            f"from a neighbour failed; a solved point costs {p['mean_solved_s']:.1f} s (mean of {p['solved_n']}, "
+            f"median {p['median_solved_s']:.1f}), a failed one {p['mean_failed_s']:.1f} s (mean of "
+            f"{p['failed_n']}): a full KW table of {p['points']} points is {p['total_s'] / 60:.0f} min of compute, "
+            f"{p['wall_s'] / 60:.0f} min wall on {p['workers']} workers (target 20 min: "
+            f"{'met' if p['wall_s'] <= 1200 else 'not met'}).")
+    return lines

@@ -31,6 +31,7 @@ import numpy as np
 
 from ocp.hybrid import StepProblem, build_step_nlp, resample_guess, step_layout
 from ocp.nlp_derivatives import exact_derivatives
+from ocp.restoration import RestorationWatch
 from ocp.solve import NLP, Solution, Solver, SolverOptions
 from ocp.stride import NoHeelStrike, stride
 from problems.gaits.judge import TRANSCRIPTION_TOL
@@ -66,6 +67,13 @@ converged (at most 290 iterations, median 70); a warm solve that needs more is h
 infeasibility, and the single-gait CLI's default of 1000 let a failing candidate run for
 minutes."""
 
+WARM_MAX_RESTORATIONS = 4
+"""A warm solve is stopped when IPOPT enters its restoration phase for the 4th time
+(``ocp.restoration.RestorationWatch``; status ``Restoration_Phases_Exceeded``). Measured
+on KW table points started as a table starts them (``bench.gaits_failures``): no solve
+that converged entered it more than twice, every one that ran to its 300 iterations 9-21
+times, its 4th entry at iteration 36-161."""
+
 FAST_MAX_ITER = 30
 """Iteration cap of the fast first solve of ``search(fast_first=True)`` (derivatives on the
 unexpanded graph: quick to build, slower per iteration; ``bench.gaits --fast``: a re-solve
@@ -77,40 +85,50 @@ WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5
 
 
 class CappedSolver:
-    """A cached solver of a slope-parametric step NLP whose wall-time cap is set per
-    solve. The IPOPT option ``max_wall_time`` in the options a search is given is taken
-    out of the cached solver's options (so solves with different caps share its NLP and
-    derivatives) and set on an IPOPT instance made for the solve from them (~0.1 s with
-    the shared derivatives; the uncapped instance is kept). IPOPT checks it once per
+    """A cached solver of a slope-parametric step NLP whose wall-time cap and early stop
+    are set per solve. The IPOPT option ``max_wall_time`` in the options a search is given
+    is taken out of the cached solver's options (so solves with different caps share its
+    NLP and derivatives) and set on an IPOPT instance made for the solve from them (~0.1 s
+    with the shared derivatives; the uncapped instance is kept). IPOPT checks it once per
     iteration, so a solve can overrun it by its last iteration: late iterations of a
-    failing solve are slow (5 km/h, 0.7 m, strike-release, +2.7 -> +2.95 deg: 12
-    line-search trials and Hessian regularisation up to 1e11 per iteration; under a 60 s
-    cap it stopped after 94 s at load 6, 142 s at load 20). (This replaced an iteration
-    callback, which IPOPT calls at the same place.)"""
+    failing solve are slow (MUMPS reallocating its workspace: one iteration of 188 s,
+    ``bench.gaits_failures``). Every instance carries an ``ocp.restoration.RestorationWatch``
+    that also stops the solve at the cap's deadline (restoration iterations included)
+    and, if asked (``max_restorations``), at its n-th restoration-phase entry."""
 
     def __init__(self, nlp: NLP, derivatives, options: SolverOptions):
         self.nlp, self._derivatives, self._options = nlp, derivatives, options
-        self._uncapped: Solver | None = None
+        self._uncapped: tuple[Solver, RestorationWatch] | None = None
 
-    def instance(self, max_wall_time: float = math.inf) -> Solver:
-        """The IPOPT instance for a solve capped at ``max_wall_time`` s."""
+    def instance(self, max_wall_time: float = math.inf) -> tuple[Solver, RestorationWatch]:
+        """The IPOPT instance for a solve capped at ``max_wall_time`` s, and its watch."""
+        if not math.isfinite(max_wall_time) and self._uncapped is not None:
+            return self._uncapped
+        watch = RestorationWatch(self.nlp.w.shape[0], self.nlp.g.shape[0], self.nlp.parameters.shape[0])
         if not math.isfinite(max_wall_time):
-            if self._uncapped is None:
-                self._uncapped = Solver(self.nlp, self._options, derivatives=self._derivatives)
+            self._uncapped = Solver(self.nlp, self._options, derivatives=self._derivatives,
+                                    iteration_callback=watch), watch
             return self._uncapped
         capped = dataclasses.replace(self._options, extra={**self._options.extra,
                                                            "max_wall_time": max(float(max_wall_time), 1e-6)})
-        return Solver(self.nlp, capped, derivatives=self._derivatives)
+        return Solver(self.nlp, capped, derivatives=self._derivatives, iteration_callback=watch), watch
 
     def solve(self, guess: np.ndarray, parameters: np.ndarray, max_wall_time: float = math.inf,
-              duals: tuple[np.ndarray, np.ndarray] | None = None) -> Solution:
+              duals: tuple[np.ndarray, np.ndarray] | None = None, max_restorations: int | None = None) -> Solution:
         """One IPOPT solve from ``guess`` (and the multipliers ``duals`` = (lam_g, lam_x) of
         a neighbouring optimum of this NLP, if given and of the right sizes), stopped after
-        ``max_wall_time`` s (status ``Maximum_WallTime_Exceeded``)."""
+        ``max_wall_time`` s (status ``Maximum_WallTime_Exceeded``) or, with
+        ``max_restorations``, at that restoration-phase entry (``Restoration_Phases_Exceeded``)."""
         lam_g = lam_x = None
         if duals is not None and duals[0].shape == (self.nlp.g.shape[0],) and duals[1].shape == guess.shape:
             lam_g, lam_x = duals
-        return self.instance(max_wall_time).solve(guess, parameters, lam_g=lam_g, lam_x=lam_x)
+        solver, watch = self.instance(max_wall_time)
+        deadline = time.perf_counter() + max_wall_time if math.isfinite(max_wall_time) else math.inf
+        watch.arm(max_restorations, deadline)
+        solution = solver.solve(guess, parameters, lam_g=lam_g, lam_x=lam_x)
+        if watch.stop_status is not None and solution.status == "User_Requested_Stop":
+            solution = dataclasses.replace(solution, status=watch.stop_status)
+        return solution
 
 
 def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions,
@@ -169,8 +187,10 @@ DEADLINE = "deadline"
 search's wall-time budget, set by ``search`` from ``max_wall_time`` (never passed to IPOPT)."""
 
 
-def _with_deadline(options: SolverOptions) -> SolverOptions:
-    """``options`` whose ``max_wall_time`` budget is one deadline for every solve of a search."""
+def with_deadline(options: SolverOptions) -> SolverOptions:
+    """``options`` whose ``max_wall_time`` budget is one deadline for every solve of a search
+    (options that already carry a deadline are returned as they are: pass the result to
+    several searches and they share the one budget)."""
     if "max_wall_time" not in options.extra or DEADLINE in options.extra:
         return options
     deadline = time.perf_counter() + float(options.extra["max_wall_time"])
@@ -215,7 +235,7 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     heuristic guess (for a Kneed Walker on the coarse grid, level ground first, continued
     to the slope, then refined to the requested intervals).
     """
-    options = _with_deadline(options)
+    options = with_deadline(options)
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
     solution = None
@@ -279,7 +299,7 @@ def _refine(request, model, problem, solution, options, refinements):
                                            extra={**WARM_OPTIONS, **options.extra})
         finer_problem, solver = cached_solver(finer, finer.intervals, warm_options)
         guess = solver.nlp.layout.pack(resample_guess(problem, solution.values, finer_problem))
-        trial = solver.solve(guess, nlp_parameters(finer), _cap(options))
+        trial = solver.solve(guess, nlp_parameters(finer), _cap(options), max_restorations=WARM_MAX_RESTORATIONS)
         if not trial.success:
             break
         request, problem, solution = finer, finer_problem, trial
@@ -292,7 +312,7 @@ def _warm_solve(request, model, problem, warm, options, duals=None, fast: bool =
     warm_options = dataclasses.replace(options, max_iter=min(options.max_iter, cap),
                                        extra={**WARM_OPTIONS, **options.extra})
     _, solver = cached_solver(request, problem.intervals, warm_options, expand=not fast)
-    return solver.solve(warm, nlp_parameters(request), _cap(options), duals)
+    return solver.solve(warm, nlp_parameters(request), _cap(options), duals, max_restorations=WARM_MAX_RESTORATIONS)
 
 
 def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options, duals=None) -> Solution:

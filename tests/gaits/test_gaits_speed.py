@@ -68,8 +68,8 @@ def test_the_cap_holds_in_the_restoration_phase():
 
 
 def test_a_search_budget_is_one_deadline_for_all_its_solves():
-    options = strategy._with_deadline(SolverOptions(extra={"max_wall_time": 5.0}))
-    assert strategy._with_deadline(options) is options                 # set once per search
+    options = strategy.with_deadline(SolverOptions(extra={"max_wall_time": 5.0}))
+    assert strategy.with_deadline(options) is options                 # set once per search
     first = strategy._cap(options)
     assert 4.0 < first <= 5.0
     time.sleep(0.05)
