@@ -117,10 +117,9 @@ def test_infeasible_target_is_a_reported_failure(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the KW table recomputed at 16fd24c covers slopes -4.3..2.15 only (no +4.3 row), so "
-                   "the main command retries strike-release at 5 km/h 0.7 m +4.3 deg (CI at 0c2d783: failed, 17.1 s, "
-                   "after free solved in 4.1 s on the stored optimum, cost 0.0608774): item 3's 15 s is not met until "
-                   "the table records that point (a 600-s-budget point run did not fit the session's end)")
+# issue 16 item 3 (<= 15 s): with the committed KW table's 5 km/h 0.7 m +4.3 deg row (cb8f765,
+# strike-release failed there) the whole command took 9.8 / 9.4 / 9.1 s wall (median 9.4 s,
+# 3.1-3.5 s CPU) at load 6, interactively at 26dc8d7; free solved in 1 iteration
 def test_main_command_starts_from_the_committed_tables(tmp_path):
     """``--slope 4.3`` (issue 16 item 3): strike-release, which the KW table found failing at
     that point, is not rerun; free starts from the free-family table's stored optimum and
