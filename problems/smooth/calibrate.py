@@ -17,7 +17,9 @@ training clip's truth:
 
 The smoother takes sigma_e, sigma_pdot and the mean of the two ankle pronations'
 sigma_dtau (``CALIBRATED_SIGMA_E``, ``CALIBRATED_SIGMA_PDOT``, ``CALIBRATED_SIGMA_DTAU_PRON``
-of :mod:`problems.smooth.smoother`, which says why those); the other torques keep Table 6.1's.
+of :mod:`problems.smooth.smoother`, which says why those) and the left/right means of the
+shoulders' and elbows' (:data:`problems.smooth.weights.CALIBRATED_SIGMA_DTAU_ARMS`, which
+says why not the others); the other torques keep Table 6.1's.
 
 The training clip: the first cycle (39 frames, 30 Hz) of the clean DeepMimic walk and its
 round-trip corruption (1.5 cm white noise, seed 0; ``tests/smooth/test_smooth_roundtrip.py``).

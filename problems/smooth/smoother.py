@@ -50,8 +50,8 @@ from problems.smooth.plausibility import ground_contact_failure
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.result import SmoothResult, StageReport
 from problems.smooth.stage import THREADS, Stage, StageSolution
-from problems.smooth.weights import (GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT, SUPPORT_WEIGHT,
-                                     ContactConstants, Weights)
+from problems.smooth.weights import (CALIBRATED_SIGMA_DTAU_ARMS, GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT,
+                                     SUPPORT_WEIGHT, ContactConstants, Weights)
 
 MIN_FRAMES = 4
 """Fewest input frames (the torque-smoothness term needs two inverse-dynamics frames)."""
@@ -92,9 +92,8 @@ CALIBRATED_SIGMA_DTAU_PRON = 0.15
 """N m/kg per frame at 30 Hz: sigma_dtau (6.10) of the two ankle-pronation torques, the
 maximum-likelihood value at the training clip's truth with the default contact constants
 (``python -m problems.smooth.calibrate``: left 0.1488, right 0.1449; 0.10 with a touch
-height of 1 cm, 0.15 without the touch factor of :mod:`problems.smooth.forces`); every
-other joint keeps Table 6.1's. Why this
-one. Table 6.1's 0.001 fits the thesis's spring law, whose forces are a function of the
+height of 1 cm, 0.15 without the touch factor of :mod:`problems.smooth.forces`); shoulders
+and elbows: ``weights.CALIBRATED_SIGMA_DTAU_ARMS``; the rest Table 6.1's. Why this one. Table 6.1's 0.001 fits the thesis's spring law, whose forces are a function of the
 foot's pose, so the pronation torque follows the foot's roll smoothly. Here the contact
 forces are allocated in closed form to cancel the root wrench (:mod:`problems.smooth.forces`),
 and the allocation moves the centre of pressure across the sole from frame to frame to
@@ -107,8 +106,8 @@ no touch factor: the same second of the OpenSim walk and of the DeepMimic walk w
 noise, one 30 Hz stage, converged (Gauss-Newton decrement) in 43-51 iterations instead of
 not in 60; with the touch factor (1 cm) and 0.10: 70 iterations, stopped by IPOPT's
 objective test with 2.7 (1.9e-3 of the energy) still promised (2 cm: 43, 2.3 promised). E_smooth at the truth stays
-6.9e4 on the OpenSim walk (shoulders, elbows: Table 6.1's 0.001 there, unchanged, still
-over-smooths the arms; 2.9e6 on the DeepMimic walk, whose arms jitter)."""
+6.9e4 on the OpenSim walk with Table 6.1's 0.001 on the shoulders and elbows (2.9e6 on the
+DeepMimic walk, whose arms jitter), before those were calibrated."""
 COP_MIN_FRACTION = 0.02
 """A foot's centre of pressure is reported where it carries at least 2 % of body weight."""
 
@@ -125,7 +124,8 @@ class SmoothOptions:
     weights: Table 6.1 (given at ``weights.rate_hz`` = 30 Hz, rescaled to every stage) with
         the data term's sigma_e, the tangential-speed term's sigma_pdot and the ankle
         pronation's sigma_dtau calibrated (``CALIBRATED_SIGMA_E``, ``CALIBRATED_SIGMA_PDOT``,
-        ``CALIBRATED_SIGMA_DTAU_PRON``) and the support term on pelvis-relative tracks
+        ``CALIBRATED_SIGMA_DTAU_PRON``), the shoulders' and elbows' sigma_dtau calibrated
+        (``weights.CALIBRATED_SIGMA_DTAU_ARMS``) and the support term on pelvis-relative tracks
         (``SUPPORT_WEIGHT``, not in the thesis).
     contact: the contact law's fixed constants; contact_segments: segments whose contact
         points carry contact forces and enter E_p, E_pdot (None: all 88 points).
@@ -146,7 +146,9 @@ class SmoothOptions:
     weights: Weights = field(default_factory=lambda: Weights(
         sigma_e=CALIBRATED_SIGMA_E, sigma_pdot=CALIBRATED_SIGMA_PDOT, a_support=SUPPORT_WEIGHT,
         sigma_dtau={**SIGMA_DTAU_BY_JOINT, "l_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
-                    "r_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON}))
+                    "r_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
+                    **{f"{side}_{joint}": value for joint, value in CALIBRATED_SIGMA_DTAU_ARMS.items()
+                       for side in "lr"}}))
     contact: ContactConstants = field(default_factory=ContactConstants)
     contact_segments: tuple[str, ...] | None = FEET
     max_iterations: int = 150

@@ -119,6 +119,23 @@ class Weights:
         return out
 
 
+CALIBRATED_SIGMA_DTAU_ARMS: Mapping[str, float] = MappingProxyType({"shoulder": 0.176, "elbow": 0.037})
+"""N m/kg per frame at 30 Hz: sigma_dtau (6.10) of the shoulders and elbows (both sides), the
+mean of left and right of the maximum-likelihood values at the training clip's truth
+(``python -m problems.smooth.calibrate``: shoulders 0.2146 / 0.138, elbows 0.04799 /
+0.02676), the smoother's default. Table 6.1's 0.001 is 140-200x below them (and 400-660x
+below the clean DeepMimic run's torque differences) and froze the arms: corpus
+deepmimic_run-global, first second, one 30 Hz stage, 100 iterations, arms MPJPE 81.5 mm
+with Table 6.1, 53.3 with these. Measured on first-second cuts (the same runs), MPJPE /
+acceleration error / ground tilt, Table 6.1 -> these arms -> every joint calibrated
+(hips 0.86, lumbar 0.39, ankle flexion 0.26, knees 0.24 as well): run-global 56.8 / 51.9 /
+4.3 deg -> 48.6 / 46.8 / 1.0 -> 46.8 / 43.9 / 4.2; deepmimic_walk-global 45.2 / 25.4 / 2.7
+-> 46.6 / 24.6 / 4.8 -> 47.8 / 38.8 / 9.6; opensim_gait2354_walk-global (0.6 s at 60 Hz)
+41.2 / 6.9 / 1.3 -> 43.1 / 8.2 / 1.2 -> 46.0 / 9.1 / 2.0. The arms alone are the better
+mean of the three (MPJPE 46.1 against 47.7 and 46.8, acceleration 26.5 against 28.1 and
+30.6), the walks lose 1.4-1.9 mm with them; the legs and trunk keep Table 6.1's (every
+joint calibrated made the walks rougher). A choice made on corpus cuts, so in-sample for
+those clips."""
 SUPPORT_WEIGHT = 100.0
 """Weight per frame at 30 Hz of the support term on pelvis-relative tracks
 (:mod:`problems.smooth.energy`, not in the thesis; the smoother's default, world-frame tracks: 0, their data hold

@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from problems.smooth import calibrate
+from problems.smooth.weights import CALIBRATED_SIGMA_DTAU_ARMS
 from problems.smooth.smoother import CALIBRATED_SIGMA_DTAU_PRON, CALIBRATED_SIGMA_E, CALIBRATED_SIGMA_PDOT, SmoothOptions
 
 
@@ -23,4 +24,8 @@ def test_defaults_are_the_training_clips_values(capsys):
     pron = (values["sigma_dtau"]["l_ankle_pron"] + values["sigma_dtau"]["r_ankle_pron"]) / 2
     assert pron == pytest.approx(CALIBRATED_SIGMA_DTAU_PRON, rel=0.03)                # 0.1469
     assert w.sigma_dtau["l_ankle_pron"] == w.sigma_dtau["r_ankle_pron"] == CALIBRATED_SIGMA_DTAU_PRON
-    assert w.sigma_dtau["l_shoulder"] == 0.001                                        # Table 6.1
+    for joint, value in CALIBRATED_SIGMA_DTAU_ARMS.items():                          # 0.176, 0.037
+        mean = (values["sigma_dtau"][f"l_{joint}"] + values["sigma_dtau"][f"r_{joint}"]) / 2
+        assert mean == pytest.approx(value, rel=0.02)                                  # 0.1763, 0.03738
+        assert w.sigma_dtau[f"l_{joint}"] == w.sigma_dtau[f"r_{joint}"] == value
+    assert w.sigma_dtau["l_hip"] == w.sigma_dtau["lumbar"] == 0.1                    # Table 6.1
