@@ -1,0 +1,156 @@
+"""``python -m problems.smooth.truth_check --case NAME``: where the smoother's error comes from
+on one corpus case (issue 12 items 4-5: why it can end worse than its own start).
+
+The case: the corpus clip ``NAME`` (:mod:`problems.smooth.corpus`, seed 0) cut to its first
+``--seconds`` (the same corruption as the corpus clip's first frames), smoothed in ONE stage
+at its data rate (``--iterations``, ``--threads``; default options otherwise). Printed:
+
+* MPJPE (mm) and acceleration error (mm/frame^2) against the clean clip of the input, the
+  smoother's start (its 3 Hz kinematic fit), the result and the Butterworth baseline;
+* per joint group (pelvis/trunk/head, arms, hips/knees, feet): acceleration error, mean
+  |acceleration| (clean, start, result) and MPJPE (start, result): where jerk and error go;
+* every energy term of that stage at the start (start poses, initial environment), at the
+  result (its poses and environment) and at the clean motion (the kinematic fit of the clean
+  clip on the smoother's body, the file's true ground, gravity along its normal): an energy
+  whose clean motion costs far more than the result cannot lead the solver to the truth.
+
+One-stage runs take about a minute of CPU per second of clip (31 frames, 60 iterations).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import replace
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from problems.common.cli import Parser
+from problems.contact.data import tilt_angles
+from problems.mocap.kinematic_fit import fit_motion
+from problems.mocap.lengths import estimate_lengths
+from problems.mocap.motion import Motion
+from problems.mocap.motion_file import read_motion
+from problems.smooth.baselines import BASELINES
+from problems.smooth.corpus import CLEAN_CLIPS, DATA_DIR, VARIANTS, build_clip
+from problems.smooth.metrics import accel_error_mm, body_points, mpjpe_mm
+
+GROUPS: Mapping[str, tuple[str, ...]] = {
+    "pelvis/trunk/head": ("pelvis", "lumbar", "neck", "head"),
+    "arms": ("l_shoulder", "r_shoulder", "l_elbow", "r_elbow", "l_wrist", "r_wrist"),
+    "hips/knees": ("l_hip", "r_hip", "l_knee", "r_knee"),
+    "feet": ("l_ankle", "r_ankle", "l_heel", "r_heel", "l_toe", "r_toe", "l_mtp", "r_mtp"),
+}
+"""Joint groups of the per-group lines (FORMATS.md joint names)."""
+
+
+def first_seconds(motion: Motion, seconds: float) -> Motion:
+    """The first ``seconds`` of a motion (frames 0 .. round(seconds fps)), with its clean clip."""
+    n = min(motion.n_frames, int(round(seconds * motion.fps)) + 1)
+    cut = {"positions": np.array(motion.positions[:n])}
+    for name in ("confidence", "reference_positions"):
+        value = getattr(motion, name)
+        if value is not None:
+            cut[name] = np.array(value[:n])
+    return replace(motion, **cut)
+
+
+def acceleration(p: np.ndarray) -> np.ndarray:
+    """Second differences p[k+1] - 2 p[k] + p[k-1] (m/frame^2) of (T, ...) positions."""
+    return p[2:] - 2.0 * p[1:-1] + p[:-2]
+
+
+def group_lines(names: Sequence[str], clean: np.ndarray, start: np.ndarray, result: np.ndarray,
+                baseline: np.ndarray) -> list[str]:
+    """One line per :data:`GROUPS` entry: acceleration error of start, result and baseline
+    (mm/frame^2), mean |acceleration| of clean, start and result, MPJPE of start and result
+    (mm); all arrays (T, J, 3) m at the clean clip's frames, joints in ``names`` order."""
+    lines = []
+    for group, joints in GROUPS.items():
+        k = [names.index(j) for j in joints if j in names]
+        if not k:
+            continue
+        err = {lab: accel_error_mm(p[:, k], clean[:, k]) for lab, p in
+               (("start", start), ("result", result), ("butterworth", baseline))}
+        size = {lab: 1000.0 * float(np.nanmean(np.linalg.norm(acceleration(p[:, k]), axis=-1)))
+                for lab, p in (("clean", clean), ("start", start), ("result", result))}
+        lines.append(f"  {group:18s} accel error start {err['start']:6.2f} result {err['result']:6.2f} "
+                     f"butterworth {err['butterworth']:6.2f} | mean |accel| clean {size['clean']:6.2f} "
+                     f"start {size['start']:6.2f} result {size['result']:6.2f} | MPJPE start "
+                     f"{mpjpe_mm(start[:, k], clean[:, k]):5.1f} result {mpjpe_mm(result[:, k], clean[:, k]):5.1f}")
+    return lines
+
+
+def _joints(body, q: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    landmarks, _ = body_points(body, q)
+    return landmarks[:, [body.landmark_names.index(n) for n in names]]
+
+
+def report(case: str, seconds: float, iterations: int, threads: int, seed: int = 0) -> list[str]:
+    """The lines of the module docstring for corpus case ``case`` (e.g. deepmimic_run-global)."""
+    from problems.smooth import smoother
+    from problems.smooth.resample import observations_at, stage_times
+    from problems.smooth.stage import Stage
+
+    clean_name, _, variant = case.rpartition("-")
+    clip = build_clip(read_motion(DATA_DIR / f"{clean_name}.h5"), clean_name, variant, seed)
+    m = first_seconds(clip.motion, seconds)
+    names, C = list(m.names), np.asarray(m.reference_positions)
+    options = smoother.SmoothOptions(rate_hz=m.fps, max_iterations=iterations, threads=threads)
+    begin = time.perf_counter()
+    result = smoother.smooth_motion(m, options)
+    lines = [f"{case}, first {seconds:g} s ({m.n_frames} frames at {m.fps:g} Hz), one stage: "
+             f"{result.stages[-1].solver_status}, {result.iterations} iterations, "
+             f"{time.perf_counter() - begin:.1f} s; status {result.status}"]
+    R = np.asarray(result.joints)[:, [list(result.joint_names).index(n) for n in names]]
+    fit = fit_motion(m, smoothness=smoother.INIT_SMOOTHNESS_S)
+    S = _joints(fit.body, fit.q, names)
+    B = np.asarray(BASELINES["butterworth"](m).positions)
+    scores = [(lab, mpjpe_mm(p, C), accel_error_mm(p, C)) for lab, p in
+              (("input", np.asarray(m.positions)), ("start", S), ("result", R), ("butterworth", B))]
+    lines.append("MPJPE mm / accel error mm/frame^2: " + ", ".join(f"{lab} {a:.1f} / {b:.2f}" for lab, a, b in scores))
+    lines += group_lines(names, C, S, R, B)
+    # energies of the stage at the start, the result and the clean motion
+    clean_fit = fit_motion(replace(m, positions=C, confidence=None, root_relative=False), estimate_lengths(m))
+    weights = np.where(m.present, m.confidence, 0.0)
+    if fit.rejected is not None:
+        weights = np.where(fit.rejected, 0.0, weights)
+    t = stage_times((m.n_frames - 1) / m.fps, m.fps)
+    stage = Stage(fit.body, m.names, m.up, len(t), m.fps, options.weights, m.root_relative, options.contact,
+                  options.contact_segments, threads=threads)
+    y, w = observations_at(m.positions, weights, m.fps, t)
+    p = stage.parameters(y, w, fit.q)
+    up = np.asarray(m.up, float)
+    theta0, _, _ = smoother.initial_environment(stage, fit.q, up, options.contact_segments, options.contact)
+    a, b = tilt_angles(np.asarray(m.reference_ground[0], float), up)
+    ra, rb = tilt_angles(np.asarray(result.ground_normal, float), up)
+    ga, gb = tilt_angles(-np.asarray(result.gravity_direction, float), up)
+    thetas = {"start": (fit.q, theta0),
+              "result": (result.q, np.array([ra, rb, result.ground_offset, ga, gb, *theta0[5:]])),
+              "clean motion": (clean_fit.q, np.array([a, b, float(m.reference_ground[1]), a, b, *theta0[5:]]))}
+    for label, (q, theta) in thetas.items():
+        e = stage.terms(stage.pack(q, theta), p)
+        lines.append(f"  energy at the {label:12s} {sum(e.values()):10.4g}: "
+                     + ", ".join(f"{k} {v:.4g}" for k, v in e.items()))
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    cases = [f"{c}-{v}" for c in CLEAN_CLIPS for v in VARIANTS]
+    parser = Parser(prog="python -m problems.smooth.truth_check", description=__doc__.splitlines()[0])
+    parser.add_argument("--case", required=True, choices=cases, help="corpus case (clip-variant)")
+    parser.add_argument("--seconds", type=float, default=1.0, help="first seconds of the case (default %(default)s)")
+    parser.add_argument("--iterations", type=int, default=60, help="IPOPT iterations of the stage (default %(default)s)")
+    parser.add_argument("--threads", type=int, default=1, help="the smoother's Hessian threads (default %(default)s)")
+    args = parser.parse_args(argv)
+    if not (math.isfinite(args.seconds) and args.seconds > 0) or args.iterations < 1 or args.threads < 1:
+        parser.error("need --seconds > 0, --iterations >= 1 and --threads >= 1")
+    for line in report(args.case, args.seconds, args.iterations, args.threads):
+        print(line, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

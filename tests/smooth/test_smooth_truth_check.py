@@ -1,0 +1,45 @@
+"""problems.smooth.truth_check's pieces on hand-made arrays (the full report runs the smoother:
+not here) and its bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from problems.mocap.motion import JOINT_NAMES
+from problems.mocap.motion_file import read_motion
+from problems.smooth.corpus import DATA_DIR
+from problems.smooth.truth_check import acceleration, first_seconds, group_lines, main
+
+
+def test_first_seconds_cuts_positions_and_the_clean_clip():
+    m = read_motion(DATA_DIR / "deepmimic_jump.h5")
+    cut = first_seconds(m, 0.5)
+    assert cut.n_frames == int(round(0.5 * m.fps)) + 1
+    assert np.array_equal(cut.positions, m.positions[:cut.n_frames], equal_nan=True)
+    assert first_seconds(m, 1e3).n_frames == m.n_frames
+
+
+def test_group_lines_by_hand():
+    """A result 1 cm off on every joint of the arms with a 2 mm zig-zag: MPJPE 10 mm there,
+    acceleration error 8 mm/frame^2 (|(+2) - 2(-2) + (+2)| = 8 mm), 0 elsewhere."""
+    T, names = 6, list(JOINT_NAMES)
+    clean = np.zeros((T, len(names), 3))
+    result = clean.copy()
+    arms = [names.index(j) for j in ("l_shoulder", "r_shoulder", "l_elbow", "r_elbow", "l_wrist", "r_wrist")]
+    zig = 0.002 * (-1.0) ** np.arange(T)
+    result[:, arms, 0] = 0.01
+    result[:, arms, 1] = zig[:, None]
+    assert acceleration(zig)[0] == pytest.approx(0.008)
+    lines = {ln.split("accel")[0].strip(): ln for ln in group_lines(names, clean, clean, result, clean)}
+    assert set(lines) == {"pelvis/trunk/head", "arms", "hips/knees", "feet"}
+    assert "result   8.00" in lines["arms"] and "MPJPE start   0.0 result  10.2" in lines["arms"]
+    assert "result   0.00" in lines["feet"] and "result   0.0" in lines["feet"]
+
+
+@pytest.mark.parametrize("argv", [["--case", "nope-global"], ["--case", "deepmimic_run-global", "--seconds", "0"],
+                                  ["--case", "deepmimic_run-global", "--threads", "0"]])
+def test_bad_input_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2 and capsys.readouterr().err.startswith("error: ")
