@@ -45,6 +45,7 @@ from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion import JOINT_NAMES, Motion
 from problems.contact.data import tilt_angles
 from problems.smooth.energy import THETA_NAMES, environment
+from problems.smooth.foot_terms import FootTerms
 from problems.smooth.ground import sole_plane
 from problems.smooth.plausibility import ground_contact_failure
 from problems.smooth.resample import observations_at, resample_poses, stage_times
@@ -127,8 +128,10 @@ class SmoothOptions:
         ``CALIBRATED_SIGMA_DTAU_PRON``), the shoulders' and elbows' sigma_dtau calibrated
         (``weights.CALIBRATED_SIGMA_DTAU_ARMS``) and the support term on pelvis-relative tracks
         (``SUPPORT_WEIGHT``, not in the thesis).
-    contact: the contact law's fixed constants; contact_segments: segments whose contact
-        points carry contact forces and enter E_p, E_pdot (None: all 88 points).
+    contact: the contact law's fixed constants, with the load-weighted foot terms on
+        (:mod:`problems.smooth.foot_terms`, not in the thesis: a loaded sole point does not
+        slide and sits on the plane); contact_segments: segments whose contact points carry
+        contact forces and enter E_p, E_pdot (None: all 88 points).
     max_iterations, print_level: IPOPT per stage; tolerance: IPOPT's acceptable level
         (``acceptable_obj_change_tol``): a stage ends Solved_To_Acceptable_Level when the
         energy changes by less than this (relative) at 5 iterations in a row, and that
@@ -149,7 +152,7 @@ class SmoothOptions:
                     "r_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
                     **{f"{side}_{joint}": value for joint, value in CALIBRATED_SIGMA_DTAU_ARMS.items()
                        for side in "lr"}}))
-    contact: ContactConstants = field(default_factory=ContactConstants)
+    contact: ContactConstants = field(default_factory=lambda: ContactConstants(foot=FootTerms()))
     contact_segments: tuple[str, ...] | None = FEET
     max_iterations: int = 150
     tolerance: float = 1e-4
