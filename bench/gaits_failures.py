@@ -81,9 +81,9 @@ class _Clock(RestorationWatch):
         g = np.asarray(arg[2]).ravel()
         violation = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
         self.rows.append((time.perf_counter() - self.start, violation))
-        entries = self.entries
+        boundaries = self.boundaries
         stop = RestorationWatch.eval(self, arg)
-        self.repeats.append(self.entries > entries)
+        self.repeats.append(self.boundaries > boundaries)
         return stop
 
 

@@ -3,17 +3,20 @@ IPOPT's restoration phase, or at a wall-clock deadline.
 
 Why restoration entries: IPOPT enters its feasibility-restoration phase when the filter
 line search cannot make progress. On the Kneed Walker's step NLP (``bench.gaits_failures``,
-warm starts as a table makes them) every warm solve that did not converge within its 300
-iterations had entered it 9-21 times, while no solve that converged entered it more than
-twice; the failing ones spent 25-260 s each, their last iterations the slowest (tiny
-steps, dual infeasibility 1e9-1e15, MUMPS reallocating its workspace: one iteration took
-188 s). IPOPT's own ``max_resto_iter`` counts successive restoration iterations, and those
-solves' restoration runs were short (2-5 iterations each), so it cannot tell them apart.
+KW table points started as a table starts them) no warm solve that converged to a gait
+entered it more than 3 times (12 such solves, 30-162 iterations), while those that ran to
+their 300 iterations without converging entered it 9-21 times and spent 25-260 s each,
+their last iterations the slowest (tiny steps, dual infeasibility 1e9-1e15, MUMPS
+reallocating its workspace: one iteration took 188 s). IPOPT's own ``max_resto_iter``
+counts successive restoration iterations, and those solves' restoration runs were short
+(2-5 iterations each), so it cannot tell them apart (a cap of 10 would stop 3 of the 12).
 
-How it counts: IPOPT calls the iteration callback once more when it enters the
-restoration phase, with the iterate unchanged; a call whose x equals the previous call's
-exactly is counted as an entry. The deadline is checked at every call, restoration
-iterations included (``max_wall_time`` is IPOPT's, checked between iterations).
+How it counts: IPOPT calls the iteration callback once more, with the iterate unchanged,
+when it enters the restoration phase and again when it leaves it; a call whose x equals
+the previous call's exactly is such a boundary, and the phases entered are (boundaries +
+1) // 2 (12 converged solves: exactly 2 boundaries per phase). The deadline is checked at
+every call, restoration iterations included (``max_wall_time`` is IPOPT's, checked
+between iterations).
 """
 
 from __future__ import annotations
@@ -40,19 +43,24 @@ class RestorationWatch(IterationCallback):
         IterationCallback.__init__(self, n_x, n_g, n_p)
         self.max_entries: int | None = None
         self.deadline = math.inf
-        self.entries = 0
+        self.boundaries = 0
         self.stop_status: str | None = None
         self._previous: np.ndarray | None = None
         self.construct("restoration_watch", {})
 
+    @property
+    def entries(self) -> int:
+        """Restoration phases entered so far (each is entered and left with a repeated iterate)."""
+        return (self.boundaries + 1) // 2
+
     def arm(self, max_entries: int | None = None, deadline: float = math.inf) -> None:
         self.max_entries, self.deadline = max_entries, deadline
-        self.entries, self.stop_status, self._previous = 0, None, None
+        self.boundaries, self.stop_status, self._previous = 0, None, None
 
     def eval(self, arg):
         x = np.asarray(arg[0]).ravel()
         if self._previous is not None and np.array_equal(x, self._previous):
-            self.entries += 1
+            self.boundaries += 1
         self._previous = x.copy()
         if self.max_entries is not None and self.entries >= self.max_entries:
             self.stop_status = RESTORATIONS_EXCEEDED

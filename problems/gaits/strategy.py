@@ -67,12 +67,12 @@ converged (at most 290 iterations, median 70); a warm solve that needs more is h
 infeasibility, and the single-gait CLI's default of 1000 let a failing candidate run for
 minutes."""
 
-WARM_MAX_RESTORATIONS = 4
-"""A warm solve is stopped when IPOPT enters its restoration phase for the 4th time
+WARM_MAX_RESTORATIONS = 6
+"""A warm solve is stopped when IPOPT enters its restoration phase for the 6th time
 (``ocp.restoration.RestorationWatch``; status ``Restoration_Phases_Exceeded``). Measured
 on KW table points started as a table starts them (``bench.gaits_failures``): no solve
-that converged entered it more than twice, every one that ran to its 300 iterations 9-21
-times, its 4th entry at iteration 36-161."""
+that converged to a gait entered it more than 3 times (12 solves), those that ran to
+their 300 iterations 9-21 times."""
 
 FAST_MAX_ITER = 30
 """Iteration cap of the fast first solve of ``search(fast_first=True)`` (derivatives on the

@@ -31,7 +31,7 @@ def test_the_first_restoration_entry_is_counted_and_stops_the_solve():
     free = solver.solve(guess, nlp_parameters(AW), max_restorations=2)     # one entry only: runs on
     assert free.status != RESTORATIONS_EXCEEDED and free.iterations > 10
     _, watch = solver.instance()
-    assert watch.entries == 1
+    assert watch.entries == 1 and watch.boundaries in (1, 2)               # entered (and left, if it did)
 
 
 def test_the_watch_stops_at_its_deadline_inside_restoration():
