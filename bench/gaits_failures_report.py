@@ -5,7 +5,9 @@ A rule looks at one solve's per-iteration trace and names the iteration at which
 would stop it (or none). It is *admissible* only if it stops none of the solves that
 converged to a gait the judge passed ("kept" solves: every converged solve whose judged
 gait was solved; with the same knee sequence, the judge event follows its search); what
-it saves is the IPOPT wall time after its stop on the solves it stops.
+it saves is the IPOPT wall time after its stop on the solves it stops (rules on IPOPT's
+log count iterations, the clock counts callback calls, one more per restoration-phase
+boundary: their savings are approximate).
 """
 
 from __future__ import annotations
@@ -59,6 +61,16 @@ def _restoration_phases(count: int) -> Callable[[dict], int | None]:
     return rule
 
 
+def _watch(count: int) -> Callable[[dict], int | None]:
+    """What ``ocp.restoration.RestorationWatch(max_entries=count)`` does, on the callback
+    calls traced with repeated iterates (solves traced without them: None)."""
+    def rule(solve):
+        boundaries = solve.get("repeated_iterate", [])
+        return boundaries[2 * count - 2] if len(boundaries) >= 2 * count - 1 else None
+    rule.__doc__ = f"the watch: iterate repeated {2 * count - 1} times (phase {count} entered; traced solves only)"
+    return rule
+
+
 def _infeasible_at(iteration: int, level: float) -> Callable[[dict], int | None]:
     """Stop at ``iteration`` when inf_pr there (IPOPT's log) is still above ``level``."""
     def rule(solve):
@@ -86,6 +98,7 @@ RULES: tuple[Callable[[dict], int | None], ...] = (
     _restoration_after(1), _restoration_after(5), _restoration_after(20),
     _restoration_run(5), _restoration_run(10), _restoration_run(20), _restoration_run(40),
     _restoration_phases(2), _restoration_phases(3), _restoration_phases(4), _restoration_phases(6),
+    _watch(4), _watch(6),
     _infeasible_at(30, 1e-2), _infeasible_at(50, 1e-3), _infeasible_at(100, 1e-4), _infeasible_at(100, 1e-6),
     _small_steps(10, 1e-2, 20), _small_steps(20, 1e-2, 40), _small_steps(30, 1e-3, 50),
 )
@@ -125,15 +138,18 @@ def rule_lines(rows: list[dict]) -> list[str]:
              f"{sum(v == 'converged-failed' for *_, v in solves)} converged but not a gait, "
              f"{sum(v == 'failed' for *_, v in solves)} not converged; IPOPT time of the not-kept solves "
              f"{sum(s['wall_s'] for _, s, v in solves if v != 'kept'):.1f} s.", "",
-             "| rule | kept solves it stops | other solves it stops | IPOPT s it saves | admissible |",
-             "|---|---|---|---|---|"]
+             "| rule | kept solves it stops | converged, not gaits, it stops | other solves it stops | "
+             "IPOPT s it saves | admissible |", "|---|---|---|---|---|---|"]
+    converged = [s for _, s, v in solves if v == "converged-failed"]
     for rule in RULES:
         stops_kept = sum(rule(s) is not None for s in kept)
+        stops_converged = sum(rule(s) is not None for s in converged)
         others = [(s, rule(s)) for _, s, v in solves if v != "kept"]
         stopped = [(s, i) for s, i in others if i is not None]
         saved = sum(_saved(s, i) for s, i in stopped)
-        lines.append(f"| {rule.__doc__} | {stops_kept} of {len(kept)} | {len(stopped)} of {len(others)} | "
-                     f"{saved:.1f} | {'yes' if stops_kept == 0 else 'no'} |")
+        lines.append(f"| {rule.__doc__} | {stops_kept} of {len(kept)} | {stops_converged} of {len(converged)} | "
+                     f"{len(stopped) - stops_converged} of {len(others) - len(converged)} | {saved:.1f} | "
+                     f"{'yes' if stops_kept == 0 else 'no'} |")
     return lines
 
 
@@ -174,6 +190,27 @@ def solve_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
+def function_share_lines(rows: list[dict]) -> list[str]:
+    """How much of IPOPT's wall time the NLP's function evaluations take (what compiled
+    functions could at most save); the rest is IPOPT itself, mostly the MUMPS factorisations."""
+    wall, spent = 0.0, defaultdict(float)
+    for row in rows:
+        for e in row.get("events", []):
+            if e["kind"] == "solve" and "function_s" in e:
+                wall += e["wall_s"]
+                for name, seconds in e["function_s"].items():
+                    spent[name] += seconds
+    functions = sum(v for k, v in spent.items() if k != "callback_fun")
+    if not wall:
+        return []
+    return [f"IPOPT wall time of the traced solves: {wall:.0f} s, of which NLP function evaluations "
+            f"{functions:.0f} s ({functions / wall:.0%}: Hessian {spent['nlp_hess_l']:.0f} s, constraint Jacobian "
+            f"{spent['nlp_jac_g']:.0f} s, constraints {spent['nlp_g']:.0f} s, the rest {functions - spent['nlp_hess_l'] - spent['nlp_jac_g'] - spent['nlp_g']:.0f} s) "
+            f"and the tracing callback {spent['callback_fun']:.0f} s; the other {1 - (functions + spent['callback_fun']) / wall:.0%} "
+            "are IPOPT itself, mostly the MUMPS factorisations of the KKT system: compiled (code-generated) "
+            "functions could save at most the function share."]
+
+
 def markdown(rows: list[dict], before: list[dict] | None = None) -> str:
     """The report of ``rows``; with ``before`` (the same points traced with the code before
     a change) also the side-by-side comparison."""
@@ -185,7 +222,8 @@ def markdown(rows: list[dict], before: list[dict] | None = None) -> str:
          "build + solves), judge (re-simulation, polish), NLP and derivative builds (first use of a structure in "
          "the process; a table worker pays them once), other (conversions, Python).", ""] + point_lines(rows)
         + ["", "## Every IPOPT solve", ""] + solve_lines(rows)
-        + compared + ["", "## Projected table time", ""] + projection_lines(rows)
+        + compared + ["", "## Where IPOPT's time goes", ""] + function_share_lines(rows)
+        + ["", "## Projected table time", ""] + projection_lines(rows)
         + ["", "## Early-stop rules", "", __doc__.split("\n\n")[1].replace("\n", " "), ""] + rule_lines(rows)
         + ["", f"Load average at each point's start: {', '.join(loads)}."]) + "\n"
 

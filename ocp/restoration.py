@@ -4,8 +4,9 @@ IPOPT's restoration phase, or at a wall-clock deadline.
 Why restoration entries: IPOPT enters its feasibility-restoration phase when the filter
 line search cannot make progress. On the Kneed Walker's step NLP (``bench.gaits_failures``,
 KW table points started as a table starts them) no warm solve that converged to a gait
-entered it more than 3 times (12 such solves, 30-162 iterations), while those that ran to
-their 300 iterations without converging entered it 9-21 times and spent 25-260 s each,
+entered it more than 3 times (14 such solves, 30-162 iterations), no converged one more
+than 8, while those that ran to their 300 iterations without converging entered it 9-21
+times and spent 25-260 s each,
 their last iterations the slowest (tiny steps, dual infeasibility 1e9-1e15, MUMPS
 reallocating its workspace: one iteration took 188 s). IPOPT's own ``max_resto_iter``
 counts successive restoration iterations, and those solves' restoration runs were short

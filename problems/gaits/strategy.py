@@ -67,12 +67,14 @@ converged (at most 290 iterations, median 70); a warm solve that needs more is h
 infeasibility, and the single-gait CLI's default of 1000 let a failing candidate run for
 minutes."""
 
-WARM_MAX_RESTORATIONS = 6
-"""A warm solve is stopped when IPOPT enters its restoration phase for the 6th time
+WARM_MAX_RESTORATIONS = 9
+"""A warm solve is stopped when IPOPT enters its restoration phase for the 9th time
 (``ocp.restoration.RestorationWatch``; status ``Restoration_Phases_Exceeded``). Measured
-on KW table points started as a table starts them (``bench.gaits_failures``): no solve
-that converged to a gait entered it more than 3 times (12 solves), those that ran to
-their 300 iterations 9-21 times."""
+on 64 warm solves of KW table points started as a table starts them
+(``bench.gaits_failures``): the 14 that converged to gaits entered it at most 3 times, all
+converged ones at most 8 (one bent-contact solve whose gait then failed the judge), those
+that ran to their 300 iterations without converging 9-21 times; stopping at the 9th entry
+stops none that converged and saved 581 of their 1385 s."""
 
 FAST_MAX_ITER = 30
 """Iteration cap of the fast first solve of ``search(fast_first=True)`` (derivatives on the
