@@ -46,7 +46,7 @@ from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion, write_motion
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.smoother import INIT_SMOOTHNESS_S, SmoothOptions, initial_environment, smooth_motion
-from problems.smooth.stage import Stage
+from problems.smooth.stage import THREADS, Stage
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data"
 OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "smooth.json"
@@ -76,7 +76,7 @@ def whole(motion: Motion, rate: float) -> dict:
             "iterations": result.iterations, "stages": [s.__dict__ for s in result.stages], "progress": lines}
 
 
-def command(motion: Motion, rate: float, timeout: float) -> dict:
+def command(motion: Motion, rate: float, timeout: float, threads: int = THREADS) -> dict:
     """The whole CLI on ``motion`` (written to a temporary file) to ``rate`` Hz, in a child
     process: wall time, its CPU time (user + system, all its threads: under the load of a
     shared machine the wall time is the CPU time over the share it got), exit code (None:
@@ -84,7 +84,8 @@ def command(motion: Motion, rate: float, timeout: float) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         source, out = Path(tmp) / "clip.h5", Path(tmp) / "out.h5"
         write_motion(source, motion)
-        argv = [sys.executable, "-m", "problems.smooth", str(source), "--out", str(out), "--rate", f"{rate:g}"]
+        argv = [sys.executable, "-m", "problems.smooth", str(source), "--out", str(out), "--rate", f"{rate:g}",
+                "--threads", str(threads)]
         start, before = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
         with subprocess.Popen(argv, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
                               cwd=Path(__file__).resolve().parents[1]) as child:
@@ -98,7 +99,7 @@ def command(motion: Motion, rate: float, timeout: float) -> dict:
     lines = [line for line in err.splitlines() if line.strip()]
     for line in lines:
         print("   ", line, file=sys.stderr, flush=True)
-    return {"command": "python -m problems.smooth clip.h5 --out out.h5 --rate " + f"{rate:g}",
+    return {"command": f"python -m problems.smooth clip.h5 --out out.h5 --rate {rate:g} --threads {threads}",
             "seconds": wall, "cpu_seconds": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime),
             "exit_code": code, "timeout_s": timeout, "output": lines}
 
@@ -114,14 +115,15 @@ def _timed(fn, *args) -> tuple[float, float]:
     return min(walls), min(cpus)
 
 
-def iteration_cost(motion: Motion, rate: float) -> dict:
+def iteration_cost(motion: Motion, rate: float, threads: int = THREADS) -> dict:
     """The stage build and one energy gradient and one Hessian of the stage at ``rate``."""
     fit = fit_motion(motion)
     t = stage_times((motion.n_frames - 1) / motion.fps, rate)
     q = resample_poses(fit.q, motion.t, t, fit.body.quaternion_offsets)
     o = SmoothOptions()
     built, cpu = time.perf_counter(), time.process_time()
-    stage = Stage(fit.body, motion.names, motion.up, len(t), rate, o.weights, False, o.contact, o.contact_segments)
+    stage = Stage(fit.body, motion.names, motion.up, len(t), rate, o.weights, False, o.contact, o.contact_segments,
+                  threads=threads)
     build, build_cpu = time.perf_counter() - built, time.process_time() - cpu
     y, w = observations_at(motion.positions, motion.confidence, motion.fps, t)
     p = stage.parameters(y, w, q)
@@ -142,13 +144,13 @@ def per_doubling(rows: dict) -> dict:
             for a, b in zip(lengths, lengths[1:])}
 
 
-def solvers(motion: Motion, factor: float, cap_s: float) -> dict:
+def solvers(motion: Motion, factor: float, cap_s: float, threads: int = THREADS) -> dict:
     """IPOPT against L-BFGS-B on the data-rate stage from the same start."""
     fit = fit_motion(motion, smoothness=INIT_SMOOTHNESS_S)
     o = SmoothOptions()
     t = stage_times((motion.n_frames - 1) / motion.fps, motion.fps)
     stage = Stage(fit.body, motion.names, motion.up, len(t), motion.fps, o.weights, False, o.contact,
-                  o.contact_segments, max_iterations=o.max_iterations, tolerance=o.tolerance)
+                  o.contact_segments, max_iterations=o.max_iterations, tolerance=o.tolerance, threads=threads)
     theta, lower, upper = initial_environment(stage, fit.q, motion.up, o.contact_segments, o.contact)
     y, w = observations_at(motion.positions, motion.confidence, motion.fps, t)
     p = stage.parameters(y, w, fit.q)
@@ -211,13 +213,15 @@ def markdown(report: dict) -> str:
                   f"`{whole['command']}`: **{whole['seconds']:.1f} s** wall, {whole['cpu_seconds']:.1f} s CPU, "
                   + (f"exit code {whole['exit_code']} " if whole["exit_code"] is not None
                      else f"**stopped after {whole['timeout_s']:g} s, unfinished** ")
-                  + f"(code {whole['code']}, load {load[0][0]:.1f} -> {load[1][0]:.1f}; target 60 s).", ""]
+                  + f"(code {whole['code']}, {whole.get('threads', '?')} thread(s), load {load[0][0]:.1f} -> "
+                  f"{load[1][0]:.1f}; target 60 s).", ""]
         lines += [f"    {line}" for line in whole["output"]] + [""]
     scaling = report.get("scaling")
     if scaling and "lengths" in scaling:
         load = scaling["load_average_start_end"]
         lines += ["## One iteration at 120 Hz against the length (DeepMimic walk)", "",
-                  f"Code {scaling['code']}, load {load[0][0]:.1f} -> {load[1][0]:.1f}; least of {REPEATS} calls.", "",
+                  f"Code {scaling['code']}, {scaling.get('threads', '?')} thread(s), load {load[0][0]:.1f} -> "
+                  f"{load[1][0]:.1f}; least of {REPEATS} calls.", "",
                   "| length | frames | build s (CPU) | gradient s (CPU) | Hessian s (CPU) |", "|---|---|---|---|---|"]
         for length, row in scaling["lengths"].items():
             r = row["iteration_120hz"]
@@ -234,6 +238,7 @@ def markdown(report: dict) -> str:
         i, b = solver["ipopt"], solver["lbfgsb"]
         lines += ["## IPOPT against L-BFGS-B (same energy, exact gradient, same start)", "",
                   f"30 Hz stage of the walk, {solver['frames']} frames; code {solver['code']}, "
+                  f"{solver.get('threads', '?')} thread(s), "
                   f"load {load[0][0]:.1f} -> {load[1][0]:.1f}.", "",
                   f"- IPOPT: {i['seconds']:.1f} s, {i['iterations']} iterations, energy {i['energy']:.6g}, {i['status']}"
                   + (f" (the Gauss-Newton model still promises {i['remaining_decrease']:.3g})"
@@ -273,6 +278,9 @@ def main(argv=None) -> int:
                              "(default %(default)s)")
     parser.add_argument("--solver-seconds", type=float, default=2.0,
                         help="length (s) of the walk for the solver comparison (default %(default)s)")
+    parser.add_argument("--threads", type=int, default=THREADS,
+                        help="threads the smoother's Hessian blocks are evaluated on in every part (integer >= 1; "
+                             "default %(default)s; 1 when the machine is shared)")
     parser.add_argument("--out", type=Path, default=OUT, help="output JSON (default results/bench/smooth.json)")
     parser.add_argument("--report-only", action="store_true",
                         help="only rewrite the Markdown summary (.md beside --out) from the JSON")
@@ -284,8 +292,8 @@ def main(argv=None) -> int:
         with atomic_path(args.out.with_suffix(".md")) as tmp:
             tmp.write_text(markdown(json.loads(args.out.read_text())))
         return 0
-    if not (args.lbfgs_factor > 0 and args.solver_seconds > 0 and args.scaling_rate > 0):
-        print("error: --lbfgs-factor, --solver-seconds and --scaling-rate must be positive", file=sys.stderr)
+    if not (args.lbfgs_factor > 0 and args.solver_seconds > 0 and args.scaling_rate > 0 and args.threads >= 1):
+        print("error: --lbfgs-factor, --solver-seconds, --scaling-rate and --threads must be positive", file=sys.stderr)
         return 2
     report = json.loads(args.out.read_text()) if args.out.exists() else {}
     report.update({"command": "python -m bench.smooth " + " ".join(argv if argv is not None else sys.argv[1:]),
@@ -302,14 +310,14 @@ def main(argv=None) -> int:
         load = os.getloadavg()
         if part == "whole":
             print("whole command: 4 s run to 120 Hz", file=sys.stderr, flush=True)
-            row = command(clip("deepmimic_run", 4.0), 120.0, args.whole_timeout)
+            row = command(clip("deepmimic_run", 4.0), 120.0, args.whole_timeout, args.threads)
         elif part == "scaling":
             lengths: dict = {}
             row = {"lengths": lengths}
             for seconds in (2.0, 4.0, 8.0):      # saved after each length: a stopped run keeps them
                 print(f"scaling: {seconds:g} s walk", file=sys.stderr, flush=True)
                 motion = clip("deepmimic_walk", seconds)
-                lengths[f"{seconds:g}"] = {"iteration_120hz": iteration_cost(motion, 120.0)}
+                lengths[f"{seconds:g}"] = {"iteration_120hz": iteration_cost(motion, 120.0, args.threads)}
                 if args.whole_scaling:
                     lengths[f"{seconds:g}"]["whole"] = whole(motion, args.scaling_rate)
                 row.update(per_doubling=per_doubling(lengths), code=_code_version(),
@@ -318,9 +326,11 @@ def main(argv=None) -> int:
                 save()
         else:
             print(f"solvers ({args.solver_seconds:g} s walk, 30 Hz stage)", file=sys.stderr, flush=True)
-            row = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor, args.lbfgs_max_seconds)
+            row = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor, args.lbfgs_max_seconds,
+                          args.threads)
         row["load_average_start_end"] = [load, os.getloadavg()]
         row["code"] = _code_version()
+        row["threads"] = args.threads
         report[{"whole": "whole_4s_120hz"}.get(part, part)] = row
         save()
     print(json.dumps({k: report[k] for k in report if k != "scaling"}, indent=1, default=float)[:3000], file=sys.stderr)
