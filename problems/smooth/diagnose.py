@@ -88,7 +88,8 @@ def clean_report(name: str) -> list[str]:
     with its best kn, gn, g_tan (least squares on E_root) and the distributed model
     (:mod:`problems.smooth.forces`) without (Gaussian, may pull) and with (unilateral, the
     default) its pushing-only passes. RMS root force in % of body weight, E_root summed over
-    the frames, the normal force that pulls (% of the total |normal force|)."""
+    the frames, the normal force that pulls (% of the total |normal force|); then
+    :func:`foot_report` of the unilateral model."""
     clean = read_motion(DATA / f"{name}.h5")
     fit = fit_motion(clean, smoothness=smoother.INIT_SMOOTHNESS_S)
     body, q, T = fit.body, fit.q, clean.n_frames
@@ -104,7 +105,7 @@ def clean_report(name: str) -> list[str]:
     lines.append(f"  no contact: RMS root force {100 * _rms(rf) / weight:.1f} % BW")
     variants = (("law", ContactConstants(model="law")),
                 ("distributed Gaussian", ContactConstants(push_passes=0)),
-                ("distributed unilateral", ContactConstants()))
+                ("distributed unilateral", ContactConstants(foot=FootTerms())))
     for label, contact in variants:
         model = contact.model
         fns = build_energy(body, clean.names, up, clean.fps, Weights(), contact=contact,
@@ -126,19 +127,18 @@ def clean_report(name: str) -> list[str]:
         extra = f", kn {math.exp(theta[5]):.3g}, gn {math.exp(theta[6]):.3g}, g_tan {math.exp(theta[7]):.3g}" if model == "law" else ""
         lines.append(f"  {label}: RMS root force {100 * _rms(rf) / weight:.2f} % BW, E_root {root.sum():.4g}, "
                      f"pulling normal force {pull:.1f} %{extra}")
-    lines.extend(foot_report(body, clean.names, up, clean.fps, Q, theta))
+    lines.extend(foot_report(fns, Q, theta))        # the unilateral model's, with the foot terms
     return lines
 
 
-def foot_report(body, names, up, fps: float, Q, theta: np.ndarray) -> list[str]:
+def foot_report(fns, Q, theta: np.ndarray) -> list[str]:
     """Lines: the load-weighted foot terms (:mod:`problems.smooth.foot_terms`, default
-    deviations at 30 Hz) at the poses ``Q`` (casadi n_q x T) and environment ``theta`` with
-    the default unilateral contact: the slide and the height residuals' energy, in total and
-    per frame (a term that is large at the truth is mis-specified: it moves the optimum off it)."""
+    deviations at 30 Hz) of the energy ``fns`` (built with ``ContactConstants(foot=FootTerms())``)
+    at the poses ``Q`` (casadi n_q x T) and environment ``theta``: the slide and the height
+    residuals' energy, in total and per frame (a term that is large at the truth is
+    mis-specified: it moves the optimum off it)."""
     T = Q.shape[1]
     terms = FootTerms()
-    fns = build_energy(body, names, up, fps, Weights(), contact=ContactConstants(foot=terms),
-                       contact_segments=smoother.FEET)
     e = np.asarray(fns.foot.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
     n_slide = 3 * (e.shape[0] // 4)                  # 3 slide residuals then 1 height per point
     lines = []

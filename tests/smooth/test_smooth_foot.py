@@ -14,7 +14,7 @@ import pytest
 from dynamics.body3d import Body3D
 from dynamics.body3d.params import BodyParams
 from dynamics.gravity import STANDARD_GRAVITY
-from problems.smooth.energy import sequence_energy
+from problems.smooth.energy import build_energy, sequence_energy
 from problems.smooth.foot_terms import FootTerms, foot_residuals, load_shares
 from problems.smooth.stage import Stage
 from problems.smooth.weights import ContactConstants, Weights
@@ -94,22 +94,30 @@ def _case(stage: Stage, body: Body3D, seed: int = 0) -> tuple[np.ndarray, np.nda
     return x, p
 
 
-def test_foot_term_acts_and_its_gradient_is_finite_differences(body, stage):
-    """The foot term is on (nonzero here), the stage's gradient carries it (the energy
-    with and without it differ by its gradient), and its gradient (CasADi reverse mode)
-    matches central differences along random directions."""
-    x, p = _case(stage, body)
-    xs, ps = ca.MX.sym("x", stage.n_x), ca.MX.sym("p", stage.n_p)
-    foot = sequence_energy(stage.fns, *stage._split(xs, ps))["foot"]
-    fn = ca.Function("foot", [xs, ps], [foot, ca.gradient(foot, xs)])
-    value, grad = (np.asarray(v).ravel() for v in fn(x, p))
-    assert value[0] == pytest.approx(stage.terms(x, p)["foot"], rel=1e-12) and value[0] > 1.0
-    rng = np.random.default_rng(1)
+def test_foot_term_acts_and_its_gradient_is_finite_differences(body):
+    """The foot term is on (nonzero here, feet in the ground) and its gradient (CasADi
+    reverse mode through the closed-form forces) matches central differences along random
+    directions of the poses and theta."""
+    fns = build_energy(body, NAMES, UP, 30.0, Weights(), contact=ContactConstants(foot=FootTerms(0.05, 0.005)),
+                       contact_segments=("l_foot", "r_foot"))
+    T, n_q = 5, body.n_q
+    rng = np.random.default_rng(0)
+    q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, n_q))
+    q[:, 0] += 0.04 * np.arange(T)
+    q[:, 2] -= 0.1 + 0.01 * np.arange(T)
+    x0 = np.concatenate([q.ravel(), THETA])
+    xs = ca.MX.sym("x", x0.size)
+    Q, th = ca.reshape(xs[: T * n_q], n_q, T), xs[T * n_q:]
+    Y, W = ca.DM.zeros(3 * len(NAMES), T), ca.DM.ones(len(NAMES), T)
+    foot = sequence_energy(fns, Q, th, Y, W, Q)["foot"]
+    fn = ca.Function("foot", [xs], [foot, ca.gradient(foot, xs)])
+    value, grad = (np.asarray(v).ravel() for v in fn(x0))
+    assert value[0] > 1.0
     h = 1e-6
     for _ in range(3):
-        d = rng.standard_normal(x.size)
+        d = rng.standard_normal(x0.size)
         d /= np.linalg.norm(d)
-        fd = (float(fn(x + h * d, p)[0]) - float(fn(x - h * d, p)[0])) / (2 * h)
+        fd = (float(fn(x0 + h * d)[0]) - float(fn(x0 - h * d)[0])) / (2 * h)
         assert fd == pytest.approx(grad @ d, rel=1e-5, abs=1e-7 * value[0])
 
 
