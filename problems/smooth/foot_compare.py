@@ -9,7 +9,8 @@ iterations, the foot terms as the options say. Printed: MPJPE and acceleration e
 mm/frame^2), the sole-point skate, float and penetration against the estimated plane (mm,
 :mod:`problems.smooth.metrics`), ground angle (deg) and offset error (mm), gravity angle
 (deg), RMS root force (% of body weight), the stage's status, iterations and CPU time, and
-every energy term at the result.
+every energy term at the result; first, on world-frame clips, the error of the smoother's
+start plane (:func:`start_plane_error`).
 """
 
 from __future__ import annotations
@@ -26,7 +27,9 @@ from problems.common.cli import BAD_INPUT, Parser
 from problems.mocap.motion import Motion, MotionError
 from problems.mocap.motion_file import read_motion
 from problems.smooth import metrics, smoother
+from problems.mocap.kinematic_fit import fit_motion
 from problems.smooth.foot_terms import FootTerms
+from problems.smooth.ground import sole_plane
 
 SCORES = (("mpjpe_mm", "MPJPE"), ("accel_mm", "accel"), ("skate_sole_mm", "skate"), ("float_sole_mm", "float"),
           ("penetration_sole_mm", "penetration"), ("ground_angle_deg", "ground deg"),
@@ -42,6 +45,17 @@ def cut(motion: Motion, seconds: float) -> Motion:
         side: {k: first(v) for k, v in plate.items()} for side, plate in motion.reference_grf.items()}
     return replace(motion, positions=first(motion.positions), confidence=first(motion.confidence),
                    reference_positions=first(motion.reference_positions), reference_grf=plates)
+
+
+def start_plane_error(motion: Motion) -> tuple[float, float]:
+    """(angle deg, offset error mm) against ``/reference/ground`` of the smoother's START plane
+    (:func:`problems.smooth.ground.sole_plane` of the 3 Hz kinematic fit), scored as
+    :func:`problems.smooth.metrics.score` scores a result's plane (world-frame clips)."""
+    fit = fit_motion(motion, smoothness=smoother.INIT_SMOOTHNESS_S)
+    plane = sole_plane(fit.body, fit.q, np.asarray(motion.up, float), motion.fps)
+    pelvis = np.asarray(motion.reference_positions)[:, motion.names.index("pelvis")]
+    truth = motion.reference_ground
+    return metrics.angle_deg(plane[0], truth[0]), metrics.ground_offset_error_mm(plane, truth, pelvis, pelvis)
 
 
 def run(motion: Motion, foot: FootTerms | None, iterations: int) -> tuple[dict, object, float]:
@@ -87,6 +101,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {path}: no clean reference (/reference/joints/positions): not a corpus clip", file=sys.stderr)
         return BAD_INPUT
     motion = cut(motion, args.seconds)
+    if motion.reference_ground is not None and not motion.root_relative:
+        angle, offset = start_plane_error(motion)
+        print(f"{args.clip}: start plane {angle:.2f} deg off, offset error {offset:.1f} mm", flush=True)
     variants = [(f"foot terms slide {args.slide:g} m/s, height {args.height:g} m", FootTerms(args.slide, args.height))]
     if args.compare:
         variants.insert(0, ("no foot terms", None))
