@@ -16,7 +16,8 @@ Two kinds of runs: ``--as-table`` points of the committed table started as the t
 started them (the earlier table's optimum at the same point, ``EARLIER``: its rule 0):
 its failures, and the solved points whose solves took the most iterations (the hard
 solves an early stop must not kill); ``--from-neighbour`` points started from a solved
-neighbour's payload in the committed table (continuation, as in a fresh table). ``--report`` evaluates early-stop rules on every traced solve: a rule
+neighbour's payload in the committed table (continuation, as in a fresh table).
+``--report`` evaluates early-stop rules on every traced solve: a rule
 is admissible only if it stops none of the solves that converged to a gait the judge
 passed; it reports the IPOPT seconds each rule saves on the others.
 
@@ -62,7 +63,8 @@ committed table started from (``--warm-table``, the table's scheduler rule 0).""
 BUDGET_S = 120.0
 """The committed table's per-point budget (s) of a first pass (``FIRST_PASS_S``)."""
 PATHS = ("search_point", "_continue", "_cold_solve", "_refine", "_warm_solve")
-_ITERATION = re.compile(r"^\s*(\d+)(r?)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+?)([a-zA-Z]?)\s+(\d+)\s*$")
+_ITERATION = re.compile(r"^\s*(\d+)(r?)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)\s+(\S+)"
+                        r"\s+(\S+?)([a-zA-Z]?)\s+(\d+)\s*$")
 
 
 class _Clock(RestorationWatch):
@@ -242,7 +244,10 @@ def run_point(kind: str, target: tuple, source: tuple | None, rows: list[dict], 
     start, cpu = time.perf_counter(), time.process_time()
     with recorder.patches():
         row, _ = solve_budgeted(config, BUDGET_S, point, warm)
-    record.update(complete=True, wall_s=time.perf_counter() - start, cpu_s=time.process_time() - cpu,
+    # a solve that an interrupt cut (CasADi turns SIGINT into this status, and the search goes on) spoils the point
+    interrupted = any(e["kind"] == "solve" and e["status"] == "NonIpopt_Exception_Thrown" for e in recorder.events)
+    record.update(complete=not interrupted, interrupted=interrupted, wall_s=time.perf_counter() - start,
+                  cpu_s=time.process_time() - cpu,
                   status=row["status"], reason=row["reason"],
                   knee_sequence=row.get("knee_sequence"), evidence=row.get("evidence"),
                   loadavg_end=os.getloadavg())

@@ -57,7 +57,7 @@ def _restoration_phases(count: int) -> Callable[[dict], int | None]:
             if seen >= count:
                 return i
         return None
-    rule.__doc__ = f"restoration phase entered for the {count}th time"
+    rule.__doc__ = f"restoration phase entered {count} times"
     return rule
 
 
@@ -98,7 +98,7 @@ RULES: tuple[Callable[[dict], int | None], ...] = (
     _restoration_after(1), _restoration_after(5), _restoration_after(20),
     _restoration_run(5), _restoration_run(10), _restoration_run(20), _restoration_run(40),
     _restoration_phases(2), _restoration_phases(3), _restoration_phases(4), _restoration_phases(6),
-    _watch(4), _watch(6),
+    _restoration_phases(9), _watch(4), _watch(6), _watch(9),
     _infeasible_at(30, 1e-2), _infeasible_at(50, 1e-3), _infeasible_at(100, 1e-4), _infeasible_at(100, 1e-6),
     _small_steps(10, 1e-2, 20), _small_steps(20, 1e-2, 40), _small_steps(30, 1e-3, 50),
 )
@@ -114,7 +114,7 @@ def solves_with_verdicts(rows: list[dict]) -> list[tuple[dict, dict, str]]:
     for row in rows:
         events = row.get("events", [])
         for k, event in enumerate(events):
-            if event["kind"] != "solve":
+            if event["kind"] != "solve" or event["status"] == "NonIpopt_Exception_Thrown":  # cut by an interrupt
                 continue
             verdict = "failed"
             if event["success"]:
@@ -172,7 +172,8 @@ def point_lines(rows: list[dict]) -> list[str]:
         lines.append(f"| {row['kind']} | {', '.join(f'{a:g}' for a in row['target'])} | "
                      f"{', '.join(f'{a:g}' for a in row['source'])} | {status} | {wall:.1f} | {ipopt:.1f} "
                      f"({len(solves)}) | " + "; ".join(f"{k} {v:.1f}" for k, v in by_path.items())
-                     + f" | {judge:.1f} ({polish:.1f}) | {builds:.1f} | {restoration} | {wall - ipopt - judge - builds:.1f} |")
+                     + f" | {judge:.1f} ({polish:.1f}) | {builds:.1f} | {restoration} | "
+                       f"{wall - ipopt - judge - builds:.1f} |")
     return lines
 
 
@@ -203,10 +204,12 @@ def function_share_lines(rows: list[dict]) -> list[str]:
     functions = sum(v for k, v in spent.items() if k != "callback_fun")
     if not wall:
         return []
+    rest = functions - spent["nlp_hess_l"] - spent["nlp_jac_g"] - spent["nlp_g"]
+    ipopt_share = 1 - (functions + spent["callback_fun"]) / wall
     return [f"IPOPT wall time of the traced solves: {wall:.0f} s, of which NLP function evaluations "
             f"{functions:.0f} s ({functions / wall:.0%}: Hessian {spent['nlp_hess_l']:.0f} s, constraint Jacobian "
-            f"{spent['nlp_jac_g']:.0f} s, constraints {spent['nlp_g']:.0f} s, the rest {functions - spent['nlp_hess_l'] - spent['nlp_jac_g'] - spent['nlp_g']:.0f} s) "
-            f"and the tracing callback {spent['callback_fun']:.0f} s; the other {1 - (functions + spent['callback_fun']) / wall:.0%} "
+            f"{spent['nlp_jac_g']:.0f} s, constraints {spent['nlp_g']:.0f} s, the rest {rest:.0f} s) "
+            f"and the tracing callback {spent['callback_fun']:.0f} s; the other {ipopt_share:.0%} "
             "are IPOPT itself, mostly the MUMPS factorisations of the KKT system: compiled (code-generated) "
             "functions could save at most the function share."]
 
@@ -223,32 +226,44 @@ def markdown(rows: list[dict], before: list[dict] | None = None) -> str:
          "the process; a table worker pays them once), other (conversions, Python).", ""] + point_lines(rows)
         + ["", "## Every IPOPT solve", ""] + solve_lines(rows)
         + compared + ["", "## Where IPOPT's time goes", ""] + function_share_lines(rows)
-        + ["", "## Projected table time", ""] + projection_lines(rows)
+        + ["", "## Projected table time", ""]
+        + projection_lines(rows, None if before is None or _complete(rows, "from-neighbour") else before)
         + ["", "## Early-stop rules", "", __doc__.split("\n\n")[1].replace("\n", " "), ""] + rule_lines(rows)
         + ["", f"Load average at each point's start: {', '.join(loads)}."]) + "\n"
 
 
 def _complete(rows: list[dict], kind: str) -> list[dict]:
-    return [r for r in rows if r["kind"] == kind and r.get("complete")]
+    """The points of ``kind`` whose run ended by itself (not cut, no solve interrupted)."""
+    return [r for r in rows if r["kind"] == kind and r.get("complete") and not r.get("interrupted")]
 
 
 def compare_lines(before: list[dict], after: list[dict]) -> list[str]:
     """Per point traced with both code versions: wall and CPU seconds, IPOPT solves,
     status, side by side."""
     index = {(r["kind"], tuple(r["target"])): r for r in after}
-    lines = ["| set | point km/h, m, deg | before: status, wall s, CPU s, solves | after: status, wall s, CPU s, "
-             "solves | CPU after / before |", "|---|---|---|---|---|"]
+    lines = ["| set | point km/h, m, deg | before: status, wall s, CPU s, solves, IPOPT its, polish s | after: status, "
+             "wall s, CPU s, solves, IPOPT its, polish s | IPOPT its after / before |", "|---|---|---|---|---|"]
     for b in before:
         a = index.get((b["kind"], tuple(b["target"])))
         if a is None or not (a.get("complete") and b.get("complete")):
             continue
-        cells = []
+        cells, its = [], []
         for r in (b, a):
-            solves = sum(e["kind"] == "solve" for e in r["events"])
-            cells.append(f"{r['status']}, {r['wall_s']:.1f}, {r.get('cpu_s', math.nan):.1f}, {solves}")
-        ratio = a.get("cpu_s", math.nan) / b.get("cpu_s", math.nan)
+            solves = [e for e in r["events"] if e["kind"] == "solve"]
+            its.append(sum(e["iterations"] for e in solves))
+            polish = sum(e["wall_s"] for e in r["events"] if e["kind"] == "judge polish")
+            cells.append(f"{r['status']}, {r['wall_s']:.1f}, {r.get('cpu_s', math.nan):.1f}, {len(solves)}, "
+                         f"{its[-1]}, {polish:.1f}")
+        ratio = its[1] / its[0] if its[0] else math.nan
         lines.append(f"| {b['kind']} | {', '.join(f'{v:g}' for v in b['target'])} | {cells[0]} | {cells[1]} | "
                      f"{ratio:.2f} |")
+    pairs = [(b, index[(b["kind"], tuple(b["target"]))]) for b in before
+             if (b["kind"], tuple(b["target"])) in index and b.get("complete")]
+    if pairs:
+        walls = [sum(r["wall_s"] for r in side) for side in zip(*pairs)]
+        lines.append(f"\nSum over these {len(pairs)} points: {walls[0]:.0f} s wall before, {walls[1]:.0f} s after "
+                     f"(ratio {walls[1] / walls[0]:.2f}; wall times under the machine's load, which differed: see the "
+                     f"load averages; IPOPT iterations are load-free).")
     return lines
 
 
@@ -258,10 +273,10 @@ def projection(solved_sample: list[dict], failed_sample: list[dict], points: int
     (``key``: CPU seconds, what a point costs on an idle core): the share of points that
     fail is that of the points started from a neighbour (``solved_sample``: points the
     committed table solved, started as a fresh table would start them), each failed point
-    costs the mean of the measured failures (``failed_sample`` plus the neighbour-started
-    ones that failed), each solved one the mean of the solved; ``workers`` points at once."""
+    costs the mean of the measured failures ``failed_sample``, each solved one the mean of
+    the solved; ``workers`` points at once."""
     solved = [r[key] for r in solved_sample if r["status"] == "solved" and key in r]
-    failed = [r[key] for r in failed_sample + [r for r in solved_sample if r["status"] != "solved"] if key in r]
+    failed = [r[key] for r in failed_sample if key in r]
     share = sum(r["status"] != "solved" for r in solved_sample) / max(1, len(solved_sample))
     mean_solved = float(np.mean(solved)) if solved else math.nan
     mean_failed = float(np.mean(failed)) if failed else math.nan
@@ -271,11 +286,13 @@ def projection(solved_sample: list[dict], failed_sample: list[dict], points: int
             if solved else math.nan, "mean_failed_s": mean_failed, "total_s": total, "wall_s": total / workers}
 
 
-def projection_lines(rows: list[dict]) -> list[str]:
+def projection_lines(rows: list[dict], neighbour_rows: list[dict] | None = None) -> list[str]:
+    """The projection from the failures in ``rows`` and the neighbour-started points in
+    ``neighbour_rows`` (default: ``rows``)."""
     lines = []
     for key, what in (("wall_s", "wall seconds measured in the heavy slot (under the machine's load)"),
                       ("cpu_s", "CPU seconds (an idle core)")):
-        neighbour = _complete(rows, "from-neighbour")
+        neighbour = _complete(rows if neighbour_rows is None else neighbour_rows, "from-neighbour")
         failures = [r for r in _complete(rows, "as-table") if r["status"] != "solved"]
         sample = neighbour + failures
         if not sample or any(key not in r for r in sample):
@@ -285,8 +302,8 @@ def projection_lines(rows: list[dict]) -> list[str]:
         lines.append(
             f"From the {what}: {p['failed_share']:.0%} of the {len(neighbour)} points started "
             f"from a neighbour failed; a solved point costs {p['mean_solved_s']:.1f} s (mean of {p['solved_n']}, "
-            f"median {p['median_solved_s']:.1f}), a failed one {p['mean_failed_s']:.1f} s (mean of "
-            f"{p['failed_n']}): a full KW table of {p['points']} points is {p['total_s'] / 60:.0f} min of compute, "
+            f"median {p['median_solved_s']:.1f}), a failed one {p['mean_failed_s']:.1f} s (mean of the "
+            f"{p['failed_n']} failed table points started as the table started them): a full KW table of {p['points']} points is {p['total_s'] / 60:.0f} min of compute, "
             f"{p['wall_s'] / 60:.0f} min wall on {p['workers']} workers (target 20 min: "
             f"{'met' if p['wall_s'] <= 1200 else 'not met'}).")
     return lines
