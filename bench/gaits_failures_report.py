@@ -296,7 +296,16 @@ def projection_lines(rows: list[dict], neighbour_rows: list[dict] | None = None)
         failures = [r for r in _complete(rows, "as-table") if r["status"] != "solved"]
         sample = neighbour + failures
         if not sample or any(key not in r for r in sample):
-            lines.append(f"(no projection from {what}: not measured on every point)")
+            both = [r for r in _complete(rows, "as-table") + _complete(rows, "from-neighbour")
+                    + _complete(neighbour_rows or [], "from-neighbour") if "cpu_s" in r]
+            if key == "cpu_s" and both and lines:
+                ratio = sum(r["cpu_s"] for r in both) / sum(r["wall_s"] for r in both)
+                wall = projection(neighbour, failures, key="wall_s")["wall_s"]
+                lines.append(f"CPU seconds were measured on {len(both)} of the traced points only: there CPU / wall = "
+                             f"{ratio:.2f}, so on idle cores (no other load, 2 workers) the table would take about "
+                             f"{wall * ratio / 60:.0f} min (target 20 min: {'met' if wall * ratio <= 1200 else 'not met'}).")
+            else:
+                lines.append(f"(no projection from {what}: not measured on every point)")
             continue
         p = projection(neighbour, failures, key=key)
         lines.append(
