@@ -208,9 +208,10 @@ def occlusion_summary(walker: dict, kinematic: dict, occlusion: tuple[int, int],
     return out
 
 
-def _cached(out: Path, key: str, run) -> dict:
+def _cached(out: Path, key: str, run) -> dict | None:
     """The case ``key`` from ``out/cases/key.json`` if an earlier (interrupted) run left it,
-    else ``run()``, saved there atomically: reruns of the same command resume per case."""
+    else ``run()``, saved there atomically: reruns of the same command resume per case.
+    ``run`` None (``--report-only``): None for a case not run."""
     import json
 
     from problems.common.atomic import atomic_path
@@ -218,6 +219,8 @@ def _cached(out: Path, key: str, run) -> dict:
     path = out / "cases" / f"{key}.json"
     if path.exists():
         return json.loads(path.read_text())
+    if run is None:
+        return None
     case = run()
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
@@ -275,6 +278,30 @@ def _video_only(out: Path, args, clips: dict[str, Clip], annealing: Annealing | 
     return 0
 
 
+def _report_only(out: Path, args, clips: dict[str, Clip], command: str) -> int:
+    """``--report-only``: the report of the keypoint cases, occlusion pair and sweep already in
+    OUT/cases (nothing is run); the missing ones are listed in metrics.json as not run."""
+    cases, missing = [], []
+    for name in clips:
+        for prior in args.priors:
+            key = f"{name}_keypoints_{prior}"
+            case = _cached(out, key, None)
+            (cases.append(case) if case is not None else missing.append(key))
+    walker, kinematic = _cached(out, "occluded_anthropomorphic", None), _cached(out, "occluded_kinematic", None)
+    missing += [k for k, c in (("occluded_anthropomorphic", walker), ("occluded_kinematic", kinematic)) if c is None]
+    occluded = make_clip("walk", occlude=True)
+    occlusion = None if walker is None or kinematic is None else occlusion_summary(
+        walker, kinematic, occluded.occlusion, occluded.motion.fps)
+    sweep = []
+    for n in args.sweep:
+        key = f"walk_keypoints_{args.priors[0]}" if n == args.particles else f"sweep_{n}"
+        case = _cached(out, key, None)
+        (sweep.append(case) if case is not None else missing.append(f"sweep_{n}"))
+    write_report(out, cases, walker, kinematic, occlusion, sweep, occluded.occlusion, command, not_run=missing)
+    print(f"report of {len(cases)} keypoint cases; not run: {', '.join(missing) or 'none'}", flush=True)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = Parser(prog="python -m problems.track.evaluation",
                description="Track synthetic renders and report HumanEva-style errors (mm).")
@@ -290,6 +317,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--video-only", action="store_true",
                    help="only the video cases, one per clip and prior of --priors (no keypoint cases, occlusion "
                         "or sweep); metrics.csv/json, table.tex and errors_per_frame of those")
+    p.add_argument("--report-only", action="store_true",
+                   help="run nothing: write the report (metrics, table, figures) from the cases already in "
+                        "OUT/cases, listing the missing ones as not run")
     p.add_argument("--occlusion-only", action="store_true",
                    help="only the occlusion pair (walker and kinematic prior); writes occlusion.json")
     p.add_argument("--seed", type=int, default=0, help="random seed of renders and filters")
@@ -307,6 +337,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error("--moves and --video-moves must be >= 0, --keypoint-sigma > 0")
     if args.video_only and (args.no_video or args.occlusion_only):
         p.error("--video-only excludes --no-video and --occlusion-only")
+    if args.report_only and (args.video_only or args.occlusion_only):
+        p.error("--report-only excludes --video-only and --occlusion-only")
     if problem := output_dir_problem(args.out):
         p.error(problem)
     out = Path(args.out)
@@ -319,6 +351,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = "python -m problems.track.evaluation " + " ".join(argv if argv is not None else sys.argv[1:])
     if args.video_only:
         return _video_only(out, args, clips, annealing(args.video_moves), command)
+    if args.report_only:
+        return _report_only(out, args, clips, command)
     for name, clip in clips.items():
         for prior in args.priors:
             cases.append(_cached(out, f"{name}_keypoints_{prior}",

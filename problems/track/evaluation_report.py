@@ -78,9 +78,17 @@ def _error_figure(out: Path, cases: Sequence[dict]) -> str:
     return "errors_per_frame"
 
 
-def _figures(out: Path, cases: Sequence[dict], walker: dict, kinematic: dict, sweep: Sequence[dict],
+def _figures(out: Path, cases: Sequence[dict], walker: dict | None, kinematic: dict, sweep: Sequence[dict],
              occlusion_frames: tuple[int, int]) -> list[str]:
     names = [_error_figure(out, cases)]
+    if walker is not None:
+        names.append(_occlusion_figure(out, walker, kinematic, occlusion_frames))
+    if sweep:
+        names.append(_sweep_figure(out, sweep))
+    return names
+
+
+def _occlusion_figure(out: Path, walker: dict, kinematic: dict, occlusion_frames: tuple[int, int]) -> str:
     fig, ax = subplots(figsize=(6, 3.6))
     t = np.arange(walker["frames"]) / walker["fps"]
     ax.plot(t, walker["rel_per_frame"], label="walker prior (AW)")
@@ -91,7 +99,10 @@ def _figures(out: Path, cases: Sequence[dict], walker: dict, kinematic: dict, sw
     ax.legend(fontsize=8)
     fig.tight_layout()
     save_figure(fig, out / "occlusion.png")
-    names.append("occlusion")
+    return "occlusion"
+
+
+def _sweep_figure(out: Path, sweep: Sequence[dict]) -> str:
     fig, ax = subplots(1, 2, figsize=(9, 3.4))
     n = [s["particles"] for s in sweep]
     ax[0].plot(n, [s["rel_mm"] for s in sweep], "o-", label="pelvis-relative")
@@ -102,21 +113,25 @@ def _figures(out: Path, cases: Sequence[dict], walker: dict, kinematic: dict, sw
     ax[1].set(xscale="log", yscale="log", xlabel="particles N", ylabel="tracking time (s)")
     fig.tight_layout()
     save_figure(fig, out / "particle_sweep.png")
-    names.append("particle_sweep")
-    return names
+    return "particle_sweep"
 
 
-def write_report(out: Path, cases: Sequence[dict], walker: dict, kinematic: dict, occlusion: dict,
-                 sweep: Sequence[dict], occlusion_frames: tuple[int, int], command: str) -> None:
+def write_report(out: Path, cases: Sequence[dict], walker: dict | None, kinematic: dict | None,
+                 occlusion: dict | None, sweep: Sequence[dict], occlusion_frames: tuple[int, int], command: str,
+                 not_run: Sequence[str] = ()) -> None:
     """metrics.csv (main cases), metrics.json (everything, per-frame errors included),
-    table.tex, errors_per_frame / occlusion / particle_sweep figures."""
+    table.tex, errors_per_frame / occlusion / particle_sweep figures; ``occlusion`` None (a
+    case of the pair not run): no occlusion line or figure; ``not_run``: keys of the cases
+    not run (``evaluation --report-only``)."""
     out.mkdir(parents=True, exist_ok=True)
     rows = _rows(cases)
-    _write_text(out / "metrics.csv", _csv(rows + _rows([walker, kinematic]) + _rows(sweep)))
+    pair = [] if occlusion is None else [walker, kinematic]
+    _write_text(out / "metrics.csv", _csv(rows + _rows(pair) + _rows(sweep)))
     _write_text(out / "table.tex", _latex(rows, occlusion))
-    figures = _figures(out, cases, walker, kinematic, sweep, occlusion_frames)
-    summary = {"command": command, "cases": cases, "occlusion": occlusion | {"frames": list(occlusion_frames)},
-               "occlusion_cases": [walker, kinematic], "sweep": sweep, "figures": figures,
+    figures = _figures(out, cases, walker if occlusion is not None else None, kinematic, sweep, occlusion_frames)
+    summary = {"command": command, "cases": cases,
+               "occlusion": None if occlusion is None else occlusion | {"frames": list(occlusion_frames)},
+               "occlusion_cases": pair, "sweep": sweep, "figures": figures, "not_run": list(not_run),
                "pass": {f"{r['clip']}/{r['likelihood']}": r["pass"] for r in rows}}
     _write_text(out / "metrics.json", json.dumps(summary, indent=1, default=float))
 

@@ -103,3 +103,26 @@ def test_video_only_report_and_bad_combination(tmp_path, capsys) -> None:
         main(["--out", str(tmp_path / "bad"), "--video-only", "--no-video"])
     assert e.value.code == 2 and not (tmp_path / "bad").exists()
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_report_only_runs_nothing_and_lists_the_missing_cases(tmp_path, capsys) -> None:
+    import json
+
+    from problems.track.evaluation import main
+
+    frames = 20
+    case = {"rel_per_frame": [60.0] * frames, "abs_per_frame": [100.0] * frames, "frames": frames, "fps": 30.0,
+            "clip": "walk", "likelihood": "keypoints", "prior": "anthropomorphic", "particles": 10, "rel_mm": 60.0,
+            "abs_mm": 100.0, "seconds": 1.0}
+    (tmp_path / "r" / "cases").mkdir(parents=True)
+    (tmp_path / "r" / "cases" / "walk_keypoints_anthropomorphic.json").write_text(json.dumps(case))
+    assert main(["--out", str(tmp_path / "r"), "--report-only", "--particles", "10", "--sweep", "10"]) == 0
+    summary = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert len(summary["cases"]) == 1 and summary["occlusion"] is None
+    assert "walk_keypoints_kinematic" in summary["not_run"] and "occluded_anthropomorphic" in summary["not_run"]
+    assert summary["figures"] == ["errors_per_frame", "particle_sweep"]  # the walk case is the N = 10 sweep point
+    assert not (tmp_path / "r" / "occlusion.png").exists()
+    with pytest.raises(SystemExit) as e:
+        main(["--out", str(tmp_path / "bad"), "--report-only", "--occlusion-only"])
+    assert e.value.code == 2 and not (tmp_path / "bad").exists()
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
