@@ -10,7 +10,8 @@ mm/frame^2), the sole-point skate, float and penetration against the estimated p
 :mod:`problems.smooth.metrics`), ground angle (deg) and offset error (mm), gravity angle
 (deg), RMS root force (% of body weight), the stage's status, iterations and CPU time, and
 every energy term at the result; first, on world-frame clips, the error of the smoother's
-start plane (:func:`start_plane_error`).
+start plane (:func:`start_plane_error`) and the clean clip's own sole skate, float and
+penetration (:func:`clean_scores`).
 """
 
 from __future__ import annotations
@@ -58,6 +59,16 @@ def start_plane_error(motion: Motion) -> tuple[float, float]:
     return metrics.angle_deg(plane[0], truth[0]), metrics.ground_offset_error_mm(plane, truth, pelvis, pelvis)
 
 
+def clean_scores(motion: Motion) -> dict:
+    """The clean clip's own scores (its sole points by the kinematic fit of the clean track,
+    :func:`problems.smooth.metrics.clean_soles`, against the true plane), as the evaluation's
+    ``clean`` row: the floor the targets are measured against (real soles roll)."""
+    clean = metrics.output_of_motion(motion, clean=True)
+    clean = metrics.Output(fps=clean.fps, names=clean.names, positions=clean.positions,
+                           soles=metrics.clean_soles(motion)[0])
+    return metrics.score(clean, motion, motion.root_relative)
+
+
 def run(motion: Motion, foot: FootTerms | None, iterations: int) -> tuple[dict, object, float]:
     """(scores, result, CPU seconds) of one stage at the clip's rate on one thread."""
     options = smoother.SmoothOptions(rate_hz=motion.fps, max_iterations=iterations, threads=1)
@@ -103,7 +114,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     motion = cut(motion, args.seconds)
     if motion.reference_ground is not None and not motion.root_relative:
         angle, offset = start_plane_error(motion)
-        print(f"{args.clip}: start plane {angle:.2f} deg off, offset error {offset:.1f} mm", flush=True)
+        truth = clean_scores(motion)
+        print(f"{args.clip}: start plane {angle:.2f} deg off, offset error {offset:.1f} mm; the clean clip's own "
+              f"sole skate {truth['skate_sole_mm']:.2f}, float {truth['float_sole_mm']:.2f}, "
+              f"penetration {truth['penetration_sole_mm']:.2f} mm (true plane)", flush=True)
     variants = [(f"foot terms slide {args.slide:g} m/s, height {args.height:g} m", FootTerms(args.slide, args.height))]
     if args.compare:
         variants.insert(0, ("no foot terms", None))
