@@ -145,8 +145,10 @@ def observations(clip: Clip, kind: str, joint_names: Sequence[str], seed: int,
 def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int = 0,
              obs: Observations | None = None, tau: int = 3, annealing: Annealing | None = ANNEALING,
              sigma_px: float = KEYPOINT_SIGMA_PX, laplace: bool = True, n_frames: int | None = None,
-             fit_body: bool = True) -> dict:
-    """Track one rendered clip as the CLI does; errors against the truth (mm) and timings."""
+             fit_body: bool = True, angle_sd: float | None = None) -> dict:
+    """Track one rendered clip as the CLI does; errors against the truth (mm) and timings;
+    ``angle_sd`` (rad per 30-Hz frame): the AW walker's angle diffusion instead of
+    ``pipeline.TRACKING_ANGLE_SD``."""
     from problems.track.priors.body_pose import JOINT_NAMES
 
     obs = obs if obs is not None else observations(clip, kind, JOINT_NAMES, seed, sigma_px)
@@ -156,6 +158,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
         estimate = stature_from_keypoints(obs.keypoints[:n], obs.keypoint_names, obs.camera, obs.ground[:n])
         height = float(np.clip(estimate, 1.2, 2.2)) if np.isfinite(estimate) else 1.75
     prior, extra = make_prior(prior_name, obs.fps, height)
+    _set_angle_sd(prior, angle_sd)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
@@ -163,6 +166,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     if obs.keypoints is not None and fit_body:
         dims, height = keypoint_body(prior, obs, guess)
         prior, extra = make_prior(prior_name, obs.fps, height, dims=dims)
+        _set_angle_sd(prior, angle_sd)
         guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"),
@@ -186,7 +190,14 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
             "keypoint_sigma_px": sigma_px if kind == "keypoints" else None,
             "fallen_fraction": None if result.fallen_fraction is None else result.fallen_fraction.tolist(),
             "log_likelihood": result.smc.log_likelihood, "laplace": laplace,
-            "body": None if dims is None else dataclasses.asdict(dims)}
+            "body": None if dims is None else dataclasses.asdict(dims),
+            "angle_sd": None if not hasattr(prior, "angle_sd") else float(prior.angle_sd * obs.fps / 30.0)}
+
+
+def _set_angle_sd(prior, angle_sd: float | None) -> None:
+    """The walker's angle diffusion set to ``angle_sd`` rad per 30-Hz frame (None: unchanged)."""
+    if angle_sd is not None and getattr(prior, "angle_sd", 0.0) > 0:
+        prior.angle_sd = angle_sd * 30.0 / prior.fps
 
 
 def occlusion_summary(walker: dict, kinematic: dict, occlusion: tuple[int, int], fps: float) -> dict:
@@ -328,6 +339,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--moves", type=int, default=ANNEALING.moves,
                    help=f"Metropolis sweeps per annealing stage (default {ANNEALING.moves}); 0: no annealing")
     p.add_argument("--video-moves", type=int, default=1, help="the same for the video cases (default 1)")
+    p.add_argument("--angle-sd", type=float, default=None,
+                   help="AW walker angle diffusion (rad per 30-Hz frame; default pipeline.TRACKING_ANGLE_SD)")
     p.add_argument("--keypoint-sigma", type=float, default=KEYPOINT_SIGMA_PX,
                    help=f"keypoint likelihood scale (px, default {KEYPOINT_SIGMA_PX:g})")
     args = p.parse_args(argv)
@@ -335,6 +348,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error("--particles, --video-particles and --sweep counts must be >= 10")
     if args.moves < 0 or args.video_moves < 0 or not args.keypoint_sigma > 0:
         p.error("--moves and --video-moves must be >= 0, --keypoint-sigma > 0")
+    if args.angle_sd is not None and not args.angle_sd > 0:
+        p.error("--angle-sd must be > 0")
     if args.video_only and (args.no_video or args.occlusion_only):
         p.error("--video-only excludes --no-video and --occlusion-only")
     if args.report_only and (args.video_only or args.occlusion_only):
@@ -343,7 +358,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error(problem)
     out = Path(args.out)
     annealing = lambda m: None if m == 0 else replace(ANNEALING, moves=m)  # noqa: E731
-    kp = dict(seed=args.seed, tau=args.tau, annealing=annealing(args.moves), sigma_px=args.keypoint_sigma)
+    kp = dict(seed=args.seed, tau=args.tau, annealing=annealing(args.moves), sigma_px=args.keypoint_sigma,
+              angle_sd=args.angle_sd)
     cases = []
     if args.occlusion_only:
         return _occlusion_only(out, args, kp)
