@@ -38,9 +38,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
-from dynamics.body3d import Body3D
 from dynamics.gravity import STANDARD_GRAVITY
-from ocp.differences import PoseLayout, forward_differences
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion import JOINT_NAMES, Motion
 from problems.contact.data import tilt_angles
@@ -50,6 +48,7 @@ from problems.smooth.ground import sole_plane
 from problems.smooth.plausibility import ground_contact_failure
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.result import SmoothResult, StageReport
+from problems.smooth.root import FEET, planted_root, root_wrench
 from problems.smooth.stage import THREADS, Stage, StageSolution
 from problems.smooth.weights import (CALIBRATED_SIGMA_DTAU_ARMS, GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT,
                                      SUPPORT_WEIGHT, ContactConstants, Weights)
@@ -63,7 +62,6 @@ MIN_USABLE_FRACTION = 0.25
 TILT_BOUND = math.radians(30.0)
 OFFSET_RANGE = 0.25
 """m: the ground offset stays within this of the start plane's."""
-FEET = ("l_foot", "r_foot")
 INITIAL_CONTACT = (10.0, 2.0, 2.0)
 """kn, gn, g_tan before the environment fit."""
 INIT_SMOOTHNESS_S = 1.0 / (2 * math.pi * 3.0)
@@ -109,6 +107,15 @@ not in 60; with the touch factor (1 cm) and 0.10: 70 iterations, stopped by IPOP
 objective test with 2.7 (1.9e-3 of the energy) still promised (2 cm: 43, 2.3 promised). E_smooth at the truth stays
 6.9e4 on the OpenSim walk with Table 6.1's 0.001 on the shoulders and elbows (2.9e6 on the
 DeepMimic walk, whose arms jitter), before those were calibrated."""
+CONTINUATION_ZETA = 100.0
+"""First second of the corpus clip, one 30 Hz stage, default contact (steepness 300) from the
+3 Hz fit, without -> with a first pass at 100 (150 iterations each; code 4ccac8f): deepmimic_walk-
+global energy 4187 -> 3825, MPJPE 47.4 -> 45.0 mm, acceleration error 29.1 -> 20.4, sole skate
+8.0 -> 6.7, float 12.4 -> 4.6 mm, tilt 7.2 -> 6.9 deg (the pass at 100 converged in 31
+iterations; 40 -> 77 in all); deepmimic_run-global 5042 -> 4738, MPJPE 47.3 -> 45.8, accel
+43.4 -> 41.1, skate 9.3 -> 11.7, float 17.4 -> 16.6, tilt 2.4 -> 1.4 (56 -> 218 iterations,
+hence the cap, not measured with it). Neither stage converged by the decrement test."""
+CONTINUATION_ITERATIONS = 60
 COP_MIN_FRACTION = 0.02
 """A foot's centre of pressure is reported where it carries at least 2 % of body weight."""
 
@@ -141,6 +148,9 @@ class SmoothOptions:
         exact) or "exact" (:mod:`problems.smooth.stage`).
     root_relative: override ``Motion.root_relative`` (None: take the motion's).
     staged: refine from the data rate up (False: one stage at ``rate_hz``).
+    continuation_zeta: the first stage is solved first with the contact's gate_zeta and touch_zeta
+        at this steepness (1/m, at most ``CONTINUATION_ITERATIONS``), then at theirs from there
+        (None: once; ``CONTINUATION_ZETA`` says why).
     threads: threads the Hessian blocks are evaluated on (:class:`problems.smooth.stage.Stage`;
         the result does not depend on it; 1 for runs that share the machine).
     """
@@ -162,6 +172,7 @@ class SmoothOptions:
     root_relative: bool | None = None
     staged: bool = True
     threads: int = THREADS
+    continuation_zeta: float | None = CONTINUATION_ZETA
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -194,30 +205,6 @@ def stage_rates(data_hz: float, out_hz: float, staged: bool = True) -> list[floa
         rates.append(rates[-1] * 2)
     rates.append(float(out_hz))
     return rates
-
-
-def planted_root(body: Body3D, q: np.ndarray, up: np.ndarray, fps: float) -> np.ndarray:
-    """Root positions for pelvis-relative poses: each frame lifted so that its lowest sole
-    point is at height 0 along ``up``, and moved horizontally so that the lower foot's
-    soles do not slide from one frame to the next."""
-    T = len(q)
-    q = q.copy()
-    q[:, 0:3] = 0.0
-    C = np.asarray(body.contact_points.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
-    segs = np.array(body.contact_point_segments)
-    feet = [np.flatnonzero(segs == f) for f in FEET]
-    height = C @ up
-    sole = np.stack([height[:, idx].min(axis=1) for idx in feet], axis=1)     # (T, 2)
-    centre = np.stack([C[:, idx].mean(axis=1) for idx in feet], axis=1)        # (T, 2, 3)
-    root = np.zeros((T, 3))
-    root[:, :] = -sole.min(axis=1)[:, None] * up
-    horizontal = np.zeros(3)
-    for t in range(1, T):
-        foot = int(np.argmin(sole[t - 1]))
-        step = centre[t, foot] - centre[t - 1, foot]
-        horizontal = horizontal - (step - (step @ up) * up)
-        root[t] += horizontal
-    return root
 
 
 def initial_environment(stage: Stage, q: np.ndarray, up: np.ndarray, segments,
@@ -303,7 +290,19 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
             theta, lower, upper = initial_environment(stage, q, up, options.contact_segments, options.contact)
             say(f"environment: ground tilt {_tilt_deg(theta, up):.2f} deg, offset {theta[2]:.3f} m, "
                 f"kn {math.exp(theta[5]):.2f}, {time.perf_counter() - built:.1f} s")
-        solution = _solve(stage, q, theta, p, lower, upper)
+        start_q, start_theta, before = q, theta, 0
+        if k == 0 and options.continuation_zeta is not None:
+            # the first stage starts far from its optimum: first with the contact's distance gate
+            # and touch factor flatter (SmoothOptions.continuation_zeta), then from there
+            soft = Stage(body, motion.names, up, len(t_stage), rate, options.weights, root_relative,
+                         replace(options.contact, gate_zeta=options.continuation_zeta,
+                                 touch_zeta=options.continuation_zeta), options.contact_segments,
+                         min(options.max_iterations, CONTINUATION_ITERATIONS), options.tolerance,
+                         options.print_level, options.hessian, threads=options.threads)
+            first = _solve(soft, q, theta, p, lower, upper)
+            start_q, start_theta, before = first.q, first.theta, first.iterations
+        solution = _solve(stage, start_q, start_theta, p, lower, upper)
+        solution = replace(solution, iterations=solution.iterations + before)
         for _ in range(RESTARTS):
             if solution.success or solution.status != "Solved_To_Acceptable_Level":
                 break
@@ -339,20 +338,6 @@ def _solve(stage: Stage, q, theta, p, lower, upper) -> StageSolution:
 def _tilt_deg(theta: np.ndarray, up: np.ndarray) -> float:
     normal = environment(theta, up)[0]
     return math.degrees(math.acos(float(np.clip(normal @ (up / np.linalg.norm(up)), -1, 1))))
-
-
-def root_wrench(body: Body3D, q: np.ndarray, rate_hz: float, f_contact: np.ndarray,
-                gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(root force (3, T-2) N, root torque (3, T-2) N m): the physical residual wrench of
-    the poses ``q`` (T, n_q) at ``rate_hz`` with the contact forces ``f_contact``
-    (3 x Nc(T-2), N, as ``EnergyFunctions.dynamics`` maps them) and ``gravity`` (m/s^2);
-    the energy's own ``root_force`` output is the whitened one with the distributed
-    contact model (:mod:`problems.smooth.forces`)."""
-    T = len(q)
-    v, vdot = forward_differences(q, 1.0 / rate_hz, PoseLayout.of(body))
-    _, rf, rt = body.inverse_dynamics.map(T - 2)(q[:-2].T, v[:T - 2].T, vdot[:T - 2].T,
-                                                 f_contact, np.asarray(gravity, float))
-    return np.asarray(rf), np.asarray(rt)
 
 
 def _result(stage: Stage, solution: StageSolution, t: np.ndarray, motion: Motion,
