@@ -128,6 +128,10 @@ def parser() -> argparse.ArgumentParser:
                    help="only the fast path (re-solve from a stored optimum and its multipliers on quickly built "
                         "derivatives) and the wall-time cap, before and after (bench.gaits_fast), stored beside the "
                         "other results in OUT/gaits.json")
+    p.add_argument("--failures", action="store_true",
+                   help="only print the failed points' cost before and after and the projected full KW table time, "
+                        "computed from the traces in OUT/gaits_failures_before.json and OUT/gaits_failures_after.json "
+                        "(python -m bench.gaits_failures measures them)")
     p.add_argument("--before-tree", type=Path,
                    help="with --main-command: also time the command in this source tree (e.g. an export of an "
                         "earlier commit), right after, under the same load")
@@ -174,6 +178,12 @@ def main(argv=None) -> int:
     def save() -> None:                # rewritten after each section: an interrupted run keeps its results
         write_atomic(args.out / "gaits.json", json.dumps(report, indent=2, default=float) + "\n")
 
+    if args.failures:
+        from bench.gaits_failures_report import compare_lines, projection_lines
+        before, after = (json.loads((args.out / f"gaits_failures_{k}.json").read_text()) for k in ("before", "after"))
+        print("\n".join(compare_lines(before, after) + ["", "Before:"] + projection_lines(before)
+                        + ["", "After:"] + projection_lines(after, before)))
+        return 0
     if args.package_only:
         report = json.loads((args.out / "gaits.json").read_text())
         report["command"] = f"{report['command']} && {command}"
