@@ -1,0 +1,185 @@
+"""Why the video tracker's heading drifts: ``python -m problems.track.heading_check``.
+
+Tracks the first ``--frames`` frames of a synthetic video render exactly as the evaluation's
+video cases do (``evaluation.run_case``: observations, phase search, per-part mixtures at the
+start pose, annealed update with one sweep per stage, no look-ahead) and records, per frame:
+
+* the heading error (deg) of the MAP path, and the mean and sd over the particles of the
+  propagated set (the prior's prediction, before weighting) and of the weighted set; the
+  heading is that of the hip axis (forward = the left-minus-right hip vector turned -90 deg
+  about z, rad ccw from world x), so it is the pelvis's (torso's) yaw for every prior;
+* for walker priors the weighted set's mean plane heading (``WalkerState.heading``: the
+  direction the walker steps in, set from the torso heading at each heel strike) and mean
+  torso heading (DOF ``torso_up``), both as errors against the truth's hip-axis heading;
+* the image log-likelihood of the best particle of the weighted set, of the MAP path's pose
+  and of the truth's pose seen through the tracker's body (the truth's joints of the
+  tracker's joint names, the flow term from the truth's previous frame). The MAP path and
+  the truth are scored together in one call (the same part weights).
+
+If the truth's log-likelihood exceeds the best particle's on most frames, the likelihood
+prefers the truth and the filter has lost its neighbourhood (a search failure, not a
+likelihood bias). Units: mm for the joint errors, deg for headings, natural log units.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass, field, replace
+from typing import Sequence
+
+import numpy as np
+
+from problems.common.atomic import atomic_path
+from problems.common.cli import Parser, output_problem
+
+CLIPS = ("walk", "turning_walk")
+"""Clips whose truth has every joint of the tracker's body (the OpenSim walk has no neck)."""
+
+
+def hip_heading(joints: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    """Heading (rad, ccw about z from world x) of the hip axis of joints (..., J, 3): the
+    left-minus-right hip vector turned -90 deg about the vertical."""
+    d = joints[..., list(names).index("l_hip"), :] - joints[..., list(names).index("r_hip"), :]
+    return np.arctan2(-d[..., 0], d[..., 1])
+
+
+def wrapped_deg(angle_rad: np.ndarray) -> np.ndarray:
+    """Angles (rad) as degrees in [-180, 180)."""
+    return (np.degrees(angle_rad) + 180.0) % 360.0 - 180.0
+
+
+def _recording_model():
+    """``pipeline.TrackerModel`` that keeps, per frame, the propagated (first observed) and
+    the weighted (last observed) particle sets."""
+    from problems.track.pipeline import TrackerModel
+
+    @dataclass(frozen=True)
+    class RecordingModel(TrackerModel):
+        records: dict = field(default_factory=dict)
+
+        def observe(self, frame, state):
+            log_g, record = super().observe(frame, state)
+            entry = self.records.setdefault(frame, {"propagated": state.joints.copy()})
+            entry["weighted"] = state.joints.copy()
+            entry["log_g"] = np.asarray(log_g, float).copy()
+            inner = state.inner
+            if hasattr(inner, "heading"):
+                from problems.track.priors.state import DOF
+                entry["plane"] = np.asarray(inner.heading, float).copy()
+                entry["torso_up"] = np.asarray(inner.psi[:, DOF["torso_up"]], float).copy()
+            return log_g, record
+
+    return RecordingModel
+
+
+def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: int) -> dict:
+    """The per-frame record of the module doc (lists per key) and its means."""
+    from problems.track.evaluation import joint_errors, make_clip, observations
+    from problems.track.initialise import best_phase, start_pose, start_sampler, walking_line
+    from problems.track.inputs import with_part_models
+    from problems.track.moves import moves_for
+    from problems.track.pipeline import ANNEALING, make_prior, tracking_likelihood
+    from problems.track.priors.body_pose import JOINT_NAMES
+    from problems.track.resampling import resampler
+    from problems.track.smc import SMCConfig, run_smc
+
+    clip = make_clip(clip_name)
+    obs = observations(clip, "video", JOINT_NAMES, seed)
+    height = clip.motion.subject.height_m
+    prior, extra = make_prior(prior_name, obs.fps, height)
+    rng = np.random.default_rng(seed)
+    guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
+    obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
+    frames = min(int(n_frames), obs.n_frames)
+    config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"), lookahead=None,
+                       annealing=replace(ANNEALING, moves=1))
+    model = _recording_model()(prior, tracking_likelihood(prior_name, obs.likelihood),
+                               start_sampler(prior, obs, guess, height, extra), frames, moves=moves_for(prior))
+    result = run_smc(model, config, rng)
+    names = list(prior.joint_names)
+    truth_names = list(clip.motion.names)
+    truth_all = np.asarray(clip.motion.positions, float)
+    truth = truth_all[:frames][:, [truth_names.index(n) for n in names]]
+    path = result.map_path.astype(float)
+    absolute, relative, _ = joint_errors(path, names, truth_all, truth_names)
+    true_heading = hip_heading(truth, names)
+    out: dict[str, list] = {key: [] for key in (
+        "map_heading_err_deg", "propagated_mean_deg", "propagated_sd_deg", "weighted_mean_deg", "weighted_sd_deg",
+        "plane_err_deg", "torso_up_err_deg", "best_particle_loglik", "map_loglik", "truth_loglik")}
+    lik = obs.likelihood
+    for k in range(frames):
+        rec = model.records[k]
+        h = true_heading[k]
+        prop = wrapped_deg(hip_heading(rec["propagated"], names) - h)
+        weighted = wrapped_deg(hip_heading(rec["weighted"], names) - h)
+        out["map_heading_err_deg"].append(float(wrapped_deg(hip_heading(path[k], names) - h)))
+        out["propagated_mean_deg"].append(float(prop.mean()))
+        out["propagated_sd_deg"].append(float(prop.std()))
+        out["weighted_mean_deg"].append(float(weighted.mean()))
+        out["weighted_sd_deg"].append(float(weighted.std()))
+        out["plane_err_deg"].append(float(wrapped_deg(rec["plane"] - h).mean()) if "plane" in rec else None)
+        out["torso_up_err_deg"].append(float(wrapped_deg(rec["torso_up"] - h).mean()) if "torso_up" in rec else None)
+        out["best_particle_loglik"].append(float(rec["log_g"].max()))
+        previous = None if k == 0 else np.stack([path[k - 1], truth[k - 1]])
+        ll = lik.log_likelihood(k, np.stack([path[k], truth[k]]), names, previous=previous)
+        out["map_loglik"].append(float(ll[0]))
+        out["truth_loglik"].append(float(ll[1]))
+    gap = np.array(out["truth_loglik"]) - np.array(out["best_particle_loglik"])
+    summary = {"clip": clip_name, "prior": prior_name, "particles": n_particles, "frames": frames, "seed": seed,
+               "abs_mm": float(absolute.mean()), "rel_mm": float(relative.mean()),
+               "map_heading_err_mean_deg": float(np.mean(np.abs(out["map_heading_err_deg"]))),
+               "map_heading_err_max_deg": float(np.max(np.abs(out["map_heading_err_deg"]))),
+               "truth_minus_best_mean": float(gap.mean()), "frames_truth_above_best": int(np.sum(gap > 0)),
+               "abs_per_frame": absolute.tolist(), "rel_per_frame": relative.tolist()}
+    return {**summary, **out}
+
+
+def _print(report: dict, every: int) -> None:
+    print(f"{report['clip']} {report['prior']}, {report['particles']} particles, seed {report['seed']}, "
+          f"{report['frames']} frames: abs {report['abs_mm']:.0f} mm, rel {report['rel_mm']:.0f} mm; "
+          f"MAP heading error mean {report['map_heading_err_mean_deg']:.1f} deg, max "
+          f"{report['map_heading_err_max_deg']:.1f} deg; truth minus best particle log-likelihood "
+          f"{report['truth_minus_best_mean']:.1f} on average, truth above the best particle on "
+          f"{report['frames_truth_above_best']} of {report['frames']} frames")
+    print("frame  MAP  prop mean/sd  weighted mean/sd  plane  torso_up  best-particle  MAP  truth (log-lik)  abs rel (mm)")
+    fmt = lambda v: "   -  " if v is None else f"{v:6.1f}"  # noqa: E731
+    for k in range(report["frames"]):
+        if k % every and k != report["frames"] - 1:
+            continue
+        print(f"{k:5d} {report['map_heading_err_deg'][k]:6.1f} {report['propagated_mean_deg'][k]:6.1f}/"
+              f"{report['propagated_sd_deg'][k]:4.1f} {report['weighted_mean_deg'][k]:8.1f}/"
+              f"{report['weighted_sd_deg'][k]:4.1f} {fmt(report['plane_err_deg'][k])} "
+              f"{fmt(report['torso_up_err_deg'][k])} {report['best_particle_loglik'][k]:9.1f} "
+              f"{report['map_loglik'][k]:7.1f} {report['truth_loglik'][k]:7.1f} "
+              f"{report['abs_per_frame'][k]:6.0f} {report['rel_per_frame'][k]:4.0f}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from problems.track.pipeline import PRIORS
+
+    p = Parser(prog="python -m problems.track.heading_check", description=__doc__.splitlines()[0])
+    p.add_argument("--clip", default="walk", choices=CLIPS, help="rendered clip (default walk)")
+    p.add_argument("--prior", default="anthropomorphic", choices=PRIORS, help="motion prior (default anthropomorphic)")
+    p.add_argument("--particles", type=int, default=100, help="particles (default 100, as the video cases)")
+    p.add_argument("--frames", type=int, default=30, help="frames tracked from the start (default 30: 1 s at 30 Hz)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the render and the filter (default 0)")
+    p.add_argument("--every", type=int, default=3, help="print every n-th frame (default 3)")
+    p.add_argument("--json", default=None, help="also write the per-frame record to this JSON file")
+    args = p.parse_args(argv)
+    if args.particles < 10 or args.frames < 2 or args.every < 1:
+        p.error("need --particles >= 10, --frames >= 2, --every >= 1")
+    if args.json is not None and (problem := output_problem(args.json)):
+        p.error(problem)
+    report = run(args.clip, args.prior, args.particles, args.frames, args.seed)
+    _print(report, args.every)
+    if args.json is not None:
+        report["command"] = "python -m problems.track.heading_check " + " ".join(
+            argv if argv is not None else sys.argv[1:])
+        with atomic_path(args.json) as tmp:
+            tmp.write_text(json.dumps(report, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
