@@ -50,14 +50,19 @@ TABLE_RATE_HZ = 30.0
 class FootTerms:
     """Deviations of the load-weighted foot terms (module docstring), at ``rate_hz``:
     sigma_slide (m/s) of a fully loaded point's tangential speed, sigma_height (m) of its
-    height over the plane (None: that residual is left out)."""
+    height over the plane (None: that residual is left out); share_floor (None: off): each
+    residual's factor s_k becomes s_k / sqrt(|s_k| + share_floor), about sqrt(s_k) for a
+    loaded point, so that the energy grows with the load itself rather than its square (a
+    point carrying a quarter of the body costs a quarter, not a sixteenth), and smooth at
+    s_k = 0 (slope 1 / sqrt(share_floor))."""
 
     sigma_slide: float | None = 0.05
     sigma_height: float | None = 0.005
+    share_floor: float | None = None
     rate_hz: float = TABLE_RATE_HZ
 
     def __post_init__(self) -> None:
-        for name in ("sigma_slide", "sigma_height"):
+        for name in ("sigma_slide", "sigma_height", "share_floor"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
                 raise ValueError(f"FootTerms.{name} must be a positive finite number or None, got {value!r}")
@@ -88,6 +93,8 @@ def foot_residuals(forces, heights, velocities, vertical, terms: FootTerms):
     of the N sole points, ``vertical`` the file's up u (3, unit); ``terms`` already at the
     stage's rate. Slide residuals first (point-major, 3 each), then heights."""
     s = load_shares(forces, vertical)
+    if terms.share_floor is not None:
+        s = s / ca.sqrt(ca.fabs(s) + terms.share_floor)
     parts = []
     if terms.sigma_slide is not None:
         tangential = velocities - ca.mtimes(vertical, ca.mtimes(vertical.T, velocities))

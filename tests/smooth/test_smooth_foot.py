@@ -43,6 +43,10 @@ def test_residuals_by_hand():
     assert np.allclose(_numbers(load_shares(forces, ca.DM(UP))), [0.5, 0.0], atol=1e-15)
     only = _numbers(foot_residuals(forces, heights, velocities, ca.DM(UP), FootTerms(None, 0.005)))
     assert np.allclose(only, [0.3, 0.0], atol=1e-12)
+    # with a share floor of 0.05 the factor is s / sqrt(s + 0.05) = 0.5 / sqrt(0.55)
+    k = 0.5 / math.sqrt(0.55)
+    floored = _numbers(foot_residuals(forces, heights, velocities, ca.DM(UP), FootTerms(0.05, 0.005, 0.05)))
+    assert np.allclose(floored, [2 * k, 0, 0, 0, 0, 0, 0.6 * k, 0], rtol=0, atol=1e-12)
 
 
 def test_tilted_vertical_by_hand():
