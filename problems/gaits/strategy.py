@@ -326,7 +326,8 @@ def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options, 
         f = k / steps
         between = dataclasses.replace(
             goal, slope_deg=start.slope_deg + f * (goal.slope_deg - start.slope_deg),
-            speed_kmh=_lerp(start.speed_kmh, goal.speed_kmh, f), step_length=_lerp(start.step_length, goal.step_length, f))
+            speed_kmh=_lerp(start.speed_kmh, goal.speed_kmh, f),
+            step_length=_lerp(start.step_length, goal.step_length, f))
         model = between.build_model()
         solution = _warm_solve(between, model, step_problem(between, model, between.intervals), warm, options, duals)
         if not solution.success:

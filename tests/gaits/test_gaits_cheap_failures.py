@@ -85,6 +85,7 @@ def test_the_judge_does_not_polish_a_gait_that_already_failed(optimum, monkeypat
     assert failed.resim_error == failed.transcription_error and failed.floquet.size == 0
     assert "transcription re-simulates" in failed.reason and "re-simulation error" not in failed.reason
     # IPOPT not converged: failed whatever the orbit, not polished either
-    stopped = judge(request, model, problem, dataclasses.replace(solution, success=False, status="Maximum_Iterations_Exceeded"))
+    not_converged = dataclasses.replace(solution, success=False, status="Maximum_Iterations_Exceeded")
+    stopped = judge(request, model, problem, not_converged)
     assert stopped.status == "failed" and len(polished) == 1
     assert stopped.reason.startswith("NLP not solved") and stopped.transcription_error <= TRANSCRIPTION_TOL
