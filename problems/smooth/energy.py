@@ -64,6 +64,13 @@ Terms (values summed over frames; forces and torques per unit body mass, see
   10 cm flights of 4-5 frames are flattened onto the ground too (the DeepMimic run,
   relative, first second: no frame above 0.2 cm), as nothing on a relative track tells a
   short flight from a grounded frame except the dynamics, which both satisfy.
+* ``gravity`` also holds, when a start plane is given (``build_energy``'s ``tilt_prior``; not
+  in the thesis), the ground normal near the start plane's normal n0 (the robust plane through
+  the kinematic fit's stance soles, :mod:`problems.smooth.ground`: estimated from the data,
+  not given): |n0 x n|^2 / (2 sigma_tilt^2). Why: the lateral tilt is a flat direction of the
+  energy (friction absorbs a tilted gravity, the feet are 20 cm apart) and the energy itself
+  preferred a 7 deg tilt on the corpus walk while the start plane was 0.34-1.58 deg off
+  (smooth-feet's measurement on 1 s corpus cuts; numbers in :data:`problems.smooth.weights.SIGMA_TILT`).
 * ``pose`` (not in the thesis): sum over the joint coordinates (every coordinate but the
   root's position and orientation) of (q_tk - qbar_tk)^2 / (2 sigma_pose^2), qbar the
   kinematic fit. Weak (sigma_pose 0.1 per quaternion component, about 11 degrees, at
@@ -171,9 +178,14 @@ class EnergyFunctions:
 def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: float,
                  weights: Weights, root_relative: bool = False,
                  contact: ContactConstants = ContactConstants(),
-                 contact_segments: tuple[str, ...] | None = None) -> EnergyFunctions:
+                 contact_segments: tuple[str, ...] | None = None,
+                 tilt_prior: tuple[float, float] | None = None) -> EnergyFunctions:
     """The Functions of the energy (module docstring) at ``rate_hz`` for data of the joints
     ``names``; ``weights`` are given at their own rate and rescaled here.
+
+    ``tilt_prior``: the start plane's tilts (ground_a, ground_b, rad) that the ground's
+    normal is held near with ``weights.sigma_tilt`` (not in the thesis; None or sigma_tilt
+    None: no such term).
 
     ``contact_segments``: the segments whose contact points the contact law acts on and the
     scene terms E_p, E_pdot sum over (None: all 88 points of ``Body3D``)."""
@@ -278,6 +290,10 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     if root_relative:
         # a pelvis-relative track says nothing of where gravity points: along the nominal up
         grav = grav + ca.sumsqr(ca.cross(ca.DM(up), n_dir)) / (2 * w8.sigma_up_relative**2)
+    if tilt_prior is not None and w8.sigma_tilt is not None:
+        # the ground normal near the start plane's (fitted to the data's stance soles)
+        start = plane_normal(float(tilt_prior[0]), float(tilt_prior[1]), up)
+        grav = grav + ca.sumsqr(ca.cross(ca.DM(start), normal)) / (2 * w8.sigma_tilt**2)
     gravity_fn = ca.Function("smooth_gravity", [theta], [grav], ["theta"], ["gravity"])
     curvature = np.r_[np.zeros(ROOT_COORDINATES), np.full(n_q - ROOT_COORDINATES, 1.0 / w8.sigma_pose**2)]
     qbar = ca.SX.sym("qbar", n_q)

@@ -51,7 +51,7 @@ from problems.smooth.result import SmoothResult, StageReport
 from problems.smooth.root import FEET, planted_root, root_wrench
 from problems.smooth.stage import THREADS, Stage, StageSolution
 from problems.smooth.weights import (CALIBRATED_SIGMA_DTAU_ARMS, GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT,
-                                     SUPPORT_WEIGHT, ContactConstants, Weights)
+                                     SIGMA_TILT, SUPPORT_WEIGHT, ContactConstants, Weights)
 
 MIN_FRAMES = 4
 """Fewest input frames (the torque-smoothness term needs two inverse-dynamics frames)."""
@@ -134,7 +134,8 @@ class SmoothOptions:
         pronation's sigma_dtau calibrated (``CALIBRATED_SIGMA_E``, ``CALIBRATED_SIGMA_PDOT``,
         ``CALIBRATED_SIGMA_DTAU_PRON``), the shoulders' and elbows' sigma_dtau calibrated
         (``weights.CALIBRATED_SIGMA_DTAU_ARMS``) and the support term on pelvis-relative tracks
-        (``SUPPORT_WEIGHT``, not in the thesis).
+        (``SUPPORT_WEIGHT``, not in the thesis) and the ground tilt prior around the start plane
+        (``weights.SIGMA_TILT``, not in the thesis).
     contact: the contact law's fixed constants, with the load-weighted foot terms on
         (:mod:`problems.smooth.foot_terms`, not in the thesis: a loaded sole point does not
         slide and sits on the plane); contact_segments: segments whose contact points carry
@@ -157,7 +158,7 @@ class SmoothOptions:
 
     rate_hz: float = 120.0
     weights: Weights = field(default_factory=lambda: Weights(
-        sigma_e=CALIBRATED_SIGMA_E, sigma_pdot=CALIBRATED_SIGMA_PDOT, a_support=SUPPORT_WEIGHT,
+        sigma_e=CALIBRATED_SIGMA_E, sigma_pdot=CALIBRATED_SIGMA_PDOT, a_support=SUPPORT_WEIGHT, sigma_tilt=SIGMA_TILT,
         sigma_dtau={**SIGMA_DTAU_BY_JOINT, "l_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
                     "r_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
                     **{f"{side}_{joint}": value for joint, value in CALIBRATED_SIGMA_DTAU_ARMS.items()
@@ -270,7 +271,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
     if fit.rejected is not None:
         weights = np.where(fit.rejected, 0.0, weights)
     q, t_prev = q_fit, motion.t
-    theta = lower = upper = None
+    theta = lower = upper = tilts = None
     reports: list[StageReport] = []
     failures: list[str] = []
     stage = solution = p = None
@@ -281,9 +282,13 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
                                    f"at {rate:g} Hz (need {MIN_FRAMES})")
         q = resample_poses(q, t_prev, t_stage, body.quaternion_offsets)
         built = time.perf_counter()
+        if tilts is None:
+            # the start plane (the environment's start, initial_environment), also the tilt prior's centre
+            tilts = tilt_angles(sole_plane(body, q, up, rate)[0], up)
         stage = Stage(body, motion.names, up, len(t_stage), rate, options.weights, root_relative,
                       options.contact, options.contact_segments, options.max_iterations,
-                      options.tolerance, options.print_level, options.hessian, threads=options.threads)
+                      options.tolerance, options.print_level, options.hessian, threads=options.threads,
+                      tilt_prior=tilts)
         y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
         p = stage.parameters(y, w, resample_poses(q_fit, motion.t, t_stage, body.quaternion_offsets))
         if theta is None:
@@ -298,7 +303,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
                          replace(options.contact, gate_zeta=options.continuation_zeta,
                                  touch_zeta=options.continuation_zeta), options.contact_segments,
                          min(options.max_iterations, CONTINUATION_ITERATIONS), options.tolerance,
-                         options.print_level, options.hessian, threads=options.threads)
+                         options.print_level, options.hessian, threads=options.threads, tilt_prior=tilts)
             first = _solve(soft, q, theta, p, lower, upper)
             start_q, start_theta, before = first.q, first.theta, first.iterations
         solution = _solve(stage, start_q, start_theta, p, lower, upper)

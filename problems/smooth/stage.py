@@ -117,7 +117,8 @@ class Stage:
                  weights: Weights, root_relative: bool = False, contact: ContactConstants = ContactConstants(),
                  contact_segments: tuple[str, ...] | None = None, max_iterations: int = 200,
                  tolerance: float = 1e-4, print_level: int = 0, hessian: str = "gauss-newton",
-                 ipopt: dict | None = None, threads: int = THREADS):
+                 ipopt: dict | None = None, threads: int = THREADS,
+                 tilt_prior: tuple[float, float] | None = None):
         T = int(n_frames)
         if hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {HESSIANS}, got {hessian!r}")
@@ -129,7 +130,8 @@ class Stage:
         self.up = np.asarray(up, float) / np.linalg.norm(up)
         n_q, J = body.n_q, len(names)
         self.n_x, self.n_p = T * n_q + N_THETA, 4 * J * T + n_q * T
-        self.fns = build_energy(body, self.names, self.up, rate_hz, weights, root_relative, contact, contact_segments)
+        self.fns = build_energy(body, self.names, self.up, rate_hz, weights, root_relative, contact, contact_segments,
+                                tilt_prior)
         w8 = weights.at_rate(rate_hz)
         self.weights = w8
         self._root_curvature = np.concatenate([np.zeros(len(body.joint_torque_names)),

@@ -59,6 +59,8 @@ class Weights:
     a_support_world on world-frame ones. Weights per frame at ``rate_hz``, rescaled by
     rate_hz / N (so that their sum over the frames of a clip means the same at every rate);
     0 (Table 6.1, the defaults here) leaves the term out.
+    sigma_tilt (rad; None: no such term, Table 6.1): the ground normal's deviation from the
+    start plane's (not in the thesis, :mod:`problems.smooth.energy`), one term, not rescaled.
     """
 
     rate_hz: float = TABLE_RATE_HZ
@@ -77,6 +79,7 @@ class Weights:
     sigma_e: float = 0.005
     sigma_pose: float = 0.1
     a_support: float = 0.0
+    sigma_tilt: float | None = None
     a_support_world: float = 0.0
     support_height: float = 0.01
     support_softness: float = 0.002
@@ -93,6 +96,8 @@ class Weights:
         for name in ("a_support", "a_support_world"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"Weights.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
+        if self.sigma_tilt is not None and not (math.isfinite(self.sigma_tilt) and self.sigma_tilt > 0):
+            raise ValueError(f"Weights.sigma_tilt must be None or a positive finite number, got {self.sigma_tilt!r}")
         object.__setattr__(self, "sigma_dtau", MappingProxyType(dict(self.sigma_dtau)))
 
     def at_rate(self, rate_hz: float) -> Weights:
@@ -136,6 +141,12 @@ mean of the three (MPJPE 46.1 against 47.7 and 46.8, acceleration 26.5 against 2
 30.6), the walks lose 1.4-1.9 mm with them; the legs and trunk keep Table 6.1's (every
 joint calibrated made the walks rougher). A choice made on corpus cuts, so in-sample for
 those clips."""
+SIGMA_TILT = math.radians(0.5)
+"""rad: the smoother's sigma_tilt (not in the thesis; :mod:`problems.smooth.energy`), the lead's
+choice after smooth-feet's measurement (first second of corpus deepmimic_walk-global, one 30 Hz
+stage, foot terms on: with ground and gravity held at the start plane MPJPE 47.4 -> 45.3 mm,
+acceleration error 29.1 -> 21.8, float 12.4 -> 5.0 mm, ground 7.2 -> 1.6 deg); the start plane
+was 0.34-1.58 deg off on the 4 world-frame cuts."""
 SUPPORT_WEIGHT = 100.0
 """Weight per frame at 30 Hz of the support term on pelvis-relative tracks
 (:mod:`problems.smooth.energy`, not in the thesis; the smoother's default, world-frame tracks: 0, their data hold
