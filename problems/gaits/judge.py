@@ -126,8 +126,8 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
                                                         first=first, **horizon)
             floquet, polished = floquet_multipliers(jacobian), True
         else:
-            # failed whatever a polish finds (its finite-difference Jacobian is ~90 % of a
-            # failed gait's judge, bench.gaits_failures): the evidence is the stride itself
+            # failed whatever a polish finds (its sensitivity run and chord-Newton strides were
+            # 80-95 % of a failed gait's judge, bench.gaits_failures): the evidence is the stride itself
             resim = first
         resim_error = float(np.max(np.abs(resim.x_plus - x0)))
         resim_length = resim.step_length

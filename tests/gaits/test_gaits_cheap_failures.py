@@ -1,6 +1,7 @@
 """Failures are cheap (issue 16 item 3, ``bench.gaits_failures``): a failed warm start at
-its own point is not repeated as a 'continuation', and the judge does not polish (finite-
-difference Jacobian of the stride map) a gait that has already failed its gates."""
+its own point is not repeated as a 'continuation', nothing starts after the search's
+budget, and the judge does not polish (stride-map Jacobian from the integrator's
+sensitivities, chord-Newton strides) a gait that has already failed its gates."""
 
 from __future__ import annotations
 
