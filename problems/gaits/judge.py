@@ -127,7 +127,7 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
             floquet, polished = floquet_multipliers(jacobian), True
         else:
             # failed whatever a polish finds (its sensitivity run and chord-Newton strides were
-            # 80-95 % of a failed gait's judge, bench.gaits_failures): the evidence is the stride itself
+            # 80-91 % of a failed point's judging, bench.gaits_failures): the evidence is the stride itself
             resim = first
         resim_error = float(np.max(np.abs(resim.x_plus - x0)))
         resim_length = resim.step_length
