@@ -44,10 +44,11 @@ def test_every_row_was_computed_with_the_same_settings():
     assert "dK1=0.0:10.0" in rows[0]["control_bounds"]
 
 
-@pytest.mark.xfail(strict=True, reason="measured on the table recomputed 12:06-12:45 UTC with one code version (16fd24c): "
-                                       "112 of 270 grid points solved (41 %; 126 computed); the +4.3 deg column has no gait "
-                                       "of the thesis family under the passive-element bounds kK1, dK1, dTo >= 0, so at most "
-                                       "216 of 270 (80 %) are reachable (results/README.md)")
+@pytest.mark.xfail(strict=True, reason="measured on the committed table (one code version, gait code of 16fd24c; "
+                                       "computed 12:06-12:45 and 14:45-15:55 UTC, 1 worker on a shared 2-core machine): "
+                                       "144 of 270 grid points solved (53 %; 177 computed, 33 failed with their reasons); "
+                                       "of the +4.3 deg column only 5 km/h 0.7 m was computed (failed: both knee sequences "
+                                       "ran out of the 120-s budget), 93 points not reached (results/README.md)")
 def test_at_least_95_percent_of_the_grid_is_solved():
     solved = sum(r["status"] == "solved" for r in _rows())
     assert solved >= 0.95 * GRID_POINTS, f"{solved} of {GRID_POINTS} solved"
