@@ -27,42 +27,43 @@ def scores() -> dict:
     return values
 
 
-MEASURED = "measured at 5f3d83c (the smoother's defaults, foot terms slide 0.05 m/s, height 5 mm; at 758c294 " \
-           "without them: skate 30.35, float 12.92, penetration 0.32 mm, ground 3.15 deg / 58.9 mm, gravity 2.94 deg)"
+MEASURED = "measured at 3263d3e (the smoother's defaults: foot terms slide 0.05 m/s, height 5 mm, tilt prior; at " \
+           "758c294 without the foot terms: skate 30.35, float 12.92, penetration 0.32 mm, ground 3.15 deg / 58.9 mm, " \
+           "gravity 2.94 deg; the clean clip's own soles: skate 2.66, float 3.05 mm)"
 
 
 @pytest.mark.slow
 def test_penetration_target(scores):
-    """Penetration <= 2 mm (met: 0.11 mm at 5f3d83c)."""
+    """Penetration <= 2 mm (met: 0.09 mm at 3263d3e)."""
     assert scores["penetration_sole_mm"] <= 2.0, scores
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"skate 7.96 mm, {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"skate 10.40 mm, {MEASURED}")
 def test_skate_target(scores):
     assert scores["skate_sole_mm"] <= 3.0, scores
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"float 12.36 mm, {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"float 3.74 mm, {MEASURED}")
 def test_float_target(scores):
     assert scores["float_sole_mm"] <= 3.0, scores
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"ground 7.17 deg off, {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"ground 3.42 deg off, {MEASURED}")
 def test_ground_angle_target(scores):
     assert scores["ground_angle_deg"] <= 1.0, scores
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"ground offset error 58.9 mm, {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"ground offset error 53.0 mm, {MEASURED}")
 def test_ground_offset_target(scores):
     assert scores["ground_offset_mm"] <= 20.0, scores
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"gravity 7.13 deg off, {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"gravity 3.41 deg off, {MEASURED}")
 def test_gravity_target(scores):
     assert scores["gravity_angle_deg"] <= 1.0, scores
 
