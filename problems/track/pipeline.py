@@ -214,7 +214,11 @@ and the stance placement in ``moves.WalkerMoves``. With the stance foot fixed be
 strikes the walker's legs must follow the image by their angles. Placement sd 0.05 m, abs /
 rel mm: the whole walk at 0.005 rad (300 particles) 204 / 117; its first 100 frames (100
 particles, seed 0) 98 / 58 at 0.01 rad, 83 / 56 at 0.02; the turning walk's first 100
-frames 595 / 125 at 0.005, 256 / 71 at 0.01, lost (every walker fell) at 0.02."""
+frames 595 / 125 at 0.005, 256 / 71 at 0.01, lost (every walker fell) at 0.02. The
+evaluation at 300 particles (results/track/04b9567 at 0.01 rad, 442d6bf_angle_sd_0.005 at
+0.005): walk lost at 3.0 s / 212 / 106; OpenSim walk 175 / 106 / 201 / 130; occluded walk lost
+/ 329 / 213; turning walk 162 / 92 at 0.01 (not run at 0.005). Neither is good; 0.01 is kept
+because it is what the committed evaluation measured."""
 
 
 def make_prior(name: str, fps: float, height_m: float | None = None,
