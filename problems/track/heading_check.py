@@ -19,6 +19,12 @@ start pose, annealed update with one sweep per stage, no look-ahead) and records
 If the truth's log-likelihood exceeds the best particle's on most frames, the likelihood
 prefers the truth and the filter has lost its neighbourhood (a search failure, not a
 likelihood bias). Units: mm for the joint errors, deg for headings, natural log units.
+
+Experiment (``--torso-coupling K``, walker priors): the torso heading's (3.17) row
+(``torso_up``: k 0, rest 0 when tracking, so the torso may turn without bound against the
+plane the walker steps in) gets a spring of K 1/s^2 towards the particle's plane heading,
+in the prior's step and in the Metropolis moves' transition alike (:class:`TorsoCoupling`),
+"a walker walks where it faces". It wraps one prior instance; the priors are unchanged.
 """
 
 from __future__ import annotations
@@ -49,6 +55,45 @@ def wrapped_deg(angle_rad: np.ndarray) -> np.ndarray:
     return (np.degrees(angle_rad) + 180.0) % 360.0 - 180.0
 
 
+class TorsoCoupling:
+    """The ``--torso-coupling`` experiment on one walker prior instance (module doc): its
+    ``dof_arrays`` give the torso_up row spring ``k`` (1/s^2) and rest = the plane heading
+    (rad) of the state being stepped from (``WalkerState.heading``; in the moves, the
+    state before the frame), which ``_sample_dofs`` and the wrapped moves set."""
+
+    def __init__(self, prior, k: float):
+        from problems.track.priors.state import DOF
+
+        self.k, self.column, self.heading = float(k), DOF["torso_up"], None
+        self._arrays, self._sample = prior.dof_arrays, prior._sample_dofs
+        prior.dof_arrays, prior._sample_dofs = self.dof_arrays, self.sample_dofs
+
+    def dof_arrays(self, x: np.ndarray, stance_left: np.ndarray) -> dict[str, np.ndarray]:
+        out = dict(self._arrays(x, stance_left))
+        if self.heading is not None:
+            out["k"], out["rest"] = out["k"].copy(), out["rest"].copy()
+            out["k"][:, self.column] = self.k
+            out["rest"][:, self.column] = self.heading
+        return out
+
+    def sample_dofs(self, state, x, stance_left, rng):
+        self.heading = state.heading
+        try:
+            return self._sample(state, x, stance_left, rng)
+        finally:
+            self.heading = None
+
+    def moves(self, moves):
+        """``moves`` with the coupling's rest set to the conditioning state's plane heading."""
+        def coupled(before, state, *args, **kwargs):
+            self.heading = before.heading
+            try:
+                return moves(before, state, *args, **kwargs)
+            finally:
+                self.heading = None
+        return coupled
+
+
 def _recording_model():
     """``pipeline.TrackerModel`` that keeps, per frame, the propagated (first observed) and
     the weighted (last observed) particle sets."""
@@ -73,8 +118,10 @@ def _recording_model():
     return RecordingModel
 
 
-def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: int) -> dict:
-    """The per-frame record of the module doc (lists per key) and its means."""
+def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: int,
+        torso_coupling: float = 0.0) -> dict:
+    """The per-frame record of the module doc (lists per key) and its means;
+    ``torso_coupling`` > 0: the :class:`TorsoCoupling` experiment (walker priors)."""
     from problems.track.evaluation import joint_errors, make_clip, observations
     from problems.track.initialise import best_phase, start_pose, start_sampler, walking_line
     from problems.track.inputs import with_part_models
@@ -88,6 +135,7 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
     obs = observations(clip, "video", JOINT_NAMES, seed)
     height = clip.motion.subject.height_m
     prior, extra = make_prior(prior_name, obs.fps, height)
+    coupling = TorsoCoupling(prior, torso_coupling) if torso_coupling > 0 else None
     rng = np.random.default_rng(seed)
     guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
@@ -95,7 +143,8 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
     config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"), lookahead=None,
                        annealing=replace(ANNEALING, moves=1))
     model = _recording_model()(prior, tracking_likelihood(prior_name, obs.likelihood),
-                               start_sampler(prior, obs, guess, height, extra), frames, moves=moves_for(prior))
+                               start_sampler(prior, obs, guess, height, extra), frames,
+                               moves=moves_for(prior) if coupling is None else coupling.moves(moves_for(prior)))
     result = run_smc(model, config, rng)
     names = list(prior.joint_names)
     truth_names = list(clip.motion.names)
@@ -127,6 +176,7 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
         out["truth_loglik"].append(float(ll[1]))
     gap = np.array(out["truth_loglik"]) - np.array(out["best_particle_loglik"])
     summary = {"clip": clip_name, "prior": prior_name, "particles": n_particles, "frames": frames, "seed": seed,
+               "torso_coupling": torso_coupling,
                "abs_mm": float(absolute.mean()), "rel_mm": float(relative.mean()),
                "map_heading_err_mean_deg": float(np.mean(np.abs(out["map_heading_err_deg"]))),
                "map_heading_err_max_deg": float(np.max(np.abs(out["map_heading_err_deg"]))),
@@ -137,6 +187,7 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
 
 def _print(report: dict, every: int) -> None:
     print(f"{report['clip']} {report['prior']}, {report['particles']} particles, seed {report['seed']}, "
+          f"torso coupling {report['torso_coupling']:g} 1/s^2, "
           f"{report['frames']} frames: abs {report['abs_mm']:.0f} mm, rel {report['rel_mm']:.0f} mm; "
           f"MAP heading error mean {report['map_heading_err_mean_deg']:.1f} deg, max "
           f"{report['map_heading_err_max_deg']:.1f} deg; truth minus best particle log-likelihood "
@@ -164,14 +215,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--particles", type=int, default=100, help="particles (default 100, as the video cases)")
     p.add_argument("--frames", type=int, default=30, help="frames tracked from the start (default 30: 1 s at 30 Hz)")
     p.add_argument("--seed", type=int, default=0, help="seed of the render and the filter (default 0)")
+    p.add_argument("--torso-coupling", type=float, default=0.0,
+                   help="experiment (walker priors): spring (1/s^2) of the torso heading towards the plane heading "
+                        "(module doc); default 0 = the tracker as it is")
     p.add_argument("--every", type=int, default=3, help="print every n-th frame (default 3)")
     p.add_argument("--json", default=None, help="also write the per-frame record to this JSON file")
     args = p.parse_args(argv)
-    if args.particles < 10 or args.frames < 2 or args.every < 1:
-        p.error("need --particles >= 10, --frames >= 2, --every >= 1")
+    if args.particles < 10 or args.frames < 2 or args.every < 1 or not args.torso_coupling >= 0:
+        p.error("need --particles >= 10, --frames >= 2, --every >= 1, --torso-coupling >= 0")
+    if args.torso_coupling > 0 and args.prior == "kinematic":
+        p.error("--torso-coupling needs a walker prior (the kinematic prior has no plane heading)")
     if args.json is not None and (problem := output_problem(args.json)):
         p.error(problem)
-    report = run(args.clip, args.prior, args.particles, args.frames, args.seed)
+    report = run(args.clip, args.prior, args.particles, args.frames, args.seed, args.torso_coupling)
     _print(report, args.every)
     if args.json is not None:
         report["command"] = "python -m problems.track.heading_check " + " ".join(
