@@ -289,10 +289,11 @@ class Stage:
         return upper + np.triu(upper, 1).T
 
     def remaining_decrease(self, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> float:
-        """g^T H^-1 g / 2 with the Gauss-Newton Hessian H (positive semidefinite) over the
-        unknowns not held at a bound: the energy decrease a Newton step of the
-        Gauss-Newton model still promises at x (energy units; 0 at a stationary point, and
-        unlike the gradient's size independent of how the unknowns are scaled)."""
+        """g^T H^-1 g / 2 with the Gauss-Newton Hessian H over the unknowns not held at a
+        bound: the energy decrease a Newton step of the Gauss-Newton model still promises
+        at x (energy units; 0 at a stationary point, and unlike the gradient's size
+        independent of how the unknowns are scaled); inf where that is negative (H
+        indefinite along the step: the model is unbounded below)."""
         _, g = self.value_and_gradient(x, p)
         held = ((x <= lbx + 1e-9) & (g > 0)) | ((x >= ubx - 1e-9) & (g < 0))
         free = np.flatnonzero(~held)
@@ -301,17 +302,14 @@ class Stage:
                               shape=(self.n_x, self.n_x))
         H = (upper + sp.triu(upper, 1).T).tocsc()[free][:, free]
         H = (H + sp.identity(len(free)) * (1e-12 * max(abs(H.diagonal()).max(), 1.0))).tocsc()
-        rhs = g[free]
-        # the natural order without pivoting keeps the band (frames) and the arrow (theta
-        # last): 0.2 s for 4 s at 120 Hz against 4 s for SuperLU's default; the pivoted
-        # solve is the fallback if that is not accurate (H need not be definite)
-        try:
-            step = spla.splu(H, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}).solve(rhs)
-        except RuntimeError:                      # an exactly zero pivot
-            step = np.full_like(rhs, np.nan)
-        if not np.all(np.isfinite(step)) or np.linalg.norm(H @ step - rhs) > 1e-8 * np.linalg.norm(rhs):
-            step = spla.spsolve(H, rhs)
-        return float(0.5 * rhs @ step)
+        value, _ = newton_decrement(H, g[free])
+        # the terms other than E_root and E_smooth enter exactly, and the robust ones (the
+        # Student-t data term, the support term) curve down away from their minimum, so H
+        # can be indefinite; a NEGATIVE g^T H^-1 g / 2 means the model is unbounded below
+        # along the step and promises no finite decrease (read as "converged" it stopped a
+        # stage far from its optimum: opensim walk-relative, first 0.6 s, -743 after 25
+        # iterations, with the support term)
+        return math.inf if value < 0 else value
 
     # ------------------------------------------------------------------ solving
     def solve(self, q0: np.ndarray, theta0: np.ndarray, p: np.ndarray, theta_lower: np.ndarray,
@@ -346,6 +344,24 @@ class Stage:
         success = status in ("Solve_Succeeded", CONVERGED) or (
             status == "Solved_To_Acceptable_Level" and remaining <= self.tolerance * max(1.0, abs(sum(terms.values()))))
         return StageSolution(q.copy(), theta.copy(), terms, success, status, int(stats["iter_count"]), wall, remaining)
+
+
+def newton_decrement(H: sp.csc_matrix, rhs: np.ndarray) -> tuple[float, bool]:
+    """(rhs^T H^-1 rhs / 2, whether H is indefinite) for a sparse symmetric H. The natural
+    order without pivoting keeps the band (frames) and the arrow (theta last): 0.2 s for 4 s
+    at 120 Hz against 4 s for SuperLU's default; unpivoted, H = L D L^T with D = diag(U), so
+    the pivots' signs are H's inertia. The pivoted solve is the fallback if that is not
+    accurate (then indefiniteness is not detected here)."""
+    try:
+        lu = spla.splu(H, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        step = lu.solve(rhs)
+        unpivoted = np.array_equal(lu.perm_r, np.arange(len(rhs))) and np.array_equal(lu.perm_c, lu.perm_r)
+        indefinite = unpivoted and bool(np.any(lu.U.diagonal() < 0))
+    except RuntimeError:                      # an exactly zero pivot
+        step, indefinite = np.full_like(rhs, np.nan), False
+    if not np.all(np.isfinite(step)) or np.linalg.norm(H @ step - rhs) > 1e-8 * np.linalg.norm(rhs):
+        step = spla.spsolve(H, rhs)
+    return float(0.5 * rhs @ step), indefinite
 
 
 THETA_INDEX = {name: i for i, name in enumerate(THETA_NAMES)}

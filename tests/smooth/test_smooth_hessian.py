@@ -4,16 +4,19 @@ energy or its derivatives)."""
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from dynamics.body3d import Body3D
 from dynamics.body3d.params import BodyParams
 from problems.smooth.energy import TERM_NAMES, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.mapped import Mapped
-from problems.smooth.stage import Stage
+from problems.smooth.stage import Stage, newton_decrement
 from problems.smooth.weights import Weights
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -81,8 +84,11 @@ def test_gauss_newton_hessian_is_casadis(body, stage):
     assert all(np.array_equal(a, b) for a, b in zip(serial(*windows), stage._dyn_j(*windows)))
 
 
-def test_remaining_decrease_is_the_dense_newton_decrement(body, stage):
-    """g^T H^-1 g / 2 over the unknowns off their bounds, by a dense solve."""
+def test_remaining_decrease_is_the_dense_newton_decrement(body, stage, monkeypatch):
+    """g^T H^-1 g / 2 over the unknowns off their bounds, by a dense solve (this random case's
+    H is indefinite, its data term far from its minimum, and the decrement positive); the
+    decrement's inertia flag on it and on H shifted to be definite; a negative decrement
+    (the model unbounded below along the step) is reported as inf, not as converged."""
     x, p = _case(stage, body, seed=3)
     lower, upper = stage.bounds(THETA - 0.1, THETA + 0.1)
     knee = stage.body.coordinates.q_index("l_knee")
@@ -93,7 +99,18 @@ def test_remaining_decrease_is_the_dense_newton_decrement(body, stage):
     H = stage.hessian_dense(x, p)[np.ix_(free, free)]
     H += np.eye(len(free)) * 1e-12 * np.abs(np.diag(H)).max()
     expected = 0.5 * g[free] @ np.linalg.solve(H, g[free])
+    value, indefinite = newton_decrement(sp.csc_matrix(H), g[free])
+    assert value == pytest.approx(expected, rel=1e-9)
+    assert indefinite and np.linalg.eigvalsh(H).min() < 0
     assert stage.remaining_decrease(x, p, lower, upper) == pytest.approx(expected, rel=1e-9)
+    shifted = H + np.eye(len(free)) * 2 * abs(np.linalg.eigvalsh(H).min())
+    value, indefinite = newton_decrement(sp.csc_matrix(shifted), g[free])
+    assert value == pytest.approx(0.5 * g[free] @ np.linalg.solve(shifted, g[free]), rel=1e-9)
+    assert not indefinite
+    value, _ = newton_decrement(sp.csc_matrix(-shifted), g[free])
+    assert value < 0
+    monkeypatch.setattr("problems.smooth.stage.newton_decrement", lambda H, rhs: (value, True))
+    assert stage.remaining_decrease(x, p, lower, upper) == math.inf
 
 
 def _dense_windows(a: HessianAssembly, H: np.ndarray, values: np.ndarray, width: int, cross: bool) -> None:
