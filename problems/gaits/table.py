@@ -126,10 +126,10 @@ def bounds_text(bounds: Mapping[str, tuple[float, float]]) -> str:
     return " ".join(f"{name}={float(lo)!r}:{float(hi)!r}" for name, (lo, hi) in bounds.items())
 
 
-def solve_budgeted(config: TableConfig, budget_s: float, point: dict, warm):
+def solve_budgeted(config: TableConfig, budget_s: float, point: dict, warm, progress: str | None = None):
     """``solve_point`` with the point's wall-time budget set by the scheduler
-    (:mod:`problems.gaits.table_schedule`: cut next to failed points)."""
-    return solve_point(dataclasses.replace(config, max_point_s=budget_s), point, warm)
+    (:mod:`problems.gaits.table_schedule`: cut next to failed points) and its journal."""
+    return solve_point(dataclasses.replace(config, max_point_s=budget_s), point, warm, progress)
 
 
 def parser() -> Parser:
@@ -295,7 +295,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 seed_index=seed, progress=not args.no_progress, scheduler=args.scheduler)
         else:
             summary = run_table(grid, functools.partial(solve_budgeted, config), store, seed, config.max_point_s,
-                                workers=workers, retry_all=args.retry_failed, prior=prior)
+                                workers=workers, retry_all=args.retry_failed, prior=prior, journal=True)
     except RuntimeError as exc:
         fail(str(exc))
     except KeyboardInterrupt:                     # a second Ctrl-C: the points in flight are abandoned

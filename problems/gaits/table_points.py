@@ -9,7 +9,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -20,6 +20,7 @@ from problems.gaits.judge import Gait, best_gait, judge
 from problems.gaits.request import GaitRequest
 from problems.gaits.strategy import search
 from problems.gaits.step import step_problem
+from problems.gaits.table_journal import journal_writer
 from problems.gaits.walkers import WalkerTask, resequenced_guess, walker_task
 
 FIELDS = ("status", "reason", "cost", "iterations", "solve_s", "intervals_used", "resim_error", "transcription_error",
@@ -168,7 +169,8 @@ def unpack_payload(payload: np.ndarray) -> tuple[dict, list[np.ndarray | None]]:
     return point, own
 
 
-def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> tuple[Gait, list, list[str], list]:
+def search_point(config: TableConfig, point: dict, warm: np.ndarray | None,
+                 note: Callable[[str], None] | None = None) -> tuple[Gait, list, list[str], list]:
     """Every candidate knee sequence of the configuration at ``point`` (one unless
     'auto' or 'thesis'), each warm-started from the iterate of the same sequence in the
     neighbour's payload ``warm``.
@@ -192,7 +194,10 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
     Returns (best gait, per candidate its ``Gait`` if judged, its ``Solution`` if only
     solved, None if not tried, per candidate the start it was given: 'warm from
     (km/h, m, deg)', 'cold', or why it was not tried, per candidate the neighbour's
-    (point, iterate) to pass on when it was not tried, else None)."""
+    (point, iterate) to pass on when it was not tried, else None). ``note(text)`` is told
+    each candidate's start before its search and its evidence after (the point's journal,
+    :mod:`problems.gaits.table_journal`)."""
+    note = note or (lambda text: None)
     deadline = time.perf_counter() + config.max_point_s
     request = point_request(config, point)
     _, iterates = unpack_payload_sources(warm) if warm is not None else (None, [])
@@ -218,6 +223,7 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
             results.append(None)
             starts.append(skip)
             carried.append(None if w is None else (warm_point, w))
+            note(_evidence_text(candidate, None, skip))
             continue
         carried.append(None)
         converted = None
@@ -251,9 +257,11 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None) -> t
             and all(math.isclose(warm_point[a], warm[i], abs_tol=1e-12) for i, a in enumerate(AXES)) else None
         if warm_duals is not None:
             starts[-1] += " with its multipliers"
+        note(f"{candidate.knee_sequence} {starts[-1]}: started, wall cap {share:.0f} s")
         found.append(search(candidate, w, warm_request, options, cold_fallback=w is None or converted is not None,
                             refinements=TABLE_REFINEMENTS, warm_duals=warm_duals))
         results.append(judge(*found[-1]) if ordered else found[-1][3])
+        note(_evidence_text(candidate, results[-1], starts[-1]))
     if not ordered:
         order = sorted((i for i, f in enumerate(found) if f is not None),
                        key=lambda i: (not found[i][3].success, found[i][3].cost))
@@ -307,11 +315,13 @@ def _evidence_text(candidate: GaitRequest, result, start: str) -> str:
             f"not judged (a cheaper sequence was solved)")
 
 
-def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None):
+def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None, progress: str | None = None):
     """Top-level worker: solve one grid point (``search_point``); the row reports the
     best gait, lists every candidate as sequence:status:cost and, for the Kneed Walker,
-    says in ``evidence`` which start each candidate got and what it gave."""
-    gait, results, starts, carried = search_point(config, point, warm)
+    says in ``evidence`` which start each candidate got and what it gave. ``progress``: a
+    journal file the same is noted in as the search goes (read if the worker is ended)."""
+    gait, results, starts, carried = search_point(config, point, warm,
+                                                  None if progress is None else journal_writer(progress))
     request = point_request(config, point)
     row = gait_row(gait, request.build_model())
     if config.walker.has_knees:

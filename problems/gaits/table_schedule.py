@@ -24,7 +24,9 @@ So, one point at a time per worker, :func:`choose` picks
    once more with the full budget (``ran_out_of``). Any other failed point is not retried.
 
 A search still running after 1.5 x its budget + 60 s (``hard_limit``) is ended and
-recorded as failed, saying so. A point without any solved neighbour waits (the seed,
+recorded as failed, saying so; with ``journal`` its evidence also gets what the worker
+had noted before (each candidate knee sequence's start and outcome, the one in flight:
+:mod:`problems.gaits.table_journal`), otherwise lost with the worker. A point without any solved neighbour waits (the seed,
 when nothing is solved yet, starts cold). Every cut budget is written into the row's evidence with the neighbours that
 failed. Solves run in spawned worker processes even for one worker: a SIGINT then only
 reaches this process, which stops starting points and lets the ones in flight finish (an
@@ -37,8 +39,10 @@ import csv
 import multiprocessing
 import os
 import re
+import shutil
 import signal
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -50,6 +54,7 @@ import numpy as np
 from ocp.grid import Grid, Index
 from ocp.sweep import SweepSummary
 from ocp.sweep_store import SweepStore, parse_index
+from problems.gaits.table_journal import journal_text
 
 FIRST_PASS_S = 120.0
 """Budget (s) of a point's first attempt away from failures: of the 125 solved points of
@@ -233,11 +238,14 @@ def _submit(pool: ProcessPoolExecutor, *args: Any) -> Any:
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
-def _timed(solve: Callable, budget_s: float, point: dict, warm: np.ndarray | None) -> tuple[dict, Any, float]:
-    """Run ``solve(budget_s, point, warm)`` in a worker; an exception is a failed point."""
+def _timed(solve: Callable, budget_s: float, point: dict, warm: np.ndarray | None,
+           progress: str | None = None) -> tuple[dict, Any, float]:
+    """Run ``solve(budget_s, point, warm)`` in a worker (with ``progress=`` the journal's
+    path, when there is one); an exception is a failed point."""
     start = time.perf_counter()
     try:
-        row, payload = solve(budget_s, point, warm)
+        row, payload = solve(budget_s, point, warm) if progress is None else solve(budget_s, point, warm,
+                                                                                   progress=progress)
         row = dict(row)
     except Exception as exc:                       # a failed solve is data, not a crash
         row, payload = {"status": "error: " + " ".join(f"{type(exc).__name__}: {exc}".split())[:300]}, None
@@ -274,7 +282,7 @@ def _row_index(grid: Grid, row: Mapping[str, str], names: tuple[str, ...]) -> In
 def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_point_s: float,
               workers: int = 1, near_failure_s: float = NEAR_FAILURE_S, retry_all: bool = False,
               hard_extra_s: float = HARD_LIMIT_EXTRA_S, first_pass_s: float = FIRST_PASS_S,
-              prior: Mapping[Index, np.ndarray] | None = None) -> SweepSummary:
+              prior: Mapping[Index, np.ndarray] | None = None, journal: bool = False) -> SweepSummary:
     """Solve the table's missing points in :func:`choose` order, ``workers`` at a time.
 
     ``solve(budget_s, point, warm) -> (row, payload)`` must be picklable (a
@@ -284,6 +292,9 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
     (with the other workers; their points are chosen again) and recorded as failed.
     ``prior``: payloads of an earlier table (other code or settings) at its solved points,
     each point's first warm start (a recomputation that starts at the old optima).
+    ``journal``: ``solve`` also takes ``progress=PATH``, a file in a temporary directory
+    (removed at the end) where it notes its steps (``table_journal``); a point ended
+    by the hard limit gets that text in its evidence.
     Returns what was done, as :func:`ocp.sweep.run_sweep` does."""
     start = time.perf_counter()
     rows = store.rows()
@@ -328,6 +339,11 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
               f"in {seconds:.1f} s (budget {pick.budget_s:g} s{', retry' if pick.retry else ''})",
               file=sys.stderr, flush=True)
 
+    journal_dir = tempfile.mkdtemp(prefix="gait-table-journal-") if journal else None
+
+    def progress_path(idx: Index) -> str | None:
+        return None if journal_dir is None else os.path.join(journal_dir, "_".join(map(str, idx)) + ".txt")
+
     previous = signal.signal(signal.SIGINT, handle)
     pool = _pool(workers)
     pending: dict[Any, tuple[Pick, float]] = {}
@@ -339,7 +355,10 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
                 if pick is None:
                     break
                 warm = store.payload(pick.source) if pick.source is not None else (prior or {}).get(pick.index)
-                future = _submit(pool, _timed, solve, pick.budget_s, grid.point(pick.index), warm)
+                progress = progress_path(pick.index)
+                if progress is not None and os.path.exists(progress):
+                    os.unlink(progress)            # an earlier attempt's journal
+                future = _submit(pool, _timed, solve, pick.budget_s, grid.point(pick.index), warm, progress)
                 pending[future] = (pick, time.perf_counter())
                 busy.add(pick.index)
                 print(f"[{time.strftime('%H:%M:%S')}] start {grid.point(pick.index)} from "
@@ -360,11 +379,13 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
                 for future, (pick, t0) in list(pending.items()):
                     if future in overdue:
                         limit = hard_limit(pick.budget_s, hard_extra_s)
+                        noted = journal_text(progress_path(pick.index)) if journal_dir is not None else ""
                         record(pick, {"status": "failed",
                                       "reason": f"search stopped after {now - t0:.0f} s (limit {limit:.0f} s)",
                                       "evidence": f"stopped after {now - t0:.0f} s, over the hard limit {limit:.0f} s "
-                                                  f"of its {pick.budget_s:g}-s budget (no candidate's result: the search "
-                                                  "was ended)"}, None, now - t0)
+                                                  f"of its {pick.budget_s:g}-s budget " + (
+                                                      f"(before it was ended: {noted})" if noted else
+                                                      "(no candidate's result: the search was ended)")}, None, now - t0)
                     else:                          # lost with the workers: chosen again later
                         busy.discard(pick.index)
                 pending.clear()
@@ -374,6 +395,8 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
         raise
     finally:
         signal.signal(signal.SIGINT, previous)
+        if journal_dir is not None:
+            shutil.rmtree(journal_dir, ignore_errors=True)
     pool.shutdown(wait=True)
     return SweepSummary(total=grid.size, skipped=skipped, solved=counts["solved"], failed=counts["failed"],
                         wall_seconds=time.perf_counter() - start, interrupted=stop["count"] > 0)

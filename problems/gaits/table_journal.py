@@ -1,0 +1,31 @@
+"""A table point's journal: the worker notes each step of a point's search (every
+candidate knee sequence's start, then what it gave) in a small text file, and the
+scheduler (:mod:`problems.gaits.table_schedule`) reads it when it has to end the worker at
+the hard limit, so that the failed row still says which sequences and starts were tried
+and which one was in flight. Why: on the KW table committed at 5858334, 9 of the 33 failed
+rows were ended by the hard limit and carry no candidate's evidence (issue 16 item 2)."""
+
+from __future__ import annotations
+
+import os
+from typing import Callable
+
+
+def journal_writer(path: str | os.PathLike[str]) -> Callable[[str], None]:
+    """A function that appends one line of text to ``path``, opened and closed each time
+    so that a line is on disk even if the process is killed right after."""
+    def note(text: str) -> None:
+        with open(path, "a", encoding="utf-8") as fh:
+            fh.write(" ".join(text.splitlines()) + "\n")
+    return note
+
+
+def journal_text(path: str | os.PathLike[str] | None) -> str:
+    """The journal at ``path`` as one evidence cell ('line | line'; empty if there is none)."""
+    if path is None:
+        return ""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return " | ".join(line.strip() for line in fh if line.strip())
+    except FileNotFoundError:
+        return ""
