@@ -89,6 +89,17 @@ def candidate_report(request, result, start: str, bounds: dict[str, tuple[float,
             else "not judged", "controls": controls}
 
 
+def strict_json(value):
+    """``value`` with every non-finite float replaced by None (JSON has no NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
 def candidate_line(entry: dict) -> str:
     """One stdout line: sequence, IPOPT status, cost and the controls on a bound with
     their multipliers (or the largest |multiplier| when none is on a bound)."""
@@ -155,7 +166,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               "candidates": entries}
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(out) as tmp:
-        tmp.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+        tmp.write_text(json.dumps(strict_json(report), indent=1, allow_nan=False) + "\n", encoding="utf-8")
     print(f"{point['speed_kmh']:g} km/h, {point['step_length_m']:g} m, {point['slope_deg']:+g} deg: {gait.status} "
           f"({wall:.1f} s)")
     for entry in entries:

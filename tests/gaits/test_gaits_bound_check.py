@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from ocp.sweep_store import load_payload, payload_name
-from problems.gaits.bound_check import candidate_line, control_block, main, parse_point
+from problems.gaits.bound_check import candidate_line, control_block, main, parse_point, strict_json
 from problems.gaits.stored import read_table, stored_control_multipliers, stored_duals, stored_iterate, table_config
 
 KNEED = Path(__file__).resolve().parents[2] / "results" / "gaits" / "kneed"
@@ -68,3 +68,8 @@ def test_bad_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path):
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert not (tmp_path / "x.json").exists()
+
+
+def test_the_json_has_no_nan():
+    assert strict_json({"a": [1.0, float("nan")], "b": {"c": float("inf"), "d": "x"}}) == \
+        {"a": [1.0, None], "b": {"c": None, "d": "x"}}
