@@ -97,10 +97,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="sigma_slide of the foot terms at 30 Hz, m/s (default %(default)s)")
     p.add_argument("--height", type=float, default=FootTerms().sigma_height,
                    help="sigma_height of the foot terms at 30 Hz, m (default %(default)s)")
+    p.add_argument("--share-floor", type=float, default=None,
+                   help="FootTerms.share_floor (default: none, the residuals weighed by the load share itself)")
     p.add_argument("--compare", action="store_true", help="also run without the foot terms (same cut)")
     args = p.parse_args(argv)
-    if not (args.seconds > 0 and args.iterations >= 1 and args.slide > 0 and args.height > 0):
-        print("error: need --seconds > 0, --iterations >= 1, --slide > 0, --height > 0", file=sys.stderr)
+    if not (args.seconds > 0 and args.iterations >= 1 and args.slide > 0 and args.height > 0
+            and (args.share_floor is None or args.share_floor > 0)):
+        print("error: need --seconds > 0, --iterations >= 1, --slide > 0, --height > 0, --share-floor > 0",
+              file=sys.stderr)
         return BAD_INPUT
     path = args.corpus / f"{args.clip}.h5"
     try:
@@ -118,7 +122,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{args.clip}: start plane {angle:.2f} deg off, offset error {offset:.1f} mm; the clean clip's own "
               f"sole skate {truth['skate_sole_mm']:.2f}, float {truth['float_sole_mm']:.2f}, "
               f"penetration {truth['penetration_sole_mm']:.2f} mm (true plane)", flush=True)
-    variants = [(f"foot terms slide {args.slide:g} m/s, height {args.height:g} m", FootTerms(args.slide, args.height))]
+    floor = "" if args.share_floor is None else f", share floor {args.share_floor:g}"
+    variants = [(f"foot terms slide {args.slide:g} m/s, height {args.height:g} m{floor}",
+                 FootTerms(args.slide, args.height, args.share_floor))]
     if args.compare:
         variants.insert(0, ("no foot terms", None))
     for label, foot in variants:

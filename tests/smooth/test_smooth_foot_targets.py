@@ -79,7 +79,8 @@ def test_cut_takes_track_reference_and_plates_alike():
 
 
 @pytest.mark.parametrize("argv", [["--clip", "nope"], ["--clip", "deepmimic_walk", "--seconds", "0"],
-                                  ["--clip", "deepmimic_walk", "--slide", "-1"], ["--clip", "deepmimic_walk"]])
+                                  ["--clip", "deepmimic_walk", "--slide", "-1"], ["--clip", "deepmimic_walk"],
+                                  ["--clip", "deepmimic_walk", "--share-floor", "0"]])
 def test_bad_input_is_one_line_exit_2(argv, capsys, tmp_path):
     """A missing clip, a bad option, and a motion file that is not a corpus clip (the shared
     clip itself has no clean reference) are one-line errors with exit status 2."""
