@@ -4,9 +4,13 @@ noise per coordinate, dropped frames, a missing foot) and smoothed at 30 Hz; the
 must be closer to the clean motion than the input (mean joint error below 0.8 of the
 input's) and recover the ground and gravity to issue 12's targets (1 deg, 2 cm).
 
-Measured at e0088fe+475e89c (touch height 2 cm, ankle-pronation sigma_dtau 0.15; one thread):
-joints 14.5 mm against 24.2 (0.60), ground 0.90 deg / 1.25 cm (met), gravity 1.18 deg
-(missed: strict xfail), Solved_To_Acceptable_Level after 72 iterations, not converged.
+Measured at 3263d3e (the corpus run's code: foot terms, first-stage continuation, tilt prior
+of 0.5 deg around the start plane; one thread): joints 13.3 mm against 24.2 (0.55), ground
+1.90 deg / 0.60 cm, gravity 1.85 deg (directions missed: strict xfail; offset met),
+Solved_To_Acceptable_Level after 121 iterations. At 36314aa (foot terms, before the
+continuation and the tilt prior): 13.4 mm (0.56), ground 1.69 deg / 0.89 cm, gravity 1.77 deg,
+converged in 34 iterations. At e0088fe+475e89c (touch height 2 cm, ankle-pronation sigma_dtau
+0.15): joints 14.5 mm (0.60), ground 0.90 deg / 1.25 cm, gravity 1.18 deg, 72 iterations.
 Earlier (this test's case at cb73efc: the unilateral distributed contact with the touch
 factor, sole-plane start, sigma_e 15 mm, sigma_pdot 0.8 m/s, ankle-pronation sigma_dtau
 0.10, 3 Hz start; /tmp script with the Stage on one thread): joint error 15.2 mm against
@@ -83,8 +87,8 @@ def _environment_errors(case) -> tuple[float, float, float, str]:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured at e0088fe+475e89c: ground 0.90 deg, gravity 1.18 deg (target 1 deg; "
-                                       "cb73efc 1.20 / 1.27, 86fa011 0.74 / 0.88; module docstring)")
+@pytest.mark.xfail(strict=True, reason="measured at 3263d3e: ground 1.90 deg, gravity 1.85 deg (target 1 deg; "
+                                       "e0088fe 0.90 / 1.18, 86fa011 0.74 / 0.88; module docstring)")
 def test_corrupted_tilted_walk_recovers_ground_and_gravity_directions(case):
     ground, gravity, _, measured = _environment_errors(case)
     assert ground < 1.0, measured
