@@ -51,6 +51,7 @@ from ocp.sweep_store import load_payload, payload_name
 from problems.common.atomic import atomic_path
 from problems.gaits import judge as judge_module
 from problems.gaits import strategy, table_points
+from problems.gaits.request import GaitRequest
 from problems.gaits.stored import read_table, table_config
 from problems.gaits.table import solve_budgeted
 
@@ -255,6 +256,30 @@ def run_point(kind: str, target: tuple, source: tuple | None, rows: list[dict], 
     return record
 
 
+def run_cold(target: tuple, sequence: str, rows: list[dict], save) -> dict:
+    """A cold search of ``target`` (``strategy.search`` from the walker's heuristic guess, the
+    single-gait CLI's and the table's cold fallback), traced (no judge: its solves are
+    'converged' or not)."""
+    request = GaitRequest(model="kneed", speed_kmh=target[0], step_length=target[1], slope_deg=target[2],
+                          method="radau5", nodes=54, knee_sequence=sequence)
+    record = {"kind": "cold", "target": list(target), "source": list(target), "sequence": sequence,
+              "complete": False, "events": [], "loadavg_start": os.getloadavg()}
+    rows.append(record)
+
+    def on_event(events):
+        record["events"] = events
+        save(rows)
+    recorder = Recorder(on_event)
+    recorder.sequence = sequence
+    start, cpu = time.perf_counter(), time.process_time()
+    with recorder.patches():
+        found = strategy.search(request, refinements=0)
+    record.update(complete=True, wall_s=time.perf_counter() - start, cpu_s=time.process_time() - cpu,
+                  status="converged" if found[3].success else "failed", reason=found[3].status)
+    save(rows)
+    return record
+
+
 def _triple(text: str) -> tuple[float, float, float]:
     values = tuple(float(v) for v in text.split(","))
     if len(values) != 3:
@@ -270,6 +295,8 @@ def main(argv=None) -> int:
                              "earlier table's optimum there (km/h, m, deg)")
     parser.add_argument("--from-neighbour", action="append", default=[], metavar="KMH,M,DEG:KMH,M,DEG",
                         help="TARGET:SOURCE: a point warm from a solved neighbour's committed payload")
+    parser.add_argument("--cold", action="append", default=[], metavar="KMH,M,DEG:SEQUENCE",
+                        help="a cold search of that point with that knee sequence (Radau-5, 54 intervals)")
     parser.add_argument("--out", type=Path, default=OUT.with_suffix(".json"),
                         help="the JSON the points are added to (default results/bench/gaits_failures.json); "
                              "the report is written beside it as .md")
@@ -287,6 +314,11 @@ def main(argv=None) -> int:
             if len(parts) != 2:
                 raise ValueError(f"--from-neighbour is TARGET:SOURCE, got {text!r}")
             jobs.append(("from-neighbour", _triple(parts[0]), _triple(parts[1])))
+        for text in args.cold:
+            point, _, sequence = text.partition(":")
+            if sequence not in ("strike-release", "bent-contact", "free", "strike"):
+                raise ValueError(f"--cold is KMH,M,DEG:SEQUENCE, got {text!r}")
+            jobs.append(("cold", _triple(point), sequence))
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -301,7 +333,8 @@ def main(argv=None) -> int:
             tmp.write_text(json.dumps(current, default=float))
     for kind, target, source in jobs:
         rows = [r for r in rows if (r["kind"], tuple(r["target"])) != (kind, target)]
-        record = run_point(kind, target, source, rows, save, args.earlier_dir)
+        record = (run_cold(target, source, rows, save) if kind == "cold"
+                  else run_point(kind, target, source, rows, save, args.earlier_dir))
         print(f"{kind} {target}: {record['status']} in {record['wall_s']:.1f} s", file=sys.stderr)
     if args.report:
         with atomic_path(path.with_suffix(".md")) as tmp:

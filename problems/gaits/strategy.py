@@ -67,14 +67,17 @@ converged (at most 290 iterations, median 70); a warm solve that needs more is h
 infeasibility, and the single-gait CLI's default of 1000 let a failing candidate run for
 minutes."""
 
-WARM_MAX_RESTORATIONS = 9
-"""A warm solve is stopped when IPOPT enters its restoration phase for the 9th time
-(``ocp.restoration.RestorationWatch``; status ``Restoration_Phases_Exceeded``). Measured
-on 64 warm solves of KW table points started as a table starts them
-(``bench.gaits_failures``): the 14 that converged to gaits entered it at most 3 times, all
-converged ones at most 8 (one bent-contact solve whose gait then failed the judge), those
-that ran to their 300 iterations without converging 9-21 times; stopping at the 9th entry
-stops none that converged and saved 581 of their 1385 s."""
+MAX_RESTORATIONS = 9
+"""A solve (warm or cold) is stopped when IPOPT enters its restoration phase for the 9th
+time (``ocp.restoration.RestorationWatch``; status ``Restoration_Phases_Exceeded``).
+Measured on 67 warm solves of KW table points started as a table starts them
+(``bench.gaits_failures``, ``results/bench/gaits_failures_before.md``): the 14 that
+converged to gaits entered it at most 3 times, all converged ones at most 8 (one
+bent-contact solve whose gait then failed the judge), those that ran to their 300
+iterations without converging 9-21 times; stopping at the 9th entry stops none that
+converged. On cold KW searches (``--cold``, ``results/bench/gaits_failures_cold.json``):
+the 7 solves that converged entered it 1-3 times, the failing ones 14 and 22 times (and
+the table's cold bent-contact fallbacks 9-15 times, 88 s of a 91-s one after its 9th)."""
 
 FAST_MAX_ITER = 30
 """Iteration cap of the fast first solve of ``search(fast_first=True)`` (derivatives on the
@@ -301,7 +304,7 @@ def _refine(request, model, problem, solution, options, refinements):
                                            extra={**WARM_OPTIONS, **options.extra})
         finer_problem, solver = cached_solver(finer, finer.intervals, warm_options)
         guess = solver.nlp.layout.pack(resample_guess(problem, solution.values, finer_problem))
-        trial = solver.solve(guess, nlp_parameters(finer), _cap(options), max_restorations=WARM_MAX_RESTORATIONS)
+        trial = solver.solve(guess, nlp_parameters(finer), _cap(options), max_restorations=MAX_RESTORATIONS)
         if not trial.success:
             break
         request, problem, solution = finer, finer_problem, trial
@@ -314,7 +317,7 @@ def _warm_solve(request, model, problem, warm, options, duals=None, fast: bool =
     warm_options = dataclasses.replace(options, max_iter=min(options.max_iter, cap),
                                        extra={**WARM_OPTIONS, **options.extra})
     _, solver = cached_solver(request, problem.intervals, warm_options, expand=not fast)
-    return solver.solve(warm, nlp_parameters(request), _cap(options), duals, max_restorations=WARM_MAX_RESTORATIONS)
+    return solver.solve(warm, nlp_parameters(request), _cap(options), duals, max_restorations=MAX_RESTORATIONS)
 
 
 def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options, duals=None) -> Solution:
@@ -374,7 +377,7 @@ def _cold_solve(request, model, problem, options) -> Solution:
             return first
         _, solver = cached_solver(request, problem.intervals, options)
         return solver.solve(solver.nlp.layout.pack(resample_guess(coarse, first.values, problem)),
-                            nlp_parameters(request), _cap(options))
+                            nlp_parameters(request), _cap(options), max_restorations=MAX_RESTORATIONS)
     if request.walker.cold_from_level and request.slope_deg != 0.0:
         level = dataclasses.replace(request, slope_deg=0.0)
         level_model = level.build_model()
@@ -383,4 +386,4 @@ def _cold_solve(request, model, problem, options) -> Solution:
         return _continue(level, request, first.w, stepping, (first.lam_g, first.lam_x)) if first.success else first
     _, solver = cached_solver(request, problem.intervals, options)
     return solver.solve(solver.nlp.layout.pack(initial_guess(request, model, problem)), nlp_parameters(request),
-                        _cap(options))
+                        _cap(options), max_restorations=MAX_RESTORATIONS)
