@@ -16,7 +16,8 @@ Two kinds of runs: ``--as-table`` points of the committed table started as the t
 started them (the earlier table's optimum at the same point, ``EARLIER``: its rule 0):
 its failures, and the solved points whose solves took the most iterations (the hard
 solves an early stop must not kill); ``--from-neighbour`` points started from a solved
-neighbour's payload in the committed table (continuation, as in a fresh table).
+neighbour's payload in the committed table (continuation, as in a fresh table); and
+``--cold`` searches from the walker's heuristic guess (no judge).
 ``--report`` evaluates early-stop rules on every traced solve: a rule
 is admissible only if it stops none of the solves that converged to a gait the judge
 passed; it reports the IPOPT seconds each rule saves on the others.
