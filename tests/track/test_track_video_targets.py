@@ -29,8 +29,8 @@ def test_committed_video_cases_are_complete() -> None:
 
 
 @pytest.mark.xfail(strict=True, reason="item 6 video targets 70 / 120 mm (rel / abs) not met: results/track/"
-                                       "video-50d13fb (100 particles, seed 0) rel / abs mm AW walk 395 / 3468, "
-                                       "OpenSim 278 / 452, turning 435 / 2506; kinematic 240 / 887, 191 / 380, "
+                                       "video-91296c5 (100 particles, seed 0) rel / abs mm AW walk 406 / 4233, "
+                                       "OpenSim 230 / 420, turning 315 / 1162; kinematic 240 / 887, 191 / 380, "
                                        "243 / 1032")
 def test_video_targets() -> None:
     rel_target, abs_target = TARGETS_MM["video"]
