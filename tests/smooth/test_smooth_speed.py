@@ -27,16 +27,18 @@ def test_one_iteration_costs_at_most_2_3x_per_doubling_of_the_length(bench):
     assert set(bench["scaling"]["per_doubling"]) == {"2->4", "4->8"}
 
 
-@pytest.mark.xfail(strict=True, reason="measured (results/bench/smooth.json, code 8346153, load 33-99): the command "
-                   "on the 4 s run to 120 Hz was unfinished after 400 s (378 s CPU; the 30 Hz stage alone: 150 "
-                   "iterations, 197 s, not converged, 57.8 left by the Gauss-Newton model)")
+@pytest.mark.xfail(strict=True, reason="measured (results/bench/smooth.json, code 3263d3e, 1 thread, load 2.2-2.6): "
+                   "the command on the 4 s run to 120 Hz was unfinished after 619 s (578 s CPU; 30 Hz stage 122 "
+                   "iterations, 179 s, 30 left by the Gauss-Newton model; 60 Hz stage 79 iterations, 197 s, 8.56 left; "
+                   "the 120 Hz stage still running)")
 def test_whole_command_on_4_s_at_120_hz_within_60_s(bench):
     whole = bench["whole_4s_120hz"]
     assert whole["exit_code"] == 0 and whole["seconds"] <= 60.0
 
 
-@pytest.mark.xfail(strict=True, reason="measured (code 8346153, load 65-99): IPOPT 40.3 s to energy 1194.6 (68 "
-                   "iterations, not converged, 3.23 promised); L-BFGS-B at 1540.5 after 150 s (> 3.7x, a lower bound)")
+@pytest.mark.xfail(strict=True, reason="measured (code 3263d3e, 1 thread, load 2.4-2.6): IPOPT 36.8 s to energy "
+                   "945.9 (62 iterations, not converged, 1.81 promised); L-BFGS-B at 1331.9 after its 120 s cap "
+                   "(> 3.3x, a lower bound)")
 def test_ipopt_at_least_10x_faster_than_lbfgsb_to_the_same_energy(bench):
     ratio = bench["solvers"]["ratio_lbfgsb_over_ipopt"]
     assert ratio is not None and ratio >= 10.0
