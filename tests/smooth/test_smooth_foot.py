@@ -85,19 +85,6 @@ def stage(body) -> Stage:
                  threads=1)
 
 
-def _case(stage: Stage, body: Body3D, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """A random pose sequence with the feet at the ground (contact forces act)."""
-    T = stage.T
-    rng = np.random.default_rng(seed)
-    q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, body.n_q))
-    q[:, 0] += 0.04 * np.arange(T)
-    q[:, 2] -= 0.1 + 0.01 * np.arange(T)
-    x = stage.pack(q, THETA)
-    qbar = q + 0.1 * rng.standard_normal(q.shape)
-    p = stage.parameters(0.3 * rng.standard_normal((T, len(NAMES), 3)), rng.uniform(0.5, 1, (T, len(NAMES))), qbar)
-    return x, p
-
-
 def test_foot_term_acts_and_its_gradient_is_finite_differences(body):
     """The foot term is on (nonzero here, feet in the ground) and its gradient (CasADi
     reverse mode through the closed-form forces) matches central differences along random
@@ -126,12 +113,12 @@ def test_foot_term_acts_and_its_gradient_is_finite_differences(body):
 
 
 @pytest.mark.slow
-def test_gauss_newton_hessian_includes_the_foot_residuals(body, stage):
+def test_gauss_newton_hessian_includes_the_foot_residuals(body, stage, window_case):
     """CasADi's exact Hessian of every other term plus J^T J of the stacked residual
     (torque differences, whitened root wrench, foot residuals): 1/2 |r|^2 is E_root +
     E_smooth + E_foot."""
     T = stage.T
-    x, p = _case(stage, body, seed=2)
+    x, p = window_case(stage, body, THETA, seed=2)
     xs, ps = ca.MX.sym("x", stage.n_x), ca.MX.sym("p", stage.n_p)
     terms = sequence_energy(stage.fns, *stage._split(xs, ps))
     rest = sum(v for k, v in terms.items() if k not in DYNAMIC)

@@ -13,7 +13,7 @@ import scipy.sparse as sp
 
 from dynamics.body3d import Body3D
 from dynamics.body3d.params import BodyParams
-from problems.smooth.energy import TERM_NAMES, sequence_energy
+from problems.smooth.energy import sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.mapped import Mapped
 from problems.smooth.stage import Stage, newton_decrement
@@ -28,19 +28,6 @@ DYNAMIC = ("root", "torque_smooth")
 @pytest.fixture(scope="module")
 def body() -> Body3D:
     return Body3D(BodyParams(1.7, 70.0, "male"))
-
-
-def _case(stage: Stage, body: Body3D, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """A random pose sequence with the feet in the ground (contact forces act)."""
-    T = stage.T
-    rng = np.random.default_rng(seed)
-    q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, body.n_q))
-    q[:, 0] += 0.04 * np.arange(T)
-    q[:, 2] -= 0.1 + 0.01 * np.arange(T)
-    x = stage.pack(q, THETA)
-    qbar = q + 0.1 * rng.standard_normal(q.shape)
-    p = stage.parameters(0.3 * rng.standard_normal((T, len(NAMES), 3)), rng.uniform(0.5, 1, (T, len(NAMES))), qbar)
-    return x, p
 
 
 def _casadi_terms(stage: Stage):
@@ -58,12 +45,12 @@ def stage(body) -> Stage:
     return Stage(body, NAMES, UP, 5, 30.0, Weights(), contact_segments=("l_foot", "r_foot"), threads=2)
 
 
-def test_gauss_newton_hessian_is_casadis(body, stage):
+def test_gauss_newton_hessian_is_casadis(body, stage, window_case):
     """Gauss-Newton: CasADi's exact Hessian of every term but E_root + E_smooth, plus
     J^T J of the stacked residual r (1/2 |r|^2 = E_root + E_smooth) by CasADi's Jacobian;
     the blocks on 2 threads are those on one, bit for bit."""
     T = stage.T
-    x, p = _case(stage, body)
+    x, p = window_case(stage, body, THETA)
     xs, ps, terms = _casadi_terms(stage)
     rest = sum(v for k, v in terms.items() if k not in DYNAMIC)
     Q = ca.reshape(xs[: T * body.n_q], body.n_q, T)
@@ -84,12 +71,12 @@ def test_gauss_newton_hessian_is_casadis(body, stage):
     assert all(np.array_equal(a, b) for a, b in zip(serial(*windows), stage._dyn_j(*windows)))
 
 
-def test_remaining_decrease_is_the_dense_newton_decrement(body, stage, monkeypatch):
+def test_remaining_decrease_is_the_dense_newton_decrement(body, stage, window_case, monkeypatch):
     """g^T H^-1 g / 2 over the unknowns off their bounds, by a dense solve (this random case's
     H is indefinite, its data term far from its minimum, and the decrement positive); the
     decrement's inertia flag on it and on H shifted to be definite; a negative decrement
     (the model unbounded below along the step) is reported as inf, not as converged."""
-    x, p = _case(stage, body, seed=3)
+    x, p = window_case(stage, body, THETA, seed=3)
     lower, upper = stage.bounds(THETA - 0.1, THETA + 0.1)
     knee = stage.body.coordinates.q_index("l_knee")
     x[knee] = lower[knee]                      # one unknown on its bound
