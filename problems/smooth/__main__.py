@@ -21,7 +21,7 @@ from problems.mocap.motion import MotionError
 from problems.mocap.motion_file import read_motion
 from problems.mocap.plausibility import check_motion
 from problems.smooth.output import write_result
-from problems.smooth.smoother import SmoothOptions, smooth_motion
+from problems.smooth.smoother import CONTINUATION_ITERATIONS, RESTARTS, SmoothOptions, smooth_motion
 
 
 def _parser() -> Parser:
@@ -33,7 +33,9 @@ def _parser() -> Parser:
     p.add_argument("--out", help="output motion file (default: <input>_smooth.h5 beside the input)")
     p.add_argument("--rate", type=float, default=120.0, help="output frame rate in Hz (default %(default)s)")
     p.add_argument("--max-iterations", type=int, default=SmoothOptions().max_iterations,
-                   help="IPOPT iterations per stage (default %(default)s)")
+                   help="IPOPT iterations per solve (default %(default)s); a stage reports the sum over its solves: the first "
+                        f"stage's continuation pass (at most {CONTINUATION_ITERATIONS}), the stage's solve and at most "
+                        f"{RESTARTS} restarts after an objective stall")
     p.add_argument("--threads", type=int, default=SmoothOptions().threads,
                    help="threads the Hessian blocks are evaluated on (integer >= 1; default %(default)s; "
                         "the result does not depend on it: 1 on a shared machine)")

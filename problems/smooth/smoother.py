@@ -140,7 +140,9 @@ class SmoothOptions:
         (:mod:`problems.smooth.foot_terms`, not in the thesis: a loaded sole point does not
         slide and sits on the plane); contact_segments: segments whose contact points carry
         contact forces and enter E_p, E_pdot (None: all 88 points).
-    max_iterations, print_level: IPOPT per stage; tolerance: IPOPT's acceptable level
+    max_iterations, print_level: IPOPT per solve (a stage's iterations are the sum over its
+        solves: the first stage's continuation pass, the stage's solve, at most ``RESTARTS``
+        restarts); tolerance: IPOPT's acceptable level
         (``acceptable_obj_change_tol``): a stage ends Solved_To_Acceptable_Level when the
         energy changes by less than this (relative) at 5 iterations in a row, and that
         counts as converged only if the Gauss-Newton model promises less than this

@@ -98,7 +98,9 @@ def test_smooth_and_track_batches(tmp_path):
     rows = status_rows(out)
     assert sorted(r["clip"] for r in rows) == sorted(map(str, clips))
     for r in rows:
-        assert r["status"] == "failed" and "Maximum_Iterations_Exceeded" in r["reason"] and float(r["metric"]) == 2
+        # one stage (8 frames at 30 Hz), solved twice at 2 iterations each: the continuation
+        # pass with flatter contact gates, then at the defaults (SmoothOptions.continuation_zeta)
+        assert r["status"] == "failed" and "Maximum_Iterations_Exceeded" in r["reason"] and float(r["metric"]) == 2 + 2
         with h5py.File(out / r["output"]) as f:
             assert f["smooth"].attrs["status"] == "failed"
     for name in ("a", "b"):

@@ -87,7 +87,9 @@ def test_format_round_trip_and_failed_status(tmp_path, capsys):
         assert g["grf/left"].shape == (FRAMES, 3) and g["cop/right"].shape == (FRAMES, 3)
         assert abs(np.linalg.norm(g["ground_normal"][()]) - 1) < 1e-9
         assert set(g["energy"].attrs) >= {"data", "root", "torque_smooth", "slide", "penetration", "gravity"}
-        assert list(g["stages/iterations"][()]) == [3]
+        # one stage, solved twice at 3 iterations each: the continuation pass with flatter
+        # contact gates, then at the defaults (SmoothOptions.continuation_zeta)
+        assert list(g["stages/iterations"][()]) == [3 + 3]
     # the output is an input of problems.contact and of the smoother itself
     from problems.contact.__main__ import main as contact_main
     assert contact_main([str(out), "--out", str(tmp_path / "contact.h5"), "--quiet"]) == 0
