@@ -23,14 +23,13 @@ So, one point at a time per worker, :func:`choose` picks
 4. a failed point whose last attempt ran out of a budget below ``max_point_s`` is retried
    once more with the full budget (``ran_out_of``). Any other failed point is not retried.
 
-A search still running after 1.5 x its budget + 60 s (``hard_limit``) is ended and
-recorded as failed, saying so; with ``journal`` its evidence also gets what the worker
-had noted before (each candidate knee sequence's start and outcome, the one in flight:
-:mod:`problems.gaits.table_journal`), otherwise lost with the worker. A point without any solved neighbour waits (the seed,
-when nothing is solved yet, starts cold). Every cut budget is written into the row's evidence with the neighbours that
-failed. Solves run in spawned worker processes even for one worker: a SIGINT then only
-reaches this process, which stops starting points and lets the ones in flight finish (an
-interrupt inside IPOPT in this process would cut the solve instead).
+A search still running after 1.5 x its budget + 60 s (``hard_limit``) is ended and recorded
+as failed, saying so; with ``journal`` its evidence also gets what the worker had noted
+(each knee sequence's start and outcome, the one in flight: :mod:`problems.gaits.table_journal`).
+A point without any solved neighbour waits (the seed, when nothing is solved, starts cold).
+Every cut budget is written into the row's evidence with the neighbours that failed. Solves
+run in spawned workers even for one worker: a SIGINT then only reaches this process, which
+stops starting points and lets those in flight finish (inside IPOPT it would cut the solve).
 """
 
 from __future__ import annotations
@@ -64,8 +63,7 @@ failure run 420 s); a point that runs out of it is retried with the table's full
 ``max_point_s`` when nothing else is left."""
 
 NEAR_FAILURE_S = 120.0
-"""Budget (s) of a point next to a failed one and of a retry (same measurements as
-``FIRST_PASS_S``; 200 s before)."""
+"""Budget (s) of a point next to a failed one and of a retry (measured as ``FIRST_PASS_S``; 200 s before)."""
 
 HARD_LIMIT_FACTOR, HARD_LIMIT_EXTRA_S = 1.5, 60.0
 """A point's search is ended after 1.5 x its budget + 60 s. Before 7e29025 each IPOPT
