@@ -1,0 +1,85 @@
+"""problems.gaits.slope_reach (issue 16 item 2: how far uphill each solved KW gait can be
+continued, with the bound multipliers on the way): the slope ladder's order (steps, cap at
+the top, one halving after a failure), the climb with a stand-in search (warm payload
+passed on from the last solved step, stop at the deadline without a result), the summary
+line, and bad input as a one-line error with exit 2 and nothing written."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from problems.gaits.slope_reach import climb, ladder_next, main, summary_line
+from problems.gaits.table_points import TableConfig, unpack_payload_sources
+
+KNEED = Path(__file__).resolve().parents[2] / "results" / "gaits" / "kneed"
+CONFIG = TableConfig("kneed", "radau5", 54, "thesis", 300, 600.0)
+
+
+def test_ladder_steps_up_caps_at_the_top_and_halves_after_a_failure():
+    assert ladder_next(2.15, None, 0.5, 4.3, 1) == pytest.approx(2.65)
+    assert ladder_next(4.15, None, 0.5, 4.3, 1) == pytest.approx(4.3)
+    assert ladder_next(4.3, None, 0.5, 4.3, 1) is None
+    assert ladder_next(2.65, 3.15, 0.5, 4.3, 1) == pytest.approx(2.9)
+    assert ladder_next(2.65, 3.15, 0.5, 4.3, 0) is None
+
+
+def _stand_in(solves_up_to: float, calls: list):
+    """search_point stand-in: solved (strike-release) up to ``solves_up_to`` deg, failed above."""
+    def search(config, point, warm):
+        calls.append((point["slope_deg"], unpack_payload_sources(warm)[0]["slope_deg"], config.max_point_s))
+        ok = point["slope_deg"] <= solves_up_to + 1e-9
+        solution = SimpleNamespace(w=np.full(3, point["slope_deg"]), lam_g=np.zeros(0), lam_x=np.zeros(0),
+                                   cost=0.1 * point["slope_deg"])
+        gait = SimpleNamespace(status="solved" if ok else "failed", reason="" if ok else "IPOPT: Infeasible",
+                               request=SimpleNamespace(knee_sequence="strike-release"), solution=solution)
+        return gait, [None, None], ["not tried: stand-in", "not tried: stand-in"], [None, None]
+    return search
+
+
+def _payload(slope: float) -> np.ndarray:
+    return np.array([5.0, 0.7, slope, 2, 3, 1.0, 1.0, 1.0, 0])
+
+
+def test_climb_passes_each_solved_step_on_and_stops_after_the_halving():
+    calls = []
+    start = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 2.15}
+    report = climb(CONFIG, start, _payload(2.15), 0.5, 4.3, 1, 60.0, math.inf, search=_stand_in(2.7, calls))
+    assert [c[0] for c in calls] == pytest.approx([2.65, 3.15, 2.9])
+    assert [c[1] for c in calls] == pytest.approx([2.15, 2.65, 2.65])     # warm from the last solved step
+    assert all(c[2] == 60.0 for c in calls)                                # the step budget
+    assert report["highest_solved_deg"] == pytest.approx(2.65)
+    assert report["lowest_failed_deg"] == pytest.approx(2.9)
+    assert [s["status"] for s in report["steps"]] == ["solved", "failed", "failed"]
+    line = summary_line(report)
+    assert "highest solved +2.65 deg" in line and "failed at +2.9 deg" in line
+
+
+def test_climb_at_the_deadline_returns_nothing():
+    calls = []
+    start = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 2.15}
+    assert climb(CONFIG, start, _payload(2.15), 0.5, 4.3, 1, 60.0, time.perf_counter() + 30.0,
+                 search=_stand_in(9.0, calls)) is None
+    assert calls == []
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--start", "5,0.7"], "expected three finite numbers"),
+    (["--start", "5,0.7,9"], "no stored optimum"),
+    (["--start", "5,0.7,2.15", "--step", "0"], "--step"),
+    (["--start", "5,0.7,2.15", "--to", "2"], "--to 2 must be above"),
+])
+def test_bad_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path):
+    if not (KNEED / "table.csv").exists():
+        pytest.skip("no committed KW table")
+    with pytest.raises(SystemExit) as exc:
+        main(argv + ["--table", str(KNEED), "--out", str(tmp_path / "out")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
