@@ -129,7 +129,9 @@ def parser() -> argparse.ArgumentParser:
                         "derivatives) and the wall-time cap, before and after (bench.gaits_fast), stored beside the "
                         "other results in OUT/gaits.json")
     p.add_argument("--failures", action="store_true",
-                   help="only print the failed points' cost before and after and the projected full KW table time, "
+                   help="only print the failed points' cost before and after, the projected full KW table time and "
+                        "the projection with bent-contact not tried on the points that fail (bench.gaits_failures_report."
+                        "skip_lines), "
                         "computed from the traces in OUT/gaits_failures_before.json and OUT/gaits_failures_after.json "
                         "(python -m bench.gaits_failures measures them)")
     p.add_argument("--before-tree", type=Path,
@@ -179,10 +181,12 @@ def main(argv=None) -> int:
         write_atomic(args.out / "gaits.json", json.dumps(report, indent=2, default=float) + "\n")
 
     if args.failures:
-        from bench.gaits_failures_report import compare_lines, projection_lines
+        from bench.gaits_failures_report import compare_lines, projection_lines, skip_lines
         before, after = (json.loads((args.out / f"gaits_failures_{k}.json").read_text()) for k in ("before", "after"))
         print("\n".join(compare_lines(before, after) + ["", "Before:"] + projection_lines(before)
-                        + ["", "After:"] + projection_lines(after, before)))
+                        + ["", "After:"] + projection_lines(after, before)
+                        + ["", "Lever (issue 16 item 3): bent-contact not tried where it fails:"]
+                        + skip_lines(after, before)))
         return 0
     if args.package_only:
         report = json.loads((args.out / "gaits.json").read_text())

@@ -12,6 +12,7 @@ boundary: their savings are approximate).
 
 from __future__ import annotations
 
+import ast
 import math
 from collections import defaultdict
 from typing import Callable
@@ -315,4 +316,54 @@ def projection_lines(rows: list[dict], neighbour_rows: list[dict] | None = None)
             f"{p['failed_n']} failed table points started as the table started them): a full KW table of {p['points']} points is {p['total_s'] / 60:.0f} min of compute, "
             f"{p['wall_s'] / 60:.0f} min wall on {p['workers']} workers (target 20 min: "
             f"{'met' if p['wall_s'] <= 1200 else 'not met'}).")
+    return lines
+
+
+def _events(row: dict) -> list[dict]:
+    events = row.get("events", [])
+    return ast.literal_eval(events) if isinstance(events, str) else events
+
+
+def without_sequence(row: dict, sequence: str) -> tuple[float, float]:
+    """(seconds of ``row`` without its NLP builds, seconds of its ``sequence`` searches and
+    judging without their builds): what the point costs a table worker that has built its
+    NLPs already, and what skipping that knee sequence there would save."""
+    events = _events(row)
+    builds = sum(e["wall_s"] for e in events if e["kind"] == "build")
+    own = [e for e in events if e.get("sequence") == sequence]
+    saved = sum(e["wall_s"] for e in own if e["kind"] in ("search", "judge")) \
+        - sum(e["wall_s"] for e in own if e["kind"] == "build")
+    return row["wall_s"] - builds, saved
+
+
+def skip_lines(rows: list[dict], neighbour_rows: list[dict], sequence: str = "bent-contact") -> list[str]:
+    """The projected table with and without trying ``sequence`` on the points that fail
+    (issue 16 item 3's cheapest lever), from the traced failures ``rows`` (as the table
+    started them) and the neighbour-started points ``neighbour_rows`` (failure share,
+    solved point cost), builds excluded (a worker pays them once per NLP)."""
+    neighbour = _complete(neighbour_rows, "from-neighbour")
+    failures = [r for r in _complete(rows, "as-table") if r["status"] != "solved"]
+    solved = [without_sequence(r, sequence)[0] for r in neighbour if r["status"] == "solved"]
+    if not failures or not solved:
+        return ["(no skip projection: no traced failures or solved points)"]
+    split = [without_sequence(r, sequence) for r in failures]
+    solved_by_it = sum(r["status"] == "solved" and r.get("knee_sequence") == sequence for r in rows + neighbour)
+    share = sum(r["status"] != "solved" for r in neighbour) / len(neighbour)
+    timed = [r for r in failures + neighbour if "cpu_s" in r]
+    ratio = sum(r["cpu_s"] for r in timed) / sum(r["wall_s"] for r in timed) if timed else math.nan
+    lines = []
+    for label, failed in (("as now", [s for s, _ in split]), (f"{sequence} not tried on failing points",
+                                                              [s - b for s, b in split])):
+        total = 270 * ((1 - share) * float(np.mean(solved)) + share * float(np.mean(failed)))
+        idle = total / 2 * ratio
+        lines.append(f"- {label}: failed point {np.mean(failed):.1f} s (mean of {len(failed)}), solved point "
+                     f"{np.mean(solved):.1f} s (mean of {len(solved)}), {share:.0%} failing: 270 points = "
+                     f"{total / 60:.0f} min of compute, {total / 120:.0f} min wall on 2 workers under the load "
+                     f"measured, ~{idle / 60:.0f} min on idle cores (target 20 min: "
+                     f"{'met' if idle <= 1200 else 'not met'})")
+    lines.append(f"- builds excluded (a worker pays them once per NLP); idle = wall x CPU/wall {ratio:.2f}, the "
+                 f"ratio on the {len(timed)} points whose CPU time was measured")
+    saved = sum(b for _, b in split) / sum(s for s, _ in split)
+    lines.append(f"- {sequence} searches and judging are {saved:.0%} of the traced failed points' time "
+                 f"(builds excluded); {sequence} solved {solved_by_it} of the traced points")
     return lines
