@@ -125,3 +125,54 @@ def audit_summary(audit: dict) -> dict:
     keep = ("period_s", "step_length_m", "totals", "limit_strikes", "impulse", "collision", "climb", "stored_change",
             "residual", "periodicity")
     return {k: audit[k] for k in keep} | {"max_mismatch": max(seg["mismatch"] for seg in audit["segments"])}
+
+
+def transcription_audit(model, problem, values) -> dict:
+    """The same budget on a transcribed step (``values``: the NLP's unpacked iterate, X{i},
+    T{i}, P) instead of a simulated stride: per phase the works as the method's own
+    quadrature of the powers at its points and the change of kinetic + potential energy;
+    the jumps between phases (a knee striking its limit) and the heel strike (impact of the
+    last point, split as in ``energy_audit``) from the states on either side. For an
+    optimum that does not re-simulate (the exact flow takes other events), this is the
+    optimum's own motion; ``residual`` is then the quadrature's and the defects' error.
+    ``cost``: each term of the cost (4.9) of the step (the problem's weights)."""
+    p = np.asarray(values["P"], dtype=float).ravel()
+    powers = _powers(model)
+    phases, jumps = [], []
+    previous = None
+    squared = dict.fromkeys(model.torque_names, 0.0)
+    for i, phase in enumerate(problem.phases):
+        X = np.asarray(values[f"X{i}"], dtype=float)
+        h = float(np.asarray(values[f"T{i}"]).squeeze()) / phase.intervals
+        P_rep = np.tile(p, (X.shape[0], 1)).T
+        rates = np.asarray(powers.map(X.shape[0])(X.T, P_rep)).T
+        work = [float(problem.method.quadrature(ca.DM(rates[:, k]), h)) for k in range(len(WORK_TERMS))]
+        tau = np.asarray(model.torques.map(X.shape[0])(X.T, P_rep)).T
+        for j, name in enumerate(model.torque_names):
+            squared[name] += float(problem.method.quadrature(ca.DM(tau[:, j] ** 2), h))
+        (k0, v0), (k1, v1) = _energy(model, X[0], p), _energy(model, X[-1], p)
+        phases.append(dict(locked=[bool(a) for a in phase.locked], duration_s=h * phase.intervals,
+                           work=dict(zip(WORK_TERMS, work)), mechanical_change=(k1 + v1) - (k0 + v0)))
+        if previous is not None:
+            jumps.append(_energy(model, X[0], p)[0] - _energy(model, previous, p)[0])
+        previous = X[-1]
+    x_start, x_end = np.asarray(values["X0"], dtype=float)[0], previous
+    no_push = p.copy()
+    no_push[list(model.control_names).index("iota")] = 0.0
+    kinetic_minus = _energy(model, x_end, p)[0]
+    x_plus = np.asarray(model.impact(x_end, p)).ravel()
+    heel = _energy(model, x_plus, p)[0] - kinetic_minus
+    collision = _energy(model, np.asarray(model.impact(x_end, no_push)).ravel(), p)[0] - kinetic_minus
+    step = float(model.origin_shift(x_end))
+    climb = sum(part.mass for part in model.parts) * model.params.gravity * math.sin(model.params.slope) * step
+    totals = {term: sum(ph["work"][term] for ph in phases) for term in WORK_TERMS}
+    stored = sum(_energy(model, x_plus, p)) - sum(_energy(model, x_start, p))
+    supplied = sum(totals.values()) + sum(jumps) + heel
+    period = sum(ph["duration_s"] for ph in phases)
+    iota = p[list(model.control_names).index("iota")]
+    cost = {name: problem.torque_weights.get(name, 0.0) * value / period for name, value in squared.items()}
+    cost["impulse"] = problem.impulse_weight * max(iota, 0.0) ** problem.impulse_power
+    return dict(period_s=period, step_length_m=step, phases=phases, cost=cost,
+                phase_jumps=jumps, totals=totals, limit_strikes=sum(jumps), impulse=heel - collision,
+                collision=collision, climb=climb, stored_change=stored, residual=supplied - climb - stored,
+                periodicity=float(np.max(np.abs(x_plus - x_start))))

@@ -16,7 +16,8 @@ Parts (each writes its entry of results/bench/gaits_uphill_energy.json and the .
 * ``feasible``: the walker's own bounds (gains >= 0) with zero cost, from a stored
   relaxed optimum (gains clipped to their bounds): does a bent-contact gait with
   nonnegative gains exist at that point at all? If IPOPT finds one, the cost (4.9) is
-  then minimised from it under the same bounds and the judge decides.
+  then minimised from it under the same bounds and the judge decides. The same with the
+  problem variants of ``VARIANTS``.
 """
 
 from __future__ import annotations
@@ -31,15 +32,16 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.gaits_energy import audit_summary, energy_audit
+from bench.gaits_energy import audit_summary, energy_audit, transcription_audit
 from bench.gaits_uphill import RELAXED_CHAIN, _relaxed_solver, _request
-from ocp.hybrid import build_step_nlp
+from ocp.hybrid import build_step_nlp, step_layout
 from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
 from problems.common.atomic import atomic_path
 from problems.gaits.judge import judge
+from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, stored_iterate, table_config
-from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, cached_solver, nlp_parameters
+from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
 
 CAP_S = 60.0
 PARTS = ("optima", "audit", "feasible")
@@ -106,47 +108,96 @@ def run_optima(seed_table: Path, store: dict, store_path: Path, budget_s: float)
     return rows
 
 
+def _clearance_contacts(point, w: np.ndarray, tol: float = 1e-6) -> dict:
+    """Where the transcription's swing foot touches the ground (height <= ``tol`` m) at an
+    interior point: how many such points, and how many of them with the foot behind the
+    stance foot (guard not armed: the simulator would let it pass below)."""
+    request = _request("bent-contact", point)
+    model = request.build_model()
+    problem = step_problem(request, model, request.intervals)
+    values = step_layout(problem).unpack(w)
+    X = np.vstack([values[f"X{i}"] for i in range(len(problem.phases))])[1:-1]
+    height, armed = (np.asarray(v).ravel() for v in model.heel_strike.map(X.shape[0])(X.T))
+    touching = height <= tol
+    return dict(touching=int(touching.sum()), touching_behind=int((touching & (armed <= 0)).sum()),
+                min_height_m=float(height.min()))
+
+
 def run_audit(store: dict) -> dict:
+    """Per stored optimum: the energy budget of its transcribed step (phases: the knee
+    sequence's), where its swing foot touches the ground, and the budget of the simulated
+    stride from its x0 with its controls (the same motion only if the stride's
+    ``periodicity`` is small: the judge's verdict)."""
     out = {}
     for key, item in sorted(store.items()):
-        speed, length, slope = (float(v) for v in key.split("_"))
-        model = _request("bent-contact", (speed, length, slope)).build_model()
+        point = tuple(float(v) for v in key.split("_"))
+        request = _request("bent-contact", point)
+        model = request.build_model()
+        problem = step_problem(request, model, request.intervals)
+        entry = dict(transcription=transcription_audit(model, problem, step_layout(problem).unpack(item["w"])),
+                     clearance=_clearance_contacts(point, item["w"]))
         try:
-            out[key] = audit_summary(energy_audit(model, item["x0"], item["p"]))
+            entry["simulated"] = audit_summary(energy_audit(model, item["x0"], item["p"]))
         except RuntimeError as exc:   # NoHeelStrike is one
-            out[key] = dict(error=str(exc))
+            entry["simulated"] = dict(error=str(exc))
+        out[key] = entry
     return out
 
 
-def run_feasible(store: dict, points) -> list[dict]:
+VARIANTS = {"bounds": {}, "bounds-clearance-when-armed": {"clearance": "when_armed"}}
+"""Problem changes of the ``feasible`` part: the walker's own problem, and the same with the
+swing foot allowed below the ground while it is behind the stance foot (the simulator, as
+the thesis's contact detection, only stops at a ground crossing ahead of the stance foot;
+the Kneed Walker's NLP asks for clearance at every interior point)."""
+
+
+def _variant_solvers(request, changes: dict, options: SolverOptions):
+    """(costed problem, zero-cost solver, costed solver) of a problem variant; its NLP is
+    slope- and target-parametric, so one build serves every point."""
+    base = dataclasses.replace(step_problem(request, request.build_model(), request.intervals),
+                               slope_parameter=True, **changes)
+    solvers = []
+    for problem in (dataclasses.replace(base, torque_weights={}, impulse_weight=0.0), base):
+        nlp = build_step_nlp(problem)
+        solvers.append(CappedSolver(nlp, exact_derivatives(nlp), options))
+    return base, solvers[0], solvers[1]
+
+
+def run_feasible(store: dict, points, variants=VARIANTS, save=None) -> list[dict]:
+    """The ``feasible`` part's rows (``save(rows)`` after each, so a job stopped by its
+    timeout keeps them)."""
     options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
     rows = []
-    for point in points:
-        if _key(point) not in store:
-            rows.append(dict(point=list(point), skipped="no stored relaxed optimum"))
-            continue
-        request = _request("bent-contact", point)
-        start = time.perf_counter()
-        problem, costed = cached_solver(request, request.intervals, options)
-        zero = dataclasses.replace(problem, torque_weights={}, impulse_weight=0.0, slope_parameter=True)
-        nlp = build_step_nlp(zero)
-        feasibility = CappedSolver(nlp, exact_derivatives(nlp), options)
-        row = dict(point=list(point), build_s=time.perf_counter() - start)
-        start = time.perf_counter()
-        found = feasibility.solve(store[_key(point)]["w"], nlp_parameters(request), CAP_S)
-        row.update(feasibility_status=found.status, feasibility_iterations=found.iterations,
-                   feasibility_s=time.perf_counter() - start, feasibility_violation=found.constraint_violation)
-        if found.success:
+    for name, changes in variants.items():
+        built = None
+        for point in points:
+            if _key(point) not in store:
+                rows.append(dict(variant=name, point=list(point), skipped="no stored relaxed optimum"))
+                continue
+            request = _request("bent-contact", point)
+            row = dict(variant=name, point=list(point))
+            if built is None:
+                start = time.perf_counter()
+                built = _variant_solvers(request, changes, options)
+                row["build_s"] = time.perf_counter() - start
+            problem, feasibility, costed = built
             start = time.perf_counter()
-            solution = costed.solve(found.w, nlp_parameters(request), CAP_S)
-            row.update(cost_status=solution.status, cost_iterations=solution.iterations,
-                       cost_s=time.perf_counter() - start, cost=solution.cost,
-                       controls=dict(zip(request.build_model().control_names,
-                                         map(float, np.asarray(solution.values["P"]).ravel()))))
-            if solution.success:
-                row["judge"] = _gait_fields(request, problem, solution)[0]
-        rows.append(row)
-        print(f"feasible {point}: {row}", file=sys.stderr, flush=True)
+            found = feasibility.solve(store[_key(point)]["w"], nlp_parameters(request), CAP_S)
+            row.update(feasibility_status=found.status, feasibility_iterations=found.iterations,
+                       feasibility_s=time.perf_counter() - start, feasibility_violation=found.constraint_violation)
+            if found.success:
+                start = time.perf_counter()
+                solution = costed.solve(found.w, nlp_parameters(request), CAP_S)
+                row.update(cost_status=solution.status, cost_iterations=solution.iterations,
+                           cost_s=time.perf_counter() - start, cost=solution.cost,
+                           controls=dict(zip(request.build_model().control_names,
+                                             map(float, np.asarray(solution.values["P"]).ravel()))))
+                if solution.success:
+                    row["judge"] = _gait_fields(request, problem, solution)[0]
+            rows.append(row)
+            print(f"feasible {row}", file=sys.stderr, flush=True)
+            if save is not None:
+                save(rows)
     return rows
 
 
@@ -174,23 +225,54 @@ def markdown(report: dict) -> str:
              ""]
     audit = report.get("audit", {})
     if audit:
-        terms = next(iter(a["totals"] for a in audit.values() if "totals" in a), {})
-        lines += ["## Energy audit of the relaxed-bounds optima", "",
-                  "| km/h_m_deg | judge | " + " | ".join(terms) + " | impulse | collision | knee strikes | climb |"
-                  " residual |", "|---" * (len(terms) + 7) + "|"]
+        terms = list(next(iter(audit.values()))["transcription"]["totals"])
         judged = {_key(r["point"]): r.get("judge", {}).get("status", "-") for r in report.get("optima", [])
                   if "point" in r}
-        for key, a in audit.items():
-            if "totals" not in a:
-                lines.append(f"| {key} | {judged.get(key, '-')} | {a.get('error')} |")
-                continue
+        lines += ["## Energy budget of the relaxed-bounds optima (their transcribed steps)", "",
+                  "Per step, J/kg; knee strikes: the bent stance knee striking its limit (4.6); residual: quadrature and "
+                  "defect error of the balance. judge: the re-simulation's verdict (these optima fail it: the exact "
+                  "flow from their x0 takes other events).", "",
+                  "| km/h_m_deg | judge | " + " | ".join(terms) + " | impulse | collision | knee strikes | climb |"
+                  " residual |", "|---" * (len(terms) + 7) + "|"]
+        for key, entry in audit.items():
+            a = entry["transcription"]
             lines.append(f"| {key} | {judged.get(key, '-')} | " + " | ".join(f"{v:.4f}" for v in a["totals"].values())
                          + f" | {a['impulse']:.4f} | {a['collision']:.4f} | {a['limit_strikes']:.4f} | "
                            f"{a['climb']:.4f} | {a['residual']:.1e} |")
+        lines += ["", "Per phase (stance knee free / locked / free) of the same steps, the works of the stance knee "
+                      "spring and damper and the torso spring, J/kg:", "",
+                  "| km/h_m_deg | phase 0 (bent knee extends) | phase 1 (locked) | phase 2 (released) |", "|---|---|---|---|"]
+        for key, entry in audit.items():
+            cells = [f"kK1 {ph['work']['stance_knee_spring']:+.3f}, dK1 {ph['work']['stance_knee_damper']:+.3f}, "
+                     f"kTo {ph['work']['torso_spring']:+.3f}" for ph in entry["transcription"]["phases"]]
+            lines.append(f"| {key} | " + " | ".join(cells) + " |")
         lines.append("")
-    for row in report.get("feasible", []):
-        lines.append(f"- feasible {row['point']}: " + ", ".join(f"{k} {v}" for k, v in row.items() if k != "point"))
+    if report.get("feasible"):
+        lines += ["## Bent-contact gaits under the walker's bounds (gains >= 0)", "",
+                  "Zero-cost solve from the relaxed optimum (gains clipped), then cost (4.9) from what it found.", "",
+                  "| variant | km/h, m, deg | feasibility: IPOPT, its | cost: IPOPT, its, cost | judge | controls at 0 |",
+                  "|---|---|---|---|---|---|"]
+        for r in report["feasible"]:
+            if "skipped" in r:
+                lines.append(f"| {r['variant']} | {r['point']} | skipped: {r['skipped']} | | | |")
+                continue
+            j = r.get("judge")
+            verdict = "-" if not j else (f"{j['status']} (transcription {j['transcription_error']:.2g}, knee at "
+                                         f"contact {j['knee_at_contact_deg']:.2f} deg, lean {j['torso_lean_deg']:.1f} deg"
+                                         f"{', max mult. %.3g' % j['max_floquet'] if j['max_floquet'] else ''})")
+            zero = ", ".join(k for k, v in r.get("controls", {}).items() if abs(v) <= 1e-6)
+            cost = (f"{r['cost_status']}, {r['cost_iterations']}, {r['cost']:.4g}" if "cost_status" in r else "-")
+            lines.append(f"| {r['variant']} | {', '.join(f'{v:g}' for v in r['point'])} | {r['feasibility_status']}, "
+                         f"{r['feasibility_iterations']} | {cost} | {verdict} | {zero} |")
     return "\n".join(lines) + "\n"
+
+
+def _point(text: str) -> tuple[float, float, float]:
+    try:
+        speed, length, slope = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a point is KMH,M,DEG, got {text!r}") from None
+    return speed, length, slope
 
 
 def main(argv=None) -> int:
@@ -202,6 +284,10 @@ def main(argv=None) -> int:
                         "e.g. commit 9b78ed0's results/gaits/kneed (git show / git ls-tree into a directory)")
     p.add_argument("--budget", type=float, default=360.0,
                    help="no step of the optima chain starts after this many seconds (default 360)")
+    p.add_argument("--variant", action="append", choices=sorted(VARIANTS),
+                   help="problem variant(s) of the feasible part (default: all)")
+    p.add_argument("--point", action="append", type=_point,
+                   help="point KMH,M,DEG of the feasible part (repeatable; default: FEASIBLE_POINTS)")
     p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory (default results/bench)")
     args = p.parse_args(argv)
     path = args.out / "gaits_uphill_energy.json"
@@ -218,13 +304,24 @@ def main(argv=None) -> int:
         elif part == "audit":
             report["audit"] = run_audit(store)
         else:
-            report["feasible"] = run_feasible(store, FEASIBLE_POINTS)
+            variants = {v: VARIANTS[v] for v in args.variant} if args.variant else VARIANTS
+            kept = list(report.get("feasible", []))
+
+            def save(rows, kept=kept):
+                done = {(r["variant"], tuple(r["point"])) for r in rows}
+                report["feasible"] = [r for r in kept if (r["variant"], tuple(r["point"])) not in done] + rows
+                _write(path, report)
+
+            save(run_feasible(store, args.point or FEASIBLE_POINTS, variants, save))
         report.setdefault("loadavg", {})[part] = os.getloadavg()
-        args.out.mkdir(parents=True, exist_ok=True)
-        for target, text in ((path, json.dumps(report, indent=1) + "\n"), (path.with_suffix(".md"), markdown(report))):
-            with atomic_path(target) as tmp:
-                tmp.write_text(text)
+        _write(path, report)
     return 0
+
+
+def _write(path: Path, report: dict) -> None:
+    for target, text in ((path, json.dumps(report, indent=1) + "\n"), (path.with_suffix(".md"), markdown(report))):
+        with atomic_path(target) as tmp:
+            tmp.write_text(text)
 
 
 if __name__ == "__main__":

@@ -48,3 +48,31 @@ def test_balance_closes_off_the_cycle_and_without_push(committed):
     assert audit["periodicity"] > 1e-3                   # not a cycle: the stored change matters
     assert abs(audit["residual"]) < 1e-8
     assert audit["impulse"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_transcription_budget_reproduces_the_cost_and_closes():
+    """The budget of the committed gait's transcribed step (its stored points split into the
+    knee sequence's phases): the cost terms add up to the stored IPOPT cost, and the balance
+    closes to the quadrature's accuracy."""
+    from bench.gaits_energy import transcription_audit
+    from problems.gaits.step import step_problem
+
+    data = read_gait(GAIT)
+    a = data["attrs"]
+    request = GaitRequest(model="kneed", slope_deg=float(a["slope_deg"]), speed_kmh=float(a["speed_kmh"]),
+                          step_length=float(a["step_length_m"]), knee_sequence=str(a["knee_sequence"]),
+                          nodes=int(a["intervals"]))
+    model = request.build_model()
+    problem = step_problem(request, model, request.intervals)
+    counts = [problem.method.n_points(phase.intervals) for phase in problem.phases]
+    assert sum(counts) == data["x"].shape[0]
+    values = {"P": model.control_vector({k: float(v) for k, v in data["control"].items()})}
+    start = 0
+    for i, n in enumerate(counts):
+        values[f"X{i}"] = data["x"][start:start + n]
+        values[f"T{i}"] = data["t"][start + n - 1] - data["t"][start]
+        start += n
+    audit = transcription_audit(model, problem, values)
+    assert sum(audit["cost"].values()) == pytest.approx(float(a["cost"]), rel=1e-6)
+    assert abs(audit["residual"]) < 1e-5
+    assert audit["periodicity"] < 1e-6
