@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.gaits_energy import audit_summary, energy_audit, transcription_audit
-from bench.gaits_uphill import RELAXED_CHAIN, _relaxed_solver, _request
+from bench.gaits_uphill import RELAXED, RELAXED_CHAIN, _relaxed_solver, _request
 from ocp.hybrid import build_step_nlp, step_layout
 from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
@@ -144,23 +144,38 @@ def run_audit(store: dict) -> dict:
     return out
 
 
-VARIANTS = {"bounds": {}, "bounds-clearance-when-armed": {"clearance": "when_armed"}}
-"""Problem changes of the ``feasible`` part: the walker's own problem, and the same with the
-swing foot allowed below the ground while it is behind the stance foot (the simulator, as
-the thesis's contact detection, only stops at a ground crossing ahead of the stance foot;
-the Kneed Walker's NLP asks for clearance at every interior point)."""
+VARIANTS = {
+    "bounds": {},
+    "bounds-clearance-when-armed": {"clearance": "when_armed"},
+    "bounds-unlocked-margin": {"unlocked_margin": True},
+    "relaxed-unlocked-margin": {"unlocked_margin": True, "relaxed": True, "direct": True},
+}
+"""Problems of the ``feasible`` part: the walker's own (bounds: gains >= 0); the same with
+the swing foot allowed below the ground while it is behind the stance foot (the
+simulator, as the thesis's contact detection, only stops at a ground crossing ahead of
+the stance foot; the Kneed Walker's NLP asks for clearance at every interior point); the
+same with the limit margin on the swing knee that bent-contact never locks
+(``ocp.hybrid.StepProblem.unlocked_margin``: its optima graze that limit at the legs'
+passing); and that margin with the relaxed bounds (``bench.gaits_uphill.RELAXED``),
+solved directly with the cost from the stored optimum (``direct``: no zero-cost stage)."""
 
 
 def _variant_solvers(request, changes: dict, options: SolverOptions):
-    """(costed problem, zero-cost solver, costed solver) of a problem variant; its NLP is
-    slope- and target-parametric, so one build serves every point."""
+    """(costed problem, zero-cost solver or None for a ``direct`` variant, costed solver) of
+    a problem variant; its NLP is slope- and target-parametric, so one build serves every
+    point."""
+    changes = dict(changes)
+    relaxed, direct = changes.pop("relaxed", False), changes.pop("direct", False)
     base = dataclasses.replace(step_problem(request, request.build_model(), request.intervals),
                                slope_parameter=True, **changes)
+    if relaxed:
+        base = dataclasses.replace(base, control_bounds={**base.control_bounds, **RELAXED})
+    problems = (base,) if direct else (dataclasses.replace(base, torque_weights={}, impulse_weight=0.0), base)
     solvers = []
-    for problem in (dataclasses.replace(base, torque_weights={}, impulse_weight=0.0), base):
+    for problem in problems:
         nlp = build_step_nlp(problem)
         solvers.append(CappedSolver(nlp, exact_derivatives(nlp), options))
-    return base, solvers[0], solvers[1]
+    return base, (None if direct else solvers[0]), solvers[-1]
 
 
 def run_feasible(store: dict, points, variants=VARIANTS, save=None) -> list[dict]:
@@ -181,13 +196,17 @@ def run_feasible(store: dict, points, variants=VARIANTS, save=None) -> list[dict
                 built = _variant_solvers(request, changes, options)
                 row["build_s"] = time.perf_counter() - start
             problem, feasibility, costed = built
-            start = time.perf_counter()
-            found = feasibility.solve(store[_key(point)]["w"], nlp_parameters(request), CAP_S)
-            row.update(feasibility_status=found.status, feasibility_iterations=found.iterations,
-                       feasibility_s=time.perf_counter() - start, feasibility_violation=found.constraint_violation)
-            if found.success:
+            start_w = store[_key(point)]["w"]
+            if feasibility is not None:
                 start = time.perf_counter()
-                solution = costed.solve(found.w, nlp_parameters(request), CAP_S)
+                found = feasibility.solve(start_w, nlp_parameters(request), CAP_S)
+                row.update(feasibility_status=found.status, feasibility_iterations=found.iterations,
+                           feasibility_s=time.perf_counter() - start,
+                           feasibility_violation=found.constraint_violation)
+                start_w = found.w if found.success else None
+            if start_w is not None:
+                start = time.perf_counter()
+                solution = costed.solve(start_w, nlp_parameters(request), CAP_S)
                 row.update(cost_status=solution.status, cost_iterations=solution.iterations,
                            cost_s=time.perf_counter() - start, cost=solution.cost,
                            controls=dict(zip(request.build_model().control_names,
@@ -262,8 +281,10 @@ def markdown(report: dict) -> str:
                                          f"{', max mult. %.3g' % j['max_floquet'] if j['max_floquet'] else ''})")
             zero = ", ".join(k for k, v in r.get("controls", {}).items() if abs(v) <= 1e-6)
             cost = (f"{r['cost_status']}, {r['cost_iterations']}, {r['cost']:.4g}" if "cost_status" in r else "-")
-            lines.append(f"| {r['variant']} | {', '.join(f'{v:g}' for v in r['point'])} | {r['feasibility_status']}, "
-                         f"{r['feasibility_iterations']} | {cost} | {verdict} | {zero} |")
+            feasibility = (f"{r['feasibility_status']}, {r['feasibility_iterations']}" if "feasibility_status" in r
+                           else "(direct)")
+            lines.append(f"| {r['variant']} | {', '.join(f'{v:g}' for v in r['point'])} | {feasibility} | {cost} | "
+                         f"{verdict} | {zero} |")
     return "\n".join(lines) + "\n"
 
 

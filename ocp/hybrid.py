@@ -98,6 +98,10 @@ class StepProblem:
     clearance: str = "everywhere"
     min_step_length: float = 0.0
     limit_margin: float = 0.0
+    unlocked_margin: bool = False
+    """Also keep ``limit_margin`` from a limit the knee sequence never locks when it locks
+    another (bent-contact's swing knee, designed to stay bent all step; ``free``, locking
+    none, is left alone): ``limit_lower_bounds``."""
     torque_margin: float = 0.0
     """Least constraint torque tau_v (N m) of a locked limit inside its phase (module docstring)."""
     slope_parameter: bool = False
@@ -273,11 +277,17 @@ def limit_lower_bounds(problem: StepProblem, i: int, n_points: int) -> np.ndarra
     and 0 within ``LIMIT_MARGIN_EDGE`` intervals of an end of the phase where limit j may
     be touched by design: reached at its end (locked in the next phase), released at its
     start (locked in the previous phase), and at the heel strike, i.e. the end of the
-    last phase and the start of the first (a knee straight at contact).
+    last phase and the start of the first (a knee straight at contact). With
+    ``problem.unlocked_margin`` a limit the sequence never locks gets the margin too when
+    it locks another limit (bent-contact's swing knee: its optima graze that limit at the
+    legs' passing with the swing foot on the ground, and the exact flow strikes it there,
+    ``bench.gaits_uphill_energy``).
     """
     model, phases = problem.model, problem.phases
     n = model.n_limits
     locked_somewhere = np.array([any(phase.locked[j] for phase in phases) for j in range(n)], bool)
+    if problem.unlocked_margin and locked_somewhere.any():
+        locked_somewhere[:] = True
     lower = np.where(locked_somewhere, float(problem.limit_margin), 0.0) * np.ones((n_points, 1))
     if not problem.limit_margin or not n:
         return lower

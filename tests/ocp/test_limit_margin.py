@@ -76,3 +76,22 @@ def test_nlp_bounds_carry_the_margin(kw):
 def test_negative_margin_is_rejected(kw):
     with pytest.raises(ValueError, match="limit_margin"):
         _problem(kw, STRIKE_RELEASE, margin=-1e-3)
+
+
+def test_unlocked_margin_reaches_the_limit_bent_contact_never_locks(kw):
+    """With ``unlocked_margin`` bent-contact's swing knee keeps the margin inside every phase
+    (none of its ends is a designed touch but the heel strike); ``free`` stays without."""
+    phases = (Phase((False, False), 4), Phase((True, False), 12), Phase((False, False), 6))
+    bounds = {c: (0.0, 1.0) for c in kw.control_names}
+    bent = StepProblem(model=kw, method=Radau(3), phases=phases, control_bounds=bounds, limit_margin=MARGIN,
+                       unlocked_margin=True)
+    edge = LIMIT_MARGIN_EDGE * 3
+    middle = limit_lower_bounds(bent, 1, bent.method.n_points(12))
+    assert np.all(middle[:, SWING] == MARGIN)
+    first = limit_lower_bounds(bent, 0, bent.method.n_points(4))[:, SWING]
+    assert np.all(first[:edge + 1] == 0.0) and np.all(first[edge + 1:] == MARGIN)   # heel strike at the start
+    last = limit_lower_bounds(bent, 2, bent.method.n_points(6))[:, SWING]
+    assert np.all(last[:-(edge + 1)] == MARGIN) and np.all(last[-(edge + 1):] == 0.0)
+    free = StepProblem(model=kw, method=Radau(3), phases=(Phase((False, False), 6),), control_bounds=bounds,
+                       limit_margin=MARGIN, unlocked_margin=True)
+    assert np.all(limit_lower_bounds(free, 0, free.method.n_points(6)) == 0.0)
