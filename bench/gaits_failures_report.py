@@ -363,6 +363,11 @@ def skip_lines(rows: list[dict], neighbour_rows: list[dict], sequence: str = "be
                      f"{'met' if idle <= 1200 else 'not met'})")
     lines.append(f"- builds excluded (a worker pays them once per NLP); idle = wall x CPU/wall {ratio:.2f}, the "
                  f"ratio on the {len(timed)} points whose CPU time was measured")
+    judged = [r for r in neighbour if r["status"] == "solved"]
+    judge_s = sum(e["wall_s"] for r in judged for e in _events(r) if e["kind"] == "judge")
+    lines.append(f"- a cheaper judge could save at most its share of the solved points' time: "
+                 f"{judge_s / sum(solved):.0%} ({judge_s:.1f} of {sum(solved):.1f} s on {len(judged)} points; the rest "
+                 f"is IPOPT)")
     saved = sum(b for _, b in split) / sum(s for s, _ in split)
     lines.append(f"- {sequence} searches and judging are {saved:.0%} of the traced failed points' time "
                  f"(builds excluded); {sequence} solved {solved_by_it} of the traced points")
