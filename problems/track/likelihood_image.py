@@ -345,8 +345,9 @@ class ImageLikelihood:
                 need = need[np.isnan(term[i, need])]
                 if len(need):
                     x = feats[rows[need], cols[need]]
-                    term[i, need] = (self._robust(self.foreground[i].log_density(x))
-                                     - self._robust(self.background.log_density(x, rows[need], cols[need])))
+                    term[i, need] = (self._robust(self.foreground[i].log_density(x))  # background: per pixel
+                                     - self._robust(self.background.log_density(x, rows[need] * s + s // 2,
+                                                                                cols[need] * s + s // 2)))
             score = term[part, at[None]]  # (n, G_chunk); NaN only where not covered
             if use_flow:
                 n_idx = np.arange(sl.start, sl.stop)[:, None]

@@ -233,3 +233,19 @@ def test_likelihood_profiles_peak_at_the_truth(scene):
     for kind in ("lateral (m)", "vertical (m)", "heading (deg)"):
         assert "maximum at +0.000" in by[f"profile {kind}"], by[f"profile {kind}"]
     assert by["profile joint lumbar"].count("flat") == 3  # the torso runs pelvis-neck
+
+
+def test_a_body_on_background_pays_the_background_log_ratio(scene):
+    """Grid points are compared with the background model at their own pixel (the cell
+    centre): a body moved off the person onto the background pays ~-20 per grid point and
+    part (the 1 % outlier floor of the foreground density against the tight background),
+    so the log-likelihood falls steadily as the body leaves the silhouette. (The background
+    was once read at the grid index taken as a pixel, near the image's top-left corner: an
+    off-person body then scored about 0, a plateau.)"""
+    cam, X, names, body = scene["cam"], scene["X"], scene["m"].names, scene["body"]
+    lik = ImageLikelihood(scene["frames"], cam, body, scene["bg"], scene["fg"], flow_weight=0.0)
+    shifts = np.array([0.0, 0.1, 0.2, 0.3, 0.6])[:, None] * cam.R[0]  # along the image's x axis, m
+    ll = lik.log_likelihood(3, X[3][None] + shifts[:, None], names)
+    assert np.all(np.diff(ll) < -20), ll
+    alone = lik.log_likelihood(3, X[3][None] + shifts[-1], names)[0]  # one particle: weights 1 / its own areas
+    assert alone < -10 * len(body.parts), (alone, len(body.parts))
