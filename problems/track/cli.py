@@ -168,14 +168,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (InputError, InitialisationError, KeypointsError, CameraError, ValueError, OSError) as exc:
         parser.error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
     height = args.height if args.height is not None else estimate_height(obs)
-    prior, extra = make_prior(args.prior, obs.fps, height)
+    prior, extra = make_prior(args.prior, obs.fps, height, likelihood=obs.kind)
     rng = np.random.default_rng(args.seed)
     line = guess
     guess = best_phase(prior, obs.likelihood, line, rng, extra=extra)
     if obs.keypoints is not None:  # segment lengths (and so the stature) from the keypoints
         dims, fitted = keypoint_body(prior, obs, guess)
         height = args.height if args.height is not None else fitted
-        prior, extra = make_prior(args.prior, obs.fps, height, dims=dims)
+        prior, extra = make_prior(args.prior, obs.fps, height, dims=dims, likelihood=obs.kind)
         guess = best_phase(prior, obs.likelihood, line, rng, extra=extra)
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=args.particles, ess_fraction=args.ess_fraction,

@@ -157,7 +157,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
         n = max(2, int(round(obs.fps)))
         estimate = stature_from_keypoints(obs.keypoints[:n], obs.keypoint_names, obs.camera, obs.ground[:n])
         height = float(np.clip(estimate, 1.2, 2.2)) if np.isfinite(estimate) else 1.75
-    prior, extra = make_prior(prior_name, obs.fps, height)
+    prior, extra = make_prior(prior_name, obs.fps, height, likelihood=kind)
     _set_angle_sd(prior, angle_sd)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
@@ -165,7 +165,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     dims = None
     if obs.keypoints is not None and fit_body:
         dims, height = keypoint_body(prior, obs, guess)
-        prior, extra = make_prior(prior_name, obs.fps, height, dims=dims)
+        prior, extra = make_prior(prior_name, obs.fps, height, dims=dims, likelihood=kind)
         _set_angle_sd(prior, angle_sd)
         guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
@@ -191,7 +191,8 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
             "fallen_fraction": None if result.fallen_fraction is None else result.fallen_fraction.tolist(),
             "log_likelihood": result.smc.log_likelihood, "laplace": laplace,
             "body": None if dims is None else dataclasses.asdict(dims),
-            "angle_sd": None if not hasattr(prior, "angle_sd") else float(prior.angle_sd * obs.fps / 30.0)}
+            "angle_sd": None if not hasattr(prior, "angle_sd") else float(prior.angle_sd * obs.fps / 30.0),
+            "torso_coupling": getattr(prior, "torso_coupling", None)}
 
 
 def _set_angle_sd(prior, angle_sd: float | None) -> None:

@@ -221,27 +221,46 @@ evaluation at 300 particles (results/track/04b9567 at 0.01 rad, 442d6bf_angle_sd
 because it is what the committed evaluation measured."""
 
 
+TRACKING_TORSO_COUPLING: Mapping[str, float] = MappingProxyType({"video": 1000.0, "keypoints": 0.0})
+"""Spring (1/s^2) of each walker's torso heading towards its plane heading when tracking, by
+likelihood (``WalkerPrior.torso_coupling``; not in the thesis: a walker walks where it
+faces). Video: track-video's measurement (``python -m problems.track.heading_check
+--torso-coupling 1000``, AW, 100 particles, 1 s): pelvis-relative error lower on 5 of 6 runs,
+MAP heading error 30-82 -> 9-18 deg (the silhouette barely shows the torso's yaw).
+Keypoints: 0, measured (AW, 300 particles, whole clips, abs / rel mm, K 0 -> 1000): walk
+seed 0 lost at frame 89 -> lost at 94, seed 1 149 / 59 -> 112 / 59; turning walk seed 0
+162 / 92 -> lost at 168 (K 100: lost at 164), seed 1 145 / 56 -> 681 / 133. The hip
+keypoints show the pelvis's yaw, and a turning person's pelvis turns over the stance while
+the walker's plane turns only at heel strikes: the spring holds the torso back."""
+
+
 def make_prior(name: str, fps: float, height_m: float | None = None,
-               dims: Any = None) -> tuple[MotionPrior, dict[str, Any]]:
+               dims: Any = None, likelihood: str = "keypoints") -> tuple[MotionPrior, dict[str, Any]]:
     """The motion prior called ``name`` (one of ``PRIORS``) at ``fps`` Hz for a person of
     stature ``height_m`` (Froude-scaled walkers; default: leg length 1 m), with the heading
     row ``TRACKING_HEADING_ROW``, and the extra keywords its ``initial`` needs (the
     kinematic prior starts from an AW initial set of the same body); ``dims``
     (``body_pose.BodyDimensions``): the 3D body's segment lengths (default: de Leva
-    fractions of the stature; ``body_fit.keypoint_body`` fits them to keypoints)."""
+    fractions of the stature; ``body_fit.keypoint_body`` fits them to keypoints);
+    ``likelihood`` ("keypoints" or "video"): the walkers' ``TRACKING_TORSO_COUPLING``."""
     from problems.track.priors.dofs3d import DofParams
+
+    if likelihood not in TRACKING_TORSO_COUPLING:
+        raise ValueError(f"unknown likelihood {likelihood!r}; choose from {', '.join(TRACKING_TORSO_COUPLING)}")
 
     rows = {"torso_up": DofParams(*TRACKING_HEADING_ROW), **{k: DofParams(*v) for k, v in TRACKING_ROWS.items()}}
     if name == "anthropomorphic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
         prior = AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)
         prior.origin_sd = TRACKING_ORIGIN_SD
+        prior.torso_coupling = TRACKING_TORSO_COUPLING[likelihood]
         prior.angle_sd = TRACKING_ANGLE_SD * 30.0 / fps
         return prior, {}
     if name == "kneed":
         from problems.track.priors.kneed import KneedPrior
         prior = KneedPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)
         prior.origin_sd = TRACKING_ORIGIN_SD
+        prior.torso_coupling = TRACKING_TORSO_COUPLING[likelihood]
         return prior, {}
     if name == "kinematic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior

@@ -174,3 +174,34 @@ def test_kw_controls_follow_4_1_4():
     assert abs(np.median(np.abs(eta)) / 0.002 - 1) < 0.05
     iota = prior.strike_controls(extra, np.arange(state.n), state.x, p, rng)[:, names.index("iota")]
     assert abs(iota.mean() / 0.015 - 1) < 0.03
+
+
+def test_torso_coupling_springs_the_torso_heading_to_the_plane(aw):
+    """``torso_coupling`` K: the torso_up row of (3.17) gets the spring K (1/s^2) towards the
+    plane heading of the state stepped from; with sigma 0 one frame is exactly
+    psi + dt alpha psidot + dt^2 K (heading - psi); K 0 leaves the row as given."""
+    import copy
+
+    prior = copy.copy(aw)
+    prior.rows = dict(aw.rows, torso_up=dofs3d.DofParams(0.75, 0.0, 0.0, 0.0))
+    rng = np.random.default_rng(3)
+    state = prior.initial(6, rng, phase=0.3, heading=0.4)
+    psi = state.psi.copy()
+    up = DOF["torso_up"]
+    psi[:, up] = state.heading + np.linspace(-0.3, 0.3, 6)
+    prev = psi.copy()
+    prev[:, up] -= 0.01  # turning at 0.3 rad/s
+    state = dataclasses.replace(state, psi=psi, psi_prev=prev)
+    dt = prior.dt
+    expected = psi[:, up] + 0.75 * 0.01 + dt * dt * 1000.0 * (state.heading - psi[:, up])
+    plain = prior.dof_arrays(state.x, state.stance_left)
+    assert prior.couple_torso(plain, state.heading) is plain  # K 0: unchanged
+    prior.torso_coupling = 1000.0
+    coupled = prior.couple_torso(plain, state.heading)
+    np.testing.assert_array_equal(coupled["rest"][:, up], state.heading)
+    assert np.all(coupled["k"][:, up] == 1000.0) and not np.any(plain["k"][:, up])
+    others = np.delete(np.arange(len(DOF_NAMES)), up)
+    np.testing.assert_array_equal(coupled["k"][:, others], plain["k"][:, others])
+    after = prior.step(state, rng)
+    assert not np.any(after.stride_time < state.stride_time)  # no heel strike on this frame
+    np.testing.assert_allclose(after.psi[:, up], expected, rtol=0, atol=1e-12)

@@ -160,3 +160,35 @@ def test_stance_path_puts_each_stance_at_its_final_placement() -> None:
     for a, b in ((0, 3), (3, 7)):
         for f in range(a, b):
             np.testing.assert_allclose(out[f], joints[f] + origin[b - 1] - origin[f], atol=1e-12)
+
+
+def test_walker_moves_keep_the_torso_coupling_transition() -> None:
+    """The video tracker's walker (``TRACKING_TORSO_COUPLING["video"]``): with a flat
+    likelihood the moves keep the torso heading's coupled (3.17) transition, mean
+    psi + dt alpha psidot + dt^2 K (plane heading - psi) and sd dt^2 sigma (within 5
+    standard errors; the uncoupled row's mean is 10 sd away)."""
+    from problems.track.pipeline import TRACKING_HEADING_ROW, TRACKING_TORSO_COUPLING
+    from problems.track.priors.state import DOF
+
+    video = make_prior("anthropomorphic", 30.0, 1.7, likelihood="video")[0]
+    assert video.torso_coupling == TRACKING_TORSO_COUPLING["video"] > 0
+    assert make_prior("anthropomorphic", 30.0, 1.7)[0].torso_coupling == TRACKING_TORSO_COUPLING["keypoints"]
+    rng = np.random.default_rng(4)
+    n, up = 400, DOF["torso_up"]
+    one = video.initial(1, rng, phase=0.3, heading=0.2)
+    psi = one.psi.copy()
+    psi[:, up] = 0.5
+    start = dataclasses.replace(one, psi=psi, psi_prev=psi.copy()).take(np.zeros(n, dtype=int))
+    state = video.step(start, rng)
+    assert np.all(np.isclose(state.stride_time, start.stride_time + video.dt))  # no heel strike
+    moves = moves_for(video)
+    for _ in range(8):
+        state, _, rate = moves(start, state, np.zeros(n), 0.0, 3, _flat, rng)
+    alpha, _, _, sigma = TRACKING_HEADING_ROW
+    dt = video.dt
+    mean = 0.5 + dt * dt * video.torso_coupling * (0.2 - 0.5)
+    sd = dt * dt * sigma
+    values = state.psi[:, up]
+    assert rate > 0.05 and alpha == 0.75
+    assert abs(values.mean() - mean) < 5 * sd / np.sqrt(n)
+    assert abs(values.std() - sd) < 5 * sd / np.sqrt(2 * n)

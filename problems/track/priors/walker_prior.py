@@ -63,6 +63,15 @@ class WalkerPrior:
     observations (``moves.WalkerMoves``): without it the walker's own state is the
     deterministic image of its controls, resampling narrows it to a few ancestors and one
     lineage's fall loses the whole track."""
+    torso_coupling: float = 0.0
+    """Spring (1/s^2) of the torso heading (DOF torso_up) towards the walker's plane heading
+    (``WalkerState.heading`` of the state stepped from) in its (3.17) row (0: the row as
+    given, Table 3.1's k 0: the torso may turn without bound against the plane the walker
+    steps in). Not in the thesis; physics: a walker walks where it faces, its pelvis and
+    torso turn with its steps. Without it the torso yaw drifts within a stance (it moves the
+    hips by half the hip width times its sine with the stance foot pinned, standing in for
+    the walker's phase) and the next heel strike snaps the plane to it. The tracker sets it
+    (``pipeline.TRACKING_TORSO_COUPLING``)."""
 
     def __init__(self, walker, fps: float, substeps: int, torque_map: np.ndarray | None = None,
                  dims: BodyDimensions | None = None, fixed_controls: Sequence[float] | None = None,
@@ -190,7 +199,7 @@ class WalkerPrior:
 
     def _sample_dofs(self, state: WalkerState, x: np.ndarray, stance_left: np.ndarray,
                      rng: np.random.Generator) -> np.ndarray:
-        arrays = self.dof_arrays(x, stance_left)
+        arrays = self.couple_torso(self.dof_arrays(x, stance_left), state.heading)
         psi = dofs3d.second_order_step(state.psi, state.psi_prev, self.dt, rng=rng, **arrays)
         psi[:, ~self.free] = self.walker_dof_values(x, stance_left)[:, ~self.free]
         return psi
@@ -213,6 +222,19 @@ class WalkerPrior:
                 swing_value = (dofs3d.SWING_KNEE_REST_GAIN * psi_hip) if key == "rest" else value(swing)
                 table[:, j] = np.where(is_stance, value(stance), swing_value)
             out[key] = table
+        return out
+
+    def couple_torso(self, arrays: dict[str, np.ndarray], heading: np.ndarray) -> dict[str, np.ndarray]:
+        """``arrays`` (``dof_arrays``) with the torso_up row's spring ``torso_coupling`` (1/s^2)
+        and rest ``heading`` (N,) rad, the plane heading of the state stepped from (unchanged
+        when ``torso_coupling`` is 0)."""
+        if not self.torso_coupling > 0:
+            return arrays
+        out = dict(arrays)
+        up = DOF["torso_up"]
+        out["k"], out["rest"] = arrays["k"].copy(), arrays["rest"].copy()
+        out["k"][:, up] = self.torso_coupling
+        out["rest"][:, up] = heading
         return out
 
     def walker_dof_values(self, x: np.ndarray, stance_left: np.ndarray) -> np.ndarray:
