@@ -9,10 +9,15 @@ at its data rate (``--iterations``, ``--threads``; default options otherwise). P
   smoother's start (its 3 Hz kinematic fit), the result and the Butterworth baseline;
 * per joint group (pelvis/trunk/head, arms, hips/knees, feet): acceleration error, mean
   |acceleration| (clean, start, result) and MPJPE (start, result): where jerk and error go;
+* the acceleration error by frequency band and the share of the input's acceleration noise
+  kept (:mod:`problems.smooth.accel_diagnosis`) of the start, the result and Butterworth;
 * every energy term of that stage at the start (start poses, initial environment), at the
   result (its poses and environment) and at the clean motion (the kinematic fit of the clean
   clip on the smoother's body, the file's true ground, gravity along its normal): an energy
-  whose clean motion costs far more than the result cannot lead the solver to the truth.
+  whose clean motion costs far more than the result cannot lead the solver to the truth;
+  and the change of each term when the result's poses are low-passed in time by 25, 50 and
+  100 % (:func:`problems.smooth.accel_diagnosis.lowpass_poses`, same environment): the terms
+  that rise hold the result's zig-zag in place.
 
 One-stage runs take about a minute of CPU per second of clip (31 frames, 60 iterations).
 """
@@ -33,8 +38,10 @@ from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.lengths import estimate_lengths
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
+from problems.smooth.accel_diagnosis import acceleration, band_rms_mm, lowpass_poses, noise_pass_through
 from problems.smooth.baselines import BASELINES
 from problems.smooth.corpus import CLEAN_CLIPS, DATA_DIR, VARIANTS, build_clip
+from problems.smooth.ground import sole_plane
 from problems.smooth.metrics import accel_error_mm, body_points, mpjpe_mm
 
 GROUPS: Mapping[str, tuple[str, ...]] = {
@@ -44,6 +51,8 @@ GROUPS: Mapping[str, tuple[str, ...]] = {
     "feet": ("l_ankle", "r_ankle", "l_heel", "r_heel", "l_toe", "r_toe", "l_mtp", "r_mtp"),
 }
 """Joint groups of the per-group lines (FORMATS.md joint names)."""
+LOWPASS_AMOUNTS = (0.25, 0.5, 1.0)
+"""How far the result's poses are moved toward their [1, 2, 1] / 4 average for the energy probe."""
 
 
 def first_seconds(motion: Motion, seconds: float) -> Motion:
@@ -55,11 +64,6 @@ def first_seconds(motion: Motion, seconds: float) -> Motion:
         if value is not None:
             cut[name] = np.array(value[:n])
     return replace(motion, **cut)
-
-
-def acceleration(p: np.ndarray) -> np.ndarray:
-    """Second differences p[k+1] - 2 p[k] + p[k-1] (m/frame^2) of (T, ...) positions."""
-    return p[2:] - 2.0 * p[1:-1] + p[:-2]
 
 
 def group_lines(names: Sequence[str], clean: np.ndarray, start: np.ndarray, result: np.ndarray,
@@ -112,17 +116,22 @@ def report(case: str, seconds: float, iterations: int, threads: int, seed: int =
               (("input", np.asarray(m.positions)), ("start", S), ("result", R), ("butterworth", B))]
     lines.append("MPJPE mm / accel error mm/frame^2: " + ", ".join(f"{lab} {a:.1f} / {b:.2f}" for lab, a, b in scores))
     lines += group_lines(names, C, S, R, B)
+    lines.append("acceleration error by band (RMS mm/frame^2) | share of the input's acceleration noise kept:")
+    for lab, pos in (("start", S), ("result", R), ("butterworth", B)):
+        bands = "  ".join(f"{lo:g}-{hi:g} Hz {rms:6.2f}" for lo, hi, rms in band_rms_mm(pos, C, m.fps))
+        lines.append(f"  {lab:11s} {bands} | {noise_pass_through(pos, C, np.asarray(m.positions)):5.2f}")
     # energies of the stage at the start, the result and the clean motion
     clean_fit = fit_motion(replace(m, positions=C, confidence=None, root_relative=False), estimate_lengths(m))
     weights = np.where(m.present, m.confidence, 0.0)
     if fit.rejected is not None:
         weights = np.where(fit.rejected, 0.0, weights)
     t = stage_times((m.n_frames - 1) / m.fps, m.fps)
+    up = np.asarray(m.up, float)
+    tilts = tilt_angles(sole_plane(fit.body, fit.q, up, m.fps)[0], up)      # the smoother's tilt-prior centre
     stage = Stage(fit.body, m.names, m.up, len(t), m.fps, options.weights, m.root_relative, options.contact,
-                  options.contact_segments, threads=threads)
+                  options.contact_segments, threads=threads, tilt_prior=tilts)
     y, w = observations_at(m.positions, weights, m.fps, t)
     p = stage.parameters(y, w, fit.q)
-    up = np.asarray(m.up, float)
     theta0, _, _ = smoother.initial_environment(stage, fit.q, up, options.contact_segments, options.contact)
     a, b = tilt_angles(np.asarray(m.reference_ground[0], float), up)
     ra, rb = tilt_angles(np.asarray(result.ground_normal, float), up)
@@ -134,6 +143,12 @@ def report(case: str, seconds: float, iterations: int, threads: int, seed: int =
         e = stage.terms(stage.pack(q, theta), p)
         lines.append(f"  energy at the {label:12s} {sum(e.values()):10.4g}: "
                      + ", ".join(f"{k} {v:.4g}" for k, v in e.items()))
+    q, theta = thetas["result"]
+    e0 = stage.terms(stage.pack(q, theta), p)
+    for amount in LOWPASS_AMOUNTS:
+        e = stage.terms(stage.pack(lowpass_poses(q, fit.body.quaternion_offsets, amount), theta), p)
+        lines.append(f"  result low-passed x{amount:g}: energy {sum(e.values()):.4g}, change per term "
+                     + ", ".join(f"{k} {e[k] - e0[k]:+.4g}" for k in e0 if abs(e[k] - e0[k]) > 1e-3))
     return lines
 
 
