@@ -34,6 +34,7 @@ from problems.mocap.motion_file import read_motion
 from problems.smooth import smoother
 from problems.smooth.energy import TERM_NAMES, build_energy
 from problems.smooth.foot_terms import FootTerms
+from problems.smooth.metrics import grf_scores
 from problems.smooth.resample import observations_at, stage_times
 from problems.smooth.stage import Stage
 from problems.smooth.weights import GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT, ContactConstants, Weights
@@ -128,15 +129,36 @@ def clean_report(name: str) -> list[str]:
         lines.append(f"  {label}: RMS root force {100 * _rms(rf) / weight:.2f} % BW, E_root {root.sum():.4g}, "
                      f"pulling normal force {pull:.1f} %{extra}")
     lines.extend(foot_report(fns, Q, theta))        # the unilateral model's, with the foot terms
+    if clean.reference_grf is not None:
+        lines.append(plate_report(body, fc, clean.reference_grf, up))
     return lines
+
+
+def plate_report(body, fc: np.ndarray, plates, up: np.ndarray) -> str:
+    """One line: each foot's vertical force of the contact forces ``fc`` (3 x Nc (T-2), N,
+    as ``EnergyFunctions.dynamics`` maps them over windows t = 0..T-3) against the force
+    plates (:func:`problems.smooth.metrics.grf_scores`: Pearson r, stance-peak error %).
+    Window t's forces stand at frame t + 1, the centre of its second difference."""
+    T = fc.shape[1] // len(body.contact_point_names) + 2
+    forces = fc.reshape(3, T - 2, -1)
+    segs = np.array(body.contact_point_segments)
+    grf = {}
+    for side, foot in (("left", "l_foot"), ("right", "r_foot")):
+        g = np.zeros((T, 3))
+        g[1:-1] = forces[:, :, segs == foot].sum(axis=2).T
+        grf[side] = g
+    s = grf_scores(grf, plates, up)
+    return ("  GRF against the plates: " + ", ".join(
+        f"{side} r {s[f'grf_corr_{side}']:.3f}, stance peak {s[f'grf_peak_err_{side}_pct']:.1f} % off"
+        for side in ("left", "right")))
 
 
 def foot_report(fns, Q, theta: np.ndarray) -> list[str]:
     """Lines: the load-weighted foot terms (:mod:`problems.smooth.foot_terms`, default
     deviations at 30 Hz) of the energy ``fns`` (built with ``ContactConstants(foot=FootTerms())``)
     at the poses ``Q`` (casadi n_q x T) and environment ``theta``: the slide and the height
-    residuals' energy, in total and per frame (a term that is large at the truth is
-    mis-specified: it moves the optimum off it)."""
+    residuals' energy and the feet's force smoothness, in total and per frame (a term that is
+    large at the truth is mis-specified: it moves the optimum off it)."""
     T = Q.shape[1]
     terms = FootTerms()
     e = np.asarray(fns.foot.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
@@ -146,6 +168,11 @@ def foot_report(fns, Q, theta: np.ndarray) -> list[str]:
         energy = 0.5 * float(np.sum(part**2))
         lines.append(f"  foot term {label} (sigma {sigma:g} at 30 Hz): E {energy:.4g}, "
                      f"{energy / (T - 2):.3g} per frame")
+    channels = np.asarray(fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)[1])[fns.dynamics.size1_out(2):]
+    if channels.size:
+        energy = 0.5 * float(np.sum(np.diff(channels, axis=1) ** 2))
+        lines.append(f"  foot force smoothness (sigma_dforce {terms.sigma_dforce:g} at 30 Hz, {len(channels)} channels): "
+                     f"E {energy:.4g}, {energy / (T - 3):.3g} per frame")
     return lines
 
 

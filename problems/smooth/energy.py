@@ -83,6 +83,12 @@ Terms (values summed over frames; forces and torques per unit body mass, see
   distributed model's forces: a loaded sole point does not slide and sits on the plane
   (``foot`` and ``foot_inverse`` Functions of the residual vector, as ``dynamics`` and
   ``inverse``; the Gauss-Newton Hessian models them by J^T J).
+* ``force_smooth`` (not in the thesis; ``FootTerms.sigma_dforce``, the smoother's default):
+  sum_feet |F_t - F_t-1|^2 / (2 sigma_dforce^2) of each foot's total contact force F (per
+  unit mass) of the distributed model, t = 1..T-3: the torque smoothness (6.10) extended to
+  the feet's forces, so that a foot is not loaded in one frame
+  (:func:`problems.smooth.foot_terms.foot_force_channels`: the channels sit below the
+  torques in ``tau_scaled``, and every consumer of its differences prices them alike).
 """
 
 from __future__ import annotations
@@ -97,7 +103,7 @@ from dynamics.body3d import Body3D
 from dynamics.gravity import STANDARD_GRAVITY
 from ocp.differences import PoseLayout, velocity_function
 from problems.contact.data import plane_normal
-from problems.smooth.foot_terms import foot_residuals
+from problems.smooth.foot_terms import foot_force_channels, foot_residuals
 from problems.smooth.forces import confidence, distributed_forces
 from problems.smooth.weights import ContactConstants, Weights
 
@@ -106,7 +112,7 @@ ROOT_COORDINATES = 7
 pose prior leaves them free."""
 THETA_NAMES = ("ground_a", "ground_b", "offset", "gravity_a", "gravity_b", "log_kn", "log_gn", "log_g_tan")
 TERM_NAMES = ("data", "quat", "penetration", "pelvis", "support", "slide", "root", "torque_smooth", "gravity", "pose",
-              "foot")
+              "foot", "force_smooth")
 
 
 def sigmoid(x, zeta: float):
@@ -145,7 +151,8 @@ class EnergyFunctions:
 
     frame(q, theta, y, w) -> [data, quat, penetration, pelvis]        one frame
     pair(q0, q1, theta) -> slide                                      frames t, t+1
-    dynamics(q0, q1, q2, theta) -> [root, tau_scaled (23), tau (23) N m, root_force (3) N,
+    dynamics(q0, q1, q2, theta) -> [root, tau_scaled (23 + 3 per foot with the feet's force
+        channels), tau (23) N m, root_force (3) N,
         root_torque (3) N m, f_contact (3 x Nc) N]                      frames t..t+2
     gravity(theta) -> gravity term
     pose(q, qbar) -> pose prior term                                  one frame
@@ -273,6 +280,9 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
             + ca.sumsqr(root_torque / mass) / (2 * w8.sigma_rtau**2))
     sig = ca.DM(w8.torque_sigmas(body.joint_torque_names))
     tau_scaled = tau / mass / sig
+    if contact.model != "law" and contact.foot is not None and contact.foot.sigma_dforce is not None:
+        tau_scaled = ca.vertcat(tau_scaled, foot_force_channels(
+            f_active, [body.contact_point_segments[k] for k in active], contact.foot.at_rate(rate_hz)))
     outputs = ["root", "tau_scaled", "tau", "root_force", "root_torque", "f_contact"]
     inverse = ca.Function("smooth_inverse_dynamics", [qz, vz, az, theta],
                           [root, tau_scaled, tau, root_force, root_torque, f_contact],
@@ -331,13 +341,15 @@ def sequence_energy(fns: EnergyFunctions, Q, theta, Y, W, QBAR) -> dict[str, obj
     slide = fns.pair.map(T - 1)(Q[:, :-1], Q[:, 1:], theta)
     root, tau_scaled, *_ = fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)
     diff = tau_scaled[:, 1:] - tau_scaled[:, :-1]
+    n_tau = fns.dynamics.size1_out(2)         # below them: the feet's force channels (foot_terms)
     return {
         "data": ca.sum2(data), "quat": ca.sum2(quat), "penetration": ca.sum2(pen),
         "pelvis": ca.sum2(pelvis), "support": ca.sum2(support), "slide": ca.sum2(slide), "root": ca.sum2(root),
-        "torque_smooth": 0.5 * ca.sumsqr(diff), "gravity": fns.gravity(theta),
+        "torque_smooth": 0.5 * ca.sumsqr(diff[:n_tau, :]), "gravity": fns.gravity(theta),
         "pose": ca.sum2(fns.pose.map(T)(Q, QBAR)),
         "foot": (0.5 * ca.sumsqr(fns.foot.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
                  if fns.foot is not None else ca.MX(0)),
+        "force_smooth": 0.5 * ca.sumsqr(diff[n_tau:, :]),
     }
 
 

@@ -8,8 +8,9 @@ own rate on one thread with the smoother's defaults and at most ``--iterations``
 iterations, the foot terms as the options say. Printed: MPJPE and acceleration error (mm,
 mm/frame^2), the sole-point skate, float and penetration against the estimated plane (mm,
 :mod:`problems.smooth.metrics`), ground angle (deg) and offset error (mm), gravity angle
-(deg), RMS root force (% of body weight), the stage's status, iterations and CPU time, and
-every energy term at the result; first, on world-frame clips, the error of the smoother's
+(deg), RMS root force (% of body weight), on a clip with force plates each foot's vertical
+GRF correlation and stance-peak error against them, the stage's status, iterations and CPU
+time, and every energy term at the result; first, on world-frame clips, the error of the smoother's
 start plane (:func:`start_plane_error`) and the clean clip's own sole skate, float and
 penetration (:func:`clean_scores`).
 """
@@ -35,6 +36,9 @@ from problems.smooth.ground import sole_plane
 SCORES = (("mpjpe_mm", "MPJPE"), ("accel_mm", "accel"), ("skate_sole_mm", "skate"), ("float_sole_mm", "float"),
           ("penetration_sole_mm", "penetration"), ("ground_angle_deg", "ground deg"),
           ("ground_offset_mm", "offset"), ("gravity_angle_deg", "gravity deg"), ("root_force_pct", "root F %BW"))
+GRF_SCORES = (("grf_corr_left", "GRF r L"), ("grf_corr_right", "GRF r R"), ("grf_peak_err_left_pct", "peak err L %"),
+              ("grf_peak_err_right_pct", "peak err R %"))
+"""Printed too for a clip with force plates (the OpenSim walk)."""
 
 
 def cut(motion: Motion, seconds: float) -> Motion:
@@ -82,7 +86,8 @@ def run(motion: Motion, foot: FootTerms | None, iterations: int) -> tuple[dict, 
 def line(name: str, label: str, scores: dict, result, cpu: float) -> str:
     """One printed line of :func:`run`'s numbers."""
     stage = result.stages[-1]
-    return (f"{name} [{label}]: " + ", ".join(f"{text} {scores[key]:.2f}" for key, text in SCORES)
+    shown = SCORES + tuple(item for item in GRF_SCORES if item[0] in scores)
+    return (f"{name} [{label}]: " + ", ".join(f"{text} {scores[key]:.2f}" for key, text in shown)
             + f" | {stage.solver_status}, {stage.iterations} its, {cpu:.0f} s CPU | energy "
             + ", ".join(f"{k} {v:.4g}" for k, v in result.energy.items()))
 
@@ -99,12 +104,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="sigma_height of the foot terms at 30 Hz, m (default %(default)s)")
     p.add_argument("--share-floor", type=float, default=None,
                    help="FootTerms.share_floor (default: none, the residuals weighed by the load share itself)")
+    p.add_argument("--dforce", type=float, default=FootTerms().sigma_dforce,
+                   help="FootTerms.sigma_dforce, the feet's force smoothness at 30 Hz, m/s^2 per frame per kg of "
+                        "body mass (default %(default)s; 0: off)")
     p.add_argument("--compare", action="store_true", help="also run without the foot terms (same cut)")
     args = p.parse_args(argv)
     if not (args.seconds > 0 and args.iterations >= 1 and args.slide > 0 and args.height > 0
-            and (args.share_floor is None or args.share_floor > 0)):
-        print("error: need --seconds > 0, --iterations >= 1, --slide > 0, --height > 0, --share-floor > 0",
-              file=sys.stderr)
+            and (args.share_floor is None or args.share_floor > 0) and args.dforce >= 0):
+        print("error: need --seconds > 0, --iterations >= 1, --slide > 0, --height > 0, --share-floor > 0, "
+              "--dforce >= 0", file=sys.stderr)
         return BAD_INPUT
     path = args.corpus / f"{args.clip}.h5"
     try:
@@ -123,8 +131,10 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"sole skate {truth['skate_sole_mm']:.2f}, float {truth['float_sole_mm']:.2f}, "
               f"penetration {truth['penetration_sole_mm']:.2f} mm (true plane)", flush=True)
     floor = "" if args.share_floor is None else f", share floor {args.share_floor:g}"
-    variants = [(f"foot terms slide {args.slide:g} m/s, height {args.height:g} m{floor}",
-                 FootTerms(args.slide, args.height, args.share_floor))]
+    dforce = args.dforce if args.dforce > 0 else None
+    variants = [(f"foot terms slide {args.slide:g} m/s, height {args.height:g} m{floor}, force smoothness "
+                 + (f"{dforce:g} m/s^2" if dforce else "off"),
+                 FootTerms(args.slide, args.height, args.share_floor, dforce))]
     if args.compare:
         variants.insert(0, ("no foot terms", None))
     for label, foot in variants:

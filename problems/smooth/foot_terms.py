@@ -32,6 +32,31 @@ hardly determines (friction absorbs a tilted gravity), followed the slide residu
 cuts of the corpus walk / run, one 30 Hz stage, 60 iterations: ground 5.72 / 5.04 deg off
 with n, 4.34 / 3.65 with u; skate 7.6 / 16.2 mm with n, 9.2 / 16.9 with u). On a floor
 tilted by a few degrees the difference is that of cos(tilt) in the slide.
+
+Force smoothness (``sigma_dforce``). The unilateral forces are eliminated per frame and
+nothing else priced a change of a foot's load between frames: the smoother's GRF is
+m (a_com - g) of its result to 1 %, and a 1 mm jitter of the body at 60 Hz is a swing of
+about one body weight. On the corrupted OpenSim walk (corpus clip, 1.2 s, one 60 Hz stage)
+the result slammed the right foot down in one frame at 0.38 s (3868 N = 5.4 body weights,
+11 frames after the plate's heel strike) and its stance GRF swung 61-1520 N: vertical GRF
+r 0.79 / 0.53 against the plates, stance peak 84 / 401 % off, while the clean clip's own
+inverse dynamics (3 Hz fit, true ground) meets them (r 0.95 / 0.99, peaks within 2 %). So
+each foot's total force F (per unit mass, 3 components) joins the joint torques in the
+smoothness term (6.10): 1/2 sum_t |F_t - F_t-1|^2 / sigma_dforce^2 (energy term
+``force_smooth``; :func:`foot_force_channels` are appended to ``tau_scaled``), sigma_dforce
+a (+) deviation (times sqrt(30 / rate)) of 1.1 m/s^2 per frame at 30 Hz: the
+maximum-likelihood RMS of the feet's force differences at the training clip's truth (first
+DeepMimic walk cycle, 3 Hz fit, true ground: 1.06 left, 1.19 right; the OpenSim plates' own:
+0.50). Measured without -> with it (one stage at the clip's rate, at most 150 iterations,
+one thread; the OpenSim walk whole, the others their first second; one-off runs of what
+``python -m problems.smooth.foot_compare --corpus DIR --clip NAME --iterations 150`` (with
+``--seconds 2`` for the OpenSim walk; ``--dforce 0``: without) runs): OpenSim walk GRF r 0.79 / 0.53 -> 0.97 / 0.90 (left / right), stance
+peak 84 / 401 -> 15.8 / 17.6 % off, MPJPE 40.28 -> 39.48 mm, acceleration error 5.60 ->
+4.33, sole float 2.09 -> 1.33 mm, skate 6.49 -> 7.09 mm, ground 0.60 -> 0.63 deg, converged
+in 85 iterations (before: not in 99); deepmimic_walk-global MPJPE 45.05 -> 44.87, float 3.74
+-> 3.24, skate 10.40 -> 10.63, ground 3.42 -> 3.57 deg; deepmimic_run-global MPJPE 46.47 ->
+45.87, acceleration 42.5 -> 43.1, skate 16.6 -> 10.0, float 17.0 -> 7.9, ground 1.14 -> 0.62
+deg. sigma_dforce 0.5: run MPJPE 48.37; 2.0: OpenSim peaks 31 / 27 % off.
 """
 
 from __future__ import annotations
@@ -59,10 +84,11 @@ class FootTerms:
     sigma_slide: float | None = 0.05
     sigma_height: float | None = 0.005
     share_floor: float | None = None
+    sigma_dforce: float | None = 1.1
     rate_hz: float = TABLE_RATE_HZ
 
     def __post_init__(self) -> None:
-        for name in ("sigma_slide", "sigma_height", "share_floor"):
+        for name in ("sigma_slide", "sigma_height", "share_floor", "sigma_dforce"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
                 raise ValueError(f"FootTerms.{name} must be a positive finite number or None, got {value!r}")
@@ -74,6 +100,7 @@ class FootTerms:
         k = math.sqrt(rate_hz / self.rate_hz)
         scale = lambda s: None if s is None else s * k  # noqa: E731
         return replace(self, sigma_slide=scale(self.sigma_slide), sigma_height=scale(self.sigma_height),
+                       sigma_dforce=None if self.sigma_dforce is None else self.sigma_dforce / k,
                        rate_hz=float(rate_hz))
 
     def n_residuals(self, n_points: int) -> int:
@@ -102,3 +129,15 @@ def foot_residuals(forces, heights, velocities, vertical, terms: FootTerms):
     if terms.sigma_height is not None:
         parts.append((s * heights).T / terms.sigma_height)
     return ca.vertcat(*parts)
+
+
+def foot_force_channels(forces, segments, terms: FootTerms):
+    """Each foot's total contact force (per unit body mass, 3 components, m/s^2) over
+    sigma_dforce: channels whose frame-to-frame differences the torque-smoothness term
+    prices like joint torques. ``segments``: the segment of each of the N points."""
+    feet = sorted(set(segments))
+    out = []
+    for foot in feet:
+        idx = [k for k, s in enumerate(segments) if s == foot]
+        out.append(ca.sum2(forces[:, idx]))
+    return ca.vertcat(*out) / terms.sigma_dforce

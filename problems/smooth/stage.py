@@ -134,7 +134,7 @@ class Stage:
                                 tilt_prior)
         w8 = weights.at_rate(rate_hz)
         self.weights = w8
-        self._root_curvature = np.concatenate([np.zeros(len(body.joint_torque_names)),
+        self._root_curvature = np.concatenate([np.zeros(self.fns.dynamics.size1_out(1)),
                                                np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2),
                                                # foot residuals (problems.smooth.foot_terms): weight 1
                                                np.ones(0 if self.fns.foot is None else self.fns.foot.size1_out(0))])
@@ -252,7 +252,7 @@ class Stage:
         windows = (X[:-2], X[1:-1], X[2:], theta)
         y, Jt = self._dyn_j(*windows)                     # (T-2, 1, 29), (T-2, k3, 29): J^T
         y = y[:, 0]
-        n_tau = len(self.body.joint_torque_names)
+        n_tau = self.fns.dynamics.size1_out(1)
         count = np.full(T - 2, 2.0)
         count[0] = count[-1] = 1.0
         curv = np.tile(self._root_curvature, (T - 2, 1))

@@ -49,10 +49,11 @@ def test_step_report_lines_on_a_tiny_stage():
 
 
 @pytest.fixture(scope="module")
-def clean_walk() -> tuple[dict, dict, dict]:
+def clean_walk() -> tuple[dict, dict, dict, dict]:
     """(RMS root force % BW by contact model, pulling share % by model, the load-weighted foot
-    terms' energy per frame by kind) on the clean OpenSim walk at its true ground
-    (``python -m problems.smooth.diagnose --clean``)."""
+    terms' energy per frame by kind (and the feet's force smoothness), the unilateral model's
+    GRF against the plates: grf_corr_<side>, grf_peak_err_<side>_pct) on the clean OpenSim
+    walk at its true ground (``python -m problems.smooth.diagnose --clean``)."""
     lines = diagnose.clean_report("opensim_gait2354_walk")
     value = {line.split(":")[0].strip(): float(line.split("RMS root force ")[1].split(" %")[0])
              for line in lines[1:] if "RMS root force" in line}
@@ -60,14 +61,21 @@ def clean_walk() -> tuple[dict, dict, dict]:
                for line in lines[1:] if "pulling" in line}
     foot = {line.split("(")[0].strip(): float(line.split(", ")[1].split(" per frame")[0])
             for line in lines[1:] if line.strip().startswith("foot term")}
-    return value, pulling, foot
+    force = [line for line in lines if line.strip().startswith("foot force smoothness")]
+    foot["force smoothness"] = float(force[0].split(", ")[-1].split(" per frame")[0])
+    (plates,) = [line for line in lines if line.strip().startswith("GRF against the plates")]
+    grf = {}
+    for part, side in zip(plates.split(": ", 1)[1].split(", right"), ("left", "right")):
+        grf[f"grf_corr_{side}"] = float(part.split(" r ")[1].split(",")[0])
+        grf[f"grf_peak_err_{side}_pct"] = float(part.split("stance peak ")[1].split(" %")[0])
+    return value, pulling, foot, grf
 
 
 @pytest.mark.slow
 def test_clean_walk_is_not_carried_by_the_law_and_the_default_never_pulls(clean_walk):
     """Issue 12 item 1 on the clean OpenSim walk at its true ground (measured at e0088fe: no
     contact 103.4 % BW, the law at its best 24.8 %; the default contact pulls 0 %)."""
-    value, pulling, _ = clean_walk
+    value, pulling, _, _ = clean_walk
     assert value["no contact"] > 90.0
     assert value["law"] > 10.0
     assert pulling["distributed unilateral"] == 0.0
@@ -81,7 +89,7 @@ def test_clean_walk_is_carried_by_the_distributed_models(clean_walk):
     """The distributed models carry the clean walk at its true ground: the Gaussian below 1 %
     BW, the push-only default below 2 % (non-negative least squares of problems.contact's
     kind leave 1.76 %, the floor for forces that only push)."""
-    value, _, _ = clean_walk
+    value, _, _, _ = clean_walk
     assert value["distributed Gaussian"] < 1.0, value
     assert value["distributed unilateral"] < 2.0, value
 
@@ -91,6 +99,21 @@ def test_clean_walk_does_not_reject_the_truth_by_the_foot_terms(clean_walk):
     """The load-weighted foot terms (problems.smooth.foot_terms, default deviations) at the
     truth are of the order of their residual count's chi-square, not thousands: measured
     0.333 per frame (slide, 24 residuals) and 0.122 (height, 8) at 011d6dd."""
-    _, _, foot = clean_walk
-    assert set(foot) == {"foot term slide", "foot term height"}
+    _, _, foot, _ = clean_walk
+    assert set(foot) == {"foot term slide", "foot term height", "force smoothness"}
     assert foot["foot term slide"] < 12.0 and foot["foot term height"] < 4.0, foot
+
+
+@pytest.mark.slow
+def test_clean_walk_force_smoothness_and_grf_match_the_truth(clean_walk):
+    """Issue 12 item 5's GRF check at the truth: the default contact model's per-foot
+    vertical force on the clean OpenSim walk (3 Hz fit, true ground) follows the plates (r >=
+    0.9, stance peak within 5 %; measured at HEAD of this test: r 0.946 / 0.997, peaks 1.9 / 1.4 %
+    with the smoother's weights), so the corrupted copy's misses are the smoother's, not the
+    model's; the feet's force smoothness at the truth is of the order of its 6 channels, not
+    hundreds per frame."""
+    _, _, foot, grf = clean_walk
+    for side in ("left", "right"):
+        assert grf[f"grf_corr_{side}"] >= 0.9, grf
+        assert grf[f"grf_peak_err_{side}_pct"] <= 5.0, grf
+    assert foot["force smoothness"] < 6.0, foot

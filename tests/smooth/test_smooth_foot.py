@@ -15,14 +15,14 @@ from dynamics.body3d import Body3D
 from dynamics.body3d.params import BodyParams
 from dynamics.gravity import STANDARD_GRAVITY
 from problems.smooth.energy import build_energy, sequence_energy
-from problems.smooth.foot_terms import FootTerms, foot_residuals, load_shares
+from problems.smooth.foot_terms import FootTerms, foot_force_channels, foot_residuals, load_shares
 from problems.smooth.stage import Stage
 from problems.smooth.weights import ContactConstants, Weights
 
 UP = np.array([0.0, 0.0, 1.0])
 NAMES = ("pelvis", "l_knee", "r_ankle", "l_toe")
 THETA = np.array([0.02, -0.01, 0.0, 0.01, 0.02, 2.3, 0.7, 0.7])
-DYNAMIC = ("root", "torque_smooth", "foot")
+DYNAMIC = ("root", "torque_smooth", "foot", "force_smooth")
 
 
 def _numbers(x) -> np.ndarray:
@@ -136,3 +136,43 @@ def test_gauss_newton_hessian_includes_the_foot_residuals(body, stage, window_ca
     reference = np.asarray(ca.Function("h", [xs, ps], [ca.hessian(rest, xs)[0] + ca.mtimes(Jr.T, Jr)])(x, p))
     H = stage.hessian_dense(x, p)
     assert float(np.abs(H - reference).max() / np.abs(reference).max()) <= 1e-10
+
+
+def test_foot_force_channels_by_hand():
+    """Each foot's summed force over sigma_dforce, feet in sorted segment order; sigma_dforce
+    is a (+) deviation of Table 6.1's rescaling (times sqrt(30 / rate))."""
+    forces = ca.DM([[1.0, 2.0, -1.0], [0.0, 1.0, 0.5], [3.0, 4.0, 2.0]])
+    out = _numbers(foot_force_channels(forces, ["r_foot", "l_foot", "r_foot"], FootTerms(sigma_dforce=2.0)))
+    assert np.allclose(out, [1.0, 0.5, 2.0, 0.0, 0.25, 2.5], rtol=0, atol=1e-15)
+    assert FootTerms(sigma_dforce=1.0).at_rate(120.0).sigma_dforce == pytest.approx(0.5)
+    assert FootTerms(sigma_dforce=None).at_rate(120.0).sigma_dforce is None
+    with pytest.raises(ValueError):
+        FootTerms(sigma_dforce=0.0)
+
+
+def test_force_smoothness_is_the_feet_force_differences(body):
+    """E_force_smooth = 1/2 sum_t sum_feet |F_t+1 - F_t|^2 / (m sigma_dforce)^2 with F each
+    foot's summed f_contact (N) of the same windows; the torque term is unchanged by the
+    channels; without sigma_dforce the term is 0."""
+    T, n_q = 6, body.n_q
+    rng = np.random.default_rng(0)
+    q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, n_q))
+    q[:, 0] += 0.04 * np.arange(T)
+    q[:, 2] -= 0.1 + 0.01 * np.arange(T)
+    Q, th = ca.DM(q.T), ca.DM(THETA)
+    Y, W = ca.DM.zeros(3 * len(NAMES), T), ca.DM.ones(len(NAMES), T)
+    feet = ("l_foot", "r_foot")
+    with_f = build_energy(body, NAMES, UP, 30.0, Weights(), contact=ContactConstants(
+        foot=FootTerms(0.05, 0.005, sigma_dforce=1.5)), contact_segments=feet)
+    without = build_energy(body, NAMES, UP, 30.0, Weights(), contact=ContactConstants(
+        foot=FootTerms(0.05, 0.005, sigma_dforce=None)), contact_segments=feet)
+    terms = sequence_energy(with_f, Q, th, Y, W, Q)
+    plain = sequence_energy(without, Q, th, Y, W, Q)
+    fc = np.asarray(with_f.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], th)[5])
+    segs = np.array(body.contact_point_segments)
+    F = np.stack([fc.reshape(3, T - 2, -1)[:, :, segs == foot].sum(axis=2) for foot in feet])  # (2, 3, T-2)
+    by_hand = 0.5 * np.sum((np.diff(F, axis=2) / (body.total_mass * 1.5)) ** 2)
+    assert by_hand > 1.0
+    assert float(terms["force_smooth"]) == pytest.approx(by_hand, rel=1e-9)
+    assert float(terms["torque_smooth"]) == pytest.approx(float(plain["torque_smooth"]), rel=1e-12)
+    assert float(plain["force_smooth"]) == 0.0

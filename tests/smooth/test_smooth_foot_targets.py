@@ -1,11 +1,13 @@
-"""Issue 12 item 5's foot targets, measured by the smoother with the load-weighted foot
-terms (problems.smooth.foot_terms, default deviations) on one clip: the first second of the
-corpus clip deepmimic_walk-global (seed 0), one stage at its 30 Hz, 60 IPOPT iterations,
-one thread; as ``python -m problems.smooth.foot_compare --corpus DIR --clip
-deepmimic_walk-global`` prints it. Targets: skate <= 3 mm, float <= 3 mm, penetration <= 2
-mm against the estimated plane (sole points), ground within 1 deg and 2 cm of
-``/reference/ground``, gravity within 1 deg. A target not met is a strict xfail with the
-number measured at the commit it names. Also the CLI's bad input (exit 2, one line)."""
+"""Issue 12 item 5's contact targets, measured by the smoother's defaults (load-weighted foot
+terms with the feet's force smoothness, problems.smooth.foot_terms) on the corpus clip
+opensim_gait2354_walk-global (seed 0, its whole 1.2 s), one stage at its 60 Hz, the
+smoother's 150 IPOPT iterations, one thread; as ``python -m problems.smooth.foot_compare
+--corpus DIR --clip opensim_gait2354_walk-global --seconds 2 --iterations 150`` prints it.
+Targets: per-foot vertical GRF correlation >= 0.8 with the force plates and stance peak
+within 20 %; skate <= 3 mm, float <= 3 mm, penetration <= 2 mm against the estimated plane
+(sole points), ground within 1 deg and 2 cm of ``/reference/ground``, gravity within 1 deg.
+A target not met is a strict xfail with the number measured at the commit it names. Also
+the CLI's bad input (exit 2, one line)."""
 
 from __future__ import annotations
 
@@ -20,51 +22,66 @@ from problems.smooth.foot_terms import FootTerms
 
 @pytest.fixture(scope="module")
 def scores() -> dict:
-    clean = read_motion(DATA_DIR / "deepmimic_walk.h5")
-    motion = foot_compare.cut(build_clip(clean, "deepmimic_walk", "global", 0).motion, 1.0)
-    assert motion.n_frames == 31
-    values, _, _ = foot_compare.run(motion, FootTerms(), 60)
+    clean = read_motion(DATA_DIR / "opensim_gait2354_walk.h5")
+    motion = foot_compare.cut(build_clip(clean, "opensim_gait2354_walk", "global", 0).motion, 2.0)
+    assert motion.n_frames == 73
+    values, _, _ = foot_compare.run(motion, FootTerms(), 150)
     return values
 
 
-MEASURED = "measured at 3263d3e (the smoother's defaults: foot terms slide 0.05 m/s, height 5 mm, tilt prior; at " \
-           "758c294 without the foot terms: skate 30.35, float 12.92, penetration 0.32 mm, ground 3.15 deg / 58.9 mm, " \
-           "gravity 2.94 deg; the clean clip's own soles: skate 2.66, float 3.05 mm)"
+MEASURED = "measured at HEAD of this test (foot terms + force smoothness sigma_dforce 1.1); without the force " \
+           "smoothness (3263d3e's defaults, the corpus run): GRF r 0.79 / 0.53, peak 84 / 401 %, skate 6.49, float 2.09, " \
+           "penetration 0.42 mm, ground 0.60 deg / 23.3 mm, gravity 0.62 deg; the clean clip's own soles skate 6.58, float 2.64 mm"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_grf_correlation_target(scores, side):
+    """r >= 0.8 (met: 0.972 left, 0.898 right; 0.79 / 0.53 without the force smoothness)."""
+    assert scores[f"grf_corr_{side}"] >= 0.8, scores
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_grf_stance_peak_target(scores, side):
+    """Stance peak within 20 % (met: 15.8 % left, 17.6 % right; 84 / 401 % without)."""
+    assert scores[f"grf_peak_err_{side}_pct"] <= 20.0, scores
 
 
 @pytest.mark.slow
 def test_penetration_target(scores):
-    """Penetration <= 2 mm (met: 0.09 mm at 3263d3e)."""
+    """Penetration <= 2 mm (met: 0.35 mm)."""
     assert scores["penetration_sole_mm"] <= 2.0, scores
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"skate 10.40 mm, {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"skate 7.09 mm, {MEASURED}")
 def test_skate_target(scores):
     assert scores["skate_sole_mm"] <= 3.0, scores
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"float 3.74 mm, {MEASURED}")
 def test_float_target(scores):
+    """Float <= 3 mm (met: 1.33 mm; 2.09 without)."""
     assert scores["float_sole_mm"] <= 3.0, scores
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"ground 3.42 deg off, {MEASURED}")
 def test_ground_angle_target(scores):
+    """Ground within 1 deg (met: 0.63 deg)."""
     assert scores["ground_angle_deg"] <= 1.0, scores
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"ground offset error 53.0 mm, {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"ground offset error 26.9 mm (the sole depth the kinematic fit estimates "
+                                       f"from the noisy track), {MEASURED}")
 def test_ground_offset_target(scores):
     assert scores["ground_offset_mm"] <= 20.0, scores
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"gravity 3.41 deg off, {MEASURED}")
 def test_gravity_target(scores):
+    """Gravity within 1 deg (met: 0.67 deg)."""
     assert scores["gravity_angle_deg"] <= 1.0, scores
 
 
@@ -80,7 +97,8 @@ def test_cut_takes_track_reference_and_plates_alike():
 
 @pytest.mark.parametrize("argv", [["--clip", "nope"], ["--clip", "deepmimic_walk", "--seconds", "0"],
                                   ["--clip", "deepmimic_walk", "--slide", "-1"], ["--clip", "deepmimic_walk"],
-                                  ["--clip", "deepmimic_walk", "--share-floor", "0"]])
+                                  ["--clip", "deepmimic_walk", "--share-floor", "0"],
+                                  ["--clip", "deepmimic_walk", "--dforce", "-1"]])
 def test_bad_input_is_one_line_exit_2(argv, capsys, tmp_path):
     """A missing clip, a bad option, and a motion file that is not a corpus clip (the shared
     clip itself has no clean reference) are one-line errors with exit status 2."""
