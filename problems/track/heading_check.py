@@ -20,11 +20,11 @@ If the truth's log-likelihood exceeds the best particle's on most frames, the li
 prefers the truth and the filter has lost its neighbourhood (a search failure, not a
 likelihood bias). Units: mm for the joint errors, deg for headings, natural log units.
 
-Experiment (``--torso-coupling K``, walker priors): the torso heading's (3.17) row
-(``torso_up``: k 0, rest 0 when tracking, so the torso may turn without bound against the
-plane the walker steps in) gets a spring of K 1/s^2 towards the particle's plane heading,
-in the prior's step and in the Metropolis moves' transition alike (:class:`TorsoCoupling`),
-"a walker walks where it faces". It wraps one prior instance; the priors are unchanged.
+The walker is the video tracker's (``pipeline.make_prior(..., likelihood="video")``: its
+torso heading springs towards the plane heading with ``pipeline.TRACKING_TORSO_COUPLING``);
+``--torso-coupling K`` sets that spring (``WalkerPrior.torso_coupling``, 1/s^2; 0: none).
+Further experiments: ``--image`` (options of the image likelihood), ``--moves`` and
+``--anneal-ess`` (the annealed update), ``--phases`` and ``--start-search`` (the start).
 """
 
 from __future__ import annotations
@@ -38,6 +38,9 @@ import numpy as np
 
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, output_problem
+
+IMAGE_OPTIONS = ("stride", "part_weight", "flow_weight", "outlier", "edge_px", "chamfer_weight", "chamfer_cap_px")
+"""Keyword options of ``likelihood_image.ImageLikelihood`` that ``--image`` may set."""
 
 CLIPS = ("walk", "turning_walk")
 """Clips whose truth has every joint of the tracker's body (the OpenSim walk has no neck)."""
@@ -55,43 +58,30 @@ def wrapped_deg(angle_rad: np.ndarray) -> np.ndarray:
     return (np.degrees(angle_rad) + 180.0) % 360.0 - 180.0
 
 
-class TorsoCoupling:
-    """The ``--torso-coupling`` experiment on one walker prior instance (module doc): its
-    ``dof_arrays`` give the torso_up row spring ``k`` (1/s^2) and rest = the plane heading
-    (rad) of the state being stepped from (``WalkerState.heading``; in the moves, the
-    state before the frame), which ``_sample_dofs`` and the wrapped moves set."""
+def searched_phase(prior, likelihood, guess, rng: np.random.Generator, phases: int = 8, reach_m: float = 0.4,
+                   steps: int = 9, extra: dict | None = None):
+    """The ``--start-search`` experiment: ``initialise.best_phase`` with each (stance leg,
+    phase) candidate also moved over a ``steps`` x ``steps`` grid of ground offsets within
+    +-``reach_m`` m (x, y) of the walking line's start, every candidate scored at its best
+    offset on frame 0 (a one-frame side view barely tells the stance leg from the swing leg
+    unless each candidate sits where its own body fits best); returns the best guess with
+    its offset added to the position."""
+    from problems.track.initialise import Guess, Spread, _initial
 
-    def __init__(self, prior, k: float):
-        from problems.track.priors.state import DOF
-
-        self.k, self.column, self.heading = float(k), DOF["torso_up"], None
-        self._arrays, self._sample = prior.dof_arrays, prior._sample_dofs
-        prior.dof_arrays, prior._sample_dofs = self.dof_arrays, self.sample_dofs
-
-    def dof_arrays(self, x: np.ndarray, stance_left: np.ndarray) -> dict[str, np.ndarray]:
-        out = dict(self._arrays(x, stance_left))
-        if self.heading is not None:
-            out["k"], out["rest"] = out["k"].copy(), out["rest"].copy()
-            out["k"][:, self.column] = self.k
-            out["rest"][:, self.column] = self.heading
-        return out
-
-    def sample_dofs(self, state, x, stance_left, rng):
-        self.heading = state.heading
-        try:
-            return self._sample(state, x, stance_left, rng)
-        finally:
-            self.heading = None
-
-    def moves(self, moves):
-        """``moves`` with the coupling's rest set to the conditioning state's plane heading."""
-        def coupled(before, state, *args, **kwargs):
-            self.heading = before.heading
-            try:
-                return moves(before, state, *args, **kwargs)
-            finally:
-                self.heading = None
-        return coupled
+    axis = np.linspace(-reach_m, reach_m, steps)
+    offsets = np.stack(np.meshgrid(axis, axis), -1).reshape(-1, 2)
+    shift = np.concatenate([offsets, np.zeros((len(offsets), 1))], axis=1)
+    best, best_score = guess, -np.inf
+    for stance_left in (True, False):
+        for phase in np.arange(phases) / phases:
+            g = Guess(guess.position, guess.heading, guess.speed_kmh, float(phase), stance_left)
+            joints = np.asarray(prior.joints(_initial(prior, 1, rng, g, Spread(0.0, 0.0, 0.0, 0.0), extra or {})))
+            scores = likelihood.log_likelihood(0, joints + shift[:, None], prior.joint_names)
+            k = int(np.argmax(scores))
+            if scores[k] > best_score:
+                position = (guess.position[0] + offsets[k, 0], guess.position[1] + offsets[k, 1])
+                best, best_score = Guess(position, guess.heading, guess.speed_kmh, float(phase), stance_left), scores[k]
+    return best
 
 
 def _recording_model():
@@ -118,10 +108,26 @@ def _recording_model():
     return RecordingModel
 
 
+def image_variant(likelihood, **options):
+    """The same ``likelihood_image.ImageLikelihood`` (frames, camera, body, appearance
+    models) with other keyword options (e.g. ``chamfer_weight``): the likelihood experiments."""
+    from problems.track.likelihood_image import ImageLikelihood
+
+    keep = {key: getattr(likelihood, key) for key in IMAGE_OPTIONS}
+    return ImageLikelihood(likelihood.frames, likelihood.camera, likelihood.body, likelihood.background,
+                           dict(zip(likelihood.body.part_names, likelihood.foreground)), **{**keep, **options})
+
+
 def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: int,
-        torso_coupling: float = 0.0) -> dict:
+        torso_coupling: float | None = None, image_options: dict | None = None, moves: int = 1,
+        anneal_ess: float | None = None, phases: int = 8, start_search: bool = False) -> dict:
     """The per-frame record of the module doc (lists per key) and its means;
-    ``torso_coupling`` > 0: the :class:`TorsoCoupling` experiment (walker priors)."""
+    ``torso_coupling``: the walkers' torso spring (1/s^2; None: the video tracker's);
+    ``image_options``: keyword options of the tracking image likelihood (:func:`image_variant`);
+    ``moves``, ``anneal_ess``: sweeps per annealing stage (the video cases' 1) and the N_eff
+    fraction each tempering stage keeps (None: ``pipeline.ANNEALING``'s); ``phases``: gait
+    phases tried by the start's phase search (``initialise.best_phase``; the tracker's 8);
+    ``start_search``: the phase search with ground offsets (:func:`searched_phase`)."""
     from problems.track.evaluation import joint_errors, make_clip, observations
     from problems.track.initialise import best_phase, start_pose, start_sampler, walking_line
     from problems.track.inputs import with_part_models
@@ -134,17 +140,23 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
     clip = make_clip(clip_name)
     obs = observations(clip, "video", JOINT_NAMES, seed)
     height = clip.motion.subject.height_m
-    prior, extra = make_prior(prior_name, obs.fps, height)
-    coupling = TorsoCoupling(prior, torso_coupling) if torso_coupling > 0 else None
+    prior, extra = make_prior(prior_name, obs.fps, height, likelihood="video")
+    if torso_coupling is not None and hasattr(prior, "torso_coupling"):
+        prior.torso_coupling = float(torso_coupling)
     rng = np.random.default_rng(seed)
-    guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
+    line = walking_line(obs.ground, obs.fps)
+    guess = (searched_phase(prior, obs.likelihood, line, rng, phases, extra=extra) if start_search
+             else best_phase(prior, obs.likelihood, line, rng, phases=phases, extra=extra))
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
+    if image_options:
+        obs = replace(obs, likelihood=image_variant(obs.likelihood, **image_options))
     frames = min(int(n_frames), obs.n_frames)
     config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"), lookahead=None,
-                       annealing=replace(ANNEALING, moves=1))
+                       annealing=replace(ANNEALING, moves=moves,
+                                         ess_fraction=ANNEALING.ess_fraction if anneal_ess is None else anneal_ess))
     model = _recording_model()(prior, tracking_likelihood(prior_name, obs.likelihood),
                                start_sampler(prior, obs, guess, height, extra), frames,
-                               moves=moves_for(prior) if coupling is None else coupling.moves(moves_for(prior)))
+                               moves=moves_for(prior))
     result = run_smc(model, config, rng)
     names = list(prior.joint_names)
     truth_names = list(clip.motion.names)
@@ -176,7 +188,10 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
         out["truth_loglik"].append(float(ll[1]))
     gap = np.array(out["truth_loglik"]) - np.array(out["best_particle_loglik"])
     summary = {"clip": clip_name, "prior": prior_name, "particles": n_particles, "frames": frames, "seed": seed,
-               "torso_coupling": torso_coupling,
+               "torso_coupling": getattr(prior, "torso_coupling", None), "image_options": dict(image_options or {}),
+               "moves": moves,
+               "anneal_ess": ANNEALING.ess_fraction if anneal_ess is None else anneal_ess, "phases": phases,
+               "start_search": start_search,
                "abs_mm": float(absolute.mean()), "rel_mm": float(relative.mean()),
                "map_heading_err_mean_deg": float(np.mean(np.abs(out["map_heading_err_deg"]))),
                "map_heading_err_max_deg": float(np.max(np.abs(out["map_heading_err_deg"]))),
@@ -187,7 +202,7 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
 
 def _print(report: dict, every: int) -> None:
     print(f"{report['clip']} {report['prior']}, {report['particles']} particles, seed {report['seed']}, "
-          f"torso coupling {report['torso_coupling']:g} 1/s^2, "
+          f"torso coupling {report['torso_coupling'] or 0:g} 1/s^2, "
           f"{report['frames']} frames: abs {report['abs_mm']:.0f} mm, rel {report['rel_mm']:.0f} mm; "
           f"MAP heading error mean {report['map_heading_err_mean_deg']:.1f} deg, max "
           f"{report['map_heading_err_max_deg']:.1f} deg; truth minus best particle log-likelihood "
@@ -215,19 +230,43 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--particles", type=int, default=100, help="particles (default 100, as the video cases)")
     p.add_argument("--frames", type=int, default=30, help="frames tracked from the start (default 30: 1 s at 30 Hz)")
     p.add_argument("--seed", type=int, default=0, help="seed of the render and the filter (default 0)")
-    p.add_argument("--torso-coupling", type=float, default=0.0,
-                   help="experiment (walker priors): spring (1/s^2) of the torso heading towards the plane heading "
-                        "(module doc); default 0 = the tracker as it is")
+    p.add_argument("--torso-coupling", type=float, default=None,
+                   help="walker priors: spring (1/s^2) of the torso heading towards the plane heading (0: none; "
+                        "default: the video tracker's pipeline.TRACKING_TORSO_COUPLING)")
+    p.add_argument("--image", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="experiment: keyword options (numbers) of the tracking image likelihood, e.g. chamfer_weight=1 "
+                        "(likelihood_image.ImageLikelihood; default: none = its defaults)")
+    p.add_argument("--moves", type=int, default=1, help="Metropolis sweeps per annealing stage (default 1, as the "
+                                                        "video cases)")
+    p.add_argument("--anneal-ess", type=float, default=None,
+                   help="N_eff fraction each tempering stage keeps, in (0, 1) (default: pipeline.ANNEALING's 0.5; "
+                        "larger = gentler, more stages)")
+    p.add_argument("--phases", type=int, default=8, help="gait phases of the start's phase search (default 8, "
+                                                         "the tracker's initialise.PHASES)")
+    p.add_argument("--start-search", action="store_true",
+                   help="experiment: each start candidate (stance leg, phase) at its best ground offset within +-0.4 m "
+                        "(searched_phase) instead of initialise.best_phase")
     p.add_argument("--every", type=int, default=3, help="print every n-th frame (default 3)")
     p.add_argument("--json", default=None, help="also write the per-frame record to this JSON file")
     args = p.parse_args(argv)
-    if args.particles < 10 or args.frames < 2 or args.every < 1 or not args.torso_coupling >= 0:
-        p.error("need --particles >= 10, --frames >= 2, --every >= 1, --torso-coupling >= 0")
-    if args.torso_coupling > 0 and args.prior == "kinematic":
+    bad_coupling = args.torso_coupling is not None and not args.torso_coupling >= 0
+    if args.particles < 10 or args.frames < 2 or args.every < 1 or bad_coupling or args.moves < 1 or args.phases < 1:
+        p.error("need --particles >= 10, --frames >= 2, --every >= 1, --torso-coupling >= 0, --moves >= 1, "
+                "--phases >= 1")
+    if args.anneal_ess is not None and not 0 < args.anneal_ess < 1:
+        p.error(f"--anneal-ess must be in (0, 1), got {args.anneal_ess}")
+    if args.torso_coupling is not None and args.prior == "kinematic":
         p.error("--torso-coupling needs a walker prior (the kinematic prior has no plane heading)")
     if args.json is not None and (problem := output_problem(args.json)):
         p.error(problem)
-    report = run(args.clip, args.prior, args.particles, args.frames, args.seed, args.torso_coupling)
+    try:
+        image_options = {k: (int(v) if k == "stride" else float(v)) for k, v in (i.split("=", 1) for i in args.image)}
+    except ValueError:
+        p.error(f"--image takes KEY=NUMBER items, got {' '.join(args.image)}")
+    if unknown := sorted(set(image_options) - set(IMAGE_OPTIONS)):
+        p.error(f"--image: unknown option(s) {', '.join(unknown)}; choose from {', '.join(IMAGE_OPTIONS)}")
+    report = run(args.clip, args.prior, args.particles, args.frames, args.seed, args.torso_coupling, image_options,
+                 args.moves, args.anneal_ess, args.phases, args.start_search)
     _print(report, args.every)
     if args.json is not None:
         report["command"] = "python -m problems.track.heading_check " + " ".join(

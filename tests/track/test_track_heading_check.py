@@ -25,7 +25,9 @@ def test_wrapped_deg() -> None:
 
 
 @pytest.mark.parametrize("argv", [["--particles", "5"], ["--frames", "1"], ["--clip", "opensim_walk"], ["--every", "0"],
-                                  ["--torso-coupling", "-1"], ["--prior", "kinematic", "--torso-coupling", "100"]])
+                                  ["--torso-coupling", "-1"], ["--prior", "kinematic", "--torso-coupling", "100"],
+                                  ["--moves", "0"], ["--phases", "0"], ["--anneal-ess", "1"], ["--image", "nonsense"],
+                                  ["--image", "chamfer_weight=x"], ["--image", "colour=1"]])
 def test_bad_input_is_one_line_exit_2(argv, tmp_path, capsys) -> None:
     out = tmp_path / "r.json"
     with pytest.raises(SystemExit) as e:
@@ -40,35 +42,3 @@ def test_unwritable_json_is_exit_2(tmp_path, capsys) -> None:
         main(["--json", str(tmp_path)])
     assert e.value.code == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
-
-
-class _FakePrior:
-    """dof_arrays / _sample_dofs with the walker prior's signatures: returns the arrays it sees."""
-
-    def dof_arrays(self, x, stance_left):
-        n = len(x)
-        return {"k": np.zeros((n, 13)), "rest": np.zeros((n, 13)), "alpha": np.ones((n, 13))}
-
-    def _sample_dofs(self, state, x, stance_left, rng):
-        return self.dof_arrays(x, stance_left)
-
-
-def test_torso_coupling_springs_torso_up_to_the_plane_heading() -> None:
-    from types import SimpleNamespace
-
-    from problems.track.heading_check import TorsoCoupling
-    from problems.track.priors.state import DOF
-
-    prior = _FakePrior()
-    coupling = TorsoCoupling(prior, 1000.0)
-    x, heading = np.zeros((3, 4)), np.array([0.1, -0.2, 0.3])
-    plain = prior.dof_arrays(x, None)  # outside a step: Table 3.1's row
-    assert not plain["k"].any() and not plain["rest"].any()
-    stepped = prior._sample_dofs(SimpleNamespace(heading=heading), x, None, None)
-    up = DOF["torso_up"]
-    assert stepped["k"][:, up] == pytest.approx([1000.0] * 3) and stepped["rest"][:, up] == pytest.approx(heading)
-    others = np.delete(np.arange(13), up)
-    assert not stepped["k"][:, others].any() and not stepped["rest"][:, others].any()
-    seen = coupling.moves(lambda before, state: prior.dof_arrays(x, None))(SimpleNamespace(heading=-heading), None)
-    assert seen["rest"][:, up] == pytest.approx(-heading)
-    assert coupling.heading is None and not prior.dof_arrays(x, None)["k"].any()
