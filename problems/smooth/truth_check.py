@@ -56,13 +56,17 @@ LOWPASS_AMOUNTS = (0.25, 0.5, 1.0)
 
 
 def first_seconds(motion: Motion, seconds: float) -> Motion:
-    """The first ``seconds`` of a motion (frames 0 .. round(seconds fps)), with its clean clip."""
+    """The first ``seconds`` of a motion (frames 0 .. round(seconds fps)), with its clean clip
+    and its force plates."""
     n = min(motion.n_frames, int(round(seconds * motion.fps)) + 1)
     cut = {"positions": np.array(motion.positions[:n])}
     for name in ("confidence", "reference_positions"):
         value = getattr(motion, name)
         if value is not None:
             cut[name] = np.array(value[:n])
+    if motion.reference_grf is not None:
+        cut["reference_grf"] = {side: {key: np.array(a[:n]) for key, a in plate.items()}
+                                for side, plate in motion.reference_grf.items()}
     return replace(motion, **cut)
 
 

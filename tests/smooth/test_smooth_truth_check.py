@@ -18,6 +18,11 @@ def test_first_seconds_cuts_positions_and_the_clean_clip():
     assert cut.n_frames == int(round(0.5 * m.fps)) + 1
     assert np.array_equal(cut.positions, m.positions[:cut.n_frames], equal_nan=True)
     assert first_seconds(m, 1e3).n_frames == m.n_frames
+    plates = read_motion(DATA_DIR / "opensim_gait2354_walk.h5")
+    short = first_seconds(plates, 0.5)
+    assert short.reference_grf["left"]["force"].shape == (short.n_frames, 3)
+    assert np.array_equal(short.reference_grf["right"]["cop"], plates.reference_grf["right"]["cop"][:short.n_frames],
+                          equal_nan=True)
 
 
 def test_group_lines_by_hand():
