@@ -39,7 +39,7 @@ import numpy as np
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, output_problem
 
-IMAGE_OPTIONS = ("stride", "part_weight", "flow_weight", "outlier", "edge_px", "chamfer_weight", "chamfer_cap_px")
+IMAGE_OPTIONS = ("stride", "part_weight", "flow_weight", "outlier", "edge_px")
 """Keyword options of ``likelihood_image.ImageLikelihood`` that ``--image`` may set."""
 
 CLIPS = ("walk", "turning_walk")
@@ -110,7 +110,7 @@ def _recording_model():
 
 def image_variant(likelihood, **options):
     """The same ``likelihood_image.ImageLikelihood`` (frames, camera, body, appearance
-    models) with other keyword options (e.g. ``chamfer_weight``): the likelihood experiments."""
+    models) with other keyword options (e.g. ``flow_weight``): the likelihood experiments."""
     from problems.track.likelihood_image import ImageLikelihood
 
     keep = {key: getattr(likelihood, key) for key in IMAGE_OPTIONS}
@@ -234,7 +234,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="walker priors: spring (1/s^2) of the torso heading towards the plane heading (0: none; "
                         "default: the video tracker's pipeline.TRACKING_TORSO_COUPLING)")
     p.add_argument("--image", nargs="*", default=[], metavar="KEY=VALUE",
-                   help="experiment: keyword options (numbers) of the tracking image likelihood, e.g. chamfer_weight=1 "
+                   help="experiment: keyword options (numbers) of the tracking image likelihood, e.g. flow_weight=2 "
                         "(likelihood_image.ImageLikelihood; default: none = its defaults)")
     p.add_argument("--moves", type=int, default=1, help="Metropolis sweeps per annealing stage (default 1, as the "
                                                         "video cases)")

@@ -168,17 +168,15 @@ class ImageLikelihood:
     def __init__(self, frames: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
                  background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
                  stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01,
-                 edge_px: float = 1.0, chamfer_weight: float = 0.0, chamfer_cap_px: float = 40.0):
+                 edge_px: float = 1.0):
         self.frames = frames if isinstance(frames, VideoFrames) else VideoFrames(frames)
         if self.frames.image_size != camera.image_size or background.image_size != camera.image_size:
             raise ValueError(f"image sizes differ: video {self.frames.image_size}, camera {camera.image_size}, "
                              f"background {background.image_size}")
         if not (stride >= 1 and part_weight > 0 and flow_weight >= 0 and 0 < outlier < 1
-                and edge_px > 0 and chamfer_weight >= 0 and chamfer_cap_px > 0):
-            raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, edge_px > 0, "
-                             "chamfer_weight >= 0, chamfer_cap_px > 0")
+                and edge_px > 0):
+            raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, edge_px > 0")
         self.edge_px = float(edge_px)
-        self.chamfer_weight, self.chamfer_cap_px = float(chamfer_weight), float(chamfer_cap_px)
         self.outlier = float(outlier)
         self.camera, self.body, self.background = camera, body, background
         if isinstance(foreground, GaussianMixture):
@@ -194,13 +192,11 @@ class ImageLikelihood:
         self.last_points = np.zeros((0, 2))
         """Pixels (x, y) of the grid points evaluated by the last call: those inside some
         particle's body."""
-        self._cache: OrderedDict[int, tuple] = OrderedDict()
+        self._cache: OrderedDict[int, tuple[np.ndarray, GridFlow | None]] = OrderedDict()
         self._keep = 6  # frames of measurements kept: the look-ahead revisits tau + 1 frames
 
-    def _measurements(self, frame: int) -> tuple[np.ndarray, GridFlow | None, np.ndarray | None]:
-        """Grid features (gh, gw, 5), flow and (``chamfer_weight`` > 0) the distance (px) to
-        the nearest foreground-mask pixel at the grid points (gh, gw) of a frame, computed
-        once and kept a while."""
+    def _measurements(self, frame: int) -> tuple[np.ndarray, GridFlow | None]:
+        """Grid features (gh, gw, 5) and flow of a frame, computed once and kept a while."""
         if frame not in self._cache:
             s = self.stride
             gh, gw = self.grid_shape
@@ -208,11 +204,7 @@ class ImageLikelihood:
             f = features(image)[s // 2::s, s // 2::s][:gh, :gw]
             flow = (GridFlow.measure(image, self.frames[frame - 1], s)
                     if frame > 0 and self.flow_weight > 0 else None)
-            dist = None
-            if self.chamfer_weight > 0:
-                outside = (~self.background.foreground_mask(image)).astype(np.uint8)
-                dist = cv2.distanceTransform(outside, cv2.DIST_L2, 5)[s // 2::s, s // 2::s][:gh, :gw]
-            self._cache[frame] = (f, flow, dist)
+            self._cache[frame] = (f, flow)
             while len(self._cache) > self._keep:
                 self._cache.popitem(last=False)
         self._cache.move_to_end(frame)
@@ -323,7 +315,7 @@ class ImageLikelihood:
         s = self.stride
         rows, cols = (a.ravel() for a in np.mgrid[roi[0], roi[1]])
         grid = np.stack([cols * s + s // 2, rows * s + s // 2], axis=-1).astype(np.float64)
-        feats, flow, dist = self._measurements(frame)
+        feats, flow = self._measurements(frame)
         P, G = len(self.body.parts), len(grid)
         # expected size of each part (3.22): mean projected area over the particles, in grid points
         area = np.linalg.norm(q[:, :, 1] - q[:, :, 0], axis=-1) * w.sum(axis=-1) / s ** 2
@@ -357,8 +349,6 @@ class ImageLikelihood:
                                      - self._robust(self.background.log_density(x, rows[need] * s + s // 2,
                                                                                 cols[need] * s + s // 2)))
             score = term[part, at[None]]  # (n, G_chunk); NaN only where not covered
-            if dist is not None:
-                score = score - self.chamfer_weight * np.minimum(dist[rows[at], cols[at]], self.chamfer_cap_px)[None] / s
             if use_flow:
                 n_idx = np.arange(sl.start, sl.stop)[:, None]
                 ends, widths = qp[n_idx, part], wp[n_idx, part]  # (n, G_chunk, 2, 2), (n, G_chunk, 2)

@@ -27,7 +27,7 @@ def test_wrapped_deg() -> None:
 @pytest.mark.parametrize("argv", [["--particles", "5"], ["--frames", "1"], ["--clip", "opensim_walk"], ["--every", "0"],
                                   ["--torso-coupling", "-1"], ["--prior", "kinematic", "--torso-coupling", "100"],
                                   ["--moves", "0"], ["--phases", "0"], ["--anneal-ess", "1"], ["--image", "nonsense"],
-                                  ["--image", "chamfer_weight=x"], ["--image", "colour=1"]])
+                                  ["--image", "flow_weight=x"], ["--image", "colour=1"]])
 def test_bad_input_is_one_line_exit_2(argv, tmp_path, capsys) -> None:
     out = tmp_path / "r.json"
     with pytest.raises(SystemExit) as e:
