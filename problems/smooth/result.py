@@ -24,7 +24,7 @@ class StageReport:
     iterations: int
     objective: float        # total energy at the end of the stage
     wall_time_s: float
-    remaining_decrease: float = float("nan")   # energy decrease the Gauss-Newton model still promises
+    remaining_decrease: float = float("nan")   # the exact Newton decrement at the stage's end (inf: not positive definite)
 
 
 @dataclass(frozen=True, eq=False)

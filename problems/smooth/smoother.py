@@ -49,7 +49,7 @@ from problems.smooth.plausibility import ground_contact_failure
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.result import SmoothResult, StageReport
 from problems.smooth.root import FEET, planted_root, root_wrench
-from problems.smooth.stage import THREADS, Stage, StageSolution
+from problems.smooth.stage import POLISH_ITERATIONS, THREADS, Stage, StageSolution
 from problems.smooth.weights import (CALIBRATED_SIGMA_DTAU_ARMS, GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT,
                                      SIGMA_TILT, SUPPORT_WEIGHT, ContactConstants, Weights)
 
@@ -143,10 +143,12 @@ class SmoothOptions:
     max_iterations, print_level: IPOPT per solve (a stage's iterations are the sum over its
         solves: the first stage's continuation pass, the stage's solve, at most ``RESTARTS``
         restarts); tolerance: IPOPT's acceptable level
-        (``acceptable_obj_change_tol``): a stage ends Solved_To_Acceptable_Level when the
-        energy changes by less than this (relative) at 5 iterations in a row, and that
-        counts as converged only if the Gauss-Newton model promises less than this
-        (relative) more decrease (:mod:`problems.smooth.stage`).
+        (``acceptable_obj_change_tol``) and the certificate's: a stage has converged only
+        where the exact Newton decrement (the exact Hessian positive definite there)
+        certifies a local minimum to this (relative) tolerance (:mod:`problems.smooth.stage`).
+    polish, polish_iterations: the Hessian (``projected`` or ``exact``) and iteration cap of a
+        stage's second IPOPT run from where the first (Gauss-Newton) stopped uncertified
+        (None: no second run; then ``RESTARTS`` Gauss-Newton restarts).
     hessian: "gauss-newton" (default: E_root and E_smooth by J^T Q J, every other term
         exact) or "exact" (:mod:`problems.smooth.stage`).
     root_relative: override ``Motion.root_relative`` (None: take the motion's).
@@ -176,6 +178,8 @@ class SmoothOptions:
     staged: bool = True
     threads: int = THREADS
     continuation_zeta: float | None = CONTINUATION_ZETA
+    polish: str | None = None
+    polish_iterations: int = POLISH_ITERATIONS
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -290,7 +294,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
         stage = Stage(body, motion.names, up, len(t_stage), rate, options.weights, root_relative,
                       options.contact, options.contact_segments, options.max_iterations,
                       options.tolerance, options.print_level, options.hessian, threads=options.threads,
-                      tilt_prior=tilts)
+                      tilt_prior=tilts, polish=options.polish, polish_iterations=options.polish_iterations)
         y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
         p = stage.parameters(y, w, resample_poses(q_fit, motion.t, t_stage, body.quaternion_offsets))
         if theta is None:
@@ -305,13 +309,14 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
                          replace(options.contact, gate_zeta=options.continuation_zeta,
                                  touch_zeta=options.continuation_zeta), options.contact_segments,
                          min(options.max_iterations, CONTINUATION_ITERATIONS), options.tolerance,
-                         options.print_level, options.hessian, threads=options.threads, tilt_prior=tilts)
+                         options.print_level, options.hessian, threads=options.threads, tilt_prior=tilts,
+                         certify=False, polish=None)
             first = _solve(soft, q, theta, p, lower, upper)
             start_q, start_theta, before = first.q, first.theta, first.iterations
         solution = _solve(stage, start_q, start_theta, p, lower, upper)
         solution = replace(solution, iterations=solution.iterations + before)
         for _ in range(RESTARTS):
-            if solution.success or solution.status != "Solved_To_Acceptable_Level":
+            if solution.success or solution.status != "Solved_To_Acceptable_Level" or options.polish is not None:
                 break
             # IPOPT stopped on its objective-stall test while the Gauss-Newton model still
             # promises a decrease: continue from where it stopped (a fresh barrier and line
@@ -320,14 +325,15 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
             solution = replace(again, iterations=solution.iterations + again.iterations,
                                wall_time=solution.wall_time + again.wall_time)
         if not solution.success:
-            failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}, the Gauss-Newton model still "
-                            f"promises {solution.remaining:.3g} of energy")
+            failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}, not a certified minimum "
+                            f"(exact Newton decrement {solution.remaining:.3g}, tolerance "
+                            f"{options.tolerance * max(1.0, abs(sum(solution.energy.values()))):.3g})")
         q, theta, t_prev = solution.q, solution.theta, t_stage
         total = float(sum(solution.energy.values()))
         reports.append(StageReport(rate, len(t_stage), solution.status, solution.iterations, total,
                                    time.perf_counter() - built, solution.remaining))
         say(f"stage {k + 1}: {rate:g} Hz, {len(t_stage)} frames, {solution.iterations} iterations, "
-            f"energy {total:.6g} ({solution.remaining:.3g} left by the Gauss-Newton model), {solution.status}"
+            f"energy {total:.6g} (exact Newton decrement {solution.remaining:.3g}), {solution.status}"
             f"{'' if solution.success else ' (not converged)'}, {time.perf_counter() - built:.1f} s")
     return _result(stage, solution, t_prev, motion, reports, failures)
 

@@ -10,23 +10,38 @@ p = (vec Y, vec W, vec QBAR): the observations (3J per frame, joint-major), thei
 
 Convergence. IPOPT's first-order test (tol 1e-8 on the gradient) cannot be met here: the
 Hessian's eigenvalues span 1e2 to 5e13 (1.5 s of the walk at 30 Hz), so rounding alone
-leaves gradients of 1e-3 and more at the optimum. A stage has converged when the decrease
-the Gauss-Newton model still promises (:meth:`Stage.remaining_decrease`, the Newton
-decrement, independent of how the unknowns are scaled) is at most ``tolerance`` relative
-to the energy: :class:`problems.smooth.stage_monitor.StageMonitor` checks that during the
-solve and stops IPOPT there
-(status ``CONVERGED``). Why it takes so many iterations (measured on that case): IPOPT's
-line search cuts every Gauss-Newton step to 1/4-1/8; the stiff directions (eigenvalues
-1e4-5e13) are modelled exactly, but along the flat ones (1e2-1e4) the energy curves 57
-times more than the model says (exact Hessian: 32 against 0.57), 99 % of it from the
-ankle-pronation torque smoothness, whose torques move with the contact forces the sole
-heights gate. The exact Hessian does not help: it has 184 negative eigenvalues (down to
--3.3e9), and IPOPT's regularisation then stalls it. That was with Table 6.1's sigma_dtau
-0.001 on the ankle pronation; the smoother's default is calibrated
-(:data:`problems.smooth.smoother.CALIBRATED_SIGMA_DTAU_PRON`, 0.15, which says why), with which a
-30 Hz stage of the first second of the OpenSim or DeepMimic walk (1.5 cm noise) converges
-by the decrement test in 40-50 iterations without the touch factor of
-:mod:`problems.smooth.forces` (default), in 40-70 to about 2e-3 of the energy with it.
+leaves gradients of 1e-3 and more at the optimum. A stage has converged when the exact
+Newton decrement certifies a local minimum (:meth:`Stage.remaining_decrease` with
+``model="exact"``): the exact Hessian (:mod:`problems.smooth.hessian`) positive definite
+over the unknowns off their bounds (the second-order sufficient condition, checked by the
+signs of an unpivoted LDL^T) and g^T H^-1 g / 2, the decrease its quadratic model still
+promises, at most ``tolerance`` relative to the energy (status ``CONVERGED``,
+stage_monitor). Not the Gauss-Newton decrement (the previous test): it leaves out the
+second derivatives of the contact allocation (gates x touch x softplus passes x best
+factor, steep over a few mm), so it misjudges the energy where it matters. Measured at the
+60 Hz stage of the first second of deepmimic_walk-global (code 83ca429, where IPOPT ended
+Solved_To_Acceptable_Level with the Gauss-Newton decrement 1.27 against a tolerance of
+0.40): along the Gauss-Newton step the energy curves 9 times more than that model says (23
+against 2.5; the exact second derivative predicts the change to 3 digits at 1/8 of the step,
+Gauss-Newton by a factor 2), the exact Hessian has 9 negative eigenvalues (to -5.4e4), and
+10 more IPOPT iterations with the exact Hessian lowered the energy by 1.9 (4021.0 ->
+4019.1), more than Gauss-Newton promised: that iterate was not a minimum to the tolerance,
+and no model-only test says so.
+
+The solve: IPOPT with the Gauss-Newton Hessian (cheap: a 16th of the exact one's cost per
+evaluation at 61 frames, 0.21 against 3.5 s) until the monitor finds the Gauss-Newton
+decrement within the tolerance or IPOPT stops; there the certificate is checked. With
+``polish`` ("projected" or "exact"), an uncertified stage is continued from where it
+stopped by a second IPOPT run with that Hessian (at most ``polish_iterations``), checked
+by the certificate at every iterate. ``projected`` is the exact Hessian with each window's
+second-order block of the inverse dynamics projected onto its positive eigenvalues:
+positive semidefinite like Gauss-Newton but at least as curved as the exact Hessian, so
+IPOPT needs no inertia correction. First second of deepmimic_walk-global at 30 Hz (HEAD
+7c1b975 defaults, threads 1): certified in 34 iterations after the continuation pass
+(Gauss-Newton + projected; without the second run: not certified after two Gauss-Newton
+restarts); at 60 Hz (83ca429) not certified within 10 exact or 4 projected iterations
+(the exact decrement stayed near 1, 2.4 tolerances, while the energy fell 0.2-0.4 per
+iteration).
 """
 
 from __future__ import annotations
@@ -39,21 +54,23 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from dynamics.body3d import Body3D
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.mapped import Mapped
-from problems.smooth.stage_monitor import CONVERGED, StageMonitor, recorded_interrupts
+from problems.smooth.newton import HessianCallback, newton_decrement, positive_part
+from problems.smooth.stage_monitor import CONVERGED_GN, HANDOVER, StageMonitor, recorded_interrupts
 from problems.smooth.weights import ContactConstants, Weights
 
-HESSIANS = ("gauss-newton", "exact")
+HESSIANS = ("gauss-newton", "exact", "projected")
 """``exact``: the exact Hessian; ``gauss-newton``: the same without the second derivatives
 of the inverse dynamics in E_root and E_smooth (their J^T Q J part only; every other term
 exact), positive semidefinite there and far cheaper."""
 CHUNK = 32
 """Windows whose inverse-dynamics blocks are multiplied and added at a time (cache-sized)."""
+POLISH_ITERATIONS = 40
+"""IPOPT iterations of the second phase (``polish``) of a stage that the first did not certify."""
 THREADS = min(2, os.cpu_count() or 1)
 """Threads the Hessian blocks are evaluated on by default (the results do not depend on it)."""
 HINGE_FLEX_BOUNDS = (math.radians(-20.0), math.radians(170.0))
@@ -76,40 +93,6 @@ class StageSolution:
     remaining: float
 
 
-class _Hessian(ca.Callback):
-    """hess_lag(x, p, lam_f, lam_g) -> lam_f * (upper triangle of the exact Hessian)."""
-
-    def __init__(self, stage: "Stage"):
-        ca.Callback.__init__(self)
-        self._stage = stage
-        self.construct("smooth_hessian", {})
-
-    def get_n_in(self) -> int:
-        return 4
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return ("x", "p", "lam_f", "lam_g")[i]
-
-    def get_name_out(self, i: int) -> str:
-        return "triu_hess_gamma_x_x"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        s = self._stage
-        return ca.Sparsity.dense((s.n_x, s.n_p, 1, 0)[i], 1)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return self._stage.assembly.sparsity
-
-    def eval(self, arg):
-        x = np.asarray(arg[0]).ravel()
-        p = np.asarray(arg[1]).ravel()
-        lam_f = float(arg[2])
-        return [ca.DM(self._stage.assembly.sparsity, lam_f * self._stage.hessian_nonzeros(x, p))]
-
-
 class Stage:
     """The NLP of one stage (module docstring)."""
 
@@ -118,11 +101,14 @@ class Stage:
                  contact_segments: tuple[str, ...] | None = None, max_iterations: int = 200,
                  tolerance: float = 1e-4, print_level: int = 0, hessian: str = "gauss-newton",
                  ipopt: dict | None = None, threads: int = THREADS,
-                 tilt_prior: tuple[float, float] | None = None):
+                 tilt_prior: tuple[float, float] | None = None, certify: bool = True,
+                 polish: str | None = "projected", polish_iterations: int = POLISH_ITERATIONS):
         T = int(n_frames)
         if hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {HESSIANS}, got {hessian!r}")
-        self.hessian = hessian
+        if polish is not None and (polish not in HESSIANS or not certify):
+            raise ValueError(f"polish must be None or one of {HESSIANS} (with certify), got {polish!r}")
+        self.hessian, self.certify, self.polish = hessian, bool(certify), polish
         self.tolerance = float(tolerance)
         if T < 4:
             raise ValueError(f"a stage needs at least 4 frames, got {T}")
@@ -138,7 +124,7 @@ class Stage:
                                                np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2),
                                                # foot residuals (problems.smooth.foot_terms): weight 1
                                                np.ones(0 if self.fns.foot is None else self.fns.foot.size1_out(0))])
-        exact_blocks = hessian == "exact"
+        exact_blocks = hessian != "gauss-newton" or self.certify
         blocks = window_functions(self.fns, n_q, body.n_v, J, exact=exact_blocks)
         self.threads = int(threads)
         self._frame_h = Mapped(blocks["frame"], T, self.threads, shared=(1,))
@@ -146,6 +132,7 @@ class Stage:
         self._dyn_j = Mapped(blocks["jacobian"], T - 2, self.threads, shared=(3,))
         if exact_blocks:
             self._dyn_h = Mapped(blocks["dynamics"], T - 2, self.threads, shared=(3,))
+        self._inner: tuple[bytes, np.ndarray] | None = None   # the last (x, p) key and its second-order blocks
         self._grav_h = blocks["gravity"]
         self.assembly = HessianAssembly(T, n_q)
         k3 = 3 * n_q + N_THETA
@@ -155,7 +142,7 @@ class Stage:
         terms = sequence_energy(self.fns, *self._split(x, p))
         self._terms = ca.Function("terms", [x, p], [terms[k] for k in TERM_NAMES])
         f = sum(terms.values())
-        self._hessian = _Hessian(self)
+        self._hessian = HessianCallback(self, hessian)
         self._monitor = StageMonitor(self)
         # IPOPT's own tests: first-order optimality (tol 1e-8, scaled) -> Solve_Succeeded; or,
         # its "acceptable" level -> Solved_To_Acceptable_Level, which here is the relative
@@ -164,7 +151,7 @@ class Stage:
         # energy has stopped moving, so its acceptable test is left at IPOPT's default
         # acceptable_dual_inf_tol 1e10 and acceptable_tol set to match); :meth:`solve` then
         # checks that stop against the Gauss-Newton model (:meth:`remaining_decrease`)
-        options = {"ipopt": {"max_iter": int(max_iterations), "tol": 1e-8, "print_level": int(print_level),
+        ipopt_options = {"tol": 1e-8, "print_level": int(print_level),
                              "acceptable_tol": 1e10, "acceptable_obj_change_tol": float(tolerance),
                              "acceptable_iter": 5,
                              "sb": "yes", "linear_solver": "mumps",
@@ -177,10 +164,21 @@ class Stage:
                              # AMD ordering of the banded Hessian: MUMPS's automatic choice
                              # took twice as long per iteration (4 s walk at 120 Hz: 0.8 ->
                              # 0.4 s CPU per search direction)
-                             "mumps_pivot_order": 0, **(ipopt or {})},
-                   "print_time": False, "error_on_fail": False, "hess_lag": self._hessian,
-                   "iteration_callback": self._monitor}
-        self._solver = ca.nlpsol("smooth_stage", "ipopt", {"x": x, "p": p, "f": f}, options)
+                             "mumps_pivot_order": 0, **(ipopt or {})}
+        problem = {"x": x, "p": p, "f": f}
+
+        self._polish_hessian = None if polish is None else HessianCallback(self, polish)
+
+        def solver(name: str, callback: HessianCallback, iterations: int, **extra) -> ca.Function:
+            return ca.nlpsol(name, "ipopt", problem, {
+                "ipopt": {**ipopt_options, "max_iter": int(iterations), **extra}, "print_time": False,
+                "error_on_fail": False, "hess_lag": callback, "iteration_callback": self._monitor})
+
+        self._solver = solver("smooth_stage", self._hessian, max_iterations)
+        # the second phase ends at the certificate (the monitor) or at its cap, not when the
+        # energy falls by less than the tolerance per iteration (it does, long before a minimum)
+        self._polisher = None if polish is None else solver("smooth_stage_polish", self._polish_hessian,
+                                                            polish_iterations, acceptable_obj_change_tol=1e-12)
         self._value = ca.Function("energy", [x, p], [f])
         self._gradient = ca.Function("energy_gradient", [x, p], [f, ca.gradient(f, x)])
 
@@ -229,13 +227,20 @@ class Stage:
         f, g = self._gradient(x, p)
         return float(f), np.asarray(g).ravel()
 
-    def hessian_nonzeros(self, x: np.ndarray, p: np.ndarray, exact: bool | None = None) -> np.ndarray:
+    def hessian_nonzeros(self, x: np.ndarray, p: np.ndarray, exact: bool | str | None = None) -> np.ndarray:
         """Nonzeros of the upper triangle of the stage's Hessian (``assembly.sparsity``):
-        exact or Gauss-Newton as the stage's ``hessian`` says, or as ``exact`` says (exact
-        needs a stage built with ``hessian="exact"``)."""
-        exact = self.hessian == "exact" if exact is None else bool(exact)
-        if exact and self.hessian != "exact":
-            raise ValueError("the exact Hessian needs a stage built with hessian='exact'")
+        as the stage's ``hessian`` says, or as ``exact`` says (True: exact, False:
+        Gauss-Newton, or one of ``HESSIANS``; ``projected``: each window's second-order
+        block of the inverse dynamics (the exact Hessian's part that Gauss-Newton leaves
+        out) projected onto its positive eigenvalues, so the sum is positive semidefinite
+        where Gauss-Newton is and at least as curved; exact and projected need the exact
+        blocks: a stage built with ``certify`` or ``hessian`` not Gauss-Newton)."""
+        mode = self.hessian if exact is None else ("exact" if exact is True else exact or "gauss-newton")
+        if mode not in HESSIANS:
+            raise ValueError(f"exact must be a bool or one of {HESSIANS}, got {exact!r}")
+        if mode != "gauss-newton" and not hasattr(self, "_dyn_h"):
+            raise ValueError("the exact Hessian needs a stage built with certify or hessian='exact'/'projected'")
+        exact = mode != "gauss-newton"
         n_q, T, J = self.body.n_q, self.T, len(self.names)
         X = np.asarray(x[: n_q * T], float).reshape(T, n_q)          # C order = casadi n_q x T
         theta = np.asarray(x[n_q * T:], float)
@@ -264,7 +269,7 @@ class Stage:
             lam[1:] += diff
             lam[:-1] -= diff
             mu = np.concatenate([lam, y[:, n_tau:] * self._root_curvature[n_tau:]], axis=1)
-            inner = self._dyn_h(*windows[:3], theta, mu)[0]
+            inner = self._second_order(windows, theta, mu, mode)
         Jts = Jt[:, :, :n_tau]
         # in chunks of CHUNK windows: the (T-2) k3 x k3 products would be 50-100 MB for 4-8 s
         # at 120 Hz, and adding them from memory made the assembly grow faster than T
@@ -283,85 +288,100 @@ class Stage:
         store[2][:] += np.asarray(self._grav_h(theta))
         return a.nonzeros()
 
+    def _second_order(self, windows, theta, mu, mode: str) -> np.ndarray:
+        """Hess(mu_t . y_t) of each window (T-2, k3, k3), exact or ``projected``; the last
+        (x, p) one is kept (the certificate and IPOPT's Hessian at the same iterate)."""
+        key = b"".join(np.ascontiguousarray(a).tobytes() for a in (*windows[:3], theta, mu))
+        if self._inner is None or self._inner[0] != key:
+            self._inner = (key, self._dyn_h(*windows[:3], theta, mu)[0])
+        inner = self._inner[1]
+        if mode == "projected":
+            inner = positive_part(inner)
+        return inner
+
     def hessian_dense(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The full symmetric Hessian as a dense array (for tests on tiny problems)."""
         upper = np.asarray(ca.DM(self.assembly.sparsity, self.hessian_nonzeros(x, p)).full())
         return upper + np.triu(upper, 1).T
 
-    def remaining_decrease(self, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> float:
-        """g^T H^-1 g / 2 with the Gauss-Newton Hessian H over the unknowns not held at a
-        bound: the energy decrease a Newton step of the Gauss-Newton model still promises
-        at x (energy units; 0 at a stationary point, and unlike the gradient's size
-        independent of how the unknowns are scaled); inf where that is negative (H
-        indefinite along the step: the model is unbounded below)."""
+    def remaining_decrease(self, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+                           model: str | None = None) -> float:
+        """g^T H^-1 g / 2 over the unknowns not held at a bound (nor fixed): the energy
+        decrease a Newton step of the quadratic model with Hessian H still promises at x
+        (energy units; 0 at a stationary point, and unlike the gradient's size independent
+        of how the unknowns are scaled). ``model``: "exact" (the stage's default with
+        ``certify``): H the exact Hessian, inf unless H is positive definite there, so that
+        a small value certifies a local minimum (the second-order sufficient condition, to
+        the tolerance); "gauss-newton" (the default without): H Gauss-Newton, inf where the
+        value is negative."""
+        model = model or ("exact" if self.certify else "gauss-newton")
         _, g = self.value_and_gradient(x, p)
-        held = ((x <= lbx + 1e-9) & (g > 0)) | ((x >= ubx - 1e-9) & (g < 0))
+        held = ((x <= lbx + 1e-9) & (g > 0)) | ((x >= ubx - 1e-9) & (g < 0)) | (lbx >= ubx)
         free = np.flatnonzero(~held)
         sps = self.assembly.sparsity
-        upper = sp.csc_matrix((self.hessian_nonzeros(x, p, exact=False), sps.row(), sps.colind()),
+        upper = sp.csc_matrix((self.hessian_nonzeros(x, p, exact=model), sps.row(), sps.colind()),
                               shape=(self.n_x, self.n_x))
         H = (upper + sp.triu(upper, 1).T).tocsc()[free][:, free]
         H = (H + sp.identity(len(free)) * (1e-12 * max(abs(H.diagonal()).max(), 1.0))).tocsc()
-        value, _ = newton_decrement(H, g[free])
+        value, indefinite = newton_decrement(H, g[free])
         # the terms other than E_root and E_smooth enter exactly, and the robust ones (the
-        # Student-t data term, the support term) curve down away from their minimum, so H
-        # can be indefinite; a NEGATIVE g^T H^-1 g / 2 means the model is unbounded below
-        # along the step and promises no finite decrease (read as "converged" it stopped a
-        # stage far from its optimum: opensim walk-relative, first 0.6 s, -743 after 25
-        # iterations, with the support term)
-        return math.inf if value < 0 else value
+        # Student-t data term, the support term) curve down away from their minimum, so even
+        # the Gauss-Newton H can be indefinite; a NEGATIVE g^T H^-1 g / 2 means the model is
+        # unbounded below along the step and promises no finite decrease (read as
+        # "converged" it stopped a stage far from its optimum: opensim walk-relative, first
+        # 0.6 s, -743 after 25 iterations, with the support term)
+        return math.inf if value < 0 or (model == "exact" and indefinite is not False) else value
 
     # ------------------------------------------------------------------ solving
-    def solve(self, q0: np.ndarray, theta0: np.ndarray, p: np.ndarray, theta_lower: np.ndarray,
-              theta_upper: np.ndarray) -> StageSolution:
-        lbx, ubx = self.bounds(theta_lower, theta_upper)
-        x0 = np.clip(self.pack(q0, theta0), lbx, ubx)
-        start = time.perf_counter()
-        self._monitor.reset((p, lbx, ubx))
+    def _ipopt(self, solver: ca.Function, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+               model: str) -> tuple[np.ndarray, str, int, float | None]:
+        """One IPOPT run watched by the monitor (checking ``model``'s decrement): (x, status,
+        iterations, the certificate where the monitor stopped at a certified iterate, else None)."""
+        self._monitor.reset((p, lbx, ubx), model)
         with recorded_interrupts() as received:
             try:
-                result = self._solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
+                result = solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
             finally:
                 converged, self._monitor.context = self._monitor.converged, None
+        stats = solver.stats()
         if received:
             # a SIGINT during the solve (IPOPT reports it as a failed status): stop the caller
-            raise KeyboardInterrupt(f"stage solve interrupted (IPOPT: {self._solver.stats()['return_status']})")
-        wall = time.perf_counter() - start
-        stats = self._solver.stats()
+            raise KeyboardInterrupt(f"stage solve interrupted (IPOPT: {stats['return_status']})")
         status = str(stats["return_status"])
         if converged is not None and status == "User_Requested_Stop":
             # stopped by the monitor: the iterate it checked (IPOPT returns that one)
-            status, (x, remaining) = CONVERGED, converged
-            x = np.clip(x, lbx, ubx)
-            terms = self.terms(x, p)
-        else:
-            x = np.clip(np.asarray(result["x"]).ravel(), lbx, ubx)
-            terms = self.terms(x, p)
-            remaining = self.remaining_decrease(x, p, lbx, ubx)
+            x, certificate, status = converged
+            return np.clip(x, lbx, ubx), status, int(stats["iter_count"]), certificate
+        if status == "User_Requested_Stop":
+            status = HANDOVER                 # the monitor's other stop (stage_monitor.HANDOVER)
+        return np.clip(np.asarray(result["x"]).ravel(), lbx, ubx), status, int(stats["iter_count"]), None
+
+    def solve(self, q0: np.ndarray, theta0: np.ndarray, p: np.ndarray, theta_lower: np.ndarray,
+              theta_upper: np.ndarray) -> StageSolution:
+        """IPOPT with the stage's Hessian; with ``certify``, a stage counts as converged only
+        where the exact Newton decrement certifies a local minimum (:meth:`remaining_decrease`),
+        and one the first run did not certify is continued from where it stopped by a
+        second run with the ``polish`` Hessian (at most ``polish_iterations``)."""
+        lbx, ubx = self.bounds(theta_lower, theta_upper)
+        x0 = np.clip(self.pack(q0, theta0), lbx, ubx)
+        start = time.perf_counter()
+        x, status, iterations, certificate = self._ipopt(self._solver, x0, p, lbx, ubx, "gauss-newton")
+        if certificate is None and self._polisher is not None:
+            x, status, more, certificate = self._ipopt(self._polisher, x, p, lbx, ubx, "exact")
+            iterations += more
+        terms = self.terms(x, p)
+        remaining = self.remaining_decrease(x, p, lbx, ubx) if certificate is None else certificate
+        wall = time.perf_counter() - start
         q, theta = self.unpack(x)
-        # IPOPT's acceptable level here is the energy no longer moving, which a line search
-        # cutting every step also produces: it counts only if the model agrees
-        success = status in ("Solve_Succeeded", CONVERGED) or (
-            status == "Solved_To_Acceptable_Level" and remaining <= self.tolerance * max(1.0, abs(sum(terms.values()))))
-        return StageSolution(q.copy(), theta.copy(), terms, success, status, int(stats["iter_count"]), wall, remaining)
-
-
-def newton_decrement(H: sp.csc_matrix, rhs: np.ndarray) -> tuple[float, bool]:
-    """(rhs^T H^-1 rhs / 2, whether H is indefinite) for a sparse symmetric H. The natural
-    order without pivoting keeps the band (frames) and the arrow (theta last): 0.2 s for 4 s
-    at 120 Hz against 4 s for SuperLU's default; unpivoted, H = L D L^T with D = diag(U), so
-    the pivots' signs are H's inertia. The pivoted solve is the fallback if that is not
-    accurate (then indefiniteness is not detected here)."""
-    try:
-        lu = spla.splu(H, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-        step = lu.solve(rhs)
-        unpivoted = np.array_equal(lu.perm_r, np.arange(len(rhs))) and np.array_equal(lu.perm_c, lu.perm_r)
-        indefinite = unpivoted and bool(np.any(lu.U.diagonal() < 0))
-    except RuntimeError:                      # an exactly zero pivot
-        step, indefinite = np.full_like(rhs, np.nan), False
-    if not np.all(np.isfinite(step)) or np.linalg.norm(H @ step - rhs) > 1e-8 * np.linalg.norm(rhs):
-        step = spla.spsolve(H, rhs)
-    return float(0.5 * rhs @ step), indefinite
+        energy = abs(sum(terms.values()))
+        if self.certify:
+            success = remaining <= self.tolerance * max(1.0, energy)
+        else:
+            # IPOPT's acceptable level here is the energy no longer moving, which a line search
+            # cutting every step also produces: it counts only if the model agrees
+            success = status in ("Solve_Succeeded", CONVERGED_GN) or (
+                status == "Solved_To_Acceptable_Level" and remaining <= self.tolerance * max(1.0, energy))
+        return StageSolution(q.copy(), theta.copy(), terms, success, status, iterations, wall, remaining)
 
 
 THETA_INDEX = {name: i for i, name in enumerate(THETA_NAMES)}

@@ -26,15 +26,26 @@ own acceptable-level stop needs 5 such iterates in a row and then only says the 
 stalled; this stop says the stage converged (on the 0.5 s walk at 30 Hz, Table 6.1: 31 of
 its 32 iterations, checking at every iterate whose energy changed by less than 10 tolerances,
 9 checks)."""
-CONVERGED = "Converged_Gauss_Newton_Decrement"
-"""The stage's status when the monitor stopped IPOPT at a converged iterate."""
+CONVERGED = "Converged_Exact_Newton_Decrement"
+"""The stage's status when the monitor stopped IPOPT at an iterate the exact Newton decrement
+certifies (a stage built with ``certify``: :meth:`problems.smooth.stage.Stage.remaining_decrease`)."""
+CONVERGED_GN = "Converged_Gauss_Newton_Decrement"
+"""The status of a stage without ``certify`` stopped where the Gauss-Newton decrement is
+within the tolerance (a model's verdict, not a certificate)."""
+HANDOVER = "Gauss_Newton_Decrement_Not_Certified"
+"""Where the Gauss-Newton model says converged and the exact decrement does not: the first
+run stops there and the stage's second (``polish``) run goes on from it."""
 
 
 class StageMonitor(IterationCallback):
     """IPOPT's iteration callback: after every iteration, where the energy changed by less
-    than ``DECREMENT_CHECK`` times the tolerance (relative) since the previous one, the
-    stage's Gauss-Newton decrement (:meth:`Stage.remaining_decrease`) is computed at the
-    iterate; at or below the tolerance IPOPT is stopped there (the stage has converged)."""
+    than ``DECREMENT_CHECK`` times the tolerance (relative) since the previous one, a
+    decrement (:meth:`Stage.remaining_decrease`) is computed at the iterate: the model's the
+    run was started with ("gauss-newton" or "exact"), and where the Gauss-Newton one is
+    within the tolerance on a stage with ``certify``, the exact one too. IPOPT is stopped
+    where the certificate (exact on a stage with ``certify``, else the model's) is within
+    the tolerance (the stage has converged), and, on a stage with a ``polish`` run, where
+    Gauss-Newton is and the certificate is not (``HANDOVER``)."""
 
     def __init__(self, stage):
         IterationCallback.__init__(self, stage.n_x, 0, stage.n_p)
@@ -42,9 +53,10 @@ class StageMonitor(IterationCallback):
         self.reset(None)
         self.construct("smooth_monitor", {})
 
-    def reset(self, context) -> None:
-        """Start of a solve: ``context`` = (p, lbx, ubx) of it (None: checks off)."""
-        self.context, self.previous, self.converged, self.checks = context, None, None, 0
+    def reset(self, context, model: str = "gauss-newton") -> None:
+        """Start of a solve: ``context`` = (p, lbx, ubx) of it (None: checks off), ``model``
+        the decrement checked first."""
+        self.context, self.model, self.previous, self.converged, self.checks = context, model, None, None, 0
 
     def eval(self, arg):
         if self.context is None:
@@ -57,11 +69,18 @@ class StageMonitor(IterationCallback):
         x = np.asarray(arg[0]).ravel()
         p, lbx, ubx = self.context
         self.checks += 1
-        remaining = self._stage.remaining_decrease(x, p, lbx, ubx)
-        if remaining <= scale:
-            self.converged = (x.copy(), remaining)
+        stage = self._stage
+        remaining = stage.remaining_decrease(x, p, lbx, ubx, model=self.model)
+        if remaining > scale:
+            return [0]
+        if self.model == "exact" or not stage.certify:
+            self.converged = (x.copy(), remaining, CONVERGED if self.model == "exact" else CONVERGED_GN)
             return [1]
-        return [0]
+        certificate = stage.remaining_decrease(x, p, lbx, ubx, model="exact")
+        if certificate <= scale:
+            self.converged = (x.copy(), certificate, CONVERGED)
+            return [1]
+        return [1] if stage.polish is not None else [0]
 
 
 @contextmanager

@@ -216,3 +216,20 @@ def test_assembled_hessian_is_casadis_exact_hessian(body, case):
     H = stage.hessian_dense(x, p)
     tolerance = 1e-12 if case == "deep" else 1e-11
     assert np.abs(H - reference).max() <= tolerance * np.abs(reference).max()
+    # "projected" = Gauss-Newton + each window's second-order block's positive part, so it is
+    # at least as curved as the exact Hessian and as Gauss-Newton (both differences PSD)
+    dense = lambda nz: (lambda u: u + np.triu(u, 1).T)(np.asarray(ca.DM(stage.assembly.sparsity, nz).full()))  # noqa: E731
+    projected = dense(stage.hessian_nonzeros(x, p, exact="projected"))
+    gauss_newton = dense(stage.hessian_nonzeros(x, p, exact=False))
+    scale = np.abs(reference).max()
+    assert np.linalg.eigvalsh(projected - H).min() >= -1e-10 * scale
+    assert np.linalg.eigvalsh(projected - gauss_newton).min() >= -1e-10 * scale
+    assert np.abs(projected - H).max() > 1e-6 * scale          # the projection acts here
+    # the certificate: the dense exact Newton decrement where H is positive definite, else inf
+    lbx, ubx = stage.bounds(np.full(8, -10.0), np.full(8, 10.0))
+    g = np.asarray(ca.Function("g", [xs, ps], [ca.gradient(f, xs)])(x, p)).ravel()
+    certificate = stage.remaining_decrease(x, p, lbx, ubx, model="exact")
+    if np.linalg.eigvalsh(reference).min() > 0:
+        assert certificate == pytest.approx(0.5 * g @ np.linalg.solve(reference, g), rel=1e-6)
+    else:
+        assert certificate == math.inf

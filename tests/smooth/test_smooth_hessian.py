@@ -41,8 +41,9 @@ def _relative_error(H: np.ndarray, reference: np.ndarray) -> float:
 
 @pytest.fixture(scope="module")
 def stage(body) -> Stage:
-    """A Gauss-Newton stage of 5 frames on 2 threads."""
-    return Stage(body, NAMES, UP, 5, 30.0, Weights(), contact_segments=("l_foot", "r_foot"), threads=2)
+    """A Gauss-Newton stage of 5 frames on 2 threads (without the exact blocks: no certificate)."""
+    return Stage(body, NAMES, UP, 5, 30.0, Weights(), contact_segments=("l_foot", "r_foot"), threads=2,
+                 certify=False, polish=None)
 
 
 def test_gauss_newton_hessian_is_casadis(body, stage, window_case):

@@ -1,18 +1,20 @@
 """Stage start and stop: the cubic-spline interpolation between stages (against slerp) and
-the converged-stage stop by the Gauss-Newton decrement (issue 12 items 6 and 7)."""
+the converged-stage stop by the exact Newton decrement's certificate (issue 12 items 1, 6, 7)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import replace
 
+import casadi as ca
 import numpy as np
 import pytest
 
 from dynamics.body3d import Body3D
 from dynamics.body3d.params import BodyParams
 from problems.smooth.resample import resample_poses
-from problems.smooth.stage import CONVERGED, Stage
+from problems.smooth.stage import Stage
+from problems.smooth.stage_monitor import CONVERGED
 from problems.smooth.weights import Weights
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -76,12 +78,14 @@ def test_short_sources_fall_back_to_slerp_and_bad_methods_are_refused():
 
 
 @pytest.mark.slow
-def test_a_converged_stage_stops_on_the_gauss_newton_decrement():
+def test_a_converged_stage_stops_on_the_certificate():
     """A body standing still, observed at its own landmarks, from a perturbed start, with
     the dynamics terms' deviations 1000x Table 6.1's (the contact-gated torques make the
     real energy converge slowly, module docstring of the stage; this test is about the
     stop): IPOPT's first-order test (tol 1e-8) is not met; the monitor stops the stage at
-    the first iterate whose Gauss-Newton decrement is within the tolerance, and says so."""
+    the first iterate whose Gauss-Newton decrement is within the tolerance where the exact
+    Newton decrement certifies a minimum (the exact Hessian positive definite there, checked
+    here by a dense eigensolve, and g^T H^-1 g / 2 within the tolerance), and says so."""
     body = Body3D(BodyParams(1.7, 70.0, "male"))
     names = ("pelvis", "l_knee", "r_knee", "l_ankle", "r_ankle", "l_toe", "r_toe", "neck")
     T = 6
@@ -104,4 +108,12 @@ def test_a_converged_stage_stops_on_the_gauss_newton_decrement():
     energy = sum(sol.energy.values())
     assert sol.status == CONVERGED and sol.success, (sol.status, sol.iterations, sol.remaining, energy)
     assert sol.remaining <= stage.tolerance * max(1.0, energy)
+    x = stage.pack(sol.q, sol.theta)
+    lbx, ubx = stage.bounds(lower, upper)
+    _, g = stage.value_and_gradient(x, p)
+    free = np.flatnonzero(lbx < ubx)
+    upper_h = np.asarray(ca.DM(stage.assembly.sparsity, stage.hessian_nonzeros(x, p, exact=True)).full())
+    H = (upper_h + np.triu(upper_h, 1).T)[np.ix_(free, free)]
+    assert np.linalg.eigvalsh(H).min() > 0
+    assert sol.remaining == pytest.approx(0.5 * g[free] @ np.linalg.solve(H, g[free]), rel=1e-6)
     assert sol.iterations < 60
