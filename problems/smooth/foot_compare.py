@@ -11,8 +11,9 @@ mm/frame^2), the sole-point skate, float and penetration against the estimated p
 (deg), RMS root force (% of body weight), on a clip with force plates each foot's vertical
 GRF correlation and stance-peak error against them, the stage's status, iterations and CPU
 time, and every energy term at the result; first, on world-frame clips, the error of the smoother's
-start plane (:func:`start_plane_error`) and the clean clip's own sole skate, float and
-penetration (:func:`clean_scores`).
+start plane (:func:`start_plane_error`), the clean clip's own sole skate, float and
+penetration (:func:`clean_scores`) and the fitted soles' depth below the foot landmarks of
+the track and of the clean clip (:func:`sole_depths`).
 """
 
 from __future__ import annotations
@@ -61,6 +62,30 @@ def start_plane_error(motion: Motion) -> tuple[float, float]:
     pelvis = np.asarray(motion.reference_positions)[:, motion.names.index("pelvis")]
     truth = motion.reference_ground
     return metrics.angle_deg(plane[0], truth[0]), metrics.ground_offset_error_mm(plane, truth, pelvis, pelvis)
+
+
+def sole_depths(motion: Motion, clean: bool = False) -> dict[str, float]:
+    """Median over frames (mm) of each foot landmark's height (heel, toe; along ``up``) above
+    the mean of the body's sole points at that end of the foot (``l_heel`` etc.), in the
+    3 Hz kinematic fit of the track (``clean``: of the clean reference): where the fitted
+    body puts the floor under the foot landmarks. The smoother's plane sits on these soles,
+    so an error in this depth is an error of the plane's offset."""
+    if clean:
+        motion = replace(motion, positions=np.asarray(motion.reference_positions), confidence=None)
+    fit = fit_motion(motion, smoothness=smoother.INIT_SMOOTHNESS_S)
+    body, q = fit.body, fit.q
+    up = np.asarray(motion.up, float) / np.linalg.norm(motion.up)
+    T = len(q)
+    C = np.asarray(body.contact_points.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0) @ up
+    P = np.asarray(body.landmarks.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0) @ up
+    names = list(body.contact_point_names)
+    out = {}
+    for side in "lr":
+        for end in ("heel", "toe"):
+            points = [k for k, n in enumerate(names) if n.startswith(f"{side}_foot_{end}")]
+            landmark = P[:, body.landmark_names.index(f"{side}_{end}")]
+            out[f"{side}_{end}"] = 1000.0 * float(np.median(landmark - C[:, points].mean(axis=1)))
+    return out
 
 
 def clean_scores(motion: Motion) -> dict:
@@ -127,9 +152,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if motion.reference_ground is not None and not motion.root_relative:
         angle, offset = start_plane_error(motion)
         truth = clean_scores(motion)
+        depth = lambda d: ", ".join(f"{k} {v:.1f}" for k, v in d.items())  # noqa: E731
         print(f"{args.clip}: start plane {angle:.2f} deg off, offset error {offset:.1f} mm; the clean clip's own "
               f"sole skate {truth['skate_sole_mm']:.2f}, float {truth['float_sole_mm']:.2f}, "
-              f"penetration {truth['penetration_sole_mm']:.2f} mm (true plane)", flush=True)
+              f"penetration {truth['penetration_sole_mm']:.2f} mm (true plane); foot landmarks above the fitted "
+              f"soles (mm): track {depth(sole_depths(motion))}; clean {depth(sole_depths(motion, clean=True))}",
+              flush=True)
     floor = "" if args.share_floor is None else f", share floor {args.share_floor:g}"
     dforce = args.dforce if args.dforce > 0 else None
     variants = [(f"foot terms slide {args.slide:g} m/s, height {args.height:g} m{floor}, force smoothness "

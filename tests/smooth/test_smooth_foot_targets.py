@@ -105,3 +105,14 @@ def test_bad_input_is_one_line_exit_2(argv, capsys, tmp_path):
     assert foot_compare.main(["--corpus", str(DATA_DIR)] + argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("error") and "Traceback" not in err
+
+
+def test_sole_depths_of_the_clean_walk_are_its_foot_box():
+    """The DeepMimic heel landmark is the middle of the foot box's bottom-back edge, so the
+    clean clip's fitted heel soles sit at it (measured 0.0 mm both sides on the whole corpus
+    clip), and the noisy track's fit puts them elsewhere (23.7 / 55.4 mm on the whole clip)."""
+    clean = read_motion(DATA_DIR / "deepmimic_walk.h5")
+    motion = foot_compare.cut(build_clip(clean, "deepmimic_walk", "global", 0).motion, 1.0)
+    depths = foot_compare.sole_depths(motion, clean=True)
+    assert set(depths) == {"l_heel", "l_toe", "r_heel", "r_toe"}
+    assert abs(depths["l_heel"]) <= 1.0 and abs(depths["r_heel"]) <= 1.0, depths
