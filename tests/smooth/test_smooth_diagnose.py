@@ -108,10 +108,10 @@ def test_clean_walk_does_not_reject_the_truth_by_the_foot_terms(clean_walk):
 def test_clean_walk_force_smoothness_and_grf_match_the_truth(clean_walk):
     """Issue 12 item 5's GRF check at the truth: the default contact model's per-foot
     vertical force on the clean OpenSim walk (3 Hz fit, true ground) follows the plates (r >=
-    0.9, stance peak within 5 %; measured at HEAD of this test: r 0.946 / 0.997, peaks 1.9 / 1.4 %
-    with the smoother's weights), so the corrupted copy's misses are the smoother's, not the
-    model's; the feet's force smoothness at the truth is of the order of its 6 channels, not
-    hundreds per frame."""
+    0.9, stance peak within 5 %; measured at 7c1b975: r 0.946 / 0.997, peaks 1.9 / 1.4 %,
+    Table 6.1's weights and the smoother's alike), so the corrupted copy's misses are the
+    smoother's, not the model's; the feet's force smoothness at the truth is of the order of
+    its 6 channels, not hundreds per frame (0.847 per frame)."""
     _, _, foot, grf = clean_walk
     for side in ("left", "right"):
         assert grf[f"grf_corr_{side}"] >= 0.9, grf
