@@ -3,7 +3,8 @@ on one corpus case (issue 12 items 4-5: why it can end worse than its own start)
 
 The case: the corpus clip ``NAME`` (:mod:`problems.smooth.corpus`, seed 0) cut to its first
 ``--seconds`` (the same corruption as the corpus clip's first frames), smoothed in ONE stage
-at its data rate (``--iterations``, ``--threads``; default options otherwise). Printed:
+at its data rate (``--iterations``, ``--threads``; default options otherwise, ``--weight
+NAME=VALUE`` replaces a number of the default weights: how a weight moves the result). Printed:
 
 * MPJPE (mm) and acceleration error (mm/frame^2) against the clean clip of the input, the
   smoother's start (its 3 Hz kinematic fit), the result and the Butterworth baseline;
@@ -32,7 +33,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from problems.common.cli import Parser
+from problems.common.cli import Parser, name_values
 from problems.contact.data import tilt_angles
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.lengths import estimate_lengths
@@ -96,8 +97,22 @@ def _joints(body, q: np.ndarray, names: Sequence[str]) -> np.ndarray:
     return landmarks[:, [body.landmark_names.index(n) for n in names]]
 
 
-def report(case: str, seconds: float, iterations: int, threads: int, seed: int = 0) -> list[str]:
-    """The lines of the module docstring for corpus case ``case`` (e.g. deepmimic_run-global)."""
+def default_options(rate_hz: float, iterations: int, threads: int, weights: Mapping[str, float] | None = None):
+    """The smoother's default options at ``rate_hz``, with scalar fields of its default
+    :class:`problems.smooth.weights.Weights` (given at 30 Hz) replaced by ``weights``
+    (name -> value); raises ValueError for a name that is not such a field or a bad value."""
+    from problems.smooth import smoother
+    options = smoother.SmoothOptions(rate_hz=rate_hz, max_iterations=iterations, threads=threads)
+    for name in weights or {}:
+        if name == "rate_hz" or not isinstance(getattr(options.weights, name, None), (int, float)):
+            raise ValueError(f"--weight {name}: not a number field of the smoother's Weights")
+    return replace(options, weights=replace(options.weights, **dict(weights or {})))
+
+
+def report(case: str, seconds: float, iterations: int, threads: int, seed: int = 0,
+           weights: Mapping[str, float] | None = None) -> list[str]:
+    """The lines of the module docstring for corpus case ``case`` (e.g. deepmimic_run-global);
+    ``weights``: see :func:`default_options`."""
     from problems.smooth import smoother
     from problems.smooth.resample import observations_at, stage_times
     from problems.smooth.stage import Stage
@@ -106,10 +121,11 @@ def report(case: str, seconds: float, iterations: int, threads: int, seed: int =
     clip = build_clip(read_motion(DATA_DIR / f"{clean_name}.h5"), clean_name, variant, seed)
     m = first_seconds(clip.motion, seconds)
     names, C = list(m.names), np.asarray(m.reference_positions)
-    options = smoother.SmoothOptions(rate_hz=m.fps, max_iterations=iterations, threads=threads)
+    options = default_options(m.fps, iterations, threads, weights)
     begin = time.perf_counter()
     result = smoother.smooth_motion(m, options)
-    lines = [f"{case}, first {seconds:g} s ({m.n_frames} frames at {m.fps:g} Hz), one stage: "
+    lines = [f"{case}, first {seconds:g} s ({m.n_frames} frames at {m.fps:g} Hz)"
+             + "".join(f", {k} = {v:g}" for k, v in (weights or {}).items()) + ", one stage: "
              f"{result.stages[-1].solver_status}, {result.iterations} iterations, "
              f"{time.perf_counter() - begin:.1f} s; status {result.status}"]
     R = np.asarray(result.joints)[:, [list(result.joint_names).index(n) for n in names]]
@@ -163,10 +179,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=1.0, help="first seconds of the case (default %(default)s)")
     parser.add_argument("--iterations", type=int, default=60, help="IPOPT iterations of the stage (default %(default)s)")
     parser.add_argument("--threads", type=int, default=1, help="the smoother's Hessian threads (default %(default)s)")
+    parser.add_argument("--weight", action="append", metavar="NAME=VALUE",
+                        help="replace a number of the smoother's default Weights, given at 30 Hz in their units "
+                             "(e.g. sigma_e=0.03 m, sigma_rtau=0.1 N m/kg, sigma_rf=0.5 m/s^2); repeatable")
     args = parser.parse_args(argv)
     if not (math.isfinite(args.seconds) and args.seconds > 0) or args.iterations < 1 or args.threads < 1:
         parser.error("need --seconds > 0, --iterations >= 1 and --threads >= 1")
-    for line in report(args.case, args.seconds, args.iterations, args.threads):
+    try:
+        weights = name_values(args.weight, "--weight")
+        default_options(30.0, args.iterations, args.threads, weights)
+    except ValueError as exc:
+        parser.error(str(exc))
+    for line in report(args.case, args.seconds, args.iterations, args.threads, weights=weights):
         print(line, flush=True)
     return 0
 

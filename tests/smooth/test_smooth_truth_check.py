@@ -9,7 +9,7 @@ import pytest
 from problems.mocap.motion import JOINT_NAMES
 from problems.mocap.motion_file import read_motion
 from problems.smooth.corpus import DATA_DIR
-from problems.smooth.truth_check import acceleration, first_seconds, group_lines, main
+from problems.smooth.truth_check import acceleration, default_options, first_seconds, group_lines, main
 
 
 def test_first_seconds_cuts_positions_and_the_clean_clip():
@@ -23,6 +23,14 @@ def test_first_seconds_cuts_positions_and_the_clean_clip():
     assert short.reference_grf["left"]["force"].shape == (short.n_frames, 3)
     assert np.array_equal(short.reference_grf["right"]["cop"], plates.reference_grf["right"]["cop"][:short.n_frames],
                           equal_nan=True)
+
+
+def test_default_options_replace_weights():
+    options = default_options(30.0, 5, 1, {"sigma_e": 0.03, "sigma_rtau": 0.1})
+    base = default_options(30.0, 5, 1)
+    assert options.weights.sigma_e == 0.03 and options.weights.sigma_rtau == 0.1
+    assert options.weights.sigma_rf == base.weights.sigma_rf and options.contact == base.contact
+    assert dict(options.weights.sigma_dtau) == dict(base.weights.sigma_dtau)
 
 
 def test_group_lines_by_hand():
@@ -43,7 +51,12 @@ def test_group_lines_by_hand():
 
 
 @pytest.mark.parametrize("argv", [["--case", "nope-global"], ["--case", "deepmimic_run-global", "--seconds", "0"],
-                                  ["--case", "deepmimic_run-global", "--threads", "0"]])
+                                  ["--case", "deepmimic_run-global", "--threads", "0"],
+                                  ["--case", "deepmimic_run-global", "--weight", "sigma_e"],
+                                  ["--case", "deepmimic_run-global", "--weight", "sigma_e=abc"],
+                                  ["--case", "deepmimic_run-global", "--weight", "sigma_nope=1"],
+                                  ["--case", "deepmimic_run-global", "--weight", "sigma_dtau=1"],
+                                  ["--case", "deepmimic_run-global", "--weight", "sigma_e=-0.01"]])
 def test_bad_input_exit_2(argv, capsys):
     with pytest.raises(SystemExit) as info:
         main(argv)
