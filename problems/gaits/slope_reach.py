@@ -5,7 +5,9 @@ table's +4.3 deg column), the table's own search (:func:`problems.gaits.table_po
 its settings and knee sequences, warm from the last solved step's payload with its
 multipliers) is repeated at rising slopes, same speed and step length: steps of ``--step``
 deg up to ``--to``, a failed step halved (``--halvings`` times) from the last solved slope.
-Recorded per start point: the highest slope solved (both gates, as in the table), the first
+With ``--knee-sequence winner`` only the start row's own sequence climbs (its iterate and
+multipliers, the step's whole budget), which says where that family ends rather than
+splitting the budget with a sequence that has no solved neighbour. Recorded per start point: the highest slope solved (both gates, as in the table), the first
 that failed, and per step every candidate's IPOPT status and each control's value, bound and
 bound multiplier at its final iterate (:func:`problems.gaits.bound_check.candidate_report`).
 
@@ -27,7 +29,10 @@ import math
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any, Callable, Sequence
+
+import numpy as np
 
 from ocp.sweep_store import load_payload, payload_name
 from problems.common.atomic import atomic_path
@@ -35,7 +40,8 @@ from problems.common.cli import Parser, fail, output_dir_problem
 from problems.gaits.bound_check import candidate_report, parse_point, strict_json
 from problems.gaits.candidates import candidate_requests
 from problems.gaits.stored import read_table, table_config
-from problems.gaits.table_points import AXES, pack_payload, point_request, search_point
+from problems.gaits.table_points import (AXES, pack_payload, point_request, search_point, unpack_duals,
+                                         unpack_payload_sources)
 
 PASSIVE = ("kK1", "dK1", "dTo")
 """The passive-element controls whose lower bound 0 the KW table keeps (issue 16 item 2)."""
@@ -56,6 +62,19 @@ def passive_summary(entry: dict | None) -> dict[str, Any]:
         return {}
     return {n: {k: entry["controls"][n][k] for k in ("value", "on_bound", "multiplier")}
             for n in PASSIVE if n in entry["controls"]}
+
+
+def winner_only(payload, sequences: tuple[str, ...], sequence: str):
+    """The table payload ``payload`` of a point whose candidates were ``sequences``, re-packed
+    for a search of ``sequence`` alone: its iterate and, when stored for it, its
+    multipliers (``pack_payload``'s layout with one candidate)."""
+    point, found = unpack_payload_sources(payload)
+    k = sequences.index(sequence)
+    if k >= len(found) or found[k] is None:
+        raise ValueError(f"the stored payload has no {sequence} iterate")
+    duals = unpack_duals(payload)
+    lam_g, lam_x = (duals[1], duals[2]) if duals is not None and duals[0] == k else (np.zeros(0), np.zeros(0))
+    return pack_payload(point, [SimpleNamespace(w=found[k][1], lam_g=lam_g, lam_x=lam_x)], [None], 0)
 
 
 def climb(config, start: dict, warm, step: float, top: float, halvings: int, budget_s: float,
@@ -132,6 +151,10 @@ def parser() -> Parser:
     p.add_argument("--to", type=float, default=4.3, help="highest slope to try (deg); default 4.3")
     p.add_argument("--step", type=float, default=0.5, help="slope step (deg) between tries; default 0.5")
     p.add_argument("--halvings", type=int, default=1, help="halvings of a failed step (>= 0); default 1")
+    p.add_argument("--knee-sequence", choices=("table", "winner"), default="table",
+                   help="table: every knee sequence of the table's setting at each step, as the table searches; "
+                        "winner: only the start row's own (winning) sequence, from its iterate and multipliers "
+                        "(the whole budget for it); default table")
     p.add_argument("--budget", type=float, default=60.0, help="wall-time budget per step in s (all knee sequences); "
                                                               "default 60")
     p.add_argument("--max-seconds", type=float, default=math.inf,
@@ -174,17 +197,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     if problem := output_dir_problem(out):
         fail(problem)
     config = table_config(table, "kneed")
+    sequences = config.walker.candidates(config.knee_sequence)
     out.mkdir(parents=True, exist_ok=True)
     for start in starts:
         path = out / point_name(start)
         if path.exists():
             continue
-        report = climb(config, start, load_payload(args.table / "table.warm" / payload_name(start)), args.step,
-                       args.to, args.halvings, args.budget, t_start + args.max_seconds)
+        warm, climber = load_payload(args.table / "table.warm" / payload_name(start)), config
+        if args.knee_sequence == "winner":
+            k = next(k for k in range(len(table["status"])) if all(abs(float(table[a][k]) - start[a]) < 1e-9
+                                                                    for a in AXES))
+            climber = dataclasses.replace(config, knee_sequence=str(table["knee_sequence"][k]))
+            warm = winner_only(warm, sequences, climber.knee_sequence)
+        report = climb(climber, start, warm, args.step, args.to, args.halvings, args.budget,
+                       t_start + args.max_seconds)
         if report is None:
             print(f"stopped: --max-seconds {args.max_seconds:g} reached before {path.name} was done")
             break
-        report["settings"] = dataclasses.asdict(config)
+        report["settings"] = dict(dataclasses.asdict(climber), climb_knee_sequence=args.knee_sequence)
         with atomic_path(path) as tmp:
             tmp.write_text(json.dumps(strict_json(report), indent=1, allow_nan=False) + "\n", encoding="utf-8")
         write_summary(out)

@@ -83,3 +83,17 @@ def test_bad_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path):
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_winner_only_repacks_the_winning_iterate_and_its_multipliers():
+    from problems.gaits.slope_reach import winner_only
+    from problems.gaits.table_points import pack_payload, unpack_duals
+    point = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 2.15}
+    sr = SimpleNamespace(w=np.arange(4.0), lam_g=np.array([7.0, 8.0]), lam_x=np.array([9.0, 1.0, 2.0, 3.0]))
+    payload = pack_payload(point, [sr, None], [None, None], 0)
+    one = winner_only(payload, ("strike-release", "bent-contact"), "strike-release")
+    (got_point, found), duals = unpack_payload_sources(one), unpack_duals(one)
+    assert got_point == point and len(found) == 1 and np.array_equal(found[0][1], sr.w)
+    assert duals[0] == 0 and np.array_equal(duals[1], sr.lam_g) and np.array_equal(duals[2], sr.lam_x)
+    with pytest.raises(ValueError, match="no bent-contact iterate"):
+        winner_only(payload, ("strike-release", "bent-contact"), "bent-contact")
