@@ -60,7 +60,7 @@ from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequen
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.mapped import Mapped
 from problems.smooth.newton import HessianCallback, newton_decrement, positive_part
-from problems.smooth.stage_monitor import CONVERGED_GN, HANDOVER, StageMonitor, recorded_interrupts
+from problems.smooth.stage_monitor import CONVERGED, CONVERGED_GN, HANDOVER, StageMonitor, recorded_interrupts
 from problems.smooth.weights import ContactConstants, Weights
 
 HESSIANS = ("gauss-newton", "exact", "projected")
@@ -336,13 +336,15 @@ class Stage:
     def _ipopt(self, solver: ca.Function, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
                model: str) -> tuple[np.ndarray, str, int, float | None]:
         """One IPOPT run watched by the monitor (checking ``model``'s decrement): (x, status,
-        iterations, the certificate where the monitor stopped at a certified iterate, else None)."""
+        iterations, the certificate where the monitor computed it at the iterate it stopped
+        at, else None)."""
         self._monitor.reset((p, lbx, ubx), model)
         with recorded_interrupts() as received:
             try:
                 result = solver(x0=x0, p=p, lbx=lbx, ubx=ubx)
             finally:
                 converged, self._monitor.context = self._monitor.converged, None
+                uncertified = self._monitor.uncertified
         stats = solver.stats()
         if received:
             # a SIGINT during the solve (IPOPT reports it as a failed status): stop the caller
@@ -352,8 +354,10 @@ class Stage:
             # stopped by the monitor: the iterate it checked (IPOPT returns that one)
             x, certificate, status = converged
             return np.clip(x, lbx, ubx), status, int(stats["iter_count"]), certificate
-        if status == "User_Requested_Stop":
-            status = HANDOVER                 # the monitor's other stop (stage_monitor.HANDOVER)
+        if uncertified is not None and status == "User_Requested_Stop":
+            # the monitor's other stop (stage_monitor.HANDOVER): its iterate and certificate
+            x, certificate = uncertified
+            return np.clip(x, lbx, ubx), HANDOVER, int(stats["iter_count"]), certificate
         return np.clip(np.asarray(result["x"]).ravel(), lbx, ubx), status, int(stats["iter_count"]), None
 
     def solve(self, q0: np.ndarray, theta0: np.ndarray, p: np.ndarray, theta_lower: np.ndarray,
@@ -366,7 +370,7 @@ class Stage:
         x0 = np.clip(self.pack(q0, theta0), lbx, ubx)
         start = time.perf_counter()
         x, status, iterations, certificate = self._ipopt(self._solver, x0, p, lbx, ubx, "gauss-newton")
-        if certificate is None and self._polisher is not None:
+        if status != CONVERGED and self._polisher is not None:
             x, status, more, certificate = self._ipopt(self._polisher, x, p, lbx, ubx, "exact")
             iterations += more
         terms = self.terms(x, p)

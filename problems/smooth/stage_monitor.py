@@ -34,7 +34,9 @@ CONVERGED_GN = "Converged_Gauss_Newton_Decrement"
 within the tolerance (a model's verdict, not a certificate)."""
 HANDOVER = "Gauss_Newton_Decrement_Not_Certified"
 """Where the Gauss-Newton model says converged and the exact decrement does not: the first
-run stops there and the stage's second (``polish``) run goes on from it."""
+run stops there (as it did before the certificate: going on with Gauss-Newton did not
+certify the 1 s walk's 30 Hz stage after two restarts) and the stage's second (``polish``)
+run, if any, goes on from it; without one the stage ends not converged."""
 
 
 class StageMonitor(IterationCallback):
@@ -44,8 +46,8 @@ class StageMonitor(IterationCallback):
     run was started with ("gauss-newton" or "exact"), and where the Gauss-Newton one is
     within the tolerance on a stage with ``certify``, the exact one too. IPOPT is stopped
     where the certificate (exact on a stage with ``certify``, else the model's) is within
-    the tolerance (the stage has converged), and, on a stage with a ``polish`` run, where
-    Gauss-Newton is and the certificate is not (``HANDOVER``)."""
+    the tolerance (the stage has converged), and where Gauss-Newton is and the certificate
+    is not (``HANDOVER``)."""
 
     def __init__(self, stage):
         IterationCallback.__init__(self, stage.n_x, 0, stage.n_p)
@@ -57,6 +59,7 @@ class StageMonitor(IterationCallback):
         """Start of a solve: ``context`` = (p, lbx, ubx) of it (None: checks off), ``model``
         the decrement checked first."""
         self.context, self.model, self.previous, self.converged, self.checks = context, model, None, None, 0
+        self.uncertified = None
 
     def eval(self, arg):
         if self.context is None:
@@ -80,7 +83,8 @@ class StageMonitor(IterationCallback):
         if certificate <= scale:
             self.converged = (x.copy(), certificate, CONVERGED)
             return [1]
-        return [1] if stage.polish is not None else [0]
+        self.uncertified = (x.copy(), certificate)
+        return [1]
 
 
 @contextmanager

@@ -115,5 +115,6 @@ def test_a_converged_stage_stops_on_the_certificate():
     upper_h = np.asarray(ca.DM(stage.assembly.sparsity, stage.hessian_nonzeros(x, p, exact=True)).full())
     H = (upper_h + np.triu(upper_h, 1).T)[np.ix_(free, free)]
     assert np.linalg.eigvalsh(H).min() > 0
+    H += np.eye(len(free)) * 1e-12 * np.abs(np.diag(H)).max()      # remaining_decrease's shift
     assert sol.remaining == pytest.approx(0.5 * g[free] @ np.linalg.solve(H, g[free]), rel=1e-6)
     assert sol.iterations < 60
