@@ -269,7 +269,7 @@ def markdown(report: dict) -> str:
     if report.get("feasible"):
         lines += ["## Bent-contact gaits under the walker's bounds (gains >= 0)", "",
                   "Zero-cost solve from the relaxed optimum (gains clipped), then cost (4.9) from what it found.", "",
-                  "| variant | km/h, m, deg | feasibility: IPOPT, its | cost: IPOPT, its, cost | judge | controls at 0 |",
+                  "| variant | km/h, m, deg | feasibility: IPOPT | cost: IPOPT, its, cost | judge | controls at 0 |",
                   "|---|---|---|---|---|---|"]
         for r in report["feasible"]:
             if "skipped" in r:
@@ -281,8 +281,8 @@ def markdown(report: dict) -> str:
                                          f"{', max mult. %.3g' % j['max_floquet'] if j['max_floquet'] else ''})")
             zero = ", ".join(k for k, v in r.get("controls", {}).items() if abs(v) <= 1e-6)
             cost = (f"{r['cost_status']}, {r['cost_iterations']}, {r['cost']:.4g}" if "cost_status" in r else "-")
-            feasibility = (f"{r['feasibility_status']}, {r['feasibility_iterations']}" if "feasibility_status" in r
-                           else "(direct)")
+            feasibility = (f"{r['feasibility_status']}, {r['feasibility_iterations']} its, {r['feasibility_s']:.0f} s, "
+                           f"violation {r['feasibility_violation']:.2g}" if "feasibility_status" in r else "(direct)")
             lines.append(f"| {r['variant']} | {', '.join(f'{v:g}' for v in r['point'])} | {feasibility} | {cost} | "
                          f"{verdict} | {zero} |")
     return "\n".join(lines) + "\n"
