@@ -19,7 +19,12 @@ Procedure:
    accelerations; on 0.5 s of the walk the 60 Hz stage started at energy 1.18e6 from the
    slerped 30 Hz solution, 2.5e4 from the spline, and took 102 / 51 iterations).
    Observations sit on the stage frame nearest to them; the weak pose prior pulls the joints toward the kinematic fit at the stage's frames. A
-   stage that stalls with decrease still promised is restarted (``RESTARTS``).
+   stage that stalls with decrease still promised is restarted (``RESTARTS``). The result is
+   "solved" when the LAST stage's optimum is certified (the exact Newton decrement,
+   :mod:`problems.smooth.stage`); earlier stages only start the next one (first 0.5 s of
+   deepmimic_walk-global to 60 Hz: the 30 Hz stage ends 0.223 against its tolerance 0.178,
+   the 60 Hz stage from it is certified in 10 iterations), and each stage's status is
+   reported.
 
 Contact is limited by default to the 8 sole points (``SmoothOptions.contact_segments``): the
 exact Hessian of the inverse dynamics is the cost of every iteration, and the other 80
@@ -281,7 +286,8 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
     reports: list[StageReport] = []
     failures: list[str] = []
     stage = solution = p = None
-    for k, rate in enumerate(stage_rates(motion.fps, options.rate_hz, options.staged)):
+    rates = stage_rates(motion.fps, options.rate_hz, options.staged)
+    for k, rate in enumerate(rates):
         t_stage = stage_times(duration, rate)
         if len(t_stage) < MIN_FRAMES:
             raise SmoothInputError(f"too short to smooth: {duration:.3f} s gives {len(t_stage)} frames "
@@ -324,7 +330,9 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
             again = _solve(stage, solution.q, solution.theta, p, lower, upper)
             solution = replace(again, iterations=solution.iterations + again.iterations,
                                wall_time=solution.wall_time + again.wall_time)
-        if not solution.success:
+        if not solution.success and k == len(rates) - 1:
+            # the result is the last stage's optimum: it must be certified; an earlier stage only
+            # starts the next (like the continuation pass), and its status is in the report
             failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}, not a certified minimum "
                             f"(exact Newton decrement {solution.remaining:.3g}, tolerance "
                             f"{options.tolerance * max(1.0, abs(sum(solution.energy.values()))):.3g})")
