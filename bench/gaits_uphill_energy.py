@@ -13,6 +13,9 @@ Parts (each writes its entry of results/bench/gaits_uphill_energy.json and the .
   does, see ``--help``); the judged optima are stored in gaits_uphill_energy.npz.
 * ``audit``: the energy audit of every stored optimum that the judge passes or whose
   stride re-simulates (the audit's own balance residual says whether it is exact).
+* ``table``: the energy budget of every solved gait of the committed KW table
+  (``TABLE``, its stored transcriptions; gains >= 0), medians per slope: where the
+  energy of the climb comes from while the bounds hold.
 * ``feasible``: the walker's own bounds (gains >= 0) with zero cost, from a stored
   relaxed optimum (gains clipped to their bounds): does a bent-contact gait with
   nonnegative gains exist at that point at all? If IPOPT finds one, the cost (4.9) is
@@ -44,7 +47,7 @@ from problems.gaits.stored import read_table, stored_iterate, table_config
 from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
 
 CAP_S = 60.0
-PARTS = ("optima", "audit", "feasible")
+PARTS = ("optima", "audit", "feasible", "table")
 FEASIBLE_POINTS = ((5.0, 1.0, 2.7), (5.0, 1.0, 3.2), (5.0, 1.0, 4.3), (5.0, 0.8, 4.3))
 """Points of the ``feasible`` part (km/h, m, deg): the last slope the bounded chain
 reached (2.7: a check that the test finds what is known to exist) and beyond."""
@@ -141,6 +144,41 @@ def run_audit(store: dict) -> dict:
         except RuntimeError as exc:   # NoHeelStrike is one
             entry["simulated"] = dict(error=str(exc))
         out[key] = entry
+    return out
+
+
+TABLE = Path(__file__).resolve().parents[1] / "results" / "gaits" / "kneed" / "table.csv"
+TABLE_TERMS = {"torso": ("torso_spring", "torso_damper"), "stance knee": ("stance_knee_spring", "stance_knee_damper"),
+               "swing knee": ("swing_knee_spring", "swing_knee_damper"), "hip": ("hip_spring",)}
+
+
+def run_table(table_csv: Path = TABLE) -> dict:
+    """Per slope (deg) of the table's solved rows: how many, and the median per step of the
+    climb, each joint's work, the impulse, the collision, the knee strikes, the impulse's
+    share of the cost, and the largest balance residual."""
+    table = read_table(table_csv)
+    config = table_config(table, "kneed")
+    by_slope: dict[str, list[dict]] = {}
+    for k in range(len(table["status"])):
+        found = stored_iterate(table_csv.with_suffix(".warm"), table, k, config) \
+            if table["status"][k] == "solved" else None
+        if found is None:
+            continue
+        request, w = found
+        model = request.build_model()
+        problem = step_problem(request, model, request.intervals)
+        by_slope.setdefault(f"{float(table['slope_deg'][k]):+g}", []).append(
+            transcription_audit(model, problem, step_layout(problem).unpack(w)))
+    out = {}
+    for slope, audits in sorted(by_slope.items(), key=lambda kv: float(kv[0])):
+        row = dict(gaits=len(audits), climb=float(np.median([a["climb"] for a in audits])))
+        for joint, terms in TABLE_TERMS.items():
+            row[joint] = float(np.median([sum(a["totals"][t] for t in terms) for a in audits]))
+        for name in ("impulse", "collision", "limit_strikes"):
+            row[name] = float(np.median([a[name] for a in audits]))
+        row["impulse_cost_share"] = float(np.median([a["cost"]["impulse"] / sum(a["cost"].values()) for a in audits]))
+        row["max_residual"] = float(max(abs(a["residual"]) for a in audits))
+        out[slope] = row
     return out
 
 
@@ -242,6 +280,15 @@ def markdown(report: dict) -> str:
     lines = ["# Kneed Walker uphill: where a stride's energy comes from", "",
              "`python -m bench.gaits_uphill_energy` (see its docstring). Energies in J/kg per step (positive: put in).",
              ""]
+    if report.get("table"):
+        lines += ["## The committed KW table (gains >= 0): energy per step by slope (medians)", "",
+                  "| slope deg | gaits | climb | torso | stance knee | swing knee | hip | impulse | collision | "
+                  "knee strikes | impulse share of cost | max residual |", "|---" * 12 + "|"]
+        for slope, r in report["table"].items():
+            lines.append(f"| {slope} | {r['gaits']} | {r['climb']:.3f} | {r['torso']:.3f} | {r['stance knee']:.3f} | "
+                         f"{r['swing knee']:.3f} | {r['hip']:.3f} | {r['impulse']:.3f} | {r['collision']:.3f} | "
+                         f"{r['limit_strikes']:.3f} | {r['impulse_cost_share']:.0%} | {r['max_residual']:.1e} |")
+        lines.append("")
     audit = report.get("audit", {})
     if audit:
         terms = list(next(iter(audit.values()))["transcription"]["totals"])
@@ -322,6 +369,8 @@ def main(argv=None) -> int:
                 return 2
             args.out.mkdir(parents=True, exist_ok=True)
             report["optima"] = run_optima(args.seed_table, store, store_path, args.budget)
+        elif part == "table":
+            report["table"] = run_table()
         elif part == "audit":
             report["audit"] = run_audit(store)
         else:
