@@ -8,9 +8,10 @@ Parts (each writes its entry of results/bench/gaits_uphill_energy.json and the .
 
 * ``optima``: the relaxed bent-contact chain of ``bench.gaits_uphill`` (5 km/h, 1.0 m,
   level, up to +4.3 deg, then shorter steps to 0.7 m; warm solves, 300 iterations and
-  ``CAP_S`` s each) from the bent-contact optimum of an earlier table (``--seed-table``:
-  the committed KW table no longer has a bent-contact gait; the one of commit 9b78ed0
-  does, see ``--help``); the judged optima are stored in gaits_uphill_energy.npz.
+  ``CAP_S`` s each) from the bent-contact optimum of an earlier table (the committed KW
+  table no longer has a bent-contact gait; the one of commit 9b78ed0 does, extracted with
+  git, ``--seed-commit``/``--seed-table``); the judged optima are stored in
+  gaits_uphill_energy.npz.
 * ``audit``: the energy audit of every stored optimum that the judge passes or whose
   stride re-simulates (the audit's own balance residual says whether it is exact).
 * ``table``: the energy budget of every solved gait of the committed KW table
@@ -29,7 +30,9 @@ import argparse
 import dataclasses
 import json
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -40,6 +43,7 @@ from bench.gaits_uphill import RELAXED, RELAXED_CHAIN, _relaxed_solver, _request
 from ocp.hybrid import build_step_nlp, step_layout
 from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
+from bench.gaits_uphill_energy_report import markdown, point_key
 from problems.common.atomic import atomic_path
 from problems.gaits.judge import judge
 from problems.gaits.step import step_problem
@@ -51,10 +55,6 @@ PARTS = ("optima", "audit", "feasible", "table")
 FEASIBLE_POINTS = ((5.0, 1.0, 2.7), (5.0, 1.0, 3.2), (5.0, 1.0, 4.3), (5.0, 0.8, 4.3))
 """Points of the ``feasible`` part (km/h, m, deg): the last slope the bounded chain
 reached (2.7: a check that the test finds what is known to exist) and beyond."""
-
-
-def _key(point) -> str:
-    return f"{point[0]:g}_{point[1]:g}_{point[2]:+g}"
 
 
 def _seed(table_csv: Path, point) -> np.ndarray:
@@ -102,7 +102,7 @@ def run_optima(seed_table: Path, store: dict, store_path: Path, budget_s: float)
         if solution.success:
             fields, x0 = _gait_fields(request, problem, solution)
             row["judge"] = fields
-            store[_key(point)] = dict(w=solution.w, x0=x0, p=np.asarray(solution.values["P"]).ravel())
+            store[point_key(point)] = dict(w=solution.w, x0=x0, p=np.asarray(solution.values["P"]).ravel())
             _save_store(store_path, store)
             w, duals = solution.w, (solution.lam_g, solution.lam_x)
         rows.append(row)
@@ -224,7 +224,7 @@ def run_feasible(store: dict, points, variants=VARIANTS, save=None) -> list[dict
     for name, changes in variants.items():
         built = None
         for point in points:
-            if _key(point) not in store:
+            if point_key(point) not in store:
                 rows.append(dict(variant=name, point=list(point), skipped="no stored relaxed optimum"))
                 continue
             request = _request("bent-contact", point)
@@ -234,7 +234,7 @@ def run_feasible(store: dict, points, variants=VARIANTS, save=None) -> list[dict
                 built = _variant_solvers(request, changes, options)
                 row["build_s"] = time.perf_counter() - start
             problem, feasibility, costed = built
-            start_w = store[_key(point)]["w"]
+            start_w = store[point_key(point)]["w"]
             if feasibility is not None:
                 start = time.perf_counter()
                 found = feasibility.solve(start_w, nlp_parameters(request), CAP_S)
@@ -276,63 +276,25 @@ def _save_store(path: Path, store: dict) -> None:
             np.savez_compressed(fh, **flat)
 
 
-def markdown(report: dict) -> str:
-    lines = ["# Kneed Walker uphill: where a stride's energy comes from", "",
-             "`python -m bench.gaits_uphill_energy` (see its docstring). Energies in J/kg per step (positive: put in).",
-             ""]
-    if report.get("table"):
-        lines += ["## The committed KW table (gains >= 0): energy per step by slope (medians)", "",
-                  "| slope deg | gaits | climb | torso | stance knee | swing knee | hip | impulse | collision | "
-                  "knee strikes | impulse share of cost | max residual |", "|---" * 12 + "|"]
-        for slope, r in report["table"].items():
-            lines.append(f"| {slope} | {r['gaits']} | {r['climb']:.3f} | {r['torso']:.3f} | {r['stance knee']:.3f} | "
-                         f"{r['swing knee']:.3f} | {r['hip']:.3f} | {r['impulse']:.3f} | {r['collision']:.3f} | "
-                         f"{r['limit_strikes']:.3f} | {r['impulse_cost_share']:.0%} | {r['max_residual']:.1e} |")
-        lines.append("")
-    audit = report.get("audit", {})
-    if audit:
-        terms = list(next(iter(audit.values()))["transcription"]["totals"])
-        judged = {_key(r["point"]): r.get("judge", {}).get("status", "-") for r in report.get("optima", [])
-                  if "point" in r}
-        lines += ["## Energy budget of the relaxed-bounds optima (their transcribed steps)", "",
-                  "Per step, J/kg; knee strikes: the bent stance knee striking its limit (4.6); residual: quadrature and "
-                  "defect error of the balance. judge: the re-simulation's verdict (these optima fail it: the exact "
-                  "flow from their x0 takes other events).", "",
-                  "| km/h_m_deg | judge | " + " | ".join(terms) + " | impulse | collision | knee strikes | climb |"
-                  " residual |", "|---" * (len(terms) + 7) + "|"]
-        for key, entry in audit.items():
-            a = entry["transcription"]
-            lines.append(f"| {key} | {judged.get(key, '-')} | " + " | ".join(f"{v:.4f}" for v in a["totals"].values())
-                         + f" | {a['impulse']:.4f} | {a['collision']:.4f} | {a['limit_strikes']:.4f} | "
-                           f"{a['climb']:.4f} | {a['residual']:.1e} |")
-        lines += ["", "Per phase (stance knee free / locked / free) of the same steps, the works of the stance knee "
-                      "spring and damper and the torso spring, J/kg:", "",
-                  "| km/h_m_deg | phase 0 (bent knee extends) | phase 1 (locked) | phase 2 (released) |", "|---|---|---|---|"]
-        for key, entry in audit.items():
-            cells = [f"kK1 {ph['work']['stance_knee_spring']:+.3f}, dK1 {ph['work']['stance_knee_damper']:+.3f}, "
-                     f"kTo {ph['work']['torso_spring']:+.3f}" for ph in entry["transcription"]["phases"]]
-            lines.append(f"| {key} | " + " | ".join(cells) + " |")
-        lines.append("")
-    if report.get("feasible"):
-        lines += ["## Bent-contact gaits under the walker's bounds (gains >= 0)", "",
-                  "Zero-cost solve from the relaxed optimum (gains clipped), then cost (4.9) from what it found.", "",
-                  "| variant | km/h, m, deg | feasibility: IPOPT | cost: IPOPT, its, cost | judge | controls at 0 |",
-                  "|---|---|---|---|---|---|"]
-        for r in report["feasible"]:
-            if "skipped" in r:
-                lines.append(f"| {r['variant']} | {r['point']} | skipped: {r['skipped']} | | | |")
-                continue
-            j = r.get("judge")
-            verdict = "-" if not j else (f"{j['status']} (transcription {j['transcription_error']:.2g}, knee at "
-                                         f"contact {j['knee_at_contact_deg']:.2f} deg, lean {j['torso_lean_deg']:.1f} deg"
-                                         f"{', max mult. %.3g' % j['max_floquet'] if j['max_floquet'] else ''})")
-            zero = ", ".join(k for k, v in r.get("controls", {}).items() if abs(v) <= 1e-6)
-            cost = (f"{r['cost_status']}, {r['cost_iterations']}, {r['cost']:.4g}" if "cost_status" in r else "-")
-            feasibility = (f"{r['feasibility_status']}, {r['feasibility_iterations']} its, {r['feasibility_s']:.0f} s, "
-                           f"violation {r['feasibility_violation']:.2g}" if "feasibility_status" in r else "(direct)")
-            lines.append(f"| {r['variant']} | {', '.join(f'{v:g}' for v in r['point'])} | {feasibility} | {cost} | "
-                         f"{verdict} | {zero} |")
-    return "\n".join(lines) + "\n"
+SEED_COMMIT = "9b78ed0"
+_KW = "results/gaits/kneed"
+
+
+def _table_at(commit: str, directory: Path) -> Path:
+    """The KW table (table.csv and its table.warm payloads) of ``commit``, written into
+    ``directory`` with git; returns the table.csv path."""
+    root = Path(__file__).resolve().parents[1]
+
+    def show(path: str) -> bytes:
+        return subprocess.run(["git", "show", f"{commit}:{path}"], cwd=root, check=True, capture_output=True).stdout
+
+    (directory / "table.warm").mkdir()
+    (directory / "table.csv").write_bytes(show(f"{_KW}/table.csv"))
+    names = subprocess.run(["git", "ls-tree", "--name-only", commit, f"{_KW}/table.warm/"], cwd=root, check=True,
+                           capture_output=True, text=True).stdout.split()
+    for name in names:
+        (directory / "table.warm" / Path(name).name).write_bytes(show(name))
+    return directory / "table.csv"
 
 
 def _point(text: str) -> tuple[float, float, float]:
@@ -347,9 +309,12 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.gaits_uphill_energy", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--part", action="append", choices=PARTS, help="part(s) to run, in order (default: all)")
-    p.add_argument("--seed-table", type=Path, default=Path("/tmp/gnlp/seed/table.csv"),
-                   help="table.csv (with its table.warm) holding the bent-contact optimum at 5 km/h, 1.0 m, level, "
-                        "e.g. commit 9b78ed0's results/gaits/kneed (git show / git ls-tree into a directory)")
+    p.add_argument("--seed-table", type=Path,
+                   help="table.csv (with its table.warm) holding the bent-contact optimum at 5 km/h, 1.0 m, level "
+                        "(default: the KW table of --seed-commit, extracted with git into a temporary directory)")
+    p.add_argument("--seed-commit", default=SEED_COMMIT,
+                   help=f"commit whose results/gaits/kneed table seeds the optima chain (default {SEED_COMMIT}: the "
+                        "last committed table with a bent-contact gait at 5 km/h, 1.0 m, level)")
     p.add_argument("--budget", type=float, default=360.0,
                    help="no step of the optima chain starts after this many seconds (default 360)")
     p.add_argument("--variant", action="append", choices=sorted(VARIANTS),
@@ -364,11 +329,16 @@ def main(argv=None) -> int:
     store = _load_store(store_path)
     for part in args.part or PARTS:
         if part == "optima":
-            if not args.seed_table.exists():
+            if args.seed_table is not None and not args.seed_table.exists():
                 print(f"error: seed table {args.seed_table} not found", file=sys.stderr)
                 return 2
-            args.out.mkdir(parents=True, exist_ok=True)
-            report["optima"] = run_optima(args.seed_table, store, store_path, args.budget)
+            with tempfile.TemporaryDirectory() as tmp:
+                try:
+                    seed = args.seed_table or _table_at(args.seed_commit, Path(tmp))
+                except subprocess.CalledProcessError:
+                    print(f"error: no KW table at commit {args.seed_commit}", file=sys.stderr)
+                    return 2
+                report["optima"] = run_optima(seed, store, store_path, args.budget)
         elif part == "table":
             report["table"] = run_table()
         elif part == "audit":
