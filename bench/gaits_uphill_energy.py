@@ -17,6 +17,8 @@ Parts (each writes its entry of results/bench/gaits_uphill_energy.json and the .
 * ``table``: the energy budget of every solved gait of the committed KW table
   (``TABLE``, its stored transcriptions; gains >= 0), medians per slope: where the
   energy of the climb comes from while the bounds hold.
+* ``free``: the same budget of the committed ``free``-family gaits (knees never locked;
+  ``results/gaits/kneed_free/gait_slope_*.h5``, simulated strides: they re-simulate).
 * ``feasible``: the walker's own bounds (gains >= 0) with zero cost, from a stored
   relaxed optimum (gains clipped to their bounds): does a bent-contact gait with
   nonnegative gains exist at that point at all? If IPOPT finds one, the cost (4.9) is
@@ -45,13 +47,15 @@ from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
 from bench.gaits_uphill_energy_report import markdown, point_key
 from problems.common.atomic import atomic_path
+from problems.gaits.gait_file import read_gait
 from problems.gaits.judge import judge
+from problems.gaits.request import GaitRequest
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, stored_iterate, table_config
 from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
 
 CAP_S = 60.0
-PARTS = ("optima", "audit", "feasible", "table")
+PARTS = ("optima", "audit", "feasible", "table", "free")
 FEASIBLE_POINTS = ((5.0, 1.0, 2.7), (5.0, 1.0, 3.2), (5.0, 1.0, 4.3), (5.0, 0.8, 4.3))
 """Points of the ``feasible`` part (km/h, m, deg): the last slope the bounded chain
 reached (2.7: a check that the test finds what is known to exist) and beyond."""
@@ -179,6 +183,28 @@ def run_table(table_csv: Path = TABLE) -> dict:
         row["impulse_cost_share"] = float(np.median([a["cost"]["impulse"] / sum(a["cost"].values()) for a in audits]))
         row["max_residual"] = float(max(abs(a["residual"]) for a in audits))
         out[slope] = row
+    return out
+
+
+FREE_GAITS = TABLE.parents[1] / "kneed_free"
+
+
+def run_free(directory: Path = FREE_GAITS) -> dict:
+    """Per committed free-family gait file: its controls, stance-knee bend at the start and
+    end of the step, and the simulated stride's energy budget."""
+    out = {}
+    for path in sorted(directory.glob("gait_slope_*.h5")):
+        data = read_gait(path)
+        a = data["attrs"]
+        request = GaitRequest(model="kneed", slope_deg=float(a["slope_deg"]), speed_kmh=float(a["speed_kmh"]),
+                              step_length=float(a["step_length_m"]))
+        model = request.build_model()
+        controls = {k: float(v) for k, v in data["control"].items()}
+        x = np.asarray(data["x"])
+        out[path.name] = dict(status=str(a["status"]), cost=float(a["cost"]), controls=controls,
+                              stance_knee_start_rad=float(x[0, 1] - x[0, 2]),
+                              stance_knee_end_rad=float(x[-1, 1] - x[-1, 2]),
+                              **audit_summary(energy_audit(model, data["x0"], model.control_vector(controls))))
     return out
 
 
@@ -339,6 +365,8 @@ def main(argv=None) -> int:
                     print(f"error: no KW table at commit {args.seed_commit}", file=sys.stderr)
                     return 2
                 report["optima"] = run_optima(seed, store, store_path, args.budget)
+        elif part == "free":
+            report["free"] = run_free()
         elif part == "table":
             report["table"] = run_table()
         elif part == "audit":

@@ -23,6 +23,19 @@ def markdown(report: dict) -> str:
                          f"{r['swing knee']:.3f} | {r['hip']:.3f} | {r['impulse']:.3f} | {r['collision']:.3f} | "
                          f"{r['limit_strikes']:.3f} | {r['impulse_cost_share']:.0%} | {r['max_residual']:.1e} |")
         lines.append("")
+    if report.get("free"):
+        lines += ["## The committed free-family gaits (knees never locked, gains >= 0): simulated strides", "",
+                  "| gait | cost | stance knee start/end rad | torso | stance knee | swing knee | impulse | collision | "
+                  "climb | kTo, phi0To | residual |", "|---" * 11 + "|"]
+        for name, f in report["free"].items():
+            t = f["totals"]
+            lines.append(f"| {name} | {f['cost']:.4f} | {f['stance_knee_start_rad']:.3f}/{f['stance_knee_end_rad']:.3f} | "
+                         f"{t['torso_spring'] + t['torso_damper']:.3f} | "
+                         f"{t['stance_knee_spring'] + t['stance_knee_damper']:.3f} | "
+                         f"{t['swing_knee_spring'] + t['swing_knee_damper']:.3f} | {f['impulse']:.3f} | "
+                         f"{f['collision']:.3f} | {f['climb']:.3f} | {f['controls']['kTo']:.3g}, "
+                         f"{f['controls']['phi0To']:.3g} | {f['residual']:.1e} |")
+        lines.append("")
     audit = report.get("audit", {})
     if audit:
         terms = list(next(iter(audit.values()))["transcription"]["totals"])
