@@ -76,3 +76,17 @@ def test_transcription_budget_reproduces_the_cost_and_closes():
     assert sum(audit["cost"].values()) == pytest.approx(float(a["cost"]), rel=1e-6)
     assert abs(audit["residual"]) < 1e-5
     assert audit["periodicity"] < 1e-6
+
+
+def test_the_free_family_climbs_on_its_torso_alone():
+    """README (Uphill): the committed free-family gait at +4.3 deg takes the whole climb from
+    the torso spring (gains >= 0), its stance knee absorbing a little; balance closed."""
+    from bench.gaits_uphill_energy import run_free
+
+    free = run_free()["gait_slope_+4.3.h5"]
+    assert free["status"] == "solved" and free["periodicity"] < 1e-6
+    assert abs(free["residual"]) < 1e-8
+    torso = free["totals"]["torso_spring"] + free["totals"]["torso_damper"]
+    assert torso > free["climb"] > 0.5
+    assert free["impulse"] < 0.01
+    assert free["totals"]["stance_knee_spring"] + free["totals"]["stance_knee_damper"] <= 0.0
