@@ -90,3 +90,27 @@ def test_the_free_family_climbs_on_its_torso_alone():
     assert torso > free["climb"] > 0.5
     assert free["impulse"] < 0.01
     assert free["totals"]["stance_knee_spring"] + free["totals"]["stance_knee_damper"] <= 0.0
+
+
+def test_stance_knee_spring_work_is_its_energy_change():
+    """The stance-knee spring (rest angle 0) is conservative along the step: its work equals
+    -kK1 (q_end^2 - q_0^2) / 2, so with kK1 >= 0 a knee that ends the step more bent than it
+    began can only absorb energy (README Uphill). Checked on the stored relaxed-bound
+    optimum at 5 km/h, 0.8 m, +4.3 deg (kK1 = -4.1: the spring puts energy in)."""
+    from bench.gaits_energy import transcription_audit
+    from bench.gaits_uphill_energy import _load_store, _request
+    from ocp.hybrid import step_layout
+    from problems.gaits.step import step_problem
+
+    store = _load_store(Path(__file__).resolve().parents[2] / "results" / "bench" / "gaits_uphill_energy.npz")
+    request = _request("bent-contact", (5.0, 0.8, 4.3))
+    model = request.build_model()
+    problem = step_problem(request, model, request.intervals)
+    values = step_layout(problem).unpack(store["5_0.8_+4.3"]["w"])
+    audit = transcription_audit(model, problem, values)
+    x0, x_end = np.asarray(values["X0"])[0], np.asarray(values[f"X{len(problem.phases) - 1}"])[-1]
+    q0, q_end = x0[1] - x0[2], x_end[1] - x_end[2]
+    kK1 = float(np.asarray(values["P"]).ravel()[list(model.control_names).index("kK1")])
+    assert kK1 < 0 and q_end > q0 >= 0
+    assert audit["totals"]["stance_knee_spring"] == pytest.approx(-kK1 * (q_end ** 2 - q0 ** 2) / 2, rel=1e-5)
+    assert audit["totals"]["stance_knee_spring"] > 0.1
