@@ -17,7 +17,10 @@
   energy and its exact gradient (the thesis's optimiser); the time of each to reach the
   lower of the two final energies within 1e-4 relative (L-BFGS-B stops at
   ``--lbfgs-factor`` times IPOPT's time if it has not reached it: the ratio is then a
-  lower bound).
+  lower bound);
+* **profile**: the 120 Hz stage of the first 4 s of the run, ``--profile-iterations``
+  Gauss-Newton iterations with IPOPT's timers per callback, and one exact Hessian and one
+  certificate at the end (:func:`profile`).
 
 Writes ``results/bench/smooth.json`` (every number, the machine, the load average at the
 start and end of every part, the code version, the command) and a summary
@@ -194,7 +197,45 @@ def solvers(motion: Motion, factor: float, cap_s: float, threads: int = THREADS)
             "ratio_lbfgsb_over_ipopt": ratio, "ratio_lower_bound": lower_bound}
 
 
-PARTS = ("whole", "scaling", "solvers")
+def profile(motion: Motion, rate: float, iterations: int, threads: int = THREADS) -> dict:
+    """Where a stage's time goes: the stage of ``motion`` at ``rate`` from the kinematic fit
+    (resampled by the cubic spline) and the initial environment, ``iterations`` Gauss-Newton
+    IPOPT iterations, IPOPT's timers per callback (the rest of its total is its own linear
+    algebra and the monitor); then, at the end point, one exact Hessian and one certificate
+    (:meth:`Stage.remaining_decrease`), the per-iteration cost of a polish run."""
+    fit = fit_motion(motion, smoothness=INIT_SMOOTHNESS_S)
+    o = SmoothOptions()
+    t = stage_times((motion.n_frames - 1) / motion.fps, rate)
+    q = resample_poses(fit.q, motion.t, t, fit.body.quaternion_offsets)
+    built = time.perf_counter()
+    stage = Stage(fit.body, motion.names, motion.up, len(t), rate, o.weights, False, o.contact, o.contact_segments,
+                  max_iterations=iterations, tolerance=o.tolerance, threads=threads, polish=None)
+    build = time.perf_counter() - built
+    theta, lower, upper = initial_environment(stage, q, motion.up, o.contact_segments, o.contact)
+    y, w = observations_at(motion.positions, motion.confidence, motion.fps, t)
+    p = stage.parameters(y, w, q)
+    sol = stage.solve(q, theta, p, lower, upper)
+    stats = stage._solver.stats()
+    timers = {k: float(v) for k, v in stats.items() if k.startswith(("t_wall_", "t_proc_", "n_call_"))}
+    x = stage.pack(sol.q, sol.theta)
+    lbx, ubx = stage.bounds(lower, upper)
+    gauss_newton = _timed(stage.hessian_nonzeros, x, p, False)
+    stage._inner = None                               # not the one cached at the solve's end
+    start, cpu = time.perf_counter(), time.process_time()
+    stage.hessian_nonzeros(x, p, True)                 # once (seconds at 481 frames)
+    exact = time.perf_counter() - start, time.process_time() - cpu
+    stage._inner = None                               # the certificate's Hessian from scratch too
+    start, cpu = time.perf_counter(), time.process_time()
+    certificate = stage.remaining_decrease(x, p, lbx, ubx)
+    return {"frames": len(t), "rate_hz": rate, "stage_build_s": build, "iterations": sol.iterations,
+            "status": sol.status, "solve_s": sol.wall_time, "ipopt_timers": timers,
+            "hessian_exact_s": exact[0], "hessian_exact_cpu_s": exact[1],
+            "hessian_gauss_newton_s": gauss_newton[0], "hessian_gauss_newton_cpu_s": gauss_newton[1],
+            "certificate_s": time.perf_counter() - start, "certificate_cpu_s": time.process_time() - cpu,
+            "certificate": certificate}
+
+
+PARTS = ("whole", "scaling", "solvers", "profile")
 
 
 def _number(value, fmt: str = ".3g") -> str:
@@ -232,6 +273,23 @@ def markdown(report: dict) -> str:
             lines.append(f"| {step} s | x{r['stage_build_s']:.2f} | x{r['gradient_s']:.2f} | x{r['hessian_s']:.2f} | "
                          f"x{r['hessian_cpu_s']:.2f} |")
         lines.append("")
+    prof = report.get("profile")
+    if prof:
+        load, tm = prof["load_average_start_end"], prof["ipopt_timers"]
+        n = max(prof["iterations"], 1)
+        per = lambda key: tm.get(f"t_wall_{key}", 0.0) / n  # noqa: E731
+        # the solve's wall time holds the certificate at its end (measured on its own below)
+        own = (prof["solve_s"] - prof["certificate_s"]
+               - sum(tm.get(f"t_wall_{k}", 0.0) for k in ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun"))) / n
+        lines += ["## Where a 120 Hz stage's time goes (4 s of the DeepMimic run)", "",
+                  f"{prof['frames']} frames, code {prof['code']}, {prof.get('threads', '?')} thread(s), load "
+                  f"{load[0][0]:.1f} -> {load[1][0]:.1f}; stage build {prof['stage_build_s']:.1f} s; "
+                  f"{prof['iterations']} Gauss-Newton iterations in {prof['solve_s']:.1f} s ({prof['status']}).", "",
+                  f"- per iteration (wall s): Hessian {per('nlp_hess_l'):.2f}, gradient {per('nlp_grad_f'):.2f}, "
+                  f"energy {per('nlp_f'):.2f}, the monitor {per('callback_fun'):.2f}, IPOPT's own (MUMPS, line "
+                  f"search) {own:.2f}",
+                  f"- one Gauss-Newton Hessian {prof['hessian_gauss_newton_s']:.2f} s, one exact "
+                  f"{prof['hessian_exact_s']:.2f} s, one certificate (exact Hessian + LDL^T) {prof['certificate_s']:.2f} s", ""]
     solver = report.get("solvers")
     if solver:
         load = solver["load_average_start_end"]
@@ -241,7 +299,7 @@ def markdown(report: dict) -> str:
                   f"{solver.get('threads', '?')} thread(s), "
                   f"load {load[0][0]:.1f} -> {load[1][0]:.1f}.", "",
                   f"- IPOPT: {i['seconds']:.1f} s, {i['iterations']} iterations, energy {i['energy']:.6g}, {i['status']}"
-                  + (f" (the Gauss-Newton model still promises {i['remaining_decrease']:.3g})"
+                  + (f" (decrement left {i['remaining_decrease']:.3g})"
                      if "remaining_decrease" in i else ""),
                   f"- L-BFGS-B: {b['seconds']:.1f} s, {b['evaluations']} evaluations, lowest energy {b['energy']:.6g}, "
                   f"{b['status']}",
@@ -278,6 +336,8 @@ def main(argv=None) -> int:
                              "(default %(default)s)")
     parser.add_argument("--solver-seconds", type=float, default=2.0,
                         help="length (s) of the walk for the solver comparison (default %(default)s)")
+    parser.add_argument("--profile-iterations", type=int, default=10,
+                        help="IPOPT iterations of the profiled 120 Hz stage (default %(default)s)")
     parser.add_argument("--threads", type=int, default=THREADS,
                         help="threads the smoother's Hessian blocks are evaluated on in every part (integer >= 1; "
                              "default %(default)s; 1 when the machine is shared)")
@@ -292,8 +352,10 @@ def main(argv=None) -> int:
         with atomic_path(args.out.with_suffix(".md")) as tmp:
             tmp.write_text(markdown(json.loads(args.out.read_text())))
         return 0
-    if not (args.lbfgs_factor > 0 and args.solver_seconds > 0 and args.scaling_rate > 0 and args.threads >= 1):
-        print("error: --lbfgs-factor, --solver-seconds, --scaling-rate and --threads must be positive", file=sys.stderr)
+    if not (args.lbfgs_factor > 0 and args.solver_seconds > 0 and args.scaling_rate > 0 and args.threads >= 1
+            and args.profile_iterations >= 1):
+        print("error: --lbfgs-factor, --solver-seconds, --scaling-rate, --threads and --profile-iterations must be "
+              "positive", file=sys.stderr)
         return 2
     report = json.loads(args.out.read_text()) if args.out.exists() else {}
     report.update({"command": "python -m bench.smooth " + " ".join(argv if argv is not None else sys.argv[1:]),
@@ -324,6 +386,9 @@ def main(argv=None) -> int:
                            load_average_start_end=[load, os.getloadavg()])
                 report["scaling"] = row
                 save()
+        elif part == "profile":
+            print(f"profile: 4 s run, 120 Hz stage, {args.profile_iterations} iterations", file=sys.stderr, flush=True)
+            row = profile(clip("deepmimic_run", 4.0), 120.0, args.profile_iterations, args.threads)
         else:
             print(f"solvers ({args.solver_seconds:g} s walk, 30 Hz stage)", file=sys.stderr, flush=True)
             row = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor, args.lbfgs_max_seconds,
