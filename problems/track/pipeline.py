@@ -173,9 +173,8 @@ def tracking_likelihood(prior_name: str, likelihood: Likelihood) -> Likelihood:
 
 TRACKING_HEADING_ROW = (0.75, 0.0, 0.0, 30.0)
 """(alpha, k, rest, sigma rad/s^2) of the heading DOF (torso_up) when tracking: Table 3.1's
-sigma of 300 rad/s^2 with k = 0 spreads an unobserved particle's heading uniformly within
-~1 s (track-priors' measurement), so the tracker uses sigma = 30 rad/s^2 (sd ~0.4 rad after
-1 s), the value track-priors recommends; every other row is Table 3.1's."""
+sigma of 300 rad/s^2 with k = 0 spreads an unobserved heading uniformly within ~1 s, so the
+tracker uses 30 rad/s^2 (sd ~0.4 rad after 1 s, track-priors' value)."""
 
 
 _E = 0.125 * 3.141592653589793
@@ -183,55 +182,55 @@ TRACKING_ROWS: Mapping[str, tuple[float, ...]] = MappingProxyType({
     "hip_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "hip_up": (0.5, 50.0, 0.0, 4.0, -_E, _E),
     "ankle_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "torso_front": (0.5, 50.0, 0.0, 4.0)})
 """Further rows (name -> ``DofParams`` fields: alpha, k, rest, sigma rad/s^2, limits rad)
-replacing Table 3.1's when tracking: the out-of-plane DOFs (``body_pose``: hip abduction
-``hip_front`` and rotation ``hip_up``, ankle inversion ``ankle_front``, torso roll
-``torso_front``) with sigma 4 instead of 25-50 rad/s^2, a spring k 50 towards 0 and
-velocity persistence alpha 0.5. A side view barely observes them, and with Table 3.1's rows
-they wander over their +-pi/8 limits, which moves the feet and the head ~10-15 cm along the
-viewing ray. Measured on the walk (kinematic prior, Laplace moves, fitted lengths): first
-2 s, 200 particles, pelvis-relative 103 / 86 mm (seeds 1 / 2) with Table 3.1's rows, 66 /
-57 mm (seeds 0 / 1) with sigma 8, k 50 (torso_front k 5), alpha as Table 3.1; first 3 s,
-100 particles, seed 0: 70 mm with those, 58 mm with these (the along-ray part of the
-pelvis-relative error 50 -> 37 mm; the head had leant 6 cm away from the camera on average)."""
+replacing Table 3.1's when tracking: the out-of-plane DOFs (hip abduction ``hip_front`` and
+rotation ``hip_up``, ankle inversion ``ankle_front``, torso roll ``torso_front``) with sigma 4
+instead of 25-50 rad/s^2, k 50 towards 0, alpha 0.5. A side view barely observes them; with
+Table 3.1's rows they wander over their +-pi/8 limits, moving the feet and head ~10-15 cm
+along the viewing ray. Walk, kinematic prior: first 2 s, 200 particles, pelvis-relative
+103 / 86 mm (seeds 1 / 2) with Table 3.1's rows, 66 / 57 mm (seeds 0 / 1) with sigma 8, k 50;
+first 3 s, 100 particles, seed 0: 70 mm with those, 58 mm with these."""
 
 
 TRACKING_ORIGIN_SD = 0.05
 """sd (m) of each walker's horizontal stance placement, drawn at each heel strike
-(``WalkerPrior.origin_sd``): between strikes the stance foot stays where it was put, and the
-placement is moved over the stance's frames (``moves.PlacementMoves``). It replaces a
-per-frame origin random walk (0.02 m per 30-Hz frame) under which the stance foot slid:
-the tracking prior's stance contact moved 0.74 m/s besides its rolling, the walk's MAP
-stance sole 0.65 m/s (median; the truth's 0.011 m/s); now 0 (to 1e-12) and ~0.02-0.04 m/s.
-Measured with ``TRACKING_ANGLE_SD`` on the first 100 frames (100 particles, seed 0), abs /
-rel mm: walk 98 / 58 (0.05 m) and 87 / 76 (0.1 m); turning walk 256 / 71 and 145 / 79;
-OpenSim walk 195 / 135 and 235 / 113 (single runs: the seed dominates)."""
+(``WalkerPrior.origin_sd``; moved over the stance's frames by ``moves.PlacementMoves``). It
+replaced a per-frame origin random walk (0.02 m per frame) under which the stance foot slid
+(prior 0.74 m/s, walk MAP stance sole 0.65 m/s, truth 0.011; now 0 and ~0.02-0.04 m/s).
+First 100 frames, 100 particles, seed 0, abs / rel mm at 0.05 / 0.1 m: walk 98 / 58, 87 / 76;
+turning 256 / 71, 145 / 79; OpenSim 195 / 135, 235 / 113."""
 
 
 TRACKING_ANGLE_SD = 0.01
 """sd (rad) per 30-Hz frame of the AW walker's angle diffusion when tracking
-(``WalkerPrior.angle_sd``; scaled by 30 / fps): the walker's phase moves with the 3D DOFs
-and the stance placement in ``moves.WalkerMoves``. With the stance foot fixed between
-strikes the walker's legs must follow the image by their angles. Placement sd 0.05 m, abs /
-rel mm: the whole walk at 0.005 rad (300 particles) 204 / 117; its first 100 frames (100
-particles, seed 0) 98 / 58 at 0.01 rad, 83 / 56 at 0.02; the turning walk's first 100
-frames 595 / 125 at 0.005, 256 / 71 at 0.01, lost (every walker fell) at 0.02. The
-evaluation at 300 particles (results/track/04b9567 at 0.01 rad, 442d6bf_angle_sd_0.005 at
-0.005): walk lost at 3.0 s / 212 / 106; OpenSim walk 175 / 106 / 201 / 130; occluded walk lost
-/ 329 / 213; turning walk 162 / 92 at 0.01 (not run at 0.005). Neither is good; 0.01 is kept
-because it is what the committed evaluation measured."""
+(``WalkerPrior.angle_sd``; scaled by 30 / fps), moved with the 3D DOFs and the placement in
+``moves.WalkerMoves``. 300 particles, seed 0, abs / rel mm at 0.01 / 0.005 rad
+(results/track/04b9567, 442d6bf_angle_sd_0.005; no phase noise): walk lost at 3.0 s / 212 /
+106; OpenSim walk 175 / 106 / 201 / 130; turning walk 162 / 92 / 195 / 65; occluded walk lost
+/ 329 / 213. 0.01 kept: better on OpenSim; its walk loss is gone with ``TRACKING_PHASE_SD``."""
+
+
+TRACKING_PHASE_SD = 0.2
+"""sd of each walker's per-frame time warp when tracking (``WalkerPrior.phase_sd``). Why the
+walk was lost at 3.0 s (seed 0): its MAP's heel strikes drifted early (frames 50, 61, 68 vs
+the truth's 53, 72, 91), then no walker's swing reached its strike and all fell on one frame
+(ESS 150-300 of 300 to the end): the phase moved only through the controls and the angle
+diffusion. First 100 frames, 300 particles, seeds 0 / 1 / 2, abs / rel mm, 0 -> 0.2: walk
+251 / 154 (lost at frame 89) -> 69 / 57, 124 / 59 -> 73 / 54, 93 / 62 -> 89 / 59; turning
+142 / 68 -> 156 / 67, 150 / 57 -> 96 / 58, 152 / 91 -> 120 / 57 (no loss in 6 runs)."""
+
+
+TRACKING_LEG_LINE = False
+"""AW tracker's leg angle = the hip-ankle line (``WalkerPrior.leg_line``, measured there): not used."""
 
 
 TRACKING_TORSO_COUPLING: Mapping[str, float] = MappingProxyType({"video": 1000.0, "keypoints": 0.0})
 """Spring (1/s^2) of each walker's torso heading towards its plane heading when tracking, by
-likelihood (``WalkerPrior.torso_coupling``; not in the thesis: a walker walks where it
-faces). Video: track-video's measurement (``python -m problems.track.heading_check
---torso-coupling 1000``, AW, 100 particles, 1 s): pelvis-relative error lower on 5 of 6 runs,
-MAP heading error 30-82 -> 9-18 deg (the silhouette barely shows the torso's yaw).
-Keypoints: 0, measured (AW, 300 particles, whole clips, abs / rel mm, K 0 -> 1000): walk
-seed 0 lost at frame 89 -> lost at 94, seed 1 149 / 59 -> 112 / 59; turning walk seed 0
-162 / 92 -> lost at 168 (K 100: lost at 164), seed 1 145 / 56 -> 681 / 133. The hip
-keypoints show the pelvis's yaw, and a turning person's pelvis turns over the stance while
-the walker's plane turns only at heel strikes: the spring holds the torso back."""
+likelihood (``WalkerPrior.torso_coupling``). Video: ``python -m problems.track.heading_check
+--torso-coupling 1000`` (AW, 100 particles, 1 s): pelvis-relative error lower on 5 of 6 runs,
+MAP heading error 30-82 -> 9-18 deg. Keypoints 0 (AW, 300 particles, abs / rel mm, K 0 ->
+1000): walk seed 0 lost at frame 89 -> at 94, seed 1 149 / 59 -> 112 / 59; turning walk
+seed 0 162 / 92 -> lost at 168 (K 100: at 164), seed 1 145 / 56 -> 681 / 133: the hip
+keypoints show the pelvis's yaw, which turns over a stance while the plane turns at strikes."""
 
 
 def make_prior(name: str, fps: float, height_m: float | None = None,
@@ -254,6 +253,7 @@ def make_prior(name: str, fps: float, height_m: float | None = None,
         prior = AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)
         prior.origin_sd = TRACKING_ORIGIN_SD
         prior.torso_coupling = TRACKING_TORSO_COUPLING[likelihood]
+        prior.leg_line, prior.phase_sd = TRACKING_LEG_LINE, TRACKING_PHASE_SD
         prior.angle_sd = TRACKING_ANGLE_SD * 30.0 / fps
         return prior, {}
     if name == "kneed":

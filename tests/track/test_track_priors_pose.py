@@ -165,3 +165,36 @@ def test_prior_joint_names_are_distinct_names_of_the_formats_vocabulary():
 
     assert len(set(JOINT_NAMES)) == len(JOINT_NAMES)
     assert set(JOINT_NAMES) <= set(VOCABULARY), set(JOINT_NAMES) - set(VOCABULARY)
+
+
+def test_leg_line_puts_the_walker_leg_on_the_hip_ankle_line(aw):
+    """``leg_line``: the 3D leg's hip -> ankle line has the walker's leg angle (to 1e-12, the
+    out-of-plane DOFs at their rest 0) with the knees flexed; the thigh leads it by the
+    knee's flexion; ``initial_from_pose`` of such a pose recovers heading, position, stance
+    and pose as for the thigh convention."""
+    import copy
+
+    from problems.track.priors.body_pose import plane_axes
+
+    rng = np.random.default_rng(12)
+    line = copy.copy(aw)
+    line.leg_line = True
+    truth = line.initial(4, rng, position=(1.0, -1.0), heading=0.4, phase=0.3)
+    joints, f = line.joints(truth), plane_axes(truth.heading, 0.0)[:, :, 0]
+    idx = {n: i for i, n in enumerate(JOINT_NAMES)}
+
+    def sagittal(a, b):
+        d = joints[:, idx[b]] - joints[:, idx[a]]
+        return np.arctan2(np.einsum("nk,nk->n", d, f), -d[:, 2])
+
+    legs = line.leg_angles(truth.x, truth.stance_left)
+    swing = np.where(truth.stance_left, 1, 0)
+    assert np.all(truth.psi[np.arange(4), np.where(truth.stance_left, 8, 7)] > 0.3)  # swing knee flexed
+    for k, side in enumerate("lr"):
+        np.testing.assert_allclose(sagittal(f"{side}_hip", f"{side}_ankle"), legs[:, k], atol=1e-12)
+    thigh = np.array([sagittal(f"{s}_hip", f"{s}_knee") for s in "lr"]).T
+    assert np.all(thigh[np.arange(4), swing] - legs[np.arange(4), swing] > 0.05)
+    fitted = line.initial_from_pose(joints[0], JOINT_NAMES, 3, rng)
+    assert np.all(fitted.stance_left == truth.stance_left[0])
+    np.testing.assert_allclose(fitted.heading, 0.4, atol=1e-12)
+    assert np.max(np.linalg.norm(line.joints(fitted) - joints[0], axis=-1)) < 0.05

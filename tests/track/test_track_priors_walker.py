@@ -227,3 +227,23 @@ def test_compiled_c_and_casadi_virtual_machine_agree(aw_gait):
                                                                          duration=0.6)
     assert np.all(a.strikes == 1) and np.array_equal(a.strikes, b.strikes)
     np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-10)
+
+
+def test_aw_phase_noise_retimes_the_walker_on_its_own_trajectory(aw_gait):
+    """``phase_sd``: each walker is integrated over dt (1 + e) s, e ~ N(0, phase_sd^2)
+    clipped to [-0.9, 2], so its state is the noise-free walker's at that time (to 1e-12),
+    while the world clock (stride time) advances by dt."""
+    _, controls, _ = aw_gait
+    prior = AnthropomorphicPrior(fps=FPS, fixed_controls=controls, dof_rows=QUIET)
+    prior.phase_sd = 0.2
+    n = 64
+    state = prior.initial(1, np.random.default_rng(2), speed_kmh=5.0, step_length=0.7, phase=0.2)
+    state = state.take(np.zeros(n, dtype=int))
+    after = prior.step(state, np.random.default_rng(5))
+    e = np.clip(0.2 * np.random.default_rng(5).standard_normal(n), -0.9, 2.0)
+    assert np.ptp(e) > 0.5
+    nw = np.zeros((n, prior.stepper.n_w))
+    ref = prior.stepper.advance(state.x, np.tile(controls, (n, 1)), state.active, nw, duration=(1 + e) / FPS)
+    assert not np.any(ref.strikes)
+    np.testing.assert_allclose(after.x, ref.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(after.stride_time, state.stride_time + 1.0 / FPS, rtol=0, atol=1e-15)

@@ -13,6 +13,7 @@ heading, which on a heel-strike frame also turns the walker's plane.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import numpy as np
@@ -49,10 +50,13 @@ def test_walker_moves_rebuild_the_priors_state(prior) -> None:
 
 
 def _first_strike_frame(prior, n: int, rng: np.random.Generator):
-    """(state before, state after) of the first frame on which every particle strikes."""
+    """(state before, state after) of the first frame on which every particle strikes (the
+    walkers' phase noise off: with it the copies strike on different frames)."""
     start = prior.initial(1, rng, phase=0.9).take(np.zeros(n, dtype=int))
+    common = copy.copy(prior)
+    common.phase_sd = 0.0
     for _ in range(30):
-        state = prior.step(start, rng)
+        state = common.step(start, rng)
         if np.all(~np.isclose(state.stride_time, start.stride_time + prior.dt)):
             return start, state
         start = state

@@ -19,7 +19,8 @@ from problems.track.priors.body_pose import plane_axes
 class WalkerPoseFit:
     """``heading`` (rad), ``position`` (2,) pelvis ground point (m), ``stance_left``,
     ``stance_angle``/``swing_angle`` thigh angles (rad), ``torso_lean`` (rad, forward
-    positive), ``knees`` (2,) [left, right] flexion (rad, >= 0)."""
+    positive), ``knees`` (2,) [left, right] flexion (rad, >= 0), ``stance_line``/``swing_line``
+    the sagittal angles (rad) of the hip -> ankle lines (``WalkerPrior.leg_line``)."""
 
     heading: float
     position: np.ndarray
@@ -28,6 +29,8 @@ class WalkerPoseFit:
     swing_angle: float
     torso_lean: float
     knees: np.ndarray
+    stance_line: float = 0.0
+    swing_line: float = 0.0
 
 
 def fit_walker_pose(joints: np.ndarray, names: list[str], slope: float = 0.0) -> WalkerPoseFit:
@@ -58,4 +61,6 @@ def fit_walker_pose(joints: np.ndarray, names: list[str], slope: float = 0.0) ->
     if "neck" in at and np.all(np.isfinite(at["neck"])):
         d = at["neck"] - pelvis
         lean = float(np.arctan2(f @ d, n @ d))
-    return WalkerPoseFit(heading, pelvis[:2].copy(), stance_left, thighs[k], thighs[1 - k], lean, knees)
+    lines = [sagittal(at[f"{s}_hip"], at[f"{s}_ankle"]) for s in "lr"]
+    return WalkerPoseFit(heading, pelvis[:2].copy(), stance_left, thighs[k], thighs[1 - k], lean, knees,
+                         lines[k], lines[1 - k])

@@ -63,6 +63,28 @@ class WalkerPrior:
     observations (``moves.WalkerMoves``): without it the walker's own state is the
     deterministic image of its controls, resampling narrows it to a few ancestors and one
     lineage's fall loses the whole track."""
+    phase_sd: float = 0.0
+    """sd (dimensionless) of a per-frame time warp of each upright walker: its dynamics are
+    integrated over dt (1 + e) s, e ~ N(0, phase_sd^2) clipped to [-0.9, 2], while the world
+    clock (3D DOFs, stride times) advances by dt (0: none). Not in the thesis: a person's
+    cadence varies, and the walker's phase (when its heel strikes) otherwise changes only
+    through its controls; re-timing its own motion searches the phase without leaving the
+    walker's states. The tracker sets it (``pipeline.TRACKING_PHASE_SD``)."""
+    leg_line: bool = False
+    """Whether the walker's leg angle is the 3D leg's hip-to-ankle line (True) or its thigh
+    (False: the thesis's "hip X rotation = the walker's leg angle"). The walker's leg is
+    straight from hip to foot; a human swing leg flexes its knee, so its thigh leads the
+    hip-ankle line by atan2(shank sin(knee), thigh + shank cos(knee)) (~10 deg at 40 deg of
+    knee flexion). With the thigh convention the keypoints pull the walker's swing leg ahead
+    of the person's, its heel strikes come early (walk, seed 0: strikes at frames 50, 61, 68
+    against the truth's 53, 72, 91), the steps shorten and every walker falls (3.0 s);
+    ``initial_from_pose`` then matches the walker's phase to the pose's hip-ankle lines.
+    Measured (keypoints, first 100 frames, 300 particles, seeds 0 / 1 / 2, abs / rel mm,
+    thigh -> line): walk 251 / 154 (lost) -> 70 / 52, 124 / 59 -> 151 / 105, 93 / 62 -> 103 /
+    67; turning walk 142 / 68 -> lost, 150 / 57 -> 89 / 60, 152 / 91 -> lost; with the phase
+    noise (``phase_sd`` 0.2, thigh -> line): 69 / 57 -> 294 / 184 (lost), 73 / 54 -> 58 / 51,
+    89 / 59 -> 82 / 52; 156 / 67 -> 144 / 80 (90 frames), 96 / 58 -> 83 / 55, 120 / 57 -> 121 / 58. The
+    tracker keeps the thigh (``pipeline.TRACKING_LEG_LINE``)."""
     torso_coupling: float = 0.0
     """Spring (1/s^2) of the torso heading (DOF torso_up) towards the walker's plane heading
     (``WalkerState.heading`` of the state stepped from) in its (3.17) row (0: the row as
@@ -113,12 +135,16 @@ class WalkerPrior:
         else:
             p = np.tile(self.fixed_controls, (state.n, 1))
             w, extra, hook = np.zeros((state.n, self.stepper.n_w)), state.extra, None
+        duration = np.full(alive.size, self.dt)
+        if self.phase_sd > 0 and alive.size:
+            duration *= 1.0 + np.clip(self.phase_sd * rng.standard_normal(alive.size), -0.9, 2.0)
         with np.errstate(over="ignore", invalid="ignore"):
-            res = self.stepper.advance(state.x[alive], p[alive], state.active[alive], w[alive], strike_controls=hook)
+            res = self.stepper.advance(state.x[alive], p[alive], state.active[alive], w[alive], strike_controls=hook,
+                                       duration=duration)
         x, active = state.x.copy(), state.active.copy()
         strikes, shift, strike_time = np.zeros(state.n, int), np.zeros(state.n), np.zeros(state.n)
         x[alive], active[alive], strikes[alive], shift[alive], strike_time[alive] = (
-            res.x, res.active, res.strikes, res.shift, res.strike_time)
+            res.x, res.active, res.strikes, res.shift, res.strike_time * (self.dt / duration))  # world time
         with np.errstate(invalid="ignore"):
             fell = ~np.all(np.isfinite(x), axis=1) | ~(self.stepper.hip_height(x) >= self.fall_height)
         fell &= ~state.fallen
@@ -250,11 +276,13 @@ class WalkerPrior:
     def pose(self, state: WalkerState) -> Pose3D:
         psi = state.psi
         pair = lambda a, b: psi[:, [DOF[a], DOF[b]]]  # noqa: E731
+        legs, knee = self.leg_angles(state.x, state.stance_left), pair("l_knee", "r_knee")
+        if self.leg_line:  # the thigh leads the hip-ankle line by the knee's flexion
+            legs = legs + np.arctan2(self.dims.shank * np.sin(knee), self.dims.thigh + self.dims.shank * np.cos(knee))
         return Pose3D(heading=state.heading, torso_yaw=psi[:, DOF["torso_up"]] - state.heading,
-                      torso_side=psi[:, DOF["torso_side"]],
-                      torso_front=psi[:, DOF["torso_front"]], leg_angle=self.leg_angles(state.x, state.stance_left),
+                      torso_side=psi[:, DOF["torso_side"]], torso_front=psi[:, DOF["torso_front"]], leg_angle=legs,
                       hip_front=pair("l_hip_front", "r_hip_front"), hip_up=pair("l_hip_up", "r_hip_up"),
-                      knee=pair("l_knee", "r_knee"), ankle_side=pair("l_ankle_side", "r_ankle_side"),
+                      knee=knee, ankle_side=pair("l_ankle_side", "r_ankle_side"),
                       ankle_front=pair("l_ankle_front", "r_ankle_front"))
 
     def contact(self, state: WalkerState) -> np.ndarray:
@@ -313,11 +341,13 @@ class WalkerPrior:
                           speed_kmh: float = 5.0, step_length: float = 0.7, **spread) -> WalkerState:
         """N particles matching a 3D pose (joints (J, 3) m with ``names``, z up): heading
         from the hip line, pelvis ground point, stance leg = the leg with the lower ankle,
-        the phase of the reference gait whose thigh angles best match the pose's (searched
+        the phase of the reference gait whose leg angles best match the pose's thighs (hip-ankle
+        lines with ``leg_line``; searched
         on its step every 1/(fps substeps) s), the pose's torso lean and knee flexion where
         the walker does not set them; ``spread`` as ``initial``'s *_sd keywords."""
         fit = fit_walker_pose(np.asarray(joints, float), list(names), self.slope)
-        phase = self._best_phase(fit.stance_angle, fit.swing_angle, speed_kmh, step_length)
+        angles = (fit.stance_line, fit.swing_line) if self.leg_line else (fit.stance_angle, fit.swing_angle)
+        phase = self._best_phase(*angles, speed_kmh, step_length)
         state = self.initial(n, rng, position=fit.position, heading=fit.heading, speed_kmh=speed_kmh,
                              step_length=step_length, phase=phase, stance_left=fit.stance_left, **spread)
         psi = state.psi.copy()
