@@ -15,10 +15,13 @@ Parts (each writes its entry of results/bench/gaits_uphill_energy.json and the .
 * ``audit``: the energy audit of every stored optimum that the judge passes or whose
   stride re-simulates (the audit's own balance residual says whether it is exact).
 * ``table``: the energy budget of every solved gait of the committed KW table
-  (``TABLE``, its stored transcriptions; gains >= 0), medians per slope: where the
+  (``bench.gaits_energy_table.TABLE``, its stored transcriptions; gains >= 0), medians per slope: where the
   energy of the climb comes from while the bounds hold.
 * ``free``: the same budget of the committed ``free``-family gaits (knees never locked;
   ``results/gaits/kneed_free/gait_slope_*.h5``, simulated strides: they re-simulate).
+* ``bounded``: strike-release under the walker's bounds from the committed table's
+  5 km/h 0.7 m +2.15 deg optimum (and multipliers) to +2.7 deg, the last slope the
+  ``bench.gaits_uphill`` chain converged at: each optimum's energy budget and verdict.
 * ``feasible``: the walker's own bounds (gains >= 0) with zero cost, from a stored
   relaxed optimum (gains clipped to their bounds): does a bent-contact gait with
   nonnegative gains exist at that point at all? If IPOPT finds one, the cost (4.9) is
@@ -45,17 +48,16 @@ from bench.gaits_uphill import RELAXED, RELAXED_CHAIN, _relaxed_solver, _request
 from ocp.hybrid import build_step_nlp, step_layout
 from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
+from bench.gaits_energy_table import run_bounded, run_free, run_table
 from bench.gaits_uphill_energy_report import markdown, point_key
 from problems.common.atomic import atomic_path
-from problems.gaits.gait_file import read_gait
 from problems.gaits.judge import judge
-from problems.gaits.request import GaitRequest
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, stored_iterate, table_config
 from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
 
 CAP_S = 60.0
-PARTS = ("optima", "audit", "feasible", "table", "free")
+PARTS = ("optima", "audit", "feasible", "table", "free", "bounded")
 FEASIBLE_POINTS = ((5.0, 1.0, 2.7), (5.0, 1.0, 3.2), (5.0, 1.0, 4.3), (5.0, 0.8, 4.3))
 """Points of the ``feasible`` part (km/h, m, deg): the last slope the bounded chain
 reached (2.7: a check that the test finds what is known to exist) and beyond."""
@@ -148,63 +150,6 @@ def run_audit(store: dict) -> dict:
         except RuntimeError as exc:   # NoHeelStrike is one
             entry["simulated"] = dict(error=str(exc))
         out[key] = entry
-    return out
-
-
-TABLE = Path(__file__).resolve().parents[1] / "results" / "gaits" / "kneed" / "table.csv"
-TABLE_TERMS = {"torso": ("torso_spring", "torso_damper"), "stance knee": ("stance_knee_spring", "stance_knee_damper"),
-               "swing knee": ("swing_knee_spring", "swing_knee_damper"), "hip": ("hip_spring",)}
-
-
-def run_table(table_csv: Path = TABLE) -> dict:
-    """Per slope (deg) of the table's solved rows: how many, and the median per step of the
-    climb, each joint's work, the impulse, the collision, the knee strikes, the impulse's
-    share of the cost, and the largest balance residual."""
-    table = read_table(table_csv)
-    config = table_config(table, "kneed")
-    by_slope: dict[str, list[dict]] = {}
-    for k in range(len(table["status"])):
-        found = stored_iterate(table_csv.with_suffix(".warm"), table, k, config) \
-            if table["status"][k] == "solved" else None
-        if found is None:
-            continue
-        request, w = found
-        model = request.build_model()
-        problem = step_problem(request, model, request.intervals)
-        by_slope.setdefault(f"{float(table['slope_deg'][k]):+g}", []).append(
-            transcription_audit(model, problem, step_layout(problem).unpack(w)))
-    out = {}
-    for slope, audits in sorted(by_slope.items(), key=lambda kv: float(kv[0])):
-        row = dict(gaits=len(audits), climb=float(np.median([a["climb"] for a in audits])))
-        for joint, terms in TABLE_TERMS.items():
-            row[joint] = float(np.median([sum(a["totals"][t] for t in terms) for a in audits]))
-        for name in ("impulse", "collision", "limit_strikes"):
-            row[name] = float(np.median([a[name] for a in audits]))
-        row["impulse_cost_share"] = float(np.median([a["cost"]["impulse"] / sum(a["cost"].values()) for a in audits]))
-        row["max_residual"] = float(max(abs(a["residual"]) for a in audits))
-        out[slope] = row
-    return out
-
-
-FREE_GAITS = TABLE.parents[1] / "kneed_free"
-
-
-def run_free(directory: Path = FREE_GAITS) -> dict:
-    """Per committed free-family gait file: its controls, stance-knee bend at the start and
-    end of the step, and the simulated stride's energy budget."""
-    out = {}
-    for path in sorted(directory.glob("gait_slope_*.h5")):
-        data = read_gait(path)
-        a = data["attrs"]
-        request = GaitRequest(model="kneed", slope_deg=float(a["slope_deg"]), speed_kmh=float(a["speed_kmh"]),
-                              step_length=float(a["step_length_m"]))
-        model = request.build_model()
-        controls = {k: float(v) for k, v in data["control"].items()}
-        x = np.asarray(data["x"])
-        out[path.name] = dict(status=str(a["status"]), cost=float(a["cost"]), controls=controls,
-                              stance_knee_start_rad=float(x[0, 1] - x[0, 2]),
-                              stance_knee_end_rad=float(x[-1, 1] - x[-1, 2]),
-                              **audit_summary(energy_audit(model, data["x0"], model.control_vector(controls))))
     return out
 
 
@@ -365,6 +310,8 @@ def main(argv=None) -> int:
                     print(f"error: no KW table at commit {args.seed_commit}", file=sys.stderr)
                     return 2
                 report["optima"] = run_optima(seed, store, store_path, args.budget)
+        elif part == "bounded":
+            report["bounded"] = run_bounded()
         elif part == "free":
             report["free"] = run_free()
         elif part == "table":

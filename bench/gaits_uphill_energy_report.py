@@ -23,6 +23,19 @@ def markdown(report: dict) -> str:
                          f"{r['swing knee']:.3f} | {r['hip']:.3f} | {r['impulse']:.3f} | {r['collision']:.3f} | "
                          f"{r['limit_strikes']:.3f} | {r['impulse_cost_share']:.0%} | {r['max_residual']:.1e} |")
         lines.append("")
+    if report.get("bounded"):
+        lines += ["## Strike-release under the walker's bounds, 5 km/h 0.7 m, up to +2.7 deg", "",
+                  "| slope | IPOPT, its | cost | judge | torso | stance knee | impulse | collision | climb | "
+                  "impulse share of cost | lean deg |", "|---" * 11 + "|"]
+        for b in report["bounded"]:
+            a = b["budget"]
+            t = a["totals"]
+            lines.append(f"| {b['point'][2]:+g} | {b['ipopt_status']}, {b['iterations']} | {b['cost']:.4f} | "
+                         f"{b['judge']} | {t['torso_spring'] + t['torso_damper']:.3f} | "
+                         f"{t['stance_knee_spring'] + t['stance_knee_damper']:.3f} | {a['impulse']:.3f} | "
+                         f"{a['collision']:.3f} | {a['climb']:.3f} | {a['cost']['impulse'] / sum(a['cost'].values()):.0%} | "
+                         f"{b['torso_lean_deg']:.1f} |")
+        lines.append("")
     if report.get("free"):
         lines += ["## The committed free-family gaits (knees never locked, gains >= 0): simulated strides", "",
                   "| gait | cost | stance knee start/end rad | torso | stance knee | swing knee | impulse | collision | "

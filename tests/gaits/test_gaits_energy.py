@@ -81,7 +81,7 @@ def test_transcription_budget_reproduces_the_cost_and_closes():
 def test_the_free_family_climbs_on_its_torso_alone():
     """README (Uphill): the committed free-family gait at +4.3 deg takes the whole climb from
     the torso spring (gains >= 0), its stance knee absorbing a little; balance closed."""
-    from bench.gaits_uphill_energy import run_free
+    from bench.gaits_energy_table import run_free
 
     free = run_free()["gait_slope_+4.3.h5"]
     assert free["status"] == "solved" and free["periodicity"] < 1e-6

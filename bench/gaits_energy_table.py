@@ -1,0 +1,110 @@
+"""Energy budgets of committed Kneed Walker gaits (parts ``table``, ``free`` and ``bounded``
+of ``bench.gaits_uphill_energy``): every solved gait of the committed KW table (medians
+per slope), the committed free-family gaits, and strike-release under the walker's
+bounds continued from the table's 5 km/h 0.7 m +2.15 deg optimum to +2.7 deg. Energies
+per step in J/kg (``bench.gaits_energy``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.gaits_energy import audit_summary, energy_audit, transcription_audit
+from ocp.hybrid import step_layout
+from ocp.solve import SolverOptions
+from problems.gaits.gait_file import read_gait
+from problems.gaits.judge import judge
+from problems.gaits.request import GaitRequest
+from problems.gaits.step import step_problem
+from problems.gaits.stored import read_table, stored_duals, stored_iterate, table_config
+from problems.gaits.strategy import WARM_OPTIONS, cached_solver, nlp_parameters
+
+CAP_S = 60.0
+
+TABLE = Path(__file__).resolve().parents[1] / "results" / "gaits" / "kneed" / "table.csv"
+TABLE_TERMS = {"torso": ("torso_spring", "torso_damper"), "stance knee": ("stance_knee_spring", "stance_knee_damper"),
+               "swing knee": ("swing_knee_spring", "swing_knee_damper"), "hip": ("hip_spring",)}
+
+
+def run_table(table_csv: Path = TABLE) -> dict:
+    """Per slope (deg) of the table's solved rows: how many, and the median per step of the
+    climb, each joint's work, the impulse, the collision, the knee strikes, the impulse's
+    share of the cost, and the largest balance residual."""
+    table = read_table(table_csv)
+    config = table_config(table, "kneed")
+    by_slope: dict[str, list[dict]] = {}
+    for k in range(len(table["status"])):
+        found = stored_iterate(table_csv.with_suffix(".warm"), table, k, config) \
+            if table["status"][k] == "solved" else None
+        if found is None:
+            continue
+        request, w = found
+        model = request.build_model()
+        problem = step_problem(request, model, request.intervals)
+        by_slope.setdefault(f"{float(table['slope_deg'][k]):+g}", []).append(
+            transcription_audit(model, problem, step_layout(problem).unpack(w)))
+    out = {}
+    for slope, audits in sorted(by_slope.items(), key=lambda kv: float(kv[0])):
+        row = dict(gaits=len(audits), climb=float(np.median([a["climb"] for a in audits])))
+        for joint, terms in TABLE_TERMS.items():
+            row[joint] = float(np.median([sum(a["totals"][t] for t in terms) for a in audits]))
+        for name in ("impulse", "collision", "limit_strikes"):
+            row[name] = float(np.median([a[name] for a in audits]))
+        row["impulse_cost_share"] = float(np.median([a["cost"]["impulse"] / sum(a["cost"].values()) for a in audits]))
+        row["max_residual"] = float(max(abs(a["residual"]) for a in audits))
+        out[slope] = row
+    return out
+
+
+FREE_GAITS = TABLE.parents[1] / "kneed_free"
+
+
+def run_free(directory: Path = FREE_GAITS) -> dict:
+    """Per committed free-family gait file: its controls, stance-knee bend at the start and
+    end of the step, and the simulated stride's energy budget."""
+    out = {}
+    for path in sorted(directory.glob("gait_slope_*.h5")):
+        data = read_gait(path)
+        a = data["attrs"]
+        request = GaitRequest(model="kneed", slope_deg=float(a["slope_deg"]), speed_kmh=float(a["speed_kmh"]),
+                              step_length=float(a["step_length_m"]))
+        model = request.build_model()
+        controls = {k: float(v) for k, v in data["control"].items()}
+        x = np.asarray(data["x"])
+        out[path.name] = dict(status=str(a["status"]), cost=float(a["cost"]), controls=controls,
+                              stance_knee_start_rad=float(x[0, 1] - x[0, 2]),
+                              stance_knee_end_rad=float(x[-1, 1] - x[-1, 2]),
+                              **audit_summary(energy_audit(model, data["x0"], model.control_vector(controls))))
+    return out
+
+
+BOUNDED_CHAIN = ((5.0, 0.7, 2.15), (5.0, 0.7, 2.7))
+
+
+def run_bounded(table_csv: Path = TABLE, chain=BOUNDED_CHAIN) -> list[dict]:
+    table = read_table(table_csv)
+    config = table_config(table, "kneed")
+    k = next(k for k in range(len(table["status"]))
+             if (table["speed_kmh"][k], table["step_length_m"][k], table["slope_deg"][k]) == chain[0])
+    request, w = stored_iterate(table_csv.with_suffix(".warm"), table, k, config)
+    duals = stored_duals(table_csv.with_suffix(".warm"), table, k, config).get(request.knee_sequence)
+    options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
+    rows = []
+    for point in chain:
+        r = dataclasses.replace(request, speed_kmh=point[0], step_length=point[1], slope_deg=point[2])
+        problem, solver = cached_solver(r, r.intervals, options)
+        start = time.perf_counter()
+        solution = solver.solve(w, nlp_parameters(r), CAP_S, duals)
+        model = r.build_model()
+        gait = judge(r, model, problem, solution)
+        rows.append(dict(point=list(point), knee_sequence=r.knee_sequence, ipopt_status=solution.status,
+                         iterations=solution.iterations, wall_s=time.perf_counter() - start, cost=solution.cost,
+                         judge=gait.status, reason=gait.reason, controls=gait.controls,
+                         torso_lean_deg=float(-(np.degrees(np.mean(gait.states[:, 0])) + point[2])),
+                         budget=transcription_audit(model, problem, solution.values)))
+        if solution.success:
+            w, duals = solution.w, (solution.lam_g, solution.lam_x)
+    return rows
