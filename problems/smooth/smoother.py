@@ -294,13 +294,17 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
                                    f"at {rate:g} Hz (need {MIN_FRAMES})")
         q = resample_poses(q, t_prev, t_stage, body.quaternion_offsets)
         built = time.perf_counter()
+        # only the last stage's optimum is the result: it alone is certified (the exact blocks
+        # cost 15 s CPU to build per stage); an earlier one stops on its Gauss-Newton decrement
+        last = k == len(rates) - 1
         if tilts is None:
             # the start plane (the environment's start, initial_environment), also the tilt prior's centre
             tilts = tilt_angles(sole_plane(body, q, up, rate)[0], up)
         stage = Stage(body, motion.names, up, len(t_stage), rate, options.weights, root_relative,
                       options.contact, options.contact_segments, options.max_iterations,
                       options.tolerance, options.print_level, options.hessian, threads=options.threads,
-                      tilt_prior=tilts, polish=options.polish, polish_iterations=options.polish_iterations)
+                      tilt_prior=tilts, certify=last, polish=options.polish if last else None,
+                      polish_iterations=options.polish_iterations)
         y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
         p = stage.parameters(y, w, resample_poses(q_fit, motion.t, t_stage, body.quaternion_offsets))
         if theta is None:
@@ -330,7 +334,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
             again = _solve(stage, solution.q, solution.theta, p, lower, upper)
             solution = replace(again, iterations=solution.iterations + again.iterations,
                                wall_time=solution.wall_time + again.wall_time)
-        if not solution.success and k == len(rates) - 1:
+        if not solution.success and last:
             # the result is the last stage's optimum: it must be certified; an earlier stage only
             # starts the next (like the continuation pass), and its status is in the report
             failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}, not a certified minimum "
@@ -341,7 +345,8 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
         reports.append(StageReport(rate, len(t_stage), solution.status, solution.iterations, total,
                                    time.perf_counter() - built, solution.remaining))
         say(f"stage {k + 1}: {rate:g} Hz, {len(t_stage)} frames, {solution.iterations} iterations, "
-            f"energy {total:.6g} (exact Newton decrement {solution.remaining:.3g}), {solution.status}"
+            f"energy {total:.6g} ({'exact' if last else 'Gauss-Newton'} Newton decrement {solution.remaining:.3g}), "
+            f"{solution.status}"
             f"{'' if solution.success else ' (not converged)'}, {time.perf_counter() - built:.1f} s")
     return _result(stage, solution, t_prev, motion, reports, failures)
 
