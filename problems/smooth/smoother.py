@@ -338,14 +338,14 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
             # the result is the last stage's optimum: it must be certified; an earlier stage only
             # starts the next (like the continuation pass), and its status is in the report
             failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}, not a certified minimum "
-                            f"(exact Newton decrement {solution.remaining:.3g}, tolerance "
+                            f"({solution.decrement} Newton decrement {solution.remaining:.3g}, tolerance "
                             f"{options.tolerance * max(1.0, abs(sum(solution.energy.values()))):.3g})")
         q, theta, t_prev = solution.q, solution.theta, t_stage
         total = float(sum(solution.energy.values()))
         reports.append(StageReport(rate, len(t_stage), solution.status, solution.iterations, total,
                                    time.perf_counter() - built, solution.remaining))
         say(f"stage {k + 1}: {rate:g} Hz, {len(t_stage)} frames, {solution.iterations} iterations, "
-            f"energy {total:.6g} ({'exact' if last else 'Gauss-Newton'} Newton decrement {solution.remaining:.3g}), "
+            f"energy {total:.6g} ({solution.decrement} Newton decrement {solution.remaining:.3g}), "
             f"{solution.status}"
             f"{'' if solution.success else ' (not converged)'}, {time.perf_counter() - built:.1f} s")
     return _result(stage, solution, t_prev, motion, reports, failures)

@@ -69,6 +69,11 @@ of the inverse dynamics in E_root and E_smooth (their J^T Q J part only; every o
 exact), positive semidefinite there and far cheaper."""
 CHUNK = 32
 """Windows whose inverse-dynamics blocks are multiplied and added at a time (cache-sized)."""
+CERTIFY_WITHIN = 10.0
+"""The certificate (an exact Hessian) is evaluated at a stage's end where the Gauss-Newton
+decrement is within this many tolerances (measured: 0.29 / 1.27 Gauss-Newton against 0.31 /
+inf exact on the 1 s walk's 30 / 60 Hz stages); further out the stage is reported not
+converged with its Gauss-Newton decrement, without building the exact blocks."""
 POLISH_ITERATIONS = 40
 """IPOPT iterations of the second phase (``polish``) of a stage that the first did not certify."""
 THREADS = min(2, os.cpu_count() or 1)
@@ -81,7 +86,8 @@ HINGE_FLEX_BOUNDS = (math.radians(-20.0), math.radians(170.0))
 class StageSolution:
     """The optimum of one stage: poses (T, n_q), theta (8), each energy term, IPOPT's
     verdict, whether it counts as converged (``success``) and ``remaining``, the decrease
-    of the energy the Gauss-Newton model still predicts there (:meth:`Stage.remaining_decrease`)."""
+    of the energy the quadratic model named by ``decrement`` ("exact": the certificate, or
+    "gauss-newton") still predicts there (:meth:`Stage.remaining_decrease`)."""
 
     q: np.ndarray
     theta: np.ndarray
@@ -91,6 +97,7 @@ class StageSolution:
     iterations: int
     wall_time: float
     remaining: float
+    decrement: str = "exact"
 
 
 class Stage:
@@ -124,7 +131,9 @@ class Stage:
                                                np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2),
                                                # foot residuals (problems.smooth.foot_terms): weight 1
                                                np.ones(0 if self.fns.foot is None else self.fns.foot.size1_out(0))])
-        exact_blocks = hessian != "gauss-newton" or self.certify
+        # the exact blocks (15 s CPU to build) at once for an exact or projected IPOPT Hessian,
+        # else on the first certificate (:meth:`_exact_blocks`)
+        exact_blocks = hessian != "gauss-newton"
         blocks = window_functions(self.fns, n_q, body.n_v, J, exact=exact_blocks)
         self.threads = int(threads)
         self._frame_h = Mapped(blocks["frame"], T, self.threads, shared=(1,))
@@ -239,7 +248,7 @@ class Stage:
         if mode not in HESSIANS:
             raise ValueError(f"exact must be a bool or one of {HESSIANS}, got {exact!r}")
         if mode != "gauss-newton" and not hasattr(self, "_dyn_h"):
-            raise ValueError("the exact Hessian needs a stage built with certify or hessian='exact'/'projected'")
+            self._exact_blocks()
         exact = mode != "gauss-newton"
         n_q, T, J = self.body.n_q, self.T, len(self.names)
         X = np.asarray(x[: n_q * T], float).reshape(T, n_q)          # C order = casadi n_q x T
@@ -287,6 +296,13 @@ class Stage:
                 a.add_cross(store, cross, 3, start=s0)
         store[2][:] += np.asarray(self._grav_h(theta))
         return a.nonzeros()
+
+    def _exact_blocks(self) -> None:
+        """Build the exact second-order blocks (a stage with ``certify``, on first use)."""
+        if not self.certify:
+            raise ValueError("the exact Hessian needs a stage built with certify or hessian='exact'/'projected'")
+        blocks = window_functions(self.fns, self.body.n_q, self.body.n_v, len(self.names), exact=True)
+        self._dyn_h = Mapped(blocks["dynamics"], self.T - 2, self.threads, shared=(3,))
 
     def _second_order(self, windows, theta, mu, mode: str) -> np.ndarray:
         """Hess(mu_t . y_t) of each window (T-2, k3, k3), exact or ``projected``; the last
@@ -374,18 +390,31 @@ class Stage:
             x, status, more, certificate = self._ipopt(self._polisher, x, p, lbx, ubx, "exact")
             iterations += more
         terms = self.terms(x, p)
-        remaining = self.remaining_decrease(x, p, lbx, ubx) if certificate is None else certificate
+        energy = abs(sum(terms.values()))
+        scale = self.tolerance * max(1.0, energy)
+        decrement = "exact" if self.certify else "gauss-newton"
+        if certificate is not None:
+            remaining = certificate
+        elif self.certify:
+            # the certificate where the Gauss-Newton decrement is within CERTIFY_WITHIN
+            # tolerances; further out the stage is not converged without it (conservative)
+            remaining = self.remaining_decrease(x, p, lbx, ubx, model="gauss-newton")
+            if remaining <= CERTIFY_WITHIN * scale:
+                remaining = self.remaining_decrease(x, p, lbx, ubx)
+            else:
+                decrement = "gauss-newton"
+        else:
+            remaining = self.remaining_decrease(x, p, lbx, ubx)
         wall = time.perf_counter() - start
         q, theta = self.unpack(x)
-        energy = abs(sum(terms.values()))
         if self.certify:
-            success = remaining <= self.tolerance * max(1.0, energy)
+            success = decrement == "exact" and remaining <= scale
         else:
             # IPOPT's acceptable level here is the energy no longer moving, which a line search
             # cutting every step also produces: it counts only if the model agrees
             success = status in ("Solve_Succeeded", CONVERGED_GN) or (
-                status == "Solved_To_Acceptable_Level" and remaining <= self.tolerance * max(1.0, energy))
-        return StageSolution(q.copy(), theta.copy(), terms, success, status, iterations, wall, remaining)
+                status == "Solved_To_Acceptable_Level" and remaining <= scale)
+        return StageSolution(q.copy(), theta.copy(), terms, success, status, iterations, wall, remaining, decrement)
 
 
 THETA_INDEX = {name: i for i, name in enumerate(THETA_NAMES)}
