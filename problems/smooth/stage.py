@@ -36,12 +36,7 @@ stopped by a second IPOPT run with that Hessian (at most ``polish_iterations``),
 by the certificate at every iterate. ``projected`` is the exact Hessian with each window's
 second-order block of the inverse dynamics projected onto its positive eigenvalues:
 positive semidefinite like Gauss-Newton but at least as curved as the exact Hessian, so
-IPOPT needs no inertia correction. First second of deepmimic_walk-global at 30 Hz (HEAD
-7c1b975 defaults, threads 1): certified in 34 iterations after the continuation pass
-(Gauss-Newton + projected; without the second run: not certified after two Gauss-Newton
-restarts); at 60 Hz (83ca429) not certified within 10 exact or 4 projected iterations
-(the exact decrement stayed near 1, 2.4 tolerances, while the energy fell 0.2-0.4 per
-iteration).
+IPOPT needs no inertia correction (what it achieved: the README's smoothing section).
 """
 
 from __future__ import annotations
@@ -153,27 +148,18 @@ class Stage:
         f = sum(terms.values())
         self._hessian = HessianCallback(self, hessian)
         self._monitor = StageMonitor(self)
-        # IPOPT's own tests: first-order optimality (tol 1e-8, scaled) -> Solve_Succeeded; or,
-        # its "acceptable" level -> Solved_To_Acceptable_Level, which here is the relative
-        # change of the energy below ``tolerance`` at 5 iterations in a row (the dual
-        # infeasibility of this stiff energy stays at 1e4-1e6 in its own units while the
-        # energy has stopped moving, so its acceptable test is left at IPOPT's default
-        # acceptable_dual_inf_tol 1e10 and acceptable_tol set to match); :meth:`solve` then
-        # checks that stop against the Gauss-Newton model (:meth:`remaining_decrease`)
-        ipopt_options = {"tol": 1e-8, "print_level": int(print_level),
-                             "acceptable_tol": 1e10, "acceptable_obj_change_tol": float(tolerance),
-                             "acceptable_iter": 5,
-                             "sb": "yes", "linear_solver": "mumps",
-                             # the energy is in its own units (no gradient-based rescaling, which
-                             # made the bound barrier outweigh it) and the bounds rarely bind
-                             "nlp_scaling_method": "none", "mu_init": 1e-6,
-                             # no watchdog trial steps: on this energy they jump up (x2-5) and
-                             # cost the following iterations
-                             "watchdog_shortened_iter_trigger": 0,
-                             # AMD ordering of the banded Hessian: MUMPS's automatic choice
-                             # took twice as long per iteration (4 s walk at 120 Hz: 0.8 ->
-                             # 0.4 s CPU per search direction)
-                             "mumps_pivot_order": 0, **(ipopt or {})}
+        # IPOPT's stops: first-order optimality (tol 1e-8) or its acceptable level, here the
+        # energy changing by less than ``tolerance`` at 5 iterations in a row (its dual
+        # infeasibility stays at 1e4-1e6 in its own units); neither is the certificate
+        ipopt_options = {"tol": 1e-8, "print_level": int(print_level), "acceptable_tol": 1e10,
+                         "acceptable_obj_change_tol": float(tolerance), "acceptable_iter": 5,
+                         "sb": "yes", "linear_solver": "mumps",
+                         # the energy in its own units (gradient-based rescaling made the bound
+                         # barrier outweigh it); no watchdog trial steps (they jump up x2-5 here);
+                         # AMD ordering of the banded Hessian (MUMPS's automatic choice took twice
+                         # as long per search direction: 0.8 against 0.4 s CPU, 4 s at 120 Hz)
+                         "nlp_scaling_method": "none", "mu_init": 1e-6, "watchdog_shortened_iter_trigger": 0,
+                         "mumps_pivot_order": 0, **(ipopt or {})}
         problem = {"x": x, "p": p, "f": f}
 
         self._polish_hessian = None if polish is None else HessianCallback(self, polish)
@@ -340,12 +326,10 @@ class Stage:
         H = (upper + sp.triu(upper, 1).T).tocsc()[free][:, free]
         H = (H + sp.identity(len(free)) * (1e-12 * max(abs(H.diagonal()).max(), 1.0))).tocsc()
         value, indefinite = newton_decrement(H, g[free])
-        # the terms other than E_root and E_smooth enter exactly, and the robust ones (the
-        # Student-t data term, the support term) curve down away from their minimum, so even
-        # the Gauss-Newton H can be indefinite; a NEGATIVE g^T H^-1 g / 2 means the model is
-        # unbounded below along the step and promises no finite decrease (read as
-        # "converged" it stopped a stage far from its optimum: opensim walk-relative, first
-        # 0.6 s, -743 after 25 iterations, with the support term)
+        # the robust terms (Student-t data, support) curve down away from their minimum, so
+        # even the Gauss-Newton H can be indefinite; a NEGATIVE g^T H^-1 g / 2 promises no
+        # finite decrease (read as "converged" it stopped opensim walk-relative's first 0.6 s
+        # at -743 after 25 iterations, far from its optimum)
         return math.inf if value < 0 or (model == "exact" and indefinite is not False) else value
 
     # ------------------------------------------------------------------ solving
