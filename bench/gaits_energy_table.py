@@ -13,16 +13,16 @@ from pathlib import Path
 import numpy as np
 
 from bench.gaits_energy import audit_summary, energy_audit, transcription_audit
-from ocp.hybrid import step_layout
+from ocp.hybrid import build_step_nlp, step_layout
+from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
 from problems.gaits.gait_file import read_gait
 from problems.gaits.judge import judge
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, stored_duals, stored_iterate, table_config
-from problems.gaits.strategy import WARM_OPTIONS, cached_solver, nlp_parameters
+from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
 
-CAP_S = 60.0
 
 TABLE = Path(__file__).resolve().parents[1] / "results" / "gaits" / "kneed" / "table.csv"
 TABLE_TERMS = {"torso": ("torso_spring", "torso_damper"), "stance knee": ("stance_knee_spring", "stance_knee_damper"),
@@ -82,29 +82,40 @@ def run_free(directory: Path = FREE_GAITS) -> dict:
 
 
 BOUNDED_CHAIN = ((5.0, 0.7, 2.15), (5.0, 0.7, 2.7))
+BOUNDED_CAP_S = 45.0
 
 
 def run_bounded(table_csv: Path = TABLE, chain=BOUNDED_CHAIN) -> list[dict]:
+    """Per step (warm from the previous optimum and its multipliers, on a freshly built NLP
+    under the walker's bounds): IPOPT's result, the judge's verdict, the controls, the
+    torso lean and the energy budget; the chain stops at its first step that does not
+    converge."""
     table = read_table(table_csv)
     config = table_config(table, "kneed")
     k = next(k for k in range(len(table["status"]))
              if (table["speed_kmh"][k], table["step_length_m"][k], table["slope_deg"][k]) == chain[0])
-    request, w = stored_iterate(table_csv.with_suffix(".warm"), table, k, config)
-    duals = stored_duals(table_csv.with_suffix(".warm"), table, k, config).get(request.knee_sequence)
+    seed, w0 = stored_iterate(table_csv.with_suffix(".warm"), table, k, config)
+    duals0 = stored_duals(table_csv.with_suffix(".warm"), table, k, config).get(seed.knee_sequence)
     options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
     rows = []
+    problem = dataclasses.replace(step_problem(seed, seed.build_model(), seed.intervals), slope_parameter=True)
+    nlp = build_step_nlp(problem)
+    solver = CappedSolver(nlp, exact_derivatives(nlp), options)
+    w, duals = w0, duals0
     for point in chain:
-        r = dataclasses.replace(request, speed_kmh=point[0], step_length=point[1], slope_deg=point[2])
-        problem, solver = cached_solver(r, r.intervals, options)
-        start = time.perf_counter()
-        solution = solver.solve(w, nlp_parameters(r), CAP_S, duals)
+        r = dataclasses.replace(seed, speed_kmh=point[0], step_length=point[1], slope_deg=point[2])
         model = r.build_model()
-        gait = judge(r, model, problem, solution)
-        rows.append(dict(point=list(point), knee_sequence=r.knee_sequence, ipopt_status=solution.status,
-                         iterations=solution.iterations, wall_s=time.perf_counter() - start, cost=solution.cost,
-                         judge=gait.status, reason=gait.reason, controls=gait.controls,
+        start = time.perf_counter()
+        solution = solver.solve(w, nlp_parameters(r), BOUNDED_CAP_S, duals)
+        own = dataclasses.replace(step_problem(r, model, r.intervals), control_bounds=problem.control_bounds)
+        gait = judge(r, model, own, solution)
+        rows.append(dict(point=list(point), knee_sequence=r.knee_sequence,
+                         ipopt_status=solution.status, iterations=solution.iterations,
+                         wall_s=time.perf_counter() - start, cost=solution.cost, judge=gait.status,
+                         reason=gait.reason, controls=gait.controls,
                          torso_lean_deg=float(-(np.degrees(np.mean(gait.states[:, 0])) + point[2])),
-                         budget=transcription_audit(model, problem, solution.values)))
-        if solution.success:
-            w, duals = solution.w, (solution.lam_g, solution.lam_x)
+                         budget=transcription_audit(model, own, solution.values)))
+        if not solution.success:
+            break
+        w, duals = solution.w, (solution.lam_g, solution.lam_x)
     return rows

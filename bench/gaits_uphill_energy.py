@@ -20,8 +20,8 @@ Parts (each writes its entry of results/bench/gaits_uphill_energy.json and the .
 * ``free``: the same budget of the committed ``free``-family gaits (knees never locked;
   ``results/gaits/kneed_free/gait_slope_*.h5``, simulated strides: they re-simulate).
 * ``bounded``: strike-release under the walker's bounds from the committed table's
-  5 km/h 0.7 m +2.15 deg optimum (and multipliers) to +2.7 deg, the last slope the
-  ``bench.gaits_uphill`` chain converged at: each optimum's energy budget and verdict.
+  5 km/h 0.7 m +2.15 deg optimum (and multipliers) to +2.7 deg: each optimum's energy
+  budget and verdict.
 * ``feasible``: the walker's own bounds (gains >= 0) with zero cost, from a stored
   relaxed optimum (gains clipped to their bounds): does a bent-contact gait with
   nonnegative gains exist at that point at all? If IPOPT finds one, the cost (4.9) is

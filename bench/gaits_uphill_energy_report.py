@@ -24,9 +24,9 @@ def markdown(report: dict) -> str:
                          f"{r['limit_strikes']:.3f} | {r['impulse_cost_share']:.0%} | {r['max_residual']:.1e} |")
         lines.append("")
     if report.get("bounded"):
-        lines += ["## Strike-release under the walker's bounds, 5 km/h 0.7 m, up to +2.7 deg", "",
+        lines += ["## Strike-release from the committed 5 km/h 0.7 m +2.15 deg optimum up in slope (gains >= 0)", "",
                   "| slope | IPOPT, its | cost | judge | torso | stance knee | impulse | collision | climb | "
-                  "impulse share of cost | lean deg |", "|---" * 11 + "|"]
+                  "impulse share of cost | lean deg | phi0K2, kK2 |", "|---" * 12 + "|"]
         for b in report["bounded"]:
             a = b["budget"]
             t = a["totals"]
@@ -34,7 +34,7 @@ def markdown(report: dict) -> str:
                          f"{b['judge']} | {t['torso_spring'] + t['torso_damper']:.3f} | "
                          f"{t['stance_knee_spring'] + t['stance_knee_damper']:.3f} | {a['impulse']:.3f} | "
                          f"{a['collision']:.3f} | {a['climb']:.3f} | {a['cost']['impulse'] / sum(a['cost'].values()):.0%} | "
-                         f"{b['torso_lean_deg']:.1f} |")
+                         f"{b['torso_lean_deg']:.1f} | {b['controls']['phi0K2']:.3g}, {b['controls']['kK2']:.3g} |")
         lines.append("")
     if report.get("free"):
         lines += ["## The committed free-family gaits (knees never locked, gains >= 0): simulated strides", "",
