@@ -118,3 +118,36 @@ def test_a_converged_stage_stops_on_the_certificate():
     H += np.eye(len(free)) * 1e-12 * np.abs(np.diag(H)).max()      # remaining_decrease's shift
     assert sol.remaining == pytest.approx(0.5 * g[free] @ np.linalg.solve(H, g[free]), rel=1e-6)
     assert sol.iterations < 60
+
+
+@pytest.mark.slow
+def test_the_result_status_follows_the_last_stage(monkeypatch):
+    """The result is not failed for an earlier stage that did not converge (it only starts
+    the next) when the last stage is certified. The stages' solves are stand-ins (the verdict
+    each returns is the test's input); only the last stage is built with the certificate."""
+    from pathlib import Path
+
+    from problems.mocap.motion import Motion
+    from problems.mocap.motion_file import read_motion
+    from problems.smooth import smoother
+    from problems.smooth.stage import StageSolution
+
+    m = read_motion(Path(__file__).resolve().parents[1] / "data" / "deepmimic_walk.h5")
+    motion = Motion(m.fps, m.up, m.source, m.names, np.array(m.positions[:6]), subject=m.subject)
+    built: list[bool] = []
+
+    def run(verdicts):
+        calls = iter(verdicts)
+
+        def solve(stage, q, theta, p, lower, upper):
+            built.append(stage.certify)
+            ok = next(calls)
+            return StageSolution(q, theta, stage.terms(stage.pack(q, theta), p), ok, "stand-in", 1, 0.0,
+                                 0.0 if ok else 5.0, "exact" if stage.certify else "gauss-newton")
+
+        monkeypatch.setattr(smoother, "_solve", solve)
+        return smoother.smooth_motion(motion, smoother.SmoothOptions(rate_hz=60.0, threads=1, continuation_zeta=None))
+
+    result = run([False, True])
+    assert [s.rate_hz for s in result.stages] == [30.0, 60.0] and built == [False, True]
+    assert "stage" not in result.reason, result.reason
