@@ -30,7 +30,9 @@ ankle_height       with a height in the file and a head: the ankle height that m
                    at rest on the ground (slow, low, heel-toe line near horizontal) the foot
                    is taken to be flat, its sole perpendicular to ``up``, and the sole is as
                    deep below the ankle as the deepest of heel, toe and mtp there and as the
-                   ankle's distance from the heel-toe line. The file's foot points need not
+                   ankle's distance from the heel-toe line; on a noisy foot
+                   (``RIGID_FOOT_MAX_SPREAD``) those medians bound nothing and the ankle
+                   height is the larger of the stature's and Drillis & Contini's. The file's foot points need not
                    be on the sole (shoe markers, the metatarsophalangeal joint centre)
 heel_height,       heights of those landmarks above that sole at rest (>= 0); without them
 toe_height,        the sole would follow points that sit above it and float above the
@@ -90,6 +92,15 @@ REST_MAX_TILT = math.radians(20.0)
 """Frames whose ankle speed is in this lowest percentile count as the foot at rest."""
 MAD_TO_STD = 1.4826
 """Standard deviation of a normal distribution per unit of median absolute deviation."""
+RIGID_FOOT_MAX_SPREAD = 0.01
+"""m: a foot whose heel-toe distance (rigid) spreads more than this over the frames (1.4826
+MAD, mean of the sides) is NOISY: its rest depths and the ankle's distance from the heel-toe
+line (medians of few frames of 3-7 cm noise) no longer bound the ankle height from below.
+As that floor, their maximum took the worst of them on the smoothing corpus (2-5 cm
+correlated noise; the foot's spread 30-66 mm there, 0.0 on the clean clips and on the
+converted trc/c3d/bvh files): first second of deepmimic_walk-global, heel rest depth 127 mm
+against 51 clean, ankle height 127.4 mm (clean 51.4); whole clip, line distance 95 mm, ankle
+95.2 (clean 51.0), the smoother's plane on soles 7.5 cm below the heel landmark."""
 REST_SMOOTH_HALF_WINDOW_S = 0.1
 """Half-width (s) of the centred moving mean of the tracks the rest frames are chosen on."""
 MIN_DROP_M = 0.001
@@ -143,6 +154,19 @@ def _distance(motion: Motion, a: str, b: str) -> float | None:
 def _sides(motion: Motion, a: str, b: str) -> float | None:
     """Mean over the sides present of the median distance l_a-l_b and r_a-r_b."""
     found = [d for side in "lr" if (d := _distance(motion, f"{side}_{a}", f"{side}_{b}")) is not None]
+    return float(np.mean(found)) if found else None
+
+
+def _foot_spread(motion: Motion) -> float | None:
+    """Mean over the sides present of the spread (1.4826 MAD over the frames, m) of the
+    heel-toe distance, a rigid one: 0 on clean data, the noise's size on a noisy track."""
+    found = []
+    for side in "lr":
+        if f"{side}_heel" in motion.names and f"{side}_toe" in motion.names:
+            d = np.linalg.norm(joint_track(motion, f"{side}_heel") - joint_track(motion, f"{side}_toe"), axis=1)
+            d = d[np.isfinite(d)]
+            if d.size:
+                found.append(MAD_TO_STD * float(np.median(np.abs(d - np.median(d)))))
     return float(np.mean(found)) if found else None
 
 
@@ -271,15 +295,17 @@ def estimate_lengths(motion: Motion) -> dict[str, float]:
     put("foot", foot)
     if foot is not None:
         depths = _rest_depths(motion)
-        on_line = [h for side in "lr" if (h := _line_distance(motion, side, "heel", "toe")) is not None]
-        floor = max([*on_line, *depths.values()], default=0.0)
+        spread = _foot_spread(motion)
+        noisy = spread is not None and spread > RIGID_FOOT_MAX_SPREAD
+        on_line = [] if noisy else [h for side in "lr" if (h := _line_distance(motion, side, "heel", "toe")) is not None]
+        floor = max([*on_line, *([] if noisy else depths.values())], default=0.0)
         ankle_height = max(ANKLE_HEIGHT_PER_FOOT * foot, floor)
         by_stature = _ankle_height_by_stature(motion, {**out, "ankle_height": ankle_height})
         if by_stature is not None and by_stature <= MAX_ANKLE_HEIGHT_PER_FOOT * foot:
-            ankle_height = max(by_stature, floor)
+            ankle_height = max(by_stature, ankle_height if noisy else floor)
         put("ankle_height", ankle_height)
         for name, depth in depths.items():
-            put(f"{name}_height", ankle_height - depth)
+            put(f"{name}_height", max(ankle_height - depth, 0.0))
     return out
 
 
