@@ -33,16 +33,19 @@ def markdown(report: dict) -> str:
             lines.append(f"| {b['point'][2]:+g} | {b['ipopt_status']}, {b['iterations']} | {b['cost']:.4f} | "
                          f"{b['judge']} | {t['torso_spring'] + t['torso_damper']:.3f} | "
                          f"{t['stance_knee_spring'] + t['stance_knee_damper']:.3f} | {a['impulse']:.3f} | "
-                         f"{a['collision']:.3f} | {a['climb']:.3f} | {a['cost']['impulse'] / sum(a['cost'].values()):.0%} | "
+                         f"{a['collision']:.3f} | {a['climb']:.3f} | "
+                         f"{a['cost']['impulse'] / sum(a['cost'].values()):.0%} | "
                          f"{b['torso_lean_deg']:.1f} | {b['controls']['phi0K2']:.3g}, {b['controls']['kK2']:.3g} |")
         lines.append("")
     if report.get("free"):
         lines += ["## The committed free-family gaits (knees never locked, gains >= 0): simulated strides", "",
-                  "| gait | cost | stance knee start/end rad | torso | stance knee | swing knee | impulse | collision | "
+                  "| gait | cost | stance knee start/end rad | torso | stance knee | swing knee | impulse | "
+                  "collision | "
                   "climb | kTo, phi0To | residual |", "|---" * 11 + "|"]
         for name, f in report["free"].items():
             t = f["totals"]
-            lines.append(f"| {name} | {f['cost']:.4f} | {f['stance_knee_start_rad']:.3f}/{f['stance_knee_end_rad']:.3f} | "
+            lines.append(f"| {name} | {f['cost']:.4f} | "
+                         f"{f['stance_knee_start_rad']:.3f}/{f['stance_knee_end_rad']:.3f} | "
                          f"{t['torso_spring'] + t['torso_damper']:.3f} | "
                          f"{t['stance_knee_spring'] + t['stance_knee_damper']:.3f} | "
                          f"{t['swing_knee_spring'] + t['swing_knee_damper']:.3f} | {f['impulse']:.3f} | "
@@ -55,7 +58,8 @@ def markdown(report: dict) -> str:
         judged = {point_key(r["point"]): r.get("judge", {}).get("status", "-") for r in report.get("optima", [])
                   if "point" in r}
         lines += ["## Energy budget of the relaxed-bounds optima (their transcribed steps)", "",
-                  "Per step, J/kg; knee strikes: the bent stance knee striking its limit (4.6); residual: quadrature and "
+                  "Per step, J/kg; knee strikes: the bent stance knee striking its limit (4.6); residual: quadrature "
+                  "and "
                   "defect error of the balance. judge: the re-simulation's verdict (these optima fail it: the exact "
                   "flow from their x0 takes other events).", "",
                   "| km/h_m_deg | judge | " + " | ".join(terms) + " | impulse | collision | knee strikes | climb |"
@@ -67,7 +71,8 @@ def markdown(report: dict) -> str:
                            f"{a['climb']:.4f} | {a['residual']:.1e} |")
         lines += ["", "Per phase (stance knee free / locked / free) of the same steps, the works of the stance knee "
                       "spring and damper and the torso spring, J/kg:", "",
-                  "| km/h_m_deg | phase 0 (bent knee extends) | phase 1 (locked) | phase 2 (released) |", "|---|---|---|---|"]
+                  "| km/h_m_deg | phase 0 (bent knee extends) | phase 1 (locked) | phase 2 (released) |",
+                  "|---|---|---|---|"]
         for key, entry in audit.items():
             cells = [f"kK1 {ph['work']['stance_knee_spring']:+.3f}, dK1 {ph['work']['stance_knee_damper']:+.3f}, "
                      f"kTo {ph['work']['torso_spring']:+.3f}" for ph in entry["transcription"]["phases"]]
@@ -84,7 +89,8 @@ def markdown(report: dict) -> str:
                 continue
             j = r.get("judge")
             verdict = "-" if not j else (f"{j['status']} (transcription {j['transcription_error']:.2g}, knee at "
-                                         f"contact {j['knee_at_contact_deg']:.2f} deg, lean {j['torso_lean_deg']:.1f} deg"
+                                         f"contact {j['knee_at_contact_deg']:.2f} deg, "
+                                         f"lean {j['torso_lean_deg']:.1f} deg"
                                          f"{', max mult. %.3g' % j['max_floquet'] if j['max_floquet'] else ''})")
             zero = ", ".join(k for k, v in r.get("controls", {}).items() if abs(v) <= 1e-6)
             cost = (f"{r['cost_status']}, {r['cost_iterations']}, {r['cost']:.4g}" if "cost_status" in r else "-")
