@@ -27,7 +27,9 @@ import argparse
 import dataclasses
 import json
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -70,12 +72,44 @@ def _request(sequence: str, point) -> GaitRequest:
                        knee_sequence=sequence, method="radau5", nodes=54)
 
 
+SEED_COMMIT = "9b78ed0"
+"""The last commit whose KW table has a bent-contact gait at 5 km/h, 1.0 m, level (the seed
+of the bent-contact chains; the committed table has none since the simulator fixes)."""
+_KW = "results/gaits/kneed"
+
+
+def table_at(commit: str, directory: Path) -> Path:
+    """The KW table (table.csv and its table.warm payloads) of ``commit``, written into
+    ``directory`` with git; returns the table.csv path."""
+    root = Path(__file__).resolve().parents[1]
+
+    def show(path: str) -> bytes:
+        return subprocess.run(["git", "show", f"{commit}:{path}"], cwd=root, check=True, capture_output=True).stdout
+
+    (directory / "table.warm").mkdir()
+    (directory / "table.csv").write_bytes(show(f"{_KW}/table.csv"))
+    names = subprocess.run(["git", "ls-tree", "--name-only", commit, f"{_KW}/table.warm/"], cwd=root, check=True,
+                           capture_output=True, text=True).stdout.split()
+    for name in names:
+        (directory / "table.warm" / Path(name).name).write_bytes(show(name))
+    return directory / "table.csv"
+
+
 def _seed(sequence: str, point) -> np.ndarray:
-    table = read_table(TABLE)
+    """The stored optimum at ``point``: of the committed table for strike-release, of
+    ``SEED_COMMIT``'s table for bent-contact."""
+    if sequence == "bent-contact":
+        with tempfile.TemporaryDirectory() as tmp:
+            return _seed_from(table_at(SEED_COMMIT, Path(tmp)), sequence, point)
+    return _seed_from(TABLE, sequence, point)
+
+
+def _seed_from(path: Path, sequence: str, point) -> np.ndarray:
+    table = read_table(path)
     config = table_config(table, "kneed")
     row = next(k for k in range(len(table["status"]))
                if (table["speed_kmh"][k], table["step_length_m"][k], table["slope_deg"][k]) == point)
-    request, w = stored_iterate(TABLE.with_suffix(".warm"), table, row, config)
+    request, w = stored_iterate(path.with_suffix(".warm"), table, row, config)
     if request.knee_sequence != sequence:
         raise RuntimeError(f"the table's point {point} is {request.knee_sequence}, not {sequence}")
     return w

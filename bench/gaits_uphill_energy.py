@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.gaits_energy import audit_summary, energy_audit, transcription_audit
-from bench.gaits_uphill import RELAXED, RELAXED_CHAIN, _relaxed_solver, _request
+from bench.gaits_uphill import RELAXED, RELAXED_CHAIN, SEED_COMMIT, _relaxed_solver, _request, _seed_from, table_at
 from ocp.hybrid import build_step_nlp, step_layout
 from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
@@ -53,7 +53,6 @@ from bench.gaits_uphill_energy_report import markdown, point_key
 from problems.common.atomic import atomic_path
 from problems.gaits.judge import judge
 from problems.gaits.step import step_problem
-from problems.gaits.stored import read_table, stored_iterate, table_config
 from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
 
 CAP_S = 60.0
@@ -61,17 +60,6 @@ PARTS = ("optima", "audit", "feasible", "table", "free", "bounded")
 FEASIBLE_POINTS = ((5.0, 1.0, 2.7), (5.0, 1.0, 3.2), (5.0, 1.0, 4.3), (5.0, 0.8, 4.3))
 """Points of the ``feasible`` part (km/h, m, deg): the last slope the bounded chain
 reached (2.7: a check that the test finds what is known to exist) and beyond."""
-
-
-def _seed(table_csv: Path, point) -> np.ndarray:
-    table = read_table(table_csv)
-    config = table_config(table, "kneed")
-    row = next(k for k in range(len(table["status"]))
-               if (table["speed_kmh"][k], table["step_length_m"][k], table["slope_deg"][k]) == point)
-    found = stored_iterate(table_csv.with_suffix(".warm"), table, row, config)
-    if found is None or found[0].knee_sequence != "bent-contact":
-        raise SystemExit(f"error: {table_csv} has no bent-contact optimum at {point}")
-    return found[1]
 
 
 def _gait_fields(request, problem, solution) -> dict:
@@ -89,7 +77,7 @@ def run_optima(seed_table: Path, store: dict, store_path: Path, budget_s: float)
     keeps what it found); no step starts after ``budget_s`` s."""
     sequence, seed_point, steps = RELAXED_CHAIN
     begin = time.perf_counter()
-    w, duals = _seed(seed_table, seed_point), None
+    w, duals = _seed_from(seed_table, sequence, seed_point), None
     options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
     start = time.perf_counter()
     problem, solver = _relaxed_solver(_request(sequence, seed_point), options)
@@ -247,27 +235,6 @@ def _save_store(path: Path, store: dict) -> None:
             np.savez_compressed(fh, **flat)
 
 
-SEED_COMMIT = "9b78ed0"
-_KW = "results/gaits/kneed"
-
-
-def _table_at(commit: str, directory: Path) -> Path:
-    """The KW table (table.csv and its table.warm payloads) of ``commit``, written into
-    ``directory`` with git; returns the table.csv path."""
-    root = Path(__file__).resolve().parents[1]
-
-    def show(path: str) -> bytes:
-        return subprocess.run(["git", "show", f"{commit}:{path}"], cwd=root, check=True, capture_output=True).stdout
-
-    (directory / "table.warm").mkdir()
-    (directory / "table.csv").write_bytes(show(f"{_KW}/table.csv"))
-    names = subprocess.run(["git", "ls-tree", "--name-only", commit, f"{_KW}/table.warm/"], cwd=root, check=True,
-                           capture_output=True, text=True).stdout.split()
-    for name in names:
-        (directory / "table.warm" / Path(name).name).write_bytes(show(name))
-    return directory / "table.csv"
-
-
 def _point(text: str) -> tuple[float, float, float]:
     try:
         speed, length, slope = (float(v) for v in text.split(","))
@@ -305,7 +272,7 @@ def main(argv=None) -> int:
                 return 2
             with tempfile.TemporaryDirectory() as tmp:
                 try:
-                    seed = args.seed_table or _table_at(args.seed_commit, Path(tmp))
+                    seed = args.seed_table or table_at(args.seed_commit, Path(tmp))
                 except subprocess.CalledProcessError:
                     print(f"error: no KW table at commit {args.seed_commit}", file=sys.stderr)
                     return 2
