@@ -185,7 +185,8 @@ def main(argv=None) -> int:
         before, after = (json.loads((args.out / f"gaits_failures_{k}.json").read_text()) for k in ("before", "after"))
         print("\n".join(compare_lines(before, after) + ["", "Before:"] + projection_lines(before)
                         + ["", "After:"] + projection_lines(after, before)
-                        + ["", "Lever (issue 16 item 3): bent-contact not tried where it fails:"]
+                        + ["", "Levers (issue 16 item 3): bent-contact's cold fallback, or bent-contact, not tried "
+                               "where it fails:"]
                         + skip_lines(after, before)))
         return 0
     if args.package_only:

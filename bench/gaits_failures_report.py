@@ -336,11 +336,19 @@ def without_sequence(row: dict, sequence: str) -> tuple[float, float]:
     return row["wall_s"] - builds, saved
 
 
+def cold_seconds(row: dict, sequence: str) -> float:
+    """Seconds of ``row``'s cold-start IPOPT solves of ``sequence`` (the fallback after its
+    warm start failed)."""
+    return sum(e["wall_s"] for e in _events(row)
+               if e["kind"] == "solve" and e.get("sequence") == sequence and "_cold_solve" in e.get("path", ""))
+
+
 def skip_lines(rows: list[dict], neighbour_rows: list[dict], sequence: str = "bent-contact") -> list[str]:
-    """The projected table with and without trying ``sequence`` on the points that fail
-    (issue 16 item 3's cheapest lever), from the traced failures ``rows`` (as the table
-    started them) and the neighbour-started points ``neighbour_rows`` (failure share,
-    solved point cost), builds excluded (a worker pays them once per NLP)."""
+    """The projected table as now, without the cold fallback of ``sequence``, and without
+    trying ``sequence`` at all, on the points that fail (issue 16 item 3's cheapest
+    levers), from the traced failures ``rows`` (as the table started them) and the
+    neighbour-started points ``neighbour_rows`` (failure share, solved point cost),
+    builds excluded (a worker pays them once per NLP)."""
     neighbour = _complete(neighbour_rows, "from-neighbour")
     failures = [r for r in _complete(rows, "as-table") if r["status"] != "solved"]
     solved = [without_sequence(r, sequence)[0] for r in neighbour if r["status"] == "solved"]
@@ -352,8 +360,10 @@ def skip_lines(rows: list[dict], neighbour_rows: list[dict], sequence: str = "be
     timed = [r for r in failures + neighbour if "cpu_s" in r]
     ratio = sum(r["cpu_s"] for r in timed) / sum(r["wall_s"] for r in timed) if timed else math.nan
     lines = []
-    for label, failed in (("as now", [s for s, _ in split]), (f"{sequence} not tried on failing points",
-                                                              [s - b for s, b in split])):
+    cold = [cold_seconds(r, sequence) for r in failures]
+    for label, failed in (("as now", [s for s, _ in split]),
+                          (f"no cold {sequence} fallback", [s - c for (s, _), c in zip(split, cold)]),
+                          (f"{sequence} not tried on failing points", [s - b for s, b in split])):
         total = 270 * ((1 - share) * float(np.mean(solved)) + share * float(np.mean(failed)))
         idle = total / 2 * ratio
         lines.append(f"- {label}: failed point {np.mean(failed):.1f} s (mean of {len(failed)}), solved point "
