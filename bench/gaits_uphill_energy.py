@@ -12,8 +12,10 @@ Parts (each writes its entry of results/bench/gaits_uphill_energy.json and the .
   table no longer has a bent-contact gait; the one of commit 9b78ed0 does, extracted with
   git, ``--seed-commit``/``--seed-table``); the judged optima are stored in
   gaits_uphill_energy.npz.
-* ``audit``: the energy audit of every stored optimum that the judge passes or whose
-  stride re-simulates (the audit's own balance residual says whether it is exact).
+* ``audit``: per stored optimum the energy budget of its transcribed step
+  (``bench.gaits_energy.transcription_audit``: the optimum's own motion, per phase),
+  where its swing foot touches the ground, and the budget of the stride simulated from
+  its x0 (the same motion only where the judge passes it).
 * ``table``: the energy budget of every solved gait of the committed KW table
   (``bench.gaits_energy_table.TABLE``, its stored transcriptions; gains >= 0), medians per slope: where the
   energy of the climb comes from while the bounds hold.
@@ -26,7 +28,12 @@ Parts (each writes its entry of results/bench/gaits_uphill_energy.json and the .
   relaxed optimum (gains clipped to their bounds): does a bent-contact gait with
   nonnegative gains exist at that point at all? If IPOPT finds one, the cost (4.9) is
   then minimised from it under the same bounds and the judge decides. The same with the
-  problem variants of ``VARIANTS``.
+  problem variants of ``VARIANTS`` (``--variant``, ``--point``).
+
+Run the heavy parts one at a time in the heavy slot (``optima`` about 4 min, ``feasible``
+about 1-2 min per point and variant at load 5); ``audit``, ``table`` (about 45 s),
+``free`` and ``bounded`` (about 40 s) are interactive-sized. Committed results: every part
+but the variants ``bounds-clearance-when-armed`` and ``bounds-unlocked-margin`` (not run).
 """
 
 from __future__ import annotations
