@@ -30,12 +30,14 @@ TABLE_TERMS = {"torso": ("torso_spring", "torso_damper"), "stance knee": ("stanc
 
 
 def run_table(table_csv: Path = TABLE) -> dict:
-    """Per slope (deg) of the table's solved rows: how many, and the median per step of the
-    climb, each joint's work, the impulse, the collision, the knee strikes, the impulse's
-    share of the cost, and the largest balance residual."""
+    """``by_slope``: per slope (deg) of the table's solved rows how many, and the median per
+    step of the climb, each joint's work, the impulse, the collision, the knee strikes,
+    the impulse's share of the cost, and the largest balance residual; ``bent_contact``:
+    per solved bent-contact gait the stance knee's work per phase and the knee strikes."""
     table = read_table(table_csv)
     config = table_config(table, "kneed")
     by_slope: dict[str, list[dict]] = {}
+    bent: dict[str, dict] = {}
     for k in range(len(table["status"])):
         found = stored_iterate(table_csv.with_suffix(".warm"), table, k, config) \
             if table["status"][k] == "solved" else None
@@ -44,8 +46,15 @@ def run_table(table_csv: Path = TABLE) -> dict:
         request, w = found
         model = request.build_model()
         problem = step_problem(request, model, request.intervals)
-        by_slope.setdefault(f"{float(table['slope_deg'][k]):+g}", []).append(
-            transcription_audit(model, problem, step_layout(problem).unpack(w)))
+        audit = transcription_audit(model, problem, step_layout(problem).unpack(w))
+        by_slope.setdefault(f"{float(table['slope_deg'][k]):+g}", []).append(audit)
+        if request.knee_sequence == "bent-contact":
+            point = f"{request.speed_kmh:g}_{request.step_length:g}_{request.slope_deg:+g}"
+            bent[point] = dict(knee_at_contact_deg=float(table["knee_at_contact_deg"][k]), climb=audit["climb"],
+                               stance_knee=[ph["work"]["stance_knee_spring"] + ph["work"]["stance_knee_damper"]
+                                            for ph in audit["phases"]],
+                               knee_strikes=audit["limit_strikes"], impulse=audit["impulse"],
+                               collision=audit["collision"])
     out = {}
     for slope, audits in sorted(by_slope.items(), key=lambda kv: float(kv[0])):
         row = dict(gaits=len(audits), climb=float(np.median([a["climb"] for a in audits])))
@@ -56,7 +65,7 @@ def run_table(table_csv: Path = TABLE) -> dict:
         row["impulse_cost_share"] = float(np.median([a["cost"]["impulse"] / sum(a["cost"].values()) for a in audits]))
         row["max_residual"] = float(max(abs(a["residual"]) for a in audits))
         out[slope] = row
-    return out
+    return {"by_slope": out, "bent_contact": bent}
 
 
 FREE_GAITS = TABLE.parents[1] / "kneed_free"

@@ -18,10 +18,16 @@ def markdown(report: dict) -> str:
         lines += ["## The committed KW table (gains >= 0): energy per step by slope (medians)", "",
                   "| slope deg | gaits | climb | torso | stance knee | swing knee | hip | impulse | collision | "
                   "knee strikes | impulse share of cost | max residual |", "|---" * 12 + "|"]
-        for slope, r in report["table"].items():
+        for slope, r in report["table"]["by_slope"].items():
             lines.append(f"| {slope} | {r['gaits']} | {r['climb']:.3f} | {r['torso']:.3f} | {r['stance knee']:.3f} | "
                          f"{r['swing knee']:.3f} | {r['hip']:.3f} | {r['impulse']:.3f} | {r['collision']:.3f} | "
                          f"{r['limit_strikes']:.3f} | {r['impulse_cost_share']:.0%} | {r['max_residual']:.1e} |")
+        lines.append("")
+        for point, b in report["table"].get("bent_contact", {}).items():
+            lines.append(f"- bent-contact {point} (knee bent {b['knee_at_contact_deg']:.1f} deg at contact): "
+                         "stance knee "
+                         + " / ".join(f"{v:+.3f}" for v in b["stance_knee"]) + f" J/kg in phases 0/1/2, knee strike "
+                         f"{b['knee_strikes']:+.3f}, climb {b['climb']:+.3f}")
         lines.append("")
     if report.get("bounded"):
         lines += ["## Strike-release from the committed 5 km/h 0.7 m +2.15 deg optimum up in slope (gains >= 0)", "",
