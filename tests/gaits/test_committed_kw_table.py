@@ -45,10 +45,11 @@ def test_every_row_was_computed_with_the_same_settings():
 
 
 @pytest.mark.xfail(strict=True, reason="measured on the committed table (one code version, gait code of 16fd24c; "
-                                       "computed 12:06-12:45 and 14:45-15:55 UTC, 1 worker on a shared 2-core machine): "
-                                       "144 of 270 grid points solved (53 %; 177 computed, 33 failed with their reasons); "
-                                       "of the +4.3 deg column only 5 km/h 0.7 m was computed (failed: both knee sequences "
-                                       "ran out of the 120-s budget), 93 points not reached (results/README.md)")
+                                       "computed 12:06-12:45, 14:45-15:55 and 17:40-18:42 UTC, 1 worker on a shared "
+                                       "2-core machine): 153 of 270 grid points solved (57 %; 209 computed, 56 failed "
+                                       "with their reasons); 13 points below +4.3 deg have no solved neighbour (not "
+                                       "reached by continuation); of the +4.3 deg column 6 computed, 0 solved, 48 not "
+                                       "reached (results/README.md)")
 def test_at_least_95_percent_of_the_grid_is_solved():
     solved = sum(r["status"] == "solved" for r in _rows())
     assert solved >= 0.95 * GRID_POINTS, f"{solved} of {GRID_POINTS} solved"
