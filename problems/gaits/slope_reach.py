@@ -7,9 +7,10 @@ multipliers) is repeated at rising slopes, same speed and step length: steps of 
 deg up to ``--to``, a failed step halved (``--halvings`` times) from the last solved slope.
 With ``--knee-sequence winner`` only the start row's own sequence climbs (its iterate and
 multipliers, the step's whole budget), which says where that family ends rather than
-splitting the budget with a sequence that has no solved neighbour. Recorded per start point: the highest slope solved (both gates, as in the table), the first
-that failed, and per step every candidate's IPOPT status and each control's value, bound and
-bound multiplier at its final iterate (:func:`problems.gaits.bound_check.candidate_report`).
+splitting the budget with a sequence that has no solved neighbour. Recorded per start
+point: the highest slope solved (both gates, as in the table), the first that failed, and
+per step every candidate's IPOPT status and each control's value, bound and bound
+multiplier at its final iterate (:func:`problems.gaits.bound_check.candidate_report`).
 
 Why: issue 16 item 2 asks every unsolved point to carry the physical reason in numbers.
 Solving each +4.3 deg point directly costs up to 240 s per knee sequence; the ladder says
@@ -116,6 +117,7 @@ def climb(config, start: dict, warm, step: float, top: float, halvings: int, bud
 
 
 def point_name(point: dict) -> str:
+    """The JSON file name of a start point: KMH_M_+DEG.json."""
     return f"{point['speed_kmh']:g}_{point['step_length_m']:g}_{point['slope_deg']:+g}.json"
 
 
@@ -134,6 +136,7 @@ def summary_line(report: dict) -> str:
 
 
 def write_summary(out: Path) -> None:
+    """``out/summary.txt``: one ``summary_line`` per start point's JSON in ``out`` (atomic)."""
     lines = [summary_line(json.loads(p.read_text(encoding="utf-8"))) for p in sorted(out.glob("*.json"))]
     with atomic_path(out / "summary.txt") as tmp:
         tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
@@ -165,6 +168,7 @@ def parser() -> Parser:
 
 
 def start_points(table, args) -> list[dict]:
+    """The ``--start`` points, else every solved row at ``--from-slope``, nearest 5 km/h 0.7 m first."""
     if args.start:
         return [parse_point(text, "--start") for text in args.start]
     rows = [k for k in range(len(table["status"]))
