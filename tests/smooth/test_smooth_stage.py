@@ -85,7 +85,8 @@ def test_a_converged_stage_stops_on_the_certificate():
     stop): IPOPT's first-order test (tol 1e-8) is not met; the monitor stops the stage at
     the first iterate whose Gauss-Newton decrement is within the tolerance where the exact
     Newton decrement certifies a minimum (the exact Hessian positive definite there, checked
-    here by a dense eigensolve, and g^T H^-1 g / 2 within the tolerance), and says so."""
+    here by a dense eigensolve, and g^T H^-1 g / 2 within the tolerance), and says so. A stage
+    whose Gauss-Newton run is capped at 2 iterations reaches the certificate by its polish run."""
     body = Body3D(BodyParams(1.7, 70.0, "male"))
     names = ("pelvis", "l_knee", "r_knee", "l_ankle", "r_ankle", "l_toe", "r_toe", "neck")
     T = 6
@@ -117,6 +118,14 @@ def test_a_converged_stage_stops_on_the_certificate():
     assert np.linalg.eigvalsh(H).min() > 0
     H += np.eye(len(free)) * 1e-12 * np.abs(np.diag(H)).max()      # remaining_decrease's shift
     assert sol.remaining == pytest.approx(0.5 * g[free] @ np.linalg.solve(H, g[free]), rel=1e-6)
+    # the second run: Gauss-Newton capped at 2 iterations, then the polish run (exact Hessian)
+    # goes on from there to the certificate
+    polished = Stage(body, names, UP, T, 30.0, loose, contact_segments=("l_foot", "r_foot"), max_iterations=2,
+                     polish="exact", polish_iterations=58)
+    polished._dyn_h = stage._dyn_h       # the same energy: its exact blocks (15 s to build) shared
+    again = polished.solve(start, theta, p, lower, upper)
+    assert again.status == CONVERGED and again.success and 2 < again.iterations < 60, (again.status, again.iterations)
+    assert again.remaining <= stage.tolerance * max(1.0, sum(again.energy.values()))
     assert sol.iterations < 60
 
 
