@@ -97,3 +97,29 @@ def test_winner_only_repacks_the_winning_iterate_and_its_multipliers():
     assert duals[0] == 0 and np.array_equal(duals[1], sr.lam_g) and np.array_equal(duals[2], sr.lam_x)
     with pytest.raises(ValueError, match="no bent-contact iterate"):
         winner_only(payload, ("strike-release", "bent-contact"), "bent-contact")
+
+
+def test_committed_ladders_are_consistent_with_their_steps():
+    """Each committed ladder (results/gaits/kneed/slope_reach): its highest solved slope is
+    its last solved step, every solved step below the first failure, the steps rise from the
+    start in the recorded step, and the settings are the table's (mesh, method, caps)."""
+    import json
+
+    from problems.gaits.stored import read_table, table_config
+
+    files = sorted((KNEED / "slope_reach").glob("*.json"))
+    if not files:
+        pytest.skip("no committed slope_reach ladders")
+    config = table_config(read_table(KNEED / "table.csv"), "kneed")
+    for path in files:
+        report = json.loads(path.read_text(encoding="utf-8"))
+        slopes = [s["slope_deg"] for s in report["steps"]]
+        solved = [s["slope_deg"] for s in report["steps"] if s["status"] == "solved"]
+        assert slopes == sorted(slopes) and slopes[0] > report["start"]["slope_deg"], path.name
+        assert all(b - a <= report["step_deg"] + 1e-9 for a, b in zip([report["start"]["slope_deg"]] + slopes, slopes))
+        assert report["highest_solved_deg"] == (solved[-1] if solved else report["start"]["slope_deg"]), path.name
+        if report["lowest_failed_deg"] is not None:
+            assert report["lowest_failed_deg"] > report["highest_solved_deg"] and slopes[-1] == report["lowest_failed_deg"]
+        settings = report["settings"]
+        assert (settings["method"], settings["nodes"], settings["max_iter"]) == (config.method, config.nodes,
+                                                                                config.max_iter), path.name
