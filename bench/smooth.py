@@ -198,11 +198,9 @@ def solvers(motion: Motion, factor: float, cap_s: float, threads: int = THREADS)
 
 
 def profile(motion: Motion, rate: float, iterations: int, threads: int = THREADS) -> dict:
-    """Where a stage's time goes: the stage of ``motion`` at ``rate`` from the kinematic fit
-    (resampled by the cubic spline) and the initial environment, ``iterations`` Gauss-Newton
-    IPOPT iterations, IPOPT's timers per callback (the rest of its total is its own linear
-    algebra and the monitor); then, at the end point, one exact Hessian and one certificate
-    (:meth:`Stage.remaining_decrease`), the per-iteration cost of a polish run."""
+    """Where a stage's time goes: the stage at ``rate`` from the kinematic fit, ``iterations``
+    Gauss-Newton IPOPT iterations with IPOPT's timers per callback; then, at the end point,
+    one exact Hessian and one certificate (:meth:`Stage.remaining_decrease`)."""
     fit = fit_motion(motion, smoothness=INIT_SMOOTHNESS_S)
     o = SmoothOptions()
     t = stage_times((motion.n_frames - 1) / motion.fps, rate)
