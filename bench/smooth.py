@@ -18,9 +18,7 @@
   lower of the two final energies within 1e-4 relative (L-BFGS-B stops at
   ``--lbfgs-factor`` times IPOPT's time if it has not reached it: the ratio is then a
   lower bound);
-* **profile**: the 120 Hz stage of the first 4 s of the run, ``--profile-iterations``
-  Gauss-Newton iterations with IPOPT's timers per callback, and one exact Hessian and one
-  certificate at the end (:func:`profile`).
+* **profile**: where a 120 Hz stage's time goes (4 s of the run; :func:`profile`).
 
 Writes ``results/bench/smooth.json`` (every number, the machine, the load average at the
 start and end of every part, the code version, the command) and a summary
@@ -218,11 +216,10 @@ def profile(motion: Motion, rate: float, iterations: int, threads: int = THREADS
     x = stage.pack(sol.q, sol.theta)
     lbx, ubx = stage.bounds(lower, upper)
     gauss_newton = _timed(stage.hessian_nonzeros, x, p, False)
-    stage._inner = None                               # not the one cached at the solve's end
+    stage._inner = None                 # not the one cached at the solve's end; once (481 frames: s)
     start, cpu = time.perf_counter(), time.process_time()
-    stage.hessian_nonzeros(x, p, True)                 # once (seconds at 481 frames)
-    exact = time.perf_counter() - start, time.process_time() - cpu
-    stage._inner = None                               # the certificate's Hessian from scratch too
+    stage.hessian_nonzeros(x, p, True)
+    exact, stage._inner = (time.perf_counter() - start, time.process_time() - cpu), None
     start, cpu = time.perf_counter(), time.process_time()
     certificate = stage.remaining_decrease(x, p, lbx, ubx)
     return {"frames": len(t), "rate_hz": rate, "stage_build_s": build, "iterations": sol.iterations,
