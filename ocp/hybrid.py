@@ -98,16 +98,15 @@ class StepProblem:
     clearance: str = "everywhere"
     min_step_length: float = 0.0
     limit_margin: float = 0.0
+    """Distance (rad) free limits keep from their boundary inside a phase (module docstring)."""
     unlocked_margin: bool = False
-    """Also keep ``limit_margin`` from a limit the knee sequence never locks when it locks
-    another (bent-contact's swing knee, designed to stay bent all step; ``free``, locking
-    none, is left alone): ``limit_lower_bounds``."""
+    """Also keep ``limit_margin`` from a limit never locked by a sequence that locks another
+    (bent-contact's swing knee; ``free`` is left alone): ``limit_lower_bounds``."""
     torque_margin: float = 0.0
     """Least constraint torque tau_v (N m) of a locked limit inside its phase (module docstring)."""
     slope_parameter: bool = False
     """The ground slope (rad) is a third NLP parameter (``ocp.slope_gravity``): the
     model's own slope is then only the reference the gravity change is taken from."""
-    """Distance (rad) free limits keep from their boundary inside a phase (module docstring)."""
 
     def __post_init__(self) -> None:
         model = self.model
