@@ -1,14 +1,14 @@
 """Item 6's keypoint targets (pelvis-relative <= 40 mm, absolute <= 80 mm) on the committed
 keypoint evaluation (``results/track/fdf42d7/metrics.json``, written by ``python -m
 problems.track.evaluation --out results/track/fdf42d7 --particles 300 --sweep 250 300 1000
-2000 --no-video``, seeds 1 and 2 with ``--occlusion-only --seed S`` in ``seedS/``; running them
+2000 --no-video``, seeds 1-3 with ``--occlusion-only --seed S`` in ``seedS/``; running them
 takes ~15 min, so the tests read the committed numbers).
 
 * Complete: the three clips with both priors, no track lost (every walker fallen).
 * Met: the absolute target by the AW walker on the walk and by the kinematic prior on the
   OpenSim walk.
 * Occlusion: the walker's error over the occluded second is >= 25 % below the kinematic
-  prior's on seeds 0 and 1 (lower on all three).
+  prior's on seeds 0, 1 and 3, not 2 (lower on all four).
 * Not met: both targets on every case; the occlusion criterion with the recovery within a
   stride on every seed (strict expected failures with the numbers).
 """
@@ -59,14 +59,14 @@ def test_keypoint_targets() -> None:
 
 
 def _occlusions() -> list[dict]:
-    """Occlusion summaries of seeds 0, 1, 2 (``metrics.json`` and ``seedS/occlusion.json``)."""
+    """Occlusion summaries of seeds 0-3 (``metrics.json`` and ``seedS/occlusion.json``)."""
     first = json.loads((RESULTS / "metrics.json").read_text())["occlusion"]
-    return [first] + [json.loads((RESULTS / f"seed{s}" / "occlusion.json").read_text()) for s in (1, 2)]
+    return [first] + [json.loads((RESULTS / f"seed{s}" / "occlusion.json").read_text()) for s in (1, 2, 3)]
 
 
-def test_walker_error_over_the_occluded_second_is_25_percent_lower_on_seeds_0_and_1() -> None:
+def test_walker_error_over_the_occluded_second_is_25_percent_lower_on_3_of_4_seeds() -> None:
     occ = _occlusions()
-    assert [o["pass_25_percent"] for o in occ] == [True, True, False]
+    assert [o["pass_25_percent"] for o in occ] == [True, True, False, True]
     for o in occ:
         assert o["walker"]["rel_mm"] < o["kinematic"]["rel_mm"]  # lower on every seed
         assert o["reduction"] == pytest.approx(1 - o["walker"]["rel_mm"] / o["kinematic"]["rel_mm"])
@@ -75,6 +75,6 @@ def test_walker_error_over_the_occluded_second_is_25_percent_lower_on_seeds_0_an
 @pytest.mark.xfail(strict=True, reason="item 6 occlusion criterion (>= 25 % lower over the occluded second AND back "
                                        "under target within a stride) not met on every seed: results/track/fdf42d7 "
                                        "walker vs kinematic rel mm 73 vs 114 (36 %, back 1.07 s after), 68 vs 116 "
-                                       "(41 %, 1.67 s), 100 vs 117 (15 %, 4.2 s)")
+                                       "(41 %, 1.67 s), 100 vs 117 (15 %, 4.2 s), seed 3 85 vs 128 (33 %, 4.2 s)")
 def test_occlusion_criterion_on_every_seed() -> None:
     assert all(o["pass_25_percent"] and o["pass_recovery"] for o in _occlusions())
