@@ -216,7 +216,7 @@ the truth's 53, 72, 91), then no walker's swing reached its strike and all fell 
 (ESS 150-300 of 300 to the end): the phase moved only through the controls and the angle
 diffusion. First 100 frames, 300 particles, seeds 0 / 1 / 2, abs / rel mm, 0 -> 0.2: walk
 251 / 154 (lost at frame 89) -> 69 / 57, 124 / 59 -> 73 / 54, 93 / 62 -> 89 / 59; turning
-142 / 68 -> 156 / 67, 150 / 57 -> 96 / 58, 152 / 91 -> 120 / 57 (no loss in 6 runs)."""
+142 / 68 -> 156 / 67, 150 / 57 -> 96 / 58, 152 / 91 -> 120 / 57. Whole clips: results/track/fdf42d7."""
 
 
 TRACKING_LEG_LINE = False
