@@ -104,7 +104,7 @@ class Stage:
                  tolerance: float = 1e-4, print_level: int = 0, hessian: str = "gauss-newton",
                  ipopt: dict | None = None, threads: int = THREADS,
                  tilt_prior: tuple[float, float] | None = None, certify: bool = True,
-                 polish: str | None = "projected", polish_iterations: int = POLISH_ITERATIONS):
+                 polish: str | None = None, polish_iterations: int = POLISH_ITERATIONS):
         T = int(n_frames)
         if hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {HESSIANS}, got {hessian!r}")
