@@ -273,16 +273,16 @@ def markdown(report: dict) -> str:
         load, tm = prof["load_average_start_end"], prof["ipopt_timers"]
         n = max(prof["iterations"], 1)
         per = lambda key: tm.get(f"t_wall_{key}", 0.0) / n  # noqa: E731
-        # the solve's wall time holds the certificate at its end (measured on its own below)
-        own = (prof["solve_s"] - prof["certificate_s"]
-               - sum(tm.get(f"t_wall_{k}", 0.0) for k in ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun"))) / n
+        # the solve's wall time also holds the decrement at its end (one Hessian and LDL^T)
+        own = (prof["solve_s"] - sum(tm.get(f"t_wall_{k}", 0.0)
+                                     for k in ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun"))) / n
         lines += ["## Where a 120 Hz stage's time goes (4 s of the DeepMimic run)", "",
                   f"{prof['frames']} frames, code {prof['code']}, {prof.get('threads', '?')} thread(s), load "
                   f"{load[0][0]:.1f} -> {load[1][0]:.1f}; stage build {prof['stage_build_s']:.1f} s; "
                   f"{prof['iterations']} Gauss-Newton iterations in {prof['solve_s']:.1f} s ({prof['status']}).", "",
                   f"- per iteration (wall s): Hessian {per('nlp_hess_l'):.2f}, gradient {per('nlp_grad_f'):.2f}, "
                   f"energy {per('nlp_f'):.2f}, the monitor {per('callback_fun'):.2f}, IPOPT's own (MUMPS, line "
-                  f"search) {own:.2f}",
+                  f"search; with the end decrement) {own:.2f}",
                   f"- one Gauss-Newton Hessian {prof['hessian_gauss_newton_s']:.2f} s, one exact "
                   f"{prof['hessian_exact_s']:.2f} s, one certificate (exact Hessian + LDL^T) {prof['certificate_s']:.2f} s", ""]
     solver = report.get("solvers")
