@@ -12,8 +12,9 @@ smoothed at 60 Hz in one stage of 30 IPOPT iterations:
 Outcome per foot, on the body's sole points (:func:`problems.smooth.metrics.result_soles`)
 against the smoother's own plane: over the foot's plate-stance frames, the float (mean of
 max(0, height of its lowest sole point), item 5's float <= 3 mm) and, over all frames, the
-penetration (mean depth below the plane, item 5's <= 2 mm). Measured at 3263d3e (the corpus
-run's code; one thread; 30 iterations): penetration 0.0-0.32 mm (met); float below (the right
+penetration (mean depth below the plane, item 5's <= 2 mm). Floats measured at 8f90df8 (the
+corpus run of results/smooth/8f90df8-60hz; one thread; ``--runxfail``): below; the penetration
+test passes there. At 3263d3e (30 iterations): penetration 0.0-0.32 mm (met); floats (the right
 foot strikes at frame 14 and is still 3-9 cm over the plane after it; e0088fe+475e89c: 0.0-0.19
 mm, floats 2.5-127.7 mm).
 Small and unconverged by design (test time): the corpus evaluation is the full-size check."""
@@ -93,13 +94,13 @@ def test_every_joint_and_both_feet_come_out_and_stay_out_of_the_ground(case):
 
 
 MEASURED = {
-    "left_foot_missing": "left 21.1 / right 91.1 mm",
-    "no_feet": "left 10.8 / right 93.1 mm",
-    "pelvis_relative": "left 0.7 / right 31.1 mm",
+    "left_foot_missing": "left 13.9 / right 78.6 mm",
+    "no_feet": "left 8.1 / right 89.3 mm",
+    "pelvis_relative": "left 0.7 / right 30.8 mm",
 }
 """case -> float of the stance feet (target 3 mm) measured at the code named in the xfail reason;
 a case that meets the target loses its strict xfail."""
-CODE = "3263d3e"
+CODE = "8f90df8"
 
 
 @pytest.mark.slow
