@@ -30,15 +30,16 @@ def test_one_iteration_costs_at_most_2_3x_per_doubling_of_the_length(bench):
 @pytest.mark.xfail(strict=True, reason="measured (results/bench/smooth.json, code 3263d3e, 1 thread, load 2.2-2.6): "
                    "the command on the 4 s run to 120 Hz was unfinished after 619 s (578 s CPU; 30 Hz stage 122 "
                    "iterations, 179 s, 30 left by the Gauss-Newton model; 60 Hz stage 79 iterations, 197 s, 8.56 left; "
-                   "the 120 Hz stage still running)")
+                   "the 120 Hz stage still running); not rerun since (profile at 4a2b4d8: a 120 Hz Gauss-Newton "
+                   "iteration of that clip costs 4.0 s, so 60 s allow 15 of them)")
 def test_whole_command_on_4_s_at_120_hz_within_60_s(bench):
     whole = bench["whole_4s_120hz"]
     assert whole["exit_code"] == 0 and whole["seconds"] <= 60.0
 
 
-@pytest.mark.xfail(strict=True, reason="measured (code 3263d3e, 1 thread, load 2.4-2.6): IPOPT 36.8 s to energy "
-                   "945.9 (62 iterations, not converged, 1.81 promised); L-BFGS-B at 1331.9 after its 120 s cap "
-                   "(> 3.3x, a lower bound)")
+@pytest.mark.xfail(strict=True, reason="measured (code 90d5632, 1 thread, load 1.2-2.0): IPOPT 35.6 s to energy "
+                   "1132.9 (67 iterations, not converged: Gauss-Newton decrement 5.63); L-BFGS-B at 1484.1 after its "
+                   "120 s cap (> 3.4x, a lower bound)")
 def test_ipopt_at_least_10x_faster_than_lbfgsb_to_the_same_energy(bench):
     ratio = bench["solvers"]["ratio_lbfgsb_over_ipopt"]
     assert ratio is not None and ratio >= 10.0
