@@ -62,8 +62,7 @@ MIN_FRAMES = 4
 """Fewest input frames (the torque-smoothness term needs two inverse-dynamics frames)."""
 MIN_JOINTS_PER_FRAME = 3
 MIN_USABLE_FRACTION = 0.25
-"""A frame is usable with at least 3 observed joints; at least this fraction of the frames
-(and ``MIN_FRAMES``) must be."""
+"""A frame is usable with >= 3 observed joints; this fraction of frames (and MIN_FRAMES) must be."""
 TILT_BOUND = math.radians(30.0)
 OFFSET_RANGE = 0.25
 """m: the ground offset stays within this of the start plane's."""
@@ -78,14 +77,11 @@ default options): 3 Hz gives MPJPE 15.8 mm / acceleration error 12.4 mm/frame^2
 an acceleration error of 18.2, the 3 Hz fit 10.3."""
 CALIBRATED_SIGMA_E = 0.015
 """m: the robust data term's sigma_e, the maximum-likelihood noise of the training clip
-(``python -m problems.smooth.calibrate``: 0.01499 m); Table 6.1's 5 mm makes the poses
-chase 2-5 cm noise (training clip: acceleration error 16.9 against 12.4 mm/frame^2 at
-3 Hz initialisation). The calibrated torque deviations (maximum likelihood at the truth,
-0.03-1.6 N m/kg per frame) were tried and not kept: 15.3 mm / 16.2 mm/frame^2, stage not
-converged."""
+(``python -m problems.smooth.calibrate``: 0.01499 m); Table 6.1's 5 mm makes the poses chase
+2-5 cm noise (training clip: accel error 16.9 against 12.4 mm/frame^2). The calibrated torque
+deviations were tried and not kept: 15.3 mm / 16.2 mm/frame^2, stage not converged."""
 RESTARTS = 2
-"""Restarts of a stage that IPOPT ends on its objective-stall test (Solved_To_Acceptable_Level)
-while the Gauss-Newton model still promises more than the tolerance."""
+"""Restarts of a stage IPOPT ends on its stall test while Gauss-Newton promises > tolerance."""
 CALIBRATED_SIGMA_PDOT = 0.8
 """m/s at 30 Hz: sigma_pdot of (6.13), the maximum-likelihood value at the training clip's
 truth (``python -m problems.smooth.calibrate``: 0.8085; real soles roll at heel strike and
@@ -95,31 +91,21 @@ solver lowers the plane under the feet to escape it (training clip, one-off runs
 CALIBRATED_SIGMA_DTAU_PRON = 0.15
 """N m/kg per frame at 30 Hz: sigma_dtau (6.10) of the two ankle-pronation torques, the
 maximum-likelihood value at the training clip's truth with the default contact constants
-(``python -m problems.smooth.calibrate``: left 0.1488, right 0.1449; 0.10 with a touch
-height of 1 cm, 0.15 without the touch factor of :mod:`problems.smooth.forces`); shoulders
-and elbows: ``weights.CALIBRATED_SIGMA_DTAU_ARMS``; the rest Table 6.1's. Why this one. Table 6.1's 0.001 fits the thesis's spring law, whose forces are a function of the
-foot's pose, so the pronation torque follows the foot's roll smoothly. Here the contact
-forces are allocated in closed form to cancel the root wrench (:mod:`problems.smooth.forces`),
-and the allocation moves the centre of pressure across the sole from frame to frame to
-absorb the root torque about the walking direction; the pronation joint carries that
-moment. At the truth the term was then 3.3e6 + 1.5e6 (first second of the OpenSim walk,
-12 Hz fit, true ground, 30 Hz: 99 % of E_smooth, the rest shoulders 3e4), the energy
-preferred a wrong motion, and the Gauss-Newton model missed the curvature of those gated
-torques (stage.py's diagnosis: steps cut to 1/4-1/8, never converged). With 0.15-0.16 and
-no touch factor: the same second of the OpenSim walk and of the DeepMimic walk with 1.5 cm
-noise, one 30 Hz stage, converged (Gauss-Newton decrement) in 43-51 iterations instead of
-not in 60; with the touch factor (1 cm) and 0.10: 70 iterations, stopped by IPOPT's
-objective test with 2.7 (1.9e-3 of the energy) still promised (2 cm: 43, 2.3 promised). E_smooth at the truth stays
-6.9e4 on the OpenSim walk with Table 6.1's 0.001 on the shoulders and elbows (2.9e6 on the
-DeepMimic walk, whose arms jitter), before those were calibrated."""
+(``python -m problems.smooth.calibrate``: left 0.1488, right 0.1449); shoulders and elbows:
+``weights.CALIBRATED_SIGMA_DTAU_ARMS``; the rest Table 6.1's. Why: Table 6.1's 0.001 fits
+the thesis's spring law (forces a function of the foot's pose); here the forces are
+allocated in closed form to cancel the root wrench (:mod:`problems.smooth.forces`), the
+centre of pressure moves across the sole frame to frame and the pronation joint carries
+that moment. With 0.001 the term was 3.3e6 + 1.5e6 at the truth (first second of the
+OpenSim walk, 30 Hz: 99 % of E_smooth), the energy preferred a wrong motion and the stage
+never converged; with 0.15-0.16 (no touch factor) that second and the DeepMimic walk with
+1.5 cm noise converged in 43-51 iterations instead of not in 60 (touch factor 1 cm and
+0.10: 70 iterations, stopped with 1.9e-3 of the energy still promised)."""
 CONTINUATION_ZETA = 100.0
-"""First second of the corpus clip, one 30 Hz stage, default contact (steepness 300) from the
-3 Hz fit, without -> with a first pass at 100 (150 iterations each; code 4ccac8f): deepmimic_walk-
-global energy 4187 -> 3825, MPJPE 47.4 -> 45.0 mm, acceleration error 29.1 -> 20.4, sole skate
-8.0 -> 6.7, float 12.4 -> 4.6 mm, tilt 7.2 -> 6.9 deg (the pass at 100 converged in 31
-iterations; 40 -> 77 in all); deepmimic_run-global 5042 -> 4738, MPJPE 47.3 -> 45.8, accel
-43.4 -> 41.1, skate 9.3 -> 11.7, float 17.4 -> 16.6, tilt 2.4 -> 1.4 (56 -> 218 iterations,
-hence the cap, not measured with it). Neither stage converged by the decrement test."""
+"""First second of the corpus clip, one 30 Hz stage from the 3 Hz fit, without -> with a first
+pass at steepness 100 (then the default 300; 150 iterations each, code 4ccac8f): walk-global
+E 4187 -> 3825, MPJPE 47.4 -> 45.0 mm, accel 29.1 -> 20.4, skate 8.0 -> 6.7, float 12.4 -> 4.6
+mm; run-global E 5042 -> 4738, MPJPE 47.3 -> 45.8, accel 43.4 -> 41.1, skate 9.3 -> 11.7."""
 CONTINUATION_ITERATIONS = 60
 COP_MIN_FRACTION = 0.02
 """A foot's centre of pressure is reported where it carries at least 2 % of body weight."""

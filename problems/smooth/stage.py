@@ -18,15 +18,11 @@ signs of an unpivoted LDL^T) and g^T H^-1 g / 2, the decrease its quadratic mode
 promises, at most ``tolerance`` relative to the energy (status ``CONVERGED``,
 stage_monitor). Not the Gauss-Newton decrement (the previous test): it leaves out the
 second derivatives of the contact allocation (gates x touch x softplus passes x best
-factor, steep over a few mm), so it misjudges the energy where it matters. Measured at the
-60 Hz stage of the first second of deepmimic_walk-global (code 83ca429, where IPOPT ended
-Solved_To_Acceptable_Level with the Gauss-Newton decrement 1.27 against a tolerance of
-0.40): along the Gauss-Newton step the energy curves 9 times more than that model says (23
-against 2.5; the exact second derivative predicts the change to 3 digits at 1/8 of the step,
-Gauss-Newton by a factor 2), the exact Hessian has 9 negative eigenvalues (to -5.4e4), and
-10 more IPOPT iterations with the exact Hessian lowered the energy by 1.9 (4021.0 ->
-4019.1), more than Gauss-Newton promised: that iterate was not a minimum to the tolerance,
-and no model-only test says so.
+factor, steep over a few mm), so it misjudges the energy where it matters: at the 60 Hz
+stage of deepmimic_walk-global's first second (83ca429; Gauss-Newton decrement 1.27, tol
+0.40) the energy curves 9x more along the step than that model says, the exact Hessian has
+9 negative eigenvalues and 10 exact-Hessian iterations lowered E by 1.9 (4021.0 -> 4019.1):
+not a minimum, and no model-only test says so.
 
 The solve: IPOPT with the Gauss-Newton Hessian (cheap: a 16th of the exact one's cost per
 evaluation at 61 frames, 0.21 against 3.5 s) until the monitor finds the Gauss-Newton
