@@ -93,7 +93,11 @@ def test_a_converged_stage_stops_on_the_certificate():
     w = Weights()
     loose = replace(w, sigma_rf=1e3 * w.sigma_rf, sigma_rtau=1e3 * w.sigma_rtau,
                     sigma_dtau={k: 1e3 * v for k, v in w.sigma_dtau.items()})
-    stage = Stage(body, names, UP, T, 30.0, loose, contact_segments=("l_foot", "r_foot"), max_iterations=60)
+    # polish "projected" as written (Stage's default until 90d5632 made it None, as SmoothOptions'):
+    # without it this stage stops on its Gauss-Newton decrement at 19 iterations, the exact
+    # decrement 1.6e-4 > 1e-4 there, and reports Gauss_Newton_Decrement_Not_Certified
+    stage = Stage(body, names, UP, T, 30.0, loose, contact_segments=("l_foot", "r_foot"), max_iterations=60,
+                  polish="projected")
     q = np.tile(body.reference_q(), (T, 1))
     landmarks = np.asarray(body.landmarks(q[0])).T
     soles = np.asarray(body.contact_points(q[0])).T
