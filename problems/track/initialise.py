@@ -13,7 +13,8 @@ Procedure (documented in the README "Tracking" section):
    world x) and the speed (km/h, clipped to the gait tables' 3..7 km/h).
 3. Gait phase and stance leg: for each of ``PHASES`` phases of the step and either stance
    leg, one particle is built with the prior's ``initial`` at these values and scored by
-   the likelihood of frame 0 (analysis by synthesis); the best pair is kept.
+   the likelihood of frame 0 (analysis by synthesis) at its best ground offset within
+   +-``START_REACH_M`` of the line's start; the best triple (phase, leg, offset) is kept.
 4. The N particles are drawn around it with the spreads of ``Spread`` (the thesis's "large
    variance about a coarse mean state").
 """
@@ -33,6 +34,10 @@ ANKLE_HEIGHT_M = 0.08
 GROUND_JOINTS = MappingProxyType({"l_heel": 0.0, "r_heel": 0.0, "l_toe": 0.0, "r_toe": 0.0, "l_mtp": 0.0, "r_mtp": 0.0,
                                   "l_ankle": ANKLE_HEIGHT_M, "r_ankle": ANKLE_HEIGHT_M})
 PHASES = 8
+START_REACH_M = 0.4
+"""Half-width (m) of the square of ground offsets each start candidate is scored over."""
+START_STEPS = 9
+"""Grid points per axis of that square (9 x 9 = 81 bodies per candidate, 0.1 m apart)."""
 SPEED_RANGE_KMH = (3.0, 7.0)
 
 
@@ -134,16 +139,33 @@ def _initial(prior: MotionPrior, n: int, rng: np.random.Generator, guess: Guess,
 
 
 def best_phase(prior: MotionPrior, likelihood: Likelihood, guess: Guess, rng: np.random.Generator,
-               phases: int = PHASES, extra: Mapping[str, Any] | None = None) -> Guess:
-    """The guess with the (phase, stance leg) whose noise-free particle best explains frame 0."""
+               phases: int = PHASES, extra: Mapping[str, Any] | None = None, reach_m: float = START_REACH_M,
+               steps: int = START_STEPS) -> Guess:
+    """The guess with the (phase, stance leg) whose noise-free particle best explains frame 0,
+    each candidate scored at its best ground offset: its body moved over a ``steps`` x ``steps``
+    grid of (x, y) offsets within +-``reach_m`` m of the walking line's start (one likelihood
+    call of ``steps**2`` bodies per candidate). The returned position carries the best offset.
+
+    Why the offsets: the walking line's start point is off by 0.1-0.5 m, and at a fixed point a
+    one-frame side view barely tells the stance leg from the swing leg (a body with swapped legs
+    at the wrong place can outscore the right one there); each candidate at its own best place
+    is told apart (track-video's ``heading_check --start-search``, results/track/video-*).
+    ``reach_m = 0`` or ``steps = 1``: the candidates at the walking line's point only."""
+    if steps < 1 or not reach_m >= 0:
+        raise ValueError(f"best_phase needs steps >= 1 and reach_m >= 0, got {steps}, {reach_m}")
+    axis = np.linspace(-reach_m, reach_m, steps) if steps > 1 else np.zeros(1)
+    offsets = np.stack(np.meshgrid(axis, axis), -1).reshape(-1, 2)
+    shift = np.concatenate([offsets, np.zeros((len(offsets), 1))], axis=1)
     best, best_score = guess, -np.inf
     for stance_left in (True, False):
         for phase in np.arange(phases) / phases:
             g = Guess(guess.position, guess.heading, guess.speed_kmh, float(phase), stance_left)
-            state = _initial(prior, 1, rng, g, Spread(0.0, 0.0, 0.0, 0.0), extra or {})
-            score = float(likelihood.log_likelihood(0, prior.joints(state), prior.joint_names)[0])
-            if score > best_score:
-                best, best_score = g, score
+            joints = np.asarray(prior.joints(_initial(prior, 1, rng, g, Spread(0.0, 0.0, 0.0, 0.0), extra or {})))
+            scores = np.asarray(likelihood.log_likelihood(0, joints + shift[:, None], prior.joint_names), float)
+            k = int(np.argmax(scores))
+            if scores[k] > best_score:
+                position = (guess.position[0] + float(offsets[k, 0]), guess.position[1] + float(offsets[k, 1]))
+                best, best_score = Guess(position, guess.heading, guess.speed_kmh, float(phase), stance_left), scores[k]
     return best
 
 
