@@ -161,6 +161,18 @@ def fit_foreground(frames: Sequence[np.ndarray], poses: Sequence[np.ndarray], na
     return out
 
 
+def expected_part_weights(q: np.ndarray, w: np.ndarray, stride: int, part_weight: float = 1.0) -> np.ndarray:
+    """(P,) weights w_i = part_weight / A_i of (3.22): A_i the expected image size of part i,
+    the mean over the particles (those projecting finitely) of its quad's area |q_1 - q_0|
+    (w_0 + w_1) in grid points (px^2 / stride^2), at least 1; quads q (N, P, 2 ends, 2) px,
+    half-widths w (N, P, 2) px. A part's summed log-ratios are so divided by its size: a part
+    twice as far (a quarter of the area) weighs each of its grid points four times as much."""
+    area = np.linalg.norm(q[:, :, 1] - q[:, :, 0], axis=-1) * w.sum(axis=-1) / stride ** 2
+    finite = np.isfinite(area)
+    mean_area = np.where(finite, area, 0.0).sum(axis=0) / np.maximum(finite.sum(axis=0), 1)
+    return part_weight / np.maximum(mean_area, 1.0)
+
+
 class ImageLikelihood:
     """log p(image of one camera at a frame | world joints) of the module doc; ``foreground``
     maps every part of ``body`` to its mixture (or one mixture for all)."""
@@ -317,11 +329,7 @@ class ImageLikelihood:
         grid = np.stack([cols * s + s // 2, rows * s + s // 2], axis=-1).astype(np.float64)
         feats, flow = self._measurements(frame)
         P, G = len(self.body.parts), len(grid)
-        # expected size of each part (3.22): mean projected area over the particles, in grid points
-        area = np.linalg.norm(q[:, :, 1] - q[:, :, 0], axis=-1) * w.sum(axis=-1) / s ** 2
-        finite = np.isfinite(area)
-        mean_area = np.where(finite, area, 0.0).sum(axis=0) / np.maximum(finite.sum(axis=0), 1)
-        weights = self.part_weight / np.maximum(mean_area, 1.0)  # (P,)
+        weights = expected_part_weights(q, w, s, self.part_weight)  # (P,)
         use_flow = flow is not None and previous is not None and self.flow_weight > 0
         if use_flow:
             qp, wp, _ = self.body.quads(self.camera, np.asarray(previous, dtype=np.float64), names)
