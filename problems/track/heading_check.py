@@ -24,7 +24,9 @@ The walker is the video tracker's (``pipeline.make_prior(..., likelihood="video"
 torso heading springs towards the plane heading with ``pipeline.TRACKING_TORSO_COUPLING``);
 ``--torso-coupling K`` sets that spring (``WalkerPrior.torso_coupling``, 1/s^2; 0: none).
 Further experiments: ``--image`` (options of the image likelihood), ``--moves`` and
-``--anneal-ess`` (the annealed update), ``--phases`` and ``--start-search`` (the start).
+``--anneal-ess`` (the annealed update), ``--phases`` and ``--start-reach`` (the start's phase
+search: ``initialise.best_phase``, each candidate at its best ground offset; 0: at the walking
+line's point, the search before 345ca04).
 """
 
 from __future__ import annotations
@@ -56,32 +58,6 @@ def hip_heading(joints: np.ndarray, names: Sequence[str]) -> np.ndarray:
 def wrapped_deg(angle_rad: np.ndarray) -> np.ndarray:
     """Angles (rad) as degrees in [-180, 180)."""
     return (np.degrees(angle_rad) + 180.0) % 360.0 - 180.0
-
-
-def searched_phase(prior, likelihood, guess, rng: np.random.Generator, phases: int = 8, reach_m: float = 0.4,
-                   steps: int = 9, extra: dict | None = None):
-    """The ``--start-search`` experiment: ``initialise.best_phase`` with each (stance leg,
-    phase) candidate also moved over a ``steps`` x ``steps`` grid of ground offsets within
-    +-``reach_m`` m (x, y) of the walking line's start, every candidate scored at its best
-    offset on frame 0 (a one-frame side view barely tells the stance leg from the swing leg
-    unless each candidate sits where its own body fits best); returns the best guess with
-    its offset added to the position."""
-    from problems.track.initialise import Guess, Spread, _initial
-
-    axis = np.linspace(-reach_m, reach_m, steps)
-    offsets = np.stack(np.meshgrid(axis, axis), -1).reshape(-1, 2)
-    shift = np.concatenate([offsets, np.zeros((len(offsets), 1))], axis=1)
-    best, best_score = guess, -np.inf
-    for stance_left in (True, False):
-        for phase in np.arange(phases) / phases:
-            g = Guess(guess.position, guess.heading, guess.speed_kmh, float(phase), stance_left)
-            joints = np.asarray(prior.joints(_initial(prior, 1, rng, g, Spread(0.0, 0.0, 0.0, 0.0), extra or {})))
-            scores = likelihood.log_likelihood(0, joints + shift[:, None], prior.joint_names)
-            k = int(np.argmax(scores))
-            if scores[k] > best_score:
-                position = (guess.position[0] + offsets[k, 0], guess.position[1] + offsets[k, 1])
-                best, best_score = Guess(position, guess.heading, guess.speed_kmh, float(phase), stance_left), scores[k]
-    return best
 
 
 def _recording_model():
@@ -120,16 +96,16 @@ def image_variant(likelihood, **options):
 
 def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: int,
         torso_coupling: float | None = None, image_options: dict | None = None, moves: int = 1,
-        anneal_ess: float | None = None, phases: int = 8, start_search: bool = False) -> dict:
+        anneal_ess: float | None = None, phases: int = 8, start_reach_m: float | None = None) -> dict:
     """The per-frame record of the module doc (lists per key) and its means;
     ``torso_coupling``: the walkers' torso spring (1/s^2; None: the video tracker's);
     ``image_options``: keyword options of the tracking image likelihood (:func:`image_variant`);
     ``moves``, ``anneal_ess``: sweeps per annealing stage (the video cases' 1) and the N_eff
     fraction each tempering stage keeps (None: ``pipeline.ANNEALING``'s); ``phases``: gait
     phases tried by the start's phase search (``initialise.best_phase``; the tracker's 8);
-    ``start_search``: the phase search with ground offsets (:func:`searched_phase`)."""
+    ``start_reach_m``: best_phase's ground-offset reach (m; None: ``initialise.START_REACH_M``)."""
     from problems.track.evaluation import joint_errors, make_clip, observations
-    from problems.track.initialise import best_phase, start_pose, start_sampler, walking_line
+    from problems.track.initialise import START_REACH_M, best_phase, start_pose, start_sampler, walking_line
     from problems.track.inputs import with_part_models
     from problems.track.moves import moves_for
     from problems.track.pipeline import ANNEALING, make_prior, tracking_likelihood
@@ -145,8 +121,8 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
         prior.torso_coupling = float(torso_coupling)
     rng = np.random.default_rng(seed)
     line = walking_line(obs.ground, obs.fps)
-    guess = (searched_phase(prior, obs.likelihood, line, rng, phases, extra=extra) if start_search
-             else best_phase(prior, obs.likelihood, line, rng, phases=phases, extra=extra))
+    reach = START_REACH_M if start_reach_m is None else float(start_reach_m)
+    guess = best_phase(prior, obs.likelihood, line, rng, phases=phases, extra=extra, reach_m=reach)
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     if image_options:
         obs = replace(obs, likelihood=image_variant(obs.likelihood, **image_options))
@@ -191,7 +167,7 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
                "torso_coupling": getattr(prior, "torso_coupling", None), "image_options": dict(image_options or {}),
                "moves": moves,
                "anneal_ess": ANNEALING.ess_fraction if anneal_ess is None else anneal_ess, "phases": phases,
-               "start_search": start_search,
+               "start_reach_m": reach,
                "abs_mm": float(absolute.mean()), "rel_mm": float(relative.mean()),
                "map_heading_err_mean_deg": float(np.mean(np.abs(out["map_heading_err_deg"]))),
                "map_heading_err_max_deg": float(np.max(np.abs(out["map_heading_err_deg"]))),
@@ -243,9 +219,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "larger = gentler, more stages)")
     p.add_argument("--phases", type=int, default=8, help="gait phases of the start's phase search (default 8, "
                                                          "the tracker's initialise.PHASES)")
-    p.add_argument("--start-search", action="store_true",
-                   help="experiment: each start candidate (stance leg, phase) at its best ground offset within +-0.4 m "
-                        "(searched_phase) instead of initialise.best_phase")
+    p.add_argument("--start-reach", type=float, default=None,
+                   help="m: the start's phase search scores each (stance leg, phase) candidate at its best ground "
+                        "offset within +-this of the walking line's start (default initialise.START_REACH_M, 0.4; "
+                        "0: at the point itself)")
     p.add_argument("--every", type=int, default=3, help="print every n-th frame (default 3)")
     p.add_argument("--json", default=None, help="also write the per-frame record to this JSON file")
     args = p.parse_args(argv)
@@ -255,6 +232,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "--phases >= 1")
     if args.anneal_ess is not None and not 0 < args.anneal_ess < 1:
         p.error(f"--anneal-ess must be in (0, 1), got {args.anneal_ess}")
+    if args.start_reach is not None and not 0 <= args.start_reach <= 2:
+        p.error(f"--start-reach must be in [0, 2] m, got {args.start_reach}")
     if args.torso_coupling is not None and args.prior == "kinematic":
         p.error("--torso-coupling needs a walker prior (the kinematic prior has no plane heading)")
     if args.json is not None and (problem := output_problem(args.json)):
@@ -266,7 +245,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if unknown := sorted(set(image_options) - set(IMAGE_OPTIONS)):
         p.error(f"--image: unknown option(s) {', '.join(unknown)}; choose from {', '.join(IMAGE_OPTIONS)}")
     report = run(args.clip, args.prior, args.particles, args.frames, args.seed, args.torso_coupling, image_options,
-                 args.moves, args.anneal_ess, args.phases, args.start_search)
+                 args.moves, args.anneal_ess, args.phases, args.start_reach)
     _print(report, args.every)
     if args.json is not None:
         report["command"] = "python -m problems.track.heading_check " + " ".join(

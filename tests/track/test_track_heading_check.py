@@ -26,7 +26,7 @@ def test_wrapped_deg() -> None:
 
 @pytest.mark.parametrize("argv", [["--particles", "5"], ["--frames", "1"], ["--clip", "opensim_walk"], ["--every", "0"],
                                   ["--torso-coupling", "-1"], ["--prior", "kinematic", "--torso-coupling", "100"],
-                                  ["--moves", "0"], ["--phases", "0"], ["--anneal-ess", "1"], ["--image", "nonsense"],
+                                  ["--moves", "0"], ["--phases", "0"], ["--anneal-ess", "1"], ["--start-reach", "-1"], ["--image", "nonsense"],
                                   ["--image", "flow_weight=x"], ["--image", "colour=1"]])
 def test_bad_input_is_one_line_exit_2(argv, tmp_path, capsys) -> None:
     out = tmp_path / "r.json"
@@ -75,14 +75,15 @@ class _PeakedLikelihood:
 
 
 def test_start_search_scores_each_candidate_at_its_best_offset() -> None:
-    from problems.track.heading_check import searched_phase
+    """initialise.best_phase (track-kp's 345ca04 took heading_check's searched start): at the
+    walking line's point (reach 0) it picks the swapped legs, with ground offsets the right ones."""
     from problems.track.initialise import Guess, best_phase
 
     guess = Guess(position=(1.0, 2.0), heading=0.3, speed_kmh=5.0)
     prior, likelihood, rng = _PointPrior(), _PeakedLikelihood(guess.position), np.random.default_rng(0)
-    plain = best_phase(prior, likelihood, guess, rng)
+    plain = best_phase(prior, likelihood, guess, rng, reach_m=0.0)
     assert (plain.phase, plain.stance_left, plain.position) == (0.375, True, (1.0, 2.0))  # the swapped legs
-    found = searched_phase(prior, likelihood, guess, rng)
+    found = best_phase(prior, likelihood, guess, rng, reach_m=0.4, steps=9)
     assert (found.phase, found.stance_left) == (0.375, False)
     assert found.position == pytest.approx((1.2, 1.9), abs=1e-12)
     assert (found.heading, found.speed_kmh) == (0.3, 5.0)
