@@ -101,7 +101,7 @@ def _sorted_rows(table, mask) -> list[int]:
 def _settings_text(table) -> str:
     parts = []
     for name, label in (("method", "{}"), ("intervals", "{} intervals"), ("knee_sequence_setting", "knee sequence {}"),
-                        ("package_version", "physmotion {}")):
+                        ("package_version", "physmotion {}"), ("gait_code", "gait code {}")):
         if name in table:
             values = sorted({str(v) for v in table[name]})
             values = [v.removesuffix(".0") for v in values if v not in ("none", "nan")]

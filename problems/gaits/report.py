@@ -41,7 +41,8 @@ FIG42 = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7})
 # (python -m bench.gaits_uphill): how many optima sit on them decides whether relaxing is cheap
 UPHILL_BOUNDS = ("kK1", "dK1", "dTo")
 SETTING_COLUMNS = ("method", "intervals", "knee_sequence_setting", "max_iter", "max_point_s", "ipopt_tol",
-                   "ipopt_constraint_tol", "resim_tol", "target_rtol", "package_version", "control_bounds")
+                   "ipopt_constraint_tol", "resim_tol", "target_rtol", "package_version", "control_bounds",
+                   "gait_code", "point_policy")
 
 __all__ = ["LATEX_COLUMNS", "read_table", "write_report", "bilinear_fit"]
 

@@ -7,7 +7,8 @@ and its (kappa, iota) at each point (thesis Fig. 3.3, 3.4). Kneed Walker: 3-7 km
 neighbours) in parallel processes or on a Dask cluster; the CSV is appended as points
 finish, so an interrupted run resumes and computes only the missing points. Every row
 records how it was computed (method, intervals, knee-sequence setting, iteration cap,
-tolerances, package version, control bounds); a resume with other settings is refused.
+tolerances, package version, control bounds, the git commit of the gait code and the
+point policy); a resume with other settings or another code version is refused.
 Infeasible points are kept with their status. Then the report is written: LaTeX table, figures,
 fits (:mod:`problems.gaits.report`); ``--report-only`` rebuilds it from table.csv without
 solving. One point is solved by :mod:`problems.gaits.table_points`.
@@ -41,8 +42,10 @@ from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail, output_dir_problem
 from problems.gaits.judge import RESIM_TOL, TARGET_RTOL
 from problems.gaits.report import LATEX_COLUMNS, write_report
-from problems.gaits.table_points import MAX_POINT_S, TableConfig, control_fields, solve_point, table_fields
+from problems.gaits.table_points import (MAX_POINT_S, POINT_POLICY, TableConfig, control_fields, solve_point,
+                                         table_fields)
 from problems.gaits.table_schedule import NEAR_FAILURE_S, run_table
+from problems.gaits.table_version import gait_code_version
 from problems.gaits.walkers import KNEE_SEQUENCES, KNEE_SETTINGS, MODELS, walker_task
 
 SEED = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0})
@@ -85,7 +88,9 @@ def axis_values(spec: str | tuple[float, float, int]) -> tuple[float, ...]:
 
 def table_settings(config: TableConfig) -> dict[str, Any]:
     """How every point of the table is computed; recorded in each CSV row and compared on
-    resume (``ocp.sweep_store.SweepStore``'s settings)."""
+    resume (``ocp.sweep_store.SweepStore``'s settings): also the gait code's git commit
+    (``table_version.gait_code_version``) and ``table_points.POINT_POLICY``, so that a
+    resume at another code version is refused instead of mixing versions in one table."""
     walker = config.walker
     options = SolverOptions(max_iter=config.max_iter)
     try:
@@ -96,7 +101,8 @@ def table_settings(config: TableConfig) -> dict[str, Any]:
             "knee_sequence_setting": config.knee_sequence if walker.has_knees else "none",
             "max_iter": config.max_iter, "max_point_s": config.max_point_s, "ipopt_tol": options.tol, "ipopt_constraint_tol": options.constraint_tol,
             "resim_tol": RESIM_TOL, "target_rtol": TARGET_RTOL, "package_version": version,
-            "control_bounds": bounds_text(walker.control_bounds)}
+            "control_bounds": bounds_text(walker.control_bounds),
+            "gait_code": gait_code_version(), "point_policy": POINT_POLICY}
 
 
 def earlier_optima(directory: Path, grid: Grid, out: Path) -> dict:

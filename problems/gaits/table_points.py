@@ -81,6 +81,17 @@ def gait_row(gait: Gait, model) -> dict:
     return row
 
 
+POINT_POLICY = "warm-no-cold-fallback"
+"""How a table point searches (recorded per row, ``table.table_settings``): a candidate
+with no start from the neighbour at all is solved cold; one with a warm start (its own
+sequence's iterate, a carried or a converted one) that fails is recorded failed, never
+retried cold. Before (df44c21's rows) a converted start (bent-contact from strike-release)
+fell back to a cold solve: none of the table's 153 solved rows came from a cold start
+(its 2 bent-contact gaits converged warm from converted starts, 215 and 73 iterations),
+while bent-contact's cold fallbacks solved nothing (``bench.gaits --failures``: a failed
+point 34.6 -> 20.0 s). Skipping bent-contact wherever strike-release fails would be
+faster (~15 vs ~19 min projected on idle cores) but loses exactly those 2 gaits."""
+
 AXES = ("speed_kmh", "step_length_m", "slope_deg")
 TABLE_REFINEMENTS = 0
 """Mesh refinements per table point: none. On the KW table (Radau-5, 54 intervals) a
@@ -181,8 +192,10 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None,
     already converged; after the first converged candidate the others get one direct warm
     solve each (no continuation path from the neighbour), which bounds what a losing
     sequence costs. With 'thesis' only a solved earlier candidate counts: one that
-    converged but failed the judge (e.g. a grazing knee) is no reason to skip the next. A failed warm start is recorded as failed rather than retried
-    cold, which keeps the table's run time bounded (the single-gait CLI does retry cold).
+    converged but failed the judge (e.g. a grazing knee) is no reason to skip the next. A
+    failed warm start, converted ones included, is recorded as failed rather than retried
+    cold (``POINT_POLICY``), which keeps the table's run time bounded (the single-gait CLI
+    does retry cold).
     'thesis' is a preference order: each candidate is judged as soon as it is solved and
     the first solved one ends the point. Otherwise the converged candidates are judged
     (re-simulated) cheapest first until one is solved: a costlier one cannot be the best
@@ -258,7 +271,9 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None,
         if warm_duals is not None:
             starts[-1] += " with its multipliers"
         note(f"{candidate.knee_sequence} {starts[-1]}: started, wall cap {share:.0f} s")
-        found.append(search(candidate, w, warm_request, options, cold_fallback=w is None or converted is not None,
+        # POINT_POLICY: cold only without any start; a failed warm start (own, carried or
+        # converted) is not retried cold
+        found.append(search(candidate, w, warm_request, options, cold_fallback=w is None,
                             refinements=TABLE_REFINEMENTS, warm_duals=warm_duals))
         results.append(judge(*found[-1]) if ordered else found[-1][3])
         note(_evidence_text(candidate, results[-1], starts[-1]))
