@@ -80,7 +80,7 @@ def tracker_split(kind: str, n: int, frames: int, seed: int = 0) -> dict:
 
     clip = make_clip("walk")
     obs = observations(clip, kind, JOINT_NAMES, seed)
-    prior, extra = make_prior("anthropomorphic", obs.fps, clip.motion.subject.height_m)
+    prior, extra = make_prior("anthropomorphic", obs.fps, clip.motion.subject.height_m, likelihood=kind)
     rng = np.random.default_rng(seed)
     guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, clip.motion.subject.height_m)
