@@ -14,7 +14,10 @@ start pose, annealed update with one sweep per stage, no look-ahead) and records
 * the image log-likelihood of the best particle of the weighted set, of the MAP path's pose
   and of the truth's pose seen through the tracker's body (the truth's joints of the
   tracker's joint names, the flow term from the truth's previous frame). The MAP path and
-  the truth are scored together in one call (the same part weights).
+  the truth are scored together in one call (the same part weights);
+* the effective sample size, the fraction of fallen walkers and the weighted set's fraction
+  with the left leg in stance; and over the run, the heel strikes of the MAP path and of the
+  truth (:func:`heel_strikes`): where a lost track's gait timing left the truth's.
 
 If the truth's log-likelihood exceeds the best particle's on most frames, the likelihood
 prefers the truth and the filter has lost its neighbourhood (a search failure, not a
@@ -55,9 +58,21 @@ def hip_heading(joints: np.ndarray, names: Sequence[str]) -> np.ndarray:
     return np.arctan2(-d[..., 0], d[..., 1])
 
 
+STRIKE_RISE_M = 0.03
+"""A heel is down when it is within 3 cm of its lowest height over the clip."""
+
+
 def wrapped_deg(angle_rad: np.ndarray) -> np.ndarray:
     """Angles (rad) as degrees in [-180, 180)."""
     return (np.degrees(angle_rad) + 180.0) % 360.0 - 180.0
+
+
+def heel_strikes(z: np.ndarray, rise_m: float = STRIKE_RISE_M) -> list[int]:
+    """Frames at which a heel height track z (T,) m comes down through ``rise_m`` above its
+    lowest value (a heel strike, to within a frame)."""
+    z = np.asarray(z, float)
+    low = z <= np.nanmin(z) + rise_m
+    return [int(k) for k in np.flatnonzero(low[1:] & ~low[:-1]) + 1]
 
 
 def _recording_model():
@@ -79,6 +94,7 @@ def _recording_model():
                 from problems.track.priors.state import DOF
                 entry["plane"] = np.asarray(inner.heading, float).copy()
                 entry["torso_up"] = np.asarray(inner.psi[:, DOF["torso_up"]], float).copy()
+                entry["stance_left"] = float(np.mean(inner.stance_left))
             return log_g, record
 
     return RecordingModel
@@ -143,7 +159,8 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
     true_heading = hip_heading(truth, names)
     out: dict[str, list] = {key: [] for key in (
         "map_heading_err_deg", "propagated_mean_deg", "propagated_sd_deg", "weighted_mean_deg", "weighted_sd_deg",
-        "plane_err_deg", "torso_up_err_deg", "best_particle_loglik", "map_loglik", "truth_loglik")}
+        "plane_err_deg", "torso_up_err_deg", "best_particle_loglik", "map_loglik", "truth_loglik", "ess",
+        "fallen_fraction", "stance_left_fraction")}
     lik = obs.likelihood
     for k in range(frames):
         rec = model.records[k]
@@ -158,11 +175,17 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
         out["plane_err_deg"].append(float(wrapped_deg(rec["plane"] - h).mean()) if "plane" in rec else None)
         out["torso_up_err_deg"].append(float(wrapped_deg(rec["torso_up"] - h).mean()) if "torso_up" in rec else None)
         out["best_particle_loglik"].append(float(rec["log_g"].max()))
+        out["ess"].append(float(result.ess[k]))
+        out["fallen_fraction"].append(model.fallen_fraction.get(k))
+        out["stance_left_fraction"].append(rec.get("stance_left"))
         previous = None if k == 0 else np.stack([path[k - 1], truth[k - 1]])
         ll = lik.log_likelihood(k, np.stack([path[k], truth[k]]), names, previous=previous)
         out["map_loglik"].append(float(ll[0]))
         out["truth_loglik"].append(float(ll[1]))
     gap = np.array(out["truth_loglik"]) - np.array(out["best_particle_loglik"])
+    heels = [names.index(n) for n in ("l_heel", "r_heel") if n in names]
+    strikes = {f"{who}_{names[j]}": heel_strikes(track[:, j, 2]) for who, track in (("map", path), ("truth", truth))
+               for j in heels}
     summary = {"clip": clip_name, "prior": prior_name, "particles": n_particles, "frames": frames, "seed": seed,
                "torso_coupling": getattr(prior, "torso_coupling", None), "image_options": dict(image_options or {}),
                "moves": moves,
@@ -172,7 +195,7 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
                "map_heading_err_mean_deg": float(np.mean(np.abs(out["map_heading_err_deg"]))),
                "map_heading_err_max_deg": float(np.max(np.abs(out["map_heading_err_deg"]))),
                "truth_minus_best_mean": float(gap.mean()), "frames_truth_above_best": int(np.sum(gap > 0)),
-               "abs_per_frame": absolute.tolist(), "rel_per_frame": relative.tolist()}
+               "abs_per_frame": absolute.tolist(), "rel_per_frame": relative.tolist(), "heel_strikes": strikes}
     return {**summary, **out}
 
 
@@ -184,7 +207,10 @@ def _print(report: dict, every: int) -> None:
           f"{report['map_heading_err_max_deg']:.1f} deg; truth minus best particle log-likelihood "
           f"{report['truth_minus_best_mean']:.1f} on average, truth above the best particle on "
           f"{report['frames_truth_above_best']} of {report['frames']} frames")
-    print("frame  MAP  prop mean/sd  weighted mean/sd  plane  torso_up  best-particle  MAP  truth (log-lik)  abs rel (mm)")
+    for key, frames in report["heel_strikes"].items():
+        print(f"heel strikes {key}: {frames}")
+    print("frame  MAP  prop mean/sd  weighted mean/sd  plane  torso_up  best-particle  MAP  truth (log-lik)  abs rel (mm)"
+          "  ESS  fallen")
     fmt = lambda v: "   -  " if v is None else f"{v:6.1f}"  # noqa: E731
     for k in range(report["frames"]):
         if k % every and k != report["frames"] - 1:
@@ -194,7 +220,8 @@ def _print(report: dict, every: int) -> None:
               f"{report['weighted_sd_deg'][k]:4.1f} {fmt(report['plane_err_deg'][k])} "
               f"{fmt(report['torso_up_err_deg'][k])} {report['best_particle_loglik'][k]:9.1f} "
               f"{report['map_loglik'][k]:7.1f} {report['truth_loglik'][k]:7.1f} "
-              f"{report['abs_per_frame'][k]:6.0f} {report['rel_per_frame'][k]:4.0f}")
+              f"{report['abs_per_frame'][k]:6.0f} {report['rel_per_frame'][k]:4.0f} {report['ess'][k]:5.1f} "
+              f"{'  -' if report['fallen_fraction'][k] is None else format(report['fallen_fraction'][k], '.2f')}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -87,3 +87,14 @@ def test_start_search_scores_each_candidate_at_its_best_offset() -> None:
     assert (found.phase, found.stance_left) == (0.375, False)
     assert found.position == pytest.approx((1.2, 1.9), abs=1e-12)
     assert (found.heading, found.speed_kmh) == (0.3, 5.0)
+
+
+def test_heel_strikes_are_the_downward_crossings_near_the_lowest_height() -> None:
+    from problems.track.heading_check import heel_strikes
+
+    t = np.arange(90) / 30.0
+    z = 0.05 + 0.1 * np.maximum(np.sin(2 * np.pi * t), 0)  # down from t = 0.5 s of each 1-s cycle
+    # z within 3 cm of its lowest value 0.05 where sin <= 0.3, coming down: t > 0.5 - asin(0.3) / 2 pi
+    # = 0.452 s, i.e. from frame 14 (0.467 s) of each 30-frame cycle
+    assert heel_strikes(z) == [14, 44, 74]
+    assert heel_strikes(np.full(10, 0.04)) == []  # always down: no strike within the run
