@@ -170,16 +170,30 @@ def fit_keypoints(pixels: np.ndarray, scores: np.ndarray, names: Sequence[str], 
     x0 = np.clip(start, LOWER + 1e-9, UPPER - 1e-9)
     pull = np.zeros(2) if anchor is None else np.asarray(anchor, float)
 
-    def residual(p: np.ndarray) -> np.ndarray:
-        j = joints_of(p, dims)[0]
-        uv = camera.project(j[cols])
-        r = np.nan_to_num((uv - target) * weight[:, None], nan=1e3)
-        held = (p[:2] - pull) / anchor_sd_m if anchor is not None else np.zeros(0)
-        return np.concatenate([r.ravel(), [np.min(j[soles, 2]) / ground_sigma_m], p[weak] / KEYPOINT_FIT_PRIOR_SD,
-                               held])
+    def rows(p: np.ndarray) -> np.ndarray:  # residuals (n, M) of parameter rows (n, N_PARAMS)
+        j = joints_of(p, dims)
+        r = np.nan_to_num((camera.project(j[:, cols]) - target) * weight[:, None], nan=1e3)
+        held = (p[:, :2] - pull) / anchor_sd_m if anchor is not None else np.zeros((len(p), 0))
+        return np.concatenate([r.reshape(len(p), -1), np.min(j[:, soles, 2], axis=1)[:, None] / ground_sigma_m,
+                               p[:, weak] / KEYPOINT_FIT_PRIOR_SD, held], axis=1)
 
-    fit = least_squares(residual, x0, bounds=(LOWER, UPPER), loss="soft_l1", f_scale=3.0)
+    fit = least_squares(lambda p: rows(p[None])[0], x0, jac=lambda p: forward_jacobian(rows, p, LOWER, UPPER),
+                        bounds=(LOWER, UPPER), loss="soft_l1", f_scale=3.0)
     return fit.x, float(fit.cost)
+
+
+def forward_jacobian(rows, x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Jacobian (M, n) of ``rows`` (parameter rows (k, n) -> residual rows (k, M)) at ``x`` (n,)
+    by forward differences, all n + 1 points in one call (scipy's '2-point' steps: sqrt(eps)
+    x max(1, |x|), signed as x, flipped where the step would leave ``lower``..``upper``).
+    Why: one batched body evaluation instead of n + 1 Python calls (the keypoint fits were
+    most of a short track's start-up)."""
+    h = np.sqrt(np.finfo(float).eps) * np.where(x >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(x))
+    h = np.where((x + h > upper) | (x + h < lower), -h, h)
+    points = x + np.diag(h)
+    h = np.diagonal(points) - x
+    f = rows(np.vstack([x[None], points]))
+    return ((f[1:] - f[0]) / h[:, None]).T
 
 
 def fit_first_frame(pixels: np.ndarray, scores: np.ndarray, names: Sequence[str], camera, dims: BodyDimensions,

@@ -1,8 +1,11 @@
 """``python -m problems.track``: bad input (one line, exit 2, nothing written) and a short
-run on a synthetic keypoint render whose output is a valid motion file with /track."""
+run on a synthetic keypoint render whose output is a valid motion file with /track, which
+``python -m problems.smooth`` then reads and smooths (the whole pipeline)."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 from pathlib import Path
 
 import h5py
@@ -121,12 +124,21 @@ def test_unwritable_outputs_fail_before_tracking(tmp_path, render, capsys) -> No
     assert exc.value.code == 2 and "is a directory" in capsys.readouterr().err
 
 
-def test_short_track_writes_motion_file(tmp_path, render, capsys) -> None:
-    out = tmp_path / "track.h5"
-    code = main([str(render[0]), "--camera", str(render[1]), "--out", str(out), "--particles", "100",
-                 "--frames", "12", "--seed", "1", "--video", str(tmp_path / "overlay.mp4")])
+@pytest.fixture(scope="module")
+def short_track(tmp_path_factory, render) -> tuple[Path, int, str]:
+    """(track.h5, exit code, stderr) of a 12-frame, 100-particle track of the render (with the
+    overlay video beside it): run once, shared by the CLI and the pipeline test."""
+    d = tmp_path_factory.mktemp("track")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        code = main([str(render[0]), "--camera", str(render[1]), "--out", str(d / "track.h5"), "--particles", "100",
+                     "--frames", "12", "--seed", "1", "--video", str(d / "overlay.mp4")])
+    return d / "track.h5", code, err.getvalue()
+
+
+def test_short_track_writes_motion_file(short_track, render) -> None:
+    out, code, err = short_track
     assert code == 0
-    err = capsys.readouterr().err
     assert "frame 12/12" in err
     motion = read_motion(out)
     assert motion.positions.shape == (12, 18, 3) and np.all(np.isfinite(motion.positions))
@@ -137,7 +149,35 @@ def test_short_track_writes_motion_file(tmp_path, render, capsys) -> None:
         assert np.isfinite(g.attrs["log_likelihood"])
     truth = read_keypoints(render[0]).reference_positions[:12, 0]
     assert np.linalg.norm(motion.positions[:, 0] - truth, axis=-1).mean() < 0.5  # pelvis within 0.5 m
-    assert (tmp_path / "overlay.mp4").stat().st_size > 1000
+    assert (out.parent / "overlay.mp4").stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_smooth_reads_the_track_the_whole_pipeline(short_track, tmp_path, capsys) -> None:
+    """The thesis's pipeline: ``python -m problems.track`` keypoints -> track.h5 ->
+    ``python -m problems.smooth track.h5`` reads the MAP track and smooths it (one IPOPT
+    iteration at the track's 30 Hz: a run, not a converged smoothing, so exit 1 with status
+    "failed" is the honest outcome; exit 2 would mean the smoother refused the track)."""
+    from problems.smooth.__main__ import main as smooth_main
+
+    track, code, _ = short_track
+    assert code == 0
+    out = tmp_path / "smooth.h5"
+    code = smooth_main([str(track), "--out", str(out), "--rate", "30", "--max-iterations", "1", "--threads", "1"])
+    err = capsys.readouterr().err
+    assert code in (0, 1), err
+    assert "kinematic fit: 12 frames" in err and "stage 1: 30 Hz, 12 frames" in err
+    smoothed = read_motion(out)
+    assert smoothed.fps == 30.0 and smoothed.positions.shape[0] == 12 and np.all(np.isfinite(smoothed.positions))
+    tracked = read_motion(track)
+    common = [n for n in tracked.names if n in smoothed.names]
+    assert len(common) >= 12
+    gap = np.linalg.norm(smoothed.positions[:, [smoothed.names.index(n) for n in common]]
+                         - tracked.positions[:, [tracked.names.index(n) for n in common]], axis=-1)
+    assert np.median(gap) < 0.1  # the smoothed body stays on the tracked one (m)
+    with h5py.File(out, "r") as f:
+        assert f["smooth"].attrs["status"] == ("solved" if code == 0 else "failed")
+        assert "problems.track" in f.attrs["source"]
 
 
 def test_lost_track_status() -> None:
