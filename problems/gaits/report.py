@@ -26,6 +26,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ocp.grid import Grid
 from problems.common.atomic import atomic_path
 from problems.common.figures import figure, save_figure, subplots
 from problems.gaits.gait_file import write_gait
@@ -33,7 +34,7 @@ from problems.gaits.latex import LATEX_COLUMNS, write_latex
 from problems.gaits.plots import draw_gait_strip, plot_gait
 from problems.gaits.stick_figure import draw_ground, draw_walker
 from problems.gaits.stored import bound_activity, read_table, stored_gait, stored_states, table_config
-from problems.gaits.table_points import control_fields
+from problems.gaits.table_points import AXES, control_fields
 from problems.gaits.walkers import AnthropomorphicTask, KneedTask, WalkerTask
 
 FIG42 = MappingProxyType({"speed_kmh": 5.0, "step_length_m": 0.7})
@@ -331,6 +332,33 @@ def point_time_distribution(seconds: np.ndarray, solved: np.ndarray) -> dict:
     return out
 
 
+def unreached_points(walker: WalkerTask, table) -> dict:
+    """The points of the walker's default grid without a row (issue 16 item 2: evidence
+    for every unsolved point): per point its grid neighbours' states; with no solved
+    neighbour the table's continuation cannot start it at all."""
+    axes = tuple((n, tuple(np.round(np.linspace(*walker.table_axes[n]), 10))) for n in AXES)
+    grid = Grid(axes)
+    status = {}
+    for k in range(len(table["status"])):
+        try:
+            status[grid.index({n: float(table[n][k]) for n in AXES})] = str(table["status"][k])
+        except ValueError:
+            continue                                    # a row off the default grid
+    points = []
+    for idx in grid.indices():
+        if idx in status:
+            continue
+        around = [status.get(nb) for nb in grid.neighbours(idx)]
+        solved = sum(s == "solved" for s in around)
+        points.append({**grid.point(idx), "solved_neighbours": solved,
+                       "failed_neighbours": sum(s is not None and s != "solved" for s in around),
+                       "unreached_neighbours": sum(s is None for s in around),
+                       "why": "no solved grid neighbour: the continuation cannot start it" if not solved
+                       else "has a solved neighbour: the run ended before it was picked"})
+    return {"count": len(points), "without_solved_neighbour": sum(not p["solved_neighbours"] for p in points),
+            "points": points}
+
+
 def write_report(out: Path, walker: WalkerTask, columns: Sequence[str] | None = None) -> dict:
     """Write table.tex, the figures and summary.json for the table in ``out`` from its
     table.csv and stored optima (no NLP is solved; the Fig. 4.2 gaits are re-simulated).
@@ -352,7 +380,8 @@ def write_report(out: Path, walker: WalkerTask, columns: Sequence[str] | None = 
                "median_iterations": float(np.nanmedian(table["iterations"])),
                "median_solve_s": float(np.nanmedian(table["solve_s"])),
                "max_resim_error_solved": float(np.max(table["resim_error"][solved])) if solved.any() else None,
-               "stable_fraction_of_solved": float(np.mean(table["stable"][solved] > 0)) if solved.any() else None}
+               "stable_fraction_of_solved": float(np.mean(table["stable"][solved] > 0)) if solved.any() else None,
+               "unreached": unreached_points(walker, table)}
     write_latex(out / "table.tex", table, walker, columns, name=Path(out).resolve().name)
     if solved.sum() >= 4:
         walker_figures(walker, out, table, solved, summary)

@@ -175,3 +175,20 @@ def test_report_only_of_another_walkers_table_is_bad_input(solved_table, capsys)
         table.main(["--model", "kneed", "--report-only", "--out", str(out)])
     assert exit_info.value.code == 2
     assert "not a kneed gait table" in capsys.readouterr().err
+
+
+def test_summary_lists_each_unreached_point_with_its_neighbours():
+    """Issue 16 item 2: a grid point without a row is listed with why (no solved neighbour:
+    the continuation cannot start it; else the run ended first)."""
+    from problems.gaits.report import unreached_points
+
+    rows = {"status": np.array(["solved", "failed"]), "speed_kmh": np.array([2.0, 2.5]),
+            "step_length_m": np.array([0.5, 0.5]), "slope_deg": np.array([0.0, 0.0])}
+    found = unreached_points(walker_task("anthropomorphic"), rows)     # 11 x 15 x 1 grid
+    assert found["count"] == 165 - 2
+    by_point = {(p["speed_kmh"], p["step_length_m"]): p for p in found["points"]}
+    assert by_point[(2.0, 0.55)]["solved_neighbours"] == 1 and "ended before" in by_point[(2.0, 0.55)]["why"]
+    far = by_point[(3.0, 0.5)]
+    assert (far["solved_neighbours"], far["failed_neighbours"], far["unreached_neighbours"]) == (0, 1, 2)
+    assert far["why"].startswith("no solved grid neighbour")
+    assert found["without_solved_neighbour"] == 163 - 1                 # only (2.0, 0.55) touches the solved point
