@@ -1,6 +1,7 @@
 """The quadratic models of a smoother stage (:mod:`problems.smooth.stage`): the Newton
 decrement with the inertia that makes it a certificate, the positive part of symmetric
-blocks (the ``projected`` Hessian), and IPOPT's Hessian callback in a given mode."""
+blocks (the ``projected`` Hessian), IPOPT's Hessian callback in a given mode and its
+gradient callback (the last point's gradient kept)."""
 
 from __future__ import annotations
 
@@ -19,7 +20,8 @@ def positive_part(blocks: np.ndarray) -> np.ndarray:
 
 class HessianCallback(ca.Callback):
     """hess_lag(x, p, lam_f, lam_g) -> lam_f * (upper triangle of the stage's Hessian in
-    ``mode``: one of ``HESSIANS``)."""
+    ``mode``: one of ``HESSIANS``), written straight into casadi's result buffer (a DM
+    built from the 1.1 million nonzeros of 4 s at 120 Hz cost 0.36 s of a 2.1 s call)."""
 
     def __init__(self, stage, mode: str):
         ca.Callback.__init__(self)
@@ -45,11 +47,68 @@ class HessianCallback(ca.Callback):
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return self._stage.assembly.sparsity
 
-    def eval(self, arg):
-        x = np.asarray(arg[0]).ravel()
-        p = np.asarray(arg[1]).ravel()
-        lam_f = float(arg[2])
-        return [ca.DM(self._stage.assembly.sparsity, lam_f * self._stage.hessian_nonzeros(x, p, exact=self._mode))]
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg, res) -> int:
+        x, p = np.frombuffer(arg[0], dtype=float), np.frombuffer(arg[1], dtype=float)
+        lam_f = float(np.frombuffer(arg[2], dtype=float)[0])
+        np.multiply(self._stage.hessian_nonzeros(x, p, exact=self._mode), lam_f, out=np.frombuffer(res[0], dtype=float))
+        return 0
+
+
+class GradientCallback(ca.Callback):
+    """IPOPT's grad_f(x, p) -> (f, df/dx) from ``gradient`` (a casadi Function of the same
+    signature), the last point's result kept: casadi's IPOPT interface asks for the gradient
+    at every iterate twice (IPOPT's own count is half of casadi's: 9 of 19 calls in 8
+    iterations of 0.5 s of the walk), and the stage's monitor a third time; a 4 s clip at
+    120 Hz spends 0.44 s per call. :meth:`value_and_gradient` serves the stage's own calls."""
+
+    def __init__(self, gradient: ca.Function):
+        ca.Callback.__init__(self)
+        self._gradient = gradient
+        self._key: bytes | None = None
+        self._value, self._grad = 0.0, np.empty(gradient.size1_out(1))
+        self.construct("smooth_energy_gradient", {})
+
+    def get_n_in(self) -> int:
+        return 2
+
+    def get_n_out(self) -> int:
+        return 2
+
+    def get_name_in(self, i: int) -> str:
+        return ("x", "p")[i]
+
+    def get_name_out(self, i: int) -> str:
+        return ("f", "grad_f_x")[i]
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return self._gradient.sparsity_in(i)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return self._gradient.sparsity_out(i)
+
+    def value_and_gradient(self, x: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
+        """(f, gradient) at (x, p): the kept one where (x, p) is the last point asked for,
+        bit for bit as a fresh evaluation; the gradient array is this object's (read only)."""
+        x, p = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(p, dtype=float)
+        key = x.tobytes() + p.tobytes()
+        if key != self._key:
+            f, g = self._gradient(x, p)
+            self._value, self._grad = float(f), np.asarray(g).ravel()
+            self._key = key
+        return self._value, self._grad
+
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg, res) -> int:
+        f, g = self.value_and_gradient(np.frombuffer(arg[0], dtype=float), np.frombuffer(arg[1], dtype=float))
+        for out, value in zip(res, (f, g)):
+            if out is not None:                       # an output casadi does not ask for
+                np.frombuffer(out, dtype=float)[:] = value
+        return 0
 
 
 def newton_decrement(H: sp.csc_matrix, rhs: np.ndarray) -> tuple[float, bool | None]:

@@ -1,8 +1,7 @@
-"""One stage of the smoother: the whole-sequence NLP at one frame rate, built once per
-(body, joints, frame count, rate) and solved by IPOPT with the exact gradient (casadi
-reverse mode of the mapped energy) and the sparse Hessian (Gauss-Newton in E_root and
-E_smooth by default, or exact) of :mod:`problems.smooth.hessian`, its blocks evaluated by
-:class:`problems.smooth.mapped.Mapped` on ``threads`` threads.
+"""One stage of the smoother: the whole-sequence NLP at one frame rate, solved by IPOPT
+with the exact gradient and the sparse Hessian (Gauss-Newton in E_root and E_smooth by
+default, or exact) of :mod:`problems.smooth.hessian` (blocks by :class:`Mapped` on
+``threads`` threads; both through the callbacks of :mod:`problems.smooth.newton`).
 
 Unknowns x = (q_0, ..., q_{T-1}, theta) (frame-major, theta last); parameters
 p = (vec Y, vec W, vec QBAR): the observations (3J per frame, joint-major), their weights
@@ -12,27 +11,22 @@ Convergence. IPOPT's first-order test (tol 1e-8 on the gradient) cannot be met h
 Hessian's eigenvalues span 1e2 to 5e13 (1.5 s of the walk at 30 Hz), so rounding alone
 leaves gradients of 1e-3 and more at the optimum. A stage has converged when the exact
 Newton decrement certifies a local minimum (:meth:`Stage.remaining_decrease` with
-``model="exact"``): the exact Hessian (:mod:`problems.smooth.hessian`) positive definite
-over the unknowns off their bounds (the second-order sufficient condition, checked by the
-signs of an unpivoted LDL^T) and g^T H^-1 g / 2, the decrease its quadratic model still
-promises, at most ``tolerance`` relative to the energy (status ``CONVERGED``,
-stage_monitor). Not the Gauss-Newton decrement (the previous test): it leaves out the
-second derivatives of the contact allocation (gates x touch x softplus passes x best
-factor, steep over a few mm), so it misjudges the energy where it matters: at the 60 Hz
-stage of deepmimic_walk-global's first second (83ca429; Gauss-Newton decrement 1.27, tol
-0.40) the energy curves 9x more along the step than that model says, the exact Hessian has
-9 negative eigenvalues and 10 exact-Hessian iterations lowered E by 1.9 (4021.0 -> 4019.1):
-not a minimum, and no model-only test says so.
+``model="exact"``): the exact Hessian positive definite over the unknowns off their bounds
+(the second-order sufficient condition, by the signs of an unpivoted LDL^T) and
+g^T H^-1 g / 2, the decrease its quadratic model still promises, at most ``tolerance``
+relative to the energy (status ``CONVERGED``, stage_monitor). Not the Gauss-Newton
+decrement: it leaves out the second derivatives of the contact allocation (steep over a
+few mm), and at the 60 Hz stage of deepmimic_walk-global's first second (83ca429; its
+decrement 1.27, tol 0.40) the energy curved 9x more along the step than that model says,
+the exact Hessian had 9 negative eigenvalues and 10 exact-Hessian iterations lowered E by 1.9.
 
-The solve: IPOPT with the Gauss-Newton Hessian (cheap: a 16th of the exact one's cost per
-evaluation at 61 frames, 0.21 against 3.5 s) until the monitor finds the Gauss-Newton
-decrement within the tolerance or IPOPT stops; there the certificate is checked. With
-``polish`` ("projected" or "exact"), an uncertified stage is continued from where it
-stopped by a second IPOPT run with that Hessian (at most ``polish_iterations``), checked
-by the certificate at every iterate. ``projected`` is the exact Hessian with each window's
-second-order block of the inverse dynamics projected onto its positive eigenvalues:
-positive semidefinite like Gauss-Newton but at least as curved as the exact Hessian, so
-IPOPT needs no inertia correction (what it achieved: the README's smoothing section).
+The solve: IPOPT with the Gauss-Newton Hessian (a 16th of the exact one's cost at 61
+frames) until the monitor finds the Gauss-Newton decrement within the tolerance or IPOPT
+stops; there the certificate is checked. With ``polish`` ("projected" or "exact"), an
+uncertified stage is continued from there by a second IPOPT run with that Hessian (at
+most ``polish_iterations``), checked by the certificate at every iterate. ``projected``:
+the exact Hessian with each window's second-order block of the inverse dynamics projected
+onto its positive eigenvalues (PSD like Gauss-Newton, at least as curved as exact).
 """
 
 from __future__ import annotations
@@ -50,7 +44,7 @@ from dynamics.body3d import Body3D
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.mapped import Mapped
-from problems.smooth.newton import HessianCallback, newton_decrement, positive_part
+from problems.smooth.newton import GradientCallback, HessianCallback, newton_decrement, positive_part
 from problems.smooth.stage_monitor import CONVERGED, CONVERGED_GN, HANDOVER, StageMonitor, recorded_interrupts
 from problems.smooth.weights import ContactConstants, Weights
 
@@ -133,6 +127,7 @@ class Stage:
         if exact_blocks:
             self._dyn_h = Mapped(blocks["dynamics"], T - 2, self.threads, shared=(3,))
         self._inner: tuple[bytes, np.ndarray] | None = None   # the last (x, p) key and its second-order blocks
+        self._last_h: tuple[tuple[str, bytes], np.ndarray] | None = None
         self._grav_h = blocks["gravity"]
         self.assembly = HessianAssembly(T, n_q)
         k3 = 3 * n_q + N_THETA
@@ -143,6 +138,7 @@ class Stage:
         self._terms = ca.Function("terms", [x, p], [terms[k] for k in TERM_NAMES])
         f = sum(terms.values())
         self._hessian = HessianCallback(self, hessian)
+        self._gradient = GradientCallback(ca.Function("energy_gradient", [x, p], [f, ca.gradient(f, x)]))
         self._monitor = StageMonitor(self)
         # IPOPT's stops: first-order optimality (tol 1e-8) or its acceptable level, here the
         # energy changing by less than ``tolerance`` at 5 iterations in a row (its dual
@@ -163,7 +159,8 @@ class Stage:
         def solver(name: str, callback: HessianCallback, iterations: int, **extra) -> ca.Function:
             return ca.nlpsol(name, "ipopt", problem, {
                 "ipopt": {**ipopt_options, "max_iter": int(iterations), **extra}, "print_time": False,
-                "error_on_fail": False, "hess_lag": callback, "iteration_callback": self._monitor})
+                "error_on_fail": False, "hess_lag": callback, "grad_f": self._gradient,
+                "iteration_callback": self._monitor})
 
         self._solver = solver("smooth_stage", self._hessian, max_iterations)
         # the second phase ends at the certificate (the monitor) or at its cap, not when the
@@ -171,7 +168,6 @@ class Stage:
         self._polisher = None if polish is None else solver("smooth_stage_polish", self._polish_hessian,
                                                             polish_iterations, acceptable_obj_change_tol=1e-12)
         self._value = ca.Function("energy", [x, p], [f])
-        self._gradient = ca.Function("energy_gradient", [x, p], [f, ca.gradient(f, x)])
 
     # ------------------------------------------------------------------ layout
     def _split(self, x, p):
@@ -215,22 +211,27 @@ class Stage:
         return float(self._value(x, p))
 
     def value_and_gradient(self, x: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
-        f, g = self._gradient(x, p)
-        return float(f), np.asarray(g).ravel()
+        f, g = self._gradient.value_and_gradient(x, p)
+        return f, g.copy()
 
     def hessian_nonzeros(self, x: np.ndarray, p: np.ndarray, exact: bool | str | None = None) -> np.ndarray:
-        """Nonzeros of the upper triangle of the stage's Hessian (``assembly.sparsity``):
-        as the stage's ``hessian`` says, or as ``exact`` says (True: exact, False:
-        Gauss-Newton, or one of ``HESSIANS``; ``projected``: each window's second-order
-        block of the inverse dynamics (the exact Hessian's part that Gauss-Newton leaves
-        out) projected onto its positive eigenvalues, so the sum is positive semidefinite
-        where Gauss-Newton is and at least as curved; exact and projected need the exact
-        blocks: a stage built with ``certify`` or ``hessian`` not Gauss-Newton)."""
+        """Nonzeros (read only) of the upper triangle of the stage's Hessian
+        (``assembly.sparsity``): as the stage's ``hessian`` says, or as ``exact`` says (True:
+        exact, False: Gauss-Newton, or one of ``HESSIANS``: module docstring); exact and
+        projected need the exact blocks (a stage with ``certify`` or such a ``hessian``)."""
         mode = self.hessian if exact is None else ("exact" if exact is True else exact or "gauss-newton")
         if mode not in HESSIANS:
             raise ValueError(f"exact must be a bool or one of {HESSIANS}, got {exact!r}")
         if mode != "gauss-newton" and not hasattr(self, "_dyn_h"):
             self._exact_blocks()
+        # the last one kept (read only): IPOPT asks for it where the monitor just checked
+        key = (mode, np.ascontiguousarray(x, float).tobytes() + np.ascontiguousarray(p, float).tobytes())
+        if self._last_h is None or self._last_h[0] != key:
+            self._last_h = (key, self._assemble(x, p, mode))
+            self._last_h[1].setflags(write=False)
+        return self._last_h[1]
+
+    def _assemble(self, x: np.ndarray, p: np.ndarray, mode: str) -> np.ndarray:
         exact = mode != "gauss-newton"
         n_q, T, J = self.body.n_q, self.T, len(self.names)
         X = np.asarray(x[: n_q * T], float).reshape(T, n_q)          # C order = casadi n_q x T
@@ -332,8 +333,7 @@ class Stage:
     def _ipopt(self, solver: ca.Function, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
                model: str) -> tuple[np.ndarray, str, int, float | None]:
         """One IPOPT run watched by the monitor (checking ``model``'s decrement): (x, status,
-        iterations, the certificate where the monitor computed it at the iterate it stopped
-        at, else None)."""
+        iterations, the certificate where the monitor computed it where it stopped, or None)."""
         self._monitor.reset((p, lbx, ubx), model)
         with recorded_interrupts() as received:
             try:
