@@ -21,10 +21,12 @@ a human body, not unusual humans)
   and the contact search grid explodes).
 * **Subject** stature in :data:`HEIGHT_RANGE_M` = 0.4..2.8 m and mass in
   :data:`MASS_RANGE_KG` = 2..650 kg (newborn to the tallest and heaviest recorded adults).
-* **Joints** per task (:data:`TASK_JOINTS`): the body tasks (``fit``, ``contact``,
-  ``smooth``) need a lower body, i.e. both hips, both knees and, on each side, the ankle
-  or a foot point (heel, toe, mtp): the contact points are on the feet and the legs carry
-  the root wrench. For ``fit`` and ``contact`` each needed joint must be present in at
+* **Joints** per task (:data:`TASK_JOINTS`): ``fit`` and ``contact`` need a lower body,
+  i.e. both hips, both knees and, on each side, the ankle or a foot point (heel, toe,
+  mtp): the contact points are on the feet and the legs carry the root wrench. ``smooth``
+  needs both hips and both knees only: it estimates the feet a track never has (held at
+  the neutral pose, then placed on the ground by the contact terms: issue 12 item 2), so a
+  file without foot columns is smoothed like one whose foot columns are all NaN. For ``fit`` and ``contact`` each needed joint must be present in at
   least :data:`MIN_PRESENT_FRACTION` = 50 % of the frames (:data:`TASK_PRESENT`);
   otherwise most of the motion the estimate explains would be the fit's interpolation, not
   data (``walking2.c3d`` over all frames has its hips, knees and ankles only in frames
@@ -77,11 +79,11 @@ MIN_KEYPOINT_FRAMES = 2
 KEYPOINT_IMAGE_FACTOR = 10.0
 
 _FOOT = ("ankle", "heel", "toe", "mtp")
-_LOWER_BODY = tuple((f"{s}_hip",) for s in "lr") + tuple((f"{s}_knee",) for s in "lr") \
-    + tuple(tuple(f"{s}_{p}" for p in _FOOT) for s in "lr")
+_LEGS = tuple((f"{s}_hip",) for s in "lr") + tuple((f"{s}_knee",) for s in "lr")
+_LOWER_BODY = _LEGS + tuple(tuple(f"{s}_{p}" for p in _FOOT) for s in "lr")
 
 TASK_JOINTS: Mapping[str, tuple[tuple[str, ...], ...]] = MappingProxyType({
-    "fit": _LOWER_BODY, "contact": _LOWER_BODY, "smooth": _LOWER_BODY})
+    "fit": _LOWER_BODY, "contact": _LOWER_BODY, "smooth": _LEGS})
 """Per task, the joints it needs: each entry is a tuple of alternatives (any one will do)."""
 
 TASK_FRAMES: Mapping[str, int] = MappingProxyType({"fit": 3, "contact": 10, "smooth": 1})
@@ -203,7 +205,8 @@ def _check_joints(motion: Motion, task: str) -> None:
     missing = [alts for alts in TASK_JOINTS[task] if not any(a in present for a in alts)]
     if missing:
         names = ", ".join(" or ".join(alts) for alts in missing)
-        raise ImplausibleMotion(f"{task} needs a lower body (hips, knees, ankle or foot points); missing {names}")
+        what = "legs (hips and knees)" if TASK_JOINTS[task] == _LEGS else "a lower body (hips, knees, ankle or foot points)"
+        raise ImplausibleMotion(f"{task} needs {what}; missing {names}")
     for alts in TASK_JOINTS[task]:
         seen = np.zeros(T, bool)
         for a in alts:

@@ -176,3 +176,40 @@ def test_converted_real_files_are_bodies(tmp_path):
         motion = read_input(path, options)
         check_motion(motion, "contact")
         write_motion(tmp_path / f"{name}.h5", motion)
+
+
+def _without(motion: Motion, parts: tuple[str, ...]) -> Motion:
+    """``motion`` with every joint whose name ends in one of ``parts`` removed (absent, not NaN)."""
+    keep = [i for i, n in enumerate(motion.names) if not n.endswith(parts)]
+    return Motion(motion.fps, motion.up, motion.source, tuple(motion.names[i] for i in keep),
+                  motion.positions[:, keep], motion.confidence[:, keep], motion.subject)
+
+
+def test_smooth_takes_a_track_without_feet_and_contact_does_not():
+    """Issue 12 item 2: a track that never has feet (no foot columns at all) is smoothed (the
+    smoother places the feet); contact estimation still needs them (its contacts are the feet)."""
+    no_feet = _without(_walk(), ("_ankle", "_heel", "_toe", "_mtp"))
+    assert not any(n.endswith(("_ankle", "_heel", "_toe", "_mtp")) for n in no_feet.names)
+    check_motion(no_feet, "smooth")
+    with pytest.raises(ImplausibleMotion, match="contact needs a lower body"):
+        check_motion(no_feet, "contact")
+
+
+def test_smooth_still_needs_the_legs():
+    with pytest.raises(ImplausibleMotion, match=r"smooth needs legs \(hips and knees\); missing l_knee, r_knee"):
+        check_motion(_without(_walk(), ("_knee",)), "smooth")
+
+
+@pytest.mark.slow
+def test_the_smooth_cli_writes_all_22_joints_for_a_track_without_feet(tmp_path):
+    """The CLI end to end on 12 frames without any foot column: not refused (exit 0 or 1, the
+    two-iteration solve is not certified), and out.h5 has every joint incl. both feet, finite."""
+    path = tmp_path / "no_feet.h5"
+    write_motion(path, _without(_walk(12), ("_ankle", "_heel", "_toe", "_mtp")))
+    out = tmp_path / "s.h5"
+    code, _, err = _run("problems.smooth.__main__", [str(path), "--out", str(out), "--rate", "30",
+                                                     "--max-iterations", "2", "--threads", "1"])
+    assert code in (0, 1), err
+    smoothed = read_motion(out)
+    assert len(smoothed.names) == 22 and {"l_heel", "r_toe", "l_ankle", "r_mtp"} <= set(smoothed.names)
+    assert np.isfinite(smoothed.positions).all()
