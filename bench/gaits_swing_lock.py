@@ -1,0 +1,307 @@
+"""The Kneed Walker's swing-lock knee sequences at +4.3 deg uphill (issue 16 items 2 and 5):
+heel strike on a bent swing knee that was locked mid-swing and released before contact
+(``problems.gaits.swing_lock``), under the walker's bounds (``committed``: kK1, dK1,
+dTo >= 0) and with ``bench.gaits_uphill.RELAXED`` (``relaxed``: those may be negative).
+
+Starts (Radau-5 on 54 intervals, the table's mesh; warm solves with ``WARM_OPTIONS``, at
+most ``--max-iter`` IPOPT iterations (300) and ``--cap`` s each, one slope-parametric NLP per sequence and
+bounds, built once):
+
+* ``relaxed``: from the stored relaxed bent-contact optimum at the point
+  (results/bench/gaits_uphill_energy.npz), else from this run's relaxed optimum of the
+  sequence at the nearest point solved before (its iterate and multipliers);
+* ``committed``: from this run's relaxed optimum of the sequence at the point (gains
+  clipped to the bounds), else from the stored relaxed bent-contact optimum (clipped);
+* either, where neither exists: the committed KW table's strike-release optimum at the
+  point (results/gaits/kneed, a point it solved), resequenced; else this run's optimum of
+  the sequence and bounds at the nearest point solved before.
+
+Per point: IPOPT status, iterations, cost, the judge's verdict (``problems.gaits.judge``:
+re-simulation within 1e-4, targets), knee bend at contact, lean, stance-knee gains, max
+|Floquet multiplier|, the controls on a bound with their multipliers and, per constraint
+kind, the largest inequality multiplier (what the optimum is pressed against). Solved
+optima are kept in results/bench/gaits_swing_lock.npz (iterate, x0, controls).
+
+``python -m bench.gaits_swing_lock [--bounds relaxed|committed ...] [--point KMH,M,DEG ...]
+[--sequence NAME ...]`` writes results/bench/gaits_swing_lock.json and .md (rows of other
+runs are kept; a point's row is replaced by its rerun).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from bench.gaits_uphill import RELAXED, TABLE, _request, _seed_from
+from bench.gaits_uphill_energy_report import point_key
+from ocp.hybrid import build_step_nlp, step_layout
+from ocp.nlp_derivatives import exact_derivatives
+from ocp.solve import SolverOptions
+from problems.common.atomic import atomic_path
+from problems.gaits.judge import judge
+from problems.gaits.step import step_problem
+from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
+from problems.gaits.swing_lock import SWING_LOCK_SEQUENCES, lock_fractions, resequenced, swing_lock_problem
+
+POINTS = ((5.0, 0.7, 4.3), (5.0, 0.8, 4.3), (5.0, 0.6, 4.3), (4.5, 0.7, 4.3))
+BOUNDS = ("relaxed", "committed")
+STORE = "gaits_uphill_energy.npz"
+"""The relaxed bent-contact optima (``bench.gaits_uphill_energy --part optima``)."""
+OWN_STORE = "gaits_swing_lock.npz"
+
+
+def _bounds(name: str) -> dict:
+    return dict(RELAXED) if name == "relaxed" else {}
+
+
+def _build(sequence: str, bounds: str, options: SolverOptions):
+    """(problem, solver, constraint kinds) of ``sequence`` under ``bounds`` at 5 km/h 0.7 m
+    (targets and slope are NLP parameters)."""
+    request = _request("bent-contact", POINTS[0])
+    problem = swing_lock_problem(request, request.intervals, sequence, control_bounds=_bounds(bounds))
+    kinds: list[str] = []
+    nlp = build_step_nlp(problem, kinds)
+    return problem, CappedSolver(nlp, exact_derivatives(nlp), options), kinds
+
+
+def _clipped(problem, w: np.ndarray) -> np.ndarray:
+    layout = step_layout(problem)
+    values = layout.unpack(w)
+    lo, hi = (np.array([problem.control_bounds[c][k] for c in problem.model.control_names]) for k in (0, 1))
+    values["P"] = np.clip(np.asarray(values["P"]).ravel(), lo, hi)[None, :]
+    return layout.pack(values)
+
+
+def _start(sequence, bounds, point, problem, own, stored):
+    """(iterate, multipliers or None, label) of the start at ``point``, or None."""
+    key = point_key(point)
+    if bounds == "committed" and f"{sequence}/relaxed/{key}" in own:
+        return _clipped(problem, own[f"{sequence}/relaxed/{key}"]["w"]), None, f"own relaxed optimum at {key}, clipped"
+    if f"{key}/w" in stored:
+        source_request = _request("bent-contact", point)
+        source = dataclasses.replace(step_problem(source_request, source_request.build_model(),
+                                                  source_request.intervals),
+                                     control_bounds={**problem.control_bounds, **RELAXED}, slope_parameter=True)
+        values = step_layout(source).unpack(stored[f"{key}/w"])
+        fractions = lock_fractions(source, values, sequence)
+        w = step_layout(problem).pack(resequenced(source, values, problem, fractions))
+        label = f"stored relaxed bent-contact optimum at {key} resequenced ({', '.join(f'{f:.2f}' for f in fractions)})"
+        return (_clipped(problem, w) if bounds == "committed" else w), None, label + (", clipped" if bounds == "committed" else "")
+    table = _table_start(sequence, bounds, point, problem)
+    if table is not None:
+        return table
+    done = [k for k in own if k.startswith(f"{sequence}/{bounds}/")]
+    if done:
+        nearest = min(done, key=lambda k: _distance(point, k.rsplit("/", 1)[1]))
+        item = own[nearest]
+        return item["w"], (item["lam_g"], item["lam_x"]), f"own {bounds} optimum at {nearest.rsplit('/', 1)[1]}"
+    return None
+
+
+def _table_start(sequence, bounds, point, problem):
+    """(iterate, None, label) from the committed KW table's strike-release optimum at
+    ``point`` resequenced (gains clipped for ``committed``), or None if it has none."""
+    try:
+        w_source = _seed_from(TABLE, "strike-release", point)
+    except (StopIteration, RuntimeError, TypeError):
+        return None
+    source_request = _request("strike-release", point)
+    source = step_problem(source_request, source_request.build_model(), source_request.intervals)
+    values = step_layout(source).unpack(w_source)
+    fractions = lock_fractions(source, values, sequence)
+    w = step_layout(problem).pack(resequenced(source, values, problem, fractions))
+    label = f"committed table's strike-release optimum at {point_key(point)} resequenced"
+    return (_clipped(problem, w) if bounds == "committed" else w), None, label
+
+
+def _distance(point, key: str) -> float:
+    other = [float(v) for v in key.split("_")]
+    return abs(other[0] - point[0]) / 0.5 + abs(other[1] - point[1]) / 0.1 + abs(other[2] - point[2]) / 1.0
+
+
+def _binding(problem, solver, kinds, solution, parameters) -> dict:
+    """Controls on a bound (value, side, |multiplier|) and per constraint kind the largest
+    inequality multiplier and violation."""
+    nlp = solver.nlp
+    g = np.asarray(ca.Function("g", [nlp.w, nlp.parameters], [nlp.g])(solution.w, parameters)).ravel()
+    lbg, ubg = np.asarray(nlp.lbg), np.asarray(nlp.ubg)
+    violation = np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0)
+    lam = np.abs(solution.lam_g)
+    kinds_arr = np.array(kinds)
+    per_kind = {}
+    for kind in dict.fromkeys(kinds):
+        rows = kinds_arr == kind
+        inequality = rows & (lbg != ubg)
+        per_kind[kind] = dict(max_multiplier=float(lam[inequality].max()) if inequality.any() else None,
+                              max_violation=float(violation[rows].max()))
+    names = problem.model.control_names
+    P = np.asarray(solution.values["P"]).ravel()
+    lam_P = nlp.layout.unpack(solution.lam_x)["P"].ravel()
+    at = {}
+    for n, p, q in zip(names, P, lam_P):
+        lo, hi = problem.control_bounds[n]
+        for side, bound in (("lower", lo), ("upper", hi)):
+            if abs(p - bound) <= 1e-6 * max(1.0, abs(bound)) and lo != hi:
+                at[n] = dict(value=float(p), bound=side, multiplier=float(abs(q)))
+    return dict(controls_at_bounds=at, constraints=per_kind)
+
+
+def _verdict(point, problem, solution) -> dict:
+    request = _request("bent-contact", point)
+    gait = judge(request, request.build_model(), problem, solution)
+    x = gait.states
+    out = dict(status=gait.status, reason=gait.reason, transcription_error=gait.transcription_error,
+               resim_error=gait.resim_error, knee_at_contact_deg=float(np.degrees(x[-1, 3] - x[-1, 4])),
+               torso_lean_deg=float(-(np.degrees(np.mean(x[:, 0])) + point[2])),
+               max_floquet=float(np.max(np.abs(gait.floquet))) if gait.floquet.size else None)
+    phase_times = [float(np.asarray(solution.values[f"T{i}"]).squeeze()) for i in range(len(problem.phases))]
+    out["phase_durations_s"] = phase_times
+    return out, gait.x0
+
+
+def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float, max_iter: int = 300) -> list[dict]:
+    stored = dict(np.load(out / STORE)) if (out / STORE).exists() else {}
+    own = _load_own(out / OWN_STORE)
+    options = SolverOptions(max_iter=max_iter, extra=dict(WARM_OPTIONS))
+    rows = []
+    for sequence in sequences:
+        for bounds in bounds_list:
+            if time.time() > deadline:
+                break
+            begin = time.perf_counter()
+            problem, solver, kinds = _build(sequence, bounds, options)
+            build_s = time.perf_counter() - begin
+            for point in points:
+                row = dict(sequence=sequence, bounds=bounds, point=list(point), build_s=build_s)
+                start = _start(sequence, bounds, point, problem, own, stored)
+                remaining = deadline - time.time()
+                if start is None or remaining < 10:
+                    row["skipped"] = "no start" if start is None else "the job's time ran out"
+                    rows.append(row)
+                    continue
+                w, duals, row["start"] = start
+                request = _request("bent-contact", point)
+                parameters = nlp_parameters(request)
+                began = time.perf_counter()
+                solution = solver.solve(w, parameters, min(cap_s, remaining - 5), duals)
+                row.update(ipopt_status=solution.status, iterations=solution.iterations,
+                           solve_s=time.perf_counter() - began, cost=solution.cost,
+                           constraint_violation=solution.constraint_violation,
+                           controls=dict(zip(problem.model.control_names,
+                                             map(float, np.asarray(solution.values["P"]).ravel()))))
+                row.update(_binding(problem, solver, kinds, solution, parameters))
+                if solution.success:
+                    row["judge"], x0 = _verdict(point, problem, solution)
+                    own[f"{sequence}/{bounds}/{point_key(point)}"] = dict(
+                        w=solution.w, lam_g=solution.lam_g, lam_x=solution.lam_x, x0=x0,
+                        p=np.asarray(solution.values["P"]).ravel())
+                    _save_own(out / OWN_STORE, own)
+                rows.append(row)
+                print(f"{sequence} {bounds} {point}: {solution.status}, {solution.iterations} it, cost "
+                      f"{solution.cost:.5g}, {row.get('judge', {}).get('status')} "
+                      f"{row.get('judge', {}).get('reason', '')}", file=sys.stderr, flush=True)
+    return rows
+
+
+def _load_own(path: Path) -> dict:
+    if not path.exists():
+        return {}
+    data = np.load(path)
+    own: dict = {}
+    for name in data.files:
+        key, field = name.rsplit("/", 1)
+        own.setdefault(key, {})[field] = data[name]
+    return own
+
+
+def _save_own(path: Path, own: dict) -> None:
+    flat = {f"{key}/{field}": value for key, item in own.items() for field, value in item.items()}
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez(f, **flat)
+
+
+def markdown(rows: list[dict], command: str) -> str:
+    lines = ["# Kneed Walker swing-lock knee sequences at +4.3 deg", "",
+             f"`{command}` (see its docstring). Bounds: committed = the walker's (kK1, dK1, dTo >= 0), relaxed = "
+             "those may be negative (labelled counterfactual). knee: bend of the swing knee at contact (deg); "
+             "lean: torso lean from the slope normal, forward positive (deg).", "",
+             "| sequence | bounds | km/h, m, deg | start | IPOPT, its, s | cost | judge | knee deg | lean deg "
+             "| kK1, dK1, dTo | max abs Floquet | controls on a bound (multiplier) | largest inequality multipliers |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        where = ", ".join(f"{v:g}" for v in r["point"])
+        if "skipped" in r:
+            lines.append(f"| {r['sequence']} | {r['bounds']} | {where} | skipped: {r['skipped']} |" + " - |" * 9)
+            continue
+        j = r.get("judge", {})
+        c = r["controls"]
+        bound = ", ".join(f"{n}={v['value']:.3g} {v['bound']} ({v['multiplier']:.2g})"
+                          for n, v in r["controls_at_bounds"].items())
+        top = sorted(((v["max_multiplier"], k) for k, v in r["constraints"].items() if v["max_multiplier"]),
+                     reverse=True)[:3]
+        verdict = j.get("status", "-") + (f": {j['reason'][:90]}" if j.get("reason") else "")
+        floquet = j.get("max_floquet")
+        lines.append(
+            f"| {r['sequence']} | {r['bounds']} | {where} | {r['start']} | {r['ipopt_status']}, {r['iterations']}, "
+            f"{r['solve_s']:.0f} | {r['cost']:.4g} | {verdict} | {_num(j.get('knee_at_contact_deg'))} | "
+            f"{_num(j.get('torso_lean_deg'))} | {c['kK1']:.3g}, {c['dK1']:.3g}, {c['dTo']:.3g} | {_num(floquet)} | "
+            f"{bound or '-'} | {'; '.join(f'{k} {m:.2g}' for m, k in top) or '-'} |")
+    return "\n".join(lines) + "\n"
+
+
+def _num(value) -> str:
+    return "-" if value is None or not math.isfinite(value) else f"{value:.3g}"
+
+
+def _point(text: str) -> tuple[float, float, float]:
+    try:
+        kmh, m, deg = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a point is KMH,M,DEG, got {text!r}") from None
+    return kmh, m, deg
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bench.gaits_swing_lock", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--sequence", action="append", choices=sorted(SWING_LOCK_SEQUENCES),
+                   help="swing-lock knee sequence(s) (default: all)")
+    p.add_argument("--bounds", action="append", choices=BOUNDS, help="bounds, in order (default: relaxed, committed)")
+    p.add_argument("--point", action="append", type=_point, help="point KMH,M,DEG (repeatable; default: POINTS)")
+    p.add_argument("--cap", type=float, default=60.0, help="wall-time cap of one IPOPT solve, s (default 60)")
+    p.add_argument("--max-iter", type=int, default=300, help="IPOPT iteration cap of one solve (default 300)")
+    p.add_argument("--budget", type=float, default=440.0,
+                   help="the run stops starting solves after this many seconds (default 440)")
+    p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory (default results/bench)")
+    args = p.parse_args(argv)
+    if not args.out.is_dir():
+        print(f"error: output directory {args.out} not found", file=sys.stderr)
+        return 2
+    deadline = time.time() + args.budget
+    rows = run(args.sequence or sorted(SWING_LOCK_SEQUENCES), args.bounds or list(BOUNDS),
+               args.point or list(POINTS), args.cap, args.out, deadline, args.max_iter)
+    path = args.out / "gaits_swing_lock.json"
+    old = json.loads(path.read_text())["rows"] if path.exists() else []
+    fresh = {(r["sequence"], r["bounds"], tuple(r["point"])) for r in rows}
+    kept = [r for r in old if (r["sequence"], r["bounds"], tuple(r["point"])) not in fresh] + rows
+    command = "python -m bench.gaits_swing_lock " + " ".join(argv if argv is not None else sys.argv[1:])
+    report = dict(rows=kept, load_average=os.getloadavg())
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(json.dumps(report, indent=1))
+    with atomic_path(args.out / "gaits_swing_lock.md") as tmp:
+        Path(tmp).write_text(markdown(kept, command.strip()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
