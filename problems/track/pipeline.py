@@ -157,10 +157,9 @@ PRIORS = ("anthropomorphic", "kneed", "kinematic")
 
 ANNEALING = Annealing(ess_fraction=0.5, moves=2, max_stages=12)
 """The tracker's annealed update (``smc.Annealing``, Metropolis moves of ``moves``): each
-tempering stage keeps half the N_eff, two sweeps of block moves per stage. Measured on the
-walk render (500 particles, 4 px, started at the fitted truth, ``python -m
-problems.track.floors``): without it the kinematic/AW trackers' per-frame N_eff is 4/12 of
-500 and the error 123/203 mm pelvis-relative, with it N_eff ~430/390 and 94/82 mm."""
+tempering stage keeps half the N_eff, two sweeps of block moves per stage. Walk render, 500
+particles (``python -m problems.track.floors``): without it the kinematic/AW per-frame N_eff
+is 4/12 of 500, rel 123/203 mm; with it N_eff ~430/390 and 94/82 mm."""
 
 
 def tracking_likelihood(prior_name: str, likelihood: Likelihood) -> Likelihood:
@@ -180,33 +179,28 @@ tracker uses 30 rad/s^2 (sd ~0.4 rad after 1 s, track-priors' value)."""
 _E = 0.125 * 3.141592653589793
 TRACKING_ROWS: Mapping[str, tuple[float, ...]] = MappingProxyType({
     "hip_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "hip_up": (0.5, 50.0, 0.0, 4.0, -_E, _E),
-    "ankle_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "torso_front": (0.5, 50.0, 0.0, 4.0)})
-"""Further rows (name -> ``DofParams`` fields: alpha, k, rest, sigma rad/s^2, limits rad)
-replacing Table 3.1's when tracking: the out-of-plane DOFs (hip abduction ``hip_front`` and
-rotation ``hip_up``, ankle inversion ``ankle_front``, torso roll ``torso_front``) with sigma 4
-instead of 25-50 rad/s^2, k 50 towards 0, alpha 0.5. A side view barely observes them; with
-Table 3.1's rows they wander over their +-pi/8 limits, moving the feet and head ~10-15 cm
-along the viewing ray. Walk, kinematic prior: first 2 s, 200 particles, pelvis-relative
-103 / 86 mm (seeds 1 / 2) with Table 3.1's rows, 66 / 57 mm (seeds 0 / 1) with sigma 8, k 50;
-first 3 s, 100 particles, seed 0: 70 mm with those, 58 mm with these."""
+    "ankle_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "torso_front": (0.5, 50.0, 0.0, 4.0),
+    "stance_knee": (0.75, 20.0, 0.25, 50.0, 0.0, 8 * _E)})
+"""Rows (name -> ``DofParams``: alpha, k, rest, sigma rad/s^2, limits rad) replacing Table
+3.1's when tracking: out-of-plane DOFs (hip abduction/rotation, ankle inversion, torso roll)
+sigma 4 not 25-50, k 50, alpha 0.5: a side view barely sees them, and Table 3.1's let them
+wander over +-pi/8, feet and head 10-15 cm along the ray (walk, kinematic, rel 103 / 86 -> 66 /
+57 mm); the walkers' stance knee rests at 0.25 rad, a person's stance flexion (Table 3.1: 0)."""
 
 
 TRACKING_ORIGIN_SD = 0.05
 """sd (m) of each walker's horizontal stance placement, drawn at each heel strike
-(``WalkerPrior.origin_sd``; moved over the stance's frames by ``moves.PlacementMoves``). It
-replaced a per-frame origin random walk (0.02 m per frame) under which the stance foot slid
-(prior 0.74 m/s, walk MAP stance sole 0.65 m/s, truth 0.011; now 0 and ~0.02-0.04 m/s).
-First 100 frames, 100 particles, seed 0, abs / rel mm at 0.05 / 0.1 m: walk 98 / 58, 87 / 76;
+(``WalkerPrior.origin_sd``; moved over the stance by ``moves.PlacementMoves``); it replaced a
+per-frame origin walk (0.02 m) under which the stance foot slid (walk MAP sole 0.65 m/s, truth
+0.011). 100 frames, 100 particles, abs / rel mm at 0.05 / 0.1 m: walk 98 / 58, 87 / 76;
 turning 256 / 71, 145 / 79; OpenSim 195 / 135, 235 / 113."""
 
 
 TRACKING_ANGLE_SD = 0.01
 """sd (rad) per 30-Hz frame of the AW walker's angle diffusion when tracking
-(``WalkerPrior.angle_sd``; scaled by 30 / fps), moved with the 3D DOFs and the placement in
-``moves.WalkerMoves``. 300 particles, seed 0, abs / rel mm at 0.01 / 0.005 rad
-(results/track/04b9567, 442d6bf_angle_sd_0.005; no phase noise): walk lost at 3.0 s / 212 /
-106; OpenSim walk 175 / 106 / 201 / 130; turning walk 162 / 92 / 195 / 65; occluded walk lost
-/ 329 / 213. 0.01 kept: better on OpenSim; its walk loss is gone with ``TRACKING_PHASE_SD``."""
+(``WalkerPrior.angle_sd``; x 30 / fps; moved in ``moves.WalkerMoves``). 300 particles, abs /
+rel mm at 0.01 / 0.005 rad (results/track/04b9567, 442d6bf_angle_sd_0.005): walk lost / 212 /
+106; OpenSim 175 / 106, 201 / 130; turning 162 / 92, 195 / 65: 0.01 (the loss: phase noise)."""
 
 
 TRACKING_PHASE_SD = 0.2
@@ -214,13 +208,21 @@ TRACKING_PHASE_SD = 0.2
 walk was lost at 3.0 s (seed 0): its MAP's heel strikes drifted early (frames 50, 61, 68 vs
 the truth's 53, 72, 91), then no walker's swing reached its strike and all fell on one frame
 (ESS 150-300 of 300 to the end): the phase moved only through the controls and the angle
-diffusion. First 100 frames, 300 particles, seeds 0 / 1 / 2, abs / rel mm, 0 -> 0.2: walk
-251 / 154 (lost at frame 89) -> 69 / 57, 124 / 59 -> 73 / 54, 93 / 62 -> 89 / 59; turning
-142 / 68 -> 156 / 67, 150 / 57 -> 96 / 58, 152 / 91 -> 120 / 57. Whole clips: results/track/fdf42d7."""
+diffusion. 100 frames, 300 particles, seeds 0 / 1 / 2, abs / rel mm, 0 -> 0.2: walk 251 / 154
+(lost) -> 69 / 57, 124 / 59 -> 73 / 54, 93 / 62 -> 89 / 59; turning 142 / 68 -> 156 / 67, 150 /
+57 -> 96 / 58, 152 / 91 -> 120 / 57. Whole clips: results/track/fdf42d7."""
 
 
 TRACKING_LEG_LINE = False
 """AW tracker's leg angle = the hip-ankle line (``WalkerPrior.leg_line``, measured there): not used."""
+
+
+TRACKING_THIGH_OFFSET = 0.17
+"""AW tracker's thighs over its walker's legs (rad, ``WalkerPrior.thigh_offset``), with the
+stance knee's rest 0.25 rad (``TRACKING_ROWS``). MAP - truth (walk s0, left / right, deg):
+thigh -7.2 / -8.0 -> -0.5 / 0.7, knee -9.6 / -10.8 -> 0.1 / 2.1. Keypoints, 300 particles, 100
+frames, abs / rel mm, off -> on, s0 / s1: walk 68 / 58 -> 71 / 51, 133 / 55 -> 105 / 53; turning
+102 / 67 -> 123 / 55, 133 / 60 -> 133 / 56 (walk s0 offset alone 90 / 68, knee rest alone 77 / 72)."""
 
 
 TRACKING_TORSO_COUPLING: Mapping[str, float] = MappingProxyType({"video": 1000.0, "keypoints": 0.0})
@@ -228,9 +230,8 @@ TRACKING_TORSO_COUPLING: Mapping[str, float] = MappingProxyType({"video": 1000.0
 likelihood (``WalkerPrior.torso_coupling``). Video: ``python -m problems.track.heading_check
 --torso-coupling 1000`` (AW, 100 particles, 1 s): pelvis-relative error lower on 5 of 6 runs,
 MAP heading error 30-82 -> 9-18 deg. Keypoints 0 (AW, 300 particles, abs / rel mm, K 0 ->
-1000): walk seed 0 lost at frame 89 -> at 94, seed 1 149 / 59 -> 112 / 59; turning walk
-seed 0 162 / 92 -> lost at 168 (K 100: at 164), seed 1 145 / 56 -> 681 / 133: the hip
-keypoints show the pelvis's yaw, which turns over a stance while the plane turns at strikes."""
+1000): walk s0 lost -> lost, s1 149 / 59 -> 112 / 59; turning s0 162 / 92 -> lost, s1 145 / 56
+-> 681 / 133: the hips show the pelvis's yaw, turning within a stance (the plane at strikes)."""
 
 
 def make_prior(name: str, fps: float, height_m: float | None = None,
@@ -253,7 +254,7 @@ def make_prior(name: str, fps: float, height_m: float | None = None,
         prior = AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)
         prior.origin_sd = TRACKING_ORIGIN_SD
         prior.torso_coupling = TRACKING_TORSO_COUPLING[likelihood]
-        prior.leg_line, prior.phase_sd = TRACKING_LEG_LINE, TRACKING_PHASE_SD
+        prior.leg_line, prior.phase_sd, prior.thigh_offset = TRACKING_LEG_LINE, TRACKING_PHASE_SD, TRACKING_THIGH_OFFSET
         prior.angle_sd = TRACKING_ANGLE_SD * 30.0 / fps
         return prior, {}
     if name == "kneed":

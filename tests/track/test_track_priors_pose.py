@@ -198,3 +198,30 @@ def test_leg_line_puts_the_walker_leg_on_the_hip_ankle_line(aw):
     assert np.all(fitted.stance_left == truth.stance_left[0])
     np.testing.assert_allclose(fitted.heading, 0.4, atol=1e-12)
     assert np.max(np.linalg.norm(line.joints(fitted) - joints[0], axis=-1)) < 0.05
+
+
+def test_thigh_offset_turns_both_thighs_forward_and_round_trips(aw):
+    """``thigh_offset``: both thighs' sagittal angles are the walker's leg angles + the offset
+    (to 1e-12, out-of-plane DOFs at rest 0); ``initial_from_pose`` of such a pose recovers the
+    walker's angles (the phase search subtracts the offset), heading, stance and pose."""
+    import copy
+
+    from problems.track.priors.body_pose import plane_axes
+    from problems.track.priors.pose_fit import fit_walker_pose
+
+    rng = np.random.default_rng(13)
+    ahead = copy.copy(aw)
+    ahead.thigh_offset = 0.17
+    truth = ahead.initial(4, rng, position=(1.0, -1.0), heading=0.4, phase=0.3)
+    joints, f = ahead.joints(truth), plane_axes(truth.heading, 0.0)[:, :, 0]
+    idx = {n: i for i, n in enumerate(JOINT_NAMES)}
+    legs = ahead.leg_angles(truth.x, truth.stance_left)
+    for k, side in enumerate("lr"):
+        d = joints[:, idx[f"{side}_knee"]] - joints[:, idx[f"{side}_hip"]]
+        np.testing.assert_allclose(np.arctan2(np.einsum("nk,nk->n", d, f), -d[:, 2]), legs[:, k] + 0.17, atol=1e-12)
+    fit = fit_walker_pose(joints[0], list(JOINT_NAMES))
+    assert fit.stance_angle - 0.17 == pytest.approx(truth.x[0, 0], abs=1e-12)
+    fitted = ahead.initial_from_pose(joints[0], JOINT_NAMES, 3, rng)
+    assert np.all(fitted.stance_left == truth.stance_left[0])
+    np.testing.assert_allclose(fitted.heading, 0.4, atol=1e-12)
+    assert np.max(np.linalg.norm(ahead.joints(fitted) - joints[0], axis=-1)) < 0.05

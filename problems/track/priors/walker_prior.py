@@ -85,6 +85,14 @@ class WalkerPrior:
     noise (``phase_sd`` 0.2, thigh -> line): 69 / 57 -> 294 / 184 (lost), 73 / 54 -> 58 / 51,
     89 / 59 -> 82 / 52; 156 / 67 -> 144 / 80 (90 frames), 96 / 58 -> 83 / 55, 120 / 57 -> 121 / 58. The
     tracker keeps the thigh (``pipeline.TRACKING_LEG_LINE``)."""
+    thigh_offset: float = 0.0
+    """Constant (rad, forward positive) added to both thighs' sagittal angles over the
+    walker's leg angles (0: the thesis's "hip X rotation = the walker's leg angle"). Not in the
+    thesis: the walker's straight legs swing symmetrically about the vertical, while a
+    person's thighs sit forward of it on average (walking, thigh to vertical: about +25 deg at
+    heel strike, -10 to -15 deg at toe-off; the renders' truth: stance / swing thigh means
+    +8.8 / +10.9 deg, the tracker's walker ~0) because the flexed knee puts the foot behind
+    the thigh's line. The tracker sets it (``pipeline.TRACKING_THIGH_OFFSET``)."""
     torso_coupling: float = 0.0
     """Spring (1/s^2) of the torso heading (DOF torso_up) towards the walker's plane heading
     (``WalkerState.heading`` of the state stepped from) in its (3.17) row (0: the row as
@@ -276,7 +284,7 @@ class WalkerPrior:
     def pose(self, state: WalkerState) -> Pose3D:
         psi = state.psi
         pair = lambda a, b: psi[:, [DOF[a], DOF[b]]]  # noqa: E731
-        legs, knee = self.leg_angles(state.x, state.stance_left), pair("l_knee", "r_knee")
+        legs, knee = self.leg_angles(state.x, state.stance_left) + self.thigh_offset, pair("l_knee", "r_knee")
         if self.leg_line:  # the thigh leads the hip-ankle line by the knee's flexion
             legs = legs + np.arctan2(self.dims.shank * np.sin(knee), self.dims.thigh + self.dims.shank * np.cos(knee))
         return Pose3D(heading=state.heading, torso_yaw=psi[:, DOF["torso_up"]] - state.heading,
@@ -341,12 +349,13 @@ class WalkerPrior:
                           speed_kmh: float = 5.0, step_length: float = 0.7, **spread) -> WalkerState:
         """N particles matching a 3D pose (joints (J, 3) m with ``names``, z up): heading
         from the hip line, pelvis ground point, stance leg = the leg with the lower ankle,
-        the phase of the reference gait whose leg angles best match the pose's thighs (hip-ankle
-        lines with ``leg_line``; searched
+        the phase of the reference gait whose leg angles best match the pose's thighs less
+        ``thigh_offset`` (hip-ankle lines with ``leg_line``; searched
         on its step every 1/(fps substeps) s), the pose's torso lean and knee flexion where
         the walker does not set them; ``spread`` as ``initial``'s *_sd keywords."""
         fit = fit_walker_pose(np.asarray(joints, float), list(names), self.slope)
-        angles = (fit.stance_line, fit.swing_line) if self.leg_line else (fit.stance_angle, fit.swing_angle)
+        lines = (fit.stance_line, fit.swing_line) if self.leg_line else (fit.stance_angle, fit.swing_angle)
+        angles = tuple(a - self.thigh_offset for a in lines)
         phase = self._best_phase(*angles, speed_kmh, step_length)
         state = self.initial(n, rng, position=fit.position, heading=fit.heading, speed_kmh=speed_kmh,
                              step_length=step_length, phase=phase, stance_left=fit.stance_left, **spread)
