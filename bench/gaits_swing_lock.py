@@ -81,9 +81,14 @@ def _clipped(problem, w: np.ndarray) -> np.ndarray:
     return layout.pack(values)
 
 
-def _start(sequence, bounds, point, problem, own, stored):
-    """(iterate, multipliers or None, label) of the start at ``point``, or None."""
+def _start(sequence, bounds, point, problem, own, stored, chain: bool = False):
+    """(iterate, multipliers or None, label) of the start at ``point``, or None;
+    ``chain``: this run's optimum of the sequence and bounds at the nearest point first."""
     key = point_key(point)
+    if chain:
+        nearest = _nearest_own(sequence, bounds, point, own)
+        if nearest is not None:
+            return nearest
     if bounds == "committed" and f"{sequence}/relaxed/{key}" in own:
         return _clipped(problem, own[f"{sequence}/relaxed/{key}"]["w"]), None, f"own relaxed optimum at {key}, clipped"
     if f"{key}/w" in stored:
@@ -99,12 +104,16 @@ def _start(sequence, bounds, point, problem, own, stored):
     table = _table_start(sequence, bounds, point, problem)
     if table is not None:
         return table
-    done = [k for k in own if k.startswith(f"{sequence}/{bounds}/")]
-    if done:
-        nearest = min(done, key=lambda k: _distance(point, k.rsplit("/", 1)[1]))
-        item = own[nearest]
-        return item["w"], (item["lam_g"], item["lam_x"]), f"own {bounds} optimum at {nearest.rsplit('/', 1)[1]}"
-    return None
+    return _nearest_own(sequence, bounds, point, own)
+
+
+def _nearest_own(sequence, bounds, point, own):
+    done = [k for k in own if k.startswith(f"{sequence}/{bounds}/") and k.rsplit("/", 1)[1] != point_key(point)]
+    if not done:
+        return None
+    nearest = min(done, key=lambda k: _distance(point, k.rsplit("/", 1)[1]))
+    item = own[nearest]
+    return item["w"], (item["lam_g"], item["lam_x"]), f"own {bounds} optimum at {nearest.rsplit('/', 1)[1]}"
 
 
 def _table_start(sequence, bounds, point, problem):
@@ -168,7 +177,10 @@ def _verdict(point, problem, solution) -> dict:
     return out, gait.x0
 
 
-def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float, max_iter: int = 300) -> list[dict]:
+def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float, max_iter: int = 300,
+        chain: bool = False) -> list[dict]:
+    """The rows of each sequence, bounds and point (``chain``: a ladder, each point from the
+    last solved one, stopping at the first that does not converge)."""
     stored = dict(np.load(out / STORE)) if (out / STORE).exists() else {}
     own = _load_own(out / OWN_STORE)
     options = SolverOptions(max_iter=max_iter, extra=dict(WARM_OPTIONS))
@@ -182,7 +194,7 @@ def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float
             build_s = time.perf_counter() - begin
             for point in points:
                 row = dict(sequence=sequence, bounds=bounds, point=list(point), build_s=build_s)
-                start = _start(sequence, bounds, point, problem, own, stored)
+                start = _start(sequence, bounds, point, problem, own, stored, chain)
                 remaining = deadline - time.time()
                 if start is None or remaining < 10:
                     row["skipped"] = "no start" if start is None else "the job's time ran out"
@@ -209,6 +221,8 @@ def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float
                 print(f"{sequence} {bounds} {point}: {solution.status}, {solution.iterations} it, cost "
                       f"{solution.cost:.5g}, {row.get('judge', {}).get('status')} "
                       f"{row.get('judge', {}).get('reason', '')}", file=sys.stderr, flush=True)
+                if chain and not solution.success:
+                    break
     return rows
 
 
@@ -271,6 +285,17 @@ def _point(text: str) -> tuple[float, float, float]:
     return kmh, m, deg
 
 
+def _ladder(text: str) -> list[tuple[float, float, float]]:
+    try:
+        kmh, m, first, last, step = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a ladder is KMH,M,FROM,TO,STEP, got {text!r}") from None
+    if step <= 0 or last < first:
+        raise argparse.ArgumentTypeError(f"a ladder needs FROM <= TO and STEP > 0, got {text!r}")
+    slopes = np.append(np.arange(first, last, step), last)
+    return [(kmh, m, round(float(d), 4)) for d in slopes]
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.gaits_swing_lock", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -278,6 +303,10 @@ def main(argv=None) -> int:
                    help="swing-lock knee sequence(s) (default: all)")
     p.add_argument("--bounds", action="append", choices=BOUNDS, help="bounds, in order (default: relaxed, committed)")
     p.add_argument("--point", action="append", type=_point, help="point KMH,M,DEG (repeatable; default: POINTS)")
+    p.add_argument("--ladder", type=_ladder, metavar="KMH,M,FROM,TO,STEP",
+                   help="instead of --point: a slope ladder at KMH km/h, M m from FROM to TO deg in steps of STEP deg, "
+                        "each step warm from the last solved one (its iterate and multipliers), the first from the "
+                        "committed table's strike-release optimum there; stops at the first step not converged")
     p.add_argument("--cap", type=float, default=60.0, help="wall-time cap of one IPOPT solve, s (default 60)")
     p.add_argument("--max-iter", type=int, default=300, help="IPOPT iteration cap of one solve (default 300)")
     p.add_argument("--budget", type=float, default=440.0,
@@ -288,8 +317,12 @@ def main(argv=None) -> int:
         print(f"error: output directory {args.out} not found", file=sys.stderr)
         return 2
     deadline = time.time() + args.budget
+    if args.ladder and args.point:
+        print("error: --ladder and --point exclude each other", file=sys.stderr)
+        return 2
     rows = run(args.sequence or sorted(SWING_LOCK_SEQUENCES), args.bounds or list(BOUNDS),
-               args.point or list(POINTS), args.cap, args.out, deadline, args.max_iter)
+               args.ladder or args.point or list(POINTS), args.cap, args.out, deadline, args.max_iter,
+               chain=bool(args.ladder))
     path = args.out / "gaits_swing_lock.json"
     old = json.loads(path.read_text())["rows"] if path.exists() else []
     fresh = {(r["sequence"], r["bounds"], tuple(r["point"])) for r in rows}
