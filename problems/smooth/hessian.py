@@ -45,8 +45,10 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
 
     frame(q, theta, y, w) -> H (n_q + 8 square); pair(q0, q1, theta) -> H (2 n_q + 8);
     gravity(theta) -> H (8 x 8); jacobian(q0, q1, q2, theta) -> (y, dy/dx) of the inverse
-    dynamics (29, 29 x (3 n_q + 8)); with ``exact`` also dynamics(q0, q1, q2, theta, mu) ->
-    Hess(mu . y) (the costliest by far: built only when asked for)."""
+    dynamics (29, 29 x (3 n_q + 8)); with ``exact`` also the blocks of Hess(mu . y) that
+    :class:`SecondOrder` composes (the costliest by far: built only when asked for):
+    dynamics_z(q0, q1, q2, theta) -> (z, dz/dx), dynamics_inner(z, mu) -> (Hess_z(mu . y),
+    grad_z(mu . y)), dynamics_chain(q0, q1, q2, theta, g) -> Hess_x(g . z)."""
     th = ca.SX.sym("theta", N_THETA)
     q = [ca.SX.sym(f"q{i}", n_q) for i in range(3)]
     y, w = ca.SX.sym("y", 3, n_joints), ca.SX.sym("w", n_joints)
@@ -77,17 +79,41 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
     yz = ca.vertcat(tau_s, rf / mass, rt / mass, *([fns.foot_inverse(qz, vz, az, th)] if fns.foot is not None else []))
     mu = ca.SX.sym("mu", yz.shape[0])
     lin = ca.dot(mu, yz)
-    inner = ca.Function("inner", [z, mu], [ca.hessian(lin, z)[0], ca.gradient(lin, z)])
+    blocks["dynamics_inner"] = ca.Function("dynamics_inner", [z, mu],
+                                           [ca.densify(ca.hessian(lin, z)[0]), ca.densify(ca.gradient(lin, z))])
     v0 = fns.velocity(q[0], q[1], fns.dt)
     v1 = fns.velocity(q[1], q[2], fns.dt)
     Z = ca.vertcat(q[0], v0, (v1 - v0) / fns.dt, th)
-    Jzx = ca.jacobian(Z, x3)
+    blocks["dynamics_z"] = ca.Function("dynamics_z", [q[0], q[1], q[2], th], [Z, ca.densify(ca.jacobian(Z, x3))])
     mu_z = ca.SX.sym("mu_z", Z.shape[0])
-    K = ca.Function("chain", [x3, mu_z], [ca.hessian(ca.dot(mu_z, Z), x3)[0]])
-    Hz, gz = inner(Z, mu)
-    H3 = ca.mtimes([Jzx.T, Hz, Jzx]) + K(x3, gz)
-    blocks["dynamics"] = ca.Function("dynamics_hessian", [q[0], q[1], q[2], th, mu], [ca.densify(H3)])
+    blocks["dynamics_chain"] = ca.Function("dynamics_chain", [q[0], q[1], q[2], th, mu_z],
+                                           [ca.densify(ca.hessian(ca.dot(mu_z, Z), x3)[0])])
     return blocks
+
+
+class SecondOrder:
+    """Hess(mu_t . y_t) of every window t of ``n`` (the exact Hessian's part that
+    Gauss-Newton leaves out) from :func:`window_functions`' dynamics blocks, on ``threads``
+    threads: with z_t = Z(x_t) = (q_t, v_t, vdot_t, theta) and g_t = d(mu_t . y)/dz,
+
+        Hess_x(mu_t . y_t) = Jz_t^T Hess_z(mu_t . y) Jz_t + Hess_x(g_t . Z),
+
+    the outer products by numpy, not in the SX graph: the same block composed in SX had
+    12.3 million instructions per window and took 15 s CPU to build (the inner Hessian
+    alone: 4.5 million, 5 s). Called as the mapped Function it replaces:
+    (q0s, q1s, q2s, theta, mu) -> [(n, k3, k3)]."""
+
+    def __init__(self, blocks: dict[str, ca.Function], n: int, threads: int):
+        from problems.smooth.mapped import Mapped
+        self._z = Mapped(blocks["dynamics_z"], n, threads, shared=(3,))
+        self._inner = Mapped(blocks["dynamics_inner"], n, threads)
+        self._chain = Mapped(blocks["dynamics_chain"], n, threads, shared=(3,))
+
+    def __call__(self, q0, q1, q2, theta, mu) -> list[np.ndarray]:
+        Z, JzT = self._z(q0, q1, q2, theta)                 # (n, 1, nz), (n, k3, nz): Jz^T
+        Hz, gz = self._inner(Z[:, 0], mu)                   # (n, nz, nz) symmetric, (n, 1, nz)
+        (K,) = self._chain(q0, q1, q2, theta, gz[:, 0])     # (n, k3, k3) symmetric
+        return [np.matmul(np.matmul(JzT, Hz), JzT.transpose(0, 2, 1)) + K]
 
 
 class HessianAssembly:

@@ -42,7 +42,7 @@ import scipy.sparse as sp
 
 from dynamics.body3d import Body3D
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
-from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
+from problems.smooth.hessian import N_THETA, HessianAssembly, SecondOrder, window_functions
 from problems.smooth.mapped import Mapped
 from problems.smooth.newton import GradientCallback, HessianCallback, newton_decrement, positive_part
 from problems.smooth.stage_monitor import CONVERGED, CONVERGED_GN, HANDOVER, StageMonitor, recorded_interrupts
@@ -125,7 +125,7 @@ class Stage:
         self._pair_h = Mapped(blocks["pair"], T - 1, self.threads, shared=(2,))
         self._dyn_j = Mapped(blocks["jacobian"], T - 2, self.threads, shared=(3,))
         if exact_blocks:
-            self._dyn_h = Mapped(blocks["dynamics"], T - 2, self.threads, shared=(3,))
+            self._dyn_h = SecondOrder(blocks, T - 2, self.threads)
         self._inner: tuple[bytes, np.ndarray] | None = None   # the last (x, p) key and its second-order blocks
         self._last_h: tuple[tuple[str, bytes], np.ndarray] | None = None
         self._grav_h = blocks["gravity"]
@@ -285,7 +285,7 @@ class Stage:
         if not self.certify:
             raise ValueError("the exact Hessian needs a stage built with certify or hessian='exact'/'projected'")
         blocks = window_functions(self.fns, self.body.n_q, self.body.n_v, len(self.names), exact=True)
-        self._dyn_h = Mapped(blocks["dynamics"], self.T - 2, self.threads, shared=(3,))
+        self._dyn_h = SecondOrder(blocks, self.T - 2, self.threads)
 
     def _second_order(self, windows, theta, mu, mode: str) -> np.ndarray:
         """Hess(mu_t . y_t) of each window (T-2, k3, k3), exact or ``projected``; the last
