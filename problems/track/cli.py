@@ -26,7 +26,7 @@ from problems.common.cli import BAD_INPUT, Parser, output_problem
 from problems.mocap.keypoints import KeypointsError
 from problems.track.camera import CameraError
 from problems.track.body_fit import keypoint_body
-from problems.track.initialise import (InitialisationError, best_phase, start_pose, start_sampler,
+from problems.track.initialise import (InitialisationError, best_phase, start_pose, start_reach, start_sampler,
                                       stature_from_keypoints, walking_line)
 from problems.track.inputs import (KEYPOINT_SIGMA_PX, VIDEO_SUFFIXES, InputError, Observations, load_keypoints,
                                    load_video, with_part_models)
@@ -171,12 +171,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     prior, extra = make_prior(args.prior, obs.fps, height, likelihood=obs.kind)
     rng = np.random.default_rng(args.seed)
     line = guess
-    guess = best_phase(prior, obs.likelihood, line, rng, extra=extra)
+    guess = best_phase(prior, obs.likelihood, line, rng, extra=extra, reach_m=start_reach(obs.kind))
     if obs.keypoints is not None:  # segment lengths (and so the stature) from the keypoints
         dims, fitted = keypoint_body(prior, obs, guess)
         height = args.height if args.height is not None else fitted
         prior, extra = make_prior(args.prior, obs.fps, height, dims=dims, likelihood=obs.kind)
-        guess = best_phase(prior, obs.likelihood, line, rng, extra=extra)
+        guess = best_phase(prior, obs.likelihood, line, rng, extra=extra, reach_m=start_reach(obs.kind))
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=args.particles, ess_fraction=args.ess_fraction,
                        scheme=resampler(args.resampling),

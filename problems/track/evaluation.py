@@ -39,7 +39,8 @@ from problems.mocap.motion_file import read_motion
 from problems.track.body_fit import keypoint_body
 from problems.track.camera import Camera
 from problems.track.evaluation_report import TARGETS_MM, write_report
-from problems.track.initialise import best_phase, start_pose, start_sampler, stature_from_keypoints, walking_line
+from problems.track.initialise import (best_phase, start_pose, start_reach, start_sampler, stature_from_keypoints,
+                                      walking_line)
 from problems.track.inputs import KEYPOINT_SIGMA_PX, Observations, video_observations, with_part_models
 from problems.track.pipeline import ANNEALING, PRIORS, make_prior, track, tracking_likelihood
 from problems.track.resampling import resampler
@@ -161,13 +162,15 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     _set_angle_sd(prior, angle_sd)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
-    guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
+    guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra,
+                       reach_m=start_reach(kind))
     dims = None
     if obs.keypoints is not None and fit_body:
         dims, height = keypoint_body(prior, obs, guess)
         prior, extra = make_prior(prior_name, obs.fps, height, dims=dims, likelihood=kind)
         _set_angle_sd(prior, angle_sd)
-        guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra)
+        guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra,
+                           reach_m=start_reach(kind))
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
     config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"),
                        lookahead=None if tau < 0 else LookAhead(tau, 0.9, "current"), annealing=annealing)

@@ -38,6 +38,16 @@ START_REACH_M = 0.4
 """Half-width (m) of the square of ground offsets each start candidate is scored over."""
 START_STEPS = 9
 """Grid points per axis of that square (9 x 9 = 81 bodies per candidate, 0.1 m apart)."""
+KEYPOINT_START_REACH_M = 0.0
+"""The reach for keypoints (``start_reach``): their start is the body fitted to the first
+frames (``keypoint_start``), anchored at the guess; the searched offset did not help there
+(AW, 300 particles, first 100 frames, abs / rel mm, reach 0.4 / 0, seeds 0 / 1: walk 71 / 51,
+86 / 49 and 105 / 53, 103 / 53; turning walk 123 / 55, 86 / 52 and 133 / 56 both)."""
+
+
+def start_reach(kind: str) -> float:
+    """``best_phase``'s reach (m) for observations of ``kind`` ("keypoints" or "video")."""
+    return KEYPOINT_START_REACH_M if kind == "keypoints" else START_REACH_M
 SPEED_RANGE_KMH = (3.0, 7.0)
 
 

@@ -59,3 +59,10 @@ def test_without_offsets_the_point_candidates_pick_the_swapped_legs(options) -> 
 def test_bad_search_options_raise(options) -> None:
     with pytest.raises(ValueError):
         best_phase(_PointPrior(), _PeakedLikelihood(GUESS.position), GUESS, np.random.default_rng(0), **options)
+
+
+def test_start_reach_by_observation_kind() -> None:
+    from problems.track.initialise import KEYPOINT_START_REACH_M, start_reach
+
+    assert start_reach("video") == START_REACH_M == 0.4
+    assert start_reach("keypoints") == KEYPOINT_START_REACH_M == 0.0
