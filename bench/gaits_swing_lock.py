@@ -12,8 +12,9 @@ bounds, built once):
   sequence at the nearest point solved before (its iterate and multipliers);
 * ``committed``: from this run's relaxed optimum of the sequence at the point (gains
   clipped to the bounds), else from the stored relaxed bent-contact optimum (clipped);
-* either, where neither exists: the committed KW table's strike-release optimum at the
-  point (results/gaits/kneed, a point it solved), resequenced; else this run's optimum of
+* either, where neither exists: the committed KW table's optimum at the point, else at
+  the same speed and step length on the steepest slope it solved below (results/gaits/kneed:
+  strike-release or bent-contact), resequenced; else this run's optimum of
   the sequence and bounds at the nearest point solved before.
 
 Per point: IPOPT status, iterations, cost, the judge's verdict (``problems.gaits.judge``:
@@ -49,6 +50,7 @@ from ocp.solve import SolverOptions
 from problems.common.atomic import atomic_path
 from problems.gaits.judge import judge
 from problems.gaits.step import step_problem
+from problems.gaits.stored import read_table
 from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
 from problems.gaits.swing_lock import SWING_LOCK_SEQUENCES, lock_fractions, resequenced, swing_lock_problem
 
@@ -81,10 +83,13 @@ def _clipped(problem, w: np.ndarray) -> np.ndarray:
     return layout.pack(values)
 
 
-def _start(sequence, bounds, point, problem, own, stored, chain: bool = False):
+def _start(sequence, bounds, point, problem, own, stored, chain: bool = False, from_table: bool = False):
     """(iterate, multipliers or None, label) of the start at ``point``, or None;
-    ``chain``: this run's optimum of the sequence and bounds at the nearest point first."""
+    ``chain``: this run's optimum of the sequence and bounds at the nearest point first;
+    ``from_table``: only the committed table's optimum (``_table_start``)."""
     key = point_key(point)
+    if from_table:
+        return _table_start(sequence, bounds, point, problem)
     if chain:
         nearest = _nearest_own(sequence, bounds, point, own)
         if nearest is not None:
@@ -117,19 +122,37 @@ def _nearest_own(sequence, bounds, point, own):
 
 
 def _table_start(sequence, bounds, point, problem):
-    """(iterate, None, label) from the committed KW table's strike-release optimum at
-    ``point`` resequenced (gains clipped for ``committed``), or None if it has none."""
-    try:
-        w_source = _seed_from(TABLE, "strike-release", point)
-    except (StopIteration, RuntimeError, TypeError):
+    """(iterate, None, label) from the committed KW table's optimum at ``point`` or below
+    it in slope (``_table_optimum``; strike-release or bent-contact, the row's)
+    resequenced (gains clipped for ``committed``), or None if it has none."""
+    found = _table_optimum(point)
+    if found is None:
         return None
-    source_request = _request("strike-release", point)
+    family, source_point, w_source = found
+    source_request = _request(family, source_point)
     source = step_problem(source_request, source_request.build_model(), source_request.intervals)
+    if step_layout(source).size != w_source.size:     # the point's search ended on a refined mesh
+        return None
     values = step_layout(source).unpack(w_source)
     fractions = lock_fractions(source, values, sequence)
     w = step_layout(problem).pack(resequenced(source, values, problem, fractions))
-    label = f"committed table's strike-release optimum at {point_key(point)} resequenced"
+    label = f"committed table's {family} optimum at {point_key(source_point)} resequenced"
     return (_clipped(problem, w) if bounds == "committed" else w), None, label
+
+
+def _table_optimum(point):
+    """(knee sequence, point, iterate) of the committed KW table's solved row at ``point``,
+    else at the same speed and step length on the steepest solved slope below it; None if
+    there is none."""
+    table = read_table(TABLE)
+    rows = [k for k in range(len(table["status"])) if table["status"][k] == "solved"
+            and (table["speed_kmh"][k], table["step_length_m"][k]) == point[:2] and table["slope_deg"][k] <= point[2]]
+    if not rows:
+        return None
+    k = max(rows, key=lambda r: table["slope_deg"][r])
+    source_point = (float(table["speed_kmh"][k]), float(table["step_length_m"][k]), float(table["slope_deg"][k]))
+    family = str(table["knee_sequence"][k])
+    return family, source_point, _seed_from(TABLE, family, source_point)
 
 
 def _distance(point, key: str) -> float:
@@ -178,9 +201,10 @@ def _verdict(point, problem, solution) -> dict:
 
 
 def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float, max_iter: int = 300,
-        chain: bool = False) -> list[dict]:
-    """The rows of each sequence, bounds and point (``chain``: a ladder, each point from the
-    last solved one, stopping at the first that does not converge)."""
+        chain: bool = False, from_table: bool = False) -> list[dict]:
+    """The rows of each sequence, bounds and point (``chain``: a ladder, each point after the
+    first from the last solved one, stopping at the first that does not converge;
+    ``from_table``: the first point (every point without ``chain``) from the table)."""
     stored = dict(np.load(out / STORE)) if (out / STORE).exists() else {}
     own = _load_own(out / OWN_STORE)
     options = SolverOptions(max_iter=max_iter, extra=dict(WARM_OPTIONS))
@@ -192,9 +216,11 @@ def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float
             begin = time.perf_counter()
             problem, solver, kinds = _build(sequence, bounds, options)
             build_s = time.perf_counter() - begin
-            for point in points:
+            for k, point in enumerate(points):
                 row = dict(sequence=sequence, bounds=bounds, point=list(point), build_s=build_s)
-                start = _start(sequence, bounds, point, problem, own, stored, chain)
+                # a ladder's first step from its own start, every later one from the last solved step
+                start = _start(sequence, bounds, point, problem, own, stored, chain and k > 0,
+                               from_table and (not chain or k == 0))
                 remaining = deadline - time.time()
                 if start is None or remaining < 10:
                     row["skipped"] = "no start" if start is None else "the job's time ran out"
@@ -307,6 +333,9 @@ def main(argv=None) -> int:
                    help="instead of --point: a slope ladder at KMH km/h, M m from FROM to TO deg in steps of STEP deg, "
                         "each step warm from the last solved one (its iterate and multipliers), the first from the "
                         "committed table's strike-release optimum there; stops at the first step not converged")
+    p.add_argument("--from-table", action="store_true",
+                   help="start every point from the committed KW table's optimum there or on the steepest slope it "
+                        "solved below (strike-release or bent-contact), resequenced")
     p.add_argument("--cap", type=float, default=60.0, help="wall-time cap of one IPOPT solve, s (default 60)")
     p.add_argument("--max-iter", type=int, default=300, help="IPOPT iteration cap of one solve (default 300)")
     p.add_argument("--budget", type=float, default=440.0,
@@ -322,7 +351,7 @@ def main(argv=None) -> int:
         return 2
     rows = run(args.sequence or sorted(SWING_LOCK_SEQUENCES), args.bounds or list(BOUNDS),
                args.ladder or args.point or list(POINTS), args.cap, args.out, deadline, args.max_iter,
-               chain=bool(args.ladder))
+               chain=bool(args.ladder), from_table=args.from_table)
     path = args.out / "gaits_swing_lock.json"
     old = json.loads(path.read_text())["rows"] if path.exists() else []
     fresh = {(r["sequence"], r["bounds"], tuple(r["point"])) for r in rows}

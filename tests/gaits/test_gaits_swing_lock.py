@@ -3,14 +3,20 @@ swing knee strikes its limit mid-swing (thesis (4.6)), is held and released befo
 heel strike, which lands on a bent knee. Checked: the phases and the margin that keeps
 the swing knee off its limit away from its strike and release; the resequenced guess;
 the knee strike of the transcription is the impulse-momentum law (4.6), against an
-independent implementation (the M-orthogonal projection onto the limits' tangent space)."""
+independent implementation (the M-orthogonal projection onto the limits' tangent space);
+a gait of the sequence found under the walker's bounds re-simulates within 1e-4 with the
+swing knee's strike and release in the exact flow."""
 
 from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from ocp.hybrid import limit_lower_bounds
+from ocp.hybrid import limit_lower_bounds, step_layout
+from ocp.stride import stride
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import LIMIT_MARGIN
 from problems.gaits.swing_lock import SWING_LOCK_SEQUENCES, lock_fractions, resequenced, stacked, swing_lock_problem
@@ -52,9 +58,8 @@ def test_swing_lock_rejects_wrong_fractions():
 
 def _source():
     """The walker's own strike-release guess as a source solution (no NLP solved)."""
-    import dataclasses
-
     from problems.gaits.step import initial_guess, step_problem
+
     request = dataclasses.replace(REQUEST, knee_sequence="strike-release")
     model = request.build_model()
     problem = step_problem(request, model, 30)
@@ -111,3 +116,48 @@ def test_knee_strike_is_the_impulse_momentum_law():
     np.testing.assert_allclose(A.T @ impulse, M @ (udot_plus - udot), atol=1e-12)
     assert impulse[1] > 0
     assert 0.5 * udot_plus @ M @ udot_plus < 0.5 * udot @ M @ udot
+
+
+STORED = Path(__file__).resolve().parents[2] / "results" / "bench" / "gaits_swing_lock.npz"
+FOUND = "swing-lock-push/committed/4_0.8_-4.3"
+"""A gait of the sequence under the walker's bounds (``python -m bench.gaits_swing_lock
+--bounds committed --sequence swing-lock-push --point 4,0.8,-4.3``, from the committed
+table's bent-contact optimum there), judged solved."""
+
+
+def _projection(model, x: np.ndarray, active) -> np.ndarray:
+    """(4.6) independently: the M-orthogonal projection of the velocity onto A_active udot = 0."""
+    M = np.asarray(model.dynamics(x, np.zeros(len(model.control_names)))[0])
+    A = model.limit_rows[np.asarray(active, bool)]
+    udot = x[5:]
+    Minv_At = np.linalg.solve(M, A.T)
+    return udot - Minv_At @ np.linalg.solve(A @ Minv_At, A @ udot)
+
+
+def test_found_swing_lock_gait_resimulates_with_its_lock_and_release():
+    """The stored optimum: its transcription's x0 re-simulates within 1e-4 (the judge's
+    gate) on the exact hybrid flow, which strikes the swing knee's limit and releases it
+    before the heel strike, as the sequence says; at the transcribed lock the velocity
+    jump is (4.6)'s."""
+    data = np.load(STORED)
+    w, p = data[f"{FOUND}/w"], data[f"{FOUND}/p"]
+    request = dataclasses.replace(REQUEST, speed_kmh=4.0, step_length=0.8, slope_deg=-4.3, nodes=54)
+    problem = swing_lock_problem(request, 54, "swing-lock-push")
+    values = step_layout(problem).unpack(w)
+    model = request.build_model()
+    x0 = np.asarray(values["X0"])[0]
+    result = stride(model, x0, p, t_max=3.0)
+    assert np.max(np.abs(result.x_plus - x0)) <= 1e-4
+    assert result.step_length == pytest.approx(0.8, rel=1e-3)
+    assert result.step_length / result.period * 3.6 == pytest.approx(4.0, rel=1e-3)
+    # the exact flow's events in the sequence's order (the simulator re-detects the swing
+    # knee's limit at the strike itself with no velocity left: a repeated 'limit' of no effect)
+    kinds = [e.kind for e in result.trajectory.events]
+    distinct = [k for i, k in enumerate(kinds) if i == 0 or k != kinds[i - 1]]
+    assert distinct == ["limit:stance_knee", "limit:swing_knee", "release:stance_knee", "release:swing_knee",
+                        "heel_strike"]
+    lock = [phase.locked[1] for phase in problem.phases].index(True)
+    x_end, x_next = np.asarray(values[f"X{lock - 1}"])[-1], np.asarray(values[f"X{lock}"])[0]
+    np.testing.assert_allclose(x_next[:5], x_end[:5], atol=1e-12)
+    assert abs(model.limit_rows[1] @ x_end[:5]) <= 1e-8 and model.limit_rows[1] @ x_end[5:] < 0
+    np.testing.assert_allclose(x_next[5:], _projection(model, x_end, problem.phases[lock].locked), atol=1e-8)
