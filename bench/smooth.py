@@ -105,10 +105,19 @@ def command(motion: Motion, rate: float, timeout: float, threads: int = THREADS)
             "exit_code": code, "timeout_s": timeout, "output": lines}
 
 
-def _timed(fn, *args) -> tuple[float, float]:
-    """(wall, CPU) seconds of ``fn(*args)``, the least of ``REPEATS`` calls."""
+def _forget(stage: Stage) -> None:
+    """Drop what the stage keeps of its last evaluations (the gradient, the Hessian, the
+    exact second-order blocks: :mod:`problems.smooth.newton`), so a call is timed fresh."""
+    stage._gradient._key = stage._last_h = stage._inner = None
+
+
+def _timed(fn, *args, stage: Stage | None = None) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``fn(*args)``, the least of ``REPEATS`` calls (each fresh:
+    ``stage``'s kept evaluations dropped before it)."""
     walls, cpus = [], []
     for _ in range(REPEATS):
+        if stage is not None:
+            _forget(stage)
         w, c = time.perf_counter(), time.process_time()
         fn(*args)
         walls.append(time.perf_counter() - w)
@@ -129,9 +138,9 @@ def iteration_cost(motion: Motion, rate: float, threads: int = THREADS) -> dict:
     y, w = observations_at(motion.positions, motion.confidence, motion.fps, t)
     p = stage.parameters(y, w, q)
     x = stage.pack(q, np.array([0, 0, 0.0, 0, 0, 2.0, 0.7, 0.7]))
-    gradient = _timed(stage.value_and_gradient, x, p)
+    gradient = _timed(stage.value_and_gradient, x, p, stage=stage)
     value = _timed(stage.value, x, p)
-    hessian = _timed(stage.hessian_nonzeros, x, p)
+    hessian = _timed(stage.hessian_nonzeros, x, p, stage=stage)
     return {"frames": len(t), "threads": stage.threads, "stage_build_s": build, "stage_build_cpu_s": build_cpu,
             "gradient_s": gradient[0], "gradient_cpu_s": gradient[1], "value_s": value[0], "value_cpu_s": value[1],
             "hessian_s": hessian[0], "hessian_cpu_s": hessian[1]}
@@ -215,15 +224,20 @@ def profile(motion: Motion, rate: float, iterations: int, threads: int = THREADS
     timers = {k: float(v) for k, v in stats.items() if k.startswith(("t_wall_", "t_proc_", "n_call_"))}
     x = stage.pack(sol.q, sol.theta)
     lbx, ubx = stage.bounds(lower, upper)
-    gauss_newton = _timed(stage.hessian_nonzeros, x, p, False)
-    stage._inner = None                 # not the one cached at the solve's end; once (481 frames: s)
+    gauss_newton = _timed(stage.hessian_nonzeros, x, p, False, stage=stage)
+    start, cpu = time.perf_counter(), time.process_time()
+    stage._exact_blocks()               # built on a stage's first certificate
+    blocks = (time.perf_counter() - start, time.process_time() - cpu)
+    _forget(stage)                      # then once each, fresh (481 frames: tens of s)
     start, cpu = time.perf_counter(), time.process_time()
     stage.hessian_nonzeros(x, p, True)
-    exact, stage._inner = (time.perf_counter() - start, time.process_time() - cpu), None
+    exact = (time.perf_counter() - start, time.process_time() - cpu)
+    _forget(stage)
     start, cpu = time.perf_counter(), time.process_time()
     certificate = stage.remaining_decrease(x, p, lbx, ubx)
     return {"frames": len(t), "rate_hz": rate, "stage_build_s": build, "iterations": sol.iterations,
             "status": sol.status, "solve_s": sol.wall_time, "ipopt_timers": timers,
+            "exact_blocks_build_s": blocks[0], "exact_blocks_build_cpu_s": blocks[1],
             "hessian_exact_s": exact[0], "hessian_exact_cpu_s": exact[1],
             "hessian_gauss_newton_s": gauss_newton[0], "hessian_gauss_newton_cpu_s": gauss_newton[1],
             "certificate_s": time.perf_counter() - start, "certificate_cpu_s": time.process_time() - cpu,
@@ -284,7 +298,9 @@ def markdown(report: dict) -> str:
                   f"energy {per('nlp_f'):.2f}, the monitor {per('callback_fun'):.2f}, IPOPT's own (MUMPS, line "
                   f"search; with the end decrement) {own:.2f}",
                   f"- one Gauss-Newton Hessian {prof['hessian_gauss_newton_s']:.2f} s, one exact "
-                  f"{prof['hessian_exact_s']:.2f} s, one certificate (exact Hessian + LDL^T) {prof['certificate_s']:.2f} s", ""]
+                  f"{prof['hessian_exact_s']:.2f} s, one certificate (exact Hessian + LDL^T) {prof['certificate_s']:.2f} s"
+                  + (f"; building the exact blocks (once, at the first certificate) {prof['exact_blocks_build_s']:.1f} s"
+                     if "exact_blocks_build_s" in prof else ""), ""]
     solver = report.get("solvers")
     if solver:
         load = solver["load_average_start_end"]
