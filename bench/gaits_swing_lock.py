@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import os
 import sys
 import time
@@ -42,7 +41,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from bench.gaits_uphill import RELAXED, TABLE, _request, _seed_from
+from bench.gaits_uphill import RELAXED, TABLE, _relaxed_solver, _request, _seed_from
+from bench.gaits_uphill import _binding as _uphill_binding
 from bench.gaits_uphill_energy_report import point_key
 from ocp.hybrid import build_step_nlp, step_layout
 from ocp.nlp_derivatives import exact_derivatives
@@ -52,6 +52,7 @@ from problems.gaits.judge import judge
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table
 from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
+from bench.gaits_swing_lock_report import markdown
 from problems.gaits.swing_lock import SWING_LOCK_SEQUENCES, lock_fractions, resequenced, swing_lock_problem
 
 POINTS = ((5.0, 0.7, 4.3), (5.0, 0.8, 4.3), (5.0, 0.6, 4.3), (4.5, 0.7, 4.3))
@@ -252,6 +253,32 @@ def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float
     return rows
 
 
+def relaxed_kkt(out: Path, cap_s: float = 25.0) -> dict:
+    """What the stored relaxed bent-contact optima at +4.3 deg (``STORE``) are pressed
+    against: each re-solved warm from its iterate to its KKT point on the relaxed NLP, then
+    per constraint kind the largest inequality multiplier and its active rows, the controls
+    on a bound, and the gains the bounds forbid (``bench.gaits_uphill._binding``)."""
+    stored = dict(np.load(out / STORE))
+    options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
+    _, solver = _relaxed_solver(_request("bent-contact", POINTS[0]), options)
+    found = {}
+    for point in POINTS:
+        key = point_key(point)
+        if f"{key}/w" not in stored:
+            found[key] = dict(skipped="no stored relaxed optimum")
+            continue
+        request = _request("bent-contact", point)
+        solution = solver.solve(stored[f"{key}/w"], nlp_parameters(request), cap_s)
+        binding = _uphill_binding(request, solution, RELAXED)
+        top = sorted(((v["max_multiplier"] or 0.0, k, v["active"]) for k, v in binding["constraints"].items()),
+                     reverse=True)[:4]
+        found[key] = dict(ipopt_status=solution.status, iterations=solution.iterations, cost=solution.cost,
+                          largest_multipliers=[dict(kind=k, multiplier=m, active_rows=a) for m, k, a in top],
+                          controls_at_bounds=binding["controls_at_bounds"],
+                          gains={n: binding["controls"][n] for n in ("kK1", "dK1", "dTo", "kTo", "phi0To", "iota")})
+    return found
+
+
 def _load_own(path: Path) -> dict:
     if not path.exists():
         return {}
@@ -268,39 +295,6 @@ def _save_own(path: Path, own: dict) -> None:
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez(f, **flat)
-
-
-def markdown(rows: list[dict], command: str) -> str:
-    lines = ["# Kneed Walker swing-lock knee sequences at +4.3 deg", "",
-             f"`{command}` (see its docstring). Bounds: committed = the walker's (kK1, dK1, dTo >= 0), relaxed = "
-             "those may be negative (labelled counterfactual). knee: bend of the swing knee at contact (deg); "
-             "lean: torso lean from the slope normal, forward positive (deg).", "",
-             "| sequence | bounds | km/h, m, deg | start | IPOPT, its, s | cost | judge | knee deg | lean deg "
-             "| kK1, dK1, dTo | max abs Floquet | controls on a bound (multiplier) | largest inequality multipliers |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        where = ", ".join(f"{v:g}" for v in r["point"])
-        if "skipped" in r:
-            lines.append(f"| {r['sequence']} | {r['bounds']} | {where} | skipped: {r['skipped']} |" + " - |" * 9)
-            continue
-        j = r.get("judge", {})
-        c = r["controls"]
-        bound = ", ".join(f"{n}={v['value']:.3g} {v['bound']} ({v['multiplier']:.2g})"
-                          for n, v in r["controls_at_bounds"].items())
-        top = sorted(((v["max_multiplier"], k) for k, v in r["constraints"].items() if v["max_multiplier"]),
-                     reverse=True)[:3]
-        verdict = j.get("status", "-") + (f": {j['reason'][:90]}" if j.get("reason") else "")
-        floquet = j.get("max_floquet")
-        lines.append(
-            f"| {r['sequence']} | {r['bounds']} | {where} | {r['start']} | {r['ipopt_status']}, {r['iterations']}, "
-            f"{r['solve_s']:.0f} | {r['cost']:.4g} | {verdict} | {_num(j.get('knee_at_contact_deg'))} | "
-            f"{_num(j.get('torso_lean_deg'))} | {c['kK1']:.3g}, {c['dK1']:.3g}, {c['dTo']:.3g} | {_num(floquet)} | "
-            f"{bound or '-'} | {'; '.join(f'{k} {m:.2g}' for m, k in top) or '-'} |")
-    return "\n".join(lines) + "\n"
-
-
-def _num(value) -> str:
-    return "-" if value is None or not math.isfinite(value) else f"{value:.3g}"
 
 
 def _point(text: str) -> tuple[float, float, float]:
@@ -336,6 +330,8 @@ def main(argv=None) -> int:
     p.add_argument("--from-table", action="store_true",
                    help="start every point from the committed KW table's optimum there or on the steepest slope it "
                         "solved below (strike-release or bent-contact), resequenced")
+    p.add_argument("--kkt", action="store_true",
+                   help="only the multipliers of the stored relaxed bent-contact optima at the POINTS (relaxed_kkt)")
     p.add_argument("--cap", type=float, default=60.0, help="wall-time cap of one IPOPT solve, s (default 60)")
     p.add_argument("--max-iter", type=int, default=300, help="IPOPT iteration cap of one solve (default 300)")
     p.add_argument("--budget", type=float, default=440.0,
@@ -345,6 +341,16 @@ def main(argv=None) -> int:
     if not args.out.is_dir():
         print(f"error: output directory {args.out} not found", file=sys.stderr)
         return 2
+    path = args.out / "gaits_swing_lock.json"
+    old = json.loads(path.read_text()) if path.exists() else {}
+    if args.kkt:
+        report = {**old, "relaxed_kkt": relaxed_kkt(args.out)}
+        with atomic_path(path) as tmp:
+            Path(tmp).write_text(json.dumps(report, indent=1))
+        with atomic_path(args.out / "gaits_swing_lock.md") as tmp:
+            Path(tmp).write_text(markdown(report.get("rows", []), " && ".join(report.get("commands", [])),
+                                          report["relaxed_kkt"]))
+        return 0
     deadline = time.time() + args.budget
     if args.ladder and args.point:
         print("error: --ladder and --point exclude each other", file=sys.stderr)
@@ -352,16 +358,15 @@ def main(argv=None) -> int:
     rows = run(args.sequence or sorted(SWING_LOCK_SEQUENCES), args.bounds or list(BOUNDS),
                args.ladder or args.point or list(POINTS), args.cap, args.out, deadline, args.max_iter,
                chain=bool(args.ladder), from_table=args.from_table)
-    path = args.out / "gaits_swing_lock.json"
-    old = json.loads(path.read_text())["rows"] if path.exists() else []
     fresh = {(r["sequence"], r["bounds"], tuple(r["point"])) for r in rows}
-    kept = [r for r in old if (r["sequence"], r["bounds"], tuple(r["point"])) not in fresh] + rows
+    kept = [r for r in old.get("rows", []) if (r["sequence"], r["bounds"], tuple(r["point"])) not in fresh] + rows
     command = "python -m bench.gaits_swing_lock " + " ".join(argv if argv is not None else sys.argv[1:])
-    report = dict(rows=kept, load_average=os.getloadavg())
+    commands = [c for c in old.get("commands", []) if c != command.strip()] + [command.strip()]
+    report = {**old, "rows": kept, "commands": commands, "load_average": os.getloadavg()}
     with atomic_path(path) as tmp:
         Path(tmp).write_text(json.dumps(report, indent=1))
     with atomic_path(args.out / "gaits_swing_lock.md") as tmp:
-        Path(tmp).write_text(markdown(kept, command.strip()))
+        Path(tmp).write_text(markdown(kept, " && ".join(commands), report.get("relaxed_kkt")))
     return 0
 
 

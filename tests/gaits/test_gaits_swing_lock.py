@@ -10,6 +10,7 @@ swing knee's strike and release in the exact flow."""
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -161,3 +162,16 @@ def test_found_swing_lock_gait_resimulates_with_its_lock_and_release():
     np.testing.assert_allclose(x_next[:5], x_end[:5], atol=1e-12)
     assert abs(model.limit_rows[1] @ x_end[:5]) <= 1e-8 and model.limit_rows[1] @ x_end[5:] < 0
     np.testing.assert_allclose(x_next[5:], _projection(model, x_end, problem.phases[lock].locked), atol=1e-8)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "issue 16 items 2/5: no swing-lock gait at +4.3 deg (results/bench/gaits_swing_lock.md). Committed bounds: 0 of 4 "
+    "tries converge (5 km/h 0.7/0.8 m and 4.5/0.7 from the table's +2.15 optimum: IPOPT at its 40-50 s caps; 5/0.6 "
+    "not even at +2.15); the family's one gait (4/0.8/-4.3) has dK1, kH, dTo on their bounds 0 (multipliers 1.26, "
+    "2.88, 0.67) and dies at -3.2 deg. Relaxed bounds: 0 of 4 converge; the relaxed bent-contact optima at +4.3 need "
+    "kK1 -9.3/-4.1, dK1 -0.10/-0.09 and press the swing foot onto the ground (clearance multiplier 216/1061) with the "
+    "swing knee on its limit (8.5/29) at the legs' passing (bench.gaits_swing_lock --kkt)"))
+def test_a_swing_lock_gait_walks_at_plus_4_3():
+    rows = json.loads(STORED.with_suffix(".json").read_text())["rows"]
+    solved = [r for r in rows if r["point"][2] == 4.3 and r.get("judge", {}).get("status") == "solved"]
+    assert solved
