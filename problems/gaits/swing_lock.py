@@ -113,8 +113,9 @@ def resequenced(source: StepProblem, values: Mapping[str, np.ndarray], target: S
 def lock_fractions(source: StepProblem, values: Mapping[str, np.ndarray], sequence: str,
                    hold: float = 0.12) -> list[float]:
     """Phase fractions of ``sequence`` fitted to a source solution: the stance knee locks
-    and is released where the source's does (its first and last locked point; the
-    sequence's guesses if it never locks), the swing knee locks where its bend (thigh minus
+    and is released where the source's does (its first knee strike, a knee straight at
+    contact being none, and its last locked point; the sequence's guessed fractions if the
+    source has no such strike, e.g. strike-release), the swing knee locks where its bend (thigh minus
     shank angle, rad) is smallest after the legs' passing (swing thigh ahead of the stance
     thigh) and is held for ``hold`` of the step, within the stance knee's release for
     ``swing-lock`` and after it for ``swing-lock-push``."""
