@@ -20,6 +20,11 @@ NAME=VALUE`` replaces a number of the default weights: how a weight moves the re
   100 % (:func:`problems.smooth.accel_diagnosis.lowpass_poses`, same environment): the terms
   that rise hold the result's zig-zag in place.
 
+With ``--scores`` only the corpus metrics (:func:`problems.smooth.metrics.score`, as in the
+evaluation's tables) of the start, the result and each baseline on the cut are printed, and the
+maximum-likelihood scale of the input's error under the data term's own Student-t form
+(:func:`noise_scale_ml`): what a ``--weight`` does to MPJPE, acceleration, float, skate and root force.
+
 One-stage runs take about a minute of CPU per second of clip (31 frames, 60 iterations).
 """
 
@@ -109,6 +114,60 @@ def default_options(rate_hz: float, iterations: int, threads: int, weights: Mapp
     return replace(options, weights=replace(options.weights, **dict(weights or {})))
 
 
+def noise_scale_ml(motion: Motion, student_n: float) -> float:
+    """m: the maximum-likelihood scale sigma of the input's error (observed points minus the
+    clean clip's, pelvis-relative on pelvis-relative tracks) under the data term's density
+    (6.22)/(6.23), a 3-D Student-t with ``student_n`` degrees of freedom:
+    argmin over sigma of sum 3 log sigma + (n + 3) / 2 log(1 + r^2 / (n sigma^2))."""
+    from scipy.optimize import minimize_scalar
+    p, c = np.asarray(motion.positions, float), np.asarray(motion.reference_positions, float)
+    if motion.root_relative:
+        c = c - c[:, list(motion.names).index("pelvis")][:, None]
+    r2 = np.sum((p - c) ** 2, axis=-1)
+    r2 = r2[np.isfinite(r2)]
+    if r2.size == 0:
+        raise ValueError("no observed point to estimate the noise from")
+    n = float(student_n)
+
+    def nll(log_sigma: float) -> float:
+        return float(np.sum(3.0 * log_sigma + (n + 3) / 2 * np.log1p(r2 / (n * math.exp(2 * log_sigma)))))
+    return float(math.exp(minimize_scalar(nll, bounds=(math.log(1e-4), math.log(1.0)), method="bounded").x))
+
+
+def scores(case: str, seconds: float, iterations: int, threads: int, seed: int = 0,
+           weights: Mapping[str, float] | None = None) -> list[str]:
+    """The ``--scores`` lines of the module docstring for corpus case ``case``."""
+    from problems.smooth import smoother
+    from problems.smooth.evaluation import METHODS, evaluate_clip, reference_rows
+
+    clean_name, _, variant = case.rpartition("-")
+    clip = build_clip(read_motion(DATA_DIR / f"{clean_name}.h5"), clean_name, variant, seed)
+    clip = replace(clip, motion=first_seconds(clip.motion, seconds))
+    options = default_options(clip.motion.fps, iterations, threads, weights)
+    runs = []
+
+    def run(motion: Motion):
+        result = smoother.smooth_motion(motion, options)
+        runs.append(result)
+        return result
+    rows = reference_rows(clip) + evaluate_clip(clip, METHODS, run)[0]
+    lines = [f"{case}, first {seconds:g} s ({clip.motion.n_frames} frames at {clip.motion.fps:g} Hz)"
+             + "".join(f", {k} = {v:g}" for k, v in (weights or {}).items()) + ": ML noise scale of the input "
+             f"(Student-t n = {options.weights.student_n:g}) {1000 * noise_scale_ml(clip.motion, options.weights.student_n):.2f} mm"]
+    if runs:
+        lines.append("smoother stages: " + ", ".join(f"{s.rate_hz:g} Hz {s.solver_status} {s.iterations} its"
+                                                      for s in runs[0].stages) + f"; status {runs[0].status}")
+    for row in rows:
+        if row["method"] in ("input", "clean"):
+            continue
+        lines.append(f"  {row['method']:15s} MPJPE {row['mpjpe_mm']:6.2f}  accel {row['accel_mm']:6.2f}  float soles/markers "
+                     f"{row.get('float_sole_mm', math.nan):6.2f} / {row.get('float_mm', math.nan):6.2f}  skate soles/markers "
+                     f"{row.get('skate_sole_mm', math.nan):6.2f} / {row.get('skate_mm', math.nan):6.2f}  "
+                     f"root F {row.get('root_force_pct', math.nan):5.2f} % BW  ground {row.get('ground_angle_deg', math.nan):5.2f} deg "
+                     f"/ {row.get('ground_offset_mm', math.nan):6.1f} mm")
+    return lines
+
+
 def report(case: str, seconds: float, iterations: int, threads: int, seed: int = 0,
            weights: Mapping[str, float] | None = None) -> list[str]:
     """The lines of the module docstring for corpus case ``case`` (e.g. deepmimic_run-global);
@@ -182,6 +241,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--weight", action="append", metavar="NAME=VALUE",
                         help="replace a number of the smoother's default Weights, given at 30 Hz in their units "
                              "(e.g. sigma_e=0.03 m, sigma_rtau=0.1 N m/kg, sigma_rf=0.5 m/s^2); repeatable")
+    parser.add_argument("--scores", action="store_true",
+                        help="print only the corpus metrics of the start, the result and the baselines on the cut "
+                             "and the input's maximum-likelihood noise scale (no energy probes)")
     args = parser.parse_args(argv)
     if not (math.isfinite(args.seconds) and args.seconds > 0) or args.iterations < 1 or args.threads < 1:
         parser.error("need --seconds > 0, --iterations >= 1 and --threads >= 1")
@@ -190,7 +252,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         default_options(30.0, args.iterations, args.threads, weights)
     except ValueError as exc:
         parser.error(str(exc))
-    for line in report(args.case, args.seconds, args.iterations, args.threads, weights=weights):
+    for line in (scores if args.scores else report)(args.case, args.seconds, args.iterations, args.threads,
+                                                    weights=weights):
         print(line, flush=True)
     return 0
 

@@ -9,7 +9,7 @@ import pytest
 from problems.mocap.motion import JOINT_NAMES
 from problems.mocap.motion_file import read_motion
 from problems.smooth.corpus import DATA_DIR
-from problems.smooth.truth_check import acceleration, default_options, first_seconds, group_lines, main
+from problems.smooth.truth_check import acceleration, default_options, first_seconds, group_lines, main, noise_scale_ml
 
 
 def test_first_seconds_cuts_positions_and_the_clean_clip():
@@ -48,6 +48,22 @@ def test_group_lines_by_hand():
     assert set(lines) == {"pelvis/trunk/head", "arms", "hips/knees", "feet"}
     assert "result   8.00" in lines["arms"] and "MPJPE start   0.0 result  10.2" in lines["arms"]
     assert "result   0.00" in lines["feet"] and "result   0.0" in lines["feet"]
+
+
+def test_noise_scale_ml_of_gaussian_noise():
+    """White Gaussian noise of 2 cm per coordinate on the clean jump (all joints observed): the
+    Student-t (n = 150) maximum-likelihood scale is within 3 % of 2 cm; NaN points are left
+    out; pelvis-relative: the error of the pelvis-relative positions."""
+    from dataclasses import replace
+    m = read_motion(DATA_DIR / "deepmimic_jump.h5")
+    clean = np.asarray(m.positions)
+    m = replace(m, reference_positions=clean)
+    noisy = clean + np.random.default_rng(0).normal(0.0, 0.02, clean.shape)
+    noisy[::7, 3] = np.nan
+    assert noise_scale_ml(replace(m, positions=noisy), 150.0) == pytest.approx(0.02, rel=0.03)
+    pelvis = list(m.names).index("pelvis")
+    relative = replace(m, positions=noisy - noisy[:, pelvis][:, None], root_relative=True)
+    assert noise_scale_ml(relative, 150.0) == pytest.approx(0.02 * np.sqrt(2), rel=0.05)
 
 
 @pytest.mark.parametrize("argv", [["--case", "nope-global"], ["--case", "deepmimic_run-global", "--seconds", "0"],
