@@ -54,7 +54,7 @@ def _target(name: str, text: str, per_clip: dict[str, float | None], ok: Callabl
     passed = bool(values) and all(v is not None and ok(v) for v in values.values())
     value = worst(known) if known else None
     missing = [c for c, v in values.items() if v is None]
-    value_text = ("n/a" if value is None else f"{value:.3g} {unit}") + (f" (not computed on {', '.join(missing)})"
+    value_text = ("n/a" if value is None else f"{value:.3g} {unit}".rstrip()) + (f" (not computed on {', '.join(missing)})"
                                                                          if missing else "")
     return {"id": name, "target": text, "value": value, "unit": unit, "value_text": value_text,
             "pass": passed, "per_clip": values}

@@ -47,6 +47,11 @@ def test_every_target_is_listed_once():
     assert not set(NOT_MET) & set(MET)
 
 
+def test_not_met_reasons_are_the_summary_numbers():
+    """The xfail reasons quote the run's own numbers (not stale copies)."""
+    assert {t: _targets()[t]["value_text"] for t in NOT_MET} == NOT_MET
+
+
 def test_targets_met():
     """Every target the run meets (a case not run fails every 'every clip' target)."""
     for target in MET:
