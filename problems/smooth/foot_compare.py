@@ -13,16 +13,18 @@ GRF correlation and stance-peak error against them, the stage's status, iteratio
 time, and every energy term at the result; first, on world-frame clips, the error of the smoother's
 start plane (:func:`start_plane_error`), the clean clip's own sole skate, float and
 penetration (:func:`clean_scores`) and the fitted soles' depth below the foot landmarks of
-the track and of the clean clip (:func:`sole_depths`).
+the track and of the clean clip (:func:`sole_depths`); after each run, the skate split by
+foot and phase (:func:`skate_by_phase`: loaded points against unloaded ones near the plane).
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -33,6 +35,7 @@ from problems.smooth import metrics, smoother
 from problems.mocap.kinematic_fit import fit_motion
 from problems.smooth.foot_terms import FootTerms
 from problems.smooth.ground import sole_plane
+from problems.mocap.lengths import body_for
 
 SCORES = (("mpjpe_mm", "MPJPE"), ("accel_mm", "accel"), ("skate_sole_mm", "skate"), ("float_sole_mm", "float"),
           ("penetration_sole_mm", "penetration"), ("ground_angle_deg", "ground deg"),
@@ -96,6 +99,73 @@ def clean_scores(motion: Motion) -> dict:
     clean = metrics.Output(fps=clean.fps, names=clean.names, positions=clean.positions,
                            soles=metrics.clean_soles(motion)[0])
     return metrics.score(clean, motion, motion.root_relative)
+
+
+LOADED_SHARE = 0.2
+"""A foot whose vertical GRF is at least this share of body weight counts as loaded."""
+
+
+def skate_by_phase(feet: Mapping[str, np.ndarray], grf: Mapping[str, np.ndarray], plane: tuple[np.ndarray, float],
+                   mass_kg: float) -> dict[str, dict[str, float]]:
+    """The sole skate of :func:`problems.smooth.metrics.foot_skate_mm` split by foot and phase.
+    ``feet``: side ("left", "right") -> that foot's sole points (T, P, 3) m at 30 Hz; ``grf``:
+    side -> its force (T, 3) N at the same frames (NaN: no force, as the smoother's last two
+    frames; counts as not loaded). A pair of frames (k, k+1) of a point within 2 cm of the
+    plane at both counts for the metric; it is LOADED when the foot's mean force along the
+    plane normal over the two frames is at least ``LOADED_SHARE`` of the body weight
+    (a loaded sole should not slide), UNLOADED otherwise (rolling, touch-down, lift-off, or
+    held near the plane in a flight). Per side: mean slide (mm per frame) and pairs of each
+    phase; ``"all"``: the metric itself ("mm"), its pairs, and the part of it the unloaded
+    pairs make ("unloaded_part_mm": their summed slide over all pairs)."""
+    n = np.asarray(plane[0], dtype=np.float64)
+    weight = mass_kg * metrics.G
+    out: dict[str, dict[str, float]] = {}
+    total, pairs, unloaded_sum = 0.0, 0, 0.0
+    for side, points in feet.items():
+        p = np.asarray(points, dtype=np.float64)
+        h = metrics.heights(p, plane)
+        step = np.diff(p, axis=0)
+        slide = 1000.0 * np.linalg.norm(step - (step @ n)[..., None] * n, axis=-1)        # (T-1, P) mm
+        near = (h[:-1] <= metrics.CONTACT_HEIGHT_M) & (h[1:] <= metrics.CONTACT_HEIGHT_M)
+        fz = np.asarray(grf[side], dtype=np.float64) @ n
+        loaded = np.nan_to_num(0.5 * (fz[:-1] + fz[1:]), nan=0.0) >= LOADED_SHARE * weight
+        phase = {}
+        for name, mask in (("loaded", near & loaded[:, None]), ("unloaded", near & ~loaded[:, None])):
+            phase[f"{name}_mm"] = float(slide[mask].mean()) if mask.any() else math.nan
+            phase[f"{name}_pairs"] = int(mask.sum())
+        out[side] = phase
+        total += float(slide[near].sum())
+        pairs += int(near.sum())
+        unloaded_sum += float(slide[near & ~loaded[:, None]].sum())
+    out["all"] = {"mm": total / pairs if pairs else math.nan, "pairs": pairs,
+                  "unloaded_part_mm": unloaded_sum / pairs if pairs else math.nan}
+    return out
+
+
+def result_skate_by_phase(result, motion: Motion) -> dict[str, dict[str, float]] | None:
+    """:func:`skate_by_phase` of a smoother result on ``motion`` (its sole points and
+    per-foot GRF read at 30 Hz, as the skate metric reads them); None when the result's
+    body is not ``motion``'s (:func:`problems.smooth.metrics.result_soles`)."""
+    soles = metrics.result_soles(result, motion)
+    if soles is None:
+        return None
+    segments = [s for s in body_for(motion).contact_point_segments if s in metrics.SOLE_SEGMENTS]
+    t30 = np.arange(0.0, result.t[-1] + metrics.TIME_TOL_S, 1.0 / metrics.SKATE_RATE_HZ)
+    soles = metrics.sample(soles, result.fps, t30)
+    feet = {side: soles[:, [k for k, s in enumerate(segments) if s == seg]]
+            for side, seg in (("left", "l_foot"), ("right", "r_foot"))}
+    grf = {side: metrics.sample(result.grf[side], result.fps, t30) for side in feet}
+    return skate_by_phase(feet, grf, (result.ground_normal, result.ground_offset), result.mass_kg)
+
+
+def phase_line(split: dict[str, dict[str, float]]) -> str:
+    """One printed line of :func:`skate_by_phase`'s numbers."""
+    a = split["all"]
+    sides = "; ".join(f"{side} loaded {split[side]['loaded_mm']:.1f} mm ({split[side]['loaded_pairs']} pairs), "
+                      f"unloaded {split[side]['unloaded_mm']:.1f} ({split[side]['unloaded_pairs']})"
+                      for side in ("left", "right"))
+    return (f"  skate by phase (GRF >= {LOADED_SHARE:g} BW = loaded): {sides}; of the {a['mm']:.2f} mm "
+            f"({a['pairs']} pairs) the unloaded pairs make {a['unloaded_part_mm']:.2f}")
 
 
 def run(motion: Motion, foot: FootTerms | None, iterations: int) -> tuple[dict, object, float]:
@@ -166,7 +236,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.compare:
         variants.insert(0, ("no foot terms", None))
     for label, foot in variants:
-        print(line(args.clip, label, *run(motion, foot, args.iterations)), flush=True)
+        scores, result, cpu = run(motion, foot, args.iterations)
+        print(line(args.clip, label, scores, result, cpu), flush=True)
+        split = result_skate_by_phase(result, motion)
+        if split is not None:
+            print(phase_line(split), flush=True)
     return 0
 
 

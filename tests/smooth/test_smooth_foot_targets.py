@@ -11,6 +11,8 @@ the CLI's bad input (exit 2, one line)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -116,3 +118,23 @@ def test_sole_depths_of_the_clean_walk_are_its_foot_box():
     depths = foot_compare.sole_depths(motion, clean=True)
     assert set(depths) == {"l_heel", "l_toe", "r_heel", "r_toe"}
     assert abs(depths["l_heel"]) <= 1.0 and abs(depths["r_heel"]) <= 1.0, depths
+
+
+def test_skate_by_phase_by_hand():
+    """A loaded left foot standing still (its force NaN in the last frame: not loaded there) and
+    an unloaded right foot gliding 0.1 m per frame 1 cm over the plane, one of its points 5 cm up
+    (out of the 2 cm band): the metric 600 mm / 12 pairs = 50 mm, all of it the unloaded pairs'."""
+    T, mass = 4, 50.0
+    left = np.zeros((T, 2, 3))
+    left[..., 2] = 0.005
+    right = np.zeros((T, 3, 3))
+    right[..., 0] = 0.1 * np.arange(T)[:, None]
+    right[..., 2] = [0.01, 0.01, 0.05]
+    grf = {"left": np.tile([0.0, 0.0, mass * 9.81], (T, 1)), "right": np.zeros((T, 3))}
+    grf["left"][-1] = np.nan
+    split = foot_compare.skate_by_phase({"left": left, "right": right}, grf, (np.array([0.0, 0.0, 1.0]), 0.0), mass)
+    assert split["left"] == {"loaded_mm": 0.0, "loaded_pairs": 4, "unloaded_mm": 0.0, "unloaded_pairs": 2}
+    assert split["right"]["loaded_pairs"] == 0 and math.isnan(split["right"]["loaded_mm"])
+    assert split["right"]["unloaded_mm"] == pytest.approx(100.0) and split["right"]["unloaded_pairs"] == 6
+    assert split["all"]["mm"] == pytest.approx(50.0) and split["all"]["pairs"] == 12
+    assert split["all"]["unloaded_part_mm"] == pytest.approx(50.0)
