@@ -27,6 +27,13 @@ NOT_MET = {
     "grf_peak_20pct": "26.2 %",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
+NOTES = {
+    "accel_half_butterworth": "unreachable on the run: its clean accelerations alone are 1.09x (global) / 1.02x "
+                              "(relative) Butterworth's error and the best zero-lag Butterworth in hindsight 0.88x / "
+                              "0.86x (python -m problems.smooth.accel_floor); sigma_rtau 0.1 + sigma_e 36 mm lowered "
+                              "it on 4 of 4 held-out cuts, measured, not adopted (results/README.md)",
+}
+"""id -> why a missed target is missed (measured elsewhere; quoted in the xfail reason)."""
 MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "root_force_5pct")
 
 
@@ -58,7 +65,8 @@ def test_targets_met():
         assert _targets()[target]["pass"], _targets()[target]["value_text"]
 
 
-@pytest.mark.parametrize("target", [pytest.param(t, marks=pytest.mark.xfail(strict=True, reason=f"measured: {v}"))
+@pytest.mark.parametrize("target", [pytest.param(t, marks=pytest.mark.xfail(
+    strict=True, reason=f"measured: {v}" + (f"; {NOTES[t]}" if t in NOTES else "")))
                                     for t, v in NOT_MET.items()])
 def test_target_not_met(target):
     assert _targets()[target]["pass"], _targets()[target]["value_text"]
