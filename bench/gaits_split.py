@@ -10,8 +10,8 @@ exact orbit, Floquet multipliers from the integrator's sensitivities). The judge
 timed again apart right after it, on the same states (``judge_parts``): re-simulate (one
 adaptive stride from the transcription's x0), Floquet (the stride Jacobian from the
 integrator's sensitivities on the held-limit subspace at the transcription's x0, where
-the judge's polish takes it, and its eigenvalues) and refine (the rest of the judge: the chord-Newton strides of the polish,
-whose Jacobian is the Floquet one):
+the judge's polish takes it, and its eigenvalues) and refine (the rest of the judge: the
+chord-Newton strides of the polish, whose Jacobian is the Floquet one):
 
 * before: the code path at the start of this change: a solver per slope, built with the
   slope in the model (every new slope, and every intermediate slope of a continuation,

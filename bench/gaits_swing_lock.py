@@ -106,7 +106,9 @@ def _start(sequence, bounds, point, problem, own, stored, chain: bool = False, f
         fractions = lock_fractions(source, values, sequence)
         w = step_layout(problem).pack(resequenced(source, values, problem, fractions))
         label = f"stored relaxed bent-contact optimum at {key} resequenced ({', '.join(f'{f:.2f}' for f in fractions)})"
-        return (_clipped(problem, w) if bounds == "committed" else w), None, label + (", clipped" if bounds == "committed" else "")
+        if bounds == "committed":
+            return _clipped(problem, w), None, label + ", clipped"
+        return w, None, label
     table = _table_start(sequence, bounds, point, problem)
     if table is not None:
         return table
@@ -254,28 +256,41 @@ def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float
 
 
 def relaxed_kkt(out: Path, cap_s: float = 25.0) -> dict:
-    """What the stored relaxed bent-contact optima at +4.3 deg (``STORE``) are pressed
-    against: each re-solved warm from its iterate to its KKT point on the relaxed NLP, then
-    per constraint kind the largest inequality multiplier and its active rows, the controls
-    on a bound, and the gains the bounds forbid (``bench.gaits_uphill._binding``)."""
+    """What the relaxed bent-contact optima at +4.3 deg are pressed against: each stored
+    optimum (``STORE``) re-solved warm from its iterate to its KKT point on the relaxed NLP
+    (a point with none: solved warm from the stored optimum at the nearest point, with its
+    multipliers), then per constraint kind the largest inequality multiplier and its active
+    rows, the controls on a bound, and the gains the bounds forbid
+    (``bench.gaits_uphill._binding``)."""
     stored = dict(np.load(out / STORE))
     options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
     _, solver = _relaxed_solver(_request("bent-contact", POINTS[0]), options)
-    found = {}
-    for point in POINTS:
+    found, duals = {}, {}
+    for point in sorted(POINTS, key=lambda q: f"{point_key(q)}/w" not in stored):
         key = point_key(point)
-        if f"{key}/w" not in stored:
-            found[key] = dict(skipped="no stored relaxed optimum")
-            continue
+        start, start_key = stored.get(f"{key}/w"), key
+        if start is None:
+            near = [k for k in found if "skipped" not in found[k] and found[k]["ipopt_status"].startswith("Solve")]
+            if not near:
+                found[key] = dict(skipped="no stored relaxed optimum, none solved near it")
+                continue
+            start_key = min(near, key=lambda k: _distance(point, k))
+            start = found[start_key]["w"]
         request = _request("bent-contact", point)
-        solution = solver.solve(stored[f"{key}/w"], nlp_parameters(request), cap_s)
+        solution = solver.solve(start, nlp_parameters(request), cap_s,
+                                duals.get(start_key) if start_key != key else None)
         binding = _uphill_binding(request, solution, RELAXED)
         top = sorted(((v["max_multiplier"] or 0.0, k, v["active"]) for k, v in binding["constraints"].items()),
                      reverse=True)[:4]
-        found[key] = dict(ipopt_status=solution.status, iterations=solution.iterations, cost=solution.cost,
+        duals[key] = (solution.lam_g, solution.lam_x)
+        found[key] = dict(start=f"stored optimum at {start_key}" if start_key == key else
+                          f"this part's optimum at {start_key} (with multipliers)", w=solution.w,
+                          ipopt_status=solution.status, iterations=solution.iterations, cost=solution.cost,
                           largest_multipliers=[dict(kind=k, multiplier=m, active_rows=a) for m, k, a in top],
                           controls_at_bounds=binding["controls_at_bounds"],
                           gains={n: binding["controls"][n] for n in ("kK1", "dK1", "dTo", "kTo", "phi0To", "iota")})
+    for item in found.values():
+        item.pop("w", None)
     return found
 
 

@@ -33,21 +33,23 @@ def markdown(rows: list[dict], command: str, kkt: dict | None = None) -> str:
             f"{bound or '-'} | {'; '.join(f'{k} {m:.2g}' for m, k in top) or '-'} |")
     if kkt:
         lines += ["", "## What the relaxed bent-contact optima at +4.3 deg are pressed against", "",
-                  "`python -m bench.gaits_swing_lock --kkt`: each stored optimum of `bench.gaits_uphill_energy` re-solved "
-                  "warm to its KKT point on the relaxed NLP; the largest inequality multipliers (d cost / d bound, with "
-                  "the active rows) and the gains the walker's bounds (>= 0) forbid.", "",
-                  "| km/h_m_deg | IPOPT, its | cost | largest multipliers (active rows) | controls on a bound | "
-                  "kK1, dK1, dTo | kTo, phi0To, iota |", "|---|---|---|---|---|---|---|"]
+                  "`python -m bench.gaits_swing_lock --kkt`: each stored optimum of `bench.gaits_uphill_energy` "
+                  "re-solved warm to its KKT point on the relaxed NLP (a point without one: solved from the nearest "
+                  "one's optimum); the largest inequality multipliers (d cost / d bound, with the active rows) and the "
+                  "gains the walker's bounds (>= 0) forbid.", "",
+                  "| km/h_m_deg | start | IPOPT, its | cost | largest multipliers (active rows) "
+                  "| controls on a bound | kK1, dK1, dTo | kTo, phi0To, iota |", "|---|---|---|---|---|---|---|---|"]
         for key, k in kkt.items():
             if "skipped" in k:
-                lines.append(f"| {key} | skipped: {k['skipped']} | - | - | - | - | - |")
+                lines.append(f"| {key} | skipped: {k['skipped']} | - | - | - | - | - | - |")
                 continue
             g = k["gains"]
             top = "; ".join(f"{m['kind']} {m['multiplier']:.3g} ({m['active_rows']})"
                             for m in k["largest_multipliers"] if m["multiplier"] > 1e-6)
             bound = ", ".join(f"{n}={v['value']:.3g} {v['bound']} ({v['multiplier']:.2g})"
                               for n, v in k["controls_at_bounds"].items()) or "-"
-            lines.append(f"| {key} | {k['ipopt_status']}, {k['iterations']} | {k['cost']:.4g} | {top} | {bound} | "
+            lines.append(f"| {key} | {k.get('start', 'stored optimum')} | {k['ipopt_status']}, {k['iterations']} | "
+                         f"{k['cost']:.4g} | {top} | {bound} | "
                          f"{g['kK1']:.3g}, {g['dK1']:.3g}, {g['dTo']:.3g} | {g['kTo']:.3g}, {g['phi0To']:.3g}, "
                          f"{g['iota']:.3g} |")
     return "\n".join(lines) + "\n"
