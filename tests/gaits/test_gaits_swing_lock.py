@@ -175,3 +175,20 @@ def test_a_swing_lock_gait_walks_at_plus_4_3():
     rows = json.loads(STORED.with_suffix(".json").read_text())["rows"]
     solved = [r for r in rows if r["point"][2] == 4.3 and r.get("judge", {}).get("status") == "solved"]
     assert solved
+
+
+@pytest.mark.parametrize("argv", [["--point", "5,0.7"], ["--ladder", "5,0.7,2,1,0.5"], ["--bounds", "loose"]])
+def test_bench_cli_malformed_options_exit_2_with_nothing_written(argv, tmp_path):
+    from bench.gaits_swing_lock import main
+    with pytest.raises(SystemExit) as exc:
+        main(argv + ["--out", str(tmp_path)])
+    assert exc.value.code == 2 and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("argv", [["--ladder", "5,0.7,0,1,0.5", "--point", "5,0.7,0"], ["--out", "/nonexistent/dir"]])
+def test_bench_cli_contradictory_options_are_a_one_line_error(argv, tmp_path, capsys):
+    from bench.gaits_swing_lock import main
+    assert main(argv + ([] if "--out" in argv else ["--out", str(tmp_path)])) == 2
+    assert not list(tmp_path.iterdir())
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1
