@@ -38,6 +38,7 @@ import sys
 import time
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
@@ -45,6 +46,7 @@ from problems.common.atomic import atomic_path
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion, write_motion
+from problems.smooth.energy import sequence_energy
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.smoother import INIT_SMOOTHNESS_S, SmoothOptions, initial_environment, smooth_motion
 from problems.smooth.stage import THREADS, Stage
@@ -176,8 +178,15 @@ def solvers(motion: Motion, factor: float, cap_s: float, threads: int = THREADS)
     class Budget(Exception):
         pass
 
+    # L-BFGS-B needs no Hessian: its gradient by casadi's reverse mode of the mapped energy
+    # (cheaper alone than the stage's, which evaluates the blocks it shares with the Hessian)
+    xs, ps = ca.MX.sym("x", stage.n_x), ca.MX.sym("p", stage.n_p)
+    energy = sum(sequence_energy(stage.fns, *stage._split(xs, ps)).values())
+    gradient = ca.Function("energy_gradient", [xs, ps], [energy, ca.gradient(energy, xs)])
+
     def fun(x):
-        f, g = stage.value_and_gradient(x, p)
+        f, g = (np.asarray(v).ravel() for v in gradient(x, p))
+        f = float(f[0])
         trace.append((time.perf_counter() - start, f))
         if trace[-1][0] > budget:
             raise Budget

@@ -43,8 +43,9 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
                      exact: bool = True) -> dict[str, ca.Function]:
     """SX Functions of the Hessian blocks of one window (module docstring):
 
-    frame(q, theta, y, w) -> H (n_q + 8 square); pair(q0, q1, theta) -> H (2 n_q + 8);
-    gravity(theta) -> H (8 x 8); jacobian(q0, q1, q2, theta) -> (y, dy/dx) of the inverse
+    frame(q, theta, y, w) -> (H (n_q + 8 square), gradient, value); pair(q0, q1, theta) ->
+    (H (2 n_q + 8), gradient, value); gravity(theta) -> (H (8 x 8), gradient, value);
+    jacobian(q0, q1, q2, theta) -> (y, dy/dx) of the inverse
     dynamics (29, 29 x (3 n_q + 8)); with ``exact`` also the blocks of Hess(mu . y) that
     :class:`SecondOrder` composes (the costliest by far: built only when asked for):
     dynamics_z(q0, q1, q2, theta) -> (z, dz/dx), dynamics_inner(z, mu) -> (Hess_z(mu . y),
@@ -54,11 +55,14 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
     y, w = ca.SX.sym("y", 3, n_joints), ca.SX.sym("w", n_joints)
     x1 = ca.vertcat(q[0], th)
     e1 = ca.cse(sum(fns.frame(q[0], th, y, w)))
-    frame = ca.Function("frame_hessian", [q[0], th, y, w], [ca.densify(ca.hessian(e1, x1)[0])])
+    h1, g1 = ca.hessian(e1, x1)
+    frame = ca.Function("frame_hessian", [q[0], th, y, w], [ca.densify(h1), ca.densify(g1), e1])
     x2 = ca.vertcat(q[0], q[1], th)
     e2 = ca.cse(fns.pair(q[0], q[1], th))
-    pair = ca.Function("pair_hessian", [q[0], q[1], th], [ca.densify(ca.hessian(e2, x2)[0])])
-    gravity = ca.Function("gravity_hessian", [th], [ca.hessian(fns.gravity(th), th)[0]])
+    h2, g2 = ca.hessian(e2, x2)
+    pair = ca.Function("pair_hessian", [q[0], q[1], th], [ca.densify(h2), ca.densify(g2), e2])
+    hg, gg = ca.hessian(fns.gravity(th), th)
+    gravity = ca.Function("gravity_hessian", [th], [ca.densify(hg), ca.densify(gg), fns.gravity(th)])
     mass = fns.mass
     x3 = ca.vertcat(q[0], q[1], q[2], th)
     out = fns.dynamics(q[0], q[1], q[2], th)

@@ -5,6 +5,8 @@ gradient callback (the last point's gradient kept)."""
 
 from __future__ import annotations
 
+from typing import Callable
+
 import casadi as ca
 import numpy as np
 import scipy.sparse as sp
@@ -58,17 +60,17 @@ class HessianCallback(ca.Callback):
 
 
 class GradientCallback(ca.Callback):
-    """IPOPT's grad_f(x, p) -> (f, df/dx) from ``gradient`` (a casadi Function of the same
-    signature), the last point's result kept: casadi's IPOPT interface asks for the gradient
-    at every iterate twice (IPOPT's own count is half of casadi's: 9 of 19 calls in 8
-    iterations of 0.5 s of the walk), and the stage's monitor a third time; a 4 s clip at
-    120 Hz spends 0.44 s per call. :meth:`value_and_gradient` serves the stage's own calls."""
+    """IPOPT's grad_f(x, p) -> (f, df/dx) from ``evaluate`` (x, p) -> (f, gradient array) on
+    ``n_x`` unknowns and ``n_p`` parameters, the last point's result kept: casadi's IPOPT
+    interface asks for the gradient at every iterate twice (IPOPT's own count is half of
+    casadi's: 9 of 19 calls in 8 iterations of 0.5 s of the walk), and the stage's monitor a
+    third time. :meth:`value_and_gradient` serves the stage's own calls."""
 
-    def __init__(self, gradient: ca.Function):
+    def __init__(self, evaluate: Callable[[np.ndarray, np.ndarray], tuple[float, np.ndarray]], n_x: int, n_p: int):
         ca.Callback.__init__(self)
-        self._gradient = gradient
+        self._evaluate, self._sizes = evaluate, (int(n_x), int(n_p))
         self._key: bytes | None = None
-        self._value, self._grad = 0.0, np.empty(gradient.size1_out(1))
+        self._value, self._grad = 0.0, np.empty(n_x)
         self.construct("smooth_energy_gradient", {})
 
     def get_n_in(self) -> int:
@@ -84,10 +86,10 @@ class GradientCallback(ca.Callback):
         return ("f", "grad_f_x")[i]
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return self._gradient.sparsity_in(i)
+        return ca.Sparsity.dense(self._sizes[i], 1)
 
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return self._gradient.sparsity_out(i)
+        return ca.Sparsity.dense((1, self._sizes[0])[i], 1)
 
     def value_and_gradient(self, x: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
         """(f, gradient) at (x, p): the kept one where (x, p) is the last point asked for,
@@ -95,8 +97,9 @@ class GradientCallback(ca.Callback):
         x, p = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(p, dtype=float)
         key = x.tobytes() + p.tobytes()
         if key != self._key:
-            f, g = self._gradient(x, p)
-            self._value, self._grad = float(f), np.asarray(g).ravel()
+            self._key = None
+            f, g = self._evaluate(x, p)
+            self._value, self._grad = float(f), np.asarray(g, dtype=float).ravel()
             self._key = key
         return self._value, self._grad
 

@@ -43,6 +43,7 @@ import scipy.sparse as sp
 from dynamics.body3d import Body3D
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, SecondOrder, window_functions
+from problems.smooth.blocks import WindowBlocks, multipliers, value_and_gradient
 from problems.smooth.mapped import Mapped
 from problems.smooth.newton import GradientCallback, HessianCallback, newton_decrement, positive_part
 from problems.smooth.stage_monitor import CONVERGED, CONVERGED_GN, HANDOVER, StageMonitor, recorded_interrupts
@@ -138,7 +139,8 @@ class Stage:
         self._terms = ca.Function("terms", [x, p], [terms[k] for k in TERM_NAMES])
         f = sum(terms.values())
         self._hessian = HessianCallback(self, hessian)
-        self._gradient = GradientCallback(ca.Function("energy_gradient", [x, p], [f, ca.gradient(f, x)]))
+        self._blocks = WindowBlocks(self)
+        self._gradient = GradientCallback(lambda x, p: value_and_gradient(self, self._blocks.at(x, p)), self.n_x, self.n_p)
         self._monitor = StageMonitor(self)
         # IPOPT's stops: first-order optimality (tol 1e-8) or its acceptable level, here the
         # energy changing by less than ``tolerance`` at 5 iterations in a row (its dual
@@ -233,35 +235,22 @@ class Stage:
 
     def _assemble(self, x: np.ndarray, p: np.ndarray, mode: str) -> np.ndarray:
         exact = mode != "gauss-newton"
-        n_q, T, J = self.body.n_q, self.T, len(self.names)
-        X = np.asarray(x[: n_q * T], float).reshape(T, n_q)          # C order = casadi n_q x T
-        theta = np.asarray(x[n_q * T:], float)
-        Y = p[: 3 * J * T]                                             # (T, J, 3) = casadi 3 x JT
-        W = p[3 * J * T: 4 * J * T]                                    # (T, J) = casadi J x T
+        n_q, T = self.body.n_q, self.T
+        b = self._blocks.at(x, p)
         a = self.assembly
         store = a.store()
-        (H,) = self._frame_h(X, theta, Y, W)
-        a.add_windows(store, H, 1)
+        a.add_windows(store, b.frame[0], 1)
         diagonal = store[0][:, 0]
         diagonal[:, np.arange(n_q), np.arange(n_q)] += self.fns.pose_curvature
-        (H,) = self._pair_h(X[:-1], X[1:], theta)
-        a.add_windows(store, H, 2)
-        windows = (X[:-2], X[1:-1], X[2:], theta)
-        y, Jt = self._dyn_j(*windows)                     # (T-2, 1, 29), (T-2, k3, 29): J^T
-        y = y[:, 0]
+        a.add_windows(store, b.pair[0], 2)
+        y, Jt = b.y, b.Jt                                 # (T-2, rows), (T-2, k3, rows): J^T
         n_tau = self.fns.dynamics.size1_out(1)
         count = np.full(T - 2, 2.0)
         count[0] = count[-1] = 1.0
         curv = np.tile(self._root_curvature, (T - 2, 1))
         curv[:, :n_tau] = count[:, None]
         if exact:
-            s = y[:, :n_tau]
-            lam = np.zeros_like(s)
-            diff = s[1:] - s[:-1]
-            lam[1:] += diff
-            lam[:-1] -= diff
-            mu = np.concatenate([lam, y[:, n_tau:] * self._root_curvature[n_tau:]], axis=1)
-            inner = self._second_order(windows, theta, mu, mode)
+            inner = self._second_order(b.windows, b.theta, multipliers(y, n_tau, self._root_curvature), mode)
         Jts = Jt[:, :, :n_tau]
         # in chunks of CHUNK windows: the (T-2) k3 x k3 products would be 50-100 MB for 4-8 s
         # at 120 Hz, and adding them from memory made the assembly grow faster than T
@@ -277,7 +266,7 @@ class Stage:
                 cross = np.matmul(Jts[s0:c1], Jts[s0 + 1:c1 + 1].transpose(0, 2, 1), out=self._work["cross"][:c1 - s0])
                 np.negative(cross, out=cross)
                 a.add_cross(store, cross, 3, start=s0)
-        store[2][:] += np.asarray(self._grav_h(theta))
+        store[2][:] += np.asarray(self._grav_h(b.theta)[0])
         return a.nonzeros()
 
     def _exact_blocks(self) -> None:
