@@ -103,8 +103,9 @@ class SecondOrder:
         Hess_x(mu_t . y_t) = Jz_t^T Hess_z(mu_t . y) Jz_t + Hess_x(g_t . Z),
 
     the outer products by numpy, not in the SX graph: the same block composed in SX had
-    12.3 million instructions per window and took 15 s CPU to build (the inner Hessian
-    alone: 4.5 million, 5 s). Called as the mapped Function it replaces:
+    12.3 million instructions per window and all the blocks took 15 s CPU to build, now 8 s
+    (the inner Hessian: 4.5 million instructions; same evaluation time, 85-110 ms per window
+    on the loaded machine). Called as the mapped Function it replaces:
     (q0s, q1s, q2s, theta, mu) -> [(n, k3, k3)]."""
 
     def __init__(self, blocks: dict[str, ca.Function], n: int, threads: int):

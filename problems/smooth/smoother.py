@@ -281,7 +281,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
         q = resample_poses(q, t_prev, t_stage, body.quaternion_offsets)
         built = time.perf_counter()
         # only the last stage's optimum is the result: it alone is certified (the exact blocks
-        # cost 15 s CPU to build per stage); an earlier one stops on its Gauss-Newton decrement
+        # cost 8 s CPU to build per stage); an earlier one stops on its Gauss-Newton decrement
         last = k == len(rates) - 1
         if tilts is None:
             # the start plane (the environment's start, initial_environment), also the tilt prior's centre

@@ -117,7 +117,7 @@ class Stage:
                                                np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2),
                                                # foot residuals (problems.smooth.foot_terms): weight 1
                                                np.ones(0 if self.fns.foot is None else self.fns.foot.size1_out(0))])
-        # the exact blocks (15 s CPU to build) at once for an exact or projected IPOPT Hessian,
+        # the exact blocks (8 s CPU to build) at once for an exact or projected IPOPT Hessian,
         # else on the first certificate (:meth:`_exact_blocks`)
         exact_blocks = hessian != "gauss-newton"
         blocks = window_functions(self.fns, n_q, body.n_v, J, exact=exact_blocks)

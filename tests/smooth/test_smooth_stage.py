@@ -126,7 +126,7 @@ def test_a_converged_stage_stops_on_the_certificate():
     # goes on from there to the certificate
     polished = Stage(body, names, UP, T, 30.0, loose, contact_segments=("l_foot", "r_foot"), max_iterations=2,
                      polish="exact", polish_iterations=58)
-    polished._dyn_h = stage._dyn_h       # the same energy: its exact blocks (15 s to build) shared
+    polished._dyn_h = stage._dyn_h       # the same energy: its exact blocks (8 s CPU to build) shared
     again = polished.solve(start, theta, p, lower, upper)
     assert again.status == CONVERGED and again.success and 2 < again.iterations < 60, (again.status, again.iterations)
     assert again.remaining <= stage.tolerance * max(1.0, sum(again.energy.values()))
