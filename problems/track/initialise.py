@@ -163,7 +163,7 @@ def best_phase(prior: MotionPrior, likelihood: Likelihood, guess: Guess, rng: np
     ``reach_m = 0`` or ``steps = 1``: the candidates at the walking line's point only."""
     if steps < 1 or not reach_m >= 0:
         raise ValueError(f"best_phase needs steps >= 1 and reach_m >= 0, got {steps}, {reach_m}")
-    axis = np.linspace(-reach_m, reach_m, steps) if steps > 1 else np.zeros(1)
+    axis = np.linspace(-reach_m, reach_m, steps) if steps > 1 and reach_m > 0 else np.zeros(1)
     offsets = np.stack(np.meshgrid(axis, axis), -1).reshape(-1, 2)
     shift = np.concatenate([offsets, np.zeros((len(offsets), 1))], axis=1)
     best, best_score = guess, -np.inf

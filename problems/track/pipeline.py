@@ -179,13 +179,12 @@ tracker uses 30 rad/s^2 (sd ~0.4 rad after 1 s, track-priors' value)."""
 _E = 0.125 * 3.141592653589793
 TRACKING_ROWS: Mapping[str, tuple[float, ...]] = MappingProxyType({
     "hip_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "hip_up": (0.5, 50.0, 0.0, 4.0, -_E, _E),
-    "ankle_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "torso_front": (0.5, 50.0, 0.0, 4.0),
-    "stance_knee": (0.75, 20.0, 0.15, 50.0, 0.0, 8 * _E)})
+    "ankle_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "torso_front": (0.5, 50.0, 0.0, 4.0)})
 """Rows (name -> ``DofParams``: alpha, k, rest, sigma rad/s^2, limits rad) replacing Table
 3.1's when tracking: out-of-plane DOFs (hip abduction/rotation, ankle inversion, torso roll)
 sigma 4 not 25-50, k 50, alpha 0.5: a side view barely sees them, and Table 3.1's let them
 wander over +-pi/8, feet and head 10-15 cm along the ray (walk, kinematic, rel 103 / 86 -> 66 /
-57 mm); the walkers' stance knee rests at 0.15 rad, a person's stance flexion (Table 3.1: 0)."""
+57 mm). The stance knee keeps Table 3.1's rest 0 (``TRACKING_THIGH_OFFSET``: 0.15 measured)."""
 
 
 TRACKING_ORIGIN_SD = 0.05
@@ -217,12 +216,12 @@ TRACKING_LEG_LINE = False
 """AW tracker's leg angle = the hip-ankle line (``WalkerPrior.leg_line``, measured there): not used."""
 
 
-TRACKING_THIGH_OFFSET = 0.17
-"""AW tracker's thighs over its walker's legs (rad, ``WalkerPrior.thigh_offset``), with the
-stance knee's rest 0.15 rad (``TRACKING_ROWS``). Keypoints, 300 particles, first 100 frames,
-off -> on, seeds 0 / 1, abs / rel mm: walk 69 / 57 -> 54 / 51, 73 / 54 -> 65 / 52; turning
-156 / 67 -> 80 / 56, 96 / 58 -> 97 / 50 (knee rest 0.25: 86 / 49, 103 / 53, 86 / 52, 133 / 56);
-MAP - truth mean (walk s1, left): thigh -7.5 -> 0.1, knee -10.1 -> 1.6 deg (4 runs: <= 1.6)."""
+TRACKING_THIGH_OFFSET = 0.0
+"""AW tracker's thighs over its walker's legs (rad, ``WalkerPrior.thigh_offset``): measured,
+not used. 0.17 with a stance-knee rest of 0.15 rad removes the MAP's leg-angle bias (walk s1:
+thigh -7.5 -> 0.1, knee -10.1 -> 1.6 deg) and lowers walk / turning (300 p, 100 frames, abs /
+rel mm, seeds 0 / 1: 69 / 57 -> 54 / 51, 73 / 54 -> 65 / 52; 156 / 67 -> 80 / 56, 96 / 58 -> 97 /
+50) but loses the OpenSim walk's leg phase mid-clip (126 / 75 -> 168 / 107, 122 / 53 -> 184 / 108)."""
 
 
 TRACKING_TORSO_COUPLING: Mapping[str, float] = MappingProxyType({"video": 1000.0, "keypoints": 0.0})
