@@ -303,8 +303,9 @@ def markdown(report: dict) -> str:
                   f"{prof['frames']} frames, code {prof['code']}, {prof.get('threads', '?')} thread(s), load "
                   f"{load[0][0]:.1f} -> {load[1][0]:.1f}; stage build {prof['stage_build_s']:.1f} s; "
                   f"{prof['iterations']} Gauss-Newton iterations in {prof['solve_s']:.1f} s ({prof['status']}).", "",
-                  f"- per iteration (wall s): Hessian {per('nlp_hess_l'):.2f}, gradient {per('nlp_grad_f'):.2f} (since "
-                  f"713420f with the per-window blocks it shares with the Hessian, which then only assembles), "
+                  f"- per iteration (wall s): Hessian {per('nlp_hess_l'):.2f}, gradient {per('nlp_grad_f'):.2f}"
+                  + (" (with the per-window blocks it shares with the Hessian, which then only assembles)"
+                     if "exact_blocks_build_s" in prof else "") + ", "
                   f"energy {per('nlp_f'):.2f}, the monitor {per('callback_fun'):.2f}, IPOPT's own (MUMPS, line "
                   f"search; with the end decrement) {own:.2f}",
                   f"- one Gauss-Newton Hessian {prof['hessian_gauss_newton_s']:.2f} s, one exact "
