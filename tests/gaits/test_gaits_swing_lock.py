@@ -165,9 +165,9 @@ def test_found_swing_lock_gait_resimulates_with_its_lock_and_release():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 16 items 2/5: no swing-lock gait at +4.3 deg (results/bench/gaits_swing_lock.md). Committed bounds: 0 of 4 "
-    "tries converge (5 km/h 0.7/0.8 m and 4.5/0.7 from the table's +2.15 optimum: IPOPT at its 40-50 s caps; 5/0.6 "
-    "not even at +2.15); the family's one gait (4/0.8/-4.3) has dK1, kH, dTo on their bounds 0 (multipliers 1.26, "
+    "issue 16 items 2/5: no swing-lock gait at +4.3 deg (results/bench/gaits_swing_lock.md). Committed bounds: 0 of 8 "
+    "tries converge (both sequences at 5 km/h 0.6/0.7/0.8 m and 4.5/0.7 from the table's +2.15 optimum: IPOPT at its "
+    "30-50 s caps); the family's one gait (4/0.8/-4.3) has dK1, kH, dTo on their bounds 0 (multipliers 1.26, "
     "2.88, 0.67) and dies at -3.2 deg. Relaxed bounds: 0 of 4 converge; the relaxed bent-contact optima at +4.3 need "
     "kK1 -9.3/-4.1, dK1 -0.10/-0.09 and press the swing foot onto the ground (clearance multiplier 216/1061) with the "
     "swing knee on its limit (8.5/29) at the legs' passing (bench.gaits_swing_lock --kkt)"))
