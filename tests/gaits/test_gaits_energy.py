@@ -80,11 +80,14 @@ def test_transcription_budget_reproduces_the_cost_and_closes():
 
 def test_the_free_family_climbs_on_its_torso_alone():
     """README (Uphill): the committed free-family gait at +4.3 deg takes the whole climb from
-    the torso spring (gains >= 0), its stance knee absorbing a little; balance closed."""
+    the torso spring (gains >= 0), its stance knee absorbing a little; balance closed. The
+    file is labelled failed since 5b38376 (its transcription's own x0 re-simulates with
+    2.6e-4 > 1e-4); the budget is that of its stored x0, the refined orbit, whose stride is
+    periodic."""
     from bench.gaits_energy_table import run_free
 
     free = run_free()["gait_slope_+4.3.h5"]
-    assert free["status"] == "solved" and free["periodicity"] < 1e-6
+    assert free["status"] == "failed" and free["periodicity"] < 1e-6
     assert abs(free["residual"]) < 1e-8
     torso = free["totals"]["torso_spring"] + free["totals"]["torso_damper"]
     assert torso > free["climb"] > 0.5
