@@ -90,6 +90,6 @@ def value_and_gradient(stage, blocks: SimpleNamespace) -> tuple[float, np.ndarra
     y = blocks.y
     s = y[:, :n_tau]
     value = (float(e1.sum()) + float(e2.sum()) + 0.5 * float(np.sum(fns.pose_curvature * d * d))
-             + 0.5 * float(np.sum((s[1:] - s[:-1]) ** 2)) + 0.5 * float(np.sum(stage._root_curvature[n_tau:] * y[:, n_tau:] ** 2))
-             + float(eg))
+             + 0.5 * float(np.sum((s[1:] - s[:-1]) ** 2))
+             + 0.5 * float(np.sum(stage._root_curvature[n_tau:] * y[:, n_tau:] ** 2)) + float(eg))
     return value, np.concatenate([g.ravel(), g_theta])

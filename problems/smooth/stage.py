@@ -140,7 +140,8 @@ class Stage:
         f = sum(terms.values())
         self._hessian = HessianCallback(self, hessian)
         self._blocks = WindowBlocks(self)
-        self._gradient = GradientCallback(lambda x, p: value_and_gradient(self, self._blocks.at(x, p)), self.n_x, self.n_p)
+        self._gradient = GradientCallback(lambda x, p: value_and_gradient(self, self._blocks.at(x, p)),
+                                          self.n_x, self.n_p)
         self._monitor = StageMonitor(self)
         # IPOPT's stops: first-order optimality (tol 1e-8) or its acceptable level, here the
         # energy changing by less than ``tolerance`` at 5 iterations in a row (its dual
