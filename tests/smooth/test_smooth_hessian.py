@@ -17,7 +17,8 @@ from problems.smooth.energy import sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
 from problems.smooth.mapped import Mapped
 from problems.smooth.stage import Stage, newton_decrement
-from problems.smooth.weights import Weights
+from problems.smooth.foot_terms import FootTerms
+from problems.smooth.weights import ContactConstants, Weights
 
 UP = np.array([0.0, 0.0, 1.0])
 NAMES = ("pelvis", "l_knee", "r_ankle", "l_toe")
@@ -70,6 +71,26 @@ def test_gauss_newton_hessian_is_casadis(body, stage, window_case):
     windows = (X[:-2], X[1:-1], X[2:], x[T * body.n_q:])
     assert stage.threads == 2
     assert all(np.array_equal(a, b) for a, b in zip(serial(*windows), stage._dyn_j(*windows)))
+
+
+def test_assembled_gradient_is_casadis(body, stage, window_case):
+    """The gradient and value the stage gives IPOPT (assembled from the per-window blocks it
+    shares with the Hessian: :mod:`problems.smooth.blocks`) against CasADi's reverse mode of
+    the whole energy, on this module's stage (no support or foot terms) and on a pelvis-relative
+    one with the foot terms and the tilt prior (every term of the energy nonzero)."""
+    relative = Stage(body, NAMES, UP, 5, 30.0, Weights(a_support=100.0, sigma_tilt=0.01), root_relative=True,
+                     contact=ContactConstants(foot=FootTerms()), contact_segments=("l_foot", "r_foot"), threads=1,
+                     tilt_prior=(0.01, -0.02), certify=False, polish=None)
+    for st in (stage, relative):
+        x, p = window_case(st, body, THETA, seed=5)
+        xs, ps, terms = _casadi_terms(st)
+        zero = {k for k, v in terms.items() if float(ca.Function("e", [xs, ps], [v])(x, p)) == 0}
+        assert zero == ({"support", "foot", "force_smooth"} if st is stage else set())
+        f = sum(terms.values())
+        value, gradient = (np.asarray(v).ravel() for v in ca.Function("g", [xs, ps], [f, ca.gradient(f, xs)])(x, p))
+        f_stage, g_stage = st.value_and_gradient(x, p)
+        assert f_stage == pytest.approx(float(value[0]), rel=1e-13)
+        assert np.abs(g_stage - gradient).max() <= 1e-12 * np.abs(gradient).max()
 
 
 def test_remaining_decrease_is_the_dense_newton_decrement(body, stage, window_case, monkeypatch):
