@@ -15,8 +15,9 @@ start pose, annealed update with one sweep per stage, no look-ahead) and records
   and of the truth's pose seen through the tracker's body (the truth's joints of the
   tracker's joint names, the flow term from the truth's previous frame). The MAP path and
   the truth are scored together in one call (the same part weights);
-* the effective sample size, the fraction of fallen walkers and the weighted set's fraction
-  with the left leg in stance; and over the run, the heel strikes of the MAP path and of the
+* the effective sample size, the fraction of fallen walkers, the weighted set's fraction
+  with the left leg in stance, and the MAP pelvis's error in the camera frame (mm: image
+  right, image down, depth along the optical axis); and over the run, the heel strikes of the MAP path and of the
   truth (:func:`heel_strikes`): where a lost track's gait timing left the truth's.
 
 If the truth's log-likelihood exceeds the best particle's on most frames, the likelihood
@@ -160,7 +161,7 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
     out: dict[str, list] = {key: [] for key in (
         "map_heading_err_deg", "propagated_mean_deg", "propagated_sd_deg", "weighted_mean_deg", "weighted_sd_deg",
         "plane_err_deg", "torso_up_err_deg", "best_particle_loglik", "map_loglik", "truth_loglik", "ess",
-        "fallen_fraction", "stance_left_fraction")}
+        "fallen_fraction", "stance_left_fraction", "pelvis_err_camera_mm")}
     lik = obs.likelihood
     for k in range(frames):
         rec = model.records[k]
@@ -178,6 +179,8 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
         out["ess"].append(float(result.ess[k]))
         out["fallen_fraction"].append(model.fallen_fraction.get(k))
         out["stance_left_fraction"].append(rec.get("stance_left"))
+        pelvis = names.index("pelvis")
+        out["pelvis_err_camera_mm"].append((1000 * obs.camera.R @ (path[k, pelvis] - truth[k, pelvis])).tolist())
         previous = None if k == 0 else np.stack([path[k - 1], truth[k - 1]])
         ll = lik.log_likelihood(k, np.stack([path[k], truth[k]]), names, previous=previous)
         out["map_loglik"].append(float(ll[0]))
