@@ -29,9 +29,9 @@ def test_committed_video_cases_are_complete() -> None:
 
 
 @pytest.mark.xfail(strict=True, reason="item 6 video targets 70 / 120 mm (rel / abs) not met: results/track/"
-                                       "video-8f90df8 (100 particles, seed 0) rel / abs mm AW walk 381 / 1026 "
-                                       "(lost at frame 110), OpenSim 430 / 688, turning 483 / 2378 (lost at 54); "
-                                       "kinematic 267 / 868, 526 / 861, 208 / 554")
+                                       "video-6991a92 (100 particles, seed 0) rel / abs mm AW walk 71 / 275, "
+                                       "OpenSim 160 / 306, turning 282 / 1969 (lost at frame 151); kinematic "
+                                       "265 / 830, 208 / 343, 135 / 374")
 def test_video_targets() -> None:
     rel_target, abs_target = TARGETS_MM["video"]
     misses = [(c["clip"], c["prior"], round(c["rel_mm"]), round(c["abs_mm"])) for c in _cases()
