@@ -12,6 +12,11 @@ OpenCV's vtest.avi (768x576, 10 Hz, no ground truth). Steps, all reproducible:
 3. Overlap: per frame, the fraction of the projected MAP body's pixels that the background
    model marks as foreground (``background.foreground_overlap``; the background model of
    25 frames spread over the video), written as overlap.csv and a figure.
+4. Where the track leaves him (``problems.track.video_follow``): his foreground blob followed
+   from the start box without the tracker, per frame the projected MAP pelvis's offset from
+   its centroid (px), the MAP ground speed, ESS and fallen fraction (follow.csv); in
+   summary.json the first frame the offset exceeds ``LEFT_PX`` and the largest one-frame
+   drop of the MAP pelvis in the image.
 """
 
 from __future__ import annotations
@@ -34,6 +39,9 @@ PEOPLE = ((268, 307, 267, 220), (516, 231, 515, 157), (660, 318, 661, 241),
 """(foot x, foot y, head x, head y) px of six upright people (frames 0 and 100)."""
 START_BOX = (235, 205, 305, 325)
 FRAMES = 60
+LEFT_PX = 20.0
+"""Offset (px) of the MAP pelvis from the person's blob centroid counted as leaving him (~0.4 m
+at his 34 m)."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -86,8 +94,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     picks = np.unique(np.linspace(0, video.n_frames - 1, 25).astype(int))
     background = BackgroundModel.fit([video[int(k)].copy() for k in picks])
     body = BodyShape(motion.names, height_m=1.75)
-    overlap = [foreground_overlap(background.foreground_mask(video[k]), camera, body, motion.positions[k],
-                                  motion.names) for k in range(motion.positions.shape[0])]
+    masks = [background.foreground_mask(video[k]) for k in range(motion.positions.shape[0])]
+    overlap = [foreground_overlap(mask, camera, body, X, motion.names) for mask, X in zip(masks, motion.positions)]
+    follow = _follow(out, masks, camera, motion, track)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["frame", "time_s", "foreground_overlap"])
@@ -106,12 +115,41 @@ def main(argv: Sequence[str] | None = None) -> int:
                "overlap_first_second": float(np.nanmean(overlap[:int(round(motion.fps))])),
                "frames_over_half": int(np.sum(np.asarray(overlap) > 0.5)), "particles": args.particles,
                "moves": args.moves,
-               "prior": args.prior, "start_box": START_BOX, "track_exit_code": code}
+               "prior": args.prior, "start_box": START_BOX, "track_exit_code": code, **follow}
     with atomic_path(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=1))
     print(f"overlap: mean {summary['overlap_mean']:.2f}, median {summary['overlap_median']:.2f}, "
           f"{summary['frames_over_half']}/{len(overlap)} frames > 0.5")
     return 0
+
+
+def _follow(out: Path, masks, camera, motion, track: Path) -> dict:
+    """Step 4: follow.csv and the summary's numbers of where the MAP body leaves the person."""
+    import h5py
+
+    from problems.track.video_follow import follow_blob, follow_table
+
+    with h5py.File(track, "r") as f:
+        ess, fallen = f["track/ess"][()], f["track/fallen_fraction"][()]
+    try:
+        blob = follow_blob(masks, START_BOX)
+    except ValueError as e:  # no person in the start box: nothing to compare with
+        return {"follow_error": str(e)}
+    table = follow_table(camera, motion.positions, motion.names, motion.fps, blob, ess, fallen)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["frame", *table])
+    for k in range(len(masks)):
+        w.writerow([k, *(f"{table[key][k]:.4g}" for key in table)])
+    with atomic_path(out / "follow.csv") as tmp:
+        tmp.write_text(buf.getvalue())
+    offset = np.hypot(table["offset_u_px"], table["offset_v_px"])
+    left = np.flatnonzero(offset > LEFT_PX)
+    drop = np.diff(table["pelvis_v_px"])  # image v grows downwards: a falling pelvis
+    return {"offset_px_first_second": float(np.nanmean(offset[:int(round(motion.fps))])),
+            "first_frame_offset_over_left_px": int(left[0]) if left.size else None, "left_px": LEFT_PX,
+            "largest_pelvis_drop_px": float(np.nanmax(drop)), "largest_pelvis_drop_frame": int(np.nanargmax(drop)) + 1,
+            "first_frame_all_fallen": int(np.flatnonzero(fallen >= 1)[0]) if np.any(fallen >= 1) else None}
 
 
 if __name__ == "__main__":

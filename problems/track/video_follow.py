@@ -1,0 +1,64 @@
+"""Where a real-video track leaves its person (issue 13 item 8): the tracked person's image
+position taken from the foreground mask alone, against the MAP body's.
+
+:func:`follow_blob` follows one foreground blob from a start box: per frame the connected
+component (8-connected, at least ``min_area`` px) whose centroid is nearest the previous
+centroid within ``reach_px`` (else the person is "not found" that frame and the search goes
+on from the last centroid). It knows nothing of the tracker, so the offset of the projected
+MAP pelvis from the blob's centroid, the MAP ground speed and the filter's ESS and fallen
+fraction (``track.h5``) tell frame by frame when and how the track leaves him
+(:func:`follow_table`). Pixels (u right, v down), metres, seconds.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+from problems.track.camera import Camera
+
+
+def follow_blob(masks: Sequence[np.ndarray], box: tuple[int, int, int, int], min_area: int = 150,
+                reach_px: float = 40.0) -> np.ndarray:
+    """(T, 2) centroids (u, v) px of the blob followed from the largest component inside
+    ``box`` (u0, v0, u1, v1) px on frame 0; NaN on frames where no component is near."""
+    out = np.full((len(masks), 2), np.nan)
+    last = None
+    for k, mask in enumerate(masks):
+        n, _, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+        big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_area]
+        if last is None:
+            u0, v0, u1, v1 = box
+            inside = [i for i in big if u0 <= centroids[i, 0] <= u1 and v0 <= centroids[i, 1] <= v1]
+            if not inside:
+                raise ValueError(f"no foreground blob of >= {min_area} px inside the start box {box}")
+            pick = max(inside, key=lambda i: stats[i, cv2.CC_STAT_AREA])
+        else:
+            d = [float(np.hypot(*(centroids[i] - last))) for i in big]
+            if not d or min(d) > reach_px:
+                continue
+            pick = big[int(np.argmin(d))]
+        last = centroids[pick].astype(float)
+        out[k] = last
+    return out
+
+
+def follow_table(camera: Camera, positions: np.ndarray, names: Sequence[str], fps: float, blob: np.ndarray,
+                 ess: np.ndarray | None = None, fallen: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Per frame: the projected MAP pelvis (u, v) px, its offset from the blob centroid (du, dv)
+    px, the MAP pelvis's ground speed (m/s, central differences) and heading of travel (deg ccw
+    from world x), and the filter's ESS and fallen fraction when given."""
+    pelvis = np.asarray(positions, float)[:, list(names).index("pelvis")]
+    uv = camera.project(pelvis)
+    velocity = np.gradient(pelvis[:, :2], 1.0 / fps, axis=0)
+    table = {"pelvis_u_px": uv[:, 0], "pelvis_v_px": uv[:, 1], "blob_u_px": blob[:, 0], "blob_v_px": blob[:, 1],
+             "offset_u_px": uv[:, 0] - blob[:, 0], "offset_v_px": uv[:, 1] - blob[:, 1],
+             "ground_speed_m_s": np.hypot(velocity[:, 0], velocity[:, 1]),
+             "travel_deg": np.degrees(np.arctan2(velocity[:, 1], velocity[:, 0]))}
+    if ess is not None:
+        table["ess"] = np.asarray(ess, float)
+    if fallen is not None:
+        table["fallen_fraction"] = np.asarray(fallen, float)
+    return table

@@ -1,0 +1,48 @@
+"""The person's blob followed without the tracker (problems.track.video_follow): it stays on
+the person through a passer-by and a missing frame, and the MAP pelvis's offset from it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from problems.track.camera import look_at
+from problems.track.video_follow import follow_blob, follow_table
+
+
+def _masks():
+    """A 20 x 40 px person moving 5 px right per frame from u = 100, a larger passer-by
+    crossing from the right 60 px away, and frame 3 empty."""
+    out = []
+    for k in range(6):
+        m = np.zeros((200, 400), bool)
+        if k != 3:
+            u = 100 + 5 * k
+            m[80:120, u - 10:u + 10] = True  # centroid (u - 0.5, 99.5)
+        v = 300 - 20 * k
+        m[60:140, v - 20:v + 20] = True  # the passer-by, 4x larger, never nearer than 60 px
+        out.append(m)
+    return out
+
+
+def test_follow_blob_stays_on_the_person():
+    blob = follow_blob(_masks(), (80, 60, 130, 140))
+    expected = np.array([[100 + 5 * k - 0.5, 99.5] for k in range(6)])
+    expected[3] = np.nan
+    np.testing.assert_allclose(blob, expected, atol=1e-9)
+    with pytest.raises(ValueError, match="start box"):
+        follow_blob(_masks(), (0, 0, 50, 50))
+
+
+def test_follow_table_offsets_and_speed():
+    cam = look_at([0.0, -10.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], 500.0, (400, 200))
+    T, fps = 5, 10.0
+    pelvis = np.stack([np.array([0.12 * k, 0.0, 1.0]) for k in range(T)])  # 1.2 m/s along world x
+    positions = np.stack([pelvis, pelvis + [0, 0, 0.5]], axis=1)
+    uv = cam.project(pelvis)
+    blob = uv + [3.0, -4.0]
+    t = follow_table(cam, positions, ["pelvis", "neck"], fps, blob, ess=np.full(T, 7.0), fallen=np.zeros(T))
+    np.testing.assert_allclose(np.hypot(t["offset_u_px"], t["offset_v_px"]), 5.0, atol=1e-9)
+    np.testing.assert_allclose(t["ground_speed_m_s"], 1.2, atol=1e-9)
+    np.testing.assert_allclose(t["travel_deg"], 0.0, atol=1e-9)
+    assert t["ess"][0] == 7.0 and t["fallen_fraction"][0] == 0.0
