@@ -15,7 +15,7 @@ evaluation for 40 frames. Here the same matrix is built window by window:
   with J_t = dy_t/dx_t and mu_t = (Q y)_t. The last term, the only one that needs second
   derivatives of the inverse dynamics, is computed through (q_t, v_t, vdot_t, theta),
   where the dynamics are linear in vdot (chain rule with the velocity differences); the
-  Gauss-Newton Hessian leaves it out and needs only J_t (a Function a quarter the size);
+  Gauss-Newton Hessian leaves it out and needs only J_t, also through z (dy/dz dz/dx);
 * the gravity term: 8 x 8.
 
 Each expression is reduced by common-subexpression elimination (``ca.cse``) before it is
@@ -45,11 +45,11 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
 
     frame(q, theta, y, w) -> (H (n_q + 8 square), gradient, value); pair(q0, q1, theta) ->
     (H (2 n_q + 8), gradient, value); gravity(theta) -> (H (8 x 8), gradient, value);
-    jacobian(q0, q1, q2, theta) -> (y, dy/dx) of the inverse
-    dynamics (29, 29 x (3 n_q + 8)); with ``exact`` also the blocks of Hess(mu . y) that
-    :class:`SecondOrder` composes (the costliest by far: built only when asked for):
-    dynamics_z(q0, q1, q2, theta) -> (z, dz/dx), dynamics_inner(z, mu) -> (Hess_z(mu . y),
-    grad_z(mu . y)), dynamics_chain(q0, q1, q2, theta, g) -> Hess_x(g . z)."""
+    dynamics_z(q0, q1, q2, theta) -> (z, dz/dx) and jacobian_z(z) -> (y, dy/dz) of the stacked
+    inverse-dynamics residual, which :class:`Jacobian` composes; with ``exact`` also the
+    blocks of Hess(mu . y) that :class:`SecondOrder` composes (the costliest by far: built
+    only when asked for): dynamics_inner(z, mu) -> (Hess_z(mu . y), grad_z(mu . y)),
+    dynamics_chain(q0, q1, q2, theta, g) -> Hess_x(g . z)."""
     th = ca.SX.sym("theta", N_THETA)
     q = [ca.SX.sym(f"q{i}", n_q) for i in range(3)]
     y, w = ca.SX.sym("y", 3, n_joints), ca.SX.sym("w", n_joints)
@@ -65,34 +65,52 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
     gravity = ca.Function("gravity_hessian", [th], [ca.densify(hg), ca.densify(gg), fns.gravity(th)])
     mass = fns.mass
     x3 = ca.vertcat(q[0], q[1], q[2], th)
-    out = fns.dynamics(q[0], q[1], q[2], th)
-    # the load-weighted foot residuals (problems.smooth.foot_terms) join the stacked residual
-    extra = [fns.foot(q[0], q[1], q[2], th)] if fns.foot is not None else []
-    y_x = ca.cse(ca.vertcat(out[1], out[3] / mass, out[4] / mass, *extra))
-    blocks = {"frame": frame, "pair": pair, "gravity": gravity,
-              # forward mode, one direction per unknown: 460 000 SX operations against the
-              # 600 000 of ca.jacobian's choice (same numbers to rounding)
-              "jacobian": ca.Function("dynamics_jacobian", [q[0], q[1], q[2], th],
-                                      [y_x, ca.densify(ca.jtimes(y_x, x3, ca.DM.eye(x3.shape[0])))])}
-    if not exact:
-        return blocks
-    # inverse dynamics through z = (q_t, v_t, vdot_t, theta)
+    # the inverse dynamics through z = (q_t, v_t, vdot_t, theta): y = y(z(x)), dy/dx = dy/dz dz/dx
+    # (forward mode in z, one direction per element: 825 000 instructions against 926 000 in x,
+    # 11 % faster; the product dy/dz dz/dx by numpy: :class:`Jacobian`)
     qz, vz, az = ca.SX.sym("q", n_q), ca.SX.sym("v", n_v), ca.SX.sym("vdot", n_v)
     z = ca.vertcat(qz, vz, az, th)
     _, tau_s, _, rf, rt, _ = fns.inverse(qz, vz, az, th)
+    # the load-weighted foot residuals (problems.smooth.foot_terms) join the stacked residual
     yz = ca.vertcat(tau_s, rf / mass, rt / mass, *([fns.foot_inverse(qz, vz, az, th)] if fns.foot is not None else []))
+    y_c = ca.cse(yz)
+    v0 = fns.velocity(q[0], q[1], fns.dt)
+    v1 = fns.velocity(q[1], q[2], fns.dt)
+    Z = ca.vertcat(q[0], v0, (v1 - v0) / fns.dt, th)
+    blocks = {"frame": frame, "pair": pair, "gravity": gravity,
+              "dynamics_z": ca.Function("dynamics_z", [q[0], q[1], q[2], th], [Z, ca.densify(ca.jacobian(Z, x3))]),
+              "jacobian_z": ca.Function("dynamics_jacobian_z", [z], [y_c, ca.densify(
+                  ca.jtimes(y_c, z, ca.DM.eye(z.shape[0])))])}
+    if not exact:
+        return blocks
     mu = ca.SX.sym("mu", yz.shape[0])
     lin = ca.dot(mu, yz)
     blocks["dynamics_inner"] = ca.Function("dynamics_inner", [z, mu],
                                            [ca.densify(ca.hessian(lin, z)[0]), ca.densify(ca.gradient(lin, z))])
-    v0 = fns.velocity(q[0], q[1], fns.dt)
-    v1 = fns.velocity(q[1], q[2], fns.dt)
-    Z = ca.vertcat(q[0], v0, (v1 - v0) / fns.dt, th)
-    blocks["dynamics_z"] = ca.Function("dynamics_z", [q[0], q[1], q[2], th], [Z, ca.densify(ca.jacobian(Z, x3))])
     mu_z = ca.SX.sym("mu_z", Z.shape[0])
     blocks["dynamics_chain"] = ca.Function("dynamics_chain", [q[0], q[1], q[2], th, mu_z],
                                            [ca.densify(ca.hessian(ca.dot(mu_z, Z), x3)[0])])
     return blocks
+
+
+class Jacobian:
+    """(y_t, J_t^T) of every window t of ``n``: the stacked inverse-dynamics residual and its
+    Jacobian in x_t = (q_t, q_t+1, q_t+2, theta), J_t = dy/dz dz/dx_t (:func:`window_functions`'
+    dynamics_z and jacobian_z), on ``threads`` threads; called as a mapped Function would be:
+    (q0s, q1s, q2s, theta) -> [y (n, 1, rows), J^T (n, k3, rows)]."""
+
+    def __init__(self, blocks: dict[str, ca.Function], n: int, threads: int):
+        from problems.smooth.mapped import Mapped
+        self._z = Mapped(blocks["dynamics_z"], n, threads, shared=(3,))
+        self._y = Mapped(blocks["jacobian_z"], n, threads)
+        self._out = None
+
+    def __call__(self, q0, q1, q2, theta) -> list[np.ndarray]:
+        Z, JzxT = self._z(q0, q1, q2, theta)                # (n, 1, nz), (n, k3, nz): (dz/dx)^T
+        y, JzT = self._y(Z[:, 0])                           # (n, 1, rows), (n, nz, rows): (dy/dz)^T
+        if self._out is None:
+            self._out = np.empty((JzxT.shape[0], JzxT.shape[1], JzT.shape[2]))
+        return [y, np.matmul(JzxT, JzT, out=self._out)]
 
 
 class SecondOrder:

@@ -42,7 +42,7 @@ import scipy.sparse as sp
 
 from dynamics.body3d import Body3D
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
-from problems.smooth.hessian import N_THETA, HessianAssembly, SecondOrder, window_functions
+from problems.smooth.hessian import N_THETA, HessianAssembly, Jacobian, SecondOrder, window_functions
 from problems.smooth.blocks import WindowBlocks, multipliers, value_and_gradient
 from problems.smooth.mapped import Mapped
 from problems.smooth.newton import GradientCallback, HessianCallback, newton_decrement, positive_part
@@ -124,7 +124,7 @@ class Stage:
         self.threads = int(threads)
         self._frame_h = Mapped(blocks["frame"], T, self.threads, shared=(1,))
         self._pair_h = Mapped(blocks["pair"], T - 1, self.threads, shared=(2,))
-        self._dyn_j = Mapped(blocks["jacobian"], T - 2, self.threads, shared=(3,))
+        self._dyn_j = Jacobian(blocks, T - 2, self.threads)
         if exact_blocks:
             self._dyn_h = SecondOrder(blocks, T - 2, self.threads)
         self._inner: tuple[bytes, np.ndarray] | None = None   # the last (x, p) key and its second-order blocks

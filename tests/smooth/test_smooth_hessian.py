@@ -14,8 +14,7 @@ import scipy.sparse as sp
 from dynamics.body3d import Body3D
 from dynamics.body3d.params import BodyParams
 from problems.smooth.energy import sequence_energy
-from problems.smooth.hessian import N_THETA, HessianAssembly, window_functions
-from problems.smooth.mapped import Mapped
+from problems.smooth.hessian import N_THETA, HessianAssembly, Jacobian, window_functions
 from problems.smooth.stage import Stage, newton_decrement
 from problems.smooth.foot_terms import FootTerms
 from problems.smooth.weights import ContactConstants, Weights
@@ -65,8 +64,7 @@ def test_gauss_newton_hessian_is_casadis(body, stage, window_case):
     reference = np.asarray(ca.Function("h", [xs, ps], [ca.hessian(rest, xs)[0] + ca.mtimes(Jr.T, Jr)])(x, p))
     H = stage.hessian_dense(x, p)
     assert _relative_error(H, reference) <= 1e-10
-    serial = Mapped(window_functions(stage.fns, body.n_q, body.n_v, len(NAMES), exact=False)["jacobian"], T - 2,
-                    threads=1, shared=(3,))
+    serial = Jacobian(window_functions(stage.fns, body.n_q, body.n_v, len(NAMES), exact=False), T - 2, threads=1)
     X = x[: T * body.n_q].reshape(T, body.n_q)
     windows = (X[:-2], X[1:-1], X[2:], x[T * body.n_q:])
     assert stage.threads == 2
