@@ -184,7 +184,7 @@ TRACKING_ROWS: Mapping[str, tuple[float, ...]] = MappingProxyType({
 3.1's when tracking: out-of-plane DOFs (hip abduction/rotation, ankle inversion, torso roll)
 sigma 4 not 25-50, k 50, alpha 0.5: a side view barely sees them, and Table 3.1's let them
 wander over +-pi/8, feet and head 10-15 cm along the ray (walk, kinematic, rel 103 / 86 -> 66 /
-57 mm). The stance knee keeps Table 3.1's rest 0 (``TRACKING_THIGH_OFFSET``: 0.15 measured)."""
+57 mm). The AW stance knee's rest is set by likelihood (``TRACKING_LEG_FIX``)."""
 
 
 TRACKING_ORIGIN_SD = 0.05
@@ -207,21 +207,20 @@ TRACKING_PHASE_SD = 0.2
 walk was lost at 3.0 s (seed 0): its MAP's heel strikes drifted early (frames 50, 61, 68 vs
 the truth's 53, 72, 91), then no walker's swing reached its strike and all fell on one frame
 (ESS 150-300 of 300 to the end): the phase moved only through the controls and the angle
-diffusion. 100 frames, 300 particles, seeds 0 / 1 / 2, abs / rel mm, 0 -> 0.2: walk 251 / 154
-(lost) -> 69 / 57, 124 / 59 -> 73 / 54, 93 / 62 -> 89 / 59; turning 142 / 68 -> 156 / 67, 150 /
-57 -> 96 / 58, 152 / 91 -> 120 / 57. Whole clips: results/track/fdf42d7."""
+diffusion. 100 frames, 300 p, seeds 0 / 1 / 2, abs / rel mm, 0 -> 0.2: walk 251 / 154 (lost) ->
+69 / 57, 124 / 59 -> 73 / 54, 93 / 62 -> 89 / 59; turning 142 / 68 -> 156 / 67, 150 / 57 -> 96 / 58,
+152 / 91 -> 120 / 57. Whole clips: results/track/fdf42d7."""
 
 
 TRACKING_LEG_LINE = False
 """AW tracker's leg angle = the hip-ankle line (``WalkerPrior.leg_line``, measured there): not used."""
-
-
-TRACKING_THIGH_OFFSET = 0.0
-"""AW tracker's thighs over its walker's legs (rad, ``WalkerPrior.thigh_offset``): measured,
-not used. 0.17 with a stance-knee rest of 0.15 rad removes the MAP's leg-angle bias (walk s1:
-thigh -7.5 -> 0.1, knee -10.1 -> 1.6 deg) and lowers walk / turning (300 p, 100 frames, abs /
-rel mm, seeds 0 / 1: 69 / 57 -> 54 / 51, 73 / 54 -> 65 / 52; 156 / 67 -> 80 / 56, 96 / 58 -> 97 /
-50) but loses the OpenSim walk's leg phase mid-clip (126 / 75 -> 168 / 107, 122 / 53 -> 184 / 108)."""
+TRACKING_LEG_FIX: Mapping[str, tuple[float, float]] = MappingProxyType({"video": (0.17, 0.15), "keypoints": (0.0, 0.0)})
+"""(thigh offset rad: ``WalkerPrior.thigh_offset``, stance-knee rest rad) of the AW tracker by
+likelihood: a tracking-prior calibration, not Table 3.1 (rest 0): a person's thighs sit ~10 deg
+forward of a straight walker's legs. Keypoints (300 p, 100 frames, abs / rel mm, off -> on, s0 /
+s1): walk 69 / 57 -> 54 / 51, 73 / 54 -> 65 / 52; turning 156 / 67 -> 80 / 56, 96 / 58 -> 97 / 50;
+OpenSim 126 / 75 -> 168 / 107, 122 / 53 -> 184 / 108 (leg phase lost mid-clip): off. Video (track-
+video, 100 p, 60 frames, on / off): walk 169 / 68 vs 371 / 209, turning 214 / 73 vs 657 / 189: on."""
 
 
 TRACKING_TORSO_COUPLING: Mapping[str, float] = MappingProxyType({"video": 1000.0, "keypoints": 0.0})
@@ -241,7 +240,7 @@ def make_prior(name: str, fps: float, height_m: float | None = None,
     kinematic prior starts from an AW initial set of the same body); ``dims``
     (``body_pose.BodyDimensions``): the 3D body's segment lengths (default: de Leva
     fractions of the stature; ``body_fit.keypoint_body`` fits them to keypoints);
-    ``likelihood`` ("keypoints" or "video"): the walkers' ``TRACKING_TORSO_COUPLING``."""
+    ``likelihood`` ("keypoints" or "video"): the walkers' ``TRACKING_TORSO_COUPLING``, ``TRACKING_LEG_FIX``."""
     from problems.track.priors.dofs3d import DofParams
 
     if likelihood not in TRACKING_TORSO_COUPLING:
@@ -250,10 +249,12 @@ def make_prior(name: str, fps: float, height_m: float | None = None,
     rows = {"torso_up": DofParams(*TRACKING_HEADING_ROW), **{k: DofParams(*v) for k, v in TRACKING_ROWS.items()}}
     if name == "anthropomorphic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
-        prior = AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)
+        offset, knee = TRACKING_LEG_FIX[likelihood]
+        knee_row = DofParams(0.75, 20.0, knee, 50.0, 0.0, 8 * _E)  # Table 3.1's stance knee, rest ``knee``
+        prior = AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows={**rows, "stance_knee": knee_row}, dims=dims)
         prior.origin_sd = TRACKING_ORIGIN_SD
         prior.torso_coupling = TRACKING_TORSO_COUPLING[likelihood]
-        prior.leg_line, prior.phase_sd, prior.thigh_offset = TRACKING_LEG_LINE, TRACKING_PHASE_SD, TRACKING_THIGH_OFFSET
+        prior.leg_line, prior.phase_sd, prior.thigh_offset = TRACKING_LEG_LINE, TRACKING_PHASE_SD, offset
         prior.angle_sd = TRACKING_ANGLE_SD * 30.0 / fps
         return prior, {}
     if name == "kneed":

@@ -196,3 +196,15 @@ def test_walker_moves_keep_the_torso_coupling_transition() -> None:
     assert rate > 0.05 and alpha == 0.75
     assert abs(values.mean() - mean) < 5 * sd / np.sqrt(n)
     assert abs(values.std() - sd) < 5 * sd / np.sqrt(2 * n)
+
+
+def test_aw_leg_fix_by_likelihood() -> None:
+    """``pipeline.TRACKING_LEG_FIX``: video tracks with the thighs 0.17 rad forward and the
+    stance knee resting at 0.15 rad; keypoints keep Table 3.1's walker (offset 0, rest 0)."""
+    from problems.track.pipeline import TRACKING_LEG_FIX
+    from problems.track.priors.dofs3d import STANCE_KNEE
+
+    assert dict(TRACKING_LEG_FIX) == {"video": (0.17, 0.15), "keypoints": (0.0, 0.0)}
+    keypoints, video = (make_prior("anthropomorphic", 30.0, 1.7, likelihood=k)[0] for k in ("keypoints", "video"))
+    assert keypoints.thigh_offset == 0.0 and keypoints.rows["stance_knee"] == STANCE_KNEE
+    assert video.thigh_offset == 0.17 and video.rows["stance_knee"].rest == 0.15

@@ -92,7 +92,7 @@ class WalkerPrior:
     person's thighs sit forward of it on average (walking, thigh to vertical: about +25 deg at
     heel strike, -10 to -15 deg at toe-off; the renders' truth: stance / swing thigh means
     +8.8 / +10.9 deg, the tracker's walker ~0) because the flexed knee puts the foot behind
-    the thigh's line. The tracker sets it (``pipeline.TRACKING_THIGH_OFFSET``)."""
+    the thigh's line. The tracker sets it by likelihood (``pipeline.TRACKING_LEG_FIX``)."""
     torso_coupling: float = 0.0
     """Spring (1/s^2) of the torso heading (DOF torso_up) towards the walker's plane heading
     (``WalkerState.heading`` of the state stepped from) in its (3.17) row (0: the row as
