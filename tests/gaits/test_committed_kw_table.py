@@ -10,19 +10,23 @@ from pathlib import Path
 
 import pytest
 
-TABLE = Path(__file__).resolve().parents[2] / "results" / "gaits" / "kneed" / "table.csv"
+GAITS = Path(__file__).resolve().parents[2] / "results" / "gaits"
+TABLE = GAITS / "kneed" / "table.csv"
+RUN = GAITS / "runs" / "kneed_f088345" / "table.csv"
+"""The labelled from-scratch run at the table code version f088345 (not the committed table)."""
 GRID_POINTS = 9 * 6 * 5
 
 
-def _rows() -> list[dict]:
-    if not TABLE.exists():
-        pytest.skip("no committed KW table")
-    with open(TABLE, newline="") as fh:
+def _rows(table: Path = TABLE) -> list[dict]:
+    if not table.exists():
+        pytest.skip(f"no {table}")
+    with open(table, newline="") as fh:
         return list(csv.DictReader(fh))
 
 
-def test_solved_rows_pass_both_gates_and_failed_rows_carry_evidence():
-    rows = _rows()
+@pytest.mark.parametrize("table", [TABLE, RUN], ids=["kneed", "run-f088345"])
+def test_solved_rows_pass_both_gates_and_failed_rows_carry_evidence(table):
+    rows = _rows(table)
     solved = [r for r in rows if r["status"] == "solved"]
     assert solved
     for r in solved:
@@ -34,14 +38,27 @@ def test_solved_rows_pass_both_gates_and_failed_rows_carry_evidence():
             assert r["reason"] and r["evidence"], (r["speed_kmh"], r["step_length_m"], r["slope_deg"])
 
 
+SETTINGS = ("method", "intervals", "knee_sequence_setting", "max_iter", "max_point_s", "ipopt_tol",
+            "ipopt_constraint_tol", "resim_tol", "target_rtol", "package_version", "control_bounds")
+
+
 def test_every_row_was_computed_with_the_same_settings():
     """One table, one NLP: every row records the same method, mesh, knee-sequence setting,
     caps, tolerances, package version and control bounds (issue 16 item 7)."""
     rows = _rows()
-    for name in ("method", "intervals", "knee_sequence_setting", "max_iter", "max_point_s", "ipopt_tol",
-                 "ipopt_constraint_tol", "resim_tol", "target_rtol", "package_version", "control_bounds"):
+    for name in SETTINGS:
         assert len({r[name] for r in rows}) == 1, name
     assert "dK1=0.0:10.0" in rows[0]["control_bounds"]
+
+
+def test_the_run_records_one_code_version_and_policy_per_row():
+    """The from-scratch run (issue 16 item 7): every row names the gait code's commit and
+    the point policy, the same in every row, with the committed table's other settings."""
+    rows, committed = _rows(RUN), _rows()
+    assert {r["gait_code"] for r in rows} == {"f088345fbd54"}
+    assert {r["point_policy"] for r in rows} == {"warm-no-cold-fallback"}
+    for name in SETTINGS:
+        assert {r[name] for r in rows} == {committed[0][name]}, name
 
 
 @pytest.mark.xfail(strict=True, reason="measured on the committed table (one code version, gait code of 16fd24c; "
@@ -49,7 +66,9 @@ def test_every_row_was_computed_with_the_same_settings():
                                        "2-core machine): 153 of 270 grid points solved (57 %; 209 computed, 56 failed "
                                        "with their reasons); 13 points below +4.3 deg have no solved neighbour (not "
                                        "reached by continuation); of the +4.3 deg column 6 computed, 0 solved, 48 not "
-                                       "reached (results/README.md)")
+                                       "reached (summary.json of python -m problems.gait_table --model kneed "
+                                       "--report-only; results/README.md). The from-scratch run at f088345 "
+                                       "(results/gaits/runs/kneed_f088345, 2 workers, 52 min in slot 1): 100 of 270")
 def test_at_least_95_percent_of_the_grid_is_solved():
     solved = sum(r["status"] == "solved" for r in _rows())
     assert solved >= 0.95 * GRID_POINTS, f"{solved} of {GRID_POINTS} solved"
