@@ -15,8 +15,9 @@ OpenCV's vtest.avi (768x576, 10 Hz, no ground truth). Steps, all reproducible:
 4. Where the track leaves him (``problems.track.video_follow``): his foreground blob followed
    from the start box without the tracker, per frame the projected MAP pelvis's offset from
    its centroid (px), the MAP ground speed, ESS and fallen fraction (follow.csv); in
-   summary.json the first frame the offset exceeds ``LEFT_PX`` and the largest one-frame
-   drop of the MAP pelvis in the image.
+   summary.json the first frame the offset exceeds ``LEFT_PX``, the first frame his blob is
+   1.5 times its first second's median area (merged with another person's), and the
+   largest one-frame drop of the MAP pelvis in the image.
 """
 
 from __future__ import annotations
@@ -146,7 +147,10 @@ def _follow(out: Path, masks, camera, motion, track: Path) -> dict:
     offset = np.hypot(table["offset_u_px"], table["offset_v_px"])
     left = np.flatnonzero(offset > LEFT_PX)
     drop = np.diff(table["pelvis_v_px"])  # image v grows downwards: a falling pelvis
+    area = table["blob_area_px"]
+    merged = np.flatnonzero(area > 1.5 * np.nanmedian(area[:int(round(motion.fps))]))
     return {"offset_px_first_second": float(np.nanmean(offset[:int(round(motion.fps))])),
+            "first_frame_blob_merged": int(merged[0]) if merged.size else None,
             "first_frame_offset_over_left_px": int(left[0]) if left.size else None, "left_px": LEFT_PX,
             "largest_pelvis_drop_px": float(np.nanmax(drop)), "largest_pelvis_drop_frame": int(np.nanargmax(drop)) + 1,
             "first_frame_all_fallen": int(np.flatnonzero(fallen >= 1)[0]) if np.any(fallen >= 1) else None}

@@ -7,7 +7,8 @@ centroid within ``reach_px`` (else the person is "not found" that frame and the 
 on from the last centroid). It knows nothing of the tracker, so the offset of the projected
 MAP pelvis from the blob's centroid, the MAP ground speed and the filter's ESS and fallen
 fraction (``track.h5``) tell frame by frame when and how the track leaves him
-(:func:`follow_table`). Pixels (u right, v down), metres, seconds.
+(:func:`follow_table`); the blob's area shows where his blob merges with another person's
+(then the centroid is the merged blob's). Pixels (u right, v down), metres, seconds.
 """
 
 from __future__ import annotations
@@ -22,9 +23,11 @@ from problems.track.camera import Camera
 
 def follow_blob(masks: Sequence[np.ndarray], box: tuple[int, int, int, int], min_area: int = 150,
                 reach_px: float = 40.0) -> np.ndarray:
-    """(T, 2) centroids (u, v) px of the blob followed from the largest component inside
-    ``box`` (u0, v0, u1, v1) px on frame 0; NaN on frames where no component is near."""
-    out = np.full((len(masks), 2), np.nan)
+    """(T, 3) centroid (u, v) px and area (px) of the blob followed from the largest component
+    inside ``box`` (u0, v0, u1, v1) px on frame 0; NaN on frames where no component is near.
+    A jump of the area (the person's blob merged with another's) makes the centroid that of
+    the merged blob."""
+    out = np.full((len(masks), 3), np.nan)
     last = None
     for k, mask in enumerate(masks):
         n, _, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
@@ -41,19 +44,20 @@ def follow_blob(masks: Sequence[np.ndarray], box: tuple[int, int, int, int], min
                 continue
             pick = big[int(np.argmin(d))]
         last = centroids[pick].astype(float)
-        out[k] = last
+        out[k] = (*last, stats[pick, cv2.CC_STAT_AREA])
     return out
 
 
 def follow_table(camera: Camera, positions: np.ndarray, names: Sequence[str], fps: float, blob: np.ndarray,
                  ess: np.ndarray | None = None, fallen: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """Per frame: the projected MAP pelvis (u, v) px, its offset from the blob centroid (du, dv)
-    px, the MAP pelvis's ground speed (m/s, central differences) and heading of travel (deg ccw
+    """Per frame: the projected MAP pelvis (u, v) px, the blob (:func:`follow_blob`: u, v, area),
+    the pelvis's offset from the blob centroid (du, dv) px, the MAP pelvis's ground speed (m/s, central differences) and heading of travel (deg ccw
     from world x), and the filter's ESS and fallen fraction when given."""
     pelvis = np.asarray(positions, float)[:, list(names).index("pelvis")]
     uv = camera.project(pelvis)
     velocity = np.gradient(pelvis[:, :2], 1.0 / fps, axis=0)
     table = {"pelvis_u_px": uv[:, 0], "pelvis_v_px": uv[:, 1], "blob_u_px": blob[:, 0], "blob_v_px": blob[:, 1],
+             "blob_area_px": blob[:, 2],
              "offset_u_px": uv[:, 0] - blob[:, 0], "offset_v_px": uv[:, 1] - blob[:, 1],
              "ground_speed_m_s": np.hypot(velocity[:, 0], velocity[:, 1]),
              "travel_deg": np.degrees(np.arctan2(velocity[:, 1], velocity[:, 0]))}

@@ -27,7 +27,7 @@ def _masks():
 
 def test_follow_blob_stays_on_the_person():
     blob = follow_blob(_masks(), (80, 60, 130, 140))
-    expected = np.array([[100 + 5 * k - 0.5, 99.5] for k in range(6)])
+    expected = np.array([[100 + 5 * k - 0.5, 99.5, 800] for k in range(6)])
     expected[3] = np.nan
     np.testing.assert_allclose(blob, expected, atol=1e-9)
     with pytest.raises(ValueError, match="start box"):
@@ -40,9 +40,9 @@ def test_follow_table_offsets_and_speed():
     pelvis = np.stack([np.array([0.12 * k, 0.0, 1.0]) for k in range(T)])  # 1.2 m/s along world x
     positions = np.stack([pelvis, pelvis + [0, 0, 0.5]], axis=1)
     uv = cam.project(pelvis)
-    blob = uv + [3.0, -4.0]
+    blob = np.column_stack([uv + [3.0, -4.0], np.full(T, 500.0)])
     t = follow_table(cam, positions, ["pelvis", "neck"], fps, blob, ess=np.full(T, 7.0), fallen=np.zeros(T))
     np.testing.assert_allclose(np.hypot(t["offset_u_px"], t["offset_v_px"]), 5.0, atol=1e-9)
     np.testing.assert_allclose(t["ground_speed_m_s"], 1.2, atol=1e-9)
     np.testing.assert_allclose(t["travel_deg"], 0.0, atol=1e-9)
-    assert t["ess"][0] == 7.0 and t["fallen_fraction"][0] == 0.0
+    assert t["ess"][0] == 7.0 and t["fallen_fraction"][0] == 0.0 and t["blob_area_px"][0] == 500.0
