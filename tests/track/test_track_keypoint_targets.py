@@ -4,7 +4,9 @@ problems.track.evaluation --out results/track/fdf42d7 --particles 300 --sweep 25
 2000 --no-video``, seeds 1-3 with ``--occlusion-only --seed S`` in ``seedS/``; running them
 takes ~15 min, so the tests read the committed numbers).
 
-* Complete: the three clips with both priors, no track lost (every walker fallen).
+* Complete: the three clips with both priors, no track lost (every walker fallen); the
+  particle sweep 250 / 300 / 1000 / 2000 (5000 did not finish in a 19-min window); HEAD's
+  keypoint tracker is fdf42d7's bit for bit (``kpcheck_*.json``: per-frame difference 0.0).
 * Met: the absolute target by the AW walker on the walk and by the kinematic prior on the
   OpenSim walk.
 * Occlusion: the walker's error over the occluded second is >= 25 % below the kinematic
@@ -40,6 +42,16 @@ def test_committed_keypoint_cases_are_complete_and_kept_their_track() -> None:
     cases = _cases()
     assert set(cases) == {(c, p) for c in CLIPS for p in ("anthropomorphic", "kinematic")}
     assert all(c["status"] == "ok" for c in cases.values())
+
+
+def test_particle_sweep_and_heads_tracker_is_the_committed_one() -> None:
+    sweep = json.loads((RESULTS / "metrics.json").read_text())["sweep"]
+    assert [c["particles"] for c in sweep] == [250, 300, 1000, 2000]
+    assert all(c["status"] == "ok" and c["clip"] == "walk" and c["prior"] == "anthropomorphic" for c in sweep)
+    for name in ("kpcheck_0b7ee5a.json", "kpcheck_b16b740.json"):
+        check = json.loads((RESULTS / name).read_text())
+        assert check["max_abs_per_frame_difference_mm"] == 0.0 and check["max_rel_per_frame_difference_mm"] == 0.0
+        assert check["log_likelihood"] == check["reference_log_likelihood"]
 
 
 def test_absolute_target_met_by_the_walker_on_the_walk_and_the_kinematic_prior_on_opensim() -> None:
