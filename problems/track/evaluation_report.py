@@ -19,7 +19,9 @@ TARGETS_MM = MappingProxyType({"keypoints": (40.0, 80.0), "video": (70.0, 120.0)
 """Issue 13 item 6 targets per likelihood: (pelvis-relative, absolute) mean joint error, mm."""
 
 COLUMNS = ("clip", "likelihood", "prior", "particles", "frames", "abs_mm", "rel_mm", "target_rel_mm",
-           "target_abs_mm", "pass", "seconds", "frames_per_second", "resampled_fraction")
+           "target_abs_mm", "pass", "seconds", "frames_per_second", "resampled_fraction", "set")
+"""metrics.csv's columns; ``set``: "main" (the clips), "occlusion" (the occluded walk's pair) or
+"sweep" (the particle sweep: its main-size row repeats the walk's main case)."""
 
 
 def _write_text(path: Path, text: str) -> None:
@@ -27,12 +29,12 @@ def _write_text(path: Path, text: str) -> None:
         tmp.write_text(text)
 
 
-def _rows(cases: Sequence[dict]) -> list[dict]:
+def _rows(cases: Sequence[dict], which: str = "main") -> list[dict]:
     rows = []
     for c in cases:
         rel_t, abs_t = TARGETS_MM[c["likelihood"]]
         rows.append({k: c.get(k) for k in COLUMNS} | {
-            "target_rel_mm": rel_t, "target_abs_mm": abs_t,
+            "target_rel_mm": rel_t, "target_abs_mm": abs_t, "set": which,
             "pass": bool(c["rel_mm"] <= rel_t and c["abs_mm"] <= abs_t)})
     return rows
 
@@ -126,7 +128,7 @@ def write_report(out: Path, cases: Sequence[dict], walker: dict | None, kinemati
     out.mkdir(parents=True, exist_ok=True)
     rows = _rows(cases)
     pair = [] if occlusion is None else [walker, kinematic]
-    _write_text(out / "metrics.csv", _csv(rows + _rows(pair) + _rows(sweep)))
+    _write_text(out / "metrics.csv", _csv(rows + _rows(pair, "occlusion") + _rows(sweep, "sweep")))
     _write_text(out / "table.tex", _latex(rows, occlusion))
     figures = _figures(out, cases, walker if occlusion is not None else None, kinematic, sweep, occlusion_frames)
     summary = {"command": command, "cases": cases,

@@ -122,6 +122,8 @@ def test_report_only_runs_nothing_and_lists_the_missing_cases(tmp_path, capsys) 
     assert "walk_keypoints_kinematic" in summary["not_run"] and "occluded_anthropomorphic" in summary["not_run"]
     assert summary["figures"] == ["errors_per_frame", "particle_sweep"]  # the walk case is the N = 10 sweep point
     assert not (tmp_path / "r" / "occlusion.png").exists()
+    rows = (tmp_path / "r" / "metrics.csv").read_text().splitlines()
+    assert rows[0].endswith(",set") and [r.rsplit(",", 1)[1] for r in rows[1:]] == ["main", "sweep"]  # the repeat is marked
     with pytest.raises(SystemExit) as e:
         main(["--out", str(tmp_path / "bad"), "--report-only", "--occlusion-only"])
     assert e.value.code == 2 and not (tmp_path / "bad").exists()
