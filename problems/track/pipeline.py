@@ -188,11 +188,10 @@ wander over +-pi/8, feet and head 10-15 cm along the ray (walk, kinematic, rel 1
 
 
 TRACKING_ORIGIN_SD = 0.05
-"""sd (m) of each walker's horizontal stance placement, drawn at each heel strike
-(``WalkerPrior.origin_sd``; moved over the stance by ``moves.PlacementMoves``); it replaced a
-per-frame origin walk (0.02 m) under which the stance foot slid (walk MAP sole 0.65 m/s, truth
-0.011). 100 frames, 100 particles, abs / rel mm at 0.05 / 0.1 m: walk 98 / 58, 87 / 76;
-turning 256 / 71, 145 / 79; OpenSim 195 / 135, 235 / 113."""
+"""sd (m) of each walker's horizontal stance placement, drawn at each heel strike (``WalkerPrior.origin_sd``;
+moved over the stance by ``moves.PlacementMoves``); it replaced a per-frame origin walk (0.02 m) under which
+the stance foot slid (walk MAP sole 0.65 m/s, truth 0.011). 100 frames, 100 particles, abs / rel mm at
+0.05 / 0.1 m: walk 98 / 58, 87 / 76; turning 256 / 71, 145 / 79; OpenSim 195 / 135, 235 / 113."""
 
 
 TRACKING_ANGLE_SD = 0.01
