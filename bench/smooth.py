@@ -108,9 +108,11 @@ def command(motion: Motion, rate: float, timeout: float, threads: int = THREADS)
 
 
 def _forget(stage: Stage) -> None:
-    """Drop what the stage keeps of its last evaluations (the gradient, the Hessian, the
-    exact second-order blocks: :mod:`problems.smooth.newton`), so a call is timed fresh."""
-    stage._gradient._key = stage._last_h = stage._inner = None
+    """Drop what the stage keeps of its last evaluations (the per-window blocks, the gradient,
+    the Hessian, the exact second-order blocks: :mod:`problems.smooth.blocks`,
+    :mod:`problems.smooth.newton`), so a call is timed fresh (at 4fdcb95 the blocks were kept:
+    that profile's Gauss-Newton and exact Hessians are the assembly from kept blocks)."""
+    stage._gradient._key = stage._last_h = stage._inner = stage._blocks._key = None
 
 
 def _timed(fn, *args, stage: Stage | None = None) -> tuple[float, float]:
