@@ -27,11 +27,11 @@ def test_one_iteration_costs_at_most_2_3x_per_doubling_of_the_length(bench):
     assert set(bench["scaling"]["per_doubling"]) == {"2->4", "4->8"}
 
 
-@pytest.mark.xfail(strict=True, reason="measured (results/bench/smooth.json, code 3263d3e, 1 thread, load 2.2-2.6): "
-                   "the command on the 4 s run to 120 Hz was unfinished after 619 s (578 s CPU; 30 Hz stage 122 "
-                   "iterations, 179 s, 30 left by the Gauss-Newton model; 60 Hz stage 79 iterations, 197 s, 8.56 left; "
-                   "the 120 Hz stage still running); not rerun since (profile at 4a2b4d8: a 120 Hz Gauss-Newton "
-                   "iteration of that clip costs 4.0 s, so 60 s allow 15 of them)")
+@pytest.mark.xfail(strict=True, reason="measured (results/bench/smooth.json, code 4fdcb95, 1 thread, load 4.2-2.1): "
+                   "the command on the 4 s run to 120 Hz took 647.3 s (487.1 s CPU) and exited 1 (failed: the 120 Hz "
+                   "stage not certified, exact Newton decrement inf); 30 Hz stage 164 iterations, 225.5 s; 60 Hz stage "
+                   "50, 96.6 s; 120 Hz stage 84, 319.9 s (3263d3e: unfinished after 619 s). A 120 Hz Gauss-Newton "
+                   "iteration of that clip costs 2.57 s (profile, 4fdcb95; 4.05 s at 4a2b4d8), a certificate 11.3 s")
 def test_whole_command_on_4_s_at_120_hz_within_60_s(bench):
     whole = bench["whole_4s_120hz"]
     assert whole["exit_code"] == 0 and whole["seconds"] <= 60.0
