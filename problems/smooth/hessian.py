@@ -21,7 +21,9 @@ evaluation for 40 frames. Here the same matrix is built window by window:
 Each expression is reduced by common-subexpression elimination (``ca.cse``) before it is
 differentiated: the inverse dynamics' 34 500 SX operations become 17 000, and their
 Jacobian (by forward mode) 460 000 instead of 840 000 (2 times faster to evaluate, same
-numbers to rounding). The blocks are evaluated by mapped SX Functions (over ``threads`` threads) and summed into
+numbers to rounding; counted as instructions with the foot terms: 926 000 in x, 825 000
+through z, the exact inner Hessian 4.5 instead of 12.0 million). The blocks are evaluated
+by mapped SX Functions (over ``threads`` threads) and summed into
 the upper triangle of the global Hessian by :class:`HessianAssembly`: each block is added
 by a few slice additions into a banded store (one n_q x n_q block per frame pair at most
 3 frames apart, one n_q x 8 block per frame for theta) and the store is gathered into the
