@@ -13,18 +13,18 @@ from pathlib import Path
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
-RUN = "8f90df8-60hz"
+RUN = "c7cc601-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
-    "accel_half_butterworth": "1.66 ratio",
-    "skate_3mm": "33.3 mm",
-    "float_3mm": "11.5 mm",
-    "ground_angle_1deg": "3.47 deg",
-    "ground_offset_2cm": "63.1 mm",
-    "gravity_1deg": "3.19 deg",
-    "grf_corr_0p8": "0.784 ",
-    "grf_peak_20pct": "26.2 %",
+    "accel_half_butterworth": "1.69 ratio",
+    "skate_3mm": "32.2 mm",
+    "float_3mm": "11.9 mm",
+    "ground_angle_1deg": "3.6 deg",
+    "ground_offset_2cm": "62.5 mm",
+    "gravity_1deg": "3.32 deg",
+    "grf_corr_0p8": "0.779",
+    "grf_peak_20pct": "25.9 %",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
 NOTES = {
@@ -45,7 +45,7 @@ def test_one_current_results_directory():
     """results/smooth holds this run only (superseded runs are in git history)."""
     assert sorted(p.name for p in RESULTS.iterdir()) == [RUN]
     summary = json.loads(SUMMARY.read_text())
-    assert set(summary["smoother_code"].values()) == {"8f90df8"}
+    assert set(summary["smoother_code"].values()) == {"c7cc601"}
     assert set(summary["smoother_rate_hz"].values()) == {60.0}
 
 
