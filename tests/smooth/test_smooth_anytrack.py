@@ -13,7 +13,7 @@ Outcome per foot, on the body's sole points (:func:`problems.smooth.metrics.resu
 against the smoother's own plane: over the foot's plate-stance frames, the float (mean of
 max(0, height of its lowest sole point), item 5's float <= 3 mm) and, over all frames, the
 penetration (mean depth below the plane, item 5's <= 2 mm). Floats measured at 8f90df8 (the
-corpus run of results/smooth/8f90df8-60hz; one thread; ``--runxfail``): below; the penetration
+corpus run of results/smooth/8f90df8-60hz, in git history since b19ea39; one thread; ``--runxfail``): below; the penetration
 test passes there. At 3263d3e (30 iterations): penetration 0.0-0.32 mm (met); floats (the right
 foot strikes at frame 14 and is still 3-9 cm over the plane after it; e0088fe+475e89c: 0.0-0.19
 mm, floats 2.5-127.7 mm).

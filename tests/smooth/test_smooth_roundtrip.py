@@ -4,7 +4,7 @@ noise per coordinate, dropped frames, a missing foot) and smoothed at 30 Hz; the
 must be closer to the clean motion than the input (mean joint error below 0.8 of the
 input's) and recover the ground and gravity to issue 12's targets (1 deg, 2 cm).
 
-Measured at 8f90df8 (the corpus run of results/smooth/8f90df8-60hz: + the feet's force smoothness
+Measured at 8f90df8 (the corpus run of results/smooth/8f90df8-60hz, in git history since b19ea39: + the feet's force smoothness
 and the certificate of the last stage; one thread, ``--runxfail``): ground 1.37 deg / 0.59 cm,
 gravity 1.25 deg (directions missed: strict xfail; offset met; the joint error test passes, its
 ratio not re-measured). At 3263d3e (the previous corpus run's code: foot terms, first-stage continuation, tilt prior
