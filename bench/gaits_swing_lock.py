@@ -43,6 +43,7 @@ import numpy as np
 
 from bench.gaits_uphill import RELAXED, TABLE, _relaxed_solver, _request, _seed_from
 from bench.gaits_uphill import _binding as _uphill_binding
+from bench.gaits_uphill_energy import load_store, parse_point, save_store
 from bench.gaits_uphill_energy_report import point_key
 from ocp.hybrid import build_step_nlp, step_layout
 from ocp.nlp_derivatives import exact_derivatives
@@ -209,7 +210,7 @@ def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float
     first from the last solved one, stopping at the first that does not converge;
     ``from_table``: the first point (every point without ``chain``) from the table)."""
     stored = dict(np.load(out / STORE)) if (out / STORE).exists() else {}
-    own = _load_own(out / OWN_STORE)
+    own = load_store(out / OWN_STORE)
     options = SolverOptions(max_iter=max_iter, extra=dict(WARM_OPTIONS))
     rows = []
     for sequence in sequences:
@@ -245,7 +246,7 @@ def run(sequences, bounds_list, points, cap_s: float, out: Path, deadline: float
                     own[f"{sequence}/{bounds}/{point_key(point)}"] = dict(
                         w=solution.w, lam_g=solution.lam_g, lam_x=solution.lam_x, x0=x0,
                         p=np.asarray(solution.values["P"]).ravel())
-                    _save_own(out / OWN_STORE, own)
+                    save_store(out / OWN_STORE, own)
                 rows.append(row)
                 print(f"{sequence} {bounds} {point}: {solution.status}, {solution.iterations} it, cost "
                       f"{solution.cost:.5g}, {row.get('judge', {}).get('status')} "
@@ -294,32 +295,6 @@ def relaxed_kkt(out: Path, cap_s: float = 25.0) -> dict:
     return found
 
 
-def _load_own(path: Path) -> dict:
-    if not path.exists():
-        return {}
-    data = np.load(path)
-    own: dict = {}
-    for name in data.files:
-        key, field = name.rsplit("/", 1)
-        own.setdefault(key, {})[field] = data[name]
-    return own
-
-
-def _save_own(path: Path, own: dict) -> None:
-    flat = {f"{key}/{field}": value for key, item in own.items() for field, value in item.items()}
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as f:
-            np.savez(f, **flat)
-
-
-def _point(text: str) -> tuple[float, float, float]:
-    try:
-        kmh, m, deg = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"a point is KMH,M,DEG, got {text!r}") from None
-    return kmh, m, deg
-
-
 def _ladder(text: str) -> list[tuple[float, float, float]]:
     try:
         kmh, m, first, last, step = (float(v) for v in text.split(","))
@@ -337,7 +312,7 @@ def main(argv=None) -> int:
     p.add_argument("--sequence", action="append", choices=sorted(SWING_LOCK_SEQUENCES),
                    help="swing-lock knee sequence(s) (default: all)")
     p.add_argument("--bounds", action="append", choices=BOUNDS, help="bounds, in order (default: relaxed, committed)")
-    p.add_argument("--point", action="append", type=_point, help="point KMH,M,DEG (repeatable; default: POINTS)")
+    p.add_argument("--point", action="append", type=parse_point, help="point KMH,M,DEG (repeatable; default: POINTS)")
     p.add_argument("--ladder", type=_ladder, metavar="KMH,M,FROM,TO,STEP",
                    help="instead of --point: a slope ladder at KMH km/h, M m from FROM to TO deg in steps of STEP deg, "
                         "each step warm from the last solved one (its iterate and multipliers), the first from the "

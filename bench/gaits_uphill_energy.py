@@ -104,7 +104,7 @@ def run_optima(seed_table: Path, store: dict, store_path: Path, budget_s: float)
             fields, x0 = _gait_fields(request, problem, solution)
             row["judge"] = fields
             store[point_key(point)] = dict(w=solution.w, x0=x0, p=np.asarray(solution.values["P"]).ravel())
-            _save_store(store_path, store)
+            save_store(store_path, store)
             w, duals = solution.w, (solution.lam_g, solution.lam_x)
         rows.append(row)
         print(f"optima {point}: {solution.status}, {solution.iterations} it, cost {solution.cost:.5g}, "
@@ -224,7 +224,9 @@ def run_feasible(store: dict, points, variants=VARIANTS, save=None) -> list[dict
     return rows
 
 
-def _load_store(path: Path) -> dict:
+def load_store(path: Path) -> dict:
+    """The solver-state store at ``path`` (an .npz of ``"key/field"`` arrays) as {key: {field: array}};
+    {} if there is none yet."""
     if not path.exists():
         return {}
     data = np.load(path)
@@ -235,14 +237,16 @@ def _load_store(path: Path) -> dict:
     return store
 
 
-def _save_store(path: Path, store: dict) -> None:
+def save_store(path: Path, store: dict) -> None:
+    """Write ``store`` ({key: {field: array}}) atomically as the .npz that :func:`load_store` reads."""
     flat = {f"{key}/{field}": value for key, item in store.items() for field, value in item.items()}
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
             np.savez_compressed(fh, **flat)
 
 
-def _point(text: str) -> tuple[float, float, float]:
+def parse_point(text: str) -> tuple[float, float, float]:
+    """argparse type of a grid point ``KMH,M,DEG``: (speed km/h, step length m, slope deg)."""
     try:
         speed, length, slope = (float(v) for v in text.split(","))
     except ValueError:
@@ -264,14 +268,14 @@ def main(argv=None) -> int:
                    help="no step of the optima chain starts after this many seconds (default 360)")
     p.add_argument("--variant", action="append", choices=sorted(VARIANTS),
                    help="problem variant(s) of the feasible part (default: all)")
-    p.add_argument("--point", action="append", type=_point,
+    p.add_argument("--point", action="append", type=parse_point,
                    help="point KMH,M,DEG of the feasible part (repeatable; default: FEASIBLE_POINTS)")
     p.add_argument("--out", type=Path, default=Path("results/bench"), help="output directory (default results/bench)")
     args = p.parse_args(argv)
     path = args.out / "gaits_uphill_energy.json"
     store_path = args.out / "gaits_uphill_energy.npz"
     report = json.loads(path.read_text()) if path.exists() else {}
-    store = _load_store(store_path)
+    store = load_store(store_path)
     for part in args.part or PARTS:
         if part == "optima":
             if args.seed_table is not None and not args.seed_table.exists():

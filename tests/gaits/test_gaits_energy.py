@@ -101,11 +101,11 @@ def test_stance_knee_spring_work_is_its_energy_change():
     began can only absorb energy (README Uphill). Checked on the stored relaxed-bound
     optimum at 5 km/h, 0.8 m, +4.3 deg (kK1 = -4.1: the spring puts energy in)."""
     from bench.gaits_energy import transcription_audit
-    from bench.gaits_uphill_energy import _load_store, _request
+    from bench.gaits_uphill_energy import _request, load_store
     from ocp.hybrid import step_layout
     from problems.gaits.step import step_problem
 
-    store = _load_store(Path(__file__).resolve().parents[2] / "results" / "bench" / "gaits_uphill_energy.npz")
+    store = load_store(Path(__file__).resolve().parents[2] / "results" / "bench" / "gaits_uphill_energy.npz")
     request = _request("bent-contact", (5.0, 0.8, 4.3))
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
