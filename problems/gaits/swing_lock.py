@@ -35,7 +35,7 @@ import numpy as np
 from ocp.hybrid import StepProblem
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import step_problem
-from problems.gaits.walkers import split_phases
+from problems.gaits.walkers import split_phases, stacked
 
 Modes = tuple[bool, bool]
 SWING_LOCK_SEQUENCES: Mapping[str, tuple[tuple[Modes, float], ...]] = MappingProxyType({
@@ -66,18 +66,6 @@ def swing_lock_problem(request: GaitRequest, intervals: int, sequence: str,
     phases = split_phases(tuple((m, f) for (m, _), f in zip(modes, fractions)), intervals)
     bounds = {**base.control_bounds, **(control_bounds or {})}
     return dataclasses.replace(base, phases=phases, control_bounds=bounds, slope_parameter=True)
-
-
-def stacked(problem: StepProblem, values: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(times s, states, accelerations) of a solution's points, phases concatenated."""
-    times, states, accelerations, start = [], [], [], 0.0
-    for i, phase in enumerate(problem.phases):
-        duration = float(np.asarray(values[f"T{i}"]).squeeze())
-        times.append(start + duration * problem.method.point_times(phase.intervals))
-        states.append(np.asarray(values[f"X{i}"]))
-        accelerations.append(np.asarray(values[f"A{i}"]))
-        start += duration
-    return np.concatenate(times), np.vstack(states), np.vstack(accelerations)
 
 
 def resequenced(source: StepProblem, values: Mapping[str, np.ndarray], target: StepProblem,

@@ -223,6 +223,18 @@ class KneedTask(WalkerTask):
                 "torso_lean_deg": -(math.degrees(float(np.mean(states[:, 0]))) + slope_deg)}
 
 
+def stacked(problem: StepProblem, values: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(times s, states, accelerations) of a solution's points, phases concatenated."""
+    times, states, accelerations, start = [], [], [], 0.0
+    for i, phase in enumerate(problem.phases):
+        duration = float(np.asarray(values[f"T{i}"]).squeeze())
+        times.append(start + duration * problem.method.point_times(phase.intervals))
+        states.append(np.asarray(values[f"X{i}"]))
+        accelerations.append(np.asarray(values[f"A{i}"]))
+        start += duration
+    return np.concatenate(times), np.vstack(states), np.vstack(accelerations)
+
+
 def resequenced_guess(source: StepProblem, values: Mapping[str, np.ndarray], target: StepProblem,
                       target_sequence: str) -> dict[str, np.ndarray]:
     """A Kneed Walker guess for ``target`` (another knee sequence) from a solution
@@ -234,14 +246,9 @@ def resequenced_guess(source: StepProblem, values: Mapping[str, np.ndarray], tar
     minutes and failed at 4.3 deg (bent-contact, 5 km/h, 0.7 m: IPOPT iteration cap after
     507 s), while a neighbour's strike-release optimum is the same walk but for the knee
     modes. The target's limit constraints need not hold at the guess; IPOPT restores them."""
-    times, states, accelerations, start = [], [], [], 0.0
-    for i, phase in enumerate(source.phases):
-        duration = float(np.asarray(values[f"T{i}"]).squeeze())
-        times.append(start + duration * source.method.point_times(phase.intervals))
-        states.append(np.asarray(values[f"X{i}"]))
-        accelerations.append(np.asarray(values[f"A{i}"]))
-        start += duration
-    t, X_src, A_src = np.concatenate(times) / start, np.vstack(states), np.vstack(accelerations)
+    t, X_src, A_src = stacked(source, values)
+    duration = sum(float(np.asarray(values[f"T{i}"]).squeeze()) for i in range(len(source.phases)))   # s
+    t = t / duration
     n_q = X_src.shape[1] // 2
     sequence = KNEE_SEQUENCES[target_sequence]
     bent = BENT_CONTACT_GUESS_RAD if not sequence[0][0][0] and any(m[0] for m, _ in sequence) else 0.0
@@ -263,7 +270,7 @@ def resequenced_guess(source: StepProblem, values: Mapping[str, np.ndarray], tar
                 X[:, shank], X[:, n_q + shank] = X[:, shank - 1], X[:, n_q + shank - 1]
                 A[:, shank] = A[:, shank - 1]
                 W[:, j] = torque
-        guess.update({f"X{i}": X, f"A{i}": A, f"W{i}": W, f"T{i}": [[fraction * start]]})
+        guess.update({f"X{i}": X, f"A{i}": A, f"W{i}": W, f"T{i}": [[fraction * duration]]})
     return guess
 
 

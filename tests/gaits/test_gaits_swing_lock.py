@@ -20,7 +20,8 @@ from ocp.hybrid import limit_lower_bounds, step_layout
 from ocp.stride import stride
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import LIMIT_MARGIN
-from problems.gaits.swing_lock import SWING_LOCK_SEQUENCES, lock_fractions, resequenced, stacked, swing_lock_problem
+from problems.gaits.swing_lock import SWING_LOCK_SEQUENCES, lock_fractions, resequenced, swing_lock_problem
+from problems.gaits.walkers import stacked
 
 REQUEST = GaitRequest(model="kneed", speed_kmh=5.0, step_length=0.7, slope_deg=4.3, knee_sequence="bent-contact",
                       method="radau5", nodes=30)
