@@ -159,7 +159,7 @@ def best_phase(prior: MotionPrior, likelihood: Likelihood, guess: Guess, rng: np
     Why the offsets: the walking line's start point is off by 0.1-0.5 m, and at a fixed point a
     one-frame side view barely tells the stance leg from the swing leg (a body with swapped legs
     at the wrong place can outscore the right one there); each candidate at its own best place
-    is told apart (track-video's ``heading_check --start-search``, results/track/video-*).
+    is told apart (track-video's ``heading_check --start-reach``, results/track/video-*).
     ``reach_m = 0`` or ``steps = 1``: the candidates at the walking line's point only."""
     if steps < 1 or not reach_m >= 0:
         raise ValueError(f"best_phase needs steps >= 1 and reach_m >= 0, got {steps}, {reach_m}")
