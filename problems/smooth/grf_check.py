@@ -1,0 +1,190 @@
+"""``python -m problems.smooth.grf_check [--case NAME] [--save F.npz | --load F.npz]``: where the
+smoother's vertical ground reaction forces lose the force plates on the OpenSim walk (issue 12
+item 5: per-foot correlation >= 0.8, stance peak within 20 %).
+
+The case is a corpus case with plates (:mod:`problems.smooth.corpus`, seed 0, whole clip, as
+in the evaluation), smoothed with the evaluation's options (``--rate``, ``--threads``; default
+iterations; ``--weight NAME=VALUE`` replaces a default weight, at 30 Hz, as in
+:mod:`problems.smooth.truth_check`). At the clip's frames, in N along the true ground normal:
+
+* per foot, :func:`problems.smooth.metrics.grf_scores`' correlation and peak error (the
+  evaluation's numbers), the correlation over the plate's stance frames only, and the frames
+  loaded by one side only (the smoother's foot > 20 N where the plate is unloaded, and the
+  reverse) with their mean force;
+* per plate stance (contiguous frames > 20 N): frames, plate and smoother peaks (N and frame),
+  the peak error and the correlation inside the stance;
+* the total (both feet) against the plates' total, and the smoother's split: where the
+  left/right share differs from the plates' in double support;
+* the budget that sets the total, from Newton on the result: total GRF + vertical root force
+  = m (a_com + g) of the result's poses (:func:`problems.contact.ballistic.centre_of_mass` of
+  the smoother's body; the residual of that identity is printed as a check): a total that
+  misses the plates because the result's centre of mass accelerates differently from the
+  truth's (the plates give m (a + g) of the truth) is a kinematic error (data, pose, torque
+  terms); one that misses because the root force carries the load is the E_root weight; a
+  right total split wrongly between the feet is the contact law and the support term.
+
+``--save`` writes those per-frame arrays so that ``--load`` reprints the analysis without a
+solve (about 45 s of CPU at 60 Hz for the 1.2-s OpenSim walk).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from problems.common.cli import Parser, name_values
+from problems.smooth.metrics import G, PLATE_THRESHOLD_N, grf_scores, sample
+
+ARRAYS = ("t", "plate_left", "plate_right", "left", "right", "root_z", "m_accel_z", "mass_kg")
+"""Names of the per-frame arrays of :func:`solve_case` (N at the clip's frames; mass kg)."""
+
+
+def solve_case(case: str, rate_hz: float, threads: int, weights: Mapping[str, float] | None = None,
+               seed: int = 0) -> tuple[dict[str, np.ndarray], str]:
+    """Smooth corpus case ``case`` as the evaluation does; (the :data:`ARRAYS` at the clip's
+    frames, a line with the solver's stages and the evaluation's metrics)."""
+    from problems.contact.ballistic import centre_of_mass
+    from problems.mocap.kinematic_fit import fit_motion
+    from problems.mocap.motion_file import read_motion
+    from problems.smooth import smoother
+    from problems.smooth.corpus import DATA_DIR, build_clip
+    from problems.smooth.metrics import output_of_result, score
+    from problems.smooth.truth_check import default_options
+
+    clean_name, _, variant = case.rpartition("-")
+    clip = build_clip(read_motion(DATA_DIR / f"{clean_name}.h5"), clean_name, variant, seed)
+    m = clip.motion
+    if m.reference_grf is None:
+        raise ValueError(f"{case}: no force plates")
+    iterations = smoother.SmoothOptions().max_iterations
+    options = default_options(rate_hz, iterations, threads, weights)
+    result = smoother.smooth_motion(m, options)
+    up = np.asarray(m.reference_ground[0], float)
+    body = fit_motion(m, smoothness=smoother.INIT_SMOOTHNESS_S).body
+    com_z = centre_of_mass(body, np.asarray(result.q)) @ up
+    acc = np.full(len(com_z), np.nan)
+    acc[1:-1] = (com_z[2:] - 2 * com_z[1:-1] + com_z[:-2]) * result.fps ** 2
+    times = m.t
+    arrays = {"t": np.asarray(times, float), "mass_kg": np.array(result.mass_kg),
+              "m_accel_z": result.mass_kg * sample(acc[:, None], result.fps, times)[:, 0],
+              "root_z": sample((np.asarray(result.root_force) @ up)[:, None], result.fps, times)[:, 0]}
+    for side in ("left", "right"):
+        arrays[side] = sample((np.asarray(result.grf[side]) @ up)[:, None], result.fps, times)[:, 0]
+        arrays[f"plate_{side}"] = np.nan_to_num(np.asarray(m.reference_grf[side]["force"])) @ up
+    row = score(output_of_result(result, m), m, clip.root_relative)
+    head = (f"{case} ({m.n_frames} frames at {m.fps:g} Hz), smoother at {rate_hz:g} Hz"
+            + "".join(f", {k} = {v:g}" for k, v in (weights or {}).items()) + ": "
+            + ", ".join(f"{s.rate_hz:g} Hz {s.solver_status} {s.iterations} its" for s in result.stages)
+            + f"; status {result.status}; MPJPE {row['mpjpe_mm']:.2f} mm, accel {row['accel_mm']:.2f}, "
+            + ", ".join(f"{k} {row[k]:.3f}" for k in sorted(row) if k.startswith("grf_")))
+    return arrays, head
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Contiguous [first, last] frame ranges where ``mask`` (T,) is true."""
+    out, start = [], None
+    for k, on in enumerate(np.append(np.asarray(mask, bool), False)):
+        if on and start is None:
+            start = k
+        elif not on and start is not None:
+            out.append((start, k - 1))
+            start = None
+    return out
+
+
+def _corr(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.corrcoef(a, b)[0, 1]) if len(a) > 2 and np.std(a) > 0 and np.std(b) > 0 else math.nan
+
+
+def analyse(a: Mapping[str, np.ndarray]) -> list[str]:
+    """The lines of the module docstring from the :data:`ARRAYS` ``a``."""
+    t, mass = np.asarray(a["t"]), float(a["mass_kg"])
+    bw = mass * G
+    defined = np.isfinite(a["left"]) & np.isfinite(a["right"])
+    lines = [f"body weight {bw:.0f} N; {int(defined.sum())} of {len(t)} frames with forces (N along the true normal)"]
+    for side in ("left", "right"):
+        est, ref = np.asarray(a[side])[defined], np.asarray(a[f"plate_{side}"])[defined]
+        s = grf_scores({side: np.asarray(a[side])[:, None] * np.array([0, 0, 1.0])},
+                       {side: {"force": np.asarray(a[f"plate_{side}"])[:, None] * np.array([0, 0, 1.0])}},
+                       np.array([0, 0, 1.0]))
+        stance = ref > PLATE_THRESHOLD_N
+        extra, missed = (est > PLATE_THRESHOLD_N) & ~stance, stance & (est <= PLATE_THRESHOLD_N)
+        lines.append(f"{side}: r {s[f'grf_corr_{side}']:.3f} (stance frames only {_corr(est[stance], ref[stance]):.3f}), "
+                     f"stance peak error {s[f'grf_peak_err_{side}_pct']:.1f} %; loaded by the smoother only: "
+                     f"{int(extra.sum())} frames (mean {np.mean(est[extra]) if extra.any() else 0:.0f} N), "
+                     f"by the plate only: {int(missed.sum())} frames (plate mean {np.mean(ref[missed]) if missed.any() else 0:.0f} N); "
+                     f"RMS difference {np.sqrt(np.mean((est - ref) ** 2)):.0f} N")
+        frames = np.flatnonzero(defined)
+        for lo, hi in runs(stance):
+            k = frames[lo:hi + 1]
+            e, r = np.asarray(a[side])[k], np.asarray(a[f"plate_{side}"])[k]
+            lines.append(f"  stance frames {k[0]}-{k[-1]} ({t[k[0]]:.3f}-{t[k[-1]]:.3f} s): plate peak {r.max():.0f} N "
+                         f"({r.max() / bw:.2f} BW) at frame {k[np.argmax(r)]}, smoother {e.max():.0f} N at frame "
+                         f"{k[np.argmax(e)]} ({100 * (e.max() - r.max()) / r.max():+.1f} %); r inside {_corr(e, r):.3f}; "
+                         f"mean {e.mean():.0f} vs {r.mean():.0f} N")
+    est_t = (np.asarray(a["left"]) + np.asarray(a["right"]))[defined]
+    ref_t = (np.asarray(a["plate_left"]) + np.asarray(a["plate_right"]))[defined]
+    lines.append(f"total: r {_corr(est_t, ref_t):.3f}, peak {est_t.max():.0f} vs {ref_t.max():.0f} N "
+                 f"({100 * (est_t.max() - ref_t.max()) / ref_t.max():+.1f} %), RMS difference {np.sqrt(np.mean((est_t - ref_t) ** 2)):.0f} N")
+    both = (np.asarray(a["plate_left"])[defined] > PLATE_THRESHOLD_N) & (np.asarray(a["plate_right"])[defined] > PLATE_THRESHOLD_N)
+    if both.any():
+        share_e = np.asarray(a["left"])[defined][both] / np.maximum(est_t[both], 1e-9)
+        share_r = np.asarray(a["plate_left"])[defined][both] / ref_t[both]
+        lines.append(f"double support ({int(both.sum())} frames): left share of the total, smoother vs plates: mean "
+                     f"{share_e.mean():.2f} vs {share_r.mean():.2f}, RMS difference {np.sqrt(np.mean((share_e - share_r) ** 2)):.2f}")
+    acc = np.asarray(a["m_accel_z"])[defined]
+    root = np.asarray(a["root_z"])[defined]
+    ok = np.isfinite(acc)
+    newton = est_t + root - (acc + bw)
+    truth_need = ref_t - bw                                   # m a_z of the truth, from the plates
+    lines.append(f"Newton on the result: GRF + root - m (a + g) RMS {np.sqrt(np.mean(newton[ok] ** 2)):.1f} N (check); "
+                 f"m a_com: result vs truth (plates - weight) r {_corr(acc[ok], truth_need[ok]):.3f}, RMS "
+                 f"{np.sqrt(np.mean(acc[ok] ** 2)):.0f} vs {np.sqrt(np.mean(truth_need[ok] ** 2)):.0f} N, RMS difference "
+                 f"{np.sqrt(np.mean((acc[ok] - truth_need[ok]) ** 2)):.0f} N; vertical root force RMS {np.sqrt(np.mean(root ** 2)):.1f} N")
+    lines.append(f"total GRF miss = (m a_result - m a_truth) - root: RMS {np.sqrt(np.mean((est_t - ref_t)[ok] ** 2)):.0f} N = "
+                 f"kinematic part RMS {np.sqrt(np.mean((acc[ok] - truth_need[ok]) ** 2)):.0f} N, root part RMS "
+                 f"{np.sqrt(np.mean(root[ok] ** 2)):.1f} N")
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = Parser(prog="python -m problems.smooth.grf_check", description=__doc__.splitlines()[0])
+    parser.add_argument("--case", default="opensim_gait2354_walk-relative",
+                        help="corpus case with force plates (default %(default)s)")
+    parser.add_argument("--rate", type=float, default=60.0, help="smoother output rate, Hz (default %(default)s)")
+    parser.add_argument("--threads", type=int, default=1, help="the smoother's Hessian threads (default %(default)s)")
+    parser.add_argument("--weight", action="append", metavar="NAME=VALUE",
+                        help="replace a number of the smoother's default Weights (30 Hz units); repeatable")
+    parser.add_argument("--save", type=Path, help="write the per-frame arrays to this .npz")
+    parser.add_argument("--load", type=Path, help="analyse a --save file instead of solving")
+    args = parser.parse_args(argv)
+    if args.load is not None:
+        try:
+            with np.load(args.load) as f:
+                arrays = {k: f[k] for k in ARRAYS}
+        except (OSError, KeyError, ValueError) as exc:
+            parser.error(f"{args.load}: not a grf_check --save file ({exc})")
+        head = str(args.load)
+    else:
+        if not (math.isfinite(args.rate) and args.rate > 0) or args.threads < 1:
+            parser.error("need --rate > 0 and --threads >= 1")
+        try:
+            weights = name_values(args.weight, "--weight")
+            arrays, head = solve_case(args.case, args.rate, args.threads, weights)
+        except ValueError as exc:
+            parser.error(str(exc))
+        if args.save is not None:
+            tmp = args.save.with_name(args.save.name + ".tmp.npz")
+            np.savez(tmp, **arrays)
+            tmp.replace(args.save)
+    for line in [head] + analyse(arrays):
+        print(line, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
