@@ -44,7 +44,8 @@ from problems.gaits.judge import RESIM_TOL, TARGET_RTOL
 from problems.gaits.report import LATEX_COLUMNS, write_report
 from problems.gaits.table_points import (MAX_POINT_S, POINT_POLICY, TableConfig, control_fields, solve_point,
                                          table_fields)
-from problems.gaits.table_schedule import NEAR_FAILURE_S, run_table
+from problems.gaits.table_complete import EvidenceRetry, choose_complete
+from problems.gaits.table_schedule import NEAR_FAILURE_S, choose, run_table
 from problems.gaits.table_version import gait_code_version
 from problems.gaits.walkers import KNEE_SEQUENCES, KNEE_SETTINGS, MODELS, walker_task
 
@@ -62,7 +63,8 @@ point depends on what else runs). An older file without the workers/load columns
 rewritten with them empty."""
 
 SOLVE_OPTIONS = ("speeds", "step_lengths", "slopes", "method", "nodes", "knee_sequence", "max_iter", "max_point_s",
-                 "workers", "scheduler", "no_progress", "no_report", "retry_failed", "warm_table")
+                 "workers", "scheduler", "no_progress", "no_report", "retry_failed", "warm_table", "complete",
+                 "evidence_retry")
 """Options that only matter when points are solved (an error with ``--report-only``)."""
 
 
@@ -166,6 +168,12 @@ def parser() -> Parser:
                    help="directory of an earlier table of this walker (its table.csv and table.warm/), e.g. one "
                         "computed by older code: each point it solved is started first from its optimum there "
                         "(a recomputation; --out must be another directory)")
+    p.add_argument("--complete", action="store_true",
+                   help="finish the table: solve only points without a row (no retries), a point with no solved "
+                        "grid neighbour warm from the nearest solved point (problems.gaits.table_complete)")
+    p.add_argument("--evidence-retry", action="store_true",
+                   help="re-run once, with the worker's journal, each failed row whose search was ended by the hard "
+                        "limit before any candidate's result was noted (nothing else is solved)")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -185,6 +193,10 @@ def _check_options(args) -> None:
         given = [o for o in SOLVE_OPTIONS if getattr(args, o) not in (None, False)]
         if given:
             fail(f"--report-only solves nothing; drop --{given[0].replace('_', '-')}")
+    modes = [o for o in ("complete", "evidence_retry", "retry_failed", "warm_table", "scheduler")
+             if getattr(args, o) not in (None, False)]
+    if len(modes) > 1 and set(modes) & {"complete", "evidence_retry"}:
+        fail(f"--{modes[0].replace('_', '-')} and --{modes[1].replace('_', '-')} contradict each other")
     if args.knee_sequence is not None and not walker.has_knees:
         fail(f"--knee-sequence applies to a walker with knees, not {args.model}")
     if args.max_iter is not None and args.max_iter < 1:
@@ -300,8 +312,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             summary = run_sweep(grid, functools.partial(solve_point, config), store, workers=args.workers,
                                 seed_index=seed, progress=not args.no_progress, scheduler=args.scheduler)
         else:
+            chooser = (choose_complete if args.complete else EvidenceRetry(store.rows()) if args.evidence_retry
+                       else choose)
             summary = run_table(grid, functools.partial(solve_budgeted, config), store, seed, config.max_point_s,
-                                workers=workers, retry_all=args.retry_failed, prior=prior, journal=True)
+                                workers=workers, retry_all=args.retry_failed, prior=prior, journal=True,
+                                chooser=chooser)
     except RuntimeError as exc:
         fail(str(exc))
     except KeyboardInterrupt:                     # a second Ctrl-C: the points in flight are abandoned

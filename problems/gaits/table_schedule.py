@@ -280,11 +280,12 @@ def _row_index(grid: Grid, row: Mapping[str, str], names: tuple[str, ...]) -> In
 def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_point_s: float,
               workers: int = 1, near_failure_s: float = NEAR_FAILURE_S, retry_all: bool = False,
               hard_extra_s: float = HARD_LIMIT_EXTRA_S, first_pass_s: float = FIRST_PASS_S,
-              prior: Mapping[Index, np.ndarray] | None = None, journal: bool = False) -> SweepSummary:
-    """Solve the table's missing points in :func:`choose` order, ``workers`` at a time.
-
-    ``solve(budget_s, point, warm) -> (row, payload)`` must be picklable (a
-    ``functools.partial`` of a top-level function). A first SIGINT stops starting points
+              prior: Mapping[Index, np.ndarray] | None = None, journal: bool = False,
+              chooser: Callable[..., Pick | None] = choose) -> SweepSummary:
+    """Solve the table's missing points in ``chooser`` order (:func:`choose`; to finish a table:
+    :mod:`problems.gaits.table_complete`), ``workers`` at a time. ``solve(budget_s, point,
+    warm) -> (row, payload)`` must be picklable (a ``functools.partial`` of a top-level
+    function). A first SIGINT stops starting points
     and records the ones in flight; a second ends the workers (those points are not
     recorded). A point still running after :func:`hard_limit` of its budget is ended
     (with the other workers; their points are chosen again) and recorded as failed.
@@ -292,8 +293,7 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
     each point's first warm start (a recomputation that starts at the old optima).
     ``journal``: ``solve`` also takes ``progress=PATH``, a file in a temporary directory
     (removed at the end) where it notes its steps (``table_journal``); a point ended
-    by the hard limit gets that text in its evidence.
-    Returns what was done, as :func:`ocp.sweep.run_sweep` does."""
+    by the hard limit gets that text in its evidence. Returns what was done (``run_sweep``'s)."""
     start = time.perf_counter()
     rows = store.rows()
     solved = {idx for idx in rows if store.has_payload(idx)}
@@ -348,8 +348,8 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
     try:
         while True:
             while len(pending) < workers and not stop["count"]:
-                pick = choose(grid, solved, failed, busy, seed, max_point_s, near_failure_s, first_pass_s, exhausted,
-                              frozenset(prior or ()))
+                pick = chooser(grid, solved, failed, busy, seed, max_point_s, near_failure_s, first_pass_s, exhausted,
+                               frozenset(prior or ()))
                 if pick is None:
                     break
                 warm = store.payload(pick.source) if pick.source is not None else (prior or {}).get(pick.index)
