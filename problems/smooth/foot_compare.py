@@ -15,6 +15,8 @@ start plane (:func:`start_plane_error`), the clean clip's own sole skate, float 
 penetration (:func:`clean_scores`) and the fitted soles' depth below the foot landmarks of
 the track and of the clean clip (:func:`sole_depths`); after each run, the skate split by
 foot and phase (:func:`skate_by_phase`: loaded points against unloaded ones near the plane).
+With ``--floors`` instead: the clean clips' own foot scores under the metric (:func:`floors`,
+the floor of the foot targets), no solve.
 """
 
 from __future__ import annotations
@@ -99,6 +101,51 @@ def clean_scores(motion: Motion) -> dict:
     clean = metrics.Output(fps=clean.fps, names=clean.names, positions=clean.positions,
                            soles=metrics.clean_soles(motion)[0])
     return metrics.score(clean, motion, motion.root_relative)
+
+
+def floors(motion: Motion) -> dict[str, dict[str, float]]:
+    """The floor of the foot targets on a corpus clip: the CLEAN clip's own scores under the
+    metric (:func:`problems.smooth.metrics.score` of its joints and of the sole points of its
+    kinematic fit, :func:`problems.smooth.metrics.clean_soles`), ``"reference"`` against its
+    ``/reference/ground`` and ``"own plane"`` against the plane the smoother would start from
+    through the soles of that fit (:func:`problems.smooth.ground.sole_plane`), and
+    ``"start plane"`` against the smoother's own start plane on the clean track (the same
+    through its 3 Hz fit, ``smoother.INIT_SMOOTHNESS_S``); a plane's ground angle (deg) and
+    offset error (mm) against the reference are the clean clip's inconsistency with it.
+    A method that reproduced the clean clip exactly would score these, so a target below them
+    is below the truth's own rolling soles / ground. World frame (a clip's global and
+    relative cases share the clean clip); keys of :data:`SCORES`."""
+    clean = replace(motion, positions=np.asarray(motion.reference_positions), confidence=None, root_relative=False)
+    fit = fit_motion(clean)
+    _, soles = metrics.body_points(fit.body, fit.q)
+    up = np.asarray(motion.up, float)
+    start = fit_motion(clean, smoothness=smoother.INIT_SMOOTHNESS_S)
+    planes = (("reference", None), ("own plane", sole_plane(fit.body, fit.q, up, motion.fps)),
+              ("start plane", sole_plane(start.body, start.q, up, motion.fps)))
+    out = {}
+    for label, plane in planes:
+        output = metrics.Output(fps=motion.fps, names=tuple(motion.names), soles=soles, ground=plane,
+                                positions=np.asarray(motion.reference_positions))
+        scores = metrics.score(output, clean, False)
+        out[label] = {key: float(scores[key]) for key, _ in SCORES
+                      if key not in ("mpjpe_mm", "accel_mm", "root_force_pct", "gravity_angle_deg")}
+    return out
+
+
+def floors_table(corpus: Path, seconds: float | None = None) -> str:
+    """:func:`floors` of every world-frame clip of a corpus directory (``*-global.h5``; its
+    ``-relative`` case has the same clean clip), first ``seconds`` (None: whole clips), as
+    printed text: one line per clip and plane."""
+    lines = [f"clean clips' own foot scores (mm, deg) under the metric ({'whole clips' if seconds is None else f'first {seconds:g} s'})"]
+    for path in sorted(corpus.glob("*-global.h5")):
+        motion = read_motion(path)
+        if seconds is not None:
+            motion = cut(motion, seconds)
+        clip = path.name[: -len("-global.h5")]
+        for label, scores in floors(motion).items():
+            lines.append(f"{clip} (global and relative) vs {label}: "
+                         + ", ".join(f"{text} {scores[key]:.2f}" for key, text in SCORES if key in scores))
+    return "\n".join(lines)
 
 
 LOADED_SHARE = 0.2
@@ -190,8 +237,13 @@ def line(name: str, label: str, scores: dict, result, cpu: float) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     p = Parser(prog="python -m problems.smooth.foot_compare", description=__doc__.splitlines()[0])
     p.add_argument("--corpus", required=True, type=Path, help="directory of python -m problems.smooth.corpus")
-    p.add_argument("--clip", required=True, help="corpus clip name, e.g. deepmimic_walk-global")
-    p.add_argument("--seconds", type=float, default=1.0, help="length of the cut, s (default %(default)s)")
+    p.add_argument("--clip", help="corpus clip name, e.g. deepmimic_walk-global (needed unless --floors)")
+    p.add_argument("--seconds", type=float, default=None,
+                   help="length of the cut, s (default 1; with --floors: the whole clips)")
+    p.add_argument("--floors", action="store_true",
+                   help="print the clean clips' own foot scores under the metric (floors) for every clip of "
+                        "--corpus against its reference ground, its sole plane and the smoother's start plane, "
+                        "and solve nothing")
     p.add_argument("--iterations", type=int, default=60, help="IPOPT iterations (default %(default)s)")
     p.add_argument("--slide", type=float, default=FootTerms().sigma_slide,
                    help="sigma_slide of the foot terms at 30 Hz, m/s (default %(default)s)")
@@ -204,6 +256,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "body mass (default %(default)s; 0: off)")
     p.add_argument("--compare", action="store_true", help="also run without the foot terms (same cut)")
     args = p.parse_args(argv)
+    if args.floors:
+        if not (args.seconds is None or args.seconds > 0) or not args.corpus.is_dir():
+            print("error: need --seconds > 0 and an existing --corpus directory", file=sys.stderr)
+            return BAD_INPUT
+        try:
+            print(floors_table(args.corpus, args.seconds), flush=True)
+        except (MotionError, OSError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return BAD_INPUT
+        return 0
+    if args.clip is None:
+        print("error: need --clip (or --floors)", file=sys.stderr)
+        return BAD_INPUT
+    args.seconds = 1.0 if args.seconds is None else args.seconds
     if not (args.seconds > 0 and args.iterations >= 1 and args.slide > 0 and args.height > 0
             and (args.share_floor is None or args.share_floor > 0) and args.dforce >= 0):
         print("error: need --seconds > 0, --iterations >= 1, --slide > 0, --height > 0, --share-floor > 0, "

@@ -102,7 +102,7 @@ def test_cut_takes_track_reference_and_plates_alike():
 @pytest.mark.parametrize("argv", [["--clip", "nope"], ["--clip", "deepmimic_walk", "--seconds", "0"],
                                   ["--clip", "deepmimic_walk", "--slide", "-1"], ["--clip", "deepmimic_walk"],
                                   ["--clip", "deepmimic_walk", "--share-floor", "0"],
-                                  ["--clip", "deepmimic_walk", "--dforce", "-1"]])
+                                  ["--clip", "deepmimic_walk", "--dforce", "-1"], [], ["--floors", "--seconds", "0"]])
 def test_bad_input_is_one_line_exit_2(argv, capsys, tmp_path):
     """A missing clip, a bad option, and a motion file that is not a corpus clip (the shared
     clip itself has no clean reference) are one-line errors with exit status 2."""
@@ -140,3 +140,20 @@ def test_skate_by_phase_by_hand():
     assert split["right"]["unloaded_mm"] == pytest.approx(100.0) and split["right"]["unloaded_pairs"] == 6
     assert split["all"]["mm"] == pytest.approx(50.0) and split["all"]["pairs"] == 12
     assert split["all"]["unloaded_part_mm"] == pytest.approx(50.0)
+
+
+def test_floors_of_the_clean_walk():
+    """The clean clip's own foot scores (``--floors``): against its reference ground they are the
+    evaluation's clean row (:func:`problems.smooth.foot_compare.clean_scores`, the same soles);
+    its own sole plane and the smoother's start plane on the clean track lie within 1 deg and
+    1 cm of the reference (this 0.5 s cut: 0.11 / 0.11 deg, 1.8 / 1.8 mm)."""
+    clean = read_motion(DATA_DIR / "deepmimic_walk.h5")
+    motion = foot_compare.cut(build_clip(clean, "deepmimic_walk", "global", 0).motion, 0.5)
+    floors = foot_compare.floors(motion)
+    assert list(floors) == ["reference", "own plane", "start plane"]
+    row = foot_compare.clean_scores(motion)
+    for key in ("skate_sole_mm", "float_sole_mm", "penetration_sole_mm"):
+        assert floors["reference"][key] == pytest.approx(row[key], rel=1e-9, abs=1e-9), key
+    assert math.isnan(floors["reference"]["ground_angle_deg"])
+    for plane in ("own plane", "start plane"):
+        assert floors[plane]["ground_angle_deg"] <= 1.0 and floors[plane]["ground_offset_mm"] <= 10.0, floors
