@@ -45,7 +45,7 @@ import numpy as np
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, output_problem
 
-IMAGE_OPTIONS = ("stride", "part_weight", "flow_weight", "outlier", "edge_px")
+IMAGE_OPTIONS = ("stride", "part_weight", "flow_weight", "outlier", "edge_px", "sole_sd_px")
 """Keyword options of ``likelihood_image.ImageLikelihood`` that ``--image`` may set."""
 
 CLIPS = ("walk", "turning_walk")
@@ -74,6 +74,54 @@ def heel_strikes(z: np.ndarray, rise_m: float = STRIKE_RISE_M) -> list[int]:
     z = np.asarray(z, float)
     low = z <= np.nanmin(z) + rise_m
     return [int(k) for k in np.flatnonzero(low[1:] & ~low[:-1]) + 1]
+
+
+def step_split(path: np.ndarray, truth: np.ndarray, names: Sequence[str], camera_R: np.ndarray,
+               strikes: dict, match_frames: int = 10) -> list[dict]:
+    """Per MAP heel strike (both feet, in frame order) where the absolute depth drift comes from:
+    the stance heel's placement error (mm, camera frame: ``right`` along image x, ``depth``
+    along the optical axis, horizontal parts of the world error) against the truth's heel at
+    the truth's strike of the same foot nearest in time (within ``match_frames``; a MAP strike
+    with none is skipped); from the previous MAP strike (of the other foot) the MAP
+    step (heel to heel, horizontal, m) against the truth's matched step: its length, its
+    direction error (deg, ccw) and the step error's depth part (mm), split into what the
+    direction error gives (``from_direction``: the MAP step length times the sine of the
+    direction error, projected on the depth axis) and the rest; the heel's slide (mm) from
+    its strike to the next MAP strike (a stance foot should not move); and the pelvis's depth
+    error (mm) at the strike. path, truth (T, J, 3) m; camera_R (3, 3) world -> camera."""
+    right, depth = (np.array([camera_R[i, 0], camera_R[i, 1], 0.0]) for i in (0, 2))
+    events = sorted((k, foot) for foot in ("l_heel", "r_heel") if foot in names for k in strikes[f"map_{foot}"])
+    pelvis = list(names).index("pelvis")
+    out: list[dict] = []
+    prev = None
+    for n, (k, foot) in enumerate(events):
+        truth_frames = [f for f in strikes[f"truth_{foot}"] if abs(f - k) <= match_frames]
+        if not truth_frames:
+            continue
+        kt = min(truth_frames, key=lambda f: abs(f - k))
+        j = list(names).index(foot)
+        heel, heel_t = path[k, j] * [1, 1, 0], truth[kt, j] * [1, 1, 0]
+        err = heel - heel_t
+        nxt = events[n + 1][0] if n + 1 < len(events) else path.shape[0] - 1
+        row = {"frame": k, "truth_frame": kt, "foot": foot, "place_right_mm": float(1000 * err @ right),
+               "place_depth_mm": float(1000 * err @ depth),
+               "slide_mm": float(1000 * np.linalg.norm((path[nxt, j] - path[k, j])[:2])),
+               "pelvis_depth_mm": float(1000 * (path[k, pelvis] - truth[k, pelvis]) @ camera_R[2])}
+        if prev is not None and prev[2] != foot:
+            step, step_t = heel - prev[0], heel_t - prev[1]
+            angle = float(np.arctan2(step[1], step[0]) - np.arctan2(step_t[1], step_t[0]))
+            angle = (angle + np.pi) % (2 * np.pi) - np.pi
+            length_t = float(np.linalg.norm(step_t))
+            turned = np.linalg.norm(step) * (np.cos(angle) * step_t + np.sin(angle) * np.cross([0, 0, 1.0], step_t)) \
+                / max(length_t, 1e-9)  # the MAP step's length along the truth's direction turned by the error
+            along = np.linalg.norm(step) * step_t / max(length_t, 1e-9)  # ... along the truth's direction
+            row.update({"step_m": float(np.linalg.norm(step)), "truth_step_m": length_t,
+                        "step_dir_err_deg": float(np.degrees(angle)),
+                        "step_depth_err_mm": float(1000 * (step - step_t) @ depth),
+                        "from_direction_mm": float(1000 * (turned - along) @ depth)})
+        out.append(row)
+        prev = (heel, heel_t, foot)
+    return out
 
 
 def _recording_model():
@@ -113,14 +161,16 @@ def image_variant(likelihood, **options):
 
 def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: int,
         torso_coupling: float | None = None, image_options: dict | None = None, moves: int = 1,
-        anneal_ess: float | None = None, phases: int = 8, start_reach_m: float | None = None) -> dict:
+        anneal_ess: float | None = None, phases: int = 8, start_reach_m: float | None = None,
+        start_heading_deg: float | None = None) -> dict:
     """The per-frame record of the module doc (lists per key) and its means;
     ``torso_coupling``: the walkers' torso spring (1/s^2; None: the video tracker's);
     ``image_options``: keyword options of the tracking image likelihood (:func:`image_variant`);
     ``moves``, ``anneal_ess``: sweeps per annealing stage (the video cases' 1) and the N_eff
     fraction each tempering stage keeps (None: ``pipeline.ANNEALING``'s); ``phases``: gait
     phases tried by the start's phase search (``initialise.best_phase``; the tracker's 8);
-    ``start_reach_m``: best_phase's ground-offset reach (m; None: ``initialise.START_REACH_M``)."""
+    ``start_reach_m``: best_phase's ground-offset reach (m; None: ``initialise.START_REACH_M``);
+    ``start_heading_deg``: the start's heading (deg ccw from world x) instead of the walking line's."""
     from problems.track.evaluation import joint_errors, make_clip, observations
     from problems.track.initialise import START_REACH_M, best_phase, start_pose, start_sampler, walking_line
     from problems.track.inputs import with_part_models
@@ -138,6 +188,8 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
         prior.torso_coupling = float(torso_coupling)
     rng = np.random.default_rng(seed)
     line = walking_line(obs.ground, obs.fps)
+    if start_heading_deg is not None:
+        line = replace(line, heading=float(np.radians(start_heading_deg)))
     reach = START_REACH_M if start_reach_m is None else float(start_reach_m)
     guess = best_phase(prior, obs.likelihood, line, rng, phases=phases, extra=extra, reach_m=reach)
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
@@ -193,12 +245,13 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
                "torso_coupling": getattr(prior, "torso_coupling", None), "image_options": dict(image_options or {}),
                "moves": moves,
                "anneal_ess": ANNEALING.ess_fraction if anneal_ess is None else anneal_ess, "phases": phases,
-               "start_reach_m": reach,
+               "start_reach_m": reach, "start_heading_deg": float(np.degrees(line.heading)),
                "abs_mm": float(absolute.mean()), "rel_mm": float(relative.mean()),
                "map_heading_err_mean_deg": float(np.mean(np.abs(out["map_heading_err_deg"]))),
                "map_heading_err_max_deg": float(np.max(np.abs(out["map_heading_err_deg"]))),
                "truth_minus_best_mean": float(gap.mean()), "frames_truth_above_best": int(np.sum(gap > 0)),
-               "abs_per_frame": absolute.tolist(), "rel_per_frame": relative.tolist(), "heel_strikes": strikes}
+               "abs_per_frame": absolute.tolist(), "rel_per_frame": relative.tolist(), "heel_strikes": strikes,
+               "steps": step_split(path, truth, names, obs.camera.R, strikes)}
     return {**summary, **out}
 
 
@@ -212,6 +265,13 @@ def _print(report: dict, every: int) -> None:
           f"{report['frames_truth_above_best']} of {report['frames']} frames")
     for key, frames in report["heel_strikes"].items():
         print(f"heel strikes {key}: {frames}")
+    print("MAP strike (truth)  foot  placement right/depth (mm)  step m (truth)  dir err deg  step depth err mm "
+          "(from direction)  slide mm  pelvis depth mm")
+    for r in report["steps"]:
+        step = (f"{r['step_m']:.2f} ({r['truth_step_m']:.2f}) {r['step_dir_err_deg']:6.1f} {r['step_depth_err_mm']:6.0f} "
+                f"({r['from_direction_mm']:5.0f})") if "step_m" in r else " " * 33
+        print(f"{r['frame']:5d} ({r['truth_frame']:3d}) {r['foot']}  {r['place_right_mm']:6.0f} {r['place_depth_mm']:6.0f}  "
+              f"{step} {r['slide_mm']:6.0f} {r['pelvis_depth_mm']:6.0f}")
     print("frame  MAP  prop mean/sd  weighted mean/sd  plane  torso_up  best-particle  MAP  truth (log-lik)  abs rel (mm)"
           "  ESS  fallen")
     fmt = lambda v: "   -  " if v is None else f"{v:6.1f}"  # noqa: E731
@@ -253,6 +313,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="m: the start's phase search scores each (stance leg, phase) candidate at its best ground "
                         "offset within +-this of the walking line's start (default initialise.START_REACH_M, 0.4; "
                         "0: at the point itself)")
+    p.add_argument("--start-heading", type=float, default=None,
+                   help="experiment: the start's heading (deg ccw from world x; default: the walking line's, fitted "
+                        "to the first second's ground points)")
     p.add_argument("--every", type=int, default=3, help="print every n-th frame (default 3)")
     p.add_argument("--json", default=None, help="also write the per-frame record to this JSON file")
     args = p.parse_args(argv)
@@ -275,7 +338,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if unknown := sorted(set(image_options) - set(IMAGE_OPTIONS)):
         p.error(f"--image: unknown option(s) {', '.join(unknown)}; choose from {', '.join(IMAGE_OPTIONS)}")
     report = run(args.clip, args.prior, args.particles, args.frames, args.seed, args.torso_coupling, image_options,
-                 args.moves, args.anneal_ess, args.phases, args.start_reach)
+                 args.moves, args.anneal_ess, args.phases, args.start_reach, args.start_heading)
     _print(report, args.every)
     if args.json is not None:
         report["command"] = "python -m problems.track.heading_check " + " ".join(

@@ -47,6 +47,7 @@ from problems.track.background import BackgroundModel, GaussianMixture, features
 from problems.track.body_shape import BodyShape
 from problems.track.camera import Camera
 from problems.track.flow import GridFlow, student_t_logpdf
+from problems.track.sole import sole_log_likelihood
 
 PARTICLE_CHUNK = 256
 """Particles evaluated together: bounds the (particles x grid points) work arrays."""
@@ -180,14 +181,17 @@ class ImageLikelihood:
     def __init__(self, frames: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
                  background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
                  stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01,
-                 edge_px: float = 1.0):
+                 edge_px: float = 1.0, sole_sd_px: float = 0.0):
         self.frames = frames if isinstance(frames, VideoFrames) else VideoFrames(frames)
         if self.frames.image_size != camera.image_size or background.image_size != camera.image_size:
             raise ValueError(f"image sizes differ: video {self.frames.image_size}, camera {camera.image_size}, "
                              f"background {background.image_size}")
         if not (stride >= 1 and part_weight > 0 and flow_weight >= 0 and 0 < outlier < 1
-                and edge_px > 0):
-            raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, edge_px > 0")
+                and edge_px > 0 and sole_sd_px >= 0):
+            raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, edge_px > 0, "
+                             "sole_sd_px >= 0")
+        self.sole_sd_px = float(sole_sd_px)
+        self._feet = [i for i, part in enumerate(body.parts) if part.group == "feet"]
         self.edge_px = float(edge_px)
         self.outlier = float(outlier)
         self.camera, self.body, self.background = camera, body, background
@@ -204,11 +208,12 @@ class ImageLikelihood:
         self.last_points = np.zeros((0, 2))
         """Pixels (x, y) of the grid points evaluated by the last call: those inside some
         particle's body."""
-        self._cache: OrderedDict[int, tuple[np.ndarray, GridFlow | None]] = OrderedDict()
+        self._cache: OrderedDict[int, tuple[np.ndarray, GridFlow | None, np.ndarray | None]] = OrderedDict()
         self._keep = 6  # frames of measurements kept: the look-ahead revisits tau + 1 frames
 
-    def _measurements(self, frame: int) -> tuple[np.ndarray, GridFlow | None]:
-        """Grid features (gh, gw, 5) and flow of a frame, computed once and kept a while."""
+    def _measurements(self, frame: int) -> tuple[np.ndarray, GridFlow | None, np.ndarray | None]:
+        """Grid features (gh, gw, 5), flow and (with ``sole_sd_px``) the full-resolution
+        foreground mask of a frame, computed once and kept a while."""
         if frame not in self._cache:
             s = self.stride
             gh, gw = self.grid_shape
@@ -216,7 +221,8 @@ class ImageLikelihood:
             f = features(image)[s // 2::s, s // 2::s][:gh, :gw]
             flow = (GridFlow.measure(image, self.frames[frame - 1], s)
                     if frame > 0 and self.flow_weight > 0 else None)
-            self._cache[frame] = (f, flow)
+            mask = self.background.foreground_mask(image) if self.sole_sd_px > 0 else None
+            self._cache[frame] = (f, flow, mask)
             while len(self._cache) > self._keep:
                 self._cache.popitem(last=False)
         self._cache.move_to_end(frame)
@@ -327,7 +333,7 @@ class ImageLikelihood:
         s = self.stride
         rows, cols = (a.ravel() for a in np.mgrid[roi[0], roi[1]])
         grid = np.stack([cols * s + s // 2, rows * s + s // 2], axis=-1).astype(np.float64)
-        feats, flow = self._measurements(frame)
+        feats, flow, mask = self._measurements(frame)
         P, G = len(self.body.parts), len(grid)
         weights = expected_part_weights(q, w, s, self.part_weight)  # (P,)
         use_flow = flow is not None and previous is not None and self.flow_weight > 0
@@ -371,6 +377,8 @@ class ImageLikelihood:
                 score = score + self.flow_weight * np.nan_to_num(ratio)  # NaN: previous pose behind the camera
             out[sl] = np.sum(np.where(covered, cover * weights[part] * score, 0.0), axis=1)
         self.last_points = grid[used]
+        if mask is not None:
+            out += sole_log_likelihood(q, w, self._feet, mask, self.sole_sd_px)
         return out
 
 

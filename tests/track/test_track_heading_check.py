@@ -53,3 +53,29 @@ def test_heel_strikes_are_the_downward_crossings_near_the_lowest_height() -> Non
     # = 0.452 s, i.e. from frame 14 (0.467 s) of each 30-frame cycle
     assert heel_strikes(z) == [14, 44, 74]
     assert heel_strikes(np.full(10, 0.04)) == []  # always down: no strike within the run
+
+
+def test_step_split_puts_a_turned_path_s_depth_error_on_the_step_direction() -> None:
+    from problems.track.heading_check import step_split
+
+    names = ("pelvis", "l_heel", "r_heel")
+    T = 40
+    truth = np.zeros((T, 3, 3))
+    truth[:, 0] = [[0.02 * k, 0.0, 0.9] for k in range(T)]
+    truth[:, 1, 0] = np.where(np.arange(T) < 25, 0.2, 0.8)  # l strikes at 5 (0.2 m) and at 25 (0.8 m)
+    truth[:, 1, 1], truth[:, 2, 1] = 0.1, -0.1
+    truth[:, 2, 0] = np.where(np.arange(T) < 15, 0.0, 0.5)  # r strikes at 15 (0.5 m)
+    a = np.radians(10.0)
+    R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    path = (truth - [0.2, 0.1, 0]) @ R.T + [0.2, 0.1, 0]  # turned 10 deg ccw about the first l heel
+    strikes = {"map_l_heel": [5, 25], "map_r_heel": [15], "truth_l_heel": [5, 25], "truth_r_heel": [15]}
+    camera_R = np.array([[-1.0, 0, 0], [0, 0, -1.0], [0, -1.0, 0]])  # looking along -y: depth = -y
+    rows = step_split(path, truth, names, camera_R, strikes)
+    assert [r["frame"] for r in rows] == [5, 15, 25]
+    assert rows[0]["place_depth_mm"] == pytest.approx(0.0, abs=1e-9)
+    step = rows[1]  # r heel at 15: the truth's step (0.3, -0.2) m from the l heel, the MAP's turned 10 deg
+    assert step["step_dir_err_deg"] == pytest.approx(10.0, abs=1e-9)
+    assert step["step_m"] == pytest.approx(step["truth_step_m"], abs=1e-12)  # a rotation keeps the length
+    assert step["step_depth_err_mm"] == pytest.approx(step["from_direction_mm"], abs=1e-9)  # all from the turn
+    # its heel's depth error (depth = -y): -(R (0.3, -0.2) - (0.3, -0.2))_y
+    assert step["place_depth_mm"] == pytest.approx(-1000 * (np.sin(a) * 0.3 + (np.cos(a) - 1) * -0.2), abs=1e-9)

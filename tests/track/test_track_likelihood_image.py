@@ -249,3 +249,21 @@ def test_a_body_on_background_pays_the_background_log_ratio(scene):
     assert np.all(np.diff(ll) < -20), ll
     alone = lik.log_likelihood(3, X[3][None] + shifts[-1], names)[0]  # one particle: weights 1 / its own areas
     assert alone < -10 * len(body.parts), (alone, len(body.parts))
+
+
+def test_sole_term_adds_the_silhouette_bottom_and_prefers_the_true_depth(scene):
+    from problems.track.sole import sole_log_likelihood
+
+    cam, names, X = scene["cam"], scene["m"].names, scene["X"]
+    plain = ImageLikelihood(scene["frames"], cam, scene["body"], scene["bg"], scene["fg"], flow_weight=0.0)
+    sole = ImageLikelihood(scene["frames"], cam, scene["body"], scene["bg"], scene["fg"], flow_weight=0.0,
+                           sole_sd_px=2.0)
+    depth = cam.R[2] * np.array([1.0, 1.0, 0.0])
+    depth /= np.linalg.norm(depth)  # along the ground, away from the camera
+    poses = np.stack([X[3] + d * depth for d in (0.0, -0.3, 0.3)])  # the truth, 0.3 m nearer, 0.3 m farther
+    feet = [i for i, p in enumerate(scene["body"].parts) if p.group == "feet"]
+    q, w, _ = scene["body"].quads(cam, poses, names)
+    extra = sole_log_likelihood(q, w, feet, scene["bg"].foreground_mask(scene["frames"][3]), 2.0)
+    np.testing.assert_allclose(sole.log_likelihood(3, poses, names) - plain.log_likelihood(3, poses, names), extra,
+                               atol=1e-9)
+    assert extra[0] > extra[1] + 1.0 and extra[0] > extra[2] + 1.0  # a 0.3 m depth error moves the soles > 2 px
