@@ -1,0 +1,178 @@
+"""Refinement of the SMC's MAP path on keypoints (issue 13 item 6; not in the thesis).
+
+The particle filter finds the basin (which leg is forward, where the person walks), but its
+MAP path is one particle's ancestry: it carries the prior's biases and the sampling noise
+of every frame. Measured on the keypoint renders (``python -m problems.track.evaluation``,
+300 particles): 30 of the walk's 56 mm pelvis-relative error was in the legs in the
+IMAGE PLANE, i.e. visible in the keypoints; more particles did not lower it (sweep 250-2000:
+63 / 56 / 54 / 54 mm). So the path is refined as a whole, starting from the MAP, by a
+maximum a posteriori fit of the tracker's body (``pose_fit3d``'s 18 parameters per frame:
+pelvis position m, heading, torso lean / roll, thigh angles, hip, knee, ankle angles rad,
+within ``pose_fit3d.LOWER``..``UPPER``) to
+
+    sum_frames sum_keypoints  (nu + 2) / 2 log(1 + |e|^2 / nu)      the tracker's own Student-t
+                                                                    keypoint likelihood
+                                                                    (``KeypointLikelihood``),
+  + 1/2 sum_frames sum_joints |X_k - X_k^MAP|^2 / NEAR_M^2           stay near the MAP (the
+                                                                    depth a single view does
+                                                                    not see stays the filter's),
+  + 1/2 sum_frames |(p_{k+1} - 2 p_k + p_{k-1}) / ACCEL|^2           smooth parameter paths
+                                                                    (``ACCEL`` per 30-Hz frame^2,
+                                                                    scaled by (30 / fps)^2),
+
+by Levenberg-Marquardt on the whole path at once (iteratively reweighted: each step is
+Gauss-Newton with the Student-t's weights (nu + 2) / (nu + |e|^2) at the current path, the
+gradient is exact; per-frame Jacobians by batched forward differences, the banded normal
+equations solved sparse), each step accepted only if the objective decreases. The start
+is the body fitted to the MAP joints frame by frame (``pose_fit3d.fit_frames``); the
+walker bodies' torso yaw is the one thing that parameterisation lacks (0.4 mm on the
+walk). Kinematic and walker priors alike: it uses the MAP joints only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spl
+
+from problems.track.pose_fit3d import LOWER, N_PARAMS, UPPER, fit_frames, joints_of
+from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
+
+NEAR_M = 0.2
+"""sd (m) of each refined joint's pull towards the MAP's. Measured (AW, 300 particles, seed
+0, rel mm at 0.15 / 0.2 / 0.3 / 0.5 m): walk 42.9 / 42.5 / 42.6 / 44.0, OpenSim 32.9 / 31.8 /
+35.8 / 51.9, turning 47.5 / 47.3 / 47.2 / 46.9 (MAP: 56.4, 75.1, 62.4)."""
+
+ACCEL = (0.005, 0.01, 0.05)
+"""sd per 30-Hz frame^2 of the second differences of the pelvis position (m), the heading
+(rad) and every other angle (rad): 4.5 m/s^2, 9 rad/s^2, 45 rad/s^2 (a swing knee reaches
+~100-200 rad/s^2 briefly: the term smooths noise, it does not flatten the gait). Twice as
+loose / tight (walk, OpenSim, turning rel mm): 43.3 / 45.3, 31.4 / 34.9, 47.7 / 49.6."""
+
+MAX_ITERATIONS = 60
+"""Levenberg-Marquardt steps at most (the walk's 191 frames: ~50, ~3 s)."""
+
+
+@dataclass(frozen=True)
+class Refined:
+    """The refined path: joints (T, 18, 3) m (``JOINT_NAMES``), parameters (T, N_PARAMS),
+    the objective at the start and at each accepted step, and the steps taken."""
+
+    joints: np.ndarray
+    params: np.ndarray
+    objective: tuple[float, ...]
+    steps: int
+
+
+class _Keypoints:
+    """The keypoint likelihood's residuals for all frames at once: per camera the tracked
+    joints' columns, usable keypoints (present, score >= the likelihood's minimum), their
+    noise sd (px) and pixels (the same arithmetic as ``KeypointLikelihood._views``)."""
+
+    def __init__(self, likelihood, n_frames: int):
+        self.nu = float(likelihood.dof)
+        self.views = []
+        for kp, camera in likelihood.views:
+            cols = [k for k, n in enumerate(kp.names) if n in JOINT_NAMES]
+            ours = [JOINT_NAMES.index(kp.names[k]) for k in cols]
+            score = np.asarray(kp.confidence[:n_frames], dtype=float)[:, cols]
+            use = np.asarray(kp.present[:n_frames])[:, cols] & (score >= max(likelihood.min_confidence, 1e-12))
+            sigma = np.where(use, likelihood.sigma_px / np.where(use, score, 1.0), 1.0)
+            pixels = np.where(use[..., None], np.asarray(kp.positions[:n_frames], dtype=float)[:, cols], 0.0)
+            self.views.append((camera, ours, use, sigma, pixels))
+
+    def whitened(self, joints: np.ndarray) -> np.ndarray:
+        """(T, m, R) residuals (projection - keypoint) / sd of joints (T, m, 18, 3); 0 where
+        a keypoint is unusable; a joint behind the camera counts 1000 sd."""
+        out = []
+        for camera, ours, use, sigma, pixels in self.views:
+            e = (camera.project(joints[:, :, ours]) - pixels[:, None]) / sigma[:, None, :, None]
+            e = np.where(use[:, None, :, None], np.nan_to_num(e, nan=1e3), 0.0)
+            out.append(e.reshape(e.shape[0], e.shape[1], -1))
+        return np.concatenate(out, axis=2)
+
+
+def accel_sd(fps: float, accel: Sequence[float] = ACCEL) -> np.ndarray:
+    """(N_PARAMS,) sd of each parameter's second difference per frame at ``fps`` Hz."""
+    position, heading, angle = accel
+    s = np.full(N_PARAMS, float(angle))
+    s[:3], s[3] = position, heading
+    return s * (30.0 / fps) ** 2
+
+
+def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float, near_m: float = NEAR_M,
+                accel: Sequence[float] = ACCEL, max_iterations: int = MAX_ITERATIONS,
+                start: np.ndarray | None = None) -> Refined:
+    """The path (module doc) refined from the MAP ``joints`` (T, 18, 3) m (``JOINT_NAMES``
+    order, the first T frames of ``likelihood``, a ``KeypointLikelihood``) with the body
+    ``dims``; ``start``: parameters (T, N_PARAMS) to start from instead of the fit to
+    ``joints``."""
+    joints = np.asarray(joints, dtype=float)
+    T, n = len(joints), N_PARAMS
+    if joints.shape[1:] != (len(JOINT_NAMES), 3):
+        raise ValueError(f"joints must be (T, {len(JOINT_NAMES)}, 3) in JOINT_NAMES order, got {joints.shape}")
+    if not near_m > 0:
+        raise ValueError(f"near_m must be > 0, got {near_m}")
+    keypoints, nu = _Keypoints(likelihood, T), float(likelihood.dof)
+    P = fit_frames(joints, JOINT_NAMES, dims).params if start is None else np.array(start, dtype=float)
+    P = np.clip(P, LOWER + 1e-9, UPPER - 1e-9)
+    if T < 3:
+        smooth = sp.csr_matrix((0, T * n))
+    else:
+        second = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(T - 2, T))
+        smooth = sp.kron(second, sp.diags(1.0 / accel_sd(fps, accel))).tocsr()
+    StS = (smooth.T @ smooth).tocsr()
+
+    def terms(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # rows (T, m, n): keypoints, near
+        X = joints_of(rows.reshape(-1, n), dims).reshape(T, rows.shape[1], -1, 3)
+        return keypoints.whitened(X), ((X - joints[:, None]) / near_m).reshape(T, rows.shape[1], -1)
+
+    def objective(P: np.ndarray) -> float:
+        e, near = terms(P[:, None])
+        e2 = np.sum(e.reshape(T, -1, 2) ** 2, axis=-1)
+        s = smooth @ P.ravel()
+        return float(np.sum((nu + 2) / 2 * np.log1p(e2 / nu)) + 0.5 * np.sum(near ** 2) + 0.5 * s @ s)
+
+    rows = np.repeat(np.arange(T * n).reshape(T, n, 1), n, axis=2).ravel()
+    cols = np.repeat(np.arange(T * n).reshape(T, 1, n), n, axis=1).ravel()
+    history, damping, steps = [objective(P)], 1e-3, 0
+    for _ in range(max_iterations):
+        h = np.sqrt(np.finfo(float).eps) * np.where(P >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(P))
+        h = np.where((P + h > UPPER) | (P + h < LOWER), -h, h)
+        points = np.concatenate([P[:, None], P[:, None] + h[:, :, None] * np.eye(n)[None]], axis=1)
+        e, near = terms(points)
+        weight = (nu + 2) / (nu + np.repeat(np.sum(e[:, 0].reshape(T, -1, 2) ** 2, axis=-1), 2, axis=1))
+        f = np.concatenate([np.sqrt(weight)[:, None] * e, near], axis=2)  # (T, n + 1, M)
+        jac_t = (f[:, 1:] - f[:, :1]) / h[:, :, None]  # (T, n, M): each frame's Jacobian, transposed
+        H = sp.csr_matrix((np.einsum("tim,tjm->tij", jac_t, jac_t).ravel(), (rows, cols)), shape=(T * n,) * 2) + StS
+        g = np.einsum("tim,tm->ti", jac_t, f[:, 0]).ravel() + StS @ P.ravel()
+        diagonal = H.diagonal()
+        accepted = False
+        while damping <= 1e6:
+            step = spl.spsolve((H + sp.diags(damping * diagonal + 1e-12)).tocsc(), -g)
+            trial = np.clip(P + step.reshape(T, n), LOWER + 1e-9, UPPER - 1e-9)
+            value = objective(trial)
+            if value < history[-1]:
+                P, accepted, damping, steps = trial, True, max(damping / 3, 1e-7), steps + 1
+                history.append(value)
+                break
+            damping *= 10
+        if not accepted or history[-2] - history[-1] < 1e-7 * abs(history[-1]):
+            break
+    return Refined(joints_of(P, dims), P, tuple(history), steps)
+
+
+def refined_path(prior, likelihood, path: np.ndarray) -> np.ndarray | None:
+    """``map_refine.refine_path`` of the MAP ``path`` (T, J, 3) on the keypoints of
+    ``likelihood`` (a ``KeypointLikelihood``, possibly inside ``GroundContact``) with the
+    prior's body; None for any other likelihood or a body other than ``JOINT_NAMES``."""
+    from problems.track.ground_contact import GroundContact
+    from problems.track.likelihood_keypoints import KeypointLikelihood
+
+    inner = likelihood.likelihood if isinstance(likelihood, GroundContact) else likelihood
+    if not isinstance(inner, KeypointLikelihood) or tuple(prior.joint_names) != JOINT_NAMES:
+        return None
+    return refine_path(path, inner, prior.dims, float(prior.fps)).joints
