@@ -42,8 +42,10 @@ def _targets() -> dict[str, dict]:
 
 
 def test_one_current_results_directory():
-    """results/smooth holds this run only (superseded runs are in git history)."""
-    assert sorted(p.name for p in RESULTS.iterdir()) == [RUN]
+    """results/smooth holds this corpus run only (superseded runs are in git history), beside
+    the runs of the CLI on the shared clips (``<commit>-cli``, no corpus summary)."""
+    assert sorted(p.name for p in RESULTS.iterdir() if not p.name.endswith("-cli")) == [RUN]
+    assert not list(RESULTS.glob("*-cli/summary.json"))
     summary = json.loads(SUMMARY.read_text())
     assert set(summary["smoother_code"].values()) == {"c7cc601"}
     assert set(summary["smoother_rate_hz"].values()) == {60.0}
