@@ -21,6 +21,8 @@ the transcription respects the event-driven physics of thesis §4.1.2 exactly:
   * free -> locked between phases is a knee strike: the limit is reached with velocity into
     it and the velocity is removed impulsively by (4.6), exactly as the simulator does;
   * locked -> free is a release: tau_v reaches zero, the state is continuous;
+  * a limit ``Phase.touched`` at a phase's start is struck there as by a lock, then free:
+    a graze mid-phase made an event the transcription has, as the exact flow has it;
   * the heel strike at the end applies the impact map (toe-off, heel strike, relabelling),
     then stops the velocity into the limits locked in the first phase; limits free in the
     first phase that start on their boundary must leave it (velocity >= 0).
@@ -64,14 +66,26 @@ SLOPE_PARAMETER = "slope"
 
 @dataclass(frozen=True)
 class Phase:
-    """A part of the step with fixed limit modes; ``locked[j]`` holds limit j."""
+    """A part of the step with fixed limit modes; ``locked[j]`` holds limit j. ``touched[j]``
+    (default: none): limit j is struck at the phase's start, as by a lock ((4.6): on its
+    boundary, the velocity into it removed), but free in the phase: the knee leaves it at
+    once, as the simulator's (4.7) decides when the acceleration points away (a graze mid-phase
+    the transcription then sees: ``bench.gaits_exact``)."""
 
     locked: tuple[bool, ...]
     intervals: int
+    touched: tuple[bool, ...] = ()
 
     def __post_init__(self) -> None:
         if self.intervals < 2:
             raise ValueError(f"a phase needs >= 2 intervals, got {self.intervals}")
+        if self.touched and (len(self.touched) != len(self.locked) or any(map(all, zip(self.touched, self.locked)))):
+            raise ValueError(f"touched {self.touched} needs one mode per limit, none of them locked {self.locked}")
+
+    @property
+    def struck(self) -> tuple[bool, ...]:
+        """Limits reached at the phase's start by a knee strike: locked or touched there."""
+        return tuple(bool(a or b) for a, b in zip(self.locked, self.touched or (False,) * len(self.locked)))
 
 
 @dataclass(frozen=True)
@@ -284,14 +298,14 @@ def limit_lower_bounds(problem: StepProblem, i: int, n_points: int) -> np.ndarra
     """
     model, phases = problem.model, problem.phases
     n = model.n_limits
-    locked_somewhere = np.array([any(phase.locked[j] for phase in phases) for j in range(n)], bool)
+    locked_somewhere = np.array([any(phase.struck[j] for phase in phases) for j in range(n)], bool)
     if problem.unlocked_margin and locked_somewhere.any():
         locked_somewhere[:] = True
     lower = np.where(locked_somewhere, float(problem.limit_margin), 0.0) * np.ones((n_points, 1))
     if not problem.limit_margin or not n:
         return lower
-    at_start = np.ones(n, bool) if i == 0 else np.array(phases[i - 1].locked, bool)
-    at_end = np.ones(n, bool) if i == len(phases) - 1 else np.array(phases[i + 1].locked, bool)
+    at_start = np.ones(n, bool) if i == 0 else np.array(phases[i - 1].locked, bool) | phases[i].struck
+    at_end = np.ones(n, bool) if i == len(phases) - 1 else np.array(phases[i + 1].struck, bool)
     edge = LIMIT_MARGIN_EDGE * problem.method.points_per_interval
     lower[:edge + 1, at_start] = 0.0
     lower[n_points - 1 - edge:, at_end] = 0.0
@@ -307,9 +321,9 @@ def _phase_transitions(c, model, phases, states, v) -> None:
         before, after = phases[i - 1], phases[i]
         x_end = states[i - 1][-1, :].T
         x_next = states[i][0, :].T
-        flags = ca.DM([1.0 if lock else 0.0 for lock in after.locked])
+        flags = ca.DM([1.0 if lock else 0.0 for lock in after.struck])
         c.equal(model.limit_stop(x_end, flags) - x_next)
-        for j, (was, now) in enumerate(zip(before.locked, after.locked)):
+        for j, (was, now) in enumerate(zip(before.locked, after.struck)):
             if now and not was:
                 c.equal(A_rows[j, :] @ x_end[:n_q])
                 c.at_most(A_rows[j, :] @ x_end[n_q:])
@@ -375,26 +389,3 @@ class _Constraints:
 
     def stacked(self):
         return ca.vertcat(*self.g), np.concatenate(self.lb), np.concatenate(self.ub)
-
-
-def resample_guess(problem: StepProblem, values: Mapping[str, np.ndarray], target: StepProblem) -> dict[str, np.ndarray]:
-    """A guess for ``target`` (same phases, any intervals or method) from a solution of
-    ``problem``: states by the source method's own interpolation, accelerations and limit
-    torques linearly, durations and controls as they are."""
-    if len(problem.phases) != len(target.phases):
-        raise ValueError("resampling needs the same number of phases")
-    guess = {"P": np.asarray(values["P"])}
-    for i, (src, dst) in enumerate(zip(problem.phases, target.phases)):
-        s_src = problem.method.point_times(src.intervals)
-        s_dst = target.method.point_times(dst.intervals)
-        X = np.asarray(values[f"X{i}"])
-        n_q = X.shape[1] // 2
-        F = np.hstack([X[:, n_q:], np.asarray(values[f"A{i}"])]) * float(np.asarray(values[f"T{i}"]).squeeze())
-        guess[f"X{i}"] = problem.method.interpolate(s_src, X, F, s_dst)
-        for block in ("A", "W"):
-            name = f"{block}{i}"
-            if name in values:
-                data = np.asarray(values[name])
-                guess[name] = np.column_stack([np.interp(s_dst, s_src, col) for col in data.T]) if data.size else data
-        guess[f"T{i}"] = np.asarray(values[f"T{i}"])
-    return guess

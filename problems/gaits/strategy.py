@@ -29,7 +29,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ocp.hybrid import StepProblem, build_step_nlp, resample_guess, step_layout
+from ocp.hybrid import StepProblem, build_step_nlp, step_layout
+from ocp.resample import resample_guess
 from ocp.nlp_derivatives import exact_derivatives
 from ocp.restoration import RestorationWatch
 from ocp.solve import NLP, Solution, Solver, SolverOptions

@@ -21,6 +21,12 @@ Per phase (stance knee locked, swing knee locked) and its guessed fraction of th
 
 Both lock the swing knee, so its limit keeps ``ocp.hybrid.StepProblem.limit_margin``
 inside the phases where it is free (away from its strike and release): no graze.
+
+A TOUCH (issue 16 item 1, ``touch_split``/``touch_problem``): where an optimum grazes the
+swing knee's limit mid-phase (bent-contact's as the legs pass), the exact flow strikes it
+there and the transcription, without an event there, is off its own stride; splitting the
+phase at the graze with ``ocp.hybrid.Phase.touched`` (knee strike (4.6), the knee free
+after it, margin elsewhere) makes the event part of the transcription (``bench.gaits_exact``).
 Units: angles rad (from the slope normal), times s.
 """
 
@@ -130,3 +136,57 @@ def lock_fractions(source: StepProblem, values: Mapping[str, np.ndarray], sequen
     edges = np.concatenate([[0.0], cuts, [1.0]])
     fractions = np.maximum(np.diff(edges), 0.03)
     return list(fractions / fractions.sum())
+
+
+def touch_split(source: StepProblem, values: Mapping[str, np.ndarray], limit: int = 1,
+                edge: float = 0.02) -> tuple[tuple[tuple[Modes, Modes], ...], list[float]]:
+    """Where a solution of ``source`` grazes limit ``limit`` (default the swing knee) inside a
+    phase that leaves it free: the phase holding the limit's least distance (rad) at a point
+    more than ``edge`` of the step from the phase's ends is split there, the second part
+    starting with a touch of the limit (``ocp.hybrid.Phase.touched``). Returns ((locked,
+    touched) per target phase, fractions of the step) for :func:`touch_problem`."""
+    rows = np.asarray(source.model.limit_rows)
+    n_q = rows.shape[1]
+    best, where, at = np.inf, None, 0.0
+    total = sum(float(np.asarray(values[f"T{i}"]).squeeze()) for i in range(len(source.phases)))
+    ends = []
+    for i, phase in enumerate(source.phases):
+        duration = float(np.asarray(values[f"T{i}"]).squeeze()) / total
+        ends.append((at, at + duration))
+        s = at + duration * source.method.point_times(phase.intervals)
+        if not phase.locked[limit]:
+            distance = np.asarray(values[f"X{i}"])[:, :n_q] @ rows[limit]
+            inside = (s > at + edge) & (s < at + duration - edge)
+            if inside.any() and distance[inside].min() < best:
+                best = float(distance[inside].min())
+                where = (i, float(s[inside][np.argmin(distance[inside])]))
+        at += duration
+    if where is None:
+        raise ValueError(f"no point of a free phase of limit {limit} lies inside a phase")
+    free = (False,) * len(source.phases[0].locked)
+    touched = tuple(j == limit for j in range(len(free)))
+    modes, fractions = [], []
+    for i, phase in enumerate(source.phases):
+        start, end = ends[i]
+        if i == where[0]:
+            modes += [(phase.locked, free), (phase.locked, touched)]
+            fractions += [where[1] - start, end - where[1]]
+        else:
+            modes.append((phase.locked, free))
+            fractions.append(end - start)
+    return tuple(modes), fractions
+
+
+def touch_problem(request: GaitRequest, intervals: int, modes: Sequence[tuple[Modes, Modes]],
+                  fractions: Sequence[float],
+                  control_bounds: Mapping[str, tuple[float, float]] | None = None) -> StepProblem:
+    """The slope-parametric step problem of ``request`` (its walker's cost, margins and
+    bounds, ``control_bounds`` overriding some) with phases of (locked, touched) ``modes``
+    on ``intervals`` in total, split in ``fractions``: e.g. bent-contact with a swing-knee
+    touch mid-swing (:func:`touch_split`). A touched limit keeps the limit margin away from
+    its touch, as a locked one does (``ocp.hybrid.limit_lower_bounds``)."""
+    base = step_problem(dataclasses.replace(request, knee_sequence="bent-contact"), request.build_model(), intervals)
+    phases = split_phases(tuple((locked, f) for (locked, _), f in zip(modes, fractions)), intervals)
+    phases = tuple(dataclasses.replace(p, touched=t) if any(t) else p for p, (_, t) in zip(phases, modes))
+    bounds = {**base.control_bounds, **(control_bounds or {})}
+    return dataclasses.replace(base, phases=phases, control_bounds=bounds, slope_parameter=True)

@@ -12,7 +12,8 @@ from scipy.optimize import brentq
 
 from dynamics import planar
 from dynamics.walkers import AnthropomorphicParams, AnthropomorphicWalker, KneedWalker
-from ocp.hybrid import Phase, StepProblem, build_step_nlp, resample_guess
+from ocp.hybrid import Phase, StepProblem, build_step_nlp
+from ocp.resample import resample_guess
 from ocp.solve import Solver
 from ocp.transcription import HermiteSimpson, Trapezoidal
 

@@ -1,0 +1,293 @@
+"""Issue 16 item 1 on the Kneed Walker table's converged failures: is a transcription's
+re-simulation error discretisation or structure, and which lever makes it exact?
+
+Each listed point is re-solved warm from a solved neighbour's stored optimum and
+multipliers (``results/gaits/kneed/table.warm``), in problem variants:
+
+  * ``table``: the walker's step problem, as the table solves it;
+  * ``unlocked-margin``: the same with the 1-mrad knee-limit margin also on a limit the
+    knee sequence never locks (``ocp.hybrid.StepProblem.unlocked_margin``: bent-contact's
+    swing knee, whose optima may graze its limit mid-swing);
+  * ``table-finer``: the ``table`` optimum re-solved on 1.5 times the intervals (the
+    search's own mesh refinement), a discretisation check.
+
+Every converged solution is judged (``problems.gaits.judge``) and diagnosed
+(:func:`diagnose`): the exact flow's events from the transcription's first state beside
+the transcription's phase boundaries (an event the transcription does not have is
+structure), the least distance of each knee limit and of the swing foot from the ground at
+the collocation points and on the method's interpolant between them (8 samples per
+interval: a dip between points the constraints do not see), and the re-simulation error.
+
+``python -m bench.gaits_exact [--cap S] [--point KMH,M,DEG:FROM_KMH,FROM_M,FROM_DEG:SEQ ...]``
+writes ``results/bench/gaits_exact.json`` after every solve (a job stopped by its timeout
+keeps what it has; rows of other runs are kept, a point's variant replaced by its rerun)
+and the solved touch gaits' first state, controls and phases to ``gaits_exact.npz``. Speeds km/h, lengths m, slopes deg, times s, angles rad.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.gaits_uphill_energy import load_store, parse_point, save_store
+from ocp.hybrid import build_step_nlp
+from ocp.resample import resample_guess
+from ocp.nlp_derivatives import exact_derivatives
+from ocp.solve import SolverOptions
+from ocp.stride import NoHeelStrike, stride
+from problems.common.atomic import atomic_path
+from problems.gaits.judge import judge
+from problems.gaits.request import GaitRequest
+from problems.gaits.step import stacked_times, step_problem
+from problems.gaits.stored import read_table, stored_duals, stored_iterates, table_config
+from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
+from problems.gaits.swing_lock import resequenced, touch_problem, touch_split
+
+TABLE = Path("results/gaits/kneed/table.csv")
+POINTS = (((4.5, 0.8, -4.3), (4.0, 0.8, -4.3), "bent-contact"),
+          ((3.5, 0.8, -4.3), (4.0, 0.8, -4.3), "bent-contact"),
+          ((4.0, 0.9, -4.3), (4.0, 0.8, -4.3), "bent-contact"))
+"""(point, solved neighbour whose stored optimum starts it, knee sequence): the committed
+table's converged bent-contact failures next to its bent-contact gait at 4 km/h 0.8 m
+-4.3 deg (transcription errors 1.3e-3, 1.1e-2, 1.6e-2 there)."""
+VARIANTS = {"table": {}, "unlocked-margin": {"unlocked_margin": True}}
+SAMPLES = 8
+"""Interpolant samples per interval of the between-point check."""
+
+
+def _row(table, point) -> int:
+    axes = ("speed_kmh", "step_length_m", "slope_deg")
+    hits = [k for k in range(len(table["status"]))
+            if all(math.isclose(float(table[a][k]), v, abs_tol=1e-9) for a, v in zip(axes, point))]
+    if not hits:
+        raise ValueError(f"no table row at {point}")
+    return hits[0]
+
+
+def _request(point, sequence: str, config) -> GaitRequest:
+    return GaitRequest(model="kneed", speed_kmh=point[0], step_length=point[1], slope_deg=point[2],
+                       method=config.method, nodes=config.nodes, knee_sequence=sequence)
+
+
+def diagnose(model, problem, solution) -> dict:
+    """Events of the exact flow from the transcription's first state vs the transcription's
+    phase boundaries, and the least knee-limit distance (rad) and swing-foot clearance (m)
+    at the points and between them (the method's interpolant), each as [value, time s]."""
+    values = solution.values
+    phases = problem.phases
+    durations = [float(np.asarray(values[f"T{i}"]).squeeze()) for i in range(len(phases))]
+    boundaries = np.cumsum(durations)
+    out = dict(phase_ends=[round(float(b), 5) for b in boundaries],
+               phase_locked=[list(p.locked) for p in phases])
+    x_ocp = np.asarray(values["X0"])[0]
+    p = np.asarray(values["P"]).ravel()
+    try:
+        flow = stride(model, x_ocp, p, t_max=3 * float(boundaries[-1]) + 1.0)
+        out["flow_events"] = [[round(e.time, 5), e.kind] for e in flow.trajectory.events]
+        out["transcription_error"] = float(np.max(np.abs(flow.x_plus - x_ocp)))
+        out["flow_step_length"] = flow.step_length
+    except (NoHeelStrike, RuntimeError) as exc:
+        out["flow_events"] = f"re-simulation failed ({exc})"
+    n_q = model.n_q
+    rows = np.asarray(model.limit_rows)
+    least = {"points": {}, "between": {}}
+    starts = np.concatenate([[0.0], boundaries[:-1]])
+
+    def keep(where: str, name: str, values: np.ndarray, times: np.ndarray) -> None:
+        k = int(np.argmin(values))
+        if name not in least[where] or values[k] < least[where][name][0]:
+            least[where][name] = [float(values[k]), round(float(times[k]), 5)]
+
+    for i, phase in enumerate(phases):
+        X = np.asarray(values[f"X{i}"])
+        F = np.hstack([X[:, n_q:], np.asarray(values[f"A{i}"])])
+        s = problem.method.point_times(phase.intervals) * durations[i]
+        dense_t = np.linspace(0.0, durations[i], SAMPLES * phase.intervals + 1)
+        dense = problem.method.interpolate(s, X, F, dense_t)
+        for where, states, times in (("points", X, s), ("between", dense, dense_t)):
+            times = times + starts[i]
+            for j in range(model.n_limits):
+                if not phase.locked[j]:
+                    keep(where, f"limit {j}", states[:, :n_q] @ rows[j], times)
+            lo = 1 if i == 0 else 0
+            hi = len(states) - 1 if i == len(phases) - 1 else len(states)
+            if hi > lo:
+                clear = np.array([float(np.asarray(model.heel_strike(x)[0]).squeeze()) for x in states[lo:hi]])
+                keep(where, "clearance", clear, times[lo:hi])
+    at_points, between = least["points"], least["between"]
+    out["least_at_points"], out["least_between_points"] = at_points, between
+    return out
+
+
+def pressing(kinds: list[str], solution) -> dict[str, float]:
+    """Largest |IPOPT multiplier| per constraint kind (what the optimum is pressed against)."""
+    lam = np.abs(np.asarray(solution.lam_g).ravel())
+    out: dict[str, float] = {}
+    for kind, value in zip(kinds, lam):
+        out[kind] = max(out.get(kind, 0.0), float(value))
+    return {k: round(v, 4) for k, v in sorted(out.items(), key=lambda kv: -kv[1])[:6]}
+
+
+def summary(request, model, problem, solution, seconds: float, kinds: list[str] | None = None) -> dict:
+    """IPOPT outcome, the judge's verdict and numbers, knee bend at contact (deg), torso
+    lean (deg, forward positive, from the slope normal), controls and the diagnosis."""
+    row = dict(status=solution.status, iterations=solution.iterations, seconds=round(seconds, 2),
+               cost=solution.cost)
+    if solution.success:
+        gait = judge(request, model, problem, solution)
+        x = gait.states
+        row.update(verdict=gait.status, reason=gait.reason, transcription_error=gait.transcription_error,
+                   resim_error=gait.resim_error,
+                   max_floquet=float(np.max(np.abs(gait.floquet))) if gait.floquet.size else None,
+                   knee_at_contact_deg=float(np.degrees(x[-1, 3] - x[-1, 4])),
+                   torso_lean_deg=float(-(np.degrees(np.mean(x[:, 0])) + request.slope_deg)),
+                   controls={k: float(v) for k, v in gait.controls.items()})
+        row["diagnosis"] = diagnose(model, problem, solution)
+    if kinds:
+        row["largest_multipliers"] = pressing(kinds, solution)
+    return row
+
+
+def run(points, cap: float, save, found: dict, variants=tuple(VARIANTS)) -> list[dict]:
+    table = read_table(TABLE)
+    options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
+    built: dict = {}
+    rows: list[dict] = []
+    for point, start, sequence in points:
+        k = _row(table, start)
+        config = table_config(table, "kneed", k)
+        iterate = stored_iterates(TABLE.with_suffix(".warm"), table, k, config).get(sequence)
+        duals = stored_duals(TABLE.with_suffix(".warm"), table, k, config).get(sequence)
+        request = _request(point, sequence, config)
+        model = request.build_model()
+        for variant, changes in ((v, VARIANTS[v]) for v in variants):
+            row = dict(point=list(point), start=list(start), sequence=sequence, variant=variant)
+            if iterate is None:
+                rows.append({**row, "skipped": "no stored optimum of that sequence at the start point"})
+                continue
+            key = (sequence, request.nodes, variant)
+            if key not in built:
+                t0 = time.perf_counter()
+                problem = dataclasses.replace(step_problem(request, model, request.intervals),
+                                              slope_parameter=True, **changes)
+                kinds: list[str] = []
+                nlp = build_step_nlp(problem, kinds)
+                built[key] = problem, CappedSolver(nlp, exact_derivatives(nlp), options), kinds
+                row["build_s"] = round(time.perf_counter() - t0, 2)
+            problem, solver, kinds = built[key]
+            t0 = time.perf_counter()
+            solution = solver.solve(iterate, nlp_parameters(request), cap, duals)
+            row.update(summary(request, model, problem, solution, time.perf_counter() - t0, kinds))
+            rows.append(row)
+            print(json.dumps({k: v for k, v in row.items() if k != "diagnosis"}, default=float), file=sys.stderr,
+                  flush=True)
+            save(rows)
+            if variant == "table" and solution.success and row.get("transcription_error", 0) > 1e-4:
+                rows.append(_finer(request, model, problem, solution, cap, row))
+                save(rows)
+                rows.append(_touch(request, model, problem, solution, cap, row, found))
+                save(rows)
+    return rows
+
+
+def _finer(request, model, problem, solution, cap, base: dict) -> dict:
+    """The ``table`` optimum re-solved on 1.5 times the intervals (discretisation check)."""
+    intervals = int(math.ceil(1.5 * problem.intervals))
+    finer = dataclasses.replace(request, nodes=intervals)
+    fine_problem = dataclasses.replace(step_problem(finer, model, intervals), slope_parameter=True)
+    nlp = build_step_nlp(fine_problem)
+    solver = CappedSolver(nlp, exact_derivatives(nlp), SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS)))
+    guess = nlp.layout.pack(resample_guess(problem, solution.values, fine_problem))
+    t0 = time.perf_counter()
+    fine = solver.solve(guess, nlp_parameters(finer), cap)
+    row = dict(point=base["point"], start=base["start"], sequence=base["sequence"], variant="table-finer",
+               intervals=intervals)
+    row.update(summary(finer, model, fine_problem, fine, time.perf_counter() - t0))
+    print(json.dumps({k: v for k, v in row.items() if k != "diagnosis"}, default=float), file=sys.stderr, flush=True)
+    return row
+
+
+def _touch(request, model, problem, solution, cap, base: dict, found: dict) -> dict:
+    """The ``table`` optimum re-solved with a touch of the swing knee's limit where it grazes
+    it (``problems.gaits.swing_lock.touch_split``): a phase boundary with the knee strike
+    (4.6) the exact flow takes there, the knee free after it (the ``touch`` variant). A
+    solved gait's first state, controls and phases go into ``found``."""
+    modes, fractions = touch_split(problem, solution.values)
+    target = touch_problem(request, problem.intervals, modes, fractions)
+    kinds: list[str] = []
+    nlp = build_step_nlp(target, kinds)
+    solver = CappedSolver(nlp, exact_derivatives(nlp), SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS)))
+    guess = nlp.layout.pack(resequenced(problem, solution.values, target, fractions))
+    t0 = time.perf_counter()
+    touched = solver.solve(guess, nlp_parameters(request), cap)
+    row = dict(point=base["point"], start=base["start"], sequence=base["sequence"], variant="touch",
+               phases=[[list(m) for m in mode] for mode in modes], fractions=[round(f, 5) for f in fractions])
+    row.update(summary(request, model, target, touched, time.perf_counter() - t0, kinds))
+    if row.get("verdict") == "solved":
+        key = "_".join(f"{v:g}" for v in base["point"])
+        found[key] = dict(x_ocp=np.asarray(touched.values["X0"])[0], p=np.asarray(touched.values["P"]).ravel(),
+                          w=touched.w, fractions=np.asarray(fractions), intervals=np.asarray(problem.intervals),
+                          phase_ends=np.cumsum([float(np.asarray(touched.values[f"T{i}"]).squeeze())
+                                                for i in range(len(target.phases))]),
+                          modes=np.asarray([[list(m) for m in mode] for mode in modes], float))
+    print(json.dumps({k: v for k, v in row.items() if k != "diagnosis"}, default=float), file=sys.stderr, flush=True)
+    return row
+
+
+def write_rows(path: Path, command: str, rows: list[dict]) -> None:
+    """Write ``rows`` into the JSON at ``path`` atomically, keeping the rows of earlier runs
+    except those of the same point, variant (and bounds) as a new one; each row records the
+    command that made it."""
+    def key(row):
+        return json.dumps([row.get("point"), row.get("variant"), row.get("sequence")])
+    old = json.loads(path.read_text())["rows"] if path.exists() else []
+    fresh = [{**row, "command": row.get("command", command)} for row in rows]
+    keys = {key(row) for row in fresh}
+    merged = [row for row in old if key(row) not in keys] + fresh
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(json.dumps(dict(rows=merged), indent=1, default=float) + "\n")
+
+
+def _parse(text: str):
+    try:
+        point, start, sequence = text.split(":")
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a point is KMH,M,DEG:KMH,M,DEG:SEQUENCE, got {text!r}") from None
+    return parse_point(point), parse_point(start), sequence
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bench.gaits_exact", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--point", action="append", type=_parse,
+                   help="KMH,M,DEG:FROM_KMH,FROM_M,FROM_DEG:SEQUENCE (repeatable; default: the module's POINTS)")
+    p.add_argument("--variant", action="append", choices=sorted(VARIANTS),
+                   help="problem variant(s) to solve (default: all; 'table' brings its finer and touch re-solves)")
+    p.add_argument("--cap", type=float, default=60.0, help="wall-time cap of each IPOPT solve, s (default 60)")
+    p.add_argument("--out", type=Path, default=Path("results/bench/gaits_exact.json"), help="output JSON")
+    args = p.parse_args(argv)
+    if not args.cap > 0:
+        print("error: --cap must be > 0", file=sys.stderr)
+        return 2
+    command = "python -m bench.gaits_exact " + " ".join(argv if argv is not None else sys.argv[1:])
+
+    found: dict = {}
+
+    def save(rows):
+        write_rows(args.out, command, rows)
+        if found:
+            save_store(args.out.with_suffix(".npz"), {**load_store(args.out.with_suffix(".npz")), **found})
+
+    run(args.point or POINTS, args.cap, save, found, tuple(args.variant or VARIANTS))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

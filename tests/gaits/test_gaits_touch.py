@@ -1,0 +1,72 @@
+"""Issue 16 item 1: a knee limit TOUCHED mid-phase (``ocp.hybrid.Phase.touched``,
+``problems.gaits.swing_lock.touch_problem``). The table's converged bent-contact failures
+next to its 4 km/h 0.8 m -4.3 deg gait graze the swing knee's never-locked limit as the
+legs pass: the exact flow strikes it there and the transcription, which has no event
+there, is off its own stride (``bench.gaits_exact``). With a phase boundary at the touch
+(knee strike (4.6), knee free after it) the transcription is the exact flow.
+Checked: the touched phase's margins and validation, and a found gait re-simulating
+within 1e-4 with the touch in the exact flow where the transcription has it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bench.gaits_uphill_energy import load_store
+from ocp.hybrid import LIMIT_MARGIN_EDGE, Phase, limit_lower_bounds
+from ocp.stride import stride
+from problems.gaits.judge import RESIM_TOL
+from problems.gaits.request import GaitRequest
+from problems.gaits.step import LIMIT_MARGIN
+from problems.gaits.swing_lock import touch_problem
+
+REPOSITORY = Path(__file__).resolve().parents[2]
+FOUND = REPOSITORY / "results/bench/gaits_exact.npz"
+ROWS = REPOSITORY / "results/bench/gaits_exact.json"
+FREE, STANCE, SWING = (False, False), (True, False), (False, True)
+MODES = ((FREE, FREE), (STANCE, FREE), (STANCE, SWING), (FREE, FREE))
+
+
+def test_a_touched_phase_starts_on_its_limit_and_keeps_the_margin_elsewhere():
+    request = GaitRequest(model="kneed", speed_kmh=4.5, step_length=0.8, slope_deg=-4.3,
+                          knee_sequence="bent-contact", method="radau5", nodes=30)
+    problem = touch_problem(request, 30, MODES, (0.3, 0.2, 0.2, 0.3))
+    assert [p.touched for p in problem.phases] == [(), (), (False, True), ()]
+    assert problem.phases[2].struck == (True, True)
+    n = [problem.method.n_points(p.intervals) for p in problem.phases]
+    swing = [limit_lower_bounds(problem, i, n[i])[:, 1] for i in range(4)]
+    # the swing knee is touched by design only at the start of phase 2 (the end of phase 1)
+    edge = LIMIT_MARGIN_EDGE * problem.method.points_per_interval + 1
+    assert np.all(swing[1][-edge:] == 0.0) and np.all(swing[2][:edge] == 0.0)
+    assert np.all(swing[1][:-edge] == LIMIT_MARGIN) and np.all(swing[2][edge:] == LIMIT_MARGIN)
+    # bent-contact alone never locks the swing knee: no margin on it anywhere
+    plain = touch_problem(request, 30, MODES[:2] + ((STANCE, FREE),) + MODES[3:], (0.3, 0.2, 0.2, 0.3))
+    assert all(np.all(limit_lower_bounds(plain, i, n[i])[:, 1] == 0.0) for i in range(4))
+
+
+def test_a_limit_cannot_be_touched_where_it_is_held():
+    with pytest.raises(ValueError, match="touched"):
+        Phase((True, False), 4, touched=(True, False))
+    with pytest.raises(ValueError, match="touched"):
+        Phase((True, False), 4, touched=(True,))
+
+
+def test_a_touch_gait_re_simulates_within_1e_4_where_the_table_optimum_did_not():
+    """4.5 km/h 0.8 m -4.3 deg: the table's bent-contact optimum re-simulates with error
+    4.8e-4 (2.0e-4 on 81 intervals: not discretisation), with the touch 1.0e-7; the exact
+    flow's swing-knee strike is at the transcription's touch."""
+    found = load_store(FOUND)["4.5_0.8_-4.3"]
+    rows = {r["variant"]: r for r in json.loads(ROWS.read_text())["rows"] if r["point"] == [4.5, 0.8, -4.3]}
+    assert rows["table"]["transcription_error"] > RESIM_TOL and rows["table-finer"]["transcription_error"] > RESIM_TOL
+    assert rows["touch"]["verdict"] == "solved"
+    model = GaitRequest(model="kneed", speed_kmh=4.5, step_length=0.8, slope_deg=-4.3).build_model()
+    step = stride(model, found["x_ocp"], found["p"], t_max=3.0)
+    assert np.max(np.abs(step.x_plus - found["x_ocp"])) <= RESIM_TOL
+    assert abs(step.period - found["phase_ends"][-1]) <= 1e-6
+    assert abs(step.step_length - 0.8) <= 1e-3 * 0.8
+    events = [(e.kind, e.time) for e in step.trajectory.events]
+    assert [k for k, _ in events] == ["limit:stance_knee", "limit:swing_knee", "release:stance_knee", "heel_strike"]
+    assert np.allclose([t for _, t in events], found["phase_ends"][[0, 1, 2, 3]], atol=1e-4)
