@@ -5,12 +5,16 @@ engine's ``smc.SMCModel``: the particle state carries the prior's state together
 world joints (N, J, 3) m of this frame and of the previous one (the image likelihood's
 optical-flow term compares them), so each frame's joints are computed once, in the prior.
 
+On keypoints the MAP path is then refined as a whole (``map_refine``: the tracker's body
+fitted to the keypoints near the MAP, with smooth parameter paths; ``TRACKING_REFINE``).
+
 ``write_track`` writes the MAP 3D trajectory as a FORMATS.md motion file (so
 ``python -m problems.smooth track.h5`` smooths the track) plus a ``/track`` group: per frame
-ESS, cumulative log-evidence, resampling flags, the posterior-mean joints and (walker
-priors) the fraction of fallen walkers; attributes with the status ("failed" when every
-walker fell: the track is lost, ``lost_at_frame``), prior, particle count, resampling
-settings, log-likelihood and timings (s).
+ESS, cumulative log-evidence, resampling flags, the posterior-mean joints, (walker priors)
+the fraction of fallen walkers and (refined) the filter's own MAP path
+(``smc_map_positions``); attributes with the status ("failed" when every walker fell: the
+track is lost, ``lost_at_frame``), prior, particle count, resampling settings,
+log-likelihood and timings (s).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from problems.common.atomic import atomic_path
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import write_motion
 from problems.track.interfaces import Likelihood, MotionPrior, ParticleState
+from problems.track.map_refine import refined_path
 from problems.track.moves import PlacementMoves, StanceHistory, moves_for
 from problems.track.smc import Annealing, SMCConfig, SMCResult, run_smc
 
@@ -231,6 +236,13 @@ MAP heading error 30-82 -> 9-18 deg. Keypoints 0 (AW, 300 particles, abs / rel m
 -> 681 / 133: the hips show the pelvis's yaw, turning within a stance (the plane at strikes)."""
 
 
+TRACKING_REFINE = True
+"""Refine the MAP path on keypoints (``map_refine.refine_path``; not in the thesis). AW, 300
+particles, seed 0, rel / abs mm, filter's MAP -> refined (interactive, on the cases of
+results/track/fdf42d7): walk 56 / 61 -> 43 / 47, OpenSim 75 / 126 -> 32 / 52, turning 62 / 178
+-> 47 / 166. Video: not refined (no per-keypoint residuals)."""
+
+
 def make_prior(name: str, fps: float, height_m: float | None = None,
                dims: Any = None, likelihood: str = "keypoints") -> tuple[MotionPrior, dict[str, Any]]:
     """The motion prior called ``name`` (one of ``PRIORS``) at ``fps`` Hz for a person of
@@ -272,8 +284,10 @@ def make_prior(name: str, fps: float, height_m: float | None = None,
 
 @dataclass(frozen=True)
 class TrackResult:
-    """MAP joints (T, J, 3) m (the path of the particle with the largest final weight),
-    posterior-mean joints (T, J, 3), the engine's per-frame output, and run metadata."""
+    """MAP joints (T, J, 3) m (the path of the particle with the largest final weight; on
+    keypoints refined by ``map_refine``, the filter's own path in ``smc_joints``),
+    posterior-mean joints (T, J, 3), the engine's per-frame output, and run metadata;
+    ``seconds``: the filter and the refinement (``refine_seconds``)."""
 
     names: tuple[str, ...]
     fps: float
@@ -285,6 +299,9 @@ class TrackResult:
     seconds: float
     info: Mapping[str, Any] = field(default_factory=dict)
     fallen_fraction: np.ndarray | None = None
+    smc_joints: np.ndarray | None = None
+    """The filter's MAP path (T, J, 3) m before ``map_refine`` (None: not refined)."""
+    refine_seconds: float = 0.0
 
     @property
     def lost_at(self) -> int | None:
@@ -310,10 +327,12 @@ def track(prior: MotionPrior, likelihood: Likelihood,
           initial_state: Callable[[int, np.random.Generator], ParticleState], config: SMCConfig,
           rng: np.random.Generator, prior_name: str, n_frames: int | None = None,
           progress: Callable[[int, float], None] | None = None,
-          info: Mapping[str, Any] | None = None, laplace: bool = True, placement: bool = True) -> TrackResult:
+          info: Mapping[str, Any] | None = None, laplace: bool = True, placement: bool = True,
+          refine: bool = TRACKING_REFINE) -> TrackResult:
     """Track over the likelihood's frames (or the first ``n_frames``); ``laplace``: with the
     Gauss-Newton moves (``TrackerModel.laplace``); ``placement``: with the walkers' stance
-    placement moves (``placement_moves``)."""
+    placement moves (``placement_moves``); ``refine``: the MAP path refined on keypoints
+    (``refined_path``)."""
     frames = likelihood.n_frames if n_frames is None else min(int(n_frames), likelihood.n_frames)
     moves = None if config.annealing is None else moves_for(prior)
     model = TrackerModel(prior, likelihood, initial_state, frames, moves=moves, laplace=laplace,
@@ -327,9 +346,15 @@ def track(prior: MotionPrior, likelihood: Likelihood,
     path = result.map_path.astype(np.float64)
     if model.placement is not None:
         path = stance_path(path[:, :n_joints], path[:, n_joints], path[:, n_joints + 1, 0])
+    smc_path, refine_start = None, time.perf_counter()
+    if refine and (refined := refined_path(prior, likelihood, path)) is not None:  # keypoints only
+        smc_path, path = path, refined
+    refine_seconds = time.perf_counter() - refine_start if smc_path is not None else 0.0
     return TrackResult(names=tuple(prior.joint_names), fps=float(prior.fps), joints=path,
                        mean_joints=result.means[:, :n_joints], smc=result, prior=prior_name, config=config,
-                       seconds=seconds, info=dict(info or {}), fallen_fraction=fallen)
+                       seconds=seconds + refine_seconds, info=dict(info or {}), fallen_fraction=fallen,
+                       smc_joints=smc_path, refine_seconds=refine_seconds)
+
 
 
 STANCE_BUFFER_S = 1.0
@@ -398,3 +423,6 @@ def write_track(path: str | os.PathLike[str], result: TrackResult, source: str) 
             g["mean_positions"] = result.mean_joints
             if result.fallen_fraction is not None:
                 g["fallen_fraction"] = result.fallen_fraction
+            if result.smc_joints is not None:
+                g["smc_map_positions"] = result.smc_joints
+                g.attrs["seconds_refine"] = np.float64(result.refine_seconds)

@@ -101,10 +101,11 @@ def fit_frame(truth: np.ndarray, names: Sequence[str], dims: BodyDimensions, sta
     ours, target = [o for o, k in zip(ours, ok) if k], target[ok]
     x0 = np.clip(start, LOWER + 1e-9, UPPER - 1e-9)
 
-    def residual(p: np.ndarray) -> np.ndarray:
-        return (joints_of(p, dims)[0, ours] - target).ravel()
+    def rows(p: np.ndarray) -> np.ndarray:  # residual rows (n, M) of parameter rows (n, N_PARAMS)
+        return (joints_of(p, dims)[:, ours] - target).reshape(len(p), -1)
 
-    return least_squares(residual, x0, bounds=(LOWER, UPPER), x_scale=1.0, xtol=1e-10, ftol=1e-10).x
+    return least_squares(lambda p: rows(p[None])[0], x0, jac=lambda p: forward_jacobian(rows, p, LOWER, UPPER),
+                         bounds=(LOWER, UPPER), x_scale=1.0, xtol=1e-10, ftol=1e-10).x
 
 
 def fit_frames(truth: np.ndarray, names: Sequence[str], dims: BodyDimensions,

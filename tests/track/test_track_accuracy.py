@@ -6,12 +6,11 @@
 * The tracker (annealed update, kinematic prior, 200 particles, keypoint render of the
   OpenSim walk as ``problems.track.evaluation`` makes it) keeps N_eff above a quarter of N
   on most frames, and beats the bootstrap update (same seed) on pelvis-relative error.
-* The 40 / 80 mm keypoint targets themselves are not both met: a strict expected failure
-  with the measured numbers (results/track/fdf42d7, 300 particles: 60 / 45 mm abs / rel, the
-  absolute target met, the pelvis-relative one not; bit-identical to results/track/04b9567 and
-  foot_spacing at 50d13fb, as in results/track/walker_moves at 710a479; before,
-  results/track/laplace at 2c430ae: 98 / 55). The walker prior is further off on that clip
-  (fdf42d7: 126 / 75 mm; 04b9567: 175 / 106). All cases: test_track_keypoint_targets.py.
+* The 40 / 80 mm keypoint targets are met on that case since the MAP path is refined on
+  the keypoints (``map_refine``, ``pipeline.TRACKING_REFINE``): 200 particles, seed 0, 36 / 50
+  mm rel / abs (the filter's own MAP path: 45 / 60 at 300 particles, results/track/fdf42d7,
+  where this test was a strict expected failure); the bootstrap update 66 / 102. The walker
+  prior on that clip: fdf42d7 75 / 126 mm unrefined. All cases: test_track_keypoint_targets.py.
 """
 
 from __future__ import annotations
@@ -51,9 +50,6 @@ def test_annealed_filter_keeps_particles_and_beats_the_bootstrap(opensim_cases) 
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="item 6 keypoint targets 40 / 80 mm not both met: kinematic prior on the "
-                                       "OpenSim walk measured 45 / 60 mm rel / abs (300 particles, "
-                                       "results/track/fdf42d7): rel 45 > 40")
 def test_keypoint_targets(opensim_cases) -> None:
     annealed, _ = opensim_cases
     target_rel, target_abs = TARGETS_MM["keypoints"]
