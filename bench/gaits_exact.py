@@ -43,6 +43,8 @@ from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
 from ocp.stride import NoHeelStrike, stride
 from problems.common.atomic import atomic_path
+from problems.gaits.gait_file import read_gait
+from problems.gaits.gait_regate import _model_of
 from problems.gaits.judge import judge
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import stacked_times, step_problem
@@ -241,6 +243,70 @@ def _touch(request, model, problem, solution, cap, base: dict, found: dict) -> d
     return row
 
 
+def chain(found: dict, key: str, points, cap: float, save) -> list[dict]:
+    """Continuation of the solved touch gait ``found[key]`` to ``points`` in order (its
+    phases, touch and interval split kept; each solve warm from the previous optimum and
+    its multipliers): the touch family next to a table failure it fixed."""
+    source = found[key]
+    modes = tuple(tuple(tuple(bool(b) for b in m) for m in mode) for mode in source["modes"])
+    first = points[0]
+    request = GaitRequest(model="kneed", speed_kmh=first[0], step_length=first[1], slope_deg=first[2],
+                          method="radau5", nodes=int(source["intervals"]), knee_sequence="bent-contact")
+    model = request.build_model()
+    target = touch_problem(request, request.nodes, modes, list(source["fractions"]))
+    kinds: list[str] = []
+    t0 = time.perf_counter()
+    nlp = build_step_nlp(target, kinds)
+    solver = CappedSolver(nlp, exact_derivatives(nlp), SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS)))
+    build_s = round(time.perf_counter() - t0, 2)
+    w, duals, came = source["w"], None, key
+    rows: list[dict] = []
+    for point in points:
+        request = dataclasses.replace(request, speed_kmh=point[0], step_length=point[1], slope_deg=point[2])
+        t0 = time.perf_counter()
+        solution = solver.solve(w, nlp_parameters(request), cap, duals)
+        row = dict(point=list(point), start=came, sequence="bent-contact", variant="touch-chain", build_s=build_s)
+        row.update(summary(request, model, target, solution, time.perf_counter() - t0, kinds))
+        rows.append(row)
+        print(json.dumps({k: v for k, v in row.items() if k != "diagnosis"}, default=float), file=sys.stderr,
+              flush=True)
+        save(rows)
+        if solution.success:
+            w, duals, came = solution.w, (solution.lam_g, solution.lam_x), "_".join(f"{v:g}" for v in point)
+    return rows
+
+
+FREE_FILES = tuple(Path(f"results/gaits/kneed_free/gait_slope_{s}.h5") for s in ("-4.3", "+0.0", "+4.3"))
+
+
+def stored_files(paths=FREE_FILES) -> list[dict]:
+    """The stored free-family gait files (Hermite-Simpson 90): the exact flow's events from
+    each transcription's first state and its error at the end of the step, and the largest
+    deviation at the transcription's points before it (the flow sampled every 0.5 ms and
+    interpolated linearly: <= ~2e-6 of interpolation error; rad, rad/s):
+    a deviation growing without an extra event is discretisation (amplified by the unstable
+    flow), not structure."""
+    rows = []
+    for path in paths:
+        data = read_gait(path)
+        model = _model_of(path, data)
+        t, X = np.asarray(data["t"]), np.asarray(data["x"])
+        p = model.control_vector({k: float(v) for k, v in data["control"].items()})
+        flow = stride(model, X[0], p, t_max=3 * float(t[-1]) + 1.0, max_step=5e-4)
+        inside = t < flow.trajectory.events[0].time - 1e-9
+        times, states = flow.trajectory.times, flow.trajectory.states
+        sampled = np.column_stack([np.interp(t[inside], times, col) for col in states.T])
+        deviation = np.abs(sampled - X[inside]).max(axis=1)
+        rows.append(dict(point=str(path), variant="stored-file", method=str(data["attrs"].get("method")),
+                         intervals=int(data["attrs"].get("intervals", 0)),
+                         flow_events=[[round(e.time, 5), e.kind] for e in flow.trajectory.events],
+                         transcription_error=float(np.max(np.abs(flow.x_plus - X[0]))),
+                         deviation_quartiles=[float(np.max(deviation[: max(1, int(f * deviation.size))]))
+                                              for f in (0.25, 0.5, 0.75, 1.0)]))
+        print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
+    return rows
+
+
 def write_rows(path: Path, command: str, rows: list[dict]) -> None:
     """Write ``rows`` into the JSON at ``path`` atomically, keeping the rows of earlier runs
     except those of the same point, variant (and bounds) as a new one; each row records the
@@ -270,6 +336,11 @@ def main(argv=None) -> int:
                    help="KMH,M,DEG:FROM_KMH,FROM_M,FROM_DEG:SEQUENCE (repeatable; default: the module's POINTS)")
     p.add_argument("--variant", action="append", choices=sorted(VARIANTS),
                    help="problem variant(s) to solve (default: all; 'table' brings its finer and touch re-solves)")
+    p.add_argument("--stored-files", action="store_true",
+                   help="instead: the exact flow from the free-family gait files' transcriptions (FREE_FILES)")
+    p.add_argument("--chain-from", metavar="KEY",
+                   help="instead: continue the solved touch gait KEY of the .npz (e.g. 4.5_0.8_-4.3) to the --to points")
+    p.add_argument("--to", action="append", type=parse_point, help="KMH,M,DEG of --chain-from (repeatable, in order)")
     p.add_argument("--cap", type=float, default=60.0, help="wall-time cap of each IPOPT solve, s (default 60)")
     p.add_argument("--out", type=Path, default=Path("results/bench/gaits_exact.json"), help="output JSON")
     args = p.parse_args(argv)
@@ -285,6 +356,16 @@ def main(argv=None) -> int:
         if found:
             save_store(args.out.with_suffix(".npz"), {**load_store(args.out.with_suffix(".npz")), **found})
 
+    if args.stored_files:
+        save(stored_files())
+        return 0
+    if args.chain_from:
+        stored = load_store(args.out.with_suffix(".npz"))
+        if args.chain_from not in stored or not args.to:
+            print(f"error: --chain-from needs a stored touch gait ({sorted(stored)}) and --to points", file=sys.stderr)
+            return 2
+        chain(stored, args.chain_from, args.to, args.cap, save)
+        return 0
     run(args.point or POINTS, args.cap, save, found, tuple(args.variant or VARIANTS))
     return 0
 
