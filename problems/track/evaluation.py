@@ -10,8 +10,8 @@ by at most (foot-to-pelvis distance) x (heading change over a stance), ~3 cm her
 Each clip is rendered by ``render`` from ``render.default_camera`` (side view, 640x480)
 as noisy keypoints (2 px / score, 5 % dropout) and as video (shaded parts, textured
 background, sensor noise 3 grey levels), and tracked exactly as the CLI does
-(``run_case``: the same initialisation from the observations; the 3D truth is used only
-to score).
+(``run_case``: the same initialisation from the observations, on keypoints the MAP path
+refined by ``map_refine``; the 3D truth is used only to score).
 
 Metrics (HumanEva): the mean over the joints common to the tracker's body and the truth of
 the 3D distance (mm), per frame, then averaged over frames: absolute, and pelvis-relative
@@ -90,6 +90,18 @@ def joint_errors(est: np.ndarray, est_names: Sequence[str], truth: np.ndarray,
     return absolute, relative, common
 
 
+def per_joint_rel_mm(est: np.ndarray, est_names: Sequence[str], truth: np.ndarray,
+                     truth_names: Sequence[str]) -> dict[str, float]:
+    """Mean pelvis-relative error (mm) of each common joint over the frames (``joint_errors``'
+    terms before the mean over joints: the split of its pelvis-relative error)."""
+    common = [n for n in est_names if n in truth_names]
+    a = est[:, [list(est_names).index(n) for n in common]]
+    b = truth[:len(est), [list(truth_names).index(n) for n in common]]
+    p = common.index("pelvis")
+    e = np.linalg.norm((a - a[:, p:p + 1]) - (b - b[:, p:p + 1]), axis=-1)
+    return {n: round(float(v) * 1000, 1) for n, v in zip(common, np.nanmean(e, axis=0))}
+
+
 @dataclass(frozen=True)
 class Clip:
     """A motion to render, its camera and an optional leg occlusion (frames)."""
@@ -147,7 +159,8 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
              obs: Observations | None = None, tau: int = 3, annealing: Annealing | None = ANNEALING,
              sigma_px: float = KEYPOINT_SIGMA_PX, laplace: bool = True, n_frames: int | None = None,
              fit_body: bool = True, angle_sd: float | None = None) -> dict:
-    """Track one rendered clip as the CLI does; errors against the truth (mm) and timings;
+    """Track one rendered clip as the CLI does; errors against the truth (mm) and timings
+    (``filter_*``: of the filter's own MAP path, before ``map_refine``; None if not refined);
     ``angle_sd`` (rad per 30-Hz frame): the AW walker's angle diffusion instead of
     ``pipeline.TRACKING_ANGLE_SD``."""
     from problems.track.priors.body_pose import JOINT_NAMES
@@ -180,6 +193,8 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     truth = np.asarray(clip.motion.positions)
     absolute, relative, common = joint_errors(result.joints, result.names, truth, clip.motion.names)
     mean_abs, mean_rel, _ = joint_errors(result.mean_joints, result.names, truth, clip.motion.names)
+    filtered = None if result.smc_joints is None else joint_errors(result.smc_joints, result.names, truth,
+                                                                   clip.motion.names)
     return {"clip": clip.name, "likelihood": kind, "prior": prior_name, "particles": n_particles, "seed": seed,
             "frames": len(absolute), "fps": obs.fps, "height_m": height, "abs_mm": float(np.mean(absolute)),
             "rel_mm": float(np.mean(relative)), "abs_per_frame": absolute.tolist(), "rel_per_frame": relative.tolist(),
@@ -195,7 +210,14 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
             "log_likelihood": result.smc.log_likelihood, "laplace": laplace,
             "body": None if dims is None else dataclasses.asdict(dims),
             "angle_sd": None if not hasattr(prior, "angle_sd") else float(prior.angle_sd * obs.fps / 30.0),
-            "torso_coupling": getattr(prior, "torso_coupling", None)}
+            "torso_coupling": getattr(prior, "torso_coupling", None),
+            "filter_abs_mm": None if filtered is None else float(np.mean(filtered[0])),
+            "filter_rel_mm": None if filtered is None else float(np.mean(filtered[1])),
+            "filter_rel_per_frame": None if filtered is None else filtered[1].tolist(),
+            "refine_seconds": result.refine_seconds,
+            "rel_per_joint_mm": per_joint_rel_mm(result.joints, result.names, truth, clip.motion.names),
+            "filter_rel_per_joint_mm": None if filtered is None else per_joint_rel_mm(
+                result.smc_joints, result.names, truth, clip.motion.names)}
 
 
 def _set_angle_sd(prior, angle_sd: float | None) -> None:

@@ -19,9 +19,12 @@ TARGETS_MM = MappingProxyType({"keypoints": (40.0, 80.0), "video": (70.0, 120.0)
 """Issue 13 item 6 targets per likelihood: (pelvis-relative, absolute) mean joint error, mm."""
 
 COLUMNS = ("clip", "likelihood", "prior", "particles", "frames", "abs_mm", "rel_mm", "target_rel_mm",
-           "target_abs_mm", "pass", "seconds", "frames_per_second", "resampled_fraction", "set")
-"""metrics.csv's columns; ``set``: "main" (the clips), "occlusion" (the occluded walk's pair) or
-"sweep" (the particle sweep: its main-size row repeats the walk's main case)."""
+           "target_abs_mm", "pass", "seconds", "frames_per_second", "resampled_fraction", "filter_abs_mm",
+           "filter_rel_mm", "set")
+"""metrics.csv's columns; ``filter_abs_mm`` / ``filter_rel_mm``: the errors of the filter's own
+MAP path before ``map_refine`` (keypoints; empty when not refined); ``set``: "main" (the
+clips), "occlusion" (the occluded walk's pair) or "sweep" (the particle sweep: its main-size
+row repeats the walk's main case)."""
 
 
 def _write_text(path: Path, text: str) -> None:

@@ -128,3 +128,17 @@ def test_report_only_runs_nothing_and_lists_the_missing_cases(tmp_path, capsys) 
         main(["--out", str(tmp_path / "bad"), "--report-only", "--occlusion-only"])
     assert e.value.code == 2 and not (tmp_path / "bad").exists()
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_per_joint_split_of_the_pelvis_relative_error() -> None:
+    from problems.track.evaluation import joint_errors, per_joint_rel_mm
+
+    rng = np.random.default_rng(0)
+    truth_names = ("pelvis", "l_knee", "r_knee", "nose")
+    truth = rng.normal(size=(5, 4, 3))
+    est = truth[:, :3].copy() + np.array([0.5, 0.0, 0.0])  # a pelvis (absolute) offset: not relative error
+    est[:, 1, 2] += 0.03  # the left knee 30 mm up
+    split = per_joint_rel_mm(est, truth_names[:3], truth, truth_names)
+    assert split == pytest.approx({"pelvis": 0.0, "l_knee": 30.0, "r_knee": 0.0})
+    _, relative, _ = joint_errors(est, truth_names[:3], truth, truth_names)
+    assert np.mean(list(split.values())) == pytest.approx(relative.mean())
