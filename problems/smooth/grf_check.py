@@ -16,7 +16,8 @@ iterations; ``--weight NAME=VALUE`` replaces a default weight, at 30 Hz, as in
 * the total (both feet) against the plates' total, and the smoother's split: where the
   left/right share differs from the plates' in double support;
 * the budget that sets the total, from Newton on the result: total GRF + vertical root force
-  = m (a_com + g) of the result's poses (:func:`problems.contact.ballistic.centre_of_mass` of
+  = m (a_com + g) of the result's poses (a_com by forward differences, frame k from k..k+2, as
+  the smoother's inverse dynamics) (:func:`problems.contact.ballistic.centre_of_mass` of
   the smoother's body; the residual of that identity is printed as a check): a total that
   misses the plates because the result's centre of mass accelerates differently from the
   truth's (the plates give m (a + g) of the truth) is a kinematic error (data, pose, torque
@@ -66,8 +67,8 @@ def solve_case(case: str, rate_hz: float, threads: int, weights: Mapping[str, fl
     up = np.asarray(m.reference_ground[0], float)
     body = fit_motion(m, smoothness=smoother.INIT_SMOOTHNESS_S).body
     com_z = centre_of_mass(body, np.asarray(result.q)) @ up
-    acc = np.full(len(com_z), np.nan)
-    acc[1:-1] = (com_z[2:] - 2 * com_z[1:-1] + com_z[:-2]) * result.fps ** 2
+    acc = np.full(len(com_z), np.nan)        # forward differences, as the smoother's inverse dynamics
+    acc[:-2] = (com_z[2:] - 2 * com_z[1:-1] + com_z[:-2]) * result.fps ** 2
     times = m.t
     arrays = {"t": np.asarray(times, float), "mass_kg": np.array(result.mass_kg),
               "m_accel_z": result.mass_kg * sample(acc[:, None], result.fps, times)[:, 0],
