@@ -63,7 +63,12 @@ Terms (values summed over frames; forces and torques per unit body mass, see
   energy's choice, but with the smoother's a_s (100 per frame at 30 Hz) a run's real
   10 cm flights of 4-5 frames are flattened onto the ground too (the DeepMimic run,
   relative, first second: no frame above 0.2 cm), as nothing on a relative track tells a
-  short flight from a grounded frame except the dynamics, which both satisfy.
+  short flight from a grounded frame except the dynamics, which both satisfy. With
+  ``Weights.support_speed`` v0 (the smoother's default, :data:`problems.smooth.weights.SUPPORT_SPEED`)
+  the term of frame t is divided by 1 + v^2 / v0^2, v the tangential speed (frames t, t+1)
+  of its lowest point (:func:`gated_support_term`; frames 0 .. T-2, in ``pair``): a point
+  that holds the body up does not slide, while in a flight the lowest sole swings at
+  several m/s, so that frame's term nearly vanishes and the flight may leave the plane.
 * ``gravity`` also holds, when a start plane is given (``build_energy``'s ``tilt_prior``; not
   in the thesis), the ground normal near the start plane's normal n0 (the robust plane through
   the kinematic fit's stance soles, :mod:`problems.smooth.ground`: estimated from the data,
@@ -150,7 +155,8 @@ class EnergyFunctions:
     """The per-window Functions of one stage (all SX inside; call them with MX to map).
 
     frame(q, theta, y, w) -> [data, quat, penetration, pelvis]        one frame
-    pair(q0, q1, theta) -> slide                                      frames t, t+1
+    pair(q0, q1, theta) -> slide (plus the gated support term)       frames t, t+1
+    support_pair(q0, q1, theta) -> that gated support term (None: ungated, in ``frame``)
     dynamics(q0, q1, q2, theta) -> [root, tau_scaled (23 + 3 per foot with the feet's force
         channels), tau (23) N m, root_force (3) N,
         root_torque (3) N m, f_contact (3 x Nc) N]                      frames t..t+2
@@ -180,6 +186,7 @@ class EnergyFunctions:
     mass: float
     foot: ca.Function | None = None
     foot_inverse: ca.Function | None = None
+    support_pair: ca.Function | None = None
 
 
 def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: float,
@@ -226,8 +233,9 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     heights = ca.mtimes(normal.T, C) - offset
     penetration = w8.a_d * ca.sum2(ca.exp(-w8.b * heights))
     pelvis_term = (ca.dot(normal, P[:, pelvis]) - offset - w8.d0) ** 2 / (2 * w8.sigma_d**2)
-    support = support_term(heights, w8.a_support if root_relative else w8.a_support_world,
-                           w8.support_height, w8.support_softness)
+    a_support = w8.a_support if root_relative else w8.a_support_world
+    gated = w8.support_speed is not None and a_support > 0
+    support = support_term(heights, 0.0 if gated else a_support, w8.support_height, w8.support_softness)
     frame = ca.Function("smooth_frame", [q, theta, y, w], [data, quat, penetration, pelvis_term, support],
                         ["q", "theta", "y", "w"], ["data", "quat", "penetration", "pelvis", "support"])
 
@@ -246,6 +254,14 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
         same = [i for i, other in enumerate(segments) if other == seg]
         shat.append(s[k] / (0.1 + sum(s[i] for i in same)))
     slide = ca.dot(ca.vertcat(*shat), ca.sum1(tangential**2).T) / (2 * w8.sigma_pdot**2)
+    support_pair = None
+    if gated:
+        # the support term of frame t weighed by its lowest point's tangential speed (module docstring)
+        moving = gated_support_term(d0, ca.sum1(tangential**2), a_support, w8.support_height,
+                                    w8.support_softness, w8.support_speed)
+        support_pair = ca.Function("smooth_support_pair", [q0, q1, theta], [moving], ["q0", "q1", "theta"],
+                                   ["support"])
+        slide = slide + moving
     pair = ca.Function("smooth_pair", [q0, q1, theta], [slide], ["q0", "q1", "theta"], ["slide"])
 
     # three frames: inverse dynamics with contact, as a Function of (q_t, v_t, vdot_t, theta)
@@ -311,7 +327,7 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     pose = ca.Function("smooth_pose", [q, qbar], [0.5 * ca.dot(ca.DM(curvature), (q - qbar) ** 2)],
                        ["q", "qbar"], ["pose"])
     return EnergyFunctions(frame, pair, dynamics, gravity_fn, pose, curvature, columns, inverse, velocity, dt, mass,
-                           foot_fn, foot_inverse)
+                           foot_fn, foot_inverse, support_pair)
 
 
 def support_term(heights, a: float, s: float, tau: float):
@@ -329,6 +345,17 @@ def support_term(heights, a: float, s: float, tau: float):
     return a * ca.log1p(h_plus**2 / s**2)
 
 
+def gated_support_term(heights, speed2, a: float, s: float, tau: float, v0: float):
+    """The support term of frame t weighed by how slowly its lowest point moves (not in the
+    thesis; module docstring): ``heights`` 1 x N (casadi) of the contact points over the plane
+    (m) at frame t, ``speed2`` 1 x N their squared tangential speeds (m^2/s^2, frames t, t+1),
+    ``a``, ``s``, ``tau`` as :func:`support_term`, ``v0`` (m/s) the speed scale:
+    :func:`support_term` / (1 + v^2 / v0^2), v^2 the squared speed averaged with the soft
+    minimum's own weights softmax(-d_k / tau) (the lowest point's, to within tau)."""
+    share = ca.exp(-heights.T / tau - ca.logsumexp(-heights.T / tau))
+    return support_term(heights, a, s, tau) / (1 + ca.dot(share, speed2.T) / v0**2)
+
+
 def sequence_energy(fns: EnergyFunctions, Q, theta, Y, W, QBAR) -> dict[str, object]:
     """Every term of the energy of a whole sequence: ``Q`` n_q x T (casadi, frames as
     columns), ``Y`` 3J x T, ``W`` J x T, ``QBAR`` n_q x T the pose prior's poses. Needs
@@ -340,6 +367,10 @@ def sequence_energy(fns: EnergyFunctions, Q, theta, Y, W, QBAR) -> dict[str, obj
     Ycols = ca.reshape(Y, 3, J * T)
     data, quat, pen, pelvis, support = fns.frame.map(T)(Q, theta, Ycols, W)
     slide = fns.pair.map(T - 1)(Q[:, :-1], Q[:, 1:], theta)
+    if fns.support_pair is not None:
+        # the gated support term sits in ``pair`` (its Hessian blocks); reported as support
+        moving = fns.support_pair.map(T - 1)(Q[:, :-1], Q[:, 1:], theta)
+        slide, support = slide - moving, ca.horzcat(support, moving)
     root, tau_scaled, *_ = fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta)
     diff = tau_scaled[:, 1:] - tau_scaled[:, :-1]
     n_tau = fns.dynamics.size1_out(2)         # below them: the feet's force channels (foot_terms)

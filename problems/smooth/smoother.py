@@ -56,7 +56,7 @@ from problems.smooth.result import SmoothResult, StageReport
 from problems.smooth.root import FEET, planted_root, root_wrench
 from problems.smooth.stage import POLISH_ITERATIONS, THREADS, Stage, StageSolution
 from problems.smooth.weights import (CALIBRATED_SIGMA_DTAU_ARMS, GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT,
-                                     SIGMA_TILT, SUPPORT_WEIGHT, ContactConstants, Weights)
+                                     SIGMA_TILT, SUPPORT_SPEED, SUPPORT_WEIGHT, ContactConstants, Weights)
 
 MIN_FRAMES = 4
 """Fewest input frames (the torque-smoothness term needs two inverse-dynamics frames)."""
@@ -157,7 +157,7 @@ class SmoothOptions:
         sigma_dtau={**SIGMA_DTAU_BY_JOINT, "l_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
                     "r_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
                     **{f"{side}_{joint}": value for joint, value in CALIBRATED_SIGMA_DTAU_ARMS.items()
-                       for side in "lr"}}))
+                       for side in "lr"}}, support_speed=SUPPORT_SPEED))
     contact: ContactConstants = field(default_factory=lambda: ContactConstants(foot=FootTerms()))
     contact_segments: tuple[str, ...] | None = FEET
     max_iterations: int = 150

@@ -58,7 +58,9 @@ class Weights:
     soft minimum with softness support_softness), a = a_support on pelvis-relative tracks,
     a_support_world on world-frame ones. Weights per frame at ``rate_hz``, rescaled by
     rate_hz / N (so that their sum over the frames of a clip means the same at every rate);
-    0 (Table 6.1, the defaults here) leaves the term out.
+    0 (Table 6.1, the defaults here) leaves the term out. support_speed (m/s; None: ungated):
+    each frame's support term divided by 1 + v^2 / support_speed^2, v the tangential speed of
+    its lowest point (a flight's swinging sole; not rescaled).
     sigma_tilt (rad; None: no such term, Table 6.1): the ground normal's deviation from the
     start plane's (not in the thesis, :mod:`problems.smooth.energy`), one term, not rescaled.
     """
@@ -83,6 +85,7 @@ class Weights:
     a_support_world: float = 0.0
     support_height: float = 0.01
     support_softness: float = 0.002
+    support_speed: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("rate_hz", "sigma_rf", "sigma_rtau", "b", "sigma_pdot", "sigma_d", "sigma_g", "sigma_up_relative",
@@ -96,6 +99,8 @@ class Weights:
         for name in ("a_support", "a_support_world"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"Weights.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
+        if self.support_speed is not None and not (math.isfinite(self.support_speed) and self.support_speed > 0):
+            raise ValueError(f"Weights.support_speed must be None or a positive finite number, got {self.support_speed!r}")
         if self.sigma_tilt is not None and not (math.isfinite(self.sigma_tilt) and self.sigma_tilt > 0):
             raise ValueError(f"Weights.sigma_tilt must be None or a positive finite number, got {self.sigma_tilt!r}")
         object.__setattr__(self, "sigma_dtau", MappingProxyType(dict(self.sigma_dtau)))
@@ -158,6 +163,16 @@ offset 430 -> 55 mm. With 10 the walk's second hop (9 cm) stayed; with 30 a 0.6 
 the walk still flew the whole cut. On a world-frame track (deepmimic_walk-global, first
 second) 100 took the float from 10.4 to 0.0 mm and MPJPE 45.2 -> 44.1 mm, but the ground
 tilt error from 2.66 to 3.68 deg: left off there (``Weights.a_support_world``)."""
+
+SUPPORT_SPEED = 1.0
+"""m/s: the smoother's ``Weights.support_speed`` (not in the thesis; :mod:`problems.smooth.energy`):
+a loaded sole slides < 0.5 m/s in the results, the lowest sole of a run's flight frames 3-4.7 m/s
+(smooth-feet, session 8). First second of the corpus clips, one 30 Hz stage, <= 150
+iterations, ungated -> gated: deepmimic_run-relative MPJPE 47.20 -> 46.36 mm, acceleration
+error 38.2 -> 36.8, sole skate 34.4 -> 16.4 mm (the flight frames' unloaded soles 24.4 -> 6.2
+of it), offset error 46.5 -> 41.6 mm; opensim_gait2354_walk-relative MPJPE 45.75 -> 45.54, skate
+35.6 -> 33.8, float 0.11 -> 0.90 mm, GRF r 0.48 / 0.63 -> 0.52 / 0.62 (no flight of the whole
+cut, the failure the support term is there for). World-frame tracks: no support term."""
 
 CONTACT_MODELS = ("distributed", "law")
 """``distributed``: per-point contact forces eliminated in closed form
