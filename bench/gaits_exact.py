@@ -21,7 +21,8 @@ interval: a dip between points the constraints do not see), and the re-simulatio
 ``python -m bench.gaits_exact [--cap S] [--point KMH,M,DEG:FROM_KMH,FROM_M,FROM_DEG:SEQ ...]``
 writes ``results/bench/gaits_exact.json`` after every solve (a job stopped by its timeout
 keeps what it has; rows of other runs are kept, a point's variant replaced by its rerun)
-and the solved touch gaits' first state, controls and phases to ``gaits_exact.npz``. Speeds km/h, lengths m, slopes deg, times s, angles rad.
+and the solved touch gaits' (and the failed table optima's: key ``table/POINT``) first
+state, controls, iterate and phase ends to ``gaits_exact.npz``. Speeds km/h, lengths m, slopes deg, times s, angles rad.
 """
 
 from __future__ import annotations
@@ -192,6 +193,7 @@ def run(points, cap: float, save, found: dict, variants=tuple(VARIANTS)) -> list
                   flush=True)
             save(rows)
             if variant == "table" and solution.success and row.get("transcription_error", 0) > 1e-4:
+                found["table/" + "_".join(f"{v:g}" for v in point)] = _state(problem, solution)
                 rows.append(_finer(request, model, problem, solution, cap, row))
                 save(rows)
                 rows.append(_touch(request, model, problem, solution, cap, row, found))
@@ -216,6 +218,14 @@ def _finer(request, model, problem, solution, cap, base: dict) -> dict:
     return row
 
 
+def _state(problem, solution) -> dict:
+    """First state, controls, iterate and phase ends (s) of a solution, for the .npz."""
+    values = solution.values
+    return dict(x_ocp=np.asarray(values["X0"])[0], p=np.asarray(values["P"]).ravel(), w=solution.w,
+                intervals=np.asarray(problem.intervals),
+                phase_ends=np.cumsum([float(np.asarray(values[f"T{i}"]).squeeze()) for i in range(len(problem.phases))]))
+
+
 def _touch(request, model, problem, solution, cap, base: dict, found: dict) -> dict:
     """The ``table`` optimum re-solved with a touch of the swing knee's limit where it grazes
     it (``problems.gaits.swing_lock.touch_split``): a phase boundary with the knee strike
@@ -234,10 +244,7 @@ def _touch(request, model, problem, solution, cap, base: dict, found: dict) -> d
     row.update(summary(request, model, target, touched, time.perf_counter() - t0, kinds))
     if row.get("verdict") == "solved":
         key = "_".join(f"{v:g}" for v in base["point"])
-        found[key] = dict(x_ocp=np.asarray(touched.values["X0"])[0], p=np.asarray(touched.values["P"]).ravel(),
-                          w=touched.w, fractions=np.asarray(fractions), intervals=np.asarray(problem.intervals),
-                          phase_ends=np.cumsum([float(np.asarray(touched.values[f"T{i}"]).squeeze())
-                                                for i in range(len(target.phases))]),
+        found[key] = dict(_state(target, touched), fractions=np.asarray(fractions),
                           modes=np.asarray([[list(m) for m in mode] for mode in modes], float))
     print(json.dumps({k: v for k, v in row.items() if k != "diagnosis"}, default=float), file=sys.stderr, flush=True)
     return row

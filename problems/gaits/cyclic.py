@@ -79,6 +79,10 @@ def parser() -> Parser:
                         "thesis (the tables' default: strike-release, else bent-contact, the first that is solved); "
                         "default auto: solves free and strike-release and keeps the cheapest gait that re-simulates "
                         "(at 4.3 deg uphill no strike-release gait exists and free wins)")
+    p.add_argument("--touch", action="store_true",
+                   help="Kneed Walker: re-solve a converged gait whose transcription fails the judge because the "
+                        "exact flow strikes a knee limit mid-phase with a touch of that limit there "
+                        "(problems.gaits.touch; off by default)")
     p.add_argument("--table", default="default",
                    help="gait table (table.csv) whose nearest solved point warm-starts the search when the request "
                         "lies inside its range with the same method and intervals (default: the repository's "
@@ -218,12 +222,14 @@ def table_starts(args, request: GaitRequest) -> tuple[GaitRequest, tuple | None,
 
 
 def _find(candidate: GaitRequest, warm: np.ndarray | None, warm_request: GaitRequest | None,
-          warm_duals: tuple[np.ndarray, np.ndarray] | None = None, cold_fallback: bool = True) -> Gait:
+          warm_duals: tuple[np.ndarray, np.ndarray] | None = None, cold_fallback: bool = True,
+          touch: bool = False) -> Gait:
     """One candidate, warm-started when given (with the start's multipliers if the table
     stored them, first on quickly built derivatives, ``strategy.search(fast_first=True)``;
-    with ``cold_fallback``, a cold start if that fails), judged."""
+    with ``cold_fallback``, a cold start if that fails), judged (``touch``: with the touch
+    retry of ``problems.gaits.candidates.find_gait``)."""
     return find_gait(candidate, warm=warm, warm_request=warm_request, warm_duals=warm_duals,
-                     cold_fallback=cold_fallback, fast_first=warm_duals is not None)
+                     cold_fallback=cold_fallback, fast_first=warm_duals is not None, touch=touch)
 
 
 def continue_from_default(goal: GaitRequest, steps_per_kmh: float = 2.0, steps_per_m: float = 20.0) -> Gait | None:
@@ -267,7 +273,7 @@ def _run_all(fn: Callable, jobs: Sequence[tuple], workers: int, on_done: Callabl
 
 
 def _targeted(request: GaitRequest, candidates: Sequence[GaitRequest], warm, workers: int,
-              done: Callable) -> tuple[list[Gait], list[str]]:
+              done: Callable, touch: bool = False) -> tuple[list[Gait], list[str]]:
     """Every candidate from the table's nearest solved point, or cold without one; if none
     solves, the candidates whose warm start failed are retried cold, and if still none
     solves, each is continued from the default gait. (A failed warm start is not retried
@@ -279,7 +285,7 @@ def _targeted(request: GaitRequest, candidates: Sequence[GaitRequest], warm, wor
     for c in candidates:
         # a start is (iterate, the request it solved[, its multipliers (lam_g, lam_x)])
         w, solved, duals = (tuple(starts[c.knee_sequence]) + (None,))[:3] if c.knee_sequence in starts else (None,) * 3
-        jobs.append((c, w, solved, duals, w is None))
+        jobs.append((c, w, solved, duals, w is None, touch))
     gaits = _run_all(_find, jobs, workers, done)
     labels = [("warm start from " + warm[0][c.knee_sequence]) if c.knee_sequence in starts else "cold start"
               for c in candidates]
@@ -287,7 +293,7 @@ def _targeted(request: GaitRequest, candidates: Sequence[GaitRequest], warm, wor
         retry = [c for c in candidates if c.knee_sequence in starts]
         if retry:
             print(f"  no candidate solved: {', '.join(c.knee_sequence for c in retry)} cold ...", file=sys.stderr)
-            gaits += _run_all(_find, [(c, None, None, None, True) for c in retry], workers, done)
+            gaits += _run_all(_find, [(c, None, None, None, True, touch) for c in retry], workers, done)
             labels += ["cold start (after the warm start from the table failed)"] * len(retry)
     default = (DEFAULT_SPEED_KMH, DEFAULT_STEP_LENGTH_M, 0.0)
     if all(g.status != "solved" for g in gaits) and (request.speed_kmh, request.step_length, request.slope_deg) != default:
@@ -352,7 +358,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if request.limit_cycle:
         gaits, labels = [find_limit_cycle(request, workers=args.workers)], ["limit-cycle search (standing rejected)"]
     else:
-        gaits, labels = _targeted(request, candidates, warm, args.workers, done)
+        gaits, labels = _targeted(request, candidates, warm, args.workers, done, args.touch)
     gait = best_gait(gaits, request.walker.first_solved_wins(request.knee_sequence))
     label = labels[gaits.index(gait)]
     args.out.mkdir(parents=True, exist_ok=True)

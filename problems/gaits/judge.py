@@ -79,14 +79,18 @@ class Gait:
         return np.vstack([self.solution.values[f"torques{i}"] for i in range(len(self.problem.phases))])
 
     def __reduce__(self):
-        # the step problem holds the model's closures; it is rebuilt from the request
+        # the step problem holds the model's closures; it is rebuilt from the request and
+        # the phases (a touch retry's differ from the request's, ``problems.gaits.touch``)
         fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "problem"}
-        return (_gait_with_problem, (fields,))
+        return (_gait_with_problem, (fields, self.problem.phases, self.problem.slope_parameter))
 
 
-def _gait_with_problem(fields: dict) -> Gait:
+def _gait_with_problem(fields: dict, phases=None, slope_parameter: bool = False) -> Gait:
     request = fields["request"]
-    return Gait(problem=step_problem(request, request.build_model(), request.intervals), **fields)
+    problem = step_problem(request, request.build_model(), request.intervals)
+    if phases is not None and (phases != problem.phases or slope_parameter):
+        problem = dataclasses.replace(problem, phases=phases, slope_parameter=slope_parameter)
+    return Gait(problem=problem, **fields)
 
 
 def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution) -> Gait:

@@ -258,7 +258,7 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
         # (a cold start after the deadline would only build its coarse NLP, ~17 s, for a
         # solve stopped at once: bench.gaits_failures, 5 km/h 0.5 m -4.3 deg bent-contact)
         solution = _cold_solve(request, model, problem, options)
-    return _refine(request, model, problem, solution, options, refinements)
+    return refine(request, model, problem, solution, options, refinements)
 
 
 def _matching_guess(request: GaitRequest, problem: StepProblem, warm: np.ndarray) -> np.ndarray | None:
@@ -293,7 +293,7 @@ def transcription_error(model, solution: Solution) -> float:
     return float(np.max(np.abs(step.x_plus - x_ocp)))
 
 
-def _refine(request, model, problem, solution, options, refinements):
+def refine(request, model, problem, solution, options, refinements):
     """Mesh refinement (at most ``refinements`` times) while the converged transcription
     re-simulates worse than ``REFINE_ABOVE``; keeps the last converged level."""
     for _ in range(refinements):

@@ -4,8 +4,9 @@ next to its 4 km/h 0.8 m -4.3 deg gait graze the swing knee's never-locked limit
 legs pass: the exact flow strikes it there and the transcription, which has no event
 there, is off its own stride (``bench.gaits_exact``). With a phase boundary at the touch
 (knee strike (4.6), knee free after it) the transcription is the exact flow.
-Checked: the touched phase's margins and validation, and a found gait re-simulating
-within 1e-4 with the touch in the exact flow where the transcription has it."""
+Checked: the touched phase's margins and validation, a found gait re-simulating within
+1e-4 with the touch in the exact flow where the transcription has it, and the detection
+of the graze the touch retry (``problems.gaits.touch``) acts on."""
 
 from __future__ import annotations
 
@@ -17,11 +18,13 @@ import pytest
 
 from bench.gaits_uphill_energy import load_store
 from ocp.hybrid import LIMIT_MARGIN_EDGE, Phase, limit_lower_bounds
+from ocp.solve import Solution
 from ocp.stride import stride
 from problems.gaits.judge import RESIM_TOL
 from problems.gaits.request import GaitRequest
-from problems.gaits.step import LIMIT_MARGIN
+from problems.gaits.step import LIMIT_MARGIN, step_problem
 from problems.gaits.swing_lock import touch_problem
+from problems.gaits.touch import graze
 
 REPOSITORY = Path(__file__).resolve().parents[2]
 FOUND = REPOSITORY / "results/bench/gaits_exact.npz"
@@ -70,3 +73,26 @@ def test_a_touch_gait_re_simulates_within_1e_4_where_the_table_optimum_did_not()
     events = [(e.kind, e.time) for e in step.trajectory.events]
     assert [k for k, _ in events] == ["limit:stance_knee", "limit:swing_knee", "release:stance_knee", "heel_strike"]
     assert np.allclose([t for _, t in events], found["phase_ends"][[0, 1, 2, 3]], atol=1e-4)
+
+
+def _stored_solution(entry: dict):
+    """The minimal solution values ``problems.gaits.touch.graze`` reads."""
+    ends = np.asarray(entry["phase_ends"])
+    values = {"X0": np.asarray(entry["x_ocp"])[None, :], "P": np.asarray(entry["p"])[None, :]}
+    values.update({f"T{i}": np.array([[d]]) for i, d in enumerate(np.diff(np.concatenate([[0.0], ends])))})
+    return Solution(success=True, status="stored", cost=0.0, iterations=0, wall_time=0.0,
+                    constraint_violation=0.0, values=values, w=np.asarray(entry["w"]), lam_g=np.zeros(0),
+                    lam_x=np.zeros(0))
+
+
+def test_graze_finds_the_swing_knee_strike_the_table_optimum_lacks_and_none_in_the_touch_gait():
+    found = load_store(FOUND)
+    request = GaitRequest(model="kneed", speed_kmh=4.5, step_length=0.8, slope_deg=-4.3,
+                          knee_sequence="bent-contact", method="radau5", nodes=54)
+    model = request.build_model()
+    table = step_problem(request, model, 54)
+    assert graze(model, table, _stored_solution(found["table/4.5_0.8_-4.3"])) == 1   # the swing knee
+    entry = found["4.5_0.8_-4.3"]
+    modes = tuple(tuple(tuple(bool(b) for b in m) for m in mode) for mode in entry["modes"])
+    touched = touch_problem(request, 54, modes, list(entry["fractions"]))
+    assert graze(model, touched, _stored_solution(entry)) is None
