@@ -25,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 from pathlib import Path
@@ -109,7 +110,7 @@ class Compilation:
             self._tmp = self._source.with_suffix(".so")
             self._child = subprocess.Popen([cc, *flags, "-o", str(self._tmp), c_file, "-lm"],
                                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                           preexec_fn=lambda: os.nice(10))
+                                           preexec_fn=lambda: os.nice(10), start_new_session=True)
         except OSError as exc:                           # read-only cache, no space: the VM
             self.error, self.library = f"cannot compile: {exc}", None
             return
@@ -155,7 +156,7 @@ class Compilation:
     def close(self) -> None:
         """Stop a compiler still running (its partial output removed; nothing cached)."""
         if self._child is not None and self._child.poll() is None:
-            self._child.terminate()
+            os.killpg(self._child.pid, signal.SIGTERM)      # the driver and the compiler proper (cc1)
             self._child.wait()
             self._finish()
             self.library = None
