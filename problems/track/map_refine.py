@@ -19,6 +19,10 @@ within ``pose_fit3d.LOWER``..``UPPER``) to
   + 1/2 sum_frames |(p_{k+1} - 2 p_k + p_{k-1}) / ACCEL|^2           smooth parameter paths
                                                                     (``ACCEL`` per 30-Hz frame^2,
                                                                     scaled by (30 / fps)^2),
+  + 1/2 sum_frames |p_k[WEAK_PARAMS] / KEYPOINT_FIT_PRIOR_SD|^2      the weakly observed DOFs
+                                                                    (out-of-plane, ankles) near 0
+                                                                    (``pose_fit3d``'s pull of its
+                                                                    keypoint fits, 0.15 rad),
 
 by Levenberg-Marquardt on the whole path at once (iteratively reweighted: each step is
 Gauss-Newton with the Student-t's weights (nu + 2) / (nu + |e|^2) at the current path, the
@@ -38,22 +42,30 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 
-from problems.track.pose_fit3d import LOWER, N_PARAMS, UPPER, fit_frames, joints_of
+from problems.track.pose_fit3d import (KEYPOINT_FIT_PRIOR_SD, LOWER, N_PARAMS, UPPER, WEAK_PARAMS, fit_frames,
+                                       joints_of)
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
 
 NEAR_M = 0.2
-"""sd (m) of each refined joint's pull towards the MAP's. Measured (AW, 300 particles, seed
-0, rel mm at 0.15 / 0.2 / 0.3 / 0.5 m): walk 42.9 / 42.5 / 42.6 / 44.0, OpenSim 32.9 / 31.8 /
-35.8 / 51.9, turning 47.5 / 47.3 / 47.2 / 46.9 (MAP: 56.4, 75.1, 62.4)."""
+"""sd (m) of each refined joint's pull towards the MAP's. Measured without the pull of the
+weak DOFs (AW, 300 particles, seed 0, rel mm at 0.15 / 0.2 / 0.3 / 0.5 m): walk 42.9 / 42.5 /
+42.6 / 44.0, OpenSim 32.9 / 31.8 / 35.8 / 51.9, turning 47.5 / 47.3 / 47.2 / 46.9 (MAP: 56.4,
+75.1, 62.4). With it (0.15 rad; 0.1 / 0.3 rad): 42.1 (42.5 / 42.0), 31.2 (32.0 / 31.6), 45.3 (45.0 /
+46.2). Not better (measured, not used): a lowest-sole-on-the-ground term, a looser pull
+along the camera's depth axis (OpenSim 52-66: the legs swap depth)."""
 
 ACCEL = (0.005, 0.01, 0.05)
 """sd per 30-Hz frame^2 of the second differences of the pelvis position (m), the heading
 (rad) and every other angle (rad): 4.5 m/s^2, 9 rad/s^2, 45 rad/s^2 (a swing knee reaches
 ~100-200 rad/s^2 briefly: the term smooths noise, it does not flatten the gait). Twice as
-loose / tight (walk, OpenSim, turning rel mm): 43.3 / 45.3, 31.4 / 34.9, 47.7 / 49.6."""
+loose / tight (without the weak DOFs' pull; walk, OpenSim, turning rel mm; 42.5, 31.8, 47.3 at
+these): 43.3 / 45.3, 31.4 / 34.9, 47.7 / 49.6."""
 
 MAX_ITERATIONS = 60
-"""Levenberg-Marquardt steps at most (the walk's 191 frames: ~50, ~3 s)."""
+"""Levenberg-Marquardt steps at most (the walk's 191 frames: 7, < 1 s; without the pull of
+the weak DOFs the nearly unobserved ones made it creep: ~50 steps, 3-9 s; without the
+ankles' dorsiflexion in the pull: walk / OpenSim / turning rel 42.4 / 31.5 / 45.3 mm, 8 / 12 /
+49 steps)."""
 
 
 @dataclass(frozen=True)
@@ -105,11 +117,11 @@ def accel_sd(fps: float, accel: Sequence[float] = ACCEL) -> np.ndarray:
 
 def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float, near_m: float = NEAR_M,
                 accel: Sequence[float] = ACCEL, max_iterations: int = MAX_ITERATIONS,
-                start: np.ndarray | None = None) -> Refined:
+                start: np.ndarray | None = None, rest_sd: float = KEYPOINT_FIT_PRIOR_SD) -> Refined:
     """The path (module doc) refined from the MAP ``joints`` (T, 18, 3) m (``JOINT_NAMES``
     order, the first T frames of ``likelihood``, a ``KeypointLikelihood``) with the body
     ``dims``; ``start``: parameters (T, N_PARAMS) to start from instead of the fit to
-    ``joints``."""
+    ``joints``; ``rest_sd`` (rad): the out-of-plane DOFs' pull towards 0."""
     joints = np.asarray(joints, dtype=float)
     T, n = len(joints), N_PARAMS
     if joints.shape[1:] != (len(JOINT_NAMES), 3):
@@ -128,7 +140,8 @@ def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float
 
     def terms(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # rows (T, m, n): keypoints, near
         X = joints_of(rows.reshape(-1, n), dims).reshape(T, rows.shape[1], -1, 3)
-        return keypoints.whitened(X), ((X - joints[:, None]) / near_m).reshape(T, rows.shape[1], -1)
+        near = ((X - joints[:, None]) / near_m).reshape(T, rows.shape[1], -1)
+        return keypoints.whitened(X), np.concatenate([near, rows[:, :, WEAK_PARAMS] / rest_sd], axis=2)
 
     def objective(P: np.ndarray) -> float:
         e, near = terms(P[:, None])

@@ -239,8 +239,8 @@ MAP heading error 30-82 -> 9-18 deg. Keypoints 0 (AW, 300 particles, abs / rel m
 TRACKING_REFINE = True
 """Refine the MAP path on keypoints (``map_refine.refine_path``; not in the thesis). AW, 300
 particles, seed 0, rel / abs mm, filter's MAP -> refined (interactive, on the cases of
-results/track/fdf42d7): walk 56 / 61 -> 43 / 47, OpenSim 75 / 126 -> 32 / 52, turning 62 / 178
--> 47 / 166. Video: not refined (no per-keypoint residuals)."""
+results/track/fdf42d7): walk 56 / 61 -> 42 / 47, OpenSim 75 / 126 -> 31 / 51, turning 62 / 178
+-> 45 / 166. Video: not refined (no per-keypoint residuals)."""
 
 
 def make_prior(name: str, fps: float, height_m: float | None = None,

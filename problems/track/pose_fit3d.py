@@ -150,8 +150,13 @@ particles, first 2 s, seed 1): 5 cm -> pelvis 0.25-0.45 m too near all along, 29
 absolute error; 0.3 m -> 109 mm (seed 0: 99 mm)."""
 
 KEYPOINT_FIT_PRIOR_SD = 0.15
-"""sd (rad) of the weak pull of the out-of-plane DOFs (torso roll, hip front/up, ankles)
-towards 0 in ``fit_keypoints``: a single view leaves them nearly unobserved."""
+"""sd (rad) of the weak pull of the weakly observed DOFs (``WEAK_PARAMS``) towards 0 in
+``fit_keypoints`` (and ``map_refine``): a single view leaves them nearly unobserved."""
+
+WEAK_PARAMS = (5, 8, 9, 10, 11, 14, 15, 16, 17)
+"""Columns of the DOFs pulled towards 0: the out-of-plane torso roll (torso_front), l/r
+hip_front, l/r hip_up, l/r ankle_front, and the ankles' dorsiflexion l/r ankle_side (a few
+keypoint pixels of the foot)."""
 
 
 def fit_keypoints(pixels: np.ndarray, scores: np.ndarray, names: Sequence[str], camera, dims: BodyDimensions,
@@ -167,7 +172,7 @@ def fit_keypoints(pixels: np.ndarray, scores: np.ndarray, names: Sequence[str], 
     use = [k for k, o in enumerate(ours) if o >= 0 and np.all(np.isfinite(pixels[k])) and scores[k] > 0.05]
     cols, target, weight = [ours[k] for k in use], pixels[use], scores[use] / sigma_px
     soles = [JOINT_NAMES.index(n) for n in JOINT_NAMES if n[2:] in ("heel", "mtp", "toe")]
-    weak = [5, 8, 9, 10, 11, 14, 15, 16, 17]
+    weak = list(WEAK_PARAMS)
     x0 = np.clip(start, LOWER + 1e-9, UPPER - 1e-9)
     pull = np.zeros(2) if anchor is None else np.asarray(anchor, float)
 
