@@ -16,7 +16,8 @@ Every converged solution is judged (``problems.gaits.judge``) and diagnosed
 the transcription's phase boundaries (an event the transcription does not have is
 structure), the least distance of each knee limit and of the swing foot from the ground at
 the collocation points and on the method's interpolant between them (8 samples per
-interval: a dip between points the constraints do not see), and the re-simulation error.
+interval: a dip between points the constraints do not see), the re-simulation error, and
+per phase the largest growth rate of the linearised dynamics (:func:`growth`, 1/s).
 
 ``python -m bench.gaits_exact [--cap S] [--point KMH,M,DEG:FROM_KMH,FROM_M,FROM_DEG:SEQ ...]``
 writes ``results/bench/gaits_exact.json`` after every solve (a job stopped by its timeout
@@ -39,6 +40,7 @@ import numpy as np
 
 from bench.gaits_uphill_energy import load_store, parse_point, save_store
 from ocp.hybrid import build_step_nlp
+from ocp.hybrid_events import HybridEvents
 from ocp.resample import resample_guess
 from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
@@ -125,6 +127,8 @@ def diagnose(model, problem, solution) -> dict:
                 clear = np.array([float(np.asarray(model.heel_strike(x)[0]).squeeze()) for x in states[lo:hi]])
                 keep(where, "clearance", clear, times[lo:hi])
     at_points, between = least["points"], least["between"]
+    out["growth_per_phase"] = [round(growth(model, p, np.asarray(values[f"X{i}"]), phase.locked), 2)
+                               for i, phase in enumerate(phases)]
     out["least_at_points"], out["least_between_points"] = at_points, between
     return out
 
@@ -136,6 +140,16 @@ def pressing(kinds: list[str], solution) -> dict[str, float]:
     for kind, value in zip(kinds, lam):
         out[kind] = max(out.get(kind, 0.0), float(value))
     return {k: round(v, 4) for k, v in sorted(out.items(), key=lambda kv: -kv[1])[:6]}
+
+
+def growth(model, p: np.ndarray, states: np.ndarray, locked) -> float:
+    """Largest real part (1/s) of the eigenvalues of the limited dynamics' Jacobian df/dx
+    at ``states`` with the limits ``locked`` held: how fast a state error grows there (an
+    error e^(growth t) times larger after t s, to first order)."""
+    events = HybridEvents(model, p, True)
+    events.active = np.array(locked, float)
+    jacobian = events.derivatives()
+    return max(float(np.max(np.linalg.eigvals(np.asarray(jacobian(x, events.active)[1])).real)) for x in states)
 
 
 def summary(request, model, problem, solution, seconds: float, kinds: list[str] | None = None) -> dict:
