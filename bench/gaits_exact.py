@@ -96,6 +96,13 @@ def diagnose(model, problem, solution) -> dict:
     try:
         flow = stride(model, x_ocp, p, t_max=3 * float(boundaries[-1]) + 1.0)
         out["flow_events"] = [[round(e.time, 5), e.kind] for e in flow.trajectory.events]
+        events = []
+        for e in flow.trajectory.events:   # a strike located twice at one time is one event
+            if not (events and e.kind == events[-1].kind and abs(e.time - events[-1].time) < 1e-9):
+                events.append(e)
+        if len(events) == len(phases):   # one event per phase end: the state error there
+            out["error_at_phase_ends"] = [float(np.max(np.abs(e.x_minus - np.asarray(values[f"X{i}"])[-1])))
+                                          for i, e in enumerate(events)]
         out["transcription_error"] = float(np.max(np.abs(flow.x_plus - x_ocp)))
         out["flow_step_length"] = flow.step_length
     except (NoHeelStrike, RuntimeError) as exc:

@@ -96,3 +96,15 @@ def test_graze_finds_the_swing_knee_strike_the_table_optimum_lacks_and_none_in_t
     modes = tuple(tuple(tuple(bool(b) for b in m) for m in mode) for mode in entry["modes"])
     touched = touch_problem(request, 54, modes, list(entry["fractions"]))
     assert graze(model, touched, _stored_solution(entry)) is None
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "issue 16 items 2/5: no thesis-family gait at +4.3 deg with the touch (results/bench/gaits_thesis_gains.json, "
+    "python -m bench.gaits_thesis_gains): at 5 km/h 0.7/0.8 m the touch optima under RELAXED bounds converge "
+    "(cost 0.2008/0.2238, kK1 -4.38/-2.89, dK1 -0.18/-0.19) but re-simulate with error 3.2e-2/2.5e-2: their free-knee "
+    "phases grow state errors at 78-90 1/s (downhill gaits that solve: 18-27 1/s), the negative stance-knee gains "
+    "buckle the free stance knee (errors 5.2e-5 at the release -> 2.6e-2 at the heel strike); with every gain signed "
+    "and under the walker's bounds no convergence in 12-20 s"))
+def test_a_thesis_family_gait_walks_at_plus_4_3_with_the_touch():
+    rows = json.loads((REPOSITORY / "results/bench/gaits_thesis_gains.json").read_text())["rows"]
+    assert any(r["point"][2] == 4.3 and r.get("verdict") == "solved" for r in rows)
