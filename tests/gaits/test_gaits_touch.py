@@ -108,3 +108,12 @@ def test_graze_finds_the_swing_knee_strike_the_table_optimum_lacks_and_none_in_t
 def test_a_thesis_family_gait_walks_at_plus_4_3_with_the_touch():
     rows = json.loads((REPOSITORY / "results/bench/gaits_thesis_gains.json").read_text())["rows"]
     assert any(r["point"][2] == 4.3 and r.get("verdict") == "solved" for r in rows)
+
+
+def test_the_cli_option_reaches_find_gait(monkeypatch):
+    from problems.gaits import cyclic
+    assert cyclic.parser().parse_args(["--touch"]).touch and not cyclic.parser().parse_args([]).touch
+    seen = {}
+    monkeypatch.setattr(cyclic, "find_gait", lambda *a, **k: seen.update(k))
+    cyclic._find(GaitRequest(model="kneed"), None, None, None, True, True)
+    assert seen["touch"] is True
