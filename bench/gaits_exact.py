@@ -271,17 +271,20 @@ def _touch(request, model, problem, solution, cap, base: dict, found: dict) -> d
     return row
 
 
-def chain(found: dict, key: str, points, cap: float, save) -> list[dict]:
+def chain(found: dict, key: str, points, cap: float, save, clearance_margin: float = 0.0) -> list[dict]:
     """Continuation of the solved touch gait ``found[key]`` to ``points`` in order (its
     phases, touch and interval split kept; each solve warm from the previous optimum and
-    its multipliers): the touch family next to a table failure it fixed."""
+    its multipliers): the touch family next to a table failure it fixed; with
+    ``clearance_margin`` (m) the swing foot keeps that far off the ground while ahead of the
+    stance foot (``ocp.hybrid.StepProblem.clearance_margin``)."""
     source = found[key]
     modes = tuple(tuple(tuple(bool(b) for b in m) for m in mode) for mode in source["modes"])
     first = points[0]
     request = GaitRequest(model="kneed", speed_kmh=first[0], step_length=first[1], slope_deg=first[2],
                           method="radau5", nodes=int(source["intervals"]), knee_sequence="bent-contact")
     model = request.build_model()
-    target = touch_problem(request, request.nodes, modes, list(source["fractions"]))
+    target = dataclasses.replace(touch_problem(request, request.nodes, modes, list(source["fractions"])),
+                                 clearance_margin=clearance_margin)
     kinds: list[str] = []
     t0 = time.perf_counter()
     nlp = build_step_nlp(target, kinds)
@@ -293,7 +296,8 @@ def chain(found: dict, key: str, points, cap: float, save) -> list[dict]:
         request = dataclasses.replace(request, speed_kmh=point[0], step_length=point[1], slope_deg=point[2])
         t0 = time.perf_counter()
         solution = solver.solve(w, nlp_parameters(request), cap, duals)
-        row = dict(point=list(point), start=came, sequence="bent-contact", variant="touch-chain", build_s=build_s)
+        row = dict(point=list(point), start=came, sequence="bent-contact", build_s=build_s,
+                   variant="touch-chain" + (f"/clearance-margin {clearance_margin:g} m" if clearance_margin else ""))
         row.update(summary(request, model, target, solution, time.perf_counter() - t0, kinds))
         rows.append(row)
         print(json.dumps({k: v for k, v in row.items() if k != "diagnosis"}, default=float), file=sys.stderr,
@@ -369,6 +373,8 @@ def main(argv=None) -> int:
     p.add_argument("--chain-from", metavar="KEY",
                    help="instead: continue the solved touch gait KEY of the .npz (e.g. 4.5_0.8_-4.3) to the --to points")
     p.add_argument("--to", action="append", type=parse_point, help="KMH,M,DEG of --chain-from (repeatable, in order)")
+    p.add_argument("--clearance-margin", type=float, default=0.0,
+                   help="with --chain-from: least swing-foot clearance (m) while the foot is ahead (default 0)")
     p.add_argument("--cap", type=float, default=60.0, help="wall-time cap of each IPOPT solve, s (default 60)")
     p.add_argument("--out", type=Path, default=Path("results/bench/gaits_exact.json"), help="output JSON")
     args = p.parse_args(argv)
@@ -392,7 +398,7 @@ def main(argv=None) -> int:
         if args.chain_from not in stored or not args.to:
             print(f"error: --chain-from needs a stored touch gait ({sorted(stored)}) and --to points", file=sys.stderr)
             return 2
-        chain(stored, args.chain_from, args.to, args.cap, save)
+        chain(stored, args.chain_from, args.to, args.cap, save, args.clearance_margin)
         return 0
     run(args.point or POINTS, args.cap, save, found, tuple(args.variant or VARIANTS))
     return 0

@@ -55,6 +55,7 @@ from ocp.solve import NLP
 from ocp.transcription import Transcription
 
 ARMED_MARGIN = 1e-3
+ARMED_RAMP = 0.01
 MIN_PHASE_DURATION = 0.01
 LIMIT_MARGIN_EDGE = 2
 """Intervals at a phase end where a free limit is reached or released by design (a knee
@@ -118,6 +119,9 @@ class StepProblem:
     (bent-contact's swing knee; ``free`` is left alone): ``limit_lower_bounds``."""
     torque_margin: float = 0.0
     """Least constraint torque tau_v (N m) of a locked limit inside its phase (module docstring)."""
+    clearance_margin: float = 0.0
+    """Least swing-foot clearance (m) while ahead of the stance foot (full from ``ARMED_RAMP`` m),
+    but in the last ``LIMIT_MARGIN_EDGE`` intervals: a graze there is an early heel strike."""
     slope_parameter: bool = False
     """The ground slope (rad) is a third NLP parameter (``ocp.slope_gravity``): the
     model's own slope is then only the reference the gravity change is taken from."""
@@ -240,7 +244,8 @@ def build_step_nlp(problem: StepProblem, kinds: list[str] | None = None) -> NLP:
         c.equal(shift - speed * total)
     else:
         c.at_least(shift - problem.min_step_length)
-    _clearance(c, model, problem.clearance, states)
+    _clearance(c, model, problem.clearance, states, problem.clearance_margin,
+               LIMIT_MARGIN_EDGE * method.points_per_interval)
 
     cost = cost_integral / total if isinstance(cost_integral, ca.MX) else ca.MX(0)
     if problem.impulse_weight:
@@ -350,12 +355,16 @@ def _periodicity(c, model, phases, x_end, x_start, P) -> None:
             c.at_least(A_rows[j, :] @ x_start[n_q:])
 
 
-def _clearance(c, model, clearance, states) -> None:
-    """Swing foot above ground at every point but the first and the last of the step."""
+def _clearance(c, model, clearance, states, margin: float = 0.0, edge: int = 0) -> None:
+    """Swing foot above ground at every point but the first and the last of the step (by
+    ``margin`` m where armed, ramped in over ``ARMED_RAMP`` m, but in the last ``edge`` points)."""
     c.kind = "swing-foot clearance"
     stacked = ca.vertcat(*states)
     interior = stacked[1:-1, :]
     values, armed = model.heel_strike.map(interior.shape[0])(interior.T)
+    if margin:
+        ramp = ca.fmin(ca.fmax(armed / ARMED_RAMP, 0), 1) * np.r_[np.ones(interior.shape[0] - edge), np.zeros(edge)][None, :]
+        values = values - margin * ramp
     if clearance == "everywhere":
         c.at_least(values.T)
     else:
