@@ -106,3 +106,28 @@ def test_support_speed_default_and_validation():
         with pytest.raises(ValueError):
             Weights(support_speed=bad)
     assert Weights(support_speed=2.0).at_rate(120.0).support_speed == 2.0
+
+
+def test_the_stage_assembles_the_gated_term(body, window_case):
+    """The value and gradient a gated pelvis-relative stage gives IPOPT (from the per-window
+    blocks it shares with its Hessian, :mod:`problems.smooth.blocks`) against CasADi's reverse
+    mode of the whole reported energy, on a random walking case lifted so that the soles are
+    1-5 cm up (the support term nonzero; it sits in the ``pair`` blocks)."""
+    from problems.smooth.stage import Stage
+    weights = replace(Weights(), a_support=SUPPORT_WEIGHT, support_speed=SUPPORT_SPEED)
+    stage = Stage(body, ("pelvis", "l_knee", "r_ankle", "l_toe"), UP, 5, 30.0, weights, root_relative=True,
+                  contact_segments=SOLES, threads=1, certify=False, polish=None)
+    theta = np.array([0.02, -0.01, 0.0, 0.01, 0.02, 2.3, 0.7, 0.7])
+    x, p = window_case(stage, body, theta, seed=5)
+    q = x[: stage.T * body.n_q].reshape(stage.T, body.n_q).copy()
+    q[:, 2] += 0.15                       # the case's feet 10-14 cm in the ground -> 1-5 cm up
+    x = stage.pack(q, theta)
+    xs, ps = ca.MX.sym("x", stage.n_x), ca.MX.sym("p", stage.n_p)
+    terms = sequence_energy(stage.fns, *stage._split(xs, ps))
+    f = sum(terms.values())
+    support, value, gradient = (np.asarray(v).ravel() for v in ca.Function(
+        "g", [xs, ps], [terms["support"], f, ca.gradient(f, xs)])(x, p))
+    assert support[0] > 1.0
+    f_stage, g_stage = stage.value_and_gradient(x, p)
+    assert f_stage == pytest.approx(float(value[0]), rel=1e-13)
+    assert np.abs(g_stage - gradient).max() <= 1e-12 * np.abs(gradient).max()
