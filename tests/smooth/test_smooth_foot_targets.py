@@ -32,8 +32,8 @@ def scores() -> dict:
 
 
 MEASURED = "measured at 7c1b975 and 532646a (foot terms + force smoothness sigma_dforce 1.1; the same numbers at " \
-           "b51e287); without the force smoothness (3263d3e's defaults, that of the corpus run of 3263d3e; the " \
-           "current corpus run is 8f90df8's): GRF r 0.79 / 0.53, peak 84 / 401 %, skate 6.49, float 2.09, " \
+           "b51e287 and in the corpus run of c7cc601; 208a0be changes only pelvis-relative tracks); without the " \
+           "force smoothness (3263d3e's defaults): GRF r 0.79 / 0.53, peak 84 / 401 %, skate 6.49, float 2.09, " \
            "penetration 0.42 mm, ground 0.60 deg / 23.3 mm, gravity 0.62 deg; the clean clip's own soles skate " \
            "6.58, float 2.64 mm"
 
