@@ -32,6 +32,7 @@ import argparse
 import dataclasses
 import json
 import math
+import random
 import sys
 import time
 from pathlib import Path
@@ -51,7 +52,7 @@ from problems.gaits.gait_regate import _model_of
 from problems.gaits.judge import judge
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import stacked_times, step_problem
-from problems.gaits.stored import read_table, stored_duals, stored_iterates, table_config
+from problems.gaits.stored import read_table, stored_duals, stored_gait, stored_iterates, table_config
 from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
 from problems.gaits.swing_lock import resequenced, touch_problem, touch_split
 
@@ -339,6 +340,28 @@ def stored_files(paths=FREE_FILES) -> list[dict]:
     return rows
 
 
+def clearance_survey(sample: int, seed: int) -> list[dict]:
+    """``sample`` solved rows of the committed table (``random.sample`` with ``seed``): the
+    least swing-foot clearance (m) at the stored optimum's interior points and how far the
+    swing foot is ahead of the stance foot there (m, the simulator's armed distance)."""
+    table = read_table(TABLE)
+    solved = [k for k in range(len(table["status"])) if table["status"][k] == "solved"]
+    rows = []
+    for k in random.Random(seed).sample(solved, min(sample, len(solved))):
+        gait = stored_gait(TABLE.with_suffix(".warm"), table, k, table_config(table, "kneed", k))
+        if gait is None:
+            continue
+        model = gait.request.build_model()
+        guard = np.array([[float(np.asarray(v).squeeze()) for v in model.heel_strike(x)] for x in gait.states[1:-1]])
+        i = int(np.argmin(guard[:, 0]))
+        rows.append(dict(point=[float(table[a][k]) for a in ("speed_kmh", "step_length_m", "slope_deg")],
+                         variant="clearance-survey", sequence=str(table["knee_sequence"][k]),
+                         least_clearance_m=float(guard[i, 0]), ahead_m=float(guard[i, 1]),
+                         at_s=float(gait.times[1:-1][i]), period_s=float(gait.period)))
+        print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
+    return rows
+
+
 def write_rows(path: Path, command: str, rows: list[dict]) -> None:
     """Write ``rows`` into the JSON at ``path`` atomically, keeping the rows of earlier runs
     except those of the same point, variant (and bounds) as a new one; each row records the
@@ -368,6 +391,9 @@ def main(argv=None) -> int:
                    help="KMH,M,DEG:FROM_KMH,FROM_M,FROM_DEG:SEQUENCE (repeatable; default: the module's POINTS)")
     p.add_argument("--variant", action="append", choices=sorted(VARIANTS),
                    help="problem variant(s) to solve (default: all; 'table' brings its finer and touch re-solves)")
+    p.add_argument("--clearance-survey", type=int, metavar="N",
+                   help="instead: the least swing-foot clearance of N random solved rows of the committed table")
+    p.add_argument("--seed", type=int, default=1, help="seed of --clearance-survey's sample (default 1)")
     p.add_argument("--stored-files", action="store_true",
                    help="instead: the exact flow from the free-family gait files' transcriptions (FREE_FILES)")
     p.add_argument("--chain-from", metavar="KEY",
@@ -390,6 +416,9 @@ def main(argv=None) -> int:
         if found:
             save_store(args.out.with_suffix(".npz"), {**load_store(args.out.with_suffix(".npz")), **found})
 
+    if args.clearance_survey:
+        save(clearance_survey(args.clearance_survey, args.seed))
+        return 0
     if args.stored_files:
         save(stored_files())
         return 0
