@@ -12,7 +12,7 @@ multipliers (``results/gaits/kneed/table.warm``), in problem variants:
     search's own mesh refinement), a discretisation check.
 
 Every converged solution is judged (``problems.gaits.judge``) and diagnosed
-(:func:`diagnose`): the exact flow's events from the transcription's first state beside
+(``bench.gaits_exact_diagnose.diagnose``): the exact flow's events from the transcription's first state beside
 the transcription's phase boundaries (an event the transcription does not have is
 structure), the least distance of each knee limit and of the swing foot from the ground at
 the collocation points and on the method's interpolant between them (8 samples per
@@ -41,17 +41,16 @@ import numpy as np
 
 from bench.gaits_uphill_energy import load_store, parse_point, save_store
 from ocp.hybrid import build_step_nlp
-from ocp.hybrid_events import HybridEvents
 from ocp.resample import resample_guess
 from ocp.nlp_derivatives import exact_derivatives
 from ocp.solve import SolverOptions
-from ocp.stride import NoHeelStrike, stride
+from ocp.stride import stride
 from problems.common.atomic import atomic_path
 from problems.gaits.gait_file import read_gait
 from problems.gaits.gait_regate import _model_of
-from problems.gaits.judge import judge
+from bench.gaits_exact_diagnose import summary
 from problems.gaits.request import GaitRequest
-from problems.gaits.step import stacked_times, step_problem
+from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, stored_duals, stored_gait, stored_iterates, table_config
 from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
 from problems.gaits.swing_lock import resequenced, touch_problem, touch_split
@@ -64,8 +63,6 @@ POINTS = (((4.5, 0.8, -4.3), (4.0, 0.8, -4.3), "bent-contact"),
 table's converged bent-contact failures next to its bent-contact gait at 4 km/h 0.8 m
 -4.3 deg (transcription errors 1.3e-3, 1.1e-2, 1.6e-2 there)."""
 VARIANTS = {"table": {}, "unlocked-margin": {"unlocked_margin": True}}
-SAMPLES = 8
-"""Interpolant samples per interval of the between-point check."""
 
 
 def _row(table, point) -> int:
@@ -80,104 +77,6 @@ def _row(table, point) -> int:
 def _request(point, sequence: str, config) -> GaitRequest:
     return GaitRequest(model="kneed", speed_kmh=point[0], step_length=point[1], slope_deg=point[2],
                        method=config.method, nodes=config.nodes, knee_sequence=sequence)
-
-
-def diagnose(model, problem, solution) -> dict:
-    """Events of the exact flow from the transcription's first state vs the transcription's
-    phase boundaries, and the least knee-limit distance (rad) and swing-foot clearance (m)
-    at the points and between them (the method's interpolant), each as [value, time s]."""
-    values = solution.values
-    phases = problem.phases
-    durations = [float(np.asarray(values[f"T{i}"]).squeeze()) for i in range(len(phases))]
-    boundaries = np.cumsum(durations)
-    out = dict(phase_ends=[round(float(b), 5) for b in boundaries],
-               phase_locked=[list(p.locked) for p in phases])
-    x_ocp = np.asarray(values["X0"])[0]
-    p = np.asarray(values["P"]).ravel()
-    try:
-        flow = stride(model, x_ocp, p, t_max=3 * float(boundaries[-1]) + 1.0)
-        out["flow_events"] = [[round(e.time, 5), e.kind] for e in flow.trajectory.events]
-        events = []
-        for e in flow.trajectory.events:   # a strike located twice at one time is one event
-            if not (events and e.kind == events[-1].kind and abs(e.time - events[-1].time) < 1e-9):
-                events.append(e)
-        if len(events) == len(phases):   # one event per phase end: the state error there
-            out["error_at_phase_ends"] = [float(np.max(np.abs(e.x_minus - np.asarray(values[f"X{i}"])[-1])))
-                                          for i, e in enumerate(events)]
-        out["transcription_error"] = float(np.max(np.abs(flow.x_plus - x_ocp)))
-        out["flow_step_length"] = flow.step_length
-    except (NoHeelStrike, RuntimeError) as exc:
-        out["flow_events"] = f"re-simulation failed ({exc})"
-    n_q = model.n_q
-    rows = np.asarray(model.limit_rows)
-    least = {"points": {}, "between": {}}
-    starts = np.concatenate([[0.0], boundaries[:-1]])
-
-    def keep(where: str, name: str, values: np.ndarray, times: np.ndarray) -> None:
-        k = int(np.argmin(values))
-        if name not in least[where] or values[k] < least[where][name][0]:
-            least[where][name] = [float(values[k]), round(float(times[k]), 5)]
-
-    for i, phase in enumerate(phases):
-        X = np.asarray(values[f"X{i}"])
-        F = np.hstack([X[:, n_q:], np.asarray(values[f"A{i}"])])
-        s = problem.method.point_times(phase.intervals) * durations[i]
-        dense_t = np.linspace(0.0, durations[i], SAMPLES * phase.intervals + 1)
-        dense = problem.method.interpolate(s, X, F, dense_t)
-        for where, states, times in (("points", X, s), ("between", dense, dense_t)):
-            times = times + starts[i]
-            for j in range(model.n_limits):
-                if not phase.locked[j]:
-                    keep(where, f"limit {j}", states[:, :n_q] @ rows[j], times)
-            lo = 1 if i == 0 else 0
-            hi = len(states) - 1 if i == len(phases) - 1 else len(states)
-            if hi > lo:
-                clear = np.array([float(np.asarray(model.heel_strike(x)[0]).squeeze()) for x in states[lo:hi]])
-                keep(where, "clearance", clear, times[lo:hi])
-    at_points, between = least["points"], least["between"]
-    out["growth_per_phase"] = [round(growth(model, p, np.asarray(values[f"X{i}"]), phase.locked), 2)
-                               for i, phase in enumerate(phases)]
-    out["least_at_points"], out["least_between_points"] = at_points, between
-    return out
-
-
-def pressing(kinds: list[str], solution) -> dict[str, float]:
-    """Largest |IPOPT multiplier| per constraint kind (what the optimum is pressed against)."""
-    lam = np.abs(np.asarray(solution.lam_g).ravel())
-    out: dict[str, float] = {}
-    for kind, value in zip(kinds, lam):
-        out[kind] = max(out.get(kind, 0.0), float(value))
-    return {k: round(v, 4) for k, v in sorted(out.items(), key=lambda kv: -kv[1])[:6]}
-
-
-def growth(model, p: np.ndarray, states: np.ndarray, locked) -> float:
-    """Largest real part (1/s) of the eigenvalues of the limited dynamics' Jacobian df/dx
-    at ``states`` with the limits ``locked`` held: how fast a state error grows there (an
-    error e^(growth t) times larger after t s, to first order)."""
-    events = HybridEvents(model, p, True)
-    events.active = np.array(locked, float)
-    jacobian = events.derivatives()
-    return max(float(np.max(np.linalg.eigvals(np.asarray(jacobian(x, events.active)[1])).real)) for x in states)
-
-
-def summary(request, model, problem, solution, seconds: float, kinds: list[str] | None = None) -> dict:
-    """IPOPT outcome, the judge's verdict and numbers, knee bend at contact (deg), torso
-    lean (deg, forward positive, from the slope normal), controls and the diagnosis."""
-    row = dict(status=solution.status, iterations=solution.iterations, seconds=round(seconds, 2),
-               cost=solution.cost)
-    if solution.success:
-        gait = judge(request, model, problem, solution)
-        x = gait.states
-        row.update(verdict=gait.status, reason=gait.reason, transcription_error=gait.transcription_error,
-                   resim_error=gait.resim_error,
-                   max_floquet=float(np.max(np.abs(gait.floquet))) if gait.floquet.size else None,
-                   knee_at_contact_deg=float(np.degrees(x[-1, 3] - x[-1, 4])),
-                   torso_lean_deg=float(-(np.degrees(np.mean(x[:, 0])) + request.slope_deg)),
-                   controls={k: float(v) for k, v in gait.controls.items()})
-        row["diagnosis"] = diagnose(model, problem, solution)
-    if kinds:
-        row["largest_multipliers"] = pressing(kinds, solution)
-    return row
 
 
 def run(points, cap: float, save, found: dict, variants=tuple(VARIANTS)) -> list[dict]:

@@ -18,7 +18,7 @@ it, ``bench.gaits_exact``), under the bounds B of ``TOUCH_BOUNDS``.
 Per point and variant: IPOPT status, cost, the judge's verdict (re-simulation within 1e-4
 of the transcription's own first state, targets), knee bend at contact and lean (deg),
 the gains, max |Floquet multiplier|, the largest multipliers per constraint kind, and
-``bench.gaits_exact.diagnose`` (exact-flow events, least limit distance and clearance at
+``bench.gaits_exact_diagnose.diagnose`` (exact-flow events, least limit distance and clearance at
 and between the points).
 
 ``python -m bench.gaits_thesis_gains [--cap S] [--point KMH,M,DEG ...]`` writes
@@ -35,7 +35,8 @@ import sys
 import time
 from pathlib import Path
 
-from bench.gaits_exact import summary, write_rows
+from bench.gaits_exact import write_rows
+from bench.gaits_exact_diagnose import summary
 from bench.gaits_uphill import RELAXED
 from bench.gaits_uphill_energy import load_store, parse_point
 from bench.gaits_uphill_energy_report import point_key
