@@ -42,6 +42,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
+from bench.smooth_report import REPEATS, markdown
 from problems.common.atomic import atomic_path
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion import Motion
@@ -55,7 +56,6 @@ DATA = Path(__file__).resolve().parents[1] / "tests" / "data"
 OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "smooth.json"
 WALK_CYCLE_FRAMES = 38
 WALK_CYCLE_SHIFT_M = 1.239
-REPEATS = 3
 
 
 def clip(name: str, seconds: float) -> Motion:
@@ -252,87 +252,24 @@ def profile(motion: Motion, rate: float, iterations: int, threads: int = THREADS
             "hessian_exact_s": exact[0], "hessian_exact_cpu_s": exact[1],
             "hessian_gauss_newton_s": gauss_newton[0], "hessian_gauss_newton_cpu_s": gauss_newton[1],
             "certificate_s": time.perf_counter() - start, "certificate_cpu_s": time.process_time() - cpu,
-            "certificate": certificate}
+            "certificate": certificate,
+            "certificate_note": "the exact Newton decrement (energy units); null: infinite, the exact Hessian not "
+                                "positive definite there" if not np.isfinite(certificate) else "the exact Newton decrement"}
 
 
 PARTS = ("whole", "scaling", "solvers", "profile")
 
 
-def _number(value, fmt: str = ".3g") -> str:
-    return "-" if value is None else format(value, fmt)
-
-
-def markdown(report: dict) -> str:
-    """A short Markdown summary of ``report`` (the JSON holds every number)."""
-    lines = [f"# Smoother benchmark (`{report.get('command', '')}`)", "",
-             "Every number from `results/bench/smooth.json`; wall seconds on this 2-core machine, shared,",
-             "with the load average (1 min) at the start and end of each part.", ""]
-    whole = report.get("whole_4s_120hz")
-    if whole:
-        load = whole["load_average_start_end"]
-        lines += ["## Whole command: 4 s of the DeepMimic run to 120 Hz", "",
-                  f"`{whole['command']}`: **{whole['seconds']:.1f} s** wall, {whole['cpu_seconds']:.1f} s CPU, "
-                  + (f"exit code {whole['exit_code']} " if whole["exit_code"] is not None
-                     else f"**stopped after {whole['timeout_s']:g} s, unfinished** ")
-                  + f"(code {whole['code']}, {whole.get('threads', '?')} thread(s), load {load[0][0]:.1f} -> "
-                  f"{load[1][0]:.1f}; target 60 s).", ""]
-        lines += [f"    {line}" for line in whole["output"]] + [""]
-    scaling = report.get("scaling")
-    if scaling and "lengths" in scaling:
-        load = scaling["load_average_start_end"]
-        lines += ["## One iteration at 120 Hz against the length (DeepMimic walk)", "",
-                  f"Code {scaling['code']}, {scaling.get('threads', '?')} thread(s), load {load[0][0]:.1f} -> "
-                  f"{load[1][0]:.1f}; least of {REPEATS} calls.", "",
-                  "| length | frames | build s (CPU) | gradient s (CPU) | Hessian s (CPU) |", "|---|---|---|---|---|"]
-        for length, row in scaling["lengths"].items():
-            r = row["iteration_120hz"]
-            lines.append(f"| {length} s | {r['frames']} | {r['stage_build_s']:.2f} ({r['stage_build_cpu_s']:.2f}) | "
-                         f"{r['gradient_s']:.3f} ({r['gradient_cpu_s']:.3f}) | {r['hessian_s']:.3f} ({r['hessian_cpu_s']:.3f}) |")
-        lines += ["", "| doubling | build | gradient | Hessian | Hessian CPU |", "|---|---|---|---|---|"]
-        for step, r in scaling["per_doubling"].items():
-            lines.append(f"| {step} s | x{r['stage_build_s']:.2f} | x{r['gradient_s']:.2f} | x{r['hessian_s']:.2f} | "
-                         f"x{r['hessian_cpu_s']:.2f} |")
-        lines.append("")
-    prof = report.get("profile")
-    if prof:
-        load, tm = prof["load_average_start_end"], prof["ipopt_timers"]
-        n = max(prof["iterations"], 1)
-        per = lambda key: tm.get(f"t_wall_{key}", 0.0) / n  # noqa: E731
-        # the solve's wall time also holds the decrement at its end (one Hessian and LDL^T)
-        own = (prof["solve_s"] - sum(tm.get(f"t_wall_{k}", 0.0)
-                                     for k in ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun"))) / n
-        lines += ["## Where a 120 Hz stage's time goes (4 s of the DeepMimic run)", "",
-                  f"{prof['frames']} frames, code {prof['code']}, {prof.get('threads', '?')} thread(s), load "
-                  f"{load[0][0]:.1f} -> {load[1][0]:.1f}; stage build {prof['stage_build_s']:.1f} s; "
-                  f"{prof['iterations']} Gauss-Newton iterations in {prof['solve_s']:.1f} s ({prof['status']}).", "",
-                  f"- per iteration (wall s): Hessian {per('nlp_hess_l'):.2f}, gradient {per('nlp_grad_f'):.2f}"
-                  + (" (with the per-window blocks it shares with the Hessian, which then only assembles)"
-                     if "exact_blocks_build_s" in prof else "") + ", "
-                  f"energy {per('nlp_f'):.2f}, the monitor {per('callback_fun'):.2f}, IPOPT's own (MUMPS, line "
-                  f"search; with the end decrement) {own:.2f}",
-                  f"- one Gauss-Newton Hessian {prof['hessian_gauss_newton_s']:.2f} s, one exact "
-                  f"{prof['hessian_exact_s']:.2f} s, one certificate (exact Hessian + LDL^T) {prof['certificate_s']:.2f} s"
-                  + (f"; building the exact blocks (once, at the first certificate) {prof['exact_blocks_build_s']:.1f} s"
-                     if "exact_blocks_build_s" in prof else ""), ""]
-    solver = report.get("solvers")
-    if solver:
-        load = solver["load_average_start_end"]
-        i, b = solver["ipopt"], solver["lbfgsb"]
-        lines += ["## IPOPT against L-BFGS-B (same energy, exact gradient, same start)", "",
-                  f"30 Hz stage of the walk, {solver['frames']} frames; code {solver['code']}, "
-                  f"{solver.get('threads', '?')} thread(s), "
-                  f"load {load[0][0]:.1f} -> {load[1][0]:.1f}.", "",
-                  f"- IPOPT: {i['seconds']:.1f} s, {i['iterations']} iterations, energy {i['energy']:.6g}, {i['status']}"
-                  + (f" (decrement left {i['remaining_decrease']:.3g})"
-                     if "remaining_decrease" in i else ""),
-                  f"- L-BFGS-B: {b['seconds']:.1f} s, {b['evaluations']} evaluations, lowest energy {b['energy']:.6g}, "
-                  f"{b['status']}",
-                  f"- target energy (the lower final energy + 1e-4 relative) {solver['target_energy']:.6g}: IPOPT "
-                  f"{_number(solver['ipopt_to_target_s'], '.1f')} s, L-BFGS-B {_number(solver['lbfgsb_to_target_s'], '.1f')} s; "
-                  f"ratio {_number(solver['ratio_lbfgsb_over_ipopt'], '.1f')}"
-                  + (f" (lower bound {solver['ratio_lower_bound']:.1f}: L-BFGS-B did not reach it)"
-                     if solver.get("ratio_lower_bound") else ""), ""]
-    return "\n".join(lines)
+def finite(value):
+    """``value`` with every non-finite float replaced by None (strict JSON; the reasons are
+    beside them: e.g. ``certificate_note``)."""
+    if isinstance(value, dict):
+        return {k: finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite(v) for v in value]
+    if isinstance(value, (float, np.floating)) and not np.isfinite(value):
+        return None
+    return value
 
 
 def _code_version() -> str:
@@ -388,7 +325,7 @@ def main(argv=None) -> int:
 
     def save() -> None:
         with atomic_path(args.out) as tmp:
-            tmp.write_text(json.dumps(report, indent=1, default=float) + "\n")
+            tmp.write_text(json.dumps(finite(report), indent=1, default=float, allow_nan=False) + "\n")
         with atomic_path(args.out.with_suffix(".md")) as tmp:
             tmp.write_text(markdown(report))
 
