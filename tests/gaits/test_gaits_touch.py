@@ -117,3 +117,30 @@ def test_the_cli_option_reaches_find_gait(monkeypatch):
     monkeypatch.setattr(cyclic, "find_gait", lambda *a, **k: seen.update(k))
     cyclic._find(GaitRequest(model="kneed"), None, None, None, True, True)
     assert seen["touch"] is True
+
+
+def test_a_touch_gait_survives_pickling_with_its_phases():
+    """Table and CLI workers return gaits from other processes: a touch gait's problem
+    (phases that its request alone does not give) must come back with them."""
+    import pickle
+
+    from ocp.hybrid import build_step_nlp
+    from problems.gaits.judge import judge
+
+    entry = load_store(FOUND)["4.5_0.8_-4.3"]
+    request = GaitRequest(model="kneed", speed_kmh=4.5, step_length=0.8, slope_deg=-4.3,
+                          knee_sequence="bent-contact", method="radau5", nodes=54)
+    model = request.build_model()
+    modes = tuple(tuple(tuple(bool(b) for b in m) for m in mode) for mode in entry["modes"])
+    problem = touch_problem(request, 54, modes, list(entry["fractions"]))
+    nlp = build_step_nlp(problem)
+    values = dict(nlp.layout.unpack(entry["w"]))
+    values["duration"] = np.array([[entry["phase_ends"][-1]]])
+    values["step_length"] = np.array([[0.8]])
+    solution = Solution(success=True, status="stored", cost=0.0, iterations=0, wall_time=0.0,
+                        constraint_violation=0.0, values=values, w=np.asarray(entry["w"]),
+                        lam_g=np.zeros(0), lam_x=np.zeros(0))
+    gait = judge(request, model, problem, solution)
+    assert gait.status == "solved"
+    back = pickle.loads(pickle.dumps(gait))
+    assert back.problem.phases == problem.phases and back.states.shape == gait.states.shape
