@@ -48,7 +48,7 @@ from ocp.stride import stride
 from problems.common.atomic import atomic_path
 from problems.gaits.gait_file import read_gait
 from problems.gaits.gait_regate import _model_of
-from bench.gaits_exact_diagnose import summary
+from bench.gaits_exact_diagnose import growth, summary
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, stored_duals, stored_gait, stored_iterates, table_config
@@ -242,7 +242,8 @@ def stored_files(paths=FREE_FILES) -> list[dict]:
 def clearance_survey(sample: int, seed: int) -> list[dict]:
     """``sample`` solved rows of the committed table (``random.sample`` with ``seed``): the
     least swing-foot clearance (m) at the stored optimum's interior points and how far the
-    swing foot is ahead of the stance foot there (m, the simulator's armed distance)."""
+    swing foot is ahead of the stance foot there (m, the simulator's armed distance), with
+    the growth rate of the linearised dynamics per phase (1/s, ``growth``)."""
     table = read_table(TABLE)
     solved = [k for k in range(len(table["status"])) if table["status"][k] == "solved"]
     rows = []
@@ -256,7 +257,11 @@ def clearance_survey(sample: int, seed: int) -> list[dict]:
         rows.append(dict(point=[float(table[a][k]) for a in ("speed_kmh", "step_length_m", "slope_deg")],
                          variant="clearance-survey", sequence=str(table["knee_sequence"][k]),
                          least_clearance_m=float(guard[i, 0]), ahead_m=float(guard[i, 1]),
-                         at_s=float(gait.times[1:-1][i]), period_s=float(gait.period)))
+                         at_s=float(gait.times[1:-1][i]), period_s=float(gait.period),
+                         max_floquet=float(np.max(np.abs(gait.floquet))) if gait.floquet.size else None,
+                         growth_per_phase=[round(growth(model, np.asarray(gait.solution.values["P"]).ravel(),
+                                                        np.asarray(gait.solution.values[f"X{i}"]), ph.locked), 2)
+                                           for i, ph in enumerate(gait.problem.phases)]))
         print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
     return rows
 
