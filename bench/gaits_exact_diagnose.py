@@ -3,7 +3,8 @@
 beside the phase boundaries, the state error at each phase end, the least knee-limit
 distance (rad) and swing-foot clearance (m) at and between the collocation points (the
 method's interpolant, ``SAMPLES`` per interval), the growth rate of the linearised dynamics
-per phase (1/s), the largest multipliers per constraint kind, and the judge's verdict."""
+per phase (1/s; also with the stance knee's gains set to 0 at the same states), the largest
+multipliers per constraint kind, and the judge's verdict."""
 
 from __future__ import annotations
 
@@ -15,6 +16,8 @@ from problems.gaits.judge import judge
 
 SAMPLES = 8
 """Interpolant samples per interval of the between-point check."""
+STANCE_KNEE_GAINS = ("kK1", "dK1")
+"""Kneed Walker stance-knee spring and damper gains, set to 0 for the growth comparison."""
 
 
 def diagnose(model, problem, solution) -> dict:
@@ -70,6 +73,11 @@ def diagnose(model, problem, solution) -> dict:
                 clear = np.array([float(np.asarray(model.heel_strike(x)[0]).squeeze()) for x in states[lo:hi]])
                 keep(where, "clearance", clear, times[lo:hi])
     at_points, between = least["points"], least["between"]
+    # the same states with the stance knee's spring and damper off: how much of the growth they make
+    passive = p.copy()
+    passive[[list(model.control_names).index(c) for c in STANCE_KNEE_GAINS if c in model.control_names]] = 0.0
+    out["growth_per_phase_stance_knee_gains_0"] = [
+        round(growth(model, passive, np.asarray(values[f"X{i}"]), phase.locked), 2) for i, phase in enumerate(phases)]
     out["growth_per_phase"] = [round(growth(model, p, np.asarray(values[f"X{i}"]), phase.locked), 2)
                                for i, phase in enumerate(phases)]
     out["least_at_points"], out["least_between_points"] = at_points, between
