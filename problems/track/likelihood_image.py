@@ -176,12 +176,16 @@ def expected_part_weights(q: np.ndarray, w: np.ndarray, stride: int, part_weight
 
 class ImageLikelihood:
     """log p(image of one camera at a frame | world joints) of the module doc; ``foreground``
-    maps every part of ``body`` to its mixture (or one mixture for all)."""
+    maps every part of ``body`` to its mixture (or one mixture for all). Experiments, off by
+    default: ``sole_sd_px`` > 0 adds :mod:`problems.track.sole`'s depth cue (the silhouette's
+    bottom row under the feet, Student-t scale px); ``group_weights`` multiplies w_i of the
+    parts of a group (e.g. {"torso": 3}: a person's identifying clothes over legs that match
+    anyone dark)."""
 
     def __init__(self, frames: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
                  background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
                  stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01,
-                 edge_px: float = 1.0, sole_sd_px: float = 0.0):
+                 edge_px: float = 1.0, sole_sd_px: float = 0.0, group_weights: Mapping[str, float] | None = None):
         self.frames = frames if isinstance(frames, VideoFrames) else VideoFrames(frames)
         if self.frames.image_size != camera.image_size or background.image_size != camera.image_size:
             raise ValueError(f"image sizes differ: video {self.frames.image_size}, camera {camera.image_size}, "
@@ -191,6 +195,12 @@ class ImageLikelihood:
             raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, edge_px > 0, "
                              "sole_sd_px >= 0")
         self.sole_sd_px = float(sole_sd_px)
+        self.group_weights = dict(group_weights or {})
+        if unknown := sorted(set(self.group_weights) - set(body.groups)):
+            raise ValueError(f"group_weights: no part group {unknown} in the body (groups {list(body.groups)})")
+        if not all(v > 0 for v in self.group_weights.values()):
+            raise ValueError("group_weights must be > 0")
+        self._group_scale = np.array([self.group_weights.get(part.group, 1.0) for part in body.parts])
         self._feet = [i for i, part in enumerate(body.parts) if part.group == "feet"]
         self.edge_px = float(edge_px)
         self.outlier = float(outlier)
@@ -335,7 +345,7 @@ class ImageLikelihood:
         grid = np.stack([cols * s + s // 2, rows * s + s // 2], axis=-1).astype(np.float64)
         feats, flow, mask = self._measurements(frame)
         P, G = len(self.body.parts), len(grid)
-        weights = expected_part_weights(q, w, s, self.part_weight)  # (P,)
+        weights = expected_part_weights(q, w, s, self.part_weight) * self._group_scale  # (P,)
         use_flow = flow is not None and previous is not None and self.flow_weight > 0
         if use_flow:
             qp, wp, _ = self.body.quads(self.camera, np.asarray(previous, dtype=np.float64), names)

@@ -267,3 +267,15 @@ def test_sole_term_adds_the_silhouette_bottom_and_prefers_the_true_depth(scene):
     np.testing.assert_allclose(sole.log_likelihood(3, poses, names) - plain.log_likelihood(3, poses, names), extra,
                                atol=1e-9)
     assert extra[0] > extra[1] + 1.0 and extra[0] > extra[2] + 1.0  # a 0.3 m depth error moves the soles > 2 px
+
+
+def test_group_weights_scale_their_parts_terms_linearly(scene):
+    cam, names, X = scene["cam"], scene["m"].names, scene["X"]
+    poses = np.stack([X[2], X[2] + 0.05 * cam.R[0]])
+    lik = {g: ImageLikelihood(scene["frames"], cam, scene["body"], scene["bg"], scene["fg"], flow_weight=0.0,
+                              group_weights=None if g == 1 else {"torso": g}).log_likelihood(2, poses, names)
+           for g in (1, 2, 3)}
+    np.testing.assert_allclose(lik[3] - lik[1], 2 * (lik[2] - lik[1]), rtol=1e-9, atol=1e-9)
+    assert np.all(np.abs(lik[2] - lik[1]) > 1e-3)  # the torso contributes
+    with pytest.raises(ValueError, match="group"):
+        ImageLikelihood(scene["frames"], cam, scene["body"], scene["bg"], scene["fg"], group_weights={"wings": 2.0})
