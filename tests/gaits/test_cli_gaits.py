@@ -118,8 +118,9 @@ def test_infeasible_target_is_a_reported_failure(tmp_path):
 
 @pytest.mark.slow
 # issue 16 item 3 (<= 15 s): with the committed KW table's 5 km/h 0.7 m +4.3 deg row (cb8f765,
-# strike-release failed there) the whole command took 9.8 / 9.4 / 9.1 s wall (median 9.4 s,
-# 3.1-3.5 s CPU) at load 6, interactively at 26dc8d7; free solved in 1 iteration
+# strike-release failed there) the whole command took 6.25 / 6.41 / 6.62 s wall (median 6.41 s,
+# 4.1-4.4 s CPU) at load 3.5 at f15f3d7 (python -m bench.gaits_command, results/bench/
+# gaits_main_command.txt); free solved in 1 iteration
 def test_main_command_starts_from_the_committed_tables(tmp_path):
     """``--slope 4.3`` (issue 16 item 3): strike-release, which the KW table found failing at
     that point, is not rerun; free starts from the free-family table's stored optimum and
