@@ -3,7 +3,8 @@ person in a video or a keypoint file with a physics prior (thesis ch. 3.4, 4.2).
 
 INPUT is a FORMATS.md keypoint file (.h5/.hdf5) or a video (.avi, .mp4, ...). The output
 is a FORMATS.md motion file of the MAP 3D trajectory (world frame of the camera file, z up,
-ground z = 0), so ``python -m problems.smooth track.h5`` smooths the track, plus a
+ground z = 0; on keypoints refined on them after the filter, ``map_refine``, the filter's own
+path in ``/track/smc_map_positions``), so ``python -m problems.smooth track.h5`` smooths the track, plus a
 ``/track`` group (``pipeline.write_track``). Progress is printed per frame on stderr.
 The first frame's state is set from the observations (``initialise``: ground track,
 heading and speed from the first second; keypoints: the body fitted to the first frames,
