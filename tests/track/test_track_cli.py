@@ -147,6 +147,9 @@ def test_short_track_writes_motion_file(short_track, render) -> None:
         assert g.attrs["prior"] == "anthropomorphic" and g.attrs["n_particles"] == 100
         assert g["ess"].shape == (12,) and np.all(g["ess"][()] >= 1) and np.all(g["ess"][()] <= 100)
         assert np.isfinite(g.attrs["log_likelihood"])
+        filtered = g["smc_map_positions"][()]  # the filter's own MAP path; the motion is it refined
+        assert filtered.shape == motion.positions.shape and g.attrs["seconds_refine"] > 0
+        assert 0 < np.abs(filtered - motion.positions).max() < 0.3
     truth = read_keypoints(render[0]).reference_positions[:12, 0]
     assert np.linalg.norm(motion.positions[:, 0] - truth, axis=-1).mean() < 0.5  # pelvis within 0.5 m
     assert (out.parent / "overlay.mp4").stat().st_size > 1000
