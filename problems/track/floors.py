@@ -10,7 +10,8 @@
     fitted truth of frame 0 (kinematic prior: the fitted DOFs of frames 0 and 1, so also
     the velocities; walker prior: ``initial_from_pose`` of the true frame-0 joints), once
     with the plain bootstrap update at the old 16 px and once with the annealed update
-    (``pipeline.ANNEALING``) at 4 px: what remains is filter and prior failure, not start.
+    (``pipeline.ANNEALING``) at 4 px: what remains is filter and prior failure, not start
+    (the filter's own MAP path: no ``map_refine``).
 
 Errors (mm) are the evaluation's (``evaluation.joint_errors``: HumanEva mean over the
 common joints, absolute and pelvis-relative), of the MAP path and of the posterior mean.
@@ -86,7 +87,7 @@ def oracle_filter(prior_name: str, annealed: bool, sigma_px: float, n_particles:
     config = SMCConfig(n_particles=n_particles, ess_fraction=0.1, scheme=resampler("systematic"),
                        annealing=ANNEALING if annealed else None)
     result = track(prior, likelihood, oracle_sampler(prior_name, prior, truth, motion.names, motion.fps, height),
-                   config, np.random.default_rng(seed), prior_name)
+                   config, np.random.default_rng(seed), prior_name, refine=False)  # the filter alone
     absolute, relative, _ = joint_errors(result.joints, result.names, truth, motion.names)
     mean_abs, mean_rel, _ = joint_errors(result.mean_joints, result.names, truth, motion.names)
     return {"prior": prior_name, "update": "annealed" if annealed else "bootstrap", "keypoint_sigma_px": sigma_px,
