@@ -209,7 +209,10 @@ def solvers(motion: Motion, factor: float, cap_s: float, threads: int = THREADS)
     lower_bound = (trace[-1][0] / ipopt_s) if lbfgs_to_target is None and ipopt_to_target else None
     return {"frames": len(t), "ipopt": {"seconds": ipopt_s, "energy": e_ipopt, "iterations": sol.iterations,
                                          "status": sol.status, "converged": sol.success,
-                                         "remaining_decrease": sol.remaining},
+                                         "remaining_decrease": sol.remaining,
+                                         "remaining_decrease_note": sol.decrement + " Newton decrement"
+                                         + ("" if np.isfinite(sol.remaining) else "; null: infinite (the Hessian "
+                                            "not positive definite there)")},
             "lbfgsb": {"seconds": trace[-1][0], "energy": e_lbfgs, "evaluations": len(trace), "status": lbfgs_status},
             "target_energy": target, "ipopt_to_target_s": ipopt_to_target, "lbfgsb_to_target_s": lbfgs_to_target,
             "ratio_lbfgsb_over_ipopt": ratio, "ratio_lower_bound": lower_bound}

@@ -71,7 +71,7 @@ def markdown(report: dict) -> str:
                   f"{solver.get('threads', '?')} thread(s), "
                   f"load {load[0][0]:.1f} -> {load[1][0]:.1f}.", "",
                   f"- IPOPT: {i['seconds']:.1f} s, {i['iterations']} iterations, energy {i['energy']:.6g}, {i['status']}"
-                  + (f" (decrement left {i['remaining_decrease']:.3g})"
+                  + (f" (decrement left {'inf' if i['remaining_decrease'] is None else format(i['remaining_decrease'], '.3g')})"
                      if "remaining_decrease" in i else ""),
                   f"- L-BFGS-B: {b['seconds']:.1f} s, {b['evaluations']} evaluations, lowest energy {b['energy']:.6g}, "
                   f"{b['status']}",
