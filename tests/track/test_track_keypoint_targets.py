@@ -10,7 +10,7 @@ errors (``filter_*``).
   is fdf42d7's bit for bit (its own MAP path's per-frame errors equal results/track/fdf42d7's).
 * The refinement lowers the pelvis-relative error of every case (main, occluded pair, sweep).
 * Met: both targets on the OpenSim walk by both priors (AW 31 / 51 mm rel / abs, kinematic
-  40 / 42).
+  40 / 42) and by the AW at seed 1 (``seed1/metrics.json``: 31 / 62; walk 41 / 70, turning 42 / 111).
 * Occlusion: the walker's error over the occluded second is >= 25 % below the kinematic
   prior's on seeds 0, 1 and 3, not 2 (lower on all four); back under target within a stride
   on seeds 0, 1 and 2, not 3.
@@ -68,9 +68,12 @@ def test_refinement_lowers_the_pelvis_relative_error_of_every_case() -> None:
 
 def test_both_targets_met_on_the_opensim_walk_by_both_priors() -> None:
     cases, (rel_target, abs_target) = _cases(), TARGETS_MM["keypoints"]
-    for prior in ("anthropomorphic", "kinematic"):
-        case = cases["opensim_walk", prior]
+    seed1 = {c["clip"]: c for c in json.loads((RESULTS / "seed1" / "metrics.json").read_text())["cases"]}
+    for prior, case in (("anthropomorphic", cases["opensim_walk", "anthropomorphic"]),
+                        ("kinematic", cases["opensim_walk", "kinematic"]),
+                        ("anthropomorphic seed 1", seed1["opensim_walk"])):
         assert case["rel_mm"] <= rel_target and case["abs_mm"] <= abs_target, (prior, case["rel_mm"], case["abs_mm"])
+    assert all(c["rel_mm"] < c["filter_rel_mm"] and c["status"] == "ok" for c in seed1.values())
 
 
 @pytest.mark.xfail(strict=True, reason="item 6 keypoint targets 40 / 80 mm (rel / abs) not both met on the walk and "
