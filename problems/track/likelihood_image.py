@@ -104,8 +104,7 @@ class ImageLikelihood:
     maps every part of ``body`` to its mixture (or one mixture for all). Experiments, off by
     default: ``sole_sd_px`` > 0 adds :mod:`problems.track.sole`'s depth cue (the silhouette's
     bottom row under the feet, Student-t scale px); ``group_weights`` multiplies w_i of the
-    parts of a group (e.g. {"torso": 3}: a person's identifying clothes over legs that match
-    anyone dark)."""
+    parts of a group (e.g. {"torso": 3}; measured on vtest: results/track/vtest_levers)."""
 
     def __init__(self, frames: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
                  background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
