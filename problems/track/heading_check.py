@@ -18,7 +18,9 @@ start pose, annealed update with one sweep per stage, no look-ahead) and records
 * the effective sample size, the fraction of fallen walkers, the weighted set's fraction
   with the left leg in stance, and the MAP pelvis's error in the camera frame (mm: image
   right, image down, depth along the optical axis); and over the run, the heel strikes of the MAP path and of the
-  truth (:func:`heel_strikes`): where a lost track's gait timing left the truth's.
+  truth (:func:`heel_strikes`): where a lost track's gait timing left the truth's, and per MAP
+  step the split of the depth drift (:func:`step_split`: step length, step direction, stance
+  heel placement and slide against the truth's).
 
 If the truth's log-likelihood exceeds the best particle's on most frames, the likelihood
 prefers the truth and the filter has lost its neighbourhood (a search failure, not a
@@ -28,7 +30,8 @@ The walker is the video tracker's (``pipeline.make_prior(..., likelihood="video"
 torso heading springs towards the plane heading with ``pipeline.TRACKING_TORSO_COUPLING``);
 ``--torso-coupling K`` sets that spring (``WalkerPrior.torso_coupling``, 1/s^2; 0: none).
 Further experiments: ``--image`` (options of the image likelihood), ``--moves`` and
-``--anneal-ess`` (the annealed update), ``--phases`` and ``--start-reach`` (the start's phase
+``--anneal-ess`` (the annealed update), ``--start-heading`` (the start's heading instead of the
+walking line's), ``--phases`` and ``--start-reach`` (the start's phase
 search: ``initialise.best_phase``, each candidate at its best ground offset; 0: at the walking
 line's point, the search before 345ca04).
 """
