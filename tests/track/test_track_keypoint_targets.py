@@ -66,6 +66,22 @@ def test_refinement_lowers_the_pelvis_relative_error_of_every_case() -> None:
     assert all(c["rel_mm"] < c["filter_rel_mm"] for c in cases), [(c["clip"], c["rel_mm"]) for c in cases]
 
 
+def test_the_legs_carry_the_excess_and_the_refinement_lowers_it() -> None:
+    """Item 1 of the error split: per case, the legs' share of the pelvis-relative error
+    (their per-joint means summed / the joint count) is larger than the upper body's in the
+    filter's MAP path, and the refinement lowers it (the upper body's share it lowers less)."""
+    for key, case in _cases().items():
+        shares = {}
+        for which in ("filter_rel_per_joint_mm", "rel_per_joint_mm"):
+            per = case[which]
+            legs = sum(v for n, v in per.items() if n[:2] in ("l_", "r_") and not n.endswith("shoulder"))
+            shares[which] = (legs / len(per), (sum(per.values()) - legs) / len(per))
+            assert sum(shares[which]) == pytest.approx(case["rel_mm" if which == "rel_per_joint_mm" else
+                                                            "filter_rel_mm"], abs=0.1)
+        (legs0, upper0), (legs1, upper1) = shares["filter_rel_per_joint_mm"], shares["rel_per_joint_mm"]
+        assert legs0 > 2 * upper0 and legs1 < legs0 and legs0 - legs1 > upper0 - upper1, (key, shares)
+
+
 def test_both_targets_met_on_the_opensim_walk_by_both_priors() -> None:
     cases, (rel_target, abs_target) = _cases(), TARGETS_MM["keypoints"]
     seed1 = {c["clip"]: c for c in json.loads((RESULTS / "seed1" / "metrics.json").read_text())["cases"]}
