@@ -9,6 +9,12 @@ compares, at full resolution, the lowest image row of the body's feet (the corne
 projected foot quads) with the lowest foreground row (``BackgroundModel.foreground_mask``) of
 the columns the feet span, through a Student-t in the difference (px).
 
+Off by default (``ImageLikelihood(sole_sd_px=0)``). Measured at 2 px (results/track/video-6991a92
+provenance, first 60 frames of the video cases, AW 100 particles, abs / rel mm, seeds 0 / 1):
+walk 169 / 68, 223 / 106 -> 100 / 63, 94 / 69; OpenSim 293 / 151, 306 / 174 -> 295 / 143,
+300 / 161; turning 214 / 73, 344 / 68 -> 314 / 78, 343 / 73 (worse); on vtest.avi the body
+leaves the pedestrian earlier (results/track/vtest_levers/sole2): not the default.
+
 Units: px; log-likelihood in natural log units, up to a pose-independent constant.
 """
 
