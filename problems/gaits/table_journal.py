@@ -8,6 +8,8 @@ rows were ended by the hard limit and carry no candidate's evidence (issue 16 it
 from __future__ import annotations
 
 import os
+import traceback
+from pathlib import Path
 from typing import Callable
 
 
@@ -29,3 +31,17 @@ def journal_text(path: str | os.PathLike[str] | None) -> str:
             return " | ".join(line.strip() for line in fh if line.strip())
     except FileNotFoundError:
         return ""
+
+
+def crash_row(exc: BaseException, progress: str | os.PathLike[str] | None = None) -> dict[str, str]:
+    """The row of a point whose search raised ``exc``: status 'error: TYPE: MESSAGE', the
+    reason with where it was raised (file:line of the innermost frame) and, as evidence, the
+    journal up to the crash (which sequences were started and what each gave). Why: on the
+    KW table completed in session 9 one search ended in a ZeroDivisionError whose row had
+    neither (the journal was not read for a crash)."""
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
+    frames = traceback.extract_tb(exc.__traceback__)
+    where = f" at {Path(frames[-1].filename).name}:{frames[-1].lineno}" if frames else ""
+    noted = journal_text(progress)
+    return {"status": f"error: {text}", "reason": f"search crashed{where}: {text}",
+            "evidence": f"search crashed{where}" + (f" (before it: {noted})" if noted else " (nothing noted before it)")}

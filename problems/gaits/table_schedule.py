@@ -53,7 +53,7 @@ import numpy as np
 from ocp.grid import Grid, Index
 from ocp.sweep import SweepSummary
 from ocp.sweep_store import SweepStore, parse_index
-from problems.gaits.table_journal import journal_text
+from problems.gaits.table_journal import crash_row, journal_text
 
 FIRST_PASS_S = 120.0
 """Budget (s) of a point's first attempt away from failures: of the 125 solved points of
@@ -238,15 +238,14 @@ def _submit(pool: ProcessPoolExecutor, *args: Any) -> Any:
 
 def _timed(solve: Callable, budget_s: float, point: dict, warm: np.ndarray | None,
            progress: str | None = None) -> tuple[dict, Any, float]:
-    """Run ``solve(budget_s, point, warm)`` in a worker (with ``progress=`` the journal's
-    path, when there is one); an exception is a failed point."""
+    """Run ``solve(budget_s, point, warm[, progress=journal path])`` in a worker; an exception is a failed point."""
     start = time.perf_counter()
     try:
         row, payload = solve(budget_s, point, warm) if progress is None else solve(budget_s, point, warm,
                                                                                    progress=progress)
         row = dict(row)
     except Exception as exc:                       # a failed solve is data, not a crash
-        row, payload = {"status": "error: " + " ".join(f"{type(exc).__name__}: {exc}".split())[:300]}, None
+        row, payload = crash_row(exc, progress), None
     return row, payload, time.perf_counter() - start
 
 
@@ -314,6 +313,7 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
 
     def record(pick: Pick, row: dict, payload, seconds: float) -> None:
         nonlocal store, rows
+        row = {k: v for k, v in row.items() if k in store.fields}   # e.g. a crash's reason where none is kept
         old = rows.get(pick.index) if pick.retry else None
         notes = [n for n in (pick.note, old and f"earlier attempt: {old.get('evidence', '')}") if n]
         if notes and "evidence" in store.fields:

@@ -83,3 +83,35 @@ def test_a_point_ended_at_its_hard_limit_keeps_its_journal_as_evidence(tmp_path)
     assert ("(before it was ended: strike-release cold: started, wall cap 60 s | strike-release cold: failed "
             "(NLP not solved (Maximum_WallTime_Exceeded)), cost 0.1, 9 iterations | bent-contact cold: started, "
             "wall cap 60 s)") in row["evidence"]
+
+
+def _noting_then_dividing_by_zero(budget_s: float, point: dict, warm, progress=None):
+    note = journal_writer(progress)
+    note("strike-release warm from (5 km/h, 0.6 m, 2.15 deg): started, wall cap 60 s")
+    return 0.1 / 0.0
+
+
+def test_a_crashed_search_keeps_where_it_crashed_and_its_journal(tmp_path):
+    """A search that raises (the KW table's 5/0.6/+4.3 ZeroDivisionError of session 9) is a
+    failed row with the exception, where it was raised and the journal up to it; a store
+    without a reason column keeps the rest (the scheduler drops the keys it has no column for)."""
+    from problems.gaits.table_journal import crash_row
+
+    journal = tmp_path / "p.txt"
+    try:
+        _noting_then_dividing_by_zero(1.0, POINT, None, str(journal))
+    except ZeroDivisionError as exc:
+        row = crash_row(exc, journal)
+    assert row["status"] == "error: ZeroDivisionError: float division by zero"
+    assert row["reason"].startswith("search crashed at test_gaits_table_journal.py:")
+    assert row["evidence"].endswith("(before it: strike-release warm from (5 km/h, 0.6 m, 2.15 deg): started, "
+                                    "wall cap 60 s)")
+    grid = Grid.of(a=[0.0])
+    store = SweepStore(tmp_path / "t.csv", grid, ("status", "evidence"))
+    summary = run_table(grid, functools.partial(_noting_then_dividing_by_zero), store, (0,), 5.0, workers=1,
+                        journal=True)
+    assert (summary.solved, summary.failed) == (0, 1)
+    with open(tmp_path / "t.csv", newline="") as fh:
+        (stored,) = list(csv.DictReader(fh))
+    assert stored["status"].startswith("error: ZeroDivisionError") and "search crashed at" in stored["evidence"]
+    assert "(before it: strike-release warm from" in stored["evidence"]
