@@ -67,7 +67,10 @@ def winner(row: Mapping[str, str]) -> str:
 
 def first_sequence_end(row: Mapping[str, str]) -> str:
     """How a failed point's first sequence (strike-release) ended: 'out of time',
-    'converged, judged failed', 'ended by the hard limit (no result)' or 'other'."""
+    'converged, judged failed', 'ended by the hard limit (no result)', 'crashed' (the
+    search raised: status 'error: ...') or 'other'."""
+    if row.get("status", "").startswith("error"):
+        return "crashed"
     evidence = row.get("evidence", "")
     if "no candidate's result" in evidence.split("earlier attempt:")[0]:
         return "ended by the hard limit (no result)"

@@ -39,6 +39,8 @@ def test_start_kinds_and_outcomes():
     conv = row("failed", evidence="strike-release warm from (3 km/h, 0.6 m, 0 deg): failed (transcription re-simulates "
                                   "with error 1.9e-01 > 1e-04), cost 0.03, 18 iterations, IPOPT Solve_Succeeded | bent")
     assert first_sequence_end(conv) == "converged, judged failed"
+    assert first_sequence_end(row("error: ZeroDivisionError: float division by zero", evidence="budget 120 s")) \
+        == "crashed"
 
 
 def test_projection_rules():
