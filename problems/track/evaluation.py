@@ -1,24 +1,18 @@
 """Evaluation of the tracker on synthetic monocular renders (issue 13 item 6):
 ``python -m problems.track.evaluation --out results/track``.
 
-Clips: the shared walk (tests/data/deepmimic_walk.h5, 30 Hz), the OpenSim walk
-(tests/data/opensim_gait2354_walk.h5, 60 Hz) and a turning walk: the shared walk bent
-onto a circular arc of radius ``TURN_RADIUS_M`` (``turning_walk``: each frame is moved
-rigidly so that its pelvis, at distance s along the straight path, lands at arc length s,
-rotated by the arc's heading s / R; body lengths are kept exactly, a stance foot slides
-by at most (foot-to-pelvis distance) x (heading change over a stance), ~3 cm here).
-Each clip is rendered by ``render`` from ``render.default_camera`` (side view, 640x480)
-as noisy keypoints (2 px / score, 5 % dropout) and as video (shaded parts, textured
-background, sensor noise 3 grey levels), and tracked exactly as the CLI does
-(``run_case``: the same initialisation from the observations, on keypoints the MAP path
-refined by ``map_refine``; the 3D truth is used only to score).
+Clips (``synthetic_clips``): the shared walk, the OpenSim walk and a turning walk (the
+shared walk bent onto a circular arc), rendered from a side view as noisy keypoints and
+as video. Each is tracked exactly as the CLI does (``run_case``: the same initialisation
+from the observations, on keypoints the MAP path refined by ``map_refine``; the 3D truth
+is used only to score).
 
-Metrics (HumanEva): the mean over the joints common to the tracker's body and the truth of
-the 3D distance (mm), per frame, then averaged over frames: absolute, and pelvis-relative
-(both skeletons translated to their pelvis). The occlusion case hides the legs (a box over
-the projected knees and feet) for 0.5 s from 1.0 s: walker prior against kinematic prior
-over the occluded second (onset + 1 s), and the time until the error is back under the
-target after the box goes (within one stride?).
+Metrics (HumanEva, ``synthetic_clips.joint_errors``): the mean over the joints common to
+the tracker's body and the truth of the 3D distance (mm), per frame, then averaged over
+frames: absolute, and pelvis-relative (both skeletons translated to their pelvis). The
+occlusion case hides the legs (a box over the projected knees and feet) for 0.5 s from
+1.0 s: walker prior against kinematic prior over the occluded second (onset + 1 s), and
+the time until the error is back under the target after the box goes (within one stride?).
 """
 
 from __future__ import annotations
@@ -26,133 +20,24 @@ from __future__ import annotations
 import dataclasses
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
-from types import MappingProxyType
 from typing import Sequence
 
 import numpy as np
 
 from problems.common.cli import Parser, output_dir_problem
-from problems.mocap.motion import Motion
-from problems.mocap.motion_file import read_motion
 from problems.track.body_fit import keypoint_body
-from problems.track.camera import Camera
 from problems.track.evaluation_report import TARGETS_MM, write_report
 from problems.track.initialise import (best_phase, start_pose, start_reach, start_sampler, stature_from_keypoints,
                                       walking_line)
-from problems.track.inputs import KEYPOINT_SIGMA_PX, Observations, video_observations, with_part_models
+from problems.track.inputs import KEYPOINT_SIGMA_PX, Observations, with_part_models
 from problems.track.pipeline import ANNEALING, PRIORS, make_prior, track, tracking_likelihood
 from problems.track.resampling import resampler
 from problems.track.smc import Annealing, LookAhead, SMCConfig
+from problems.track.synthetic_clips import Clip, joint_errors, make_clip, observations, per_joint_rel_mm
 
-DATA = Path(__file__).resolve().parents[2] / "tests" / "data"
-CLIPS = MappingProxyType({"walk": DATA / "deepmimic_walk.h5", "opensim_walk": DATA / "opensim_gait2354_walk.h5"})
-TURN_RADIUS_M = 4.0
-OCCLUSION_START_S, OCCLUSION_S = 1.0, 0.5
 STRIDE_S = 1.1
-
-
-def turning_walk(motion: Motion, radius_m: float = TURN_RADIUS_M) -> Motion:
-    """The motion bent onto a left-turning arc of radius ``radius_m`` (module doc)."""
-    X = np.asarray(motion.positions if motion.reference_positions is None else motion.reference_positions)
-    pelvis = X[:, motion.names.index("pelvis")]
-    travel = pelvis[-1, :2] - pelvis[0, :2]
-    forward = np.r_[travel / np.linalg.norm(travel), 0.0]
-    left = np.cross([0.0, 0.0, 1.0], forward)
-    s = (pelvis - pelvis[0]) @ forward  # distance along the path (m)
-    theta = s / radius_m
-    out = np.empty_like(X)
-    for k in range(len(X)):
-        c, sn = np.cos(theta[k]), np.sin(theta[k])
-        f_k, l_k = c * forward + sn * left, -sn * forward + c * left
-        local = X[k] - pelvis[k]
-        rel = np.stack([local @ forward, local @ left, local[:, 2]], axis=1)
-        arc = pelvis[0] + radius_m * (sn * forward + (1 - c) * left)
-        arc[2] = pelvis[k, 2]
-        arc = arc + ((pelvis[k] - pelvis[0]) @ left) * l_k
-        out[k] = arc + rel[:, :1] * f_k + rel[:, 1:2] * l_k + rel[:, 2:3] * np.array([0.0, 0.0, 1.0])
-    return replace(motion, positions=out, reference_positions=None,
-                   source=f"{motion.source} bent onto a {radius_m:g} m arc (problems.track.evaluation.turning_walk)")
-
-
-def joint_errors(est: np.ndarray, est_names: Sequence[str], truth: np.ndarray,
-                 truth_names: Sequence[str]) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-    """Per-frame mean joint errors (T,) mm, absolute and pelvis-relative, over the common joints."""
-    common = tuple(n for n in est_names if n in truth_names)
-    if "pelvis" not in common:
-        raise ValueError("both skeletons need a pelvis")
-    a = est[:, [list(est_names).index(n) for n in common]]
-    b = truth[:len(est), [list(truth_names).index(n) for n in common]]
-    p = common.index("pelvis")
-    absolute = np.nanmean(np.linalg.norm(a - b, axis=-1), axis=1) * 1000
-    relative = np.nanmean(np.linalg.norm((a - a[:, p:p + 1]) - (b - b[:, p:p + 1]), axis=-1), axis=1) * 1000
-    return absolute, relative, common
-
-
-def per_joint_rel_mm(est: np.ndarray, est_names: Sequence[str], truth: np.ndarray,
-                     truth_names: Sequence[str]) -> dict[str, float]:
-    """Mean pelvis-relative error (mm) of each common joint over the frames (``joint_errors``'
-    terms before the mean over joints: the split of its pelvis-relative error)."""
-    common = [n for n in est_names if n in truth_names]
-    a = est[:, [list(est_names).index(n) for n in common]]
-    b = truth[:len(est), [list(truth_names).index(n) for n in common]]
-    p = common.index("pelvis")
-    e = np.linalg.norm((a - a[:, p:p + 1]) - (b - b[:, p:p + 1]), axis=-1)
-    return {n: round(float(v) * 1000, 1) for n, v in zip(common, np.nanmean(e, axis=0))}
-
-
-@dataclass(frozen=True)
-class Clip:
-    """A motion to render, its camera and an optional leg occlusion (frames)."""
-
-    name: str
-    motion: Motion
-    camera: Camera
-    occlusion: tuple[int, int] | None = None
-
-
-def make_clip(name: str, occlude: bool = False) -> Clip:
-    from problems.track.render import default_camera
-
-    base = read_motion(CLIPS["walk" if name == "turning_walk" else name])
-    motion = turning_walk(base) if name == "turning_walk" else base
-    camera = default_camera(motion)
-    occlusion = None
-    if occlude:
-        start = int(round(OCCLUSION_START_S * motion.fps))
-        occlusion = (start, start + int(round(OCCLUSION_S * motion.fps)))
-    return Clip(name + ("_occluded" if occlude else ""), motion, camera, occlusion)
-
-
-def leg_box(clip: Clip) -> tuple[float, float, float, float]:
-    """Image box (px) over the projected knees and feet during the occlusion, 10 px margin."""
-    legs = [j for j, n in enumerate(clip.motion.names) if n[2:] in ("knee", "ankle", "heel", "toe", "mtp")]
-    a, b = clip.occlusion
-    uv = clip.camera.project(np.asarray(clip.motion.positions)[a:b, legs]).reshape(-1, 2)
-    lo, hi = np.nanmin(uv, axis=0) - 10, np.nanmax(uv, axis=0) + 10
-    return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
-
-
-def observations(clip: Clip, kind: str, joint_names: Sequence[str], seed: int,
-                 sigma_px: float = KEYPOINT_SIGMA_PX) -> Observations:
-    """The clip rendered as keypoints or video, as the tracker would read them."""
-    from problems.track.initialise import ground_from_keypoints
-    from problems.track.likelihood_image import VideoFrames
-    from problems.track.likelihood_keypoints import KeypointLikelihood
-    from problems.track.render import Occluder, render_frames, render_keypoints
-
-    rng = np.random.default_rng(seed)
-    occ = None if clip.occlusion is None else Occluder(leg_box(clip), *clip.occlusion)
-    if kind == "keypoints":
-        kp = render_keypoints(clip.motion, clip.camera, rng, occluder=occ)
-        return Observations("keypoints", KeypointLikelihood([(kp, clip.camera)], sigma_px=sigma_px),
-                            clip.camera, kp.fps, kp.n_frames,
-                            ground_from_keypoints(np.asarray(kp.positions), kp.names, clip.camera), clip.name,
-                            keypoints=np.asarray(kp.positions), keypoint_names=tuple(kp.names))
-    frames = VideoFrames(list(render_frames(clip.motion, clip.camera, rng, occluder=occ)))
-    return video_observations(frames, clip.camera, joint_names, clip.motion.subject.height_m, clip.motion.fps,
-                              source=clip.name)
 
 
 def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int = 0,
@@ -162,7 +47,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     """Track one rendered clip as the CLI does; errors against the truth (mm) and timings
     (``filter_*``: of the filter's own MAP path, before ``map_refine``; None if not refined);
     ``angle_sd`` (rad per 30-Hz frame): the AW walker's angle diffusion instead of
-    ``pipeline.TRACKING_ANGLE_SD``."""
+    ``tracking_calibration.TRACKING_ANGLE_SD``."""
     from problems.track.priors.body_pose import JOINT_NAMES
 
     obs = obs if obs is not None else observations(clip, kind, JOINT_NAMES, seed, sigma_px)
@@ -366,7 +251,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help=f"Metropolis sweeps per annealing stage (default {ANNEALING.moves}); 0: no annealing")
     p.add_argument("--video-moves", type=int, default=1, help="the same for the video cases (default 1)")
     p.add_argument("--angle-sd", type=float, default=None,
-                   help="AW walker angle diffusion (rad per 30-Hz frame; default pipeline.TRACKING_ANGLE_SD)")
+                   help="AW walker angle diffusion (rad per 30-Hz frame; default "
+                        "tracking_calibration.TRACKING_ANGLE_SD)")
     p.add_argument("--keypoint-sigma", type=float, default=KEYPOINT_SIGMA_PX,
                    help=f"keypoint likelihood scale (px, default {KEYPOINT_SIGMA_PX:g})")
     args = p.parse_args(argv)

@@ -13,7 +13,7 @@
     (``pipeline.ANNEALING``) at 4 px: what remains is filter and prior failure, not start
     (the filter's own MAP path: no ``map_refine``).
 
-Errors (mm) are the evaluation's (``evaluation.joint_errors``: HumanEva mean over the
+Errors (mm) are the evaluation's (``synthetic_clips.joint_errors``: HumanEva mean over the
 common joints, absolute and pelvis-relative), of the MAP path and of the posterior mean.
 Everything goes to ``floors.json`` (written atomically) and is printed.
 """
@@ -28,7 +28,6 @@ import numpy as np
 
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, output_dir_problem
-from problems.track.evaluation import joint_errors, make_clip, observations
 from problems.track.likelihood_keypoints import KeypointLikelihood
 from problems.track.pipeline import ANNEALING, make_prior, track, tracking_likelihood
 from problems.track.pose_fit3d import fit_dimensions, fit_frames, psi_from_params
@@ -37,6 +36,7 @@ from problems.track.priors.similarity import leg_length
 from problems.track.priors.state import KinematicState
 from problems.track.resampling import resampler
 from problems.track.smc import SMCConfig
+from problems.track.synthetic_clips import joint_errors, make_clip, observations
 
 CLIP_NAMES = ("walk", "opensim_walk", "turning_walk")
 

@@ -7,6 +7,7 @@ optical-flow term compares them), so each frame's joints are computed once, in t
 
 On keypoints the MAP path is then refined as a whole (``map_refine``: the tracker's body
 fitted to the keypoints near the MAP, with smooth parameter paths; ``TRACKING_REFINE``).
+``make_prior`` builds the priors with the tracker's calibration (``tracking_calibration``).
 
 ``write_track`` writes the MAP 3D trajectory as a FORMATS.md motion file (so
 ``python -m problems.smooth track.h5`` smooths the track) plus a ``/track`` group: per frame
@@ -23,7 +24,6 @@ import dataclasses
 import os
 import time
 from dataclasses import dataclass, field
-from types import MappingProxyType
 from typing import Any, Callable, Mapping
 
 import h5py
@@ -36,6 +36,9 @@ from problems.track.interfaces import Likelihood, MotionPrior, ParticleState
 from problems.track.map_refine import refined_path
 from problems.track.moves import PlacementMoves, StanceHistory, moves_for
 from problems.track.smc import Annealing, SMCConfig, SMCResult, run_smc
+from problems.track.tracking_calibration import (TRACKING_ANGLE_SD, TRACKING_HEADING_ROW, TRACKING_LEG_FIX,
+                                                 TRACKING_LEG_LINE, TRACKING_ORIGIN_SD, TRACKING_PHASE_SD,
+                                                 TRACKING_ROWS, TRACKING_TORSO_COUPLING)
 
 
 @dataclass(frozen=True)
@@ -175,67 +178,6 @@ def tracking_likelihood(prior_name: str, likelihood: Likelihood) -> Likelihood:
     return GroundContact(likelihood) if prior_name == "kinematic" else likelihood
 
 
-TRACKING_HEADING_ROW = (0.75, 0.0, 0.0, 30.0)
-"""(alpha, k, rest, sigma rad/s^2) of the heading DOF (torso_up) when tracking: Table 3.1's
-sigma of 300 rad/s^2 with k = 0 spreads an unobserved heading uniformly within ~1 s, so the
-tracker uses 30 rad/s^2 (sd ~0.4 rad after 1 s, track-priors' value)."""
-
-
-_E = 0.125 * 3.141592653589793
-TRACKING_ROWS: Mapping[str, tuple[float, ...]] = MappingProxyType({
-    "hip_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "hip_up": (0.5, 50.0, 0.0, 4.0, -_E, _E),
-    "ankle_front": (0.5, 50.0, 0.0, 4.0, -_E, _E), "torso_front": (0.5, 50.0, 0.0, 4.0)})
-"""Rows (name -> ``DofParams``: alpha, k, rest, sigma rad/s^2, limits rad) replacing Table
-3.1's when tracking: out-of-plane DOFs (hip abduction/rotation, ankle inversion, torso roll)
-sigma 4 not 25-50, k 50, alpha 0.5: a side view barely sees them, and Table 3.1's let them
-wander over +-pi/8, feet and head 10-15 cm along the ray (walk, kinematic, rel 103 / 86 -> 66 /
-57 mm). The AW stance knee's rest is set by likelihood (``TRACKING_LEG_FIX``)."""
-
-
-TRACKING_ORIGIN_SD = 0.05
-"""sd (m) of each walker's horizontal stance placement, drawn at each heel strike (``WalkerPrior.origin_sd``;
-moved over the stance by ``moves.PlacementMoves``); it replaced a per-frame origin walk (0.02 m) under which
-the stance foot slid (walk MAP sole 0.65 m/s, truth 0.011). 100 frames, 100 particles, abs / rel mm at
-0.05 / 0.1 m: walk 98 / 58, 87 / 76; turning 256 / 71, 145 / 79; OpenSim 195 / 135, 235 / 113."""
-
-
-TRACKING_ANGLE_SD = 0.01
-"""sd (rad) per 30-Hz frame of the AW walker's angle diffusion when tracking
-(``WalkerPrior.angle_sd``; x 30 / fps; moved in ``moves.WalkerMoves``). 300 particles, abs /
-rel mm at 0.01 / 0.005 rad (results/track/04b9567, 442d6bf_angle_sd_0.005): walk lost / 212 /
-106; OpenSim 175 / 106, 201 / 130; turning 162 / 92, 195 / 65: 0.01 (the loss: phase noise)."""
-
-
-TRACKING_PHASE_SD = 0.2
-"""sd of each walker's per-frame time warp when tracking (``WalkerPrior.phase_sd``). Why the
-walk was lost at 3.0 s (seed 0): its MAP's heel strikes drifted early (frames 50, 61, 68 vs
-the truth's 53, 72, 91), then no walker's swing reached its strike and all fell on one frame
-(ESS 150-300 of 300 to the end): the phase moved only through the controls and the angle
-diffusion. 100 frames, 300 p, seeds 0 / 1 / 2, abs / rel mm, 0 -> 0.2: walk 251 / 154 (lost) ->
-69 / 57, 124 / 59 -> 73 / 54, 93 / 62 -> 89 / 59; turning 142 / 68 -> 156 / 67, 150 / 57 -> 96 / 58,
-152 / 91 -> 120 / 57. Whole clips: results/track/fdf42d7."""
-
-
-TRACKING_LEG_LINE = False
-"""AW tracker's leg angle = the hip-ankle line (``WalkerPrior.leg_line``, measured there): not used."""
-TRACKING_LEG_FIX: Mapping[str, tuple[float, float]] = MappingProxyType({"video": (0.17, 0.15), "keypoints": (0.0, 0.0)})
-"""(thigh offset rad: ``WalkerPrior.thigh_offset``, stance-knee rest rad) of the AW tracker by
-likelihood: a tracking-prior calibration, not Table 3.1 (rest 0): a person's thighs sit ~10 deg
-forward of a straight walker's legs. Keypoints (300 p, 100 frames, abs / rel mm, off -> on, s0 /
-s1): walk 69 / 57 -> 54 / 51, 73 / 54 -> 65 / 52; turning 156 / 67 -> 80 / 56, 96 / 58 -> 97 / 50;
-OpenSim 126 / 75 -> 168 / 107, 122 / 53 -> 184 / 108 (leg phase lost mid-clip): off. Video (track-
-video, 100 p, 60 frames, on / off): walk 169 / 68 vs 371 / 209, turning 214 / 73 vs 657 / 189: on."""
-
-
-TRACKING_TORSO_COUPLING: Mapping[str, float] = MappingProxyType({"video": 1000.0, "keypoints": 0.0})
-"""Spring (1/s^2) of each walker's torso heading towards its plane heading when tracking, by
-likelihood (``WalkerPrior.torso_coupling``). Video: ``python -m problems.track.heading_check
---torso-coupling 1000`` (AW, 100 particles, 1 s): pelvis-relative error lower on 5 of 6 runs,
-MAP heading error 30-82 -> 9-18 deg. Keypoints 0 (AW, 300 particles, abs / rel mm, K 0 ->
-1000): walk s0 lost -> lost, s1 149 / 59 -> 112 / 59; turning s0 162 / 92 -> lost, s1 145 / 56
--> 681 / 133: the hips show the pelvis's yaw, turning within a stance (the plane at strikes)."""
-
-
 TRACKING_REFINE = True
 """Refine the MAP path on keypoints (``map_refine.refine_path``; not in the thesis). AW, 300
 particles, seed 0, rel / abs mm, filter's MAP -> refined (interactive, on the cases of
@@ -261,7 +203,7 @@ def make_prior(name: str, fps: float, height_m: float | None = None,
     if name == "anthropomorphic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
         offset, knee = TRACKING_LEG_FIX[likelihood]
-        knee_row = DofParams(0.75, 20.0, knee, 50.0, 0.0, 8 * _E)  # Table 3.1's stance knee, rest ``knee``
+        knee_row = DofParams(0.75, 20.0, knee, 50.0, 0.0, np.pi)  # Table 3.1's stance knee, rest ``knee``
         prior = AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows={**rows, "stance_knee": knee_row}, dims=dims)
         prior.origin_sd = TRACKING_ORIGIN_SD
         prior.torso_coupling = TRACKING_TORSO_COUPLING[likelihood]

@@ -18,7 +18,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from problems.track.evaluation import joint_errors, make_clip, run_case
+from problems.track.evaluation import run_case
+from problems.track.synthetic_clips import joint_errors, make_clip
 from problems.track.evaluation_report import TARGETS_MM
 from problems.track.pose_fit3d import fit_frames
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions

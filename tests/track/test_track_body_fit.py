@@ -23,7 +23,7 @@ from problems.track.render import default_camera
 @pytest.mark.slow
 def test_fit_lengths_recovers_the_body() -> None:
     from problems.mocap.motion_file import read_motion
-    from problems.track.evaluation import CLIPS
+    from problems.track.synthetic_clips import CLIPS
 
     camera = default_camera(read_motion(CLIPS["walk"]))
     start = BodyDimensions.for_leg_length(0.86)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from problems.mocap.motion_file import read_motion
-from problems.track.evaluation import (TURN_RADIUS_M, joint_errors, leg_box, make_clip, occlusion_summary,
-                                       turning_walk)
+from problems.track.evaluation import occlusion_summary
 from problems.track.evaluation_report import _latex, _rows
+from problems.track.synthetic_clips import TURN_RADIUS_M, joint_errors, leg_box, make_clip, turning_walk
 
 WALK = Path(__file__).resolve().parents[1] / "data" / "deepmimic_walk.h5"
 
@@ -131,7 +131,7 @@ def test_report_only_runs_nothing_and_lists_the_missing_cases(tmp_path, capsys) 
 
 
 def test_per_joint_split_of_the_pelvis_relative_error() -> None:
-    from problems.track.evaluation import joint_errors, per_joint_rel_mm
+    from problems.track.synthetic_clips import joint_errors, per_joint_rel_mm
 
     rng = np.random.default_rng(0)
     truth_names = ("pelvis", "l_knee", "r_knee", "nose")

@@ -84,7 +84,7 @@ def test_nonlinear_student_t_target_is_invariant() -> None:
 def test_keypoint_residuals_give_the_exact_gradient() -> None:
     rng = np.random.default_rng(2)
     from problems.mocap.motion_file import read_motion
-    from problems.track.evaluation import CLIPS
+    from problems.track.synthetic_clips import CLIPS
 
     motion = read_motion(CLIPS["walk"])
     camera = default_camera(motion)

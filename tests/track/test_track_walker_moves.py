@@ -171,7 +171,7 @@ def test_walker_moves_keep_the_torso_coupling_transition() -> None:
     likelihood the moves keep the torso heading's coupled (3.17) transition, mean
     psi + dt alpha psidot + dt^2 K (plane heading - psi) and sd dt^2 sigma (within 5
     standard errors; the uncoupled row's mean is 10 sd away)."""
-    from problems.track.pipeline import TRACKING_HEADING_ROW, TRACKING_TORSO_COUPLING
+    from problems.track.tracking_calibration import TRACKING_HEADING_ROW, TRACKING_TORSO_COUPLING
     from problems.track.priors.state import DOF
 
     video = make_prior("anthropomorphic", 30.0, 1.7, likelihood="video")[0]
@@ -199,9 +199,9 @@ def test_walker_moves_keep_the_torso_coupling_transition() -> None:
 
 
 def test_aw_leg_fix_by_likelihood() -> None:
-    """``pipeline.TRACKING_LEG_FIX``: video tracks with the thighs 0.17 rad forward and the
+    """``tracking_calibration.TRACKING_LEG_FIX``: video tracks with the thighs 0.17 rad forward and the
     stance knee resting at 0.15 rad; keypoints keep Table 3.1's walker (offset 0, rest 0)."""
-    from problems.track.pipeline import TRACKING_LEG_FIX
+    from problems.track.tracking_calibration import TRACKING_LEG_FIX
     from problems.track.priors.dofs3d import STANCE_KNEE
 
     assert dict(TRACKING_LEG_FIX) == {"video": (0.17, 0.15), "keypoints": (0.0, 0.0)}

@@ -34,7 +34,7 @@ import numpy as np
 CASES = ("aw-thesis-free", "aw-thesis-noise", "aw-feedback-free", "aw-feedback-noise",
          "kw-thesis-free", "kw-thesis-noise", "kw-feedback-free", "kw-feedback-noise")
 TRACKING_HEADING_ROW = (0.75, 0.0, 0.0, 30.0)
-"""The tracker's heading row of Table 3.1 (``pipeline.TRACKING_HEADING_ROW``, repeated here:
+"""The tracker's heading row of Table 3.1 (``tracking_calibration.TRACKING_HEADING_ROW``, repeated here:
 priors do not import the pipeline)."""
 
 

@@ -50,7 +50,7 @@ class WalkerPrior:
     each heel strike (0: none, the walker's own gait): the stance origin moves by it on the
     frame of the strike only, so between strikes the stance foot's contact stays where it
     was put (it rolls, it never slides: a known ground and the foot's 2D keypoint then fix
-    its 3D position). The tracker sets it (``pipeline.TRACKING_ORIGIN_SD``) so that a gait
+    its 3D position). The tracker sets it (``tracking_calibration.TRACKING_ORIGIN_SD``) so that a gait
     whose step length or heading differs from the person's does not carry the whole body
     away: the Metropolis moves re-anchor each new foot placement (``moves.WalkerMoves``).
     (Before, this was a per-frame random walk of the origin: the stance foot slid ~0.75 m/s
@@ -58,7 +58,7 @@ class WalkerPrior:
     angle_sd: float = 0.0
     """sd (rad) of a Gaussian displacement of each upright walker's angles ``x[:, :n_q]`` per
     frame, drawn after the frame's dynamics and 3D DOFs (0: none, the walker's own gait; the
-    velocities are not displaced). The tracker sets it (``pipeline.TRACKING_ANGLE_SD``) so
+    velocities are not displaced). The tracker sets it (``tracking_calibration.TRACKING_ANGLE_SD``) so
     that the walker's phase is part of what the Metropolis moves re-anchor on the
     observations (``moves.WalkerMoves``): without it the walker's own state is the
     deterministic image of its controls, resampling narrows it to a few ancestors and one
@@ -69,7 +69,7 @@ class WalkerPrior:
     clock (3D DOFs, stride times) advances by dt (0: none). Not in the thesis: a person's
     cadence varies, and the walker's phase (when its heel strikes) otherwise changes only
     through its controls; re-timing its own motion searches the phase without leaving the
-    walker's states. The tracker sets it (``pipeline.TRACKING_PHASE_SD``)."""
+    walker's states. The tracker sets it (``tracking_calibration.TRACKING_PHASE_SD``)."""
     leg_line: bool = False
     """Whether the walker's leg angle is the 3D leg's hip-to-ankle line (True) or its thigh
     (False: the thesis's "hip X rotation = the walker's leg angle"). The walker's leg is
@@ -84,7 +84,7 @@ class WalkerPrior:
     67; turning walk 142 / 68 -> lost, 150 / 57 -> 89 / 60, 152 / 91 -> lost; with the phase
     noise (``phase_sd`` 0.2, thigh -> line): 69 / 57 -> 294 / 184 (lost), 73 / 54 -> 58 / 51,
     89 / 59 -> 82 / 52; 156 / 67 -> 144 / 80 (90 frames), 96 / 58 -> 83 / 55, 120 / 57 -> 121 / 58. The
-    tracker keeps the thigh (``pipeline.TRACKING_LEG_LINE``)."""
+    tracker keeps the thigh (``tracking_calibration.TRACKING_LEG_LINE``)."""
     thigh_offset: float = 0.0
     """Constant (rad, forward positive) added to both thighs' sagittal angles over the
     walker's leg angles (0: the thesis's "hip X rotation = the walker's leg angle"). Not in the
@@ -92,7 +92,7 @@ class WalkerPrior:
     person's thighs sit forward of it on average (walking, thigh to vertical: about +25 deg at
     heel strike, -10 to -15 deg at toe-off; the renders' truth: stance / swing thigh means
     +8.8 / +10.9 deg, the tracker's walker ~0) because the flexed knee puts the foot behind
-    the thigh's line. The tracker sets it by likelihood (``pipeline.TRACKING_LEG_FIX``)."""
+    the thigh's line. The tracker sets it by likelihood (``tracking_calibration.TRACKING_LEG_FIX``)."""
     torso_coupling: float = 0.0
     """Spring (1/s^2) of the torso heading (DOF torso_up) towards the walker's plane heading
     (``WalkerState.heading`` of the state stepped from) in its (3.17) row (0: the row as
@@ -101,7 +101,7 @@ class WalkerPrior:
     torso turn with its steps. Without it the torso yaw drifts within a stance (it moves the
     hips by half the hip width times its sine with the stance foot pinned, standing in for
     the walker's phase) and the next heel strike snaps the plane to it. The tracker sets it
-    (``pipeline.TRACKING_TORSO_COUPLING``)."""
+    (``tracking_calibration.TRACKING_TORSO_COUPLING``)."""
 
     def __init__(self, walker, fps: float, substeps: int, torque_map: np.ndarray | None = None,
                  dims: BodyDimensions | None = None, fixed_controls: Sequence[float] | None = None,
