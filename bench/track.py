@@ -70,7 +70,7 @@ def markdown(data: dict) -> str:
 
 def tracker_split(kind: str, n: int, frames: int, seed: int = 0) -> dict:
     """Seconds per frame in prior, likelihood, resampling (and look-ahead) for N particles."""
-    from problems.track.evaluation import make_clip, observations
+    from problems.track.synthetic_clips import make_clip, observations
     from problems.track.initialise import Spread, best_phase, initial_sampler, start_pose, walking_line
     from problems.track.inputs import with_part_models
     from problems.track.pipeline import make_prior, track

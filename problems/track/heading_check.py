@@ -174,7 +174,7 @@ def run(clip_name: str, prior_name: str, n_particles: int, n_frames: int, seed: 
     phases tried by the start's phase search (``initialise.best_phase``; the tracker's 8);
     ``start_reach_m``: best_phase's ground-offset reach (m; None: ``initialise.START_REACH_M``);
     ``start_heading_deg``: the start's heading (deg ccw from world x) instead of the walking line's."""
-    from problems.track.evaluation import joint_errors, make_clip, observations
+    from problems.track.synthetic_clips import joint_errors, make_clip, observations
     from problems.track.initialise import START_REACH_M, best_phase, start_pose, start_sampler, walking_line
     from problems.track.inputs import with_part_models
     from problems.track.moves import moves_for
