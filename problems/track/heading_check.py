@@ -27,7 +27,7 @@ prefers the truth and the filter has lost its neighbourhood (a search failure, n
 likelihood bias). Units: mm for the joint errors, deg for headings, natural log units.
 
 The walker is the video tracker's (``pipeline.make_prior(..., likelihood="video")``: its
-torso heading springs towards the plane heading with ``pipeline.TRACKING_TORSO_COUPLING``);
+torso heading springs towards the plane heading with ``tracking_calibration.TRACKING_TORSO_COUPLING``);
 ``--torso-coupling K`` sets that spring (``WalkerPrior.torso_coupling``, 1/s^2; 0: none).
 Further experiments: ``--image`` (options of the image likelihood), ``--moves`` and
 ``--anneal-ess`` (the annealed update), ``--start-heading`` (the start's heading instead of the
@@ -301,7 +301,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0, help="seed of the render and the filter (default 0)")
     p.add_argument("--torso-coupling", type=float, default=None,
                    help="walker priors: spring (1/s^2) of the torso heading towards the plane heading (0: none; "
-                        "default: the video tracker's pipeline.TRACKING_TORSO_COUPLING)")
+                        "default: the video tracker's tracking_calibration.TRACKING_TORSO_COUPLING)")
     p.add_argument("--image", nargs="*", default=[], metavar="KEY=VALUE",
                    help="experiment: keyword options (numbers) of the tracking image likelihood, e.g. flow_weight=2 "
                         "(likelihood_image.ImageLikelihood; default: none = its defaults)")
