@@ -13,18 +13,18 @@ from pathlib import Path
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
-RUN = "c7cc601-60hz"
+RUN = "a01c0d8-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
     "accel_half_butterworth": "1.69 ratio",
-    "skate_3mm": "32.2 mm",
+    "skate_3mm": "18.1 mm",
     "float_3mm": "11.9 mm",
     "ground_angle_1deg": "3.6 deg",
-    "ground_offset_2cm": "62.5 mm",
+    "ground_offset_2cm": "63.4 mm",
     "gravity_1deg": "3.32 deg",
-    "grf_corr_0p8": "0.779",
-    "grf_peak_20pct": "25.9 %",
+    "grf_corr_0p8": "0.748",
+    "grf_peak_20pct": "62.8 %",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
 NOTES = {
@@ -47,7 +47,7 @@ def test_one_current_results_directory():
     assert sorted(p.name for p in RESULTS.iterdir() if not p.name.endswith("-cli")) == [RUN]
     assert not list(RESULTS.glob("*-cli/summary.json"))
     summary = json.loads(SUMMARY.read_text())
-    assert set(summary["smoother_code"].values()) == {"c7cc601"}
+    assert set(summary["smoother_code"].values()) == {"a01c0d8"}
     assert set(summary["smoother_rate_hz"].values()) == {60.0}
 
 
