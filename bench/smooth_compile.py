@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -29,7 +30,6 @@ import numpy as np
 
 from bench.smooth import clip
 from problems.common.atomic import atomic_path
-from problems.common.compiled import compiler
 from problems.mocap.kinematic_fit import fit_motion
 from problems.smooth.hessian import window_functions
 from problems.smooth.mapped import Mapped
@@ -41,6 +41,11 @@ OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "smooth_compil
 REPEATS = 3
 BLOCKS = ("frame", "pair", "dynamics_z", "jacobian_z")
 THETA = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.7, 0.7])
+
+
+def compiler() -> str | None:
+    """The C compiler on the PATH (gcc, else cc), or None."""
+    return shutil.which("gcc") or shutil.which("cc")
 
 
 def block_inputs(seconds: float, rate: float) -> tuple[dict[str, ca.Function], dict[str, tuple]]:
