@@ -17,7 +17,9 @@ Solving each +4.3 deg point directly costs up to 240 s per knee sequence; the la
 per point where the thesis family stops and which bound pushes harder as the slope rises
 (the multiplier of a lower bound: the cost's decrease per unit the control could go below
 it; N m/rad for stiffnesses, N m s/rad for dampers). Units: speed km/h, step length m,
-slope deg uphill, times s. Output: one JSON per start point (atomic write) in ``--out``,
+slope deg uphill, times s. ``--axis speed`` climbs the speed instead (km/h, same slope
+and step length: along the +4.3 deg column from its slow solved gaits, where the table's
+faster points failed). Output: one JSON per start point (atomic write) in ``--out``,
 ``summary.txt`` rebuilt from all of them, one line per point on stdout. Points already
 written are skipped (a later run resumes); ``--max-seconds`` stops starting steps.
 """
@@ -46,6 +48,10 @@ from problems.gaits.table_points import (AXES, pack_payload, point_request, sear
 
 PASSIVE = ("kK1", "dK1", "dTo")
 """The passive-element controls whose lower bound 0 the KW table keeps (issue 16 item 2)."""
+
+
+UNIT = {"slope_deg": "deg", "speed_kmh": "kmh"}
+"""The unit suffix of a ladder report's keys per climbable axis."""
 
 
 def ladder_next(solved: float, failed: float | None, step: float, top: float, halvings_left: int) -> float | None:
@@ -79,23 +85,26 @@ def winner_only(payload, sequences: tuple[str, ...], sequence: str):
 
 
 def climb(config, start: dict, warm, step: float, top: float, halvings: int, budget_s: float,
-          deadline: float, search: Callable = search_point) -> dict[str, Any] | None:
-    """The slope ladder from the solved point ``start`` (its table payload ``warm``); None
-    when ``deadline`` (perf_counter) is reached before the ladder ends (nothing written)."""
+          deadline: float, search: Callable = search_point, axis: str = "slope_deg") -> dict[str, Any] | None:
+    """The ladder along ``axis`` (an ``AXES`` name: slope_deg by default, or speed_kmh at
+    a fixed slope) from the solved point ``start`` (its table payload ``warm``); None
+    when ``deadline`` (perf_counter) is reached before the ladder ends (nothing written).
+    Each step is keyed by ``axis``; the report's ``step_/to_/highest_solved_/lowest_failed_``
+    keys end in the axis unit (``UNIT``: deg, kmh)."""
     bounds = {name: (float(lo), float(hi)) for name, (lo, hi) in config.walker.control_bounds.items()}
-    solved_slope, failed_slope, left, steps = start["slope_deg"], None, halvings, []
+    solved_slope, failed_slope, left, steps = start[axis], None, halvings, []
     while (slope := ladder_next(solved_slope, failed_slope, step, top, left)) is not None:
         if deadline - time.perf_counter() < budget_s:
             return None
         if failed_slope is not None:
             left -= 1
-        point = dict(start, slope_deg=slope)
+        point = dict(start, **{axis: slope})
         t0 = time.perf_counter()
         gait, results, starts, carried = search(dataclasses.replace(config, max_point_s=budget_s), point, warm)
         entries = [candidate_report(c, r, s, bounds)
                    for c, r, s in zip(candidate_requests(point_request(config, point)), results, starts)]
         winner = next((k for k, r in enumerate(results) if r is gait), None)
-        steps.append({"slope_deg": slope, "status": gait.status, "reason": gait.reason,
+        steps.append({axis: slope, "status": gait.status, "reason": gait.reason,
                       "knee_sequence": gait.request.knee_sequence if gait.status == "solved" else None,
                       "cost": gait.solution.cost if gait.status == "solved" else None,
                       "wall_time_s": time.perf_counter() - t0, "candidates": entries})
@@ -107,8 +116,9 @@ def climb(config, start: dict, warm, step: float, top: float, halvings: int, bud
             failed_slope = slope
     best = next((s for s in reversed(steps) if s["status"] == "solved"), None)
     first_fail = next((s for s in steps if s["status"] != "solved"), None)
-    return {"start": start, "step_deg": step, "to_deg": top, "budget_s": budget_s,
-            "highest_solved_deg": solved_slope, "lowest_failed_deg": failed_slope,
+    unit = UNIT[axis]
+    return {"start": start, "axis": axis, f"step_{unit}": step, f"to_{unit}": top, "budget_s": budget_s,
+            f"highest_solved_{unit}": solved_slope, f"lowest_failed_{unit}": failed_slope,
             "passive_at_highest": passive_summary(best and next(
                 (e for e in best["candidates"] if e["knee_sequence"] == best["knee_sequence"]), None)),
             "passive_at_first_failure": {e["knee_sequence"]: passive_summary(e)
@@ -122,16 +132,19 @@ def point_name(point: dict) -> str:
 
 
 def summary_line(report: dict) -> str:
-    """One line: the start point, the highest slope solved, the first failed and the
-    passive controls' multipliers at the highest solved step."""
+    """One line: the start point, the highest slope (or speed) solved, the first failed and
+    the passive controls' multipliers at the highest solved step."""
     s = report["start"]
+    axis = report.get("axis", "slope_deg")
+    unit = UNIT[axis]
+    fmt = (lambda v: f"{v:+.3g} deg") if axis == "slope_deg" else (lambda v: f"{v:.3g} km/h")
     passive = report["passive_at_highest"]
     parts = [f"{n}={v['value']:.3g}{' (' + v['on_bound'] + ')' if v['on_bound'] else ''}"
              + ("" if v["multiplier"] is None else f" mult {v['multiplier']:.3g}") for n, v in passive.items()]
-    failed = report["lowest_failed_deg"]
+    failed = report[f"lowest_failed_{unit}"]
     return (f"{s['speed_kmh']:g} km/h {s['step_length_m']:g} m from {s['slope_deg']:+g} deg: highest solved "
-            f"{report['highest_solved_deg']:+.3g} deg, " + ("none failed" if failed is None else
-                                                             f"failed at {failed:+.3g} deg")
+            f"{fmt(report[f'highest_solved_{unit}'])}, " + ("none failed" if failed is None else
+                                                          f"failed at {fmt(failed)}")
             + (f"; at the highest: {', '.join(parts)}" if parts else ""))
 
 
@@ -151,8 +164,12 @@ def parser() -> Parser:
                    help="a solved point KMH,M,DEG (km/h, m, deg uphill) to climb from; repeatable; default: every "
                         "solved point at --from-slope, nearest 5 km/h 0.7 m first")
     p.add_argument("--from-slope", type=float, default=2.15, help="slope (deg) of the default start points: 2.15")
-    p.add_argument("--to", type=float, default=4.3, help="highest slope to try (deg); default 4.3")
-    p.add_argument("--step", type=float, default=0.5, help="slope step (deg) between tries; default 0.5")
+    p.add_argument("--axis", choices=("slope", "speed"), default="slope",
+                   help="what rises: slope (deg, same speed and step length; default) or speed (km/h, same "
+                        "slope and step length: e.g. along the +4.3 deg column from its slow solved gaits)")
+    p.add_argument("--to", type=float, default=4.3, help="highest slope (deg) or speed (km/h) to try; default 4.3")
+    p.add_argument("--step", type=float, default=0.5, help="slope (deg) or speed (km/h) step between tries; "
+                                                           "default 0.5")
     p.add_argument("--halvings", type=int, default=1, help="halvings of a failed step (>= 0); default 1")
     p.add_argument("--knee-sequence", choices=("table", "winner"), default="table",
                    help="table: every knee sequence of the table's setting at each step, as the table searches; "
@@ -195,9 +212,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if missing:
         fail(f"--start {missing[0]['speed_kmh']:g},{missing[0]['step_length_m']:g},{missing[0]['slope_deg']:g}: "
              f"no stored optimum in {args.table / 'table.warm'} (not a solved point of the table)")
-    if any(p["slope_deg"] >= args.to for p in starts):
-        fail(f"--to {args.to:g} must be above every start point's slope")
-    out = args.out or args.table / "slope_reach"
+    axis = {"slope": "slope_deg", "speed": "speed_kmh"}[args.axis]
+    if any(p[axis] >= args.to for p in starts):
+        fail(f"--to {args.to:g} must be above every start point's {args.axis}")
+    out = args.out or args.table / ("slope_reach" if args.axis == "slope" else "speed_reach")
     if problem := output_dir_problem(out):
         fail(problem)
     config = table_config(table, "kneed")
@@ -214,7 +232,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             climber = dataclasses.replace(config, knee_sequence=str(table["knee_sequence"][k]))
             warm = winner_only(warm, sequences, climber.knee_sequence)
         report = climb(climber, start, warm, args.step, args.to, args.halvings, args.budget,
-                       t_start + args.max_seconds)
+                       t_start + args.max_seconds, axis=axis)
         if report is None:
             print(f"stopped: --max-seconds {args.max_seconds:g} reached before {path.name} was done")
             break

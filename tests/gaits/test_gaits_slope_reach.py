@@ -29,13 +29,13 @@ def test_ladder_steps_up_caps_at_the_top_and_halves_after_a_failure():
     assert ladder_next(2.65, 3.15, 0.5, 4.3, 0) is None
 
 
-def _stand_in(solves_up_to: float, calls: list):
-    """search_point stand-in: solved (strike-release) up to ``solves_up_to`` deg, failed above."""
+def _stand_in(solves_up_to: float, calls: list, axis: str = "slope_deg"):
+    """search_point stand-in: solved (strike-release) up to ``solves_up_to`` on ``axis``, failed above."""
     def search(config, point, warm):
-        calls.append((point["slope_deg"], unpack_payload_sources(warm)[0]["slope_deg"], config.max_point_s))
-        ok = point["slope_deg"] <= solves_up_to + 1e-9
-        solution = SimpleNamespace(w=np.full(3, point["slope_deg"]), lam_g=np.zeros(0), lam_x=np.zeros(0),
-                                   cost=0.1 * point["slope_deg"])
+        calls.append((point[axis], unpack_payload_sources(warm)[0][axis], config.max_point_s))
+        ok = point[axis] <= solves_up_to + 1e-9
+        solution = SimpleNamespace(w=np.full(3, point[axis]), lam_g=np.zeros(0), lam_x=np.zeros(0),
+                                   cost=0.1 * point[axis])
         gait = SimpleNamespace(status="solved" if ok else "failed", reason="" if ok else "IPOPT: Infeasible",
                                request=SimpleNamespace(knee_sequence="strike-release"), solution=solution)
         return gait, [None, None], ["not tried: stand-in", "not tried: stand-in"], [None, None]
@@ -60,6 +60,18 @@ def test_climb_passes_each_solved_step_on_and_stops_after_the_halving():
     assert "highest solved +2.65 deg" in line and "failed at +2.9 deg" in line
 
 
+def test_climb_along_the_speed_keeps_the_slope_and_reports_km_per_h():
+    calls = []
+    start = {"speed_kmh": 4.0, "step_length_m": 0.5, "slope_deg": 4.3}
+    report = climb(CONFIG, start, np.array([4.0, 0.5, 4.3, 2, 3, 1.0, 1.0, 1.0, 0]), 0.5, 7.0, 1, 60.0, math.inf,
+                   search=_stand_in(4.6, calls, "speed_kmh"), axis="speed_kmh")
+    assert [c[0] for c in calls] == pytest.approx([4.5, 5.0, 4.75])
+    assert [c[1] for c in calls] == pytest.approx([4.0, 4.5, 4.5])
+    assert report["axis"] == "speed_kmh" and all(s.keys() >= {"speed_kmh"} for s in report["steps"])
+    assert (report["highest_solved_kmh"], report["lowest_failed_kmh"]) == pytest.approx((4.5, 4.75))
+    assert "highest solved 4.5 km/h, failed at 4.75 km/h" in summary_line(report)
+
+
 def test_climb_at_the_deadline_returns_nothing():
     calls = []
     start = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 2.15}
@@ -73,6 +85,7 @@ def test_climb_at_the_deadline_returns_nothing():
     (["--start", "5,0.7,9"], "no stored optimum"),
     (["--start", "5,0.7,2.15", "--step", "0"], "--step"),
     (["--start", "5,0.7,2.15", "--to", "2"], "--to 2 must be above"),
+    (["--start", "5,0.7,2.15", "--axis", "speed", "--to", "5"], "above every start point's speed"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path):
     if not (KNEED / "table.csv").exists():
