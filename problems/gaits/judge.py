@@ -93,6 +93,12 @@ def _gait_with_problem(fields: dict, phases=None, slope_parameter: bool = False)
     return Gait(problem=problem, **fields)
 
 
+_AT_CONTACT = "heel strike at t = 0 s: the first state is already at contact, swing foot ahead and moving down"
+"""Why a stride of zero period is no re-simulation: the simulator takes the heel strike of a
+first state that is a pre-impact one at once (in session 9 such an unconverged iterate,
+KW 5 km/h 0.6 m +4.3 deg, crashed the table's search: ZeroDivisionError at the speed)."""
+
+
 def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution) -> Gait:
     """Re-simulate the solution and decide whether it is a gait.
 
@@ -123,6 +129,8 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
     horizon = dict(t_max=3 * period + 1.0)
     try:
         first = stride(model, x_ocp, p, **horizon)
+        if not first.period > 0.0:
+            raise RuntimeError(_AT_CONTACT)
         transcription_error = float(np.max(np.abs(first.x_plus - x_ocp)))
         if solution.success and transcription_error <= TRANSCRIPTION_TOL:
             # resim: the stride from the returned x0 (polish keeps the stride of its best state)
@@ -159,7 +167,7 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
             reasons.append(f"controls at their bounds: {binding}")
     status = "failed" if reasons else "solved"
     return Gait(request, status, "; ".join(reasons), solution, problem, controls, x0, period,
-                step_length / period, step_length, resim_error, transcription_error, resim_speed,
+                step_length / period if period > 0.0 else nan, step_length, resim_error, transcription_error, resim_speed,
                 resim_length, floquet, resim)
 
 
