@@ -14,7 +14,7 @@ Two choosers, drop-in replacements for :func:`problems.gaits.table_schedule.choo
   distance (the start is also the row's ``warm_from``).
 - :class:`EvidenceRetry` (``--evidence-retry``): each failed row whose search was ended by
   the hard limit before any candidate's result was noted (rows from before the worker's
-  journal, ``table_journal``) is computed once more from its nearest solved neighbour
+  journal, ``table_journal``), or crashed, is computed once more from its nearest solved neighbour
   with the journal on, so the row then says which sequences were started and what each gave.
 """
 
@@ -72,10 +72,14 @@ def choose_complete(grid: Grid, solved: set[Index], failed: Mapping[Index, froze
 
 
 def needs_evidence(row: Mapping[str, str]) -> bool:
-    """A failed row whose own (latest) attempt was ended without any candidate's result
-    and that was not re-run for evidence before."""
+    """A failed row whose own (latest) attempt was ended without any candidate's result, or
+    crashed (status 'error: ...') without the crash's evidence (``table_journal.crash_row``;
+    session 9's 5/0.6/+4.3 ZeroDivisionError row holds only its budget note), and that was
+    not re-run for evidence before."""
     current = row.get("evidence", "").split("earlier attempt:")[0]
-    return row.get("status") != "solved" and NO_RESULT in current and RERUN_NOTE not in row.get("evidence", "")
+    crashed = row.get("status", "").startswith("error:") and "search crashed" not in current
+    ended = NO_RESULT in current or crashed
+    return row.get("status") != "solved" and ended and RERUN_NOTE not in row.get("evidence", "")
 
 
 class EvidenceRetry:

@@ -65,7 +65,7 @@ def test_complete_run_fills_every_point_and_records_the_start(tmp_path):
     assert far[0]["evidence"].startswith("from (0.0, ")                  # the solve got that payload
 
 
-def test_evidence_retry_reruns_only_hard_limit_rows_without_a_result(tmp_path):
+def test_evidence_retry_reruns_only_hard_limit_and_crash_rows_without_a_result(tmp_path):
     ended = ("stopped after 240 s, over the hard limit 240 s of its 120-s budget (no candidate's result: "
              "the search was ended) || budget 120 s (first pass)")
     journalled = ("stopped after 240 s, over the hard limit 240 s of its 120-s budget (before it was ended: "
@@ -73,6 +73,10 @@ def test_evidence_retry_reruns_only_hard_limit_rows_without_a_result(tmp_path):
     assert needs_evidence({"status": "failed", "evidence": ended})
     assert not needs_evidence({"status": "failed", "evidence": journalled})
     assert not needs_evidence({"status": "failed", "evidence": f"x || {RERUN_NOTE} || earlier attempt: {ended}"})
+    crashed = "error: ZeroDivisionError: float division by zero"
+    assert needs_evidence({"status": crashed, "evidence": "budget cut to 120 s (of 600 s)"})      # session 9's row
+    assert not needs_evidence({"status": crashed, "evidence": "search crashed at judge.py:138 (nothing noted before it)"})
+    assert not needs_evidence({"status": crashed, "evidence": f"x || {RERUN_NOTE} || earlier attempt: y"})
     grid = Grid.of(a=[0.0, 1.0, 2.0], b=[0.0])
     store = SweepStore(tmp_path / "t.csv", grid, ("status", "evidence"))
     store.append((0, 0), {"status": "solved", "evidence": ""}, np.array([0.0, 0.0]))
