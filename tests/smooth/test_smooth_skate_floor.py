@@ -1,0 +1,50 @@
+"""problems.smooth.skate_floor: the split of the skate metric into planted and transit pairs
+and the float's hover share, by hand on tiny cases, and its bad input (exit 2, one line)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from problems.smooth import metrics, skate_floor
+
+LEVEL = (np.array([0.0, 0.0, 1.0]), 0.0)
+
+
+def test_skate_split_by_hand():
+    """A standing left foot (2 points 1 mm up, sliding 1 mm per frame) and a right foot passing
+    1.5 cm over the plane at 0.1 m per frame (transit: its lowest point is above 5 mm), 4
+    frames: 6 planted pairs of 1 mm and 6 transit pairs of 100 mm, so the metric is 50.5 mm,
+    the transit part 50 mm; with the 1 cm band only the planted pairs are left (1 mm)."""
+    T = 4
+    left = np.zeros((T, 2, 3))
+    left[..., 0] = 0.001 * np.arange(T)[:, None]
+    left[..., 2] = 0.001
+    right = np.zeros((T, 2, 3))
+    right[..., 0] = 0.1 * np.arange(T)[:, None]
+    right[..., 2] = 0.015
+    s = skate_floor.skate_split([left, right], LEVEL)
+    assert s["skate_20"] == pytest.approx(50.5)
+    assert s["skate_20"] == pytest.approx(metrics.foot_skate_mm(np.concatenate([left, right], axis=1), LEVEL))
+    assert s["planted_mm"] == pytest.approx(1.0) and s["planted_pairs"] == 6
+    assert s["transit_mm"] == pytest.approx(100.0) and s["transit_pairs"] == 6
+    assert s["transit_part_mm"] == pytest.approx(50.0)
+    assert s["skate_10"] == pytest.approx(1.0) and s["skate_5"] == pytest.approx(1.0)
+
+
+def test_float_split_by_hand():
+    """Lowest points 0, 3, 8 and 20 mm up; the last frame is not a contact frame: float
+    (0 + 3 + 8) / 3 mm, one of three contact frames over 5 mm, the same mean signed height."""
+    points = np.zeros((4, 2, 3))
+    points[:, 0, 2] = [0.0, 0.003, 0.008, 0.02]
+    points[:, 1, 2] = 0.05
+    out = skate_floor.float_split(points, LEVEL, np.array([True, True, True, False]))
+    assert out["float_mm"] == pytest.approx(11.0 / 3.0)
+    assert out["hover_share"] == pytest.approx(1.0 / 3.0)
+    assert out["lowest_mm"] == pytest.approx(11.0 / 3.0)
+
+
+def test_bad_input_is_one_line_exit_2(tmp_path, capsys):
+    assert skate_floor.main(["--corpus", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("error")
