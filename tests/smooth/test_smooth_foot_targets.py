@@ -1,17 +1,23 @@
-"""Issue 12 item 5's contact targets, measured by the smoother's defaults (load-weighted foot
-terms with the feet's force smoothness, problems.smooth.foot_terms) on the corpus clip
-opensim_gait2354_walk-global (seed 0, its whole 1.2 s), one stage at its 60 Hz, the
-smoother's 150 IPOPT iterations, one thread; as ``python -m problems.smooth.foot_compare
---corpus DIR --clip opensim_gait2354_walk-global --seconds 2 --iterations 150`` prints it.
+"""Issue 12 item 5's contact targets on the corpus clip opensim_gait2354_walk-global (seed 0,
+its whole 1.2 s, the smoother's defaults at --rate 60: one 60 Hz stage, one thread), read from
+the committed corpus evaluation (``results/smooth/<RUN>/clips/opensim_gait2354_walk-global.json``,
+its smoother row; the run's command, code and load are in its ``summary.json`` and
+results/README.md "Smoothing"): the one clip with force plates, so the GRF targets per foot
+on a world-frame track, which the corpus summary's "worst clip" targets do not show. Before
+session 10 this file re-solved the same case (foot_compare.run, 150 iterations: the evaluation's
+numbers to every digit; 467 s of the suite under load); ``python -m problems.smooth.foot_compare
+--corpus DIR --clip opensim_gait2354_walk-global --seconds 2 --iterations 150`` still prints it.
 Targets: per-foot vertical GRF correlation >= 0.8 with the force plates and stance peak
 within 20 %; skate <= 3 mm, float <= 3 mm, penetration <= 2 mm against the estimated plane
 (sole points), ground within 1 deg and 2 cm of ``/reference/ground``, gravity within 1 deg.
-A target not met is a strict xfail with the number measured at the commit it names. Also
-the CLI's bad input (exit 2, one line)."""
+A target not met is a strict xfail with the number the run measured. Also the foot_compare
+CLI's bad input (exit 2, one line), its cut, sole depths, skate split and floors."""
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,73 +25,71 @@ import pytest
 from problems.mocap.motion_file import read_motion
 from problems.smooth import foot_compare
 from problems.smooth.corpus import DATA_DIR, build_clip
-from problems.smooth.foot_terms import FootTerms
+
+RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
+CASE = "opensim_gait2354_walk-global"
+
+
+def _row() -> dict:
+    """The smoother row of ``CASE`` in the one committed corpus run (the directory of
+    ``results/smooth`` with a ``summary.json``)."""
+    (run,) = [p for p in RESULTS.iterdir() if (p / "summary.json").is_file()]
+    record = json.loads((run / "clips" / f"{CASE}.json").read_text())
+    (row,) = [r for r in record["rows"] if r["method"] == "smoother"]
+    return {**row, "code": record["code"], "rate_hz": record["rate_hz"], "seconds": record["seconds"]}
+
+
+ROW = _row()
+MEASURED = f"measured in the committed corpus run (code {ROW['code']}); the clean clip's own soles skate 6.58 mm " \
+           f"(5.45 of it heels passing the 2 cm band: results/smooth/*/skate_floor.txt)"
 
 
 @pytest.fixture(scope="module")
 def scores() -> dict:
-    clean = read_motion(DATA_DIR / "opensim_gait2354_walk.h5")
-    motion = foot_compare.cut(build_clip(clean, "opensim_gait2354_walk", "global", 0).motion, 2.0)
-    assert motion.n_frames == 73
-    values, _, _ = foot_compare.run(motion, FootTerms(), 150)
-    return values
+    assert ROW["rate_hz"] == 60.0 and ROW["seconds"] == 2.0 and ROW["coverage"] == 1.0, ROW
+    return ROW
 
 
-MEASURED = "measured at 7c1b975 and 532646a (foot terms + force smoothness sigma_dforce 1.1; the same numbers at " \
-           "b51e287 and in the corpus run of c7cc601; 208a0be changes only pelvis-relative tracks); without the " \
-           "force smoothness (3263d3e's defaults): GRF r 0.79 / 0.53, peak 84 / 401 %, skate 6.49, float 2.09, " \
-           "penetration 0.42 mm, ground 0.60 deg / 23.3 mm, gravity 0.62 deg; the clean clip's own soles skate " \
-           "6.58, float 2.64 mm"
-
-
-@pytest.mark.slow
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_grf_correlation_target(scores, side):
-    """r >= 0.8 (met: 0.972 left, 0.898 right; 0.79 / 0.53 without the force smoothness)."""
+    """r >= 0.8 (met at a01c0d8: 0.972 left, 0.898 right; 0.79 / 0.53 without the force smoothness)."""
     assert scores[f"grf_corr_{side}"] >= 0.8, scores
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_grf_stance_peak_target(scores, side):
-    """Stance peak within 20 % (met: 15.8 % left, 17.6 % right; 84 / 401 % without)."""
+    """Stance peak within 20 % (met at a01c0d8: 15.8 % left, 17.6 % right; 84 / 401 % without)."""
     assert scores[f"grf_peak_err_{side}_pct"] <= 20.0, scores
 
 
-@pytest.mark.slow
 def test_penetration_target(scores):
-    """Penetration <= 2 mm (met: 0.35 mm)."""
+    """Penetration <= 2 mm (met at a01c0d8: 0.35 mm)."""
     assert scores["penetration_sole_mm"] <= 2.0, scores
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"skate 7.09 mm, {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"skate {ROW['skate_sole_mm']:.2f} mm, {MEASURED}")
 def test_skate_target(scores):
     assert scores["skate_sole_mm"] <= 3.0, scores
 
 
-@pytest.mark.slow
 def test_float_target(scores):
-    """Float <= 3 mm (met: 1.33 mm; 2.09 without)."""
+    """Float <= 3 mm (met at a01c0d8: 1.33 mm; 2.09 without the force smoothness)."""
     assert scores["float_sole_mm"] <= 3.0, scores
 
 
-@pytest.mark.slow
 def test_ground_angle_target(scores):
-    """Ground within 1 deg (met: 0.63 deg)."""
+    """Ground within 1 deg (met at a01c0d8: 0.63 deg)."""
     assert scores["ground_angle_deg"] <= 1.0, scores
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"ground offset error 26.9 mm (the sole depth the kinematic fit estimates "
-                                       f"from the noisy track), {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"ground offset error {ROW['ground_offset_mm']:.1f} mm (the sole depth the "
+                                       f"kinematic fit estimates from the noisy track), {MEASURED}")
 def test_ground_offset_target(scores):
     assert scores["ground_offset_mm"] <= 20.0, scores
 
 
-@pytest.mark.slow
 def test_gravity_target(scores):
-    """Gravity within 1 deg (met: 0.67 deg)."""
+    """Gravity within 1 deg (met at a01c0d8: 0.67 deg)."""
     assert scores["gravity_angle_deg"] <= 1.0, scores
 
 
