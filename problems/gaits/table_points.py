@@ -16,11 +16,12 @@ import numpy as np
 from ocp.hybrid import step_layout
 from ocp.solve import Solution, SolverOptions
 from problems.gaits.candidates import candidate_requests
-from problems.gaits.judge import Gait, best_gait, judge
+from problems.gaits.judge import TRANSCRIPTION_TOL, Gait, best_gait, judge
 from problems.gaits.request import GaitRequest
 from problems.gaits.strategy import search
 from problems.gaits.step import step_problem
 from problems.gaits.table_journal import journal_writer
+from problems.gaits.touch import touch_retry
 from problems.gaits.walkers import WalkerTask, resequenced_guess, walker_task
 
 FIELDS = ("status", "reason", "cost", "iterations", "solve_s", "intervals_used", "resim_error", "transcription_error",
@@ -47,6 +48,10 @@ class TableConfig:
     knee_sequence: str
     max_iter: int = 300
     max_point_s: float = MAX_POINT_S
+    touch: bool = False
+    """The touch retry stage (``problems.gaits.table_touch``): a 'thesis' candidate that
+    converged but whose transcription fails is re-solved with a touch of the knee limit its
+    exact flow grazes (``problems.gaits.touch``), within the point's budget."""
 
     @property
     def walker(self) -> WalkerTask:
@@ -276,6 +281,9 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None,
         found.append(search(candidate, w, warm_request, options, cold_fallback=w is None,
                             refinements=TABLE_REFINEMENTS, warm_duals=warm_duals))
         results.append(judge(*found[-1]) if ordered else found[-1][3])
+        if ordered and config.touch:
+            results[-1], text = _touched(found[-1], results[-1], deadline, config.max_iter)
+            starts[-1] += f" ({text})" if text else ""
         note(_evidence_text(candidate, results[-1], starts[-1]))
     if not ordered:
         order = sorted((i for i, f in enumerate(found) if f is not None),
@@ -286,6 +294,22 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None,
                 break
     judged = [r for r in results if isinstance(r, Gait)]
     return best_gait(judged), results, starts, carried
+
+
+def _touched(found: tuple, gait: Gait, deadline: float, max_iter: int) -> tuple[Gait, str]:
+    """(``gait`` or its touch retry, what the retry gave): the retry (``touch.touch_retry``,
+    capped at what is left of the point's budget) only for a converged gait whose
+    transcription fails the judge, kept when it is solved ('' when not tried)."""
+    if gait.status == "solved" or not gait.solution.success or gait.transcription_error <= TRANSCRIPTION_TOL:
+        return gait, ""
+    left = deadline - time.perf_counter()
+    retried = touch_retry(*found, SolverOptions(max_iter=max_iter, extra={"max_wall_time": left})) if left > 1 else None
+    if retried is None:
+        return gait, "touch retry: " + ("no graze of a free knee limit" if left > 1 else "no time left")
+    retry = judge(found[0], found[1], *retried)
+    text = (f"touch retry: {retry.status}, transcription error {retry.transcription_error:.2e} "
+            f"(without: {gait.transcription_error:.2e}), IPOPT {retry.solution.status}")
+    return (retry if retry.status == "solved" else gait), text
 
 
 def _converted_start(config: TableConfig, candidate: GaitRequest, iterates: list):
@@ -309,11 +333,18 @@ def _converted_start(config: TableConfig, candidate: GaitRequest, iterates: list
     return None
 
 
+def touched(gait: Gait) -> bool:
+    """Whether ``gait`` is a touch retry's (a phase of its problem starts on a touched limit)."""
+    problem = getattr(gait, "problem", None)       # (stand-in verdicts of the scheduler tests have none)
+    return problem is not None and any(any(phase.touched) for phase in problem.phases)
+
+
 def _candidate_text(candidate: GaitRequest, result) -> str:
     if result is None:
         return f"{candidate.knee_sequence}:not-tried"
     if isinstance(result, Gait):
-        return f"{candidate.knee_sequence}:{result.status}:{result.solution.cost:.6g}"
+        name = candidate.knee_sequence + ("+touch" if touched(result) else "")
+        return f"{name}:{result.status}:{result.solution.cost:.6g}"
     return f"{candidate.knee_sequence}:not-judged:{result.cost:.6g}"
 
 
@@ -324,6 +355,8 @@ def _evidence_text(candidate: GaitRequest, result, start: str) -> str:
         return f"{candidate.knee_sequence} {start}"
     if isinstance(result, Gait):
         verdict = result.status if result.status == "solved" else f"{result.status} ({result.reason})"
+        if touched(result):
+            verdict += " by the touch retry"
         return (f"{candidate.knee_sequence} {start}: {verdict}, cost {result.solution.cost:.4g}, "
                 f"{result.solution.iterations} iterations, IPOPT {result.solution.status}")
     return (f"{candidate.knee_sequence} {start}: IPOPT {result.status}, cost {result.cost:.4g}, "
