@@ -26,6 +26,8 @@ from typing import Protocol
 import casadi as ca
 import numpy as np
 
+from ocp.fast_call import BufferedFunction
+
 ON_LIMIT_TOL = 1e-9
 LIMIT_EVENT_SLACK = 1e-12
 """An inactive limit's event function is a_j^T u - b_j + LIMIT_EVENT_SLACK (rad): a limit
@@ -84,7 +86,10 @@ class HybridTrajectory:
 
 class HybridEvents:
     """Event functions and reset maps of one model with controls ``p``, shared by both
-    integrators; holds the current active set of joint limits."""
+    integrators; holds the current active set of joint limits. The functions evaluated
+    at every integrator stage (right-hand side, guard, event rates, variational
+    equation) go through :class:`ocp.fast_call.BufferedFunction` (bitwise the same
+    values, about a 20th of the call overhead)."""
 
     def __init__(self, model: HybridModel, p: np.ndarray, limits: bool):
         self.model = model
@@ -93,10 +98,13 @@ class HybridEvents:
         self.active = np.zeros(model.n_limits)
         self.last_settle = (np.zeros(model.n_limits), np.zeros(model.n_limits))
         self._derivatives: ca.Function | None = None
-        self._rates: ca.Function | None = None
+        self._fast_derivatives: BufferedFunction | None = None
+        self._rates: BufferedFunction | None = None
+        self._ode = BufferedFunction(model.ode_limited)
+        self._heel = BufferedFunction(model.heel_strike)
 
     def rhs(self, x: np.ndarray) -> np.ndarray:
-        return np.asarray(self.model.ode_limited(x, self.p, self.active)[0]).ravel()
+        return self._ode(x, self.p, self.active)[0].ravel()
 
     def derivatives(self) -> ca.Function:
         """(x, active) -> (f, df/dx, dtau_v/dx) of the limited dynamics (built once)."""
@@ -111,9 +119,11 @@ class HybridEvents:
     def rhs_variational(self, y: np.ndarray) -> np.ndarray:
         """The state and its flattened sensitivity Phi (nx, nx) side by side."""
         nx = 2 * self.model.n_q
-        f, J, _ = self.derivatives()(y[:nx], self.active)
+        if self._fast_derivatives is None:
+            self._fast_derivatives = BufferedFunction(self.derivatives())
+        f, J, _ = self._fast_derivatives(y[:nx], self.active)
         phi = y[nx:].reshape(nx, nx)
-        return np.concatenate([np.asarray(f).ravel(), (np.asarray(J) @ phi).ravel()])
+        return np.concatenate([f.ravel(), (J @ phi).ravel()])
 
     def event_gradient(self, index: int, x: np.ndarray) -> np.ndarray:
         """Gradient in x of event function ``index`` (0 guard, 1+j limit j) under the
@@ -143,22 +153,22 @@ class HybridEvents:
         return np.asarray(ca.Function("reset", [xs], [ca.jacobian(y, xs)])(x))
 
     def guard(self, x: np.ndarray) -> tuple[float, float]:
-        value, armed = self.model.heel_strike(x)
-        return float(value), float(armed)
+        value, armed = self._heel(x)
+        return float(value[0, 0]), float(armed[0, 0])
 
     def limit_values(self, x: np.ndarray) -> np.ndarray:
         return np.asarray(self.model.limit_values(x)).ravel()
 
     def constraint_torques(self, x: np.ndarray) -> np.ndarray:
-        return np.asarray(self.model.ode_limited(x, self.p, self.active)[1]).ravel()
+        return self._ode(x, self.p, self.active)[1].ravel()
 
     def event_value(self, x: np.ndarray, index: int) -> float:
         """Event function ``index`` of ``event_values`` alone (one CasADi call, not three)."""
         if index == 0:
-            return float(self.model.heel_strike(x)[0])
+            return float(self._heel(x)[0][0, 0])
         j = index - 1
         if self.active[j] > 0:
-            return float(self.model.ode_limited(x, self.p, self.active)[1][j])
+            return float(self._ode(x, self.p, self.active)[1][j, 0])
         return float(self.model.limit_rows[j] @ x[:self.model.n_q]) + LIMIT_EVENT_SLACK
 
     def event_rate(self, x: np.ndarray, index: int) -> float:
@@ -173,9 +183,10 @@ class HybridEvents:
             xs, active = ca.MX.sym("x", nx), ca.MX.sym("active", self.model.n_limits)
             f, tau = self.model.ode_limited(xs, self.p, active)
             guard = self.model.heel_strike(xs)[0]
-            self._rates = ca.Function("rates", [xs, active], [ca.jtimes(guard, xs, f), ca.jtimes(tau, xs, f)])
+            self._rates = BufferedFunction(
+                ca.Function("rates", [xs, active], [ca.jtimes(guard, xs, f), ca.jtimes(tau, xs, f)]))
         guard_rate, tau_rate = self._rates(x, self.active)
-        return float(guard_rate) if index == 0 else float(tau_rate[index - 1])
+        return float(guard_rate[0, 0]) if index == 0 else float(tau_rate[index - 1, 0])
 
     def event_values(self, x: np.ndarray) -> np.ndarray:
         """Guard value, then per limit: its value (inactive) or its tau_v (active)."""
