@@ -64,24 +64,6 @@ def test_aw_limit_cycle_of_fixed_controls_recovers_the_gait():
 
 
 @pytest.mark.slow
-def test_garcia_limit_case_by_transcription():
-    """The simplest walker (SPEC §2) as a limit-cycle NLP, not by shooting: slope 0.009 rad
-    downhill, g = L = 1, so speeds are in units of sqrt(gL) and periods of sqrt(L/g)."""
-    params = dict(foot_radius=0.0, leg_com=0.0, leg_mass=1e-7, leg_inertia=0.0, torso_inertia=0.0,
-                  torso_mass=1.0, gravity=1.0)
-    gait = find_gait(GaitRequest(
-        model="anthropomorphic", slope_deg=float(np.degrees(-0.009)), speed_kmh=None, step_length=None,
-        fixed_controls={"kappa": 0.0, "iota": 0.0}, params=params, nodes=40,
-        guess_speed_kmh=0.1 * 3.6, guess_step_length=0.39, max_period=10.0,
-    ))
-    assert gait.status == "solved", gait.reason
-    assert gait.x0[0] == pytest.approx(0.2003, abs=1e-3)
-    assert gait.x0[2] == pytest.approx(-0.1998, abs=1e-3)
-    assert gait.period == pytest.approx(3.8825, abs=1e-3)
-    assert gait.stable
-
-
-@pytest.mark.slow
 def test_kneed_gait_respects_the_knee_limits_and_resimulates():
     """The efficient KW gait (level, 5 km/h, 0.7 m; Radau-5): knee strike and release happen
     in the re-simulation where the transcription put its phase boundaries, the limits only

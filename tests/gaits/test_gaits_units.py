@@ -17,8 +17,8 @@ import pytest
 
 from problems.cyclic_gaits import main as cyclic_main
 from problems.gaits.candidates import find_gait
-from problems.gaits.limit_cycles import (SAME_CYCLE_TOL, Cycle, distinct_cycles, find_all_cycles, find_limit_cycle,
-                                         reject_standing, windows)
+from problems.gaits.limit_cycles import (SAME_CYCLE_TOL, Cycle, distinct_cycles, find_all_cycles, reject_standing,
+                                         windows)
 from problems.gaits.request import GaitRequest
 
 GARCIA_PARAMS = dict(foot_radius=0.0, leg_com=0.0, leg_mass=1e-7, leg_inertia=0.0, torso_inertia=0.0,
@@ -71,8 +71,30 @@ def test_distinct_cycles_keep_one_per_cycle_by_period_preferring_the_nlp():
     assert len(distinct_cycles([long_shot, cycle([0.2 + 2 * SAME_CYCLE_TOL, -0.2, -0.2, -0.18], 3.88, "nlp")])) == 2
 
 
+@pytest.fixture(scope="module")
+def garcia_from_the_cli(tmp_path_factory):
+    """``python -m problems.cyclic_gaits --model anthropomorphic --limit-cycle`` with the
+    parameters, the slope and kappa = iota = 0, nothing else (in process): its exit code,
+    stdout and gait file. One search serves the CLI's, the gait's and the no-standing
+    checks."""
+    import contextlib
+    import io
+
+    from problems.gaits.gait_file import read_gait
+
+    out = tmp_path_factory.mktemp("garcia") / "garcia"
+    argv = ["--model", "anthropomorphic", "--limit-cycle", "--kappa", "0", "--iota", "0",
+            "--slope", repr(math.degrees(-0.009)), "--out", str(out), "--no-plot"]
+    for name, value in GARCIA_PARAMS.items():
+        argv += ["--param", f"{name}={value}"]
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        code = cyclic_main(argv)
+    return code, stdout.getvalue(), read_gait(out / "gait.h5")
+
+
 @pytest.mark.slow
-def test_standing_is_never_returned_as_a_gait():
+def test_standing_is_never_returned_as_a_gait(garcia_from_the_cli):
     """The human-scale guess (5 km/h, 0.7 m, period bound 3) in g = 1 units collapses onto
     the standing solution (step ~2e-8); it is rejected, and the search from the model's
     own scales walks instead."""
@@ -81,19 +103,22 @@ def test_standing_is_never_returned_as_a_gait():
     assert gait.status == "failed"
     if gait.step_length < human_guess.min_step_length:
         assert "standing" in gait.reason
-    walked = find_limit_cycle(GaitRequest(**GARCIA))
-    assert walked.status == "solved" and walked.step_length > 0.3
+    walked = garcia_from_the_cli[2]["attrs"]
+    assert walked["status"] == "solved" and walked["step_length_m"] > 0.3
 
 
 @pytest.mark.slow
-def test_garcias_stable_gait_from_only_the_parameters():
-    gait = find_limit_cycle(GaitRequest(**GARCIA))
-    assert gait.status == "solved", gait.reason
-    assert gait.x0[0] == pytest.approx(0.2003, abs=1e-3)
-    assert gait.x0[2] == pytest.approx(-0.1998, abs=1e-3)
-    assert gait.period == pytest.approx(3.8825, abs=1e-3)
-    assert np.abs(gait.floquet[:2]) == pytest.approx([0.589, 0.589], abs=0.01)
-    assert gait.stable
+def test_cli_finds_garcias_stable_gait_from_only_the_parameters(garcia_from_the_cli):
+    """The CLI's gait (problems.gaits.limit_cycles.find_limit_cycle: the transcription from
+    the model-scaled guess) is Garcia's stable one, and the CLI prints it so."""
+    code, stdout, gait = garcia_from_the_cli
+    assert code == 0 and gait["attrs"]["status"] == "solved", gait["attrs"]["reason"]
+    assert gait["x0"][0] == pytest.approx(0.2003, abs=1e-3)
+    assert gait["x0"][2] == pytest.approx(-0.1998, abs=1e-3)
+    assert gait["attrs"]["period_s"] == pytest.approx(3.8825, abs=1e-3)
+    multipliers = np.sort(np.hypot(gait["floquet"][:, 0], gait["floquet"][:, 1]))[::-1]
+    assert multipliers[:2] == pytest.approx([0.589, 0.589], abs=0.01) and multipliers[0] < 1.0
+    assert "period        3.882" in stdout and "stable (max |Floquet multiplier| 0.589" in stdout
 
 
 @pytest.mark.slow
@@ -110,16 +135,3 @@ def test_all_cycles_finds_the_stable_and_the_unstable_cycle():
     assert long.stable and np.max(np.abs(long.multipliers)) == pytest.approx(0.589, abs=0.01)
     assert long.x0[0] == pytest.approx(0.2003, abs=1e-3) and short.x0[0] == pytest.approx(0.1939, abs=1e-3)
     assert max(c.residual for c in cycles) < 1e-8
-
-
-@pytest.mark.slow
-def test_cli_finds_garcias_gait_from_only_the_parameters(tmp_path, capsys):
-    """``python -m problems.cyclic_gaits --model anthropomorphic --limit-cycle`` with the
-    parameters, the slope and kappa = iota = 0, nothing else."""
-    argv = ["--model", "anthropomorphic", "--limit-cycle", "--kappa", "0", "--iota", "0",
-            "--slope", repr(math.degrees(-0.009)), "--out", str(tmp_path / "garcia"), "--no-plot"]
-    for name, value in GARCIA_PARAMS.items():
-        argv += ["--param", f"{name}={value}"]
-    assert cyclic_main(argv) == 0
-    out = capsys.readouterr().out
-    assert "period        3.882" in out and "stable (max |Floquet multiplier| 0.589" in out
