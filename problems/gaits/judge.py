@@ -137,6 +137,9 @@ def judge(request: GaitRequest, model, problem: StepProblem, solution: Solution)
             x0, resim, jacobian, _ = polish_fixed_point(model, x_ocp, p, held_limit_rows(model, x_ocp),
                                                         first=first, **horizon)
             floquet, polished = floquet_multipliers(jacobian), True
+            if not resim.period > 0.0:   # the polish ended on a state at contact (frozen-code KW 5/0.6/+4.3, session 10)
+                resim, floquet = None, np.zeros(0, dtype=complex)
+                raise RuntimeError("polished to a first state already at contact (heel strike at t = 0 s)")
         else:
             # failed whatever a polish finds (its sensitivity run and chord-Newton strides were
             # 80-91 % of a failed point's judging, bench.gaits_failures): the evidence is the stride itself

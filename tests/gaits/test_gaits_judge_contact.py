@@ -18,6 +18,7 @@ import pytest
 from ocp.solve import Solution
 from ocp.stride import stride
 from problems.gaits.gait_file import read_gait
+from problems.gaits import judge as judge_module
 from problems.gaits.judge import judge
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import step_problem
@@ -67,3 +68,16 @@ def test_judge_zero_duration_iterate_has_no_speed(at_contact):
     problem = step_problem(request, model, request.intervals)
     gait = judge(request, model, problem, _solution(x_minus, p, 0.0, 0.7, False))
     assert gait.status == "failed" and np.isnan(gait.speed)
+
+
+def test_judge_fails_a_polish_that_ends_at_contact(at_contact, monkeypatch):
+    """The polish of a converged transcription that ends on a state at contact (the same
+    crash, from the polished stride, in the frozen-code KW table run of session 10)."""
+    request, model, p, x_minus = at_contact
+    stored = read_gait(GAIT)
+    at_once = stride(model, x_minus, p, t_max=3.0)
+    monkeypatch.setattr(judge_module, "polish_fixed_point", lambda *a, **k: (x_minus, at_once, np.eye(len(x_minus)), 0))
+    problem = step_problem(request, model, request.intervals)
+    gait = judge(request, model, problem, _solution(stored["x0"], p, 0.504, 0.7, True))
+    assert gait.status == "failed" and "polished to a first state already at contact" in gait.reason
+    assert gait.resim is None and gait.floquet.size == 0
