@@ -8,7 +8,10 @@ optimum and its multipliers, at most 300 IPOPT iterations and ``CAP_S`` s):
 * ``strike-release``: 5 km/h, 0.7 m from the table's +2.15 deg optimum up in slope;
 * ``bent-contact-slope``: 5 km/h, 1.0 m from the table's level bent-contact optimum up in
   slope;
-* ``bent-contact-step``: the same to +2.15 deg, then shorter steps towards 0.7 m.
+* ``bent-contact-step``: the same to +2.15 deg, then shorter steps towards 0.7 m;
+* ``strike-release-speed-0.5`` / ``-0.9``: along the +4.3 deg column, from the table's
+  slow solved optima (4 km/h 0.5 m, 3.5 km/h 0.9 m) up in speed to 7 / 6 km/h (the
+  table's 4.5-7 km/h points there all failed).
 
 Each chain stops at its first step that does not converge. Per step: IPOPT status,
 iterations, cost, controls, the controls on a bound with their bound multiplier, and per
@@ -55,6 +58,10 @@ CHAINS = {
                             (5.0, 1.0, 2.8)]),
     "bent-contact-step": ("bent-contact", (5.0, 1.0, 0.0),
                           [(5.0, 1.0, 1.1), (5.0, 1.0, 2.15), (5.0, 0.95, 2.15), (5.0, 0.9, 2.15), (5.0, 0.85, 2.15)]),
+    "strike-release-speed-0.5": ("strike-release", (4.0, 0.5, 4.3),
+                                 [(v, 0.5, 4.3) for v in (4.25, 4.5, 4.75, 5.0, 5.25, 5.5, 5.75, 6.0, 6.5, 7.0)]),
+    "strike-release-speed-0.9": ("strike-release", (3.5, 0.9, 4.3),
+                                 [(v, 0.9, 4.3) for v in (3.75, 4.0, 4.25, 4.5, 4.75, 5.0, 5.5, 6.0)]),
 }
 """Name -> (knee sequence, table point of the seed (km/h, m, deg), the steps)."""
 RELAXED = {"kK1": (-100.0, 100.0), "dK1": (-10.0, 10.0), "dTo": (-50.0, 50.0)}
@@ -171,7 +178,7 @@ def run_chain(name: str) -> list[dict]:
                    success=solution.success, iterations=solution.iterations, wall_s=time.perf_counter() - start,
                    cost=solution.cost, constraint_violation=solution.constraint_violation,
                    **_binding(request, solution, RELAXED if relaxed else {}))
-        if relaxed and solution.success:
+        if (relaxed or "speed" in name) and solution.success:
             row["judge"] = _verdict(request, problem, solution)
         rows.append(row)
         print(f"{name} {point}: {solution.status}, {solution.iterations} it, cost {solution.cost:.5g}", file=sys.stderr)
@@ -194,6 +201,11 @@ def _verdict(request: GaitRequest, problem, solution) -> dict:
                 knee_at_contact_deg=float(np.degrees(x[-1, 3] - x[-1, 4])),
                 stance_knee_max_deg=float(np.degrees(np.max(x[:, 1] - x[:, 2]))),
                 torso_lean_deg=float(-(np.degrees(np.mean(x[:, 0])) + request.slope_deg)))
+
+
+def _g(value, spec: str) -> str:
+    """``value`` formatted with ``spec``, or 'n/a' when the judge gave none."""
+    return "n/a" if value is None else format(value, spec)
 
 
 def markdown(report: dict) -> str:
@@ -219,8 +231,9 @@ def markdown(report: dict) -> str:
                               for n, b in r["controls_at_bounds"].items())
             j = r.get("judge")
             verdict = "-" if j is None else (
-                f"{j['status']}, transcription {j['transcription_error']:.2g}, knee at contact "
-                f"{j['knee_at_contact_deg']:.2f} deg, lean {j['torso_lean_deg']:.1f} deg, max mult. {j['max_floquet']:.3g}")
+                f"{j['status']}, transcription {_g(j['transcription_error'], '.2g')}, knee at contact "
+                f"{j['knee_at_contact_deg']:.2f} deg, lean {j['torso_lean_deg']:.1f} deg, max mult. "
+                f"{_g(j['max_floquet'], '.3g')}" + ("" if j["status"] == "solved" else f" ({j['reason'][:90]})"))
             lines.append(f"| {r['speed_kmh']:g} | {r['step_length_m']:g} | {r['slope_deg']:g} | {r['ipopt_status']} | "
                          f"{r['iterations']} | {r['cost']:.4g} | {pressed} | {bound} | {verdict} |")
         lines.append("")
@@ -241,9 +254,10 @@ def main(argv=None) -> int:
                                      steps=steps, loadavg=os.getloadavg(),
                                      bounds=RELAXED if name == "bent-contact-relaxed" else {})
         args.out.mkdir(parents=True, exist_ok=True)
-        for target, text in ((path, json.dumps(report, indent=2) + "\n"), (path.with_suffix(".md"), markdown(report))):
-            with atomic_path(target) as tmp:
-                tmp.write_text(text)
+        with atomic_path(path) as tmp:   # the numbers first: a report that fails to format loses nothing
+            tmp.write_text(json.dumps(report, indent=2) + "\n")
+        with atomic_path(path.with_suffix(".md")) as tmp:
+            tmp.write_text(markdown(report))
     return 0
 
 
