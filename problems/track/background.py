@@ -59,6 +59,15 @@ def gaussian_logpdf(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> np.ndar
     return out.reshape(np.broadcast_shapes(x.shape, np.shape(mean))[:-1])
 
 
+def median_over_frames(F: np.ndarray) -> np.ndarray:
+    """``np.median(F, axis=0)`` bit for bit (the middle value, or the mean of the two middle
+    values, of each pixel's K frames; no NaNs), by one sort along the frame axis: ~4x faster
+    than numpy's partition-based median along a non-contiguous axis on a (20, 576, 768, 5) stack."""
+    s = np.sort(F, axis=0)
+    k = len(F)
+    return s[k // 2] if k % 2 else (s[k // 2 - 1] + s[k // 2]) / np.asarray(2, dtype=F.dtype)
+
+
 class BackgroundModel:
     """Per-pixel mean measurement ``mean`` (h, w, 5) and one covariance ``cov`` (5, 5)."""
 
@@ -76,7 +85,7 @@ class BackgroundModel:
         if len(frames) < 3:
             raise ValueError(f"the background model needs at least 3 frames, got {len(frames)}")
         F = np.stack([features(f) for f in frames])  # (K, h, w, 5)
-        mean = np.median(F, axis=0)
+        mean = median_over_frames(F)
         # residuals of each frame to the median of the others (leave-one-out) at random
         # pixels: distributed as a new frame's residual, which a residual to a median that
         # includes the frame itself is not (too small for few frames)
@@ -85,7 +94,7 @@ class BackgroundModel:
         flat = F.reshape(K, -1, N_FEATURES)
         idx = rng.choice(flat.shape[1], min(flat.shape[1], max(max_samples // K, 1)), replace=False)
         sample = flat[:, idx].astype(np.float64)
-        r = np.concatenate([sample[k] - np.median(np.delete(sample, k, axis=0), axis=0) for k in range(K)])
+        r = np.concatenate([sample[k] - median_over_frames(np.delete(sample, k, axis=0)) for k in range(K)])
         cov = np.cov(r.T) + 1e-8 * np.eye(N_FEATURES)
         limit = stats.chi2.ppf(0.99, N_FEATURES)
         for _ in range(3):

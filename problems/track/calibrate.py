@@ -29,7 +29,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from problems.common.cli import Parser, output_problem
-from problems.track.camera import Camera, write_camera
+from problems.track.camera import MIN_DEPTH, Camera, write_camera
 
 
 @dataclass(frozen=True)
@@ -53,15 +53,37 @@ def rotation(pitch: float, roll: float) -> np.ndarray:
 def ground_camera(image_size: tuple[int, int], focal_px: float, pitch: float, roll: float,
                   height_m: float) -> Camera:
     """The camera of the module doc."""
+    K, R, t = _ground_arrays(image_size, focal_px, pitch, roll, height_m)
+    return Camera(K, np.zeros(5), R, t, image_size)
+
+
+def _ground_arrays(image_size: tuple[int, int], focal_px: float, pitch: float, roll: float,
+                   height_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """K (3, 3) px, R (3, 3), t (3,) m of ``ground_camera``."""
     w, h = image_size
     K = np.array([[focal_px, 0.0, (w - 1) / 2], [0.0, focal_px, (h - 1) / 2], [0.0, 0.0, 1.0]])
     R = rotation(pitch, roll)
-    return Camera(K, np.zeros(5), R, -R @ np.array([0.0, 0.0, height_m]), image_size)
+    return K, R, -R @ np.array([0.0, 0.0, height_m])
+
+
+def _pinhole(K: np.ndarray, R: np.ndarray, t: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``Camera.project`` of a distortion-free camera, the same arithmetic without building
+    a validated ``Camera`` (the fit's residuals call it ~10^4 times): pixels (N, 2) of world
+    points (N, 3) m, NaN behind the camera."""
+    pc = points @ R.T + t
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = np.where(pc[:, 2] >= MIN_DEPTH, pc[:, 2], np.nan)
+        x, y = pc[:, 0] / z, pc[:, 1] / z
+    return np.stack([K[0, 0] * x + K[0, 2], K[1, 1] * y + K[1, 2]], axis=-1)
 
 
 def horizon_line(camera: Camera) -> np.ndarray:
     """The ground's vanishing line (a, b, c), a x + b y + c = 0 in pixels, a^2 + b^2 = 1."""
-    line = np.linalg.inv(camera.K).T @ (camera.R @ np.array([0.0, 0.0, 1.0]))
+    return _horizon(camera.K, camera.R)
+
+
+def _horizon(K: np.ndarray, R: np.ndarray) -> np.ndarray:
+    line = np.linalg.inv(K).T @ (R @ np.array([0.0, 0.0, 1.0]))
     return line / np.hypot(line[0], line[1])
 
 
@@ -95,12 +117,12 @@ def camera_from_people(image_size: tuple[int, int], people: Sequence[Person],
 
     def residuals(x):
         pitch, roll, H, f, ground = unpack(x)
-        cam = ground_camera(image_size, f, pitch, roll, max(H, 1e-3))
+        K, R, t = _ground_arrays(image_size, f, pitch, roll, max(H, 1e-3))
         zeros = np.zeros((len(people), 1))
-        r = [(cam.project(np.hstack([ground, zeros])) - feet).ravel(),
-             (cam.project(np.hstack([ground, heights[:, None]])) - heads).ravel()]
+        r = [(_pinhole(K, R, t, np.hstack([ground, zeros])) - feet).ravel(),
+             (_pinhole(K, R, t, np.hstack([ground, heights[:, None]])) - heads).ravel()]
         if len(horizon):
-            line = horizon_line(cam)
+            line = _horizon(K, R)
             r.append(horizon @ line[:2] + line[2])
         return np.nan_to_num(np.concatenate(r), nan=1e4)
 

@@ -69,3 +69,13 @@ def test_cli(tmp_path, capsys):
         main(["--image-size", "768", "576", "--person", "1", "2", "3", "4", "--out", str(tmp_path / "x.yml")])
     assert info.value.code == 2 and "at least 2 people" in capsys.readouterr().err
     assert not (tmp_path / "x.yml").exists()
+
+
+def test_fit_residual_projection_is_camera_project_bit_for_bit():
+    from problems.track.calibrate import _ground_arrays, _pinhole
+
+    cam = ground_camera(SIZE, 812.5, math.radians(17.0), math.radians(1.3), 6.1)
+    pts = np.random.default_rng(4).uniform([-5, -3, -1], [5, 30, 3], (200, 3))  # some behind the camera
+    got, want = _pinhole(*_ground_arrays(SIZE, 812.5, math.radians(17.0), math.radians(1.3), 6.1), pts), cam.project(pts)
+    assert np.isnan(want).any() and np.array_equal(np.isnan(got), np.isnan(want))
+    assert np.array_equal(got[~np.isnan(got)], want[~np.isnan(want)])
