@@ -61,3 +61,17 @@ def planted_root(body: Body3D, q: np.ndarray, up: np.ndarray, fps: float, level:
         horizontal = horizontal - (step - (step @ up) * up)
         root[t] += horizontal
     return root
+
+
+def root_wrench(body: Body3D, q: np.ndarray, rate_hz: float, f_contact: np.ndarray,
+                gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(root force (3, T-2) N, root torque (3, T-2) N m): the physical residual wrench of
+    the poses ``q`` (T, n_q) at ``rate_hz`` with the contact forces ``f_contact``
+    (3 x Nc(T-2), N, as ``EnergyFunctions.dynamics`` maps them) and ``gravity`` (m/s^2);
+    the energy's own ``root_force`` output is the whitened one with the distributed
+    contact model (:mod:`problems.smooth.forces`)."""
+    T = len(q)
+    v, vdot = forward_differences(q, 1.0 / rate_hz, PoseLayout.of(body))
+    _, rf, rt = body.inverse_dynamics.map(T - 2)(q[:-2].T, v[:T - 2].T, vdot[:T - 2].T,
+                                                 f_contact, np.asarray(gravity, float))
+    return np.asarray(rf), np.asarray(rt)
