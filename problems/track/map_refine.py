@@ -23,6 +23,10 @@ within ``pose_fit3d.LOWER``..``UPPER``) to
                                                                     (out-of-plane, ankles) near 0
                                                                     (``pose_fit3d``'s pull of its
                                                                     keypoint fits, 0.15 rad),
+  + 1/2 sum_single-support frames |lateral(stance ankle) / BALANCE_SD|^2
+                                                                    lateral balance: the stance
+                                                                    foot under the body
+                                                                    (``single_support``),
 
 by Levenberg-Marquardt on the whole path at once (iteratively reweighted: each step is
 Gauss-Newton with the Student-t's weights (nu + 2) / (nu + |e|^2) at the current path, the
@@ -31,6 +35,17 @@ equations solved sparse), each step accepted only if the objective decreases. Th
 is the body fitted to the MAP joints frame by frame (``pose_fit3d.fit_frames``); the
 walker bodies' torso yaw is the one thing that parameterisation lacks (0.4 mm on the
 walk). Kinematic and walker priors alike: it uses the MAP joints only.
+
+Lateral balance (not in the thesis). A side view does not see how far each foot is from the
+body's sagittal plane (it is depth along the ray), and without a term for it the refined
+feet kept the body's hip width on every frame (walk, AW, 300 particles, seed 0: the stance
+ankle 78 mm lateral of the pelvis, the truth's 30 +- 15 mm (OpenSim walk ~45 mm): a walker's
+stance foot is under its centre of mass, not under its hip). In the frontal plane a body in
+single support is an inverted pendulum on its stance foot, lateral acceleration g / h x
+(offset of the mass from the foot): human lateral sway (+-2-3 cm at the stride frequency)
+needs offsets of a few cm only. So on frames of single support (``single_support``: found in
+the MAP joints) the stance ankle's horizontal offset from the pelvis, across the heading, is
+pulled towards 0 with sd ``BALANCE_SD``.
 """
 
 from __future__ import annotations
@@ -60,6 +75,27 @@ ACCEL = (0.005, 0.01, 0.05)
 ~100-200 rad/s^2 briefly: the term smooths noise, it does not flatten the gait). Twice as
 loose / tight (without the weak DOFs' pull; walk, OpenSim, turning rel mm; 42.5, 31.8, 47.3 at
 these): 43.3 / 45.3, 31.4 / 34.9, 47.7 / 49.6."""
+
+BALANCE_SD = 0.05
+"""sd (m) of the stance ankle's lateral offset from the pelvis in single support (module doc).
+Measured on the filters' MAP paths of results/track/ead8048 (300 particles, seed 0; each
+refined again, interactive), rel mm AW walk / OpenSim / turning, kinematic the same, at
+None / 0.02 / 0.03 / 0.05 / 0.08 / 0.12 m: AW 42.1 / 35.7 / 35.1 / 34.4 / 35.5 / 37.6, 31.2 /
+36.0 / 34.3 / 31.8 / 30.4 / 30.4, 45.3 / 38.7 / 38.1 / 37.8 / 39.1 / 41.2; kinematic 43.8 / 37.3
+/ 36.8 / 36.3 / 37.4 / 39.5, 39.7 / 35.7 / 34.0 / 31.3 / 32.3 / 35.4, 45.2 / 39.3 / 38.9 / 38.5 /
+39.4 / 41.2. The walk AW's feet (ankle, heel, mtp, toe) 57.5 -> 41.4 mm, its absolute error
+46.9 -> 45.2. With the truth's contacts instead of ``single_support`` (sd 0.03, across the hip line): 34.3; a stance
+sole on the ground (sd 3 cm) and not sliding (0.1 m/s) with the truth's contacts, without
+this term: 42.1 -> 41.1 (the feet's depth error is their lateral placement, not scatter
+within a stance: the refined stance ankle's depth error has sd 5-20 mm within a stance)."""
+
+STANCE_SPEED_M_S, STANCE_RISE_M = 1.2, 0.05
+"""``single_support``: a stance foot's sole points move horizontally slower than this (m/s) and
+its lowest one is within this (m) of the lower foot's. On the eight MAP paths of
+results/track/ead8048 (seed 0; the truth's single support: a foot's lowest sole point within 3
+cm of its lowest and slower than 0.3 m/s, the other not) it finds 144-160 frames of single
+support on the 191-frame clips (truth 159; the wrong foot on 0-6 of them), 44-60 on the OpenSim
+walk's 73 (truth 68, wrong foot 0)."""
 
 MAX_ITERATIONS = 60
 """Levenberg-Marquardt steps at most (the walk's 191 frames: 7, < 1 s; without the pull of
@@ -115,20 +151,51 @@ def accel_sd(fps: float, accel: Sequence[float] = ACCEL) -> np.ndarray:
     return s * (30.0 / fps) ** 2
 
 
+def single_support(joints: np.ndarray, fps: float, speed_m_s: float = STANCE_SPEED_M_S,
+                   rise_m: float = STANCE_RISE_M) -> np.ndarray:
+    """(T, 2) bool [left, right]: that foot is the only stance foot of ``joints`` (T, 18, 3) m
+    (world, z up) on that frame. A foot stands when the mean of its sole points (heel, mtp,
+    toe) moves horizontally slower than ``speed_m_s`` (central differences at ``fps`` Hz) and
+    its lowest sole point is within ``rise_m`` of the lower foot's; single support: one foot
+    stands, the other does not."""
+    joints = np.asarray(joints, dtype=float)
+    soles = [[JOINT_NAMES.index(f"{side}_{part}") for part in ("heel", "mtp", "toe")] for side in "lr"]
+    low = np.stack([joints[:, s, 2].min(axis=1) for s in soles], axis=1)
+    if len(joints) < 2:
+        return np.zeros((len(joints), 2), dtype=bool)
+    speed = np.stack([np.linalg.norm(np.gradient(joints[:, s, :2].mean(axis=1), axis=0), axis=1) * fps
+                      for s in soles], axis=1)
+    stands = (speed < speed_m_s) & (low <= low.min(axis=1, keepdims=True) + rise_m)
+    return stands & ~stands[:, ::-1]
+
+
+def _lateral(rows: np.ndarray, X: np.ndarray, single: np.ndarray) -> np.ndarray:
+    """(T, m, 2) horizontal offset (m) of each ankle from the pelvis across the heading of
+    parameter rows (T, m, N_PARAMS) with joints X (T, m, 18, 3), 0 where that foot is not
+    the single stance foot (``single`` (T, 2))."""
+    left = np.stack([-np.sin(rows[..., 3]), np.cos(rows[..., 3])], axis=-1)
+    ankles = X[:, :, [JOINT_NAMES.index("l_ankle"), JOINT_NAMES.index("r_ankle")], :2] - X[:, :, :1, :2]
+    return np.where(single[:, None], np.einsum("tmkc,tmc->tmk", ankles, left), 0.0)
+
+
 def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float, near_m: float = NEAR_M,
                 accel: Sequence[float] = ACCEL, max_iterations: int = MAX_ITERATIONS,
-                start: np.ndarray | None = None, rest_sd: float = KEYPOINT_FIT_PRIOR_SD) -> Refined:
+                start: np.ndarray | None = None, rest_sd: float = KEYPOINT_FIT_PRIOR_SD,
+                balance_sd: float | None = BALANCE_SD, single: np.ndarray | None = None) -> Refined:
     """The path (module doc) refined from the MAP ``joints`` (T, 18, 3) m (``JOINT_NAMES``
     order, the first T frames of ``likelihood``, a ``KeypointLikelihood``) with the body
     ``dims``; ``start``: parameters (T, N_PARAMS) to start from instead of the fit to
-    ``joints``; ``rest_sd`` (rad): the out-of-plane DOFs' pull towards 0."""
+    ``joints``; ``rest_sd`` (rad): the out-of-plane DOFs' pull towards 0; ``balance_sd`` (m):
+    the lateral balance term's sd (None: no such term), on the frames of ``single`` (T, 2) bool
+    [left, right] (default ``single_support(joints, fps)``)."""
     joints = np.asarray(joints, dtype=float)
     T, n = len(joints), N_PARAMS
     if joints.shape[1:] != (len(JOINT_NAMES), 3):
         raise ValueError(f"joints must be (T, {len(JOINT_NAMES)}, 3) in JOINT_NAMES order, got {joints.shape}")
-    if not near_m > 0:
-        raise ValueError(f"near_m must be > 0, got {near_m}")
+    if not near_m > 0 or not (balance_sd is None or balance_sd > 0):
+        raise ValueError(f"near_m and balance_sd must be > 0, got {near_m}, {balance_sd}")
     keypoints, nu = _Keypoints(likelihood, T), float(likelihood.dof)
+    single = single_support(joints, fps) if single is None else np.asarray(single, dtype=bool).reshape(T, 2)
     P = fit_frames(joints, JOINT_NAMES, dims).params if start is None else np.array(start, dtype=float)
     P = np.clip(P, LOWER + 1e-9, UPPER - 1e-9)
     if T < 3:
@@ -141,7 +208,10 @@ def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float
     def terms(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # rows (T, m, n): keypoints, near
         X = joints_of(rows.reshape(-1, n), dims).reshape(T, rows.shape[1], -1, 3)
         near = ((X - joints[:, None]) / near_m).reshape(T, rows.shape[1], -1)
-        return keypoints.whitened(X), np.concatenate([near, rows[:, :, WEAK_PARAMS] / rest_sd], axis=2)
+        pulls = [near, rows[:, :, WEAK_PARAMS] / rest_sd]
+        if balance_sd is not None:
+            pulls.append(_lateral(rows, X, single) / balance_sd)
+        return keypoints.whitened(X), np.concatenate(pulls, axis=2)
 
     def objective(P: np.ndarray) -> float:
         e, near = terms(P[:, None])

@@ -1,7 +1,9 @@
 """The MAP-path refinement (``map_refine``): on noise-free keypoints of the tracker's own body
 it removes a leg-angle bias of the MAP (in the image plane of a side view), keeps a correct
 path where it is, stays at the MAP when held tightly to it, and only ever lowers its
-objective; other likelihoods are not refined."""
+objective; other likelihoods are not refined. Its lateral balance term puts a stance foot
+under the body where a side view cannot tell (the walk of these tests keeps its feet a hip
+width apart on every frame, not a walker's gait: the other tests run without that term)."""
 
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ import pytest
 
 from problems.mocap.motion import Motion
 from problems.track.likelihood_keypoints import KeypointLikelihood
-from problems.track.map_refine import refine_path, refined_path
+from problems.track.map_refine import refine_path, refined_path, single_support
 from problems.track.pose_fit3d import N_PARAMS, PARAM_NAMES, joints_of
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
 from problems.track.render import default_camera, render_keypoints
@@ -51,7 +53,7 @@ def test_removes_a_leg_angle_bias_of_the_map(scene) -> None:
     biased[:, [COL["l_leg"], COL["r_leg"]]] += 0.15  # both thighs 8.6 deg forward
     biased[:, [COL["l_knee"], COL["r_knee"]]] -= 0.1
     start = _error_mm(joints_of(biased, DIMS), joints)
-    out = refine_path(joints_of(biased, DIMS), likelihood, DIMS, FPS)
+    out = refine_path(joints_of(biased, DIMS), likelihood, DIMS, FPS, balance_sd=None)
     assert start > 40.0
     assert _error_mm(out.joints, joints) < 5.0, (start, _error_mm(out.joints, joints))  # 87.6 -> 1.4 mm
     assert out.steps > 0 and all(np.diff(out.objective) < 0)
@@ -59,12 +61,12 @@ def test_removes_a_leg_angle_bias_of_the_map(scene) -> None:
 
 def test_a_correct_path_stays_and_a_tight_pull_keeps_the_map(scene) -> None:
     truth, joints, likelihood = scene
-    kept = refine_path(joints, likelihood, DIMS, FPS, start=truth)
+    kept = refine_path(joints, likelihood, DIMS, FPS, start=truth, balance_sd=None)
     assert _error_mm(kept.joints, joints) < 1.0
     biased = truth.copy()
     biased[:, COL["l_leg"]] += 0.15
     map_joints = joints_of(biased, DIMS)
-    held = refine_path(map_joints, likelihood, DIMS, FPS, near_m=1e-4, start=biased)
+    held = refine_path(map_joints, likelihood, DIMS, FPS, near_m=1e-4, start=biased, balance_sd=None)
     assert _error_mm(held.joints, map_joints) < 1.0
 
 
@@ -81,3 +83,54 @@ def test_only_keypoint_likelihoods_are_refined(scene) -> None:
     assert refined_path(Prior(), likelihood, joints).shape == joints.shape
     with pytest.raises(ValueError):
         refine_path(joints[:, :5], likelihood, DIMS, FPS)
+
+
+def _feet(left_x: np.ndarray, left_z: np.ndarray, right_x: np.ndarray, right_z: np.ndarray) -> np.ndarray:
+    """(T, 18, 3) joints whose soles (heel, mtp, toe) are at the given x, z (m) per frame."""
+    joints = np.zeros((len(left_x), len(JOINT_NAMES), 3))
+    for side, x, z in (("l", left_x, left_z), ("r", right_x, right_z)):
+        for part, dx in (("heel", -0.05), ("mtp", 0.1), ("toe", 0.15)):
+            k = JOINT_NAMES.index(f"{side}_{part}")
+            joints[:, k, 0], joints[:, k, 2] = x + dx, z
+    return joints
+
+
+def test_single_support_is_one_still_lowest_foot() -> None:
+    t = np.arange(10)
+    right_x = 0.05 * np.minimum(t, 4)  # 1.5 m/s at 30 Hz, still from frame 4
+    right_z = np.where(t < 5, 0.1, 0.0)  # in the air, then down: double support
+    single = single_support(_feet(np.zeros(10), np.zeros(10), right_x, right_z), FPS)
+    assert single[:5, 0].all() and not single[5:].any() and not single[:, 1].any()
+    moving = single_support(_feet(0.05 * t, np.zeros(10), 0.05 * t, np.zeros(10)), FPS)  # both feet at 1.5 m/s
+    assert not moving.any()
+
+
+def test_balance_puts_the_stance_foot_under_the_body(scene) -> None:
+    """A side view does not see the stance foot's lateral placement: the truth's left leg is
+    adducted (ankle under the pelvis), the MAP's is not (ankle a hip width out), and both
+    project alike. The balance term brings the refined stance ankle under the pelvis; without
+    it the refinement keeps the MAP's placement."""
+    truth = _walk_params()
+    truth[:, COL["l_hip_front"]] = -0.1  # adducted: the stance foot under the pelvis
+    joints = joints_of(truth, DIMS)
+    motion = Motion(fps=FPS, up=np.array([0.0, 0.0, 1.0]), source="test", names=JOINT_NAMES, positions=joints)
+    camera = default_camera(motion, margin_m=3.7)  # 8 m away, as the evaluation's walk (7.8 m)
+    kp = render_keypoints(motion, camera, np.random.default_rng(0), noise_px=2.0, dropout=0.0)
+    likelihood = KeypointLikelihood([(kp, camera)])
+    map_params = truth.copy()
+    map_params[:, COL["l_hip_front"]] = 0.0
+    single = np.zeros((T, 2), dtype=bool)
+    single[:, 0] = True
+    ankle = JOINT_NAMES.index("l_ankle")
+
+    def lateral(j: np.ndarray) -> np.ndarray:  # the left ankle's offset from the pelvis along world y (m)
+        return j[:, ankle, 1] - j[:, 0, 1]
+
+    map_joints = joints_of(map_params, DIMS)
+    kept = refine_path(map_joints, likelihood, DIMS, FPS, start=map_params, balance_sd=None)
+    balanced = refine_path(map_joints, likelihood, DIMS, FPS, start=map_params, single=single)
+    gap = lambda j: float(np.mean(np.abs(lateral(j) - lateral(joints))) * 1000)  # noqa: E731
+    assert gap(map_joints) > 60.0
+    assert gap(kept.joints) > 0.8 * gap(map_joints)  # measured 80.0 -> 72.9 mm
+    assert gap(balanced.joints) < 0.3 * gap(kept.joints), (gap(map_joints), gap(kept.joints), gap(balanced.joints))
+    assert np.all(np.abs(lateral(balanced.joints)) < np.abs(lateral(kept.joints)))  # 18.0 mm from the truth's
