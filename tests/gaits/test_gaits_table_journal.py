@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import functools
+import re
 import time
 
 import numpy as np
@@ -52,7 +53,8 @@ def test_the_journal_notes_each_candidates_start_and_outcome(monkeypatch, tmp_pa
     warm = pack_payload(NEIGHBOUR, [_solution(0.05, True)])
     row, _ = solve_point(TableConfig("kneed", "radau5", 54, THESIS, max_point_s=120.0), POINT, warm, str(journal))
     lines = journal.read_text().splitlines()
-    assert lines[0] == "strike-release warm from (5 km/h, 0.7 m, 2.15 deg): started, wall cap 60 s"
+    # (half of the 120-s budget; 59 s when the machine is loaded enough that a second passed)
+    assert re.fullmatch(r"strike-release warm from \(5 km/h, 0.7 m, 2.15 deg\): started, wall cap (59|60) s", lines[0])
     assert lines[1].startswith("strike-release warm from (5 km/h, 0.7 m, 2.15 deg): failed (NLP not solved)")
     assert lines[2].startswith("bent-contact cold: started") and lines[3].startswith("bent-contact cold: solved")
     assert len(lines) == 4

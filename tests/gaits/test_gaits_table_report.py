@@ -10,7 +10,6 @@ from __future__ import annotations
 import csv
 import json
 import re
-import time
 from importlib import metadata
 
 import numpy as np
@@ -22,16 +21,10 @@ from problems.gaits.latex import latex_table
 from problems.gaits.stored import read_table
 from problems.gaits.walkers import walker_task
 
-ARGS = ["--model", "anthropomorphic", "--speeds", "4:5:2", "--step-lengths", "0.6:0.7:2", "--nodes", "20",
-        "--workers", "1", "--no-progress"]
-
-
 @pytest.fixture(scope="module")
-def solved_table(tmp_path_factory):
-    out = tmp_path_factory.mktemp("aw")
-    start = time.perf_counter()
-    assert table.main(ARGS + ["--out", str(out)]) == 0
-    return out, time.perf_counter() - start
+def solved_table(aw_small_table):
+    """The session's small AW table (tests/gaits/conftest.py)."""
+    return aw_small_table
 
 
 def rows(path):
@@ -65,10 +58,10 @@ def test_every_row_records_its_settings_and_the_command_time(solved_table):
 @pytest.mark.parametrize("change,setting", [(["--nodes", "30"], "intervals"),
                                             (["--method", "trapezoidal"], "method"),
                                             (["--max-iter", "50"], "max_iter")])
-def test_resume_with_other_settings_is_refused(solved_table, capsys, change, setting):
+def test_resume_with_other_settings_is_refused(solved_table, aw_small_table_args, capsys, change, setting):
     out, _ = solved_table
     before = (out / "table.csv").read_bytes()
-    args = [a for a in ARGS] + ["--out", str(out)]
+    args = aw_small_table_args + ["--out", str(out)]
     if change[0] in args:
         i = args.index(change[0])
         args[i + 1] = change[1]

@@ -11,24 +11,20 @@ import h5py
 import numpy as np
 import pytest
 
-from problems.gaits import cyclic, table
-from problems.gaits.candidates import find_gait
+from problems.gaits import cyclic
 from problems.gaits.gait_file import read_gait, write_gait
 from problems.gaits.plots import plot_gait
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import step_problem
-from problems.gaits.stored import nearest_start
+from problems.gaits.stored import nearest_start, read_table, stored_gait, table_config
 
 AW = ["--model", "anthropomorphic", "--nodes", "20"]
 
 
 @pytest.fixture(scope="module")
-def small_table(tmp_path_factory):
-    out = tmp_path_factory.mktemp("aw_table")
-    code = table.main(AW + ["--speeds", "4:5:2", "--step-lengths", "0.6:0.7:2", "--workers", "1",
-                            "--no-progress", "--no-report", "--out", str(out)])
-    assert code == 0
-    return out / "table.csv"
+def small_table(aw_small_table):
+    """table.csv of the session's small AW table (4-5 km/h x 0.6-0.7 m, 20 intervals; tests/gaits/conftest.py)."""
+    return aw_small_table[0] / "table.csv"
 
 
 @pytest.mark.slow
@@ -111,13 +107,17 @@ def test_payload_multipliers_round_trip():
 
 
 @pytest.mark.slow
-def test_failed_gait_on_another_mesh_is_drawn_and_written(tmp_path):
+def test_failed_gait_on_another_mesh_is_drawn_and_written(small_table, tmp_path):
     """A failed cold search returns its coarse-mesh solution with the fine problem (the
     Kneed Walker's 40-interval first stage); drawing used the problem's times and indexed
-    past the solution's states. Reproduced on the AW: a 20-interval solution judged as the
-    gait of a 30-interval problem."""
-    request = GaitRequest(model="anthropomorphic", speed_kmh=4.5, step_length=0.65, nodes=20)
-    gait = find_gait(request)
+    past the solution's states. Reproduced on the AW: a 20-interval solution (the small
+    table's stored optimum at 4 km/h, 0.6 m, re-judged without a solve) judged as the gait
+    of a 30-interval problem."""
+    rows = read_table(small_table)
+    k = int(np.flatnonzero((rows["speed_kmh"] == 4.0) & (rows["step_length_m"] == 0.6))[0])
+    gait = stored_gait(small_table.parent / "table.warm", rows, k, table_config(rows, "anthropomorphic", k))
+    assert gait is not None and gait.status == "solved", gait and gait.reason
+    request = gait.request
     fine = dataclasses.replace(request, nodes=30)
     failed = dataclasses.replace(gait, status="failed", reason="test: solution on the coarse mesh",
                                  problem=step_problem(fine, fine.build_model(), 30))
