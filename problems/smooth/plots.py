@@ -153,8 +153,9 @@ def _torques(result: SmoothResult, path: Path) -> tuple[Path, Path]:
     names = list(result.torque_names)
     cols = 4
     rows = -(-len(names) // cols)
-    fig, axes = subplots(rows, cols, figsize=(12, 1.7 * rows + 0.5), sharex=True, squeeze=False,
-                         constrained_layout=True)
+    # fixed margins: the constrained layout of 24 panels took half of this figure's time
+    fig, axes = subplots(rows, cols, figsize=(12, 1.7 * rows + 0.5), sharex=True, squeeze=False)
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.06, top=0.93, wspace=0.35, hspace=0.45)
     tau = np.asarray(result.joint_torques)
     for i, ax in enumerate(axes.flat):
         if i >= len(names):

@@ -6,6 +6,7 @@ from the clean clip checks that plots, video and scoring take what the contract 
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import sys
 
@@ -40,6 +41,31 @@ def _stand_in(motion, rate=120.0) -> SmoothResult:
                         torque_names=tuple(f"tau{i}" for i in range(23)), root_force=np.zeros((T, 3)),
                         root_torque=np.zeros((T, 3)), energy={"data": 1.0}, status="solved", reason="",
                         iterations=1, mass_kg=motion.subject.mass_kg)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def shared_fits():
+    """Each kinematic fit the evaluation asks for is computed once in this module: its runs
+    below fit the same tracks of the OpenSim clips (clean, start, a baseline's output) again
+    (the evaluation's only cost here). ``fit_motion`` is deterministic in the track (positions,
+    confidence, names, rate, up, subject, pelvis-relative flag) and its options, the key."""
+    from problems.smooth import metrics
+
+    real, cache = metrics.fit_motion, {}
+
+    def fit(motion, **options):
+        arrays = b"".join(np.ascontiguousarray(a).tobytes() for a in (motion.positions, motion.confidence)
+                          if a is not None)
+        key = (hashlib.sha256(arrays).hexdigest(), motion.confidence is None, tuple(motion.names), motion.fps,
+               tuple(np.asarray(motion.up, float)), repr(motion.subject), motion.root_relative,
+               repr(sorted(options.items())))
+        if key not in cache:
+            cache[key] = real(motion, **options)
+        return cache[key]
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(metrics, "fit_motion", fit)
+        yield cache
 
 
 @pytest.fixture(scope="module")
@@ -94,10 +120,10 @@ def test_baselines_only_run_writes_every_output_and_resumes(tmp_path, capsys):
     assert "butterworth" in capsys.readouterr().out
     # a second run skips both clips; one more method is computed alone, the rest kept
     before = (out / "metrics.csv").read_text()
-    assert evaluation.main(args) == 0
+    assert evaluation.main(args + ["--no-plots"]) == 0
     assert capsys.readouterr().err.count("skipped") == 2
     assert (out / "metrics.csv").read_text() == before
-    assert evaluation.main(args[:3] + ["gcv_spline"] + args[4:] + ["--variants", "global"]) == 0
+    assert evaluation.main(args[:3] + ["gcv_spline"] + args[4:] + ["--variants", "global", "--no-plots"]) == 0
     err = capsys.readouterr().err
     assert "gcv_spline" in err and "opensim_gait2354_walk-relative" not in err
     rows2 = [r for r in csv.DictReader((out / "metrics.csv").open()) if r["status"] != "not run"]
