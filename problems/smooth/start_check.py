@@ -112,8 +112,9 @@ def relative_lines(motion: Motion) -> list[str]:
     if motion.reference_grf is not None:
         plates = sum(np.nan_to_num(np.asarray(g["force"])) @ up for g in motion.reference_grf.values())
         need = (plates - clean.body.total_mass * G)[:-2]
-        lines.append(f"  plates: total - weight RMS {np.sqrt(np.mean(need ** 2)):.0f} N; clean fit's m a_com against it: "
-                     f"r {np.corrcoef(ma_ref, need)[0, 1]:.2f}, RMS difference {np.sqrt(np.mean((ma_ref - need) ** 2)):.0f} N")
+        lines.append(f"  plates: total - weight RMS {np.sqrt(np.mean(need ** 2)):.0f} N; the clean fit's m a_com "
+                     f"against it: r {np.corrcoef(ma_ref, need)[0, 1]:.2f}, RMS difference "
+                     f"{np.sqrt(np.mean((ma_ref - need) ** 2)):.0f} N")
     for level in LEVELS:
         q = noisy.q.copy()
         q[:, 0:3] = planted_root(noisy.body, q, up, motion.fps, level=level)
@@ -140,7 +141,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     from problems.smooth.corpus import CLEAN_CLIPS, DATA_DIR, VARIANTS, build_clip
     parser = Parser(prog="python -m problems.smooth.start_check", description=__doc__.splitlines()[0])
     parser.add_argument("--case", required=True, help="corpus case, e.g. deepmimic_jump-global")
-    parser.add_argument("--seeds", default="", help="comma-separated corpus seeds (world-frame case): the start plane of each")
+    parser.add_argument("--seeds", default="",
+                        help="comma-separated corpus seeds (world-frame case): the start plane of each")
     args = parser.parse_args(argv)
     name, _, variant = args.case.rpartition("-")
     if name not in CLEAN_CLIPS or variant not in VARIANTS:
@@ -153,8 +155,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--seeds takes integers >= 0, on a -global case")
     clean = read_motion(DATA_DIR / f"{name}.h5")
     motion = build_clip(clean, name, variant, 0).motion
-    print(f"{args.case} (seed 0, {motion.n_frames} frames at {motion.fps:g} Hz): the smoother's start against the clean clip",
-          flush=True)
+    print(f"{args.case} (seed 0, {motion.n_frames} frames at {motion.fps:g} Hz): the smoother's start against "
+          "the clean clip", flush=True)
     for line in (relative_lines(motion) if motion.root_relative else world_lines(motion)):
         print(line, flush=True)
     for line in seed_lines(clean, name, variant, seeds):
