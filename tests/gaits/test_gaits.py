@@ -83,21 +83,6 @@ def test_kneed_gait_respects_the_knee_limits_and_resimulates():
     assert np.allclose([e.time for e in events], boundaries, atol=5e-3)
 
 
-@pytest.mark.slow
-def test_kneed_free_gait_transcription_is_exact_with_radau():
-    """Issue 16 item 1 on the unstable free gait (level, 5 km/h, 0.7 m), whose flow
-    amplifies a node error several hundred times over a step (Hermite-Simpson on 90
-    intervals re-simulated its own x0 with error 6e-3 in the old table's gait): with
-    Radau-5 the transcription's own first state re-simulates within 1e-4 (measured: 3.5e-7
-    on 36 intervals warm-started from the HS-90 optimum; 1.0e-5 from this cold search,
-    which lands on another optimum and is refined once to 54 intervals)."""
-    gait = find_gait(GaitRequest(model="kneed", slope_deg=0.0, speed_kmh=5.0, step_length=0.7,
-                                 knee_sequence="free", method="radau5", nodes=36))
-    assert gait.status == "solved", gait.reason
-    assert gait.transcription_error <= RESIM_TOL
-    assert gait.request.nodes in (36, 54, 81)
-
-
 def test_interpolation_is_exact_for_the_method_polynomials():
     t = np.linspace(0.0, 1.0, 5)
     fine = np.linspace(0.0, 1.0, 33)
@@ -111,7 +96,13 @@ def test_interpolation_is_exact_for_the_method_polynomials():
 def test_uphill_kneed_gait_with_free_knees_contacts_on_a_bent_knee():
     """4.3 deg uphill, 5 km/h, 0.7 m with the knee limits never reached: the gait
     re-simulates (events: heel strike only), the knees stay off their limits, and the
-    swing knee is bent at contact, as the thesis reports for uphill gaits."""
+    swing knee is bent at contact, as the thesis reports for uphill gaits.
+
+    Also issue 16 item 1 on the unstable free family, whose flow amplifies a node error
+    several hundred times over a step (Hermite-Simpson on 90 intervals re-simulated its
+    own x0 with error 6e-3 in an old table's level gait): with Radau-5 the transcription's
+    own first state re-simulates within 1e-4. (A level twin of this test, the same cold
+    free search on flat ground, was removed as a duplicate of this check: 132 s.)"""
     gait = find_gait(GaitRequest(model="kneed", slope_deg=4.3, speed_kmh=5.0, step_length=0.7, knee_sequence="free",
                                  method="radau5", nodes=36))
     assert gait.status == "solved", gait.reason

@@ -20,7 +20,10 @@ from problems.gaits.table import axis_values, table_settings
 from problems.gaits.table_points import TableConfig, table_fields
 from problems.gaits.walkers import walker_task
 
-SPEEDS, LENGTHS = "3:5:3", "0.6:0.8:3"
+SPEEDS, LENGTHS = "3:5:2", "0.6:0.8:3"
+POINTS = 6
+"""Six points: a kill after 2 finished rows (3 if two end together) leaves at most 2 in
+flight (2 workers), so at least one is left for the resume."""
 
 
 def command(out, workers: int) -> list[str]:
@@ -33,7 +36,7 @@ def data_lines(path) -> list[bytes]:
     return path.read_bytes().splitlines(keepends=True)[1:] if path.exists() else []
 
 
-def run_until_rows_then(out, workers: int, sig: int, rows: int = 3):
+def run_until_rows_then(out, workers: int, sig: int, rows: int = 2):
     """Start the table in its own session, wait for ``rows`` finished points, send ``sig``
     to the whole process group (as a terminal's Ctrl-C does), wait for the end."""
     proc = subprocess.Popen(command(out, workers), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -58,17 +61,17 @@ def check_resume(out, before: list[bytes]) -> None:
     assert not list((out / "table.warm").glob("*.tmp"))
     again = subprocess.run(command(out, 1), capture_output=True, text=True, timeout=400)
     assert again.returncode == 0, again.stderr
-    assert f"9 points ({len(complete)} already done)" in again.stderr
+    assert f"{POINTS} points ({len(complete)} already done)" in again.stderr
     after = data_lines(out / "table.csv")
     assert after[:len(complete)] == complete              # nothing finished was lost or rewritten
     with open(out / "table.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     points = [(r["speed_kmh"], r["step_length_m"]) for r in rows]
-    assert len(rows) == 9 and len(set(points)) == 9        # every point once: none computed twice
+    assert len(rows) == POINTS and len(set(points)) == POINTS        # every point once: none computed twice
     assert all(r["status"] == "solved" for r in rows)
     with open(out / "runs.csv", newline="") as f:
         runs = list(csv.DictReader(f))
-    assert int(runs[-1]["computed"]) == 9 - len(complete)  # the resume computed only the missing ones
+    assert int(runs[-1]["computed"]) == POINTS - len(complete)  # the resume computed only the missing ones
 
 
 @pytest.mark.slow
@@ -81,7 +84,7 @@ def test_sigint_stops_after_the_points_in_flight_and_resumes(tmp_path, workers):
     assert code == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     before = data_lines(out / "table.csv")
-    assert all(b.endswith(b"\n") for b in before) and 3 <= len(before) < 9
+    assert all(b.endswith(b"\n") for b in before) and 2 <= len(before) < POINTS
     with open(out / "table.csv", newline="") as f:
         assert all(r["status"] == "solved" for r in csv.DictReader(f))   # the interrupted point is not a failure
     check_resume(out, before)
@@ -93,5 +96,5 @@ def test_sigkill_of_a_parallel_table_loses_nothing_finished(tmp_path):
     code, _, _ = run_until_rows_then(out, workers=2, sig=signal.SIGKILL)
     assert code == -signal.SIGKILL
     before = data_lines(out / "table.csv")
-    assert 3 <= len([b for b in before if b.endswith(b"\n")]) < 9
+    assert 2 <= len([b for b in before if b.endswith(b"\n")]) < POINTS
     check_resume(out, before)

@@ -113,13 +113,22 @@ def test_stiffer_stance_knee_spring_stabilises_the_knee_mode(free_cycle):
 
 @pytest.mark.slow
 def test_most_stable_gait_within_budget_is_within_budget_and_no_less_stable():
-    """A short search (2 inner solves over kTo, Radau-5 on 36 intervals, knee sequence
-    free: measured 2 min on the loaded machine): the result is solved, costs at most
-    (1 + b) times the optimum and its max |multiplier| is at most the optimum's; the
-    optimum is the first trial and a trial over budget is marked so."""
-    request = GaitRequest(model="kneed", speed_kmh=5.0, step_length=0.7, knee_sequence="free", nodes=36,
-                          method="radau5")
-    result = most_stable_within_budget(request, budget=0.2, gains=("kTo",), evaluations=2)
+    """A short search (2 inner solves over kTo, knee sequence free, 5 km/h 0.7 m +4.3 deg,
+    Radau-5 on 54 intervals) from the committed free-family table's stored optimum
+    (``table_start``, as the CLI starts; a cold start of the optimum cost 2 of the 4 min
+    this test took): the result is solved, costs at most (1 + b) times the optimum and its
+    max |multiplier| is at most the optimum's; the optimum is the first trial and a trial
+    over budget is marked so."""
+    from pathlib import Path
+
+    from problems.gaits.stable_search import table_start
+
+    free_table = Path(__file__).resolve().parents[2] / "results" / "gaits" / "kneed_free" / "table.csv"
+    request = GaitRequest(model="kneed", slope_deg=4.3, speed_kmh=5.0, step_length=0.7, knee_sequence="free",
+                          nodes=54, method="radau5")
+    text, start = table_start(str(free_table), request)
+    assert start is not None, text
+    result = most_stable_within_budget(request, budget=0.2, gains=("kTo",), evaluations=2, start=start)
     assert result.best.status == "solved"
     assert result.best.solution.cost <= 1.2 * result.optimum.solution.cost * (1 + 1e-9)
     assert max_multiplier(result.best) <= max_multiplier(result.optimum)
