@@ -50,6 +50,13 @@ def free_cycle():
     return model, x, p
 
 
+@pytest.fixture(scope="module")
+def free_modes(free_cycle):
+    """The stride-map modes of the free cycle (shared by the two tests that read them)."""
+    model, x, p = free_cycle
+    return stride_modes(model, x, p, **HORIZON)
+
+
 def test_sensitivity_jacobian_matches_central_differences_on_garcias_walker(garcia_cycle):
     """Two methods, one stride-map Jacobian: the variational equation with the heel-strike
     saltation matrix against central differences of 8 re-simulations; both give Garcia's
@@ -80,13 +87,12 @@ def test_central_differences_converge_to_the_sensitivity_jacobian_on_a_kneed_gai
 
 
 @pytest.mark.slow
-def test_the_balanced_stance_knee_is_what_grows(free_cycle):
+def test_the_balanced_stance_knee_is_what_grows(free_cycle, free_modes):
     """Every unstable mode of the efficient 'free' gait is, just before heel strike, mostly
     stance-knee flexion (> 60 % of the squared norm in joint coordinates); just after
     heel strike (legs relabelled) it is the new swing knee, the same physical knee."""
     model, x, p = free_cycle
-    modes = stride_modes(model, x, p, **HORIZON)
-    unstable = [m for m in modes if abs(m.multiplier) > 1.0]
+    unstable = [m for m in free_modes if abs(m.multiplier) > 1.0]
     assert abs(unstable[0].multiplier) > 100 and len(unstable) >= 3
     stance_knee, swing_knee = 2, 4
     for mode in unstable:
@@ -96,7 +102,7 @@ def test_the_balanced_stance_knee_is_what_grows(free_cycle):
 
 
 @pytest.mark.slow
-def test_stiffer_stance_knee_spring_stabilises_the_knee_mode(free_cycle):
+def test_stiffer_stance_knee_spring_stabilises_the_knee_mode(free_cycle, free_modes):
     """Raising kK1 by half (0.069 -> 0.104, other controls the same) and running Newton on
     the stride map from the optimum's cycle lands on another, shorter cycle (0.57 m in
     0.389 s) whose largest multiplier is ~10 instead of ~214. Not a continuous change:
@@ -104,7 +110,7 @@ def test_stiffer_stance_knee_spring_stabilises_the_knee_mode(free_cycle):
     gain scan), doubling kK1 neither - the optimum sits where small gain changes destroy
     its cycle."""
     model, x, p = free_cycle
-    base = max(abs(m.multiplier) for m in stride_modes(model, x, p, **HORIZON))
+    base = max(abs(m.multiplier) for m in free_modes)
     stiff = model.control_vector({**FREE_CONTROLS, "kK1": 1.5 * FREE_CONTROLS["kK1"]})
     x_stiff, _, residual = newton_cycle(model, x, stiff, **HORIZON)
     assert residual < 1e-9
