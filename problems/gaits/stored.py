@@ -132,7 +132,12 @@ def nearest_start(csv_path: Path, request: GaitRequest) -> tuple[str, dict[str, 
     solved[, its IPOPT multipliers (lam_g, lam_x)])): the multipliers when the point's
     payload stores them (its winning sequence, :func:`table_points.pack_payload`), or None when the table cannot serve it (a limit cycle, fixed controls or
     parameter overrides, another walker, method or interval count, a request outside the
-    table's range, or no stored optimum). Distance: grid steps along each axis."""
+    table's range, or no stored optimum). Distance: grid steps along each axis; between
+    points equally far, the one on the request's own slope first (a continuation in speed
+    or step length on one slope converges where one across a slope step failed: from the
+    solved 4 km/h 0.5 m +4.3 deg optimum to 4.5 and 5 km/h, +4.3, in 85 and 26 IPOPT
+    iterations, where the table's searches from 4.5 / 5 km/h 0.5 m +2.15 deg ran out of
+    time; bench.gaits_uphill chain strike-release-speed-0.5), then table order."""
     if request.limit_cycle or request.fixed_controls or request.params:
         return None
     table = read_table(csv_path)
@@ -152,7 +157,8 @@ def nearest_start(csv_path: Path, request: GaitRequest) -> tuple[str, dict[str, 
     wanted = set(request.walker.candidates(request.knee_sequence))
     starts: dict[str, tuple[np.ndarray, GaitRequest]] = {}
     where: dict[str, str] = {}
-    for k in (int(k) for k in np.argsort(distance, kind="stable")):
+    off_slope = np.abs(np.asarray(table["slope_deg"], dtype=float) - request.slope_deg) > 1e-9
+    for k in (int(k) for k in np.lexsort((off_slope, np.round(distance, 9)))):
         if table["status"][k] != "solved" or wanted <= set(starts):
             continue
         converged = converged_sequences(table, k, config)
