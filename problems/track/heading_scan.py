@@ -21,6 +21,11 @@ with probability min(1, Z(h) / Z(h')), Z(x) the target summed over x's own latti
 kernel leaves pi invariant (the proposal ratio q(h | h') / q(h' | h) = Z(h) / Z(h') pi(h) /
 pi(h')), so the annealed update's set stays properly weighted (no weight change). Units:
 rad, m; natural log units.
+
+Measured, not used by the tracker (``results/track/video-heading/``: patched into the video
+cases' first 60 frames by its ``turn_ab.py``, AW, 100 particles, seed 0, abs / rel mm; base ->
+turn 5 deg -> 10 deg: walk 169 / 68 -> 108 / 64 -> 199 / 77, turning 214 / 73 -> 272 / 67 -> 277 /
+65, OpenSim 293 / 151 -> 285 / 165 at 5 deg): no setting lowers the absolute error on all three.
 """
 
 from __future__ import annotations
