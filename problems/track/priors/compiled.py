@@ -11,6 +11,7 @@ Either way a per-particle call of the same Function gives identical numbers.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import subprocess
@@ -21,11 +22,17 @@ import casadi as ca
 import numpy as np
 
 
+CFLAGS = ("-O2", "-shared", "-fPIC")
+
+
 def compile_functions(functions: Sequence[ca.Function], name: str, compile_c: bool = True) -> dict[str, ca.Function]:
     """``{f.name(): f}``; compiled into one shared library when ``compile_c`` and gcc exist.
 
-    The library lives in a private temporary directory that is removed right after loading
-    (the loaded code stays mapped), so nothing is written to the working tree.
+    The C source is generated in a private temporary directory (removed right after); the
+    library is kept in the system's temporary directory under the hash of that source, the
+    compiler and its flags (``_library``), so a prior built again (every test, every
+    evaluation case) loads it instead of running gcc again (a KW prior: ~5 s of gcc). Nothing
+    is written to the working tree.
     """
     plain = {f.name(): f for f in functions}
     compiler = shutil.which("gcc") or shutil.which("cc")
@@ -36,13 +43,32 @@ def compile_functions(functions: Sequence[ca.Function], name: str, compile_c: bo
         for f in functions:
             generator.add(f)
         generator.generate(tmp + os.sep)
-        library = os.path.join(tmp, f"{name}.so")
         try:
-            subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", library, os.path.join(tmp, f"{name}.c"), "-lm"],
-                           check=True, capture_output=True)
+            library = _library(compiler, os.path.join(tmp, f"{name}.c"), name)
             return {f.name(): ca.external(f.name(), library) for f in functions}
-        except (subprocess.CalledProcessError, RuntimeError):  # compiler or loader failed: the VM is exact too
+        except (subprocess.CalledProcessError, RuntimeError, OSError):  # compiler or loader failed: the VM is exact too
             return plain
+
+
+def _library(compiler: str, source: str, name: str) -> str:
+    """Path of the shared library of the C file ``source``: in ``<tmp>/physmotion_priors_cache``
+    under the SHA-256 of the source, the compiler's path and ``CFLAGS``; compiled there when
+    missing (to a unique name, then renamed: concurrent builds never see a partial file)."""
+    with open(source, "rb") as f:
+        key = hashlib.sha256(f.read() + "\0".join((compiler, *CFLAGS)).encode()).hexdigest()[:24]
+    cache = os.path.join(tempfile.gettempdir(), "physmotion_priors_cache")
+    os.makedirs(cache, exist_ok=True)
+    library = os.path.join(cache, f"{name}_{key}.so")
+    if not os.path.exists(library):
+        fd, partial = tempfile.mkstemp(suffix=".so", dir=cache)
+        os.close(fd)
+        try:
+            subprocess.run([compiler, *CFLAGS, "-o", partial, source, "-lm"], check=True, capture_output=True)
+            os.replace(partial, library)
+        finally:
+            if os.path.exists(partial):
+                os.remove(partial)
+    return library
 
 
 MAX_CACHED_MAPS = 512
