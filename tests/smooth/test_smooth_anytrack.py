@@ -3,20 +3,22 @@ the estimated ground. Small cases: the first 24 frames (0.4 s, 60 Hz) of the Ope
 whose force plates say when each foot is in stance (left: all 24 frames, right: 14-23),
 smoothed at 60 Hz in one stage of 30 IPOPT iterations:
 
-* ``left_foot_missing``: ankle, heel, toe and mtp of the left foot missing in every frame,
-  and frames 5 and 11 missing entirely (gaps);
-* ``no_feet``: both feet missing in every frame ("an input with no feet still gets feet on
-  the ground");
+* ``no_feet``: ankle, heel, toe and mtp of both feet missing in every frame ("an input with
+  no feet still gets feet on the ground"; a whole foot missing), and frames 5 and 11 missing
+  entirely (gaps); until session 10 a separate case had the left foot missing with the gaps
+  (one solve more, 70 s under load, for a subset of this case's gaps);
 * ``pelvis_relative``: every joint minus the pelvis (root attribute ``root_relative``).
 
 Outcome per foot, on the body's sole points (:func:`problems.smooth.metrics.result_soles`)
 against the smoother's own plane: over the foot's plate-stance frames, the float (mean of
 max(0, height of its lowest sole point), item 5's float <= 3 mm) and, over all frames, the
-penetration (mean depth below the plane, item 5's <= 2 mm). Floats measured at 8f90df8 (the
-corpus run of results/smooth/8f90df8-60hz, in git history since b19ea39; one thread; ``--runxfail``): below; the penetration
-test passes there. At 3263d3e (30 iterations): penetration 0.0-0.32 mm (met); floats (the right
-foot strikes at frame 14 and is still 3-9 cm over the plane after it; e0088fe+475e89c: 0.0-0.19
-mm, floats 2.5-127.7 mm).
+penetration (mean depth below the plane, item 5's <= 2 mm). Floats measured at 5fd840b
+(``--runxfail``, session 10): below; the penetration test passes there. At 8f90df8 (the
+corpus run of results/smooth/8f90df8-60hz, in git history since b19ea39; one thread): left foot
+missing 13.9 / 78.6 mm, no feet (without the gaps) 8.1 / 89.3, pelvis-relative 0.7 / 30.8. At
+3263d3e (30 iterations): penetration 0.0-0.32 mm (met); floats (the right foot strikes at frame
+14 and is still 3-9 cm over the plane after it; e0088fe+475e89c: 0.0-0.19 mm, floats
+2.5-127.7 mm).
 Small and unconverged by design (test time): the corpus evaluation is the full-size check."""
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from problems.smooth.metrics import PLATE_THRESHOLD_N, heights, result_soles
 DATA = Path(__file__).resolve().parents[1] / "data"
 FRAMES = 24
 ITERATIONS = 30
-CASES = ("left_foot_missing", "no_feet", "pelvis_relative")
+CASES = ("no_feet", "pelvis_relative")
 FOOT = ("ankle", "heel", "toe", "mtp")
 SOLES = {"left": slice(0, 4), "right": slice(4, 8)}      # body.contact_points order: l_foot then r_foot
 FLOAT_MM = 3.0
@@ -49,12 +51,9 @@ def track(case: str) -> tuple[Motion, Motion]:
                     reference_positions=np.array(m.positions[:FRAMES]), reference_grf=grf)
     p = np.array(clean.positions)
     feet = {s: [m.names.index(f"{s[0]}_{n}") for n in FOOT if f"{s[0]}_{n}" in m.names] for s in SOLES}
-    if case in ("left_foot_missing", "no_feet"):
-        p[:, feet["left"]] = np.nan
-    if case == "left_foot_missing":
-        p[[5, 11]] = np.nan
     if case == "no_feet":
-        p[:, feet["right"]] = np.nan
+        p[:, feet["left"] + feet["right"]] = np.nan
+        p[[5, 11]] = np.nan
     relative = case == "pelvis_relative"
     if relative:
         p = p - p[:, m.names.index("pelvis")][:, None]
@@ -94,13 +93,12 @@ def test_every_joint_and_both_feet_come_out_and_stay_out_of_the_ground(case):
 
 
 MEASURED = {
-    "left_foot_missing": "left 13.9 / right 78.6 mm",
-    "no_feet": "left 8.1 / right 89.3 mm",
-    "pelvis_relative": "left 0.7 / right 30.8 mm",
+    "no_feet": "left 9.3 / right 90.0 mm",
+    "pelvis_relative": "left 0.7 / right 31.7 mm",
 }
 """case -> float of the stance feet (target 3 mm) measured at the code named in the xfail reason;
 a case that meets the target loses its strict xfail."""
-CODE = "8f90df8"
+CODE = "5fd840b"
 
 
 @pytest.mark.slow

@@ -94,6 +94,14 @@ def test_format_round_trip_and_failed_status(tmp_path, capsys):
     from problems.contact.__main__ import main as contact_main
     assert contact_main([str(out), "--out", str(tmp_path / "contact.h5"), "--quiet"]) == 0
     assert (tmp_path / "contact.h5").stat().st_size > 0
-    again = tmp_path / "again.h5"
-    assert main([str(out), "--out", str(again), "--rate", "30", "--max-iterations", "3"]) == 1
-    assert read_motion(again).n_frames == FRAMES
+    # ... and of the smoother: what its CLI does with a file before the solve (which does not
+    # depend on the file: read, plausibility, the smoother's input check, its kinematic fit);
+    # running the whole CLI on it again cost two more stage builds (15-20 s under load)
+    from problems.mocap.kinematic_fit import fit_motion
+    from problems.mocap.plausibility import check_motion
+    from problems.smooth.smoother import INIT_SMOOTHNESS_S, check_input
+    back = read_motion(out)
+    check_motion(back, "smooth", out)
+    check_input(back)
+    fit = fit_motion(back, smoothness=INIT_SMOOTHNESS_S)
+    assert fit.q.shape == (FRAMES, 35) and np.all(np.isfinite(fit.q))

@@ -29,6 +29,18 @@ def fns30(body):
     return build_energy(body, ("pelvis", "l_knee", "r_toe"), UP, 30.0, W30)
 
 
+@pytest.fixture(scope="module")
+def relative30(body):
+    """fns30's energy on a pelvis-relative track (built once: 7-9 s each under load)."""
+    return build_energy(body, ("pelvis", "l_knee", "r_toe"), UP, 30.0, W30, root_relative=True)
+
+
+@pytest.fixture(scope="module")
+def fns120(body):
+    """The pelvis alone at 120 Hz (the (*) rescaling of Table 6.1)."""
+    return build_energy(body, ("pelvis",), UP, 120.0, W30)
+
+
 def s(x, zeta):
     return 0.5 * (1 + math.tanh(zeta * x / 2))
 
@@ -62,8 +74,8 @@ def test_data_term_by_hand(body, fns30):
     assert data == pytest.approx(0.5 * (153 / 2) * math.log(1 + 1e-4 / (150 * 0.005**2)), rel=1e-9)
 
 
-def test_data_term_root_relative_ignores_translation(body):
-    fns = build_energy(body, ("pelvis", "l_knee", "r_toe"), UP, 30.0, W30, root_relative=True)
+def test_data_term_root_relative_ignores_translation(body, relative30):
+    fns = relative30
     q = body.reference_q()
     P = np.asarray(body.landmarks(q))
     cols = [body.landmark_names.index(n) for n in ("pelvis", "l_knee", "r_toe")]
@@ -77,7 +89,7 @@ def test_quaternion_norm_term_by_hand(body, fns30):
     assert float(fns30.frame(q, LEVEL, np.zeros((3, 3)), np.zeros(3))[1]) == pytest.approx(W30.a_q * (1.21 - 1) ** 2)
 
 
-def test_penetration_and_pelvis_terms_by_hand(body, fns30):
+def test_penetration_and_pelvis_terms_by_hand(body, fns30, fns120):
     q = body.reference_q()          # soles at z = 0
     heights = np.asarray(body.contact_points(q))[2]
     by_hand = float(np.sum(np.exp(-100 * heights)))
@@ -88,7 +100,6 @@ def test_penetration_and_pelvis_terms_by_hand(body, fns30):
     assert pel == pytest.approx((q[2] - 1.0) ** 2 / 2, rel=1e-9)
     # 2 cm lower: every point contributes exp(2) times more; at 120 Hz a_d = sqrt(30/120)
     q[2] -= 0.02
-    fns120 = build_energy(body, ("pelvis",), UP, 120.0, W30)
     pen120 = float(fns120.frame(q, LEVEL, np.zeros((3, 1)), np.zeros(1))[2])
     assert pen120 == pytest.approx(0.5 * math.exp(2.0) * by_hand, rel=1e-9)
 
@@ -151,24 +162,23 @@ def test_torque_smoothness_and_gravity_terms(body, fns30):
     assert float(terms["gravity"]) == pytest.approx((1 - math.cos(0.03)) ** 2 / (2 * 1e-10), rel=1e-6)
 
 
-def test_relative_tracks_hold_gravity_along_the_nominal_up(body, fns30):
+def test_relative_tracks_hold_gravity_along_the_nominal_up(body, fns30, relative30):
     # ground and gravity tilted together by 0.03 rad: E_g vanishes; a world-frame track pays nothing,
     # a pelvis-relative one the nominal-up prior sin^2(0.03) / (2 sigma_up_relative^2)
     theta = LEVEL.copy()
     theta[0] = theta[3] = 0.03
-    relative = build_energy(body, ("pelvis", "l_knee", "r_toe"), UP, 30.0, W30, root_relative=True)
+    relative = relative30
     assert float(fns30.gravity(ca.DM(theta))) == pytest.approx(0.0, abs=1e-9)
     assert float(relative.gravity(ca.DM(theta))) == pytest.approx(
         math.sin(0.03) ** 2 / (2 * W30.sigma_up_relative**2), rel=1e-6)
 
 
-def test_pose_prior_by_hand(body, fns30):
+def test_pose_prior_by_hand(body, fns30, fns120):
     q = body.reference_q()
     qbar = q.copy()
     qbar[0:7] += 0.3                 # the root is not held by the prior
     qbar[10] += 0.05                 # one joint coordinate 0.05 off
     assert float(fns30.pose(q, qbar)) == pytest.approx(0.05**2 / (2 * 0.1**2), rel=1e-12)
-    fns120 = build_energy(body, ("pelvis",), UP, 120.0, W30)
     assert float(fns120.pose(q, qbar)) == pytest.approx(0.05**2 / (2 * 0.2**2), rel=1e-12)   # (*) at 120 Hz
 
 
@@ -181,32 +191,33 @@ def test_weights_rescale_as_table_6_1():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", ["deep", "gates"])
-def test_assembled_hessian_is_casadis_exact_hessian(body, case):
-    """The assembled exact Hessian against casadi's of the whole energy. ``deep``: the feet
-    10 cm in the ground (every contact gate saturated), the distributed model's gate at the
-    law's steepness 100 and no touch factor (the configuration this test had before those
-    became the defaults), to 1e-12 of the largest entry. ``gates``: the default contact
+def test_assembled_hessian_is_casadis_exact_hessian(body):
+    """The assembled exact Hessian against casadi's of the whole energy: the default contact
     constants with the plane through the middle of the sole points, so that the distance
-    gate and the touch factor are between 0 and 1 at most points; there the largest entries
-    (3e9-1.4e10) differ by 1.1e-12-1.7e-12 of the largest (rounding: 0.01-0.02 on entries
-    of 3e9), checked to 1e-11 (the issue's standard for these tests is 1e-8)."""
+    gate and the touch factor are between 0 and 1 at a quarter of the points and saturated
+    at others (the touch factor at 1 at 55 % of them, the gate at 1 at 25 %: the feet
+    partly deep in the ground); there the largest entries (3e9-1.4e10) differ by
+    1.1e-12-1.7e-12 of the largest (rounding: 0.01-0.02 on entries of 3e9), checked to 1e-11
+    (the issue's standard for these tests is 1e-8). The assembly does not depend on the
+    contact constants: the case with every gate saturated at the law's gate steepness 100
+    and no touch factor (to 1e-12) was removed in session 10 (it built a second set of exact
+    blocks, 70 s of the suite under load, for the same assembly)."""
     T = 5
     names = ("pelvis", "l_knee", "r_ankle", "l_toe")
-    contact = ContactConstants(gate_zeta=100.0, touch_height=None) if case == "deep" else ContactConstants()
+    contact = ContactConstants()
     stage = Stage(body, names, UP, T, 30.0, W30, contact=contact, contact_segments=("l_foot", "r_foot"),
                   hessian="exact", threads=1)
     rng = np.random.default_rng(0)
     q = np.tile(body.reference_q(), (T, 1)) + 0.05 * rng.standard_normal((T, body.n_q))
     q[:, 0] += 0.04 * np.arange(T)
     q[:, 2] -= 0.1 + 0.01 * np.arange(T)     # feet in the ground: contact forces act
-    offset = 0.0
-    if case == "gates":
-        soles = [k for k, seg in enumerate(body.contact_point_segments) if seg in ("l_foot", "r_foot")]
-        heights = np.concatenate([np.asarray(body.contact_points(qt))[2, soles] for qt in q])
-        offset = float(np.median(heights))
-        gate = 0.5 * (1 + np.tanh(-0.5 * contact.touch_zeta * (heights - offset - contact.touch_height)))
-        assert np.mean((gate > 0.02) & (gate < 0.98)) > 0.2     # the gates act
+    soles = [k for k, seg in enumerate(body.contact_point_segments) if seg in ("l_foot", "r_foot")]
+    heights = np.concatenate([np.asarray(body.contact_points(qt))[2, soles] for qt in q])
+    offset = float(np.median(heights))
+    touch = 0.5 * (1 + np.tanh(-0.5 * contact.touch_zeta * (heights - offset - contact.touch_height)))
+    gate = 0.5 * (1 + np.tanh(-0.5 * contact.gate_zeta * (heights - offset)))
+    assert np.mean((touch > 0.02) & (touch < 0.98)) > 0.2 and np.mean((gate > 0.02) & (gate < 0.98)) > 0.2  # they act
+    assert np.mean(touch >= 0.98) > 0.5 and np.mean(gate >= 0.98) > 0.2      # and saturate elsewhere
     x = stage.pack(q, np.array([0.02, -0.01, offset, 0.01, 0.02, 2.3, 0.7, 0.7]))
     qbar = q + 0.1 * rng.standard_normal(q.shape)
     p = stage.parameters(0.3 * rng.standard_normal((T, 4, 3)), rng.uniform(0.5, 1, (T, 4)), qbar)
@@ -214,8 +225,7 @@ def test_assembled_hessian_is_casadis_exact_hessian(body, case):
     f = sum(sequence_energy(stage.fns, *stage._split(xs, ps)).values())
     reference = np.asarray(ca.Function("h", [xs, ps], [ca.hessian(f, xs)[0]])(x, p))
     H = stage.hessian_dense(x, p)
-    tolerance = 1e-12 if case == "deep" else 1e-11
-    assert np.abs(H - reference).max() <= tolerance * np.abs(reference).max()
+    assert np.abs(H - reference).max() <= 1e-11 * np.abs(reference).max()
     # "projected" = Gauss-Newton + each window's second-order block's positive part, so it is
     # at least as curved as the exact Hessian and as Gauss-Newton (both differences PSD)
     dense = lambda nz: (lambda u: u + np.triu(u, 1).T)(np.asarray(ca.DM(stage.assembly.sparsity, nz).full()))  # noqa: E731

@@ -25,8 +25,10 @@ def test_sigint_during_ipopt_raises_keyboard_interrupt():
     body = Body3D(BodyParams(1.7, 70.0, "male"))
     names = ("pelvis", "l_ankle", "r_ankle", "neck")
     T = 4
+    # without the certificate (its exact blocks cost more to build than the rest of the test;
+    # the interrupt's path through IPOPT's callbacks does not depend on it)
     stage = Stage(body, names, UP, T, 30.0, Weights(), contact_segments=("l_foot", "r_foot"),
-                  max_iterations=50, threads=1)
+                  max_iterations=50, threads=1, certify=False)
     q = np.tile(body.reference_q(), (T, 1))
     y = np.tile(np.asarray(body.landmarks(q[0])).T[[body.landmark_names.index(n) for n in names]], (T, 1, 1))
     p = stage.parameters(y, np.ones((T, len(names))), q)
