@@ -1,7 +1,8 @@
 """The corpus evaluation's smoother on whole corpus cases (SmoothOptions(rate_hz=60, threads=1),
 as python -m problems.smooth.evaluation --rate 60 --threads 1 runs it), scores and the skate
 split by load (problems.smooth.foot_compare.result_skate_by_phase); each result pickled to OUT.
-usage: python results/smooth/a01c0d8-60hz/foot_causes/solve_case.py CORPUS OUT CASE[,CASE...]"""
+With a 4th argument ``slowgate``: the support gate of gate_variant.py (beside this file) instead.
+usage: python results/smooth/a01c0d8-60hz/foot_causes/solve_case.py CORPUS OUT CASE[,CASE...] [slowgate]"""
 import pickle
 import sys
 import time
@@ -15,6 +16,9 @@ KEYS = ("mpjpe_mm", "accel_mm", "skate_sole_mm", "penetration_sole_mm", "float_s
         "ground_offset_mm", "gravity_angle_deg", "root_force_pct", "grf_corr_left", "grf_corr_right",
         "grf_peak_err_left_pct", "grf_peak_err_right_pct")
 corpus, out = Path(sys.argv[1]), Path(sys.argv[2])
+if sys.argv[4:] == ["slowgate"]:
+    sys.path.insert(0, str(Path(__file__).parent))
+    import gate_variant  # noqa: F401  (replaces problems.smooth.energy.gated_support_term)
 out.mkdir(parents=True, exist_ok=True)
 for case in sys.argv[3].split(","):
     motion = read_motion(corpus / f"{case}.h5")
