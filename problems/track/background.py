@@ -63,9 +63,13 @@ def median_over_frames(F: np.ndarray) -> np.ndarray:
     """``np.median(F, axis=0)`` bit for bit (the middle value, or the mean of the two middle
     values, of each pixel's K frames; no NaNs), by one sort along the frame axis: ~4x faster
     than numpy's partition-based median along a non-contiguous axis on a (20, 576, 768, 5) stack."""
-    s = np.sort(F, axis=0)
-    k = len(F)
-    return s[k // 2] if k % 2 else (s[k // 2 - 1] + s[k // 2]) / np.asarray(2, dtype=F.dtype)
+    return _middle(np.sort(F, axis=0))
+
+
+def _middle(s: np.ndarray) -> np.ndarray:
+    """The median of values sorted along axis 0 (K, ...)."""
+    k = len(s)
+    return s[k // 2] if k % 2 else (s[k // 2 - 1] + s[k // 2]) / np.asarray(2, dtype=s.dtype)
 
 
 class BackgroundModel:
@@ -84,8 +88,11 @@ class BackgroundModel:
         """From a few BGR frames (at least 3): per-pixel median and a robust covariance."""
         if len(frames) < 3:
             raise ValueError(f"the background model needs at least 3 frames, got {len(frames)}")
-        F = np.stack([features(f) for f in frames])  # (K, h, w, 5)
-        mean = median_over_frames(F)
+        first = features(frames[0])
+        F = np.empty((len(frames),) + first.shape, dtype=first.dtype)  # (K, h, w, 5), filled in place
+        F[0] = first
+        for k in range(1, len(frames)):
+            F[k] = features(frames[k])
         # residuals of each frame to the median of the others (leave-one-out) at random
         # pixels: distributed as a new frame's residual, which a residual to a median that
         # includes the frame itself is not (too small for few frames)
@@ -93,7 +100,9 @@ class BackgroundModel:
         K = len(F)
         flat = F.reshape(K, -1, N_FEATURES)
         idx = rng.choice(flat.shape[1], min(flat.shape[1], max(max_samples // K, 1)), replace=False)
-        sample = flat[:, idx].astype(np.float64)
+        sample = flat[:, idx].astype(np.float64)  # a copy: F is sorted in place next
+        F.sort(axis=0)
+        mean = _middle(F)
         r = np.concatenate([sample[k] - median_over_frames(np.delete(sample, k, axis=0)) for k in range(K)])
         cov = np.cov(r.T) + 1e-8 * np.eye(N_FEATURES)
         limit = stats.chi2.ppf(0.99, N_FEATURES)
