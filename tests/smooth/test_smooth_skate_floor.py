@@ -48,3 +48,25 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys):
     assert skate_floor.main(["--corpus", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("error")
+
+
+@pytest.mark.slow
+def test_clip_floors_split_the_evaluations_clean_row():
+    """On a 0.5 s cut of the corpus DeepMimic walk, the split's ``skate_20`` and ``float_mm`` of
+    the sole points are the evaluation's clean-row skate and float
+    (:func:`problems.smooth.foot_compare.clean_scores`), and planted + transit pairs are all pairs
+    (this cut: all planted)."""
+    from problems.mocap.motion_file import read_motion
+    from problems.smooth import foot_compare
+    from problems.smooth.corpus import DATA_DIR, build_clip
+
+    clean = read_motion(DATA_DIR / "deepmimic_walk.h5")
+    motion = foot_compare.cut(build_clip(clean, "deepmimic_walk", "global", 0).motion, 0.5)
+    split = skate_floor.clip_floors(motion)
+    row = foot_compare.clean_scores(motion)
+    assert set(split) == {"soles", "markers"}
+    assert split["soles"]["skate_20"] == pytest.approx(row["skate_sole_mm"], rel=1e-9)
+    assert split["soles"]["float_mm"] == pytest.approx(row["float_sole_mm"], rel=1e-9)
+    s = split["soles"]
+    total = sum(s[f"{k}_mm"] * s[f"{k}_pairs"] for k in ("planted", "transit") if s[f"{k}_pairs"])
+    assert total / (s["planted_pairs"] + s["transit_pairs"]) == pytest.approx(s["skate_20"], rel=1e-9)
