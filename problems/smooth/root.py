@@ -25,18 +25,22 @@ def _frames(f, q: np.ndarray) -> np.ndarray:
     return np.asarray(f.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
 
 
-def planted_root(body: Body3D, q: np.ndarray, up: np.ndarray, fps: float, level: str = "sole") -> np.ndarray:
+def planted_root(body: Body3D, q: np.ndarray, up: np.ndarray, fps: float, level: str = "ankle") -> np.ndarray:
     """Root positions (T, 3) m for pelvis-relative poses ``q`` (T, n_q): each frame lifted so
     that its lower foot is on height 0 along ``up``, and moved horizontally so that the lower
     foot's soles do not slide from one frame to the next. A foot's height (``level``, one of
-    :data:`LEVELS`) is that of its lowest sole point (``"sole"``, the default) or that of its
-    ankle landmark less the body's ankle height over a flat sole (``"ankle"``).
+    :data:`LEVELS`) is that of its ankle landmark less the body's ankle height over a flat
+    sole (``"ankle"``, the default) or that of its lowest sole point (``"sole"``, the rule
+    before session 10).
 
-    A foot the kinematic fit of a noisy track has pitched or rolled dips a sole point up to
-    9 cm below a flat sole (a 15 cm sole pitched 40 deg toe-down), and the lowest sole point
-    lifts the whole body by it: on the corpus case opensim_gait2354_walk-relative the start's
-    centre-of-mass height is 31.7 mm RMS off the clean fit's by the sole, 15.0 mm by the
-    ankle (``python -m problems.smooth.start_check``)."""
+    The ankle by default: a foot the kinematic fit of a noisy track has pitched or rolled dips
+    a sole point up to 9 cm below a flat sole (a 15 cm sole pitched 40 deg toe-down), and the
+    lowest sole point lifts the whole body by it: on the corpus case
+    opensim_gait2354_walk-relative the start's centre-of-mass height is 31.7 mm RMS off the
+    clean fit's by the sole, 15.0 mm by the ankle (``python -m problems.smooth.start_check``),
+    and the smoother's result kept that start's hump (its right-foot GRF peak 62.8 % over the
+    plate's by the sole, 23.5 % by the ankle; whole clip at 60 Hz, results/README.md
+    "Smoothing")."""
     if level not in LEVELS:
         raise ValueError(f"level must be one of {LEVELS}, got {level!r}")
     T = len(q)

@@ -41,7 +41,7 @@ def test_a_pitched_foot_does_not_lift_the_body(body):
     soles = _points(body.contact_points, q0)
     dip = soles[0, :, 2].min() - soles[1, :, 2].min()
     assert dip > 0.08                                         # the pitched toes reach 9 cm lower
-    root = planted_root(body, q, UP, 30.0, level="ankle")
+    root = planted_root(body, q, UP, 30.0)                            # the default: by the ankle
     np.testing.assert_allclose(root[:, 2], body.reference_q()[2], atol=1e-12)
     by_sole = planted_root(body, q, UP, 30.0, level="sole")          # the lowest sole point lifts it by the dip
     np.testing.assert_allclose(by_sole[:, 2] - body.reference_q()[2], [0.0, dip], atol=1e-12)
