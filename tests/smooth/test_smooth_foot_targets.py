@@ -32,20 +32,27 @@ CASE = "opensim_gait2354_walk-global"
 
 def _row() -> dict:
     """The smoother row of ``CASE`` in the one committed corpus run (the directory of
-    ``results/smooth`` with a ``summary.json``)."""
-    (run,) = [p for p in RESULTS.iterdir() if (p / "summary.json").is_file()]
-    record = json.loads((run / "clips" / f"{CASE}.json").read_text())
-    (row,) = [r for r in record["rows"] if r["method"] == "smoother"]
-    return {**row, "code": record["code"], "rate_hz": record["rate_hz"], "seconds": record["seconds"]}
+    ``results/smooth`` with a ``summary.json``); empty when there is not exactly one such run
+    (the ``scores`` fixture then fails every target test, rather than the module's collection)."""
+    runs = [p for p in RESULTS.iterdir() if (p / "summary.json").is_file()]
+    if len(runs) != 1 or not (runs[0] / "clips" / f"{CASE}.json").is_file():
+        return {}
+    record = json.loads((runs[0] / "clips" / f"{CASE}.json").read_text())
+    rows = [r for r in record["rows"] if r["method"] == "smoother"]
+    if len(rows) != 1:
+        return {}
+    return {**rows[0], "code": record["code"], "rate_hz": record["rate_hz"], "seconds": record["seconds"]}
 
 
 ROW = _row()
-MEASURED = f"measured in the committed corpus run (code {ROW['code']}); the clean clip's own soles skate 6.58 mm " \
-           f"(5.45 of it heels passing the 2 cm band: results/smooth/*/skate_floor.txt)"
+NAN = float("nan")
+MEASURED = f"measured in the committed corpus run (code {ROW.get('code')}); the clean clip's own soles skate " \
+           f"6.58 mm (5.45 of it heels passing the 2 cm band: results/smooth/*/skate_floor.txt)"
 
 
 @pytest.fixture(scope="module")
 def scores() -> dict:
+    assert ROW, f"no single corpus run in {RESULTS} with a smoother row of {CASE}"
     assert ROW["rate_hz"] == 60.0 and ROW["seconds"] == 2.0 and ROW["coverage"] == 1.0, ROW
     return ROW
 
@@ -67,7 +74,7 @@ def test_penetration_target(scores):
     assert scores["penetration_sole_mm"] <= 2.0, scores
 
 
-@pytest.mark.xfail(strict=True, reason=f"skate {ROW['skate_sole_mm']:.2f} mm, {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"skate {ROW.get('skate_sole_mm', NAN):.2f} mm, {MEASURED}")
 def test_skate_target(scores):
     assert scores["skate_sole_mm"] <= 3.0, scores
 
@@ -82,7 +89,7 @@ def test_ground_angle_target(scores):
     assert scores["ground_angle_deg"] <= 1.0, scores
 
 
-@pytest.mark.xfail(strict=True, reason=f"ground offset error {ROW['ground_offset_mm']:.1f} mm (the sole depth the "
+@pytest.mark.xfail(strict=True, reason=f"ground offset error {ROW.get('ground_offset_mm', NAN):.1f} mm (the sole depth the "
                                        f"kinematic fit estimates from the noisy track), {MEASURED}")
 def test_ground_offset_target(scores):
     assert scores["ground_offset_mm"] <= 20.0, scores
