@@ -25,17 +25,28 @@ def trajectories():
             for plane in ("tilted", "level") for s in (bb.HARD, bb.SOFT)}
 
 
-def _fit(trajectories, plane, surface, fps=FPS, **kw):
-    t, centres = bb.sample(trajectories[(plane, surface.name)], fps)
-    return centres, bb.estimate(centres, fps, bb.SCENES[plane], **kw)
+@pytest.fixture(scope="module")
+def fits(trajectories):
+    """``fit(plane, surface, fps, estimate_plane, alignment)``: sampled centres and their estimate, solved
+    once in this module (several tests check the same 200 Hz fits)."""
+    done = {}
+
+    def fit(plane, surface, fps=FPS, estimate_plane=False, alignment="centred"):
+        key = (plane, surface.name, fps, estimate_plane, alignment)
+        if key not in done:
+            t, centres = bb.sample(trajectories[(plane, surface.name)], fps)
+            done[key] = centres, bb.estimate(centres, fps, bb.SCENES[plane], estimate_plane=estimate_plane,
+                                             alignment=alignment)
+        return done[key]
+    return fit
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("plane", ["tilted", "level"])
-def test_hard_and_soft_recovered_within_5_percent(trajectories, plane):
+def test_hard_and_soft_recovered_within_5_percent(fits, plane):
     estimates = {}
     for surface in (bb.HARD, bb.SOFT):
-        _, est = _fit(trajectories, plane, surface)
+        _, est = fits(plane, surface)
         assert est.converged, est.status
         rel = est.theta / surface.theta - 1
         print(plane, surface.name, "true", surface.theta, "estimated", est.theta, "rel", rel)
@@ -49,10 +60,10 @@ def test_hard_and_soft_recovered_within_5_percent(trajectories, plane):
 
 
 @pytest.mark.slow
-def test_plane_estimated_too(trajectories):
+def test_plane_estimated_too(fits):
     scene = bb.SCENES["tilted"]
     for surface in (bb.HARD, bb.SOFT):
-        _, est = _fit(trajectories, "tilted", surface, estimate_plane=True)
+        _, est = fits("tilted", surface, estimate_plane=True)
         assert est.converged and est.plane_estimated
         rel = est.theta / surface.theta - 1
         assert np.all(np.abs(rel) < 0.05), rel
@@ -61,9 +72,9 @@ def test_plane_estimated_too(trajectories):
         assert abs(est.plane.offset - scene.plane.offset) < 1e-3
 
 
-def test_decomposition_gravity_plus_contact_explains_acceleration(trajectories):
+def test_decomposition_gravity_plus_contact_explains_acceleration(fits):
     for surface in (bb.HARD, bb.SOFT):
-        centres, est = _fit(trajectories, "tilted", surface)
+        centres, est = fits("tilted", surface)
         dec = bb.decompose(centres, FPS, bb.SCENES["tilted"], est)
         m = bb.SCENES["tilted"].mass_kg
         np.testing.assert_allclose(dec.gravity, np.tile([0, 0, -9.81 * m], (len(dec.t), 1)))
@@ -90,14 +101,14 @@ def test_simulation_is_free_fall_away_from_the_ground(trajectories):
 
 
 @pytest.mark.slow
-def test_thesis_alignment_is_first_order_centred_is_second_order(trajectories):
+def test_thesis_alignment_is_first_order_centred_is_second_order(fits):
     """The thesis pairs a_k with the model at (p_k, v_k): dN is biased by O(dt) (halves
     when the rate doubles); evaluated at the frame the differences belong to, the error is
     O(dt^2) (quarters)."""
     err = {}
     for fps in (100.0, 200.0, 400.0):
         for alignment in ALIGNMENTS:
-            _, est = _fit(trajectories, "tilted", bb.HARD, fps, alignment=alignment)
+            _, est = fits("tilted", bb.HARD, fps, alignment=alignment)
             err[fps, alignment] = est.dN / bb.HARD.dN - 1
     print(err)
     assert err[200.0, "euler"] > 0.5                       # +85 % at 200 Hz

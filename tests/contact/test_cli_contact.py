@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from dynamics.gravity import STANDARD_GRAVITY
+from problems.contact import estimation
 from problems.contact.estimation import run
 from problems.contact.validation import CRITERIA, score
 from problems.mocap.motion_file import read_motion
@@ -26,15 +27,26 @@ def _contact(*args, cwd=None):
 
 @pytest.fixture(scope="module")
 def opensim_run(tmp_path_factory):
+    """The command on the OpenSim walk, in process (the subprocess entry point is the
+    bad-input tests' below), with the ContactResult it wrote kept for the scores."""
     out = tmp_path_factory.mktemp("contact")
-    result = _contact(OPENSIM, "--out", out / "contact.h5", "--plots", out / "plots", "--quiet")
-    return out, result
+    results = []
+
+    def kept(*args, **kwargs):
+        results.append(run(*args, **kwargs))
+        return results[-1]
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(estimation, "run", kept)
+        code = estimation.main([str(OPENSIM), "--out", str(out / "contact.h5"), "--plots", str(out / "plots"),
+                                "--quiet"])
+    return out, code, results
 
 
 @pytest.mark.slow
 def test_cli_writes_the_documented_layout(opensim_run):
-    out, result = opensim_run
-    assert result.returncode == 0, result.stderr
+    out, code, _ = opensim_run
+    assert code == 0
     with h5py.File(out / "contact.h5") as f:
         assert f.attrs["status"] == "solved"
         assert 0.0 < f.attrs["explained_fraction"] < 1.0
@@ -74,8 +86,11 @@ def test_cli_writes_the_documented_layout(opensim_run):
 
 
 @pytest.fixture(scope="module")
-def opensim_scores():
-    return score("opensim_gait2354_walk", run(read_motion(OPENSIM), progress=False))
+def opensim_scores(opensim_run):
+    """The scores of the command's own result (its defaults are run()'s: one solve of the walk)."""
+    *_, results = opensim_run
+    assert len(results) == 1
+    return score("opensim_gait2354_walk", results[0])
 
 
 @pytest.mark.slow
@@ -111,7 +126,9 @@ def _write_motion(path, positions, names, fps=30.0, **attrs):
 
 @pytest.mark.parametrize("case", ["missing", "not_hdf5", "wrong_layout", "nan_fps", "unknown_joint", "all_nan",
                                   "out_is_dir", "bad_smoothing"])
-def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, case):
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, case, capsys):
+    """Through ``python -m problems.contact`` for the missing file (the entry point), in
+    process for the others (the same main, without a new interpreter's imports)."""
     src = tmp_path / "in.h5"
     out = tmp_path / "out.h5"
     names = ["pelvis", "l_hip", "r_hip"]
@@ -133,11 +150,17 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, case):
     elif case == "bad_smoothing":
         _write_motion(src, good, names)
     extra = ["--smoothing-hz", "0"] if case == "bad_smoothing" else []
-    result = _contact(src, "--out", out, "--quiet", *extra)
-    assert result.returncode == 2, (case, result.stderr)
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error:"), result.stderr
-    assert "Traceback" not in result.stderr
+    if case == "missing":
+        result = _contact(src, "--out", out, "--quiet", *extra)
+        code, stderr = result.returncode, result.stderr
+    else:
+        with pytest.raises(SystemExit) as exit_:
+            estimation.main([str(src), "--out", str(out), "--quiet", *extra])
+        code, stderr = exit_.value.code, capsys.readouterr().err
+    assert code == 2, (case, stderr)
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:"), stderr
+    assert "Traceback" not in stderr
     if case != "out_is_dir":
         assert not out.exists()
 

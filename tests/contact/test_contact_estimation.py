@@ -24,6 +24,13 @@ def drop(body):  # ~7 s: every test using it is marked slow
     return kin, contact_data(body, kin, UP, near_ground=np.inf)
 
 
+@pytest.fixture(scope="module")
+def estimates(drop):
+    """The drop's estimate by each solver (IPOPT, L-BFGS-B), shared by the tests below."""
+    _, data = drop
+    return {solver: estimate(data, solver) for solver in ("ipopt", "lbfgsb")}
+
+
 def test_plane_normal_round_trip():
     rng = np.random.default_rng(0)
     for up in (UP, np.array([0.0, 1.0, 0.0]), rng.normal(size=3)):
@@ -51,13 +58,12 @@ def test_root_wrench_map_is_the_newton_euler_balance(body):
 
 
 @pytest.mark.slow
-def test_synthetic_drop_recovers_plane_and_contact_law(drop):
+def test_synthetic_drop_recovers_plane_and_contact_law(drop, estimates):
     """Motion simulated with the contact law and known parameters: plane within 0.5 deg
     and 5 mm, kN and dN within 5 %; the contact explains the root force; IPOPT and
     L-BFGS-B reach the same objective."""
     _, data = drop
-    ipopt = estimate(data, "ipopt")
-    lbfgsb = estimate(data, "lbfgsb")
+    ipopt, lbfgsb = estimates["ipopt"], estimates["lbfgsb"]
     assert ipopt.success, ipopt.status
     env = ipopt.environment
     angle = np.degrees(np.arccos(np.clip(env.normal @ TRUTH.normal, -1.0, 1.0)))
@@ -86,12 +92,10 @@ def test_vectorised_objective_equals_the_numpy_root_wrenches(drop):
 
 
 @pytest.mark.slow
-def test_both_solvers_trace_their_iterates(drop):
+def test_both_solvers_trace_their_iterates(estimates):
     """Each estimate records (seconds, objective) per iteration: times increase, the last
     objective is the reported one, and IPOPT's first row is its starting point."""
-    _, data = drop
-    for solver in ("ipopt", "lbfgsb"):
-        est = estimate(data, solver)
+    for est in estimates.values():
         assert len(est.trace) >= 2 and np.all(np.diff(est.trace[:, 0]) > 0)
         assert 0 < est.trace[-1, 0] <= est.wall_time
         assert est.trace[-1, 1] == pytest.approx(est.objective, rel=1e-12)
@@ -99,12 +103,13 @@ def test_both_solvers_trace_their_iterates(drop):
 
 
 @pytest.mark.slow
-def test_centred_pairing_converges_at_second_order(body):
-    """The stiffness error falls about 4x when the frame rate doubles."""
+def test_centred_pairing_converges_at_second_order(body, drop):
+    """The stiffness error falls about 4x when the frame rate doubles (the 240 Hz
+    kinematics are the drop fixture's)."""
+    _, q = simulate_drop(body, TRUTH, Drop(body.reference_q()), 120.0)
     errors = []
-    for fps in (120.0, 240.0):
-        t, q = simulate_drop(body, TRUTH, Drop(body.reference_q()), fps)
-        data = contact_data(body, kinematics(body, q, fps), UP)
+    for kin in (kinematics(body, q, 120.0), drop[0]):
+        data = contact_data(body, kin, UP)
         errors.append(abs(estimate(data).environment.kN / TRUTH.kN - 1))
     assert 3.0 < errors[0] / errors[1] < 5.0
 
