@@ -20,8 +20,8 @@ TOL = 1e-12
 BACKENDS = ("numpy", "DM", "SX", "MX")
 CASADI_TYPES = (ca.SX, ca.MX, ca.DM)
 
-settings.register_profile("quaternion", max_examples=40, deadline=None)
-settings.load_profile("quaternion")
+QUATERNION = settings(max_examples=40, deadline=None)
+"""The property tests' settings (a decorator, not a loaded profile: other files keep theirs)."""
 
 
 def _to_numpy(value: object) -> np.ndarray:
@@ -81,6 +81,7 @@ backends = pytest.mark.parametrize("backend", BACKENDS)
 
 
 @backends
+@QUATERNION
 @given(q=quaternions)
 def test_rotation_matrix_orthonormal_and_scaled_for_non_unit(backend, q):
     ru = evaluate(backend, lambda a: qn.rotation_matrix(qn.normalize(a)), q)
@@ -92,6 +93,7 @@ def test_rotation_matrix_orthonormal_and_scaled_for_non_unit(backend, q):
 
 
 @backends
+@QUATERNION
 @given(q=unit_quaternions, x=vectors3)
 def test_rotation_matrix_equals_sandwich_product(backend, q, x):
     def sandwich(q, x):
@@ -103,6 +105,7 @@ def test_rotation_matrix_equals_sandwich_product(backend, q, x):
 
 
 @backends
+@QUATERNION
 @given(q=quaternions)
 def test_rotation_matrix_is_block_of_Q_Qbar_transpose(backend, q):
     # (2.53): diag(1, R) = Q(q) Qbar(q)^T for unit q; homogeneous: ||q||^2 diag(1, R(q/||q||))
@@ -113,6 +116,7 @@ def test_rotation_matrix_is_block_of_Q_Qbar_transpose(backend, q):
 
 
 @backends
+@QUATERNION
 @given(q0=vectors4, q1=vectors4)
 def test_quaternion_matrices_give_the_product(backend, q0, q1):
     expected = evaluate(backend, qn.product, q0, q1)
@@ -121,6 +125,7 @@ def test_quaternion_matrices_give_the_product(backend, q0, q1):
 
 
 @backends
+@QUATERNION
 @given(q0=vectors4, q1=vectors4)
 def test_Q_and_Qbar_commute(backend, q0, q1):
     left = evaluate(backend, lambda a, b: matmul(qn.Q(a), qn.Qbar(b)), q0, q1)
@@ -129,6 +134,7 @@ def test_Q_and_Qbar_commute(backend, q0, q1):
 
 
 @backends
+@QUATERNION
 @given(q=vectors4)
 def test_matrices_of_conjugate_are_transposes(backend, q):
     assert _close(evaluate(backend, lambda a: qn.Q(qn.conjugate(a)), q), evaluate(backend, qn.Q, q).T)
@@ -136,6 +142,7 @@ def test_matrices_of_conjugate_are_transposes(backend, q):
 
 
 @backends
+@QUATERNION
 @given(q0=vectors4, q1=vectors4, q2=vectors4)
 def test_product_is_associative(backend, q0, q1, q2):
     left = evaluate(backend, lambda a, b, c: qn.product(qn.product(a, b), c), q0, q1, q2)
@@ -144,6 +151,7 @@ def test_product_is_associative(backend, q0, q1, q2):
 
 
 @backends
+@QUATERNION
 @given(q=quaternions)
 def test_inverse_and_normalize(backend, q):
     one = np.array([1.0, 0, 0, 0])
@@ -156,6 +164,7 @@ def test_inverse_and_normalize(backend, q):
 
 
 @backends
+@QUATERNION
 @given(q=unit_quaternions, w=vectors3)
 def test_angular_velocity_round_trips_from_omega(backend, q, w):
     def body(q, w):
@@ -169,6 +178,7 @@ def test_angular_velocity_round_trips_from_omega(backend, q, w):
 
 
 @backends
+@QUATERNION
 @given(q=unit_quaternions, v=vectors4)
 def test_angular_velocity_round_trips_from_tangent_qdot(backend, q, v):
     qdot = evaluate(backend, qn.project_velocity, q, v)
@@ -184,6 +194,7 @@ def test_angular_velocity_round_trips_from_tangent_qdot(backend, q, v):
 
 
 @backends
+@QUATERNION
 @given(q=unit_quaternions, w=vectors3)
 def test_world_omega_is_rotated_body_omega(backend, q, w):
     qdot = evaluate(backend, qn.qdot_from_body_angular_velocity, q, w)
@@ -193,6 +204,7 @@ def test_world_omega_is_rotated_body_omega(backend, q, w):
 
 
 @backends
+@QUATERNION
 @given(q=unit_quaternions, step=vectors4, dt=st.floats(1e-3, 0.5))
 def test_finite_difference_is_tangent(backend, q, step, dt):
     q_next = qn.normalize(q + 0.3 * step)
@@ -212,6 +224,7 @@ def _constant_rate_motion(q0: np.ndarray, omega_body: np.ndarray, t: float) -> t
 
 
 @backends
+@QUATERNION
 @given(q0=unit_quaternions, w=vectors3, t=st.floats(0.0, 2.0))
 def test_finite_difference_converges_for_constant_angular_velocity(backend, q0, w, t):
     errors = []
@@ -250,6 +263,7 @@ def test_finite_difference_converges_for_constant_angular_velocity(backend, q0, 
         (lambda a, b: qn.finite_difference(a, b, 0.01), (4, 4)),
     ],
 )
+@QUATERNION
 @given(seed=seeds)
 def test_backends_agree(fn, shapes, seed):
     rng = np.random.default_rng(seed)

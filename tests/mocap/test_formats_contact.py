@@ -34,10 +34,22 @@ def _run(tmp_path, which):
     return motion, out, done
 
 
+@pytest.fixture(scope="module")
+def contact_run(tmp_path_factory):
+    """``_run`` once per converted file in this module (the c3d run serves two tests)."""
+    runs = {}
+
+    def get(which):
+        if which not in runs:
+            runs[which] = _run(tmp_path_factory.mktemp(which), which)
+        return runs[which]
+    return get
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("which", sorted(RUNS))
-def test_converted_file_runs_through_contact(tmp_path, which):
-    _, out, done = _run(tmp_path, which)
+def test_converted_file_runs_through_contact(contact_run, which):
+    _, out, done = contact_run(which)
     print(done.stdout)
     assert done.returncode == 0, done.stderr
     assert "status        solved" in done.stdout
@@ -142,8 +154,8 @@ def test_walking2_kinematics_carry_the_vertical_force(tmp_path):
 # those include the left foot's off-plate heel stance, where the plates see only part of the
 # load, not a failure of the estimation.
 @pytest.mark.slow
-def test_walking2_plates_correlate_with_the_estimated_vertical_grf(tmp_path):
-    motion_path, out, done = _run(tmp_path, "c3d")
+def test_walking2_plates_correlate_with_the_estimated_vertical_grf(contact_run):
+    motion_path, out, done = contact_run("c3d")
     assert done.returncode == 0, done.stderr
     motion = read_motion(motion_path)
     with h5py.File(out) as f:
