@@ -44,10 +44,12 @@ class Person:
 def rotation(pitch: float, roll: float) -> np.ndarray:
     """World -> camera rotation of the module doc (radians)."""
     s, c = math.sin(pitch), math.cos(pitch)
-    x0, y0, z = np.array([1.0, 0.0, 0.0]), np.array([0.0, -s, -c]), np.array([0.0, c, -s])
-    x = math.cos(roll) * x0 + math.sin(roll) * y0
-    y = -math.sin(roll) * x0 + math.cos(roll) * y0
-    return np.stack([x, y, z])
+    cr, sr = math.cos(roll), math.sin(roll)
+    # x = cr x0 + sr y0, y = -sr x0 + cr y0 with x0 = (1, 0, 0), y0 = (0, -s, -c), z = (0, c, -s),
+    # written out element by element (the same IEEE operations as the vector form, without its arrays)
+    return np.array([[cr * 1.0 + sr * 0.0, cr * 0.0 + sr * -s, cr * 0.0 + sr * -c],
+                     [-sr * 1.0 + cr * 0.0, -sr * 0.0 + cr * -s, -sr * 0.0 + cr * -c],
+                     [0.0, c, -s]])
 
 
 def ground_camera(image_size: tuple[int, int], focal_px: float, pitch: float, roll: float,
@@ -124,7 +126,8 @@ def camera_from_people(image_size: tuple[int, int], people: Sequence[Person],
         if len(horizon):
             line = _horizon(K, R)
             r.append(horizon @ line[:2] + line[2])
-        return np.nan_to_num(np.concatenate(r), nan=1e4)
+        r = np.concatenate(r)
+        return r if np.isfinite(r).all() else np.nan_to_num(r, nan=1e4)  # the check: ~50 us less per call
 
     best = None
     for pitch0 in np.radians([10.0, 25.0, 40.0, 55.0, 70.0]):
