@@ -10,12 +10,23 @@ from problems.smooth.weights import CALIBRATED_SIGMA_DTAU_ARMS
 from problems.smooth.smoother import CALIBRATED_SIGMA_DTAU_PRON, CALIBRATED_SIGMA_E, CALIBRATED_SIGMA_PDOT, SmoothOptions
 
 
+def _printed(out: str) -> dict:
+    """{"sigma_dtau": {joint: value}, "sigma_pdot": value, "sigma_e": value} from the command's output."""
+    lines = {line.split(" ", 1)[0]: line for line in out.splitlines()}
+    dtau = lines["sigma_dtau"].split(": ", 1)[1].split(", ")
+    pdot, e = lines["sigma_pdot"].split(", ")
+    return {"sigma_dtau": {k: float(v) for k, v in (item.split(" ") for item in dtau)},
+            "sigma_pdot": float(pdot.split(" ")[1]), "sigma_e": float(e.split(" ")[1])}
+
+
 @pytest.mark.slow
 def test_defaults_are_the_training_clips_values(capsys):
     assert calibrate.main([]) == 0
     out = capsys.readouterr().out
     assert "training clip: first 39 frames of deepmimic_walk" in out
-    values = calibrate.calibrate()
+    # the values as the command prints them (4 significant digits; the checks below are to
+    # 1-3 %): calibrate.calibrate() again would repeat the fit and the energy build
+    values = _printed(out)
     assert values["sigma_e"] == pytest.approx(CALIBRATED_SIGMA_E, rel=0.01)        # 0.01499
     assert values["sigma_pdot"] == pytest.approx(CALIBRATED_SIGMA_PDOT, rel=0.02)  # 0.8085
     assert set(values["sigma_dtau"]) == set(SmoothOptions().weights.sigma_dtau)
