@@ -180,6 +180,9 @@ def run_chain(name: str) -> list[dict]:
                    **_binding(request, solution, RELAXED if relaxed else {}))
         if (relaxed or "speed" in name) and solution.success:
             row["judge"] = _verdict(request, problem, solution)
+            if "speed" in name and row["judge"]["status"] != "solved" and \
+                    (row["judge"]["transcription_error"] or np.inf) < REFINE_BELOW:
+                row["refined"] = _refined(request, solution)
         rows.append(row)
         print(f"{name} {point}: {solution.status}, {solution.iterations} it, cost {solution.cost:.5g}", file=sys.stderr)
         if not solution.success and not relaxed:
@@ -187,6 +190,21 @@ def run_chain(name: str) -> list[dict]:
         if solution.success:
             w, duals = solution.w, (solution.lam_g, solution.lam_x)
     return rows
+
+
+REFINE_BELOW = 1e-2
+"""A speed-chain optimum judged failed with a transcription error below this is searched
+again by the package's own search from it (judge and mesh refinement, ``find_gait``)."""
+
+
+def _refined(request: GaitRequest, solution) -> dict:
+    """The package's search (``find_gait``: its judge and mesh refinement) from ``solution``."""
+    from problems.gaits.candidates import find_gait
+
+    gait = find_gait(request, warm=solution.w, warm_request=request, warm_duals=(solution.lam_g, solution.lam_x))
+    return dict(status=gait.status, reason=gait.reason, intervals=gait.request.intervals, cost=float(gait.solution.cost),
+                transcription_error=gait.transcription_error,
+                max_floquet=float(np.max(np.abs(gait.floquet))) if gait.floquet.size else None)
 
 
 def _verdict(request: GaitRequest, problem, solution) -> dict:
@@ -234,6 +252,10 @@ def markdown(report: dict) -> str:
                 f"{j['status']}, transcription {_g(j['transcription_error'], '.2g')}, knee at contact "
                 f"{j['knee_at_contact_deg']:.2f} deg, lean {j['torso_lean_deg']:.1f} deg, max mult. "
                 f"{_g(j['max_floquet'], '.3g')}" + ("" if j["status"] == "solved" else f" ({j['reason'][:90]})"))
+            if r.get("refined"):
+                f = r["refined"]
+                verdict += (f"; refined (find_gait) on {f['intervals']} intervals: {f['status']}, transcription "
+                            f"{_g(f['transcription_error'], '.2g')}, cost {f['cost']:.4g}, max mult. {_g(f['max_floquet'], '.3g')}")
             lines.append(f"| {r['speed_kmh']:g} | {r['step_length_m']:g} | {r['slope_deg']:g} | {r['ipopt_status']} | "
                          f"{r['iterations']} | {r['cost']:.4g} | {pressed} | {bound} | {verdict} |")
         lines.append("")
