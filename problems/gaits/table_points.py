@@ -52,6 +52,10 @@ class TableConfig:
     """The touch retry stage (``problems.gaits.table_touch``): a 'thesis' candidate that
     converged but whose transcription fails is re-solved with a touch of the knee limit its
     exact flow grazes (``problems.gaits.touch``), within the point's budget."""
+    only: str | None = None
+    """A knee sequence to search alone (the other candidates 'not tried', their payload
+    blocks kept in place): the touch retry stage retries the sequence that converged, with
+    the point's whole budget."""
 
     @property
     def walker(self) -> WalkerTask:
@@ -231,7 +235,8 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None,
         # (thesis: an earlier sequence that converged but was not solved does not count)
         converged = not ordered and any(f is not None and f[3].success for f in found)
         remaining = deadline - time.perf_counter()
-        skip = ("not tried: an earlier sequence was solved" if ordered and any(
+        skip = (f"not tried: this search retries {config.only} only" if config.only not in (None, candidate.knee_sequence)
+                else "not tried: an earlier sequence was solved" if ordered and any(
                     isinstance(r, Gait) and r.status == "solved" for r in results)
                 else "not tried: no neighbour iterate and an earlier sequence converged" if w is None and converged
                 else f"not tried: the point's {config.max_point_s:.0f} s budget was spent" if remaining <= 0

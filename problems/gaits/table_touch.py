@@ -79,7 +79,10 @@ class TouchRetry:
     def __init__(self, rows: Mapping[Index, Mapping[str, str]], sources: frozenset[Index],
                  max_error: float = MAX_TRANSCRIPTION_ERROR):
         self.rows, self.sources = rows, sources
-        self.pending = {idx for idx, row in rows.items() if touch_candidates(row, max_error)}
+        self.sequences = {idx: min(found, key=lambda c: c[1])[0] for idx, row in rows.items()
+                          if (found := touch_candidates(row, max_error))}
+        """Grid index -> the knee sequence retried there (the eligible one with the least error)."""
+        self.pending = set(self.sequences)
 
     def source(self, grid: Grid, idx: Index) -> Index | None:
         own = parse_index(self.rows[idx].get("warm_from", ""))
@@ -129,9 +132,13 @@ def stored_settings(path: Path, fields: Sequence[str], axes: Sequence[str]) -> d
     return {name: value for name, value in first.items() if name not in known}
 
 
-def solve_touch(config: TableConfig, version: str, budget_s: float, point: dict, warm, progress: str | None = None):
-    """The table's point search with the touch retry on; the row says so."""
-    row, payload = solve_budgeted(dataclasses.replace(config, touch=True), budget_s, point, warm, progress)
+def solve_touch(config: TableConfig, version: str, sequences: Mapping[tuple, str], budget_s: float, point: dict, warm,
+                progress: str | None = None):
+    """The table's point search with the touch retry on, searching only the knee sequence
+    ``sequences[(km/h, m, deg)]`` (the one that converged before) with the whole budget;
+    the row says so."""
+    only = sequences[tuple(float(point[a]) for a in ("speed_kmh", "step_length_m", "slope_deg"))]
+    row, payload = solve_budgeted(dataclasses.replace(config, touch=True, only=only), budget_s, point, warm, progress)
     row = dict(row)
     row[POINT_METHOD] = f"{TOUCH_METHOD} at gait code {version}"
     return row, payload
@@ -175,7 +182,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"touch retry stage: {len(chooser.pending)} failed rows to retry, {len(sources)} solved of {grid.size}",
           file=sys.stderr)
     seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in grid.axes})
-    solve = functools.partial(solve_touch, config, gait_code_version())
+    sequences = {tuple(float(v) for v in grid.point(idx).values()): seq for idx, seq in chooser.sequences.items()}
+    solve = functools.partial(solve_touch, config, gait_code_version(), sequences)
     try:
         summary = run_table(grid, solve, store, seed, config.max_point_s, workers=args.workers, journal=True,
                             chooser=chooser)

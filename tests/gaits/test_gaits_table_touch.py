@@ -113,3 +113,34 @@ def test_touch_step_only_for_a_converged_gait_failing_its_transcription(monkeypa
     assert table_points._touched(("r", "m", "p", "s"), gait, later, 300) == (gait, "touch retry: no graze of a free knee limit")
     assert len(calls) == 1
     assert table_points._touched((), gait, time.perf_counter(), 300) == (gait, "touch retry: no time left")
+
+
+def test_the_stage_retries_the_converged_sequence_alone(monkeypatch):
+    """``TableConfig.only``: the other candidates are not tried and the retried one gets the
+    point's whole budget (the stage at load 10 ran strike-release out of its half first)."""
+    import numpy as np
+
+    from ocp.solve import Solution
+    from problems.gaits.table_points import TableConfig, pack_payload, search_point
+
+    rows = {(1, 0): {"status": "failed", "evidence": GRAZE, "warm_from": ""}}
+    assert TouchRetry(rows, frozenset()).sequences == {(1, 0): "bent-contact"}
+    caps = []
+
+    def search(candidate, w, warm_request, options, cold_fallback, refinements, warm_duals=None):
+        caps.append((candidate.knee_sequence, options.extra["max_wall_time"]))
+        return candidate, None, None, Solution(False, "Maximum_WallTime_Exceeded", 0.1, 1, 0.1, 0.0, {},
+                                               np.zeros(3), np.zeros(0), np.zeros(0))
+
+    verdict = lambda request, model, problem, solution: SimpleNamespace(  # noqa: E731
+        request=request, status="failed", reason="x", solution=solution, transcription_error=1.0)
+    monkeypatch.setattr(table_points, "search", search)
+    monkeypatch.setattr(table_points, "judge", verdict)
+    monkeypatch.setattr(table_points, "Gait", SimpleNamespace)
+    monkeypatch.setattr(table_points, "best_gait", lambda gaits: gaits[0])
+    monkeypatch.setattr(table_points, "_converted_start", lambda *a: None)
+    point = {"speed_kmh": 4.5, "step_length_m": 0.8, "slope_deg": -4.3}
+    config = TableConfig("kneed", "radau5", 54, "thesis", max_point_s=120.0, touch=True, only="bent-contact")
+    _, results, starts, _ = search_point(config, point, pack_payload(point, [None, None]))
+    assert starts[0] == "not tried: this search retries bent-contact only" and results[0] is None
+    assert [c[0] for c in caps] == ["bent-contact"] and caps[0][1] > 60.0     # (without only: half of 120 s)
