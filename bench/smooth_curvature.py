@@ -28,11 +28,13 @@ import subprocess
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sp
 
 from problems.common.atomic import atomic_path
+from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
 from problems.smooth import smoother
 from problems.smooth.foot_compare import cut
@@ -44,8 +46,9 @@ STEPS = (1e-7, 1e-6, 1e-5, 1e-4, 1e-3)
 WIDER = 25.0
 
 
-def _last_stage(motion, options):
-    """Run the smoother, keeping every stage's (stage, solution, p, lower, upper)."""
+def _last_stage(motion: Motion, options: smoother.SmoothOptions):
+    """Run the smoother, keeping the last stage solve's (stage, solution, p, lower, upper):
+    ``smoother._solve`` is wrapped for the run and put back after it."""
     kept = []
     solve = smoother._solve
 
@@ -80,7 +83,7 @@ def _differences(value, x, v) -> list[dict]:
     return rows
 
 
-def measure(motion, options) -> dict:
+def measure(motion: Motion, options: smoother.SmoothOptions) -> dict:
     result, wall, lines, (stage, solution, p, lower, upper) = _last_stage(motion, options)
     lbx, ubx = stage.bounds(lower, upper)
     x = np.clip(stage.pack(solution.q, solution.theta), lbx, ubx)
@@ -161,7 +164,7 @@ def markdown(r: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.smooth_curvature", description=__doc__.splitlines()[0])
     ap.add_argument("--clip", default=str(ROOT / "tests" / "data" / "deepmimic_walk.h5"))
     ap.add_argument("--seconds", type=float, default=1.0)
