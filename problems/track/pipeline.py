@@ -182,7 +182,8 @@ TRACKING_REFINE = True
 """Refine the MAP path on keypoints (``map_refine.refine_path``; not in the thesis). AW, 300
 particles, seed 0, rel / abs mm, filter's MAP -> refined (interactive, on the cases of
 results/track/fdf42d7): walk 56 / 61 -> 42 / 47, OpenSim 75 / 126 -> 31 / 51, turning 62 / 178
--> 45 / 166. Video: not refined (no per-keypoint residuals)."""
+-> 45 / 166; with the lateral balance term (987f7a2, results/track/51e4676): 34 / 45, 32 / 52,
+38 / 166. Video: not refined (no per-keypoint residuals)."""
 
 
 def make_prior(name: str, fps: float, height_m: float | None = None,
