@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -98,6 +99,24 @@ def test_ground_offset_target(scores):
 def test_gravity_target(scores):
     """Gravity within 1 deg (met at a01c0d8: 0.67 deg)."""
     assert scores["gravity_angle_deg"] <= 1.0, scores
+
+
+def test_the_run_is_of_this_history(scores):
+    """The committed run's code revision is a commit of this repository's history (an ancestor
+    of HEAD), so its numbers are this code's or an earlier state's named in the run's
+    ``summary.json``. No live re-solve replaces it: a 0.5 s cut of the same case costs 47 s CPU
+    (60 iterations) and holds no whole right stance (its peak 62.9 % off), measured at 8d9d199
+    by foot_compare.run. Skipped outside a git checkout."""
+    root = RESULTS.parents[1]
+    try:
+        found = subprocess.run(["git", "-C", str(root), "rev-parse", "--git-dir"], capture_output=True, text=True)
+    except OSError:
+        pytest.skip("no git")
+    if found.returncode != 0:
+        pytest.skip("not a git checkout")
+    check = subprocess.run(["git", "-C", str(root), "merge-base", "--is-ancestor", scores["code"], "HEAD"],
+                           capture_output=True, text=True)
+    assert check.returncode == 0, f"run code {scores['code']} is not an ancestor of HEAD: {check.stderr.strip()}"
 
 
 def test_cut_takes_track_reference_and_plates_alike():
