@@ -48,7 +48,7 @@ def _row() -> dict:
 ROW = _row()
 NAN = float("nan")
 MEASURED = f"measured in the committed corpus run (code {ROW.get('code')}); the clean clip's own soles skate " \
-           f"6.58 mm (5.45 of it heels passing the 2 cm band: results/smooth/*/skate_floor.txt)"
+           f"6.58 mm (5.45 of it heels passing the 2 cm band: results/smooth_feet/a01c0d8/skate_floor.txt)"
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
 """The clean clip's own skate pairs (30 Hz, the metric's 2 cm band) of a corpus case's clean track:
 per foot and pair, the foot's lowest sole (the clean track's kinematic fit,
 problems.smooth.metrics.clean_soles) over the true plane at both frames and the in-plane steps
-(mm) of its sole points in the band.  usage: python results/smooth/a01c0d8-60hz/foot_causes/clean_stance.py CORPUS CASE"""
+(mm) of its sole points in the band.  usage: python results/smooth_feet/a01c0d8/foot_causes/clean_stance.py CORPUS CASE"""
 import sys
 from pathlib import Path
 

@@ -2,7 +2,7 @@
 as python -m problems.smooth.evaluation --rate 60 --threads 1 runs it), scores and the skate
 split by load (problems.smooth.foot_compare.result_skate_by_phase); each result pickled to OUT.
 With a 4th argument ``slowgate``: the support gate of gate_variant.py (beside this file) instead.
-usage: python results/smooth/a01c0d8-60hz/foot_causes/solve_case.py CORPUS OUT CASE[,CASE...] [slowgate]"""
+usage: python results/smooth_feet/a01c0d8/foot_causes/solve_case.py CORPUS OUT CASE[,CASE...] [slowgate]"""
 import pickle
 import sys
 import time

@@ -2,7 +2,7 @@
 fit's robust sole plane) against /reference/ground, with the body's foot geometry as
 problems.mocap.lengths estimates it and with its rest depths dropped (heel/toe/mtp heights 0,
 the landmarks taken to be on the sole; monkeypatched, measurement only).
-usage: python results/smooth/a01c0d8-60hz/foot_causes/rest_depths_check.py CORPUS CASE[,CASE...]"""
+usage: python results/smooth_feet/a01c0d8/foot_causes/rest_depths_check.py CORPUS CASE[,CASE...]"""
 import sys
 from pathlib import Path
 

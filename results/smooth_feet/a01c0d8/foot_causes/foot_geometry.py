@@ -1,6 +1,6 @@
 """Foot geometry that problems.mocap.lengths estimates from each corpus track against the same
 estimate on its clean clip (mm): ankle height, the heel / toe / mtp landmarks' height above the
-sole at rest, foot length.  usage: python results/smooth/a01c0d8-60hz/foot_causes/foot_geometry.py CORPUS"""
+sole at rest, foot length.  usage: python results/smooth_feet/a01c0d8/foot_causes/foot_geometry.py CORPUS"""
 import sys
 from dataclasses import replace
 from pathlib import Path

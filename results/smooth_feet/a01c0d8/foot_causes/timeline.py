@@ -2,7 +2,7 @@
 GRF (body weights), lowest sole height over the result's plane and the in-plane steps of its sole
 points within 2 cm (the skate metric's pairs), beside the clean clip's lowest sole over the true
 plane; then, over the clean clip's contact frames (the float metric's), both feet's lowest soles.
-usage: python results/smooth/a01c0d8-60hz/foot_causes/timeline.py CORPUS PICKLE CASE"""
+usage: python results/smooth_feet/a01c0d8/foot_causes/timeline.py CORPUS PICKLE CASE"""
 import pickle
 import sys
 from pathlib import Path
