@@ -61,25 +61,47 @@ def test_bad_axes_exit_2_from_the_command_line(tmp_path):
     assert not (tmp_path / "t").exists()
 
 
-@pytest.mark.slow
-def test_small_kneed_table_with_auto_knee_sequences(tmp_path, capsys):
-    """A level KW point with knee sequence auto: solved, the winning sequence and every
-    candidate recorded; a rerun resumes with nothing to compute (one point: a second,
-    warm-started one proved nothing more about the auto setting)."""
-    out = tmp_path / "kw"
-    args = ["--model", "kneed", "--speeds", "5:5:1", "--step-lengths", "0.7:0.7:1", "--slopes", "0:0:1",
-            "--knee-sequence", "auto", "--workers", "1", "--no-progress", "--no-report", "--out", str(out)]
-    first = subprocess.run([sys.executable, "-m", "problems.gait_table", *args], capture_output=True, text=True)
-    assert first.returncode == 0, first.stderr
-    with open(out / "table.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert len(rows) == 1 and all(r["status"] == "solved" for r in rows), rows
-    for r in rows:
-        assert r["knee_sequence"] in AUTO_CANDIDATES
-        entries = dict(e.split(":", 1) for e in r["candidates"].split())
-        assert set(entries) == set(AUTO_CANDIDATES)
-        assert entries[r["knee_sequence"]].startswith("solved:")
-        assert float(entries[r["knee_sequence"]].split(":")[1]) == pytest.approx(float(r["cost"]), rel=1e-5)
-    capsys.readouterr()
-    assert gait_table.main(args) == 0
-    assert "(1 already done)" in capsys.readouterr().err
+def test_kneed_point_with_auto_knee_sequences_records_the_winner_and_every_candidate(monkeypatch):
+    """A KW table point with knee sequence auto (the table's search with stand-in solves and
+    verdicts: the cheaper converged candidate is judged first and wins): the row names the
+    winning sequence and every candidate with its status and cost, the winner's equal to the
+    row's (both warm from a neighbour's payload of both sequences). (It ran a real cold KW table point in a subprocess, 199-218 s of this file's 370 s
+    under load 10; the AW table above is the end-to-end run, the committed KW table's rows
+    are the real KW searches: tests/gaits/test_committed_kw_table.py.)"""
+    import dataclasses
+
+    import numpy as np
+
+    from ocp.solve import Solution
+    from problems.gaits import table_points
+
+    @dataclasses.dataclass
+    class Verdict:
+        request: object
+        status: str
+        reason: str
+        solution: Solution
+
+    costs = {"free": 0.0303, "strike-release": 0.0512}
+
+    def search(candidate, w, warm_request, options, cold_fallback, refinements, warm_duals=None):
+        cost = costs[candidate.knee_sequence]
+        return candidate, None, None, Solution(True, "Solve_Succeeded", cost, 40, 1.0, 0.0, {}, np.full(3, cost),
+                                               np.zeros(0), np.zeros(0))
+
+    monkeypatch.setattr(table_points, "search", search)
+    monkeypatch.setattr(table_points, "judge", lambda r, m, p, s: Verdict(r, "solved", "", s))
+    monkeypatch.setattr(table_points, "Gait", Verdict)
+    monkeypatch.setattr(table_points, "gait_row", lambda gait, model: {"status": gait.status, "cost": gait.solution.cost})
+    config = table_points.TableConfig("kneed", "radau5", 54, "auto")
+    neighbour = {"speed_kmh": 5.5, "step_length_m": 0.7, "slope_deg": 0.0}
+    warm = table_points.pack_payload(neighbour, [search(dataclasses.replace(
+        table_points.point_request(config, neighbour), knee_sequence=k), *[None] * 5)[3] for k in AUTO_CANDIDATES])
+    row, payload = table_points.solve_point(config, {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0}, warm)
+    assert row["status"] == "solved" and row["knee_sequence"] == "free" and payload is not None
+    entries = dict(e.split(":", 1) for e in row["candidates"].split())
+    assert set(entries) == set(AUTO_CANDIDATES)
+    assert entries["free"] == "solved:0.0303" and entries["strike-release"] == "not-judged:0.0512"
+    assert float(entries[row["knee_sequence"]].split(":")[1]) == pytest.approx(row["cost"], rel=1e-5)
+    assert "strike-release warm from (5.5 km/h, 0.7 m, 0 deg): IPOPT Solve_Succeeded, cost 0.0512, not judged" \
+        in row["evidence"]
