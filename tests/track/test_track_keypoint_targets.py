@@ -1,21 +1,24 @@
 """Item 6's keypoint targets (pelvis-relative <= 40 mm, absolute <= 80 mm) on the committed
-keypoint evaluation (``results/track/ead8048/metrics.json``, written by ``python -m
-problems.track.evaluation --out results/track/ead8048 --particles 300 --sweep 250 300 1000
---no-video``, seeds 1-3 with ``--occlusion-only --seed S`` in ``seedS/``; running them takes
-~15 min, so the tests read the committed numbers). Since e8381bc / ead8048 the MAP path is
-refined on the keypoints (``map_refine``); each case also carries the filter's own MAP path's
-errors (``filter_*``).
+keypoint evaluation (``results/track/51e4676/metrics.json``, written by ``python -m
+problems.track.evaluation --out OUT --particles 300 --sweep 300 --no-video`` then ``... --sweep
+250 300 1000 --no-video``; ``provenance.md``; running it took 27 min under load, so the tests
+read the committed numbers). Since 987f7a2 the MAP-path refinement (``map_refine``) has the
+lateral balance term; each case also carries the filter's own MAP path's errors (``filter_*``).
+Seeds 1-3 (occlusion) and seed 1's AW cases were not rerun with it: they are read from
+``results/track/ead8048`` (the refinement without the balance term), labelled as such.
 
 * Complete: the three clips with both priors, no track lost; the particle sweep; the filter
   is fdf42d7's bit for bit (its own MAP path's per-frame errors equal results/track/fdf42d7's).
 * The refinement lowers the pelvis-relative error of every case (main, occluded pair, sweep).
-* Met: both targets on the OpenSim walk by both priors (AW 31 / 51 mm rel / abs, kinematic
-  40 / 42) and by the AW at seed 1 (``seed1/metrics.json``: 31 / 62; walk 41 / 70, turning 42 / 111).
-* Occlusion: the walker's error over the occluded second is >= 25 % below the kinematic
-  prior's on seeds 0, 1 and 3, not 2 (lower on all four); back under target within a stride
-  on seeds 0, 1 and 2, not 3.
-* Not met: both targets on the walk and the turning walk; the occlusion criterion (both
-  parts) on every seed (strict expected failures with the numbers).
+* Met: both targets on the walk and the OpenSim walk by both priors (AW 34 / 45 and 32 / 52 mm
+  rel / abs, kinematic 36 / 76 and 31 / 39), the pelvis-relative target on all six cases
+  (turning walk AW 38, kinematic 38); at ead8048, seed 1, the AW's on the OpenSim walk (31 / 62).
+* Occlusion, seed 0: the walker's error over the occluded second is 49 % below the kinematic
+  prior's (47 vs 92 mm) and under target on the first frame after the box. ead8048, seeds 0-3:
+  >= 25 % lower on seeds 0, 1 and 3, back within a stride on seeds 0-2.
+* Not met: the absolute target on the turning walk (AW 166, kinematic 89 mm: the walking
+  line's depth offset); the occlusion criterion on every seed at ead8048 (strict expected
+  failures with the numbers).
 """
 
 from __future__ import annotations
@@ -27,7 +30,8 @@ import pytest
 
 from problems.track.evaluation_report import TARGETS_MM
 
-RESULTS = Path(__file__).resolve().parents[2] / "results" / "track" / "ead8048"
+RESULTS = Path(__file__).resolve().parents[2] / "results" / "track" / "51e4676"
+PREVIOUS = RESULTS.parent / "ead8048"
 FILTER_ONLY = RESULTS.parent / "fdf42d7"
 
 
@@ -35,12 +39,20 @@ CLIPS = ("walk", "opensim_walk", "turning_walk")
 SWEEP = [250, 300, 1000]
 
 
-def _cases() -> dict[tuple[str, str], dict]:
+def _summary(where: Path = RESULTS) -> dict:
+    return json.loads((where / "metrics.json").read_text())
+
+
+def _cases(where: Path = RESULTS) -> dict[tuple[str, str], dict]:
     """The main cases by (clip, prior): keypoints, 300 particles (not the occluded walk or
     the sweep's other particle counts)."""
-    cases = json.loads((RESULTS / "metrics.json").read_text())["cases"]
-    return {(c["clip"], c["prior"]): c for c in cases
+    return {(c["clip"], c["prior"]): c for c in _summary(where)["cases"]
             if c["likelihood"] == "keypoints" and c["clip"] in CLIPS and c["particles"] == 300}
+
+
+def _met(case: dict) -> bool:
+    rel_target, abs_target = TARGETS_MM["keypoints"]
+    return case["rel_mm"] <= rel_target and case["abs_mm"] <= abs_target
 
 
 def test_committed_keypoint_cases_are_complete_and_kept_their_track() -> None:
@@ -50,26 +62,25 @@ def test_committed_keypoint_cases_are_complete_and_kept_their_track() -> None:
 
 
 def test_particle_sweep_and_the_filter_is_fdf42d7s() -> None:
-    summary = json.loads((RESULTS / "metrics.json").read_text())
-    sweep = summary["sweep"]
+    sweep = _summary()["sweep"]
     assert [c["particles"] for c in sweep] == SWEEP
     assert all(c["status"] == "ok" and c["clip"] == "walk" and c["prior"] == "anthropomorphic" for c in sweep)
-    before = {(c["clip"], c["prior"]): c for c in json.loads((FILTER_ONLY / "metrics.json").read_text())["cases"]}
+    before = _cases(FILTER_ONLY)
     for key, case in _cases().items():  # the filter unchanged: its own MAP path scores as at fdf42d7, frame by frame
         assert case["filter_rel_per_frame"] == before[key]["rel_per_frame"], key
         assert case["filter_abs_mm"] == before[key]["abs_mm"] and case["filter_rel_mm"] == before[key]["rel_mm"]
 
 
 def test_refinement_lowers_the_pelvis_relative_error_of_every_case() -> None:
-    summary = json.loads((RESULTS / "metrics.json").read_text())
+    summary = _summary()
     cases = list(_cases().values()) + summary["occlusion_cases"] + summary["sweep"]
     assert all(c["rel_mm"] < c["filter_rel_mm"] for c in cases), [(c["clip"], c["rel_mm"]) for c in cases]
 
 
 def test_the_legs_carry_the_excess_and_the_refinement_lowers_it() -> None:
-    """Item 1 of the error split: per case, the legs' share of the pelvis-relative error
-    (their per-joint means summed / the joint count) is larger than the upper body's in the
-    filter's MAP path, and the refinement lowers it (the upper body's share it lowers less)."""
+    """The error split: per case, the legs' share of the pelvis-relative error (their
+    per-joint means summed / the joint count) is larger than the upper body's in the filter's
+    MAP path, and the refinement lowers it (the upper body's share it lowers less)."""
     for key, case in _cases().items():
         shares = {}
         for which in ("filter_rel_per_joint_mm", "rel_per_joint_mm"):
@@ -82,31 +93,48 @@ def test_the_legs_carry_the_excess_and_the_refinement_lowers_it() -> None:
         assert legs0 > 2 * upper0 and legs1 < legs0 and legs0 - legs1 > upper0 - upper1, (key, shares)
 
 
-def test_both_targets_met_on_the_opensim_walk_by_both_priors() -> None:
-    cases, (rel_target, abs_target) = _cases(), TARGETS_MM["keypoints"]
-    seed1 = {c["clip"]: c for c in json.loads((RESULTS / "seed1" / "metrics.json").read_text())["cases"]}
-    for prior, case in (("anthropomorphic", cases["opensim_walk", "anthropomorphic"]),
-                        ("kinematic", cases["opensim_walk", "kinematic"]),
-                        ("anthropomorphic seed 1", seed1["opensim_walk"])):
-        assert case["rel_mm"] <= rel_target and case["abs_mm"] <= abs_target, (prior, case["rel_mm"], case["abs_mm"])
-    assert all(c["rel_mm"] < c["filter_rel_mm"] and c["status"] == "ok" for c in seed1.values())
+def test_balance_lowers_the_pelvis_relative_error_on_five_of_six_cases() -> None:
+    """Against ead8048 (the same filter, refined without the balance term): rel mm AW walk 42.1
+    -> 34.4, turning 45.3 -> 37.8, kinematic walk 43.8 -> 36.3, OpenSim 39.7 -> 31.3, turning
+    45.2 -> 38.5; the AW OpenSim walk 31.2 -> 31.8 (still met)."""
+    now, before = _cases(), _cases(PREVIOUS)
+    lower = {key for key in now if now[key]["rel_mm"] < before[key]["rel_mm"]}
+    assert lower == set(now) - {("opensim_walk", "anthropomorphic")}, sorted(lower)
+    assert all(now[key]["filter_rel_per_frame"] == before[key]["filter_rel_per_frame"] for key in now)
 
 
-@pytest.mark.xfail(strict=True, reason="item 6 keypoint targets 40 / 80 mm (rel / abs) not both met on the walk and "
-                                       "the turning walk: results/track/ead8048 (300 particles, seed 0) rel / abs mm "
-                                       "AW walk 42 / 47, turning 45 / 166; kinematic 44 / 77, 45 / 89 (met on the "
-                                       "OpenSim walk: AW 31 / 51, kinematic 40 / 42)")
+def test_both_targets_met_on_the_walk_and_the_opensim_walk_by_both_priors() -> None:
+    cases = _cases()
+    seed1 = {c["clip"]: c for c in _summary(PREVIOUS / "seed1")["cases"]}
+    for key in [(c, p) for c in ("walk", "opensim_walk") for p in ("anthropomorphic", "kinematic")]:
+        assert _met(cases[key]), (key, cases[key]["rel_mm"], cases[key]["abs_mm"])
+    assert _met(seed1["opensim_walk"]), (seed1["opensim_walk"]["rel_mm"], seed1["opensim_walk"]["abs_mm"])
+
+
+def test_pelvis_relative_target_met_on_every_case() -> None:
+    rel_target, _ = TARGETS_MM["keypoints"]
+    assert all(c["rel_mm"] <= rel_target for c in _cases().values()), {k: c["rel_mm"] for k, c in _cases().items()}
+
+
+@pytest.mark.xfail(strict=True, reason="item 6 absolute target 80 mm not met on the turning walk: results/track/"
+                                       "51e4676 (300 particles, seed 0) abs / rel mm AW 166 / 38, kinematic 89 / 38 "
+                                       "(the walking line's depth offset; walk and OpenSim walk: both targets met by "
+                                       "both priors)")
 def test_keypoint_targets() -> None:
-    rel_target, abs_target = TARGETS_MM["keypoints"]
-    misses = [(k, round(c["rel_mm"]), round(c["abs_mm"])) for k, c in _cases().items()
-              if not (c["rel_mm"] <= rel_target and c["abs_mm"] <= abs_target)]
+    misses = [(k, round(c["rel_mm"]), round(c["abs_mm"])) for k, c in _cases().items() if not _met(c)]
     assert not misses, misses
 
 
+def test_occlusion_seed_0_both_parts() -> None:
+    occ = _summary()["occlusion"]
+    assert occ["pass_25_percent"] and occ["pass_recovery"], occ
+    assert occ["reduction"] == pytest.approx(1 - occ["walker"]["rel_mm"] / occ["kinematic"]["rel_mm"])
+
+
 def _occlusions() -> list[dict]:
-    """Occlusion summaries of seeds 0-3 (``metrics.json`` and ``seedS/occlusion.json``)."""
-    first = json.loads((RESULTS / "metrics.json").read_text())["occlusion"]
-    return [first] + [json.loads((RESULTS / f"seed{s}" / "occlusion.json").read_text()) for s in (1, 2, 3)]
+    """ead8048's occlusion summaries of seeds 0-3 (``metrics.json`` and ``seedS/occlusion.json``)."""
+    first = _summary(PREVIOUS)["occlusion"]
+    return [first] + [json.loads((PREVIOUS / f"seed{s}" / "occlusion.json").read_text()) for s in (1, 2, 3)]
 
 
 def test_walker_error_over_the_occluded_second_is_25_percent_lower_on_3_of_4_seeds() -> None:
@@ -121,6 +149,7 @@ def test_walker_error_over_the_occluded_second_is_25_percent_lower_on_3_of_4_see
 @pytest.mark.xfail(strict=True, reason="item 6 occlusion criterion (>= 25 % lower over the occluded second AND back "
                                        "under target within a stride) not met on every seed: results/track/ead8048 "
                                        "walker vs kinematic rel mm 53 vs 98 (46 %, back 0.33 s after), 56 vs 101 "
-                                       "(45 %, 0.30 s), 84 vs 106 (21 %, 1.03 s), seed 3 66 vs 108 (39 %, 1.73 s)")
+                                       "(45 %, 0.30 s), 84 vs 106 (21 %, 1.03 s), seed 3 66 vs 108 (39 %, 1.73 s); "
+                                       "seeds 1-3 not rerun at 51e4676")
 def test_occlusion_criterion_on_every_seed() -> None:
     assert all(o["pass_25_percent"] and o["pass_recovery"] for o in _occlusions())
