@@ -6,6 +6,7 @@ count until it is met."""
 from __future__ import annotations
 
 import csv
+import re
 from pathlib import Path
 
 import pytest
@@ -42,28 +43,35 @@ def _without_evidence(rows: list[dict]) -> list[tuple[str, str, str]]:
         or "no candidate's result" in r["evidence"].split("earlier attempt:")[0])]
 
 
-CRASHED = ("5/0.6/+4.3 (computed 00:18-00:21 UTC, session 9) crashed with ZeroDivisionError inside the frozen gait "
-           "code (its row: status 'error: ZeroDivisionError: float division by zero', no reason, no per-sequence "
-           "evidence); 9 rows of 12:06-15:55 UTC (3.5/0.7/+2.15, 4.5/0.9/+2.15, 3.5/0.8/+2.15, 3/0.5/-2.15, "
-           "4/0.9/0, 3/0.9/-2.15, 7/1.0/+2.15, 6/0.9/-4.3, 3/0.7/+2.15) were ended by the hard limit before the "
-           "worker's journal existed (the --evidence-retry stage was not reached in slot 1)")
-
-
-@pytest.mark.parametrize("table", [
-    pytest.param(TABLE, marks=pytest.mark.xfail(strict=True, reason="10 unsolved rows lack per-sequence evidence: "
-                                                + CRASHED), id="kneed"),
-    pytest.param(RUN, id="run-f088345")])
+@pytest.mark.parametrize("table", [TABLE, RUN], ids=["kneed", "run-f088345"])
 def test_every_unsolved_row_carries_evidence(table):
     """Item 2: each unsolved row says which knee sequences and starts were tried and what
-    each gave (or, ended at the hard limit, the worker's journal of them)."""
+    each gave (or, ended at the hard limit, the worker's journal of them). The committed
+    table's 10 rows without it (session 9: 9 pre-journal hard-limit rows and a
+    ZeroDivisionError crash) were re-run by --evidence-retry in session 10."""
     rows = _rows(table)
     missing = _without_evidence(rows)
     assert not missing, f"{len(missing)} of {sum(r['status'] != 'solved' for r in rows)} unsolved rows: {missing}"
 
 
-def test_the_rows_without_evidence_are_the_known_ones():
-    """The committed table's gap, exactly: the crash and the 9 pre-journal hard-limit rows."""
-    assert len(_without_evidence(_rows())) == 10
+def test_every_grid_point_has_a_row_and_none_crashed():
+    """The committed table is complete (session 10: the 22 +4.3 deg points session 9 did
+    not reach computed by --complete) and no search crashed (the judge's zero-period guard)."""
+    rows = _rows()
+    points = {(r["speed_kmh"], r["step_length_m"], r["slope_deg"]) for r in rows}
+    assert len(rows) == len(points) == GRID_POINTS
+    assert not [r for r in rows if r["status"] not in ("solved", "failed")]
+
+
+def test_touch_stage_rows_name_their_method_and_code_version():
+    """Rows of the touch retry stage (``problems.gaits.table_touch``) say so and at which
+    gait code; a gait it solved by the touch names the touched sequence in ``candidates``."""
+    rows = _rows()
+    methods = {r.get("point_method", "") for r in rows}
+    assert all(m == "" or re.fullmatch(r"search\+touch at gait code [0-9a-f]{12}", m) for m in methods), methods
+    for r in rows:
+        if r["status"] == "solved" and "+touch:solved" in r["candidates"]:
+            assert r.get("point_method", "").startswith("search+touch") and "by the touch retry" in r["evidence"]
 
 
 SETTINGS = ("method", "intervals", "knee_sequence_setting", "max_iter", "max_point_s", "ipopt_tol",
@@ -89,13 +97,13 @@ def test_the_run_records_one_code_version_and_policy_per_row():
         assert {r[name] for r in rows} == {committed[0][name]}, name
 
 
-@pytest.mark.xfail(strict=True, reason="measured on the committed table (one code version, gait code of 16fd24c = "
-                                       "5190d66; computed 12:06-12:45, 14:45-15:55, 17:40-18:42 UTC with 1 worker and "
-                                       "23:25-00:23 UTC (session 9, --complete) with 2, on a shared 2-core machine): 159 "
-                                       "of 270 grid points solved (59 %; 248 computed, 89 failed with their reasons, 22 "
-                                       "of the +4.3 deg column not reached); by slope -4.3/-2.15/0/+2.15/+4.3: 25/40/46/"
-                                       "42/6 (summary.json of python -m problems.gait_table --model kneed --report-only; "
-                                       "results/README.md). The from-scratch run at f088345 "
+@pytest.mark.xfail(strict=True, reason="measured on the committed table (one code version but the touch stage's rows, gait code of 16fd24c = "
+                                       "5190d66, plus session 10's zero-period guards of the judge; computed 12:06-18:42 "
+                                       "UTC with 1 worker, completed in sessions 9 and 10 with 2, on a shared 2-core "
+                                       "machine): 167 of 270 grid points solved (62 %, 2 of them by the touch retry stage at its own "
+                                       "gait code; 270 computed, every "
+                                       "unsolved row with its evidence); by slope -4.3/-2.15/0/+2.15/+4.3: 26/41/47/44/9 "
+                                       "(results/README.md). The from-scratch run at f088345 "
                                        "(results/gaits/runs/kneed_f088345, 2 workers, 52 min in slot 1): 100 of 270")
 def test_at_least_95_percent_of_the_grid_is_solved():
     solved = sum(r["status"] == "solved" for r in _rows())

@@ -5,7 +5,6 @@ point search's touch step only acting on a converged gait whose transcription fa
 from __future__ import annotations
 
 import csv
-import shutil
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -40,12 +39,18 @@ def test_touch_candidates_are_converged_transcription_failures_below_the_cap():
     assert touch_candidates({"status": "failed", "evidence": tried}) == []     # retried once only
 
 
-def test_committed_kw_table_has_touch_candidates():
+def test_the_committed_kw_table_went_through_the_stage():
+    """Session 10 ran the stage on the committed KW table: no row is left that it would
+    retry (each eligible row was retried once: its latest attempt is the stage's), every
+    row it wrote names its method, and bench.gaits_exact's graze 4/0.9/-4.3 is solved by it."""
     with open(TABLE, newline="") as fh:
         rows = list(csv.DictReader(fh))
-    found = {(r["speed_kmh"], r["step_length_m"], r["slope_deg"]) for r in rows if touch_candidates(r)}
-    assert ("4.5", "0.8", "-4.3") in found and ("4.0", "0.9", "-4.3") in found   # bench.gaits_exact's two grazes
-    assert 10 <= len(found) <= 45
+    assert not [r for r in rows if touch_candidates(r)]
+    staged = {(r["speed_kmh"], r["step_length_m"], r["slope_deg"]): r for r in rows if r["point_method"]}
+    assert len(staged) >= 9 and all("touch retry stage from" in r["evidence"] for r in staged.values())
+    graze = staged[("4.0", "0.9", "-4.3")]
+    assert graze["status"] == "solved" and "bent-contact+touch:solved" in graze["candidates"]
+    assert float(graze["transcription_error"]) <= 1e-4 < 1.55e-2     # 1.55e-2 without the touch
 
 
 def test_touch_retry_starts_from_the_rows_own_source_if_solved_before_the_stage():
@@ -65,7 +70,11 @@ def test_touch_retry_starts_from_the_rows_own_source_if_solved_before_the_stage(
 
 def test_method_column_is_added_once_and_settings_kept(tmp_path):
     path = tmp_path / "table.csv"
-    shutil.copy(TABLE, path)
+    with open(TABLE, newline="") as fh:            # the committed table as it was before the stage
+        header, *body = list(csv.reader(fh))
+    keep = [k for k, name in enumerate(header) if name != POINT_METHOD]
+    with open(path, "w", newline="") as fh:
+        csv.writer(fh, lineterminator="\n").writerows([[row[k] for k in keep] for row in [header, *body]])
     fields = table_fields(walker_task("kneed"))
     before = stored_settings(path, fields, ("speed_kmh", "step_length_m", "slope_deg"))
     with_method_column(path, fields)
