@@ -13,18 +13,18 @@ from pathlib import Path
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
-RUN = "a01c0d8-60hz"
+RUN = "ac91d24-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
     "accel_half_butterworth": "1.69 ratio",
-    "skate_3mm": "18.1 mm",
+    "skate_3mm": "17.5 mm",
     "float_3mm": "11.9 mm",
     "ground_angle_1deg": "3.6 deg",
-    "ground_offset_2cm": "63.4 mm",
+    "ground_offset_2cm": "61.6 mm",
     "gravity_1deg": "3.32 deg",
-    "grf_corr_0p8": "0.748",
-    "grf_peak_20pct": "62.8 %",
+    "grf_corr_0p8": "0.733",
+    "grf_peak_20pct": "23.5 %",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
 NOTES = {
@@ -43,12 +43,17 @@ def _targets() -> dict[str, dict]:
 
 def test_one_current_results_directory():
     """results/smooth holds this corpus run only (superseded runs are in git history), beside
-    the runs of the CLI on the shared clips (``<commit>-cli``, no corpus summary)."""
+    the runs of the CLI on the shared clips (``<commit>-cli``, no corpus summary). Its
+    pelvis-relative cases were smoothed at ac91d24 (planted_root by the ankle, efaaa90); its
+    world-frame cases are a01c0d8's records, carried: no code of the world-frame smoother
+    changed between the two (results/README.md "Smoothing")."""
     assert sorted(p.name for p in RESULTS.iterdir() if not p.name.endswith("-cli")) == [RUN]
     assert not list(RESULTS.glob("*-cli/summary.json"))
     summary = json.loads(SUMMARY.read_text())
-    assert set(summary["smoother_code"].values()) == {"a01c0d8"}
-    assert set(summary["smoother_rate_hz"].values()) == {60.0}
+    code = summary["smoother_code"]
+    assert {c for case, c in code.items() if case.endswith("-relative")} == {"ac91d24"}
+    assert {c for case, c in code.items() if case.endswith("-global")} == {"a01c0d8"}
+    assert len(code) == 8 and set(summary["smoother_rate_hz"].values()) == {60.0}
 
 
 def test_every_target_is_listed_once():
