@@ -6,6 +6,7 @@ built once per test session.
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import pytest
@@ -32,3 +33,16 @@ def female_body() -> Body3D:
     """A female subject of 1.65 m, 61 kg with some measured lengths (m) overriding de Leva."""
     lengths = {"thigh": 0.41, "shank": 0.39, "upper_arm": 0.29, "trunk": 0.55, "hip_width": 0.17}
     return Body3D(BodyParams(1.65, 61.0, "female", lengths))
+
+
+@pytest.fixture(autouse=True)
+def sigint_handler_restored():
+    """Every test leaves SIGINT's handler as it found it: code under test that installs one
+    (a batch's or a table's interrupt handling, a pool initializer run in process) must not
+    change what a later test in the same process sees (with ``-n 2`` the order of files in a
+    worker differs from the serial run's; a handler left ignoring SIGINT broke
+    tests/smooth/test_smooth_interrupt.py there)."""
+    before = signal.getsignal(signal.SIGINT)
+    yield
+    if before is not None and signal.getsignal(signal.SIGINT) is not before:
+        signal.signal(signal.SIGINT, before)

@@ -3,15 +3,13 @@ the summary figure and bad input."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import h5py
 import pytest
 
 from batch_helpers import keypoint_file, same_hdf5, status_rows, two_hips_clip, walk_clips
 from problems.batch.cli import main
 from problems.batch.table import FIELDS
+from problems.contact.estimation import main as contact_main
 
 
 @pytest.mark.slow
@@ -37,10 +35,9 @@ def test_batch_writes_one_output_per_clip_and_resumes(tmp_path, capsys):
             assert f.attrs["explained_fraction"] * 100 == pytest.approx(float(row["metric"]), rel=1e-12)
         assert "status        solved" in (out / "logs" / f"{clip.stem}.log").read_text()
     assert (out / "summary.pdf").stat().st_size > 0 and (out / "summary.png").stat().st_size > 0
-    # the same clip through the task CLI directly gives the same file
+    # the same clip through the task CLI directly (its main, in this process) gives the same file
     direct = tmp_path / "direct.h5"
-    assert subprocess.run([sys.executable, "-m", "problems.contact", str(clips[0]), "--out", str(direct), "--quiet"],
-                          capture_output=True).returncode == 0
+    assert contact_main([str(clips[0]), "--out", str(direct), "--quiet"]) == 0
     assert same_hdf5(direct, out / "walk0.h5") == []
     # rerun: nothing recomputed, the refusal kept with its reason
     capsys.readouterr()

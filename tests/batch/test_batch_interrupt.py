@@ -16,7 +16,8 @@ import pytest
 from batch_helpers import status_rows, walk_clips
 from problems.batch.table import HEADER, StatusTable
 
-N_CLIPS = 4
+N_CLIPS = 3
+"""Clips per batch: 2 workers leave at least one unfinished when the first row is written."""
 
 
 def _default_sigint() -> None:
