@@ -51,13 +51,12 @@ def compile_functions(functions: Sequence[ca.Function], name: str, compile_c: bo
 
 
 def _library(compiler: str, source: str, name: str) -> str:
-    """Path of the shared library of the C file ``source``: in ``<tmp>/physmotion_priors_cache``
+    """Path of the shared library of the C file ``source``: in ``_private_cache()``
     under the SHA-256 of the source, the compiler's path and ``CFLAGS``; compiled there when
     missing (to a unique name, then renamed: concurrent builds never see a partial file)."""
     with open(source, "rb") as f:
         key = hashlib.sha256(f.read() + "\0".join((compiler, *CFLAGS)).encode()).hexdigest()[:24]
-    cache = os.path.join(tempfile.gettempdir(), "physmotion_priors_cache")
-    os.makedirs(cache, exist_ok=True)
+    cache = _private_cache()
     library = os.path.join(cache, f"{name}_{key}.so")
     if not os.path.exists(library):
         fd, partial = tempfile.mkstemp(suffix=".so", dir=cache)
@@ -69,6 +68,19 @@ def _library(compiler: str, source: str, name: str) -> str:
             if os.path.exists(partial):
                 os.remove(partial)
     return library
+
+
+def _private_cache() -> str:
+    """``<tmp>/physmotion_priors_cache-<uid>``, created with mode 0o700; the libraries in it are
+    loaded into the process, so a directory another user owns or can write to is refused
+    (``OSError``: the caller then runs the Functions in CasADi's VM instead)."""
+    uid = os.getuid() if hasattr(os, "getuid") else None
+    cache = os.path.join(tempfile.gettempdir(), f"physmotion_priors_cache-{uid if uid is not None else 'user'}")
+    os.makedirs(cache, mode=0o700, exist_ok=True)
+    info = os.lstat(cache)
+    if not os.path.isdir(cache) or os.path.islink(cache) or (uid is not None and info.st_uid != uid) or info.st_mode & 0o022:
+        raise OSError(f"{cache}: not a private directory of this user; not used as the compiled-prior cache")
+    return cache
 
 
 MAX_CACHED_MAPS = 512
