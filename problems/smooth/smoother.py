@@ -7,8 +7,8 @@ Procedure:
    at 3 Hz, ``INIT_SMOOTHNESS_S``): robust,
    outlier-gated, gaps of frames or joints filled by its smoothness term, joints the file
    never has (e.g. the feet) held at the neutral pose. For a pelvis-relative input
-   (``Motion.root_relative``) the root is then placed by :func:`planted_root`: the lowest
-   sole point on the ground, the lower foot not sliding.
+   (``Motion.root_relative``) the root is then placed by :func:`planted_root`: the lower
+   foot's ankle at the body's ankle height over the ground, that foot not sliding.
 2. **Environment** theta (ground by two tilts of ``up`` and an offset, gravity by two tilts,
    kn, gn, g_tan): the ground is the robust plane through the planted soles of the fit
    (:mod:`problems.smooth.ground`), gravity along -up (both freed in step 3); kn, gn, g_tan
