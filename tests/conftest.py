@@ -36,13 +36,13 @@ def female_body() -> Body3D:
 
 
 @pytest.fixture(autouse=True)
-def sigint_handler_restored():
-    """Every test leaves SIGINT's handler as it found it: code under test that installs one
-    (a batch's or a table's interrupt handling, a pool initializer run in process) must not
-    change what a later test in the same process sees (with ``-n 2`` the order of files in a
-    worker differs from the serial run's; a handler left ignoring SIGINT broke
-    tests/smooth/test_smooth_interrupt.py there)."""
-    before = signal.getsignal(signal.SIGINT)
+def sigint_raises_keyboard_interrupt():
+    """Every test runs with Python's own SIGINT handler (KeyboardInterrupt) and gets back the
+    one it found. A test suite started as a background job inherits SIGINT ignored (Python
+    then installs no handler), and so do its xdist workers: tests/smooth/test_smooth_interrupt.py
+    failed so (IPOPT ran on past the interrupt) in the -n 2 runs started from the slot script,
+    and with SIG_IGN set before it serially."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
     yield
-    if before is not None and signal.getsignal(signal.SIGINT) is not before:
+    if before is not None:
         signal.signal(signal.SIGINT, before)
