@@ -38,10 +38,9 @@ def female_body() -> Body3D:
 @pytest.fixture(autouse=True)
 def sigint_raises_keyboard_interrupt():
     """Every test runs with Python's own SIGINT handler (KeyboardInterrupt) and gets back the
-    one it found. A test suite started as a background job inherits SIGINT ignored (Python
-    then installs no handler), and so do its xdist workers: tests/smooth/test_smooth_interrupt.py
-    failed so (IPOPT ran on past the interrupt) in the -n 2 runs started from the slot script,
-    and with SIG_IGN set before it serially."""
+    one it found, whatever an earlier test, fixture or the launching shell left:
+    tests/smooth/test_smooth_interrupt.py failed in both -n 2 runs of the session (IPOPT ran on
+    past the interrupt), as it does serially after a test that leaves SIGINT ignored."""
     before = signal.signal(signal.SIGINT, signal.default_int_handler)
     yield
     if before is not None:
