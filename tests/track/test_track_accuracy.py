@@ -48,3 +48,14 @@ def test_annealed_filter_keeps_particles_and_beats_the_bootstrap(opensim_cases) 
     annealed, plain = opensim_cases
     assert annealed["ess_median"] > 0.25 * 100, annealed["ess_median"]
     assert annealed["rel_mm"] < plain["rel_mm"], (annealed["rel_mm"], plain["rel_mm"])
+
+
+@pytest.mark.slow
+def test_small_case_meets_the_keypoint_targets(opensim_cases) -> None:
+    """The live check of item 6's keypoint targets (same fixture, no extra solve): the annealed
+    kinematic tracker on the OpenSim walk's first 0.6 s is within 40 mm pelvis-relative and
+    80 mm absolute of the truth."""
+    annealed, _ = opensim_cases
+    rel_target, abs_target = TARGETS_MM["keypoints"]
+    assert annealed["rel_mm"] <= rel_target, annealed["rel_mm"]
+    assert annealed["abs_mm"] <= abs_target, annealed["abs_mm"]
