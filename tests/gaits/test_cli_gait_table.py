@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import shutil
 import subprocess
 import sys
 
@@ -18,10 +19,12 @@ def rows(path):
 
 
 @pytest.mark.slow
-def test_small_table_report_and_resume(aw_small_table, aw_small_table_args, capsys):
+def test_small_table_report_and_resume(aw_small_table, aw_small_table_args, tmp_path, capsys):
     """The session's small AW table (2 x 2 points, tests/gaits/conftest.py; this test
-    computed its own 3 x 3 table on 30 intervals before: the same properties)."""
-    out, _ = aw_small_table
+    computed its own 3 x 3 table on 30 intervals before: the same properties), resumed in a
+    copy so that the session's table stays as computed for the other files."""
+    out = tmp_path / aw_small_table[0].name      # same name: table.tex is labelled by the directory
+    shutil.copytree(aw_small_table[0], out)
     table = rows(out / "table.csv")
     assert len(table) == 4
     assert {r["status"] for r in table} == {"solved"}

@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+import shutil
 from importlib import metadata
 
 import numpy as np
@@ -106,8 +107,9 @@ def check_latex(tex: str) -> None:
 
 
 @pytest.mark.slow
-def test_report_only_rebuilds_the_report_from_table_csv(solved_table, capsys):
-    out, _ = solved_table
+def test_report_only_rebuilds_the_report_from_table_csv(solved_table, tmp_path, capsys):
+    out = tmp_path / solved_table[0].name        # a copy: the session's table stays as computed for other files
+    shutil.copytree(solved_table[0], out)
     for name in ("table.tex", "fig3_3_controls.png", "fig3_3_controls.pdf", "summary.json"):
         (out / name).unlink()
     assert table.main(["--model", "anthropomorphic", "--report-only", "--out", str(out),
