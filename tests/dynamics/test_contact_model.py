@@ -180,7 +180,7 @@ def test_jacobian_matches_finite_differences():
         assert np.all(np.isfinite(H)) and np.allclose(H, H.T)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, database=None, derandomize=True)
 @given(st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3), st.integers(0, 10_000))
 def test_invariant_under_rotating_the_whole_scene(axis_angle, seed):
     rng = np.random.default_rng(seed)

@@ -20,8 +20,10 @@ TOL = 1e-12
 BACKENDS = ("numpy", "DM", "SX", "MX")
 CASADI_TYPES = (ca.SX, ca.MX, ca.DM)
 
-QUATERNION = settings(max_examples=40, deadline=None)
-"""The property tests' settings (a decorator, not a loaded profile: other files keep theirs)."""
+QUATERNION = settings(max_examples=40, deadline=None, database=None, derandomize=True)
+"""The property tests' settings (a decorator, not a loaded profile: other files keep theirs). No example
+database and derandomized: the two pytest-xdist workers share no ./.hypothesis state and every run draws
+the same 40 examples, so a result never depends on an earlier run."""
 
 
 def _to_numpy(value: object) -> np.ndarray:
