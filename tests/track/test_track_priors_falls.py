@@ -120,8 +120,8 @@ def test_kw_feedback_keeps_walking_10_s_where_the_committed_law_falls():
     """Item 2 for the KW: 0 falls over 10 s noise-free and with the feedback law's default
     (impulse) noise; the committed 4.1.4 law without noise and the gait's own fixed controls
     all fall within 4 s (the law draws its per-stride controls from
-    results/gaits/kneed/table.csv; with the table at 5858334: all 30 by 2 s, seed 3). The
-    law with its noise: ``test_kw_thesis_law_with_noise_all_falls_within_4_s``."""
+    results/gaits/kneed/table.csv; with the table at aa79eda, 167 solved rows, as at 5858334's
+    144: all 30 by 2 s, seed 3). The law with its noise: ``test_kw_thesis_law_with_noise_all_falls_within_4_s``."""
     for case in ("kw-feedback-free", "kw-feedback-noise"):
         assert falls.fall_rate(falls.build(case), 30, 10.0, seed=3)["fallen"] == 0, case
     r = falls.fall_rate(falls.build("kw-thesis-free"), 30, 4.0, seed=3, spread=False)
@@ -129,11 +129,12 @@ def test_kw_feedback_keeps_walking_10_s_where_the_committed_law_falls():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="with the KW table at 5858334 (144 solved rows the 4.1.4 law draws its "
+@pytest.mark.xfail(strict=True, reason="with the KW table at aa79eda (167 solved rows the 4.1.4 law draws its "
                                        "per-stride controls from) 29 of 30 kw-thesis-noise particles fall within "
-                                       "4 s (fallen 0.57 / 0.90 / 0.97 / 0.97 at 1 / 2 / 3 / 4 s, seed 3; 29 of 30 "
-                                       "still at 6 s per gaits-table); with the tables at 16fd24c and before all 30 "
-                                       "fell by 4 s")
+                                       "4 s (fallen 0.57 / 0.90 / 0.97 / 0.97 at 1 / 2 / 3 / 4 s, seed 3; all 30 "
+                                       "by 5 s: falls.fall_rate(falls.build('kw-thesis-noise'), 30, 6.0, seed=3, "
+                                       "spread=False)); the same fractions with the table at 5858334 (144 rows); "
+                                       "with the tables at 16fd24c and before all 30 fell by 4 s")
 def test_kw_thesis_law_with_noise_all_falls_within_4_s():
     r = falls.fall_rate(falls.build("kw-thesis-noise"), 30, 4.0, seed=3, spread=False)
     assert r["fallen_fraction_per_second"][-1] == 1.0, r["fallen_fraction_per_second"]
