@@ -30,8 +30,9 @@ def compile_functions(functions: Sequence[ca.Function], name: str, compile_c: bo
 
     The C source is generated in a private temporary directory (removed right after); the
     library is kept in the system's temporary directory under the hash of that source, the
-    compiler and its flags (``_library``), so a prior built again (every test, every
-    evaluation case) loads it instead of running gcc again (a KW prior: ~5 s of gcc). Nothing
+    compiler (path and ``--version`` text) and its flags (``_library``), so a prior built again
+    (every test, every evaluation case) loads it instead of running gcc again (a KW prior: ~5 s
+    of gcc). A cached library that does not load (truncated, corrupt) is rebuilt once. Nothing
     is written to the working tree.
     """
     plain = {f.name(): f for f in functions}
@@ -43,22 +44,28 @@ def compile_functions(functions: Sequence[ca.Function], name: str, compile_c: bo
         for f in functions:
             generator.add(f)
         generator.generate(tmp + os.sep)
+        source = os.path.join(tmp, f"{name}.c")
         try:
-            library = _library(compiler, os.path.join(tmp, f"{name}.c"), name)
-            return {f.name(): ca.external(f.name(), library) for f in functions}
+            library = _library(compiler, source, name)
+            try:
+                return {f.name(): ca.external(f.name(), library) for f in functions}
+            except RuntimeError:  # a cached library that does not load: rebuilt once
+                library = _library(compiler, source, name, rebuild=True)
+                return {f.name(): ca.external(f.name(), library) for f in functions}
         except (subprocess.CalledProcessError, RuntimeError, OSError):  # compiler or loader failed: the VM is exact too
             return plain
 
 
-def _library(compiler: str, source: str, name: str) -> str:
+def _library(compiler: str, source: str, name: str, rebuild: bool = False) -> str:
     """Path of the shared library of the C file ``source``: in ``_private_cache()``
-    under the SHA-256 of the source, the compiler's path and ``CFLAGS``; compiled there when
-    missing (to a unique name, then renamed: concurrent builds never see a partial file)."""
+    under the SHA-256 of the source, the compiler's path and ``--version`` text (a compiler
+    upgraded in place gets new libraries) and ``CFLAGS``; compiled there when missing or when
+    ``rebuild`` (to a unique name, then renamed: concurrent builds never see a partial file)."""
     with open(source, "rb") as f:
-        key = hashlib.sha256(f.read() + "\0".join((compiler, *CFLAGS)).encode()).hexdigest()[:24]
+        key = hashlib.sha256(f.read() + "\0".join((compiler, _compiler_version(compiler), *CFLAGS)).encode()).hexdigest()[:24]
     cache = _private_cache()
     library = os.path.join(cache, f"{name}_{key}.so")
-    if not os.path.exists(library):
+    if rebuild or not os.path.exists(library):
         fd, partial = tempfile.mkstemp(suffix=".so", dir=cache)
         os.close(fd)
         try:
@@ -68,6 +75,12 @@ def _library(compiler: str, source: str, name: str) -> str:
             if os.path.exists(partial):
                 os.remove(partial)
     return library
+
+
+def _compiler_version(compiler: str) -> str:
+    """``compiler --version``'s output (``subprocess.CalledProcessError`` / ``OSError`` when it
+    does not run: the caller then uses CasADi's VM)."""
+    return subprocess.run([compiler, "--version"], check=True, capture_output=True, text=True).stdout
 
 
 def _private_cache() -> str:
