@@ -61,8 +61,13 @@ def gaussian_logpdf(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> np.ndar
 
 def median_over_frames(F: np.ndarray) -> np.ndarray:
     """``np.median(F, axis=0)`` bit for bit (the middle value, or the mean of the two middle
-    values, of each pixel's K frames; no NaNs), by one sort along the frame axis: ~4x faster
-    than numpy's partition-based median along a non-contiguous axis on a (20, 576, 768, 5) stack."""
+    values, of each pixel's K frames), by one sort along the frame axis: ~4x faster than
+    numpy's partition-based median along a non-contiguous axis on a (20, 576, 768, 5) stack.
+    NaN policy: non-finite input raises ValueError (a sort puts NaNs last, so a median of a
+    stack with NaNs would silently differ from numpy's NaN; the measurements of uint8 frames
+    are always finite)."""
+    if not np.isfinite(F).all():
+        raise ValueError("median_over_frames: the frames hold non-finite values")
     return _middle(np.sort(F, axis=0))
 
 
