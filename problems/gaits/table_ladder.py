@@ -1,0 +1,282 @@
+"""The ladder retry stage of a gait table: ``python -m problems.gaits.table_ladder DIR``.
+
+Each failed row is computed once more by continuation from a solved point: the solved
+point's optimum (its winning knee sequence's iterate and multipliers) is walked to the
+failed point along a straight ladder of targets and slope in small rungs (at most
+``RUNGS`` = 0.25 km/h, 0.05 m, 0.54 deg apart), each rung one warm IPOPT solve from the
+previous rung's optimum and multipliers; the first rung that does not converge ends the
+ladder. At the point itself the optimum is refined on a finer mesh while its
+transcription re-simulates worse than 1e-4 (``strategy.refine``, at most 2 times, 1.5
+times the intervals each) and judged with the table's gates (IPOPT converged,
+transcription and exact re-simulation <= 1e-4, speed and step length within 1e-3). This
+is the recipe that solved three +4.3 deg strike-release gaits the table's search did not
+(``bench.gaits_uphill --part strike-release-speed-0.5 / -0.9``: speed in 0.25 km/h rungs,
+then refinement).
+
+The budget is independent of the machine's speed and load: every solve is capped at
+``WARM_MAX_ITER`` iterations and ``MAX_RESTORATIONS`` restoration-phase entries, never at
+a wall time. (The table's first pass capped each point at 120 s of wall time, NLP builds
+included: a worker that had to build an NLP under load spent its budget before IPOPT's
+first iteration, and 76 of the committed table's 103 failures ended on a wall-time cap.)
+The scheduler's hard limit (``--safety-s``, 1.5 x that + 60 s) only ends a worker that
+hangs.
+
+Order: the failed point with the nearest solved source (``ladder_distance``: grid steps,
+a slope step counting ``SLOPE_WEIGHT``) first, so that points solved by the stage become
+sources of the next; each row gets at most ``--attempts`` ladders, each from another
+source. The table keeps its settings columns; ``point_method`` reads
+``ladder from (km/h, m, deg) at gait code C`` on every row the stage computes, solved or
+not, and the evidence says which rungs converged and what the point gave, with the earlier
+attempts after it (' || earlier attempt: ').
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ocp.grid import Grid, Index
+from ocp.hybrid import step_layout
+from ocp.resample import resample_guess
+from ocp.solve import Solution, SolverOptions
+from ocp.sweep_store import SweepStore
+from problems.common.cli import Parser, fail
+from problems.gaits.candidates import candidate_requests
+from problems.gaits.judge import Gait, judge
+from problems.gaits.step import step_problem
+from problems.gaits.stored import read_table, table_config
+from problems.gaits.strategy import (MAX_REFINEMENTS, MAX_RESTORATIONS, REFINE_FACTOR, WARM_MAX_ITER, WARM_OPTIONS,
+                                     cached_solver, nlp_parameters, refine)
+from problems.gaits.table import SEED, axis_values
+from problems.gaits.table_complete import _fmt
+from problems.gaits.table_journal import journal_writer
+from problems.gaits.table_points import (AXES, TableConfig, gait_row, pack_payload, point_request, table_fields,
+                                         unpack_duals, unpack_payload_sources)
+from problems.gaits.table_schedule import FIRST_PASS_S, NEAR_FAILURE_S, Pick, _steps, run_table
+from problems.gaits.table_touch import POINT_METHOD, stored_settings, with_method_column
+from problems.gaits.table_version import gait_code_version
+from problems.gaits.walkers import MODELS, walker_task
+
+LADDER_METHOD = "ladder"
+RUNGS = {"speed_kmh": 0.25, "step_length_m": 0.05, "slope_deg": 0.54}
+"""Largest change per rung along each axis (km/h, m, deg): half a KW grid step in speed
+and step length (the +4.3 speed chains' 0.25 km/h), a quarter in slope."""
+SLOPE_WEIGHT = 1.5
+"""A grid step in slope counts 1.5 steps in ``ladder_distance``: along slope the table's
+first pass solved fewest of its failed points' neighbours (``table_time``'s split)."""
+MAX_DISTANCE = 4.0
+"""Sources farther than this ``ladder_distance`` are not tried."""
+ATTEMPTS = 2
+SAFETY_S = 1800.0
+"""Default scheduler budget (s) of one ladder: not a cap on any solve, only the hard
+limit's base (1.5 x + 60 s) that ends a hung worker."""
+INTERRUPTED = 130
+
+
+def ladder_distance(a: Index, b: Index, slope_axis: int = 2) -> float:
+    """Grid steps from ``a`` to ``b``, a slope step counting ``SLOPE_WEIGHT``."""
+    return float(sum(abs(i - j) * (SLOPE_WEIGHT if k == slope_axis else 1.0) for k, (i, j) in enumerate(zip(a, b))))
+
+
+def rungs(start: Mapping[str, float], goal: Mapping[str, float]) -> list[dict[str, float]]:
+    """The ladder's targets from ``start`` (excluded) to ``goal`` (included, exactly) on a
+    straight line, no two rungs more than ``RUNGS`` apart on any axis."""
+    count = max(1, max(math.ceil(abs(goal[a] - start[a]) / RUNGS[a] - 1e-9) for a in AXES))
+    steps = [{a: start[a] + k / count * (goal[a] - start[a]) for a in AXES} for k in range(1, count)]
+    return steps + [{a: float(goal[a]) for a in AXES}]
+
+
+class LadderRetry:
+    """Chooser (``table_schedule.run_table``) that gives each failed row of ``rows`` up to
+    ``attempts`` ladders, each from a solved point (``solved`` as the run goes, so points
+    the stage solves are sources too) it was not laddered from before, nearest first
+    (``ladder_distance`` <= ``max_distance``); among the rows ready, the one with the
+    nearest source first, then nearest the seed."""
+
+    def __init__(self, rows: Mapping[Index, Mapping[str, str]], attempts: int = ATTEMPTS,
+                 max_distance: float = MAX_DISTANCE, budget_s: float = SAFETY_S):
+        self.pending = {idx for idx, row in rows.items() if row.get("status") != "solved"}
+        self.tried: dict[Index, set[Index]] = {idx: set() for idx in self.pending}
+        self.attempts, self.max_distance, self.budget_s = attempts, max_distance, budget_s
+
+    def __call__(self, grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Index]], busy: set[Index],
+                 seed: Index, max_point_s: float, near_failure_s: float = NEAR_FAILURE_S,
+                 first_pass_s: float = FIRST_PASS_S, exhausted: Mapping[Index, float] | None = None,
+                 prior: frozenset[Index] = frozenset()) -> Pick | None:
+        ready = []
+        for idx in self.pending - busy - solved:
+            if len(self.tried[idx]) >= self.attempts:
+                continue
+            near = [(ladder_distance(idx, s), _steps(s, seed), s) for s in solved - busy if s not in self.tried[idx]]
+            near = [n for n in near if n[0] <= self.max_distance]
+            if near:
+                distance, _, source = min(near)
+                ready.append((distance, _steps(idx, seed), idx, source))
+        if not ready:
+            return None
+        distance, _, idx, source = min(ready)
+        self.tried[idx].add(source)
+        return Pick(idx, source, self.budget_s, True,
+                    f"ladder retry stage from ({_fmt(grid, source)}), {distance:g} weighted grid steps, "
+                    f"attempt {len(self.tried[idx])} of {self.attempts}")
+
+
+def source_optimum(config: TableConfig, payload: np.ndarray) -> tuple[dict, str, np.ndarray, tuple | None]:
+    """(source point, knee sequence, its iterate resampled onto the table's intervals, its
+    multipliers when that needed no resampling, else None) of the winning candidate stored
+    in a solved point's ``payload`` (the first candidate with its own iterate when the
+    payload has no multipliers)."""
+    point, found = unpack_payload_sources(payload)
+    names = config.walker.candidates(config.knee_sequence)
+    duals = unpack_duals(payload)
+    own = [k for k, f in enumerate(found) if f is not None and all(math.isclose(f[0][a], point[a], abs_tol=1e-12)
+                                                                    for a in AXES)]
+    if not own:
+        raise ValueError(f"the payload of {point} holds no optimum of its own")
+    winner = duals[0] if duals is not None and duals[0] in own else own[0]
+    sequence, w = names[winner], found[winner][1]
+    request = dict_request(config, point, sequence)
+    base = step_problem(request, request.build_model(), request.intervals)
+    intervals = request.intervals
+    for level in range(MAX_REFINEMENTS + 1):
+        problem = base if level == 0 else step_problem(request, base.model, intervals)
+        if step_layout(problem).size == w.size:
+            if level == 0:
+                return point, sequence, w, None if duals is None or duals[0] != winner else (duals[1], duals[2])
+            guess = resample_guess(problem, step_layout(problem).unpack(w), base)
+            return point, sequence, step_layout(base).pack(guess), None
+        intervals = int(math.ceil(REFINE_FACTOR * intervals))
+    raise ValueError(f"the optimum stored at {point} fits none of the table's meshes")
+
+
+def dict_request(config: TableConfig, point: Mapping[str, float], sequence: str):
+    """The table's request at ``point`` for one knee sequence."""
+    return candidate_requests(point_request(config, dict(point)))[list(config.walker.candidates(
+        config.knee_sequence)).index(sequence)]
+
+
+def _where(point: Mapping[str, float]) -> str:
+    return f"({point['speed_kmh']:g} km/h, {point['step_length_m']:g} m, {point['slope_deg']:g} deg)"
+
+
+def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np.ndarray, duals,
+          goal: Mapping[str, float], note=lambda text: None) -> tuple[Solution | None, list[str]]:
+    """Walk ``sequence``'s optimum ``w`` (multipliers ``duals`` or None) at ``source`` to
+    ``goal`` along :func:`rungs`, one warm solve per rung; returns (the last rung's
+    solution if every rung converged, else None; one line per rung)."""
+    options = SolverOptions(max_iter=WARM_MAX_ITER, extra=dict(WARM_OPTIONS))
+    lines, solution = [], None
+    for rung in rungs(source, goal):
+        request = dict_request(config, rung, sequence)
+        _, solver = cached_solver(request, request.intervals, options)
+        start = time.perf_counter()
+        solution = solver.solve(w, nlp_parameters(request), math.inf, duals, max_restorations=MAX_RESTORATIONS)
+        lines.append(f"{_where(rung)} IPOPT {solution.status}, {solution.iterations} iterations, "
+                     f"{time.perf_counter() - start:.1f} s")
+        note(f"{sequence} ladder rung {lines[-1]}")
+        if not solution.success:
+            return None, lines
+        w, duals = solution.w, (solution.lam_g, solution.lam_x)
+    return solution, lines
+
+
+def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict, warm: np.ndarray,
+                 progress: str | None = None) -> tuple[dict, np.ndarray | None]:
+    """The row and payload (None unless solved) of one ladder from the solved point whose
+    payload is ``warm`` to ``point`` (module docstring). ``budget_s`` is the scheduler's
+    hard-limit base only: no solve is capped in wall time. ``progress``: the journal."""
+    note = journal_writer(progress) if progress is not None else (lambda text: None)
+    source, sequence, w, duals = source_optimum(config, warm)
+    note(f"{sequence} ladder from {_where(source)}: started")
+    solution, lines = climb(config, source, sequence, w, duals, point, note)
+    names = list(config.walker.candidates(config.knee_sequence))
+    k = names.index(sequence)
+    request = dict_request(config, point, sequence)
+    model = request.build_model()
+    method = f"{LADDER_METHOD} from {_where(source)} at gait code {version}"
+    head = f"{sequence} ladder from {_where(source)} in {len(rungs(source, point))} rungs"
+    if solution is None:
+        reason = f"ladder stopped at rung {len(lines)}: {lines[-1]}"
+        row = {"status": "failed", "reason": reason, "knee_sequence": sequence,
+               "candidates": " ".join(f"{n}:{'failed' if n == sequence else 'not-tried'}" for n in names),
+               "evidence": f"{head}: " + "; ".join(lines) + f": failed ({reason})", POINT_METHOD: method,
+               "intervals_used": request.intervals}
+        return row, None
+    refined = refine(request, model, step_problem(request, model, request.intervals), solution,
+                     SolverOptions(max_iter=WARM_MAX_ITER), MAX_REFINEMENTS)
+    gait: Gait = judge(*refined)
+    verdict = gait.status if gait.status == "solved" else f"{gait.status} ({gait.reason})"
+    note(f"{sequence} ladder at the point: {verdict} on {gait.request.intervals} intervals")
+    row = gait_row(gait, model)
+    row.update({"knee_sequence": sequence, POINT_METHOD: method,
+                "candidates": " ".join(f"{n}:{gait.status}:{gait.solution.cost:.6g}" if n == sequence
+                                       else f"{n}:not-tried" for n in names),
+                "evidence": f"{head}: " + "; ".join(lines) + f"; judged on {gait.request.intervals} intervals: {verdict}, "
+                            f"cost {gait.solution.cost:.4g}, IPOPT {gait.solution.status}"})
+    if gait.status != "solved":
+        return row, None
+    solutions = [gait.solution if n == sequence else None for n in names]
+    return row, pack_payload(point, solutions, (), k)
+
+
+def parser() -> Parser:
+    p = Parser(prog="python -m problems.gaits.table_ladder", description=__doc__.split("\n\n")[1])
+    p.add_argument("directory", type=Path, help="table directory (its table.csv and table.warm/)")
+    p.add_argument("--model", choices=MODELS, default="kneed", help="walker model of the table (default kneed)")
+    p.add_argument("--attempts", type=int, default=ATTEMPTS, help=f"ladders per failed row (default {ATTEMPTS})")
+    p.add_argument("--max-distance", type=float, default=MAX_DISTANCE,
+                   help=f"farthest source in weighted grid steps (default {MAX_DISTANCE:g})")
+    p.add_argument("--safety-s", type=float, default=SAFETY_S,
+                   help=f"hard-limit base of one ladder in s (default {SAFETY_S:g}; no solve is capped in wall time)")
+    p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    start = time.perf_counter()
+    args = parser().parse_args(argv)
+    path = args.directory / "table.csv"
+    walker = walker_task(args.model)
+    if not walker.has_knees:
+        fail(f"the ladder retry is for a walker with knees, not {args.model}")
+    if not path.is_file():
+        fail(f"{path} does not exist")
+    for name, value, low in (("--attempts", args.attempts, 1), ("--workers", args.workers, 1),
+                             ("--max-distance", args.max_distance, 1), ("--safety-s", args.safety_s, 1)):
+        if not (math.isfinite(value) and value >= low):
+            fail(f"{name} must be >= {low}, got {value}")
+    grid = Grid(tuple((name, axis_values(spec)) for name, spec in walker.table_axes.items()))
+    fields = table_fields(walker)
+    try:
+        config = table_config(read_table(path), args.model)
+        with_method_column(path, fields)
+        store = SweepStore(path, grid, fields + (POINT_METHOD,), settings=stored_settings(path, fields, grid.names))
+    except (ValueError, KeyError, StopIteration) as exc:
+        fail(f"{path}: {exc}")
+    rows = store.rows()
+    before = sum(store.has_payload(i) for i in rows)
+    chooser = LadderRetry(rows, args.attempts, args.max_distance, args.safety_s)
+    print(f"ladder retry stage: {len(chooser.pending)} failed rows, {before} solved of {grid.size}", file=sys.stderr)
+    seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in grid.axes})
+    solve = functools.partial(solve_ladder, config, gait_code_version())
+    try:
+        summary = run_table(grid, solve, store, seed, args.safety_s, workers=args.workers, journal=True,
+                            chooser=chooser)
+    except KeyboardInterrupt:
+        return INTERRUPTED
+    after = SweepStore(path, grid, fields + (POINT_METHOD,), settings=stored_settings(path, fields, grid.names))
+    solved = sum(after.has_payload(i) for i in after.done())
+    print(f"ladder retry stage: {summary.computed} ladders, {summary.solved} solved; table solved {before} -> "
+          f"{solved} of {grid.size} in {time.perf_counter() - start:.1f} s")
+    return INTERRUPTED if summary.interrupted else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
