@@ -1,4 +1,4 @@
-"""A/B of the heel-strike heading turn and its lattice scan move (problems/track/heading_scan.py) on the
+"""A/B of the heel-strike heading turn and its lattice scan move (heading_scan.py beside it; in problems/track/ until session 11) on the
 evaluation's video cases (run_case exactly as the video cases: AW, 100 p, no look-ahead, 1 sweep/stage), first
 N frames. The prior's and the moves' code are patched here (track-kp's files are untouched): on a heel-strike
 frame the torso_up row gets the extra turn sd in the prior's draw and in the moves' density, and (scan=1) each
@@ -7,7 +7,7 @@ Usage: turn_ab.py OUT.json FRAMES SEED TURN_DEG SCAN(0/1) -- CLIP ..."""
 import dataclasses, json, os, sys, time
 import numpy as np
 import problems.track.moves as M
-from problems.track.heading_scan import scan_move, strike_rows, widen_strike_rows
+from heading_scan import scan_move, strike_rows, widen_strike_rows
 from problems.track.priors.state import DOF
 from problems.track.priors.walker_prior import WalkerPrior
 from problems.track.evaluation import make_clip, run_case

@@ -1,5 +1,7 @@
 """heading_scan: the strike-turn widening of the torso_up row and the lattice multiple-try
-Metropolis move leave their target invariant (exact samples stay exact after a move)."""
+Metropolis move leave their target invariant (exact samples stay exact after a move).
+Run: python -m pytest results/track/video-heading/check_heading_scan.py (the measurement's own
+check; not in the package's suite since session 11: the package does not use heading_scan)."""
 
 from __future__ import annotations
 
@@ -8,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 from scipy import stats
 
-from problems.track.heading_scan import scan_move, strike_rows, widen_strike_rows
+from heading_scan import scan_move, strike_rows, widen_strike_rows
 from problems.track.priors.state import DOF, WalkerState
 
 BASE, SD, PEAK, WIDTH, BETA = 0.1, 0.3, 0.3, 0.2, 0.7
