@@ -28,7 +28,7 @@ import subprocess
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -46,7 +46,7 @@ STEPS = (1e-7, 1e-6, 1e-5, 1e-4, 1e-3)
 WIDER = 25.0
 
 
-def _last_stage(motion: Motion, options: smoother.SmoothOptions):
+def _last_stage(motion: Motion, options: smoother.SmoothOptions) -> tuple:
     """Run the smoother, keeping the last stage solve's (stage, solution, p, lower, upper):
     ``smoother._solve`` is wrapped for the run and put back after it."""
     kept = []
@@ -68,13 +68,13 @@ def _last_stage(motion: Motion, options: smoother.SmoothOptions):
     return result, wall, lines, kept[-1]
 
 
-def _hessian(stage: Stage, x, p, free, model: str) -> np.ndarray:
+def _hessian(stage: Stage, x: np.ndarray, p: np.ndarray, free: np.ndarray, model: str) -> np.ndarray:
     s = stage.assembly.sparsity
     upper = sp.csc_matrix((stage.hessian_nonzeros(x, p, exact=model), s.row(), s.colind()), shape=(stage.n_x,) * 2)
     return (upper + sp.triu(upper, 1).T).toarray()[np.ix_(free, free)]
 
 
-def _differences(value, x, v) -> list[dict]:
+def _differences(value: Callable[[np.ndarray], float], x: np.ndarray, v: np.ndarray) -> list[dict]:
     f0 = value(x)
     rows = []
     for a in STEPS:
@@ -84,6 +84,9 @@ def _differences(value, x, v) -> list[dict]:
 
 
 def measure(motion: Motion, options: smoother.SmoothOptions) -> dict:
+    """Smooth ``motion`` with ``options`` and measure at the last stage's end point x (module
+    docstring): the record written to the json (energies in the energy's units, steps in the
+    unknowns' own units: m, rad, quaternion components; wall time in s)."""
     result, wall, lines, (stage, solution, p, lower, upper) = _last_stage(motion, options)
     lbx, ubx = stage.bounds(lower, upper)
     x = np.clip(stage.pack(solution.q, solution.theta), lbx, ubx)
@@ -165,6 +168,7 @@ def markdown(r: dict) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command line (module docstring); writes the json and markdown, returns the exit status 0."""
     ap = argparse.ArgumentParser(prog="python -m bench.smooth_curvature", description=__doc__.splitlines()[0])
     ap.add_argument("--clip", default=str(ROOT / "tests" / "data" / "deepmimic_walk.h5"))
     ap.add_argument("--seconds", type=float, default=1.0)

@@ -1,5 +1,5 @@
-"""``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--threads N] [--plots DIR]
-[--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
+"""``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--threads N] [--polish exact|projected]
+[--polish-iterations N] [--plots DIR] [--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
 
 Prints one line per stage (rate, frames, iterations, energy, wall time) on stderr, writes
 ``out.h5`` (:mod:`problems.smooth.output`) and, on request, the figures, the video and the
@@ -22,6 +22,7 @@ from problems.mocap.motion_file import read_motion
 from problems.mocap.plausibility import check_motion
 from problems.smooth.output import write_result
 from problems.smooth.smoother import CONTINUATION_ITERATIONS, RESTARTS, SmoothOptions, smooth_motion
+from problems.smooth.stage import HESSIANS
 
 
 def _parser() -> Parser:
@@ -39,6 +40,11 @@ def _parser() -> Parser:
     p.add_argument("--threads", type=int, default=SmoothOptions().threads,
                    help="threads the Hessian blocks are evaluated on (integer >= 1; default %(default)s; "
                         "the result does not depend on it: 1 on a shared machine)")
+    p.add_argument("--polish", choices=[h for h in HESSIANS if h != "gauss-newton"],
+                   help="continue a last stage the Gauss-Newton run did not certify by a second IPOPT run with this "
+                        "Hessian, checked by the certificate at every iterate (default: none; problems.smooth.stage)")
+    p.add_argument("--polish-iterations", type=int, default=SmoothOptions().polish_iterations,
+                   help="IPOPT iterations of that second run (default %(default)s)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")
     p.add_argument("--video", metavar="OUT.mp4", help="write a side-by-side video of input and result")
     p.add_argument("--baselines", action="store_true",
@@ -64,6 +70,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return BAD_INPUT
     if args.max_iterations < 1:
         print(f"error: --max-iterations must be >= 1, got {args.max_iterations}", file=sys.stderr)
+        return BAD_INPUT
+    if args.polish_iterations < 1:
+        print(f"error: --polish-iterations must be >= 1, got {args.polish_iterations}", file=sys.stderr)
         return BAD_INPUT
     if args.threads < 1:
         print(f"error: --threads must be >= 1, got {args.threads}", file=sys.stderr)
@@ -94,7 +103,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_motion(motion, "smooth", source)
         if args.baselines and motion.reference_positions is None:
             raise MotionError(f"{source}: --baselines needs clean positions (/reference/joints/positions) to score against")
-        options = SmoothOptions(rate_hz=args.rate, max_iterations=args.max_iterations, threads=args.threads)
+        options = SmoothOptions(rate_hz=args.rate, max_iterations=args.max_iterations, threads=args.threads,
+                                polish=args.polish, polish_iterations=args.polish_iterations)
         result = smooth_motion(motion, options, progress=lambda line: print(line, file=sys.stderr, flush=True))
     except ValueError as error:          # MotionError, SmoothInputError: one line, nothing written
         print(f"error: {str(error).splitlines()[0]}", file=sys.stderr)

@@ -173,7 +173,8 @@ error 38.2 -> 36.8, sole skate 34.4 -> 16.4 mm (the flight frames' unloaded sole
 of it), offset error 46.5 -> 41.6 mm; opensim_gait2354_walk-relative MPJPE 45.75 -> 45.54, skate
 35.6 -> 33.8, float 0.11 -> 0.90 mm, GRF r 0.48 / 0.63 -> 0.52 / 0.62 (no flight of the whole
 cut, the failure the support term is there for). World-frame tracks: no support term. In the corpus
-run results/smooth/a01c0d8-60hz (in git history since 7805ae6; whole clips, staged to 60 Hz) against c7cc601's: run-relative
+run results/smooth/a01c0d8-60hz (removed in 7805ae6: ``git show 7805ae6^:results/smooth/a01c0d8-60hz/metrics.md``;
+whole clips, staged to 60 Hz) against c7cc601's: run-relative
 skate 32.2 -> 12.4 mm but float 0.0 -> 6.6; jump-relative MPJPE 36.45 -> 37.40; OpenSim-relative
 GRF r 0.78 / 0.93 -> 0.75 / 0.81, right stance peak 25.9 -> 62.8 % off: not the 1 s cuts' win."""
 

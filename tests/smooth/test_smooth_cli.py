@@ -52,6 +52,8 @@ def test_bad_input_exit_2_nothing_written(tmp_path, capsys):
     assert "too sparse" in _run_bad(capsys, [str(_clip(tmp_path, 20, "sparse.h5", keep)), "--out", str(out)])
     assert "--rate" in _run_bad(capsys, [str(_clip(tmp_path, 8)), "--rate", "-5", "--out", str(out)])
     assert "--threads" in _run_bad(capsys, [str(tmp_path / "in.h5"), "--threads", "0", "--out", str(out)])
+    assert "--polish-iterations" in _run_bad(capsys, [str(tmp_path / "in.h5"), "--polish", "exact",
+                                                      "--polish-iterations", "0", "--out", str(out)])
     assert "is a directory" in _run_bad(capsys, [str(tmp_path / "in.h5"), "--out", str(tmp_path)])
     assert "overwrite the input" in _run_bad(capsys, [str(tmp_path / "in.h5"), "--out", str(tmp_path / "in.h5")])
     (tmp_path / "file").write_text("")
