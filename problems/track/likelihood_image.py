@@ -45,6 +45,7 @@ from problems.track.body_shape import BodyShape
 from problems.track.camera import Camera
 from problems.track.flow import GridFlow, student_t_logpdf
 from problems.track.sole import sole_log_likelihood
+from problems.track.video_follow import BlobFollower
 from problems.track.video_frames import VideoFrames  # the frames the likelihood reads (importable from here too)
 
 PARTICLE_CHUNK = 256
@@ -104,12 +105,20 @@ class ImageLikelihood:
     maps every part of ``body`` to its mixture (or one mixture for all). Experiments, off by
     default: ``sole_sd_px`` > 0 adds :mod:`problems.track.sole`'s depth cue (the silhouette's
     bottom row under the feet, Student-t scale px); ``group_weights`` multiplies w_i of the
-    parts of a group (e.g. {"torso": 3}; measured on vtest: results/track/vtest_levers)."""
+    parts of a group (e.g. {"torso": 3}; measured on vtest: results/track/vtest_levers).
+    ``follow_box`` (u0, v0, u1, v1) px: the identity gate for a scene with several people: the
+    person's foreground blob is followed from that box on frame 0 by motion continuity
+    (:class:`problems.track.video_follow.BlobFollower`, frames 0..k in order whatever frame is
+    asked), and a grid point on any OTHER foreground component has its part's density
+    replaced by the outlier floor and no flow term (another person's pixels and motion are
+    explained by that person, not by this one: log-ratio log(eps) - log p_bg, about 0,
+    instead of a reward)."""
 
     def __init__(self, frames: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
                  background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
                  stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01,
-                 edge_px: float = 1.0, sole_sd_px: float = 0.0, group_weights: Mapping[str, float] | None = None):
+                 edge_px: float = 1.0, sole_sd_px: float = 0.0, group_weights: Mapping[str, float] | None = None,
+                 follow_box: Sequence[float] | None = None):
         self.frames = frames if isinstance(frames, VideoFrames) else VideoFrames(frames)
         if self.frames.image_size != camera.image_size or background.image_size != camera.image_size:
             raise ValueError(f"image sizes differ: video {self.frames.image_size}, camera {camera.image_size}, "
@@ -144,6 +153,8 @@ class ImageLikelihood:
         particle's body."""
         self._cache: OrderedDict[int, tuple[np.ndarray, GridFlow | None, np.ndarray | None]] = OrderedDict()
         self._keep = 6  # frames of measurements kept: the look-ahead revisits tau + 1 frames
+        self._follower = None if follow_box is None else BlobFollower(tuple(int(round(v)) for v in follow_box))
+        self._others: list[np.ndarray] = []  # per frame from 0: (gh, gw) grid points on other people's blobs
 
     def _measurements(self, frame: int) -> tuple[np.ndarray, GridFlow | None, np.ndarray | None]:
         """Grid features (gh, gw, 5), flow and (with ``sole_sd_px``) the full-resolution
@@ -161,6 +172,19 @@ class ImageLikelihood:
                 self._cache.popitem(last=False)
         self._cache.move_to_end(frame)
         return self._cache[frame]
+
+    def _other_people(self, frame: int) -> np.ndarray | None:
+        """(gh, gw) bool: grid points on foreground components other than the followed
+        person's at ``frame`` (None without ``follow_box``); all False where he is not found."""
+        if self._follower is None:
+            return None
+        s, (gh, gw) = self.stride, self.grid_shape
+        while len(self._others) <= frame:
+            mask = self.background.foreground_mask(self.frames[len(self._others)])
+            found = self._follower.step(mask)
+            other = mask & ~found[0] if found is not None else np.zeros_like(mask)
+            self._others.append(other[s // 2::s, s // 2::s][:gh, :gw])
+        return self._others[frame]
 
     @classmethod
     def from_video(cls, video: VideoFrames | Sequence[np.ndarray], camera: Camera, body: BodyShape,
@@ -268,6 +292,7 @@ class ImageLikelihood:
         rows, cols = (a.ravel() for a in np.mgrid[roi[0], roi[1]])
         grid = np.stack([cols * s + s // 2, rows * s + s // 2], axis=-1).astype(np.float64)
         feats, flow, mask = self._measurements(frame)
+        others = self._other_people(frame)
         P, G = len(self.body.parts), len(grid)
         weights = expected_part_weights(q, w, s, self.part_weight) * self._group_scale  # (P,)
         use_flow = flow is not None and previous is not None and self.flow_weight > 0
@@ -293,7 +318,10 @@ class ImageLikelihood:
                 need = need[np.isnan(term[i, need])]
                 if len(need):
                     x = feats[rows[need], cols[need]]
-                    term[i, need] = (self._robust(self.foreground[i].log_density(x))  # background: per pixel
+                    fg = self.foreground[i].log_density(x)
+                    if others is not None:  # another person's pixel: only the outlier process explains it
+                        fg = np.where(others[rows[need], cols[need]], -np.inf, fg)
+                    term[i, need] = (self._robust(fg)  # background: per pixel
                                      - self._robust(self.background.log_density(x, rows[need] * s + s // 2,
                                                                                 cols[need] * s + s // 2)))
             score = term[part, at[None]]  # (n, G_chunk); NaN only where not covered
@@ -308,6 +336,8 @@ class ImageLikelihood:
                 p, inv_cov, log_det = flow.flow[r, c], flow.inv_cov[r, c], flow.log_det[r, c]
                 ratio = (student_t_logpdf(p[None], before - grid[at][None], inv_cov[None], log_det[None])
                          - student_t_logpdf(p, 0.0, inv_cov, log_det)[None])
+                if others is not None:  # another person's motion is no evidence for this one's
+                    ratio = np.where(others[r, c][None], 0.0, ratio)
                 score = score + self.flow_weight * np.nan_to_num(ratio)  # NaN: previous pose behind the camera
             out[sl] = np.sum(np.where(covered, cover * weights[part] * score, 0.0), axis=1)
         self.last_points = grid[used]

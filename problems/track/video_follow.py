@@ -1,10 +1,10 @@
 """Where a real-video track leaves its person (issue 13 item 8): the tracked person's image
 position taken from the foreground mask alone, against the MAP body's.
 
-:func:`follow_blob` follows one foreground blob from a start box: per frame the connected
-component (8-connected, at least ``min_area`` px) whose centroid is nearest the previous
-centroid within ``reach_px`` (else the person is "not found" that frame and the search goes
-on from the last centroid). It knows nothing of the tracker, so the offset of the projected
+:func:`follow_blob` (:class:`BlobFollower` frame by frame) follows one foreground blob from a
+start box: per frame the connected component (8-connected, at least ``min_area`` px) whose
+centroid is nearest the previous centroid within ``reach_px`` (else the person is "not found"
+that frame and the search goes on from the last centroid). It knows nothing of the tracker, so the offset of the projected
 MAP pelvis from the blob's centroid, the MAP ground speed and the filter's ESS and fallen
 fraction (``track.h5``) tell frame by frame when and how the track leaves him
 (:func:`follow_table`); the blob's area shows where his blob merges with another person's
@@ -21,30 +21,47 @@ import numpy as np
 from problems.track.camera import Camera
 
 
+class BlobFollower:
+    """:func:`follow_blob` one frame at a time (the likelihood's identity gate,
+    ``likelihood_image.ImageLikelihood(follow_box=...)``): :meth:`step` takes the next frame's
+    mask and returns the followed component's pixels, or None where no component is near."""
+
+    def __init__(self, box: tuple[int, int, int, int], min_area: int = 150, reach_px: float = 40.0):
+        self.box, self.min_area, self.reach_px = tuple(box), int(min_area), float(reach_px)
+        self.last: np.ndarray | None = None
+        """Centroid (u, v) px of the last followed component (None before the first frame)."""
+
+    def step(self, mask: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """The followed component's (h, w) bool pixels and area (px) in this frame's mask
+        (the largest in the box on the first frame, else the nearest within ``reach_px``)."""
+        n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+        big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= self.min_area]
+        if self.last is None:
+            u0, v0, u1, v1 = self.box
+            inside = [i for i in big if u0 <= centroids[i, 0] <= u1 and v0 <= centroids[i, 1] <= v1]
+            if not inside:
+                raise ValueError(f"no foreground blob of >= {self.min_area} px inside the start box {self.box}")
+            pick = max(inside, key=lambda i: stats[i, cv2.CC_STAT_AREA])
+        else:
+            d = [float(np.hypot(*(centroids[i] - self.last))) for i in big]
+            if not d or min(d) > self.reach_px:
+                return None
+            pick = big[int(np.argmin(d))]
+        self.last = centroids[pick].astype(float)
+        return labels == pick, float(stats[pick, cv2.CC_STAT_AREA])
+
+
 def follow_blob(masks: Sequence[np.ndarray], box: tuple[int, int, int, int], min_area: int = 150,
                 reach_px: float = 40.0) -> np.ndarray:
     """(T, 3) centroid (u, v) px and area (px) of the blob followed from the largest component
-    inside ``box`` (u0, v0, u1, v1) px on frame 0; NaN on frames where no component is near.
-    A jump of the area (the person's blob merged with another's) makes the centroid that of
-    the merged blob."""
+    inside ``box`` (u0, v0, u1, v1) px on frame 0 (:class:`BlobFollower`); NaN on frames where
+    no component is near. A jump of the area (the person's blob merged with another's) makes
+    the centroid that of the merged blob."""
     out = np.full((len(masks), 3), np.nan)
-    last = None
+    follower = BlobFollower(box, min_area, reach_px)
     for k, mask in enumerate(masks):
-        n, _, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-        big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_area]
-        if last is None:
-            u0, v0, u1, v1 = box
-            inside = [i for i in big if u0 <= centroids[i, 0] <= u1 and v0 <= centroids[i, 1] <= v1]
-            if not inside:
-                raise ValueError(f"no foreground blob of >= {min_area} px inside the start box {box}")
-            pick = max(inside, key=lambda i: stats[i, cv2.CC_STAT_AREA])
-        else:
-            d = [float(np.hypot(*(centroids[i] - last))) for i in big]
-            if not d or min(d) > reach_px:
-                continue
-            pick = big[int(np.argmin(d))]
-        last = centroids[pick].astype(float)
-        out[k] = (*last, stats[pick, cv2.CC_STAT_AREA])
+        if (found := follower.step(mask)) is not None:
+            out[k] = (*follower.last, found[1])
     return out
 
 

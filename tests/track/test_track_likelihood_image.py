@@ -279,3 +279,28 @@ def test_group_weights_scale_their_parts_terms_linearly(scene):
     assert np.all(np.abs(lik[2] - lik[1]) > 1e-3)  # the torso contributes
     with pytest.raises(ValueError, match="group"):
         ImageLikelihood(scene["frames"], cam, scene["body"], scene["bg"], scene["fg"], group_weights={"wings": 2.0})
+
+
+def test_identity_gate_gives_another_person_no_reward(scene):
+    """Two people of the same appearance, 1 m apart (the body's pixels pasted 1 m to the
+    side): without ``follow_box`` the pose on the other one scores like the truth; with the
+    gate following the person from a box around him on frame 0, the truth's score is
+    unchanged and the other one's falls to about 0 (no reward, no penalty)."""
+    cam, X, body, names, frames = scene["cam"], scene["X"], scene["body"], scene["m"].names, scene["frames"]
+    d = 1.0 * cam.R[0]
+    shift = np.round(cam.project(X[0][0] + d) - cam.project(X[0][0])).astype(int)
+    two = []
+    for k, frame in enumerate(frames[:4]):
+        v, u = np.nonzero(body_mask(cam, body, X[k], names))
+        copy = frame.copy()
+        copy[v + shift[1], u + shift[0]] = frame[v, u]
+        two.append(copy)
+    v, u = np.nonzero(body_mask(cam, body, X[0], names))
+    box = (u.min() - 5, v.min() - 5, u.max() + 5, v.max() + 5)
+    free = ImageLikelihood(two, cam, body, scene["bg"], scene["fg"])
+    gated = ImageLikelihood(two, cam, body, scene["bg"], scene["fg"], follow_box=box)
+    for k in (1, 3):
+        poses, before = np.stack([X[k], X[k] + d]), np.stack([X[k - 1], X[k - 1] + d])
+        a, b = free.log_likelihood(k, poses, names, before), gated.log_likelihood(k, poses, names, before)
+        assert a[0] > 100 and abs(a[1] - a[0]) < 0.05 * a[0], a  # the copy is as good as him
+        assert b[0] == a[0] and abs(b[1]) < 0.02 * a[0], b
