@@ -11,12 +11,16 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from dynamics.body3d import Body3D, BodyParams
+from dynamics.gravity import STANDARD_GRAVITY
+from problems.contact.data import plane_normal
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion_file import read_motion
 from problems.smooth import ground, smoother
 from problems.smooth.corpus import build_clip
+from problems.smooth.energy import build_energy
 from problems.smooth.forces import cholesky, distributed_forces, forward_substitution
-from problems.smooth.weights import ContactConstants
+from problems.smooth.weights import ContactConstants, Weights
 
 UP = np.array([0.0, 0.0, 1.0])
 
@@ -112,6 +116,28 @@ def test_default_touch_constants_and_validation():
         ContactConstants(touch_zeta=0.0)
     with pytest.raises(ValueError, match="touch_height"):
         ContactConstants(touch_height=math.inf)
+
+
+def test_touch_height_none_leaves_the_energys_forces_untouched():
+    # the energy's per-point forces (build_energy's inverse dynamics, distributed model) of a
+    # standing body over a plane tilted so that its 8 sole points sit 0-3 cm above it: with
+    # touch_height=None (touch off) they carry the body (E_root ~ 0); with the default 2 cm each
+    # is that force times s(-(d - 0.02); 300) (0.05 at 3 cm), as the best factor comes first
+    body = Body3D(BodyParams(1.7, 70.0, "male"))
+    q, zero = body.reference_q(), np.zeros(body.n_v)
+    soles = [k for k, seg in enumerate(body.contact_point_segments) if seg in ("l_foot", "r_foot")]
+    theta = np.array([0.08, 0.05, -0.012, 0.0, 0.0, 2.3, 0.7, 0.7])   # ground_a, ground_b, offset, ...
+    d = plane_normal(theta[0], theta[1], UP) @ np.asarray(body.contact_points(q))[:, soles] - theta[2]
+    assert d.min() > 0.0 and d.max() > 0.03
+    forces = {}
+    for height in (None, 0.02):
+        fns = build_energy(body, ("pelvis",), UP, 30.0, Weights(), contact=ContactConstants(touch_height=height),
+                           contact_segments=("l_foot", "r_foot"))
+        forces[height] = np.asarray(fns.inverse(q, zero, zero, theta)[5])[:, soles]
+    weight = body.total_mass * STANDARD_GRAVITY
+    assert forces[None][2].sum() == pytest.approx(weight, rel=0.01)
+    touch = 0.5 * (1 + np.tanh(-0.5 * 300.0 * (d - 0.02)))
+    assert forces[0.02] == pytest.approx(touch * forces[None], rel=1e-9, abs=1e-9 * weight)
 
 
 def _softplus(x: float, scale: float) -> float:
