@@ -4,8 +4,9 @@ problems.track.evaluation --out OUT --particles 300 --sweep 300 --no-video`` the
 250 300 1000 --no-video``; ``provenance.md``; running it took 27 min under load, so the tests
 read the committed numbers). Since 987f7a2 the MAP-path refinement (``map_refine``) has the
 lateral balance term; each case also carries the filter's own MAP path's errors (``filter_*``).
-Seeds 1-3 (occlusion) and seed 1's AW cases were not rerun with it: they are read from
-``results/track/ead8048`` (the refinement without the balance term), labelled as such.
+The occlusion pair at seeds 1-3 was rerun with it in session 11 (``51e4676/seedS``, same
+filters); seed 1's AW main cases were not: they are read from ``results/track/ead8048`` (the
+refinement without the balance term), labelled as such.
 
 * Complete: the three clips with both priors, no track lost; the particle sweep; the filter
   is fdf42d7's bit for bit (its own MAP path's per-frame errors equal results/track/fdf42d7's).
@@ -14,10 +15,11 @@ Seeds 1-3 (occlusion) and seed 1's AW cases were not rerun with it: they are rea
   rel / abs, kinematic 36 / 76 and 31 / 39), the pelvis-relative target on all six cases
   (turning walk AW 38, kinematic 38); at ead8048, seed 1, the AW's on the OpenSim walk (31 / 62).
 * Occlusion, seed 0: the walker's error over the occluded second is 49 % below the kinematic
-  prior's (47 vs 92 mm) and under target on the first frame after the box. ead8048, seeds 0-3:
-  >= 25 % lower on seeds 0, 1 and 3, back within a stride on seeds 0-2.
+  prior's (47 vs 92 mm) and under target on the first frame after the box. Seeds 0-3 at
+  51e4676: >= 25 % lower on seeds 0, 1 and 3 (49 / 51 / 24 / 46 %), back within a stride on all
+  four (0.00 / 0.00 / 1.03 / 0.03 s).
 * Not met: the absolute target on the turning walk (AW 166, kinematic 89 mm: the walking
-  line's depth offset); the occlusion criterion on every seed at ead8048 (strict expected
+  line's depth offset); the occlusion criterion on every seed (seed 2: 24 %; strict expected
   failures with the numbers).
 """
 
@@ -132,24 +134,35 @@ def test_occlusion_seed_0_both_parts() -> None:
 
 
 def _occlusions() -> list[dict]:
-    """ead8048's occlusion summaries of seeds 0-3 (``metrics.json`` and ``seedS/occlusion.json``)."""
-    first = _summary(PREVIOUS)["occlusion"]
-    return [first] + [json.loads((PREVIOUS / f"seed{s}" / "occlusion.json").read_text()) for s in (1, 2, 3)]
+    """51e4676's occlusion summaries of seeds 0-3 (``metrics.json`` and ``seedS/occlusion.json``)."""
+    first = _summary()["occlusion"]
+    return [first] + [json.loads((RESULTS / f"seed{s}" / "occlusion.json").read_text()) for s in (1, 2, 3)]
+
+
+def test_occlusion_filters_of_seeds_1_to_3_are_ead8048s() -> None:
+    """Seeds 1-3 were rerun with 51e4676's refinement only: each occluded case's filter MAP
+    path scores per frame exactly as at ead8048, and the refinement lowers its error."""
+    for s in (1, 2, 3):
+        for prior in ("anthropomorphic", "kinematic"):
+            now, before = (json.loads((where / f"seed{s}" / "cases" / f"occluded_{prior}.json").read_text())
+                           for where in (RESULTS, PREVIOUS))
+            assert now["filter_rel_per_frame"] == before["filter_rel_per_frame"], (s, prior)
+            assert now["status"] == "ok" and now["rel_mm"] < now["filter_rel_mm"], (s, prior)
 
 
 def test_walker_error_over_the_occluded_second_is_25_percent_lower_on_3_of_4_seeds() -> None:
     occ = _occlusions()
     assert [o["pass_25_percent"] for o in occ] == [True, True, False, True]
-    assert [o["pass_recovery"] for o in occ] == [True, True, True, False]
+    assert [o["pass_recovery"] for o in occ] == [True, True, True, True]
     for o in occ:
         assert o["walker"]["rel_mm"] < o["kinematic"]["rel_mm"]  # lower on every seed
         assert o["reduction"] == pytest.approx(1 - o["walker"]["rel_mm"] / o["kinematic"]["rel_mm"])
 
 
 @pytest.mark.xfail(strict=True, reason="item 6 occlusion criterion (>= 25 % lower over the occluded second AND back "
-                                       "under target within a stride) not met on every seed: results/track/ead8048 "
-                                       "walker vs kinematic rel mm 53 vs 98 (46 %, back 0.33 s after), 56 vs 101 "
-                                       "(45 %, 0.30 s), 84 vs 106 (21 %, 1.03 s), seed 3 66 vs 108 (39 %, 1.73 s); "
-                                       "seeds 1-3 not rerun at 51e4676")
+                                       "under target within a stride) not met on every seed: results/track/51e4676 "
+                                       "seeds 0-3 walker vs kinematic rel mm 47 vs 92 (49 %, back 0.00 s after), 48 "
+                                       "vs 99 (51 %, 0.00 s), 78 vs 103 (24 %, 1.03 s), 58 vs 106 (46 %, 0.03 s): "
+                                       "seed 2 misses the 25 %")
 def test_occlusion_criterion_on_every_seed() -> None:
     assert all(o["pass_25_percent"] and o["pass_recovery"] for o in _occlusions())
