@@ -1,4 +1,4 @@
-"""``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--threads N] [--polish exact|projected]
+"""``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--threads N] [--polish exact|projected|newton]
 [--polish-iterations N] [--plots DIR] [--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
 
 Prints one line per stage (rate, frames, iterations, energy, wall time) on stderr, writes
@@ -22,7 +22,7 @@ from problems.mocap.motion_file import read_motion
 from problems.mocap.plausibility import check_motion
 from problems.smooth.output import write_result
 from problems.smooth.smoother import CONTINUATION_ITERATIONS, RESTARTS, SmoothOptions, smooth_motion
-from problems.smooth.stage import HESSIANS
+from problems.smooth.stage import POLISHES
 
 
 def _parser() -> Parser:
@@ -40,9 +40,10 @@ def _parser() -> Parser:
     p.add_argument("--threads", type=int, default=SmoothOptions().threads,
                    help="threads the Hessian blocks are evaluated on (integer >= 1; default %(default)s; "
                         "the result does not depend on it: 1 on a shared machine)")
-    p.add_argument("--polish", choices=[h for h in HESSIANS if h != "gauss-newton"],
-                   help="continue a last stage the Gauss-Newton run did not certify by a second IPOPT run with this "
-                        "Hessian, checked by the certificate at every iterate (default: none; problems.smooth.stage)")
+    p.add_argument("--polish", choices=POLISHES,
+                   help="continue a last stage the Gauss-Newton run did not certify: IPOPT with the exact or projected "
+                        "Hessian, or newton (problems.smooth.polish: modified Newton steps), checked by the certificate "
+                        "at every iterate (default: none)")
     p.add_argument("--polish-iterations", type=int, default=SmoothOptions().polish_iterations,
                    help="IPOPT iterations of that second run (default %(default)s)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")

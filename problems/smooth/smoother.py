@@ -137,9 +137,9 @@ class SmoothOptions:
         (``acceptable_obj_change_tol``) and the certificate's: a stage has converged only
         where the exact Newton decrement (the exact Hessian positive definite there)
         certifies a local minimum to this (relative) tolerance (:mod:`problems.smooth.stage`).
-    polish, polish_iterations: the Hessian (``projected`` or ``exact``) and iteration cap of a
-        stage's second IPOPT run from where the first (Gauss-Newton) stopped uncertified
-        (None: no second run; then ``RESTARTS`` Gauss-Newton restarts).
+    polish, polish_iterations: the last stage's second phase where the Gauss-Newton run ended
+        uncertified, and its cap: IPOPT with the ``projected`` or ``exact`` Hessian, or ``newton``
+        (:mod:`problems.smooth.polish`) (None: none; then ``RESTARTS`` Gauss-Newton restarts).
     hessian: "gauss-newton" (default: E_root and E_smooth by J^T Q J, every other term
         exact) or "exact" (:mod:`problems.smooth.stage`).
     root_relative: override ``Motion.root_relative`` (None: take the motion's).

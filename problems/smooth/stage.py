@@ -24,7 +24,8 @@ The solve: IPOPT with the Gauss-Newton Hessian (a 16th of the exact one's cost a
 frames) until the monitor finds the Gauss-Newton decrement within the tolerance or IPOPT
 stops; there the certificate is checked. With ``polish`` ("projected" or "exact"), an
 uncertified stage is continued from there by a second IPOPT run with that Hessian (at
-most ``polish_iterations``), checked by the certificate at every iterate. ``projected``:
+most ``polish_iterations``; ``newton``: :mod:`problems.smooth.polish`'s modified Newton
+steps instead), checked by the certificate at every iterate. ``projected``:
 the exact Hessian with each window's second-order block of the inverse dynamics projected
 onto its positive eigenvalues (PSD like Gauss-Newton, at least as curved as exact).
 """
@@ -45,6 +46,7 @@ from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequen
 from problems.smooth.hessian import N_THETA, HessianAssembly, Jacobian, SecondOrder, window_functions
 from problems.smooth.blocks import WindowBlocks, multipliers, value_and_gradient
 from problems.smooth.mapped import Mapped
+from problems.smooth.polish import polish as newton_polish
 from problems.smooth.newton import GradientCallback, HessianCallback, newton_decrement, positive_part
 from problems.smooth.stage_monitor import CONVERGED, CONVERGED_GN, HANDOVER, StageMonitor, recorded_interrupts
 from problems.smooth.weights import ContactConstants, Weights
@@ -53,6 +55,9 @@ HESSIANS = ("gauss-newton", "exact", "projected")
 """``exact``: the exact Hessian; ``gauss-newton``: the same without the second derivatives
 of the inverse dynamics in E_root and E_smooth (their J^T Q J part only; every other term
 exact), positive semidefinite there and far cheaper."""
+POLISHES = ("exact", "projected", "newton")
+"""A stage's second phase: IPOPT with that Hessian, or ``newton``: :mod:`problems.smooth.polish`
+(the exact Hessian with its negative pivots flipped, backtracked on the energy)."""
 CHUNK = 32
 """Windows whose inverse-dynamics blocks are multiplied and added at a time (cache-sized)."""
 CERTIFY_WITHIN = 10.0
@@ -99,8 +104,8 @@ class Stage:
         T = int(n_frames)
         if hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {HESSIANS}, got {hessian!r}")
-        if polish is not None and (polish not in HESSIANS or not certify):
-            raise ValueError(f"polish must be None or one of {HESSIANS} (with certify), got {polish!r}")
+        if polish is not None and (polish not in POLISHES or not certify):
+            raise ValueError(f"polish must be None or one of {POLISHES} (with certify), got {polish!r}")
         self.hessian, self.certify, self.polish = hessian, bool(certify), polish
         self.tolerance = float(tolerance)
         if T < 4:
@@ -157,7 +162,9 @@ class Stage:
                          "mumps_pivot_order": 0, **(ipopt or {})}
         problem = {"x": x, "p": p, "f": f}
 
-        self._polish_hessian = None if polish is None else HessianCallback(self, polish)
+        ipopt_polish = polish in HESSIANS
+        self._polish_hessian = HessianCallback(self, polish) if ipopt_polish else None
+        self._polish_iterations = int(polish_iterations)
 
         def solver(name: str, callback: HessianCallback, iterations: int, **extra) -> ca.Function:
             return ca.nlpsol(name, "ipopt", problem, {
@@ -168,7 +175,7 @@ class Stage:
         self._solver = solver("smooth_stage", self._hessian, max_iterations)
         # the second phase ends at the certificate (the monitor) or at its cap, not when the
         # energy falls by less than the tolerance per iteration (it does, long before a minimum)
-        self._polisher = None if polish is None else solver("smooth_stage_polish", self._polish_hessian,
+        self._polisher = None if not ipopt_polish else solver("smooth_stage_polish", self._polish_hessian,
                                                             polish_iterations, acceptable_obj_change_tol=1e-12)
         self._value = ca.Function("energy", [x, p], [f])
 
@@ -351,13 +358,16 @@ class Stage:
         """IPOPT with the stage's Hessian; with ``certify``, a stage counts as converged only
         where the exact Newton decrement certifies a local minimum (:meth:`remaining_decrease`),
         and one the first run did not certify is continued from where it stopped by a
-        second run with the ``polish`` Hessian (at most ``polish_iterations``)."""
+        second run (``polish``, at most ``polish_iterations``: module docstring)."""
         lbx, ubx = self.bounds(theta_lower, theta_upper)
         x0 = np.clip(self.pack(q0, theta0), lbx, ubx)
         start = time.perf_counter()
         x, status, iterations, certificate = self._ipopt(self._solver, x0, p, lbx, ubx, "gauss-newton")
         if status != CONVERGED and self._polisher is not None:
             x, status, more, certificate = self._ipopt(self._polisher, x, p, lbx, ubx, "exact")
+            iterations += more
+        elif status != CONVERGED and self.polish == "newton":
+            x, status, more, certificate, _ = newton_polish(self, x, p, lbx, ubx, self._polish_iterations)
             iterations += more
         terms = self.terms(x, p)
         energy = abs(sum(terms.values()))

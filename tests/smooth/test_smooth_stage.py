@@ -131,6 +131,13 @@ def test_a_converged_stage_stops_on_the_certificate():
     assert again.status == CONVERGED and again.success and 2 < again.iterations < 60, (again.status, again.iterations)
     assert again.remaining <= stage.tolerance * max(1.0, sum(again.energy.values()))
     assert sol.iterations < 60
+    # the same with the modified Newton polish (problems.smooth.polish) as the second phase
+    newton = Stage(body, names, UP, T, 30.0, loose, contact_segments=("l_foot", "r_foot"), max_iterations=2,
+                   polish="newton", polish_iterations=58)
+    newton._dyn_h = stage._dyn_h
+    third = newton.solve(start, theta, p, lower, upper)
+    assert third.status == CONVERGED and third.success and 2 < third.iterations < 60, (third.status, third.iterations)
+    assert third.remaining <= stage.tolerance * max(1.0, sum(third.energy.values()))
 
 
 @pytest.mark.slow
