@@ -11,7 +11,10 @@ optimum and its multipliers, at most 300 IPOPT iterations and ``CAP_S`` s):
 * ``bent-contact-step``: the same to +2.15 deg, then shorter steps towards 0.7 m;
 * ``strike-release-speed-0.5`` / ``-0.9``: along the +4.3 deg column, from the table's
   slow solved optima (4 km/h 0.5 m, 3.5 km/h 0.9 m) up in speed to 7 / 6 km/h (the
-  table's 4.5-7 km/h points there all failed).
+  table's 4.5-7 km/h points there all failed);
+* ``ladder-slope``: the adaptive ladder (``LADDERS``) in slope from +2.15 to +4.3 deg at
+  4.5-7 km/h, every rung judged (each rung's row, the last rung per pair at the goal or
+  where the ladder gave up).
 
 Each chain stops at its first step that does not converge. Per step: IPOPT status,
 iterations, cost, controls, the controls on a bound with their bound multiplier, and per
@@ -45,7 +48,7 @@ from ocp.solve import SolverOptions
 from problems.common.atomic import atomic_path
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import step_problem
-from problems.gaits.stored import read_table, stored_iterate, table_config
+from problems.gaits.stored import read_table, stored_duals, stored_iterate, table_config
 from problems.gaits.judge import judge
 from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, cached_solver, nlp_parameters
 
@@ -71,7 +74,14 @@ rather than passive springs and dampers; the thesis states no bounds)."""
 RELAXED_CHAIN = ("bent-contact", (5.0, 1.0, 0.0),
                  [(5.0, 1.0, 1.1), (5.0, 1.0, 2.15), (5.0, 1.0, 2.7), (5.0, 1.0, 3.2), (5.0, 1.0, 3.7), (5.0, 1.0, 4.3),
                   (5.0, 0.9, 4.3), (5.0, 0.8, 4.3), (5.0, 0.75, 4.3), (5.0, 0.7, 4.3)])
-PARTS = (*CHAINS, "bent-contact-relaxed")
+LADDERS = {"ladder-slope": [(5.5, 0.8), (6.0, 0.7), (5.0, 0.6), (6.5, 0.5)]}
+"""Name -> (km/h, m) pairs laddered (``problems.gaits.ladder``: direct jump, halving after a
+rejected rung, a rung accepted only if its transcription re-simulates within 1e-3) from
+the committed table's strike-release optimum at +2.15 deg to +4.3 deg (the table's +4.3
+points there all failed; its +2.15 points solved)."""
+LADDER_CAP_S = 180.0
+"""Wall-time budget of one ladder (s)."""
+PARTS = (*CHAINS, "bent-contact-relaxed", *LADDERS)
 
 
 def _request(sequence: str, point) -> GaitRequest:
@@ -160,6 +170,35 @@ def _relaxed_solver(request: GaitRequest, options: SolverOptions):
     problem = dataclasses.replace(problem, control_bounds={**problem.control_bounds, **RELAXED}, slope_parameter=True)
     nlp = build_step_nlp(problem)
     return problem, CappedSolver(nlp, exact_derivatives(nlp), options)
+
+
+def run_ladders(name: str) -> list[dict]:
+    """The adaptive slope ladders of ``LADDERS[name]``, one row per rung."""
+    from problems.gaits.ladder import ladder
+    table = read_table(TABLE)
+    config = table_config(table, "kneed")
+    rows: list[dict] = []
+    for speed, step in LADDERS[name]:
+        k = next(i for i in range(len(table["status"]))
+                 if (table["speed_kmh"][i], table["step_length_m"][i], table["slope_deg"][i]) == (speed, step, 2.15))
+        start, w = stored_iterate(TABLE.with_suffix(".warm"), table, k, config)
+        duals = stored_duals(TABLE.with_suffix(".warm"), table, k, config).get(start.knee_sequence)
+
+        def observe(request, solution, rung):
+            row = dict(speed_kmh=speed, step_length_m=step, slope_deg=request.slope_deg,
+                       ipopt_status=solution.status, success=solution.success, iterations=solution.iterations,
+                       wall_s=rung.wall_s, cost=solution.cost, constraint_violation=solution.constraint_violation,
+                       accepted=rung.accepted, transcription_error=rung.transcription_error, loadavg=os.getloadavg(),
+                       **_binding(request, solution, {}))
+            if solution.success:
+                row["judge"] = _verdict(request, step_problem(request, request.build_model(), request.intervals),
+                                        solution)
+            rows.append(row)
+            print(f"{name} {speed}/{step}: {rung.text()}", file=sys.stderr)
+        goal = dataclasses.replace(start, slope_deg=4.3)
+        ladder(goal, start, w, duals, SolverOptions(max_iter=300, extra={"max_wall_time": LADDER_CAP_S}),
+               observe=observe)
+    return rows
 
 
 def run_chain(name: str) -> list[dict]:
@@ -252,6 +291,8 @@ def markdown(report: dict) -> str:
                 f"{j['status']}, transcription {_g(j['transcription_error'], '.2g')}, knee at contact "
                 f"{j['knee_at_contact_deg']:.2f} deg, lean {j['torso_lean_deg']:.1f} deg, max mult. "
                 f"{_g(j['max_floquet'], '.3g')}" + ("" if j["status"] == "solved" else f" ({j['reason'][:90]})"))
+            if "accepted" in r:    # a ladder rung (ladder-slope parts)
+                verdict = ("accepted rung; " if r["accepted"] else "rejected rung; ") + verdict
             if r.get("refined"):
                 f = r["refined"]
                 verdict += (f"; refined (find_gait) on {f['intervals']} intervals: {f['status']}, transcription "
@@ -271,8 +312,9 @@ def main(argv=None) -> int:
     path = args.out / "gaits_uphill.json"
     report = json.loads(path.read_text()) if path.exists() else {"parts": {}}
     for name in args.part or sorted(PARTS):
-        steps = run_chain(name)
-        report["parts"][name] = dict(knee_sequence="bent-contact" if name == "bent-contact-relaxed" else CHAINS[name][0],
+        steps = run_ladders(name) if name in LADDERS else run_chain(name)
+        sequence = "strike-release" if name in LADDERS else CHAINS.get(name, ("bent-contact",))[0]
+        report["parts"][name] = dict(knee_sequence=sequence,
                                      steps=steps, loadavg=os.getloadavg(),
                                      bounds=RELAXED if name == "bent-contact-relaxed" else {})
         args.out.mkdir(parents=True, exist_ok=True)

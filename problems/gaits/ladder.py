@@ -8,7 +8,8 @@ whole way first (the direct warm solve), and after a failed rung halves the step
 the goal, after an accepted one doubles it again (at most to the goal), each rung warm
 from the last accepted optimum and its multipliers, until it reaches the goal, the step
 falls below ``min_fraction`` of the way, or the budget (``max_wall_time`` in the options'
-``extra``, shared by all rungs as in ``search``) is spent.
+``extra``, shared by all rungs as in ``search``, at most ``RUNG_SHARE`` of it per rung) is
+spent.
 
 A rung is accepted only if IPOPT converged AND its transcription re-simulates (one
 adaptive stride from its first state, ``strategy.transcription_error``) within
@@ -27,6 +28,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -44,6 +46,9 @@ STEP_TOL = 1e-3
 within 1e-5, fake ones ending the step at once by 0.05-10)."""
 MAX_RUNGS = 24
 """Most solves of one ladder."""
+RUNG_SHARE = 1.0 / 3.0
+"""Largest share of the ladder's budget one rung may use (a failing direct jump that runs
+to its iteration cap would otherwise leave nothing for the shorter rungs)."""
 
 
 @dataclass(frozen=True)
@@ -97,15 +102,19 @@ def between(start: GaitRequest, goal: GaitRequest, fraction: float) -> GaitReque
 
 def ladder(goal: GaitRequest, start: GaitRequest, warm: np.ndarray, duals: tuple[np.ndarray, np.ndarray] | None = None,
            options: SolverOptions = SolverOptions(max_iter=WARM_MAX_ITER), min_fraction: float = MIN_FRACTION,
-           step_tol: float = STEP_TOL) -> LadderResult:
+           step_tol: float = STEP_TOL,
+           observe: Callable[[GaitRequest, Solution, Rung], None] | None = None) -> LadderResult:
     """Continue from ``start``'s optimum ``warm`` (the NLP iterate of the same structure:
     knee sequence, method, intervals; ``duals`` its (lam_g, lam_x), optional) to ``goal``
-    (module docstring). ``options.extra['max_wall_time']`` (s) bounds the whole ladder."""
+    (module docstring). ``options.extra['max_wall_time']`` (s) bounds the whole ladder.
+    ``observe(request, solution, rung)`` is called after every rung (e.g. to read what
+    binds at each rung's optimum)."""
     warm_options = dataclasses.replace(options, max_iter=min(options.max_iter, WARM_MAX_ITER),
                                        extra={**WARM_OPTIONS, **options.extra})
     # (the NLP is built before the budget starts: a build is no solve)
     if warm.shape[0] != cached_solver(goal, goal.intervals, warm_options)[1].nlp.w.shape[0]:
         raise ValueError("the warm iterate does not fit the goal's NLP (another knee sequence or mesh)")
+    rung_cap = RUNG_SHARE * float(options.extra.get("max_wall_time", math.inf))
     options = with_deadline(options)
     warm_options = dataclasses.replace(warm_options, extra={**warm_options.extra, **options.extra})
     done, step, rungs, found = 0.0, 1.0, [], None
@@ -114,7 +123,7 @@ def ladder(goal: GaitRequest, start: GaitRequest, warm: np.ndarray, duals: tuple
         request = between(start, goal, fraction)
         problem, solver = cached_solver(request, request.intervals, warm_options)
         t0 = time.perf_counter()
-        solution = solver.solve(warm, nlp_parameters(request), max(_left(options), 1e-3), duals,
+        solution = solver.solve(warm, nlp_parameters(request), max(min(_left(options), rung_cap), 1e-3), duals,
                                 max_restorations=MAX_RESTORATIONS)
         wall = time.perf_counter() - t0
         model = request.build_model()
@@ -122,6 +131,8 @@ def ladder(goal: GaitRequest, start: GaitRequest, warm: np.ndarray, duals: tuple
         accepted = solution.success and error <= step_tol
         rungs.append(Rung(fraction, request.speed_kmh, request.step_length, request.slope_deg, solution.status,
                           solution.iterations, wall, error, accepted))
+        if observe is not None:
+            observe(request, solution, rungs[-1])
         if fraction >= 1.0:
             found = (request, model, step_problem(request, model, request.intervals), solution)
         if accepted:
