@@ -8,6 +8,7 @@ rows were ended by the hard limit and carry no candidate's evidence (issue 16 it
 from __future__ import annotations
 
 import os
+import time
 import traceback
 from pathlib import Path
 from typing import Callable
@@ -45,3 +46,26 @@ def crash_row(exc: BaseException, progress: str | os.PathLike[str] | None = None
     noted = journal_text(progress)
     return {"status": f"error: {text}", "reason": f"search crashed{where}: {text}",
             "evidence": f"search crashed{where}" + (f" (before it: {noted})" if noted else " (nothing noted before it)")}
+
+
+STARTED = ".started"
+"""Suffix of the marker file a worker writes when it starts a point (next to its journal)."""
+
+
+def mark_started(path: str | os.PathLike[str]) -> None:
+    """Note in ``path`` + ``STARTED`` the wall-clock time (s, ``time.time``) at which the
+    worker began the point: the scheduler's hard limit counts from it, not from the
+    submission (a spawned worker first imports the package: seconds under load)."""
+    with open(f"{os.fspath(path)}{STARTED}", "w", encoding="utf-8") as fh:
+        fh.write(repr(time.time()))
+
+
+def started_at(path: str | os.PathLike[str] | None) -> float | None:
+    """The time :func:`mark_started` noted for ``path``, or None (not started, no journal)."""
+    if path is None:
+        return None
+    try:
+        with open(f"{os.fspath(path)}{STARTED}", encoding="utf-8") as fh:
+            return float(fh.read())
+    except (FileNotFoundError, ValueError):
+        return None

@@ -7,8 +7,9 @@ failed point along a straight ladder of targets and slope in small rungs (at mos
 previous rung's optimum and multipliers; the first rung that does not converge ends the
 ladder. At the point itself the optimum is refined on a finer mesh while its
 transcription re-simulates worse than 1e-4 (``strategy.refine``, at most 2 times, 1.5
-times the intervals each) and judged with the table's gates (IPOPT converged,
-transcription and exact re-simulation <= 1e-4, speed and step length within 1e-3). This
+times the intervals each; only from within ``REFINE_BELOW``) and judged with the table's
+gates (IPOPT converged, transcription and exact re-simulation <= 1e-4, speed and step
+length within 1e-3). This
 is the recipe that solved three +4.3 deg strike-release gaits the table's search did not
 (``bench.gaits_uphill --part strike-release-speed-0.5 / -0.9``: speed in 0.25 km/h rungs,
 then refinement).
@@ -49,11 +50,11 @@ from ocp.solve import Solution, SolverOptions
 from ocp.sweep_store import SweepStore
 from problems.common.cli import Parser, fail
 from problems.gaits.candidates import candidate_requests
-from problems.gaits.judge import Gait, judge
+from problems.gaits.judge import TRANSCRIPTION_TOL, Gait, judge
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, table_config
 from problems.gaits.strategy import (MAX_REFINEMENTS, MAX_RESTORATIONS, REFINE_FACTOR, WARM_MAX_ITER, WARM_OPTIONS,
-                                     cached_solver, nlp_parameters, refine)
+                                     cached_solver, nlp_parameters, refine, transcription_error)
 from problems.gaits.table import SEED, axis_values
 from problems.gaits.table_complete import _fmt
 from problems.gaits.table_journal import journal_writer
@@ -73,8 +74,13 @@ SLOPE_WEIGHT = 1.5
 first pass solved fewest of its failed points' neighbours (``table_time``'s split)."""
 MAX_DISTANCE = 4.0
 """Sources farther than this ``ladder_distance`` are not tried."""
+REFINE_BELOW = 1e-2
+"""The optimum at the point is refined only when its transcription re-simulates within
+this (rad, rad/s): the +4.3 deg optima refined into gaits had 1.0e-3 and 1.7e-3
+(``bench.gaits_uphill``); an error of order 1 is another orbit, which a finer mesh of the
+same optimum does not reach (and on the loaded machine 2 refinements cost minutes)."""
 ATTEMPTS = 2
-SAFETY_S = 1800.0
+SAFETY_S = 1200.0
 """Default scheduler budget (s) of one ladder: not a cap on any solve, only the hard
 limit's base (1.5 x + 60 s) that ends a hung worker."""
 INTERRUPTED = 130
@@ -209,16 +215,19 @@ def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict
                "evidence": f"{head}: " + "; ".join(lines) + f": failed ({reason})", POINT_METHOD: method,
                "intervals_used": request.intervals}
         return row, None
-    refined = refine(request, model, step_problem(request, model, request.intervals), solution,
-                     SolverOptions(max_iter=WARM_MAX_ITER), MAX_REFINEMENTS)
-    gait: Gait = judge(*refined)
+    problem = step_problem(request, model, request.intervals)
+    error = transcription_error(model, solution)
+    refinements = MAX_REFINEMENTS if TRANSCRIPTION_TOL < error <= REFINE_BELOW else 0
+    gait: Gait = judge(*refine(request, model, problem, solution, SolverOptions(max_iter=WARM_MAX_ITER), refinements))
     verdict = gait.status if gait.status == "solved" else f"{gait.status} ({gait.reason})"
     note(f"{sequence} ladder at the point: {verdict} on {gait.request.intervals} intervals")
     row = gait_row(gait, model)
     row.update({"knee_sequence": sequence, POINT_METHOD: method,
                 "candidates": " ".join(f"{n}:{gait.status}:{gait.solution.cost:.6g}" if n == sequence
                                        else f"{n}:not-tried" for n in names),
-                "evidence": f"{head}: " + "; ".join(lines) + f"; judged on {gait.request.intervals} intervals: {verdict}, "
+                "evidence": f"{head}: " + "; ".join(lines) + f"; transcription error {error:.2g} on "
+                            f"{request.intervals} intervals, " + ("refined, " if refinements else "not refined, ")
+                            + f"judged on {gait.request.intervals} intervals: {verdict}, "
                             f"cost {gait.solution.cost:.4g}, IPOPT {gait.solution.status}"})
     if gait.status != "solved":
         return row, None

@@ -24,8 +24,10 @@ So, one point at a time per worker, :func:`choose` picks
    once more with the full budget (``ran_out_of``). Any other failed point is not retried.
 
 A search still running after 1.5 x its budget + 60 s (``hard_limit``) is ended and recorded
-as failed, saying so; with ``journal`` its evidence also gets what the worker had noted
-(each knee sequence's start and outcome, the one in flight: :mod:`problems.gaits.table_journal`).
+as failed, saying so; with ``journal`` the limit counts from when the worker started the
+point (not from its submission: a spawned worker imports first, ``STARTUP_S``), and the
+evidence gets what the worker had noted (each knee sequence's start and outcome, the one
+in flight: :mod:`problems.gaits.table_journal`).
 A point without any solved neighbour waits (the seed, when nothing is solved, starts cold).
 Every cut budget is written into the row's evidence with the neighbours that failed. Solves
 run in spawned workers even for one worker: a SIGINT then only reaches this process, which
@@ -35,7 +37,6 @@ stops starting points and lets those in flight finish (inside IPOPT it would cut
 from __future__ import annotations
 
 import csv
-import multiprocessing
 import os
 import re
 import shutil
@@ -44,7 +45,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Mapping
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass
 from typing import Any
 
@@ -53,7 +54,8 @@ import numpy as np
 from ocp.grid import Grid, Index
 from ocp.sweep import SweepSummary
 from ocp.sweep_store import SweepStore, parse_index
-from problems.gaits.table_journal import crash_row, journal_text
+from problems.gaits.table_journal import STARTED, crash_row, journal_text, mark_started, started_at
+from problems.gaits.table_pool import end_workers, submit, worker_pool
 
 FIRST_PASS_S = 120.0
 """Budget (s) of a point's first attempt away from failures: of the 125 solved points of
@@ -71,6 +73,10 @@ solve of a search (warm, continuation steps, cold fallback) got the whole budget
 failed KW point with the 600-s budget took 777 s at load 24); since, the budget is one
 deadline, but the last iterations of a failing solve can still overrun it (a 60-s cap
 stopped after 94 s)."""
+
+STARTUP_S = 120.0
+"""With a journal, a point whose worker has not started it (still importing) is ended only
+after its hard limit + this long (s) since its submission."""
 
 _START = re.compile(r"\(([-+0-9.e]+) km/h, ([-+0-9.e]+) m, ([-+0-9.e]+) deg\)")
 
@@ -202,44 +208,12 @@ def hard_limit(budget_s: float, extra_s: float = HARD_LIMIT_EXTRA_S) -> float:
     return HARD_LIMIT_FACTOR * budget_s + extra_s
 
 
-def _pool(workers: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_ignore_sigint)
-
-
-def _terminate(pool: ProcessPoolExecutor) -> None:
-    """End the workers at once (Python 3.11's executor cannot cancel a running task)."""
-    processes = list(getattr(pool, "_processes", {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        process.terminate()
-
-
-def _ignore_sigint() -> None:
-    """Worker initializer: only the parent decides what an interrupt means. The worker was
-    started with SIGINT blocked (:func:`_submit`), so an interrupt while it imports is held
-    pending; ignoring it discards that, and then it is safe to unblock."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-
-
-def _submit(pool: ProcessPoolExecutor, *args: Any) -> Any:
-    """``pool.submit(*args)`` with SIGINT blocked in this thread meanwhile: the executor
-    starts "spawn" workers inside ``submit``, and a worker inherits the signal mask, so a
-    Ctrl-C reaching the process group while a worker still imports the package (before
-    its initializer runs) cannot kill it with a KeyboardInterrupt and break the pool. In
-    the parent the interrupt stays pending and is handled as soon as ``submit`` returns."""
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        return pool.submit(*args)
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
-
-
 def _timed(solve: Callable, budget_s: float, point: dict, warm: np.ndarray | None,
            progress: str | None = None) -> tuple[dict, Any, float]:
     """Run ``solve(budget_s, point, warm[, progress=journal path])`` in a worker; an exception is a failed point."""
     start = time.perf_counter()
+    if progress is not None:
+        mark_started(progress)
     try:
         row, payload = solve(budget_s, point, warm) if progress is None else solve(budget_s, point, warm,
                                                                                    progress=progress)
@@ -342,8 +316,16 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
     def progress_path(idx: Index) -> str | None:
         return None if journal_dir is None else os.path.join(journal_dir, "_".join(map(str, idx)) + ".txt")
 
+    def left_s(pick: Pick, t0: float) -> float:
+        """Seconds until the point's hard limit (at most 1 s while its worker has not started it)."""
+        began = started_at(progress_path(pick.index))
+        if began is None:
+            return min(1.0, t0 + hard_limit(pick.budget_s, hard_extra_s) + (journal_dir is not None) * STARTUP_S
+                       - time.perf_counter())
+        return hard_limit(pick.budget_s, hard_extra_s) - (time.time() - began)
+
     previous = signal.signal(signal.SIGINT, handle)
-    pool = _pool(workers)
+    pool = worker_pool(workers)
     pending: dict[Any, tuple[Pick, float]] = {}
     try:
         while True:
@@ -354,9 +336,10 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
                     break
                 warm = store.payload(pick.source) if pick.source is not None else (prior or {}).get(pick.index)
                 progress = progress_path(pick.index)
-                if progress is not None and os.path.exists(progress):
-                    os.unlink(progress)            # an earlier attempt's journal
-                future = _submit(pool, _timed, solve, pick.budget_s, grid.point(pick.index), warm, progress)
+                for stale in (progress, f"{progress}{STARTED}") if progress is not None else ():
+                    if os.path.exists(stale):
+                        os.unlink(stale)           # an earlier attempt's journal and start
+                future = submit(pool, _timed, solve, pick.budget_s, grid.point(pick.index), warm, progress)
                 pending[future] = (pick, time.perf_counter())
                 busy.add(pick.index)
                 print(f"[{time.strftime('%H:%M:%S')}] start {grid.point(pick.index)} from "
@@ -364,16 +347,15 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
                       f"{', retry' if pick.retry else ''})", file=sys.stderr, flush=True)
             if not pending:
                 break
-            now = time.perf_counter()
-            first_limit = min(t0 + hard_limit(pick.budget_s, hard_extra_s) for pick, t0 in pending.values())
-            done = wait(list(pending), timeout=max(1.0, first_limit - now), return_when=FIRST_COMPLETED).done
+            left = [left_s(pick, t0) for pick, t0 in pending.values()]
+            done = wait(list(pending), timeout=max(0.2, min(left)), return_when=FIRST_COMPLETED).done
             for future in done:
                 pick, _ = pending.pop(future)
                 record(pick, *future.result())
             now = time.perf_counter()
-            overdue = [f for f, (pick, t0) in pending.items() if now - t0 > hard_limit(pick.budget_s, hard_extra_s)]
+            overdue = [f for f, (pick, t0) in pending.items() if left_s(pick, t0) < 0]
             if overdue:
-                _terminate(pool)
+                end_workers(pool)
                 for future, (pick, t0) in list(pending.items()):
                     if future in overdue:
                         limit = hard_limit(pick.budget_s, hard_extra_s)
@@ -387,9 +369,9 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
                     else:                          # lost with the workers: chosen again later
                         busy.discard(pick.index)
                 pending.clear()
-                pool = _pool(workers)
+                pool = worker_pool(workers)
     except KeyboardInterrupt:
-        _terminate(pool)
+        end_workers(pool)
         raise
     finally:
         signal.signal(signal.SIGINT, previous)

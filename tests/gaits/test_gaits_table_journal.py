@@ -75,7 +75,8 @@ def test_a_point_ended_at_its_hard_limit_keeps_its_journal_as_evidence(tmp_path)
     grid = Grid.of(a=[0.0])
     store = SweepStore(tmp_path / "t.csv", grid, ("status", "reason", "evidence"))
     start = time.perf_counter()
-    # the hard limit (1.5 x 1 s + 2 s) leaves the spawned worker time to import and note
+    # the hard limit (1.5 x 1 s + 2 s) counts from the worker's start of the point (its
+    # imports under load do not count), and the worker notes at once
     summary = run_table(grid, functools.partial(_noting_then_hanging), store, (0,), 1.0, workers=1,
                         hard_extra_s=2.0, first_pass_s=1.0, journal=True)
     assert time.perf_counter() - start < 30 and (summary.solved, summary.failed) == (0, 1)

@@ -18,9 +18,10 @@ from problems.gaits.table_schedule import FIRST_PASS_S, choose, run_table, tried
 GRID = Grid.of(a=[0.0, 1.0, 2.0], b=[0.0, 1.0, 2.0])
 
 
-def fake_solve(always_fails: tuple, fails_unless_from: dict, budget_s: float, point: dict, warm, hangs=()):
+def fake_solve(always_fails: tuple, fails_unless_from: dict, budget_s: float, point: dict, warm, hangs=(),
+              progress=None):
     """Solved unless the point always fails, or needs a start from one given point; a
-    point in ``hangs`` never returns in time."""
+    point in ``hangs`` never returns in time (``progress``: the journal, unused)."""
     here = (point["a"], point["b"])
     if here in hangs:
         time.sleep(120)
@@ -109,10 +110,12 @@ def test_runs_csv_records_workers_and_load_and_migrates_old_files(tmp_path):
 
 
 def test_a_search_past_its_hard_limit_is_ended_and_recorded(tmp_path):
+    """With the journal the 1.75-s limit counts from the worker's start of the point, so a
+    worker still importing under load does not end a point that returns at once."""
     solve = functools.partial(fake_solve, (), {}, hangs=((2.0, 2.0),))
     store = SweepStore(tmp_path / "t.csv", GRID, ("status", "reason", "evidence"))
     start = time.perf_counter()
-    summary = run_table(GRID, solve, store, (1, 1), 0.5, workers=1, hard_extra_s=1.0, first_pass_s=0.5)
+    summary = run_table(GRID, solve, store, (1, 1), 0.5, workers=1, hard_extra_s=1.0, first_pass_s=0.5, journal=True)
     assert time.perf_counter() - start < 60
     with open(tmp_path / "t.csv", newline="") as fh:
         rows = {(float(r["a"]), float(r["b"])): r for r in csv.DictReader(fh)}
@@ -137,3 +140,33 @@ def test_prior_points_start_first_from_their_own_earlier_optimum(tmp_path):
     assert all(r["warm_from"] == "" and "earlier table's optimum" in r["evidence"] for r in rows)
     # each point's warm start was its own earlier payload
     assert all(r["evidence"].startswith(f"budget 120 from ({float(r['a'])}, {float(r['b'])})") for r in rows)
+
+
+def _loaded_slowly(seconds: float):
+    time.sleep(seconds)                     # runs in the worker as the solve is unpickled
+    return functools.partial(fake_solve, (), {})
+
+
+class SlowToLoad:
+    """A solve that takes ``seconds`` to unpickle in the worker: a worker importing the
+    package on a loaded machine."""
+
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+
+    def __reduce__(self):
+        return _loaded_slowly, (self.seconds,)
+
+
+def test_the_hard_limit_does_not_count_the_workers_start(tmp_path):
+    """A point whose worker needs 2 s before it can start is not ended by a 1.25-s hard
+    limit (1.5 x 0.5 s + 0.5 s): the limit counts from the worker's start of the point."""
+    grid = Grid.of(a=[0.0], b=[0.0])
+    store = SweepStore(tmp_path / "t.csv", grid, ("status", "reason", "evidence"))
+    start = time.perf_counter()
+    summary = run_table(grid, SlowToLoad(2.0), store, (0, 0), 0.5, workers=1, hard_extra_s=0.5, first_pass_s=0.5,
+                        journal=True)
+    assert time.perf_counter() - start >= 2.0
+    with open(tmp_path / "t.csv", newline="") as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert (summary.solved, summary.failed) == (1, 0) and row["status"] == "solved", row

@@ -1,0 +1,90 @@
+"""Issue 16 item 2: the ladder retry stage (``problems.gaits.table_ladder``): rungs, the
+order and sources it picks, the committed optima it starts from, and one real Kneed Walker
+ladder through the stage's own solve with the table's gates."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ocp.grid import Grid
+from ocp.hybrid import step_layout
+from ocp.sweep_store import load_payload, payload_name
+from problems.gaits.judge import RESIM_TOL, TARGET_RTOL
+from problems.gaits.step import step_problem
+from problems.gaits.table_ladder import (RUNGS, LadderRetry, dict_request, ladder_distance, rungs, solve_ladder,
+                                         source_optimum)
+from problems.gaits.table_points import TableConfig, unpack_payload_sources
+
+REPOSITORY = Path(__file__).resolve().parents[2]
+KW = REPOSITORY / "results/gaits/kneed"
+CONFIG = TableConfig("kneed", "radau5", 54, "thesis")
+LEVEL = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0}
+
+
+def test_rungs_are_at_most_a_rung_apart_and_end_exactly_on_the_goal():
+    start = {"speed_kmh": 4.0, "step_length_m": 0.5, "slope_deg": 2.15}
+    goal = {"speed_kmh": 5.0, "step_length_m": 0.6, "slope_deg": 4.3}
+    steps = rungs(start, goal)
+    assert len(steps) == 4 and steps[-1] == goal          # 2.15 deg / 0.54 -> 4 rungs
+    for a, b in zip([start] + steps, steps):
+        assert all(abs(b[k] - a[k]) <= RUNGS[k] + 1e-12 for k in RUNGS)
+    assert rungs(start, {**start, "speed_kmh": 4.25}) == [{**start, "speed_kmh": 4.25}]
+
+
+def test_the_chooser_takes_the_nearest_source_and_another_one_next_time():
+    grid = Grid.of(speed_kmh=[3.0, 3.5, 4.0], step_length_m=[0.5, 0.6], slope_deg=[0.0, 2.15])
+    assert ladder_distance((0, 0, 0), (0, 0, 1)) == 1.5 and ladder_distance((0, 0, 0), (2, 1, 0)) == 3.0
+    rows = {idx: {"status": "solved"} for idx in grid.indices()}
+    rows[(0, 0, 1)] = rows[(2, 1, 1)] = {"status": "failed"}
+    chooser = LadderRetry(rows, attempts=2, max_distance=2.0)
+    solved = {idx for idx, row in rows.items() if row["status"] == "solved"}
+    first = chooser(grid, solved, {}, set(), (1, 0, 0), 1800.0)
+    # both failed points have a source 1 step away; the one nearer the seed goes first
+    assert first.retry and first.index == (0, 0, 1) and ladder_distance(first.index, first.source) == 1.0
+    second = chooser(grid, solved, {}, {first.index}, (1, 0, 0), 1800.0)
+    assert second.index == (2, 1, 1) and "attempt 1 of 2" in second.note
+    again = chooser(grid, solved, {}, {second.index}, (1, 0, 0), 1800.0)
+    assert again.index == (0, 0, 1) and again.source != first.source and "attempt 2 of 2" in again.note
+    assert chooser(grid, solved, {}, {second.index}, (1, 0, 0), 1800.0) is None     # (0,0,1): 2 attempts used
+    far = LadderRetry({(0, 0, 0): {"status": "failed"}}, max_distance=1.0)
+    assert far(grid, {(2, 1, 1)}, {}, set(), (1, 0, 0), 1800.0) is None          # 4.5 weighted steps away
+
+
+def test_the_source_is_the_stored_winner_with_its_multipliers():
+    point = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0}
+    payload = load_payload(KW / "table.warm" / payload_name(point))
+    source, sequence, w, duals = source_optimum(CONFIG, payload)
+    assert source == point and sequence == "strike-release"
+    request = dict_request(CONFIG, point, sequence)
+    assert w.size == step_layout(step_problem(request, request.build_model(), 54)).size
+    assert duals is not None and duals[1].shape == w.shape
+
+
+@pytest.fixture(scope="module")
+def one_rung():
+    """One 0.25-km/h rung from the committed level 5 km/h 0.7 m optimum to 5.25 km/h."""
+    payload = load_payload(KW / "table.warm" / payload_name(LEVEL))
+    goal = {**LEVEL, "speed_kmh": 5.25}
+    return goal, solve_ladder(CONFIG, "test", 1800.0, goal, payload)
+
+
+@pytest.mark.slow
+def test_one_real_ladder_passes_the_table_gates(one_rung):
+    goal, (row, payload) = one_rung
+    assert row["status"] == "solved", row["reason"]
+    assert row["transcription_error"] <= RESIM_TOL and row["resim_error"] <= RESIM_TOL
+    assert abs(row["speed_resim_kmh"] - 5.25) <= TARGET_RTOL * 5.25
+    assert abs(row["step_resim_m"] - 0.7) <= TARGET_RTOL * 0.7
+    assert row["point_method"].startswith("ladder from (5 km/h, 0.7 m, 0 deg) at gait code test")
+    assert row["evidence"].startswith("strike-release ladder from (5 km/h, 0.7 m, 0 deg) in 1 rungs: (5.25 km/h")
+    assert "not refined, judged on 54 intervals: solved" in row["evidence"]
+    # the payload is a source for the next ladder: this point's own optimum, its multipliers
+    point, found = unpack_payload_sources(payload)
+    assert point == goal and found[0] is not None and found[1] is None
+    again = source_optimum(CONFIG, payload)
+    assert again[1] == "strike-release" and np.array_equal(again[2], found[0][1]) and again[3] is not None
+    assert math.isfinite(row["cost"]) and row["cost"] > 0
