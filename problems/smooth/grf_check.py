@@ -22,7 +22,9 @@ iterations; ``--weight NAME=VALUE`` replaces a default weight, at 30 Hz, as in
   misses the plates because the result's centre of mass accelerates differently from the
   truth's (the plates give m (a + g) of the truth) is a kinematic error (data, pose, torque
   terms); one that misses because the root force carries the load is the E_root weight; a
-  right total split wrongly between the feet is the contact law and the support term.
+  right total split wrongly between the feet is the contact law and the support term;
+* the scores without the clip's first 6, 12, 24 frames (:func:`start_lines`): a miss made at
+  the clip's start (the body falling in its first frames) against one spread over the clip.
 
 ``--save`` writes those per-frame arrays so that ``--load`` reprints the analysis without a
 solve (about 45 s of CPU at 60 Hz for the 1.2-s OpenSim walk).
@@ -42,6 +44,8 @@ from problems.smooth.metrics import G, PLATE_THRESHOLD_N, grf_scores, sample
 
 ARRAYS = ("t", "plate_left", "plate_right", "left", "right", "root_z", "m_accel_z", "mass_kg")
 """Names of the per-frame arrays of :func:`solve_case` (N at the clip's frames; mass kg)."""
+START_SKIPS = (6, 12, 24)
+"""Frames left out at the clip's start by :func:`start_lines`."""
 
 
 def build_case(case: str, seed: int = 0):
@@ -169,6 +173,29 @@ def analyse(a: Mapping[str, np.ndarray]) -> list[str]:
     return lines
 
 
+def start_lines(a: Mapping[str, np.ndarray], skips: Sequence[int] = START_SKIPS) -> list[str]:
+    """The scores without the clip's first k frames (k in ``skips``): per foot correlation and
+    stance peak error, the total's correlation, and the mean of m a_com (result, truth =
+    plates - weight) over the frames left out: whether the misses sit at the clip's start."""
+    bw = float(a["mass_kg"]) * G
+    defined = np.flatnonzero(np.isfinite(a["left"]) & np.isfinite(a["right"]))
+    lines = []
+    for k in skips:
+        keep, cut = defined[defined >= k], defined[defined < k]
+        z = np.array([0, 0, 1.0])
+        s = grf_scores({side: np.asarray(a[side])[keep, None] * z for side in ("left", "right")},
+                       {side: {"force": np.asarray(a[f"plate_{side}"])[keep, None] * z} for side in ("left", "right")}, z)
+        total = (np.asarray(a["left"]) + np.asarray(a["right"]))[keep]
+        plates = (np.asarray(a["plate_left"]) + np.asarray(a["plate_right"]))[keep]
+        acc = np.asarray(a["m_accel_z"])[cut]
+        need = (np.asarray(a["plate_left"]) + np.asarray(a["plate_right"]))[cut] - bw
+        lines.append(f"without the first {k} frames: r L {s['grf_corr_left']:.3f} R {s['grf_corr_right']:.3f}, stance peak "
+                     f"error L {s['grf_peak_err_left_pct']:.1f} R {s['grf_peak_err_right_pct']:.1f} %, total r "
+                     f"{_corr(total, plates):.3f}; frames 0-{k - 1}: mean m a_com result {np.nanmean(acc):.0f} vs truth "
+                     f"{np.mean(need):.0f} N")
+    return lines
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = Parser(prog="python -m problems.smooth.grf_check", description=__doc__.splitlines()[0])
     parser.add_argument("--case", default="opensim_gait2354_walk-relative",
@@ -199,7 +226,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             tmp = args.save.with_name(args.save.name + ".tmp.npz")
             np.savez(tmp, **arrays)
             tmp.replace(args.save)
-    for line in [head] + analyse(arrays):
+    for line in [head] + analyse(arrays) + start_lines(arrays):
         print(line, flush=True)
     return 0
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from problems.smooth.grf_check import analyse, main, runs
+from problems.smooth.grf_check import analyse, main, runs, start_lines
 
 
 def _arrays(shift: int = 0, scale: float = 1.0) -> dict:
@@ -47,3 +47,13 @@ def test_load_reprints_a_saved_analysis(tmp_path, capsys):
     np.savez(path, **_arrays(scale=0.9))
     assert main(["--load", str(path)]) == 0
     assert "stance peak error 10.0 %" in capsys.readouterr().out
+
+
+def test_a_miss_in_the_first_frames_is_gone_without_them():
+    a = _arrays()
+    a["left"] = a["left"].copy()
+    a["left"][:6] *= 0.3                        # the first stance under-loaded in frames 0-5 only
+    full = analyse(a)[1]
+    assert not full.startswith("left: r 1.000")
+    lines = start_lines(a, skips=(6,))
+    assert lines[0].startswith("without the first 6 frames: r L 1.000 R 1.000")
