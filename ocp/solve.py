@@ -90,6 +90,9 @@ class Solution:
     lam_g: np.ndarray
     lam_x: np.ndarray
     trace: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    attempts: tuple[str, ...] = ()
+    """One line per solve of a search that ended in this one (its path, status, iterations,
+    wall time), in order, when the caller records them (``problems.gaits.strategy.search``)."""
 
     def __reduce__(self):
         # MappingProxyType does not pickle; the values travel as a dict

@@ -3,13 +3,12 @@ neighbour's iterate (tables), continuation of targets and slope from there, or a
 start from the walker's heuristic guess (coarse grid and level ground first where the
 walker asks for it).
 
-Speed: the step NLP of one structure (walker and its parameters, knee sequence, method,
-intervals) is built once per process with the slope as an NLP parameter
-(``ocp.hybrid.StepProblem.slope_parameter``) besides the targets, its exact derivatives
-once on the graph expanded to scalar operations (``ocp.nlp_derivatives``), and one solver
-per set of IPOPT options shares them (``ocp.solve.Solver(derivatives=...)``): every
-slope, target, guess and continuation step of a table reuses them, where a solver per
-slope (and per intermediate slope of a continuation) used to cost 5-10 s each.
+Speed: the step NLP of one structure (walker and parameters, knee sequence, method,
+intervals) is built once per process with the slope and targets as NLP parameters
+(``ocp.hybrid.StepProblem.slope_parameter``), its exact derivatives once on the scalar
+graph (``ocp.nlp_derivatives``), shared by one solver per IPOPT option set: every slope,
+target, guess and continuation step reuses them (a solver per slope cost 5-10 s).
+The returned solution's ``attempts`` lists every IPOPT solve the search made.
 
 Exactness: after a converged solve the transcription's own first state is re-simulated
 (one adaptive step); while its error exceeds ``REFINE_ABOVE`` the intervals are multiplied
@@ -51,7 +50,6 @@ COARSE_FINE_INTERVALS = 90
 """Hermite-Simpson intervals a cold search with another method starts from."""
 SOLVER_CACHE_SIZE = 24
 """Solvers kept per process (each a few MB; a KW table uses about 10)."""
-
 SLOPE_STEP_DEG = 1.1
 """Largest slope change (deg) of one continuation step."""
 
@@ -62,29 +60,24 @@ infeasibility through IPOPT's restoration phase, at four times the cost per iter
 (strike-release at 4.3 deg: fails after 150 instead of 303 iterations, 26 s instead of 47)."""
 
 WARM_MAX_ITER = 300
-"""Iteration cap of a warm solve (from a neighbour's optimum, a continuation step, a mesh
-refinement): the KW table's cap, within which all 55 of its solved warm-started points
-converged (at most 290 iterations, median 70); a warm solve that needs more is heading for
-infeasibility, and the single-gait CLI's default of 1000 let a failing candidate run for
-minutes."""
+"""Iteration cap of a warm solve (neighbour's optimum, continuation step, refinement): the
+KW table's, within which its 55 solved warm-started points converged (at most 290, median
+70); the single-gait CLI's default of 1000 let a failing candidate run for minutes."""
 
 MAX_RESTORATIONS = 9
-"""A solve (warm or cold) is stopped when IPOPT enters its restoration phase for the 9th
-time (``ocp.restoration.RestorationWatch``; status ``Restoration_Phases_Exceeded``).
-Measured on 67 warm solves of KW table points started as a table starts them
-(``bench.gaits_failures``, ``results/bench/gaits_failures_before.md``): the 14 that
-converged to gaits entered it at most 3 times, all converged ones at most 8 (one
-bent-contact solve whose gait then failed the judge), those that ran to their 300
-iterations without converging 9-21 times; stopping at the 9th entry stops none that
-converged. On cold KW searches (``--cold``, ``results/bench/gaits_failures_cold.json``):
-the 7 solves that converged entered it 1-3 times, the failing ones 14 and 22 times (and
-the table's cold bent-contact fallbacks 9-15 times, 88 s of a 91-s one after its 9th)."""
+"""A solve is stopped at IPOPT's 9th restoration-phase entry (``ocp.restoration``; status
+``Restoration_Phases_Exceeded``). On 67 warm solves of KW table points started as a table
+starts them (``results/bench/gaits_failures_before.md``) the 14 that converged to gaits
+entered it at most 3 times, all converged ones at most 8, those that ran to their 300
+iterations without converging 9-21 times; on cold KW searches
+(``results/bench/gaits_failures_cold.json``) converged solves 1-3 times, failing ones
+14-22 (the table's cold bent-contact fallbacks 9-15, 88 s of a 91-s one after its 9th)."""
 
 FAST_MAX_ITER = 30
-"""Iteration cap of the fast first solve of ``search(fast_first=True)`` (derivatives on the
-unexpanded graph: quick to build, slower per iteration; ``bench.gaits --fast``: a re-solve
-from a stored optimum took 5 iterations and 2.4-2.5 s instead of 3 and 7.7-8.3 s); from a
-neighbour's optimum and multipliers a warm solve took 20-40 iterations (``bench.gaits_warm``)."""
+"""Iteration cap of the fast first solve of ``search(fast_first=True)`` (unexpanded
+derivatives: quick to build, slower per iteration; ``bench.gaits --fast``: a re-solve from
+a stored optimum 5 iterations, 2.4-2.5 s instead of 3 and 7.7-8.3 s; from a neighbour's
+optimum and multipliers 20-40 iterations, ``bench.gaits_warm``)."""
 
 WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9,
                                  "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
@@ -244,21 +237,32 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     options = with_deadline(options)
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
-    solution = None
+    solution, log = None, []
     matched = None if warm is None else _matching_guess(request, problem, warm)
     duals = warm_duals if matched is not None and warm is not None and matched.shape == warm.shape else None
     if matched is not None and fast_first and duals is not None:
-        solution = _warm_solve(request, model, problem, matched, options, duals, fast=True)
+        solution = _note(log, "warm (fast)", request, _warm_solve(request, model, problem, matched, options, duals,
+                                                                   fast=True))
     if matched is not None and (solution is None or not solution.success):
-        solution = _warm_solve(request, model, problem, matched, options, duals)
+        solution = _note(log, "warm", request, _warm_solve(request, model, problem, matched, options, duals))
         if not solution.success and warm_request is not None and not _same_point(warm_request, request) \
                 and not _spent(options):
-            solution = _continue(warm_request, request, matched, options, duals)
+            solution = _continue(warm_request, request, matched, options, duals, log)
     if solution is None or (not solution.success and cold_fallback and not _spent(options)):
         # (a cold start after the deadline would only build its coarse NLP, ~17 s, for a
         # solve stopped at once: bench.gaits_failures, 5 km/h 0.5 m -4.3 deg bent-contact)
-        solution = _cold_solve(request, model, problem, options)
-    return refine(request, model, problem, solution, options, refinements)
+        solution = _cold_solve(request, model, problem, options, log)
+    found = refine(request, model, problem, solution, options, refinements, log)
+    return (*found[:3], dataclasses.replace(found[3], attempts=tuple(log)))
+
+
+def _note(log: list[str], path: str, request: GaitRequest, solution: Solution) -> Solution:
+    """``solution``, noted in ``log`` (``Solution.attempts``; km/h, m, deg, s)."""
+    where = ", ".join(f"{v:g} {u}" for v, u in ((request.speed_kmh, "km/h"), (request.step_length, "m"),
+                                                (request.slope_deg, "deg")) if v is not None)
+    log.append(f"{path} at ({where}) on {request.intervals}: IPOPT {solution.status}, {solution.iterations} "
+               f"iterations, {solution.wall_time:.1f} s")
+    return solution
 
 
 def _matching_guess(request: GaitRequest, problem: StepProblem, warm: np.ndarray) -> np.ndarray | None:
@@ -293,9 +297,10 @@ def transcription_error(model, solution: Solution) -> float:
     return float(np.max(np.abs(step.x_plus - x_ocp)))
 
 
-def refine(request, model, problem, solution, options, refinements):
+def refine(request, model, problem, solution, options, refinements, log: list[str] | None = None):
     """Mesh refinement (at most ``refinements`` times) while the converged transcription
-    re-simulates worse than ``REFINE_ABOVE``; keeps the last converged level."""
+    re-simulates worse than ``REFINE_ABOVE``; keeps the last converged level (``log``:
+    each solve noted, ``_note``)."""
     for _ in range(refinements):
         if not solution.success or transcription_error(model, solution) <= REFINE_ABOVE:
             break
@@ -306,6 +311,7 @@ def refine(request, model, problem, solution, options, refinements):
         finer_problem, solver = cached_solver(finer, finer.intervals, warm_options)
         guess = solver.nlp.layout.pack(resample_guess(problem, solution.values, finer_problem))
         trial = solver.solve(guess, nlp_parameters(finer), _cap(options), max_restorations=MAX_RESTORATIONS)
+        _note([] if log is None else log, "refinement", finer, trial)
         if not trial.success:
             break
         request, problem, solution = finer, finer_problem, trial
@@ -321,7 +327,7 @@ def _warm_solve(request, model, problem, warm, options, duals=None, fast: bool =
     return solver.solve(warm, nlp_parameters(request), _cap(options), duals, max_restorations=MAX_RESTORATIONS)
 
 
-def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options, duals=None) -> Solution:
+def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options, duals=None, log=None) -> Solution:
     """Warm solves along a straight path from ``start``'s targets and slope to ``goal``'s,
     each from the previous step's optimum and multipliers."""
     steps = max(2, int(math.ceil(abs(goal.slope_deg - start.slope_deg) / SLOPE_STEP_DEG)))
@@ -333,7 +339,9 @@ def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options, 
             speed_kmh=_lerp(start.speed_kmh, goal.speed_kmh, f),
             step_length=_lerp(start.step_length, goal.step_length, f))
         model = between.build_model()
-        solution = _warm_solve(between, model, step_problem(between, model, between.intervals), warm, options, duals)
+        solution = _note([] if log is None else log, f"continuation {k}/{steps}", between,
+                         _warm_solve(between, model, step_problem(between, model, between.intervals), warm, options,
+                                     duals))
         if not solution.success:
             return solution
         warm, duals = solution.w, (solution.lam_g, solution.lam_x)
@@ -352,7 +360,7 @@ def _lerp(a: float | None, b: float | None, f: float) -> float | None:
     return None if a is None or b is None else a + f * (b - a)
 
 
-def _cold_solve(request, model, problem, options) -> Solution:
+def _cold_solve(request, model, problem, options, log) -> Solution:
     """Solve from the heuristic guess. A walker with ``coarse_intervals`` (the Kneed
     Walker) is solved on the coarse grid first (another method than ``COARSE_METHOD``
     starts from that method's gait on ``COARSE_FINE_INTERVALS``: from the heuristic guess,
@@ -373,18 +381,20 @@ def _cold_solve(request, model, problem, options) -> Solution:
     if coarse_request is not None:
         coarse_model = coarse_request.build_model()
         coarse = step_problem(coarse_request, coarse_model, coarse_request.nodes)
-        first = _cold_solve(coarse_request, coarse_model, coarse, options)
+        first = _cold_solve(coarse_request, coarse_model, coarse, options, log)
         if not first.success:
             return first
         _, solver = cached_solver(request, problem.intervals, options)
-        return solver.solve(solver.nlp.layout.pack(resample_guess(coarse, first.values, problem)),
-                            nlp_parameters(request), _cap(options), max_restorations=MAX_RESTORATIONS)
+        return _note(log, "cold, from the coarse grid", request, solver.solve(
+            solver.nlp.layout.pack(resample_guess(coarse, first.values, problem)), nlp_parameters(request),
+            _cap(options), max_restorations=MAX_RESTORATIONS))
     if request.walker.cold_from_level and request.slope_deg != 0.0:
         level = dataclasses.replace(request, slope_deg=0.0)
         level_model = level.build_model()
-        first = _cold_solve(level, level_model, step_problem(level, level_model, level.intervals), options)
+        first = _cold_solve(level, level_model, step_problem(level, level_model, level.intervals), options, log)
         stepping = dataclasses.replace(options, max_iter=min(options.max_iter, COLD_CONTINUATION_MAX_ITER))
-        return _continue(level, request, first.w, stepping, (first.lam_g, first.lam_x)) if first.success else first
+        return _continue(level, request, first.w, stepping, (first.lam_g, first.lam_x), log) if first.success else first
     _, solver = cached_solver(request, problem.intervals, options)
-    return solver.solve(solver.nlp.layout.pack(initial_guess(request, model, problem)), nlp_parameters(request),
-                        _cap(options), max_restorations=MAX_RESTORATIONS)
+    return _note(log, "cold", request, solver.solve(
+        solver.nlp.layout.pack(initial_guess(request, model, problem)), nlp_parameters(request), _cap(options),
+        max_restorations=MAX_RESTORATIONS))

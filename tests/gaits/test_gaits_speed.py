@@ -78,3 +78,14 @@ def test_a_search_budget_is_one_deadline_for_all_its_solves():
     assert strategy._cap(spent) == 1e-3                                  # past the deadline: stop at once
     _, solver = cached_solver(AW, AW.intervals, SolverOptions())
     assert cached_solver(AW, AW.intervals, spent)[1] is solver           # the deadline is not a solver setting
+
+
+def test_a_search_lists_every_solve_it_made():
+    """``Solution.attempts``: one line per IPOPT solve of the search (its path, the point in
+    km/h, m, deg, IPOPT's status, iterations, wall time), so a table row can give each."""
+    _, _, _, cold = search(AW, refinements=0)
+    assert len(cold.attempts) == 1 and cold.attempts[0].startswith("cold at (4 km/h, 0.6 m, 0 deg) on 16: IPOPT ")
+    assert f"{cold.iterations} iterations" in cold.attempts[0]
+    _, _, _, warm = search(AW, warm=cold.w, warm_request=AW, refinements=0)
+    assert [a.split(":")[0] for a in warm.attempts] == ["warm at (4 km/h, 0.6 m, 0 deg) on 16"]
+    assert warm.attempts[0].endswith(f"IPOPT {warm.status}, {warm.iterations} iterations, {warm.wall_time:.1f} s")
