@@ -4,8 +4,9 @@ the retry of a table point whose direct warm start failed).
 ``strategy.search`` continues from a neighbour's optimum in a fixed number of equal steps
 (slope steps of at most ``strategy.SLOPE_STEP_DEG``; two for a change of speed or step
 length alone) and gives up at the first step that fails. The ladder instead tries the
-whole way first (the direct warm solve), and after a failed rung halves the step towards
-the goal, after an accepted one doubles it again (at most to the goal), each rung warm
+whole way first (the direct warm solve; or rungs of at most ``max_step`` of the way), and
+after a failed rung halves the step towards the goal, after an accepted one doubles it
+again (at most to ``max_step`` and the goal), each rung warm
 from the last accepted optimum and its multipliers, until it reaches the goal, the step
 falls below ``min_fraction`` of the way, or the budget (``max_wall_time`` in the options'
 ``extra``, shared by all rungs as in ``search``, at most ``RUNG_SHARE`` of it per rung) is
@@ -102,11 +103,12 @@ def between(start: GaitRequest, goal: GaitRequest, fraction: float) -> GaitReque
 
 def ladder(goal: GaitRequest, start: GaitRequest, warm: np.ndarray, duals: tuple[np.ndarray, np.ndarray] | None = None,
            options: SolverOptions = SolverOptions(max_iter=WARM_MAX_ITER), min_fraction: float = MIN_FRACTION,
-           step_tol: float = STEP_TOL,
+           step_tol: float = STEP_TOL, max_step: float = 1.0,
            observe: Callable[[GaitRequest, Solution, Rung], None] | None = None) -> LadderResult:
     """Continue from ``start``'s optimum ``warm`` (the NLP iterate of the same structure:
     knee sequence, method, intervals; ``duals`` its (lam_g, lam_x), optional) to ``goal``
-    (module docstring). ``options.extra['max_wall_time']`` (s) bounds the whole ladder.
+    (module docstring). ``options.extra['max_wall_time']`` (s) bounds the whole ladder;
+    ``max_step``: the largest rung (fraction of the way; 1: the direct jump first).
     ``observe(request, solution, rung)`` is called after every rung (e.g. to read what
     binds at each rung's optimum)."""
     warm_options = dataclasses.replace(options, max_iter=min(options.max_iter, WARM_MAX_ITER),
@@ -117,7 +119,9 @@ def ladder(goal: GaitRequest, start: GaitRequest, warm: np.ndarray, duals: tuple
     rung_cap = RUNG_SHARE * float(options.extra.get("max_wall_time", math.inf))
     options = with_deadline(options)
     warm_options = dataclasses.replace(warm_options, extra={**warm_options.extra, **options.extra})
-    done, step, rungs, found = 0.0, 1.0, [], None
+    if not 0.0 < max_step <= 1.0:
+        raise ValueError(f"max_step must be in (0, 1], got {max_step}")
+    done, step, rungs, found = 0.0, max_step, [], None
     while done < 1.0 and len(rungs) < MAX_RUNGS and _left(options) > 0:
         fraction = min(1.0, done + step)
         request = between(start, goal, fraction)
@@ -137,7 +141,7 @@ def ladder(goal: GaitRequest, start: GaitRequest, warm: np.ndarray, duals: tuple
             found = (request, model, step_problem(request, model, request.intervals), solution)
         if accepted:
             done, warm, duals = fraction, solution.w, (solution.lam_g, solution.lam_x)
-            step = min(2.0 * step, 1.0 - done) if done < 1.0 else step
+            step = min(2.0 * step, max_step, 1.0 - done) if done < 1.0 else step
         else:
             step /= 2.0
             if step < min_fraction:

@@ -83,3 +83,13 @@ def test_rejected_rungs_halve_the_step_down_to_the_smallest(start):
 def test_an_iterate_of_another_nlp_is_refused(start):
     with pytest.raises(ValueError, match="does not fit"):
         ladder(GOAL, AW, np.zeros(3))
+
+
+def test_max_step_bounds_every_rung(start):
+    solution = start[3]
+    result = ladder(GOAL, AW, solution.w, (solution.lam_g, solution.lam_x),
+                    SolverOptions(max_iter=300, extra={"max_wall_time": 60.0}), step_tol=1.0, max_step=0.25)
+    assert [r.fraction for r in result.rungs] == pytest.approx([0.25, 0.5, 0.75, 1.0])
+    assert result.reached == 1.0
+    with pytest.raises(ValueError, match="max_step"):
+        ladder(GOAL, AW, solution.w, max_step=0.0)
