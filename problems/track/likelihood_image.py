@@ -45,7 +45,7 @@ from problems.track.body_shape import BodyShape
 from problems.track.camera import Camera
 from problems.track.flow import GridFlow, student_t_logpdf
 from problems.track.sole import sole_log_likelihood
-from problems.track.video_follow import BlobFollower
+from problems.track.video_follow import WindowFollower
 from problems.track.video_frames import VideoFrames  # the frames the likelihood reads (importable from here too)
 
 PARTICLE_CHUNK = 256
@@ -107,10 +107,12 @@ class ImageLikelihood:
     bottom row under the feet, Student-t scale px); ``group_weights`` multiplies w_i of the
     parts of a group (e.g. {"torso": 3}; measured on vtest: results/track/vtest_levers).
     ``follow_box`` (u0, v0, u1, v1) px: the identity gate for a scene with several people: the
-    person's foreground blob is followed from that box on frame 0 by motion continuity
-    (:class:`problems.track.video_follow.BlobFollower`, frames 0..k in order whatever frame is
-    asked), and a grid point on any OTHER foreground component has its part's density
-    replaced by the outlier floor and no flow term (another person's pixels and motion are
+    person's pixels are followed from that box on frame 0 by motion continuity (a window of
+    the box's size moved by mean shift on the foreground mask,
+    :class:`problems.track.video_follow.WindowFollower`, frames 0..k in order whatever frame is
+    asked; it stays on a person who stops next to others, where the blob merges), and a grid
+    point on foreground OUTSIDE that window has its part's density replaced by the outlier
+    floor and no flow term (another person's pixels and motion are
     explained by that person, not by this one: log-ratio log(eps) - log p_bg, about 0,
     instead of a reward)."""
 
@@ -153,7 +155,7 @@ class ImageLikelihood:
         particle's body."""
         self._cache: OrderedDict[int, tuple[np.ndarray, GridFlow | None, np.ndarray | None]] = OrderedDict()
         self._keep = 6  # frames of measurements kept: the look-ahead revisits tau + 1 frames
-        self._follower = None if follow_box is None else BlobFollower(tuple(int(round(v)) for v in follow_box))
+        self._follower = None if follow_box is None else WindowFollower(tuple(int(round(v)) for v in follow_box))
         self._others: list[np.ndarray] = []  # per frame from 0: (gh, gw) grid points on other people's blobs
 
     def _measurements(self, frame: int) -> tuple[np.ndarray, GridFlow | None, np.ndarray | None]:
@@ -174,15 +176,15 @@ class ImageLikelihood:
         return self._cache[frame]
 
     def _other_people(self, frame: int) -> np.ndarray | None:
-        """(gh, gw) bool: grid points on foreground components other than the followed
-        person's at ``frame`` (None without ``follow_box``); all False where he is not found."""
+        """(gh, gw) bool: grid points on foreground outside the followed person's window at
+        ``frame`` (None without ``follow_box``); all foreground where his window is empty."""
         if self._follower is None:
             return None
         s, (gh, gw) = self.stride, self.grid_shape
         while len(self._others) <= frame:
             mask = self.background.foreground_mask(self.frames[len(self._others)])
             found = self._follower.step(mask)
-            other = mask & ~found[0] if found is not None else np.zeros_like(mask)
+            other = mask & ~found[0] if found is not None else mask
             self._others.append(other[s // 2::s, s // 2::s][:gh, :gw])
         return self._others[frame]
 

@@ -51,6 +51,47 @@ class BlobFollower:
         return labels == pick, float(stats[pick, cv2.CC_STAT_AREA])
 
 
+class WindowFollower:
+    """The person's pixels through merges with other people's blobs: a window of the start
+    box's size times ``scale``, centred on frame 0 on the largest component in the box, moved
+    each frame by mean shift on the foreground mask (its centre to the centroid of the mask
+    pixels inside it, ``iterations`` times). :meth:`step` returns the mask pixels inside the
+    final window (another person's pixels inside it included: the ambiguity of a merge), or
+    None where the window holds no foreground (the window stays)."""
+
+    def __init__(self, box: tuple[int, int, int, int], scale: float = 1.0, iterations: int = 5,
+                 min_area: int = 150):
+        self.box, self.iterations, self.min_area = tuple(box), int(iterations), int(min_area)
+        self.half = scale * np.array([box[2] - box[0], box[3] - box[1]], float) / 2
+        self.last: np.ndarray | None = None
+        """Centre (u, v) px of the window (None before the first frame)."""
+
+    def _window(self, mask: np.ndarray, centre: np.ndarray) -> np.ndarray:
+        h, w = mask.shape
+        (u0, v0), (u1, v1) = np.clip(np.round(centre - self.half), 0, [w, h]), np.clip(np.round(centre + self.half), 0, [w, h])
+        inside = np.zeros_like(mask, bool)
+        inside[int(v0):int(v1), int(u0):int(u1)] = True
+        return mask & inside
+
+    def step(self, mask: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """The person's (h, w) bool pixels and their count in this frame's mask."""
+        mask = np.asarray(mask, bool)
+        if self.last is None:
+            first = BlobFollower(self.box, self.min_area).step(mask)
+            assert first is not None  # the first frame raises instead of returning None
+            v, u = np.nonzero(first[0])
+            self.last = np.array([u.mean(), v.mean()])
+        centre = self.last
+        for _ in range(self.iterations):
+            v, u = np.nonzero(self._window(mask, centre))
+            if not len(u):
+                return None
+            centre = np.array([u.mean(), v.mean()])
+        self.last = centre
+        pixels = self._window(mask, centre)
+        return pixels, float(pixels.sum())
+
+
 def follow_blob(masks: Sequence[np.ndarray], box: tuple[int, int, int, int], min_area: int = 150,
                 reach_px: float = 40.0) -> np.ndarray:
     """(T, 3) centroid (u, v) px and area (px) of the blob followed from the largest component

@@ -284,7 +284,7 @@ def test_group_weights_scale_their_parts_terms_linearly(scene):
 def test_identity_gate_gives_another_person_no_reward(scene):
     """Two people of the same appearance, 1 m apart (the body's pixels pasted 1 m to the
     side): without ``follow_box`` the pose on the other one scores like the truth; with the
-    gate following the person from a box around him on frame 0, the truth's score is
+    gate following the person's window from a box around him on frame 0, the truth's score is
     unchanged and the other one's falls to about 0 (no reward, no penalty)."""
     cam, X, body, names, frames = scene["cam"], scene["X"], scene["body"], scene["m"].names, scene["frames"]
     d = 1.0 * cam.R[0]
@@ -295,8 +295,9 @@ def test_identity_gate_gives_another_person_no_reward(scene):
         copy = frame.copy()
         copy[v + shift[1], u + shift[0]] = frame[v, u]
         two.append(copy)
-    v, u = np.nonzero(body_mask(cam, body, X[0], names))
-    box = (u.min() - 5, v.min() - 5, u.max() + 5, v.max() + 5)
+    v, u = np.nonzero(body_mask(cam, body, X[0], names))  # a box that holds him centred on his centroid
+    du, dv = np.abs(u - u.mean()).max() + 6, np.abs(v - v.mean()).max() + 6
+    box = (u.mean() - du, v.mean() - dv, u.mean() + du, v.mean() + dv)
     free = ImageLikelihood(two, cam, body, scene["bg"], scene["fg"])
     gated = ImageLikelihood(two, cam, body, scene["bg"], scene["fg"], follow_box=box)
     for k in (1, 3):
