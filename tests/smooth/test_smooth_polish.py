@@ -22,7 +22,8 @@ def test_positive_definite_step_is_newton_and_certificate_is_the_decrement():
     H = _banded(3.0)
     assert np.linalg.eigvalsh(H.toarray()).min() > 0
     g = np.random.default_rng(1).normal(size=H.shape[0])
-    step, certificate, negative, positive = modified_newton(H, g)
+    step, only, certificate, negative, positive = modified_newton(H, g)
+    assert only is step
     exact = np.linalg.solve(H.toarray(), g)
     np.testing.assert_allclose(step, -exact, rtol=1e-10, atol=1e-12)
     assert negative == 0
@@ -37,7 +38,8 @@ def test_indefinite_matrix_gives_inertia_a_descent_step_and_no_certificate():
     g = np.random.default_rng(2).normal(size=H.shape[0])
     model = modified_newton(H, g)
     assert model is not None
-    step, certificate, negative, positive = model
+    step, only, certificate, negative, positive = model
+    assert g @ only < 0                                  # the positive pivots' part: descent too
     assert negative == int((w < 0).sum())               # Sylvester's law of inertia: the pivots' signs
     assert math.isinf(certificate) and positive > 0
     assert g @ step < 0                                  # L |D| L^T is positive definite: a descent direction
