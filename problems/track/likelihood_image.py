@@ -155,7 +155,8 @@ class ImageLikelihood:
         particle's body."""
         self._cache: OrderedDict[int, tuple[np.ndarray, GridFlow | None, np.ndarray | None]] = OrderedDict()
         self._keep = 6  # frames of measurements kept: the look-ahead revisits tau + 1 frames
-        self._follower = None if follow_box is None else WindowFollower(tuple(int(round(v)) for v in follow_box))
+        self.follow_box = None if follow_box is None else tuple(int(round(v)) for v in follow_box)
+        self._follower = None if self.follow_box is None else WindowFollower(self.follow_box)
         self._others: list[np.ndarray] = []  # per frame from 0: (gh, gw) grid points on other people's blobs
 
     def _measurements(self, frame: int) -> tuple[np.ndarray, GridFlow | None, np.ndarray | None]:

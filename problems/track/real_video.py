@@ -11,7 +11,11 @@ OpenCV's vtest.avi (768x576, 10 Hz, no ground truth). Steps, all reproducible:
    on the left (``START_BOX`` around him in frame 0), ``FRAMES`` frames.
 3. Overlap: per frame, the fraction of the projected MAP body's pixels that the background
    model marks as foreground (``background.foreground_overlap``; the background model of
-   25 frames spread over the video), written as overlap.csv and a figure.
+   25 frames spread over the video), and the fraction on HIS foreground (``person_overlap``:
+   the foreground inside the window that ``video_follow.WindowFollower`` moves from the start
+   box; the other people's pixels outside it do not count), written as overlap.csv and a
+   figure; in summary.json their means, the frames above 0.5 and the first frame the person
+   overlap is not above 0.5.
 4. Where the track leaves him (``problems.track.video_follow``): his foreground blob followed
    from the start box without the tracker, per frame the projected MAP pelvis's offset from
    its centroid (px), the MAP ground speed, ESS and fallen fraction (follow.csv); in
@@ -55,6 +59,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from problems.track.likelihood_image import VideoFrames
     from problems.common.figures import save_figure, subplots
     from problems.mocap.motion_file import read_motion
+    from problems.track.video_follow import WindowFollower
 
     p = Parser(prog="python -m problems.track.real_video", description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="output directory")
@@ -97,24 +102,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     body = BodyShape(motion.names, height_m=1.75)
     masks = [background.foreground_mask(video[k]) for k in range(motion.positions.shape[0])]
     overlap = [foreground_overlap(mask, camera, body, X, motion.names) for mask, X in zip(masks, motion.positions)]
+    window = WindowFollower(START_BOX)
+    his = [found[0] if (found := window.step(mask)) is not None else np.zeros_like(mask) for mask in masks]
+    on_him = [foreground_overlap(pixels, camera, body, X, motion.names) for pixels, X in zip(his, motion.positions)]
     follow = _follow(out, masks, camera, motion, track)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["frame", "time_s", "foreground_overlap"])
-    for k, v in enumerate(overlap):
-        w.writerow([k, f"{k / motion.fps:.2f}", f"{v:.4f}"])
+    w.writerow(["frame", "time_s", "foreground_overlap", "person_overlap"])
+    for k, (v, p) in enumerate(zip(overlap, on_him)):
+        w.writerow([k, f"{k / motion.fps:.2f}", f"{v:.4f}", f"{p:.4f}"])
     with atomic_path(out / "overlap.csv") as tmp:
         tmp.write_text(buf.getvalue())
     fig, ax = subplots(figsize=(6, 3.2))
-    ax.plot(np.arange(len(overlap)) / motion.fps, overlap, "o-", ms=3)
+    ax.plot(np.arange(len(overlap)) / motion.fps, overlap, "o-", ms=3, label="on any foreground")
+    ax.plot(np.arange(len(overlap)) / motion.fps, on_him, "s-", ms=2, label="on his window's foreground")
     ax.set(xlabel="time (s)", ylabel="projected body on foreground (fraction)", ylim=(0, 1))
+    ax.legend(loc="lower left", fontsize=7)
     fig.tight_layout()
     save_figure(fig, out / "overlap.png")
     given = sys.argv[1:] if argv is None else list(argv)
     summary = {"command": " ".join(["python -m problems.track.real_video", *given]), "frames": len(overlap),
                "overlap_mean": float(np.nanmean(overlap)), "overlap_median": float(np.nanmedian(overlap)),
                "overlap_first_second": float(np.nanmean(overlap[:int(round(motion.fps))])),
-               "frames_over_half": int(np.sum(np.asarray(overlap) > 0.5)), "particles": args.particles,
+               "frames_over_half": int(np.sum(np.asarray(overlap) > 0.5)),
+               "person_overlap_mean": float(np.nanmean(on_him)),
+               "person_frames_over_half": int(np.sum(np.asarray(on_him) > 0.5)),
+               "first_frame_person_overlap_under_half": (int(np.flatnonzero(~(np.asarray(on_him) > 0.5))[0])
+                                                         if not np.all(np.asarray(on_him) > 0.5) else None),
+               "particles": args.particles,
                "moves": args.moves,
                "prior": args.prior, "start_box": START_BOX, "track_exit_code": code, **follow}
     with atomic_path(out / "summary.json") as tmp:
