@@ -31,7 +31,11 @@ NOTES = {
     "accel_half_butterworth": "unreachable on the run: its clean accelerations alone are 1.09x (global) / 1.02x "
                               "(relative) Butterworth's error and the best zero-lag Butterworth in hindsight 0.88x / "
                               "0.86x (python -m problems.smooth.accel_floor); sigma_rtau 0.1 + sigma_e 36 mm lowered "
-                              "it on 4 of 4 held-out cuts, measured, not adopted (results/README.md)",
+                              "it on 4 of 4 held-out cuts, measured, not adopted (results/README.md); the worst case, "
+                              "deepmimic_jump-global (1.69x, clean |a| alone 0.55x), adds a 10-30 Hz zig-zag of the arms "
+                              "and feet, 46 % of it around the landing (python -m problems.smooth.accel_where)",
+    "gravity_1deg": "gravity is the plane's on world tracks (0.12 deg from its own -normal on walk-global); the "
+                    "jump's 3.32 deg is its ground tilt 3.60, 3.05 of it the start plane's (results/README.md)",
 }
 """id -> why a missed target is missed (measured elsewhere; quoted in the xfail reason)."""
 MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "root_force_5pct")
