@@ -31,8 +31,8 @@ import numpy as np
 from ocp.hybrid import StepProblem, build_step_nlp, step_layout
 from ocp.resample import resample_guess
 from ocp.nlp_derivatives import exact_derivatives
-from ocp.restoration import RestorationWatch
-from ocp.solve import NLP, Solution, Solver, SolverOptions
+from ocp.capped_solver import CappedSolver
+from ocp.solve import NLP, Solution, SolverOptions
 from ocp.stride import NoHeelStrike, stride
 from problems.gaits.judge import TRANSCRIPTION_TOL
 from problems.gaits.request import GaitRequest, targets
@@ -83,53 +83,6 @@ WARM_OPTIONS = MappingProxyType({"warm_start_init_point": "yes", "mu_init": 1e-5
                                  "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
 
 
-class CappedSolver:
-    """A cached solver of a slope-parametric step NLP whose wall-time cap and early stop
-    are set per solve. The IPOPT option ``max_wall_time`` in the options a search is given
-    is taken out of the cached solver's options (so solves with different caps share its
-    NLP and derivatives) and set on an IPOPT instance made for the solve from them (~0.1 s
-    with the shared derivatives; the uncapped instance is kept). IPOPT checks it once per
-    iteration, so a solve can overrun it by its last iteration: late iterations of a
-    failing solve are slow (MUMPS reallocating its workspace: one iteration of 188 s,
-    ``bench.gaits_failures``). Every instance carries an ``ocp.restoration.RestorationWatch``
-    that also stops the solve at the cap's deadline (restoration iterations included)
-    and, if asked (``max_restorations``), at its n-th restoration-phase entry."""
-
-    def __init__(self, nlp: NLP, derivatives, options: SolverOptions):
-        self.nlp, self._derivatives, self._options = nlp, derivatives, options
-        self._uncapped: tuple[Solver, RestorationWatch] | None = None
-
-    def instance(self, max_wall_time: float = math.inf) -> tuple[Solver, RestorationWatch]:
-        """The IPOPT instance for a solve capped at ``max_wall_time`` s, and its watch."""
-        if not math.isfinite(max_wall_time) and self._uncapped is not None:
-            return self._uncapped
-        watch = RestorationWatch(self.nlp.w.shape[0], self.nlp.g.shape[0], self.nlp.parameters.shape[0])
-        if not math.isfinite(max_wall_time):
-            self._uncapped = Solver(self.nlp, self._options, derivatives=self._derivatives,
-                                    iteration_callback=watch), watch
-            return self._uncapped
-        capped = dataclasses.replace(self._options, extra={**self._options.extra,
-                                                           "max_wall_time": max(float(max_wall_time), 1e-6)})
-        return Solver(self.nlp, capped, derivatives=self._derivatives, iteration_callback=watch), watch
-
-    def solve(self, guess: np.ndarray, parameters: np.ndarray, max_wall_time: float = math.inf,
-              duals: tuple[np.ndarray, np.ndarray] | None = None, max_restorations: int | None = None) -> Solution:
-        """One IPOPT solve from ``guess`` (and the multipliers ``duals`` = (lam_g, lam_x) of
-        a neighbouring optimum of this NLP, if given and of the right sizes), stopped after
-        ``max_wall_time`` s (status ``Maximum_WallTime_Exceeded``) or, with
-        ``max_restorations``, at that restoration-phase entry (``Restoration_Phases_Exceeded``)."""
-        lam_g = lam_x = None
-        if duals is not None and duals[0].shape == (self.nlp.g.shape[0],) and duals[1].shape == guess.shape:
-            lam_g, lam_x = duals
-        solver, watch = self.instance(max_wall_time)
-        deadline = time.perf_counter() + max_wall_time if math.isfinite(max_wall_time) else math.inf
-        watch.arm(max_restorations, deadline)
-        solution = solver.solve(guess, parameters, lam_g=lam_g, lam_x=lam_x)
-        if watch.stop_status is not None and solution.status == "User_Requested_Stop":
-            solution = dataclasses.replace(solution, status=watch.stop_status)
-        return solution
-
-
 def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions,
                   expand: bool = True) -> tuple[StepProblem, CappedSolver]:
     """The step problem of ``request`` on ``intervals`` (on its own slope) and the solver
@@ -140,6 +93,16 @@ def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions,
     is not part of the solver (``CappedSolver``, pass it to ``solve``). ``expand``: the
     derivatives on the scalar graph (the default) or on the MX graph
     (``ocp.nlp_derivatives``: quick to build, slow to evaluate)."""
+    extra = {k: v for k, v in options.extra.items() if k not in ("max_wall_time", DEADLINE)}
+    settings = json.dumps({**{f.name: getattr(options, f.name) for f in dataclasses.fields(options)},
+                           "extra": extra}, sort_keys=True)
+    solver = _build_solver(_structure(request, intervals), settings, expand)
+    return step_problem(request, request.build_model(), intervals), solver
+
+
+def _structure(request: GaitRequest, intervals: int) -> str:
+    """The key of ``request``'s NLP on ``intervals``: the request without its targets,
+    slope and guesses (NLP parameters or not in the NLP)."""
     fields = {f.name: getattr(request, f.name) for f in dataclasses.fields(request)
               if not f.name.startswith("guess_")}
     fields["speed_kmh"] = None if request.speed_kmh is None else 1.0
@@ -147,12 +110,7 @@ def cached_solver(request: GaitRequest, intervals: int, options: SolverOptions,
     fields["slope_deg"] = 0.0
     fields["fixed_controls"] = dict(request.fixed_controls)
     fields["params"] = dict(request.params)
-    structure = json.dumps({"request": fields, "intervals": intervals}, sort_keys=True)
-    extra = {k: v for k, v in options.extra.items() if k not in ("max_wall_time", DEADLINE)}
-    settings = json.dumps({**{f.name: getattr(options, f.name) for f in dataclasses.fields(options)},
-                           "extra": extra}, sort_keys=True)
-    solver = _build_solver(structure, settings, expand)
-    return step_problem(request, request.build_model(), intervals), solver
+    return json.dumps({"request": fields, "intervals": intervals}, sort_keys=True)
 
 
 def nlp_parameters(request: GaitRequest) -> np.ndarray:
@@ -224,7 +182,8 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     the optimum reached may differ, as from any other start). A ``max_wall_time`` in
     ``options.extra`` is the budget of the whole search, shared by all its solves (warm,
     continuation steps, cold start, refinement); it was each solve's own, so a failing
-    warm start with its continuation took several budgets. ``fast_first`` (a single
+    warm start with its continuation took several budgets. The NLP of a warm start is
+    built before the budget starts. ``fast_first`` (a single
     search from a stored optimum and its multipliers, the CLI at a table point): the warm
     solve is first tried on derivatives of the unexpanded graph, at most ``FAST_MAX_ITER``
     iterations, which skips the 10 s build of the expanded ones when it converges; if the
@@ -234,6 +193,11 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     heuristic guess (for a Kneed Walker on the coarse grid, level ground first, continued
     to the slope, then refined to the requested intervals).
     """
+    if warm is not None:
+        # the warm solve's NLP is built before the budget starts, so no solve starts with its
+        # cap spent on a build (62 failed rows of the committed KW table list a solve of 0
+        # iterations whose solve_s is 0.02-0.7 s: started after its budget was spent)
+        _build_nlp(_structure(request, request.intervals), not fast_first)
     options = with_deadline(options)
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
