@@ -13,9 +13,12 @@ within ``pose_fit3d.LOWER``..``UPPER``) to
     sum_frames sum_keypoints  (nu + 2) / 2 log(1 + |e|^2 / nu)      the tracker's own Student-t
                                                                     keypoint likelihood
                                                                     (``KeypointLikelihood``),
-  + 1/2 sum_frames sum_joints |X_k - X_k^MAP|^2 / NEAR_M^2           stay near the MAP (the
-                                                                    depth a single view does
-                                                                    not see stays the filter's),
+  + 1/2 sum_frames sum_joints |D_k - mean_j D_j|^2 / NEAR_M^2        stay near the MAP's shape
+                                                                    (D_k = X_k - X_k^MAP),
+  + 1/2 sum_frames |P_ray(mean_j D_j)|^2 J / NEAR_M^2                 and its centroid across
+    + 1/2 sum_frames (ray . mean_j D_j)^2 / DEPTH_SD^2                the viewing ray; along
+                                                                    the ray (one camera) only
+                                                                    weakly (``DEPTH_SD``),
   + 1/2 sum_frames |(p_{k+1} - 2 p_k + p_{k-1}) / ACCEL|^2           smooth parameter paths
                                                                     (``ACCEL`` per 30-Hz frame^2,
                                                                     scaled by (30 / fps)^2),
@@ -35,6 +38,22 @@ equations solved sparse), each step accepted only if the objective decreases. Th
 is the body fitted to the MAP joints frame by frame (``pose_fit3d.fit_frames``); the
 walker bodies' torso yaw is the one thing that parameterisation lacks (0.4 mm on the
 walk). Kinematic and walker priors alike: it uses the MAP joints only.
+
+Depth along the ray (``DEPTH_SD``; not in the thesis). The pull towards the MAP was first
+1/2 sum_k |D_k|^2 / NEAR_M^2, which is exactly the shape and centroid terms above with the
+centroid held at NEAR_M / sqrt(J) = 47 mm in every direction, along the ray too. That kept
+the filter's depth of the walking line: the turning walk's AW MAP was +187 mm along the ray
+(frames 30-190) and stayed +180 mm after refining (absolute 166 mm). The keypoints do see that
+depth over a path, though not in one frame: the tracker's body fitted to the turning walk's
+truth (``pose_fit3d.fit_frames``), shifted 0.2 m back along each frame's horizontal ray, loses
+144 log-likelihood units over frames 30-190 (walk: 158); its best shift is -25 mm (both). The
+47-mm pull cost 18 x 1/2 (0.187 / 0.2)^2 = 7.9 units a frame for that offset, ~9x what the
+keypoints gain. The refined committed path had matched the image motion exactly (frames 30-190:
+its motion across the ray 2.2 % longer than the truth's at a depth 2.2 % larger, the angular
+motion within 0.02 %): the speed x depth ambiguity of one view, which only the body's image
+size and the feet's image heights break. So along the ray (the camera's centre to the MAP's
+pelvis, per frame) the centroid is pulled with sd ``DEPTH_SD`` instead; with several cameras
+(depth seen) the pull stays the first form.
 
 Lateral balance (not in the thesis). A side view does not see how far each foot is from the
 body's sagittal plane (it is depth along the ray), and without a term for it the refined
@@ -62,12 +81,29 @@ from problems.track.pose_fit3d import (KEYPOINT_FIT_PRIOR_SD, LOWER, N_PARAMS, U
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
 
 NEAR_M = 0.2
-"""sd (m) of each refined joint's pull towards the MAP's. Measured without the pull of the
-weak DOFs (AW, 300 particles, seed 0, rel mm at 0.15 / 0.2 / 0.3 / 0.5 m): walk 42.9 / 42.5 /
+"""sd (m) of each refined joint's pull towards the MAP's (about the centroid; the centroid
+across the viewing ray at NEAR_M / sqrt(J); along it ``DEPTH_SD``).
+Before the depth term (the joints themselves pulled, the centroid along the ray too), measured
+without the pull of the weak DOFs (AW, 300 particles, seed 0, rel mm at 0.15 / 0.2 / 0.3 / 0.5 m): walk 42.9 / 42.5 /
 42.6 / 44.0, OpenSim 32.9 / 31.8 / 35.8 / 51.9, turning 47.5 / 47.3 / 47.2 / 46.9 (MAP: 56.4,
 75.1, 62.4). With it (0.15 rad; 0.1 / 0.3 rad): 42.1 (42.5 / 42.0), 31.2 (32.0 / 31.6), 45.3 (45.0 /
-46.2). Not better (measured, not used): a lowest-sole-on-the-ground term, a looser pull
-along the camera's depth axis (OpenSim 52-66: the legs swap depth)."""
+46.2). Not better (measured, not used): a lowest-sole-on-the-ground term, a looser pull of
+every joint along the camera's depth axis (OpenSim 52-66: the legs swap depth)."""
+
+DEPTH_SD = 1.0
+"""sd (m) of the refined centroid's pull towards the MAP's along the viewing ray, one camera
+(module doc "Depth along the ray"; None in ``refine_path``: NEAR_M / sqrt(J) as across it).
+Re-refining the filters' MAP paths of results/track/51e4676 (300 particles, seed 0, the
+committed cases reproduced bit for bit first; interactive, /tmp scripts), abs / rel mm,
+before -> 1.0 m: AW walk 45.2 / 34.4 -> 42.3 / 34.5, OpenSim 52.2 / 31.8 -> 40.0 / 35.7, turning
+165.7 / 37.8 -> 51.0 / 37.3; kinematic walk 76.2 / 36.3 -> 46.1 / 36.4, OpenSim 38.9 / 31.3 -> 36.8
+/ 30.3, turning 88.7 / 38.5 -> 52.8 / 38.4: both targets on all six. The turning AW's pelvis
+along the ray (frames 30-190) +180 -> +11 mm, the OpenSim AW's +79 (filter) -> -47 mm (the
+keypoints' optimum there is nearer: its markers sit elsewhere on the body, ``floors``). At
+0.3 / 3.0 m: turning AW 80.6 / 37.4 and 51.1 / 37.3, OpenSim AW 38.5 / 35.3 and 40.2 / 35.7.
+Without the centroid split (the pelvis instead of the centroid pulled at 1.0 m, the shape about
+the pelvis): walk AW 43.4 / 37.2, turning AW 52.9 / 39.9 (the MAP's own pelvis error enters
+every joint's pull)."""
 
 ACCEL = (0.005, 0.01, 0.05)
 """sd per 30-Hz frame^2 of the second differences of the pelvis position (m), the heading
@@ -181,19 +217,22 @@ def _lateral(rows: np.ndarray, X: np.ndarray, single: np.ndarray) -> np.ndarray:
 def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float, near_m: float = NEAR_M,
                 accel: Sequence[float] = ACCEL, max_iterations: int = MAX_ITERATIONS,
                 start: np.ndarray | None = None, rest_sd: float = KEYPOINT_FIT_PRIOR_SD,
-                balance_sd: float | None = BALANCE_SD, single: np.ndarray | None = None) -> Refined:
+                balance_sd: float | None = BALANCE_SD, single: np.ndarray | None = None,
+                depth_sd: float | None = DEPTH_SD) -> Refined:
     """The path (module doc) refined from the MAP ``joints`` (T, 18, 3) m (``JOINT_NAMES``
     order, the first T frames of ``likelihood``, a ``KeypointLikelihood``) with the body
     ``dims``; ``start``: parameters (T, N_PARAMS) to start from instead of the fit to
     ``joints``; ``rest_sd`` (rad): the out-of-plane DOFs' pull towards 0; ``balance_sd`` (m):
     the lateral balance term's sd (None: no such term), on the frames of ``single`` (T, 2) bool
-    [left, right] (default ``single_support(joints, fps)``)."""
+    [left, right] (default ``single_support(joints, fps)``); ``depth_sd`` (m): the centroid's
+    pull along the viewing ray with one camera (None, or several cameras: ``near_m`` /
+    sqrt(J) as across it)."""
     joints = np.asarray(joints, dtype=float)
     T, n = len(joints), N_PARAMS
     if joints.shape[1:] != (len(JOINT_NAMES), 3):
         raise ValueError(f"joints must be (T, {len(JOINT_NAMES)}, 3) in JOINT_NAMES order, got {joints.shape}")
-    if not near_m > 0 or not (balance_sd is None or balance_sd > 0):
-        raise ValueError(f"near_m and balance_sd must be > 0, got {near_m}, {balance_sd}")
+    if not near_m > 0 or not (balance_sd is None or balance_sd > 0) or not (depth_sd is None or depth_sd > 0):
+        raise ValueError(f"near_m, balance_sd and depth_sd must be > 0, got {near_m}, {balance_sd}, {depth_sd}")
     keypoints, nu = _Keypoints(likelihood, T), float(likelihood.dof)
     single = single_support(joints, fps) if single is None else np.asarray(single, dtype=bool).reshape(T, 2)
     P = fit_frames(joints, JOINT_NAMES, dims).params if start is None else np.array(start, dtype=float)
@@ -204,11 +243,22 @@ def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float
         second = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(T - 2, T))
         smooth = sp.kron(second, sp.diags(1.0 / accel_sd(fps, accel))).tocsr()
     StS = (smooth.T @ smooth).tocsr()
+    rays = _rays(likelihood, joints) if depth_sd is not None else None
+    centroid_sd = near_m / np.sqrt(joints.shape[1])
+
+    def near_terms(X: np.ndarray) -> np.ndarray:  # (T, m, J, 3) -> (T, m, 3 J + 3): shape, centroid
+        diff = X - joints[:, None]
+        mean = diff.mean(axis=2)
+        shape = ((diff - mean[:, :, None]) / near_m).reshape(T, X.shape[1], -1)
+        if rays is None:
+            return np.concatenate([shape, mean / centroid_sd], axis=2)
+        along = np.einsum("tmc,tc->tm", mean, rays)
+        across = mean - along[..., None] * rays[:, None]
+        return np.concatenate([shape, across / centroid_sd, along[..., None] / depth_sd], axis=2)
 
     def terms(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # rows (T, m, n): keypoints, near
         X = joints_of(rows.reshape(-1, n), dims).reshape(T, rows.shape[1], -1, 3)
-        near = ((X - joints[:, None]) / near_m).reshape(T, rows.shape[1], -1)
-        pulls = [near, rows[:, :, WEAK_PARAMS] / rest_sd]
+        pulls = [near_terms(X), rows[:, :, WEAK_PARAMS] / rest_sd]
         if balance_sd is not None:
             pulls.append(_lateral(rows, X, single) / balance_sd)
         return keypoints.whitened(X), np.concatenate(pulls, axis=2)
@@ -246,6 +296,15 @@ def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float
         if not accepted or history[-2] - history[-1] < 1e-7 * abs(history[-1]):
             break
     return Refined(joints_of(P, dims), P, tuple(history), steps)
+
+
+def _rays(likelihood, joints: np.ndarray) -> np.ndarray | None:
+    """(T, 3) unit rays from the one camera's centre to the MAP's pelvis per frame (None with
+    several cameras)."""
+    if len(likelihood.views) != 1:
+        return None
+    rays = joints[:, JOINT_NAMES.index("pelvis")] - likelihood.views[0][1].center
+    return rays / np.linalg.norm(rays, axis=1, keepdims=True)
 
 
 def refined_path(prior, likelihood, path: np.ndarray) -> np.ndarray | None:

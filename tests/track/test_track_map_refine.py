@@ -1,7 +1,8 @@
 """The MAP-path refinement (``map_refine``): on noise-free keypoints of the tracker's own body
 it removes a leg-angle bias of the MAP (in the image plane of a side view), keeps a correct
 path where it is, stays at the MAP when held tightly to it, and only ever lowers its
-objective; other likelihoods are not refined. Its lateral balance term puts a stance foot
+objective; other likelihoods are not refined; a MAP too far along the viewing ray comes back
+(the keypoints see a path's depth, the pull towards the MAP only weakly holds it). Its lateral balance term puts a stance foot
 under the body where a side view cannot tell (the walk of these tests keeps its feet a hip
 width apart on every frame, not a walker's gait: the other tests run without that term)."""
 
@@ -66,7 +67,7 @@ def test_a_correct_path_stays_and_a_tight_pull_keeps_the_map(scene) -> None:
     biased = truth.copy()
     biased[:, COL["l_leg"]] += 0.15
     map_joints = joints_of(biased, DIMS)
-    held = refine_path(map_joints, likelihood, DIMS, FPS, near_m=1e-4, start=biased, balance_sd=None)
+    held = refine_path(map_joints, likelihood, DIMS, FPS, near_m=1e-4, start=biased, balance_sd=None, depth_sd=None)
     assert _error_mm(held.joints, map_joints) < 1.0
 
 
@@ -134,3 +135,33 @@ def test_balance_puts_the_stance_foot_under_the_body(scene) -> None:
     assert gap(kept.joints) > 0.8 * gap(map_joints)  # measured 80.0 -> 72.9 mm
     assert gap(balanced.joints) < 0.3 * gap(kept.joints), (gap(map_joints), gap(kept.joints), gap(balanced.joints))
     assert np.all(np.abs(lateral(balanced.joints)) < np.abs(lateral(kept.joints)))  # 18.0 mm from the truth's
+
+
+def test_a_map_too_far_along_the_ray_comes_back(scene) -> None:
+    """The MAP path shifted 0.2 m back along each frame's ray from a side camera 8 m away
+    (the turning walk's offset: +187 mm), noise-free keypoints of the tracker's body: the
+    body's image size and its feet's image heights see that over the path, so the refinement
+    brings it back (measured 3.5 mm; with 2 px noise, seeds 0-3: -40 to +24 mm over these 15
+    frames); with the centroid held along the ray as across it (``depth_sd`` None, the pull
+    before ``DEPTH_SD``) it stays (190.8 mm)."""
+    truth = _walk_params()
+    joints = joints_of(truth, DIMS)
+    motion = Motion(fps=FPS, up=np.array([0.0, 0.0, 1.0]), source="test", names=JOINT_NAMES, positions=joints)
+    camera = default_camera(motion, margin_m=3.7)
+    kp = render_keypoints(motion, camera, np.random.default_rng(0), noise_px=0.0, dropout=0.0)
+    likelihood = KeypointLikelihood([(kp, camera)])
+    ray = joints[:, 0] - camera.center
+    ray[:, 2] = 0.0
+    ray /= np.linalg.norm(ray, axis=1, keepdims=True)
+    far = joints + 0.2 * ray[:, None, :]
+    start = truth.copy()
+    start[:, :3] += 0.2 * ray
+
+    def depth_mm(j: np.ndarray) -> float:  # mean pelvis offset along the ray from the truth's
+        return float(np.mean(np.einsum("tc,tc->t", j[:, 0] - joints[:, 0], ray)) * 1000)
+
+    held = refine_path(far, likelihood, DIMS, FPS, start=start, balance_sd=None, depth_sd=None)
+    back = refine_path(far, likelihood, DIMS, FPS, start=start, balance_sd=None)
+    assert depth_mm(held.joints) > 150.0, depth_mm(held.joints)
+    assert abs(depth_mm(back.joints)) < 10.0, (depth_mm(held.joints), depth_mm(back.joints))
+    assert _error_mm(back.joints, joints) < 10.0, _error_mm(back.joints, joints)  # 186.7 -> 3.3 mm
