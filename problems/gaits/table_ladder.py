@@ -4,8 +4,8 @@ Each failed row is computed once more by continuation from a solved point: the s
 point's optimum (its winning knee sequence's iterate and multipliers) is walked to the
 failed point along a straight ladder of targets and slope in small rungs (at most
 ``RUNGS`` = 0.25 km/h, 0.05 m, 0.54 deg apart), each rung one warm IPOPT solve from the
-previous rung's optimum and multipliers; the first rung that does not converge ends the
-ladder. At the point itself the optimum is refined on a finer mesh while its
+previous rung's optimum and multipliers (at most ``RUNG_MAX_ITER`` iterations); a rung
+that does not converge is halved, at most ``MAX_HALVINGS`` times, then the ladder ends. At the point itself the optimum is refined on a finer mesh while its
 transcription re-simulates worse than 1e-4 (``strategy.refine``, at most 2 times, 1.5
 times the intervals each; only from within ``REFINE_BELOW``) and judged with the table's
 gates (IPOPT converged, transcription and exact re-simulation <= 1e-4, speed and step
@@ -14,9 +14,9 @@ is the recipe that solved three +4.3 deg strike-release gaits the table's search
 (``bench.gaits_uphill --part strike-release-speed-0.5 / -0.9``: speed in 0.25 km/h rungs,
 then refinement).
 
-The budget is independent of the machine's speed and load: every solve is capped at
-``WARM_MAX_ITER`` iterations and ``MAX_RESTORATIONS`` restoration-phase entries, never at
-a wall time. (The table's first pass capped each point at 120 s of wall time, NLP builds
+The budget is independent of the machine's load: every solve is capped in iterations
+(``RUNG_MAX_ITER`` per rung, ``WARM_MAX_ITER`` per refinement) and at ``MAX_RESTORATIONS``
+restoration-phase entries, never at a wall time. (The table's first pass capped each point at 120 s of wall time, NLP builds
 included: a worker that had to build an NLP under load spent its budget before IPOPT's
 first iteration, and 76 of the committed table's 103 failures ended on a wall-time cap.)
 The scheduler's hard limit (``--safety-s``, 1.5 x that + 60 s) only ends a worker that
@@ -74,6 +74,13 @@ SLOPE_WEIGHT = 1.5
 first pass solved fewest of its failed points' neighbours (``table_time``'s split)."""
 MAX_DISTANCE = 4.0
 """Sources farther than this ``ladder_distance`` are not tried."""
+RUNG_MAX_ITER = 120
+"""Iteration cap of one rung's warm solve. Of the rungs that converged in the +4.3 deg
+speed chains and the stage's first ladders 3 of 19 needed more (201-267 iterations,
+58-68 s at load 9-10), while a rung that fails runs to its cap with iterations that slow
+down (two such rungs were still running after 8 minutes): a failed rung is halved instead
+(``MAX_HALVINGS``), and a shorter rung needs fewer iterations."""
+MAX_HALVINGS = 2
 REFINE_BELOW = 1e-2
 """The optimum at the point is refined only when its transcription re-simulates within
 this (rad, rad/s): the +4.3 deg optima refined into gaits had 1.0e-3 and 1.7e-3
@@ -175,11 +182,15 @@ def _where(point: Mapping[str, float]) -> str:
 def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np.ndarray, duals,
           goal: Mapping[str, float], note=lambda text: None) -> tuple[Solution | None, list[str]]:
     """Walk ``sequence``'s optimum ``w`` (multipliers ``duals`` or None) at ``source`` to
-    ``goal`` along :func:`rungs`, one warm solve per rung; returns (the last rung's
-    solution if every rung converged, else None; one line per rung)."""
-    options = SolverOptions(max_iter=WARM_MAX_ITER, extra=dict(WARM_OPTIONS))
-    lines, solution = [], None
-    for rung in rungs(source, goal):
+    ``goal`` along :func:`rungs`, one warm solve per rung (at most ``RUNG_MAX_ITER``
+    iterations); a rung that does not converge is halved (from the last converged rung), at
+    most ``MAX_HALVINGS`` times per ladder. Returns (the goal's solution if it was reached,
+    else None; one line per solve)."""
+    options = SolverOptions(max_iter=RUNG_MAX_ITER, extra=dict(WARM_OPTIONS))
+    lines: list[str] = []
+    at, todo, halvings = dict(source), rungs(source, goal), 0
+    while todo:
+        rung = todo[0]
         request = dict_request(config, rung, sequence)
         _, solver = cached_solver(request, request.intervals, options)
         start = time.perf_counter()
@@ -187,9 +198,13 @@ def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np
         lines.append(f"{_where(rung)} IPOPT {solution.status}, {solution.iterations} iterations, "
                      f"{time.perf_counter() - start:.1f} s")
         note(f"{sequence} ladder rung {lines[-1]}")
-        if not solution.success:
+        if solution.success:
+            at, w, duals = todo.pop(0), solution.w, (solution.lam_g, solution.lam_x)
+        elif halvings < MAX_HALVINGS:
+            halvings += 1
+            todo.insert(0, {a: (at[a] + rung[a]) / 2 for a in AXES})
+        else:
             return None, lines
-        w, duals = solution.w, (solution.lam_g, solution.lam_x)
     return solution, lines
 
 
@@ -209,7 +224,7 @@ def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict
     method = f"{LADDER_METHOD} from {_where(source)} at gait code {version}"
     head = f"{sequence} ladder from {_where(source)} in {len(rungs(source, point))} rungs"
     if solution is None:
-        reason = f"ladder stopped at rung {len(lines)}: {lines[-1]}"
+        reason = f"ladder stopped after {len(lines)} solves: {lines[-1]}"
         row = {"status": "failed", "reason": reason, "knee_sequence": sequence,
                "candidates": " ".join(f"{n}:{'failed' if n == sequence else 'not-tried'}" for n in names),
                "evidence": f"{head}: " + "; ".join(lines) + f": failed ({reason})", POINT_METHOD: method,

@@ -18,9 +18,10 @@ from ocp.solve import Solution, SolverOptions
 from problems.gaits.candidates import candidate_requests
 from problems.gaits.judge import TRANSCRIPTION_TOL, Gait, best_gait, judge
 from problems.gaits.request import GaitRequest
-from problems.gaits.strategy import search
+from problems.gaits.strategy import cached_solver, search
 from problems.gaits.step import step_problem
-from problems.gaits.table_journal import journal_writer
+from problems.gaits.table_evidence import candidate_text, evidence_text
+from problems.gaits.table_journal import journal_writer, mark_started
 from problems.gaits.touch import touch_retry
 from problems.gaits.walkers import WalkerTask, resequenced_guess, walker_task
 
@@ -246,7 +247,7 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None,
             results.append(None)
             starts.append(skip)
             carried.append(None if w is None else (warm_point, w))
-            note(_evidence_text(candidate, None, skip))
+            note(evidence_text(candidate, None, skip))
             continue
         carried.append(None)
         converted = None
@@ -289,7 +290,7 @@ def search_point(config: TableConfig, point: dict, warm: np.ndarray | None,
         if ordered and config.touch:
             results[-1], text = _touched(found[-1], results[-1], deadline, config.max_iter)
             starts[-1] += f" ({text})" if text else ""
-        note(_evidence_text(candidate, results[-1], starts[-1]))
+        note(evidence_text(candidate, results[-1], starts[-1]))
     if not ordered:
         order = sorted((i for i, f in enumerate(found) if f is not None),
                        key=lambda i: (not found[i][3].success, found[i][3].cost))
@@ -338,41 +339,27 @@ def _converted_start(config: TableConfig, candidate: GaitRequest, iterates: list
     return None
 
 
-def touched(gait: Gait) -> bool:
-    """Whether ``gait`` is a touch retry's (a phase of its problem starts on a touched limit)."""
-    problem = getattr(gait, "problem", None)       # (stand-in verdicts of the scheduler tests have none)
-    return problem is not None and any(any(phase.touched) for phase in problem.phases)
-
-
-def _candidate_text(candidate: GaitRequest, result) -> str:
-    if result is None:
-        return f"{candidate.knee_sequence}:not-tried"
-    if isinstance(result, Gait):
-        name = candidate.knee_sequence + ("+touch" if touched(result) else "")
-        return f"{name}:{result.status}:{result.solution.cost:.6g}"
-    return f"{candidate.knee_sequence}:not-judged:{result.cost:.6g}"
-
-
-def _evidence_text(candidate: GaitRequest, result, start: str) -> str:
-    """What one candidate was given and what it gave, for the row's ``evidence`` column
-    (speeds in km/h, the CLI's unit)."""
-    if result is None:
-        return f"{candidate.knee_sequence} {start}"
-    if isinstance(result, Gait):
-        verdict = result.status if result.status == "solved" else f"{result.status} ({result.reason})"
-        if touched(result):
-            verdict += " by the touch retry"
-        return (f"{candidate.knee_sequence} {start}: {verdict}, cost {result.solution.cost:.4g}, "
-                f"{result.solution.iterations} iterations, IPOPT {result.solution.status}")
-    return (f"{candidate.knee_sequence} {start}: IPOPT {result.status}, cost {result.cost:.4g}, "
-            f"not judged (a cheaper sequence was solved)")
+def build_nlps(config: TableConfig, point: dict) -> None:
+    """Build (once per process, ``strategy.cached_solver``) the NLP and exact derivatives of
+    each knee sequence the point's search may solve, before the point's budget starts: one
+    build is 4-5 s on an idle machine but took 55-69 s of wall time at load 9-10, which used
+    up a candidate's 60-s share before IPOPT's first iteration (``bench.gaits_failures_build``:
+    the "0 iterations, IPOPT Maximum_WallTime_Exceeded" of 81 candidate searches in the
+    committed KW table's failed rows)."""
+    for candidate in candidate_requests(point_request(config, point)):
+        if config.only in (None, candidate.knee_sequence):
+            cached_solver(candidate, candidate.intervals, SolverOptions())
 
 
 def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None, progress: str | None = None):
-    """Top-level worker: solve one grid point (``search_point``); the row reports the
+    """Top-level worker: solve one grid point (``search_point``, after ``build_nlps``: the
+    budget and, with a journal, the scheduler's hard limit count from then); the row reports the
     best gait, lists every candidate as sequence:status:cost and, for the Kneed Walker,
     says in ``evidence`` which start each candidate got and what it gave. ``progress``: a
     journal file the same is noted in as the search goes (read if the worker is ended)."""
+    build_nlps(config, point)
+    if progress is not None:
+        mark_started(progress)
     gait, results, starts, carried = search_point(config, point, warm,
                                                   None if progress is None else journal_writer(progress))
     request = point_request(config, point)
@@ -380,8 +367,8 @@ def solve_point(config: TableConfig, point: dict, warm: np.ndarray | None, progr
     if config.walker.has_knees:
         candidates = candidate_requests(request)
         row["knee_sequence"] = gait.request.knee_sequence
-        row["candidates"] = " ".join(_candidate_text(c, r) for c, r in zip(candidates, results))
-        row["evidence"] = " | ".join(_evidence_text(c, r, s) for c, r, s in zip(candidates, results, starts))
+        row["candidates"] = " ".join(candidate_text(c, r) for c, r in zip(candidates, results))
+        row["evidence"] = " | ".join(evidence_text(c, r, s) for c, r, s in zip(candidates, results, starts))
     solutions = [None if r is None else (r.solution if isinstance(r, Gait) else r) for r in results]
     winner = next((k for k, r in enumerate(results) if isinstance(r, Gait) and r is gait), None)
     payload = pack_payload(point, solutions, carried, winner) if gait.status == "solved" else None

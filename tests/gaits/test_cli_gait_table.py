@@ -92,6 +92,7 @@ def test_kneed_point_with_auto_knee_sequences_records_the_winner_and_every_candi
         return candidate, None, None, Solution(True, "Solve_Succeeded", cost, 40, 1.0, 0.0, {}, np.full(3, cost),
                                                np.zeros(0), np.zeros(0))
 
+    monkeypatch.setattr(table_points, "build_nlps", lambda config, point: None)   # (stand-in searches)
     monkeypatch.setattr(table_points, "search", search)
     monkeypatch.setattr(table_points, "judge", lambda r, m, p, s: Verdict(r, "solved", "", s))
     monkeypatch.setattr(table_points, "Gait", Verdict)

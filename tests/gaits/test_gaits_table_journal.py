@@ -43,6 +43,7 @@ def test_the_journal_notes_each_candidates_start_and_outcome(monkeypatch, tmp_pa
     def search(candidate, w, warm_request, options, cold_fallback, refinements, warm_duals=None):
         return candidate, None, None, _solution(0.2, success=candidate.knee_sequence == "bent-contact")
 
+    monkeypatch.setattr(table_points, "build_nlps", lambda config, point: None)   # (stand-in searches)
     monkeypatch.setattr(table_points, "search", search)
     monkeypatch.setattr(table_points, "judge", lambda request, model, problem, solution: _Verdict(
         request, "solved" if solution.success else "failed", "" if solution.success else "NLP not solved", solution))

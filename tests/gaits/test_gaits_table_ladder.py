@@ -88,3 +88,30 @@ def test_one_real_ladder_passes_the_table_gates(one_rung):
     again = source_optimum(CONFIG, payload)
     assert again[1] == "strike-release" and np.array_equal(again[2], found[0][1]) and again[3] is not None
     assert math.isfinite(row["cost"]) and row["cost"] > 0
+
+
+def test_a_rung_that_fails_is_halved_then_the_ladder_ends(monkeypatch):
+    """Stand-in solver: a rung converges only if it moves the speed by at most 0.1 km/h
+    from the last converged one. From 5 to 5.25 km/h the ladder halves its failed rung
+    (5.125), and that one (5.0625), climbs 5.0625 -> 5.125, and ends when 5.25 fails a
+    third time (2 halvings per ladder)."""
+    from types import SimpleNamespace
+
+    from problems.gaits import table_ladder
+
+    class Solver:
+        last = 5.0
+
+        def solve(self, w, parameters, cap, duals, max_restorations=None):
+            speed = parameters[0] * 3.6
+            ok = abs(speed - Solver.last) <= 0.1 + 1e-9
+            Solver.last = speed if ok else Solver.last
+            return SimpleNamespace(success=ok, status="Solve_Succeeded" if ok else "Stand_In", iterations=3,
+                                   w=w, lam_g=np.zeros(0), lam_x=np.zeros(0))
+
+    monkeypatch.setattr(table_ladder, "cached_solver", lambda request, intervals, options: (None, Solver()))
+    solution, lines = table_ladder.climb(CONFIG, LEVEL, "strike-release", np.zeros(3), None,
+                                         {**LEVEL, "speed_kmh": 5.25})
+    speeds = [float(line.split(" km/h")[0][1:]) for line in lines]
+    assert speeds == [5.25, 5.125, 5.0625, 5.125, 5.25] and solution is None
+    assert lines[2].endswith("IPOPT Solve_Succeeded, 3 iterations, 0.0 s") and "Stand_In" in lines[-1]
