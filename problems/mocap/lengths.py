@@ -30,9 +30,10 @@ ankle_height       with a height in the file and a head: the ankle height that m
                    at rest on the ground (slow, low, heel-toe line near horizontal) the foot
                    is taken to be flat, its sole perpendicular to ``up``, and the sole is as
                    deep below the ankle as the deepest of heel, toe and mtp there and as the
-                   ankle's distance from the heel-toe line; on a noisy foot
-                   (``RIGID_FOOT_MAX_SPREAD``) those medians bound nothing and the ankle
-                   height is the larger of the stature's and Drillis & Contini's. The file's foot points need not
+                   ankle's distance from the heel-toe line. On a noisy foot
+                   (``RIGID_FOOT_MAX_SPREAD``) the ankle height is the larger of Drillis &
+                   Contini's and the deepest rest depth (no stature, no line distance: see
+                   "Noise"). The file's foot points need not
                    be on the sole (shoe markers, the metatarsophalangeal joint centre)
 heel_height,       heights of those landmarks above that sole at rest (>= 0); without them
 toe_height,        the sole would follow points that sit above it and float above the
@@ -53,7 +54,14 @@ and the median is kept exactly; simulated at 5 cm noise the bias drops from 23 t
 frames where the foot rests are chosen, and the foot points' depths below the ankle
 measured, on tracks smoothed by a centred moving mean of :data:`REST_SMOOTH_HALF_WINDOW_S`
 either side, so that the choice (slowest, lowest, flattest frames) depends less on where
-the noise happens to point.
+the noise happens to point. On a noisy foot the rest frames are not chosen by the ankle's
+height: choosing the frames where the ankle's noise points down biases every depth
+(ankle - point) low (smoothing corpus, 4 world-frame clips x seeds 0-4, noisy - clean depth
+mean heel / toe / mtp -20 / -11 / -12 mm with the height band, -7 / -3 / -1 without; the
+ankle's speed, the other test, is uncorrelated with its noise's value), and the ankle height
+is not the stature's, which sums the noise of every length of the chain (ankle height noisy
+- clean, the 8 corpus clips x seeds 0-2: RMS 21.6 mm by stature, 12.5 by the deepest depth;
+the smoother's start planes: ``results/smooth_feet/a23bf18/``).
 
 ``hand`` and ``foot_width`` cannot be seen in joint centres and keep their de Leva /
 default values, as does any key whose joints the file lacks. Conventions of the data that
@@ -94,13 +102,12 @@ MAD_TO_STD = 1.4826
 """Standard deviation of a normal distribution per unit of median absolute deviation."""
 RIGID_FOOT_MAX_SPREAD = 0.01
 """m: a foot whose heel-toe distance (rigid) spreads more than this over the frames (1.4826
-MAD, mean of the sides) is NOISY: its rest depths and the ankle's distance from the heel-toe
-line (medians of few frames of 3-7 cm noise) no longer bound the ankle height from below.
-As that floor, their maximum took the worst of them on the smoothing corpus (2-5 cm
-correlated noise; the foot's spread 30-66 mm there, 0.0 on the clean clips and on the
-converted trc/c3d/bvh files): first second of deepmimic_walk-global, heel rest depth 127 mm
-against 51 clean, ankle height 127.4 mm (clean 51.4); whole clip, line distance 95 mm, ankle
-95.2 (clean 51.0), the smoother's plane on soles 7.5 cm below the heel landmark."""
+MAD, mean of the sides) is NOISY (the smoothing corpus's 2-5 cm correlated noise: 30-66 mm;
+0.0 on the clean clips and on the converted trc/c3d/bvh files): its rest frames are chosen
+without the height band and its ankle height is the larger of Drillis & Contini's and the
+deepest rest depth (module docstring, "Noise"). The ankle's distance from the heel-toe line
+(a median of 3-7 cm noise on a 5 cm distance) sets no floor there: whole
+deepmimic_walk-global, 95 mm against 51 clean."""
 REST_SMOOTH_HALF_WINDOW_S = 0.1
 """Half-width (s) of the centred moving mean of the tracks the rest frames are chosen on."""
 MIN_DROP_M = 0.001
@@ -294,15 +301,15 @@ def estimate_lengths(motion: Motion) -> dict[str, float]:
         foot = heel_mtp / (FOOT_MTP_X - FOOT_HEEL_X)
     put("foot", foot)
     if foot is not None:
-        depths = _rest_depths(motion)
         spread = _foot_spread(motion)
         noisy = spread is not None and spread > RIGID_FOOT_MAX_SPREAD
+        depths = _rest_depths(motion, height_band=not noisy)
         on_line = [] if noisy else [h for side in "lr" if (h := _line_distance(motion, side, "heel", "toe")) is not None]
-        floor = max([*on_line, *([] if noisy else depths.values())], default=0.0)
+        floor = max([*on_line, *depths.values()], default=0.0)
         ankle_height = max(ANKLE_HEIGHT_PER_FOOT * foot, floor)
-        by_stature = _ankle_height_by_stature(motion, {**out, "ankle_height": ankle_height})
+        by_stature = None if noisy else _ankle_height_by_stature(motion, {**out, "ankle_height": ankle_height})
         if by_stature is not None and by_stature <= MAX_ANKLE_HEIGHT_PER_FOOT * foot:
-            ankle_height = max(by_stature, ankle_height if noisy else floor)
+            ankle_height = max(by_stature, floor)
         put("ankle_height", ankle_height)
         for name, depth in depths.items():
             put(f"{name}_height", max(ankle_height - depth, 0.0))
@@ -335,10 +342,10 @@ def _upright_height(skeleton, segment: str, position: np.ndarray) -> float:
     return z
 
 
-def _rest_depths(motion: Motion) -> dict[str, float]:
+def _rest_depths(motion: Motion, height_band: bool = True) -> dict[str, float]:
     """Depth below the ankle along ``up`` (m) of the heel, toe and mtp while the foot rests
     flat on the ground, on the smoothed tracks (module docstring, "Noise"): frames among
-    the slowest quarter of the ankle's, with the ankle
+    the slowest quarter of the ankle's, with (``height_band``) the ankle
     within ``REST_HEIGHT_BAND`` of its lowest and the heel-toe line within
     ``REST_MAX_TILT`` of horizontal. Median over those frames, mean of both sides; a side
     with fewer than 3 such frames (a motion that never stands) says nothing."""
@@ -360,7 +367,8 @@ def _rest_depths(motion: Motion) -> dict[str, float]:
             if finite.sum() < 4:
                 continue
             rest = finite & (speed <= np.percentile(speed[finite], REST_PERCENTILE))
-            rest &= height <= np.percentile(height[finite], 5.0) + REST_HEIGHT_BAND
+            if height_band:
+                rest &= height <= np.percentile(height[finite], 5.0) + REST_HEIGHT_BAND
             line = toe - heel
             with np.errstate(invalid="ignore"):
                 tilt = np.abs(line @ up) / np.linalg.norm(line, axis=1)

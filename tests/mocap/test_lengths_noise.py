@@ -9,9 +9,10 @@ correction (plain medians, rest frames chosen on the raw tracks) and after:
 segments (thigh, shank, arms, trunk, widths) mean |error| 9.0 -> 6.9 mm, max 73 -> 59 mm
 (the 10 cm pelvis-lumbar distance of the OpenSim walk); foot keys (foot, ankle, heel, toe
 and mtp heights) mean 32.3 -> 25.6 mm, max 122 -> 80 mm. The foot heights stay the weak part: a median over the frames where the foot rests
-of depths with 5-7 cm of noise each; since those medians no longer set a floor under the
-ankle height on a noisy foot (``lengths.RIGID_FOOT_MAX_SPREAD``) the foot keys' mean is 21.8
-mm (max 80), the segments unchanged.
+of depths with 5-7 cm of noise each; with the ankle height of a noisy foot
+(``lengths.RIGID_FOOT_MAX_SPREAD``) by stature the foot keys' mean was 21.8 mm (max 80); with
+its rest frames chosen without the height band and its ankle height from the deepest rest
+depth (session 11) 10.6 mm (max 54), the segments unchanged.
 """
 
 from __future__ import annotations
@@ -54,23 +55,30 @@ def test_corrupted_corpus_clips_give_nearly_the_clean_lengths():
     seg, foot = np.array(errors["segments"]), np.array(errors["foot"])
     print(f"\nsegments mean {seg.mean():.1f} max {seg.max():.0f} mm; foot keys mean {foot.mean():.1f} "
           f"max {foot.max():.0f} mm")
-    # the measured 6.9 / 59 and 21.8 / 80 mm (module docstring), below the uncorrected 9.0 / 73 and 32.3 / 122
+    # the measured 6.9 / 59 and 10.6 / 54 mm (module docstring), below the uncorrected 9.0 / 73 and 32.3 / 122
     assert seg.mean() < 7.5 and seg.max() < 65.0
-    assert foot.mean() < 24.0 and foot.max() < 90.0
+    assert foot.mean() < 12.0 and foot.max() < 60.0
 
 
-def test_a_noisy_foot_does_not_raise_the_ankle_height():
-    """First second of the corpus clip deepmimic_walk-global (seed 0): the foot's heel-toe distance
-    spreads 36 mm (clean: 0 to rounding), so its rest depths (heel 127 mm against 51 clean)
-    no longer set a floor under the ankle height: measured 46.3 mm against the clean 51.4
-    (127.4 before)."""
+def test_a_noisy_foot_takes_its_ankle_height_from_its_rest_depths():
+    """The smoothing corpus's 8 clips as the evaluation smooths them (seed 0, first 2 s): every
+    foot is noisy (heel-toe spread > 1 cm; clean: 0 to rounding), so its ankle height is the
+    larger of Drillis & Contini's and the deepest rest depth (rest frames chosen without the
+    height band). Ankle height noisy - clean measured RMS 10.5 mm, max |.| 19.0 mm (the
+    stature rule it replaces: 19.3 / 39.0; seeds 0-2, 24 cases: 12.5 / 27.8 against 21.6 /
+    60.5). Shorter clips are noisier: first 1 s, RMS 19.5 against the stature's 21.7 (the
+    walk's 1 s cut +18.3 mm, -5.1 by stature, +76 with the banded rest depths as a floor)."""
     from dataclasses import replace
 
     from problems.mocap.lengths import RIGID_FOOT_MAX_SPREAD, _foot_spread
-    from problems.smooth.foot_compare import cut
-    clean = read_motion(DATA_DIR / "deepmimic_walk.h5")
-    motion = cut(build_clip(clean, "deepmimic_walk", "global", 0).motion, 1.0)
-    reference = replace(motion, positions=np.asarray(motion.reference_positions), confidence=None)
-    assert _foot_spread(motion) > RIGID_FOOT_MAX_SPREAD and _foot_spread(clean) < 1e-9
-    truth = estimate_lengths(reference)["ankle_height"]
-    assert abs(estimate_lengths(motion)["ankle_height"] - truth) < 0.010
+    errors = []
+    for name in CLEAN_CLIPS:
+        clean = read_motion(DATA_DIR / f"{name}.h5")
+        assert _foot_spread(clean) < 1e-9
+        for variant in ("global", "relative"):
+            motion = build_clip(clean, name, variant, 0).motion
+            reference = replace(motion, positions=np.asarray(motion.reference_positions), confidence=None)
+            assert _foot_spread(motion) > RIGID_FOOT_MAX_SPREAD
+            errors.append(estimate_lengths(motion)["ankle_height"] - estimate_lengths(reference)["ankle_height"])
+    errors = 1000 * np.array(errors)
+    assert np.sqrt(np.mean(errors ** 2)) < 11.0 and np.abs(errors).max() < 20.0
