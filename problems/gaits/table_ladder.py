@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 import sys
 import time
 from collections.abc import Mapping
@@ -106,6 +107,20 @@ def rungs(start: Mapping[str, float], goal: Mapping[str, float]) -> list[dict[st
     return steps + [{a: float(goal[a]) for a in AXES}]
 
 
+_NOTE = re.compile(r"ladder retry stage from \(([-+0-9.e]+), ([-+0-9.e]+), ([-+0-9.e]+)\)")
+
+
+def laddered_from(grid: Grid, row: Mapping[str, str]) -> set[Index]:
+    """The grid points a row's ladders started from (the stage's notes in its evidence)."""
+    found = set()
+    for match in _NOTE.finditer(row.get("evidence", "")):
+        try:
+            found.add(grid.index(dict(zip(grid.names, (float(v) for v in match.groups())))))
+        except ValueError:
+            continue
+    return found
+
+
 class LadderRetry:
     """Chooser (``table_schedule.run_table``) that gives each failed row of ``rows`` up to
     ``attempts`` ladders, each from a solved point (``solved`` as the run goes, so points
@@ -113,10 +128,12 @@ class LadderRetry:
     (``ladder_distance`` <= ``max_distance``); among the rows ready, the one with the
     nearest source first, then nearest the seed."""
 
-    def __init__(self, rows: Mapping[Index, Mapping[str, str]], attempts: int = ATTEMPTS,
+    def __init__(self, grid: Grid, rows: Mapping[Index, Mapping[str, str]], attempts: int = ATTEMPTS,
                  max_distance: float = MAX_DISTANCE, budget_s: float = SAFETY_S):
         self.pending = {idx for idx, row in rows.items() if row.get("status") != "solved"}
-        self.tried: dict[Index, set[Index]] = {idx: set() for idx in self.pending}
+        self.tried: dict[Index, set[Index]] = {idx: laddered_from(grid, rows[idx]) for idx in self.pending}
+        """Failed point -> the sources of its ladders so far (also those of an earlier run of
+        the stage, read from its evidence: a resumed stage does not repeat them)."""
         self.attempts, self.max_distance, self.budget_s = attempts, max_distance, budget_s
 
     def __call__(self, grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Index]], busy: set[Index],
@@ -286,7 +303,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         fail(f"{path}: {exc}")
     rows = store.rows()
     before = sum(store.has_payload(i) for i in rows)
-    chooser = LadderRetry(rows, args.attempts, args.max_distance, args.safety_s)
+    chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s)
     print(f"ladder retry stage: {len(chooser.pending)} failed rows, {before} solved of {grid.size}", file=sys.stderr)
     seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in grid.axes})
     solve = functools.partial(solve_ladder, config, gait_code_version())

@@ -40,7 +40,7 @@ def test_the_chooser_takes_the_nearest_source_and_another_one_next_time():
     assert ladder_distance((0, 0, 0), (0, 0, 1)) == 1.5 and ladder_distance((0, 0, 0), (2, 1, 0)) == 3.0
     rows = {idx: {"status": "solved"} for idx in grid.indices()}
     rows[(0, 0, 1)] = rows[(2, 1, 1)] = {"status": "failed"}
-    chooser = LadderRetry(rows, attempts=2, max_distance=2.0)
+    chooser = LadderRetry(grid, rows, attempts=2, max_distance=2.0)
     solved = {idx for idx, row in rows.items() if row["status"] == "solved"}
     first = chooser(grid, solved, {}, set(), (1, 0, 0), 1800.0)
     # both failed points have a source 1 step away; the one nearer the seed goes first
@@ -50,8 +50,12 @@ def test_the_chooser_takes_the_nearest_source_and_another_one_next_time():
     again = chooser(grid, solved, {}, {second.index}, (1, 0, 0), 1800.0)
     assert again.index == (0, 0, 1) and again.source != first.source and "attempt 2 of 2" in again.note
     assert chooser(grid, solved, {}, {second.index}, (1, 0, 0), 1800.0) is None     # (0,0,1): 2 attempts used
-    far = LadderRetry({(0, 0, 0): {"status": "failed"}}, max_distance=1.0)
+    far = LadderRetry(grid, {(0, 0, 0): {"status": "failed"}}, max_distance=1.0)
     assert far(grid, {(2, 1, 1)}, {}, set(), (1, 0, 0), 1800.0) is None          # 4.5 weighted steps away
+    # a resumed stage reads the ladders an earlier run gave a row from its evidence
+    rows[(0, 0, 1)] = {"status": "failed", "evidence": f"x || {first.note} || earlier attempt: y"}
+    resumed = LadderRetry(grid, rows, attempts=2, max_distance=2.0)
+    assert resumed.tried[(0, 0, 1)] == {first.source} and resumed.tried[(2, 1, 1)] == set()
 
 
 def test_the_source_is_the_stored_winner_with_its_multipliers():
@@ -114,4 +118,4 @@ def test_a_rung_that_fails_is_halved_then_the_ladder_ends(monkeypatch):
                                          {**LEVEL, "speed_kmh": 5.25})
     speeds = [float(line.split(" km/h")[0][1:]) for line in lines]
     assert speeds == [5.25, 5.125, 5.0625, 5.125, 5.25] and solution is None
-    assert lines[2].endswith("IPOPT Solve_Succeeded, 3 iterations, 0.0 s") and "Stand_In" in lines[-1]
+    assert "IPOPT Solve_Succeeded, 3 iterations, " in lines[2] and "IPOPT Stand_In, 3 iterations, " in lines[-1]
