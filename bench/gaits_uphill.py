@@ -12,9 +12,10 @@ optimum and its multipliers, at most 300 IPOPT iterations and ``CAP_S`` s):
 * ``strike-release-speed-0.5`` / ``-0.9``: along the +4.3 deg column, from the table's
   slow solved optima (4 km/h 0.5 m, 3.5 km/h 0.9 m) up in speed to 7 / 6 km/h (the
   table's 4.5-7 km/h points there all failed);
-* ``ladder-slope``: the adaptive ladder (``LADDERS``) in slope from +2.15 to +4.3 deg at
-  4.5-7 km/h, every rung judged (each rung's row, the last rung per pair at the goal or
-  where the ladder gave up).
+* ``slope-5.5-0.8`` / ``slope-6-0.7`` / ``slope-6.5-0.5``: from the table's +2.15 deg
+  strike-release optima (with their multipliers) up in slope to +4.3 deg in 0.54-deg
+  steps (the table's ladder stage's slope rung), every converged step judged (the table's
+  +4.3 points at 4.5-7 km/h all failed, its +2.15 points there solved).
 
 Each chain stops at its first step that does not converge. Per step: IPOPT status,
 iterations, cost, controls, the controls on a bound with their bound multiplier, and per
@@ -65,6 +66,8 @@ CHAINS = {
                                  [(v, 0.5, 4.3) for v in (4.25, 4.5, 4.75, 5.0, 5.25, 5.5, 5.75, 6.0, 6.5, 7.0)]),
     "strike-release-speed-0.9": ("strike-release", (3.5, 0.9, 4.3),
                                  [(v, 0.9, 4.3) for v in (3.75, 4.0, 4.25, 4.5, 4.75, 5.0, 5.5, 6.0)]),
+    **{f"slope-{v:g}-{m:g}": ("strike-release", (v, m, 2.15), [(v, m, d) for d in (2.69, 3.23, 3.76, 4.3)])
+       for v, m in ((5.5, 0.8), (6.0, 0.7), (6.5, 0.5))},
 }
 """Name -> (knee sequence, table point of the seed (km/h, m, deg), the steps)."""
 RELAXED = {"kK1": (-100.0, 100.0), "dK1": (-10.0, 10.0), "dTo": (-50.0, 50.0)}
@@ -74,14 +77,7 @@ rather than passive springs and dampers; the thesis states no bounds)."""
 RELAXED_CHAIN = ("bent-contact", (5.0, 1.0, 0.0),
                  [(5.0, 1.0, 1.1), (5.0, 1.0, 2.15), (5.0, 1.0, 2.7), (5.0, 1.0, 3.2), (5.0, 1.0, 3.7), (5.0, 1.0, 4.3),
                   (5.0, 0.9, 4.3), (5.0, 0.8, 4.3), (5.0, 0.75, 4.3), (5.0, 0.7, 4.3)])
-LADDERS = {"ladder-slope": [(5.5, 0.8), (6.0, 0.7), (5.0, 0.6), (6.5, 0.5)]}
-"""Name -> (km/h, m) pairs laddered (``problems.gaits.ladder``: direct jump, halving after a
-rejected rung, a rung accepted only if its transcription re-simulates within 1e-3) from
-the committed table's strike-release optimum at +2.15 deg to +4.3 deg (the table's +4.3
-points there all failed; its +2.15 points solved)."""
-LADDER_CAP_S = 180.0
-"""Wall-time budget of one ladder (s)."""
-PARTS = (*CHAINS, "bent-contact-relaxed", *LADDERS)
+PARTS = (*CHAINS, "bent-contact-relaxed")
 
 
 def _request(sequence: str, point) -> GaitRequest:
@@ -132,6 +128,14 @@ def _seed_from(path: Path, sequence: str, point) -> np.ndarray:
     return w
 
 
+def _seed_duals(sequence: str, point) -> tuple | None:
+    """The committed table's multipliers of ``sequence``'s optimum at ``point`` (None if none)."""
+    table = read_table(TABLE)
+    row = next(k for k in range(len(table["status"]))
+               if (table["speed_kmh"][k], table["step_length_m"][k], table["slope_deg"][k]) == point)
+    return stored_duals(TABLE.with_suffix(".warm"), table, row, table_config(table, "kneed")).get(sequence)
+
+
 def _binding(request: GaitRequest, solution, bounds: dict) -> dict:
     """What presses on the solution: per constraint kind the active rows and multipliers
     (``bounds``: control bounds replacing the walker's)."""
@@ -172,39 +176,11 @@ def _relaxed_solver(request: GaitRequest, options: SolverOptions):
     return problem, CappedSolver(nlp, exact_derivatives(nlp), options)
 
 
-def run_ladders(name: str) -> list[dict]:
-    """The adaptive slope ladders of ``LADDERS[name]``, one row per rung."""
-    from problems.gaits.ladder import ladder
-    table = read_table(TABLE)
-    config = table_config(table, "kneed")
-    rows: list[dict] = []
-    for speed, step in LADDERS[name]:
-        k = next(i for i in range(len(table["status"]))
-                 if (table["speed_kmh"][i], table["step_length_m"][i], table["slope_deg"][i]) == (speed, step, 2.15))
-        start, w = stored_iterate(TABLE.with_suffix(".warm"), table, k, config)
-        duals = stored_duals(TABLE.with_suffix(".warm"), table, k, config).get(start.knee_sequence)
-
-        def observe(request, solution, rung):
-            row = dict(speed_kmh=speed, step_length_m=step, slope_deg=request.slope_deg,
-                       ipopt_status=solution.status, success=solution.success, iterations=solution.iterations,
-                       wall_s=rung.wall_s, cost=solution.cost, constraint_violation=solution.constraint_violation,
-                       accepted=rung.accepted, transcription_error=rung.transcription_error, loadavg=os.getloadavg(),
-                       **_binding(request, solution, {}))
-            if solution.success:
-                row["judge"] = _verdict(request, step_problem(request, request.build_model(), request.intervals),
-                                        solution)
-            rows.append(row)
-            print(f"{name} {speed}/{step}: {rung.text()}", file=sys.stderr)
-        goal = dataclasses.replace(start, slope_deg=4.3)
-        ladder(goal, start, w, duals, SolverOptions(max_iter=300, extra={"max_wall_time": LADDER_CAP_S}),
-               observe=observe)
-    return rows
-
-
 def run_chain(name: str) -> list[dict]:
     relaxed = name == "bent-contact-relaxed"
     sequence, seed_point, steps = RELAXED_CHAIN if relaxed else CHAINS[name]
-    w, duals = _seed(sequence, seed_point), None
+    # the slope chains start with the seed's multipliers, as the table's ladder stage does
+    w, duals = _seed(sequence, seed_point), _seed_duals(sequence, seed_point) if name.startswith("slope-") else None
     options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
     rows = []
     built = _relaxed_solver(_request(sequence, seed_point), options) if relaxed else None
@@ -217,7 +193,7 @@ def run_chain(name: str) -> list[dict]:
                    success=solution.success, iterations=solution.iterations, wall_s=time.perf_counter() - start,
                    cost=solution.cost, constraint_violation=solution.constraint_violation,
                    **_binding(request, solution, RELAXED if relaxed else {}))
-        if (relaxed or "speed" in name) and solution.success:
+        if (relaxed or "speed" in name or name.startswith("slope-")) and solution.success:
             row["judge"] = _verdict(request, problem, solution)
             if "speed" in name and row["judge"]["status"] != "solved" and \
                     (row["judge"]["transcription_error"] or np.inf) < REFINE_BELOW:
@@ -291,8 +267,6 @@ def markdown(report: dict) -> str:
                 f"{j['status']}, transcription {_g(j['transcription_error'], '.2g')}, knee at contact "
                 f"{j['knee_at_contact_deg']:.2f} deg, lean {j['torso_lean_deg']:.1f} deg, max mult. "
                 f"{_g(j['max_floquet'], '.3g')}" + ("" if j["status"] == "solved" else f" ({j['reason'][:90]})"))
-            if "accepted" in r:    # a ladder rung (ladder-slope parts)
-                verdict = ("accepted rung; " if r["accepted"] else "rejected rung; ") + verdict
             if r.get("refined"):
                 f = r["refined"]
                 verdict += (f"; refined (find_gait) on {f['intervals']} intervals: {f['status']}, transcription "
@@ -312,8 +286,8 @@ def main(argv=None) -> int:
     path = args.out / "gaits_uphill.json"
     report = json.loads(path.read_text()) if path.exists() else {"parts": {}}
     for name in args.part or sorted(PARTS):
-        steps = run_ladders(name) if name in LADDERS else run_chain(name)
-        sequence = "strike-release" if name in LADDERS else CHAINS.get(name, ("bent-contact",))[0]
+        steps = run_chain(name)
+        sequence = CHAINS.get(name, ("bent-contact",))[0]
         report["parts"][name] = dict(knee_sequence=sequence,
                                      steps=steps, loadavg=os.getloadavg(),
                                      bounds=RELAXED if name == "bent-contact-relaxed" else {})
