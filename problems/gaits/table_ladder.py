@@ -193,6 +193,7 @@ def dict_request(config: TableConfig, point: Mapping[str, float], sequence: str)
 
 
 def _where(point: Mapping[str, float]) -> str:
+    """'(km/h, m, deg)' of a point, as the table's evidence names points."""
     return f"({point['speed_kmh']:g} km/h, {point['step_length_m']:g} m, {point['slope_deg']:g} deg)"
 
 
@@ -268,6 +269,7 @@ def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict
 
 
 def parser() -> Parser:
+    """The stage's command line (bad input: one line, exit 2)."""
     p = Parser(prog="python -m problems.gaits.table_ladder", description=__doc__.split("\n\n")[1])
     p.add_argument("directory", type=Path, help="table directory (its table.csv and table.warm/)")
     p.add_argument("--model", choices=MODELS, default="kneed", help="walker model of the table (default kneed)")
@@ -281,6 +283,8 @@ def parser() -> Parser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the stage on ``DIR/table.csv`` in place (rows replaced as they finish; Ctrl-C
+    stops after the points in flight, exit 130); exit 0 when done."""
     start = time.perf_counter()
     args = parser().parse_args(argv)
     path = args.directory / "table.csv"

@@ -31,6 +31,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
+
 from ocp.grid import Grid, Index
 from ocp.sweep_store import SweepStore, parse_index
 from problems.common.atomic import atomic_path
@@ -85,6 +87,8 @@ class TouchRetry:
         self.pending = set(self.sequences)
 
     def source(self, grid: Grid, idx: Index) -> Index | None:
+        """The start of ``idx``'s retry: its own ``warm_from`` if solved before the stage, else
+        the nearest such neighbour (``_source_key``), else the nearest such point; None if none."""
         own = parse_index(self.rows[idx].get("warm_from", ""))
         if own in self.sources:
             return own
@@ -132,11 +136,14 @@ def stored_settings(path: Path, fields: Sequence[str], axes: Sequence[str]) -> d
     return {name: value for name, value in first.items() if name not in known}
 
 
-def solve_touch(config: TableConfig, version: str, sequences: Mapping[tuple, str], budget_s: float, point: dict, warm,
-                progress: str | None = None):
+def solve_touch(config: TableConfig, version: str, sequences: Mapping[tuple[float, float, float], str],
+                budget_s: float, point: dict[str, float], warm: np.ndarray | None,
+                progress: str | None = None) -> tuple[dict, np.ndarray | None]:
     """The table's point search with the touch retry on, searching only the knee sequence
-    ``sequences[(km/h, m, deg)]`` (the one that converged before) with the whole budget;
-    the row says so."""
+    ``sequences[(km/h, m, deg)]`` (the one that converged before) with the whole budget
+    ``budget_s`` (s) at ``point`` (axis name -> value), warm from the neighbour's payload
+    ``warm``, the journal at ``progress``; returns (row, payload or None), the row's
+    ``point_method`` naming the stage and the gait code ``version``."""
     only = sequences[tuple(float(point[a]) for a in ("speed_kmh", "step_length_m", "slope_deg"))]
     row, payload = solve_budgeted(dataclasses.replace(config, touch=True, only=only), budget_s, point, warm, progress)
     row = dict(row)
@@ -145,6 +152,7 @@ def solve_touch(config: TableConfig, version: str, sequences: Mapping[tuple, str
 
 
 def parser() -> Parser:
+    """The stage's command line (bad input: one line, exit 2)."""
     p = Parser(prog="python -m problems.gaits.table_touch", description=__doc__.split("\n\n")[1])
     p.add_argument("directory", type=Path, help="table directory (its table.csv and table.warm/)")
     p.add_argument("--model", choices=MODELS, default="kneed", help="walker model of the table (default kneed)")
@@ -155,6 +163,8 @@ def parser() -> Parser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the stage on ``DIR/table.csv`` in place (rows appended as they finish; Ctrl-C
+    stops after the points in flight, exit 130); exit 0 when done."""
     start = time.perf_counter()
     args = parser().parse_args(argv)
     path = args.directory / "table.csv"

@@ -119,3 +119,17 @@ def test_a_rung_that_fails_is_halved_then_the_ladder_ends(monkeypatch):
     speeds = [float(line.split(" km/h")[0][1:]) for line in lines]
     assert speeds == [5.25, 5.125, 5.0625, 5.125, 5.25] and solution is None
     assert "IPOPT Solve_Succeeded, 3 iterations, " in lines[2] and "IPOPT Stand_In, 3 iterations, " in lines[-1]
+
+
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
+    from problems.gaits.table_ladder import main
+
+    for argv in ([str(tmp_path)], [str(tmp_path), "--attempts", "0"], [str(tmp_path), "--model", "anthropomorphic"]):
+        with pytest.raises(SystemExit) as stop:
+            main(argv)
+        assert stop.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
+    (tmp_path / "table.csv").write_text("speed_kmh\n")
+    with pytest.raises(SystemExit) as stop:
+        main([str(tmp_path), "--workers", "0"])
+    assert stop.value.code == 2 and (tmp_path / "table.csv").read_text() == "speed_kmh\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table.csv"]
