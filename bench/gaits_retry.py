@@ -8,16 +8,17 @@ knee sequence's optimum and multipliers):
 * ``fixed``: the ladder retry stage's climb (``problems.gaits.table_ladder.climb``: rungs of
   at most 0.25 km/h, 0.05 m, 0.54 deg, each warm from the last, stopped at the first rung
   that does not converge; no wall cap);
-* ``adaptive``: ``problems.gaits.ladder.ladder`` (direct jump first, halving after a
-  rejected rung, a rung accepted only if its transcription re-simulates within 1e-3),
-  capped at ``--cap`` s;
+* ``adaptive`` (in the committed results only): the adaptive ladder of 2c05289's
+  ``problems.gaits.ladder`` (direct jump first, halving and doubling, a rung accepted only
+  if its transcription re-simulates within 1e-3), removed after that run: it solved 3 of
+  5 points where ``fixed`` solved 4 (one ladder: ``table_ladder.climb``);
 
 each converged end refined (``strategy.refine``, as the ladder stage does) and judged as
 the table judges (``problems.gaits.judge.judge``: converged, transcription and refined
 orbit re-simulate within 1e-4, speed and step length within 1e-3). Wall times are under
 the shared machine's load (recorded); iterations are not.
 
-``python -m bench.gaits_retry --point 4.5,0.6,4.3 [--point ...] [--cap 600]`` adds the
+``python -m bench.gaits_retry --point 4.5,0.6,4.3 [--point ...] [--kinds table,fixed] [--cap 600]`` adds the
 points to results/bench/gaits_retry.json (rewritten after every attempt) and writes the .md.
 """
 
@@ -37,7 +38,6 @@ import numpy as np
 from ocp.solve import SolverOptions
 from problems.common.atomic import atomic_path
 from problems.gaits.judge import judge
-from problems.gaits.ladder import ladder
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, stored_duals, stored_iterate, table_config
 from problems.gaits.strategy import MAX_REFINEMENTS, WARM_MAX_ITER, refine, search
@@ -46,7 +46,7 @@ from problems.gaits.table_ladder import climb
 ROOT = Path(__file__).resolve().parents[1]
 TABLE = ROOT / "results" / "gaits" / "kneed" / "table.csv"
 AXES = ("speed_kmh", "step_length_m", "slope_deg")
-KINDS = ("table", "fixed", "adaptive")
+KINDS = ("table", "fixed")
 
 
 def _rows(table) -> dict[tuple, int]:
@@ -102,7 +102,7 @@ def attempt(table, kind: str, point: tuple, source: tuple, cap: float) -> dict:
     if kind == "table":
         found = search(goal, w, start, options, cold_fallback=False, refinements=0, warm_duals=duals)
         record.update(_verdict(found, t0), iterations=found[3].iterations)
-    elif kind == "fixed":
+    else:
         config = table_config(table, "kneed")
         names = dict(zip(AXES, source)), dict(zip(AXES, point))
         solution, lines = climb(config, names[0], start.knee_sequence, w, duals, names[1])
@@ -113,21 +113,13 @@ def attempt(table, kind: str, point: tuple, source: tuple, cap: float) -> dict:
         else:
             model = goal.build_model()
             record.update(_verdict((goal, model, step_problem(goal, model, goal.intervals), solution), t0))
-    else:
-        result = ladder(goal, start, w, duals, options)
-        record.update(reached=result.reached, rungs=len(result.rungs), evidence=result.evidence()[:1500],
-                      iterations=sum(r.iterations for r in result.rungs))
-        if result.found is not None and result.reached >= 1.0:
-            record.update(_verdict(result.found, t0))
-        else:
-            record.update(status="failed", wall_s=time.perf_counter() - t0)
     print(f"{point} {kind} from {source}: {record['status']}, {record['iterations']} its, "
           f"{record['wall_s']:.1f} s", file=sys.stderr)
     return record
 
 
 def markdown(points: list[dict]) -> str:
-    lines = ["# Retries of failed KW table points side by side: fixed rungs vs the adaptive ladder", "",
+    lines = ["# Retries of failed KW table points side by side", "",
              "`python -m bench.gaits_retry` (see its docstring). Table: `results/gaits/kneed/table.csv` (its failed "
              "rows). Each attempt from the same solved neighbour's optimum; IPOPT iterations summed over its solves "
              "(load-free), wall times under the shared machine's load (1-minute load average at each start).", "",
@@ -159,9 +151,8 @@ def markdown(points: list[dict]) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.gaits_retry", description=__doc__.split("\n\n")[0])
     p.add_argument("--point", action="append", default=[], metavar="KMH,M,DEG", help="a failed point of the table")
-    p.add_argument("--cap", type=float, default=600.0,
-                   help="wall-time budget (s) of a table or adaptive attempt (default 600)")
-    p.add_argument("--kinds", default="fixed,adaptive", help="comma-separated: table, fixed, adaptive")
+    p.add_argument("--cap", type=float, default=600.0, help="wall-time budget (s) of a table attempt (default 600)")
+    p.add_argument("--kinds", default="fixed", help="comma-separated: table, fixed (default fixed)")
     p.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "gaits_retry.json")
     args = p.parse_args(argv)
     table = read_table(TABLE)
