@@ -10,7 +10,7 @@ knee sequence's optimum and multipliers):
   that does not converge; no wall cap);
 * ``adaptive`` (in the committed results only): the adaptive ladder of 2c05289's
   ``problems.gaits.ladder`` (direct jump first, halving and doubling, a rung accepted only
-  if its transcription re-simulates within 1e-3), removed after that run: it solved 3 of
+  if its transcription re-simulates within 1e-3), removed after that run: it solved 2 of
   5 points where ``fixed`` solved 4 (one ladder: ``table_ladder.climb``);
 
 each converged end refined (``strategy.refine``, as the ladder stage does) and judged as
