@@ -21,7 +21,9 @@ OpenCV's vtest.avi (768x576, 10 Hz, no ground truth). Steps, all reproducible:
    its centroid (px), the MAP ground speed, ESS and fallen fraction (follow.csv); in
    summary.json the first frame the offset exceeds ``LEFT_PX``, the first frame his blob is
    1.5 times its first second's median area (merged with another person's), and the
-   largest one-frame drop of the MAP pelvis in the image.
+   largest one-frame drop of the MAP pelvis in the image; the same offset from the
+   WindowFollower's centre (his place through merges: ``offset_window_px``, its mean, max,
+   the frames over ``LEFT_PX`` and the first one).
 """
 
 from __future__ import annotations
@@ -103,9 +105,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     masks = [background.foreground_mask(video[k]) for k in range(motion.positions.shape[0])]
     overlap = [foreground_overlap(mask, camera, body, X, motion.names) for mask, X in zip(masks, motion.positions)]
     window = WindowFollower(START_BOX)
-    his = [found[0] if (found := window.step(mask)) is not None else np.zeros_like(mask) for mask in masks]
+    his, centres = [], []
+    for mask in masks:
+        found = window.step(mask)
+        his.append(found[0] if found is not None else np.zeros_like(mask))
+        centres.append(window.last.copy())
     on_him = [foreground_overlap(pixels, camera, body, X, motion.names) for pixels, X in zip(his, motion.positions)]
-    follow = _follow(out, masks, camera, motion, track)
+    follow = _follow(out, masks, camera, motion, track, np.array(centres))
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["frame", "time_s", "foreground_overlap", "person_overlap"])
@@ -139,19 +145,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-def _follow(out: Path, masks, camera, motion, track: Path) -> dict:
-    """Step 4: follow.csv and the summary's numbers of where the MAP body leaves the person."""
+def _follow(out: Path, masks, camera, motion, track: Path, window: np.ndarray) -> dict:
+    """Step 4: follow.csv and the summary's numbers of where the MAP body leaves the person;
+    ``window`` (T, 2) px: the WindowFollower's centres (his place through merges)."""
     import h5py
 
     from problems.track.video_follow import follow_blob, follow_table
 
-    with h5py.File(track, "r") as f:
-        ess, fallen = f["track/ess"][()], f["track/fallen_fraction"][()]
+    with h5py.File(track, "r") as f:  # a kinematic track has no fallen walkers
+        ess = f["track/ess"][()]
+        fallen = f["track/fallen_fraction"][()] if "track/fallen_fraction" in f else np.zeros(len(ess))
     try:
         blob = follow_blob(masks, START_BOX)
     except ValueError as e:  # no person in the start box: nothing to compare with
         return {"follow_error": str(e)}
     table = follow_table(camera, motion.positions, motion.names, motion.fps, blob, ess, fallen)
+    table["window_u_px"], table["window_v_px"] = window[:, 0], window[:, 1]
+    table["offset_window_px"] = np.hypot(table["pelvis_u_px"] - window[:, 0], table["pelvis_v_px"] - window[:, 1])
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["frame", *table])
@@ -164,7 +174,12 @@ def _follow(out: Path, masks, camera, motion, track: Path) -> dict:
     drop = np.diff(table["pelvis_v_px"])  # image v grows downwards: a falling pelvis
     area = table["blob_area_px"]
     merged = np.flatnonzero(area > 1.5 * np.nanmedian(area[:int(round(motion.fps))]))
+    off_window = np.flatnonzero(table["offset_window_px"] > LEFT_PX)
     return {"offset_px_first_second": float(np.nanmean(offset[:int(round(motion.fps))])),
+            "offset_window_px_mean": float(np.nanmean(table["offset_window_px"])),
+            "offset_window_px_max": float(np.nanmax(table["offset_window_px"])),
+            "frames_offset_window_over_left_px": int(off_window.size),
+            "first_frame_offset_window_over_left_px": int(off_window[0]) if off_window.size else None,
             "first_frame_blob_merged": int(merged[0]) if merged.size else None,
             "first_frame_offset_over_left_px": int(left[0]) if left.size else None, "left_px": LEFT_PX,
             "largest_pelvis_drop_px": float(np.nanmax(drop)), "largest_pelvis_drop_frame": int(np.nanargmax(drop)) + 1,
