@@ -14,6 +14,11 @@ is the recipe that solved three +4.3 deg strike-release gaits the table's search
 (``bench.gaits_uphill --part strike-release-speed-0.5 / -0.9``: speed in 0.25 km/h rungs,
 then refinement).
 
+With the table's 'thesis' setting a ladder that does not solve the point in the source's
+knee sequence (strike-release) goes on in the next one (bent-contact: a heel strike on a
+bent knee) from the farthest point it reached, that optimum re-cut into the other
+sequence's phases (``walkers.resequenced_guess``), as the table's converted starts.
+
 The budget is independent of the machine's load: every solve is capped in iterations
 (``RUNG_MAX_ITER`` per rung, ``WARM_MAX_ITER`` per refinement) and at ``MAX_RESTORATIONS``
 restoration-phase entries, never at a wall time. (The table's first pass capped each point at 120 s of wall time, NLP builds
@@ -64,7 +69,7 @@ from problems.gaits.table_points import (AXES, TableConfig, gait_row, pack_paylo
 from problems.gaits.table_schedule import FIRST_PASS_S, NEAR_FAILURE_S, Pick, _steps, run_table
 from problems.gaits.table_touch import POINT_METHOD, stored_settings, with_method_column
 from problems.gaits.table_version import gait_code_version
-from problems.gaits.walkers import MODELS, walker_task
+from problems.gaits.walkers import MODELS, resequenced_guess, walker_task
 
 LADDER_METHOD = "ladder"
 RUNGS = {"speed_kmh": 0.25, "step_length_m": 0.05, "slope_deg": 0.54}
@@ -135,6 +140,8 @@ class LadderRetry:
         """Failed point -> the sources of its ladders so far (also those of an earlier run of
         the stage, read from its evidence: a resumed stage does not repeat them)."""
         self.attempts, self.max_distance, self.budget_s = attempts, max_distance, budget_s
+        self.unusable = {idx for idx, row in rows.items() if "+touch:" in row.get("candidates", "")}
+        """Solved points that are no source: a touch retry's optimum has another layout."""
 
     def __call__(self, grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Index]], busy: set[Index],
                  seed: Index, max_point_s: float, near_failure_s: float = NEAR_FAILURE_S,
@@ -144,7 +151,8 @@ class LadderRetry:
         for idx in self.pending - busy - solved:
             if len(self.tried[idx]) >= self.attempts:
                 continue
-            near = [(ladder_distance(idx, s), _steps(s, seed), s) for s in solved - busy if s not in self.tried[idx]]
+            near = [(ladder_distance(idx, s), _steps(s, seed), s) for s in solved - busy - self.unusable
+                    if s not in self.tried[idx]]
             near = [n for n in near if n[0] <= self.max_distance]
             if near:
                 distance, _, source = min(near)
@@ -198,12 +206,12 @@ def _where(point: Mapping[str, float]) -> str:
 
 
 def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np.ndarray, duals,
-          goal: Mapping[str, float], note=lambda text: None) -> tuple[Solution | None, list[str]]:
+          goal: Mapping[str, float], note=lambda text: None) -> tuple[Solution | None, list[str], dict, np.ndarray]:
     """Walk ``sequence``'s optimum ``w`` (multipliers ``duals`` or None) at ``source`` to
     ``goal`` along :func:`rungs`, one warm solve per rung (at most ``RUNG_MAX_ITER``
     iterations); a rung that does not converge is halved (from the last converged rung), at
     most ``MAX_HALVINGS`` times per ladder. Returns (the goal's solution if it was reached,
-    else None; one line per solve)."""
+    else None; one line per solve; the last point reached and its optimum)."""
     options = SolverOptions(max_iter=RUNG_MAX_ITER, extra=dict(WARM_OPTIONS))
     lines: list[str] = []
     at, todo, halvings = dict(source), rungs(source, goal), 0
@@ -222,50 +230,83 @@ def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np
             halvings += 1
             todo.insert(0, {a: (at[a] + rung[a]) / 2 for a in AXES})
         else:
-            return None, lines
-    return solution, lines
+            return None, lines, at, w
+    return solution, lines, at, w
+
+
+def converted(config: TableConfig, at: Mapping[str, float], sequence: str, w: np.ndarray, other: str) -> np.ndarray:
+    """``sequence``'s optimum ``w`` at ``at`` re-cut into the phases of the knee sequence
+    ``other`` (``walkers.resequenced_guess``, as the table's converted starts)."""
+    source, target = dict_request(config, at, sequence), dict_request(config, at, other)
+    model = source.build_model()
+    problem, goal = step_problem(source, model, source.intervals), step_problem(target, model, target.intervals)
+    return step_layout(goal).pack(resequenced_guess(problem, step_layout(problem).unpack(w), goal, other))
+
+
+def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: np.ndarray, duals,
+            point: dict, note) -> tuple[Gait | None, str, dict, np.ndarray]:
+    """One ladder of ``sequence`` from ``start`` to ``point``, then (refined within
+    ``REFINE_BELOW``) judged: (the gait, None if the ladder stopped; its evidence; the last
+    point reached and its optimum)."""
+    solution, lines, at, w = climb(config, start, sequence, w, duals, point, note)
+    head = f"{sequence} ladder from {_where(start)} in {len(rungs(start, point))} rungs: " + "; ".join(lines)
+    if solution is None:
+        return None, f"{head}: stopped after {len(lines)} solves", at, w
+    request = dict_request(config, point, sequence)
+    model = request.build_model()
+    error = transcription_error(model, solution)
+    refinements = MAX_REFINEMENTS if TRANSCRIPTION_TOL < error <= REFINE_BELOW else 0
+    gait: Gait = judge(*refine(request, model, step_problem(request, model, request.intervals), solution,
+                               SolverOptions(max_iter=WARM_MAX_ITER), refinements))
+    verdict = gait.status if gait.status == "solved" else f"{gait.status} ({gait.reason})"
+    note(f"{sequence} ladder at the point: {verdict} on {gait.request.intervals} intervals")
+    return gait, (f"{head}; transcription error {error:.2g} on {request.intervals} intervals, "
+                  + ("refined, " if refinements else "not refined, ") + f"judged on {gait.request.intervals} "
+                  f"intervals: {verdict}, cost {gait.solution.cost:.4g}, IPOPT {gait.solution.status}"), at, w
 
 
 def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict, warm: np.ndarray,
                  progress: str | None = None) -> tuple[dict, np.ndarray | None]:
-    """The row and payload (None unless solved) of one ladder from the solved point whose
-    payload is ``warm`` to ``point`` (module docstring). ``budget_s`` is the scheduler's
-    hard-limit base only: no solve is capped in wall time. ``progress``: the journal."""
+    """The row and payload (None unless solved) of the ladder from the solved point whose
+    payload is ``warm`` to ``point`` (module docstring): in the source's knee sequence, and
+    where that is not solved, with 'thesis', once more in the next sequence of the family
+    (bent-contact after strike-release) from the farthest point the first ladder reached,
+    its optimum converted. ``budget_s`` is the scheduler's hard-limit base only: no solve is
+    capped in wall time. ``progress``: the journal."""
     note = journal_writer(progress) if progress is not None else (lambda text: None)
-    source, sequence, w, duals = source_optimum(config, warm)
-    note(f"{sequence} ladder from {_where(source)}: started")
-    solution, lines = climb(config, source, sequence, w, duals, point, note)
     names = list(config.walker.candidates(config.knee_sequence))
-    k = names.index(sequence)
-    request = dict_request(config, point, sequence)
-    model = request.build_model()
-    method = f"{LADDER_METHOD} from {_where(source)} at gait code {version}"
-    head = f"{sequence} ladder from {_where(source)} in {len(rungs(source, point))} rungs"
-    if solution is None:
-        reason = f"ladder stopped after {len(lines)} solves: {lines[-1]}"
-        row = {"status": "failed", "reason": reason, "knee_sequence": sequence,
-               "candidates": " ".join(f"{n}:{'failed' if n == sequence else 'not-tried'}" for n in names),
-               "evidence": f"{head}: " + "; ".join(lines) + f": failed ({reason})", POINT_METHOD: method,
-               "intervals_used": request.intervals}
-        return row, None
-    problem = step_problem(request, model, request.intervals)
-    error = transcription_error(model, solution)
-    refinements = MAX_REFINEMENTS if TRANSCRIPTION_TOL < error <= REFINE_BELOW else 0
-    gait: Gait = judge(*refine(request, model, problem, solution, SolverOptions(max_iter=WARM_MAX_ITER), refinements))
-    verdict = gait.status if gait.status == "solved" else f"{gait.status} ({gait.reason})"
-    note(f"{sequence} ladder at the point: {verdict} on {gait.request.intervals} intervals")
-    row = gait_row(gait, model)
-    row.update({"knee_sequence": sequence, POINT_METHOD: method,
-                "candidates": " ".join(f"{n}:{gait.status}:{gait.solution.cost:.6g}" if n == sequence
-                                       else f"{n}:not-tried" for n in names),
-                "evidence": f"{head}: " + "; ".join(lines) + f"; transcription error {error:.2g} on "
-                            f"{request.intervals} intervals, " + ("refined, " if refinements else "not refined, ")
-                            + f"judged on {gait.request.intervals} intervals: {verdict}, "
-                            f"cost {gait.solution.cost:.4g}, IPOPT {gait.solution.status}"})
+    row: dict = {"status": "failed", "intervals_used": config.nodes or config.walker.default_intervals}
+    try:
+        source, sequence, w, duals = source_optimum(config, warm)
+    except ValueError as exc:                     # e.g. a touch retry's optimum: another layout
+        return {**row, "reason": f"no ladder: {exc}", "evidence": f"no ladder: {exc}"}, None
+    row[POINT_METHOD] = f"{LADDER_METHOD} from {_where(source)} at gait code {version}"
+    note(f"{sequence} ladder from {_where(source)}: started")
+    tried, texts, gait = [], [], None
+    while True:
+        gait, text, at, w_at = attempt(config, source, sequence, w, duals, point, note)
+        tried.append((sequence, gait))
+        texts.append(text)
+        k = names.index(sequence)
+        if (gait is not None and gait.status == "solved") or not config.walker.first_solved_wins(
+                config.knee_sequence) or k + 1 >= len(names):
+            break
+        source, w, duals = at, converted(config, at, sequence, w_at, names[k + 1]), None
+        sequence = names[k + 1]
+        note(f"{sequence} ladder from {_where(source)}, converted: started")
+        texts[-1] += f" | then {sequence}, converted from it at {_where(source)}:"
+    judged = [(s, g) for s, g in tried if g is not None]
+    sequence, gait = judged[-1] if judged else tried[-1]
+    status = {s: (f"{s}:{g.status}:{g.solution.cost:.6g}" if g is not None else f"{s}:failed") for s, g in tried}
+    row.update({"knee_sequence": sequence, "evidence": " ".join(texts),
+                "candidates": " ".join(status.get(n, f"{n}:not-tried") for n in names)})
+    if gait is None:
+        return {**row, "reason": f"ladder stopped: {texts[-1].rsplit('; ', 1)[-1]}"}, None
+    row.update(gait_row(gait, gait.request.build_model()))
     if gait.status != "solved":
         return row, None
-    solutions = [gait.solution if n == sequence else None for n in names]
-    return row, pack_payload(point, solutions, (), k)
+    k = names.index(sequence)
+    return row, pack_payload(point, [gait.solution if n == sequence else None for n in names], (), k)
 
 
 def parser() -> Parser:

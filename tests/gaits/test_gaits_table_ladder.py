@@ -15,8 +15,8 @@ from ocp.hybrid import step_layout
 from ocp.sweep_store import load_payload, payload_name
 from problems.gaits.judge import RESIM_TOL, TARGET_RTOL
 from problems.gaits.step import step_problem
-from problems.gaits.table_ladder import (RUNGS, LadderRetry, dict_request, ladder_distance, rungs, solve_ladder,
-                                         source_optimum)
+from problems.gaits.table_ladder import (RUNGS, LadderRetry, converted, dict_request, ladder_distance, rungs,
+                                         solve_ladder, source_optimum)
 from problems.gaits.table_points import TableConfig, unpack_payload_sources
 
 REPOSITORY = Path(__file__).resolve().parents[2]
@@ -66,6 +66,11 @@ def test_the_source_is_the_stored_winner_with_its_multipliers():
     request = dict_request(CONFIG, point, sequence)
     assert w.size == step_layout(step_problem(request, request.build_model(), 54)).size
     assert duals is not None and duals[1].shape == w.shape
+    # re-cut into bent-contact's phases for the ladder's second sequence
+    guess = converted(CONFIG, point, sequence, w, "bent-contact")
+    other = dict_request(CONFIG, point, "bent-contact")
+    assert guess.shape == (step_layout(step_problem(other, other.build_model(), 54)).size,)
+    assert np.all(np.isfinite(guess))
 
 
 @pytest.fixture(scope="module")
@@ -114,8 +119,9 @@ def test_a_rung_that_fails_is_halved_then_the_ladder_ends(monkeypatch):
                                    w=w, lam_g=np.zeros(0), lam_x=np.zeros(0))
 
     monkeypatch.setattr(table_ladder, "cached_solver", lambda request, intervals, options: (None, Solver()))
-    solution, lines = table_ladder.climb(CONFIG, LEVEL, "strike-release", np.zeros(3), None,
-                                         {**LEVEL, "speed_kmh": 5.25})
+    solution, lines, at, _ = table_ladder.climb(CONFIG, LEVEL, "strike-release", np.zeros(3), None,
+                                                {**LEVEL, "speed_kmh": 5.25})
+    assert at == {**LEVEL, "speed_kmh": 5.125}                                  # the farthest rung reached
     speeds = [float(line.split(" km/h")[0][1:]) for line in lines]
     assert speeds == [5.25, 5.125, 5.0625, 5.125, 5.25] and solution is None
     assert "IPOPT Solve_Succeeded, 3 iterations, " in lines[2] and "IPOPT Stand_In, 3 iterations, " in lines[-1]
@@ -133,3 +139,10 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
         main([str(tmp_path), "--workers", "0"])
     assert stop.value.code == 2 and (tmp_path / "table.csv").read_text() == "speed_kmh\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["table.csv"]
+
+
+def test_touched_optima_are_no_source():
+    grid = Grid.of(speed_kmh=[3.0, 3.5], step_length_m=[0.5], slope_deg=[0.0])
+    rows = {(0, 0, 0): {"status": "failed"},
+            (1, 0, 0): {"status": "solved", "candidates": "strike-release:failed:0.1 bent-contact+touch:solved:0.2"}}
+    assert LadderRetry(grid, rows)(grid, {(1, 0, 0)}, {}, set(), (1, 0, 0), 1800.0) is None
