@@ -2,7 +2,7 @@
 smoother's acceleration error sits on one WHOLE corpus case (issue 12 item 5: at most half of
 the 6 Hz Butterworth's; which joints, which frames, which frequencies, which metric rate).
 
-The case is solved as the evaluation solves it (:func:`problems.smooth.grf_check.solve`: seed
+The case is solved as the evaluation solves it (:func:`problems.smooth.case_solve.solve`: seed
 0, whole 2-s clip, default options at ``--rate``, ``--weight NAME=VALUE`` replaces a default
 weight). At the clip's frames, acceleration error in mm/frame^2 as
 :func:`problems.smooth.metrics.accel_error_mm` (pelvis-relative on ``-relative`` cases), for
@@ -178,17 +178,14 @@ def analyse(a: Mapping[str, np.ndarray]) -> list[str]:
     return rate_lines(a) + joint_lines(a) + event_lines(a) + band_lines(a) + lever_lines(a) + [gravity_line(a)]
 
 
-def solve_arrays(case: str, rate_hz: float, threads: int, weights: Mapping[str, float] | None = None
-                 ) -> tuple[dict[str, np.ndarray], str]:
-    """Smooth ``case`` as the evaluation does; (the :data:`ARRAYS`, the solver's summary line)."""
+def arrays_of(clip, result) -> dict[str, np.ndarray]:
+    """The :data:`ARRAYS` of the SmoothResult ``result`` of the corpus clip ``clip``
+    (:class:`problems.smooth.corpus.CorpusClip`)."""
     from problems.smooth import baselines
-    from problems.smooth.grf_check import build_case, solve
     from problems.smooth.metrics import (CONTACT_HEIGHT_M, FOOT_POINTS, PLATE_THRESHOLD_N, heights,
                                         joints_by_name, kinematic_output, output_of_result, sample)
     from problems.smooth.smoother import INIT_SMOOTHNESS_S
 
-    clip = build_case(case)
-    result, head = solve(clip, rate_hz, threads, weights)
     m = clip.motion
     names = tuple(m.names)
     up = np.asarray(m.reference_ground[0], float)
@@ -201,9 +198,8 @@ def solve_arrays(case: str, rate_hz: float, threads: int, weights: Mapping[str, 
         "butterworth": np.asarray(baselines.butterworth(m).positions, float),
         "ground_normal": np.asarray(result.ground_normal, float), "gravity": np.asarray(result.gravity_direction, float),
         "true_normal": up, "up": np.asarray(m.up, float)}
-    output = output_of_result(result)
     for side in ("left", "right"):
-        arrays[f"grf_{side}"] = sample(np.asarray(output.grf[side], float), result.fps, m.t) @ up
+        arrays[f"grf_{side}"] = sample(np.asarray(result.grf[side], float), result.fps, m.t) @ up
         if m.reference_grf is not None:
             arrays[f"clean_contact_{side}"] = np.nan_to_num(m.reference_grf[side]["force"]) @ up > PLATE_THRESHOLD_N
         else:
@@ -211,7 +207,17 @@ def solve_arrays(case: str, rate_hz: float, threads: int, weights: Mapping[str, 
             k = [names.index(n) for n in FOOT_POINTS if n.startswith(prefix) and n in names]
             arrays[f"clean_contact_{side}"] = heights(arrays["clean"][:, k], m.reference_ground).min(axis=1) \
                 <= CONTACT_HEIGHT_M
-    return arrays, head
+    return arrays
+
+
+def solve_arrays(case: str, rate_hz: float, threads: int, weights: Mapping[str, float] | None = None
+                 ) -> tuple[dict[str, np.ndarray], str]:
+    """Smooth ``case`` as the evaluation does; (the :data:`ARRAYS`, the solver's summary line)."""
+    from problems.smooth.case_solve import build_case, solve
+
+    clip = build_case(case)
+    result, head = solve(clip, rate_hz, threads, weights)
+    return arrays_of(clip, result), head
 
 
 def main(argv: Sequence[str] | None = None) -> int:

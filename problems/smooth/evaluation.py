@@ -22,6 +22,9 @@ scored by :mod:`problems.smooth.metrics`, against the item-5 targets; resumable 
   revision of each smoother row;
 * ``mpjpe_by_clip`` and ``accel_by_clip`` (.pdf, .png), at the end (``--replot`` redraws
   them from the clip files);
+* ``arrays/<clip>-accel_where.npz`` (and ``-grf_check.npz`` with plates): the smoother's
+  per-frame arrays, so that ``python -m problems.smooth.accel_where --load`` and
+  ``python -m problems.smooth.grf_check --load`` analyse every case without a solve;
 * ``<clip>/``: the smoother's plots (:func:`problems.smooth.plots.write_plots`) for each
   world-frame clip, and ``<clip>.mp4`` (:func:`problems.smooth.video.write_video`) for the
   clip given by ``--video``.
@@ -73,6 +76,8 @@ from problems.smooth.targets import evaluate_targets
 SMOOTHER = "smoother"
 METHODS = (SMOOTHER,) + tuple(BASELINES)
 REFERENCE_ROWS = ("input", "clean", "start")
+ARRAY_DIR = "arrays"
+"""Subdirectory of ``--out`` with the smoother's per-frame arrays of each case (:func:`save_arrays`)."""
 DEFAULT_RATE_HZ = 120.0
 """The smoother's default output rate (``SmoothOptions.rate_hz``), recorded with each clip."""
 REPO = Path(__file__).resolve().parents[2]
@@ -257,6 +262,25 @@ def _run_case(out: Path, clip: CorpusClip, methods: Sequence[str], smoother: Cal
 
 
 
+def save_arrays(out: Path, clip: CorpusClip, result) -> list[Path]:
+    """Write the smoother's per-frame arrays of ``clip`` for the diagnoses' ``--load``:
+    ``arrays/<clip>-accel_where.npz`` (:func:`problems.smooth.accel_where.arrays_of`) and, on a
+    clip with force plates, ``arrays/<clip>-grf_check.npz`` (:func:`problems.smooth.grf_check.arrays_of`);
+    atomically. The written paths."""
+    from problems.smooth import accel_where, grf_check
+    makers = [("accel_where", accel_where.arrays_of)]
+    if clip.motion.reference_grf is not None:
+        makers.append(("grf_check", grf_check.arrays_of))
+    written = []
+    for name, make in makers:
+        path = out / ARRAY_DIR / f"{clip.name}-{name}.npz"
+        arrays = make(clip, result)
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+        written.append(path)
+    return written
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser(METHODS)
     args = parser.parse_args(argv)
@@ -308,6 +332,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rate = DEFAULT_RATE_HZ if args.rate is None else float(args.rate)
 
     def after_smoothing(clip: CorpusClip, result) -> None:
+        save_arrays(out, clip, result)
         if not args.no_plots and not clip.root_relative:
             from problems.smooth.plots import write_plots
             write_plots(result, clip.motion, out / clip.name)

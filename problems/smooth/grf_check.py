@@ -40,6 +40,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from problems.common.cli import Parser, name_values
+from problems.smooth.case_solve import build_case, solve
 from problems.smooth.metrics import G, PLATE_THRESHOLD_N, grf_scores, sample
 
 ARRAYS = ("t", "plate_left", "plate_right", "left", "right", "root_z", "m_accel_z", "mass_kg")
@@ -48,49 +49,13 @@ START_SKIPS = (6, 12, 24)
 """Frames left out at the clip's start by :func:`start_lines`."""
 
 
-def build_case(case: str, seed: int = 0):
-    """The corpus clip (:class:`problems.smooth.corpus.CorpusClip`) ``case`` of ``seed``, whole."""
-    from problems.mocap.motion_file import read_motion
-    from problems.smooth.corpus import DATA_DIR, build_clip
-
-    clean_name, _, variant = case.rpartition("-")
-    if not (DATA_DIR / f"{clean_name}.h5").exists():
-        raise ValueError(f"{case}: not a corpus case (no clean clip {clean_name!r})")
-    return build_clip(read_motion(DATA_DIR / f"{clean_name}.h5"), clean_name, variant, seed)
-
-
-def solve(clip, rate_hz: float, threads: int, weights: Mapping[str, float] | None = None) -> tuple[object, str]:
-    """Smooth the corpus clip ``clip`` (:func:`build_case`) with the evaluation's options;
-    (the SmoothResult, a line with the solver's stages and the evaluation's metrics)."""
-    from problems.smooth import smoother
-    from problems.smooth.metrics import output_of_result, score
-    from problems.smooth.truth_check import default_options
-
-    m = clip.motion
-    options = default_options(rate_hz, smoother.SmoothOptions().max_iterations, threads, weights)
-    result = smoother.smooth_motion(m, options)
-    row = score(output_of_result(result, m), m, clip.root_relative)
-    head = (f"{clip.name} ({m.n_frames} frames at {m.fps:g} Hz), smoother at {rate_hz:g} Hz"
-            + "".join(f", {k} = {v:g}" for k, v in (weights or {}).items()) + ": "
-            + ", ".join(f"{s.rate_hz:g} Hz {s.solver_status} {s.iterations} its" for s in result.stages)
-            + f"; status {result.status}; MPJPE {row['mpjpe_mm']:.2f} mm, accel {row['accel_mm']:.2f}, "
-            + ", ".join(f"{k} {row[k]:.3f}" for k in sorted(row) if k.startswith("grf_")))
-    return result, head
-
-
-def solve_case(case: str, rate_hz: float, threads: int, weights: Mapping[str, float] | None = None,
-               seed: int = 0) -> tuple[dict[str, np.ndarray], str]:
-    """Smooth corpus case ``case`` as the evaluation does (:func:`solve`); (the :data:`ARRAYS`
-    at the clip's frames, a line with the solver's stages and the evaluation's metrics)."""
+def arrays_of(clip, result) -> dict[str, np.ndarray]:
+    """The :data:`ARRAYS` of the SmoothResult ``result`` of the corpus clip ``clip`` (with plates)."""
     from problems.contact.ballistic import centre_of_mass
     from problems.mocap.kinematic_fit import fit_motion
     from problems.smooth import smoother
 
-    clip = build_case(case, seed)
     m = clip.motion
-    if m.reference_grf is None:
-        raise ValueError(f"{case}: no force plates")
-    result, head = solve(clip, rate_hz, threads, weights)
     up = np.asarray(m.reference_ground[0], float)
     body = fit_motion(m, smoothness=smoother.INIT_SMOOTHNESS_S).body
     com_z = centre_of_mass(body, np.asarray(result.q)) @ up
@@ -103,7 +68,18 @@ def solve_case(case: str, rate_hz: float, threads: int, weights: Mapping[str, fl
     for side in ("left", "right"):
         arrays[side] = sample((np.asarray(result.grf[side]) @ up)[:, None], result.fps, times)[:, 0]
         arrays[f"plate_{side}"] = np.nan_to_num(np.asarray(m.reference_grf[side]["force"])) @ up
-    return arrays, head
+    return arrays
+
+
+def solve_case(case: str, rate_hz: float, threads: int, weights: Mapping[str, float] | None = None,
+               seed: int = 0) -> tuple[dict[str, np.ndarray], str]:
+    """Smooth corpus case ``case`` as the evaluation does (:func:`solve`); (the :data:`ARRAYS`
+    at the clip's frames, a line with the solver's stages and the evaluation's metrics)."""
+    clip = build_case(case, seed)
+    if clip.motion.reference_grf is None:
+        raise ValueError(f"{case}: no force plates")
+    result, head = solve(clip, rate_hz, threads, weights)
+    return arrays_of(clip, result), head
 
 
 def runs(mask: np.ndarray) -> list[tuple[int, int]]:

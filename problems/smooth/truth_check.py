@@ -46,6 +46,7 @@ from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
 from problems.smooth.accel_diagnosis import acceleration, band_rms_mm, lowpass_poses, noise_pass_through
 from problems.smooth.baselines import BASELINES
+from problems.smooth.case_solve import default_options
 from problems.smooth.corpus import CLEAN_CLIPS, DATA_DIR, VARIANTS, build_clip
 from problems.smooth.ground import sole_plane
 from problems.smooth.metrics import accel_error_mm, body_points, mpjpe_mm
@@ -100,18 +101,6 @@ def group_lines(names: Sequence[str], clean: np.ndarray, start: np.ndarray, resu
 def _joints(body, q: np.ndarray, names: Sequence[str]) -> np.ndarray:
     landmarks, _ = body_points(body, q)
     return landmarks[:, [body.landmark_names.index(n) for n in names]]
-
-
-def default_options(rate_hz: float, iterations: int, threads: int, weights: Mapping[str, float] | None = None):
-    """The smoother's default options at ``rate_hz``, with scalar fields of its default
-    :class:`problems.smooth.weights.Weights` (given at 30 Hz) replaced by ``weights``
-    (name -> value); raises ValueError for a name that is not such a field or a bad value."""
-    from problems.smooth import smoother
-    options = smoother.SmoothOptions(rate_hz=rate_hz, max_iterations=iterations, threads=threads)
-    for name in weights or {}:
-        if name == "rate_hz" or not isinstance(getattr(options.weights, name, None), (int, float)):
-            raise ValueError(f"--weight {name}: not a number field of the smoother's Weights")
-    return replace(options, weights=replace(options.weights, **dict(weights or {})))
 
 
 def noise_scale_ml(motion: Motion, student_n: float) -> float:

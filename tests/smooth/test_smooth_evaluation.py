@@ -250,6 +250,11 @@ def test_smoother_path_scores_judges_and_records_a_crash(tmp_path, monkeypatch):
     assert evaluation.main(["--out", str(out), "--methods", "smoother,moving_average",
                             "--clips", "opensim_gait2354_walk", "--no-plots", "--video", ""]) == 0
     assert calls == [False, True]
+    # the smoother's per-frame arrays of the clip it smoothed, for accel_where / grf_check --load
+    assert sorted(p.name for p in (out / "arrays").iterdir()) == [
+        "opensim_gait2354_walk-global-accel_where.npz", "opensim_gait2354_walk-global-grf_check.npz"]
+    with np.load(out / "arrays" / "opensim_gait2354_walk-global-accel_where.npz") as f:
+        assert float(np.nanmax(np.abs(f["result"] - f["clean"]))) < 1e-9          # the stand-in is the clean clip
     rows = {(r["clip"], r["method"]): r for r in csv.DictReader((out / "metrics.csv").open())}
     good = rows[("opensim_gait2354_walk-global", "smoother")]
     assert good["status"] == "solved" and float(good["mpjpe_mm"]) == 0.0
