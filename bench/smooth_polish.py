@@ -91,6 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not modes or bad or args.iterations < 1:
         ap.error(f"--polish takes none or {', '.join(POLISHES)}; --iterations >= 1")
     load0 = float(Path("/proc/loadavg").read_text().split()[0])
+    code = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     motion = read_motion(args.clip)
     if args.seconds:
         motion = cut(motion, args.seconds)
@@ -107,8 +108,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                + (f" --clip {args.clip}" if args.clip != ap.get_default("clip") else ""))
     r = {"command": command, "runs": runs, "rate": args.rate, "iterations": args.iterations,
          "frames": motion.n_frames, "fps": motion.fps,
-         "code": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                                text=True).stdout.strip(),
+         "code": code,
          "load": (load0, float(Path("/proc/loadavg").read_text().split()[0])), "machine": platform.platform()}
     out = Path(args.out)
     with atomic_path(out) as tmp:

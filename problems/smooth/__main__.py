@@ -1,4 +1,4 @@
-"""``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--threads N] [--polish exact|projected|newton]
+"""``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--threads N] [--polish exact|newton|projected|none]
 [--polish-iterations N] [--plots DIR] [--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
 
 Prints one line per stage (rate, frames, iterations, energy, wall time) on stderr, writes
@@ -25,6 +25,16 @@ from problems.smooth.smoother import CONTINUATION_ITERATIONS, RESTARTS, SmoothOp
 from problems.smooth.stage import POLISHES
 
 
+CLI_POLISH = "exact"
+"""The command's last-stage polish (``SmoothOptions.polish``; the library's default is none, which
+the corpus evaluation keeps for its time budget). On the shared OpenSim walk at --rate 60
+(``python -m bench.smooth_polish --rate 60 --polish none,newton,exact --iterations 40``,
+results/bench/smooth_polish.md, one thread, load 9-10): none ends uncertified (128.0 s CPU),
+exact certified (decrement 0.031, tolerance 0.137; 149.5 s CPU), newton certified (0.131;
+228.8 s CPU); on 0.5 s of the corpus run-global at 30 Hz with Gauss-Newton capped at 15
+iterations (one-off) both certified, exact in 19.0 s CPU, newton in 24.2 s."""
+
+
 def _parser() -> Parser:
     p = Parser(prog="python -m problems.smooth",
                description="Smooth a motion file into a physically realistic motion: poses, ground plane, "
@@ -40,10 +50,11 @@ def _parser() -> Parser:
     p.add_argument("--threads", type=int, default=SmoothOptions().threads,
                    help="threads the Hessian blocks are evaluated on (integer >= 1; default %(default)s; "
                         "the result does not depend on it: 1 on a shared machine)")
-    p.add_argument("--polish", choices=POLISHES,
-                   help="continue a last stage the Gauss-Newton run did not certify: IPOPT with the exact or projected "
-                        "Hessian, or newton (problems.smooth.polish: modified Newton steps), checked by the certificate "
-                        "at every iterate (default: none)")
+    p.add_argument("--polish", choices=(*POLISHES, "none"), default=CLI_POLISH,
+                   help="continue a last stage the Gauss-Newton run did not certify: IPOPT with the exact or "
+                        "projected Hessian, or newton (problems.smooth.polish: modified Newton steps of the exact "
+                        "Hessian), checked by the certificate at every iterate; none: no second phase "
+                        "(smooth_motion's default; default here %(default)s)")
     p.add_argument("--polish-iterations", type=int, default=SmoothOptions().polish_iterations,
                    help="IPOPT iterations of that second run (default %(default)s)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")
@@ -105,7 +116,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.baselines and motion.reference_positions is None:
             raise MotionError(f"{source}: --baselines needs clean positions (/reference/joints/positions) to score against")
         options = SmoothOptions(rate_hz=args.rate, max_iterations=args.max_iterations, threads=args.threads,
-                                polish=args.polish, polish_iterations=args.polish_iterations)
+                                polish=None if args.polish == "none" else args.polish,
+                                polish_iterations=args.polish_iterations)
         result = smooth_motion(motion, options, progress=lambda line: print(line, file=sys.stderr, flush=True))
     except ValueError as error:          # MotionError, SmoothInputError: one line, nothing written
         print(f"error: {str(error).splitlines()[0]}", file=sys.stderr)

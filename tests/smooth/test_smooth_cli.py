@@ -40,6 +40,12 @@ def _run_bad(capsys, argv) -> str:
     return err
 
 
+def test_the_command_polishes_with_the_exact_hessian_by_default():
+    from problems.smooth.__main__ import _parser
+    assert _parser().parse_args(["in.h5"]).polish == "exact"
+    assert _parser().parse_args(["in.h5", "--polish", "none"]).polish == "none"
+
+
 def test_bad_input_exit_2_nothing_written(tmp_path, capsys):
     out = tmp_path / "out.h5"
     _run_bad(capsys, [str(tmp_path / "missing.h5"), "--out", str(out)])
@@ -71,8 +77,10 @@ FRAMES = 10           # the fewest problems.contact takes
 def test_format_round_trip_and_failed_status(tmp_path, capsys):
     source = _clip(tmp_path, FRAMES)
     out = tmp_path / "out.h5"
-    # 3 iterations cannot converge: written, status failed, exit 1
-    assert main([str(source), "--out", str(out), "--rate", "30", "--max-iterations", "3", "--baselines"]) == 1
+    # 3 iterations (and no polish: the command's default polish is exact) cannot converge:
+    # written, status failed, exit 1
+    assert main([str(source), "--out", str(out), "--rate", "30", "--max-iterations", "3", "--polish", "none",
+                 "--baselines"]) == 1
     err = capsys.readouterr().err
     assert f"stage 1: 30 Hz, {FRAMES} frames" in err
     scores = json.loads(out.with_suffix(".scores.json").read_text())       # strict JSON: n/a is null
