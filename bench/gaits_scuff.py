@@ -76,11 +76,11 @@ def perturbations(model, x0: np.ndarray, p: np.ndarray, period: float) -> dict:
     return dict(strides=2 * basis.shape[1], changed=changed, scuffs=scuffs)
 
 
-def run(per_slope: int) -> list[dict]:
+def run(per_slope: int, slopes: list[float] | None = None) -> list[dict]:
     table = read_table(TABLE)
     config = table_config(table, "kneed")
     rows = []
-    for slope in sorted(set(float(s) for s in table["slope_deg"])):
+    for slope in slopes or sorted(set(float(s) for s in table["slope_deg"])):
         solved = [k for k in range(len(table["status"]))
                   if table["status"][k] == "solved" and float(table["slope_deg"][k]) == slope
                   and str(table["point_method"][k] if "point_method" in table else "") in ("", "nan")]
@@ -105,10 +105,10 @@ def run(per_slope: int) -> list[dict]:
     return rows
 
 
-def markdown(rows: list[dict], loadavg) -> str:
+def markdown(rows: list[dict], loads: list[float]) -> str:
     lines = ["# Solved KW table gaits next to a scuff", "",
              "`python -m bench.gaits_scuff` (see its docstring; table `results/gaits/kneed/table.csv`, its own rows "
-             f"only, not the stages' relabelled ones; load average {loadavg[0]:.1f}). Clearance: least swing-foot "
+             f"only, not the stages' relabelled ones; load averages {', '.join(f'{x:.1f}' for x in loads)}). Clearance: least swing-foot "
              f"height above the ground within {PASS_M * 100:g} cm of the stance foot (m). Perturbed: of the 2 n "
              f"exact steps from the first state moved by +-{EPS:g} along each direction keeping the held limits, "
              "those whose step ends differently (period change > 1 ms), and the scuffs among them (step < 5 cm).", "",
@@ -129,18 +129,23 @@ def markdown(rows: list[dict], loadavg) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.gaits_scuff", description=__doc__.split("\n\n")[0])
     p.add_argument("--per-slope", type=int, default=3, help="solved rows sampled per slope (default 3)")
+    p.add_argument("--slope", type=float, action="append",
+                   help="only this slope (deg; repeatable): its rows replace that slope's in an existing --out")
     p.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "gaits_scuff.json")
     args = p.parse_args(argv)
     if args.per_slope < 1:
         print("error: --per-slope must be at least 1", file=sys.stderr)
         return 2
     load = os.getloadavg()
-    rows = run(args.per_slope)
+    old = json.loads(args.out.read_text()) if args.slope and args.out.exists() else dict(commands=[], rows=[])
+    rows = [r for r in old["rows"] if r["point"][2] not in (args.slope or [])] + run(args.per_slope, args.slope)
+    rows.sort(key=lambda r: (r["point"][2], r["point"][0], r["point"][1]))
+    commands = old["commands"] + [dict(command=" ".join(["python -m bench.gaits_scuff", *sys.argv[1:]]),
+                                       loadavg=load)]
     with atomic_path(args.out) as tmp:
-        tmp.write_text(json.dumps(dict(command=" ".join(["python -m bench.gaits_scuff", *sys.argv[1:]]),
-                                       loadavg=load, rows=rows), indent=1) + "\n")
+        tmp.write_text(json.dumps(dict(commands=commands, rows=rows), indent=1) + "\n")
     with atomic_path(args.out.with_suffix(".md")) as tmp:
-        tmp.write_text(markdown(rows, load))
+        tmp.write_text(markdown(rows, [c["loadavg"][0] for c in commands]))
     return 0
 
 
