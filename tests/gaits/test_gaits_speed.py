@@ -89,3 +89,22 @@ def test_a_search_lists_every_solve_it_made():
     _, _, _, warm = search(AW, warm=cold.w, warm_request=AW, refinements=0)
     assert [a.split(":")[0] for a in warm.attempts] == ["warm at (4 km/h, 0.6 m, 0 deg) on 16"]
     assert warm.attempts[0].endswith(f"IPOPT {warm.status}, {warm.iterations} iterations, {warm.wall_time:.1f} s")
+
+
+def test_a_warm_search_builds_its_nlp_before_its_budget_starts():
+    """A budget shorter than the NLP's build still leaves the warm solve its whole budget
+    (0800c6f: the KW table's '0 iterations' solves had theirs spent on builds under load)."""
+    _, _, _, first = search(AW, refinements=0)
+    other = dataclasses.replace(AW, nodes=18)     # a structure not built yet in this process
+    start = time.perf_counter()
+    strategy._build_nlp(strategy._structure(other, other.intervals))
+    build_s = time.perf_counter() - start
+    strategy._build_nlp.cache_clear()
+    strategy._build_solver.cache_clear()
+    budget = build_s / 2
+    guess = search(other, refinements=0)[3]
+    strategy._build_nlp.cache_clear()
+    strategy._build_solver.cache_clear()
+    _, _, _, warm = search(other, warm=guess.w, warm_duals=(guess.lam_g, guess.lam_x), refinements=0,
+                           options=SolverOptions(extra={"max_wall_time": budget}), cold_fallback=False)
+    assert warm.success and warm.iterations >= 1, (warm.status, warm.iterations, budget)
