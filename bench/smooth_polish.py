@@ -9,7 +9,10 @@ status and reason, wall and CPU seconds (whole smoothing, this process), each st
 status, iterations, energy and remaining decrease (energy units), and how far the result's
 joints are from the first mode's (mm: largest and RMS over joints and frames).
 
-Writes ``results/bench/smooth_polish.json`` and ``.md`` atomically.
+Writes ``results/bench/smooth_polish.json`` and ``.md`` atomically; ``--report-only``
+rewrites the ``.md`` from the json. The record's ``code`` is HEAD at the run's start (the
+first committed record, written by 41638b6's code, has ``code_written`` instead: HEAD when it
+was written; its job log, ``results/bench/smooth_polish_job.log``, names the code at its start).
 """
 
 from __future__ import annotations
@@ -56,8 +59,10 @@ def run(motion: Motion, rate: float, polish: str | None, iterations: int) -> tup
 
 def markdown(r: dict) -> str:
     """The record as markdown (every number from it)."""
+    code = (f"Code {r['code']}" if "code" in r else
+            f"HEAD {r['code_written']} when the record was written (the code at the run's start: smooth_polish_job.log)")
     lines = [f"# The last stage's polish side by side (`{r['command']}`)", "",
-             f"Code {r['code']}, one thread, the machine shared (load {r['load'][0]:.1f} -> {r['load'][1]:.1f}); "
+             f"{code}, one thread, the machine shared (load {r['load'][0]:.1f} -> {r['load'][1]:.1f}); "
              f"{r['frames']} input frames at {r['fps']:g} Hz, output {r['rate']:g} Hz, polish cap {r['iterations']} "
              "iterations. Remaining: the exact Newton decrement where the stage was certified or the polish "
              "ended (inf: the exact Hessian not positive definite), else the Gauss-Newton one; joints: distance "
@@ -85,7 +90,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--polish", default="none,newton")
     ap.add_argument("--iterations", type=int, default=40)
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--report-only", action="store_true", help="rewrite the .md from the json of --out")
     args = ap.parse_args(argv)
+    out = Path(args.out)
+    if args.report_only:
+        r = json.loads(out.read_text())
+        with atomic_path(out.with_suffix(".md")) as tmp:
+            tmp.write_text(markdown(r))
+        return 0
     modes = [m.strip() for m in args.polish.split(",") if m.strip()]
     bad = [m for m in modes if m != "none" and m not in POLISHES]
     if not modes or bad or args.iterations < 1:
@@ -110,7 +122,6 @@ def main(argv: Sequence[str] | None = None) -> int:
          "frames": motion.n_frames, "fps": motion.fps,
          "code": code,
          "load": (load0, float(Path("/proc/loadavg").read_text().split()[0])), "machine": platform.platform()}
-    out = Path(args.out)
     with atomic_path(out) as tmp:
         tmp.write_text(json.dumps(r, indent=1, allow_nan=False) + "\n")
     with atomic_path(out.with_suffix(".md")) as tmp:
