@@ -107,7 +107,9 @@ MAD, mean of the sides) is NOISY (the smoothing corpus's 2-5 cm correlated noise
 without the height band and its ankle height is the larger of Drillis & Contini's and the
 deepest rest depth (module docstring, "Noise"). The ankle's distance from the heel-toe line
 (a median of 3-7 cm noise on a 5 cm distance) sets no floor there: whole
-deepmimic_walk-global, 95 mm against 51 clean."""
+deepmimic_walk-global, 95 mm against 51 clean. On a shod foot this puts the deepest marker
+on the sole: the OpenSim walk's ankle height 71-84 mm (corpus seeds 0-4) against the clean
+clip's 96 by stature (its shoe markers)."""
 REST_SMOOTH_HALF_WINDOW_S = 0.1
 """Half-width (s) of the centred moving mean of the tracks the rest frames are chosen on."""
 MIN_DROP_M = 0.001
@@ -345,9 +347,9 @@ def _upright_height(skeleton, segment: str, position: np.ndarray) -> float:
 def _rest_depths(motion: Motion, height_band: bool = True) -> dict[str, float]:
     """Depth below the ankle along ``up`` (m) of the heel, toe and mtp while the foot rests
     flat on the ground, on the smoothed tracks (module docstring, "Noise"): frames among
-    the slowest quarter of the ankle's, with (``height_band``) the ankle
-    within ``REST_HEIGHT_BAND`` of its lowest and the heel-toe line within
-    ``REST_MAX_TILT`` of horizontal. Median over those frames, mean of both sides; a side
+    the slowest quarter of the ankle's, with the ankle within ``REST_HEIGHT_BAND`` of its
+    lowest (only with ``height_band``) and the heel-toe line within ``REST_MAX_TILT`` of
+    horizontal. Median over those frames, mean of both sides; a side
     with fewer than 3 such frames (a motion that never stands) says nothing."""
     up = np.asarray(motion.up, float) / np.linalg.norm(motion.up)
     half = _frames(motion, REST_SMOOTH_HALF_WINDOW_S)
