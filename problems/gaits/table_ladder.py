@@ -38,9 +38,11 @@ attempts after it (' || earlier attempt: ').
 
 from __future__ import annotations
 
+import csv
 import functools
 import math
 import re
+import statistics
 import sys
 import time
 from collections.abc import Mapping
@@ -309,6 +311,26 @@ def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict
     return row, pack_payload(point, [gait.solution if n == sequence else None for n in names], (), k)
 
 
+def counts(rows: Sequence[Mapping[str, str]]) -> str:
+    """Counts of a table's rows: solved per slope (deg), and the ladder stage's rows (the
+    last attempt's ``point_method`` is a ladder's): how many, solved, and their whole-search
+    wall times ``seconds`` (median, sum; s) solved and failed."""
+    by_slope: dict[float, int] = {}
+    for r in rows:
+        by_slope.setdefault(float(r["slope_deg"]), 0)
+        by_slope[float(r["slope_deg"])] += r["status"] == "solved"
+    solved = sum(by_slope.values())
+    lines = [f"{solved} of {len(rows)} solved ({100 * solved / len(rows):.0f} %); by slope "
+             + "/".join(f"{k:g}" for k in sorted(by_slope)) + ": " + "/".join(str(by_slope[k]) for k in sorted(by_slope))]
+    ladder = [r for r in rows if r.get(POINT_METHOD, "").startswith(LADDER_METHOD + " ")]
+    for status in ("solved", "failed"):
+        times = sorted(float(r["seconds"]) for r in ladder if (r["status"] == "solved") == (status == "solved"))
+        median = f"median {statistics.median(times):.1f} s, " if times else ""
+        lines.append(f"ladder stage rows {status}: {len(times)}, {median}sum {sum(times):.0f} s")
+    ladders = sum(r.get("evidence", "").count("ladder retry stage from (") for r in ladder)
+    return "\n".join(lines + [f"ladders run on these rows (attempts): {ladders}"])
+
+
 def parser() -> Parser:
     """The stage's command line (bad input: one line, exit 2)."""
     p = Parser(prog="python -m problems.gaits.table_ladder", description=__doc__.split("\n\n")[1])
@@ -320,6 +342,8 @@ def parser() -> Parser:
     p.add_argument("--safety-s", type=float, default=SAFETY_S,
                    help=f"hard-limit base of one ladder in s (default {SAFETY_S:g}; no solve is capped in wall time)")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    p.add_argument("--summary", action="store_true", help="print the table's counts (solved per slope, the "
+                                                          "stage's rows and their times) and solve nothing")
     return p
 
 
@@ -338,6 +362,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                              ("--max-distance", args.max_distance, 1), ("--safety-s", args.safety_s, 1)):
         if not (math.isfinite(value) and value >= low):
             fail(f"{name} must be >= {low}, got {value}")
+    if args.summary:
+        with open(path, newline="", encoding="utf-8") as fh:
+            print(counts(list(csv.DictReader(fh))))
+        return 0
     grid = Grid(tuple((name, axis_values(spec)) for name, spec in walker.table_axes.items()))
     fields = table_fields(walker)
     try:

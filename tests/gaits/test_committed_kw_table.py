@@ -63,12 +63,22 @@ def test_every_grid_point_has_a_row_and_none_crashed():
     assert not [r for r in rows if r["status"] not in ("solved", "failed")]
 
 
-def test_touch_stage_rows_name_their_method_and_code_version():
-    """Rows of the touch retry stage (``problems.gaits.table_touch``) say so and at which
-    gait code; a gait it solved by the touch names the touched sequence in ``candidates``."""
+LADDER = re.compile(r"ladder from \(([-+0-9.e]+) km/h, ([-+0-9.e]+) m, ([-+0-9.e]+) deg\) at gait code [0-9a-f]{12}")
+
+
+def test_retry_stage_rows_name_their_method_and_code_version():
+    """Rows of the touch retry stage (``problems.gaits.table_touch``) and of the ladder
+    retry stage (``problems.gaits.table_ladder``) say so and at which gait code; a gait the
+    touch solved names the touched sequence in ``candidates``; a ladder's row names its
+    source, a point solved before the ladder started, and its evidence the rungs."""
     rows = _rows()
     methods = {r.get("point_method", "") for r in rows}
-    assert all(m == "" or re.fullmatch(r"search\+touch at gait code [0-9a-f]{12}", m) for m in methods), methods
+    assert all(m == "" or re.fullmatch(r"search\+touch at gait code [0-9a-f]{12}", m) or LADDER.fullmatch(m)
+               for m in methods), methods
+    for r in rows:
+        if (found := LADDER.fullmatch(r.get("point_method", ""))):
+            assert r["evidence"].startswith(("strike-release ladder from (", "bent-contact ladder from (")), r
+            assert f"ladder retry stage from ({', '.join(found.groups())})" in r["evidence"]
     for r in rows:
         if r["status"] == "solved" and "+touch:solved" in r["candidates"]:
             assert r.get("point_method", "").startswith("search+touch") and "by the touch retry" in r["evidence"]

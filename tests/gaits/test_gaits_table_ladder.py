@@ -146,3 +146,18 @@ def test_touched_optima_are_no_source():
     rows = {(0, 0, 0): {"status": "failed"},
             (1, 0, 0): {"status": "solved", "candidates": "strike-release:failed:0.1 bent-contact+touch:solved:0.2"}}
     assert LadderRetry(grid, rows)(grid, {(1, 0, 0)}, {}, set(), (1, 0, 0), 1800.0) is None
+
+
+def test_counts_reads_slopes_and_the_stage_rows():
+    from problems.gaits.table_ladder import counts
+
+    rows = [{"slope_deg": "0.0", "status": "solved", "point_method": "", "seconds": "9"},
+            {"slope_deg": "0.0", "status": "solved", "point_method": "ladder from (5 km/h, 0.7 m, 0 deg) at gait code x",
+             "seconds": "30", "evidence": "e || ladder retry stage from (5, 0.7, 0), 1 weighted grid steps"},
+            {"slope_deg": "4.3", "status": "failed", "point_method": "ladder from (5 km/h, 0.7 m, 0 deg) at gait code x",
+             "seconds": "100", "evidence": "ladder retry stage from (5, 0.7, 0) || ladder retry stage from (4, 0.7, 0)"},
+            {"slope_deg": "4.3", "status": "failed", "point_method": "search+touch at gait code y", "seconds": "5"}]
+    assert counts(rows).splitlines() == ["2 of 4 solved (50 %); by slope 0/4.3: 2/0",
+                                         "ladder stage rows solved: 1, median 30.0 s, sum 30 s",
+                                         "ladder stage rows failed: 1, median 100.0 s, sum 100 s",
+                                         "ladders run on these rows (attempts): 3"]
