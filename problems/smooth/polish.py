@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import scipy.sparse as sp
@@ -42,6 +43,20 @@ iteration whose exact one did not takes the Gauss-Newton step: negative pivots -
 certificate)."""
 CAP = "Newton_Polish_Iteration_Cap"
 """The certificate not met within the polish's iterations."""
+
+
+class PolishedStage(Protocol):
+    """What the polish uses of a :class:`problems.smooth.stage.Stage`."""
+
+    n_x: int
+    tolerance: float
+    assembly: object          # its ``sparsity`` (casadi): the Hessian's upper triangle
+
+    def value(self, x: np.ndarray, p: np.ndarray) -> float: ...
+
+    def value_and_gradient(self, x: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]: ...
+
+    def hessian_nonzeros(self, x: np.ndarray, p: np.ndarray, exact: bool | str | None = None) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -90,7 +105,7 @@ def modified_newton(H: sp.csc_matrix, g: np.ndarray) -> tuple[np.ndarray, np.nda
     return step, only, certificate, negative, positive
 
 
-def polish(stage, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+def polish(stage: PolishedStage, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
            iterations: int) -> tuple[np.ndarray, str, int, float, list[PolishIterate]]:
     """At most ``iterations`` modified Newton steps (module docstring) of ``stage``'s energy
     from ``x`` within the bounds: (x, status, iterations taken, the certificate at x,
@@ -142,7 +157,7 @@ def polish(stage, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray
     raise AssertionError("unreachable")
 
 
-def _backtrack(stage, x: np.ndarray, p: np.ndarray, free: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+def _backtrack(stage: PolishedStage, x: np.ndarray, p: np.ndarray, free: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
                step: np.ndarray, slope: float, f: float) -> tuple[float, np.ndarray | None, float]:
     """(fraction, point, energy) of the first halving of ``step`` (from 1) over the free
     unknowns that meets Armijo's test from energy ``f`` with directional derivative
