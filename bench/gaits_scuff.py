@@ -13,6 +13,8 @@ Per sampled solved row (its stored optimum re-simulated and judged, no solve:
   2 n strides; counted: those whose step ends differently (period changes by > 1 ms), and
   among them the scuffs (a heel strike with a step under 5 cm: the swing foot touching the
   ground as the legs pass);
+* when the swing knee strikes its limit and when the legs pass on the exact step, and the
+  knee angles then (both straight: the swing foot is where the stance foot is, on the ground);
 * the max |Floquet multiplier| of the judge (integrator sensitivities: the derivative of the
   smooth branch of the stride map) beside.
 
@@ -50,6 +52,19 @@ def _clearance(model, states: np.ndarray) -> float:
     value, ahead = np.asarray(value).ravel(), np.asarray(ahead).ravel()
     near = np.abs(ahead) <= PASS_M
     return float(value[near].min()) if near.any() else float("nan")
+
+
+def passing(model, trajectory) -> dict:
+    """When the legs pass on the exact step (s; the swing foot nearest the stance foot along
+    the slope), the knee angles then (deg, 0 = straight), and when the swing knee first
+    strikes its limit (s; NaN if it does not)."""
+    states, times = np.asarray(trajectory.states), np.asarray(trajectory.times)
+    _, ahead = model.heel_strike.map(states.shape[0])(states.T)
+    i = int(np.argmin(np.abs(np.asarray(ahead).ravel())))
+    strikes = [e.time for e in trajectory.events if getattr(e, "kind", "") == "limit:swing_knee"]
+    return dict(passing_s=float(times[i]), swing_knee_deg=float(np.degrees(states[i, 3] - states[i, 4])),
+                stance_knee_deg=float(np.degrees(states[i, 1] - states[i, 2])),
+                swing_knee_strike_s=float(strikes[0]) if strikes else float("nan"))
 
 
 def perturbations(model, x0: np.ndarray, p: np.ndarray, period: float) -> dict:
@@ -96,7 +111,7 @@ def run(per_slope: int, slopes: list[float] | None = None) -> list[dict]:
                        knee_sequence=gait.request.knee_sequence,
                        clearance_nodes_m=_clearance(model, gait.states),
                        clearance_exact_m=_clearance(model, np.asarray(gait.resim.trajectory.states)),
-                       max_floquet=float(np.max(np.abs(gait.floquet))),
+                       max_floquet=float(np.max(np.abs(gait.floquet))), **passing(model, gait.resim.trajectory),
                        **perturbations(model, gait.x0, p, gait.period), wall_s=0.0)
             row["wall_s"] = time.perf_counter() - t0
             rows.append(row)
@@ -113,14 +128,19 @@ def markdown(rows: list[dict], loads: list[float]) -> str:
              f"exact steps from the first state moved by +-{EPS:g} along each direction keeping the held limits, "
              "those whose step ends differently (period change > 1 ms), and the scuffs among them (step < 5 cm).", "",
              "| km/h | m | deg | sequence | clearance at collocation points (m) | clearance, exact step (m) | "
+             "swing knee strikes (s) | legs pass (s) | knees then, swing / stance (deg) | "
              "perturbed steps ending differently | scuffs | max |Floquet| (sensitivity) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         v, m, d = r["point"]
         lines.append(f"| {v:g} | {m:g} | {d:g} | {r['knee_sequence']} | {r['clearance_nodes_m']:.2e} | "
-                     f"{r['clearance_exact_m']:.2e} | {r['changed']} of {r['strides']} | {r['scuffs']} | "
+                     f"{r['clearance_exact_m']:.2e} | {r.get('swing_knee_strike_s', float('nan')):.4f} | "
+                     f"{r.get('passing_s', float('nan')):.4f} | {r.get('swing_knee_deg', float('nan')):.2f} / "
+                     f"{r.get('stance_knee_deg', float('nan')):.2f} | {r['changed']} of {r['strides']} | {r['scuffs']} | "
                      f"{r['max_floquet']:.3g} |")
     fragile = sum(r["changed"] > 0 for r in rows)
+    early = sum(r.get("swing_knee_strike_s", float("nan")) < r.get("passing_s", float("nan")) for r in rows)
+    lines += ["", f"In {early} of {len(rows)} the swing knee strikes its limit (locks straight) before the legs pass."]
     lines += ["", f"{fragile} of {len(rows)} sampled solved gaits change their step under a {EPS:g} perturbation "
               f"of the first state; {sum(r['scuffs'] > 0 for r in rows)} of them scuff.", ""]
     return "\n".join(lines)
