@@ -15,7 +15,9 @@ optimum and its multipliers, at most 300 IPOPT iterations and ``CAP_S`` s):
 * ``slope-5.5-0.8`` / ``slope-6-0.7`` / ``slope-6.5-0.5``: from the table's +2.15 deg
   strike-release optima (with their multipliers) up in slope to +4.3 deg in 0.54-deg
   steps (the table's ladder stage's slope rung), every converged step judged (the table's
-  +4.3 points at 4.5-7 km/h all failed, its +2.15 points there solved).
+  +4.3 points at 4.5-7 km/h all failed, its +2.15 points there solved);
+* ``step-3-level``: 3 km/h level from the table's 0.9 m optimum to 1.0 m (the table's 3 km/h
+  1.0 m points all failed).
 
 Each chain stops at its first step that does not converge. Per step: IPOPT status,
 iterations, cost, controls, the controls on a bound with their bound multiplier, and per
@@ -68,6 +70,7 @@ CHAINS = {
                                  [(v, 0.9, 4.3) for v in (3.75, 4.0, 4.25, 4.5, 4.75, 5.0, 5.5, 6.0)]),
     **{f"slope-{v:g}-{m:g}": ("strike-release", (v, m, 2.15), [(v, m, d) for d in (2.69, 3.23, 3.76, 4.3)])
        for v, m in ((5.5, 0.8), (6.0, 0.7), (6.5, 0.5))},
+    "step-3-level": ("strike-release", (3.0, 0.9, 0.0), [(3.0, m, 0.0) for m in (0.9125, 0.925, 0.95, 1.0)]),
 }
 """Name -> (knee sequence, table point of the seed (km/h, m, deg), the steps)."""
 RELAXED = {"kK1": (-100.0, 100.0), "dK1": (-10.0, 10.0), "dTo": (-50.0, 50.0)}
@@ -180,7 +183,7 @@ def run_chain(name: str) -> list[dict]:
     relaxed = name == "bent-contact-relaxed"
     sequence, seed_point, steps = RELAXED_CHAIN if relaxed else CHAINS[name]
     # the slope chains start with the seed's multipliers, as the table's ladder stage does
-    w, duals = _seed(sequence, seed_point), _seed_duals(sequence, seed_point) if name.startswith("slope-") else None
+    w, duals = _seed(sequence, seed_point), _seed_duals(sequence, seed_point) if name.startswith(("slope-", "step-")) else None
     options = SolverOptions(max_iter=300, extra=dict(WARM_OPTIONS))
     rows = []
     built = _relaxed_solver(_request(sequence, seed_point), options) if relaxed else None
@@ -193,7 +196,7 @@ def run_chain(name: str) -> list[dict]:
                    success=solution.success, iterations=solution.iterations, wall_s=time.perf_counter() - start,
                    cost=solution.cost, constraint_violation=solution.constraint_violation,
                    **_binding(request, solution, RELAXED if relaxed else {}))
-        if (relaxed or "speed" in name or name.startswith("slope-")) and solution.success:
+        if (relaxed or "speed" in name or name.startswith(("slope-", "step-"))) and solution.success:
             row["judge"] = _verdict(request, problem, solution)
             if "speed" in name and row["judge"]["status"] != "solved" and \
                     (row["judge"]["transcription_error"] or np.inf) < REFINE_BELOW:
