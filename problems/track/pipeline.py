@@ -183,7 +183,8 @@ TRACKING_REFINE = True
 particles, seed 0, rel / abs mm, filter's MAP -> refined (interactive, on the cases of
 results/track/fdf42d7): walk 56 / 61 -> 42 / 47, OpenSim 75 / 126 -> 31 / 51, turning 62 / 178
 -> 45 / 166; with the lateral balance term (987f7a2, results/track/51e4676): 34 / 45, 32 / 52,
-38 / 166. Video: not refined (no per-keypoint residuals)."""
+38 / 166; with the centroid's depth along the ray free (aa9b721, ``map_refine.DEPTH_SD``,
+results/track/aa9b721): 34 / 42, 36 / 40, 37 / 51. Video: not refined (no per-keypoint residuals)."""
 
 
 def make_prior(name: str, fps: float, height_m: float | None = None,
