@@ -26,9 +26,17 @@ the DeepMimic walk's 30 Hz stage raises the error from 13.8 (start) to 20.4, mos
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
+
+GROUPS: Mapping[str, tuple[str, ...]] = {
+    "pelvis/trunk/head": ("pelvis", "lumbar", "neck", "head"),
+    "arms": ("l_shoulder", "r_shoulder", "l_elbow", "r_elbow", "l_wrist", "r_wrist"),
+    "hips/knees": ("l_hip", "r_hip", "l_knee", "r_knee"),
+    "feet": ("l_ankle", "r_ankle", "l_heel", "r_heel", "l_toe", "r_toe", "l_mtp", "r_mtp"),
+}
+"""Joint groups of the per-group lines of truth_check and accel_where (FORMATS.md joint names)."""
 
 BAND_EDGES_HZ: tuple[float, ...] = (0.0, 3.0, 6.0, 10.0, 15.0)
 """Lower band edges (Hz); the last band runs to the clip's Nyquist frequency fps / 2."""

@@ -10,12 +10,16 @@ the smoother's start (its 3 Hz kinematic fit), the result and the 6 Hz Butterwor
 
 * the totals (the evaluation's numbers) and the result's error at the clip's odd/even
   frames only (a frame-to-frame zig-zag shows as a top band, :func:`band_lines`);
-* per joint, the joints holding most of the result's squared error (:func:`joint_lines`);
+* per joint, the joints holding most of the result's summed error (:func:`joint_lines`), and
+  per joint group its share and the ratio to Butterworth with the start's error on that
+  group (:func:`group_lines`);
 * per frame, the share of the result's summed error in the frames within
   :data:`EVENT_FRAMES` of a contact change (a foot's touch-down or lift-off: the clean clip's,
   from its foot points within 2 cm of the true plane, or its plates; and the result's own,
   from its GRF crossing 2 % of body weight) against the share of frames those are
-  (:func:`event_lines`);
+  (:func:`event_lines`); per clean contact change, the frames within :data:`WINDOW_S`, their
+  share, the ratio with the start's error in them and the joints' largest errors there
+  (:func:`window_lines`);
 * the bands of :func:`problems.smooth.accel_diagnosis.band_rms_mm`;
 * the metric at 30 Hz (every other frame of a 60 Hz clip): the ratio to Butterworth when
   the error is measured on a coarser grid (:func:`rate_lines`);
@@ -33,13 +37,17 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
 from problems.common.cli import Parser, name_values
-from problems.smooth.accel_diagnosis import acceleration, band_rms_mm
+from problems.smooth.accel_diagnosis import GROUPS, acceleration, band_rms_mm
 from problems.smooth.accel_floor import butterworth_at
+
+if TYPE_CHECKING:
+    from problems.smooth.corpus import CorpusClip
+    from problems.smooth.result import SmoothResult
 
 ARRAYS = ("fps", "names", "clean", "observed", "start", "result", "butterworth", "grf_left", "grf_right",
           "clean_contact_left", "clean_contact_right", "mass_kg", "relative", "ground_normal", "gravity",
@@ -49,6 +57,8 @@ result's vertical GRF per foot (T,) N, the clean clip's per-foot contact (T,) bo
 result's ground normal and gravity direction, the true ground normal and the file's up (3,)."""
 EVENT_FRAMES = 2
 """Frames either side of a contact change counted as "at the contact instant"."""
+WINDOW_S = 0.125
+"""s either side of each clean contact change of the window lines (:func:`window_lines`)."""
 POST_CUTOFFS_HZ = (6.0, 10.0, 15.0)
 """Cutoffs (Hz) of the after-the-solve low-pass of the lever line."""
 GRF_ON_FRACTION = 0.02
@@ -122,6 +132,56 @@ def event_lines(a: Mapping[str, np.ndarray]) -> list[str]:
     return lines
 
 
+def _ratio_with_start(a: Mapping[str, np.ndarray], frames: np.ndarray | None, joints: Sequence[int] | None) -> float:
+    """The result's metric over Butterworth's with the START's per-frame error put in at the
+    interior ``frames`` (bool (T - 2,), None: all) of the ``joints`` (None: all)."""
+    clean = aligned(a, "clean")
+    er, es = _per_frame(aligned(a, "result"), clean), _per_frame(aligned(a, "start"), clean)
+    rows = np.ones(len(er), bool) if frames is None else frames
+    cols = np.zeros(er.shape[1], bool)
+    cols[list(range(er.shape[1])) if joints is None else list(joints)] = True
+    mixed = np.where(rows[:, None] & cols[None, :], es, er)
+    return float(np.nanmean(mixed)) / _mean_error(aligned(a, "butterworth"), clean)
+
+
+def group_lines(a: Mapping[str, np.ndarray]) -> list[str]:
+    """Per joint group (:data:`problems.smooth.accel_diagnosis.GROUPS`): its share of the
+    result's summed error and the ratio to Butterworth with the start's error on that group."""
+    clean, names = aligned(a, "clean"), [str(n) for n in a["names"]]
+    er = _per_frame(aligned(a, "result"), clean)
+    lines = ["per joint group: share of the result's summed error; ratio to Butterworth with the start's error there:"]
+    for group, joints in GROUPS.items():
+        k = [names.index(j) for j in joints if j in names]
+        if k:
+            lines.append(f"  {group:18s} {100 * np.nansum(er[:, k]) / np.nansum(er):4.1f} %, "
+                         f"{_ratio_with_start(a, None, k):.2f}x")
+    return lines
+
+
+def window_lines(a: Mapping[str, np.ndarray], top: int = 3) -> list[str]:
+    """Per clean contact change k: the frames within :data:`WINDOW_S` of it, their share of the
+    result's summed error, the ratio to Butterworth with the start's error in them, and the
+    ``top`` joints' largest error there (mm/frame^2, frame)."""
+    clean, names, fps = aligned(a, "clean"), [str(n) for n in a["names"]], float(a["fps"])
+    er, es = _per_frame(aligned(a, "result"), clean), _per_frame(aligned(a, "start"), clean)
+    width = int(round(WINDOW_S * fps))
+    events = sorted(set(contact_changes(a["clean_contact_left"]) + contact_changes(a["clean_contact_right"])))
+    lines = []
+    for e in events:
+        mask = event_mask(len(clean), [e], width)[1:-1]
+        if not mask.any():
+            continue
+        frames = np.flatnonzero(mask) + 1
+        peak = np.nanmax(np.where(mask[:, None], er, np.nan), axis=0)
+        order = np.argsort(-np.nan_to_num(peak))[:top]
+        worst = ", ".join(f"{names[j]} {peak[j]:.0f} (start {np.nanmax(es[mask, j]):.0f}) at frame "
+                          f"{frames[np.nanargmax(er[mask, j])]}" for j in order)
+        lines.append(f"clean contact change at frame {e}: frames {frames[0]}-{frames[-1]} ({100 * mask.mean():.0f} % of "
+                     f"the frames) hold {100 * np.nansum(er[mask]) / np.nansum(er):.0f} % of the result's error; with "
+                     f"the start's error there {_ratio_with_start(a, mask, None):.2f}x; largest: {worst}")
+    return lines
+
+
 def band_lines(a: Mapping[str, np.ndarray]) -> list[str]:
     """The acceleration error by band (RMS mm/frame^2) of start, result and Butterworth."""
     clean, fps = aligned(a, "clean"), float(a["fps"])
@@ -175,10 +235,11 @@ def gravity_line(a: Mapping[str, np.ndarray]) -> str:
 
 def analyse(a: Mapping[str, np.ndarray]) -> list[str]:
     """Every line of the module docstring from the :data:`ARRAYS` ``a``."""
-    return rate_lines(a) + joint_lines(a) + event_lines(a) + band_lines(a) + lever_lines(a) + [gravity_line(a)]
+    return (rate_lines(a) + joint_lines(a) + group_lines(a) + event_lines(a) + window_lines(a) + band_lines(a)
+            + lever_lines(a) + [gravity_line(a)])
 
 
-def arrays_of(clip, result) -> dict[str, np.ndarray]:
+def arrays_of(clip: CorpusClip, result: SmoothResult) -> dict[str, np.ndarray]:
     """The :data:`ARRAYS` of the SmoothResult ``result`` of the corpus clip ``clip``
     (:class:`problems.smooth.corpus.CorpusClip`)."""
     from problems.smooth import baselines
@@ -221,6 +282,7 @@ def solve_arrays(case: str, rate_hz: float, threads: int, weights: Mapping[str, 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command line of the module docstring; 0, or exit 2 on bad arguments or a bad --load file."""
     parser = Parser(prog="python -m problems.smooth.accel_where", description=__doc__.splitlines()[0])
     parser.add_argument("--case", default="deepmimic_jump-global", help="corpus case (default %(default)s)")
     parser.add_argument("--rate", type=float, default=60.0, help="smoother output rate, Hz (default %(default)s)")

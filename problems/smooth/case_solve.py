@@ -6,10 +6,16 @@ smoother's default options with weights replaced, and the solve with its summary
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
+
+if TYPE_CHECKING:
+    from problems.smooth.corpus import CorpusClip
+    from problems.smooth.result import SmoothResult
+    from problems.smooth.smoother import SmoothOptions
 
 
-def default_options(rate_hz: float, iterations: int, threads: int, weights: Mapping[str, float] | None = None):
+def default_options(rate_hz: float, iterations: int, threads: int,
+                    weights: Mapping[str, float] | None = None) -> SmoothOptions:
     """The smoother's default options at ``rate_hz``, with scalar fields of its default
     :class:`problems.smooth.weights.Weights` (given at 30 Hz) replaced by ``weights``
     (name -> value); raises ValueError for a name that is not such a field or a bad value."""
@@ -21,7 +27,7 @@ def default_options(rate_hz: float, iterations: int, threads: int, weights: Mapp
     return replace(options, weights=replace(options.weights, **dict(weights or {})))
 
 
-def build_case(case: str, seed: int = 0):
+def build_case(case: str, seed: int = 0) -> CorpusClip:
     """The corpus clip (:class:`problems.smooth.corpus.CorpusClip`) ``case`` of ``seed``, whole."""
     from problems.mocap.motion_file import read_motion
     from problems.smooth.corpus import DATA_DIR, build_clip
@@ -32,7 +38,8 @@ def build_case(case: str, seed: int = 0):
     return build_clip(read_motion(DATA_DIR / f"{clean_name}.h5"), clean_name, variant, seed)
 
 
-def solve(clip, rate_hz: float, threads: int, weights: Mapping[str, float] | None = None) -> tuple[object, str]:
+def solve(clip: CorpusClip, rate_hz: float, threads: int,
+          weights: Mapping[str, float] | None = None) -> tuple[SmoothResult, str]:
     """Smooth the corpus clip ``clip`` (:func:`build_case`) with the evaluation's options;
     (the SmoothResult, a line with the solver's stages and the evaluation's metrics)."""
     from problems.smooth import smoother

@@ -57,7 +57,7 @@ import sys
 import time
 from dataclasses import fields, replace
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
@@ -72,6 +72,9 @@ from problems.smooth.metrics import (Output, clean_soles, fitted_soles, kinemati
                                     output_of_result, score)
 from problems.smooth.tables import COLUMNS, csv_text, draw_bars, markdown_tables, not_run_rows, tex_table, text_table
 from problems.smooth.targets import evaluate_targets
+
+if TYPE_CHECKING:
+    from problems.smooth.result import SmoothResult
 
 SMOOTHER = "smoother"
 METHODS = (SMOOTHER,) + tuple(BASELINES)
@@ -262,7 +265,7 @@ def _run_case(out: Path, clip: CorpusClip, methods: Sequence[str], smoother: Cal
 
 
 
-def save_arrays(out: Path, clip: CorpusClip, result) -> list[Path]:
+def save_arrays(out: Path, clip: CorpusClip, result: SmoothResult) -> list[Path]:
     """Write the smoother's per-frame arrays of ``clip`` for the diagnoses' ``--load``:
     ``arrays/<clip>-accel_where.npz`` (:func:`problems.smooth.accel_where.arrays_of`) and, on a
     clip with force plates, ``arrays/<clip>-grf_check.npz`` (:func:`problems.smooth.grf_check.arrays_of`);

@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
@@ -43,13 +43,17 @@ from problems.common.cli import Parser, name_values
 from problems.smooth.case_solve import build_case, solve
 from problems.smooth.metrics import G, PLATE_THRESHOLD_N, grf_scores, sample
 
+if TYPE_CHECKING:
+    from problems.smooth.corpus import CorpusClip
+    from problems.smooth.result import SmoothResult
+
 ARRAYS = ("t", "plate_left", "plate_right", "left", "right", "root_z", "m_accel_z", "mass_kg")
 """Names of the per-frame arrays of :func:`solve_case` (N at the clip's frames; mass kg)."""
 START_SKIPS = (6, 12, 24)
 """Frames left out at the clip's start by :func:`start_lines`."""
 
 
-def arrays_of(clip, result) -> dict[str, np.ndarray]:
+def arrays_of(clip: CorpusClip, result: SmoothResult) -> dict[str, np.ndarray]:
     """The :data:`ARRAYS` of the SmoothResult ``result`` of the corpus clip ``clip`` (with plates)."""
     from problems.contact.ballistic import centre_of_mass
     from problems.mocap.kinematic_fit import fit_motion

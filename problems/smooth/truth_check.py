@@ -44,20 +44,13 @@ from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.lengths import estimate_lengths
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion
-from problems.smooth.accel_diagnosis import acceleration, band_rms_mm, lowpass_poses, noise_pass_through
+from problems.smooth.accel_diagnosis import GROUPS, acceleration, band_rms_mm, lowpass_poses, noise_pass_through
 from problems.smooth.baselines import BASELINES
 from problems.smooth.case_solve import default_options
 from problems.smooth.corpus import CLEAN_CLIPS, DATA_DIR, VARIANTS, build_clip
 from problems.smooth.ground import sole_plane
 from problems.smooth.metrics import accel_error_mm, body_points, mpjpe_mm
 
-GROUPS: Mapping[str, tuple[str, ...]] = {
-    "pelvis/trunk/head": ("pelvis", "lumbar", "neck", "head"),
-    "arms": ("l_shoulder", "r_shoulder", "l_elbow", "r_elbow", "l_wrist", "r_wrist"),
-    "hips/knees": ("l_hip", "r_hip", "l_knee", "r_knee"),
-    "feet": ("l_ankle", "r_ankle", "l_heel", "r_heel", "l_toe", "r_toe", "l_mtp", "r_mtp"),
-}
-"""Joint groups of the per-group lines (FORMATS.md joint names)."""
 LOWPASS_AMOUNTS = (0.25, 0.5, 1.0)
 """How far the result's poses are moved toward their [1, 2, 1] / 4 average for the energy probe."""
 

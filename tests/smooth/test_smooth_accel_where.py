@@ -15,10 +15,12 @@ def _arrays(T: int = 40) -> dict[str, np.ndarray]:
     clean[:, :, 0] = 1.2 * t[:, None]                    # uniform walk: zero acceleration
     result = clean.copy()
     result[20, 1, 2] += 0.004                             # one 4 mm bump of the left ankle at frame 20
+    butterworth = clean.copy()
+    butterworth[10, 2, 2] += 0.002                        # a 2 mm bump of the right ankle: 2, -4, 2 at frames 9-11
     contact = np.zeros(T, bool)
     contact[20:] = True                                   # the clean left foot lands at frame 20
     return {"fps": np.array(60.0), "names": np.array(NAMES), "clean": clean, "observed": clean.copy(),
-            "start": clean.copy(), "result": result, "butterworth": clean + 0.001,
+            "start": clean.copy(), "result": result, "butterworth": butterworth,
             "grf_left": np.where(contact, 500.0, 0.0), "grf_right": np.full(T, 300.0),
             "clean_contact_left": contact, "clean_contact_right": np.ones(T, bool), "mass_kg": np.array(70.0),
             "relative": np.array(False), "ground_normal": np.array([0.0, 0.0, 1.0]),
@@ -78,3 +80,16 @@ def test_save_file_round_trip(tmp_path, capsys):
     assert aw.main(["--load", str(path)]) == 0
     out = capsys.readouterr().out
     assert "per joint" in out and "by band" in out and "low-passed at 6 Hz" in out
+
+
+def test_group_and_window_lines_by_hand():
+    a = _arrays()
+    groups = {line.split()[0]: line for line in aw.group_lines(a)[1:]}
+    # all of the result's error is in the feet; with the start's (zero) error there, none is left
+    # the pelvis has none: the ratio stays the result's 16 over Butterworth's 2 + 4 + 2 = 8
+    assert "100.0 %, 0.00x" in groups["feet"] and "0.0 %, 2.00x" in groups["pelvis/trunk/head"]
+    window = aw.window_lines(a)
+    # one clean change (the left foot lands at frame 20); +-0.125 s at 60 Hz = 8 frames: frames 12-28
+    assert len(window) == 1 and "frames 12-28" in window[0]
+    assert "hold 100 % of the result's error; with the start's error there 0.00x" in window[0]
+    assert "l_ankle 8 (start 0) at frame 20" in window[0]
