@@ -119,3 +119,34 @@ def test_a_crashed_search_keeps_where_it_crashed_and_its_journal(tmp_path):
         (stored,) = list(csv.DictReader(fh))
     assert stored["status"].startswith("error: ZeroDivisionError") and "search crashed at" in stored["evidence"]
     assert "(before it: strike-release warm from" in stored["evidence"]
+
+
+def test_the_nlps_are_built_before_the_points_budget_starts(monkeypatch, tmp_path):
+    """``table_points.build_nlps``: the 1-s stand-in builds of both knee sequences happen
+    before the 4-s budget's clock starts, so the first candidate's wall cap is half of the
+    whole budget (it would be half of what the builds left, about 1 s, if they counted)."""
+    built, caps = [], []
+
+    def build(request, intervals, options):
+        built.append(request.knee_sequence)
+        time.sleep(1.0)
+
+    def search(candidate, w, warm_request, options, cold_fallback, refinements, warm_duals=None):
+        caps.append(options.extra["max_wall_time"])
+        return candidate, None, None, _solution(0.2, success=candidate.knee_sequence == "bent-contact")
+
+    monkeypatch.setattr(table_points, "cached_solver", build)
+    monkeypatch.setattr(table_points, "search", search)
+    monkeypatch.setattr(table_points, "judge", lambda request, model, problem, solution: _Verdict(
+        request, "solved" if solution.success else "failed", "" if solution.success else "NLP not solved", solution))
+    monkeypatch.setattr(table_points, "Gait", _Verdict)
+    monkeypatch.setattr(table_points, "best_gait", lambda gaits: next(g for g in gaits if g.status == "solved"))
+    monkeypatch.setattr(table_points, "gait_row", lambda gait, model: {"status": gait.status})
+    journal = tmp_path / "point.txt"
+    before = time.time()
+    solve_point(TableConfig("kneed", "radau5", 54, THESIS, max_point_s=4.0), POINT,
+                pack_payload(NEIGHBOUR, [_solution(0.05, True)]), str(journal))
+    assert built == ["strike-release", "bent-contact"] and len(caps) == 2
+    assert caps[0] > 1.5, caps
+    # the scheduler's hard limit counts from after the builds too (the start mark is written then)
+    assert float((tmp_path / "point.txt.started").read_text()) >= before + 2.0
