@@ -18,10 +18,10 @@ without both terms), labelled as such.
   against 51e4676 (turning AW 166 -> 51 mm).
 * Occlusion, seed 0: the walker's error over the occluded second is 49 % below the kinematic
   prior's (47 vs 92 mm) and under target on the first frame after the box. Seeds 0-3 at
-  51e4676: >= 25 % lower on seeds 0, 1 and 3 (49 / 51 / 24 / 46 %), back within a stride on all
-  four (0.00 / 0.00 / 1.03 / 0.03 s).
-* Not met: the occlusion criterion on every seed (51e4676, seed 2: 24 %; a strict expected
-  failure with the numbers).
+  aa9b721: >= 25 % lower on seeds 0, 1 and 3 (49 / 51 / 24 / 47 %), back within a stride on seeds
+  0-2 (0.00 / 0.00 / 0.00 / 1.20 s; at 51e4676 all four: 0.00 / 0.00 / 1.03 / 0.03 s).
+* Not met: the occlusion criterion on every seed (aa9b721: seed 2 24 %, seed 3 back after
+  1.20 s; a strict expected failure with the numbers).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from problems.track.evaluation_report import TARGETS_MM
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "track" / "aa9b721"
 BALANCE = RESULTS.parent / "51e4676"
-SEEDS = BALANCE
+SEEDS = RESULTS
 """Where the occlusion pair's seeds 0-3 are read from (``seedS/occlusion.json``, seed 0 from its
 ``metrics.json``)."""
 PREVIOUS = RESULTS.parent / "ead8048"
@@ -153,7 +153,7 @@ def _occlusions() -> list[dict]:
 
 
 def test_occlusion_filters_of_seeds_1_to_3_are_ead8048s() -> None:
-    """Seeds 1-3 were rerun with 51e4676's refinement only: each occluded case's filter MAP
+    """Seeds 1-3 were rerun with aa9b721's refinement only: each occluded case's filter MAP
     path scores per frame exactly as at ead8048, and the refinement lowers its error."""
     for s in (1, 2, 3):
         for prior in ("anthropomorphic", "kinematic"):
@@ -164,18 +164,23 @@ def test_occlusion_filters_of_seeds_1_to_3_are_ead8048s() -> None:
 
 
 def test_walker_error_over_the_occluded_second_is_25_percent_lower_on_3_of_4_seeds() -> None:
+    """aa9b721, seeds 0-3: 49 / 51 / 24 / 47 % lower; back under target 0.00 / 0.00 / 0.00 / 1.20
+    s after the box (seed 3 over a stride; at 51e4676 0.00 / 0.00 / 1.03 / 0.03 s)."""
     occ = _occlusions()
     assert [o["pass_25_percent"] for o in occ] == [True, True, False, True]
-    assert [o["pass_recovery"] for o in occ] == [True, True, True, True]
+    assert [o["pass_recovery"] for o in occ] == [True, True, True, False]
+    at_51e4676 = [_summary(BALANCE)["occlusion"]] + [
+        json.loads((BALANCE / f"seed{s}" / "occlusion.json").read_text()) for s in (1, 2, 3)]
+    assert [o["pass_recovery"] for o in at_51e4676] == [True, True, True, True]
     for o in occ:
         assert o["walker"]["rel_mm"] < o["kinematic"]["rel_mm"]  # lower on every seed
         assert o["reduction"] == pytest.approx(1 - o["walker"]["rel_mm"] / o["kinematic"]["rel_mm"])
 
 
 @pytest.mark.xfail(strict=True, reason="item 6 occlusion criterion (>= 25 % lower over the occluded second AND back "
-                                       "under target within a stride) not met on every seed: results/track/51e4676 "
+                                       "under target within a stride) not met on every seed: results/track/aa9b721 "
                                        "seeds 0-3 walker vs kinematic rel mm 47 vs 92 (49 %, back 0.00 s after), 48 "
-                                       "vs 99 (51 %, 0.00 s), 78 vs 103 (24 %, 1.03 s), 58 vs 106 (46 %, 0.03 s): "
-                                       "seed 2 misses the 25 %")
+                                       "vs 99 (51 %, 0.00 s), 78 vs 103 (24 %, 0.00 s), 56 vs 106 (47 %, 1.20 s): "
+                                       "seed 2 misses the 25 %, seed 3 the stride (1.1 s)")
 def test_occlusion_criterion_on_every_seed() -> None:
     assert all(o["pass_25_percent"] and o["pass_recovery"] for o in _occlusions())

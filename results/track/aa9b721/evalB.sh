@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+set -euo pipefail
+cd /tmp/track-kp/clone2
+export PYTHONPATH=/tmp/track-kp/clone2 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+PY=/work/main/.venv/bin/python
+OUT=/tmp/track-kp/s11/eval
+echo "code $(git rev-parse HEAD)"; date -u +%T
+for S in 1 2 3; do
+  $PY -m problems.track.evaluation --out $OUT/seed$S --particles 300 --occlusion-only --seed $S
+  date -u +%T
+done
