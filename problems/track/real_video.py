@@ -61,7 +61,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     from problems.track.likelihood_image import VideoFrames
     from problems.common.figures import save_figure, subplots
     from problems.mocap.motion_file import read_motion
-    from problems.track.video_follow import WindowFollower
 
     p = Parser(prog="python -m problems.track.real_video", description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="output directory")
@@ -104,14 +103,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     body = BodyShape(motion.names, height_m=1.75)
     masks = [background.foreground_mask(video[k]) for k in range(motion.positions.shape[0])]
     overlap = [foreground_overlap(mask, camera, body, X, motion.names) for mask, X in zip(masks, motion.positions)]
-    window = WindowFollower(START_BOX)
-    his, centres = [], []
-    for mask in masks:
-        found = window.step(mask)
-        his.append(found[0] if found is not None else np.zeros_like(mask))
-        centres.append(window.last.copy())
+    try:
+        his, centres = _his_pixels(masks)
+    except ValueError as e:  # no person in the start box on frame 0: nothing to follow or compare with
+        his, centres, follow = [np.zeros_like(m) for m in masks], None, {"follow_error": str(e)}
     on_him = [foreground_overlap(pixels, camera, body, X, motion.names) for pixels, X in zip(his, motion.positions)]
-    follow = _follow(out, masks, camera, motion, track, np.array(centres))
+    if centres is not None:
+        follow = _follow(out, masks, camera, motion, track, centres)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["frame", "time_s", "foreground_overlap", "person_overlap"])
@@ -143,6 +141,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"overlap: mean {summary['overlap_mean']:.2f}, median {summary['overlap_median']:.2f}, "
           f"{summary['frames_over_half']}/{len(overlap)} frames > 0.5")
     return 0
+
+
+def _his_pixels(masks: Sequence[np.ndarray]) -> tuple[list[np.ndarray], np.ndarray]:
+    """His foreground pixels per frame (h, w bool; none where the window is empty) and the
+    WindowFollower's centres (T, 2) px from the start box; ValueError if frame 0 has no person in
+    the box."""
+    from problems.track.video_follow import WindowFollower
+
+    window = WindowFollower(START_BOX)
+    his, centres = [], []
+    for mask in masks:
+        found = window.step(mask)
+        his.append(found[0] if found is not None else np.zeros_like(mask))
+        centres.append(window.last.copy())
+    return his, np.array(centres)
 
 
 def _follow(out: Path, masks, camera, motion, track: Path, window: np.ndarray) -> dict:
