@@ -43,7 +43,7 @@ FILTER_ONLY = RESULTS.parent / "fdf42d7"
 
 
 CLIPS = ("walk", "opensim_walk", "turning_walk")
-SWEEP = [300]
+SWEEP = [250, 300, 1000, 2000]
 
 
 def _summary(where: Path = RESULTS) -> dict:
@@ -76,6 +76,9 @@ def test_particle_sweep_and_the_filter_is_fdf42d7s() -> None:
     for key, case in _cases().items():  # the filter unchanged: its own MAP path scores as at fdf42d7, frame by frame
         assert case["filter_rel_per_frame"] == before[key]["rel_per_frame"], key
         assert case["filter_abs_mm"] == before[key]["abs_mm"] and case["filter_rel_mm"] == before[key]["rel_mm"]
+    filter_sweep = {c["particles"]: c for c in _summary(FILTER_ONLY)["sweep"]}  # 250, 300, 1000, 2000
+    for case in sweep:
+        assert case["filter_rel_per_frame"] == filter_sweep[case["particles"]]["rel_per_frame"], case["particles"]
 
 
 def test_refinement_lowers_the_pelvis_relative_error_of_every_case() -> None:
