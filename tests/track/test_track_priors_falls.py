@@ -133,7 +133,8 @@ def test_kw_feedback_keeps_walking_10_s_where_the_committed_law_falls():
                                        "per-stride controls from) 29 of 30 kw-thesis-noise particles fall within "
                                        "4 s (fallen 0.57 / 0.90 / 0.97 / 0.97 at 1 / 2 / 3 / 4 s, seed 3; all 30 "
                                        "by 5 s: falls.fall_rate(falls.build('kw-thesis-noise'), 30, 6.0, seed=3, "
-                                       "spread=False)); the same fractions with the table at 5858334 (144 rows); "
+                                       "spread=False)); the same fractions with the table at 5858334 (144 rows) and with "
+                                       "session 11's 177-row table before its commit (measured 05:44 UTC); "
                                        "with the tables at 16fd24c and before all 30 fell by 4 s")
 def test_kw_thesis_law_with_noise_all_falls_within_4_s():
     r = falls.fall_rate(falls.build("kw-thesis-noise"), 30, 4.0, seed=3, spread=False)
