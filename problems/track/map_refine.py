@@ -103,7 +103,9 @@ keypoints' optimum there is nearer: its markers sit elsewhere on the body, ``flo
 0.3 / 3.0 m: turning AW 80.6 / 37.4 and 51.1 / 37.3, OpenSim AW 38.5 / 35.3 and 40.2 / 35.7.
 Without the centroid split (the pelvis instead of the centroid pulled at 1.0 m, the shape about
 the pelvis): walk AW 43.4 / 37.2, turning AW 52.9 / 39.9 (the MAP's own pelvis error enters
-every joint's pull)."""
+every joint's pull). Chosen on these six cases (in-sample); on the occluded walks of seeds 0-3
+(results/track/aa9b721, not used to choose it) the whole-clip absolute error is unchanged on
+average (AW 75 vs 76 mm): the free depth follows each seed's keypoint noise."""
 
 ACCEL = (0.005, 0.01, 0.05)
 """sd per 30-Hz frame^2 of the second differences of the pelvis position (m), the heading
