@@ -296,11 +296,11 @@ def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict
         source, w, duals = at, converted(config, at, sequence, w_at, names[k + 1]), None
         sequence = names[k + 1]
         note(f"{sequence} ladder from {_where(source)}, converted: started")
-        texts[-1] += f" | then {sequence}, converted from it at {_where(source)}:"
+        texts[-1] += f"; then {sequence} from {_where(source)}, converted"
     judged = [(s, g) for s, g in tried if g is not None]
     sequence, gait = judged[-1] if judged else tried[-1]
     status = {s: (f"{s}:{g.status}:{g.solution.cost:.6g}" if g is not None else f"{s}:failed") for s, g in tried}
-    row.update({"knee_sequence": sequence, "evidence": " ".join(texts),
+    row.update({"knee_sequence": sequence, "evidence": " | ".join(texts),
                 "candidates": " ".join(status.get(n, f"{n}:not-tried") for n in names)})
     if gait is None:
         return {**row, "reason": f"ladder stopped: {texts[-1].rsplit('; ', 1)[-1]}"}, None

@@ -44,7 +44,7 @@ from problems.gaits.table_complete import _fmt, nearest_solved
 from problems.gaits.table_points import TableConfig, table_fields
 from problems.gaits.table_schedule import FIRST_PASS_S, NEAR_FAILURE_S, Pick, _source_key, _steps, run_table
 from problems.gaits.table_version import gait_code_version
-from problems.gaits.walkers import MODELS, walker_task
+from problems.gaits.walkers import KNEE_SEQUENCES, MODELS, walker_task
 
 POINT_METHOD = "point_method"
 """The result column saying how a row was computed ('' = the table's own search)."""
@@ -67,8 +67,11 @@ def touch_candidates(row: Mapping[str, str], max_error: float = MAX_TRANSCRIPTIO
         match = _ERROR.search(part)
         if match and any(mark in part for mark in _CONVERGED) and "touch retry" not in part:
             error = float(match.group(1))
-            if TRANSCRIPTION_TOL < error <= max_error:
-                found.append((part.split(" ", 1)[0], error))
+            # the part's knee sequence: its first word, or (session 11's ladder rows, 'then
+            # SEQUENCE, converted from it at (...): SEQUENCE ladder ...') the first one named
+            name = next((w.rstrip(",:") for w in part.split() if w.rstrip(",:") in KNEE_SEQUENCES), None)
+            if name is not None and TRANSCRIPTION_TOL < error <= max_error:
+                found.append((name, error))
     return found
 
 

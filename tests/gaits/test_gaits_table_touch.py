@@ -37,16 +37,28 @@ def test_touch_candidates_are_converged_transcription_failures_below_the_cap():
     tried = GRAZE.replace("(4.5 km/h, 0.8 m, -4.3 deg): failed (trans", "(4.5 km/h, 0.8 m, -4.3 deg) (touch retry: "
                                                                        "no graze of a free knee limit): failed (trans")
     assert touch_candidates({"status": "failed", "evidence": tried}) == []     # retried once only
+    # a ladder row's second sequence (session 11's form, and the current one)
+    for ladder in ("strike-release ladder from (3.5 km/h, 0.7 m, -2.15 deg) in 2 rungs: x: stopped after 6 solves | then "
+                   "bent-contact, converted from it at (3.5625 km/h, 0.8 m, -2.15 deg): bent-contact ladder from (3.5625 km/h, "
+                   "0.8 m, -2.15 deg) in 1 rungs: y; judged on 54 intervals: failed (transcription re-simulates with error "
+                   "2.97e-02 > 1e-04), cost 0.1, IPOPT Solve_Succeeded",
+                   "strike-release ladder from (3.5 km/h, 0.7 m, -2.15 deg) in 2 rungs: x: stopped after 6 solves; then "
+                   "bent-contact from (3.5625 km/h, 0.8 m, -2.15 deg), converted | bent-contact ladder from (3.5625 km/h, "
+                   "0.8 m, -2.15 deg) in 1 rungs: y; judged on 54 intervals: failed (transcription re-simulates with error "
+                   "2.97e-02 > 1e-04), cost 0.1, IPOPT Solve_Succeeded"):
+        assert touch_candidates({"status": "failed", "evidence": ladder}) == [("bent-contact", 2.97e-2)]
 
 
 def test_the_committed_kw_table_went_through_the_stage():
     """Session 10 ran the stage on the committed KW table: no row is left that it would
-    retry (each eligible row was retried once: its latest attempt is the stage's), every
-    row it wrote names its method, and bench.gaits_exact's graze 4/0.9/-4.3 is solved by it."""
+    retry (each eligible row was retried once: its latest attempt is the stage's) but rows
+    the later ladder stage (session 11) rewrote, every row it wrote names its method, and
+    bench.gaits_exact's graze 4/0.9/-4.3 is solved by it."""
     with open(TABLE, newline="") as fh:
         rows = list(csv.DictReader(fh))
-    assert not [r for r in rows if touch_candidates(r)]
-    staged = {(r["speed_kmh"], r["step_length_m"], r["slope_deg"]): r for r in rows if r["point_method"]}
+    assert not [r for r in rows if touch_candidates(r) and not r["point_method"].startswith("ladder ")]
+    staged = {(r["speed_kmh"], r["step_length_m"], r["slope_deg"]): r for r in rows
+              if r["point_method"].startswith("search+touch")}
     assert len(staged) >= 9 and all("touch retry stage from" in r["evidence"] for r in staged.values())
     graze = staged[("4.0", "0.9", "-4.3")]
     assert graze["status"] == "solved" and "bent-contact+touch:solved" in graze["candidates"]
