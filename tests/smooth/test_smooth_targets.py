@@ -13,32 +13,30 @@ from pathlib import Path
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
-RUN = "ac91d24-60hz"
+RUN = "6b87578-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
-    "accel_half_butterworth": "1.69 ratio",
-    "skate_3mm": "17.5 mm",
-    "float_3mm": "11.9 mm",
-    "ground_angle_1deg": "3.6 deg",
-    "ground_offset_2cm": "61.6 mm",
-    "gravity_1deg": "3.32 deg",
-    "grf_corr_0p8": "0.733",
-    "grf_peak_20pct": "23.5 %",
+    "accel_half_butterworth": "1.26 ratio",
+    "skate_3mm": "20.3 mm",
+    "float_3mm": "11.5 mm",
+    "ground_angle_1deg": "2.99 deg",
+    "ground_offset_2cm": "63.4 mm",
+    "gravity_1deg": "2.84 deg",
+    "grf_peak_20pct": "44.7 %",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
 NOTES = {
     "accel_half_butterworth": "unreachable on the run: its clean accelerations alone are 1.09x (global) / 1.02x "
                               "(relative) Butterworth's error and the best zero-lag Butterworth in hindsight 0.88x / "
-                              "0.86x (python -m problems.smooth.accel_floor); sigma_rtau 0.1 + sigma_e 36 mm lowered "
-                              "it on 4 of 4 held-out cuts, measured, not adopted (results/README.md); the worst case, "
-                              "deepmimic_jump-global (1.69x, clean |a| alone 0.55x), adds a 10-30 Hz zig-zag of the arms "
-                              "and feet, 46 % of it around the landing (python -m problems.smooth.accel_where)",
-    "gravity_1deg": "gravity is the plane's on world tracks (0.12 deg from its own -normal on walk-global); the "
-                    "jump's 3.32 deg is its ground tilt 3.60, 3.05 of it the start plane's (results/README.md)",
+                              "0.86x (python -m problems.smooth.accel_floor); the smoother adds a 6-30 Hz zig-zag, "
+                              "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run)",
+    "gravity_1deg": "gravity is the plane's on world tracks (0.23 deg from its own -normal on walk-global, whose ground "
+                    "is 2.99 deg off, its start plane 0.64: the solve tilts it; results/README.md)",
 }
 """id -> why a missed target is missed (measured elsewhere; quoted in the xfail reason)."""
-MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "root_force_5pct")
+MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "root_force_5pct",
+                        "grf_corr_0p8")
 
 
 def _targets() -> dict[str, dict]:
@@ -47,16 +45,14 @@ def _targets() -> dict[str, dict]:
 
 def test_one_current_results_directory():
     """results/smooth holds this corpus run only (superseded runs are in git history), beside
-    the runs of the CLI on the shared clips (``<commit>-cli``, no corpus summary). Its
-    pelvis-relative cases were smoothed at ac91d24 (planted_root by the ankle, efaaa90); its
-    world-frame cases are a01c0d8's records, carried: no code of the world-frame smoother
-    changed between the two (results/README.md "Smoothing")."""
+    the runs of the CLI on the shared clips (``<commit>-cli``, no corpus summary). Every case
+    was smoothed at 6b87578 (session 11: smooth-feet's foot lengths a8e579c; results/README.md
+    "Smoothing")."""
     assert sorted(p.name for p in RESULTS.iterdir() if not p.name.endswith("-cli")) == [RUN]
     assert not list(RESULTS.glob("*-cli/summary.json"))
     summary = json.loads(SUMMARY.read_text())
     code = summary["smoother_code"]
-    assert {c for case, c in code.items() if case.endswith("-relative")} == {"ac91d24"}
-    assert {c for case, c in code.items() if case.endswith("-global")} == {"a01c0d8"}
+    assert set(code.values()) == {"6b87578"}
     assert len(code) == 8 and set(summary["smoother_rate_hz"].values()) == {60.0}
 
 
