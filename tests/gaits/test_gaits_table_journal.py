@@ -10,6 +10,7 @@ import dataclasses
 import functools
 import re
 import time
+import types
 
 import numpy as np
 
@@ -122,14 +123,22 @@ def test_a_crashed_search_keeps_where_it_crashed_and_its_journal(tmp_path):
 
 
 def test_the_nlps_are_built_before_the_points_budget_starts(monkeypatch, tmp_path):
-    """``table_points.build_nlps``: the 1.5-s stand-in builds of both knee sequences happen
-    before the 6-s budget's clock starts, so the first candidate's wall cap is half of the
-    whole budget, 3 s (it would be half of what the builds left, 1.5 s, if they counted)."""
+    """``table_points.build_nlps``: the stand-in builds of both knee sequences (1.5 s each on a
+    fake clock, so the machine's load plays no part) happen before the 6-s budget's clock
+    starts, so the first candidate's wall cap is exactly half of the whole budget, 3 s (it would
+    be half of what the builds left, 1.5 s, if they counted), and the worker's start mark, which
+    the scheduler's hard limit counts from, is written after the builds."""
+    from problems.gaits import table_journal
+
+    clock = {"t": 1000.0}
+    fake_time = types.SimpleNamespace(perf_counter=lambda: clock["t"], time=lambda: clock["t"])
+    monkeypatch.setattr(table_points, "time", fake_time)
+    monkeypatch.setattr(table_journal, "time", fake_time)
     built, caps = [], []
 
     def build(request, intervals, options):
         built.append(request.knee_sequence)
-        time.sleep(1.5)
+        clock["t"] += 1.5
 
     def search(candidate, w, warm_request, options, cold_fallback, refinements, warm_duals=None):
         caps.append(options.extra["max_wall_time"])
@@ -143,10 +152,10 @@ def test_the_nlps_are_built_before_the_points_budget_starts(monkeypatch, tmp_pat
     monkeypatch.setattr(table_points, "best_gait", lambda gaits: next(g for g in gaits if g.status == "solved"))
     monkeypatch.setattr(table_points, "gait_row", lambda gait, model: {"status": gait.status})
     journal = tmp_path / "point.txt"
-    before = time.time()
+    before = clock["t"]
     solve_point(TableConfig("kneed", "radau5", 54, THESIS, max_point_s=6.0), POINT,
                 pack_payload(NEIGHBOUR, [_solution(0.05, True)]), str(journal))
     assert built == ["strike-release", "bent-contact"] and len(caps) == 2
-    assert caps[0] > 2.25, caps
+    assert caps[0] == 3.0, caps
     # the scheduler's hard limit counts from after the builds too (the start mark is written then)
-    assert float((tmp_path / "point.txt.started").read_text()) >= before + 3.0
+    assert float((tmp_path / "point.txt.started").read_text()) == before + 3.0
