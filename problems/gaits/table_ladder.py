@@ -45,7 +45,7 @@ import re
 import statistics
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Sequence
 
@@ -58,6 +58,7 @@ from ocp.solve import Solution, SolverOptions
 from ocp.sweep_store import SweepStore
 from problems.common.cli import Parser, fail
 from problems.gaits.candidates import candidate_requests
+from problems.gaits.request import GaitRequest
 from problems.gaits.judge import TRANSCRIPTION_TOL, Gait, judge
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, table_config
@@ -196,7 +197,7 @@ def source_optimum(config: TableConfig, payload: np.ndarray) -> tuple[dict, str,
     raise ValueError(f"the optimum stored at {point} fits none of the table's meshes")
 
 
-def dict_request(config: TableConfig, point: Mapping[str, float], sequence: str):
+def dict_request(config: TableConfig, point: Mapping[str, float], sequence: str) -> GaitRequest:
     """The table's request at ``point`` for one knee sequence."""
     return candidate_requests(point_request(config, dict(point)))[list(config.walker.candidates(
         config.knee_sequence)).index(sequence)]
@@ -207,8 +208,9 @@ def _where(point: Mapping[str, float]) -> str:
     return f"({point['speed_kmh']:g} km/h, {point['step_length_m']:g} m, {point['slope_deg']:g} deg)"
 
 
-def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np.ndarray, duals,
-          goal: Mapping[str, float], note=lambda text: None) -> tuple[Solution | None, list[str], dict, np.ndarray]:
+def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np.ndarray,
+          duals: tuple[np.ndarray, np.ndarray] | None, goal: Mapping[str, float],
+          note: Callable[[str], None] = lambda text: None) -> tuple[Solution | None, list[str], dict, np.ndarray]:
     """Walk ``sequence``'s optimum ``w`` (multipliers ``duals`` or None) at ``source`` to
     ``goal`` along :func:`rungs`, one warm solve per rung (at most ``RUNG_MAX_ITER``
     iterations); a rung that does not converge is halved (from the last converged rung), at
@@ -245,8 +247,9 @@ def converted(config: TableConfig, at: Mapping[str, float], sequence: str, w: np
     return step_layout(goal).pack(resequenced_guess(problem, step_layout(problem).unpack(w), goal, other))
 
 
-def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: np.ndarray, duals,
-            point: dict, note) -> tuple[Gait | None, str, dict, np.ndarray]:
+def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: np.ndarray,
+            duals: tuple[np.ndarray, np.ndarray] | None, point: dict,
+            note: Callable[[str], None]) -> tuple[Gait | None, str, dict, np.ndarray]:
     """One ladder of ``sequence`` from ``start`` to ``point``, then (refined within
     ``REFINE_BELOW``) judged: (the gait, None if the ladder stopped; its evidence; the last
     point reached and its optimum)."""

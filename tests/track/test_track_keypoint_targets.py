@@ -4,7 +4,8 @@ problems.track.evaluation --out OUT --particles 300 --sweep 300 --no-video``; ``
 running it took 10 min under load, so the tests read the committed numbers). Since aa9b721 the
 MAP-path refinement (``map_refine``) holds the centroid along the viewing ray only weakly
 (``DEPTH_SD``); since 987f7a2 it has the lateral balance term (``results/track/51e4676``, whose
-occlusion pair at seeds 1-3 was rerun in session 11: ``51e4676/seedS``, same filters); each
+occlusion pair at seeds 1-3 was rerun in session 11: ``51e4676/seedS``, same filters, and again
+with the depth term: ``aa9b721/seedS``, which the occlusion xfail reads); each
 case also carries the filter's own MAP path's errors (``filter_*``). Seed 1's AW main cases
 were not rerun with either: they are read from ``results/track/ead8048`` (the refinement
 without both terms), labelled as such.
