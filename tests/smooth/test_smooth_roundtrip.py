@@ -4,7 +4,9 @@ noise per coordinate, dropped frames, a missing foot) and smoothed at 30 Hz; the
 must be closer to the clean motion than the input (mean joint error below 0.8 of the
 input's) and recover the ground and gravity to issue 12's targets (1 deg, 2 cm).
 
-Measured at 8f90df8 (the corpus run of results/smooth/8f90df8-60hz, in git history since b19ea39: + the feet's force smoothness
+Measured at 56a3b72 (a8e579c's noisy-foot lengths rule; a clone in the smooth slot, one thread,
+``--runxfail``, 48 s): ground 1.59 deg / 0.51 cm, gravity 1.56 deg (directions missed: strict xfail;
+offset met; the joint error test passes). Measured at 8f90df8 (the corpus run of results/smooth/8f90df8-60hz, in git history since b19ea39: + the feet's force smoothness
 and the certificate of the last stage; one thread, ``--runxfail``): ground 1.37 deg / 0.59 cm,
 gravity 1.25 deg (directions missed: strict xfail; offset met; the joint error test passes, its
 ratio not re-measured). At 3263d3e (the previous corpus run's code: foot terms, first-stage continuation, tilt prior
@@ -90,8 +92,8 @@ def _environment_errors(case) -> tuple[float, float, float, str]:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured at 8f90df8: ground 1.37 deg, gravity 1.25 deg (target 1 deg; "
-                                       "9837127 1.35 / 1.23, 3263d3e 1.90 / 1.85, e0088fe 0.90 / 1.18, 86fa011 0.74 / 0.88; module docstring)")
+@pytest.mark.xfail(strict=True, reason="measured at 56a3b72: ground 1.59 deg, gravity 1.56 deg (target 1 deg; "
+                                       "8f90df8 1.37 / 1.25, 9837127 1.35 / 1.23, 3263d3e 1.90 / 1.85, e0088fe 0.90 / 1.18, 86fa011 0.74 / 0.88; module docstring)")
 def test_corrupted_tilted_walk_recovers_ground_and_gravity_directions(case):
     ground, gravity, _, measured = _environment_errors(case)
     assert ground < 1.0, measured
