@@ -87,11 +87,13 @@ def test_bad_input_is_one_line_exit_2(tmp_path, case, capsys):
 @pytest.mark.slow
 def test_smooth_and_track_batches(tmp_path):
     """The other two tasks: smooth clips that cannot converge in 2 iterations are kept as
-    'failed' with the stage's reason; keypoint files are tracked (a few frames)."""
+    'failed' with the stage's reason (``--polish none``: since b130baa the command polishes an
+    uncertified last stage by default, which can certify such a tiny clip); keypoint files are
+    tracked (a few frames)."""
     clips = walk_clips(tmp_path / "walks", 2, frames=8)
     out = tmp_path / "smooth"
     assert main(["smooth", str(tmp_path / "walks" / "*.h5"), "--out", str(out), "--workers", "2", "--no-progress",
-                 "--", "--rate", "30", "--max-iterations", "2"]) == 1
+                 "--", "--rate", "30", "--max-iterations", "2", "--polish", "none"]) == 1
     rows = status_rows(out)
     assert sorted(r["clip"] for r in rows) == sorted(map(str, clips))
     for r in rows:
