@@ -36,14 +36,13 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
 from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
-from problems.common.cli import Parser, name_values
 from problems.smooth.accel_diagnosis import GROUPS, acceleration, band_rms_mm
 from problems.smooth.accel_floor import butterworth_at
+from problems.smooth.case_solve import build_case, case_arrays, case_parser, solve
 
 if TYPE_CHECKING:
     from problems.smooth.corpus import CorpusClip
@@ -274,8 +273,6 @@ def arrays_of(clip: CorpusClip, result: SmoothResult) -> dict[str, np.ndarray]:
 def solve_arrays(case: str, rate_hz: float, threads: int, weights: Mapping[str, float] | None = None
                  ) -> tuple[dict[str, np.ndarray], str]:
     """Smooth ``case`` as the evaluation does; (the :data:`ARRAYS`, the solver's summary line)."""
-    from problems.smooth.case_solve import build_case, solve
-
     clip = build_case(case)
     result, head = solve(clip, rate_hz, threads, weights)
     return arrays_of(clip, result), head
@@ -283,33 +280,9 @@ def solve_arrays(case: str, rate_hz: float, threads: int, weights: Mapping[str, 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line of the module docstring; 0, or exit 2 on bad arguments or a bad --load file."""
-    parser = Parser(prog="python -m problems.smooth.accel_where", description=__doc__.splitlines()[0])
-    parser.add_argument("--case", default="deepmimic_jump-global", help="corpus case (default %(default)s)")
-    parser.add_argument("--rate", type=float, default=60.0, help="smoother output rate, Hz (default %(default)s)")
-    parser.add_argument("--threads", type=int, default=1, help="the smoother's Hessian threads (default %(default)s)")
-    parser.add_argument("--weight", action="append", metavar="NAME=VALUE",
-                        help="replace a number of the smoother's default Weights (30 Hz units); repeatable")
-    parser.add_argument("--save", type=Path, help="write the per-frame arrays to this .npz")
-    parser.add_argument("--load", type=Path, help="analyse a --save file instead of solving")
-    args = parser.parse_args(argv)
-    if args.load is not None:
-        try:
-            with np.load(args.load) as f:
-                arrays = {k: f[k] for k in ARRAYS}
-        except (OSError, KeyError, ValueError) as exc:
-            parser.error(f"{args.load}: not an accel_where --save file ({exc})")
-        head = str(args.load)
-    else:
-        if not (math.isfinite(args.rate) and args.rate > 0) or args.threads < 1:
-            parser.error("need --rate > 0 and --threads >= 1")
-        try:
-            arrays, head = solve_arrays(args.case, args.rate, args.threads, name_values(args.weight, "--weight"))
-        except ValueError as exc:
-            parser.error(str(exc))
-        if args.save is not None:
-            tmp = args.save.with_name(args.save.name + ".tmp.npz")
-            np.savez(tmp, **arrays)
-            tmp.replace(args.save)
+    parser = case_parser("python -m problems.smooth.accel_where", __doc__.splitlines()[0], "deepmimic_jump-global",
+                         "corpus case")
+    arrays, head = case_arrays(parser, parser.parse_args(argv), ARRAYS, "an accel_where", solve_arrays)
     for line in [head] + analyse(arrays):
         print(line, flush=True)
     return 0

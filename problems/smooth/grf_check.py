@@ -34,13 +34,11 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
 from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
-from problems.common.cli import Parser, name_values
-from problems.smooth.case_solve import build_case, solve
+from problems.smooth.case_solve import build_case, case_arrays, case_parser, solve
 from problems.smooth.metrics import G, PLATE_THRESHOLD_N, grf_scores, sample
 
 if TYPE_CHECKING:
@@ -177,35 +175,10 @@ def start_lines(a: Mapping[str, np.ndarray], skips: Sequence[int] = START_SKIPS)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = Parser(prog="python -m problems.smooth.grf_check", description=__doc__.splitlines()[0])
-    parser.add_argument("--case", default="opensim_gait2354_walk-relative",
-                        help="corpus case with force plates (default %(default)s)")
-    parser.add_argument("--rate", type=float, default=60.0, help="smoother output rate, Hz (default %(default)s)")
-    parser.add_argument("--threads", type=int, default=1, help="the smoother's Hessian threads (default %(default)s)")
-    parser.add_argument("--weight", action="append", metavar="NAME=VALUE",
-                        help="replace a number of the smoother's default Weights (30 Hz units); repeatable")
-    parser.add_argument("--save", type=Path, help="write the per-frame arrays to this .npz")
-    parser.add_argument("--load", type=Path, help="analyse a --save file instead of solving")
-    args = parser.parse_args(argv)
-    if args.load is not None:
-        try:
-            with np.load(args.load) as f:
-                arrays = {k: f[k] for k in ARRAYS}
-        except (OSError, KeyError, ValueError) as exc:
-            parser.error(f"{args.load}: not a grf_check --save file ({exc})")
-        head = str(args.load)
-    else:
-        if not (math.isfinite(args.rate) and args.rate > 0) or args.threads < 1:
-            parser.error("need --rate > 0 and --threads >= 1")
-        try:
-            weights = name_values(args.weight, "--weight")
-            arrays, head = solve_case(args.case, args.rate, args.threads, weights)
-        except ValueError as exc:
-            parser.error(str(exc))
-        if args.save is not None:
-            tmp = args.save.with_name(args.save.name + ".tmp.npz")
-            np.savez(tmp, **arrays)
-            tmp.replace(args.save)
+    """The command line of the module docstring; 0, or exit 2 on bad arguments or a bad --load file."""
+    parser = case_parser("python -m problems.smooth.grf_check", __doc__.splitlines()[0], "opensim_gait2354_walk-relative",
+                         "corpus case with force plates")
+    arrays, head = case_arrays(parser, parser.parse_args(argv), ARRAYS, "a grf_check", solve_case)
     for line in [head] + analyse(arrays) + start_lines(arrays):
         print(line, flush=True)
     return 0
