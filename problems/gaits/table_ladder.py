@@ -55,24 +55,21 @@ from ocp.grid import Grid, Index
 from ocp.hybrid import step_layout
 from ocp.resample import resample_guess
 from ocp.solve import Solution, SolverOptions
-from ocp.sweep_store import SweepStore
 from problems.common.cli import Parser, fail
 from problems.gaits.candidates import candidate_requests
 from problems.gaits.request import GaitRequest
 from problems.gaits.judge import TRANSCRIPTION_TOL, Gait, judge
 from problems.gaits.step import step_problem
-from problems.gaits.stored import read_table, table_config
 from problems.gaits.strategy import (MAX_REFINEMENTS, MAX_RESTORATIONS, REFINE_FACTOR, WARM_MAX_ITER, WARM_OPTIONS,
                                      cached_solver, nlp_parameters, refine, transcription_error)
-from problems.gaits.table import SEED, axis_values
 from problems.gaits.table_complete import _fmt
 from problems.gaits.table_journal import journal_writer
-from problems.gaits.table_points import (AXES, TableConfig, gait_row, pack_payload, point_request, table_fields,
-                                         unpack_duals, unpack_payload_sources)
+from problems.gaits.table_points import (AXES, TableConfig, gait_row, pack_payload, point_request, unpack_duals,
+                                         unpack_payload_sources)
 from problems.gaits.table_schedule import FIRST_PASS_S, NEAR_FAILURE_S, Pick, _steps, run_table
-from problems.gaits.table_touch import POINT_METHOD, stored_settings, with_method_column
+from problems.gaits.table_touch import POINT_METHOD, solved_in, stage_seed, stage_store, stage_table
 from problems.gaits.table_version import gait_code_version
-from problems.gaits.walkers import MODELS, resequenced_guess, walker_task
+from problems.gaits.walkers import MODELS, resequenced_guess
 
 LADDER_METHOD = "ladder"
 RUNGS = {"speed_kmh": 0.25, "step_length_m": 0.05, "slope_deg": 0.54}
@@ -355,12 +352,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     stops after the points in flight, exit 130); exit 0 when done."""
     start = time.perf_counter()
     args = parser().parse_args(argv)
-    path = args.directory / "table.csv"
-    walker = walker_task(args.model)
-    if not walker.has_knees:
-        fail(f"the ladder retry is for a walker with knees, not {args.model}")
-    if not path.is_file():
-        fail(f"{path} does not exist")
+    path = stage_table(args.directory, args.model, "ladder")
     for name, value, low in (("--attempts", args.attempts, 1), ("--workers", args.workers, 1),
                              ("--max-distance", args.max_distance, 1), ("--safety-s", args.safety_s, 1)):
         if not (math.isfinite(value) and value >= low):
@@ -369,27 +361,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         with open(path, newline="", encoding="utf-8") as fh:
             print(counts(list(csv.DictReader(fh))))
         return 0
-    grid = Grid(tuple((name, axis_values(spec)) for name, spec in walker.table_axes.items()))
-    fields = table_fields(walker)
-    try:
-        config = table_config(read_table(path), args.model)
-        with_method_column(path, fields)
-        store = SweepStore(path, grid, fields + (POINT_METHOD,), settings=stored_settings(path, fields, grid.names))
-    except (ValueError, KeyError, StopIteration) as exc:
-        fail(f"{path}: {exc}")
+    grid, fields, config, store = stage_store(path, args.model)
     rows = store.rows()
     before = sum(store.has_payload(i) for i in rows)
     chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s)
     print(f"ladder retry stage: {len(chooser.pending)} failed rows, {before} solved of {grid.size}", file=sys.stderr)
-    seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in grid.axes})
+    seed = stage_seed(grid)
     solve = functools.partial(solve_ladder, config, gait_code_version())
     try:
         summary = run_table(grid, solve, store, seed, args.safety_s, workers=args.workers, journal=True,
                             chooser=chooser)
     except KeyboardInterrupt:
         return INTERRUPTED
-    after = SweepStore(path, grid, fields + (POINT_METHOD,), settings=stored_settings(path, fields, grid.names))
-    solved = sum(after.has_payload(i) for i in after.done())
+    solved = solved_in(path, grid, fields)
     print(f"ladder retry stage: {summary.computed} ladders, {summary.solved} solved; table solved {before} -> "
           f"{solved} of {grid.size} in {time.perf_counter() - start:.1f} s")
     return INTERRUPTED if summary.interrupted else 0

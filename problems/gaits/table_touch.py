@@ -154,6 +154,43 @@ def solve_touch(config: TableConfig, version: str, sequences: Mapping[tuple[floa
     return row, payload
 
 
+def stage_table(directory: Path, model: str, stage: str) -> Path:
+    """A retry stage's ``DIR/table.csv`` of a walker with knees; a one-line error (exit 2) if
+    the model has no knees or the table does not exist."""
+    if not walker_task(model).has_knees:
+        fail(f"the {stage} retry is for a walker with knees, not {model}")
+    path = directory / "table.csv"
+    if not path.is_file():
+        fail(f"{path} does not exist")
+    return path
+
+
+def stage_store(path: Path, model: str) -> tuple[Grid, tuple[str, ...], TableConfig, SweepStore]:
+    """The table's grid, fields, settings and store (with the ``point_method`` column added
+    if it lacks one); a table that does not read is a one-line error (exit 2)."""
+    walker = walker_task(model)
+    grid = Grid(tuple((name, axis_values(spec)) for name, spec in walker.table_axes.items()))
+    fields = table_fields(walker)
+    try:
+        config = table_config(read_table(path), model)
+        with_method_column(path, fields)
+        store = SweepStore(path, grid, fields + (POINT_METHOD,), settings=stored_settings(path, fields, grid.names))
+    except (ValueError, KeyError, StopIteration) as exc:
+        fail(f"{path}: {exc}")
+    return grid, fields, config, store
+
+
+def stage_seed(grid: Grid) -> Index:
+    """The grid point nearest the table's seed request (where a table run starts)."""
+    return grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in grid.axes})
+
+
+def solved_in(path: Path, grid: Grid, fields: Sequence[str]) -> int:
+    """Rows of the table at ``path`` solved (with a stored optimum), read afresh."""
+    store = SweepStore(path, grid, tuple(fields) + (POINT_METHOD,), settings=stored_settings(path, fields, grid.names))
+    return sum(store.has_payload(i) for i in store.done())
+
+
 def parser() -> Parser:
     """The stage's command line (bad input: one line, exit 2)."""
     p = Parser(prog="python -m problems.gaits.table_touch", description=__doc__.split("\n\n")[1])
@@ -170,31 +207,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     stops after the points in flight, exit 130); exit 0 when done."""
     start = time.perf_counter()
     args = parser().parse_args(argv)
-    path = args.directory / "table.csv"
-    walker = walker_task(args.model)
-    if not walker.has_knees:
-        fail(f"the touch retry is for a walker with knees, not {args.model}")
-    if not path.is_file():
-        fail(f"{path} does not exist")
+    path = stage_table(args.directory, args.model, "touch")
     if not args.max_transcription_error > TRANSCRIPTION_TOL:
         fail(f"--max-transcription-error must exceed {TRANSCRIPTION_TOL:g}, got {args.max_transcription_error}")
     if args.workers < 1:
         fail(f"--workers must be >= 1, got {args.workers}")
-    grid = Grid(tuple((name, axis_values(spec)) for name, spec in walker.table_axes.items()))
-    fields = table_fields(walker)
-    try:
-        table = read_table(path)
-        config = table_config(table, args.model)
-        with_method_column(path, fields)
-        store = SweepStore(path, grid, fields + (POINT_METHOD,), settings=stored_settings(path, fields, grid.names))
-    except (ValueError, KeyError, StopIteration) as exc:
-        fail(f"{path}: {exc}")
+    grid, fields, config, store = stage_store(path, args.model)
     rows = store.rows()
     sources = frozenset(i for i in rows if store.has_payload(i))
     chooser = TouchRetry(rows, sources, args.max_transcription_error)
     print(f"touch retry stage: {len(chooser.pending)} failed rows to retry, {len(sources)} solved of {grid.size}",
           file=sys.stderr)
-    seed = grid.index({k: min(v, key=lambda x: abs(x - SEED[k])) for k, v in grid.axes})
+    seed = stage_seed(grid)
     sequences = {tuple(float(v) for v in grid.point(idx).values()): seq for idx, seq in chooser.sequences.items()}
     solve = functools.partial(solve_touch, config, gait_code_version(), sequences)
     try:
@@ -202,8 +226,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                             chooser=chooser)
     except KeyboardInterrupt:
         return INTERRUPTED
-    after = SweepStore(path, grid, fields + (POINT_METHOD,), settings=stored_settings(path, fields, grid.names))
-    solved = sum(after.has_payload(i) for i in after.done())
+    solved = solved_in(path, grid, fields)
     print(f"touch retry stage: retried {summary.computed}, solved {summary.solved}; table solved {len(sources)} -> "
           f"{solved} of {grid.size} in {time.perf_counter() - start:.1f} s")
     return INTERRUPTED if summary.interrupted else 0
