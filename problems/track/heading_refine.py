@@ -1,0 +1,114 @@
+"""Step-heading refinement of a video track's MAP path (issue 13 item 6; not in the thesis).
+
+Why: on the synthetic video renders the walker's MAP steps point 11-16 deg off the person's
+(``results/track/video-6991a92/provenance.md``, session 9), which puts each stance heel 130-180
+mm nearer the camera; the image likelihood is not biased in heading (the truth's pose turned
+about its stance heel scores best at 0 deg, -257 log units at +15 deg over 15 frames), but the
+particle set does not explore the heading (its propagated spread is ~2 deg): a search failure.
+Here the search is done once, on the output path, where one candidate costs one pose per frame.
+
+What: the MAP path's stance changes (heel strikes, :func:`strike_events`, plus frame 0) in
+frame order; at each, the rest of the path (that frame to the end) is turned rigidly about the
+vertical axis through the stance heel (its horizontal position on that frame, world frame, z
+up) by the angle of a lattice (``SPAN_DEG`` either side in ``STEP_DEG`` steps) that maximises
+
+    sum_{f = s}^{e} log p(image_f | joints_f(theta), joints_{f-1}(theta)) - theta^2 / (2 TURN_SD^2)
+
+over the frames s (the strike) to e (the strike after the next one: both the stance about the
+pivot and the next step's placement are seen), the tracker's own image likelihood (foreground,
+background and the optical flow from the previous frame, turned with it). Greedy in time: a
+strike's turn is chosen with the earlier ones applied. A turn about the stance heel keeps that
+foot where it is, the body's shape and its step lengths: only where the later steps go changes.
+Units: m, rad (deg in the constants), natural log units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+SPAN_DEG = 20.0
+"""Largest turn tried at one stance change (deg, either side)."""
+STEP_DEG = 2.5
+"""Lattice step of the turns (deg)."""
+TURN_SD_DEG = 10.0
+"""Gaussian prior sd of one stance change's turn (deg): the walker steps turn ~3 deg sd, the
+turning walk's person ~9.5 deg a step."""
+STRIKE_RISE_M = 0.03
+"""A heel strike: the heel's height comes down through this much above its lowest (m)."""
+HEELS = ("l_heel", "r_heel")
+
+
+@dataclass(frozen=True)
+class HeadingRefined:
+    """The refined path (T, J, 3) m, and per stance change its frame, heel, chosen turn (deg)
+    and log-likelihood gain over no turn (prior term included)."""
+
+    joints: np.ndarray
+    frames: tuple[int, ...]
+    heels: tuple[str, ...]
+    turns_deg: tuple[float, ...]
+    gains: tuple[float, ...]
+
+
+def strike_events(joints: np.ndarray, names: Sequence[str], rise_m: float = STRIKE_RISE_M) -> list[tuple[int, str]]:
+    """(frame, heel name) of every heel strike of a path (T, J, 3) m, in frame order, with
+    (0, the lower heel) first: a strike is a frame on which the heel's height comes down
+    through ``rise_m`` above that heel's lowest."""
+    names = list(names)
+    events = []
+    for heel in HEELS:
+        z = joints[:, names.index(heel), 2]
+        low = z <= np.nanmin(z) + rise_m
+        events += [(int(k), heel) for k in np.flatnonzero(low[1:] & ~low[:-1]) + 1]
+    first = min(HEELS, key=lambda h: joints[0, names.index(h), 2])
+    return [(0, first)] + sorted(e for e in events if e[0] > 0)
+
+
+def turned(joints: np.ndarray, pivot: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Joints (T, J, 3) m turned about the vertical axis through ``pivot`` (3,) m by each of
+    ``angles`` (C,) rad (ccw seen from above): (C, T, J, 3)."""
+    c, s = np.cos(angles)[:, None, None], np.sin(angles)[:, None, None]
+    d = joints - pivot
+    out = np.repeat(joints[None], len(angles), axis=0)
+    out[..., 0] = pivot[0] + c * d[None, ..., 0] - s * d[None, ..., 1]
+    out[..., 1] = pivot[1] + s * d[None, ..., 0] + c * d[None, ..., 1]
+    return out
+
+
+def refine_headings(joints: np.ndarray, likelihood, names: Sequence[str], span_deg: float = SPAN_DEG,
+                    step_deg: float = STEP_DEG, turn_sd_deg: float = TURN_SD_DEG) -> HeadingRefined:
+    """The module doc's refinement of a MAP path ``joints`` (T, J, 3) m with ``likelihood``
+    (``log_likelihood(frame, joints (N, J, 3), names, previous)`` -> (N,), e.g.
+    ``ImageLikelihood``); the path is not changed where no turn beats 0."""
+    path = np.array(joints, dtype=np.float64)
+    names = list(names)
+    n_frames = path.shape[0]
+    angles = np.radians(np.arange(-span_deg, span_deg + 0.5 * step_deg, step_deg))
+    prior = -0.5 * (angles / np.radians(turn_sd_deg)) ** 2
+    zero = int(np.argmin(np.abs(angles)))
+    events = strike_events(path, names)
+    frames, heels, turns, gains = [], [], [], []
+    for n, (start, heel) in enumerate(events):
+        end = events[n + 2][0] if n + 2 < len(events) else n_frames - 1
+        pivot = path[start, names.index(heel)] * [1.0, 1.0, 0.0]
+        cand = turned(path[start:end + 1], pivot, angles)  # (C, W, J, 3)
+        score = prior.copy()
+        for i, f in enumerate(range(start, end + 1)):
+            if f == 0:
+                previous = None
+            elif i == 0:
+                previous = np.repeat(path[f - 1][None], len(angles), axis=0)
+            else:
+                previous = cand[:, i - 1]
+            score += np.asarray(likelihood.log_likelihood(f, cand[:, i], names, previous=previous), float)
+        best = int(np.argmax(score))
+        if best != zero:
+            path[start:] = turned(path[start:], pivot, angles[best:best + 1])[0]
+        frames.append(start)
+        heels.append(heel)
+        turns.append(float(np.degrees(angles[best])))
+        gains.append(float(score[best] - score[zero]))
+    return HeadingRefined(path, tuple(frames), tuple(heels), tuple(turns), tuple(gains))
