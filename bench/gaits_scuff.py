@@ -45,7 +45,7 @@ EPS = 1e-6
 SCUFF_STEP_M = 0.05
 
 
-def _clearance(model, states: np.ndarray) -> float:
+def clearance(model, states: np.ndarray) -> float:
     """Least guard value (m) where the swing foot is within ``PASS_M`` of the stance foot
     (NaN if the step never passes there)."""
     value, ahead = model.heel_strike.map(states.shape[0])(states.T)
@@ -109,8 +109,8 @@ def run(per_slope: int, slopes: list[float] | None = None) -> list[dict]:
             p = np.array([gait.controls[c] for c in model.control_names])
             row = dict(point=[float(table[a][k]) for a in ("speed_kmh", "step_length_m", "slope_deg")],
                        knee_sequence=gait.request.knee_sequence,
-                       clearance_nodes_m=_clearance(model, gait.states),
-                       clearance_exact_m=_clearance(model, np.asarray(gait.resim.trajectory.states)),
+                       clearance_nodes_m=clearance(model, gait.states),
+                       clearance_exact_m=clearance(model, np.asarray(gait.resim.trajectory.states)),
                        max_floquet=float(np.max(np.abs(gait.floquet))), **passing(model, gait.resim.trajectory),
                        **perturbations(model, gait.x0, p, gait.period), wall_s=0.0)
             row["wall_s"] = time.perf_counter() - t0

@@ -49,6 +49,7 @@ from typing import Mapping
 import casadi as ca
 import numpy as np
 
+from ocp.constraint_rows import ConstraintRows
 from ocp.layout import Layout
 from ocp.slope_gravity import gravity_change
 from ocp.solve import NLP
@@ -125,6 +126,12 @@ class StepProblem:
     slope_parameter: bool = False
     """The ground slope (rad) is a third NLP parameter (``ocp.slope_gravity``): the
     model's own slope is then only the reference the gravity change is taken from."""
+    swing_strike_ahead: float | None = None
+    """With d (m): each strike of the limit named ``swing_knee`` (free -> locked between
+    phases) has the swing foot >= d ahead of the stance foot (the guard's armed distance):
+    the knee locks after the legs pass, bent as they pass, so the foot clears the ground
+    there. strike-release optima lock it before: both legs straight as they pass, the foot
+    ON the ground (``bench.gaits_scuff``). None: anywhere."""
 
     def __post_init__(self) -> None:
         model = self.model
@@ -154,6 +161,9 @@ class StepProblem:
             raise ValueError(f"min_step_length must be >= 0, got {self.min_step_length}")
         if self.clearance not in ("everywhere", "when_armed"):
             raise ValueError(f"clearance must be 'everywhere' or 'when_armed', got {self.clearance!r}")
+        if self.swing_strike_ahead is not None and not (
+                self.swing_strike_ahead >= 0 and "swing_knee" in getattr(model, "limit_names", ())):
+            raise ValueError(f"swing_strike_ahead needs a 'swing_knee' limit and a value >= 0, got {self.swing_strike_ahead}")
 
     @property
     def intervals(self) -> int:
@@ -191,7 +201,7 @@ def build_step_nlp(problem: StepProblem, kinds: list[str] | None = None) -> NLP:
     gravity = gravity_change(model) if problem.slope_parameter else None
     A_rows = ca.DM(model.limit_rows)
     n_q, phases = model.n_q, problem.phases
-    c = _Constraints()
+    c = ConstraintRows()
 
     durations = [v[f"T{i}"] for i in range(len(phases))]
     total = sum(durations[1:], durations[0])
@@ -229,7 +239,7 @@ def build_step_nlp(problem: StepProblem, kinds: list[str] | None = None) -> NLP:
         torques_all.append(torques)
         derivatives.append(F)
 
-    _phase_transitions(c, model, phases, states, v)
+    _phase_transitions(c, model, phases, states, v, problem.swing_strike_ahead)
     x_end, x_start = states[-1][-1, :].T, states[0][0, :].T
     value_end, armed_end = model.heel_strike(x_end)
     c.kind = "heel strike"
@@ -317,8 +327,9 @@ def limit_lower_bounds(problem: StepProblem, i: int, n_points: int) -> np.ndarra
     return lower
 
 
-def _phase_transitions(c, model, phases, states, v) -> None:
-    """Knee strikes (free -> locked, impulsive stop (4.6)) and releases (locked -> free)."""
+def _phase_transitions(c, model, phases, states, v, swing_ahead: float | None = None) -> None:
+    """Knee strikes (free -> locked, impulsive stop (4.6)) and releases (locked -> free);
+    a swing-knee strike with the swing foot >= ``swing_ahead`` m ahead (if given)."""
     n_q = model.n_q
     A_rows = ca.DM(model.limit_rows)
     c.kind = "knee strikes and releases"
@@ -332,6 +343,10 @@ def _phase_transitions(c, model, phases, states, v) -> None:
             if now and not was:
                 c.equal(A_rows[j, :] @ x_end[:n_q])
                 c.at_most(A_rows[j, :] @ x_end[n_q:])
+                if swing_ahead is not None and model.limit_names[j] == "swing_knee":
+                    c.kind = "swing-knee strike after the legs pass"
+                    c.at_least(model.heel_strike(x_end)[1] - swing_ahead)
+                    c.kind = "knee strikes and releases"
             elif was and not now:
                 c.equal(v[f"W{i - 1}"][-1, j])
 
@@ -369,32 +384,3 @@ def _clearance(c, model, clearance, states, margin: float = 0.0, edge: int = 0) 
         c.at_least(values.T)
     else:
         c.at_least((values * ca.fmax(armed, 0)).T)
-
-
-class _Constraints:
-    def __init__(self):
-        self.g, self.lb, self.ub = [], [], []
-        self.kind, self.kinds = "", []
-
-    def bounded(self, expr, lo, hi):
-        """lo <= expr <= hi elementwise; ``lo``/``hi`` scalars or one value per element."""
-        expr = ca.vec(expr)
-        n = expr.shape[0]
-        if n == 0:
-            return
-        self.g.append(expr)
-        self.kinds.extend([self.kind] * n)
-        self.lb.append(np.broadcast_to(np.asarray(lo, dtype=float), (n,)).copy())
-        self.ub.append(np.broadcast_to(np.asarray(hi, dtype=float), (n,)).copy())
-
-    def equal(self, expr):
-        self.bounded(expr, 0.0, 0.0)
-
-    def at_least(self, expr):
-        self.bounded(expr, 0.0, np.inf)
-
-    def at_most(self, expr):
-        self.bounded(expr, -np.inf, 0.0)
-
-    def stacked(self):
-        return ca.vertcat(*self.g), np.concatenate(self.lb), np.concatenate(self.ub)

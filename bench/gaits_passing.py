@@ -1,0 +1,253 @@
+"""The swing knee locking only after the legs pass (issue 16 items 1 and 5), side by side
+with the table's NLP on the solved gaits ``bench.gaits_scuff`` sampled.
+
+strike-release optima lock the swing knee straight BEFORE the legs pass, so both legs are
+straight as they pass and the swing foot is on the ground there (``bench.gaits_scuff``):
+a graze of the heel-strike guard, where the stride map is discontinuous. The option
+``ocp.hybrid.StepProblem.swing_strike_ahead`` = d makes the swing-knee strike (a phase
+boundary) happen with the swing foot >= d m ahead of the stance foot.
+
+Per point (its stored optimum, iterate and multipliers, ``results/gaits/kneed/table.warm``;
+the option's new row gets multiplier 0) both NLPs are solved warm, slope-parametric,
+exact derivatives, a wall-time cap per solve, and each converged solution is judged
+(``problems.gaits.judge``: transcription's re-simulation error, exact orbit, sensitivity
+Floquet multipliers). Measured on the judged orbit: cost, swing-foot clearance (m)
+within ``PASS_M`` of the legs' passing at the collocation points and on the exact step,
+when the swing knee strikes vs when the legs pass (s) and its bend then (deg), how many
+of the 2 n exact steps from the orbit's first state moved by +-1e-6 end differently or
+scuff (``bench.gaits_scuff.perturbations``), and the max |Floquet multiplier| by a second
+method: central differences of the exact stride map (steps 1e-6 and 1e-4, the held-limit
+subspace), with its relative distance to the sensitivity Jacobian.
+
+``python -m bench.gaits_passing [--slope DEG ...] [--ahead M] [--cap S]`` merges its rows into
+results/bench/gaits_passing.json and rewrites gaits_passing.md. Speeds km/h, lengths m,
+slopes deg, times s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.gaits_scuff import PASS_M, clearance, passing, perturbations
+from ocp.hybrid import build_step_nlp
+from ocp.nlp_derivatives import exact_derivatives
+from ocp.solve import SolverOptions
+from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, stride_jacobian
+from problems.common.atomic import atomic_path
+from problems.gaits.judge import judge
+from problems.gaits.stability import KNEED_JOINTS, KNEED_TO_JOINTS, Mode, pre_impact_vector, stride_modes
+from problems.gaits.step import step_problem
+from problems.gaits.stored import read_table, stored_duals, stored_iterate, table_config
+from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
+
+ROOT = Path(__file__).resolve().parents[1]
+TABLE = ROOT / "results" / "gaits" / "kneed" / "table.csv"
+SAMPLE = ROOT / "results" / "bench" / "gaits_scuff.json"
+AHEAD_M = 0.03
+"""Default least distance (m) of the swing foot ahead of the stance foot at the swing-knee strike."""
+STRIKE_KIND = "swing-knee strike after the legs pass"
+FD_STEPS = (1e-6, 1e-4)
+
+
+def _row_index(table, point) -> int:
+    axes = ("speed_kmh", "step_length_m", "slope_deg")
+    hits = [k for k in range(len(table["status"]))
+            if all(math.isclose(float(table[a][k]), v, abs_tol=1e-9) for a, v in zip(axes, point))]
+    if not hits:
+        raise ValueError(f"no table row at {point}")
+    return hits[0]
+
+
+def _duals(duals, kinds: list[str], base_rows: int):
+    """The table optimum's multipliers on the option's NLP: 0 on its extra rows."""
+    if duals is None:
+        return None
+    extra = [i for i, kind in enumerate(kinds) if kind == STRIKE_KIND]
+    if len(kinds) - len(extra) != base_rows or duals[0].shape != (base_rows,):
+        return None
+    return np.insert(duals[0], [i - n for n, i in enumerate(extra)], 0.0), duals[1]
+
+
+def second_floquet(model, x0: np.ndarray, p: np.ndarray, period: float) -> dict:
+    """Max |multiplier| by central differences (steps ``FD_STEPS``) in the held-limit
+    subspace, and each Jacobian's relative (Frobenius) distance to the sensitivity one;
+    the dominant (sensitivity) mode's joint shares just before heel strike
+    (``problems.gaits.stability``: stance knee, torso, ...)."""
+    rows = held_limit_rows(model, x0)
+    horizon = dict(t_max=3 * period + 1.0)
+    out: dict = {}
+    try:
+        exact = stride_jacobian(model, x0, p, constraints=rows, method="sensitivity", **horizon)
+        out["floquet_sensitivity"] = float(np.max(np.abs(floquet_multipliers(exact))))
+        dominant = stride_modes(model, x0, p, method="sensitivity", **horizon)[0]
+        before = Mode(dominant.multiplier, pre_impact_vector(model, x0, p, dominant, **horizon))
+        out["dominant_pre_impact_shares"] = dict(zip(KNEED_JOINTS, before.joint_shares(KNEED_TO_JOINTS).round(4).tolist()))
+        for step in FD_STEPS:
+            jac = stride_jacobian(model, x0, p, step=step, constraints=rows, method="differences", **horizon)
+            out[f"floquet_fd_{step:g}"] = float(np.max(np.abs(floquet_multipliers(jac))))
+            out[f"fd_{step:g}_distance"] = float(np.linalg.norm(jac - exact) / np.linalg.norm(exact))
+    except (NoHeelStrike, RuntimeError, np.linalg.LinAlgError) as exc:
+        out["floquet_reason"] = str(exc)
+    return out
+
+
+def measure(request, model, problem, solution, seconds: float) -> dict:
+    """IPOPT outcome; for a converged solve the judge's numbers and the orbit's passing,
+    clearance, perturbation and second-method Floquet numbers."""
+    row = dict(status=solution.status, iterations=solution.iterations, solve_s=round(seconds, 2),
+               cost=float(solution.cost))
+    if not solution.success:
+        return row
+    gait = judge(request, model, problem, solution)
+    row.update(verdict=gait.status, reason=gait.reason, transcription_error=gait.transcription_error,
+               resim_error=gait.resim_error)
+    if gait.resim is None:
+        return row
+    p = np.asarray(solution.values["P"]).ravel()
+    row.update(clearance_nodes_m=clearance(model, gait.states),
+               clearance_exact_m=clearance(model, np.asarray(gait.resim.trajectory.states)),
+               **passing(model, gait.resim.trajectory), **perturbations(model, gait.x0, p, gait.period))
+    if gait.floquet.size:
+        row["max_floquet_judge"] = float(np.max(np.abs(gait.floquet)))
+        row.update(second_floquet(model, gait.x0, p, gait.period))
+    return row
+
+
+def run(points, ahead: float, cap: float, save) -> list[dict]:
+    table = read_table(TABLE)
+    options = SolverOptions(max_iter=500, extra=dict(WARM_OPTIONS))
+    built: dict = {}
+    rows: list[dict] = []
+    variants = (("table", {}), (f"strike ahead {ahead:g} m", {"swing_strike_ahead": ahead}))
+    for point in points:
+        k = _row_index(table, point)
+        config = table_config(table, "kneed", k)
+        found = stored_iterate(TABLE.with_suffix(".warm"), table, k, config)
+        if found is None:
+            continue
+        request, iterate = found
+        duals = stored_duals(TABLE.with_suffix(".warm"), table, k, config).get(request.knee_sequence)
+        model = request.build_model()
+        for variant, changes in variants:
+            key = (request.knee_sequence, request.nodes, variant)
+            row = dict(point=list(point), sequence=request.knee_sequence, intervals=request.nodes, variant=variant)
+            if key not in built:
+                t0 = time.perf_counter()
+                problem = dataclasses.replace(step_problem(request, model, request.intervals), slope_parameter=True,
+                                              **changes)
+                kinds: list[str] = []
+                nlp = build_step_nlp(problem, kinds)
+                built[key] = problem, CappedSolver(nlp, exact_derivatives(nlp), options), kinds
+                row["build_s"] = round(time.perf_counter() - t0, 2)
+            problem, solver, kinds = built[key]
+            start = duals if not changes else _duals(duals, kinds, len(kinds) - kinds.count(STRIKE_KIND))
+            t0 = time.perf_counter()
+            solution = solver.solve(iterate, nlp_parameters(request), cap, start)
+            row.update(measure(request, model, problem, solution, time.perf_counter() - t0))
+            row["wall_s"] = round(time.perf_counter() - t0, 2)
+            rows.append(row)
+            print(json.dumps(row, default=float), file=sys.stderr, flush=True)
+            save(rows)
+    return rows
+
+
+def _g(value, spec: str = ".3g") -> str:
+    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
+
+
+def _shares(row: dict) -> str:
+    shares = row.get("dominant_pre_impact_shares")
+    if not shares:
+        return "-"
+    return " / ".join(f"{100 * shares[k]:.0f}" for k in (KNEED_JOINTS[2], KNEED_JOINTS[3], KNEED_JOINTS[0]))
+
+
+def markdown(rows: list[dict], commands: list[dict]) -> str:
+    lines = ["# Swing knee locking after the legs pass vs the table's NLP", "",
+             "Commands (see `bench/gaits_passing.py`; load averages beside, the machine shared):", ""]
+    lines += [f"- `{c['command']}` (load {c['loadavg'][0]:.1f})" for c in commands]
+    lines += ["", f"Clearance: least swing-foot height (m) within {PASS_M * 100:g} cm of the legs' passing. "
+              "Perturbed: of the 2 n exact steps from the orbit's first state moved by +-1e-6, those ending "
+              "differently (scuffs: step < 5 cm). Floquet: max |multiplier| by the judge's integrator "
+              "sensitivities and by central differences (step 1e-6, 1e-4; relative distance to the "
+              "sensitivity Jacobian).", "",
+             "| km/h, m, deg | variant | IPOPT, its, s | cost | verdict | transcription err | clearance nodes / exact (m) "
+             "| swing strike / pass (s) | swing knee at pass (deg) | perturbed changed / scuffs | Floquet sens / fd 1e-6 / fd 1e-4 "
+             "| fd 1e-6 distance | dominant mode before heel strike: stance knee / hip / torso (%) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        v, m, d = r["point"]
+        lines.append(
+            f"| {v:g}, {m:g}, {d:g} | {r['variant']} | {r['status']}, {r['iterations']}, {r['solve_s']:g} | "
+            f"{_g(r['cost'], '.5g')} | {r.get('verdict', '-')} | {_g(r.get('transcription_error'), '.2e')} | "
+            f"{_g(r.get('clearance_nodes_m'), '.2e')} / {_g(r.get('clearance_exact_m'), '.2e')} | "
+            f"{_g(r.get('swing_knee_strike_s'), '.4f')} / {_g(r.get('passing_s'), '.4f')} | "
+            f"{_g(r.get('swing_knee_deg'), '.2f')} | {r.get('changed', '-')} of {r.get('strides', '-')} / "
+            f"{r.get('scuffs', '-')} | {_g(r.get('floquet_sensitivity'))} / {_g(r.get('floquet_fd_1e-06'))} / "
+            f"{_g(r.get('floquet_fd_0.0001'))} | {_g(r.get('fd_1e-06_distance'), '.2e')} | {_shares(r)} |")
+    lines += ["", "## Totals per variant", "",
+              "| variant | points | converged | solved | median cost ratio to table (both solved) | "
+              "gaits with a changed perturbed step | with a scuff | max Floquet < 1 (sensitivity) | "
+              "fd 1e-6 within 1e-3 of sensitivity |", "|---|---|---|---|---|---|---|---|---|"]
+    table = {tuple(r["point"]): r for r in rows if r["variant"] == "table"}
+    for variant in dict.fromkeys(r["variant"] for r in rows):
+        part = [r for r in rows if r["variant"] == variant]
+        solved = [r for r in part if r.get("verdict") == "solved"]
+        ratios = [r["cost"] / table[tuple(r["point"])]["cost"] for r in solved
+                  if table.get(tuple(r["point"]), {}).get("verdict") == "solved"]
+        lines.append(f"| {variant} | {len(part)} | {sum(r['status'] in ('Solve_Succeeded', 'Solved_To_Acceptable_Level') for r in part)} "
+                     f"| {len(solved)} | {_g(float(np.median(ratios)) if ratios else None, '.4g')} | "
+                     f"{sum(r.get('changed', 0) > 0 for r in solved)} | {sum(r.get('scuffs', 0) > 0 for r in solved)} | "
+                     f"{sum(r.get('floquet_sensitivity', math.inf) < 1 for r in solved)} | "
+                     f"{sum(r.get('fd_1e-06_distance', math.inf) < 1e-3 for r in solved)} |")
+    return "\n".join(lines) + "\n"
+
+
+def _points(slopes: list[float] | None) -> list[tuple[float, float, float]]:
+    sample = json.loads(SAMPLE.read_text())["rows"]
+    return [tuple(r["point"]) for r in sample if slopes is None or r["point"][2] in slopes]
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bench.gaits_passing", description=__doc__.split("\n\n")[0])
+    p.add_argument("--slope", type=float, action="append", help="only the sample's points at this slope (deg; repeatable)")
+    p.add_argument("--limit", type=int, help="at most this many points")
+    p.add_argument("--ahead", type=float, default=AHEAD_M, help=f"swing_strike_ahead (m, default {AHEAD_M:g})")
+    p.add_argument("--cap", type=float, default=60.0, help="wall-time cap of each IPOPT solve, s (default 60)")
+    p.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "gaits_passing.json")
+    args = p.parse_args(argv)
+    if not (args.cap > 0 and args.ahead >= 0) or (args.limit is not None and args.limit < 1):
+        print("error: --cap must be > 0, --ahead >= 0 and --limit >= 1", file=sys.stderr)
+        return 2
+    points = _points(args.slope)[:args.limit]
+    if not points:
+        print("error: no sampled point at those slopes", file=sys.stderr)
+        return 2
+    old = json.loads(args.out.read_text()) if args.out.exists() else dict(commands=[], rows=[])
+    commands = old["commands"] + [dict(command=" ".join(["python -m bench.gaits_passing", *(argv or sys.argv[1:])]),
+                                       loadavg=os.getloadavg())]
+
+    def save(rows: list[dict]) -> None:
+        fresh = {(tuple(r["point"]), r["variant"]) for r in rows}
+        merged = [r for r in old["rows"] if (tuple(r["point"]), r["variant"]) not in fresh] + rows
+        merged.sort(key=lambda r: (r["point"][2], r["point"][0], r["point"][1], r["variant"] != "table"))
+        with atomic_path(args.out) as tmp:
+            Path(tmp).write_text(json.dumps(dict(commands=commands, rows=merged), indent=1, default=float) + "\n")
+        with atomic_path(args.out.with_suffix(".md")) as tmp:
+            Path(tmp).write_text(markdown(merged, commands))
+
+    run(points, args.ahead, args.cap, save)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
