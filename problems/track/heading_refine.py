@@ -14,8 +14,9 @@ up) by the angle of a lattice (``SPAN_DEG`` either side in ``STEP_DEG`` steps) t
 
     sum_{f = s}^{e} log p(image_f | joints_f(theta), joints_{f-1}(theta)) - theta^2 / (2 TURN_SD^2)
 
-over the frames s (the strike) to e (the strike after the next one: both the stance about the
-pivot and the next step's placement are seen), the tracker's own image likelihood (foreground,
+over the frames s (the strike) to e (the ``ahead``-th strike after it: with 1, the stance
+about the pivot up to the frame the next heel lands, which the next turn, about that heel,
+does not move; with 2 also the next stance), the tracker's own image likelihood (foreground,
 background and the optical flow from the previous frame, turned with it). Greedy in time: a
 strike's turn is chosen with the earlier ones applied. A turn about the stance heel keeps that
 foot where it is, the body's shape and its step lengths: only where the later steps go changes.
@@ -33,6 +34,8 @@ SPAN_DEG = 20.0
 """Largest turn tried at one stance change (deg, either side)."""
 STEP_DEG = 2.5
 """Lattice step of the turns (deg)."""
+AHEAD = 1
+"""Strikes the scored window spans (1: to the next strike)."""
 TURN_SD_DEG = 10.0
 """Gaussian prior sd of one stance change's turn (deg): the walker steps turn ~3 deg sd, the
 turning walk's person ~9.5 deg a step."""
@@ -79,7 +82,7 @@ def turned(joints: np.ndarray, pivot: np.ndarray, angles: np.ndarray) -> np.ndar
 
 
 def refine_headings(joints: np.ndarray, likelihood, names: Sequence[str], span_deg: float = SPAN_DEG,
-                    step_deg: float = STEP_DEG, turn_sd_deg: float = TURN_SD_DEG) -> HeadingRefined:
+                    step_deg: float = STEP_DEG, turn_sd_deg: float = TURN_SD_DEG, ahead: int = AHEAD) -> HeadingRefined:
     """The module doc's refinement of a MAP path ``joints`` (T, J, 3) m with ``likelihood``
     (``log_likelihood(frame, joints (N, J, 3), names, previous)`` -> (N,), e.g.
     ``ImageLikelihood``); the path is not changed where no turn beats 0."""
@@ -92,7 +95,7 @@ def refine_headings(joints: np.ndarray, likelihood, names: Sequence[str], span_d
     events = strike_events(path, names)
     frames, heels, turns, gains = [], [], [], []
     for n, (start, heel) in enumerate(events):
-        end = events[n + 2][0] if n + 2 < len(events) else n_frames - 1
+        end = events[n + ahead][0] if n + ahead < len(events) else n_frames - 1
         pivot = path[start, names.index(heel)] * [1.0, 1.0, 0.0]
         cand = turned(path[start:end + 1], pivot, angles)  # (C, W, J, 3)
         score = prior.copy()
@@ -112,3 +115,17 @@ def refine_headings(joints: np.ndarray, likelihood, names: Sequence[str], span_d
         turns.append(float(np.degrees(angles[best])))
         gains.append(float(score[best] - score[zero]))
     return HeadingRefined(path, tuple(frames), tuple(heels), tuple(turns), tuple(gains))
+
+
+def refined_video_path(prior, likelihood, path: np.ndarray) -> np.ndarray | None:
+    """:func:`refine_headings` of the MAP ``path`` (T, J, 3) m with the image likelihood in
+    ``likelihood`` (an ``ImageLikelihood`` or ``MultiCameraLikelihood``, possibly inside
+    ``GroundContact``) and the prior's joint names; None for any other likelihood (keypoints:
+    ``map_refine.refined_path``)."""
+    from problems.track.ground_contact import GroundContact
+    from problems.track.likelihood_image import ImageLikelihood, MultiCameraLikelihood
+
+    inner = likelihood.likelihood if isinstance(likelihood, GroundContact) else likelihood
+    if not isinstance(inner, (ImageLikelihood, MultiCameraLikelihood)):
+        return None
+    return refine_headings(path, inner, prior.joint_names).joints

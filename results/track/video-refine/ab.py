@@ -22,7 +22,7 @@ import problems.track.pipeline as pipeline
 from problems.track.evaluation import run_case
 from problems.track.heading_refine import refine_headings
 from problems.track.likelihood_image import ImageLikelihood
-from problems.track.synthetic_clips import make_clip
+from problems.track.synthetic_clips import joint_errors, make_clip
 
 
 def main(out: str, prior: str, clips: list[str]) -> int:
@@ -41,19 +41,29 @@ def main(out: str, prior: str, clips: list[str]) -> int:
                 return original(prior_, likelihood, path)
             start = time.perf_counter()
             res = refine_headings(path, inner, prior_.joint_names)
+            two = refine_headings(path, inner, prior_.joint_names, ahead=2)
+            captured.update(ahead2=dict(zip(("abs_mm", "rel_mm"), errors(two.joints, prior_.joint_names))),
+                            ahead2_turns=two.turns_deg)
             captured.update(path=path.copy(), turns=res.turns_deg, frames=res.frames, heels=res.heels,
                             gains=res.gains, seconds=time.perf_counter() - start)
             return res.joints
 
+        clip = make_clip(name)
+
+        def errors(joints, names):
+            absolute, relative, _ = joint_errors(joints, names, np.asarray(clip.motion.positions), clip.motion.names)
+            return float(absolute.mean()), float(relative.mean())
+
         pipeline.refined_path = patched
-        case = run_case(make_clip(name), "video", prior, 100, 0, tau=-1,
+        case = run_case(clip, "video", prior, 100, 0, tau=-1,
                         annealing=replace(pipeline.ANNEALING, moves=1))
         case.update({k: v for k, v in captured.items() if k != "path"})
         np.savez_compressed(out_dir / f"{name}_{prior}.npz", path=captured["path"])
         target.write_text(json.dumps(case))
         print(f"{name} {prior}: filter {case['filter_abs_mm']:.0f} / {case['filter_rel_mm']:.0f} -> refined "
               f"{case['abs_mm']:.0f} / {case['rel_mm']:.0f} mm (abs / rel), turns {case['turns']}, "
-              f"refine {case['seconds']:.0f} s, status {case['status']}", flush=True)
+              f"refine {case['seconds']:.0f} s, status {case['status']}; ahead 2: {case['ahead2']}, turns "
+              f"{case['ahead2_turns']}", flush=True)
     return 0
 
 
