@@ -12,7 +12,10 @@ background model marks foreground in the first second (inside ``start_box`` if g
 used for every part: no pose is needed to build it (for the phase search of the start
 state); ``with_part_models`` then refits per-part mixtures at the start pose. The person to track is the largest
 foreground blob (inside ``start_box`` at frame 0), followed as the blob nearest the
-previous one (within MAX_BLOB_JUMP_PX, at least 0.3 of the first blob's area).
+previous one (within MAX_BLOB_JUMP_PX, at least 0.3 of the first blob's area). With
+``start_box`` both image likelihoods (the start search's and the tracker's) get it as their
+identity gate (``ImageLikelihood(follow_box=start_box)``: other people's pixels are not
+explained by this person); without it, no gate.
 """
 
 from __future__ import annotations
@@ -58,6 +61,8 @@ class Observations:
     background: BackgroundModel | None = None
     keypoints: np.ndarray | None = None
     keypoint_names: tuple[str, ...] = ()
+    start_box: tuple[float, float, float, float] | None = None
+    """Video: the image box (u0, v0, u1, v1) px around the person on frame 0, or None."""
 
 
 KEYPOINT_SIGMA_PX = 4.0
@@ -170,23 +175,25 @@ def video_observations(frames, camera: Camera, joint_names: Sequence[str], heigh
         raise InputError(f"{source}: fewer than 100 foreground pixels in the first second; no person to track")
     foreground = GaussianMixture.fit(pixels[:: max(1, len(pixels) // 50_000)])
     body = BodyShape(joint_names, height_m=height_m)
-    likelihood = ImageLikelihood(frames, camera, body, background, foreground)
+    box = None if start_box is None else tuple(float(v) for v in start_box)
+    likelihood = ImageLikelihood(frames, camera, body, background, foreground, follow_box=box)
     ground = person_ground(masks, camera, start_box)
     return Observations("video", likelihood, camera, float(fps), n, ground, source=source,
-                        frames=frames, background=background)
+                        frames=frames, background=background, start_box=box)
 
 
 def with_part_models(obs: Observations, pose: np.ndarray, names: Sequence[str], height_m: float) -> Observations:
     """Video observations whose image likelihood has per-part foreground mixtures fitted at
     the start pose ``pose`` (J, 3) m on frame 0 (``likelihood_image.fit_foreground``): the
     generic mixture of ``video_observations`` does not rank the true pose first
-    (track-vision's measurement), the per-part ones do. Keypoint observations: unchanged."""
+    (track-vision's measurement), the per-part ones do; the identity gate of ``obs.start_box``
+    kept. Keypoint observations: unchanged."""
     from problems.track.likelihood_image import ImageLikelihood, fit_foreground
 
     if obs.kind != "video":
         return obs
     body = BodyShape(names, height_m=height_m)
     foreground = fit_foreground([obs.frames[0]], [np.asarray(pose, float)], names, obs.camera, body, obs.background)
-    likelihood = ImageLikelihood(obs.frames, obs.camera, body, obs.background, foreground)
+    likelihood = ImageLikelihood(obs.frames, obs.camera, body, obs.background, foreground, follow_box=obs.start_box)
     return Observations(obs.kind, likelihood, obs.camera, obs.fps, obs.n_frames, obs.ground, obs.source,
-                        frames=obs.frames, background=obs.background)
+                        frames=obs.frames, background=obs.background, start_box=obs.start_box)
