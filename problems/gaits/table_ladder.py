@@ -211,7 +211,11 @@ def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np
     """Walk ``sequence``'s optimum ``w`` (multipliers ``duals`` or None) at ``source`` to
     ``goal`` along :func:`rungs`, one warm solve per rung (at most ``RUNG_MAX_ITER``
     iterations); a rung that does not converge is halved (from the last converged rung), at
-    most ``MAX_HALVINGS`` times per ladder. Returns (the goal's solution if it was reached,
+    most ``MAX_HALVINGS`` times per ladder, unless the last converged point is the rung
+    itself (a converted optimum solved at its own point: its "half" is the same NLP from the
+    same iterate, and IPOPT repeats the same solve: 19 of 19 such repeats on the committed
+    table ended as the solve they repeated, 1121 s of 5454, ``bench.gaits_failures_rules``).
+    Returns (the goal's solution if it was reached,
     else None; one line per solve; the last point reached and its optimum)."""
     options = SolverOptions(max_iter=RUNG_MAX_ITER, extra=dict(WARM_OPTIONS))
     lines: list[str] = []
@@ -227,7 +231,7 @@ def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np
         note(f"{sequence} ladder rung {lines[-1]}")
         if solution.success:
             at, w, duals = todo.pop(0), solution.w, (solution.lam_g, solution.lam_x)
-        elif halvings < MAX_HALVINGS:
+        elif halvings < MAX_HALVINGS and any(not math.isclose(at[a], rung[a], abs_tol=1e-12) for a in AXES):
             halvings += 1
             todo.insert(0, {a: (at[a] + rung[a]) / 2 for a in AXES})
         else:

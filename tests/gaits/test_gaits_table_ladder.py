@@ -127,6 +127,30 @@ def test_a_rung_that_fails_is_halved_then_the_ladder_ends(monkeypatch):
     assert "IPOPT Solve_Succeeded, 3 iterations, " in lines[2] and "IPOPT Stand_In, 3 iterations, " in lines[-1]
 
 
+def test_a_failed_rung_at_the_start_itself_is_not_solved_again(monkeypatch):
+    """A ladder from its own goal (a converted bent-contact optimum at the point: one rung)
+    whose solve fails ends after that one solve: the 'halved' rung would be the same NLP
+    from the same iterate (on the committed table 19 such repeats each ended as the solve
+    they repeated, ``bench.gaits_failures_rules``); from elsewhere a failed rung is halved."""
+    from types import SimpleNamespace
+
+    from problems.gaits import table_ladder
+    calls = []
+
+    class Solver:
+        def solve(self, w, parameters, cap, duals, max_restorations=None):
+            calls.append(parameters[0] * 3.6)
+            return SimpleNamespace(success=False, status="Stand_In", iterations=120, w=w, lam_g=np.zeros(0),
+                                   lam_x=np.zeros(0))
+
+    monkeypatch.setattr(table_ladder, "cached_solver", lambda request, intervals, options: (None, Solver()))
+    solution, lines, at, _ = table_ladder.climb(CONFIG, LEVEL, "bent-contact", np.zeros(3), None, dict(LEVEL))
+    assert solution is None and at == LEVEL and len(lines) == 1 and calls == [5.0]
+    calls.clear()
+    table_ladder.climb(CONFIG, LEVEL, "strike-release", np.zeros(3), None, {**LEVEL, "speed_kmh": 5.25})
+    assert [round(c, 9) for c in calls] == [5.25, 5.125, 5.0625]
+
+
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
     from problems.gaits.table_ladder import main
 

@@ -1,0 +1,246 @@
+"""Where the ladder retry stage's time goes, and which early-stop rules would have saved
+it without losing a solved point, read from the committed KW table alone (issue 16
+items 2 and 3): ``python -m bench.gaits_failures_rules [--table CSV] [--out MD]``.
+
+Every ladder a committed row records (``problems.gaits.table_ladder``: the row's latest
+attempt and every earlier one after ' || ') is parsed from its evidence: per IPOPT solve
+the rung (km/h, m, deg), the IPOPT status, iterations and wall seconds (the worker's,
+under the run's load), and how the ladder ended (solved at the point, converged at the
+point but judged failed, or stopped after a rung failed even halved). Each rule is then
+replayed on those solves, side by side with the committed run:
+
+* ``no identical repeat``: a rung that failed is not solved again from the same start at
+  the same point. A failed rung is halved towards the last converged point; when that
+  point *is* the rung (a converted bent-contact optimum solved at its own point, one rung),
+  the "halved" rung is the same NLP from the same iterate: IPOPT repeats the same solve
+  (the bench checks that every such repeat ended with the same status and iterations).
+  Lossless by construction.
+* ``at most H halvings``: the ladder ends at the (H+1)-th failed rung.
+* ``rung cap K iterations``: a solve that needed more than K iterations would not have
+  converged; a solved ladder with such a converged rung counts as lost (conservative: a
+  halving might have recovered it) and every solve's seconds are scaled by
+  min(its, K) / its (a ladder that stops earlier saves more: not counted).
+* ``no bent-contact continuation``: the strike-release ladder's end is the row's end.
+
+The projected wall of the ladder stage is the solves' seconds (plus each row's overhead
+outside the solves: the source's NLP, the judge, refinements; from the latest attempt's
+whole-search ``seconds``) over 2 workers, perfectly packed: a lower bound, under the
+load the committed stage ran at (2 cores shared by 8 engineers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import re
+import statistics
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from problems.common.atomic import atomic_path
+
+ROOT = Path(__file__).resolve().parents[1]
+TABLE = ROOT / "results" / "gaits" / "kneed" / "table.csv"
+OUT = ROOT / "results" / "bench" / "gaits_failures_rules.md"
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_SEGMENT = re.compile(r"(strike-release|bent-contact) ladder from \(([-+0-9.e]+) km/h, ([-+0-9.e]+) m, "
+                      r"([-+0-9.e]+) deg\) in (\d+) rungs: ")
+_SOLVE = re.compile(r"\(([-+0-9.e]+) km/h, ([-+0-9.e]+) m, ([-+0-9.e]+) deg\) IPOPT (\w+), (\d+) iterations, "
+                    r"([0-9.]+) s")
+_RUNG = re.compile(r"IPOPT \w+, \d+ iterations, [0-9.]+ s")
+
+
+@dataclasses.dataclass(frozen=True)
+class Solve:
+    """One IPOPT solve of a ladder: rung (km/h, m, deg), IPOPT status, iterations, wall s."""
+    point: tuple[float, float, float]
+    status: str
+    iterations: int
+    seconds: float
+
+    @property
+    def converged(self) -> bool:
+        return self.status in CONVERGED
+
+
+@dataclasses.dataclass(frozen=True)
+class Ladder:
+    """One knee sequence's ladder to a row's point: its solves and how it ended ('solved',
+    'judged-failed': converged at the point but not a gait, 'stopped')."""
+    row: tuple[float, float, float]
+    sequence: str
+    solves: tuple[Solve, ...]
+    end: str
+    continuation: bool
+    """A bent-contact ladder converted from the strike-release ladder's end."""
+    latest: bool
+    """Part of the row's latest attempt (whose overhead the row's ``seconds`` gives)."""
+
+
+def ladders(rows: Sequence[dict]) -> list[Ladder]:
+    """Every ladder recorded in the rows' evidence (latest attempt and earlier ones)."""
+    found = []
+    for r in rows:
+        point = (float(r["speed_kmh"]), float(r["step_length_m"]), float(r["slope_deg"]))
+        for k, chunk in enumerate(r.get("evidence", "").split(" || ")):
+            starts = list(_SEGMENT.finditer(chunk))
+            for j, match in enumerate(starts):
+                text = chunk[match.end(): starts[j + 1].start() if j + 1 < len(starts) else len(chunk)]
+                solves = tuple(Solve((float(a), float(b), float(c)), s, int(i), float(t))
+                               for a, b, c, s, i, t in _SOLVE.findall(text))
+                tail = _RUNG.split(text)[-1]
+                end = ("stopped" if "stopped after" in tail else
+                       "solved" if re.search(r"judged on \d+ intervals: solved", tail) else "judged-failed")
+                found.append(Ladder(point, match.group(1), solves, end, j > 0, k == 0))
+    return found
+
+
+def repeats(ladder: Ladder) -> list[tuple[Solve, Solve]]:
+    """Consecutive solves at the same rung after a failed one (the same NLP, same start)."""
+    return [(a, b) for a, b in zip(ladder.solves, ladder.solves[1:]) if not a.converged and a.point == b.point]
+
+
+Replay = Callable[[Ladder], tuple[float, bool]]
+"""A rule replayed on one ladder: (its solves' seconds under the rule, whether a ladder that
+solved its point would still solve it)."""
+
+
+def as_committed(ladder: Ladder) -> tuple[float, bool]:
+    return sum(s.seconds for s in ladder.solves), True
+
+
+def no_identical_repeat(ladder: Ladder) -> tuple[float, bool]:
+    kept, previous = 0.0, None
+    for s in ladder.solves:
+        if previous is not None and not previous.converged and previous.point == s.point:
+            break                                    # the same solve again: the ladder ends here
+        kept, previous = kept + s.seconds, s
+    return kept, True
+
+
+def halvings(limit: int) -> Replay:
+    def replay(ladder: Ladder) -> tuple[float, bool]:
+        kept, failed = 0.0, 0
+        for s in ladder.solves:
+            kept += s.seconds
+            if not s.converged:
+                failed += 1
+                if failed > limit:
+                    return kept, ladder.end != "solved"
+        return kept, True
+    return replay
+
+
+def rung_cap(cap: int) -> Replay:
+    def replay(ladder: Ladder) -> tuple[float, bool]:
+        kept = sum(s.seconds * min(s.iterations, cap) / max(s.iterations, 1) for s in ladder.solves)
+        return kept, not any(s.converged and s.iterations > cap for s in ladder.solves)
+    return replay
+
+
+def no_continuation(ladder: Ladder) -> tuple[float, bool]:
+    return (0.0, ladder.end != "solved") if ladder.continuation else as_committed(ladder)
+
+
+RULES: tuple[tuple[str, Replay], ...] = (
+    ("as committed", as_committed),
+    ("no identical repeat (lossless)", no_identical_repeat),
+    ("at most 1 halving", halvings(1)),
+    ("no halving", halvings(0)),
+    ("rung cap 80 iterations", rung_cap(80)),
+    ("rung cap 60 iterations", rung_cap(60)),
+    ("no bent-contact continuation", no_continuation),
+)
+
+
+def overhead_s(rows: Sequence[dict], found: Sequence[Ladder]) -> float:
+    """Seconds of the latest ladder attempts outside their IPOPT solves (source NLP, judge,
+    refinement), from the rows' whole-search ``seconds``."""
+    solves: dict[tuple, float] = {}
+    for lad in found:
+        if lad.latest:
+            solves[lad.row] = solves.get(lad.row, 0.0) + sum(s.seconds for s in lad.solves)
+    total = 0.0
+    for r in rows:
+        point = (float(r["speed_kmh"]), float(r["step_length_m"]), float(r["slope_deg"]))
+        if point in solves and r.get("point_method", "").startswith("ladder "):
+            total += max(0.0, float(r["seconds"]) - solves[point])
+    return total
+
+
+def report(rows: Sequence[dict], source: str) -> str:
+    """The markdown report of the rules on the rows' ladders."""
+    found = ladders(rows)
+    solved = [lad for lad in found if lad.end == "solved"]
+    all_solves = [s for lad in found for s in lad.solves]
+    pairs = [p for lad in found for p in repeats(lad)]
+    same = sum(a.status == b.status and a.iterations == b.iterations for a, b in pairs)
+    extra = overhead_s(rows, found)
+    base = sum(s.seconds for s in all_solves)
+    by_end = {e: [lad for lad in found if lad.end == e] for e in ("solved", "judged-failed", "stopped")}
+    lines = [
+        "# Ladder stage: where a failed point's time goes, early-stop rules (issue 16 items 2, 3)", "",
+        f"`python -m bench.gaits_failures_rules --table {source}` (see its docstring): every ladder recorded "
+        f"in the committed table's evidence, replayed under each rule. Seconds are the workers' wall seconds "
+        f"under the load of the run (2 cores shared by 8 engineers).", "",
+        f"{len(found)} ladders ({sum(not lad.continuation for lad in found)} strike-release or first, "
+        f"{sum(lad.continuation for lad in found)} bent-contact continuations) on "
+        f"{len({lad.row for lad in found})} rows; {len(all_solves)} IPOPT solves, {base:.0f} s; "
+        f"overhead outside the solves of the latest attempts {extra:.0f} s.", "",
+        "| ladder ended | ladders | solves | solve s | median s per ladder | failed solves' s |",
+        "|---|---|---|---|---|---|"]
+    for end, group in by_end.items():
+        secs = [sum(s.seconds for s in lad.solves) for lad in group]
+        bad = sum(s.seconds for lad in group for s in lad.solves if not s.converged)
+        lines.append(f"| {end} | {len(group)} | {sum(len(lad.solves) for lad in group)} | {sum(secs):.0f} | "
+                     f"{statistics.median(secs) if secs else 0:.1f} | {bad:.0f} |")
+    lines += ["", f"Identical repeats (a failed rung solved again from the same start): {len(pairs)} solves, "
+              f"{sum(b.seconds for _, b in pairs):.0f} s; {same} of {len(pairs)} ended with the same IPOPT status "
+              f"and iteration count as the solve they repeat.", "",
+              "| rule | solved ladders kept | solve s | saved s | saved % | stage wall on 2 workers (min) |",
+              "|---|---|---|---|---|---|"]
+    for name, rule in RULES:
+        replayed = [rule(lad) for lad in found]
+        kept = sum(ok for (_, ok), lad in zip(replayed, found) if lad.end == "solved")
+        secs = sum(t for t, _ in replayed)
+        lines.append(f"| {name} | {kept} of {len(solved)} | {secs:.0f} | {base - secs:.0f} | "
+                     f"{100 * (base - secs) / base if base else 0:.0f} | {(secs + extra) / 2 / 60:.1f} |")
+    status = {(float(r["speed_kmh"]), float(r["step_length_m"]), float(r["slope_deg"])): r for r in rows}
+    later = sorted({lad.row for lad in found if lad.continuation and lad.end == "judged-failed"
+                    and status[lad.row]["status"] == "solved" and not status[lad.row]["point_method"].startswith("ladder")})
+    lines += ["", f"Rows whose bent-contact continuation converged at the point (judged failed) and that a later stage "
+              f"solved from it (the touch stage: its optimum's graze): {len(later)} "
+              f"{['/'.join(f'{v:g}' for v in p) for p in later]}; the 'no bent-contact continuation' rule loses them."]
+    caps = sorted(s.iterations for lad in solved for s in lad.solves if s.converged)
+    if caps:
+        lines += ["", f"Converged rungs of the solved ladders: {len(caps)}, iterations median "
+                  f"{statistics.median(caps):g}, max {caps[-1]}; above 60: {sum(c > 60 for c in caps)}, above 80: "
+                  f"{sum(c > 80 for c in caps)}."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bench.gaits_failures_rules", description=__doc__.split("\n\n")[0])
+    p.add_argument("--table", type=Path, default=TABLE, help="gait table CSV (default: the committed KW table)")
+    p.add_argument("--out", type=Path, default=OUT, help="markdown report to write")
+    args = p.parse_args(argv)
+    if not args.table.is_file():
+        print(f"error: {args.table} does not exist", file=sys.stderr)
+        return 2
+    with open(args.table, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    try:
+        source = args.table.resolve().relative_to(ROOT)
+    except ValueError:
+        source = args.table
+    text = report(rows, str(source))
+    with atomic_path(args.out) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
