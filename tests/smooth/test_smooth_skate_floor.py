@@ -3,6 +3,9 @@ and the float's hover share, by hand on tiny cases, and its bad input (exit 2, o
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -70,3 +73,44 @@ def test_clip_floors_split_the_evaluations_clean_row():
     s = split["soles"]
     total = sum(s[f"{k}_mm"] * s[f"{k}_pairs"] for k in ("planted", "transit") if s[f"{k}_pairs"])
     assert total / (s["planted_pairs"] + s["transit_pairs"]) == pytest.approx(s["skate_20"], rel=1e-9)
+
+
+FLOORS = Path(__file__).resolve().parents[2] / "results" / "smooth_feet" / "a01c0d8" / "skate_floor.txt"
+
+
+def _clean_floor(clip: str, key: str) -> float:
+    """The CLEAN clip's own sole-point ``key`` ("skate" or "float", mm) against its true plane,
+    from the committed ``python -m problems.smooth.skate_floor --corpus CORPUS`` output (whole
+    seed-0 corpus clips; skate_floor.clip_floors re-run on them at 97023ed: the same 3.65 / 6.58 / 14.47 / 1.54 mm
+    skate and 4.86 / 2.64 / 0.28 / 1.54 mm float, walk / OpenSim / run / jump). NaN if absent."""
+    for line in FLOORS.read_text().splitlines():
+        if line.startswith(f"{clip} soles:"):
+            found = re.search(rf"\b{key} ([0-9.]+)", line)
+            return float(found.group(1)) if found else float("nan")
+    return float("nan")
+
+
+def _floor_case(clip: str, key: str, missed: bool):
+    reason = (f"the clean {clip} clip's own soles {key} {_clean_floor(clip, key):.2f} mm against its true plane "
+              f"(results/smooth_feet/a01c0d8/skate_floor.txt): the {key} <= 3 mm target is below the truth here")
+    return pytest.param(clip, marks=pytest.mark.xfail(strict=True, reason=reason)) if missed else clip
+
+
+@pytest.mark.parametrize("clip", [_floor_case("deepmimic_jump", "skate", False),
+                                  _floor_case("deepmimic_walk", "skate", True),
+                                  _floor_case("deepmimic_run", "skate", True),
+                                  _floor_case("opensim_gait2354_walk", "skate", True)])
+def test_clean_clip_meets_the_skate_target(clip):
+    """Issue 12 item 5's skate <= 3 mm on the clean clip's own soles (the floor a smoother
+    scored against the truth cannot beat); strict xfail where the truth itself misses it."""
+    assert _clean_floor(clip, "skate") <= 3.0
+
+
+@pytest.mark.parametrize("clip", [_floor_case("deepmimic_jump", "float", False),
+                                  _floor_case("deepmimic_walk", "float", True),
+                                  _floor_case("deepmimic_run", "float", False),
+                                  _floor_case("opensim_gait2354_walk", "float", False)])
+def test_clean_clip_meets_the_float_target(clip):
+    """Issue 12 item 5's float <= 3 mm on the clean clip's own soles; strict xfail where the
+    truth misses it (the DeepMimic walk hovers: 30 % of its contact frames > 5 mm up)."""
+    assert _clean_floor(clip, "float") <= 3.0
