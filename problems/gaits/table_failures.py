@@ -1,0 +1,163 @@
+"""What the unsolved rows of a gait table tried and what each gave, by cluster (issue 16
+item 2): ``python -m problems.gaits.table_failures DIR [--out FILE.md]``.
+
+Reads ``DIR/table.csv`` and, for every unsolved row, every attempt its evidence records
+(the latest first, earlier ones after ' || '): each knee sequence's part of the table's
+first pass (``SEQ warm from ...``), of the ladder stage (``SEQ ladder from ...``) and of
+the touch stage, classified by what it gave:
+
+* ``another orbit``: IPOPT converged at the point, but the exact hybrid flow from the
+  transcription's first state re-simulates with an error >= 1 (rad, rad/s): it takes
+  other events (on the KW table mostly a swing foot that grazes the ground as the legs
+  pass, a step of ~0 m: ``bench.gaits_scuff``);
+* ``near``: converged, the error in (1e-4, 1);
+* ``not converged``: IPOPT ended otherwise (its status), or a ladder's rung failed even
+  halved (``ladder stopped``);
+* ``not tried`` / ``hard limit`` (the worker was ended; its journal is the evidence).
+
+Per cluster (slope, and speed band: slow 3-4, middle 4.5-5.5, fast 6-7 km/h) it writes
+how many rows, which methods were tried on how many of them, the least transcription
+error any converged attempt reached (median and min over rows), and the controls found on
+a bound in the verdicts (a control at its bound is a limit that binds: the KW gains are
+passive, >= 0). Nothing is solved; the input is only read.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+import statistics
+import sys
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from problems.common.atomic import atomic_path
+from problems.common.cli import Parser, fail
+
+SEQUENCES = ("strike-release", "bent-contact")
+BANDS = (("slow 3-4 km/h", 3.0, 4.0), ("middle 4.5-5.5 km/h", 4.5, 5.5), ("fast 6-7 km/h", 6.0, 7.0))
+_ERROR = re.compile(r"transcription (?:re-simulates with error|error) ([0-9.eE+-]+)")
+_STATUS = re.compile(r"IPOPT (\w+)")
+_BOUND = re.compile(r"(\w+)=[-+0-9.e]+ \((lower|upper)\)")
+_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def method_of(part: str) -> str | None:
+    """The method of one evidence part: 'first pass SEQ', 'ladder SEQ', 'touch SEQ', or
+    None for a note (a stage's pick, a budget note) that is no attempt."""
+    words = part.replace("earlier attempt: ", "").replace("then bent-contact, converted from it at", "").split()
+    sequence = next((w.rstrip(",:") for w in words[:8] if w.rstrip(",:") in SEQUENCES), None)
+    if sequence is None:
+        return None
+    if f"{sequence} ladder from" in part or f"{sequence} ladder rung" in part:
+        return f"ladder {sequence}"
+    if "touch" in part and "retry" in part:
+        return f"touch {sequence}"
+    return f"first pass {sequence}"
+
+
+def outcome(part: str) -> tuple[str, float | None]:
+    """(class, transcription error or None) of one attempt part (module docstring)."""
+    if " not tried" in part:
+        return "not tried", None
+    if "stopped after" in part and "ladder" in part and "judged on" not in part:
+        return "ladder stopped", None
+    errors = [float(e) for e in _ERROR.findall(part)]
+    statuses = _STATUS.findall(part)
+    final = statuses[-1] if statuses else ""
+    if final in _CONVERGED and errors:
+        return ("another orbit" if errors[-1] >= 1 else "near"), errors[-1]
+    if final in _CONVERGED:
+        return "converged, no verdict (hard limit)", None
+    if final:
+        return f"not converged ({final})", None
+    return "hard limit", None
+
+
+def row_summary(row: Mapping[str, str]) -> dict:
+    """An unsolved row's methods tried (method -> outcome classes), least converged
+    transcription error (None if no attempt converged) and controls on a bound."""
+    methods: dict[str, list[str]] = {}
+    best = None
+    for chunk in row.get("evidence", "").split(" || "):
+        for part in chunk.split(" | "):
+            method = method_of(part)
+            if method is None:
+                continue
+            kind, error = outcome(part)
+            methods.setdefault(method, []).append(kind)
+            if error is not None and kind in ("another orbit", "near"):
+                best = error if best is None else min(best, error)
+    bounds = {f"{name} ({side})" for name, side in _BOUND.findall(row.get("evidence", ""))}
+    return {"methods": methods, "best": best, "bounds": bounds}
+
+
+def cluster_of(row: Mapping[str, str]) -> tuple[float, str]:
+    """(slope deg, speed band) of a row."""
+    speed = float(row["speed_kmh"])
+    band = next(name for name, low, high in BANDS if low - 1e-9 <= speed <= high + 1e-9)
+    return float(row["slope_deg"]), band
+
+
+def report(rows: Sequence[Mapping[str, str]], source: str) -> str:
+    """The markdown report of the table's unsolved rows by cluster."""
+    failed = [r for r in rows if r["status"] != "solved"]
+    lines = [f"# Unsolved rows of {source}: what was tried, what it gave (issue 16 item 2)", "",
+             f"`python -m problems.gaits.table_failures {Path(source).parent}` (see its docstring). "
+             f"{len(failed)} of {len(rows)} rows unsolved.", "",
+             "| slope deg | speeds | unsolved / rows | methods tried (rows) | outcomes (attempts) | least converged "
+             "transcription error: median (min) | controls on a bound (rows) |",
+             "|---|---|---|---|---|---|---|"]
+    clusters: dict[tuple[float, str], list] = {}
+    for r in rows:
+        clusters.setdefault(cluster_of(r), []).append(r)
+    for key in sorted(clusters, key=lambda k: (k[0], [b[0] for b in BANDS].index(k[1]))):
+        group = [r for r in clusters[key] if r["status"] != "solved"]
+        if not group:
+            continue
+        summaries = [row_summary(r) for r in group]
+        tried = Counter(m for s in summaries for m in s["methods"])
+        kinds = Counter(k for s in summaries for ks in s["methods"].values() for k in ks)
+        best = sorted(s["best"] for s in summaries if s["best"] is not None)
+        bounds = Counter(b for s in summaries for b in s["bounds"])
+        least = f"{statistics.median(best):.2g} ({best[0]:.2g}); {len(group) - len(best)} never converged" if best \
+            else f"none converged ({len(group)} rows)"
+        lines.append(f"| {key[0]:g} | {key[1]} | {len(group)} / {len(clusters[key])} | "
+                     + ", ".join(f"{m} {n}" for m, n in sorted(tried.items())) + " | "
+                     + ", ".join(f"{k} {n}" for k, n in kinds.most_common()) + f" | {least} | "
+                     + ", ".join(f"{b} {n}" for b, n in bounds.most_common(4)) + " |")
+    every = sum(all(m in row_summary(r)["methods"] for m in ("first pass strike-release", "ladder strike-release"))
+                for r in failed)
+    lines += ["", f"Unsolved rows tried by both the first pass and a ladder (strike-release): {every} of {len(failed)}."]
+    return "\n".join(lines) + "\n"
+
+
+def parser() -> Parser:
+    """The command line (bad input: one line, exit 2)."""
+    p = Parser(prog="python -m problems.gaits.table_failures", description=__doc__.split("\n\n")[0])
+    p.add_argument("directory", type=Path, help="table directory (its table.csv)")
+    p.add_argument("--out", type=Path, help="markdown file to write (default DIR/failures.md)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Write the report (atomically) and print it; exit 0."""
+    args = parser().parse_args(argv)
+    path = args.directory / "table.csv"
+    if not path.is_file():
+        fail(f"{path} does not exist")
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows or "evidence" not in rows[0]:
+        fail(f"{path} is not a gait table (no evidence column)")
+    text = report(rows, str(path))
+    out = args.out or args.directory / "failures.md"
+    with atomic_path(out) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""Issue 16 item 2: ``problems.gaits.table_failures`` classifies what each attempt of an
+unsolved row gave, and on the committed KW table every unsolved row names at least one
+method it was tried with (the report reads the table only)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from problems.gaits.table_failures import main, method_of, outcome, row_summary
+
+TABLE = Path(__file__).resolve().parents[2] / "results" / "gaits" / "kneed" / "table.csv"
+
+
+def test_attempt_parts_are_classified():
+    orbit = ("strike-release warm from (5 km/h, 0.5 m, -4.3 deg) with its multipliers: failed (transcription "
+             "re-simulates with error 4.04e+00 > 1e-04; controls at their bounds: iota=1e-06 (lower)), cost 0.004925, "
+             "25 iterations, IPOPT Solved_To_Acceptable_Level")
+    assert method_of(orbit) == "first pass strike-release" and outcome(orbit) == ("another orbit", 4.04)
+    near = ("bent-contact ladder from (3.5 km/h, 0.8 m, 2.15 deg) in 1 rungs: (3.5 km/h, 0.8 m, 2.15 deg) IPOPT "
+            "Solve_Succeeded, 30 iterations, 9.6 s; transcription error 0.03 on 54 intervals, not refined, judged on "
+            "54 intervals: failed (...), cost 0.1, IPOPT Solve_Succeeded")
+    assert method_of(near) == "ladder bent-contact" and outcome(near) == ("near", 0.03)
+    stopped = ("strike-release ladder from (5 km/h, 0.7 m, -4.3 deg) in 2 rungs: (5 km/h, 0.8 m, -4.3 deg) IPOPT "
+               "Maximum_Iterations_Exceeded, 120 iterations, 40.6 s: stopped after 1 solves")
+    assert outcome(stopped) == ("ladder stopped", None)
+    assert outcome("bent-contact not tried: the point's 120 s budget was spent")[0] == "not tried"
+    assert method_of("ladder retry stage from (3.5, 0.7, 0), 1 weighted grid steps, attempt 1 of 2") is None
+    summary = row_summary({"evidence": f"{stopped} || earlier attempt: {orbit}"})
+    assert summary["best"] == 4.04 and summary["bounds"] == {"iota (lower)"}
+    assert set(summary["methods"]) == {"ladder strike-release", "first pass strike-release"}
+
+
+def test_every_unsolved_committed_row_names_a_method_and_the_report_writes(tmp_path):
+    if not TABLE.exists():
+        pytest.skip(f"no {TABLE}")
+    with open(TABLE, newline="") as fh:
+        failed = [r for r in csv.DictReader(fh) if r["status"] != "solved"]
+    assert all(row_summary(r)["methods"] for r in failed), [r["evidence"][:80] for r in failed
+                                                             if not row_summary(r)["methods"]]
+    out = tmp_path / "failures.md"
+    assert main([str(TABLE.parent), "--out", str(out)]) == 0
+    assert f"{len(failed)} of 270 rows unsolved" in out.read_text()
+
+
+def test_a_missing_table_is_bad_input(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([str(tmp_path)])
+    assert exc.value.code == 2 and not list(tmp_path.iterdir())
+    assert capsys.readouterr().err.count("\n") == 1
