@@ -43,11 +43,12 @@ STRIDE_S = 1.1
 def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int = 0,
              obs: Observations | None = None, tau: int = 3, annealing: Annealing | None = ANNEALING,
              sigma_px: float = KEYPOINT_SIGMA_PX, laplace: bool = True, n_frames: int | None = None,
-             fit_body: bool = True, angle_sd: float | None = None) -> dict:
+             fit_body: bool = True, angle_sd: float | None = None, keep_dir: Path | None = None) -> dict:
     """Track one rendered clip as the CLI does; errors against the truth (mm) and timings
     (``filter_*``: of the filter's own MAP path, before ``map_refine``; None if not refined);
     ``angle_sd`` (rad per 30-Hz frame): the AW walker's angle diffusion instead of
-    ``tracking_calibration.TRACKING_ANGLE_SD``."""
+    ``tracking_calibration.TRACKING_ANGLE_SD``; ``keep_dir``: also write the filter's MAP path
+    and the refined one (T, J, 3) m there (``path_file``)."""
     from problems.track.priors.body_pose import JOINT_NAMES
 
     obs = obs if obs is not None else observations(clip, kind, JOINT_NAMES, seed, sigma_px)
@@ -75,6 +76,8 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     result = track(prior, tracking_likelihood(prior_name, obs.likelihood), start_sampler(prior, obs, guess, height, extra),
                    config, rng, prior_name, n_frames=n_frames, laplace=laplace)
     seconds = time.perf_counter() - start
+    if keep_dir is not None:
+        write_paths(path_file(keep_dir, clip.name, kind, prior_name, n_particles, seed), result)
     truth = np.asarray(clip.motion.positions)
     absolute, relative, common = joint_errors(result.joints, result.names, truth, clip.motion.names)
     mean_abs, mean_rel, _ = joint_errors(result.mean_joints, result.names, truth, clip.motion.names)
@@ -103,6 +106,23 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
             "rel_per_joint_mm": per_joint_rel_mm(result.joints, result.names, truth, clip.motion.names),
             "filter_rel_per_joint_mm": None if filtered is None else per_joint_rel_mm(
                 result.smc_joints, result.names, truth, clip.motion.names)}
+
+
+def path_file(keep_dir: Path, clip: str, kind: str, prior: str, n_particles: int, seed: int) -> Path:
+    """Where ``run_case(keep_dir=...)`` writes a case's paths."""
+    return Path(keep_dir) / f"{clip}_{kind}_{prior}_{n_particles}_s{seed}.npz"
+
+
+def write_paths(path: Path, result) -> None:
+    """The filter's MAP path ``filter_joints`` (before ``map_refine``; the track itself when not
+    refined) and the track ``joints`` (T, J, 3) m of a ``pipeline.TrackResult``, atomically."""
+    from problems.common.atomic import atomic_path
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, filter_joints=result.joints if result.smc_joints is None else result.smc_joints,
+                                joints=result.joints, names=np.array(result.names))
 
 
 def _set_angle_sd(prior, angle_sd: float | None) -> None:
@@ -255,6 +275,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "tracking_calibration.TRACKING_ANGLE_SD)")
     p.add_argument("--keypoint-sigma", type=float, default=KEYPOINT_SIGMA_PX,
                    help=f"keypoint likelihood scale (px, default {KEYPOINT_SIGMA_PX:g})")
+    p.add_argument("--keep-paths", action="store_true",
+                   help="also write each keypoint case's filter MAP path and track to OUT/paths/*.npz")
     args = p.parse_args(argv)
     if min(args.particles, args.video_particles, *args.sweep) < 10:
         p.error("--particles, --video-particles and --sweep counts must be >= 10")
@@ -271,7 +293,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = Path(args.out)
     annealing = lambda m: None if m == 0 else replace(ANNEALING, moves=m)  # noqa: E731
     kp = dict(seed=args.seed, tau=args.tau, annealing=annealing(args.moves), sigma_px=args.keypoint_sigma,
-              angle_sd=args.angle_sd)
+              angle_sd=args.angle_sd, keep_dir=out / "paths" if args.keep_paths else None)
     cases = []
     if args.occlusion_only:
         return _occlusion_only(out, args, kp)

@@ -15,10 +15,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from problems.track.evaluation import run_case
+from problems.track.evaluation import path_file, run_case
 from problems.track.synthetic_clips import joint_errors, make_clip
 from problems.track.evaluation_report import TARGETS_MM
 from problems.track.pose_fit3d import fit_frames
@@ -36,16 +38,17 @@ def test_representation_floor_is_below_the_target() -> None:
 
 
 @pytest.fixture(scope="module")
-def opensim_cases() -> tuple[dict, dict]:
+def opensim_cases(tmp_path_factory) -> tuple[dict, dict, Path]:
     clip = make_clip("opensim_walk")
-    annealed = run_case(clip, "keypoints", "kinematic", 100, seed=0, tau=-1, n_frames=36)
+    keep = tmp_path_factory.mktemp("paths")
+    annealed = run_case(clip, "keypoints", "kinematic", 100, seed=0, tau=-1, n_frames=36, keep_dir=keep)
     plain = run_case(clip, "keypoints", "kinematic", 100, seed=0, tau=-1, annealing=None, n_frames=36)
-    return annealed, plain
+    return annealed, plain, path_file(keep, clip.name, "keypoints", "kinematic", 100, 0)
 
 
 @pytest.mark.slow
 def test_annealed_filter_keeps_particles_and_beats_the_bootstrap(opensim_cases) -> None:
-    annealed, plain = opensim_cases
+    annealed, plain, _ = opensim_cases
     assert annealed["ess_median"] > 0.25 * 100, annealed["ess_median"]
     assert annealed["rel_mm"] < plain["rel_mm"], (annealed["rel_mm"], plain["rel_mm"])
 
@@ -55,7 +58,21 @@ def test_small_case_meets_the_keypoint_targets(opensim_cases) -> None:
     """The live check of item 6's keypoint targets (same fixture, no extra solve): the annealed
     kinematic tracker on the OpenSim walk's first 0.6 s is within 40 mm pelvis-relative and
     80 mm absolute of the truth."""
-    annealed, _ = opensim_cases
+    annealed, _, _ = opensim_cases
     rel_target, abs_target = TARGETS_MM["keypoints"]
     assert annealed["rel_mm"] <= rel_target, annealed["rel_mm"]
     assert annealed["abs_mm"] <= abs_target, annealed["abs_mm"]
+
+
+@pytest.mark.slow
+def test_kept_paths_score_as_the_case(opensim_cases) -> None:
+    """``run_case(keep_dir=...)`` writes the filter's MAP path and the refined track whose
+    errors are the case's ``filter_*`` and main ones (same fixture, no extra solve)."""
+    annealed, _, kept = opensim_cases
+    truth = make_clip("opensim_walk").motion
+    with np.load(kept) as f:
+        names = tuple(str(n) for n in f["names"])
+        for key, prefix in (("joints", ""), ("filter_joints", "filter_")):
+            absolute, relative, _ = joint_errors(f[key], names, np.asarray(truth.positions), truth.names)
+            assert float(np.mean(absolute)) == annealed[f"{prefix}abs_mm"]
+            assert float(np.mean(relative)) == annealed[f"{prefix}rel_mm"]
