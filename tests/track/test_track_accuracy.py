@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from problems.track.evaluation import path_file, run_case
+from problems.track.evaluation_refine import refine_again
 from problems.track.synthetic_clips import joint_errors, make_clip
 from problems.track.evaluation_report import TARGETS_MM
 from problems.track.pose_fit3d import fit_frames
@@ -67,7 +68,8 @@ def test_small_case_meets_the_keypoint_targets(opensim_cases) -> None:
 @pytest.mark.slow
 def test_kept_paths_score_as_the_case(opensim_cases) -> None:
     """``run_case(keep_dir=...)`` writes the filter's MAP path and the refined track whose
-    errors are the case's ``filter_*`` and main ones (same fixture, no extra solve)."""
+    errors are the case's ``filter_*`` and main ones (same fixture, no extra solve), and
+    ``evaluation_refine.refine_again`` of the kept filter path gives the case's track again."""
     annealed, _, kept = opensim_cases
     truth = make_clip("opensim_walk").motion
     with np.load(kept) as f:
@@ -76,3 +78,7 @@ def test_kept_paths_score_as_the_case(opensim_cases) -> None:
             absolute, relative, _ = joint_errors(f[key], names, np.asarray(truth.positions), truth.names)
             assert float(np.mean(absolute)) == annealed[f"{prefix}abs_mm"]
             assert float(np.mean(relative)) == annealed[f"{prefix}rel_mm"]
+        again, joints = refine_again(annealed, f["filter_joints"])
+        np.testing.assert_array_equal(joints, f["joints"])
+    for key in ("abs_mm", "rel_mm", "abs_per_frame", "rel_per_frame", "rel_per_joint_mm", "filter_rel_mm"):
+        assert again[key] == annealed[key], key

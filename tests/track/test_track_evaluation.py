@@ -142,3 +142,21 @@ def test_per_joint_split_of_the_pelvis_relative_error() -> None:
     assert split == pytest.approx({"pelvis": 0.0, "l_knee": 30.0, "r_knee": 0.0})
     _, relative, _ = joint_errors(est, truth_names[:3], truth, truth_names)
     assert np.mean(list(split.values())) == pytest.approx(relative.mean())
+
+
+def test_refine_again_bad_input_writes_nothing(tmp_path, capsys) -> None:
+    """``evaluation_refine``: a source without cases/ and paths/, or the source as --out: one
+    line, exit 2, nothing written."""
+    from problems.track.evaluation_refine import main
+
+    (tmp_path / "src" / "cases").mkdir(parents=True)
+    for argv in ([str(tmp_path / "src"), "--out", str(tmp_path / "out")],
+                 [str(tmp_path / "none"), "--out", str(tmp_path / "out")]):
+        with pytest.raises(SystemExit) as e:
+            main(argv)
+        assert e.value.code == 2 and not (tmp_path / "out").exists()
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    (tmp_path / "src" / "paths").mkdir()
+    with pytest.raises(SystemExit) as e:
+        main([str(tmp_path / "src"), "--out", str(tmp_path / "src")])
+    assert e.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
