@@ -25,7 +25,10 @@ replayed on those solves, side by side with the committed run:
 The projected wall of the ladder stage is the solves' seconds (plus each row's overhead
 outside the solves: the source's NLP, the judge, refinements; from the latest attempt's
 whole-search ``seconds``) over 2 workers, perfectly packed: a lower bound, under the
-load the committed stage ran at (2 cores shared by 8 engineers).
+load the committed stage ran at (2 cores shared by 8 engineers). The projected full
+table adds the first pass: the whole-search ``seconds`` of every row of the table as it
+was before any ladder (``--first-pass REV``, default ``FIRST_PASS_REV``, read with
+``git show``: the 270 rows of session 10, first pass and its completion stages).
 """
 
 from __future__ import annotations
@@ -35,15 +38,20 @@ import csv
 import dataclasses
 import re
 import statistics
+import subprocess
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from problems.common.atomic import atomic_path
+from problems.gaits.table_time import start_kind
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLE = ROOT / "results" / "gaits" / "kneed" / "table.csv"
 OUT = ROOT / "results" / "bench" / "gaits_failures_rules.md"
+FIRST_PASS_REV = "aa79eda"
+"""The commit whose KW table is the first pass (and completion) before any ladder stage."""
+NEAREST = "nearest (2+ steps)"
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 _SEGMENT = re.compile(r"(strike-release|bent-contact) ladder from \(([-+0-9.e]+) km/h, ([-+0-9.e]+) m, "
                       r"([-+0-9.e]+) deg\) in (\d+) rungs: ")
@@ -170,7 +178,54 @@ def overhead_s(rows: Sequence[dict], found: Sequence[Ladder]) -> float:
     return total
 
 
-def report(rows: Sequence[dict], source: str) -> str:
+def first_pass_rows(rev: str) -> list[dict] | None:
+    """The KW table's rows at commit ``rev`` (``git show``), None without git or that commit."""
+    try:
+        text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:results/gaits/kneed/table.csv"], check=True,
+                              capture_output=True, text=True, timeout=60).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return list(csv.DictReader(text.splitlines()))
+
+
+def projection(first: Sequence[dict] | None, rev: str, ladder_s: Sequence[tuple[str, float]]) -> list[str]:
+    """The projected full-table wall (first pass + ladder stage under each rule) on 2 workers."""
+    if not first:
+        return ["", f"No first-pass table at {rev} (git show failed): no full-table projection."]
+    solved = [float(r["seconds"]) for r in first if r["status"] == "solved"]
+    failed = [float(r["seconds"]) for r in first if r["status"] != "solved"]
+    total = sum(solved) + sum(failed)
+    lines = ["", f"## Projected full table (first pass at {rev} + ladder stage), 2 workers perfectly packed", "",
+             f"First pass ({len(first)} rows at {rev}): {len(solved)} solved, median {statistics.median(solved):.1f} s, "
+             f"sum {sum(solved):.0f} s; {len(failed)} failed, median {statistics.median(failed):.1f} s, sum "
+             f"{sum(failed):.0f} s: failures {100 * sum(failed) / total:.0f} % of {total:.0f} s "
+             f"(start kinds: ``problems.gaits.table_time.start_kind``).", ""]
+    kinds: dict[str, list[dict]] = {}
+    for r in first:
+        kinds.setdefault(start_kind(r), []).append(r)
+    lines += ["| start of the first pass's search | solved | failed | failed s | skipping it is lossless |",
+              "|---|---|---|---|---|"]
+    skip = 0.0
+    for kind, group in sorted(kinds.items()):
+        won = sum(r["status"] == "solved" for r in group)
+        lost_s = sum(float(r["seconds"]) for r in group if r["status"] != "solved")
+        lines.append(f"| {kind} | {won} | {len(group) - won} | {lost_s:.0f} | {'yes' if not won else 'no'} |")
+        if kind == NEAREST:
+            skip += lost_s if not won else 0.0
+    lines += ["", f"Rule 'the first pass starts no point whose only start is a solved point 2+ grid steps away "
+              f"(the ladder stage takes it, in rungs)': saves {skip:.0f} s of the first pass, "
+              f"{sum(r['status'] == 'solved' for r in kinds.get(NEAREST, []))} solved points lost on the committed "
+              f"first pass (a kind with 1-2 rows is no evidence either way).", "",
+              "| ladder rule | first pass + ladder s | wall on 2 workers (min) | with the first-pass rule (min) | "
+              "target (min) |", "|---|---|---|---|---|"]
+    for name, secs in ladder_s:
+        lines.append(f"| {name} | {total + secs:.0f} | {(total + secs) / 2 / 60:.0f} | "
+                     f"{(total - skip + secs) / 2 / 60:.0f} | 20 |")
+    return lines
+
+
+def report(rows: Sequence[dict], source: str, first: Sequence[dict] | None = None,
+           rev: str = FIRST_PASS_REV) -> str:
     """The markdown report of the rules on the rows' ladders."""
     found = ladders(rows)
     solved = [lad for lad in found if lad.end == "solved"]
@@ -182,7 +237,7 @@ def report(rows: Sequence[dict], source: str) -> str:
     by_end = {e: [lad for lad in found if lad.end == e] for e in ("solved", "judged-failed", "stopped")}
     lines = [
         "# Ladder stage: where a failed point's time goes, early-stop rules (issue 16 items 2, 3)", "",
-        f"`python -m bench.gaits_failures_rules --table {source}` (see its docstring): every ladder recorded "
+        f"`python -m bench.gaits_failures_rules --table {source} --first-pass {rev}` (see its docstring): every ladder recorded "
         f"in the committed table's evidence, replayed under each rule. Seconds are the workers' wall seconds "
         f"under the load of the run (2 cores shared by 8 engineers).", "",
         f"{len(found)} ladders ({sum(not lad.continuation for lad in found)} strike-release or first, "
@@ -201,10 +256,12 @@ def report(rows: Sequence[dict], source: str) -> str:
               f"and iteration count as the solve they repeat.", "",
               "| rule | solved ladders kept | solve s | saved s | saved % | stage wall on 2 workers (min) |",
               "|---|---|---|---|---|---|"]
+    stage = []
     for name, rule in RULES:
         replayed = [rule(lad) for lad in found]
         kept = sum(ok for (_, ok), lad in zip(replayed, found) if lad.end == "solved")
         secs = sum(t for t, _ in replayed)
+        stage.append((name, secs + extra))
         lines.append(f"| {name} | {kept} of {len(solved)} | {secs:.0f} | {base - secs:.0f} | "
                      f"{100 * (base - secs) / base if base else 0:.0f} | {(secs + extra) / 2 / 60:.1f} |")
     status = {(float(r["speed_kmh"]), float(r["step_length_m"]), float(r["slope_deg"])): r for r in rows}
@@ -218,13 +275,14 @@ def report(rows: Sequence[dict], source: str) -> str:
         lines += ["", f"Converged rungs of the solved ladders: {len(caps)}, iterations median "
                   f"{statistics.median(caps):g}, max {caps[-1]}; above 60: {sum(c > 60 for c in caps)}, above 80: "
                   f"{sum(c > 80 for c in caps)}."]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + projection(first, rev, stage)) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.gaits_failures_rules", description=__doc__.split("\n\n")[0])
     p.add_argument("--table", type=Path, default=TABLE, help="gait table CSV (default: the committed KW table)")
     p.add_argument("--out", type=Path, default=OUT, help="markdown report to write")
+    p.add_argument("--first-pass", default=FIRST_PASS_REV, help=f"commit of the first-pass table (default {FIRST_PASS_REV})")
     args = p.parse_args(argv)
     if not args.table.is_file():
         print(f"error: {args.table} does not exist", file=sys.stderr)
@@ -235,7 +293,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         source = args.table.resolve().relative_to(ROOT)
     except ValueError:
         source = args.table
-    text = report(rows, str(source))
+    text = report(rows, str(source), first_pass_rows(args.first_pass), args.first_pass)
     with atomic_path(args.out) as tmp:
         Path(tmp).write_text(text, encoding="utf-8")
     print(text)

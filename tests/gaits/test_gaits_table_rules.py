@@ -1,0 +1,34 @@
+"""Issue 16 item 3: ``bench.gaits_failures_rules`` parses the ladders a table row's
+evidence records and replays the early-stop rules on them (synthetic rows: no solve)."""
+
+from __future__ import annotations
+
+from bench.gaits_failures_rules import as_committed, halvings, ladders, no_identical_repeat, repeats, rung_cap
+
+SOLVED = ("strike-release ladder from (4 km/h, 0.8 m, 2.15 deg) in 2 rungs: (3.75 km/h, 0.8 m, 2.15 deg) IPOPT "
+          "Solve_Succeeded, 59 iterations, 12.9 s; (3.5 km/h, 0.8 m, 2.15 deg) IPOPT Maximum_Iterations_Exceeded, "
+          "120 iterations, 26.4 s; (3.625 km/h, 0.8 m, 2.15 deg) IPOPT Solve_Succeeded, 90 iterations, 9.6 s; "
+          "(3.5 km/h, 0.8 m, 2.15 deg) IPOPT Solve_Succeeded, 45 iterations, 12.6 s; transcription error 4.5e-07 on "
+          "54 intervals, not refined, judged on 54 intervals: solved, cost 0.09738, IPOPT Solve_Succeeded")
+FAILED = ("strike-release ladder from (3.5 km/h, 0.7 m, 2.15 deg) in 2 rungs: (3.5 km/h, 0.75 m, 2.15 deg) IPOPT "
+          "Solve_Succeeded, 43 iterations, 17.7 s; (3.5 km/h, 0.8 m, 2.15 deg) IPOPT Solved_To_Acceptable_Level, 62 "
+          "iterations, 23.6 s; transcription error 5.1 on 54 intervals, not refined, judged on 54 intervals: failed "
+          "(transcription re-simulates with error 5.13e+00 > 1e-04), cost 0.1035, IPOPT Solved_To_Acceptable_Level | "
+          "then bent-contact, converted from it at (3.5 km/h, 0.8 m, 2.15 deg): bent-contact ladder from (3.5 km/h, "
+          "0.8 m, 2.15 deg) in 1 rungs: (3.5 km/h, 0.8 m, 2.15 deg) IPOPT Maximum_Iterations_Exceeded, 120 "
+          "iterations, 22.5 s; (3.5 km/h, 0.8 m, 2.15 deg) IPOPT Maximum_Iterations_Exceeded, 120 iterations, 17.7 s: "
+          "stopped after 2 solves")
+ROW = {"speed_kmh": "3.5", "step_length_m": "0.8", "slope_deg": "2.15", "status": "solved",
+       "evidence": f"{SOLVED} || ladder retry stage from (4, 0.8, 2.15) || earlier attempt: {FAILED}"}
+
+
+def test_ladders_and_rules_replay_the_recorded_solves():
+    first, second, third = ladders([ROW])
+    assert (first.end, second.end, third.end) == ("solved", "judged-failed", "stopped")
+    assert first.latest and not second.latest and third.continuation and not second.continuation
+    assert len(first.solves) == 4 and len(third.solves) == 2 and len(repeats(third)) == 1
+    assert as_committed(third) == (22.5 + 17.7, True)
+    assert no_identical_repeat(third)[0] == 22.5 and no_identical_repeat(first) == as_committed(first)
+    assert halvings(0)(first) == (12.9 + 26.4, False) and halvings(1)(first) == as_committed(first)
+    seconds, kept = rung_cap(80)(first)
+    assert not kept and abs(seconds - (12.9 + 26.4 * 80 / 120 + 9.6 * 80 / 90 + 12.6)) < 1e-9
