@@ -5,12 +5,17 @@ the ankle-height band), read with git show. Measurement only (issue 12 item 5, s
 session 12: is the OpenSim walk's stance-peak change 15.8/17.6 -> 23.0/21.4 % the lengths'?).
 
 usage: python results/smooth_feet/97023ed/lengths_ab.py now|a23bf18 CASE [CASE ...]
+       python results/smooth_feet/97023ed/lengths_ab.py --foot CASE [CASE ...]
+         (no solve: the foot keys of both rules on the noisy track and on its clean reference)
 """
 import subprocess
 import sys
 import time
 import types
+from dataclasses import replace
 from pathlib import Path
+
+import numpy as np
 
 from problems.mocap import kinematic_fit, lengths
 from problems.smooth import case_solve
@@ -47,5 +52,16 @@ def main(rule: str, cases: list[str]) -> None:
               + f"; {time.time() - t0:.0f} s wall, {time.process_time() - c0:.0f} s CPU", flush=True)
 
 
+def foot(cases: list[str]) -> None:
+    for case in cases:
+        m = case_solve.build_case(case).motion
+        clean = replace(m, positions=np.asarray(m.reference_positions), confidence=None)
+        for rule in ("now", "a23bf18"):
+            for label, motion in (("noisy", m), ("clean", clean)):
+                keys = rule_of(rule)(motion)
+                print(f"{rule} {case} {label}: " + " ".join(f"{k} {1000 * keys[k]:.1f}" if k in keys else f"{k} 0 (absent)"
+                                                            for k in FOOT) + " mm", flush=True)
+
+
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2:])
+    foot(sys.argv[2:]) if sys.argv[1] == "--foot" else main(sys.argv[1], sys.argv[2:])
