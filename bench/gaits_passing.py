@@ -40,14 +40,15 @@ import numpy as np
 from bench.gaits_scuff import PASS_M, clearance, passing, perturbations
 from ocp.hybrid import build_step_nlp
 from ocp.nlp_derivatives import exact_derivatives
+from ocp.resample import resample_guess
 from ocp.solve import SolverOptions
 from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, stride_jacobian
 from problems.common.atomic import atomic_path
-from problems.gaits.judge import judge
+from problems.gaits.judge import TRANSCRIPTION_TOL, judge
 from problems.gaits.stability import KNEED_JOINTS, KNEED_TO_JOINTS, Mode, pre_impact_vector, stride_modes
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, stored_duals, stored_iterate, table_config
-from problems.gaits.strategy import WARM_OPTIONS, CappedSolver, nlp_parameters
+from problems.gaits.strategy import REFINE_FACTOR, WARM_OPTIONS, CappedSolver, nlp_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLE = ROOT / "results" / "gaits" / "kneed" / "table.csv"
@@ -56,6 +57,11 @@ AHEAD_M = 0.03
 """Default least distance (m) of the swing foot ahead of the stance foot at the swing-knee strike."""
 STRIKE_KIND = "swing-knee strike after the legs pass"
 FD_STEPS = (1e-6, 1e-4)
+PASSING_CLEARANCE_M = 0.001
+"""Default least swing-foot clearance (m) within ``--ahead`` of the stance foot."""
+REFINE_UP_TO = 1e-2
+"""A converged solve whose transcription re-simulates with an error in (1e-4, this] is
+refined once (the table's search refines the same way)."""
 
 
 def _row_index(table, point) -> int:
@@ -113,6 +119,8 @@ def measure(request, model, problem, solution, seconds: float) -> dict:
     if gait.resim is None:
         return row
     p = np.asarray(solution.values["P"]).ravel()
+    row.update(x0=[float(v) for v in gait.x0], controls={k: float(v) for k, v in gait.controls.items()},
+               period_s=float(gait.period))
     row.update(clearance_nodes_m=clearance(model, gait.states),
                clearance_exact_m=clearance(model, np.asarray(gait.resim.trajectory.states)),
                **passing(model, gait.resim.trajectory), **perturbations(model, gait.x0, p, gait.period))
@@ -122,12 +130,37 @@ def measure(request, model, problem, solution, seconds: float) -> dict:
     return row
 
 
-def run(points, ahead: float, cap: float, save) -> list[dict]:
+def _solver(built: dict, key, problem, options):
+    """(problem, solver, kinds, build s or None) of ``key``, built once."""
+    if key in built:
+        return (*built[key], None)
+    t0 = time.perf_counter()
+    kinds: list[str] = []
+    nlp = build_step_nlp(problem, kinds)
+    built[key] = problem, CappedSolver(nlp, exact_derivatives(nlp), options), kinds
+    return (*built[key], round(time.perf_counter() - t0, 2))
+
+
+def _refined(request, model, problem, solution, built: dict, variant: str, cap: float, options) -> dict:
+    """The converged ``solution`` re-solved once on ceil(1.5 n) intervals from its
+    interpolation (``problems.gaits.strategy.refine``'s step), measured."""
+    finer = dataclasses.replace(request, nodes=int(math.ceil(REFINE_FACTOR * problem.intervals)))
+    fine = dataclasses.replace(step_problem(finer, model, finer.nodes), slope_parameter=True,
+                               swing_strike_ahead=problem.swing_strike_ahead, passing_clearance=problem.passing_clearance)
+    fine, solver, _, build_s = _solver(built, (request.knee_sequence, finer.nodes, variant), fine, options)
+    guess = solver.nlp.layout.pack(resample_guess(problem, solution.values, fine))
+    t0 = time.perf_counter()
+    refined = solver.solve(guess, nlp_parameters(finer), cap)
+    return dict(intervals=finer.nodes, build_s=build_s, **measure(finer, model, fine, refined, time.perf_counter() - t0))
+
+
+def run(points, ahead: float, passing: float, cap: float, save) -> list[dict]:
     table = read_table(TABLE)
     options = SolverOptions(max_iter=500, extra=dict(WARM_OPTIONS))
     built: dict = {}
     rows: list[dict] = []
-    variants = (("table", {}), (f"strike ahead {ahead:g} m", {"swing_strike_ahead": ahead}))
+    option = {"swing_strike_ahead": ahead, "passing_clearance": passing}
+    variants = (("table", {}), (f"strike ahead {ahead:g} m" + (f", clearance {passing:g} m" if passing else ""), option))
     for point in points:
         k = _row_index(table, point)
         config = table_config(table, "kneed", k)
@@ -140,19 +173,15 @@ def run(points, ahead: float, cap: float, save) -> list[dict]:
         for variant, changes in variants:
             key = (request.knee_sequence, request.nodes, variant)
             row = dict(point=list(point), sequence=request.knee_sequence, intervals=request.nodes, variant=variant)
-            if key not in built:
-                t0 = time.perf_counter()
-                problem = dataclasses.replace(step_problem(request, model, request.intervals), slope_parameter=True,
-                                              **changes)
-                kinds: list[str] = []
-                nlp = build_step_nlp(problem, kinds)
-                built[key] = problem, CappedSolver(nlp, exact_derivatives(nlp), options), kinds
-                row["build_s"] = round(time.perf_counter() - t0, 2)
-            problem, solver, kinds = built[key]
+            problem = dataclasses.replace(step_problem(request, model, request.intervals), slope_parameter=True,
+                                          **changes)
+            problem, solver, kinds, row["build_s"] = _solver(built, key, problem, options)
             start = duals if not changes else _duals(duals, kinds, len(kinds) - kinds.count(STRIKE_KIND))
             t0 = time.perf_counter()
             solution = solver.solve(iterate, nlp_parameters(request), cap, start)
             row.update(measure(request, model, problem, solution, time.perf_counter() - t0))
+            if solution.success and TRANSCRIPTION_TOL < row["transcription_error"] <= REFINE_UP_TO:
+                row["refined"] = _refined(request, model, problem, solution, built, variant, cap, options)
             row["wall_s"] = round(time.perf_counter() - t0, 2)
             rows.append(row)
             print(json.dumps(row, default=float), file=sys.stderr, flush=True)
@@ -184,7 +213,9 @@ def markdown(rows: list[dict], commands: list[dict]) -> str:
              "| swing strike / pass (s) | swing knee at pass (deg) | perturbed changed / scuffs | Floquet sens / fd 1e-6 / fd 1e-4 "
              "| fd 1e-6 distance | dominant mode before heel strike: stance knee / hip / torso (%) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
+    shown = [r for row in rows for r in ([row] + ([{**row, **row["refined"], "variant": row["variant"] + " (refined)"}]
+                                                 if "refined" in row else []))]
+    for r in shown:
         v, m, d = r["point"]
         lines.append(
             f"| {v:g}, {m:g}, {d:g} | {r['variant']} | {r['status']}, {r['iterations']}, {r['solve_s']:g} | "
@@ -198,6 +229,10 @@ def markdown(rows: list[dict], commands: list[dict]) -> str:
               "| variant | points | converged | solved | median cost ratio to table (both solved) | "
               "gaits with a changed perturbed step | with a scuff | max Floquet < 1 (sensitivity) | "
               "fd 1e-6 within 1e-3 of sensitivity |", "|---|---|---|---|---|---|---|---|---|"]
+    lines.insert(-2, "A converged solve whose transcription error is in (1e-4, 1e-2] is refined once to 1.5x the "
+                 "intervals (its '(refined)' line); the totals count the final solve.")
+    lines.insert(-2, "")
+    rows = [{**r, **r["refined"]} if "refined" in r else r for r in rows]
     table = {tuple(r["point"]): r for r in rows if r["variant"] == "table"}
     for variant in dict.fromkeys(r["variant"] for r in rows):
         part = [r for r in rows if r["variant"] == variant]
@@ -212,9 +247,13 @@ def markdown(rows: list[dict], commands: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _points(slopes: list[float] | None) -> list[tuple[float, float, float]]:
-    sample = json.loads(SAMPLE.read_text())["rows"]
-    return [tuple(r["point"]) for r in sample if slopes is None or r["point"][2] in slopes]
+def _points(slopes: list[float] | None, per_slope: int | None = None) -> list[tuple[float, float, float]]:
+    sample = [tuple(r["point"]) for r in json.loads(SAMPLE.read_text())["rows"]]
+    points = []
+    for slope in dict.fromkeys(p[2] for p in sample):
+        part = [p for p in sample if p[2] == slope and (slopes is None or slope in slopes)]
+        points += part[::max(1, len(part) // per_slope)][:per_slope] if per_slope else part
+    return points
 
 
 def main(argv=None) -> int:
@@ -222,13 +261,16 @@ def main(argv=None) -> int:
     p.add_argument("--slope", type=float, action="append", help="only the sample's points at this slope (deg; repeatable)")
     p.add_argument("--limit", type=int, help="at most this many points")
     p.add_argument("--ahead", type=float, default=AHEAD_M, help=f"swing_strike_ahead (m, default {AHEAD_M:g})")
+    p.add_argument("--clearance", type=float, default=PASSING_CLEARANCE_M,
+                   help=f"passing_clearance (m, default {PASSING_CLEARANCE_M:g}; 0: none)")
+    p.add_argument("--per-slope", type=int, help="at most this many of the sample's points per slope, spread")
     p.add_argument("--cap", type=float, default=60.0, help="wall-time cap of each IPOPT solve, s (default 60)")
     p.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "gaits_passing.json")
     args = p.parse_args(argv)
-    if not (args.cap > 0 and args.ahead >= 0) or (args.limit is not None and args.limit < 1):
-        print("error: --cap must be > 0, --ahead >= 0 and --limit >= 1", file=sys.stderr)
+    if not (args.cap > 0 and args.ahead >= 0 and args.clearance >= 0) or min(args.limit or 1, args.per_slope or 1) < 1:
+        print("error: --cap must be > 0, --ahead and --clearance >= 0, --limit and --per-slope >= 1", file=sys.stderr)
         return 2
-    points = _points(args.slope)[:args.limit]
+    points = _points(args.slope, args.per_slope)[:args.limit]
     if not points:
         print("error: no sampled point at those slopes", file=sys.stderr)
         return 2
@@ -245,7 +287,7 @@ def main(argv=None) -> int:
         with atomic_path(args.out.with_suffix(".md")) as tmp:
             Path(tmp).write_text(markdown(merged, commands))
 
-    run(points, args.ahead, args.cap, save)
+    run(points, args.ahead, args.clearance, args.cap, save)
     return 0
 
 

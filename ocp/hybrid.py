@@ -23,6 +23,8 @@ the transcription respects the event-driven physics of thesis §4.1.2 exactly:
   * locked -> free is a release: tau_v reaches zero, the state is continuous;
   * a limit ``Phase.touched`` at a phase's start is struck there as by a lock, then free:
     a graze mid-phase made an event the transcription has, as the exact flow has it;
+  * with ``swing_strike_ahead`` (an option) the swing knee's strike is a phase boundary
+    after the legs pass (swing foot ahead), so no straight-legged passing grazes the ground;
   * the heel strike at the end applies the impact map (toe-off, heel strike, relabelling),
     then stops the velocity into the limits locked in the first phase; limits free in the
     first phase that start on their boundary must leave it (velocity >= 0).
@@ -132,6 +134,10 @@ class StepProblem:
     the knee locks after the legs pass, bent as they pass, so the foot clears the ground
     there. strike-release optima lock it before: both legs straight as they pass, the foot
     ON the ground (``bench.gaits_scuff``). None: anywhere."""
+    passing_clearance: float = 0.0
+    """With ``swing_strike_ahead`` d: least swing-foot clearance (m) where the swing foot is
+    within d of the stance foot along the slope (ramped out over ``ARMED_RAMP`` m beyond):
+    the knee, free there, bends so the foot clears the ground as the legs pass."""
 
     def __post_init__(self) -> None:
         model = self.model
@@ -161,6 +167,8 @@ class StepProblem:
             raise ValueError(f"min_step_length must be >= 0, got {self.min_step_length}")
         if self.clearance not in ("everywhere", "when_armed"):
             raise ValueError(f"clearance must be 'everywhere' or 'when_armed', got {self.clearance!r}")
+        if self.passing_clearance and (self.swing_strike_ahead is None or not self.passing_clearance > 0):
+            raise ValueError(f"passing_clearance needs swing_strike_ahead and a value > 0, got {self.passing_clearance}")
         if self.swing_strike_ahead is not None and not (
                 self.swing_strike_ahead >= 0 and "swing_knee" in getattr(model, "limit_names", ())):
             raise ValueError(f"swing_strike_ahead needs a 'swing_knee' limit and a value >= 0, got {self.swing_strike_ahead}")
@@ -255,7 +263,8 @@ def build_step_nlp(problem: StepProblem, kinds: list[str] | None = None) -> NLP:
     else:
         c.at_least(shift - problem.min_step_length)
     _clearance(c, model, problem.clearance, states, problem.clearance_margin,
-               LIMIT_MARGIN_EDGE * method.points_per_interval)
+               LIMIT_MARGIN_EDGE * method.points_per_interval,
+               (problem.passing_clearance, problem.swing_strike_ahead or 0.0))
 
     cost = cost_integral / total if isinstance(cost_integral, ca.MX) else ca.MX(0)
     if problem.impulse_weight:
@@ -370,13 +379,18 @@ def _periodicity(c, model, phases, x_end, x_start, P) -> None:
             c.at_least(A_rows[j, :] @ x_start[n_q:])
 
 
-def _clearance(c, model, clearance, states, margin: float = 0.0, edge: int = 0) -> None:
+def _clearance(c, model, clearance, states, margin: float = 0.0, edge: int = 0,
+               passing: tuple[float, float] = (0.0, 0.0)) -> None:
     """Swing foot above ground at every point but the first and the last of the step (by
-    ``margin`` m where armed, ramped in over ``ARMED_RAMP`` m, but in the last ``edge`` points)."""
+    ``margin`` m where armed, ramped in over ``ARMED_RAMP`` m, but in the last ``edge`` points;
+    by ``passing`` = (c, d): c m within d m of the stance foot, ramped out over ``ARMED_RAMP``)."""
     c.kind = "swing-foot clearance"
     stacked = ca.vertcat(*states)
     interior = stacked[1:-1, :]
     values, armed = model.heel_strike.map(interior.shape[0])(interior.T)
+    if passing[0]:
+        inside = (passing[1] + ARMED_RAMP - ca.fabs(armed)) / ARMED_RAMP
+        values = values - passing[0] * ca.fmin(ca.fmax(inside, 0), 1)
     if margin:
         ramp = ca.fmin(ca.fmax(armed / ARMED_RAMP, 0), 1) * np.r_[np.ones(interior.shape[0] - edge), np.zeros(edge)][None, :]
         values = values - margin * ramp

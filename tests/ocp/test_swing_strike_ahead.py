@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocp.hybrid import build_step_nlp
+from ocp.hybrid import ARMED_RAMP, build_step_nlp
 from problems.gaits.request import GaitRequest
 from problems.gaits.step import initial_guess, step_problem
 
@@ -60,3 +60,26 @@ def test_free_sequence_has_no_strike_row_and_bad_values_are_rejected(strike_rele
     assert KIND not in kinds
     with pytest.raises(ValueError, match="swing_strike_ahead"):
         dataclasses.replace(problem, swing_strike_ahead=-0.01)
+
+
+def test_passing_clearance_lifts_the_bound_within_the_band(strike_release):
+    """Clearance rows of ``passing_clearance`` c = the plain rows minus c where the swing foot
+    is within d of the stance foot, ramped out over ARMED_RAMP beyond, 0 far from it."""
+    request, model, problem = strike_release
+    d, c = 0.03, 0.001
+    plain_kinds, kinds = [], []
+    plain = build_step_nlp(dataclasses.replace(problem, swing_strike_ahead=d), plain_kinds)
+    nlp = build_step_nlp(dataclasses.replace(problem, swing_strike_ahead=d, passing_clearance=c), kinds)
+    assert kinds == plain_kinds
+    rows = np.array([k == "swing-foot clearance" for k in kinds])
+    guess = initial_guess(request, model, problem)
+    w = nlp.layout.pack(guess)
+    values = [np.asarray(ca.Function("g", [n.w, n.parameters], [n.g])(w, [5 / 3.6, 0.6])).ravel()[rows]
+              for n in (plain, nlp)]
+    states = np.vstack([nlp.layout.unpack(w)[f"X{i}"] for i in range(len(problem.phases))])[1:-1]
+    lead = np.array([np.subtract(*_feet_x(model.params, x)[::-1]) for x in states])
+    weight = np.clip((d + ARMED_RAMP - np.abs(lead)) / ARMED_RAMP, 0.0, 1.0)
+    assert (weight == 1).any() and (weight == 0).any()            # the guess passes through the band
+    np.testing.assert_allclose(values[0] - values[1], c * weight, atol=1e-12)
+    with pytest.raises(ValueError, match="passing_clearance"):
+        dataclasses.replace(problem, passing_clearance=c)          # needs swing_strike_ahead
