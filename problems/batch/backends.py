@@ -4,9 +4,10 @@
 finishes, from one of three places:
 
 * ``workers=1``: this process, one clip after the other (debuggable, no pickling);
-* ``workers=N > 1``: N local processes started by "spawn" (CasADi and IPOPT threads do not
-  survive a fork); the workers ignore SIGINT, so Ctrl-C reaches only the coordinator,
-  which then terminates them (clips in flight are not recorded and run again on resume);
+* ``workers=N > 1``: N local processes started by "spawn"
+  (:func:`problems.batch.processes.map_in_processes`); the workers ignore SIGINT, so Ctrl-C
+  reaches only the coordinator, which then terminates them (clips in flight are not
+  recorded and run again on resume);
 * ``scheduler="tcp://host:port"``: the workers of a ``dask.distributed`` cluster. The
   clips are read by the workers at the path the coordinator matched (a shared file
   system, or the same directory tree on every machine); their outputs come back to the
@@ -20,15 +21,14 @@ A local worker process that dies (a crash in native code) stops the batch with
 
 from __future__ import annotations
 
-import concurrent.futures
+import functools
 import math
-import multiprocessing
 import signal
 import sys
 import time
-from concurrent.futures.process import BrokenProcessPool
 from typing import Iterator, Sequence
 
+from problems.batch.processes import ProcessDied, map_in_processes
 from problems.batch.tasks import REASON_CHARS, ClipOutcome, run_clip
 
 
@@ -69,34 +69,21 @@ def _inline(task: str, clips: Sequence[str], options: Sequence[str]) -> Iterator
             signal.signal(signal.SIGINT, previous)
 
 
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 class WorkerDied(RuntimeError):
     """A local worker process died (a crash in native code): one-line message naming the
     clips that were running; they are not recorded, so a rerun tries them again."""
 
 
 def _pool(task: str, clips: Sequence[str], options: Sequence[str], workers: int) -> Iterator[ClipOutcome]:
-    before = set(multiprocessing.active_children())
-    executor = concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_sigint)
-    futures = {executor.submit(run_clip, task, c, tuple(options)): c for c in clips}
+    run = functools.partial(run_clip, task, options=tuple(options))
     try:
-        for future in concurrent.futures.as_completed(futures):
-            try:
-                outcome = future.result()
-            except BrokenProcessPool:
-                unfinished = sorted(c for f, c in futures.items() if not f.done() or f.exception() is not None)
-                raise WorkerDied(f"a worker process died (a crash in native code?) with {len(unfinished)} clip(s) "
-                                 f"unfinished (first {unfinished[0]}); rerun to resume, with --workers 1 to find "
-                                 "the clip") from None
+        for _, outcome in map_in_processes(run, clips, workers):
             yield outcome
-    finally:
-        executor.shutdown(wait=False, cancel_futures=True)
-        for process in set(multiprocessing.active_children()) - before:   # ours: stop the clips in flight
-            process.terminate()
-            process.join()
+    except ProcessDied as died:
+        unfinished = sorted(died.unfinished)
+        raise WorkerDied(f"a worker process died (a crash in native code?) with {len(unfinished)} clip(s) "
+                         f"unfinished (first {unfinished[0]}); rerun to resume, with --workers 1 to find "
+                         "the clip") from None
 
 
 def scheduler_problem(address: str, timeout_s: float = 20.0) -> str | None:

@@ -1,0 +1,96 @@
+"""Local worker processes for a batch, read by the coordinator itself (no background thread).
+
+:func:`map_in_processes` runs a picklable function on each item in ``workers`` spawned
+processes ("spawn": CasADi and IPOPT threads do not survive a fork) and yields
+``(item, result)`` in the order they finish. Each worker has its own duplex pipe: the
+coordinator sends it an item, the worker sends back the result and waits for the next.
+
+Why not :class:`concurrent.futures.ProcessPoolExecutor` (which this replaced): its results
+travel over one pipe read by a manager thread. A worker terminated while it is sending a
+result (Ctrl-C while a clip's output bytes are in flight) leaves that thread blocked in the
+middle of a message for ever, and the interpreter joins it at exit, so an interrupted
+batch printed its message and never exited. Measured with a 400 MiB result interrupted
+during its send (the reproduction is ``bench/batch_interrupt_hang.py``): the executor hung
+in 2 of 3 runs, this module exited at once in every run. Here the coordinator's main thread
+does every read, so Ctrl-C interrupts it like any blocking call, and stopping a worker
+closes the coordinator's end of its pipe: nothing is left waiting.
+
+The workers ignore SIGINT, so Ctrl-C reaches only the coordinator. A worker that dies
+(a crash in native code) is seen as the end of its pipe and raised as :class:`ProcessDied`
+with the items not yet yielded.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+from multiprocessing.connection import Connection, wait
+from typing import Callable, Iterator, Sequence, TypeVar
+
+Item = TypeVar("Item")
+Result = TypeVar("Result")
+
+
+class ProcessDied(RuntimeError):
+    """A worker process ended without sending its result; ``unfinished`` are the items
+    not yet yielded (the dead worker's item among them)."""
+
+    def __init__(self, unfinished: list) -> None:
+        super().__init__(f"a worker process died with {len(unfinished)} item(s) unfinished")
+        self.unfinished = unfinished
+
+
+def _serve(conn: Connection, function: Callable) -> None:
+    """A worker's loop: receive an item, send ``function(item)`` back, until ``None``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    while (item := conn.recv()) is not None:
+        conn.send(function(item))
+
+
+def map_in_processes(function: Callable[[Item], Result], items: Sequence[Item],
+                     workers: int) -> Iterator[tuple[Item, Result]]:
+    """Yield ``(item, function(item))`` for every item, as the ``workers`` processes finish
+    them. Closing the generator (or an exception in the caller, Ctrl-C included)
+    terminates the workers; items in flight are then lost, never half-returned."""
+    context = multiprocessing.get_context("spawn")
+    waiting = list(reversed(items))                 # pop() hands out items in order
+    holding: dict[Connection, Item | None] = {}     # each worker's pipe -> the item it runs
+    processes: dict[Connection, multiprocessing.process.BaseProcess] = {}
+    try:
+        for _ in range(max(1, min(workers, len(items)))):
+            ours, theirs = context.Pipe()
+            process = context.Process(target=_serve, args=(theirs, function), daemon=True)
+            process.start()
+            theirs.close()                          # the worker's death is then EOF on ours
+            processes[ours] = process
+            holding[ours] = _hand_out(ours, waiting)
+        while any(item is not None for item in holding.values()):
+            for conn in wait([c for c, item in holding.items() if item is not None]):
+                try:
+                    result = conn.recv()
+                except (EOFError, OSError):
+                    raise ProcessDied(_unfinished(holding, waiting)) from None
+                item = holding[conn]
+                holding[conn] = _hand_out(conn, waiting)   # keep it busy while the caller stores
+                yield item, result
+        for conn in processes:
+            conn.send(None)
+    finally:
+        for conn, process in processes.items():
+            if process.is_alive():
+                process.terminate()
+            process.join()
+            conn.close()
+
+
+def _hand_out(conn: Connection, waiting: list) -> object | None:
+    """Send the next waiting item to a worker; the item it now holds (``None``: idle)."""
+    if not waiting:
+        return None
+    item = waiting.pop()
+    conn.send(item)
+    return item
+
+
+def _unfinished(holding: dict, waiting: list) -> list:
+    return [item for item in holding.values() if item is not None] + waiting[::-1]
