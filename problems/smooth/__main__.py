@@ -25,14 +25,16 @@ from problems.smooth.smoother import CONTINUATION_ITERATIONS, RESTARTS, SmoothOp
 from problems.smooth.stage import POLISHES
 
 
-CLI_POLISH = "exact"
-"""The command's last-stage polish (``SmoothOptions.polish``; the library's default is none, which
-the corpus evaluation keeps for its time budget). On the shared OpenSim walk at --rate 60
-(``python -m bench.smooth_polish --rate 60 --polish none,newton,exact --iterations 40``,
+CLI_POLISH = SmoothOptions().polish
+"""The command's last-stage polish: ``SmoothOptions.polish``, exact (the library's default too
+since session 12; before, none, which left every corpus case uncertified). On the shared OpenSim
+walk at --rate 60 (``python -m bench.smooth_polish --rate 60 --polish none,newton,exact --iterations 40``,
 results/bench/smooth_polish.md, one thread, load 9-10): none ends uncertified (128.0 s CPU),
 exact certified (decrement 0.031, tolerance 0.137; 149.5 s CPU), newton certified (0.131;
 228.8 s CPU); on 0.5 s of the corpus run-global at 30 Hz with Gauss-Newton capped at 15
-iterations (one-off) both certified, exact in 19.0 s CPU, newton in 24.2 s."""
+iterations (one-off) both certified, exact in 19.0 s CPU, newton in 24.2 s. Whole corpus clips
+at --rate 60 (results/bench/smooth_polish_corpus.log): opensim_gait2354_walk-global certified
+(82 iterations, decrement 0.289), deepmimic_jump-global not (126 with the 40 of the polish: 3.69, tolerance 1.41)."""
 
 
 def _parser() -> Parser:
@@ -54,7 +56,7 @@ def _parser() -> Parser:
                    help="continue a last stage the Gauss-Newton run did not certify: IPOPT with the exact or "
                         "projected Hessian, or newton (problems.smooth.polish: modified Newton steps of the exact "
                         "Hessian), checked by the certificate at every iterate; none: no second phase "
-                        "(smooth_motion's default; default here %(default)s)")
+                        "(default %(default)s, as smooth_motion's)")
     p.add_argument("--polish-iterations", type=int, default=SmoothOptions().polish_iterations,
                    help="IPOPT iterations of that second run (default %(default)s)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")

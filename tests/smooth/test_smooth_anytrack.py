@@ -1,7 +1,7 @@
 """Issue 12 item 2 (any track a user has), judged by its outcome: the smoothed feet stand on
 the estimated ground. Small cases: the first 24 frames (0.4 s, 60 Hz) of the OpenSim walk,
 whose force plates say when each foot is in stance (left: all 24 frames, right: 14-23),
-smoothed at 60 Hz in one stage of 30 IPOPT iterations:
+smoothed at 60 Hz in one stage of 30 IPOPT iterations without the polish:
 
 * ``no_feet``: ankle, heel, toe and mtp of both feet missing in every frame ("an input with
   no feet still gets feet on the ground"; a whole foot missing), and frames 5 and 11 missing
@@ -68,7 +68,8 @@ def outcome(case: str) -> dict:
     if case not in _CACHE:
         from problems.smooth.smoother import SmoothOptions, smooth_motion
         motion, clean = track(case)
-        result = smooth_motion(motion, SmoothOptions(rate_hz=motion.fps, max_iterations=ITERATIONS))
+        # no polish (the default's exact second phase): unconverged by design, as measured
+        result = smooth_motion(motion, SmoothOptions(rate_hz=motion.fps, max_iterations=ITERATIONS, polish=None))
         h = heights(result_soles(result, motion), (np.asarray(result.ground_normal), float(result.ground_offset)))
         up = np.asarray(clean.reference_ground[0])
         out = {"result": result}

@@ -44,6 +44,8 @@ def test_the_command_polishes_with_the_exact_hessian_by_default():
     from problems.smooth.__main__ import _parser
     assert _parser().parse_args(["in.h5"]).polish == "exact"
     assert _parser().parse_args(["in.h5", "--polish", "none"]).polish == "none"
+    from problems.smooth.smoother import SmoothOptions
+    assert SmoothOptions().polish == "exact"           # the library's default is the command's
 
 
 def test_bad_input_exit_2_nothing_written(tmp_path, capsys):
