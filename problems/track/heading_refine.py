@@ -42,6 +42,11 @@ turning walk's person ~9.5 deg a step."""
 STRIKE_RISE_M = 0.03
 """A heel strike: the heel's height comes down through this much above its lowest (m)."""
 HEELS = ("l_heel", "r_heel")
+SHIFT_STEP_M = 0.05
+"""Lattice step of the optional depth shifts (m)."""
+SHIFT_RAMP = 5
+"""Frames over which an optional depth shift is ramped in before its strike (the body
+moves gradually to the new heel placement instead of jumping)."""
 
 
 @dataclass(frozen=True)
@@ -81,11 +86,27 @@ def turned(joints: np.ndarray, pivot: np.ndarray, angles: np.ndarray) -> np.ndar
     return out
 
 
+def _window_score(likelihood, path: np.ndarray, cand: np.ndarray, start: int, names: list[str]) -> np.ndarray:
+    """(C,) summed log-likelihoods of candidate windows ``cand`` (C, W, J, 3) m of frames
+    start..start+W-1; the frame before the window is ``path``'s (flow)."""
+    score = np.zeros(cand.shape[0])
+    for i in range(cand.shape[1]):
+        f = start + i
+        previous = None if f == 0 else (np.repeat(path[f - 1][None], len(cand), axis=0) if i == 0 else cand[:, i - 1])
+        score += np.asarray(likelihood.log_likelihood(f, cand[:, i], names, previous=previous), float)
+    return score
+
+
 def refine_headings(joints: np.ndarray, likelihood, names: Sequence[str], span_deg: float = SPAN_DEG,
-                    step_deg: float = STEP_DEG, turn_sd_deg: float = TURN_SD_DEG, ahead: int = AHEAD) -> HeadingRefined:
+                    step_deg: float = STEP_DEG, turn_sd_deg: float = TURN_SD_DEG, ahead: int = AHEAD,
+                    shift_span_m: float = 0.0, camera_center: np.ndarray | None = None) -> HeadingRefined:
     """The module doc's refinement of a MAP path ``joints`` (T, J, 3) m with ``likelihood``
     (``log_likelihood(frame, joints (N, J, 3), names, previous)`` -> (N,), e.g.
-    ``ImageLikelihood``); the path is not changed where no turn beats 0."""
+    ``ImageLikelihood``); the path is not changed where no turn beats 0. Experiment (off by
+    default): ``shift_span_m`` > 0 first moves the rest of the path at each strike along the
+    horizontal ray from ``camera_center`` (3,) m to the stance heel by the best of a lattice
+    (-span..span in ``SHIFT_STEP_M``; ramped in over the ``SHIFT_RAMP`` frames before the
+    strike, none at frame 0), scored over the same window, then turns it."""
     path = np.array(joints, dtype=np.float64)
     names = list(names)
     n_frames = path.shape[0]
@@ -96,17 +117,11 @@ def refine_headings(joints: np.ndarray, likelihood, names: Sequence[str], span_d
     frames, heels, turns, gains = [], [], [], []
     for n, (start, heel) in enumerate(events):
         end = events[n + ahead][0] if n + ahead < len(events) else n_frames - 1
+        if shift_span_m > 0:
+            _shift(path, likelihood, names, start, end, heel, shift_span_m, camera_center)
         pivot = path[start, names.index(heel)] * [1.0, 1.0, 0.0]
         cand = turned(path[start:end + 1], pivot, angles)  # (C, W, J, 3)
-        score = prior.copy()
-        for i, f in enumerate(range(start, end + 1)):
-            if f == 0:
-                previous = None
-            elif i == 0:
-                previous = np.repeat(path[f - 1][None], len(angles), axis=0)
-            else:
-                previous = cand[:, i - 1]
-            score += np.asarray(likelihood.log_likelihood(f, cand[:, i], names, previous=previous), float)
+        score = prior + _window_score(likelihood, path, cand, start, names)
         best = int(np.argmax(score))
         if best != zero:
             path[start:] = turned(path[start:], pivot, angles[best:best + 1])[0]
@@ -115,6 +130,19 @@ def refine_headings(joints: np.ndarray, likelihood, names: Sequence[str], span_d
         turns.append(float(np.degrees(angles[best])))
         gains.append(float(score[best] - score[zero]))
     return HeadingRefined(path, tuple(frames), tuple(heels), tuple(turns), tuple(gains))
+
+
+def _shift(path: np.ndarray, likelihood, names: list[str], start: int, end: int, heel: str, span_m: float,
+           camera_center: np.ndarray) -> None:
+    """``refine_headings``' optional depth shift at one strike, applied to ``path`` in place."""
+    ray = (path[start, names.index(heel)] - np.asarray(camera_center, float)) * [1.0, 1.0, 0.0]
+    ray /= np.linalg.norm(ray)
+    shifts = np.arange(-span_m, span_m + 0.5 * SHIFT_STEP_M, SHIFT_STEP_M)
+    first = max(0, start - SHIFT_RAMP) if start > 0 else 0
+    ramp = np.clip((np.arange(first, len(path)) - first + 1) / (start - first + 1), 0.0, 1.0)  # 1 from the strike
+    moved = path[first:end + 1][None] + shifts[:, None, None, None] * (ramp[:end + 1 - first, None, None] * ray)
+    best = shifts[int(np.argmax(_window_score(likelihood, path, moved, first, names)))]
+    path[first:] += best * ramp[:, None, None] * ray
 
 
 def refined_video_path(prior, likelihood, path: np.ndarray) -> np.ndarray | None:

@@ -6,7 +6,9 @@ rebuilt exactly as ``evaluation.run_case`` builds them (seed 0: the same phase s
 start pose), the saved path AB_DIR/CLIP_PRIOR.npz is refined with each variant (a dict of
 ``refine_headings`` keywords; experimental extra keys: ``depth_span_m`` > 0 first shifts the
 whole path along the horizontal ray from the camera to the frame-0 pelvis by the best of
--span..+span in ``depth_step_m`` steps, scored over frames 0..``depth_frames``-1), and the
+-span..+span in ``depth_step_m`` steps, scored over frames 0..``depth_frames``-1; ``image``: a
+dict of ImageLikelihood options for the refinement's likelihood, ``heading_check.image_variant``,
+e.g. {"sole_sd_px": 2}), and the
 abs / rel errors (mm) against the truth are printed as one JSON line per clip and variant.
 """
 
@@ -17,6 +19,7 @@ import time
 import numpy as np
 
 from problems.track.pipeline import make_prior
+from problems.track.heading_check import image_variant
 from problems.track.heading_refine import refine_headings
 from problems.track.initialise import best_phase, start_pose, start_reach, walking_line
 from problems.track.inputs import with_part_models
@@ -58,10 +61,11 @@ def main(ab_dir, prior_name, variants, clips):
         for variant in variants:
             start, kw, shift = time.perf_counter(), dict(variant), None
             span, step, frames = kw.pop("depth_span_m", 0.0), kw.pop("depth_step_m", 0.05), kw.pop("depth_frames", 30)
+            lik = image_variant(obs.likelihood, **kw.pop("image")) if "image" in kw else obs.likelihood
             p = path
             if span > 0:
-                p, shift = depth_shift(p, obs.likelihood, names, span, step, frames)
-            res = refine_headings(p, obs.likelihood, names, **kw)
+                p, shift = depth_shift(p, lik, names, span, step, frames)
+            res = refine_headings(p, lik, names, camera_center=lik.camera.center, **kw)
             a, r, _ = joint_errors(res.joints, names, truth, clip.motion.names)
             print(json.dumps({"clip": name, "variant": variant, "abs_mm": float(a.mean()), "rel_mm": float(r.mean()),
                               "shift_m": shift, "turns_deg": res.turns_deg, "frames": res.frames,
