@@ -6,7 +6,11 @@ input's) and recover the ground and gravity to issue 12's targets (1 deg, 2 cm).
 
 Measured at 56a3b72 (a8e579c's noisy-foot lengths rule; a clone in the smooth slot, one thread,
 ``--runxfail``, 48 s): ground 1.59 deg / 0.51 cm, gravity 1.56 deg (directions missed: strict xfail;
-offset met; the joint error test passes). Measured at 8f90df8 (the corpus run of results/smooth/8f90df8-60hz, in git history since b19ea39: + the feet's force smoothness
+offset met; the joint error test passes). Smoothed without the polish (SmoothOptions' default is
+exact since b4c5f8f): with it (``python -m bench.smooth_polish_roundtrip none exact``,
+results/bench/smooth_polish_roundtrip.log) the case is certified (123 iterations against 114,
+decrement 0.155, tolerance 0.156) at 1.62 deg / 0.50 cm, gravity 1.58 deg, joints 0.55 of the
+input's either way, for 31 % more CPU (145.6 against 110.9 s): the same verdicts, not bought. Measured at 8f90df8 (the corpus run of results/smooth/8f90df8-60hz, in git history since b19ea39: + the feet's force smoothness
 and the certificate of the last stage; one thread, ``--runxfail``): ground 1.37 deg / 0.59 cm,
 gravity 1.25 deg (directions missed: strict xfail; offset met; the joint error test passes, its
 ratio not re-measured). At 3263d3e (the previous corpus run's code: foot terms, first-stage continuation, tilt prior
@@ -66,7 +70,7 @@ def case():
     for name in ("l_ankle", "l_heel", "l_toe", "l_mtp"):
         noisy[8:14, m.names.index(name)] = np.nan      # a foot missing for 0.2 s
     motion = Motion(m.fps, m.up, "synthetic", m.names, noisy, subject=m.subject)
-    result = smooth_motion(motion, SmoothOptions(rate_hz=30.0))
+    result = smooth_motion(motion, SmoothOptions(rate_hz=30.0, polish=None))     # as measured (docstring)
     return m, clean, noisy, R @ np.array([0.0, 0.0, 1.0]), result
 
 
