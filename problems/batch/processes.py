@@ -15,7 +15,8 @@ in 2 of 3 runs, this module exited at once in every run. Here the coordinator's 
 does every read, so Ctrl-C interrupts it like any blocking call, and stopping a worker
 closes the coordinator's end of its pipe: nothing is left waiting.
 
-The workers ignore SIGINT, so Ctrl-C reaches only the coordinator. A worker that dies
+The workers ignore SIGINT (from before their first import), so Ctrl-C stops only the
+coordinator. Items must not be ``None`` (it tells a worker to stop). A worker that dies
 (a crash in native code) is seen as the end of its pipe and raised as :class:`ProcessDied`
 with the items not yet yielded.
 """
@@ -41,8 +42,12 @@ class ProcessDied(RuntimeError):
 
 
 def _serve(conn: Connection, function: Callable) -> None:
-    """A worker's loop: receive an item, send ``function(item)`` back, until ``None``."""
+    """A worker's loop: receive an item, send ``function(item)`` back, until ``None``.
+    The worker starts with SIGINT blocked (:func:`_start`), so a Ctrl-C of the process
+    group while it still imports is held pending; ignoring SIGINT discards it, and only
+    then is it unblocked."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     while (item := conn.recv()) is not None:
         conn.send(function(item))
 
@@ -60,9 +65,9 @@ def map_in_processes(function: Callable[[Item], Result], items: Sequence[Item],
         for _ in range(max(1, min(workers, len(items)))):
             ours, theirs = context.Pipe()
             process = context.Process(target=_serve, args=(theirs, function), daemon=True)
-            process.start()
-            theirs.close()                          # the worker's death is then EOF on ours
             processes[ours] = process
+            _start(process)
+            theirs.close()                          # the worker's death is then EOF on ours
             holding[ours] = _hand_out(ours, waiting)
         while any(item is not None for item in holding.values()):
             for conn in wait([c for c, item in holding.items() if item is not None]):
@@ -77,10 +82,23 @@ def map_in_processes(function: Callable[[Item], Result], items: Sequence[Item],
             conn.send(None)
     finally:
         for conn, process in processes.items():
-            if process.is_alive():
-                process.terminate()
-            process.join()
+            if process.pid is not None:             # started
+                if process.is_alive():
+                    process.terminate()
+                process.join()
             conn.close()
+
+
+def _start(process: multiprocessing.process.BaseProcess) -> None:
+    """Start a worker with SIGINT blocked in this thread meanwhile: the worker inherits the
+    mask, so a Ctrl-C reaching the process group while it imports cannot kill it with a
+    KeyboardInterrupt traceback; here the interrupt stays pending and is raised as soon as
+    the worker has started."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        process.start()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _hand_out(conn: Connection, waiting: list) -> object | None:

@@ -31,12 +31,14 @@ def large_result(marker: str) -> bytes:
 
 
 def interrupted_run(directory: str) -> int:
-    """The coordinator of the Ctrl-C test: two workers returning large results; 130 and
-    'interrupted' on stdout when SIGINT arrives."""
+    """The coordinator of the Ctrl-C tests: two workers returning large results; it writes
+    ``pool.started`` just before starting them; 130 and 'interrupted' on stdout when SIGINT
+    arrives."""
     from problems.batch.processes import map_in_processes
 
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
+        Path(directory, "pool.started").write_text("")
         for _ in map_in_processes(large_result, [f"{directory}/w{i}.sending" for i in range(2)], 2):
             pass
     except KeyboardInterrupt:

@@ -4,6 +4,7 @@ ProcessPoolExecutor it replaced hung there: bench/batch_interrupt_hang.py)."""
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -35,17 +36,64 @@ def test_a_dead_worker_is_reported_with_the_items_not_yielded():
     assert sorted(yielded + died.value.unfinished) == items
 
 
-@pytest.mark.slow
-def test_ctrl_c_while_a_large_result_is_in_flight_exits_at_once(tmp_path):
+def _coordinator(directory: Path) -> subprocess.Popen:
+    """pool_jobs.interrupted_run in its own session (its process group can be signalled)."""
     code = (f"import sys; sys.path.insert(0, {str(HERE)!r}); import pool_jobs; "
             "raise SystemExit(pool_jobs.interrupted_run(sys.argv[1]))")
-    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], stdout=subprocess.PIPE, text=True,
+    return subprocess.Popen([sys.executable, "-c", code, str(directory)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
+def _wait_for(proc: subprocess.Popen, directory: Path, pattern: str) -> None:
     deadline = time.monotonic() + 120
-    while not list(tmp_path.glob("*.sending")):
-        assert proc.poll() is None and time.monotonic() < deadline, "no worker reached its send"
-        time.sleep(0.01)
+    while not list(directory.glob(pattern)):
+        assert proc.poll() is None and time.monotonic() < deadline, f"no {pattern} file"
+        time.sleep(0.005)
+
+
+def _worker_catching_sigint(pid: int) -> bool:
+    """Has a worker child of ``pid`` installed Python's SIGINT handler (it is importing, before
+    its worker loop ignores SIGINT)? Read from /proc (Linux)."""
+    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    for child in children:
+        try:
+            status = Path(f"/proc/{child}/status").read_text()
+            if b"spawn_main" not in Path(f"/proc/{child}/cmdline").read_bytes():
+                continue                     # multiprocessing's resource tracker
+        except OSError:
+            continue
+        caught = int(next(line.split()[1] for line in status.splitlines() if line.startswith("SigCgt:")), 16)
+        if caught & (1 << (signal.SIGINT - 1)):
+            return True
+    return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads worker signal state from /proc")
+def test_ctrl_c_of_the_process_group_while_workers_start_stops_only_the_coordinator(tmp_path):
+    """A terminal's Ctrl-C reaches every process of the group; a worker still importing
+    must not die of it with a traceback (the workers start with SIGINT blocked). The signal
+    is sent while a worker has Python's own SIGINT handler installed, i.e. while it
+    imports. Without the blocked start a worker printed a KeyboardInterrupt traceback in 2
+    of 8 probes (signal 0.2 and 0.3 s after the pool started; in the others the coordinator
+    terminated it first), so this test can miss that regression; it cannot pass falsely."""
+    proc = _coordinator(tmp_path)
+    _wait_for(proc, tmp_path, "pool.started")
+    deadline = time.monotonic() + 60
+    while not _worker_catching_sigint(proc.pid):
+        assert proc.poll() is None and time.monotonic() < deadline, "no worker reached its imports"
+        time.sleep(0.001)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=20)
+    assert proc.returncode == 130 and "interrupted" in out, (out, err)
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+
+
+@pytest.mark.slow
+def test_ctrl_c_while_a_large_result_is_in_flight_exits_at_once(tmp_path):
+    proc = _coordinator(tmp_path)
+    _wait_for(proc, tmp_path, "*.sending")
     time.sleep(1.5)      # the 300 MiB result is being sent: the executor recipe hung here at load 6
     proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=20)
-    assert proc.returncode == 130 and "interrupted" in out
+    out, err = proc.communicate(timeout=20)
+    assert proc.returncode == 130 and "interrupted" in out, (out, err)
