@@ -30,6 +30,8 @@ from typing import Sequence
 
 import numpy as np
 
+from problems.track.interfaces import Likelihood
+
 SPAN_DEG = 20.0
 """Largest turn tried at one stance change (deg, either side)."""
 STEP_DEG = 2.5
@@ -86,7 +88,7 @@ def turned(joints: np.ndarray, pivot: np.ndarray, angles: np.ndarray) -> np.ndar
     return out
 
 
-def _window_score(likelihood, path: np.ndarray, cand: np.ndarray, start: int, names: list[str]) -> np.ndarray:
+def _window_score(likelihood: Likelihood, path: np.ndarray, cand: np.ndarray, start: int, names: list[str]) -> np.ndarray:
     """(C,) summed log-likelihoods of candidate windows ``cand`` (C, W, J, 3) m of frames
     start..start+W-1; the frame before the window is ``path``'s (flow)."""
     score = np.zeros(cand.shape[0])
@@ -97,7 +99,7 @@ def _window_score(likelihood, path: np.ndarray, cand: np.ndarray, start: int, na
     return score
 
 
-def refine_headings(joints: np.ndarray, likelihood, names: Sequence[str], span_deg: float = SPAN_DEG,
+def refine_headings(joints: np.ndarray, likelihood: Likelihood, names: Sequence[str], span_deg: float = SPAN_DEG,
                     step_deg: float = STEP_DEG, turn_sd_deg: float = TURN_SD_DEG, ahead: int = AHEAD,
                     shift_span_m: float = 0.0, camera_center: np.ndarray | None = None) -> HeadingRefined:
     """The module doc's refinement of a MAP path ``joints`` (T, J, 3) m with ``likelihood``
@@ -132,7 +134,7 @@ def refine_headings(joints: np.ndarray, likelihood, names: Sequence[str], span_d
     return HeadingRefined(path, tuple(frames), tuple(heels), tuple(turns), tuple(gains))
 
 
-def _shift(path: np.ndarray, likelihood, names: list[str], start: int, end: int, heel: str, span_m: float,
+def _shift(path: np.ndarray, likelihood: Likelihood, names: list[str], start: int, end: int, heel: str, span_m: float,
            camera_center: np.ndarray) -> None:
     """``refine_headings``' optional depth shift at one strike, applied to ``path`` in place."""
     ray = (path[start, names.index(heel)] - np.asarray(camera_center, float)) * [1.0, 1.0, 0.0]
@@ -144,16 +146,3 @@ def _shift(path: np.ndarray, likelihood, names: list[str], start: int, end: int,
     best = shifts[int(np.argmax(_window_score(likelihood, path, moved, first, names)))]
     path[first:] += best * ramp[:, None, None] * ray
 
-
-def refined_video_path(prior, likelihood, path: np.ndarray) -> np.ndarray | None:
-    """:func:`refine_headings` of the MAP ``path`` (T, J, 3) m with the image likelihood in
-    ``likelihood`` (an ``ImageLikelihood`` or ``MultiCameraLikelihood``, possibly inside
-    ``GroundContact``) and the prior's joint names; None for any other likelihood (keypoints:
-    ``map_refine.refined_path``)."""
-    from problems.track.ground_contact import GroundContact
-    from problems.track.likelihood_image import ImageLikelihood, MultiCameraLikelihood
-
-    inner = likelihood.likelihood if isinstance(likelihood, GroundContact) else likelihood
-    if not isinstance(inner, (ImageLikelihood, MultiCameraLikelihood)):
-        return None
-    return refine_headings(path, inner, prior.joint_names).joints

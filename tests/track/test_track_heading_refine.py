@@ -58,3 +58,14 @@ def test_turns_added_at_the_strikes_come_back():
     assert res.turns_deg[0] == 0.0
     assert np.allclose(res.turns_deg[1:4], [-t for t in added])
     assert refine_headings(truth, _Distance(truth), JOINT_NAMES).turns_deg == (0.0,) * len(events)
+
+
+def test_a_depth_offset_comes_back_with_the_shift_option():
+    truth = _truth(40)
+    camera = np.array([0.0, -8.0, 1.5])  # a side view: the ray to the path is about +y
+    pelvis = JOINT_NAMES.index("pelvis")
+    ray = (truth[0, JOINT_NAMES.index("r_heel")] - camera) * [1.0, 1.0, 0.0]
+    path = truth + 0.15 * ray / np.linalg.norm(ray)  # 0.15 m farther along the frame-0 ray
+    assert abs(np.linalg.norm(path[0, pelvis] - truth[0, pelvis]) - 0.15) < 1e-12
+    res = refine_headings(path, _Distance(truth), JOINT_NAMES, shift_span_m=0.3, camera_center=camera)
+    assert np.linalg.norm(res.joints - truth, axis=-1).max() < 0.02, np.linalg.norm(res.joints - truth, axis=-1).max()
