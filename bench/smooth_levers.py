@@ -1,0 +1,185 @@
+"""Benchmark: where the smoother's time goes per stage, and speed levers side by side (issue 12 item 6).
+
+``python -m bench.smooth_levers --seconds 2 --rate 120 --variants default,no-60hz`` smooths
+the first ``--seconds`` of the DeepMimic run (30 Hz data; :func:`bench.smooth.clip`) to
+``--rate`` Hz with the smoother's defaults (one Hessian thread), once per variant, in this
+process, one after the other (the same machine state: the ratios, not the absolute times,
+are the result on a shared machine):
+
+* ``default``: the package's settings (stages 30, 60, 120 Hz);
+* ``no-60hz``: fewer stages, the data rate straight to the output rate (30 -> 120 Hz; the
+  smoother's ``stage_rates`` replaced here, not in the package);
+* ``continuation-30``: the first stage's continuation pass capped at 30 instead of
+  ``CONTINUATION_ITERATIONS`` = 60 IPOPT iterations (README: 91 -> 62 iterations on a 0.5 s
+  cut).
+
+For every IPOPT run of every stage (the continuation pass, the stage's solve, its restarts,
+its polish): the rate, frames, iterations and IPOPT's timers (wall s in the energy, the
+gradient with the per-window blocks it shares with the Hessian, the Hessian, the monitor
+with its certificates, and IPOPT's own: MUMPS, line search), so that each stage's time reads
+as iterations x cost per iteration. Per variant: wall and CPU s, status, energy, the
+MPJPE against the clean input (mm) and the joints' distance from the default run's (mm).
+Writes ``results/bench/smooth_levers.json`` and ``.md`` atomically after every variant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from bench.smooth import _code_version, clip, finite
+from problems.common.atomic import atomic_path
+from problems.smooth import smoother
+from problems.smooth.stage import Stage
+
+OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "smooth_levers.json"
+VARIANTS = ("default", "no-60hz", "continuation-30")
+TIMERS = ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun")
+
+
+@contextmanager
+def variant(name: str) -> Iterator[None]:
+    """The smoother as ``name`` says (module docstring), restored afterwards."""
+    saved = smoother.stage_rates, smoother.CONTINUATION_ITERATIONS
+    if name == "no-60hz":
+        smoother.stage_rates = lambda data_hz, out_hz, staged=True: (
+            [float(out_hz)] if not staged or data_hz >= out_hz else [float(data_hz), float(out_hz)])
+    elif name == "continuation-30":
+        smoother.CONTINUATION_ITERATIONS = 30
+    elif name != "default":
+        raise ValueError(f"unknown variant {name!r}: one of {VARIANTS}")
+    try:
+        yield
+    finally:
+        smoother.stage_rates, smoother.CONTINUATION_ITERATIONS = saved
+
+
+def _stats(solver, wall: float, iterations: int) -> dict:
+    """One IPOPT run: its wall s, iterations and IPOPT's timers (wall s) per callback."""
+    stats = solver.stats()
+    row = {"iterations": int(iterations), "status": str(stats.get("return_status", "")), "total_s": wall}
+    row.update({f"{k}_s": float(stats.get(f"t_wall_{k}", 0.0)) for k in TIMERS})
+    row["ipopt_own_s"] = row["total_s"] - sum(row[f"{k}_s"] for k in TIMERS)
+    return row
+
+
+@contextmanager
+def recorded_solves(rows: list[dict]) -> Iterator[None]:
+    """Append a row per :meth:`Stage.solve` (with a row per IPOPT run in it) while inside."""
+    solve, ipopt = Stage.solve, Stage._ipopt
+    runs: list[dict] = []
+
+    def timed_ipopt(self, solver, *args):
+        start = time.perf_counter()
+        out = ipopt(self, solver, *args)
+        runs.append(_stats(solver, time.perf_counter() - start, out[2]))
+        return out
+
+    def timed_solve(self, *args, **kwargs):
+        runs.clear()
+        start, cpu = time.perf_counter(), time.process_time()
+        solution = solve(self, *args, **kwargs)
+        rows.append({"rate_hz": self.rate_hz, "frames": self.T, "certify": self.certify,
+                     "wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu,
+                     "iterations": solution.iterations, "status": solution.status, "runs": list(runs)})
+        return solution
+
+    Stage.solve, Stage._ipopt = timed_solve, timed_ipopt
+    try:
+        yield
+    finally:
+        Stage.solve, Stage._ipopt = solve, ipopt
+
+
+def run(name: str, seconds: float, rate: float, reference: np.ndarray | None) -> tuple[dict, np.ndarray]:
+    """One variant's whole smoother on the clip: (its row, its joints at the output rate)."""
+    motion = clip("deepmimic_run", seconds)
+    solves: list[dict] = []
+    lines: list[str] = []
+    load = os.getloadavg()
+    start, cpu = time.perf_counter(), time.process_time()
+    with variant(name), recorded_solves(solves):
+        result = smoother.smooth_motion(motion, smoother.SmoothOptions(rate_hz=rate, threads=1),
+                                        progress=lambda line: (lines.append(line), print("   ", line, file=sys.stderr,
+                                                                                          flush=True)))
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    at_input = result.joints[::int(round(rate / motion.fps))][:motion.n_frames]
+    cols = [result.joint_names.index(n) for n in motion.names]
+    mpjpe = 1000 * float(np.nanmean(np.linalg.norm(at_input[:, cols] - motion.positions, axis=2)))
+    apart = None if reference is None else 1000 * float(np.mean(np.linalg.norm(result.joints - reference, axis=2)))
+    row = {"variant": name, "seconds": wall, "cpu_seconds": cpu, "status": result.status, "reason": result.reason,
+           "iterations": result.iterations, "energy": float(sum(result.energy.values())), "mpjpe_input_mm": mpjpe,
+           "joints_from_default_mm": apart, "stages": [s.__dict__ for s in result.stages], "solves": solves,
+           "progress": lines, "load_average_start_end": [load, os.getloadavg()]}
+    return row, result.joints
+
+
+def markdown(report: dict) -> str:
+    lines = [f"# Smoother time per stage and speed levers (`{report['command']}`)", "",
+             f"The first {report['seconds']:g} s of the DeepMimic run (30 Hz) to {report['rate_hz']:g} Hz; code "
+             f"{report['code']}, one thread, variants one after the other in one process on the shared 2-core "
+             "machine (compare the ratios). Every number from `results/bench/smooth_levers.json`.", "",
+             "| variant | wall s | CPU s | status | iterations | energy | MPJPE vs input mm | joints from default mm |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in report["variants"].values():
+        apart = "-" if r["joints_from_default_mm"] is None else f"{r['joints_from_default_mm']:.2f}"
+        lines.append(f"| {r['variant']} | {r['seconds']:.1f} | {r['cpu_seconds']:.1f} | {r['status']} | "
+                     f"{r['iterations']} | {r['energy']:.6g} | {r['mpjpe_input_mm']:.2f} | {apart} |")
+    lines += ["", "Per IPOPT run, in order (wall s; a stage's solves: the first stage's continuation pass, the "
+              "stage's solve, its restarts; its runs: Gauss-Newton, then the polish in the last stage; per "
+              "iteration = the run's time / its iterations; gradient = the per-window blocks, shared with the "
+              "Hessian; monitor = decrements and certificates; solve s = the solve with its end certificate; the first exact Hessian of a stage also builds its exact blocks, 8 s CPU or less):", "",
+              "| variant | solve | Hz | frames | solve s | run | iterations | run s | s / iteration | energy | "
+              "gradient | Hessian | monitor | IPOPT own |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in report["variants"].values():
+        for i, s in enumerate(r["solves"], 1):
+            for k, run_ in enumerate(s["runs"]):
+                n = max(run_["iterations"], 1)
+                lines.append(f"| {r['variant']} | {i} | {s['rate_hz']:g} | {s['frames']} | {s['wall_s']:.1f} | "
+                             f"{'polish' if k else 'Gauss-Newton'} | {run_['iterations']} | {run_['total_s']:.1f} | "
+                             f"{run_['total_s'] / n:.2f} | {run_['nlp_f_s'] / n:.2f} | {run_['nlp_grad_f_s'] / n:.2f} | "
+                             f"{run_['nlp_hess_l_s'] / n:.2f} | {run_['callback_fun_s'] / n:.2f} | "
+                             f"{run_['ipopt_own_s'] / n:.2f} |")
+    for r in report["variants"].values():
+        lines += ["", f"`{r['variant']}`: {r['status']} {r['reason']}", ""] + [f"    {x}" for x in r["progress"]]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.smooth_levers", description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=2.0, help="length of the run clip, s (default %(default)s)")
+    parser.add_argument("--rate", type=float, default=120.0, help="output rate, Hz (default %(default)s)")
+    parser.add_argument("--variants", default=",".join(VARIANTS[:2]),
+                        help=f"comma-separated, of {','.join(VARIANTS)}; default first (default %(default)s)")
+    parser.add_argument("--out", type=Path, default=OUT, help="output JSON (default results/bench/smooth_levers.json)")
+    args = parser.parse_args(argv)
+    names = [v for v in args.variants.split(",") if v]
+    if not (args.seconds > 0 and args.rate > 0) or not names or any(v not in VARIANTS for v in names):
+        print(f"error: --seconds and --rate must be positive, --variants of {','.join(VARIANTS)}", file=sys.stderr)
+        return 2
+    report = {"command": "python -m bench.smooth_levers " + " ".join(argv if argv is not None else sys.argv[1:]),
+              "seconds": args.seconds, "rate_hz": args.rate, "code": _code_version(), "variants": {}}
+    reference = None
+    for name in names:
+        print(f"variant {name}", file=sys.stderr, flush=True)
+        row, joints = run(name, args.seconds, args.rate, reference)
+        if name == "default":
+            reference = joints
+        report["variants"][name] = row
+        with atomic_path(args.out) as tmp:
+            tmp.write_text(json.dumps(finite(report), indent=1, default=float, allow_nan=False) + "\n")
+        with atomic_path(args.out.with_suffix(".md")) as tmp:
+            tmp.write_text(markdown(report))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
