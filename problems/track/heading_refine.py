@@ -42,7 +42,10 @@ TURN_SD_DEG = 10.0
 """Gaussian prior sd of one stance change's turn (deg): the walker steps turn ~3 deg sd, the
 turning walk's person ~9.5 deg a step."""
 STRIKE_RISE_M = 0.03
-"""A heel strike: the heel's height comes down through this much above its lowest (m)."""
+"""A heel strike: the heel's height comes down through this much above its low level (m)."""
+LOW_PERCENTILE = 10.0
+"""A heel's low level: this percentile of its heights over the path (not the minimum: a fallen
+walker's frozen body can lie below the ground, the turning walk's AW MAP heels at -0.44 m)."""
 HEELS = ("l_heel", "r_heel")
 SHIFT_STEP_M = 0.05
 """Lattice step of the optional depth shifts (m)."""
@@ -66,12 +69,12 @@ class HeadingRefined:
 def strike_events(joints: np.ndarray, names: Sequence[str], rise_m: float = STRIKE_RISE_M) -> list[tuple[int, str]]:
     """(frame, heel name) of every heel strike of a path (T, J, 3) m, in frame order, with
     (0, the lower heel) first: a strike is a frame on which the heel's height comes down
-    through ``rise_m`` above that heel's lowest."""
+    through ``rise_m`` above that heel's low level (``LOW_PERCENTILE``)."""
     names = list(names)
     events = []
     for heel in HEELS:
         z = joints[:, names.index(heel), 2]
-        low = z <= np.nanmin(z) + rise_m
+        low = z <= np.nanpercentile(z, LOW_PERCENTILE) + rise_m
         events += [(int(k), heel) for k in np.flatnonzero(low[1:] & ~low[:-1]) + 1]
     first = min(HEELS, key=lambda h: joints[0, names.index(h), 2])
     return [(0, first)] + sorted(e for e in events if e[0] > 0)
