@@ -45,7 +45,7 @@ def main(out: str, prior: str, clips: list[str]) -> int:
             captured.update(ahead2=dict(zip(("abs_mm", "rel_mm"), errors(two.joints, prior_.joint_names))),
                             ahead2_turns=two.turns_deg)
             captured.update(path=path.copy(), turns=res.turns_deg, frames=res.frames, heels=res.heels,
-                            gains=res.gains, seconds=time.perf_counter() - start)
+                            gains=res.gains, refine_only_s=time.perf_counter() - start)
             return res.joints
 
         clip = make_clip(name)
@@ -62,7 +62,7 @@ def main(out: str, prior: str, clips: list[str]) -> int:
         target.write_text(json.dumps(case))
         print(f"{name} {prior}: filter {case['filter_abs_mm']:.0f} / {case['filter_rel_mm']:.0f} -> refined "
               f"{case['abs_mm']:.0f} / {case['rel_mm']:.0f} mm (abs / rel), turns {case['turns']}, "
-              f"refine {case['seconds']:.0f} s, status {case['status']}; ahead 2: {case['ahead2']}, turns "
+              f"refine {case['refine_only_s']:.0f} s, status {case['status']}; ahead 2: {case['ahead2']}, turns "
               f"{case['ahead2_turns']}", flush=True)
     return 0
 
