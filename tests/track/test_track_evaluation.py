@@ -160,3 +160,29 @@ def test_refine_again_bad_input_writes_nothing(tmp_path, capsys) -> None:
     with pytest.raises(SystemExit) as e:
         main([str(tmp_path / "src"), "--out", str(tmp_path / "src")])
     assert e.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_swing_knee_lever_sets_only_the_walkers_limit(capsys) -> None:
+    """``evaluation._limit_swing_knee``: the walker's swing-knee row gets the upper limit (rad),
+    its other entries kept; a prior without the row (kinematic) and None leave it alone; the
+    CLI refuses limits outside (0, 180] deg with exit 2."""
+    from dataclasses import dataclass, field
+
+    from problems.track.evaluation import _limit_swing_knee, main
+    from problems.track.priors.dofs3d import TABLE_3_1
+
+    @dataclass
+    class Walker:
+        rows: dict = field(default_factory=lambda: dict(TABLE_3_1))
+
+    walker, kinematic = Walker(), object()
+    _limit_swing_knee(walker, None)
+    assert walker.rows["swing_knee"] == TABLE_3_1["swing_knee"]
+    _limit_swing_knee(walker, 90.0)
+    _limit_swing_knee(kinematic, 90.0)
+    row, table = walker.rows["swing_knee"], TABLE_3_1["swing_knee"]
+    assert row.upper == pytest.approx(np.pi / 2) and (row.alpha, row.k, row.sigma, row.lower) == (
+        table.alpha, table.k, table.sigma, table.lower) and table.upper == pytest.approx(np.pi)
+    with pytest.raises(SystemExit) as e:
+        main(["--out", "unused", "--swing-knee-max", "200"])
+    assert e.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
