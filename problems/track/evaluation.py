@@ -44,14 +44,14 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
              obs: Observations | None = None, tau: int = 3, annealing: Annealing | None = ANNEALING,
              sigma_px: float = KEYPOINT_SIGMA_PX, laplace: bool = True, n_frames: int | None = None,
              fit_body: bool = True, angle_sd: float | None = None, keep_dir: Path | None = None,
-             swing_knee_max_deg: float | None = None, body_fit_seconds: float = 1.0) -> dict:
+             knee_max_deg: float | None = None, body_fit_seconds: float = 1.0) -> dict:
     """Track one rendered clip as the CLI does; errors against the truth (mm) and timings
     (``filter_*``: of the filter's own MAP path, before ``map_refine``; None if not refined);
     ``angle_sd`` (rad per 30-Hz frame): the AW walker's angle diffusion instead of
     ``tracking_calibration.TRACKING_ANGLE_SD``; ``keep_dir``: also write the filter's MAP path
     and the refined one (T, J, 3) m there (``path_file``). Levers, off by default:
-    ``swing_knee_max_deg``: the walkers' swing-knee flexion limited to this (deg) instead of
-    Table 3.1's 180 (``_limit_swing_knee``); ``body_fit_seconds``: the keypoint body fitted over
+    ``knee_max_deg``: every knee row's flexion limited to this (deg) instead of Table 3.1's 180
+    (``pipeline.make_prior(knee_max=...)``, both priors); ``body_fit_seconds``: the keypoint body fitted over
     this many seconds (10 frames a second, ``body_fit.keypoint_body``) instead of the first one."""
     from problems.track.priors.body_pose import JOINT_NAMES
 
@@ -61,9 +61,9 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
         n = max(2, int(round(obs.fps)))
         estimate = stature_from_keypoints(obs.keypoints[:n], obs.keypoint_names, obs.camera, obs.ground[:n])
         height = float(np.clip(estimate, 1.2, 2.2)) if np.isfinite(estimate) else 1.75
-    prior, extra = make_prior(prior_name, obs.fps, height, likelihood=kind)
+    knee_max = None if knee_max_deg is None else float(np.radians(knee_max_deg))
+    prior, extra = make_prior(prior_name, obs.fps, height, likelihood=kind, knee_max=knee_max)
     _set_angle_sd(prior, angle_sd)
-    _limit_swing_knee(prior, swing_knee_max_deg)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra,
@@ -72,9 +72,8 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     if obs.keypoints is not None and fit_body:
         dims, height = keypoint_body(prior, obs, guess, seconds=body_fit_seconds,
                                      n_frames=int(round(10 * body_fit_seconds)))
-        prior, extra = make_prior(prior_name, obs.fps, height, dims=dims, likelihood=kind)
+        prior, extra = make_prior(prior_name, obs.fps, height, dims=dims, likelihood=kind, knee_max=knee_max)
         _set_angle_sd(prior, angle_sd)
-        _limit_swing_knee(prior, swing_knee_max_deg)
         guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra,
                            reach_m=start_reach(kind))
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
@@ -136,14 +135,6 @@ def _set_angle_sd(prior, angle_sd: float | None) -> None:
     """The walker's angle diffusion set to ``angle_sd`` rad per 30-Hz frame (None: unchanged)."""
     if angle_sd is not None and getattr(prior, "angle_sd", 0.0) > 0:
         prior.angle_sd = angle_sd * 30.0 / prior.fps
-
-
-def _limit_swing_knee(prior, upper_deg: float | None) -> None:
-    """A walker prior's swing-knee row (``dofs3d`` Table 3.1: flexion 0..pi) with its upper limit
-    ``upper_deg`` degrees (None, or a prior without that row: unchanged)."""
-    rows = getattr(prior, "rows", None)
-    if upper_deg is not None and rows is not None and "swing_knee" in rows:
-        prior.rows = {**rows, "swing_knee": replace(rows["swing_knee"], upper=float(np.radians(upper_deg)))}
 
 
 def occlusion_summary(walker: dict, kinematic: dict, occlusion: tuple[int, int], fps: float) -> dict:
@@ -290,8 +281,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "tracking_calibration.TRACKING_ANGLE_SD)")
     p.add_argument("--keypoint-sigma", type=float, default=KEYPOINT_SIGMA_PX,
                    help=f"keypoint likelihood scale (px, default {KEYPOINT_SIGMA_PX:g})")
-    p.add_argument("--swing-knee-max", type=float, default=None,
-                   help="walkers' swing-knee flexion limit (deg; default Table 3.1's 180)")
+    p.add_argument("--knee-max", type=float, default=None,
+                   help="knee flexion limit of both priors' knee rows (deg; default Table 3.1's 180)")
     p.add_argument("--body-fit-seconds", type=float, default=1.0,
                    help="keypoint body fitted over this many first seconds (10 frames a second; default 1)")
     p.add_argument("--keep-paths", action="store_true",
@@ -303,8 +294,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error("--moves and --video-moves must be >= 0, --keypoint-sigma > 0")
     if args.angle_sd is not None and not args.angle_sd > 0:
         p.error("--angle-sd must be > 0")
-    if not (args.swing_knee_max is None or 0 < args.swing_knee_max <= 180) or not 0.1 <= args.body_fit_seconds <= 10:
-        p.error("--swing-knee-max must be in (0, 180] deg and --body-fit-seconds in [0.1, 10]")
+    if not (args.knee_max is None or 0 < args.knee_max <= 180) or not 0.1 <= args.body_fit_seconds <= 10:
+        p.error("--knee-max must be in (0, 180] deg and --body-fit-seconds in [0.1, 10]")
     if args.video_only and (args.no_video or args.occlusion_only):
         p.error("--video-only excludes --no-video and --occlusion-only")
     if args.report_only and (args.video_only or args.occlusion_only):
@@ -315,7 +306,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     annealing = lambda m: None if m == 0 else replace(ANNEALING, moves=m)  # noqa: E731
     kp = dict(seed=args.seed, tau=args.tau, annealing=annealing(args.moves), sigma_px=args.keypoint_sigma,
               angle_sd=args.angle_sd, keep_dir=out / "paths" if args.keep_paths else None,
-              swing_knee_max_deg=args.swing_knee_max, body_fit_seconds=args.body_fit_seconds)
+              knee_max_deg=args.knee_max, body_fit_seconds=args.body_fit_seconds)
     cases = []
     if args.occlusion_only:
         return _occlusion_only(out, args, kp)

@@ -187,25 +187,35 @@ results/track/fdf42d7): walk 56 / 61 -> 42 / 47, OpenSim 75 / 126 -> 31 / 51, tu
 results/track/aa9b721): 34 / 42, 36 / 40, 37 / 51. Video: not refined (no per-keypoint residuals)."""
 
 
-def make_prior(name: str, fps: float, height_m: float | None = None,
-               dims: Any = None, likelihood: str = "keypoints") -> tuple[MotionPrior, dict[str, Any]]:
+def make_prior(name: str, fps: float, height_m: float | None = None, dims: Any = None,
+               likelihood: str = "keypoints", knee_max: float | None = None) -> tuple[MotionPrior, dict[str, Any]]:
     """The motion prior called ``name`` (one of ``PRIORS``) at ``fps`` Hz for a person of
     stature ``height_m`` (Froude-scaled walkers; default: leg length 1 m), with the heading
     row ``TRACKING_HEADING_ROW``, and the extra keywords its ``initial`` needs (the
     kinematic prior starts from an AW initial set of the same body); ``dims``
     (``body_pose.BodyDimensions``): the 3D body's segment lengths (default: de Leva
     fractions of the stature; ``body_fit.keypoint_body`` fits them to keypoints);
-    ``likelihood`` ("keypoints" or "video"): the walkers' ``TRACKING_TORSO_COUPLING``, ``TRACKING_LEG_FIX``."""
+    ``likelihood`` ("keypoints" or "video"): the walkers' ``TRACKING_TORSO_COUPLING``, ``TRACKING_LEG_FIX``;
+    ``knee_max`` (rad; None: Table 3.1's pi): the knee flexion limit of every knee row (the
+    walkers' stance and swing knee, the kinematic prior's knee), a lever measured in
+    results/track/knee_limit (not used by default)."""
     from problems.track.priors.dofs3d import DofParams
 
     if likelihood not in TRACKING_TORSO_COUPLING:
         raise ValueError(f"unknown likelihood {likelihood!r}; choose from {', '.join(TRACKING_TORSO_COUPLING)}")
 
+    from problems.track.priors.dofs3d import SWING_KNEE
+    from problems.track.priors.kinematic import KNEE
+
     rows = {"torso_up": DofParams(*TRACKING_HEADING_ROW), **{k: DofParams(*v) for k, v in TRACKING_ROWS.items()}}
+    upper = np.pi if knee_max is None else float(knee_max)
+    if knee_max is not None:
+        rows = {**rows, "swing_knee": dataclasses.replace(SWING_KNEE, upper=upper),
+                "stance_knee": DofParams(0.75, 20.0, 0.0, 50.0, 0.0, upper)}
     if name == "anthropomorphic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
         offset, knee = TRACKING_LEG_FIX[likelihood]
-        knee_row = DofParams(0.75, 20.0, knee, 50.0, 0.0, np.pi)  # Table 3.1's stance knee, rest ``knee``
+        knee_row = DofParams(0.75, 20.0, knee, 50.0, 0.0, upper)  # Table 3.1's stance knee, rest ``knee``
         prior = AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows={**rows, "stance_knee": knee_row}, dims=dims)
         prior.origin_sd = TRACKING_ORIGIN_SD
         prior.torso_coupling = TRACKING_TORSO_COUPLING[likelihood]
@@ -221,7 +231,8 @@ def make_prior(name: str, fps: float, height_m: float | None = None,
     if name == "kinematic":
         from problems.track.priors.anthropomorphic import AnthropomorphicPrior
         from problems.track.priors.kinematic import KinematicPrior
-        return (KinematicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims),
+        knee_rows = {} if knee_max is None else {"knee": dataclasses.replace(KNEE, upper=upper)}
+        return (KinematicPrior(fps=fps, height_m=height_m, dof_rows={**rows, **knee_rows}, dims=dims),
                 {"walker_prior": AnthropomorphicPrior(fps=fps, height_m=height_m, dof_rows=rows, dims=dims)})
     raise ValueError(f"unknown prior {name!r}; choose from {', '.join(PRIORS)}")
 

@@ -162,27 +162,27 @@ def test_refine_again_bad_input_writes_nothing(tmp_path, capsys) -> None:
     assert e.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
-def test_swing_knee_lever_sets_only_the_walkers_limit(capsys) -> None:
-    """``evaluation._limit_swing_knee``: the walker's swing-knee row gets the upper limit (rad),
-    its other entries kept; a prior without the row (kinematic) and None leave it alone; the
-    CLI refuses limits outside (0, 180] deg with exit 2."""
-    from dataclasses import dataclass, field
-
-    from problems.track.evaluation import _limit_swing_knee, main
+def test_knee_limit_lever_reaches_both_priors_and_defaults_to_table_3_1(capsys) -> None:
+    """``pipeline.make_prior(knee_max=...)``: the AW's stance and swing knee rows and the
+    kinematic prior's knee limits get the limit (rad), their other entries kept; without it
+    Table 3.1's pi; the evaluation CLI refuses limits outside (0, 180] deg with exit 2."""
+    from problems.track.evaluation import main
+    from problems.track.pipeline import make_prior
     from problems.track.priors.dofs3d import TABLE_3_1
+    from problems.track.priors.state import DOF
 
-    @dataclass
-    class Walker:
-        rows: dict = field(default_factory=lambda: dict(TABLE_3_1))
-
-    walker, kinematic = Walker(), object()
-    _limit_swing_knee(walker, None)
-    assert walker.rows["swing_knee"] == TABLE_3_1["swing_knee"]
-    _limit_swing_knee(walker, 90.0)
-    _limit_swing_knee(kinematic, 90.0)
-    row, table = walker.rows["swing_knee"], TABLE_3_1["swing_knee"]
-    assert row.upper == pytest.approx(np.pi / 2) and (row.alpha, row.k, row.sigma, row.lower) == (
-        table.alpha, table.k, table.sigma, table.lower) and table.upper == pytest.approx(np.pi)
+    limit = np.radians(90.0)
+    walker, _ = make_prior("anthropomorphic", 30.0, 1.62, knee_max=limit)
+    plain, _ = make_prior("anthropomorphic", 30.0, 1.62)
+    for row in ("stance_knee", "swing_knee"):
+        assert walker.rows[row].upper == limit and plain.rows[row].upper == np.pi
+        assert walker.rows[row].sigma == plain.rows[row].sigma and walker.rows[row].k == plain.rows[row].k
+    assert plain.rows["swing_knee"] == TABLE_3_1["swing_knee"]
+    kinematic, extra = make_prior("kinematic", 30.0, 1.62, knee_max=limit)
+    knees = [DOF["l_knee"], DOF["r_knee"]]
+    assert np.all(kinematic.transition_arrays()[2]["upper"][knees] == limit)
+    assert np.all(make_prior("kinematic", 30.0, 1.62)[0].transition_arrays()[2]["upper"][knees] == np.pi)
+    assert extra["walker_prior"].rows["swing_knee"].upper == limit
     with pytest.raises(SystemExit) as e:
-        main(["--out", "unused", "--swing-knee-max", "200"])
+        main(["--out", "unused", "--knee-max", "200"])
     assert e.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1

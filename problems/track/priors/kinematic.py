@@ -45,7 +45,8 @@ class KinematicPrior:
         leg = 1.0 if height_m is None else leg_length(height_m)
         self.dims = dims if dims is not None else BodyDimensions.for_leg_length(leg)
         self.slope = float(slope)
-        rows = dict(dofs3d.TABLE_3_1, knee=KNEE, leg=LEG, pelvis_xy=PELVIS_XY, pelvis_z=PELVIS_Z, **(dof_rows or {}))
+        rows = {**dofs3d.TABLE_3_1, "knee": KNEE, "leg": LEG, "pelvis_xy": PELVIS_XY, "pelvis_z": PELVIS_Z,
+                **(dof_rows or {})}  # dof_rows may replace any of them
         names = {"torso_side": "torso_side", "torso_front": "torso_front", "torso_up": "torso_up"}
         psi_rows = [rows[names.get(d, d[2:])] for d in DOF_NAMES]
         psi_rows[DOF["l_knee"]] = psi_rows[DOF["r_knee"]] = rows["knee"]
