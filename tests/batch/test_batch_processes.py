@@ -93,7 +93,7 @@ def test_ctrl_c_of_the_process_group_while_workers_start_stops_only_the_coordina
 def test_ctrl_c_while_a_large_result_is_in_flight_exits_at_once(tmp_path):
     proc = _coordinator(tmp_path)
     _wait_for(proc, tmp_path, "*.sending")
-    time.sleep(1.5)      # the 300 MiB result is being sent: the executor recipe hung here at load 6
+    time.sleep(1.5)      # 300 MiB in flight: the executor recipe hung 3/3 here (results/bench/batch_interrupt_hang.md)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=20)
     assert proc.returncode == 130 and "interrupted" in out, (out, err)
