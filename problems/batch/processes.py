@@ -10,10 +10,11 @@ travel over one pipe read by a manager thread. A worker terminated while it is s
 result (Ctrl-C while a clip's output bytes are in flight) leaves that thread blocked in the
 middle of a message for ever, and the interpreter joins it at exit, so an interrupted
 batch printed its message and never exited. Measured by ``bench/batch_interrupt_hang.py``
-(``results/bench/batch_interrupt_hang.md``; a 400 MiB result, SIGINT 1/2/3 s after the send
-began, 3 runs each): the executor hung in 0/3, 3/3, 3/3 runs, this module in none. Here the coordinator's main thread
-does every read, so Ctrl-C interrupts it like any blocking call, and stopping a worker
-closes the coordinator's end of its pipe: nothing is left waiting.
+(``results/bench/batch_interrupt_hang.md``; a 400 MiB result, SIGINT 1/2/3 s after the
+worker's "about to send" marker, 3 runs each): the executor hung in 0/3, 3/3, 3/3 runs,
+this module in none. Here the coordinator's main thread does every read, so Ctrl-C
+interrupts it like any blocking call, and stopping a worker closes the coordinator's end of
+its pipe: nothing is left waiting.
 
 The workers ignore SIGINT (from before their first import), so Ctrl-C stops only the
 coordinator. Items must not be ``None`` (it tells a worker to stop). A worker that dies
