@@ -30,6 +30,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from problems.track.evaluation_report import TARGETS_MM
@@ -188,3 +189,49 @@ def test_walker_error_over_the_occluded_second_is_25_percent_lower_on_3_of_4_see
                                        "seed 2 misses the 25 %, seed 3 the stride (1.1 s)")
 def test_occlusion_criterion_on_every_seed() -> None:
     assert all(o["pass_25_percent"] and o["pass_recovery"] for o in _occlusions())
+
+
+def _kept(seed: int, prior: str) -> tuple[np.ndarray, np.ndarray]:
+    """The occluded walk's kept filter MAP path and refined track of ``seed`` (results/track/aa9b721)."""
+    where = SEEDS / f"seed{seed}" if seed else SEEDS
+    with np.load(where / "paths" / f"walk_occluded_keypoints_{prior}_300_s{seed}.npz") as f:
+        return f["filter_joints"], f["joints"]
+
+
+def test_kept_paths_are_the_committed_runs_and_show_the_occlusion_misses_causes() -> None:
+    """The kept paths (recomputed at 0c7985a, ``provenance.md``) score as the committed cases
+    frame by frame; in them (``diagnosis/``): under the box (frames 30-45) the AW MAP's knee
+    folds past 170 deg of flexion on seed 2 only (seeds 0, 1, 3: under 100; the truth's largest
+    is 78), the kinematic MAP's on every seed (over 150); the refined pelvis is over 70 mm too
+    near along the ray over the whole clip on seeds 2 and 3 with both priors (the 1-s keypoint
+    body), within 15 mm on seed 0."""
+    from problems.track.priors.body_pose import JOINT_NAMES as J
+    from problems.track.synthetic_clips import joint_errors, make_clip
+
+    clip = make_clip("walk", occlude=True)
+    truth = np.asarray(clip.motion.positions)
+    names = list(clip.motion.names)
+
+    def flexion(X: np.ndarray) -> np.ndarray:  # (T,) the larger knee flexion, deg
+        out = []
+        for side in "lr":
+            h, k, a = (X[:, J.index(f"{side}_{j}")] for j in ("hip", "knee", "ankle"))
+            cos = np.sum((h - k) * (a - k), -1) / np.linalg.norm(h - k, axis=-1) / np.linalg.norm(a - k, axis=-1)
+            out.append(180 - np.degrees(np.arccos(np.clip(cos, -1, 1))))
+        return np.maximum(*out)
+
+    pelvis = truth[:, names.index("pelvis")]
+    ray = (pelvis - clip.camera.center) / np.linalg.norm(pelvis - clip.camera.center, axis=1, keepdims=True)
+    assert flexion(truth[:, [names.index(n) for n in J]]).max() < 80
+    for seed in range(4):
+        for prior in ("anthropomorphic", "kinematic"):
+            where = SEEDS / f"seed{seed}" if seed else SEEDS
+            case = json.loads((where / "cases" / f"occluded_{prior}.json").read_text())
+            smc, refined = _kept(seed, prior)
+            assert joint_errors(refined, J, truth, names)[1].tolist() == case["rel_per_frame"], (seed, prior)
+            assert joint_errors(smc, J, truth, names)[1].tolist() == case["filter_rel_per_frame"], (seed, prior)
+            fold = flexion(smc)[30:46].max()
+            assert (fold > 170 if prior == "anthropomorphic" and seed == 2 else
+                    fold > 150 if prior == "kinematic" else fold < 100), (seed, prior, fold)
+            depth = 1000 * np.mean(np.einsum("tc,tc->t", refined[:, 0] - pelvis, ray))
+            assert (depth < -70 if seed in (2, 3) else abs(depth) < 15 if seed == 0 else True), (seed, prior, depth)
