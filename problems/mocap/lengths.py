@@ -109,7 +109,10 @@ deepest rest depth (module docstring, "Noise"). The ankle's distance from the he
 (a median of 3-7 cm noise on a 5 cm distance) sets no floor there: whole
 deepmimic_walk-global, 95 mm against 51 clean. On a shod foot this puts the deepest marker
 on the sole: the OpenSim walk's ankle height 71-84 mm (corpus seeds 0-4) against the clean
-clip's 96 by stature (its shoe markers)."""
+clip's 96 by stature (its shoe markers); the smoother's OpenSim stance peaks lose 15.8 / 17.6 ->
+23.0 / 21.4 % by it, which a23bf18's rule gives back at the same code
+(``results/smooth_feet/97023ed/lengths_ab.txt``); no statistic of the noisy track tried tells
+the shod foot apart (``shod_detectors.txt`` there)."""
 REST_SMOOTH_HALF_WINDOW_S = 0.1
 """Half-width (s) of the centred moving mean of the tracks the rest frames are chosen on."""
 MIN_DROP_M = 0.001
