@@ -1,4 +1,4 @@
-"""``python -m problems.smooth.grf_check [--case NAME] [--save F.npz | --load F.npz]``: where the
+"""``python -m problems.smooth.grf_check [--case NAME] [--save F.npz | --load F.npz] [--frames A-B]``: where the
 smoother's vertical ground reaction forces lose the force plates on the OpenSim walk (issue 12
 item 5: per-foot correlation >= 0.8, stance peak within 20 %).
 
@@ -25,6 +25,10 @@ iterations; ``--weight NAME=VALUE`` replaces a default weight, at 30 Hz, as in
   right total split wrongly between the feet is the contact law and the support term;
 * the scores without the clip's first 6, 12, 24 frames (:func:`start_lines`): a miss made at
   the clip's start (the body falling in its first frames) against one spread over the clip.
+
+``--frames A-B`` also lists frames A..B (:func:`frame_lines`): per foot the smoother's and the
+plate's force, their totals, and m a_com of the result against the truth's (plates - weight),
+N: where the centre of mass falls or is caught differently from the truth.
 
 ``--save`` writes those per-frame arrays so that ``--load`` reprints the analysis without a
 solve (about 45 s of CPU at 60 Hz for the 1.2-s OpenSim walk).
@@ -174,12 +178,42 @@ def start_lines(a: Mapping[str, np.ndarray], skips: Sequence[int] = START_SKIPS)
     return lines
 
 
+def frame_lines(a: Mapping[str, np.ndarray], first: int, last: int) -> list[str]:
+    """Per frame k in [first, last] (clipped to the clip): smoother / plate force per foot and in
+    total, and m a_com of the result / of the truth (plates - weight), N along the true normal."""
+    bw = float(a["mass_kg"]) * G
+    lines = ["frame: left smoother / plate, right smoother / plate, total smoother / plate, m a_com result / truth (N)"]
+    for k in range(max(first, 0), min(last, len(a["t"]) - 1) + 1):
+        plates = float(a["plate_left"][k] + a["plate_right"][k])
+        lines.append(f"  {k:3d}: L {a['left'][k]:6.0f} / {a['plate_left'][k]:6.0f}, R {a['right'][k]:6.0f} / "
+                     f"{a['plate_right'][k]:6.0f}, total {a['left'][k] + a['right'][k]:6.0f} / {plates:6.0f}, "
+                     f"m a {a['m_accel_z'][k]:6.0f} / {plates - bw:6.0f}")
+    return lines
+
+
+def _frame_range(text: str | None) -> tuple[int, int] | None:
+    """``A-B`` -> (A, B) with 0 <= A <= B; None for None; ValueError otherwise."""
+    if text is None:
+        return None
+    lo, sep, hi = text.partition("-")
+    if not (sep and lo.isdigit() and hi.isdigit() and int(lo) <= int(hi)):
+        raise ValueError(f"--frames must be A-B with 0 <= A <= B, got {text!r}")
+    return int(lo), int(hi)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line of the module docstring; 0, or exit 2 on bad arguments or a bad --load file."""
     parser = case_parser("python -m problems.smooth.grf_check", __doc__.splitlines()[0], "opensim_gait2354_walk-relative",
                          "corpus case with force plates")
-    arrays, head = case_arrays(parser, parser.parse_args(argv), ARRAYS, "a grf_check", solve_case)
-    for line in [head] + analyse(arrays) + start_lines(arrays):
+    parser.add_argument("--frames", metavar="A-B", help="also list frames A..B (forces and m a_com per frame)")
+    args = parser.parse_args(argv)
+    try:
+        frames = _frame_range(args.frames)
+    except ValueError as exc:
+        parser.error(str(exc))
+    arrays, head = case_arrays(parser, args, ARRAYS, "a grf_check", solve_case)
+    listed = frame_lines(arrays, *frames) if frames is not None else []
+    for line in [head] + analyse(arrays) + start_lines(arrays) + listed:
         print(line, flush=True)
     return 0
 

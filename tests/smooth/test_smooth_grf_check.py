@@ -57,3 +57,24 @@ def test_a_miss_in_the_first_frames_is_gone_without_them():
     assert not full.startswith("left: r 1.000")
     lines = start_lines(a, skips=(6,))
     assert lines[0].startswith("without the first 6 frames: r L 1.000 R 1.000")
+
+
+def test_frames_list_forces_and_the_com_budget(tmp_path, capsys):
+    path = tmp_path / "a.npz"
+    np.savez(path, **_arrays(scale=0.9))
+    assert main(["--load", str(path), "--frames", "10-12"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    rows = [line for line in out if line.startswith("   1")]
+    assert [r.split(":")[0].strip() for r in rows] == ["10", "11", "12"]
+    a = _arrays(scale=0.9)
+    plates = a["plate_left"][11] + a["plate_right"][11]
+    assert f"total {a['left'][11] + a['right'][11]:6.0f} / {plates:6.0f}" in rows[1]
+    assert f"m a {a['m_accel_z'][11]:6.0f} / {plates - 70 * 9.80665:6.0f}" in rows[1]
+
+
+def test_a_bad_frame_range_is_a_usage_error(tmp_path, capsys):
+    path = tmp_path / "a.npz"
+    np.savez(path, **_arrays())
+    with pytest.raises(SystemExit) as exc:
+        main(["--load", str(path), "--frames", "12-10"])
+    assert exc.value.code == 2 and "--frames must be A-B" in capsys.readouterr().err
