@@ -7,7 +7,8 @@ baseline's (and which), the input's; acceleration error of smoother / start / Bu
 sole skate / penetration / float of the smoother and of the Butterworth filter (n/a on
 pelvis-relative cases); ground angle and offset error, gravity angle, root force; GRF r and
 stance peak error per foot (with plates); iterations per stage, the distinct stage statuses
-and the row status; wall and CPU s. Then the targets table of ``summary.json``.
+and the row status; wall and CPU s. Then the counts of "What the table says" (:func:`counts`) and
+the targets table of ``summary.json``.
 """
 
 from __future__ import annotations
@@ -47,6 +48,30 @@ def case_line(run: Path, case: str, stages: list[dict]) -> str:
             f"({s['status']}) | {f(s['time_s'], 0)} | {f(s['cpu_s'], 0)} |")
 
 
+def counts(run: Path, cases: list[str]) -> str:
+    """The smoother rows' statuses, how many cases the smoother beats its start on (MPJPE,
+    acceleration), the start's MPJPE against the best baseline, the cases whose best baseline is
+    above the raw input, and the ranges of MPJPE and acceleration error."""
+    rows = {c: rows_of(run, c) for c in cases}
+    sm = {c: r["smoother"] for c, r in rows.items() if "smoother" in r}
+    best = {c: min(r[m]["mpjpe_mm"] for m in BASELINES) for c, r in rows.items()}
+    worse = [c for c in cases if best[c] > rows[c]["input"]["mpjpe_mm"]]
+    statuses = {}
+    for c in sm:
+        statuses[sm[c]["status"]] = statuses.get(sm[c]["status"], 0) + 1
+    rng = lambda key, method: (min(rows[c][method][key] for c in sm), max(rows[c][method][key] for c in sm))  # noqa: E731
+    n = len(cases)
+    return (f"Smoother rows: {len(sm)} of {n} cases, " + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))
+            + f". MPJPE below its own start on {sum(sm[c]['mpjpe_mm'] < rows[c]['start']['mpjpe_mm'] for c in sm)} of {n} "
+            f"cases, acceleration error below its start's on {sum(sm[c]['accel_mm'] < rows[c]['start']['accel_mm'] for c in sm)} "
+            f"of {n}; the start is below the best baseline on {sum(rows[c]['start']['mpjpe_mm'] < best[c] for c in cases)} of {n}. "
+            f"Best baseline's MPJPE above the raw input's on {len(worse)} of {n} cases ({', '.join(worse)}). Ranges: MPJPE "
+            "{:.1f}-{:.1f} mm (start {:.1f}-{:.1f}), acceleration error {:.2f}-{:.2f} (start {:.2f}-{:.2f}, Butterworth "
+            "{:.2f}-{:.2f}) mm/frame^2.".format(*rng("mpjpe_mm", "smoother"), *rng("mpjpe_mm", "start"),
+                                               *rng("accel_mm", "smoother"), *rng("accel_mm", "start"),
+                                               *rng("accel_mm", "butterworth")))
+
+
 def main(run: Path) -> int:
     """Print both tables (module docstring)."""
     summary = json.loads((run / "summary.json").read_text())
@@ -59,6 +84,8 @@ def main(run: Path) -> int:
         case = clip["name"]
         if (run / "clips" / f"{case}.json").exists():
             print(case_line(run, case, summary["smoother_stages"].get(case, [])))
+    print()
+    print(counts(run, [c["name"] for c in summary["clips"] if (run / "clips" / f"{c['name']}.json").exists()]))
     t = summary["targets"]
     print()
     print(f"{t['passed']} of {t['total']} targets pass")
