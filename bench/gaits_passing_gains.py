@@ -1,8 +1,10 @@
 """Which controller element makes the Kneed Walker gaits' multipliers large (issue 16 item
 5): the solved orbits of ``bench.gaits_passing`` with one gain changed at a time, the
-cycle re-found by Newton's method on the exact stride map from the orbit's first state
-(controls otherwise fixed, so speed and step length drift a little, reported), and its
-max |Floquet multiplier| by the integrator's sensitivities beside the orbit's own.
+cycle re-found from the orbit's first state by the judge's chord-Newton on the exact
+stride map (``ocp.stride.polish_fixed_point``: sensitivity Jacobian, steps that lower the
+residual only; controls otherwise fixed, so speed and step length drift a little,
+reported), and its max |Floquet multiplier| by the integrator's sensitivities beside the
+orbit's own.
 
 Probes (``PROBES``): the released stance knee given a damper (dK1 = 0.1 N m s/rad per kg,
 the optima's is ~0), the torso's damper doubled (at least 0.1), the torso's spring x1.5.
@@ -24,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, stride_jacobian
+from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, polish_fixed_point, stride_jacobian
 from problems.common.atomic import atomic_path
-from problems.gaits.limit_cycles import SHOOTING_TOL, newton_cycle
+from problems.gaits.limit_cycles import SHOOTING_TOL
 from problems.gaits.request import GaitRequest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,7 +52,8 @@ def probe(row: dict) -> dict:
         entry: dict = dict(probe=name)
         t0 = time.perf_counter()
         try:
-            x, s, residual = newton_cycle(model, x0, p, **options)
+            x, s, _, _ = polish_fixed_point(model, x0, p, held_limit_rows(model, x0), **options)
+            residual = float(np.max(np.abs(s.x_plus - x)))
             if residual > SHOOTING_TOL:
                 entry["reason"] = f"no cycle nearby (residual {residual:.2g})"
             else:

@@ -56,13 +56,18 @@ def clearance(model, states: np.ndarray) -> float:
 
 def passing(model, trajectory) -> dict:
     """When the legs pass on the exact step (s; the swing foot nearest the stance foot along
-    the slope), the knee angles then (deg, 0 = straight), and when the swing knee first
-    strikes its limit (s; NaN if it does not)."""
+    the slope), the knee angles then (deg, 0 = straight), how far the hip is ahead of the
+    stance foot's centre then (m, along the slope: 0 = mid-stance; with both legs straight
+    the swing foot clears the ground on both sides of the passing only there), and when
+    the swing knee first strikes its limit (s; NaN if it does not)."""
     states, times = np.asarray(trajectory.states), np.asarray(trajectory.times)
     _, ahead = model.heel_strike.map(states.shape[0])(states.T)
     i = int(np.argmin(np.abs(np.asarray(ahead).ravel())))
     strikes = [e.time for e in trajectory.events if getattr(e, "kind", "") == "limit:swing_knee"]
+    points = np.asarray(model.points(states[i]))
+    hip, foot = (points[0, model.point_names.index(n)] for n in ("hip", "stance_foot"))
     return dict(passing_s=float(times[i]), swing_knee_deg=float(np.degrees(states[i, 3] - states[i, 4])),
+                hip_ahead_m=float(hip - foot),
                 stance_knee_deg=float(np.degrees(states[i, 1] - states[i, 2])),
                 swing_knee_strike_s=float(strikes[0]) if strikes else float("nan"))
 
@@ -128,19 +133,25 @@ def markdown(rows: list[dict], loads: list[float]) -> str:
              f"exact steps from the first state moved by +-{EPS:g} along each direction keeping the held limits, "
              "those whose step ends differently (period change > 1 ms), and the scuffs among them (step < 5 cm).", "",
              "| km/h | m | deg | sequence | clearance at collocation points (m) | clearance, exact step (m) | "
-             "swing knee strikes (s) | legs pass (s) | knees then, swing / stance (deg) | "
+             "swing knee strikes (s) | legs pass (s) | knees then, swing / stance (deg) | hip ahead of stance foot then (mm) | "
              "perturbed steps ending differently | scuffs | max |Floquet| (sensitivity) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         v, m, d = r["point"]
         lines.append(f"| {v:g} | {m:g} | {d:g} | {r['knee_sequence']} | {r['clearance_nodes_m']:.2e} | "
                      f"{r['clearance_exact_m']:.2e} | {r.get('swing_knee_strike_s', float('nan')):.4f} | "
                      f"{r.get('passing_s', float('nan')):.4f} | {r.get('swing_knee_deg', float('nan')):.2f} / "
-                     f"{r.get('stance_knee_deg', float('nan')):.2f} | {r['changed']} of {r['strides']} | {r['scuffs']} | "
+                     f"{r.get('stance_knee_deg', float('nan')):.2f} | {1e3 * r.get('hip_ahead_m', float('nan')):.1f} | "
+                     f"{r['changed']} of {r['strides']} | {r['scuffs']} | "
                      f"{r['max_floquet']:.3g} |")
     fragile = sum(r["changed"] > 0 for r in rows)
     early = sum(r.get("swing_knee_strike_s", float("nan")) < r.get("passing_s", float("nan")) for r in rows)
     lines += ["", f"In {early} of {len(rows)} the swing knee strikes its limit (locks straight) before the legs pass."]
+    hips = [1e3 * r["hip_ahead_m"] for r in rows if "hip_ahead_m" in r]
+    if hips:
+        lines += ["", f"As the legs pass, the hip is {min(hips):.1f} to {max(hips):.1f} mm ahead of the stance foot's "
+                  f"centre ({len(hips)} rows; median |.| {np.median(np.abs(hips)):.1f} mm): the straight-legged passing "
+                  "is a tangency of the clearance at mid-stance."]
     lines += ["", f"{fragile} of {len(rows)} sampled solved gaits change their step under a {EPS:g} perturbation "
               f"of the first state; {sum(r['scuffs'] > 0 for r in rows)} of them scuff.", ""]
     return "\n".join(lines)
