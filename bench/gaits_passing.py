@@ -47,6 +47,8 @@ from problems.common.atomic import atomic_path
 from problems.gaits.judge import TRANSCRIPTION_TOL, judge
 from problems.gaits.stability import KNEED_JOINTS, KNEED_TO_JOINTS, Mode, pre_impact_vector, stride_modes
 from problems.gaits.step import step_problem
+from problems.gaits.swing_lock import resequenced
+from problems.gaits.walkers import stacked
 from problems.gaits.stored import read_table, stored_duals, stored_iterate, table_config
 from problems.gaits.strategy import REFINE_FACTOR, WARM_OPTIONS, CappedSolver, nlp_parameters
 
@@ -59,6 +61,11 @@ STRIKE_KIND = "swing-knee strike after the legs pass"
 FD_STEPS = (1e-6, 1e-4)
 PASSING_CLEARANCE_M = 0.001
 """Default least swing-foot clearance (m) within ``--ahead`` of the stance foot."""
+RECUT_EXTRA_M = 0.06
+"""How much further ahead (m) than ``--ahead`` the re-cut start puts the swing-knee strike."""
+RECUT_BEND_RAD = 0.4
+"""Swing-knee bend (rad) the re-cut start adds between the old and the new strike."""
+RECUT_RAMP = 0.2
 REFINE_UP_TO = 1e-2
 """A converged solve whose transcription re-simulates with an error in (1e-4, this] is
 refined once (the table's search refines the same way)."""
@@ -154,13 +161,41 @@ def _refined(request, model, problem, solution, built: dict, variant: str, cap: 
     return dict(intervals=finer.nodes, build_s=build_s, **measure(finer, model, fine, refined, time.perf_counter() - t0))
 
 
-def run(points, ahead: float, passing: float, cap: float, save) -> list[dict]:
+def recut(problem, values: dict, model, ahead: float) -> dict:
+    """The table optimum ``values`` re-cut as a start of the option's NLP ``problem`` (same
+    phases): the swing-knee strike (end of phase 0) moved to the first point after it where
+    the swing foot is ``ahead`` + ``RECUT_EXTRA_M`` m ahead, phase 1 shortened by as much
+    (``problems.gaits.swing_lock.resequenced``: states interpolated in normalised time,
+    knees put on their limits where held), the swing knee bent by ``RECUT_BEND_RAD``
+    between the old and the new strike (ramped over ``RECUT_RAMP`` of that time at each end).
+    Why that much: with the eccentric foot (e = 0.2 rad) a small swing-knee bend at
+    mid-stance LOWERS the swing foot (its centre swings towards straight below the knee), so
+    the foot clears the ground at the passing only with a bend > ~2 (phiS + e) ~ 0.23 rad."""
+    t, X, _ = stacked(problem, values)
+    total = t[-1]
+    durations = [float(np.asarray(values[f"T{i}"]).squeeze()) for i in range(len(problem.phases))]
+    old = durations[0] / total
+    lead = np.asarray(model.heel_strike.map(X.shape[0])(X.T)[1]).ravel()
+    after = np.flatnonzero((t / total > old) & (lead >= ahead + RECUT_EXTRA_M))
+    new = float(t[after[0]] / total) if after.size else old
+    fractions = [new, max(durations[1] / total - (new - old), 0.03)] + [d / total for d in durations[2:]]
+    fractions = list(np.asarray(fractions) / np.sum(fractions))
+    guess = resequenced(problem, values, problem, fractions)
+    s = fractions[0] * problem.method.point_times(problem.phases[0].intervals)
+    inside = (s > old) & (s < fractions[0])
+    phase = (s[inside] - old) / max(fractions[0] - old, 1e-9)        # 0 at the old strike, 1 at the new
+    guess["X0"][inside, 4] -= RECUT_BEND_RAD * np.clip(np.minimum(phase, 1 - phase) / RECUT_RAMP, 0.0, 1.0)
+    return guess
+
+
+def run(points, ahead: float, passing: float, cap: float, save, cut: bool = False) -> list[dict]:
     table = read_table(TABLE)
     options = SolverOptions(max_iter=500, extra=dict(WARM_OPTIONS))
     built: dict = {}
     rows: list[dict] = []
     option = {"swing_strike_ahead": ahead, "passing_clearance": passing}
-    variants = (("table", {}), (f"strike ahead {ahead:g} m" + (f", clearance {passing:g} m" if passing else ""), option))
+    variants = (("table", {}), (f"strike ahead {ahead:g} m" + (f", clearance {passing:g} m" if passing else "")
+                                + (" (re-cut start)" if cut else ""), option))
     for point in points:
         k = _row_index(table, point)
         config = table_config(table, "kneed", k)
@@ -177,8 +212,12 @@ def run(points, ahead: float, passing: float, cap: float, save) -> list[dict]:
                                           **changes)
             problem, solver, kinds, row["build_s"] = _solver(built, key, problem, options)
             start = duals if not changes else _duals(duals, kinds, len(kinds) - kinds.count(STRIKE_KIND))
+            guess = iterate
+            if changes and cut:
+                layout = solver.nlp.layout
+                guess, start = layout.pack(recut(problem, layout.unpack(iterate), model, ahead)), None
             t0 = time.perf_counter()
-            solution = solver.solve(iterate, nlp_parameters(request), cap, start)
+            solution = solver.solve(guess, nlp_parameters(request), cap, start)
             row.update(measure(request, model, problem, solution, time.perf_counter() - t0))
             if solution.success and TRANSCRIPTION_TOL < row["transcription_error"] <= REFINE_UP_TO:
                 row["refined"] = _refined(request, model, problem, solution, built, variant, cap, options)
@@ -263,6 +302,8 @@ def main(argv=None) -> int:
     p.add_argument("--ahead", type=float, default=AHEAD_M, help=f"swing_strike_ahead (m, default {AHEAD_M:g})")
     p.add_argument("--clearance", type=float, default=PASSING_CLEARANCE_M,
                    help=f"passing_clearance (m, default {PASSING_CLEARANCE_M:g}; 0: none)")
+    p.add_argument("--recut", action="store_true",
+                   help="start the option from the table optimum re-cut: swing-knee strike after the passing (recut)")
     p.add_argument("--per-slope", type=int, help="at most this many of the sample's points per slope, spread")
     p.add_argument("--cap", type=float, default=60.0, help="wall-time cap of each IPOPT solve, s (default 60)")
     p.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "gaits_passing.json")
@@ -287,7 +328,7 @@ def main(argv=None) -> int:
         with atomic_path(args.out.with_suffix(".md")) as tmp:
             Path(tmp).write_text(markdown(merged, commands))
 
-    run(points, args.ahead, args.clearance, args.cap, save)
+    run(points, args.ahead, args.clearance, args.cap, save, args.recut)
     return 0
 
 
