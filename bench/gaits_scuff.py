@@ -43,6 +43,8 @@ PASS_M = 0.01
 EPS = 1e-6
 """Size of a perturbation of the first state (rad, rad/s)."""
 SCUFF_STEP_M = 0.05
+BENDS_RAD = np.array([0.05, 0.1, 0.2, 0.3, 0.4])
+"""Swing-knee bends (rad) tried at the passing state (the eccentric foot: a small bend lowers it)."""
 
 
 def clearance(model, states: np.ndarray) -> float:
@@ -58,7 +60,8 @@ def passing(model, trajectory) -> dict:
     """When the legs pass on the exact step (s; the swing foot nearest the stance foot along
     the slope), the knee angles then (deg, 0 = straight), how far the hip is ahead of the
     stance foot's centre then (m, along the slope: 0 = mid-stance; with both legs straight
-    the swing foot clears the ground on both sides of the passing only there), and when
+    the swing foot clears the ground on both sides of the passing only there), the swing
+    foot's clearance (mm) there with the swing knee bent by ``BENDS_RAD`` instead, and when
     the swing knee first strikes its limit (s; NaN if it does not)."""
     states, times = np.asarray(trajectory.states), np.asarray(trajectory.times)
     _, ahead = model.heel_strike.map(states.shape[0])(states.T)
@@ -66,8 +69,11 @@ def passing(model, trajectory) -> dict:
     strikes = [e.time for e in trajectory.events if getattr(e, "kind", "") == "limit:swing_knee"]
     points = np.asarray(model.points(states[i]))
     hip, foot = (points[0, model.point_names.index(n)] for n in ("hip", "stance_foot"))
+    bent = np.repeat(states[i][None, :], len(BENDS_RAD), axis=0)
+    bent[:, 4] -= BENDS_RAD                                   # swing shank rotated back: knee bent
+    lifted = np.asarray(model.heel_strike.map(len(BENDS_RAD))(bent.T)[0]).ravel()
     return dict(passing_s=float(times[i]), swing_knee_deg=float(np.degrees(states[i, 3] - states[i, 4])),
-                hip_ahead_m=float(hip - foot),
+                hip_ahead_m=float(hip - foot), clearance_bent_mm=[float(1e3 * v) for v in lifted],
                 stance_knee_deg=float(np.degrees(states[i, 1] - states[i, 2])),
                 swing_knee_strike_s=float(strikes[0]) if strikes else float("nan"))
 
@@ -147,6 +153,12 @@ def markdown(rows: list[dict], loads: list[float]) -> str:
     fragile = sum(r["changed"] > 0 for r in rows)
     early = sum(r.get("swing_knee_strike_s", float("nan")) < r.get("passing_s", float("nan")) for r in rows)
     lines += ["", f"In {early} of {len(rows)} the swing knee strikes its limit (locks straight) before the legs pass."]
+    bent = np.array([r["clearance_bent_mm"] for r in rows if "clearance_bent_mm" in r])
+    if bent.size:
+        lines += ["", "Swing-foot clearance (mm) at the passing state with the swing knee bent instead (median [min, max] "
+                  "over the rows): " + "; ".join(f"{b:g} rad {np.median(c):.2f} [{c.min():.2f}, {c.max():.2f}]"
+                                                 for b, c in zip(BENDS_RAD, bent.T))
+                  + ". A small bend lowers the eccentric foot into the ground."]
     hips = [1e3 * r["hip_ahead_m"] for r in rows if "hip_ahead_m" in r]
     if hips:
         lines += ["", f"As the legs pass, the hip is {min(hips):.1f} to {max(hips):.1f} mm ahead of the stance foot's "
