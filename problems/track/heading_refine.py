@@ -112,6 +112,8 @@ def refine_headings(joints: np.ndarray, likelihood: Likelihood, names: Sequence[
     horizontal ray from ``camera_center`` (3,) m to the stance heel by the best of a lattice
     (-span..span in ``SHIFT_STEP_M``; ramped in over the ``SHIFT_RAMP`` frames before the
     strike, none at frame 0), scored over the same window, then turns it."""
+    if shift_span_m > 0 and camera_center is None:
+        raise ValueError("shift_span_m > 0 needs camera_center (the ray's origin)")
     path = np.array(joints, dtype=np.float64)
     names = list(names)
     n_frames = path.shape[0]
