@@ -69,3 +69,11 @@ def test_a_depth_offset_comes_back_with_the_shift_option():
     assert abs(np.linalg.norm(path[0, pelvis] - truth[0, pelvis]) - 0.15) < 1e-12
     res = refine_headings(path, _Distance(truth), JOINT_NAMES, shift_span_m=0.3, camera_center=camera)
     assert np.linalg.norm(res.joints - truth, axis=-1).max() < 0.02, np.linalg.norm(res.joints - truth, axis=-1).max()
+
+
+def test_the_shift_needs_the_camera_centre():
+    import pytest
+
+    truth = _truth(20)
+    with pytest.raises(ValueError, match="camera_center"):
+        refine_headings(truth, _Distance(truth), JOINT_NAMES, shift_span_m=0.3)
