@@ -44,11 +44,13 @@ def _targets() -> dict[str, dict]:
 
 
 def test_one_current_results_directory():
-    """results/smooth holds this corpus run only (superseded runs are in git history), beside
-    the runs of the CLI on the shared clips (``<commit>-cli``, no corpus summary). Every case
-    was smoothed at 6b87578 (session 11: smooth-feet's foot lengths a8e579c; results/README.md
-    "Smoothing")."""
-    assert sorted(p.name for p in RESULTS.iterdir() if not p.name.endswith("-cli")) == [RUN]
+    """results/smooth holds this corpus run only (superseded runs are in git history; a corpus
+    run is a directory with a summary.json or clips/), beside the runs of the CLI on the shared
+    clips (``<commit>-cli``, no corpus summary) and the one-off diagnoses' scripts and outputs.
+    Every case was smoothed at 6b87578 (session 11: smooth-feet's foot lengths a8e579c;
+    results/README.md "Smoothing")."""
+    runs = [p.name for p in RESULTS.iterdir() if (p / "summary.json").is_file() or (p / "clips").is_dir()]
+    assert sorted(runs) == [RUN]
     assert not list(RESULTS.glob("*-cli/summary.json"))
     summary = json.loads(SUMMARY.read_text())
     code = summary["smoother_code"]
