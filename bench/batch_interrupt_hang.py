@@ -110,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.child:
         return _child(args.child[0], Path(args.child[1]))
+    if args.runs < 1 or args.mib < 1 or min(args.delays) < 0:
+        parser.error("--runs and --mib must be >= 1 and --delays >= 0")
     print(f"# SIGINT while a {args.mib} MiB result is in flight; hang = no exit {HANG_S:.0f} s after the signal")
     print("pool       delay_s  runs  hung  exit_s_max")
     for delay in args.delays:

@@ -52,21 +52,22 @@ def _wait_for(proc: subprocess.Popen, directory: Path, pattern: str) -> None:
         time.sleep(0.005)
 
 
-def _worker_catching_sigint(pid: int) -> bool:
-    """Has a worker child of ``pid`` installed Python's SIGINT handler (it is importing, before
-    its worker loop ignores SIGINT)? Read from /proc (Linux)."""
-    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
-    for child in children:
+def _workers_sigint(pid: int) -> set[str]:
+    """How the worker children of ``pid`` treat SIGINT, read from /proc (Linux): "caught"
+    (Python's handler: the worker is importing) and/or "ignored" (its loop runs)."""
+    states = set()
+    for child in Path(f"/proc/{pid}/task/{pid}/children").read_text().split():
         try:
             status = Path(f"/proc/{child}/status").read_text()
             if b"spawn_main" not in Path(f"/proc/{child}/cmdline").read_bytes():
                 continue                     # multiprocessing's resource tracker
         except OSError:
             continue
-        caught = int(next(line.split()[1] for line in status.splitlines() if line.startswith("SigCgt:")), 16)
-        if caught & (1 << (signal.SIGINT - 1)):
-            return True
-    return False
+        masks = {line.split()[0]: int(line.split()[1], 16) for line in status.splitlines() if line.startswith(("SigCgt:", "SigIgn:"))}
+        bit = 1 << (signal.SIGINT - 1)
+        states |= {"caught"} if masks["SigCgt:"] & bit else set()
+        states |= {"ignored"} if masks["SigIgn:"] & bit else set()
+    return states
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads worker signal state from /proc")
@@ -76,12 +77,13 @@ def test_ctrl_c_of_the_process_group_while_workers_start_stops_only_the_coordina
     is sent while a worker has Python's own SIGINT handler installed, i.e. while it
     imports. Without the blocked start a worker printed a KeyboardInterrupt traceback in 2
     of 8 probes (signal 0.2 and 0.3 s after the pool started; in the others the coordinator
-    terminated it first), so this test can miss that regression; it cannot pass falsely."""
+    terminated it first), so this test can miss that regression; it cannot pass falsely.
+    (Should a worker pass its imports between two 1-ms polls, the signal is sent at once.)"""
     proc = _coordinator(tmp_path)
     _wait_for(proc, tmp_path, "pool.started")
     deadline = time.monotonic() + 60
-    while not _worker_catching_sigint(proc.pid):
-        assert proc.poll() is None and time.monotonic() < deadline, "no worker reached its imports"
+    while not _workers_sigint(proc.pid):
+        assert proc.poll() is None and time.monotonic() < deadline, "no worker started"
         time.sleep(0.001)
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=20)
