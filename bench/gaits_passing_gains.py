@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.gaits_uphill_energy import parse_point
 from ocp.stride import NoHeelStrike, floquet_multipliers, held_limit_rows, stride_jacobian
 from problems.common.atomic import atomic_path
 from problems.gaits.floquet_check import power_iteration
@@ -128,6 +129,7 @@ def _g(value, spec: str = ".3g") -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.gaits_passing_gains", description=__doc__.split("\n\n")[0])
     p.add_argument("--variant", action="append", help="only rows of this variant (repeatable; default all)")
+    p.add_argument("--point", action="append", type=parse_point, help="only this KMH,M,DEG (repeatable)")
     p.add_argument("--source", type=Path, default=SOURCE)
     p.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "gaits_passing_gains.json")
     args = p.parse_args(argv)
@@ -135,7 +137,8 @@ def main(argv=None) -> int:
         print(f"error: {args.source} does not exist (run python -m bench.gaits_passing first)", file=sys.stderr)
         return 2
     source = [r for r in json.loads(args.source.read_text())["rows"]
-              if r.get("verdict") == "solved" and "x0" in r and (not args.variant or r["variant"] in args.variant)]
+              if r.get("verdict") == "solved" and "x0" in r and (not args.variant or r["variant"] in args.variant)
+              and (not args.point or tuple(r["point"]) in args.point)]
     old = json.loads(args.out.read_text()) if args.out.exists() else dict(commands=[], rows=[])
     commands = old["commands"] + [dict(command=" ".join(["python -m bench.gaits_passing_gains", *(argv or sys.argv[1:])]),
                                        loadavg=os.getloadavg())]
