@@ -19,7 +19,12 @@ scuff (``bench.gaits_scuff.perturbations``), and the max |Floquet multiplier| by
 method: central differences of the exact stride map (steps 1e-6 and 1e-4, the held-limit
 subspace), with its relative distance to the sensitivity Jacobian.
 
-``python -m bench.gaits_passing [--slope DEG ...] [--ahead M] [--cap S]`` merges its rows into
+With ``--recut`` the option starts from the table optimum re-cut instead (:func:`recut`:
+strike after the passing, swing knee bent in between). A converged solve whose
+transcription misses the 1e-4 gate by at most 1e-2 is refined once (1.5x intervals).
+
+``python -m bench.gaits_passing [--slope DEG ...] [--per-slope N] [--ahead M] [--clearance M]
+[--recut] [--cap S]`` merges its rows into
 results/bench/gaits_passing.json and rewrites gaits_passing.md. Speeds km/h, lengths m,
 slopes deg, times s.
 """
