@@ -188,8 +188,14 @@ def first_pass_rows(rev: str) -> list[dict] | None:
     return list(csv.DictReader(text.splitlines()))
 
 
-def projection(first: Sequence[dict] | None, rev: str, ladder_s: Sequence[tuple[str, float]]) -> list[str]:
-    """The projected full-table wall (first pass + ladder stage under each rule) on 2 workers."""
+def _key(r: dict) -> tuple[float, float, float]:
+    return float(r["speed_kmh"]), float(r["step_length_m"]), float(r["slope_deg"])
+
+
+def projection(first: Sequence[dict] | None, rev: str, ladder_s: Sequence[tuple[str, float]],
+               now: Sequence[dict] = ()) -> list[str]:
+    """The projected full-table wall (first pass + ladder stage under each rule) on 2 workers;
+    ``now``: the current table's rows (what became of the points the first-pass rule skips)."""
     if not first:
         return ["", f"No first-pass table at {rev} (git show failed): no full-table projection."]
     solved = [float(r["seconds"]) for r in first if r["status"] == "solved"]
@@ -200,6 +206,7 @@ def projection(first: Sequence[dict] | None, rev: str, ladder_s: Sequence[tuple[
              f"sum {sum(solved):.0f} s; {len(failed)} failed, median {statistics.median(failed):.1f} s, sum "
              f"{sum(failed):.0f} s: failures {100 * sum(failed) / total:.0f} % of {total:.0f} s "
              f"(start kinds: ``problems.gaits.table_time.start_kind``).", ""]
+    current = {_key(r): r for r in now}
     kinds: dict[str, list[dict]] = {}
     for r in first:
         kinds.setdefault(start_kind(r), []).append(r)
@@ -215,7 +222,11 @@ def projection(first: Sequence[dict] | None, rev: str, ladder_s: Sequence[tuple[
     lines += ["", f"Rule 'the first pass starts no point whose only start is a solved point 2+ grid steps away "
               f"(the ladder stage takes it, in rungs)': saves {skip:.0f} s of the first pass, "
               f"{sum(r['status'] == 'solved' for r in kinds.get(NEAREST, []))} solved points lost on the committed "
-              f"first pass (a kind with 1-2 rows is no evidence either way).", "",
+              f"first pass (a kind with 1-2 rows is no evidence either way). Those points in the table now: "
+              f"{sum(current.get(_key(r), {}).get('status') == 'solved' for r in kinds.get(NEAREST, []))} of "
+              f"{len(kinds.get(NEAREST, []))} solved, "
+              f"{sum(current.get(_key(r), {}).get('point_method', '').startswith('ladder ') for r in kinds.get(NEAREST, []))}"
+              f" of them last computed by the ladder stage.", "",
               "| ladder rule | first pass + ladder s | wall on 2 workers (min) | with the first-pass rule (min) | "
               "target (min) |", "|---|---|---|---|---|"]
     for name, secs in ladder_s:
@@ -275,7 +286,7 @@ def report(rows: Sequence[dict], source: str, first: Sequence[dict] | None = Non
         lines += ["", f"Converged rungs of the solved ladders: {len(caps)}, iterations median "
                   f"{statistics.median(caps):g}, max {caps[-1]}; above 60: {sum(c > 60 for c in caps)}, above 80: "
                   f"{sum(c > 80 for c in caps)}."]
-    return "\n".join(lines + projection(first, rev, stage)) + "\n"
+    return "\n".join(lines + projection(first, rev, stage, rows)) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
