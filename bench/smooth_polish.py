@@ -4,7 +4,7 @@ smoothed with each ``SmoothOptions.polish`` in one job.
 ``python -m bench.smooth_polish [--clip PATH] [--seconds S] [--rate HZ] [--polish none,newton,exact]
 [--iterations N] [--out PATH]`` runs :func:`problems.smooth.smoother.smooth_motion` on the clip
 (default the shared OpenSim walk of ``tests/data``; ``--seconds``: its first S seconds) once
-per polish mode (``none``: no second phase; ``exact``: the default since b4c5f8f), one thread, and records per run:
+per polish mode (``none``: no second phase; ``exact``: the command's default), one thread, and records per run:
 status and reason, wall and CPU seconds (whole smoothing, this process), each stage's
 status, iterations, energy and remaining decrease (energy units), and how far the result's
 joints are from the first mode's (mm: largest and RMS over joints and frames).

@@ -25,10 +25,10 @@ from problems.smooth.smoother import CONTINUATION_ITERATIONS, RESTARTS, SmoothOp
 from problems.smooth.stage import POLISHES
 
 
-CLI_POLISH = SmoothOptions().polish
-"""The command's last-stage polish: ``SmoothOptions.polish``, exact (the library's default too
-since session 12; before, none, which left every corpus case uncertified). On the shared OpenSim
-walk at --rate 60 (``python -m bench.smooth_polish --rate 60 --polish none,newton,exact --iterations 40``,
+CLI_POLISH = "exact"
+"""The command's last-stage polish (``SmoothOptions.polish``; the library's default is none:
+b4c5f8f made it exact for session 12's corpus run, reverted as that run could not finish in the
+session). On the shared OpenSim walk at --rate 60 (``python -m bench.smooth_polish --rate 60 --polish none,newton,exact --iterations 40``,
 results/bench/smooth_polish.md, one thread, load 9-10): none ends uncertified (128.0 s CPU),
 exact certified (decrement 0.031, tolerance 0.137; 149.5 s CPU), newton certified (0.131;
 228.8 s CPU); on 0.5 s of the corpus run-global at 30 Hz with Gauss-Newton capped at 15
@@ -56,7 +56,7 @@ def _parser() -> Parser:
                    help="continue a last stage the Gauss-Newton run did not certify: IPOPT with the exact or "
                         "projected Hessian, or newton (problems.smooth.polish: modified Newton steps of the exact "
                         "Hessian), checked by the certificate at every iterate; none: no second phase "
-                        "(default %(default)s, as smooth_motion's)")
+                        "(smooth_motion's default; default here %(default)s)")
     p.add_argument("--polish-iterations", type=int, default=SmoothOptions().polish_iterations,
                    help="IPOPT iterations of that second run (default %(default)s)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")

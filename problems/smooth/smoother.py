@@ -138,7 +138,7 @@ class SmoothOptions:
         where the exact Newton decrement (the exact Hessian positive definite there)
         certifies a local minimum to this (relative) tolerance (:mod:`problems.smooth.stage`).
     polish, polish_iterations: the last stage's second phase where the Gauss-Newton run ended
-        uncertified, and its cap: IPOPT with the ``exact`` (default, as the command's) or ``projected``
+        uncertified, and its cap: IPOPT with the ``exact`` (the command's default) or ``projected``
         Hessian, or ``newton`` (:mod:`problems.smooth.polish`) (None: none; then ``RESTARTS`` restarts).
     hessian: "gauss-newton" (default: E_root and E_smooth by J^T Q J, every other term
         exact) or "exact" (:mod:`problems.smooth.stage`).
@@ -169,7 +169,7 @@ class SmoothOptions:
     staged: bool = True
     threads: int = THREADS
     continuation_zeta: float | None = CONTINUATION_ZETA
-    polish: str | None = "exact"
+    polish: str | None = None
     polish_iterations: int = POLISH_ITERATIONS
 
     def __post_init__(self) -> None:

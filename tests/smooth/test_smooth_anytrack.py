@@ -68,7 +68,7 @@ def outcome(case: str) -> dict:
     if case not in _CACHE:
         from problems.smooth.smoother import SmoothOptions, smooth_motion
         motion, clean = track(case)
-        # no polish (the default's exact second phase): unconverged by design, as measured
+        # no polish (SmoothOptions' default, given: the command's is exact): unconverged by design
         result = smooth_motion(motion, SmoothOptions(rate_hz=motion.fps, max_iterations=ITERATIONS, polish=None))
         h = heights(result_soles(result, motion), (np.asarray(result.ground_normal), float(result.ground_offset)))
         up = np.asarray(clean.reference_ground[0])

@@ -45,7 +45,7 @@ def test_the_command_polishes_with_the_exact_hessian_by_default():
     assert _parser().parse_args(["in.h5"]).polish == "exact"
     assert _parser().parse_args(["in.h5", "--polish", "none"]).polish == "none"
     from problems.smooth.smoother import SmoothOptions
-    assert SmoothOptions().polish == "exact"           # the library's default is the command's
+    assert SmoothOptions().polish is None              # the library's default: no polish
 
 
 def test_bad_input_exit_2_nothing_written(tmp_path, capsys):

@@ -6,8 +6,8 @@ input's) and recover the ground and gravity to issue 12's targets (1 deg, 2 cm).
 
 Measured at 56a3b72 (a8e579c's noisy-foot lengths rule; a clone in the smooth slot, one thread,
 ``--runxfail``, 48 s): ground 1.59 deg / 0.51 cm, gravity 1.56 deg (directions missed: strict xfail;
-offset met; the joint error test passes). Smoothed without the polish (SmoothOptions' default is
-exact since b4c5f8f): with it (``python -m bench.smooth_polish_roundtrip none exact``,
+offset met; the joint error test passes). Smoothed without the polish (SmoothOptions' default; it was
+exact in b4c5f8f, reverted): with it (``python -m bench.smooth_polish_roundtrip none exact``,
 results/bench/smooth_polish_roundtrip.log) the case is certified (123 iterations against 114,
 decrement 0.155, tolerance 0.156) at 1.62 deg / 0.50 cm, gravity 1.58 deg, joints 0.55 of the
 input's either way, for 31 % more CPU (145.6 against 110.9 s): the same verdicts, not bought. Measured at 8f90df8 (the corpus run of results/smooth/8f90df8-60hz, in git history since b19ea39: + the feet's force smoothness
