@@ -198,7 +198,7 @@ def make_prior(name: str, fps: float, height_m: float | None = None, dims: Any =
     ``likelihood`` ("keypoints" or "video"): the walkers' ``TRACKING_TORSO_COUPLING``, ``TRACKING_LEG_FIX``;
     ``knee_max`` (rad; None: Table 3.1's pi): the knee flexion limit of every knee row (the
     walkers' stance and swing knee, the kinematic prior's knee), a lever measured in
-    results/track/knee_limit (not used by default)."""
+    results/track/levers-9fd7282 (not used by default)."""
     from problems.track.priors.dofs3d import DofParams
 
     if likelihood not in TRACKING_TORSO_COUPLING:
