@@ -65,7 +65,8 @@ table's converged bent-contact failures next to its bent-contact gait at 4 km/h 
 VARIANTS = {"table": {}, "unlocked-margin": {"unlocked_margin": True}}
 
 
-def _row(table, point) -> int:
+def table_row(table: dict, point: tuple[float, float, float]) -> int:
+    """Index of the committed table's row at ``(speed km/h, step m, slope deg)``."""
     axes = ("speed_kmh", "step_length_m", "slope_deg")
     hits = [k for k in range(len(table["status"]))
             if all(math.isclose(float(table[a][k]), v, abs_tol=1e-9) for a, v in zip(axes, point))]
@@ -85,7 +86,7 @@ def run(points, cap: float, save, found: dict, variants=tuple(VARIANTS)) -> list
     built: dict = {}
     rows: list[dict] = []
     for point, start, sequence in points:
-        k = _row(table, start)
+        k = table_row(table, start)
         config = table_config(table, "kneed", k)
         iterate = stored_iterates(TABLE.with_suffix(".warm"), table, k, config).get(sequence)
         duals = stored_duals(TABLE.with_suffix(".warm"), table, k, config).get(sequence)

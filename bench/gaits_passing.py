@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.gaits_exact import table_row
 from bench.gaits_scuff import PASS_M, clearance, passing, perturbations
 from ocp.hybrid import build_step_nlp
 from ocp.nlp_derivatives import exact_derivatives
@@ -74,15 +75,6 @@ RECUT_RAMP = 0.2
 REFINE_UP_TO = 1e-2
 """A converged solve whose transcription re-simulates with an error in (1e-4, this] is
 refined once (the table's search refines the same way)."""
-
-
-def _row_index(table, point) -> int:
-    axes = ("speed_kmh", "step_length_m", "slope_deg")
-    hits = [k for k in range(len(table["status"]))
-            if all(math.isclose(float(table[a][k]), v, abs_tol=1e-9) for a, v in zip(axes, point))]
-    if not hits:
-        raise ValueError(f"no table row at {point}")
-    return hits[0]
 
 
 def _duals(duals, kinds: list[str], base_rows: int):
@@ -202,7 +194,7 @@ def run(points, ahead: float, passing: float, cap: float, save, cut: bool = Fals
     variants = (("table", {}), (f"strike ahead {ahead:g} m" + (f", clearance {passing:g} m" if passing else "")
                                 + (" (re-cut start)" if cut else ""), option))
     for point in points:
-        k = _row_index(table, point)
+        k = table_row(table, point)
         config = table_config(table, "kneed", k)
         found = stored_iterate(TABLE.with_suffix(".warm"), table, k, config)
         if found is None:
