@@ -129,13 +129,12 @@ def test_kw_feedback_keeps_walking_10_s_where_the_committed_law_falls():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="with the KW table at aa79eda (167 solved rows the 4.1.4 law draws its "
-                                       "per-stride controls from) 29 of 30 kw-thesis-noise particles fall within "
-                                       "4 s (fallen 0.57 / 0.90 / 0.97 / 0.97 at 1 / 2 / 3 / 4 s, seed 3; all 30 "
-                                       "by 5 s: falls.fall_rate(falls.build('kw-thesis-noise'), 30, 6.0, seed=3, "
-                                       "spread=False)); the same fractions with the table at 5858334 (144 rows) and with "
-                                       "session 11's 177-row table before its commit (measured 05:44 UTC); "
-                                       "with the tables at 16fd24c and before all 30 fell by 4 s")
 def test_kw_thesis_law_with_noise_all_falls_within_4_s():
+    """The thesis's 4.1.4 law with its noise falls (all 30 particles within 4 s, seed 3).
+    With the committed KW table at dfd2fcf (185 solved rows the law draws its per-stride
+    controls from): fallen 0.57 / 0.90 / 0.97 / 1.00 at 1 / 2 / 3 / 4 s. With the tables at
+    aa79eda (167 rows), 5858334 (144) and 529aa49 (179) one particle of 30 still stood at
+    4 s (0.97; all 30 by 5 s), so this was a strict xfail until dfd2fcf; with the tables at
+    16fd24c and before all 30 fell by 4 s. The result depends on the table's rows."""
     r = falls.fall_rate(falls.build("kw-thesis-noise"), 30, 4.0, seed=3, spread=False)
     assert r["fallen_fraction_per_second"][-1] == 1.0, r["fallen_fraction_per_second"]
