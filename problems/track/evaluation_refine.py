@@ -51,7 +51,8 @@ def refine_again(case: dict, filter_joints: np.ndarray, **options: Any) -> tuple
     new = {**case, "abs_mm": float(np.mean(absolute)), "rel_mm": float(np.mean(relative)),
            "abs_per_frame": absolute.tolist(), "rel_per_frame": relative.tolist(), "joints": list(common),
            "rel_per_joint_mm": per_joint_rel_mm(joints, JOINT_NAMES, truth, clip.motion.names),
-           "refine_seconds": seconds, "seconds": float(case["seconds"]) - float(case["refine_seconds"]) + seconds}
+           "refine_seconds": seconds,
+           "seconds": float(case["seconds"]) - float(case.get("refine_seconds") or 0.0) + seconds}
     new["frames_per_second"] = new["frames"] / new["seconds"]
     return new, joints
 

@@ -69,7 +69,8 @@ def test_small_case_meets_the_keypoint_targets(opensim_cases) -> None:
 def test_kept_paths_score_as_the_case(opensim_cases) -> None:
     """``run_case(keep_dir=...)`` writes the filter's MAP path and the refined track whose
     errors are the case's ``filter_*`` and main ones (same fixture, no extra solve), and
-    ``evaluation_refine.refine_again`` of the kept filter path gives the case's track again."""
+    ``evaluation_refine.refine_again`` of the kept filter path gives the case's track again
+    (also for a case kept without a refinement time: its time is the filter's plus the new one)."""
     annealed, _, kept = opensim_cases
     truth = make_clip("opensim_walk").motion
     with np.load(kept) as f:
@@ -80,5 +81,8 @@ def test_kept_paths_score_as_the_case(opensim_cases) -> None:
             assert float(np.mean(relative)) == annealed[f"{prefix}rel_mm"]
         again, joints = refine_again(annealed, f["filter_joints"])
         np.testing.assert_array_equal(joints, f["joints"])
+        unrefined = {**annealed, "refine_seconds": None}     # a case kept without a refinement time
+        timed, _ = refine_again(unrefined, f["filter_joints"])
+        assert timed["seconds"] == pytest.approx(float(annealed["seconds"]) + timed["refine_seconds"])
     for key in ("abs_mm", "rel_mm", "abs_per_frame", "rel_per_frame", "rel_per_joint_mm", "filter_rel_mm"):
         assert again[key] == annealed[key], key
