@@ -226,7 +226,9 @@ def projection(first: Sequence[dict] | None, rev: str, ladder_s: Sequence[tuple[
               f"{sum(current.get(_key(r), {}).get('status') == 'solved' for r in kinds.get(NEAREST, []))} of "
               f"{len(kinds.get(NEAREST, []))} solved, "
               f"{sum(current.get(_key(r), {}).get('point_method', '').startswith('ladder ') for r in kinds.get(NEAREST, []))}"
-              f" of them last computed by the ladder stage.", "",
+              f" of them last computed by the ladder stage. The column 'with the first-pass rule' leaves out the "
+              f"ladder stage's time on those points (none of them is last computed by the ladder stage in the table, so "
+              f"their ladder time is unknown): it is a lower bound.", "",
               "| ladder rule | first pass + ladder s | wall on 2 workers (min) | with the first-pass rule (min) | "
               "target (min) |", "|---|---|---|---|---|"]
     for name, secs in ladder_s:
@@ -304,7 +306,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         source = args.table.resolve().relative_to(ROOT)
     except ValueError:
         source = args.table
-    text = report(rows, str(source), first_pass_rows(args.first_pass), args.first_pass)
+    first = first_pass_rows(args.first_pass)
+    if first is None:
+        print(f"error: --first-pass {args.first_pass}: no results/gaits/kneed/table.csv at that commit (git show failed)",
+              file=sys.stderr)
+        return 2
+    text = report(rows, str(source), first, args.first_pass)
     with atomic_path(args.out) as tmp:
         Path(tmp).write_text(text, encoding="utf-8")
     print(text)
