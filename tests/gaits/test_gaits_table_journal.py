@@ -40,17 +40,22 @@ class _Verdict:
     solution: Solution
 
 
+def _stand_in_judging(monkeypatch) -> None:
+    """Judge, pick and tabulate stand-in solutions without a walker: solved iff the NLP succeeded."""
+    monkeypatch.setattr(table_points, "judge", lambda request, model, problem, solution: _Verdict(
+        request, "solved" if solution.success else "failed", "" if solution.success else "NLP not solved", solution))
+    monkeypatch.setattr(table_points, "Gait", _Verdict)
+    monkeypatch.setattr(table_points, "best_gait", lambda gaits: next(g for g in gaits if g.status == "solved"))
+    monkeypatch.setattr(table_points, "gait_row", lambda gait, model: {"status": gait.status})
+
+
 def test_the_journal_notes_each_candidates_start_and_outcome(monkeypatch, tmp_path):
     def search(candidate, w, warm_request, options, cold_fallback, refinements, warm_duals=None):
         return candidate, None, None, _solution(0.2, success=candidate.knee_sequence == "bent-contact")
 
     monkeypatch.setattr(table_points, "build_nlps", lambda config, point: None)   # (stand-in searches)
     monkeypatch.setattr(table_points, "search", search)
-    monkeypatch.setattr(table_points, "judge", lambda request, model, problem, solution: _Verdict(
-        request, "solved" if solution.success else "failed", "" if solution.success else "NLP not solved", solution))
-    monkeypatch.setattr(table_points, "Gait", _Verdict)
-    monkeypatch.setattr(table_points, "best_gait", lambda gaits: next(g for g in gaits if g.status == "solved"))
-    monkeypatch.setattr(table_points, "gait_row", lambda gait, model: {"status": gait.status})
+    _stand_in_judging(monkeypatch)
     journal = tmp_path / "point.txt"
     warm = pack_payload(NEIGHBOUR, [_solution(0.05, True)])
     row, _ = solve_point(TableConfig("kneed", "radau5", 54, THESIS, max_point_s=120.0), POINT, warm, str(journal))
@@ -146,11 +151,7 @@ def test_the_nlps_are_built_before_the_points_budget_starts(monkeypatch, tmp_pat
 
     monkeypatch.setattr(table_points, "cached_solver", build)
     monkeypatch.setattr(table_points, "search", search)
-    monkeypatch.setattr(table_points, "judge", lambda request, model, problem, solution: _Verdict(
-        request, "solved" if solution.success else "failed", "" if solution.success else "NLP not solved", solution))
-    monkeypatch.setattr(table_points, "Gait", _Verdict)
-    monkeypatch.setattr(table_points, "best_gait", lambda gaits: next(g for g in gaits if g.status == "solved"))
-    monkeypatch.setattr(table_points, "gait_row", lambda gait, model: {"status": gait.status})
+    _stand_in_judging(monkeypatch)
     journal = tmp_path / "point.txt"
     before = clock["t"]
     solve_point(TableConfig("kneed", "radau5", 54, THESIS, max_point_s=6.0), POINT,
