@@ -29,6 +29,9 @@ import signal
 from multiprocessing.connection import Connection, wait
 from typing import Callable, Iterator, Sequence, TypeVar
 
+STOP_S = 5.0
+"""Seconds a worker told to stop gets to exit before it is terminated."""
+
 Item = TypeVar("Item")
 Result = TypeVar("Result")
 
@@ -79,8 +82,12 @@ def map_in_processes(function: Callable[[Item], Result], items: Sequence[Item],
                 item = holding[conn]
                 holding[conn] = _hand_out(conn, waiting)   # keep it busy while the caller stores
                 yield item, result
-        for conn in processes:
-            conn.send(None)
+        for conn, process in processes.items():       # all done: let the workers end themselves
+            try:
+                conn.send(None)
+            except OSError:                         # an idle worker that died: nothing was lost
+                continue
+            process.join(timeout=STOP_S)
     finally:
         for conn, process in processes.items():
             if process.pid is not None:             # started
