@@ -57,6 +57,13 @@ in 85 iterations (before: not in 99); deepmimic_walk-global MPJPE 45.05 -> 44.87
 -> 3.24, skate 10.40 -> 10.63, ground 3.42 -> 3.57 deg; deepmimic_run-global MPJPE 46.47 ->
 45.87, acceleration 42.5 -> 43.1, skate 16.6 -> 10.0, float 17.0 -> 7.9, ground 1.14 -> 0.62
 deg. sigma_dforce 0.5: run MPJPE 48.37; 2.0: OpenSim peaks 31 / 27 % off.
+
+Default 0.5 since session 13 (was 1.1): the OpenSim plates' own RMS force difference (0.50,
+measured truth, where the 1.1 came from a 3 Hz fit of the DeepMimic walk, whose own noise
+it carries); on the whole corpus cases of run 6b87578-60hz it moved the OpenSim stance
+peaks from 23.0 / 21.4 % (global) and 4.7 / 44.7 % (pelvis-relative) to 7.3 / 7.1 and
+5.5 / 21.0 % (``results/smooth/grf_lever/grf_lever.txt``); judged on the whole corpus in
+the committed run that followed it (results/README.md "Smoothing").
 """
 
 from __future__ import annotations
@@ -84,7 +91,7 @@ class FootTerms:
     sigma_slide: float | None = 0.05
     sigma_height: float | None = 0.005
     share_floor: float | None = None
-    sigma_dforce: float | None = 1.1
+    sigma_dforce: float | None = 0.5
     rate_hz: float = TABLE_RATE_HZ
 
     def __post_init__(self) -> None:
