@@ -193,17 +193,19 @@ def search(request: GaitRequest, warm: np.ndarray | None = None, warm_request: G
     heuristic guess (for a Kneed Walker on the coarse grid, level ground first, continued
     to the slope, then refined to the requested intervals).
     """
-    if warm is not None:
-        # the warm solve's NLP is built before the budget starts, so no solve starts with its
-        # cap spent on a build (62 failed rows of the committed KW table list a solve of 0
-        # iterations whose solve_s is 0.02-0.7 s: started after its budget was spent)
-        _build_nlp(_structure(request, request.intervals), not fast_first)
-    options = with_deadline(options)
     model = request.build_model()
     problem = step_problem(request, model, request.intervals)
     solution, log = None, []
     matched = None if warm is None else _matching_guess(request, problem, warm)
     duals = warm_duals if matched is not None and warm is not None and matched.shape == warm.shape else None
+    if matched is not None:
+        # the warm solve's NLP, derivatives and solver are built before the budget starts, so
+        # no solve starts with its cap spent on a build (62 failed rows of the committed KW
+        # table list a solve of 0 iterations whose solve_s is 0.02-0.7 s: started after
+        # their budget was spent; a CI run at 55ea73f had a 26 ms budget spent on the model
+        # and step problem before the solver was made)
+        _warm_solver(request, problem, options, fast=fast_first and duals is not None)
+    options = with_deadline(options)
     if matched is not None and fast_first and duals is not None:
         solution = _note(log, "warm (fast)", request, _warm_solve(request, model, problem, matched, options, duals,
                                                                    fast=True))
@@ -284,11 +286,17 @@ def refine(request, model, problem, solution, options, refinements, log: list[st
 
 def _warm_solve(request, model, problem, warm, options, duals=None, fast: bool = False) -> Solution:
     """One warm solve (``fast``: on the unexpanded derivatives, at most ``FAST_MAX_ITER`` iterations)."""
+    solver = _warm_solver(request, problem, options, fast)
+    return solver.solve(warm, nlp_parameters(request), _cap(options), duals, max_restorations=MAX_RESTORATIONS)
+
+
+def _warm_solver(request: GaitRequest, problem: StepProblem, options: SolverOptions, fast: bool) -> CappedSolver:
+    """The cached solver of ``request``'s warm solves (``fast``: on the unexpanded
+    derivatives, at most ``FAST_MAX_ITER`` iterations), built on first use."""
     cap = FAST_MAX_ITER if fast else WARM_MAX_ITER
     warm_options = dataclasses.replace(options, max_iter=min(options.max_iter, cap),
                                        extra={**WARM_OPTIONS, **options.extra})
-    _, solver = cached_solver(request, problem.intervals, warm_options, expand=not fast)
-    return solver.solve(warm, nlp_parameters(request), _cap(options), duals, max_restorations=MAX_RESTORATIONS)
+    return cached_solver(request, problem.intervals, warm_options, expand=not fast)[1]
 
 
 def _continue(start: GaitRequest, goal: GaitRequest, warm: np.ndarray, options, duals=None, log=None) -> Solution:

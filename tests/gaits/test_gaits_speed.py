@@ -91,20 +91,41 @@ def test_a_search_lists_every_solve_it_made():
     assert warm.attempts[0].endswith(f"IPOPT {warm.status}, {warm.iterations} iterations, {warm.wall_time:.1f} s")
 
 
-def test_a_warm_search_builds_its_nlp_before_its_budget_starts():
-    """A budget shorter than the NLP's build still leaves the warm solve its whole budget
-    (0800c6f: the KW table's '0 iterations' solves had theirs spent on builds under load)."""
-    _, _, _, first = search(AW, refinements=0)
+def test_a_warm_search_builds_its_solver_before_its_budget_starts(monkeypatch):
+    """A budget shorter than the builds of the NLP and its solver still leaves the warm solve
+    its whole budget (0800c6f: the KW table's '0 iterations' solves had theirs spent on
+    builds under load). Stand-ins make each first build (of an NLP, of a solver) wait
+    ``BUILD_WAIT_S`` longer than the budget, as a cache does (later calls do not wait), so
+    the check does not depend on the machine's speed or load: a search whose budget covered
+    either build would stop at 0 iterations."""
     other = dataclasses.replace(AW, nodes=18)     # a structure not built yet in this process
-    start = time.perf_counter()
-    strategy._build_nlp(strategy._structure(other, other.intervals))
-    build_s = time.perf_counter() - start
-    strategy._build_nlp.cache_clear()
-    strategy._build_solver.cache_clear()
-    budget = build_s / 2
     guess = search(other, refinements=0)[3]
+    assert guess.success, guess.status
     strategy._build_nlp.cache_clear()
     strategy._build_solver.cache_clear()
+    waits: list[tuple[str, tuple]] = []
+
+    def first_build_waits(build, name: str):
+        def slow(*key):
+            if (name, key) not in waits:
+                waits.append((name, key))
+                time.sleep(BUILD_WAIT_S)
+            return build(*key)
+        return slow
+
+    monkeypatch.setattr(strategy, "_build_nlp", first_build_waits(strategy._build_nlp, "nlp"))
+    monkeypatch.setattr(strategy, "_build_solver", first_build_waits(strategy._build_solver, "solver"))
+    start = time.perf_counter()
     _, _, _, warm = search(other, warm=guess.w, warm_duals=(guess.lam_g, guess.lam_x), refinements=0,
-                           options=SolverOptions(extra={"max_wall_time": budget}), cold_fallback=False)
-    assert warm.success and warm.iterations >= 1, (warm.status, warm.iterations, budget)
+                           options=SolverOptions(extra={"max_wall_time": WARM_BUDGET_S}), cold_fallback=False)
+    assert {name for name, _ in waits} == {"nlp", "solver"}             # both were built ...
+    assert time.perf_counter() - start > 2 * BUILD_WAIT_S > WARM_BUDGET_S   # ... outlasting the budget
+    assert warm.success and warm.iterations >= 1, (warm.status, warm.iterations)   # yet the solve ran
+    np.testing.assert_allclose(warm.w, guess.w, atol=1e-6)
+
+
+BUILD_WAIT_S = 1.5
+"""The stand-in builds' extra wait (s), longer than ``WARM_BUDGET_S``."""
+WARM_BUDGET_S = 1.0
+"""The warm search's budget (s): ample for a warm solve from the optimum (2 iterations,
+a few ms), less than either stand-in build."""
