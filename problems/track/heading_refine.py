@@ -56,14 +56,16 @@ moves gradually to the new heel placement instead of jumping)."""
 
 @dataclass(frozen=True)
 class HeadingRefined:
-    """The refined path (T, J, 3) m, and per stance change its frame, heel, chosen turn (deg)
-    and log-likelihood gain over no turn (prior term included)."""
+    """The refined path (T, J, 3) m, and per stance change its frame, heel, chosen turn (deg),
+    log-likelihood gain over no turn (prior term included) and depth shift along the ray (m,
+    away from the camera positive; 0 without ``shift_span_m``)."""
 
     joints: np.ndarray
     frames: tuple[int, ...]
     heels: tuple[str, ...]
     turns_deg: tuple[float, ...]
     gains: tuple[float, ...]
+    shifts_m: tuple[float, ...] = ()
 
 
 def strike_events(joints: np.ndarray, names: Sequence[str], rise_m: float = STRIKE_RISE_M) -> list[tuple[int, str]]:
@@ -121,11 +123,12 @@ def refine_headings(joints: np.ndarray, likelihood: Likelihood, names: Sequence[
     prior = -0.5 * (angles / np.radians(turn_sd_deg)) ** 2
     zero = int(np.argmin(np.abs(angles)))
     events = strike_events(path, names)
-    frames, heels, turns, gains = [], [], [], []
+    frames, heels, turns, gains, shifts = [], [], [], [], []
     for n, (start, heel) in enumerate(events):
         end = events[n + ahead][0] if n + ahead < len(events) else n_frames - 1
+        shift = 0.0
         if shift_span_m > 0:
-            _shift(path, likelihood, names, start, end, heel, shift_span_m, camera_center)
+            shift = _shift(path, likelihood, names, start, end, heel, shift_span_m, camera_center)
         pivot = path[start, names.index(heel)] * [1.0, 1.0, 0.0]
         cand = turned(path[start:end + 1], pivot, angles)  # (C, W, J, 3)
         score = prior + _window_score(likelihood, path, cand, start, names)
@@ -136,18 +139,21 @@ def refine_headings(joints: np.ndarray, likelihood: Likelihood, names: Sequence[
         heels.append(heel)
         turns.append(float(np.degrees(angles[best])))
         gains.append(float(score[best] - score[zero]))
-    return HeadingRefined(path, tuple(frames), tuple(heels), tuple(turns), tuple(gains))
+        shifts.append(shift)
+    return HeadingRefined(path, tuple(frames), tuple(heels), tuple(turns), tuple(gains), tuple(shifts))
 
 
 def _shift(path: np.ndarray, likelihood: Likelihood, names: list[str], start: int, end: int, heel: str, span_m: float,
-           camera_center: np.ndarray) -> None:
-    """``refine_headings``' optional depth shift at one strike, applied to ``path`` in place."""
+           camera_center: np.ndarray) -> float:
+    """``refine_headings``' optional depth shift at one strike, applied to ``path`` in place;
+    returns the shift (m, away from the camera positive)."""
     ray = (path[start, names.index(heel)] - np.asarray(camera_center, float)) * [1.0, 1.0, 0.0]
     ray /= np.linalg.norm(ray)
     shifts = np.arange(-span_m, span_m + 0.5 * SHIFT_STEP_M, SHIFT_STEP_M)
     first = max(0, start - SHIFT_RAMP) if start > 0 else 0
     ramp = np.clip((np.arange(first, len(path)) - first + 1) / (start - first + 1), 0.0, 1.0)  # 1 from the strike
     moved = path[first:end + 1][None] + shifts[:, None, None, None] * (ramp[:end + 1 - first, None, None] * ray)
-    best = shifts[int(np.argmax(_window_score(likelihood, path, moved, first, names)))]
+    best = float(shifts[int(np.argmax(_window_score(likelihood, path, moved, first, names)))])
     path[first:] += best * ramp[:, None, None] * ray
+    return best
 

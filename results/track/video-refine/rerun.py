@@ -1,5 +1,5 @@
 """Variants of ``heading_refine.refine_headings`` on the filter MAP paths that ``ab.py`` saved,
-without the filter: ``python results/track/video-refine/rerun.py AB_DIR PRIOR 'VARIANTS_JSON' CLIP ...``.
+without the filter: ``python results/track/video-refine/rerun.py [--save DIR] AB_DIR PRIOR 'VARIANTS_JSON' CLIP ...``.
 
 The video observations and the image likelihood (per-part mixtures at the start pose) are
 rebuilt exactly as ``evaluation.run_case`` builds them (seed 0: the same phase search and
@@ -9,12 +9,15 @@ whole path along the horizontal ray from the camera to the frame-0 pelvis by the
 -span..+span in ``depth_step_m`` steps, scored over frames 0..``depth_frames``-1; ``image``: a
 dict of ImageLikelihood options for the refinement's likelihood, ``heading_check.image_variant``,
 e.g. {"sole_sd_px": 2}), and the
-abs / rel errors (mm) against the truth are printed as one JSON line per clip and variant.
+abs / rel errors (mm) against the truth are printed as one JSON line per clip and variant
+(with the per-strike turns, frames, heels and depth shifts); with ``--save DIR`` each refined path
+is written to DIR/CLIP_PRIOR_vI.npz (``path``, (T, J, 3) m; I the variant's index).
 """
 
 import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -42,7 +45,7 @@ def depth_shift(path, likelihood, names, span_m, step_m, frames):
     return path + best * ray, best
 
 
-def main(ab_dir, prior_name, variants, clips):
+def main(ab_dir, prior_name, variants, clips, save=None):
     for name in clips:
         clip = make_clip(name)
         obs = observations(clip, "video", JOINT_NAMES, 0)
@@ -58,7 +61,7 @@ def main(ab_dir, prior_name, variants, clips):
         a, r, _ = joint_errors(path, names, truth, clip.motion.names)
         print(json.dumps({"clip": name, "variant": "filter", "abs_mm": float(a.mean()), "rel_mm": float(r.mean())}),
               flush=True)
-        for variant in variants:
+        for index, variant in enumerate(variants):
             start, kw, shift = time.perf_counter(), dict(variant), None
             span, step, frames = kw.pop("depth_span_m", 0.0), kw.pop("depth_step_m", 0.05), kw.pop("depth_frames", 30)
             lik = image_variant(obs.likelihood, **kw.pop("image")) if "image" in kw else obs.likelihood
@@ -69,9 +72,17 @@ def main(ab_dir, prior_name, variants, clips):
             a, r, _ = joint_errors(res.joints, names, truth, clip.motion.names)
             print(json.dumps({"clip": name, "variant": variant, "abs_mm": float(a.mean()), "rel_mm": float(r.mean()),
                               "shift_m": shift, "turns_deg": res.turns_deg, "frames": res.frames,
+                              "heels": res.heels, "shifts_m": res.shifts_m,
                               "seconds": time.perf_counter() - start}), flush=True)
+            if save is not None:
+                Path(save).mkdir(parents=True, exist_ok=True)
+                np.savez_compressed(f"{save}/{name}_{prior_name}_v{index}.npz", path=res.joints)
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]), sys.argv[4:]))
+    args = sys.argv[1:]
+    out = None
+    if args[:1] == ["--save"]:
+        out, args = args[1], args[2:]
+    raise SystemExit(main(args[0], args[1], json.loads(args[2]), args[3:], save=out))
