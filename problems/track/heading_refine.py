@@ -41,11 +41,11 @@ AHEAD = 1
 TURN_SD_DEG = 10.0
 """Gaussian prior sd of one stance change's turn (deg): the walker steps turn ~3 deg sd, the
 turning walk's person ~9.5 deg a step."""
-STRIKE_RISE_M = 0.03
-"""A heel strike: the heel's height comes down through this much above its low level (m)."""
-LOW_PERCENTILE = 10.0
-"""A heel's low level: this percentile of its heights over the path (not the minimum: a fallen
-walker's frozen body can lie below the ground, the turning walk's AW MAP heels at -0.44 m)."""
+SWITCH_MARGIN_M = 0.01
+"""A heel strike: the swing heel comes down below the stance heel by more than this (m). The
+lower-heel rule has no global low level: a walker that sinks or falls (the turning walk's AW MAP
+heels reach -0.33 m) does not hide the strikes before it (a percentile low level of each heel's
+heights found 16, 52 and no right strike before 84 on that path; the truth's 14, 33, 52, 71)."""
 HEELS = ("l_heel", "r_heel")
 SHIFT_STEP_M = 0.05
 """Lattice step of the optional depth shifts (m)."""
@@ -68,18 +68,20 @@ class HeadingRefined:
     shifts_m: tuple[float, ...] = ()
 
 
-def strike_events(joints: np.ndarray, names: Sequence[str], rise_m: float = STRIKE_RISE_M) -> list[tuple[int, str]]:
+def strike_events(joints: np.ndarray, names: Sequence[str], margin_m: float = SWITCH_MARGIN_M) -> list[tuple[int, str]]:
     """(frame, heel name) of every heel strike of a path (T, J, 3) m, in frame order, with
-    (0, the lower heel) first: a strike is a frame on which the heel's height comes down
-    through ``rise_m`` above that heel's low level (``LOW_PERCENTILE``)."""
+    (0, the lower heel) first: the stance heel is the lower one, and a strike is a frame on
+    which the other heel comes down below it by more than ``margin_m`` (hysteresis)."""
     names = list(names)
-    events = []
-    for heel in HEELS:
-        z = joints[:, names.index(heel), 2]
-        low = z <= np.nanpercentile(z, LOW_PERCENTILE) + rise_m
-        events += [(int(k), heel) for k in np.flatnonzero(low[1:] & ~low[:-1]) + 1]
-    first = min(HEELS, key=lambda h: joints[0, names.index(h), 2])
-    return [(0, first)] + sorted(e for e in events if e[0] > 0)
+    z = {heel: joints[:, names.index(heel), 2] for heel in HEELS}
+    stance = min(HEELS, key=lambda h: z[h][0])
+    events = [(0, stance)]
+    for k in range(1, joints.shape[0]):
+        other = HEELS[1 - HEELS.index(stance)]
+        if z[other][k] < z[stance][k] - margin_m:
+            stance = other
+            events.append((k, stance))
+    return events
 
 
 def turned(joints: np.ndarray, pivot: np.ndarray, angles: np.ndarray) -> np.ndarray:
