@@ -1,8 +1,11 @@
 """problems.smooth.skate_floor: the split of the skate metric into planted and transit pairs
-and the float's hover share, by hand on tiny cases, and its bad input (exit 2, one line)."""
+and the float's hover share, by hand on tiny cases, and its bad input (exit 2, one line); the
+clean clips' own floors of issue 12 item 5's foot and ground targets (read from the committed
+floor outputs, strict xfails where the truth itself misses a target)."""
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -114,3 +117,67 @@ def test_clean_clip_meets_the_float_target(clip):
     """Issue 12 item 5's float <= 3 mm on the clean clip's own soles; strict xfail where the
     truth misses it (the DeepMimic walk hovers: 30 % of its contact frames > 5 mm up)."""
     assert _clean_floor(clip, "float") <= 3.0
+
+
+CLEAN_FLOORS = FLOORS.with_name("clean_floors.txt")
+"""``python -m problems.smooth.foot_compare --corpus CORPUS --floors`` (whole seed-0 corpus clips, no
+solve): the clean clip's soles against ``/reference/ground`` ("reference"), and the planes a smoother
+would find through them: ``sole_plane`` of the clean track's kinematic fit ("own plane") and of its
+3 Hz fit, the smoother's start ("start plane")."""
+CLEAN_SCORES = {"skate": "skate", "float": "float", "penetration": "penetration", "ground deg": "angle",
+                "offset": "offset"}
+TARGETS = {"penetration": 2.0, "angle": 1.0, "offset": 20.0}
+"""Issue 12 item 5: penetration <= 2 mm, ground within 1 deg and 2 cm."""
+
+
+def _clean_score(clip: str, plane: str, key: str) -> float:
+    """The clean clip's ``key`` (a value of :data:`CLEAN_SCORES`) against ``plane`` from
+    :data:`CLEAN_FLOORS`; NaN if absent."""
+    head = f"{clip} (global and relative) vs {plane}: "
+    for line in CLEAN_FLOORS.read_text().splitlines():
+        if line.startswith(head):
+            for item in line[len(head):].split(", "):
+                name, _, value = item.rpartition(" ")
+                if CLEAN_SCORES.get(name) == key:
+                    return float(value)
+    return float("nan")
+
+
+def _ground_case(clip: str, plane: str, key: str, missed: bool):
+    value = _clean_score(clip, plane, key)
+    reason = (f"the clean {clip} clip against its {plane}: {key} {value:.2f} "
+              f"(results/smooth_feet/a01c0d8/clean_floors.txt), target {TARGETS[key]:g}: the truth's own "
+              f"{'soles miss' if plane == 'reference' else 'sole plane misses'} it")
+    case = (clip, plane, key)
+    return pytest.param(*case, marks=pytest.mark.xfail(strict=True, reason=reason)) if missed else case
+
+
+CLIPS = ("deepmimic_jump", "deepmimic_walk", "deepmimic_run", "opensim_gait2354_walk")
+
+
+@pytest.mark.parametrize("clip, plane, key", [
+    *[_ground_case(c, "reference", "penetration", c == "deepmimic_run") for c in CLIPS],
+    *[_ground_case(c, "own plane", "angle", c == "deepmimic_jump") for c in CLIPS],
+    *[_ground_case(c, "own plane", "offset", False) for c in CLIPS],
+    *[_ground_case(c, "start plane", "angle", False) for c in CLIPS],
+    *[_ground_case(c, "start plane", "offset", c == "deepmimic_run") for c in CLIPS]])
+def test_clean_clip_meets_the_ground_targets(clip, plane, key):
+    """Issue 12 item 5's penetration <= 2 mm (the clean soles against the true plane: the clean
+    run's sink 3.94 mm into it, its feet up to 6 cm under the ground in the source) and ground
+    within 1 deg / 2 cm (the planes through the clean soles, of the clean fit and of the
+    smoother's 3 Hz start fit, against the true plane: the clean jump's own sole plane is 1.11
+    deg off, the clean run's start plane 26.13 mm); strict xfail where the truth misses it."""
+    value = _clean_score(clip, plane, key)
+    assert value <= TARGETS[key], value
+
+
+def test_clean_floors_are_read_for_every_clip():
+    """Every clip, plane and key the floor tests read is in the committed file (a missing line
+    would read as NaN, which a strict xfail would take for the truth's miss)."""
+    for clip in CLIPS:
+        for plane in ("reference", "own plane", "start plane"):
+            for key in ("skate", "float", "penetration"):
+                assert math.isfinite(_clean_score(clip, plane, key)), (clip, plane, key)
+            if plane != "reference":
+                assert math.isfinite(_clean_score(clip, plane, "angle")), (clip, plane)
+                assert math.isfinite(_clean_score(clip, plane, "offset")), (clip, plane)
