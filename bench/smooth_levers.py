@@ -10,8 +10,9 @@ are the result on a shared machine):
 * ``no-60hz``: fewer stages, the data rate straight to the output rate (30 -> 120 Hz; the
   smoother's ``stage_rates`` replaced here, not in the package);
 * ``continuation-30``: the first stage's continuation pass capped at 30 instead of
-  ``CONTINUATION_ITERATIONS`` = 60 IPOPT iterations (README: 91 -> 62 iterations on a 0.5 s
-  cut).
+  ``CONTINUATION_ITERATIONS`` = 60 IPOPT iterations (the option
+  ``SmoothOptions.continuation_iterations``, the command's ``--continuation-iterations 30``;
+  README: 91 -> 62 iterations on a 0.5 s cut through the 30 Hz stage alone).
 
 For every IPOPT run of every stage (the continuation pass, the stage's solve, its restarts,
 its polish): the rate, frames, iterations and IPOPT's timers (wall s in the energy, the
@@ -42,24 +43,24 @@ from problems.smooth.stage import Stage
 
 OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "smooth_levers.json"
 VARIANTS = ("default", "no-60hz", "continuation-30")
+OPTIONS = {"continuation-30": {"continuation_iterations": 30}}
+"""The variants that are options of :class:`smoother.SmoothOptions` (the rest: :func:`variant`)."""
 TIMERS = ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun")
 
 
 @contextmanager
 def variant(name: str) -> Iterator[None]:
     """The smoother as ``name`` says (module docstring), restored afterwards."""
-    saved = smoother.stage_rates, smoother.CONTINUATION_ITERATIONS
+    saved = smoother.stage_rates
     if name == "no-60hz":
         smoother.stage_rates = lambda data_hz, out_hz, staged=True: (
             [float(out_hz)] if not staged or data_hz >= out_hz else [float(data_hz), float(out_hz)])
-    elif name == "continuation-30":
-        smoother.CONTINUATION_ITERATIONS = 30
-    elif name != "default":
+    elif name != "default" and name not in OPTIONS:
         raise ValueError(f"unknown variant {name!r}: one of {VARIANTS}")
     try:
         yield
     finally:
-        smoother.stage_rates, smoother.CONTINUATION_ITERATIONS = saved
+        smoother.stage_rates = saved
 
 
 def _stats(solver, wall: float, iterations: int) -> dict:
@@ -107,7 +108,7 @@ def run(name: str, seconds: float, rate: float, reference: np.ndarray | None) ->
     load = os.getloadavg()
     start, cpu = time.perf_counter(), time.process_time()
     with variant(name), recorded_solves(solves):
-        result = smoother.smooth_motion(motion, smoother.SmoothOptions(rate_hz=rate, threads=1),
+        result = smoother.smooth_motion(motion, smoother.SmoothOptions(rate_hz=rate, threads=1, **OPTIONS.get(name, {})),
                                         progress=lambda line: (lines.append(line), print("   ", line, file=sys.stderr,
                                                                                           flush=True)))
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu

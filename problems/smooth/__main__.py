@@ -1,5 +1,5 @@
 """``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--threads N] [--polish exact|newton|projected|none]
-[--polish-iterations N] [--plots DIR] [--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
+[--polish-iterations N] [--continuation-iterations N] [--plots DIR] [--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
 
 Prints one line per stage (rate, frames, iterations, energy, wall time) on stderr, writes
 ``out.h5`` (:mod:`problems.smooth.output`) and, on request, the figures, the video and the
@@ -21,7 +21,7 @@ from problems.mocap.motion import MotionError
 from problems.mocap.motion_file import read_motion
 from problems.mocap.plausibility import check_motion
 from problems.smooth.output import write_result
-from problems.smooth.smoother import CONTINUATION_ITERATIONS, RESTARTS, SmoothOptions, smooth_motion
+from problems.smooth.smoother import RESTARTS, SmoothOptions, smooth_motion
 from problems.smooth.stage import POLISHES
 
 
@@ -47,7 +47,7 @@ def _parser() -> Parser:
     p.add_argument("--rate", type=float, default=120.0, help="output frame rate in Hz (default %(default)s)")
     p.add_argument("--max-iterations", type=int, default=SmoothOptions().max_iterations,
                    help="IPOPT iterations per solve (default %(default)s); a stage reports the sum over its solves: the first "
-                        f"stage's continuation pass (at most {CONTINUATION_ITERATIONS}), the stage's solve and at most "
+                        "stage's continuation pass (at most --continuation-iterations), the stage's solve and at most "
                         f"{RESTARTS} restarts after an objective stall")
     p.add_argument("--threads", type=int, default=SmoothOptions().threads,
                    help="threads the Hessian blocks are evaluated on (integer >= 1; default %(default)s; "
@@ -59,6 +59,9 @@ def _parser() -> Parser:
                         "(smooth_motion's default; default here %(default)s)")
     p.add_argument("--polish-iterations", type=int, default=SmoothOptions().polish_iterations,
                    help="IPOPT iterations of that second run (default %(default)s)")
+    p.add_argument("--continuation-iterations", type=int, default=SmoothOptions().continuation_iterations,
+                   help="IPOPT iterations of the first stage's continuation pass (default %(default)s; 30 is a speed "
+                        "option measured in results/bench/smooth_levers.md, not a default)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")
     p.add_argument("--video", metavar="OUT.mp4", help="write a side-by-side video of input and result")
     p.add_argument("--baselines", action="store_true",
@@ -87,6 +90,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return BAD_INPUT
     if args.polish_iterations < 1:
         print(f"error: --polish-iterations must be >= 1, got {args.polish_iterations}", file=sys.stderr)
+        return BAD_INPUT
+    if args.continuation_iterations < 1:
+        print(f"error: --continuation-iterations must be >= 1, got {args.continuation_iterations}", file=sys.stderr)
         return BAD_INPUT
     if args.threads < 1:
         print(f"error: --threads must be >= 1, got {args.threads}", file=sys.stderr)
@@ -119,7 +125,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise MotionError(f"{source}: --baselines needs clean positions (/reference/joints/positions) to score against")
         options = SmoothOptions(rate_hz=args.rate, max_iterations=args.max_iterations, threads=args.threads,
                                 polish=None if args.polish == "none" else args.polish,
-                                polish_iterations=args.polish_iterations)
+                                polish_iterations=args.polish_iterations,
+                                continuation_iterations=args.continuation_iterations)
         result = smooth_motion(motion, options, progress=lambda line: print(line, file=sys.stderr, flush=True))
     except ValueError as error:          # MotionError, SmoothInputError: one line, nothing written
         print(f"error: {str(error).splitlines()[0]}", file=sys.stderr)

@@ -23,8 +23,7 @@ Procedure:
    "solved" when the LAST stage's optimum is certified (the exact Newton decrement,
    :mod:`problems.smooth.stage`); earlier stages only start the next one (first 0.5 s of
    deepmimic_walk-global to 60 Hz: the 30 Hz stage ends 0.223 against its tolerance 0.178,
-   the 60 Hz stage from it is certified in 10 iterations), and each stage's status is
-   reported.
+   the 60 Hz stage from it is certified in 10 iterations), and each stage's status is reported.
 
 Contact is limited by default to the 8 sole points (``SmoothOptions.contact_segments``): the
 exact Hessian of the inverse dynamics is the cost of every iteration, and the other 80
@@ -144,11 +143,11 @@ class SmoothOptions:
         exact) or "exact" (:mod:`problems.smooth.stage`).
     root_relative: override ``Motion.root_relative`` (None: take the motion's).
     staged: refine from the data rate up (False: one stage at ``rate_hz``).
-    continuation_zeta: the first stage is solved first with the contact's gate_zeta and touch_zeta
-        at this steepness (1/m, at most ``CONTINUATION_ITERATIONS``), then at theirs from there
-        (None: once; ``CONTINUATION_ZETA`` says why).
-    threads: threads the Hessian blocks are evaluated on (:class:`problems.smooth.stage.Stage`;
-        the result does not depend on it; 1 for runs that share the machine).
+    continuation_zeta, continuation_iterations: the first stage is solved first with the contact's gate_zeta
+        and touch_zeta at this steepness (1/m, at most this many IPOPT iterations), then at theirs from
+        there (None: once; ``CONTINUATION_ZETA`` says why; 30: a speed option, results/bench/smooth_levers.md).
+    threads: threads the Hessian blocks are evaluated on (:class:`problems.smooth.stage.Stage`; the result
+        does not depend on it; 1 for runs that share the machine).
     """
 
     rate_hz: float = 120.0
@@ -169,14 +168,15 @@ class SmoothOptions:
     staged: bool = True
     threads: int = THREADS
     continuation_zeta: float | None = CONTINUATION_ZETA
+    continuation_iterations: int = CONTINUATION_ITERATIONS
     polish: str | None = None
     polish_iterations: int = POLISH_ITERATIONS
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz) and self.rate_hz > 0):
             raise ValueError(f"rate_hz must be a positive number of Hz, got {self.rate_hz!r}")
-        if self.max_iterations < 1 or not self.tolerance > 0:
-            raise ValueError("max_iterations must be >= 1 and tolerance positive")
+        if self.max_iterations < 1 or self.continuation_iterations < 1 or not self.tolerance > 0:
+            raise ValueError("max_iterations and continuation_iterations must be >= 1 and tolerance positive")
         if not (isinstance(self.threads, int) and self.threads >= 1):
             raise ValueError(f"threads must be an integer >= 1, got {self.threads!r}")
 
@@ -304,7 +304,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
             soft = Stage(body, motion.names, up, len(t_stage), rate, options.weights, root_relative,
                          replace(options.contact, gate_zeta=options.continuation_zeta,
                                  touch_zeta=options.continuation_zeta), options.contact_segments,
-                         min(options.max_iterations, CONTINUATION_ITERATIONS), options.tolerance,
+                         min(options.max_iterations, options.continuation_iterations), options.tolerance,
                          options.print_level, options.hessian, threads=options.threads, tilt_prior=tilts,
                          certify=False, polish=None)
             first = _solve(soft, q, theta, p, lower, upper)

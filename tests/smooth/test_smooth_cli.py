@@ -62,6 +62,8 @@ def test_bad_input_exit_2_nothing_written(tmp_path, capsys):
     assert "--threads" in _run_bad(capsys, [str(tmp_path / "in.h5"), "--threads", "0", "--out", str(out)])
     assert "--polish-iterations" in _run_bad(capsys, [str(tmp_path / "in.h5"), "--polish", "exact",
                                                       "--polish-iterations", "0", "--out", str(out)])
+    assert "--continuation-iterations" in _run_bad(capsys, [str(tmp_path / "in.h5"), "--continuation-iterations", "0",
+                                                            "--out", str(out)])
     assert "is a directory" in _run_bad(capsys, [str(tmp_path / "in.h5"), "--out", str(tmp_path)])
     assert "overwrite the input" in _run_bad(capsys, [str(tmp_path / "in.h5"), "--out", str(tmp_path / "in.h5")])
     (tmp_path / "file").write_text("")
@@ -82,7 +84,7 @@ def test_format_round_trip_and_failed_status(tmp_path, capsys):
     # 3 iterations (and no polish: the command's default polish is exact) cannot converge:
     # written, status failed, exit 1
     assert main([str(source), "--out", str(out), "--rate", "30", "--max-iterations", "3", "--polish", "none",
-                 "--baselines"]) == 1
+                 "--continuation-iterations", "2", "--baselines"]) == 1
     err = capsys.readouterr().err
     assert f"stage 1: 30 Hz, {FRAMES} frames" in err
     scores = json.loads(out.with_suffix(".scores.json").read_text())       # strict JSON: n/a is null
@@ -99,9 +101,9 @@ def test_format_round_trip_and_failed_status(tmp_path, capsys):
         assert g["grf/left"].shape == (FRAMES, 3) and g["cop/right"].shape == (FRAMES, 3)
         assert abs(np.linalg.norm(g["ground_normal"][()]) - 1) < 1e-9
         assert set(g["energy"].attrs) >= {"data", "root", "torque_smooth", "slide", "penetration", "gravity"}
-        # one stage, solved twice at 3 iterations each: the continuation pass with flatter
-        # contact gates, then at the defaults (SmoothOptions.continuation_zeta)
-        assert list(g["stages/iterations"][()]) == [3 + 3]
+        # one stage, solved twice: the continuation pass with flatter contact gates at
+        # --continuation-iterations 2, then at the defaults at 3 (SmoothOptions.continuation_zeta)
+        assert list(g["stages/iterations"][()]) == [2 + 3]
     # the output is an input of problems.contact and of the smoother itself
     from problems.contact.__main__ import main as contact_main
     assert contact_main([str(out), "--out", str(tmp_path / "contact.h5"), "--quiet"]) == 0
