@@ -186,6 +186,10 @@ def recut(problem, values: dict, model, ahead: float) -> dict:
 
 
 def run(points, ahead: float, passing: float, cap: float, save, cut: bool = False) -> list[dict]:
+    """Per sampled table point (km/h, m, deg) the table's NLP and the option's (``ahead``: swing_strike_ahead,
+    ``passing``: passing_clearance, m) solved warm from the stored optimum (``cut``: the option from the re-cut
+    start, ``recut``), each at most ``cap`` s, measured (``measure``) and refined when its transcription misses
+    the gate by at most ``REFINE_UP_TO``; ``save(rows)`` after every solve. Returns the rows."""
     table = read_table(TABLE)
     options = SolverOptions(max_iter=500, extra=dict(WARM_OPTIONS))
     built: dict = {}
@@ -226,10 +230,12 @@ def run(points, ahead: float, passing: float, cap: float, save, cut: bool = Fals
 
 
 def _g(value, spec: str = ".3g") -> str:
+    """``value`` formatted with ``spec``; '-' for None or NaN."""
     return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
 
 
 def _shares(row: dict) -> str:
+    """The dominant pre-impact mode's shares (%) of stance knee / hip / torso, or '-'."""
     shares = row.get("dominant_pre_impact_shares")
     if not shares:
         return "-"
@@ -237,9 +243,13 @@ def _shares(row: dict) -> str:
 
 
 def markdown(rows: list[dict], commands: list[dict]) -> str:
+    """The report of ``rows`` (``run``'s, merged over ``commands``: each its command line, load average and
+    whether its code refined, ``refine``; a command without the key is one of the code before refinement):
+    one line per solve (and refinement), then the totals per variant."""
     lines = ["# Swing knee locking after the legs pass vs the table's NLP", "",
              "Commands (see `bench/gaits_passing.py`; load averages beside, the machine shared):", ""]
-    lines += [f"- `{c['command']}` (load {c['loadavg'][0]:.1f})" for c in commands]
+    lines += [f"- `{c['command']}` (load {c['loadavg'][0]:.1f}" + ("" if c.get("refine") else "; no refinement") + ")"
+              for c in commands]
     lines += ["", f"Clearance: least swing-foot height (m) within {PASS_M * 100:g} cm of the legs' passing. "
               "Perturbed: of the 2 n exact steps from the orbit's first state moved by +-1e-6, those ending "
               "differently (scuffs: step < 5 cm). Floquet: max |multiplier| by the judge's integrator "
@@ -265,8 +275,11 @@ def markdown(rows: list[dict], commands: list[dict]) -> str:
               "| variant | points | converged | solved | median cost ratio to table (both solved) | "
               "gaits with a changed perturbed step | with a scuff | max Floquet < 1 (sensitivity) | "
               "fd 1e-6 within 1e-3 of sensitivity |", "|---|---|---|---|---|---|---|---|---|"]
-    lines.insert(-2, "A converged solve whose transcription error is in (1e-4, 1e-2] is refined once to 1.5x the "
-                 "intervals (its '(refined)' line); the totals count the final solve.")
+    refining = [c.get("refine", False) for c in commands]
+    lines.insert(-2, ("A converged solve whose transcription error is in (1e-4, 1e-2] is refined once to 1.5x the "
+                      "intervals (its '(refined)' line)" + ("" if all(refining) else " by the commands not marked "
+                                                         "'no refinement'") + "; the totals count the final solve.")
+                     if any(refining) else "No solve was refined (the code of these commands had no refinement).")
     lines.insert(-2, "")
     rows = [{**r, **r["refined"]} if "refined" in r else r for r in rows]
     table = {tuple(r["point"]): r for r in rows if r["variant"] == "table"}
@@ -293,6 +306,7 @@ def _points(slopes: list[float] | None, per_slope: int | None = None) -> list[tu
 
 
 def main(argv=None) -> int:
+    """The command line (module docstring): run the sample's points into ``--out`` (.json and .md, merged)."""
     p = argparse.ArgumentParser(prog="python -m bench.gaits_passing", description=__doc__.split("\n\n")[0])
     p.add_argument("--slope", type=float, action="append", help="only the sample's points at this slope (deg; repeatable)")
     p.add_argument("--limit", type=int, help="at most this many points")
@@ -314,7 +328,7 @@ def main(argv=None) -> int:
         return 2
     old = json.loads(args.out.read_text()) if args.out.exists() else dict(commands=[], rows=[])
     commands = old["commands"] + [dict(command=" ".join(["python -m bench.gaits_passing", *(argv or sys.argv[1:])]),
-                                       loadavg=os.getloadavg())]
+                                       loadavg=os.getloadavg(), refine=True)]
 
     def save(rows: list[dict]) -> None:
         fresh = {(tuple(r["point"]), r["variant"]) for r in rows}

@@ -95,6 +95,8 @@ def probe(row: dict) -> dict:
 
 
 def markdown(rows: list[dict], commands: list[dict]) -> str:
+    """The report of ``probe``'s rows (``commands``: each run's command line and load average): per orbit its
+    max |Floquet multiplier| and growth and those of each probe's re-found cycle, then per probe the totals."""
     names = [n for n, _ in PROBES]
     lines = ["# Which gain makes the multipliers large: one gain changed, cycle re-found", "",
              "Commands (see `bench/gaits_passing_gains.py`; the machine shared):", ""]
@@ -123,10 +125,12 @@ def markdown(rows: list[dict], commands: list[dict]) -> str:
 
 
 def _g(value, spec: str = ".3g") -> str:
+    """``value`` formatted with ``spec``; '-' for None or NaN."""
     return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
 
 
 def main(argv=None) -> int:
+    """The command line (module docstring): probe the solved rows of ``--source`` into ``--out`` (.json, .md)."""
     p = argparse.ArgumentParser(prog="python -m bench.gaits_passing_gains", description=__doc__.split("\n\n")[0])
     p.add_argument("--variant", action="append", help="only rows of this variant (repeatable; default all)")
     p.add_argument("--point", action="append", type=parse_point, help="only this KMH,M,DEG (repeatable)")

@@ -26,13 +26,17 @@ class ConstraintRows:
         self.ub.append(np.broadcast_to(np.asarray(hi, dtype=float), (n,)).copy())
 
     def equal(self, expr) -> None:
+        """Rows ``expr`` == 0 (equality constraints of the current kind)."""
         self.bounded(expr, 0.0, 0.0)
 
     def at_least(self, expr) -> None:
+        """Rows ``expr`` >= 0 (inequality constraints of the current kind)."""
         self.bounded(expr, 0.0, np.inf)
 
     def at_most(self, expr) -> None:
+        """Rows ``expr`` <= 0 (inequality constraints of the current kind)."""
         self.bounded(expr, -np.inf, 0.0)
 
     def stacked(self) -> tuple[ca.MX, np.ndarray, np.ndarray]:
+        """All rows so far as (g, lbg, ubg): the NLP's constraint vector and its bounds."""
         return ca.vertcat(*self.g), np.concatenate(self.lb), np.concatenate(self.ub)
