@@ -1,0 +1,265 @@
+"""Where the Kneed Walker's thesis family ends at +4.3 deg uphill along the speed, and
+what binds there (issue 16 item 2: the 4.5-7 km/h cluster of the +4.3 deg column).
+
+One chain per step length: from the committed table's fastest solved +4.3 deg gait of
+that step length (strike-release, the thesis family; its stored optimum and multipliers)
+the same NLP (Radau-5 on 54 intervals, the table's) is solved at speeds rising by
+``STEP_KMH`` up to 7 km/h, each solve warm from the last converged step's optimum and
+multipliers (``problems.gaits.strategy.cached_solver``: speed, step length and slope are
+NLP parameters), at most ``MAX_ITER`` IPOPT iterations and ``CAP_S`` s. A step that does
+not converge is halved once (``problems.gaits.slope_reach.ladder_next``: midway between
+it and the last converged speed), then the chain ends, so "highest converged" is where
+this warm NLP family ends (or the chain's top). A converged step is judged by the table's gates (``judge``: IPOPT
+converged, the transcription's own first state re-simulates within 1e-4, targets within
+1e-3); one that fails only the transcription gate by less than ``REFINE_BELOW`` is searched
+again by the package's own search from it (``find_gait``: its mesh refinement).
+
+Per step: IPOPT status, iterations, wall time, cost; the controls on a bound with their
+bound multipliers (``bench.gaits_uphill._binding``: the cost's sensitivity to the bound,
+N m/rad per kg for stiffnesses, N m s/rad per kg for dampers); the constraint kinds with
+the largest inequality multipliers (a converged step) or the largest violations (one that
+did not converge); and the energy budget of the transcribed step
+(``bench.gaits_energy.transcription_audit``, J/kg per step, positive: put in): the climb
+M g sin(slope) x step, the heel-strike collision, the toe-off impulse, the torso element
+(spring + damper, reacted at the stance hip, so not conservative) and the stance knee.
+
+``python -m bench.gaits_reach [--part M ...] [--max-seconds S]`` writes
+results/bench/gaits_reach.json (after every step, atomically; parts already there are
+kept, a part is re-run whole) and results/bench/gaits_reach.md. Wall times are of a shared
+machine (see the load average per part).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from bench.gaits_energy import transcription_audit
+from bench.gaits_uphill import REFINE_BELOW, _binding, _refined, _request, _seed, _seed_duals
+from ocp.hybrid import step_layout
+from ocp.solve import SolverOptions
+from problems.common.atomic import atomic_path
+from problems.gaits.judge import judge
+from problems.gaits.slope_reach import ladder_next
+from problems.gaits.strategy import WARM_OPTIONS, cached_solver, nlp_parameters
+
+SLOPE_DEG = 4.3
+TOP_KMH = 7.0
+STEP_KMH = 0.5
+MAX_ITER = 300
+CAP_S = 150.0
+SEEDS = {0.5: 5.0, 0.6: 4.0, 0.7: 3.5, 0.8: 3.5, 0.9: 4.0, 1.0: 3.5}
+"""Step length (m) -> speed (km/h) of the committed table's fastest solved +4.3 deg gait
+(all strike-release; ``python -c "import csv; ..."`` in the report's header)."""
+ENERGY_TERMS = ("climb", "collision", "impulse", "torso", "stance_knee", "swing_knee")
+
+
+def energy(request, problem, solution) -> dict[str, float]:
+    """The transcribed step's energy budget (J/kg per step): ``ENERGY_TERMS`` and the
+    balance's residual (quadrature and defect error)."""
+    model = request.build_model()
+    audit = transcription_audit(model, problem, step_layout(problem).unpack(solution.w))
+    t = audit["totals"]
+    return dict(climb=audit["climb"], collision=audit["collision"], impulse=audit["impulse"],
+                torso=t["torso_spring"] + t["torso_damper"], stance_knee=t["stance_knee_spring"] + t["stance_knee_damper"]
+                + audit["limit_strikes"], swing_knee=t["swing_knee_spring"] + t["swing_knee_damper"],
+                residual=audit["residual"])
+
+
+def lowest_swing_foot(model, problem, solution) -> dict[str, float]:
+    """The transcription's lowest interior swing-foot point: its height above the ground
+    (m) and how far ahead of the stance foot it is (m, the heel-strike guard's arming
+    distance), and the time of that node as a fraction of the step."""
+    values = step_layout(problem).unpack(solution.w)
+    X = np.vstack([values[f"X{i}"] for i in range(len(problem.phases))])[1:-1]
+    height, ahead = (np.asarray(v).ravel() for v in model.heel_strike.map(X.shape[0])(X.T))
+    k = int(np.argmin(height))
+    return dict(height_m=float(height[k]), ahead_m=float(ahead[k]), node_fraction=(k + 1) / (X.shape[0] + 1))
+
+
+def verdict(request, problem, solution) -> dict[str, Any]:
+    """The table's judge on a converged step: status, reason, transcription and
+    re-simulation errors, re-simulated step (m), max |Floquet multiplier|, and the
+    transcription's lowest swing-foot point (``lowest_swing_foot``): a scuff (re-simulated
+    step ~0) whose lowest point is on the ground level with the stance foot is the legs'
+    passing grazing the ground, which the exact flow reads as a heel strike or not by the
+    sign of a ~1e-7 m distance."""
+    model = request.build_model()
+    gait = judge(request, model, problem, solution)
+    return dict(status=gait.status, reason=gait.reason, transcription_error=gait.transcription_error,
+                resim_error=gait.resim_error, resim_step_m=gait.resim_step_length,
+                max_floquet=float(np.max(np.abs(gait.floquet))) if gait.floquet.size else None,
+                lowest_swing_foot=lowest_swing_foot(model, problem, solution))
+
+
+def solve_step(request, w, duals, options) -> tuple[dict, Any]:
+    """One warm solve of the chain at ``request``: its row and the solution."""
+    problem, solver = cached_solver(request, request.intervals, options)
+    start = time.perf_counter()
+    solution = solver.solve(w, nlp_parameters(request), CAP_S, duals)
+    row = dict(speed_kmh=request.speed_kmh, ipopt_status=solution.status, success=bool(solution.success),
+               iterations=solution.iterations, wall_s=time.perf_counter() - start, cost=float(solution.cost),
+               constraint_violation=float(solution.constraint_violation), **_binding(request, solution, {}))
+    if solution.success:
+        row["energy"] = energy(request, problem, solution)
+        row["judge"] = verdict(request, problem, solution)
+        if row["judge"]["status"] != "solved" and (row["judge"]["transcription_error"] or math.inf) < REFINE_BELOW:
+            row["refined"] = _refined(request, solution)
+    return row, solution
+
+
+def run_chain(step_m: float, deadline: float, save) -> dict[str, Any]:
+    """The chain of step length ``step_m`` (``save(part)`` after every step); stops
+    starting steps after ``deadline`` (perf_counter) and marks the part unfinished."""
+    seed = (SEEDS[step_m], step_m, SLOPE_DEG)
+    w, duals = _seed("strike-release", seed), _seed_duals("strike-release", seed)
+    options = SolverOptions(max_iter=MAX_ITER, extra=dict(WARM_OPTIONS))
+    part = dict(step_length_m=step_m, seed_kmh=seed[0], steps=[], finished=False, loadavg=list(os.getloadavg()))
+    solved, failed, left, speed = seed[0], None, 1, seed[0]
+    row, _ = solve_step(_request("strike-release", seed), w, duals, options)   # the seed itself
+    part["steps"].append(dict(row, seed=True))
+    save(part)
+    while (speed := ladder_next(solved, failed, STEP_KMH, TOP_KMH, left)) is not None:
+        if time.perf_counter() > deadline:
+            return part
+        if failed is not None:
+            left -= 1
+        row, solution = solve_step(_request("strike-release", (speed, step_m, SLOPE_DEG)), w, duals, options)
+        part["steps"].append(row)
+        part["loadavg"] = list(os.getloadavg())
+        print(f"{step_m:g} m {speed:g} km/h: {row['ipopt_status']}, {row['iterations']} it, "
+              f"judge {row.get('judge', {}).get('status', '-')}", file=sys.stderr, flush=True)
+        if solution.success:
+            solved, w, duals = speed, solution.w, (solution.lam_g, solution.lam_x)
+        else:
+            failed = speed
+        save(part)
+    part["finished"] = True
+    save(part)
+    return part
+
+
+def _fmt(value, spec: str) -> str:
+    """``value`` formatted with ``spec``, or '-' when there is none."""
+    return "-" if value is None else format(value, spec)
+
+
+def pressed(row: dict) -> str:
+    """The two constraint kinds with the largest inequality multipliers (active rows) of a
+    converged step, or the two largest violations of one that did not converge."""
+    if row["success"]:
+        kinds = sorted(((k, v) for k, v in row["constraints"].items() if v["max_multiplier"]),
+                       key=lambda kv: -kv[1]["max_multiplier"])[:2]
+        return ", ".join(f"{k} {v['max_multiplier']:.3g} ({v['active']})" for k, v in kinds)
+    kinds = sorted(row["constraints"].items(), key=lambda kv: -kv[1]["max_violation"])[:2]
+    return "violated: " + ", ".join(f"{k} {v['max_violation']:.2g}" for k, v in kinds)
+
+
+def outcome(row: dict) -> str:
+    """The judge's verdict (and the refinement's) of a step, in a few words."""
+    j = row.get("judge")
+    if j is None:
+        return "not converged"
+    low = j["lowest_swing_foot"]
+    text = (f"{j['status']}, transcription {_fmt(j['transcription_error'], '.2g')}, re-simulated step "
+            f"{_fmt(j['resim_step_m'], '.3g')} m, max mult. {_fmt(j['max_floquet'], '.3g')}; lowest swing foot "
+            f"{low['height_m']:.1e} m, {low['ahead_m']:.1e} m ahead, at {low['node_fraction']:.2f} of the step")
+    if row.get("refined"):
+        f = row["refined"]
+        text += (f"; refined on {f['intervals']} intervals: {f['status']}, transcription "
+                 f"{_fmt(f['transcription_error'], '.2g')}, cost {f['cost']:.4g}, max mult. {_fmt(f['max_floquet'], '.3g')}")
+    return text
+
+
+def exact(row: dict) -> bool:
+    """Whether a step is an exact gait (judged solved, or solved by the refinement)."""
+    return (row.get("judge") or {}).get("status") == "solved" or (row.get("refined") or {}).get("status") == "solved"
+
+
+def summary(part: dict) -> dict[str, Any]:
+    """Highest converged speed, highest speed with an exact gait, first non-converged
+    speed, and the controls on a bound (multipliers) at the highest converged step."""
+    steps = [r for r in part["steps"] if not r.get("seed")]
+    converged = [r for r in part["steps"] if r["success"]]
+    top = max(converged, key=lambda r: r["speed_kmh"]) if converged else None
+    return dict(highest_converged_kmh=top and top["speed_kmh"],
+                highest_exact_kmh=max((r["speed_kmh"] for r in part["steps"] if exact(r)), default=None),
+                exact_kmh=[r["speed_kmh"] for r in steps if exact(r)],
+                first_not_converged_kmh=next((r["speed_kmh"] for r in steps if not r["success"]), None),
+                bounds_at_highest=top and top["controls_at_bounds"])
+
+
+def markdown(report: dict) -> str:
+    """The report: a summary line per chain, then each chain's steps."""
+    lines = [f"# Kneed Walker at +{SLOPE_DEG:g} deg uphill along the speed: where the thesis family ends, what binds",
+             "", "`python -m bench.gaits_reach` (see its docstring): per step length, strike-release warm continuation "
+             f"from the committed table's fastest solved +{SLOPE_DEG:g} deg gait in steps of {STEP_KMH:g} km/h to "
+             f"{TOP_KMH:g} km/h (one halving after a step that does not converge, then the chain ends); Radau-5 on 54 "
+             f"intervals, at most {MAX_ITER} IPOPT iterations and {CAP_S:g} s per step. Energies in J/kg per step of the "
+             "transcribed step (positive: put in). Multipliers: |bound multiplier| (cost per unit of the control).", "",
+             "| m | seed km/h | highest converged km/h | exact gaits at km/h | first not converged km/h | controls on a "
+             "bound at the highest converged (multiplier) | finished |", "|---|---|---|---|---|---|---|"]
+    for key, part in sorted(report["parts"].items()):
+        s = summary(part)
+        bounds = ", ".join(f"{n}={b['value']:.3g} {b['bound']} ({b['multiplier']:.2g})"
+                           for n, b in (s["bounds_at_highest"] or {}).items())
+        lines.append(f"| {part['step_length_m']:g} | {part['seed_kmh']:g} | {_fmt(s['highest_converged_kmh'], 'g')} | "
+                     f"{', '.join(f'{v:g}' for v in s['exact_kmh']) or 'none'} | "
+                     f"{_fmt(s['first_not_converged_kmh'], 'g')} | {bounds} | {'yes' if part['finished'] else 'no'} |")
+    for key, part in sorted(report["parts"].items()):
+        lines += ["", f"## {part['step_length_m']:g} m (load average at the end {part['loadavg'][0]:.1f})", "",
+                  "| km/h | IPOPT, its, s | cost | largest multipliers (active rows) | controls on a bound (multiplier) | "
+                  + " | ".join(ENERGY_TERMS) + " | judge |", "|---" * (6 + len(ENERGY_TERMS)) + "|"]
+        for r in part["steps"]:
+            bounds = ", ".join(f"{n}={b['value']:.3g} {b['bound']} ({b['multiplier']:.2g})"
+                               for n, b in r["controls_at_bounds"].items())
+            e = r.get("energy") or {}
+            lines.append(f"| {r['speed_kmh']:g}{' (seed)' if r.get('seed') else ''} | {r['ipopt_status']}, "
+                         f"{r['iterations']}, {r['wall_s']:.0f} | {r['cost']:.4g} | {pressed(r)} | {bounds} | "
+                         + " | ".join(_fmt(e.get(t), '.3f') for t in ENERGY_TERMS) + f" | {outcome(r)} |")
+    return "\n".join(lines) + "\n"
+
+
+def write(path: Path, report: dict) -> None:
+    """The JSON (the numbers first) and the markdown beside it, atomically."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    with atomic_path(path.with_suffix(".md")) as tmp:
+        tmp.write_text(markdown(report), encoding="utf-8")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line: run the chains (``--part``: step lengths in m) into ``--out``."""
+    p = argparse.ArgumentParser(prog="python -m bench.gaits_reach", description=__doc__.split("\n\n")[0])
+    p.add_argument("--part", action="append", type=float, choices=sorted(SEEDS),
+                   help="step length(s) in m to run (default: all)")
+    p.add_argument("--max-seconds", type=float, default=math.inf, help="no step starts after this many s")
+    p.add_argument("--out", type=Path, default=Path("results/bench/gaits_reach.json"), help="JSON output path")
+    args = p.parse_args(argv)
+    if not args.max_seconds > 0:
+        p.error("--max-seconds must be positive")
+    report = json.loads(args.out.read_text(encoding="utf-8")) if args.out.exists() else {"parts": {}}
+    deadline = time.perf_counter() + args.max_seconds
+
+    def save(part: dict) -> None:
+        report["parts"][f"{part['step_length_m']:g}"] = part
+        write(args.out, report)
+
+    for step_m in args.part or sorted(SEEDS):
+        if run_chain(step_m, deadline, save)["finished"] is False:
+            break
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

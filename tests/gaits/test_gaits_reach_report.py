@@ -1,0 +1,32 @@
+"""bench.gaits_reach's summary of a speed chain: highest converged, exact gaits, first
+failure (stand-in steps, no solve)."""
+
+from bench.gaits_reach import markdown, summary
+
+LOW = dict(height_m=-1e-10, ahead_m=1e-7, node_fraction=0.5)
+
+
+def _step(speed, success, judge=None, refined=None, seed=False):
+    row = dict(speed_kmh=speed, success=success, ipopt_status="Solve_Succeeded" if success else "Maximum_Iterations_Exceeded",
+               iterations=10, wall_s=1.0, cost=0.2, controls_at_bounds={"dTo": dict(value=0.0, bound="lower", multiplier=0.5)},
+               constraints={"swing-foot clearance": dict(rows=3, active=2, max_multiplier=500.0, max_violation=0.0),
+                            "equations of motion": dict(rows=9, active=0, max_multiplier=None, max_violation=0.2)})
+    if success:
+        row["energy"] = dict(climb=0.4, collision=-0.2, impulse=0.2, torso=0.5, stance_knee=-0.1, swing_knee=-0.1)
+        row["judge"] = dict(status=judge, reason="", transcription_error=1e-7 if judge == "solved" else 7.3,
+                            resim_step_m=0.5, max_floquet=2.0, lowest_swing_foot=LOW)
+    if refined:
+        row["refined"] = dict(status=refined, intervals=122, transcription_error=1e-6, cost=0.21, max_floquet=9.0)
+    return dict(row, seed=True) if seed else row
+
+
+def test_summary_and_report_of_a_chain():
+    part = dict(step_length_m=0.9, seed_kmh=4.0, finished=True, loadavg=[7.0, 0, 0],
+                steps=[_step(4.0, True, "solved", seed=True), _step(4.5, True, "failed"),
+                       _step(5.0, True, "failed", refined="solved"), _step(5.5, False), _step(5.25, True, "failed")])
+    s = summary(part)
+    assert s["highest_converged_kmh"] == 5.25 and s["highest_exact_kmh"] == 5.0 and s["exact_kmh"] == [5.0]
+    assert s["first_not_converged_kmh"] == 5.5 and s["bounds_at_highest"]["dTo"]["multiplier"] == 0.5
+    text = markdown({"parts": {"0.9": part}})
+    assert "| 0.9 | 4 | 5.25 | 5 | 5.5 | dTo=0 lower (0.5) | yes |" in text
+    assert "violated: equations of motion 0.2" in text and "refined on 122 intervals: solved" in text
