@@ -21,6 +21,10 @@ replayed on those solves, side by side with the committed run:
   halving might have recovered it) and every solve's seconds are scaled by
   min(its, K) / its (a ladder that stops earlier saves more: not counted).
 * ``no bent-contact continuation``: the strike-release ladder's end is the row's end.
+* ``continuation rule``: the bent-contact continuation is skipped where
+  ``problems.gaits.table_rules.skip_continuation`` says (the ladder stage's default: the
+  strike-release ladder converged at the point, or the point is uphill); ``stage's rules``
+  adds ``no identical repeat``: the stage as its code runs now.
 
 The projected wall of the ladder stage is the solves' seconds (plus each row's overhead
 outside the solves: the source's NLP, the judge, refinements; from the latest attempt's
@@ -44,6 +48,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from problems.common.atomic import atomic_path
+from problems.gaits.table_rules import skip_continuation
 from problems.gaits.table_time import start_kind
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,6 +90,8 @@ class Ladder:
     """A bent-contact ladder converted from the strike-release ladder's end."""
     latest: bool
     """Part of the row's latest attempt (whose overhead the row's ``seconds`` gives)."""
+    after: str = ""
+    """A continuation's: how the ladder it continues ended ('' for a first ladder)."""
 
 
 def ladders(rows: Sequence[dict]) -> list[Ladder]:
@@ -101,7 +108,7 @@ def ladders(rows: Sequence[dict]) -> list[Ladder]:
                 tail = _RUNG.split(text)[-1]
                 end = ("stopped" if "stopped after" in tail else
                        "solved" if re.search(r"judged on \d+ intervals: solved", tail) else "judged-failed")
-                found.append(Ladder(point, match.group(1), solves, end, j > 0, k == 0))
+                found.append(Ladder(point, match.group(1), solves, end, j > 0, k == 0, found[-1].end if j else ""))
     return found
 
 
@@ -152,6 +159,20 @@ def no_continuation(ladder: Ladder) -> tuple[float, bool]:
     return (0.0, ladder.end != "solved") if ladder.continuation else as_committed(ladder)
 
 
+def skipped(ladder: Ladder) -> bool:
+    """Whether ``table_rules.skip_continuation`` skips this (continuation) ladder."""
+    point = dict(zip(("speed_kmh", "step_length_m", "slope_deg"), ladder.row))
+    return ladder.continuation and skip_continuation(point, ladder.after == "judged-failed") is not None
+
+
+def continuation_rule(ladder: Ladder) -> tuple[float, bool]:
+    return (0.0, ladder.end != "solved") if skipped(ladder) else as_committed(ladder)
+
+
+def stage_rules(ladder: Ladder) -> tuple[float, bool]:
+    return (0.0, ladder.end != "solved") if skipped(ladder) else no_identical_repeat(ladder)
+
+
 RULES: tuple[tuple[str, Replay], ...] = (
     ("as committed", as_committed),
     ("no identical repeat (lossless)", no_identical_repeat),
@@ -160,6 +181,8 @@ RULES: tuple[tuple[str, Replay], ...] = (
     ("rung cap 80 iterations", rung_cap(80)),
     ("rung cap 60 iterations", rung_cap(60)),
     ("no bent-contact continuation", no_continuation),
+    ("continuation rule (table_rules)", continuation_rule),
+    ("stage's rules (no identical repeat + continuation rule)", stage_rules),
 )
 
 
@@ -282,7 +305,15 @@ def report(rows: Sequence[dict], source: str, first: Sequence[dict] | None = Non
                     and status[lad.row]["status"] == "solved" and not status[lad.row]["point_method"].startswith("ladder")})
     lines += ["", f"Rows whose bent-contact continuation converged at the point (judged failed) and that a later stage "
               f"solved from it (the touch stage: its optimum's graze): {len(later)} "
-              f"{['/'.join(f'{v:g}' for v in p) for p in later]}; the 'no bent-contact continuation' rule loses them."]
+              f"{['/'.join(f'{v:g}' for v in p) for p in later]}; the 'no bent-contact continuation' rule loses them, "
+              f"the continuation rule skips {sum(skipped(lad) for lad in found if lad.row in later)} of their "
+              f"continuations."]
+    rule = [lad for lad in found if skipped(lad)]
+    lines += ["", f"Continuations the continuation rule skips: {len(rule)} of {sum(lad.continuation for lad in found)} "
+              f"({sum(lad.after == 'judged-failed' for lad in rule)} after a strike-release ladder that converged at the "
+              f"point, {sum(lad.row[2] > 0 for lad in rule)} uphill); of them solved {sum(lad.end == 'solved' for lad in rule)}, "
+              f"converged at the point {sum(lad.end == 'judged-failed' for lad in rule)}, with any converged rung "
+              f"{sum(any(s.converged for s in lad.solves) for lad in rule)}; {sum(s.seconds for lad in rule for s in lad.solves):.0f} s."]
     caps = sorted(s.iterations for lad in solved for s in lad.solves if s.converged)
     if caps:
         lines += ["", f"Converged rungs of the solved ladders: {len(caps)}, iterations median "

@@ -17,7 +17,9 @@ then refinement).
 With the table's 'thesis' setting a ladder that does not solve the point in the source's
 knee sequence (strike-release) goes on in the next one (bent-contact: a heel strike on a
 bent knee) from the farthest point it reached, that optimum re-cut into the other
-sequence's phases (``walkers.resequenced_guess``), as the table's converted starts.
+sequence's phases (``walkers.resequenced_guess``), as the table's converted starts;
+except where ``table_rules.skip_continuation`` says no continuation ever converged a rung
+on the committed table (``--continuation always``: everywhere).
 
 The budget is independent of the machine's load: every solve is capped in iterations
 (``RUNG_MAX_ITER`` per rung, ``WARM_MAX_ITER`` per refinement) and at ``MAX_RESTORATIONS``
@@ -67,6 +69,7 @@ from problems.gaits.table_journal import journal_writer
 from problems.gaits.table_points import (AXES, TableConfig, gait_row, pack_payload, point_request, unpack_duals,
                                          unpack_payload_sources)
 from problems.gaits.table_schedule import FIRST_PASS_S, NEAR_FAILURE_S, Pick, _steps, run_table
+from problems.gaits.table_rules import CONTINUATION_CHOICES, skip_continuation
 from problems.gaits.table_touch import POINT_METHOD, solved_in, stage_seed, stage_store, stage_table
 from problems.gaits.table_version import gait_code_version
 from problems.gaits.walkers import MODELS, resequenced_guess
@@ -272,13 +275,14 @@ def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: n
 
 
 def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict, warm: np.ndarray,
-                 progress: str | None = None) -> tuple[dict, np.ndarray | None]:
+                 progress: str | None = None, continuation: str = "rule") -> tuple[dict, np.ndarray | None]:
     """The row and payload (None unless solved) of the ladder from the solved point whose
     payload is ``warm`` to ``point`` (module docstring): in the source's knee sequence, and
     where that is not solved, with 'thesis', once more in the next sequence of the family
     (bent-contact after strike-release) from the farthest point the first ladder reached,
-    its optimum converted. ``budget_s`` is the scheduler's hard-limit base only: no solve is
-    capped in wall time. ``progress``: the journal."""
+    its optimum converted, unless ``table_rules.skip_continuation(point, ..., continuation)``
+    skips it. ``budget_s`` is the scheduler's hard-limit base only: no solve is capped in
+    wall time. ``progress``: the journal."""
     note = journal_writer(progress) if progress is not None else (lambda text: None)
     names = list(config.walker.candidates(config.knee_sequence))
     row: dict = {"status": "failed", "intervals_used": config.nodes or config.walker.default_intervals}
@@ -296,6 +300,10 @@ def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict
         k = names.index(sequence)
         if (gait is not None and gait.status == "solved") or not config.walker.first_solved_wins(
                 config.knee_sequence) or k + 1 >= len(names):
+            break
+        skip = skip_continuation(point, gait is not None, continuation)
+        if skip is not None:
+            texts[-1] += f"; {names[k + 1]} not tried: {skip}"
             break
         source, w, duals = at, converted(config, at, sequence, w_at, names[k + 1]), None
         sequence = names[k + 1]
@@ -346,6 +354,8 @@ def parser() -> Parser:
     p.add_argument("--safety-s", type=float, default=SAFETY_S,
                    help=f"hard-limit base of one ladder in s (default {SAFETY_S:g}; no solve is capped in wall time)")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    p.add_argument("--continuation", choices=CONTINUATION_CHOICES, default="rule",
+                   help="bent-contact continuation: where table_rules allows it (default) or always")
     p.add_argument("--summary", action="store_true", help="print the table's counts (solved per slope, the "
                                                           "stage's rows and their times) and solve nothing")
     return p
@@ -371,7 +381,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s)
     print(f"ladder retry stage: {len(chooser.pending)} failed rows, {before} solved of {grid.size}", file=sys.stderr)
     seed = stage_seed(grid)
-    solve = functools.partial(solve_ladder, config, gait_code_version())
+    solve = functools.partial(solve_ladder, config, gait_code_version(), continuation=args.continuation)
     try:
         summary = run_table(grid, solve, store, seed, args.safety_s, workers=args.workers, journal=True,
                             chooser=chooser)

@@ -32,3 +32,48 @@ def test_ladders_and_rules_replay_the_recorded_solves():
     assert halvings(0)(first) == (12.9 + 26.4, False) and halvings(1)(first) == as_committed(first)
     seconds, kept = rung_cap(80)(first)
     assert not kept and abs(seconds - (12.9 + 26.4 * 80 / 120 + 9.6 * 80 / 90 + 12.6)) < 1e-9
+
+
+def test_the_continuation_rule_skips_uphill_and_converged_points_only():
+    from problems.gaits.table_rules import skip_continuation
+
+    level, up = {"slope_deg": 0.0}, {"slope_deg": 4.3}
+    assert skip_continuation(level, False) is None and skip_continuation({"slope_deg": -4.3}, False) is None
+    assert skip_continuation(up, False).startswith("uphill") and "converged" in skip_continuation(level, True)
+    assert skip_continuation(up, False, "always") is None and skip_continuation(level, True, "always") is None
+    first, second, third = ladders([ROW])
+    assert third.after == "judged-failed" and first.after == second.after == ""
+    from bench.gaits_failures_rules import continuation_rule, stage_rules
+    assert continuation_rule(third) == (0.0, True) and stage_rules(third) == (0.0, True)      # uphill, skipped
+    assert stage_rules(first) == as_committed(first) and continuation_rule(second) == as_committed(second)
+
+
+def test_the_ladder_stage_applies_the_continuation_rule(monkeypatch):
+    """Stand-in ladders that stop short of their point: at an uphill point the stage stops
+    after strike-release and says why; with ``always``, and on level ground, it goes on in
+    bent-contact."""
+    import numpy as np
+
+    from problems.gaits import table_ladder
+    from problems.gaits.table_points import TableConfig
+
+    calls = []
+
+    def attempt(config, start, sequence, w, duals, point, note):
+        calls.append(sequence)
+        return None, f"{sequence} ladder from somewhere: stopped after 1 solves", dict(start), w
+
+    level = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0}
+    monkeypatch.setattr(table_ladder, "source_optimum",
+                        lambda config, payload: (dict(level), "strike-release", np.zeros(3), None))
+    monkeypatch.setattr(table_ladder, "attempt", attempt)
+    monkeypatch.setattr(table_ladder, "converted", lambda config, at, sequence, w, other: w)
+    config, up = TableConfig("kneed", "radau5", 54, "thesis"), {**level, "slope_deg": 4.3}
+    row, payload = table_ladder.solve_ladder(config, "v", 1.0, up, np.zeros(3))
+    assert calls == ["strike-release"] and payload is None and row["status"] == "failed"
+    assert "; bent-contact not tried: uphill" in row["evidence"]
+    assert row["candidates"] == "strike-release:failed bent-contact:not-tried"
+    for point, mode in ((up, "always"), (level, "rule")):
+        calls.clear()
+        row, _ = table_ladder.solve_ladder(config, "v", 1.0, point, np.zeros(3), continuation=mode)
+        assert calls == ["strike-release", "bent-contact"] and "not tried" not in row["evidence"]
