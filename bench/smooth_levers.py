@@ -15,10 +15,12 @@ are the result on a shared machine):
   README: 91 -> 62 iterations on a 0.5 s cut through the 30 Hz stage alone).
 
 For every IPOPT run of every stage (the continuation pass, the stage's solve, its restarts,
-its polish): the rate, frames, iterations and IPOPT's timers (wall s in the energy, the
+its polish): the rate, frames, iterations and casadi's timers (wall s in the energy, the
 gradient with the per-window blocks it shares with the Hessian, the Hessian, the monitor
-with its certificates, and IPOPT's own: MUMPS, line search), so that each stage's time reads
-as iterations x cost per iteration. Per variant: wall and CPU s, status, energy, the
+with its certificates, and IPOPT's own: the rest), so that each stage's time reads as
+iterations x cost per iteration; and IPOPT's own timing statistics (``print_timing_statistics``,
+read from its standard output): wall s in MUMPS (symbolic and numeric factorisation, back
+solves) and the numbers of energy, gradient and Hessian evaluations. Per variant: wall and CPU s, status, energy, the
 MPJPE against the clean input (mm) and the joints' distance from the default run's (mm).
 Writes ``results/bench/smooth_levers.json`` and ``.md`` atomically after every variant.
 """
@@ -26,9 +28,12 @@ Writes ``results/bench/smooth_levers.json`` and ``.md`` atomically after every v
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import os
+import re
 import sys
+import tempfile
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -63,26 +68,73 @@ def variant(name: str) -> Iterator[None]:
         smoother.stage_rates = saved
 
 
-def _stats(solver, wall: float, iterations: int) -> dict:
-    """One IPOPT run: its wall s, iterations and IPOPT's timers (wall s) per callback."""
+IPOPT_TIMERS = {"factorization": "LinearSystemFactorization", "symbolic": "LinearSystemSymbolicFactorization",
+                "backsolve": "LinearSystemBackSolve"}
+IPOPT_COUNTS = {"f_evals": "objective function", "grad_evals": "objective gradient", "hess_evals": "Lagrangian Hessian"}
+
+
+def ipopt_statistics(text: str) -> dict:
+    """IPOPT's timing statistics (wall s: ``IPOPT_TIMERS``) and evaluation counts
+    (``IPOPT_COUNTS``) from its standard output at print_level 3; None where a line is missing."""
+    row: dict = {}
+    for key, name in IPOPT_TIMERS.items():
+        m = re.search(rf"^\s*{name}\.*:.*wall:\s*([0-9.eE+-]+)\)", text, re.M)
+        row[f"{key}_s"] = float(m.group(1)) if m else None
+    for key, name in IPOPT_COUNTS.items():
+        m = re.search(rf"^Number of {name} evaluations\s*=\s*(\d+)", text, re.M)
+        row[key] = int(m.group(1)) if m else None
+    return row
+
+
+@contextmanager
+def ipopt_output(out: list[str]) -> Iterator[None]:
+    """The process's C-level standard output (IPOPT's) appended to ``out`` as one string
+    while inside, instead of printed."""
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    libc.fflush(None)
+    saved = os.dup(1)
+    with tempfile.TemporaryFile() as f:
+        os.dup2(f.fileno(), 1)
+        try:
+            yield
+        finally:
+            libc.fflush(None)
+            os.dup2(saved, 1)
+            os.close(saved)
+            f.seek(0)
+            out.append(f.read().decode(errors="replace"))
+
+
+def _stats(solver, wall: float, iterations: int, text: str) -> dict:
+    """One IPOPT run: its wall s, iterations, casadi's timers (wall s) per callback and
+    IPOPT's own statistics (:func:`ipopt_statistics` of its output ``text``)."""
     stats = solver.stats()
     row = {"iterations": int(iterations), "status": str(stats.get("return_status", "")), "total_s": wall}
     row.update({f"{k}_s": float(stats.get(f"t_wall_{k}", 0.0)) for k in TIMERS})
     row["ipopt_own_s"] = row["total_s"] - sum(row[f"{k}_s"] for k in TIMERS)
+    row.update(ipopt_statistics(text))
     return row
 
 
 @contextmanager
 def recorded_solves(rows: list[dict]) -> Iterator[None]:
-    """Append a row per :meth:`Stage.solve` (with a row per IPOPT run in it) while inside."""
-    solve, ipopt = Stage.solve, Stage._ipopt
+    """Append a row per :meth:`Stage.solve` (with a row per IPOPT run in it) while inside;
+    every stage built meanwhile asks IPOPT for its timing statistics (print_level 3)."""
+    solve, ipopt, init = Stage.solve, Stage._ipopt, Stage.__init__
     runs: list[dict] = []
 
     def timed_ipopt(self, solver, *args):
+        text: list[str] = []
         start = time.perf_counter()
-        out = ipopt(self, solver, *args)
-        runs.append(_stats(solver, time.perf_counter() - start, out[2]))
+        with ipopt_output(text):
+            out = ipopt(self, solver, *args)
+        runs.append(_stats(solver, time.perf_counter() - start, out[2], text[0]))
         return out
+
+    def timing_init(self, *args, **kwargs):
+        init(self, *args, **{**kwargs, "ipopt": {**(kwargs.get("ipopt") or {}), "print_level": 3,
+                                                  "print_timing_statistics": "yes"}})
 
     def timed_solve(self, *args, **kwargs):
         runs.clear()
@@ -93,11 +145,11 @@ def recorded_solves(rows: list[dict]) -> Iterator[None]:
                      "iterations": solution.iterations, "status": solution.status, "runs": list(runs)})
         return solution
 
-    Stage.solve, Stage._ipopt = timed_solve, timed_ipopt
+    Stage.solve, Stage._ipopt, Stage.__init__ = timed_solve, timed_ipopt, timing_init
     try:
         yield
     finally:
-        Stage.solve, Stage._ipopt = solve, ipopt
+        Stage.solve, Stage._ipopt, Stage.__init__ = solve, ipopt, init
 
 
 def run(name: str, seconds: float, rate: float, reference: np.ndarray | None) -> tuple[dict, np.ndarray]:
@@ -123,6 +175,16 @@ def run(name: str, seconds: float, rate: float, reference: np.ndarray | None) ->
     return row, result.joints
 
 
+def _mumps(run_: dict, n: int) -> str:
+    """MUMPS's wall s per iteration of one IPOPT run ("-" without IPOPT's statistics)."""
+    parts = [run_.get(f"{k}_s") for k in IPOPT_TIMERS]
+    return "-" if any(v is None for v in parts) else f"{sum(parts) / n:.2f}"
+
+
+def _per(run_: dict, key: str, n: int) -> str:
+    return "-" if run_.get(key) is None else f"{run_[key] / n:.1f}"
+
+
 def markdown(report: dict) -> str:
     lines = [f"# Smoother time per stage and speed levers (`{report['command']}`)", "",
              f"The first {report['seconds']:g} s of the DeepMimic run (30 Hz) to {report['rate_hz']:g} Hz; code "
@@ -137,9 +199,12 @@ def markdown(report: dict) -> str:
     lines += ["", "Per IPOPT run, in order (wall s; a stage's solves: the first stage's continuation pass, the "
               "stage's solve, its restarts; its runs: Gauss-Newton, then the polish in the last stage; per "
               "iteration = the run's time / its iterations; gradient = the per-window blocks, shared with the "
-              "Hessian; monitor = decrements and certificates; solve s = the solve with its end certificate; the first exact Hessian of a stage also builds its exact blocks, 8 s CPU or less):", "",
+              "Hessian; monitor = decrements and certificates; solve s = the solve with its end certificate; the first exact Hessian of a stage also builds its exact blocks, 8 s CPU or less; "
+              "MUMPS = IPOPT's timing statistics' symbolic + numeric factorisation + back solves, part of IPOPT own; "
+              "energies and Hessians = IPOPT's evaluation counts per iteration):", "",
               "| variant | solve | Hz | frames | solve s | run | iterations | run s | s / iteration | energy | "
-              "gradient | Hessian | monitor | IPOPT own |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "gradient | Hessian | monitor | IPOPT own | MUMPS | energies | Hessians |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in report["variants"].values():
         for i, s in enumerate(r["solves"], 1):
             for k, run_ in enumerate(s["runs"]):
@@ -148,7 +213,8 @@ def markdown(report: dict) -> str:
                              f"{'polish' if k else 'Gauss-Newton'} | {run_['iterations']} | {run_['total_s']:.1f} | "
                              f"{run_['total_s'] / n:.2f} | {run_['nlp_f_s'] / n:.2f} | {run_['nlp_grad_f_s'] / n:.2f} | "
                              f"{run_['nlp_hess_l_s'] / n:.2f} | {run_['callback_fun_s'] / n:.2f} | "
-                             f"{run_['ipopt_own_s'] / n:.2f} |")
+                             f"{run_['ipopt_own_s'] / n:.2f} | {_mumps(run_, n)} | {_per(run_, 'f_evals', n)} | "
+                             f"{_per(run_, 'hess_evals', n)} |")
     for r in report["variants"].values():
         lines += ["", f"`{r['variant']}`: {r['status']} {r['reason']}", ""] + [f"    {x}" for x in r["progress"]]
     return "\n".join(lines) + "\n"
