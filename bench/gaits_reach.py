@@ -1,10 +1,13 @@
-"""Where the Kneed Walker's thesis family ends at +4.3 deg uphill along the speed, and
-what binds there (issue 16 item 2: the 4.5-7 km/h cluster of the +4.3 deg column).
+"""Where the Kneed Walker's gait families end along the speed on a fixed slope, and what
+binds there (issue 16 item 2: the 4.5-7 km/h cluster of the +4.3 deg column, and the
+3-3.5 km/h cluster downhill).
 
-One chain per step length: from the committed table's fastest solved +4.3 deg gait of
-that step length (strike-release, the thesis family; its stored optimum and multipliers)
-the same NLP (Radau-5 on 54 intervals, the table's) is solved at speeds rising by
-``STEP_KMH`` up to 7 km/h, each solve warm from the last converged step's optimum and
+One chain per ``CHAINS`` entry (slope and step length): from the committed table's
+fastest solved +4.3 deg gait of that step length (strike-release, the thesis family), or
+its slowest solved downhill gait (its knee sequence), with the stored optimum and
+multipliers, the same NLP (Radau-5 on 54 intervals, the table's) is solved at speeds
+rising by ``STEP_KMH`` up to 7 km/h (uphill) or falling to 3 km/h (downhill), each solve
+warm from the last converged step's optimum and
 multipliers (``problems.gaits.strategy.cached_solver``: speed, step length and slope are
 NLP parameters), at most ``MAX_ITER`` IPOPT iterations and ``CAP_S`` s. A step that does
 not converge is halved once (``problems.gaits.slope_reach.ladder_next``: midway between
@@ -23,7 +26,7 @@ did not converge); and the energy budget of the transcribed step
 M g sin(slope) x step, the heel-strike collision, the toe-off impulse, the torso element
 (spring + damper, reacted at the stance hip, so not conservative) and the stance knee.
 
-``python -m bench.gaits_reach [--part M ...] [--max-seconds S]`` writes
+``python -m bench.gaits_reach [--part KEY ...] [--max-seconds S]`` writes
 results/bench/gaits_reach.json (after every step, atomically; parts already there are
 kept, a part is re-run whole) and results/bench/gaits_reach.md. Wall times are of a shared
 machine (see the load average per part).
@@ -44,7 +47,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from bench.gaits_energy import transcription_audit
-from bench.gaits_uphill import REFINE_BELOW, _binding, _refined, _request, _seed, _seed_duals
+from bench.gaits_uphill import REFINE_BELOW, TABLE, _binding, _refined, _request, _seed_duals, _seed_from
 from ocp.hybrid import step_layout
 from ocp.solve import SolverOptions
 from problems.common.atomic import atomic_path
@@ -52,14 +55,22 @@ from problems.gaits.judge import judge
 from problems.gaits.slope_reach import ladder_next
 from problems.gaits.strategy import WARM_OPTIONS, cached_solver, nlp_parameters
 
-SLOPE_DEG = 4.3
-TOP_KMH = 7.0
 STEP_KMH = 0.5
 MAX_ITER = 300
 CAP_S = 150.0
-SEEDS = {0.5: 5.0, 0.6: 4.0, 0.7: 3.5, 0.8: 3.5, 0.9: 4.0, 1.0: 3.5}
+UP = {0.5: 5.0, 0.6: 4.0, 0.7: 3.5, 0.8: 3.5, 0.9: 4.0, 1.0: 3.5}
 """Step length (m) -> speed (km/h) of the committed table's fastest solved +4.3 deg gait
-(all strike-release; ``python -c "import csv; ..."`` in the report's header)."""
+(all strike-release)."""
+DOWN = {(-4.3, 0.5): (4.0, "strike-release"), (-4.3, 0.6): (4.0, "strike-release"), (-4.3, 0.7): (4.0, "strike-release"),
+        (-4.3, 0.8): (4.0, "bent-contact"), (-4.3, 0.9): (4.0, "bent-contact"),
+        (-2.15, 0.5): (3.5, "strike-release"), (-2.15, 0.6): (3.5, "strike-release"),
+        (-2.15, 0.7): (3.5, "strike-release"), (-2.15, 0.8): (3.5, "bent-contact"), (-2.15, 0.9): (3.5, "bent-contact")}
+"""(slope deg, step length m) -> (speed km/h, knee sequence) of the committed table's
+slowest solved gait there (the slow downhill cluster's failures are at 3-3.5 km/h)."""
+CHAINS = {**{f"{m:g}": (4.3, m, v, "strike-release", 7.0) for m, v in UP.items()},
+          **{f"{d:g}_{m:g}": (d, m, v, sequence, 3.0) for (d, m), (v, sequence) in DOWN.items()}}
+"""Part key -> (slope deg, step length m, seed speed km/h, knee sequence, last speed km/h);
+uphill keys are the step length (the first run's), downhill ones SLOPE_STEP."""
 ENERGY_TERMS = ("climb", "collision", "impulse", "torso", "stance_knee", "swing_knee")
 
 
@@ -117,26 +128,40 @@ def solve_step(request, w, duals, options) -> tuple[dict, Any]:
     return row, solution
 
 
-def run_chain(step_m: float, deadline: float, save) -> dict[str, Any]:
-    """The chain of step length ``step_m`` (``save(part)`` after every step); stops
-    starting steps after ``deadline`` (perf_counter) and marks the part unfinished."""
-    seed = (SEEDS[step_m], step_m, SLOPE_DEG)
-    w, duals = _seed("strike-release", seed), _seed_duals("strike-release", seed)
+def part_key(text: str) -> str:
+    """``--part``'s argument as a ``CHAINS`` key ('1.0' -> '1', '-4.3_0.50' -> '-4.3_0.5');
+    raises argparse's ValueError for another text."""
+    key = "_".join(f"{float(t):g}" for t in text.split("_"))
+    if key not in CHAINS:
+        raise ValueError(text)
+    return key
+
+
+def run_chain(key: str, deadline: float, save) -> dict[str, Any]:
+    """The chain ``CHAINS[key]`` (``save(part)`` after every step); stops starting steps
+    after ``deadline`` (perf_counter) and marks the part unfinished."""
+    slope, step_m, seed_kmh, sequence, last = CHAINS[key]
+    sign = 1.0 if last > seed_kmh else -1.0          # the ladder climbs sign x speed
+    seed = (seed_kmh, step_m, slope)
+    w, duals = _seed_from(TABLE, sequence, seed), _seed_duals(sequence, seed)
     options = SolverOptions(max_iter=MAX_ITER, extra=dict(WARM_OPTIONS))
-    part = dict(step_length_m=step_m, seed_kmh=seed[0], steps=[], finished=False, loadavg=list(os.getloadavg()))
-    solved, failed, left, speed = seed[0], None, 1, seed[0]
-    row, _ = solve_step(_request("strike-release", seed), w, duals, options)   # the seed itself
+    part = dict(key=key, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence, steps=[],
+                finished=False, loadavg=list(os.getloadavg()))
+    solved, failed, left = seed_kmh, None, 1
+    row, _ = solve_step(_request(sequence, seed), w, duals, options)   # the seed itself
     part["steps"].append(dict(row, seed=True))
     save(part)
-    while (speed := ladder_next(solved, failed, STEP_KMH, TOP_KMH, left)) is not None:
+    while (u := ladder_next(sign * solved, None if failed is None else sign * failed, STEP_KMH, sign * last,
+                            left)) is not None:
+        speed = sign * u
         if time.perf_counter() > deadline:
             return part
         if failed is not None:
             left -= 1
-        row, solution = solve_step(_request("strike-release", (speed, step_m, SLOPE_DEG)), w, duals, options)
+        row, solution = solve_step(_request(sequence, (speed, step_m, slope)), w, duals, options)
         part["steps"].append(row)
         part["loadavg"] = list(os.getloadavg())
-        print(f"{step_m:g} m {speed:g} km/h: {row['ipopt_status']}, {row['iterations']} it, "
+        print(f"{slope:+g} deg {step_m:g} m {speed:g} km/h: {row['ipopt_status']}, {row['iterations']} it, "
               f"judge {row.get('judge', {}).get('status', '-')}", file=sys.stderr, flush=True)
         if solution.success:
             solved, w, duals = speed, solution.w, (solution.lam_g, solution.lam_x)
@@ -185,14 +210,21 @@ def exact(row: dict) -> bool:
     return (row.get("judge") or {}).get("status") == "solved" or (row.get("refined") or {}).get("status") == "solved"
 
 
+def order(part: dict) -> tuple[float, float]:
+    """Report order: slope from uphill down, then step length."""
+    return -part.get("slope_deg", 4.3), part["step_length_m"]
+
+
 def summary(part: dict) -> dict[str, Any]:
-    """Highest converged speed, highest speed with an exact gait, first non-converged
-    speed, and the controls on a bound (multipliers) at the highest converged step."""
+    """Farthest converged speed from the seed (highest uphill, lowest downhill), the
+    farthest speed with an exact gait, first non-converged speed, and the controls on a
+    bound (multipliers) at the farthest converged step."""
     steps = [r for r in part["steps"] if not r.get("seed")]
     converged = [r for r in part["steps"] if r["success"]]
-    top = max(converged, key=lambda r: r["speed_kmh"]) if converged else None
+    far = (lambda r: r["speed_kmh"]) if part.get("slope_deg", 4.3) > 0 else (lambda r: -r["speed_kmh"])
+    top = max(converged, key=far) if converged else None
     return dict(highest_converged_kmh=top and top["speed_kmh"],
-                highest_exact_kmh=max((r["speed_kmh"] for r in part["steps"] if exact(r)), default=None),
+                highest_exact_kmh=max((r for r in part["steps"] if exact(r)), key=far, default={}).get("speed_kmh"),
                 exact_kmh=[r["speed_kmh"] for r in steps if exact(r)],
                 first_not_converged_kmh=next((r["speed_kmh"] for r in steps if not r["success"]), None),
                 bounds_at_highest=top and top["controls_at_bounds"])
@@ -200,23 +232,28 @@ def summary(part: dict) -> dict[str, Any]:
 
 def markdown(report: dict) -> str:
     """The report: a summary line per chain, then each chain's steps."""
-    lines = [f"# Kneed Walker at +{SLOPE_DEG:g} deg uphill along the speed: where the thesis family ends, what binds",
-             "", "`python -m bench.gaits_reach` (see its docstring): per step length, strike-release warm continuation "
-             f"from the committed table's fastest solved +{SLOPE_DEG:g} deg gait in steps of {STEP_KMH:g} km/h to "
-             f"{TOP_KMH:g} km/h (one halving after a step that does not converge, then the chain ends); Radau-5 on 54 "
+    lines = ["# Kneed Walker along the speed on a fixed slope: where a gait family ends, what binds",
+             "", "`python -m bench.gaits_reach` (see its docstring): per slope and step length, warm continuation "
+             f"from the committed table's fastest solved +4.3 deg gait (strike-release) in steps of {STEP_KMH:g} km/h to "
+             "7 km/h, or from its slowest solved downhill gait (its knee sequence) down to 3 km/h (one halving after a "
+             "step that does not converge, then the chain ends); Radau-5 on 54 "
              f"intervals, at most {MAX_ITER} IPOPT iterations and {CAP_S:g} s per step. Energies in J/kg per step of the "
              "transcribed step (positive: put in). Multipliers: |bound multiplier| (cost per unit of the control).", "",
-             "| m | seed km/h | highest converged km/h | exact gaits at km/h | first not converged km/h | controls on a "
-             "bound at the highest converged (multiplier) | finished |", "|---|---|---|---|---|---|---|"]
-    for key, part in sorted(report["parts"].items()):
+             "| deg | m | knee sequence | seed km/h | farthest converged km/h | exact gaits at km/h | first not "
+             "converged km/h | controls on a bound at the farthest converged (multiplier) | finished |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for key, part in sorted(report["parts"].items(), key=lambda kv: order(kv[1])):
         s = summary(part)
         bounds = ", ".join(f"{n}={b['value']:.3g} {b['bound']} ({b['multiplier']:.2g})"
                            for n, b in (s["bounds_at_highest"] or {}).items())
-        lines.append(f"| {part['step_length_m']:g} | {part['seed_kmh']:g} | {_fmt(s['highest_converged_kmh'], 'g')} | "
+        lines.append(f"| {part.get('slope_deg', 4.3):+g} | {part['step_length_m']:g} | "
+                     f"{part.get('knee_sequence', 'strike-release')} | {part['seed_kmh']:g} | "
+                     f"{_fmt(s['highest_converged_kmh'], 'g')} | "
                      f"{', '.join(f'{v:g}' for v in s['exact_kmh']) or 'none'} | "
                      f"{_fmt(s['first_not_converged_kmh'], 'g')} | {bounds} | {'yes' if part['finished'] else 'no'} |")
-    for key, part in sorted(report["parts"].items()):
-        lines += ["", f"## {part['step_length_m']:g} m (load average at the end {part['loadavg'][0]:.1f})", "",
+    for key, part in sorted(report["parts"].items(), key=lambda kv: order(kv[1])):
+        lines += ["", f"## {part.get('slope_deg', 4.3):+g} deg, {part['step_length_m']:g} m "
+                  f"(load average at the end {part['loadavg'][0]:.1f})", "",
                   "| km/h | IPOPT, its, s | cost | largest multipliers (active rows) | controls on a bound (multiplier) | "
                   + " | ".join(ENERGY_TERMS) + " | judge |", "|---" * (6 + len(ENERGY_TERMS)) + "|"]
         for r in part["steps"]:
@@ -241,8 +278,9 @@ def write(path: Path, report: dict) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line: run the chains (``--part``: step lengths in m) into ``--out``."""
     p = argparse.ArgumentParser(prog="python -m bench.gaits_reach", description=__doc__.split("\n\n")[0])
-    p.add_argument("--part", action="append", type=float, choices=sorted(SEEDS),
-                   help="step length(s) in m to run (default: all)")
+    p.add_argument("--part", action="append", type=part_key, metavar="KEY",
+                   help="chain(s) to run: an uphill step length in m (+4.3 deg) or SLOPE_STEP downhill, e.g. "
+                        f"-4.3_0.5; default: all ({', '.join(CHAINS)})")
     p.add_argument("--max-seconds", type=float, default=math.inf, help="no step starts after this many s")
     p.add_argument("--out", type=Path, default=Path("results/bench/gaits_reach.json"), help="JSON output path")
     args = p.parse_args(argv)
@@ -252,11 +290,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     deadline = time.perf_counter() + args.max_seconds
 
     def save(part: dict) -> None:
-        report["parts"][f"{part['step_length_m']:g}"] = part
+        report["parts"][part["key"]] = part
         write(args.out, report)
 
-    for step_m in args.part or sorted(SEEDS):
-        if run_chain(step_m, deadline, save)["finished"] is False:
+    for key in args.part or list(CHAINS):
+        if run_chain(key, deadline, save)["finished"] is False:
             break
     return 0
 

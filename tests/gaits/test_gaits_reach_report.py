@@ -1,7 +1,9 @@
-"""bench.gaits_reach's summary of a speed chain: highest converged, exact gaits, first
-failure (stand-in steps, no solve)."""
+"""bench.gaits_reach's summary of a speed chain: farthest converged, exact gaits, first
+failure, up and down in speed (stand-in steps, no solve)."""
 
-from bench.gaits_reach import markdown, summary
+import pytest
+
+from bench.gaits_reach import CHAINS, markdown, part_key, summary
 
 LOW = dict(height_m=-1e-10, ahead_m=1e-7, node_fraction=0.5)
 
@@ -20,13 +22,29 @@ def _step(speed, success, judge=None, refined=None, seed=False):
     return dict(row, seed=True) if seed else row
 
 
-def test_summary_and_report_of_a_chain():
-    part = dict(step_length_m=0.9, seed_kmh=4.0, finished=True, loadavg=[7.0, 0, 0],
-                steps=[_step(4.0, True, "solved", seed=True), _step(4.5, True, "failed"),
-                       _step(5.0, True, "failed", refined="solved"), _step(5.5, False), _step(5.25, True, "failed")])
+def test_summary_and_report_of_an_uphill_chain():
+    part = dict(key="0.9", slope_deg=4.3, step_length_m=0.9, seed_kmh=4.0, knee_sequence="strike-release", finished=True,
+                loadavg=[7.0, 0, 0], steps=[_step(4.0, True, "solved", seed=True), _step(4.5, True, "failed"),
+                                           _step(5.0, True, "failed", refined="solved"), _step(5.5, False),
+                                           _step(5.25, True, "failed")])
     s = summary(part)
     assert s["highest_converged_kmh"] == 5.25 and s["highest_exact_kmh"] == 5.0 and s["exact_kmh"] == [5.0]
     assert s["first_not_converged_kmh"] == 5.5 and s["bounds_at_highest"]["dTo"]["multiplier"] == 0.5
     text = markdown({"parts": {"0.9": part}})
-    assert "| 0.9 | 4 | 5.25 | 5 | 5.5 | dTo=0 lower (0.5) | yes |" in text
+    assert "| +4.3 | 0.9 | strike-release | 4 | 5.25 | 5 | 5.5 | dTo=0 lower (0.5) | yes |" in text
     assert "violated: equations of motion 0.2" in text and "refined on 122 intervals: solved" in text
+
+
+def test_a_downhill_chain_reports_its_slowest_speeds():
+    part = dict(key="-4.3_0.5", slope_deg=-4.3, step_length_m=0.5, seed_kmh=4.0, knee_sequence="strike-release",
+                finished=True, loadavg=[7.0, 0, 0], steps=[_step(4.0, True, "solved", seed=True),
+                                                          _step(3.5, True, "solved"), _step(3.0, False),
+                                                          _step(3.25, True, "failed")])
+    s = summary(part)
+    assert s["highest_converged_kmh"] == 3.25 and s["highest_exact_kmh"] == 3.5 and s["first_not_converged_kmh"] == 3.0
+
+
+def test_part_keys():
+    assert part_key("1.0") == "1" and part_key("-4.30_0.50") == "-4.3_0.5" and CHAINS["-4.3_0.5"][4] == 3.0
+    with pytest.raises(ValueError):
+        part_key("0.55")
