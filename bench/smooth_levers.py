@@ -12,7 +12,11 @@ are the result on a shared machine):
 * ``continuation-30``: the first stage's continuation pass capped at 30 instead of
   ``CONTINUATION_ITERATIONS`` = 60 IPOPT iterations (the option
   ``SmoothOptions.continuation_iterations``, the command's ``--continuation-iterations 30``;
-  README: 91 -> 62 iterations on a 0.5 s cut through the 30 Hz stage alone).
+  README: 91 -> 62 iterations on a 0.5 s cut through the 30 Hz stage alone);
+* ``lag-2``: every stage's IPOPT Hessian evaluated at every second iterate only (the last one
+  given in between) and the gradient by reverse mode without the inverse-dynamics Jacobian
+  (``Stage(hessian_lag=2)``: :class:`problems.smooth.blocks.ReverseGradient`; the monitor's
+  decrements and the certificate stay exact and fresh).
 
 For every IPOPT run of every stage (the continuation pass, the stage's solve, its restarts,
 its polish): the rate, frames, iterations and casadi's timers (wall s in the energy, the
@@ -47,7 +51,7 @@ from problems.smooth import smoother
 from problems.smooth.stage import Stage
 
 OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "smooth_levers.json"
-VARIANTS = ("default", "no-60hz", "continuation-30")
+VARIANTS = ("default", "no-60hz", "continuation-30", "lag-2")
 OPTIONS = {"continuation-30": {"continuation_iterations": 30}}
 """The variants that are options of :class:`smoother.SmoothOptions` (the rest: :func:`variant`)."""
 TIMERS = ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun")
@@ -56,16 +60,18 @@ TIMERS = ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun")
 @contextmanager
 def variant(name: str) -> Iterator[None]:
     """The smoother as ``name`` says (module docstring), restored afterwards."""
-    saved = smoother.stage_rates
+    saved, init = smoother.stage_rates, Stage.__init__
     if name == "no-60hz":
         smoother.stage_rates = lambda data_hz, out_hz, staged=True: (
             [float(out_hz)] if not staged or data_hz >= out_hz else [float(data_hz), float(out_hz)])
+    elif name == "lag-2":
+        Stage.__init__ = lambda self, *args, **kwargs: init(self, *args, **{**kwargs, "hessian_lag": 2})
     elif name != "default" and name not in OPTIONS:
         raise ValueError(f"unknown variant {name!r}: one of {VARIANTS}")
     try:
         yield
     finally:
-        smoother.stage_rates = saved
+        smoother.stage_rates, Stage.__init__ = saved, init
 
 
 IPOPT_TIMERS = {"factorization": "LinearSystemFactorization", "symbolic": "LinearSystemSymbolicFactorization",

@@ -66,7 +66,8 @@ class WindowBlocks:
 
 
 def value_and_gradient(stage, blocks: SimpleNamespace) -> tuple[float, np.ndarray]:
-    """The energy and its gradient (n_x) at the point of ``blocks`` (:meth:`WindowBlocks.at`)."""
+    """The energy and its gradient (n_x) at the point of ``blocks`` (:meth:`WindowBlocks.at`,
+    or :class:`ReverseGradient`'s blocks, which hold gw = J_t^T mu_t instead of Jt)."""
     fns, n_q, T = stage.fns, stage.body.n_q, stage.T
     g = np.zeros((T, n_q))
     g_theta = np.zeros(len(blocks.theta))
@@ -81,7 +82,7 @@ def value_and_gradient(stage, blocks: SimpleNamespace) -> tuple[float, np.ndarra
     g += fns.pose_curvature * d
     n_tau = fns.dynamics.size1_out(1)
     mu = multipliers(blocks.y, n_tau, stage._root_curvature)
-    gw = np.einsum("tkr,tr->tk", blocks.Jt, mu)     # J_t^T mu_t: (T-2, 3 n_q + 8)
+    gw = blocks.gw(mu) if hasattr(blocks, "gw") else np.einsum("tkr,tr->tk", blocks.Jt, mu)  # J_t^T mu_t
     for a in range(3):
         g[a:T - 2 + a] += gw[:, a * n_q:(a + 1) * n_q]
     g_theta += gw[:, 3 * n_q:].sum(axis=0)
@@ -93,3 +94,40 @@ def value_and_gradient(stage, blocks: SimpleNamespace) -> tuple[float, np.ndarra
              + 0.5 * float(np.sum((s[1:] - s[:-1]) ** 2))
              + 0.5 * float(np.sum(stage._root_curvature[n_tau:] * y[:, n_tau:] ** 2)) + float(eg))
     return value, np.concatenate([g.ravel(), g_theta])
+
+
+class ReverseGradient:
+    """(energy, gradient) at (x, p) of ``stage`` without the inverse-dynamics Jacobian (the
+    Hessian's costliest block, 825 000 instructions per window): the residuals y_t first
+    (``dynamics_y``), then mu = Q y, then J_t^T mu_t = (dz/dx_t)^T grad_z(mu_t . y) by one
+    reverse sweep per window (``dynamics_vjp`` of :func:`problems.smooth.hessian.window_functions`
+    with ``reverse``); the same numbers as :func:`value_and_gradient` of :class:`WindowBlocks`
+    to rounding. For stages whose Hessian is not evaluated at every iterate (``hessian_lag``)."""
+
+    def __init__(self, stage, functions: dict):
+        from problems.smooth.mapped import Mapped
+        n, k = stage.T - 2, stage.threads
+        self._stage = stage
+        # its own mapped Functions: the stage's (WindowBlocks') buffers hold the blocks it keeps
+        self._frame = Mapped(functions["frame"], stage.T, k, shared=(1,))
+        self._pair = Mapped(functions["pair"], stage.T - 1, k, shared=(2,))
+        self._z = Mapped(functions["dynamics_z"], n, k, shared=(3,))
+        self._y = Mapped(functions["dynamics_y"], n, k)
+        self._vjp = Mapped(functions["dynamics_vjp"], n, k)
+
+    def __call__(self, x: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
+        st = self._stage
+        x, p = np.asarray(x, dtype=float), np.asarray(p, dtype=float)
+        n_q, T, J = st.body.n_q, st.T, len(st.names)
+        X, theta = x[: n_q * T].reshape(T, n_q), x[n_q * T:]
+        Y, W = p[: 3 * J * T], p[3 * J * T: 4 * J * T]
+        Z, JzxT = self._z(X[:-2], X[1:-1], X[2:], theta)      # (n, 1, nz), (n, k3, nz): (dz/dx)^T
+        z = Z[:, 0]
+
+        def gw(mu: np.ndarray) -> np.ndarray:
+            (gz,) = self._vjp(z, np.ascontiguousarray(mu))      # (n, 1, nz)
+            return np.einsum("tkz,tz->tk", JzxT, gz[:, 0])
+
+        blocks = SimpleNamespace(X=X, theta=theta, frame=self._frame(X, theta, Y, W), pair=self._pair(X[:-1], X[1:], theta),
+                                 y=self._y(z)[0][:, 0], gw=gw, qbar=p[4 * J * T:].reshape(T, n_q))
+        return value_and_gradient(st, blocks)

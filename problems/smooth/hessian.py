@@ -42,7 +42,7 @@ N_THETA = len(THETA_NAMES)
 
 
 def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
-                     exact: bool = True) -> dict[str, ca.Function]:
+                     exact: bool = True, reverse: bool = False) -> dict[str, ca.Function]:
     """SX Functions of the Hessian blocks of one window (module docstring):
 
     frame(q, theta, y, w) -> (H (n_q + 8 square), gradient, value); pair(q0, q1, theta) ->
@@ -51,7 +51,9 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
     inverse-dynamics residual, which :class:`Jacobian` composes; with ``exact`` also the
     blocks of Hess(mu . y) that :class:`SecondOrder` composes (the costliest by far: built
     only when asked for): dynamics_inner(z, mu) -> (Hess_z(mu . y), grad_z(mu . y)),
-    dynamics_chain(q0, q1, q2, theta, g) -> Hess_x(g . z)."""
+    dynamics_chain(q0, q1, q2, theta, g) -> Hess_x(g . z); with ``reverse`` the gradient's
+    blocks without the Jacobian (:class:`problems.smooth.blocks.ReverseGradient`):
+    dynamics_y(z) -> y and dynamics_vjp(z, mu) -> grad_z(mu . y) by reverse mode."""
     th = ca.SX.sym("theta", N_THETA)
     q = [ca.SX.sym(f"q{i}", n_q) for i in range(3)]
     y, w = ca.SX.sym("y", 3, n_joints), ca.SX.sym("w", n_joints)
@@ -83,12 +85,17 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
               "dynamics_z": ca.Function("dynamics_z", [q[0], q[1], q[2], th], [Z, ca.densify(ca.jacobian(Z, x3))]),
               "jacobian_z": ca.Function("dynamics_jacobian_z", [z], [y_c, ca.densify(
                   ca.jtimes(y_c, z, ca.DM.eye(z.shape[0])))])}
-    if not exact:
+    if not (exact or reverse):
         return blocks
     mu = ca.SX.sym("mu", yz.shape[0])
-    # reduced before it is differentiated twice: 4.5 million instructions per window against
-    # 12.0 million, 32 against 82 ms per window (20 windows, one process), same to 9e-15
+    # reduced before it is differentiated: 4.5 million instructions per window against 12.0
+    # million for the inner Hessian, 32 against 82 ms per window (20 windows), same to 9e-15
     lin = ca.cse(ca.dot(mu, yz))
+    if reverse:
+        blocks["dynamics_y"] = ca.Function("dynamics_y", [z], [y_c])
+        blocks["dynamics_vjp"] = ca.Function("dynamics_vjp", [z, mu], [ca.densify(ca.gradient(lin, z))])
+    if not exact:
+        return blocks
     blocks["dynamics_inner"] = ca.Function("dynamics_inner", [z, mu],
                                            [ca.densify(ca.hessian(lin, z)[0]), ca.densify(ca.gradient(lin, z))])
     mu_z = ca.SX.sym("mu_z", Z.shape[0])

@@ -23,11 +23,17 @@ def positive_part(blocks: np.ndarray) -> np.ndarray:
 class HessianCallback(ca.Callback):
     """hess_lag(x, p, lam_f, lam_g) -> lam_f * (upper triangle of the stage's Hessian in
     ``mode``: one of ``HESSIANS``), written straight into casadi's result buffer (a DM
-    built from the 1.1 million nonzeros of 4 s at 120 Hz cost 0.36 s of a 2.1 s call)."""
+    built from the 1.1 million nonzeros of 4 s at 120 Hz cost 0.36 s of a 2.1 s call).
+    With ``lag`` k > 1 the Hessian is evaluated at every k-th call only and the last one
+    evaluated is given in between (a speed option: IPOPT's steps then come from a Hessian
+    up to k - 1 iterates old; the gradient and the stage's certificate stay exact)."""
 
-    def __init__(self, stage, mode: str):
+    def __init__(self, stage, mode: str, lag: int = 1):
         ca.Callback.__init__(self)
-        self._stage, self._mode = stage, mode
+        if not (isinstance(lag, int) and lag >= 1):
+            raise ValueError(f"lag must be an integer >= 1, got {lag!r}")
+        self._stage, self._mode, self._lag = stage, mode, lag
+        self._calls, self._held = 0, None
         self.construct(f"smooth_hessian_{mode.replace('-', '_')}", {})
 
     def get_n_in(self) -> int:
@@ -55,7 +61,10 @@ class HessianCallback(ca.Callback):
     def eval_buffer(self, arg, res) -> int:
         x, p = np.frombuffer(arg[0], dtype=float), np.frombuffer(arg[1], dtype=float)
         lam_f = float(np.frombuffer(arg[2], dtype=float)[0])
-        np.multiply(self._stage.hessian_nonzeros(x, p, exact=self._mode), lam_f, out=np.frombuffer(res[0], dtype=float))
+        if self._held is None or self._calls % self._lag == 0:
+            self._held = self._stage.hessian_nonzeros(x, p, exact=self._mode)      # read only, not reused
+        self._calls += 1
+        np.multiply(self._held, lam_f, out=np.frombuffer(res[0], dtype=float))
         return 0
 
 

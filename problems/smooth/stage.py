@@ -44,7 +44,7 @@ import scipy.sparse as sp
 from dynamics.body3d import Body3D
 from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, Jacobian, SecondOrder, window_functions
-from problems.smooth.blocks import WindowBlocks, multipliers, value_and_gradient
+from problems.smooth.blocks import ReverseGradient, WindowBlocks, multipliers, value_and_gradient
 from problems.smooth.mapped import Mapped
 from problems.smooth.polish import polish as newton_polish
 from problems.smooth.newton import GradientCallback, HessianCallback, newton_decrement, positive_part
@@ -100,14 +100,13 @@ class Stage:
                  tolerance: float = 1e-4, print_level: int = 0, hessian: str = "gauss-newton",
                  ipopt: dict | None = None, threads: int = THREADS,
                  tilt_prior: tuple[float, float] | None = None, certify: bool = True,
-                 polish: str | None = None, polish_iterations: int = POLISH_ITERATIONS):
+                 polish: str | None = None, polish_iterations: int = POLISH_ITERATIONS, hessian_lag: int = 1):
         T = int(n_frames)
         if hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {HESSIANS}, got {hessian!r}")
         if polish is not None and (polish not in POLISHES or not certify):
             raise ValueError(f"polish must be None or one of {POLISHES} (with certify), got {polish!r}")
-        self.hessian, self.certify, self.polish = hessian, bool(certify), polish
-        self.tolerance = float(tolerance)
+        self.hessian, self.certify, self.polish, self.tolerance = hessian, bool(certify), polish, float(tolerance)
         if T < 4:
             raise ValueError(f"a stage needs at least 4 frames, got {T}")
         self.body, self.names, self.T, self.rate_hz = body, tuple(names), T, float(rate_hz)
@@ -125,7 +124,9 @@ class Stage:
         # the exact blocks (8 s CPU to build) at once for an exact or projected IPOPT Hessian,
         # else on the first certificate (:meth:`_exact_blocks`)
         exact_blocks = hessian != "gauss-newton"
-        blocks = window_functions(self.fns, n_q, body.n_v, J, exact=exact_blocks)
+        # hessian_lag k > 1 (a speed option): IPOPT's Hessian at every k-th iterate only
+        # (newton.HessianCallback), the gradient then without the Jacobian (blocks.ReverseGradient)
+        blocks = window_functions(self.fns, n_q, body.n_v, J, exact=exact_blocks, reverse=hessian_lag > 1)
         self.threads = int(threads)
         self._frame_h = Mapped(blocks["frame"], T, self.threads, shared=(1,))
         self._pair_h = Mapped(blocks["pair"], T - 1, self.threads, shared=(2,))
@@ -143,10 +144,10 @@ class Stage:
         terms = sequence_energy(self.fns, *self._split(x, p))
         self._terms = ca.Function("terms", [x, p], [terms[k] for k in TERM_NAMES])
         f = sum(terms.values())
-        self._hessian = HessianCallback(self, hessian)
+        self._hessian = HessianCallback(self, hessian, hessian_lag)
         self._blocks = WindowBlocks(self)
-        self._gradient = GradientCallback(lambda x, p: value_and_gradient(self, self._blocks.at(x, p)),
-                                          self.n_x, self.n_p)
+        self._gradient = GradientCallback(ReverseGradient(self, blocks) if hessian_lag > 1 else
+                                          lambda x, p: value_and_gradient(self, self._blocks.at(x, p)), self.n_x, self.n_p)
         self._monitor = StageMonitor(self)
         # IPOPT's stops: first-order optimality (tol 1e-8) or its acceptable level, here the
         # energy changing by less than ``tolerance`` at 5 iterations in a row (its dual
@@ -161,7 +162,6 @@ class Stage:
                          "nlp_scaling_method": "none", "mu_init": 1e-6, "watchdog_shortened_iter_trigger": 0,
                          "mumps_pivot_order": 0, **(ipopt or {})}
         problem = {"x": x, "p": p, "f": f}
-
         ipopt_polish = polish in HESSIANS
         self._polish_hessian = HessianCallback(self, polish) if ipopt_polish else None
         self._polish_iterations = int(polish_iterations)

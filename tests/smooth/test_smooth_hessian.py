@@ -91,6 +91,28 @@ def test_assembled_gradient_is_casadis(body, stage, window_case):
         assert np.abs(g_stage - gradient).max() <= 1e-12 * np.abs(gradient).max()
 
 
+def test_a_lagged_stage_has_the_exact_gradient_and_holds_its_hessian(body, window_case):
+    """hessian_lag 2 (a speed option): the gradient without the Jacobian (blocks.ReverseGradient:
+    reverse mode per window) against CasADi's reverse mode of the whole energy, every term
+    nonzero; IPOPT's Hessian callback gives the Hessian of its 1st, 3rd, ... call in between."""
+    st = Stage(body, NAMES, UP, 5, 30.0, Weights(a_support=100.0, sigma_tilt=0.01), root_relative=True,
+               contact=ContactConstants(foot=FootTerms()), contact_segments=("l_foot", "r_foot"), threads=1,
+               tilt_prior=(0.01, -0.02), certify=False, polish=None, hessian_lag=2)
+    x, p = window_case(st, body, THETA, seed=5)
+    xs, ps, terms = _casadi_terms(st)
+    f = sum(terms.values())
+    value, gradient = (np.asarray(v).ravel() for v in ca.Function("g", [xs, ps], [f, ca.gradient(f, xs)])(x, p))
+    f_stage, g_stage = st.value_and_gradient(x, p)
+    assert f_stage == pytest.approx(float(value[0]), rel=1e-13)
+    assert np.abs(g_stage - gradient).max() <= 1e-12 * np.abs(gradient).max()
+    x2, _ = window_case(st, body, THETA, seed=6)
+    upper = {k: st.hessian_nonzeros(xk, p).copy() for k, xk in (("x", x), ("x2", x2))}
+    assert not np.array_equal(upper["x"], upper["x2"])
+    given = [np.asarray(ca.DM(st._hessian(xk, p, 1.0, ca.DM(0, 1))).nonzeros()) for xk in (x, x2, x2)]
+    assert np.array_equal(given[0], upper["x"]) and np.array_equal(given[1], upper["x"])
+    assert np.array_equal(given[2], upper["x2"])
+
+
 def test_remaining_decrease_is_the_dense_newton_decrement(body, stage, window_case, monkeypatch):
     """g^T H^-1 g / 2 over the unknowns off their bounds, by a dense solve (this random case's
     H is indefinite, its data term far from its minimum, and the decrement positive); the
