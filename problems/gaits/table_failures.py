@@ -19,7 +19,12 @@ Per cluster (slope, and speed band: slow 3-4, middle 4.5-5.5, fast 6-7 km/h) it 
 how many rows, which methods were tried on how many of them, the least transcription
 error any converged attempt reached (median and min over rows), and the controls found on
 a bound in the verdicts (a control at its bound is a limit that binds: the KW gains are
-passive, >= 0). Nothing is solved; the input is only read.
+passive, >= 0). Then, for the two big clusters (``BINDING``), what binds in numbers: the
+passive bounds and their multipliers at the solved optima on the cluster's edge
+(``table_edge.edge_lines``) and, for the Kneed Walker, the continuations towards +4.3 deg
+of ``bench.gaits_uphill`` (``results/bench/gaits_uphill.md``) and the slope reach
+(``DIR/slope_reach/summary.txt``); last, every unsolved row: each method tried and what
+it gave. Nothing is solved; the input is only read.
 """
 
 from __future__ import annotations
@@ -34,6 +39,8 @@ from pathlib import Path
 
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail
+from problems.gaits.table_edge import continuation_lines, edge_lines
+from problems.gaits.table_points import TableConfig
 
 SEQUENCES = ("strike-release", "bent-contact")
 BANDS = (("slow 3-4 km/h", 3.0, 4.0), ("middle 4.5-5.5 km/h", 4.5, 5.5), ("fast 6-7 km/h", 6.0, 7.0))
@@ -41,6 +48,9 @@ _ERROR = re.compile(r"transcription (?:re-simulates with error|error) ([0-9.eE+-
 _STATUS = re.compile(r"IPOPT (\w+)")
 _BOUND = re.compile(r"(\w+)=[-+0-9.e]+ \((lower|upper)\)")
 _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+BINDING = (("+4.3 deg at 4.5-7 km/h", (4.3,), 4.5, 7.0), ("slow downhill, -4.3 and -2.15 deg at 3-4 km/h", (-4.3, -2.15), 3.0, 4.0))
+"""The clusters whose binding limits the report gives: (name, slopes deg, speeds km/h from, to)."""
+UPHILL = Path(__file__).resolve().parents[2] / "results" / "bench" / "gaits_uphill.md"
 
 
 def method_of(part: str) -> str | None:
@@ -133,6 +143,52 @@ def report(rows: Sequence[Mapping[str, str]], source: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def binding_lines(directory: Path, rows: Sequence[Mapping[str, str]], uphill: Path = UPHILL) -> list[str]:
+    """The report's section on what binds in the ``BINDING`` clusters (module docstring);
+    [] for a table without the Kneed Walker's passive controls."""
+    if "control_kK1" not in rows[0]:
+        return []
+    failed = [r for r in rows if r["status"] != "solved"]
+    clusters = {name: [r for r in failed if any(abs(float(r["slope_deg"]) - s) < 1e-6 for s in slopes)
+                       and low - 1e-9 <= float(r["speed_kmh"]) <= high + 1e-9] for name, slopes, low, high in BINDING}
+    first = rows[0]
+    config = TableConfig("kneed", first.get("method") or "radau5", int(first.get("intervals") or 0),
+                         first.get("knee_sequence_setting") or "thesis")
+    lines = ["", "## What binds: the passive elements' bounds (kK1, dK1, dTo >= 0)", "",
+             "At the solved optima stored in `table.warm/` (the winning sequence's iterate and IPOPT bound multipliers: "
+             "the cost's sensitivity to the bound; a large one is a bound the optimum wants to cross, i.e. a negative "
+             "stiffness or damping, an active element), the solved grid neighbours of each cluster's failed rows (its "
+             "edge) beside every other solved row (`problems.gaits.table_edge`):", "",
+             *edge_lines(directory, config, rows, clusters)]
+    steps = continuation_lines(uphill)
+    if steps:
+        lines += ["", f"Continuations towards +4.3 deg, one warm IPOPT solve per step (`python -m bench.gaits_uphill`, "
+                  f"`{uphill.relative_to(uphill.parents[2]) if len(uphill.parents) > 2 else uphill}`; controls on a "
+                  "bound as value (side, bound multiplier)); 'relaxed' lets kK1, dK1 and dTo be negative:", "", *steps]
+    reach = Path(directory) / "slope_reach" / "summary.txt"
+    if reach.is_file():
+        lines += ["", "Slope reach from +2.15 deg (`python -m problems.gaits.slope_reach`, `slope_reach/summary.txt`):",
+                  "", *(f"- {line}" for line in reach.read_text(encoding="utf-8").splitlines() if line.strip())]
+    return lines
+
+
+def row_lines(rows: Sequence[Mapping[str, str]]) -> list[str]:
+    """One line per unsolved row: each method tried and what its attempts gave, the least
+    converged transcription error and the controls on a bound."""
+    lines = ["", "## Every unsolved row", "", "| km/h | m | deg | methods tried: what each attempt gave | least converged "
+             "transcription error | controls on a bound |", "|---|---|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: tuple(float(r[a]) for a in ("slope_deg", "speed_kmh", "step_length_m"))):
+        if r["status"] == "solved":
+            continue
+        summary = row_summary(r)
+        tried = "; ".join(f"{m}: " + ", ".join(f"{k} x{n}" if n > 1 else k for k, n in Counter(ks).items())
+                          for m, ks in sorted(summary["methods"].items())) or "none recorded"
+        best = f"{summary['best']:.2g}" if summary["best"] is not None else "none converged"
+        lines.append(f"| {float(r['speed_kmh']):g} | {float(r['step_length_m']):g} | {float(r['slope_deg']):g} | "
+                     f"{tried} | {best} | {', '.join(sorted(summary['bounds']))} |")
+    return lines
+
+
 def parser() -> Parser:
     """The command line (bad input: one line, exit 2)."""
     p = Parser(prog="python -m problems.gaits.table_failures", description=__doc__.split("\n\n")[0])
@@ -151,7 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = list(csv.DictReader(fh))
     if not rows or "evidence" not in rows[0]:
         fail(f"{path} is not a gait table (no evidence column)")
-    text = report(rows, str(path))
+    text = report(rows, str(path)) + "\n".join(binding_lines(args.directory, rows) + row_lines(rows)) + "\n"
     out = args.out or args.directory / "failures.md"
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text, encoding="utf-8")

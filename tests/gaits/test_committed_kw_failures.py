@@ -42,7 +42,35 @@ def test_every_unsolved_committed_row_names_a_method_and_the_report_writes(tmp_p
                                                              if not row_summary(r)["methods"]]
     out = tmp_path / "failures.md"
     assert main([str(TABLE.parent), "--out", str(out)]) == 0
-    assert f"{len(failed)} of 270 rows unsolved" in out.read_text()
+    text = out.read_text()
+    assert f"{len(failed)} of 270 rows unsolved" in text
+    assert "| +4.3 deg at 4.5-7 km/h: edge (" in text and "| slow downhill, -4.3 and -2.15 deg at 3-4 km/h: edge (" in text
+    per_row = text.split("## Every unsolved row")[1].strip().splitlines()[2:]
+    assert len(per_row) == len(failed) and all(line.count(" | ") == 5 for line in per_row)
+
+
+def test_the_edge_reads_the_stored_optima_s_controls_as_the_table_wrote_them():
+    """Independent check of ``table_edge.passive_at_optimum``'s unpacking: the passive
+    controls it reads from a solved row's payload equal the row's own ``control_*``
+    columns (written from the judged gait when the point was solved)."""
+    if not TABLE.exists():
+        pytest.skip(f"no {TABLE}")
+    from ocp.sweep_store import load_payload, payload_name
+    from problems.gaits.table_edge import PASSIVE, passive_at_optimum
+    from problems.gaits.table_points import AXES, TableConfig
+
+    with open(TABLE, newline="") as fh:
+        solved = [r for r in csv.DictReader(fh) if r["status"] == "solved" and "+touch:" not in r["candidates"]]
+    config, layouts, checked = TableConfig("kneed", "radau5", 54, "thesis"), {}, 0
+    for r in solved[::20]:
+        found = passive_at_optimum(config, load_payload(TABLE.parent / "table.warm" / payload_name(
+            {a: float(r[a]) for a in AXES})), layouts)
+        if found is None:
+            continue
+        checked += 1
+        for name in PASSIVE:
+            assert found[name][0] == pytest.approx(float(r[f"control_{name}"]), rel=1e-3, abs=1e-6), (r["speed_kmh"], name)
+    assert checked >= 5
 
 
 def test_a_missing_table_is_bad_input(tmp_path, capsys):
