@@ -145,9 +145,16 @@ def iteration_cost(motion: Motion, rate: float, threads: int = THREADS) -> dict:
     gradient = _timed(stage.value_and_gradient, x, p, stage=stage)
     value = _timed(stage.value, x, p)
     hessian = _timed(stage.hessian_nonzeros, x, p, stage=stage)
+    # a lagged iteration's gradient (Stage(hessian_lag=2): by reverse mode, without the Jacobian)
+    lagged = Stage(fit.body, motion.names, motion.up, len(t), rate, o.weights, False, o.contact, o.contact_segments,
+                   threads=threads, hessian_lag=2)
+    reverse = _timed(lagged.value_and_gradient, x, p, stage=lagged)
+    g, g_reverse = stage.value_and_gradient(x, p)[1], lagged.value_and_gradient(x, p)[1]
     return {"frames": len(t), "threads": stage.threads, "stage_build_s": build, "stage_build_cpu_s": build_cpu,
             "gradient_s": gradient[0], "gradient_cpu_s": gradient[1], "value_s": value[0], "value_cpu_s": value[1],
-            "hessian_s": hessian[0], "hessian_cpu_s": hessian[1]}
+            "hessian_s": hessian[0], "hessian_cpu_s": hessian[1], "reverse_gradient_s": reverse[0],
+            "reverse_gradient_cpu_s": reverse[1],
+            "reverse_gradient_max_relative_difference": float(np.abs(g_reverse - g).max() / np.abs(g).max())}
 
 
 def per_doubling(rows: dict) -> dict:

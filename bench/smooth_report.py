@@ -31,11 +31,18 @@ def markdown(report: dict) -> str:
         lines += ["## One iteration at 120 Hz against the length (DeepMimic walk)", "",
                   f"Code {scaling['code']}, {scaling.get('threads', '?')} thread(s), load {load[0][0]:.1f} -> "
                   f"{load[1][0]:.1f}; least of {REPEATS} calls.", "",
-                  "| length | frames | build s (CPU) | gradient s (CPU) | Hessian s (CPU) |", "|---|---|---|---|---|"]
+                  "Gradient: with the per-window blocks it shares with the Hessian (the inverse-dynamics Jacobian); "
+                  "without the Jacobian: by reverse mode, as a lagged iterate computes it (`Stage(hessian_lag=2)`), "
+                  "with its largest difference from the other relative to the gradient's largest entry.", "",
+                  "| length | frames | build s (CPU) | gradient s (CPU) | Hessian s (CPU) | gradient without the Jacobian s "
+                  "(CPU) | difference |", "|---|---|---|---|---|---|---|"]
         for length, row in scaling["lengths"].items():
             r = row["iteration_120hz"]
+            rev = (f"{r['reverse_gradient_s']:.3f} ({r['reverse_gradient_cpu_s']:.3f}) | "
+                   f"{r['reverse_gradient_max_relative_difference']:.1e}" if "reverse_gradient_s" in r else "- | -")
             lines.append(f"| {length} s | {r['frames']} | {r['stage_build_s']:.2f} ({r['stage_build_cpu_s']:.2f}) | "
-                         f"{r['gradient_s']:.3f} ({r['gradient_cpu_s']:.3f}) | {r['hessian_s']:.3f} ({r['hessian_cpu_s']:.3f}) |")
+                         f"{r['gradient_s']:.3f} ({r['gradient_cpu_s']:.3f}) | {r['hessian_s']:.3f} ({r['hessian_cpu_s']:.3f}) | "
+                         f"{rev} |")
         lines += ["", "| doubling | build | gradient | Hessian | Hessian CPU |", "|---|---|---|---|---|"]
         for step, r in scaling["per_doubling"].items():
             lines.append(f"| {step} s | x{r['stage_build_s']:.2f} | x{r['gradient_s']:.2f} | x{r['hessian_s']:.2f} | "
