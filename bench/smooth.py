@@ -159,9 +159,11 @@ def iteration_cost(motion: Motion, rate: float, threads: int = THREADS) -> dict:
 
 def per_doubling(rows: dict) -> dict:
     """Ratio of each cost between consecutive lengths (2 -> 4 s, 4 -> 8 s)."""
-    keys = ("stage_build_s", "stage_build_cpu_s", "gradient_s", "gradient_cpu_s", "hessian_s", "hessian_cpu_s")
+    keys = ("stage_build_s", "stage_build_cpu_s", "gradient_s", "gradient_cpu_s", "hessian_s", "hessian_cpu_s",
+            "reverse_gradient_s", "reverse_gradient_cpu_s")
     lengths = sorted(rows, key=float)
-    return {f"{a}->{b}": {k: rows[b]["iteration_120hz"][k] / rows[a]["iteration_120hz"][k] for k in keys}
+    return {f"{a}->{b}": {k: rows[b]["iteration_120hz"][k] / rows[a]["iteration_120hz"][k] for k in keys
+                          if k in rows[a]["iteration_120hz"] and k in rows[b]["iteration_120hz"]}
             for a, b in zip(lengths, lengths[1:])}
 
 

@@ -43,10 +43,12 @@ def markdown(report: dict) -> str:
             lines.append(f"| {length} s | {r['frames']} | {r['stage_build_s']:.2f} ({r['stage_build_cpu_s']:.2f}) | "
                          f"{r['gradient_s']:.3f} ({r['gradient_cpu_s']:.3f}) | {r['hessian_s']:.3f} ({r['hessian_cpu_s']:.3f}) | "
                          f"{rev} |")
-        lines += ["", "| doubling | build | gradient | Hessian | Hessian CPU |", "|---|---|---|---|---|"]
+        lines += ["", "| doubling | build | gradient | Hessian | Hessian CPU | gradient without the Jacobian |",
+                  "|---|---|---|---|---|---|"]
         for step, r in scaling["per_doubling"].items():
+            rev = f"x{r['reverse_gradient_s']:.2f}" if "reverse_gradient_s" in r else "-"
             lines.append(f"| {step} s | x{r['stage_build_s']:.2f} | x{r['gradient_s']:.2f} | x{r['hessian_s']:.2f} | "
-                         f"x{r['hessian_cpu_s']:.2f} |")
+                         f"x{r['hessian_cpu_s']:.2f} | {rev} |")
         lines.append("")
     prof = report.get("profile")
     if prof:
