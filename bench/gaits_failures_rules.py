@@ -216,9 +216,12 @@ def _key(r: dict) -> tuple[float, float, float]:
 
 
 def projection(first: Sequence[dict] | None, rev: str, ladder_s: Sequence[tuple[str, float]],
-               now: Sequence[dict] = ()) -> list[str]:
+               now: Sequence[dict] = (), unladdered: tuple[int, float] = (0, 0.0)) -> list[str]:
     """The projected full-table wall (first pass + ladder stage under each rule) on 2 workers;
-    ``now``: the current table's rows (what became of the points the first-pass rule skips)."""
+    ``now``: the current table's rows (what became of the points the first-pass rule skips);
+    ``unladdered``: (failed rows no ladder was run on, estimated ladder s of each as
+    committed): the last column adds them, each rule's at its share of the committed solve
+    seconds (``ladder_s``' first entry)."""
     if not first:
         return ["", f"No first-pass table at {rev} (git show failed): no full-table projection."]
     solved = [float(r["seconds"]) for r in first if r["status"] == "solved"]
@@ -251,12 +254,17 @@ def projection(first: Sequence[dict] | None, rev: str, ladder_s: Sequence[tuple[
               f"{sum(current.get(_key(r), {}).get('point_method', '').startswith('ladder ') for r in kinds.get(NEAREST, []))}"
               f" of them last computed by the ladder stage. The column 'with the first-pass rule' leaves out the "
               f"ladder stage's time on those points (none of them is last computed by the ladder stage in the table, so "
-              f"their ladder time is unknown): it is a lower bound.", "",
+              f"their ladder time is unknown): it is a lower bound. So are the first two columns: the failed rows "
+              f"no ladder was run on ({unladdered[0]} now) have no ladder time; the last column adds each at the "
+              f"median whole-search seconds of the failed ladder rows ({unladdered[1]:.1f} s, scaled by the rule's "
+              f"share of the solve seconds): an estimate, not a measurement.", "",
               "| ladder rule | first pass + ladder s | wall on 2 workers (min) | with the first-pass rule (min) | "
-              "target (min) |", "|---|---|---|---|---|"]
+              "with the unladdered rows, estimated (min) | target (min) |", "|---|---|---|---|---|---|"]
+    committed = ladder_s[0][1] if ladder_s else 0.0
     for name, secs in ladder_s:
+        extra = unladdered[0] * unladdered[1] * (secs / committed if committed else 1.0)
         lines.append(f"| {name} | {total + secs:.0f} | {(total + secs) / 2 / 60:.0f} | "
-                     f"{(total - skip + secs) / 2 / 60:.0f} | 20 |")
+                     f"{(total - skip + secs) / 2 / 60:.0f} | {(total + secs + extra) / 2 / 60:.0f} | 20 |")
     return lines
 
 
@@ -319,7 +327,12 @@ def report(rows: Sequence[dict], source: str, first: Sequence[dict] | None = Non
         lines += ["", f"Converged rungs of the solved ladders: {len(caps)}, iterations median "
                   f"{statistics.median(caps):g}, max {caps[-1]}; above 60: {sum(c > 60 for c in caps)}, above 80: "
                   f"{sum(c > 80 for c in caps)}."]
-    return "\n".join(lines + projection(first, rev, stage, rows)) + "\n"
+    laddered = {lad.row for lad in found}
+    never = sum(r["status"] != "solved" and _key(r) not in laddered for r in rows)
+    failed_s = [float(r["seconds"]) for r in rows if r["status"] != "solved"
+                and r.get("point_method", "").startswith("ladder ")]
+    estimate = (never, statistics.median(failed_s) if failed_s else 0.0)
+    return "\n".join(lines + projection(first, rev, stage, rows, estimate)) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
