@@ -32,7 +32,7 @@ from problems.track.evaluation_report import TARGETS_MM, write_report
 from problems.track.initialise import (best_phase, start_pose, start_reach, start_sampler, stature_from_keypoints,
                                       walking_line)
 from problems.track.inputs import KEYPOINT_SIGMA_PX, Observations, with_part_models
-from problems.track.pipeline import ANNEALING, PRIORS, make_prior, track, tracking_likelihood
+from problems.track.pipeline import ANNEALING, PRIORS, TrackResult, make_prior, track, tracking_likelihood
 from problems.track.resampling import resampler
 from problems.track.smc import Annealing, LookAhead, SMCConfig
 from problems.track.synthetic_clips import Clip, joint_errors, make_clip, observations, per_joint_rel_mm
@@ -119,7 +119,7 @@ def path_file(keep_dir: Path, clip: str, kind: str, prior: str, n_particles: int
     return Path(keep_dir) / f"{clip}_{kind}_{prior}_{n_particles}_s{seed}.npz"
 
 
-def write_paths(path: Path, result) -> None:
+def write_paths(path: Path, result: TrackResult) -> None:
     """The filter's MAP path ``filter_joints`` (before ``map_refine``; the track itself when not
     refined) and the track ``joints`` (T, J, 3) m of a ``pipeline.TrackResult``, atomically."""
     from problems.common.atomic import atomic_path

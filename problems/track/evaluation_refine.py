@@ -13,7 +13,9 @@ its refined path goes to OUT/paths. The filter's MAP path is refined exactly as
 frame rate and keypoint render), so at unchanged defaults the errors are the case's own.
 Reports: ``python -m problems.track.evaluation --out OUT --report-only ...`` (main cases,
 occlusion pair, sweep) and ``--occlusion-only --seed S --out OUT/seedS`` (runs nothing when
-its two cases are there). Bad input: one line, exit 2, nothing written.
+its two cases are there). ``--ground-sd M``: refined with ``map_refine``'s ground term
+(``refine_path(ground_sd=M)``, m) added. Bad input (no cases/ and paths/, a case file that is
+not an evaluation case's JSON): one line, exit 2, nothing written.
 """
 
 from __future__ import annotations
@@ -63,20 +65,47 @@ def _write(path: Path, write) -> None:
         write(tmp)
 
 
-def refine_directory(source: Path, out: Path) -> list[str]:
-    """Every keypoint case of ``source``/cases with a kept path, refined again into
-    ``out``/cases and ``out``/paths; returns the keys without a kept path (not written)."""
-    skipped = []
+CASE_KEYS = ("clip", "likelihood", "prior", "particles", "seed")
+"""The fields of every ``evaluation.run_case`` JSON that name its kept path."""
+REFINE_KEYS = ("fps", "keypoint_sigma_px", "seconds", "frames", "body", "abs_mm", "rel_mm")
+"""The further fields of a kept keypoint case that refining it again reads."""
+
+
+def kept_cases(source: Path) -> tuple[list[tuple[Path, dict, Path]], list[str]]:
+    """(case file, case, kept path file) of every keypoint case of ``source``/cases with a
+    kept path, and the keys of the others; ValueError naming the file for a case file that
+    is not an evaluation case's JSON (so nothing is written before all are read)."""
+    todo, skipped = [], []
     for case_path in sorted((source / "cases").glob("*.json")):
-        case = json.loads(case_path.read_text())
+        try:
+            case = json.loads(case_path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise ValueError(f"{case_path}: not readable as JSON ({e})") from None
+        _require(case_path, case, CASE_KEYS)
         kept = path_file(source / "paths", case["clip"], case["likelihood"], case["prior"], case["particles"],
                          case["seed"])
         if case["likelihood"] != "keypoints" or not kept.is_file():
             skipped.append(case_path.stem)
-            continue
+        else:
+            _require(case_path, case, REFINE_KEYS)
+            todo.append((case_path, case, kept))
+    return todo, skipped
+
+
+def _require(case_path: Path, case: Any, keys: Sequence[str]) -> None:
+    """ValueError naming ``case_path`` unless ``case`` is a dict with every one of ``keys``."""
+    missing = [k for k in keys if k not in case] if isinstance(case, dict) else list(keys)
+    if missing:
+        raise ValueError(f"{case_path}: not an evaluation case (no {', '.join(missing)})")
+
+
+def refine_directory(todo: list[tuple[Path, dict, Path]], source: Path, out: Path, **options: Any) -> None:
+    """The cases ``todo`` (``kept_cases(source)``) refined again (``refine_again`` with
+    ``options``) into ``out``/cases and ``out``/paths."""
+    for case_path, case, kept in todo:
         with np.load(kept) as f:
             filter_joints = f["filter_joints"]
-        new, joints = refine_again(case, filter_joints)
+        new, joints = refine_again(case, filter_joints, **options)
         new["refined_again_from"] = str(source)
         _write(out / "cases" / case_path.name, lambda tmp: tmp.write_text(json.dumps(new)))
 
@@ -87,7 +116,6 @@ def refine_directory(source: Path, out: Path) -> list[str]:
         _write(out / "paths" / kept.name, save)
         print(f"{out.name}/{case_path.stem}: rel {case['rel_mm']:.1f} -> {new['rel_mm']:.1f} mm, "
               f"abs {case['abs_mm']:.1f} -> {new['abs_mm']:.1f} mm", flush=True)
-    return skipped
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -96,17 +124,26 @@ def main(argv: Sequence[str] | None = None) -> int:
                            "current map_refine defaults; write the cases with their new errors.")
     p.add_argument("source", help="evaluation output directory with cases/ and paths/ (and seed subdirectories)")
     p.add_argument("--out", required=True, help="output directory (cases/, paths/ and the same subdirectories)")
+    p.add_argument("--ground-sd", type=float, default=None,
+                   help="m: add map_refine's ground term with this sd (default: none)")
     args = p.parse_args(argv)
     source, out = Path(args.source), Path(args.out)
     if not (source / "cases").is_dir() or not (source / "paths").is_dir():
         p.error(f"{args.source}: no cases/ and paths/ directories (an evaluation run with --keep-paths)")
     if source.resolve() == out.resolve():
         p.error("--out must differ from the source directory")
+    if args.ground_sd is not None and not args.ground_sd > 0:
+        p.error("--ground-sd must be > 0")
     if problem := output_dir_problem(args.out):
         p.error(problem)
     dirs = [source] + sorted(d for d in source.iterdir() if (d / "cases").is_dir() and (d / "paths").is_dir())
-    for where in dirs:
-        skipped = refine_directory(where, out / where.relative_to(source))
+    try:
+        found = [(where, *kept_cases(where)) for where in dirs]
+    except ValueError as e:
+        p.error(str(e))
+    options = {} if args.ground_sd is None else {"ground_sd": args.ground_sd}
+    for where, todo, skipped in found:
+        refine_directory(todo, where, out / where.relative_to(source), **options)
         if skipped:
             print(f"{where}: not refined again (no kept keypoint path): {', '.join(skipped)}", flush=True)
     return 0

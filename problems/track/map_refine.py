@@ -65,6 +65,14 @@ single support is an inverted pendulum on its stance foot, lateral acceleration 
 needs offsets of a few cm only. So on frames of single support (``single_support``: found in
 the MAP joints) the stance ankle's horizontal offset from the pelvis, across the heading, is
 pulled towards 0 with sd ``BALANCE_SD``.
+
+Ground contact (option ``ground_sd``, off by default; not in the thesis). With the depth along
+the ray nearly free the refined depth follows the keypoint body's image size: the occluded walk
+of results/track/aa9b721's seed 3 has a keypoint body whose torso is 3.9 % short and its refined
+pelvis 89 mm near over the whole clip. The tracker's own model has a foot on the ground
+(``ground_contact``: the lowest sole point at z = 0, sd ``GROUND_SIGMA_M`` = 3 cm), and with a
+calibrated camera a foot on the known ground fixes the depth; ``ground_sd`` adds that term on
+every frame. Measured in results/track/ground-aa9b721 (module ``evaluation_refine --ground-sd``).
 """
 
 from __future__ import annotations
@@ -79,6 +87,9 @@ import scipy.sparse.linalg as spl
 from problems.track.pose_fit3d import (KEYPOINT_FIT_PRIOR_SD, LOWER, N_PARAMS, UPPER, WEAK_PARAMS, fit_frames,
                                        joints_of)
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
+
+SOLES = tuple(JOINT_NAMES.index(f"{side}_{part}") for side in "lr" for part in ("heel", "mtp", "toe"))
+"""The sole points (indices in ``JOINT_NAMES``) whose lowest is on the ground (``ground_sd``)."""
 
 NEAR_M = 0.2
 """sd (m) of each refined joint's pull towards the MAP's (about the centroid; the centroid
@@ -220,7 +231,7 @@ def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float
                 accel: Sequence[float] = ACCEL, max_iterations: int = MAX_ITERATIONS,
                 start: np.ndarray | None = None, rest_sd: float = KEYPOINT_FIT_PRIOR_SD,
                 balance_sd: float | None = BALANCE_SD, single: np.ndarray | None = None,
-                depth_sd: float | None = DEPTH_SD) -> Refined:
+                depth_sd: float | None = DEPTH_SD, ground_sd: float | None = None) -> Refined:
     """The path (module doc) refined from the MAP ``joints`` (T, 18, 3) m (``JOINT_NAMES``
     order, the first T frames of ``likelihood``, a ``KeypointLikelihood``) with the body
     ``dims``; ``start``: parameters (T, N_PARAMS) to start from instead of the fit to
@@ -228,13 +239,16 @@ def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float
     the lateral balance term's sd (None: no such term), on the frames of ``single`` (T, 2) bool
     [left, right] (default ``single_support(joints, fps)``); ``depth_sd`` (m): the centroid's
     pull along the viewing ray with one camera (None, or several cameras: ``near_m`` /
-    sqrt(J) as across it)."""
+    sqrt(J) as across it); ``ground_sd`` (m): the lowest sole point's height above the ground
+    z = 0 pulled towards 0 on every frame with this sd (``ground_contact``'s term; None: no
+    such term)."""
     joints = np.asarray(joints, dtype=float)
     T, n = len(joints), N_PARAMS
     if joints.shape[1:] != (len(JOINT_NAMES), 3):
         raise ValueError(f"joints must be (T, {len(JOINT_NAMES)}, 3) in JOINT_NAMES order, got {joints.shape}")
-    if not near_m > 0 or not (balance_sd is None or balance_sd > 0) or not (depth_sd is None or depth_sd > 0):
-        raise ValueError(f"near_m, balance_sd and depth_sd must be > 0, got {near_m}, {balance_sd}, {depth_sd}")
+    if not near_m > 0 or not all(sd is None or sd > 0 for sd in (balance_sd, depth_sd, ground_sd)):
+        raise ValueError(f"near_m, balance_sd, depth_sd and ground_sd must be > 0, got {near_m}, {balance_sd}, "
+                         f"{depth_sd}, {ground_sd}")
     keypoints, nu = _Keypoints(likelihood, T), float(likelihood.dof)
     single = single_support(joints, fps) if single is None else np.asarray(single, dtype=bool).reshape(T, 2)
     P = fit_frames(joints, JOINT_NAMES, dims).params if start is None else np.array(start, dtype=float)
@@ -263,6 +277,8 @@ def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float
         pulls = [near_terms(X), rows[:, :, WEAK_PARAMS] / rest_sd]
         if balance_sd is not None:
             pulls.append(_lateral(rows, X, single) / balance_sd)
+        if ground_sd is not None:
+            pulls.append(X[:, :, list(SOLES), 2].min(axis=2)[..., None] / ground_sd)
         return keypoints.whitened(X), np.concatenate(pulls, axis=2)
 
     def objective(P: np.ndarray) -> float:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -145,8 +146,10 @@ def test_per_joint_split_of_the_pelvis_relative_error() -> None:
 
 
 def test_refine_again_bad_input_writes_nothing(tmp_path, capsys) -> None:
-    """``evaluation_refine``: a source without cases/ and paths/, or the source as --out: one
-    line, exit 2, nothing written."""
+    """``evaluation_refine``: a source without cases/ and paths/, the source as --out, a
+    --ground-sd <= 0, or a case file that is not a case's JSON (malformed, not an object,
+    without the fields naming its path; read before anything is written): one line, exit 2,
+    nothing written."""
     from problems.track.evaluation_refine import main
 
     (tmp_path / "src" / "cases").mkdir(parents=True)
@@ -160,6 +163,18 @@ def test_refine_again_bad_input_writes_nothing(tmp_path, capsys) -> None:
     with pytest.raises(SystemExit) as e:
         main([str(tmp_path / "src"), "--out", str(tmp_path / "src")])
     assert e.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
+    with pytest.raises(SystemExit) as e:
+        main([str(tmp_path / "src"), "--out", str(tmp_path / "out"), "--ground-sd", "0"])
+    assert e.value.code == 2 and not (tmp_path / "out").exists()
+    capsys.readouterr()
+    good = {"clip": "walk", "likelihood": "video", "prior": "kinematic", "particles": 10, "seed": 0}
+    (tmp_path / "src" / "cases" / "a_video_case.json").write_text(json.dumps(good))  # read, then skipped
+    for bad in ("{not json", json.dumps([1, 2]), json.dumps({"clip": "walk"})):
+        (tmp_path / "src" / "cases" / "z_bad.json").write_text(bad)
+        with pytest.raises(SystemExit) as e:
+            main([str(tmp_path / "src"), "--out", str(tmp_path / "out")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert e.value.code == 2 and not (tmp_path / "out").exists() and len(err) == 1 and "z_bad.json" in err[0]
 
 
 def test_knee_limit_lever_reaches_both_priors_and_defaults_to_table_3_1(capsys) -> None:

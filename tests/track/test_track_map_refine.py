@@ -165,3 +165,44 @@ def test_a_map_too_far_along_the_ray_comes_back(scene) -> None:
     assert depth_mm(held.joints) > 150.0, depth_mm(held.joints)
     assert abs(depth_mm(back.joints)) < 10.0, (depth_mm(held.joints), depth_mm(back.joints))
     assert _error_mm(back.joints, joints) < 10.0, _error_mm(back.joints, joints)  # 186.7 -> 3.3 mm
+
+
+def test_the_ground_term_holds_a_short_torso_s_depth() -> None:
+    """A body whose torso (lumbar, neck, head) is 5 % short, refined on noise-free keypoints of
+    a walk with its lowest sole on the ground z = 0 on every frame, side camera 8 m away: the
+    short torso's image size pulls the path nearer along the ray (measured -132.5 mm, the soles
+    15 mm up); the ground term (``ground_sd`` 3 cm, ``ground_contact.GROUND_SIGMA_M``) holds
+    part of it (-111.0 mm, 9 mm up): the occluded walk of results/track/aa9b721's seed 3 (the
+    keypoint body's torso 3.9 % short, its pelvis 89 mm near). With the right body a correct
+    path stays, its soles on the ground."""
+    import dataclasses
+
+    from problems.track.ground_contact import GROUND_SIGMA_M
+    from problems.track.map_refine import SOLES
+
+    truth = _walk_params()
+    truth[:, COL["pelvis_z"]] -= joints_of(truth, DIMS)[:, list(SOLES), 2].min(axis=1)  # soles on the ground
+    joints = joints_of(truth, DIMS)
+    motion = Motion(fps=FPS, up=np.array([0.0, 0.0, 1.0]), source="test", names=JOINT_NAMES, positions=joints)
+    camera = default_camera(motion, margin_m=3.7)
+    likelihood = KeypointLikelihood([(render_keypoints(motion, camera, np.random.default_rng(0), noise_px=0.0,
+                                                       dropout=0.0), camera)])
+    ray = joints[:, 0] - camera.center
+    ray /= np.linalg.norm(ray, axis=1, keepdims=True)
+    short = dataclasses.replace(DIMS, **{k: 0.95 * getattr(DIMS, k) for k in ("lumbar_height", "neck_height",
+                                                                            "head_height")})
+
+    def depth_mm(j: np.ndarray) -> float:  # mean pelvis offset along the ray from the truth's
+        return float(np.mean(np.einsum("tc,tc->t", j[:, 0] - joints[:, 0], ray)) * 1000)
+
+    free = refine_path(joints, likelihood, short, FPS, balance_sd=None)
+    held = refine_path(joints, likelihood, short, FPS, balance_sd=None, ground_sd=GROUND_SIGMA_M)
+    assert depth_mm(free.joints) < -100.0, depth_mm(free.joints)
+    assert abs(depth_mm(held.joints)) < abs(depth_mm(free.joints)) - 15.0, (depth_mm(free.joints),
+                                                                           depth_mm(held.joints))
+    lowest = [float(np.mean(r.joints[:, list(SOLES), 2].min(axis=1))) for r in (free, held)]
+    assert lowest[1] < lowest[0], lowest
+    assert all(np.diff(held.objective) < 0)
+    kept = refine_path(joints, likelihood, DIMS, FPS, start=truth, balance_sd=None, ground_sd=GROUND_SIGMA_M)
+    assert _error_mm(kept.joints, joints) < 2.0  # 1.6 mm (1.7 without the term: its optimum is not the truth)
+    assert np.max(np.abs(kept.joints[:, list(SOLES), 2].min(axis=1))) < 2e-3  # 1.6 mm
