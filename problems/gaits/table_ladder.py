@@ -44,7 +44,6 @@ import csv
 import functools
 import math
 import re
-import statistics
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -69,12 +68,12 @@ from problems.gaits.table_journal import journal_writer
 from problems.gaits.table_points import (AXES, TableConfig, gait_row, pack_payload, point_request, unpack_duals,
                                          unpack_payload_sources)
 from problems.gaits.table_schedule import FIRST_PASS_S, NEAR_FAILURE_S, Pick, _steps, run_table
+from problems.gaits.table_counts import LADDER_METHOD, counts
 from problems.gaits.table_rules import CONTINUATION_CHOICES, skip_continuation
 from problems.gaits.table_touch import POINT_METHOD, solved_in, stage_seed, stage_store, stage_table
 from problems.gaits.table_version import gait_code_version
 from problems.gaits.walkers import MODELS, resequenced_guess
 
-LADDER_METHOD = "ladder"
 RUNGS = {"speed_kmh": 0.25, "step_length_m": 0.05, "slope_deg": 0.54}
 """Largest change per rung along each axis (km/h, m, deg): half a KW grid step in speed
 and step length (the +4.3 speed chains' 0.25 km/h), a quarter in slope."""
@@ -89,6 +88,12 @@ speed chains and the stage's first ladders 3 of 19 needed more (201-267 iteratio
 58-68 s at load 9-10), while a rung that fails runs to its cap with iterations that slow
 down (two such rungs were still running after 8 minutes): a failed rung is halved instead
 (``MAX_HALVINGS``), and a shorter rung needs fewer iterations."""
+RUNG_MAX_CPU_S = 90.0
+"""CPU-time cap (s, IPOPT ``max_cpu_time``: the worker's own CPU seconds, not the machine's
+load) of one rung's warm solve. Every converged rung the committed KW table records took
+<= 68.2 s of wall time (so of CPU time too), while failing rungs ran 120 iterations in up
+to 1114 s of wall time (session 13, a 1-quarter core: the late iterations of a failing
+solve slow down): a cap no converged rung on record reached."""
 MAX_HALVINGS = 2
 REFINE_BELOW = 1e-2
 """The optimum at the point is refined only when its transcription re-simulates within
@@ -213,14 +218,14 @@ def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np
           note: Callable[[str], None] = lambda text: None) -> tuple[Solution | None, list[str], dict, np.ndarray]:
     """Walk ``sequence``'s optimum ``w`` (multipliers ``duals`` or None) at ``source`` to
     ``goal`` along :func:`rungs`, one warm solve per rung (at most ``RUNG_MAX_ITER``
-    iterations); a rung that does not converge is halved (from the last converged rung), at
+    iterations and ``RUNG_MAX_CPU_S`` of CPU time); a rung that does not converge is halved (from the last converged rung), at
     most ``MAX_HALVINGS`` times per ladder, unless the last converged point is the rung
     itself (a converted optimum solved at its own point: its "half" is the same NLP from the
     same iterate, and IPOPT repeats the same solve: 19 of 19 such repeats on the committed
     table ended as the solve they repeated, 1121 s of 5454, ``bench.gaits_failures_rules``).
     Returns (the goal's solution if it was reached,
     else None; one line per solve; the last point reached and its optimum)."""
-    options = SolverOptions(max_iter=RUNG_MAX_ITER, extra=dict(WARM_OPTIONS))
+    options = SolverOptions(max_iter=RUNG_MAX_ITER, extra={**WARM_OPTIONS, "max_cpu_time": RUNG_MAX_CPU_S})
     lines: list[str] = []
     at, todo, halvings = dict(source), rungs(source, goal), 0
     while todo:
@@ -321,26 +326,6 @@ def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict
         return row, None
     k = names.index(sequence)
     return row, pack_payload(point, [gait.solution if n == sequence else None for n in names], (), k)
-
-
-def counts(rows: Sequence[Mapping[str, str]]) -> str:
-    """Counts of a table's rows: solved per slope (deg), and the ladder stage's rows (the
-    last attempt's ``point_method`` is a ladder's): how many, solved, and their whole-search
-    wall times ``seconds`` (median, sum; s) solved and failed."""
-    by_slope: dict[float, int] = {}
-    for r in rows:
-        by_slope.setdefault(float(r["slope_deg"]), 0)
-        by_slope[float(r["slope_deg"])] += r["status"] == "solved"
-    solved = sum(by_slope.values())
-    lines = [f"{solved} of {len(rows)} solved ({100 * solved / len(rows):.0f} %); by slope "
-             + "/".join(f"{k:g}" for k in sorted(by_slope)) + ": " + "/".join(str(by_slope[k]) for k in sorted(by_slope))]
-    ladder = [r for r in rows if r.get(POINT_METHOD, "").startswith(LADDER_METHOD + " ")]
-    for status in ("solved", "failed"):
-        times = sorted(float(r["seconds"]) for r in ladder if (r["status"] == "solved") == (status == "solved"))
-        median = f"median {statistics.median(times):.1f} s, " if times else ""
-        lines.append(f"ladder stage rows {status}: {len(times)}, {median}sum {sum(times):.0f} s")
-    ladders = sum(r.get("evidence", "").count("ladder retry stage from (") for r in ladder)
-    return "\n".join(lines + [f"ladders run on these rows (attempts): {ladders}"])
 
 
 def parser() -> Parser:

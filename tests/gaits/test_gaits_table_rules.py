@@ -77,3 +77,35 @@ def test_the_ladder_stage_applies_the_continuation_rule(monkeypatch):
         calls.clear()
         row, _ = table_ladder.solve_ladder(config, "v", 1.0, point, np.zeros(3), continuation=mode)
         assert calls == ["strike-release", "bent-contact"] and "not tried" not in row["evidence"]
+
+
+def test_a_rung_is_capped_in_cpu_time_above_every_converged_rung_on_record(monkeypatch):
+    """Each rung's warm solve gets IPOPT's ``max_cpu_time`` = ``RUNG_MAX_CPU_S`` (CPU
+    seconds: independent of the machine's load), and every converged rung the committed KW
+    table records took less wall time (so less CPU time) than that cap."""
+    import csv
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from problems.gaits import table_ladder
+    from problems.gaits.table_points import TableConfig
+
+    seen = []
+
+    class Solver:
+        def solve(self, w, parameters, cap, duals, max_restorations=None):
+            return SimpleNamespace(success=True, status="Solve_Succeeded", iterations=3, w=w, lam_g=np.zeros(0),
+                                   lam_x=np.zeros(0))
+
+    monkeypatch.setattr(table_ladder, "cached_solver", lambda request, intervals, options: (seen.append(options), Solver()))
+    level = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0}
+    table_ladder.climb(TableConfig("kneed", "radau5", 54, "thesis"), level, "strike-release", np.zeros(3), None,
+                       {**level, "speed_kmh": 5.25})
+    assert seen and all(o.extra["max_cpu_time"] == table_ladder.RUNG_MAX_CPU_S and o.max_iter == table_ladder.RUNG_MAX_ITER
+                        for o in seen)
+    table = Path(__file__).resolve().parents[2] / "results/gaits/kneed/table.csv"
+    with open(table, newline="", encoding="utf-8") as fh:
+        converged = [s.seconds for lad in ladders(list(csv.DictReader(fh))) for s in lad.solves if s.converged]
+    assert len(converged) > 100 and max(converged) < table_ladder.RUNG_MAX_CPU_S
