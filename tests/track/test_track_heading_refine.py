@@ -77,3 +77,20 @@ def test_the_shift_needs_the_camera_centre():
     truth = _truth(20)
     with pytest.raises(ValueError, match="camera_center"):
         refine_headings(truth, _Distance(truth), JOINT_NAMES, shift_span_m=0.3)
+
+
+def test_strikes_survive_a_sinking_body():
+    """The lower-heel rule finds a walk's strikes where each heel comes down (heading_check's
+    per-heel rule, within 3 frames), and the same strikes on the path sunk by up to 0.4 m after
+    frame 35 (the turning walk's fallen AW MAP heels lie at -0.33 m)."""
+    from problems.track.heading_check import heel_strikes
+
+    truth = _truth()
+    events = strike_events(truth, JOINT_NAMES)
+    per_heel = sorted((k, h) for h in ("l_heel", "r_heel") for k in heel_strikes(truth[:, JOINT_NAMES.index(h), 2]))
+    assert len(events[1:]) == len(per_heel) >= 3
+    for (k, heel), (k_ref, heel_ref) in zip(events[1:], per_heel):
+        assert heel == heel_ref and abs(k - k_ref) <= 3, (events, per_heel)
+    sunk = truth.copy()
+    sunk[35:, :, 2] -= np.linspace(0.0, 0.4, len(truth) - 35)[:, None]
+    assert strike_events(sunk, JOINT_NAMES) == events
