@@ -44,7 +44,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
              obs: Observations | None = None, tau: int = 3, annealing: Annealing | None = ANNEALING,
              sigma_px: float = KEYPOINT_SIGMA_PX, laplace: bool = True, n_frames: int | None = None,
              fit_body: bool = True, angle_sd: float | None = None, keep_dir: Path | None = None,
-             knee_max_deg: float | None = None, body_fit_seconds: float = 1.0) -> dict:
+             knee_max_deg: float | None = None, body_fit_seconds: float = 1.0, pre_swing_s: float = 0.0) -> dict:
     """Track one rendered clip as the CLI does; errors against the truth (mm) and timings
     (``filter_*``: of the filter's own MAP path, before ``map_refine``; None if not refined);
     ``angle_sd`` (rad per 30-Hz frame): the AW walker's angle diffusion instead of
@@ -52,7 +52,8 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     and the refined one (T, J, 3) m there (``path_file``). Levers, off by default:
     ``knee_max_deg``: every knee row's flexion limited to this (deg) instead of Table 3.1's 180
     (``pipeline.make_prior(knee_max=...)``, both priors); ``body_fit_seconds``: the keypoint body fitted over
-    this many seconds (10 frames a second, ``body_fit.keypoint_body``) instead of the first one."""
+    this many seconds (10 frames a second, ``body_fit.keypoint_body``) instead of the first one;
+    ``pre_swing_s``: the walkers' ``WalkerPrior.pre_swing_s`` (s; 0: none)."""
     from problems.track.priors.body_pose import JOINT_NAMES
 
     obs = obs if obs is not None else observations(clip, kind, JOINT_NAMES, seed, sigma_px)
@@ -64,6 +65,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     knee_max = None if knee_max_deg is None else float(np.radians(knee_max_deg))
     prior, extra = make_prior(prior_name, obs.fps, height, likelihood=kind, knee_max=knee_max)
     _set_angle_sd(prior, angle_sd)
+    _set_pre_swing(prior, pre_swing_s)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra,
@@ -74,6 +76,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
                                      n_frames=int(round(10 * body_fit_seconds)))
         prior, extra = make_prior(prior_name, obs.fps, height, dims=dims, likelihood=kind, knee_max=knee_max)
         _set_angle_sd(prior, angle_sd)
+        _set_pre_swing(prior, pre_swing_s)
         guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra,
                            reach_m=start_reach(kind))
     obs = with_part_models(obs, start_pose(prior, guess, rng, extra), prior.joint_names, height)
@@ -129,6 +132,12 @@ def write_paths(path: Path, result: TrackResult) -> None:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, filter_joints=result.joints if result.smc_joints is None else result.smc_joints,
                                 joints=result.joints, names=np.array(result.names))
+
+
+def _set_pre_swing(prior, pre_swing_s: float) -> None:
+    """A walker prior's ``pre_swing_s`` set (s; 0: unchanged; other priors unchanged)."""
+    if pre_swing_s > 0 and hasattr(prior, "pre_swing_s"):
+        prior.pre_swing_s = float(pre_swing_s)
 
 
 def _set_angle_sd(prior, angle_sd: float | None) -> None:
@@ -285,6 +294,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="knee flexion limit of both priors' knee rows (deg; default Table 3.1's 180)")
     p.add_argument("--body-fit-seconds", type=float, default=1.0,
                    help="keypoint body fitted over this many first seconds (10 frames a second; default 1)")
+    p.add_argument("--pre-swing", type=float, default=0.0,
+                   help="s after each heel strike the walkers' trailing knee keeps the stance-knee row (default 0)")
     p.add_argument("--keep-paths", action="store_true",
                    help="also write each keypoint case's filter MAP path and track to OUT/paths/*.npz")
     args = p.parse_args(argv)
@@ -296,6 +307,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error("--angle-sd must be > 0")
     if not (args.knee_max is None or 0 < args.knee_max <= 180) or not 0.1 <= args.body_fit_seconds <= 10:
         p.error("--knee-max must be in (0, 180] deg and --body-fit-seconds in [0.1, 10]")
+    if not 0 <= args.pre_swing <= 0.5:
+        p.error("--pre-swing must be in [0, 0.5] s")
     if args.video_only and (args.no_video or args.occlusion_only):
         p.error("--video-only excludes --no-video and --occlusion-only")
     if args.report_only and (args.video_only or args.occlusion_only):
@@ -306,7 +319,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     annealing = lambda m: None if m == 0 else replace(ANNEALING, moves=m)  # noqa: E731
     kp = dict(seed=args.seed, tau=args.tau, annealing=annealing(args.moves), sigma_px=args.keypoint_sigma,
               angle_sd=args.angle_sd, keep_dir=out / "paths" if args.keep_paths else None,
-              knee_max_deg=args.knee_max, body_fit_seconds=args.body_fit_seconds)
+              knee_max_deg=args.knee_max, body_fit_seconds=args.body_fit_seconds, pre_swing_s=args.pre_swing)
     cases = []
     if args.occlusion_only:
         return _occlusion_only(out, args, kp)

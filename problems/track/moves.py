@@ -188,7 +188,8 @@ class WalkerMoves:
         n, d, nq = state.n, len(DOF), self.prior.stepper.n_q
         walker_x = state.x.copy()
         walker_x[:, :nq] -= state.angle_drift  # the walker's angles before this frame's diffusion
-        arrays = self.prior.couple_torso(self.prior.dof_arrays(walker_x, state.stance_left), before.heading)
+        arrays = self.prior.couple_torso(self.prior.dof_arrays(walker_x, state.stance_left, state.stride_time),
+                                         before.heading)
         trans = transition(arrays, before.psi, before.psi_prev, self.prior.dt)
         fixed = ~self.prior.free  # set by the walker: no (3.17) density, never moved
         trans.base[:, fixed], trans.scale[:, fixed] = 0.0, 0.0

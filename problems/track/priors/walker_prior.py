@@ -93,6 +93,11 @@ class WalkerPrior:
     heel strike, -10 to -15 deg at toe-off; the renders' truth: stance / swing thigh means
     +8.8 / +10.9 deg, the tracker's walker ~0) because the flexed knee puts the foot behind
     the thigh's line. The tracker sets it by likelihood (``tracking_calibration.TRACKING_LEG_FIX``)."""
+    pre_swing_s: float = 0.0
+    """s after each heel strike during which the trailing knee keeps the stance-knee row (0: the
+    roles swap at the strike, Table 3.1). Not in the thesis: the walker's double support is
+    instantaneous, a person's trailing foot stays down to toe-off (~10 % of the gait cycle), its
+    knee not yet swinging (results/track/aa9b721/diagnosis/support.txt)."""
     torso_coupling: float = 0.0
     """Spring (1/s^2) of the torso heading (DOF torso_up) towards the walker's plane heading
     (``WalkerState.heading`` of the state stepped from) in its (3.17) row (0: the row as
@@ -170,7 +175,7 @@ class WalkerPrior:
         stride_time = state.stride_time + np.where(struck, strike_time, 0.0)
         if self.fixed_controls is None:
             extra = self.after_strikes(extra, struck, state, shift, stride_time, rng)
-        psi = self._sample_dofs(state, x, stance_left, rng)
+        psi = self._sample_dofs(state, x, stance_left, since, rng)
         psi[fallen] = state.psi[fallen]
         heading = np.where(struck, psi[:, DOF["torso_up"]], state.heading)
         forward_new = plane_axes(heading, self.slope)[:, :, 0]
@@ -231,17 +236,20 @@ class WalkerPrior:
             todo = todo[bad]
         return out
 
-    def _sample_dofs(self, state: WalkerState, x: np.ndarray, stance_left: np.ndarray,
+    def _sample_dofs(self, state: WalkerState, x: np.ndarray, stance_left: np.ndarray, since: np.ndarray,
                      rng: np.random.Generator) -> np.ndarray:
-        arrays = self.couple_torso(self.dof_arrays(x, stance_left), state.heading)
+        arrays = self.couple_torso(self.dof_arrays(x, stance_left, since), state.heading)
         psi = dofs3d.second_order_step(state.psi, state.psi_prev, self.dt, rng=rng, **arrays)
         psi[:, ~self.free] = self.walker_dof_values(x, stance_left)[:, ~self.free]
         return psi
 
-    def dof_arrays(self, x: np.ndarray, stance_left: np.ndarray) -> dict[str, np.ndarray]:
+    def dof_arrays(self, x: np.ndarray, stance_left: np.ndarray,
+                   since: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """(N, 13) Table 3.1 parameters per particle: the knee rows follow each leg's role,
-        the swing knee's rest is 5 psi_hip (stance minus swing thigh angle)."""
+        the swing knee's rest is 5 psi_hip (stance minus swing thigh angle); both knees take
+        the stance row while ``since`` (N,) s since the heel strike < ``pre_swing_s``."""
         n = x.shape[0]
+        pre = np.zeros(n, bool) if since is None or not self.pre_swing_s > 0 else np.asarray(since) < self.pre_swing_s
         names = {"torso_side": "torso_side", "torso_front": "torso_front", "torso_up": "torso_up"}
         rows = [self.rows[names.get(d, d[2:])] if d not in ("l_knee", "r_knee") else None for d in DOF_NAMES]
         out = {}
@@ -252,7 +260,7 @@ class WalkerPrior:
             column = np.array([value(r) if r is not None else np.nan for r in rows])
             table = np.tile(column, (n, 1))
             for j, left in ((DOF["l_knee"], True), (DOF["r_knee"], False)):
-                is_stance = stance_left == left
+                is_stance = (stance_left == left) | pre
                 swing_value = (dofs3d.SWING_KNEE_REST_GAIN * psi_hip) if key == "rest" else value(swing)
                 table[:, j] = np.where(is_stance, value(stance), swing_value)
             out[key] = table
