@@ -39,6 +39,7 @@ import dataclasses
 import json
 import math
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -239,6 +240,8 @@ def markdown(report: dict) -> str:
              "step that does not converge, then the chain ends); Radau-5 on 54 "
              f"intervals, at most {MAX_ITER} IPOPT iterations and {CAP_S:g} s per step. Energies in J/kg per step of the "
              "transcribed step (positive: put in). Multipliers: |bound multiplier| (cost per unit of the control).", "",
+             *[f"- `{c['command']}` (code {c['code']}, load {c['loadavg'][0]:.1f})" for c in report.get("commands", [])],
+             "",
              "| deg | m | knee sequence | seed km/h | farthest converged km/h | exact gaits at km/h | first not "
              "converged km/h | controls on a bound at the farthest converged (multiplier) | finished |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -275,8 +278,21 @@ def write(path: Path, report: dict) -> None:
         tmp.write_text(markdown(report), encoding="utf-8")
 
 
+def code_version() -> str:
+    """The package's git commit (with ``+changes`` when the work tree differs), or 'unknown'."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
+                              check=True).stdout.strip()
+        dirty = subprocess.run(["git", "diff", "--quiet", "HEAD", "--", "bench", "ocp", "problems", "dynamics"],
+                               cwd=root).returncode != 0
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+changes" if dirty else "")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """The command line: run the chains (``--part``: step lengths in m) into ``--out``."""
+    """The command line: run the chains (``--part``) into ``--out``, the command recorded."""
     p = argparse.ArgumentParser(prog="python -m bench.gaits_reach", description=__doc__.split("\n\n")[0])
     p.add_argument("--part", action="append", type=part_key, metavar="KEY",
                    help="chain(s) to run: an uphill step length in m (+4.3 deg) or SLOPE_STEP downhill, e.g. "
@@ -287,6 +303,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.max_seconds > 0:
         p.error("--max-seconds must be positive")
     report = json.loads(args.out.read_text(encoding="utf-8")) if args.out.exists() else {"parts": {}}
+    report.setdefault("commands", []).append(dict(command=" ".join(["python -m bench.gaits_reach", *(
+        sys.argv[1:] if argv is None else argv)]), code=code_version(), loadavg=list(os.getloadavg())))
     deadline = time.perf_counter() + args.max_seconds
 
     def save(part: dict) -> None:
