@@ -116,6 +116,9 @@ def _sweep_figure(out: Path, sweep: Sequence[dict]) -> str:
     ax[0].legend(fontsize=8)
     ax[1].plot(n, [s["seconds"] for s in sweep], "o-")
     ax[1].set(xscale="log", yscale="log", xlabel="particles N", ylabel="tracking time (s)")
+    for a in ax:  # the sweep's counts as the ticks (the log axis's minor labels overlap)
+        a.set_xticks(n, [str(k) for k in n], fontsize=7)
+        a.minorticks_off()
     fig.tight_layout()
     save_figure(fig, out / "particle_sweep.png")
     return "particle_sweep"
