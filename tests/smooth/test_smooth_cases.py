@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 import time
+import types
 
 import pytest
 
@@ -60,19 +61,25 @@ def test_not_run_rows_list_every_missing_case_without_numbers():
 
 @pytest.fixture
 def fake_smoother(monkeypatch):
-    """The evaluation with a stand-in smoother (the clean clip, 0.3 s each) and no
-    clean-clip kinematic fit, recording the cases it computes."""
+    """The evaluation with a stand-in smoother (the clean clip, 0.3 s each on the
+    evaluation's clock) and no clean-clip kinematic fit, recording the cases it computes.
+    The evaluation's clock is a stand-in that only the stand-in smoother advances, so the
+    ``--budget`` checks do not depend on the machine's load (at load 9 the real clock spent
+    a 60 s budget on the first case's corpus build and metrics)."""
     from test_smooth_evaluation import _stand_in
 
     calls: list[str] = []
+    clock = [0.0]
 
     def load(rate=None, threads=None):
         def run(motion):
             calls.append(motion.source)
-            time.sleep(0.3)
+            clock[0] += 0.3
             return _stand_in(motion, rate or 120.0)
         return run
 
+    monkeypatch.setattr(evaluation, "time", types.SimpleNamespace(perf_counter=lambda: clock[0],
+                                                                  process_time=time.process_time))
     monkeypatch.setattr(evaluation, "load_smoother", load)
     monkeypatch.setattr(evaluation, "reference_rows",
                         lambda clip: [{"clip": clip.name, "method": m, "status": ""} for m in evaluation.REFERENCE_ROWS])
