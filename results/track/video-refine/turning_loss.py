@@ -8,7 +8,8 @@ the MAP pelvis's error in the camera frame (mm: ``right`` along image x, ``down`
 (hip axis, ``heading_check.hip_heading``) of the truth and of the MAP and the MAP's error (deg,
 ccw), the MAP pelvis's height (m), and the image position error of the pelvis (px); then per
 MAP heel strike (``heading_refine.strike_events``) ``heading_check.step_split`` (step length, direction error, depth error and its
-part from the direction). Units: mm, deg, m, px.
+part from the direction); first a summary over all frames (the heading range to ``LOST``, the
+pelvis image error to ``EARLY``). Units: mm, deg, m, px.
 """
 
 import sys
@@ -19,6 +20,11 @@ from problems.track.heading_check import heel_strikes, hip_heading, step_split, 
 from problems.track.heading_refine import strike_events
 from problems.track.priors.body_pose import JOINT_NAMES
 from problems.track.synthetic_clips import joint_errors, make_clip
+
+LOST = 150
+"""Last frame before every walker of the turning AW case has fallen (151)."""
+EARLY = 80
+"""Last frame of the early window (the MAP path sinks from 84)."""
 
 
 def main(ab_dir: str, clip_name: str = "turning_walk") -> int:
@@ -37,6 +43,9 @@ def main(ab_dir: str, clip_name: str = "turning_walk") -> int:
     h_e = wrapped_deg(np.radians(h_m - h_t))
     px = np.linalg.norm(cam.project(path[:, pel]) - cam.project(truth[:, pel]), axis=-1)
     print(f"# {clip_name}: AW filter MAP path {ab_dir}; mean abs / rel {a.mean():.1f} / {r.mean():.1f} mm")
+    print(f"# over all frames 0-{LOST}: MAP heading {h_m[:LOST + 1].min():.1f}..{h_m[:LOST + 1].max():.1f} deg, truth "
+          f"{h_t[0]:.1f} -> {h_t[LOST]:.1f}; over 0-{EARLY}: pelvis image error <= {px[:EARLY + 1].max():.1f} px "
+          f"(mean {px[:EARLY + 1].mean():.1f}), depth error {err_cam[20, 2]:.0f} mm at 20, {err_cam[EARLY, 2]:.0f} at {EARLY}")
     print("frame abs_mm rel_mm pel_right_mm pel_down_mm pel_depth_mm pel_ground_mm truth_head_deg map_head_deg "
           "head_err_deg map_pel_z_m pel_img_px")
     for k in range(0, len(path), 5):
