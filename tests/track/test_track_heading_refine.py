@@ -69,6 +69,9 @@ def test_a_depth_offset_comes_back_with_the_shift_option():
     assert abs(np.linalg.norm(path[0, pelvis] - truth[0, pelvis]) - 0.15) < 1e-12
     res = refine_headings(path, _Distance(truth), JOINT_NAMES, shift_span_m=0.3, camera_center=camera)
     assert np.linalg.norm(res.joints - truth, axis=-1).max() < 0.02, np.linalg.norm(res.joints - truth, axis=-1).max()
+    assert len(res.shifts_m) == len(res.frames) and res.frames[0] == 0
+    assert abs(res.shifts_m[0] + 0.15) < 1e-9 and abs(sum(res.shifts_m) + 0.15) <= 0.05, res.shifts_m  # recorded
+    assert refine_headings(path, _Distance(truth), JOINT_NAMES).shifts_m == (0.0,) * len(res.frames)  # no shift: 0
 
 
 def test_the_shift_needs_the_camera_centre():
