@@ -8,7 +8,8 @@ AB_DIR/opensim_walk_anthropomorphic.npz (``ab.py``'s, = video-6991a92's case) th
 pelvis-relative error per joint (mm, ``synthetic_clips.per_joint_rel_mm``), the relative error
 over the leg and hip joints only, and per 8th frame the head's offset from the pelvis (m, world x
 forward along the walk, z up) of the truth and of the MAP, and its image position (px). Units: mm,
-m, px.
+m, px. Last, the same per-joint split for the walk's and the turning walk's (first 80 frames) AW video
+MAP paths, with the lumbar joint's distance from the pelvis on the MAP and on the truth (m).
 """
 
 import sys
@@ -40,15 +41,27 @@ def main(ab_dir: str) -> int:
           ", ".join(f"{k} {v:.0f}" for k, v in per.items()))
     print(f"  mean over all {len(per)} common joints {np.mean(list(per.values())):.1f} mm; over the legs and hips "
           f"{np.mean([per[k] for k in LEGS]):.1f} mm")
-    tp, mp = names.index("pelvis"), list(JOINT_NAMES).index("pelvis")
+    tp, mp_pel = names.index("pelvis"), list(JOINT_NAMES).index("pelvis")
     th, mh = names.index("head"), list(JOINT_NAMES).index("head")
     cam = clip.camera
     print("frame truth_head_minus_pelvis_m map_head_minus_pelvis_m truth_head_px map_head_px")
     for k in range(0, len(path), 8):
-        t, m = truth[k, th] - truth[k, tp], path[k, mh] - path[k, mp]
+        t, m = truth[k, th] - truth[k, tp], path[k, mh] - path[k, mp_pel]
         tu, mu = cam.project(truth[k:k + 1, th])[0], cam.project(path[k:k + 1, mh])[0]
         print(f"{k} ({t[0]:+.2f}, {t[1]:+.2f}, {t[2]:+.2f}) ({m[0]:+.2f}, {m[1]:+.2f}, {m[2]:+.2f}) "
               f"({tu[0]:.0f}, {tu[1]:.0f}) ({mu[0]:.0f}, {mu[1]:.0f})")
+    for name, frames in (("walk", None), ("turning_walk", 80)):
+        other = make_clip(name)
+        tn, tt = list(other.motion.names), np.asarray(other.motion.positions)
+        mp = np.load(f"{ab_dir}/{name}_anthropomorphic.npz")["path"][:frames]
+        tt = tt[:len(mp)]
+        per = per_joint_rel_mm(mp, JOINT_NAMES, tt, tn)
+        lt = np.linalg.norm(tt[:, tn.index("lumbar")] - tt[:, tn.index("pelvis")], axis=1).mean()
+        lm = np.linalg.norm(mp[:, list(JOINT_NAMES).index("lumbar")] - mp[:, mp_pel], axis=1).mean()
+        print(f"{name} AW video MAP{'' if frames is None else f' (first {frames} frames)'}, mean pelvis-relative error "
+              f"per joint (mm): " + ", ".join(f"{k} {v:.0f}" for k, v in per.items()))
+        print(f"  mean {np.mean(list(per.values())):.1f} mm; lumbar {1000 * lm:.0f} mm from the pelvis on the MAP, "
+              f"{1000 * lt:.0f} on the truth")
     return 0
 
 
