@@ -13,17 +13,17 @@ from pathlib import Path
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
-RUN = "6b87578-60hz"
+RUN = "53f68c3-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
-    "accel_half_butterworth": "1.26 ratio",
-    "skate_3mm": "20.3 mm",
-    "float_3mm": "11.5 mm",
-    "ground_angle_1deg": "2.99 deg",
-    "ground_offset_2cm": "63.4 mm",
-    "gravity_1deg": "2.84 deg",
-    "grf_peak_20pct": "44.7 %",
+    "accel_half_butterworth": "1.39 ratio",
+    "skate_3mm": "20.7 mm",
+    "float_3mm": "18.8 mm",
+    "ground_angle_1deg": "3.29 deg",
+    "ground_offset_2cm": "65.6 mm",
+    "gravity_1deg": "3.2 deg",
+    "grf_peak_20pct": "21 %",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
 NOTES = {
@@ -31,8 +31,9 @@ NOTES = {
                               "(relative) Butterworth's error and the best zero-lag Butterworth in hindsight 0.88x / "
                               "0.86x (python -m problems.smooth.accel_floor); the smoother adds a 6-30 Hz zig-zag, "
                               "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run)",
-    "gravity_1deg": "gravity is the plane's on world tracks (0.23 deg from its own -normal on walk-global, whose ground "
-                    "is 2.99 deg off, its start plane 0.64: the solve tilts it; results/README.md)",
+    "gravity_1deg": "gravity is the plane's on world tracks (0.21 deg from its own -normal on walk-global, whose ground "
+                    "is 3.29 deg off, its start plane 0.64: the solve tilts it; accel_where_deepmimic_walk-global.txt of "
+                    "the run, results/README.md)",
 }
 """id -> why a missed target is missed (measured elsewhere; quoted in the xfail reason)."""
 MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "root_force_5pct",
@@ -47,14 +48,14 @@ def test_one_current_results_directory():
     """results/smooth holds this corpus run only (superseded runs are in git history; a corpus
     run is a directory with a summary.json or clips/), beside the runs of the CLI on the shared
     clips (``<commit>-cli``, no corpus summary) and the one-off diagnoses' scripts and outputs.
-    Every case was smoothed at 6b87578 (session 11: smooth-feet's foot lengths a8e579c;
+    Every case was smoothed at 53f68c3 (session 13: FootTerms.sigma_dforce 1.1 -> 0.5;
     results/README.md "Smoothing")."""
     runs = [p.name for p in RESULTS.iterdir() if (p / "summary.json").is_file() or (p / "clips").is_dir()]
     assert sorted(runs) == [RUN]
     assert not list(RESULTS.glob("*-cli/summary.json"))
     summary = json.loads(SUMMARY.read_text())
     code = summary["smoother_code"]
-    assert set(code.values()) == {"6b87578"}
+    assert set(code.values()) == {"53f68c3"}
     assert len(code) == 8 and set(summary["smoother_rate_hz"].values()) == {60.0}
 
 

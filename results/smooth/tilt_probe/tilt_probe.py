@@ -4,7 +4,9 @@
 The smoother's first stage (data rate) is built as :func:`problems.smooth.smoother.smooth_motion`
 builds it (default options, tilt prior around the start plane), at the START poses (the 3 Hz
 kinematic fit) and the start environment; then the ground normal and/or the gravity direction
-are replaced by the committed run's result (``results/smooth/6b87578-60hz/arrays/<case>-accel_where.npz``)
+are replaced by a corpus run's result (``--arrays DIR``: ``DIR/<case>-accel_where.npz``; default the committed
+run's ``results/smooth/53f68c3-60hz/arrays``; ``tilt_probe_walk.txt`` was made with the arrays of run 6b87578-60hz,
+in git history: ``git show d46a7d3:results/smooth/6b87578-60hz/arrays/deepmimic_walk-global-accel_where.npz``)
 with the plane offset re-chosen (a scan within 80 mm of the start's, the best in 1 mm steps; the first line
 re-chooses it for the start plane too, so that the tilt's lines compare with it) and each energy term is
 printed against the start's: which terms gain from the result's tilt at poses that have not
@@ -28,7 +30,7 @@ from problems.smooth.ground import sole_plane
 from problems.smooth.resample import observations_at, stage_times
 from problems.smooth.stage import Stage
 
-RUN = Path(__file__).resolve().parents[1] / "6b87578-60hz" / "arrays"
+RUN = Path(__file__).resolve().parents[1] / "53f68c3-60hz" / "arrays"
 
 
 def root_split(stage: Stage, q: np.ndarray, theta: np.ndarray, side: np.ndarray) -> str:
@@ -48,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     """Print the terms (module docstring)."""
     p = argparse.ArgumentParser()
     p.add_argument("--case", default="deepmimic_walk-global")
+    p.add_argument("--arrays", type=Path, default=RUN, help="a corpus run's arrays/ directory")
     args = p.parse_args(argv)
     clip = build_case(args.case, 0)
     m = clip.motion
@@ -65,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     y, wt = observations_at(m.positions, w, m.fps, t)
     par = stage.parameters(y, wt, q)
     theta0, _, _ = smoother.initial_environment(stage, q, up, opt.contact_segments, opt.contact)
-    run = np.load(RUN / f"{args.case}-accel_where.npz")
+    run = np.load(args.arrays / f"{args.case}-accel_where.npz")
     n_res, g_res = run["ground_normal"], run["gravity"]
     base = stage.terms(stage.pack(q, theta0), par)
     pelvis = np.asarray(run["clean"])[:, 0]
