@@ -5,7 +5,7 @@ binds there (issue 16 item 2: the 4.5-7 km/h cluster of the +4.3 deg column, and
 One chain per ``CHAINS`` entry (slope and step length): from the committed table's
 fastest solved +4.3 deg gait of that step length (strike-release, the thesis family), or
 its slowest solved downhill gait (its knee sequence), with the stored optimum and
-multipliers, the same NLP (Radau-5 on 54 intervals, the table's) is solved at speeds
+multipliers, the same NLP (Radau-5 on the seed's mesh: the table's 54 intervals, or a refined row's) is solved at speeds
 rising by ``STEP_KMH`` up to 7 km/h (uphill) or falling to 3 km/h (downhill), each solve
 warm from the last converged step's optimum and
 multipliers (``problems.gaits.strategy.cached_solver``: speed, step length and slope are
@@ -48,12 +48,13 @@ from typing import Any, Sequence
 import numpy as np
 
 from bench.gaits_energy import transcription_audit
-from bench.gaits_uphill import REFINE_BELOW, TABLE, _binding, _refined, _request, _seed_duals, _seed_from
+from bench.gaits_uphill import REFINE_BELOW, TABLE, _binding, _refined, _request, _seed_duals
 from ocp.hybrid import step_layout
 from ocp.solve import SolverOptions
 from problems.common.atomic import atomic_path
 from problems.gaits.judge import judge
 from problems.gaits.slope_reach import ladder_next
+from problems.gaits.stored import read_table, stored_iterate, table_config
 from problems.gaits.strategy import WARM_OPTIONS, cached_solver, nlp_parameters
 
 STEP_KMH = 0.5
@@ -129,6 +130,18 @@ def solve_step(request, w, duals, options) -> tuple[dict, Any]:
     return row, solution
 
 
+def seed_optimum(sequence: str, point) -> tuple[int, np.ndarray]:
+    """(intervals, optimum) of the committed table's stored ``sequence`` optimum at ``point``
+    (km/h, m, deg): a refined row's payload is on its own mesh (e.g. 81 intervals)."""
+    table = read_table(TABLE)
+    k = next(k for k in range(len(table["status"]))
+             if (table["speed_kmh"][k], table["step_length_m"][k], table["slope_deg"][k]) == point)
+    request, w = stored_iterate(TABLE.with_suffix(".warm"), table, k, table_config(table, "kneed", k))
+    if request.knee_sequence != sequence:
+        raise RuntimeError(f"the table's point {point} is {request.knee_sequence}, not {sequence}")
+    return request.nodes, w
+
+
 def part_key(text: str) -> str:
     """``--part``'s argument as a ``CHAINS`` key ('1.0' -> '1', '-4.3_0.50' -> '-4.3_0.5');
     raises argparse's ValueError for another text."""
@@ -144,12 +157,18 @@ def run_chain(key: str, deadline: float, save) -> dict[str, Any]:
     slope, step_m, seed_kmh, sequence, last = CHAINS[key]
     sign = 1.0 if last > seed_kmh else -1.0          # the ladder climbs sign x speed
     seed = (seed_kmh, step_m, slope)
-    w, duals = _seed_from(TABLE, sequence, seed), _seed_duals(sequence, seed)
+    (nodes, w), duals = seed_optimum(sequence, seed), _seed_duals(sequence, seed)
+
+    def at(point):
+        """The chain's request at ``point`` (km/h, m, deg), on the seed's mesh."""
+        return dataclasses.replace(_request(sequence, point), nodes=nodes)
+
     options = SolverOptions(max_iter=MAX_ITER, extra=dict(WARM_OPTIONS))
-    part = dict(key=key, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence, steps=[],
+    part = dict(key=key, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence,
+                intervals=nodes, steps=[],
                 finished=False, loadavg=list(os.getloadavg()))
     solved, failed, left = seed_kmh, None, 1
-    row, _ = solve_step(_request(sequence, seed), w, duals, options)   # the seed itself
+    row, _ = solve_step(at(seed), w, duals, options)   # the seed itself
     part["steps"].append(dict(row, seed=True))
     save(part)
     while (u := ladder_next(sign * solved, None if failed is None else sign * failed, STEP_KMH, sign * last,
@@ -159,7 +178,7 @@ def run_chain(key: str, deadline: float, save) -> dict[str, Any]:
             return part
         if failed is not None:
             left -= 1
-        row, solution = solve_step(_request(sequence, (speed, step_m, slope)), w, duals, options)
+        row, solution = solve_step(at((speed, step_m, slope)), w, duals, options)
         part["steps"].append(row)
         part["loadavg"] = list(os.getloadavg())
         print(f"{slope:+g} deg {step_m:g} m {speed:g} km/h: {row['ipopt_status']}, {row['iterations']} it, "
@@ -237,8 +256,8 @@ def markdown(report: dict) -> str:
              "", "`python -m bench.gaits_reach` (see its docstring): per slope and step length, warm continuation "
              f"from the committed table's fastest solved +4.3 deg gait (strike-release) in steps of {STEP_KMH:g} km/h to "
              "7 km/h, or from its slowest solved downhill gait (its knee sequence) down to 3 km/h (one halving after a "
-             "step that does not converge, then the chain ends); Radau-5 on 54 "
-             f"intervals, at most {MAX_ITER} IPOPT iterations and {CAP_S:g} s per step. Energies in J/kg per step of the "
+             "step that does not converge, then the chain ends); Radau-5 on the seed's mesh (54 "
+             f"intervals unless the seed row was refined), at most {MAX_ITER} IPOPT iterations and {CAP_S:g} s per step. Energies in J/kg per step of the "
              "transcribed step (positive: put in). Multipliers: |bound multiplier| (cost per unit of the control).", "",
              *[f"- `{c['command']}` (code {c['code']}, load {c['loadavg'][0]:.1f})" for c in report.get("commands", [])],
              "",
