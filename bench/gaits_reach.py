@@ -315,7 +315,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.gaits_reach", description=__doc__.split("\n\n")[0])
     p.add_argument("--part", action="append", type=part_key, metavar="KEY",
                    help="chain(s) to run: an uphill step length in m (+4.3 deg) or SLOPE_STEP downhill, e.g. "
-                        f"-4.3_0.5; default: all ({', '.join(CHAINS)})")
+                        f"--part=-4.3_0.5 (with '=': it starts with '-'); default: all ({', '.join(CHAINS)})")
     p.add_argument("--max-seconds", type=float, default=math.inf, help="no step starts after this many s")
     p.add_argument("--out", type=Path, default=Path("results/bench/gaits_reach.json"), help="JSON output path")
     args = p.parse_args(argv)
