@@ -47,8 +47,9 @@ def _row() -> dict:
 
 ROW = _row()
 NAN = float("nan")
-MEASURED = f"measured in the committed corpus run (code {ROW.get('code')}); the clean clip's own soles skate " \
-           f"6.58 mm (5.45 of it heels passing the 2 cm band: results/smooth_feet/a01c0d8/skate_floor.txt)"
+MEASURED = f"measured in the committed corpus run (code {ROW.get('code')})"
+SKATE_FLOOR = "the clean clip's own soles skate 6.58 mm (5.45 of it heels passing the 2 cm band: " \
+              "results/smooth_feet/a01c0d8/skate_floor.txt)"
 
 
 @pytest.fixture(scope="module")
@@ -60,39 +61,36 @@ def scores() -> dict:
 
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_grf_correlation_target(scores, side):
-    """r >= 0.8 (met at 6b87578: 0.93 left, 0.88 right; a01c0d8 0.972 / 0.898; 0.79 / 0.53 without the
-    force smoothness)."""
+    """r >= 0.8 (met at 53f68c3: 0.96 left, 0.92 right; 6b87578 0.93 / 0.88; a01c0d8 0.972 / 0.898; 0.79 / 0.53
+    without the force smoothness)."""
     assert scores[f"grf_corr_{side}"] >= 0.8, scores
 
 
-@pytest.mark.parametrize("side", [
-    pytest.param(side, marks=pytest.mark.xfail(strict=True, reason=(
-        f"{side} stance peak {ROW.get(f'grf_peak_err_{side}_pct', NAN):.1f} % off, measured in the committed corpus "
-        f"run (code {ROW.get('code')}); met at a01c0d8 (15.8 / 17.6 %), missed since a8e579c's noisy-foot rule "
-        "(README, feet)")))
-    for side in ("left", "right")])
+@pytest.mark.parametrize("side", ["left", "right"])
 def test_grf_stance_peak_target(scores, side):
-    """Stance peak within 20 % (a01c0d8: 15.8 % left, 17.6 % right; 84 / 401 % without the force smoothness)."""
+    """Stance peak within 20 % (met at 53f68c3, FootTerms.sigma_dforce 0.5: 7.3 % left, 7.1 % right;
+    6b87578 with 1.1 and a8e579c's noisy-foot rule: 23.0 / 21.4 %; a01c0d8: 15.8 / 17.6 %; 84 / 401 %
+    without the force smoothness)."""
     assert scores[f"grf_peak_err_{side}_pct"] <= 20.0, scores
 
 
 def test_penetration_target(scores):
-    """Penetration <= 2 mm (met at 6b87578: 0.40 mm; a01c0d8 0.35)."""
+    """Penetration <= 2 mm (met at 53f68c3: 0.43 mm; 6b87578 0.40; a01c0d8 0.35)."""
     assert scores["penetration_sole_mm"] <= 2.0, scores
 
 
-@pytest.mark.xfail(strict=True, reason=f"skate {ROW.get('skate_sole_mm', NAN):.2f} mm, {MEASURED}")
+@pytest.mark.xfail(strict=True, reason=f"skate {ROW.get('skate_sole_mm', NAN):.2f} mm, {MEASURED}; {SKATE_FLOOR}")
 def test_skate_target(scores):
     assert scores["skate_sole_mm"] <= 3.0, scores
 
 
 def test_float_target(scores):
-    """Float <= 3 mm (met at 6b87578: 1.18 mm; a01c0d8 1.33; 2.09 without the force smoothness)."""
+    """Float <= 3 mm (met at 53f68c3: 0.93 mm; 6b87578 1.18; a01c0d8 1.33; 2.09 without the force smoothness)."""
     assert scores["float_sole_mm"] <= 3.0, scores
 
 
 def test_ground_angle_target(scores):
-    """Ground within 1 deg (met at 6b87578: 0.56 deg; a01c0d8 0.63)."""
+    """Ground within 1 deg (met at 53f68c3: 0.53 deg; 6b87578 0.56; a01c0d8 0.63)."""
     assert scores["ground_angle_deg"] <= 1.0, scores
 
 
@@ -103,7 +101,7 @@ def test_ground_offset_target(scores):
 
 
 def test_gravity_target(scores):
-    """Gravity within 1 deg (met at 6b87578: 0.62 deg; a01c0d8 0.67)."""
+    """Gravity within 1 deg (met at 53f68c3: 0.60 deg; 6b87578 0.62; a01c0d8 0.67)."""
     assert scores["gravity_angle_deg"] <= 1.0, scores
 
 
