@@ -1,0 +1,43 @@
+"""The refinement's ground term measured (``results/track/ground-aa9b721``: aa9b721's 14 kept filter
+paths refined again with ``map_refine.refine_path(ground_sd=0.03)``, ``provenance.md``; not a
+default): the six main cases stay within both keypoint targets, the absolute error is lower on all
+14 cases (the filters' own MAP errors unchanged), and the occlusion criterion holds on seeds 0, 1
+and 3 (seed 3 back 0.70 s after the box, 1.20 at aa9b721); seed 2 misses the 25 % (24.9 %)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from problems.track.evaluation import occlusion_summary
+from problems.track.evaluation_report import TARGETS_MM
+
+TRACK = Path(__file__).resolve().parents[2] / "results" / "track"
+GROUND, BEFORE = TRACK / "ground-aa9b721", TRACK / "aa9b721"
+SEED_DIRS = ("", "seed1", "seed2", "seed3")
+
+
+def _cases(root: Path) -> dict[str, dict]:
+    return {str(f.relative_to(root)): json.loads(f.read_text()) for d in SEED_DIRS
+            for f in sorted((root / d / "cases").glob("*.json")) if not f.stem.startswith("sweep")}
+
+
+def test_the_ground_term_lowers_the_absolute_error_of_all_14_cases_and_keeps_the_six() -> None:
+    now, before = _cases(GROUND), _cases(BEFORE)
+    assert len(now) == 14 and set(now) <= set(before)
+    for key, case in now.items():
+        assert case["abs_mm"] < before[key]["abs_mm"], key
+        assert case["filter_rel_per_frame"] == before[key]["filter_rel_per_frame"], key  # same filter path
+    rel_target, abs_target = TARGETS_MM["keypoints"]
+    main = [c for k, c in now.items() if "occluded" not in k]
+    assert len(main) == 6 and all(c["rel_mm"] <= rel_target and c["abs_mm"] <= abs_target for c in main)
+
+
+def test_occlusion_criterion_on_seeds_0_1_3_with_the_ground_term() -> None:
+    passed = []
+    for d in SEED_DIRS:
+        pair = [json.loads((GROUND / d / "cases" / f"occluded_{p}.json").read_text())
+                for p in ("anthropomorphic", "kinematic")]
+        summary = occlusion_summary(*pair, (30, 45), 30.0)
+        passed.append(summary["pass_25_percent"] and summary["pass_recovery"])
+    assert passed == [True, True, False, True], passed
