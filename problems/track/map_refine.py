@@ -72,7 +72,11 @@ of results/track/aa9b721's seed 3 has a keypoint body whose torso is 3.9 % short
 pelvis 89 mm near over the whole clip. The tracker's own model has a foot on the ground
 (``ground_contact``: the lowest sole point at z = 0, sd ``GROUND_SIGMA_M`` = 3 cm), and with a
 calibrated camera a foot on the known ground fixes the depth; ``ground_sd`` adds that term on
-every frame. Measured in results/track/ground-aa9b721 (module ``evaluation_refine --ground-sd``).
+every frame. Measured in results/track/ground-aa9b721 (``evaluation_refine --ground-sd 0.03`` on
+aa9b721's kept filter paths): the absolute error lower on all 14 keypoint cases (AW walk / OpenSim /
+turning 42.3 / 40.0 / 51.0 -> 41.7 / 34.9 / 48.5 mm; occluded seed 3 96.1 -> 79.2), pelvis-relative
+within 0.5 mm, occlusion seed 3 back under target 1.20 -> 0.70 s after the box; seed 2's miss (the
+filter's knee fold) stays (24.9 %): 3 of 4 seeds, so not a default.
 """
 
 from __future__ import annotations
