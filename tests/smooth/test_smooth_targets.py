@@ -34,6 +34,11 @@ NOTES = {
     "gravity_1deg": "gravity is the plane's on world tracks (0.21 deg from its own -normal on walk-global, whose ground "
                     "is 3.29 deg off, its start plane 0.64: the solve tilts it; accel_where_deepmimic_walk-global.txt of "
                     "the run, results/README.md)",
+    "ground_offset_2cm": "on deepmimic_jump-relative the result does not leave the ground in the 45 flight frames (107.4 mm "
+                         "there, its lowest sole -6.3 mm against the clean 107.5; 35.3 mm over contact): "
+                         "results/smooth/offset_split/offset_split_53f68c3-60hz.txt",
+    "float_3mm": "deepmimic_run-relative: its soles 13.8 mm above its plane over the clean stances on average (-5.9 at "
+                 "sigma_dforce 1.1): results/smooth/offset_split/offset_split_53f68c3-60hz.txt",
 }
 """id -> why a missed target is missed (measured elsewhere; quoted in the xfail reason)."""
 MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "root_force_5pct",
