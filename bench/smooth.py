@@ -333,7 +333,8 @@ def main(argv=None) -> int:
     report = json.loads(args.out.read_text()) if args.out.exists() else {}
     report.update({"command": "python -m bench.smooth " + " ".join(argv if argv is not None else sys.argv[1:]),
                    "machine": {"platform": platform.platform(), "python": platform.python_version(),
-                               "cpus": os.cpu_count()}})
+                               "cpus": os.cpu_count()},
+                   "blas_threads_env": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}})
 
     def save() -> None:
         with atomic_path(args.out) as tmp:

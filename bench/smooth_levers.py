@@ -55,6 +55,8 @@ VARIANTS = ("default", "no-60hz", "continuation-30", "lag-2")
 OPTIONS = {"continuation-30": {"continuation_iterations": 30}}
 """The variants that are options of :class:`smoother.SmoothOptions` (the rest: :func:`variant`)."""
 TIMERS = ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun")
+BLAS_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+"""Environment variables that set numpy's BLAS threads (the Hessian's per-window products), recorded."""
 
 
 @contextmanager
@@ -195,7 +197,9 @@ def markdown(report: dict) -> str:
     lines = [f"# Smoother time per stage and speed levers (`{report['command']}`)", "",
              f"The first {report['seconds']:g} s of the DeepMimic run (30 Hz) to {report['rate_hz']:g} Hz; code "
              f"{report['code']}, one thread, variants one after the other in one process on the shared 2-core "
-             "machine (compare the ratios). Every number from `results/bench/smooth_levers.json`.", "",
+             "machine (compare the ratios); BLAS threads from the environment: "
+             + (", ".join(f"{k}={v}" for k, v in report.get("blas_threads_env", {}).items() if v) or "none set (OpenBLAS's default)")
+             + ". Every number from `results/bench/smooth_levers.json`.", "",
              "| variant | wall s | CPU s | status | iterations | energy | MPJPE vs input mm | joints from default mm |",
              "|---|---|---|---|---|---|---|---|"]
     for r in report["variants"].values():
@@ -239,7 +243,8 @@ def main(argv=None) -> int:
         print(f"error: --seconds and --rate must be positive, --variants of {','.join(VARIANTS)}", file=sys.stderr)
         return 2
     report = {"command": "python -m bench.smooth_levers " + " ".join(argv if argv is not None else sys.argv[1:]),
-              "seconds": args.seconds, "rate_hz": args.rate, "code": _code_version(), "variants": {}}
+              "seconds": args.seconds, "rate_hz": args.rate, "code": _code_version(), "variants": {},
+              "blas_threads_env": {k: os.environ.get(k) for k in BLAS_ENV}}
     reference = None
     for name in names:
         print(f"variant {name}", file=sys.stderr, flush=True)

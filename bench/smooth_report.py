@@ -30,7 +30,9 @@ def markdown(report: dict) -> str:
         load = scaling["load_average_start_end"]
         lines += ["## One iteration at 120 Hz against the length (DeepMimic walk)", "",
                   f"Code {scaling['code']}, {scaling.get('threads', '?')} thread(s), load {load[0][0]:.1f} -> "
-                  f"{load[1][0]:.1f}; least of {REPEATS} calls.", "",
+                  f"{load[1][0]:.1f}; least of {REPEATS} calls; BLAS threads from the environment (the last run's): "
+                  + (", ".join(f"{k}={v}" for k, v in report.get("blas_threads_env", {}).items() if v) or "none set")
+                  + ".", "",
                   "Gradient: with the per-window blocks it shares with the Hessian (the inverse-dynamics Jacobian); "
                   "without the Jacobian: by reverse mode, as a lagged iterate computes it (`Stage(hessian_lag=2)`), "
                   "with its largest difference from the other relative to the gradient's largest entry.", "",
