@@ -26,7 +26,7 @@ iterations x cost per iteration; and IPOPT's own timing statistics (``print_timi
 read from its standard output): wall s in MUMPS (symbolic and numeric factorisation, back
 solves) and the numbers of energy, gradient and Hessian evaluations. Per variant: wall and CPU s, status, energy, the
 MPJPE against the clean input (mm) and the joints' distance from the default run's (mm).
-Writes ``results/bench/smooth_levers.json`` and ``.md`` atomically after every variant.
+Writes ``results/bench/smooth_levers.json`` (``--out``) and ``.md`` atomically after every variant.
 """
 
 from __future__ import annotations
@@ -193,13 +193,13 @@ def _per(run_: dict, key: str, n: int) -> str:
     return "-" if run_.get(key) is None else f"{run_[key] / n:.1f}"
 
 
-def markdown(report: dict) -> str:
+def markdown(report: dict, json_name: str = "smooth_levers.json") -> str:
     lines = [f"# Smoother time per stage and speed levers (`{report['command']}`)", "",
              f"The first {report['seconds']:g} s of the DeepMimic run (30 Hz) to {report['rate_hz']:g} Hz; code "
              f"{report['code']}, one thread, variants one after the other in one process on the shared 2-core "
              "machine (compare the ratios); BLAS threads from the environment: "
              + (", ".join(f"{k}={v}" for k, v in report.get("blas_threads_env", {}).items() if v) or "none set (OpenBLAS's default)")
-             + ". Every number from `results/bench/smooth_levers.json`.", "",
+             + f". Every number from `results/bench/{json_name}`.", "",
              "| variant | wall s | CPU s | status | iterations | energy | MPJPE vs input mm | joints from default mm |",
              "|---|---|---|---|---|---|---|---|"]
     for r in report["variants"].values():
@@ -255,7 +255,7 @@ def main(argv=None) -> int:
         with atomic_path(args.out) as tmp:
             tmp.write_text(json.dumps(finite(report), indent=1, default=float, allow_nan=False) + "\n")
         with atomic_path(args.out.with_suffix(".md")) as tmp:
-            tmp.write_text(markdown(report))
+            tmp.write_text(markdown(report, args.out.name))
     return 0
 
 
