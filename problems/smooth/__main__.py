@@ -60,8 +60,8 @@ def _parser() -> Parser:
     p.add_argument("--polish-iterations", type=int, default=SmoothOptions().polish_iterations,
                    help="IPOPT iterations of that second run (default %(default)s)")
     p.add_argument("--continuation-iterations", type=int, default=SmoothOptions().continuation_iterations,
-                   help="IPOPT iterations of the first stage's continuation pass (default %(default)s; 30 is a speed "
-                        "option measured in results/bench/smooth_levers.md, not a default)")
+                   help="IPOPT iterations of the first stage's continuation pass (default %(default)s; 30 was measured "
+                        "on 0.5 s of the run: not faster, results/bench/smooth_levers.md)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")
     p.add_argument("--video", metavar="OUT.mp4", help="write a side-by-side video of input and result")
     p.add_argument("--baselines", action="store_true",

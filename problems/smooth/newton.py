@@ -25,8 +25,9 @@ class HessianCallback(ca.Callback):
     ``mode``: one of ``HESSIANS``), written straight into casadi's result buffer (a DM
     built from the 1.1 million nonzeros of 4 s at 120 Hz cost 0.36 s of a 2.1 s call).
     With ``lag`` k > 1 the Hessian is evaluated at every k-th call only and the last one
-    evaluated is given in between (a speed option: IPOPT's steps then come from a Hessian
-    up to k - 1 iterates old; the gradient and the stage's certificate stay exact)."""
+    evaluated is given in between (IPOPT's steps then come from a Hessian up to k - 1 iterates
+    old; the gradient and the stage's certificate stay exact; k = 2 measured slower overall:
+    twice the iterations, results/bench/smooth_levers.md)."""
 
     def __init__(self, stage, mode: str, lag: int = 1):
         ca.Callback.__init__(self)

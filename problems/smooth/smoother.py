@@ -145,7 +145,7 @@ class SmoothOptions:
     staged: refine from the data rate up (False: one stage at ``rate_hz``).
     continuation_zeta, continuation_iterations: the first stage is solved first with the contact's gate_zeta
         and touch_zeta at this steepness (1/m, at most this many IPOPT iterations), then at theirs from
-        there (None: once; ``CONTINUATION_ZETA`` says why; 30: a speed option, results/bench/smooth_levers.md).
+        there (None: once; ``CONTINUATION_ZETA`` says why; 30 measured, not faster: results/bench/smooth_levers.md).
     threads: threads the Hessian blocks are evaluated on (:class:`problems.smooth.stage.Stage`; the result
         does not depend on it; 1 for runs that share the machine).
     """

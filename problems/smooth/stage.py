@@ -124,7 +124,7 @@ class Stage:
         # the exact blocks (8 s CPU to build) at once for an exact or projected IPOPT Hessian,
         # else on the first certificate (:meth:`_exact_blocks`)
         exact_blocks = hessian != "gauss-newton"
-        # hessian_lag k > 1 (a speed option): IPOPT's Hessian at every k-th iterate only
+        # hessian_lag k > 1 (measured, not faster: bench.smooth_levers): IPOPT's Hessian at every k-th iterate only
         # (newton.HessianCallback), the gradient then without the Jacobian (blocks.ReverseGradient)
         blocks = window_functions(self.fns, n_q, body.n_v, J, exact=exact_blocks, reverse=hessian_lag > 1)
         self.threads = int(threads)
