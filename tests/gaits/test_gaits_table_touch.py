@@ -52,14 +52,16 @@ def test_touch_candidates_are_converged_transcription_failures_below_the_cap():
 def test_the_committed_kw_table_went_through_the_stage():
     """Session 10 ran the stage on the committed KW table: no row is left that it would
     retry (each eligible row was retried once: its latest attempt is the stage's) but rows
-    the later ladder stage (session 11) rewrote, every row it wrote names its method, and
+    the later ladder stage (sessions 11-13) rewrote, every row it wrote names its method
+    (rows the ladder stage rewrote keep the touch attempt in their evidence), and
     bench.gaits_exact's graze 4/0.9/-4.3 is solved by it."""
     with open(TABLE, newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert not [r for r in rows if touch_candidates(r) and not r["point_method"].startswith("ladder ")]
     staged = {(r["speed_kmh"], r["step_length_m"], r["slope_deg"]): r for r in rows
               if r["point_method"].startswith("search+touch")}
-    assert len(staged) >= 9 and all("touch retry stage from" in r["evidence"] for r in staged.values())
+    assert all("touch retry stage from" in r["evidence"] for r in staged.values())
+    assert sum("touch retry stage from" in r["evidence"] for r in rows) >= 9
     graze = staged[("4.0", "0.9", "-4.3")]
     assert graze["status"] == "solved" and "bent-contact+touch:solved" in graze["candidates"]
     assert float(graze["transcription_error"]) <= 1e-4 < 1.55e-2     # 1.55e-2 without the touch
