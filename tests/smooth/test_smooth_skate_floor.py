@@ -145,9 +145,12 @@ def _clean_score(clip: str, plane: str, key: str) -> float:
 
 def _ground_case(clip: str, plane: str, key: str, missed: bool):
     value = _clean_score(clip, plane, key)
+    why = {"reference": "the truth's own soles miss it",
+           "own plane": "the plane through the truth's own soles (its kinematic fit) misses it",
+           "start plane": "the smoother's START plane (3 Hz fit) on the clean track misses it: a floor of the "
+                          "smoother's start, not of the truth"}[plane]
     reason = (f"the clean {clip} clip against its {plane}: {key} {value:.2f} "
-              f"(results/smooth_feet/a01c0d8/clean_floors.txt), target {TARGETS[key]:g}: the truth's own "
-              f"{'soles miss' if plane == 'reference' else 'sole plane misses'} it")
+              f"(results/smooth_feet/a01c0d8/clean_floors.txt), target {TARGETS[key]:g}: {why}")
     case = (clip, plane, key)
     return pytest.param(*case, marks=pytest.mark.xfail(strict=True, reason=reason)) if missed else case
 
@@ -166,7 +169,8 @@ def test_clean_clip_meets_the_ground_targets(clip, plane, key):
     run's sink 3.94 mm into it, its feet up to 6 cm under the ground in the source) and ground
     within 1 deg / 2 cm (the planes through the clean soles, of the clean fit and of the
     smoother's 3 Hz start fit, against the true plane: the clean jump's own sole plane is 1.11
-    deg off, the clean run's start plane 26.13 mm); strict xfail where the truth misses it."""
+    deg off; the smoother's start plane on the clean run 26.13 mm, a floor of its start rather
+    than of the truth, whose own plane is 14.84 mm off); strict xfail where the clean clip misses it."""
     value = _clean_score(clip, plane, key)
     assert value <= TARGETS[key], value
 
