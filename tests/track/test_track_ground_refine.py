@@ -41,3 +41,21 @@ def test_occlusion_criterion_on_seeds_0_1_3_with_the_ground_term() -> None:
         summary = occlusion_summary(*pair, (30, 45), 30.0)
         passed.append(summary["pass_25_percent"] and summary["pass_recovery"])
     assert passed == [True, True, False, True], passed
+
+
+def test_pre_swing_with_the_ground_term_meets_the_occlusion_criterion_on_all_four_seeds() -> None:
+    """``results/track/preswing-000bc18/ground`` (``WalkerPrior.pre_swing_s`` 0.1 s, then the ground
+    term; not a default): 55.9 / 46.4 / 52.5 / 55.5 %, back 0.00 / 0.00 / 0.00 / 0.50 s, the six
+    within both targets; the pre-swing alone (``preswing-000bc18``) misses seed 3's recovery (1.27 s)."""
+    root = TRACK / "preswing-000bc18"
+    rel_target, abs_target = TARGETS_MM["keypoints"]
+    for where, expected in ((root / "ground", [True] * 4), (root, [True, True, True, False])):
+        passed = []
+        for d in SEED_DIRS:
+            pair = [json.loads((where / d / "cases" / f"occluded_{p}.json").read_text())
+                    for p in ("anthropomorphic", "kinematic")]
+            summary = occlusion_summary(*pair, (30, 45), 30.0)
+            passed.append(summary["pass_25_percent"] and summary["pass_recovery"])
+        assert passed == expected, (where.name, passed)
+        main = [c for k, c in _cases(where).items() if "occluded" not in k]
+        assert len(main) == 6 and all(c["rel_mm"] <= rel_target and c["abs_mm"] <= abs_target for c in main)
