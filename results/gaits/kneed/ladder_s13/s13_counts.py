@@ -1,4 +1,5 @@
-"""Session 13's ladder rows in the committed KW table, counted from their evidence
+"""Session 13's ladder rows in the KW table as the ladder stage left it (commit e6aeeca,
+before the touch stage), counted from their evidence
 (``PYTHONPATH=. python results/gaits/kneed/ladder_s13/s13_counts.py`` from the repository root): rows
 and their whole-search seconds, the rung CPU cap's ends, the converged rungs' wall
 seconds, the continuations run and skipped, and the failed rows never laddered with the
@@ -6,13 +7,16 @@ weighted grid distance of their nearest solved source (``table_ladder.ladder_dis
 
 import csv
 import statistics
+import subprocess
 
 from bench.gaits_failures_rules import ladders
 from problems.gaits.table_ladder import ladder_distance
 
 CODES = ("at gait code 9f983a895712", "at gait code eadba9d7c255")
 STEPS = {"speed_kmh": 0.5, "step_length_m": 0.1, "slope_deg": 2.15}
-rows = list(csv.DictReader(open("results/gaits/kneed/table.csv", newline="", encoding="utf-8")))
+TABLE = subprocess.run(["git", "show", "e6aeeca:results/gaits/kneed/table.csv"], check=True, capture_output=True,
+                       text=True).stdout
+rows = list(csv.DictReader(TABLE.splitlines()))
 s13 = [r for r in rows if any(c in r["point_method"] for c in CODES)]
 for status in ("solved", "failed"):
     t = [float(r["seconds"]) for r in s13 if (r["status"] == "solved") == (status == "solved")]
