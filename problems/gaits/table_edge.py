@@ -148,3 +148,25 @@ def continuation_lines(path: Path) -> list[str]:
             steps.append(cells)
     close()
     return lines
+
+
+def reach_lines(path: Path, rows: Sequence[Mapping[str, str]]) -> list[str]:
+    """The summary table of a speed-continuation bench's markdown (``bench.gaits_reach``:
+    '| deg | m | knee sequence | seed km/h | farthest converged km/h | exact gaits at km/h |
+    first not converged km/h | controls on a bound | finished |'), one line per chain, with
+    the exact gaits that are unsolved rows of ``rows``; [] when the file does not exist."""
+    if not Path(path).is_file():
+        return []
+    failed = {(round(float(r["slope_deg"]), 2), round(float(r["step_length_m"]), 2), round(float(r["speed_kmh"]), 2))
+              for r in rows if r["status"] != "solved"}
+    lines = []
+    for line in Path(path).read_text(encoding="utf-8").splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 9 or not cells[0][:1] in "+-" or not cells[1].replace(".", "", 1).isdigit():
+            continue
+        exact = [v.strip() for v in cells[5].split(",") if v.strip().replace(".", "", 1).isdigit()]
+        holes = [v for v in exact if (round(float(cells[0]), 2), round(float(cells[1]), 2), round(float(v), 2)) in failed]
+        lines.append(f"- {cells[0]} deg, {cells[1]} m, {cells[2]} from {cells[3]} km/h: converged to {cells[4]} km/h, "
+                     f"exact gaits (both gates) at {cells[5]} km/h, of them unsolved rows of this table: "
+                     f"{', '.join(holes) or 'none'}; first not converged {cells[6]}; on a bound at the farthest: {cells[7]}")
+    return lines

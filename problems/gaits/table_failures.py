@@ -39,7 +39,7 @@ from pathlib import Path
 
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail
-from problems.gaits.table_edge import continuation_lines, edge_lines
+from problems.gaits.table_edge import continuation_lines, edge_lines, reach_lines
 from problems.gaits.table_points import TableConfig
 
 SEQUENCES = ("strike-release", "bent-contact")
@@ -51,6 +51,7 @@ _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 BINDING = (("+4.3 deg at 4.5-7 km/h", (4.3,), 4.5, 7.0), ("slow downhill, -4.3 and -2.15 deg at 3-4 km/h", (-4.3, -2.15), 3.0, 4.0))
 """The clusters whose binding limits the report gives: (name, slopes deg, speeds km/h from, to)."""
 UPHILL = Path(__file__).resolve().parents[2] / "results" / "bench" / "gaits_uphill.md"
+REACH = UPHILL.with_name("gaits_reach.md")
 
 
 def method_of(part: str) -> str | None:
@@ -165,6 +166,11 @@ def binding_lines(directory: Path, rows: Sequence[Mapping[str, str]], uphill: Pa
         lines += ["", f"Continuations towards +4.3 deg, one warm IPOPT solve per step (`python -m bench.gaits_uphill`, "
                   f"`{uphill.relative_to(uphill.parents[2]) if len(uphill.parents) > 2 else uphill}`; controls on a "
                   "bound as value (side, bound multiplier)); 'relaxed' lets kK1, dK1 and dTo be negative:", "", *steps]
+    chains = reach_lines(REACH, rows)
+    if chains:
+        lines += ["", "Speed continuations on a fixed slope, each step warm from the last converged optimum, then the judge "
+                  "(`python -m bench.gaits_reach`, gaits-nlp, `results/bench/gaits_reach.md`): an exact gait at an "
+                  "unsolved row's point shows the point is walkable and what failed is the table's path to it:", "", *chains]
     reach = Path(directory) / "slope_reach" / "summary.txt"
     if reach.is_file():
         lines += ["", "Slope reach from +2.15 deg (`python -m problems.gaits.slope_reach`, `slope_reach/summary.txt`):",

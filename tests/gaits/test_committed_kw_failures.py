@@ -78,3 +78,17 @@ def test_a_missing_table_is_bad_input(tmp_path, capsys):
         main([str(tmp_path)])
     assert exc.value.code == 2 and not list(tmp_path.iterdir())
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_reach_lines_name_the_exact_gaits_at_unsolved_rows(tmp_path):
+    from problems.gaits.table_edge import reach_lines
+
+    md = tmp_path / "reach.md"
+    md.write_text("| deg | m | knee sequence | seed km/h | farthest converged km/h | exact gaits at km/h | first not "
+                  "converged km/h | controls | finished |\n|---|---|---|---|---|---|---|---|---|\n"
+                  "| +4.3 | 0.7 | strike-release | 3.5 | 7 | 4.5, 5 | - | dTo=0 lower (0.33) | yes |\n")
+    rows = [{"slope_deg": "4.3", "step_length_m": "0.7", "speed_kmh": "4.5", "status": "failed"},
+            {"slope_deg": "4.3", "step_length_m": "0.7", "speed_kmh": "5.0", "status": "solved"}]
+    (line,) = reach_lines(md, rows)
+    assert "exact gaits (both gates) at 4.5, 5 km/h, of them unsolved rows of this table: 4.5;" in line
+    assert reach_lines(tmp_path / "missing.md", rows) == []
