@@ -142,8 +142,11 @@ class LadderRetry:
     nearest source first, then nearest the seed."""
 
     def __init__(self, grid: Grid, rows: Mapping[Index, Mapping[str, str]], attempts: int = ATTEMPTS,
-                 max_distance: float = MAX_DISTANCE, budget_s: float = SAFETY_S):
-        self.pending = {idx for idx, row in rows.items() if row.get("status") != "solved"}
+                 max_distance: float = MAX_DISTANCE, budget_s: float = SAFETY_S, only: set[Index] | None = None,
+                 sources: set[Index] | None = None):
+        self.pending = {idx for idx, row in rows.items() if row.get("status") != "solved" and (only is None or idx in only)}
+        self.sources = sources
+        """None, or the only solved points ladders may start from (``--sources``)."""
         self.tried: dict[Index, set[Index]] = {idx: laddered_from(grid, rows[idx]) for idx in self.pending}
         """Failed point -> the sources of its ladders so far (also those of an earlier run of
         the stage, read from its evidence: a resumed stage does not repeat them)."""
@@ -160,7 +163,7 @@ class LadderRetry:
             if len(self.tried[idx]) >= self.attempts:
                 continue
             near = [(ladder_distance(idx, s), _steps(s, seed), s) for s in solved - busy - self.unusable
-                    if s not in self.tried[idx]]
+                    if s not in self.tried[idx] and (self.sources is None or s in self.sources)]
             near = [n for n in near if n[0] <= self.max_distance]
             if near:
                 distance, _, source = min(near)
@@ -341,6 +344,8 @@ def parser() -> Parser:
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--continuation", choices=CONTINUATION_CHOICES, default="rule",
                    help="bent-contact continuation: where table_rules allows it (default) or always")
+    p.add_argument("--points", help="only these failed rows: 'km/h,m,deg;km/h,m,deg;...' (default all)")
+    p.add_argument("--sources", help="ladders start only from these solved points: 'km/h,m,deg;...' (default any)")
     p.add_argument("--summary", action="store_true", help="print the table's counts (solved per slope, the "
                                                           "stage's rows and their times) and solve nothing")
     return p
@@ -363,7 +368,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     grid, fields, config, store = stage_store(path, args.model)
     rows = store.rows()
     before = sum(store.has_payload(i) for i in rows)
-    chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s)
+    picked = []
+    for option in (args.points, args.sources):
+        try:
+            picked.append(None if option is None else {grid.index(dict(zip(grid.names, (float(v) for v in p.split(",")))))
+                                                       for p in option.split(";")})
+        except ValueError:
+            fail(f"--points/--sources: not grid points 'km/h,m,deg;...': {option!r}")
+    chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s, *picked)
     print(f"ladder retry stage: {len(chooser.pending)} failed rows, {before} solved of {grid.size}", file=sys.stderr)
     seed = stage_seed(grid)
     solve = functools.partial(solve_ladder, config, gait_code_version(), continuation=args.continuation)

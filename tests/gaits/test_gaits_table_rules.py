@@ -109,3 +109,16 @@ def test_a_rung_is_capped_in_cpu_time_above_every_converged_rung_on_record(monke
     with open(table, newline="", encoding="utf-8") as fh:
         converged = [s.seconds for lad in ladders(list(csv.DictReader(fh))) for s in lad.solves if s.converged]
     assert len(converged) > 100 and max(converged) < table_ladder.RUNG_MAX_CPU_S
+
+
+def test_the_ladder_chooser_keeps_to_the_given_points_and_sources():
+    from ocp.grid import Grid
+    from problems.gaits.table_ladder import LadderRetry
+
+    grid = Grid.of(speed_kmh=[3.0, 3.5, 4.0, 4.5], step_length_m=[0.7], slope_deg=[4.3])
+    rows = {(0, 0, 0): {"status": "solved"}, (1, 0, 0): {"status": "solved"}, (2, 0, 0): {"status": "failed"},
+            (3, 0, 0): {"status": "failed"}}
+    chooser = LadderRetry(grid, rows, 3, only={(3, 0, 0)}, sources={(0, 0, 0)})
+    pick = chooser(grid, {(0, 0, 0), (1, 0, 0)}, {}, set(), (0, 0, 0), 1800.0)
+    assert (pick.index, pick.source) == ((3, 0, 0), (0, 0, 0))            # not (2, 0, 0), not the nearer (1, 0, 0)
+    assert chooser(grid, {(0, 0, 0), (1, 0, 0)}, {}, set(), (0, 0, 0), 1800.0) is None
