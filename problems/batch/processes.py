@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import multiprocessing
 import signal
+from multiprocessing import resource_tracker
 from multiprocessing.connection import Connection, wait
 from typing import Callable, Iterator, Sequence, TypeVar
 
@@ -101,7 +102,12 @@ def _start(process: multiprocessing.process.BaseProcess) -> None:
     """Start a worker with SIGINT blocked in this thread meanwhile: the worker inherits the
     mask, so a Ctrl-C reaching the process group while it imports cannot kill it with a
     KeyboardInterrupt traceback; here the interrupt stays pending and is raised as soon as
-    the worker has started."""
+    the worker has started. multiprocessing's resource tracker is started first: starting
+    it inside ``process.start()`` unblocks SIGINT (CPython's ``ensure_running`` ends with
+    SIG_UNBLOCK) before the worker is spawned, so the first worker of a process imported
+    with SIGINT deliverable (a CI run at c888b5a: "Fatal Python error: init_sys_streams"
+    with a KeyboardInterrupt traceback)."""
+    resource_tracker.ensure_running()
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         process.start()

@@ -70,6 +70,33 @@ def _workers_sigint(pid: int) -> set[str]:
     return states
 
 
+FIRST_WORKER_MASK = """
+import multiprocessing, signal, time
+from problems.batch.processes import _start
+worker = multiprocessing.get_context("spawn").Process(target=time.sleep, args=(30,), daemon=True)
+_start(worker)
+status = open(f"/proc/{worker.pid}/status").read()
+blocked = int(next(line for line in status.splitlines() if line.startswith("SigBlk:")).split()[1], 16)
+worker.terminate()
+worker.join()
+print("blocked" if blocked & (1 << (signal.SIGINT - 1)) else "deliverable")
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads worker signal state from /proc")
+def test_the_first_worker_of_a_process_starts_with_sigint_blocked():
+    """In a fresh process the first ``process.start()`` also starts multiprocessing's
+    resource tracker, whose start unblocks SIGINT before the worker is spawned (CPython's
+    ``ensure_running``); ``_start`` starts the tracker first, so the worker still inherits
+    the blocked mask. Read from the worker's /proc status right after its start, before its
+    imports end (it never unblocks: its target is a sleep). Deterministic: without the
+    tracker started first this prints 'deliverable' (the CI failure at c888b5a)."""
+    done = subprocess.run([sys.executable, "-c", FIRST_WORKER_MASK], capture_output=True, text=True,
+                          timeout=120, cwd=HERE.parent.parent)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["blocked"], done.stdout
+
+
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads worker signal state from /proc")
 def test_ctrl_c_of_the_process_group_while_workers_start_stops_only_the_coordinator(tmp_path):
     """A terminal's Ctrl-C reaches every process of the group; a worker still importing

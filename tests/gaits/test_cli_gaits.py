@@ -117,20 +117,22 @@ def test_infeasible_target_is_a_reported_failure(tmp_path):
 
 
 @pytest.mark.slow
-# issue 16 item 3 (<= 15 s): with the committed KW table's 5 km/h 0.7 m +4.3 deg row (cb8f765,
-# strike-release failed there) the whole command took 6.25 / 6.41 / 6.62 s wall (median 6.41 s,
-# 4.1-4.4 s CPU) at load 3.5 at f15f3d7 (python -m bench.gaits_command, results/bench/
-# gaits_main_command.txt); free solved in 1 iteration
+# issue 16 item 3 (<= 15 s): with the committed KW table's 5 km/h 0.7 m +4.3 deg row failed for
+# strike-release (cb8f765) the whole command took 6.41 s (median, f15f3d7); since session 13's
+# ladder stage solved that row (cb7cc5c, strike-release, cost 0.4066 on 122 intervals) the command
+# reruns strike-release from it (python -m bench.gaits_command, results/bench/gaits_main_command.txt)
 def test_main_command_starts_from_the_committed_tables(tmp_path):
-    """``--slope 4.3`` (issue 16 item 3): strike-release, which the KW table found failing at
-    that point, is not rerun; free starts from the free-family table's stored optimum and
-    multipliers on the fast path and is solved in a few iterations, on the same optimum."""
+    """``--slope 4.3`` (issue 16 item 3): each knee sequence starts from its table's solved
+    point (free: the free-family table's stored optimum and multipliers on the fast path,
+    solved in a few iterations on the same optimum; strike-release: the KW table's row); the
+    reported gait is the cheaper one, free (0.061 against strike-release's 0.40)."""
     result = run_cli("--slope", "4.3", "--out", str(tmp_path), "--no-plot")
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "knee sequence strike-release: not retried (failed at this point of" in result.stderr
+    assert "strike-release from (5, 0.7, 4.3) km/h, m, deg of" in result.stderr
+    assert "knee sequence strike-release: solved" in result.stderr
     gait = read_gait(tmp_path / "gait.h5")
     attrs = gait["attrs"]
     assert attrs["status"] == "solved" and attrs["knee_sequence"] == "free"
-    assert "kneed_free" in attrs["start"] and "strike-release" not in attrs["start"]
+    assert "kneed_free" in attrs["start"]
     assert attrs["iterations"] <= 5
     assert abs(attrs["cost"] - 0.0608774) < 1e-6
