@@ -34,12 +34,7 @@ def test_the_ground_term_lowers_the_absolute_error_of_all_14_cases_and_keeps_the
 
 
 def test_occlusion_criterion_on_seeds_0_1_3_with_the_ground_term() -> None:
-    passed = []
-    for d in SEED_DIRS:
-        pair = [json.loads((GROUND / d / "cases" / f"occluded_{p}.json").read_text())
-                for p in ("anthropomorphic", "kinematic")]
-        summary = occlusion_summary(*pair, (30, 45), 30.0)
-        passed.append(summary["pass_25_percent"] and summary["pass_recovery"])
+    passed = _occlusion_passes(GROUND)
     assert passed == [True, True, False, True], passed
 
 
@@ -50,12 +45,20 @@ def test_pre_swing_with_the_ground_term_meets_the_occlusion_criterion_on_all_fou
     root = TRACK / "preswing-000bc18"
     rel_target, abs_target = TARGETS_MM["keypoints"]
     for where, expected in ((root / "ground", [True] * 4), (root, [True, True, True, False])):
-        passed = []
-        for d in SEED_DIRS:
-            pair = [json.loads((where / d / "cases" / f"occluded_{p}.json").read_text())
-                    for p in ("anthropomorphic", "kinematic")]
-            summary = occlusion_summary(*pair, (30, 45), 30.0)
-            passed.append(summary["pass_25_percent"] and summary["pass_recovery"])
+        passed = _occlusion_passes(where)
         assert passed == expected, (where.name, passed)
         main = [c for k, c in _cases(where).items() if "occluded" not in k]
         assert len(main) == 6 and all(c["rel_mm"] <= rel_target and c["abs_mm"] <= abs_target for c in main)
+
+
+def _occlusion_passes(where: Path) -> list[bool]:
+    """Per occluded seed directory under ``where``: whether the walker meets issue 13's
+    occlusion criterion against the kinematic prior (>= 25 % lower over the occluded second
+    and back under target within a stride)."""
+    passed = []
+    for d in SEED_DIRS:
+        pair = [json.loads((where / d / "cases" / f"occluded_{p}.json").read_text())
+                for p in ("anthropomorphic", "kinematic")]
+        summary = occlusion_summary(*pair, (30, 45), 30.0)
+        passed.append(summary["pass_25_percent"] and summary["pass_recovery"])
+    return passed
