@@ -3,7 +3,7 @@
 ``python results/smooth/grf_lever/grf_lever.py --case CASE [--dforce S] [--weight NAME=VALUE]
 --save F.npz``: the corpus case solved as the evaluation solves it
 (:func:`problems.smooth.case_solve.solve`'s options at 60 Hz, one thread) with the foot
-force-smoothness deviation ``FootTerms.sigma_dforce`` (m/s^2 per frame at 30 Hz; default 1.1)
+force-smoothness deviation ``FootTerms.sigma_dforce`` (m/s^2 per frame at 30 Hz; default 1.1 when this ran, 0.5 since 53f68c3)
 and/or a default ``Weights`` number replaced; prints the solve's summary line and
 :func:`problems.smooth.grf_check.analyse`'s lines, writes grf_check's arrays to ``--save``
 (reprint with ``python -m problems.smooth.grf_check --load F.npz``).
