@@ -104,9 +104,9 @@ def _start(process: multiprocessing.process.BaseProcess) -> None:
     KeyboardInterrupt traceback; here the interrupt stays pending and is raised as soon as
     the worker has started. multiprocessing's resource tracker is started first: starting
     it inside ``process.start()`` unblocks SIGINT (CPython's ``ensure_running`` ends with
-    SIG_UNBLOCK) before the worker is spawned, so the first worker of a process imported
-    with SIGINT deliverable (a CI run at c888b5a: "Fatal Python error: init_sys_streams"
-    with a KeyboardInterrupt traceback)."""
+    SIG_UNBLOCK) before the worker is spawned, so the first worker of a process was spawned
+    with SIGINT deliverable and could die of a Ctrl-C while importing (a CI run at c888b5a:
+    "Fatal Python error: init_sys_streams" with a KeyboardInterrupt traceback)."""
     resource_tracker.ensure_running()
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
