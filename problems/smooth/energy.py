@@ -317,10 +317,11 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     if root_relative:
         # a pelvis-relative track says nothing of where gravity points: along the nominal up
         grav = grav + ca.sumsqr(ca.cross(ca.DM(up), n_dir)) / (2 * w8.sigma_up_relative**2)
-    if tilt_prior is not None and w8.sigma_tilt is not None:
+    sigma_tilt = w8.sigma_tilt if root_relative or w8.sigma_tilt_world is None else w8.sigma_tilt_world
+    if tilt_prior is not None and sigma_tilt is not None:
         # the ground normal near the start plane's (fitted to the data's stance soles)
         start = plane_normal(float(tilt_prior[0]), float(tilt_prior[1]), up)
-        grav = grav + ca.sumsqr(ca.cross(ca.DM(start), normal)) / (2 * w8.sigma_tilt**2)
+        grav = grav + ca.sumsqr(ca.cross(ca.DM(start), normal)) / (2 * sigma_tilt**2)
     gravity_fn = ca.Function("smooth_gravity", [theta], [grav], ["theta"], ["gravity"])
     curvature = np.r_[np.zeros(ROOT_COORDINATES), np.full(n_q - ROOT_COORDINATES, 1.0 / w8.sigma_pose**2)]
     qbar = ca.SX.sym("qbar", n_q)

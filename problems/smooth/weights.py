@@ -62,7 +62,8 @@ class Weights:
     each frame's support term divided by 1 + v^2 / support_speed^2, v the tangential speed of
     its lowest point (a flight's swinging sole; not rescaled).
     sigma_tilt (rad; None: no such term, Table 6.1): the ground normal's deviation from the
-    start plane's (not in the thesis, :mod:`problems.smooth.energy`), one term, not rescaled.
+    start plane's (not in the thesis, :mod:`problems.smooth.energy`), one term, not rescaled;
+    sigma_tilt_world (rad; None: sigma_tilt): the same on world-frame tracks (as a_support_world).
     """
 
     rate_hz: float = TABLE_RATE_HZ
@@ -86,6 +87,7 @@ class Weights:
     support_height: float = 0.01
     support_softness: float = 0.002
     support_speed: float | None = None
+    sigma_tilt_world: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("rate_hz", "sigma_rf", "sigma_rtau", "b", "sigma_pdot", "sigma_d", "sigma_g", "sigma_up_relative",
@@ -101,8 +103,10 @@ class Weights:
                 raise ValueError(f"Weights.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
         if self.support_speed is not None and not (math.isfinite(self.support_speed) and self.support_speed > 0):
             raise ValueError(f"Weights.support_speed must be None or a positive finite number, got {self.support_speed!r}")
-        if self.sigma_tilt is not None and not (math.isfinite(self.sigma_tilt) and self.sigma_tilt > 0):
-            raise ValueError(f"Weights.sigma_tilt must be None or a positive finite number, got {self.sigma_tilt!r}")
+        for name in ("sigma_tilt", "sigma_tilt_world"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ValueError(f"Weights.{name} must be None or a positive finite number, got {value!r}")
         object.__setattr__(self, "sigma_dtau", MappingProxyType(dict(self.sigma_dtau)))
 
     def at_rate(self, rate_hz: float) -> Weights:
@@ -152,6 +156,13 @@ choice after smooth-feet's measurement (first second of corpus deepmimic_walk-gl
 stage, foot terms on: with ground and gravity held at the start plane MPJPE 47.4 -> 45.3 mm,
 acceleration error 29.1 -> 21.8, float 12.4 -> 5.0 mm, ground 7.2 -> 1.6 deg); the start plane
 was 0.34-1.58 deg off on the 4 world-frame cuts."""
+SIGMA_TILT_WORLD = math.radians(0.1)
+"""rad: the smoother's sigma_tilt_world, the tilt prior on world-frame tracks (pelvis-relative ones
+keep SIGMA_TILT), the lead's choice after smooth-feet's whole-case measurement at 53f68c3, 60 Hz
+(`results/smooth_feet/53f68c3/README.md`), 0.5 -> 0.1 deg: ground / gravity angle deepmimic_walk-global
+3.29 / 3.20 -> 0.84 / 1.14 deg, deepmimic_jump-global 1.26 / 1.49 -> 0.63 / 0.45, opensim walk-global
+0.53 / 0.60 -> 0.65 / 0.59, MPJPE within 0.8 mm; on opensim walk-relative 0.1 deg hurt (1.00 -> 1.36 deg),
+so relative tracks keep 0.5 deg."""
 SUPPORT_WEIGHT = 100.0
 """Weight per frame at 30 Hz of the support term on pelvis-relative tracks
 (:mod:`problems.smooth.energy`, not in the thesis; the smoother's default, world-frame tracks: 0, their data hold
