@@ -104,6 +104,12 @@ def row_summary(row: Mapping[str, str]) -> dict:
     return {"methods": methods, "best": best, "bounds": bounds}
 
 
+def _ranked(counter: Counter) -> list[tuple[str, int]]:
+    """``counter``'s items, most common first and ties in name order (not in insertion
+    order: the bounds come from sets, whose order depends on ``PYTHONHASHSEED``)."""
+    return sorted(counter.items(), key=lambda item: (-item[1], item[0]))
+
+
 def cluster_of(row: Mapping[str, str]) -> tuple[float, str]:
     """(slope deg, speed band) of a row."""
     speed = float(row["speed_kmh"])
@@ -137,7 +143,7 @@ def report(rows: Sequence[Mapping[str, str]], source: str) -> str:
         lines.append(f"| {key[0]:g} | {key[1]} | {len(group)} / {len(clusters[key])} | "
                      + ", ".join(f"{m} {n}" for m, n in sorted(tried.items())) + " | "
                      + ", ".join(f"{k} {n}" for k, n in kinds.most_common()) + f" | {least} | "
-                     + ", ".join(f"{b} {n}" for b, n in bounds.most_common(4)) + " |")
+                     + ", ".join(f"{b} {n}" for b, n in _ranked(bounds)[:4]) + " |")
     every = sum(all(m in row_summary(r)["methods"] for m in ("first pass strike-release", "ladder strike-release"))
                 for r in failed)
     lines += ["", f"Unsolved rows tried by both the first pass and a ladder (strike-release): {every} of {len(failed)}."]

@@ -92,3 +92,19 @@ def test_reach_lines_name_the_exact_gaits_at_unsolved_rows(tmp_path):
     (line,) = reach_lines(md, rows)
     assert "exact gaits (both gates) at 4.5, 5 km/h, of them unsolved rows of this table: 4.5;" in line
     assert reach_lines(tmp_path / "missing.md", rows) == []
+
+
+def test_the_bounds_column_orders_ties_by_name_not_by_set_or_row_order():
+    """The auditor's LOW (session 13): the cluster table's bounds column came from sets,
+    its ties in ``PYTHONHASHSEED`` order; ties are now in name order, whatever the rows' order."""
+    from problems.gaits.table_failures import report
+
+    def row(speed, bounds):
+        return {"speed_kmh": str(speed), "step_length_m": "0.9", "slope_deg": "-4.3", "status": "failed",
+                "evidence": "strike-release ladder from (4 km/h, 0.9 m, -4.3 deg) in 1 rungs: stopped after 1 solves; "
+                            "controls at their bounds: " + ", ".join(f"{b}=0 (lower)" for b in bounds)}
+
+    rows = [row(3.0, ["kK1", "dTo"]), row(3.5, ["kK1", "dTo", "iota"]), row(4.0, ["iota"])]
+    text = report(rows, "table.csv")
+    assert text == report(rows[::-1], "table.csv")
+    assert "| dTo (lower) 2, iota (lower) 2, kK1 (lower) 2 |" in text
