@@ -44,7 +44,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
              obs: Observations | None = None, tau: int = 3, annealing: Annealing | None = ANNEALING,
              sigma_px: float = KEYPOINT_SIGMA_PX, laplace: bool = True, n_frames: int | None = None,
              fit_body: bool = True, angle_sd: float | None = None, keep_dir: Path | None = None,
-             knee_max_deg: float | None = None, body_fit_seconds: float = 1.0, pre_swing_s: float = 0.0) -> dict:
+             knee_max_deg: float | None = None, body_fit_seconds: float = 1.0, pre_swing_s: float | None = None) -> dict:
     """Track one rendered clip as the CLI does; errors against the truth (mm) and timings
     (``filter_*``: of the filter's own MAP path, before ``map_refine``; None if not refined);
     ``angle_sd`` (rad per 30-Hz frame): the AW walker's angle diffusion instead of
@@ -53,7 +53,8 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     ``knee_max_deg``: every knee row's flexion limited to this (deg) instead of Table 3.1's 180
     (``pipeline.make_prior(knee_max=...)``, both priors); ``body_fit_seconds``: the keypoint body fitted over
     this many seconds (10 frames a second, ``body_fit.keypoint_body``) instead of the first one;
-    ``pre_swing_s``: the walkers' ``WalkerPrior.pre_swing_s`` (s; 0: none)."""
+    ``pre_swing_s``: the AW's ``WalkerPrior.pre_swing_s`` (s; 0: none; None: the tracker's
+    ``pipeline.TRACKING_PRE_SWING_S``)."""
     from problems.track.priors.body_pose import JOINT_NAMES
 
     obs = obs if obs is not None else observations(clip, kind, JOINT_NAMES, seed, sigma_px)
@@ -108,6 +109,7 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
             "body": None if dims is None else dataclasses.asdict(dims),
             "angle_sd": None if not hasattr(prior, "angle_sd") else float(prior.angle_sd * obs.fps / 30.0),
             "torso_coupling": getattr(prior, "torso_coupling", None),
+            "pre_swing_s": getattr(prior, "pre_swing_s", None),
             "filter_abs_mm": None if filtered is None else float(np.mean(filtered[0])),
             "filter_rel_mm": None if filtered is None else float(np.mean(filtered[1])),
             "filter_rel_per_frame": None if filtered is None else filtered[1].tolist(),
@@ -134,9 +136,9 @@ def write_paths(path: Path, result: TrackResult) -> None:
                                 joints=result.joints, names=np.array(result.names))
 
 
-def _set_pre_swing(prior, pre_swing_s: float) -> None:
-    """A walker prior's ``pre_swing_s`` set (s; 0: unchanged; other priors unchanged)."""
-    if pre_swing_s > 0 and hasattr(prior, "pre_swing_s"):
+def _set_pre_swing(prior, pre_swing_s: float | None) -> None:
+    """A walker prior's ``pre_swing_s`` set (s; None: the tracker's default kept; other priors unchanged)."""
+    if pre_swing_s is not None and hasattr(prior, "pre_swing_s"):
         prior.pre_swing_s = float(pre_swing_s)
 
 
@@ -294,8 +296,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="knee flexion limit of both priors' knee rows (deg; default Table 3.1's 180)")
     p.add_argument("--body-fit-seconds", type=float, default=1.0,
                    help="keypoint body fitted over this many first seconds (10 frames a second; default 1)")
-    p.add_argument("--pre-swing", type=float, default=0.0,
-                   help="s after each heel strike the walkers' trailing knee keeps the stance-knee row (default 0)")
+    p.add_argument("--pre-swing", type=float, default=None,
+                   help="s after each heel strike the AW's trailing knee keeps the stance-knee row (default: "
+                        "pipeline.TRACKING_PRE_SWING_S by likelihood, keypoints 0.1, video 0; 0: none)")
     p.add_argument("--keep-paths", action="store_true",
                    help="also write each keypoint case's filter MAP path and track to OUT/paths/*.npz")
     args = p.parse_args(argv)
@@ -307,7 +310,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error("--angle-sd must be > 0")
     if not (args.knee_max is None or 0 < args.knee_max <= 180) or not 0.1 <= args.body_fit_seconds <= 10:
         p.error("--knee-max must be in (0, 180] deg and --body-fit-seconds in [0.1, 10]")
-    if not 0 <= args.pre_swing <= 0.5:
+    if args.pre_swing is not None and not 0 <= args.pre_swing <= 0.5:
         p.error("--pre-swing must be in [0, 0.5] s")
     if args.video_only and (args.no_video or args.occlusion_only):
         p.error("--video-only excludes --no-video and --occlusion-only")

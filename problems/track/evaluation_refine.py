@@ -13,8 +13,8 @@ its refined path goes to OUT/paths. The filter's MAP path is refined exactly as
 frame rate and keypoint render), so at unchanged defaults the errors are the case's own.
 Reports: ``python -m problems.track.evaluation --out OUT --report-only ...`` (main cases,
 occlusion pair, sweep) and ``--occlusion-only --seed S --out OUT/seedS`` (runs nothing when
-its two cases are there). ``--ground-sd M``: refined with ``map_refine``'s ground term
-(``refine_path(ground_sd=M)``, m) added. Bad input (no cases/ and paths/, a case file that is
+its two cases are there). ``--ground-sd M``: ``map_refine``'s ground term with sd M (m;
+default ``map_refine.GROUND_SD``); ``--no-ground``: without it (the refinement before session 14). Bad input (no cases/ and paths/, a case file that is
 not an evaluation case's JSON): one line, exit 2, nothing written.
 """
 
@@ -125,7 +125,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("source", help="evaluation output directory with cases/ and paths/ (and seed subdirectories)")
     p.add_argument("--out", required=True, help="output directory (cases/, paths/ and the same subdirectories)")
     p.add_argument("--ground-sd", type=float, default=None,
-                   help="m: add map_refine's ground term with this sd (default: none)")
+                   help="m: map_refine's ground term with this sd (default map_refine.GROUND_SD, 0.03)")
+    p.add_argument("--no-ground", action="store_true", help="refine without map_refine's ground term")
     args = p.parse_args(argv)
     source, out = Path(args.source), Path(args.out)
     if not (source / "cases").is_dir() or not (source / "paths").is_dir():
@@ -134,6 +135,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error("--out must differ from the source directory")
     if args.ground_sd is not None and not args.ground_sd > 0:
         p.error("--ground-sd must be > 0")
+    if args.no_ground and args.ground_sd is not None:
+        p.error("--no-ground excludes --ground-sd")
     if problem := output_dir_problem(args.out):
         p.error(problem)
     dirs = [source] + sorted(d for d in source.iterdir() if (d / "cases").is_dir() and (d / "paths").is_dir())
@@ -141,7 +144,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         found = [(where, *kept_cases(where)) for where in dirs]
     except ValueError as e:
         p.error(str(e))
-    options = {} if args.ground_sd is None else {"ground_sd": args.ground_sd}
+    options = {"ground_sd": None} if args.no_ground else {} if args.ground_sd is None else {"ground_sd": args.ground_sd}
     for where, todo, skipped in found:
         refine_directory(todo, where, out / where.relative_to(source), **options)
         if skipped:

@@ -66,17 +66,19 @@ needs offsets of a few cm only. So on frames of single support (``single_support
 the MAP joints) the stance ankle's horizontal offset from the pelvis, across the heading, is
 pulled towards 0 with sd ``BALANCE_SD``.
 
-Ground contact (option ``ground_sd``, off by default; not in the thesis). With the depth along
-the ray nearly free the refined depth follows the keypoint body's image size: the occluded walk
-of results/track/aa9b721's seed 3 has a keypoint body whose torso is 3.9 % short and its refined
-pelvis 89 mm near over the whole clip. The tracker's own model has a foot on the ground
-(``ground_contact``: the lowest sole point at z = 0, sd ``GROUND_SIGMA_M`` = 3 cm), and with a
+Ground contact (``ground_sd``, default ``GROUND_SD`` = 3 cm since session 14; not in the thesis).
+With the depth along the ray nearly free the refined depth follows the keypoint body's image size:
+the occluded walk of results/track/aa9b721's seed 3 has a keypoint body whose torso is 3.9 % short
+and its refined pelvis 89 mm near over the whole clip. The tracker's own model has a foot on the
+ground (``ground_contact``: the lowest sole point at z = 0, sd ``GROUND_SIGMA_M`` = 3 cm), and with a
 calibrated camera a foot on the known ground fixes the depth; ``ground_sd`` adds that term on
 every frame. Measured in results/track/ground-aa9b721 (``evaluation_refine --ground-sd 0.03`` on
 aa9b721's kept filter paths): the absolute error lower on all 14 keypoint cases (AW walk / OpenSim /
 turning 42.3 / 40.0 / 51.0 -> 41.7 / 34.9 / 48.5 mm; occluded seed 3 96.1 -> 79.2), pelvis-relative
 within 0.5 mm, occlusion seed 3 back under target 1.20 -> 0.70 s after the box; seed 2's miss (the
-filter's knee fold) stays (24.9 %): 3 of 4 seeds, so not a default.
+filter's knee fold) stayed (24.9 %). With the AW's pre-swing (``WalkerPrior.pre_swing_s`` 0.1 s,
+results/track/preswing-000bc18/ground) the occlusion criterion held on all four seeds: both became
+the keypoint tracker's defaults together.
 """
 
 from __future__ import annotations
@@ -88,9 +90,14 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 
+from problems.track.ground_contact import GROUND_SIGMA_M
 from problems.track.pose_fit3d import (KEYPOINT_FIT_PRIOR_SD, LOWER, N_PARAMS, UPPER, WEAK_PARAMS, fit_frames,
                                        joints_of)
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
+
+GROUND_SD = GROUND_SIGMA_M
+"""Default sd (m) of the refined body's lowest sole point above the ground z = 0 (module doc
+"Ground contact"; the tracker's own ground-contact sd)."""
 
 SOLES = tuple(JOINT_NAMES.index(f"{side}_{part}") for side in "lr" for part in ("heel", "mtp", "toe"))
 """The sole points (indices in ``JOINT_NAMES``) whose lowest is on the ground (``ground_sd``)."""
@@ -102,7 +109,8 @@ Before the depth term (the joints themselves pulled, the centroid along the ray 
 without the pull of the weak DOFs (AW, 300 particles, seed 0, rel mm at 0.15 / 0.2 / 0.3 / 0.5 m): walk 42.9 / 42.5 /
 42.6 / 44.0, OpenSim 32.9 / 31.8 / 35.8 / 51.9, turning 47.5 / 47.3 / 47.2 / 46.9 (MAP: 56.4,
 75.1, 62.4). With it (0.15 rad; 0.1 / 0.3 rad): 42.1 (42.5 / 42.0), 31.2 (32.0 / 31.6), 45.3 (45.0 /
-46.2). Not better (measured, not used): a lowest-sole-on-the-ground term, a looser pull of
+46.2). Not better (measured, not used): a lowest-sole-on-the-ground term (then, with the centroid held
+along the ray at 47 mm; with ``DEPTH_SD`` it is the default ``GROUND_SD``), a looser pull of
 every joint along the camera's depth axis (OpenSim 52-66: the legs swap depth)."""
 
 DEPTH_SD = 1.0
@@ -235,7 +243,7 @@ def refine_path(joints: np.ndarray, likelihood, dims: BodyDimensions, fps: float
                 accel: Sequence[float] = ACCEL, max_iterations: int = MAX_ITERATIONS,
                 start: np.ndarray | None = None, rest_sd: float = KEYPOINT_FIT_PRIOR_SD,
                 balance_sd: float | None = BALANCE_SD, single: np.ndarray | None = None,
-                depth_sd: float | None = DEPTH_SD, ground_sd: float | None = None) -> Refined:
+                depth_sd: float | None = DEPTH_SD, ground_sd: float | None = GROUND_SD) -> Refined:
     """The path (module doc) refined from the MAP ``joints`` (T, 18, 3) m (``JOINT_NAMES``
     order, the first T frames of ``likelihood``, a ``KeypointLikelihood``) with the body
     ``dims``; ``start``: parameters (T, N_PARAMS) to start from instead of the fit to

@@ -24,6 +24,7 @@ import dataclasses
 import os
 import time
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any, Callable, Mapping
 
 import h5py
@@ -187,6 +188,14 @@ results/track/fdf42d7): walk 56 / 61 -> 42 / 47, OpenSim 75 / 126 -> 31 / 51, tu
 results/track/aa9b721): 34 / 42, 36 / 40, 37 / 51. Video: not refined (no per-keypoint residuals)."""
 
 
+TRACKING_PRE_SWING_S: Mapping[str, float] = MappingProxyType({"video": 0.0, "keypoints": 0.1})
+"""The AW tracker's ``WalkerPrior.pre_swing_s`` (s) by likelihood: for that long after a heel strike
+the trailing knee keeps the stance-knee row (the person's foot is down until toe-off, ~10 % of the
+gait cycle; not tuned). Keypoints 0.1 since session 14, with ``map_refine.GROUND_SD``: measured in
+results/track/preswing-000bc18/ground (occlusion criterion on seeds 0-3, seed 2 24.9 -> 52.5 %;
+the six cases within both targets). Video 0 (not measured there: the video path unchanged)."""
+
+
 def make_prior(name: str, fps: float, height_m: float | None = None, dims: Any = None,
                likelihood: str = "keypoints", knee_max: float | None = None) -> tuple[MotionPrior, dict[str, Any]]:
     """The motion prior called ``name`` (one of ``PRIORS``) at ``fps`` Hz for a person of
@@ -195,7 +204,8 @@ def make_prior(name: str, fps: float, height_m: float | None = None, dims: Any =
     kinematic prior starts from an AW initial set of the same body); ``dims``
     (``body_pose.BodyDimensions``): the 3D body's segment lengths (default: de Leva
     fractions of the stature; ``body_fit.keypoint_body`` fits them to keypoints);
-    ``likelihood`` ("keypoints" or "video"): the walkers' ``TRACKING_TORSO_COUPLING``, ``TRACKING_LEG_FIX``;
+    ``likelihood`` ("keypoints" or "video"): the walkers' ``TRACKING_TORSO_COUPLING``, ``TRACKING_LEG_FIX``,
+    the AW's ``TRACKING_PRE_SWING_S``;
     ``knee_max`` (rad; None: Table 3.1's pi): the knee flexion limit of every knee row (the
     walkers' stance and swing knee, the kinematic prior's knee), a lever measured in
     results/track/levers-9fd7282 (not used by default)."""
@@ -221,6 +231,7 @@ def make_prior(name: str, fps: float, height_m: float | None = None, dims: Any =
         prior.torso_coupling = TRACKING_TORSO_COUPLING[likelihood]
         prior.leg_line, prior.phase_sd, prior.thigh_offset = TRACKING_LEG_LINE, TRACKING_PHASE_SD, offset
         prior.angle_sd = TRACKING_ANGLE_SD * 30.0 / fps
+        prior.pre_swing_s = TRACKING_PRE_SWING_S[likelihood]
         return prior, {}
     if name == "kneed":
         from problems.track.priors.kneed import KneedPrior

@@ -4,7 +4,10 @@ path where it is, stays at the MAP when held tightly to it, and only ever lowers
 objective; other likelihoods are not refined; a MAP too far along the viewing ray comes back
 (the keypoints see a path's depth, the pull towards the MAP only weakly holds it). Its lateral balance term puts a stance foot
 under the body where a side view cannot tell (the walk of these tests keeps its feet a hip
-width apart on every frame, not a walker's gait: the other tests run without that term)."""
+width apart on every frame, not a walker's gait: the other tests run without that term). Its
+ground term (``ground_sd``, default ``map_refine.GROUND_SD``) holds a short torso's depth on a walk
+with its soles on the ground; the other walks float (pelvis 0.87 m up), so the other tests run
+without it (``ground_sd=None``)."""
 
 from __future__ import annotations
 
@@ -54,7 +57,7 @@ def test_removes_a_leg_angle_bias_of_the_map(scene) -> None:
     biased[:, [COL["l_leg"], COL["r_leg"]]] += 0.15  # both thighs 8.6 deg forward
     biased[:, [COL["l_knee"], COL["r_knee"]]] -= 0.1
     start = _error_mm(joints_of(biased, DIMS), joints)
-    out = refine_path(joints_of(biased, DIMS), likelihood, DIMS, FPS, balance_sd=None)
+    out = refine_path(joints_of(biased, DIMS), likelihood, DIMS, FPS, balance_sd=None, ground_sd=None)
     assert start > 40.0
     assert _error_mm(out.joints, joints) < 5.0, (start, _error_mm(out.joints, joints))  # 87.6 -> 1.4 mm
     assert out.steps > 0 and all(np.diff(out.objective) < 0)
@@ -62,12 +65,13 @@ def test_removes_a_leg_angle_bias_of_the_map(scene) -> None:
 
 def test_a_correct_path_stays_and_a_tight_pull_keeps_the_map(scene) -> None:
     truth, joints, likelihood = scene
-    kept = refine_path(joints, likelihood, DIMS, FPS, start=truth, balance_sd=None)
+    kept = refine_path(joints, likelihood, DIMS, FPS, start=truth, balance_sd=None, ground_sd=None)
     assert _error_mm(kept.joints, joints) < 1.0
     biased = truth.copy()
     biased[:, COL["l_leg"]] += 0.15
     map_joints = joints_of(biased, DIMS)
-    held = refine_path(map_joints, likelihood, DIMS, FPS, near_m=1e-4, start=biased, balance_sd=None, depth_sd=None)
+    held = refine_path(map_joints, likelihood, DIMS, FPS, near_m=1e-4, start=biased, balance_sd=None, depth_sd=None,
+                       ground_sd=None)
     assert _error_mm(held.joints, map_joints) < 1.0
 
 
@@ -128,8 +132,8 @@ def test_balance_puts_the_stance_foot_under_the_body(scene) -> None:
         return j[:, ankle, 1] - j[:, 0, 1]
 
     map_joints = joints_of(map_params, DIMS)
-    kept = refine_path(map_joints, likelihood, DIMS, FPS, start=map_params, balance_sd=None)
-    balanced = refine_path(map_joints, likelihood, DIMS, FPS, start=map_params, single=single)
+    kept = refine_path(map_joints, likelihood, DIMS, FPS, start=map_params, balance_sd=None, ground_sd=None)
+    balanced = refine_path(map_joints, likelihood, DIMS, FPS, start=map_params, single=single, ground_sd=None)
     gap = lambda j: float(np.mean(np.abs(lateral(j) - lateral(joints))) * 1000)  # noqa: E731
     assert gap(map_joints) > 60.0
     assert gap(kept.joints) > 0.8 * gap(map_joints)  # measured 80.0 -> 72.9 mm
@@ -160,8 +164,8 @@ def test_a_map_too_far_along_the_ray_comes_back(scene) -> None:
     def depth_mm(j: np.ndarray) -> float:  # mean pelvis offset along the ray from the truth's
         return float(np.mean(np.einsum("tc,tc->t", j[:, 0] - joints[:, 0], ray)) * 1000)
 
-    held = refine_path(far, likelihood, DIMS, FPS, start=start, balance_sd=None, depth_sd=None)
-    back = refine_path(far, likelihood, DIMS, FPS, start=start, balance_sd=None)
+    held = refine_path(far, likelihood, DIMS, FPS, start=start, balance_sd=None, depth_sd=None, ground_sd=None)
+    back = refine_path(far, likelihood, DIMS, FPS, start=start, balance_sd=None, ground_sd=None)
     assert depth_mm(held.joints) > 150.0, depth_mm(held.joints)
     assert abs(depth_mm(back.joints)) < 10.0, (depth_mm(held.joints), depth_mm(back.joints))
     assert _error_mm(back.joints, joints) < 10.0, _error_mm(back.joints, joints)  # 186.7 -> 3.3 mm
@@ -178,7 +182,7 @@ def test_the_ground_term_holds_a_short_torso_s_depth() -> None:
     import dataclasses
 
     from problems.track.ground_contact import GROUND_SIGMA_M
-    from problems.track.map_refine import SOLES
+    from problems.track.map_refine import GROUND_SD, SOLES
 
     truth = _walk_params()
     truth[:, COL["pelvis_z"]] -= joints_of(truth, DIMS)[:, list(SOLES), 2].min(axis=1)  # soles on the ground
@@ -195,8 +199,9 @@ def test_the_ground_term_holds_a_short_torso_s_depth() -> None:
     def depth_mm(j: np.ndarray) -> float:  # mean pelvis offset along the ray from the truth's
         return float(np.mean(np.einsum("tc,tc->t", j[:, 0] - joints[:, 0], ray)) * 1000)
 
-    free = refine_path(joints, likelihood, short, FPS, balance_sd=None)
-    held = refine_path(joints, likelihood, short, FPS, balance_sd=None, ground_sd=GROUND_SIGMA_M)
+    free = refine_path(joints, likelihood, short, FPS, balance_sd=None, ground_sd=None)
+    held = refine_path(joints, likelihood, short, FPS, balance_sd=None)  # the default: GROUND_SD
+    assert GROUND_SD == GROUND_SIGMA_M
     assert depth_mm(free.joints) < -100.0, depth_mm(free.joints)
     assert abs(depth_mm(held.joints)) < abs(depth_mm(free.joints)) - 15.0, (depth_mm(free.joints),
                                                                            depth_mm(held.joints))

@@ -98,7 +98,8 @@ class WalkerPrior:
     roles swap at the strike, Table 3.1). Not in the thesis: the walker's double support is
     instantaneous, a person's trailing foot stays down to toe-off (~10 % of the gait cycle), its
     knee not yet swinging (results/track/aa9b721/diagnosis/support.txt). At 0.1 s with the refinement's
-    ground term (results/track/preswing-000bc18/ground): occlusion criterion on seeds 0-3 (seed 2 24 -> 52 %)."""
+    ground term (results/track/preswing-000bc18/ground): occlusion criterion on seeds 0-3 (seed 2 24 -> 52 %).
+    The tracker sets it by likelihood (``pipeline.TRACKING_PRE_SWING_S``: keypoints 0.1, video 0)."""
     torso_coupling: float = 0.0
     """Spring (1/s^2) of the torso heading (DOF torso_up) towards the walker's plane heading
     (``WalkerState.heading`` of the state stepped from) in its (3.17) row (0: the row as
