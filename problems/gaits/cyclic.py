@@ -31,6 +31,7 @@ import numpy as np
 from ocp.transcription import METHODS
 from problems.common.cli import FAILED, Parser, fail, name_values, output_dir_problem
 from problems.gaits.candidates import candidate_requests, find_gait
+from problems.gaits.dominated import DOMINATED_RATIO, dominated
 from problems.gaits.gait_file import write_gait
 from problems.gaits.judge import RESIM_TOL, Gait, best_gait
 from problems.gaits.limit_cycles import cycle_line, find_all_cycles, find_limit_cycle
@@ -78,7 +79,7 @@ def parser() -> Parser:
                         "push-off), bent-contact (heel strike on a bent knee that locks in early stance); settings: "
                         "thesis (the tables' default: strike-release, else bent-contact, the first that is solved); "
                         "default auto: solves free and strike-release and keeps the cheapest gait that re-simulates "
-                        "(at 4.3 deg uphill no strike-release gait exists and free wins)")
+                        "(at a committed table's point, not rerunning one whose table optimum costs 1.5x another's)")
     p.add_argument("--touch", action="store_true",
                    help="Kneed Walker: re-solve a converged gait whose transcription fails the judge because the "
                         "exact flow strikes a knee limit mid-phase with a touch of that limit there "
@@ -273,22 +274,34 @@ def _run_all(fn: Callable, jobs: Sequence[tuple], workers: int, on_done: Callabl
 
 
 def _targeted(request: GaitRequest, candidates: Sequence[GaitRequest], warm, workers: int,
-              done: Callable, touch: bool = False) -> tuple[list[Gait], list[str]]:
-    """Every candidate from the table's nearest solved point, or cold without one; if none
-    solves, the candidates whose warm start failed are retried cold, and if still none
-    solves, each is continued from the default gait. (A failed warm start is not retried
-    cold while another candidate solved: at 4.3 deg uphill the strike-release candidate,
-    which has no gait there, spent minutes on that retry after the free gait was found.)
+              done: Callable, touch: bool = False, later: Sequence[tuple[GaitRequest, float]] = ()
+              ) -> tuple[list[Gait], list[str]]:
+    """Every candidate from the table's nearest solved point, or cold without one; then each
+    deferred (``later``: candidate, its table cost; ``problems.gaits.dominated``) unless a
+    solved gait is cheaper than that cost over ``DOMINATED_RATIO``; if none solves, the
+    candidates whose warm start failed are retried cold, and if still none solves, each is
+    continued from the default gait. (A failed warm start is not retried cold while
+    another candidate solved: at 4.3 deg uphill the strike-release candidate, which had no
+    gait there, spent minutes on that retry after the free gait was found.)
     Returns the gaits and how each was started."""
     starts = warm[1] if warm else {}
-    jobs = []
-    for c in candidates:
-        # a start is (iterate, the request it solved[, its multipliers (lam_g, lam_x)])
-        w, solved, duals = (tuple(starts[c.knee_sequence]) + (None,))[:3] if c.knee_sequence in starts else (None,) * 3
-        jobs.append((c, w, solved, duals, w is None, touch))
-    gaits = _run_all(_find, jobs, workers, done)
-    labels = [("warm start from " + warm[0][c.knee_sequence]) if c.knee_sequence in starts else "cold start"
-              for c in candidates]
+
+    def run(cs: Sequence[GaitRequest]) -> tuple[list[Gait], list[str]]:
+        jobs = []
+        for c in cs:
+            # a start is (iterate, the request it solved[, its multipliers (lam_g, lam_x)])
+            w, solved, duals = (tuple(starts[c.knee_sequence]) + (None,))[:3] if c.knee_sequence in starts else (None,) * 3
+            jobs.append((c, w, solved, duals, w is None, touch))
+        return _run_all(_find, jobs, workers, done), [
+            ("warm start from " + warm[0][c.knee_sequence]) if c.knee_sequence in starts else "cold start" for c in cs]
+
+    gaits, labels = run(candidates)
+    cheapest = min((g.solution.cost for g in gaits if g.status == "solved"), default=math.inf)
+    rerun = [c for c, cost in later if not cheapest * DOMINATED_RATIO < cost]
+    if rerun:
+        print(f"  no gait cheaper than the table's {', '.join(c.knee_sequence for c in rerun)}: rerunning", file=sys.stderr)
+        more = run(rerun)
+        gaits, labels, candidates = gaits + more[0], labels + more[1], list(candidates) + rerun
     if all(g.status != "solved" for g in gaits):
         retry = [c for c in candidates if c.knee_sequence in starts]
         if retry:
@@ -343,6 +356,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     candidates = tuple(c for c in candidates if c.knee_sequence not in skipped)
     for name, why in skipped.items():
         print(f"  knee sequence {name}: not retried ({why})", file=sys.stderr)
+    deferred = dominated(table_paths(args), request, [c.knee_sequence for c in candidates]) if warm else {}
+    later = tuple((c, deferred[c.knee_sequence][0]) for c in candidates if c.knee_sequence in deferred)
+    candidates = tuple(c for c in candidates if c.knee_sequence not in deferred)
+    for name, (_, why) in deferred.items():
+        print(f"  knee sequence {name}: deferred ({why})", file=sys.stderr)
     knees = request.walker.has_knees
     if knees:
         print(f"  knee sequences {', '.join(c.knee_sequence for c in candidates)} "
@@ -358,7 +376,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if request.limit_cycle:
         gaits, labels = [find_limit_cycle(request, workers=args.workers)], ["limit-cycle search (standing rejected)"]
     else:
-        gaits, labels = _targeted(request, candidates, warm, args.workers, done, args.touch)
+        gaits, labels = _targeted(request, candidates, warm, args.workers, done, args.touch, later)
     gait = best_gait(gaits, request.walker.first_solved_wins(request.knee_sequence))
     label = labels[gaits.index(gait)]
     args.out.mkdir(parents=True, exist_ok=True)
@@ -369,7 +387,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(summary(gait))
     print(f"start         {label}")
     if knees:
-        tried = [g.request.knee_sequence + ": " + g.status for g in gaits] + [f"{n}: {w}" for n, w in skipped.items()]
+        tried = [g.request.knee_sequence + ": " + g.status for g in gaits] + [f"{n}: {w}" for n, w in skipped.items()] \
+            + [f"{n}: not rerun, table cost {c:.4g}" for n, (c, _) in deferred.items()
+               if n not in {g.request.knee_sequence for g in gaits}]
         print(f"knee sequence {gait.request.knee_sequence}" + (f" (of {', '.join(tried)})" if len(tried) > 1 else ""))
     print(f"wrote {args.out / 'gait.h5'}" + ("" if args.no_plot else f" and {args.out / 'gait.png'}")
           + f" ({wall:.1f} s in all)")

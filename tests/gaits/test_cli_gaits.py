@@ -117,19 +117,21 @@ def test_infeasible_target_is_a_reported_failure(tmp_path):
 
 
 @pytest.mark.slow
-# issue 16 item 3 (<= 15 s): with the committed KW table's 5 km/h 0.7 m +4.3 deg row failed for
-# strike-release (cb8f765) the whole command took 6.41 s (median, f15f3d7); since session 13's
-# ladder stage solved that row (cb7cc5c, strike-release, cost 0.4066 on 122 intervals) the command
-# reruns strike-release from it (python -m bench.gaits_command, results/bench/gaits_main_command.txt)
+# issue 16 item 3 (<= 15 s): since session 13's ladder stage solved the KW table's 5 km/h 0.7 m
+# +4.3 deg row for strike-release (cb7cc5c, cost 0.4066) the command reran it from that row (16-19 s
+# of a 21.4 s median, b3d3a75); it is now deferred, its table optimum being 6.7 times free's at
+# the point (problems.gaits.dominated; python -m bench.gaits_command, results/bench/gaits_main_command.txt)
 def test_main_command_starts_from_the_committed_tables(tmp_path):
-    """``--slope 4.3`` (issue 16 item 3): each knee sequence starts from its table's solved
-    point (free: the free-family table's stored optimum and multipliers on the fast path,
-    solved in a few iterations on the same optimum; strike-release: the KW table's row); the
-    reported gait is the cheaper one, free (0.061 against strike-release's 0.40)."""
+    """``--slope 4.3`` (issue 16 item 3): free starts from the free-family table's stored
+    optimum and multipliers on the fast path, solved in a few iterations on the same
+    optimum; strike-release, whose KW-table optimum at the point costs 0.4066, is deferred
+    and not rerun since the free gait (0.061) is cheaper than that over the ratio."""
     result = run_cli("--slope", "4.3", "--out", str(tmp_path), "--no-plot")
     assert result.returncode == 0, result.stdout + result.stderr
     assert "strike-release from (5, 0.7, 4.3) km/h, m, deg of" in result.stderr
-    assert "knee sequence strike-release: solved" in result.stderr
+    assert "knee sequence strike-release: deferred (its optimum at this point in" in result.stderr
+    assert "knee sequence strike-release:" not in result.stderr.replace("strike-release: deferred", "")
+    assert "strike-release: not rerun, table cost 0.4066" in result.stdout
     gait = read_gait(tmp_path / "gait.h5")
     attrs = gait["attrs"]
     assert attrs["status"] == "solved" and attrs["knee_sequence"] == "free"
