@@ -174,16 +174,31 @@ def draw_outline(image: np.ndarray, body: BodyShape, camera: Camera, joints: np.
         cv2.polylines(image, [np.round(polygon * 16).astype(np.int32)], True, colour, thickness, cv2.LINE_AA, shift=4)
 
 
+def drawn_joints(motion: Motion) -> tuple[tuple[str, ...], np.ndarray]:
+    """(names, positions (T, J', 3) m) of the joints the video render draws: the truth's
+    (:func:`truth`), plus a ``neck`` at the shoulders' midpoint when the clip has both shoulders
+    and no neck. A part is drawn only where its joints exist, and the OpenSim walk has no neck:
+    without it its frames show no upper torso or head (the torso runs pelvis to neck), while
+    the person has both (results/track/video-refine/opensim_parts.txt; the DeepMimic walk's
+    neck lies 2.2 cm forward of and 2.2 cm below its shoulders' midpoint)."""
+    names, X = tuple(motion.names), np.asarray(truth(motion), float)
+    if "neck" in names or not {"l_shoulder", "r_shoulder"} <= set(names):
+        return names, X
+    neck = 0.5 * (X[:, names.index("l_shoulder")] + X[:, names.index("r_shoulder")])
+    return names + ("neck",), np.concatenate([X, neck[:, None]], axis=1)
+
+
 def render_frames(motion: Motion, camera: Camera, rng: np.random.Generator, sensor_noise: float = 3.0,
                   occluder: Occluder | None = None, height_m: float | None = None) -> Iterator[np.ndarray]:
-    """The video frames (h, w, 3) uint8 BGR of the motion's truth (see the module doc)."""
-    X = truth(motion)
-    body = BodyShape(motion.names, motion.subject.height_m if height_m is None else height_m, motion.subject.sex)
+    """The video frames (h, w, 3) uint8 BGR of the motion's truth (see the module doc), its
+    parts drawn from :func:`drawn_joints`."""
+    names, X = drawn_joints(motion)
+    body = BodyShape(names, motion.subject.height_m if height_m is None else height_m, motion.subject.sex)
     texture = background_texture(camera.image_size)
     for k in range(X.shape[0]):
         image = texture.copy()
         if np.all(np.isfinite(X[k])):
-            draw_body(image, body, camera, X[k], motion.names)
+            draw_body(image, body, camera, X[k], names)
         if occluder is not None and occluder.active(k):
             x0, y0, x1, y1 = (int(round(v)) for v in occluder.rect)
             cv2.rectangle(image, (x0, y0), (x1, y1), (128, 128, 128), thickness=-1)

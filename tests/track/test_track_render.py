@@ -160,3 +160,31 @@ def test_render_with_lens_distortion(walk):
     for name in ("pelvis", "neck", "l_knee", "r_knee"):
         x, y = uv[walk.names.index(name)]
         assert changed[y, x], name
+
+
+def test_a_clip_without_a_neck_is_drawn_with_its_upper_body():
+    """The OpenSim walk has shoulders and a head but no neck: the render adds one at the
+    shoulders' midpoint (``render.drawn_joints``), so its torso (pelvis to neck) and head (neck
+    to head) are painted; before, the upper torso, the shoulders and the head kept the texture."""
+    from problems.track.render import drawn_joints
+
+    m = read_motion(WALK.parent / "opensim_gait2354_walk.h5")
+    m = replace(m, positions=m.positions[:1], confidence=None, reference_grf=None)
+    names, X = drawn_joints(m)
+    assert names == tuple(m.names) + ("neck",)
+    shoulders = [names.index("l_shoulder"), names.index("r_shoulder")]
+    np.testing.assert_allclose(X[:, -1], X[:, shoulders].mean(axis=1), atol=1e-12)
+    cam = default_camera(m)
+    frame = next(render_frames(m, cam, np.random.default_rng(0), sensor_noise=0.0))
+    changed = np.any(frame != background_texture(cam.image_size), axis=2)
+    body = BodyShape(names, m.subject.height_m)
+    assert {"torso", "head"} <= {name for name, _, _ in body.polygons(cam, X[0], names)}
+    uv = cam.project(X[0])
+    for name in ("neck", "l_shoulder", "r_shoulder", "head"):
+        x, y = np.round(uv[names.index(name)]).astype(int)
+        assert changed[y, x], name
+    # a midpoint of the neck and the head is painted (the head part), not just the joints
+    x, y = np.round(0.5 * (uv[names.index("neck")] + uv[names.index("head")])).astype(int)
+    assert changed[y, x]
+    walk_names, _ = drawn_joints(read_motion(WALK))  # a clip with a neck is drawn as it is
+    assert walk_names == tuple(read_motion(WALK).names)
