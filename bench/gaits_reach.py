@@ -64,11 +64,15 @@ UP = {0.5: 5.0, 0.6: 4.0, 0.7: 3.5, 0.8: 3.5, 0.9: 4.0, 1.0: 3.5}
 """Step length (m) -> speed (km/h) of the committed table's fastest solved +4.3 deg gait
 (all strike-release)."""
 DOWN = {(-4.3, 0.5): (4.0, "strike-release"), (-4.3, 0.6): (4.0, "strike-release"), (-4.3, 0.7): (4.0, "strike-release"),
-        (-4.3, 0.8): (4.0, "bent-contact"), (-4.3, 0.9): (4.0, "bent-contact"),
+        (-4.3, 0.8): (4.0, "bent-contact"), (-4.3, 0.9): (6.5, "strike-release"),
         (-2.15, 0.5): (3.5, "strike-release"), (-2.15, 0.6): (3.5, "strike-release"),
-        (-2.15, 0.7): (3.5, "strike-release"), (-2.15, 0.8): (3.5, "bent-contact"), (-2.15, 0.9): (3.5, "bent-contact")}
+        (-2.15, 0.7): (3.5, "strike-release"), (-2.15, 0.8): (4.0, "strike-release"), (-2.15, 0.9): (4.5, "strike-release")}
 """(slope deg, step length m) -> (speed km/h, knee sequence) of the committed table's
-slowest solved gait there (the slow downhill cluster's failures are at 3-3.5 km/h)."""
+slowest solved gait there whose stored optimum is of the plain step NLP (the slow downhill
+cluster's failures are at 3-3.5 km/h). The slowest solved rows at -4.3 deg 0.9 m (4 km/h)
+and -2.15 deg 0.8 / 0.9 m (3.5 km/h) are touch retries (``bent-contact+touch``: another NLP
+layout, ``problems.gaits.touch``), so those chains start at the next slowest plain row
+(6.5, 4 and 4.5 km/h, strike-release) and pass the touched row on the way down."""
 CHAINS = {**{f"{m:g}": (4.3, m, v, "strike-release", 7.0) for m, v in UP.items()},
           **{f"{d:g}_{m:g}": (d, m, v, sequence, 3.0) for (d, m), (v, sequence) in DOWN.items()}}
 """Part key -> (slope deg, step length m, seed speed km/h, knee sequence, last speed km/h);
@@ -130,15 +134,28 @@ def solve_step(request, w, duals, options) -> tuple[dict, Any]:
     return row, solution
 
 
-def seed_optimum(sequence: str, point) -> tuple[int, np.ndarray]:
-    """(intervals, optimum) of the committed table's stored ``sequence`` optimum at ``point``
-    (km/h, m, deg): a refined row's payload is on its own mesh (e.g. 81 intervals)."""
-    table = read_table(TABLE)
-    k = next(k for k in range(len(table["status"]))
-             if (table["speed_kmh"][k], table["step_length_m"][k], table["slope_deg"][k]) == point)
-    request, w = stored_iterate(TABLE.with_suffix(".warm"), table, k, table_config(table, "kneed", k))
+class SeedUnusable(ValueError):
+    """The table's row at a chain's seed holds no stored optimum of the chain's plain step
+    NLP (failed, another knee sequence, or a touch retry's optimum of another layout)."""
+
+
+def seed_optimum(sequence: str, point, table_path: Path = TABLE) -> tuple[int, np.ndarray]:
+    """(intervals, optimum) of the table's stored ``sequence`` optimum at ``point`` (km/h,
+    m, deg): a refined row's payload is on its own mesh (e.g. 81 intervals). Raises
+    ``SeedUnusable`` (one line) when the row has none: a touched row's payload is of the
+    touch NLP's layout (it crashed as a TypeError at -4.3 deg 0.9 m)."""
+    table = read_table(table_path)
+    k = next((k for k in range(len(table["status"]))
+              if (table["speed_kmh"][k], table["step_length_m"][k], table["slope_deg"][k]) == point), None)
+    if k is None:
+        raise SeedUnusable(f"the table has no point {point}")
+    found = stored_iterate(table_path.with_suffix(".warm"), table, k, table_config(table, "kneed", k))
+    if found is None:
+        raise SeedUnusable(f"the table's point {point} ({table['status'][k]}, {table['candidates'][k]}) stores no "
+                           f"optimum of the plain {sequence} NLP")
+    request, w = found
     if request.knee_sequence != sequence:
-        raise RuntimeError(f"the table's point {point} is {request.knee_sequence}, not {sequence}")
+        raise SeedUnusable(f"the table's point {point} is {request.knee_sequence}, not {sequence}")
     return request.nodes, w
 
 
@@ -157,7 +174,13 @@ def run_chain(key: str, deadline: float, save) -> dict[str, Any]:
     slope, step_m, seed_kmh, sequence, last = CHAINS[key]
     sign = 1.0 if last > seed_kmh else -1.0          # the ladder climbs sign x speed
     seed = (seed_kmh, step_m, slope)
-    (nodes, w), duals = seed_optimum(sequence, seed), _seed_duals(sequence, seed)
+    try:
+        (nodes, w), duals = seed_optimum(sequence, seed), _seed_duals(sequence, seed)
+    except SeedUnusable as exc:               # recorded, and the run goes on to the next chain
+        part = dict(key=key, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence,
+                    intervals=None, steps=[], finished=True, seed_error=str(exc), loadavg=list(os.getloadavg()))
+        save(part)
+        return part
 
     def at(point):
         """The chain's request at ``point`` (km/h, m, deg), on the seed's mesh."""
@@ -276,6 +299,7 @@ def markdown(report: dict) -> str:
     for key, part in sorted(report["parts"].items(), key=lambda kv: order(kv[1])):
         lines += ["", f"## {part.get('slope_deg', 4.3):+g} deg, {part['step_length_m']:g} m "
                   f"(load average at the end {part['loadavg'][0]:.1f})", "",
+                  *([f"Not run: {part['seed_error']}.", ""] if part.get("seed_error") else []),
                   "| km/h | IPOPT, its, s | cost | largest multipliers (active rows) | controls on a bound (multiplier) | "
                   + " | ".join(ENERGY_TERMS) + " | judge |", "|---" * (6 + len(ENERGY_TERMS)) + "|"]
         for r in part["steps"]:

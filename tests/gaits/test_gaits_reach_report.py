@@ -1,9 +1,10 @@
 """bench.gaits_reach's summary of a speed chain: farthest converged, exact gaits, first
-failure, up and down in speed (stand-in steps, no solve)."""
+failure, up and down in speed (stand-in steps, no solve); a seed row without a plain
+stored optimum is a recorded one-line reason, not a crash."""
 
 import pytest
 
-from bench.gaits_reach import CHAINS, markdown, part_key, summary
+from bench.gaits_reach import CHAINS, SeedUnusable, markdown, part_key, run_chain, seed_optimum, summary
 
 LOW = dict(height_m=-1e-10, ahead_m=1e-7, node_fraction=0.5)
 
@@ -48,3 +49,24 @@ def test_part_keys():
     assert part_key("1.0") == "1" and part_key("-4.30_0.50") == "-4.3_0.5" and CHAINS["-4.3_0.5"][4] == 3.0
     with pytest.raises(ValueError):
         part_key("0.55")
+
+
+def test_a_touched_seed_row_is_a_one_line_error_not_a_crash():
+    """The committed KW table's -4.3 deg 0.9 m 4 km/h row is a touch retry's optimum
+    (bent-contact+touch, another NLP layout): the chain seeded there died with a TypeError."""
+    with pytest.raises(SeedUnusable, match="stores no optimum of the plain bent-contact NLP"):
+        seed_optimum("bent-contact", (4.0, 0.9, -4.3))
+    with pytest.raises(SeedUnusable, match="no point"):
+        seed_optimum("strike-release", (4.25, 0.9, -4.3))
+    slope, step_m, speed, sequence, _ = CHAINS["-4.3_0.9"]      # the chain starts at the next slowest plain row
+    nodes, w = seed_optimum(sequence, (speed, step_m, slope))
+    assert nodes == 54 and w.ndim == 1
+
+
+def test_a_chain_whose_seed_is_unusable_is_recorded_and_skipped(monkeypatch):
+    monkeypatch.setitem(CHAINS, "touched", (-4.3, 0.9, 4.0, "bent-contact", 3.0))
+    saved = []
+    part = run_chain("touched", deadline=0.0, save=saved.append)
+    assert part["finished"] and part["steps"] == [] and "bent-contact+touch" in part["seed_error"]
+    assert saved == [part]
+    assert "Not run: the table's point (4.0, 0.9, -4.3)" in markdown({"parts": {"touched": part}})
