@@ -6,7 +6,8 @@ One chain per ``CHAINS`` entry (slope and step length): from the committed table
 fastest solved +4.3 deg gait of that step length (strike-release, the thesis family), or
 its slowest solved downhill gait (its knee sequence), with the stored optimum and
 multipliers, the same NLP (Radau-5 on the seed's mesh: the table's 54 intervals, or a refined row's) is solved at speeds
-rising by ``STEP_KMH`` up to 7 km/h (uphill) or falling to 3 km/h (downhill), each solve
+rising by ``STEP_KMH`` up to 7 km/h (uphill) or falling to 3 km/h (downhill; ``BACK``: falling
+from a +4.3 deg gait the table's ladder stage solved to a point its ladder missed), each solve
 warm from the last converged step's optimum and
 multipliers (``problems.gaits.strategy.cached_solver``: speed, step length and slope are
 NLP parameters), at most ``MAX_ITER`` IPOPT iterations and ``CAP_S`` s. A step that does
@@ -66,17 +67,25 @@ UP = {0.5: 5.0, 0.6: 4.0, 0.7: 3.5, 0.8: 3.5, 0.9: 4.0, 1.0: 3.5}
 DOWN = {(-4.3, 0.5): (4.0, "strike-release"), (-4.3, 0.6): (4.0, "strike-release"), (-4.3, 0.7): (4.0, "strike-release"),
         (-4.3, 0.8): (4.0, "bent-contact"), (-4.3, 0.9): (6.5, "strike-release"),
         (-2.15, 0.5): (3.5, "strike-release"), (-2.15, 0.6): (3.5, "strike-release"),
-        (-2.15, 0.7): (3.5, "strike-release"), (-2.15, 0.8): (4.0, "strike-release"), (-2.15, 0.9): (4.5, "strike-release")}
+        (-2.15, 0.7): (3.5, "strike-release"), (-2.15, 0.8): (4.0, "strike-release"), (-2.15, 0.9): (4.5, "strike-release"),
+        (-2.15, 1.0): (5.5, "bent-contact")}
 """(slope deg, step length m) -> (speed km/h, knee sequence) of the committed table's
 slowest solved gait there whose stored optimum is of the plain step NLP (the slow downhill
 cluster's failures are at 3-3.5 km/h). The slowest solved rows at -4.3 deg 0.9 m (4 km/h)
 and -2.15 deg 0.8 / 0.9 m (3.5 km/h) are touch retries (``bent-contact+touch``: another NLP
 layout, ``problems.gaits.touch``), so those chains start at the next slowest plain row
-(6.5, 4 and 4.5 km/h, strike-release) and pass the touched row on the way down."""
+(6.5, 4 and 4.5 km/h, strike-release) and pass the touched row on the way down; at -2.15 deg
+1.0 m the slowest plain row is 5.5 km/h (bent-contact)."""
+BACK = {(4.3, 0.7): (5.0, 4.5), (4.3, 1.0): (5.0, 4.0)}
+"""(slope deg, step length m) -> (seed, last speed km/h): chains down in speed from a +4.3 deg
+gait the table solved in session 13's ladder stage (5 km/h 0.7 m on 122 intervals, 1.0 m
+on 81) to the cluster points whose ladders ended in the passing scuff (4.5 km/h 0.7 m,
+4 km/h 1.0 m)."""
 CHAINS = {**{f"{m:g}": (4.3, m, v, "strike-release", 7.0) for m, v in UP.items()},
-          **{f"{d:g}_{m:g}": (d, m, v, sequence, 3.0) for (d, m), (v, sequence) in DOWN.items()}}
+          **{f"{d:g}_{m:g}": (d, m, v, sequence, 3.0) for (d, m), (v, sequence) in DOWN.items()},
+          **{f"{d:g}_{m:g}": (d, m, v, "strike-release", last) for (d, m), (v, last) in BACK.items()}}
 """Part key -> (slope deg, step length m, seed speed km/h, knee sequence, last speed km/h);
-uphill keys are the step length (the first run's), downhill ones SLOPE_STEP."""
+uphill keys are the step length (the first run's), the others SLOPE_STEP."""
 ENERGY_TERMS = ("climb", "collision", "impulse", "torso", "stance_knee", "swing_knee")
 
 
@@ -188,7 +197,7 @@ def run_chain(key: str, deadline: float, save) -> dict[str, Any]:
 
     options = SolverOptions(max_iter=MAX_ITER, extra=dict(WARM_OPTIONS))
     part = dict(key=key, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence,
-                intervals=nodes, steps=[],
+                intervals=nodes, last_kmh=last, steps=[],
                 finished=False, loadavg=list(os.getloadavg()))
     solved, failed, left = seed_kmh, None, 1
     row, _ = solve_step(at(seed), w, duals, options)   # the seed itself
@@ -259,12 +268,13 @@ def order(part: dict) -> tuple[float, float]:
 
 
 def summary(part: dict) -> dict[str, Any]:
-    """Farthest converged speed from the seed (highest uphill, lowest downhill), the
+    """Farthest converged speed from the seed (the highest when the chain climbs in speed, the lowest when it descends), the
     farthest speed with an exact gait, first non-converged speed, and the controls on a
     bound (multipliers) at the farthest converged step."""
     steps = [r for r in part["steps"] if not r.get("seed")]
     converged = [r for r in part["steps"] if r["success"]]
-    far = (lambda r: r["speed_kmh"]) if part.get("slope_deg", 4.3) > 0 else (lambda r: -r["speed_kmh"])
+    up = part["last_kmh"] > part["seed_kmh"] if "last_kmh" in part else part.get("slope_deg", 4.3) > 0
+    far = (lambda r: r["speed_kmh"]) if up else (lambda r: -r["speed_kmh"])
     top = max(converged, key=far) if converged else None
     return dict(highest_converged_kmh=top and top["speed_kmh"],
                 highest_exact_kmh=max((r for r in part["steps"] if exact(r)), key=far, default={}).get("speed_kmh"),
@@ -278,7 +288,8 @@ def markdown(report: dict) -> str:
     lines = ["# Kneed Walker along the speed on a fixed slope: where a gait family ends, what binds",
              "", "`python -m bench.gaits_reach` (see its docstring): per slope and step length, warm continuation "
              f"from the committed table's fastest solved +4.3 deg gait (strike-release) in steps of {STEP_KMH:g} km/h to "
-             "7 km/h, or from its slowest solved downhill gait (its knee sequence) down to 3 km/h (one halving after a "
+             "7 km/h, or from its slowest solved downhill gait (its knee sequence) down to 3 km/h, or (+4.3 deg keys "
+             "SLOPE_STEP) down from a +4.3 deg gait the table's ladder stage solved (one halving after a "
              "step that does not converge, then the chain ends); Radau-5 on the seed's mesh (54 "
              f"intervals unless the seed row was refined), at most {MAX_ITER} IPOPT iterations and {CAP_S:g} s per step. Energies in J/kg per step of the "
              "transcribed step (positive: put in). Multipliers: |bound multiplier| (cost per unit of the control).", "",

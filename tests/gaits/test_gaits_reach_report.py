@@ -70,3 +70,12 @@ def test_a_chain_whose_seed_is_unusable_is_recorded_and_skipped(monkeypatch):
     assert part["finished"] and part["steps"] == [] and "bent-contact+touch" in part["seed_error"]
     assert saved == [part]
     assert "Not run: the table's point (4.0, 0.9, -4.3)" in markdown({"parts": {"touched": part}})
+
+
+def test_a_chain_down_in_speed_uphill_reports_its_slowest_speeds():
+    part = dict(key="4.3_1", slope_deg=4.3, step_length_m=1.0, seed_kmh=5.0, last_kmh=4.0, knee_sequence="strike-release",
+                finished=True, loadavg=[7.0, 0, 0], steps=[_step(5.0, True, "solved", seed=True),
+                                                          _step(4.5, True, "failed"), _step(4.0, True, "solved")])
+    s = summary(part)
+    assert s["highest_converged_kmh"] == 4.0 and s["highest_exact_kmh"] == 4.0 and CHAINS["4.3_1"][2:] == (
+        5.0, "strike-release", 4.0)
