@@ -27,7 +27,7 @@ did not converge); and the energy budget of the transcribed step
 M g sin(slope) x step, the heel-strike collision, the toe-off impulse, the torso element
 (spring + damper, reacted at the stance hip, so not conservative) and the stance knee.
 
-``python -m bench.gaits_reach [--part KEY ...] [--max-seconds S]`` writes
+``python -m bench.gaits_reach [--part KEY ...] [--max-seconds S] [--refine-below E]`` writes
 results/bench/gaits_reach.json (after every step, atomically; parts already there are
 kept, a part is re-run whole) and results/bench/gaits_reach.md. Wall times are of a shared
 machine (see the load average per part).
@@ -127,8 +127,10 @@ def verdict(request, problem, solution) -> dict[str, Any]:
                 lowest_swing_foot=lowest_swing_foot(model, problem, solution))
 
 
-def solve_step(request, w, duals, options) -> tuple[dict, Any]:
-    """One warm solve of the chain at ``request``: its row and the solution."""
+def solve_step(request, w, duals, options, refine_below: float = REFINE_BELOW) -> tuple[dict, Any]:
+    """One warm solve of the chain at ``request``: its row and the solution (a converged step
+    the judge fails with a transcription error below ``refine_below`` is searched again,
+    ``_refined``)."""
     problem, solver = cached_solver(request, request.intervals, options)
     start = time.perf_counter()
     solution = solver.solve(w, nlp_parameters(request), CAP_S, duals)
@@ -138,7 +140,7 @@ def solve_step(request, w, duals, options) -> tuple[dict, Any]:
     if solution.success:
         row["energy"] = energy(request, problem, solution)
         row["judge"] = verdict(request, problem, solution)
-        if row["judge"]["status"] != "solved" and (row["judge"]["transcription_error"] or math.inf) < REFINE_BELOW:
+        if row["judge"]["status"] != "solved" and (row["judge"]["transcription_error"] or math.inf) < refine_below:
             row["refined"] = _refined(request, solution)
     return row, solution
 
@@ -177,16 +179,19 @@ def part_key(text: str) -> str:
     return key
 
 
-def run_chain(key: str, deadline: float, save) -> dict[str, Any]:
+def run_chain(key: str, deadline: float, save, refine_below: float = REFINE_BELOW) -> dict[str, Any]:
     """The chain ``CHAINS[key]`` (``save(part)`` after every step); stops starting steps
-    after ``deadline`` (perf_counter) and marks the part unfinished."""
+    after ``deadline`` (perf_counter) and marks the part unfinished. With another
+    ``refine_below`` than ``REFINE_BELOW`` (e.g. inf: every converged step the judge fails,
+    a scuff too) the part is stored as 'KEY refine<VALUE'."""
+    name = key if refine_below == REFINE_BELOW else f"{key} refine<{refine_below:g}"
     slope, step_m, seed_kmh, sequence, last = CHAINS[key]
     sign = 1.0 if last > seed_kmh else -1.0          # the ladder climbs sign x speed
     seed = (seed_kmh, step_m, slope)
     try:
         (nodes, w), duals = seed_optimum(sequence, seed), _seed_duals(sequence, seed)
     except SeedUnusable as exc:               # recorded, and the run goes on to the next chain
-        part = dict(key=key, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence,
+        part = dict(key=name, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence,
                     intervals=None, steps=[], finished=True, seed_error=str(exc), loadavg=list(os.getloadavg()))
         save(part)
         return part
@@ -196,11 +201,11 @@ def run_chain(key: str, deadline: float, save) -> dict[str, Any]:
         return dataclasses.replace(_request(sequence, point), nodes=nodes)
 
     options = SolverOptions(max_iter=MAX_ITER, extra=dict(WARM_OPTIONS))
-    part = dict(key=key, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence,
+    part = dict(key=name, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence,
                 intervals=nodes, last_kmh=last, steps=[],
                 finished=False, loadavg=list(os.getloadavg()))
     solved, failed, left = seed_kmh, None, 1
-    row, _ = solve_step(at(seed), w, duals, options)   # the seed itself
+    row, _ = solve_step(at(seed), w, duals, options, refine_below)   # the seed itself
     part["steps"].append(dict(row, seed=True))
     save(part)
     while (u := ladder_next(sign * solved, None if failed is None else sign * failed, STEP_KMH, sign * last,
@@ -210,7 +215,7 @@ def run_chain(key: str, deadline: float, save) -> dict[str, Any]:
             return part
         if failed is not None:
             left -= 1
-        row, solution = solve_step(at((speed, step_m, slope)), w, duals, options)
+        row, solution = solve_step(at((speed, step_m, slope)), w, duals, options, refine_below)
         part["steps"].append(row)
         part["loadavg"] = list(os.getloadavg())
         print(f"{slope:+g} deg {step_m:g} m {speed:g} km/h: {row['ipopt_status']}, {row['iterations']} it, "
@@ -352,6 +357,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="chain(s) to run: an uphill step length in m (+4.3 deg) or SLOPE_STEP downhill, e.g. "
                         f"--part=-4.3_0.5 (with '=': it starts with '-'); default: all ({', '.join(CHAINS)})")
     p.add_argument("--max-seconds", type=float, default=math.inf, help="no step starts after this many s")
+    p.add_argument("--refine-below", type=float, default=REFINE_BELOW,
+                   help=f"search again a converged step the judge fails with a transcription error below this "
+                        f"(default {REFINE_BELOW:g}; inf: every one, scuffs too; the part is stored as 'KEY refine<VALUE')")
     p.add_argument("--out", type=Path, default=Path("results/bench/gaits_reach.json"), help="JSON output path")
     args = p.parse_args(argv)
     if not args.max_seconds > 0:
@@ -366,7 +374,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         write(args.out, report)
 
     for key in args.part or list(CHAINS):
-        if run_chain(key, deadline, save)["finished"] is False:
+        if run_chain(key, deadline, save, args.refine_below)["finished"] is False:
             break
     return 0
 
