@@ -4,8 +4,10 @@ option, ``problems/track/turn_rate.py``): ``python results/track/video-turn/ab.p
 Each SPEC is ``CLIP:VARIANT`` with CLIP one of walk, opensim_walk, turning_walk and VARIANT
 ``default`` (the committed video case: ``evaluation.run_case`` with the AW prior, 100 particles,
 seed 0, no look-ahead, one sweep per annealing stage, as ``results/track/video-6991a92``) or
-``turn=SD,TAU`` (the same with ``turn_rate.with_turn_rate(prior, SD rad/s, TAU s)`` installed on
-the prior ``run_case`` builds). One JSON line per case is appended to OUT.jsonl as it ends (a
+``+``-joined changes of it: ``turn=SD,TAU`` (``turn_rate.with_turn_rate(prior, SD rad/s, TAU s)``
+installed on the prior ``run_case`` builds), ``sole=PX`` (every ``ImageLikelihood`` built with
+``sole_sd_px=PX``: ``problems/track/sole.py``'s depth cue, as ``results/track/vtest-934d1a1/gate.py``
+sets its gate). One JSON line per case is appended to OUT.jsonl as it ends (a
 SPEC already there is skipped: the job resumes).
 """
 
@@ -15,28 +17,43 @@ from dataclasses import replace
 from pathlib import Path
 
 import problems.track.evaluation as evaluation
+import problems.track.likelihood_image as likelihood_image
 import problems.track.pipeline as pipeline
 from problems.track.synthetic_clips import make_clip
 from problems.track.turn_rate import with_turn_rate
 
 
+def _set_default(name: str, value) -> tuple:
+    """Set ImageLikelihood's keyword default ``name``; returns the old defaults."""
+    init = likelihood_image.ImageLikelihood.__init__
+    code, old = init.__code__, init.__defaults__
+    new = list(old)
+    new[code.co_varnames.index(name) - (code.co_argcount - len(old))] = value
+    init.__defaults__ = tuple(new)
+    return old
+
+
 def run(spec: str) -> dict:
     clip_name, variant = spec.split(":", 1)
-    make_prior = pipeline.make_prior
-    if variant.startswith("turn="):
-        sd, tau = (float(v) for v in variant[len("turn="):].split(","))
+    make_prior, defaults = pipeline.make_prior, likelihood_image.ImageLikelihood.__init__.__defaults__
+    for change in ([] if variant == "default" else variant.split("+")):
+        if change.startswith("turn="):
+            sd, tau = (float(v) for v in change[len("turn="):].split(","))
 
-        def patched(name, *a, **k):
-            prior, extra = make_prior(name, *a, **k)
-            return (with_turn_rate(prior, sd, tau) if name != "kinematic" else prior), extra
-        evaluation.make_prior = patched
-    elif variant != "default":
-        raise SystemExit(f"unknown variant {variant!r}")
+            def patched(name, *a, **k):
+                prior, extra = make_prior(name, *a, **k)
+                return (with_turn_rate(prior, sd, tau) if name != "kinematic" else prior), extra
+            evaluation.make_prior = patched
+        elif change.startswith("sole="):
+            _set_default("sole_sd_px", float(change[len("sole="):]))
+        else:
+            raise SystemExit(f"unknown variant {change!r}")
     try:
         case = evaluation.run_case(make_clip(clip_name), "video", "anthropomorphic", 100, 0, tau=-1,
                                    annealing=replace(pipeline.ANNEALING, moves=1), keep_dir=None)
     finally:
         evaluation.make_prior = make_prior
+        likelihood_image.ImageLikelihood.__init__.__defaults__ = defaults
     case["spec"] = spec
     return case
 
