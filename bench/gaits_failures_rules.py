@@ -23,8 +23,14 @@ replayed on those solves, side by side with the committed run:
 * ``no bent-contact continuation``: the strike-release ladder's end is the row's end.
 * ``continuation rule``: the bent-contact continuation is skipped where
   ``problems.gaits.table_rules.skip_continuation`` says (the ladder stage's default: the
-  strike-release ladder converged at the point, or the point is uphill); ``stage's rules``
-  adds ``no identical repeat``: the stage as its code runs now.
+  strike-release ladder converged at the point, or the point is uphill).
+* ``stage's rules``: ``no identical repeat`` and the continuation rule; ``+ CPU cap``:
+  every solve's seconds at most ``table_ladder.RUNG_MAX_CPU_S`` (the rung's CPU cap,
+  eadba9d; earlier ladders ran uncapped; CPU seconds, so on a loaded machine a capped
+  rung's wall is longer: a lower bound); ``+ final-status rule``
+  (``table_rules.stop_halving``): in a ladder no continuation follows (a continuation, or
+  uphill), a rung that ended ``table_rules.FINAL_STATUSES`` ends the ladder (the solves
+  after it dropped): the stage as its code runs now.
 
 The projected wall of the ladder stage is the solves' seconds (plus each row's overhead
 outside the solves: the source's NLP, the judge, refinements; from the latest attempt's
@@ -48,7 +54,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from problems.common.atomic import atomic_path
-from problems.gaits.table_rules import skip_continuation
+from problems.gaits.table_ladder import RUNG_MAX_CPU_S
+from problems.gaits.table_rules import FINAL_STATUSES, skip_continuation
 from problems.gaits.table_time import start_kind
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -169,8 +176,30 @@ def continuation_rule(ladder: Ladder) -> tuple[float, bool]:
     return (0.0, ladder.end != "solved") if skipped(ladder) else as_committed(ladder)
 
 
+def _kept(ladder: Ladder, final: bool) -> tuple[float, bool]:
+    """Solve seconds (each at most the CPU cap) without identical repeats and, with
+    ``final``, none after a rung that ended ``FINAL_STATUSES`` in a ladder no continuation
+    follows; (seconds, whether a solved ladder would still solve)."""
+    last = ladder.continuation or ladder.row[2] > 0
+    kept, previous = 0.0, None
+    for s in ladder.solves:
+        if previous is not None and not previous.converged and (
+                previous.point == s.point or (final and last and previous.status in FINAL_STATUSES)):
+            return kept, ladder.end != "solved"
+        kept, previous = kept + min(s.seconds, RUNG_MAX_CPU_S), s
+    return kept, True
+
+
 def stage_rules(ladder: Ladder) -> tuple[float, bool]:
     return (0.0, ladder.end != "solved") if skipped(ladder) else no_identical_repeat(ladder)
+
+
+def stage_rules_cap(ladder: Ladder) -> tuple[float, bool]:
+    return (0.0, ladder.end != "solved") if skipped(ladder) else _kept(ladder, False)
+
+
+def stage_rules_final(ladder: Ladder) -> tuple[float, bool]:
+    return (0.0, ladder.end != "solved") if skipped(ladder) else _kept(ladder, True)
 
 
 RULES: tuple[tuple[str, Replay], ...] = (
@@ -183,6 +212,8 @@ RULES: tuple[tuple[str, Replay], ...] = (
     ("no bent-contact continuation", no_continuation),
     ("continuation rule (table_rules)", continuation_rule),
     ("stage's rules (no identical repeat + continuation rule)", stage_rules),
+    ("stage's rules + CPU cap", stage_rules_cap),
+    ("stage's rules + CPU cap + final-status rule (the code now)", stage_rules_final),
 )
 
 

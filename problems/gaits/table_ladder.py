@@ -9,17 +9,16 @@ that does not converge is halved, at most ``MAX_HALVINGS`` times, then the ladde
 transcription re-simulates worse than 1e-4 (``strategy.refine``, at most 2 times, 1.5
 times the intervals each; only from within ``REFINE_BELOW``) and judged with the table's
 gates (IPOPT converged, transcription and exact re-simulation <= 1e-4, speed and step
-length within 1e-3). This
-is the recipe that solved three +4.3 deg strike-release gaits the table's search did not
-(``bench.gaits_uphill --part strike-release-speed-0.5 / -0.9``: speed in 0.25 km/h rungs,
-then refinement).
+length within 1e-3). This is the recipe that solved three +4.3 deg strike-release gaits the table's search did not
+(``bench.gaits_uphill --part strike-release-speed-0.5 / -0.9``: 0.25 km/h rungs, then refinement).
 
 With the table's 'thesis' setting a ladder that does not solve the point in the source's
 knee sequence (strike-release) goes on in the next one (bent-contact: a heel strike on a
 bent knee) from the farthest point it reached, that optimum re-cut into the other
 sequence's phases (``walkers.resequenced_guess``), as the table's converted starts;
 except where ``table_rules.skip_continuation`` says no continuation ever converged a rung
-on the committed table (``--continuation always``: everywhere).
+on the committed table, and a ladder no continuation follows halves no rung that ended as
+no solved ladder's did (``table_rules.stop_halving``; ``--continuation always``: neither).
 
 The budget is independent of the machine's load: every solve is capped in iterations
 (``RUNG_MAX_ITER`` per rung, ``WARM_MAX_ITER`` per refinement) and at ``MAX_RESTORATIONS``
@@ -69,7 +68,7 @@ from problems.gaits.table_points import (AXES, TableConfig, gait_row, pack_paylo
                                          unpack_payload_sources)
 from problems.gaits.table_schedule import FIRST_PASS_S, NEAR_FAILURE_S, Pick, _steps, run_table
 from problems.gaits.table_counts import LADDER_METHOD, counts
-from problems.gaits.table_rules import CONTINUATION_CHOICES, skip_continuation
+from problems.gaits.table_rules import CONTINUATION_CHOICES, skip_continuation, stop_halving
 from problems.gaits.table_touch import POINT_METHOD, solved_in, stage_seed, stage_store, stage_table
 from problems.gaits.table_version import gait_code_version
 from problems.gaits.walkers import MODELS, resequenced_guess
@@ -218,15 +217,16 @@ def _where(point: Mapping[str, float]) -> str:
 
 def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np.ndarray,
           duals: tuple[np.ndarray, np.ndarray] | None, goal: Mapping[str, float],
-          note: Callable[[str], None] = lambda text: None) -> tuple[Solution | None, list[str], dict, np.ndarray]:
+          note: Callable[[str], None] = lambda text: None,
+          halve: Callable[[str], str | None] = lambda status: None) -> tuple[Solution | None, list[str], dict, np.ndarray]:
     """Walk ``sequence``'s optimum ``w`` (multipliers ``duals`` or None) at ``source`` to
     ``goal`` along :func:`rungs`, one warm solve per rung (at most ``RUNG_MAX_ITER``
     iterations and ``RUNG_MAX_CPU_S`` of CPU time); a rung that does not converge is halved (from the last converged rung), at
     most ``MAX_HALVINGS`` times per ladder, unless the last converged point is the rung
     itself (a converted optimum solved at its own point: its "half" is the same NLP from the
     same iterate, and IPOPT repeats the same solve: 19 of 19 such repeats on the committed
-    table ended as the solve they repeated, 1121 s of 5454, ``bench.gaits_failures_rules``).
-    Returns (the goal's solution if it was reached,
+    table ended as the solve they repeated, 1121 s of 5454, ``bench.gaits_failures_rules``),
+    nor where ``halve(status)`` gives a reason (after the rung's line). Returns (the goal's solution if it was reached,
     else None; one line per solve; the last point reached and its optimum)."""
     options = SolverOptions(max_iter=RUNG_MAX_ITER, extra={**WARM_OPTIONS, "max_cpu_time": RUNG_MAX_CPU_S})
     lines: list[str] = []
@@ -240,12 +240,14 @@ def climb(config: TableConfig, source: Mapping[str, float], sequence: str, w: np
         lines.append(f"{_where(rung)} IPOPT {solution.status}, {solution.iterations} iterations, "
                      f"{time.perf_counter() - start:.1f} s")
         note(f"{sequence} ladder rung {lines[-1]}")
+        stop = None if solution.success else halve(solution.status)
         if solution.success:
             at, w, duals = todo.pop(0), solution.w, (solution.lam_g, solution.lam_x)
-        elif halvings < MAX_HALVINGS and any(not math.isclose(at[a], rung[a], abs_tol=1e-12) for a in AXES):
+        elif halvings < MAX_HALVINGS and any(not math.isclose(at[a], rung[a], abs_tol=1e-12) for a in AXES) and not stop:
             halvings += 1
             todo.insert(0, {a: (at[a] + rung[a]) / 2 for a in AXES})
         else:
+            lines[-1] += f" ({stop})" if stop and halvings < MAX_HALVINGS else ""
             return None, lines, at, w
     return solution, lines, at, w
 
@@ -260,12 +262,12 @@ def converted(config: TableConfig, at: Mapping[str, float], sequence: str, w: np
 
 
 def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: np.ndarray,
-            duals: tuple[np.ndarray, np.ndarray] | None, point: dict,
-            note: Callable[[str], None]) -> tuple[Gait | None, str, dict, np.ndarray]:
+            duals: tuple[np.ndarray, np.ndarray] | None, point: dict, note: Callable[[str], None],
+            halve: Callable[[str], str | None] = lambda status: None) -> tuple[Gait | None, str, dict, np.ndarray]:
     """One ladder of ``sequence`` from ``start`` to ``point``, then (refined within
     ``REFINE_BELOW``) judged: (the gait, None if the ladder stopped; its evidence; the last
     point reached and its optimum)."""
-    solution, lines, at, w = climb(config, start, sequence, w, duals, point, note)
+    solution, lines, at, w = climb(config, start, sequence, w, duals, point, note, halve)
     head = f"{sequence} ladder from {_where(start)} in {len(rungs(start, point))} rungs: " + "; ".join(lines)
     if solution is None:
         return None, f"{head}: stopped after {len(lines)} solves", at, w
@@ -302,10 +304,13 @@ def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict
     note(f"{sequence} ladder from {_where(source)}: started")
     tried, texts, gait = [], [], None
     while True:
-        gait, text, at, w_at = attempt(config, source, sequence, w, duals, point, note)
+        k = names.index(sequence)
+        last = not config.walker.first_solved_wins(config.knee_sequence) or k + 1 >= len(names) \
+            or skip_continuation(point, False, continuation) is not None
+        gait, text, at, w_at = attempt(config, source, sequence, w, duals, point, note,
+                                       lambda status: stop_halving(status, last, continuation))
         tried.append((sequence, gait))
         texts.append(text)
-        k = names.index(sequence)
         if (gait is not None and gait.status == "solved") or not config.walker.first_solved_wins(
                 config.knee_sequence) or k + 1 >= len(names):
             break
@@ -343,7 +348,8 @@ def parser() -> Parser:
                    help=f"hard-limit base of one ladder in s (default {SAFETY_S:g}; no solve is capped in wall time)")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--continuation", choices=CONTINUATION_CHOICES, default="rule",
-                   help="bent-contact continuation: where table_rules allows it (default) or always")
+                   help="the stage's rules (table_rules: where to continue in bent-contact, where not to halve a "
+                        "rung; default) or none ('always')")
     p.add_argument("--points", help="only these failed rows: 'km/h,m,deg;km/h,m,deg;...' (default all)")
     p.add_argument("--sources", help="ladders start only from these solved points: 'km/h,m,deg;...' (default any)")
     p.add_argument("--summary", action="store_true", help="print the table's counts (solved per slope, the "

@@ -20,6 +20,18 @@ ever converged a single rung:
 Skipping them loses no solved point and no graze a later stage solved from (the bench's
 replay, column 'continuation rule'). The row's evidence says that the continuation was
 not tried and why; ``--continuation always`` runs it everywhere, as before.
+
+A failed rung is halved (``table_ladder.MAX_HALVINGS``) except, in a ladder no
+continuation follows (a continuation itself, or where the continuation is skipped), after
+a rung that ended ``FINAL_STATUSES`` (:func:`stop_halving`): on the committed KW table at
+e826a78 (177 ladders on 97 rows) every failed rung of the 24 solved ladders ended
+``Maximum_Iterations_Exceeded``; the 76 rungs that ended Restoration_Phases_Exceeded,
+Infeasible_Problem_Detected or at the CPU cap were in ladders that did not solve their
+point, and in the 20 ladders with no continuation after them whose later solves the rule
+drops (2004 s of 17174, the bench's column 'final-status rule') none converged at the point
+either. (Where a continuation follows, a halving past such a rung moves the continuation's
+start, from which a later stage solved 3.5 km/h 1.0 m -2.15 deg: kept.) ``always``: every
+halving.
 """
 
 from __future__ import annotations
@@ -27,7 +39,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 CONTINUATION_CHOICES = ("rule", "always")
-"""``rule``: skip the continuation where :func:`skip_continuation` says; ``always``: never skip."""
+"""``rule``: skip the continuation where :func:`skip_continuation` says and halve no rung
+where :func:`stop_halving` says; ``always``: never skip, every halving."""
+FINAL_STATUSES = ("Restoration_Phases_Exceeded", "Infeasible_Problem_Detected", "Maximum_CpuTime_Exceeded")
+"""IPOPT ends of a rung after which no solved ladder on record halved (module docstring)."""
 
 
 def skip_continuation(point: Mapping[str, float], converged_at_point: bool, mode: str = "rule") -> str | None:
@@ -44,3 +59,13 @@ def skip_continuation(point: Mapping[str, float], converged_at_point: bool, mode
     if point["slope_deg"] > 0:
         return "uphill (problems.gaits.table_rules)"
     return None
+
+
+def stop_halving(status: str, last_ladder: bool, mode: str = "rule") -> str | None:
+    """Why a failed rung that ended with IPOPT ``status`` is not halved, or None when it is
+    (module docstring). ``last_ladder``: no continuation follows the ladder."""
+    if mode not in CONTINUATION_CHOICES:
+        raise ValueError(f"continuation mode must be one of {CONTINUATION_CHOICES}, got {mode!r}")
+    if mode == "always" or not last_ladder or status not in FINAL_STATUSES:
+        return None
+    return f"no halving after {status} where no continuation follows (problems.gaits.table_rules)"

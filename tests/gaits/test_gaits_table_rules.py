@@ -57,10 +57,11 @@ def test_the_ladder_stage_applies_the_continuation_rule(monkeypatch):
     from problems.gaits import table_ladder
     from problems.gaits.table_points import TableConfig
 
-    calls = []
+    calls, halts = [], []
 
-    def attempt(config, start, sequence, w, duals, point, note):
+    def attempt(config, start, sequence, w, duals, point, note, halve):
         calls.append(sequence)
+        halts.append(halve("Infeasible_Problem_Detected") is not None and halve("Maximum_Iterations_Exceeded") is None)
         return None, f"{sequence} ladder from somewhere: stopped after 1 solves", dict(start), w
 
     level = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0}
@@ -73,10 +74,47 @@ def test_the_ladder_stage_applies_the_continuation_rule(monkeypatch):
     assert calls == ["strike-release"] and payload is None and row["status"] == "failed"
     assert "; bent-contact not tried: uphill" in row["evidence"]
     assert row["candidates"] == "strike-release:failed bent-contact:not-tried"
-    for point, mode in ((up, "always"), (level, "rule")):
-        calls.clear()
+    assert halts == [True]                      # no continuation follows: no halving after an infeasible rung
+    for point, mode, halted in ((up, "always", [False, False]), (level, "rule", [False, True])):
+        calls.clear(), halts.clear()
         row, _ = table_ladder.solve_ladder(config, "v", 1.0, point, np.zeros(3), continuation=mode)
         assert calls == ["strike-release", "bent-contact"] and "not tried" not in row["evidence"]
+        assert halts == halted                  # the continuation (the last ladder) halts, with 'rule'
+
+
+def test_no_halving_after_a_final_status_in_a_ladder_no_continuation_follows(monkeypatch):
+    """``table_rules.stop_halving`` in ``climb``: a stand-in solver that fails every rung
+    with ``status``; the ladder halves (2 more solves) unless the rule stops it at once, and
+    then the rung's line says why."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from problems.gaits import table_ladder
+    from problems.gaits.table_points import TableConfig
+    from problems.gaits.table_rules import FINAL_STATUSES, stop_halving
+
+    status = []
+
+    class Solver:
+        def solve(self, w, parameters, cap, duals, max_restorations=None):
+            return SimpleNamespace(success=False, status=status[0], iterations=7, w=w)
+
+    monkeypatch.setattr(table_ladder, "cached_solver", lambda request, intervals, options: (options, Solver()))
+    monkeypatch.setattr(table_ladder, "dict_request", lambda config, point, sequence: SimpleNamespace(intervals=54))
+    monkeypatch.setattr(table_ladder, "nlp_parameters", lambda request: None)      # no model built: 0.5 s each
+    level = {"speed_kmh": 5.0, "step_length_m": 0.7, "slope_deg": 0.0}
+    config, goal = TableConfig("kneed", "radau5", 54, "thesis"), {**level, "speed_kmh": 5.25}
+    for name, last, mode, solves in (("Restoration_Phases_Exceeded", True, "rule", 1),
+                                     ("Restoration_Phases_Exceeded", False, "rule", 3),
+                                     ("Restoration_Phases_Exceeded", True, "always", 3),
+                                     ("Maximum_Iterations_Exceeded", True, "rule", 3)):
+        status[:] = [name]
+        solution, lines, at, _ = table_ladder.climb(config, level, "strike-release", np.zeros(3), None, goal,
+                                                    halve=lambda s: stop_halving(s, last, mode))
+        assert solution is None and at == level and len(lines) == solves, (name, last, mode)
+        assert ("no halving after" in lines[-1]) == (solves == 1)
+    assert set(FINAL_STATUSES) == {"Restoration_Phases_Exceeded", "Infeasible_Problem_Detected", "Maximum_CpuTime_Exceeded"}
 
 
 def test_a_rung_is_capped_in_cpu_time_above_every_converged_rung_on_record(monkeypatch):
@@ -122,3 +160,20 @@ def test_the_ladder_chooser_keeps_to_the_given_points_and_sources():
     pick = chooser(grid, {(0, 0, 0), (1, 0, 0)}, {}, set(), (0, 0, 0), 1800.0)
     assert (pick.index, pick.source) == ((3, 0, 0), (0, 0, 0))            # not (2, 0, 0), not the nearer (1, 0, 0)
     assert chooser(grid, {(0, 0, 0), (1, 0, 0)}, {}, set(), (0, 0, 0), 1800.0) is None
+
+
+def test_the_bench_replays_the_cpu_cap_and_the_final_status_rule():
+    """Replayed on a synthetic stopped ladder: each solve at most ``RUNG_MAX_CPU_S``; after a
+    rung that ended ``Restoration_Phases_Exceeded`` the solves are dropped where no
+    continuation follows (uphill), kept on level ground (a continuation may follow)."""
+    from bench.gaits_failures_rules import stage_rules_cap, stage_rules_final
+    from problems.gaits.table_ladder import RUNG_MAX_CPU_S
+
+    text = ("strike-release ladder from (5 km/h, 0.7 m, {0} deg) in 2 rungs: (5.25 km/h, 0.7 m, {0} deg) IPOPT "
+            "Restoration_Phases_Exceeded, 80 iterations, 200.0 s; (5.125 km/h, 0.7 m, {0} deg) IPOPT Solve_Succeeded, "
+            "20 iterations, 4.0 s; (5.25 km/h, 0.7 m, {0} deg) IPOPT Maximum_Iterations_Exceeded, 120 iterations, "
+            "30.0 s: stopped after 3 solves")
+    up, level = (ladders([{"speed_kmh": "5.5", "step_length_m": "0.7", "slope_deg": s, "evidence": text.format(s)}])[0]
+                 for s in ("4.3", "0"))
+    assert stage_rules_cap(up) == stage_rules_cap(level) == (RUNG_MAX_CPU_S + 4.0 + 30.0, True)
+    assert stage_rules_final(up) == (RUNG_MAX_CPU_S, True) and stage_rules_final(level) == stage_rules_cap(level)
