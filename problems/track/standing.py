@@ -24,6 +24,7 @@ import dataclasses
 import numpy as np
 
 from problems.track.priors.state import WalkerState
+from problems.track.priors.walker_prior import WalkerPrior
 
 KEY = "standing"
 """``WalkerState.extra`` key of each particle's standing flag (1.0 standing, 0.0 walking)."""
@@ -32,7 +33,7 @@ HELD = ("x", "active", "stance_left", "origin", "heading", "strike_angle", "plac
 """The walker's state a standing particle keeps from the frame before."""
 
 
-def paused(prior, before: WalkerState, after: WalkerState, standing: np.ndarray) -> WalkerState:
+def paused(prior: WalkerPrior, before: WalkerState, after: WalkerState, standing: np.ndarray) -> WalkerState:
     """``after`` (``prior.step(before)``) with the particles flagged in ``standing`` (N,) bool
     paused: ``HELD`` taken from ``before``, the stride clock ``before``'s + dt, no origin or
     angle drift drawn; their 3D DOFs (psi) are ``after``'s. The flag is stored in ``extra``."""
@@ -50,7 +51,7 @@ def paused(prior, before: WalkerState, after: WalkerState, standing: np.ndarray)
     return dataclasses.replace(after, extra=extra, **changes)
 
 
-def with_standing(prior, rate_stop: float, rate_go: float):
+def with_standing(prior: WalkerPrior, rate_stop: float, rate_go: float) -> WalkerPrior:
     """``prior`` (a ``WalkerPrior``) with the standing mode installed on this instance: its
     ``step`` draws each particle's flag, then returns :func:`paused` of the walker's own step.
     rate_stop, rate_go (1/s) > 0."""

@@ -34,12 +34,13 @@ import numpy as np
 
 from problems.track.priors.body_pose import plane_axes
 from problems.track.priors.state import WalkerState
+from problems.track.priors.walker_prior import WalkerPrior
 
 KEY = "turn_rate"
 """``WalkerState.extra`` key of each particle's turn rate (rad/s)."""
 
 
-def turned(prior, before: WalkerState, after: WalkerState, sd: float, tau: float,
+def turned(prior: WalkerPrior, before: WalkerState, after: WalkerState, sd: float, tau: float,
            rng: np.random.Generator) -> WalkerState:
     """``after`` (``prior.step(before)``) with each particle's turn rate stepped and, on frames
     without a heel strike, its upright walker's plane heading turned by rate x dt about the
@@ -58,7 +59,7 @@ def turned(prior, before: WalkerState, after: WalkerState, sd: float, tau: float
     return dataclasses.replace(after, heading=heading, origin=origin, extra=dict(after.extra, **{KEY: rate}))
 
 
-def with_turn_rate(prior, sd: float, tau: float):
+def with_turn_rate(prior: WalkerPrior, sd: float, tau: float) -> WalkerPrior:
     """``prior`` (a ``WalkerPrior``) with the turn rate installed on this instance: its ``step``
     returns :func:`turned` of the walker's own step. sd (rad/s) > 0, tau (s) > 0."""
     if not (sd > 0 and tau > 0):

@@ -52,19 +52,20 @@ def test_a_pause_is_a_time_shift_of_the_walker(walker):
 
 
 def test_flag_switches_at_its_rates(walker):
-    rate_stop, rate_go, n = 2.0, 1.0, 2000
+    rate_stop, rate_go, n = 20.0, 10.0, 2000  # p_stop 0.487, p_go 0.283 per 30-Hz frame
     prior = with_standing(AnthropomorphicPrior(fps=FPS, fixed_controls=walker.fixed_controls, dof_rows=QUIET),
                           rate_stop, rate_go)
     rng = np.random.default_rng(1)
     state = prior.initial(n, rng, heading=0.0, speed_kmh=5.0, step_length=0.7)
     state = prior.step(state, rng)
     p_stop = 1 - np.exp(-rate_stop / FPS)
-    assert state.extra[KEY].mean() == pytest.approx(p_stop, abs=4 * np.sqrt(p_stop / n))
+    assert state.extra[KEY].mean() == pytest.approx(p_stop, abs=4 * np.sqrt(p_stop * (1 - p_stop) / n))
     was = state.extra[KEY] > 0.5
     state = prior.step(state, rng)
     p_go = 1 - np.exp(-rate_go / FPS)
     went = np.mean(state.extra[KEY][was] < 0.5)
-    assert went == pytest.approx(p_go, abs=4 * np.sqrt(p_go / was.sum()) + 0.01)
+    assert was.sum() > 800
+    assert went == pytest.approx(p_go, abs=4 * np.sqrt(p_go * (1 - p_go) / was.sum()))  # 4 binomial sd: 0.058
 
 
 def test_bad_rates_are_refused(walker):
