@@ -28,10 +28,12 @@ first iteration, and 76 of the committed table's 103 failures ended on a wall-ti
 The scheduler's hard limit (``--safety-s``, 1.5 x that + 60 s) only ends a worker that
 hangs.
 
-Order: the failed point with the nearest solved source (``ladder_distance``: grid steps,
-a slope step counting ``SLOPE_WEIGHT``) first, so that points solved by the stage become
-sources of the next; each row gets at most ``--attempts`` ladders, each from another
-source. The table keeps its settings columns; ``point_method`` reads
+Order (``table_ladder_pick``): the failed point with the nearest solved source
+(``ladder_distance``: grid steps, a slope step counting ``SLOPE_WEIGHT``) first, so that
+points solved by the stage become sources of the next; each row gets at most
+``--attempts`` ladders, each from another source (``--again``: that many more). A ladder
+that converges at the point with its transcription within 1e-4 and its exact orbit not is
+solved once more on a finer mesh (``table_near``). The table keeps its settings columns; ``point_method`` reads
 ``ladder from (km/h, m, deg) at gait code C`` on every row the stage computes, solved or
 not, and the evidence says which rungs converged and what the point gave, with the earlier
 attempts after it (' || earlier attempt: ').
@@ -42,7 +44,6 @@ from __future__ import annotations
 import csv
 import functools
 import math
-import re
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -51,7 +52,6 @@ from typing import Sequence
 
 import numpy as np
 
-from ocp.grid import Grid, Index
 from ocp.hybrid import step_layout
 from ocp.resample import resample_guess
 from ocp.solve import Solution, SolverOptions
@@ -62,12 +62,13 @@ from problems.gaits.judge import TRANSCRIPTION_TOL, Gait, judge
 from problems.gaits.step import step_problem
 from problems.gaits.strategy import (MAX_REFINEMENTS, MAX_RESTORATIONS, REFINE_FACTOR, WARM_MAX_ITER, WARM_OPTIONS,
                                      cached_solver, nlp_parameters, refine, transcription_error)
-from problems.gaits.table_complete import _fmt
 from problems.gaits.table_journal import journal_writer
 from problems.gaits.table_points import (AXES, TableConfig, gait_row, pack_payload, point_request, unpack_duals,
                                          unpack_payload_sources)
-from problems.gaits.table_schedule import FIRST_PASS_S, NEAR_FAILURE_S, Pick, _steps, run_table
+from problems.gaits.table_schedule import run_table
 from problems.gaits.table_counts import LADDER_METHOD, counts
+from problems.gaits.table_ladder_pick import ATTEMPTS, MAX_DISTANCE, SAFETY_S, LadderRetry
+from problems.gaits.table_near import finest, near_refined
 from problems.gaits.table_rules import CONTINUATION_CHOICES, skip_continuation, stop_halving
 from problems.gaits.table_touch import POINT_METHOD, solved_in, stage_seed, stage_store, stage_table
 from problems.gaits.table_version import gait_code_version
@@ -76,11 +77,6 @@ from problems.gaits.walkers import MODELS, resequenced_guess
 RUNGS = {"speed_kmh": 0.25, "step_length_m": 0.05, "slope_deg": 0.54}
 """Largest change per rung along each axis (km/h, m, deg): half a KW grid step in speed
 and step length (the +4.3 speed chains' 0.25 km/h), a quarter in slope."""
-SLOPE_WEIGHT = 1.5
-"""A grid step in slope counts 1.5 steps in ``ladder_distance``: along slope the table's
-first pass solved fewest of its failed points' neighbours (``table_time``'s split)."""
-MAX_DISTANCE = 4.0
-"""Sources farther than this ``ladder_distance`` are not tried."""
 RUNG_MAX_ITER = 120
 """Iteration cap of one rung's warm solve. Of the rungs that converged in the +4.3 deg
 speed chains and the stage's first ladders 3 of 19 needed more (201-267 iterations,
@@ -99,16 +95,7 @@ REFINE_BELOW = 1e-2
 this (rad, rad/s): the +4.3 deg optima refined into gaits had 1.0e-3 and 1.7e-3
 (``bench.gaits_uphill``); an error of order 1 is another orbit, which a finer mesh of the
 same optimum does not reach (and on the loaded machine 2 refinements cost minutes)."""
-ATTEMPTS = 2
-SAFETY_S = 1200.0
-"""Default scheduler budget (s) of one ladder: not a cap on any solve, only the hard
-limit's base (1.5 x + 60 s) that ends a hung worker."""
 INTERRUPTED = 130
-
-
-def ladder_distance(a: Index, b: Index, slope_axis: int = 2) -> float:
-    """Grid steps from ``a`` to ``b``, a slope step counting ``SLOPE_WEIGHT``."""
-    return float(sum(abs(i - j) * (SLOPE_WEIGHT if k == slope_axis else 1.0) for k, (i, j) in enumerate(zip(a, b))))
 
 
 def rungs(start: Mapping[str, float], goal: Mapping[str, float]) -> list[dict[str, float]]:
@@ -117,63 +104,6 @@ def rungs(start: Mapping[str, float], goal: Mapping[str, float]) -> list[dict[st
     count = max(1, max(math.ceil(abs(goal[a] - start[a]) / RUNGS[a] - 1e-9) for a in AXES))
     steps = [{a: start[a] + k / count * (goal[a] - start[a]) for a in AXES} for k in range(1, count)]
     return steps + [{a: float(goal[a]) for a in AXES}]
-
-
-_NOTE = re.compile(r"ladder retry stage from \(([-+0-9.e]+), ([-+0-9.e]+), ([-+0-9.e]+)\)")
-
-
-def laddered_from(grid: Grid, row: Mapping[str, str]) -> set[Index]:
-    """The grid points a row's ladders started from (the stage's notes in its evidence)."""
-    found = set()
-    for match in _NOTE.finditer(row.get("evidence", "")):
-        try:
-            found.add(grid.index(dict(zip(grid.names, (float(v) for v in match.groups())))))
-        except ValueError:
-            continue
-    return found
-
-
-class LadderRetry:
-    """Chooser (``table_schedule.run_table``) that gives each failed row of ``rows`` up to
-    ``attempts`` ladders, each from a solved point (``solved`` as the run goes, so points
-    the stage solves are sources too) it was not laddered from before, nearest first
-    (``ladder_distance`` <= ``max_distance``); among the rows ready, the one with the
-    nearest source first, then nearest the seed."""
-
-    def __init__(self, grid: Grid, rows: Mapping[Index, Mapping[str, str]], attempts: int = ATTEMPTS,
-                 max_distance: float = MAX_DISTANCE, budget_s: float = SAFETY_S, only: set[Index] | None = None,
-                 sources: set[Index] | None = None):
-        self.pending = {idx for idx, row in rows.items() if row.get("status") != "solved" and (only is None or idx in only)}
-        self.sources = sources
-        """None, or the only solved points ladders may start from (``--sources``)."""
-        self.tried: dict[Index, set[Index]] = {idx: laddered_from(grid, rows[idx]) for idx in self.pending}
-        """Failed point -> the sources of its ladders so far (also those of an earlier run of
-        the stage, read from its evidence: a resumed stage does not repeat them)."""
-        self.attempts, self.max_distance, self.budget_s = attempts, max_distance, budget_s
-        self.unusable = {idx for idx, row in rows.items() if "+touch:" in row.get("candidates", "")}
-        """Solved points that are no source: a touch retry's optimum has another layout."""
-
-    def __call__(self, grid: Grid, solved: set[Index], failed: Mapping[Index, frozenset[Index]], busy: set[Index],
-                 seed: Index, max_point_s: float, near_failure_s: float = NEAR_FAILURE_S,
-                 first_pass_s: float = FIRST_PASS_S, exhausted: Mapping[Index, float] | None = None,
-                 prior: frozenset[Index] = frozenset()) -> Pick | None:
-        ready = []
-        for idx in self.pending - busy - solved:
-            if len(self.tried[idx]) >= self.attempts:
-                continue
-            near = [(ladder_distance(idx, s), _steps(s, seed), s) for s in solved - busy - self.unusable
-                    if s not in self.tried[idx] and (self.sources is None or s in self.sources)]
-            near = [n for n in near if n[0] <= self.max_distance]
-            if near:
-                distance, _, source = min(near)
-                ready.append((distance, _steps(idx, seed), idx, source))
-        if not ready:
-            return None
-        distance, _, idx, source = min(ready)
-        self.tried[idx].add(source)
-        return Pick(idx, source, self.budget_s, True,
-                    f"ladder retry stage from ({_fmt(grid, source)}), {distance:g} weighted grid steps, "
-                    f"attempt {len(self.tried[idx])} of {self.attempts}")
 
 
 def source_optimum(config: TableConfig, payload: np.ndarray) -> tuple[dict, str, np.ndarray, tuple | None]:
@@ -265,8 +195,8 @@ def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: n
             duals: tuple[np.ndarray, np.ndarray] | None, point: dict, note: Callable[[str], None],
             halve: Callable[[str], str | None] = lambda status: None) -> tuple[Gait | None, str, dict, np.ndarray]:
     """One ladder of ``sequence`` from ``start`` to ``point``, then (refined within
-    ``REFINE_BELOW``) judged: (the gait, None if the ladder stopped; its evidence; the last
-    point reached and its optimum)."""
+    ``REFINE_BELOW``) judged, a near miss once more on a finer mesh (``table_near``): (the
+    gait, None if the ladder stopped; its evidence; the last point reached and its optimum)."""
     solution, lines, at, w = climb(config, start, sequence, w, duals, point, note, halve)
     head = f"{sequence} ladder from {_where(start)} in {len(rungs(start, point))} rungs: " + "; ".join(lines)
     if solution is None:
@@ -275,13 +205,13 @@ def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: n
     model = request.build_model()
     error = transcription_error(model, solution)
     refinements = MAX_REFINEMENTS if TRANSCRIPTION_TOL < error <= REFINE_BELOW else 0
-    gait: Gait = judge(*refine(request, model, step_problem(request, model, request.intervals), solution,
-                               SolverOptions(max_iter=WARM_MAX_ITER), refinements))
+    gait, near = near_refined(judge(*refine(request, model, step_problem(request, model, request.intervals), solution,
+                                            SolverOptions(max_iter=WARM_MAX_ITER), refinements)), finest(request.intervals))
     verdict = gait.status if gait.status == "solved" else f"{gait.status} ({gait.reason})"
     note(f"{sequence} ladder at the point: {verdict} on {gait.request.intervals} intervals")
     return gait, (f"{head}; transcription error {error:.2g} on {request.intervals} intervals, "
                   + ("refined, " if refinements else "not refined, ") + f"judged on {gait.request.intervals} "
-                  f"intervals: {verdict}, cost {gait.solution.cost:.4g}, IPOPT {gait.solution.status}"), at, w
+                  f"intervals: {verdict}, cost {gait.solution.cost:.4g}, IPOPT {gait.solution.status}{near}"), at, w
 
 
 def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict, warm: np.ndarray,
@@ -352,6 +282,8 @@ def parser() -> Parser:
                         "rung; default) or none ('always')")
     p.add_argument("--points", help="only these failed rows: 'km/h,m,deg;km/h,m,deg;...' (default all)")
     p.add_argument("--sources", help="ladders start only from these solved points: 'km/h,m,deg;...' (default any)")
+    p.add_argument("--again", action="store_true", help="count no earlier ladder of a row (its evidence's): "
+                                                        "--attempts more each, from any source")
     p.add_argument("--summary", action="store_true", help="print the table's counts (solved per slope, the "
                                                           "stage's rows and their times) and solve nothing")
     return p
@@ -381,7 +313,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                        for p in option.split(";")})
         except ValueError:
             fail(f"--points/--sources: not grid points 'km/h,m,deg;...': {option!r}")
-    chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s, *picked)
+    chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s, *picked, again=args.again)
     print(f"ladder retry stage: {len(chooser.pending)} failed rows, {before} solved of {grid.size}", file=sys.stderr)
     seed = stage_seed(grid)
     solve = functools.partial(solve_ladder, config, gait_code_version(), continuation=args.continuation)

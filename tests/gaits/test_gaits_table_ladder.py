@@ -15,8 +15,8 @@ from ocp.hybrid import step_layout
 from ocp.sweep_store import load_payload, payload_name
 from problems.gaits.judge import RESIM_TOL, TARGET_RTOL
 from problems.gaits.step import step_problem
-from problems.gaits.table_ladder import (RUNGS, LadderRetry, converted, dict_request, ladder_distance, rungs,
-                                         solve_ladder, source_optimum)
+from problems.gaits.table_ladder import RUNGS, converted, dict_request, rungs, solve_ladder, source_optimum
+from problems.gaits.table_ladder_pick import LadderRetry, ladder_distance
 from problems.gaits.table_points import TableConfig, unpack_payload_sources
 
 REPOSITORY = Path(__file__).resolve().parents[2]

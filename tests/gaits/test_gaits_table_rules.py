@@ -151,7 +151,7 @@ def test_a_rung_is_capped_in_cpu_time_above_every_converged_rung_on_record(monke
 
 def test_the_ladder_chooser_keeps_to_the_given_points_and_sources():
     from ocp.grid import Grid
-    from problems.gaits.table_ladder import LadderRetry
+    from problems.gaits.table_ladder_pick import LadderRetry
 
     grid = Grid.of(speed_kmh=[3.0, 3.5, 4.0, 4.5], step_length_m=[0.7], slope_deg=[4.3])
     rows = {(0, 0, 0): {"status": "solved"}, (1, 0, 0): {"status": "solved"}, (2, 0, 0): {"status": "failed"},

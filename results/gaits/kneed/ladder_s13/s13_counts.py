@@ -3,14 +3,14 @@ before the touch stage), counted from their evidence
 (``PYTHONPATH=. python results/gaits/kneed/ladder_s13/s13_counts.py`` from the repository root): rows
 and their whole-search seconds, the rung CPU cap's ends, the converged rungs' wall
 seconds, the continuations run and skipped, and the failed rows never laddered with the
-weighted grid distance of their nearest solved source (``table_ladder.ladder_distance``)."""
+weighted grid distance of their nearest solved source (``table_ladder_pick.ladder_distance``)."""
 
 import csv
 import statistics
 import subprocess
 
 from bench.gaits_failures_rules import ladders
-from problems.gaits.table_ladder import ladder_distance
+from problems.gaits.table_ladder_pick import ladder_distance
 
 CODES = ("at gait code 9f983a895712", "at gait code eadba9d7c255")
 STEPS = {"speed_kmh": 0.5, "step_length_m": 0.1, "slope_deg": 2.15}

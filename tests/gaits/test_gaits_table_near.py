@@ -1,0 +1,75 @@
+"""Issue 16 items 1-2: the ladder stage's near-miss refinement (``problems.gaits.
+table_near``) solves a converged optimum whose transcription is within 1e-4 once more on
+the next mesh and keeps the finer optimum only if the judge passes it; the chooser's
+``--again`` ignores the ladders in the rows' evidence (stand-in solver and judge: no NLP)."""
+
+from __future__ import annotations
+
+import dataclasses
+from types import SimpleNamespace
+
+import numpy as np
+
+from problems.gaits import table_near
+
+
+@dataclasses.dataclass(frozen=True)
+class Request:
+    """The part of a ``GaitRequest`` the refinement uses (a real one builds its model)."""
+    nodes: int
+
+    @property
+    def intervals(self) -> int:
+        return self.nodes
+
+    def build_model(self):
+        return None
+
+
+def _gait(status="failed", success=True, transcription=8e-5, nodes=81):
+    request = Request(nodes)
+    solution = SimpleNamespace(success=success, values={"X0": np.zeros((1, 3))})
+    return SimpleNamespace(request=request, status=status, solution=solution, transcription_error=transcription,
+                           x0=np.array([1.19e-4, 0.0, 0.0]), problem="coarse", reason="exact orbit is 0.000119 from ...")
+
+
+def test_only_a_converged_near_miss_within_the_table_s_meshes_is_solved_again(monkeypatch):
+    solves, verdicts = [], []
+
+    class Solver:
+        nlp = SimpleNamespace(layout=SimpleNamespace(pack=lambda guess: guess))
+
+        def solve(self, w, parameters, cap, duals=None, max_restorations=None):
+            solves.append(w)
+            return SimpleNamespace(success=True, status="Solve_Succeeded", iterations=9)
+
+    monkeypatch.setattr(table_near, "cached_solver", lambda request, intervals, options: ("fine", Solver()))
+    monkeypatch.setattr(table_near, "resample_guess", lambda problem, values, finer: (problem, finer))
+    monkeypatch.setattr(table_near, "nlp_parameters", lambda request: None)
+    monkeypatch.setattr(table_near, "judge", lambda request, model, problem, solution: SimpleNamespace(
+        request=request, status=verdicts[0], reason="exact orbit is 2e-4 from the transcription"))
+    assert table_near.finest(54) == 122
+    for gait in (_gait("solved"), _gait(success=False), _gait(transcription=2e-4), _gait(nodes=122)):
+        assert table_near.near_refined(gait, 122) == (gait, "") and not solves
+    verdicts[:] = ["solved"]
+    gait = _gait()
+    found, note = table_near.near_refined(gait, 122)
+    assert solves == [("coarse", "fine")] and found.status == "solved" and found.request.intervals == 122
+    assert note.startswith("; near miss on 81 intervals (exact orbit 0.000119 from the transcription, transcription "
+                           "error 8e-05) solved on 122 intervals: solved")
+    verdicts[:] = ["failed"]
+    kept, note = table_near.near_refined(gait, 122)
+    assert kept is gait and "solved on 122 intervals: failed (exact orbit is 2e-4" in note
+
+
+def test_again_ignores_the_ladders_in_the_evidence():
+    from ocp.grid import Grid
+    from problems.gaits.table_ladder_pick import LadderRetry
+
+    grid = Grid.of(speed_kmh=[3.0, 3.5], step_length_m=[0.7], slope_deg=[4.3])
+    rows = {(0, 0, 0): {"status": "solved"},
+            (1, 0, 0): {"status": "failed", "evidence": "x || ladder retry stage from (3, 0.7, 4.3), 1 weighted grid "
+                                                        "steps, attempt 1 of 1 || earlier attempt: y"}}
+    assert LadderRetry(grid, rows, 1)(grid, {(0, 0, 0)}, {}, set(), (0, 0, 0), 1800.0) is None
+    pick = LadderRetry(grid, rows, 1, again=True)(grid, {(0, 0, 0)}, {}, set(), (0, 0, 0), 1800.0)
+    assert (pick.index, pick.source) == ((1, 0, 0), (0, 0, 0))
