@@ -202,7 +202,7 @@ def run_chain(key: str, deadline: float, save, refine_below: float = REFINE_BELO
 
     options = SolverOptions(max_iter=MAX_ITER, extra=dict(WARM_OPTIONS))
     part = dict(key=name, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence,
-                intervals=nodes, last_kmh=last, steps=[],
+                intervals=nodes, last_kmh=last, refine_below=refine_below, steps=[],
                 finished=False, loadavg=list(os.getloadavg()))
     solved, failed, left = seed_kmh, None, 1
     row, _ = solve_step(at(seed), w, duals, options, refine_below)   # the seed itself
@@ -301,8 +301,8 @@ def markdown(report: dict) -> str:
              *[f"- `{c['command']}` (code {c['code']}, load {c['loadavg'][0]:.1f})" for c in report.get("commands", [])],
              "",
              "| deg | m | knee sequence | seed km/h | farthest converged km/h | exact gaits at km/h | first not "
-             "converged km/h | controls on a bound at the farthest converged (multiplier) | finished |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "converged km/h | controls on a bound at the farthest converged (multiplier) | finished | refined "
+             "below |", "|---|---|---|---|---|---|---|---|---|---|"]
     for key, part in sorted(report["parts"].items(), key=lambda kv: order(kv[1])):
         s = summary(part)
         bounds = ", ".join(f"{n}={b['value']:.3g} {b['bound']} ({b['multiplier']:.2g})"
@@ -311,9 +311,11 @@ def markdown(report: dict) -> str:
                      f"{part.get('knee_sequence', 'strike-release')} | {part['seed_kmh']:g} | "
                      f"{_fmt(s['highest_converged_kmh'], 'g')} | "
                      f"{', '.join(f'{v:g}' for v in s['exact_kmh']) or 'none'} | "
-                     f"{_fmt(s['first_not_converged_kmh'], 'g')} | {bounds} | {'yes' if part['finished'] else 'no'} |")
+                     f"{_fmt(s['first_not_converged_kmh'], 'g')} | {bounds} | {'yes' if part['finished'] else 'no'} | "
+                     f"{part.get('refine_below', REFINE_BELOW):g} |")
     for key, part in sorted(report["parts"].items(), key=lambda kv: order(kv[1])):
-        lines += ["", f"## {part.get('slope_deg', 4.3):+g} deg, {part['step_length_m']:g} m "
+        lines += ["", f"## {part.get('slope_deg', 4.3):+g} deg, {part['step_length_m']:g} m, refined below "
+                  f"{part.get('refine_below', REFINE_BELOW):g} "
                   f"(load average at the end {part['loadavg'][0]:.1f})", "",
                   *([f"Not run: {part['seed_error']}.", ""] if part.get("seed_error") else []),
                   "| km/h | IPOPT, its, s | cost | largest multipliers (active rows) | controls on a bound (multiplier) | "

@@ -32,7 +32,7 @@ def test_summary_and_report_of_an_uphill_chain():
     assert s["highest_converged_kmh"] == 5.25 and s["highest_exact_kmh"] == 5.0 and s["exact_kmh"] == [5.0]
     assert s["first_not_converged_kmh"] == 5.5 and s["bounds_at_highest"]["dTo"]["multiplier"] == 0.5
     text = markdown({"parts": {"0.9": part}})
-    assert "| +4.3 | 0.9 | strike-release | 4 | 5.25 | 5 | 5.5 | dTo=0 lower (0.5) | yes |" in text
+    assert "| +4.3 | 0.9 | strike-release | 4 | 5.25 | 5 | 5.5 | dTo=0 lower (0.5) | yes | 0.01 |" in text
     assert "violated: equations of motion 0.2" in text and "refined on 122 intervals: solved" in text
 
 
