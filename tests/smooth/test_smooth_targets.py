@@ -13,16 +13,15 @@ from pathlib import Path
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
-RUN = "53f68c3-60hz"
+RUN = "e826a78-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
     "accel_half_butterworth": "1.39 ratio",
-    "skate_3mm": "20.7 mm",
+    "skate_3mm": "21 mm",
     "float_3mm": "18.8 mm",
-    "ground_angle_1deg": "3.29 deg",
     "ground_offset_2cm": "65.6 mm",
-    "gravity_1deg": "3.2 deg",
+    "gravity_1deg": "1.14 deg",
     "grf_peak_20pct": "21 %",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
@@ -31,9 +30,12 @@ NOTES = {
                               "(relative) Butterworth's error and the best zero-lag Butterworth in hindsight 0.88x / "
                               "0.86x (python -m problems.smooth.accel_floor); the smoother adds a 6-30 Hz zig-zag, "
                               "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run)",
-    "gravity_1deg": "gravity is the plane's on world tracks (0.21 deg from its own -normal on walk-global, whose ground "
-                    "is 3.29 deg off, its start plane 0.64: the solve tilts it; accel_where_deepmimic_walk-global.txt of "
-                    "the run, results/README.md)",
+    "gravity_1deg": "deepmimic_walk-global: its plane is 0.84 deg off (met), gravity 0.31 deg further along the plane's "
+                    "tilt: (6.16) ties gravity to the normal only at fourth order and E_root alone is least 0.33 deg "
+                    "from -normal (results/smooth/gravity_gap/README.md)",
+    "skate_3mm": "deepmimic_walk-global (21.04 mm; 14.62 with the 0.5 deg tilt prior): 16.5 mm of it unloaded pairs of "
+                 "the left foot, most in the corpus gap where the track has none of that foot's joints "
+                 "(results/smooth_feet/53f68c3/README.md, swing_band_walk-global_tilt0.1.txt)",
     "ground_offset_2cm": "on deepmimic_jump-relative the result does not leave the ground in the 45 flight frames (107.4 mm "
                          "there, its lowest sole -6.3 mm against the clean 107.5; 35.3 mm over contact): "
                          "results/smooth/offset_split/offset_split_53f68c3-60hz.txt",
@@ -41,8 +43,13 @@ NOTES = {
                  "sigma_dforce 1.1): results/smooth/offset_split/offset_split_53f68c3-60hz.txt",
 }
 """id -> why a missed target is missed (measured elsewhere; quoted in the xfail reason)."""
-MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "root_force_5pct",
-                        "grf_corr_0p8")
+MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "ground_angle_1deg",
+                        "root_force_5pct", "grf_corr_0p8")
+CODE = {"global": "e826a78", "relative": "53f68c3"}
+"""Smoother code per corpus variant: the world-frame cases were re-solved at e826a78 (the tilt prior 0.1
+deg on world-frame tracks, ``Weights.sigma_tilt_world``); the pelvis-relative records are 53f68c3's,
+copied: their energy does not change with it, and opensim_gait2354_walk-relative re-solved at e826a78
+is the same solve to the digit (results/smooth/copied_rows_check/same_case.txt)."""
 
 
 def _targets() -> dict[str, dict]:
@@ -53,14 +60,14 @@ def test_one_current_results_directory():
     """results/smooth holds this corpus run only (superseded runs are in git history; a corpus
     run is a directory with a summary.json or clips/), beside the runs of the CLI on the shared
     clips (``<commit>-cli``, no corpus summary) and the one-off diagnoses' scripts and outputs.
-    Every case was smoothed at 53f68c3 (session 13: FootTerms.sigma_dforce 1.1 -> 0.5;
-    results/README.md "Smoothing")."""
+    Every world-frame case was smoothed at e826a78 (session 14: the world-frame tilt prior 0.5 ->
+    0.1 deg), every pelvis-relative one at 53f68c3 (:data:`CODE`; results/README.md "Smoothing")."""
     runs = [p.name for p in RESULTS.iterdir() if (p / "summary.json").is_file() or (p / "clips").is_dir()]
     assert sorted(runs) == [RUN]
     assert not list(RESULTS.glob("*-cli/summary.json"))
     summary = json.loads(SUMMARY.read_text())
     code = summary["smoother_code"]
-    assert set(code.values()) == {"53f68c3"}
+    assert {case: CODE[case.rsplit("-", 1)[1]] for case in code} == code
     assert len(code) == 8 and set(summary["smoother_rate_hz"].values()) == {60.0}
 
 
