@@ -13,6 +13,9 @@ are the result on a shared machine):
   ``CONTINUATION_ITERATIONS`` = 60 IPOPT iterations (the option
   ``SmoothOptions.continuation_iterations``, the command's ``--continuation-iterations 30``;
   README: 91 -> 62 iterations on a 0.5 s cut through the 30 Hz stage alone);
+* ``blas-none``: OpenBLAS's own thread counts (``SmoothOptions(blas_threads=None)``; the default
+  limits every OpenBLAS of the process to ``smoother.BLAS_THREADS`` = 1 during the run:
+  :mod:`problems.smooth.blas`);
 * ``lag-2``: every stage's IPOPT Hessian evaluated at every second iterate only (the last one
   given in between) and the gradient by reverse mode without the inverse-dynamics Jacobian
   (``Stage(hessian_lag=2)``: :class:`problems.smooth.blocks.ReverseGradient`; the monitor's
@@ -51,12 +54,12 @@ from problems.smooth import smoother
 from problems.smooth.stage import Stage
 
 OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "smooth_levers.json"
-VARIANTS = ("default", "no-60hz", "continuation-30", "lag-2")
-OPTIONS = {"continuation-30": {"continuation_iterations": 30}}
+VARIANTS = ("default", "no-60hz", "continuation-30", "lag-2", "blas-none")
+OPTIONS = {"continuation-30": {"continuation_iterations": 30}, "blas-none": {"blas_threads": None}}
 """The variants that are options of :class:`smoother.SmoothOptions` (the rest: :func:`variant`)."""
 TIMERS = ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun")
 BLAS_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
-"""Environment variables that set numpy's BLAS threads (the Hessian's per-window products), recorded."""
+"""Environment variables that set OpenBLAS's threads where the run does not (``blas-none``), recorded."""
 
 
 @contextmanager
@@ -197,7 +200,8 @@ def markdown(report: dict, json_name: str = "smooth_levers.json") -> str:
     lines = [f"# Smoother time per stage and speed levers (`{report['command']}`)", "",
              f"The first {report['seconds']:g} s of the DeepMimic run (30 Hz) to {report['rate_hz']:g} Hz; code "
              f"{report['code']}, one thread, variants one after the other in one process on the shared 2-core "
-             "machine (compare the ratios); BLAS threads from the environment: "
+             "machine (compare the ratios); OpenBLAS threads: 1 during the run except in `blas-none` "
+             "(`SmoothOptions.blas_threads`), and from the environment: "
              + (", ".join(f"{k}={v}" for k, v in report.get("blas_threads_env", {}).items() if v) or "none set (OpenBLAS's default)")
              + f". Every number from `results/bench/{json_name}`.", "",
              "| variant | wall s | CPU s | status | iterations | energy | MPJPE vs input mm | joints from default mm |",
@@ -205,7 +209,7 @@ def markdown(report: dict, json_name: str = "smooth_levers.json") -> str:
     for r in report["variants"].values():
         apart = "-" if r["joints_from_default_mm"] is None else f"{r['joints_from_default_mm']:.2f}"
         lines.append(f"| {r['variant']} | {r['seconds']:.1f} | {r['cpu_seconds']:.1f} | {r['status']} | "
-                     f"{r['iterations']} | {r['energy']:.6g} | {r['mpjpe_input_mm']:.2f} | {apart} |")
+                     f"{r['iterations']} | {r['energy']!r} | {r['mpjpe_input_mm']:.2f} | {apart} |")
     lines += ["", "Per IPOPT run, in order (wall s; a stage's solves: the first stage's continuation pass, the "
               "stage's solve, its restarts; its runs: Gauss-Newton, then the polish in the last stage; per "
               "iteration = the run's time / its iterations; gradient = the per-window blocks, shared with the "

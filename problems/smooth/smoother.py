@@ -42,17 +42,17 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
-from dynamics.gravity import STANDARD_GRAVITY
 from problems.mocap.kinematic_fit import fit_motion
-from problems.mocap.motion import JOINT_NAMES, Motion
+from problems.mocap.motion import Motion
 from problems.contact.data import tilt_angles
+from problems.smooth.assemble import assemble_result
+from problems.smooth.blas import blas_threads
 from problems.smooth.energy import THETA_NAMES, environment
 from problems.smooth.foot_terms import FootTerms
 from problems.smooth.ground import sole_plane
-from problems.smooth.plausibility import ground_contact_failure
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.result import SmoothResult, StageReport
-from problems.smooth.root import FEET, planted_root, root_wrench
+from problems.smooth.root import FEET, planted_root
 from problems.smooth.stage import POLISH_ITERATIONS, THREADS, Stage, StageSolution
 from problems.smooth.weights import (CALIBRATED_SIGMA_DTAU_ARMS, GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT,
                                      SIGMA_TILT, SIGMA_TILT_WORLD, SUPPORT_SPEED, SUPPORT_WEIGHT, ContactConstants, Weights)
@@ -106,8 +106,10 @@ pass at steepness 100 (then the default 300; 150 iterations each, code 4ccac8f):
 E 4187 -> 3825, MPJPE 47.4 -> 45.0 mm, accel 29.1 -> 20.4, skate 8.0 -> 6.7, float 12.4 -> 4.6
 mm; run-global E 5042 -> 4738, MPJPE 47.3 -> 45.8, accel 43.4 -> 41.1, skate 9.3 -> 11.7."""
 CONTINUATION_ITERATIONS = 60
-COP_MIN_FRACTION = 0.02
-"""A foot's centre of pressure is reported where it carries at least 2 % of body weight."""
+BLAS_THREADS = 1
+"""OpenBLAS threads during a run: the per-window products are small, the worker threads only
+cost (0.5 s of the run to 120 Hz, afbe051, the same energy to the last digit: 143.8 s CPU with
+OpenBLAS's default threads, 48.9 s with one; results/bench/smooth_levers_blas_*)."""
 
 
 class SmoothInputError(ValueError):
@@ -148,6 +150,8 @@ class SmoothOptions:
         there (None: once; ``CONTINUATION_ZETA`` says why; 30 measured, not faster: results/bench/smooth_levers.md).
     threads: threads the Hessian blocks are evaluated on (:class:`problems.smooth.stage.Stage`; the result
         does not depend on it; 1 for runs that share the machine).
+    blas_threads: threads of every OpenBLAS in the process (numpy's, scipy's, casadi's for IPOPT's
+        MUMPS) during the run (:func:`problems.smooth.blas.blas_threads`; None: leave them), ``BLAS_THREADS``.
     """
 
     rate_hz: float = 120.0
@@ -171,6 +175,7 @@ class SmoothOptions:
     continuation_iterations: int = CONTINUATION_ITERATIONS
     polish: str | None = None
     polish_iterations: int = POLISH_ITERATIONS
+    blas_threads: int | None = BLAS_THREADS
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -179,6 +184,8 @@ class SmoothOptions:
             raise ValueError("max_iterations and continuation_iterations must be >= 1 and tolerance positive")
         if not (isinstance(self.threads, int) and self.threads >= 1):
             raise ValueError(f"threads must be an integer >= 1, got {self.threads!r}")
+        if not (self.blas_threads is None or (isinstance(self.blas_threads, int) and self.blas_threads >= 1)):
+            raise ValueError(f"blas_threads must be None or an integer >= 1, got {self.blas_threads!r}")
 
 
 def check_input(motion: Motion) -> None:
@@ -248,10 +255,15 @@ def initial_environment(stage: Stage, q: np.ndarray, up: np.ndarray, segments,
 
 def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
                   progress: Callable[[str], None] | None = None) -> SmoothResult:
-    """Smooth ``motion`` (module docstring). Never raises on a solver failure (the result
-    says status "failed" and why); raises :class:`SmoothInputError` for input that cannot
-    be smoothed."""
-    say = progress or (lambda line: None)
+    """Smooth ``motion`` (module docstring) with every OpenBLAS on ``options.blas_threads``
+    threads. Never raises on a solver failure (the result says status "failed" and why);
+    raises :class:`SmoothInputError` for input that cannot be smoothed."""
+    with blas_threads(options.blas_threads):
+        return _smooth(motion, options, progress or (lambda line: None))
+
+
+def _smooth(motion: Motion, options: SmoothOptions, say: Callable[[str], None]) -> SmoothResult:
+    """:func:`smooth_motion`'s procedure (the module docstring), progress lines to ``say``."""
     check_input(motion)
     root_relative = motion.root_relative if options.root_relative is None else bool(options.root_relative)
     up = np.asarray(motion.up, float)
@@ -334,7 +346,7 @@ def smooth_motion(motion: Motion, options: SmoothOptions = SmoothOptions(),
             f"energy {total:.6g} ({solution.decrement} Newton decrement {solution.remaining:.3g}), "
             f"{solution.status}"
             f"{'' if solution.success else ' (not converged)'}, {time.perf_counter() - built:.1f} s")
-    return _result(stage, solution, t_prev, motion, reports, failures)
+    return assemble_result(stage, solution, t_prev, motion, reports, failures)
 
 
 def _solve(stage: Stage, q, theta, p, lower, upper) -> StageSolution:
@@ -350,51 +362,3 @@ def _solve(stage: Stage, q, theta, p, lower, upper) -> StageSolution:
 def _tilt_deg(theta: np.ndarray, up: np.ndarray) -> float:
     normal = environment(theta, up)[0]
     return math.degrees(math.acos(float(np.clip(normal @ (up / np.linalg.norm(up)), -1, 1))))
-
-
-def _result(stage: Stage, solution: StageSolution, t: np.ndarray, motion: Motion,
-            reports: list[StageReport], failures: list[str]) -> SmoothResult:
-    body, T = stage.body, stage.T
-    q = body.normalize_q(solution.q)
-    theta = solution.theta
-    up = np.asarray(motion.up, float)
-    normal, offset, gravity, kn, gn, g_tan = environment(theta, up)
-    P = np.asarray(body.landmarks.map(T)(q.T)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
-    joints = P[:, [body.landmark_names.index(n) for n in JOINT_NAMES]]
-    Q = q.T
-    _, _, tau, _, _, fc = (np.asarray(v) for v in stage.fns.dynamics.map(T - 2)(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
-    n_c = len(body.contact_point_names)
-    rf, rt = root_wrench(body, q, stage.rate_hz, fc, gravity)
-    nan = lambda k: np.full((T, k), np.nan)  # noqa: E731
-    torques, root_force, root_torque = nan(len(body.joint_torque_names)), nan(3), nan(3)
-    torques[:-2], root_force[:-2], root_torque[:-2] = tau.T, rf.T, rt.T
-    forces = fc.reshape(3, T - 2, n_c).transpose(1, 2, 0)                 # (T-2, Nc, 3)
-    C = np.asarray(body.contact_points.map(T)(Q)).reshape(3, -1, T, order="F").transpose(2, 1, 0)
-    segs = np.array(body.contact_point_segments)
-    grf, cop = {}, {}
-    weight = body.total_mass * STANDARD_GRAVITY
-    for side, prefix in (("left", "l_"), ("right", "r_")):
-        idx = np.flatnonzero(np.char.startswith(segs, prefix))
-        f = forces[:, idx]
-        g, c = nan(3), nan(3)
-        g[:-2] = f.sum(axis=1)
-        fn = np.clip(f @ normal, 0.0, None)                                 # (T-2, k)
-        total = fn.sum(axis=1)
-        ok = total >= COP_MIN_FRACTION * weight
-        point = np.einsum("tk,tki->ti", fn, C[:-2, idx]) / np.where(ok, total, 1.0)[:, None]
-        point = point - ((point @ normal) - offset)[:, None] * normal      # onto the plane
-        c[:-2] = np.where(ok[:, None], point, np.nan)
-        grf[side], cop[side] = g, c
-    floating = ground_contact_failure(C @ normal - offset)
-    failures = failures + ([floating] if floating else [])
-    status = "solved" if not failures else "failed"
-    reason = "" if not failures else "; ".join(failures)
-    return SmoothResult(
-        fps=float(stage.rate_hz), t=np.asarray(t, float), joint_names=JOINT_NAMES, joints=joints,
-        q=q, q_names=body.q_names, ground_normal=np.asarray(normal, float), ground_offset=float(offset),
-        gravity_direction=np.asarray(gravity, float) / np.linalg.norm(gravity),
-        contact={"kn": float(kn), "gn": float(gn), "g_tan": float(g_tan)}, grf=grf, cop=cop,
-        joint_torques=torques, torque_names=body.joint_torque_names, root_force=root_force,
-        root_torque=root_torque, energy=dict(solution.energy), status=status, reason=reason,
-        iterations=int(sum(r.iterations for r in reports)), mass_kg=float(body.total_mass),
-        stages=tuple(reports))
