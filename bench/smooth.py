@@ -20,6 +20,8 @@
   lower bound);
 * **profile**: where a 120 Hz stage's time goes (4 s of the run; :func:`profile`).
 
+Every part runs with OpenBLAS's threads as the smoother sets them (``SmoothOptions.blas_threads``,
+:mod:`problems.smooth.blas`: the command's child process in ``smooth_motion``, the others here).
 Writes ``results/bench/smooth.json`` (every number, the machine, the load average at the
 start and end of every part, the code version, the command) and a summary
 ``results/bench/smooth.md`` atomically, after every part.
@@ -47,6 +49,7 @@ from problems.common.atomic import atomic_path
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion import Motion
 from problems.mocap.motion_file import read_motion, write_motion
+from problems.smooth.blas import blas_threads
 from problems.smooth.energy import sequence_energy
 from problems.smooth.resample import observations_at, resample_poses, stage_times
 from problems.smooth.smoother import INIT_SMOOTHNESS_S, SmoothOptions, initial_environment, smooth_motion
@@ -344,32 +347,36 @@ def main(argv=None) -> int:
 
     for part in args.parts:
         load = os.getloadavg()
-        if part == "whole":
-            print("whole command: 4 s run to 120 Hz", file=sys.stderr, flush=True)
-            row = command(clip("deepmimic_run", 4.0), 120.0, args.whole_timeout, args.threads)
-        elif part == "scaling":
-            lengths: dict = {}
-            row = {"lengths": lengths}
-            for seconds in (2.0, 4.0, 8.0):      # saved after each length: a stopped run keeps them
-                print(f"scaling: {seconds:g} s walk", file=sys.stderr, flush=True)
-                motion = clip("deepmimic_walk", seconds)
-                lengths[f"{seconds:g}"] = {"iteration_120hz": iteration_cost(motion, 120.0, args.threads)}
-                if args.whole_scaling:
-                    lengths[f"{seconds:g}"]["whole"] = whole(motion, args.scaling_rate)
-                row.update(per_doubling=per_doubling(lengths), code=_code_version(),
-                           load_average_start_end=[load, os.getloadavg()])
-                report["scaling"] = row
-                save()
-        elif part == "profile":
-            print(f"profile: 4 s run, 120 Hz stage, {args.profile_iterations} iterations", file=sys.stderr, flush=True)
-            row = profile(clip("deepmimic_run", 4.0), 120.0, args.profile_iterations, args.threads)
-        else:
-            print(f"solvers ({args.solver_seconds:g} s walk, 30 Hz stage)", file=sys.stderr, flush=True)
-            row = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor, args.lbfgs_max_seconds,
-                          args.threads)
+        # the smoother limits OpenBLAS's threads in smooth_motion (the whole command's child does it
+        # itself); the parts that time its stages directly run under the same limit
+        with blas_threads(None if part == "whole" else SmoothOptions().blas_threads):
+            if part == "whole":
+                print("whole command: 4 s run to 120 Hz", file=sys.stderr, flush=True)
+                row = command(clip("deepmimic_run", 4.0), 120.0, args.whole_timeout, args.threads)
+            elif part == "scaling":
+                lengths: dict = {}
+                row = {"lengths": lengths}
+                for seconds in (2.0, 4.0, 8.0):      # saved after each length: a stopped run keeps them
+                    print(f"scaling: {seconds:g} s walk", file=sys.stderr, flush=True)
+                    motion = clip("deepmimic_walk", seconds)
+                    lengths[f"{seconds:g}"] = {"iteration_120hz": iteration_cost(motion, 120.0, args.threads)}
+                    if args.whole_scaling:
+                        lengths[f"{seconds:g}"]["whole"] = whole(motion, args.scaling_rate)
+                    row.update(per_doubling=per_doubling(lengths), code=_code_version(),
+                               load_average_start_end=[load, os.getloadavg()])
+                    report["scaling"] = row
+                    save()
+            elif part == "profile":
+                print(f"profile: 4 s run, 120 Hz stage, {args.profile_iterations} iterations", file=sys.stderr, flush=True)
+                row = profile(clip("deepmimic_run", 4.0), 120.0, args.profile_iterations, args.threads)
+            else:
+                print(f"solvers ({args.solver_seconds:g} s walk, 30 Hz stage)", file=sys.stderr, flush=True)
+                row = solvers(clip("deepmimic_walk", args.solver_seconds), args.lbfgs_factor, args.lbfgs_max_seconds,
+                              args.threads)
         row["load_average_start_end"] = [load, os.getloadavg()]
         row["code"] = _code_version()
         row["threads"] = args.threads
+        row["blas_threads"] = SmoothOptions().blas_threads
         report[{"whole": "whole_4s_120hz"}.get(part, part)] = row
         save()
     print(json.dumps({k: report[k] for k in report if k != "scaling"}, indent=1, default=float)[:3000], file=sys.stderr)
