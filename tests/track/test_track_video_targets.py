@@ -29,9 +29,9 @@ def test_committed_video_cases_are_complete() -> None:
 
 
 @pytest.mark.xfail(strict=True, reason="item 6 video targets 70 / 120 mm (rel / abs) not met: results/track/"
-                                       "video-6991a92 (100 particles, seed 0) rel / abs mm AW walk 71 / 275, "
-                                       "OpenSim 160 / 306, turning 282 / 1969 (lost at frame 151); kinematic "
-                                       "265 / 830, 208 / 343, 135 / 374")
+                                       "video-86d180e (100 particles, seed 0) rel / abs mm AW walk 71 / 275, "
+                                       "OpenSim 105 / 251, turning 282 / 1969 (lost at frame 151); kinematic "
+                                       "265 / 830, 64 / 120.1, 135 / 374")
 def test_video_targets() -> None:
     rel_target, abs_target = TARGETS_MM["video"]
     misses = [(c["clip"], c["prior"], round(c["rel_mm"]), round(c["abs_mm"])) for c in _cases()
