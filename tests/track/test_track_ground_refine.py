@@ -1,6 +1,7 @@
 """The refinement's ground term measured (``results/track/ground-aa9b721``: aa9b721's 14 kept filter
-paths refined again with ``map_refine.refine_path(ground_sd=0.03)``, ``provenance.md``; not a
-default): the six main cases stay within both keypoint targets, the absolute error is lower on all
+paths refined again with ``map_refine.refine_path(ground_sd=0.03)``, ``provenance.md``; the
+default since ba52bbb, with the AW's pre-swing: ``test_track_keypoint_defaults.py``): the six main
+cases stay within both keypoint targets, the absolute error is lower on all
 14 cases (the filters' own MAP errors unchanged), and the occlusion criterion holds on seeds 0, 1
 and 3 (seed 3 back 0.70 s after the box, 1.20 at aa9b721); seed 2 misses the 25 % (24.9 %)."""
 
@@ -40,8 +41,9 @@ def test_occlusion_criterion_on_seeds_0_1_3_with_the_ground_term() -> None:
 
 def test_pre_swing_with_the_ground_term_meets_the_occlusion_criterion_on_all_four_seeds() -> None:
     """``results/track/preswing-000bc18/ground`` (``WalkerPrior.pre_swing_s`` 0.1 s, then the ground
-    term; not a default): 55.9 / 46.4 / 52.5 / 55.5 %, back 0.00 / 0.00 / 0.00 / 0.50 s, the six
-    within both targets; the pre-swing alone (``preswing-000bc18``) misses seed 3's recovery (1.27 s)."""
+    term; measured as options, the defaults since ba52bbb): 55.9 / 46.4 / 52.5 / 55.5 %, back 0.00 /
+    0.00 / 0.00 / 0.50 s, the six within both targets; the pre-swing alone (``preswing-000bc18``)
+    misses seed 3's recovery (1.27 s)."""
     root = TRACK / "preswing-000bc18"
     rel_target, abs_target = TARGETS_MM["keypoints"]
     for where, expected in ((root / "ground", [True] * 4), (root, [True, True, True, False])):

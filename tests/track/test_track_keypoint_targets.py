@@ -1,11 +1,11 @@
-"""Item 6's keypoint targets (pelvis-relative <= 40 mm, absolute <= 80 mm) on the committed
-keypoint evaluation (``results/track/aa9b721/metrics.json``, written by ``python -m
+"""Item 6's keypoint targets (pelvis-relative <= 40 mm, absolute <= 80 mm) on the keypoint
+evaluation before session 14's defaults (``results/track/aa9b721/metrics.json``, written by ``python -m
 problems.track.evaluation --out OUT --particles 300 --sweep 300 --no-video``; ``provenance.md``;
 running it took 10 min under load, so the tests read the committed numbers). Since aa9b721 the
 MAP-path refinement (``map_refine``) holds the centroid along the viewing ray only weakly
 (``DEPTH_SD``); since 987f7a2 it has the lateral balance term (``results/track/51e4676``, whose
 occlusion pair at seeds 1-3 was rerun in session 11: ``51e4676/seedS``, same filters, and again
-with the depth term: ``aa9b721/seedS``, which the occlusion xfail reads); each
+with the depth term: ``aa9b721/seedS``); each
 case also carries the filter's own MAP path's errors (``filter_*``). Seed 1's AW main cases
 were not rerun with either: they are read from ``results/track/ead8048`` (the refinement
 without both terms), labelled as such.
@@ -22,8 +22,10 @@ without both terms), labelled as such.
   prior's (47 vs 92 mm) and under target on the first frame after the box. Seeds 0-3 at
   aa9b721: >= 25 % lower on seeds 0, 1 and 3 (49 / 51 / 24 / 47 %), back within a stride on seeds
   0-2 (0.00 / 0.00 / 0.00 / 1.20 s; at 51e4676 all four: 0.00 / 0.00 / 1.03 / 0.03 s).
-* Not met: the occlusion criterion on every seed (aa9b721: seed 2 24 %, seed 3 back after
-  1.20 s; a strict expected failure with the numbers).
+* Not met at aa9b721: the occlusion criterion on every seed (seed 2 24 %, seed 3 back after
+  1.20 s). Met since session 14's defaults (pre-swing 0.1 s + the refinement's ground term):
+  ``results/track/ba52bbb``, ``tests/track/test_track_keypoint_defaults.py``, which also holds
+  item 6's keypoint targets at the current defaults; this file is aa9b721's record.
 """
 
 from __future__ import annotations
@@ -182,15 +184,6 @@ def test_walker_error_over_the_occluded_second_is_25_percent_lower_on_3_of_4_see
     for o in occ:
         assert o["walker"]["rel_mm"] < o["kinematic"]["rel_mm"]  # lower on every seed
         assert o["reduction"] == pytest.approx(1 - o["walker"]["rel_mm"] / o["kinematic"]["rel_mm"])
-
-
-@pytest.mark.xfail(strict=True, reason="item 6 occlusion criterion (>= 25 % lower over the occluded second AND back "
-                                       "under target within a stride) not met on every seed: results/track/aa9b721 "
-                                       "seeds 0-3 walker vs kinematic rel mm 47 vs 92 (49 %, back 0.00 s after), 48 "
-                                       "vs 99 (51 %, 0.00 s), 78 vs 103 (24 %, 0.00 s), 56 vs 106 (47 %, 1.20 s): "
-                                       "seed 2 misses the 25 %, seed 3 the stride (1.1 s)")
-def test_occlusion_criterion_on_every_seed() -> None:
-    assert all(o["pass_25_percent"] and o["pass_recovery"] for o in _occlusions())
 
 
 def _kept(seed: int, prior: str) -> tuple[np.ndarray, np.ndarray]:
