@@ -115,7 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                   "throughput": [], "tracker": []}
     prior = AnthropomorphicPrior(fps=30.0)
     data["prior"] = {"name": "anthropomorphic", "control": prior.control, "sigma2_kappa": prior.stiffness.sigma2_kappa,
-                     "timing": "fastest of 3 repeats per measurement, run in one /work/coord/heavy slot"}
+                     "timing": "fastest of 3 repeats per measurement, run in one /work/coord slot job"}
     for n in PARTICLES:
         r = propagation_throughput(prior, n, frames=3, loop_particles=20, seed=0)
         r["target_ratio"] = 50.0
