@@ -49,7 +49,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from bench.gaits_energy import transcription_audit
-from bench.gaits_uphill import REFINE_BELOW, TABLE, _binding, _refined, _request, _seed_duals
+from bench.gaits_deep_refine import refined_row
+from bench.gaits_uphill import REFINE_BELOW, TABLE, _binding, _request, _seed_duals
 from ocp.hybrid import step_layout
 from ocp.solve import SolverOptions
 from problems.common.atomic import atomic_path
@@ -127,10 +128,10 @@ def verdict(request, problem, solution) -> dict[str, Any]:
                 lowest_swing_foot=lowest_swing_foot(model, problem, solution))
 
 
-def solve_step(request, w, duals, options, refine_below: float = REFINE_BELOW) -> tuple[dict, Any]:
+def solve_step(request, w, duals, options, refine_below: float = REFINE_BELOW, deep: int = 0) -> tuple[dict, Any]:
     """One warm solve of the chain at ``request``: its row and the solution (a converged step
     the judge fails with a transcription error below ``refine_below`` is searched again,
-    ``_refined``)."""
+    ``bench.gaits_deep_refine.refined_row`` with ``deep`` deeper refinements)."""
     problem, solver = cached_solver(request, request.intervals, options)
     start = time.perf_counter()
     solution = solver.solve(w, nlp_parameters(request), CAP_S, duals)
@@ -141,7 +142,7 @@ def solve_step(request, w, duals, options, refine_below: float = REFINE_BELOW) -
         row["energy"] = energy(request, problem, solution)
         row["judge"] = verdict(request, problem, solution)
         if row["judge"]["status"] != "solved" and (row["judge"]["transcription_error"] or math.inf) < refine_below:
-            row["refined"] = _refined(request, solution)
+            row["refined"] = refined_row(request, solution, deep)
     return row, solution
 
 
@@ -179,12 +180,13 @@ def part_key(text: str) -> str:
     return key
 
 
-def run_chain(key: str, deadline: float, save, refine_below: float = REFINE_BELOW) -> dict[str, Any]:
+def run_chain(key: str, deadline: float, save, refine_below: float = REFINE_BELOW, deep: int = 0) -> dict[str, Any]:
     """The chain ``CHAINS[key]`` (``save(part)`` after every step); stops starting steps
     after ``deadline`` (perf_counter) and marks the part unfinished. With another
     ``refine_below`` than ``REFINE_BELOW`` (e.g. inf: every converged step the judge fails,
-    a scuff too) the part is stored as 'KEY refine<VALUE'."""
-    name = key if refine_below == REFINE_BELOW else f"{key} refine<{refine_below:g}"
+    a scuff too) the part is stored as 'KEY refine<VALUE', with ``deep`` deeper refinements
+    (``bench.gaits_deep_refine``) as '... deepN'."""
+    name = (key if refine_below == REFINE_BELOW else f"{key} refine<{refine_below:g}") + (f" deep{deep}" if deep else "")
     slope, step_m, seed_kmh, sequence, last = CHAINS[key]
     sign = 1.0 if last > seed_kmh else -1.0          # the ladder climbs sign x speed
     seed = (seed_kmh, step_m, slope)
@@ -202,10 +204,10 @@ def run_chain(key: str, deadline: float, save, refine_below: float = REFINE_BELO
 
     options = SolverOptions(max_iter=MAX_ITER, extra=dict(WARM_OPTIONS))
     part = dict(key=name, slope_deg=slope, step_length_m=step_m, seed_kmh=seed_kmh, knee_sequence=sequence,
-                intervals=nodes, last_kmh=last, refine_below=refine_below, steps=[],
+                intervals=nodes, last_kmh=last, refine_below=refine_below, deep=deep, steps=[],
                 finished=False, loadavg=list(os.getloadavg()))
     solved, failed, left = seed_kmh, None, 1
-    row, _ = solve_step(at(seed), w, duals, options, refine_below)   # the seed itself
+    row, _ = solve_step(at(seed), w, duals, options, refine_below, deep)   # the seed itself
     part["steps"].append(dict(row, seed=True))
     save(part)
     while (u := ladder_next(sign * solved, None if failed is None else sign * failed, STEP_KMH, sign * last,
@@ -215,7 +217,7 @@ def run_chain(key: str, deadline: float, save, refine_below: float = REFINE_BELO
             return part
         if failed is not None:
             left -= 1
-        row, solution = solve_step(at((speed, step_m, slope)), w, duals, options, refine_below)
+        row, solution = solve_step(at((speed, step_m, slope)), w, duals, options, refine_below, deep)
         part["steps"].append(row)
         part["loadavg"] = list(os.getloadavg())
         print(f"{slope:+g} deg {step_m:g} m {speed:g} km/h: {row['ipopt_status']}, {row['iterations']} it, "
@@ -257,7 +259,8 @@ def outcome(row: dict) -> str:
             f"{low['height_m']:.1e} m, {low['ahead_m']:.1e} m ahead, at {low['node_fraction']:.2f} of the step")
     if row.get("refined"):
         f = row["refined"]
-        text += (f"; refined on {f['intervals']} intervals: {f['status']}, transcription "
+        deeper = f" ({f['deeper']} deeper)" if f.get("deeper") else ""
+        text += (f"; refined on {f['intervals']} intervals{deeper}: {f['status']}, transcription "
                  f"{_fmt(f['transcription_error'], '.2g')}, cost {f['cost']:.4g}, max mult. {_fmt(f['max_floquet'], '.3g')}")
     return text
 
@@ -362,10 +365,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--refine-below", type=float, default=REFINE_BELOW,
                    help=f"search again a converged step the judge fails with a transcription error below this "
                         f"(default {REFINE_BELOW:g}; inf: every one, scuffs too; the part is stored as 'KEY refine<VALUE')")
+    p.add_argument("--deep", type=int, default=0, help="deeper refinements (x1.5 intervals each) of a searched-again "
+                   "step still failing with a converged NLP (bench.gaits_deep_refine; default 0)")
     p.add_argument("--out", type=Path, default=Path("results/bench/gaits_reach.json"), help="JSON output path")
     args = p.parse_args(argv)
     if not args.max_seconds > 0:
         p.error("--max-seconds must be positive")
+    if args.deep < 0:
+        p.error("--deep must be >= 0")
     report = json.loads(args.out.read_text(encoding="utf-8")) if args.out.exists() else {"parts": {}}
     report.setdefault("commands", []).append(dict(command=" ".join(["python -m bench.gaits_reach", *(
         sys.argv[1:] if argv is None else argv)]), code=code_version(), loadavg=list(os.getloadavg())))
@@ -376,7 +383,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         write(args.out, report)
 
     for key in args.part or list(CHAINS):
-        if run_chain(key, deadline, save, args.refine_below)["finished"] is False:
+        if run_chain(key, deadline, save, args.refine_below, args.deep)["finished"] is False:
             break
     return 0
 
