@@ -32,7 +32,8 @@ NOTES = {
                               "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run)",
     "gravity_1deg": "deepmimic_walk-global: its plane is 0.84 deg off (met), gravity 0.31 deg further along the plane's "
                     "tilt: (6.16) ties gravity to the normal only at fourth order and E_root alone is least 0.33 deg "
-                    "from -normal (results/smooth/gravity_gap/README.md)",
+                    "from -normal (results/smooth/gravity_gap/README.md); a tie quadratic in the angle (sigma 1e-4 rad, "
+                    "a measured option) gives 0.904 deg on that whole case (results/smooth/gravity_tie)",
     "skate_3mm": "deepmimic_walk-global (21.04 mm; 14.62 with the 0.5 deg tilt prior): 16.5 mm of it unloaded pairs of "
                  "the left foot, most in the corpus gap where the track has none of that foot's joints "
                  "(results/smooth_feet/53f68c3/README.md, swing_band_walk-global_tilt0.1.txt)",
