@@ -27,11 +27,12 @@ def test_one_iteration_costs_at_most_2_3x_per_doubling_of_the_length(bench):
     assert set(bench["scaling"]["per_doubling"]) == {"2->4", "4->8"}
 
 
-@pytest.mark.xfail(strict=True, reason="measured (results/bench/smooth.json, code 4fdcb95, 1 thread, load 4.2-2.1): "
-                   "the command on the 4 s run to 120 Hz took 647.3 s (487.1 s CPU) and exited 1 (failed: the 120 Hz "
-                   "stage not certified, exact Newton decrement inf); 30 Hz stage 164 iterations, 225.5 s; 60 Hz stage "
-                   "50, 96.6 s; 120 Hz stage 84, 319.9 s (3263d3e: unfinished after 619 s). A 120 Hz Gauss-Newton "
-                   "iteration of that clip costs 2.57 s (profile, 4fdcb95; 4.05 s at 4a2b4d8), a certificate 11.3 s")
+@pytest.mark.xfail(strict=True, reason="measured (results/bench/smooth.json, code 89bf8df: the smoother's OpenBLAS "
+                   "limit, 1 thread; smooth slot, load 6.9-5.6): the command on the 4 s run to 120 Hz was stopped "
+                   "unfinished after 780.3 s wall (412.1 s CPU: under the load it got about half a core); 30 Hz stage "
+                   "92 iterations, 142.7 s; 60 Hz stage 49, 132.8 s; the 120 Hz stage (481 frames) unfinished after "
+                   "the remaining ~490 s. At 4fdcb95 (OpenBLAS's own threads, load 4.2-2.1) it finished in 647.3 s "
+                   "(487.1 s CPU), exit 1 (the 120 Hz stage not certified)")
 def test_whole_command_on_4_s_at_120_hz_within_60_s(bench):
     whole = bench["whole_4s_120hz"]
     assert whole["exit_code"] == 0 and whole["seconds"] <= 60.0
