@@ -122,3 +122,13 @@ def test_kept_paths_score_as_the_committed_cases() -> None:
         truth = np.asarray(clip.motion.positions)
         assert joint_errors(refined, JOINT_NAMES, truth, clip.motion.names)[1].tolist() == case["rel_per_frame"], key
         assert joint_errors(smc, JOINT_NAMES, truth, clip.motion.names)[1].tolist() == case["filter_rel_per_frame"]
+
+
+def test_particle_sweep_at_the_defaults() -> None:
+    """The sweep (AW, walk) at the defaults: 250-2000 particles, every track kept, within both
+    targets (5000 was not re-run at these defaults; aa9b721's is the previous prior's)."""
+    sweep = _summary()["sweep"]
+    assert [c["particles"] for c in sweep] == [250, 300, 500, 1000, 2000]
+    assert all(c["status"] == "ok" and c["clip"] == "walk" and c["prior"] == "anthropomorphic"
+               and c["pre_swing_s"] == 0.1 for c in sweep)
+    assert all(_met(c) for c in sweep), [(c["particles"], round(c["rel_mm"], 1), round(c["abs_mm"], 1)) for c in sweep]
