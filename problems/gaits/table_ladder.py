@@ -94,7 +94,9 @@ REFINE_BELOW = 1e-2
 """The optimum at the point is refined only when its transcription re-simulates within
 this (rad, rad/s): the +4.3 deg optima refined into gaits had 1.0e-3 and 1.7e-3
 (``bench.gaits_uphill``); an error of order 1 is another orbit, which a finer mesh of the
-same optimum does not reach (and on the loaded machine 2 refinements cost minutes)."""
+same optimum does not reach (and on the loaded machine 2 refinements cost minutes), except
+a passing scuff, which refined away at +4.3 deg in gaits-nlp's speed chains
+(``bench.gaits_reach --refine-below inf``, ``results/bench/gaits_reach.md``): ``--refine-below``."""
 INTERRUPTED = 130
 
 
@@ -193,9 +195,10 @@ def converted(config: TableConfig, at: Mapping[str, float], sequence: str, w: np
 
 def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: np.ndarray,
             duals: tuple[np.ndarray, np.ndarray] | None, point: dict, note: Callable[[str], None],
-            halve: Callable[[str], str | None] = lambda status: None) -> tuple[Gait | None, str, dict, np.ndarray]:
+            halve: Callable[[str], str | None] = lambda status: None,
+            refine_below: float = REFINE_BELOW) -> tuple[Gait | None, str, dict, np.ndarray]:
     """One ladder of ``sequence`` from ``start`` to ``point``, then (refined within
-    ``REFINE_BELOW``) judged, a near miss once more on a finer mesh (``table_near``): (the
+    ``refine_below``) judged, a near miss once more on a finer mesh (``table_near``): (the
     gait, None if the ladder stopped; its evidence; the last point reached and its optimum)."""
     solution, lines, at, w = climb(config, start, sequence, w, duals, point, note, halve)
     head = f"{sequence} ladder from {_where(start)} in {len(rungs(start, point))} rungs: " + "; ".join(lines)
@@ -204,7 +207,7 @@ def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: n
     request = dict_request(config, point, sequence)
     model = request.build_model()
     error = transcription_error(model, solution)
-    refinements = MAX_REFINEMENTS if TRANSCRIPTION_TOL < error <= REFINE_BELOW else 0
+    refinements = MAX_REFINEMENTS if TRANSCRIPTION_TOL < error <= refine_below else 0
     gait, near = near_refined(judge(*refine(request, model, step_problem(request, model, request.intervals), solution,
                                             SolverOptions(max_iter=WARM_MAX_ITER), refinements)), finest(request.intervals))
     verdict = gait.status if gait.status == "solved" else f"{gait.status} ({gait.reason})"
@@ -215,7 +218,8 @@ def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: n
 
 
 def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict, warm: np.ndarray,
-                 progress: str | None = None, continuation: str = "rule") -> tuple[dict, np.ndarray | None]:
+                 progress: str | None = None, continuation: str = "rule",
+                 refine_below: float = REFINE_BELOW) -> tuple[dict, np.ndarray | None]:
     """The row and payload (None unless solved) of the ladder from the solved point whose
     payload is ``warm`` to ``point`` (module docstring): in the source's knee sequence, and
     where that is not solved, with 'thesis', once more in the next sequence of the family
@@ -238,7 +242,7 @@ def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict
         last = not config.walker.first_solved_wins(config.knee_sequence) or k + 1 >= len(names) \
             or skip_continuation(point, False, continuation) is not None
         gait, text, at, w_at = attempt(config, source, sequence, w, duals, point, note,
-                                       lambda status: stop_halving(status, last, continuation))
+                                       lambda status: stop_halving(status, last, continuation), refine_below=refine_below)
         tried.append((sequence, gait))
         texts.append(text)
         if (gait is not None and gait.status == "solved") or not config.walker.first_solved_wins(
@@ -282,6 +286,9 @@ def parser() -> Parser:
                         "rung; default) or none ('always')")
     p.add_argument("--points", help="only these failed rows: 'km/h,m,deg;km/h,m,deg;...' (default all)")
     p.add_argument("--sources", help="ladders start only from these solved points: 'km/h,m,deg;...' (default any)")
+    p.add_argument("--refine-below", type=float, default=REFINE_BELOW,
+                   help=f"refine the optimum at the point from this transcription error on (default {REFINE_BELOW:g}; "
+                        "inf: always, e.g. a passing scuff that refines away)")
     p.add_argument("--again", action="store_true", help="count no earlier ladder of a row (its evidence's): "
                                                         "--attempts more each, from any source")
     p.add_argument("--summary", action="store_true", help="print the table's counts (solved per slope, the "
@@ -299,6 +306,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                              ("--max-distance", args.max_distance, 1), ("--safety-s", args.safety_s, 1)):
         if not (math.isfinite(value) and value >= low):
             fail(f"{name} must be >= {low}, got {value}")
+    if not args.refine_below > TRANSCRIPTION_TOL:
+        fail(f"--refine-below must be > {TRANSCRIPTION_TOL:g}, got {args.refine_below}")
     if args.summary:
         with open(path, newline="", encoding="utf-8") as fh:
             print(counts(list(csv.DictReader(fh))))
@@ -316,7 +325,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s, *picked, again=args.again)
     print(f"ladder retry stage: {len(chooser.pending)} failed rows, {before} solved of {grid.size}", file=sys.stderr)
     seed = stage_seed(grid)
-    solve = functools.partial(solve_ladder, config, gait_code_version(), continuation=args.continuation)
+    solve = functools.partial(solve_ladder, config, gait_code_version(), continuation=args.continuation,
+                              refine_below=args.refine_below)
     try:
         summary = run_table(grid, solve, store, seed, args.safety_s, workers=args.workers, journal=True,
                             chooser=chooser)

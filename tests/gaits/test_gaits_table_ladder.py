@@ -162,6 +162,9 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
     with pytest.raises(SystemExit) as stop:
         main([str(tmp_path), "--workers", "0"])
     assert stop.value.code == 2 and (tmp_path / "table.csv").read_text() == "speed_kmh\n"
+    with pytest.raises(SystemExit) as stop:                 # on the committed table, before anything is read
+        main([str(KW), "--refine-below", "1e-5", "--summary"])
+    assert stop.value.code == 2 and "--refine-below must be > 0.0001" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["table.csv"]
 
 
