@@ -30,7 +30,10 @@ def markdown(report: dict) -> str:
         load = scaling["load_average_start_end"]
         lines += ["## One iteration at 120 Hz against the length (DeepMimic walk)", "",
                   f"Code {scaling['code']}, {scaling.get('threads', '?')} thread(s), load {load[0][0]:.1f} -> "
-                  f"{load[1][0]:.1f}; least of {REPEATS} calls; BLAS threads from the environment (the last run's): "
+                  f"{load[1][0]:.1f}; least of {REPEATS} calls; OpenBLAS threads: "
+                  + (f"{scaling['blas_threads']} (the smoother's limit, `SmoothOptions.blas_threads`)"
+                     if scaling.get("blas_threads") else "OpenBLAS's own")
+                  + "; from the environment (the last run's): "
                   + (", ".join(f"{k}={v}" for k, v in report.get("blas_threads_env", {}).items() if v) or "none set")
                   + ".", "",
                   "Gradient: with the per-window blocks it shares with the Hessian (the inverse-dynamics Jacobian); "
@@ -61,7 +64,8 @@ def markdown(report: dict) -> str:
         own = (prof["solve_s"] - sum(tm.get(f"t_wall_{k}", 0.0)
                                      for k in ("nlp_f", "nlp_grad_f", "nlp_hess_l", "callback_fun"))) / n
         lines += ["## Where a 120 Hz stage's time goes (4 s of the DeepMimic run)", "",
-                  f"{prof['frames']} frames, code {prof['code']}, {prof.get('threads', '?')} thread(s), load "
+                  f"{prof['frames']} frames, code {prof['code']}, {prof.get('threads', '?')} thread(s), OpenBLAS threads "
+                  f"{prof.get('blas_threads') or 'its own'}, load "
                   f"{load[0][0]:.1f} -> {load[1][0]:.1f}; stage build {prof['stage_build_s']:.1f} s; "
                   f"{prof['iterations']} Gauss-Newton iterations in {prof['solve_s']:.1f} s ({prof['status']}).", "",
                   f"- per iteration (wall s): Hessian {per('nlp_hess_l'):.2f}, gradient {per('nlp_grad_f'):.2f}"
