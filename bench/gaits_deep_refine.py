@@ -20,7 +20,7 @@ import numpy as np
 
 from bench.gaits_uphill import REFINE_BELOW
 from ocp.resample import resample_guess
-from ocp.solve import SolverOptions
+from ocp.solve import Solution, SolverOptions
 from problems.gaits.candidates import find_gait
 from problems.gaits.judge import Gait, judge
 from problems.gaits.request import GaitRequest
@@ -42,7 +42,7 @@ def finer(gait: Gait) -> Gait:
     return judge(request, request.build_model(), problem, solution)
 
 
-def refined_row(request: GaitRequest, solution, deep: int = 0) -> dict:
+def refined_row(request: GaitRequest, solution: Solution, deep: int = 0) -> dict:
     """The package's search from ``solution`` (``find_gait``) and up to ``deep`` deeper
     refinements (:func:`finer`) while the gait fails with a converged NLP and a
     transcription error below ``REFINE_BELOW``: status, reason, intervals, cost,

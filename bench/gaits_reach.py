@@ -44,7 +44,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -151,7 +151,7 @@ class SeedUnusable(ValueError):
     NLP (failed, another knee sequence, or a touch retry's optimum of another layout)."""
 
 
-def seed_optimum(sequence: str, point, table_path: Path = TABLE) -> tuple[int, np.ndarray]:
+def seed_optimum(sequence: str, point: tuple[float, float, float], table_path: Path = TABLE) -> tuple[int, np.ndarray]:
     """(intervals, optimum) of the table's stored ``sequence`` optimum at ``point`` (km/h,
     m, deg): a refined row's payload is on its own mesh (e.g. 81 intervals). Raises
     ``SeedUnusable`` (one line) when the row has none: a touched row's payload is of the
@@ -180,7 +180,8 @@ def part_key(text: str) -> str:
     return key
 
 
-def run_chain(key: str, deadline: float, save, refine_below: float = REFINE_BELOW, deep: int = 0) -> dict[str, Any]:
+def run_chain(key: str, deadline: float, save: Callable[[dict], None], refine_below: float = REFINE_BELOW,
+              deep: int = 0) -> dict[str, Any]:
     """The chain ``CHAINS[key]`` (``save(part)`` after every step); stops starting steps
     after ``deadline`` (perf_counter) and marks the part unfinished. With another
     ``refine_below`` than ``REFINE_BELOW`` (e.g. inf: every converged step the judge fails,

@@ -14,7 +14,9 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
+
+import numpy as np
 
 from bench.gaits_reach import exact
 from problems.gaits.stored import read_table
@@ -22,9 +24,10 @@ from problems.gaits.stored import read_table
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def exact_at_failed(report: dict, table) -> dict[tuple[float, float, float], list[dict]]:
+def exact_at_failed(report: dict, table: Mapping[str, np.ndarray]) -> dict[tuple[float, float, float], list[dict]]:
     """Point -> the chains' exact gaits there (chain key, seed point, intervals,
-    transcription error, cost), for the points whose table row is failed."""
+    transcription error, cost), for the points whose table row is failed (``report``: the
+    JSON of ``bench.gaits_reach``; ``table``: columns as ``problems.gaits.stored.read_table``)."""
     status = {(float(table["speed_kmh"][k]), float(table["step_length_m"][k]), float(table["slope_deg"][k])):
               str(table["status"][k]) for k in range(len(table["status"]))}
     found: dict[tuple[float, float, float], list[dict]] = {}
@@ -44,10 +47,12 @@ def exact_at_failed(report: dict, table) -> dict[tuple[float, float, float], lis
 
 
 def _point(p: tuple[float, float, float]) -> str:
+    """A point as table_ladder's --points entry: 'km/h,m,deg'."""
     return ",".join(f"{v:g}" for v in p)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command line (module docstring); exit 2 when an input file is missing."""
     p = argparse.ArgumentParser(prog="python -m bench.gaits_reach_table", description=__doc__.split("\n\n")[0])
     p.add_argument("--reach", type=Path, default=ROOT / "results" / "bench" / "gaits_reach.json")
     p.add_argument("--table", type=Path, default=ROOT / "results" / "gaits" / "kneed" / "table.csv")
