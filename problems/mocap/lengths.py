@@ -112,7 +112,8 @@ on the sole: the OpenSim walk's ankle height 71-84 mm (corpus seeds 0-4) against
 clip's 96 by stature (its shoe markers); the smoother's OpenSim stance peaks lose 15.8 / 17.6 ->
 23.0 / 21.4 % by it, which a23bf18's rule gives back at the same code
 (``results/smooth_feet/97023ed/lengths_ab.txt``; with FootTerms.sigma_dforce 0.5 since 53f68c3
-they are 7.3 / 7.1 %, ``results/smooth/53f68c3-60hz``); no statistic of the noisy track tried tells
+they are 7.3 / 7.1 %, ``git show b5d6b48:results/smooth/53f68c3-60hz/metrics.md``,
+and 6.1 / 2.0 % in ``results/smooth/e826a78-60hz``); no statistic of the noisy track tried tells
 the shod foot apart (``shod_detectors.txt`` there)."""
 REST_SMOOTH_HALF_WINDOW_S = 0.1
 """Half-width (s) of the centred moving mean of the tracks the rest frames are chosen on."""

@@ -63,8 +63,8 @@ measured truth, where the 1.1 came from a 3 Hz fit of the DeepMimic walk, whose 
 it carries); on the whole corpus cases of run 6b87578-60hz it moved the OpenSim stance
 peaks from 23.0 / 21.4 % (global) and 4.7 / 44.7 % (pelvis-relative) to 7.3 / 7.1 and
 5.5 / 21.0 % (``results/smooth/grf_lever/grf_lever.txt``); judged on the whole corpus in
-the committed run ``results/smooth/53f68c3-60hz`` (kept: 5 of 12 targets met, as before; results/README.md
-"Smoothing"). Its feet against 6b87578-60hz (``results/smooth_feet/53f68c3/feet_old_new.txt``):
+the run ``results/smooth/53f68c3-60hz`` (kept: 5 of 12 targets met, as before; in git history:
+``git show b5d6b48:results/smooth/53f68c3-60hz/metrics.md``). Its feet against 6b87578-60hz (``results/smooth_feet/53f68c3/feet_old_new.txt``):
 run-global float 11.52 -> 4.48 mm, walk-global sole skate 17.1 -> 14.6 mm, but run-relative float
 0.00 -> 18.85 mm (the result flies longer: pelvis height range 110 -> 231 mm, clean 121),
 OpenSim-relative skate 17.05 -> 19.79 mm and walk-global tilt 2.99 -> 3.29 deg.
