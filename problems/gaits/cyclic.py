@@ -37,7 +37,7 @@ from problems.gaits.judge import RESIM_TOL, Gait, best_gait
 from problems.gaits.limit_cycles import cycle_line, find_all_cycles, find_limit_cycle
 from problems.gaits.plots import plot_gait
 from problems.gaits.request import GaitRequest
-from problems.gaits.stored import nearest_start, read_table, table_config, table_mesh
+from problems.gaits.stored import candidates_at, nearest_start, table_mesh
 from problems.gaits.strategy import SLOPE_STEP_DEG
 from problems.gaits.walkers import AUTO, KNEE_SEQUENCES, KNEE_SETTINGS, MODELS, walker_task
 
@@ -182,18 +182,7 @@ def table_failures(table: Path, request: GaitRequest) -> dict[str, str]:
     row's ``candidates`` column; empty elsewhere. The CLI does not rerun them (unless no
     other candidate is left): that would repeat the table's failed search, e.g.
     strike-release at +4.3 deg (infeasible; minutes)."""
-    rows = read_table(table)
-    if "candidates" not in rows:
-        return {}
-    point = {"speed_kmh": request.speed_kmh, "step_length_m": request.step_length, "slope_deg": request.slope_deg}
-    at = [k for k in range(len(rows["status"]))
-          if all(math.isclose(float(rows[a][k]), v, rel_tol=1e-9, abs_tol=1e-9) for a, v in point.items())]
-    if not at:
-        return {}
-    config = table_config(rows, request.model, at[0])
-    if (config.method, config.nodes or request.walker.default_intervals) != (request.method, request.intervals):
-        return {}
-    verdicts = dict(entry.split(":")[:2] for entry in str(rows["candidates"][at[0]]).split() if ":" in entry)
+    verdicts = {parts[0]: parts[1] for parts in candidates_at(table, request)}
     return {name: f"failed at this point of {table}" for name, verdict in verdicts.items() if verdict == "failed"}
 
 

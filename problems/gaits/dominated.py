@@ -14,12 +14,11 @@ metre; dimensionless as stored in the tables' ``candidates`` column)."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Sequence
 
 from problems.gaits.request import GaitRequest
-from problems.gaits.stored import read_table, table_config
+from problems.gaits.stored import candidates_at
 
 DOMINATED_RATIO = 1.5
 """Factor by which a knee sequence's table optimum must exceed another candidate's at the
@@ -32,25 +31,8 @@ def table_costs(table: Path, request: GaitRequest) -> dict[str, float]:
     """Knee sequence -> cost of its solved verdict (passed the judge) in ``table``'s row at
     exactly ``request``'s point, computed on the request's method and intervals (the
     row's ``candidates`` column, ``NAME:VERDICT:COST`` entries); empty elsewhere."""
-    rows = read_table(table)
-    if "candidates" not in rows:
-        return {}
-    point = {"speed_kmh": request.speed_kmh, "step_length_m": request.step_length, "slope_deg": request.slope_deg}
-    if any(v is None for v in point.values()):
-        return {}
-    at = [k for k in range(len(rows["status"]))
-          if all(math.isclose(float(rows[a][k]), v, rel_tol=1e-9, abs_tol=1e-9) for a, v in point.items())]
-    if not at:
-        return {}
-    config = table_config(rows, request.model, at[0])
-    if (config.method, config.nodes or request.walker.default_intervals) != (request.method, request.intervals):
-        return {}
-    costs = {}
-    for entry in str(rows["candidates"][at[0]]).split():
-        parts = entry.split(":")
-        if len(parts) == 3 and parts[1] == "solved":
-            costs[parts[0]] = float(parts[2])
-    return costs
+    return {parts[0]: float(parts[2]) for parts in candidates_at(table, request)
+            if len(parts) == 3 and parts[1] == "solved"}
 
 
 def dominated(tables: Sequence[Path], request: GaitRequest, sequences: Sequence[str],

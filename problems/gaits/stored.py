@@ -77,6 +77,27 @@ def table_mesh(csv_path: Path) -> dict[str, object]:
     return {"method": first.get("method") or "hermite-simpson", "nodes": int(first.get("intervals") or 0)}
 
 
+def candidates_at(table_path: Path, request: GaitRequest) -> list[list[str]]:
+    """The ``candidates`` entries (``NAME:VERDICT[:COST]``, split at ':') of the table row at
+    exactly ``request``'s point (speed km/h, step length m, slope deg), where that row was
+    computed on the request's method and intervals; empty elsewhere (no such column, point or
+    mesh), so a caller never reads another mesh's verdicts as its own."""
+    rows = read_table(table_path)
+    if "candidates" not in rows:
+        return []
+    point = {"speed_kmh": request.speed_kmh, "step_length_m": request.step_length, "slope_deg": request.slope_deg}
+    if any(v is None for v in point.values()):
+        return []
+    at = [k for k in range(len(rows["status"]))
+          if all(math.isclose(float(rows[a][k]), v, rel_tol=1e-9, abs_tol=1e-9) for a, v in point.items())]
+    if not at:
+        return []
+    config = table_config(rows, request.model, at[0])
+    if (config.method, config.nodes or request.walker.default_intervals) != (request.method, request.intervals):
+        return []
+    return [entry.split(":") for entry in str(rows["candidates"][at[0]]).split() if ":" in entry]
+
+
 def candidate_names(table, k: int, config: TableConfig) -> list[str]:
     """The knee sequences the payload of row ``k`` holds iterates of, in payload order."""
     text = _text(table, "candidates", k, "")

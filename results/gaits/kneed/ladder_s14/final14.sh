@@ -1,6 +1,7 @@
 #!/bin/bash
-# session 14: report rebuild, failures.md, the ladder-rule bench and the tests that read results/gaits, in the clone (its table = the new one)
-cd /tmp/gaits-table/clone14b
+# session 14: report rebuild, failures.md, the ladder-rule bench and the tests that read results/gaits, in the clone
+# given as $1 (its table = the new one; jobs 1-3 ran it in clone14b, jobs 4-5 in clone14c)
+cd "${1:-/tmp/gaits-table/clone14b}"
 . /work/main/.venv/bin/activate
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 echo "report start $(date -u +%T) code $(git log -1 --format=%h)"
