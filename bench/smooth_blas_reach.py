@@ -13,6 +13,9 @@ then, with OpenBLAS's own thread counts and inside :func:`problems.smooth.blas.b
   front), with the objective it reaches (``repr``: a change of BLAS threads may change the
   last digits of a dense factorisation).
 
+Before each workload the workers are let go quiet (no tick for 0.2 s): an OpenBLAS worker
+busy-waits after its last job, and that spin, charged right after the default's products, was
+counted against the limit (5-8 ticks, idle machine) until it was waited out.
 A worker that spends no tick with the limit and some without is the one the limit holds.
 Linux only (``/proc``). Writes the markdown table atomically; ``--json`` prints the numbers.
 """
@@ -24,6 +27,7 @@ import ctypes
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "smooth_blas_reach.md"
@@ -41,6 +45,18 @@ def _ticks(tids: set[str]) -> int:
         fields = Path(f"/proc/self/task/{tid}/stat").read_text().rsplit(")", 1)[1].split()
         total += int(fields[11]) + int(fields[12])
     return total
+
+
+def _quiet(tids: set[str], settle_s: float = 0.2, limit_s: float = 5.0) -> None:
+    """Wait until the threads ``tids`` spend no tick for ``settle_s`` (at most ``limit_s``): an
+    OpenBLAS worker busy-waits for a while after its last job before it sleeps, so ticks
+    counted right after other work would be that spin, not the next workload's."""
+    deadline = time.monotonic() + limit_s
+    while time.monotonic() < deadline:
+        t = _ticks(tids)
+        time.sleep(settle_s)
+        if _ticks(tids) == t:
+            return
 
 
 def measure() -> dict:
@@ -72,10 +88,12 @@ def measure() -> dict:
 
     def workloads() -> dict:
         row = {}
+        _quiet(numpy_workers | casadi_workers)
         t = _ticks(numpy_workers)
         for _ in range(REPEAT):
             np.matmul(a, a)
         row["numpy matmul"] = {"numpy worker ticks": _ticks(numpy_workers) - t}
+        _quiet(numpy_workers | casadi_workers)
         t = _ticks(casadi_workers)
         for _ in range(REPEAT):
             dgemm(ctypes.byref(no), ctypes.byref(no), ctypes.byref(n), ctypes.byref(n), ctypes.byref(n),
@@ -83,6 +101,7 @@ def measure() -> dict:
                   ctypes.byref(n))
         row["casadi dgemm_"] = {"casadi worker ticks": _ticks(casadi_workers) - t,
                                 "matches numpy": bool(np.allclose(c, a @ a))}
+        _quiet(numpy_workers | casadi_workers)
         t = _ticks(casadi_workers)
         out = solver(x0=np.zeros(N_IPOPT))
         row["IPOPT solve"] = {"casadi worker ticks": _ticks(casadi_workers) - t, "objective": repr(float(out["f"])),
