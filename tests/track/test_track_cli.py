@@ -159,14 +159,16 @@ def test_short_track_writes_motion_file(short_track, render) -> None:
 def test_smooth_reads_the_track_the_whole_pipeline(short_track, tmp_path, capsys) -> None:
     """The thesis's pipeline: ``python -m problems.track`` keypoints -> track.h5 ->
     ``python -m problems.smooth track.h5`` reads the MAP track and smooths it (one IPOPT
-    iteration at the track's 30 Hz: a run, not a converged smoothing, so exit 1 with status
-    "failed" is the honest outcome; exit 2 would mean the smoother refused the track)."""
+    iteration at the track's 30 Hz and no polish, whose own cap --polish-iterations would add
+    40 exact-Hessian iterations, 45 s here: a run, not a converged smoothing, so exit 1 with
+    status "failed" is the honest outcome; exit 2 would mean the smoother refused the track)."""
     from problems.smooth.__main__ import main as smooth_main
 
     track, code, _ = short_track
     assert code == 0
     out = tmp_path / "smooth.h5"
-    code = smooth_main([str(track), "--out", str(out), "--rate", "30", "--max-iterations", "1", "--threads", "1"])
+    code = smooth_main([str(track), "--out", str(out), "--rate", "30", "--max-iterations", "1", "--polish", "none",
+                       "--threads", "1"])
     err = capsys.readouterr().err
     assert code in (0, 1), err
     assert "kinematic fit: 12 frames" in err and "stage 1: 30 Hz, 12 frames" in err
