@@ -118,6 +118,7 @@ def measure() -> dict:
 
 
 def markdown(report: dict) -> str:
+    """The report of :func:`measure` as the Markdown table of ``results/bench/smooth_blas_reach.md``."""
     lines = ["# Does the smoother's OpenBLAS limit reach the worker threads? (`python -m bench.smooth_blas_reach`)", "",
              f"One fresh process on the shared 2-core machine (load {os.getloadavg()[0]:.1f}); OpenBLAS copies "
              f"loaded: {', '.join(report['libraries'])}; worker threads started by numpy's: "
@@ -133,7 +134,8 @@ def markdown(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """The command: measure in this (fresh) process, then print JSON or write the table; exit 0."""
     parser = argparse.ArgumentParser(prog="python -m bench.smooth_blas_reach", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=OUT, help="markdown table (default results/bench/smooth_blas_reach.md)")
     parser.add_argument("--json", action="store_true", help="print the numbers as JSON instead of writing the table")

@@ -70,7 +70,8 @@ def measure(seconds: float, rate: float, repeats: int = 2) -> tuple[int, list[di
     return len(q0), rows
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """The command: time the exact Hessian's parts on a run cut and write the Markdown; exit 0 (2 on bad arguments)."""
     parser = argparse.ArgumentParser(prog="python -m bench.smooth_exact_split", description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=0.25, help="length of the run clip, s (default %(default)s)")
     parser.add_argument("--rate", type=float, default=120.0, help="stage rate, Hz (default %(default)s)")
