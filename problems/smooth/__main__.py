@@ -48,7 +48,8 @@ def _parser() -> Parser:
     p.add_argument("--max-iterations", type=int, default=SmoothOptions().max_iterations,
                    help="IPOPT iterations per solve (default %(default)s); a stage reports the sum over its solves: the first "
                         "stage's continuation pass (at most --continuation-iterations), the stage's solve and at most "
-                        f"{RESTARTS} restarts after an objective stall")
+                        f"{RESTARTS} restarts after an objective stall; the last stage's polish has its own cap "
+                        "(--polish-iterations)")
     p.add_argument("--threads", type=int, default=SmoothOptions().threads,
                    help="threads the Hessian blocks are evaluated on (integer >= 1; default %(default)s; "
                         "the result does not depend on it: 1 on a shared machine)")

@@ -36,6 +36,7 @@ from problems.smooth.energy import TERM_NAMES, build_energy
 from problems.smooth.foot_terms import FootTerms
 from problems.smooth.metrics import grf_scores
 from problems.smooth.resample import observations_at, stage_times
+from problems.smooth.root import root_wrench
 from problems.smooth.stage import Stage
 from problems.smooth.weights import GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT, ContactConstants, Weights
 
@@ -102,7 +103,7 @@ def clean_report(name: str) -> list[str]:
     Q = ca.DM(q.T)
     lines = [f"{name} (clean, {T} frames at {clean.fps:g} Hz, true ground, gravity -up):"]
     zero = np.zeros((3, len(body.contact_point_names) * (T - 2)))
-    rf, _ = smoother.root_wrench(body, q, clean.fps, zero, gravity)
+    rf, _ = root_wrench(body, q, clean.fps, zero, gravity)
     lines.append(f"  no contact: RMS root force {100 * _rms(rf) / weight:.1f} % BW")
     variants = (("law", ContactConstants(model="law")),
                 ("distributed Gaussian", ContactConstants(push_passes=0)),
@@ -122,7 +123,7 @@ def clean_report(name: str) -> list[str]:
             bounds = np.log([KN_BOUNDS, GN_BOUNDS, GTAN_BOUNDS]).T
             theta[5:] = np.asarray(solver(x0=theta[5:], lbx=bounds[0], ubx=bounds[1])["x"]).ravel()
         root, _, _, _, _, fc = (np.asarray(v) for v in mapped(Q[:, :-2], Q[:, 1:-1], Q[:, 2:], theta))
-        rf, _ = smoother.root_wrench(body, q, clean.fps, fc, gravity)
+        rf, _ = root_wrench(body, q, clean.fps, fc, gravity)
         fn = np.asarray(normal, float) @ fc
         pull = 100 * np.clip(-fn, 0, None).sum() / max(np.abs(fn).sum(), 1e-12)
         extra = f", kn {math.exp(theta[5]):.3g}, gn {math.exp(theta[6]):.3g}, g_tan {math.exp(theta[7]):.3g}" if model == "law" else ""
