@@ -48,6 +48,9 @@ _ERROR = re.compile(r"transcription (?:re-simulates with error|error) ([0-9.eE+-
 _STATUS = re.compile(r"IPOPT (\w+)")
 _BOUND = re.compile(r"(\w+)=[-+0-9.e]+ \((lower|upper)\)")
 _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_NOT_TRIED = re.compile(r"\s*(?:earlier attempt: )?[\w-]+ not tried")
+"""A part that is itself an attempt not made ('bent-contact not tried: ...'); a ladder's part that
+ends '...; bent-contact not tried: the strike-release ladder converged' is the ladder's outcome."""
 BINDING = (("+4.3 deg at 4.5-7 km/h", (4.3,), 4.5, 7.0), ("slow downhill, -4.3 and -2.15 deg at 3-4 km/h", (-4.3, -2.15), 3.0, 4.0))
 """The clusters whose binding limits the report gives: (name, slopes deg, speeds km/h from, to)."""
 UPHILL = Path(__file__).resolve().parents[2] / "results" / "bench" / "gaits_uphill.md"
@@ -70,7 +73,7 @@ def method_of(part: str) -> str | None:
 
 def outcome(part: str) -> tuple[str, float | None]:
     """(class, transcription error or None) of one attempt part (module docstring)."""
-    if " not tried" in part:
+    if _NOT_TRIED.match(part):
         return "not tried", None
     if "stopped after" in part and "ladder" in part and "judged on" not in part:
         return "ladder stopped", None

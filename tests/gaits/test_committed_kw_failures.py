@@ -27,6 +27,10 @@ def test_attempt_parts_are_classified():
                "Maximum_Iterations_Exceeded, 120 iterations, 40.6 s: stopped after 1 solves")
     assert outcome(stopped) == ("ladder stopped", None)
     assert outcome("bent-contact not tried: the point's 120 s budget was spent")[0] == "not tried"
+    assert outcome("earlier attempt: strike-release not tried: this search ran out of budget")[0] == "not tried"
+    # a ladder whose part ends with the other sequence's note is the ladder's outcome (it was "not tried" before)
+    assert outcome(near + "; bent-contact not tried: the strike-release ladder converged at the point") == ("near", 0.03)
+    assert outcome(stopped + "; bent-contact not tried: uphill (problems.gaits.table_rules)") == ("ladder stopped", None)
     assert method_of("ladder retry stage from (3.5, 0.7, 0), 1 weighted grid steps, attempt 1 of 2") is None
     summary = row_summary({"evidence": f"{stopped} || earlier attempt: {orbit}"})
     assert summary["best"] == 4.04 and summary["bounds"] == {"iota (lower)"}
