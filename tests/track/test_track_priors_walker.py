@@ -29,8 +29,7 @@ def aw_gait():
     prior = AnthropomorphicPrior(fps=FPS)
     row = int(prior.table.nearest(5.0, 0.7, 0.0)[0, 0])
     assert prior.table.speed[row] == 5.0 and prior.table.step_length[row] == 0.7
-    t = prior.table
-    controls = t.controls[row, [t.control_names.index("kappa"), t.control_names.index("iota")]]
+    controls = prior.table.kappa_iota(row)
     return row, controls, prior.gait_states(np.array([row]))[0]
 
 

@@ -23,8 +23,7 @@ QUIET = {name: dataclasses.replace(row, sigma=0.0) for name, row in TABLE_3_1.it
 def walker():
     prior = AnthropomorphicPrior(fps=FPS)
     row = int(prior.table.nearest(5.0, 0.7, 0.0)[0, 0])
-    t = prior.table
-    controls = t.controls[row, [t.control_names.index("kappa"), t.control_names.index("iota")]]
+    controls = prior.table.kappa_iota(row)
     return AnthropomorphicPrior(fps=FPS, fixed_controls=controls, dof_rows=QUIET)
 
 

@@ -25,8 +25,7 @@ QUIET = {name: dataclasses.replace(row, sigma=0.0) for name, row in TABLE_3_1.it
 def controls():
     prior = AnthropomorphicPrior(fps=FPS)
     row = int(prior.table.nearest(5.0, 0.7, 0.0)[0, 0])
-    t = prior.table
-    return t.controls[row, [t.control_names.index("kappa"), t.control_names.index("iota")]]
+    return prior.table.kappa_iota(row)
 
 
 def _walker(controls, sd: float, tau: float) -> AnthropomorphicPrior:

@@ -197,8 +197,7 @@ class AnthropomorphicPrior(WalkerPrior):
     def gait_controls(self, rows: np.ndarray) -> np.ndarray:
         """(len(rows), 2) SI (kappa, iota) of table rows for this walker's size."""
         t, f = self.table, self.froude
-        kappa_iota = t.controls[rows][:, [t.control_names.index("kappa"), t.control_names.index("iota")]]
-        return kappa_iota * np.array([f.stiffness, f.impulse])
+        return t.kappa_iota(rows) * np.array([f.stiffness, f.impulse])
 
     def gait_states(self, rows: np.ndarray) -> np.ndarray:
         """(len(rows), 4) periodic post-impact states (SI) of table rows for this walker's size."""

@@ -32,7 +32,7 @@ def aw_gait() -> tuple[AnthropomorphicWalker, np.ndarray, np.ndarray]:
     """(walker, x0, controls) of the committed AW gait at 5 km/h, 0.7 m."""
     walker, table = AnthropomorphicWalker(), read_table("anthropomorphic")
     row = int(table.nearest(5.0, 0.7, 0.0)[0, 0])
-    controls = table.controls[row, [table.control_names.index("kappa"), table.control_names.index("iota")]]
+    controls = table.kappa_iota(row)
     return walker, aw_fixed_point(walker, table.step_length[row], table.pre_impact[row], controls), controls
 
 

@@ -69,6 +69,12 @@ class GaitTable:
         weights = np.stack([(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b], axis=1)
         return rows, weights
 
+    def kappa_iota(self, rows: int | np.ndarray) -> np.ndarray:
+        """The Anthropomorphic Walker's two controls of table rows, (..., 2) (kappa, iota) in
+        the table's own (model) units; ``AnthropomorphicPrior.gait_controls`` scales them to
+        a person's size."""
+        return self.controls[rows][..., [self.control_names.index("kappa"), self.control_names.index("iota")]]
+
 
 def read_table(model: str, path: str | Path | None = None) -> GaitTable:
     """The solved rows of a gait table (default: the committed one for ``model``)."""
