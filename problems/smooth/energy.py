@@ -19,9 +19,8 @@ in closed form under a Gaussian prior gated by each point's height and slip
 as root force on clean walks at the true ground); with ``model="law"`` the spring law
 (6.2)-(6.7) gives them.
 
-Velocities and accelerations are the forward differences of :mod:`ocp.differences`
-(``v_t`` from frames t, t+1; ``vdot_t`` from t, t+1, t+2, both belonging to frame t), so
-the inverse dynamics of frame t (t = 0 .. T-3) is a Function of three frames.
+Velocities and accelerations are the forward differences of :mod:`ocp.differences` (``v_t`` from frames t, t+1;
+``vdot_t`` from t, t+1, t+2), so the inverse dynamics of frame t (t = 0 .. T-3) is a Function of three frames.
 
 Terms (values summed over frames; forces and torques per unit body mass, see
 :mod:`problems.smooth.weights`):
@@ -45,7 +44,9 @@ Terms (values summed over frames; forces and torques per unit body mass, see
   jump, 60 iterations: 13.6 deg without the prior, 10.2 deg with sigma 1 deg, 0.60 deg with
   the default 0.1 deg, MPJPE 39.3 / 38.7 / 38.4 mm). Not for world-frame
   tracks: there the trajectory observes gravity, and the prior would bias a tilted world
-  (the round trip's 3 deg: 0.74 -> 1.60 deg with it).
+  (the round trip's 3 deg: 0.74 -> 1.60 deg with it). A world-frame track's gravity is tied to
+  the normal at second order too, ``Weights.sigma_g_tie_world`` (not in the thesis; why:
+  :data:`problems.smooth.weights.SIGMA_G_TIE_WORLD`).
 * ``support`` (not in the thesis): a_s log(1 + h+^2 / s^2) per frame, h+ the smooth
   positive part of the frame's lowest contact point height over the plane
   (:func:`support_term`; a_s = ``Weights.a_support`` on pelvis-relative tracks,
@@ -83,11 +84,10 @@ Terms (values summed over frames; forces and torques per unit body mass, see
   the fit's interpolated or neutral pose, which E_root alone lets swing (the corrupted
   jump's dropped left foot rose to 0.85 m), and it bounds the energy's flat directions
   (ankle pronation, for instance, is barely seen by collinear foot points).
-* ``foot`` (not in the thesis; ``ContactConstants.foot``, off by default): the load-weighted
-  foot terms of :mod:`problems.smooth.foot_terms`, 1/2 |e_t|^2 over frames 0..T-3 from the
-  distributed model's forces: a loaded sole point does not slide and sits on the plane
-  (``foot`` and ``foot_inverse`` Functions of the residual vector, as ``dynamics`` and
-  ``inverse``; the Gauss-Newton Hessian models them by J^T J).
+* ``foot`` (not in the thesis; ``ContactConstants.foot``, off by default): the load-weighted foot terms of
+  :mod:`problems.smooth.foot_terms`, 1/2 |e_t|^2 over frames 0..T-3 from the distributed model's forces: a loaded
+  sole point does not slide and sits on the plane (``foot`` and ``foot_inverse`` Functions of the residual vector,
+  as ``dynamics`` and ``inverse``; the Gauss-Newton Hessian models them by J^T J).
 * ``force_smooth`` (not in the thesis; ``FootTerms.sigma_dforce``, the smoother's default):
   sum_feet |F_t - F_t-1|^2 / (2 sigma_dforce^2) of each foot's total contact force F (per
   unit mass) of the distributed model, t = 1..T-3: the torque smoothness (6.10) extended to
@@ -317,6 +317,9 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     if root_relative:
         # a pelvis-relative track says nothing of where gravity points: along the nominal up
         grav = grav + ca.sumsqr(ca.cross(ca.DM(up), n_dir)) / (2 * w8.sigma_up_relative**2)
+    if not root_relative and w8.sigma_g_tie_world is not None:
+        # world-frame track: gravity on the normal at second order in their angle, not (6.16)'s fourth
+        grav = grav + ca.sumsqr(ca.cross(normal, n_dir)) / (2 * w8.sigma_g_tie_world**2)
     sigma_tilt = w8.sigma_tilt if root_relative or w8.sigma_tilt_world is None else w8.sigma_tilt_world
     if tilt_prior is not None and sigma_tilt is not None:
         # the ground normal near the start plane's (fitted to the data's stance soles)

@@ -55,7 +55,8 @@ from problems.smooth.result import SmoothResult, StageReport
 from problems.smooth.root import FEET, planted_root
 from problems.smooth.stage import POLISH_ITERATIONS, THREADS, Stage, StageSolution
 from problems.smooth.weights import (CALIBRATED_SIGMA_DTAU_ARMS, GN_BOUNDS, GTAN_BOUNDS, KN_BOUNDS, SIGMA_DTAU_BY_JOINT,
-                                     SIGMA_TILT, SIGMA_TILT_WORLD, SUPPORT_SPEED, SUPPORT_WEIGHT, ContactConstants, Weights)
+                                     SIGMA_G_TIE_WORLD, SIGMA_TILT, SIGMA_TILT_WORLD, SUPPORT_SPEED, SUPPORT_WEIGHT,
+                                     ContactConstants, Weights)
 
 MIN_FRAMES = 4
 """Fewest input frames (the torque-smoothness term needs two inverse-dynamics frames)."""
@@ -127,7 +128,8 @@ class SmoothOptions:
         ``CALIBRATED_SIGMA_DTAU_PRON``), the shoulders' and elbows' sigma_dtau calibrated
         (``weights.CALIBRATED_SIGMA_DTAU_ARMS``) and the support term on pelvis-relative tracks
         (``SUPPORT_WEIGHT``, not in the thesis) and the ground tilt prior around the start plane
-        (``weights.SIGMA_TILT``, ``SIGMA_TILT_WORLD`` on world-frame tracks; not in the thesis).
+        (``weights.SIGMA_TILT``, ``SIGMA_TILT_WORLD`` on world-frame tracks; not in the thesis) and, on
+        world-frame tracks, gravity tied to the normal at second order (``SIGMA_G_TIE_WORLD``, not in the thesis).
     contact: the contact law's fixed constants, with the load-weighted foot terms on
         (:mod:`problems.smooth.foot_terms`, not in the thesis: a loaded sole point does not
         slide and sits on the plane); contact_segments: segments whose contact points carry
@@ -160,7 +162,8 @@ class SmoothOptions:
         sigma_dtau={**SIGMA_DTAU_BY_JOINT, "l_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
                     "r_ankle_pron": CALIBRATED_SIGMA_DTAU_PRON,
                     **{f"{side}_{joint}": value for joint, value in CALIBRATED_SIGMA_DTAU_ARMS.items()
-                       for side in "lr"}}, support_speed=SUPPORT_SPEED, sigma_tilt_world=SIGMA_TILT_WORLD))
+                       for side in "lr"}}, support_speed=SUPPORT_SPEED, sigma_tilt_world=SIGMA_TILT_WORLD,
+        sigma_g_tie_world=SIGMA_G_TIE_WORLD))
     contact: ContactConstants = field(default_factory=lambda: ContactConstants(foot=FootTerms()))
     contact_segments: tuple[str, ...] | None = FEET
     max_iterations: int = 150

@@ -64,6 +64,9 @@ class Weights:
     sigma_tilt (rad; None: no such term, Table 6.1): the ground normal's deviation from the
     start plane's (not in the thesis, :mod:`problems.smooth.energy`), one term, not rescaled;
     sigma_tilt_world (rad; None: sigma_tilt): the same on world-frame tracks (as a_support_world).
+    sigma_g_tie_world (rad; None: no such term, the thesis): on world-frame tracks only, gravity tied
+    to the ground's normal at second order, |n x dir_g|^2 / (2 sigma^2) = sin^2(angle) / (2 sigma^2),
+    beside (6.16)'s quartic tie (not in the thesis, :mod:`problems.smooth.energy`), one term, not rescaled.
     """
 
     rate_hz: float = TABLE_RATE_HZ
@@ -88,6 +91,7 @@ class Weights:
     support_softness: float = 0.002
     support_speed: float | None = None
     sigma_tilt_world: float | None = None
+    sigma_g_tie_world: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("rate_hz", "sigma_rf", "sigma_rtau", "b", "sigma_pdot", "sigma_d", "sigma_g", "sigma_up_relative",
@@ -103,7 +107,7 @@ class Weights:
                 raise ValueError(f"Weights.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
         if self.support_speed is not None and not (math.isfinite(self.support_speed) and self.support_speed > 0):
             raise ValueError(f"Weights.support_speed must be None or a positive finite number, got {self.support_speed!r}")
-        for name in ("sigma_tilt", "sigma_tilt_world"):
+        for name in ("sigma_tilt", "sigma_tilt_world", "sigma_g_tie_world"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
                 raise ValueError(f"Weights.{name} must be None or a positive finite number, got {value!r}")
@@ -163,6 +167,15 @@ keep SIGMA_TILT), the lead's choice after smooth-feet's whole-case measurement a
 3.29 / 3.20 -> 0.84 / 1.14 deg, deepmimic_jump-global 1.26 / 1.49 -> 0.63 / 0.45, opensim walk-global
 0.53 / 0.60 -> 0.65 / 0.59, MPJPE within 0.8 mm; on opensim walk-relative 0.1 deg hurt (1.00 -> 1.36 deg),
 so relative tracks keep 0.5 deg."""
+SIGMA_G_TIE_WORLD = 1e-4
+"""rad (0.0057 deg): the smoother's sigma_g_tie_world (not in the thesis), gravity tied to the ground's
+normal at second order on world-frame tracks. Why: (6.16)'s (n . dir_g + 1)^2 ~ angle^4 / 4 is so flat
+near zero that the root term set gravity 0.31 deg past the plane's normal on the corpus walk (gravity
+1.14 deg off with the plane 0.84; `results/smooth/gravity_gap`). Measured on the 4 world-frame corpus
+cases, whole case at 60 Hz (`results/smooth/gravity_tie/README.md`, at e826a78), gravity angle without
+-> with: deepmimic_walk 1.140 -> 0.904, jump 0.446 -> 0.593, run 0.353 -> 0.430, opensim walk 0.594 ->
+0.692 deg, gravity on the normal within 0.001 deg, MPJPE within 1 mm. Pelvis-relative tracks keep their
+own gravity-along-up prior and are unchanged."""
 SUPPORT_WEIGHT = 100.0
 """Weight per frame at 30 Hz of the support term on pelvis-relative tracks
 (:mod:`problems.smooth.energy`, not in the thesis; the smoother's default, world-frame tracks: 0, their data hold
