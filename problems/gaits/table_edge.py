@@ -29,8 +29,9 @@ import numpy as np
 from ocp.hybrid import step_layout
 from ocp.sweep_store import load_payload, payload_name
 from problems.gaits.step import step_problem
-from problems.gaits.strategy import MAX_REFINEMENTS, REFINE_FACTOR
+from problems.gaits.strategy import REFINE_FACTOR
 from problems.gaits.table_ladder import dict_request
+from problems.gaits.table_near import STORED_REFINEMENTS
 from problems.gaits.table_points import AXES, TableConfig, unpack_duals, unpack_payload_sources
 
 PASSIVE = ("kK1", "dK1", "dTo")
@@ -62,7 +63,7 @@ def passive_at_optimum(config: TableConfig, payload: np.ndarray,
     sequence = config.walker.candidates(config.knee_sequence)[duals[0]]
     w, lam_x = found[duals[0]][1], duals[2]
     intervals, layouts = config.nodes or config.walker.default_intervals, {} if layouts is None else layouts
-    for _ in range(MAX_REFINEMENTS + 1):
+    for _ in range(STORED_REFINEMENTS + 1):
         names, layout = _layout(config, point, sequence, intervals, layouts)
         if layout.size == w.size == lam_x.size:
             values = np.ravel(layout.unpack(w)["P"])

@@ -6,8 +6,9 @@ failed point along a straight ladder of targets and slope in small rungs (at mos
 ``RUNGS`` = 0.25 km/h, 0.05 m, 0.54 deg apart), each rung one warm IPOPT solve from the
 previous rung's optimum and multipliers (at most ``RUNG_MAX_ITER`` iterations); a rung
 that does not converge is halved, at most ``MAX_HALVINGS`` times, then the ladder ends. At the point itself the optimum is refined on a finer mesh while its
-transcription re-simulates worse than 1e-4 (``strategy.refine``, at most 2 times, 1.5
-times the intervals each; only from within ``REFINE_BELOW``) and judged with the table's
+transcription re-simulates worse than 1e-4 (``strategy.refine``, at most ``--refinements``
+times, default 2, 1.5 times the intervals each: 54 -> 81 -> 122, with 3 also 183; only
+from within ``REFINE_BELOW``) and judged with the table's
 gates (IPOPT converged, transcription and exact re-simulation <= 1e-4, speed and step
 length within 1e-3). This is the recipe that solved three +4.3 deg strike-release gaits the table's search did not
 (``bench.gaits_uphill --part strike-release-speed-0.5 / -0.9``: 0.25 km/h rungs, then refinement).
@@ -68,7 +69,7 @@ from problems.gaits.table_points import (AXES, TableConfig, gait_row, pack_paylo
 from problems.gaits.table_schedule import run_table
 from problems.gaits.table_counts import LADDER_METHOD, counts
 from problems.gaits.table_ladder_pick import ATTEMPTS, MAX_DISTANCE, SAFETY_S, LadderRetry
-from problems.gaits.table_near import finest, near_refined
+from problems.gaits.table_near import STORED_REFINEMENTS, finest, near_refined
 from problems.gaits.table_rules import CONTINUATION_CHOICES, skip_continuation, stop_halving
 from problems.gaits.table_touch import POINT_METHOD, solved_in, stage_seed, stage_store, stage_table
 from problems.gaits.table_version import gait_code_version
@@ -125,7 +126,7 @@ def source_optimum(config: TableConfig, payload: np.ndarray) -> tuple[dict, str,
     request = dict_request(config, point, sequence)
     base = step_problem(request, request.build_model(), request.intervals)
     intervals = request.intervals
-    for level in range(MAX_REFINEMENTS + 1):
+    for level in range(STORED_REFINEMENTS + 1):
         problem = base if level == 0 else step_problem(request, base.model, intervals)
         if step_layout(problem).size == w.size:
             if level == 0:
@@ -196,10 +197,12 @@ def converted(config: TableConfig, at: Mapping[str, float], sequence: str, w: np
 def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: np.ndarray,
             duals: tuple[np.ndarray, np.ndarray] | None, point: dict, note: Callable[[str], None],
             halve: Callable[[str], str | None] = lambda status: None,
-            refine_below: float = REFINE_BELOW) -> tuple[Gait | None, str, dict, np.ndarray]:
+            refine_below: float = REFINE_BELOW,
+            levels: int = MAX_REFINEMENTS) -> tuple[Gait | None, str, dict, np.ndarray]:
     """One ladder of ``sequence`` from ``start`` to ``point``, then (refined within
-    ``refine_below``) judged, a near miss once more on a finer mesh (``table_near``): (the
-    gait, None if the ladder stopped; its evidence; the last point reached and its optimum)."""
+    ``refine_below``, at most ``levels`` times) judged, a near miss once more on a finer mesh
+    (``table_near``, at most ``levels`` above the table's): (the gait, None if the ladder
+    stopped; its evidence; the last point reached and its optimum)."""
     solution, lines, at, w = climb(config, start, sequence, w, duals, point, note, halve)
     head = f"{sequence} ladder from {_where(start)} in {len(rungs(start, point))} rungs: " + "; ".join(lines)
     if solution is None:
@@ -207,9 +210,10 @@ def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: n
     request = dict_request(config, point, sequence)
     model = request.build_model()
     error = transcription_error(model, solution)
-    refinements = MAX_REFINEMENTS if TRANSCRIPTION_TOL < error <= refine_below else 0
+    refinements = levels if TRANSCRIPTION_TOL < error <= refine_below else 0
     gait, near = near_refined(judge(*refine(request, model, step_problem(request, model, request.intervals), solution,
-                                            SolverOptions(max_iter=WARM_MAX_ITER), refinements)), finest(request.intervals))
+                                            SolverOptions(max_iter=WARM_MAX_ITER), refinements)),
+                              finest(request.intervals, levels))
     verdict = gait.status if gait.status == "solved" else f"{gait.status} ({gait.reason})"
     note(f"{sequence} ladder at the point: {verdict} on {gait.request.intervals} intervals")
     return gait, (f"{head}; transcription error {error:.2g} on {request.intervals} intervals, "
@@ -219,14 +223,14 @@ def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: n
 
 def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict, warm: np.ndarray,
                  progress: str | None = None, continuation: str = "rule",
-                 refine_below: float = REFINE_BELOW) -> tuple[dict, np.ndarray | None]:
+                 refine_below: float = REFINE_BELOW, levels: int = MAX_REFINEMENTS) -> tuple[dict, np.ndarray | None]:
     """The row and payload (None unless solved) of the ladder from the solved point whose
     payload is ``warm`` to ``point`` (module docstring): in the source's knee sequence, and
     where that is not solved, with 'thesis', once more in the next sequence of the family
     (bent-contact after strike-release) from the farthest point the first ladder reached,
     its optimum converted, unless ``table_rules.skip_continuation(point, ..., continuation)``
     skips it. ``budget_s`` is the scheduler's hard-limit base only: no solve is capped in
-    wall time. ``progress``: the journal."""
+    wall time. ``progress``: the journal. ``levels``: refinements at the point (``attempt``)."""
     note = journal_writer(progress) if progress is not None else (lambda text: None)
     names = list(config.walker.candidates(config.knee_sequence))
     row: dict = {"status": "failed", "intervals_used": config.nodes or config.walker.default_intervals}
@@ -242,7 +246,8 @@ def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict
         last = not config.walker.first_solved_wins(config.knee_sequence) or k + 1 >= len(names) \
             or skip_continuation(point, False, continuation) is not None
         gait, text, at, w_at = attempt(config, source, sequence, w, duals, point, note,
-                                       lambda status: stop_halving(status, last, continuation), refine_below=refine_below)
+                                       lambda status: stop_halving(status, last, continuation), refine_below=refine_below,
+                                       levels=levels)
         tried.append((sequence, gait))
         texts.append(text)
         if (gait is not None and gait.status == "solved") or not config.walker.first_solved_wins(
@@ -289,6 +294,9 @@ def parser() -> Parser:
     p.add_argument("--refine-below", type=float, default=REFINE_BELOW,
                    help=f"refine the optimum at the point from this transcription error on (default {REFINE_BELOW:g}; "
                         "inf: always, e.g. a passing scuff that refines away)")
+    p.add_argument("--refinements", type=int, default=MAX_REFINEMENTS,
+                   help=f"mesh refinements at the point, {REFINE_FACTOR:g} times the intervals each (default "
+                        f"{MAX_REFINEMENTS}: 54 -> 81 -> 122 on the KW table; at most {STORED_REFINEMENTS}: 183)")
     p.add_argument("--again", action="store_true", help="count no earlier ladder of a row (its evidence's): "
                                                         "--attempts more each, from any source")
     p.add_argument("--summary", action="store_true", help="print the table's counts (solved per slope, the "
@@ -306,6 +314,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                              ("--max-distance", args.max_distance, 1), ("--safety-s", args.safety_s, 1)):
         if not (math.isfinite(value) and value >= low):
             fail(f"{name} must be >= {low}, got {value}")
+    if not 0 <= args.refinements <= STORED_REFINEMENTS:
+        fail(f"--refinements must be 0..{STORED_REFINEMENTS}, got {args.refinements}")
     if not args.refine_below > TRANSCRIPTION_TOL:
         fail(f"--refine-below must be > {TRANSCRIPTION_TOL:g}, got {args.refine_below}")
     if args.summary:
@@ -326,7 +336,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"ladder retry stage: {len(chooser.pending)} failed rows, {before} solved of {grid.size}", file=sys.stderr)
     seed = stage_seed(grid)
     solve = functools.partial(solve_ladder, config, gait_code_version(), continuation=args.continuation,
-                              refine_below=args.refine_below)
+                              refine_below=args.refine_below, levels=args.refinements)
     try:
         summary = run_table(grid, solve, store, seed, args.safety_s, workers=args.workers, journal=True,
                             chooser=chooser)

@@ -8,10 +8,11 @@ points with the transcription within the gate on 81 intervals and the exact orbi
 outside it: 6 km/h 0.8 m (transcription 7.6e-05, orbit 1.19e-04 away), 6.5 km/h 0.8 m
 (8.2e-05, 1.32e-04) and 7 km/h 0.8 m (8.5e-05, 1.42e-04). Such an optimum is solved once
 more on ``REFINE_FACTOR`` times the intervals, warm from it (at most ``WARM_MAX_ITER``
-iterations), as long as that mesh is one the table's stored optima use (at most
-``MAX_REFINEMENTS`` levels above the table's intervals: ``table_ladder.source_optimum``
-reads them back), and judged with the same gates. The gates are not loosened: the finer
-optimum is the table's gait only if it passes all of them.
+iterations), as long as that mesh is one the table's stored optima use (at most the
+stage's ``--refinements`` levels above the table's intervals, default ``MAX_REFINEMENTS``,
+at most ``STORED_REFINEMENTS``: ``table_ladder.source_optimum`` reads them back), and
+judged with the same gates. The gates are not loosened: the finer optimum is the table's
+gait only if it passes all of them.
 """
 
 from __future__ import annotations
@@ -28,10 +29,17 @@ from problems.gaits.strategy import (MAX_REFINEMENTS, MAX_RESTORATIONS, REFINE_F
                                      cached_solver, nlp_parameters)
 
 
-def finest(intervals: int) -> int:
+STORED_REFINEMENTS = MAX_REFINEMENTS + 1
+"""Deepest refinement level (above the table's intervals) of an optimum the ladder stage
+stores: 54 -> 81 -> 122 -> 183 intervals on the KW table. The +4.3 and -2.15 deg speed
+chains found exact gaits on 183 intervals where the table's 122 did not reach
+(``results/bench/gaits_reach.md``)."""
+
+
+def finest(intervals: int, refinements: int = MAX_REFINEMENTS) -> int:
     """The finest mesh (intervals) of a table whose points have ``intervals``: its
-    ``MAX_REFINEMENTS``-th refinement."""
-    for _ in range(MAX_REFINEMENTS):
+    ``refinements``-th refinement (``REFINE_FACTOR`` times per level, rounded up)."""
+    for _ in range(refinements):
         intervals = int(math.ceil(REFINE_FACTOR * intervals))
     return intervals
 

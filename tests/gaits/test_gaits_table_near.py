@@ -6,6 +6,7 @@ the next mesh and keeps the finer optimum only if the judge passes it; the choos
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -73,3 +74,34 @@ def test_again_ignores_the_ladders_in_the_evidence():
     assert LadderRetry(grid, rows, 1)(grid, {(0, 0, 0)}, {}, set(), (0, 0, 0), 1800.0) is None
     pick = LadderRetry(grid, rows, 1, again=True)(grid, {(0, 0, 0)}, {}, set(), (0, 0, 0), 1800.0)
     assert (pick.index, pick.source) == ((1, 0, 0), (0, 0, 0))
+
+
+def test_the_stage_s_deeper_level_reaches_183_intervals_and_no_further(monkeypatch):
+    """``--refinements 3``: a near miss on 122 intervals is solved once more on 183 (the
+    speed chains' deeper level), with the same judge; the stored-mesh reader goes as deep."""
+    monkeypatch.setattr(table_near, "cached_solver", lambda request, intervals, options: ("fine", SimpleNamespace(
+        nlp=SimpleNamespace(layout=SimpleNamespace(pack=lambda guess: guess)),
+        solve=lambda *a, **k: SimpleNamespace(success=True, status="Solve_Succeeded", iterations=5))))
+    monkeypatch.setattr(table_near, "resample_guess", lambda problem, values, finer: None)
+    monkeypatch.setattr(table_near, "nlp_parameters", lambda request: None)
+    monkeypatch.setattr(table_near, "judge", lambda request, model, problem, solution: SimpleNamespace(
+        request=request, status="solved"))
+    assert [table_near.finest(54, k) for k in range(4)] == [54, 81, 122, 183]
+    assert table_near.STORED_REFINEMENTS == 3
+    found, note = table_near.near_refined(_gait(nodes=122), table_near.finest(54, 3))
+    assert found.request.intervals == 183 and "solved on 183 intervals: solved" in note
+    assert table_near.near_refined(_gait(nodes=183), table_near.finest(54, 3))[1] == ""
+
+
+def test_refinements_out_of_range_is_bad_input(capsys):
+    """On the committed table, before anything is read or written."""
+    import pytest
+    from problems.gaits import table_ladder
+
+    directory = Path(__file__).resolve().parents[2] / "results/gaits/kneed"
+    before = (directory / "table.csv").stat().st_mtime_ns
+    for value in ("4", "-1"):
+        with pytest.raises(SystemExit) as exc:
+            table_ladder.main([str(directory), "--refinements", value, "--summary"])
+        assert exc.value.code == 2 and "--refinements must be 0..3" in capsys.readouterr().err
+    assert (directory / "table.csv").stat().st_mtime_ns == before
