@@ -6,6 +6,7 @@ the next mesh and keeps the finer optimum only if the judge passes it; the choos
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -105,3 +106,27 @@ def test_refinements_out_of_range_is_bad_input(capsys):
             table_ladder.main([str(directory), "--refinements", value, "--summary"])
         assert exc.value.code == 2 and "--refinements must be 0..3" in capsys.readouterr().err
     assert (directory / "table.csv").stat().st_mtime_ns == before
+
+
+def test_a_ladder_refines_and_retries_its_near_miss_as_deep_as_its_levels(monkeypatch):
+    """``table_ladder.attempt(..., levels=k)``: the optimum at the point is refined at most
+    ``k`` times and its near miss retried up to ``finest(54, k)`` intervals (stand-ins: no NLP)."""
+    from problems.gaits import table_ladder
+
+    calls = []
+    request = SimpleNamespace(intervals=54, build_model=lambda: "model")
+    solution = SimpleNamespace(cost=1.0, status="Solve_Succeeded")
+    gait = SimpleNamespace(status="solved", request=request, solution=solution)
+    monkeypatch.setattr(table_ladder, "climb", lambda *a: (solution, ["rung"], {}, np.zeros(1)))
+    monkeypatch.setattr(table_ladder, "dict_request", lambda config, point, sequence: request)
+    monkeypatch.setattr(table_ladder, "transcription_error", lambda model, solution: 1e-3)
+    monkeypatch.setattr(table_ladder, "step_problem", lambda *a: "problem")
+    monkeypatch.setattr(table_ladder, "refine", lambda *a: calls.append(("refine", a[-1])) or a[:4])
+    monkeypatch.setattr(table_ladder, "judge", lambda *a: gait)
+    monkeypatch.setattr(table_ladder, "near_refined", lambda found, most: calls.append(("near", most)) or (found, ""))
+    point = {"speed_kmh": 7.0, "step_length_m": 1.0, "slope_deg": 4.3}
+    for levels, finest in ((2, 122), (3, 183)):
+        calls.clear()
+        table_ladder.attempt(None, point, "strike-release", np.zeros(1), None, point, lambda text: None,
+                             refine_below=math.inf, levels=levels)
+        assert calls == [("refine", levels), ("near", finest)]
