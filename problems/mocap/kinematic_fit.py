@@ -183,16 +183,26 @@ class FitProblem:
     nlp: NLP
     columns: tuple[int, ...]
     n_frames: int
+    targets: bool = False
 
-    def parameters(self, y: np.ndarray, weights: np.ndarray, scale: float) -> np.ndarray:
-        """``y`` (T, J, 3) with NaN allowed where ``weights`` (T, J) is 0."""
+    def parameters(self, y: np.ndarray, weights: np.ndarray, scale: float,
+                   targets: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """``y`` (T, J, 3) with NaN allowed where ``weights`` (T, J) is 0; ``targets`` (a problem
+        built with ``targets=True`` only): (weights (T, n_q), poses (T, n_q)) of the pose targets."""
         y = np.where(weights[:, :, None] > 0, np.nan_to_num(y), 0.0)
-        return np.concatenate([y.reshape(self.n_frames, -1).ravel(), weights.ravel(), [scale]])
+        p = [y.reshape(self.n_frames, -1).ravel(), weights.ravel(), [scale]]
+        if self.targets:
+            p += [np.asarray(targets[0], float).ravel(), np.asarray(targets[1], float).ravel()]
+        return np.concatenate(p)
 
 
 def build(body: Body3D, names: Sequence[str], n_frames: int, fps: float,
-          smoothness: float = DEFAULT_SMOOTHNESS_S) -> FitProblem:
-    """The fitting NLP (module docstring) for ``n_frames`` frames of the joints ``names``."""
+          smoothness: float = DEFAULT_SMOOTHNESS_S, targets: bool = False) -> FitProblem:
+    """The fitting NLP (module docstring) for ``n_frames`` frames of the joints ``names``;
+    ``targets``: plus 1/2 sum_tk u_tk h_k (q_tk - qt_tk)^2, per-frame pose targets ``qt`` with
+    weights ``u`` (parameters, :meth:`FitProblem.parameters`) relative to the data's stiffness
+    ``h_k`` of the coordinate (``_stiffness``'s effective one: u = 1 holds a coordinate the data do
+    not see as firmly as data would)."""
     if not (math.isfinite(smoothness) and smoothness >= 0):
         raise ValueError(f"smoothness must be a finite time in seconds >= 0, got {smoothness!r}")
     T, J, n_q = n_frames, len(names), body.n_q
@@ -224,23 +234,29 @@ def build(body: Body3D, names: Sequence[str], n_frames: int, fps: float,
         lower[c.q_index(joint)], upper[c.q_index(joint)] = HINGE_FLEX_BOUNDS
     layout.add("q", (T, n_q), np.tile(lower, (T, 1)), np.tile(upper, (T, 1)))
     w, _ = layout.symbols()
-    p = ca.MX.sym("p", 3 * J * T + J * T + 1)
+    n_base = 3 * J * T + J * T + 1
+    p = ca.MX.sym("p", n_base + (2 * n_q * T if targets else 0))
     Q = ca.reshape(w, n_q, T)
     Y = ca.reshape(p[: 3 * J * T], 3 * J, T)
     W = ca.reshape(p[3 * J * T : 3 * J * T + J * T], J, T)
-    f = ca.sum2(frame.map(T)(Q, Y, W, p[-1]))
+    f = ca.sum2(frame.map(T)(Q, Y, W, p[n_base - 1]))
+    if targets:
+        U = ca.reshape(p[n_base : n_base + n_q * T], n_q, T)
+        QT = ca.reshape(p[n_base + n_q * T :], n_q, T)
+        f = f + 0.5 * ca.dot(ca.repmat(ca.DM(np.maximum(h_eff, SMOOTH_FLOOR * np.mean(h_eff))), 1, T) * U, (Q - QT) ** 2)
     if T >= 3 and smoothness > 0:
         s = ca.DM((smoothness * fps) ** 4 * np.maximum(h_eff, SMOOTH_FLOOR * np.mean(h_eff)))
         D2 = Q[:, 2:] - 2 * Q[:, 1:-1] + Q[:, :-2]
         f = f + 0.5 * ca.dot(s, ca.sum2(D2**2))
     nlp = NLP.unconstrained(layout, w, p, f)
-    return FitProblem(nlp, columns, T)
+    return FitProblem(nlp, columns, T, targets)
 
 
 def fit_motion(motion: Motion, lengths: Mapping[str, float] | None = None, *,
                smoothness: float = DEFAULT_SMOOTHNESS_S, robust_scale: float | None = None,
                gate: float | None = GATE_M, guess: np.ndarray | None = None,
-               options: SolverOptions | None = None, progress: bool = False) -> PoseFit:
+               options: SolverOptions | None = None, progress: bool = False,
+               targets: tuple[np.ndarray, np.ndarray] | None = None) -> PoseFit:
     """Fit the body to every frame of ``motion`` (module docstring).
 
     Args:
@@ -253,6 +269,8 @@ def fit_motion(motion: Motion, lengths: Mapping[str, float] | None = None, *,
         guess: (T, n_q) starting poses (default :func:`initial_guess`), e.g. a previous fit.
         options: IPOPT settings (default: tol 1e-8, at most 200 iterations per solve).
         progress: print each solve's iterations, time and RMS to stderr.
+        targets: (weights (T, n_q), poses (T, n_q)) of per-frame pose targets (:func:`build`'s
+            ``targets``; e.g. :mod:`problems.mocap.gap_fill`); None (default): no such term.
     """
     start = time.perf_counter()
     lengths = estimate_lengths(motion) if lengths is None else dict(lengths)
@@ -266,7 +284,9 @@ def fit_motion(motion: Motion, lengths: Mapping[str, float] | None = None, *,
                 else inconsistent_points(motion, rigid_links(body), gate))
     motion = without_observations(motion, rejected)
     weights = np.where(motion.present, motion.confidence, 0.0)
-    problem = build(body, motion.names, T, motion.fps, smoothness)
+    problem = build(body, motion.names, T, motion.fps, smoothness, targets is not None)
+    if targets is not None and not all(np.shape(a) == (T, body.n_q) and np.all(np.isfinite(a)) for a in targets):
+        raise ValueError(f"targets must be two finite ({T}, {body.n_q}) arrays")
     solver = Solver(problem.nlp, options)
     if guess is None:
         guess = initial_guess(body, motion)
@@ -279,7 +299,7 @@ def fit_motion(motion: Motion, lengths: Mapping[str, float] | None = None, *,
     w = np.asarray(guess, float).ravel()
     stages = [min(RELAXED_SCALE_M, 1e6)] if scale < RELAXED_SCALE_M else []
     for c_stage in stages + [min(scale, 1e6)]:
-        sol = solver.solve(w, problem.parameters(motion.positions, weights, c_stage))
+        sol = solver.solve(w, problem.parameters(motion.positions, weights, c_stage, targets))
         solutions.append(sol)
         w = sol.w
         if progress:
