@@ -59,6 +59,10 @@ def split(est: np.ndarray, names, clip) -> dict:
 
 
 def main() -> None:
+    """Print the split of every committed keypoint path and of the video walk's MAP path, then
+    the segment lengths. "abs, pelvis depth removed": every joint moved by the pelvis error's
+    component along the HORIZONTAL ray from the camera's centre to the true pelvis (not the
+    optical axis), then the absolute error."""
     rows = []
     for clip_name in ("walk", "opensim_walk", "turning_walk"):
         clip = make_clip(clip_name)
