@@ -16,11 +16,10 @@ results/track/video-refine/ab1/walk_anthropomorphic.npz (the video AW walk's MAP
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
-
-import json
 
 from problems.track.pose_fit3d import N_PARAMS, joints_of
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions
@@ -99,7 +98,7 @@ def lengths() -> None:
                     for p, q in sides if p + a in nm and q + b in nm]
             return float(np.mean(vals)) if vals else float("nan")
 
-        body = json.load(open(ROOT / "ba52bbb" / "cases" / f"{clip_name}_keypoints_anthropomorphic.json"))["body"]
+        body = json.loads((ROOT / "ba52bbb" / "cases" / f"{clip_name}_keypoints_anthropomorphic.json").read_text())["body"]
         bodies = {"truth": None, "default (true stature)": BodyDimensions.for_leg_length(0.53 * clip.motion.subject.height_m),
                   "keypoint-fitted": BodyDimensions(**body)}
         for label, dims in bodies.items():
