@@ -13,15 +13,14 @@ from pathlib import Path
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
-RUN = "e826a78-60hz"
+RUN = "822e4d7-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
     "accel_half_butterworth": "1.39 ratio",
-    "skate_3mm": "21 mm",
+    "skate_3mm": "20.9 mm",
     "float_3mm": "18.8 mm",
     "ground_offset_2cm": "65.6 mm",
-    "gravity_1deg": "1.14 deg",
     "grf_peak_20pct": "21 %",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
@@ -29,12 +28,15 @@ NOTES = {
     "accel_half_butterworth": "unreachable on the run: its clean accelerations alone are 1.09x (global) / 1.02x "
                               "(relative) Butterworth's error and the best zero-lag Butterworth in hindsight 0.88x / "
                               "0.86x (python -m problems.smooth.accel_floor); the smoother adds a 6-30 Hz zig-zag, "
-                              "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run)",
-    "gravity_1deg": "deepmimic_walk-global: its plane is 0.84 deg off (met), gravity 0.31 deg further along the plane's "
-                    "tilt: (6.16) ties gravity to the normal only at fourth order and E_root alone is least 0.33 deg "
-                    "from -normal (results/smooth/gravity_gap/README.md); a tie quadratic in the angle (sigma 1e-4 rad, "
-                    "a measured option) gives 0.904 deg on that whole case (results/smooth/gravity_tie)",
-    "skate_3mm": "deepmimic_walk-global (21.04 mm; 14.62 with the 0.5 deg tilt prior): 16.5 mm of it unloaded pairs of "
+                              "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run); the looser "
+                              "root torque and data term (sigma_rtau 0.1, sigma_e 0.036) on the whole run-relative case: "
+                              "1.39x -> 1.45x, MPJPE 56.67 -> 65.38 mm (results/smooth/accel_lever)",
+    "grf_peak_20pct": "opensim_gait2354_walk-relative's right foot, 930 N at frame 25 against the plate's first hump 766 N "
+                      "at the same frame (magnitude, not timing): all of it the result's m a_com (+176 N; root force -5 N, "
+                      "single support), the catch of a pelvis path the relative track leaves free, which starts rising "
+                      "(+0.29 against -0.05 m/s) and troughs 10 frames late (results/smooth/grf_peak)",
+    "skate_3mm": "deepmimic_walk-global (20.92 mm; 21.04 at e826a78, 14.62 with the 0.5 deg tilt prior): 16.5 mm of it "
+                 "(at 53f68c3, tilt prior 0.1 deg) unloaded pairs of "
                  "the left foot, most in the corpus gap where the track has none of that foot's joints "
                  "(results/smooth_feet/53f68c3/README.md, swing_band_walk-global_tilt0.1.txt)",
     "ground_offset_2cm": "on deepmimic_jump-relative the result does not leave the ground in the 45 flight frames (107.4 mm "
@@ -45,12 +47,13 @@ NOTES = {
 }
 """id -> why a missed target is missed (measured elsewhere; quoted in the xfail reason)."""
 MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "ground_angle_1deg",
-                        "root_force_5pct", "grf_corr_0p8")
-CODE = {"global": "e826a78", "relative": "53f68c3"}
-"""Smoother code per corpus variant: the world-frame cases were re-solved at e826a78 (the tilt prior 0.1
-deg on world-frame tracks, ``Weights.sigma_tilt_world``); the pelvis-relative records are 53f68c3's,
-copied: their energy does not change with it, and opensim_gait2354_walk-relative re-solved at e826a78
-is the same solve to the digit (results/smooth/copied_rows_check/same_case.txt)."""
+                        "gravity_1deg", "root_force_5pct", "grf_corr_0p8")
+CODE = {"global": "822e4d7", "relative": "53f68c3"}
+"""Smoother code per corpus variant: the world-frame cases were re-solved at 822e4d7 (gravity tied to the
+ground's normal at second order on world-frame tracks, ``Weights.sigma_g_tie_world``); the pelvis-relative
+records are 53f68c3's, copied (into e826a78-60hz, then into this run): their energy changes with neither
+default (both act on world-frame tracks only), and opensim_gait2354_walk-relative re-solved at e826a78 is the
+same solve to the digit (results/smooth/copied_rows_check/same_case.txt; results/smooth/822e4d7-60hz/README.md)."""
 
 
 def _targets() -> dict[str, dict]:
@@ -61,8 +64,9 @@ def test_one_current_results_directory():
     """results/smooth holds this corpus run only (superseded runs are in git history; a corpus
     run is a directory with a summary.json or clips/), beside the runs of the CLI on the shared
     clips (``<commit>-cli``, no corpus summary) and the one-off diagnoses' scripts and outputs.
-    Every world-frame case was smoothed at e826a78 (session 14: the world-frame tilt prior 0.5 ->
-    0.1 deg), every pelvis-relative one at 53f68c3 (:data:`CODE`; results/README.md "Smoothing")."""
+    Every world-frame case was smoothed at 822e4d7 (session 15: gravity tied to the normal at second
+    order on world-frame tracks), every pelvis-relative one at 53f68c3 (:data:`CODE`; results/README.md
+    "Smoothing")."""
     runs = [p.name for p in RESULTS.iterdir() if (p / "summary.json").is_file() or (p / "clips").is_dir()]
     assert sorted(runs) == [RUN]
     assert not list(RESULTS.glob("*-cli/summary.json"))
