@@ -98,9 +98,10 @@ def lengths() -> None:
                     for p, q in sides if p + a in nm and q + b in nm]
             return float(np.mean(vals)) if vals else float("nan")
 
-        body = json.loads((ROOT / "ba52bbb" / "cases" / f"{clip_name}_keypoints_anthropomorphic.json").read_text())["body"]
-        bodies = {"truth": None, "default (true stature)": BodyDimensions.for_leg_length(0.53 * clip.motion.subject.height_m),
-                  "keypoint-fitted": BodyDimensions(**body)}
+        case = ROOT / "ba52bbb" / "cases" / f"{clip_name}_keypoints_anthropomorphic.json"
+        bodies = {"truth": None,
+                  "default (true stature)": BodyDimensions.for_leg_length(0.53 * clip.motion.subject.height_m),
+                  "keypoint-fitted": BodyDimensions(**json.loads(case.read_text())["body"])}
         for label, dims in bodies.items():
             if dims is None:
                 vals, pelvis = [seg(X, tn, *ab) for ab in pairs.values()], np.nanmedian(X[:, tn.index("pelvis"), 2])
