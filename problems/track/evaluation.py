@@ -33,6 +33,7 @@ from problems.track.initialise import (best_phase, start_pose, start_reach, star
                                       walking_line)
 from problems.track.inputs import KEYPOINT_SIGMA_PX, Observations, with_part_models
 from problems.track.pipeline import ANNEALING, PRIORS, TrackResult, make_prior, track, tracking_likelihood
+from problems.track.priors.body_pose import BodyDimensions
 from problems.track.resampling import resampler
 from problems.track.smc import Annealing, LookAhead, SMCConfig
 from problems.track.synthetic_clips import Clip, joint_errors, make_clip, observations, per_joint_rel_mm
@@ -44,7 +45,8 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
              obs: Observations | None = None, tau: int = 3, annealing: Annealing | None = ANNEALING,
              sigma_px: float = KEYPOINT_SIGMA_PX, laplace: bool = True, n_frames: int | None = None,
              fit_body: bool = True, angle_sd: float | None = None, keep_dir: Path | None = None,
-             knee_max_deg: float | None = None, body_fit_seconds: float = 1.0, pre_swing_s: float | None = None) -> dict:
+             knee_max_deg: float | None = None, body_fit_seconds: float = 1.0, pre_swing_s: float | None = None,
+             dims: BodyDimensions | None = None) -> dict:
     """Track one rendered clip as the CLI does; errors against the truth (mm) and timings
     (``filter_*``: of the filter's own MAP path, before ``map_refine``; None if not refined);
     ``angle_sd`` (rad per 30-Hz frame): the AW walker's angle diffusion instead of
@@ -54,8 +56,11 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
     (``pipeline.make_prior(knee_max=...)``, both priors); ``body_fit_seconds``: the keypoint body fitted over
     this many seconds (10 frames a second, ``body_fit.keypoint_body``) instead of the first one;
     ``pre_swing_s``: the AW's ``WalkerPrior.pre_swing_s`` (s; 0: none; None: the tracker's
-    ``pipeline.TRACKING_PRE_SWING_S``)."""
+    ``pipeline.TRACKING_PRE_SWING_S``); ``dims``: the 3D body's segment lengths (m) instead of the
+    default (video) or the keypoint fit (keypoints), the walkers' stature their hip-to-sole
+    length / 0.53 (a diagnostic, e.g. lengths fitted to the truth: results/track/kp-depth)."""
     from problems.track.priors.body_pose import JOINT_NAMES
+    from problems.track.priors.similarity import LEG_FRACTION_OF_HEIGHT
 
     obs = obs if obs is not None else observations(clip, kind, JOINT_NAMES, seed, sigma_px)
     height = clip.motion.subject.height_m
@@ -63,16 +68,17 @@ def run_case(clip: Clip, kind: str, prior_name: str, n_particles: int, seed: int
         n = max(2, int(round(obs.fps)))
         estimate = stature_from_keypoints(obs.keypoints[:n], obs.keypoint_names, obs.camera, obs.ground[:n])
         height = float(np.clip(estimate, 1.2, 2.2)) if np.isfinite(estimate) else 1.75
+    if dims is not None:
+        height = (dims.thigh + dims.shank + dims.ankle_height) / LEG_FRACTION_OF_HEIGHT
     knee_max = None if knee_max_deg is None else float(np.radians(knee_max_deg))
-    prior, extra = make_prior(prior_name, obs.fps, height, likelihood=kind, knee_max=knee_max)
+    prior, extra = make_prior(prior_name, obs.fps, height, dims=dims, likelihood=kind, knee_max=knee_max)
     _set_angle_sd(prior, angle_sd)
     _set_pre_swing(prior, pre_swing_s)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     guess = best_phase(prior, obs.likelihood, walking_line(obs.ground, obs.fps), rng, extra=extra,
                        reach_m=start_reach(kind))
-    dims = None
-    if obs.keypoints is not None and fit_body:
+    if obs.keypoints is not None and fit_body and dims is None:
         dims, height = keypoint_body(prior, obs, guess, seconds=body_fit_seconds,
                                      n_frames=int(round(10 * body_fit_seconds)))
         prior, extra = make_prior(prior_name, obs.fps, height, dims=dims, likelihood=kind, knee_max=knee_max)

@@ -201,3 +201,19 @@ def test_knee_limit_lever_reaches_both_priors_and_defaults_to_table_3_1(capsys) 
     with pytest.raises(SystemExit) as e:
         main(["--out", "unused", "--knee-max", "200"])
     assert e.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_given_body_lengths_replace_the_keypoint_fit() -> None:
+    """``run_case(dims=...)`` (the oracle diagnostic of results/track/kp-depth): the case's body is
+    the given one (no keypoint fit) and the walkers' stature its hip-to-sole length / 0.53."""
+    import dataclasses
+
+    from problems.track.evaluation import run_case
+    from problems.track.priors.body_pose import BodyDimensions
+
+    dims = BodyDimensions.for_leg_length(0.9)
+    case = run_case(make_clip("opensim_walk"), "keypoints", "kinematic", 20, 0, tau=-1, n_frames=3, dims=dims,
+                    laplace=False)
+    assert case["body"] == dataclasses.asdict(dims)
+    assert case["height_m"] == pytest.approx(0.9 / 0.53, rel=1e-12)
+    assert case["frames"] == 3 and np.isfinite(case["abs_mm"])
