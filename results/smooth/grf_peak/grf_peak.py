@@ -21,7 +21,8 @@ Per plate stance of the foot (contiguous plate frames > 20 N) split at its middl
 * the pelvis's height over the stance foot's ankle (the leg's vertical length), result vs
   clean, at the stance's start, at the hump and its least over the stance (mm);
 * once per case, the pelvis's vertical path from the clip's first frame (the result's along its
-  own ground normal, the clean clip's along the true one; mm, every 3rd frame of the first 40),
+  own ground normal, the smoother's start's -- its 3 Hz kinematic fit -- along the track's up, the
+  clean clip's along the true normal; mm, every 3rd frame of the first 40),
   its first frame's vertical speed (forward difference, m/s) and its first least (frame) --
   on a pelvis-relative track the smoother makes that path up from the feet and the dynamics.
 """
@@ -111,10 +112,11 @@ def pelvis_line(a: dict) -> str:
     names = list(a["names"])
     k = names.index("pelvis")
     res = a["result"][:, k] @ a["ground_normal"]
+    start = a["start"][:, k] @ a["up"]
     clean = a["clean"][:, k] @ a["true_normal"]
     fps = float(a["fps"])
     parts = []
-    for label, z in (("result", res), ("clean", clean)):
+    for label, z in (("result", res), ("start", start), ("clean", clean)):
         dz = 1e3 * (z - z[0])
         first = int(np.argmax((np.diff(dz[:-1]) < 0) & (np.diff(dz[1:]) >= 0))) + 1
         parts.append(f"{label} {' '.join(f'{v:.0f}' for v in dz[:40:3])} (speed at frame 0 {(z[1] - z[0]) * fps:+.2f} "
