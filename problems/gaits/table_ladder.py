@@ -45,6 +45,7 @@ from __future__ import annotations
 import csv
 import functools
 import math
+import re
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -210,15 +211,31 @@ def attempt(config: TableConfig, start: Mapping[str, float], sequence: str, w: n
     request = dict_request(config, point, sequence)
     model = request.build_model()
     error = transcription_error(model, solution)
-    refinements = levels if TRANSCRIPTION_TOL < error <= refine_below else 0
+    refinements, log = levels if TRANSCRIPTION_TOL < error <= refine_below else 0, []
     gait, near = near_refined(judge(*refine(request, model, step_problem(request, model, request.intervals), solution,
-                                            SolverOptions(max_iter=WARM_MAX_ITER), refinements)),
+                                            SolverOptions(max_iter=WARM_MAX_ITER), refinements, log=log)),
                               finest(request.intervals, levels))
     verdict = gait.status if gait.status == "solved" else f"{gait.status} ({gait.reason})"
     note(f"{sequence} ladder at the point: {verdict} on {gait.request.intervals} intervals")
     return gait, (f"{head}; transcription error {error:.2g} on {request.intervals} intervals, "
-                  + ("refined, " if refinements else "not refined, ") + f"judged on {gait.request.intervals} "
+                  + (f"refined ({refinement_notes(log)}), " if refinements else "not refined, ") + f"judged on {gait.request.intervals} "
                   f"intervals: {verdict}, cost {gait.solution.cost:.4g}, IPOPT {gait.solution.status}{near}"), at, w
+
+
+def refinement_notes(log: Sequence[str]) -> str:
+    """``strategy.refine``'s log lines ('refinement at (...) on N: IPOPT S, I iterations, T s')
+    as 'N intervals S in I iterations, T s; ...': worded so that the evidence's readers
+    (``table_failures``, ``bench.gaits_failures_rules``) take them for neither a rung nor
+    the verdict's IPOPT status."""
+    notes = []
+    for line in log:
+        found = _REFINEMENT.search(line)
+        notes.append(f"{found[1]} intervals {found[2]} in {found[3]} iterations, {found[4]} s" if found else
+                     line.replace("IPOPT ", ""))
+    return "; ".join(notes) or "no solve"
+
+
+_REFINEMENT = re.compile(r"on (\d+): IPOPT (\w+), (\d+) iterations, ([0-9.]+) s")
 
 
 def solve_ladder(config: TableConfig, version: str, budget_s: float, point: dict, warm: np.ndarray,

@@ -110,23 +110,35 @@ def test_refinements_out_of_range_is_bad_input(capsys):
 
 def test_a_ladder_refines_and_retries_its_near_miss_as_deep_as_its_levels(monkeypatch):
     """``table_ladder.attempt(..., levels=k)``: the optimum at the point is refined at most
-    ``k`` times and its near miss retried up to ``finest(54, k)`` intervals (stand-ins: no NLP)."""
+    ``k`` times and its near miss retried up to ``finest(54, k)`` intervals (stand-ins: no NLP);
+    the refinement's solves are in the evidence, read as neither a rung nor the verdict."""
+    from bench.gaits_failures_rules import ladders
     from problems.gaits import table_ladder
+    from problems.gaits.table_failures import outcome
+
+    RUNG = "(7 km/h, 1 m, 4.3 deg) IPOPT Solve_Succeeded, 11 iterations, 4.7 s"
 
     calls = []
     request = SimpleNamespace(intervals=54, build_model=lambda: "model")
     solution = SimpleNamespace(cost=1.0, status="Solve_Succeeded")
     gait = SimpleNamespace(status="solved", request=request, solution=solution)
-    monkeypatch.setattr(table_ladder, "climb", lambda *a: (solution, ["rung"], {}, np.zeros(1)))
+    monkeypatch.setattr(table_ladder, "climb", lambda *a: (solution, [RUNG], {}, np.zeros(1)))
     monkeypatch.setattr(table_ladder, "dict_request", lambda config, point, sequence: request)
     monkeypatch.setattr(table_ladder, "transcription_error", lambda model, solution: 1e-3)
     monkeypatch.setattr(table_ladder, "step_problem", lambda *a: "problem")
-    monkeypatch.setattr(table_ladder, "refine", lambda *a: calls.append(("refine", a[-1])) or a[:4])
+    monkeypatch.setattr(table_ladder, "refine", lambda *a, log: calls.append(("refine", a[-1])) or log.append(
+        "refinement at (7 km/h, 1 m, 4.3 deg) on 81: IPOPT Maximum_Iterations_Exceeded, 60 iterations, 30.1 s") or a[:4])
     monkeypatch.setattr(table_ladder, "judge", lambda *a: gait)
     monkeypatch.setattr(table_ladder, "near_refined", lambda found, most: calls.append(("near", most)) or (found, ""))
     point = {"speed_kmh": 7.0, "step_length_m": 1.0, "slope_deg": 4.3}
     for levels, finest in ((2, 122), (3, 183)):
         calls.clear()
-        table_ladder.attempt(None, point, "strike-release", np.zeros(1), None, point, lambda text: None,
-                             refine_below=math.inf, levels=levels)
+        _, text, _, _ = table_ladder.attempt(None, point, "strike-release", np.zeros(1), None, point,
+                                             lambda text: None, refine_below=math.inf, levels=levels)
         assert calls == [("refine", levels), ("near", finest)]
+        assert "refined (81 intervals Maximum_Iterations_Exceeded in 60 iterations, 30.1 s), judged on 54" in text
+        assert text.count("IPOPT ") == 2 and text.endswith("IPOPT Solve_Succeeded")    # the rung's, the verdict's
+        assert outcome(text) == ("near", 1e-3)
+        row = {"speed_kmh": "7", "step_length_m": "1", "slope_deg": "4.3", "evidence": text}
+        (ladder,) = ladders([row])
+        assert [s.iterations for s in ladder.solves] == [11] and ladder.end == "solved"
