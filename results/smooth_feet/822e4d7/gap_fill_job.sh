@@ -11,7 +11,7 @@ git log --oneline -1
 for case in "$@"; do
   echo "== $case $(date -u +%H:%M:%S)"
   OPENBLAS_NUM_THREADS=1 PYTHONPATH=. /usr/bin/time -f "whole command: %e s wall, %U s user" "$main/.venv/bin/python" \
-    "$main/results/smooth_feet/822e4d7/gap_fill_case.py" "$case" --default "/tmp/corpus15/out/clips/$case.json" \
+    "$main/results/smooth_feet/822e4d7/gap_fill_case.py" "$case" --default "$main/results/smooth/822e4d7-60hz/clips/$case.json" \
     --pickle "/tmp/smooth-feet/${case}_gapfill.pkl"
 done
 echo "== end $(date -u +%H:%M:%S)"
