@@ -1,5 +1,5 @@
 """``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--threads N] [--polish exact|newton|projected|none]
-[--polish-iterations N] [--continuation-iterations N] [--plots DIR] [--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
+[--polish-iterations N] [--continuation-iterations N] [--contact-split] [--plots DIR] [--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
 
 Prints one line per stage (rate, frames, iterations, energy, wall time) on stderr, writes
 ``out.h5`` (:mod:`problems.smooth.output`) and, on request, the figures, the video and the
@@ -63,6 +63,10 @@ def _parser() -> Parser:
     p.add_argument("--continuation-iterations", type=int, default=SmoothOptions().continuation_iterations,
                    help="IPOPT iterations of the first stage's continuation pass (default %(default)s; 30 was measured "
                         "on 0.5 s of the run: not faster, results/bench/smooth_levers.md)")
+    p.add_argument("--contact-split", action="store_true",
+                   help="take the inverse dynamics' derivatives through the closed-form contact forces "
+                        "(SmoothOptions.contact_split: the same to rounding, less CPU; a measured option, "
+                        "results/bench/smooth_split.md)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")
     p.add_argument("--video", metavar="OUT.mp4", help="write a side-by-side video of input and result")
     p.add_argument("--baselines", action="store_true",
@@ -127,7 +131,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         options = SmoothOptions(rate_hz=args.rate, max_iterations=args.max_iterations, threads=args.threads,
                                 polish=None if args.polish == "none" else args.polish,
                                 polish_iterations=args.polish_iterations,
-                                continuation_iterations=args.continuation_iterations)
+                                continuation_iterations=args.continuation_iterations,
+                                contact_split=args.contact_split)
         result = smooth_motion(motion, options, progress=lambda line: print(line, file=sys.stderr, flush=True))
     except ValueError as error:          # MotionError, SmoothInputError: one line, nothing written
         print(f"error: {str(error).splitlines()[0]}", file=sys.stderr)

@@ -108,8 +108,7 @@ from dynamics.body3d import Body3D
 from dynamics.gravity import STANDARD_GRAVITY
 from ocp.differences import PoseLayout, velocity_function
 from problems.contact.data import plane_normal
-from problems.smooth.foot_terms import foot_force_channels, foot_residuals
-from problems.smooth.forces import confidence, distributed_forces
+from problems.smooth.contact_split import ContactSplit, contact_split, distributed_dynamics
 from problems.smooth.weights import ContactConstants, Weights
 
 ROOT_COORDINATES = 7
@@ -165,6 +164,8 @@ class EnergyFunctions:
     inverse(q, v, vdot, theta) -> the outputs of ``dynamics`` from one frame's differences
     velocity(q, q_next, dt) -> v (:func:`ocp.differences.velocity_function`); dt the step (s);
     mass: the body's mass (kg).
+    split: the distributed model's window split at its contact forces
+    (:mod:`problems.smooth.contact_split`; None with the law).
     pose_curvature: the constant diagonal Hessian of ``pose`` (n_q).
     ``tau_scaled`` = tau / (mass sigma_dtau) so that the smoothness term is half the squared
     differences of consecutive columns. With the distributed contact model ``root_force``
@@ -187,6 +188,7 @@ class EnergyFunctions:
     foot: ca.Function | None = None
     foot_inverse: ca.Function | None = None
     support_pair: ca.Function | None = None
+    split: ContactSplit | None = None
 
 
 def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: float,
@@ -270,35 +272,22 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     qz, vz, az = ca.SX.sym("q", n_q), ca.SX.sym("v", body.n_v), ca.SX.sym("vdot", body.n_v)
     Cz = body.contact_points(qz)[:, active]
     Cdz = body.contact_velocities(qz, vz)[:, active]
-    f_contact = ca.SX.zeros(3, len(body.contact_point_names))
+    sig = ca.DM(w8.torque_sigmas(body.joint_torque_names))
+    split = e_foot = None
     if contact.model == "law":
+        f_contact = ca.SX.zeros(3, len(body.contact_point_names))
         f_contact[:, active] = mass * contact_force(Cz, Cdz, normal, offset, kn, gn, g_tan, contact)
         tau, root_force, root_torque = body.inverse_dynamics(qz, vz, az, f_contact, gravity)
+        tau_scaled = tau / mass / sig
     else:
-        # forces eliminated in closed form (problems.smooth.forces); root_force/root_torque
-        # are the whitened residual S^(1/2) L^-1 r0 (times mass), whose E_root is the energy
-        _, rf0, rt0 = body.inverse_dynamics(qz, vz, az, f_contact, gravity)
-        dz = ca.mtimes(normal.T, Cz) - offset
-        tangential_z = Cdz - ca.mtimes(normal, ca.mtimes(normal.T, Cdz))
-        conf = confidence(dz, ca.sum1(tangential_z**2), contact)
-        # only points on the ground carry load (problems.smooth.forces, Touch)
-        touch = None if contact.touch_height is None else (
-            0.5 * (1 + ca.tanh(-0.5 * contact.touch_zeta * (dz - contact.touch_height))))
-        u, f_active, _ = distributed_forces(ca.vertcat(rf0, rt0) / mass, Cz, qz[0:3], normal, conf,
-                                            w8.sigma_rf, w8.sigma_rtau, contact, touch)
-        f_contact[:, active] = mass * f_active
-        tau = body.inverse_dynamics(qz, vz, az, f_contact, gravity)[0]
-        root_force, root_torque = mass * w8.sigma_rf * u[0:3], mass * w8.sigma_rtau * u[3:6]
-        if contact.foot is not None:
-            # load-weighted foot terms (problems.smooth.foot_terms) from these forces
-            e_foot = foot_residuals(f_active, dz, Cdz, ca.DM(up), contact.foot.at_rate(rate_hz))
+        # the distributed forces (problems.smooth.contact_split, also split at the forces)
+        args = (body, active, qz, vz, az, Cz, Cdz, (normal, offset, gravity), mass, sig, w8, contact, up, rate_hz)
+        d = distributed_dynamics(*args)
+        f_contact, tau, tau_scaled, root_force, root_torque, e_foot = (
+            d.f_contact, d.tau, d.tau_scaled, d.root_force, d.root_torque, d.e_foot)
+        split = contact_split(*args[:5], theta, *args[5:])
     root = (ca.sumsqr(root_force / mass) / (2 * w8.sigma_rf**2)
             + ca.sumsqr(root_torque / mass) / (2 * w8.sigma_rtau**2))
-    sig = ca.DM(w8.torque_sigmas(body.joint_torque_names))
-    tau_scaled = tau / mass / sig
-    if contact.model != "law" and contact.foot is not None and contact.foot.sigma_dforce is not None:
-        tau_scaled = ca.vertcat(tau_scaled, foot_force_channels(
-            f_active, [body.contact_point_segments[k] for k in active], contact.foot.at_rate(rate_hz)))
     outputs = ["root", "tau_scaled", "tau", "root_force", "root_torque", "f_contact"]
     # reduced by common-subexpression elimination: 39 900 -> 21 000 instructions per window
     inverse = ca.Function("smooth_inverse_dynamics", [qz, vz, az, theta],
@@ -307,7 +296,7 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     dynamics = ca.Function("smooth_dynamics", [q0, q1, q2, theta], inverse(q0, v0, vdot, theta),
                            ["q0", "q1", "q2", "theta"], outputs)
     foot_fn = foot_inverse = None
-    if contact.model != "law" and contact.foot is not None:
+    if e_foot is not None:
         foot_inverse = ca.Function("smooth_foot_inverse", [qz, vz, az, theta], [ca.cse(e_foot)],
                                    ["q", "v", "vdot", "theta"], ["foot"])
         foot_fn = ca.Function("smooth_foot", [q0, q1, q2, theta], [foot_inverse(q0, v0, vdot, theta)],
@@ -331,7 +320,7 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     pose = ca.Function("smooth_pose", [q, qbar], [0.5 * ca.dot(ca.DM(curvature), (q - qbar) ** 2)],
                        ["q", "qbar"], ["pose"])
     return EnergyFunctions(frame, pair, dynamics, gravity_fn, pose, curvature, columns, inverse, velocity, dt, mass,
-                           foot_fn, foot_inverse, support_pair)
+                           foot_fn, foot_inverse, support_pair, split)
 
 
 def support_term(heights, a: float, s: float, tau: float):

@@ -37,12 +37,13 @@ import casadi as ca
 import numpy as np
 
 from problems.smooth.energy import THETA_NAMES, EnergyFunctions
+from problems.smooth.split_blocks import split_functions
 
 N_THETA = len(THETA_NAMES)
 
 
 def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
-                     exact: bool = True, reverse: bool = False) -> dict[str, ca.Function]:
+                     exact: bool = True, reverse: bool = False, split: bool = False) -> dict[str, ca.Function]:
     """SX Functions of the Hessian blocks of one window (module docstring):
 
     frame(q, theta, y, w) -> (H (n_q + 8 square), gradient, value); pair(q0, q1, theta) ->
@@ -53,7 +54,9 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
     only when asked for): dynamics_inner(z, mu) -> (Hess_z(mu . y), grad_z(mu . y)),
     dynamics_chain(q0, q1, q2, theta, g) -> Hess_x(g . z); with ``reverse`` the gradient's
     blocks without the Jacobian (:class:`problems.smooth.blocks.ReverseGradient`):
-    dynamics_y(z) -> y and dynamics_vjp(z, mu) -> grad_z(mu . y) by reverse mode."""
+    dynamics_y(z) -> y and dynamics_vjp(z, mu) -> grad_z(mu . y) by reverse mode; with ``split``
+    the blocks of :func:`problems.smooth.split_blocks.split_functions` (the inverse dynamics
+    through its contact forces), and with ``exact`` not dynamics_inner, which they replace."""
     th = ca.SX.sym("theta", N_THETA)
     q = [ca.SX.sym(f"q{i}", n_q) for i in range(3)]
     y, w = ca.SX.sym("y", 3, n_joints), ca.SX.sym("w", n_joints)
@@ -82,9 +85,12 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
     v1 = fns.velocity(q[1], q[2], fns.dt)
     Z = ca.vertcat(q[0], v0, (v1 - v0) / fns.dt, th)
     blocks = {"frame": frame, "pair": pair, "gravity": gravity,
-              "dynamics_z": ca.Function("dynamics_z", [q[0], q[1], q[2], th], [Z, ca.densify(ca.jacobian(Z, x3))]),
-              "jacobian_z": ca.Function("dynamics_jacobian_z", [z], [y_c, ca.densify(
-                  ca.jtimes(y_c, z, ca.DM.eye(z.shape[0])))])}
+              "dynamics_z": ca.Function("dynamics_z", [q[0], q[1], q[2], th], [Z, ca.densify(ca.jacobian(Z, x3))])}
+    if split:
+        blocks.update(split_functions(fns, n_q, n_v, exact))
+    else:
+        blocks["jacobian_z"] = ca.Function("dynamics_jacobian_z", [z], [y_c, ca.densify(
+            ca.jtimes(y_c, z, ca.DM.eye(z.shape[0])))])
     if not (exact or reverse):
         return blocks
     mu = ca.SX.sym("mu", yz.shape[0])
@@ -96,8 +102,9 @@ def window_functions(fns: EnergyFunctions, n_q: int, n_v: int, n_joints: int,
         blocks["dynamics_vjp"] = ca.Function("dynamics_vjp", [z, mu], [ca.densify(ca.gradient(lin, z))])
     if not exact:
         return blocks
-    blocks["dynamics_inner"] = ca.Function("dynamics_inner", [z, mu],
-                                           [ca.densify(ca.hessian(lin, z)[0]), ca.densify(ca.gradient(lin, z))])
+    if not split:
+        blocks["dynamics_inner"] = ca.Function("dynamics_inner", [z, mu],
+                                               [ca.densify(ca.hessian(lin, z)[0]), ca.densify(ca.gradient(lin, z))])
     mu_z = ca.SX.sym("mu_z", Z.shape[0])
     blocks["dynamics_chain"] = ca.Function("dynamics_chain", [q[0], q[1], q[2], th, mu_z],
                                            [ca.densify(ca.hessian(ca.dot(mu_z, Z), x3)[0])])

@@ -154,6 +154,9 @@ class SmoothOptions:
         does not depend on it; 1 for runs that share the machine).
     blas_threads: threads of every OpenBLAS in the process (numpy's, scipy's, casadi's for IPOPT's
         MUMPS) during the run (:func:`problems.smooth.blas.blas_threads`; None: leave them), ``BLAS_THREADS``.
+    contact_split: the inverse dynamics' Jacobian and exact second-order blocks through the closed-form
+        contact forces (:mod:`problems.smooth.split_blocks`; the same blocks to rounding, not bit for bit;
+        a measured option, not the default: results/bench/smooth_split.md).
     """
 
     rate_hz: float = 120.0
@@ -179,6 +182,7 @@ class SmoothOptions:
     polish: str | None = None
     polish_iterations: int = POLISH_ITERATIONS
     blas_threads: int | None = BLAS_THREADS
+    contact_split: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -189,6 +193,8 @@ class SmoothOptions:
             raise ValueError(f"threads must be an integer >= 1, got {self.threads!r}")
         if not (self.blas_threads is None or (isinstance(self.blas_threads, int) and self.blas_threads >= 1)):
             raise ValueError(f"blas_threads must be None or an integer >= 1, got {self.blas_threads!r}")
+        if self.contact_split and self.contact.model == "law":
+            raise ValueError("contact_split needs the distributed contact model, not the law")
 
 
 def check_input(motion: Motion) -> None:
@@ -305,7 +311,7 @@ def _smooth(motion: Motion, options: SmoothOptions, say: Callable[[str], None]) 
                       options.contact, options.contact_segments, options.max_iterations,
                       options.tolerance, options.print_level, options.hessian, threads=options.threads,
                       tilt_prior=tilts, certify=last, polish=options.polish if last else None,
-                      polish_iterations=options.polish_iterations)
+                      polish_iterations=options.polish_iterations, split=options.contact_split)
         y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
         p = stage.parameters(y, w, resample_poses(q_fit, motion.t, t_stage, body.quaternion_offsets))
         if theta is None:
@@ -321,7 +327,7 @@ def _smooth(motion: Motion, options: SmoothOptions, say: Callable[[str], None]) 
                                  touch_zeta=options.continuation_zeta), options.contact_segments,
                          min(options.max_iterations, options.continuation_iterations), options.tolerance,
                          options.print_level, options.hessian, threads=options.threads, tilt_prior=tilts,
-                         certify=False, polish=None)
+                         certify=False, polish=None, split=options.contact_split)
             first = _solve(soft, q, theta, p, lower, upper)
             start_q, start_theta, before = first.q, first.theta, first.iterations
         solution = _solve(stage, start_q, start_theta, p, lower, upper)

@@ -42,11 +42,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from dynamics.body3d import Body3D
-from problems.smooth.energy import THETA_NAMES, TERM_NAMES, build_energy, sequence_energy
+from problems.smooth.energy import TERM_NAMES, build_energy, sequence_energy
 from problems.smooth.hessian import N_THETA, HessianAssembly, Jacobian, SecondOrder, window_functions
 from problems.smooth.blocks import ReverseGradient, WindowBlocks, multipliers, value_and_gradient
 from problems.smooth.mapped import Mapped
 from problems.smooth.polish import polish as newton_polish
+from problems.smooth.split_blocks import SplitJacobian, SplitSecondOrder
 from problems.smooth.newton import GradientCallback, HessianCallback, newton_decrement, positive_part
 from problems.smooth.stage_monitor import CONVERGED, CONVERGED_GN, HANDOVER, StageMonitor, recorded_interrupts
 from problems.smooth.weights import ContactConstants, Weights
@@ -100,7 +101,8 @@ class Stage:
                  tolerance: float = 1e-4, print_level: int = 0, hessian: str = "gauss-newton",
                  ipopt: dict | None = None, threads: int = THREADS,
                  tilt_prior: tuple[float, float] | None = None, certify: bool = True,
-                 polish: str | None = None, polish_iterations: int = POLISH_ITERATIONS, hessian_lag: int = 1):
+                 polish: str | None = None, polish_iterations: int = POLISH_ITERATIONS, hessian_lag: int = 1,
+                 split: bool = False):
         T = int(n_frames)
         if hessian not in HESSIANS:
             raise ValueError(f"hessian must be one of {HESSIANS}, got {hessian!r}")
@@ -115,26 +117,25 @@ class Stage:
         self.n_x, self.n_p = T * n_q + N_THETA, 4 * J * T + n_q * T
         self.fns = build_energy(body, self.names, self.up, rate_hz, weights, root_relative, contact, contact_segments,
                                 tilt_prior)
-        w8 = weights.at_rate(rate_hz)
-        self.weights = w8
+        self.weights = w8 = weights.at_rate(rate_hz)
         self._root_curvature = np.concatenate([np.zeros(self.fns.dynamics.size1_out(1)),
                                                np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2),
                                                # foot residuals (problems.smooth.foot_terms): weight 1
                                                np.ones(0 if self.fns.foot is None else self.fns.foot.size1_out(0))])
-        # the exact blocks (8 s CPU to build) at once for an exact or projected IPOPT Hessian,
-        # else on the first certificate (:meth:`_exact_blocks`)
+        # the exact blocks (8 s CPU) now for an exact or projected IPOPT Hessian, else at the first certificate
         exact_blocks = hessian != "gauss-newton"
         # hessian_lag k > 1 (measured, not faster: bench.smooth_levers): IPOPT's Hessian at every k-th iterate only
         # (newton.HessianCallback), the gradient then without the Jacobian (blocks.ReverseGradient)
-        blocks = window_functions(self.fns, n_q, body.n_v, J, exact=exact_blocks, reverse=hessian_lag > 1)
-        self.threads = int(threads)
+        # split (measured option): the inverse dynamics' blocks through its contact forces (split_blocks)
+        self.split, self.threads = bool(split), int(threads)
+        blocks = window_functions(self.fns, n_q, body.n_v, J, exact=exact_blocks, reverse=hessian_lag > 1, split=split)
         self._frame_h = Mapped(blocks["frame"], T, self.threads, shared=(1,))
         self._pair_h = Mapped(blocks["pair"], T - 1, self.threads, shared=(2,))
-        self._dyn_j = Jacobian(blocks, T - 2, self.threads)
+        self._dyn_j = (SplitJacobian if split else Jacobian)(blocks, T - 2, self.threads)
         if exact_blocks:
-            self._dyn_h = SecondOrder(blocks, T - 2, self.threads)
+            self._dyn_h = (SplitSecondOrder if split else SecondOrder)(blocks, T - 2, self.threads)
         self._inner: tuple[bytes, np.ndarray] | None = None   # the last (x, p) key and its second-order blocks
-        self._last_h: tuple[tuple[str, bytes], np.ndarray] | None = None
+        self._last_h: tuple[tuple[str, bytes], np.ndarray] | None = None   # the last Hessian's (mode, key) and nonzeros
         self._grav_h = blocks["gravity"]
         self.assembly = HessianAssembly(T, n_q)
         k3 = 3 * n_q + N_THETA
@@ -281,8 +282,8 @@ class Stage:
         """Build the exact second-order blocks (a stage with ``certify``, on first use)."""
         if not self.certify:
             raise ValueError("the exact Hessian needs a stage built with certify or hessian='exact'/'projected'")
-        blocks = window_functions(self.fns, self.body.n_q, self.body.n_v, len(self.names), exact=True)
-        self._dyn_h = SecondOrder(blocks, self.T - 2, self.threads)
+        blocks = window_functions(self.fns, self.body.n_q, self.body.n_v, len(self.names), exact=True, split=self.split)
+        self._dyn_h = (SplitSecondOrder if self.split else SecondOrder)(blocks, self.T - 2, self.threads)
 
     def _second_order(self, windows, theta, mu, mode: str) -> np.ndarray:
         """Hess(mu_t . y_t) of each window (T-2, k3, k3), exact or ``projected``; the last
@@ -395,6 +396,3 @@ class Stage:
             success = status in ("Solve_Succeeded", CONVERGED_GN) or (
                 status == "Solved_To_Acceptable_Level" and remaining <= scale)
         return StageSolution(q.copy(), theta.copy(), terms, success, status, iterations, wall, remaining, decrement)
-
-
-THETA_INDEX = {name: i for i, name in enumerate(THETA_NAMES)}
