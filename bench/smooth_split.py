@@ -9,8 +9,9 @@ against the default blocks, side by side in one process (issue 12 item 6).
   (``Stage._dyn_h``, with multipliers mu = Q y there) by both: SX instructions, CPU s (the least
   of ``REPEATS``), their ratio and the largest difference relative to the largest entry;
 * **solve**: ``smooth_motion`` on the first S2 s of the run at ``--solve-rate`` (staged from the
-  data rate, ``--polish none``), with and without the split: wall and CPU s, iterations and
-  energy per stage, the final energies' relative difference and the joints' largest distance.
+  data rate, ``--polish none``, at most each of ``--solve-iterations`` IPOPT iterations per
+  solve), with and without the split: wall and CPU s, iterations and energy per stage, the
+  final energies' relative difference and the joints' largest distance.
 
 One thread (``--threads 1``, OpenBLAS limited as the smoother does). Writes
 ``results/bench/smooth_split.md`` atomically.
@@ -103,21 +104,24 @@ def blocks(seconds: float, rate: float) -> list[str]:
     return lines
 
 
-def solve(seconds: float, rate: float) -> list[str]:
+def solve(seconds: float, rate: float, iterations: int) -> list[str]:
     motion = clip("deepmimic_run", seconds)
     runs = {}
     for split in (False, True):
         wall, cpu = time.perf_counter(), time.process_time()
-        result = smooth_motion(motion, SmoothOptions(rate_hz=rate, threads=1, contact_split=split))
+        result = smooth_motion(motion, SmoothOptions(rate_hz=rate, threads=1, contact_split=split,
+                                                     max_iterations=iterations,
+                                                     continuation_iterations=min(iterations, 60)))
         runs[split] = (time.perf_counter() - wall, time.process_time() - cpu, result)
-    lines = [f"## Solve: the first {seconds:g} s of the DeepMimic run to {rate:g} Hz (`smooth_motion`, polish none)", "",
+    lines = [f"## Solve: the first {seconds:g} s of the DeepMimic run to {rate:g} Hz (`smooth_motion`, polish none, "
+             f"at most {iterations} IPOPT iterations per solve)", "",
              "| blocks | wall s | CPU s | status | stages: rate Hz, iterations, energy |", "|---|---|---|---|---|"]
     for split, (wall, cpu, r) in runs.items():
         stages = "; ".join(f"{s.rate_hz:g}, {s.iterations}, {s.objective:.10g}" for s in r.stages)
         lines.append(f"| {'split' if split else 'default'} | {wall:.1f} | {cpu:.1f} | {r.status} | {stages} |")
     a, b = runs[False][2], runs[True][2]
     ea, eb = a.stages[-1].objective, b.stages[-1].objective
-    lines += ["", f"Final energy relative difference {abs(eb - ea) / abs(ea):.1e}; joints at most "
+    lines += ["", f"Final energy relative difference {abs(eb - ea) / abs(ea):.1e} ({ea!r} against {eb!r}); joints at most "
               f"{1000 * np.abs(a.joints - b.joints).max():.3g} mm apart; same iterations per stage: "
               f"{[s.iterations for s in a.stages] == [s.iterations for s in b.stages]}; CPU ratio "
               f"**{runs[False][1] / runs[True][1]:.2f}x** (the machine shared: CPU s, not wall)."]
@@ -130,15 +134,24 @@ def main(argv=None) -> int:
     parser.add_argument("--rate", type=float, default=120.0, help="blocks: stage rate, Hz (default %(default)s)")
     parser.add_argument("--solve-seconds", type=float, default=0.5, help="solve: length, s (default %(default)s)")
     parser.add_argument("--solve-rate", type=float, default=60.0, help="solve: output rate, Hz (default %(default)s)")
+    parser.add_argument("--solve-iterations", default="5,150",
+                        help="solve: IPOPT iterations per solve, one solve pair per comma-separated value "
+                             "(default %(default)s; 150 is the smoother's default)")
     parser.add_argument("--out", type=Path, default=OUT, help="output Markdown (default %(default)s)")
     args = parser.parse_args(argv)
-    if not all(v > 0 for v in (args.seconds, args.rate, args.solve_seconds, args.solve_rate)):
-        print("error: lengths and rates must be positive", file=sys.stderr)
+    try:
+        caps = [int(v) for v in args.solve_iterations.split(",")]
+    except ValueError:
+        caps = []
+    if not all(v > 0 for v in (args.seconds, args.rate, args.solve_seconds, args.solve_rate, *caps)) or not caps:
+        print("error: lengths, rates and --solve-iterations must be positive", file=sys.stderr)
         return 2
     load = os.getloadavg()[0]
     command = " ".join(["python -m bench.smooth_split", *(argv if argv is not None else sys.argv[1:])])
     with blas_threads(1):
-        lines = blocks(args.seconds, args.rate) + [""] + solve(args.solve_seconds, args.solve_rate)
+        lines = blocks(args.seconds, args.rate)
+        for cap in caps:
+            lines += [""] + solve(args.solve_seconds, args.solve_rate, cap)
     head = [f"# The contact split against the default blocks (`{command}`)", "",
             f"Code {_code_version()}; one thread; load {load:.1f} -> {os.getloadavg()[0]:.1f} (1 min, the machine "
             "shared: CPU s are the measure). Split: `SmoothOptions.contact_split` (`--contact-split`), the inverse "
