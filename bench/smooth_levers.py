@@ -29,7 +29,8 @@ iterations x cost per iteration; and IPOPT's own timing statistics (``print_timi
 read from its standard output): wall s in MUMPS (symbolic and numeric factorisation, back
 solves) and the numbers of energy, gradient and Hessian evaluations. Per variant: wall and CPU s, status, energy, the
 MPJPE against the clean input (mm) and the joints' distance from the default run's (mm).
-Writes ``results/bench/smooth_levers.json`` (``--out``) and ``.md`` atomically after every variant.
+Writes ``results/bench/smooth_levers.json`` (``--out``) and ``.md`` atomically after every variant
+(``--markdown JSON``: only the ``.md`` from a JSON already written).
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ import ctypes
 import json
 import os
 import re
+import subprocess
 import sys
 import tempfile
 import time
@@ -196,14 +198,40 @@ def _per(run_: dict, key: str, n: int) -> str:
     return "-" if run_.get(key) is None else f"{run_[key] / n:.1f}"
 
 
+BLAS_LIMIT_COMMIT = "49aef54"
+"""The commit that limited OpenBLAS's threads during a run (``SmoothOptions.blas_threads``, 1)."""
+
+
+def _blas_limit(report: dict) -> int | None:
+    """OpenBLAS threads during the report's run (``blas-none`` aside): as recorded, or for a report
+    from before the record, 1 where its code descends from ``BLAS_LIMIT_COMMIT`` (git), else None."""
+    if "blas_threads" in report:
+        return report["blas_threads"]
+    root = Path(__file__).resolve().parents[1]
+    code = str(report["code"]).split("+")[0]
+    after = subprocess.run(["git", "merge-base", "--is-ancestor", BLAS_LIMIT_COMMIT, code], cwd=root,
+                           capture_output=True).returncode == 0
+    return 1 if after else None
+
+
+def _threads_sentence(report: dict) -> str:
+    """How many threads the run used: one smoother thread, and OpenBLAS's (the run's limit, the environment)."""
+    limit = _blas_limit(report)
+    run_ = (f"OpenBLAS threads: {limit} during the run except in `blas-none` (`SmoothOptions.blas_threads`)"
+            if limit is not None else f"OpenBLAS threads not limited by the run (its code predates "
+            f"`SmoothOptions.blas_threads`, {BLAS_LIMIT_COMMIT})")
+    if "blas_threads_env" not in report:
+        return f"one smoother thread (`--threads 1`); {run_}, the environment's settings not recorded"
+    env = ", ".join(f"{k}={v}" for k, v in report["blas_threads_env"].items() if v)
+    return (f"one smoother thread (`--threads 1`); {run_}, and from the environment: "
+            + (env or "none set (OpenBLAS's default: a thread per core)"))
+
+
 def markdown(report: dict, json_name: str = "smooth_levers.json") -> str:
     lines = [f"# Smoother time per stage and speed levers (`{report['command']}`)", "",
              f"The first {report['seconds']:g} s of the DeepMimic run (30 Hz) to {report['rate_hz']:g} Hz; code "
-             f"{report['code']}, one thread, variants one after the other in one process on the shared 2-core "
-             "machine (compare the ratios); OpenBLAS threads: 1 during the run except in `blas-none` "
-             "(`SmoothOptions.blas_threads`), and from the environment: "
-             + (", ".join(f"{k}={v}" for k, v in report.get("blas_threads_env", {}).items() if v) or "none set (OpenBLAS's default)")
-             + f". Every number from `results/bench/{json_name}`.", "",
+             f"{report['code']}, {_threads_sentence(report)}; variants one after the other in one process on the "
+             f"shared 2-core machine (compare the ratios). Every number from `results/bench/{json_name}`.", "",
              "| variant | wall s | CPU s | status | iterations | energy | MPJPE vs input mm | joints from default mm |",
              "|---|---|---|---|---|---|---|---|"]
     for r in report["variants"].values():
@@ -241,14 +269,23 @@ def main(argv=None) -> int:
     parser.add_argument("--variants", default=",".join(VARIANTS[:2]),
                         help=f"comma-separated, of {','.join(VARIANTS)}; default first (default %(default)s)")
     parser.add_argument("--out", type=Path, default=OUT, help="output JSON (default results/bench/smooth_levers.json)")
+    parser.add_argument("--markdown", type=Path, metavar="JSON",
+                        help="only rewrite the .md beside this JSON from its numbers (no run)")
     args = parser.parse_args(argv)
+    if args.markdown is not None:
+        if not args.markdown.is_file():
+            print(f"error: {args.markdown}: no such file", file=sys.stderr)
+            return 2
+        with atomic_path(args.markdown.with_suffix(".md")) as tmp:
+            tmp.write_text(markdown(json.loads(args.markdown.read_text()), args.markdown.name))
+        return 0
     names = [v for v in args.variants.split(",") if v]
     if not (args.seconds > 0 and args.rate > 0) or not names or any(v not in VARIANTS for v in names):
         print(f"error: --seconds and --rate must be positive, --variants of {','.join(VARIANTS)}", file=sys.stderr)
         return 2
     report = {"command": "python -m bench.smooth_levers " + " ".join(argv if argv is not None else sys.argv[1:]),
               "seconds": args.seconds, "rate_hz": args.rate, "code": _code_version(), "variants": {},
-              "blas_threads_env": {k: os.environ.get(k) for k in BLAS_ENV}}
+              "blas_threads_env": {k: os.environ.get(k) for k in BLAS_ENV}, "blas_threads": smoother.BLAS_THREADS}
     reference = None
     for name in names:
         print(f"variant {name}", file=sys.stderr, flush=True)
