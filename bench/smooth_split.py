@@ -5,8 +5,9 @@ against the default blocks, side by side in one process (issue 12 item 6).
 
 * **blocks**: for the stage at ``--rate`` of the first S s of the DeepMimic run (the default
   options, its kinematic fit at the stage's frames, the initial environment's theta), the
-  inverse-dynamics Jacobian of every window (``Stage._dyn_j``) and the exact second-order blocks
-  (``Stage._dyn_h``, with multipliers mu = Q y there) by both: SX instructions, CPU s (the least
+  inverse-dynamics Jacobian of every window (``Stage._dyn_j``; the split's kept blocks forgotten
+  before each call) and the exact second-order blocks (``Stage._dyn_h``, with multipliers mu = Q y
+  there; after the Jacobian at the same point, as a stage's Hessian is) by both: SX instructions, CPU s (the least
   of ``REPEATS``), their ratio and the largest difference relative to the largest entry;
 * **solve**: ``smooth_motion`` on the first S2 s of the run at ``--solve-rate`` (staged from the
   data rate, ``--polish none``, at most each of ``--solve-iterations`` IPOPT iterations per
@@ -41,9 +42,12 @@ OUT = Path(__file__).resolve().parents[1] / "results" / "bench" / "smooth_split.
 REPEATS = 3
 
 
-def _least_cpu(fn, *args) -> tuple[float, list[np.ndarray]]:
+def _least_cpu(fn, *args, before=None) -> tuple[float, list[np.ndarray]]:
+    """The least CPU s of ``REPEATS`` calls (``before()`` ahead of each, untimed) and the last results."""
     best, out = float("inf"), None
     for _ in range(REPEATS):
+        if before is not None:
+            before()
         start = time.process_time()
         out = fn(*args)
         best = min(best, time.process_time() - start)
@@ -78,7 +82,9 @@ def blocks(seconds: float, rate: float) -> list[str]:
             theta = initial_environment(stage, q, motion.up, o.contact_segments, o.contact)[0]
             X = np.ascontiguousarray(q)
             windows = (X[:-2], X[1:-1], X[2:], theta)
-        jac_cpu, (y_w, JT) = _least_cpu(stage._dyn_j, *windows)
+        # the split keeps its last point's blocks (for the second-order blocks there): forgotten before each call
+        forget = (lambda: setattr(stage._dyn_j.residual, "_key", None)) if split else None  # noqa: E731
+        jac_cpu, (y_w, JT) = _least_cpu(stage._dyn_j, *windows, before=forget)
         n_tau = stage.fns.dynamics.size1_out(1)
         if not results:
             mu = multipliers(np.array(y_w[:, 0]), n_tau, stage._root_curvature)

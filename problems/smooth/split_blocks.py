@@ -58,7 +58,8 @@ def split_functions(fns, n_q: int, n_v: int, exact: bool) -> dict[str, ca.Functi
 
 class SplitResidual:
     """Per window: the forces F, F_w^T, and (dy/dz)^T, S_F^T, w_z^T of the split (module
-    docstring) from z (n, nz), on ``threads`` threads."""
+    docstring) from z (n, nz), on ``threads`` threads; the last z's kept (the Jacobian and the
+    second-order blocks ask at the same point)."""
 
     def __init__(self, blocks: dict[str, ca.Function], n: int, threads: int):
         self._w = Mapped(blocks["split_w"], n, threads)
@@ -67,10 +68,16 @@ class SplitResidual:
         self.nz = blocks["split_w"].size1_in(0)
         self.rows = blocks["split_residual"].size1_out(0)
         self._out: np.ndarray | None = None
+        self._key: bytes | None = None
+        self._last: tuple | None = None
 
     def __call__(self, Z: np.ndarray):
         """(y (n, rows), JzT (n, nz, rows) = (dy/dz)^T, w (n, nw), F (n, nF), FwT (n, nw, nF),
         SFT (n, nF, rows), wzT (n, nz, nw)); the arrays are the mapped Functions' buffers (valid until the next call)."""
+        Z = np.ascontiguousarray(Z, dtype=float)
+        if Z.tobytes() == self._key:
+            return self._last
+        self._key = None                                              # not valid if an evaluation fails half-way
         nz, rows = self.nz, self.rows
         (w,) = self._w(Z)
         F, FwT = self._forces(np.ascontiguousarray(w[:, 0]))
@@ -81,7 +88,8 @@ class SplitResidual:
         DT = np.matmul(wzT, FwT)                                      # (n, nz, nF): D^T
         np.matmul(DT, SFT, out=self._out)
         self._out += SzT
-        return y[:, 0], self._out, w[:, 0], F[:, 0], FwT, SFT, wzT
+        self._last, self._key = (y[:, 0], self._out, w[:, 0], F[:, 0], FwT, SFT, wzT), Z.tobytes()
+        return self._last
 
 
 class SplitJacobian:
@@ -90,12 +98,12 @@ class SplitJacobian:
 
     def __init__(self, blocks: dict[str, ca.Function], n: int, threads: int):
         self._z = Mapped(blocks["dynamics_z"], n, threads, shared=(3,))
-        self._split = SplitResidual(blocks, n, threads)
+        self.residual = SplitResidual(blocks, n, threads)
         self._out: np.ndarray | None = None
 
     def __call__(self, q0, q1, q2, theta) -> list[np.ndarray]:
         Z, JzxT = self._z(q0, q1, q2, theta)                # (n, 1, nz), (n, k3, nz): (dz/dx)^T
-        y, JzT, *_ = self._split(np.ascontiguousarray(Z[:, 0]))
+        y, JzT, *_ = self.residual(Z[:, 0])
         if self._out is None:
             self._out = np.empty((JzxT.shape[0], JzxT.shape[1], JzT.shape[2]))
         return [y[:, None, :], np.matmul(JzxT, JzT, out=self._out)]
@@ -104,11 +112,12 @@ class SplitJacobian:
 class SplitSecondOrder:
     """:class:`problems.smooth.hessian.SecondOrder` through the split: (q0s, q1s, q2s, theta,
     mu) -> [Hess_x(mu_t . y_t) (n, k3, k3)], with Hess_z(mu . y) of the module docstring and
-    the same chain rule in x (Jz^T Hess_z Jz + Hess_x(g . Z), g = (dy/dz)^T mu)."""
+    the same chain rule in x (Jz^T Hess_z Jz + Hess_x(g . Z), g = (dy/dz)^T mu); ``residual``: a
+    :class:`SplitResidual` to share (the Jacobian's: its last point kept), None: its own."""
 
-    def __init__(self, blocks: dict[str, ca.Function], n: int, threads: int):
+    def __init__(self, blocks: dict[str, ca.Function], n: int, threads: int, residual: SplitResidual | None = None):
         self._z = Mapped(blocks["dynamics_z"], n, threads, shared=(3,))
-        self._split = SplitResidual(blocks, n, threads)
+        self._split = residual if residual is not None else SplitResidual(blocks, n, threads)
         self._forces_h = Mapped(blocks["split_forces_h"], n, threads)
         self._inner = Mapped(blocks["split_inner"], n, threads)
         self._chain = Mapped(blocks["dynamics_chain"], n, threads, shared=(3,))

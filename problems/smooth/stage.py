@@ -133,7 +133,8 @@ class Stage:
         self._pair_h = Mapped(blocks["pair"], T - 1, self.threads, shared=(2,))
         self._dyn_j = (SplitJacobian if split else Jacobian)(blocks, T - 2, self.threads)
         if exact_blocks:
-            self._dyn_h = (SplitSecondOrder if split else SecondOrder)(blocks, T - 2, self.threads)
+            self._dyn_h = (SplitSecondOrder(blocks, T - 2, self.threads, self._dyn_j.residual) if split else
+                           SecondOrder(blocks, T - 2, self.threads))
         self._inner: tuple[bytes, np.ndarray] | None = None   # the last (x, p) key and its second-order blocks
         self._last_h: tuple[tuple[str, bytes], np.ndarray] | None = None   # the last Hessian's (mode, key) and nonzeros
         self._grav_h = blocks["gravity"]
@@ -283,7 +284,8 @@ class Stage:
         if not self.certify:
             raise ValueError("the exact Hessian needs a stage built with certify or hessian='exact'/'projected'")
         blocks = window_functions(self.fns, self.body.n_q, self.body.n_v, len(self.names), exact=True, split=self.split)
-        self._dyn_h = (SplitSecondOrder if self.split else SecondOrder)(blocks, self.T - 2, self.threads)
+        self._dyn_h = (SplitSecondOrder(blocks, self.T - 2, self.threads, self._dyn_j.residual) if self.split else
+                       SecondOrder(blocks, self.T - 2, self.threads))
 
     def _second_order(self, windows, theta, mu, mode: str) -> np.ndarray:
         """Hess(mu_t . y_t) of each window (T-2, k3, k3), exact or ``projected``; the last
