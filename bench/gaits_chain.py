@@ -28,13 +28,14 @@ machine (the load average is stored per part).
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
 import math
 import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -58,6 +59,9 @@ CAP_S = 150.0
 RELAXED = {"dK1": (-10.0, 10.0), "dTo": (-50.0, 50.0)}
 """Counterfactual bounds of a relaxed chain (the walker's: dK1 0..10, dTo 0..50 N m s/rad per kg)."""
 RELAXED_REFINEMENTS = 2
+TIGHTEN = (0.5, 0.25, 0.0)
+"""Fractions of an exact relaxed gait's negative damper values its lower bounds are raised to
+(``tighten``; 0: the walker's passive bounds)."""
 
 
 def _col(speed: float, slope: float, lengths: Sequence[float]) -> list[tuple[float, float, float]]:
@@ -110,43 +114,56 @@ def _dampers(model, problem, values) -> dict[str, float]:
 
 
 class RelaxedSolvers:
-    """The relaxed step NLP's problem and solver per (sequence, intervals), built once."""
+    """Step NLPs with other control bounds, per (sequence, intervals) built once with the
+    ``RELAXED`` bounds; other bounds share that NLP's derivatives (the bounds are call-time
+    arguments of IPOPT, ``ocp.layout.Layout``)."""
 
     def __init__(self, options: SolverOptions):
-        self.options, self._built = options, {}
+        self.options, self._built, self._solvers = options, {}, {}
 
-    def get(self, request) -> tuple[Any, CappedSolver]:
+    def get(self, request, bounds: Mapping[str, tuple[float, float]] = RELAXED) -> tuple[Any, CappedSolver]:
+        """(problem, solver) of ``request``'s slope-parametric NLP with the walker's bounds, ``bounds`` replacing some."""
         key = (request.knee_sequence, request.intervals)
         if key not in self._built:
             problem = step_problem(request, request.build_model(), request.intervals)
             problem = dataclasses.replace(problem, control_bounds={**problem.control_bounds, **RELAXED},
                                           slope_parameter=True)
             nlp = build_step_nlp(problem)
-            self._built[key] = problem, CappedSolver(nlp, exact_derivatives(nlp), self.options)
-        return self._built[key]
+            self._built[key] = problem, nlp, exact_derivatives(nlp)
+        problem, nlp, derivatives = self._built[key]
+        problem = dataclasses.replace(problem, control_bounds={**problem.control_bounds, **bounds})
+        full = key + tuple(sorted(problem.control_bounds.items()))
+        if full not in self._solvers:
+            layout = copy.deepcopy(nlp.layout)
+            block = layout.blocks["P"]
+            for k, name in enumerate(problem.model.control_names):
+                block.lower[k], block.upper[k] = problem.control_bounds[name]
+            self._solvers[full] = CappedSolver(dataclasses.replace(nlp, layout=layout), derivatives, self.options)
+        return problem, self._solvers[full]
 
 
-def judged_problem(request):
-    """``request``'s step problem on its own slope with the ``RELAXED`` bounds (what the judge reads)."""
+def judged_problem(request, bounds: Mapping[str, tuple[float, float]] = RELAXED):
+    """``request``'s step problem on its own slope with ``bounds`` replacing the walker's (what the judge reads)."""
     problem = step_problem(request, request.build_model(), request.intervals)
-    return dataclasses.replace(problem, control_bounds={**problem.control_bounds, **RELAXED})
+    return dataclasses.replace(problem, control_bounds={**problem.control_bounds, **bounds})
 
 
-def relaxed_verdict(request, solution, solvers: RelaxedSolvers) -> dict:
-    """The table's gates on a relaxed optimum (its bounds), refined on ``REFINE_FACTOR`` times the
+def relaxed_verdict(request, solution, solvers: RelaxedSolvers,
+                    bounds: Mapping[str, tuple[float, float]] = RELAXED) -> tuple[dict, Any]:
+    """The table's gates on an optimum with ``bounds``, refined on ``REFINE_FACTOR`` times the
     intervals while it fails them with a converged NLP (at most ``RELAXED_REFINEMENTS``);
-    the last gait's verdict, controls, and, if exact, its exact orbit's energy budget."""
+    the last gait's verdict, controls, and, if exact, its exact orbit's energy budget; and the gait."""
     model = request.build_model()
-    gait = judge(request, model, judged_problem(request), solution)
+    gait = judge(request, model, judged_problem(request, bounds), solution)
     made = 0
     while gait.status != "solved" and made < RELAXED_REFINEMENTS:
         finer = dataclasses.replace(request, nodes=int(math.ceil(REFINE_FACTOR * gait.problem.intervals)))
-        fine_problem, solver = solvers.get(finer)
+        fine_problem, solver = solvers.get(finer, bounds)
         guess = solver.nlp.layout.pack(resample_guess(gait.problem, gait.solution.values, fine_problem))
         trial = solver.solve(guess, nlp_parameters(finer), CAP_S, max_restorations=MAX_RESTORATIONS)
         if not trial.success:
             break
-        gait, made = judge(finer, model, judged_problem(finer), trial), made + 1
+        gait, made = judge(finer, model, judged_problem(finer, bounds), trial), made + 1
     out = dict(status=gait.status, reason=gait.reason, intervals=gait.problem.intervals, refinements=made,
                transcription_error=gait.transcription_error, resim_error=gait.resim_error,
                cost=float(gait.solution.cost), controls=gait.controls,
@@ -157,7 +174,33 @@ def relaxed_verdict(request, solution, solvers: RelaxedSolvers) -> dict:
         out["exact"] = dict(totals=audit["totals"], climb=audit["climb"], collision=audit["collision"],
                             impulse=audit["impulse"], limit_strikes=audit["limit_strikes"], residual=audit["residual"],
                             period_s=audit["period_s"], step_length_m=audit["step_length_m"])
-    return out
+    return out, gait
+
+
+def tighten(request, gait, solvers: RelaxedSolvers) -> list[dict]:
+    """From an exact relaxed gait, the dampers' lower bounds raised towards the passive 0 in
+    ``TIGHTEN`` fractions of the gait's own negative values (dK1, dTo), each a warm solve
+    from the last exact one on its mesh, judged (and refined) with those bounds, until one
+    does not give an exact gait: how much active damping the point needs, bracketed."""
+    rows = []
+    negative = {n: min(gait.controls[n], 0.0) for n in RELAXED}
+    for fraction in TIGHTEN:
+        bounds = {n: (fraction * v, RELAXED[n][1]) for n, v in negative.items()}
+        at = dataclasses.replace(request, nodes=gait.problem.intervals)
+        problem, solver = solvers.get(at, bounds)
+        start = time.perf_counter()
+        solution = solver.solve(gait.solution.w, nlp_parameters(at), CAP_S, (gait.solution.lam_g, gait.solution.lam_x),
+                                max_restorations=MAX_RESTORATIONS)
+        row = dict(fraction=fraction, bounds=bounds, ipopt_status=solution.status, success=bool(solution.success),
+                   iterations=solution.iterations, wall_s=time.perf_counter() - start)
+        rows.append(row)
+        if not solution.success:
+            break
+        row["judge"], trial = relaxed_verdict(at, solution, solvers, bounds)
+        if trial.status != "solved":
+            break
+        gait = trial
+    return rows
 
 
 def relaxed_step(request, w, duals, solvers: RelaxedSolvers, grid: bool) -> tuple[dict, Any]:
@@ -171,7 +214,9 @@ def relaxed_step(request, w, duals, solvers: RelaxedSolvers, grid: bool) -> tupl
     if solution.success:
         row["dampers"] = _dampers(request.build_model(), problem, step_layout(problem).unpack(solution.w))
         if grid:
-            row["judge"] = relaxed_verdict(request, solution, solvers)
+            row["judge"], gait = relaxed_verdict(request, solution, solvers)
+            if gait.status == "solved" and any(gait.controls[n] < 0.0 for n in RELAXED):
+                row["tighten"] = tighten(request, gait, solvers)
     return row, solution
 
 

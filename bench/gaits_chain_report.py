@@ -70,6 +70,20 @@ def _point(p: Sequence[float]) -> str:
     return ",".join(f"{float(v):g}" for v in p)
 
 
+def tightened(t: dict) -> str:
+    """One ``bench.gaits_chain.tighten`` step: the raised lower bounds and what they gave."""
+    bounds = ", ".join(f"{n} >= {lo:.3g}" for n, (lo, _) in t["bounds"].items())
+    j = t.get("judge")
+    if j is None:
+        return f"bounds {bounds}: {t['ipopt_status']}"
+    text = f"bounds {bounds}: {j['status']}, transcription {_g(j['transcription_error'], '.2g')}"
+    if j.get("exact"):
+        w = j["exact"]["totals"]
+        text += (f", dK1 {j['controls']['dK1']:.4g}, dTo {j['controls']['dTo']:.4g}, dampers "
+                 f"{w['stance_knee_damper']:+.4f} / {w['torso_damper']:+.4f} J/kg")
+    return text
+
+
 def verdict(row: dict, relaxed: bool) -> str:
     """A grid step's verdict in a few words (and its exact orbit's damper works when relaxed)."""
     j = row.get("judge")
@@ -86,7 +100,7 @@ def verdict(row: dict, relaxed: bool) -> str:
                      f"collision {j['exact']['collision']:+.4f}, climb {j['exact']['climb']:+.4f}")
         elif j["status"] != "solved":
             text += f" ({j['reason'][:80]})"
-        return text
+        return text + "".join(f"; {tightened(t)}" for t in row.get("tighten", []))
     f = row.get("refined")
     if f:
         text += (f"; refined on {f['intervals']} intervals{' (%d deeper)' % f['deeper'] if f.get('deeper') else ''}: "

@@ -55,8 +55,14 @@ def test_markdown_states_a_relaxed_gaits_damper_works():
                   max_floquet=3.0, reason="", exact=dict(totals=dict(stance_knee_damper=0.0123, torso_damper=0.004,
                                                                      swing_knee_damper=-0.01),
                                                          collision=-0.3, climb=-0.2))
-    row = dict(_row((3.0, 0.7, -4.3), "solved"), judge=judged, dampers=dict(stance_knee_damper=0.012, torso_damper=0.004))
+    tight = [dict(fraction=0.5, bounds={"dK1": [-0.025, 10], "dTo": [-0.1, 50]}, ipopt_status="Solve_Succeeded",
+                  judge=judged), dict(fraction=0.0, bounds={"dK1": [0.0, 10], "dTo": [0.0, 50]},
+                                      ipopt_status="Infeasible_Problem_Detected")]
+    row = dict(_row((3.0, 0.7, -4.3), "solved"), judge=judged, dampers=dict(stance_knee_damper=0.012, torso_damper=0.004),
+               tighten=tight)
     text = markdown({"parts": {"r": dict(key="r", knee_sequence="strike-release", seed=[4, 0.7, -4.3], relaxed=True,
                                          bounds={"dK1": [-10, 10]}, intervals=54, finished=True, loadavg=[1.0],
                                          steps=[row])}})
     assert "dK1 -0.05" in text and "stance-knee damper +0.0123" in text and "dK1 -10..10" in text
+    assert "bounds dK1 >= -0.025, dTo >= -0.1: solved" in text
+    assert "bounds dK1 >= 0, dTo >= 0: Infeasible_Problem_Detected" in text
