@@ -52,8 +52,8 @@ CODE = {"global": "822e4d7", "relative": "53f68c3"}
 """Smoother code per corpus variant: the world-frame cases were re-solved at 822e4d7 (gravity tied to the
 ground's normal at second order on world-frame tracks, ``Weights.sigma_g_tie_world``); the pelvis-relative
 records are 53f68c3's, copied (into e826a78-60hz, then into this run): their energy changes with neither
-default (both act on world-frame tracks only), and opensim_gait2354_walk-relative re-solved at e826a78 is the
-same solve to the digit (results/smooth/copied_rows_check/same_case.txt; results/smooth/822e4d7-60hz/README.md)."""
+default (both act on world-frame tracks only), and opensim_gait2354_walk-relative re-solved at e826a78 and at
+822e4d7 is the same solve to the digit (results/smooth/copied_rows_check/same_case.txt, same_case_822e4d7.txt)."""
 
 
 def _targets() -> dict[str, dict]:
