@@ -142,3 +142,32 @@ def test_a_ladder_refines_and_retries_its_near_miss_as_deep_as_its_levels(monkey
         row = {"speed_kmh": "7", "step_length_m": "1", "slope_deg": "4.3", "evidence": text}
         (ladder,) = ladders([row])
         assert [s.iterations for s in ladder.solves] == [11] and ladder.end == "solved"
+
+
+def test_a_near_miss_that_stays_one_is_solved_on_each_finer_mesh_in_turn(monkeypatch):
+    """From 54 intervals (orbit 4.97e-04 away, as 6 km/h 0.6 m +4.3 deg in session 15) the
+    stand-in judge fails 81 and 122 as near misses and passes 183: three solves, each warm
+    from the level before; with 122 the finest mesh the 54-interval gait is kept."""
+    solves = []
+    monkeypatch.setattr(table_near, "cached_solver", lambda request, intervals, options: (intervals, SimpleNamespace(
+        nlp=SimpleNamespace(layout=SimpleNamespace(pack=lambda guess: guess)),
+        solve=lambda w, *a, **k: solves.append(w) or SimpleNamespace(success=True, status="Solve_Succeeded",
+                                                                     iterations=5, values={"X0": np.zeros((1, 3))}))))
+    monkeypatch.setattr(table_near, "resample_guess", lambda problem, values, finer: (problem, finer))
+    monkeypatch.setattr(table_near, "nlp_parameters", lambda request: None)
+
+    def judge(request, model, problem, solution):
+        if request.intervals == 183:
+            return SimpleNamespace(request=request, status="solved")
+        return SimpleNamespace(**{**vars(_gait(nodes=request.intervals)), "problem": problem, "solution": solution})
+
+    monkeypatch.setattr(table_near, "judge", judge)
+    gait = _gait(nodes=54)
+    found, note = table_near.near_refined(gait, 183)
+    assert solves == [("coarse", 81), (81, 122), (122, 183)] and found.status == "solved"
+    assert found.request.intervals == 183 and note.count("; near miss on ") == 3
+    assert "solved on 122 intervals: failed (exact orbit" in note and note.endswith("183 intervals: solved, IPOPT "
+                                                                                      "Solve_Succeeded")
+    solves.clear()
+    kept, note = table_near.near_refined(gait, 122)
+    assert kept is gait and solves == [("coarse", 81), (81, 122)] and note.count("; near miss on ") == 2
