@@ -269,6 +269,7 @@ def run_chain(name: str, deadline: float, save: Callable[[dict], None], deep: in
                 row, solution = solve(rung, rung == goal)
                 part["steps"].append(dict(row, point=list(rung), grid=rung == goal))
                 save(part)
+                print(f"{name} {rung} again: {row['ipopt_status']}, {row['iterations']} it", file=sys.stderr, flush=True)
                 if not solution.success:
                     part["finished"] = True
                     save(part)
