@@ -44,6 +44,10 @@ judge's own gate, so a first solve that passes the judge is not refined (it was 
 from half the gate on, a solve of 1.5 times the intervals for a gait already solved)."""
 REFINE_FACTOR = 1.5
 MAX_REFINEMENTS = 2
+MATCHED_LEVELS = MAX_REFINEMENTS + 1
+"""Refinement levels a stored warm iterate may come from (``_matching_guess``): one more than
+a search refines, since the table's ladder stage may store optima one level finer
+(``table_ladder --refinements 3``: 183 intervals on the KW table's 54)."""
 COARSE_METHOD = "hermite-simpson"
 """Method of the coarse grid a cold Kneed Walker search starts on."""
 COARSE_FINE_INTERVALS = 90
@@ -233,12 +237,13 @@ def _note(log: list[str], path: str, request: GaitRequest, solution: Solution) -
 
 def _matching_guess(request: GaitRequest, problem: StepProblem, warm: np.ndarray) -> np.ndarray | None:
     """``warm`` as a guess for ``problem``: as it is when the sizes match, else resampled
-    from the refined mesh it came from (None if it fits no refinement level)."""
+    from the refined mesh it came from, at most ``MATCHED_LEVELS`` refinements above
+    ``request.intervals`` (None if it fits no level)."""
     size = step_layout(problem).size
     if warm.shape == (size,):
         return warm
     intervals = request.intervals
-    for _ in range(MAX_REFINEMENTS):
+    for _ in range(MATCHED_LEVELS):
         intervals = _refined(intervals)
         source = step_problem(dataclasses.replace(request, nodes=intervals), problem.model, intervals)
         layout = step_layout(source)
