@@ -42,6 +42,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
+from problems.mocap.gap_fill import fill_gaps
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.motion import Motion
 from problems.contact.data import tilt_angles
@@ -154,6 +155,9 @@ class SmoothOptions:
         does not depend on it; 1 for runs that share the machine).
     blas_threads: threads of every OpenBLAS in the process (numpy's, scipy's, casadi's for IPOPT's
         MUMPS) during the run (:func:`problems.smooth.blas.blas_threads`; None: leave them), ``BLAS_THREADS``.
+    fill_foot_gaps: refit the kinematic fit (the start and the pose prior) with each whole-foot gap's
+        knee and ankle hinges pulled towards the other leg's (:func:`problems.mocap.gap_fill.fill_gaps`;
+        smooth-feet's measured option, ``results/smooth_feet/822e4d7/``; False: the fit as it is).
     contact_split: the inverse dynamics' Jacobian and exact second-order blocks through the closed-form
         contact forces (:mod:`problems.smooth.split_blocks`; the same blocks to rounding, not bit for bit;
         a measured option, not the default: results/bench/smooth_split.md).
@@ -183,6 +187,7 @@ class SmoothOptions:
     polish_iterations: int = POLISH_ITERATIONS
     blas_threads: int | None = BLAS_THREADS
     contact_split: bool = False
+    fill_foot_gaps: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -278,6 +283,9 @@ def _smooth(motion: Motion, options: SmoothOptions, say: Callable[[str], None]) 
     up = np.asarray(motion.up, float)
     start = time.perf_counter()
     fit = fit_motion(motion, smoothness=INIT_SMOOTHNESS_S)
+    if options.fill_foot_gaps:
+        # whole-foot gaps' lower-leg hinges refitted towards the other leg's (problems.mocap.gap_fill)
+        fit = fill_gaps(motion, fit, INIT_SMOOTHNESS_S)[0]
     body = fit.body
     q_fit = fit.q.copy()
     if root_relative:
