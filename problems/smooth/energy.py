@@ -165,7 +165,7 @@ class EnergyFunctions:
     velocity(q, q_next, dt) -> v (:func:`ocp.differences.velocity_function`); dt the step (s);
     mass: the body's mass (kg).
     split: the distributed model's window split at its contact forces
-    (:mod:`problems.smooth.contact_split`; None with the law).
+    (:mod:`problems.smooth.contact_split`; None unless ``build_energy``'s ``split``, and with the law).
     pose_curvature: the constant diagonal Hessian of ``pose`` (n_q).
     ``tau_scaled`` = tau / (mass sigma_dtau) so that the smoothness term is half the squared
     differences of consecutive columns. With the distributed contact model ``root_force``
@@ -195,7 +195,7 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
                  weights: Weights, root_relative: bool = False,
                  contact: ContactConstants = ContactConstants(),
                  contact_segments: tuple[str, ...] | None = None,
-                 tilt_prior: tuple[float, float] | None = None) -> EnergyFunctions:
+                 tilt_prior: tuple[float, float] | None = None, split: bool = False) -> EnergyFunctions:
     """The Functions of the energy (module docstring) at ``rate_hz`` for data of the joints
     ``names``; ``weights`` are given at their own rate and rescaled here.
 
@@ -204,7 +204,10 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     None: no such term).
 
     ``contact_segments``: the segments whose contact points the contact law acts on and the
-    scene terms E_p, E_pdot sum over (None: all 88 points of ``Body3D``)."""
+    scene terms E_p, E_pdot sum over (None: all 88 points of ``Body3D``).
+
+    ``split``: also the window split at the contact forces (``EnergyFunctions.split``, for
+    ``Stage(split=True)``; distributed model only)."""
     w8 = weights.at_rate(rate_hz)
     dt = 1.0 / rate_hz
     up = np.asarray(up, float) / np.linalg.norm(up)
@@ -273,19 +276,19 @@ def build_energy(body: Body3D, names: tuple[str, ...], up: np.ndarray, rate_hz: 
     Cz = body.contact_points(qz)[:, active]
     Cdz = body.contact_velocities(qz, vz)[:, active]
     sig = ca.DM(w8.torque_sigmas(body.joint_torque_names))
-    split = e_foot = None
+    e_foot = None
     if contact.model == "law":
         f_contact = ca.SX.zeros(3, len(body.contact_point_names))
         f_contact[:, active] = mass * contact_force(Cz, Cdz, normal, offset, kn, gn, g_tan, contact)
         tau, root_force, root_torque = body.inverse_dynamics(qz, vz, az, f_contact, gravity)
-        tau_scaled = tau / mass / sig
+        tau_scaled, split = tau / mass / sig, None
     else:
         # the distributed forces (problems.smooth.contact_split, also split at the forces)
         args = (body, active, qz, vz, az, Cz, Cdz, (normal, offset, gravity), mass, sig, w8, contact, up, rate_hz)
         d = distributed_dynamics(*args)
         f_contact, tau, tau_scaled, root_force, root_torque, e_foot = (
             d.f_contact, d.tau, d.tau_scaled, d.root_force, d.root_torque, d.e_foot)
-        split = contact_split(*args[:5], theta, *args[5:])
+        split = contact_split(*args[:5], theta, *args[5:]) if split else None
     root = (ca.sumsqr(root_force / mass) / (2 * w8.sigma_rf**2)
             + ca.sumsqr(root_torque / mass) / (2 * w8.sigma_rtau**2))
     outputs = ["root", "tau_scaled", "tau", "root_force", "root_torque", "f_contact"]

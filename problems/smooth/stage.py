@@ -116,7 +116,7 @@ class Stage:
         n_q, J = body.n_q, len(names)
         self.n_x, self.n_p = T * n_q + N_THETA, 4 * J * T + n_q * T
         self.fns = build_energy(body, self.names, self.up, rate_hz, weights, root_relative, contact, contact_segments,
-                                tilt_prior)
+                                tilt_prior, split)
         self.weights = w8 = weights.at_rate(rate_hz)
         self._root_curvature = np.concatenate([np.zeros(self.fns.dynamics.size1_out(1)),
                                                np.full(3, 1 / w8.sigma_rf**2), np.full(3, 1 / w8.sigma_rtau**2),
