@@ -157,7 +157,8 @@ class SmoothOptions:
         MUMPS) during the run (:func:`problems.smooth.blas.blas_threads`; None: leave them), ``BLAS_THREADS``.
     fill_foot_gaps: refit the kinematic fit (the start and the pose prior) with each whole-foot gap's
         knee and ankle hinges pulled towards the other leg's (:func:`problems.mocap.gap_fill.fill_gaps`;
-        smooth-feet's measured option, ``results/smooth_feet/822e4d7/``; False: the fit as it is).
+        not in the thesis; the default since session 15 after smooth-feet's whole-case measurement,
+        ``results/smooth_feet/822e4d7/``: walk-global sole skate 20.9 -> 8.1 mm; False: the fit as it is).
     contact_split: the inverse dynamics' Jacobian and exact second-order blocks through the closed-form
         contact forces (:mod:`problems.smooth.split_blocks`; the same blocks to rounding, not bit for bit;
         a measured option, not the default: results/bench/smooth_split.md).
@@ -187,7 +188,7 @@ class SmoothOptions:
     polish_iterations: int = POLISH_ITERATIONS
     blas_threads: int | None = BLAS_THREADS
     contact_split: bool = False
-    fill_foot_gaps: bool = False
+    fill_foot_gaps: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz) and self.rate_hz > 0):
