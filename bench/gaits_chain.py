@@ -59,7 +59,9 @@ CAP_S = 150.0
 RELAXED = {"dK1": (-10.0, 10.0), "dTo": (-50.0, 50.0)}
 """Counterfactual bounds of a relaxed chain (the walker's: dK1 0..10, dTo 0..50 N m s/rad per kg)."""
 RELAXED_REFINEMENTS = 2
-TIGHTEN = (0.5, 0.25, 0.0)
+MAX_INTERVALS = 183
+"""No relaxed refinement starts from this many intervals (the table's finest level)."""
+TIGHTEN = (0.75, 0.5, 0.25, 0.125, 0.0)
 """Fractions of an exact relaxed gait's negative damper values its lower bounds are raised to
 (``tighten``; 0: the walker's passive bounds)."""
 
@@ -156,7 +158,7 @@ def relaxed_verdict(request, solution, solvers: RelaxedSolvers,
     model = request.build_model()
     gait = judge(request, model, judged_problem(request, bounds), solution)
     made = 0
-    while gait.status != "solved" and made < RELAXED_REFINEMENTS:
+    while gait.status != "solved" and made < RELAXED_REFINEMENTS and gait.problem.intervals < MAX_INTERVALS:
         finer = dataclasses.replace(request, nodes=int(math.ceil(REFINE_FACTOR * gait.problem.intervals)))
         fine_problem, solver = solvers.get(finer, bounds)
         guess = solver.nlp.layout.pack(resample_guess(gait.problem, gait.solution.values, fine_problem))
@@ -180,8 +182,9 @@ def relaxed_verdict(request, solution, solvers: RelaxedSolvers,
 def tighten(request, gait, solvers: RelaxedSolvers) -> list[dict]:
     """From an exact relaxed gait, the dampers' lower bounds raised towards the passive 0 in
     ``TIGHTEN`` fractions of the gait's own negative values (dK1, dTo), each a warm solve
-    from the last exact one on its mesh, judged (and refined) with those bounds, until one
-    does not give an exact gait: how much active damping the point needs, bracketed."""
+    from the last converged one on its mesh, judged (and refined) with those bounds, until a
+    solve does not converge: down to which bound the point still has an exact gait on this
+    path (a path's end, not a proof that no gait exists beyond it)."""
     rows = []
     negative = {n: min(gait.controls[n], 0.0) for n in RELAXED}
     for fraction in TIGHTEN:
@@ -196,10 +199,7 @@ def tighten(request, gait, solvers: RelaxedSolvers) -> list[dict]:
         rows.append(row)
         if not solution.success:
             break
-        row["judge"], trial = relaxed_verdict(at, solution, solvers, bounds)
-        if trial.status != "solved":
-            break
-        gait = trial
+        row["judge"], gait = relaxed_verdict(at, solution, solvers, bounds)   # converged: the next raise starts there
     return rows
 
 
