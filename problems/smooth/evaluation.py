@@ -137,14 +137,16 @@ def _row(clip: CorpusClip, method: str, output: Output, status: str, seconds: fl
 def reference_rows(clip: CorpusClip) -> list[dict]:
     """The ``input``, ``clean`` and ``start`` rows of a clip: the clean one with the sole
     points of the kinematic fit of the clean clip; ``start`` the smoother's initial kinematic
-    fit of the input (its 3 Hz time constant), which says what its physics stages add."""
+    fit of the input (its 3 Hz time constant, whole-foot gaps filled as the smoother's default
+    ``SmoothOptions.fill_foot_gaps`` says), which says what its physics stages add."""
     soles = clean_soles(clip.motion)[0]
     clean = output_of_motion(clip.motion, clean=True)
     clean = Output(fps=clean.fps, names=clean.names, positions=clean.positions, soles=soles)
-    from problems.smooth.smoother import INIT_SMOOTHNESS_S
+    from problems.smooth.smoother import INIT_SMOOTHNESS_S, SmoothOptions
+    start = kinematic_output(clip.motion, INIT_SMOOTHNESS_S, SmoothOptions().fill_foot_gaps)
     return [_row(clip, "input", output_of_motion(clip.motion), "", 0.0),
             _row(clip, "clean", clean, "", 0.0),
-            _row(clip, "start", kinematic_output(clip.motion, INIT_SMOOTHNESS_S), "", 0.0)]
+            _row(clip, "start", start, "", 0.0)]
 
 
 def evaluate_clip(clip: CorpusClip, methods: Sequence[str], smoother: Callable | None,

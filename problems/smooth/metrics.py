@@ -48,6 +48,7 @@ from typing import Mapping
 
 import numpy as np
 
+from problems.mocap.gap_fill import fill_gaps
 from problems.mocap.kinematic_fit import fit_motion
 from problems.mocap.lengths import body_for
 from problems.mocap.motion import Motion
@@ -118,11 +119,16 @@ def fitted_soles(motion: Motion, positions: np.ndarray) -> tuple[np.ndarray, tup
     return soles, tuple(fit.body.landmark_names), landmarks
 
 
-def kinematic_output(motion: Motion, smoothness: float) -> Output:
+def kinematic_output(motion: Motion, smoothness: float, fill_foot_gaps: bool = False) -> Output:
     """The kinematic fit of ``motion``'s own (corrupted) track at the time constant
     ``smoothness`` (s) as an :class:`Output`: the fitted body's joints and, on a world-frame
-    track, its sole points (the smoother's start, scored like the methods)."""
+    track, its sole points (the smoother's start, scored like the methods). With
+    ``fill_foot_gaps`` the fit is refitted by :func:`problems.mocap.gap_fill.fill_gaps` as the
+    smoother does with ``SmoothOptions.fill_foot_gaps`` (whole-foot gaps' lower legs towards the
+    other leg's)."""
     fit = fit_motion(motion, smoothness=smoothness)
+    if fill_foot_gaps:
+        fit = fill_gaps(motion, fit, smoothness)[0]
     landmarks, soles = body_points(fit.body, fit.q)
     idx = [fit.body.landmark_names.index(n) for n in motion.names]
     return Output(fps=motion.fps, names=tuple(motion.names), positions=landmarks[:, idx],

@@ -202,3 +202,40 @@ def test_clean_contact_uses_the_plates_when_there_are_any():
                          reference_grf=plates)
     np.testing.assert_array_equal(clean_contact(with_plates), [False, False, True, True, False])
     assert clean_contact(clip).all()                           # no plates: the feet 1 cm up are in contact
+
+
+def test_the_start_row_is_the_smoothers_start_with_its_gap_fill(monkeypatch):
+    """``kinematic_output(..., fill_foot_gaps=True)`` refits the fit by ``fill_gaps`` (as the smoother
+    does with ``SmoothOptions.fill_foot_gaps``) and only then; the evaluation's ``start`` row asks for
+    it exactly when the smoother's default does (the auditor's 16:14 request on 8eca87a)."""
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from problems.mocap.motion_file import read_motion
+    from problems.smooth import evaluation, metrics
+    from problems.smooth.smoother import INIT_SMOOTHNESS_S, SmoothOptions
+
+    m = read_motion(Path(__file__).resolve().parents[1] / "data" / "deepmimic_walk.h5")
+    motion = Motion(m.fps, m.up, "first 0.2 s", m.names, np.array(m.positions)[:7], subject=m.subject)
+    fit = metrics.fit_motion(motion, smoothness=INIT_SMOOTHNESS_S)
+    calls = []
+
+    def fill(mot, given, smoothness):
+        calls.append((mot, given, smoothness))
+        return given, []
+
+    monkeypatch.setattr(metrics, "fit_motion", lambda mot, smoothness: fit)
+    monkeypatch.setattr(metrics, "fill_gaps", fill)
+    plain = metrics.kinematic_output(motion, INIT_SMOOTHNESS_S)
+    assert calls == []
+    filled = metrics.kinematic_output(motion, INIT_SMOOTHNESS_S, fill_foot_gaps=True)
+    assert calls == [(motion, fit, INIT_SMOOTHNESS_S)]
+    np.testing.assert_array_equal(filled.positions, plain.positions)     # the spy returns the fit unchanged
+
+    asked = []
+    monkeypatch.setattr(evaluation, "kinematic_output", lambda mot, s, fill=False: asked.append((s, fill)) or plain)
+    monkeypatch.setattr(evaluation, "clean_soles", lambda mot: (None,))
+    monkeypatch.setattr(evaluation, "output_of_motion", lambda mot, clean=False: plain)
+    monkeypatch.setattr(evaluation, "_row", lambda clip, method, output, status, seconds: method)
+    assert evaluation.reference_rows(SimpleNamespace(motion=motion)) == ["input", "clean", "start"]
+    assert asked == [(INIT_SMOOTHNESS_S, SmoothOptions().fill_foot_gaps)]
