@@ -90,6 +90,7 @@ CHAINS: dict[str, tuple[str, tuple[float, float, float], list[tuple[float, float
     "r-4.3_0.7": ("strike-release", (4.0, 0.7, -4.3), [(3.5, 0.7, -4.3), (3.0, 0.7, -4.3)], True),
     "r-2.15_0.7": ("strike-release", (3.5, 0.7, -2.15), [(3.0, 0.7, -2.15)], True),
     "r-2.15_0.8": ("strike-release", (4.0, 0.8, -2.15), [(3.5, 0.8, -2.15), (3.0, 0.8, -2.15)], True),
+    "r-2.15_0.9": ("strike-release", (4.5, 0.9, -2.15), [(4.0, 0.9, -2.15), (3.5, 0.9, -2.15), (3.0, 0.9, -2.15)], True),
 }
 """Name -> (knee sequence, the seed's table point (km/h, m, deg), the grid points in order,
 relaxed). The knee sequence must be the seed row's stored one of the plain step NLP
