@@ -125,10 +125,16 @@ def test_kept_paths_score_as_the_committed_cases() -> None:
 
 
 def test_particle_sweep_at_the_defaults() -> None:
-    """The sweep (AW, walk) at the defaults: 250-2000 particles, every track kept, within both
-    targets (5000 was not re-run at these defaults; aa9b721's is the previous prior's)."""
+    """The sweep (AW, walk) at the defaults: 250-5000 particles (5000 run in session 15 from a clone
+    of ffc096e, ``sweep5000.sh``, after its 250 point equalled this one's), every track kept, within
+    both targets, and 5000 particles no better than 300 beyond 2 mm (neither error falls with N)."""
     sweep = _summary()["sweep"]
-    assert [c["particles"] for c in sweep] == [250, 300, 500, 1000, 2000]
+    assert [c["particles"] for c in sweep] == [250, 300, 500, 1000, 2000, 5000]
+    by_n = {c["particles"]: c for c in sweep}
+    case = json.loads((RESULTS / "cases" / "sweep_5000.json").read_text())
+    assert case["rel_per_frame"] == by_n[5000]["rel_per_frame"]
+    for key in ("abs_mm", "rel_mm"):
+        assert by_n[5000][key] > by_n[300][key] - 2.0, (key, by_n[5000][key], by_n[300][key])
     assert all(c["status"] == "ok" and c["clip"] == "walk" and c["prior"] == "anthropomorphic"
                and c["pre_swing_s"] == 0.1 for c in sweep)
     assert all(_met(c) for c in sweep), [(c["particles"], round(c["rel_mm"], 1), round(c["abs_mm"], 1)) for c in sweep]
