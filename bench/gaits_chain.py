@@ -204,8 +204,9 @@ def tighten(request, gait, solvers: RelaxedSolvers) -> list[dict]:
     return rows
 
 
-def relaxed_step(request, w, duals, solvers: RelaxedSolvers, grid: bool) -> tuple[dict, Any]:
-    """One warm solve of a relaxed chain at ``request``: its row and the solution."""
+def relaxed_step(request, w, duals, solvers: RelaxedSolvers, grid: bool, raise_bounds: bool = True) -> tuple[dict, Any]:
+    """One warm solve of a relaxed chain at ``request``: its row and the solution (at a grid
+    point with an exact gait using negative damping, ``tighten`` from it if ``raise_bounds``)."""
     problem, solver = solvers.get(request)
     start = time.perf_counter()
     solution = solver.solve(w, nlp_parameters(request), CAP_S, duals, max_restorations=MAX_RESTORATIONS)
@@ -216,12 +217,13 @@ def relaxed_step(request, w, duals, solvers: RelaxedSolvers, grid: bool) -> tupl
         row["dampers"] = _dampers(request.build_model(), problem, step_layout(problem).unpack(solution.w))
         if grid:
             row["judge"], gait = relaxed_verdict(request, solution, solvers)
-            if gait.status == "solved" and any(gait.controls[n] < 0.0 for n in RELAXED):
+            if raise_bounds and gait.status == "solved" and any(gait.controls[n] < 0.0 for n in RELAXED):
                 row["tighten"] = tighten(request, gait, solvers)
     return row, solution
 
 
-def run_chain(name: str, deadline: float, save: Callable[[dict], None], deep: int) -> dict[str, Any]:
+def run_chain(name: str, deadline: float, save: Callable[[dict], None], deep: int,
+              raise_bounds: bool = True) -> dict[str, Any]:
     """The chain ``CHAINS[name]`` (``save(part)`` after every rung); no rung starts after
     ``deadline`` (perf_counter; the part is then stored unfinished)."""
     sequence, seed, points, relaxed = CHAINS[name]
@@ -240,7 +242,7 @@ def run_chain(name: str, deadline: float, save: Callable[[dict], None], deep: in
     def solve(point, grid: bool):
         request = dataclasses.replace(_request(sequence, point), nodes=nodes)
         if relaxed:
-            return relaxed_step(request, w, duals, solvers, grid)
+            return relaxed_step(request, w, duals, solvers, grid, raise_bounds)
         return solve_step(request, w, duals, options, math.inf if grid else 0.0, deep if grid else 0)
 
     row, _ = solve(seed, True)
@@ -287,6 +289,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--part", action="append", choices=sorted(CHAINS), required=True, help="chain(s) to run")
     p.add_argument("--max-seconds", type=float, default=math.inf, help="no rung starts after this many s")
     p.add_argument("--deep", type=int, default=1, help="deeper refinements of a passive grid point (default 1)")
+    p.add_argument("--no-tighten", action="store_true", help="relaxed chains: do not raise the bounds at exact gaits")
     p.add_argument("--out", default="results/bench/gaits_chain.json", help="JSON output path")
     args = p.parse_args(argv)
     if not args.max_seconds > 0 or args.deep < 0:
@@ -302,7 +305,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         write(out, report)
 
     for name in args.part:
-        if not run_chain(name, deadline, save, args.deep)["finished"]:
+        if not run_chain(name, deadline, save, args.deep, not args.no_tighten)["finished"]:
             break
     return 0
 
