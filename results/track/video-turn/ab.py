@@ -7,7 +7,8 @@ seed 0, no look-ahead, one sweep per annealing stage, as ``results/track/video-6
 ``+``-joined changes of it: ``turn=SD,TAU`` (``turn_rate.with_turn_rate(prior, SD rad/s, TAU s)``
 installed on the prior ``run_case`` builds), ``sole=PX`` (every ``ImageLikelihood`` built with
 ``sole_sd_px=PX``: ``problems/track/sole.py``'s depth cue, as ``results/track/vtest-934d1a1/gate.py``
-sets its gate), ``seed=N`` (the render's and the filter's seed, default 0). One JSON line per case is appended to OUT.jsonl as it ends (a
+sets its gate), ``seed=N`` (the render's and the filter's seed, default 0), ``prior=NAME`` (the motion prior,
+default anthropomorphic; e.g. kinematic). One JSON line per case is appended to OUT.jsonl as it ends (a
 SPEC already there is skipped: the job resumes).
 """
 
@@ -36,7 +37,7 @@ def _set_default(name: str, value) -> tuple:
 def run(spec: str) -> dict:
     clip_name, variant = spec.split(":", 1)
     make_prior, defaults = pipeline.make_prior, likelihood_image.ImageLikelihood.__init__.__defaults__
-    seed = 0
+    seed, prior_name = 0, "anthropomorphic"
     for change in ([] if variant == "default" else variant.split("+")):
         if change.startswith("turn="):
             sd, tau = (float(v) for v in change[len("turn="):].split(","))
@@ -47,12 +48,14 @@ def run(spec: str) -> dict:
             evaluation.make_prior = patched
         elif change.startswith("seed="):
             seed = int(change[len("seed="):])
+        elif change.startswith("prior="):
+            prior_name = change[len("prior="):]
         elif change.startswith("sole="):
             _set_default("sole_sd_px", float(change[len("sole="):]))
         else:
             raise SystemExit(f"unknown variant {change!r}")
     try:
-        case = evaluation.run_case(make_clip(clip_name), "video", "anthropomorphic", 100, seed, tau=-1,
+        case = evaluation.run_case(make_clip(clip_name), "video", prior_name, 100, seed, tau=-1,
                                    annealing=replace(pipeline.ANNEALING, moves=1), keep_dir=None)
     finally:
         evaluation.make_prior = make_prior
