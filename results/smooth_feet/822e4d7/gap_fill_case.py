@@ -36,12 +36,18 @@ def fmt(v) -> str:
 
 
 def fit_facts(clip, fit, label: str) -> str:
-    """The fit's all-joint MPJPE (mm) and the gap foot's heel/toe/mtp error in the gap (mm)."""
+    """The fit's all-joint MPJPE (mm) and the gap foot's heel/toe/mtp error in the gap (mm); on a
+    pelvis-relative case both relative to the pelvis (not rotated: the track's own orientation)."""
     m = clip.motion
     P = fit.landmarks()
     names = list(fit.body.landmark_names)
     cols = [names.index(n) for n in m.names]
-    err = np.linalg.norm(P[:, cols] - m.reference_positions, axis=2)
+    clean = m.reference_positions
+    P = P[:, cols]
+    if clip.root_relative:  # a pelvis-relative track's fit is in the pelvis's frame: compare pelvis-relative
+        pelvis = list(m.names).index("pelvis")
+        P, clean = P - P[:, pelvis : pelvis + 1], clean - clean[:, pelvis : pelvis + 1]
+    err = np.linalg.norm(P - clean, axis=2)
     side, first, n = clip.foot_gap
     foot = [list(m.names).index(f"{side}_{k}") for k in ("heel", "toe", "mtp")]
     return (f"{label}: all-joint MPJPE {1000 * err.mean():.2f} mm, gap foot ({side}, frames {first}-{first + n - 1}) "
