@@ -61,14 +61,14 @@ def scores() -> dict:
 
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_grf_correlation_target(scores, side):
-    """r >= 0.8 (met at e826a78: 0.96 left, 0.97 right; 53f68c3 0.96 / 0.92; 6b87578 0.93 / 0.88;
+    """r >= 0.8 (met at 822e4d7: 0.96 left, 0.89 right; e826a78 0.96 / 0.97; 53f68c3 0.96 / 0.92; 6b87578 0.93 / 0.88;
     a01c0d8 0.972 / 0.898; 0.79 / 0.53 without the force smoothness)."""
     assert scores[f"grf_corr_{side}"] >= 0.8, scores
 
 
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_grf_stance_peak_target(scores, side):
-    """Stance peak within 20 % (met at e826a78: 6.1 % left, 2.0 % right; 53f68c3, FootTerms.sigma_dforce
+    """Stance peak within 20 % (met at 822e4d7: 8.4 % left, 7.3 % right; e826a78 6.1 / 2.0 %; 53f68c3, FootTerms.sigma_dforce
     0.5: 7.3 / 7.1 %;
     6b87578 with 1.1 and a8e579c's noisy-foot rule: 23.0 / 21.4 %; a01c0d8: 15.8 / 17.6 %; 84 / 401 %
     without the force smoothness)."""
@@ -76,7 +76,7 @@ def test_grf_stance_peak_target(scores, side):
 
 
 def test_penetration_target(scores):
-    """Penetration <= 2 mm (met at e826a78: 0.48 mm; 53f68c3 0.43; 6b87578 0.40; a01c0d8 0.35)."""
+    """Penetration <= 2 mm (met at 822e4d7: 0.38 mm; e826a78 0.48; 53f68c3 0.43; 6b87578 0.40; a01c0d8 0.35)."""
     assert scores["penetration_sole_mm"] <= 2.0, scores
 
 
@@ -86,13 +86,13 @@ def test_skate_target(scores):
 
 
 def test_float_target(scores):
-    """Float <= 3 mm (met at e826a78: 0.84 mm; 53f68c3 0.93; 6b87578 1.18; a01c0d8 1.33; 2.09 without the
+    """Float <= 3 mm (met at 822e4d7: 1.02 mm; e826a78 0.84; 53f68c3 0.93; 6b87578 1.18; a01c0d8 1.33; 2.09 without the
     force smoothness)."""
     assert scores["float_sole_mm"] <= 3.0, scores
 
 
 def test_ground_angle_target(scores):
-    """Ground within 1 deg (met at e826a78: 0.65 deg; 53f68c3 0.53; 6b87578 0.56; a01c0d8 0.63)."""
+    """Ground within 1 deg (met at 822e4d7: 0.69 deg; e826a78 0.65; 53f68c3 0.53; 6b87578 0.56; a01c0d8 0.63)."""
     assert scores["ground_angle_deg"] <= 1.0, scores
 
 
@@ -103,7 +103,7 @@ def test_ground_offset_target(scores):
 
 
 def test_gravity_target(scores):
-    """Gravity within 1 deg (met at e826a78: 0.59 deg; 53f68c3 0.60; 6b87578 0.62; a01c0d8 0.67)."""
+    """Gravity within 1 deg (met at 822e4d7: 0.69 deg; e826a78 0.59; 53f68c3 0.60; 6b87578 0.62; a01c0d8 0.67)."""
     assert scores["gravity_angle_deg"] <= 1.0, scores
 
 
