@@ -1,10 +1,11 @@
 """How sharply one frame's image likelihood sees depth and heading on the walk render (issue 13
-item 6), no tracking: ``PYTHONPATH=. python results/track/video-s15/landscape.py AB_DIR > OUT.txt``.
+item 6), no tracking: ``PYTHONPATH=. python results/track/video-s15/landscape.py AB_DIR [SOLE_PX] > OUT.txt``.
 
 The truth's pose (the tracker's 18 joints, world frame, m) at frames 0, 10 and 20 of the walk's
 video render (seed 0, as the committed case) is turned about the vertical through its pelvis by
 -20..+20 deg (+ = ccw, towards the camera) and shifted along the horizontal viewing ray through the
-pelvis by -0.3..+0.3 m (+ = farther), and scored by the tracking image likelihood
+pelvis by -0.3..+0.3 m (+ = farther), and scored by the tracking image likelihood (with SOLE_PX, an optional second argument, the likelihood
+built with ``sole_sd_px=SOLE_PX``: ``problems/track/sole.py``'s depth cue; default 0 = off, as the tracker)
 (``inputs.with_part_models``: per-part mixtures fitted on frame 0 at the truth's pose, and again at
 the AW MAP path's frame-0 pose, AB_DIR/walk_anthropomorphic.npz, as the tracker fits them at its
 start pose). Printed: log-likelihood (natural log units) relative to the untouched truth, and the
@@ -15,6 +16,7 @@ import sys
 
 import numpy as np
 
+from problems.track.likelihood_image import ImageLikelihood
 from problems.track.inputs import with_part_models
 from problems.track.priors.body_pose import JOINT_NAMES
 from problems.track.synthetic_clips import make_clip, observations
@@ -30,7 +32,7 @@ def turned_shifted(pose: np.ndarray, centre: np.ndarray, yaw_deg: float, shift: 
     return (pose - centre) @ R.T + centre + shift
 
 
-def main(ab_dir: str) -> int:
+def main(ab_dir: str, sole_px: float = 0.0) -> int:
     clip = make_clip("walk")
     obs = observations(clip, "video", JOINT_NAMES, 0)
     names = list(clip.motion.names)
@@ -40,6 +42,9 @@ def main(ab_dir: str) -> int:
     for label, pose0 in (("part mixtures fitted at the truth's frame 0", truth[0]),
                          ("part mixtures fitted at the MAP's frame 0", path[0])):
         lk = with_part_models(obs, pose0, JOINT_NAMES, clip.motion.subject.height_m).likelihood
+        if sole_px > 0:
+            lk = ImageLikelihood(lk.frames, lk.camera, lk.body, lk.background, dict(zip(lk.body.part_names, lk.foreground)),
+                                 sole_sd_px=sole_px)
         for k in (0, 10, 20):
             pelvis = truth[k, 0]
             ray = pelvis - cam.center
@@ -58,4 +63,4 @@ def main(ab_dir: str) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1]))
+    raise SystemExit(main(sys.argv[1], *(float(v) for v in sys.argv[2:3])))
