@@ -244,7 +244,7 @@ def arrays_of(clip: CorpusClip, result: SmoothResult) -> dict[str, np.ndarray]:
     from problems.smooth import baselines
     from problems.smooth.metrics import (CONTACT_HEIGHT_M, FOOT_POINTS, PLATE_THRESHOLD_N, heights,
                                         joints_by_name, kinematic_output, output_of_result, sample)
-    from problems.smooth.smoother import INIT_SMOOTHNESS_S
+    from problems.smooth.smoother import INIT_SMOOTHNESS_S, SmoothOptions
 
     m = clip.motion
     names = tuple(m.names)
@@ -253,7 +253,7 @@ def arrays_of(clip: CorpusClip, result: SmoothResult) -> dict[str, np.ndarray]:
         "fps": np.array(m.fps), "names": np.array(names), "clean": np.asarray(m.reference_positions, float),
         "observed": np.asarray(m.positions, float), "mass_kg": np.array(result.mass_kg),
         "relative": np.array(clip.root_relative),
-        "start": joints_by_name(kinematic_output(m, INIT_SMOOTHNESS_S), names, m.t),
+        "start": joints_by_name(kinematic_output(m, INIT_SMOOTHNESS_S, SmoothOptions().fill_foot_gaps), names, m.t),
         "result": joints_by_name(output_of_result(result), names, m.t),
         "butterworth": np.asarray(baselines.butterworth(m).positions, float),
         "ground_normal": np.asarray(result.ground_normal, float), "gravity": np.asarray(result.gravity_direction, float),
