@@ -108,13 +108,53 @@ def verdict(row: dict, relaxed: bool) -> str:
     return text
 
 
-def markdown(report: dict) -> str:
-    """The report: the commands, then per chain its steps."""
+def raised_end(tighten: list[dict]) -> str:
+    """Where a bound-raising path ends: its last exact gait's bounds and damper works, and the raise after it."""
+    exact = [t for t in tighten if (t.get("judge") or {}).get("exact")]
+    last = exact[-1] if exact else None
+    after = next((t for t in tighten if last is None or t["fraction"] < last["fraction"]), None)
+    text = "none exact" if last is None else (
+        f"exact down to dTo >= {last['bounds']['dTo'][0] + 0.0:.3g}, dK1 >= {last['bounds']['dK1'][0] + 0.0:.3g} (torso damper "
+        f"{last['judge']['exact']['totals']['torso_damper']:+.3f}, stance knee "
+        f"{last['judge']['exact']['totals']['stance_knee_damper']:+.3f} J/kg)")
+    if after is not None:
+        got = (after.get("judge") or {}).get("status") or after["ipopt_status"]
+        text += f"; dTo >= {after['bounds']['dTo'][0] + 0.0:.3g}: {got}"
+    return text
+
+
+def relaxed_summary(report: dict, table: Mapping[str, np.ndarray] | None) -> list[str]:
+    """One line per grid point of the relaxed chains: the table's status there, the relaxed
+    verdict, the dampers and their works on the exact orbit, and where the bound-raising
+    path ends (``bench.gaits_chain.tighten``)."""
+    status = {} if table is None else {
+        (float(table["speed_kmh"][k]), float(table["step_length_m"][k]), float(table["slope_deg"][k])):
+        str(table["status"][k]) for k in range(len(table["status"]))}
+    lines = ["| km/h, m, deg | table | relaxed chain | verdict with dK1, dTo relaxed | dK1, dTo | exact orbit: stance-knee, "
+             "torso, swing-knee damper J/kg per step | raising the lower bounds towards 0 |", "|---|---|---|---|---|---|---|"]
+    for key, part in report["parts"].items():
+        for r in part["steps"] if part.get("relaxed") else []:
+            j = r.get("judge")
+            if not r.get("grid") or j is None:
+                continue
+            t = (j.get("exact") or {}).get("totals")
+            works = f"{t['stance_knee_damper']:+.3f}, {t['torso_damper']:+.3f}, {t['swing_knee_damper']:+.3f}" if t else "-"
+            lines.append(f"| {_point(r['point'])} | {status.get(_key(r['point']), '-')} | {key} | {j['status']}, "
+                         f"transcription {_g(j['transcription_error'], '.2g')} on {j['intervals']} | "
+                         f"{j['controls']['dK1']:.3g}, {j['controls']['dTo']:.3g} | {works} | "
+                         f"{raised_end(r['tighten']) if r.get('tighten') else '-'} |")
+    return lines
+
+
+def markdown(report: dict, table: Mapping[str, np.ndarray] | None = None) -> str:
+    """The report: the commands, the relaxed chains' grid points (``relaxed_summary``), then per chain its steps."""
     lines = ["# Kneed Walker continuation chains through the table's unsolved rows", "",
              "`python -m bench.gaits_chain` (see its docstring; rungs of at most 0.25 km/h / 0.05 m, one halving, "
              "300 IPOPT iterations and 150 s per rung). Energies in J/kg per step (the model's mass is 1 kg; positive: "
              "put in). Controls on a bound: value (side, |bound multiplier|).", "",
-             *[f"- `{c['command']}` (code {c['code']}, load {c['loadavg'][0]:.1f})" for c in report.get("commands", [])]]
+             *[f"- `{c['command']}` (code {c['code']}, load {c['loadavg'][0]:.1f})" for c in report.get("commands", [])],
+             "", "## The dampers' lower bounds relaxed (dK1 >= -10, dTo >= -50): every grid point", "",
+             *relaxed_summary(report, table)]
     for key, part in report["parts"].items():
         bounds = ", ".join(f"{n} {lo:g}..{hi:g}" for n, (lo, hi) in part.get("bounds", {}).items())
         lines += ["", f"## {key}: {part['knee_sequence']} from {_point(part['seed'])}"
@@ -136,13 +176,13 @@ def markdown(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write(path: Path, report: dict) -> None:
-    """The JSON (the numbers first) and the markdown beside it, atomically."""
+def write(path: Path, report: dict, table: Mapping[str, np.ndarray] | None = None) -> None:
+    """The JSON (the numbers first) and the markdown beside it (with ``table``'s status per point), atomically."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
     with atomic_path(path.with_suffix(".md")) as tmp:
-        tmp.write_text(markdown(report), encoding="utf-8")
+        tmp.write_text(markdown(report, table), encoding="utf-8")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -156,7 +196,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"error: {path}: no such file", file=sys.stderr)
             return 2
     report, table = read_report(args.chains), read_table(args.table)
-    write(args.chains, report)
+    write(args.chains, report, table)
     found = exact_at_failed(report, table)
     for point, gaits in found.items():
         print(f"{_point(point)}: " + "; ".join(

@@ -66,3 +66,16 @@ def test_markdown_states_a_relaxed_gaits_damper_works():
     assert "dK1 -0.05" in text and "stance-knee damper +0.0123" in text and "dK1 -10..10" in text
     assert "bounds dK1 >= -0.025, dTo >= -0.1: solved" in text
     assert "bounds dK1 >= 0, dTo >= 0: Infeasible_Problem_Detected" in text
+
+
+def test_raised_end_names_the_last_exact_bound_and_what_the_next_raise_gave():
+    from bench.gaits_chain_report import raised_end
+    exact = dict(status="solved", exact=dict(totals=dict(torso_damper=0.082, stance_knee_damper=-0.185)))
+    path = [dict(fraction=0.75, bounds={"dK1": [-0.002, 10], "dTo": [-0.411, 50]}, ipopt_status="Solve_Succeeded",
+                 judge=exact),
+            dict(fraction=0.5, bounds={"dK1": [-0.0015, 10], "dTo": [-0.274, 50]},
+                 ipopt_status="Infeasible_Problem_Detected")]
+    assert raised_end(path) == ("exact down to dTo >= -0.411, dK1 >= -0.002 (torso damper +0.082, stance knee -0.185 "
+                                "J/kg); dTo >= -0.274: Infeasible_Problem_Detected")
+    path[0]["bounds"] = {"dK1": [-0.0, 10], "dTo": [-0.0, 50]}
+    assert raised_end(path[:1]).startswith("exact down to dTo >= 0, dK1 >= 0 ")
