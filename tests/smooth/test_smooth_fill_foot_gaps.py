@@ -1,6 +1,6 @@
-"""SmoothOptions.fill_foot_gaps (smooth-feet's measured option): the smoother refits its
-kinematic fit by problems.mocap.gap_fill.fill_gaps only when asked, right after the fit and
-before anything else uses it (off: the fit as it is, the default path unchanged)."""
+"""SmoothOptions.fill_foot_gaps (smooth-feet's gap fill; the default since 8eca87a): the
+smoother refits its kinematic fit by problems.mocap.gap_fill.fill_gaps only when it is set,
+right after the fit and before anything else uses it (off: the fit as it is)."""
 
 from __future__ import annotations
 
