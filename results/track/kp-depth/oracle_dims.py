@@ -34,6 +34,11 @@ COMMITTED = Path(__file__).resolve().parents[1] / "video-86d180e" / "cases"
 
 
 def main(argv: list[str]) -> int:
+    """Run the cases of the clips in ``argv[1:]`` into OUT = ``argv[0]`` (module doc); exit 2 on bad usage."""
+    if not argv or any(name not in ("walk", "opensim_walk", "turning_walk") for name in argv[1:]):
+        print("usage: python results/track/kp-depth/oracle_dims.py OUT [walk|opensim_walk|turning_walk ...]",
+              file=sys.stderr)
+        return 2
     out = Path(argv[0])
     out.mkdir(parents=True, exist_ok=True)
     for name in argv[1:] or ["walk", "opensim_walk"]:
