@@ -20,7 +20,7 @@ from problems.smooth.baselines import BASELINES
 from problems.smooth.targets import SMOOTHER, evaluate_targets
 
 HEAD = re.compile(r"^(\S+) \(\d+ frames at ")
-METRIC = re.compile(r"^(\w+)\s+(\S+)\s+(\S+)$")
+METRIC = re.compile(r"^(\w+)\s+(\S+)\s+(-?[0-9.]+|nan)$")
 
 
 def lever_rows(path: Path) -> dict[str, dict[str, float]]:
