@@ -13,14 +13,14 @@ from pathlib import Path
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
-RUN = "822e4d7-60hz"
+RUN = "8eca87a-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
-    "accel_half_butterworth": "1.39 ratio",
-    "skate_3mm": "20.9 mm",
-    "float_3mm": "18.8 mm",
-    "ground_offset_2cm": "65.6 mm",
+    "accel_half_butterworth": "1.45 ratio",
+    "skate_3mm": "21.7 mm",
+    "float_3mm": "14.6 mm",
+    "ground_offset_2cm": "57.7 mm",
     "grf_peak_20pct": "21 %",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
@@ -28,32 +28,29 @@ NOTES = {
     "accel_half_butterworth": "unreachable on the run: its clean accelerations alone are 1.09x (global) / 1.02x "
                               "(relative) Butterworth's error and the best zero-lag Butterworth in hindsight 0.88x / "
                               "0.86x (python -m problems.smooth.accel_floor); the smoother adds a 6-30 Hz zig-zag, "
-                              "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run); the looser "
-                              "root torque and data term (sigma_rtau 0.1, sigma_e 0.036) on the whole run-relative case: "
-                              "1.39x -> 1.45x, MPJPE 56.67 -> 65.38 mm (results/smooth/accel_lever)",
+                              "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run; "
+                              "run-relative 52.12, 1.39x at 822e4d7 before the gap fill); the looser root torque and data "
+                              "term (sigma_rtau 0.1, sigma_e 0.036) on the whole run-relative case at 822e4d7: 1.39x -> "
+                              "1.45x, MPJPE 56.67 -> 65.38 mm (results/smooth/accel_lever)",
     "grf_peak_20pct": "opensim_gait2354_walk-relative's right foot, 930 N at frame 25 against the plate's first hump 766 N "
                       "at the same frame (magnitude, not timing): all of it the result's m a_com (+176 N; root force -5 N, "
                       "single support), the catch of a pelvis path the relative track leaves free, which starts rising "
                       "(+0.29 against -0.05 m/s) and troughs 10 frames late (results/smooth/grf_peak)",
-    "skate_3mm": "deepmimic_walk-global (20.92 mm; 21.04 at e826a78, 14.62 with the 0.5 deg tilt prior): 16.5 mm of it "
-                 "(at 53f68c3, tilt prior 0.1 deg) unloaded pairs of "
-                 "the left foot, most in the corpus gap where the track has none of that foot's joints "
-                 "(results/smooth_feet/53f68c3/README.md, swing_band_walk-global_tilt0.1.txt)",
-    "ground_offset_2cm": "on deepmimic_jump-relative the result does not leave the ground in the 45 flight frames (107.4 mm "
-                         "there, its lowest sole -6.3 mm against the clean 107.5; 35.3 mm over contact): "
-                         "results/smooth/offset_split/offset_split_53f68c3-60hz.txt",
-    "float_3mm": "deepmimic_run-relative: its soles 13.8 mm above its plane over the clean stances on average (-5.9 at "
-                 "sigma_dforce 1.1): results/smooth/offset_split/offset_split_53f68c3-60hz.txt",
+    "skate_3mm": "deepmimic_jump-relative (21.65 mm; 20.72 at 53f68c3; not diagnosed this session); the worst before, "
+                 "deepmimic_walk-global's swing foot in the corpus gap of its left foot (20.92 mm at 822e4d7, "
+                 "results/smooth_feet/53f68c3/README.md), is 8.14 mm with the gap-filled start (8eca87a)",
+    "ground_offset_2cm": "deepmimic_jump-relative (57.7 mm; 65.6 at 53f68c3, where the result did not leave the ground in "
+                         "the 45 flight frames: 107.4 mm there, its lowest sole -6.3 mm against the clean 107.5; 35.3 mm "
+                         "over contact): results/smooth/offset_split/offset_split_53f68c3-60hz.txt",
+    "float_3mm": "deepmimic_run-relative (14.58 mm; 18.85 at 53f68c3, its soles 13.8 mm above its plane over the clean "
+                 "stances on average, -5.9 at sigma_dforce 1.1: results/smooth/offset_split/offset_split_53f68c3-60hz.txt)",
 }
 """id -> why a missed target is missed (measured elsewhere; quoted in the xfail reason)."""
-MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "ground_angle_1deg",
-                        "gravity_1deg", "root_force_5pct", "grf_corr_0p8")
-CODE = {"global": "822e4d7", "relative": "53f68c3"}
-"""Smoother code per corpus variant: the world-frame cases were re-solved at 822e4d7 (gravity tied to the
-ground's normal at second order on world-frame tracks, ``Weights.sigma_g_tie_world``); the pelvis-relative
-records are 53f68c3's, copied (into e826a78-60hz, then into this run): their energy changes with neither
-default (both act on world-frame tracks only), and opensim_gait2354_walk-relative re-solved at e826a78 and at
-822e4d7 is the same solve to the digit (results/smooth/copied_rows_check/same_case.txt, same_case_822e4d7.txt)."""
+MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm",
+                        "ground_angle_1deg", "gravity_1deg", "root_force_5pct", "grf_corr_0p8")
+CODE = {"global": "8eca87a", "relative": "8eca87a"}
+"""Smoother code per corpus variant: every case was re-solved at 8eca87a (session 15: the smoother's start refits
+whole-foot gaps, ``SmoothOptions.fill_foot_gaps``; gravity tied to the normal on world-frame tracks since 822e4d7)."""
 
 
 def _targets() -> dict[str, dict]:
@@ -64,8 +61,7 @@ def test_one_current_results_directory():
     """results/smooth holds this corpus run only (superseded runs are in git history; a corpus
     run is a directory with a summary.json or clips/), beside the runs of the CLI on the shared
     clips (``<commit>-cli``, no corpus summary) and the one-off diagnoses' scripts and outputs.
-    Every world-frame case was smoothed at 822e4d7 (session 15: gravity tied to the normal at second
-    order on world-frame tracks), every pelvis-relative one at 53f68c3 (:data:`CODE`; results/README.md
+    Every case was smoothed at 8eca87a (session 15: the gap-filled start; :data:`CODE`; results/README.md
     "Smoothing")."""
     runs = [p.name for p in RESULTS.iterdir() if (p / "summary.json").is_file() or (p / "clips").is_dir()]
     assert sorted(runs) == [RUN]
