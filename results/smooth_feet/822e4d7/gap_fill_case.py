@@ -1,6 +1,8 @@
 """One WHOLE corpus case smoothed as the corpus evaluation smooths it, with the kinematic fit's
-whole-foot gaps filled from the other leg (``problems.mocap.gap_fill.fill_gaps``; a measured
-option, not the smoother's default), session 15.
+whole-foot gaps filled from the other leg (``problems.mocap.gap_fill.fill_gaps``; measured as an
+option in session 15, the smoother's default since 8eca87a: run this in a clone of code BEFORE
+8eca87a with 752be94's gap_fill / kinematic_fit, as gap_fill_job.sh's CLONE was (e3fcd36 + 752be94);
+at 8eca87a or later the smoother fills by itself and this wrapper would fill a second time).
 
 The smoother (``case_solve.solve``: SmoothOptions(rate_hz=60, threads=1), default Weights) is run
 with ``problems.smooth.smoother.fit_motion`` wrapped so that its 3 Hz fit (the stages' start and
