@@ -5,8 +5,8 @@ fit (:func:`problems.mocap.kinematic_fit.fit_motion`) knows that leg's thigh (hi
 observed) but not its knee, ankle flexion and ankle pronation angles: its smoothness term
 interpolates them across the gap from its edges. A gap over a swing then keeps the knee as
 straight as at toe-off and heel strike (corpus case deepmimic_walk-global, left foot 1.17-1.73
-s, the 3 Hz fit of the smoother: the knee at its -20 deg bound, the lowest sole point 40-104 mm
-UNDER the clean ground while the clean swing lifts it 121 mm; the smoother then drags that foot
+s, the 3 Hz fit of the smoother: the knee bent back to its -20 deg bound, the lowest heel / toe / mtp
+point under the ground at 1.17-1.60 s, down to 104 mm, while the clean swing lifts it 121 mm; the smoother then drags that foot
 along the plane, the skate target's worst case).
 
 :func:`fill_gaps` fits again with those three hinges in each gap pulled (``kinematic_fit``'s pose
