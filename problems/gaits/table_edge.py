@@ -171,3 +171,34 @@ def reach_lines(path: Path, rows: Sequence[Mapping[str, str]]) -> list[str]:
                      f"exact gaits (both gates) at {cells[5]} km/h, of them unsolved rows of this table: "
                      f"{', '.join(holes) or 'none'}; first not converged {cells[6]}; on a bound at the farthest: {cells[7]}")
     return lines
+
+
+DAMPERS = "## The dampers' lower bounds relaxed"
+"""The heading of ``bench.gaits_chain``'s table (``results/bench/gaits_chain.md``): each
+grid point's chain with the stance-knee and torso dampers allowed below 0."""
+
+
+def damper_lines(path: Path, rows: Sequence[Mapping[str, str]]) -> list[str]:
+    """The rows of ``bench.gaits_chain``'s relaxed-damper table ('| km/h, m, deg | table |
+    relaxed chain | verdict | dK1, dTo | damper J/kg per step | raising the lower bounds |')
+    at the unsolved rows of ``rows``, as a markdown table without the bench's own (dated)
+    'table' column; [] when the file or the table does not exist."""
+    if not Path(path).is_file():
+        return []
+    failed = {tuple(round(float(r[a]), 2) for a in ("speed_kmh", "step_length_m", "slope_deg"))
+              for r in rows if r["status"] != "solved"}
+    lines, inside = [], False
+    for line in Path(path).read_text(encoding="utf-8").splitlines():
+        inside = line.startswith(DAMPERS) or (inside and not line.startswith("#"))
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if not inside or len(cells) != 7:
+            continue
+        try:
+            point = tuple(round(float(v), 2) for v in cells[0].split(","))
+        except ValueError:
+            point = None
+        if point is None and cells[0].startswith("km/h"):
+            lines += ["| " + " | ".join(cells[:1] + cells[2:]) + " |", "|---|---|---|---|---|---|"]
+        elif point in failed:
+            lines.append("| " + " | ".join(cells[:1] + cells[2:]) + " |")
+    return lines if len(lines) > 2 else []

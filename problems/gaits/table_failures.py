@@ -22,7 +22,8 @@ a bound in the verdicts (a control at its bound is a limit that binds: the KW ga
 passive, >= 0). Then, for the two big clusters (``BINDING``), what binds in numbers: the
 passive bounds and their multipliers at the solved optima on the cluster's edge
 (``table_edge.edge_lines``) and, for the Kneed Walker, the continuations towards +4.3 deg
-of ``bench.gaits_uphill`` (``results/bench/gaits_uphill.md``) and the slope reach
+of ``bench.gaits_uphill`` (``results/bench/gaits_uphill.md``), the relaxed-damper chains of
+``bench.gaits_chain`` at unsolved rows (``results/bench/gaits_chain.md``) and the slope reach
 (``DIR/slope_reach/summary.txt``); last, every unsolved row: each method tried and what
 it gave. Nothing is solved; the input is only read.
 """
@@ -39,7 +40,7 @@ from pathlib import Path
 
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail
-from problems.gaits.table_edge import continuation_lines, edge_lines, reach_lines
+from problems.gaits.table_edge import continuation_lines, damper_lines, edge_lines, reach_lines
 from problems.gaits.table_points import TableConfig
 
 SEQUENCES = ("strike-release", "bent-contact")
@@ -180,6 +181,13 @@ def binding_lines(directory: Path, rows: Sequence[Mapping[str, str]], uphill: Pa
         lines += ["", "Speed continuations on a fixed slope, each step warm from the last converged optimum, then the judge "
                   "(`python -m bench.gaits_reach`, gaits-nlp, `results/bench/gaits_reach.md`): an exact gait at an "
                   "unsolved row's point shows the point is walkable and what failed is the table's path to it:", "", *chains]
+    dampers = damper_lines(REACH.with_name("gaits_chain.md"), rows)
+    if dampers:
+        lines += ["", "Unsolved rows walked with the dampers' lower bounds relaxed (dK1 >= -10, dTo >= -50; gaits-nlp's "
+                  "chains, `python -m bench.gaits_chain`, `results/bench/gaits_chain.md`): a relaxed exact orbit with "
+                  "dK1 or dTo < 0 walks with an active damper; the last column says how far the chain raised the lower "
+                  "bounds towards 0 and what stopped it ('-': not tried):", "",
+                  *dampers]
     reach = Path(directory) / "slope_reach" / "summary.txt"
     if reach.is_file():
         lines += ["", "Slope reach from +2.15 deg (`python -m problems.gaits.slope_reach`, `slope_reach/summary.txt`):",

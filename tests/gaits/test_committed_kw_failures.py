@@ -112,3 +112,25 @@ def test_the_bounds_column_orders_ties_by_name_not_by_set_or_row_order():
     text = report(rows, "table.csv")
     assert text == report(rows[::-1], "table.csv")
     assert "| dTo (lower) 2, iota (lower) 2, kK1 (lower) 2 |" in text
+
+
+def test_the_relaxed_damper_rows_are_quoted_only_at_unsolved_rows(tmp_path):
+    """``table_edge.damper_lines`` keeps the header and the rows of ``bench.gaits_chain``'s
+    relaxed-damper table whose point is unsolved in the table, without the bench's 'table'
+    column; nothing for a missing file or a file without that table."""
+    from problems.gaits.table_edge import DAMPERS, damper_lines
+
+    bench = tmp_path / "gaits_chain.md"
+    head = "| km/h, m, deg | table | relaxed chain | verdict | dK1, dTo | J/kg | raising |"
+    bench.write_text("\n".join(["# x", "| 3,0.7,-4.3 | a | b | c | d | e | f |", "", DAMPERS + " (dK1 >= -10)", "", head,
+                                "|---|---|---|---|---|---|---|", "| 3,0.7,-4.3 | failed | r | solved | -0.003, -0.549 | "
+                                "+0.1 | - |", "| 4,0.7,-4.3 | solved | r | solved | 0.02, -0.37 | -0.07 | - |", "## next",
+                                "| 3,0.6,-4.3 | a | b | c | d | e | f |"]), encoding="utf-8")
+    rows = [{"speed_kmh": s, "step_length_m": m, "slope_deg": "-4.3", "status": st}
+            for s, m, st in (("3.0", "0.7", "failed"), ("4.0", "0.7", "solved"), ("3.0", "0.6", "failed"))]
+    assert damper_lines(bench, rows) == ["| km/h, m, deg | relaxed chain | verdict | dK1, dTo | J/kg | raising |",
+                                         "|---|---|---|---|---|---|", "| 3,0.7,-4.3 | r | solved | -0.003, -0.549 | "
+                                         "+0.1 | - |"]
+    assert damper_lines(tmp_path / "none.md", rows) == []
+    bench.write_text("# x\n| 3,0.7,-4.3 | a | b | c | d | e | f |\n", encoding="utf-8")
+    assert damper_lines(bench, rows) == []
