@@ -18,7 +18,9 @@ clips (results/track/video-s15, session 15; AW 100 particles, abs / rel mm): wal
 -> 95.6 / 59.9 (both video targets met), seed 1 975.0 / 280.3 -> 307.7 / 124.8, OpenSim seed 0
 251.0 / 104.7 -> 213.7 / 93.4, seed 1 412.8 / 120.1 -> 412.6 / 120.7, turning seed 0 1968.7 / 282.2
 (lost) -> 2025.1 / 263.1 (kept), seed 1 1347.1 / 228.4 (lost at 134) -> 1597.9 / 251.9 (lost at 145):
-the next default candidate for video (not made: it needs the committed video cases and vtest re-run).
+kinematic prior seed 0: walk 829.9 / 265.2 -> 688.8 / 258.8, OpenSim 120.1 / 63.9 -> 98.9 / 64.7
+(both targets), turning 373.7 / 134.8 -> 537.5 / 194.9 (worse): the next default candidate for
+video (not made: it needs the committed video cases and vtest re-run).
 
 Units: px; log-likelihood in natural log units, up to a pose-independent constant.
 """
