@@ -59,7 +59,7 @@ def test_the_ladder_stage_applies_the_continuation_rule(monkeypatch):
 
     calls, halts = [], []
 
-    def attempt(config, start, sequence, w, duals, point, note, halve, refine_below):
+    def attempt(config, start, sequence, w, duals, point, note, halve, refine_below, levels):
         calls.append(sequence)
         assert refine_below == table_ladder.REFINE_BELOW
         halts.append(halve("Infeasible_Problem_Detected") is not None and halve("Maximum_Iterations_Exceeded") is None)
