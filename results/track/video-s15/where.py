@@ -25,6 +25,7 @@ truth (``make_clip``), and prints (mm unless named):
 """
 
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -44,6 +45,7 @@ def heading_frames(truth: np.ndarray, names: list[str]) -> np.ndarray:
 
 
 def main(ab_dir: str) -> int:
+    """Print the breakdown for the saved MAP path ``AB_DIR/walk_anthropomorphic.npz`` (module docstring)."""
     clip = make_clip("walk")
     names = list(clip.motion.names)
     path = np.load(f"{ab_dir}/walk_anthropomorphic.npz")["path"]
@@ -128,4 +130,7 @@ def main(ab_dir: str) -> int:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) != 2 or not Path(sys.argv[1], "walk_anthropomorphic.npz").is_file():
+        print("usage: python results/track/video-s15/where.py AB_DIR (holding walk_anthropomorphic.npz)", file=sys.stderr)
+        raise SystemExit(2)
     raise SystemExit(main(sys.argv[1]))
