@@ -1,15 +1,16 @@
-"""A measured option, not a default (session 14): gravity tied to the ground's normal at SECOND order.
+"""Gravity tied to the ground's normal at SECOND order: one whole corpus case at a chosen sigma (session 14's measurement).
 
 ``python results/smooth/gravity_tie/gravity_tie.py CASE --sigma RAD [--default RUN/clips/CASE.json]``
 
 (6.16) ties gravity to the normal by (n . dir_g + 1)^2 / (2 sigma_g^2) ~ phi^4 / (8 sigma_g^2), quartic in
-their angle phi, so the root term sets phi (``results/smooth/gravity_gap``). This script solves the WHOLE corpus
-case as the evaluation does (``problems.smooth.case_solve.solve``: SmoothOptions(rate_hz=60, threads=1), the
-smoother's default Weights) with one term added to the energy's gravity Function, |n x dir_g|^2 / (2 sigma^2) =
-sin^2(phi) / (2 sigma^2) (``--sigma`` in rad), by wrapping the ``build_energy`` the stage calls (every block,
-gradient and Hessian of the stage is derived from that Function, so they all carry it). No package code is
-changed. Prints the evaluation's metrics beside the default row of a corpus run (``--default``: the committed
-run's record of the same code; the smoother at one thread is deterministic) and the energy terms.
+their angle phi, so the root term sets phi (``results/smooth/gravity_gap``). The tie |n x dir_g|^2 / (2 sigma^2) =
+sin^2(phi) / (2 sigma^2) on world-frame tracks is in the package since 822e4d7 (``Weights.sigma_g_tie_world``, the
+smoother's default 1e-4 rad); this script solves the WHOLE corpus case as the evaluation does
+(``problems.smooth.case_solve.solve``: SmoothOptions(rate_hz=60, threads=1), the smoother's default Weights) with that
+field set to ``--sigma`` and prints the evaluation's metrics beside the row of a corpus run (``--default``) and the
+energy terms. The committed ``tie_CASE_sigma1e-4.txt`` were made in session 14, before the field existed, by the
+script's first version (``git show fc7b68c:results/smooth/gravity_tie/gravity_tie.py``), which added the same term by
+wrapping the stage's ``build_energy`` on e826a78's code.
 """
 
 from __future__ import annotations
@@ -18,32 +19,15 @@ import argparse
 import json
 import math
 import time
-from dataclasses import replace
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
-from problems.contact.data import plane_normal
-from problems.smooth import case_solve, metrics, stage
-from problems.smooth.energy import environment
+from problems.smooth import case_solve, metrics
 
 KEYS = ("mpjpe_mm", "accel_mm", "skate_sole_mm", "penetration_sole_mm", "float_sole_mm", "ground_angle_deg",
         "ground_offset_mm", "gravity_angle_deg", "root_force_pct", "grf_corr_left", "grf_corr_right",
         "grf_peak_err_left_pct", "grf_peak_err_right_pct")
-
-
-def with_quadratic_tie(build, sigma: float):
-    """``build`` (``build_energy``) with sin^2(angle(n, -dir_g)) / (2 sigma^2) added to its gravity Function."""
-    def wrapped(body, names, up, *args, **kwargs):
-        fns = build(body, names, up, *args, **kwargs)
-        theta = ca.SX.sym("theta", 8)
-        normal = environment(theta, np.asarray(up, float))[0]
-        minus_dir = plane_normal(theta[3], theta[4], np.asarray(up, float))      # -dir_g (unit)
-        tie = ca.sumsqr(ca.cross(normal, minus_dir)) / (2 * sigma**2)
-        gravity = ca.Function("smooth_gravity", [theta], [fns.gravity(theta) + tie], ["theta"], ["gravity"])
-        return replace(fns, gravity=gravity)
-    return wrapped
 
 
 def main() -> None:
@@ -56,9 +40,8 @@ def main() -> None:
         parser.error("--sigma must be a positive number of radians")
     clip = case_solve.build_case(args.case)
     m = clip.motion
-    stage.build_energy = with_quadratic_tie(stage.build_energy, args.sigma)
     wall, cpu = time.time(), time.process_time()
-    result, head = case_solve.solve(clip, 60.0, 1)
+    result, head = case_solve.solve(clip, 60.0, 1, {"sigma_g_tie_world": args.sigma})
     wall, cpu = time.time() - wall, time.process_time() - cpu
     row = metrics.score(metrics.output_of_result(result, m), m, clip.root_relative)
     base = {}
