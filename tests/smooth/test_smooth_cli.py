@@ -48,6 +48,30 @@ def test_the_command_polishes_with_the_exact_hessian_by_default():
     assert SmoothOptions().polish is None              # the library's default: no polish
 
 
+def test_no_fill_foot_gaps_reaches_the_smoother(tmp_path, monkeypatch):
+    """The command passes the gap fill's switch to SmoothOptions: on by default (the library's
+    default), off with --no-fill-foot-gaps (the solve itself is stopped at once)."""
+    import problems.smooth.__main__ as cli
+    from problems.smooth.smoother import SmoothOptions
+
+    seen = []
+
+    class _Stop(Exception):
+        pass
+
+    def stop(motion, options, progress=None):
+        seen.append(options.fill_foot_gaps)
+        raise _Stop
+
+    monkeypatch.setattr(cli, "smooth_motion", stop)
+    path = _clip(tmp_path, 20)
+    for extra in ([], ["--no-fill-foot-gaps"]):
+        with pytest.raises(_Stop):
+            main([str(path), "--out", str(tmp_path / "out.h5"), *extra])
+    assert seen == [SmoothOptions().fill_foot_gaps, False] and seen[0] is True
+    assert not (tmp_path / "out.h5").exists()
+
+
 def test_bad_input_exit_2_nothing_written(tmp_path, capsys):
     out = tmp_path / "out.h5"
     _run_bad(capsys, [str(tmp_path / "missing.h5"), "--out", str(out)])
