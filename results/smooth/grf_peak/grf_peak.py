@@ -34,23 +34,13 @@ from pathlib import Path
 
 import numpy as np
 
-THRESHOLD_N = 20.0
-"""Plate stance threshold (N), ``problems.smooth.metrics.PLATE_THRESHOLD_N``."""
+from problems.smooth.grf_check import runs
+from problems.smooth.metrics import PLATE_THRESHOLD_N
 
 
 def stances(plate: np.ndarray) -> list[tuple[int, int]]:
-    """Contiguous runs (first, last frame) of ``plate`` > :data:`THRESHOLD_N`."""
-    on = plate > THRESHOLD_N
-    out, start = [], None
-    for k, v in enumerate(on):
-        if v and start is None:
-            start = k
-        if not v and start is not None:
-            out.append((start, k - 1))
-            start = None
-    if start is not None:
-        out.append((start, len(on) - 1))
-    return out
+    """Contiguous runs (first, last frame) of ``plate`` > the metrics' plate threshold (N)."""
+    return runs(np.asarray(plate) > PLATE_THRESHOLD_N)
 
 
 def side_lines(g: dict, a: dict, side: str) -> list[str]:
@@ -65,7 +55,7 @@ def side_lines(g: dict, a: dict, side: str) -> list[str]:
     pelvis, ankle = names.index("pelvis"), names.index(f"{side[0]}_ankle")
     leg_res = a["result"][:, pelvis, 2] - a["result"][:, ankle, 2]
     leg_clean = a["clean"][:, pelvis, 2] - a["clean"][:, ankle, 2]
-    on = plate > THRESHOLD_N
+    on = plate > PLATE_THRESHOLD_N
     defined = np.isfinite(g[side])
     peak_plate = float(plate[on & defined].max())
     k_est = int(np.flatnonzero(on & defined)[np.argmax(est[on & defined])])
