@@ -6,12 +6,15 @@
 force-smoothness deviation ``FootTerms.sigma_dforce`` (m/s^2 per frame at 30 Hz; default 1.1 when this ran, 0.5 since 53f68c3)
 and/or a default ``Weights`` number replaced; prints the solve's summary line and
 :func:`problems.smooth.grf_check.analyse`'s lines, writes grf_check's arrays to ``--save``
-(reprint with ``python -m problems.smooth.grf_check --load F.npz``).
+(reprint with ``python -m problems.smooth.grf_check --load F.npz``) and, with ``--row F.json``, the
+smoother's whole scored row (:func:`problems.smooth.metrics.score` plus clip, method, status) as
+JSON, the row a corpus run's ``clips/CASE.json`` holds (for ``results/smooth/dforce_lever/whatif.py``).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -33,6 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--weight", action="append")
     p.add_argument("--rate", type=float, default=60.0)
     p.add_argument("--save", type=Path, required=True)
+    p.add_argument("--row", type=Path)
     args = p.parse_args(argv)
     clip = build_case(args.case, 0)
     options = default_options(args.rate, smoother.SmoothOptions().max_iterations, 1, name_values(args.weight, "--weight"))
@@ -49,6 +53,12 @@ def main(argv: list[str] | None = None) -> int:
     tmp = args.save.with_name(args.save.name + ".tmp.npz")
     np.savez(tmp, **arrays)
     tmp.replace(args.save)
+    if args.row is not None:
+        full = {"clip": args.case, "method": "smoother", "status": result.status, **row,
+                "stages": [[s.rate_hz, s.solver_status, s.iterations] for s in result.stages]}
+        tmp_row = args.row.with_name(args.row.name + ".tmp")
+        tmp_row.write_text(json.dumps(full, indent=1, default=float))
+        tmp_row.replace(args.row)
     for line in analyse(arrays) + start_lines(arrays):
         print(line, flush=True)
     return 0
