@@ -316,6 +316,8 @@ def parser() -> Parser:
                         f"{MAX_REFINEMENTS}: 54 -> 81 -> 122 on the KW table; at most {STORED_REFINEMENTS}: 183)")
     p.add_argument("--again", action="store_true", help="count no earlier ladder of a row (its evidence's): "
                                                         "--attempts more each, from any source")
+    p.add_argument("--new", type=int, help="at most this many ladders per row in this run, each from a source "
+                                           "not in its evidence (instead of --attempts; a breadth-first pass)")
     p.add_argument("--summary", action="store_true", help="print the table's counts (solved per slope, the "
                                                           "stage's rows and their times) and solve nothing")
     return p
@@ -331,6 +333,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                              ("--max-distance", args.max_distance, 1), ("--safety-s", args.safety_s, 1)):
         if not (math.isfinite(value) and value >= low):
             fail(f"{name} must be >= {low}, got {value}")
+    if args.new is not None and (args.new < 1 or args.again):
+        fail(f"--new must be >= 1 and without --again, got {args.new}{' with --again' if args.again else ''}")
     if not 0 <= args.refinements <= STORED_REFINEMENTS:
         fail(f"--refinements must be 0..{STORED_REFINEMENTS}, got {args.refinements}")
     if not args.refine_below > TRANSCRIPTION_TOL:
@@ -349,7 +353,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                        for p in option.split(";")})
         except ValueError:
             fail(f"--points/--sources: not grid points 'km/h,m,deg;...': {option!r}")
-    chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s, *picked, again=args.again)
+    chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s, *picked, again=args.again,
+                          new=args.new)
     print(f"ladder retry stage: {len(chooser.pending)} failed rows, {before} solved of {grid.size}", file=sys.stderr)
     seed = stage_seed(grid)
     solve = functools.partial(solve_ladder, config, gait_code_version(), continuation=args.continuation,

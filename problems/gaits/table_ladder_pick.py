@@ -46,11 +46,13 @@ class LadderRetry:
     ``attempts`` ladders, each from a solved point (``solved`` as the run goes, so points
     the stage solves are sources too) it was not laddered from before, nearest first
     (``ladder_distance`` <= ``max_distance``); among the rows ready, the one with the
-    nearest source first, then nearest the seed."""
+    nearest source first, then nearest the seed. With ``new`` a row gets at most that many
+    ladders in this run instead (from sources not in its evidence), whatever it had before:
+    a breadth-first pass over the rows."""
 
     def __init__(self, grid: Grid, rows: Mapping[Index, Mapping[str, str]], attempts: int = ATTEMPTS,
                  max_distance: float = MAX_DISTANCE, budget_s: float = SAFETY_S, only: set[Index] | None = None,
-                 sources: set[Index] | None = None, again: bool = False):
+                 sources: set[Index] | None = None, again: bool = False, new: int | None = None):
         self.pending = {idx for idx, row in rows.items() if row.get("status") != "solved" and (only is None or idx in only)}
         self.sources = sources
         """None, or the only solved points ladders may start from (``--sources``)."""
@@ -59,6 +61,8 @@ class LadderRetry:
         """Failed point -> the sources of its ladders so far (also those of an earlier run of
         the stage, read from its evidence: a resumed stage does not repeat them)."""
         self.attempts, self.max_distance, self.budget_s = attempts, max_distance, budget_s
+        self.cap = {idx: attempts if new is None else len(tried) + new for idx, tried in self.tried.items()}
+        """Failed point -> the number of sources its ladders may have by the end of this run."""
         self.unusable = {idx for idx, row in rows.items() if "+touch:" in row.get("candidates", "")}
         """Solved points that are no source: a touch retry's optimum has another layout."""
 
@@ -68,7 +72,7 @@ class LadderRetry:
                  prior: frozenset[Index] = frozenset()) -> Pick | None:
         ready = []
         for idx in self.pending - busy - solved:
-            if len(self.tried[idx]) >= self.attempts:
+            if len(self.tried[idx]) >= self.cap[idx]:
                 continue
             near = [(ladder_distance(idx, s), _steps(s, seed), s) for s in solved - busy - self.unusable
                     if s not in self.tried[idx] and (self.sources is None or s in self.sources)]
@@ -82,4 +86,4 @@ class LadderRetry:
         self.tried[idx].add(source)
         return Pick(idx, source, self.budget_s, True,
                     f"ladder retry stage from ({_fmt(grid, source)}), {distance:g} weighted grid steps, "
-                    f"attempt {len(self.tried[idx])} of {self.attempts}")
+                    f"attempt {len(self.tried[idx])} of {self.cap[idx]}")

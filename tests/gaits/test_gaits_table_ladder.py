@@ -56,6 +56,11 @@ def test_the_chooser_takes_the_nearest_source_and_another_one_next_time():
     rows[(0, 0, 1)] = {"status": "failed", "evidence": f"x || {first.note} || earlier attempt: y"}
     resumed = LadderRetry(grid, rows, attempts=2, max_distance=2.0)
     assert resumed.tried[(0, 0, 1)] == {first.source} and resumed.tried[(2, 1, 1)] == set()
+    # --new 1: one more ladder for each row whatever it had before, from a source not in its evidence
+    breadth = LadderRetry(grid, rows, max_distance=2.0, new=1)
+    pick = breadth(grid, solved, {}, {(2, 1, 1)}, (1, 0, 0), 1800.0)
+    assert pick.index == (0, 0, 1) and pick.source != first.source and "attempt 2 of 2" in pick.note
+    assert breadth(grid, solved, {}, {(2, 1, 1)}, (1, 0, 0), 1800.0) is None
 
 
 def test_the_source_is_the_stored_winner_with_its_multipliers():
