@@ -34,6 +34,7 @@ import numpy as np
 from problems.track.laplace import laplace_move, refine
 from problems.track.priors.body_pose import plane_axes
 from problems.track.priors.state import DOF, KinematicState, WalkerState
+from problems.track.priors.step_turn import strike_heading
 
 TARGET_ACCEPTANCE = 0.3
 LAPLACE_ITERATIONS = 3
@@ -202,6 +203,9 @@ class WalkerMoves:
         origin_pre = state.origin - contact * (forward_old - plane_axes(state.heading, self.prior.slope)[:, :, 0])
         origin_pre[:, :2] -= state.drift  # the origin before this frame's turn and drift
         struck = ~np.isclose(state.stride_time, before.stride_time + self.prior.dt)
+        axes_old = plane_axes(before.heading, self.prior.slope)
+        shift = np.einsum("nk,nk->n", origin_pre - before.origin, forward_old)  # the walker's step (m), struck rows
+        gain = float(getattr(self.prior, "step_turn", 0.0))
         # the origin's drift is the new stance foot's placement: drawn (and moved) on a heel-strike frame only
         extra_sd = np.concatenate([np.where(struck, origin_sd, 0.0)[:, None] * np.ones((1, 2)),
                                    np.full((n, nq), angle_sd)], axis=1)
@@ -218,7 +222,8 @@ class WalkerMoves:
             x[:, :nq] = v[:, d + 2:]
             psi = v[:, :d].copy()
             psi[:, fixed] = self.prior.walker_dof_values(x, sub.stance_left)[:, fixed]
-            heading = np.where(struck[rows], psi[:, DOF["torso_up"]], sub.heading)
+            up = strike_heading(psi[:, DOF["torso_up"]], v[:, d:d + 2], shift[rows], axes_old[rows], gain)
+            heading = np.where(struck[rows], up, sub.heading)
             origin = origin_pre[rows] + contact[rows] * (
                 forward_old[rows] - plane_axes(heading, self.prior.slope)[:, :, 0])
             origin[:, :2] += v[:, d:d + 2]

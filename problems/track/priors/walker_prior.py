@@ -25,6 +25,7 @@ from problems.track.priors import dofs3d
 from problems.track.priors.body_pose import JOINT_NAMES, BodyDimensions, Pose3D, joints_on_contact, plane_axes
 from problems.track.priors.pose_fit import fit_walker_pose
 from problems.track.priors.state import DOF, DOF_NAMES, WalkerState
+from problems.track.priors.step_turn import strike_heading
 from problems.track.priors.walker_step import WalkerStepper
 
 
@@ -110,6 +111,9 @@ class WalkerPrior:
     the walker's phase) and the next heel strike snaps the plane to it. The tracker sets it
     (``tracking_calibration.TRACKING_TORSO_COUPLING``)."""
 
+    step_turn: float = 0.0
+    """Gain of the heading turn set by each new step's placement (``step_turn.strike_heading``; 0: none)."""
+
     def __init__(self, walker, fps: float, substeps: int, torque_map: np.ndarray | None = None,
                  dims: BodyDimensions | None = None, fixed_controls: Sequence[float] | None = None,
                  dof_rows: dict[str, dofs3d.DofParams] | None = None, compile_c: bool = True):
@@ -179,16 +183,16 @@ class WalkerPrior:
             extra = self.after_strikes(extra, struck, state, shift, stride_time, rng)
         psi = self._sample_dofs(state, x, stance_left, since, rng)
         psi[fallen] = state.psi[fallen]
-        heading = np.where(struck, psi[:, DOF["torso_up"]], state.heading)
-        forward_new = plane_axes(heading, self.slope)[:, :, 0]
-        origin = origin + self.stepper.contact_x(x)[:, None] * (forward_old - forward_new)
-        psi_prev = np.where(fallen[:, None], state.psi_prev, state.psi)
         drift = np.zeros((state.n, 2))
         placed = struck & ~fallen  # the new stance foot is placed (with noise) at its strike only
         if self.origin_sd > 0 and placed.any():
             drift[placed] = self.origin_sd * rng.standard_normal((int(np.sum(placed)), 2))
-            origin = origin.copy()
-            origin[:, :2] += drift
+        up = strike_heading(psi[:, DOF["torso_up"]], drift, shift, axes_old, self.step_turn)
+        heading = np.where(struck, up, state.heading)
+        forward_new = plane_axes(heading, self.slope)[:, :, 0]
+        origin = origin + self.stepper.contact_x(x)[:, None] * (forward_old - forward_new)
+        psi_prev = np.where(fallen[:, None], state.psi_prev, state.psi)
+        origin = origin + np.pad(drift, ((0, 0), (0, 1)))  # the placement (0 where not placed)
         angle_drift = np.zeros((state.n, self.stepper.n_q))
         if self.angle_sd > 0:
             x = self._diffuse_angles(x, active, fallen, angle_drift, rng)
