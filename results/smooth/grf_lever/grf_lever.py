@@ -5,7 +5,7 @@
 (:func:`problems.smooth.case_solve.solve`'s options at 60 Hz, one thread) with the foot
 force-smoothness deviation ``FootTerms.sigma_dforce`` (m/s^2 per frame at 30 Hz; default 1.1 when this ran, 0.5 since 53f68c3)
 and/or a default ``Weights`` number replaced; prints the solve's summary line and
-:func:`problems.smooth.grf_check.analyse`'s lines, writes grf_check's arrays to ``--save``
+:func:`problems.smooth.grf_check.analyse`'s lines, writes grf_check's arrays to ``--save`` (a case with force plates only)
 (reprint with ``python -m problems.smooth.grf_check --load F.npz``) and, with ``--row F.json``, the
 smoother's whole scored row (:func:`problems.smooth.metrics.score` plus clip, method, status) as
 JSON, the row a corpus run's ``clips/CASE.json`` holds (for ``results/smooth/dforce_lever/whatif.py``).
@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--dforce", type=float)
     p.add_argument("--weight", action="append")
     p.add_argument("--rate", type=float, default=60.0)
-    p.add_argument("--save", type=Path, required=True)
+    p.add_argument("--save", type=Path)
     p.add_argument("--row", type=Path)
     args = p.parse_args(argv)
     clip = build_case(args.case, 0)
@@ -49,17 +49,19 @@ def main(argv: list[str] | None = None) -> int:
           + f"; MPJPE {row['mpjpe_mm']:.2f} mm, accel {row['accel_mm']:.2f}, skate {row['skate_sole_mm']:.2f}, "
           + f"float {row['float_sole_mm']:.2f}, ground {row['ground_angle_deg']:.2f} deg, "
           + ", ".join(f"{k} {row[k]:.3f}" for k in sorted(row) if k.startswith("grf_")), flush=True)
-    arrays = arrays_of(clip, result)
-    tmp = args.save.with_name(args.save.name + ".tmp.npz")
-    np.savez(tmp, **arrays)
-    tmp.replace(args.save)
+    plates = clip.motion.reference_grf is not None
+    if plates and args.save is not None:
+        arrays = arrays_of(clip, result)
+        tmp = args.save.with_name(args.save.name + ".tmp.npz")
+        np.savez(tmp, **arrays)
+        tmp.replace(args.save)
     if args.row is not None:
         full = {"clip": args.case, "method": "smoother", "status": result.status, **row,
                 "stages": [[s.rate_hz, s.solver_status, s.iterations] for s in result.stages]}
         tmp_row = args.row.with_name(args.row.name + ".tmp")
         tmp_row.write_text(json.dumps(full, indent=1, default=float))
         tmp_row.replace(args.row)
-    for line in analyse(arrays) + start_lines(arrays):
+    for line in (analyse(arrays) + start_lines(arrays)) if plates and args.save is not None else []:
         print(line, flush=True)
     return 0
 
