@@ -24,14 +24,14 @@ passive bounds and their multipliers at the solved optima on the cluster's edge
 (``table_edge.edge_lines``) and, for the Kneed Walker, the continuations towards +4.3 deg
 of ``bench.gaits_uphill`` (``results/bench/gaits_uphill.md``), the relaxed-damper chains of
 ``bench.gaits_chain`` at unsolved rows (``results/bench/gaits_chain.md``) and the slope reach
-(``DIR/slope_reach/summary.txt``); last, every unsolved row: each method tried and what
-it gave. Nothing is solved; the input is only read.
+(``DIR/slope_reach/summary.txt``); last, every unsolved row: each start tried, how far a
+ladder got and what each knee sequence gave, and gaits-nlp's physical reason where its
+chains reached the row (``table_starts``). Nothing is solved; the input is only read.
 """
 
 from __future__ import annotations
 
 import csv
-import re
 import statistics
 import sys
 from collections import Counter
@@ -41,53 +41,16 @@ from pathlib import Path
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, fail
 from problems.gaits.table_edge import continuation_lines, damper_lines, edge_lines, reach_lines
+from problems.gaits.table_failures_parts import BOUND, method_of, outcome
 from problems.gaits.table_points import TableConfig
+from problems.gaits.table_starts import attempts, reasons
 
-SEQUENCES = ("strike-release", "bent-contact")
 BANDS = (("slow 3-4 km/h", 3.0, 4.0), ("middle 4.5-5.5 km/h", 4.5, 5.5), ("fast 6-7 km/h", 6.0, 7.0))
-_ERROR = re.compile(r"transcription (?:re-simulates with error|error) ([0-9.eE+-]+)")
-_STATUS = re.compile(r"IPOPT (\w+)")
-_BOUND = re.compile(r"(\w+)=[-+0-9.e]+ \((lower|upper)\)")
-_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-_NOT_TRIED = re.compile(r"\s*(?:earlier attempt: )?[\w-]+ not tried")
-"""A part that is itself an attempt not made ('bent-contact not tried: ...'); a ladder's part that
-ends '...; bent-contact not tried: the strike-release ladder converged' is the ladder's outcome."""
 BINDING = (("+4.3 deg at 4.5-7 km/h", (4.3,), 4.5, 7.0), ("slow downhill, -4.3 and -2.15 deg at 3-4 km/h", (-4.3, -2.15), 3.0, 4.0))
 """The clusters whose binding limits the report gives: (name, slopes deg, speeds km/h from, to)."""
 UPHILL = Path(__file__).resolve().parents[2] / "results" / "bench" / "gaits_uphill.md"
 REACH = UPHILL.with_name("gaits_reach.md")
-
-
-def method_of(part: str) -> str | None:
-    """The method of one evidence part: 'first pass SEQ', 'ladder SEQ', 'touch SEQ', or
-    None for a note (a stage's pick, a budget note) that is no attempt."""
-    words = part.replace("earlier attempt: ", "").replace("then bent-contact, converted from it at", "").split()
-    sequence = next((w.rstrip(",:") for w in words[:8] if w.rstrip(",:") in SEQUENCES), None)
-    if sequence is None:
-        return None
-    if f"{sequence} ladder from" in part or f"{sequence} ladder rung" in part:
-        return f"ladder {sequence}"
-    if "touch" in part and "retry" in part:
-        return f"touch {sequence}"
-    return f"first pass {sequence}"
-
-
-def outcome(part: str) -> tuple[str, float | None]:
-    """(class, transcription error or None) of one attempt part (module docstring)."""
-    if _NOT_TRIED.match(part):
-        return "not tried", None
-    if "stopped after" in part and "ladder" in part and "judged on" not in part:
-        return "ladder stopped", None
-    errors = [float(e) for e in _ERROR.findall(part)]
-    statuses = _STATUS.findall(part)
-    final = statuses[-1] if statuses else ""
-    if final in _CONVERGED and errors:
-        return ("another orbit" if errors[-1] >= 1 else "near"), errors[-1]
-    if final in _CONVERGED:
-        return "converged, no verdict (hard limit)", None
-    if final:
-        return f"not converged ({final})", None
-    return "hard limit", None
+CHAINS = UPHILL.with_name("gaits_chain.md")
 
 
 def row_summary(row: Mapping[str, str]) -> dict:
@@ -104,7 +67,7 @@ def row_summary(row: Mapping[str, str]) -> dict:
             methods.setdefault(method, []).append(kind)
             if error is not None and kind in ("another orbit", "near"):
                 best = error if best is None else min(best, error)
-    bounds = {f"{name} ({side})" for name, side in _BOUND.findall(row.get("evidence", ""))}
+    bounds = {f"{name} ({side})" for name, side in BOUND.findall(row.get("evidence", ""))}
     return {"methods": methods, "best": best, "bounds": bounds}
 
 
@@ -181,7 +144,7 @@ def binding_lines(directory: Path, rows: Sequence[Mapping[str, str]], uphill: Pa
         lines += ["", "Speed continuations on a fixed slope, each step warm from the last converged optimum, then the judge "
                   "(`python -m bench.gaits_reach`, gaits-nlp, `results/bench/gaits_reach.md`): an exact gait at an "
                   "unsolved row's point shows the point is walkable and what failed is the table's path to it:", "", *chains]
-    dampers = damper_lines(REACH.with_name("gaits_chain.md"), rows)
+    dampers = damper_lines(CHAINS, rows)
     if dampers:
         lines += ["", "Unsolved rows walked with the dampers' lower bounds relaxed (dK1 >= -10, dTo >= -50; gaits-nlp's "
                   "chains, `python -m bench.gaits_chain`, `results/bench/gaits_chain.md`): a relaxed exact orbit with "
@@ -195,20 +158,25 @@ def binding_lines(directory: Path, rows: Sequence[Mapping[str, str]], uphill: Pa
     return lines
 
 
-def row_lines(rows: Sequence[Mapping[str, str]]) -> list[str]:
-    """One line per unsolved row: each method tried and what its attempts gave, the least
-    converged transcription error and the controls on a bound."""
-    lines = ["", "## Every unsolved row", "", "| km/h | m | deg | methods tried: what each attempt gave | least converged "
-             "transcription error | controls on a bound |", "|---|---|---|---|---|---|"]
+def row_lines(rows: Sequence[Mapping[str, str]], chains: Path | None = None) -> list[str]:
+    """One line per unsolved row: each start tried (``table_starts.attempts``: stage, start,
+    how far a ladder got, what each knee sequence gave), the least converged transcription
+    error, the controls on a bound and the physical reason from gaits-nlp's relaxed-damper
+    chains at ``chains`` (``table_starts.reasons``; '-' where they did not reach the row)."""
+    why = reasons(chains, rows) if chains is not None else {}
+    lines = ["", "## Every unsolved row", "", "SR strike-release, BC bent-contact; a ladder's part of the way is its "
+             "furthest converged rung's (`problems.gaits.table_starts`).", "",
+             "| km/h | m | deg | starts tried, latest first: what each gave | least converged transcription error | "
+             "controls on a bound | physical reason (relaxed-damper chains) |", "|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: tuple(float(r[a]) for a in ("slope_deg", "speed_kmh", "step_length_m"))):
         if r["status"] == "solved":
             continue
         summary = row_summary(r)
-        tried = "; ".join(f"{m}: " + ", ".join(f"{k} x{n}" if n > 1 else k for k, n in Counter(ks).items())
-                          for m, ks in sorted(summary["methods"].items())) or "none recorded"
+        tried = "; ".join(attempts(r)) or "none recorded"
         best = f"{summary['best']:.2g}" if summary["best"] is not None else "none converged"
-        lines.append(f"| {float(r['speed_kmh']):g} | {float(r['step_length_m']):g} | {float(r['slope_deg']):g} | "
-                     f"{tried} | {best} | {', '.join(sorted(summary['bounds']))} |")
+        point = tuple(float(r[a]) for a in ("speed_kmh", "step_length_m", "slope_deg"))
+        lines.append(f"| {point[0]:g} | {point[1]:g} | {point[2]:g} | {tried} | {best} | "
+                     f"{', '.join(sorted(summary['bounds']))} | {why.get(point, '-')} |")
     return lines
 
 
@@ -230,7 +198,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = list(csv.DictReader(fh))
     if not rows or "evidence" not in rows[0]:
         fail(f"{path} is not a gait table (no evidence column)")
-    text = report(rows, str(path)) + "\n".join(binding_lines(args.directory, rows) + row_lines(rows)) + "\n"
+    text = report(rows, str(path)) + "\n".join(binding_lines(args.directory, rows) + row_lines(rows, CHAINS)) + "\n"
     out = args.out or args.directory / "failures.md"
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text, encoding="utf-8")

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from problems.gaits.table_failures import main, method_of, outcome, row_summary
+from problems.gaits.table_failures import main, row_summary
+from problems.gaits.table_failures_parts import method_of, outcome
 
 TABLE = Path(__file__).resolve().parents[2] / "results" / "gaits" / "kneed" / "table.csv"
 
@@ -49,8 +50,10 @@ def test_every_unsolved_committed_row_names_a_method_and_the_report_writes(tmp_p
     text = out.read_text()
     assert f"{len(failed)} of 270 rows unsolved" in text
     assert "| +4.3 deg at 4.5-7 km/h: edge (" in text and "| slow downhill, -4.3 and -2.15 deg at 3-4 km/h: edge (" in text
-    per_row = text.split("## Every unsolved row")[1].strip().splitlines()[2:]
-    assert len(per_row) == len(failed) and all(line.count(" | ") == 5 for line in per_row)
+    per_row = text.split("## Every unsolved row")[1].strip().splitlines()[4:]
+    assert len(per_row) == len(failed) and all(line.count(" | ") == 6 for line in per_row)
+    # every unsolved row names its starts (issue 16 item 2): at least one stage's start and what it gave
+    assert all(" from " in line.split(" | ")[3] and "none recorded" not in line for line in per_row), per_row
 
 
 def test_the_edge_reads_the_stored_optima_s_controls_as_the_table_wrote_them():

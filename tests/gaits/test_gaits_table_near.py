@@ -114,7 +114,7 @@ def test_a_ladder_refines_and_retries_its_near_miss_as_deep_as_its_levels(monkey
     the refinement's solves are in the evidence, read as neither a rung nor the verdict."""
     from bench.gaits_failures_rules import ladders
     from problems.gaits import table_ladder
-    from problems.gaits.table_failures import outcome
+    from problems.gaits.table_failures_parts import outcome
 
     RUNG = "(7 km/h, 1 m, 4.3 deg) IPOPT Solve_Succeeded, 11 iterations, 4.7 s"
 
