@@ -36,6 +36,11 @@ from problems.track.camera import Camera
 
 N_FEATURES = 5
 LOG_2PI = float(np.log(2 * np.pi))
+SHADOW_MIN_RATIO = 0.7
+"""Darkest shadow :meth:`BackgroundModel.shadow_mask` takes for one (brightness ratio to the
+background): on vtest.avi the soft shadows around the pedestrians' feet (overcast) have ratios
+near 0.9 (the mode of the ratios of his window's foreground pixels on frames 0-65 is 0.90-0.95),
+his dark clothes mostly < 0.4."""
 
 
 def features(frame: np.ndarray) -> np.ndarray:
@@ -130,14 +135,34 @@ class BackgroundModel:
         """log p_background of measurements ``feats`` at the pixels ``rows``, ``cols``."""
         return self._log_norm - 0.5 * self.mahalanobis2(feats, rows, cols)
 
-    def foreground_mask(self, frame: np.ndarray, quantile: float = 0.999) -> np.ndarray:
+    def foreground_mask(self, frame: np.ndarray, quantile: float = 0.999, keep_shadows: bool = True) -> np.ndarray:
         """(h, w) bool silhouette: pixels whose colour is unlikely under the background
         (chi-square(3) ``quantile`` of the colour channels' Mahalanobis distance), opened
-        with a 3 x 3 square (module doc: why not the gradient channels)."""
-        d = features(frame)[..., :3].astype(np.float64) - self.mean[..., :3]
+        with a 3 x 3 square (module doc: why not the gradient channels); ``keep_shadows``
+        False: without the pixels of :meth:`shadow_mask` (removed before the opening)."""
+        colour = features(frame)[..., :3].astype(np.float64)
+        d = colour - self.mean[..., :3]
         d2 = np.einsum("...i,ij,...j->...", d, np.linalg.inv(self.cov[:3, :3]), d)
-        raw = (d2 > stats.chi2.ppf(quantile, 3)).astype(np.uint8)
-        return cv2.morphologyEx(raw, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
+        raw = d2 > stats.chi2.ppf(quantile, 3)
+        if not keep_shadows:
+            raw &= ~self._shadow(colour, SHADOW_MIN_RATIO, quantile)
+        return cv2.morphologyEx(raw.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
+
+    def shadow_mask(self, frame: np.ndarray, min_ratio: float = SHADOW_MIN_RATIO,
+                    quantile: float = 0.999) -> np.ndarray:
+        """(h, w) bool: pixels whose colour c is the background's mean colour b darkened, as a
+        shadow darkens it (Horprasert et al. 1999): the brightness ratio a = <c, b> / <b, b> in
+        [``min_ratio``, 1] and the chromatic residual c - a b within the chi-square(2)
+        ``quantile`` of the background's colour covariance (two degrees of freedom are left
+        once a is fitted)."""
+        return self._shadow(features(frame)[..., :3].astype(np.float64), min_ratio, quantile)
+
+    def _shadow(self, colour: np.ndarray, min_ratio: float, quantile: float) -> np.ndarray:
+        b = self.mean[..., :3].astype(np.float64)
+        a = np.einsum("...i,...i->...", colour, b) / np.maximum(np.einsum("...i,...i->...", b, b), 1e-12)
+        r = colour - a[..., None] * b
+        d2 = np.einsum("...i,ij,...j->...", r, np.linalg.inv(self.cov[:3, :3]), r)
+        return (a >= min_ratio) & (a <= 1.0) & (d2 < stats.chi2.ppf(quantile, 2))
 
 
 class GaussianMixture:

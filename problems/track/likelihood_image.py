@@ -104,7 +104,10 @@ class ImageLikelihood:
     """log p(image of one camera at a frame | world joints) of the module doc; ``foreground``
     maps every part of ``body`` to its mixture (or one mixture for all). Experiments, off by
     default: ``sole_sd_px`` > 0 adds :mod:`problems.track.sole`'s depth cue (the silhouette's
-    bottom row under the feet, Student-t scale px); ``group_weights`` multiplies w_i of the
+    bottom row under the feet, Student-t scale px; with ``follow_box``, the bottom is looked for
+    in his window only), ``sole_shadow_free`` takes that silhouette without the shadow pixels
+    (``BackgroundModel.foreground_mask(keep_shadows=False)``: on vtest.avi the mask holds a soft
+    shadow around his feet); ``group_weights`` multiplies w_i of the
     parts of a group (e.g. {"torso": 3}; measured on vtest: results/track/vtest_levers).
     ``follow_box`` (u0, v0, u1, v1) px: the identity gate for a scene with several people: the
     person's pixels are followed from that box on frame 0 by motion continuity (a window of
@@ -120,7 +123,7 @@ class ImageLikelihood:
                  background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
                  stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01,
                  edge_px: float = 1.0, sole_sd_px: float = 0.0, group_weights: Mapping[str, float] | None = None,
-                 follow_box: Sequence[float] | None = None):
+                 follow_box: Sequence[float] | None = None, sole_shadow_free: bool = False):
         self.frames = frames if isinstance(frames, VideoFrames) else VideoFrames(frames)
         if self.frames.image_size != camera.image_size or background.image_size != camera.image_size:
             raise ValueError(f"image sizes differ: video {self.frames.image_size}, camera {camera.image_size}, "
@@ -129,7 +132,7 @@ class ImageLikelihood:
                 and edge_px > 0 and sole_sd_px >= 0):
             raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, edge_px > 0, "
                              "sole_sd_px >= 0")
-        self.sole_sd_px = float(sole_sd_px)
+        self.sole_sd_px, self.sole_shadow_free = float(sole_sd_px), bool(sole_shadow_free)
         self.group_weights = dict(group_weights or {})
         if unknown := sorted(set(self.group_weights) - set(body.groups)):
             raise ValueError(f"group_weights: no part group {unknown} in the body (groups {list(body.groups)})")
@@ -158,6 +161,7 @@ class ImageLikelihood:
         self.follow_box = None if follow_box is None else tuple(int(round(v)) for v in follow_box)
         self._follower = None if self.follow_box is None else WindowFollower(self.follow_box)
         self._others: list[np.ndarray] = []  # per frame from 0: (gh, gw) grid points on other people's blobs
+        self._windows: list[tuple[int, int, int, int] | None] = []  # per frame: his window (u0, v0, u1, v1) px
 
     def _measurements(self, frame: int) -> tuple[np.ndarray, GridFlow | None, np.ndarray | None]:
         """Grid features (gh, gw, 5), flow and (with ``sole_sd_px``) the full-resolution
@@ -169,7 +173,8 @@ class ImageLikelihood:
             f = features(image)[s // 2::s, s // 2::s][:gh, :gw]
             flow = (GridFlow.measure(image, self.frames[frame - 1], s)
                     if frame > 0 and self.flow_weight > 0 else None)
-            mask = self.background.foreground_mask(image) if self.sole_sd_px > 0 else None
+            mask = (self.background.foreground_mask(image, keep_shadows=not self.sole_shadow_free)
+                    if self.sole_sd_px > 0 else None)
             self._cache[frame] = (f, flow, mask)
             while len(self._cache) > self._keep:
                 self._cache.popitem(last=False)
@@ -187,6 +192,7 @@ class ImageLikelihood:
             found = self._follower.step(mask)
             other = mask & ~found[0] if found is not None else mask
             self._others.append(other[s // 2::s, s // 2::s][:gh, :gw])
+            self._windows.append(self._follower.bounds(mask.shape) if found is not None else None)
         return self._others[frame]
 
     @classmethod
@@ -345,6 +351,11 @@ class ImageLikelihood:
             out[sl] = np.sum(np.where(covered, cover * weights[part] * score, 0.0), axis=1)
         self.last_points = grid[used]
         if mask is not None:
+            if others is not None:  # gated: the silhouette's bottom is looked for in his window only
+                gated, box = np.zeros_like(mask), self._windows[frame]
+                if box is not None:
+                    gated[box[1]:box[3], box[0]:box[2]] = mask[box[1]:box[3], box[0]:box[2]]
+                mask = gated
             out += sole_log_likelihood(q, w, self._feet, mask, self.sole_sd_px)
         return out
 

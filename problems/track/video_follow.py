@@ -66,11 +66,18 @@ class WindowFollower:
         self.last: np.ndarray | None = None
         """Centre (u, v) px of the window (None before the first frame)."""
 
+    def bounds(self, shape: tuple[int, int], centre: np.ndarray | None = None) -> tuple[int, int, int, int]:
+        """The window (u0, v0, u1, v1) px (u1, v1 exclusive) in an image of ``shape`` (h, w),
+        centred on ``centre`` (default: the last frame's centre)."""
+        h, w = shape
+        c = self.last if centre is None else centre
+        (u0, v0), (u1, v1) = np.clip(np.round(c - self.half), 0, [w, h]), np.clip(np.round(c + self.half), 0, [w, h])
+        return int(u0), int(v0), int(u1), int(v1)
+
     def _window(self, mask: np.ndarray, centre: np.ndarray) -> np.ndarray:
-        h, w = mask.shape
-        (u0, v0), (u1, v1) = np.clip(np.round(centre - self.half), 0, [w, h]), np.clip(np.round(centre + self.half), 0, [w, h])
+        u0, v0, u1, v1 = self.bounds(mask.shape, centre)
         inside = np.zeros_like(mask, bool)
-        inside[int(v0):int(v1), int(u0):int(u1)] = True
+        inside[v0:v1, u0:u1] = True
         return mask & inside
 
     def step(self, mask: np.ndarray) -> tuple[np.ndarray, float] | None:

@@ -41,3 +41,27 @@ def test_sole_term_is_the_student_t_of_the_row_difference() -> None:
     # a second person far below in the same columns is outside the searched band
     mask[190:200, 40:61] = True
     assert sole_log_likelihood(q, w, feet, mask, sd_px=2.0) == pytest.approx(out, abs=1e-12)
+
+
+def test_shadow_mask_takes_a_darkened_background_and_not_dark_clothes() -> None:
+    """A textured background darkened by 10 % (vtest.avi's soft shadows) is a shadow and leaves
+    the silhouette with keep_shadows=False; a dark patch (ratio 0.25) and a patch of another
+    hue at the background's brightness stay foreground."""
+    from problems.track.background import BackgroundModel
+
+    rng = np.random.default_rng(0)
+    base = rng.integers(90, 170, (60, 80, 3)).astype(np.float64)
+    frames = [np.clip(base + rng.normal(0, 2.0, base.shape), 0, 255).astype(np.uint8) for _ in range(5)]
+    model = BackgroundModel.fit(frames)
+    frame = np.clip(base + rng.normal(0, 2.0, base.shape), 0, 255)
+    frame[10:30, 5:25] *= 0.9  # shadow
+    frame[10:30, 30:50] *= 0.25  # dark clothes
+    frame[10:30, 55:75] = base[10:30, 55:75][..., [2, 0, 1]]  # same brightness, other chromaticity
+    frame = frame.astype(np.uint8)
+    shadow, kept = model.shadow_mask(frame), model.foreground_mask(frame, keep_shadows=False)
+    full = model.foreground_mask(frame)
+    assert full[12:28, 7:23].mean() > 0.9  # the shadow is foreground to the plain mask
+    assert shadow[12:28, 7:23].mean() > 0.9 and kept[12:28, 7:23].mean() < 0.05
+    for cols in (slice(32, 48), slice(57, 73)):
+        assert shadow[12:28, cols].mean() < 0.05 and kept[12:28, cols].mean() > 0.9
+    assert not kept[40:, :].any()  # background stays background
