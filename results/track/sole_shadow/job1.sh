@@ -3,6 +3,8 @@
 # gated (sole_sd_px=2) and gated + shadow-free, then the AW walk seed 0 shadow-free; run from a clone.
 set -eu
 cd "$1"; out=$2; mkdir -p "$out"
+. /work/main/.venv/bin/activate
+export PYTHONPATH="$PWD"  # the clone's package, not the editable install's /work/main
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 v=/work/shared/data/video/vtest.avi
 /usr/bin/time -v python results/track/vtest_levers/vt.py "$out/vt_sole2_gate" sole_sd_px=2 --video $v --frames 300 2> "$out/vt_sole2_gate.time"
