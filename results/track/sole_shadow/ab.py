@@ -6,7 +6,8 @@ turning_walk and KEY an ``ImageLikelihood`` keyword (``sole_sd_px``, ``sole_shad
 float), or ``seed``. The case is ``evaluation.run_case`` exactly as the committed video cases (AW, 100
 particles, seed 0, no look-ahead, one sweep per annealing stage: ``python -m problems.track.evaluation
 --video-only --video-particles 100``). One JSON line per case is appended to OUT.jsonl as it ends; a SPEC
-already there is skipped (the job resumes)."""
+already there is skipped (the job resumes). The filter's MAP path and the track of each case are kept in
+OUT.jsonl's folder as ``paths/SPEC/`` (``evaluation.path_file``; ``:`` and ``=`` of SPEC as ``_``)."""
 
 import json
 import sys
@@ -19,7 +20,7 @@ import problems.track.pipeline as pipeline
 from problems.track.synthetic_clips import make_clip
 
 
-def run(spec: str) -> dict:
+def run(spec: str, keep_dir: Path) -> dict:
     clip_name, _, variant = spec.partition(":")
     init = likelihood_image.ImageLikelihood.__init__
     code, old = init.__code__, init.__defaults__
@@ -36,7 +37,7 @@ def run(spec: str) -> dict:
     init.__defaults__ = tuple(new)
     try:
         case = evaluation.run_case(make_clip(clip_name), "video", "anthropomorphic", 100, seed, tau=-1,
-                                   annealing=replace(pipeline.ANNEALING, moves=1), keep_dir=None)
+                                   annealing=replace(pipeline.ANNEALING, moves=1), keep_dir=keep_dir)
     finally:
         init.__defaults__ = old
     case["spec"] = spec
@@ -49,7 +50,7 @@ def main(out: str, specs: list[str]) -> int:
     for spec in specs:
         if spec in done:
             continue
-        case = run(spec)
+        case = run(spec, path.parent / "paths" / spec.replace(":", "_").replace("=", "_"))
         print(f"{spec}: abs / rel {case['abs_mm']:.1f} / {case['rel_mm']:.1f} mm, {case['seconds']:.0f} s, "
               f"status {case['status']}, lost at {case['lost_at_frame']}", flush=True)
         with path.open("a") as f:
