@@ -69,7 +69,7 @@ from problems.gaits.table_points import (AXES, TableConfig, gait_row, pack_paylo
                                          unpack_payload_sources)
 from problems.gaits.table_schedule import run_table
 from problems.gaits.table_counts import LADDER_METHOD, counts
-from problems.gaits.table_ladder_pick import ATTEMPTS, MAX_DISTANCE, SAFETY_S, LadderRetry
+from problems.gaits.table_ladder_pick import ATTEMPTS, MAX_DISTANCE, ORDERS, SAFETY_S, LadderRetry
 from problems.gaits.table_near import STORED_REFINEMENTS, finest, near_refined
 from problems.gaits.table_rules import CONTINUATION_CHOICES, skip_continuation, stop_halving
 from problems.gaits.table_touch import POINT_METHOD, solved_in, stage_seed, stage_store, stage_table
@@ -318,6 +318,9 @@ def parser() -> Parser:
                                                         "--attempts more each, from any source")
     p.add_argument("--new", type=int, help="at most this many ladders per row in this run, each from a source "
                                            "not in its evidence (instead of --attempts; a breadth-first pass)")
+    p.add_argument("--order", choices=ORDERS, default="distance",
+                   help="which source a row's next ladder starts from: the nearest ('distance', default) or by "
+                        "direction, speed then step length then both, slope last ('direction')")
     p.add_argument("--summary", action="store_true", help="print the table's counts (solved per slope, the "
                                                           "stage's rows and their times) and solve nothing")
     return p
@@ -354,7 +357,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ValueError:
             fail(f"--points/--sources: not grid points 'km/h,m,deg;...': {option!r}")
     chooser = LadderRetry(grid, rows, args.attempts, args.max_distance, args.safety_s, *picked, again=args.again,
-                          new=args.new)
+                          new=args.new, order=args.order)
     print(f"ladder retry stage: {len(chooser.pending)} failed rows, {before} solved of {grid.size}", file=sys.stderr)
     seed = stage_seed(grid)
     solve = functools.partial(solve_ladder, config, gait_code_version(), continuation=args.continuation,

@@ -17,6 +17,13 @@ first pass solved fewest of its failed points' neighbours (``table_time``'s spli
 MAX_DISTANCE = 4.0
 """Sources farther than this ``ladder_distance`` are not tried."""
 ATTEMPTS = 2
+DIRECTIONS = ((0,), (1,), (0, 1))
+"""With ``order='direction'``: the grid axes a source may differ in, the order sources are
+taken in (speed, then step length, then both; any source that changes the slope after
+them): on the committed KW table 42 of 95 ladders from a speed neighbour solved their row,
+22 of 74 from a step one, 3 of 10 from both, 4 of 56 from any that changes the slope
+(``bench.gaits_failures_order``)."""
+ORDERS = ("distance", "direction")
 SAFETY_S = 1200.0
 """Default scheduler budget (s) of one ladder: not a cap on any solve, only the hard
 limit's base (1.5 x + 60 s) that ends a hung worker."""
@@ -46,13 +53,15 @@ class LadderRetry:
     ``attempts`` ladders, each from a solved point (``solved`` as the run goes, so points
     the stage solves are sources too) it was not laddered from before, nearest first
     (``ladder_distance`` <= ``max_distance``); among the rows ready, the one with the
-    nearest source first, then nearest the seed. With ``new`` a row gets at most that many
+    nearest source first, then nearest the seed (``order='direction'``: the source's direction
+    in ``DIRECTIONS`` first, then its distance). With ``new`` a row gets at most that many
     ladders in this run instead (from sources not in its evidence), whatever it had before:
     a breadth-first pass over the rows."""
 
     def __init__(self, grid: Grid, rows: Mapping[Index, Mapping[str, str]], attempts: int = ATTEMPTS,
                  max_distance: float = MAX_DISTANCE, budget_s: float = SAFETY_S, only: set[Index] | None = None,
-                 sources: set[Index] | None = None, again: bool = False, new: int | None = None):
+                 sources: set[Index] | None = None, again: bool = False, new: int | None = None,
+                 order: str = "distance"):
         self.pending = {idx for idx, row in rows.items() if row.get("status") != "solved" and (only is None or idx in only)}
         self.sources = sources
         """None, or the only solved points ladders may start from (``--sources``)."""
@@ -63,6 +72,7 @@ class LadderRetry:
         self.attempts, self.max_distance, self.budget_s = attempts, max_distance, budget_s
         self.cap = {idx: attempts if new is None else len(tried) + new for idx, tried in self.tried.items()}
         """Failed point -> the number of sources its ladders may have by the end of this run."""
+        self.order = order
         self.unusable = {idx for idx, row in rows.items() if "+touch:" in row.get("candidates", "")}
         """Solved points that are no source: a touch retry's optimum has another layout."""
 
@@ -74,16 +84,23 @@ class LadderRetry:
         for idx in self.pending - busy - solved:
             if len(self.tried[idx]) >= self.cap[idx]:
                 continue
-            near = [(ladder_distance(idx, s), _steps(s, seed), s) for s in solved - busy - self.unusable
+            near = [(self._rank(idx, s), ladder_distance(idx, s), _steps(s, seed), s) for s in solved - busy - self.unusable
                     if s not in self.tried[idx] and (self.sources is None or s in self.sources)]
-            near = [n for n in near if n[0] <= self.max_distance]
+            near = [n for n in near if n[1] <= self.max_distance]
             if near:
-                distance, _, source = min(near)
-                ready.append((distance, _steps(idx, seed), idx, source))
+                rank, distance, _, source = min(near)
+                ready.append((rank, distance, _steps(idx, seed), idx, source))
         if not ready:
             return None
-        distance, _, idx, source = min(ready)
+        _, distance, _, idx, source = min(ready)
         self.tried[idx].add(source)
         return Pick(idx, source, self.budget_s, True,
                     f"ladder retry stage from ({_fmt(grid, source)}), {distance:g} weighted grid steps, "
                     f"attempt {len(self.tried[idx])} of {self.cap[idx]}")
+
+    def _rank(self, idx: Index, source: Index) -> int:
+        """0 for every source by distance; by direction, its place in ``DIRECTIONS``."""
+        if self.order != "direction":
+            return 0
+        axes = tuple(k for k, (i, j) in enumerate(zip(idx, source)) if i != j)
+        return DIRECTIONS.index(axes) if axes in DIRECTIONS else len(DIRECTIONS)
