@@ -1,5 +1,7 @@
 """Where the AW walk's video error sits (issue 13 item 6), from the saved MAP path, no solve:
-``PYTHONPATH=. python results/track/video-s15/where.py results/track/video-refine/ab1 > OUT.txt``.
+``PYTHONPATH=. python results/track/video-s15/where.py results/track/video-refine/ab1 > OUT.txt``, or for
+another saved track ``PYTHONPATH=. python results/track/video-s15/where.py PATHS.npz CLIP``
+(``evaluation.write_paths``'s file; CLIP walk, opensim_walk or turning_walk).
 
 Reads AB_DIR/walk_anthropomorphic.npz (``video-refine/ab.py``'s filter MAP path, (191, 18, 3) m,
 world frame; its errors are the committed case's 274.66 / 71.14 mm, checked below) and the walk's
@@ -44,15 +46,20 @@ def heading_frames(truth: np.ndarray, names: list[str]) -> np.ndarray:
     return np.stack([forward, left, up], axis=1)
 
 
-def main(ab_dir: str) -> int:
-    """Print the breakdown for the saved MAP path ``AB_DIR/walk_anthropomorphic.npz`` (module docstring)."""
-    clip = make_clip("walk")
+def main(source: str, clip_name: str = "walk") -> int:
+    """Print the breakdown (module docstring) for the saved MAP path ``SOURCE/walk_anthropomorphic.npz``
+    (``source`` a folder) or for an ``evaluation.write_paths`` file (``source`` a .npz: its track
+    ``joints``) of the clip ``clip_name``."""
+    clip = make_clip(clip_name)
     names = list(clip.motion.names)
-    path = np.load(f"{ab_dir}/walk_anthropomorphic.npz")["path"]
+    if source.endswith(".npz"):
+        path, note = np.load(source)["joints"], ""
+    else:
+        path, note = np.load(f"{source}/walk_anthropomorphic.npz")["path"], " (the committed case: 274.66 / 71.14)"
     truth = np.asarray(clip.motion.positions)[:len(path)]
     absolute, relative, common = joint_errors(path, JOINT_NAMES, truth, names)
-    print(f"walk AW video MAP ({len(path)} frames, {len(common)} common joints): abs {absolute.mean():.2f} / "
-          f"rel {relative.mean():.2f} mm (the committed case: 274.66 / 71.14)")
+    print(f"{clip_name} AW video MAP ({len(path)} frames, {len(common)} common joints): abs {absolute.mean():.2f} / "
+          f"rel {relative.mean():.2f} mm{note}")
     a = path[:, [list(JOINT_NAMES).index(n) for n in common]]
     b = truth[:, [names.index(n) for n in common]]
     p = common.index("pelvis")
@@ -130,7 +137,11 @@ def main(ab_dir: str) -> int:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2 or not Path(sys.argv[1], "walk_anthropomorphic.npz").is_file():
-        print("usage: python results/track/video-s15/where.py AB_DIR (holding walk_anthropomorphic.npz)", file=sys.stderr)
+    args = sys.argv[1:]
+    if not ((len(args) == 1 and Path(args[0], "walk_anthropomorphic.npz").is_file())
+            or (len(args) == 2 and args[0].endswith(".npz") and Path(args[0]).is_file()
+                and args[1] in ("walk", "opensim_walk", "turning_walk"))):
+        print("usage: python results/track/video-s15/where.py AB_DIR (holding walk_anthropomorphic.npz) | "
+              "PATHS.npz CLIP", file=sys.stderr)
         raise SystemExit(2)
-    raise SystemExit(main(sys.argv[1]))
+    raise SystemExit(main(*args))
