@@ -4,7 +4,8 @@ turning walk; ``problems/track/priors/step_turn.py``, a measured option):
 
 Each SPEC is ``CLIP:VARIANT``, CLIP one of walk, opensim_walk, turning_walk, VARIANT ``default`` or
 ``+``-joined changes: ``step=G`` (every walker prior ``run_case`` builds gets ``step_turn = G``),
-``sole=PX`` (every ``ImageLikelihood`` built with ``sole_sd_px=PX``), ``seed=N`` (render and filter
+``sole=PX`` (every ``ImageLikelihood`` built with ``sole_sd_px=PX``), ``ground=SD`` (the walker's
+likelihood wrapped in ``above_ground.AboveGround(sigma_m=SD)``: no sole point under the ground), ``seed=N`` (render and filter
 seed, default 0). The case is ``evaluation.run_case`` exactly as ``results/track/video-turn/ab.py``
 runs it (AW, 100 particles, no look-ahead, one sweep per annealing stage: the committed video
 cases' settings). One JSON line per case is appended to OUT_DIR/ab.jsonl as it ends (a SPEC already
@@ -19,6 +20,7 @@ from pathlib import Path
 import problems.track.evaluation as evaluation
 import problems.track.likelihood_image as likelihood_image
 import problems.track.pipeline as pipeline
+from problems.track.above_ground import AboveGround
 from problems.track.synthetic_clips import make_clip
 
 
@@ -34,6 +36,7 @@ def run(spec: str, out_dir: Path) -> dict:
     """One case record (``run_case``'s) for ``spec``."""
     clip_name, variant = spec.split(":", 1)
     make_prior, defaults = pipeline.make_prior, likelihood_image.ImageLikelihood.__init__.__defaults__
+    tracking_likelihood = pipeline.tracking_likelihood
     seed = 0
     try:
         for change in ([] if variant == "default" else variant.split("+")):
@@ -45,6 +48,11 @@ def run(spec: str, out_dir: Path) -> dict:
                         prior.step_turn = gain
                     return prior, extra
                 evaluation.make_prior = patched
+            elif key == "ground":
+                def wrapped(name, likelihood, sd=float(value)):
+                    inner = tracking_likelihood(name, likelihood)
+                    return inner if name == "kinematic" else AboveGround(inner, sd)
+                evaluation.tracking_likelihood = wrapped
             elif key == "seed":
                 seed = int(value)
             elif key == "sole":
@@ -55,7 +63,7 @@ def run(spec: str, out_dir: Path) -> dict:
         case = evaluation.run_case(make_clip(clip_name), "video", "anthropomorphic", 100, seed, tau=-1,
                                    annealing=replace(pipeline.ANNEALING, moves=1), keep_dir=keep)
     finally:
-        evaluation.make_prior = make_prior
+        evaluation.make_prior, evaluation.tracking_likelihood = make_prior, tracking_likelihood
         likelihood_image.ImageLikelihood.__init__.__defaults__ = defaults
     case["spec"] = spec
     return case
