@@ -11,7 +11,8 @@ minutes are lower bounds. The split says which seconds went to points that ended
 (the attempt that solved them, and the failed attempts before) and which to points still
 unsolved: the last is the failures' cost that no schedule can avoid without losing
 evidence; the first is the cost of an oracle schedule, which knows each point's winning
-attempt.
+attempt. Last, both schedule levers together: a cut first-pass budget (``table_time``'s
+projection) and the source order.
 
 The lever replayed is the order in which a failed row's ladder sources are taken: the
 ladders of each row (one per source, its note ``ladder retry stage from (P)``) keep their
@@ -34,6 +35,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from problems.common.atomic import atomic_path
+from problems.gaits.table_time import projection
 from bench.gaits_failures_rules import FIRST_PASS_REV, ROOT, TABLE, first_pass_rows, ladders, stage_rules_final
 
 OUT = ROOT / "results" / "bench" / "gaits_failures_order.md"
@@ -139,6 +141,18 @@ def report(rows: Sequence[dict], first: Sequence[dict], source: str, rev: str) -
               f"{committed:.0f} -> {lever:.0f} s ({_min(committed)} -> {_min(lever)} min on 2 workers, "
               f"{100 * (committed - lever) / committed if committed else 0:.0f} % less); full table "
               f"{_min(total)} -> {_min(total - committed + lever)} min (target 20)."]
+    won = sorted(s for group in tries.values() for _, s, w in group if w)
+    median = won[len(won) // 2] if won else 0.0
+    lines += ["", "Both schedule levers together: the first pass with budget B (``problems.gaits.table_time.projection``: a "
+              "solved point that took longer is lost to the first pass, a failed one takes at most the cut budget's "
+              "share), each lost point solved by one ladder at the winning ladders' median "
+              f"({median:.1f} s; an estimate), the ladders in direction order:", "",
+              "| first-pass budget (s) | first pass s | points lost to it | their ladders s (est.) | ladder stage s | "
+              "full table (min on 2 workers) | target (min) |", "|---|---|---|---|---|---|---|"]
+    for budget in (30.0, 60.0, 120.0):
+        lost, first_s = projection(first, budget)
+        lines.append(f"| {budget:g} | {first_s:.0f} | {lost} | {lost * median:.0f} | {lever:.0f} | "
+                     f"{_min(first_s + lost * median + lever)} | 20 |")
     return "\n".join(lines) + "\n"
 
 
