@@ -1,14 +1,17 @@
 """Why a smoother stage stalls uncertified (issue 12 items 1 and 6): IPOPT's iterations of one
 whole stage traced, with each energy term's change along every accepted step against its own
-quadratic model, side by side over variants of the contact allocation's smoothing widths.
+quadratic model, side by side over variants (the allocation's smoothing width, the Hessian).
 
 ``python -m bench.smooth_stall --case deepmimic_walk-global --seconds 1 --rate 30
 --variants default,push=0.5`` smooths the first ``--seconds`` of the corpus case (seed 0,
-:func:`problems.smooth.case_solve.build_case`) in ONE stage at ``--rate`` (the data rate: the
-first stage of every corpus run, with its continuation pass; only the stage's own solves are
-traced), one thread, once per variant, in this process one after the other:
+:func:`problems.smooth.case_solve.build_case`) staged from the data rate up to ``--rate`` as
+the smoother does (``--rate`` the data rate: one stage, with its continuation pass; only the
+last stage's own solves are traced), one thread, once per variant, in this process one after the other:
 
-* ``default``: the smoother's defaults;
+* ``default``: the smoother's defaults; other variants are tokens joined by ``+``:
+* ``hessian=H``: IPOPT's Hessian in every stage ("gauss-newton", the default, "exact" or
+  "projected": :mod:`problems.smooth.stage`); ``polish=P``: the last stage's polish;
+  ``split``: ``SmoothOptions.contact_split``;
 * ``push=V``: ``ContactConstants.push_scale`` V m/s^2 (default 0.02): the softplus width of the
   unilateral projection, which also sets the friction cap's floor (1 % of it) and, times dt^2,
   is a width in the poses (22 um at 30 Hz, 1.4 um at 120 Hz for 0.02). Changes the optimum:
@@ -59,13 +62,24 @@ MICRO = 1e-3
 
 
 def options_of(variant: str) -> smoother.SmoothOptions:
-    """The smoother's options of a variant name (module docstring); ValueError for another."""
-    base = smoother.SmoothOptions(threads=1)
+    """The smoother's options of a variant name (module docstring): ``default`` or tokens joined
+    by ``+``; ValueError for another."""
+    options = smoother.SmoothOptions(threads=1)
     if variant == "default":
-        return base
-    if variant.startswith("push="):
-        return replace(base, contact=replace(base.contact, push_scale=float(variant[5:])))
-    raise ValueError(f"unknown variant {variant!r} (default, push=V)")
+        return options
+    for token in variant.split("+"):
+        name, _, value = token.partition("=")
+        if name == "push" and value:
+            options = replace(options, contact=replace(options.contact, push_scale=float(value)))
+        elif name == "hessian" and value:
+            options = replace(options, hessian=value)
+        elif name == "polish" and value:
+            options = replace(options, polish=value)
+        elif name == "split" and not value:
+            options = replace(options, contact_split=True)
+        else:
+            raise ValueError(f"unknown variant token {token!r} (push=V, hessian=H, polish=P, split)")
+    return replace(options)
 
 
 def ipopt_rows(text: str) -> list[dict]:
@@ -190,7 +204,7 @@ def end_point(record: dict) -> dict:
 
 def run_variant(variant: str, motion, root_relative: bool, rate: float) -> dict:
     """One variant at one stage of ``rate`` Hz: the smoother's result, its metrics on the cut, and the traces."""
-    options = replace(options_of(variant), rate_hz=rate, staged=False)
+    options = replace(options_of(variant), rate_hz=rate)
     lines: list[str] = []
     with tempfile.TemporaryDirectory() as tmp, traced(Path(tmp)) as solves:
         start, cpu = time.perf_counter(), time.process_time()
@@ -211,8 +225,8 @@ def run_variant(variant: str, motion, root_relative: bool, rate: float) -> dict:
 def markdown(r: dict) -> str:
     """The .md of a record (``main``)."""
     lines = [f"# Why a stage stalls uncertified (`{r['command']}`)", "",
-             f"Code {r['code']}; {r['case']} cut to {r['seconds']:g} s, one {r['rate']:g} Hz stage (with its "
-             f"continuation pass; the stage's own solves traced), one thread; load {r['load'][0]:.1f} -> "
+             f"Code {r['code']}; {r['case']} cut to {r['seconds']:g} s, staged to {r['rate']:g} Hz (the last "
+             f"stage's own solves traced), one thread; load {r['load'][0]:.1f} -> "
              f"{r['load'][1]:.1f} (the machine shared: CPU s are the measure).", "",
              "| variant | status | stage | iterations | energy | exact decrement | CPU s | wall s | MPJPE mm | accel | "
              "skate mm | float mm | ground deg |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
