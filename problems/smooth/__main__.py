@@ -1,5 +1,5 @@
 """``python -m problems.smooth in.h5 [--out out.h5] [--rate 120] [--threads N] [--polish exact|newton|projected|none]
-[--polish-iterations N] [--continuation-iterations N] [--contact-split] [--no-fill-foot-gaps] [--plots DIR] [--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
+[--polish-iterations N] [--continuation-iterations N] [--contact-split] [--no-fill-foot-gaps] [--end-frames N] [--plots DIR] [--video out.mp4] [--baselines]``: physically realistic smoothing of a motion file (thesis ch. 6).
 
 Prints one line per stage (rate, frames, iterations, energy, wall time) on stderr, writes
 ``out.h5`` (:mod:`problems.smooth.output`) and, on request, the figures, the video and the
@@ -71,6 +71,10 @@ def _parser() -> Parser:
                    help="start from the kinematic fit as it is: do not refit a whole-foot gap's knee and ankle from "
                         "the other leg (SmoothOptions.fill_foot_gaps, the default since 8eca87a; for clips whose legs "
                         "do not move alike, e.g. a one-legged hop)")
+    p.add_argument("--end-frames", type=int, choices=(0, 1, 2), default=SmoothOptions().end_frames,
+                   help="frames past the clip's end without data, so that the forward-difference inverse dynamics "
+                        "covers the last real frames (SmoothOptions.end_frames, problems.smooth.end_frames; a measured "
+                        "option; default %(default)s)")
     p.add_argument("--plots", metavar="DIR", help="write the figures (PDF and PNG) into DIR")
     p.add_argument("--video", metavar="OUT.mp4", help="write a side-by-side video of input and result")
     p.add_argument("--baselines", action="store_true",
@@ -136,7 +140,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 polish=None if args.polish == "none" else args.polish,
                                 polish_iterations=args.polish_iterations,
                                 continuation_iterations=args.continuation_iterations,
-                                contact_split=args.contact_split, fill_foot_gaps=args.fill_foot_gaps)
+                                contact_split=args.contact_split, fill_foot_gaps=args.fill_foot_gaps,
+                                end_frames=args.end_frames)
         result = smooth_motion(motion, options, progress=lambda line: print(line, file=sys.stderr, flush=True))
     except ValueError as error:          # MotionError, SmoothInputError: one line, nothing written
         print(f"error: {str(error).splitlines()[0]}", file=sys.stderr)

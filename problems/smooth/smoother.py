@@ -48,6 +48,7 @@ from problems.mocap.motion import Motion
 from problems.contact.data import tilt_angles
 from problems.smooth.assemble import assemble_result
 from problems.smooth.blas import blas_threads
+from problems.smooth.end_frames import continued, extended_times, trim
 from problems.smooth.energy import THETA_NAMES, environment
 from problems.smooth.foot_terms import FootTerms
 from problems.smooth.ground import sole_plane
@@ -162,6 +163,8 @@ class SmoothOptions:
     contact_split: the inverse dynamics' Jacobian and exact second-order blocks through the closed-form
         contact forces (:mod:`problems.smooth.split_blocks`; the same blocks to rounding, not bit for bit;
         a measured option, not the default: results/bench/smooth_split.md).
+    end_frames: frames past the clip's end, poses without data, so that the forward-difference inverse
+        dynamics covers the last real frames (:mod:`problems.smooth.end_frames`; 0, the default: none).
     """
 
     rate_hz: float = 120.0
@@ -189,6 +192,7 @@ class SmoothOptions:
     blas_threads: int | None = BLAS_THREADS
     contact_split: bool = False
     fill_foot_gaps: bool = True
+    end_frames: int = 0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -199,6 +203,8 @@ class SmoothOptions:
             raise ValueError(f"threads must be an integer >= 1, got {self.threads!r}")
         if not (self.blas_threads is None or (isinstance(self.blas_threads, int) and self.blas_threads >= 1)):
             raise ValueError(f"blas_threads must be None or an integer >= 1, got {self.blas_threads!r}")
+        if not (isinstance(self.end_frames, int) and 0 <= self.end_frames <= 2):
+            raise ValueError(f"end_frames must be 0, 1 or 2, got {self.end_frames!r}")
         if self.contact_split and self.contact.model == "law":
             raise ValueError("contact_split needs the distributed contact model, not the law")
 
@@ -308,21 +314,23 @@ def _smooth(motion: Motion, options: SmoothOptions, say: Callable[[str], None]) 
         if len(t_stage) < MIN_FRAMES:
             raise SmoothInputError(f"too short to smooth: {duration:.3f} s gives {len(t_stage)} frames "
                                    f"at {rate:g} Hz (need {MIN_FRAMES})")
-        q = resample_poses(q, t_prev, t_stage, body.quaternion_offsets)
+        n_end = options.end_frames
+        q = continued(resample_poses(q, t_prev, t_stage, body.quaternion_offsets), n_end, body.quaternion_offsets)
         built = time.perf_counter()
         # only the last stage's optimum is the result: it alone is certified (the exact blocks
         # cost 8 s CPU to build per stage); an earlier one stops on its Gauss-Newton decrement
         last = k == len(rates) - 1
         if tilts is None:
             # the start plane (the environment's start, initial_environment), also the tilt prior's centre
-            tilts = tilt_angles(sole_plane(body, q, up, rate)[0], up)
-        stage = Stage(body, motion.names, up, len(t_stage), rate, options.weights, root_relative,
+            tilts = tilt_angles(sole_plane(body, q[:len(t_stage)], up, rate)[0], up)
+        stage = Stage(body, motion.names, up, len(t_stage) + n_end, rate, options.weights, root_relative,
                       options.contact, options.contact_segments, options.max_iterations,
                       options.tolerance, options.print_level, options.hessian, threads=options.threads,
                       tilt_prior=tilts, certify=last, polish=options.polish if last else None,
                       polish_iterations=options.polish_iterations, split=options.contact_split)
-        y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
-        p = stage.parameters(y, w, resample_poses(q_fit, motion.t, t_stage, body.quaternion_offsets))
+        y, w = observations_at(motion.positions, weights, motion.fps, extended_times(t_stage, n_end, rate))
+        p = stage.parameters(y, w, continued(resample_poses(q_fit, motion.t, t_stage, body.quaternion_offsets), n_end,
+                                             body.quaternion_offsets))
         if theta is None:
             theta, lower, upper = initial_environment(stage, q, up, options.contact_segments, options.contact)
             say(f"environment: ground tilt {_tilt_deg(theta, up):.2f} deg, offset {theta[2]:.3f} m, "
@@ -331,7 +339,7 @@ def _smooth(motion: Motion, options: SmoothOptions, say: Callable[[str], None]) 
         if k == 0 and options.continuation_zeta is not None:
             # the first stage starts far from its optimum: first with the contact's distance gate
             # and touch factor flatter (SmoothOptions.continuation_zeta), then from there
-            soft = Stage(body, motion.names, up, len(t_stage), rate, options.weights, root_relative,
+            soft = Stage(body, motion.names, up, len(t_stage) + n_end, rate, options.weights, root_relative,
                          replace(options.contact, gate_zeta=options.continuation_zeta,
                                  touch_zeta=options.continuation_zeta), options.contact_segments,
                          min(options.max_iterations, options.continuation_iterations), options.tolerance,
@@ -356,7 +364,7 @@ def _smooth(motion: Motion, options: SmoothOptions, say: Callable[[str], None]) 
             failures.append(f"stage {k + 1} ({rate:g} Hz): {solution.status}, not a certified minimum "
                             f"({solution.decrement} Newton decrement {solution.remaining:.3g}, tolerance "
                             f"{options.tolerance * max(1.0, abs(sum(solution.energy.values()))):.3g})")
-        q, theta, t_prev = solution.q, solution.theta, t_stage
+        q, theta, t_prev = solution.q[:len(t_stage)], solution.theta, t_stage
         total = float(sum(solution.energy.values()))
         reports.append(StageReport(rate, len(t_stage), solution.status, solution.iterations, total,
                                    time.perf_counter() - built, solution.remaining))
@@ -364,7 +372,8 @@ def _smooth(motion: Motion, options: SmoothOptions, say: Callable[[str], None]) 
             f"energy {total:.6g} ({solution.decrement} Newton decrement {solution.remaining:.3g}), "
             f"{solution.status}"
             f"{'' if solution.success else ' (not converged)'}, {time.perf_counter() - built:.1f} s")
-    return assemble_result(stage, solution, t_prev, motion, reports, failures)
+    t_end = extended_times(t_prev, options.end_frames, reports[-1].rate_hz)
+    return trim(assemble_result(stage, solution, t_end, motion, reports, failures), options.end_frames)
 
 
 def _solve(stage: Stage, q, theta, p, lower, upper) -> StageSolution:

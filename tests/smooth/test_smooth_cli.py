@@ -50,7 +50,8 @@ def test_the_command_polishes_with_the_exact_hessian_by_default():
 
 def test_no_fill_foot_gaps_reaches_the_smoother(tmp_path, monkeypatch):
     """The command passes the gap fill's switch to SmoothOptions: on by default (the library's
-    default), off with --no-fill-foot-gaps (the solve itself is stopped at once)."""
+    default), off with --no-fill-foot-gaps; and --end-frames N (default 0) as end_frames (the
+    solve itself is stopped at once)."""
     import problems.smooth.__main__ as cli
     from problems.smooth.smoother import SmoothOptions
 
@@ -60,15 +61,17 @@ def test_no_fill_foot_gaps_reaches_the_smoother(tmp_path, monkeypatch):
         pass
 
     def stop(motion, options, progress=None):
-        seen.append(options.fill_foot_gaps)
+        seen.append((options.fill_foot_gaps, options.end_frames))
         raise _Stop
 
     monkeypatch.setattr(cli, "smooth_motion", stop)
     path = _clip(tmp_path, 20)
-    for extra in ([], ["--no-fill-foot-gaps"]):
+    for extra in ([], ["--no-fill-foot-gaps"], ["--end-frames", "2"]):
         with pytest.raises(_Stop):
             main([str(path), "--out", str(tmp_path / "out.h5"), *extra])
-    assert seen == [SmoothOptions().fill_foot_gaps, False] and seen[0] is True
+    default = SmoothOptions()
+    assert seen == [(default.fill_foot_gaps, 0), (False, 0), (True, 2)] and default.fill_foot_gaps is True
+    assert default.end_frames == 0                     # --end-frames: a measured option, off by default
     assert not (tmp_path / "out.h5").exists()
 
 
