@@ -281,11 +281,8 @@ def test_group_weights_scale_their_parts_terms_linearly(scene):
         ImageLikelihood(scene["frames"], cam, scene["body"], scene["bg"], scene["fg"], group_weights={"wings": 2.0})
 
 
-def test_identity_gate_gives_another_person_no_reward(scene):
-    """Two people of the same appearance, 1 m apart (the body's pixels pasted 1 m to the
-    side): without ``follow_box`` the pose on the other one scores like the truth; with the
-    gate following the person's window from a box around him on frame 0, the truth's score is
-    unchanged and the other one's falls to about 0 (no reward, no penalty)."""
+def _two_people(scene) -> tuple[list[np.ndarray], tuple[float, float, float, float], np.ndarray]:
+    """Frames 0-3 with his pixels pasted 1 m to the side (d, m, world), and a box around him on frame 0."""
     cam, X, body, names, frames = scene["cam"], scene["X"], scene["body"], scene["m"].names, scene["frames"]
     d = 1.0 * cam.R[0]
     shift = np.round(cam.project(X[0][0] + d) - cam.project(X[0][0])).astype(int)
@@ -297,7 +294,35 @@ def test_identity_gate_gives_another_person_no_reward(scene):
         two.append(copy)
     v, u = np.nonzero(body_mask(cam, body, X[0], names))  # a box that holds him centred on his centroid
     du, dv = np.abs(u - u.mean()).max() + 6, np.abs(v - v.mean()).max() + 6
-    box = (u.mean() - du, v.mean() - dv, u.mean() + du, v.mean() + dv)
+    return two, (u.mean() - du, v.mean() - dv, u.mean() + du, v.mean() + dv), d
+
+
+def test_identity_gate_keeps_the_sole_term_in_his_window(scene):
+    """With ``follow_box`` the sole term looks for the silhouette's bottom in his window only: on
+    the two-person frames a body 0.3 m too far on the other person gets no sole evidence (0),
+    ungated the same as 0.3 m too far on him; on him the term is the same gated or not."""
+    cam, X, body, names = scene["cam"], scene["X"], scene["body"], scene["m"].names
+    two, box, d = _two_people(scene)
+    far = 0.3 * cam.R[2] * np.array([1.0, 1.0, 0.0]) / np.linalg.norm(cam.R[2][:2])  # along the ground
+    poses = np.stack([X[2] + far, X[2] + d + far])
+    sole = {}
+    for gate in (None, box):
+        with_sole, without = (ImageLikelihood(two, cam, body, scene["bg"], scene["fg"], flow_weight=0.0,
+                                              follow_box=gate, sole_sd_px=px) for px in (2.0, 0.0))
+        sole[gate is None] = with_sole.log_likelihood(2, poses, names) - without.log_likelihood(2, poses, names)
+    assert sole[True][0] < -1.0  # 0.3 m too far: the soles > 2 px above the silhouette's bottom
+    assert sole[True][1] == pytest.approx(sole[True][0], abs=0.05)  # ungated: the copy's soles as his
+    assert sole[False][1] == 0.0  # gated: the other one has no evidence
+    assert sole[False][0] == pytest.approx(sole[True][0], abs=1e-9)  # on him: unchanged
+
+
+def test_identity_gate_gives_another_person_no_reward(scene):
+    """Two people of the same appearance, 1 m apart (the body's pixels pasted 1 m to the
+    side): without ``follow_box`` the pose on the other one scores like the truth; with the
+    gate following the person's window from a box around him on frame 0, the truth's score is
+    unchanged and the other one's falls to about 0 (no reward, no penalty)."""
+    cam, X, body, names = scene["cam"], scene["X"], scene["body"], scene["m"].names
+    two, box, d = _two_people(scene)
     free = ImageLikelihood(two, cam, body, scene["bg"], scene["fg"])
     gated = ImageLikelihood(two, cam, body, scene["bg"], scene["fg"], follow_box=box)
     for k in (1, 3):
