@@ -1,0 +1,129 @@
+"""The markdown of ``bench.gaits_nlp_split``: the NLP-level split of each case as committed
+(a typical solved table solve against a typical failed attempt) and the IPOPT-option
+variants side by side (CPU-second ratios, same optima)."""
+
+from __future__ import annotations
+
+import math
+import statistics
+
+import numpy as np
+
+HEAD = ("# Kneed Walker table solves at the NLP level: solved against failed, and IPOPT levers (issue 16 item 3)\n\n"
+        "`python -m bench.gaits_nlp_split` (see its docstring); `--report` writes this file from "
+        "`gaits_nlp_split.json`. Every case is one warm solve as the committed table makes it, from the optimum and "
+        "multipliers stored at a solved point (strike-release, Radau-5, 54 intervals, 4654 unknowns): `first-pass` a "
+        "first-pass solve one speed step from a solved neighbour (at most 300 iterations), `rung` the first rung of "
+        "a ladder the committed table lists as failed (at most 120 iterations and 90 CPU s). CPU seconds are IPOPT's "
+        "own timing statistics (robust to the load of the shared 2-core machine); wall seconds stretch with the load "
+        "(given per case).\n")
+
+
+def _solves(row: dict) -> list[dict]:
+    return row["solves"]
+
+
+def _sum(row: dict, key: str) -> float:
+    return sum(s[key] for s in _solves(row))
+
+
+def _its(row: dict) -> int:
+    return sum(s["iterations"] for s in _solves(row))
+
+
+def _factorisation(row: dict) -> float:
+    """Numeric factorisations' CPU s: the linear solver's time less symbolic and back-solves."""
+    return sum(s["linear_solver_cpu_s"] - s["symbolic_cpu_s"] - s["back_solve_cpu_s"] for s in _solves(row))
+
+
+def _target(row: dict) -> str:
+    return ", ".join(f"{v:.4g}" for v in row["target"])
+
+
+def split_lines(rows: list[dict]) -> list[str]:
+    """One line per case as committed: where the CPU time of its IPOPT solves goes."""
+    lines = ["## The split as committed", "",
+             "IPOPT CPU s = the whole algorithm (restoration phase included); of it linear solver = MUMPS (numeric "
+             "factorisations: its time less the symbolic factorisation and the back-solves), functions = all "
+             "derivative evaluations (of them the Hessian), the rest IPOPT's own vector work. Corrected = iterations whose KKT matrix needed an inertia correction (each is factorised again); "
+             "restoration = iterations in IPOPT's restoration phase. Judge: one stride from the transcription's x0 "
+             "(re-simulate), the fixed-point polish (refine), the Floquet multipliers from the integrator's "
+             "sensitivities; wall s. Build: the one-time expanded derivatives of the NLP structure (once per process "
+             "and knee sequence; 0 when an earlier case of the process built them), wall s.", "",
+             "| case | km/h, m, deg | status | solves (intervals) | iterations | IPOPT CPU s | ms per iteration "
+             "| linear solver % (factorise, back-solve) | functions % (Hessian) | corrected | restoration | line-search trials "
+             "| judge s (re-simulate, refine, Floquet) | build s | load |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cpu = _sum(r, "algorithm_cpu_s")
+        its = _its(r)
+        judge = (f"{r['judge_s']:.2f} ({r['resim_s']:.2f}, {r['refine_s']:.2f}, {r['floquet_s']:.2f})"
+                 if "judge_s" in r else "-")
+        lines.append(
+            f"| {r['case']} ({r['kind']}) | {_target(r)} | {r['status']} | {len(_solves(r))} ({r['intervals']}) "
+            f"| {its} | {cpu:.2f} | {1e3 * cpu / max(its, 1):.0f} "
+            f"| {100 * _sum(r, 'linear_solver_cpu_s') / cpu:.0f} ({100 * _factorisation(r) / cpu:.0f}, "
+            f"{100 * _sum(r, 'back_solve_cpu_s') / cpu:.0f}) "
+            f"| {100 * _sum(r, 'functions_cpu_s') / cpu:.0f} ({100 * _sum(r, 'hessian_cpu_s') / cpu:.0f}) "
+            f"| {_sum(r, 'corrected_iterations'):.0f} | {_sum(r, 'restoration_iterations'):.0f} "
+            f"| {_sum(r, 'line_search_trials'):.0f} | {judge} | {r['build_s']:.1f} | {r['loadavg']:.1f} |")
+    for kind in ("solved", "failed"):
+        mine = [r for r in rows if (r["status"] == "solved") == (kind == "solved")]
+        if not mine:
+            continue
+        its = [_its(r) for r in mine]
+        cpu = [_sum(r, "algorithm_cpu_s") for r in mine]
+        per = [1e3 * c / max(i, 1) for c, i in zip(cpu, its)]
+        kkt = [100 * _sum(r, "linear_solver_cpu_s") / c for r, c in zip(mine, cpu)]
+        lines += ["", f"Typical {kind} solve (median of the {len(mine)} cases judged {kind}): {statistics.median(its):.0f} iterations, "
+                      f"{statistics.median(cpu):.2f} IPOPT CPU s, {statistics.median(per):.0f} ms per iteration "
+                      f"(range {min(per):.0f}-{max(per):.0f}), the linear solver {statistics.median(kkt):.0f} % of it."]
+    return lines
+
+
+def _distance(a: dict, b: dict) -> float:
+    if "w" not in a or "w" not in b or len(a["w"]) != len(b["w"]):
+        return math.nan
+    return float(np.max(np.abs(np.asarray(a["w"]) - np.asarray(b["w"]))))
+
+
+def variant_lines(rows: list[dict]) -> list[str]:
+    """The variants beside the committed options, per case and in total."""
+    base = {r["case"]: r for r in rows if r["variant"] == "committed"}
+    variants = sorted({r["variant"] for r in rows} - {"committed"})
+    if not variants:
+        return []
+    lines = ["", "## IPOPT levers side by side", "",
+             "Each variant adds its options to every solve of the case (`bench.gaits_nlp_split.VARIANTS`), run right "
+             "after the committed options in the same process. |dcost| and max|dw|: against the committed options' "
+             "optimum (the judged iterate, on its final mesh); CPU ratio = committed / variant.", "",
+             "| case | variant | status (committed) | iterations (committed) | IPOPT CPU s (committed) | CPU ratio "
+             "| ms per iteration (committed) | cost | abs dcost | max abs dw |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    totals = {v: [0.0, 0.0, 0, 0] for v in variants}
+    for r in rows:
+        if r["variant"] == "committed" or r["case"] not in base:
+            continue
+        b = base[r["case"]]
+        cpu, cpu_b = _sum(r, "algorithm_cpu_s"), _sum(b, "algorithm_cpu_s")
+        its, its_b = _its(r), _its(b)
+        t = totals[r["variant"]]
+        t[0] += cpu
+        t[1] += cpu_b
+        t[2] += r["status"] == b["status"]
+        t[3] += 1
+        lines.append(f"| {r['case']} ({r['kind']}) | {r['variant']} | {r['status']} ({b['status']}) | {its} ({its_b}) "
+                     f"| {cpu:.2f} ({cpu_b:.2f}) | {cpu_b / cpu:.2f} | {1e3 * cpu / max(its, 1):.0f} "
+                     f"({1e3 * cpu_b / max(its_b, 1):.0f}) | {r['cost']:.10g} | {abs(r['cost'] - b['cost']):.1e} "
+                     f"| {_distance(r, b):.1e} |")
+    lines += ["", "| variant | cases | same verdict | IPOPT CPU s | committed CPU s | ratio |", "|---|---|---|---|---|---|"]
+    for v, (cpu, cpu_b, same, n) in totals.items():
+        if n:
+            lines.append(f"| {v} | {n} | {same} | {cpu:.1f} | {cpu_b:.1f} | {cpu_b / cpu:.2f} |")
+    return lines
+
+
+def report_markdown(rows: list[dict]) -> str:
+    """The whole .md."""
+    committed = [r for r in rows if r["variant"] == "committed"]
+    return "\n".join([HEAD] + split_lines(committed) + variant_lines(rows)) + "\n"
