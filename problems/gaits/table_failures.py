@@ -163,7 +163,7 @@ def row_lines(rows: Sequence[Mapping[str, str]], chains: Path | None = None) -> 
     how far a ladder got, what each knee sequence gave), the least converged transcription
     error, the controls on a bound and the physical reason from gaits-nlp's relaxed-damper
     chains at ``chains`` (``table_starts.reasons``; '-' where they did not reach the row)."""
-    why = reasons(chains, rows) if chains is not None else {}
+    why = reasons(chains, rows, chains.with_name("gaits_chain_why.md")) if chains is not None else {}
     lines = ["", "## Every unsolved row", "", "SR strike-release, BC bent-contact; a ladder's part of the way is its "
              "furthest converged rung's (`problems.gaits.table_starts`).", "",
              "| km/h | m | deg | starts tried, latest first: what each gave | least converged transcription error | "

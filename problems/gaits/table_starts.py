@@ -13,7 +13,8 @@ units (``table_ladder.RUNGS``: 0.25 km/h, 0.05 m, 0.54 deg), 0 at P and 100 % at
 the point (``bench.gaits_chain``'s table in ``results/bench/gaits_chain.md``, read by
 ``table_edge.damper_lines``): a relaxed exact orbit with a negative damper coefficient walks
 only with that damper adding energy (J/kg per step); a relaxed chain that does not reach an
-exact orbit says the point does not walk even with the dampers relaxed.
+exact orbit says the point does not walk even with the dampers relaxed; for those, gaits-nlp's
+``bench.gaits_chain_why`` gives the reason in one line per row (its '## Per row' table).
 """
 
 from __future__ import annotations
@@ -94,9 +95,30 @@ def _gave(part: str) -> str:
     return f"{kind} {error:.2g}" if error is not None else kind
 
 
-def reasons(path: Path, rows: Sequence[Mapping[str, str]]) -> dict[Point, str]:
+def why_lines(path: Path) -> dict[Point, str]:
+    """Point -> gaits-nlp's one-line physical reason from the '## Per row' table of
+    ``bench.gaits_chain_why``'s report (``| km/h, m, deg | reason |``); {} without it."""
+    if not Path(path).is_file():
+        return {}
+    found, inside = {}, False
+    for line in Path(path).read_text(encoding="utf-8").splitlines():
+        if line.startswith("#"):
+            inside = line.strip() == "## Per row"
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if not inside or len(cells) < 2:
+            continue
+        try:
+            found[_point(cells[0].split(","))] = cells[1]
+        except ValueError:
+            continue
+    return found
+
+
+def reasons(path: Path, rows: Sequence[Mapping[str, str]], why: Path | None = None) -> dict[Point, str]:
     """Point -> the physical reason from gaits-nlp's relaxed-damper table at ``path`` (module
-    docstring), for the unsolved rows it has."""
+    docstring), for the unsolved rows it has, with ``why``'s one-line reason
+    (``why_lines``) after it where it has one."""
     found = {}
     for line in damper_lines(path, rows)[2:]:
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
@@ -114,4 +136,7 @@ def reasons(path: Path, rows: Sequence[Mapping[str, str]]) -> dict[Point, str]:
             found[point] = f"walks relaxed with passive dampers ({verdict})"
         else:
             found[point] = f"does not walk even with the dampers relaxed: {verdict.removeprefix('failed, ')}"
+    for point, reason in (why_lines(why) if why is not None else {}).items():
+        if point in found:
+            found[point] += f"; {reason}"
     return found

@@ -53,3 +53,10 @@ def test_reasons_read_the_relaxed_damper_verdicts(tmp_path):
     assert "+0.011, +0.105, -0.025 J/kg per step" in found[(3.0, 0.7, -4.3)]
     assert found[(3.5, 0.7, -4.3)] == "does not walk even with the dampers relaxed: transcription 2.3 on 122"
     assert reasons(tmp_path / "none.md", rows) == {}
+    why = tmp_path / "gaits_chain_why.md"
+    why.write_text("# x\n| 3.5,0.7,-4.3 | not this table |\n## Per row\n\n| km/h, m, deg | reason |\n|---|---|\n"
+                   "| 3.5,0.7,-4.3 | swing foot under the ground between nodes, -3 mm |\n## next\n| 3,0.7,-4.3 | no |\n",
+                   encoding="utf-8")
+    both = reasons(bench, rows, why)
+    assert both[(3.5, 0.7, -4.3)].endswith("on 122; swing foot under the ground between nodes, -3 mm")
+    assert both[(3.0, 0.7, -4.3)] == found[(3.0, 0.7, -4.3)]
