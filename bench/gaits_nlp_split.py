@@ -162,8 +162,8 @@ def run_case(name: str, variant: str, config) -> dict:
     request = dict_request(config, _point(target), sequence)
     model = request.build_model()
     max_iter = FIRST_PASS_MAX_ITER if kind == "first-pass" else RUNG_MAX_ITER
-    options = SolverOptions(max_iter=max_iter, extra={**strategy.WARM_OPTIONS,
-                                                      **({} if kind == "first-pass" else {"max_cpu_time": RUNG_MAX_CPU_S})})
+    cap = {} if kind == "first-pass" else {"max_cpu_time": RUNG_MAX_CPU_S}
+    options = SolverOptions(max_iter=max_iter, extra={**strategy.WARM_OPTIONS, **cap})
     start = time.perf_counter()
     _, solver = strategy.cached_solver(request, request.intervals, options)
     build_s = time.perf_counter() - start
@@ -217,7 +217,7 @@ def main(argv=None) -> int:
     if args.report:
         from bench.gaits_nlp_split_report import report_markdown
         with atomic_path(md_path) as tmp:
-            tmp.write_text(report_markdown(_load(json_path)))
+            tmp.write_text(report_markdown(_load(json_path), TABLE_DIR / "table.csv"))
         return 0
     table = read_table(TABLE_DIR / "table.csv")
     config = table_config(table, "kneed")

@@ -4,8 +4,11 @@ variants side by side (CPU-second ratios, same optima)."""
 
 from __future__ import annotations
 
+import csv
 import math
+import re
 import statistics
+from pathlib import Path
 
 import numpy as np
 
@@ -16,7 +19,22 @@ HEAD = ("# Kneed Walker table solves at the NLP level: solved against failed, an
         "first-pass solve one speed step from a solved neighbour (at most 300 iterations), `rung` the first rung of "
         "a ladder the committed table lists as failed (at most 120 iterations and 90 CPU s). CPU seconds are IPOPT's "
         "own timing statistics (robust to the load of the shared 2-core machine); wall seconds stretch with the load "
-        "(given per case).\n")
+        "(given per case).\n\n"
+        "Runs (general slot, shared machine, load 5-12): `python -m bench.gaits_nlp_split --variants committed,amf` "
+        "(job 1, 17:48-17:54 UTC), then `python -m bench.gaits_nlp_split --variants committed,metis,pivtolmax` "
+        "(job 2, 17:55-18:14; its committed rows replaced job 1's: the same iterations and costs to the 10 digits "
+        "both logs print, the CPU seconds of the same solves differ by the load), both at code 233786e + this bench, "
+        "OpenBLAS threads unset (default).\n\n"
+        "Findings (numbers in the tables below): (1) most of a solve's IPOPT CPU time is MUMPS (the numeric "
+        "factorisations most of it), about a fifth the derivative evaluations, and the cost per iteration is about "
+        "the same whether the solve converges or not: a failed rung costs its 120 iterations, a few times a typical "
+        "solved solve; compiled derivative code could save at most the evaluations' share (CasADi's JIT evaluated "
+        "no faster than the expanded graph, `ocp/solve.py`). (2) No IPOPT option tried is a lever: MUMPS's AMF or "
+        "METIS ordering change the pivots, so the iterates; on this sample they gain nothing in total, land on "
+        "another optimum at s5 and can blow up the cost per iteration (AMF at f3); a pivot tolerance capped at "
+        "1e-4 leaves every iterate unchanged (IPOPT never raised it that far here). (3) The one-time build and the "
+        "judge (most of it the Floquet multipliers) are small beside the IPOPT iterations of the failed attempts "
+        "(last section).\n")
 
 
 def _solves(row: dict) -> list[dict]:
@@ -45,13 +63,15 @@ def split_lines(rows: list[dict]) -> list[str]:
     lines = ["## The split as committed", "",
              "IPOPT CPU s = the whole algorithm (restoration phase included); of it linear solver = MUMPS (numeric "
              "factorisations: its time less the symbolic factorisation and the back-solves), functions = all "
-             "derivative evaluations (of them the Hessian), the rest IPOPT's own vector work. Corrected = iterations whose KKT matrix needed an inertia correction (each is factorised again); "
+             "derivative evaluations (of them the Hessian), the rest IPOPT's own vector work. Corrected = "
+             "iterations whose KKT matrix needed an inertia correction (each is factorised again); "
              "restoration = iterations in IPOPT's restoration phase. Judge: one stride from the transcription's x0 "
              "(re-simulate), the fixed-point polish (refine), the Floquet multipliers from the integrator's "
              "sensitivities; wall s. Build: the one-time expanded derivatives of the NLP structure (once per process "
              "and knee sequence; 0 when an earlier case of the process built them), wall s.", "",
              "| case | km/h, m, deg | status | solves (intervals) | iterations | IPOPT CPU s | ms per iteration "
-             "| linear solver % (factorise, back-solve) | functions % (Hessian) | corrected | restoration | line-search trials "
+             "| linear solver % (factorise, back-solve) | functions % (Hessian) | corrected | restoration "
+             "| line-search trials "
              "| judge s (re-simulate, refine, Floquet) | build s | load |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -75,7 +95,8 @@ def split_lines(rows: list[dict]) -> list[str]:
         cpu = [_sum(r, "algorithm_cpu_s") for r in mine]
         per = [1e3 * c / max(i, 1) for c, i in zip(cpu, its)]
         kkt = [100 * _sum(r, "linear_solver_cpu_s") / c for r, c in zip(mine, cpu)]
-        lines += ["", f"Typical {kind} solve (median of the {len(mine)} cases judged {kind}): {statistics.median(its):.0f} iterations, "
+        lines += ["", f"Typical {kind} solve (median of the {len(mine)} cases judged {kind}): "
+                      f"{statistics.median(its):.0f} iterations, "
                       f"{statistics.median(cpu):.2f} IPOPT CPU s, {statistics.median(per):.0f} ms per iteration "
                       f"(range {min(per):.0f}-{max(per):.0f}), the linear solver {statistics.median(kkt):.0f} % of it."]
     return lines
@@ -100,7 +121,7 @@ def variant_lines(rows: list[dict]) -> list[str]:
              "| case | variant | status (committed) | iterations (committed) | IPOPT CPU s (committed) | CPU ratio "
              "| ms per iteration (committed) | cost | abs dcost | max abs dw |",
              "|---|---|---|---|---|---|---|---|---|---|"]
-    totals = {v: [0.0, 0.0, 0, 0] for v in variants}
+    totals = {v: [0.0, 0.0, 0, 0, 0.0, 0.0] for v in variants}
     for r in rows:
         if r["variant"] == "committed" or r["case"] not in base:
             continue
@@ -112,18 +133,54 @@ def variant_lines(rows: list[dict]) -> list[str]:
         t[1] += cpu_b
         t[2] += r["status"] == b["status"]
         t[3] += 1
+        t[4] = max(t[4], _distance(r, b) if r["status"] == b["status"] == "solved" else 0.0)
+        t[5] = max(t[5], 1e3 * cpu / max(its, 1))
         lines.append(f"| {r['case']} ({r['kind']}) | {r['variant']} | {r['status']} ({b['status']}) | {its} ({its_b}) "
                      f"| {cpu:.2f} ({cpu_b:.2f}) | {cpu_b / cpu:.2f} | {1e3 * cpu / max(its, 1):.0f} "
                      f"({1e3 * cpu_b / max(its_b, 1):.0f}) | {r['cost']:.10g} | {abs(r['cost'] - b['cost']):.1e} "
                      f"| {_distance(r, b):.1e} |")
-    lines += ["", "| variant | cases | same verdict | IPOPT CPU s | committed CPU s | ratio |", "|---|---|---|---|---|---|"]
-    for v, (cpu, cpu_b, same, n) in totals.items():
+    lines += ["", "| variant | cases | same verdict | IPOPT CPU s | committed CPU s | ratio | largest max abs dw (solved "
+                  "cases) | slowest ms per iteration |",
+              "|---|---|---|---|---|---|---|---|"]
+    for v, (cpu, cpu_b, same, n, dw, slow) in totals.items():
         if n:
-            lines.append(f"| {v} | {n} | {same} | {cpu:.1f} | {cpu_b:.1f} | {cpu_b / cpu:.2f} |")
+            lines.append(f"| {v} | {n} | {same} | {cpu:.1f} | {cpu_b:.1f} | {cpu_b / cpu:.2f} | {dw:.1e} | {slow:.0f} |")
     return lines
 
 
-def report_markdown(rows: list[dict]) -> str:
-    """The whole .md."""
+_SOLVE = re.compile(r"IPOPT (\w+), (\d+) iterations, ([\d.]+) s")
+
+
+def table_solves(table: Path) -> list[tuple[str, int, float]]:
+    """(IPOPT status, iterations, wall s) of every solve the committed table's evidence lists."""
+    with open(table, newline="") as f:
+        return [(st, int(i), float(t)) for row in csv.DictReader(f) for st, i, t in _SOLVE.findall(row["evidence"])]
+
+
+def projection_lines(rows: list[dict], table: Path) -> list[str]:
+    """The committed table's solves at the CPU cost per iteration measured here."""
+    solves = table_solves(table)
+    if not solves or not rows:
+        return []
+    its = sum(i for _, i, _ in solves)
+    wall = sum(t for _, _, t in solves)
+    per = statistics.median(1e3 * _sum(r, "algorithm_cpu_s") / max(_its(r), 1) for r in rows)
+    over = sum(t for _, _, t in solves if t > 100)
+    failed = sum(i for st, i, _ in solves if st not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"))
+    return ["", "## What it means for the table's projected time", "",
+            f"The committed table's evidence (`{table.name}`) lists {len(solves)} IPOPT solves with their times "
+            f"(ladder rungs and refinements), {its} iterations, "
+            f"{wall:.0f} s of the workers' wall time ({failed} of the iterations in solves that did not converge): "
+            f"{1e3 * wall / its:.0f} ms per iteration under the load they ran "
+            f"at ({100 * over / wall:.0f} % of the seconds in the solves over 100 s). At the median IPOPT CPU "
+            f"cost per iteration measured here ({per:.0f} ms, committed options) the same iterations are "
+            f"{its * per / 1e3:.0f} CPU s, {its * per / 1e3 / 2 / 60:.0f} min on 2 workers with a core each (IPOPT "
+            "alone: no judge, builds or instances): the stretch from the machine's load, not the NLP, is most of "
+            "the projected time; what is left is the count of iterations in failed solves."]
+
+
+def report_markdown(rows: list[dict], table: Path | None = None) -> str:
+    """The whole .md (``table``: the committed table.csv whose evidence the projection reads)."""
     committed = [r for r in rows if r["variant"] == "committed"]
-    return "\n".join([HEAD] + split_lines(committed) + variant_lines(rows)) + "\n"
+    return "\n".join([HEAD] + split_lines(committed) + variant_lines(rows)
+                     + (projection_lines(committed, table) if table is not None else [])) + "\n"
