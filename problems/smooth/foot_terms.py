@@ -68,16 +68,6 @@ the run ``results/smooth/53f68c3-60hz`` (kept: 5 of 12 targets met, as before; i
 run-global float 11.52 -> 4.48 mm, walk-global sole skate 17.1 -> 14.6 mm, but run-relative float
 0.00 -> 18.85 mm (the result flies longer: pelvis height range 110 -> 231 mm, clean 121),
 OpenSim-relative skate 17.05 -> 19.79 mm and walk-global tilt 2.99 -> 3.29 deg.
-
-Default 0.4 since session 16 (was 0.5): on the two OpenSim whole cases of run 8eca87a-60hz
-(``results/smooth/dforce_lever/README.md``, session 16 table: one-off solves at 0.35 / 0.4 / 0.45)
-0.4 moves the pelvis-relative track's right stance peak 21.0 -> 13.8 % off the plates (the
-item-5 peak target, <= 20 %, met; the miss came from the clip-start pelvis path,
-``results/smooth/grf_peak``), GRF r 0.901 / 0.929 -> 0.918 / 0.932, its ground angle 0.996 ->
-0.965 deg, MPJPE 39.31 -> 39.70 mm; the world-frame track's peaks 3.3 / 6.1 -> 2.1 / 1.3 %.
-The value is chosen on the one clip with force plates, the clip the peak target is measured
-on; the six DeepMimic cases are the held-out check, judged on the whole corpus re-run at this
-default (the decision rule: targets met not fewer, none lost).
 """
 
 from __future__ import annotations
@@ -105,7 +95,7 @@ class FootTerms:
     sigma_slide: float | None = 0.05
     sigma_height: float | None = 0.005
     share_floor: float | None = None
-    sigma_dforce: float | None = 0.4
+    sigma_dforce: float | None = 0.5
     rate_hz: float = TABLE_RATE_HZ
 
     def __post_init__(self) -> None:
