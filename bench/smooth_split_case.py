@@ -79,8 +79,11 @@ def solve_case(case: str, rate: float, against: Path, variant: str = "split") ->
     if ref.exists():
         with np.load(ref) as f:
             default = f["result"]
-        if default.shape == result.joints.shape:
-            gap = np.linalg.norm(result.joints - default, axis=-1) * 1000
+        joints = result.joints
+        if len(joints) != len(default) and (len(joints) - 1) % max(len(default) - 1, 1) == 0:
+            joints = joints[::(len(joints) - 1) // (len(default) - 1)]       # the default's at the clip's frames
+        if default.shape == joints.shape:
+            gap = np.linalg.norm(joints - default, axis=-1) * 1000
             out["joints_from_default_mm"] = {"max": float(gap.max()), "rms": float(np.sqrt(np.mean(gap**2)))}
     return out
 
@@ -97,7 +100,8 @@ def report(folder: Path, against: Path) -> str:
     for case in dict.fromkeys(r["clip"] for r in rows):
         for name, row in [("default", default_row(against, case))] + [(r.get("variant", "split"), r) for r in rows
                                                                       if r["clip"] == case]:
-            stages = "; ".join(f"{s[0]:g} {s[1]} {s[2]}" for s in row.get("stages") or [])
+            stages = "; ".join(f"{s['rate_hz']:g} {s['status']} {s['iterations']}" if isinstance(s, dict) else
+                               f"{s[0]:g} {s[1]} {s[2]}" for s in row.get("stages") or [])
             gap = row.get("joints_from_default_mm")
             gap = "-" if gap is None else f"{gap['max']:.1f} / {gap['rms']:.2f}"
             lines.append(f"| {case} | {name} | {row.get('code', '')} | {row['status']} | {stages} | {row['iterations']:.0f} | "
