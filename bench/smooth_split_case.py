@@ -7,7 +7,8 @@ smooths the whole corpus case (seed 0, :func:`problems.smooth.case_solve.build_c
 options (one thread): ``split`` (``SmoothOptions.contact_split``, the default) or
 ``end_frames=N`` (``SmoothOptions.end_frames``), scores it as the evaluation does
 (:func:`problems.smooth.metrics.score`) and writes ``DIR/CASE-VARIANT.json``: the smoother row a corpus run's ``clips/CASE.json`` holds (for
-``results/smooth/dforce_lever/whatif.py``), its stages, wall and CPU s, and the largest and
+``results/smooth/dforce_lever/whatif.py``), its stages (rate, status, iterations; and energy,
+decrement), wall and CPU s, and the largest and
 RMS distance of its joints from the committed default result's
 (``--against``'s ``arrays/CASE-accel_where.npz``, ``result``).
 
@@ -73,8 +74,8 @@ def solve_case(case: str, rate: float, against: Path, variant: str = "split") ->
            "time_s": wall, "cpu_s": cpu, **{k: (v if isinstance(v, str) else float(v)) for k, v in row.items()},
            "code": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                                   text=True).stdout.strip(),
-           "stages": [[s.rate_hz, s.solver_status, s.iterations, s.objective, s.remaining_decrease]
-                      for s in result.stages], "progress": lines}
+           "stages": [[s.rate_hz, s.solver_status, s.iterations] for s in result.stages],
+           "stage_energy_decrement": [[s.objective, s.remaining_decrease] for s in result.stages], "progress": lines}
     ref = against / "arrays" / f"{case}-accel_where.npz"
     if ref.exists():
         with np.load(ref) as f:
