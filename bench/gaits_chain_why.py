@@ -71,6 +71,41 @@ def run(rows: list[tuple[float, float, float]]) -> dict:
                 rows={",".join(f"{v:g}" for v in k): v for k, v in found.items()})
 
 
+PHASES = {(True, False): "stance knee locked, swing knee free", (True, True): "both knees locked",
+          (False, True): "stance knee free, swing knee locked", (False, False): "both knees free"}
+"""Kneed Walker phase names by (stance, swing) knee limit held."""
+
+
+def reason(r: dict) -> str:
+    """One line: what presses hardest, where the exact flow leaves the transcription (the
+    first phase end with a state error over the judge's 1e-4, or a heel strike the
+    transcription does not have) and how fast errors grow there."""
+    d = r["diagnosis"]
+    names = [PHASES[tuple(p)] for p in d["phase_locked"]]
+    kind, top = max(((k, v["max_multiplier"]) for k, v in r["constraints"].items()
+                     if v["max_multiplier"] is not None), key=lambda kv: kv[1])
+    clear = d["least_between_points"].get("clearance")
+    text = f"{kind} pressed hardest (|multiplier| {top:.3g}); least swing-foot clearance {clear[0]:.2g} m at " \
+           f"{clear[1]:.3f} s"
+    events = [] if isinstance(d["flow_events"], str) else d["flow_events"]
+    strike = next((t for t, k in events if k == "heel_strike"), None)
+    ends = d["phase_ends"]
+    if strike is not None and strike < ends[-2]:
+        i = next(k for k, t in enumerate(ends) if strike <= t)
+        return (f"{text}; the exact flow's swing foot strikes the ground at {strike:.4f} s, in phase {i} "
+                f"({names[i]}), ending the step there instead of at {ends[-1]:.4f} s")
+    errors = d.get("error_at_phase_ends", [])
+    i = next((k for k, e in enumerate(errors) if e > 1e-4), None)
+    if i is not None:
+        text += (f"; the exact flow leaves the transcription in phase {i} ({names[i]}: state error "
+                 f"{errors[i - 1] if i else 0:.2g} at its start, {errors[i]:.2g} at its end, error growth "
+                 f"{d['growth_per_phase'][i]:.1f}/s there)")
+    worst = max(range(len(names)), key=lambda k: d["growth_per_phase"][k])
+    growth = d["growth_per_phase"][worst]
+    return (f"{text}; errors grow fastest in phase {worst} ({names[worst]}, {growth:.1f}/s); "
+            + (f"heel strike at {strike:.4f} s instead of {ends[-1]:.4f} s" if strike is not None else "no heel strike"))
+
+
 def markdown(report: dict) -> str:
     """The .md: per row the flow's events against the phase ends and what presses."""
     lines = ["# Why the slow downhill rows do not walk even relaxed (issue 16 item 2)", "",
@@ -100,7 +135,15 @@ def markdown(report: dict) -> str:
                   f"- growth of a state error per phase (1/s): {d['growth_per_phase']}; with the stance knee's "
                   f"gains 0: {d['growth_per_phase_stance_knee_gains_0']}",
                   f"- active constraints: {pressed}", f"- controls on a bound: {bounds or 'none'}", ""]
-    return "\n".join(lines)
+    lines += ["## Per row", "",
+              "In every row the optimum grazes the ground with the swing foot mid-swing (the clearance rows active "
+              "between the knee strike and the release, the foot less than a micrometre under the ground between the "
+              "collocation points): where the exact flow's foot meets the ground there the step ends early; "
+              "elsewhere the exact flow leaves the transcription in that phase although errors grow slowly in it, "
+              "and the phase with the stance knee free amplifies them fastest.", "",
+              "| km/h, m, deg | reason |", "|---|---|"]
+    lines += [f"| {name} | {reason(r)} |" for name, r in report["rows"].items()]
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
