@@ -98,6 +98,11 @@ class LadderRetry:
                     f"ladder retry stage from ({_fmt(grid, source)}), {distance:g} weighted grid steps, "
                     f"attempt {len(self.tried[idx])} of {self.cap[idx]}")
 
+    def forget(self, pick: Pick) -> None:
+        """A pick lost with the workers (another point's hard limit ended them): its source
+        counts as not tried, so the row gets that ladder again (``run_table`` calls this)."""
+        self.tried.get(pick.index, set()).discard(pick.source)
+
     def _rank(self, idx: Index, source: Index) -> int:
         """0 for every source by distance; by direction, its place in ``DIRECTIONS``."""
         if self.order != "direction":

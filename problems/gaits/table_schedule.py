@@ -24,7 +24,8 @@ So, one point at a time per worker, :func:`choose` picks
    once more with the full budget (``ran_out_of``). Any other failed point is not retried.
 
 A search still running after 1.5 x its budget + 60 s (``hard_limit``) is ended and recorded
-as failed, saying so; with ``journal`` the limit counts from when the worker started the
+as failed, saying so (the other points in flight end with the workers and are chosen again;
+a stage's chooser with a ``forget(pick)`` method is told); with ``journal`` the limit counts from when the worker started the
 point (not from its submission: a spawned worker imports first, ``STARTUP_S``), and the
 evidence gets what the worker had noted (each knee sequence's start and outcome, the one
 in flight: :mod:`problems.gaits.table_journal`).
@@ -368,6 +369,8 @@ def run_table(grid: Grid, solve: Callable, store: SweepStore, seed: Index, max_p
                                                       "(no candidate's result: the search was ended)")}, None, now - t0)
                     else:                          # lost with the workers: chosen again later
                         busy.discard(pick.index)
+                        if (forget := getattr(chooser, "forget", None)) is not None:
+                            forget(pick)           # a stage's chooser counts the pick as not made
                 pending.clear()
                 pool = worker_pool(workers)
     except KeyboardInterrupt:

@@ -61,6 +61,8 @@ def test_the_chooser_takes_the_nearest_source_and_another_one_next_time():
     pick = breadth(grid, solved, {}, {(2, 1, 1)}, (1, 0, 0), 1800.0)
     assert pick.index == (0, 0, 1) and pick.source != first.source and "attempt 2 of 2" in pick.note
     assert breadth(grid, solved, {}, {(2, 1, 1)}, (1, 0, 0), 1800.0) is None
+    breadth.forget(pick)                 # lost with the workers (run_table): the same ladder once more
+    assert breadth(grid, solved, {}, {(2, 1, 1)}, (1, 0, 0), 1800.0).source == pick.source
     # order='direction': a speed neighbour (1 step) before a slope one (1.5), a diagonal (2) before a slope one
     only = {(0, 0, 1): {"status": "failed"}}
     by = LadderRetry(grid, only, attempts=3, max_distance=3.0, order="direction")
