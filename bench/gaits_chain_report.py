@@ -146,15 +146,26 @@ def relaxed_summary(report: dict, table: Mapping[str, np.ndarray] | None) -> lis
     return lines
 
 
-def markdown(report: dict, table: Mapping[str, np.ndarray] | None = None) -> str:
-    """The report: the commands, the relaxed chains' grid points (``relaxed_summary``), then per chain its steps."""
+def why_summary(why: Mapping | None) -> list[str]:
+    """The one-line physical reason per row that does not walk relaxed (``bench.gaits_chain_why``'s
+    JSON, its ``reason`` per row), or nothing."""
+    if not why:
+        return []
+    return ["", "## Why the rows that do not walk relaxed fail (`python -m bench.gaits_chain_why`, "
+                "results/bench/gaits_chain_why.md)", "", "| km/h, m, deg | reason |", "|---|---|",
+            *[f"| {name} | {r['reason']} |" for name, r in why["rows"].items() if "reason" in r]]
+
+
+def markdown(report: dict, table: Mapping[str, np.ndarray] | None = None, why: Mapping | None = None) -> str:
+    """The report: the commands, the relaxed chains' grid points (``relaxed_summary``), why the rows
+    that do not walk relaxed fail (``why_summary``), then per chain its steps."""
     lines = ["# Kneed Walker continuation chains through the table's unsolved rows", "",
              "`python -m bench.gaits_chain` (see its docstring; rungs of at most 0.25 km/h / 0.05 m, one halving, "
              "300 IPOPT iterations and 150 s per rung). Energies in J/kg per step (the model's mass is 1 kg; positive: "
              "put in). Controls on a bound: value (side, |bound multiplier|).", "",
              *[f"- `{c['command']}` (code {c['code']}, load {c['loadavg'][0]:.1f})" for c in report.get("commands", [])],
              "", "## The dampers' lower bounds relaxed (dK1 >= -10, dTo >= -50): every grid point", "",
-             *relaxed_summary(report, table)]
+             *relaxed_summary(report, table), *why_summary(why)]
     for key, part in report["parts"].items():
         bounds = ", ".join(f"{n} {lo:g}..{hi:g}" for n, (lo, hi) in part.get("bounds", {}).items())
         lines += ["", f"## {key}: {part['knee_sequence']} from {_point(part['seed'])}"
@@ -181,8 +192,10 @@ def write(path: Path, report: dict, table: Mapping[str, np.ndarray] | None = Non
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    why = path.with_name("gaits_chain_why.json")
     with atomic_path(path.with_suffix(".md")) as tmp:
-        tmp.write_text(markdown(report, table), encoding="utf-8")
+        tmp.write_text(markdown(report, table, json.loads(why.read_text()) if why.is_file() else None),
+                       encoding="utf-8")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

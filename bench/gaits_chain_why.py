@@ -85,7 +85,7 @@ def reason(r: dict) -> str:
     kind, top = max(((k, v["max_multiplier"]) for k, v in r["constraints"].items()
                      if v["max_multiplier"] is not None), key=lambda kv: kv[1])
     clear = d["least_between_points"].get("clearance")
-    text = f"{kind} pressed hardest (|multiplier| {top:.3g}); least swing-foot clearance {clear[0]:.2g} m at " \
+    text = f"{kind} pressed hardest (multiplier magnitude {top:.3g}); least swing-foot clearance {clear[0]:.2g} m at " \
            f"{clear[1]:.3f} s"
     events = [] if isinstance(d["flow_events"], str) else d["flow_events"]
     strike = next((t for t, k in events if k == "heel_strike"), None)
@@ -103,7 +103,8 @@ def reason(r: dict) -> str:
     worst = max(range(len(names)), key=lambda k: d["growth_per_phase"][k])
     growth = d["growth_per_phase"][worst]
     return (f"{text}; errors grow fastest in phase {worst} ({names[worst]}, {growth:.1f}/s); "
-            + (f"heel strike at {strike:.4f} s instead of {ends[-1]:.4f} s" if strike is not None else "no heel strike"))
+            + (f"heel strike at {strike:.4f} s instead of {ends[-1]:.4f} s" if strike is not None
+               else "no heel strike"))
 
 
 def markdown(report: dict) -> str:
@@ -150,7 +151,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.gaits_chain_why", description=__doc__.split("\n\n")[0])
     p.add_argument("--rows", nargs="*", default=[",".join(f"{v:g}" for v in r) for r in ROWS],
                    help="rows KMH,M,DEG (default: all four)")
-    p.add_argument("--report", action="store_true", help="only write the .md from the stored .json")
+    p.add_argument("--report", action="store_true",
+                   help="only write the reasons into the stored .json and the .md from it")
     args = p.parse_args(argv)
     json_path, md_path = OUT.with_suffix(".json"), OUT.with_suffix(".md")
     if not args.report:
@@ -162,9 +164,12 @@ def main(argv=None) -> int:
             print(f"error: rows from {', '.join(','.join(f'{v:g}' for v in r) for r in ROWS)}", file=sys.stderr)
             return 2
         report = run(rows)
-        with atomic_path(json_path) as tmp:
-            tmp.write_text(json.dumps(report, indent=1, default=float) + "\n")
-    report = json.loads(json_path.read_text())
+    else:
+        report = json.loads(json_path.read_text())
+    for r in report["rows"].values():
+        r["reason"] = reason(r)
+    with atomic_path(json_path) as tmp:
+        tmp.write_text(json.dumps(report, indent=1, default=float) + "\n")
     with atomic_path(md_path) as tmp:
         tmp.write_text(markdown(report))
     return 0
