@@ -31,6 +31,7 @@ results/bench/gaits_nlp_split.json (rewritten after every case); ``--report`` wr
 from __future__ import annotations
 
 import argparse
+import ctypes
 import dataclasses
 import json
 import math
@@ -43,7 +44,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from unittest import mock
 
-import numpy as np
+import casadi
 
 from bench.gaits_split import judge_parts
 from ocp.capped_solver import CappedSolver
@@ -52,7 +53,7 @@ from ocp.solve import Solver, SolverOptions
 from ocp.sweep_store import load_payload, payload_name
 from problems.common.atomic import atomic_path
 from problems.gaits import strategy
-from problems.gaits.judge import TRANSCRIPTION_TOL, judge
+from problems.gaits.judge import judge
 from problems.gaits.step import step_problem
 from problems.gaits.stored import read_table, table_config
 from problems.gaits.table_ladder import RUNG_MAX_CPU_S, RUNG_MAX_ITER, dict_request, source_optimum
@@ -83,10 +84,31 @@ VARIANTS = {
     "amf": {"mumps_pivot_order": 2},
     "metis": {"mumps_pivot_order": 5},
     "pivtolmax": {"mumps_pivtolmax": 1e-4},
+    "blas1": {},
 }
 """IPOPT options added to every solve of a case: as committed, MUMPS's AMF or METIS ordering
 (IPOPT's default 7 lets MUMPS choose), a pivot tolerance IPOPT may raise to at most 1e-4
-instead of 0.1 (a raised tolerance delays pivots and adds fill)."""
+instead of 0.1 (a raised tolerance delays pivots and adds fill); ``blas1``: the committed options
+with one thread in the OpenBLAS that CasADi's MUMPS calls (``BLAS_THREADS``; its default is one
+per core, and IPOPT's CPU timers count every thread)."""
+BLAS_THREADS = {"blas1": 1}
+"""Variants that set the OpenBLAS thread count of CasADi's MUMPS for their case (then restored)."""
+
+
+@contextmanager
+def blas_threads(count: int | None):
+    """The OpenBLAS bundled with CasADi (``libcasadi-tp-openblas``) at ``count`` threads
+    inside the block (None: unchanged)."""
+    if count is None:
+        yield
+        return
+    lib = ctypes.CDLL(str(Path(casadi.__file__).parent / "libcasadi-tp-openblas.so"))
+    before = lib.openblas_get_num_threads()
+    lib.openblas_set_num_threads(count)
+    try:
+        yield
+    finally:
+        lib.openblas_set_num_threads(before)
 _ROW = re.compile(r"^\s*(\d+)(r?)\s+\S+\s+\S+\s+\S+\s+\S+\s+\S+\s+(\S+)\s+\S+\s+\S+\s+(\d+)\s*$")
 TIMERS = {"algorithm": "OverallAlgorithm", "kkt_solves": "PDSystemSolverTotal",
           "linear_solver": "StdAugSystemSolverMultiSolve", "symbolic": "LinearSystemSymbolicFactorization",
@@ -169,7 +191,7 @@ def run_case(name: str, variant: str, config) -> dict:
     build_s = time.perf_counter() - start
     problem = step_problem(request, model, request.intervals)
     tracer = Tracer(VARIANTS[variant])
-    with tracer.patched():
+    with tracer.patched(), blas_threads(BLAS_THREADS.get(variant)):
         solution = solver.solve(w, strategy.nlp_parameters(request), math.inf, duals,
                                 max_restorations=strategy.MAX_RESTORATIONS)
         error = strategy.transcription_error(model, solution) if solution.success else math.inf
@@ -179,7 +201,8 @@ def run_case(name: str, variant: str, config) -> dict:
         refine_s = time.perf_counter() - refine_start
     record = dict(case=name, kind=kind, variant=variant, source=list(source), target=list(target), sequence=sequence,
                   with_duals=duals is not None, build_s=build_s, solves=tracer.solves, first_transcription_error=error,
-                  refine_wall_s=refine_s, intervals=found[0].intervals, loadavg=os.getloadavg()[0])
+                  refine_wall_s=refine_s, intervals=found[0].intervals, loadavg=os.getloadavg()[0],
+                  blas_threads=BLAS_THREADS.get(variant, os.environ.get("OPENBLAS_NUM_THREADS", "unset")))
     if solution.success:
         start = time.perf_counter()
         gait = judge(*found)

@@ -20,11 +20,11 @@ HEAD = ("# Kneed Walker table solves at the NLP level: solved against failed, an
         "a ladder the committed table lists as failed (at most 120 iterations and 90 CPU s). CPU seconds are IPOPT's "
         "own timing statistics (robust to the load of the shared 2-core machine); wall seconds stretch with the load "
         "(given per case).\n\n"
-        "Runs (general slot, shared machine, load 5-12): `python -m bench.gaits_nlp_split --variants committed,amf` "
-        "(job 1, 17:48-17:54 UTC), then `python -m bench.gaits_nlp_split --variants committed,metis,pivtolmax` "
-        "(job 2, 17:55-18:14; its committed rows replaced job 1's: the same iterations and costs to the 10 digits "
-        "both logs print, the CPU seconds of the same solves differ by the load), both at code 233786e + this bench, "
-        "OpenBLAS threads unset (default).\n\n"
+        "Runs (general slot, shared machine, load 5-12, the gait code as at 233786e): job 1 (17:48-17:54 UTC) "
+        "`python -m bench.gaits_nlp_split --variants committed,amf`, job 2 (17:55-18:14) `--variants "
+        "committed,metis,pivtolmax`, job 4 (18:26-) `--variants committed,blas1`; each job's committed rows replaced "
+        "the earlier job's (the same iterations and costs to the 10 digits the logs print; the CPU seconds of the "
+        "same solves differ with the load), so the variants of jobs 1-2 are compared with job 4's committed rows.\n\n"
         "Findings (numbers in the tables below): (1) most of a solve's IPOPT CPU time is MUMPS (the numeric "
         "factorisations most of it), about a fifth the derivative evaluations, and the cost per iteration is about "
         "the same whether the solve converges or not: a failed rung costs its 120 iterations, a few times a typical "
@@ -32,8 +32,9 @@ HEAD = ("# Kneed Walker table solves at the NLP level: solved against failed, an
         "no faster than the expanded graph, `ocp/solve.py`). (2) No IPOPT option tried is a lever: MUMPS's AMF or "
         "METIS ordering change the pivots, so the iterates; on this sample they gain nothing in total, land on "
         "another optimum at s5 and can blow up the cost per iteration (AMF at f3); a pivot tolerance capped at "
-        "1e-4 leaves every iterate unchanged (IPOPT never raised it that far here). (3) The one-time build and the "
-        "judge (most of it the Floquet multipliers) are small beside the IPOPT iterations of the failed attempts "
+        "1e-4 leaves every iterate unchanged (IPOPT never raised it that far here), and so does one OpenBLAS "
+        "thread instead of the default one per core (the timers count every thread: none was spinning). (3) The one-time "
+        "build and the judge (most of it the Floquet multipliers) are small beside the IPOPT iterations of the failed attempts "
         "(last section).\n")
 
 
@@ -139,12 +140,13 @@ def variant_lines(rows: list[dict]) -> list[str]:
                      f"| {cpu:.2f} ({cpu_b:.2f}) | {cpu_b / cpu:.2f} | {1e3 * cpu / max(its, 1):.0f} "
                      f"({1e3 * cpu_b / max(its_b, 1):.0f}) | {r['cost']:.10g} | {abs(r['cost'] - b['cost']):.1e} "
                      f"| {_distance(r, b):.1e} |")
-    lines += ["", "| variant | cases | same verdict | IPOPT CPU s | committed CPU s | ratio | largest max abs dw (solved "
-                  "cases) | slowest ms per iteration |",
+    lines += ["", "| variant | cases | same verdict | IPOPT CPU s | committed CPU s | ratio "
+                  "| largest max abs dw (solved cases) | slowest ms per iteration |",
               "|---|---|---|---|---|---|---|---|"]
     for v, (cpu, cpu_b, same, n, dw, slow) in totals.items():
         if n:
-            lines.append(f"| {v} | {n} | {same} | {cpu:.1f} | {cpu_b:.1f} | {cpu_b / cpu:.2f} | {dw:.1e} | {slow:.0f} |")
+            lines.append(f"| {v} | {n} | {same} | {cpu:.1f} | {cpu_b:.1f} | {cpu_b / cpu:.2f} | {dw:.1e} "
+                         f"| {slow:.0f} |")
     return lines
 
 
@@ -182,5 +184,7 @@ def projection_lines(rows: list[dict], table: Path) -> list[str]:
 def report_markdown(rows: list[dict], table: Path | None = None) -> str:
     """The whole .md (``table``: the committed table.csv whose evidence the projection reads)."""
     committed = [r for r in rows if r["variant"] == "committed"]
-    return "\n".join([HEAD] + split_lines(committed) + variant_lines(rows)
+    threads = ", ".join(sorted({str(r.get("blas_threads", "unset")) for r in rows}))
+    return "\n".join([HEAD, f"OpenBLAS threads of MUMPS in the runs (environment, or the variant's): {threads}.\n"]
+                     + split_lines(committed) + variant_lines(rows)
                      + (projection_lines(committed, table) if table is not None else [])) + "\n"
