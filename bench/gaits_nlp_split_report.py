@@ -33,9 +33,9 @@ HEAD = ("# Kneed Walker table solves at the NLP level: solved against failed, an
         "METIS ordering change the pivots, so the iterates; on this sample they gain nothing in total, land on "
         "another optimum at s5 and can blow up the cost per iteration (AMF at f3); a pivot tolerance capped at "
         "1e-4 leaves every iterate unchanged (IPOPT never raised it that far here), and so does one OpenBLAS "
-        "thread instead of the default one per core (the timers count every thread: none was spinning). (3) The one-time "
-        "build and the judge (most of it the Floquet multipliers) are small beside the IPOPT iterations of the failed attempts "
-        "(last section).\n")
+        "thread instead of the default one per core (the timers count every thread: none was spinning). "
+        "(3) The one-time build and the judge (most of it the Floquet multipliers) are small beside the IPOPT "
+        "iterations of the failed attempts (last section).\n")
 
 
 def _solves(row: dict) -> list[dict]:
