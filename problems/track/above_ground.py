@@ -10,6 +10,11 @@ contact, but its 3D DOFs (ankle, hip, torso) can still roll a toe through the fl
 multiplies the likelihood by exp(-min(0, z) ^ 2 / (2 ``sigma_m`` ^ 2)), z the lowest sole point
 (heels, balls, toes): nothing above the ground, a Gaussian fall-off below it (unlike
 ``ground_contact.GroundContact``, which pulls the kinematic prior's floating body down as well).
+
+Measured at 2 cm with the sole term (``sole_sd_px=2``), AW video cases, 100 particles, abs / rel mm, sole
+alone -> with it (results/track/kp-turn job 2): turning walk seed 0 2025.1 / 263.1 (kept) -> 1271.1 / 202.7
+(lost at 154), seed 1 1597.9 / 251.9 (lost at 145) -> 2146.6 / 296.2 (kept), walk seed 0 95.6 / 59.9 ->
+224.8 / 71.5: the penetration halves, the depth still drifts; not used.
 """
 
 from __future__ import annotations

@@ -14,6 +14,11 @@ the old plane): the angle by which the placement turns the step from the old sta
 ``gain``. The heading is a deterministic function of the sampled (torso_up, d), so neither the
 prior's density nor the Metropolis moves' (``moves.WalkerMoves``, which apply the same function)
 change: only where the walker then walks.
+
+Measured at gain 1 with the sole term (``sole_sd_px=2``), AW video cases, 100 particles, abs / rel mm, sole
+alone -> with it (results/track/kp-turn job 1): turning walk seed 0 2025.1 / 263.1 -> 2364.5 / 276.3 (the MAP
+turns the wrong way, hip yaw to -46.8 deg against the truth's +95.4), seed 1 lost at 145 -> lost at 165
+(1597.9 / 251.9 -> 1623.8 / 229.0), walk seed 0 95.6 / 59.9 -> 205.7 / 65.2: not used.
 """
 
 from __future__ import annotations
