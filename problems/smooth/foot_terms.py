@@ -68,6 +68,17 @@ the run ``results/smooth/53f68c3-60hz`` (kept: 5 of 12 targets met, as before; i
 run-global float 11.52 -> 4.48 mm, walk-global sole skate 17.1 -> 14.6 mm, but run-relative float
 0.00 -> 18.85 mm (the result flies longer: pelvis height range 110 -> 231 mm, clean 121),
 OpenSim-relative skate 17.05 -> 19.79 mm and walk-global tilt 2.99 -> 3.29 deg.
+
+Default 0.45 since session 16 (was 0.5): whole-case solves of the three cases the lever moves
+most against run 8eca87a-60hz (``results/smooth/dforce_lever/README.md``, session 16): the
+pelvis-relative OpenSim track's right stance peak 21.0 -> 16.0 % off the plates (the item-5
+peak target, <= 20 %; the miss came from the clip-start pelvis path,
+``results/smooth/grf_peak``), its ground angle 0.996 -> 0.962 deg; the world-frame OpenSim
+peaks 3.3 / 6.1 -> 0.8 / 6.2 %; deepmimic_jump-global's plane and gravity 0.990 -> 0.95 deg.
+0.4 was tried first and its whole-corpus run lost jump-global's plane (1.009 deg; reverted in
+69bca73). The value is chosen on the one clip with force plates, where the peak target is
+measured; the six DeepMimic cases are the held-out check, judged on the whole corpus re-run at
+this default (the decision rule: targets met not fewer, none lost).
 """
 
 from __future__ import annotations
@@ -95,7 +106,7 @@ class FootTerms:
     sigma_slide: float | None = 0.05
     sigma_height: float | None = 0.005
     share_floor: float | None = None
-    sigma_dforce: float | None = 0.5
+    sigma_dforce: float | None = 0.45
     rate_hz: float = TABLE_RATE_HZ
 
     def __post_init__(self) -> None:
