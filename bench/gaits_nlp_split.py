@@ -240,7 +240,8 @@ def main(argv=None) -> int:
     if args.report:
         from bench.gaits_nlp_split_report import report_markdown
         with atomic_path(md_path) as tmp:
-            tmp.write_text(report_markdown(_load(json_path), TABLE_DIR / "table.csv"))
+            tmp.write_text(report_markdown(_load(json_path), TABLE_DIR / "table.csv",
+                                           json_path.with_name(json_path.stem + "_logs")))
         return 0
     table = read_table(TABLE_DIR / "table.csv")
     config = table_config(table, "kneed")

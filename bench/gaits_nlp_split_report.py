@@ -29,10 +29,11 @@ HEAD = ("# Kneed Walker table solves at the NLP level: solved against failed, an
         "factorisations most of it), about a fifth the derivative evaluations, and the cost per iteration is about "
         "the same whether the solve converges or not: a failed rung costs its 120 iterations, a few times a typical "
         "solved solve; compiled derivative code could save at most the evaluations' share (CasADi's JIT evaluated "
-        "no faster than the expanded graph, `ocp/solve.py`). (2) No IPOPT option tried is a lever: MUMPS's AMF or "
-        "METIS ordering change the pivots, so the iterates; on this sample they gain nothing in total, land on "
-        "another optimum at s5 and can blow up the cost per iteration (AMF at f3); a pivot tolerance capped at "
-        "1e-4 leaves every iterate unchanged (IPOPT never raised it that far here), and so does one OpenBLAS "
+        "no faster than the expanded graph, `ocp/solve.py`). (2) No IPOPT option tried is a lever that keeps the "
+        "optima: MUMPS's AMF or METIS ordering change the pivots, so the iterates; AMF is faster on most cases of "
+        "one job (same-job geometric mean in the last table) but lands on another optimum at s5 and is several "
+        "times slower at f3, METIS is slower; a pivot tolerance capped at 1e-4 leaves every iterate unchanged "
+        "(IPOPT never raised it that far here), and so does one OpenBLAS "
         "thread instead of the default one per core (the timers count every thread: none was spinning). "
         "(3) The one-time build and the judge (most of it the Floquet multipliers) are small beside the IPOPT "
         "iterations of the failed attempts (last section).\n")
@@ -68,8 +69,11 @@ def split_lines(rows: list[dict]) -> list[str]:
              "iterations whose KKT matrix needed an inertia correction (each is factorised again); "
              "restoration = iterations in IPOPT's restoration phase. Judge: one stride from the transcription's x0 "
              "(re-simulate), the fixed-point polish (refine), the Floquet multipliers from the integrator's "
-             "sensitivities; wall s. Build: the one-time expanded derivatives of the NLP structure (once per process "
-             "and knee sequence; 0 when an earlier case of the process built them), wall s.", "",
+             "sensitivities; wall s: the judge timed whole, its parts measured again apart right after it on the same "
+             "states (`bench.gaits_split.judge_parts`), so under the load they can add up to more than the whole "
+             "(refine = the whole less the other two, at least 0). Build: the one-time expanded derivatives of the "
+             "NLP structure (once per process and knee sequence; 0 when an earlier case of the process built "
+             "them), wall s.", "",
              "| case | km/h, m, deg | status | solves (intervals) | iterations | IPOPT CPU s | ms per iteration "
              "| linear solver % (factorise, back-solve) | functions % (Hessian) | corrected | restoration "
              "| line-search trials "
@@ -103,26 +107,48 @@ def split_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
+_LOG = re.compile(r"^(\S+) (\S+): \S+, \d+ iterations in \d+ solves, ([\d.]+) CPU s")
+
+
+def job_ratios(logs: Path | None) -> dict[tuple[str, str], tuple[float, str]]:
+    """(case, variant) -> (committed / variant process CPU s of the same job, the job log's name),
+    from the runs' printed lines (``job*.log`` in ``logs``; each line 'case variant: ..., X CPU s')."""
+    out: dict[tuple[str, str], tuple[float, str]] = {}
+    for path in sorted(logs.glob("job*.log")) if logs is not None and logs.is_dir() else []:
+        cpu = {(m.group(1), m.group(2)): float(m.group(3))
+               for m in map(_LOG.match, path.read_text().splitlines()) if m}
+        for (case, variant), value in cpu.items():
+            if variant != "committed" and (case, "committed") in cpu and value > 0:
+                out[(case, variant)] = (cpu[(case, "committed")] / value, path.stem)
+    return out
+
+
 def _distance(a: dict, b: dict) -> float:
     if "w" not in a or "w" not in b or len(a["w"]) != len(b["w"]):
         return math.nan
     return float(np.max(np.abs(np.asarray(a["w"]) - np.asarray(b["w"]))))
 
 
-def variant_lines(rows: list[dict]) -> list[str]:
-    """The variants beside the committed options, per case and in total."""
+def variant_lines(rows: list[dict], logs: Path | None = None) -> list[str]:
+    """The variants beside the committed options, per case and in total (``logs``: the job logs
+    whose same-job CPU ratios are shown beside, ``job_ratios``)."""
+    same_job = job_ratios(logs)
     base = {r["case"]: r for r in rows if r["variant"] == "committed"}
     variants = sorted({r["variant"] for r in rows} - {"committed"})
     if not variants:
         return []
     lines = ["", "## IPOPT levers side by side", "",
              "Each variant adds its options to every solve of the case (`bench.gaits_nlp_split.VARIANTS`), run right "
-             "after the committed options in the same process. |dcost| and max|dw|: against the committed options' "
-             "optimum (the judged iterate, on its final mesh); CPU ratio = committed / variant.", "",
+             "after the committed options in the same process (job). The committed columns are the stored committed "
+             "rows, job 4's, so for the variants of jobs 1 and 2 they come from another process; the same-job ratio "
+             "beside is committed / variant process CPU s of one job (its printed lines, "
+             "`results/bench/gaits_nlp_split_logs/`). abs dcost and max abs dw: against the committed optimum (the "
+             "judged iterate, on its final mesh); CPU ratio = committed / variant IPOPT CPU s.", "",
              "| case | variant | status (committed) | iterations (committed) | IPOPT CPU s (committed) | CPU ratio "
-             "| ms per iteration (committed) | cost | abs dcost | max abs dw |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| same-job ratio (job) | ms per iteration (committed) | cost | abs dcost | max abs dw |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     totals = {v: [0.0, 0.0, 0, 0, 0.0, 0.0] for v in variants}
+    geometric = {v: [] for v in variants}
     for r in rows:
         if r["variant"] == "committed" or r["case"] not in base:
             continue
@@ -136,16 +162,20 @@ def variant_lines(rows: list[dict]) -> list[str]:
         t[3] += 1
         t[4] = max(t[4], _distance(r, b) if r["status"] == b["status"] == "solved" else 0.0)
         t[5] = max(t[5], 1e3 * cpu / max(its, 1))
+        if (r["case"], r["variant"]) in same_job:
+            geometric[r["variant"]].append(math.log(same_job[(r["case"], r["variant"])][0]))
         lines.append(f"| {r['case']} ({r['kind']}) | {r['variant']} | {r['status']} ({b['status']}) | {its} ({its_b}) "
-                     f"| {cpu:.2f} ({cpu_b:.2f}) | {cpu_b / cpu:.2f} | {1e3 * cpu / max(its, 1):.0f} "
+                     f"| {cpu:.2f} ({cpu_b:.2f}) | {cpu_b / cpu:.2f} | {_job(same_job, r)} "
+                     f"| {1e3 * cpu / max(its, 1):.0f} "
                      f"({1e3 * cpu_b / max(its_b, 1):.0f}) | {r['cost']:.10g} | {abs(r['cost'] - b['cost']):.1e} "
                      f"| {_distance(r, b):.1e} |")
-    lines += ["", "| variant | cases | same verdict | IPOPT CPU s | committed CPU s | ratio "
-                  "| largest max abs dw (solved cases) | slowest ms per iteration |",
-              "|---|---|---|---|---|---|---|---|"]
+    lines += ["", "| variant | cases | same verdict | IPOPT CPU s | committed CPU s | ratio | same-job ratio, "
+                  "geometric mean | largest max abs dw (solved cases) | slowest ms per iteration |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for v, (cpu, cpu_b, same, n, dw, slow) in totals.items():
         if n:
-            lines.append(f"| {v} | {n} | {same} | {cpu:.1f} | {cpu_b:.1f} | {cpu_b / cpu:.2f} | {dw:.1e} "
+            mean = f"{math.exp(statistics.fmean(geometric[v])):.2f}" if geometric[v] else "-"
+            lines.append(f"| {v} | {n} | {same} | {cpu:.1f} | {cpu_b:.1f} | {cpu_b / cpu:.2f} | {mean} | {dw:.1e} "
                          f"| {slow:.0f} |")
     return lines
 
@@ -181,10 +211,16 @@ def projection_lines(rows: list[dict], table: Path) -> list[str]:
             "the projected time; what is left is the count of iterations in failed solves."]
 
 
-def report_markdown(rows: list[dict], table: Path | None = None) -> str:
-    """The whole .md (``table``: the committed table.csv whose evidence the projection reads)."""
+def _job(same_job: dict, r: dict) -> str:
+    found = same_job.get((r["case"], r["variant"]))
+    return "-" if found is None else f"{found[0]:.2f} ({found[1]})"
+
+
+def report_markdown(rows: list[dict], table: Path | None = None, logs: Path | None = None) -> str:
+    """The whole .md (``table``: the committed table.csv whose evidence the projection reads;
+    ``logs``: the runs' job logs, ``job_ratios``)."""
     committed = [r for r in rows if r["variant"] == "committed"]
     threads = ", ".join(sorted({str(r.get("blas_threads", "unset")) for r in rows}))
     return "\n".join([HEAD, f"OpenBLAS threads of MUMPS in the runs (environment, or the variant's): {threads}.\n"]
-                     + split_lines(committed) + variant_lines(rows)
+                     + split_lines(committed) + variant_lines(rows, logs)
                      + (projection_lines(committed, table) if table is not None else [])) + "\n"
