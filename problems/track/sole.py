@@ -19,8 +19,13 @@ clips (results/track/video-s15, session 15; AW 100 particles, abs / rel mm): wal
 251.0 / 104.7 -> 213.7 / 93.4, seed 1 412.8 / 120.1 -> 412.6 / 120.7, turning seed 0 1968.7 / 282.2
 (lost) -> 2025.1 / 263.1 (kept), seed 1 1347.1 / 228.4 (lost at 134) -> 1597.9 / 251.9 (lost at 145):
 kinematic prior seed 0: walk 829.9 / 265.2 -> 688.8 / 258.8, OpenSim 120.1 / 63.9 -> 98.9 / 64.7
-(both targets), turning 373.7 / 134.8 -> 537.5 / 194.9 (worse): the next default candidate for
-video (not made: it needs the committed video cases and vtest re-run).
+(both targets), turning 373.7 / 134.8 -> 537.5 / 194.9 (worse). Not the default (session 16): on
+vtest.avi's 300 frames it loses the pedestrian at frame 26 against the default's 67, and neither the
+gate (with ``follow_box`` the silhouette's bottom is looked for in his window only; lost at 19) nor a
+shadow-free silhouette (``ImageLikelihood(sole_shadow_free=True)``; lost at 13) nor a 6-px scale
+(lost at 38) keeps him: the
+default body there is larger than he is, its soles 0.6-10.2 px below his shoes on frames 0-21
+(results/track/sole_shadow).
 
 Units: px; log-likelihood in natural log units, up to a pose-independent constant.
 """
