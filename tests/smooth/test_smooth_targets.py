@@ -35,7 +35,9 @@ NOTES = {
     "grf_peak_20pct": "opensim_gait2354_walk-relative's right foot, 930 N at frame 25 against the plate's first hump 766 N "
                       "at the same frame (magnitude, not timing): all of it the result's m a_com (+176 N; root force -5 N, "
                       "single support), the catch of a pelvis path the relative track leaves free, which starts rising "
-                      "(+0.29 against -0.05 m/s) and troughs 10 frames late (results/smooth/grf_peak)",
+                      "(+0.29 against -0.05 m/s) and troughs 10 frames late (results/smooth/grf_peak); sigma_dforce 0.4 "
+                      "meets it (13.8 %) but loses the ground and gravity targets on deepmimic_jump-global (0.990 -> "
+                      "1.009 deg; corpus run results/smooth/dforce_lever/corpus-2172308, reverted)",
     "skate_3mm": "deepmimic_jump-relative (21.65 mm; 20.72 at 53f68c3; not diagnosed this session); the worst before, "
                  "deepmimic_walk-global's swing foot in the corpus gap of its left foot (20.92 mm at 822e4d7, "
                  "results/smooth_feet/53f68c3/README.md), is 8.14 mm with the gap-filled start (8eca87a)",
@@ -43,7 +45,8 @@ NOTES = {
                          "the 45 flight frames: 107.4 mm there, its lowest sole -6.3 mm against the clean 107.5; 35.3 mm "
                          "over contact): results/smooth/offset_split/offset_split_53f68c3-60hz.txt",
     "float_3mm": "deepmimic_run-relative (14.58 mm; 18.85 at 53f68c3, its soles 13.8 mm above its plane over the clean "
-                 "stances on average, -5.9 at sigma_dforce 1.1: results/smooth/offset_split/offset_split_53f68c3-60hz.txt)",
+                 "stances on average, -5.9 at sigma_dforce 1.1: results/smooth/offset_split/offset_split_53f68c3-60hz.txt; "
+                 "0.75 at sigma_dforce 0.4, results/smooth/dforce_lever/corpus-2172308)",
 }
 """id -> why a missed target is missed (measured elsewhere; quoted in the xfail reason)."""
 MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm",
