@@ -3,7 +3,7 @@
 
 Each SPEC is ``CLIP`` or ``CLIP:KEY=VALUE[+KEY=VALUE...]`` with CLIP one of walk, opensim_walk,
 turning_walk and KEY an ``ImageLikelihood`` keyword (``sole_sd_px``, ``sole_shadow_free``, ...; VALUE a
-float), or ``seed``. The case is ``evaluation.run_case`` exactly as the committed video cases (AW, 100
+float), ``seed`` or ``particles`` (default 100). The case is ``evaluation.run_case`` exactly as the committed video cases (AW, 100
 particles, seed 0, no look-ahead, one sweep per annealing stage: ``python -m problems.track.evaluation
 --video-only --video-particles 100``). One JSON line per case is appended to OUT.jsonl as it ends; a SPEC
 already there is skipped (the job resumes). The filter's MAP path and the track of each case are kept in
@@ -25,18 +25,20 @@ def run(spec: str, keep_dir: Path) -> dict:
     init = likelihood_image.ImageLikelihood.__init__
     code, old = init.__code__, init.__defaults__
     names = code.co_varnames[code.co_argcount - len(old):code.co_argcount]
-    new, seed = list(old), 0
+    new, seed, particles = list(old), 0, 100
     for change in filter(None, variant.split("+")):
         key, value = change.split("=")
         if key == "seed":
             seed = int(value)
+        elif key == "particles":
+            particles = int(value)
         elif key in names:
             new[names.index(key)] = float(value)
         else:
             raise SystemExit(f"unknown keyword {key!r} (ImageLikelihood's: {names})")
     init.__defaults__ = tuple(new)
     try:
-        case = evaluation.run_case(make_clip(clip_name), "video", "anthropomorphic", 100, seed, tau=-1,
+        case = evaluation.run_case(make_clip(clip_name), "video", "anthropomorphic", particles, seed, tau=-1,
                                    annealing=replace(pipeline.ANNEALING, moves=1), keep_dir=keep_dir)
     finally:
         init.__defaults__ = old
