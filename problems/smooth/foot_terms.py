@@ -77,8 +77,9 @@ peak target, <= 20 %; the miss came from the clip-start pelvis path,
 peaks 3.3 / 6.1 -> 0.8 / 6.2 %; deepmimic_jump-global's plane and gravity 0.990 -> 0.95 deg.
 0.4 was tried first and its whole-corpus run lost jump-global's plane (1.009 deg; reverted in
 69bca73). The value is chosen on the one clip with force plates, where the peak target is
-measured; the six DeepMimic cases are the held-out check, judged on the whole corpus re-run at
-this default (the decision rule: targets met not fewer, none lost).
+measured, and deepmimic_jump-global was solved at 0.45 before the choice; the other five
+DeepMimic cases are the held-out check, judged on the whole corpus re-run at this default (the
+decision rule: targets met not fewer, none lost).
 """
 
 from __future__ import annotations
