@@ -84,6 +84,10 @@ CHAINS: dict[str, tuple[str, tuple[float, float, float], list[tuple[float, float
     "m4.3_6_down": ("strike-release", (6.0, 0.7, 4.3), _col(6.0, 4.3, (0.6, 0.5)), False),
     "m4.3_6.5_down": ("strike-release", (6.5, 0.6, 4.3), _col(6.5, 4.3, (0.5,)), False),
     "m4.3_7_down": ("strike-release", (7.0, 0.6, 4.3), _col(7.0, 4.3, (0.5,)), False),
+    # bent-contact (knee bent at contact) from the plain bent-contact row 4/0.8/-4.3 through the slow -4.3 rows
+    # whose strike-release optima graze the ground even relaxed (bench.gaits_chain_why), never a ladder source there
+    "b-4.3_4_down": ("bent-contact", (4.0, 0.8, -4.3), [(3.5, 0.7, -4.3), (3.5, 0.6, -4.3), (3.0, 0.6, -4.3),
+                                                        (3.0, 0.5, -4.3)], False),
     # the slow downhill rows with the dampers' lower bounds relaxed, down in speed
     "r-4.3_0.5": ("strike-release", (3.5, 0.5, -4.3), [(3.0, 0.5, -4.3)], True),
     "r-4.3_0.6": ("strike-release", (4.0, 0.6, -4.3), [(3.5, 0.6, -4.3), (3.0, 0.6, -4.3)], True),
