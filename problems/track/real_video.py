@@ -44,6 +44,8 @@ VIDEO = Path(__file__).resolve().parents[3] / "shared" / "data" / "video" / "vte
 PEOPLE = ((268, 307, 267, 220), (516, 231, 515, 157), (660, 318, 661, 241),
           (231, 93, 229, 61), (394, 254, 393, 178), (600, 232, 601, 155))
 """(foot x, foot y, head x, head y) px of six upright people (frames 0 and 100)."""
+IMAGE_SIZE = (768, 576)
+"""vtest.avi's frame size (width, height) px."""
 START_BOX = (235, 205, 305, 325)
 FRAMES = 60
 LEFT_PX = 20.0
@@ -59,6 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from problems.track.body_shape import BodyShape
     from problems.track.camera import read_camera
     from problems.track.likelihood_image import VideoFrames
+    from problems.track.pipeline import PRIORS
     from problems.common.figures import save_figure, subplots
     from problems.mocap.motion_file import read_motion
 
@@ -67,7 +70,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--video", default=str(VIDEO), help="the video (default ../shared/data/video/vtest.avi)")
     p.add_argument("--frames", type=int, default=FRAMES, help=f"frames to track (default {FRAMES})")
     p.add_argument("--particles", type=int, default=500, help="particles (default 500)")
-    p.add_argument("--prior", default="anthropomorphic", help="motion prior (default anthropomorphic)")
+    p.add_argument("--prior", choices=PRIORS, default="anthropomorphic", help="motion prior (default anthropomorphic)")
     p.add_argument("--moves", type=int, default=1,
                    help="Metropolis sweeps per annealing stage (track's --moves; default 1; 0: no annealing)")
     args = p.parse_args(argv)
@@ -76,24 +79,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.frames < 2 or args.particles < 10:
         p.error(f"need --frames >= 2 and --particles >= 10, got {args.frames} and {args.particles}")
     try:  # check the video before anything is written
-        VideoFrames(args.video, keep=1)
+        size = VideoFrames(args.video, keep=1).image_size
     except ValueError as e:
         p.error(str(e))
+    if tuple(size) != IMAGE_SIZE:  # PEOPLE and START_BOX are vtest.avi's pixels
+        p.error(f"{args.video}: frames are {size[0]}x{size[1]}, this procedure is vtest.avi's "
+                f"{IMAGE_SIZE[0]}x{IMAGE_SIZE[1]}")
     if problem := output_dir_problem(args.out):
         p.error(problem)
     out = Path(args.out)
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     cam = out / "vtest_camera.yml"
     people = [a for q in PEOPLE for a in ("--person", *map(str, q))]
-    code = calibrate.main(["--image-size", "768", "576", *people, "--person-height", "1.75", "--fit-focal",
+    code = calibrate.main(["--image-size", *map(str, IMAGE_SIZE), *people, "--person-height", "1.75", "--fit-focal",
                            "--out", str(cam)])
     if code != 0:
         return BAD_INPUT
     track = out / "track.h5"
-    code = track_main([args.video, "--camera", str(cam), "--out", str(track), "--video", str(out / "overlay.mp4"),
-                       "--particles", str(args.particles), "--frames", str(args.frames), "--prior", args.prior,
-                       "--height", "1.75", "--start-box", *map(str, START_BOX), "--quiet", "--moves", str(args.moves)])
+    try:
+        code = track_main([args.video, "--camera", str(cam), "--out", str(track), "--video", str(out / "overlay.mp4"),
+                           "--particles", str(args.particles), "--frames", str(args.frames), "--prior", args.prior,
+                           "--height", "1.75", "--start-box", *map(str, START_BOX), "--quiet", "--moves",
+                           str(args.moves)])
+    except SystemExit as e:  # the track's one-line error (bad input) is printed already
+        code = e.code if isinstance(e.code, int) else BAD_INPUT
     if code not in (0, 1):  # 1: written, but the track was lost (status "failed" in track.h5)
+        cam.unlink(missing_ok=True)  # bad input: nothing written
+        if created:
+            out.rmdir()
         return code
     motion = read_motion(track)
     camera = read_camera(cam)
