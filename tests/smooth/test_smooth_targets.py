@@ -13,15 +13,14 @@ from pathlib import Path
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "smooth"
-RUN = "8eca87a-60hz"
+RUN = "1b1d205-60hz"
 SUMMARY = RESULTS / RUN / "summary.json"
 
 NOT_MET = {
-    "accel_half_butterworth": "1.45 ratio",
-    "skate_3mm": "21.7 mm",
-    "float_3mm": "14.6 mm",
-    "ground_offset_2cm": "57.7 mm",
-    "grf_peak_20pct": "21 %",
+    "accel_half_butterworth": "1.51 ratio",
+    "skate_3mm": "22.6 mm",
+    "float_3mm": "16.2 mm",
+    "ground_offset_2cm": "57.8 mm",
 }
 """id -> the measured value (summary.json's value_text) of every target the run misses."""
 NOTES = {
@@ -29,7 +28,20 @@ NOTES = {
                               "(relative) Butterworth's error and the best zero-lag Butterworth in hindsight 0.88x / "
                               "0.86x (python -m problems.smooth.accel_floor); the smoother adds a 6-30 Hz zig-zag, "
                               "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run; "
-                              "run-relative 52.12, 1.39x at 822e4d7 before the gap fill); the looser root torque and data "
+                              "run-relative 54.12 at sigma_dforce 0.45, 52.12 (1.45x) at 0.5, 1.39x at 822e4d7 before the gap fill); the looser root torque and data "
+                              "term (sigma_rtau 0.1, sigma_e 0.036) on the whole run-relative case at 822e4d7: 1.39x -> "
+                              "1.45x, MPJPE 56.67 -> 65.38 mm (results/smooth/accel_lever)",
+    "skate_3mm": "22.6 mm",
+    "float_3mm": "16.2 mm",
+    "ground_offset_2cm": "57.8 mm",
+}
+"""id -> the measured value (summary.json's value_text) of every target the run misses."""
+NOTES = {
+    "accel_half_butterworth": "unreachable on the run: its clean accelerations alone are 1.09x (global) / 1.02x "
+                              "(relative) Butterworth's error and the best zero-lag Butterworth in hindsight 0.88x / "
+                              "0.86x (python -m problems.smooth.accel_floor); the smoother adds a 6-30 Hz zig-zag, "
+                              "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run; "
+                              "run-relative 54.12 at sigma_dforce 0.45, 52.12 (1.45x) at 0.5, 1.39x at 822e4d7 before the gap fill); the looser root torque and data "
                               "term (sigma_rtau 0.1, sigma_e 0.036) on the whole run-relative case at 822e4d7: 1.39x -> "
                               "1.45x, MPJPE 56.67 -> 65.38 mm (results/smooth/accel_lever)",
     "grf_peak_20pct": "opensim_gait2354_walk-relative's right foot, 930 N at frame 25 against the plate's first hump 766 N "
@@ -38,22 +50,23 @@ NOTES = {
                       "(+0.29 against -0.05 m/s) and troughs 10 frames late (results/smooth/grf_peak); sigma_dforce 0.4 "
                       "meets it (13.8 %) but loses the ground and gravity targets on deepmimic_jump-global (0.990 -> "
                       "1.009 deg; corpus run results/smooth/dforce_lever/corpus-2172308, reverted)",
-    "skate_3mm": "deepmimic_jump-relative (21.65 mm; 20.72 at 53f68c3; not diagnosed this session); the worst before, "
+    "skate_3mm": "deepmimic_jump-relative (22.56 mm; 21.65 at sigma_dforce 0.5, 14.47 at 0.4; 20.72 at 53f68c3); the worst before, "
                  "deepmimic_walk-global's swing foot in the corpus gap of its left foot (20.92 mm at 822e4d7, "
                  "results/smooth_feet/53f68c3/README.md), is 8.14 mm with the gap-filled start (8eca87a)",
-    "ground_offset_2cm": "deepmimic_jump-relative (57.7 mm; 65.6 at 53f68c3, where the result did not leave the ground in "
+    "ground_offset_2cm": "deepmimic_jump-relative (57.8 mm; 57.7 at sigma_dforce 0.5; 65.6 at 53f68c3, where the result did not leave the ground in "
                          "the 45 flight frames: 107.4 mm there, its lowest sole -6.3 mm against the clean 107.5; 35.3 mm "
                          "over contact): results/smooth/offset_split/offset_split_53f68c3-60hz.txt",
-    "float_3mm": "deepmimic_run-relative (14.58 mm; 18.85 at 53f68c3, its soles 13.8 mm above its plane over the clean "
+    "float_3mm": "deepmimic_run-relative (16.16 mm; 14.58 at sigma_dforce 0.5; 18.85 at 53f68c3, its soles 13.8 mm above its plane over the clean "
                  "stances on average, -5.9 at sigma_dforce 1.1: results/smooth/offset_split/offset_split_53f68c3-60hz.txt; "
                  "0.75 at sigma_dforce 0.4, results/smooth/dforce_lever/corpus-2172308)",
 }
 """id -> why a missed target is missed (measured elsewhere; quoted in the xfail reason)."""
-MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm",
-                        "ground_angle_1deg", "gravity_1deg", "root_force_5pct", "grf_corr_0p8")
-CODE = {"global": "8eca87a", "relative": "8eca87a"}
-"""Smoother code per corpus variant: every case was re-solved at 8eca87a (session 15: the smoother's start refits
-whole-foot gaps, ``SmoothOptions.fill_foot_gaps``; gravity tied to the normal on world-frame tracks since 822e4d7)."""
+MET: tuple[str, ...] = ("mpjpe_below_every_baseline", "mpjpe_gain_15pct", "penetration_2mm", "ground_angle_1deg",
+                        "gravity_1deg", "root_force_5pct", "grf_corr_0p8", "grf_peak_20pct")
+CODE = {"global": "1b1d205", "relative": "1b1d205"}
+"""Smoother code per corpus variant: every case was re-solved at 1b1d205 (session 16: the feet's force smoothness
+``FootTerms.sigma_dforce`` 0.45; the start refits whole-foot gaps since 8eca87a; gravity tied to the normal on
+world-frame tracks since 822e4d7)."""
 
 
 def _targets() -> dict[str, dict]:
@@ -64,7 +77,7 @@ def test_one_current_results_directory():
     """results/smooth holds this corpus run only (superseded runs are in git history; a corpus
     run is a directory with a summary.json or clips/), beside the runs of the CLI on the shared
     clips (``<commit>-cli``, no corpus summary) and the one-off diagnoses' scripts and outputs.
-    Every case was smoothed at 8eca87a (session 15: the gap-filled start; :data:`CODE`; results/README.md
+    Every case was smoothed at 1b1d205 (session 16: sigma_dforce 0.45; :data:`CODE`; results/README.md
     "Smoothing")."""
     runs = [p.name for p in RESULTS.iterdir() if (p / "summary.json").is_file() or (p / "clips").is_dir()]
     assert sorted(runs) == [RUN]

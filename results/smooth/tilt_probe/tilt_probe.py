@@ -5,7 +5,7 @@ The smoother's first stage (data rate) is built as :func:`problems.smooth.smooth
 builds it (default options, tilt prior around the start plane), at the START poses (the 3 Hz
 kinematic fit) and the start environment; then the ground normal and/or the gravity direction
 are replaced by a corpus run's result (``--arrays DIR``: ``DIR/<case>-accel_where.npz``; default the committed
-run's ``results/smooth/8eca87a-60hz/arrays``; ``tilt_probe_walk.txt`` was made with the arrays of run 6b87578-60hz,
+run's ``results/smooth/1b1d205-60hz/arrays``; ``tilt_probe_walk.txt`` was made with the arrays of run 6b87578-60hz,
 in git history: ``git show d46a7d3:results/smooth/6b87578-60hz/arrays/deepmimic_walk-global-accel_where.npz``)
 with the plane offset re-chosen (a scan within 80 mm of the start's, the best in 1 mm steps; the first line
 re-chooses it for the start plane too, so that the tilt's lines compare with it) and each energy term is
@@ -30,7 +30,7 @@ from problems.smooth.ground import sole_plane
 from problems.smooth.resample import observations_at, stage_times
 from problems.smooth.stage import Stage
 
-RUN = Path(__file__).resolve().parents[1] / "8eca87a-60hz" / "arrays"
+RUN = Path(__file__).resolve().parents[1] / "1b1d205-60hz" / "arrays"
 
 
 def root_split(stage: Stage, q: np.ndarray, theta: np.ndarray, side: np.ndarray) -> str:
