@@ -7,7 +7,8 @@ echo "# code: git clone of $(git rev-parse --short HEAD) + grf_lever.py of 8d1cd
 for spec in "$@"; do
   d=${spec%%:*}; c=${spec#*:}
   echo "=== $c --dforce $d ($(date -u +%H:%M:%S))"
+  save=; case $c in opensim_*) save="--save $O/dforce${d}_$c.npz";; esac   # grf_lever.py since 1f7430a: --save only with plates
   /usr/bin/time -f "wall %e s, user %U s, sys %S s, max RSS %M kB" /work/main/.venv/bin/python results/smooth/grf_lever/grf_lever.py --case $c --dforce $d \
-     --save $O/dforce${d}_$c.npz --row $O/dforce${d}_$c.json 2>&1
+     $save --row $O/dforce${d}_$c.json 2>&1
 done
 echo "# end $(date -u +%H:%M:%S)"
