@@ -70,7 +70,8 @@ run-global float 11.52 -> 4.48 mm, walk-global sole skate 17.1 -> 14.6 mm, but r
 OpenSim-relative skate 17.05 -> 19.79 mm and walk-global tilt 2.99 -> 3.29 deg.
 
 Default 0.45 since session 16 (was 0.5): whole-case solves of the three cases the lever moves
-most against run 8eca87a-60hz (``results/smooth/dforce_lever/README.md``, session 16): the
+most against run 8eca87a-60hz (in git history: ``git show dec74f1:results/smooth/8eca87a-60hz/metrics.md``;
+``results/smooth/dforce_lever/README.md``, session 16): the
 pelvis-relative OpenSim track's right stance peak 21.0 -> 16.0 % off the plates (the item-5
 peak target, <= 20 %; the miss came from the clip-start pelvis path,
 ``results/smooth/grf_peak``), its ground angle 0.996 -> 0.962 deg; the world-frame OpenSim
@@ -79,7 +80,10 @@ peaks 3.3 / 6.1 -> 0.8 / 6.2 %; deepmimic_jump-global's plane and gravity 0.990 
 69bca73). The value is chosen on the one clip with force plates, where the peak target is
 measured, and deepmimic_jump-global was solved at 0.45 before the choice; the other five
 DeepMimic cases are the held-out check, judged on the whole corpus re-run at this default (the
-decision rule: targets met not fewer, none lost).
+decision rule: targets met not fewer, none lost): ``results/smooth/1b1d205-60hz``, 7 -> 8 of
+12 met (the stance peak, 16 %), none lost (``python results/smooth/targets_diff.py
+dec74f1:results/smooth/8eca87a-60hz results/smooth/1b1d205-60hz``); it costs run-relative's
+acceleration ratio 1.45 -> 1.51x and float 14.6 -> 16.2 mm (both missed before).
 """
 
 from __future__ import annotations
