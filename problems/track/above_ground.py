@@ -40,6 +40,10 @@ class AboveGround:
     likelihood: Likelihood
     sigma_m: float = ABOVE_GROUND_SIGMA_M
 
+    def __post_init__(self) -> None:
+        if not self.sigma_m > 0:
+            raise ValueError(f"sigma_m must be > 0 m, got {self.sigma_m!r}")
+
     @property
     def n_frames(self) -> int:
         return self.likelihood.n_frames

@@ -8,7 +8,7 @@ CLIP (default turning_walk) its truth (``make_clip``). Prints per 10th frame: th
 right, y image down, z depth along the optical axis, + = farther); the lowest foot joint's image row error
 (px, + = lower in the image); the pelvis's image error (px); the pelvis's ground speed over the next 10
 frames (m/s) and its direction of travel (deg) for the MAP and the truth; the lowest sole joint's height
-(cm; the truth's lowest sole on the renders sits at +0.1..+1.3 cm). Then the frames on which the MAP's
+(cm). Then the truth's lowest sole point's range over the clip (cm) and the frames on which the MAP's
 lowest sole point is under -2 / -5 cm.
 """
 
@@ -56,6 +56,8 @@ def main(path_file: str, clip_name: str = "turning_walk") -> int:
               f"{err[k, 2] * 1e3:9.0f} | {row[k]:11.1f} | {img[k, 0]:6.1f} {img[k, 1]:5.1f} | "
               f"{np.linalg.norm(dm) / s:9.2f} {np.linalg.norm(dt) / s:5.2f} | {np.degrees(np.arctan2(dm[1], dm[0])):10.1f} "
               f"{np.degrees(np.arctan2(dt[1], dt[0])):5.1f} | {low[k] * 100:+6.1f}")
+    truth_low = T[:, [names.index(ours[i]) for i in soles], 2].min(axis=1)
+    print(f"truth's lowest sole point over the clip: {truth_low.min() * 100:+.1f}..{truth_low.max() * 100:+.1f} cm")
     for n in (90, len(J)):
         print(f"first {n} frames: lowest sole point under -2 cm on {int(np.sum(low[:n] < -0.02))}, under -5 cm on "
               f"{int(np.sum(low[:n] < -0.05))}; MAP yaw range {ym[:n].min():+.1f}..{ym[:n].max():+.1f} deg, truth "
