@@ -33,7 +33,6 @@ import numpy as np
 from problems.common.atomic import atomic_path
 
 ROOT = Path(__file__).resolve().parents[1]
-AGAINST = ROOT / "results" / "smooth" / "8eca87a-60hz"
 METRICS = ("mpjpe_mm", "accel_mm", "skate_sole_mm", "penetration_sole_mm", "float_sole_mm", "ground_angle_deg",
            "ground_offset_mm", "gravity_angle_deg", "root_force_pct")
 
@@ -79,11 +78,12 @@ def solve_case(case: str, rate: float, against: Path, variant: str = "split") ->
     ref = against / "arrays" / f"{case}-accel_where.npz"
     if ref.exists():
         with np.load(ref) as f:
-            default = f["result"]
+            # a pelvis-relative case's arrays are not in the result's world frame: no distance there
+            default = None if bool(f["relative"]) else f["result"]
         joints = result.joints
-        if len(joints) != len(default) and (len(joints) - 1) % max(len(default) - 1, 1) == 0:
+        if default is not None and len(joints) != len(default) and (len(joints) - 1) % max(len(default) - 1, 1) == 0:
             joints = joints[::(len(joints) - 1) // (len(default) - 1)]       # the default's at the clip's frames
-        if default.shape == joints.shape:
+        if default is not None and default.shape == joints.shape:
             gap = np.linalg.norm(joints - default, axis=-1) * 1000
             out["joints_from_default_mm"] = {"max": float(gap.max()), "rms": float(np.sqrt(np.mean(gap**2)))}
     return out
@@ -91,7 +91,8 @@ def solve_case(case: str, rate: float, against: Path, variant: str = "split") ->
 
 def report(folder: Path, against: Path) -> str:
     """Markdown: every split row of ``folder`` beside the committed default (module docstring)."""
-    lines = [f"# Options on whole corpus cases (`python -m bench.smooth_split_case --report {folder}`)", "",
+    lines = [f"# Options on whole corpus cases (`python -m bench.smooth_split_case --report {folder} --against {against}`)",
+             "",
              f"Variant rows: `python -m bench.smooth_split_case --case CASE --variant VARIANT --out {folder}` (each at "
              f"its code, one thread, 60 Hz, smooth slot, the machine shared: CPU s are the measure); default rows: the committed "
              f"run {against.name} (`clips/CASE.json`).", "",
@@ -119,7 +120,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, help="folder of the variants' rows")
     ap.add_argument("--variant", default="split", help="split or end_frames=N (default %(default)s)")
     ap.add_argument("--report", type=Path, help="only print and write DIR/README.md from DIR's rows")
-    ap.add_argument("--against", type=Path, default=AGAINST, help="committed corpus run (default %(default)s)")
+    ap.add_argument("--against", type=Path, required=True,
+                    help="a corpus run (e.g. results/smooth/8eca87a-60hz, restored by "
+                         "`git archive dec74f1 results/smooth/8eca87a-60hz | tar -x`)")
     args = ap.parse_args(argv)
     if not (args.against / "clips").is_dir():
         ap.error(f"{args.against}: not a corpus run (no clips/)")
