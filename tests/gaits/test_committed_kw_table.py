@@ -110,9 +110,9 @@ def test_the_run_records_one_code_version_and_policy_per_row():
 @pytest.mark.xfail(strict=True, reason="measured on the committed table (one code version but the touch and ladder stages' rows, gait code of 16fd24c = "
                                        "5190d66, plus session 10's zero-period guards of the judge; computed 12:06-18:42 "
                                        "UTC with 1 worker, completed in sessions 9 and 10 with 2, on a shared 2-core "
-                                       "machine): 244 of 270 grid points solved (90 %, 8 of them by the touch retry stage of sessions 10, 11 "
-                                       "and 13 and 71 by the ladder retry stage of sessions 11-15, each at its own gait code; 270 computed, "
-                                       "every unsolved row with its evidence); by slope -4.3/-2.15/0/+2.15/+4.3: 36/47/53/54/54 "
+                                       "machine): 245 of 270 grid points solved (91 %, 8 of them by the touch retry stage of sessions 10, 11 "
+                                       "and 13 and 72 by the ladder retry stage of sessions 11-16, each at its own gait code; 270 computed, "
+                                       "every unsolved row with its evidence); by slope -4.3/-2.15/0/+2.15/+4.3: 37/47/53/54/54 "
                                        "(python -m problems.gaits.table_ladder results/gaits/kneed --summary; "
                                        "results/README.md). The from-scratch run at f088345 "
                                        "(results/gaits/runs/kneed_f088345, 2 workers, 52 min in slot 1): 100 of 270")
