@@ -26,11 +26,14 @@ import subprocess
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from problems.common.atomic import atomic_path
+
+if TYPE_CHECKING:
+    from problems.smooth.smoother import SmoothOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 METRICS = ("mpjpe_mm", "accel_mm", "skate_sole_mm", "penetration_sole_mm", "float_sole_mm", "ground_angle_deg",
@@ -44,7 +47,7 @@ def default_row(against: Path, case: str) -> dict:
     return {**row, "stages": record.get("stages"), "code": record.get("code")}
 
 
-def variant_options(variant: str, rate: float):
+def variant_options(variant: str, rate: float) -> "SmoothOptions":
     """The smoother's options of a variant (module docstring); ValueError for another name."""
     from problems.smooth import smoother
 

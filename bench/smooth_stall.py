@@ -45,7 +45,9 @@ from typing import Iterator, Sequence
 import numpy as np
 import scipy.sparse as sp
 
+from bench.smooth_curvature import _finite
 from problems.common.atomic import atomic_path
+from problems.mocap.motion import Motion
 from problems.smooth import smoother
 from problems.smooth.case_solve import build_case
 from problems.smooth.energy import TERM_NAMES
@@ -202,7 +204,7 @@ def end_point(record: dict) -> dict:
                                  else f"theta[{i - n_q * stage.T}] {v[i]:+.2f}" for i in top]}
 
 
-def run_variant(variant: str, motion, root_relative: bool, rate: float) -> dict:
+def run_variant(variant: str, motion: Motion, root_relative: bool, rate: float) -> dict:
     """One variant at one stage of ``rate`` Hz: the smoother's result, its metrics on the cut, and the traces."""
     options = replace(options_of(variant), rate_hz=rate)
     lines: list[str] = []
@@ -262,17 +264,6 @@ def markdown(r: dict) -> str:
                       + ", ".join(e["lowest_direction"]) + "; each term's curvature along it (1e-7): "
                       + ", ".join(f"{k} {c:.3g}" for k, c in e["term_curvature_along_lowest"].items()) + "."]
     return "\n".join(lines) + "\n"
-
-
-def _finite(value):
-    """``value`` with every non-finite float as None (strict JSON)."""
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return float(value) if np.isfinite(value) else None
-    return value
 
 
 def main(argv: Sequence[str] | None = None) -> int:

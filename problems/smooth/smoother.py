@@ -328,7 +328,8 @@ def _smooth(motion: Motion, options: SmoothOptions, say: Callable[[str], None]) 
                       options.tolerance, options.print_level, options.hessian, threads=options.threads,
                       tilt_prior=tilts, certify=last, polish=options.polish if last else None,
                       polish_iterations=options.polish_iterations, split=options.contact_split)
-        y, w = observations_at(motion.positions, weights, motion.fps, extended_times(t_stage, n_end, rate))
+        y, w = observations_at(motion.positions, weights, motion.fps, t_stage)
+        y, w = np.pad(y, ((0, n_end), (0, 0), (0, 0))), np.pad(w, ((0, n_end), (0, 0)))   # end frames: no data
         p = stage.parameters(y, w, continued(resample_poses(q_fit, motion.t, t_stage, body.quaternion_offsets), n_end,
                                              body.quaternion_offsets))
         if theta is None:
