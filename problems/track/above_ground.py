@@ -14,7 +14,10 @@ multiplies the likelihood by exp(-min(0, z) ^ 2 / (2 ``sigma_m`` ^ 2)), z the lo
 Measured at 2 cm with the sole term (``sole_sd_px=2``), AW video cases, 100 particles, abs / rel mm, sole
 alone -> with it (results/track/kp-turn job 2): turning walk seed 0 2025.1 / 263.1 (kept) -> 1271.1 / 202.7
 (lost at 154), seed 1 1597.9 / 251.9 (lost at 145) -> 2146.6 / 296.2 (kept), walk seed 0 95.6 / 59.9 ->
-224.8 / 71.5: the penetration halves, the depth still drifts; not used.
+224.8 / 71.5: the penetration halves, the depth still drifts; not used. With the truth's heading given (a
+diagnostic, results/track/kp-turn job 4) it does pin the depth: turning seed 0 551.1 / 121.9 -> 271.6 / 65.8,
+seed 1 611.6 / 75.3 -> 294.9 / 64.6 (the relative error within the video target on both): the lever for when the
+tracker finds the heading.
 """
 
 from __future__ import annotations
