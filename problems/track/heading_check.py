@@ -48,7 +48,8 @@ import numpy as np
 from problems.common.atomic import atomic_path
 from problems.common.cli import Parser, output_problem
 
-IMAGE_OPTIONS = ("stride", "part_weight", "flow_weight", "outlier", "edge_px", "sole_sd_px", "sole_shadow_free")
+IMAGE_OPTIONS = ("stride", "part_weight", "flow_weight", "outlier", "edge_px", "sole_sd_px", "sole_shadow_free",
+                 "sole_gate")
 """Keyword options of ``likelihood_image.ImageLikelihood`` that ``--image`` may set."""
 
 CLIPS = ("walk", "turning_walk")

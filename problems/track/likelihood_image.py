@@ -104,8 +104,8 @@ class ImageLikelihood:
     """log p(image of one camera at a frame | world joints) of the module doc; ``foreground``
     maps every part of ``body`` to its mixture (or one mixture for all). Experiments, off by
     default: ``sole_sd_px`` > 0 adds :mod:`problems.track.sole`'s depth cue (the silhouette's
-    bottom row under the feet, Student-t scale px; with ``follow_box``, the bottom is looked for
-    in his window only), ``sole_shadow_free`` takes that silhouette without the shadow pixels
+    bottom row under the feet, Student-t scale px; ``sole_gate`` with ``follow_box``: the bottom is
+    looked for in his window only), ``sole_shadow_free`` takes that silhouette without the shadow pixels
     (``BackgroundModel.foreground_mask(keep_shadows=False)``: on vtest.avi the mask holds a soft
     shadow around his feet); ``group_weights`` multiplies w_i of the
     parts of a group (e.g. {"torso": 3}; measured on vtest: results/track/vtest_levers).
@@ -123,7 +123,8 @@ class ImageLikelihood:
                  background: BackgroundModel, foreground: Mapping[str, GaussianMixture] | GaussianMixture,
                  stride: int = 4, part_weight: float = 1.0, flow_weight: float = 1.0, outlier: float = 0.01,
                  edge_px: float = 1.0, sole_sd_px: float = 0.0, group_weights: Mapping[str, float] | None = None,
-                 follow_box: Sequence[float] | None = None, sole_shadow_free: bool = False):
+                 follow_box: Sequence[float] | None = None, sole_shadow_free: bool = False,
+                 sole_gate: bool = False):
         self.frames = frames if isinstance(frames, VideoFrames) else VideoFrames(frames)
         if self.frames.image_size != camera.image_size or background.image_size != camera.image_size:
             raise ValueError(f"image sizes differ: video {self.frames.image_size}, camera {camera.image_size}, "
@@ -132,7 +133,8 @@ class ImageLikelihood:
                 and edge_px > 0 and sole_sd_px >= 0):
             raise ValueError("need stride >= 1, part_weight > 0, flow_weight >= 0, 0 < outlier < 1, edge_px > 0, "
                              "sole_sd_px >= 0")
-        self.sole_sd_px, self.sole_shadow_free = float(sole_sd_px), bool(sole_shadow_free)
+        self.sole_sd_px = float(sole_sd_px)
+        self.sole_shadow_free, self.sole_gate = bool(sole_shadow_free), bool(sole_gate)
         self.group_weights = dict(group_weights or {})
         if unknown := sorted(set(self.group_weights) - set(body.groups)):
             raise ValueError(f"group_weights: no part group {unknown} in the body (groups {list(body.groups)})")
@@ -351,7 +353,7 @@ class ImageLikelihood:
             out[sl] = np.sum(np.where(covered, cover * weights[part] * score, 0.0), axis=1)
         self.last_points = grid[used]
         if mask is not None:
-            if others is not None:  # gated: the silhouette's bottom is looked for in his window only
+            if others is not None and self.sole_gate:  # the silhouette's bottom looked for in his window only
                 gated, box = np.zeros_like(mask), self._windows[frame]
                 if box is not None:
                     gated[box[1]:box[3], box[0]:box[2]] = mask[box[1]:box[3], box[0]:box[2]]

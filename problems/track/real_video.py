@@ -31,6 +31,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import shutil
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -105,9 +106,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as e:  # the track's one-line error (bad input) is printed already
         code = e.code if isinstance(e.code, int) else BAD_INPUT
     if code not in (0, 1):  # 1: written, but the track was lost (status "failed" in track.h5)
-        cam.unlink(missing_ok=True)  # bad input: nothing written
+        for written in (cam, track, out / "overlay.mp4"):  # bad input: nothing written
+            written.unlink(missing_ok=True)
         if created:
-            out.rmdir()
+            shutil.rmtree(out, ignore_errors=True)
         return code
     motion = read_motion(track)
     camera = read_camera(cam)

@@ -21,7 +21,8 @@ clips (results/track/video-s15, session 15; AW 100 particles, abs / rel mm): wal
 kinematic prior seed 0: walk 829.9 / 265.2 -> 688.8 / 258.8, OpenSim 120.1 / 63.9 -> 98.9 / 64.7
 (both targets), turning 373.7 / 134.8 -> 537.5 / 194.9 (worse). Not the default (session 16): on
 vtest.avi's 300 frames it loses the pedestrian at frame 26 against the default's 67, and neither the
-gate (with ``follow_box`` the silhouette's bottom is looked for in his window only; lost at 19) nor a
+gate (``sole_gate``: with ``follow_box`` the silhouette's bottom is looked for in his window only;
+lost at 19) nor a
 shadow-free silhouette (``ImageLikelihood(sole_shadow_free=True)``; lost at 13) nor a 6-px scale
 (lost at 38) keeps him: the
 default body there is larger than he is, its soles 0.6-10.2 px below his shoes on frames 0-21

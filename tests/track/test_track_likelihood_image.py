@@ -298,7 +298,7 @@ def _two_people(scene) -> tuple[list[np.ndarray], tuple[float, float, float, flo
 
 
 def test_identity_gate_keeps_the_sole_term_in_his_window(scene):
-    """With ``follow_box`` the sole term looks for the silhouette's bottom in his window only: on
+    """With ``follow_box`` and ``sole_gate`` the sole term looks for the silhouette's bottom in his window only: on
     the two-person frames a body 0.3 m too far on the other person gets no sole evidence (0),
     ungated the same as 0.3 m too far on him; on him the term is the same gated or not."""
     cam, X, body, names = scene["cam"], scene["X"], scene["body"], scene["m"].names
@@ -308,7 +308,7 @@ def test_identity_gate_keeps_the_sole_term_in_his_window(scene):
     sole = {}
     for gate in (None, box):
         with_sole, without = (ImageLikelihood(two, cam, body, scene["bg"], scene["fg"], flow_weight=0.0,
-                                              follow_box=gate, sole_sd_px=px) for px in (2.0, 0.0))
+                                              follow_box=gate, sole_sd_px=px, sole_gate=True) for px in (2.0, 0.0))
         sole[gate is None] = with_sole.log_likelihood(2, poses, names) - without.log_likelihood(2, poses, names)
     assert sole[True][0] < -1.0  # 0.3 m too far: the soles > 2 px above the silhouette's bottom
     assert sole[True][1] == pytest.approx(sole[True][0], abs=0.05)  # ungated: the copy's soles as his
