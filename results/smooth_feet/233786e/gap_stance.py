@@ -10,7 +10,8 @@ normal), and the left knee angle (deg) of the clean track's 3 Hz fit, of the noi
 8eca87a), and of the source the fill copies (the right knee of the plain fit ``lag`` frames earlier;
 the right knee of the clean fit at the same frame beside it), and the left leg's reach: the pelvis's
 height over the lowest left heel / toe / mtp / ankle along ``up`` (mm) in the clean track, the plain
-fit and the filled fit (orientation-free: no root placement enters it).
+fit and the filled fit (orientation-free: no root placement enters it). Last line: the thigh and shank lengths
+(mm) ``problems.mocap.lengths.estimate_lengths`` gives the noisy track and the clean one.
 usage: python results/smooth_feet/233786e/gap_stance.py RUN_DIR [CASE] [FIRST LAST]
 """
 import sys
@@ -21,6 +22,7 @@ import numpy as np
 
 from problems.mocap import gap_fill
 from problems.mocap.kinematic_fit import fit_motion
+from problems.mocap.lengths import estimate_lengths
 from problems.smooth import case_solve
 from problems.smooth.smoother import INIT_SMOOTHNESS_S
 
@@ -69,6 +71,10 @@ def main(run: Path, case: str, first: int, last: int) -> None:
               + " ".join(f"{rel[k]['r'][t]:5.0f}" for k in ("clean", "start", "result")) + " | "
               f"{np.degrees(clean.q[t, knee['l']]):5.0f} {np.degrees(fit.q[t, knee['l']]):5.0f} "
               f"{np.degrees(refit.q[t, knee['l']]):5.0f} | {src} | " + " ".join(f"{r[t]:5.0f}" for r in reaches))
+    noisy, truth = estimate_lengths(m), estimate_lengths(replace(m, positions=np.array(m.reference_positions),
+                                                                 root_relative=False))
+    print("lengths noisy / clean (mm): " + ", ".join(f"{k} {1000 * noisy[k]:.0f} / {1000 * truth[k]:.0f}"
+                                                     for k in ("thigh", "shank")))
 
 
 if __name__ == "__main__":
