@@ -114,8 +114,9 @@ clip's 96 by stature (its shoe markers); the smoother's OpenSim stance peaks los
 (``results/smooth_feet/97023ed/lengths_ab.txt``; with FootTerms.sigma_dforce 0.5 since 53f68c3
 they are 7.3 / 7.1 %, ``git show b5d6b48:results/smooth/53f68c3-60hz/metrics.md``,
 6.1 / 2.0 % in ``git show 944fe46:results/smooth/e826a78-60hz/metrics.md``, 8.4 / 7.3 % in
-``git show cf92e2c:results/smooth/822e4d7-60hz/metrics.md`` and 3.3 / 6.1 % in
-``results/smooth/8eca87a-60hz``); no statistic of the noisy track tried tells
+``git show cf92e2c:results/smooth/822e4d7-60hz/metrics.md``, 3.3 / 6.1 % in
+``git show dec74f1:results/smooth/8eca87a-60hz/metrics.md`` and, with sigma_dforce 0.45 since
+1b1d205, 0.8 / 6.2 % in ``results/smooth/1b1d205-60hz``); no statistic of the noisy track tried tells
 the shod foot apart (``shod_detectors.txt`` there)."""
 REST_SMOOTH_HALF_WINDOW_S = 0.1
 """Half-width (s) of the centred moving mean of the tracks the rest frames are chosen on."""
