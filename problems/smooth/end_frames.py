@@ -8,6 +8,11 @@ prior) by the last poses continued at their last velocity, and every term of the
 on them; with n = 2 every real frame has its own inverse dynamics. They are dropped before the
 next stage and from the result (:func:`trim`), whose torques, root wrench and GRF are then
 defined on every real frame.
+
+Measured (session 16, whole corpus cases at 60 Hz against run 8eca87a-60hz's rows;
+``python -m bench.smooth_split_case --variant end_frames=2``, ``results/bench/smooth_end_frames``):
+run-relative sole float 14.6 -> 0.09 mm but skate 16.7 -> 30.8 mm; jump-global ground and
+gravity 0.990 -> 1.026 / 1.027 deg (both item-5 targets lost). Not the default.
 """
 
 from __future__ import annotations
