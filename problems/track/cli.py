@@ -94,6 +94,11 @@ def _check(args, parser: Parser) -> None:
         parser.error(f"--keypoint-sigma must be > 0, got {args.keypoint_sigma}")
     if args.height is not None and not args.height > 0.5:
         parser.error(f"--height must be > 0.5 m, got {args.height}")
+    if args.fps is not None and not args.fps > 0:
+        parser.error(f"--fps must be > 0 Hz, got {args.fps}")
+    box = args.start_box
+    if box is not None and not (np.all(np.isfinite(box)) and box[0] < box[2] and box[1] < box[3]):
+        parser.error(f"--start-box needs finite X0 < X1, Y0 < Y1 (px), got {' '.join(f'{v:g}' for v in box)}")
     if Path(args.out).suffix.lower() not in KEYPOINT_SUFFIXES:
         parser.error(f"--out must end in .h5 or .hdf5, got {args.out}")
     if args.video and Path(args.video).suffix.lower() != ".mp4":

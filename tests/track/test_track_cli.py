@@ -104,6 +104,11 @@ def test_keypoints_with_wrong_shape(tmp_path, render, capsys) -> None:
 def test_bad_options(tmp_path, render, capsys) -> None:
     run_bad([str(render[0]), "--camera", str(render[1]), "--particles", "3"], tmp_path / "out" / "t.h5", capsys)
     run_bad([str(tmp_path / "missing.h5"), "--camera", str(render[1])], tmp_path / "out" / "t.h5", capsys)
+    base = [str(render[0]), "--camera", str(render[1])]
+    for box in (["nan", "1", "2", "3"], ["10", "10", "5", "5"], ["1", "9", "5", "2"]):
+        assert "--start-box" in run_bad(base + ["--start-box", *box], tmp_path / "out" / "t.h5", capsys)
+    for fps in ("0", "-30", "nan"):
+        assert "--fps" in run_bad(base + ["--fps", fps], tmp_path / "out" / "t.h5", capsys)
 
 
 def test_unwritable_outputs_fail_before_tracking(tmp_path, render, capsys) -> None:
