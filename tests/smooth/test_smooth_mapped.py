@@ -1,7 +1,13 @@
 """problems.smooth.mapped: the thread map gives the serial map's numbers and runs on at most
-the threads asked for (casadi 3.8's reduce-form thread map started one thread per window)."""
+the threads asked for (casadi 3.8's reduce-form thread map started one thread per window).
+
+The thread count is taken in a fresh interpreter (``python THIS_FILE``): inside a pytest-xdist
+worker the runner's own threads (execnet's) can start while the count runs, and a fresh-clone
+CI run once counted 3 there while the map alone never exceeded 2 in 1205 calls under load."""
 
 import os
+import subprocess
+import sys
 import threading
 import time
 
@@ -49,4 +55,18 @@ def test_thread_map_equals_serial_and_uses_at_most_its_threads():
     mapped = Mapped(f, WINDOWS, threads=2, shared=(1,))
     assert all(np.array_equal(a, b) for a, b in zip(serial, mapped(X, P)))
     if os.path.isdir("/proc/self/task"):
-        assert _peak_threads(lambda: mapped(X, P)) <= 2
+        run = subprocess.run([sys.executable, __file__], capture_output=True, text=True, timeout=120)
+        assert run.returncode == 0, run.stderr
+        assert int(run.stdout.split()[-1]) <= 2
+
+
+def _peak_threads_of_the_thread_map() -> int:
+    """Most threads the 2-thread map adds while it runs repeatedly (this process has no others)."""
+    X = np.random.default_rng(0).normal(size=(WINDOWS, 12))
+    P = np.array([0.1, -0.2, 0.05])
+    mapped = Mapped(_function(), WINDOWS, threads=2, shared=(1,))
+    return _peak_threads(lambda: mapped(X, P))
+
+
+if __name__ == "__main__":
+    print(_peak_threads_of_the_thread_map())
