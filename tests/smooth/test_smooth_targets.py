@@ -31,25 +31,6 @@ NOTES = {
                               "run-relative 54.12 at sigma_dforce 0.45, 52.12 (1.45x) at 0.5, 1.39x at 822e4d7 before the gap fill); the looser root torque and data "
                               "term (sigma_rtau 0.1, sigma_e 0.036) on the whole run-relative case at 822e4d7: 1.39x -> "
                               "1.45x, MPJPE 56.67 -> 65.38 mm (results/smooth/accel_lever)",
-    "skate_3mm": "22.6 mm",
-    "float_3mm": "16.2 mm",
-    "ground_offset_2cm": "57.8 mm",
-}
-"""id -> the measured value (summary.json's value_text) of every target the run misses."""
-NOTES = {
-    "accel_half_butterworth": "unreachable on the run: its clean accelerations alone are 1.09x (global) / 1.02x "
-                              "(relative) Butterworth's error and the best zero-lag Butterworth in hindsight 0.88x / "
-                              "0.86x (python -m problems.smooth.accel_floor); the smoother adds a 6-30 Hz zig-zag, "
-                              "largest in the arms and the feet at the contact changes (accel_where_*.txt of the run; "
-                              "run-relative 54.12 at sigma_dforce 0.45, 52.12 (1.45x) at 0.5, 1.39x at 822e4d7 before the gap fill); the looser root torque and data "
-                              "term (sigma_rtau 0.1, sigma_e 0.036) on the whole run-relative case at 822e4d7: 1.39x -> "
-                              "1.45x, MPJPE 56.67 -> 65.38 mm (results/smooth/accel_lever)",
-    "grf_peak_20pct": "opensim_gait2354_walk-relative's right foot, 930 N at frame 25 against the plate's first hump 766 N "
-                      "at the same frame (magnitude, not timing): all of it the result's m a_com (+176 N; root force -5 N, "
-                      "single support), the catch of a pelvis path the relative track leaves free, which starts rising "
-                      "(+0.29 against -0.05 m/s) and troughs 10 frames late (results/smooth/grf_peak); sigma_dforce 0.4 "
-                      "meets it (13.8 %) but loses the ground and gravity targets on deepmimic_jump-global (0.990 -> "
-                      "1.009 deg; corpus run results/smooth/dforce_lever/corpus-2172308, reverted)",
     "skate_3mm": "deepmimic_jump-relative (22.56 mm; 21.65 at sigma_dforce 0.5, 14.47 at 0.4; 20.72 at 53f68c3); the worst before, "
                  "deepmimic_walk-global's swing foot in the corpus gap of its left foot (20.92 mm at 822e4d7, "
                  "results/smooth_feet/53f68c3/README.md), is 8.14 mm with the gap-filled start (8eca87a)",
@@ -94,8 +75,10 @@ def test_every_target_is_listed_once():
 
 
 def test_not_met_reasons_are_the_summary_numbers():
-    """The xfail reasons quote the run's own numbers (not stale copies)."""
+    """The xfail reasons quote the run's own numbers (not stale copies), and every note explains
+    a target the run misses (a met target keeps no note)."""
     assert {t: _targets()[t]["value_text"] for t in NOT_MET} == NOT_MET
+    assert set(NOTES) <= set(NOT_MET)
 
 
 def test_targets_met():
